@@ -1,0 +1,12 @@
+// Declarations shared by the binding translation units: one bind_<area> per layer.
+#pragma once
+
+#include <pybind11/pybind11.h>
+
+namespace cablerobot::bindings {
+
+void bind_model(pybind11::module_& m);
+void bind_solvers(pybind11::module_& m);
+void bind_simulation(pybind11::module_& m);
+
+}  // namespace cablerobot::bindings

@@ -1,0 +1,80 @@
+// Plain data that describes a multi-stage cable robot, as read from a robot file.
+//
+// Conventions (docs/model.md): SI units; world frame = frame of the fixed platform A,
+// z up; each moving body has 6 generalised coordinates [x, y, z, psi, theta, phi] with
+// R = Rz(phi) Ry(theta) Rx(psi); a body's origin is its centre of mass.
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+namespace cablerobot {
+
+/// Index used in Waypoint::body for the fixed platform A (the ground).
+inline constexpr int kGround = -1;
+
+/// A moving rigid body: mass [kg] and inertia tensor [kg m^2] about its centre of mass,
+/// in its own frame.
+struct Body {
+  std::string name;
+  double mass = 0.0;
+  Eigen::Matrix3d inertia = Eigen::Matrix3d::Zero();
+  /// Home pose of this body [x, y, z, psi, theta, phi] (m, rad).
+  Eigen::Matrix<double, 6, 1> home = Eigen::Matrix<double, 6, 1>::Zero();
+};
+
+/// A point that a cable passes: fixed on the ground (body == kGround) or on a moving body,
+/// given in that body's frame [m].
+struct Waypoint {
+  int body = kGround;
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();
+  std::string label;  ///< name of the point in the robot file (for messages and plots)
+};
+
+/// One motor-driven winch. The motor angle beta changes the cable length l = l0 - r beta;
+/// j beta'' + c beta' = tau - r T.
+struct Motor {
+  double drum_radius = 0.0;    ///< r [m]
+  double rotor_inertia = 0.0;  ///< j [kg m^2], rotor plus drum
+  double damping = 0.0;        ///< c [N m s/rad], viscous
+  double stall_torque = 0.0;   ///< tau_s [N m]
+  double free_speed = 0.0;     ///< omega_0 [rad/s], no-load speed
+};
+
+/// A cable: an ordered route of waypoints, the first one the winch on the ground. One
+/// tension acts along the whole route (ideal pulleys at the inner waypoints).
+struct Cable {
+  std::string name;
+  std::vector<Waypoint> route;
+  Motor motor;
+};
+
+/// Limits that a run must respect (DESIGN section 4).
+struct Limits {
+  double min_tension = 0.0;          ///< T_min [N]
+  double min_cable_distance = 0.002; ///< d_min [m], between segments sharing no waypoint
+  double max_tracking_error = 0.001; ///< e_w [m], end-effector position error
+};
+
+/// Where a payload attaches: it adds mass m_p and inertia m_p * inertia_per_kg to `body`,
+/// at that body's origin.
+struct PayloadAttachment {
+  int body = 0;
+  Eigen::Matrix3d inertia_per_kg = Eigen::Matrix3d::Zero();  ///< [m^2], symmetric PSD
+};
+
+/// Everything a robot file says.
+struct RobotDescription {
+  std::string name;
+  std::string source;  ///< the file (or built-in name) it came from, for messages
+  std::vector<Body> bodies;
+  std::vector<Cable> cables;
+  Eigen::Vector3d gravity = Eigen::Vector3d(0.0, 0.0, -9.81);
+  Limits limits;
+  PayloadAttachment payload;
+  /// Index of the end-effector body (whose position error is monitored): the payload body.
+  int end_effector = 0;
+};
+
+}  // namespace cablerobot

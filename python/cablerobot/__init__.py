@@ -1,0 +1,12 @@
+"""cablerobot: model, control and rate multi-stage cable-driven parallel robots.
+
+The heavy lifting (kinematics, dynamics, the CARE solver, closed-loop simulation) is done
+in C++ (the private module ``cablerobot._core``); this package re-exports it with numpy
+interfaces and adds the analyses (DLCC, the paper's studies) and the command line.
+"""
+
+from __future__ import annotations
+
+from cablerobot._core import __version__
+
+__all__ = ["__version__"]

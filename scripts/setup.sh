@@ -1,0 +1,55 @@
+#!/usr/bin/env bash
+# Installs everything cablerobot needs on Debian 12, then builds it. Safe to run again:
+# each step checks what is already there.
+#   - Debian packages: compiler, Eigen, SUNDIALS, LAPACK/OpenBLAS, toml++, GoogleTest, Python venv
+#   - a virtual environment in .venv with the Python dependencies and the package itself
+#   - the plain-CMake build of the C++ library, tests and executables in build/cpp
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+DEBIAN_PACKAGES=(
+  g++ make pkg-config
+  libeigen3-dev        # linear algebra (header-only)
+  libsundials-dev      # CVODE, the stiff ODE integrator
+  liblapack-dev libopenblas-dev  # ordered real Schur form and Sylvester solver of the CARE
+  libtomlplusplus-dev  # robot and scenario files
+  libgtest-dev         # C++ tests
+  python3 python3-venv python3-dev
+)
+
+missing=()
+for pkg in "${DEBIAN_PACKAGES[@]}"; do
+  dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed" || missing+=("$pkg")
+done
+if ((${#missing[@]})); then
+  echo "setup: installing Debian packages: ${missing[*]}"
+  SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi
+
+PYTHON=${PYTHON:-python3}
+if [ ! -x .venv/bin/python ]; then
+  echo "setup: creating .venv"
+  "$PYTHON" -m venv .venv
+fi
+VENV_PY=.venv/bin/python
+stamp=.venv/.deps-stamp
+if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ] || [ scripts/setup.sh -nt "$stamp" ]; then
+  echo "setup: installing Python dependencies"
+  "$VENV_PY" -m pip install -q --upgrade pip
+  "$VENV_PY" -m pip install -q "scikit-build-core>=0.10" "pybind11>=2.10" cmake ninja \
+    "numpy>=1.23" "matplotlib>=3.6" "tqdm>=4.60" "pytest>=7" "scipy>=1.9" "threadpoolctl>=3"
+  touch "$stamp"
+fi
+
+# The Python package (and its extension module); the build directory persists in build/,
+# so a second run only rebuilds what changed.
+echo "setup: building and installing the Python package"
+"$VENV_PY" -m pip install -q --no-build-isolation --no-deps .
+
+# The C++ library, its tests and executables with plain CMake (no Python involved).
+export PATH="$PWD/.venv/bin:$PATH"
+echo "setup: building the C++ library, tests and executables (build/cpp)"
+cmake -S . -B build/cpp -G Ninja -DCMAKE_BUILD_TYPE=Release -DCABLEROBOT_BUILD_TESTS=ON >/dev/null
+cmake --build build/cpp -j 2
