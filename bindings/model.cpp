@@ -1,8 +1,176 @@
-// Bindings of the model layer.
+// Bindings of the model layer: cablerobot._core.Robot, load_robot, robot files.
+//
+// The Python facade (python/cablerobot/model.py) validates shapes and documents the API;
+// these bindings stay thin. C++ std::invalid_argument becomes ValueError, RobotFileError
+// becomes cablerobot._core.RobotFileError (a ValueError subclass), std::runtime_error
+// becomes RuntimeError.
+#include <pybind11/eigen.h>
+#include <pybind11/stl.h>
+
+#include <memory>
+#include <string>
+
 #include "bindings.hpp"
+#include "cablerobot/model/robot.hpp"
+#include "cablerobot/model/robot_file.hpp"
+
+namespace py = pybind11;
+using namespace pybind11::literals;
 
 namespace cablerobot::bindings {
+namespace {
 
-void bind_model(pybind11::module_& /*m*/) {}
+py::dict motor_dict(const Motor& m) {
+  return py::dict("drum_radius"_a = m.drum_radius, "rotor_inertia"_a = m.rotor_inertia,
+                  "damping"_a = m.damping, "stall_torque"_a = m.stall_torque,
+                  "free_speed"_a = m.free_speed);
+}
+
+py::dict evaluation_dict(const ModelEvaluation& ev) {
+  return py::dict("lengths"_a = ev.lengths, "L"_a = ev.L, "Ldot"_a = ev.Ldot, "M"_a = ev.M,
+                  "h"_a = ev.h, "D"_a = ev.D, "Mt"_a = ev.Mt, "Nt"_a = ev.Nt,
+                  "coriolis"_a = ev.coriolis);
+}
+
+std::shared_ptr<Robot> robot_from_toml(const std::string& text, const std::string& source) {
+  return std::make_shared<Robot>(parse_robot_toml(text, source));
+}
+
+}  // namespace
+
+void bind_model(py::module_& m) {
+  py::register_exception<RobotFileError>(m, "RobotFileError", PyExc_ValueError);
+
+  py::class_<Robot, std::shared_ptr<Robot>>(m, "Robot",
+                                            "A validated cable robot (C++ core; see "
+                                            "cablerobot.Robot for the documented API).")
+      .def_static("from_toml", &robot_from_toml, "text"_a, "source"_a = "<string>")
+      .def_property_readonly("name", [](const Robot& r) { return r.description().name; })
+      .def_property_readonly("source", [](const Robot& r) { return r.description().source; })
+      .def_property_readonly("description_text",
+                             [](const Robot& r) { return r.description().description; })
+      .def_property_readonly("toml", [](const Robot& r) { return r.description().toml; })
+      .def_property_readonly("num_bodies", &Robot::num_bodies)
+      .def_property_readonly("num_coordinates", &Robot::num_coordinates)
+      .def_property_readonly("num_cables", &Robot::num_cables)
+      .def_property_readonly("home", &Robot::home)
+      .def_property_readonly("gravity", [](const Robot& r) { return r.description().gravity; })
+      .def_property_readonly("body_names",
+                             [](const Robot& r) {
+                               py::list names;
+                               for (const auto& b : r.description().bodies) names.append(b.name);
+                               return names;
+                             })
+      .def_property_readonly("body_masses",
+                             [](const Robot& r) {
+                               py::list masses;
+                               for (const auto& b : r.description().bodies) masses.append(b.mass);
+                               return masses;
+                             })
+      .def_property_readonly("body_inertias",
+                             [](const Robot& r) {
+                               py::list inertias;
+                               for (const auto& b : r.description().bodies) {
+                                 inertias.append(Eigen::Matrix3d(b.inertia));
+                               }
+                               return inertias;
+                             })
+      .def_property_readonly("cable_names",
+                             [](const Robot& r) {
+                               py::list names;
+                               for (const auto& c : r.description().cables) names.append(c.name);
+                               return names;
+                             })
+      .def_property_readonly("cable_routes",
+                             [](const Robot& r) {
+                               py::list routes;
+                               for (const auto& c : r.description().cables) {
+                                 py::list route;
+                                 for (const auto& w : c.route) route.append(w.label);
+                                 routes.append(route);
+                               }
+                               return routes;
+                             })
+      .def_property_readonly("motors",
+                             [](const Robot& r) {
+                               py::list motors;
+                               for (const auto& c : r.description().cables) {
+                                 motors.append(motor_dict(c.motor));
+                               }
+                               return motors;
+                             })
+      .def_property_readonly("limits",
+                             [](const Robot& r) {
+                               const Limits& l = r.description().limits;
+                               return py::dict("min_tension"_a = l.min_tension,
+                                               "min_cable_distance"_a = l.min_cable_distance,
+                                               "max_tracking_error"_a = l.max_tracking_error);
+                             })
+      .def_property_readonly("payload_body",
+                             [](const Robot& r) { return r.description().payload.body; })
+      .def_property_readonly("payload_inertia_per_kg",
+                             [](const Robot& r) {
+                               return Eigen::Matrix3d(r.description().payload.inertia_per_kg);
+                             })
+      .def_property_readonly("end_effector",
+                             [](const Robot& r) { return r.description().end_effector; })
+      .def("cable_lengths", &Robot::cable_lengths, "X"_a)
+      .def("cable_jacobian", &Robot::cable_jacobian, "X"_a)
+      .def("cable_jacobian_rate", &Robot::cable_jacobian_rate, "X"_a, "Xd"_a)
+      .def("cable_points", &Robot::cable_points, "X"_a)
+      .def("motor_speeds",
+           py::overload_cast<const RefVec&, const RefVec&>(&Robot::motor_speeds, py::const_),
+           "X"_a, "Xd"_a)
+      .def("mass_matrix", &Robot::mass_matrix, "X"_a, "payload"_a = 0.0)
+      .def("forward_dynamics",
+           py::overload_cast<const RefVec&, const RefVec&, const RefVec&, double>(
+               &Robot::forward_dynamics, py::const_),
+           "X"_a, "Xd"_a, "tau"_a, "payload"_a = 0.0)
+      .def("forward_dynamics_tensions",
+           py::overload_cast<const RefVec&, const RefVec&, const RefVec&, double>(
+               &Robot::forward_dynamics_tensions, py::const_),
+           "X"_a, "Xd"_a, "T"_a, "payload"_a = 0.0)
+      .def(
+          "inverse_dynamics",
+          [](const Robot& r, const RefVec& X, const RefVec& Xd, const RefVec& Xdd, double payload) {
+            InverseDynamicsResult result = r.inverse_dynamics(X, Xd, Xdd, payload);
+            return py::make_tuple(result.torques, result.tensions);
+          },
+          "X"_a, "Xd"_a, "Xdd"_a, "payload"_a = 0.0)
+      .def("static_tensions",
+           py::overload_cast<const RefVec&, double>(&Robot::static_tensions, py::const_), "X"_a,
+           "payload"_a = 0.0)
+      .def("tensions_from_torques",
+           py::overload_cast<const RefVec&, const RefVec&, const RefVec&, const RefVec&>(
+               &Robot::tensions_from_torques, py::const_),
+           "X"_a, "Xd"_a, "Xdd"_a, "tau"_a)
+      .def("wrench_condition_number", &Robot::wrench_condition_number, "X"_a)
+      .def(
+          "evaluate",
+          [](const Robot& r, const RefVec& X, const RefVec& Xd, double payload) {
+            ModelEvaluation ev = r.make_workspace();
+            r.evaluate(X, Xd, payload, ev);
+            return evaluation_dict(ev);
+          },
+          "X"_a, "Xd"_a, "payload"_a = 0.0)
+      .def(py::pickle(
+          [](const Robot& r) {
+            if (r.description().toml.empty()) {
+              throw std::invalid_argument(
+                  "pickling fails: the robot was not made from a robot file (no TOML text)");
+            }
+            return py::make_tuple(r.description().toml, r.description().source);
+          },
+          [](const py::tuple& state) {
+            if (state.size() != 2) throw std::invalid_argument("Robot: bad pickle state");
+            return robot_from_toml(state[0].cast<std::string>(), state[1].cast<std::string>());
+          }));
+
+  m.def("load_robot", [](const std::string& name_or_path) {
+    return std::make_shared<Robot>(load_robot(name_or_path));
+  }, "name_or_path"_a);
+  m.def("builtin_robot_names", &builtin_robot_names);
+  m.def("builtin_robot_toml", &builtin_robot_toml, "name"_a);
+}
 
 }  // namespace cablerobot::bindings

@@ -8,5 +8,15 @@ interfaces and adds the analyses (DLCC, the paper's studies) and the command lin
 from __future__ import annotations
 
 from cablerobot._core import __version__
+from cablerobot.errors import RobotFileError
+from cablerobot.model import Robot, builtin_robot_names, builtin_robot_toml, load_robot
 
-__all__ = ["__version__"]
+__all__ = [
+    "__version__",
+    # model
+    "Robot",
+    "RobotFileError",
+    "builtin_robot_names",
+    "builtin_robot_toml",
+    "load_robot",
+]

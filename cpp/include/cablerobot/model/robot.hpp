@@ -1,13 +1,30 @@
 // Kinematics and dynamics of a multi-stage cable robot (DESIGN sections 2 and 3).
 //
 // Generalised coordinates X (n = 6 * bodies): per body [x, y, z, psi, theta, phi], in the
-// order of the robot file. Cables m. Every function validates the sizes of its arguments
-// and throws std::invalid_argument "<function> fails: <argument> has size a, expected b".
+// order of the robot file. Cables m. Every function validates the sizes and finiteness of
+// its arguments and throws std::invalid_argument "<function> fails: <argument> has size a,
+// expected b" (or "... <argument>[i] is not finite (nan)").
+//
+// Equations (docs/model.md):
+//   rigid bodies       M X'' + h + D = -L^T T
+//   with motors        Mt X'' + Nt X' + h + D = -L^T diag(1/r) tau
+//                      Mt = M + L^T diag(j/r^2) L,  Nt = L^T diag(j/r^2) L' + L^T diag(c/r^2) L
+//   motor angles       l = l0 - r beta:  beta' = -(L X')/r,  beta'' = -(L X'' + L' X')/r
+//   motor torques      tau = r T + j beta'' + c beta'
+//
+// Two ways to call the model:
+//  * convenience functions (cable_jacobian, forward_dynamics, inverse_dynamics, ...) that
+//    allocate their results;
+//  * the hot-loop path: `ModelEvaluation ws = robot.make_workspace();` once, then
+//    `robot.evaluate(X, Xd, payload, ws)` and the workspace overloads of forward_dynamics,
+//    forward_dynamics_tensions, inverse_dynamics, static_tensions, tensions_from_torques
+//    and motor_speeds, which write into caller-provided outputs and allocate nothing.
 #pragma once
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <Eigen/LU>
+#include <Eigen/QR>
 #include <vector>
 
 #include "cablerobot/model/robot_description.hpp"
@@ -18,6 +35,7 @@ using Eigen::MatrixXd;
 using Eigen::VectorXd;
 using RefVec = Eigen::Ref<const Eigen::VectorXd>;
 using RefMat = Eigen::Ref<const Eigen::MatrixXd>;
+using OutVec = Eigen::Ref<Eigen::VectorXd>;
 
 /// Tensions and motor torques from inverse dynamics.
 struct InverseDynamicsResult {
@@ -25,25 +43,49 @@ struct InverseDynamicsResult {
   VectorXd torques;   ///< tau [N m], m
 };
 
+/// Orientation quantities of one moving body at (X, X').
+struct BodyKinematics {
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();     ///< body -> world rotation
+  Eigen::Matrix3d P = Eigen::Matrix3d::Identity();     ///< omega = P Theta'
+  Eigen::Matrix3d Pdot = Eigen::Matrix3d::Zero();      ///< dP/dt
+  Eigen::Vector3d omega = Eigen::Vector3d::Zero();     ///< body-frame angular velocity [rad/s]
+};
+
 /// Every state-dependent quantity of the model at one (X, X', payload), computed together
 /// because they share the waypoint positions and segment directions. Sized once for a
 /// robot (Robot::make_workspace) so that evaluating it in a loop allocates nothing.
 struct ModelEvaluation {
+  VectorXd X;             ///< the coordinates it was evaluated at (n)
+  VectorXd Xd;            ///< the velocities it was evaluated at (n)
+  double payload = 0.0;   ///< the payload mass it was evaluated with [kg]
   VectorXd lengths;     ///< l (m)
   MatrixXd L;           ///< dl/dX (m x n)
   MatrixXd Ldot;        ///< d/dt (dl/dX) (m x n)
-  MatrixXd M;           ///< rigid-body mass matrix M(X) (n x n)
+  MatrixXd M;           ///< rigid-body mass matrix M(X) (n x n), payload included
   VectorXd h;           ///< Coriolis/centrifugal h(X, X') (n)
   VectorXd D;           ///< gravity term D (n), on the left-hand side: M X'' + h + D = -L^T T
   MatrixXd Mt;          ///< motor-augmented mass matrix M + L^T diag(j/r^2) L (n x n)
   MatrixXd Nt;          ///< motor term L^T diag(j/r^2) L' + L^T diag(c/r^2) L (n x n)
-  MatrixXd coriolis;    ///< C(X, X') with h = C X' (n x n), a factorisation for SDRE
+  /// C(X, X') with h = C X' (n x n), block diagonal: per body C_b = P^T (I P' + [omega]x I P)
+  /// in the rotational block, zero translational part. A factorisation for the SDRE.
+  MatrixXd coriolis;
   Eigen::LLT<MatrixXd> Mt_llt;  ///< Cholesky factor of Mt
+  /// Index of the first body at gimbal lock (|cos theta| < 1e-9, where M is singular), or -1.
+  int gimbal_lock_body = -1;
+  std::vector<BodyKinematics> bodies;    ///< per moving body
   // Scratch space for internal use.
   std::vector<Eigen::Vector3d> points;   ///< world waypoint positions, cable by cable
+  std::vector<Eigen::Vector3d> point_velocities;  ///< their world velocities
+  std::vector<Eigen::Matrix3d> point_jacobians;   ///< d x / d Theta = -R [r]x P (body points)
+  std::vector<Eigen::Matrix3d> point_jacobian_rates;  ///< its time derivative
   MatrixXd scratch_nm;
+  MatrixXd scratch_mn;
   VectorXd scratch_n;
   VectorXd scratch_m;
+  VectorXd scratch_n2;
+  VectorXd scratch_n3;
+  VectorXd scratch_n4;
+  Eigen::ColPivHouseholderQR<MatrixXd> jacobian_qr;  ///< QR of L for inverse dynamics
 };
 
 /// A validated cable robot. Immutable after construction, so one instance can be shared
@@ -60,11 +102,18 @@ class Robot {
   int num_cables() const { return static_cast<int>(description_.cables.size()); }
   /// Home pose X_home (n).
   VectorXd home() const;
+  /// Drum radii r of the motors (m) [m].
+  const VectorXd& drum_radii() const { return drum_radius_; }
 
+  /// A workspace sized for this robot (the only allocation of the hot-loop path).
   ModelEvaluation make_workspace() const;
 
   /// Fills `out` with lengths, L, L', M, h, D, Mt, Nt, C and the Cholesky factor of Mt at
   /// (X, X'), with `payload` kg added to the payload body. Allocates nothing.
+  /// @throws std::invalid_argument for bad sizes, non-finite values, a negative payload or
+  ///         a workspace made for another robot.
+  /// @throws std::runtime_error if a cable segment has zero length (its direction, and so
+  ///         L, is undefined).
   void evaluate(const RefVec& X, const RefVec& Xd, double payload, ModelEvaluation& out) const;
 
   // ---- kinematics -------------------------------------------------------------------
@@ -78,32 +127,66 @@ class Robot {
   std::vector<Eigen::Matrix3Xd> cable_points(const RefVec& X) const;
   /// Motor speeds beta' = -diag(1/r) L X' (rad/s).
   VectorXd motor_speeds(const RefVec& X, const RefVec& Xd) const;
+  /// Workspace variant: beta' at the evaluated (X, X') into `speeds` (m).
+  void motor_speeds(const ModelEvaluation& ev, OutVec speeds) const;
 
   // ---- dynamics ----------------------------------------------------------------------
   /// Rigid-body mass matrix M(X) (n x n), payload included.
   MatrixXd mass_matrix(const RefVec& X, double payload = 0.0) const;
   /// X'' from motor torques: Mt X'' + Nt X' + h + D = -L^T diag(1/r) tau.
+  /// @throws std::runtime_error at gimbal lock (Mt singular).
   VectorXd forward_dynamics(const RefVec& X, const RefVec& Xd, const RefVec& tau,
                             double payload = 0.0) const;
+  /// Workspace variant at the evaluated (X, X', payload); writes X'' (n). Uses the
+  /// workspace's scratch space, allocates nothing.
+  void forward_dynamics(ModelEvaluation& ev, const RefVec& tau, OutVec Xdd) const;
   /// X'' from given cable tensions (no motors): M X'' + h + D = -L^T T.
+  /// @throws std::runtime_error at gimbal lock (M singular).
   VectorXd forward_dynamics_tensions(const RefVec& X, const RefVec& Xd, const RefVec& T,
                                      double payload = 0.0) const;
+  /// Workspace variant at the evaluated (X, X', payload); writes X'' (n).
+  void forward_dynamics_tensions(ModelEvaluation& ev, const RefVec& T, OutVec Xdd) const;
   /// Tensions and torques that produce X'' at (X, X'). Unique when L is square and
   /// regular; with more cables than coordinates the tension distribution closest (2-norm)
   /// to T_min + 1 N that produces the motion. Tensions below T_min are returned, not fixed.
-  /// @throws std::runtime_error "inverse_dynamics fails: ..." if L^T is rank deficient.
+  /// @throws std::runtime_error "inverse_dynamics fails: ..." if L^T is rank deficient
+  ///         (estimated condition number of L above 1e12, or fewer cables than coordinates).
   InverseDynamicsResult inverse_dynamics(const RefVec& X, const RefVec& Xd, const RefVec& Xdd,
                                          double payload = 0.0) const;
-  /// Tensions that hold the robot still at X: L^T T = -D.
+  /// Workspace variant at the evaluated (X, X', payload); writes T and tau (m each).
+  void inverse_dynamics(ModelEvaluation& ev, const RefVec& Xdd, OutVec tensions,
+                        OutVec torques) const;
+  /// Tensions that hold the robot still at X: L^T T = -D (inverse dynamics, X' = X'' = 0).
   VectorXd static_tensions(const RefVec& X, double payload = 0.0) const;
+  /// Workspace variant: tensions that would hold the robot still at the evaluated X (the
+  /// evaluated X' is ignored).
+  void static_tensions(ModelEvaluation& ev, OutVec tensions) const;
   /// Tensions recovered from the motor equation: T = diag(1/r) (tau - j beta'' - c beta').
   VectorXd tensions_from_torques(const RefVec& X, const RefVec& Xd, const RefVec& Xdd,
                                  const RefVec& tau) const;
-  /// 2-norm condition number of the cable wrench matrix -L^T at X.
+  /// Workspace variant at the evaluated (X, X'); writes T (m).
+  void tensions_from_torques(const ModelEvaluation& ev, const RefVec& Xdd, const RefVec& tau,
+                             OutVec tensions) const;
+  /// 2-norm condition number of the cable wrench matrix -L^T at X (by SVD); +inf when the
+  /// robot has fewer cables than coordinates or L is rank deficient.
   double wrench_condition_number(const RefVec& X) const;
 
  private:
+  struct PointRef {
+    int body;
+    Eigen::Vector3d position;
+  };
+  void check_workspace(const char* function, const ModelEvaluation& ev) const;
+  void compute_points(const RefVec& X, const RefVec& Xd, ModelEvaluation& ev) const;
+  void solve_tensions(const char* function, ModelEvaluation& ev, OutVec tensions) const;
+  void torques_from_tensions(const ModelEvaluation& ev, const RefVec& Xdd,
+                             const RefVec& tensions, OutVec torques) const;
+
   RobotDescription description_;
+  std::vector<PointRef> points_;      ///< every cable's waypoints, cable by cable
+  std::vector<int> cable_offsets_;    ///< cable k owns points_[offsets[k] .. offsets[k+1])
+  VectorXd drum_radius_, rotor_inertia_, damping_;  ///< per cable motor (m)
+  VectorXd inertia_weight_, damping_weight_;         ///< j/r^2 and c/r^2 (m)
 };
 
 }  // namespace cablerobot

@@ -58,7 +58,7 @@ struct Limits {
 };
 
 /// Where a payload attaches: it adds mass m_p and inertia m_p * inertia_per_kg to `body`,
-/// at that body's origin.
+/// at that body's origin (so the body's centre of mass does not move).
 struct PayloadAttachment {
   int body = 0;
   Eigen::Matrix3d inertia_per_kg = Eigen::Matrix3d::Zero();  ///< [m^2], symmetric PSD
@@ -68,6 +68,10 @@ struct PayloadAttachment {
 struct RobotDescription {
   std::string name;
   std::string source;  ///< the file (or built-in name) it came from, for messages
+  std::string description;  ///< free text from the robot file
+  /// The robot file's TOML text (empty for a description built in code); kept so that a
+  /// robot can be re-created from it (pickling in Python).
+  std::string toml;
   std::vector<Body> bodies;
   std::vector<Cable> cables;
   Eigen::Vector3d gravity = Eigen::Vector3d(0.0, 0.0, -9.81);

@@ -1,0 +1,693 @@
+// Kinematics and dynamics of a multi-stage cable robot (DESIGN sections 2 and 3).
+#include "cablerobot/model/robot.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/SVD>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <utility>
+
+#include "cablerobot/model/euler_angles.hpp"
+
+namespace cablerobot {
+namespace {
+
+using Eigen::Index;
+using Eigen::Matrix3d;
+using Eigen::Vector3d;
+
+// Segments shorter than this have no usable direction.
+constexpr double kMinSegmentLength = 1e-12;  // m
+// |cos(theta)| below this is gimbal lock: P (and so M) is singular.
+constexpr double kGimbalLockCos = 1e-9;
+// Inverse dynamics refuses a cable Jacobian whose estimated condition number exceeds this:
+// the tensions would carry no correct digit.
+constexpr double kMaxJacobianCondition = 1e12;
+
+std::string format_number(double value) {
+  std::ostringstream s;
+  s.precision(6);
+  s << value;
+  return s.str();
+}
+
+void require_size(const char* function, const char* argument, Index got, Index expected) {
+  if (got != expected) {
+    throw std::invalid_argument(std::string(function) + " fails: " + argument + " has size " +
+                                std::to_string(got) + ", expected " + std::to_string(expected));
+  }
+}
+
+void require_finite(const char* function, const char* argument, const RefVec& v) {
+  for (Index i = 0; i < v.size(); ++i) {
+    if (!std::isfinite(v[i])) {
+      throw std::invalid_argument(std::string(function) + " fails: " + argument + "[" +
+                                  std::to_string(i) + "] is not finite (" +
+                                  format_number(v[i]) + ")");
+    }
+  }
+}
+
+void require_vector(const char* function, const char* argument, const RefVec& v,
+                    Index expected) {
+  require_size(function, argument, v.size(), expected);
+  require_finite(function, argument, v);
+}
+
+void require_payload(const char* function, double payload) {
+  if (!std::isfinite(payload) || payload < 0.0) {
+    throw std::invalid_argument(std::string(function) +
+                                " fails: payload must be a finite mass >= 0 kg, got " +
+                                format_number(payload));
+  }
+}
+
+// ---- validation of a description -------------------------------------------------------
+
+[[noreturn]] void description_error(const RobotDescription& d, const std::string& field,
+                                    const std::string& what) {
+  throw std::invalid_argument("Robot fails: " + (d.source.empty() ? d.name : d.source) + ": " +
+                              field + ": " + what);
+}
+
+bool finite3(const Vector3d& v) { return v.allFinite(); }
+
+// Empty string when `inertia` is a physical inertia tensor (symmetric positive definite,
+// principal moments obeying the triangle inequality); `allow_zero` accepts semi-definite.
+std::string inertia_problem(const Matrix3d& inertia, bool allow_zero) {
+  if (!inertia.allFinite()) return "has a non-finite entry";
+  const double scale = inertia.cwiseAbs().maxCoeff();
+  if ((inertia - inertia.transpose()).cwiseAbs().maxCoeff() > 1e-12 * scale) {
+    return "is not symmetric";
+  }
+  if (scale == 0.0) return allow_zero ? "" : "is zero (expected positive definite)";
+  Eigen::SelfAdjointEigenSolver<Matrix3d> eig(0.5 * (inertia + inertia.transpose()),
+                                              Eigen::EigenvaluesOnly);
+  const Vector3d moments = eig.eigenvalues();
+  if (allow_zero ? moments.minCoeff() < -1e-12 * scale : moments.minCoeff() <= 0.0) {
+    return std::string("is not positive ") + (allow_zero ? "semi-" : "") +
+           "definite (principal moments " + format_number(moments[0]) + ", " +
+           format_number(moments[1]) + ", " + format_number(moments[2]) + ")";
+  }
+  const double slack = 1e-9 * moments.sum();
+  for (int i = 0; i < 3; ++i) {
+    if (moments[i] > moments[(i + 1) % 3] + moments[(i + 2) % 3] + slack) {
+      return "has principal moments " + format_number(moments[0]) + ", " +
+             format_number(moments[1]) + ", " + format_number(moments[2]) +
+             " that break the triangle inequality (no rigid body has them)";
+    }
+  }
+  return "";
+}
+
+void validate(const RobotDescription& d) {
+  if (d.bodies.empty()) description_error(d, "bodies", "expected at least one moving body");
+  const int nb = static_cast<int>(d.bodies.size());
+  for (int b = 0; b < nb; ++b) {
+    const Body& body = d.bodies[b];
+    const std::string field = "bodies[" + std::to_string(b) + "]";
+    if (!(std::isfinite(body.mass) && body.mass > 0.0)) {
+      description_error(d, field + ".mass", "expected a positive mass, got " +
+                                                format_number(body.mass));
+    }
+    const std::string problem = inertia_problem(body.inertia, false);
+    if (!problem.empty()) description_error(d, field + ".inertia", "the inertia " + problem);
+    if (!body.home.allFinite()) description_error(d, field + ".home", "has a non-finite entry");
+    if (std::abs(std::cos(body.home[4])) < 1e-6) {
+      description_error(d, field + ".home[4]", "theta at gimbal lock (cos(theta) = 0)");
+    }
+  }
+  for (std::size_t k = 0; k < d.cables.size(); ++k) {
+    const Cable& cable = d.cables[k];
+    const std::string field = "cables[" + std::to_string(k) + "]";
+    if (cable.route.size() < 2) {
+      description_error(d, field + ".route", "expected at least two waypoints, got " +
+                                                 std::to_string(cable.route.size()));
+    }
+    if (cable.route.front().body != kGround) {
+      description_error(d, field + ".route[0]", "expected the first waypoint on the ground");
+    }
+    bool touches_body = false;
+    for (std::size_t i = 0; i < cable.route.size(); ++i) {
+      const Waypoint& w = cable.route[i];
+      if (w.body != kGround && (w.body < 0 || w.body >= nb)) {
+        description_error(d, field + ".route[" + std::to_string(i) + "]",
+                          "body index " + std::to_string(w.body) + " out of range");
+      }
+      if (!finite3(w.position)) {
+        description_error(d, field + ".route[" + std::to_string(i) + "]",
+                          "non-finite position");
+      }
+      touches_body = touches_body || w.body != kGround;
+    }
+    if (!touches_body) {
+      description_error(d, field + ".route", "touches no moving body");
+    }
+    const Motor& motor = cable.motor;
+    if (!(std::isfinite(motor.drum_radius) && motor.drum_radius > 0.0)) {
+      description_error(d, field + ".motor.drum_radius", "expected a positive radius");
+    }
+    if (!(std::isfinite(motor.rotor_inertia) && motor.rotor_inertia >= 0.0)) {
+      description_error(d, field + ".motor.rotor_inertia", "expected a value >= 0");
+    }
+    if (!(std::isfinite(motor.damping) && motor.damping >= 0.0)) {
+      description_error(d, field + ".motor.damping", "expected a value >= 0");
+    }
+    if (!(std::isfinite(motor.stall_torque) && motor.stall_torque > 0.0)) {
+      description_error(d, field + ".motor.stall_torque", "expected a positive torque");
+    }
+    if (!(std::isfinite(motor.free_speed) && motor.free_speed > 0.0)) {
+      description_error(d, field + ".motor.free_speed", "expected a positive speed");
+    }
+  }
+  if (!finite3(d.gravity)) description_error(d, "gravity", "has a non-finite entry");
+  const Limits& lim = d.limits;
+  if (!(std::isfinite(lim.min_tension) && lim.min_tension >= 0.0)) {
+    description_error(d, "limits.min_tension", "expected a tension >= 0");
+  }
+  if (!(std::isfinite(lim.min_cable_distance) && lim.min_cable_distance >= 0.0)) {
+    description_error(d, "limits.min_cable_distance", "expected a distance >= 0");
+  }
+  if (!(std::isfinite(lim.max_tracking_error) && lim.max_tracking_error > 0.0)) {
+    description_error(d, "limits.max_tracking_error", "expected a positive distance");
+  }
+  if (d.payload.body < 0 || d.payload.body >= nb) {
+    description_error(d, "payload.body", "body index " + std::to_string(d.payload.body) +
+                                             " out of range");
+  }
+  const std::string problem = inertia_problem(d.payload.inertia_per_kg, true);
+  if (!problem.empty()) {
+    description_error(d, "payload.inertia_per_kg", "the inertia per kg " + problem);
+  }
+  if (d.end_effector < 0 || d.end_effector >= nb) {
+    description_error(d, "end_effector", "body index " + std::to_string(d.end_effector) +
+                                             " out of range");
+  }
+}
+
+// Estimated 1-norm condition number of the upper triangular n x n matrix `r` (Hager's
+// estimator of ||r^-1||_1, as in LAPACK's xLACON); x, y, z are scratch vectors of size n.
+template <typename Triangle>
+double triangular_condition_estimate(const Triangle& r, VectorXd& x, VectorXd& y,
+                                     VectorXd& z) {
+  const Index n = r.rows();
+  if (n == 0) return 1.0;
+  double norm = 0.0;
+  for (Index j = 0; j < n; ++j) {
+    if (r(j, j) == 0.0) return std::numeric_limits<double>::infinity();
+    norm = std::max(norm, r.col(j).head(j + 1).cwiseAbs().sum());
+  }
+  const auto upper = r.template triangularView<Eigen::Upper>();
+  double inverse_norm = 0.0;
+  x.setConstant(1.0 / static_cast<double>(n));
+  for (int iteration = 0; iteration < 5; ++iteration) {
+    y = x;
+    upper.solveInPlace(y);
+    inverse_norm = y.cwiseAbs().sum();
+    for (Index i = 0; i < n; ++i) z[i] = y[i] >= 0.0 ? 1.0 : -1.0;
+    upper.transpose().solveInPlace(z);
+    Index j = 0;
+    const double z_max = z.cwiseAbs().maxCoeff(&j);
+    if (iteration > 0 && z_max <= z.dot(x)) break;
+    x.setZero();
+    x[j] = 1.0;
+  }
+  // Higham's extra test vector guards against the estimator's rare underestimates.
+  for (Index i = 0; i < n; ++i) {
+    const double sign = (i % 2 == 0) ? 1.0 : -1.0;
+    y[i] = sign * (1.0 + (n > 1 ? static_cast<double>(i) / static_cast<double>(n - 1) : 0.0));
+  }
+  upper.solveInPlace(y);
+  inverse_norm = std::max(inverse_norm, 2.0 * y.cwiseAbs().sum() / (3.0 * static_cast<double>(n)));
+  return norm * inverse_norm;
+}
+
+}  // namespace
+
+// ---- construction ----------------------------------------------------------------------
+
+Robot::Robot(RobotDescription description) : description_(std::move(description)) {
+  validate(description_);
+  const int m = num_cables();
+  cable_offsets_.reserve(m + 1);
+  cable_offsets_.push_back(0);
+  drum_radius_.resize(m);
+  rotor_inertia_.resize(m);
+  damping_.resize(m);
+  for (int k = 0; k < m; ++k) {
+    const Cable& cable = description_.cables[k];
+    for (const Waypoint& w : cable.route) points_.push_back({w.body, w.position});
+    cable_offsets_.push_back(static_cast<int>(points_.size()));
+    drum_radius_[k] = cable.motor.drum_radius;
+    rotor_inertia_[k] = cable.motor.rotor_inertia;
+    damping_[k] = cable.motor.damping;
+  }
+  inertia_weight_ = rotor_inertia_.array() / drum_radius_.array().square();
+  damping_weight_ = damping_.array() / drum_radius_.array().square();
+}
+
+VectorXd Robot::home() const {
+  VectorXd x(num_coordinates());
+  for (int b = 0; b < num_bodies(); ++b) x.segment<6>(6 * b) = description_.bodies[b].home;
+  return x;
+}
+
+ModelEvaluation Robot::make_workspace() const {
+  const Index n = num_coordinates(), m = num_cables();
+  const std::size_t points = points_.size();
+  ModelEvaluation ev;
+  ev.X = VectorXd::Zero(n);
+  ev.Xd = VectorXd::Zero(n);
+  ev.lengths = VectorXd::Zero(m);
+  ev.L = MatrixXd::Zero(m, n);
+  ev.Ldot = MatrixXd::Zero(m, n);
+  ev.M = MatrixXd::Zero(n, n);
+  ev.h = VectorXd::Zero(n);
+  ev.D = VectorXd::Zero(n);
+  ev.Mt = MatrixXd::Zero(n, n);
+  ev.Nt = MatrixXd::Zero(n, n);
+  ev.coriolis = MatrixXd::Zero(n, n);
+  ev.Mt_llt = Eigen::LLT<MatrixXd>(n);
+  ev.bodies.assign(num_bodies(), BodyKinematics());
+  ev.points.assign(points, Vector3d::Zero());
+  ev.point_velocities.assign(points, Vector3d::Zero());
+  ev.point_jacobians.assign(points, Matrix3d::Zero());
+  ev.point_jacobian_rates.assign(points, Matrix3d::Zero());
+  ev.scratch_nm = MatrixXd::Zero(n, m);
+  ev.scratch_mn = MatrixXd::Zero(m, n);
+  ev.scratch_n = VectorXd::Zero(n);
+  ev.scratch_m = VectorXd::Zero(m);
+  ev.scratch_n2 = VectorXd::Zero(n);
+  ev.scratch_n3 = VectorXd::Zero(n);
+  ev.scratch_n4 = VectorXd::Zero(n);
+  ev.jacobian_qr = Eigen::ColPivHouseholderQR<MatrixXd>(m, n);
+  return ev;
+}
+
+void Robot::check_workspace(const char* function, const ModelEvaluation& ev) const {
+  if (ev.L.rows() != num_cables() || ev.L.cols() != num_coordinates() ||
+      ev.bodies.size() != description_.bodies.size() || ev.points.size() != points_.size()) {
+    throw std::invalid_argument(std::string(function) +
+                                " fails: the workspace was not made for this robot (use "
+                                "Robot::make_workspace() of the same robot)");
+  }
+}
+
+// ---- kinematics ------------------------------------------------------------------------
+
+void Robot::compute_points(const RefVec& X, const RefVec& Xd, ModelEvaluation& ev) const {
+  for (int b = 0; b < num_bodies(); ++b) {
+    BodyKinematics& body = ev.bodies[b];
+    const Vector3d angles = X.segment<3>(6 * b + 3);
+    const Vector3d rates = Xd.segment<3>(6 * b + 3);
+    body.R = rotation_matrix(angles);
+    body.P = angular_velocity_matrix(angles);
+    body.Pdot = angular_velocity_matrix_rate(angles, rates);
+    body.omega = body.P * rates;
+  }
+  for (std::size_t i = 0; i < points_.size(); ++i) {
+    const PointRef& point = points_[i];
+    if (point.body == kGround) {
+      ev.points[i] = point.position;
+      ev.point_velocities[i].setZero();
+      continue;
+    }
+    const BodyKinematics& body = ev.bodies[point.body];
+    const Vector3d& r = point.position;
+    const Matrix3d r_cross = skew(r);
+    ev.points[i] = X.segment<3>(6 * point.body) + body.R * r;
+    ev.point_velocities[i] = Xd.segment<3>(6 * point.body) + body.R * body.omega.cross(r);
+    // x' = p' - R [r]x P Theta'  =>  dx/dTheta = -R [r]x P, and (R' = R [omega]x)
+    // d/dt(-R [r]x P) = -R [omega]x [r]x P - R [r]x P'.
+    const Matrix3d r_cross_rotated = body.R * r_cross;
+    ev.point_jacobians[i].noalias() = -r_cross_rotated * body.P;
+    ev.point_jacobian_rates[i].noalias() =
+        -(body.R * (skew(body.omega) * r_cross)) * body.P - r_cross_rotated * body.Pdot;
+  }
+}
+
+void Robot::evaluate(const RefVec& X, const RefVec& Xd, double payload,
+                     ModelEvaluation& out) const {
+  const Index n = num_coordinates();
+  require_vector("evaluate", "X", X, n);
+  require_vector("evaluate", "Xd", Xd, n);
+  require_payload("evaluate", payload);
+  check_workspace("evaluate", out);
+  out.X = X;
+  out.Xd = Xd;
+  out.payload = payload;
+  compute_points(X, Xd, out);
+
+  // Cables: each segment a -> b adds u^T (J_b - J_a) to the cable's row of L, with
+  // u the unit vector from a to b, and d/dt of that to L' (u' = (I - u u^T)(x_b' - x_a')/s).
+  out.L.setZero();
+  out.Ldot.setZero();
+  for (int k = 0; k < num_cables(); ++k) {
+    double length = 0.0;
+    for (int i = cable_offsets_[k]; i + 1 < cable_offsets_[k + 1]; ++i) {
+      const Vector3d d = out.points[i + 1] - out.points[i];
+      const double s = d.norm();
+      if (!(s > kMinSegmentLength)) {
+        const Cable& cable = description_.cables[k];
+        const int segment = i - cable_offsets_[k];
+        throw std::runtime_error(
+            "evaluate fails: segment " + std::to_string(segment) + " of cable '" + cable.name +
+            "' (" + cable.route[segment].label + " -> " + cable.route[segment + 1].label +
+            ") has zero length at this pose, so its direction is undefined");
+      }
+      length += s;
+      const Vector3d u = d / s;
+      const Vector3d dv = out.point_velocities[i + 1] - out.point_velocities[i];
+      const Vector3d ud = (dv - u * u.dot(dv)) / s;
+      for (int end = 0; end < 2; ++end) {
+        const int p = i + end;
+        const int body = points_[p].body;
+        if (body == kGround) continue;
+        const double sign = end == 1 ? 1.0 : -1.0;
+        const Matrix3d& J = out.point_jacobians[p];
+        const Matrix3d& Jd = out.point_jacobian_rates[p];
+        out.L.row(k).segment<3>(6 * body) += sign * u.transpose();
+        out.L.row(k).segment<3>(6 * body + 3) += sign * (u.transpose() * J);
+        out.Ldot.row(k).segment<3>(6 * body) += sign * ud.transpose();
+        out.Ldot.row(k).segment<3>(6 * body + 3) +=
+            sign * (ud.transpose() * J + u.transpose() * Jd);
+      }
+    }
+    out.lengths[k] = length;
+  }
+
+  // Rigid bodies: M_b = blockdiag(m I3, P^T I P), h_b = [0; P^T (I P' Theta' + omega x I omega)],
+  // D_b = [-m g; 0], C_b = P^T (I P' + [omega]x I P).
+  out.M.setZero();
+  out.coriolis.setZero();
+  out.h.setZero();
+  out.D.setZero();
+  out.gimbal_lock_body = -1;
+  for (int b = 0; b < num_bodies(); ++b) {
+    const Body& body = description_.bodies[b];
+    const BodyKinematics& kin = out.bodies[b];
+    double mass = body.mass;
+    Matrix3d inertia = body.inertia;
+    if (b == description_.payload.body) {
+      mass += payload;
+      inertia += payload * description_.payload.inertia_per_kg;
+    }
+    const Vector3d rates = Xd.segment<3>(6 * b + 3);
+    const Matrix3d IP = inertia * kin.P;
+    const Vector3d I_omega = inertia * kin.omega;
+    out.M.block<3, 3>(6 * b, 6 * b).diagonal().setConstant(mass);
+    out.M.block<3, 3>(6 * b + 3, 6 * b + 3).noalias() = kin.P.transpose() * IP;
+    out.h.segment<3>(6 * b + 3).noalias() =
+        kin.P.transpose() * (inertia * (kin.Pdot * rates) + kin.omega.cross(I_omega));
+    out.coriolis.block<3, 3>(6 * b + 3, 6 * b + 3).noalias() =
+        kin.P.transpose() * (inertia * kin.Pdot + skew(kin.omega) * IP);
+    out.D.segment<3>(6 * b) = -mass * description_.gravity;
+    if (out.gimbal_lock_body < 0 && std::abs(std::cos(X[6 * b + 4])) < kGimbalLockCos) {
+      out.gimbal_lock_body = b;
+    }
+  }
+
+  // Motors: Mt = M + L^T diag(j/r^2) L, Nt = L^T (diag(j/r^2) L' + diag(c/r^2) L).
+  out.scratch_mn.noalias() = inertia_weight_.asDiagonal() * out.L;
+  out.Mt.noalias() = out.L.transpose() * out.scratch_mn;
+  out.Mt += out.M;
+  out.scratch_mn.noalias() = inertia_weight_.asDiagonal() * out.Ldot;
+  out.scratch_mn.noalias() += damping_weight_.asDiagonal() * out.L;
+  out.Nt.noalias() = out.L.transpose() * out.scratch_mn;
+  out.Mt_llt.compute(out.Mt);
+}
+
+VectorXd Robot::cable_lengths(const RefVec& X) const {
+  require_vector("cable_lengths", "X", X, num_coordinates());
+  ModelEvaluation ev = make_workspace();
+  compute_points(X, VectorXd::Zero(num_coordinates()), ev);
+  VectorXd lengths = VectorXd::Zero(num_cables());
+  for (int k = 0; k < num_cables(); ++k) {
+    for (int i = cable_offsets_[k]; i + 1 < cable_offsets_[k + 1]; ++i) {
+      lengths[k] += (ev.points[i + 1] - ev.points[i]).norm();
+    }
+  }
+  return lengths;
+}
+
+MatrixXd Robot::cable_jacobian(const RefVec& X) const {
+  require_vector("cable_jacobian", "X", X, num_coordinates());
+  ModelEvaluation ev = make_workspace();
+  evaluate(X, VectorXd::Zero(num_coordinates()), 0.0, ev);
+  return ev.L;
+}
+
+MatrixXd Robot::cable_jacobian_rate(const RefVec& X, const RefVec& Xd) const {
+  require_vector("cable_jacobian_rate", "X", X, num_coordinates());
+  require_vector("cable_jacobian_rate", "Xd", Xd, num_coordinates());
+  ModelEvaluation ev = make_workspace();
+  evaluate(X, Xd, 0.0, ev);
+  return ev.Ldot;
+}
+
+std::vector<Eigen::Matrix3Xd> Robot::cable_points(const RefVec& X) const {
+  require_vector("cable_points", "X", X, num_coordinates());
+  ModelEvaluation ev = make_workspace();
+  compute_points(X, VectorXd::Zero(num_coordinates()), ev);
+  std::vector<Eigen::Matrix3Xd> result;
+  for (int k = 0; k < num_cables(); ++k) {
+    Eigen::Matrix3Xd pts(3, cable_offsets_[k + 1] - cable_offsets_[k]);
+    for (int i = cable_offsets_[k]; i < cable_offsets_[k + 1]; ++i) {
+      pts.col(i - cable_offsets_[k]) = ev.points[i];
+    }
+    result.push_back(std::move(pts));
+  }
+  return result;
+}
+
+VectorXd Robot::motor_speeds(const RefVec& X, const RefVec& Xd) const {
+  require_vector("motor_speeds", "X", X, num_coordinates());
+  require_vector("motor_speeds", "Xd", Xd, num_coordinates());
+  ModelEvaluation ev = make_workspace();
+  evaluate(X, Xd, 0.0, ev);
+  VectorXd speeds(num_cables());
+  motor_speeds(ev, speeds);
+  return speeds;
+}
+
+void Robot::motor_speeds(const ModelEvaluation& ev, OutVec speeds) const {
+  check_workspace("motor_speeds", ev);
+  require_size("motor_speeds", "speeds", speeds.size(), num_cables());
+  for (int k = 0; k < num_cables(); ++k) {
+    speeds[k] = -ev.L.row(k).dot(ev.Xd) / drum_radius_[k];
+  }
+}
+
+// ---- dynamics --------------------------------------------------------------------------
+
+MatrixXd Robot::mass_matrix(const RefVec& X, double payload) const {
+  require_vector("mass_matrix", "X", X, num_coordinates());
+  require_payload("mass_matrix", payload);
+  ModelEvaluation ev = make_workspace();
+  evaluate(X, VectorXd::Zero(num_coordinates()), payload, ev);
+  return ev.M;
+}
+
+VectorXd Robot::forward_dynamics(const RefVec& X, const RefVec& Xd, const RefVec& tau,
+                                 double payload) const {
+  require_vector("forward_dynamics", "X", X, num_coordinates());
+  require_vector("forward_dynamics", "Xd", Xd, num_coordinates());
+  require_vector("forward_dynamics", "tau", tau, num_cables());
+  ModelEvaluation ev = make_workspace();
+  evaluate(X, Xd, payload, ev);
+  VectorXd Xdd(num_coordinates());
+  forward_dynamics(ev, tau, Xdd);
+  return Xdd;
+}
+
+void Robot::forward_dynamics(ModelEvaluation& ev, const RefVec& tau, OutVec Xdd) const {
+  check_workspace("forward_dynamics", ev);
+  require_vector("forward_dynamics", "tau", tau, num_cables());
+  require_size("forward_dynamics", "Xdd", Xdd.size(), num_coordinates());
+  if (ev.gimbal_lock_body >= 0) {
+    throw std::runtime_error("forward_dynamics fails: body '" +
+                             description_.bodies[ev.gimbal_lock_body].name +
+                             "' is at gimbal lock (cos(theta) = 0), where the mass matrix "
+                             "in roll-pitch-yaw coordinates is singular");
+  }
+  if (ev.Mt_llt.info() != Eigen::Success) {
+    throw std::runtime_error("forward_dynamics fails: the motor-augmented mass matrix Mt is "
+                             "not positive definite");
+  }
+  ev.scratch_m = tau.cwiseQuotient(drum_radius_);
+  Xdd.noalias() = -(ev.L.transpose() * ev.scratch_m);
+  Xdd.noalias() -= ev.Nt * ev.Xd;
+  Xdd -= ev.h;
+  Xdd -= ev.D;
+  ev.Mt_llt.solveInPlace(Xdd);
+}
+
+VectorXd Robot::forward_dynamics_tensions(const RefVec& X, const RefVec& Xd, const RefVec& T,
+                                          double payload) const {
+  require_vector("forward_dynamics_tensions", "X", X, num_coordinates());
+  require_vector("forward_dynamics_tensions", "Xd", Xd, num_coordinates());
+  require_vector("forward_dynamics_tensions", "T", T, num_cables());
+  ModelEvaluation ev = make_workspace();
+  evaluate(X, Xd, payload, ev);
+  VectorXd Xdd(num_coordinates());
+  forward_dynamics_tensions(ev, T, Xdd);
+  return Xdd;
+}
+
+void Robot::forward_dynamics_tensions(ModelEvaluation& ev, const RefVec& T, OutVec Xdd) const {
+  check_workspace("forward_dynamics_tensions", ev);
+  require_vector("forward_dynamics_tensions", "T", T, num_cables());
+  require_size("forward_dynamics_tensions", "Xdd", Xdd.size(), num_coordinates());
+  if (ev.gimbal_lock_body >= 0) {
+    throw std::runtime_error("forward_dynamics_tensions fails: body '" +
+                             description_.bodies[ev.gimbal_lock_body].name +
+                             "' is at gimbal lock (cos(theta) = 0), where the mass matrix "
+                             "in roll-pitch-yaw coordinates is singular");
+  }
+  Xdd.noalias() = -(ev.L.transpose() * T);
+  Xdd -= ev.h;
+  Xdd -= ev.D;
+  // M is block diagonal: m I3 and P^T I P per body.
+  for (int b = 0; b < num_bodies(); ++b) {
+    Xdd.segment<3>(6 * b) /= ev.M(6 * b, 6 * b);
+    const Eigen::LLT<Matrix3d> rotational(ev.M.block<3, 3>(6 * b + 3, 6 * b + 3));
+    if (rotational.info() != Eigen::Success) {
+      throw std::runtime_error("forward_dynamics_tensions fails: the rotational mass matrix "
+                               "of body '" + description_.bodies[b].name +
+                               "' is not positive definite");
+    }
+    Xdd.segment<3>(6 * b + 3) = rotational.solve(Xdd.segment<3>(6 * b + 3));
+  }
+}
+
+void Robot::solve_tensions(const char* function, ModelEvaluation& ev, OutVec tensions) const {
+  // Solves L^T T = w, w = ev.scratch_n. With L P = Q R (column-pivoted QR, R1 its n x n top):
+  // R1^T (Q^T T)_top = P^T w fixes the top of Q^T T; its bottom (m > n) is free and is set
+  // to that of Q^T T0, which makes T the solution closest to T0 = T_min + 1 N.
+  const Index n = num_coordinates(), m = num_cables();
+  if (m < n) {
+    throw std::runtime_error(std::string(function) + " fails: the robot has " +
+                             std::to_string(m) + " cables for " + std::to_string(n) +
+                             " coordinates, so cable tensions cannot produce an arbitrary "
+                             "motion (L^T is rank deficient)");
+  }
+  ev.jacobian_qr.compute(ev.L);
+  const auto R1 = ev.jacobian_qr.matrixQR().topLeftCorner(n, n);
+  const double condition =
+      triangular_condition_estimate(R1, ev.scratch_n2, ev.scratch_n3, ev.scratch_n4);
+  if (!(condition < kMaxJacobianCondition)) {
+    throw std::runtime_error(std::string(function) +
+                             " fails: the cable Jacobian L is singular at this pose "
+                             "(estimated condition number " + format_number(condition) +
+                             ", limit " + format_number(kMaxJacobianCondition) +
+                             "): the cables cannot hold every direction of motion");
+  }
+  const auto Q = ev.jacobian_qr.householderQ();
+  if (m > n) {
+    tensions.setConstant(description_.limits.min_tension + 1.0);
+    Q.transpose().applyThisOnTheLeft(tensions);
+  }
+  ev.scratch_n2 = ev.jacobian_qr.colsPermutation().transpose() * ev.scratch_n;
+  R1.triangularView<Eigen::Upper>().transpose().solveInPlace(ev.scratch_n2);
+  tensions.head(n) = ev.scratch_n2;
+  Q.applyThisOnTheLeft(tensions);
+}
+
+void Robot::torques_from_tensions(const ModelEvaluation& ev, const RefVec& Xdd,
+                                  const RefVec& tensions, OutVec torques) const {
+  // tau = r T + j beta'' + c beta', beta' = -(L X')/r, beta'' = -(L X'' + L' X')/r.
+  for (int k = 0; k < num_cables(); ++k) {
+    const double r = drum_radius_[k];
+    const double speed = -ev.L.row(k).dot(ev.Xd) / r;
+    const double acceleration = -(ev.L.row(k).dot(Xdd) + ev.Ldot.row(k).dot(ev.Xd)) / r;
+    torques[k] = r * tensions[k] + rotor_inertia_[k] * acceleration + damping_[k] * speed;
+  }
+}
+
+InverseDynamicsResult Robot::inverse_dynamics(const RefVec& X, const RefVec& Xd,
+                                              const RefVec& Xdd, double payload) const {
+  require_vector("inverse_dynamics", "X", X, num_coordinates());
+  require_vector("inverse_dynamics", "Xd", Xd, num_coordinates());
+  require_vector("inverse_dynamics", "Xdd", Xdd, num_coordinates());
+  require_payload("inverse_dynamics", payload);
+  ModelEvaluation ev = make_workspace();
+  evaluate(X, Xd, payload, ev);
+  InverseDynamicsResult result;
+  result.tensions.resize(num_cables());
+  result.torques.resize(num_cables());
+  inverse_dynamics(ev, Xdd, result.tensions, result.torques);
+  return result;
+}
+
+void Robot::inverse_dynamics(ModelEvaluation& ev, const RefVec& Xdd, OutVec tensions,
+                             OutVec torques) const {
+  check_workspace("inverse_dynamics", ev);
+  require_vector("inverse_dynamics", "Xdd", Xdd, num_coordinates());
+  require_size("inverse_dynamics", "tensions", tensions.size(), num_cables());
+  require_size("inverse_dynamics", "torques", torques.size(), num_cables());
+  // L^T T = -(M X'' + h + D)
+  ev.scratch_n.noalias() = -(ev.M * Xdd);
+  ev.scratch_n -= ev.h;
+  ev.scratch_n -= ev.D;
+  solve_tensions("inverse_dynamics", ev, tensions);
+  torques_from_tensions(ev, Xdd, tensions, torques);
+}
+
+VectorXd Robot::static_tensions(const RefVec& X, double payload) const {
+  require_vector("static_tensions", "X", X, num_coordinates());
+  require_payload("static_tensions", payload);
+  ModelEvaluation ev = make_workspace();
+  evaluate(X, VectorXd::Zero(num_coordinates()), payload, ev);
+  VectorXd tensions(num_cables());
+  static_tensions(ev, tensions);
+  return tensions;
+}
+
+void Robot::static_tensions(ModelEvaluation& ev, OutVec tensions) const {
+  check_workspace("static_tensions", ev);
+  require_size("static_tensions", "tensions", tensions.size(), num_cables());
+  ev.scratch_n = -ev.D;  // h and M X'' vanish at rest
+  solve_tensions("static_tensions", ev, tensions);
+}
+
+VectorXd Robot::tensions_from_torques(const RefVec& X, const RefVec& Xd, const RefVec& Xdd,
+                                      const RefVec& tau) const {
+  require_vector("tensions_from_torques", "X", X, num_coordinates());
+  require_vector("tensions_from_torques", "Xd", Xd, num_coordinates());
+  ModelEvaluation ev = make_workspace();
+  evaluate(X, Xd, 0.0, ev);
+  VectorXd tensions(num_cables());
+  tensions_from_torques(ev, Xdd, tau, tensions);
+  return tensions;
+}
+
+void Robot::tensions_from_torques(const ModelEvaluation& ev, const RefVec& Xdd,
+                                  const RefVec& tau, OutVec tensions) const {
+  check_workspace("tensions_from_torques", ev);
+  require_vector("tensions_from_torques", "Xdd", Xdd, num_coordinates());
+  require_vector("tensions_from_torques", "tau", tau, num_cables());
+  require_size("tensions_from_torques", "tensions", tensions.size(), num_cables());
+  // T = (tau - j beta'' - c beta')/r
+  for (int k = 0; k < num_cables(); ++k) {
+    const double r = drum_radius_[k];
+    const double speed = -ev.L.row(k).dot(ev.Xd) / r;
+    const double acceleration = -(ev.L.row(k).dot(Xdd) + ev.Ldot.row(k).dot(ev.Xd)) / r;
+    tensions[k] = (tau[k] - rotor_inertia_[k] * acceleration - damping_[k] * speed) / r;
+  }
+}
+
+double Robot::wrench_condition_number(const RefVec& X) const {
+  require_vector("wrench_condition_number", "X", X, num_coordinates());
+  if (num_cables() < num_coordinates()) return std::numeric_limits<double>::infinity();
+  const MatrixXd L = cable_jacobian(X);
+  const Eigen::JacobiSVD<MatrixXd> svd(L);
+  const VectorXd& s = svd.singularValues();
+  const double smallest = s[s.size() - 1];
+  if (!(smallest > 0.0)) return std::numeric_limits<double>::infinity();
+  return s[0] / smallest;
+}
+
+}  // namespace cablerobot

@@ -1,0 +1,117 @@
+// Shared helpers of the model tests: independent reference computations (written from the
+// maths in docs/model.md, not from the library's code) and random poses.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <random>
+#include <string>
+
+#include "cablerobot/model/robot.hpp"
+#include "cablerobot/model/robot_file.hpp"
+
+namespace cablerobot::testing {
+
+/// R = Rz(phi) Ry(theta) Rx(psi) from Eigen's angle-axis products.
+inline Eigen::Matrix3d reference_rotation(const Eigen::Vector3d& a) {
+  return (Eigen::AngleAxisd(a.z(), Eigen::Vector3d::UnitZ()) *
+          Eigen::AngleAxisd(a.y(), Eigen::Vector3d::UnitY()) *
+          Eigen::AngleAxisd(a.x(), Eigen::Vector3d::UnitX()))
+      .toRotationMatrix();
+}
+
+/// World position of a waypoint at pose X, from the description.
+inline Eigen::Vector3d reference_point(const Waypoint& w, const Eigen::VectorXd& X) {
+  if (w.body == kGround) return w.position;
+  return X.segment<3>(6 * w.body) + reference_rotation(X.segment<3>(6 * w.body + 3)) * w.position;
+}
+
+/// Cable lengths from the description alone.
+inline Eigen::VectorXd reference_lengths(const Robot& robot, const Eigen::VectorXd& X) {
+  const auto& cables = robot.description().cables;
+  Eigen::VectorXd l = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(cables.size()));
+  for (std::size_t k = 0; k < cables.size(); ++k) {
+    for (std::size_t i = 0; i + 1 < cables[k].route.size(); ++i) {
+      l[k] += (reference_point(cables[k].route[i + 1], X) - reference_point(cables[k].route[i], X))
+                  .norm();
+    }
+  }
+  return l;
+}
+
+/// A pose near home: positions within +-pos, angles within +-ang.
+inline Eigen::VectorXd random_pose(const Robot& robot, std::mt19937& rng, double pos = 0.02,
+                                   double ang = 0.3) {
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  Eigen::VectorXd X = robot.home();
+  for (int b = 0; b < robot.num_bodies(); ++b) {
+    for (int i = 0; i < 3; ++i) X[6 * b + i] += pos * u(rng);
+    for (int i = 3; i < 6; ++i) X[6 * b + i] += ang * u(rng);
+  }
+  return X;
+}
+
+inline Eigen::VectorXd random_vector(Eigen::Index n, std::mt19937& rng, double scale = 1.0) {
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  Eigen::VectorXd v(n);
+  for (Eigen::Index i = 0; i < n; ++i) v[i] = scale * u(rng);
+  return v;
+}
+
+/// A two-body robot with routes that visit both bodies several times (for the Jacobian
+/// tests of general routing), built from TOML text.
+inline const char* kTwistedRobotToml = R"(
+name = "twisted"
+[[bodies]]
+name = "U"
+mass = 0.4
+inertia = [[0.003, 0.0004, -0.0002], [0.0004, 0.002, 0.0001], [-0.0002, 0.0001, 0.004]]
+home = [0.05, -0.02, -0.25, 0.1, -0.2, 0.3]
+[[bodies]]
+name = "V"
+mass = 0.8
+inertia = [0.002, 0.003, 0.004]
+home = [-0.03, 0.04, -0.5, -0.15, 0.1, -0.4]
+[[rings]]
+body = "ground"
+prefix = "G"
+count = 4
+radius = 0.7
+[[points]]
+name = "U1"
+body = "U"
+position = [0.05, 0.02, 0.01]
+[[points]]
+name = "U2"
+body = "U"
+position = [-0.04, 0.03, -0.02]
+[[points]]
+name = "V1"
+body = "V"
+position = [0.06, -0.01, 0.03]
+[[points]]
+name = "V2"
+body = "V"
+position = [-0.02, -0.05, 0.0]
+[motor]
+drum_radius = 0.02
+rotor_inertia = 0.001
+damping = 0.02
+stall_torque = 0.5
+free_speed = 40.0
+[[cables]]
+name = "a"
+route = ["G1", "U1"]
+[[cables]]
+name = "b"
+route = ["G2", "U2", "V1"]
+[[cables]]
+name = "c"
+route = ["G3", "V2", "U1", "V1"]
+[[cables]]
+name = "d"
+route = ["G4", "U2", "G1", "V2"]
+[cables.motor]
+drum_radius = 0.01
+)";
+
+}  // namespace cablerobot::testing
