@@ -225,6 +225,20 @@ double triangular_condition_estimate(const Triangle& r, VectorXd& x, VectorXd& y
   return norm * inverse_norm;
 }
 
+// x <- Q x (or Q^T x) with Q = H_0 H_1 ... H_{k-1} the Householder factor of a QR
+// decomposition in Eigen's storage: H_i = I - tau_i v_i v_i^T, v_i = [0..0, 1, qr(i+1:, i)].
+// (Eigen's HouseholderSequence allocates a temporary per reflector when applied to a vector.)
+void apply_householder_q(const MatrixXd& qr, const VectorXd& tau, OutVec x, bool transpose) {
+  const Index count = tau.size();
+  for (Index step = 0; step < count; ++step) {
+    const Index i = transpose ? step : count - 1 - step;
+    const Index tail = x.size() - i - 1;
+    const double s = tau[i] * (x[i] + qr.col(i).tail(tail).dot(x.tail(tail)));
+    x[i] -= s;
+    x.tail(tail) -= s * qr.col(i).tail(tail);
+  }
+}
+
 }  // namespace
 
 // ---- construction ----------------------------------------------------------------------
@@ -517,11 +531,14 @@ void Robot::forward_dynamics(ModelEvaluation& ev, const RefVec& tau, OutVec Xdd)
     throw std::runtime_error("forward_dynamics fails: the motor-augmented mass matrix Mt is "
                              "not positive definite");
   }
+  // (Products are accumulated with the sign flipped at the end: Eigen evaluates a negated
+  // product into a temporary.)
   ev.scratch_m = tau.cwiseQuotient(drum_radius_);
-  Xdd.noalias() = -(ev.L.transpose() * ev.scratch_m);
-  Xdd.noalias() -= ev.Nt * ev.Xd;
-  Xdd -= ev.h;
-  Xdd -= ev.D;
+  Xdd.noalias() = ev.L.transpose() * ev.scratch_m;
+  Xdd.noalias() += ev.Nt * ev.Xd;
+  Xdd += ev.h;
+  Xdd += ev.D;
+  Xdd = -Xdd;
   ev.Mt_llt.solveInPlace(Xdd);
 }
 
@@ -547,9 +564,10 @@ void Robot::forward_dynamics_tensions(ModelEvaluation& ev, const RefVec& T, OutV
                              "' is at gimbal lock (cos(theta) = 0), where the mass matrix "
                              "in roll-pitch-yaw coordinates is singular");
   }
-  Xdd.noalias() = -(ev.L.transpose() * T);
-  Xdd -= ev.h;
-  Xdd -= ev.D;
+  Xdd.noalias() = ev.L.transpose() * T;
+  Xdd += ev.h;
+  Xdd += ev.D;
+  Xdd = -Xdd;
   // M is block diagonal: m I3 and P^T I P per body.
   for (int b = 0; b < num_bodies(); ++b) {
     Xdd.segment<3>(6 * b) /= ev.M(6 * b, 6 * b);
@@ -585,15 +603,14 @@ void Robot::solve_tensions(const char* function, ModelEvaluation& ev, OutVec ten
                              ", limit " + format_number(kMaxJacobianCondition) +
                              "): the cables cannot hold every direction of motion");
   }
-  const auto Q = ev.jacobian_qr.householderQ();
   if (m > n) {
     tensions.setConstant(description_.limits.min_tension + 1.0);
-    Q.transpose().applyThisOnTheLeft(tensions);
+    apply_householder_q(ev.jacobian_qr.matrixQR(), ev.jacobian_qr.hCoeffs(), tensions, true);
   }
   ev.scratch_n2 = ev.jacobian_qr.colsPermutation().transpose() * ev.scratch_n;
   R1.triangularView<Eigen::Upper>().transpose().solveInPlace(ev.scratch_n2);
   tensions.head(n) = ev.scratch_n2;
-  Q.applyThisOnTheLeft(tensions);
+  apply_householder_q(ev.jacobian_qr.matrixQR(), ev.jacobian_qr.hCoeffs(), tensions, false);
 }
 
 void Robot::torques_from_tensions(const ModelEvaluation& ev, const RefVec& Xdd,
@@ -629,9 +646,10 @@ void Robot::inverse_dynamics(ModelEvaluation& ev, const RefVec& Xdd, OutVec tens
   require_size("inverse_dynamics", "tensions", tensions.size(), num_cables());
   require_size("inverse_dynamics", "torques", torques.size(), num_cables());
   // L^T T = -(M X'' + h + D)
-  ev.scratch_n.noalias() = -(ev.M * Xdd);
-  ev.scratch_n -= ev.h;
-  ev.scratch_n -= ev.D;
+  ev.scratch_n.noalias() = ev.M * Xdd;
+  ev.scratch_n += ev.h;
+  ev.scratch_n += ev.D;
+  ev.scratch_n = -ev.scratch_n;
   solve_tensions("inverse_dynamics", ev, tensions);
   torques_from_tensions(ev, Xdd, tensions, torques);
 }

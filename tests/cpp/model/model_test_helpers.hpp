@@ -114,4 +114,49 @@ route = ["G4", "U2", "G1", "V2"]
 drum_radius = 0.01
 )";
 
+/// One body on eight cables (more cables than coordinates), T_min = 2 N.
+inline std::string eight_cable_robot_toml() {
+  std::string text = R"(
+name = "eight"
+[[bodies]]
+name = "C"
+mass = 1.0
+inertia = [0.002, 0.002, 0.003]
+home = [0.0, 0.0, -0.4, 0.0, 0.0, 0.0]
+[[rings]]
+body = "ground"
+prefix = "A"
+count = 4
+radius = 0.6
+[[rings]]
+body = "C"
+prefix = "C"
+count = 4
+radius = 0.08
+start_deg = 45.0
+[[rings]]
+body = "C"
+prefix = "D"
+count = 4
+radius = 0.08
+start_deg = 45.0
+z = 0.05
+[motor]
+drum_radius = 0.015
+rotor_inertia = 0.0008
+damping = 0.01
+stall_torque = 0.3
+free_speed = 30.0
+[limits]
+min_tension = 2.0
+)";
+  for (int k = 1; k <= 4; ++k) {
+    text += "[[cables]]\nname = \"c" + std::to_string(k) + "\"\nroute = [\"A" + std::to_string(k) +
+            "\", \"C" + std::to_string(k) + "\"]\n";
+    text += "[[cables]]\nname = \"d" + std::to_string(k) + "\"\nroute = [\"A" + std::to_string(k) +
+            "\", \"D" + std::to_string(k % 4 + 1) + "\"]\n";
+  }
+  return text;
+}
+
 }  // namespace cablerobot::testing

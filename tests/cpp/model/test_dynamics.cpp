@@ -305,46 +305,7 @@ TEST(Dynamics, MiddlePlatformJustAboveTheEndEffector) {
 TEST(Dynamics, RedundantRobotTakesTheDistributionClosestToMinimumPlusOne) {
   // Eight cables on one body: T = T0 + pinv(L^T) (w - L^T T0), T0 = (T_min + 1) 1, computed
   // here with a complete orthogonal decomposition.
-  std::string text = R"(
-name = "eight"
-[[bodies]]
-name = "C"
-mass = 1.0
-inertia = [0.002, 0.002, 0.003]
-home = [0.0, 0.0, -0.4, 0.0, 0.0, 0.0]
-[[rings]]
-body = "ground"
-prefix = "A"
-count = 4
-radius = 0.6
-[[rings]]
-body = "C"
-prefix = "C"
-count = 4
-radius = 0.08
-start_deg = 45.0
-[[rings]]
-body = "C"
-prefix = "D"
-count = 4
-radius = 0.08
-start_deg = 45.0
-z = 0.05
-[motor]
-drum_radius = 0.015
-rotor_inertia = 0.0008
-damping = 0.01
-stall_torque = 0.3
-free_speed = 30.0
-[limits]
-min_tension = 2.0
-)";
-  for (int k = 1; k <= 4; ++k) {
-    text += "[[cables]]\nname = \"c" + std::to_string(k) + "\"\nroute = [\"A" + std::to_string(k) +
-            "\", \"C" + std::to_string(k) + "\"]\n";
-    text += "[[cables]]\nname = \"d" + std::to_string(k) + "\"\nroute = [\"A" + std::to_string(k) +
-            "\", \"D" + std::to_string(k % 4 + 1) + "\"]\n";
-  }
+  const std::string text = testing::eight_cable_robot_toml();
   const Robot r(parse_robot_toml(text, "eight"));
   ASSERT_EQ(r.num_cables(), 8);
   std::mt19937 rng(17);
