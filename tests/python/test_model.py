@@ -417,3 +417,26 @@ def test_robot_file_error_is_value_error():
     assert issubclass(RobotFileError, ValueError)
     with pytest.raises(RobotFileError, match="'nope' is neither a built-in robot"):
         cablerobot.load_robot("nope")
+
+
+def test_motor_augmented_dynamics_agree_with_rigid_bodies_and_motors(name):
+    """Forward dynamics from torques, then the motor equation j beta'' + c beta' = tau - r T
+    (l = l0 - r beta) gives T, and the rigid bodies must satisfy M X'' + h + D = -L^T T."""
+    robot = cablerobot.load_robot(name)
+    rng = np.random.default_rng(8)
+    X = random_pose(robot, rng)
+    Xd = rng.uniform(-0.5, 0.5, robot.num_coordinates)
+    tau = rng.uniform(-0.05, 0.05, robot.num_cables)
+    Xdd = robot.forward_dynamics(X, Xd, tau, payload=1.0)
+    ev = robot.evaluate(X, Xd, payload=1.0)
+    r = np.array([m["drum_radius"] for m in robot.motors])
+    j = np.array([m["rotor_inertia"] for m in robot.motors])
+    c = np.array([m["damping"] for m in robot.motors])
+    beta_d = -(ev["L"] @ Xd) / r
+    beta_dd = -(ev["L"] @ Xdd + ev["Ldot"] @ Xd) / r
+    T = (tau - j * beta_dd - c * beta_d) / r
+    np.testing.assert_allclose(ev["M"] @ Xdd + ev["h"] + ev["D"], -ev["L"].T @ T, atol=1e-10)
+    np.testing.assert_allclose(robot.tensions_from_torques(X, Xd, Xdd, tau), T, atol=1e-10)
+    # Mt = M + L^T diag(j/r^2) L: the rotor inertia adds (the sign of docs/model.md)
+    np.testing.assert_allclose(ev["Mt"], ev["M"] + ev["L"].T @ np.diag(j / r**2) @ ev["L"], atol=1e-12)
+    assert np.all(np.linalg.eigvalsh(ev["Mt"]) > 0)

@@ -288,8 +288,6 @@ ModelEvaluation Robot::make_workspace() const {
   ev.bodies.assign(num_bodies(), BodyKinematics());
   ev.points.assign(points, Vector3d::Zero());
   ev.point_velocities.assign(points, Vector3d::Zero());
-  ev.point_jacobians.assign(points, Matrix3d::Zero());
-  ev.point_jacobian_rates.assign(points, Matrix3d::Zero());
   ev.scratch_nm = MatrixXd::Zero(n, m);
   ev.scratch_mn = MatrixXd::Zero(m, n);
   ev.scratch_n = VectorXd::Zero(n);
@@ -330,16 +328,9 @@ void Robot::compute_points(const RefVec& X, const RefVec& Xd, ModelEvaluation& e
       continue;
     }
     const BodyKinematics& body = ev.bodies[point.body];
-    const Vector3d& r = point.position;
-    const Matrix3d r_cross = skew(r);
-    ev.points[i] = X.segment<3>(6 * point.body) + body.R * r;
-    ev.point_velocities[i] = Xd.segment<3>(6 * point.body) + body.R * body.omega.cross(r);
-    // x' = p' - R [r]x P Theta'  =>  dx/dTheta = -R [r]x P, and (R' = R [omega]x)
-    // d/dt(-R [r]x P) = -R [omega]x [r]x P - R [r]x P'.
-    const Matrix3d r_cross_rotated = body.R * r_cross;
-    ev.point_jacobians[i].noalias() = -r_cross_rotated * body.P;
-    ev.point_jacobian_rates[i].noalias() =
-        -(body.R * (skew(body.omega) * r_cross)) * body.P - r_cross_rotated * body.Pdot;
+    ev.points[i] = X.segment<3>(6 * point.body) + body.R * point.position;
+    ev.point_velocities[i] =
+        Xd.segment<3>(6 * point.body) + body.R * body.omega.cross(point.position);
   }
 }
 
@@ -367,10 +358,14 @@ void Robot::evaluate(const RefVec& X, const RefVec& Xd, double payload,
       if (!(s > kMinSegmentLength)) {
         const Cable& cable = description_.cables[k];
         const int segment = i - cable_offsets_[k];
-        throw std::runtime_error(
-            "evaluate fails: segment " + std::to_string(segment) + " of cable '" + cable.name +
-            "' (" + cable.route[segment].label + " -> " + cable.route[segment + 1].label +
-            ") has zero length at this pose, so its direction is undefined");
+        auto label = [&](int w) {
+          return cable.route[w].label.empty() ? "waypoint " + std::to_string(w)
+                                              : cable.route[w].label;
+        };
+        throw std::runtime_error("evaluate fails: segment " + std::to_string(segment) +
+                                 " of cable '" + cable.name + "' (" + label(segment) + " -> " +
+                                 label(segment + 1) +
+                                 ") has zero length at this pose, so its direction is undefined");
       }
       length += s;
       const Vector3d u = d / s;
@@ -380,14 +375,22 @@ void Robot::evaluate(const RefVec& X, const RefVec& Xd, double payload,
         const int p = i + end;
         const int body = points_[p].body;
         if (body == kGround) continue;
+        // With J = dx/dTheta = -R [r]x P and J' = -R [omega]x [r]x P - R [r]x P', in body-frame
+        // vectors v = R^T u, vd = R^T u':  u^T J = (P^T (r x v))^T,
+        // u'^T J = (P^T (r x vd))^T,  u^T J' = (P^T ((omega x v) x r) + P'^T (r x v))^T.
         const double sign = end == 1 ? 1.0 : -1.0;
-        const Matrix3d& J = out.point_jacobians[p];
-        const Matrix3d& Jd = out.point_jacobian_rates[p];
+        const BodyKinematics& kin = out.bodies[body];
+        const Vector3d& r = points_[p].position;
+        const Vector3d v = kin.R.transpose() * u;
+        const Vector3d vd = kin.R.transpose() * ud;
+        const Vector3d r_cross_v = r.cross(v);
         out.L.row(k).segment<3>(6 * body) += sign * u.transpose();
-        out.L.row(k).segment<3>(6 * body + 3) += sign * (u.transpose() * J);
+        out.L.row(k).segment<3>(6 * body + 3) += sign * (kin.P.transpose() * r_cross_v).transpose();
         out.Ldot.row(k).segment<3>(6 * body) += sign * ud.transpose();
         out.Ldot.row(k).segment<3>(6 * body + 3) +=
-            sign * (ud.transpose() * J + u.transpose() * Jd);
+            sign * (kin.P.transpose() * (r.cross(vd) + kin.omega.cross(v).cross(r)) +
+                    kin.Pdot.transpose() * r_cross_v)
+                       .transpose();
       }
     }
     out.lengths[k] = length;

@@ -76,8 +76,6 @@ struct ModelEvaluation {
   // Scratch space for internal use.
   std::vector<Eigen::Vector3d> points;   ///< world waypoint positions, cable by cable
   std::vector<Eigen::Vector3d> point_velocities;  ///< their world velocities
-  std::vector<Eigen::Matrix3d> point_jacobians;   ///< d x / d Theta = -R [r]x P (body points)
-  std::vector<Eigen::Matrix3d> point_jacobian_rates;  ///< its time derivative
   MatrixXd scratch_nm;
   MatrixXd scratch_mn;
   VectorXd scratch_n;
