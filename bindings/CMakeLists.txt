@@ -3,7 +3,9 @@ find_package(Python 3.9 REQUIRED COMPONENTS Interpreter Development.Module)
 find_package(pybind11 2.10 REQUIRED CONFIG)
 
 file(GLOB CABLEROBOT_BINDING_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-pybind11_add_module(_core ${CABLEROBOT_BINDING_SOURCES})
+# NO_EXTRAS: no link-time optimisation; the hot code lives in the (non-LTO) static library, and
+# LTO of the module only costs build time on small CI machines.
+pybind11_add_module(_core NO_EXTRAS ${CABLEROBOT_BINDING_SOURCES})
 target_link_libraries(_core PRIVATE cablerobot)
 target_compile_definitions(_core PRIVATE CABLEROBOT_VERSION="${PROJECT_VERSION}")
 install(TARGETS _core DESTINATION cablerobot)
