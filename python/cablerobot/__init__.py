@@ -8,7 +8,8 @@ interfaces and adds the analyses (DLCC, the paper's studies) and the command lin
 from __future__ import annotations
 
 from cablerobot._core import __version__
-from cablerobot.errors import RobotFileError
+from cablerobot.care import CareFallback, CareInfo, CareOptions, CareSolver, solve_care
+from cablerobot.errors import CareError, RobotFileError
 from cablerobot.model import Robot, builtin_robot_names, builtin_robot_toml, load_robot
 
 __all__ = [
@@ -19,4 +20,11 @@ __all__ = [
     "builtin_robot_names",
     "builtin_robot_toml",
     "load_robot",
+    # CARE solvers
+    "CareError",
+    "CareFallback",
+    "CareInfo",
+    "CareOptions",
+    "CareSolver",
+    "solve_care",
 ]

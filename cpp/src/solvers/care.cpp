@@ -1,0 +1,810 @@
+// CARE solvers: the Schur method on the balanced Hamiltonian and warm-started Newton-Kleinman.
+// Method and choices: docs/care.md.
+#include "cablerobot/solvers/care.hpp"
+
+#include <Eigen/Dense>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "lapack.hpp"
+
+namespace cablerobot::solvers {
+
+namespace {
+
+using Eigen::MatrixXd;
+using Eigen::VectorXd;
+using ConstRef = Eigen::Ref<const Eigen::MatrixXd>;
+
+constexpr double kEps = std::numeric_limits<double>::epsilon();
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+lapack::Logical select_stable(const double* real_part, const double* /*imaginary_part*/) {
+  return *real_part < 0.0 ? 1 : 0;
+}
+
+std::string shape(const ConstRef& M) {
+  return std::to_string(M.rows()) + "x" + std::to_string(M.cols());
+}
+
+std::string format_number(double value) {
+  std::ostringstream out;
+  out.precision(3);
+  out << value;
+  return out.str();
+}
+
+// C = alpha op(A) op(B) + beta C on whole column-major matrices (or blocks with their strides).
+void gemm(char transa, char transb, int rows, int cols, int inner, double alpha, const double* a,
+          int lda, const double* b, int ldb, double beta, double* c, int ldc) {
+  lapack::dgemm_(&transa, &transb, &rows, &cols, &inner, &alpha, a, &lda, b, &ldb, &beta, c, &ldc,
+                 1, 1);
+}
+
+// Copies the lower triangle of a square matrix onto its upper triangle.
+void mirror_lower(MatrixXd& M) {
+  const Eigen::Index n = M.rows();
+  for (Eigen::Index j = 1; j < n; ++j)
+    for (Eigen::Index i = 0; i < j; ++i) M(i, j) = M(j, i);
+}
+
+// ||M||_1 (largest column sum of |m_ij|).
+double norm1(const ConstRef& M) {
+  double largest = 0.0;
+  for (Eigen::Index j = 0; j < M.cols(); ++j) largest = std::max(largest, M.col(j).lpNorm<1>());
+  return largest;
+}
+
+// ||M - M^T||_1.
+double asymmetry_norm1(const ConstRef& M) {
+  double largest = 0.0;
+  for (Eigen::Index j = 0; j < M.cols(); ++j) {
+    double column = 0.0;
+    for (Eigen::Index i = 0; i < M.rows(); ++i) column += std::abs(M(i, j) - M(j, i));
+    largest = std::max(largest, column);
+  }
+  return largest;
+}
+
+void check_finite(const char* fn, const char* name, const ConstRef& M) {
+  if (M.allFinite()) return;
+  for (Eigen::Index j = 0; j < M.cols(); ++j)
+    for (Eigen::Index i = 0; i < M.rows(); ++i)
+      if (!std::isfinite(M(i, j)))
+        throw std::invalid_argument(std::string(fn) + " fails: " + name +
+                                    " must be finite, got " + format_number(M(i, j)) +
+                                    " at entry (" + std::to_string(i) + ", " +
+                                    std::to_string(j) + ")");
+}
+
+void check_symmetric(const char* fn, const char* name, const ConstRef& M) {
+  const double asym = asymmetry_norm1(M);
+  const double tolerance = 100.0 * kEps * norm1(M);
+  if (asym > tolerance)
+    throw std::invalid_argument(std::string(fn) + " fails: " + name +
+                                " must be symmetric, got ||" + name + " - " + name +
+                                "^T||_1 = " + format_number(asym) + " > 100 eps ||" + name +
+                                "||_1 = " + format_number(tolerance));
+}
+
+double smallest_eigenvalue(const MatrixXd& symmetric) {  // error paths only (allocates)
+  return Eigen::SelfAdjointEigenSolver<MatrixXd>(symmetric, Eigen::EigenvaluesOnly)
+      .eigenvalues()(0);
+}
+
+}  // namespace
+
+const char* to_string(CareFallback reason) {
+  switch (reason) {
+    case CareFallback::none: return "none";
+    case CareFallback::not_stabilising: return "not_stabilising";
+    case CareFallback::not_converged: return "not_converged";
+    case CareFallback::lyapunov_failed: return "lyapunov_failed";
+  }
+  return "unknown";
+}
+
+// ---------------------------------------------------------------------------------------------
+// Workspace: every matrix the solves need, sized once per (n, m).
+struct CareSolver::Workspace {
+  CareOptions options;
+  const char* fn = "CareSolver::solve";
+  int n = 0, m = 0;
+
+  // The problem of the last solve (Q, R symmetrised; L the Cholesky factor of R).
+  MatrixXd A, Q, R, L, Bhat;  // Bhat = B L^-T, so that G = Bhat Bhat^T
+  MatrixXd Q_input, R_input;  // Q and R as last validated (skip re-validation when equal)
+  bool q_validated = false, r_validated = false;
+  double q_norm = 0.0;  // ||Q||_F
+
+  // Solution and residual terms: W = X Bhat, P = X A, XGX = W W^T, Res the CARE residual.
+  MatrixXd X, K, W, P, XGX, Res, X_previous;
+  bool has_solution = false;
+  CareInfo info;
+
+  // Schur method.
+  MatrixXd G, Ab, Qb, Gb, H, U, LU, Y;
+  VectorXd d, wr2, wi2, work2, work_con;
+  std::vector<lapack::Logical> bwork2;
+  std::vector<int> ipiv, iwork;
+  int lwork2 = 0;
+
+  // Newton: Schur form Acl = Z T Z^T of a closed-loop matrix, and scratch.
+  MatrixXd T, Z, C, Tmp, Chol;
+  VectorXd wr, wi, work;
+  std::vector<lapack::Logical> bwork;
+  int lwork = 0;
+  bool schur_reference = false;
+
+  explicit Workspace(const CareOptions& opts) : options(opts) { check_options(options); }
+
+  static void check_options(const CareOptions& o) {
+    if (!(o.tolerance > 0.0) || !std::isfinite(o.tolerance))
+      throw std::invalid_argument("CareOptions fails: tolerance must be positive and finite, got " +
+                                  format_number(o.tolerance));
+    if (o.max_refinements < 0)
+      throw std::invalid_argument("CareOptions fails: max_refinements must be >= 0, got " +
+                                  std::to_string(o.max_refinements));
+    if (o.max_iterations < 0)
+      throw std::invalid_argument("CareOptions fails: max_iterations must be >= 0, got " +
+                                  std::to_string(o.max_iterations));
+  }
+
+  static int query_dgees(int size) {
+    MatrixXd probe(size, size);
+    double optimal = 0.0;
+    int lwork_query = -1, sdim = 0, info_q = 0;
+    std::vector<double> wr_q(size), wi_q(size);
+    std::vector<lapack::Logical> bw(size);
+    lapack::dgees_("V", "S", select_stable, &size, probe.data(), &size, &sdim, wr_q.data(),
+                   wi_q.data(), probe.data(), &size, &optimal, &lwork_query, bw.data(), &info_q,
+                   1, 1);
+    if (info_q != 0)
+      throw CareError("CareSolver fails: LAPACK dgees workspace query returned info = " +
+                      std::to_string(info_q));
+    return std::max(static_cast<int>(optimal), 3 * size);
+  }
+
+  void resize(int states, int inputs) {
+    if (states == n && inputs == m) return;
+    n = states;
+    m = inputs;
+    const int n2 = 2 * n;
+    A.resize(n, n); Q.resize(n, n); R.resize(m, m); L.resize(m, m); Bhat.resize(n, m);
+    Q_input.resize(n, n); R_input.resize(m, m);
+    X.resize(n, n); K.resize(m, n); W.resize(n, m); P.resize(n, n); XGX.resize(n, n);
+    Res.resize(n, n); X_previous.resize(n, n);
+    G.resize(n, n); Ab.resize(n, n); Qb.resize(n, n); Gb.resize(n, n);
+    H.resize(n2, n2); U.resize(n2, n2); LU.resize(n, n); Y.resize(n, n);
+    d.resize(n); wr2.resize(n2); wi2.resize(n2); work_con.resize(4 * n);
+    bwork2.assign(n2, 0); ipiv.assign(n, 0); iwork.assign(n, 0);
+    T.resize(n, n); Z.resize(n, n); C.resize(n, n); Tmp.resize(n, n); Chol.resize(n, n);
+    wr.resize(n); wi.resize(n); bwork.assign(n, 0);
+    lwork2 = query_dgees(n2);
+    work2.resize(lwork2);
+    lwork = query_dgees(n);
+    work.resize(lwork);
+    q_validated = r_validated = false;
+    has_solution = false;
+    schur_reference = false;
+  }
+
+  // --- Input checks ------------------------------------------------------------------------
+  void prepare(const ConstRef& A_in, const ConstRef& B_in, const ConstRef& Q_in,
+               const ConstRef& R_in) {
+    auto f = [this] { return std::string(fn); };
+    if (A_in.rows() < 1 || A_in.rows() != A_in.cols())
+      throw std::invalid_argument(f() + " fails: A must be square and non-empty, got " +
+                                  shape(A_in));
+    const Eigen::Index states = A_in.rows();
+    if (B_in.rows() != states || B_in.cols() < 1)
+      throw std::invalid_argument(f() + " fails: B must have " + std::to_string(states) +
+                                  " rows (as A is " + shape(A_in) +
+                                  ") and at least one column, got " + shape(B_in));
+    const Eigen::Index inputs = B_in.cols();
+    if (Q_in.rows() != states || Q_in.cols() != states)
+      throw std::invalid_argument(f() + " fails: Q must be " + std::to_string(states) + "x" +
+                                  std::to_string(states) + " (as A), got " + shape(Q_in));
+    if (R_in.rows() != inputs || R_in.cols() != inputs)
+      throw std::invalid_argument(f() + " fails: R must be " + std::to_string(inputs) + "x" +
+                                  std::to_string(inputs) + " (B has " +
+                                  std::to_string(inputs) + " columns), got " + shape(R_in));
+    check_finite(fn, "A", A_in);
+    check_finite(fn, "B", B_in);
+    check_finite(fn, "Q", Q_in);
+    check_finite(fn, "R", R_in);
+    resize(static_cast<int>(states), static_cast<int>(inputs));
+
+    if (!q_validated || !(Q_input.array() == Q_in.array()).all()) validate_q(Q_in);
+    if (!r_validated || !(R_input.array() == R_in.array()).all()) validate_r(R_in);
+    A = A_in;
+    // Bhat = B L^-T (solve Bhat L^T = B).
+    Bhat = B_in;
+    const double one = 1.0;
+    lapack::dtrsm_("R", "L", "T", "N", &n, &m, &one, L.data(), &m, Bhat.data(), &n, 1, 1, 1, 1);
+  }
+
+  void validate_q(const ConstRef& Q_in) {
+    q_validated = false;
+    check_symmetric(fn, "Q", Q_in);
+    Q = 0.5 * (Q_in + Q_in.transpose());
+    // Positive semi-definite up to rounding: Q + delta I must have a Cholesky factor.
+    const double delta = 100.0 * n * kEps * norm1(Q) + std::numeric_limits<double>::min();
+    Chol = Q;
+    Chol.diagonal().array() += delta;
+    int info_chol = 0;
+    lapack::dpotrf_("L", &n, Chol.data(), &n, &info_chol, 1);
+    if (info_chol < 0)
+      throw CareError(std::string(fn) + " fails: LAPACK dpotrf returned info = " +
+                      std::to_string(info_chol));
+    if (info_chol > 0)
+      throw std::invalid_argument(std::string(fn) +
+                                  " fails: Q must be positive semi-definite, got smallest "
+                                  "eigenvalue " + format_number(smallest_eigenvalue(Q)) +
+                                  " (below -delta = -100 n eps ||Q||_1 = " +
+                                  format_number(-delta) + ")");
+    Q_input = Q_in;
+    q_norm = Q.norm();
+    q_validated = true;
+  }
+
+  void validate_r(const ConstRef& R_in) {
+    r_validated = false;
+    check_symmetric(fn, "R", R_in);
+    R = 0.5 * (R_in + R_in.transpose());
+    L = R;
+    int info_chol = 0;
+    lapack::dpotrf_("L", &m, L.data(), &m, &info_chol, 1);
+    if (info_chol < 0)
+      throw CareError(std::string(fn) + " fails: LAPACK dpotrf returned info = " +
+                      std::to_string(info_chol));
+    if (info_chol > 0)
+      throw std::invalid_argument(std::string(fn) +
+                                  " fails: R must be positive definite, got smallest "
+                                  "eigenvalue " + format_number(smallest_eigenvalue(R)));
+    L.triangularView<Eigen::StrictlyUpper>().setZero();
+    R_input = R_in;
+    r_validated = true;
+  }
+
+  // --- Residual, gain ------------------------------------------------------------------------
+  // W = X Bhat, P = X A, XGX = W W^T, Res = P + P^T - XGX + Q; returns the relative residual.
+  double evaluate() {
+    gemm('N', 'N', n, m, n, 1.0, X.data(), n, Bhat.data(), n, 0.0, W.data(), n);
+    gemm('N', 'N', n, n, n, 1.0, X.data(), n, A.data(), n, 0.0, P.data(), n);
+    const double one = 1.0, zero = 0.0;
+    lapack::dsyrk_("L", "N", &n, &m, &one, W.data(), &n, &zero, XGX.data(), &n, 1, 1);
+    double res2 = 0.0, p2 = 0.0, g2 = 0.0;
+    for (int j = 0; j < n; ++j) {
+      for (int i = j; i < n; ++i) {
+        const double r = P(i, j) + P(j, i) - XGX(i, j) + Q(i, j);
+        Res(i, j) = r;
+        Res(j, i) = r;
+        XGX(j, i) = XGX(i, j);
+        const double weight = (i == j) ? 1.0 : 2.0;
+        res2 += weight * r * r;
+        g2 += weight * XGX(i, j) * XGX(i, j);
+        p2 += P(i, j) * P(i, j) + (i == j ? 0.0 : P(j, i) * P(j, i));
+      }
+    }
+    const double scale = q_norm + 2.0 * std::sqrt(p2) + std::sqrt(g2);
+    const double residual = std::sqrt(res2);
+    return scale > 0.0 ? residual / scale : (residual > 0.0 ? 1.0 : 0.0);
+  }
+
+  // K = R^-1 B^T X = L^-T W^T (solve L^T K = W^T).
+  void compute_gain() {
+    K = W.transpose();
+    const double one = 1.0;
+    lapack::dtrsm_("L", "L", "T", "N", &m, &n, &one, L.data(), &m, K.data(), &m, 1, 1, 1, 1);
+  }
+
+  // --- Schur method ------------------------------------------------------------------------
+  // Symplectic diagonal balancing: T = diag(D, D^-1), D = diag(d), d_i powers of 2 (exact), so
+  // that T^-1 H T = [[D^-1 A D, -D^-1 G D^-1], [-D Q D, -(D^-1 A D)^T]] is again Hamiltonian
+  // (the CARE of the state x = D z, whose solution is D X D). Starts from the scalar d that
+  // equalises ||Q|| and ||G||, then coordinate descent on each d_i minimising the sum of
+  // |entries| of the off-diagonal part of the balanced H (LAPACK dgebal's rule, with the
+  // squared factors of the diagonals of Q and G counted exactly).
+  void balance() {
+    d.setOnes();
+    const double q1 = norm1(Qb), g1 = norm1(Gb);
+    if (q1 > 0.0 && g1 > 0.0) {
+      const double s = std::exp2(std::round(std::log2(g1 / q1) / 4.0));
+      Qb *= s * s;
+      Gb /= s * s;
+      d.setConstant(s);
+    }
+    constexpr int kMaxSweeps = 40;
+    constexpr int kMaxExponentStep = 64;
+    for (int sweep = 0; sweep < kMaxSweeps; ++sweep) {
+      bool changed = false;
+      for (int i = 0; i < n; ++i) {
+        double a_col = 0.0, a_row = 0.0, q_off = 0.0, g_off = 0.0;
+        for (int j = 0; j < n; ++j) {
+          if (j == i) continue;
+          a_col += std::abs(Ab(j, i));
+          a_row += std::abs(Ab(i, j));
+          q_off += std::abs(Qb(j, i));
+          g_off += std::abs(Gb(j, i));
+        }
+        const double q_diag = std::abs(Qb(i, i)), g_diag = std::abs(Gb(i, i));
+        // Off-diagonal mass of the balanced H that depends on d_i, if d_i is multiplied by f.
+        auto mass = [&](double f) {
+          return 2.0 * (a_col + q_off) * f + q_diag * f * f + 2.0 * (a_row + g_off) / f +
+                 g_diag / (f * f);
+        };
+        // As in dgebal: an index with nothing on one side has no balancing scale (the mass
+        // would be minimised by an infinite d_i, decoupling the index instead of balancing it).
+        if (a_col + q_off + q_diag == 0.0 || a_row + g_off + g_diag == 0.0) continue;
+        const double base = mass(1.0);
+        double f = 1.0, best = base;
+        for (int step = 0; step < kMaxExponentStep; ++step) {
+          const double trial = mass(2.0 * f);
+          if (!(trial < best)) break;
+          f *= 2.0;
+          best = trial;
+        }
+        if (f == 1.0) {
+          for (int step = 0; step < kMaxExponentStep; ++step) {
+            const double trial = mass(0.5 * f);
+            if (!(trial < best)) break;
+            f *= 0.5;
+            best = trial;
+          }
+        }
+        if (f == 1.0 || best >= 0.95 * base) continue;
+        changed = true;
+        d(i) *= f;
+        Ab.row(i) /= f;
+        Ab.col(i) *= f;
+        Qb.row(i) *= f;
+        Qb.col(i) *= f;
+        Gb.row(i) /= f;
+        Gb.col(i) /= f;
+      }
+      if (!changed) break;
+    }
+  }
+
+  void throw_no_solution(const std::string& reason) const {
+    throw CareError(std::string(fn) + " fails: no stabilising solution: " + reason);
+  }
+
+  void schur_solve() {
+    const int n2 = 2 * n;
+    info.schur_method = true;
+    // G = Bhat Bhat^T (exactly symmetric).
+    const double one = 1.0, zero = 0.0;
+    lapack::dsyrk_("L", "N", &n, &m, &one, Bhat.data(), &n, &zero, G.data(), &n, 1, 1);
+    mirror_lower(G);
+    Ab = A;
+    Qb = Q;
+    Gb = G;
+    if (options.balance) {
+      balance();
+    } else {
+      d.setOnes();
+    }
+    H.topLeftCorner(n, n) = Ab;
+    H.topRightCorner(n, n) = -Gb;
+    H.bottomLeftCorner(n, n) = -Qb;
+    H.bottomRightCorner(n, n) = -Ab.transpose();
+    const double h_norm = norm1(H);
+
+    int sdim = 0, info_lapack = 0;
+    lapack::dgees_("V", "S", select_stable, &n2, H.data(), &n2, &sdim, wr2.data(), wi2.data(),
+                   U.data(), &n2, work2.data(), &lwork2, bwork2.data(), &info_lapack, 1, 1);
+    if (info_lapack < 0)
+      throw CareError(std::string(fn) + " fails: LAPACK dgees rejected argument " +
+                      std::to_string(-info_lapack));
+    if (info_lapack > 0 && info_lapack <= n2)
+      throw CareError(std::string(fn) +
+                      " fails: the QR algorithm (LAPACK dgees) did not converge on the "
+                      "Hamiltonian (info = " + std::to_string(info_lapack) + ")");
+    if (info_lapack == n2 + 1)
+      throw_no_solution(
+          "the stable Hamiltonian eigenvalues could not be ordered first (LAPACK dgees info = "
+          "n + 1: eigenvalues too close to each other or to the imaginary axis)");
+    if (info_lapack == n2 + 2)
+      throw_no_solution(
+          "reordering the Schur form moved eigenvalues across the imaginary axis (LAPACK dgees "
+          "info = n + 2): Hamiltonian eigenvalues too close to the imaginary axis");
+
+    // Eigenvalues on or within rounding distance of the imaginary axis.
+    double gap = std::numeric_limits<double>::infinity();
+    int closest = 0;
+    for (int i = 0; i < n2; ++i) {
+      if (std::abs(wr2(i)) < gap) {
+        gap = std::abs(wr2(i));
+        closest = i;
+      }
+    }
+    const double axis_tolerance = 100.0 * n2 * kEps * h_norm;
+    info.hamiltonian_gap = h_norm > 0.0 ? gap / h_norm : 0.0;
+    if (gap <= axis_tolerance) {
+      throw_no_solution(
+          "the Hamiltonian has the eigenvalue " + format_number(wr2(closest)) +
+          (wi2(closest) >= 0.0 ? " + " : " - ") + format_number(std::abs(wi2(closest))) +
+          "i on or near the imaginary axis (|Re| <= 100 (2n) eps ||H||_1 = " +
+          format_number(axis_tolerance) +
+          "): (A, B) has an uncontrollable mode or (Q, A) an unobservable mode on the "
+          "imaginary axis");
+    }
+    if (sdim != n)
+      throw_no_solution("the Hamiltonian has " + std::to_string(sdim) + " stable eigenvalues, "
+                        "expected n = " + std::to_string(n));
+    double abscissa = -std::numeric_limits<double>::infinity();
+    for (int i = 0; i < n; ++i) abscissa = std::max(abscissa, wr2(i));
+    info.closed_loop_abscissa = abscissa;
+
+    // X = U21 U11^-1: solve U11^T Y = U21^T, so that Y = X^T.
+    LU = U.topLeftCorner(n, n);
+    const double u11_norm = norm1(LU);
+    lapack::dgetrf_(&n, &n, LU.data(), &n, ipiv.data(), &info_lapack);
+    if (info_lapack < 0)
+      throw CareError(std::string(fn) + " fails: LAPACK dgetrf returned info = " +
+                      std::to_string(info_lapack));
+    double rcond = 0.0;
+    if (info_lapack == 0) {
+      lapack::dgecon_("1", &n, LU.data(), &n, &u11_norm, &rcond, work_con.data(), iwork.data(),
+                      &info_lapack, 1);
+      if (info_lapack != 0)
+        throw CareError(std::string(fn) + " fails: LAPACK dgecon returned info = " +
+                        std::to_string(info_lapack));
+    }
+    info.u11_rcond = rcond;
+    if (!(rcond > n * kEps))
+      throw_no_solution("U11 is singular (reciprocal condition number " + format_number(rcond) +
+                        " <= n eps): (A, B) is not stabilisable");
+    Y = U.bottomLeftCorner(n, n).transpose();
+    lapack::dgetrs_("T", &n, &n, LU.data(), &n, ipiv.data(), Y.data(), &n, &info_lapack, 1);
+    if (info_lapack != 0)
+      throw CareError(std::string(fn) + " fails: LAPACK dgetrs returned info = " +
+                      std::to_string(info_lapack));
+    const double y_norm = norm1(Y);
+    info.asymmetry = y_norm > 0.0 ? asymmetry_norm1(Y) / y_norm : 0.0;
+    // A pair of eigenvalues on the axis in a Jordan block (an uncontrollable but observable, or
+    // unobservable but controllable, mode on the axis) is split by rounding to +-O(sqrt(eps)),
+    // passing the test above; the subspace computed then is far from Lagrangian.
+    const double sqrt_eps = std::sqrt(kEps);
+    if (gap <= sqrt_eps * h_norm && info.asymmetry > sqrt_eps) {
+      throw_no_solution(
+          "the Hamiltonian has the eigenvalue " + format_number(wr2(closest)) +
+          (wi2(closest) >= 0.0 ? " + " : " - ") + format_number(std::abs(wi2(closest))) +
+          "i within sqrt(eps) ||H||_1 = " + format_number(sqrt_eps * h_norm) +
+          " of the imaginary axis and the computed stable subspace is not Lagrangian "
+          "(||X - X^T||_1 / ||X||_1 = " + format_number(info.asymmetry) +
+          " > sqrt(eps)): an eigenvalue pair on the imaginary axis split by rounding ((A, B) "
+          "has an uncontrollable or (Q, A) an unobservable mode on the imaginary axis)");
+    }
+    // Symmetrise and undo the balancing: X = D^-1 Xb D^-1.
+    for (int j = 0; j < n; ++j) {
+      for (int i = j; i < n; ++i) {
+        const double x = 0.5 * (Y(i, j) + Y(j, i)) / (d(i) * d(j));
+        X(i, j) = x;
+        X(j, i) = x;
+      }
+    }
+    info.relative_residual = evaluate();
+    schur_reference = false;
+    refine();
+    compute_gain();
+    has_solution = true;
+  }
+
+  // Newton refinement of a Schur solution whose residual is above the tolerance (rounding in
+  // an ill-conditioned Schur form): up to max_refinements corrections, each kept only if it
+  // lowers the residual.
+  void refine() {
+    for (int k = 0; k < options.max_refinements && info.relative_residual > options.tolerance;
+         ++k) {
+      if (!factorize_closed_loop()) break;
+      X_previous = X;
+      const bool solved = newton_correction();
+      const double residual = solved ? evaluate() : kNaN;
+      if (!(residual < info.relative_residual)) {
+        X = X_previous;
+        evaluate();
+        break;
+      }
+      info.relative_residual = residual;
+      ++info.refinements;
+    }
+  }
+
+  // --- Newton-Kleinman -----------------------------------------------------------------------
+  // Schur form of the closed loop Acl = A - G X = A - Bhat W^T into T, Z; false when Acl is not
+  // Hurwitz.
+  bool factorize_closed_loop() {
+    T = A;
+    gemm('N', 'T', n, n, m, -1.0, Bhat.data(), n, W.data(), n, 1.0, T.data(), n);
+    int sdim = 0, info_lapack = 0;
+    lapack::dgees_("V", "N", select_stable, &n, T.data(), &n, &sdim, wr.data(), wi.data(),
+                   Z.data(), &n, work.data(), &lwork, bwork.data(), &info_lapack, 1, 1);
+    if (info_lapack != 0)
+      throw CareError(std::string(fn) + " fails: LAPACK dgees on the closed-loop matrix returned "
+                      "info = " + std::to_string(info_lapack));
+    ++info.closed_loop_factorizations;
+    schur_reference = true;
+    return wr.maxCoeff() < 0.0;
+  }
+
+  // Lyapunov certificate of A - G X Hurwitz: X > 0 and -(Acl^T X + X Acl) = 2 XGX - P - P^T > 0
+  // (with a margin for the rounding in forming it). Uses the current W, P, XGX.
+  bool certify_stabilising() {
+    int info_chol = 0;
+    Chol = X;
+    lapack::dpotrf_("L", &n, Chol.data(), &n, &info_chol, 1);
+    if (info_chol != 0) return false;
+    double scale = 0.0;
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i) {
+        Chol(i, j) = 2.0 * XGX(i, j) - P(i, j) - P(j, i);
+        scale = std::max(scale, std::abs(P(i, j)) + XGX(i, j));
+      }
+    Chol.diagonal().array() -= 100.0 * n * kEps * scale;
+    lapack::dpotrf_("L", &n, Chol.data(), &n, &info_chol, 1);
+    return info_chol == 0;
+  }
+
+  // max Re eig(A - G X) for the current X (uses W), in the Newton workspace.
+  double closed_loop_abscissa() {
+    T = A;
+    gemm('N', 'T', n, n, m, -1.0, Bhat.data(), n, W.data(), n, 1.0, T.data(), n);
+    int sdim = 0, info_lapack = 0;
+    lapack::dgees_("N", "N", select_stable, &n, T.data(), &n, &sdim, wr.data(), wi.data(),
+                   Z.data(), &n, work.data(), &lwork, bwork.data(), &info_lapack, 1, 1);
+    schur_reference = false;  // T, Z overwritten
+    if (info_lapack != 0)
+      throw CareError(std::string(fn) + " fails: LAPACK dgees on the closed-loop matrix returned "
+                      "info = " + std::to_string(info_lapack));
+    return wr.maxCoeff();
+  }
+
+  // One correction: solve Acl^T D + D Acl = -Res with Acl = Z T Z^T, then X += D.
+  // Returns false when the Lyapunov equation is (nearly) singular.
+  bool newton_correction() {
+    // C = -Z^T Res Z.
+    gemm('T', 'N', n, n, n, 1.0, Z.data(), n, Res.data(), n, 0.0, Tmp.data(), n);
+    gemm('N', 'N', n, n, n, -1.0, Tmp.data(), n, Z.data(), n, 0.0, C.data(), n);
+    const int sign = 1;
+    double scale = 1.0;
+    int info_lapack = 0;
+    lapack::dtrsyl_("T", "N", &sign, &n, &n, T.data(), &n, T.data(), &n, C.data(), &n, &scale,
+                    &info_lapack, 1, 1);
+    if (info_lapack < 0)
+      throw CareError(std::string(fn) + " fails: LAPACK dtrsyl rejected argument " +
+                      std::to_string(-info_lapack));
+    if (info_lapack != 0 || !(scale > 0.0)) return false;
+    // Delta = Z C Z^T / scale, added symmetrised.
+    gemm('N', 'N', n, n, n, 1.0 / scale, Z.data(), n, C.data(), n, 0.0, Tmp.data(), n);
+    gemm('N', 'T', n, n, n, 1.0, Tmp.data(), n, Z.data(), n, 0.0, C.data(), n);
+    for (int j = 0; j < n; ++j)
+      for (int i = j; i < n; ++i) {
+        const double x = X(i, j) + 0.5 * (C(i, j) + C(j, i));
+        X(i, j) = x;
+        X(j, i) = x;
+      }
+    return C.allFinite();
+  }
+
+  // Warm solve from X (already set, symmetric). Returns the fallback reason (none: converged).
+  CareFallback newton_solve() {
+    info.warm_start = true;
+    double residual = evaluate();
+    info.relative_residual = residual;
+    if (residual <= options.tolerance && certify_stabilising()) {
+      info.lyapunov_certified = true;
+      return CareFallback::none;
+    }
+    bool refresh = !(options.reuse_schur && schur_reference);
+    while (info.iterations < options.max_iterations) {
+      if (!options.reuse_schur) refresh = true;
+      const bool lagged = !refresh;
+      if (refresh) {
+        const bool hurwitz = factorize_closed_loop();
+        if (!hurwitz) {
+          // Newton needs a stabilising iterate; a lagged correction may have left one that is
+          // not: retreat to the last good iterate is pointless, let the Schur method decide.
+          return CareFallback::not_stabilising;
+        }
+        refresh = false;
+      }
+      X_previous = X;
+      if (!newton_correction()) {
+        X = X_previous;
+        if (lagged) {
+          residual = evaluate();
+          refresh = true;
+          continue;
+        }
+        return CareFallback::lyapunov_failed;
+      }
+      ++info.iterations;
+      const double previous = residual;
+      residual = evaluate();
+      info.relative_residual = residual;
+      if (residual <= options.tolerance) {
+        if (certify_stabilising()) {
+          info.lyapunov_certified = true;
+          return CareFallback::none;
+        }
+        const double abscissa = closed_loop_abscissa();
+        if (abscissa < 0.0) {
+          info.closed_loop_abscissa = abscissa;
+          return CareFallback::none;
+        }
+        return CareFallback::not_stabilising;
+      }
+      if (lagged) {
+        if (!(residual < previous)) {  // the lagged correction did not help: undo it
+          X = X_previous;
+          residual = evaluate();
+          info.relative_residual = residual;
+          refresh = true;
+        } else {
+          // Lagged corrections converge linearly with the observed contraction c; refresh
+          // (one closed-loop Schur form, about the cost of two lagged corrections, after which
+          // Newton converges quadratically) when more than two would still be needed.
+          const double contraction = residual / previous;
+          if (contraction * contraction > options.tolerance / residual) refresh = true;
+        }
+      }
+    }
+    return CareFallback::not_converged;
+  }
+
+  void reset_info() {
+    info = CareInfo{};
+    info.closed_loop_abscissa = kNaN;
+    info.hamiltonian_gap = kNaN;
+    info.u11_rcond = kNaN;
+    info.asymmetry = kNaN;
+  }
+
+  void run_cold() {
+    reset_info();
+    has_solution = false;
+    schur_solve();
+  }
+
+  void run_warm() {
+    reset_info();
+    has_solution = false;
+    const CareFallback reason = newton_solve();
+    if (reason == CareFallback::none) {
+      compute_gain();
+      has_solution = true;
+      return;
+    }
+    const int iterations = info.iterations;
+    const int factorizations = info.closed_loop_factorizations;
+    reset_info();
+    info.warm_start = true;
+    info.iterations = iterations;
+    info.closed_loop_factorizations = factorizations;
+    info.fallback = true;
+    info.fallback_reason = reason;
+    schur_solve();
+  }
+};
+
+// ---------------------------------------------------------------------------------------------
+CareSolver::CareSolver(const CareOptions& options)
+    : ws_(std::make_unique<Workspace>(options)) {}
+
+CareSolver::CareSolver(int num_states, int num_inputs, const CareOptions& options)
+    : ws_(std::make_unique<Workspace>(options)) {
+  if (num_states < 1 || num_inputs < 1)
+    throw std::invalid_argument("CareSolver fails: num_states and num_inputs must be >= 1, got " +
+                                std::to_string(num_states) + " and " +
+                                std::to_string(num_inputs));
+  ws_->resize(num_states, num_inputs);
+}
+
+CareSolver::CareSolver(const CareSolver& other)
+    : ws_(std::make_unique<Workspace>(*other.ws_)) {}
+
+CareSolver& CareSolver::operator=(const CareSolver& other) {
+  if (this != &other) ws_ = std::make_unique<Workspace>(*other.ws_);
+  return *this;
+}
+
+CareSolver::CareSolver(CareSolver&&) noexcept = default;
+CareSolver& CareSolver::operator=(CareSolver&&) noexcept = default;
+CareSolver::~CareSolver() = default;
+
+const Eigen::MatrixXd& CareSolver::solve(const ConstRef& A, const ConstRef& B, const ConstRef& Q,
+                                         const ConstRef& R) {
+  Workspace& w = *ws_;
+  w.fn = "CareSolver::solve";
+  const bool warm = w.has_solution && A.rows() == w.n && B.cols() == w.m;
+  w.prepare(A, B, Q, R);
+  if (warm) {
+    w.run_warm();  // X still holds the previous solution
+  } else {
+    w.run_cold();
+  }
+  return w.X;
+}
+
+const Eigen::MatrixXd& CareSolver::solve(const ConstRef& A, const ConstRef& B, const ConstRef& Q,
+                                         const ConstRef& R, const ConstRef& X0) {
+  Workspace& w = *ws_;
+  w.fn = "CareSolver::solve";
+  w.prepare(A, B, Q, R);
+  if (X0.rows() != w.n || X0.cols() != w.n)
+    throw std::invalid_argument("CareSolver::solve fails: X0 must be " + std::to_string(w.n) +
+                                "x" + std::to_string(w.n) + " (as A), got " + shape(X0));
+  check_finite(w.fn, "X0", X0);
+  for (int j = 0; j < w.n; ++j)
+    for (int i = j; i < w.n; ++i) {
+      const double x = 0.5 * (X0(i, j) + X0(j, i));
+      w.X(i, j) = x;
+      w.X(j, i) = x;
+    }
+  w.run_warm();
+  return w.X;
+}
+
+const Eigen::MatrixXd& CareSolver::solve_cold(const ConstRef& A, const ConstRef& B,
+                                              const ConstRef& Q, const ConstRef& R) {
+  Workspace& w = *ws_;
+  w.fn = "CareSolver::solve_cold";
+  w.prepare(A, B, Q, R);
+  w.run_cold();
+  return w.X;
+}
+
+const Eigen::MatrixXd& CareSolver::solution() const {
+  static const Eigen::MatrixXd empty;
+  return ws_->has_solution ? ws_->X : empty;
+}
+
+const Eigen::MatrixXd& CareSolver::gain() const {
+  static const Eigen::MatrixXd empty;
+  return ws_->has_solution ? ws_->K : empty;
+}
+
+const CareInfo& CareSolver::info() const { return ws_->info; }
+
+bool CareSolver::has_solution() const { return ws_->has_solution; }
+
+double CareSolver::closed_loop_abscissa() {
+  if (!ws_->has_solution)
+    throw std::logic_error("CareSolver::closed_loop_abscissa fails: no solution yet");
+  ws_->fn = "CareSolver::closed_loop_abscissa";
+  return ws_->closed_loop_abscissa();
+}
+
+void CareSolver::reset() {
+  ws_->has_solution = false;
+  ws_->schur_reference = false;
+}
+
+const CareOptions& CareSolver::options() const { return ws_->options; }
+
+void CareSolver::set_options(const CareOptions& options) {
+  Workspace::check_options(options);
+  ws_->options = options;
+}
+
+Eigen::MatrixXd solve_care(const ConstRef& A, const ConstRef& B, const ConstRef& Q,
+                           const ConstRef& R, CareInfo* info, const CareOptions& options) {
+  CareSolver solver(options);
+  solver.ws_->fn = "solve_care";
+  solver.ws_->prepare(A, B, Q, R);
+  solver.ws_->run_cold();
+  if (info != nullptr) *info = solver.ws_->info;
+  return std::move(solver.ws_->X);
+}
+
+}  // namespace cablerobot::solvers

@@ -1,0 +1,216 @@
+"""Continuous-time algebraic Riccati equation (CARE) solvers.
+
+The stabilising solution ``X`` of ``A^T X + X A - X B R^-1 B^T X + Q = 0`` by the Schur method
+on the balanced Hamiltonian (cold) or by Newton-Kleinman from a previous solution (warm), both
+in C++ (see ``docs/care.md``).
+"""
+
+from __future__ import annotations
+
+from typing import Any, Optional, Tuple, Union
+
+import numpy as np
+import numpy.typing as npt
+
+from cablerobot import _core
+from cablerobot._core import CareFallback, CareInfo, CareOptions
+from cablerobot.errors import CareError
+
+__all__ = ["CareError", "CareFallback", "CareInfo", "CareOptions", "CareSolver", "solve_care"]
+
+ArrayLike = npt.ArrayLike
+
+
+def _matrix(value: ArrayLike, name: str) -> np.ndarray:
+    array = np.asarray(value, dtype=float)
+    if array.ndim == 0:
+        array = array.reshape(1, 1)
+    if array.ndim != 2:
+        raise ValueError(f"solve_care fails: {name} must be a 2-D array, got shape {array.shape}")
+    return np.asfortranarray(array)
+
+
+def solve_care(
+    A: ArrayLike,
+    B: ArrayLike,
+    Q: ArrayLike,
+    R: ArrayLike,
+    X0: Optional[ArrayLike] = None,
+    return_info: bool = False,
+    options: Optional[CareOptions] = None,
+) -> Union[np.ndarray, Tuple[np.ndarray, CareInfo]]:
+    """Solve the continuous-time algebraic Riccati equation.
+
+    Finds the stabilising solution ``X`` of
+
+    ``A^T X + X A - X B R^-1 B^T X + Q = 0``,
+
+    i.e. the one for which ``A - B K`` is Hurwitz, ``K = R^-1 B^T X``.
+
+    Parameters
+    ----------
+    A : array_like, shape (n, n)
+        State matrix.
+    B : array_like, shape (n, m)
+        Input matrix.
+    Q : array_like, shape (n, n)
+        State weight, symmetric positive semi-definite.
+    R : array_like, shape (m, m)
+        Input weight, symmetric positive definite.
+    X0 : array_like, shape (n, n), optional
+        Initial guess (e.g. the solution of a nearby problem). When given, Newton-Kleinman
+        starts from it and falls back to the Schur method if ``A - B R^-1 B^T X0`` is not
+        Hurwitz or Newton does not converge. Without it, the Schur method on the balanced
+        Hamiltonian is used.
+    return_info : bool, optional
+        Also return the diagnostics.
+    options : CareOptions, optional
+        Tolerance, iteration limit, balancing (defaults: ``CareOptions()``).
+
+    Returns
+    -------
+    X : numpy.ndarray, shape (n, n)
+        The stabilising solution (symmetric positive semi-definite).
+    info : CareInfo
+        Only if ``return_info``: ``relative_residual``
+        (``||Res||_F / (||Q||_F + 2 ||A^T X||_F + ||X G X||_F)``), ``iterations``,
+        ``warm_start``, ``fallback``, ``fallback_reason``, ``closed_loop_abscissa``, ...
+
+    Raises
+    ------
+    ValueError
+        Mismatched shapes, NaN or Inf, Q not symmetric positive semi-definite, R not symmetric
+        positive definite, X0 of the wrong shape.
+    CareError
+        No stabilising solution exists (Hamiltonian eigenvalues on or near the imaginary axis,
+        (A, B) not stabilisable) or LAPACK failed.
+
+    Examples
+    --------
+    >>> import numpy as np, cablerobot
+    >>> X = cablerobot.solve_care([[0.0]], [[1.0]], [[1.0]], [[1.0]])
+    >>> float(X[0, 0])
+    1.0
+    """
+    a, b, q, r = (_matrix(v, name) for v, name in ((A, "A"), (B, "B"), (Q, "Q"), (R, "R")))
+    opts = CareOptions() if options is None else options
+    if X0 is None:
+        X, info = _core.solve_care(a, b, q, r, opts)
+    else:
+        solver = _core.CareSolver(opts)
+        X = solver.solve(a, b, q, r, _matrix(X0, "X0"))
+        info = solver.info
+    return (X, info) if return_info else X
+
+
+class CareSolver:
+    """Warm-started CARE solver for a sequence of nearby problems (e.g. an SDRE loop).
+
+    Each :meth:`solve` starts Newton-Kleinman from the previous solution and falls back to the
+    Schur method when that start is not stabilising or does not converge; the first solve (or
+    one after :meth:`reset`) is a Schur solve. The C++ object keeps its workspaces.
+
+    Parameters
+    ----------
+    options : CareOptions, optional
+        Solver settings (defaults: ``CareOptions()``).
+
+    Examples
+    --------
+    >>> import numpy as np, cablerobot
+    >>> solver = cablerobot.CareSolver()
+    >>> for a in (0.0, 0.01, 0.02):
+    ...     X = solver.solve([[a]], [[1.0]], [[1.0]], [[1.0]])
+    >>> bool(solver.info.warm_start)
+    True
+    """
+
+    def __init__(self, options: Optional[CareOptions] = None) -> None:
+        self._options = CareOptions() if options is None else options
+        self._solver = _core.CareSolver(self._options)
+        self._pending_start: Optional[np.ndarray] = None
+
+    def solve(
+        self, A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, X0: Optional[ArrayLike] = None
+    ) -> np.ndarray:
+        """Solve one problem, warm-started from ``X0`` or the previous solution.
+
+        Parameters
+        ----------
+        A, B, Q, R : array_like
+            As in :func:`solve_care`.
+        X0 : array_like, shape (n, n), optional
+            Initial guess; default: the previous solution (if of the same size).
+
+        Returns
+        -------
+        numpy.ndarray, shape (n, n)
+            The stabilising solution.
+
+        Raises
+        ------
+        ValueError, CareError
+            As :func:`solve_care`.
+        """
+        a, b, q, r = (_matrix(v, n) for v, n in ((A, "A"), (B, "B"), (Q, "Q"), (R, "R")))
+        start = self._pending_start if X0 is None else _matrix(X0, "X0")
+        if start is not None and start.shape != (a.shape[0], a.shape[0]):
+            start = None if X0 is None else start
+        X = self._solver.solve(a, b, q, r, start)
+        self._pending_start = None
+        return X
+
+    def solve_cold(self, A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike) -> np.ndarray:
+        """Solve by the Schur method, ignoring any previous solution (see :func:`solve_care`)."""
+        a, b, q, r = (_matrix(v, n) for v, n in ((A, "A"), (B, "B"), (Q, "Q"), (R, "R")))
+        self._pending_start = None
+        return self._solver.solve_cold(a, b, q, r)
+
+    @property
+    def solution(self) -> Optional[np.ndarray]:
+        """The last solution ``X`` (None before the first solve)."""
+        if self._pending_start is not None:
+            return self._pending_start.copy()
+        return self._solver.solution
+
+    @property
+    def gain(self) -> Optional[np.ndarray]:
+        """The gain ``K = R^-1 B^T X`` (m x n) of the last solve (None before it)."""
+        return self._solver.gain
+
+    @property
+    def info(self) -> CareInfo:
+        """Diagnostics of the last solve."""
+        return self._solver.info
+
+    @property
+    def options(self) -> CareOptions:
+        """The solver settings."""
+        return self._options
+
+    def closed_loop_abscissa(self) -> float:
+        """Largest real part of the eigenvalues of ``A - B K`` of the last solve.
+
+        Returns
+        -------
+        float
+            Negative when the closed loop is Hurwitz.
+        """
+        return float(self._solver.closed_loop_abscissa())
+
+    def reset(self) -> None:
+        """Forget the previous solution: the next :meth:`solve` is a Schur solve."""
+        self._solver.reset()
+        self._pending_start = None
+
+    def __getstate__(self) -> Any:
+        return {"options": self._options, "solution": self.solution}
+
+    def __setstate__(self, state: Any) -> None:
+        self._options = state["options"]
+        self._solver = _core.CareSolver(self._options)
+        solution = state["solution"]
+        self._pending_start = None if solution is None else np.asfortranarray(solution)
+
+    def __repr__(self) -> str:
+        return f"CareSolver(options={self._options!r})"
