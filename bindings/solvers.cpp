@@ -23,43 +23,46 @@ using ConstRef = Eigen::Ref<const Eigen::MatrixXd>;
 
 py::tuple info_state(const CareInfo& i) {
   return py::make_tuple(i.relative_residual, i.iterations, i.refinements, i.closed_loop_factorizations,
-                        i.warm_start, i.schur_method, i.fallback, static_cast<int>(i.fallback_reason),
+                        i.warm_start, i.predicted, i.initial_residual, i.schur_method, i.fallback, static_cast<int>(i.fallback_reason),
                         i.closed_loop_abscissa, i.lyapunov_certified, i.hamiltonian_gap,
                         i.u11_rcond, i.asymmetry);
 }
 
 CareInfo info_from_state(const py::tuple& t) {
-  if (t.size() != 13) throw std::invalid_argument("CareInfo.__setstate__ fails: bad state");
+  if (t.size() != 15) throw std::invalid_argument("CareInfo.__setstate__ fails: bad state");
   CareInfo i;
   i.relative_residual = t[0].cast<double>();
   i.iterations = t[1].cast<int>();
   i.refinements = t[2].cast<int>();
   i.closed_loop_factorizations = t[3].cast<int>();
   i.warm_start = t[4].cast<bool>();
-  i.schur_method = t[5].cast<bool>();
-  i.fallback = t[6].cast<bool>();
-  i.fallback_reason = static_cast<CareFallback>(t[7].cast<int>());
-  i.closed_loop_abscissa = t[8].cast<double>();
-  i.lyapunov_certified = t[9].cast<bool>();
-  i.hamiltonian_gap = t[10].cast<double>();
-  i.u11_rcond = t[11].cast<double>();
-  i.asymmetry = t[12].cast<double>();
+  i.predicted = t[5].cast<bool>();
+  i.initial_residual = t[6].cast<double>();
+  i.schur_method = t[7].cast<bool>();
+  i.fallback = t[8].cast<bool>();
+  i.fallback_reason = static_cast<CareFallback>(t[9].cast<int>());
+  i.closed_loop_abscissa = t[10].cast<double>();
+  i.lyapunov_certified = t[11].cast<bool>();
+  i.hamiltonian_gap = t[12].cast<double>();
+  i.u11_rcond = t[13].cast<double>();
+  i.asymmetry = t[14].cast<double>();
   return i;
 }
 
 py::tuple options_state(const CareOptions& o) {
   return py::make_tuple(o.tolerance, o.max_iterations, o.max_refinements, o.balance,
-                        o.reuse_schur);
+                        o.reuse_schur, o.extrapolate);
 }
 
 CareOptions options_from_state(const py::tuple& t) {
-  if (t.size() != 5) throw std::invalid_argument("CareOptions.__setstate__ fails: bad state");
+  if (t.size() != 6) throw std::invalid_argument("CareOptions.__setstate__ fails: bad state");
   CareOptions o;
   o.tolerance = t[0].cast<double>();
   o.max_iterations = t[1].cast<int>();
   o.max_refinements = t[2].cast<int>();
   o.balance = t[3].cast<bool>();
   o.reuse_schur = t[4].cast<bool>();
+  o.extrapolate = t[5].cast<bool>();
   return o;
 }
 
@@ -76,13 +79,14 @@ void bind_solvers(py::module_& m) {
 
   py::class_<CareOptions>(m, "CareOptions", "Settings of the CARE solvers.")
       .def(py::init([](double tolerance, int max_iterations, int max_refinements, bool balance,
-                       bool reuse_schur) {
+                       bool reuse_schur, bool extrapolate) {
              CareOptions o;
              o.tolerance = tolerance;
              o.max_iterations = max_iterations;
              o.max_refinements = max_refinements;
              o.balance = balance;
              o.reuse_schur = reuse_schur;
+             o.extrapolate = extrapolate;
              CareSolver check(o);  // validates
              return o;
            }),
@@ -90,19 +94,22 @@ void bind_solvers(py::module_& m) {
            py::arg("max_iterations") = CareOptions{}.max_iterations,
            py::arg("max_refinements") = CareOptions{}.max_refinements,
            py::arg("balance") = CareOptions{}.balance,
-           py::arg("reuse_schur") = CareOptions{}.reuse_schur)
+           py::arg("reuse_schur") = CareOptions{}.reuse_schur,
+           py::arg("extrapolate") = CareOptions{}.extrapolate)
       .def_readonly("tolerance", &CareOptions::tolerance)
       .def_readonly("max_iterations", &CareOptions::max_iterations)
       .def_readonly("max_refinements", &CareOptions::max_refinements)
       .def_readonly("balance", &CareOptions::balance)
       .def_readonly("reuse_schur", &CareOptions::reuse_schur)
+      .def_readonly("extrapolate", &CareOptions::extrapolate)
       .def(py::pickle(&options_state, &options_from_state))
       .def("__repr__", [](const CareOptions& o) {
         return "CareOptions(tolerance=" + py::repr(py::float_(o.tolerance)).cast<std::string>() +
                ", max_iterations=" + std::to_string(o.max_iterations) +
                ", max_refinements=" + std::to_string(o.max_refinements) +
                ", balance=" + (o.balance ? "True" : "False") +
-               ", reuse_schur=" + (o.reuse_schur ? "True" : "False") + ")";
+               ", reuse_schur=" + (o.reuse_schur ? "True" : "False") +
+               ", extrapolate=" + (o.extrapolate ? "True" : "False") + ")";
       });
 
   py::class_<CareInfo>(m, "CareInfo", "Diagnostics of one CARE solve.")
@@ -111,6 +118,8 @@ void bind_solvers(py::module_& m) {
       .def_readonly("refinements", &CareInfo::refinements)
       .def_readonly("closed_loop_factorizations", &CareInfo::closed_loop_factorizations)
       .def_readonly("warm_start", &CareInfo::warm_start)
+      .def_readonly("predicted", &CareInfo::predicted)
+      .def_readonly("initial_residual", &CareInfo::initial_residual)
       .def_readonly("schur_method", &CareInfo::schur_method)
       .def_readonly("fallback", &CareInfo::fallback)
       .def_readonly("fallback_reason", &CareInfo::fallback_reason)

@@ -13,6 +13,7 @@
 #include <utility>
 #include <vector>
 
+#include "cablerobot/solvers/lyapunov.hpp"
 #include "lapack.hpp"
 
 namespace cablerobot::solvers {
@@ -127,6 +128,9 @@ struct CareSolver::Workspace {
   // Solution and residual terms: W = X Bhat, P = X A, XGX = W W^T, Res the CARE residual.
   MatrixXd X, K, W, P, XGX, Res, X_previous;
   bool has_solution = false;
+  // The solutions of the last two solves of a warm sequence, for the linear predictor.
+  MatrixXd X_last, X_before_last;
+  bool has_history = false;
   CareInfo info;
 
   // Schur method.
@@ -181,6 +185,8 @@ struct CareSolver::Workspace {
     Q_input.resize(n, n); R_input.resize(m, m);
     X.resize(n, n); K.resize(m, n); W.resize(n, m); P.resize(n, n); XGX.resize(n, n);
     Res.resize(n, n); X_previous.resize(n, n);
+    X_last.resize(n, n); X_before_last.resize(n, n);
+    has_history = false;
     G.resize(n, n); Ab.resize(n, n); Qb.resize(n, n); Gb.resize(n, n);
     H.resize(n2, n2); U.resize(n2, n2); LU.resize(n, n); Y.resize(n, n);
     d.resize(n); wr2.resize(n2); wi2.resize(n2); work_con.resize(4 * n);
@@ -575,17 +581,11 @@ struct CareSolver::Workspace {
     // C = -Z^T Res Z.
     gemm('T', 'N', n, n, n, 1.0, Z.data(), n, Res.data(), n, 0.0, Tmp.data(), n);
     gemm('N', 'N', n, n, n, -1.0, Tmp.data(), n, Z.data(), n, 0.0, C.data(), n);
-    const int sign = 1;
-    double scale = 1.0;
-    int info_lapack = 0;
-    lapack::dtrsyl_("T", "N", &sign, &n, &n, T.data(), &n, T.data(), &n, C.data(), &n, &scale,
-                    &info_lapack, 1, 1);
-    if (info_lapack < 0)
-      throw CareError(std::string(fn) + " fails: LAPACK dtrsyl rejected argument " +
-                      std::to_string(-info_lapack));
-    if (info_lapack != 0 || !(scale > 0.0)) return false;
-    // Delta = Z C Z^T / scale, added symmetrised.
-    gemm('N', 'N', n, n, n, 1.0 / scale, Z.data(), n, C.data(), n, 0.0, Tmp.data(), n);
+    // T^T Y + Y T = C (Bartels-Stewart in Schur coordinates; LAPACK's dtrsyl solves the same
+    // equation as a general Sylvester one, about 4x slower at n = 24).
+    if (!solve_schur_lyapunov(T, C)) return false;
+    // Delta = Z Y Z^T, added symmetrised.
+    gemm('N', 'N', n, n, n, 1.0, Z.data(), n, C.data(), n, 0.0, Tmp.data(), n);
     gemm('N', 'T', n, n, n, 1.0, Tmp.data(), n, Z.data(), n, 0.0, C.data(), n);
     for (int j = 0; j < n; ++j)
       for (int i = j; i < n; ++i) {
@@ -596,11 +596,27 @@ struct CareSolver::Workspace {
     return C.allFinite();
   }
 
-  // Warm solve from X (already set, symmetric). Returns the fallback reason (none: converged).
-  CareFallback newton_solve() {
+  // Warm solve from X (already set, symmetric), or from the linear predictor through the last
+  // two solutions. Returns the fallback reason (none: converged).
+  CareFallback newton_solve(bool use_predictor) {
     info.warm_start = true;
     double residual = evaluate();
+    if (use_predictor) {
+      // Linear predictor 2 X_k - X_{k-1} along a smooth sequence (its residual is O(h^2) where
+      // the previous solution's is O(h)); kept only if its residual is the smaller.
+      X_previous = X;
+      X = 2.0 * X_last - X_before_last;  // X_last == X_previous here
+      const double predicted = evaluate();
+      info.predicted = predicted < residual;
+      if (info.predicted) {
+        residual = predicted;
+      } else {
+        X = X_previous;
+        residual = evaluate();
+      }
+    }
     info.relative_residual = residual;
+    info.initial_residual = residual;
     if (residual <= options.tolerance && certify_stabilising()) {
       info.lyapunov_certified = true;
       return CareFallback::none;
@@ -668,32 +684,48 @@ struct CareSolver::Workspace {
     info.hamiltonian_gap = kNaN;
     info.u11_rcond = kNaN;
     info.asymmetry = kNaN;
+    info.initial_residual = kNaN;
   }
 
   void run_cold() {
     reset_info();
     has_solution = false;
+    has_history = false;
     schur_solve();
   }
 
-  void run_warm() {
+  // Warm solve from X; `sequence`: X is the previous solution of this solver (enables the
+  // predictor and records the history), otherwise a start given by the caller.
+  void run_warm(bool sequence) {
     reset_info();
     has_solution = false;
-    const CareFallback reason = newton_solve();
+    const bool predictor = sequence && options.extrapolate && has_history;
+    if (sequence) {
+      if (has_history) X_before_last = X_last;
+      X_last = X;
+      has_history = false;  // set again below on success
+    }
+    const CareFallback reason = newton_solve(predictor);
     if (reason == CareFallback::none) {
       compute_gain();
       has_solution = true;
+      has_history = sequence;
       return;
     }
     const int iterations = info.iterations;
     const int factorizations = info.closed_loop_factorizations;
+    const double initial = info.initial_residual;
+    const bool predicted = info.predicted;
     reset_info();
+    info.initial_residual = initial;
+    info.predicted = predicted;
     info.warm_start = true;
     info.iterations = iterations;
     info.closed_loop_factorizations = factorizations;
     info.fallback = true;
     info.fallback_reason = reason;
     schur_solve();
+    has_history = sequence;
   }
 };
 
@@ -729,7 +761,7 @@ const Eigen::MatrixXd& CareSolver::solve(const ConstRef& A, const ConstRef& B, c
   const bool warm = w.has_solution && A.rows() == w.n && B.cols() == w.m;
   w.prepare(A, B, Q, R);
   if (warm) {
-    w.run_warm();  // X still holds the previous solution
+    w.run_warm(true);  // X still holds the previous solution
   } else {
     w.run_cold();
   }
@@ -751,7 +783,8 @@ const Eigen::MatrixXd& CareSolver::solve(const ConstRef& A, const ConstRef& B, c
       w.X(i, j) = x;
       w.X(j, i) = x;
     }
-  w.run_warm();
+  w.has_history = false;
+  w.run_warm(false);
   return w.X;
 }
 
@@ -787,6 +820,7 @@ double CareSolver::closed_loop_abscissa() {
 
 void CareSolver::reset() {
   ws_->has_solution = false;
+  ws_->has_history = false;
   ws_->schur_reference = false;
 }
 

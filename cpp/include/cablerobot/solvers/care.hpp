@@ -46,6 +46,9 @@ struct CareOptions {
   /// the observed contraction) instead of factorising the new closed loop at every
   /// iteration. Same fixed point, checked by the same residual.
   bool reuse_schur = true;
+  /// Start a warm solve of a sequence from the linear predictor 2 X_k - X_{k-1} through the
+  /// last two solutions when its residual is smaller than that of X_k.
+  bool extrapolate = true;
 };
 
 /// Why a warm solve fell back to the Schur method.
@@ -69,6 +72,10 @@ struct CareInfo {
   int closed_loop_factorizations = 0;
   /// The solve started from a previous or given solution.
   bool warm_start = false;
+  /// Relative residual of the warm start (NaN for a cold solve).
+  double initial_residual = 0.0;
+  /// The warm start was the linear predictor through the last two solutions.
+  bool predicted = false;
   /// The Schur method ran (always for a cold solve).
   bool schur_method = false;
   /// A warm solve fell back to the Schur method; fallback_reason says why.

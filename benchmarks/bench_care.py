@@ -1,0 +1,250 @@
+"""Benchmark of the CARE solvers: cablerobot (cold Schur, warm Newton) vs SciPy vs SLICOT SB02MD.
+
+Run (BLAS pinned to one thread; ``pip install slycot threadpoolctl mpmath`` for the SB02MD
+column and the badly-scaled reference):
+
+    OPENBLAS_NUM_THREADS=1 python benchmarks/bench_care.py [--quick]
+
+All solvers get the same matrices in one run; the script prints medians (microseconds), the
+ratios to SciPy, and the relative residuals
+``||A^T X + X A - X G X + Q||_F / (||Q||_F + 2 ||A^T X||_F + ||X G X||_F)``.
+
+Problems: (A, B) pairs with the dual-stage block shape (24 states, 12 inputs):
+A = [[0, I], [A21, A22]], B = [0; B2], Q = 100 I, R = 0.1 I, B2 entries 1e1..1e3. To use the
+controller's true state-dependent pairs along the paper's path, pass them to
+:func:`run_benchmark` (a list of (A, B) pairs; consecutive pairs form the warm sequence).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+from typing import Callable, List, Optional, Sequence, Tuple
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+import scipy.linalg as sla  # noqa: E402
+from threadpoolctl import threadpool_limits  # noqa: E402
+
+import cablerobot  # noqa: E402
+
+try:
+    import slycot  # noqa: E402
+except ImportError:  # pragma: no cover - optional
+    slycot = None
+
+Pair = Tuple[np.ndarray, np.ndarray]
+
+
+def dual_stage_random_pairs(count: int, seed: int = 0, half: int = 12) -> List[Pair]:
+    """Random (A, B) of the dual-stage block shape (independent problems, for cold solves)."""
+    rng = np.random.default_rng(seed)
+    pairs = []
+    for _ in range(count):
+        A21 = 10.0 * rng.standard_normal((half, half))
+        A22 = rng.standard_normal((half, half))
+        B2 = rng.standard_normal((half, half)) * 10.0 ** rng.uniform(1, 3, (half, 1))
+        A = np.block([[np.zeros((half, half)), np.eye(half)], [A21, A22]])
+        B = np.vstack([np.zeros((half, half)), B2])
+        pairs.append((np.asfortranarray(A), np.asfortranarray(B)))
+    return pairs
+
+
+def dual_stage_slow_sequence(steps: int, seed: int = 1, half: int = 12,
+                             rate: float = 1e-3) -> List[Pair]:
+    """(A, B) varying slowly and smoothly: A21(t), B2(t) drift by ~rate (relative) per step."""
+    rng = np.random.default_rng(seed)
+    A21, dA21 = 10.0 * rng.standard_normal((half, half)), rng.standard_normal((half, half))
+    A22 = rng.standard_normal((half, half))
+    B2 = rng.standard_normal((half, half)) * 10.0 ** rng.uniform(1, 3, (half, 1))
+    dB2 = rng.standard_normal((half, half)) * np.abs(B2).mean()
+    pairs = []
+    for k in range(steps):
+        s = np.sin(rate * k)
+        A = np.block([[np.zeros((half, half)), np.eye(half)], [A21 + 10.0 * s * dA21, A22]])
+        B = np.vstack([np.zeros((half, half)), B2 + s * dB2])
+        pairs.append((np.asfortranarray(A), np.asfortranarray(B)))
+    return pairs
+
+
+def relative_residual(A, B, Q, R, X) -> float:
+    G = B @ np.linalg.solve(R, B.T)
+    P = X @ A
+    XGX = X @ G @ X
+    return float(np.linalg.norm(P + P.T - XGX + Q)
+                 / (np.linalg.norm(Q) + 2 * np.linalg.norm(P) + np.linalg.norm(XGX)))
+
+
+def sb02md(A, B, Q, R):
+    """SLICOT SB02MD (Schur method, with its scaling) from (A, B, Q, R)."""
+    G = B @ np.linalg.solve(R, B.T)
+    return slycot.sb02md(A.shape[0], A, G, Q, "C")[0]
+
+
+def median_time(call: Callable[[], object], repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        call()
+        times.append(time.perf_counter() - start)
+    return float(np.median(times))
+
+
+def run_benchmark(pairs: Sequence[Pair], sequence: Optional[Sequence[Pair]] = None,
+                  Q: Optional[np.ndarray] = None, R: Optional[np.ndarray] = None,
+                  repeats: int = 5) -> dict:
+    """Time all solvers on the same problems.
+
+    Parameters
+    ----------
+    pairs : sequence of (A, B)
+        Problems for the cold solves (each timed ``repeats`` times, median over all).
+    sequence : sequence of (A, B), optional
+        Consecutive problems for the warm solver (default: ``pairs``). Each warm step is
+        timed once (the solver state moves on); the first (cold) step is excluded.
+    Q, R : numpy.ndarray, optional
+        Weights (default 100 I, 0.1 I).
+    """
+    n, m = pairs[0][1].shape
+    Q = np.asfortranarray(100.0 * np.eye(n) if Q is None else Q)
+    R = np.asfortranarray(0.1 * np.eye(m) if R is None else R)
+    sequence = pairs if sequence is None else sequence
+    solvers = {
+        "cablerobot cold": lambda A, B: cablerobot.solve_care(A, B, Q, R),
+        "scipy": lambda A, B: sla.solve_continuous_are(A, B, Q, R),
+    }
+    if slycot is not None:
+        solvers["slycot SB02MD"] = lambda A, B: sb02md(A, B, Q, R)
+    results = {}
+    for name, solve in solvers.items():
+        times, residuals = [], []
+        for A, B in pairs:
+            X = solve(A, B)
+            residuals.append(relative_residual(A, B, Q, R, X))
+            times.append(median_time(lambda: solve(A, B), repeats))
+        results[name] = (float(np.median(times)), float(np.max(residuals)))
+    # Warm: one solver along the sequence.
+    solver = cablerobot.CareSolver()
+    solver.solve(*sequence[0], Q, R)
+    times, residuals, iterations, fallbacks, factorizations = [], [], [], 0, []
+    for A, B in sequence[1:]:
+        start = time.perf_counter()
+        X = solver.solve(A, B, Q, R)
+        times.append(time.perf_counter() - start)
+        info = solver.info
+        residuals.append(relative_residual(A, B, Q, R, X))
+        iterations.append(info.iterations)
+        factorizations.append(info.closed_loop_factorizations)
+        fallbacks += int(info.fallback)
+    results["cablerobot warm step"] = (float(np.median(times)), float(np.max(residuals)))
+    results["_warm_stats"] = dict(
+        iterations=float(np.mean(iterations)), factorizations=float(np.mean(factorizations)),
+        fallbacks=fallbacks, steps=len(sequence) - 1)
+    # Warm sequence against SciPy on the same sequence (agreement).
+    X_ref = sla.solve_continuous_are(*sequence[-1], Q, R)
+    results["_warm_difference"] = float(np.linalg.norm(solver.solution - X_ref)
+                                        / np.linalg.norm(X_ref))
+    return results
+
+
+# ---- badly scaled problems -------------------------------------------------------------------
+
+def badly_scaled_problem(rng, n: int = 8, m: int = 4, span: float = 6.0):
+    """Random problem seen through x = T z, T = diag(10^k), k in [-span/2, span/2]: entries of
+    A, B, Q spanning about 10^-span..10^span."""
+    A = rng.standard_normal((n, n))
+    B = rng.standard_normal((n, m))
+    C = rng.standard_normal((n, n))
+    Q = C.T @ C + 0.1 * np.eye(n)
+    R = np.eye(m)
+    t = 10.0 ** np.linspace(-span / 2, span / 2, n)
+    A = A * t[None, :] / t[:, None]
+    B = B / t[:, None]
+    Q = Q * t[:, None] * t[None, :]
+    return A, B, Q, R
+
+
+def reference_solution(A, B, Q, R, X, iterations: int = 4):
+    """X refined by Newton with the residual in 50-digit arithmetic (mpmath): the exact
+    solution of the given double-precision data to about double precision."""
+    import mpmath
+
+    mpmath.mp.dps = 50
+    n = A.shape[0]
+    Am, Bm, Qm, Rm = (mpmath.matrix(M.tolist()) for M in (A, B, Q, R))
+    Gm = Bm * mpmath.inverse(Rm) * Bm.T
+    Xm = mpmath.matrix(X.tolist())
+    G = np.array(Gm.tolist(), dtype=float)
+    for _ in range(iterations):
+        Res = Am.T * Xm + Xm * Am - Xm * Gm * Xm + Qm
+        res = np.array(Res.tolist(), dtype=float)
+        Xd = np.array(Xm.tolist(), dtype=float)
+        D = sla.solve_continuous_lyapunov((A - G @ Xd).T, -res)
+        D = (D + D.T) / 2
+        Xm = Xm + mpmath.matrix(D.tolist())
+    return np.array(Xm.tolist(), dtype=float).reshape(n, n)
+
+
+def badly_scaled(count: int) -> Optional[dict]:
+    try:
+        import mpmath  # noqa: F401
+    except ImportError:
+        return None
+    rng = np.random.default_rng(5)
+    errors = {"cablerobot cold": [], "scipy": []}
+    if slycot is not None:
+        errors["slycot SB02MD"] = []
+    for _ in range(count):
+        A, B, Q, R = badly_scaled_problem(rng)
+        X_ref = reference_solution(A, B, Q, R, sla.solve_continuous_are(A, B, Q, R))
+        # Entrywise error relative to sqrt(x_ii x_jj) (the scale of each entry).
+        scale = np.sqrt(np.outer(np.diag(X_ref), np.diag(X_ref)))
+        for name, solve in (("cablerobot cold", cablerobot.solve_care),
+                            ("scipy", sla.solve_continuous_are),
+                            ("slycot SB02MD", sb02md if slycot is not None else None)):
+            if solve is None:
+                continue
+            X = solve(A, B, Q, R)
+            errors[name].append(float(np.max(np.abs(X - X_ref) / scale)))
+    return {name: (float(np.median(e)), float(np.max(e))) for name, e in errors.items()}
+
+
+def main(argv: Optional[Sequence[str]] = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="fewer problems")
+    args = parser.parse_args(argv)
+    count, steps, repeats, scaled = (8, 100, 3, 4) if args.quick else (30, 1000, 5, 12)
+    with threadpool_limits(1):
+        pairs = dual_stage_random_pairs(count)
+        sequence = dual_stage_slow_sequence(steps)
+        results = run_benchmark(pairs, sequence, repeats=repeats)
+        scaled_errors = badly_scaled(scaled)
+    scipy_time = results["scipy"][0]
+    print(f"CARE, 24 states, 12 inputs (dual-stage block shape), {count} cold problems, "
+          f"warm sequence of {steps} steps; BLAS threads = 1")
+    print(f"{'solver':24s} {'median [us]':>12s} {'SciPy / this':>13s} {'max rel. residual':>18s}")
+    for name in ("cablerobot cold", "cablerobot warm step", "scipy", "slycot SB02MD"):
+        if name not in results:
+            print(f"{name:24s} {'(pip install slycot)':>12s}")
+            continue
+        t, r = results[name]
+        print(f"{name:24s} {t * 1e6:12.1f} {scipy_time / t:13.1f} {r:18.1e}")
+    stats = results["_warm_stats"]
+    print(f"warm: {stats['iterations']:.2f} Newton corrections and {stats['factorizations']:.2f} "
+          f"closed-loop Schur forms per step, {stats['fallbacks']} fallbacks in "
+          f"{stats['steps']} steps; last X vs SciPy: {results['_warm_difference']:.1e}")
+    if "slycot SB02MD" in results:
+        print(f"cold / SB02MD time: {results['cablerobot cold'][0] / results['slycot SB02MD'][0]:.2f}")
+    if scaled_errors is None:
+        print("badly scaled: skipped (pip install mpmath)")
+    else:
+        print(f"badly scaled (entries 1e-6..1e6, n = 8, {scaled} problems): max_ij "
+              "|X - X_ref| / sqrt(x_ii x_jj), median / max")
+        for name, (med, worst) in scaled_errors.items():
+            print(f"  {name:22s} {med:9.1e} {worst:9.1e}")
+
+
+if __name__ == "__main__":
+    main()

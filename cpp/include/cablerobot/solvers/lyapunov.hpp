@@ -1,0 +1,21 @@
+// Kernel of the Bartels-Stewart method for the continuous Lyapunov equation in real Schur
+// coordinates, used by the CARE Newton iteration (cablerobot/solvers/care.hpp).
+#pragma once
+
+#include <Eigen/Core>
+
+namespace cablerobot::solvers {
+
+/// Solves T^T Y + Y T = C in place for symmetric Y (n x n), T quasi-upper-triangular in
+/// LAPACK's real Schur form (1x1 and 2x2 diagonal blocks; a 2x2 block is marked by a nonzero
+/// subdiagonal entry). Only the lower triangle of C is read; on return C holds Y (both
+/// triangles). Column-block forward substitution with the symmetric rank-2 trailing update
+/// (about n^3 flops, half of a general Sylvester solve); no allocation.
+/// @return false (C then undefined) when a block equation T_kk^T Y + Y T_ll = R is singular
+///         to working precision: eigenvalues with lambda_i + lambda_j ~ 0, i.e. T is not
+///         Hurwitz (pivot below 100 eps max|T|).
+/// @throws std::invalid_argument T or C not square or of different sizes.
+bool solve_schur_lyapunov(const Eigen::Ref<const Eigen::MatrixXd>& T,
+                          Eigen::Ref<Eigen::MatrixXd> C);
+
+}  // namespace cablerobot::solvers
