@@ -185,6 +185,7 @@ def dual_stage_like(s, h=6):
 
 def test_solver_sequence_matches_scipy():
     solver = CareSolver()
+    predicted = 0
     for k in range(30):
         A, B, Q, R = dual_stage_like(1e-3 * k)
         X = solver.solve(A, B, Q, R)
@@ -195,9 +196,26 @@ def test_solver_sequence_matches_scipy():
         X_ref = sla.solve_continuous_are(A, B, Q, R)
         np.testing.assert_allclose(X, X_ref, rtol=0, atol=1e-9 * np.linalg.norm(X_ref))
         assert info.relative_residual <= 1e-12
+        if k > 0:
+            assert info.initial_residual >= info.relative_residual
+        predicted += int(info.predicted)
         np.testing.assert_allclose(solver.gain, np.linalg.solve(R, B.T @ X), rtol=1e-10,
                                    atol=1e-10 * np.abs(solver.gain).max())
     assert solver.closed_loop_abscissa() < 0
+    assert predicted >= 20  # the linear predictor is used along a smooth sequence
+
+
+def test_predictor_and_schur_reuse_do_not_change_the_solution():
+    plain = CareSolver(CareOptions(extrapolate=False, reuse_schur=False))
+    fast = CareSolver()
+    for k in range(10):
+        A, B, Q, R = dual_stage_like(1e-3 * k)
+        X1 = plain.solve(A, B, Q, R)
+        X2 = fast.solve(A, B, Q, R)
+        np.testing.assert_allclose(X1, X2, rtol=0, atol=1e-10 * np.linalg.norm(X1))
+        assert not plain.info.predicted
+        if k > 0:
+            assert plain.info.closed_loop_factorizations == plain.info.iterations
 
 
 def test_solver_pickles_and_resumes_warm():
