@@ -1,0 +1,121 @@
+// A small RAII front end to SUNDIALS CVODE (BDF, Newton iteration, dense direct linear
+// solver): what the closed-loop simulation integrates with (DESIGN section 5).
+//
+// The SUNDIALS objects (context, state vector, dense matrix, linear solver, CVODE memory)
+// are owned by one CvodeIntegrator and freed in its destructor. Every CVODE return flag is
+// checked; a failure becomes a SimulationError whose message names the CVODE function, its
+// flag, CVODE's own explanation and the time reached, never an abort or a printout.
+#pragma once
+
+#include <Eigen/Core>
+#include <exception>
+#include <string>
+
+#include "cablerobot/simulation/simulation_error.hpp"
+
+struct _generic_N_Vector;
+struct _generic_SUNMatrix;
+struct _generic_SUNLinearSolver;
+struct _SUNContext;
+
+namespace cablerobot {
+
+/// A first-order system dy/dt = f(t, y) of fixed size.
+class OdeSystem {
+ public:
+  virtual ~OdeSystem() = default;
+  /// Number of states.
+  virtual int size() const = 0;
+  /// Writes f(t, y) into ydot. Called many times per step: it must not allocate. It may
+  /// throw: the integrator stops and rethrows the exception from the call that integrates.
+  virtual void rhs(double t, const Eigen::Ref<const Eigen::VectorXd>& y,
+                   Eigen::Ref<Eigen::VectorXd> ydot) = 0;
+  /// Whether jacobian() is implemented; if not, CVODE uses difference quotients of rhs().
+  virtual bool has_jacobian() const { return false; }
+  /// Writes df/dy at (t, y) into jac (size x size, column major). `fy` = f(t, y).
+  virtual void jacobian(double /*t*/, const Eigen::Ref<const Eigen::VectorXd>& /*y*/,
+                        const Eigen::Ref<const Eigen::VectorXd>& /*fy*/,
+                        Eigen::Ref<Eigen::MatrixXd> /*jac*/) {}
+};
+
+/// Settings of the integrator.
+struct CvodeOptions {
+  double rtol = 1e-8;          ///< relative tolerance (> 0)
+  double atol = 1e-10;         ///< absolute tolerance, every state (> 0)
+  long max_steps = 500000;     ///< internal steps allowed per advance() call
+  double max_step = 0.0;       ///< largest step [s]; 0 = no limit
+  int max_order = 5;           ///< BDF order limit, 1..5
+  /// Name used as the prefix of error messages ("<context> fails: CVODE ...").
+  std::string context = "simulate";
+};
+
+/// Counters CVODE keeps (cumulative since construction, across re-initialisations).
+struct CvodeStatistics {
+  long steps = 0;                   ///< internal time steps
+  long rhs_evaluations = 0;         ///< f evaluations by the stepper
+  long jacobian_rhs_evaluations = 0;///< f evaluations for difference-quotient Jacobians
+  long jacobian_evaluations = 0;    ///< Jacobian evaluations
+  long linear_solver_setups = 0;    ///< LU factorisations of I - gamma J
+  long nonlinear_iterations = 0;    ///< Newton iterations
+  long nonlinear_convergence_failures = 0;
+  long error_test_failures = 0;
+  long reinitialisations = 0;       ///< CVodeReInit calls (restarts)
+};
+
+/// CVODE with BDF and a dense Newton solver on an OdeSystem. Not copyable or movable (CVODE
+/// keeps a pointer to it). The system must outlive the integrator.
+class CvodeIntegrator {
+ public:
+  /// @throws std::invalid_argument for non-positive tolerances, max_steps or a bad order.
+  CvodeIntegrator(OdeSystem& system, const CvodeOptions& options);
+  ~CvodeIntegrator();
+  CvodeIntegrator(const CvodeIntegrator&) = delete;
+  CvodeIntegrator& operator=(const CvodeIntegrator&) = delete;
+
+  /// Starts (or restarts: CVodeReInit, order 1, fresh step size) the integration at
+  /// (t0, y0). A restart is what a discontinuity of f at t0 calls for.
+  /// @throws std::invalid_argument if y0 has the wrong size or is not finite.
+  void restart(double t0, const Eigen::Ref<const Eigen::VectorXd>& y0);
+
+  /// Integrates from the current time to `tout` without stepping past `tstop`
+  /// (tout <= tstop; f is never evaluated beyond tstop, so f may jump there). Returns the
+  /// state at tout (interpolated by CVODE if tout < the last internal step).
+  /// @throws SimulationError if CVODE fails (the message says how and at what time), or the
+  ///         exception that OdeSystem::rhs threw. @throws std::logic_error before restart().
+  const Eigen::VectorXd& advance(double tout, double tstop);
+
+  /// Current time and state (after restart() or advance()).
+  double time() const { return t_; }
+  const Eigen::VectorXd& state() const { return y_; }
+  CvodeStatistics statistics() const;
+
+ private:
+  static int rhs_callback(double t, _generic_N_Vector* y, _generic_N_Vector* ydot, void* self);
+  static int jacobian_callback(double t, _generic_N_Vector* y, _generic_N_Vector* fy,
+                               _generic_SUNMatrix* jac, void* self, _generic_N_Vector*,
+                               _generic_N_Vector*, _generic_N_Vector*);
+  static void error_callback(int code, const char* module, const char* function, char* msg,
+                             void* self);
+  void release();
+  void check(int flag, const char* function) const;
+  [[noreturn]] void fail(int flag, const char* function) const;
+
+  OdeSystem& system_;
+  CvodeOptions options_;
+  int n_;
+  _SUNContext* context_ = nullptr;
+  _generic_N_Vector* y_vector_ = nullptr;
+  _generic_SUNMatrix* matrix_ = nullptr;
+  _generic_SUNLinearSolver* linear_solver_ = nullptr;
+  void* cvode_ = nullptr;
+  bool initialised_ = false;
+  long reinitialisations_ = 0;
+  double t_ = 0.0;
+  Eigen::VectorXd y_;
+  std::exception_ptr pending_;   // thrown by the system inside a callback
+  std::string last_message_;     // CVODE's explanation of its last error
+  bool non_finite_rhs_ = false;  // the last failure was a non-finite f ...
+  double non_finite_time_ = 0.0; // ... evaluated at this time
+};
+
+}  // namespace cablerobot

@@ -1,0 +1,210 @@
+#include "cablerobot/simulation/cvode_integrator.hpp"
+
+#include <cvode/cvode.h>
+#include <nvector/nvector_serial.h>
+#include <sundials/sundials_context.h>
+#include <sunlinsol/sunlinsol_dense.h>
+#include <sunmatrix/sunmatrix_dense.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <sstream>
+#include <stdexcept>
+
+namespace cablerobot {
+namespace {
+
+std::string format_time(double t) {
+  std::ostringstream out;
+  out.precision(10);
+  out << t;
+  return out.str();
+}
+
+}  // namespace
+
+CvodeIntegrator::CvodeIntegrator(OdeSystem& system, const CvodeOptions& options)
+    : system_(system), options_(options), n_(system.size()) {
+  const std::string where = options_.context + " fails: ";
+  if (n_ <= 0) throw std::invalid_argument(where + "the ODE system has no states");
+  if (!(options_.rtol > 0.0) || !std::isfinite(options_.rtol))
+    throw std::invalid_argument(where + "rtol must be a positive number, got " +
+                                format_time(options_.rtol));
+  if (!(options_.atol > 0.0) || !std::isfinite(options_.atol))
+    throw std::invalid_argument(where + "atol must be a positive number, got " +
+                                format_time(options_.atol));
+  if (options_.max_steps <= 0)
+    throw std::invalid_argument(where + "max_steps must be positive");
+  if (!(options_.max_step >= 0.0))
+    throw std::invalid_argument(where + "max_step must be >= 0 (0 = no limit)");
+  if (options_.max_order < 1 || options_.max_order > 5)
+    throw std::invalid_argument(where + "max_order must be in 1..5");
+  y_ = Eigen::VectorXd::Zero(n_);
+
+  // Whatever was allocated before a failing step is released again before the throw.
+  try {
+    if (SUNContext_Create(nullptr, &context_) != 0 || context_ == nullptr)
+      throw SimulationError(where + "CVODE SUNContext_Create failed");
+    y_vector_ = N_VNew_Serial(n_, context_);
+    if (y_vector_ == nullptr) throw SimulationError(where + "CVODE N_VNew_Serial failed");
+    N_VConst(0.0, y_vector_);
+    cvode_ = CVodeCreate(CV_BDF, context_);
+    if (cvode_ == nullptr) throw SimulationError(where + "CVODE CVodeCreate failed");
+    check(CVodeSetErrHandlerFn(cvode_, &CvodeIntegrator::error_callback, this),
+          "CVodeSetErrHandlerFn");
+    check(CVodeInit(cvode_, &CvodeIntegrator::rhs_callback, 0.0, y_vector_), "CVodeInit");
+    check(CVodeSetUserData(cvode_, this), "CVodeSetUserData");
+    check(CVodeSStolerances(cvode_, options_.rtol, options_.atol), "CVodeSStolerances");
+    check(CVodeSetMaxNumSteps(cvode_, options_.max_steps), "CVodeSetMaxNumSteps");
+    check(CVodeSetMaxOrd(cvode_, options_.max_order), "CVodeSetMaxOrd");
+    if (options_.max_step > 0.0)
+      check(CVodeSetMaxStep(cvode_, options_.max_step), "CVodeSetMaxStep");
+    matrix_ = SUNDenseMatrix(n_, n_, context_);
+    if (matrix_ == nullptr) throw SimulationError(where + "CVODE SUNDenseMatrix failed");
+    linear_solver_ = SUNLinSol_Dense(y_vector_, matrix_, context_);
+    if (linear_solver_ == nullptr) throw SimulationError(where + "CVODE SUNLinSol_Dense failed");
+    check(CVodeSetLinearSolver(cvode_, linear_solver_, matrix_), "CVodeSetLinearSolver");
+    if (system_.has_jacobian())
+      check(CVodeSetJacFn(cvode_, &CvodeIntegrator::jacobian_callback), "CVodeSetJacFn");
+  } catch (...) {
+    release();
+    throw;
+  }
+}
+
+CvodeIntegrator::~CvodeIntegrator() { release(); }
+
+void CvodeIntegrator::release() {
+  if (cvode_ != nullptr) CVodeFree(&cvode_);
+  if (linear_solver_ != nullptr) SUNLinSolFree(linear_solver_);
+  if (matrix_ != nullptr) SUNMatDestroy(matrix_);
+  if (y_vector_ != nullptr) N_VDestroy(y_vector_);
+  if (context_ != nullptr) SUNContext_Free(&context_);
+  cvode_ = nullptr;
+  linear_solver_ = nullptr;
+  matrix_ = nullptr;
+  y_vector_ = nullptr;
+  context_ = nullptr;
+}
+
+void CvodeIntegrator::restart(double t0, const Eigen::Ref<const Eigen::VectorXd>& y0) {
+  if (y0.size() != n_)
+    throw std::invalid_argument(options_.context + " fails: initial state has size " +
+                                std::to_string(y0.size()) + ", expected " +
+                                std::to_string(n_));
+  if (!y0.allFinite() || !std::isfinite(t0))
+    throw std::invalid_argument(options_.context + " fails: the state at t = " +
+                                format_time(t0) + " is not finite");
+  Eigen::Map<Eigen::VectorXd>(N_VGetArrayPointer(y_vector_), n_) = y0;
+  check(CVodeReInit(cvode_, t0, y_vector_), "CVodeReInit");
+  if (initialised_) ++reinitialisations_;
+  initialised_ = true;
+  t_ = t0;
+  y_ = y0;
+}
+
+const Eigen::VectorXd& CvodeIntegrator::advance(double tout, double tstop) {
+  if (!initialised_)
+    throw std::logic_error(options_.context + " fails: CvodeIntegrator::advance before restart");
+  if (!(tout <= tstop) || !(tout >= t_))
+    throw std::invalid_argument(options_.context + " fails: advance(tout = " +
+                                format_time(tout) + ", tstop = " + format_time(tstop) +
+                                ") from t = " + format_time(t_) +
+                                ": expected t <= tout <= tstop");
+  if (tout == t_) return y_;
+  check(CVodeSetStopTime(cvode_, tstop), "CVodeSetStopTime");
+  non_finite_rhs_ = false;
+  last_message_.clear();
+  double t_reached = t_;
+  const int flag = CVode(cvode_, tout, y_vector_, &t_reached, CV_NORMAL);
+  if (pending_) {
+    std::exception_ptr error = pending_;
+    pending_ = nullptr;
+    std::rethrow_exception(error);
+  }
+  t_ = t_reached;
+  if (flag < 0) fail(flag, "CVode");
+  y_ = Eigen::Map<const Eigen::VectorXd>(N_VGetArrayPointer(y_vector_), n_);
+  return y_;
+}
+
+CvodeStatistics CvodeIntegrator::statistics() const {
+  CvodeStatistics s;
+  if (cvode_ == nullptr) return s;
+  check(CVodeGetNumSteps(cvode_, &s.steps), "CVodeGetNumSteps");
+  check(CVodeGetNumRhsEvals(cvode_, &s.rhs_evaluations), "CVodeGetNumRhsEvals");
+  check(CVodeGetNumLinRhsEvals(cvode_, &s.jacobian_rhs_evaluations), "CVodeGetNumLinRhsEvals");
+  check(CVodeGetNumJacEvals(cvode_, &s.jacobian_evaluations), "CVodeGetNumJacEvals");
+  check(CVodeGetNumLinSolvSetups(cvode_, &s.linear_solver_setups), "CVodeGetNumLinSolvSetups");
+  check(CVodeGetNumNonlinSolvIters(cvode_, &s.nonlinear_iterations),
+        "CVodeGetNumNonlinSolvIters");
+  check(CVodeGetNumNonlinSolvConvFails(cvode_, &s.nonlinear_convergence_failures),
+        "CVodeGetNumNonlinSolvConvFails");
+  check(CVodeGetNumErrTestFails(cvode_, &s.error_test_failures), "CVodeGetNumErrTestFails");
+  s.reinitialisations = reinitialisations_;
+  return s;
+}
+
+int CvodeIntegrator::rhs_callback(double t, N_Vector y, N_Vector ydot, void* user_data) {
+  auto* self = static_cast<CvodeIntegrator*>(user_data);
+  const int n = self->n_;
+  Eigen::Map<const Eigen::VectorXd> y_map(N_VGetArrayPointer(y), n);
+  Eigen::Map<Eigen::VectorXd> ydot_map(N_VGetArrayPointer(ydot), n);
+  try {
+    self->system_.rhs(t, y_map, ydot_map);
+  } catch (...) {
+    self->pending_ = std::current_exception();
+    return -1;  // unrecoverable: CVODE returns at once, advance() rethrows
+  }
+  if (!ydot_map.allFinite()) {
+    // Unrecoverable: with a recoverable flag CVODE shrinks the step towards zero and only
+    // gives up after max_steps, which hides where the state diverged.
+    self->non_finite_rhs_ = true;
+    self->non_finite_time_ = t;
+    return -1;
+  }
+  return 0;
+}
+
+int CvodeIntegrator::jacobian_callback(double t, N_Vector y, N_Vector fy, SUNMatrix jac,
+                                       void* user_data, N_Vector, N_Vector, N_Vector) {
+  auto* self = static_cast<CvodeIntegrator*>(user_data);
+  const int n = self->n_;
+  Eigen::Map<const Eigen::VectorXd> y_map(N_VGetArrayPointer(y), n);
+  Eigen::Map<const Eigen::VectorXd> fy_map(N_VGetArrayPointer(fy), n);
+  Eigen::Map<Eigen::MatrixXd> jac_map(SUNDenseMatrix_Data(jac), n, n);  // column major
+  try {
+    self->system_.jacobian(t, y_map, fy_map, jac_map);
+  } catch (...) {
+    self->pending_ = std::current_exception();
+    return -1;
+  }
+  return jac_map.allFinite() ? 0 : 1;
+}
+
+void CvodeIntegrator::error_callback(int code, const char* /*module*/, const char* /*function*/,
+                                     char* msg, void* user_data) {
+  if (code == CV_WARNING) return;  // warnings (e.g. t + h == t) are not failures
+  auto* self = static_cast<CvodeIntegrator*>(user_data);
+  self->last_message_ = (msg != nullptr) ? msg : "";
+}
+
+void CvodeIntegrator::check(int flag, const char* function) const {
+  if (flag < 0) fail(flag, function);
+}
+
+void CvodeIntegrator::fail(int flag, const char* function) const {
+  std::string message = options_.context + " fails: CVODE " + function + " returned ";
+  char* name = CVodeGetReturnFlagName(flag);
+  message += (name != nullptr) ? name : std::to_string(flag);
+  // CVodeGetReturnFlagName returns a malloc'ed string.
+  std::free(name);
+  message += " at t = " + format_time(t_);
+  if (non_finite_rhs_)
+    message += " (the right-hand side was not finite at t = " + format_time(non_finite_time_) +
+               ": the state diverged)";
+  if (!last_message_.empty()) message += " (CVODE: " + last_message_ + ")";
+  throw SimulationError(message);
+}
+
+}  // namespace cablerobot
