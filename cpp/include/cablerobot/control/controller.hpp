@@ -1,0 +1,118 @@
+// Motor-torque controllers of a cable robot (DESIGN section 5), behind one interface.
+//
+// State x = [X; X'] (2n), inputs tau (m motor torques). Every controller works with its own
+// model of the robot: the same Robot, but with the payload it assumes (model_payload), which
+// may differ from the plant's (load uncertainty, the paper's Figs. 7 and 12).
+//   SDRE:             tau = tau_ff(t) - K(x) (x - x_d),  K re-solved at each gain update
+//   LQR:              the same law, K computed once at the home pose [X_home; 0]
+//   open loop:        tau = tau_ff(t)
+//   computed torque:  tau = inverse dynamics of X''_d + Kd (X'_d - X') + Kp (X_d - X)
+//                     at the current (X, X')
+// tau_ff = inverse dynamics of the desired (X_d, X'_d, X''_d) with the controller's model.
+// See docs/controllers.md.
+#pragma once
+
+#include <Eigen/Core>
+#include <memory>
+#include <string>
+
+#include "cablerobot/model/robot.hpp"
+
+namespace cablerobot {
+
+/// The desired motion at one time t (each vector n).
+struct DesiredMotion {
+  double t = 0.0;
+  Eigen::VectorXd X, Xd, Xdd;
+  DesiredMotion() = default;
+  explicit DesiredMotion(int n)
+      : X(Eigen::VectorXd::Zero(n)), Xd(Eigen::VectorXd::Zero(n)), Xdd(Eigen::VectorXd::Zero(n)) {}
+};
+
+/// Counters a controller keeps over a run.
+struct ControllerDiagnostics {
+  long gain_updates = 0;            ///< CARE solves (SDRE)
+  long care_fallbacks = 0;          ///< warm solves that fell back to the Schur method
+  long care_iterations = 0;         ///< Newton corrections, summed
+  double max_care_residual = 0.0;   ///< largest relative CARE residual
+  long gravity_terms_dropped = 0;   ///< gravity factors left out near z = 0 (see sdre.hpp)
+};
+
+/// One controller. Not thread-safe (it keeps workspaces and warm starts): one per run.
+class Controller {
+ public:
+  /// @throws std::invalid_argument for a negative or non-finite model payload.
+  Controller(const Robot& robot, double model_payload);
+  virtual ~Controller() = default;
+  Controller(const Controller&) = delete;
+  Controller& operator=(const Controller&) = delete;
+
+  /// "sdre", "lqr", "open_loop", "computed_torque".
+  virtual std::string name() const = 0;
+  /// Whether update_gain() does any work (only the SDRE re-solves its gain).
+  virtual bool has_state_dependent_gain() const { return false; }
+  /// Whether tau depends on the state at all (false for open loop).
+  virtual bool has_feedback() const { return true; }
+  /// Forgets warm starts, cached values and counters: the next run starts afresh.
+  virtual void reset();
+  /// Re-computes the gain from the state x at time t (SDRE: state-dependent matrices and a
+  /// warm-started CARE); a no-op for the others. The gain is then held until the next call.
+  /// @throws SimulationError if no stabilising gain exists at x.
+  virtual void update_gain(double t, const Eigen::Ref<const Eigen::VectorXd>& x);
+  /// Motor torques tau (m) at state x for the desired motion at desired.t. Allocates nothing.
+  virtual void torques(const DesiredMotion& desired, const Eigen::Ref<const Eigen::VectorXd>& x,
+                       Eigen::Ref<Eigen::VectorXd> tau) = 0;
+  virtual ControllerDiagnostics diagnostics() const { return diagnostics_; }
+
+  const Robot& robot() const { return robot_; }
+  double model_payload() const { return model_payload_; }
+  int num_states() const { return 2 * robot_.num_coordinates(); }
+  int num_inputs() const { return robot_.num_cables(); }
+
+ protected:
+  /// tau_ff at desired.t: inverse dynamics of (X_d, X'_d, X''_d) with the controller's model
+  /// (cached: the many right-hand-side evaluations at one time share it).
+  const Eigen::VectorXd& feedforward(const DesiredMotion& desired);
+
+  const Robot& robot_;
+  double model_payload_;
+  ModelEvaluation model_;  // the controller's model, for the feedforward and others
+  ControllerDiagnostics diagnostics_;
+
+ private:
+  Eigen::VectorXd feedforward_torques_;
+  Eigen::VectorXd feedforward_tensions_;
+  double feedforward_time_;
+  bool feedforward_valid_ = false;
+};
+
+/// Which controller.
+enum class ControllerType { kSdre, kLqr, kOpenLoop, kComputedTorque };
+
+/// "sdre" / "lqr" / "open_loop" / "computed_torque". @throws std::invalid_argument.
+ControllerType parse_controller_type(const std::string& name);
+std::string to_string(ControllerType type);
+
+/// Everything that defines a controller; empty matrices/vectors mean the defaults.
+struct ControllerSettings {
+  ControllerType type = ControllerType::kSdre;
+  double model_payload = 0.0;  ///< the payload the controller's model assumes [kg]
+  Eigen::MatrixXd Q;           ///< SDRE/LQR state weight (2n x 2n); default 100 I
+  Eigen::MatrixXd R;           ///< SDRE/LQR input weight (m x m); default 0.1 I
+  Eigen::VectorXd kp;          ///< computed torque, diagonal of Kp (n) [1/s^2]; default 2500
+  Eigen::VectorXd kd;          ///< computed torque, diagonal of Kd (n) [1/s]; default 100
+  /// SDRE gravity factor G_ii = D_i / X_i is left out where |X_i| is below this [m].
+  double gravity_factor_min_height = 0.01;
+};
+
+/// Default weights and gains (the paper's Table 1; computed torque: omega_n = 50 rad/s,
+/// critically damped).
+inline constexpr double kDefaultStateWeight = 100.0;
+inline constexpr double kDefaultInputWeight = 0.1;
+inline constexpr double kDefaultComputedTorqueFrequency = 50.0;  // rad/s
+
+/// A fresh controller for `robot` (which must outlive it).
+/// @throws std::invalid_argument for weights/gains of the wrong size or invalid values.
+std::unique_ptr<Controller> make_controller(const Robot& robot, const ControllerSettings& settings);
+
+}  // namespace cablerobot

@@ -1,0 +1,69 @@
+// What a run records besides the state: cable interference and compute-time statistics.
+#pragma once
+
+#include <Eigen/Core>
+#include <array>
+#include <limits>
+#include <vector>
+
+#include "cablerobot/model/robot_description.hpp"
+#include "cablerobot/simulation/simulator.hpp"
+
+namespace cablerobot {
+
+/// World positions of every waypoint at X, cable by cable (route order), for a body pose
+/// [x, y, z, psi, theta, phi] with R = Rz(phi) Ry(theta) Rx(psi): p = x_body + R p_local;
+/// ground points as given. `points` must have one entry per waypoint. Allocates nothing.
+void waypoint_positions(const RobotDescription& description, const Eigen::Ref<const Eigen::VectorXd>& X,
+                        std::vector<Eigen::Vector3d>& points);
+
+/// The closest pair of cable segments that share no waypoint (DESIGN section 4).
+struct CableClearance {
+  double distance = std::numeric_limits<double>::infinity();  ///< [m]; inf if no pair exists
+  int cable_a = -1, cable_b = -1;      ///< cables of the closest pair (cable_a <= cable_b)
+  int segment_a = -1, segment_b = -1;  ///< segment index within each cable's route
+};
+
+/// Minimum distance between cable segments. Two segments are compared unless they share a
+/// waypoint: the same body (or the ground) and the same point on it, so that cables meeting
+/// at a common anchor or pulley are not reported as touching there. Non-adjacent segments
+/// of one cable are compared too.
+class CableInterference {
+ public:
+  explicit CableInterference(const RobotDescription& description);
+  /// Number of segment pairs compared.
+  int num_pairs() const { return static_cast<int>(pairs_.size()); }
+  /// Number of waypoints (the size of the `points` argument).
+  int num_points() const { return num_points_; }
+  /// The closest pair at the given waypoint positions (waypoint_positions). Allocates nothing.
+  CableClearance closest(const std::vector<Eigen::Vector3d>& points) const;
+
+ private:
+  struct Pair {
+    int a0, a1, b0, b1;  // point indices of the two segments
+    int cable_a, cable_b, segment_a, segment_b;
+  };
+  std::vector<Pair> pairs_;
+  int num_points_ = 0;
+};
+
+/// Statistics of many durations without storing them: a histogram with logarithmic bins
+/// 0.5 % wide from 1 ns to 100 s (quantiles to 0.5 %), exact count, mean and maximum.
+/// Recording allocates nothing.
+class DurationRecorder {
+ public:
+  DurationRecorder();
+  void add(double seconds);
+  void clear();
+  long count() const { return count_; }
+  TimingStatistics statistics() const;
+
+ private:
+  double quantile(double q) const;  // seconds
+  std::vector<long> bins_;
+  long count_ = 0;
+  double sum_ = 0.0;
+  double max_ = 0.0;
+};
+
+}  // namespace cablerobot

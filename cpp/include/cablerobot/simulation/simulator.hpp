@@ -1,0 +1,137 @@
+// Closed-loop simulation of a cable robot with a controller (DESIGN section 5, docs/simulation.md).
+//
+// Plant: Mt X'' + Nt X' + h + D = -L^T diag(1/r) tau with the plant's payload, integrated by
+// CVODE (BDF, dense Newton) on x = [X; X']. Timing of the controller:
+//   continuous (default)  feedback tau(t, x) evaluated from the current state inside the
+//                         right-hand side; the gain re-solved every 1/gain_rate s and held;
+//                         CVODE stops at every gain update (the right-hand side jumps there).
+//   exact                 the gain re-solved at every right-hand-side evaluation (the fidelity
+//                         reference of the continuous law; slow).
+//   sampled               torques computed at every 1/control_rate s and held (zero-order
+//                         hold); the gain re-solved at the first control sample at or after
+//                         each gain update. Before the run and at every gain update the
+//                         linearised ZOH loop is checked: spectral radius > 1 is an error.
+// Monitors at every output sample: see SimulationResult.
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "cablerobot/control/controller.hpp"
+#include "cablerobot/model/robot.hpp"
+#include "cablerobot/simulation/cvode_integrator.hpp"
+#include "cablerobot/simulation/simulation_error.hpp"
+#include "cablerobot/simulation/trajectory.hpp"
+
+namespace cablerobot {
+
+enum class TimingMode { kContinuous, kExact, kSampled };
+
+/// "continuous" / "exact" / "sampled". @throws std::invalid_argument.
+TimingMode parse_timing_mode(const std::string& name);
+std::string to_string(TimingMode mode);
+
+/// Settings of one run (Python: the keyword arguments of cablerobot.simulate).
+struct SimulationSettings {
+  double payload = 0.0;         ///< the plant's payload [kg]
+  double duration = -1.0;       ///< [s]; < 0: the trajectory's duration
+  TimingMode timing = TimingMode::kContinuous;
+  double gain_rate = 1000.0;    ///< gain updates per second [Hz]
+  double control_rate = 1000.0; ///< torque samples per second, sampled timing [Hz]
+  double output_dt = 1e-3;      ///< monitor sample interval [s]
+  double rtol = 1e-8;           ///< CVODE relative tolerance
+  double atol = 1e-10;          ///< CVODE absolute tolerance (every state)
+  bool stop_on_violation = false;  ///< stop at the first sample that breaks a robot limit
+  /// CVodeReInit at every gain update (continuous/sampled) instead of continuing across
+  /// the gain jump. Off by default: docs/simulation.md shows the measured difference.
+  bool restart_at_gain_update = false;
+  /// x(0) = [X; X'] (2n); empty: the desired state at t = 0.
+  Eigen::VectorXd initial_state;
+  long max_steps = 500000;      ///< CVODE steps allowed between two stops
+};
+
+/// The worst value of a monitored quantity over a run, when, and where.
+struct WorstSample {
+  double value = 0.0;
+  double time = 0.0;
+  int index = -1;   ///< motor or cable (or the first cable of a pair); -1 if none
+  int index2 = -1;  ///< the second cable of a pair; -1 if none
+};
+
+/// The first broken limit of a run (with stop_on_violation, where it stopped).
+struct LimitViolation {
+  std::string limit;  ///< "torque_envelope", "min_tension", "min_cable_distance", "max_tracking_error"
+  double time = 0.0;
+  double value = 0.0;        ///< the monitored value (margin, tension, distance, error)
+  double limit_value = 0.0;  ///< the limit it broke
+  int index = -1;            ///< motor / cable
+  int index2 = -1;           ///< second cable of a pair
+};
+
+/// Median, 99th percentile and maximum of a duration [microseconds].
+struct TimingStatistics {
+  long count = 0;
+  double median_us = 0.0;
+  double p99_us = 0.0;
+  double max_us = 0.0;
+  double mean_us = 0.0;
+};
+
+/// Everything recorded by a run; N samples, every output_dt (and at the end).
+struct SimulationResult {
+  Eigen::VectorXd t;              ///< (N) [s]
+  Eigen::MatrixXd X, Xd;          ///< (N x n) state
+  Eigen::MatrixXd X_desired;      ///< (N x n)
+  Eigen::MatrixXd torques;        ///< (N x m) tau applied at the sample [N m]
+  Eigen::MatrixXd tensions;       ///< (N x m) T = (tau - j beta'' - c beta') / r [N]
+  Eigen::MatrixXd motor_speeds;   ///< (N x m) beta' [rad/s]
+  Eigen::MatrixXd torque_margin;  ///< (N x m) tau_s (1 - |beta'|/omega_0) - |tau| [N m]
+  Eigen::VectorXd min_tension;    ///< (N) [N]
+  Eigen::VectorXi min_tension_cable;  ///< (N)
+  Eigen::VectorXd min_cable_distance; ///< (N) between segments sharing no waypoint [m]; inf if none
+  Eigen::MatrixXi cable_pair;     ///< (N x 2) cables of the closest segment pair; -1 if none
+  Eigen::VectorXd position_error; ///< (N) ||p_ee - p_ee,desired|| [m]
+
+  bool stopped_early = false;     ///< stop_on_violation stopped the run before its end
+  bool has_violation = false;     ///< some sample broke a limit (the first: `violation`)
+  LimitViolation violation;
+
+  WorstSample max_position_error, min_torque_margin, min_tension_worst, min_cable_distance_worst,
+      max_abs_torque;
+
+  TimingStatistics gain_update_time;  ///< per gain update (state-dependent matrices + CARE)
+  TimingStatistics feedback_time;     ///< per feedback (torque) evaluation
+  ControllerDiagnostics controller;
+  CvodeStatistics integrator;
+  double max_spectral_radius = 0.0;   ///< sampled timing: largest ZOH closed-loop radius seen
+  double wall_time_s = 0.0;           ///< the whole run
+  std::string controller_name;
+  std::string timing;
+};
+
+/// Runs `controller` (fresh or reset; reset() is called) on the plant `robot`.
+/// @throws std::invalid_argument for bad settings (sizes, rates, durations, tolerances).
+/// @throws SimulationError for a CVODE failure, a missing stabilising gain, or a sampled
+///         loop found unstable at its rate (the message gives the spectral radius).
+SimulationResult simulate(const Robot& robot, const Trajectory& trajectory, Controller& controller,
+                          const SimulationSettings& settings);
+
+/// The same, with a controller built from `controller_settings` (a pure function of its
+/// inputs: what Python and the executable call).
+SimulationResult simulate(const Robot& robot, const Trajectory& trajectory,
+                          const ControllerSettings& controller_settings,
+                          const SimulationSettings& settings);
+
+/// Column names of the sample table (CSV header; also Python's save_csv), e.g. "t",
+/// "X[B.x]", ..., "tau[c1]", ..., "min_tension", "min_tension_cable", ...
+std::vector<std::string> sample_column_names(const Robot& robot);
+
+/// The sample table of a result, one row per sample, columns as sample_column_names.
+Eigen::MatrixXd sample_table(const SimulationResult& result);
+
+/// Writes the sample table as CSV (header row, then values with 17 significant digits).
+/// @throws std::runtime_error if the file cannot be written.
+void write_samples_csv(const Robot& robot, const SimulationResult& result, const std::string& path);
+
+}  // namespace cablerobot

@@ -1,0 +1,106 @@
+#include "cablerobot/control/controller.hpp"
+
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+#include "cablerobot/control/baseline_controllers.hpp"
+#include "cablerobot/control/sdre.hpp"
+
+namespace cablerobot {
+namespace {
+
+std::string num(double v) {
+  std::ostringstream out;
+  out.precision(6);
+  out << v;
+  return out.str();
+}
+
+void check_model_payload(double payload) {
+  if (!std::isfinite(payload) || payload < 0.0)
+    throw std::invalid_argument("simulate fails: model_payload must be a finite mass >= 0 kg, "
+                                "got " + num(payload));
+}
+
+}  // namespace
+
+Controller::Controller(const Robot& robot, double model_payload)
+    : robot_(robot),
+      model_payload_((check_model_payload(model_payload), model_payload)),
+      model_(robot.make_workspace()),
+      feedforward_torques_(Eigen::VectorXd::Zero(robot.num_cables())),
+      feedforward_tensions_(Eigen::VectorXd::Zero(robot.num_cables())),
+      feedforward_time_(0.0) {}
+
+void Controller::reset() {
+  feedforward_valid_ = false;
+  diagnostics_ = ControllerDiagnostics{};
+}
+
+void Controller::update_gain(double, const Eigen::Ref<const Eigen::VectorXd>&) {}
+
+const Eigen::VectorXd& Controller::feedforward(const DesiredMotion& desired) {
+  if (feedforward_valid_ && desired.t == feedforward_time_) return feedforward_torques_;
+  robot_.evaluate(desired.X, desired.Xd, model_payload_, model_);
+  robot_.inverse_dynamics(model_, desired.Xdd, feedforward_tensions_, feedforward_torques_);
+  feedforward_time_ = desired.t;
+  feedforward_valid_ = true;
+  return feedforward_torques_;
+}
+
+ControllerType parse_controller_type(const std::string& name) {
+  if (name == "sdre") return ControllerType::kSdre;
+  if (name == "lqr") return ControllerType::kLqr;
+  if (name == "open_loop") return ControllerType::kOpenLoop;
+  if (name == "computed_torque") return ControllerType::kComputedTorque;
+  throw std::invalid_argument("simulate fails: controller must be 'sdre', 'lqr', 'open_loop' or "
+                              "'computed_torque', got '" + name + "'");
+}
+
+std::string to_string(ControllerType type) {
+  switch (type) {
+    case ControllerType::kSdre: return "sdre";
+    case ControllerType::kLqr: return "lqr";
+    case ControllerType::kOpenLoop: return "open_loop";
+    case ControllerType::kComputedTorque: return "computed_torque";
+  }
+  return "unknown";
+}
+
+std::unique_ptr<Controller> make_controller(const Robot& robot,
+                                            const ControllerSettings& settings) {
+  const int n = robot.num_coordinates();
+  const int m = robot.num_cables();
+  switch (settings.type) {
+    case ControllerType::kSdre:
+    case ControllerType::kLqr: {
+      const Eigen::MatrixXd Q = settings.Q.size() == 0
+                                    ? Eigen::MatrixXd(kDefaultStateWeight *
+                                                      Eigen::MatrixXd::Identity(2 * n, 2 * n))
+                                    : settings.Q;
+      const Eigen::MatrixXd R = settings.R.size() == 0
+                                    ? Eigen::MatrixXd(kDefaultInputWeight *
+                                                      Eigen::MatrixXd::Identity(m, m))
+                                    : settings.R;
+      if (settings.type == ControllerType::kSdre)
+        return std::make_unique<SdreController>(robot, settings.model_payload, Q, R,
+                                                settings.gravity_factor_min_height);
+      return std::make_unique<LqrController>(robot, settings.model_payload, Q, R,
+                                             settings.gravity_factor_min_height);
+    }
+    case ControllerType::kOpenLoop:
+      return std::make_unique<OpenLoopController>(robot, settings.model_payload);
+    case ControllerType::kComputedTorque: {
+      const double w = kDefaultComputedTorqueFrequency;
+      const Eigen::VectorXd kp =
+          settings.kp.size() == 0 ? Eigen::VectorXd(Eigen::VectorXd::Constant(n, w * w)) : settings.kp;
+      const Eigen::VectorXd kd =
+          settings.kd.size() == 0 ? Eigen::VectorXd(Eigen::VectorXd::Constant(n, 2.0 * w)) : settings.kd;
+      return std::make_unique<ComputedTorqueController>(robot, settings.model_payload, kp, kd);
+    }
+  }
+  throw std::invalid_argument("simulate fails: unknown controller type");
+}
+
+}  // namespace cablerobot

@@ -1,0 +1,146 @@
+#include "cablerobot/simulation/monitors.hpp"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "cablerobot/simulation/segment_distance.hpp"
+
+namespace cablerobot {
+
+void waypoint_positions(const RobotDescription& description,
+                        const Eigen::Ref<const Eigen::VectorXd>& X,
+                        std::vector<Eigen::Vector3d>& points) {
+  std::size_t k = 0;
+  for (const Cable& cable : description.cables) {
+    for (const Waypoint& waypoint : cable.route) {
+      if (k >= points.size())
+        throw std::invalid_argument("waypoint_positions fails: points has too few entries");
+      if (waypoint.body == kGround) {
+        points[k++] = waypoint.position;
+        continue;
+      }
+      const auto pose = X.segment<6>(6 * waypoint.body);
+      const Eigen::Matrix3d R = (Eigen::AngleAxisd(pose(5), Eigen::Vector3d::UnitZ()) *
+                                 Eigen::AngleAxisd(pose(4), Eigen::Vector3d::UnitY()) *
+                                 Eigen::AngleAxisd(pose(3), Eigen::Vector3d::UnitX()))
+                                    .toRotationMatrix();
+      points[k++] = pose.head<3>() + R * waypoint.position;
+    }
+  }
+}
+
+namespace {
+
+bool same_waypoint(const Waypoint& a, const Waypoint& b) {
+  return a.body == b.body && (a.position - b.position).norm() <= 1e-12;
+}
+
+}  // namespace
+
+CableInterference::CableInterference(const RobotDescription& description) {
+  struct Segment {
+    int p0, p1, cable, index;
+    const Waypoint* w0;
+    const Waypoint* w1;
+  };
+  std::vector<Segment> segments;
+  int point = 0;
+  for (int c = 0; c < static_cast<int>(description.cables.size()); ++c) {
+    const auto& route = description.cables[c].route;
+    for (int s = 0; s + 1 < static_cast<int>(route.size()); ++s)
+      segments.push_back({point + s, point + s + 1, c, s, &route[s], &route[s + 1]});
+    point += static_cast<int>(route.size());
+  }
+  num_points_ = point;
+  for (std::size_t i = 0; i < segments.size(); ++i) {
+    for (std::size_t j = i + 1; j < segments.size(); ++j) {
+      const Segment& a = segments[i];
+      const Segment& b = segments[j];
+      if (same_waypoint(*a.w0, *b.w0) || same_waypoint(*a.w0, *b.w1) ||
+          same_waypoint(*a.w1, *b.w0) || same_waypoint(*a.w1, *b.w1))
+        continue;
+      pairs_.push_back({a.p0, a.p1, b.p0, b.p1, a.cable, b.cable, a.index, b.index});
+    }
+  }
+}
+
+CableClearance CableInterference::closest(const std::vector<Eigen::Vector3d>& points) const {
+  if (static_cast<int>(points.size()) != num_points_)
+    throw std::invalid_argument("CableInterference::closest fails: " +
+                                std::to_string(points.size()) + " points, expected " +
+                                std::to_string(num_points_));
+  CableClearance best;
+  for (const Pair& pair : pairs_) {
+    const double d = segment_segment_distance(points[pair.a0], points[pair.a1], points[pair.b0],
+                                              points[pair.b1])
+                         .distance;
+    if (d < best.distance) {
+      best.distance = d;
+      best.cable_a = pair.cable_a;
+      best.cable_b = pair.cable_b;
+      best.segment_a = pair.segment_a;
+      best.segment_b = pair.segment_b;
+    }
+  }
+  return best;
+}
+
+// ---- DurationRecorder -----------------------------------------------------------------------
+
+namespace {
+constexpr double kMinDuration = 1e-9;   // s
+constexpr double kMaxDuration = 100.0;  // s
+const double kBinRatio = 1.005;
+int bin_count() {
+  return static_cast<int>(std::ceil(std::log(kMaxDuration / kMinDuration) / std::log(kBinRatio))) + 1;
+}
+}  // namespace
+
+DurationRecorder::DurationRecorder() : bins_(bin_count(), 0) {}
+
+void DurationRecorder::clear() {
+  std::fill(bins_.begin(), bins_.end(), 0);
+  count_ = 0;
+  sum_ = 0.0;
+  max_ = 0.0;
+}
+
+void DurationRecorder::add(double seconds) {
+  const double s = std::max(seconds, kMinDuration);
+  int bin = static_cast<int>(std::log(s / kMinDuration) / std::log(kBinRatio));
+  bin = std::min(std::max(bin, 0), static_cast<int>(bins_.size()) - 1);
+  ++bins_[bin];
+  ++count_;
+  sum_ += seconds;
+  max_ = std::max(max_, seconds);
+}
+
+double DurationRecorder::quantile(double q) const {
+  if (count_ == 0) return 0.0;
+  const double target = q * static_cast<double>(count_);
+  long seen = 0;
+  for (std::size_t b = 0; b < bins_.size(); ++b) {
+    seen += bins_[b];
+    if (static_cast<double>(seen) >= target && bins_[b] > 0) {
+      // Geometric centre of the bin, but never above the exact maximum.
+      const double centre = kMinDuration * std::pow(kBinRatio, static_cast<double>(b) + 0.5);
+      return std::min(centre, max_);
+    }
+  }
+  return max_;
+}
+
+TimingStatistics DurationRecorder::statistics() const {
+  TimingStatistics s;
+  s.count = count_;
+  if (count_ == 0) return s;
+  s.median_us = 1e6 * quantile(0.5);
+  s.p99_us = 1e6 * quantile(0.99);
+  s.max_us = 1e6 * max_;
+  s.mean_us = 1e6 * sum_ / static_cast<double>(count_);
+  return s;
+}
+
+}  // namespace cablerobot

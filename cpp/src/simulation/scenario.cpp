@@ -1,0 +1,315 @@
+#include "cablerobot/simulation/scenario.hpp"
+
+#include <cmath>
+#include <fstream>
+#include <set>
+#include <sstream>
+#include <toml++/toml.h>
+
+#include "cablerobot/model/robot.hpp"
+
+namespace cablerobot {
+namespace {
+
+std::string join_path(const std::string& base, const std::string& file) {
+  if (file.empty() || file.front() == '/' || base.empty()) return file;
+  return base + "/" + file;
+}
+
+std::string type_name(const toml::node& node) {
+  switch (node.type()) {
+    case toml::node_type::string: return "a string";
+    case toml::node_type::integer: return "an integer";
+    case toml::node_type::floating_point: return "a number";
+    case toml::node_type::boolean: return "a boolean";
+    case toml::node_type::array: return "an array";
+    case toml::node_type::table: return "a table";
+    default: return "a date/time";
+  }
+}
+
+// Reads one table with a fixed set of keys, naming the file, line and field in every error.
+class Reader {
+ public:
+  Reader(std::string source) : source_(std::move(source)) {}
+
+  [[noreturn]] void fail(const toml::node* where, const std::string& field,
+                         const std::string& what) const {
+    std::string location = source_;
+    if (where != nullptr && where->source().begin.line > 0)
+      location += ":" + std::to_string(where->source().begin.line);
+    throw ScenarioError(location + ": " + field + ": " + what);
+  }
+
+  void only_keys(const toml::table& table, const std::string& prefix,
+                 const std::set<std::string>& allowed) const {
+    for (const auto& [key, node] : table) {
+      const std::string k(key.str());
+      if (!allowed.count(k)) {
+        std::string list;
+        for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
+        fail(&node, prefix + k, "unknown key (expected one of: " + list + ")");
+      }
+    }
+  }
+
+  const toml::table* table(const toml::table& parent, const std::string& key) const {
+    const toml::node* node = parent.get(key);
+    if (node == nullptr) return nullptr;
+    if (!node->is_table()) fail(node, key, "expected a table, got " + type_name(*node));
+    return node->as_table();
+  }
+
+  double number(const toml::node& node, const std::string& field) const {
+    if (auto v = node.value<double>(); v && (node.is_floating_point() || node.is_integer())) {
+      if (!std::isfinite(*v)) fail(&node, field, "expected a finite number, got " + std::to_string(*v));
+      return *v;
+    }
+    fail(&node, field, "expected a number, got " + type_name(node));
+  }
+
+  bool optional_number(const toml::table& t, const std::string& prefix, const std::string& key,
+                       double& out) const {
+    const toml::node* node = t.get(key);
+    if (node == nullptr) return false;
+    out = number(*node, prefix + key);
+    return true;
+  }
+
+  bool optional_bool(const toml::table& t, const std::string& prefix, const std::string& key,
+                     bool& out) const {
+    const toml::node* node = t.get(key);
+    if (node == nullptr) return false;
+    if (!node->is_boolean()) fail(node, prefix + key, "expected true or false, got " + type_name(*node));
+    out = node->as_boolean()->get();
+    return true;
+  }
+
+  bool optional_string(const toml::table& t, const std::string& prefix, const std::string& key,
+                       std::string& out) const {
+    const toml::node* node = t.get(key);
+    if (node == nullptr) return false;
+    if (!node->is_string()) fail(node, prefix + key, "expected a string, got " + type_name(*node));
+    out = node->as_string()->get();
+    return true;
+  }
+
+  Eigen::VectorXd vector(const toml::node& node, const std::string& field, int size) const {
+    if (!node.is_array()) fail(&node, field, "expected an array of " + std::to_string(size) + " numbers");
+    const toml::array& a = *node.as_array();
+    if (static_cast<int>(a.size()) != size)
+      fail(&node, field, "expected " + std::to_string(size) + " numbers, got " + std::to_string(a.size()));
+    Eigen::VectorXd v(size);
+    for (int i = 0; i < size; ++i) v(i) = number(a[i], field + "[" + std::to_string(i) + "]");
+    return v;
+  }
+
+  // A weight: a number (times I), a diagonal (size numbers) or a size x size matrix.
+  Eigen::MatrixXd weight(const toml::node& node, const std::string& field, int size) const {
+    if (!node.is_array()) return number(node, field) * Eigen::MatrixXd::Identity(size, size);
+    const toml::array& a = *node.as_array();
+    if (!a.empty() && a[0].is_array()) {
+      if (static_cast<int>(a.size()) != size)
+        fail(&node, field, "expected a " + std::to_string(size) + " x " + std::to_string(size) +
+                               " matrix, got " + std::to_string(a.size()) + " rows");
+      Eigen::MatrixXd M(size, size);
+      for (int i = 0; i < size; ++i)
+        M.row(i) = vector(a[i], field + "[" + std::to_string(i) + "]", size).transpose();
+      return M;
+    }
+    return vector(node, field, size).asDiagonal();
+  }
+
+  // Gains: a number for every coordinate or one per coordinate.
+  Eigen::VectorXd gains(const toml::node& node, const std::string& field, int size) const {
+    if (!node.is_array()) return Eigen::VectorXd::Constant(size, number(node, field));
+    return vector(node, field, size);
+  }
+
+ private:
+  std::string source_;
+};
+
+}  // namespace
+
+Scenario parse_scenario_toml(const std::string& text, const std::string& source,
+                             const std::string& base_directory, const Robot& robot) {
+  toml::table root;
+  try {
+    root = toml::parse(text, source);
+  } catch (const toml::parse_error& error) {
+    std::ostringstream message;
+    message << source << ":" << error.source().begin.line << ":" << error.source().begin.column
+            << ": TOML syntax error: " << error.description();
+    throw ScenarioError(message.str());
+  }
+  const Reader reader(source);
+  const int n = robot.num_coordinates();
+  const int m = robot.num_cables();
+  Scenario scenario;
+  scenario.source = source;
+  reader.only_keys(root, "", {"duration", "output", "controller", "payload", "trajectory", "timing"});
+  reader.optional_number(root, "", "duration", scenario.simulation.duration);
+  if (root.get("duration") != nullptr && !(scenario.simulation.duration > 0.0))
+    reader.fail(root.get("duration"), "duration", "expected a positive number of seconds");
+  std::string output;
+  if (reader.optional_string(root, "", "output", output))
+    scenario.output = join_path(base_directory, output);
+
+  // [controller]
+  if (const toml::table* c = reader.table(root, "controller")) {
+    const std::string p = "controller.";
+    reader.only_keys(*c, p, {"type", "Q", "R", "kp", "kd", "gravity_factor_min_height"});
+    std::string type = "sdre";
+    reader.optional_string(*c, p, "type", type);
+    try {
+      scenario.controller.type = parse_controller_type(type);
+    } catch (const std::invalid_argument&) {
+      reader.fail(c->get("type"), p + "type",
+                  "expected \"sdre\", \"lqr\", \"open_loop\" or \"computed_torque\", got \"" + type + "\"");
+    }
+    if (const toml::node* q = c->get("Q")) scenario.controller.Q = reader.weight(*q, p + "Q", 2 * n);
+    if (const toml::node* r = c->get("R")) scenario.controller.R = reader.weight(*r, p + "R", m);
+    if (const toml::node* kp = c->get("kp")) scenario.controller.kp = reader.gains(*kp, p + "kp", n);
+    if (const toml::node* kd = c->get("kd")) scenario.controller.kd = reader.gains(*kd, p + "kd", n);
+    reader.optional_number(*c, p, "gravity_factor_min_height",
+                           scenario.controller.gravity_factor_min_height);
+  }
+
+  // [payload]
+  if (const toml::table* pl = reader.table(root, "payload")) {
+    const std::string p = "payload.";
+    reader.only_keys(*pl, p, {"plant", "model"});
+    reader.optional_number(*pl, p, "plant", scenario.simulation.payload);
+    if (scenario.simulation.payload < 0.0)
+      reader.fail(pl->get("plant"), p + "plant", "expected a mass >= 0 kg");
+    scenario.model_payload_given = reader.optional_number(*pl, p, "model", scenario.controller.model_payload);
+    if (scenario.controller.model_payload < 0.0)
+      reader.fail(pl->get("model"), p + "model", "expected a mass >= 0 kg");
+  }
+  if (!scenario.model_payload_given) scenario.controller.model_payload = scenario.simulation.payload;
+
+  // [trajectory]
+  if (const toml::table* tr = reader.table(root, "trajectory")) {
+    const std::string p = "trajectory.";
+    std::string type = "paper_path";
+    reader.optional_string(*tr, p, "type", type);
+    TrajectorySpec& spec = scenario.trajectory;
+    if (type == "paper_path") {
+      reader.only_keys(*tr, p, {"type", "rotation", "middle", "middle_offset", "middle_scale",
+                                "duration", "radius", "center", "middle_file", "boundary"});
+      spec.type = TrajectorySpec::Type::kPaperPath;
+      reader.optional_bool(*tr, p, "rotation", spec.paper.rotation);
+      std::string middle = "fixed";
+      reader.optional_string(*tr, p, "middle", middle);
+      if (middle == "fixed") {
+        spec.paper.middle = MiddleMotion::kFixed;
+      } else if (middle == "follow") {
+        spec.paper.middle = MiddleMotion::kFollow;
+      } else if (middle == "samples") {
+        spec.paper.middle = MiddleMotion::kUser;
+        std::string file;
+        if (!reader.optional_string(*tr, p, "middle_file", file))
+          reader.fail(tr->get("middle"), p + "middle_file",
+                      "middle = \"samples\" needs middle_file (CSV of t and the 6 coordinates)");
+        spec.middle_file = join_path(base_directory, file);
+      } else {
+        reader.fail(tr->get("middle"), p + "middle",
+                    "expected \"fixed\", \"follow\" or \"samples\", got \"" + middle + "\"");
+      }
+      if (const toml::node* o = tr->get("middle_offset"))
+        spec.paper.middle_offset = reader.vector(*o, p + "middle_offset", 3);
+      reader.optional_number(*tr, p, "middle_scale", spec.paper.middle_scale);
+      reader.optional_number(*tr, p, "duration", spec.paper.duration);
+      if (!(spec.paper.duration > 0.0))
+        reader.fail(tr->get("duration"), p + "duration", "expected a positive number of seconds");
+      reader.optional_number(*tr, p, "radius", spec.paper.radius);
+      if (spec.paper.radius < 0.0) reader.fail(tr->get("radius"), p + "radius", "expected >= 0 m");
+      if (const toml::node* c = tr->get("center"))
+        spec.paper.center = reader.vector(*c, p + "center", 3);
+    } else if (type == "samples") {
+      reader.only_keys(*tr, p, {"type", "file", "boundary"});
+      spec.type = TrajectorySpec::Type::kSamples;
+      std::string file;
+      if (!reader.optional_string(*tr, p, "file", file))
+        reader.fail(tr, p + "file", "type = \"samples\" needs file (CSV: t, X_1, ..., X_n)");
+      spec.file = join_path(base_directory, file);
+    } else {
+      reader.fail(tr->get("type"), p + "type",
+                  "expected \"paper_path\" or \"samples\", got \"" + type + "\"");
+    }
+    std::string boundary = "natural";
+    if (reader.optional_string(*tr, p, "boundary", boundary)) {
+      if (boundary == "natural") spec.boundary = SplineBoundary::kNatural;
+      else if (boundary == "clamped") spec.boundary = SplineBoundary::kClamped;
+      else reader.fail(tr->get("boundary"), p + "boundary",
+                       "expected \"natural\" or \"clamped\", got \"" + boundary + "\"");
+    }
+  }
+
+  // [timing]
+  if (const toml::table* ti = reader.table(root, "timing")) {
+    const std::string p = "timing.";
+    reader.only_keys(*ti, p, {"mode", "gain_rate", "control_rate", "output_dt", "rtol", "atol",
+                              "stop_on_violation", "restart_at_gain_update", "max_steps"});
+    std::string mode = "continuous";
+    if (reader.optional_string(*ti, p, "mode", mode)) {
+      try {
+        scenario.simulation.timing = parse_timing_mode(mode);
+      } catch (const std::invalid_argument&) {
+        reader.fail(ti->get("mode"), p + "mode",
+                    "expected \"continuous\", \"exact\" or \"sampled\", got \"" + mode + "\"");
+      }
+    }
+    SimulationSettings& s = scenario.simulation;
+    for (auto [key, target] : {std::pair<const char*, double*>{"gain_rate", &s.gain_rate},
+                               {"control_rate", &s.control_rate},
+                               {"output_dt", &s.output_dt},
+                               {"rtol", &s.rtol},
+                               {"atol", &s.atol}}) {
+      if (reader.optional_number(*ti, p, key, *target) && !(*target > 0.0))
+        reader.fail(ti->get(key), p + key, "expected a positive number");
+    }
+    double max_steps = static_cast<double>(s.max_steps);
+    if (reader.optional_number(*ti, p, "max_steps", max_steps)) {
+      if (!(max_steps >= 1.0) || max_steps != std::floor(max_steps))
+        reader.fail(ti->get("max_steps"), p + "max_steps", "expected a positive integer");
+      s.max_steps = static_cast<long>(max_steps);
+    }
+    reader.optional_bool(*ti, p, "stop_on_violation", s.stop_on_violation);
+    reader.optional_bool(*ti, p, "restart_at_gain_update", s.restart_at_gain_update);
+  }
+  return scenario;
+}
+
+Scenario read_scenario_file(const std::string& path, const Robot& robot) {
+  std::ifstream in(path);
+  if (!in) throw ScenarioError(path + ": cannot open the scenario file");
+  std::stringstream text;
+  text << in.rdbuf();
+  const auto slash = path.find_last_of('/');
+  const std::string base = (slash == std::string::npos) ? "." : path.substr(0, slash);
+  return parse_scenario_toml(text.str(), path, base, robot);
+}
+
+TrajectoryPtr make_trajectory(const Robot& robot, const TrajectorySpec& spec) {
+  if (spec.type == TrajectorySpec::Type::kSamples) {
+    auto samples = read_trajectory_csv(spec.file, spec.boundary);
+    if (samples->num_coordinates() != robot.num_coordinates())
+      throw ScenarioError(spec.file + ": " + std::to_string(samples->num_coordinates()) +
+                          " coordinates per row, robot '" + robot.description().name +
+                          "' has " + std::to_string(robot.num_coordinates()));
+    return samples;
+  }
+  PaperPathSettings paper = spec.paper;
+  if (paper.middle == MiddleMotion::kUser) {
+    auto middle = read_trajectory_csv(spec.middle_file, spec.boundary);
+    if (middle->num_coordinates() != 6)
+      throw ScenarioError(spec.middle_file + ": the middle platform needs 6 coordinates per row, got " +
+                          std::to_string(middle->num_coordinates()));
+    paper.middle_trajectory = middle;
+  }
+  return make_paper_path(robot, paper);
+}
+
+}  // namespace cablerobot

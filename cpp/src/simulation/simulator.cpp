@@ -1,0 +1,601 @@
+#include "cablerobot/simulation/simulator.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <unsupported/Eigen/MatrixFunctions>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+
+#include "cablerobot/simulation/monitors.hpp"
+
+namespace cablerobot {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using Eigen::MatrixXd;
+using Eigen::VectorXd;
+
+// Two event times closer than this are the same instant [s].
+constexpr double kTimeTolerance = 1e-9;
+// A sampled loop whose linearised spectral radius exceeds 1 by more than this is unstable.
+constexpr double kSpectralRadiusTolerance = 1e-6;
+
+std::string num(double v, int precision = 6) {
+  std::ostringstream out;
+  out.precision(precision);
+  out << v;
+  return out.str();
+}
+
+double seconds_since(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+void require_positive(const char* name, double value, const char* unit) {
+  if (!(value > 0.0) || !std::isfinite(value))
+    throw std::invalid_argument(std::string("simulate fails: ") + name +
+                                " must be a positive number" + unit + ", got " + num(value));
+}
+
+// The closed loop as an ODE: x' = [X'; X''], X'' from the plant's motor-augmented dynamics
+// under the controller's torques.
+class ClosedLoop final : public OdeSystem {
+ public:
+  ClosedLoop(const Robot& robot, const Trajectory& trajectory, Controller& controller,
+             const SimulationSettings& settings)
+      : robot_(robot),
+        trajectory_(trajectory),
+        controller_(controller),
+        settings_(settings),
+        n_(robot.num_coordinates()),
+        m_(robot.num_cables()),
+        plant_(robot.make_workspace()),
+        desired_(n_),
+        tau_(VectorXd::Zero(m_)),
+        held_tau_(VectorXd::Zero(m_)),
+        acceleration_(VectorXd::Zero(n_)) {}
+
+  int size() const override { return 2 * n_; }
+
+  void rhs(double t, const Eigen::Ref<const VectorXd>& y,
+           Eigen::Ref<VectorXd> ydot) override {
+    if (settings_.timing == TimingMode::kSampled) {
+      tau_ = held_tau_;
+    } else {
+      if (settings_.timing == TimingMode::kExact) update_gain(t, y);
+      feedback(t, y, tau_);
+    }
+    plant_acceleration(y, tau_, acceleration_);
+    ydot.head(n_) = y.tail(n_);
+    ydot.tail(n_) = acceleration_;
+  }
+
+  // The desired motion at t (cached: many evaluations share one time).
+  const DesiredMotion& desired(double t) {
+    if (!desired_valid_ || desired_.t != t) {
+      trajectory_.evaluate(t, desired_.X, desired_.Xd, desired_.Xdd);
+      desired_.t = t;
+      desired_valid_ = true;
+    }
+    return desired_;
+  }
+
+  // Controller torques at (t, y), timed.
+  void feedback(double t, const Eigen::Ref<const VectorXd>& y, Eigen::Ref<VectorXd> tau) {
+    const DesiredMotion& d = desired(t);
+    const auto start = Clock::now();
+    controller_.torques(d, y, tau);
+    feedback_times.add(seconds_since(start));
+  }
+
+  void update_gain(double t, const Eigen::Ref<const VectorXd>& y) {
+    if (!controller_.has_state_dependent_gain()) return;
+    const auto start = Clock::now();
+    controller_.update_gain(t, y);
+    gain_times.add(seconds_since(start));
+  }
+
+  // X'' of the plant (with its payload) at state y under torques tau; leaves the plant's
+  // model evaluated at y in plant().
+  void plant_acceleration(const Eigen::Ref<const VectorXd>& y, const Eigen::Ref<const VectorXd>& tau,
+                          Eigen::Ref<VectorXd> Xdd) {
+    robot_.evaluate(y.head(n_), y.tail(n_), settings_.payload, plant_);
+    robot_.forward_dynamics(plant_, tau, Xdd);
+  }
+
+  void set_held_torques(const Eigen::Ref<const VectorXd>& tau) { held_tau_ = tau; }
+  const VectorXd& held_torques() const { return held_tau_; }
+  const VectorXd& last_torques() const { return tau_; }
+  ModelEvaluation& plant() { return plant_; }
+
+  DurationRecorder feedback_times;
+  DurationRecorder gain_times;
+
+ private:
+  const Robot& robot_;
+  const Trajectory& trajectory_;
+  Controller& controller_;
+  const SimulationSettings& settings_;
+  int n_, m_;
+  ModelEvaluation plant_;
+  DesiredMotion desired_;
+  bool desired_valid_ = false;
+  VectorXd tau_, held_tau_, acceleration_;
+};
+
+// Spectral radius of the zero-order-hold closed loop linearised at (t, x): the plant's
+// Jacobians (A_p, B_p) and the controller's dtau/dx (gain frozen) by central differences,
+// [Phi Gamma] = the top of exp([[A_p, B_p], [0, 0]] h), closed loop Phi + Gamma dtau/dx.
+double zoh_spectral_radius(ClosedLoop& loop, Controller& controller, double t, const VectorXd& x,
+                           const VectorXd& tau, double period) {
+  const int s = static_cast<int>(x.size());
+  const int m = static_cast<int>(tau.size());
+  const int n = s / 2;
+  MatrixXd Ap(s, s), Bp(s, m), K(m, s);
+  VectorXd xp = x, f_plus(n), f_minus(n), tau_plus(m), tau_minus(m), u = tau;
+  const DesiredMotion desired = loop.desired(t);
+  for (int i = 0; i < s; ++i) {
+    const double h = 1e-7 * std::max(1.0, std::abs(x(i)));
+    xp(i) = x(i) + h;
+    loop.plant_acceleration(xp, tau, f_plus);
+    controller.torques(desired, xp, tau_plus);
+    xp(i) = x(i) - h;
+    loop.plant_acceleration(xp, tau, f_minus);
+    controller.torques(desired, xp, tau_minus);
+    xp(i) = x(i);
+    Ap.col(i).head(n) = VectorXd::Unit(s, i).tail(n);  // d X' / d x
+    Ap.col(i).tail(n) = (f_plus - f_minus) / (2 * h);
+    K.col(i) = (tau_plus - tau_minus) / (2 * h);
+  }
+  for (int j = 0; j < m; ++j) {
+    const double h = 1e-6 * std::max(1.0, std::abs(tau(j)));
+    u(j) = tau(j) + h;
+    loop.plant_acceleration(x, u, f_plus);
+    u(j) = tau(j) - h;
+    loop.plant_acceleration(x, u, f_minus);
+    u(j) = tau(j);
+    Bp.col(j).head(n).setZero();
+    Bp.col(j).tail(n) = (f_plus - f_minus) / (2 * h);
+  }
+  MatrixXd augmented = MatrixXd::Zero(s + m, s + m);
+  augmented.topLeftCorner(s, s) = Ap * period;
+  augmented.topRightCorner(s, m) = Bp * period;
+  const MatrixXd transition = augmented.exp();
+  const MatrixXd closed = transition.topLeftCorner(s, s) + transition.topRightCorner(s, m) * K;
+  const Eigen::EigenSolver<MatrixXd> eig(closed, false);
+  if (eig.info() != Eigen::Success)
+    throw SimulationError("simulate fails: eigenvalues of the sampled closed loop did not "
+                          "converge at t = " + num(t) + " s");
+  return eig.eigenvalues().cwiseAbs().maxCoeff();
+}
+
+// Times k / rate of a periodic event.
+struct Periodic {
+  double rate = 0.0;
+  long k = 0;
+  double time() const { return static_cast<double>(k) / rate; }
+};
+
+// The records of a run, filled sample by sample.
+class Recorder {
+ public:
+  Recorder(const Robot& robot, int capacity)
+      : robot_(robot),
+        n_(robot.num_coordinates()),
+        m_(robot.num_cables()),
+        interference_(robot.description()),
+        points_(interference_.num_points()),
+        speeds_(VectorXd::Zero(m_)),
+        tensions_(VectorXd::Zero(m_)),
+        acceleration_(VectorXd::Zero(n_)) {
+    SimulationResult& r = result;
+    r.t.resize(capacity);
+    r.X.resize(capacity, n_);
+    r.Xd.resize(capacity, n_);
+    r.X_desired.resize(capacity, n_);
+    r.torques.resize(capacity, m_);
+    r.tensions.resize(capacity, m_);
+    r.motor_speeds.resize(capacity, m_);
+    r.torque_margin.resize(capacity, m_);
+    r.min_tension.resize(capacity);
+    r.min_tension_cable.resize(capacity);
+    r.min_cable_distance.resize(capacity);
+    r.cable_pair.resize(capacity, 2);
+    r.position_error.resize(capacity);
+    for (int k = 0; k < m_; ++k) {
+      const Motor& motor = robot.description().cables[k].motor;
+      stall_.push_back(motor.stall_torque);
+      free_speed_.push_back(motor.free_speed);
+    }
+    const double inf = std::numeric_limits<double>::infinity();
+    r.max_position_error.value = -inf;
+    r.min_torque_margin.value = inf;
+    r.min_tension_worst.value = inf;
+    r.min_cable_distance_worst.value = inf;
+    r.max_abs_torque.value = -inf;
+  }
+
+  // Records sample `row` at (t, x) with torques tau; the plant's model must be evaluated at
+  // x in `plant`. Returns true if the sample breaks a limit (the first one is kept).
+  bool record(int row, double t, const VectorXd& x, const DesiredMotion& desired,
+              const VectorXd& tau, ModelEvaluation& plant) {
+    SimulationResult& r = result;
+    const auto X = x.head(n_);
+    const auto V = x.tail(n_);
+    robot_.forward_dynamics(plant, tau, acceleration_);
+    robot_.motor_speeds(plant, speeds_);
+    robot_.tensions_from_torques(plant, acceleration_, tau, tensions_);
+    r.t(row) = t;
+    r.X.row(row) = X.transpose();
+    r.Xd.row(row) = V.transpose();
+    r.X_desired.row(row) = desired.X.transpose();
+    r.torques.row(row) = tau.transpose();
+    r.tensions.row(row) = tensions_.transpose();
+    r.motor_speeds.row(row) = speeds_.transpose();
+    for (int k = 0; k < m_; ++k)
+      r.torque_margin(row, k) =
+          stall_[k] * (1.0 - std::abs(speeds_(k)) / free_speed_[k]) - std::abs(tau(k));
+    int cable = 0;
+    r.min_tension(row) = tensions_.minCoeff(&cable);
+    r.min_tension_cable(row) = cable;
+    waypoint_positions(robot_.description(), X, points_);
+    const CableClearance clearance = interference_.closest(points_);
+    r.min_cable_distance(row) = clearance.distance;
+    r.cable_pair(row, 0) = clearance.cable_a;
+    r.cable_pair(row, 1) = clearance.cable_b;
+    const int ee = 6 * robot_.description().end_effector;
+    r.position_error(row) = (X.segment<3>(ee) - desired.X.segment<3>(ee)).norm();
+    rows = row + 1;
+
+    // Worst values so far.
+    if (r.position_error(row) > r.max_position_error.value)
+      r.max_position_error = {r.position_error(row), t, -1, -1};
+    int margin_motor = 0;
+    const double margin = r.torque_margin.row(row).minCoeff(&margin_motor);
+    if (margin < r.min_torque_margin.value) r.min_torque_margin = {margin, t, margin_motor, -1};
+    if (r.min_tension(row) < r.min_tension_worst.value)
+      r.min_tension_worst = {r.min_tension(row), t, cable, -1};
+    if (clearance.distance < r.min_cable_distance_worst.value)
+      r.min_cable_distance_worst = {clearance.distance, t, clearance.cable_a, clearance.cable_b};
+    int peak_motor = 0;
+    const double peak = tau.cwiseAbs().maxCoeff(&peak_motor);
+    if (peak > r.max_abs_torque.value) r.max_abs_torque = {peak, t, peak_motor, -1};
+
+    // Limits of the robot file.
+    const Limits& limits = robot_.description().limits;
+    LimitViolation v;
+    bool broken = true;
+    if (margin < 0.0) {
+      v = {"torque_envelope", t, margin, 0.0, margin_motor, -1};
+    } else if (r.min_tension(row) < limits.min_tension) {
+      v = {"min_tension", t, r.min_tension(row), limits.min_tension, cable, -1};
+    } else if (clearance.distance < limits.min_cable_distance) {
+      v = {"min_cable_distance", t, clearance.distance, limits.min_cable_distance,
+           clearance.cable_a, clearance.cable_b};
+    } else if (r.position_error(row) > limits.max_tracking_error) {
+      v = {"max_tracking_error", t, r.position_error(row), limits.max_tracking_error, -1, -1};
+    } else {
+      broken = false;
+    }
+    if (broken && !r.has_violation) {
+      r.has_violation = true;
+      r.violation = v;
+    }
+    return broken;
+  }
+
+  void finish() {
+    SimulationResult& r = result;
+    r.t.conservativeResize(rows);
+    r.X.conservativeResize(rows, n_);
+    r.Xd.conservativeResize(rows, n_);
+    r.X_desired.conservativeResize(rows, n_);
+    r.torques.conservativeResize(rows, m_);
+    r.tensions.conservativeResize(rows, m_);
+    r.motor_speeds.conservativeResize(rows, m_);
+    r.torque_margin.conservativeResize(rows, m_);
+    r.min_tension.conservativeResize(rows);
+    r.min_tension_cable.conservativeResize(rows);
+    r.min_cable_distance.conservativeResize(rows);
+    r.cable_pair.conservativeResize(rows, 2);
+    r.position_error.conservativeResize(rows);
+  }
+
+  SimulationResult result;
+  int rows = 0;
+
+ private:
+  const Robot& robot_;
+  int n_, m_;
+  CableInterference interference_;
+  std::vector<Eigen::Vector3d> points_;
+  std::vector<double> stall_, free_speed_;
+  VectorXd speeds_, tensions_, acceleration_;
+};
+
+void validate(const Robot& robot, const Trajectory& trajectory, const SimulationSettings& s,
+              double duration) {
+  const int n = robot.num_coordinates();
+  if (trajectory.num_coordinates() != n)
+    throw std::invalid_argument("simulate fails: the trajectory has " +
+                                std::to_string(trajectory.num_coordinates()) +
+                                " coordinates, robot '" + robot.description().name + "' has " +
+                                std::to_string(n));
+  if (!std::isfinite(s.payload) || s.payload < 0.0)
+    throw std::invalid_argument("simulate fails: payload must be a finite mass >= 0 kg, got " +
+                                num(s.payload));
+  require_positive("duration", duration, " of seconds");
+  if (duration > trajectory.duration() * (1.0 + 1e-12) + kTimeTolerance)
+    throw std::invalid_argument("simulate fails: duration " + num(duration) +
+                                " s is longer than the trajectory (" +
+                                num(trajectory.duration()) + " s)");
+  require_positive("gain_rate", s.gain_rate, " (Hz)");
+  require_positive("control_rate", s.control_rate, " (Hz)");
+  require_positive("output_dt", s.output_dt, " of seconds");
+  require_positive("rtol", s.rtol, "");
+  require_positive("atol", s.atol, "");
+  if (s.max_steps <= 0) throw std::invalid_argument("simulate fails: max_steps must be > 0");
+  if (duration / s.output_dt > 1e8)
+    throw std::invalid_argument("simulate fails: output_dt " + num(s.output_dt) +
+                                " s gives more than 1e8 samples");
+  if (s.initial_state.size() != 0) {
+    if (s.initial_state.size() != 2 * n)
+      throw std::invalid_argument("simulate fails: initial_state has size " +
+                                  std::to_string(s.initial_state.size()) + ", expected " +
+                                  std::to_string(2 * n) + " ([X; X'])");
+    if (!s.initial_state.allFinite())
+      throw std::invalid_argument("simulate fails: initial_state is not finite");
+  }
+}
+
+}  // namespace
+
+TimingMode parse_timing_mode(const std::string& name) {
+  if (name == "continuous") return TimingMode::kContinuous;
+  if (name == "exact") return TimingMode::kExact;
+  if (name == "sampled") return TimingMode::kSampled;
+  throw std::invalid_argument("simulate fails: timing must be 'continuous', 'exact' or "
+                              "'sampled', got '" + name + "'");
+}
+
+std::string to_string(TimingMode mode) {
+  switch (mode) {
+    case TimingMode::kContinuous: return "continuous";
+    case TimingMode::kExact: return "exact";
+    case TimingMode::kSampled: return "sampled";
+  }
+  return "unknown";
+}
+
+SimulationResult simulate(const Robot& robot, const Trajectory& trajectory, Controller& controller,
+                          const SimulationSettings& settings) {
+  const auto wall_start = Clock::now();
+  if (&controller.robot() != &robot &&
+      (controller.robot().num_coordinates() != robot.num_coordinates() ||
+       controller.robot().num_cables() != robot.num_cables()))
+    throw std::invalid_argument("simulate fails: the controller was made for a robot with other "
+                                "sizes");
+  const double T = settings.duration < 0.0 ? trajectory.duration() : settings.duration;
+  validate(robot, trajectory, settings, T);
+  const int n = robot.num_coordinates();
+  const TimingMode mode = settings.timing;
+
+  // Output times: every output_dt, and the end.
+  std::vector<double> output_times;
+  const long last = static_cast<long>(std::floor(T / settings.output_dt + 1e-9));
+  output_times.reserve(last + 2);
+  for (long j = 0; j <= last; ++j) output_times.push_back(static_cast<double>(j) * settings.output_dt);
+  if (output_times.back() < T - kTimeTolerance) output_times.push_back(T);
+
+  controller.reset();
+  ClosedLoop loop(robot, trajectory, controller, settings);
+  Recorder recorder(robot, static_cast<int>(output_times.size()));
+  SimulationResult& result = recorder.result;
+  result.controller_name = controller.name();
+  result.timing = to_string(mode);
+
+  VectorXd x(2 * n);
+  if (settings.initial_state.size() != 0) {
+    x = settings.initial_state;
+  } else {
+    const DesiredMotion& d0 = loop.desired(0.0);
+    x << d0.X, d0.Xd;
+  }
+
+  CvodeOptions options;
+  options.rtol = settings.rtol;
+  options.atol = settings.atol;
+  options.max_steps = settings.max_steps;
+  CvodeIntegrator integrator(loop, options);
+
+  std::vector<double> breakpoints;
+  for (double b : trajectory.breakpoints())
+    if (b > kTimeTolerance && b < T - kTimeTolerance) breakpoints.push_back(b);
+  std::size_t next_breakpoint = 0;
+
+  Periodic gains{settings.gain_rate, 0};
+  Periodic controls{settings.control_rate, 0};
+  const double control_period = 1.0 / settings.control_rate;
+  VectorXd tau(robot.num_cables());
+  std::size_t next_output = 0;
+  bool stop = false;
+
+  // Applies what happens at time t (state x): gain update, control sample, the stability
+  // check of a sampled loop. Returns whether the right-hand side jumps at t.
+  auto events_at = [&](double t) {
+    bool jump = false;
+    if (mode == TimingMode::kContinuous) {
+      if (std::abs(gains.time() - t) <= kTimeTolerance) {
+        loop.update_gain(t, x);
+        ++gains.k;
+        jump = settings.restart_at_gain_update;
+      }
+    } else if (mode == TimingMode::kSampled) {
+      if (std::abs(controls.time() - t) <= kTimeTolerance) {
+        bool gain_updated = false;
+        if (gains.time() <= t + kTimeTolerance) {
+          loop.update_gain(t, x);
+          while (gains.time() <= t + kTimeTolerance) ++gains.k;
+          gain_updated = true;
+        }
+        loop.feedback(t, x, tau);
+        loop.set_held_torques(tau);
+        ++controls.k;
+        if (gain_updated && controller.has_feedback()) {
+          const double radius = zoh_spectral_radius(loop, controller, t, x, tau, control_period);
+          result.max_spectral_radius = std::max(result.max_spectral_radius, radius);
+          if (radius > 1.0 + kSpectralRadiusTolerance)
+            throw SimulationError(
+                "simulate fails: the sampled-data loop is unstable at " +
+                num(settings.control_rate) + " Hz: spectral radius " + num(radius, 4) +
+                " of the zero-order-hold closed loop linearised at t = " + num(t) +
+                " s (" + controller.name() + " controller); raise control_rate or use "
+                "timing='continuous'");
+        }
+        jump = settings.restart_at_gain_update;
+      }
+    }
+    return jump;
+  };
+
+  // Records output samples at t (if one is due there).
+  auto record_at = [&](double t) {
+    if (next_output >= output_times.size() ||
+        std::abs(output_times[next_output] - t) > kTimeTolerance)
+      return;
+    const DesiredMotion& d = loop.desired(t);
+    if (mode == TimingMode::kSampled) {
+      tau = loop.held_torques();
+    } else {
+      if (mode == TimingMode::kExact) loop.update_gain(t, x);
+      loop.feedback(t, x, tau);
+    }
+    robot.evaluate(x.head(n), x.tail(n), settings.payload, loop.plant());
+    const bool broken = recorder.record(static_cast<int>(next_output), output_times[next_output],
+                                        x, d, tau, loop.plant());
+    ++next_output;
+    if (broken && settings.stop_on_violation) stop = true;
+  };
+
+  double t = 0.0;
+  events_at(0.0);
+  if (mode == TimingMode::kExact) loop.update_gain(0.0, x);
+  integrator.restart(0.0, x);
+  record_at(0.0);
+
+  while (!stop && t < T - kTimeTolerance) {
+    // The next time where the right-hand side may jump.
+    double next_stop = T;
+    if (mode == TimingMode::kContinuous) next_stop = std::min(next_stop, gains.time());
+    if (mode == TimingMode::kSampled) next_stop = std::min(next_stop, controls.time());
+    if (next_breakpoint < breakpoints.size())
+      next_stop = std::min(next_stop, breakpoints[next_breakpoint]);
+    if (T - next_stop <= kTimeTolerance) next_stop = T;
+    // Samples before it, interpolated by CVODE.
+    while (!stop && next_output < output_times.size() &&
+           output_times[next_output] < next_stop - kTimeTolerance) {
+      const double t_out = output_times[next_output];
+      x = integrator.advance(t_out, next_stop);
+      record_at(t_out);
+    }
+    if (stop) break;
+    x = integrator.advance(next_stop, next_stop);
+    t = next_stop;
+    bool restart = false;
+    if (next_breakpoint < breakpoints.size() &&
+        std::abs(breakpoints[next_breakpoint] - t) <= kTimeTolerance) {
+      ++next_breakpoint;
+      restart = true;
+    }
+    if (t < T - kTimeTolerance) restart = events_at(t) || restart;
+    if (restart) integrator.restart(t, x);
+    record_at(t);
+  }
+
+  result.stopped_early = stop && next_output < output_times.size();
+  recorder.finish();
+  result.gain_update_time = loop.gain_times.statistics();
+  result.feedback_time = loop.feedback_times.statistics();
+  result.controller = controller.diagnostics();
+  result.integrator = integrator.statistics();
+  result.wall_time_s = seconds_since(wall_start);
+  return result;
+}
+
+SimulationResult simulate(const Robot& robot, const Trajectory& trajectory,
+                          const ControllerSettings& controller_settings,
+                          const SimulationSettings& settings) {
+  const auto start = Clock::now();
+  std::unique_ptr<Controller> controller = make_controller(robot, controller_settings);
+  SimulationResult result = simulate(robot, trajectory, *controller, settings);
+  result.wall_time_s = seconds_since(start);
+  return result;
+}
+
+// ---- sample table, CSV --------------------------------------------------------------------
+
+std::vector<std::string> sample_column_names(const Robot& robot) {
+  static const char* kCoordinates[6] = {"x", "y", "z", "psi", "theta", "phi"};
+  const RobotDescription& d = robot.description();
+  std::vector<std::string> coordinate_names, cable_names;
+  for (const Body& body : d.bodies)
+    for (const char* c : kCoordinates) coordinate_names.push_back(body.name + "." + c);
+  for (const Cable& cable : d.cables) cable_names.push_back(cable.name);
+  std::vector<std::string> names{"t"};
+  for (const char* group : {"X", "Xd", "X_desired"})
+    for (const auto& c : coordinate_names) names.push_back(std::string(group) + "[" + c + "]");
+  for (const char* group : {"torque", "tension", "motor_speed", "torque_margin"})
+    for (const auto& c : cable_names) names.push_back(std::string(group) + "[" + c + "]");
+  for (const char* extra : {"min_tension", "min_tension_cable", "min_cable_distance",
+                            "cable_pair_a", "cable_pair_b", "position_error"})
+    names.push_back(extra);
+  return names;
+}
+
+Eigen::MatrixXd sample_table(const SimulationResult& r) {
+  const Eigen::Index N = r.t.size();
+  const Eigen::Index n = r.X.cols(), m = r.torques.cols();
+  MatrixXd table(N, 1 + 3 * n + 4 * m + 6);
+  table.col(0) = r.t;
+  table.middleCols(1, n) = r.X;
+  table.middleCols(1 + n, n) = r.Xd;
+  table.middleCols(1 + 2 * n, n) = r.X_desired;
+  table.middleCols(1 + 3 * n, m) = r.torques;
+  table.middleCols(1 + 3 * n + m, m) = r.tensions;
+  table.middleCols(1 + 3 * n + 2 * m, m) = r.motor_speeds;
+  table.middleCols(1 + 3 * n + 3 * m, m) = r.torque_margin;
+  const Eigen::Index e = 1 + 3 * n + 4 * m;
+  table.col(e) = r.min_tension;
+  table.col(e + 1) = r.min_tension_cable.cast<double>();
+  table.col(e + 2) = r.min_cable_distance;
+  table.col(e + 3) = r.cable_pair.col(0).cast<double>();
+  table.col(e + 4) = r.cable_pair.col(1).cast<double>();
+  table.col(e + 5) = r.position_error;
+  return table;
+}
+
+void write_samples_csv(const Robot& robot, const SimulationResult& result, const std::string& path) {
+  std::FILE* file = std::fopen(path.c_str(), "w");
+  if (file == nullptr)
+    throw std::runtime_error("write_samples_csv fails: cannot open '" + path + "' for writing");
+  const std::vector<std::string> names = sample_column_names(robot);
+  for (std::size_t i = 0; i < names.size(); ++i)
+    std::fprintf(file, "%s%s", i ? "," : "", names[i].c_str());
+  std::fprintf(file, "\n");
+  const MatrixXd table = sample_table(result);
+  for (Eigen::Index row = 0; row < table.rows(); ++row) {
+    for (Eigen::Index col = 0; col < table.cols(); ++col)
+      std::fprintf(file, "%s%.17g", col ? "," : "", table(row, col));
+    std::fprintf(file, "\n");
+  }
+  const bool failed = std::ferror(file) != 0;
+  if (std::fclose(file) != 0 || failed)
+    throw std::runtime_error("write_samples_csv fails: error while writing '" + path + "'");
+}
+
+}  // namespace cablerobot

@@ -1,0 +1,270 @@
+"""Controllers of a cable robot's motor torques (the C++ controllers behind one interface).
+
+Each controller here is a small, picklable, immutable description; :func:`cablerobot.simulate`
+turns it into the C++ controller at call time. State ``x = [X; X']`` (``2n``), torques
+``tau`` (``m``). Every controller uses its own model of the robot: the same robot, with the
+payload it assumes (``model_payload`` of :func:`cablerobot.simulate`).
+
+========================  ============================================================
+``SDRE(Q, R)``            ``tau = tau_ff(t) - K(x) (x - x_d)``, ``K = R^-1 B(x)^T P(x)``
+                          with ``P(x)`` from the CARE at the current state, re-solved at
+                          every gain update (warm-started)
+``LQR(Q, R)``             the same law, ``K`` computed once at the home pose
+``OpenLoop()``            ``tau = tau_ff(t)``
+``ComputedTorque(kp, kd)`` inverse dynamics of ``X''_d + Kd (X'_d - X') + Kp (X_d - X)``
+                          at the current state
+========================  ============================================================
+
+``tau_ff`` is the inverse dynamics of the desired motion with the controller's model. The
+strings ``"sdre"``, ``"lqr"``, ``"open_loop"`` and ``"computed_torque"`` mean the defaults.
+docs/controllers.md gives the state-dependent factorisation ``A(x), B(x)`` and the findings.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, ClassVar, Dict, Optional, Union
+
+import numpy as np
+import numpy.typing as npt
+
+__all__ = [
+    "SDRE",
+    "LQR",
+    "OpenLoop",
+    "ComputedTorque",
+    "Controller",
+    "as_controller",
+    "DEFAULT_STATE_WEIGHT",
+    "DEFAULT_INPUT_WEIGHT",
+    "DEFAULT_COMPUTED_TORQUE_FREQUENCY",
+]
+
+#: Default state weight: Q = 100 I (the paper's Table 1).
+DEFAULT_STATE_WEIGHT = 100.0
+#: Default input weight: R = 0.1 I (the paper's Table 1).
+DEFAULT_INPUT_WEIGHT = 0.1
+#: Computed torque's default natural frequency w [rad/s]: Kp = w^2, Kd = 2 w (critically damped).
+DEFAULT_COMPUTED_TORQUE_FREQUENCY = 50.0
+
+WeightLike = Optional[Union[float, npt.ArrayLike]]
+
+
+def _frozen_array(owner: str, name: str, value: Any) -> Optional[Union[float, np.ndarray]]:
+    """None, a finite float, or a read-only finite float array (1-D or 2-D)."""
+    if value is None:
+        return None
+    if np.isscalar(value) and not isinstance(value, (str, bytes)):
+        try:
+            number = float(value)  # type: ignore[arg-type]
+        except (TypeError, ValueError):
+            raise ValueError(f"{owner} fails: {name} must be a number or an array, got {value!r}") from None
+        if not np.isfinite(number):
+            raise ValueError(f"{owner} fails: {name} must be finite, got {number}")
+        return number
+    try:
+        array = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{owner} fails: {name} must be a number or an array, got {value!r}") from None
+    if array.ndim == 0:
+        return _frozen_array(owner, name, float(array))
+    if array.ndim > 2:
+        raise ValueError(f"{owner} fails: {name} must be a number, a vector or a matrix, got shape {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{owner} fails: {name} must be finite")
+    array.setflags(write=False)
+    return array
+
+
+def _same(a: Any, b: Any) -> bool:
+    if a is None or b is None:
+        return a is b
+    return bool(np.shape(a) == np.shape(b) and np.array_equal(a, b))
+
+
+def _weight_matrix(owner: str, name: str, value: Optional[Union[float, np.ndarray]], size: int,
+                   default: float) -> np.ndarray:
+    """Q or R for a robot: None -> default I, number -> number I, vector -> diagonal, matrix."""
+    if value is None:
+        return default * np.eye(size)
+    if isinstance(value, float):
+        return value * np.eye(size)
+    if value.ndim == 1:
+        if value.shape != (size,):
+            raise ValueError(f"{owner} fails: {name} has shape {value.shape}, expected ({size},) "
+                             f"(a diagonal) or ({size}, {size})")
+        return np.diag(value)
+    if value.shape != (size, size):
+        raise ValueError(f"{owner} fails: {name} has shape {value.shape}, expected ({size}, {size})")
+    return np.array(value)
+
+
+def _gain_vector(owner: str, name: str, value: Optional[Union[float, np.ndarray]], size: int,
+                 default: float) -> np.ndarray:
+    if value is None:
+        return np.full(size, default)
+    if isinstance(value, float):
+        return np.full(size, value)
+    if value.shape != (size,):
+        raise ValueError(f"{owner} fails: {name} has shape {value.shape}, expected a number or ({size},)")
+    return np.array(value)
+
+
+class Controller:
+    """Base of the controller descriptions (see the module docstring)."""
+
+    #: The C++ controller's name.
+    kind: ClassVar[str] = ""
+
+    def core_settings(self, robot: Any) -> Dict[str, Any]:  # pragma: no cover - overridden
+        """The settings the C++ core needs, sized for `robot`."""
+        raise NotImplementedError
+
+
+@dataclass(frozen=True, eq=False)
+class _RiccatiController(Controller):
+    Q: WeightLike = None
+    R: WeightLike = None
+    gravity_factor_min_height: float = 0.01
+
+    def __post_init__(self) -> None:
+        owner = type(self).__name__
+        object.__setattr__(self, "Q", _frozen_array(owner, "Q", self.Q))
+        object.__setattr__(self, "R", _frozen_array(owner, "R", self.R))
+        try:
+            height = float(self.gravity_factor_min_height)
+        except (TypeError, ValueError):
+            raise ValueError(f"{owner} fails: gravity_factor_min_height must be a number") from None
+        if not (np.isfinite(height) and height >= 0.0):
+            raise ValueError(f"{owner} fails: gravity_factor_min_height must be finite and >= 0, got {height}")
+        object.__setattr__(self, "gravity_factor_min_height", height)
+
+    def __eq__(self, other: object) -> bool:
+        return (type(other) is type(self) and _same(self.Q, other.Q)  # type: ignore[attr-defined]
+                and _same(self.R, other.R)  # type: ignore[attr-defined]
+                and self.gravity_factor_min_height == other.gravity_factor_min_height)  # type: ignore[attr-defined]
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def state_weight(self, robot: Any) -> np.ndarray:
+        """Q (2n x 2n) for `robot`."""
+        return _weight_matrix(type(self).__name__, "Q", self.Q, 2 * robot.num_coordinates,  # type: ignore[arg-type]
+                              DEFAULT_STATE_WEIGHT)
+
+    def input_weight(self, robot: Any) -> np.ndarray:
+        """R (m x m) for `robot`."""
+        return _weight_matrix(type(self).__name__, "R", self.R, robot.num_cables,  # type: ignore[arg-type]
+                              DEFAULT_INPUT_WEIGHT)
+
+    def core_settings(self, robot: Any) -> Dict[str, Any]:
+        return {"type": self.kind, "Q": self.state_weight(robot), "R": self.input_weight(robot),
+                "gravity_factor_min_height": self.gravity_factor_min_height}
+
+
+@dataclass(frozen=True, eq=False)
+class SDRE(_RiccatiController):
+    """State-dependent Riccati equation control (the paper's section 4).
+
+    ``tau = tau_ff - K(x) (x - x_d)`` with ``K = R^-1 B(x)^T P(x)``, ``P(x)`` the stabilising
+    CARE solution for the state-dependent pair ``(A(x), B(x))`` of the controller's model at
+    the current state, re-solved at every gain update (``gain_rate``; warm-started).
+
+    Parameters
+    ----------
+    Q : float or array_like, optional
+        State weight: a number (times I), a diagonal (2n,) or a matrix (2n, 2n), symmetric
+        positive semi-definite. Default ``100 I`` (the paper's).
+    R : float or array_like, optional
+        Input weight: a number, a diagonal (m,) or a matrix (m, m), symmetric positive
+        definite. Default ``0.1 I``.
+    gravity_factor_min_height : float, optional
+        The gravity factor ``G_ii = D_i / X_i`` of ``A(x)`` is left out where
+        ``|X_i|`` is below this [m] (it grows without bound at ``X_i = 0``). Default 0.01 m.
+    """
+
+    kind: ClassVar[str] = "sdre"
+
+
+@dataclass(frozen=True, eq=False)
+class LQR(_RiccatiController):
+    """The SDRE's law with the gain computed once, at the robot's home pose ``[X_home; 0]``.
+
+    Parameters are those of :class:`SDRE`.
+    """
+
+    kind: ClassVar[str] = "lqr"
+
+
+@dataclass(frozen=True)
+class OpenLoop(Controller):
+    """Feedforward only: ``tau = tau_ff(t)``, the inverse dynamics of the desired motion."""
+
+    kind: ClassVar[str] = "open_loop"
+
+    def core_settings(self, robot: Any) -> Dict[str, Any]:
+        return {"type": self.kind}
+
+
+@dataclass(frozen=True, eq=False)
+class ComputedTorque(Controller):
+    """Computed torque: PD on the error through the inverse dynamics.
+
+    ``X''_cmd = X''_d + Kd (X'_d - X') + Kp (X_d - X)``; ``tau`` is the inverse dynamics of
+    ``X''_cmd`` at the current state with the controller's model. With an exact model each
+    coordinate's error obeys ``e'' + Kd e' + Kp e = 0``.
+
+    Parameters
+    ----------
+    kp, kd : float or array_like (n,), optional
+        Diagonal gains [1/s^2] and [1/s], >= 0. Defaults ``w^2`` and ``2 w`` with
+        ``w = 50 rad/s`` (critically damped, time constant 20 ms).
+    """
+
+    kind: ClassVar[str] = "computed_torque"
+    kp: WeightLike = None
+    kd: WeightLike = None
+
+    def __post_init__(self) -> None:
+        for name in ("kp", "kd"):
+            value = _frozen_array("ComputedTorque", name, getattr(self, name))
+            if isinstance(value, np.ndarray) and value.ndim != 1:
+                raise ValueError(f"ComputedTorque fails: {name} must be a number or a vector, got shape {value.shape}")
+            if value is not None and np.any(np.asarray(value) < 0):
+                raise ValueError(f"ComputedTorque fails: {name} must be >= 0")
+            object.__setattr__(self, name, value)
+
+    def __eq__(self, other: object) -> bool:
+        return (type(other) is type(self) and _same(self.kp, other.kp)  # type: ignore[attr-defined]
+                and _same(self.kd, other.kd))  # type: ignore[attr-defined]
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def core_settings(self, robot: Any) -> Dict[str, Any]:
+        w = DEFAULT_COMPUTED_TORQUE_FREQUENCY
+        n = robot.num_coordinates
+        return {"type": self.kind,
+                "kp": _gain_vector("ComputedTorque", "kp", self.kp, n, w * w),  # type: ignore[arg-type]
+                "kd": _gain_vector("ComputedTorque", "kd", self.kd, n, 2.0 * w)}  # type: ignore[arg-type]
+
+
+_BY_NAME = {"sdre": SDRE, "lqr": LQR, "open_loop": OpenLoop, "computed_torque": ComputedTorque}
+
+
+def as_controller(controller: Union[str, Controller]) -> Controller:
+    """A controller description from a name (its defaults) or a description.
+
+    Raises
+    ------
+    ValueError
+        For an unknown name or another type.
+    """
+    if isinstance(controller, Controller):
+        return controller
+    if isinstance(controller, str):
+        try:
+            return _BY_NAME[controller]()
+        except KeyError:
+            raise ValueError(f"simulate fails: controller must be one of {sorted(_BY_NAME)} or a "
+                             f"controller object, got {controller!r}") from None
+    raise ValueError(f"simulate fails: controller must be a name or a controller object "
+                     f"(cablerobot.SDRE(), ...), got {type(controller).__name__}")

@@ -1,0 +1,367 @@
+"""Closed-loop simulation of a cable robot (C++ with SUNDIALS CVODE, the GIL released).
+
+>>> import cablerobot
+>>> robot = cablerobot.load_robot("dual_stage")
+>>> result = cablerobot.simulate(robot, cablerobot.paper_path(), "sdre", payload=0.5,
+...                              duration=0.05)
+>>> bool(result.summary["max_position_error"]["value"] < 1e-3)
+True
+
+The plant ``Mt X'' + Nt X' + h + D = -L^T diag(1/r) tau`` carries ``payload``; the
+controller's model assumes ``model_payload``. Timing (docs/simulation.md):
+
+- ``"continuous"`` (default): the feedback is evaluated from the current state inside the
+  ODE right-hand side; the SDRE gain is re-solved every ``1/gain_rate`` s and held.
+- ``"exact"``: the gain is re-solved at every right-hand-side evaluation (reference; slow).
+- ``"sampled"``: torques computed every ``1/control_rate`` s and held (zero-order hold); a
+  loop that is unstable at that rate raises :class:`SimulationError` with its spectral radius.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import os
+from typing import Any, Dict, Optional, Tuple, Union
+
+import numpy as np
+import numpy.typing as npt
+
+from cablerobot import _core
+from cablerobot.controllers import Controller, as_controller
+from cablerobot.trajectories import Trajectory, _core_robot, as_core_trajectory
+
+__all__ = ["simulate", "SimulationResult", "SimulationError", "sdre_matrices", "TIMINGS"]
+
+SimulationError = _core.SimulationError
+
+#: The timing settings of :func:`simulate`.
+TIMINGS = ("continuous", "exact", "sampled")
+
+PathLike = Union[str, "os.PathLike[str]"]
+
+_ARRAYS = ("t", "X", "Xd", "X_desired", "torques", "tensions", "motor_speeds", "torque_margin",
+           "min_tension", "min_tension_cable", "min_cable_distance", "cable_pair", "position_error")
+
+
+@dataclass(eq=False)
+class SimulationResult:
+    """The samples and summary of one run of :func:`simulate` (N samples, n coordinates,
+    m cables).
+
+    Attributes
+    ----------
+    t : ndarray (N,)
+        Sample times [s] (every ``output_dt``, and the end).
+    X, Xd, X_desired : ndarray (N, n)
+        Coordinates, velocities and desired coordinates.
+    torques : ndarray (N, m)
+        Motor torques applied at the sample [N m] (right-continuous at gain updates and
+        control samples).
+    tensions : ndarray (N, m)
+        ``T = (tau - j beta'' - c beta') / r`` with ``beta''`` from the plant's ``X''`` [N].
+    motor_speeds : ndarray (N, m)
+        ``beta' = -(L X') / r`` [rad/s].
+    torque_margin : ndarray (N, m)
+        ``tau_s (1 - |beta'| / omega_0) - |tau|`` [N m]; negative = outside the torque-speed
+        envelope.
+    min_tension : ndarray (N,)
+        Smallest tension [N]; ``min_tension_cable`` (N,) says which cable.
+    min_cable_distance : ndarray (N,)
+        Smallest distance between cable segments that share no waypoint [m] (inf if no
+        pair); ``cable_pair`` (N, 2) the cables of that pair.
+    position_error : ndarray (N,)
+        ``||p_C - p_C,desired||`` of the end-effector body [m].
+    stopped_early : bool
+        ``stop_on_violation`` ended the run before its end.
+    violation : dict or None
+        The first sample that broke a limit of the robot file: ``{"limit", "time", "value",
+        "limit_value", "motor"/"cable"/"cables"}`` (limits ``"torque_envelope"``,
+        ``"min_tension"``, ``"min_cable_distance"``, ``"max_tracking_error"``).
+    summary : dict
+        Worst value of each monitor and when: ``"max_position_error"``,
+        ``"min_torque_margin"`` (+ ``"motor"``), ``"min_tension"`` (+ ``"cable"``),
+        ``"min_cable_distance"`` (+ ``"cables"``), ``"max_abs_torque"`` (+ ``"motor"``), each
+        ``{"value", "time", ...}`` (indices, and ``"name"``/``"names"``).
+    gain_update_time_us, feedback_time_us : dict
+        Compute time per gain update (state-dependent matrices + warm CARE) and per feedback
+        evaluation: ``{"count", "median", "p99", "max", "mean"}`` [microseconds].
+    controller_diagnostics : dict
+        ``gain_updates``, ``care_fallbacks``, ``care_iterations``, ``max_care_residual``,
+        ``gravity_terms_dropped``.
+    integrator : dict
+        CVODE's counters (steps, right-hand sides, Jacobians, restarts, ...).
+    max_spectral_radius : float
+        Sampled timing: the largest spectral radius of the linearised ZOH loop seen (else 0).
+    wall_time_s : float
+        Wall time of the run in C++ [s].
+    columns : tuple of str
+        Column names of :meth:`table` and :meth:`save_csv` (the same as the executable's CSV).
+    settings : dict
+        What was run: robot, controller, timing, payloads, rates, tolerances.
+    """
+
+    t: np.ndarray
+    X: np.ndarray
+    Xd: np.ndarray
+    X_desired: np.ndarray
+    torques: np.ndarray
+    tensions: np.ndarray
+    motor_speeds: np.ndarray
+    torque_margin: np.ndarray
+    min_tension: np.ndarray
+    min_tension_cable: np.ndarray
+    min_cable_distance: np.ndarray
+    cable_pair: np.ndarray
+    position_error: np.ndarray
+    stopped_early: bool
+    violation: Optional[Dict[str, Any]]
+    summary: Dict[str, Dict[str, Any]]
+    gain_update_time_us: Dict[str, float]
+    feedback_time_us: Dict[str, float]
+    controller_diagnostics: Dict[str, Any]
+    integrator: Dict[str, int]
+    max_spectral_radius: float
+    wall_time_s: float
+    columns: Tuple[str, ...]
+    settings: Dict[str, Any] = field(default_factory=dict)
+
+    def table(self) -> np.ndarray:
+        """The samples as one (N, len(columns)) array, in the order of :attr:`columns`."""
+        parts = [self.t[:, None], self.X, self.Xd, self.X_desired, self.torques, self.tensions,
+                 self.motor_speeds, self.torque_margin, self.min_tension[:, None],
+                 self.min_tension_cable[:, None].astype(float), self.min_cable_distance[:, None],
+                 self.cable_pair.astype(float), self.position_error[:, None]]
+        return np.hstack(parts)
+
+    def save_csv(self, path: PathLike) -> None:
+        """Writes the samples as CSV: a header row of :attr:`columns`, values with 17
+        significant digits (the executable ``cablerobot-run`` writes the same format)."""
+        table = self.table()
+        with open(path, "w", encoding="utf-8", newline="\n") as out:
+            out.write(",".join(self.columns) + "\n")
+            for row in table:
+                out.write(",".join("%.17g" % value for value in row) + "\n")
+
+    def save_npz(self, path: PathLike) -> None:
+        """Writes every array, the summary and the settings to a ``.npz`` file (read it back
+        with :meth:`load_npz`)."""
+        import json
+
+        meta = {name: getattr(self, name) for name in (
+            "stopped_early", "violation", "summary", "gain_update_time_us", "feedback_time_us",
+            "controller_diagnostics", "integrator", "max_spectral_radius", "wall_time_s",
+            "settings")}
+        meta["columns"] = list(self.columns)
+        np.savez(path, **{name: getattr(self, name) for name in _ARRAYS},
+                 meta=np.array(json.dumps(meta, default=_json_default)))
+
+    @classmethod
+    def load_npz(cls, path: PathLike) -> "SimulationResult":
+        """Reads a file written by :meth:`save_npz`."""
+        import json
+
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {name: np.array(data[name]) for name in _ARRAYS}
+            meta = json.loads(str(data["meta"]))
+        meta["columns"] = tuple(meta["columns"])
+        return cls(**arrays, **meta)
+
+
+def _json_default(value: Any) -> Any:
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, (np.floating, np.integer)):
+        return value.item()
+    raise TypeError(f"cannot store {type(value).__name__} in the npz metadata")
+
+
+def _float(name: str, value: Any) -> float:
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"simulate fails: {name} must be a number, got {value!r}") from None
+    return number
+
+
+def simulate(robot: Any, trajectory: Trajectory, controller: Union[str, Controller] = "sdre",
+             payload: float = 0.0, model_payload: Optional[float] = None,
+             duration: Optional[float] = None, timing: str = "continuous",
+             gain_rate: float = 1000.0, control_rate: float = 1000.0, output_dt: float = 1e-3,
+             rtol: float = 1e-8, atol: float = 1e-10, stop_on_violation: bool = False,
+             initial_state: Optional[npt.ArrayLike] = None,
+             restart_at_gain_update: bool = False, max_steps: int = 500000) -> SimulationResult:
+    """Runs the closed loop of `robot` tracking `trajectory` (in C++, GIL released).
+
+    Parameters
+    ----------
+    robot : Robot
+        The plant (and the controller's model, with `model_payload`).
+    trajectory : PaperPath or SampledTrajectory
+        The desired motion (:func:`cablerobot.paper_path`, :class:`cablerobot.SampledTrajectory`).
+    controller : str or controller, optional
+        ``"sdre"`` (default), ``"lqr"``, ``"open_loop"``, ``"computed_torque"`` or an
+        :class:`SDRE`, :class:`LQR`, :class:`OpenLoop`, :class:`ComputedTorque` object.
+    payload : float
+        The plant's payload on the end-effector [kg].
+    model_payload : float, optional
+        The payload the controller's model assumes [kg]; None: the same as `payload`.
+    duration : float, optional
+        [s]; default the trajectory's duration.
+    timing : {"continuous", "exact", "sampled"}
+        See the module docstring.
+    gain_rate : float
+        Gain updates per second [Hz] (SDRE; in sampled timing also the rate of the stability
+        check of the loop).
+    control_rate : float
+        Torque samples per second with ``timing="sampled"`` [Hz].
+    output_dt : float
+        Interval of the recorded samples [s].
+    rtol, atol : float
+        CVODE's relative and absolute tolerances.
+    stop_on_violation : bool
+        Stop at the first sample that breaks a limit of the robot file (torque envelope, min
+        tension, min cable distance, max tracking error); ``result.stopped_early`` says so.
+    initial_state : array_like (2n,), optional
+        ``x(0) = [X; X']``; default the desired state at t = 0.
+    restart_at_gain_update : bool
+        Restart CVODE (CVodeReInit) at every gain update / control sample instead of
+        continuing across the jump of the right-hand side (docs/simulation.md: not needed).
+    max_steps : int
+        CVODE steps allowed between two stops.
+
+    Returns
+    -------
+    SimulationResult
+
+    Raises
+    ------
+    ValueError
+        Bad arguments (sizes, rates, durations, weights...).
+    SimulationError
+        CVODE failed (the message says what and at what time), no stabilising gain exists,
+        or a sampled loop is unstable at its control rate (the message gives the spectral
+        radius).
+    """
+    core_robot = _core_robot(robot)
+    ctrl = as_controller(controller)
+    if timing not in TIMINGS:
+        raise ValueError(f"simulate fails: timing must be one of {TIMINGS}, got {timing!r}")
+    payload_value = _float("payload", payload)
+    model_value = payload_value if model_payload is None else _float("model_payload", model_payload)
+    core_trajectory = as_core_trajectory(trajectory, robot)
+    controller_settings = ctrl.core_settings(core_robot)
+    controller_settings["model_payload"] = model_value
+    n = core_robot.num_coordinates
+    if initial_state is None:
+        x0 = np.zeros(0)
+    else:
+        x0 = np.asarray(initial_state, dtype=float)
+        if x0.shape != (2 * n,):
+            raise ValueError(f"simulate fails: initial_state has shape {x0.shape}, expected ({2 * n},)")
+    if not isinstance(stop_on_violation, (bool, np.bool_)):
+        raise ValueError(f"simulate fails: stop_on_violation must be True or False, got {stop_on_violation!r}")
+    settings = {
+        "payload": payload_value,
+        "duration": -1.0 if duration is None else _float("duration", duration),
+        "timing": timing,
+        "gain_rate": _float("gain_rate", gain_rate),
+        "control_rate": _float("control_rate", control_rate),
+        "output_dt": _float("output_dt", output_dt),
+        "rtol": _float("rtol", rtol),
+        "atol": _float("atol", atol),
+        "stop_on_violation": bool(stop_on_violation),
+        "restart_at_gain_update": bool(restart_at_gain_update),
+        "initial_state": x0,
+        "max_steps": int(max_steps),
+    }
+    if duration is not None and not settings["duration"] > 0:
+        raise ValueError(f"simulate fails: duration must be > 0 s, got {duration!r}")
+    raw = _core._simulate(core_robot, core_trajectory, controller_settings, settings)
+    names = list(core_robot.cable_names) if hasattr(core_robot, "cable_names") else None
+    record = {
+        "robot": core_robot.name, "controller": ctrl.kind, "timing": timing,
+        "payload": payload_value, "model_payload": model_value,
+        "duration": float(raw["t"][-1]) if len(raw["t"]) else 0.0,
+        "gain_rate": settings["gain_rate"], "control_rate": settings["control_rate"],
+        "output_dt": settings["output_dt"], "rtol": settings["rtol"], "atol": settings["atol"],
+        "stop_on_violation": settings["stop_on_violation"],
+    }
+    return _result_from_core(raw, names, record)
+
+
+def _name(names: Optional[list], index: int) -> Optional[str]:
+    if names is None or index < 0 or index >= len(names):
+        return None
+    return str(names[index])
+
+
+def _result_from_core(raw: Dict[str, Any], names: Optional[list], record: Dict[str, Any]) -> SimulationResult:
+    arrays = {key: np.ascontiguousarray(raw[key]) for key in _ARRAYS}
+    summary: Dict[str, Dict[str, Any]] = {}
+    for key, worst in raw["summary"].items():
+        entry: Dict[str, Any] = {"value": float(worst["value"]), "time": float(worst["time"])}
+        if key in ("min_torque_margin", "max_abs_torque"):
+            entry["motor"] = int(worst["index"])
+            entry["name"] = _name(names, int(worst["index"]))
+        elif key == "min_tension":
+            entry["cable"] = int(worst["index"])
+            entry["name"] = _name(names, int(worst["index"]))
+        elif key == "min_cable_distance":
+            entry["cables"] = (int(worst["index"]), int(worst["index2"]))
+            entry["names"] = (_name(names, int(worst["index"])), _name(names, int(worst["index2"])))
+        summary[key] = entry
+    violation = None
+    if raw["violation"] is not None:
+        v = raw["violation"]
+        violation = {"limit": str(v["limit"]), "time": float(v["time"]), "value": float(v["value"]),
+                     "limit_value": float(v["limit_value"])}
+        if v["limit"] == "torque_envelope":
+            violation["motor"] = int(v["index"])
+        elif v["limit"] == "min_tension":
+            violation["cable"] = int(v["index"])
+        elif v["limit"] == "min_cable_distance":
+            violation["cables"] = (int(v["index"]), int(v["index2"]))
+    return SimulationResult(
+        **arrays,
+        stopped_early=bool(raw["stopped_early"]),
+        violation=violation,
+        summary=summary,
+        gain_update_time_us=dict(raw["gain_update_time_us"]),
+        feedback_time_us=dict(raw["feedback_time_us"]),
+        controller_diagnostics=dict(raw["controller_diagnostics"]),
+        integrator=dict(raw["integrator"]),
+        max_spectral_radius=float(raw["max_spectral_radius"]),
+        wall_time_s=float(raw["wall_time_s"]),
+        columns=tuple(raw["columns"]),
+        settings=record,
+    )
+
+
+def sdre_matrices(robot: Any, x: npt.ArrayLike, payload: float = 0.0,
+                  gravity_factor_min_height: float = 0.01) -> Tuple[np.ndarray, np.ndarray]:
+    """The SDRE's state-dependent pair ``(A(x), B(x))`` (docs/controllers.md).
+
+    ``A = [[0, I], [-Mt^-1 G(X), -Mt^-1 (Nt + C(X, X'))]]``,
+    ``B = [[0], [-Mt^-1 L^T diag(1/r)]]`` at ``x = [X; X']`` with `payload` kg.
+
+    Parameters
+    ----------
+    robot : Robot
+    x : array_like (2n,)
+    payload : float
+    gravity_factor_min_height : float
+        ``G_ii = D_i / X_i`` is left out where ``|X_i|`` is below this [m].
+
+    Returns
+    -------
+    A : ndarray (2n, 2n)
+    B : ndarray (2n, m)
+    """
+    core_robot = _core_robot(robot)
+    state = np.asarray(x, dtype=float)
+    n = core_robot.num_coordinates
+    if state.shape != (2 * n,):
+        raise ValueError(f"sdre_matrices fails: x has shape {state.shape}, expected ({2 * n},)")
+    A, B = _core.sdre_matrices(core_robot, state, _float("payload", payload),
+                               _float("gravity_factor_min_height", gravity_factor_min_height))
+    return np.ascontiguousarray(A), np.ascontiguousarray(B)
