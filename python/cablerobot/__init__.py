@@ -11,6 +11,10 @@ from cablerobot._core import __version__
 from cablerobot.care import CareFallback, CareInfo, CareOptions, CareSolver, solve_care
 from cablerobot.errors import CareError, RobotFileError
 from cablerobot.model import Robot, builtin_robot_names, builtin_robot_toml, load_robot
+from cablerobot.errors import SimulationError
+from cablerobot.controllers import LQR, SDRE, ComputedTorque, OpenLoop
+from cablerobot.trajectories import PaperPath, SampledTrajectory, paper_path
+from cablerobot.simulation import SimulationResult, sdre_matrices, simulate
 
 __all__ = [
     "__version__",
@@ -27,4 +31,16 @@ __all__ = [
     "CareOptions",
     "CareSolver",
     "solve_care",
+    # simulation and control
+    "SimulationError",
+    "SDRE",
+    "LQR",
+    "OpenLoop",
+    "ComputedTorque",
+    "PaperPath",
+    "SampledTrajectory",
+    "paper_path",
+    "SimulationResult",
+    "sdre_matrices",
+    "simulate",
 ]

@@ -5,10 +5,13 @@
 - :class:`CareError` (subclass of RuntimeError): a CARE solve found no stabilising solution
   (Hamiltonian eigenvalues on or near the imaginary axis, (A, B) not stabilisable) or LAPACK
   failed; see :func:`cablerobot.solve_care`.
+- :class:`SimulationError` (subclass of RuntimeError): a closed-loop run that cannot go on
+  (CVODE failure, with what failed and at what time; no stabilising gain; a sampled loop
+  unstable at its control rate, with the spectral radius).
 """
 
 from __future__ import annotations
 
-from cablerobot._core import CareError, RobotFileError
+from cablerobot._core import CareError, RobotFileError, SimulationError
 
-__all__ = ["CareError", "RobotFileError"]
+__all__ = ["CareError", "RobotFileError", "SimulationError"]

@@ -32,7 +32,7 @@ from cablerobot.trajectories import Trajectory, _core_robot, as_core_trajectory
 
 __all__ = ["simulate", "SimulationResult", "SimulationError", "sdre_matrices", "TIMINGS"]
 
-SimulationError = _core.SimulationError
+from cablerobot.errors import SimulationError
 
 #: The timing settings of :func:`simulate`.
 TIMINGS = ("continuous", "exact", "sampled")
@@ -187,7 +187,7 @@ def simulate(robot: Any, trajectory: Trajectory, controller: Union[str, Controll
              payload: float = 0.0, model_payload: Optional[float] = None,
              duration: Optional[float] = None, timing: str = "continuous",
              gain_rate: float = 1000.0, control_rate: float = 1000.0, output_dt: float = 1e-3,
-             rtol: float = 1e-8, atol: float = 1e-10, stop_on_violation: bool = False,
+             rtol: float = 1e-8, atol: float = 1e-9, stop_on_violation: bool = False,
              initial_state: Optional[npt.ArrayLike] = None,
              restart_at_gain_update: bool = False, max_steps: int = 500000) -> SimulationResult:
     """Runs the closed loop of `robot` tracking `trajectory` (in C++, GIL released).

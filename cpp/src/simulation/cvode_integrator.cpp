@@ -96,8 +96,12 @@ void CvodeIntegrator::restart(double t0, const Eigen::Ref<const Eigen::VectorXd>
     throw std::invalid_argument(options_.context + " fails: the state at t = " +
                                 format_time(t0) + " is not finite");
   Eigen::Map<Eigen::VectorXd>(N_VGetArrayPointer(y_vector_), n_) = y0;
+  // CVodeReInit zeroes CVODE's counters: keep what they counted so far.
+  if (initialised_) {
+    accumulated_ = statistics();
+    ++reinitialisations_;
+  }
   check(CVodeReInit(cvode_, t0, y_vector_), "CVodeReInit");
-  if (initialised_) ++reinitialisations_;
   initialised_ = true;
   t_ = t0;
   y_ = y0;
@@ -130,7 +134,7 @@ const Eigen::VectorXd& CvodeIntegrator::advance(double tout, double tstop) {
 
 CvodeStatistics CvodeIntegrator::statistics() const {
   CvodeStatistics s;
-  if (cvode_ == nullptr) return s;
+  if (cvode_ == nullptr || !initialised_) return accumulated_;
   check(CVodeGetNumSteps(cvode_, &s.steps), "CVodeGetNumSteps");
   check(CVodeGetNumRhsEvals(cvode_, &s.rhs_evaluations), "CVodeGetNumRhsEvals");
   check(CVodeGetNumLinRhsEvals(cvode_, &s.jacobian_rhs_evaluations), "CVodeGetNumLinRhsEvals");
@@ -141,6 +145,14 @@ CvodeStatistics CvodeIntegrator::statistics() const {
   check(CVodeGetNumNonlinSolvConvFails(cvode_, &s.nonlinear_convergence_failures),
         "CVodeGetNumNonlinSolvConvFails");
   check(CVodeGetNumErrTestFails(cvode_, &s.error_test_failures), "CVodeGetNumErrTestFails");
+  s.steps += accumulated_.steps;
+  s.rhs_evaluations += accumulated_.rhs_evaluations;
+  s.jacobian_rhs_evaluations += accumulated_.jacobian_rhs_evaluations;
+  s.jacobian_evaluations += accumulated_.jacobian_evaluations;
+  s.linear_solver_setups += accumulated_.linear_solver_setups;
+  s.nonlinear_iterations += accumulated_.nonlinear_iterations;
+  s.nonlinear_convergence_failures += accumulated_.nonlinear_convergence_failures;
+  s.error_test_failures += accumulated_.error_test_failures;
   s.reinitialisations = reinitialisations_;
   return s;
 }

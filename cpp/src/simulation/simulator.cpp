@@ -424,13 +424,15 @@ SimulationResult simulate(const Robot& robot, const Trajectory& trajectory, Cont
   VectorXd tau(robot.num_cables());
   std::size_t next_output = 0;
   bool stop = false;
+  // Only a state-dependent gain makes the continuous right-hand side jump at gain updates.
+  const bool state_dependent_gain = controller.has_state_dependent_gain();
 
   // Applies what happens at time t (state x): gain update, control sample, the stability
   // check of a sampled loop. Returns whether the right-hand side jumps at t.
   auto events_at = [&](double t) {
     bool jump = false;
     if (mode == TimingMode::kContinuous) {
-      if (std::abs(gains.time() - t) <= kTimeTolerance) {
+      if (state_dependent_gain && std::abs(gains.time() - t) <= kTimeTolerance) {
         loop.update_gain(t, x);
         ++gains.k;
         jump = settings.restart_at_gain_update;
@@ -491,7 +493,8 @@ SimulationResult simulate(const Robot& robot, const Trajectory& trajectory, Cont
   while (!stop && t < T - kTimeTolerance) {
     // The next time where the right-hand side may jump.
     double next_stop = T;
-    if (mode == TimingMode::kContinuous) next_stop = std::min(next_stop, gains.time());
+    if (mode == TimingMode::kContinuous && state_dependent_gain)
+      next_stop = std::min(next_stop, gains.time());
     if (mode == TimingMode::kSampled) next_stop = std::min(next_stop, controls.time());
     if (next_breakpoint < breakpoints.size())
       next_stop = std::min(next_stop, breakpoints[next_breakpoint]);

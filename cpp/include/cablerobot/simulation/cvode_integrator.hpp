@@ -41,7 +41,7 @@ class OdeSystem {
 /// Settings of the integrator.
 struct CvodeOptions {
   double rtol = 1e-8;          ///< relative tolerance (> 0)
-  double atol = 1e-10;         ///< absolute tolerance, every state (> 0)
+  double atol = 1e-9;          ///< absolute tolerance, every state (> 0)
   long max_steps = 500000;     ///< internal steps allowed per advance() call
   double max_step = 0.0;       ///< largest step [s]; 0 = no limit
   int max_order = 5;           ///< BDF order limit, 1..5
@@ -110,6 +110,7 @@ class CvodeIntegrator {
   void* cvode_ = nullptr;
   bool initialised_ = false;
   long reinitialisations_ = 0;
+  CvodeStatistics accumulated_;  // counters up to the last restart
   double t_ = 0.0;
   Eigen::VectorXd y_;
   std::exception_ptr pending_;   // thrown by the system inside a callback

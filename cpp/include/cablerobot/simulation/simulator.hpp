@@ -41,7 +41,10 @@ struct SimulationSettings {
   double control_rate = 1000.0; ///< torque samples per second, sampled timing [Hz]
   double output_dt = 1e-3;      ///< monitor sample interval [s]
   double rtol = 1e-8;           ///< CVODE relative tolerance
-  double atol = 1e-10;          ///< CVODE absolute tolerance (every state)
+  /// CVODE absolute tolerance, every state. 1e-9 rather than 1e-10: with 1e-10 the small
+  /// velocity transients after each gain update need ~6 steps per update instead of ~1 for
+  /// path differences below 1e-8 m either way (docs/simulation.md, measured).
+  double atol = 1e-9;
   bool stop_on_violation = false;  ///< stop at the first sample that breaks a robot limit
   /// CVodeReInit at every gain update (continuous/sampled) instead of continuing across
   /// the gain jump. Off by default: docs/simulation.md shows the measured difference.
