@@ -15,3 +15,4 @@ foreach(test_source IN LISTS CABLEROBOT_TEST_SOURCES)
   gtest_discover_tests(${test_name} DISCOVERY_MODE PRE_TEST
                        WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 endforeach()
+include(${CMAKE_CURRENT_SOURCE_DIR}/apps.cmake)  # tests of cpp/apps (cablerobot-run)

@@ -1,0 +1,131 @@
+// Monitors: waypoint positions against the model's, cable-interference pairs and distances
+// against a brute-force search, compute-time statistics against exact order statistics.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <set>
+#include <string>
+
+#include "cablerobot/model/robot_file.hpp"
+#include "cablerobot/simulation/monitors.hpp"
+
+namespace cablerobot {
+namespace {
+
+using Eigen::Vector3d;
+using Eigen::VectorXd;
+
+VectorXd random_pose(const Robot& robot, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  VectorXd X = robot.home();
+  for (int i = 0; i < X.size(); ++i) X(i) += (i % 6 < 3 ? 0.05 : 0.3) * u(rng);
+  return X;
+}
+
+TEST(Monitors, WaypointPositionsAreTheModels) {
+  for (const std::string name : {"dual_stage", "single_stage"}) {
+    const Robot robot = load_robot(name);
+    CableInterference interference(robot.description());
+    std::vector<Vector3d> points(interference.num_points());
+    for (unsigned seed = 0; seed < 5; ++seed) {
+      const VectorXd X = random_pose(robot, seed);
+      waypoint_positions(robot.description(), X, points);
+      const auto expected = robot.cable_points(X);
+      std::size_t k = 0;
+      for (const auto& cable : expected)
+        for (Eigen::Index j = 0; j < cable.cols(); ++j)
+          EXPECT_LT((points[k++] - cable.col(j)).norm(), 1e-14) << name << " seed " << seed;
+      EXPECT_EQ(k, points.size());
+    }
+  }
+}
+
+TEST(Monitors, SegmentPairsSharingAWaypointAreNotCompared) {
+  // Independent count from the waypoint labels of the robot file.
+  const Robot robot = load_robot("dual_stage");
+  struct Segment {
+    std::string a, b;
+  };
+  std::vector<Segment> segments;
+  for (const Cable& cable : robot.description().cables)
+    for (std::size_t s = 0; s + 1 < cable.route.size(); ++s)
+      segments.push_back({cable.route[s].label, cable.route[s + 1].label});
+  ASSERT_EQ(segments.size(), 18u);  // 6 q cables + 6 two-segment cables
+  int expected = 0;
+  for (std::size_t i = 0; i < segments.size(); ++i)
+    for (std::size_t j = i + 1; j < segments.size(); ++j) {
+      const std::set<std::string> ends{segments[i].a, segments[i].b};
+      if (!ends.count(segments[j].a) && !ends.count(segments[j].b)) ++expected;
+    }
+  const CableInterference interference(robot.description());
+  EXPECT_EQ(interference.num_pairs(), expected);
+  EXPECT_LT(interference.num_pairs(), 153);  // 18 choose 2: some pairs are left out
+}
+
+TEST(Monitors, ClosestPairMatchesABruteForceSearch) {
+  const Robot robot = load_robot("dual_stage");
+  const CableInterference interference(robot.description());
+  std::vector<Vector3d> points(interference.num_points());
+  for (unsigned seed = 0; seed < 3; ++seed) {
+    const VectorXd X = random_pose(robot, 100 + seed);
+    waypoint_positions(robot.description(), X, points);
+    const CableClearance found = interference.closest(points);
+    // Brute force: sample every segment at 400 points, compare all pairs of cables' segments
+    // that share no waypoint label.
+    const auto& cables = robot.description().cables;
+    double best = 1e300;
+    std::size_t offset_a = 0;
+    for (std::size_t ca = 0; ca < cables.size(); ++ca) {
+      std::size_t offset_b = 0;
+      for (std::size_t cb = 0; cb < cables.size(); ++cb) {
+        for (std::size_t sa = 0; sa + 1 < cables[ca].route.size(); ++sa)
+          for (std::size_t sb = 0; sb + 1 < cables[cb].route.size(); ++sb) {
+            if (ca > cb || (ca == cb && sa >= sb)) continue;
+            const std::set<std::string> ends{cables[ca].route[sa].label, cables[ca].route[sa + 1].label};
+            if (ends.count(cables[cb].route[sb].label) || ends.count(cables[cb].route[sb + 1].label))
+              continue;
+            const Vector3d p0 = points[offset_a + sa], p1 = points[offset_a + sa + 1];
+            const Vector3d q0 = points[offset_b + sb], q1 = points[offset_b + sb + 1];
+            for (int i = 0; i <= 400; ++i)
+              for (int j = 0; j <= 400; j += 1) {
+                const double d = ((p0 + (i / 400.0) * (p1 - p0)) - (q0 + (j / 400.0) * (q1 - q0))).norm();
+                best = std::min(best, d);
+              }
+          }
+        offset_b += cables[cb].route.size();
+      }
+      offset_a += cables[ca].route.size();
+    }
+    EXPECT_LE(found.distance, best + 1e-12);
+    EXPECT_GT(found.distance, best - 2e-3);  // grid of 400 points on < 0.8 m segments
+    EXPECT_LE(found.cable_a, found.cable_b);
+  }
+}
+
+TEST(Monitors, DurationStatisticsMatchExactOrderStatistics) {
+  std::mt19937 rng(1);
+  std::lognormal_distribution<double> duration(std::log(20e-6), 0.7);
+  DurationRecorder recorder;
+  std::vector<double> values;
+  for (int i = 0; i < 20000; ++i) {
+    const double v = duration(rng);
+    values.push_back(v);
+    recorder.add(v);
+  }
+  std::sort(values.begin(), values.end());
+  const TimingStatistics s = recorder.statistics();
+  EXPECT_EQ(s.count, 20000);
+  EXPECT_NEAR(s.median_us, 1e6 * values[values.size() / 2], 0.006 * 1e6 * values[values.size() / 2]);
+  EXPECT_NEAR(s.p99_us, 1e6 * values[static_cast<std::size_t>(0.99 * values.size())],
+              0.006 * 1e6 * values[static_cast<std::size_t>(0.99 * values.size())]);
+  EXPECT_DOUBLE_EQ(s.max_us, 1e6 * values.back());
+  recorder.clear();
+  EXPECT_EQ(recorder.statistics().count, 0);
+  EXPECT_EQ(recorder.statistics().median_us, 0.0);
+}
+
+}  // namespace
+}  // namespace cablerobot

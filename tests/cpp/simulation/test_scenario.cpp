@@ -1,0 +1,165 @@
+// Scenario files: every section read into the settings, defaults, relative paths, and an
+// error naming the file, line and field for each kind of mistake.
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "cablerobot/model/robot_file.hpp"
+#include "cablerobot/simulation/scenario.hpp"
+
+namespace cablerobot {
+namespace {
+
+using Eigen::MatrixXd;
+using Eigen::VectorXd;
+
+Scenario parse(const std::string& text, const Robot& robot) {
+  return parse_scenario_toml(text, "test.toml", "/base", robot);
+}
+
+TEST(Scenario, ReadsEverySection) {
+  const Robot robot = load_robot("dual_stage");
+  const Scenario s = parse(R"(
+duration = 2.5
+output = "out/samples.csv"
+[controller]
+type = "lqr"
+Q = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24]
+R = 0.5
+gravity_factor_min_height = 0.02
+[payload]
+plant = 1.5
+model = 1.0
+[trajectory]
+type = "paper_path"
+rotation = true
+middle = "follow"
+middle_offset = [0.01, 0.02, -0.3]
+middle_scale = 0.5
+duration = 10
+radius = 0.04
+center = [0.0, 0.0, -0.5]
+[timing]
+mode = "sampled"
+gain_rate = 500
+control_rate = 10000
+output_dt = 0.005
+rtol = 1e-7
+atol = 1e-8
+stop_on_violation = true
+restart_at_gain_update = true
+max_steps = 1000
+)",
+                           robot);
+  EXPECT_EQ(s.simulation.duration, 2.5);
+  EXPECT_EQ(s.output, "/base/out/samples.csv");
+  EXPECT_EQ(s.controller.type, ControllerType::kLqr);
+  EXPECT_EQ(s.controller.Q, MatrixXd(VectorXd::LinSpaced(24, 1.0, 24.0).asDiagonal()));
+  EXPECT_EQ(s.controller.R, MatrixXd(0.5 * MatrixXd::Identity(12, 12)));
+  EXPECT_EQ(s.controller.gravity_factor_min_height, 0.02);
+  EXPECT_EQ(s.simulation.payload, 1.5);
+  EXPECT_EQ(s.controller.model_payload, 1.0);
+  EXPECT_EQ(s.trajectory.type, TrajectorySpec::Type::kPaperPath);
+  EXPECT_TRUE(s.trajectory.paper.rotation);
+  EXPECT_EQ(s.trajectory.paper.middle, MiddleMotion::kFollow);
+  EXPECT_EQ(s.trajectory.paper.middle_offset, Eigen::Vector3d(0.01, 0.02, -0.3));
+  EXPECT_EQ(s.trajectory.paper.middle_scale, 0.5);
+  EXPECT_EQ(s.trajectory.paper.duration, 10.0);
+  EXPECT_EQ(s.trajectory.paper.radius, 0.04);
+  EXPECT_EQ(s.trajectory.paper.center, Eigen::Vector3d(0.0, 0.0, -0.5));
+  EXPECT_EQ(s.simulation.timing, TimingMode::kSampled);
+  EXPECT_EQ(s.simulation.gain_rate, 500.0);
+  EXPECT_EQ(s.simulation.control_rate, 10000.0);
+  EXPECT_EQ(s.simulation.output_dt, 0.005);
+  EXPECT_EQ(s.simulation.rtol, 1e-7);
+  EXPECT_EQ(s.simulation.atol, 1e-8);
+  EXPECT_TRUE(s.simulation.stop_on_violation);
+  EXPECT_TRUE(s.simulation.restart_at_gain_update);
+  EXPECT_EQ(s.simulation.max_steps, 1000);
+  const TrajectoryPtr path = make_trajectory(robot, s.trajectory);
+  EXPECT_EQ(path->duration(), 10.0);
+}
+
+TEST(Scenario, EmptyFileMeansTheDefaults) {
+  const Robot robot = load_robot("dual_stage");
+  const Scenario s = parse("", robot);
+  EXPECT_EQ(s.controller.type, ControllerType::kSdre);
+  EXPECT_EQ(s.controller.Q.size(), 0);  // -> 100 I in make_controller
+  EXPECT_EQ(s.simulation.payload, 0.0);
+  EXPECT_EQ(s.controller.model_payload, 0.0);
+  EXPECT_LT(s.simulation.duration, 0.0);  // the trajectory's
+  EXPECT_EQ(s.simulation.timing, TimingMode::kContinuous);
+  EXPECT_EQ(s.simulation.atol, SimulationSettings{}.atol);
+  EXPECT_EQ(s.output, "");
+  EXPECT_EQ(s.trajectory.paper.middle, MiddleMotion::kFixed);
+  // Without payload.model the controller knows the plant's payload.
+  const Scenario known = parse("[payload]\nplant = 0.7\n", robot);
+  EXPECT_EQ(known.controller.model_payload, 0.7);
+  // A full matrix Q and per-coordinate gains.
+  std::string rows;
+  for (int i = 0; i < 12; ++i) {
+    rows += "[";
+    for (int j = 0; j < 12; ++j) rows += (j ? ", " : "") + std::string(i == j ? "2" : "0");
+    rows += "],";
+  }
+  const Scenario matrix = parse("[controller]\ntype = \"computed_torque\"\nR = [" + rows +
+                                    "]\nkp = 900\nkd = [1,2,3,4,5,6,7,8,9,10,11,12]\n",
+                                robot);
+  EXPECT_EQ(matrix.controller.R, MatrixXd(2.0 * MatrixXd::Identity(12, 12)));
+  EXPECT_EQ(matrix.controller.kp, VectorXd::Constant(12, 900.0));
+  EXPECT_EQ(matrix.controller.kd, VectorXd::LinSpaced(12, 1.0, 12.0));
+}
+
+TEST(Scenario, ReadsTheSampledTrajectoryOfTheTestData) {
+  const Robot robot = load_robot("single_stage");
+  const Scenario s = read_scenario_file(CABLEROBOT_TEST_DATA_DIR "/scenario_samples.toml", robot);
+  EXPECT_EQ(s.trajectory.type, TrajectorySpec::Type::kSamples);
+  EXPECT_EQ(s.trajectory.boundary, SplineBoundary::kClamped);
+  EXPECT_EQ(s.controller.type, ControllerType::kComputedTorque);
+  const TrajectoryPtr path = make_trajectory(robot, s.trajectory);
+  EXPECT_EQ(path->num_coordinates(), 6);
+  EXPECT_DOUBLE_EQ(path->duration(), 0.2);
+  // The same file for a robot with 12 coordinates does not fit.
+  const Robot dual = load_robot("dual_stage");
+  EXPECT_THROW(make_trajectory(dual, read_scenario_file(CABLEROBOT_TEST_DATA_DIR "/scenario_samples.toml", dual).trajectory),
+               ScenarioError);
+}
+
+void expect_error(const std::string& text, const std::string& expected) {
+  const Robot robot = load_robot("dual_stage");
+  try {
+    parse(text, robot);
+    ADD_FAILURE() << "no error for:\n" << text;
+  } catch (const ScenarioError& error) {
+    EXPECT_NE(std::string(error.what()).find(expected), std::string::npos)
+        << "message: " << error.what() << "\nexpected: " << expected;
+  }
+}
+
+TEST(Scenario, ErrorsNameTheFileLineAndField) {
+  expect_error("[controller]\ntype = \"pid\"\n",
+               "test.toml:2: controller.type: expected \"sdre\", \"lqr\", \"open_loop\" or "
+               "\"computed_torque\", got \"pid\"");
+  expect_error("durration = 3\n", "test.toml:1: durration: unknown key");
+  expect_error("[timing]\ngain_rate = \"fast\"\n", "test.toml:2: timing.gain_rate: expected a number, got a string");
+  expect_error("[timing]\ngain_rate = -5\n", "timing.gain_rate: expected a positive number");
+  expect_error("[timing]\nmode = \"discrete\"\n", "timing.mode: expected \"continuous\", \"exact\" or \"sampled\"");
+  expect_error("[controller]\nQ = [1, 2, 3]\n", "controller.Q: expected 24 numbers, got 3");
+  expect_error("[controller]\nR = [[1, 2], [3, 4]]\n", "controller.R: expected a 12 x 12 matrix, got 2 rows");
+  expect_error("[controller]\nkp = [1, 2]\n", "controller.kp: expected 12 numbers, got 2");
+  expect_error("[payload]\nplant = -1\n", "payload.plant: expected a mass >= 0 kg");
+  expect_error("[trajectory]\nmiddle = \"wobble\"\n", "trajectory.middle: expected \"fixed\", \"follow\" or \"samples\"");
+  expect_error("[trajectory]\nmiddle = \"samples\"\n", "trajectory.middle_file");
+  expect_error("[trajectory]\ntype = \"samples\"\n", "trajectory.file");
+  expect_error("[trajectory]\ntype = \"spiral\"\n", "trajectory.type: expected \"paper_path\" or \"samples\"");
+  expect_error("[trajectory]\nmiddle_offset = [0, 0]\n", "trajectory.middle_offset: expected 3 numbers, got 2");
+  expect_error("[timing]\nstop_on_violation = 1\n", "timing.stop_on_violation: expected true or false");
+  expect_error("controller = 3\n", "controller: expected a table, got an integer");
+  expect_error("[timing\nmode = 1\n", "test.toml:1:");
+  expect_error("[timing]\nmax_steps = 1.5\n", "timing.max_steps: expected a positive integer");
+  const Robot robot = load_robot("dual_stage");
+  EXPECT_THROW(read_scenario_file("/nonexistent/scenario.toml", robot), ScenarioError);
+}
+
+}  // namespace
+}  // namespace cablerobot
