@@ -164,6 +164,11 @@ class SimulationResult:
             arrays = {name: np.array(data[name]) for name in _ARRAYS}
             meta = json.loads(str(data["meta"]))
         meta["columns"] = tuple(meta["columns"])
+        # JSON has no tuples: restore the pairs of cables and names.
+        for entry in list(meta["summary"].values()) + [meta["violation"] or {}]:
+            for key in ("cables", "names"):
+                if key in entry:
+                    entry[key] = tuple(entry[key])
         return cls(**arrays, **meta)
 
 
