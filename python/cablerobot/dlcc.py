@@ -1,0 +1,819 @@
+"""Dynamic load-carrying capacity (DLCC) of a cable robot on a trajectory.
+
+DESIGN section 7, paper section 5 and Fig. 5. The DLCC of a trajectory is the largest payload
+``m`` such that the closed-loop run carrying ``m`` meets, at every output sample:
+
+* the torque-speed envelope of every motor, ``|tau_i| <= tau_s (1 - |beta_i'| / omega_0)``,
+  i.e. ``result.torque_margin >= 0``;
+* the accuracy bound ``||p_C - p_C,desired|| <= e_w``;
+* positive tensions, ``T_i >= T_min``;
+* no cable interference, segment-to-segment distance ``>= d_min``.
+
+The search (:func:`find_dlcc`) runs the trajectory without payload and with a probe payload,
+turns the paper's load factor C_a (Eq. 27) and accuracy factor C_p (Eq. 28) into a first
+guess, brackets the capacity around that guess and bisects the bracket down to the
+tolerance. Each run is one call of :func:`cablerobot.simulate` (in C++, GIL released); the
+loop is plain Python and a pure function of its inputs, so that studies can fan searches out
+over threads, processes or a Dask cluster.
+
+Assumption (documented in docs/dlcc.md): the feasible payloads form an interval
+``[0, DLCC]``; the bisection finds the first crossing above the largest payload known to be
+feasible.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable, Mapping, Optional, Sequence, Tuple
+
+import numpy as np
+
+__all__ = [
+    "CONSTRAINTS",
+    "ConstraintSet",
+    "ConstraintCheck",
+    "SimulationOptions",
+    "DLCCSettings",
+    "SearchStep",
+    "DLCCResult",
+    "check_constraints",
+    "load_factor",
+    "accuracy_factor",
+    "find_dlcc",
+]
+
+#: The constraints of a DLCC, in the order they are reported.
+CONSTRAINTS: Tuple[str, ...] = ("torque", "accuracy", "tension", "interference")
+
+_UNITS = {"torque": "N m", "accuracy": "m", "tension": "N", "interference": "m"}
+_QUANTITY = {
+    "torque": "torque margin",
+    "accuracy": "position error",
+    "tension": "tension",
+    "interference": "cable distance",
+}
+
+
+# --------------------------------------------------------------------------------------
+# Settings
+# --------------------------------------------------------------------------------------
+def _check_positive(function: str, name: str, value: Optional[float], allow_zero: bool = False):
+    if value is None:
+        return
+    if not isinstance(value, (int, float, np.floating, np.integer)) or isinstance(value, bool):
+        raise ValueError(f"{function} fails: {name} must be a number, got {value!r}")
+    ok = value >= 0 if allow_zero else value > 0
+    if not (math.isfinite(float(value)) and ok):
+        expected = "finite and >= 0" if allow_zero else "finite and > 0"
+        raise ValueError(f"{function} fails: {name} must be {expected}, got {value!r}")
+
+
+@dataclass(frozen=True)
+class ConstraintSet:
+    """Which constraints a DLCC applies, and their limits.
+
+    Parameters
+    ----------
+    torque, accuracy, tension, interference : bool
+        Whether the torque-speed envelope, the accuracy bound e_w, the positive-tension bound
+        T_min and the cable-interference bound d_min apply.
+    max_tracking_error : float, optional
+        e_w [m]; None takes ``robot.limits["max_tracking_error"]``.
+    min_tension : float, optional
+        T_min [N]; None takes ``robot.limits["min_tension"]``. May be negative only if
+        you mean to allow pushing cables (not physical); the default is the robot's.
+    min_cable_distance : float, optional
+        d_min [m]; None takes ``robot.limits["min_cable_distance"]``.
+    """
+
+    torque: bool = True
+    accuracy: bool = True
+    tension: bool = True
+    interference: bool = True
+    max_tracking_error: Optional[float] = None
+    min_tension: Optional[float] = None
+    min_cable_distance: Optional[float] = None
+
+    def __post_init__(self) -> None:
+        for name in CONSTRAINTS:
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(
+                    f"ConstraintSet fails: {name} must be True or False, got {getattr(self, name)!r}"
+                )
+        if not any(getattr(self, name) for name in CONSTRAINTS):
+            raise ValueError("ConstraintSet fails: at least one constraint must apply, got none")
+        _check_positive("ConstraintSet", "max_tracking_error", self.max_tracking_error)
+        _check_positive("ConstraintSet", "min_cable_distance", self.min_cable_distance, True)
+        if self.min_tension is not None and not math.isfinite(float(self.min_tension)):
+            raise ValueError(
+                f"ConstraintSet fails: min_tension must be finite, got {self.min_tension!r}"
+            )
+
+    @classmethod
+    def only(cls, *names: str, **limits: float) -> "ConstraintSet":
+        """The set that applies only the named constraints (others off).
+
+        Examples
+        --------
+        >>> ConstraintSet.only("torque", "tension").active
+        ('torque', 'tension')
+        """
+        unknown = [n for n in names if n not in CONSTRAINTS]
+        if unknown:
+            raise ValueError(
+                f"ConstraintSet.only fails: unknown constraint {unknown[0]!r}, "
+                f"expected one of {', '.join(CONSTRAINTS)}"
+            )
+        flags = {n: (n in names) for n in CONSTRAINTS}
+        return cls(**flags, **limits)
+
+    @property
+    def active(self) -> Tuple[str, ...]:
+        """Names of the constraints that apply, in :data:`CONSTRAINTS` order."""
+        return tuple(n for n in CONSTRAINTS if getattr(self, n))
+
+    def resolved_limits(self, robot: Any) -> dict:
+        """The limits in force for ``robot``: ``{"max_tracking_error", "min_tension",
+        "min_cable_distance"}`` (m, N, m), each this set's value or else the robot's."""
+        robot_limits = robot.limits
+        out = {}
+        for key in ("max_tracking_error", "min_tension", "min_cable_distance"):
+            value = getattr(self, key)
+            out[key] = float(robot_limits[key] if value is None else value)
+        return out
+
+
+@dataclass(frozen=True)
+class SimulationOptions:
+    """Options passed on to :func:`cablerobot.simulate` for every run of a search.
+
+    Each field left at None is not passed, so simulate()'s own default applies. See
+    :func:`cablerobot.simulate` for their meaning.
+    """
+
+    duration: Optional[float] = None
+    timing: Optional[str] = None
+    gain_rate: Optional[float] = None
+    control_rate: Optional[float] = None
+    output_dt: Optional[float] = None
+    rtol: Optional[float] = None
+    atol: Optional[float] = None
+
+    def __post_init__(self) -> None:
+        for name in ("duration", "gain_rate", "control_rate", "output_dt", "rtol", "atol"):
+            _check_positive("SimulationOptions", name, getattr(self, name))
+        if self.timing is not None and not isinstance(self.timing, str):
+            raise ValueError(f"SimulationOptions fails: timing must be a string, got {self.timing!r}")
+
+    def kwargs(self) -> dict:
+        """The non-default options as keyword arguments of simulate()."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
+                if getattr(self, f.name) is not None}
+
+
+@dataclass(frozen=True)
+class DLCCSettings:
+    """Settings of a DLCC search.
+
+    Parameters
+    ----------
+    constraints : ConstraintSet
+        Which constraints apply and their limits (default: all four, the robot's limits).
+    model_payload : float, optional
+        The payload the controller's model assumes [kg]. None (default): the controller
+        knows the payload of each run. A number (e.g. 0.0): the controller always assumes
+        that value, whatever the plant carries (the paper's "whole DLCC unknown", Fig. 12).
+    tolerance : float
+        The search stops when the smallest infeasible and largest feasible payloads are at
+        most this far apart [kg] (default 0.01 kg).
+    max_payload : float
+        The largest payload searched [kg]; if it is feasible the search reports it with
+        status ``"feasible_at_max"``.
+    probe_payload : float
+        The payload of the probe run whose C_a and C_p give the first guess [kg].
+    bracket_step : float
+        First step of the bracketing, as a fraction of the first guess (doubled each time
+        the bracket does not close yet).
+    max_runs : int
+        Safety stop: at most this many closed-loop runs (RuntimeError beyond).
+    stop_on_violation : bool
+        Let each run stop at its first limit violation (saves time on infeasible runs; a run
+        judged feasible is always complete).
+    simulation : SimulationOptions
+        Timing, tolerances and output rate of every run.
+    """
+
+    constraints: ConstraintSet = field(default_factory=ConstraintSet)
+    model_payload: Optional[float] = None
+    tolerance: float = 0.01
+    max_payload: float = 100.0
+    probe_payload: float = 1.0
+    bracket_step: float = 0.05
+    max_runs: int = 60
+    stop_on_violation: bool = True
+    simulation: SimulationOptions = field(default_factory=SimulationOptions)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.constraints, ConstraintSet):
+            raise ValueError(
+                f"DLCCSettings fails: constraints must be a ConstraintSet, got {self.constraints!r}"
+            )
+        if not isinstance(self.simulation, SimulationOptions):
+            raise ValueError(
+                f"DLCCSettings fails: simulation must be a SimulationOptions, got {self.simulation!r}"
+            )
+        _check_positive("DLCCSettings", "model_payload", self.model_payload, allow_zero=True)
+        _check_positive("DLCCSettings", "tolerance", self.tolerance)
+        _check_positive("DLCCSettings", "max_payload", self.max_payload)
+        _check_positive("DLCCSettings", "probe_payload", self.probe_payload)
+        _check_positive("DLCCSettings", "bracket_step", self.bracket_step)
+        if self.probe_payload > self.max_payload:
+            raise ValueError(
+                f"DLCCSettings fails: probe_payload ({self.probe_payload} kg) must not exceed "
+                f"max_payload ({self.max_payload} kg)"
+            )
+        if self.tolerance >= self.max_payload:
+            raise ValueError(
+                f"DLCCSettings fails: tolerance ({self.tolerance} kg) must be below "
+                f"max_payload ({self.max_payload} kg)"
+            )
+        if not isinstance(self.max_runs, int) or isinstance(self.max_runs, bool) or self.max_runs < 3:
+            raise ValueError(f"DLCCSettings fails: max_runs must be an integer >= 3, got {self.max_runs!r}")
+        if not isinstance(self.stop_on_violation, bool):
+            raise ValueError(
+                f"DLCCSettings fails: stop_on_violation must be True or False, got {self.stop_on_violation!r}"
+            )
+
+
+# --------------------------------------------------------------------------------------
+# Checking one run
+# --------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class ConstraintCheck:
+    """How one run fares against one constraint.
+
+    Attributes
+    ----------
+    constraint : str
+        ``"torque"``, ``"accuracy"``, ``"tension"`` or ``"interference"``.
+    satisfied : bool
+        True if no sample breaks the limit.
+    value : float
+        The worst value of the constrained quantity over the run: the smallest torque margin
+        [N m], the largest position error [m], the smallest tension [N] or the smallest cable
+        distance [m].
+    limit : float
+        The bound on that quantity (0 N m, e_w, T_min, d_min).
+    excess : float
+        How far the worst value lies beyond the limit, in the quantity's unit: > 0 is a
+        violation by that much, <= 0 is the slack left.
+    time : float
+        When the worst value occurs [s].
+    index : tuple of int
+        Where: ``(motor,)`` for torque, ``(cable,)`` for tension, ``(cable, cable)`` for
+        interference, ``()`` for accuracy.
+    names : tuple of str
+        The cable (= motor) names of ``index``.
+    first_violation_time : float or None
+        The first sample that breaks the limit [s] (None if satisfied).
+    first_violation_index : tuple of int
+        Where the limit is first broken.
+    """
+
+    constraint: str
+    satisfied: bool
+    value: float
+    limit: float
+    excess: float
+    time: float
+    index: Tuple[int, ...] = ()
+    names: Tuple[str, ...] = ()
+    first_violation_time: Optional[float] = None
+    first_violation_index: Tuple[int, ...] = ()
+
+    @property
+    def unit(self) -> str:
+        """Unit of value, limit and excess."""
+        return _UNITS[self.constraint]
+
+    @property
+    def relative_excess(self) -> float:
+        """excess / |limit| (the absolute excess where the limit is 0, as for torque)."""
+        scale = abs(self.limit)
+        return self.excess / scale if scale > 0 else self.excess
+
+    def where(self) -> str:
+        """Human-readable location: ``"motor 3 (v1)"``, ``"cables 2 (q3) and 8 (v3)"``..."""
+        if not self.index:
+            return "end-effector"
+        labels = [f"{i} ({n})" if n else str(i) for i, n in
+                  zip(self.index, self.names or ("",) * len(self.index))]
+        if self.constraint == "torque":
+            return "motor " + labels[0]
+        if len(labels) == 1:
+            return "cable " + labels[0]
+        return "cables " + " and ".join(labels)
+
+    def describe(self) -> str:
+        """One line: what, where, when, by how much."""
+        scale, unit = (1e3, "mm") if self.unit == "m" else (1.0, self.unit)
+        state = "violated by" if self.excess > 0 else "slack"
+        amount = abs(self.excess) * scale
+        return (f"{self.constraint}: {_QUANTITY[self.constraint]} {self.value * scale:.4g} {unit} "
+                f"vs limit {self.limit * scale:.4g} {unit} at t = {self.time:.3f} s, "
+                f"{self.where()}, {state} {amount:.3g} {unit}")
+
+    def to_dict(self) -> dict:
+        """JSON-ready dict (unit included)."""
+        d = dataclasses.asdict(self)
+        d["index"] = list(self.index)
+        d["names"] = list(self.names)
+        d["first_violation_index"] = list(self.first_violation_index)
+        d["unit"] = self.unit
+        d["where"] = self.where()
+        return d
+
+
+def _names(robot: Any, idx: Sequence[int]) -> Tuple[str, ...]:
+    names = list(getattr(robot, "cable_names", []) or [])
+    return tuple(names[i] if 0 <= i < len(names) else "" for i in idx)
+
+
+def _check_matrix_lower(constraint, values, limit, t, robot) -> ConstraintCheck:
+    """A quantity (N, m) per motor/cable that must stay >= limit."""
+    values = np.asarray(values, dtype=float)
+    k, i = np.unravel_index(int(np.argmin(values)), values.shape)
+    worst = float(values[k, i])
+    bad_rows = np.flatnonzero((values < limit).any(axis=1))
+    first_t, first_idx = None, ()
+    if bad_rows.size:
+        r = int(bad_rows[0])
+        first_t = float(t[r])
+        first_idx = (int(np.argmin(values[r])),)
+    return ConstraintCheck(constraint, bad_rows.size == 0, worst, float(limit), float(limit - worst),
+                           float(t[k]), (int(i),), _names(robot, (int(i),)), first_t,
+                           first_idx)
+
+
+def check_constraints(result: Any, robot: Any, constraints: ConstraintSet = ConstraintSet(),
+                      ) -> dict:
+    """Check one simulation result against the DLCC constraints.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A run of :func:`cablerobot.simulate` (complete or stopped early).
+    robot : Robot
+        The robot simulated (for its limits and cable names).
+    constraints : ConstraintSet
+        Which constraints to check and their limits.
+
+    Returns
+    -------
+    dict
+        ``{name: ConstraintCheck}`` for every active constraint, in :data:`CONSTRAINTS` order.
+    """
+    if len(result.t) == 0:
+        raise ValueError("check_constraints fails: result has no samples")
+    limits = constraints.resolved_limits(robot)
+    t = np.asarray(result.t, dtype=float)
+    out = {}
+    if constraints.torque:
+        out["torque"] = _check_matrix_lower("torque", result.torque_margin, 0.0, t, robot)
+    if constraints.accuracy:
+        err = np.asarray(result.position_error, dtype=float)
+        e_w = limits["max_tracking_error"]
+        k = int(np.argmax(err))
+        bad = np.flatnonzero(err > e_w)
+        out["accuracy"] = ConstraintCheck(
+            "accuracy", bad.size == 0, float(err[k]), e_w, float(err[k] - e_w), float(t[k]),
+            (), (), float(t[bad[0]]) if bad.size else None, ())
+    if constraints.tension:
+        out["tension"] = _check_matrix_lower("tension", result.tensions, limits["min_tension"],
+                                             t, robot)
+    if constraints.interference:
+        dist = np.asarray(result.min_cable_distance, dtype=float)
+        pairs = np.asarray(result.cable_pair)
+        d_min = limits["min_cable_distance"]
+        k = int(np.argmin(dist))
+        bad = np.flatnonzero(dist < d_min)
+        pair = (int(pairs[k, 0]), int(pairs[k, 1]))
+        first_pair = (int(pairs[bad[0], 0]), int(pairs[bad[0], 1])) if bad.size else ()
+        out["interference"] = ConstraintCheck(
+            "interference", bad.size == 0, float(dist[k]), d_min, float(d_min - dist[k]),
+            float(t[k]), pair, _names(robot, pair), float(t[bad[0]]) if bad.size else None,
+            first_pair)
+    return out
+
+
+def load_factor(no_load: Any, loaded: Any) -> float:
+    """The paper's load factor C_a (Eq. 27) of a loaded run against the no-load run.
+
+    ``C_a = min_i tau_a,i / (max_t |tau_i| - max_t |tau_n,i|)``, where ``tau_n`` are the
+    no-load torques (platforms' own weight only) and ``tau_a,i = min_t env_i(t) -
+    max_t |tau_n,i|`` is the torque motor i may still add anywhere on the path, with the
+    torque-speed envelope ``env_i = tau_s (1 - |beta_i'| / omega_0)`` (recovered from the
+    run as ``torque_margin + |tau|``). Motors whose peak torque does not grow with the load
+    are skipped. C_a = 1 means a motor reaches its envelope; C_a * payload estimates the
+    payload at which the first motor saturates (torques grow about linearly with the load).
+
+    Returns
+    -------
+    float
+        C_a (``inf`` if no motor's peak torque grows with the load).
+    """
+    tau_n = np.abs(np.asarray(no_load.torques, dtype=float))
+    envelope = np.asarray(no_load.torque_margin, dtype=float) + tau_n
+    available = envelope.min(axis=0) - tau_n.max(axis=0)
+    growth = np.abs(np.asarray(loaded.torques, dtype=float)).max(axis=0) - tau_n.max(axis=0)
+    ratios = [a / g for a, g in zip(available, growth) if g > 0]
+    return float(min(ratios)) if ratios else math.inf
+
+
+def accuracy_factor(result: Any, max_tracking_error: float) -> float:
+    """The paper's accuracy factor C_p = e_w / max_t ||p_C - p_C,desired|| (Eq. 28).
+
+    C_p = 1 means the end-effector reaches the accuracy bound; ``inf`` for a perfect run.
+    """
+    worst = float(np.max(result.position_error))
+    return max_tracking_error / worst if worst > 0 else math.inf
+
+
+# --------------------------------------------------------------------------------------
+# The search
+# --------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class SearchStep:
+    """One closed-loop run of a search.
+
+    Attributes
+    ----------
+    run : int
+        1-based run number.
+    phase : str
+        ``"no-load"``, ``"probe"``, ``"guess"``, ``"bracket"`` or ``"bisect"``.
+    payload : float
+        Payload of the run [kg].
+    feasible : bool
+        Whether every active constraint held.
+    end_time : float
+        Last simulated sample [s] (earlier than the trajectory's end if the run stopped).
+    stopped_early : bool
+        The run stopped at a violation.
+    repeated : bool
+        The run stopped at a limit the search does not apply and was repeated in full.
+    first_violation : str or None
+        The constraint broken first (None if feasible).
+    excess : dict
+        Per active constraint, the worst excess over the limit (> 0 violated), in its unit.
+    wall_time : float
+        Seconds of wall time for this run (metadata; not part of the search's logic).
+    """
+
+    run: int
+    phase: str
+    payload: float
+    feasible: bool
+    end_time: float
+    stopped_early: bool
+    repeated: bool
+    first_violation: Optional[str]
+    excess: Mapping[str, float]
+    wall_time: float
+
+    def to_dict(self) -> dict:
+        d = dataclasses.asdict(self)
+        d["excess"] = dict(self.excess)
+        return d
+
+
+@dataclass(frozen=True)
+class DLCCResult:
+    """Outcome of :func:`find_dlcc`.
+
+    Attributes
+    ----------
+    payload_kg : float
+        The DLCC: the largest payload verified feasible [kg] (0 if even no payload fails).
+    upper_kg : float or None
+        The smallest payload found infeasible [kg]; the DLCC lies in
+        ``[payload_kg, upper_kg)`` and ``upper_kg - payload_kg <= tolerance`` when converged.
+        None if max_payload is feasible.
+    status : str
+        ``"converged"``, ``"feasible_at_max"`` (max_payload met every constraint) or
+        ``"infeasible_at_zero"`` (the robot fails a constraint without any payload).
+    binding : ConstraintCheck or None
+        The constraint that limits the capacity, from the infeasible run at ``upper_kg``: the
+        one broken first in time (which motor/cable, when, by how much).
+    violations : tuple of ConstraintCheck
+        Every active constraint broken in that run (up to its stop, if it stopped early).
+    margins : dict
+        ``{name: ConstraintCheck}`` of the final feasible run (complete): how much slack each
+        constraint keeps at the DLCC.
+    load_factor, accuracy_factor : float
+        C_a (Eq. 27) and C_p (Eq. 28) of the final feasible run.
+    history : tuple of SearchStep
+        Every run, in order.
+    tolerance : float
+        The tolerance of the search [kg].
+    limits : dict
+        The limits in force (e_w [m], T_min [N], d_min [m]).
+    constraints : tuple of str
+        The constraints applied.
+    model_payload : float or None
+        What the controller assumed (None: the payload of each run).
+    feasible_run, infeasible_run : SimulationResult or None
+        The runs at ``payload_kg`` (complete) and at ``upper_kg`` (possibly stopped early).
+    """
+
+    payload_kg: float
+    upper_kg: Optional[float]
+    status: str
+    binding: Optional[ConstraintCheck]
+    violations: Tuple[ConstraintCheck, ...]
+    margins: Mapping[str, ConstraintCheck]
+    load_factor: float
+    accuracy_factor: float
+    history: Tuple[SearchStep, ...]
+    tolerance: float
+    limits: Mapping[str, float]
+    constraints: Tuple[str, ...]
+    model_payload: Optional[float]
+    feasible_run: Any = field(default=None, repr=False, compare=False)
+    infeasible_run: Any = field(default=None, repr=False, compare=False)
+
+    @property
+    def num_runs(self) -> int:
+        """Number of closed-loop runs the search made."""
+        return len(self.history)
+
+    @property
+    def wall_time(self) -> float:
+        """Total wall time of the runs [s]."""
+        return float(sum(s.wall_time for s in self.history))
+
+    def to_dict(self) -> dict:
+        """JSON-ready summary (the simulation results themselves are left out)."""
+
+        def num(x):
+            return None if x is None or not math.isfinite(x) else float(x)
+
+        return {
+            "payload_kg": float(self.payload_kg),
+            "upper_kg": num(self.upper_kg),
+            "status": self.status,
+            "tolerance_kg": float(self.tolerance),
+            "binding": self.binding.to_dict() if self.binding else None,
+            "violations": [v.to_dict() for v in self.violations],
+            "margins": {k: v.to_dict() for k, v in self.margins.items()},
+            "load_factor": num(self.load_factor),
+            "accuracy_factor": num(self.accuracy_factor),
+            "constraints": list(self.constraints),
+            "limits": dict(self.limits),
+            "model_payload": self.model_payload,
+            "num_runs": self.num_runs,
+            "wall_time_s": self.wall_time,
+            "history": [s.to_dict() for s in self.history],
+        }
+
+    def describe(self) -> str:
+        """A few lines for people."""
+        lines = []
+        if self.status == "infeasible_at_zero":
+            lines.append("DLCC: none - the robot breaks a constraint without any payload")
+        elif self.status == "feasible_at_max":
+            lines.append(f"DLCC >= {self.payload_kg:.4g} kg (the largest payload searched is feasible)")
+        else:
+            lines.append(f"DLCC = {self.payload_kg:.4g} kg (infeasible at {self.upper_kg:.4g} kg, "
+                         f"tolerance {self.tolerance:g} kg)")
+        if self.binding is not None:
+            lines.append("binding: " + self.binding.describe())
+        ca = "inf" if not math.isfinite(self.load_factor) else f"{self.load_factor:.3f}"
+        cp = "inf" if not math.isfinite(self.accuracy_factor) else f"{self.accuracy_factor:.3f}"
+        lines.append(f"final run: C_a = {ca}, C_p = {cp}")
+        lines.append(f"{self.num_runs} runs, {self.wall_time:.1f} s")
+        return "\n".join(lines)
+
+
+def _default_simulator():
+    from cablerobot.simulation import simulate  # imported late: the C++ core is optional here
+
+    return simulate
+
+
+class _Search:
+    """State of one search (local to one call of find_dlcc)."""
+
+    def __init__(self, robot, trajectory, controller, settings, progress, simulator):
+        self.robot = robot
+        self.trajectory = trajectory
+        self.controller = controller
+        self.settings = settings
+        self.progress = progress
+        self.simulate = simulator if simulator is not None else _default_simulator()
+        self.history: list = []
+        # Early stops only help when the simulator stops on a constraint this search applies;
+        # after one that does not, every later run is complete.
+        self.stop_on_violation = settings.stop_on_violation
+
+    def _simulate(self, payload: float, stop: bool):
+        s = self.settings
+        return self.simulate(self.robot, self.trajectory, controller=self.controller,
+                             payload=payload, model_payload=s.model_payload,
+                             stop_on_violation=stop, **s.simulation.kwargs())
+
+    def run(self, payload: float, phase: str, complete: bool = False):
+        """One run at ``payload``; returns (feasible, checks, result)."""
+        if len(self.history) >= self.settings.max_runs:
+            raise RuntimeError(
+                f"find_dlcc fails: no convergence within max_runs = {self.settings.max_runs} runs "
+                f"(last bracket at {payload:.6g} kg)")
+        start = time.perf_counter()
+        stop = self.stop_on_violation and not complete
+        result = self._simulate(payload, stop)
+        checks = check_constraints(result, self.robot, self.settings.constraints)
+        feasible = all(c.satisfied for c in checks.values())
+        repeated = False
+        if feasible and bool(getattr(result, "stopped_early", False)):
+            # Stopped at a limit this search does not apply: run it again, in full.
+            self.stop_on_violation = False
+            repeated = True
+            result = self._simulate(payload, False)
+            checks = check_constraints(result, self.robot, self.settings.constraints)
+            feasible = all(c.satisfied for c in checks.values())
+        first = _first_violation(checks)
+        step = SearchStep(
+            run=len(self.history) + 1, phase=phase, payload=float(payload), feasible=feasible,
+            end_time=float(result.t[-1]), stopped_early=bool(getattr(result, "stopped_early", False)),
+            repeated=repeated, first_violation=first.constraint if first else None,
+            excess={k: c.excess for k, c in checks.items()},
+            wall_time=time.perf_counter() - start)
+        self.history.append(step)
+        if self.progress is not None:
+            self.progress(step)
+        return feasible, checks, result
+
+
+def _first_violation(checks: Mapping[str, ConstraintCheck]) -> Optional[ConstraintCheck]:
+    """The violated constraint broken first in time (ties: the larger relative excess)."""
+    broken = [c for c in checks.values() if not c.satisfied]
+    if not broken:
+        return None
+    return min(broken, key=lambda c: (c.first_violation_time, -c.relative_excess))
+
+
+def _first_guess(no_load, probe, probe_payload: float, checks0, checks1, limits) -> float:
+    """Payload estimate from the no-load and probe runs.
+
+    Torque: ``C_a * probe_payload`` (Eq. 27). Accuracy: the error extrapolated linearly in the
+    payload to e_w, ``m1 (e_w - e_0) / (e_1 - e_0)`` (Eq. 28's C_p measured, like C_a, against
+    the no-load run, because a closed loop keeps some error without load). Tension and
+    interference: their worst values extrapolated linearly to the limit. The smallest wins;
+    ``inf`` if no constraint tightens with the payload.
+    """
+    guesses = []
+    for name, c1 in checks1.items():
+        c0 = checks0[name]
+        if name == "torque":
+            guesses.append(load_factor(no_load, probe) * probe_payload)
+            continue
+        slack0, slack1 = -c0.excess, -c1.excess
+        if slack1 < slack0:
+            guesses.append(probe_payload * slack0 / (slack0 - slack1))
+    finite = [g for g in guesses if math.isfinite(g) and g > 0]
+    return min(finite) if finite else math.inf
+
+
+def find_dlcc(robot: Any, trajectory: Any, controller: Any = "sdre",
+              settings: Optional[DLCCSettings] = None, *,
+              progress: Optional[Callable[[SearchStep], None]] = None,
+              simulator: Optional[Callable[..., Any]] = None) -> DLCCResult:
+    """The dynamic load-carrying capacity of ``robot`` on ``trajectory`` under ``controller``.
+
+    The search (paper Fig. 5, DESIGN section 7):
+
+    1. run without payload (must be feasible, else status ``"infeasible_at_zero"``) and with
+       ``settings.probe_payload``;
+    2. first guess from the load factor C_a (Eq. 27) and the accuracy factor C_p (Eq. 28)
+       (see :func:`_first_guess`);
+    3. run at the guess, then step away from it (first step ``bracket_step`` times the guess,
+       doubling) until the capacity is bracketed by a feasible and an infeasible payload;
+    4. bisect until the bracket is at most ``settings.tolerance`` wide.
+
+    Every run judged feasible is complete; infeasible runs may stop at their first violation.
+    The binding constraint is read from the infeasible run at the top of the final bracket.
+
+    Parameters
+    ----------
+    robot : Robot or str
+        The robot (or a built-in name / robot file path, loaded with load_robot).
+    trajectory : trajectory object
+        E.g. ``cablerobot.paper_path()``.
+    controller : controller or str
+        ``"sdre"`` (default), ``"lqr"``, ``"open_loop"``, ``"computed_torque"`` or an object.
+    settings : DLCCSettings, optional
+        Constraints, limits, model payload, tolerance, simulation options.
+    progress : callable, optional
+        Called with each :class:`SearchStep` as soon as its run ends.
+    simulator : callable, optional
+        Replaces :func:`cablerobot.simulate` (same signature); meant for tests of the search
+        logic only.
+
+    Returns
+    -------
+    DLCCResult
+
+    Raises
+    ------
+    ValueError
+        Bad arguments.
+    RuntimeError
+        No convergence within ``settings.max_runs`` runs; SimulationError from a run.
+    """
+    if settings is None:
+        settings = DLCCSettings()
+    if not isinstance(settings, DLCCSettings):
+        raise ValueError(f"find_dlcc fails: settings must be a DLCCSettings, got {settings!r}")
+    if isinstance(robot, (str, os.PathLike)):
+        from cablerobot import load_robot
+
+        robot = load_robot(robot)
+    search = _Search(robot, trajectory, controller, settings, progress, simulator)
+    limits = settings.constraints.resolved_limits(robot)
+    tol = settings.tolerance
+    m_max = settings.max_payload
+
+    def finish(status, lo, lo_checks, lo_res, ca, hi=None, hi_checks=None, hi_res=None):
+        violations = tuple(c for c in (hi_checks or {}).values() if not c.satisfied)
+        binding = _first_violation(hi_checks) if hi_checks else None
+        return DLCCResult(
+            payload_kg=float(lo), upper_kg=None if hi is None else float(hi), status=status,
+            binding=binding, violations=violations, margins=dict(lo_checks or {}),
+            load_factor=ca, accuracy_factor=(accuracy_factor(lo_res, limits["max_tracking_error"])
+                                             if lo_res is not None else math.nan),
+            history=tuple(search.history), tolerance=tol, limits=limits,
+            constraints=settings.constraints.active, model_payload=settings.model_payload,
+            feasible_run=lo_res, infeasible_run=hi_res)
+
+    # 1. no load (complete: C_a needs the whole no-load torque profile)
+    ok0, checks0, run0 = search.run(0.0, "no-load", complete=True)
+    if not ok0:
+        return finish("infeasible_at_zero", 0.0, {}, None, math.nan, 0.0, checks0, run0)
+    lo, lo_checks, lo_res = 0.0, checks0, run0
+    hi, hi_checks, hi_res = None, None, None
+
+    def record(m, ok, checks, res):
+        nonlocal lo, lo_checks, lo_res, hi, hi_checks, hi_res
+        if ok:
+            if m > lo:
+                lo, lo_checks, lo_res = m, checks, res
+        elif hi is None or m < hi:
+            hi, hi_checks, hi_res = m, checks, res
+
+    # 2. probe and first guess
+    m1 = settings.probe_payload
+    ok1, checks1, run1 = search.run(m1, "probe")
+    record(m1, ok1, checks1, run1)
+    guess = _first_guess(run0, run1, m1, checks0, checks1, limits)
+    if not math.isfinite(guess):
+        guess = m_max
+    guess = min(max(guess, tol), m_max)
+    if hi is not None:
+        guess = min(guess, hi - tol)
+
+    # 3. bracket around the guess
+    if guess > lo + tol and (hi is None or guess < hi - tol / 2):
+        ok, checks, res = search.run(guess, "guess")
+        record(guess, ok, checks, res)
+    step = max(settings.bracket_step * guess, 2 * tol)
+    while hi is None:
+        if lo >= m_max:
+            return finish("feasible_at_max", lo, lo_checks, lo_res, load_factor(run0, lo_res))
+        m = min(lo + step, m_max)
+        ok, checks, res = search.run(m, "bracket")
+        record(m, ok, checks, res)
+        step *= 2
+    while hi - lo > tol:
+        # The capacity lies below hi: step down from it until a feasible payload is found
+        # (or the step reaches the known feasible payload; bisection takes over there).
+        m = hi - step
+        if m <= lo + tol:
+            break
+        ok, checks, res = search.run(m, "bracket")
+        record(m, ok, checks, res)
+        if ok:
+            break
+        step *= 2
+
+    # 4. bisect
+    while hi - lo > tol:
+        m = 0.5 * (lo + hi)
+        ok, checks, res = search.run(m, "bisect")
+        record(m, ok, checks, res)
+
+    return finish("converged", lo, lo_checks, lo_res, load_factor(run0, lo_res),
+                  hi, hi_checks, hi_res)
