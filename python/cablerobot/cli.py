@@ -1,0 +1,489 @@
+"""The ``cablerobot`` command line.
+
+    cablerobot check ROBOT [--payload KG] [--json]
+    cablerobot simulate [--robot R] [--controller C] [--payload KG] [--model-payload KG]
+                        [path and timing options] [--out FILE.npz|FILE.csv] [--json]
+    cablerobot dlcc [--robot R] [--controller C] [--unknown-payload | --model-payload KG]
+                    [--constraints LIST] [--max-error M] [--tolerance KG] ... [--json] [--quiet]
+    cablerobot paper --out DIR [--jobs N] [--only STUDY,...] [--quiet]
+
+Without options ``simulate`` and ``dlcc`` use the paper's section 7 path (C on the 5 cm
+circle at z = -0.45 m, 20 s) with the middle platform B fixed 0.20 m below A, and SDRE.
+Exit codes: 0 success; 1 a run failed or (``check``) the robot is not statically feasible at
+home; 2 bad arguments or a bad robot file (one line on stderr).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+from typing import Any, Optional, Sequence
+
+import numpy as np
+
+__all__ = ["main", "build_parser"]
+
+CONTROLLERS = ("sdre", "lqr", "open_loop", "computed_torque")
+
+
+class UsageError(Exception):
+    """Bad command-line input found after parsing (exit code 2)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors and exit code 2."""
+
+    def error(self, message: str):  # noqa: D401 - argparse API
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
+    return value
+
+
+def _non_negative(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (math.isfinite(value) and value >= 0):
+        raise argparse.ArgumentTypeError(f"expected a finite number >= 0, got {text!r}")
+    return value
+
+
+def _finite(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return value
+
+
+def _controller(text: str) -> str:
+    name = text.strip().lower().replace("-", "_")
+    if name not in CONTROLLERS:
+        raise argparse.ArgumentTypeError(
+            f"unknown controller {text!r}, expected one of {', '.join(CONTROLLERS)}")
+    return name
+
+
+def _constraint_list(text: str):
+    from cablerobot.dlcc import CONSTRAINTS
+
+    names = tuple(n.strip() for n in text.split(",") if n.strip())
+    bad = [n for n in names if n not in CONSTRAINTS]
+    if not names or bad:
+        raise argparse.ArgumentTypeError(
+            f"expected a comma-separated list of {', '.join(CONSTRAINTS)}, got {text!r}")
+    return names
+
+
+def _jobs(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
+    return value
+
+
+# --------------------------------------------------------------------------------------
+# Parser
+# --------------------------------------------------------------------------------------
+def _add_robot(p, required=False):
+    p.add_argument("--robot", default="dual_stage", metavar="ROBOT",
+                   help="built-in robot name or robot file (.toml) (default: dual_stage)")
+
+
+def _add_path(p):
+    g = p.add_argument_group("path (the paper's section 7 circle; defaults: B fixed 0.20 m below A)")
+    g.add_argument("--rotation", action="store_true",
+                   help="add psi_C = 0.03 sin(pi t / 2) (the paper's Eqs. 29-30)")
+    g.add_argument("--middle", choices=("fixed", "follow"), default="fixed",
+                   help="middle platform B fixed, or following C's x,y (dual-stage only)")
+    g.add_argument("--middle-offset", nargs=3, type=_finite, metavar=("X", "Y", "Z"),
+                   default=(0.0, 0.0, -0.20), help="B's position / offset [m] (default 0 0 -0.20)")
+    g.add_argument("--middle-scale", type=_finite, default=1.0,
+                   help="with --middle follow: B's x,y = scale * C's x,y + offset (default 1)")
+    g.add_argument("--path-duration", type=_positive, default=20.0,
+                   help="duration of the path [s] (default 20; longer = slower)")
+
+
+def _add_timing(p):
+    g = p.add_argument_group("simulation")
+    g.add_argument("--duration", type=_positive, default=None,
+                   help="simulated time [s] (default: the path's duration)")
+    g.add_argument("--timing", choices=("continuous", "exact", "sampled"), default=None,
+                   help="controller timing (default: continuous)")
+    g.add_argument("--gain-rate", type=_positive, default=None, help="SDRE gain updates [Hz]")
+    g.add_argument("--control-rate", type=_positive, default=None,
+                   help="control rate of the sampled timing [Hz]")
+    g.add_argument("--output-dt", type=_positive, default=None, help="output sample period [s]")
+    g.add_argument("--rtol", type=_positive, default=None, help="CVODE relative tolerance")
+    g.add_argument("--atol", type=_positive, default=None, help="CVODE absolute tolerance")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argparse parser of ``cablerobot`` (exposed for docs and tests)."""
+    from cablerobot import __version__
+
+    parser = _Parser(prog="cablerobot",
+                     description="Model, control and rate multi-stage cable-driven parallel robots.")
+    parser.add_argument("--version", action="version", version=f"cablerobot {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub.required = True
+
+    p = sub.add_parser("check", help="validate a robot file; static feasibility at home",
+                       description="Validate a robot file (or built-in name) and print its static "
+                                   "tensions at home, whether they are positive, and the wrench "
+                                   "matrix's condition number.")
+    p.add_argument("robot", metavar="ROBOT", help="built-in robot name or robot file (.toml)")
+    p.add_argument("--payload", type=_non_negative, default=0.0, help="payload [kg] (default 0)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
+    p = sub.add_parser("simulate", help="one closed-loop run on the paper's path",
+                       description="Simulate one closed-loop run and print its summary.")
+    _add_robot(p)
+    p.add_argument("--controller", type=_controller, default="sdre",
+                   help=f"{', '.join(CONTROLLERS)} (default: sdre)")
+    p.add_argument("--payload", type=_non_negative, default=0.0, help="payload carried [kg]")
+    p.add_argument("--model-payload", type=_non_negative, default=None,
+                   help="payload the controller assumes [kg] (default: the true payload)")
+    p.add_argument("--stop-on-violation", action="store_true",
+                   help="stop at the first sample breaking a limit")
+    p.add_argument("--out", default=None, metavar="FILE", help="save the run (.npz or .csv)")
+    _add_path(p)
+    _add_timing(p)
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--quiet", action="store_true", help="no progress output")
+
+    p = sub.add_parser("dlcc", help="dynamic load-carrying capacity on the paper's path",
+                       description="Search the dynamic load-carrying capacity (DLCC): the largest "
+                                   "payload whose closed-loop run meets every constraint.")
+    _add_robot(p)
+    p.add_argument("--controller", type=_controller, default="sdre",
+                   help=f"{', '.join(CONTROLLERS)} (default: sdre)")
+    known = p.add_mutually_exclusive_group()
+    known.add_argument("--model-payload", type=_non_negative, default=None,
+                       help="payload the controller always assumes [kg] (default: it knows "
+                            "each run's payload)")
+    known.add_argument("--unknown-payload", action="store_true",
+                       help="the controller assumes no payload (same as --model-payload 0)")
+    p.add_argument("--constraints", type=_constraint_list, default=None, metavar="LIST",
+                   help="comma-separated subset of torque,accuracy,tension,interference "
+                        "(default: all)")
+    p.add_argument("--max-error", type=_positive, default=None,
+                   help="accuracy bound e_w [m] (default: the robot's, 1 mm)")
+    p.add_argument("--min-tension", type=_finite, default=None,
+                   help="tension bound T_min [N] (default: the robot's, 0)")
+    p.add_argument("--min-distance", type=_non_negative, default=None,
+                   help="cable distance bound d_min [m] (default: the robot's, 2 mm)")
+    p.add_argument("--tolerance", type=_positive, default=0.01,
+                   help="search tolerance [kg] (default 0.01)")
+    p.add_argument("--max-payload", type=_positive, default=100.0,
+                   help="largest payload searched [kg] (default 100)")
+    p.add_argument("--probe-payload", type=_positive, default=1.0,
+                   help="payload of the probe run [kg] (default 1)")
+    p.add_argument("--full-runs", action="store_true",
+                   help="never stop a run at its first violation (slower)")
+    _add_path(p)
+    _add_timing(p)
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    p = sub.add_parser("paper", help="every study of the paper: figures and results table",
+                       description="Run the paper's studies (Figs. 7-14): write every figure as PNG "
+                                   "and a results table (Markdown and JSON) next to the paper's "
+                                   "numbers.")
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    p.add_argument("--jobs", type=_jobs, default=None,
+                   help="concurrent runs (threads; default: number of CPUs, at most 2)")
+    p.add_argument("--only", default=None, metavar="STUDIES",
+                   help="comma-separated subset of the studies (see docs/studies.md)")
+    p.add_argument("--tolerance", type=_positive, default=0.01,
+                   help="tolerance of the DLCC searches [kg] (default 0.01)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    return parser
+
+
+# --------------------------------------------------------------------------------------
+# Helpers
+# --------------------------------------------------------------------------------------
+def _progress_enabled(args) -> bool:
+    return not getattr(args, "quiet", False) and sys.stdout.isatty()
+
+
+def _load_robot(spec: str):
+    import cablerobot
+
+    return cablerobot.load_robot(spec)
+
+
+def _trajectory(args, robot):
+    import cablerobot
+
+    return cablerobot.paper_path(rotation=args.rotation, middle=args.middle,
+                                 middle_offset=tuple(args.middle_offset),
+                                 middle_scale=args.middle_scale, duration=args.path_duration)
+
+
+def _simulation_options(args):
+    from cablerobot.dlcc import SimulationOptions
+
+    return SimulationOptions(duration=args.duration, timing=args.timing, gain_rate=args.gain_rate,
+                             control_rate=args.control_rate, output_dt=args.output_dt,
+                             rtol=args.rtol, atol=args.atol)
+
+
+def _path_dict(args) -> dict:
+    return {"name": "paper_path", "rotation": args.rotation, "middle": args.middle,
+            "middle_offset": list(args.middle_offset), "middle_scale": args.middle_scale,
+            "duration": args.path_duration}
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _jsonable(value.tolist())
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        v = float(value)
+        return v if math.isfinite(v) else None
+    if isinstance(value, (np.bool_,)):
+        return bool(value)
+    return value
+
+
+def _print_json(obj: dict) -> None:
+    print(json.dumps(_jsonable(obj), indent=2, allow_nan=False))
+
+
+# --------------------------------------------------------------------------------------
+# Commands
+# --------------------------------------------------------------------------------------
+def _cmd_check(args) -> int:
+    robot = _load_robot(args.robot)
+    home = np.asarray(robot.home, dtype=float)
+    tensions = np.asarray(robot.static_tensions(home, payload=args.payload), dtype=float)
+    t_min = float(robot.limits["min_tension"])
+    cond = float(robot.wrench_condition_number(home))
+    positive = tensions > t_min
+    feasible = bool(positive.all())
+    out = {
+        "robot": robot.name,
+        "source": args.robot,
+        "valid": True,
+        "bodies": list(robot.body_names),
+        "num_coordinates": int(robot.num_coordinates),
+        "num_cables": int(robot.num_cables),
+        "payload_kg": args.payload,
+        "home": home.tolist(),
+        "limits": dict(robot.limits),
+        "static_tensions": {n: float(v) for n, v in zip(robot.cable_names, tensions)},
+        "tensions_positive": {n: bool(p) for n, p in zip(robot.cable_names, positive)},
+        "min_static_tension": float(tensions.min()),
+        "condition_number": cond,
+        "statically_feasible": feasible,
+    }
+    if args.json:
+        _print_json(out)
+    else:
+        print(f"robot {robot.name!r} ({args.robot}): valid; {len(robot.body_names)} moving "
+              f"bodies ({', '.join(robot.body_names)}), {robot.num_coordinates} coordinates, "
+              f"{robot.num_cables} cables")
+        print(f"static tensions at home, payload {args.payload:g} kg (T_min = {t_min:g} N):")
+        for name, value, ok in zip(robot.cable_names, tensions, positive):
+            print(f"  {name:>8s} {value:10.4f} N  {'ok' if ok else 'NOT ABOVE T_min'}")
+        print(f"wrench matrix condition number at home: {cond:.4g}")
+        print("statically feasible at home" if feasible else
+              "NOT statically feasible at home: some tension is not above T_min")
+    return 0 if feasible else 1
+
+
+def _summary_entry(entry: Any) -> Any:
+    return _jsonable(entry)
+
+
+def _cmd_simulate(args) -> int:
+    import cablerobot
+    from cablerobot.dlcc import ConstraintSet, check_constraints
+
+    if args.out is not None and os.path.splitext(args.out)[1].lower() not in (".npz", ".csv"):
+        raise UsageError(f"--out must end in .npz or .csv, got {args.out!r}")
+    robot = _load_robot(args.robot)
+    trajectory = _trajectory(args, robot)
+    kwargs = _simulation_options(args).kwargs()
+    start = time.perf_counter()
+    result = cablerobot.simulate(robot, trajectory, controller=args.controller,
+                                 payload=args.payload, model_payload=args.model_payload,
+                                 stop_on_violation=args.stop_on_violation, **kwargs)
+    wall = time.perf_counter() - start
+    checks = check_constraints(result, robot, ConstraintSet())
+    if args.out is not None:
+        if args.out.lower().endswith(".npz"):
+            result.save_npz(args.out)
+        else:
+            result.save_csv(args.out)
+    out = {
+        "robot": robot.name,
+        "controller": args.controller,
+        "payload_kg": args.payload,
+        "model_payload_kg": args.payload if args.model_payload is None else args.model_payload,
+        "path": _path_dict(args),
+        "end_time_s": float(result.t[-1]),
+        "stopped_early": bool(result.stopped_early),
+        "summary": _summary_entry(result.summary),
+        "constraints": {k: c.to_dict() for k, c in checks.items()},
+        "feasible": all(c.satisfied for c in checks.values()),
+        "wall_time_s": wall,
+    }
+    if args.out is not None:
+        out["saved"] = args.out
+    if args.json:
+        _print_json(out)
+    else:
+        print(f"{robot.name}, {args.controller}, payload {args.payload:g} kg "
+              f"(controller assumes {out['model_payload_kg']:g} kg): simulated "
+              f"{out['end_time_s']:.3f} s in {wall:.2f} s wall"
+              + (" (stopped at a violation)" if result.stopped_early else ""))
+        for c in checks.values():
+            print(("  ok        " if c.satisfied else "  VIOLATED  ") + c.describe())
+        if args.out is not None:
+            print(f"saved {args.out}")
+    return 0
+
+
+class _SearchBar:
+    """tqdm progress of one DLCC search (one tick per closed-loop run)."""
+
+    def __init__(self, enabled: bool, desc: str):
+        self.bar = None
+        if enabled:
+            from tqdm import tqdm
+
+            self.bar = tqdm(desc=desc, unit="run", file=sys.stderr, leave=False)
+        self.lo, self.hi = 0.0, None
+
+    def __call__(self, step) -> None:
+        if step.feasible:
+            self.lo = max(self.lo, step.payload)
+        elif self.hi is None or step.payload < self.hi:
+            self.hi = step.payload
+        if self.bar is not None:
+            hi = "?" if self.hi is None else f"{self.hi:.3f}"
+            self.bar.set_postfix_str(f"{step.phase} {step.payload:.3f} kg "
+                                     f"{'ok' if step.feasible else step.first_violation}; "
+                                     f"bracket [{self.lo:.3f}, {hi}] kg")
+            self.bar.update(1)
+
+    def close(self):
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _cmd_dlcc(args) -> int:
+    from cablerobot.dlcc import CONSTRAINTS, ConstraintSet, DLCCSettings, find_dlcc
+
+    if args.probe_payload > args.max_payload:
+        raise UsageError(f"--probe-payload ({args.probe_payload:g} kg) must not exceed "
+                         f"--max-payload ({args.max_payload:g} kg)")
+    if args.tolerance >= args.max_payload:
+        raise UsageError(f"--tolerance ({args.tolerance:g} kg) must be below --max-payload "
+                         f"({args.max_payload:g} kg)")
+    robot = _load_robot(args.robot)
+    trajectory = _trajectory(args, robot)
+    names = args.constraints or CONSTRAINTS
+    constraints = ConstraintSet(**{n: (n in names) for n in CONSTRAINTS},
+                                max_tracking_error=args.max_error, min_tension=args.min_tension,
+                                min_cable_distance=args.min_distance)
+    model_payload = 0.0 if args.unknown_payload else args.model_payload
+    settings = DLCCSettings(constraints=constraints, model_payload=model_payload,
+                            tolerance=args.tolerance, max_payload=args.max_payload,
+                            probe_payload=args.probe_payload,
+                            stop_on_violation=not args.full_runs,
+                            simulation=_simulation_options(args))
+    bar = _SearchBar(_progress_enabled(args), f"DLCC {robot.name}")
+    try:
+        result = find_dlcc(robot, trajectory, args.controller, settings, progress=bar)
+    finally:
+        bar.close()
+    if args.json:
+        out = {"robot": robot.name, "controller": args.controller, "path": _path_dict(args)}
+        out.update(result.to_dict())
+        _print_json(out)
+    else:
+        print(f"{robot.name}, {args.controller}, "
+              + ("controller knows the payload" if model_payload is None
+                 else f"controller assumes {model_payload:g} kg")
+              + f", constraints: {', '.join(result.constraints)}")
+        print(result.describe())
+    return 0
+
+
+def _cmd_paper(args) -> int:
+    from cablerobot import studies
+
+    only = None
+    if args.only:
+        only = tuple(s.strip() for s in args.only.split(",") if s.strip())
+        unknown = [s for s in only if s not in studies.STUDIES]
+        if unknown or not only:
+            raise UsageError(f"--only: unknown study {unknown[0] if unknown else args.only!r}, "
+                             f"expected some of {', '.join(studies.STUDIES)}")
+    jobs = args.jobs or max(1, min(2, os.cpu_count() or 1))
+    settings = studies.PaperSettings(tolerance=args.tolerance)
+    report = studies.run_paper(args.out, settings, only=only, jobs=jobs,
+                               progress=_progress_enabled(args))
+    print(f"wrote {len(report.files)} files to {args.out} in {report.wall_time:.0f} s:")
+    for f in report.files:
+        print(f"  {f}")
+    return 0
+
+
+_COMMANDS = {"check": _cmd_check, "simulate": _cmd_simulate, "dlcc": _cmd_dlcc,
+             "paper": _cmd_paper}
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """Entry point of ``cablerobot``; returns the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    prog = f"cablerobot {args.command}"
+    try:
+        return _COMMANDS[args.command](args)
+    except UsageError as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return 2
+    except (ValueError, FileNotFoundError, IsADirectoryError, PermissionError) as exc:
+        # bad input: a robot file that does not load, an argument the library rejects
+        message = " ".join(str(exc).split())
+        print(f"{prog}: error: {message}", file=sys.stderr)
+        return 2
+    except RuntimeError as exc:
+        message = " ".join(str(exc).split())
+        print(f"{prog}: failed: {type(exc).__name__}: {message}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,268 @@
+"""Figures of the paper's studies (matplotlib, no pyplot: every function returns a new
+:class:`matplotlib.figure.Figure`, rendered by the Agg canvas when saved, so nothing here
+touches matplotlib's global state or needs a display).
+
+Every function takes simulation results (objects with the attributes of
+:class:`cablerobot.SimulationResult`: ``t``, ``X``, ``X_desired``, ``torques``,
+``torque_margin``, ``position_error``) and plain numbers.
+Axes carry units; a limit is drawn wherever a constraint applies.
+"""
+
+from __future__ import annotations
+
+from typing import Mapping, Optional, Sequence
+
+import numpy as np
+from matplotlib.figure import Figure
+
+__all__ = [
+    "plot_tracking",
+    "plot_torques",
+    "plot_rotation_effect",
+    "plot_torque_saturation",
+    "plot_xy_errors",
+    "plot_middle_path_scan",
+    "save_figure",
+]
+
+_LIMIT = dict(color="crimson", linestyle="--", linewidth=1.2)
+_STYLES = {"open loop": dict(color="tab:gray"), "LQR": dict(color="tab:orange"),
+           "SDRE": dict(color="tab:blue"), "desired": dict(color="black", linestyle=":")}
+
+
+def _new(nrows: int, ncols: int, width: float, height: float, **kw):
+    fig = Figure(figsize=(width, height), layout="constrained")
+    axes = fig.subplots(nrows, ncols, squeeze=False, **kw)
+    return fig, axes
+
+
+def save_figure(fig: Figure, path, dpi: int = 120) -> None:
+    """Write ``fig`` as PNG (or any format matplotlib knows from the extension)."""
+    fig.savefig(path, dpi=dpi)
+
+
+def _position(result, offset: int, desired: bool = False) -> np.ndarray:
+    X = np.asarray(result.X_desired if desired else result.X)
+    return X[:, offset:offset + 3]
+
+
+def _envelope(result) -> np.ndarray:
+    """Torque-speed envelope tau_s (1 - |beta'|/omega_0) per sample and motor [N m]."""
+    return np.asarray(result.torque_margin) + np.abs(np.asarray(result.torques))
+
+
+def plot_tracking(runs: Mapping[str, Mapping[str, object]], ee_offsets: Mapping[str, int],
+                  max_tracking_error: float, title: str = "") -> Figure:
+    """Paths and tracking errors of several controllers on several robots (paper Fig. 7).
+
+    Parameters
+    ----------
+    runs : mapping
+        ``{robot label: {controller label: result}}``.
+    ee_offsets : mapping
+        ``{robot label: index of the end-effector's x in X}``.
+    max_tracking_error : float
+        e_w [m], drawn on the error panels.
+    """
+    fig, axes = _new(len(runs), 2, 11.0, 4.2 * len(runs))
+    for row, (robot_label, by_controller) in enumerate(runs.items()):
+        off = ee_offsets[robot_label]
+        ax_path, ax_err = axes[row]
+        first = next(iter(by_controller.values()))
+        pd = _position(first, off, desired=True) * 1e3
+        ax_path.plot(pd[:, 0], pd[:, 1], label="desired", **_STYLES["desired"])
+        for label, res in by_controller.items():
+            p = _position(res, off) * 1e3
+            style = _STYLES.get(label, {})
+            ax_path.plot(p[:, 0], p[:, 1], label=label, linewidth=1.0, **style)
+            err = np.maximum(np.asarray(res.position_error) * 1e3, 1e-6)
+            ax_err.semilogy(res.t, err, label=label, linewidth=1.0, **style)
+        ax_err.axhline(max_tracking_error * 1e3, label=f"e_w = {max_tracking_error * 1e3:g} mm",
+                       **_LIMIT)
+        ax_path.set_aspect("equal", adjustable="datalim")
+        ax_path.set_xlabel("x_C [mm]")
+        ax_path.set_ylabel("y_C [mm]")
+        ax_path.set_title(f"{robot_label}: end-effector path")
+        ax_path.legend(fontsize=8, loc="center")
+        ax_err.set_xlabel("time [s]")
+        ax_err.set_ylabel("position error ||p_C - p_C,d|| [mm]")
+        ax_err.set_title(f"{robot_label}: tracking error")
+        ax_err.legend(fontsize=8, loc="lower right")
+        ax_err.grid(True, which="both", alpha=0.3)
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+def plot_torques(runs: Mapping[str, object], title: str = "",
+                 cable_names: Optional[Mapping[str, Sequence[str]]] = None) -> Figure:
+    """Motor torques of each run, with the torque-speed envelope of the worst motor (Fig. 8).
+
+    Parameters
+    ----------
+    runs : mapping
+        ``{panel label: result}``.
+    cable_names : mapping, optional
+        ``{panel label: names of the motors}`` for the legend.
+    """
+    fig, axes = _new(1, len(runs), 6.0 * len(runs), 4.4, sharey=True)
+    for ax, (label, res) in zip(axes[0], runs.items()):
+        tau = np.asarray(res.torques)
+        env = _envelope(res)
+        names = (cable_names or {}).get(label) or [f"motor {i + 1}" for i in range(tau.shape[1])]
+        for i in range(tau.shape[1]):
+            ax.plot(res.t, tau[:, i], linewidth=0.9, label=names[i])
+        env_min = env.min(axis=1)
+        ax.plot(res.t, env_min, label="torque-speed envelope (tightest motor)", **_LIMIT)
+        ax.plot(res.t, -env_min, **_LIMIT)
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel("motor torque tau [N m]")
+        ax.set_title(label)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7, ncol=3, loc="lower right")
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+def plot_rotation_effect(fixed, varying, fixed_lengths: np.ndarray, varying_lengths: np.ndarray,
+                         ee_offset: int, ee_cables: Sequence[int], cable_names: Sequence[str],
+                         title: str = "") -> Figure:
+    """Fixed vs varying psi_C (paper Fig. 9): DOFs, lengths of the end-effector's cables,
+    motor torques; left column fixed angle, right column varying angle.
+
+    ``fixed_lengths``, ``varying_lengths`` are the cable lengths of each run (N, m) [m].
+    """
+    fig, axes = _new(3, 2, 12.0, 11.0, sharex=True)
+    for col, (label, res, lengths) in enumerate((("fixed psi_C", fixed, fixed_lengths),
+                                                 ("varying psi_C", varying, varying_lengths))):
+        X = np.asarray(res.X)
+        ax = axes[0, col]
+        for k, name in enumerate(("x_C", "y_C", "z_C")):
+            ax.plot(res.t, X[:, ee_offset + k] * 1e3, label=f"{name} [mm]")
+        ax.set_ylabel("position [mm]")
+        ax2 = ax.twinx()
+        for k, name in enumerate(("psi_C", "theta_C", "phi_C")):
+            ax2.plot(res.t, np.degrees(X[:, ee_offset + 3 + k]), linestyle="--",
+                     label=f"{name} [deg]")
+        ax2.set_ylabel("angle [deg]")
+        h1, l1 = ax.get_legend_handles_labels()
+        h2, l2 = ax2.get_legend_handles_labels()
+        ax.legend(h1 + h2, l1 + l2, fontsize=7, ncol=2, loc="lower left")
+        ax.set_title(f"{label}: end-effector DOFs")
+        lengths = np.asarray(lengths)
+        ax = axes[1, col]
+        for i in ee_cables:
+            ax.plot(res.t, lengths[:, i], label=cable_names[i])
+        ax.set_ylabel("cable length l [m]")
+        ax.set_title(f"{label}: cables attached to the end-effector")
+        ax.legend(fontsize=7, ncol=3)
+        ax = axes[2, col]
+        tau = np.asarray(res.torques)
+        for i in range(tau.shape[1]):
+            ax.plot(res.t, tau[:, i], linewidth=0.9, label=cable_names[i])
+        env_min = _envelope(res).min(axis=1)
+        ax.plot(res.t, env_min, label="envelope (tightest motor)", **_LIMIT)
+        ax.plot(res.t, -env_min, **_LIMIT)
+        ax.set_ylabel("motor torque tau [N m]")
+        ax.set_xlabel("time [s]")
+        ax.set_title(f"{label}: motor torques")
+        ax.legend(fontsize=6, ncol=4, loc="lower right")
+        for a in axes[:, col]:
+            a.grid(True, alpha=0.3)
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+def plot_torque_saturation(runs: Mapping[str, object], title: str = "",
+                           cable_names: Optional[Mapping[str, Sequence[str]]] = None) -> Figure:
+    """Torque saturation profiles (paper Figs. 10 and 13): each motor's torque as a fraction
+    of its torque-speed envelope, |tau_i| / (tau_s (1 - |beta_i'| / omega_0)); 1 = saturated.
+    """
+    fig, axes = _new(1, len(runs), 6.0 * len(runs), 4.4, sharey=True)
+    for ax, (label, res) in zip(axes[0], runs.items()):
+        tau = np.abs(np.asarray(res.torques))
+        use = tau / _envelope(res)
+        names = (cable_names or {}).get(label) or [f"motor {i + 1}" for i in range(tau.shape[1])]
+        worst = int(np.argmax(use.max(axis=0)))
+        for i in range(use.shape[1]):
+            ax.plot(res.t, use[:, i], linewidth=1.6 if i == worst else 0.8,
+                    label=names[i] + (" (binding)" if i == worst else ""))
+        ax.axhline(1.0, label="saturation (torque-speed envelope)", **_LIMIT)
+        ax.set_ylim(0.0, 1.1)
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel("torque use |tau| / tau_max(speed) [-]")
+        ax.set_title(label)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7, ncol=3, loc="lower right")
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+def plot_xy_errors(runs: Mapping[str, object], ee_offsets: Mapping[str, int],
+                   max_tracking_error: float, title: str = "",
+                   symlog: bool = False) -> Figure:
+    """End-effector errors along x and y (paper Figs. 11, 12 and 14), with the +-e_w band.
+
+    Parameters
+    ----------
+    runs : mapping
+        ``{curve label: result}``.
+    ee_offsets : mapping
+        ``{curve label: index of the end-effector's x in X}``.
+    symlog : bool
+        Symmetric-log y axis (for curves of very different size, e.g. open vs closed loop).
+    """
+    fig, axes = _new(1, 2, 12.0, 4.4, sharey=True)
+    for k, axis in enumerate("xy"):
+        ax = axes[0, k]
+        for label, res in runs.items():
+            off = ee_offsets[label]
+            e = (np.asarray(res.X)[:, off + k] - np.asarray(res.X_desired)[:, off + k]) * 1e3
+            ax.plot(res.t, e, linewidth=1.0, label=label)
+        band = max_tracking_error * 1e3
+        ax.axhline(band, label=f"+-e_w = {band:g} mm", **_LIMIT)
+        ax.axhline(-band, **_LIMIT)
+        if symlog:
+            ax.set_yscale("symlog", linthresh=band)
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel(f"error {axis}_C - {axis}_C,d [mm]")
+        ax.set_title(f"error along {axis}")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+def plot_middle_path_scan(scales: Sequence[float], heights: Sequence[float],
+                          capacity: np.ndarray, chosen: tuple, title: str = "") -> Figure:
+    """Static capacity of the moving-B study's candidate middle-platform paths.
+
+    Parameters
+    ----------
+    scales, heights : sequences
+        ``middle_scale`` values and B's heights z_B [m] scanned.
+    capacity : ndarray (len(heights), len(scales))
+        Static load capacity along the path [kg] (nan where a tension is not positive).
+    chosen : (scale, height)
+        The path used for the dynamic search, marked.
+    """
+    fig, axes = _new(1, 1, 7.0, 4.6)
+    ax = axes[0, 0]
+    for j, s in enumerate(scales):
+        ax.plot(np.asarray(heights) * 1e3, capacity[:, j], marker="o", label=f"middle_scale = {s:g}")
+    ax.plot([chosen[1] * 1e3], [np.nan], linestyle="none")
+    j = list(scales).index(chosen[0])
+    i = list(heights).index(chosen[1])
+    ax.plot([chosen[1] * 1e3], [capacity[i, j]], marker="*", markersize=16, color="crimson",
+            linestyle="none", label="chosen")
+    ax.set_xlabel("height of the middle platform z_B [mm]")
+    ax.set_ylabel("static load capacity along the path [kg]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    if title:
+        ax.set_title(title)
+    return fig

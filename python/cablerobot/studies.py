@@ -1,0 +1,823 @@
+"""The paper's studies (DESIGN section 8, paper sections 6-7, Figs. 7-14).
+
+Each study is a function returning a :class:`StudyResult` (its numbers, the rows it adds to
+the results table, its figures). The closed-loop runs and DLCC searches a study needs are
+:class:`SimJob` / :class:`DLCCJob` objects: small, picklable descriptions (robot by name,
+path by its parameters) whose ``run()`` is a pure function, so that :func:`run_paper` can fan
+them out (threads here, since each run releases the GIL in C++; a Dask client's ``submit``
+would do the same across machines).
+
+Studies (keys of :data:`STUDIES`):
+
+``fig07``    tracking of open loop, LQR and SDRE under 50 % load uncertainty (single, dual)
+``fig08``    motor torques at 3.4 kg, dual vs single stage
+``fig09``    fixed vs varying psi_C: DOFs, cable lengths, torques (dual stage)
+``fig10_11`` DLCC single vs dual stage, B fixed 0.20 m below A: saturation and x/y errors
+``fig12``    closed vs open loop when the whole DLCC is unknown to the controller
+``fig13_14`` DLCC with B moving on a circle with C: torque-saturated payload, then the DLCC
+
+The choices the paper leaves open are fields of :class:`PaperSettings` and are documented in
+docs/studies.md.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
+
+import numpy as np
+
+from cablerobot import figures
+from cablerobot.dlcc import ConstraintSet, DLCCResult, DLCCSettings, SimulationOptions, find_dlcc
+
+__all__ = [
+    "STUDIES",
+    "PaperSettings",
+    "PathSpec",
+    "SimJob",
+    "DLCCJob",
+    "TableRow",
+    "StudyResult",
+    "PaperReport",
+    "study_fig07",
+    "study_fig08",
+    "study_fig09",
+    "study_fig10_11",
+    "study_fig12",
+    "study_fig13_14",
+    "middle_path_scan",
+    "run_paper",
+]
+
+STUDIES: Tuple[str, ...] = ("fig07", "fig08", "fig09", "fig10_11", "fig12", "fig13_14")
+
+_CONTROLLER_LABELS = {"open_loop": "open loop", "lqr": "LQR", "sdre": "SDRE",
+                      "computed_torque": "computed torque"}
+_ROBOT_LABELS = {"single_stage": "single stage", "dual_stage": "dual stage"}
+
+
+# --------------------------------------------------------------------------------------
+# Settings and jobs
+# --------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class PathSpec:
+    """Parameters of :func:`cablerobot.paper_path` (picklable, hashable)."""
+
+    rotation: bool = False
+    middle: str = "fixed"
+    middle_offset: Tuple[float, float, float] = (0.0, 0.0, -0.20)
+    middle_scale: float = 1.0
+    duration: float = 20.0
+
+    def build(self):
+        """The trajectory object."""
+        from cablerobot import paper_path
+
+        return paper_path(rotation=self.rotation, middle=self.middle,
+                          middle_offset=tuple(self.middle_offset),
+                          middle_scale=self.middle_scale, duration=self.duration)
+
+    def describe(self) -> str:
+        what = "with psi_C = 0.03 sin(pi t/2)" if self.rotation else "fixed angles"
+        if self.middle == "fixed":
+            mid = f"B fixed at z = {self.middle_offset[2]:.2f} m"
+        else:
+            mid = (f"B follows C (x,y scale {self.middle_scale:g}, z = "
+                   f"{self.middle_offset[2]:.2f} m)")
+        return f"paper circle ({self.duration:g} s, {what}), {mid}"
+
+
+@dataclass(frozen=True)
+class SimJob:
+    """One closed-loop run: ``simulate(load_robot(robot), path.build(), ...)``."""
+
+    robot: str
+    path: PathSpec
+    controller: str = "sdre"
+    payload: float = 0.0
+    model_payload: Optional[float] = None
+    simulation: SimulationOptions = field(default_factory=SimulationOptions)
+
+    def run(self):
+        from cablerobot import load_robot, simulate
+
+        return simulate(load_robot(self.robot), self.path.build(), controller=self.controller,
+                        payload=self.payload, model_payload=self.model_payload,
+                        **self.simulation.kwargs())
+
+
+@dataclass(frozen=True)
+class DLCCJob:
+    """One DLCC search: ``find_dlcc(load_robot(robot), path.build(), controller, settings)``."""
+
+    robot: str
+    path: PathSpec
+    controller: str = "sdre"
+    settings: DLCCSettings = field(default_factory=DLCCSettings)
+
+    def run(self, progress: Optional[Callable] = None) -> DLCCResult:
+        from cablerobot import load_robot
+
+        return find_dlcc(load_robot(self.robot), self.path.build(), self.controller,
+                         self.settings, progress=progress)
+
+
+@dataclass(frozen=True)
+class PaperSettings:
+    """The choices behind the paper's studies (see docs/studies.md for why).
+
+    Parameters
+    ----------
+    tolerance : float
+        Tolerance of every DLCC search [kg].
+    max_payload : float
+        Largest payload searched [kg].
+    simulation : SimulationOptions
+        Timing and tolerances of every run (default: simulate()'s defaults).
+    validation_load : float
+        Fig. 7: the load carried [kg] (paper: 0.5 kg on the 1.09 kg end-effector).
+    load_uncertainty : float
+        Fig. 7: the controller's model assumes ``(1 - load_uncertainty) * validation_load``.
+    torque_payload : float
+        Fig. 8: payload [kg] (paper: 3.4 kg).
+    rotation_payload : float
+        Fig. 9: payload [kg] (the paper does not say; the validation load by default).
+    middle_height : float
+        Figs. 10-12: B's fixed height z_B [m] (paper: 0.20 m below A).
+    moving_scales, moving_heights : tuples
+        Figs. 13-14: candidate middle paths (``middle_scale``, z_B) of a static capacity scan;
+        the best one is searched dynamically. ``moving_middle`` forces one instead.
+    moving_middle : (float, float) or None
+        Figs. 13-14: (middle_scale, z_B) to use without a scan.
+    """
+
+    tolerance: float = 0.01
+    max_payload: float = 60.0
+    simulation: SimulationOptions = field(default_factory=SimulationOptions)
+    validation_load: float = 0.5
+    load_uncertainty: float = 0.5
+    torque_payload: float = 3.4
+    rotation_payload: float = 0.5
+    middle_height: float = -0.20
+    moving_scales: Tuple[float, ...] = (0.0, 0.5, 1.0)
+    moving_heights: Tuple[float, ...] = (-0.20, -0.25, -0.30, -0.35)
+    moving_middle: Optional[Tuple[float, float]] = None
+
+    def __post_init__(self) -> None:
+        if not (0.0 <= self.load_uncertainty <= 1.0):
+            raise ValueError(
+                f"PaperSettings fails: load_uncertainty must be in [0, 1], got {self.load_uncertainty!r}")
+        for name in ("tolerance", "max_payload"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"PaperSettings fails: {name} must be > 0, got {getattr(self, name)!r}")
+
+    def fixed_path(self, rotation: bool = False) -> PathSpec:
+        return PathSpec(rotation=rotation, middle="fixed",
+                        middle_offset=(0.0, 0.0, self.middle_height))
+
+    def dlcc_settings(self, **kw) -> DLCCSettings:
+        return DLCCSettings(tolerance=self.tolerance, max_payload=self.max_payload,
+                            simulation=self.simulation, **kw)
+
+
+@dataclass(frozen=True)
+class TableRow:
+    """One line of the results table."""
+
+    study: str
+    quantity: str
+    paper: str
+    computed: str
+    unit: str
+    note: str
+    value: Optional[float] = None  # the computed number, for JSON
+
+    def to_dict(self) -> dict:
+        d = dataclasses.asdict(self)
+        if d["value"] is not None and not math.isfinite(d["value"]):
+            d["value"] = None
+        return d
+
+
+@dataclass
+class StudyResult:
+    """A study's outcome: numbers, table rows and figures (``{file stem: Figure}``)."""
+
+    key: str
+    title: str
+    data: Dict[str, Any]
+    rows: List[TableRow]
+    figures: Dict[str, Any]
+
+
+# --------------------------------------------------------------------------------------
+# Small helpers
+# --------------------------------------------------------------------------------------
+def _robot(name: str):
+    from cablerobot import load_robot
+
+    return load_robot(name)
+
+
+def _ee_offset(robot) -> int:
+    return 6 * int(robot.end_effector)
+
+
+def _fmt(x: float, digits: int = 3) -> str:
+    if x is None or not math.isfinite(x):
+        return "n/a"
+    return f"{x:.{digits}g}"
+
+
+def _xy_error_max(result, offset: int) -> Tuple[float, float]:
+    X = np.asarray(result.X)
+    Xd = np.asarray(result.X_desired)
+    e = X[:, offset:offset + 2] - Xd[:, offset:offset + 2]
+    return float(np.abs(e[:, 0]).max()), float(np.abs(e[:, 1]).max())
+
+
+def _run_jobs(jobs: Mapping[str, Any], executor=None, on_done: Optional[Callable] = None) -> Dict[str, Any]:
+    """Run ``{key: job}``; with an executor (``submit``) concurrently, else in order."""
+    if executor is None:
+        out = {}
+        for key, job in jobs.items():
+            out[key] = job.run()
+            if on_done:
+                on_done(key)
+        return out
+    futures = {key: executor.submit(job.run) for key, job in jobs.items()}
+    out = {}
+    for key, fut in futures.items():
+        out[key] = fut.result()
+        if on_done:
+            on_done(key)
+    return out
+
+
+def _controller_label(name: str) -> str:
+    return _CONTROLLER_LABELS.get(name, name)
+
+
+# --------------------------------------------------------------------------------------
+# Fig. 7: tracking under 50 % load uncertainty
+# --------------------------------------------------------------------------------------
+def _fig07_jobs(s: PaperSettings) -> Dict[str, SimJob]:
+    m_hat = (1.0 - s.load_uncertainty) * s.validation_load
+    return {f"fig07/{r}/{c}": SimJob(r, s.fixed_path(), c, s.validation_load, m_hat, s.simulation)
+            for r in ("single_stage", "dual_stage") for c in ("open_loop", "lqr", "sdre")}
+
+
+def _fig07_assemble(s: PaperSettings, out: Mapping[str, Any]) -> StudyResult:
+    m_hat = (1.0 - s.load_uncertainty) * s.validation_load
+    runs, offsets, data, rows = {}, {}, {}, []
+    e_w = None
+    for r in ("single_stage", "dual_stage"):
+        robot = _robot(r)
+        e_w = robot.limits["max_tracking_error"]
+        label = _ROBOT_LABELS[r]
+        offsets[label] = _ee_offset(robot)
+        runs[label] = {}
+        for c in ("open_loop", "lqr", "sdre"):
+            res = out[f"fig07/{r}/{c}"]
+            runs[label][_controller_label(c)] = res
+            worst = float(np.max(res.position_error))
+            data[f"{r}/{c}/max_error_m"] = worst
+        rows.append(TableRow(
+            "Fig. 7", f"{label}: max position error, open loop / LQR / SDRE",
+            "qualitative: SDRE clearly better than LQR; open loop drifts",
+            " / ".join(_fmt(data[f"{r}/{c}/max_error_m"] * 1e3) for c in ("open_loop", "lqr", "sdre")),
+            "mm",
+            f"load {s.validation_load:g} kg, controller assumes {m_hat:g} kg "
+            f"({s.load_uncertainty:.0%} uncertainty); the paper gives no numbers",
+            data[f"{r}/sdre/max_error_m"]))
+    fig = figures.plot_tracking(runs, offsets, e_w,
+                                title=f"Fig. 7: tracking with {s.load_uncertainty:.0%} load "
+                                      f"uncertainty (load {s.validation_load:g} kg, model "
+                                      f"{m_hat:g} kg)")
+    return StudyResult("fig07", "Tracking under load uncertainty", data, rows,
+                       {"fig07_tracking": fig})
+
+
+def study_fig07(settings: PaperSettings = PaperSettings(), executor=None) -> StudyResult:
+    """Fig. 7: open loop vs LQR vs SDRE under load uncertainty, single and dual stage."""
+    return _fig07_assemble(settings, _run_jobs(_fig07_jobs(settings), executor))
+
+
+# --------------------------------------------------------------------------------------
+# Fig. 8: torques at 3.4 kg
+# --------------------------------------------------------------------------------------
+def _fig08_jobs(s: PaperSettings) -> Dict[str, SimJob]:
+    return {f"fig08/{r}": SimJob(r, s.fixed_path(), "sdre", s.torque_payload, None, s.simulation)
+            for r in ("single_stage", "dual_stage")}
+
+
+def _fig08_assemble(s: PaperSettings, out: Mapping[str, Any]) -> StudyResult:
+    runs, names, data = {}, {}, {}
+    for r in ("dual_stage", "single_stage"):
+        robot = _robot(r)
+        res = out[f"fig08/{r}"]
+        label = f"{_ROBOT_LABELS[r]}, {s.torque_payload:g} kg, SDRE"
+        runs[label] = res
+        names[label] = list(robot.cable_names)
+        data[f"{r}/max_abs_torque_Nm"] = float(np.abs(res.torques).max())
+        data[f"{r}/min_torque_margin_Nm"] = float(np.min(res.torque_margin))
+    rows = [TableRow(
+        "Fig. 8", f"peak |torque| at {s.torque_payload:g} kg, single / dual stage",
+        "qualitative: similar trends",
+        f"{_fmt(data['single_stage/max_abs_torque_Nm'])} / {_fmt(data['dual_stage/max_abs_torque_Nm'])}",
+        "N m",
+        "both with SDRE (the paper used LQR for the single stage); the dual stage shares the "
+        "load over 12 motors",
+        data["dual_stage/max_abs_torque_Nm"])]
+    fig = figures.plot_torques(runs, title=f"Fig. 8: motor torques at {s.torque_payload:g} kg",
+                               cable_names=names)
+    return StudyResult("fig08", "Motor torques, dual vs single stage", data, rows,
+                       {"fig08_torques": fig})
+
+
+def study_fig08(settings: PaperSettings = PaperSettings(), executor=None) -> StudyResult:
+    """Fig. 8: motor torques of the dual and single stage robots at 3.4 kg."""
+    return _fig08_assemble(settings, _run_jobs(_fig08_jobs(settings), executor))
+
+
+# --------------------------------------------------------------------------------------
+# Fig. 9: fixed vs varying psi_C
+# --------------------------------------------------------------------------------------
+def _fig09_jobs(s: PaperSettings) -> Dict[str, SimJob]:
+    return {f"fig09/{k}": SimJob("dual_stage", s.fixed_path(rotation=rot), "sdre",
+                                 s.rotation_payload, None, s.simulation)
+            for k, rot in (("fixed", False), ("varying", True))}
+
+
+def _cable_lengths(robot, X: np.ndarray, stride: int = 1) -> np.ndarray:
+    return np.array([robot.cable_lengths(x) for x in X[::stride]])
+
+
+def _ee_cables(robot) -> List[int]:
+    """Cables that act on the end-effector (non-zero Jacobian columns of its coordinates)."""
+    L = np.asarray(robot.cable_jacobian(robot.home))
+    off = _ee_offset(robot)
+    return [i for i in range(L.shape[0]) if np.any(np.abs(L[i, off:off + 6]) > 1e-12)]
+
+
+def _fig09_assemble(s: PaperSettings, out: Mapping[str, Any]) -> StudyResult:
+    robot = _robot("dual_stage")
+    fixed, varying = out["fig09/fixed"], out["fig09/varying"]
+    lf = _cable_lengths(robot, np.asarray(fixed.X))
+    lv = _cable_lengths(robot, np.asarray(varying.X))
+    ee = _ee_cables(robot)
+    data = {
+        "fixed/max_abs_torque_Nm": float(np.abs(fixed.torques).max()),
+        "varying/max_abs_torque_Nm": float(np.abs(varying.torques).max()),
+        "fixed/length_range_m": float((lf[:, ee].max(0) - lf[:, ee].min(0)).max()),
+        "varying/length_range_m": float((lv[:, ee].max(0) - lv[:, ee].min(0)).max()),
+        "varying/max_abs_psi_rad": float(np.abs(np.asarray(varying.X)[:, _ee_offset(robot) + 3]).max()),
+    }
+    change_tau = data["varying/max_abs_torque_Nm"] / data["fixed/max_abs_torque_Nm"] - 1
+    change_len = data["varying/length_range_m"] / data["fixed/length_range_m"] - 1
+    rows = [
+        TableRow("Fig. 9", "peak |torque|, fixed / varying psi_C", "qualitative: a little larger "
+                 "amplitude with varying psi_C",
+                 f"{_fmt(data['fixed/max_abs_torque_Nm'])} / {_fmt(data['varying/max_abs_torque_Nm'])} "
+                 f"({change_tau:+.1%})", "N m",
+                 f"dual stage, SDRE, payload {s.rotation_payload:g} kg", data["varying/max_abs_torque_Nm"]),
+        TableRow("Fig. 9", "largest length change of an end-effector cable, fixed / varying psi_C",
+                 "qualitative: a little larger amplitude",
+                 f"{_fmt(data['fixed/length_range_m'] * 1e3)} / {_fmt(data['varying/length_range_m'] * 1e3)} "
+                 f"({change_len:+.1%})", "mm", "cables routed over the end-effector",
+                 data["varying/length_range_m"]),
+    ]
+    fig = figures.plot_rotation_effect(fixed, varying, lf, lv, _ee_offset(robot), ee,
+                                       list(robot.cable_names),
+                                       title="Fig. 9: fixed vs varying psi_C (dual stage, SDRE, "
+                                             f"{s.rotation_payload:g} kg)")
+    return StudyResult("fig09", "Fixed vs varying end-effector angle", data, rows,
+                       {"fig09_rotation": fig})
+
+
+def study_fig09(settings: PaperSettings = PaperSettings(), executor=None) -> StudyResult:
+    """Fig. 9: DOFs, cable lengths and torques with fixed and with varying psi_C."""
+    return _fig09_assemble(settings, _run_jobs(_fig09_jobs(settings), executor))
+
+
+# --------------------------------------------------------------------------------------
+# Figs. 10-11: DLCC single vs dual stage, B fixed
+# --------------------------------------------------------------------------------------
+def _fig10_jobs(s: PaperSettings) -> Dict[str, DLCCJob]:
+    return {f"dlcc/{r}/fixed": DLCCJob(r, s.fixed_path(), "sdre", s.dlcc_settings())
+            for r in ("single_stage", "dual_stage")}
+
+
+def _binding_text(res: DLCCResult) -> str:
+    if res.binding is None:
+        return res.status
+    b = res.binding
+    return f"{b.constraint} ({b.where()}, t = {b.time:.2f} s)"
+
+
+def _fig10_assemble(s: PaperSettings, out: Mapping[str, Any]) -> StudyResult:
+    single, dual = out["dlcc/single_stage/fixed"], out["dlcc/dual_stage/fixed"]
+    robots = {r: _robot(r) for r in ("single_stage", "dual_stage")}
+    data = {"single_stage/dlcc_kg": single.payload_kg, "dual_stage/dlcc_kg": dual.payload_kg,
+            "single_stage/search": single.to_dict(), "dual_stage/search": dual.to_dict()}
+    ratio = dual.payload_kg / single.payload_kg if single.payload_kg > 0 else math.nan
+    data["ratio"] = ratio
+    geometry_note = ("the paper's anchor angles and routing are not given; DESIGN's geometry is "
+                     "used")
+    rows = [
+        TableRow("Figs. 10-11", "DLCC single stage (SDRE, knows the payload)", "4.5",
+                 _fmt(single.payload_kg, 4), "kg",
+                 f"binding: {_binding_text(single)}; {geometry_note}", single.payload_kg),
+        TableRow("Figs. 10-11", f"DLCC dual stage, B fixed at z = {s.middle_height:.2f} m", "10.5",
+                 _fmt(dual.payload_kg, 4), "kg",
+                 f"binding: {_binding_text(dual)}; with B fixed high the q cables carry B and "
+                 "C, so a static estimate already gives less than the paper", dual.payload_kg),
+        TableRow("Figs. 10-11", "DLCC ratio dual / single",
+                 "2.33 (10.5/4.5, 'more than double') vs 1.167 ('16.7 % higher', conclusion)",
+                 _fmt(ratio), "-",
+                 "the paper contradicts itself; 10.5/4.5 = 2.33, 16.7 % would mean 9.0 kg", ratio),
+        TableRow("Figs. 10-11", "C_a / C_p of the final runs, single / dual",
+                 "C_a saturated (1), C_p within +-1 mm",
+                 f"{_fmt(single.load_factor)} / {_fmt(single.accuracy_factor)}, "
+                 f"{_fmt(dual.load_factor)} / {_fmt(dual.accuracy_factor)}", "-",
+                 "C_a of Eq. 27 with the torque-speed envelope; C_p = e_w / max error (Eq. 28)",
+                 dual.load_factor),
+    ]
+    runs_sat, runs_err, offsets, names = {}, {}, {}, {}
+    for r, res in (("single_stage", single), ("dual_stage", dual)):
+        if res.feasible_run is None:
+            continue
+        label = f"{_ROBOT_LABELS[r]}, DLCC {res.payload_kg:.2f} kg"
+        runs_sat[label] = res.feasible_run
+        runs_err[label] = res.feasible_run
+        offsets[label] = _ee_offset(robots[r])
+        names[label] = list(robots[r].cable_names)
+    e_w = robots["dual_stage"].limits["max_tracking_error"]
+    figs = {
+        "fig10_torque_saturation": figures.plot_torque_saturation(
+            runs_sat, title="Fig. 10: torque saturation at the DLCC (B fixed 0.20 m below A)",
+            cable_names=names),
+        "fig11_errors": figures.plot_xy_errors(
+            runs_err, offsets, e_w, title="Fig. 11: end-effector errors at the DLCC"),
+    }
+    return StudyResult("fig10_11", "DLCC single vs dual stage, B fixed", data, rows, figs)
+
+
+def study_fig10_11(settings: PaperSettings = PaperSettings(), executor=None) -> StudyResult:
+    """Figs. 10-11: DLCC of the single and dual stage robots with B fixed."""
+    return _fig10_assemble(settings, _run_jobs(_fig10_jobs(settings), executor))
+
+
+# --------------------------------------------------------------------------------------
+# Fig. 12: the whole DLCC unknown to the controller
+# --------------------------------------------------------------------------------------
+def _fig12_jobs_first(s: PaperSettings) -> Dict[str, Any]:
+    jobs = dict(_fig10_jobs(s))
+    jobs.pop("dlcc/single_stage/fixed")
+    jobs["dlcc/dual_stage/open_loop_unknown"] = DLCCJob(
+        "dual_stage", s.fixed_path(), "open_loop",
+        s.dlcc_settings(constraints=ConstraintSet.only("accuracy"), model_payload=0.0,
+                        probe_payload=0.1))
+    return jobs
+
+
+def _fig12_jobs_second(s: PaperSettings, out: Mapping[str, Any]) -> Dict[str, SimJob]:
+    m = out["dlcc/dual_stage/fixed"].payload_kg
+    return {f"fig12/{c}": SimJob("dual_stage", s.fixed_path(), c, m, 0.0, s.simulation)
+            for c in ("sdre", "open_loop")}
+
+
+def _fig12_assemble(s: PaperSettings, out: Mapping[str, Any]) -> StudyResult:
+    robot = _robot("dual_stage")
+    off = _ee_offset(robot)
+    e_w = robot.limits["max_tracking_error"]
+    m = out["dlcc/dual_stage/fixed"].payload_kg
+    sdre, ol = out["fig12/sdre"], out["fig12/open_loop"]
+    ol_cap = out["dlcc/dual_stage/open_loop_unknown"]
+    data = {
+        "unknown_payload_kg": m,
+        "sdre/max_error_m": float(np.max(sdre.position_error)),
+        "open_loop/max_error_m": float(np.max(ol.position_error)),
+        "open_loop/accuracy_capacity_kg": ol_cap.payload_kg,
+        "open_loop/search": ol_cap.to_dict(),
+    }
+    rows = [
+        TableRow("Fig. 12", "unknown payload at which the open loop leaves the +-1 mm band",
+                 "0.3", _fmt(ol_cap.payload_kg, 3), "kg",
+                 "accuracy-only DLCC of the open loop with the controller assuming 0 kg",
+                 ol_cap.payload_kg),
+        TableRow("Fig. 12", f"SDRE max error with the whole DLCC ({m:.2f} kg) unknown",
+                 "within +-1 mm", _fmt(data["sdre/max_error_m"] * 1e3), "mm",
+                 "controller assumes 0 kg", data["sdre/max_error_m"]),
+        TableRow("Fig. 12", f"open-loop max error with the whole DLCC ({m:.2f} kg) unknown",
+                 "outside +-1 mm", _fmt(data["open_loop/max_error_m"] * 1e3), "mm",
+                 "controller assumes 0 kg", data["open_loop/max_error_m"]),
+    ]
+    runs = {f"SDRE, {m:.2f} kg unknown": sdre, f"open loop, {m:.2f} kg unknown": ol}
+    if ol_cap.feasible_run is not None and ol_cap.payload_kg > 0:
+        runs[f"open loop, {ol_cap.payload_kg:.3f} kg unknown"] = ol_cap.feasible_run
+    figs = {"fig12_unknown_payload": figures.plot_xy_errors(
+        runs, {k: off for k in runs}, e_w, symlog=True,
+        title="Fig. 12: payload unknown to the controller (dual stage, B fixed)")}
+    return StudyResult("fig12", "Closed vs open loop, payload unknown", data, rows, figs)
+
+
+def study_fig12(settings: PaperSettings = PaperSettings(), executor=None,
+                dual_dlcc: Optional[DLCCResult] = None) -> StudyResult:
+    """Fig. 12: closed vs open loop when the whole DLCC (dual stage, B fixed) is unknown.
+
+    ``dual_dlcc`` reuses a finished search of Figs. 10-11.
+    """
+    jobs = _fig12_jobs_first(settings)
+    pre = {}
+    if dual_dlcc is not None:
+        jobs.pop("dlcc/dual_stage/fixed")
+        pre["dlcc/dual_stage/fixed"] = dual_dlcc
+    out = dict(pre, **_run_jobs(jobs, executor))
+    out.update(_run_jobs(_fig12_jobs_second(settings, out), executor))
+    return _fig12_assemble(settings, out)
+
+
+# --------------------------------------------------------------------------------------
+# Figs. 13-14: B moving with C
+# --------------------------------------------------------------------------------------
+def _sample_path(trajectory, times: np.ndarray):
+    """X_d, X_d' at the given times (arrays (N, n))."""
+    X, Xd = [], []
+    for t in times:
+        x, xd, _ = trajectory.evaluate(float(t))
+        X.append(np.asarray(x, dtype=float))
+        Xd.append(np.asarray(xd, dtype=float))
+    return np.array(X), np.array(Xd)
+
+
+def static_capacity(robot, trajectory, num_samples: int = 201) -> float:
+    """Quasi-static load capacity along a path [kg].
+
+    At each sample the static tensions are affine in the payload, ``T(m) = T0 + m T1``
+    (``robot.static_tensions``); the motor torque to hold them is ``r T`` and must stay within
+    the torque-speed envelope at the path's motor speed, and tensions must stay above T_min.
+    Returns the largest payload meeting both at every sample (0 if none; nan if a tension is
+    not above T_min without payload). Dynamics and control are ignored: a cheap guide.
+    """
+    times = np.linspace(0.0, float(getattr(trajectory, "duration", 20.0)), num_samples)
+    X, Xd = _sample_path(trajectory, times)
+    t_min = robot.limits["min_tension"]
+    motors = robot.motors
+    r = np.array([mo["drum_radius"] for mo in motors])
+    tau_s = np.array([mo["stall_torque"] for mo in motors])
+    w0 = np.array([mo["free_speed"] for mo in motors])
+    cap = math.inf
+    for x, xd in zip(X, Xd):
+        T0 = np.asarray(robot.static_tensions(x, payload=0.0))
+        T1 = np.asarray(robot.static_tensions(x, payload=1.0)) - T0
+        if np.any(T0 <= t_min):
+            return math.nan
+        env = tau_s * (1 - np.abs(np.asarray(robot.motor_speeds(x, xd))) / w0)
+        for i in range(len(T0)):
+            if T1[i] > 0:
+                cap = min(cap, (env[i] / r[i] - T0[i]) / T1[i])
+            elif T1[i] < 0:
+                cap = min(cap, (T0[i] - t_min) / -T1[i])
+    return max(cap, 0.0)
+
+
+def middle_path_scan(settings: PaperSettings = PaperSettings(), num_samples: int = 101):
+    """Static capacity (:func:`static_capacity`) of the candidate middle paths of Figs. 13-14.
+
+    Returns
+    -------
+    (capacity, best)
+        capacity (len(heights), len(scales)) [kg], best = (middle_scale, z_B) of the largest.
+    """
+    robot = _robot("dual_stage")
+    heights, scales = settings.moving_heights, settings.moving_scales
+    cap = np.full((len(heights), len(scales)), np.nan)
+    for i, z in enumerate(heights):
+        for j, sc in enumerate(scales):
+            path = PathSpec(middle="follow", middle_offset=(0.0, 0.0, z), middle_scale=sc).build()
+            cap[i, j] = static_capacity(robot, path, num_samples)
+    masked = np.where(np.isfinite(cap), cap, -np.inf)
+    i, j = np.unravel_index(int(np.argmax(masked)), cap.shape)
+    return cap, (scales[j], heights[i])
+
+
+def _moving_path(s: PaperSettings, middle: Tuple[float, float]) -> PathSpec:
+    return PathSpec(middle="follow", middle_offset=(0.0, 0.0, middle[1]), middle_scale=middle[0])
+
+
+def _fig13_jobs(s: PaperSettings, middle: Tuple[float, float]) -> Dict[str, DLCCJob]:
+    path = _moving_path(s, middle)
+    return {
+        "dlcc/dual_stage/moving_torque": DLCCJob(
+            "dual_stage", path, "sdre",
+            s.dlcc_settings(constraints=ConstraintSet(accuracy=False))),
+        "dlcc/dual_stage/moving": DLCCJob("dual_stage", path, "sdre", s.dlcc_settings()),
+    }
+
+
+def _fig13_assemble(s: PaperSettings, out: Mapping[str, Any], scan) -> StudyResult:
+    robot = _robot("dual_stage")
+    off = _ee_offset(robot)
+    e_w = robot.limits["max_tracking_error"]
+    cap, middle = scan
+    sat, full = out["dlcc/dual_stage/moving_torque"], out["dlcc/dual_stage/moving"]
+    data = {"middle_scale": middle[0], "middle_height_m": middle[1],
+            "static_scan_kg": cap.tolist(), "torque_saturated_kg": sat.payload_kg,
+            "dlcc_kg": full.payload_kg, "torque_search": sat.to_dict(), "search": full.to_dict()}
+    path_note = (f"B: x,y = {middle[0]:g} x C's, z_B = {middle[1]:.2f} m (the best of a static "
+                 "scan; the paper does not give B's path)")
+    rows = [
+        TableRow("Fig. 13", "payload at torque saturation, B moving with C (no accuracy bound)",
+                 "12.4", _fmt(sat.payload_kg, 4), "kg",
+                 f"binding: {_binding_text(sat)}; {path_note}", sat.payload_kg),
+        TableRow("Fig. 14", "DLCC, B moving with C (accuracy bound applied)", "11.8",
+                 _fmt(full.payload_kg, 4), "kg",
+                 f"binding: {_binding_text(full)}; the SDRE knows the payload, so the accuracy "
+                 "bound "
+                 + ("does not lower the capacity" if abs(full.payload_kg - sat.payload_kg) <= s.tolerance
+                    else "lowers the capacity"), full.payload_kg),
+    ]
+    figs = {}
+    figs["fig13_middle_path_scan"] = figures.plot_middle_path_scan(
+        s.moving_scales, s.moving_heights, cap, middle,
+        title="Figs. 13-14: static capacity of candidate middle paths (B follows C)")
+    if sat.feasible_run is not None:
+        figs["fig13_torque_saturation"] = figures.plot_torque_saturation(
+            {f"dual stage, B moving, {sat.payload_kg:.2f} kg": sat.feasible_run},
+            title="Fig. 13: torque saturation with B moving on a circle with C",
+            cable_names={f"dual stage, B moving, {sat.payload_kg:.2f} kg": list(robot.cable_names)})
+    if full.feasible_run is not None:
+        label = f"dual stage, B moving, DLCC {full.payload_kg:.2f} kg"
+        figs["fig14_errors"] = figures.plot_xy_errors(
+            {label: full.feasible_run}, {label: off}, e_w,
+            title="Fig. 14: end-effector errors at the DLCC with B moving")
+    return StudyResult("fig13_14", "DLCC with B moving with C", data, rows, figs)
+
+
+def study_fig13_14(settings: PaperSettings = PaperSettings(), executor=None) -> StudyResult:
+    """Figs. 13-14: B moving on a circle synchronous with C."""
+    scan = middle_path_scan(settings)
+    middle = settings.moving_middle or scan[1]
+    scan = (scan[0], middle)
+    return _fig13_assemble(settings, _run_jobs(_fig13_jobs(settings, middle), executor), scan)
+
+
+# --------------------------------------------------------------------------------------
+# The whole set
+# --------------------------------------------------------------------------------------
+@dataclass
+class PaperReport:
+    """What :func:`run_paper` wrote."""
+
+    out_dir: str
+    files: List[str]
+    rows: List[TableRow]
+    studies: Dict[str, StudyResult]
+    wall_time: float
+
+
+def _markdown_table(rows: Sequence[TableRow]) -> str:
+    head = "| study | quantity | paper | computed | unit | note |\n|---|---|---|---|---|---|\n"
+    esc = lambda s: str(s).replace("|", "\\|")  # noqa: E731
+    return head + "".join(
+        f"| {esc(r.study)} | {esc(r.quantity)} | {esc(r.paper)} | {esc(r.computed)} | "
+        f"{esc(r.unit)} | {esc(r.note)} |\n" for r in rows)
+
+
+def _settings_dict(s: PaperSettings) -> dict:
+    d = dataclasses.asdict(s)
+    return json.loads(json.dumps(d, default=str))
+
+
+def _to_json(value):
+    if isinstance(value, dict):
+        return {str(k): _to_json(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_to_json(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _to_json(value.tolist())
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(value) else None
+    if isinstance(value, np.integer):
+        return int(value)
+    return value
+
+
+def run_paper(out_dir, settings: PaperSettings = PaperSettings(), only: Optional[Sequence[str]] = None,
+              jobs: int = 1, progress: bool = False) -> PaperReport:
+    """Run the paper's studies and write their figures (PNG) and the results table.
+
+    Parameters
+    ----------
+    out_dir : path
+        Created if needed. Receives ``<figure>.png`` for every figure, ``results.md`` and
+        ``results.json`` (each computed number beside the paper's, with a note).
+    settings : PaperSettings
+        The studies' choices.
+    only : sequence of str, optional
+        A subset of :data:`STUDIES`.
+    jobs : int
+        Concurrent runs (threads).
+    progress : bool
+        Show a tqdm progress bar on stderr.
+    """
+    start = time.perf_counter()
+    keys = tuple(STUDIES if only is None else only)
+    for k in keys:
+        if k not in STUDIES:
+            raise ValueError(f"run_paper fails: unknown study {k!r}, expected some of {', '.join(STUDIES)}")
+    if not isinstance(jobs, int) or jobs < 1:
+        raise ValueError(f"run_paper fails: jobs must be an integer >= 1, got {jobs!r}")
+    os.makedirs(out_dir, exist_ok=True)
+
+    scan = None
+    first: Dict[str, Any] = {}
+    if "fig07" in keys:
+        first.update(_fig07_jobs(settings))
+    if "fig08" in keys:
+        first.update(_fig08_jobs(settings))
+    if "fig09" in keys:
+        first.update(_fig09_jobs(settings))
+    if "fig10_11" in keys:
+        first.update(_fig10_jobs(settings))
+    if "fig12" in keys:
+        first.update(_fig12_jobs_first(settings))
+    if "fig13_14" in keys:
+        scan = middle_path_scan(settings)
+        middle = settings.moving_middle or scan[1]
+        scan = (scan[0], middle)
+        first.update(_fig13_jobs(settings, middle))
+    # Longest jobs first, so that the threads finish together.
+    order = sorted(first, key=lambda k: (not k.startswith("dlcc/"), k))
+    first = {k: first[k] for k in order}
+
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(first) + (2 if "fig12" in keys else 0), desc="paper", unit="job",
+                   file=os.sys.stderr)
+    lock = threading.Lock()
+
+    def done(key):
+        if bar is not None:
+            with lock:
+                bar.set_postfix_str(key)
+                bar.update(1)
+
+    try:
+        with ThreadPoolExecutor(max_workers=jobs) as pool:
+            out = _run_jobs(first, pool if jobs > 1 else None, done)
+            if "fig12" in keys:
+                out.update(_run_jobs(_fig12_jobs_second(settings, out), pool if jobs > 1 else None,
+                                     done))
+    finally:
+        if bar is not None:
+            bar.close()
+
+    results: Dict[str, StudyResult] = {}
+    if "fig07" in keys:
+        results["fig07"] = _fig07_assemble(settings, out)
+    if "fig08" in keys:
+        results["fig08"] = _fig08_assemble(settings, out)
+    if "fig09" in keys:
+        results["fig09"] = _fig09_assemble(settings, out)
+    if "fig10_11" in keys:
+        results["fig10_11"] = _fig10_assemble(settings, out)
+    if "fig12" in keys:
+        results["fig12"] = _fig12_assemble(settings, out)
+    if "fig13_14" in keys:
+        results["fig13_14"] = _fig13_assemble(settings, out, scan)
+
+    files = []
+    for study in results.values():
+        for stem, fig in study.figures.items():
+            path = os.path.join(out_dir, f"{stem}.png")
+            figures.save_figure(fig, path)
+            files.append(path)
+    rows = [r for st in results.values() for r in st.rows]
+    wall = time.perf_counter() - start
+    md = os.path.join(out_dir, "results.md")
+    with open(md, "w", encoding="utf-8") as f:
+        f.write("# cablerobot: the paper's studies, computed\n\n")
+        f.write(f"Wall time {wall:.0f} s, {jobs} concurrent job(s); DLCC tolerance "
+                f"{settings.tolerance:g} kg. Every number is computed by this run; the paper's "
+                "column quotes Nourizadeh, Korayem and Tourajizadeh (IJIEPR 2025, 36(1):159-170). See docs/studies.md for the choices "
+                "behind each study.\n\n")
+        f.write(_markdown_table(rows))
+    js = os.path.join(out_dir, "results.json")
+    with open(js, "w", encoding="utf-8") as f:
+        json.dump({"settings": _settings_dict(settings), "wall_time_s": wall, "jobs": jobs,
+                   "rows": [r.to_dict() for r in rows],
+                   "studies": {k: _to_json(v.data) for k, v in results.items()}},
+                  f, indent=2, allow_nan=False)
+    files += [md, js]
+    return PaperReport(str(out_dir), files, rows, results, wall)
