@@ -44,3 +44,15 @@ __all__ = [
     "sdre_matrices",
     "simulate",
 ]
+
+# analyses: the DLCC search (cablerobot.studies and cablerobot.figures import matplotlib and
+# are imported on demand)
+from cablerobot.dlcc import (  # noqa: E402
+    ConstraintSet,
+    DLCCResult,
+    DLCCSettings,
+    SimulationOptions,
+    find_dlcc,
+)
+
+__all__ += ["ConstraintSet", "DLCCResult", "DLCCSettings", "SimulationOptions", "find_dlcc"]
