@@ -51,8 +51,8 @@ from cablerobot.dlcc import (  # noqa: E402
     ConstraintSet,
     DLCCResult,
     DLCCSettings,
-    SimulationOptions,
+    RunOptions,
     find_dlcc,
 )
 
-__all__ += ["ConstraintSet", "DLCCResult", "DLCCSettings", "SimulationOptions", "find_dlcc"]
+__all__ += ["ConstraintSet", "DLCCResult", "DLCCSettings", "RunOptions", "find_dlcc"]

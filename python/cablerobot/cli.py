@@ -241,9 +241,9 @@ def _trajectory(args, robot):
 
 
 def _simulation_options(args):
-    from cablerobot.dlcc import SimulationOptions
+    from cablerobot.dlcc import RunOptions
 
-    return SimulationOptions(duration=args.duration, timing=args.timing, gain_rate=args.gain_rate,
+    return RunOptions(duration=args.duration, timing=args.timing, gain_rate=args.gain_rate,
                              control_rate=args.control_rate, output_dt=args.output_dt,
                              rtol=args.rtol, atol=args.atol)
 

@@ -36,7 +36,7 @@ __all__ = [
     "CONSTRAINTS",
     "ConstraintSet",
     "ConstraintCheck",
-    "SimulationOptions",
+    "RunOptions",
     "DLCCSettings",
     "SearchStep",
     "DLCCResult",
@@ -148,7 +148,7 @@ class ConstraintSet:
 
 
 @dataclass(frozen=True)
-class SimulationOptions:
+class RunOptions:
     """Options passed on to :func:`cablerobot.simulate` for every run of a search.
 
     Each field left at None is not passed, so simulate()'s own default applies. See
@@ -165,9 +165,9 @@ class SimulationOptions:
 
     def __post_init__(self) -> None:
         for name in ("duration", "gain_rate", "control_rate", "output_dt", "rtol", "atol"):
-            _check_positive("SimulationOptions", name, getattr(self, name))
+            _check_positive("RunOptions", name, getattr(self, name))
         if self.timing is not None and not isinstance(self.timing, str):
-            raise ValueError(f"SimulationOptions fails: timing must be a string, got {self.timing!r}")
+            raise ValueError(f"RunOptions fails: timing must be a string, got {self.timing!r}")
 
     def kwargs(self) -> dict:
         """The non-default options as keyword arguments of simulate()."""
@@ -203,7 +203,7 @@ class DLCCSettings:
     stop_on_violation : bool
         Let each run stop at its first limit violation (saves time on infeasible runs; a run
         judged feasible is always complete).
-    simulation : SimulationOptions
+    simulation : RunOptions
         Timing, tolerances and output rate of every run.
     """
 
@@ -215,16 +215,16 @@ class DLCCSettings:
     bracket_step: float = 0.05
     max_runs: int = 60
     stop_on_violation: bool = True
-    simulation: SimulationOptions = field(default_factory=SimulationOptions)
+    simulation: RunOptions = field(default_factory=RunOptions)
 
     def __post_init__(self) -> None:
         if not isinstance(self.constraints, ConstraintSet):
             raise ValueError(
                 f"DLCCSettings fails: constraints must be a ConstraintSet, got {self.constraints!r}"
             )
-        if not isinstance(self.simulation, SimulationOptions):
+        if not isinstance(self.simulation, RunOptions):
             raise ValueError(
-                f"DLCCSettings fails: simulation must be a SimulationOptions, got {self.simulation!r}"
+                f"DLCCSettings fails: simulation must be a RunOptions, got {self.simulation!r}"
             )
         _check_positive("DLCCSettings", "model_payload", self.model_payload, allow_zero=True)
         _check_positive("DLCCSettings", "tolerance", self.tolerance)

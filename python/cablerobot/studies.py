@@ -35,7 +35,7 @@ from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 import numpy as np
 
 from cablerobot import figures
-from cablerobot.dlcc import ConstraintSet, DLCCResult, DLCCSettings, SimulationOptions, find_dlcc
+from cablerobot.dlcc import ConstraintSet, DLCCResult, DLCCSettings, RunOptions, find_dlcc
 
 __all__ = [
     "STUDIES",
@@ -103,7 +103,7 @@ class SimJob:
     controller: str = "sdre"
     payload: float = 0.0
     model_payload: Optional[float] = None
-    simulation: SimulationOptions = field(default_factory=SimulationOptions)
+    simulation: RunOptions = field(default_factory=RunOptions)
 
     def run(self):
         from cablerobot import load_robot, simulate
@@ -139,7 +139,7 @@ class PaperSettings:
         Tolerance of every DLCC search [kg].
     max_payload : float
         Largest payload searched [kg].
-    simulation : SimulationOptions
+    simulation : RunOptions
         Timing and tolerances of every run (default: simulate()'s defaults).
     validation_load : float
         Fig. 7: the load carried [kg] (paper: 0.5 kg on the 1.09 kg end-effector).
@@ -160,7 +160,7 @@ class PaperSettings:
 
     tolerance: float = 0.01
     max_payload: float = 60.0
-    simulation: SimulationOptions = field(default_factory=SimulationOptions)
+    simulation: RunOptions = field(default_factory=RunOptions)
     validation_load: float = 0.5
     load_uncertainty: float = 0.5
     torque_payload: float = 3.4

@@ -18,7 +18,7 @@ import pytest
 from cablerobot.dlcc import (
     ConstraintSet,
     DLCCSettings,
-    SimulationOptions,
+    RunOptions,
     accuracy_factor,
     check_constraints,
     find_dlcc,
@@ -293,7 +293,7 @@ def test_progress_history_and_json_round_trip():
 
 def test_search_is_deterministic_and_settings_picklable():
     settings = DLCCSettings(constraints=ConstraintSet(max_tracking_error=2e-3),
-                            simulation=SimulationOptions(output_dt=1e-2, timing="continuous"))
+                            simulation=RunOptions(output_dt=1e-2, timing="continuous"))
     assert pickle.loads(pickle.dumps(settings)) == settings
     assert settings.simulation.kwargs() == {"output_dt": 1e-2, "timing": "continuous"}
     a = find_dlcc(FakeRobot(), "p", "sdre", settings, simulator=FakeSimulator())
@@ -305,7 +305,7 @@ def test_search_is_deterministic_and_settings_picklable():
 def test_simulation_options_are_passed_on():
     fake = CountingSimulator(FakeSimulator())
     find_dlcc(FakeRobot(), "p", "lqr",
-              DLCCSettings(simulation=SimulationOptions(duration=2.0, rtol=1e-6)), simulator=fake)
+              DLCCSettings(simulation=RunOptions(duration=2.0, rtol=1e-6)), simulator=fake)
     assert all(c["duration"] == 2.0 and c["rtol"] == 1e-6 and c["controller"] == "lqr"
                for c in fake.calls)
     assert fake.calls[0]["stop_on_violation"] is False  # the no-load run is complete
