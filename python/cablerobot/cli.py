@@ -21,7 +21,7 @@ import math
 import os
 import sys
 import time
-from typing import Any, Optional, Sequence
+from typing import Any, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -278,17 +278,43 @@ def _print_json(obj: dict) -> None:
 # --------------------------------------------------------------------------------------
 # Commands
 # --------------------------------------------------------------------------------------
+def _static_capacity(robot, X: np.ndarray, t_min: float) -> Tuple[float, str]:
+    """Payload [kg] at which the static torques r T first reach the stall torque or a
+    tension falls to T_min at X (statics are affine in the payload), and which limit."""
+    t0 = np.asarray(robot.static_tensions(X, payload=0.0), dtype=float)
+    t1 = np.asarray(robot.static_tensions(X, payload=1.0), dtype=float) - t0
+    best, what = math.inf, "none"
+    for i, (name, motor) in enumerate(zip(robot.cable_names, robot.motors)):
+        if t1[i] > 0:
+            m = (motor["stall_torque"] / motor["drum_radius"] - t0[i]) / t1[i]
+            label = f"stall torque of motor {i} ({name})"
+        elif t1[i] < 0:
+            m = (t0[i] - t_min) / -t1[i]
+            label = f"tension of cable {i} ({name}) at T_min"
+        else:
+            continue
+        if m < best:
+            best, what = m, label
+    return max(best, 0.0), what
+
+
 def _cmd_check(args) -> int:
     robot = _load_robot(args.robot)
     home = np.asarray(robot.home, dtype=float)
     tensions = np.asarray(robot.static_tensions(home, payload=args.payload), dtype=float)
+    radius = np.array([m["drum_radius"] for m in robot.motors])
+    stall = np.array([m["stall_torque"] for m in robot.motors])
+    torques = radius * tensions
     t_min = float(robot.limits["min_tension"])
     cond = float(robot.wrench_condition_number(home))
     positive = tensions > t_min
-    feasible = bool(positive.all())
+    within = np.abs(torques) <= stall
+    feasible = bool(positive.all() and within.all())
+    capacity, capacity_limit = _static_capacity(robot, home, t_min)
+    names = list(robot.cable_names)
     out = {
         "robot": robot.name,
-        "source": args.robot,
+        "source": robot.source,
         "valid": True,
         "bodies": list(robot.body_names),
         "num_coordinates": int(robot.num_coordinates),
@@ -296,24 +322,33 @@ def _cmd_check(args) -> int:
         "payload_kg": args.payload,
         "home": home.tolist(),
         "limits": dict(robot.limits),
-        "static_tensions": {n: float(v) for n, v in zip(robot.cable_names, tensions)},
-        "tensions_positive": {n: bool(p) for n, p in zip(robot.cable_names, positive)},
+        "static_tensions": dict(zip(names, tensions.tolist())),
+        "tensions_positive": dict(zip(names, positive.tolist())),
         "min_static_tension": float(tensions.min()),
+        "static_torques": dict(zip(names, torques.tolist())),
+        "torques_within_stall": dict(zip(names, within.tolist())),
         "condition_number": cond,
         "statically_feasible": feasible,
+        "static_capacity_kg": capacity,
+        "static_capacity_limit": capacity_limit,
     }
     if args.json:
         _print_json(out)
     else:
-        print(f"robot {robot.name!r} ({args.robot}): valid; {len(robot.body_names)} moving "
+        print(f"robot {robot.name!r} ({robot.source}): valid; {len(robot.body_names)} moving "
               f"bodies ({', '.join(robot.body_names)}), {robot.num_coordinates} coordinates, "
               f"{robot.num_cables} cables")
-        print(f"static tensions at home, payload {args.payload:g} kg (T_min = {t_min:g} N):")
-        for name, value, ok in zip(robot.cable_names, tensions, positive):
-            print(f"  {name:>8s} {value:10.4f} N  {'ok' if ok else 'NOT ABOVE T_min'}")
+        print(f"static tensions and torques at home, payload {args.payload:g} kg "
+              f"(T_min = {t_min:g} N):")
+        for name, value, tau, ok, ok_tau, ts in zip(names, tensions, torques, positive, within,
+                                                    stall):
+            flag = "ok" if ok and ok_tau else ("TENSION NOT ABOVE T_min" if not ok
+                                               else "ABOVE STALL TORQUE")
+            print(f"  {name:>8s} {value:10.4f} N  {tau:8.4f} N m (stall {ts:g})  {flag}")
         print(f"wrench matrix condition number at home: {cond:.4g}")
+        print(f"static capacity at home: {capacity:.4g} kg (limited by the {capacity_limit})")
         print("statically feasible at home" if feasible else
-              "NOT statically feasible at home: some tension is not above T_min")
+              "NOT statically feasible at home")
     return 0 if feasible else 1
 
 
