@@ -548,14 +548,10 @@ def study_fig12(settings: PaperSettings = PaperSettings(), executor=None,
 # --------------------------------------------------------------------------------------
 # Figs. 13-14: B moving with C
 # --------------------------------------------------------------------------------------
-def _sample_path(trajectory, times: np.ndarray):
+def _sample_path(trajectory, robot, times: np.ndarray):
     """X_d, X_d' at the given times (arrays (N, n))."""
-    X, Xd = [], []
-    for t in times:
-        x, xd, _ = trajectory.evaluate(float(t))
-        X.append(np.asarray(x, dtype=float))
-        Xd.append(np.asarray(xd, dtype=float))
-    return np.array(X), np.array(Xd)
+    X, Xd, _ = trajectory.evaluate(np.asarray(times, dtype=float), robot)
+    return np.atleast_2d(X), np.atleast_2d(Xd)
 
 
 def static_capacity(robot, trajectory, num_samples: int = 201) -> float:
@@ -568,7 +564,7 @@ def static_capacity(robot, trajectory, num_samples: int = 201) -> float:
     not above T_min without payload). Dynamics and control are ignored: a cheap guide.
     """
     times = np.linspace(0.0, float(getattr(trajectory, "duration", 20.0)), num_samples)
-    X, Xd = _sample_path(trajectory, times)
+    X, Xd = _sample_path(trajectory, robot, times)
     t_min = robot.limits["min_tension"]
     motors = robot.motors
     r = np.array([mo["drum_radius"] for mo in motors])
