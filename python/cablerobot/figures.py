@@ -156,7 +156,7 @@ def plot_rotation_effect(fixed, varying, fixed_lengths: np.ndarray, varying_leng
             ax.plot(res.t, lengths[:, i], label=cable_names[i])
         ax.set_ylabel("cable length l [m]")
         ax.set_title(f"{label}: cables attached to the end-effector")
-        ax.legend(fontsize=7, ncol=3)
+        ax.legend(fontsize=7, ncol=3, loc="upper right")
         ax = axes[2, col]
         tau = np.asarray(res.torques)
         for i in range(tau.shape[1]):
@@ -231,7 +231,7 @@ def plot_xy_errors(runs: Mapping[str, object], ee_offsets: Mapping[str, int],
         ax.set_ylabel(f"error {axis}_C - {axis}_C,d [mm]")
         ax.set_title(f"error along {axis}")
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8)
+        ax.legend(fontsize=8, loc="upper left")
     if title:
         fig.suptitle(title)
     return fig
@@ -262,7 +262,7 @@ def plot_middle_path_scan(scales: Sequence[float], heights: Sequence[float],
     ax.set_xlabel("height of the middle platform z_B [mm]")
     ax.set_ylabel("static load capacity along the path [kg]")
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="upper left")
     if title:
         ax.set_title(title)
     return fig
