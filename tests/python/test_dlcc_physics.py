@@ -1,0 +1,161 @@
+"""The DLCC search with the real closed-loop simulator.
+
+- On a slow path (dynamics negligible) the DLCC equals the payload at which the static
+  tensions first need more than the motors' torque-speed envelope, computed here
+  independently from ``robot.static_tensions``, the motor data and the path.
+- Tightening the accuracy bound never raises the DLCC.
+- Each constraint, made the tightest on purpose, is the one reported as binding.
+- Every search ends with a bracket no wider than its tolerance.
+
+Runs are kept short (part of a slow path, coarse output) so that the file takes a minute or two.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import cablerobot
+from cablerobot.dlcc import ConstraintSet, DLCCSettings, RunOptions, find_dlcc
+
+pytestmark = pytest.mark.slow
+
+# A slow path: the paper's circle stretched to 400 s (20 x slower, accelerations 400 x
+# smaller); only its first SIM_TIME seconds are simulated.
+SLOW = dict(duration=400.0)
+SIM_TIME = 4.0
+OPTIONS = RunOptions(duration=SIM_TIME, output_dt=0.01)
+
+
+def static_torque_capacity(robot, trajectory, times):
+    """The payload at which, somewhere on the path, a motor holding the static tensions
+    reaches its torque-speed envelope: r T_i(m) = tau_s (1 - |beta_i'| / omega_0), with
+    T(m) = T(0) + m (T(1) - T(0)) (statics are affine in the payload). Independent of the
+    simulator and of cablerobot.dlcc."""
+    X, Xd, _ = trajectory.evaluate(times, robot)
+    best = math.inf
+    where = None
+    for k, (x, xd) in enumerate(zip(X, Xd)):
+        t0 = robot.static_tensions(x, payload=0.0)
+        t1 = robot.static_tensions(x, payload=1.0) - t0
+        # motor speed from the cable rates: beta' = -(L X') / r
+        rate = robot.cable_jacobian(x) @ xd
+        for i, motor in enumerate(robot.motors):
+            speed = abs(rate[i]) / motor["drum_radius"]
+            available = motor["stall_torque"] * (1 - speed / motor["free_speed"])
+            if t1[i] > 0:
+                m = (available / motor["drum_radius"] - t0[i]) / t1[i]
+                if m < best:
+                    best, where = m, (i, times[k])
+    return best, where
+
+
+def static_tension_capacity(robot, trajectory, times, t_min=0.0):
+    """The payload at which a static tension that falls with the payload reaches T_min."""
+    X, _, _ = trajectory.evaluate(times, robot)
+    best, where = math.inf, None
+    for k, x in enumerate(X):
+        t0 = robot.static_tensions(x, payload=0.0)
+        t1 = robot.static_tensions(x, payload=1.0) - t0
+        for i in np.flatnonzero(t1 < 0):
+            m = (t0[i] - t_min) / -t1[i]
+            if m < best:
+                best, where = m, (int(i), times[k])
+    return best, where
+
+
+@pytest.mark.parametrize("robot_name", ["single_stage", "dual_stage"])
+def test_slow_path_dlcc_is_the_static_torque_limit(robot_name):
+    robot = cablerobot.load_robot(robot_name)
+    path = cablerobot.paper_path(**SLOW)
+    res = find_dlcc(robot, path, "sdre", DLCCSettings(tolerance=0.01, simulation=OPTIONS))
+    times = np.asarray(res.feasible_run.t)
+    expected, (motor, _) = static_torque_capacity(robot, path, times)
+    assert res.status == "converged"
+    assert res.payload_kg == pytest.approx(expected, rel=0.02)
+    assert res.upper_kg - res.payload_kg <= 0.01
+    assert res.binding.constraint == "torque"
+    # the binding motor is one that carries the largest static load
+    t0 = robot.static_tensions(robot.home, payload=expected)
+    assert t0[res.binding.index[0]] == pytest.approx(t0.max(), rel=0.05)
+    assert res.load_factor == pytest.approx(1.0, abs=0.1)
+    assert res.feasible_run.t[-1] == pytest.approx(SIM_TIME)
+
+
+def test_tightening_accuracy_never_raises_dlcc():
+    # Open loop with the payload unknown to the controller: the end-effector sinks, the
+    # accuracy bound decides; with a loose bound the torque decides.
+    robot = cablerobot.load_robot("single_stage")
+    path = cablerobot.paper_path()
+    opts = RunOptions(duration=2.0, output_dt=0.01)
+    caps = []
+    for e_w in (0.02, 4e-3, 1e-3, 2.5e-4):
+        res = find_dlcc(robot, path, "open_loop",
+                        DLCCSettings(constraints=ConstraintSet(max_tracking_error=e_w),
+                                     model_payload=0.0, tolerance=0.02, probe_payload=0.2,
+                                     simulation=opts))
+        assert res.status == "converged"
+        assert res.upper_kg - res.payload_kg <= 0.02
+        caps.append((e_w, res.payload_kg, res.binding.constraint))
+    values = [c[1] for c in caps]
+    assert all(b <= a for a, b in zip(values, values[1:])), caps
+    assert values[-1] < values[0] / 2, caps
+    assert caps[-1][2] == "accuracy"
+
+
+def test_accuracy_made_tightest_is_binding():
+    robot = cablerobot.load_robot("single_stage")
+    res = find_dlcc(robot, cablerobot.paper_path(), "open_loop",
+                    DLCCSettings(model_payload=0.0, tolerance=0.01, probe_payload=0.1,
+                                 simulation=RunOptions(duration=2.0, output_dt=0.01)))
+    assert res.binding.constraint == "accuracy"
+    assert res.binding.index == ()
+    assert 0 < res.binding.excess < 1e-3  # just above e_w at the infeasible end
+    assert res.margins["accuracy"].excess <= 0
+    assert res.accuracy_factor == pytest.approx(1.0, abs=0.2)
+    assert res.upper_kg - res.payload_kg <= 0.01
+
+
+def test_tension_made_tightest_is_binding():
+    # B held off to the side of C: the end-effector's cables pull B sideways, and one q cable
+    # unloads as the payload grows (its static tension falls to zero at a known payload).
+    robot = cablerobot.load_robot("dual_stage")
+    path = cablerobot.paper_path(middle="fixed", middle_offset=(0.10, 0.0, -0.34), **SLOW)
+    res = find_dlcc(robot, path, "sdre", DLCCSettings(tolerance=0.01, simulation=OPTIONS))
+    times = np.asarray(res.feasible_run.t)
+    expected, (cable, _) = static_tension_capacity(robot, path, times)
+    torque_cap, _ = static_torque_capacity(robot, path, times)
+    assert expected < torque_cap / 2
+    assert res.binding.constraint == "tension"
+    assert res.binding.index == (cable,)
+    assert res.binding.names == (robot.cable_names[cable],)
+    assert res.payload_kg == pytest.approx(expected, rel=0.02)
+    assert res.upper_kg - res.payload_kg <= 0.01
+
+
+def test_interference_made_tightest_is_binding():
+    # The controller does not know the payload, so the platforms sag in proportion to it and
+    # the closest pair of cables moves; d_min is set between that pair's distances without
+    # and with 2 kg, so that interference must bind in between.
+    robot = cablerobot.load_robot("dual_stage")
+    path = cablerobot.paper_path(**SLOW)
+    d0 = cablerobot.simulate(robot, path, "sdre", payload=0.0, model_payload=0.0,
+                             duration=SIM_TIME, output_dt=0.01).min_cable_distance.min()
+    d2 = cablerobot.simulate(robot, path, "sdre", payload=2.0, model_payload=0.0,
+                             duration=SIM_TIME, output_dt=0.01).min_cable_distance.min()
+    assert abs(d2 - d0) > 1e-5, (d0, d2)
+    if d2 > d0:
+        pytest.fail(f"the closest cables move apart with the payload ({d0} -> {d2}); "
+                    "pick another configuration for this test")
+    d_min = 0.5 * (d0 + d2)
+    res = find_dlcc(robot, path, "sdre",
+                    DLCCSettings(constraints=ConstraintSet(min_cable_distance=d_min,
+                                                           max_tracking_error=0.05),
+                                 model_payload=0.0, tolerance=0.01, simulation=OPTIONS))
+    assert res.binding.constraint == "interference"
+    assert len(res.binding.index) == 2
+    assert 0 < res.payload_kg < 2.0
+    assert res.margins["interference"].value >= d_min
+    assert res.upper_kg - res.payload_kg <= 0.01
