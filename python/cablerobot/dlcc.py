@@ -44,6 +44,7 @@ __all__ = [
     "load_factor",
     "accuracy_factor",
     "find_dlcc",
+    "relaxed_result",
 ]
 
 #: The constraints of a DLCC, in the order they are reported.
@@ -196,8 +197,14 @@ class DLCCSettings:
     probe_payload : float
         The payload of the probe run whose C_a and C_p give the first guess [kg].
     bracket_step : float
-        First step of the bracketing, as a fraction of the first guess (doubled each time
-        the bracket does not close yet).
+        First step of the classic bracketing, as a fraction of the estimate (doubled each
+        time the bracket does not close yet).
+    prediction_window : float
+        The runs around a prediction sit this many tolerances below and above it (0.4: a
+        correct prediction closes the bracket in two runs, 0.8 tolerance wide).
+    max_predictions : int
+        How many predictions (the C_a/C_p guess, then secant refinements) are tried before
+        falling back to classic bracketing and bisection.
     max_runs : int
         Safety stop: at most this many closed-loop runs (RuntimeError beyond).
     stop_on_violation : bool
@@ -213,6 +220,8 @@ class DLCCSettings:
     max_payload: float = 100.0
     probe_payload: float = 1.0
     bracket_step: float = 0.05
+    prediction_window: float = 0.4
+    max_predictions: int = 3
     max_runs: int = 60
     stop_on_violation: bool = True
     simulation: RunOptions = field(default_factory=RunOptions)
@@ -231,6 +240,14 @@ class DLCCSettings:
         _check_positive("DLCCSettings", "max_payload", self.max_payload)
         _check_positive("DLCCSettings", "probe_payload", self.probe_payload)
         _check_positive("DLCCSettings", "bracket_step", self.bracket_step)
+        _check_positive("DLCCSettings", "prediction_window", self.prediction_window)
+        if self.prediction_window >= 0.5:
+            raise ValueError("DLCCSettings fails: prediction_window must be below 0.5 "
+                             f"(tolerances), got {self.prediction_window!r}")
+        if (not isinstance(self.max_predictions, int) or isinstance(self.max_predictions, bool)
+                or self.max_predictions < 0):
+            raise ValueError("DLCCSettings fails: max_predictions must be an integer >= 0, "
+                             f"got {self.max_predictions!r}")
         if self.probe_payload > self.max_payload:
             raise ValueError(
                 f"DLCCSettings fails: probe_payload ({self.probe_payload} kg) must not exceed "
@@ -455,7 +472,8 @@ class SearchStep:
     run : int
         1-based run number.
     phase : str
-        ``"no-load"``, ``"probe"``, ``"guess"``, ``"bracket"`` or ``"bisect"``.
+        ``"no-load"``, ``"probe"``, ``"guess"`` (around the C_a/C_p estimate), ``"secant"``
+        (around a refined estimate), ``"bracket"`` (stepping up) or ``"bisect"``.
     payload : float
         Payload of the run [kg].
     feasible : bool
@@ -688,21 +706,75 @@ def _first_guess(no_load, probe, probe_payload: float, checks0, checks1, limits)
     return min(finite) if finite else math.inf
 
 
+def _slacks(result: Any, constraints: ConstraintSet, limits: Mapping[str, float]) -> list:
+    """Per-sample slack of every active constraint, as (N, k) arrays (>= 0: satisfied)."""
+    out = []
+    if constraints.torque:
+        out.append(np.asarray(result.torque_margin, dtype=float))
+    if constraints.accuracy:
+        out.append(limits["max_tracking_error"] - np.asarray(result.position_error, float)[:, None])
+    if constraints.tension:
+        out.append(np.asarray(result.tensions, dtype=float) - limits["min_tension"])
+    if constraints.interference:
+        d = np.asarray(result.min_cable_distance, dtype=float)[:, None]
+        out.append(d - limits["min_cable_distance"])
+    return out
+
+
+def _crossing(run_a: Any, m_a: float, run_b: Any, m_b: float, constraints: ConstraintSet,
+              limits: Mapping[str, float]) -> float:
+    """The smallest payload at which some sample's slack, interpolated (or extrapolated)
+    linearly in the payload between two runs of the same path, reaches zero.
+
+    Sample by sample rather than on the worst values: the worst slack is a minimum of about
+    linear functions of the payload (concave), whose secant over-predicts; each sample's own
+    line does not. Runs that stopped early contribute the samples they have. ``inf`` if no
+    sample's slack falls with the payload.
+    """
+    best = math.inf
+    for s_a, s_b in zip(_slacks(run_a, constraints, limits), _slacks(run_b, constraints, limits)):
+        n = min(len(s_a), len(s_b))
+        s_a, s_b = s_a[:n], s_b[:n]
+        falling = s_b < s_a
+        if falling.any():
+            sa, sb = s_a[falling], s_b[falling]
+            best = min(best, float(np.min(m_a + sa * (m_b - m_a) / (sa - sb))))
+    return best
+
+
+def _prediction(runs: Sequence[Tuple[float, bool, Any]], lo: float, hi: Optional[float],
+                constraints: ConstraintSet, limits: Mapping[str, float], tol: float) -> float:
+    """Estimate of the capacity from the runs so far: interpolated between the runs at the
+    ends of the bracket if both exist and are complete, else extrapolated from the highest
+    feasible run and a feasible run at least max(10 %, 4 tol) lower. (A run that stopped at
+    its first violation lacks the later samples, where the binding one may lie.)"""
+    by_payload = {m: res for m, ok, res in runs}
+    if hi is not None and not bool(getattr(by_payload[hi], "stopped_early", False)):
+        return _crossing(by_payload[lo], lo, by_payload[hi], hi, constraints, limits)
+    lower = [m for m, ok, _ in runs if ok and m <= lo - max(0.1 * lo, 4 * tol)]
+    if not lower:
+        return math.inf
+    base = max(lower)
+    return _crossing(by_payload[base], base, by_payload[lo], lo, constraints, limits)
+
+
 def find_dlcc(robot: Any, trajectory: Any, controller: Any = "sdre",
               settings: Optional[DLCCSettings] = None, *,
               progress: Optional[Callable[[SearchStep], None]] = None,
               simulator: Optional[Callable[..., Any]] = None) -> DLCCResult:
     """The dynamic load-carrying capacity of ``robot`` on ``trajectory`` under ``controller``.
 
-    The search (paper Fig. 5, DESIGN section 7):
+    The search (paper Fig. 5, DESIGN section 7; details in docs/dlcc.md):
 
     1. run without payload (must be feasible, else status ``"infeasible_at_zero"``) and with
        ``settings.probe_payload``;
-    2. first guess from the load factor C_a (Eq. 27) and the accuracy factor C_p (Eq. 28)
-       (see :func:`_first_guess`);
-    3. run at the guess, then step away from it (first step ``bracket_step`` times the guess,
-       doubling) until the capacity is bracketed by a feasible and an infeasible payload;
-    4. bisect until the bracket is at most ``settings.tolerance`` wide.
+    2. first guess from the load factor C_a (Eq. 27) and the accuracy factor C_p (Eq. 28);
+    3. bracket: two runs just below and just above the current estimate
+       (``prediction_window`` tolerances each side), the estimate refined from the runs so far
+       (sample-by-sample linear interpolation in the payload), at most ``max_predictions``
+       times; without a usable estimate, steps up from the largest feasible payload
+       (``bracket_step``, doubling) until a payload fails;
+    4. bisect the bracket until it is at most ``settings.tolerance`` wide.
 
     Every run judged feasible is complete; infeasible runs may stop at their first violation.
     The binding constraint is read from the infeasible run at the top of the final bracket.
@@ -743,77 +815,138 @@ def find_dlcc(robot: Any, trajectory: Any, controller: Any = "sdre",
 
         robot = load_robot(robot)
     search = _Search(robot, trajectory, controller, settings, progress, simulator)
-    limits = settings.constraints.resolved_limits(robot)
+    constraints = settings.constraints
+    limits = constraints.resolved_limits(robot)
     tol = settings.tolerance
     m_max = settings.max_payload
+    runs: list = []  # (payload, feasible, result) of every run, for the estimates
 
-    def finish(status, lo, lo_checks, lo_res, ca, hi=None, hi_checks=None, hi_res=None):
+    def finish(status, lo, lo_checks, lo_res, hi=None, hi_checks=None, hi_res=None):
         violations = tuple(c for c in (hi_checks or {}).values() if not c.satisfied)
         binding = _first_violation(hi_checks) if hi_checks else None
         return DLCCResult(
             payload_kg=float(lo), upper_kg=None if hi is None else float(hi), status=status,
             binding=binding, violations=violations, margins=dict(lo_checks or {}),
-            load_factor=ca, accuracy_factor=(accuracy_factor(lo_res, limits["max_tracking_error"])
-                                             if lo_res is not None else math.nan),
+            load_factor=load_factor(runs[0][2], lo_res) if lo_res is not None else math.nan,
+            accuracy_factor=(accuracy_factor(lo_res, limits["max_tracking_error"])
+                             if lo_res is not None else math.nan),
             history=tuple(search.history), tolerance=tol, limits=limits,
-            constraints=settings.constraints.active, model_payload=settings.model_payload,
+            constraints=constraints.active, model_payload=settings.model_payload,
             feasible_run=lo_res, infeasible_run=hi_res)
 
     # 1. no load (complete: C_a needs the whole no-load torque profile)
     ok0, checks0, run0 = search.run(0.0, "no-load", complete=True)
+    runs.append((0.0, ok0, run0))
     if not ok0:
-        return finish("infeasible_at_zero", 0.0, {}, None, math.nan, 0.0, checks0, run0)
+        return finish("infeasible_at_zero", 0.0, {}, None, 0.0, checks0, run0)
     lo, lo_checks, lo_res = 0.0, checks0, run0
     hi, hi_checks, hi_res = None, None, None
 
-    def record(m, ok, checks, res):
+    def run(m, phase):
         nonlocal lo, lo_checks, lo_res, hi, hi_checks, hi_res
-        if ok:
-            if m > lo:
-                lo, lo_checks, lo_res = m, checks, res
-        elif hi is None or m < hi:
+        ok, checks, res = search.run(m, phase)
+        runs.append((m, ok, res))
+        if ok and m > lo:
+            lo, lo_checks, lo_res = m, checks, res
+        elif not ok and (hi is None or m < hi):
             hi, hi_checks, hi_res = m, checks, res
+        # keep what later estimates can use: the feasible runs and the top of the bracket
+        runs[:] = [r for r in runs if r[1] or r[0] == hi]
+        return ok, checks, res
 
-    # 2. probe and first guess
+    def inside(m):
+        return lo < m and (hi is None or m < hi)
+
+    # 2. probe and first guess: C_a, C_p (Eqs. 27-28). If the probe already fails (and stopped
+    #    at its violation), interpolate between it and the no-load run instead.
     m1 = settings.probe_payload
-    ok1, checks1, run1 = search.run(m1, "probe")
-    record(m1, ok1, checks1, run1)
-    guess = _first_guess(run0, run1, m1, checks0, checks1, limits)
-    if not math.isfinite(guess):
-        guess = m_max
-    guess = min(max(guess, tol), m_max)
-    if hi is not None:
-        guess = min(guess, hi - tol)
+    ok1, checks1, run1 = run(m1, "probe")
+    if ok1:
+        guess = _first_guess(run0, run1, m1, checks0, checks1, limits)
+    else:
+        guess = _prediction(runs, lo, hi, constraints, limits, tol)
+    phase = "guess" if ok1 else "secant"
 
-    # 3. bracket around the guess
-    if guess > lo + tol and (hi is None or guess < hi - tol / 2):
-        ok, checks, res = search.run(guess, "guess")
-        record(guess, ok, checks, res)
-    step = max(settings.bracket_step * guess, 2 * tol)
-    while hi is None:
+    # 3.-4. bracket around the estimates, then bisect
+    half = settings.prediction_window * tol
+    predictions = 0
+    step = None
+    while hi is None or hi - lo > tol:
         if lo >= m_max:
-            return finish("feasible_at_max", lo, lo_checks, lo_res, load_factor(run0, lo_res))
-        m = min(lo + step, m_max)
-        ok, checks, res = search.run(m, "bracket")
-        record(m, ok, checks, res)
-        step *= 2
-    while hi - lo > tol:
-        # The capacity lies below hi: step down from it until a feasible payload is found
-        # (or the step reaches the known feasible payload; bisection takes over there).
-        m = hi - step
-        if m <= lo + tol:
-            break
-        ok, checks, res = search.run(m, "bracket")
-        record(m, ok, checks, res)
-        if ok:
-            break
-        step *= 2
+            return finish("feasible_at_max", lo, lo_checks, lo_res)
+        if predictions < settings.max_predictions and math.isfinite(guess) and inside(
+                min(guess, m_max)):
+            predictions += 1
+            below, above = guess - half, min(guess + half, m_max)
+            if guess >= m_max:
+                below = m_max
+            if inside(below) and not run(below, phase)[0]:
+                pass  # the estimate was too high: hi moved down
+            elif inside(above):
+                run(above, phase)
+        elif hi is None:
+            if step is None:
+                step = max(settings.bracket_step * max(lo, guess if math.isfinite(guess) else 0.0),
+                           2 * tol)
+            run(min(lo + step, m_max), "bracket")
+            step *= 2
+        else:
+            run(0.5 * (lo + hi), "bisect")
+        if hi is None or hi - lo > tol:
+            guess = _prediction(runs, lo, hi, constraints, limits, tol)
+            phase = "secant"
 
-    # 4. bisect
-    while hi - lo > tol:
-        m = 0.5 * (lo + hi)
-        ok, checks, res = search.run(m, "bisect")
-        record(m, ok, checks, res)
+    return finish("converged", lo, lo_checks, lo_res, hi, hi_checks, hi_res)
 
-    return finish("converged", lo, lo_checks, lo_res, load_factor(run0, lo_res),
-                  hi, hi_checks, hi_res)
+
+def relaxed_result(result: DLCCResult, robot: Any, constraints: ConstraintSet) -> Optional[DLCCResult]:
+    """The DLCC under a looser constraint set, from a finished search, without new runs.
+
+    Dropping constraints can only raise the capacity; the final feasible run stays feasible.
+    If the infeasible run at the top of the bracket also breaks a constraint of the looser
+    set, that run bounds the looser capacity too, so the bracket ``[payload_kg, upper_kg]``
+    is the same and so is the answer (e.g. the torque-saturated payload of the paper's
+    Fig. 13 from the DLCC search of Fig. 14 when the torque binds there).
+
+    Parameters
+    ----------
+    result : DLCCResult
+        A search with its runs (``feasible_run``, ``infeasible_run``).
+    robot : Robot
+        The robot of that search.
+    constraints : ConstraintSet
+        The looser set: a subset of ``result.constraints`` with the same limits.
+
+    Returns
+    -------
+    DLCCResult or None
+        None when it cannot be told without new runs (the top run breaks only dropped
+        constraints, or the search did not converge).
+
+    Raises
+    ------
+    ValueError
+        If ``constraints`` is not looser than the search's.
+    """
+    new_limits = constraints.resolved_limits(robot)
+    extra = [c for c in constraints.active if c not in result.constraints]
+    if extra:
+        raise ValueError(f"relaxed_result fails: constraint {extra[0]!r} was not applied by "
+                         f"the search ({', '.join(result.constraints)})")
+    keys = {"accuracy": "max_tracking_error", "tension": "min_tension",
+            "interference": "min_cable_distance"}
+    for name in constraints.active:
+        key = keys.get(name)
+        if key and new_limits[key] != result.limits[key]:
+            raise ValueError(f"relaxed_result fails: the limit {key} differs from the search's "
+                             f"({new_limits[key]} vs {result.limits[key]})")
+    if result.status != "converged" or result.infeasible_run is None or result.feasible_run is None:
+        return None
+    top = check_constraints(result.infeasible_run, robot, constraints)
+    if all(c.satisfied for c in top.values()):
+        return None
+    margins = check_constraints(result.feasible_run, robot, constraints)
+    return dataclasses.replace(
+        result, binding=_first_violation(top),
+        violations=tuple(c for c in top.values() if not c.satisfied), margins=margins,
+        constraints=constraints.active, limits=new_limits)

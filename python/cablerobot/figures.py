@@ -28,6 +28,7 @@ __all__ = [
 _LIMIT = dict(color="crimson", linestyle="--", linewidth=1.2)
 _STYLES = {"open loop": dict(color="tab:gray"), "LQR": dict(color="tab:orange"),
            "SDRE": dict(color="tab:blue"), "desired": dict(color="black", linestyle=":")}
+_STYLES["LQR"]["linestyle"] = "--"
 
 
 def _new(nrows: int, ncols: int, width: float, height: float, **kw):
@@ -44,6 +45,29 @@ def save_figure(fig: Figure, path, dpi: int = 120) -> None:
 def _position(result, offset: int, desired: bool = False) -> np.ndarray:
     X = np.asarray(result.X_desired if desired else result.X)
     return X[:, offset:offset + 3]
+
+
+def _motor_colors(n: int):
+    """n distinct colours (tab20, then tab20b) so that 12 motors do not share one."""
+    import matplotlib
+
+    cmap = matplotlib.colormaps["tab20" if n <= 20 else "tab20b"]
+    return [cmap(i % cmap.N) for i in range(n)]
+
+
+def _legend_below(ax, ncol: int = 6, fontsize: int = 7) -> None:
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=ncol, fontsize=fontsize,
+              frameon=False)
+
+
+def _draw_envelope(ax, res) -> None:
+    """The torque-speed envelope of the tightest motor (and its negative if torques go there)."""
+    env_min = _envelope(res).min(axis=1)
+    ax.plot(res.t, env_min, label="torque-speed envelope (tightest motor)", **_LIMIT)
+    if np.min(res.torques) < 0:
+        ax.plot(res.t, -env_min, **_LIMIT)
+    else:
+        ax.set_ylim(bottom=0.0)
 
 
 def _envelope(result) -> np.ndarray:
@@ -75,10 +99,11 @@ def plot_tracking(runs: Mapping[str, Mapping[str, object]], ee_offsets: Mapping[
             p = _position(res, off) * 1e3
             style = _STYLES.get(label, {})
             ax_path.plot(p[:, 0], p[:, 1], label=label, linewidth=1.0, **style)
-            err = np.maximum(np.asarray(res.position_error) * 1e3, 1e-6)
+            err = np.maximum(np.asarray(res.position_error) * 1e3, 1e-5)
             ax_err.semilogy(res.t, err, label=label, linewidth=1.0, **style)
         ax_err.axhline(max_tracking_error * 1e3, label=f"e_w = {max_tracking_error * 1e3:g} mm",
                        **_LIMIT)
+        ax_err.set_ylim(bottom=1e-4)
         ax_path.set_aspect("equal", adjustable="datalim")
         ax_path.set_xlabel("x_C [mm]")
         ax_path.set_ylabel("y_C [mm]")
@@ -96,7 +121,8 @@ def plot_tracking(runs: Mapping[str, Mapping[str, object]], ee_offsets: Mapping[
 
 def plot_torques(runs: Mapping[str, object], title: str = "",
                  cable_names: Optional[Mapping[str, Sequence[str]]] = None) -> Figure:
-    """Motor torques of each run, with the torque-speed envelope of the worst motor (Fig. 8).
+    """Motor torques of each run, with the torque-speed envelope of the tightest motor
+    (paper Fig. 8).
 
     Parameters
     ----------
@@ -105,21 +131,18 @@ def plot_torques(runs: Mapping[str, object], title: str = "",
     cable_names : mapping, optional
         ``{panel label: names of the motors}`` for the legend.
     """
-    fig, axes = _new(1, len(runs), 6.0 * len(runs), 4.4, sharey=True)
+    fig, axes = _new(1, len(runs), 6.5 * len(runs), 5.0, sharey=True)
     for ax, (label, res) in zip(axes[0], runs.items()):
         tau = np.asarray(res.torques)
-        env = _envelope(res)
         names = (cable_names or {}).get(label) or [f"motor {i + 1}" for i in range(tau.shape[1])]
-        for i in range(tau.shape[1]):
-            ax.plot(res.t, tau[:, i], linewidth=0.9, label=names[i])
-        env_min = env.min(axis=1)
-        ax.plot(res.t, env_min, label="torque-speed envelope (tightest motor)", **_LIMIT)
-        ax.plot(res.t, -env_min, **_LIMIT)
+        for i, color in enumerate(_motor_colors(tau.shape[1])):
+            ax.plot(res.t, tau[:, i], linewidth=0.9, color=color, label=names[i])
+        _draw_envelope(ax, res)
         ax.set_xlabel("time [s]")
         ax.set_ylabel("motor torque tau [N m]")
         ax.set_title(label)
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=7, ncol=3, loc="lower right")
+        _legend_below(ax)
     if title:
         fig.suptitle(title)
     return fig
@@ -128,74 +151,89 @@ def plot_torques(runs: Mapping[str, object], title: str = "",
 def plot_rotation_effect(fixed, varying, fixed_lengths: np.ndarray, varying_lengths: np.ndarray,
                          ee_offset: int, ee_cables: Sequence[int], cable_names: Sequence[str],
                          title: str = "") -> Figure:
-    """Fixed vs varying psi_C (paper Fig. 9): DOFs, lengths of the end-effector's cables,
-    motor torques; left column fixed angle, right column varying angle.
+    """Fixed vs varying psi_C (paper Fig. 9): (a, b) DOFs of the end-effector, (c, d)
+    lengths of the cables attached to it, (e, f) motor torques; left fixed angle, right
+    varying angle.
 
     ``fixed_lengths``, ``varying_lengths`` are the cable lengths of each run (N, m) [m].
     """
-    fig, axes = _new(3, 2, 12.0, 11.0, sharex=True)
-    for col, (label, res, lengths) in enumerate((("fixed psi_C", fixed, fixed_lengths),
-                                                 ("varying psi_C", varying, varying_lengths))):
+    fig, axes = _new(3, 2, 12.5, 12.5, sharex=True)
+    runs = (("fixed psi_C", fixed, fixed_lengths), ("varying psi_C", varying, varying_lengths))
+    angles = max(2.0, 1.2 * max(np.degrees(np.abs(np.asarray(r.X)[:, ee_offset + 3:ee_offset + 6])).max()
+                                for _, r, _ in runs))
+    letters = iter("abcdef")
+    for col, (label, res, lengths) in enumerate(runs):
         X = np.asarray(res.X)
+        z0 = float(np.asarray(res.X_desired)[0, ee_offset + 2])
         ax = axes[0, col]
-        for k, name in enumerate(("x_C", "y_C", "z_C")):
-            ax.plot(res.t, X[:, ee_offset + k] * 1e3, label=f"{name} [mm]")
+        ax.plot(res.t, X[:, ee_offset] * 1e3, label="x_C [mm]")
+        ax.plot(res.t, X[:, ee_offset + 1] * 1e3, label="y_C [mm]")
+        ax.plot(res.t, (X[:, ee_offset + 2] - z0) * 1e3, label=f"z_C - ({z0:g} m) [mm]")
         ax.set_ylabel("position [mm]")
         ax2 = ax.twinx()
         for k, name in enumerate(("psi_C", "theta_C", "phi_C")):
             ax2.plot(res.t, np.degrees(X[:, ee_offset + 3 + k]), linestyle="--",
-                     label=f"{name} [deg]")
+                     color=f"C{k + 3}", label=f"{name} [deg]")
+        ax2.set_ylim(-angles, angles)
         ax2.set_ylabel("angle [deg]")
         h1, l1 = ax.get_legend_handles_labels()
         h2, l2 = ax2.get_legend_handles_labels()
-        ax.legend(h1 + h2, l1 + l2, fontsize=7, ncol=2, loc="lower left")
-        ax.set_title(f"{label}: end-effector DOFs")
+        ax.legend(h1 + h2, l1 + l2, fontsize=7, ncol=3, loc="lower center")
+        ax.set_ylim(-80, 60)
+        ax.set_title(f"({next(letters)}) {label}: end-effector DOFs")
+    for col, (label, res, lengths) in enumerate(runs):
         lengths = np.asarray(lengths)
         ax = axes[1, col]
         for i in ee_cables:
             ax.plot(res.t, lengths[:, i], label=cable_names[i])
         ax.set_ylabel("cable length l [m]")
-        ax.set_title(f"{label}: cables attached to the end-effector")
+        ax.set_title(f"({next(letters)}) {label}: cables attached to the end-effector")
         ax.legend(fontsize=7, ncol=3, loc="upper right")
+    for col, (label, res, lengths) in enumerate(runs):
         ax = axes[2, col]
         tau = np.asarray(res.torques)
-        for i in range(tau.shape[1]):
-            ax.plot(res.t, tau[:, i], linewidth=0.9, label=cable_names[i])
-        env_min = _envelope(res).min(axis=1)
-        ax.plot(res.t, env_min, label="envelope (tightest motor)", **_LIMIT)
-        ax.plot(res.t, -env_min, **_LIMIT)
+        for i, color in enumerate(_motor_colors(tau.shape[1])):
+            ax.plot(res.t, tau[:, i], linewidth=0.9, color=color, label=cable_names[i])
+        _draw_envelope(ax, res)
         ax.set_ylabel("motor torque tau [N m]")
         ax.set_xlabel("time [s]")
-        ax.set_title(f"{label}: motor torques")
-        ax.legend(fontsize=6, ncol=4, loc="lower right")
-        for a in axes[:, col]:
-            a.grid(True, alpha=0.3)
+        ax.set_title(f"({next(letters)}) {label}: motor torques")
+        _legend_below(ax, ncol=7, fontsize=6)
+    for a in axes.ravel():
+        a.grid(True, alpha=0.3)
     if title:
         fig.suptitle(title)
     return fig
 
 
 def plot_torque_saturation(runs: Mapping[str, object], title: str = "",
-                           cable_names: Optional[Mapping[str, Sequence[str]]] = None) -> Figure:
+                           cable_names: Optional[Mapping[str, Sequence[str]]] = None,
+                           binding: Optional[Mapping[str, int]] = None) -> Figure:
     """Torque saturation profiles (paper Figs. 10 and 13): each motor's torque as a fraction
     of its torque-speed envelope, |tau_i| / (tau_s (1 - |beta_i'| / omega_0)); 1 = saturated.
+
+    ``binding`` (``{panel label: motor}``) marks the motor that binds the DLCC (default: the
+    one closest to saturation).
     """
-    fig, axes = _new(1, len(runs), 6.0 * len(runs), 4.4, sharey=True)
+    fig, axes = _new(1, len(runs), 6.5 * len(runs), 5.0, sharey=True)
     for ax, (label, res) in zip(axes[0], runs.items()):
         tau = np.abs(np.asarray(res.torques))
         use = tau / _envelope(res)
         names = (cable_names or {}).get(label) or [f"motor {i + 1}" for i in range(tau.shape[1])]
-        worst = int(np.argmax(use.max(axis=0)))
-        for i in range(use.shape[1]):
-            ax.plot(res.t, use[:, i], linewidth=1.6 if i == worst else 0.8,
-                    label=names[i] + (" (binding)" if i == worst else ""))
+        worst = (binding or {}).get(label)
+        if worst is None:
+            worst = int(np.argmax(use.max(axis=0)))
+        for i, color in enumerate(_motor_colors(use.shape[1])):
+            ax.plot(res.t, use[:, i], linewidth=2.0 if i == worst else 0.8, color=color,
+                    label=names[i] + (" (binding)" if i == worst else ""),
+                    zorder=3 if i == worst else 2)
         ax.axhline(1.0, label="saturation (torque-speed envelope)", **_LIMIT)
         ax.set_ylim(0.0, 1.1)
         ax.set_xlabel("time [s]")
         ax.set_ylabel("torque use |tau| / tau_max(speed) [-]")
         ax.set_title(label)
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=7, ncol=3, loc="lower right")
+        _legend_below(ax)
     if title:
         fig.suptitle(title)
     return fig
@@ -203,7 +241,7 @@ def plot_torque_saturation(runs: Mapping[str, object], title: str = "",
 
 def plot_xy_errors(runs: Mapping[str, object], ee_offsets: Mapping[str, int],
                    max_tracking_error: float, title: str = "",
-                   symlog: bool = False) -> Figure:
+                   symlog: Optional[bool] = None) -> Figure:
     """End-effector errors along x and y (paper Figs. 11, 12 and 14), with the +-e_w band.
 
     Parameters
@@ -212,24 +250,34 @@ def plot_xy_errors(runs: Mapping[str, object], ee_offsets: Mapping[str, int],
         ``{curve label: result}``.
     ee_offsets : mapping
         ``{curve label: index of the end-effector's x in X}``.
-    symlog : bool
-        Symmetric-log y axis (for curves of very different size, e.g. open vs closed loop).
+    symlog : bool, optional
+        Symmetric-log y axis, linear up to the smallest curve's size; None (default) chooses
+        it when the curves are much smaller than the band or of very different sizes, so
+        that both the errors and the band stay readable.
     """
-    fig, axes = _new(1, 2, 12.0, 4.4, sharey=True)
+    fig, axes = _new(1, 2, 12.0, 4.6, sharey=True)
+    band = max_tracking_error * 1e3
+    errors = {}
+    for label, res in runs.items():
+        off = ee_offsets[label]
+        errors[label] = (np.asarray(res.X)[:, off:off + 2]
+                         - np.asarray(res.X_desired)[:, off:off + 2]) * 1e3
+    peaks = [float(np.abs(e).max()) for e in errors.values()] or [band]
+    smallest = max(min(peaks), 1e-12)
+    if symlog is None:
+        symlog = smallest < 0.05 * band or max(peaks) > 20 * smallest
     for k, axis in enumerate("xy"):
         ax = axes[0, k]
-        for label, res in runs.items():
-            off = ee_offsets[label]
-            e = (np.asarray(res.X)[:, off + k] - np.asarray(res.X_desired)[:, off + k]) * 1e3
-            ax.plot(res.t, e, linewidth=1.0, label=label)
-        band = max_tracking_error * 1e3
+        for label, e in errors.items():
+            ax.plot(runs[label].t, e[:, k], linewidth=1.0, label=label)
         ax.axhline(band, label=f"+-e_w = {band:g} mm", **_LIMIT)
         ax.axhline(-band, **_LIMIT)
         if symlog:
-            ax.set_yscale("symlog", linthresh=band)
+            linthresh = min(band, 10.0 ** np.floor(np.log10(smallest)))
+            ax.set_yscale("symlog", linthresh=linthresh)
         ax.set_xlabel("time [s]")
         ax.set_ylabel(f"error {axis}_C - {axis}_C,d [mm]")
-        ax.set_title(f"error along {axis}")
+        ax.set_title(f"error along {axis}" + (" (symmetric log scale)" if symlog else ""))
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8, loc="upper left")
     if title:
@@ -262,7 +310,7 @@ def plot_middle_path_scan(scales: Sequence[float], heights: Sequence[float],
     ax.set_xlabel("height of the middle platform z_B [mm]")
     ax.set_ylabel("static load capacity along the path [kg]")
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, loc="upper left")
+    ax.legend(fontsize=8, loc="lower left")
     if title:
         ax.set_title(title)
     return fig

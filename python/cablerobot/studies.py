@@ -26,6 +26,7 @@ import dataclasses
 import json
 import math
 import os
+import sys
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -35,7 +36,14 @@ from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 import numpy as np
 
 from cablerobot import figures
-from cablerobot.dlcc import ConstraintSet, DLCCResult, DLCCSettings, RunOptions, find_dlcc
+from cablerobot.dlcc import (
+    ConstraintSet,
+    DLCCResult,
+    DLCCSettings,
+    RunOptions,
+    find_dlcc,
+    relaxed_result,
+)
 
 __all__ = [
     "STUDIES",
@@ -167,7 +175,7 @@ class PaperSettings:
     rotation_payload: float = 0.5
     middle_height: float = -0.20
     moving_scales: Tuple[float, ...] = (0.0, 0.5, 1.0)
-    moving_heights: Tuple[float, ...] = (-0.20, -0.25, -0.30, -0.35)
+    moving_heights: Tuple[float, ...] = (-0.20, -0.25, -0.30, -0.35, -0.40)
     moving_middle: Optional[Tuple[float, float]] = None
 
     def __post_init__(self) -> None:
@@ -450,11 +458,13 @@ def _fig10_assemble(s: PaperSettings, out: Mapping[str, Any]) -> StudyResult:
                  "C_a of Eq. 27 with the torque-speed envelope; C_p = e_w / max error (Eq. 28)",
                  dual.load_factor),
     ]
-    runs_sat, runs_err, offsets, names = {}, {}, {}, {}
+    runs_sat, runs_err, offsets, names, binding = {}, {}, {}, {}, {}
     for r, res in (("single_stage", single), ("dual_stage", dual)):
         if res.feasible_run is None:
             continue
         label = f"{_ROBOT_LABELS[r]}, DLCC {res.payload_kg:.2f} kg"
+        if res.binding is not None and res.binding.constraint == "torque":
+            binding[label] = res.binding.index[0]
         runs_sat[label] = res.feasible_run
         runs_err[label] = res.feasible_run
         offsets[label] = _ee_offset(robots[r])
@@ -463,7 +473,7 @@ def _fig10_assemble(s: PaperSettings, out: Mapping[str, Any]) -> StudyResult:
     figs = {
         "fig10_torque_saturation": figures.plot_torque_saturation(
             runs_sat, title="Fig. 10: torque saturation at the DLCC (B fixed 0.20 m below A)",
-            cable_names=names),
+            cable_names=names, binding=binding),
         "fig11_errors": figures.plot_xy_errors(
             runs_err, offsets, e_w, title="Fig. 11: end-effector errors at the DLCC"),
     }
@@ -481,10 +491,17 @@ def study_fig10_11(settings: PaperSettings = PaperSettings(), executor=None) -> 
 def _fig12_jobs_first(s: PaperSettings) -> Dict[str, Any]:
     jobs = dict(_fig10_jobs(s))
     jobs.pop("dlcc/single_stage/fixed")
+    # The open loop has no restoring force: a payload it does not know makes the end-effector
+    # sink at a terminal speed set by the motors' damping, so its capacity is grams; search it
+    # with a tolerance to match.
     jobs["dlcc/dual_stage/open_loop_unknown"] = DLCCJob(
         "dual_stage", s.fixed_path(), "open_loop",
-        s.dlcc_settings(constraints=ConstraintSet.only("accuracy"), model_payload=0.0,
-                        probe_payload=0.1))
+        dataclasses.replace(s.dlcc_settings(constraints=ConstraintSet.only("accuracy"),
+                                            model_payload=0.0, probe_payload=0.01),
+                            tolerance=s.tolerance / 100))
+    jobs["dlcc/dual_stage/sdre_unknown"] = DLCCJob(
+        "dual_stage", s.fixed_path(), "sdre",
+        s.dlcc_settings(model_payload=0.0, probe_payload=0.2))
     return jobs
 
 
@@ -501,18 +518,29 @@ def _fig12_assemble(s: PaperSettings, out: Mapping[str, Any]) -> StudyResult:
     m = out["dlcc/dual_stage/fixed"].payload_kg
     sdre, ol = out["fig12/sdre"], out["fig12/open_loop"]
     ol_cap = out["dlcc/dual_stage/open_loop_unknown"]
+    sdre_cap = out["dlcc/dual_stage/sdre_unknown"]
     data = {
         "unknown_payload_kg": m,
         "sdre/max_error_m": float(np.max(sdre.position_error)),
         "open_loop/max_error_m": float(np.max(ol.position_error)),
         "open_loop/accuracy_capacity_kg": ol_cap.payload_kg,
+        "sdre/unknown_payload_dlcc_kg": sdre_cap.payload_kg,
         "open_loop/search": ol_cap.to_dict(),
+        "sdre/search": sdre_cap.to_dict(),
     }
     rows = [
         TableRow("Fig. 12", "unknown payload at which the open loop leaves the +-1 mm band",
                  "0.3", _fmt(ol_cap.payload_kg, 3), "kg",
-                 "accuracy-only DLCC of the open loop with the controller assuming 0 kg",
+                 "accuracy-only DLCC of the open loop, controller assuming 0 kg: without "
+                 "feedback a weight it does not know makes C sink at the terminal speed the "
+                 "motor damping allows, 1 mm within 20 s already at a few grams",
                  ol_cap.payload_kg),
+        TableRow("Fig. 12", "DLCC of the SDRE with the payload unknown (controller assumes 0 kg)",
+                 "the whole DLCC (10.5) stays within +-1 mm", _fmt(sdre_cap.payload_kg, 3), "kg",
+                 f"binding: {_binding_text(sdre_cap)}; the SDRE (Q = 100 I, R = 0.1 I) has no "
+                 "integral action, its finite stiffness lets C sag in proportion to the "
+                 "unknown weight; this is where the paper's 0.3 kg appears here",
+                 sdre_cap.payload_kg),
         TableRow("Fig. 12", f"SDRE max error with the whole DLCC ({m:.2f} kg) unknown",
                  "within +-1 mm", _fmt(data["sdre/max_error_m"] * 1e3), "mm",
                  "controller assumes 0 kg", data["sdre/max_error_m"]),
@@ -520,12 +548,15 @@ def _fig12_assemble(s: PaperSettings, out: Mapping[str, Any]) -> StudyResult:
                  "outside +-1 mm", _fmt(data["open_loop/max_error_m"] * 1e3), "mm",
                  "controller assumes 0 kg", data["open_loop/max_error_m"]),
     ]
-    runs = {f"SDRE, {m:.2f} kg unknown": sdre, f"open loop, {m:.2f} kg unknown": ol}
+    runs = {f"SDRE, {m:.2f} kg unknown (the DLCC)": sdre,
+            f"open loop, {m:.2f} kg unknown": ol}
+    if sdre_cap.feasible_run is not None and sdre_cap.payload_kg > 0:
+        runs[f"SDRE, {sdre_cap.payload_kg:.3f} kg unknown (its capacity)"] = sdre_cap.feasible_run
     if ol_cap.feasible_run is not None and ol_cap.payload_kg > 0:
-        runs[f"open loop, {ol_cap.payload_kg:.3f} kg unknown"] = ol_cap.feasible_run
+        runs[f"open loop, {ol_cap.payload_kg * 1e3:.1f} g unknown (its capacity)"] = ol_cap.feasible_run
     figs = {"fig12_unknown_payload": figures.plot_xy_errors(
         runs, {k: off for k in runs}, e_w, symlog=True,
-        title="Fig. 12: payload unknown to the controller (dual stage, B fixed)")}
+        title="Fig. 12: payload unknown to the controller (dual stage, B fixed 0.20 m below A)")}
     return StudyResult("fig12", "Closed vs open loop, payload unknown", data, rows, figs)
 
 
@@ -610,13 +641,26 @@ def _moving_path(s: PaperSettings, middle: Tuple[float, float]) -> PathSpec:
 
 
 def _fig13_jobs(s: PaperSettings, middle: Tuple[float, float]) -> Dict[str, DLCCJob]:
-    path = _moving_path(s, middle)
-    return {
-        "dlcc/dual_stage/moving_torque": DLCCJob(
-            "dual_stage", path, "sdre",
-            s.dlcc_settings(constraints=ConstraintSet(accuracy=False))),
-        "dlcc/dual_stage/moving": DLCCJob("dual_stage", path, "sdre", s.dlcc_settings()),
-    }
+    return {"dlcc/dual_stage/moving": DLCCJob("dual_stage", _moving_path(s, middle), "sdre",
+                                              s.dlcc_settings())}
+
+
+_TORQUE_SATURATION = ConstraintSet(accuracy=False)
+
+
+def _fig13_jobs_second(s: PaperSettings, middle: Tuple[float, float],
+                       out: Dict[str, Any]) -> Dict[str, DLCCJob]:
+    """The torque-saturated payload (every constraint but accuracy): taken from the DLCC
+    search when its top run already breaks one of those constraints (relaxed_result), else a
+    search of its own."""
+    derived = relaxed_result(out["dlcc/dual_stage/moving"], _robot("dual_stage"),
+                             _TORQUE_SATURATION)
+    if derived is not None:
+        out["dlcc/dual_stage/moving_torque"] = derived
+        return {}
+    return {"dlcc/dual_stage/moving_torque": DLCCJob(
+        "dual_stage", _moving_path(s, middle), "sdre",
+        s.dlcc_settings(constraints=_TORQUE_SATURATION))}
 
 
 def _fig13_assemble(s: PaperSettings, out: Mapping[str, Any], scan) -> StudyResult:
@@ -646,10 +690,13 @@ def _fig13_assemble(s: PaperSettings, out: Mapping[str, Any], scan) -> StudyResu
         s.moving_scales, s.moving_heights, cap, middle,
         title="Figs. 13-14: static capacity of candidate middle paths (B follows C)")
     if sat.feasible_run is not None:
+        label = f"dual stage, B moving with C, {sat.payload_kg:.2f} kg"
         figs["fig13_torque_saturation"] = figures.plot_torque_saturation(
-            {f"dual stage, B moving, {sat.payload_kg:.2f} kg": sat.feasible_run},
+            {label: sat.feasible_run},
             title="Fig. 13: torque saturation with B moving on a circle with C",
-            cable_names={f"dual stage, B moving, {sat.payload_kg:.2f} kg": list(robot.cable_names)})
+            cable_names={label: list(robot.cable_names)},
+            binding={label: sat.binding.index[0]} if sat.binding is not None
+            and sat.binding.constraint == "torque" else None)
     if full.feasible_run is not None:
         label = f"dual stage, B moving, DLCC {full.payload_kg:.2f} kg"
         figs["fig14_errors"] = figures.plot_xy_errors(
@@ -663,7 +710,9 @@ def study_fig13_14(settings: PaperSettings = PaperSettings(), executor=None) -> 
     scan = middle_path_scan(settings)
     middle = settings.moving_middle or scan[1]
     scan = (scan[0], middle)
-    return _fig13_assemble(settings, _run_jobs(_fig13_jobs(settings, middle), executor), scan)
+    out = _run_jobs(_fig13_jobs(settings, middle), executor)
+    out.update(_run_jobs(_fig13_jobs_second(settings, middle, out), executor))
+    return _fig13_assemble(settings, out, scan)
 
 
 # --------------------------------------------------------------------------------------
@@ -760,7 +809,7 @@ def run_paper(out_dir, settings: PaperSettings = PaperSettings(), only: Optional
         from tqdm import tqdm
 
         bar = tqdm(total=len(first) + (2 if "fig12" in keys else 0), desc="paper", unit="job",
-                   file=os.sys.stderr)
+                   file=sys.stderr)
     lock = threading.Lock()
 
     def done(key):
@@ -771,10 +820,18 @@ def run_paper(out_dir, settings: PaperSettings = PaperSettings(), only: Optional
 
     try:
         with ThreadPoolExecutor(max_workers=jobs) as pool:
-            out = _run_jobs(first, pool if jobs > 1 else None, done)
+            executor = pool if jobs > 1 else None
+            out = _run_jobs(first, executor, done)
+            # second stage: what depends on a finished search
+            second: Dict[str, Any] = {}
             if "fig12" in keys:
-                out.update(_run_jobs(_fig12_jobs_second(settings, out), pool if jobs > 1 else None,
-                                     done))
+                second.update(_fig12_jobs_second(settings, out))
+            if "fig13_14" in keys:
+                more = _fig13_jobs_second(settings, scan[1], out)
+                if bar is not None and more:
+                    bar.total += len(more)
+                second.update(more)
+            out.update(_run_jobs(second, executor, done))
     finally:
         if bar is not None:
             bar.close()

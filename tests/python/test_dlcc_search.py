@@ -314,7 +314,7 @@ def test_simulation_options_are_passed_on():
 
 def test_max_runs_guard():
     with pytest.raises(RuntimeError, match="max_runs"):
-        _search(FakeSimulator(), tolerance=1e-9, max_runs=10)
+        _search(FakeSimulator(), tolerance=1e-9, max_runs=10, max_predictions=0)
 
 
 @pytest.mark.parametrize("kwargs, match", [
@@ -359,3 +359,30 @@ def test_factors_and_checks_against_hand_values():
     assert checks["interference"].value == pytest.approx(r2.min_cable_distance.min())
     assert all(c.satisfied for c in checks.values())
     assert all(c.first_violation_time is None for c in checks.values())
+
+
+def test_relaxed_result_reuses_the_bracket_when_it_can():
+    from cablerobot.dlcc import relaxed_result
+
+    robot = FakeRobot()
+    # torque binds: dropping accuracy keeps the answer, no new runs
+    fake = FakeSimulator(tau_scale=3.0)
+    full = _search(fake, robot)
+    relaxed = relaxed_result(full, robot, ConstraintSet(accuracy=False))
+    assert relaxed is not None
+    assert relaxed.payload_kg == full.payload_kg and relaxed.upper_kg == full.upper_kg
+    assert relaxed.constraints == ("torque", "tension", "interference")
+    assert "accuracy" not in relaxed.margins
+    assert relaxed.binding.constraint == "torque"
+    direct = _search(fake, robot, constraints=ConstraintSet(accuracy=False))
+    assert direct.payload_kg <= fake.torque_capacity() < relaxed.upper_kg
+    # accuracy binds: the looser capacity is unknown without new runs
+    fake = FakeSimulator(k_known=2e-4)
+    full = _search(fake, robot)
+    assert full.binding.constraint == "accuracy"
+    assert relaxed_result(full, robot, ConstraintSet(accuracy=False)) is None
+    with pytest.raises(ValueError, match="limit max_tracking_error differs"):
+        relaxed_result(full, robot, ConstraintSet(max_tracking_error=2e-3))
+    only_torque = _search(fake, robot, constraints=ConstraintSet.only("torque"))
+    with pytest.raises(ValueError, match="'accuracy' was not applied"):
+        relaxed_result(only_torque, robot, ConstraintSet.only("torque", "accuracy"))

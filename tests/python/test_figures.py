@@ -64,17 +64,24 @@ def test_tracking_figure(tmp_path):
     err_axes = [ax for ax in axes if ax.get_yscale() == "log"]
     assert len(err_axes) == 2
     for ax in err_axes:
-        lim = [ln for ln in ax.get_lines() if ln.get_linestyle() == "--"]
-        assert lim and np.allclose(lim[0].get_ydata(), 1.0)  # e_w = 1 mm
+        (lim,) = _limit_lines(ax)
+        assert np.allclose(lim.get_ydata(), 1.0)  # e_w = 1 mm
     _check_png(fig, tmp_path / "tracking.png")
 
 
 def test_torque_and_saturation_figures(tmp_path):
     runs = {"dual": _run(), "single": _run(6, 6, 0)}
     fig = figures.plot_torques(runs, title="torques")
-    for ax in fig.get_axes():
+    for ax, res in zip(fig.get_axes(), runs.values()):
         _assert_units(ax)
-        assert len(_limit_lines(ax)) == 2  # +- envelope
+        (env,) = _limit_lines(ax)  # torques are all positive here: no -envelope
+        assert np.allclose(env.get_ydata(), (res.torque_margin + np.abs(res.torques)).min(axis=1))
+        assert ax.get_ylim()[0] == 0.0
+    neg = _run(6, 6, 0)
+    neg.torques = neg.torques - 0.2
+    neg.torque_margin = 0.3 - np.abs(neg.torques)
+    fig2 = figures.plot_torques({"neg": neg})
+    assert len(_limit_lines(fig2.get_axes()[0])) == 2  # +- envelope
     _check_png(fig, tmp_path / "torques.png")
     fig = figures.plot_torque_saturation(runs, title="saturation")
     for ax, res in zip(fig.get_axes(), runs.values()):
