@@ -171,15 +171,17 @@ def plot_rotation_effect(fixed, varying, fixed_lengths: np.ndarray, varying_leng
         ax.plot(res.t, (X[:, ee_offset + 2] - z0) * 1e3, label=f"z_C - ({z0:g} m) [mm]")
         ax.set_ylabel("position [mm]")
         ax2 = ax.twinx()
-        for k, name in enumerate(("psi_C", "theta_C", "phi_C")):
-            ax2.plot(res.t, np.degrees(X[:, ee_offset + 3 + k]), linestyle="--",
-                     color=f"C{k + 3}", label=f"{name} [deg]")
+        for k, (name, color) in enumerate((("psi_C", "tab:purple"), ("theta_C", "tab:brown"),
+                                           ("phi_C", "tab:gray"))):
+            ax2.plot(res.t, np.degrees(X[:, ee_offset + 3 + k]), linestyle="-.",
+                     color=color, label=f"{name} [deg]")
         ax2.set_ylim(-angles, angles)
         ax2.set_ylabel("angle [deg]")
         h1, l1 = ax.get_legend_handles_labels()
         h2, l2 = ax2.get_legend_handles_labels()
-        ax.legend(h1 + h2, l1 + l2, fontsize=7, ncol=3, loc="lower center")
-        ax.set_ylim(-80, 60)
+        ax.legend(h1 + h2, l1 + l2, loc="upper center", bbox_to_anchor=(0.5, -0.04), ncol=6,
+                  fontsize=7, frameon=False)
+        ax.set_ylim(-60, 60)
         ax.set_title(f"({next(letters)}) {label}: end-effector DOFs")
     for col, (label, res, lengths) in enumerate(runs):
         lengths = np.asarray(lengths)
@@ -273,7 +275,7 @@ def plot_xy_errors(runs: Mapping[str, object], ee_offsets: Mapping[str, int],
         ax.axhline(band, label=f"+-e_w = {band:g} mm", **_LIMIT)
         ax.axhline(-band, **_LIMIT)
         if symlog:
-            linthresh = min(band, 10.0 ** np.floor(np.log10(smallest)))
+            linthresh = min(band, 10.0 ** np.floor(np.log10(smallest / 20.0)))
             ax.set_yscale("symlog", linthresh=linthresh)
         ax.set_xlabel("time [s]")
         ax.set_ylabel(f"error {axis}_C - {axis}_C,d [mm]")

@@ -303,7 +303,9 @@ def _fig07_assemble(s: PaperSettings, out: Mapping[str, Any]) -> StudyResult:
             " / ".join(_fmt(data[f"{r}/{c}/max_error_m"] * 1e3) for c in ("open_loop", "lqr", "sdre")),
             "mm",
             f"load {s.validation_load:g} kg, controller assumes {m_hat:g} kg "
-            f"({s.load_uncertainty:.0%} uncertainty); the paper gives no numbers",
+            f"({s.load_uncertainty:.0%} uncertainty); the paper gives no numbers. On a 5 cm "
+            "circle the state stays near the home pose, so the SDRE gain stays close to the "
+            "LQR's home-pose gain and both leave the same steady sag from the unknown weight",
             data[f"{r}/sdre/max_error_m"]))
     fig = figures.plot_tracking(runs, offsets, e_w,
                                 title=f"Fig. 7: tracking with {s.load_uncertainty:.0%} load "
@@ -341,8 +343,9 @@ def _fig08_assemble(s: PaperSettings, out: Mapping[str, Any]) -> StudyResult:
         "qualitative: similar trends",
         f"{_fmt(data['single_stage/max_abs_torque_Nm'])} / {_fmt(data['dual_stage/max_abs_torque_Nm'])}",
         "N m",
-        "both with SDRE (the paper used LQR for the single stage); the dual stage shares the "
-        "load over 12 motors",
+        "both with SDRE (the paper used LQR for the single stage). 3.4 kg is above this "
+        "geometry's dual-stage DLCC with B fixed (Figs. 10-11): its q cables exceed the stall "
+        "torque, the single stage's v cables do not",
         data["dual_stage/max_abs_torque_Nm"])]
     fig = figures.plot_torques(runs, title=f"Fig. 8: motor torques at {s.torque_payload:g} kg",
                                cable_names=names)
@@ -445,8 +448,12 @@ def _fig10_assemble(s: PaperSettings, out: Mapping[str, Any]) -> StudyResult:
                  f"binding: {_binding_text(single)}; {geometry_note}", single.payload_kg),
         TableRow("Figs. 10-11", f"DLCC dual stage, B fixed at z = {s.middle_height:.2f} m", "10.5",
                  _fmt(dual.payload_kg, 4), "kg",
-                 f"binding: {_binding_text(dual)}; with B fixed high the q cables carry B and "
-                 "C, so a static estimate already gives less than the paper", dual.payload_kg),
+                 f"binding: {_binding_text(dual)}; cables 7-12 run over a pulley on C and end "
+                 "on B (DESIGN section 2), so B's six q cables carry B, C and the payload, and "
+                 f"with B {abs(s.middle_height):.2f} m below A they are about 17 deg from "
+                 "horizontal (tension 3.4 x their share of the load); a static estimate along "
+                 "the path gives the same. The paper's text puts the pulleys on B and gives no "
+                 "anchor angles", dual.payload_kg),
         TableRow("Figs. 10-11", "DLCC ratio dual / single",
                  "2.33 (10.5/4.5, 'more than double') vs 1.167 ('16.7 % higher', conclusion)",
                  _fmt(ratio), "-",
@@ -538,8 +545,9 @@ def _fig12_assemble(s: PaperSettings, out: Mapping[str, Any]) -> StudyResult:
         TableRow("Fig. 12", "DLCC of the SDRE with the payload unknown (controller assumes 0 kg)",
                  "the whole DLCC (10.5) stays within +-1 mm", _fmt(sdre_cap.payload_kg, 3), "kg",
                  f"binding: {_binding_text(sdre_cap)}; the SDRE (Q = 100 I, R = 0.1 I) has no "
-                 "integral action, its finite stiffness lets C sag in proportion to the "
-                 "unknown weight; this is where the paper's 0.3 kg appears here",
+                 "integral action, so its finite stiffness lets C sag in proportion to the "
+                 "weight it does not know (close to the 0.3 kg the paper gives for the open "
+                 "loop)",
                  sdre_cap.payload_kg),
         TableRow("Fig. 12", f"SDRE max error with the whole DLCC ({m:.2f} kg) unknown",
                  "within +-1 mm", _fmt(data["sdre/max_error_m"] * 1e3), "mm",
@@ -672,18 +680,23 @@ def _fig13_assemble(s: PaperSettings, out: Mapping[str, Any], scan) -> StudyResu
     data = {"middle_scale": middle[0], "middle_height_m": middle[1],
             "static_scan_kg": cap.tolist(), "torque_saturated_kg": sat.payload_kg,
             "dlcc_kg": full.payload_kg, "torque_search": sat.to_dict(), "search": full.to_dict()}
-    path_note = (f"B: x,y = {middle[0]:g} x C's, z_B = {middle[1]:.2f} m (the best of a static "
-                 "scan; the paper does not give B's path)")
+    path_note = (f"B: x,y = {middle[0]:g} x C's, z_B = {middle[1]:.2f} m, the best of a static "
+                 "scan of middle paths (fig13_middle_path_scan.png; the paper does not give B's "
+                 "path). A lower B makes the q cables steeper; the paper's geometry is unknown")
     rows = [
         TableRow("Fig. 13", "payload at torque saturation, B moving with C (no accuracy bound)",
                  "12.4", _fmt(sat.payload_kg, 4), "kg",
                  f"binding: {_binding_text(sat)}; {path_note}", sat.payload_kg),
         TableRow("Fig. 14", "DLCC, B moving with C (accuracy bound applied)", "11.8",
                  _fmt(full.payload_kg, 4), "kg",
-                 f"binding: {_binding_text(full)}; the SDRE knows the payload, so the accuracy "
-                 "bound "
-                 + ("does not lower the capacity" if abs(full.payload_kg - sat.payload_kg) <= s.tolerance
-                    else "lowers the capacity"), full.payload_kg),
+                 f"binding: {_binding_text(full)}; "
+                 + ("the SDRE knows the payload and the simulated motors deliver the torque "
+                    "they are asked for (a violation is reported, not clipped), so the tracking "
+                    "error stays far inside e_w and the accuracy bound does not lower the "
+                    "capacity; the paper's 12.4 -> 11.8 kg drop suggests torques clipped at "
+                    "saturation or an inexact model"
+                    if abs(full.payload_kg - sat.payload_kg) <= s.tolerance
+                    else "the accuracy bound lowers the capacity"), full.payload_kg),
     ]
     figs = {}
     figs["fig13_middle_path_scan"] = figures.plot_middle_path_scan(
