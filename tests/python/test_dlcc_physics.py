@@ -22,11 +22,11 @@ from cablerobot.dlcc import ConstraintSet, DLCCSettings, RunOptions, find_dlcc
 
 pytestmark = pytest.mark.slow
 
-# A slow path: the paper's circle stretched to 400 s (20 x slower, accelerations 400 x
-# smaller); only its first SIM_TIME seconds are simulated.
-SLOW = dict(duration=400.0)
-SIM_TIME = 4.0
-OPTIONS = RunOptions(duration=SIM_TIME, output_dt=0.01)
+# A slow path: the paper's circle stretched to 100 s (5 x slower, accelerations 25 x
+# smaller); its first quarter (25 s, C turning 45 degrees) is simulated.
+SLOW = dict(duration=100.0)
+SIM_TIME = 25.0
+OPTIONS = RunOptions(duration=SIM_TIME, output_dt=0.05)
 
 
 def static_torque_capacity(robot, trajectory, times):
@@ -85,45 +85,55 @@ def test_slow_path_dlcc_is_the_static_torque_limit(robot_name):
 
 
 def test_tightening_accuracy_never_raises_dlcc():
-    # Open loop with the payload unknown to the controller: the end-effector sinks, the
-    # accuracy bound decides; with a loose bound the torque decides.
+    # SDRE with the payload unknown to the controller: the end-effector sags in proportion to
+    # the weight it does not know, so the accuracy bound decides; with a loose bound the torque.
     robot = cablerobot.load_robot("single_stage")
     path = cablerobot.paper_path()
     opts = RunOptions(duration=2.0, output_dt=0.01)
     caps = []
-    for e_w in (0.02, 4e-3, 1e-3, 2.5e-4):
-        res = find_dlcc(robot, path, "open_loop",
+    for e_w in (0.05, 4e-3, 2e-3, 1e-3, 5e-4):
+        res = find_dlcc(robot, path, "sdre",
                         DLCCSettings(constraints=ConstraintSet(max_tracking_error=e_w),
-                                     model_payload=0.0, tolerance=0.02, probe_payload=0.2,
+                                     model_payload=0.0, tolerance=0.01, probe_payload=0.1,
                                      simulation=opts))
         assert res.status == "converged"
-        assert res.upper_kg - res.payload_kg <= 0.02
+        assert res.upper_kg - res.payload_kg <= 0.01
         caps.append((e_w, res.payload_kg, res.binding.constraint))
     values = [c[1] for c in caps]
     assert all(b <= a for a, b in zip(values, values[1:])), caps
-    assert values[-1] < values[0] / 2, caps
-    assert caps[-1][2] == "accuracy"
+    assert caps[0][2] == "torque" and caps[-1][2] == "accuracy", caps
+    # with the accuracy binding, the sag is about proportional to the unknown payload
+    assert values[-1] == pytest.approx(values[-2] / 2, rel=0.15), caps
 
 
 def test_accuracy_made_tightest_is_binding():
     robot = cablerobot.load_robot("single_stage")
-    res = find_dlcc(robot, cablerobot.paper_path(), "open_loop",
+    res = find_dlcc(robot, cablerobot.paper_path(), "sdre",
                     DLCCSettings(model_payload=0.0, tolerance=0.01, probe_payload=0.1,
                                  simulation=RunOptions(duration=2.0, output_dt=0.01)))
     assert res.binding.constraint == "accuracy"
     assert res.binding.index == ()
-    assert 0 < res.binding.excess < 1e-3  # just above e_w at the infeasible end
+    assert 0 < res.binding.excess < 1e-4  # just above e_w at the infeasible end
     assert res.margins["accuracy"].excess <= 0
-    assert res.accuracy_factor == pytest.approx(1.0, abs=0.2)
+    assert res.accuracy_factor == pytest.approx(1.0, abs=0.05)
     assert res.upper_kg - res.payload_kg <= 0.01
+    # the open loop, without feedback, leaves the band with a far smaller unknown payload
+    ol = find_dlcc(robot, cablerobot.paper_path(), "open_loop",
+                   DLCCSettings(constraints=ConstraintSet.only("accuracy"), model_payload=0.0,
+                                tolerance=1e-4, probe_payload=0.01,
+                                simulation=RunOptions(duration=2.0, output_dt=0.01)))
+    assert ol.binding.constraint == "accuracy"
+    assert 0 < ol.payload_kg < res.payload_kg / 5
 
 
 def test_tension_made_tightest_is_binding():
     # B held off to the side of C: the end-effector's cables pull B sideways, and one q cable
     # unloads as the payload grows (its static tension falls to zero at a known payload).
+    # (Near C's start only: further round the circle that q cable slackens without payload.)
     robot = cablerobot.load_robot("dual_stage")
-    path = cablerobot.paper_path(middle="fixed", middle_offset=(0.10, 0.0, -0.34), **SLOW)
-    res = find_dlcc(robot, path, "sdre", DLCCSettings(tolerance=0.01, simulation=OPTIONS))
+    path = cablerobot.paper_path(middle="fixed", middle_offset=(0.10, 0.0, -0.34), duration=400.0)
+    res = find_dlcc(robot, path, "sdre",
+                    DLCCSettings(tolerance=0.01, simulation=RunOptions(duration=4.0, output_dt=0.01)))
     times = np.asarray(res.feasible_run.t)
     expected, (cable, _) = static_tension_capacity(robot, path, times)
     torque_cap, _ = static_torque_capacity(robot, path, times)
@@ -136,26 +146,27 @@ def test_tension_made_tightest_is_binding():
 
 
 def test_interference_made_tightest_is_binding():
-    # The controller does not know the payload, so the platforms sag in proportion to it and
-    # the closest pair of cables moves; d_min is set between that pair's distances without
-    # and with 2 kg, so that interference must bind in between.
+    # Open loop with the payload unknown: the platforms sink and the closest pair of cables
+    # (q6 and v6w5) comes closer. d_min is set between the closest distance without payload
+    # and with 0.5 kg, so interference must bind in between (accuracy switched off).
     robot = cablerobot.load_robot("dual_stage")
     path = cablerobot.paper_path(**SLOW)
-    d0 = cablerobot.simulate(robot, path, "sdre", payload=0.0, model_payload=0.0,
-                             duration=SIM_TIME, output_dt=0.01).min_cable_distance.min()
-    d2 = cablerobot.simulate(robot, path, "sdre", payload=2.0, model_payload=0.0,
-                             duration=SIM_TIME, output_dt=0.01).min_cable_distance.min()
-    assert abs(d2 - d0) > 1e-5, (d0, d2)
-    if d2 > d0:
-        pytest.fail(f"the closest cables move apart with the payload ({d0} -> {d2}); "
-                    "pick another configuration for this test")
-    d_min = 0.5 * (d0 + d2)
-    res = find_dlcc(robot, path, "sdre",
-                    DLCCSettings(constraints=ConstraintSet(min_cable_distance=d_min,
-                                                           max_tracking_error=0.05),
-                                 model_payload=0.0, tolerance=0.01, simulation=OPTIONS))
+
+    def closest(m):
+        run = cablerobot.simulate(robot, path, "open_loop", payload=m, model_payload=0.0,
+                                  duration=SIM_TIME, output_dt=0.05)
+        return float(run.min_cable_distance.min())
+
+    d0, d1 = closest(0.0), closest(0.5)
+    assert d1 < d0 - 5e-4, (d0, d1)
+    d_min = 0.5 * (d0 + d1)
+    res = find_dlcc(robot, path, "open_loop",
+                    DLCCSettings(constraints=ConstraintSet(accuracy=False, min_cable_distance=d_min),
+                                 model_payload=0.0, tolerance=0.01, probe_payload=0.1,
+                                 simulation=OPTIONS))
     assert res.binding.constraint == "interference"
-    assert len(res.binding.index) == 2
-    assert 0 < res.payload_kg < 2.0
-    assert res.margins["interference"].value >= d_min
+    assert res.binding.value < d_min <= res.margins["interference"].value
+    pair = set(res.binding.names)
+    assert pair == {"q6", "v6w5"}, res.binding.describe()
+    assert 0.05 < res.payload_kg < 0.5
     assert res.upper_kg - res.payload_kg <= 0.01
