@@ -179,7 +179,7 @@ def plot_rotation_effect(fixed, varying, fixed_lengths: np.ndarray, varying_leng
         ax2.set_ylabel("angle [deg]")
         h1, l1 = ax.get_legend_handles_labels()
         h2, l2 = ax2.get_legend_handles_labels()
-        ax.legend(h1 + h2, l1 + l2, loc="upper center", bbox_to_anchor=(0.5, -0.04), ncol=6,
+        ax.legend(h1 + h2, l1 + l2, loc="upper center", bbox_to_anchor=(0.5, -0.04), ncol=3,
                   fontsize=7, frameon=False)
         ax.set_ylim(-60, 60)
         ax.set_title(f"({next(letters)}) {label}: end-effector DOFs")
@@ -277,6 +277,12 @@ def plot_xy_errors(runs: Mapping[str, object], ee_offsets: Mapping[str, int],
         if symlog:
             linthresh = min(band, 10.0 ** np.floor(np.log10(smallest / 20.0)))
             ax.set_yscale("symlog", linthresh=linthresh)
+            # at most about 5 labelled decades each side, so the labels stay readable
+            top = max(band, max(peaks))
+            lo_dec, hi_dec = int(np.log10(linthresh)), int(np.ceil(np.log10(top)))
+            step = max(1, int(np.ceil((hi_dec - lo_dec) / 5)))
+            decades = [10.0 ** d for d in range(hi_dec, lo_dec - 1, -step)]
+            ax.set_yticks(sorted([-d for d in decades] + [0.0] + decades))
         ax.set_xlabel("time [s]")
         ax.set_ylabel(f"error {axis}_C - {axis}_C,d [mm]")
         ax.set_title(f"error along {axis}" + (" (symmetric log scale)" if symlog else ""))
