@@ -610,8 +610,8 @@ class DLCCResult:
                          f"tolerance {self.tolerance:g} kg)")
         if self.binding is not None:
             lines.append("binding: " + self.binding.describe())
-        ca = "inf" if not math.isfinite(self.load_factor) else f"{self.load_factor:.3f}"
-        cp = "inf" if not math.isfinite(self.accuracy_factor) else f"{self.accuracy_factor:.3f}"
+        ca = "inf" if not math.isfinite(self.load_factor) else f"{self.load_factor:.4g}"
+        cp = "inf" if not math.isfinite(self.accuracy_factor) else f"{self.accuracy_factor:.4g}"
         lines.append(f"final run: C_a = {ca}, C_p = {cp}")
         lines.append(f"{self.num_runs} runs, {self.wall_time:.1f} s")
         return "\n".join(lines)
