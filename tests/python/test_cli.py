@@ -119,3 +119,16 @@ def test_dlcc_options_and_progress_only_on_a_terminal(capsys, monkeypatch):
     assert "run" in captured.err  # the tqdm bar, on stderr
     assert main(argv + ["--quiet"]) == 0
     assert capsys.readouterr().err == ""
+
+
+def test_paper_command_writes_its_figures_and_table(tmp_path):
+    # One study through the entry point (the whole set runs in test_studies.py with 2 s runs,
+    # and in full with `cablerobot paper --out DIR`).
+    out = tmp_path / "paper"
+    proc = _run("paper", "--out", str(out), "--only", "fig08")
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr == ""  # not a terminal: no progress bar
+    assert sorted(os.listdir(out)) == ["fig08_torques.png", "results.json", "results.md"]
+    table = json.loads((out / "results.json").read_text())
+    assert [r["study"] for r in table["rows"]] == ["Fig. 8"]
+    assert "wrote 3 files" in proc.stdout
