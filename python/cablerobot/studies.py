@@ -29,7 +29,7 @@ import os
 import sys
 import threading
 import time
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from dataclasses import dataclass, field
 from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
@@ -266,6 +266,35 @@ def _run_jobs(jobs: Mapping[str, Any], executor=None, on_done: Optional[Callable
         out[key] = fut.result()
         if on_done:
             on_done(key)
+    return out
+
+
+def _run_dependent(first: Mapping[str, Any], more: Callable[[Dict[str, Any]], Dict[str, Any]],
+                   jobs: int, on_done: Optional[Callable] = None) -> Dict[str, Any]:
+    """Run ``first``, and whatever ``more(out)`` adds once its inputs are in ``out``, on
+    ``jobs`` threads; a follow-up starts as soon as the job it needs has finished."""
+    out: Dict[str, Any] = {}
+    if jobs <= 1:
+        queue = dict(first)
+        while queue:
+            key, job = next(iter(queue.items()))
+            del queue[key]
+            out[key] = job.run()
+            if on_done:
+                on_done(key)
+            queue.update(more(out))
+        return out
+    with ThreadPoolExecutor(max_workers=jobs) as pool:
+        futures = {pool.submit(job.run): key for key, job in first.items()}
+        while futures:
+            finished, _ = wait(list(futures), return_when=FIRST_COMPLETED)
+            for fut in finished:
+                key = futures.pop(fut)
+                out[key] = fut.result()
+                if on_done:
+                    on_done(key)
+            for key, job in more(out).items():
+                futures[pool.submit(job.run)] = key
     return out
 
 
@@ -821,8 +850,7 @@ def run_paper(out_dir, settings: PaperSettings = PaperSettings(), only: Optional
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=len(first) + (2 if "fig12" in keys else 0), desc="paper", unit="job",
-                   file=sys.stderr)
+        bar = tqdm(total=len(first), desc="paper", unit="job", file=sys.stderr)
     lock = threading.Lock()
 
     def done(key):
@@ -832,19 +860,28 @@ def run_paper(out_dir, settings: PaperSettings = PaperSettings(), only: Optional
                 bar.update(1)
 
     try:
-        with ThreadPoolExecutor(max_workers=jobs) as pool:
-            executor = pool if jobs > 1 else None
-            out = _run_jobs(first, executor, done)
-            # second stage: what depends on a finished search
-            second: Dict[str, Any] = {}
-            if "fig12" in keys:
-                second.update(_fig12_jobs_second(settings, out))
-            if "fig13_14" in keys:
-                more = _fig13_jobs_second(settings, scan[1], out)
-                if bar is not None and more:
-                    bar.total += len(more)
-                second.update(more)
-            out.update(_run_jobs(second, executor, done))
+        # Jobs that depend on a finished search start as soon as it is done.
+        follow_ups: List[Tuple[Tuple[str, ...], Callable[[Dict[str, Any]], Dict[str, Any]]]] = []
+        if "fig12" in keys:
+            follow_ups.append((("dlcc/dual_stage/fixed",),
+                               lambda out: _fig12_jobs_second(settings, out)))
+        if "fig13_14" in keys:
+            follow_ups.append((("dlcc/dual_stage/moving",),
+                               lambda out: _fig13_jobs_second(settings, scan[1], out)))
+
+        def more(out: Dict[str, Any]) -> Dict[str, Any]:
+            ready = [f for f in follow_ups if all(k in out for k in f[0])]
+            new: Dict[str, Any] = {}
+            for f in ready:
+                follow_ups.remove(f)
+                new.update(f[1](out))
+            if bar is not None and new:
+                with lock:
+                    bar.total += len(new)
+                    bar.refresh()
+            return new
+
+        out = _run_dependent(first, more, jobs, done)
     finally:
         if bar is not None:
             bar.close()

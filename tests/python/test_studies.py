@@ -127,3 +127,37 @@ def test_run_paper_rejects_bad_input(tmp_path):
         studies.run_paper(tmp_path, jobs=0)
     with pytest.raises(ValueError, match="load_uncertainty"):
         studies.PaperSettings(load_uncertainty=1.5)
+
+
+def test_jobs_and_results_pickle_and_runs_are_pure():
+    import pickle
+
+    opts = RunOptions(duration=0.5, output_dt=0.01)
+    job = studies.DLCCJob("single_stage", studies.PathSpec(),
+                          "sdre", studies.PaperSettings(simulation=opts, tolerance=0.05).dlcc_settings())
+    clone = pickle.loads(pickle.dumps(job))
+    assert clone == job
+    a, b = job.run(), clone.run()
+    assert [s.payload for s in a.history] == [s.payload for s in b.history]
+    assert a.payload_kg == b.payload_kg
+    again = pickle.loads(pickle.dumps(a))
+    assert again.payload_kg == a.payload_kg
+    assert np.array_equal(again.feasible_run.torques, a.feasible_run.torques)
+    sim = studies.SimJob("dual_stage", studies.PathSpec(middle="follow", middle_offset=(0, 0, -0.3)),
+                         "lqr", 0.5, 0.25, opts)
+    assert np.array_equal(pickle.loads(pickle.dumps(sim)).run().X, sim.run().X)
+
+
+def test_run_paper_sequential_with_dependent_studies(tmp_path):
+    settings = studies.PaperSettings(tolerance=0.05, moving_heights=(-0.30, -0.40),
+                                     simulation=RunOptions(duration=0.5, output_dt=0.01))
+    report = studies.run_paper(tmp_path, settings, only=("fig12", "fig13_14"), jobs=1)
+    assert set(report.studies) == {"fig12", "fig13_14"}
+    assert {os.path.basename(f) for f in report.files} == {
+        "fig12_unknown_payload.png", "fig13_middle_path_scan.png", "fig13_torque_saturation.png",
+        "fig14_errors.png", "results.md", "results.json"}
+    fig12 = report.studies["fig12"].data
+    assert fig12["unknown_payload_kg"] > 0
+    moving = report.studies["fig13_14"].data
+    assert moving["middle_height_m"] in (-0.30, -0.40)
+    assert moving["dlcc_kg"] <= moving["torque_saturated_kg"] + 1e-12
