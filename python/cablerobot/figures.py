@@ -316,8 +316,8 @@ def plot_middle_path_scan(scales: Sequence[float], heights: Sequence[float],
     ax.plot([chosen[1] * 1e3], [capacity[i, j]], marker="*", markersize=16, color="crimson",
             linestyle="none", label="chosen")
     if not np.all(np.isfinite(capacity)):
-        ax.text(0.99, 0.02, "missing points: a static tension is not positive even without payload",
-                transform=ax.transAxes, ha="right", va="bottom", fontsize=7, color="0.3")
+        ax.text(0.99, 0.98, "missing points: a static tension is not positive even without payload",
+                transform=ax.transAxes, ha="right", va="top", fontsize=7, color="0.3")
     ax.set_xlabel("height of the middle platform z_B [mm]")
     ax.set_ylabel("static load capacity along the path [kg]")
     ax.grid(True, alpha=0.3)
