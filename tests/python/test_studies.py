@@ -5,7 +5,6 @@ figure and the table, each run 2 s long instead of 20 s, coarser DLCC tolerance)
 from __future__ import annotations
 
 import json
-import math
 import os
 
 import numpy as np
