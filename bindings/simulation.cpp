@@ -53,6 +53,7 @@ SimulationSettings simulation_settings(const py::dict& d) {
   s.output_dt = get<double>(d, "output_dt");
   s.rtol = get<double>(d, "rtol");
   s.atol = get<double>(d, "atol");
+  s.atol_velocity = get<double>(d, "atol_velocity");
   s.stop_on_violation = get<bool>(d, "stop_on_violation");
   s.restart_at_gain_update = get<bool>(d, "restart_at_gain_update");
   s.initial_state = get<VectorXd>(d, "initial_state");

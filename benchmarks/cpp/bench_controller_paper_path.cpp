@@ -18,7 +18,7 @@ int main(int argc, char** argv) {
   const std::string timing = argc > 3 ? argv[3] : "continuous";
   const bool restart = argc > 4 && std::string(argv[4]) == "restart";
   const double rtol = argc > 5 ? std::atof(argv[5]) : 1e-8;
-  const double atol = argc > 6 ? std::atof(argv[6]) : 1e-9;
+  const double atol = argc > 6 ? std::atof(argv[6]) : 1e-10;
   const double gain_rate = argc > 7 ? std::atof(argv[7]) : 1000.0;
   const Robot robot = load_robot("dual_stage");
   const TrajectoryPtr path = make_paper_path(robot, PaperPathSettings{});

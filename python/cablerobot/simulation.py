@@ -192,7 +192,8 @@ def simulate(robot: Any, trajectory: Trajectory, controller: Union[str, Controll
              payload: float = 0.0, model_payload: Optional[float] = None,
              duration: Optional[float] = None, timing: str = "continuous",
              gain_rate: float = 1000.0, control_rate: float = 1000.0, output_dt: float = 1e-3,
-             rtol: float = 1e-8, atol: float = 1e-9, stop_on_violation: bool = False,
+             rtol: float = 1e-8, atol: float = 1e-10, atol_velocity: Optional[float] = None,
+             stop_on_violation: bool = False,
              initial_state: Optional[npt.ArrayLike] = None,
              restart_at_gain_update: bool = False, max_steps: int = 500000) -> SimulationResult:
     """Runs the closed loop of `robot` tracking `trajectory` (in C++, GIL released).
@@ -221,8 +222,15 @@ def simulate(robot: Any, trajectory: Trajectory, controller: Union[str, Controll
         Torque samples per second with ``timing="sampled"`` [Hz].
     output_dt : float
         Interval of the recorded samples [s].
-    rtol, atol : float
-        CVODE's relative and absolute tolerances.
+    rtol : float
+        CVODE's relative tolerance (every state).
+    atol : float
+        CVODE's absolute tolerance of the coordinates X [m, rad].
+    atol_velocity : float, optional
+        CVODE's absolute tolerance of the velocities X' [m/s, rad/s]; None: ``atol / 1 ms``
+        (a velocity error that small, held over one 1 kHz gain period, moves a coordinate by
+        ``atol``; tighter only makes CVODE resolve the tiny fast transients each gain update
+        excites, at several times the cost, docs/simulation.md).
     stop_on_violation : bool
         Stop at the first sample that breaks a limit of the robot file (torque envelope, min
         tension, min cable distance, max tracking error); ``result.stopped_early`` says so.
@@ -274,6 +282,7 @@ def simulate(robot: Any, trajectory: Trajectory, controller: Union[str, Controll
         "output_dt": _float("output_dt", output_dt),
         "rtol": _float("rtol", rtol),
         "atol": _float("atol", atol),
+        "atol_velocity": 0.0 if atol_velocity is None else _float("atol_velocity", atol_velocity),
         "stop_on_violation": bool(stop_on_violation),
         "restart_at_gain_update": bool(restart_at_gain_update),
         "initial_state": x0,
@@ -289,6 +298,7 @@ def simulate(robot: Any, trajectory: Trajectory, controller: Union[str, Controll
         "duration": float(raw["t"][-1]) if len(raw["t"]) else 0.0,
         "gain_rate": settings["gain_rate"], "control_rate": settings["control_rate"],
         "output_dt": settings["output_dt"], "rtol": settings["rtol"], "atol": settings["atol"],
+        "atol_velocity": settings["atol_velocity"] or settings["atol"] / 1e-3,
         "stop_on_violation": settings["stop_on_violation"],
     }
     return _result_from_core(raw, names, record)

@@ -43,7 +43,7 @@ def test_executable_and_python_give_the_same_samples(tmp_path):
                                  middle_scale=0.5)
     result = cablerobot.simulate(robot, path, cablerobot.SDRE(Q=100.0, R=0.1), payload=0.5,
                                  model_payload=0.25, duration=0.05, timing="continuous",
-                                 gain_rate=1000.0, output_dt=0.002, rtol=1e-8, atol=1e-9)
+                                 gain_rate=1000.0, output_dt=0.002, rtol=1e-8, atol=1e-10)
     with open(out) as f:
         header = f.readline().strip().split(",")
     assert header == list(result.columns)

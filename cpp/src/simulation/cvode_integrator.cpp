@@ -33,6 +33,14 @@ CvodeIntegrator::CvodeIntegrator(OdeSystem& system, const CvodeOptions& options)
   if (!(options_.atol > 0.0) || !std::isfinite(options_.atol))
     throw std::invalid_argument(where + "atol must be a positive number, got " +
                                 format_time(options_.atol));
+  if (options_.atol_per_state.size() != 0) {
+    if (options_.atol_per_state.size() != n_)
+      throw std::invalid_argument(where + "atol_per_state has size " +
+                                  std::to_string(options_.atol_per_state.size()) + ", expected " +
+                                  std::to_string(n_));
+    if (!options_.atol_per_state.allFinite() || !(options_.atol_per_state.minCoeff() > 0.0))
+      throw std::invalid_argument(where + "every absolute tolerance must be a positive number");
+  }
   if (options_.max_steps <= 0)
     throw std::invalid_argument(where + "max_steps must be positive");
   if (!(options_.max_step >= 0.0))
@@ -54,7 +62,17 @@ CvodeIntegrator::CvodeIntegrator(OdeSystem& system, const CvodeOptions& options)
           "CVodeSetErrHandlerFn");
     check(CVodeInit(cvode_, &CvodeIntegrator::rhs_callback, 0.0, y_vector_), "CVodeInit");
     check(CVodeSetUserData(cvode_, this), "CVodeSetUserData");
-    check(CVodeSStolerances(cvode_, options_.rtol, options_.atol), "CVodeSStolerances");
+    if (options_.atol_per_state.size() == 0) {
+      check(CVodeSStolerances(cvode_, options_.rtol, options_.atol), "CVodeSStolerances");
+    } else {
+      // CVODE copies the vector: a temporary one is enough.
+      N_Vector atol = N_VNew_Serial(n_, context_);
+      if (atol == nullptr) throw SimulationError(where + "CVODE N_VNew_Serial failed");
+      Eigen::Map<Eigen::VectorXd>(N_VGetArrayPointer(atol), n_) = options_.atol_per_state;
+      const int flag = CVodeSVtolerances(cvode_, options_.rtol, atol);
+      N_VDestroy(atol);
+      check(flag, "CVodeSVtolerances");
+    }
     check(CVodeSetMaxNumSteps(cvode_, options_.max_steps), "CVodeSetMaxNumSteps");
     check(CVodeSetMaxOrd(cvode_, options_.max_order), "CVodeSetMaxOrd");
     if (options_.max_step > 0.0)

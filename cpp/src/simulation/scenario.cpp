@@ -251,6 +251,7 @@ Scenario parse_scenario_toml(const std::string& text, const std::string& source,
   if (const toml::table* ti = reader.table(root, "timing")) {
     const std::string p = "timing.";
     reader.only_keys(*ti, p, {"mode", "gain_rate", "control_rate", "output_dt", "rtol", "atol",
+                              "atol_velocity",
                               "stop_on_violation", "restart_at_gain_update", "max_steps"});
     std::string mode = "continuous";
     if (reader.optional_string(*ti, p, "mode", mode)) {
@@ -266,7 +267,8 @@ Scenario parse_scenario_toml(const std::string& text, const std::string& source,
                                {"control_rate", &s.control_rate},
                                {"output_dt", &s.output_dt},
                                {"rtol", &s.rtol},
-                               {"atol", &s.atol}}) {
+                               {"atol", &s.atol},
+                               {"atol_velocity", &s.atol_velocity}}) {
       if (reader.optional_number(*ti, p, key, *target) && !(*target > 0.0))
         reader.fail(ti->get(key), p + key, "expected a positive number");
     }

@@ -22,6 +22,8 @@ using Eigen::VectorXd;
 
 // Two event times closer than this are the same instant [s].
 constexpr double kTimeTolerance = 1e-9;
+// Default absolute tolerance of the velocities: atol / this [s] (see SimulationSettings).
+constexpr double kVelocityTolerancePeriod = 1e-3;
 // A sampled loop whose linearised spectral radius exceeds 1 by more than this is unstable.
 constexpr double kSpectralRadiusTolerance = 1e-6;
 
@@ -339,6 +341,9 @@ void validate(const Robot& robot, const Trajectory& trajectory, const Simulation
   require_positive("output_dt", s.output_dt, " of seconds");
   require_positive("rtol", s.rtol, "");
   require_positive("atol", s.atol, "");
+  if (!(s.atol_velocity >= 0.0) || !std::isfinite(s.atol_velocity))
+    throw std::invalid_argument("simulate fails: atol_velocity must be >= 0 (0: atol / 1 ms), got " +
+                                num(s.atol_velocity));
   if (s.max_steps <= 0) throw std::invalid_argument("simulate fails: max_steps must be > 0");
   if (duration / s.output_dt > 1e8)
     throw std::invalid_argument("simulate fails: output_dt " + num(s.output_dt) +
@@ -410,6 +415,10 @@ SimulationResult simulate(const Robot& robot, const Trajectory& trajectory, Cont
   CvodeOptions options;
   options.rtol = settings.rtol;
   options.atol = settings.atol;
+  options.atol_per_state.resize(2 * n);
+  options.atol_per_state.head(n).setConstant(settings.atol);
+  options.atol_per_state.tail(n).setConstant(
+      settings.atol_velocity > 0.0 ? settings.atol_velocity : settings.atol / kVelocityTolerancePeriod);
   options.max_steps = settings.max_steps;
   CvodeIntegrator integrator(loop, options);
 

@@ -41,7 +41,9 @@ class OdeSystem {
 /// Settings of the integrator.
 struct CvodeOptions {
   double rtol = 1e-8;          ///< relative tolerance (> 0)
-  double atol = 1e-9;          ///< absolute tolerance, every state (> 0)
+  double atol = 1e-10;         ///< absolute tolerance of every state (> 0) ...
+  /// ... unless this is given: one absolute tolerance per state (each > 0).
+  Eigen::VectorXd atol_per_state;
   long max_steps = 500000;     ///< internal steps allowed per advance() call
   double max_step = 0.0;       ///< largest step [s]; 0 = no limit
   int max_order = 5;           ///< BDF order limit, 1..5

@@ -40,11 +40,15 @@ struct SimulationSettings {
   double gain_rate = 1000.0;    ///< gain updates per second [Hz]
   double control_rate = 1000.0; ///< torque samples per second, sampled timing [Hz]
   double output_dt = 1e-3;      ///< monitor sample interval [s]
-  double rtol = 1e-8;           ///< CVODE relative tolerance
-  /// CVODE absolute tolerance, every state. 1e-9 rather than 1e-10: with 1e-10 the small
-  /// velocity transients after each gain update need ~6 steps per update instead of ~1 for
-  /// path differences below 1e-8 m either way (docs/simulation.md, measured).
-  double atol = 1e-9;
+  double rtol = 1e-8;           ///< CVODE relative tolerance, every state
+  double atol = 1e-10;          ///< CVODE absolute tolerance of the coordinates X [m, rad]
+  /// CVODE absolute tolerance of the velocities X' [m/s, rad/s]; 0 (default): atol / 1 ms.
+  /// A velocity error of atol / 1 ms held over one 1 kHz gain period moves a coordinate by
+  /// atol, so both tolerances ask for the same accuracy of X. Tighter velocity tolerances
+  /// make CVODE resolve the tiny fast transients that every gain update excites (poles near
+  /// -1.6e4 rad/s) instead of stepping over them: several times the steps for no gain in X
+  /// (docs/simulation.md, measured).
+  double atol_velocity = 0.0;
   bool stop_on_violation = false;  ///< stop at the first sample that breaks a robot limit
   /// CVodeReInit at every gain update (continuous/sampled) instead of continuing across
   /// the gain jump. Off by default: docs/simulation.md shows the measured difference.

@@ -1,0 +1,203 @@
+"""Benchmark of the closed-loop simulation (not a test): the 20 s paper path with SDRE.
+
+    OPENBLAS_NUM_THREADS=1 python benchmarks/bench_simulation.py [--repeat 3] [--window 0.2]
+    python benchmarks/bench_simulation.py --write-pairs pairs.npz   # (A, B) along the path
+
+Measured in one run, BLAS pinned to one thread:
+
+1. ``cablerobot.simulate`` on ``dual_stage``, the paper's path (20 s), SDRE with the paper's
+   weights, gain re-solved at 1 kHz ("continuous" timing), payload 0.5 kg known to the
+   controller: wall time of the whole run and the controller's compute time per gain update
+   (state-dependent matrices + warm CARE) and per feedback evaluation.
+2. The "exact" timing (gain re-solved at every right-hand side): its cost and how far its
+   path is from the default's.
+3. The reference a user would otherwise write: the same model and the same control law
+   driven from Python, ``scipy.linalg.solve_continuous_are`` at every 1 ms gain update and
+   ``scipy.integrate.solve_ivp`` (BDF, the same tolerances) between updates. It is timed on
+   the first ``--window`` seconds and scaled to 20 s (said so in the output); its path over
+   the window is compared with the C++ one.
+
+Targets (issue 4): whole 20 s run <= 3 s wall at 1 kHz gain updates; one gain update median
+<= 100 us.
+
+The CARE benchmark can import :func:`paper_path_sdre_pairs` (or read the ``.npz`` written by
+``--write-pairs``) for the true state-dependent (A, B) pairs along the paper's path.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import sys
+import time
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+
+import cablerobot  # noqa: E402
+
+try:  # pin BLAS even if numpy was imported with more threads
+    from threadpoolctl import threadpool_limits  # noqa: E402
+except ImportError:  # pragma: no cover - optional
+    threadpool_limits = None
+
+PAYLOAD = 0.5          # kg on the end-effector (1.09 kg), known to the controller
+Q_WEIGHT, R_WEIGHT = 100.0, 0.1
+
+
+def paper_path_sdre_pairs(count: int = 200, payload: float = PAYLOAD, model_payload: float = 0.25,
+                          robot_name: str = "dual_stage", duration: float = 20.0):
+    """The SDRE's state-dependent (A, B) pairs along a closed-loop run on the paper's path.
+
+    The run is an SDRE simulation of `robot_name` on the paper's path (plant payload
+    `payload`, controller model `model_payload`); `count` of its recorded states, evenly
+    spaced in time, give ``(A(x), B(x)) = cablerobot.sdre_matrices(robot, x, model_payload)``,
+    the very matrices the controller hands to its CARE solver (Q = 100 I, R = 0.1 I).
+
+    Returns
+    -------
+    times : ndarray (count,)
+    pairs : list of (A, B), A (2n, 2n), B (2n, m)
+    """
+    robot = cablerobot.load_robot(robot_name)
+    result = cablerobot.simulate(robot, cablerobot.paper_path(duration=duration), "sdre",
+                                 payload=payload, model_payload=model_payload)
+    rows = np.linspace(0, len(result.t) - 1, count).round().astype(int)
+    pairs = []
+    for k in rows:
+        x = np.concatenate([result.X[k], result.Xd[k]])
+        pairs.append(cablerobot.sdre_matrices(robot, x, model_payload))
+    return result.t[rows], pairs
+
+
+def write_pairs(path: str, count: int) -> None:
+    times, pairs = paper_path_sdre_pairs(count)
+    np.savez(path, t=times, A=np.array([a for a, _ in pairs]), B=np.array([b for _, b in pairs]),
+             Q=Q_WEIGHT * np.eye(pairs[0][0].shape[0]), R=R_WEIGHT * np.eye(pairs[0][1].shape[1]))
+    print(f"wrote {len(pairs)} (A, B) pairs along the paper's path to {path} "
+          f"(arrays t, A, B, Q, R)")
+
+
+def python_reference(robot, duration: float, rtol: float, atol: float, atol_velocity: float):
+    """The same model and SDRE law from Python: SciPy's CARE at 1 kHz, solve_ivp (BDF)."""
+    import scipy.integrate
+    import scipy.linalg
+
+    n, m = robot.num_coordinates, robot.num_cables
+    Q, R = Q_WEIGHT * np.eye(2 * n), R_WEIGHT * np.eye(m)
+    path = cablerobot.paper_path()
+    X0, Xd0, _ = path.evaluate(0.0, robot)
+    x = np.concatenate([X0, Xd0])
+    tolerances = np.concatenate([np.full(n, atol), np.full(n, atol_velocity)])
+    care_times = []
+    samples = [x.copy()]
+    K = np.zeros((m, 2 * n))
+
+    def rhs(t, y):
+        Xd_, Vd_, Ad_ = path.evaluate(t, robot)
+        tau_ff, _ = robot.inverse_dynamics(Xd_, Vd_, Ad_, payload=PAYLOAD)
+        tau = tau_ff - K @ (y - np.concatenate([Xd_, Vd_]))
+        return np.concatenate([y[n:], robot.forward_dynamics(y[:n], y[n:], tau, payload=PAYLOAD)])
+
+    start = time.perf_counter()
+    steps = int(round(duration * 1000))
+    for k in range(steps):
+        t0, t1 = k * 1e-3, (k + 1) * 1e-3
+        c0 = time.perf_counter()
+        A, B = cablerobot.sdre_matrices(robot, x, PAYLOAD)
+        P = scipy.linalg.solve_continuous_are(A, B, Q, R)
+        K = np.linalg.solve(R, B.T @ P)
+        care_times.append(time.perf_counter() - c0)
+        sol = scipy.integrate.solve_ivp(rhs, (t0, t1), x, method="BDF", rtol=rtol, atol=tolerances)
+        if not sol.success:
+            raise RuntimeError(f"solve_ivp failed at t = {t0}: {sol.message}")
+        x = sol.y[:, -1]
+        samples.append(x.copy())
+    wall = time.perf_counter() - start
+    return wall, np.array(care_times), np.array(samples)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--repeat", type=int, default=3, help="runs of the C++ simulation (median)")
+    parser.add_argument("--window", type=float, default=0.2,
+                        help="seconds of the path run by the Python reference (then scaled to 20 s)")
+    parser.add_argument("--write-pairs", metavar="FILE.npz", help="write (A, B) pairs and exit")
+    parser.add_argument("--pairs", type=int, default=200, help="number of pairs for --write-pairs")
+    args = parser.parse_args(argv)
+    if threadpool_limits is not None:
+        threadpool_limits(1)
+    if args.write_pairs:
+        write_pairs(args.write_pairs, args.pairs)
+        return 0
+
+    robot = cablerobot.load_robot("dual_stage")
+    path = cablerobot.paper_path()
+    print("cablerobot closed-loop benchmark: dual_stage, paper path 20 s, SDRE Q = 100 I, "
+          f"R = 0.1 I, payload {PAYLOAD} kg known, gain at 1 kHz; BLAS threads pinned to 1")
+
+    runs = []
+    for _ in range(args.repeat):
+        start = time.perf_counter()
+        result = cablerobot.simulate(robot, path, "sdre", payload=PAYLOAD)
+        runs.append((time.perf_counter() - start, result))
+    walls = [w for w, _ in runs]
+    wall = statistics.median(walls)
+    result = sorted(runs, key=lambda r: r[0])[len(runs) // 2][1]
+    g, f = result.gain_update_time_us, result.feedback_time_us
+    print("\n1. C++ (cablerobot.simulate, timing='continuous')")
+    print(f"   whole 20 s run:        median {wall:.3f} s wall over {args.repeat} runs "
+          f"(min {min(walls):.3f}, max {max(walls):.3f})   target <= 3 s")
+    print(f"   per gain update:       median {g['median']:.1f} us, p99 {g['p99']:.1f} us, "
+          f"max {g['max']:.1f} us ({g['count']} updates)   target median <= 100 us")
+    print(f"   per feedback eval.:    median {f['median']:.2f} us, p99 {f['p99']:.2f} us, "
+          f"max {f['max']:.1f} us ({f['count']} evaluations)")
+    print(f"   integrator:            {result.integrator['steps']} steps, "
+          f"{result.integrator['rhs_evaluations']} + {result.integrator['jacobian_rhs_evaluations']} "
+          f"right-hand sides, {result.integrator['linear_solver_setups']} LU setups")
+    print(f"   max position error:    {result.summary['max_position_error']['value']:.3e} m")
+
+    start = time.perf_counter()
+    exact = cablerobot.simulate(robot, path, "sdre", payload=PAYLOAD, timing="exact")
+    wall_exact = time.perf_counter() - start
+    print("\n2. timing='exact' (gain re-solved at every right-hand side)")
+    print(f"   whole 20 s run:        {wall_exact:.3f} s wall ({wall_exact / wall:.2f} x the default), "
+          f"{exact.controller_diagnostics['gain_updates']} CARE solves, "
+          f"{exact.integrator['steps']} steps")
+    print(f"   path difference:       max |X_exact - X_default| = {np.abs(exact.X - result.X).max():.2e} "
+          f"(m or rad); max error {exact.summary['max_position_error']['value']:.3e} m vs "
+          f"{result.summary['max_position_error']['value']:.3e} m")
+
+    window = args.window
+    py_wall, care_times, py_states = python_reference(robot, window, rtol=1e-8, atol=1e-10,
+                                                      atol_velocity=1e-7)
+    scaled = py_wall * 20.0 / window
+    cpp_states = np.hstack([result.X, result.Xd])[: len(py_states)]  # both every 1 ms
+    print(f"\n3. Python reference (SciPy solve_continuous_are at 1 kHz + solve_ivp BDF), "
+          f"first {window:g} s timed, scaled to 20 s")
+    print(f"   {window:g} s of path:         {py_wall:.2f} s wall  ->  20 s: ~{scaled:.0f} s")
+    print(f"   per gain update:       median {1e6 * np.median(care_times):.1f} us "
+          f"(SciPy CARE + the same (A, B))")
+    print(f"   path vs C++:           max |x_python - x_cpp| = {np.abs(py_states - cpp_states).max():.2e} "
+          f"over the window")
+    print("\nratios (same run):")
+    print(f"   whole run:        Python reference / cablerobot = {scaled / wall:.0f} x")
+    print(f"   per gain update:  SciPy / cablerobot (median)   = "
+          f"{1e6 * np.median(care_times) / g['median']:.1f} x")
+    print("\n| quantity | cablerobot | Python + SciPy reference | ratio |")
+    print("|---|---|---|---|")
+    print(f"| 20 s paper path, SDRE, 1 kHz gain | {wall:.2f} s | ~{scaled:.0f} s (scaled from {window:g} s) "
+          f"| {scaled / wall:.0f} x |")
+    print(f"| gain update, median | {g['median']:.1f} us | {1e6 * np.median(care_times):.1f} us | "
+          f"{1e6 * np.median(care_times) / g['median']:.1f} x |")
+    print(f"| 'exact' timing, 20 s | {wall_exact:.2f} s | | |")
+    print(f"\ntargets: 20 s run <= 3 s: {'met' if wall <= 3.0 else 'NOT met'}; "
+          f"gain update median <= 100 us: {'met' if g['median'] <= 100.0 else 'NOT met'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
