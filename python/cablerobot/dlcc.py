@@ -1,6 +1,6 @@
 """Dynamic load-carrying capacity (DLCC) of a cable robot on a trajectory.
 
-DESIGN section 7, paper section 5 and Fig. 5. The DLCC of a trajectory is the largest payload
+docs/dlcc.md, paper section 5 and Fig. 5. The DLCC of a trajectory is the largest payload
 ``m`` such that the closed-loop run carrying ``m`` meets, at every output sample:
 
 * the torque-speed envelope of every motor, ``|tau_i| <= tau_s (1 - |beta_i'| / omega_0)``,
@@ -764,7 +764,7 @@ def find_dlcc(robot: Any, trajectory: Any, controller: Any = "sdre",
               simulator: Optional[Callable[..., Any]] = None) -> DLCCResult:
     """The dynamic load-carrying capacity of ``robot`` on ``trajectory`` under ``controller``.
 
-    The search (paper Fig. 5, DESIGN section 7; details in docs/dlcc.md):
+    The search (paper Fig. 5; details in docs/dlcc.md):
 
     1. run without payload (must be feasible, else status ``"infeasible_at_zero"``) and with
        ``settings.probe_payload``;

@@ -1,4 +1,4 @@
-"""The paper's studies (DESIGN section 8, paper sections 6-7, Figs. 7-14).
+"""The paper's studies (docs/studies.md, paper sections 6-7, Figs. 7-14).
 
 Each study is a function returning a :class:`StudyResult` (its numbers, the rows it adds to
 the results table, its figures). The closed-loop runs and DLCC searches a study needs are
@@ -469,7 +469,7 @@ def _fig10_assemble(s: PaperSettings, out: Mapping[str, Any]) -> StudyResult:
             "single_stage/search": single.to_dict(), "dual_stage/search": dual.to_dict()}
     ratio = dual.payload_kg / single.payload_kg if single.payload_kg > 0 else math.nan
     data["ratio"] = ratio
-    geometry_note = ("the paper's anchor angles and routing are not given; DESIGN's geometry is "
+    geometry_note = ("the paper's anchor angles and routing are not given; the geometry of docs/model.md is "
                      "used")
     rows = [
         TableRow("Figs. 10-11", "DLCC single stage (SDRE, knows the payload)", "4.5",
@@ -478,7 +478,7 @@ def _fig10_assemble(s: PaperSettings, out: Mapping[str, Any]) -> StudyResult:
         TableRow("Figs. 10-11", f"DLCC dual stage, B fixed at z = {s.middle_height:.2f} m", "10.5",
                  _fmt(dual.payload_kg, 4), "kg",
                  f"binding: {_binding_text(dual)}; cables 7-12 run over a pulley on C and end "
-                 "on B (DESIGN section 2), so B's six q cables carry B, C and the payload, and "
+                 "on B (docs/model.md), so B's six q cables carry B, C and the payload, and "
                  f"with B {abs(s.middle_height):.2f} m below A they are about 17 deg from "
                  "horizontal (tension 3.4 x their share of the load); a static estimate along "
                  "the path gives the same. The paper's text puts the pulleys on B and gives no "

@@ -58,7 +58,7 @@ def test_middle_path_scan_prefers_a_lower_following_b():
     finite = np.where(np.isfinite(cap), cap, -np.inf)
     i, j = np.unravel_index(np.argmax(finite), cap.shape)
     assert best == (settings.moving_scales[j], settings.moving_heights[i])
-    # DESIGN section 8: a lower B that follows C carries more
+    # docs/studies.md: a lower B that follows C carries more
     assert cap[2, 1] > cap[1, 1] > cap[0, 1]
     assert cap[0, 1] > cap[0, 0]
 

@@ -1,4 +1,4 @@
-// Kinematics and dynamics of a multi-stage cable robot (DESIGN sections 2 and 3).
+// Kinematics and dynamics of a multi-stage cable robot (docs/model.md and 3).
 #include "cablerobot/model/robot.hpp"
 
 #include <Eigen/Eigenvalues>

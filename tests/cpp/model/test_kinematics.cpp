@@ -127,7 +127,7 @@ INSTANTIATE_TEST_SUITE_P(Robots, KinematicsOfRobot,
                          ::testing::Values("dual_stage", "single_stage", "twisted"));
 
 TEST(Kinematics, DualStageHomeLengthsFromThePaperGeometry) {
-  // q1 = |B2 - A1| at home, written out from the rings of DESIGN section 2.
+  // q1 = |B2 - A1| at home, written out from the rings of docs/model.md.
   const Robot r = load_robot("dual_stage");
   const double d2r = M_PI / 180.0;
   const Eigen::Vector3d A1(0.68 * std::cos(90 * d2r), 0.68 * std::sin(90 * d2r), 0.0);

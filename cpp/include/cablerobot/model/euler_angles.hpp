@@ -1,4 +1,4 @@
-// Orientation of a moving body by roll-pitch-yaw angles (DESIGN section 1).
+// Orientation of a moving body by roll-pitch-yaw angles (docs/model.md).
 //
 // Angles a = [psi, theta, phi] (roll about x, pitch about y, yaw about z, rad) with
 //   R(a) = Rz(phi) Ry(theta) Rx(psi)          (body frame -> world frame),

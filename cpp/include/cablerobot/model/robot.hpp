@@ -1,4 +1,4 @@
-// Kinematics and dynamics of a multi-stage cable robot (DESIGN sections 2 and 3).
+// Kinematics and dynamics of a multi-stage cable robot (docs/model.md and 3).
 //
 // Generalised coordinates X (n = 6 * bodies): per body [x, y, z, psi, theta, phi], in the
 // order of the robot file. Cables m. Every function validates the sizes and finiteness of

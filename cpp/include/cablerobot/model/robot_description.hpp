@@ -50,7 +50,7 @@ struct Cable {
   Motor motor;
 };
 
-/// Limits that a run must respect (DESIGN section 4).
+/// Limits that a run must respect (docs/simulation.md).
 struct Limits {
   double min_tension = 0.0;          ///< T_min [N]
   double min_cable_distance = 0.002; ///< d_min [m], between segments sharing no waypoint
