@@ -13,6 +13,10 @@ void waypoint_positions(const RobotDescription& description,
                         const Eigen::Ref<const Eigen::VectorXd>& X,
                         std::vector<Eigen::Vector3d>& points) {
   std::size_t k = 0;
+  // Waypoints come cable by cable; consecutive ones are often on the same body, so the
+  // rotation is computed once per run of waypoints on one body.
+  int rotated_body = kGround;
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
   for (const Cable& cable : description.cables) {
     for (const Waypoint& waypoint : cable.route) {
       if (k >= points.size())
@@ -22,10 +26,13 @@ void waypoint_positions(const RobotDescription& description,
         continue;
       }
       const auto pose = X.segment<6>(6 * waypoint.body);
-      const Eigen::Matrix3d R = (Eigen::AngleAxisd(pose(5), Eigen::Vector3d::UnitZ()) *
-                                 Eigen::AngleAxisd(pose(4), Eigen::Vector3d::UnitY()) *
-                                 Eigen::AngleAxisd(pose(3), Eigen::Vector3d::UnitX()))
-                                    .toRotationMatrix();
+      if (waypoint.body != rotated_body) {
+        R = (Eigen::AngleAxisd(pose(5), Eigen::Vector3d::UnitZ()) *
+             Eigen::AngleAxisd(pose(4), Eigen::Vector3d::UnitY()) *
+             Eigen::AngleAxisd(pose(3), Eigen::Vector3d::UnitX()))
+                .toRotationMatrix();
+        rotated_body = waypoint.body;
+      }
       points[k++] = pose.head<3>() + R * waypoint.position;
     }
   }
