@@ -2,6 +2,7 @@
 
     OPENBLAS_NUM_THREADS=1 python benchmarks/bench_simulation.py [--repeat 3] [--window 0.2]
     python benchmarks/bench_simulation.py --write-pairs pairs.npz   # (A, B) along the path
+    python benchmarks/bench_simulation.py --controllers   # SDRE vs LQR vs ... (docs/controllers.md)
 
 Measured in one run, BLAS pinned to one thread:
 
@@ -81,6 +82,38 @@ def write_pairs(path: str, count: int) -> None:
           f"(arrays t, A, B, Q, R)")
 
 
+def compare_controllers() -> None:
+    """Largest end-effector error of each controller under payload uncertainty (the table of
+    docs/controllers.md), and how much the SDRE gain moves along the paper's path."""
+    import scipy.linalg
+
+    robot = cablerobot.load_robot("dual_stage")
+    Q, R = Q_WEIGHT * np.eye(24), R_WEIGHT * np.eye(12)
+
+    def gain(x, payload):
+        A, B = cablerobot.sdre_matrices(robot, x, payload)
+        return np.linalg.solve(R, B.T @ scipy.linalg.solve_continuous_are(A, B, Q, R))
+
+    K_home = gain(np.concatenate([robot.home, np.zeros(12)]), 0.25)
+    X, Xd, _ = cablerobot.paper_path().evaluate(np.linspace(0.0, 20.0, 81), robot)
+    change = max(np.linalg.norm(gain(np.concatenate([a, b]), 0.25) - K_home) / np.linalg.norm(K_home)
+                 for a, b in zip(X, Xd))
+    print(f"SDRE gain along the paper's path vs the home gain: at most {100 * change:.1f} % "
+          "(relative Frobenius norm)")
+    cases = [("paper path, 0.5 kg carried, 0.25 kg assumed", cablerobot.paper_path(), 0.5, 0.25),
+             ("same, rotational variant", cablerobot.paper_path(rotation=True), 0.5, 0.25),
+             ("B following C", cablerobot.paper_path(middle="follow"), 0.5, 0.25),
+             ("2.5 kg carried, 0.25 kg assumed", cablerobot.paper_path(), 2.5, 0.25),
+             ("r = 0.15 m in 5 s, 0.5 / 0.25 kg", cablerobot.paper_path(radius=0.15, duration=5.0), 0.5, 0.25)]
+    names = ("sdre", "lqr", "computed_torque", "open_loop")
+    print("| case | " + " | ".join(names) + " |")
+    print("|---|" + "---|" * len(names))
+    for label, path, payload, model in cases:
+        errors = [cablerobot.simulate(robot, path, name, payload=payload, model_payload=model)
+                  .summary["max_position_error"]["value"] for name in names]
+        print(f"| {label} | " + " | ".join(f"{1e3 * e:.3f} mm" for e in errors) + " |")
+
+
 def python_reference(robot, duration: float, rtol: float, atol: float, atol_velocity: float):
     """The same model and SDRE law from Python: SciPy's CARE at 1 kHz, solve_ivp (BDF)."""
     import scipy.integrate
@@ -127,11 +160,17 @@ def main(argv=None) -> int:
                         help="seconds of the path run by the Python reference (then scaled to 20 s)")
     parser.add_argument("--write-pairs", metavar="FILE.npz", help="write (A, B) pairs and exit")
     parser.add_argument("--pairs", type=int, default=200, help="number of pairs for --write-pairs")
+    parser.add_argument("--controllers", action="store_true",
+                        help="print the SDRE / LQR / computed torque / open loop comparison under "
+                             "payload uncertainty (docs/controllers.md) and exit")
     args = parser.parse_args(argv)
     if threadpool_limits is not None:
         threadpool_limits(1)
     if args.write_pairs:
         write_pairs(args.write_pairs, args.pairs)
+        return 0
+    if args.controllers:
+        compare_controllers()
         return 0
 
     robot = cablerobot.load_robot("dual_stage")

@@ -167,7 +167,7 @@ INSTANTIATE_TEST_SUITE_P(BuiltinRobots, Controllers,
                          ::testing::Values(std::string("dual_stage"), std::string("single_stage")));
 
 TEST(Sdre, LinearisedClosedLoopAtHomeIsStiffAsDesignSays) {
-  // DESIGN section 5: with Q = 100 I, R = 0.1 I the closed loop at home has poles near
+  // With Q = 100 I, R = 0.1 I the closed loop at home has poles near
   // -1.6e4 rad/s (why CVODE integrates it and a 1 kHz zero-order hold is unstable).
   const Robot robot = load_robot("dual_stage");
   const int n = robot.num_coordinates(), m = robot.num_cables();

@@ -232,7 +232,7 @@ TEST(Simulator, SampledLoopIsUnstableAt1kHzAndStableAt10kHz) {
     const std::string message = error.what();
     EXPECT_NE(message.find("unstable at 1000 Hz: spectral radius"), std::string::npos) << message;
     const double radius = std::stod(message.substr(message.find("spectral radius ") + 16));
-    EXPECT_GT(radius, 10.0) << message;  // DESIGN section 5: about 15
+    EXPECT_GT(radius, 10.0) << message;  // the design notes estimated about 15
     EXPECT_LT(radius, 20.0) << message;
   }
   s.control_rate = 10000.0;

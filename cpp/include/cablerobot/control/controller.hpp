@@ -1,4 +1,4 @@
-// Motor-torque controllers of a cable robot (DESIGN section 5), behind one interface.
+// Motor-torque controllers of a cable robot, behind one interface.
 //
 // State x = [X; X'] (2n), inputs tau (m motor torques). Every controller works with its own
 // model of the robot: the same Robot, but with the payload it assumes (model_payload), which

@@ -1,5 +1,5 @@
 // The SDRE and LQR controllers and the state-dependent factorisation they use (paper
-// section 4, Eqs. 18-26, with the corrections of DESIGN section 3; docs/controllers.md).
+// section 4, Eqs. 18-26, corrected; docs/controllers.md).
 //
 // With x = [X; X'] (2n) and the model Mt X'' + Nt X' + h + D = -L^T diag(1/r) tau written as
 // x' = A(x) x + B(x) tau, using h = C(X, X') X' (Coriolis factorisation) and D = G(X) X:

@@ -1,5 +1,5 @@
 // A small RAII front end to SUNDIALS CVODE (BDF, Newton iteration, dense direct linear
-// solver): what the closed-loop simulation integrates with (DESIGN section 5).
+// solver): what the closed-loop simulation integrates with.
 //
 // The SUNDIALS objects (context, state vector, dense matrix, linear solver, CVODE memory)
 // are owned by one CvodeIntegrator and freed in its destructor. Every CVODE return flag is

@@ -17,7 +17,7 @@ namespace cablerobot {
 void waypoint_positions(const RobotDescription& description, const Eigen::Ref<const Eigen::VectorXd>& X,
                         std::vector<Eigen::Vector3d>& points);
 
-/// The closest pair of cable segments that share no waypoint (DESIGN section 4).
+/// The closest pair of cable segments that share no waypoint.
 struct CableClearance {
   double distance = std::numeric_limits<double>::infinity();  ///< [m]; inf if no pair exists
   int cable_a = -1, cable_b = -1;      ///< cables of the closest pair (cable_a <= cable_b)

@@ -1,4 +1,4 @@
-// Distance between two straight segments in 3-D (cable interference, DESIGN section 4).
+// Distance between two straight segments in 3-D (cable interference).
 #pragma once
 
 #include <Eigen/Core>

@@ -1,4 +1,4 @@
-// The error a closed-loop run raises when it cannot go on (DESIGN section 5).
+// The error a closed-loop run raises when it cannot go on.
 #pragma once
 
 #include <stdexcept>

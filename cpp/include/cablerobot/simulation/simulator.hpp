@@ -1,4 +1,4 @@
-// Closed-loop simulation of a cable robot with a controller (DESIGN section 5, docs/simulation.md).
+// Closed-loop simulation of a cable robot with a controller (docs/simulation.md).
 //
 // Plant: Mt X'' + Nt X' + h + D = -L^T diag(1/r) tau with the plant's payload, integrated by
 // CVODE (BDF, dense Newton) on x = [X; X']. Timing of the controller:

@@ -1,4 +1,4 @@
-// Desired motions X_d(t) with their first and second time derivatives (DESIGN section 8).
+// Desired motions X_d(t) with their first and second time derivatives.
 //
 // Every trajectory is immutable once built and evaluates without allocating, so one
 // instance can be shared by concurrent runs. Derivatives are analytic (closed form or the
