@@ -25,11 +25,11 @@ py::tuple info_state(const CareInfo& i) {
   return py::make_tuple(i.relative_residual, i.iterations, i.refinements, i.closed_loop_factorizations,
                         i.warm_start, i.predicted, i.initial_residual, i.schur_method, i.fallback, static_cast<int>(i.fallback_reason),
                         i.closed_loop_abscissa, i.lyapunov_certified, i.hamiltonian_gap,
-                        i.u11_rcond, i.asymmetry);
+                        i.u11_rcond, i.asymmetry, i.balance_spread);
 }
 
 CareInfo info_from_state(const py::tuple& t) {
-  if (t.size() != 15) throw std::invalid_argument("CareInfo.__setstate__ fails: bad state");
+  if (t.size() != 16) throw std::invalid_argument("CareInfo.__setstate__ fails: bad state");
   CareInfo i;
   i.relative_residual = t[0].cast<double>();
   i.iterations = t[1].cast<int>();
@@ -46,6 +46,7 @@ CareInfo info_from_state(const py::tuple& t) {
   i.hamiltonian_gap = t[12].cast<double>();
   i.u11_rcond = t[13].cast<double>();
   i.asymmetry = t[14].cast<double>();
+  i.balance_spread = t[15].cast<double>();
   return i;
 }
 
@@ -128,6 +129,7 @@ void bind_solvers(py::module_& m) {
       .def_readonly("hamiltonian_gap", &CareInfo::hamiltonian_gap)
       .def_readonly("u11_rcond", &CareInfo::u11_rcond)
       .def_readonly("asymmetry", &CareInfo::asymmetry)
+      .def_readonly("balance_spread", &CareInfo::balance_spread)
       .def(py::pickle(&info_state, &info_from_state))
       .def("__repr__", [](const CareInfo& i) {
         return "CareInfo(relative_residual=" +

@@ -325,3 +325,37 @@ def test_options_are_validated_and_pickle():
     clone = pickle.loads(pickle.dumps(options))
     assert (clone.tolerance, clone.max_iterations, clone.balance) == (1e-11, 3, False)
     assert "tolerance=1e-11" in repr(clone)
+
+
+def test_badly_scaled_error_no_larger_than_scipy():
+    """Entries of A, B, Q spanning 1e-6..1e6 (x = T z, T = diag(10^k)); reference: Newton
+    with the residual in 50-digit arithmetic."""
+    mpmath = pytest.importorskip("mpmath")
+    mpmath.mp.dps = 50
+    rng = np.random.default_rng(5)
+    ours, theirs = [], []
+    for _ in range(4):
+        n, m = 8, 4
+        A = rng.standard_normal((n, n))
+        B = rng.standard_normal((n, m))
+        C = rng.standard_normal((n, n))
+        Q = C.T @ C + 0.1 * np.eye(n)
+        R = np.eye(m)
+        t = 10.0 ** np.linspace(-3, 3, n)
+        A, B, Q = A * t[None, :] / t[:, None], B / t[:, None], Q * t[:, None] * t[None, :]
+        X = sla.solve_continuous_are(A, B, Q, R)
+        Am, Bm, Qm = (mpmath.matrix(M.tolist()) for M in (A, B, Q))
+        Gm = Bm * Bm.T
+        G = B @ B.T
+        Xm = mpmath.matrix(X.tolist())
+        for _ in range(3):
+            res = np.array((Am.T * Xm + Xm * Am - Xm * Gm * Xm + Qm).tolist(), dtype=float)
+            Xd = np.array(Xm.tolist(), dtype=float)
+            D = sla.solve_continuous_lyapunov((A - G @ Xd).T, -res)
+            Xm = Xm + mpmath.matrix(((D + D.T) / 2).tolist())
+        X_ref = np.array(Xm.tolist(), dtype=float)
+        scale = np.sqrt(np.outer(np.diag(X_ref), np.diag(X_ref)))
+        ours.append(np.max(np.abs(solve_care(A, B, Q, R) - X_ref) / scale))
+        theirs.append(np.max(np.abs(X - X_ref) / scale))
+    assert max(ours) <= max(theirs), (ours, theirs)
+    assert max(ours) < 1e-13

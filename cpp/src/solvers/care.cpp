@@ -26,6 +26,8 @@ using ConstRef = Eigen::Ref<const Eigen::MatrixXd>;
 
 constexpr double kEps = std::numeric_limits<double>::epsilon();
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+// Balancing spread max(d) / min(d) from which a Schur solution is refined once (see refine).
+constexpr double kSpreadForRefinement = 1024.0;
 
 lapack::Logical select_stable(const double* real_part, const double* /*imaginary_part*/) {
   return *real_part < 0.0 ? 1 : 0;
@@ -501,7 +503,8 @@ struct CareSolver::Workspace {
     }
     info.relative_residual = evaluate();
     schur_reference = false;
-    refine();
+    info.balance_spread = d.maxCoeff() / d.minCoeff();
+    refine(info.balance_spread >= kSpreadForRefinement);
     compute_gain();
     has_solution = true;
   }
@@ -509,14 +512,22 @@ struct CareSolver::Workspace {
   // Newton refinement of a Schur solution whose residual is above the tolerance (rounding in
   // an ill-conditioned Schur form): up to max_refinements corrections, each kept only if it
   // lowers the residual.
-  void refine() {
-    for (int k = 0; k < options.max_refinements && info.relative_residual > options.tolerance;
+  // `badly_scaled`: the balancing spread the coordinates by kSpreadForRefinement or more;
+  // rounding in the balanced coordinates then shows in the small entries of X more than in
+  // the residual, and one correction in the original coordinates is applied regardless of
+  // the residual (kept unless it raises the residual above max(2 x, tolerance)).
+  void refine(bool badly_scaled) {
+    for (int k = 0; k < options.max_refinements &&
+                    (info.relative_residual > options.tolerance || (badly_scaled && k == 0));
          ++k) {
       if (!factorize_closed_loop()) break;
       X_previous = X;
       const bool solved = newton_correction();
       const double residual = solved ? evaluate() : kNaN;
-      if (!(residual < info.relative_residual)) {
+      const double accept = (badly_scaled && k == 0)
+                                ? std::max(2.0 * info.relative_residual, options.tolerance)
+                                : info.relative_residual;
+      if (!(residual < accept)) {
         X = X_previous;
         evaluate();
         break;
@@ -685,6 +696,7 @@ struct CareSolver::Workspace {
     info.u11_rcond = kNaN;
     info.asymmetry = kNaN;
     info.initial_residual = kNaN;
+    info.balance_spread = kNaN;
   }
 
   void run_cold() {

@@ -91,6 +91,9 @@ struct CareInfo {
   /// imaginary axis), 1 / cond_1(U11) estimate, and ||X - X^T||_1 / ||X||_1 before
   /// symmetrisation (deviation of the computed subspace from a Lagrangian one). NaN otherwise.
   double hamiltonian_gap = 0.0;
+  /// Schur method: max(d) / min(d) of the balancing D (1: none); from 1024 on, one Newton
+  /// refinement runs whatever the residual. NaN otherwise.
+  double balance_spread = 0.0;
   double u11_rcond = 0.0;
   double asymmetry = 0.0;
 };
