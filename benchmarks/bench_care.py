@@ -78,9 +78,9 @@ def relative_residual(A, B, Q, R, X) -> float:
 
 
 def sb02md(A, B, Q, R):
-    """SLICOT SB02MD (Schur method, with its scaling) from (A, B, Q, R)."""
+    """SLICOT SB02MD (Schur method, with its general scaling SCAL='G') from (A, B, Q, R)."""
     G = B @ np.linalg.solve(R, B.T)
-    return slycot.sb02md(A.shape[0], A, G, Q, "C")[0]
+    return slycot.sb02md(A.shape[0], A, G, Q, "C", scal="G")[0]
 
 
 def median_time(call: Callable[[], object], repeats: int) -> float:
@@ -117,14 +117,19 @@ def run_benchmark(pairs: Sequence[Pair], sequence: Optional[Sequence[Pair]] = No
     }
     if slycot is not None:
         solvers["slycot SB02MD"] = lambda A, B: sb02md(A, B, Q, R)
-    results = {}
-    for name, solve in solvers.items():
-        times, residuals = [], []
-        for A, B in pairs:
+    # Interleaved (problem by problem, solver by solver), so that the load of a shared machine
+    # falls on all solvers alike.
+    times = {name: [] for name in solvers}
+    residuals = {name: [] for name in solvers}
+    for A, B in pairs:
+        for name, solve in solvers.items():
             X = solve(A, B)
-            residuals.append(relative_residual(A, B, Q, R, X))
-            times.append(median_time(lambda: solve(A, B), repeats))
-        results[name] = (float(np.median(times)), float(np.max(residuals)))
+            residuals[name].append(relative_residual(A, B, Q, R, X))
+        for _ in range(repeats):
+            for name, solve in solvers.items():
+                times[name].append(median_time(lambda: solve(A, B), 1))
+    results = {name: (float(np.median(times[name])), float(np.max(residuals[name])))
+               for name in solvers}
     # Warm: one solver along the sequence.
     solver = cablerobot.CareSolver()
     solver.solve(*sequence[0], Q, R)
