@@ -131,8 +131,9 @@ struct CareSolver::Workspace {
   MatrixXd X, K, W, P, XGX, Res, X_previous;
   bool has_solution = false;
   // The solutions of the last two solves of a warm sequence, for the linear predictor.
-  MatrixXd X_last, X_before_last;
+  MatrixXd X_last, X_before_last, X_third_last;
   bool has_history = false;
+  int history_depth = 0;  // valid entries among X_last, X_before_last, X_third_last
   CareInfo info;
 
   // Schur method.
@@ -187,7 +188,8 @@ struct CareSolver::Workspace {
     Q_input.resize(n, n); R_input.resize(m, m);
     X.resize(n, n); K.resize(m, n); W.resize(n, m); P.resize(n, n); XGX.resize(n, n);
     Res.resize(n, n); X_previous.resize(n, n);
-    X_last.resize(n, n); X_before_last.resize(n, n);
+    X_last.resize(n, n); X_before_last.resize(n, n); X_third_last.resize(n, n);
+    history_depth = 0;
     has_history = false;
     G.resize(n, n); Ab.resize(n, n); Qb.resize(n, n); Gb.resize(n, n);
     H.resize(n2, n2); U.resize(n2, n2); LU.resize(n, n); Y.resize(n, n);
@@ -613,10 +615,14 @@ struct CareSolver::Workspace {
     info.warm_start = true;
     double residual = evaluate();
     if (use_predictor) {
-      // Linear predictor 2 X_k - X_{k-1} along a smooth sequence (its residual is O(h^2) where
-      // the previous solution's is O(h)); kept only if its residual is the smaller.
+      // Polynomial predictor along a smooth sequence (residual O(h^3) for the quadratic one,
+      // O(h) for the previous solution); kept only if its residual is the smaller.
       X_previous = X;
-      X = 2.0 * X_last - X_before_last;  // X_last == X_previous here
+      if (history_depth >= 3) {  // quadratic through the last three
+        X = 3.0 * (X_last - X_before_last) + X_third_last;
+      } else {
+        X = 2.0 * X_last - X_before_last;  // X_last == X_previous here
+      }
       const double predicted = evaluate();
       info.predicted = predicted < residual;
       if (info.predicted) {
@@ -711,12 +717,15 @@ struct CareSolver::Workspace {
   void run_warm(bool sequence) {
     reset_info();
     has_solution = false;
-    const bool predictor = sequence && options.extrapolate && has_history;
+    if (!has_history) history_depth = 0;
     if (sequence) {
-      if (has_history) X_before_last = X_last;
+      if (history_depth >= 2) X_third_last = X_before_last;
+      if (history_depth >= 1) X_before_last = X_last;
       X_last = X;
+      history_depth = std::min(history_depth + 1, 3);
       has_history = false;  // set again below on success
     }
+    const bool predictor = sequence && options.extrapolate && history_depth >= 2;
     const CareFallback reason = newton_solve(predictor);
     if (reason == CareFallback::none) {
       compute_gain();

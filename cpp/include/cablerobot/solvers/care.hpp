@@ -46,8 +46,9 @@ struct CareOptions {
   /// the observed contraction) instead of factorising the new closed loop at every
   /// iteration. Same fixed point, checked by the same residual.
   bool reuse_schur = true;
-  /// Start a warm solve of a sequence from the linear predictor 2 X_k - X_{k-1} through the
-  /// last two solutions when its residual is smaller than that of X_k.
+  /// Start a warm solve of a sequence from the polynomial predictor through the last solutions
+  /// (quadratic 3 X_k - 3 X_{k-1} + X_{k-2} once three exist, linear 2 X_k - X_{k-1} before)
+  /// when its residual is smaller than that of X_k.
   bool extrapolate = true;
 };
 
@@ -74,7 +75,7 @@ struct CareInfo {
   bool warm_start = false;
   /// Relative residual of the warm start (NaN for a cold solve).
   double initial_residual = 0.0;
-  /// The warm start was the linear predictor through the last two solutions.
+  /// The warm start was the predictor through the last solutions (see CareOptions).
   bool predicted = false;
   /// The Schur method ran (always for a cold solve).
   bool schur_method = false;
