@@ -134,16 +134,19 @@ def run_benchmark(pairs: Sequence[Pair], sequence: Optional[Sequence[Pair]] = No
     solver = cablerobot.CareSolver()
     solver.solve(*sequence[0], Q, R)
     times, residuals, iterations, fallbacks, factorizations = [], [], [], 0, []
+    scipy_times = []  # SciPy on the same sequence, interleaved step by step (same load)
     for A, B in sequence[1:]:
         start = time.perf_counter()
         X = solver.solve(A, B, Q, R)
         times.append(time.perf_counter() - start)
+        scipy_times.append(median_time(lambda: sla.solve_continuous_are(A, B, Q, R), 1))
         info = solver.info
         residuals.append(relative_residual(A, B, Q, R, X))
         iterations.append(info.iterations)
         factorizations.append(info.closed_loop_factorizations)
         fallbacks += int(info.fallback)
     results["cablerobot warm step"] = (float(np.median(times)), float(np.max(residuals)))
+    results["_scipy_on_sequence"] = float(np.median(scipy_times))
     results["_warm_stats"] = dict(
         iterations=float(np.mean(iterations)), factorizations=float(np.mean(factorizations)),
         fallbacks=fallbacks, steps=len(sequence) - 1)
@@ -235,7 +238,11 @@ def main(argv: Optional[Sequence[str]] = None) -> None:
             print(f"{name:24s} {'(pip install slycot)':>12s}")
             continue
         t, r = results[name]
-        print(f"{name:24s} {t * 1e6:12.1f} {scipy_time / t:13.1f} {r:18.1e}")
+        # The warm step is compared with SciPy timed on the same sequence, interleaved.
+        reference = results["_scipy_on_sequence"] if name.endswith("warm step") else scipy_time
+        print(f"{name:24s} {t * 1e6:12.1f} {reference / t:13.1f} {r:18.1e}")
+    print(f"(SciPy on the warm sequence, interleaved with it: "
+          f"{results['_scipy_on_sequence'] * 1e6:.1f} us)")
     stats = results["_warm_stats"]
     print(f"warm: {stats['iterations']:.2f} Newton corrections and {stats['factorizations']:.2f} "
           f"closed-loop Schur forms per step, {stats['fallbacks']} fallbacks in "

@@ -21,12 +21,12 @@ __all__ = ["CareError", "CareFallback", "CareInfo", "CareOptions", "CareSolver",
 ArrayLike = npt.ArrayLike
 
 
-def _matrix(value: ArrayLike, name: str) -> np.ndarray:
+def _matrix(value: ArrayLike, name: str, function: str = "solve_care") -> np.ndarray:
     array = np.asarray(value, dtype=float)
     if array.ndim == 0:
         array = array.reshape(1, 1)
     if array.ndim != 2:
-        raise ValueError(f"solve_care fails: {name} must be a 2-D array, got shape {array.shape}")
+        raise ValueError(f"{function} fails: {name} must be a 2-D array, got shape {array.shape}")
     return np.asfortranarray(array)
 
 
@@ -152,8 +152,9 @@ class CareSolver:
         ValueError, CareError
             As :func:`solve_care`.
         """
-        a, b, q, r = (_matrix(v, n) for v, n in ((A, "A"), (B, "B"), (Q, "Q"), (R, "R")))
-        start = self._pending_start if X0 is None else _matrix(X0, "X0")
+        a, b, q, r = (_matrix(v, n, "CareSolver.solve")
+                      for v, n in ((A, "A"), (B, "B"), (Q, "Q"), (R, "R")))
+        start = self._pending_start if X0 is None else _matrix(X0, "X0", "CareSolver.solve")
         if start is not None and start.shape != (a.shape[0], a.shape[0]):
             start = None if X0 is None else start
         X = self._solver.solve(a, b, q, r, start)
@@ -162,7 +163,8 @@ class CareSolver:
 
     def solve_cold(self, A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike) -> np.ndarray:
         """Solve by the Schur method, ignoring any previous solution (see :func:`solve_care`)."""
-        a, b, q, r = (_matrix(v, n) for v, n in ((A, "A"), (B, "B"), (Q, "Q"), (R, "R")))
+        a, b, q, r = (_matrix(v, n, "CareSolver.solve_cold")
+                      for v, n in ((A, "A"), (B, "B"), (Q, "Q"), (R, "R")))
         self._pending_start = None
         return self._solver.solve_cold(a, b, q, r)
 

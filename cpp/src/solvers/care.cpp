@@ -609,8 +609,8 @@ struct CareSolver::Workspace {
     return C.allFinite();
   }
 
-  // Warm solve from X (already set, symmetric), or from the linear predictor through the last
-  // two solutions. Returns the fallback reason (none: converged).
+  // Warm solve from X (already set, symmetric), or from the predictor through the last
+  // solutions when it is better. Returns the fallback reason (none: converged).
   CareFallback newton_solve(bool use_predictor) {
     info.warm_start = true;
     double residual = evaluate();
