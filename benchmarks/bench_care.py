@@ -5,8 +5,8 @@ column and the badly-scaled reference):
 
     OPENBLAS_NUM_THREADS=1 python benchmarks/bench_care.py [--quick]
 
-All solvers get the same matrices in one run; the script prints medians (microseconds), the
-ratios to SciPy, and the relative residuals
+All solvers get the same matrices in one run, interleaved; the script prints medians of the
+thread CPU time (microseconds), the ratios to SciPy, and the relative residuals
 ``||A^T X + X A - X G X + Q||_F / (||Q||_F + 2 ||A^T X||_F + ||X G X||_F)``.
 
 Problems: (A, B) pairs with the dual-stage block shape (24 states, 12 inputs):
@@ -83,12 +83,17 @@ def sb02md(A, B, Q, R):
     return slycot.sb02md(A.shape[0], A, G, Q, "C", scal="G")[0]
 
 
+# CPU time of this thread (BLAS is pinned to it): on a shared machine, wall-clock time would
+# also count the time other processes hold the cores.
+clock = time.thread_time
+
+
 def median_time(call: Callable[[], object], repeats: int) -> float:
     times = []
     for _ in range(repeats):
-        start = time.perf_counter()
+        start = clock()
         call()
-        times.append(time.perf_counter() - start)
+        times.append(clock() - start)
     return float(np.median(times))
 
 
@@ -136,9 +141,9 @@ def run_benchmark(pairs: Sequence[Pair], sequence: Optional[Sequence[Pair]] = No
     times, residuals, iterations, fallbacks, factorizations = [], [], [], 0, []
     scipy_times = []  # SciPy on the same sequence, interleaved step by step (same load)
     for A, B in sequence[1:]:
-        start = time.perf_counter()
+        start = clock()
         X = solver.solve(A, B, Q, R)
-        times.append(time.perf_counter() - start)
+        times.append(clock() - start)
         scipy_times.append(median_time(lambda: sla.solve_continuous_are(A, B, Q, R), 1))
         info = solver.info
         residuals.append(relative_residual(A, B, Q, R, X))

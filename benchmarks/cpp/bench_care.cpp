@@ -2,7 +2,7 @@
 // steps along a slowly varying sequence of 24-state, 12-input problems of the dual-stage block
 // shape. Run with OPENBLAS_NUM_THREADS=1: ./build/cpp/cpp/bench_care [steps [rate [tolerance]]]
 #include <algorithm>
-#include <chrono>
+#include <ctime>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -49,6 +49,13 @@ struct Sequence {
   }
 };
 
+// CPU time of this thread in microseconds (a shared machine's load does not count).
+double now_us() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return 1e6 * static_cast<double>(t.tv_sec) + 1e-3 * static_cast<double>(t.tv_nsec);
+}
+
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v[v.size() / 2];
@@ -67,10 +74,9 @@ int main(int argc, char** argv) {
   CareSolver cold(24, 12);
   std::vector<double> cold_times;
   for (int k = 0; k < std::min(steps, 200); ++k) {
-    const auto t0 = std::chrono::steady_clock::now();
+    const double t0 = now_us();
     cold.solve_cold(As[k], Bs[k], Q, R);
-    cold_times.push_back(
-        std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
+    cold_times.push_back(now_us() - t0);
   }
   cablerobot::solvers::CareOptions options;
   if (argc > 3) options.tolerance = std::atof(argv[3]);
@@ -80,10 +86,9 @@ int main(int argc, char** argv) {
   double iterations = 0, factorizations = 0, worst = 0;
   int fallbacks = 0;
   for (int k = 1; k < steps; ++k) {
-    const auto t0 = std::chrono::steady_clock::now();
+    const double t0 = now_us();
     warm.solve(As[k], Bs[k], Q, R);
-    warm_times.push_back(
-        std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
+    warm_times.push_back(now_us() - t0);
     iterations += warm.info().iterations;
     factorizations += warm.info().closed_loop_factorizations;
     fallbacks += warm.info().fallback ? 1 : 0;
