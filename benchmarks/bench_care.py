@@ -9,10 +9,11 @@ All solvers get the same matrices in one run, interleaved; the script prints med
 thread CPU time (microseconds), the ratios to SciPy, and the relative residuals
 ``||A^T X + X A - X G X + Q||_F / (||Q||_F + 2 ||A^T X||_F + ||X G X||_F)``.
 
-Problems: (A, B) pairs with the dual-stage block shape (24 states, 12 inputs):
-A = [[0, I], [A21, A22]], B = [0; B2], Q = 100 I, R = 0.1 I, B2 entries 1e1..1e3. To use the
-controller's true state-dependent pairs along the paper's path, pass them to
-:func:`run_benchmark` (a list of (A, B) pairs; consecutive pairs form the warm sequence).
+Problems (24 states, 12 inputs, Q = 100 I, R = 0.1 I): (1) the SDRE's state-dependent
+(A(x), B(x)) of the built-in dual_stage robot along the paper's path, sampled at 1 kHz
+(:func:`paper_path_pairs`); (2) random pairs of the same block shape A = [[0, I], [A21, A22]],
+B = [0; B2], B2 entries 1e1..1e3, and a slowly drifting sequence of them. Any list of (A, B)
+pairs can be passed to :func:`run_benchmark` (consecutive pairs form the warm sequence).
 """
 
 from __future__ import annotations
@@ -69,6 +70,21 @@ def dual_stage_slow_sequence(steps: int, seed: int = 1, half: int = 12,
     return pairs
 
 
+def paper_path_pairs(steps: int, rate_hz: float = 1000.0, start: float = 0.0,
+                     payload: float = 0.0) -> List[Pair]:
+    """The SDRE's state-dependent (A(x), B(x)) of the built-in dual_stage robot along the paper's
+    path (its desired states x = [X; X'], sampled at the gain-update rate)."""
+    robot = cablerobot.load_robot("dual_stage")
+    trajectory = cablerobot.paper_path()
+    t = start + np.arange(steps) / rate_hz
+    X, Xd, _ = trajectory.evaluate(t, robot)
+    pairs = []
+    for k in range(steps):
+        A, B = cablerobot.sdre_matrices(robot, np.concatenate([X[k], Xd[k]]), payload)
+        pairs.append((np.asfortranarray(A), np.asfortranarray(B)))
+    return pairs
+
+
 def relative_residual(A, B, Q, R, X) -> float:
     G = B @ np.linalg.solve(R, B.T)
     P = X @ A
@@ -80,7 +96,9 @@ def relative_residual(A, B, Q, R, X) -> float:
 def sb02md(A, B, Q, R):
     """SLICOT SB02MD (Schur method, with its general scaling SCAL='G') from (A, B, Q, R)."""
     G = B @ np.linalg.solve(R, B.T)
-    return slycot.sb02md(A.shape[0], A, G, Q, "C", scal="G")[0]
+    # Copies: SB02MD overwrites its arguments (Q becomes X), and f2py passes Fortran-ordered
+    # arrays through.
+    return slycot.sb02md(A.shape[0], A.copy(order="F"), G, Q.copy(order="F"), "C", scal="G")[0]
 
 
 # CPU time of this thread (BLAS is pinned to it): on a shared machine, wall-clock time would
@@ -230,13 +248,31 @@ def main(argv: Optional[Sequence[str]] = None) -> None:
     args = parser.parse_args(argv)
     count, steps, repeats, scaled = (8, 100, 3, 4) if args.quick else (30, 1000, 5, 12)
     with threadpool_limits(1):
-        pairs = dual_stage_random_pairs(count)
-        sequence = dual_stage_slow_sequence(steps)
-        results = run_benchmark(pairs, sequence, repeats=repeats)
+        path = paper_path_pairs(steps)
+        cases = [
+            ("dual_stage SDRE along the paper's path (1 kHz)",
+             path[:: max(1, steps // count)], path),
+            ("random, dual-stage block shape", dual_stage_random_pairs(count),
+             dual_stage_slow_sequence(steps)),
+        ]
+        all_results = [(title, run_benchmark(pairs, sequence, repeats=repeats))
+                       for title, pairs, sequence in cases]
         scaled_errors = badly_scaled(scaled)
+    for title, results in all_results:
+        report(title, results, count, steps)
+    if scaled_errors is None:
+        print("badly scaled: skipped (pip install mpmath)")
+    else:
+        print(f"badly scaled (entries 1e-6..1e6, n = 8, {scaled} problems): max_ij "
+              "|X - X_ref| / sqrt(x_ii x_jj), median / max")
+        for name, (med, worst) in scaled_errors.items():
+            print(f"  {name:22s} {med:9.1e} {worst:9.1e}")
+
+
+def report(title: str, results: dict, count: int, steps: int) -> None:
     scipy_time = results["scipy"][0]
-    print(f"CARE, 24 states, 12 inputs (dual-stage block shape), {count} cold problems, "
-          f"warm sequence of {steps} steps; BLAS threads = 1")
+    print(f"CARE, 24 states, 12 inputs: {title}; {count} cold problems, warm sequence of "
+          f"{steps} steps; BLAS threads = 1, thread CPU time")
     print(f"{'solver':24s} {'median [us]':>12s} {'SciPy / this':>13s} {'max rel. residual':>18s}")
     for name in ("cablerobot cold", "cablerobot warm step", "scipy", "slycot SB02MD"):
         if name not in results:
@@ -254,13 +290,7 @@ def main(argv: Optional[Sequence[str]] = None) -> None:
           f"{stats['steps']} steps; last X vs SciPy: {results['_warm_difference']:.1e}")
     if "slycot SB02MD" in results:
         print(f"cold / SB02MD time: {results['cablerobot cold'][0] / results['slycot SB02MD'][0]:.2f}")
-    if scaled_errors is None:
-        print("badly scaled: skipped (pip install mpmath)")
-    else:
-        print(f"badly scaled (entries 1e-6..1e6, n = 8, {scaled} problems): max_ij "
-              "|X - X_ref| / sqrt(x_ii x_jj), median / max")
-        for name, (med, worst) in scaled_errors.items():
-            print(f"  {name:22s} {med:9.1e} {worst:9.1e}")
+    print()
 
 
 if __name__ == "__main__":
