@@ -23,6 +23,10 @@ else()
   set(_python_default OFF)
 endif()
 option(CABLEROBOT_BUILD_PYTHON "Build the pybind11 module cablerobot._core" ${_python_default})
+# The control loop's matrices are small (24 x 24): they run fastest as Eigen kernels compiled
+# for the CPU at hand (AVX2/AVX-512), about 5x faster than a 24 x 24 dgemm of Debian's generic
+# OpenBLAS build. Turn off for binaries that must run on other (older) x86-64 CPUs.
+option(CABLEROBOT_NATIVE_ARCH "Compile for the build machine's CPU (-march=native)" ON)
 
 # Dependencies come from Debian packages (see README: "Dependencies").
 find_package(Eigen3 3.4 REQUIRED CONFIG)          # libeigen3-dev

@@ -29,6 +29,22 @@ target_link_libraries(cablerobot
           SUNDIALS::sunmatrixdense_shared SUNDIALS::sunlinsoldense_shared
           tomlplusplus::tomlplusplus ${LAPACK_LIBRARIES})
 target_compile_options(cablerobot PRIVATE -Wall -Wextra -Wpedantic)
+if(CABLEROBOT_NATIVE_ARCH)
+  include(CheckCXXCompilerFlag)
+  check_cxx_compiler_flag(-march=native CABLEROBOT_HAS_MARCH_NATIVE)
+  if(NOT CABLEROBOT_HAS_MARCH_NATIVE)
+    message(FATAL_ERROR "CABLEROBOT_NATIVE_ARCH: the compiler does not accept -march=native; "
+                        "configure with -DCABLEROBOT_NATIVE_ARCH=OFF")
+  endif()
+  # PUBLIC: everything that shares Eigen types with the library (tests, executables, the
+  # Python module) must be compiled for the same vector width (Eigen's alignment ABI).
+  target_compile_options(cablerobot PUBLIC -march=native)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    # GCC 12 reports its own AVX-512 intrinsics (`__m512d __Y = __Y;`) as maybe-uninitialised
+    # wherever Eigen uses them: a false positive that would bury real warnings.
+    target_compile_options(cablerobot PRIVATE -Wno-maybe-uninitialized)
+  endif()
+endif()
 # Bad input must raise, never abort: Eigen's assertions stay off in Release builds, and every
 # public function checks its argument sizes itself.
 

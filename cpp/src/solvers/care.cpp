@@ -29,10 +29,6 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 // Balancing spread max(d) / min(d) from which a Schur solution is refined once (see refine).
 constexpr double kSpreadForRefinement = 1024.0;
 
-lapack::Logical select_stable(const double* real_part, const double* /*imaginary_part*/) {
-  return *real_part < 0.0 ? 1 : 0;
-}
-
 std::string shape(const ConstRef& M) {
   return std::to_string(M.rows()) + "x" + std::to_string(M.cols());
 }
@@ -44,11 +40,60 @@ std::string format_number(double value) {
   return out.str();
 }
 
-// C = alpha op(A) op(B) + beta C on whole column-major matrices (or blocks with their strides).
-void gemm(char transa, char transb, int rows, int cols, int inner, double alpha, const double* a,
-          int lda, const double* b, int ldb, double beta, double* c, int ldc) {
-  lapack::dgemm_(&transa, &transb, &rows, &cols, &inner, &alpha, a, &lda, b, &ldb, &beta, c, &ldc,
-                 1, 1);
+// Largest real part of the eigenvalues of a quasi-triangular T (real Schur form: 1x1 blocks and
+// 2x2 blocks marked by a nonzero subdiagonal entry, whose eigenvalues have the real part of
+// half their trace).
+double max_real_part(const ConstRef& T) {
+  double largest = -std::numeric_limits<double>::infinity();
+  const Eigen::Index n = T.rows();
+  for (Eigen::Index k = 0; k < n;) {
+    if (k + 1 < n && T(k + 1, k) != 0.0) {
+      largest = std::max(largest, 0.5 * (T(k, k) + T(k + 1, k + 1)));
+      k += 2;
+    } else {
+      largest = std::max(largest, T(k, k));
+      k += 1;
+    }
+  }
+  return largest;
+}
+
+// Brings the 2x2 diagonal blocks of a quasi-triangular T (as Eigen's RealSchur leaves them) to
+// LAPACK's standard form (equal diagonal entries, off-diagonal entries of opposite signs;
+// blocks with real eigenvalues become triangular) by one plane rotation each (LAPACK dlanv2),
+// applied to the rest of T and to the Schur vectors U, so that T U = U T still holds and
+// LAPACK's reordering (dtrsen) accepts T. Fills the eigenvalues wr + i wi.
+void standardize_schur_blocks(MatrixXd& T, MatrixXd& U, VectorXd& wr, VectorXd& wi) {
+  const int n = static_cast<int>(T.rows());
+  for (int j = 0; j < n; ++j)
+    for (int i = j + 2; i < n; ++i) T(i, j) = 0.0;
+  for (int k = 0; k < n;) {
+    if (k + 1 == n || T(k + 1, k) == 0.0) {
+      wr(k) = T(k, k);
+      wi(k) = 0.0;
+      k += 1;
+      continue;
+    }
+    double cs = 1.0, sn = 0.0;
+    lapack::dlanv2_(&T(k, k), &T(k, k + 1), &T(k + 1, k), &T(k + 1, k + 1), &wr(k), &wi(k),
+                    &wr(k + 1), &wi(k + 1), &cs, &sn);
+    for (int j = k + 2; j < n; ++j) {  // rows k, k+1 right of the block
+      const double x = T(k, j), y = T(k + 1, j);
+      T(k, j) = cs * x + sn * y;
+      T(k + 1, j) = cs * y - sn * x;
+    }
+    for (int i = 0; i < k; ++i) {  // columns k, k+1 above the block
+      const double x = T(i, k), y = T(i, k + 1);
+      T(i, k) = cs * x + sn * y;
+      T(i, k + 1) = cs * y - sn * x;
+    }
+    for (int i = 0; i < n; ++i) {
+      const double x = U(i, k), y = U(i, k + 1);
+      U(i, k) = cs * x + sn * y;
+      U(i, k + 1) = cs * y - sn * x;
+    }
+    k += 2;
+  }
 }
 
 // Copies the lower triangle of a square matrix onto its upper triangle.
@@ -139,15 +184,13 @@ struct CareSolver::Workspace {
   // Schur method.
   MatrixXd G, Ab, Qb, Gb, H, U, LU, Y;
   VectorXd d, wr2, wi2, work2, work_con;
-  std::vector<lapack::Logical> bwork2;
+  std::vector<lapack::Logical> select2;
   std::vector<int> ipiv, iwork;
-  int lwork2 = 0;
+  Eigen::RealSchur<MatrixXd> hamiltonian_schur;
 
   // Newton: Schur form Acl = Z T Z^T of a closed-loop matrix, and scratch.
   MatrixXd T, Z, C, Tmp, Chol;
-  VectorXd wr, wi, work;
-  std::vector<lapack::Logical> bwork;
-  int lwork = 0;
+  Eigen::RealSchur<MatrixXd> closed_loop_schur;
   bool schur_reference = false;
 
   explicit Workspace(const CareOptions& opts) : options(opts) { check_options(options); }
@@ -164,21 +207,6 @@ struct CareSolver::Workspace {
                                   std::to_string(o.max_iterations));
   }
 
-  static int query_dgees(int size) {
-    MatrixXd probe(size, size);
-    double optimal = 0.0;
-    int lwork_query = -1, sdim = 0, info_q = 0;
-    std::vector<double> wr_q(size), wi_q(size);
-    std::vector<lapack::Logical> bw(size);
-    lapack::dgees_("V", "S", select_stable, &size, probe.data(), &size, &sdim, wr_q.data(),
-                   wi_q.data(), probe.data(), &size, &optimal, &lwork_query, bw.data(), &info_q,
-                   1, 1);
-    if (info_q != 0)
-      throw CareError("CareSolver fails: LAPACK dgees workspace query returned info = " +
-                      std::to_string(info_q));
-    return std::max(static_cast<int>(optimal), 3 * size);
-  }
-
   void resize(int states, int inputs) {
     if (states == n && inputs == m) return;
     n = states;
@@ -193,14 +221,11 @@ struct CareSolver::Workspace {
     has_history = false;
     G.resize(n, n); Ab.resize(n, n); Qb.resize(n, n); Gb.resize(n, n);
     H.resize(n2, n2); U.resize(n2, n2); LU.resize(n, n); Y.resize(n, n);
-    d.resize(n); wr2.resize(n2); wi2.resize(n2); work_con.resize(4 * n);
-    bwork2.assign(n2, 0); ipiv.assign(n, 0); iwork.assign(n, 0);
+    d.resize(n); wr2.resize(n2); wi2.resize(n2); work_con.resize(4 * n); work2.resize(n2);
+    select2.assign(n2, 0); ipiv.assign(n, 0); iwork.assign(n, 0);
+    hamiltonian_schur = Eigen::RealSchur<MatrixXd>(n2);
     T.resize(n, n); Z.resize(n, n); C.resize(n, n); Tmp.resize(n, n); Chol.resize(n, n);
-    wr.resize(n); wi.resize(n); bwork.assign(n, 0);
-    lwork2 = query_dgees(n2);
-    work2.resize(lwork2);
-    lwork = query_dgees(n);
-    work.resize(lwork);
+    closed_loop_schur = Eigen::RealSchur<MatrixXd>(n);
     q_validated = r_validated = false;
     has_solution = false;
     schur_reference = false;
@@ -237,8 +262,7 @@ struct CareSolver::Workspace {
     A = A_in;
     // Bhat = B L^-T (solve Bhat L^T = B).
     Bhat = B_in;
-    const double one = 1.0;
-    lapack::dtrsm_("R", "L", "T", "N", &n, &m, &one, L.data(), &m, Bhat.data(), &n, 1, 1, 1, 1);
+    L.transpose().triangularView<Eigen::Upper>().solveInPlace<Eigen::OnTheRight>(Bhat);
   }
 
   void validate_q(const ConstRef& Q_in) {
@@ -287,10 +311,9 @@ struct CareSolver::Workspace {
   // --- Residual, gain ------------------------------------------------------------------------
   // W = X Bhat, P = X A, XGX = W W^T, Res = P + P^T - XGX + Q; returns the relative residual.
   double evaluate() {
-    gemm('N', 'N', n, m, n, 1.0, X.data(), n, Bhat.data(), n, 0.0, W.data(), n);
-    gemm('N', 'N', n, n, n, 1.0, X.data(), n, A.data(), n, 0.0, P.data(), n);
-    const double one = 1.0, zero = 0.0;
-    lapack::dsyrk_("L", "N", &n, &m, &one, W.data(), &n, &zero, XGX.data(), &n, 1, 1);
+    W.noalias() = X * Bhat;
+    P.noalias() = X * A;
+    XGX.noalias() = W * W.transpose();
     double res2 = 0.0, p2 = 0.0, g2 = 0.0;
     for (int j = 0; j < n; ++j) {
       for (int i = j; i < n; ++i) {
@@ -312,8 +335,7 @@ struct CareSolver::Workspace {
   // K = R^-1 B^T X = L^-T W^T (solve L^T K = W^T).
   void compute_gain() {
     K = W.transpose();
-    const double one = 1.0;
-    lapack::dtrsm_("L", "L", "T", "N", &m, &n, &one, L.data(), &m, K.data(), &m, 1, 1, 1, 1);
+    L.transpose().triangularView<Eigen::Upper>().solveInPlace(K);
   }
 
   // --- Schur method ------------------------------------------------------------------------
@@ -392,9 +414,8 @@ struct CareSolver::Workspace {
     const int n2 = 2 * n;
     info.schur_method = true;
     // G = Bhat Bhat^T (exactly symmetric).
-    const double one = 1.0, zero = 0.0;
-    lapack::dsyrk_("L", "N", &n, &m, &one, Bhat.data(), &n, &zero, G.data(), &n, 1, 1);
-    mirror_lower(G);
+    G.noalias() = Bhat * Bhat.transpose();
+    mirror_lower(G);  // exactly symmetric
     Ab = A;
     Qb = Q;
     Gb = G;
@@ -409,24 +430,38 @@ struct CareSolver::Workspace {
     H.bottomRightCorner(n, n) = -Ab.transpose();
     const double h_norm = norm1(H);
 
-    int sdim = 0, info_lapack = 0;
-    lapack::dgees_("V", "S", select_stable, &n2, H.data(), &n2, &sdim, wr2.data(), wi2.data(),
-                   U.data(), &n2, work2.data(), &lwork2, bwork2.data(), &info_lapack, 1, 1);
-    if (info_lapack < 0)
-      throw CareError(std::string(fn) + " fails: LAPACK dgees rejected argument " +
-                      std::to_string(-info_lapack));
-    if (info_lapack > 0 && info_lapack <= n2)
+    // Ordered real Schur form H U = U T (T in H): Eigen's RealSchur (the QR algorithm), 2x2
+    // blocks standardised, then LAPACK's reordering dtrsen moves the stable eigenvalues first
+    // (docs/care.md: measured faster than LAPACK's dgees at this size).
+    hamiltonian_schur.compute(H, true);
+    if (hamiltonian_schur.info() != Eigen::Success)
       throw CareError(std::string(fn) +
-                      " fails: the QR algorithm (LAPACK dgees) did not converge on the "
-                      "Hamiltonian (info = " + std::to_string(info_lapack) + ")");
-    if (info_lapack == n2 + 1)
+                      " fails: the QR algorithm (Eigen RealSchur) did not converge on the "
+                      "Hamiltonian");
+    H = hamiltonian_schur.matrixT();
+    U = hamiltonian_schur.matrixU();
+    standardize_schur_blocks(H, U, wr2, wi2);
+    for (int i = 0; i < n2; ++i) select2[i] = wr2(i) < 0.0 ? 1 : 0;
+    int sdim = 0, info_lapack = 0;
+    {
+      double s_cond = 0.0, sep = 0.0;
+      const int lwork = n2, liwork = 1;
+      lapack::dtrsen_("N", "V", select2.data(), &n2, H.data(), &n2, U.data(), &n2, wr2.data(),
+                      wi2.data(), &sdim, &s_cond, &sep, work2.data(), &lwork, iwork.data(),
+                      &liwork, &info_lapack, 1, 1);
+    }
+    if (info_lapack < 0)
+      throw CareError(std::string(fn) + " fails: LAPACK dtrsen rejected argument " +
+                      std::to_string(-info_lapack));
+    if (info_lapack == 1)
       throw_no_solution(
-          "the stable Hamiltonian eigenvalues could not be ordered first (LAPACK dgees info = "
-          "n + 1: eigenvalues too close to each other or to the imaginary axis)");
-    if (info_lapack == n2 + 2)
-      throw_no_solution(
-          "reordering the Schur form moved eigenvalues across the imaginary axis (LAPACK dgees "
-          "info = n + 2): Hamiltonian eigenvalues too close to the imaginary axis");
+          "the stable Hamiltonian eigenvalues could not be ordered first (LAPACK dtrsen info = "
+          "1: eigenvalues too close to each other or to the imaginary axis)");
+    for (int i = 0; i < n2; ++i)
+      if ((wr2(i) < 0.0) != (i < sdim))
+        throw_no_solution(
+            "reordering the Schur form moved eigenvalues across the imaginary axis: Hamiltonian "
+            "eigenvalues too close to the imaginary axis");
 
     // Eigenvalues on or within rounding distance of the imaginary axis.
     double gap = std::numeric_limits<double>::infinity();
@@ -543,17 +578,17 @@ struct CareSolver::Workspace {
   // Schur form of the closed loop Acl = A - G X = A - Bhat W^T into T, Z; false when Acl is not
   // Hurwitz.
   bool factorize_closed_loop() {
-    T = A;
-    gemm('N', 'T', n, n, m, -1.0, Bhat.data(), n, W.data(), n, 1.0, T.data(), n);
-    int sdim = 0, info_lapack = 0;
-    lapack::dgees_("V", "N", select_stable, &n, T.data(), &n, &sdim, wr.data(), wi.data(),
-                   Z.data(), &n, work.data(), &lwork, bwork.data(), &info_lapack, 1, 1);
-    if (info_lapack != 0)
-      throw CareError(std::string(fn) + " fails: LAPACK dgees on the closed-loop matrix returned "
-                      "info = " + std::to_string(info_lapack));
+    Tmp = A;
+    Tmp.noalias() -= Bhat * W.transpose();
+    closed_loop_schur.compute(Tmp, true);
+    if (closed_loop_schur.info() != Eigen::Success)
+      throw CareError(std::string(fn) + " fails: the QR algorithm (Eigen RealSchur) did not "
+                      "converge on the closed-loop matrix");
+    T = closed_loop_schur.matrixT();
+    Z = closed_loop_schur.matrixU();
     ++info.closed_loop_factorizations;
     schur_reference = true;
-    return wr.maxCoeff() < 0.0;
+    return max_real_part(T) < 0.0;
   }
 
   // Lyapunov certificate of A - G X Hurwitz: X > 0 and -(Acl^T X + X Acl) = 2 XGX - P - P^T > 0
@@ -576,30 +611,27 @@ struct CareSolver::Workspace {
 
   // max Re eig(A - G X) for the current X (uses W), in the Newton workspace.
   double closed_loop_abscissa() {
-    T = A;
-    gemm('N', 'T', n, n, m, -1.0, Bhat.data(), n, W.data(), n, 1.0, T.data(), n);
-    int sdim = 0, info_lapack = 0;
-    lapack::dgees_("N", "N", select_stable, &n, T.data(), &n, &sdim, wr.data(), wi.data(),
-                   Z.data(), &n, work.data(), &lwork, bwork.data(), &info_lapack, 1, 1);
-    schur_reference = false;  // T, Z overwritten
-    if (info_lapack != 0)
-      throw CareError(std::string(fn) + " fails: LAPACK dgees on the closed-loop matrix returned "
-                      "info = " + std::to_string(info_lapack));
-    return wr.maxCoeff();
+    Tmp = A;
+    Tmp.noalias() -= Bhat * W.transpose();
+    closed_loop_schur.compute(Tmp, false);  // T, Z of a lagged Schur form stay valid
+    if (closed_loop_schur.info() != Eigen::Success)
+      throw CareError(std::string(fn) + " fails: the QR algorithm (Eigen RealSchur) did not "
+                      "converge on the closed-loop matrix");
+    return max_real_part(closed_loop_schur.matrixT());
   }
 
   // One correction: solve Acl^T D + D Acl = -Res with Acl = Z T Z^T, then X += D.
   // Returns false when the Lyapunov equation is (nearly) singular.
   bool newton_correction() {
     // C = -Z^T Res Z.
-    gemm('T', 'N', n, n, n, 1.0, Z.data(), n, Res.data(), n, 0.0, Tmp.data(), n);
-    gemm('N', 'N', n, n, n, -1.0, Tmp.data(), n, Z.data(), n, 0.0, C.data(), n);
+    Tmp.noalias() = Z.transpose() * Res;
+    C.noalias() = -Tmp * Z;
     // T^T Y + Y T = C (Bartels-Stewart in Schur coordinates; LAPACK's dtrsyl solves the same
     // equation as a general Sylvester one, about 4x slower at n = 24).
     if (!solve_schur_lyapunov(T, C)) return false;
     // Delta = Z Y Z^T, added symmetrised.
-    gemm('N', 'N', n, n, n, 1.0, Z.data(), n, C.data(), n, 0.0, Tmp.data(), n);
-    gemm('N', 'T', n, n, n, 1.0, Tmp.data(), n, Z.data(), n, 0.0, C.data(), n);
+    Tmp.noalias() = Z * C;
+    C.noalias() = Tmp * Z.transpose();
     for (int j = 0; j < n; ++j)
       for (int i = j; i < n; ++i) {
         const double x = X(i, j) + 0.5 * (C(i, j) + C(j, i));

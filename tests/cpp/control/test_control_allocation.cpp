@@ -1,7 +1,6 @@
 // What runs inside the ODE right-hand side allocates nothing: the controllers' torques (with
 // and without a cached feedforward), the trajectories, the state-dependent matrices and the
-// SDRE gain update. Counted by interposing malloc/calloc/realloc in this executable (glibc:
-// the originals are __libc_malloc etc.; operator new goes through malloc).
+// SDRE gain update (allocations counted by allocation_counter.hpp).
 #include <gtest/gtest.h>
 
 #include <cstddef>
@@ -12,46 +11,13 @@
 #include "cablerobot/model/robot_file.hpp"
 #include "cablerobot/simulation/monitors.hpp"
 #include "cablerobot/simulation/trajectory.hpp"
-
-extern "C" {
-void* __libc_malloc(std::size_t size);
-void* __libc_calloc(std::size_t count, std::size_t size);
-void* __libc_realloc(void* pointer, std::size_t size);
-}
-
-namespace {
-bool counting = false;
-long allocations = 0;
-}  // namespace
-
-extern "C" void* malloc(std::size_t size) {
-  if (counting) ++allocations;
-  return __libc_malloc(size);
-}
-extern "C" void* calloc(std::size_t count, std::size_t size) {
-  if (counting) ++allocations;
-  return __libc_calloc(count, size);
-}
-extern "C" void* realloc(void* pointer, std::size_t size) {
-  if (counting) ++allocations;
-  return __libc_realloc(pointer, size);
-}
+#include "allocation_counter.hpp"
 
 namespace cablerobot {
 namespace {
 
 using Eigen::MatrixXd;
 using Eigen::VectorXd;
-
-class CountAllocations {
- public:
-  CountAllocations() {
-    allocations = 0;
-    counting = true;
-  }
-  ~CountAllocations() { counting = false; }
-  long count() const { return allocations; }
-};
 
 TEST(ControlAllocation, CounterSeesAllocations) {
   long seen = 0;

@@ -1,49 +1,15 @@
 // The hot-loop path allocates nothing: Robot::evaluate and the workspace overloads of the
-// dynamics functions, counted by interposing malloc/calloc/realloc in this executable
-// (glibc: the originals are __libc_malloc etc.; operator new goes through malloc).
+// dynamics functions (allocations counted by allocation_counter.hpp).
 #include <gtest/gtest.h>
 
 #include <cstddef>
 #include <vector>
 
 #include "model/model_test_helpers.hpp"
-
-extern "C" {
-void* __libc_malloc(std::size_t size);
-void* __libc_calloc(std::size_t count, std::size_t size);
-void* __libc_realloc(void* pointer, std::size_t size);
-}
-
-namespace {
-bool counting = false;
-long allocations = 0;
-}  // namespace
-
-extern "C" void* malloc(std::size_t size) {
-  if (counting) ++allocations;
-  return __libc_malloc(size);
-}
-extern "C" void* calloc(std::size_t count, std::size_t size) {
-  if (counting) ++allocations;
-  return __libc_calloc(count, size);
-}
-extern "C" void* realloc(void* pointer, std::size_t size) {
-  if (counting) ++allocations;
-  return __libc_realloc(pointer, size);
-}
+#include "allocation_counter.hpp"
 
 namespace cablerobot {
 namespace {
-
-class CountAllocations {
- public:
-  CountAllocations() {
-    allocations = 0;
-    counting = true;
-  }
-  ~CountAllocations() { counting = false; }
-  long count() const { return allocations; }
-};
 
 TEST(Allocation, CounterSeesAllocations) {
   long seen = 0;

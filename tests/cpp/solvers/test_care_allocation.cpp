@@ -1,105 +1,105 @@
-// A warm CareSolver::solve of unchanged sizes allocates nothing: malloc, calloc, realloc and
-// memalign are interposed (glibc's __libc_* entry points) and counted while solving.
+// A CareSolver sized for its problem allocates nothing: warm steps (lagged and refreshed
+// closed-loop Schur forms), the fallback to the Schur method and cold solves (allocations
+// counted by allocation_counter.hpp).
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
-#include <cstddef>
 #include <random>
 
 #include "cablerobot/solvers/care.hpp"
-
-extern "C" {
-void* __libc_malloc(std::size_t size);
-void* __libc_calloc(std::size_t count, std::size_t size);
-void* __libc_realloc(void* pointer, std::size_t size);
-void* __libc_memalign(std::size_t alignment, std::size_t size);
-}
-
-namespace {
-bool counting = false;
-long allocations = 0;
-}  // namespace
-
-extern "C" {
-void* malloc(std::size_t size) {
-  if (counting) ++allocations;
-  return __libc_malloc(size);
-}
-void* calloc(std::size_t count, std::size_t size) {
-  if (counting) ++allocations;
-  return __libc_calloc(count, size);
-}
-void* realloc(void* pointer, std::size_t size) {
-  if (counting) ++allocations;
-  return __libc_realloc(pointer, size);
-}
-void* memalign(std::size_t alignment, std::size_t size) {
-  if (counting) ++allocations;
-  return __libc_memalign(alignment, size);
-}
-}
+#include "allocation_counter.hpp"
 
 namespace cablerobot::solvers {
 namespace {
 
 using Eigen::MatrixXd;
 
-struct Problem {
-  MatrixXd A, B, Q, R;
+// (A, B) of the dual-stage block shape A = [[0, I], [A21, A22]], B = [0; B2], drifting with t.
+struct DriftingPair {
+  MatrixXd A21, dA21, A22, B2, dB2, A, B;
+  explicit DriftingPair(int half, unsigned seed) {
+    std::mt19937 rng(seed);
+    std::normal_distribution<double> normal;
+    auto random = [&](double scale) {
+      MatrixXd M(half, half);
+      for (int j = 0; j < half; ++j)
+        for (int i = 0; i < half; ++i) M(i, j) = scale * normal(rng);
+      return M;
+    };
+    A21 = random(10.0);
+    dA21 = random(1.0);
+    A22 = random(1.0);
+    B2 = random(100.0);
+    dB2 = random(10.0);
+    A = MatrixXd::Zero(2 * half, 2 * half);
+    A.topRightCorner(half, half).setIdentity();
+    B = MatrixXd::Zero(2 * half, half);
+  }
+  void at(double t) {  // no allocation: blocks assigned in place
+    const Eigen::Index h = A21.rows();
+    A.bottomLeftCorner(h, h) = A21 + t * dA21;
+    A.bottomRightCorner(h, h) = A22;
+    B.bottomRows(h) = B2 + t * dB2;
+  }
 };
 
-// 24 states, 12 inputs, dual-stage block shape, varying slowly with s.
-Problem problem(double s) {
-  const int h = 12;
-  std::mt19937 rng(4);
-  std::normal_distribution<double> normal;
-  MatrixXd A21(h, h), A22(h, h), B2(h, h), dB(h, h);
-  for (MatrixXd* M : {&A21, &A22, &B2, &dB})
-    for (int j = 0; j < h; ++j)
-      for (int i = 0; i < h; ++i) (*M)(i, j) = normal(rng);
-  Problem p;
-  p.A = MatrixXd::Zero(2 * h, 2 * h);
-  p.A.topRightCorner(h, h).setIdentity();
-  p.A.bottomLeftCorner(h, h) = 10.0 * A21 * (1.0 + s);
-  p.A.bottomRightCorner(h, h) = A22;
-  p.B = MatrixXd::Zero(2 * h, h);
-  p.B.bottomRows(h) = 100.0 * (B2 + s * dB);
-  p.Q = 100.0 * MatrixXd::Identity(2 * h, 2 * h);
-  p.R = 0.1 * MatrixXd::Identity(h, h);
-  return p;
+void expect_warm_steps_allocation_free(const CareOptions& options) {
+  DriftingPair pair(6, 3);
+  const MatrixXd Q = 100.0 * MatrixXd::Identity(12, 12);
+  const MatrixXd R = 0.1 * MatrixXd::Identity(6, 6);
+  CareSolver solver(12, 6, options);
+  pair.at(0.0);
+  solver.solve(pair.A, pair.B, Q, R);
+  int corrections = 0, factorizations = 0;
+  for (int step = 1; step <= 30; ++step) {
+    pair.at(1e-2 * step);
+    CountAllocations counter;
+    solver.solve(pair.A, pair.B, Q, R);
+    const long count = counter.count();
+    EXPECT_EQ(count, 0) << "step " << step;
+    EXPECT_FALSE(solver.info().fallback) << "step " << step;
+    corrections += solver.info().iterations;
+    factorizations += solver.info().closed_loop_factorizations;
+  }
+  EXPECT_GT(corrections, 0);    // the steps did run Newton corrections ...
+  EXPECT_GT(factorizations, 0);  // ... and closed-loop Schur forms
 }
 
-TEST(CareSolverAllocation, WarmSolvesAllocateNothing) {
-  std::vector<Problem> problems;
-  for (int k = 0; k < 60; ++k) problems.push_back(problem(1e-4 * k));
-  CareSolver solver(24, 12);
-  for (int k = 0; k < 10; ++k) solver.solve(problems[k].A, problems[k].B, problems[k].Q,
-                                            problems[k].R);
-  // Fallback path too: a warm start that is not stabilising (X0 = 0, A unstable).
-  const MatrixXd zero = MatrixXd::Zero(24, 24);
-  counting = true;
-  allocations = 0;
-  int fallbacks = 0, iterations = 0;
-  for (int k = 10; k < 60; ++k) {
-    const Problem& p = problems[k];
-    if (k % 10 == 0) {
-      solver.solve(p.A, p.B, p.Q, p.R, zero);
-    } else {
-      solver.solve(p.A, p.B, p.Q, p.R);
+TEST(CareAllocation, WarmStepsWithLaggedSchurForms) { expect_warm_steps_allocation_free({}); }
+
+TEST(CareAllocation, WarmStepsWithASchurFormPerCorrection) {
+  CareOptions options;
+  options.reuse_schur = false;
+  options.extrapolate = false;
+  expect_warm_steps_allocation_free(options);
+}
+
+TEST(CareAllocation, ColdSolvesAndFallbackAllocateNothing) {
+  DriftingPair pair(6, 5);
+  const MatrixXd Q = 100.0 * MatrixXd::Identity(12, 12);
+  const MatrixXd R = 0.1 * MatrixXd::Identity(6, 6);
+  CareSolver solver(12, 6);
+  pair.at(0.0);
+  solver.solve_cold(pair.A, pair.B, Q, R);  // first solve: workspaces sized
+  const MatrixXd zero = MatrixXd::Zero(12, 12);
+  for (int step = 1; step <= 5; ++step) {
+    pair.at(0.1 * step);
+    {
+      CountAllocations counter;
+      solver.solve_cold(pair.A, pair.B, Q, R);
+      const long count = counter.count();
+      EXPECT_EQ(count, 0) << "cold, step " << step;
     }
-    fallbacks += solver.info().fallback ? 1 : 0;
-    iterations += solver.info().iterations;
+    {
+      // X0 = 0 does not stabilise the open loop (A21 random: unstable), so Newton cannot
+      // start and the Schur method runs as the fallback.
+      CountAllocations counter;
+      solver.solve(pair.A, pair.B, Q, R, zero);
+      const long count = counter.count();
+      EXPECT_EQ(count, 0) << "fallback, step " << step;
+      EXPECT_TRUE(solver.info().fallback);
+    }
   }
-  counting = false;
-  EXPECT_EQ(allocations, 0);
-  EXPECT_EQ(fallbacks, 5);  // the X0 = 0 starts
-  EXPECT_GT(iterations, 0);
-  // The counter works.
-  counting = true;
-  MatrixXd* heap = new MatrixXd(3, 3);
-  counting = false;
-  delete heap;
-  EXPECT_GE(allocations, 1);
 }
 
 }  // namespace

@@ -1,0 +1,43 @@
+// Counts heap allocations in a test executable by interposing malloc/calloc/realloc (glibc:
+// the originals are __libc_malloc etc.; operator new goes through malloc). The definitions
+// below are not inline: include this header in exactly one source file of an executable.
+#pragma once
+
+#include <cstddef>
+
+extern "C" {
+void* __libc_malloc(std::size_t size);
+void* __libc_calloc(std::size_t count, std::size_t size);
+void* __libc_realloc(void* pointer, std::size_t size);
+}
+
+namespace cablerobot_test_allocations {
+bool counting = false;
+long allocations = 0;
+}  // namespace cablerobot_test_allocations
+
+extern "C" void* malloc(std::size_t size) {
+  if (cablerobot_test_allocations::counting) ++cablerobot_test_allocations::allocations;
+  return __libc_malloc(size);
+}
+extern "C" void* calloc(std::size_t count, std::size_t size) {
+  if (cablerobot_test_allocations::counting) ++cablerobot_test_allocations::allocations;
+  return __libc_calloc(count, size);
+}
+extern "C" void* realloc(void* pointer, std::size_t size) {
+  if (cablerobot_test_allocations::counting) ++cablerobot_test_allocations::allocations;
+  return __libc_realloc(pointer, size);
+}
+
+/// Counts the allocations made while it is alive (one at a time).
+class CountAllocations {
+ public:
+  CountAllocations() {
+    cablerobot_test_allocations::allocations = 0;
+    cablerobot_test_allocations::counting = true;
+  }
+  ~CountAllocations() { cablerobot_test_allocations::counting = false; }
+  CountAllocations(const CountAllocations&) = delete;
+  CountAllocations& operator=(const CountAllocations&) = delete;
+  long count() const { return cablerobot_test_allocations::allocations; }
+};
