@@ -1,5 +1,6 @@
-// Counts heap allocations in a test executable by interposing malloc/calloc/realloc (glibc:
-// the originals are __libc_malloc etc.; operator new goes through malloc). The definitions
+// Counts heap allocations in a test executable by interposing malloc, calloc, realloc and the
+// aligned allocators (glibc: the originals are __libc_malloc etc.; operator new, also the
+// aligned one, goes through them). The definitions
 // below are not inline: include this header in exactly one source file of an executable.
 #pragma once
 
@@ -9,6 +10,7 @@ extern "C" {
 void* __libc_malloc(std::size_t size);
 void* __libc_calloc(std::size_t count, std::size_t size);
 void* __libc_realloc(void* pointer, std::size_t size);
+void* __libc_memalign(std::size_t alignment, std::size_t size);
 }
 
 namespace cablerobot_test_allocations {
@@ -27,6 +29,22 @@ extern "C" void* calloc(std::size_t count, std::size_t size) {
 extern "C" void* realloc(void* pointer, std::size_t size) {
   if (cablerobot_test_allocations::counting) ++cablerobot_test_allocations::allocations;
   return __libc_realloc(pointer, size);
+}
+
+extern "C" void* memalign(std::size_t alignment, std::size_t size) {
+  if (cablerobot_test_allocations::counting) ++cablerobot_test_allocations::allocations;
+  return __libc_memalign(alignment, size);
+}
+extern "C" void* aligned_alloc(std::size_t alignment, std::size_t size) {
+  if (cablerobot_test_allocations::counting) ++cablerobot_test_allocations::allocations;
+  return __libc_memalign(alignment, size);
+}
+extern "C" int posix_memalign(void** pointer, std::size_t alignment, std::size_t size) {
+  if (cablerobot_test_allocations::counting) ++cablerobot_test_allocations::allocations;
+  void* p = __libc_memalign(alignment, size);
+  if (p == nullptr) return 12;  // ENOMEM
+  *pointer = p;
+  return 0;
 }
 
 /// Counts the allocations made while it is alive (one at a time).

@@ -65,6 +65,19 @@ void expect_warm_steps_allocation_free(const CareOptions& options) {
   EXPECT_GT(factorizations, 0);  // ... and closed-loop Schur forms
 }
 
+TEST(CareAllocation, CounterSeesAlignedAllocations) {
+  long seen = 0;
+  {
+    CountAllocations counter;
+    Eigen::Matrix4d* aligned = new Eigen::Matrix4d(Eigen::Matrix4d::Identity());
+    MatrixXd dynamic(8, 8);
+    dynamic.setZero();
+    seen = counter.count();
+    delete aligned;
+  }
+  EXPECT_GE(seen, 2);
+}
+
 TEST(CareAllocation, WarmStepsWithLaggedSchurForms) { expect_warm_steps_allocation_free({}); }
 
 TEST(CareAllocation, WarmStepsWithASchurFormPerCorrection) {
