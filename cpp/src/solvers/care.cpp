@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "cablerobot/solvers/lyapunov.hpp"
+#include "cablerobot/solvers/real_schur.hpp"
 #include "lapack.hpp"
 
 namespace cablerobot::solvers {
@@ -38,62 +39,6 @@ std::string format_number(double value) {
   out.precision(3);
   out << value;
   return out.str();
-}
-
-// Largest real part of the eigenvalues of a quasi-triangular T (real Schur form: 1x1 blocks and
-// 2x2 blocks marked by a nonzero subdiagonal entry, whose eigenvalues have the real part of
-// half their trace).
-double max_real_part(const ConstRef& T) {
-  double largest = -std::numeric_limits<double>::infinity();
-  const Eigen::Index n = T.rows();
-  for (Eigen::Index k = 0; k < n;) {
-    if (k + 1 < n && T(k + 1, k) != 0.0) {
-      largest = std::max(largest, 0.5 * (T(k, k) + T(k + 1, k + 1)));
-      k += 2;
-    } else {
-      largest = std::max(largest, T(k, k));
-      k += 1;
-    }
-  }
-  return largest;
-}
-
-// Brings the 2x2 diagonal blocks of a quasi-triangular T (as Eigen's RealSchur leaves them) to
-// LAPACK's standard form (equal diagonal entries, off-diagonal entries of opposite signs;
-// blocks with real eigenvalues become triangular) by one plane rotation each (LAPACK dlanv2),
-// applied to the rest of T and to the Schur vectors U, so that T U = U T still holds and
-// LAPACK's reordering (dtrsen) accepts T. Fills the eigenvalues wr + i wi.
-void standardize_schur_blocks(MatrixXd& T, MatrixXd& U, VectorXd& wr, VectorXd& wi) {
-  const int n = static_cast<int>(T.rows());
-  for (int j = 0; j < n; ++j)
-    for (int i = j + 2; i < n; ++i) T(i, j) = 0.0;
-  for (int k = 0; k < n;) {
-    if (k + 1 == n || T(k + 1, k) == 0.0) {
-      wr(k) = T(k, k);
-      wi(k) = 0.0;
-      k += 1;
-      continue;
-    }
-    double cs = 1.0, sn = 0.0;
-    lapack::dlanv2_(&T(k, k), &T(k, k + 1), &T(k + 1, k), &T(k + 1, k + 1), &wr(k), &wi(k),
-                    &wr(k + 1), &wi(k + 1), &cs, &sn);
-    for (int j = k + 2; j < n; ++j) {  // rows k, k+1 right of the block
-      const double x = T(k, j), y = T(k + 1, j);
-      T(k, j) = cs * x + sn * y;
-      T(k + 1, j) = cs * y - sn * x;
-    }
-    for (int i = 0; i < k; ++i) {  // columns k, k+1 above the block
-      const double x = T(i, k), y = T(i, k + 1);
-      T(i, k) = cs * x + sn * y;
-      T(i, k + 1) = cs * y - sn * x;
-    }
-    for (int i = 0; i < n; ++i) {
-      const double x = U(i, k), y = U(i, k + 1);
-      U(i, k) = cs * x + sn * y;
-      U(i, k + 1) = cs * y - sn * x;
-    }
-    k += 2;
-  }
 }
 
 // Copies the lower triangle of a square matrix onto its upper triangle.
@@ -186,11 +131,11 @@ struct CareSolver::Workspace {
   VectorXd d, wr2, wi2, work2, work_con;
   std::vector<lapack::Logical> select2;
   std::vector<int> ipiv, iwork;
-  Eigen::RealSchur<MatrixXd> hamiltonian_schur;
+  RealSchurForm hamiltonian_schur;
 
   // Newton: Schur form Acl = Z T Z^T of a closed-loop matrix, and scratch.
   MatrixXd T, Z, C, Tmp, Chol;
-  Eigen::RealSchur<MatrixXd> closed_loop_schur;
+  RealSchurForm closed_loop_schur;
   bool schur_reference = false;
 
   explicit Workspace(const CareOptions& opts) : options(opts) { check_options(options); }
@@ -223,9 +168,9 @@ struct CareSolver::Workspace {
     H.resize(n2, n2); U.resize(n2, n2); LU.resize(n, n); Y.resize(n, n);
     d.resize(n); wr2.resize(n2); wi2.resize(n2); work_con.resize(4 * n); work2.resize(n2);
     select2.assign(n2, 0); ipiv.assign(n, 0); iwork.assign(n, 0);
-    hamiltonian_schur = Eigen::RealSchur<MatrixXd>(n2);
+    hamiltonian_schur = RealSchurForm(n2);
     T.resize(n, n); Z.resize(n, n); C.resize(n, n); Tmp.resize(n, n); Chol.resize(n, n);
-    closed_loop_schur = Eigen::RealSchur<MatrixXd>(n);
+    closed_loop_schur = RealSchurForm(n);
     q_validated = r_validated = false;
     has_solution = false;
     schur_reference = false;
@@ -430,17 +375,16 @@ struct CareSolver::Workspace {
     H.bottomRightCorner(n, n) = -Ab.transpose();
     const double h_norm = norm1(H);
 
-    // Ordered real Schur form H U = U T (T in H): Eigen's RealSchur (the QR algorithm), 2x2
-    // blocks standardised, then LAPACK's reordering dtrsen moves the stable eigenvalues first
-    // (docs/care.md: measured faster than LAPACK's dgees at this size).
-    hamiltonian_schur.compute(H, true);
-    if (hamiltonian_schur.info() != Eigen::Success)
+    // Ordered real Schur form H U = U T (T in H): the QR algorithm (RealSchurForm), then
+    // LAPACK's reordering dtrsen moves the stable eigenvalues first (docs/care.md: measured
+    // faster than LAPACK's dgees at this size).
+    if (!hamiltonian_schur.compute(H, true))
       throw CareError(std::string(fn) +
-                      " fails: the QR algorithm (Eigen RealSchur) did not converge on the "
-                      "Hamiltonian");
-    H = hamiltonian_schur.matrixT();
-    U = hamiltonian_schur.matrixU();
-    standardize_schur_blocks(H, U, wr2, wi2);
+                      " fails: the QR algorithm did not converge on the Hamiltonian");
+    H = hamiltonian_schur.matrix_t();
+    U = hamiltonian_schur.matrix_u();
+    wr2 = hamiltonian_schur.eigenvalues_real();
+    wi2 = hamiltonian_schur.eigenvalues_imag();
     for (int i = 0; i < n2; ++i) select2[i] = wr2(i) < 0.0 ? 1 : 0;
     int sdim = 0, info_lapack = 0;
     {
@@ -580,15 +524,14 @@ struct CareSolver::Workspace {
   bool factorize_closed_loop() {
     Tmp = A;
     Tmp.noalias() -= Bhat * W.transpose();
-    closed_loop_schur.compute(Tmp, true);
-    if (closed_loop_schur.info() != Eigen::Success)
-      throw CareError(std::string(fn) + " fails: the QR algorithm (Eigen RealSchur) did not "
-                      "converge on the closed-loop matrix");
-    T = closed_loop_schur.matrixT();
-    Z = closed_loop_schur.matrixU();
+    if (!closed_loop_schur.compute(Tmp, true))
+      throw CareError(std::string(fn) +
+                      " fails: the QR algorithm did not converge on the closed-loop matrix");
+    T = closed_loop_schur.matrix_t();
+    Z = closed_loop_schur.matrix_u();
     ++info.closed_loop_factorizations;
     schur_reference = true;
-    return max_real_part(T) < 0.0;
+    return closed_loop_schur.eigenvalues_real().maxCoeff() < 0.0;
   }
 
   // Lyapunov certificate of A - G X Hurwitz: X > 0 and -(Acl^T X + X Acl) = 2 XGX - P - P^T > 0
@@ -613,11 +556,11 @@ struct CareSolver::Workspace {
   double closed_loop_abscissa() {
     Tmp = A;
     Tmp.noalias() -= Bhat * W.transpose();
-    closed_loop_schur.compute(Tmp, false);  // T, Z of a lagged Schur form stay valid
-    if (closed_loop_schur.info() != Eigen::Success)
-      throw CareError(std::string(fn) + " fails: the QR algorithm (Eigen RealSchur) did not "
-                      "converge on the closed-loop matrix");
-    return max_real_part(closed_loop_schur.matrixT());
+    // T, Z (a lagged Schur form) stay valid: the factorisation is computed into its own storage.
+    if (!closed_loop_schur.compute(Tmp, false))
+      throw CareError(std::string(fn) +
+                      " fails: the QR algorithm did not converge on the closed-loop matrix");
+    return closed_loop_schur.eigenvalues_real().maxCoeff();
   }
 
   // One correction: solve Acl^T D + D Acl = -Res with Acl = Z T Z^T, then X += D.
