@@ -41,6 +41,29 @@ std::string format_number(double value) {
   return out.str();
 }
 
+// Cholesky factorisation M = L L^T in place (lower triangle; the upper one is not used), for
+// the small positive-definiteness tests of the warm path: column-oriented (left-looking), the
+// inner loops run down contiguous columns. False when a pivot is not positive (M is then
+// not positive definite to working precision).
+bool cholesky_lower_in_place(MatrixXd& M) {
+  const Eigen::Index n = M.rows();
+  for (Eigen::Index j = 0; j < n; ++j) {
+    double* column = &M(0, j);
+    for (Eigen::Index k = 0; k < j; ++k) {
+      const double l_jk = M(j, k);
+      const double* source = &M(0, k);
+      for (Eigen::Index i = j; i < n; ++i) column[i] -= l_jk * source[i];
+    }
+    const double pivot = column[j];
+    if (!(pivot > 0.0)) return false;
+    const double root = std::sqrt(pivot);
+    column[j] = root;
+    const double inverse = 1.0 / root;
+    for (Eigen::Index i = j + 1; i < n; ++i) column[i] *= inverse;
+  }
+  return true;
+}
+
 // Copies the lower triangle of a square matrix onto its upper triangle.
 void mirror_lower(MatrixXd& M) {
   const Eigen::Index n = M.rows();
@@ -118,7 +141,7 @@ struct CareSolver::Workspace {
   double q_norm = 0.0;  // ||Q||_F
 
   // Solution and residual terms: W = X Bhat, P = X A, XGX = W W^T, Res the CARE residual.
-  MatrixXd X, K, W, P, XGX, Res, X_previous;
+  MatrixXd X, K, Kt, W, P, XGX, Res, X_previous;
   bool has_solution = false;
   // The solutions of the last two solves of a warm sequence, for the linear predictor.
   MatrixXd X_last, X_before_last, X_third_last;
@@ -159,7 +182,7 @@ struct CareSolver::Workspace {
     const int n2 = 2 * n;
     A.resize(n, n); Q.resize(n, n); R.resize(m, m); L.resize(m, m); Bhat.resize(n, m);
     Q_input.resize(n, n); R_input.resize(m, m);
-    X.resize(n, n); K.resize(m, n); W.resize(n, m); P.resize(n, n); XGX.resize(n, n);
+    X.resize(n, n); K.resize(m, n); Kt.resize(n, m); W.resize(n, m); P.resize(n, n); XGX.resize(n, n);
     Res.resize(n, n); X_previous.resize(n, n);
     X_last.resize(n, n); X_before_last.resize(n, n); X_third_last.resize(n, n);
     history_depth = 0;
@@ -205,9 +228,13 @@ struct CareSolver::Workspace {
     if (!q_validated || !(Q_input.array() == Q_in.array()).all()) validate_q(Q_in);
     if (!r_validated || !(R_input.array() == R_in.array()).all()) validate_r(R_in);
     A = A_in;
-    // Bhat = B L^-T (solve Bhat L^T = B).
-    Bhat = B_in;
-    L.transpose().triangularView<Eigen::Upper>().solveInPlace<Eigen::OnTheRight>(Bhat);
+    // Bhat = B L^-T: Bhat L^T = B column by column, Bhat_j = (B_j - sum_{k<j} Bhat_k l_jk) / l_jj
+    // (m x m triangular solves this small are several times faster as plain loops).
+    for (int j = 0; j < m; ++j) {
+      Bhat.col(j) = B_in.col(j);
+      for (int k = 0; k < j; ++k) Bhat.col(j) -= L(j, k) * Bhat.col(k);
+      Bhat.col(j) /= L(j, j);
+    }
   }
 
   void validate_q(const ConstRef& Q_in) {
@@ -277,10 +304,15 @@ struct CareSolver::Workspace {
     return scale > 0.0 ? residual / scale : (residual > 0.0 ? 1.0 : 0.0);
   }
 
-  // K = R^-1 B^T X = L^-T W^T (solve L^T K = W^T).
+  // K = R^-1 B^T X = L^-T W^T: K^T L = W column by column from the last,
+  // K^T_j = (W_j - sum_{k>j} K^T_k l_kj) / l_jj.
   void compute_gain() {
-    K = W.transpose();
-    L.transpose().triangularView<Eigen::Upper>().solveInPlace(K);
+    for (int j = m - 1; j >= 0; --j) {
+      Kt.col(j) = W.col(j);
+      for (int k = j + 1; k < m; ++k) Kt.col(j) -= L(k, j) * Kt.col(k);
+      Kt.col(j) /= L(j, j);
+    }
+    K = Kt.transpose();
   }
 
   // --- Schur method ------------------------------------------------------------------------
@@ -537,10 +569,8 @@ struct CareSolver::Workspace {
   // Lyapunov certificate of A - G X Hurwitz: X > 0 and -(Acl^T X + X Acl) = 2 XGX - P - P^T > 0
   // (with a margin for the rounding in forming it). Uses the current W, P, XGX.
   bool certify_stabilising() {
-    int info_chol = 0;
     Chol = X;
-    lapack::dpotrf_("L", &n, Chol.data(), &n, &info_chol, 1);
-    if (info_chol != 0) return false;
+    if (!cholesky_lower_in_place(Chol)) return false;
     double scale = 0.0;
     for (int j = 0; j < n; ++j)
       for (int i = 0; i < n; ++i) {
@@ -548,8 +578,7 @@ struct CareSolver::Workspace {
         scale = std::max(scale, std::abs(P(i, j)) + XGX(i, j));
       }
     Chol.diagonal().array() -= 100.0 * n * kEps * scale;
-    lapack::dpotrf_("L", &n, Chol.data(), &n, &info_chol, 1);
-    return info_chol == 0;
+    return cholesky_lower_in_place(Chol);
   }
 
   // max Re eig(A - G X) for the current X (uses W), in the Newton workspace.
@@ -584,28 +613,42 @@ struct CareSolver::Workspace {
     return C.allFinite();
   }
 
+  // X = the polynomial predictor through the last solutions of the sequence.
+  void predict() {
+    if (history_depth >= 3) {  // quadratic through the last three
+      X = 3.0 * (X_last - X_before_last) + X_third_last;
+    } else {
+      X = 2.0 * X_last - X_before_last;
+    }
+  }
+
   // Warm solve from X (already set, symmetric), or from the predictor through the last
   // solutions when it is better. Returns the fallback reason (none: converged).
   CareFallback newton_solve(bool use_predictor) {
     info.warm_start = true;
-    double residual = evaluate();
+    double residual = 0.0;
     if (use_predictor) {
       // Polynomial predictor along a smooth sequence (residual O(h^3) for the quadratic one,
-      // O(h) for the previous solution); kept only if its residual is the smaller.
+      // O(h) for the previous solution). Kept when its residual is below sqrt(tolerance)
+      // (then far below that of X_k on any smooth sequence, which is not evaluated), otherwise
+      // only if it is the smaller of the two.
       X_previous = X;
-      if (history_depth >= 3) {  // quadratic through the last three
-        X = 3.0 * (X_last - X_before_last) + X_third_last;
-      } else {
-        X = 2.0 * X_last - X_before_last;  // X_last == X_previous here
-      }
+      predict();
       const double predicted = evaluate();
-      info.predicted = predicted < residual;
-      if (info.predicted) {
-        residual = predicted;
-      } else {
+      info.predicted = true;
+      residual = predicted;
+      if (!(predicted <= std::sqrt(options.tolerance))) {
         X = X_previous;
         residual = evaluate();
+        if (predicted < residual) {
+          predict();
+          residual = evaluate();
+        } else {
+          info.predicted = false;
+        }
       }
+    } else {
+      residual = evaluate();
     }
     info.relative_residual = residual;
     info.initial_residual = residual;
