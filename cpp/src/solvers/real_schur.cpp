@@ -80,28 +80,18 @@ bool RealSchurForm::compute(const Eigen::Ref<const Eigen::MatrixXd>& A, bool com
 // Rotation [cs, sn; -sn, cs] of rows/columns k, k+1 of T outside the 2x2 block at k (and of
 // columns k, k+1 of U), as after dlanv2 in dlahqr.
 void RealSchurForm::apply_rotation(Index k, double cs, double sn, bool compute_u) {
-  const Index n = t_.rows();
-  for (Index j = k + 2; j < n; ++j) {
-    const double x = t_(k, j), y = t_(k + 1, j);
-    t_(k, j) = cs * x + sn * y;
-    t_(k + 1, j) = cs * y - sn * x;
-  }
-  double* c0 = &t_(0, k);
-  double* c1 = &t_(0, k + 1);
-  for (Index i = 0; i < k; ++i) {
-    const double x = c0[i], y = c1[i];
-    c0[i] = cs * x + sn * y;
-    c1[i] = cs * y - sn * x;
-  }
-  if (compute_u) {
-    double* u0 = &u_(0, k);
-    double* u1 = &u_(0, k + 1);
-    for (Index i = 0; i < n; ++i) {
-      const double x = u0[i], y = u1[i];
-      u0[i] = cs * x + sn * y;
-      u1[i] = cs * y - sn * x;
+  // (x, y) <- (cs x + sn y, cs y - sn x) for `count` pairs `stride` apart.
+  auto rotate = [cs, sn](double* x, double* y, Index count, Index stride) {
+    for (Index i = 0; i < count; ++i) {
+      const double xi = x[i * stride], yi = y[i * stride];
+      x[i * stride] = cs * xi + sn * yi;
+      y[i * stride] = cs * yi - sn * xi;
     }
-  }
+  };
+  const Index n = t_.rows();
+  if (k + 2 < n) rotate(&t_(k, k + 2), &t_(k + 1, k + 2), n - k - 2, t_.outerStride());
+  rotate(&t_(0, k), &t_(0, k + 1), k, 1);
+  if (compute_u) rotate(&u_(0, k), &u_(0, k + 1), n, 1);
 }
 
 bool RealSchurForm::francis_qr(bool compute_u) {
