@@ -1,0 +1,79 @@
+// Micro-benchmark of solve_schur_lyapunov (the Bartels-Stewart kernel of the Newton-Kleinman
+// CARE step) on the real Schur form of random stable n x n matrices, n = 8, 24, 48. Prints the
+// median thread CPU time per call in microseconds (each sample averages a batch of calls; the
+// copy of the right-hand side into the workspace is included). Run:
+//   ./build/cpp/cpp/bench_lyapunov [samples]
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <ctime>
+#include <random>
+#include <vector>
+
+#include <Eigen/Dense>
+
+#include "cablerobot/solvers/lyapunov.hpp"
+
+using cablerobot::solvers::solve_schur_lyapunov;
+using Eigen::MatrixXd;
+
+namespace {
+
+// Quasi-triangular T with exact zeros below its blocks, as LAPACK's dgees returns it.
+MatrixXd random_schur_form(int n, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> normal;
+  MatrixXd M(n, n);
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) M(i, j) = normal(rng);
+  M -= (Eigen::EigenSolver<MatrixXd>(M, false).eigenvalues().real().maxCoeff() + 0.5) *
+       MatrixXd::Identity(n, n);
+  MatrixXd T = Eigen::RealSchur<MatrixXd>(M).matrixT();
+  for (int j = 0; j < n; ++j)
+    for (int i = j + 2; i < n; ++i) T(i, j) = 0.0;
+  for (int j = 0; j + 1 < n; ++j)
+    if (std::abs(T(j + 1, j)) < 1e-14 * T.norm()) T(j + 1, j) = 0.0;
+  return T;
+}
+
+// CPU time of this thread in microseconds (a shared machine's load does not count).
+double now_us() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return 1e6 * static_cast<double>(t.tv_sec) + 1e-3 * static_cast<double>(t.tv_nsec);
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const int samples = argc > 1 ? std::max(1, std::atoi(argv[1])) : 201;
+  for (int n : {8, 24, 48}) {
+    const MatrixXd T = random_schur_form(n, 7u + static_cast<unsigned>(n));
+    int blocks2 = 0;
+    for (int j = 0; j + 1 < n; ++j) blocks2 += T(j + 1, j) != 0.0;
+    MatrixXd C0 = MatrixXd::Random(n, n);
+    C0 = (C0 + C0.transpose()).eval();
+    MatrixXd C(n, n);
+    const int batch = std::max(1, 20000 / (n * n));
+    std::vector<double> times;
+    bool ok = true;
+    for (int s = 0; s < samples; ++s) {
+      const double t0 = now_us();
+      for (int b = 0; b < batch; ++b) {
+        C = C0;
+        ok = solve_schur_lyapunov(T, C) && ok;
+      }
+      times.push_back((now_us() - t0) / batch);
+    }
+    const double residual = (T.transpose() * C + C * T - C0).norm() / C0.norm();
+    std::printf("n = %2d (%2d 2x2 blocks): median %6.2f us per call, residual %.1e%s\n", n,
+                blocks2, median(times), residual, ok ? "" : " (FAILED)");
+  }
+  return 0;
+}
