@@ -49,12 +49,12 @@ RealSchurForm::RealSchurForm(int size) {
 
 void RealSchurForm::resize(Index size) {
   if (t_.rows() == size && t_.cols() == size) return;
-  hessenberg_ = Eigen::HessenbergDecomposition<Eigen::MatrixXd>(size);
   t_.resize(size, size);
   u_.resize(size, size);
   wr_.resize(size);
   wi_.resize(size);
   work_.resize(size);
+  tau_.resize(size);
 }
 
 bool RealSchurForm::compute(const Eigen::Ref<const Eigen::MatrixXd>& A, bool compute_u) {
@@ -71,10 +71,81 @@ bool RealSchurForm::compute(const Eigen::Ref<const Eigen::MatrixXd>& A, bool com
     wi_(0) = 0.0;
     return true;
   }
-  hessenberg_.compute(A);
-  t_ = hessenberg_.matrixH();  // zeros below the subdiagonal
-  if (compute_u) hessenberg_.matrixQ().evalTo(u_, work_);
+  t_ = A;
+  reduce_to_hessenberg(compute_u);
   return francis_qr(compute_u);
+}
+
+// Householder reduction T <- P^T T P to upper Hessenberg form (Golub & Van Loan, Alg. 7.4.2),
+// P = P_0 ... P_{n-3}, P_k = I - tau_k v_k v_k^T acting on rows/columns k+1..n-1; U = P,
+// accumulated backwards (4/3 n^3 flops). Every inner loop runs down a contiguous column.
+void RealSchurForm::reduce_to_hessenberg(bool compute_u) {
+  const Index n = t_.rows();
+  double* w = work_.data();
+  for (Index k = 0; k + 2 < n; ++k) {
+    const Index len = n - k - 1;  // rows k+1..n-1
+    double* v = &t_(k + 1, k);    // the reflector is stored where it creates zeros
+    // Reflector for x = T(k+1:n, k): beta e_1 = (I - tau v v^T) x with v(0) = 1.
+    double scale = 0.0;
+    for (Index i = 0; i < len; ++i) scale = std::max(scale, std::abs(v[i]));
+    double tau = 0.0;
+    if (scale > 0.0) {
+      double tail = 0.0;
+      for (Index i = 1; i < len; ++i) tail += (v[i] / scale) * (v[i] / scale);
+      if (tail > 0.0) {
+        const double alpha = v[0];
+        const double a = alpha / scale;
+        const double beta = -std::copysign(scale * std::sqrt(a * a + tail), alpha);
+        tau = (beta - alpha) / beta;
+        const double inverse = 1.0 / (alpha - beta);
+        for (Index i = 1; i < len; ++i) v[i] *= inverse;
+        v[0] = beta;
+      }
+    }
+    tau_(k) = tau;
+    if (tau == 0.0) continue;
+    const double beta = v[0];
+    v[0] = 1.0;
+    // Left: T(k+1:n, k+1:n) -= tau v (v^T T(k+1:n, k+1:n)), column by column.
+    const Eigen::Map<const Eigen::VectorXd> v_map(v, len);
+    for (Index j = k + 1; j < n; ++j) {
+      double* c = &t_(k + 1, j);
+      // Eigen's dot product: a plain loop would not vectorise (no reassociation of the sum).
+      const double dot = tau * v_map.dot(Eigen::Map<const Eigen::VectorXd>(c, len));
+      for (Index i = 0; i < len; ++i) c[i] -= dot * v[i];
+    }
+    // Right: T(0:n, k+1:n) -= tau (T(0:n, k+1:n) v) v^T.
+    for (Index i = 0; i < n; ++i) w[i] = 0.0;
+    for (Index j = 0; j < len; ++j) {
+      const double* c = &t_(0, k + 1 + j);
+      const double vj = v[j];
+      for (Index i = 0; i < n; ++i) w[i] += vj * c[i];
+    }
+    for (Index j = 0; j < len; ++j) {
+      double* c = &t_(0, k + 1 + j);
+      const double f = tau * v[j];
+      for (Index i = 0; i < n; ++i) c[i] -= f * w[i];
+    }
+    v[0] = beta;
+  }
+  if (compute_u) {
+    u_.setIdentity();
+    for (Index k = n - 3; k >= 0; --k) {  // U = P_0 (P_1 (... P_{n-3}))
+      const double tau = tau_(k);
+      if (tau == 0.0) continue;
+      const Index len = n - k - 1;
+      work_(0) = 1.0;
+      for (Index i = 1; i < len; ++i) work_(i) = t_(k + 1 + i, k);
+      const Eigen::Map<const Eigen::VectorXd> v_map(w, len);
+      for (Index j = k + 1; j < n; ++j) {
+        double* c = &u_(k + 1, j);
+        const double dot = tau * v_map.dot(Eigen::Map<const Eigen::VectorXd>(c, len));
+        for (Index i = 0; i < len; ++i) c[i] -= dot * w[i];
+      }
+    }
+  }
+  for (Index j = 0; j + 2 < n; ++j)
+    for (Index i = j + 2; i < n; ++i) t_(i, j) = 0.0;
 }
 
 // Rotation [cs, sn; -sn, cs] of rows/columns k, k+1 of T outside the 2x2 block at k (and of

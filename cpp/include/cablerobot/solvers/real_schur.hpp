@@ -4,7 +4,6 @@
 #pragma once
 
 #include <Eigen/Core>
-#include <Eigen/Eigenvalues>
 
 namespace cablerobot::solvers {
 
@@ -14,13 +13,11 @@ namespace cablerobot::solvers {
 /// nonzero subdiagonal entry; exact zeros elsewhere below the diagonal), so that LAPACK's
 /// reordering routines (dtrexc, dtrsen) accept T.
 ///
-/// Method: Householder reduction to Hessenberg form (Eigen's HessenbergDecomposition), then the
-/// Francis double-shift QR algorithm with the deflation test of Ahues and Tisseur and the
+/// Method: Householder reduction to Hessenberg form, then the Francis double-shift QR algorithm with the deflation test of Ahues and Tisseur and the
 /// exceptional shifts of LAPACK's dlahqr, 2x2 blocks standardised by dlanv2. The 3-element
-/// reflectors of the bulge chase are applied by inline loops (the column updates of T and all
-/// updates of U run down contiguous columns and vectorise), which at n = 24..48 is about twice
-/// as fast as Eigen's RealSchur and three times LAPACK's dgees on Debian's OpenBLAS (see
-/// docs/care.md). Workspaces are kept: compute() on a matrix of the size given at construction
+/// reflectors are applied by inline loops (the column updates of T and all updates of U run down
+/// contiguous columns and vectorise); benchmarks/cpp/bench_schur.cpp compares it with Eigen's
+/// RealSchur and LAPACK's dgees (docs/care.md). Workspaces are kept: compute() on a matrix of the size given at construction
 /// (or of the previous call) allocates nothing.
 class RealSchurForm {
  public:
@@ -43,12 +40,12 @@ class RealSchurForm {
 
  private:
   void resize(Eigen::Index size);
+  void reduce_to_hessenberg(bool compute_u);
   bool francis_qr(bool compute_u);
   void apply_rotation(Eigen::Index k, double cs, double sn, bool compute_u);
 
-  Eigen::HessenbergDecomposition<Eigen::MatrixXd> hessenberg_;
   Eigen::MatrixXd t_, u_;
-  Eigen::VectorXd wr_, wi_, work_;
+  Eigen::VectorXd wr_, wi_, work_, tau_;
 };
 
 }  // namespace cablerobot::solvers
