@@ -13,19 +13,21 @@ namespace cablerobot::solvers {
 /// nonzero subdiagonal entry; exact zeros elsewhere below the diagonal), so that LAPACK's
 /// reordering routines (dtrexc, dtrsen) accept T.
 ///
-/// Method: Householder reduction to Hessenberg form, then the Francis double-shift QR algorithm with the deflation test of Ahues and Tisseur and the
-/// exceptional shifts of LAPACK's dlahqr, 2x2 blocks standardised by dlanv2. The 3-element
-/// reflectors are applied by inline loops (the column updates of T and all updates of U run down
-/// contiguous columns and vectorise); benchmarks/cpp/bench_schur.cpp compares it with Eigen's
-/// RealSchur and LAPACK's dgees (docs/care.md). Workspaces are kept: compute() on a matrix of the size given at construction
-/// (or of the previous call) allocates nothing.
+/// Method: Householder reduction to Hessenberg form, then the Francis double-shift QR
+/// algorithm with the deflation test of Ahues and Tisseur and the exceptional shifts of
+/// LAPACK's dlahqr, 2x2 blocks standardised by dlanv2 as they deflate. The reflectors are
+/// applied by inline loops (the column updates of T and all updates of U run down contiguous
+/// columns and vectorise); benchmarks/cpp/bench_schur.cpp compares it with Eigen's RealSchur
+/// and LAPACK's dgees (docs/care.md). About 25 n^3 flops with U, 10 n^3 without.
+/// Workspaces are kept: compute() on a matrix of the size given at construction (or of the
+/// previous call) allocates nothing.
 class RealSchurForm {
  public:
   explicit RealSchurForm(int size = 0);
 
   /// Decomposes A (square). With `compute_u` false only T (and the eigenvalues) are formed.
   /// @return false when the QR algorithm did not converge within 30 max(10, n) iterations
-  ///         (T and U are then undefined).
+  ///         per deflation (T and U are then undefined): callers raise their own error.
   /// @throws std::invalid_argument A not square.
   bool compute(const Eigen::Ref<const Eigen::MatrixXd>& A, bool compute_u = true);
 
