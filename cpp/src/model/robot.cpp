@@ -239,6 +239,16 @@ void apply_householder_q(const MatrixXd& qr, const VectorXd& tau, OutVec x, bool
   }
 }
 
+// Forward dynamics needs M^-1: refuse an evaluation taken at gimbal lock, naming the body.
+void require_no_gimbal_lock(const char* fn, const RobotDescription& description,
+                            const ModelEvaluation& ev) {
+  if (ev.gimbal_lock_body < 0) return;
+  throw std::runtime_error(std::string(fn) + " fails: body '" +
+                           description.bodies[ev.gimbal_lock_body].name +
+                           "' is at gimbal lock (cos(theta) = 0), where the mass matrix "
+                           "in roll-pitch-yaw coordinates is singular");
+}
+
 }  // namespace
 
 // ---- construction ----------------------------------------------------------------------
@@ -524,12 +534,7 @@ void Robot::forward_dynamics(ModelEvaluation& ev, const RefVec& tau, OutVec Xdd)
   check_workspace("forward_dynamics", ev);
   require_vector("forward_dynamics", "tau", tau, num_cables());
   require_size("forward_dynamics", "Xdd", Xdd.size(), num_coordinates());
-  if (ev.gimbal_lock_body >= 0) {
-    throw std::runtime_error("forward_dynamics fails: body '" +
-                             description_.bodies[ev.gimbal_lock_body].name +
-                             "' is at gimbal lock (cos(theta) = 0), where the mass matrix "
-                             "in roll-pitch-yaw coordinates is singular");
-  }
+  require_no_gimbal_lock("forward_dynamics", description_, ev);
   if (ev.Mt_llt.info() != Eigen::Success) {
     throw std::runtime_error("forward_dynamics fails: the motor-augmented mass matrix Mt is "
                              "not positive definite");
@@ -561,12 +566,7 @@ void Robot::forward_dynamics_tensions(ModelEvaluation& ev, const RefVec& T, OutV
   check_workspace("forward_dynamics_tensions", ev);
   require_vector("forward_dynamics_tensions", "T", T, num_cables());
   require_size("forward_dynamics_tensions", "Xdd", Xdd.size(), num_coordinates());
-  if (ev.gimbal_lock_body >= 0) {
-    throw std::runtime_error("forward_dynamics_tensions fails: body '" +
-                             description_.bodies[ev.gimbal_lock_body].name +
-                             "' is at gimbal lock (cos(theta) = 0), where the mass matrix "
-                             "in roll-pitch-yaw coordinates is singular");
-  }
+  require_no_gimbal_lock("forward_dynamics_tensions", description_, ev);
   Xdd.noalias() = ev.L.transpose() * T;
   Xdd += ev.h;
   Xdd += ev.D;

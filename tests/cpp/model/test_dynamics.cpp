@@ -397,10 +397,23 @@ TEST(Dynamics, GimbalLockIsReportedNotSolved) {
   const Robot r = load_robot("single_stage");
   Eigen::VectorXd X = r.home();
   X[4] = M_PI / 2;
-  EXPECT_THROW(r.forward_dynamics(X, Eigen::VectorXd::Zero(6), Eigen::VectorXd::Zero(6)),
-               std::runtime_error);
-  EXPECT_THROW(r.forward_dynamics_tensions(X, Eigen::VectorXd::Zero(6), Eigen::VectorXd::Zero(6)),
-               std::runtime_error);
+  const Eigen::VectorXd zero = Eigen::VectorXd::Zero(6);
+  const std::string body = "fails: body '" + r.description().bodies[0].name +
+                           "' is at gimbal lock (cos(theta) = 0)";
+  try {
+    r.forward_dynamics(X, zero, zero);
+    ADD_FAILURE() << "forward_dynamics: expected std::runtime_error";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("forward_dynamics " + body), std::string::npos)
+        << e.what();
+  }
+  try {
+    r.forward_dynamics_tensions(X, zero, zero);
+    ADD_FAILURE() << "forward_dynamics_tensions: expected std::runtime_error";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("forward_dynamics_tensions " + body), std::string::npos)
+        << e.what();
+  }
 }
 
 TEST(Dynamics, RejectsBadArguments) {
