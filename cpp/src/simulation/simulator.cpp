@@ -10,6 +10,7 @@
 #include <limits>
 #include <sstream>
 #include <stdexcept>
+#include <type_traits>
 
 #include "cablerobot/simulation/monitors.hpp"
 
@@ -196,19 +197,13 @@ class Recorder {
         tensions_(VectorXd::Zero(m_)),
         acceleration_(VectorXd::Zero(n_)) {
     SimulationResult& r = result;
-    r.t.resize(capacity);
-    r.X.resize(capacity, n_);
-    r.Xd.resize(capacity, n_);
-    r.X_desired.resize(capacity, n_);
-    r.torques.resize(capacity, m_);
-    r.tensions.resize(capacity, m_);
-    r.motor_speeds.resize(capacity, m_);
-    r.torque_margin.resize(capacity, m_);
-    r.min_tension.resize(capacity);
-    r.min_tension_cable.resize(capacity);
-    r.min_cable_distance.resize(capacity);
-    r.cable_pair.resize(capacity, 2);
-    r.position_error.resize(capacity);
+    for_each_record(r, [capacity](auto& array, Eigen::Index cols) {
+      if constexpr (std::decay_t<decltype(array)>::ColsAtCompileTime == 1) {
+        array.resize(capacity);
+      } else {
+        array.resize(capacity, cols);
+      }
+    });
     for (int k = 0; k < m_; ++k) {
       const Motor& motor = robot.description().cables[k].motor;
       stall_.push_back(motor.stall_torque);
@@ -292,26 +287,38 @@ class Recorder {
   }
 
   void finish() {
-    SimulationResult& r = result;
-    r.t.conservativeResize(rows);
-    r.X.conservativeResize(rows, n_);
-    r.Xd.conservativeResize(rows, n_);
-    r.X_desired.conservativeResize(rows, n_);
-    r.torques.conservativeResize(rows, m_);
-    r.tensions.conservativeResize(rows, m_);
-    r.motor_speeds.conservativeResize(rows, m_);
-    r.torque_margin.conservativeResize(rows, m_);
-    r.min_tension.conservativeResize(rows);
-    r.min_tension_cable.conservativeResize(rows);
-    r.min_cable_distance.conservativeResize(rows);
-    r.cable_pair.conservativeResize(rows, 2);
-    r.position_error.conservativeResize(rows);
+    for_each_record(result, [this](auto& array, Eigen::Index cols) {
+      if constexpr (std::decay_t<decltype(array)>::ColsAtCompileTime == 1) {
+        array.conservativeResize(rows);
+      } else {
+        array.conservativeResize(rows, cols);
+      }
+    });
   }
 
   SimulationResult result;
   int rows = 0;
 
  private:
+  // Calls f(array, columns) for every per-sample array of the result (one row per sample), so
+  // that sizing them at the start and trimming them at the end cannot disagree.
+  template <class F>
+  void for_each_record(SimulationResult& r, F&& f) const {
+    f(r.t, 1);
+    f(r.X, n_);
+    f(r.Xd, n_);
+    f(r.X_desired, n_);
+    f(r.torques, m_);
+    f(r.tensions, m_);
+    f(r.motor_speeds, m_);
+    f(r.torque_margin, m_);
+    f(r.min_tension, 1);
+    f(r.min_tension_cable, 1);
+    f(r.min_cable_distance, 1);
+    f(r.cable_pair, 2);
+    f(r.position_error, 1);
+  }
+
   const Robot& robot_;
   int n_, m_;
   CableInterference interference_;
