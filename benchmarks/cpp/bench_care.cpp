@@ -12,11 +12,15 @@
 #include <Eigen/Dense>
 
 #include "cablerobot/solvers/care.hpp"
+#include "timing.hpp"
 
 using cablerobot::solvers::CareSolver;
 using Eigen::MatrixXd;
 
 namespace {
+
+using cablerobot_bench::median;
+using cablerobot_bench::now_us;
 
 struct Sequence {
   MatrixXd A21, dA21, A22, B2, dB2;
@@ -48,18 +52,6 @@ struct Sequence {
     B.bottomRows(h) = B2 + s * dB2;
   }
 };
-
-// CPU time of this thread in microseconds (a shared machine's load does not count).
-double now_us() {
-  timespec t{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
-  return 1e6 * static_cast<double>(t.tv_sec) + 1e-3 * static_cast<double>(t.tv_nsec);
-}
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
 
 }  // namespace
 

@@ -14,11 +14,15 @@
 #include <Eigen/Dense>
 
 #include "cablerobot/solvers/lyapunov.hpp"
+#include "timing.hpp"
 
 using cablerobot::solvers::solve_schur_lyapunov;
 using Eigen::MatrixXd;
 
 namespace {
+
+using cablerobot_bench::median;
+using cablerobot_bench::now_us;
 
 // Quasi-triangular T with exact zeros below its blocks, as LAPACK's dgees returns it.
 MatrixXd random_schur_form(int n, unsigned seed) {
@@ -35,18 +39,6 @@ MatrixXd random_schur_form(int n, unsigned seed) {
   for (int j = 0; j + 1 < n; ++j)
     if (std::abs(T(j + 1, j)) < 1e-14 * T.norm()) T(j + 1, j) = 0.0;
   return T;
-}
-
-// CPU time of this thread in microseconds (a shared machine's load does not count).
-double now_us() {
-  timespec t{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
-  return 1e6 * static_cast<double>(t.tv_sec) + 1e-3 * static_cast<double>(t.tv_nsec);
-}
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
 }
 
 }  // namespace

@@ -14,6 +14,7 @@
 #include <Eigen/Dense>
 
 #include "cablerobot/solvers/real_schur.hpp"
+#include "timing.hpp"
 
 extern "C" void dgees_(const char* jobvs, const char* sort, int (*select)(const double*, const double*),
                        const int* n, double* a, const int* lda, int* sdim, double* wr, double* wi,
@@ -22,18 +23,10 @@ extern "C" void dgees_(const char* jobvs, const char* sort, int (*select)(const 
 
 namespace {
 
+using cablerobot_bench::median;
+using cablerobot_bench::now_us;
+
 using Eigen::MatrixXd;
-
-double now_us() {
-  timespec t{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
-  return 1e6 * static_cast<double>(t.tv_sec) + 1e-3 * static_cast<double>(t.tv_nsec);
-}
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
 
 // Hamiltonian-like test matrices: [[A, -G], [-Q, -A^T]] of the dual-stage block shape for
 // size 48, and closed-loop-like A - B K (stable, complex pairs) for size 24.
