@@ -14,6 +14,7 @@
 #include <Eigen/Dense>
 
 #include "cablerobot/solvers/lyapunov.hpp"
+#include "cablerobot/solvers/real_schur.hpp"
 #include "timing.hpp"
 
 using cablerobot::solvers::solve_schur_lyapunov;
@@ -24,20 +25,18 @@ namespace {
 using cablerobot_bench::median;
 using cablerobot_bench::now_us;
 
-// Quasi-triangular T with exact zeros below its blocks, as LAPACK's dgees returns it.
+// Real Schur form of a random stable matrix (exact zeros below the blocks, as the CARE's).
 MatrixXd random_schur_form(int n, unsigned seed) {
   std::mt19937 rng(seed);
   std::normal_distribution<double> normal;
   MatrixXd M(n, n);
   for (int j = 0; j < n; ++j)
     for (int i = 0; i < n; ++i) M(i, j) = normal(rng);
-  M -= (Eigen::EigenSolver<MatrixXd>(M, false).eigenvalues().real().maxCoeff() + 0.5) *
-       MatrixXd::Identity(n, n);
-  MatrixXd T = Eigen::RealSchur<MatrixXd>(M).matrixT();
-  for (int j = 0; j < n; ++j)
-    for (int i = j + 2; i < n; ++i) T(i, j) = 0.0;
-  for (int j = 0; j + 1 < n; ++j)
-    if (std::abs(T(j + 1, j)) < 1e-14 * T.norm()) T(j + 1, j) = 0.0;
+  cablerobot::solvers::RealSchurForm schur(n);
+  schur.compute(M, false);
+  // M - s I has the Schur form T - s I: shift the spectrum to max Re = -0.5.
+  MatrixXd T = schur.matrix_t();
+  T.diagonal().array() -= schur.eigenvalues_real().maxCoeff() + 0.5;
   return T;
 }
 

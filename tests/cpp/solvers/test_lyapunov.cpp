@@ -1,6 +1,7 @@
 // solve_schur_lyapunov against the Kronecker form (I (x) T^T + T^T (x) I) vec(Y) = vec(C), and
 // against a manufactured solution where the Kronecker system is too large.
 #include "cablerobot/solvers/lyapunov.hpp"
+#include "cablerobot/solvers/real_schur.hpp"
 
 #include <gtest/gtest.h>
 
@@ -13,21 +14,18 @@ namespace {
 
 using Eigen::MatrixXd;
 
-// Real Schur form of a random stable matrix, with 2x2 blocks standardised as LAPACK's are not
-// needed: any quasi-triangular T with exact zeros below its blocks works.
+// Real Schur form of a random stable matrix (RealSchurForm: exact zeros below the blocks).
 MatrixXd random_schur_form(int n, unsigned seed) {
   std::mt19937 rng(seed);
   std::normal_distribution<double> normal;
   MatrixXd M(n, n);
   for (int j = 0; j < n; ++j)
     for (int i = 0; i < n; ++i) M(i, j) = normal(rng);
-  M -= (Eigen::EigenSolver<MatrixXd>(M, false).eigenvalues().real().maxCoeff() + 0.5) *
-       MatrixXd::Identity(n, n);
-  MatrixXd T = Eigen::RealSchur<MatrixXd>(M).matrixT();
-  for (int j = 0; j < n; ++j)
-    for (int i = j + 2; i < n; ++i) T(i, j) = 0.0;
-  for (int j = 0; j + 1 < n; ++j)  // Eigen leaves tiny subdiagonals where LAPACK has zeros
-    if (std::abs(T(j + 1, j)) < 1e-14 * T.norm()) T(j + 1, j) = 0.0;
+  cablerobot::solvers::RealSchurForm schur(n);
+  schur.compute(M, false);
+  // M - s I has the Schur form T - s I: shift the spectrum to max Re = -0.5.
+  MatrixXd T = schur.matrix_t();
+  T.diagonal().array() -= schur.eigenvalues_real().maxCoeff() + 0.5;
   return T;
 }
 
