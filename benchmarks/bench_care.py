@@ -25,11 +25,10 @@ from typing import Callable, List, Optional, Sequence, Tuple
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
+import cablerobot  # noqa: E402
 import numpy as np  # noqa: E402
 import scipy.linalg as sla  # noqa: E402
 from threadpoolctl import threadpool_limits  # noqa: E402
-
-import cablerobot  # noqa: E402
 
 try:
     import slycot  # noqa: E402
@@ -53,8 +52,9 @@ def dual_stage_random_pairs(count: int, seed: int = 0, half: int = 12) -> List[P
     return pairs
 
 
-def dual_stage_slow_sequence(steps: int, seed: int = 1, half: int = 12,
-                             rate: float = 1e-3) -> List[Pair]:
+def dual_stage_slow_sequence(
+    steps: int, seed: int = 1, half: int = 12, rate: float = 1e-3
+) -> List[Pair]:
     """(A, B) varying slowly and smoothly: A21(t), B2(t) drift by ~rate (relative) per step."""
     rng = np.random.default_rng(seed)
     A21, dA21 = 10.0 * rng.standard_normal((half, half)), rng.standard_normal((half, half))
@@ -70,8 +70,9 @@ def dual_stage_slow_sequence(steps: int, seed: int = 1, half: int = 12,
     return pairs
 
 
-def paper_path_pairs(steps: int, rate_hz: float = 1000.0, start: float = 0.0,
-                     payload: float = 0.0) -> List[Pair]:
+def paper_path_pairs(
+    steps: int, rate_hz: float = 1000.0, start: float = 0.0, payload: float = 0.0
+) -> List[Pair]:
     """The SDRE's state-dependent (A(x), B(x)) of the built-in dual_stage robot along the paper's
     path (its desired states x = [X; X'], sampled at the gain-update rate)."""
     robot = cablerobot.load_robot("dual_stage")
@@ -89,8 +90,10 @@ def relative_residual(A, B, Q, R, X) -> float:
     G = B @ np.linalg.solve(R, B.T)
     P = X @ A
     XGX = X @ G @ X
-    return float(np.linalg.norm(P + P.T - XGX + Q)
-                 / (np.linalg.norm(Q) + 2 * np.linalg.norm(P) + np.linalg.norm(XGX)))
+    return float(
+        np.linalg.norm(P + P.T - XGX + Q)
+        / (np.linalg.norm(Q) + 2 * np.linalg.norm(P) + np.linalg.norm(XGX))
+    )
 
 
 def sb02md(A, B, Q, R):
@@ -115,9 +118,13 @@ def median_time(call: Callable[[], object], repeats: int) -> float:
     return float(np.median(times))
 
 
-def run_benchmark(pairs: Sequence[Pair], sequence: Optional[Sequence[Pair]] = None,
-                  Q: Optional[np.ndarray] = None, R: Optional[np.ndarray] = None,
-                  repeats: int = 5) -> dict:
+def run_benchmark(
+    pairs: Sequence[Pair],
+    sequence: Optional[Sequence[Pair]] = None,
+    Q: Optional[np.ndarray] = None,
+    R: Optional[np.ndarray] = None,
+    repeats: int = 5,
+) -> dict:
     """Time all solvers on the same problems.
 
     Parameters
@@ -151,8 +158,9 @@ def run_benchmark(pairs: Sequence[Pair], sequence: Optional[Sequence[Pair]] = No
         for _ in range(repeats):
             for name, solve in solvers.items():
                 times[name].append(median_time(lambda: solve(A, B), 1))
-    results = {name: (float(np.median(times[name])), float(np.max(residuals[name])))
-               for name in solvers}
+    results = {
+        name: (float(np.median(times[name])), float(np.max(residuals[name]))) for name in solvers
+    }
     # Warm: one solver along the sequence.
     solver = cablerobot.CareSolver()
     solver.solve(*sequence[0], Q, R)
@@ -171,16 +179,21 @@ def run_benchmark(pairs: Sequence[Pair], sequence: Optional[Sequence[Pair]] = No
     results["cablerobot warm step"] = (float(np.median(times)), float(np.max(residuals)))
     results["_scipy_on_sequence"] = float(np.median(scipy_times))
     results["_warm_stats"] = dict(
-        iterations=float(np.mean(iterations)), factorizations=float(np.mean(factorizations)),
-        fallbacks=fallbacks, steps=len(sequence) - 1)
+        iterations=float(np.mean(iterations)),
+        factorizations=float(np.mean(factorizations)),
+        fallbacks=fallbacks,
+        steps=len(sequence) - 1,
+    )
     # Warm sequence against SciPy on the same sequence (agreement).
     X_ref = sla.solve_continuous_are(*sequence[-1], Q, R)
-    results["_warm_difference"] = float(np.linalg.norm(solver.solution - X_ref)
-                                        / np.linalg.norm(X_ref))
+    results["_warm_difference"] = float(
+        np.linalg.norm(solver.solution - X_ref) / np.linalg.norm(X_ref)
+    )
     return results
 
 
 # ---- badly scaled problems -------------------------------------------------------------------
+
 
 def badly_scaled_problem(rng, n: int = 8, m: int = 4, span: float = 6.0):
     """Random problem seen through x = T z, T = diag(10^k), k in [-span/2, span/2]: entries of
@@ -232,9 +245,11 @@ def badly_scaled(count: int) -> Optional[dict]:
         X_ref = reference_solution(A, B, Q, R, sla.solve_continuous_are(A, B, Q, R))
         # Entrywise error relative to sqrt(x_ii x_jj) (the scale of each entry).
         scale = np.sqrt(np.outer(np.diag(X_ref), np.diag(X_ref)))
-        for name, solve in (("cablerobot cold", cablerobot.solve_care),
-                            ("scipy", sla.solve_continuous_are),
-                            ("slycot SB02MD", sb02md if slycot is not None else None)):
+        for name, solve in (
+            ("cablerobot cold", cablerobot.solve_care),
+            ("scipy", sla.solve_continuous_are),
+            ("slycot SB02MD", sb02md if slycot is not None else None),
+        ):
             if solve is None:
                 continue
             X = solve(A, B, Q, R)
@@ -250,29 +265,41 @@ def main(argv: Optional[Sequence[str]] = None) -> None:
     with threadpool_limits(1):
         path = paper_path_pairs(steps)
         cases = [
-            ("dual_stage SDRE along the paper's path (1 kHz)",
-             path[:: max(1, steps // count)], path),
-            ("random, dual-stage block shape", dual_stage_random_pairs(count),
-             dual_stage_slow_sequence(steps)),
+            (
+                "dual_stage SDRE along the paper's path (1 kHz)",
+                path[:: max(1, steps // count)],
+                path,
+            ),
+            (
+                "random, dual-stage block shape",
+                dual_stage_random_pairs(count),
+                dual_stage_slow_sequence(steps),
+            ),
         ]
-        all_results = [(title, run_benchmark(pairs, sequence, repeats=repeats))
-                       for title, pairs, sequence in cases]
+        all_results = [
+            (title, run_benchmark(pairs, sequence, repeats=repeats))
+            for title, pairs, sequence in cases
+        ]
         scaled_errors = badly_scaled(scaled)
     for title, results in all_results:
         report(title, results, count, steps)
     if scaled_errors is None:
         print("badly scaled: skipped (pip install mpmath)")
     else:
-        print(f"badly scaled (entries 1e-6..1e6, n = 8, {scaled} problems): max_ij "
-              "|X - X_ref| / sqrt(x_ii x_jj), median / max")
+        print(
+            f"badly scaled (entries 1e-6..1e6, n = 8, {scaled} problems): max_ij "
+            "|X - X_ref| / sqrt(x_ii x_jj), median / max"
+        )
         for name, (med, worst) in scaled_errors.items():
             print(f"  {name:22s} {med:9.1e} {worst:9.1e}")
 
 
 def report(title: str, results: dict, count: int, steps: int) -> None:
     scipy_time = results["scipy"][0]
-    print(f"CARE, 24 states, 12 inputs: {title}; {count} cold problems, warm sequence of "
-          f"{steps} steps; BLAS threads = 1, thread CPU time")
+    print(
+        f"CARE, 24 states, 12 inputs: {title}; {count} cold problems, warm sequence of "
+        f"{steps} steps; BLAS threads = 1, thread CPU time"
+    )
     print(f"{'solver':24s} {'median [us]':>12s} {'SciPy / this':>13s} {'max rel. residual':>18s}")
     for name in ("cablerobot cold", "cablerobot warm step", "scipy", "slycot SB02MD"):
         if name not in results:
@@ -282,14 +309,20 @@ def report(title: str, results: dict, count: int, steps: int) -> None:
         # The warm step is compared with SciPy timed on the same sequence, interleaved.
         reference = results["_scipy_on_sequence"] if name.endswith("warm step") else scipy_time
         print(f"{name:24s} {t * 1e6:12.1f} {reference / t:13.1f} {r:18.1e}")
-    print(f"(SciPy on the warm sequence, interleaved with it: "
-          f"{results['_scipy_on_sequence'] * 1e6:.1f} us)")
+    print(
+        f"(SciPy on the warm sequence, interleaved with it: "
+        f"{results['_scipy_on_sequence'] * 1e6:.1f} us)"
+    )
     stats = results["_warm_stats"]
-    print(f"warm: {stats['iterations']:.2f} Newton corrections and {stats['factorizations']:.2f} "
-          f"closed-loop Schur forms per step, {stats['fallbacks']} fallbacks in "
-          f"{stats['steps']} steps; last X vs SciPy: {results['_warm_difference']:.1e}")
+    print(
+        f"warm: {stats['iterations']:.2f} Newton corrections and {stats['factorizations']:.2f} "
+        f"closed-loop Schur forms per step, {stats['fallbacks']} fallbacks in "
+        f"{stats['steps']} steps; last X vs SciPy: {results['_warm_difference']:.1e}"
+    )
     if "slycot SB02MD" in results:
-        print(f"cold / SB02MD time: {results['cablerobot cold'][0] / results['slycot SB02MD'][0]:.2f}")
+        print(
+            f"cold / SB02MD time: {results['cablerobot cold'][0] / results['slycot SB02MD'][0]:.2f}"
+        )
     print()
 
 

@@ -49,17 +49,27 @@ def main() -> None:
             ctx.__exit__(None, None, None)
     res = results[-1]
     run_walls = [s.wall_time for r in results for s in r.history if not s.repeated]
-    complete = [s.wall_time for r in results for s in r.history
-                if s.feasible and not s.stopped_early and not s.repeated]
+    complete = [
+        s.wall_time
+        for r in results
+        for s in r.history
+        if s.feasible and not s.stopped_early and not s.repeated
+    ]
     search = statistics.median(walls)
     one_run = statistics.median(complete) if complete else statistics.median(run_walls)
-    print(f"bench_dlcc: robot {args.robot}, paper path (B fixed at z = -0.20 m), SDRE, "
-          f"tolerance {args.tolerance:g} kg")
-    print(f"  DLCC                     {res.payload_kg:.4f} kg  (binding: "
-          f"{res.binding.describe() if res.binding else res.status})")
+    print(
+        f"bench_dlcc: robot {args.robot}, paper path (B fixed at z = -0.20 m), SDRE, "
+        f"tolerance {args.tolerance:g} kg"
+    )
+    print(
+        f"  DLCC                     {res.payload_kg:.4f} kg  (binding: "
+        f"{res.binding.describe() if res.binding else res.status})"
+    )
     print(f"  search wall time median  {search:.2f} s over {args.repeat} search(es)")
-    print(f"  closed-loop runs         {res.num_runs}  "
-          f"({sum(s.stopped_early for s in res.history)} stopped early at a violation)")
+    print(
+        f"  closed-loop runs         {res.num_runs}  "
+        f"({sum(s.stopped_early for s in res.history)} stopped early at a violation)"
+    )
     print(f"  one complete run median  {one_run:.2f} s")
     print(f"  ratio search / one run   {search / one_run:.2f}")
 

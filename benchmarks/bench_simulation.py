@@ -36,21 +36,25 @@ import time
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-import numpy as np  # noqa: E402
-
 import cablerobot  # noqa: E402
+import numpy as np  # noqa: E402
 
 try:  # pin BLAS even if numpy was imported with more threads
     from threadpoolctl import threadpool_limits  # noqa: E402
 except ImportError:  # pragma: no cover - optional
     threadpool_limits = None
 
-PAYLOAD = 0.5          # kg on the end-effector (1.09 kg), known to the controller
+PAYLOAD = 0.5  # kg on the end-effector (1.09 kg), known to the controller
 Q_WEIGHT, R_WEIGHT = 100.0, 0.1
 
 
-def paper_path_sdre_pairs(count: int = 200, payload: float = PAYLOAD, model_payload: float = 0.25,
-                          robot_name: str = "dual_stage", duration: float = 20.0):
+def paper_path_sdre_pairs(
+    count: int = 200,
+    payload: float = PAYLOAD,
+    model_payload: float = 0.25,
+    robot_name: str = "dual_stage",
+    duration: float = 20.0,
+):
     """The SDRE's state-dependent (A, B) pairs along a closed-loop run on the paper's path.
 
     The run is an SDRE simulation of `robot_name` on the paper's path (plant payload
@@ -64,8 +68,13 @@ def paper_path_sdre_pairs(count: int = 200, payload: float = PAYLOAD, model_payl
     pairs : list of (A, B), A (2n, 2n), B (2n, m)
     """
     robot = cablerobot.load_robot(robot_name)
-    result = cablerobot.simulate(robot, cablerobot.paper_path(duration=duration), "sdre",
-                                 payload=payload, model_payload=model_payload)
+    result = cablerobot.simulate(
+        robot,
+        cablerobot.paper_path(duration=duration),
+        "sdre",
+        payload=payload,
+        model_payload=model_payload,
+    )
     rows = np.linspace(0, len(result.t) - 1, count).round().astype(int)
     pairs = []
     for k in rows:
@@ -76,10 +85,17 @@ def paper_path_sdre_pairs(count: int = 200, payload: float = PAYLOAD, model_payl
 
 def write_pairs(path: str, count: int) -> None:
     times, pairs = paper_path_sdre_pairs(count)
-    np.savez(path, t=times, A=np.array([a for a, _ in pairs]), B=np.array([b for _, b in pairs]),
-             Q=Q_WEIGHT * np.eye(pairs[0][0].shape[0]), R=R_WEIGHT * np.eye(pairs[0][1].shape[1]))
-    print(f"wrote {len(pairs)} (A, B) pairs along the paper's path to {path} "
-          f"(arrays t, A, B, Q, R)")
+    np.savez(
+        path,
+        t=times,
+        A=np.array([a for a, _ in pairs]),
+        B=np.array([b for _, b in pairs]),
+        Q=Q_WEIGHT * np.eye(pairs[0][0].shape[0]),
+        R=R_WEIGHT * np.eye(pairs[0][1].shape[1]),
+    )
+    print(
+        f"wrote {len(pairs)} (A, B) pairs along the paper's path to {path} (arrays t, A, B, Q, R)"
+    )
 
 
 def compare_controllers() -> None:
@@ -96,21 +112,36 @@ def compare_controllers() -> None:
 
     K_home = gain(np.concatenate([robot.home, np.zeros(12)]), 0.25)
     X, Xd, _ = cablerobot.paper_path().evaluate(np.linspace(0.0, 20.0, 81), robot)
-    change = max(np.linalg.norm(gain(np.concatenate([a, b]), 0.25) - K_home) / np.linalg.norm(K_home)
-                 for a, b in zip(X, Xd))
-    print(f"SDRE gain along the paper's path vs the home gain: at most {100 * change:.1f} % "
-          "(relative Frobenius norm)")
-    cases = [("paper path, 0.5 kg carried, 0.25 kg assumed", cablerobot.paper_path(), 0.5, 0.25),
-             ("same, rotational variant", cablerobot.paper_path(rotation=True), 0.5, 0.25),
-             ("B following C", cablerobot.paper_path(middle="follow"), 0.5, 0.25),
-             ("2.5 kg carried, 0.25 kg assumed", cablerobot.paper_path(), 2.5, 0.25),
-             ("r = 0.15 m in 5 s, 0.5 / 0.25 kg", cablerobot.paper_path(radius=0.15, duration=5.0), 0.5, 0.25)]
+    change = max(
+        np.linalg.norm(gain(np.concatenate([a, b]), 0.25) - K_home) / np.linalg.norm(K_home)
+        for a, b in zip(X, Xd)
+    )
+    print(
+        f"SDRE gain along the paper's path vs the home gain: at most {100 * change:.1f} % "
+        "(relative Frobenius norm)"
+    )
+    cases = [
+        ("paper path, 0.5 kg carried, 0.25 kg assumed", cablerobot.paper_path(), 0.5, 0.25),
+        ("same, rotational variant", cablerobot.paper_path(rotation=True), 0.5, 0.25),
+        ("B following C", cablerobot.paper_path(middle="follow"), 0.5, 0.25),
+        ("2.5 kg carried, 0.25 kg assumed", cablerobot.paper_path(), 2.5, 0.25),
+        (
+            "r = 0.15 m in 5 s, 0.5 / 0.25 kg",
+            cablerobot.paper_path(radius=0.15, duration=5.0),
+            0.5,
+            0.25,
+        ),
+    ]
     names = ("sdre", "lqr", "computed_torque", "open_loop")
     print("| case | " + " | ".join(names) + " |")
     print("|---|" + "---|" * len(names))
     for label, path, payload, model in cases:
-        errors = [cablerobot.simulate(robot, path, name, payload=payload, model_payload=model)
-                  .summary["max_position_error"]["value"] for name in names]
+        errors = [
+            cablerobot.simulate(robot, path, name, payload=payload, model_payload=model).summary[
+                "max_position_error"
+            ]["value"]
+            for name in names
+        ]
         print(f"| {label} | " + " | ".join(f"{1e3 * e:.3f} mm" for e in errors) + " |")
 
 
@@ -156,13 +187,20 @@ def python_reference(robot, duration: float, rtol: float, atol: float, atol_velo
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--repeat", type=int, default=3, help="runs of the C++ simulation (median)")
-    parser.add_argument("--window", type=float, default=0.2,
-                        help="seconds of the path run by the Python reference (then scaled to 20 s)")
+    parser.add_argument(
+        "--window",
+        type=float,
+        default=0.2,
+        help="seconds of the path run by the Python reference (then scaled to 20 s)",
+    )
     parser.add_argument("--write-pairs", metavar="FILE.npz", help="write (A, B) pairs and exit")
     parser.add_argument("--pairs", type=int, default=200, help="number of pairs for --write-pairs")
-    parser.add_argument("--controllers", action="store_true",
-                        help="print the SDRE / LQR / computed torque / open loop comparison under "
-                             "payload uncertainty (docs/controllers.md) and exit")
+    parser.add_argument(
+        "--controllers",
+        action="store_true",
+        help="print the SDRE / LQR / computed torque / open loop comparison under "
+        "payload uncertainty (docs/controllers.md) and exit",
+    )
     args = parser.parse_args(argv)
     if threadpool_limits is not None:
         threadpool_limits(1)
@@ -175,8 +213,10 @@ def main(argv=None) -> int:
 
     robot = cablerobot.load_robot("dual_stage")
     path = cablerobot.paper_path()
-    print("cablerobot closed-loop benchmark: dual_stage, paper path 20 s, SDRE Q = 100 I, "
-          f"R = 0.1 I, payload {PAYLOAD} kg known, gain at 1 kHz; BLAS threads pinned to 1")
+    print(
+        "cablerobot closed-loop benchmark: dual_stage, paper path 20 s, SDRE Q = 100 I, "
+        f"R = 0.1 I, payload {PAYLOAD} kg known, gain at 1 kHz; BLAS threads pinned to 1"
+    )
 
     runs = []
     for _ in range(args.repeat):
@@ -188,53 +228,80 @@ def main(argv=None) -> int:
     result = sorted(runs, key=lambda r: r[0])[len(runs) // 2][1]
     g, f = result.gain_update_time_us, result.feedback_time_us
     print("\n1. C++ (cablerobot.simulate, timing='continuous')")
-    print(f"   whole 20 s run:        median {wall:.3f} s wall over {args.repeat} runs "
-          f"(min {min(walls):.3f}, max {max(walls):.3f})   target <= 3 s")
-    print(f"   per gain update:       median {g['median']:.1f} us, p99 {g['p99']:.1f} us, "
-          f"max {g['max']:.1f} us ({g['count']} updates)   target median <= 100 us")
-    print(f"   per feedback eval.:    median {f['median']:.2f} us, p99 {f['p99']:.2f} us, "
-          f"max {f['max']:.1f} us ({f['count']} evaluations)")
-    print(f"   integrator:            {result.integrator['steps']} steps, "
-          f"{result.integrator['rhs_evaluations']} + {result.integrator['jacobian_rhs_evaluations']} "
-          f"right-hand sides, {result.integrator['linear_solver_setups']} LU setups")
+    print(
+        f"   whole 20 s run:        median {wall:.3f} s wall over {args.repeat} runs "
+        f"(min {min(walls):.3f}, max {max(walls):.3f})   target <= 3 s"
+    )
+    print(
+        f"   per gain update:       median {g['median']:.1f} us, p99 {g['p99']:.1f} us, "
+        f"max {g['max']:.1f} us ({g['count']} updates)   target median <= 100 us"
+    )
+    print(
+        f"   per feedback eval.:    median {f['median']:.2f} us, p99 {f['p99']:.2f} us, "
+        f"max {f['max']:.1f} us ({f['count']} evaluations)"
+    )
+    print(
+        f"   integrator:            {result.integrator['steps']} steps, "
+        f"{result.integrator['rhs_evaluations']} + {result.integrator['jacobian_rhs_evaluations']} "
+        f"right-hand sides, {result.integrator['linear_solver_setups']} LU setups"
+    )
     print(f"   max position error:    {result.summary['max_position_error']['value']:.3e} m")
 
     start = time.perf_counter()
     exact = cablerobot.simulate(robot, path, "sdre", payload=PAYLOAD, timing="exact")
     wall_exact = time.perf_counter() - start
     print("\n2. timing='exact' (gain re-solved at every right-hand side)")
-    print(f"   whole 20 s run:        {wall_exact:.3f} s wall ({wall_exact / wall:.2f} x the default), "
-          f"{exact.controller_diagnostics['gain_updates']} CARE solves, "
-          f"{exact.integrator['steps']} steps")
-    print(f"   path difference:       max |X_exact - X_default| = {np.abs(exact.X - result.X).max():.2e} "
-          f"(m or rad); max error {exact.summary['max_position_error']['value']:.3e} m vs "
-          f"{result.summary['max_position_error']['value']:.3e} m")
+    print(
+        f"   whole 20 s run:        {wall_exact:.3f} s wall ({wall_exact / wall:.2f} x the default), "
+        f"{exact.controller_diagnostics['gain_updates']} CARE solves, "
+        f"{exact.integrator['steps']} steps"
+    )
+    print(
+        f"   path difference:       max |X_exact - X_default| = {np.abs(exact.X - result.X).max():.2e} "
+        f"(m or rad); max error {exact.summary['max_position_error']['value']:.3e} m vs "
+        f"{result.summary['max_position_error']['value']:.3e} m"
+    )
 
     window = args.window
-    py_wall, care_times, py_states = python_reference(robot, window, rtol=1e-8, atol=1e-10,
-                                                      atol_velocity=1e-7)
+    py_wall, care_times, py_states = python_reference(
+        robot, window, rtol=1e-8, atol=1e-10, atol_velocity=1e-7
+    )
     scaled = py_wall * 20.0 / window
     cpp_states = np.hstack([result.X, result.Xd])[: len(py_states)]  # both every 1 ms
-    print(f"\n3. Python reference (SciPy solve_continuous_are at 1 kHz + solve_ivp BDF), "
-          f"first {window:g} s timed, scaled to 20 s")
+    print(
+        f"\n3. Python reference (SciPy solve_continuous_are at 1 kHz + solve_ivp BDF), "
+        f"first {window:g} s timed, scaled to 20 s"
+    )
     print(f"   {window:g} s of path:         {py_wall:.2f} s wall  ->  20 s: ~{scaled:.0f} s")
-    print(f"   per gain update:       median {1e6 * np.median(care_times):.1f} us "
-          f"(SciPy CARE + the same (A, B))")
-    print(f"   path vs C++:           max |x_python - x_cpp| = {np.abs(py_states - cpp_states).max():.2e} "
-          f"over the window")
+    print(
+        f"   per gain update:       median {1e6 * np.median(care_times):.1f} us "
+        f"(SciPy CARE + the same (A, B))"
+    )
+    print(
+        f"   path vs C++:           max |x_python - x_cpp| = {np.abs(py_states - cpp_states).max():.2e} "
+        f"over the window"
+    )
     print("\nratios (same run):")
     print(f"   whole run:        Python reference / cablerobot = {scaled / wall:.0f} x")
-    print(f"   per gain update:  SciPy / cablerobot (median)   = "
-          f"{1e6 * np.median(care_times) / g['median']:.1f} x")
+    print(
+        f"   per gain update:  SciPy / cablerobot (median)   = "
+        f"{1e6 * np.median(care_times) / g['median']:.1f} x"
+    )
     print("\n| quantity | cablerobot | Python + SciPy reference | ratio |")
     print("|---|---|---|---|")
-    print(f"| 20 s paper path, SDRE, 1 kHz gain | {wall:.2f} s | ~{scaled:.0f} s (scaled from {window:g} s) "
-          f"| {scaled / wall:.0f} x |")
-    print(f"| gain update, median | {g['median']:.1f} us | {1e6 * np.median(care_times):.1f} us | "
-          f"{1e6 * np.median(care_times) / g['median']:.1f} x |")
+    print(
+        f"| 20 s paper path, SDRE, 1 kHz gain | {wall:.2f} s | ~{scaled:.0f} s (scaled from {window:g} s) "
+        f"| {scaled / wall:.0f} x |"
+    )
+    print(
+        f"| gain update, median | {g['median']:.1f} us | {1e6 * np.median(care_times):.1f} us | "
+        f"{1e6 * np.median(care_times) / g['median']:.1f} x |"
+    )
     print(f"| 'exact' timing, 20 s | {wall_exact:.2f} s | | |")
-    print(f"\ntargets: 20 s run <= 3 s: {'met' if wall <= 3.0 else 'NOT met'}; "
-          f"gain update median <= 100 us: {'met' if g['median'] <= 100.0 else 'NOT met'}")
+    print(
+        f"\ntargets: 20 s run <= 3 s: {'met' if wall <= 3.0 else 'NOT met'}; "
+        f"gain update median <= 100 us: {'met' if g['median'] <= 100.0 else 'NOT met'}"
+    )
     return 0
 
 

@@ -62,7 +62,8 @@ SimulationSettings simulation_settings(const py::dict& d) {
 }
 
 py::dict worst(const WorstSample& w) {
-  return py::dict("value"_a = w.value, "time"_a = w.time, "index"_a = w.index, "index2"_a = w.index2);
+  return py::dict("value"_a = w.value, "time"_a = w.time, "index"_a = w.index,
+                  "index2"_a = w.index2);
 }
 
 py::dict timing(const TimingStatistics& s) {
@@ -87,10 +88,10 @@ py::dict result_dict(const Robot& robot, const SimulationResult& r) {
   out["position_error"] = r.position_error;
   out["stopped_early"] = r.stopped_early;
   if (r.has_violation) {
-    out["violation"] = py::dict("limit"_a = r.violation.limit, "time"_a = r.violation.time,
-                                "value"_a = r.violation.value,
-                                "limit_value"_a = r.violation.limit_value,
-                                "index"_a = r.violation.index, "index2"_a = r.violation.index2);
+    out["violation"] =
+        py::dict("limit"_a = r.violation.limit, "time"_a = r.violation.time,
+                 "value"_a = r.violation.value, "limit_value"_a = r.violation.limit_value,
+                 "index"_a = r.violation.index, "index2"_a = r.violation.index2);
   } else {
     out["violation"] = py::none();
   }
@@ -101,20 +102,21 @@ py::dict result_dict(const Robot& robot, const SimulationResult& r) {
                             "max_abs_torque"_a = worst(r.max_abs_torque));
   out["gain_update_time_us"] = timing(r.gain_update_time);
   out["feedback_time_us"] = timing(r.feedback_time);
-  out["controller_diagnostics"] = py::dict(
-      "gain_updates"_a = r.controller.gain_updates, "care_fallbacks"_a = r.controller.care_fallbacks,
-      "care_iterations"_a = r.controller.care_iterations,
-      "max_care_residual"_a = r.controller.max_care_residual,
-      "gravity_terms_dropped"_a = r.controller.gravity_terms_dropped);
+  out["controller_diagnostics"] =
+      py::dict("gain_updates"_a = r.controller.gain_updates,
+               "care_fallbacks"_a = r.controller.care_fallbacks,
+               "care_iterations"_a = r.controller.care_iterations,
+               "max_care_residual"_a = r.controller.max_care_residual,
+               "gravity_terms_dropped"_a = r.controller.gravity_terms_dropped);
   const CvodeStatistics& s = r.integrator;
-  out["integrator"] = py::dict(
-      "steps"_a = s.steps, "rhs_evaluations"_a = s.rhs_evaluations,
-      "jacobian_rhs_evaluations"_a = s.jacobian_rhs_evaluations,
-      "jacobian_evaluations"_a = s.jacobian_evaluations,
-      "linear_solver_setups"_a = s.linear_solver_setups,
-      "nonlinear_iterations"_a = s.nonlinear_iterations,
-      "nonlinear_convergence_failures"_a = s.nonlinear_convergence_failures,
-      "error_test_failures"_a = s.error_test_failures, "restarts"_a = s.reinitialisations);
+  out["integrator"] =
+      py::dict("steps"_a = s.steps, "rhs_evaluations"_a = s.rhs_evaluations,
+               "jacobian_rhs_evaluations"_a = s.jacobian_rhs_evaluations,
+               "jacobian_evaluations"_a = s.jacobian_evaluations,
+               "linear_solver_setups"_a = s.linear_solver_setups,
+               "nonlinear_iterations"_a = s.nonlinear_iterations,
+               "nonlinear_convergence_failures"_a = s.nonlinear_convergence_failures,
+               "error_test_failures"_a = s.error_test_failures, "restarts"_a = s.reinitialisations);
   out["max_spectral_radius"] = r.max_spectral_radius;
   out["wall_time_s"] = r.wall_time_s;
   out["columns"] = sample_column_names(robot);
@@ -163,9 +165,8 @@ void bind_simulation(py::module_& m) {
   m.def(
       "_paper_path",
       [](const Robot& robot, bool rotation, const std::string& middle,
-         const Eigen::Vector3d& middle_offset, double middle_scale, double duration,
-         double radius, const Eigen::Vector3d& center,
-         std::shared_ptr<Trajectory> middle_trajectory) {
+         const Eigen::Vector3d& middle_offset, double middle_scale, double duration, double radius,
+         const Eigen::Vector3d& center, std::shared_ptr<Trajectory> middle_trajectory) {
         PaperPathSettings s;
         s.rotation = rotation;
         s.middle = parse_middle_motion(middle);

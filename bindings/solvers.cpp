@@ -22,8 +22,9 @@ using solvers::CareSolver;
 using ConstRef = Eigen::Ref<const Eigen::MatrixXd>;
 
 py::tuple info_state(const CareInfo& i) {
-  return py::make_tuple(i.relative_residual, i.iterations, i.refinements, i.closed_loop_factorizations,
-                        i.warm_start, i.predicted, i.initial_residual, i.schur_method, i.fallback, static_cast<int>(i.fallback_reason),
+  return py::make_tuple(i.relative_residual, i.iterations, i.refinements,
+                        i.closed_loop_factorizations, i.warm_start, i.predicted, i.initial_residual,
+                        i.schur_method, i.fallback, static_cast<int>(i.fallback_reason),
                         i.closed_loop_abscissa, i.lyapunov_certified, i.hamiltonian_gap,
                         i.u11_rcond, i.asymmetry, i.balance_spread);
 }
@@ -51,8 +52,8 @@ CareInfo info_from_state(const py::tuple& t) {
 }
 
 py::tuple options_state(const CareOptions& o) {
-  return py::make_tuple(o.tolerance, o.max_iterations, o.max_refinements, o.balance,
-                        o.reuse_schur, o.extrapolate);
+  return py::make_tuple(o.tolerance, o.max_iterations, o.max_refinements, o.balance, o.reuse_schur,
+                        o.extrapolate);
 }
 
 CareOptions options_from_state(const py::tuple& t) {
@@ -188,12 +189,13 @@ void bind_solvers(py::module_& m) {
       .def_property_readonly("info", [](const CareSolver& s) { return s.info(); })
       .def_property_readonly("has_solution", &CareSolver::has_solution)
       .def_property_readonly("options", &CareSolver::options)
-      .def("closed_loop_abscissa", [](CareSolver& s) {
-        if (!s.has_solution())
-          throw std::invalid_argument(
-              "CareSolver.closed_loop_abscissa fails: no solution yet (call solve first)");
-        return s.closed_loop_abscissa();
-      })
+      .def("closed_loop_abscissa",
+           [](CareSolver& s) {
+             if (!s.has_solution())
+               throw std::invalid_argument(
+                   "CareSolver.closed_loop_abscissa fails: no solution yet (call solve first)");
+             return s.closed_loop_abscissa();
+           })
       .def("reset", &CareSolver::reset);
 }
 

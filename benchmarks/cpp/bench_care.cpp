@@ -2,10 +2,10 @@
 // steps along a slowly varying sequence of 24-state, 12-input problems of the dual-stage block
 // shape. Run with OPENBLAS_NUM_THREADS=1: ./build/cpp/cpp/bench_care [steps [rate [tolerance]]]
 #include <algorithm>
-#include <ctime>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <random>
 #include <vector>
 
@@ -88,9 +88,9 @@ int main(int argc, char** argv) {
   }
   std::printf("cold (Schur) median %.1f us, residual of last %.1e\n", median(cold_times),
               cold.info().relative_residual);
-  std::printf("warm step median %.1f us; per step %.2f corrections, %.2f closed-loop Schur "
-              "forms; %d fallbacks; worst residual %.1e\n",
-              median(warm_times), iterations / (steps - 1), factorizations / (steps - 1),
-              fallbacks, worst);
+  std::printf(
+      "warm step median %.1f us; per step %.2f corrections, %.2f closed-loop Schur "
+      "forms; %d fallbacks; worst residual %.1e\n",
+      median(warm_times), iterations / (steps - 1), factorizations / (steps - 1), fallbacks, worst);
   return 0;
 }

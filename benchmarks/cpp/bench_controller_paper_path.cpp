@@ -34,20 +34,27 @@ int main(int argc, char** argv) {
   s.atol = atol;
   s.gain_rate = gain_rate;
   const SimulationResult r = simulate(robot, *path, c, s);
-  std::printf("%s %s %g s (payload 0.5 kg, model 0.25 kg)%s rtol %g atol %g gain %g Hz: wall %.3f s\n",
-              controller.c_str(), timing.c_str(), duration, restart ? " restart" : "", rtol, atol,
-              gain_rate, r.wall_time_s);
-  std::printf("  gain update: n %ld median %.2f us p99 %.2f us max %.2f us\n", r.gain_update_time.count,
-              r.gain_update_time.median_us, r.gain_update_time.p99_us, r.gain_update_time.max_us);
-  std::printf("  feedback:    n %ld median %.3f us p99 %.3f us max %.3f us\n", r.feedback_time.count,
-              r.feedback_time.median_us, r.feedback_time.p99_us, r.feedback_time.max_us);
+  std::printf(
+      "%s %s %g s (payload 0.5 kg, model 0.25 kg)%s rtol %g atol %g gain %g Hz: wall %.3f s\n",
+      controller.c_str(), timing.c_str(), duration, restart ? " restart" : "", rtol, atol,
+      gain_rate, r.wall_time_s);
+  std::printf("  gain update: n %ld median %.2f us p99 %.2f us max %.2f us\n",
+              r.gain_update_time.count, r.gain_update_time.median_us, r.gain_update_time.p99_us,
+              r.gain_update_time.max_us);
+  std::printf("  feedback:    n %ld median %.3f us p99 %.3f us max %.3f us\n",
+              r.feedback_time.count, r.feedback_time.median_us, r.feedback_time.p99_us,
+              r.feedback_time.max_us);
   const CvodeStatistics& i = r.integrator;
-  std::printf("  cvode: steps %ld rhs %ld (+%ld jac) jacs %ld setups %ld newton %ld ncf %ld etf %ld restarts %ld\n",
-              i.steps, i.rhs_evaluations, i.jacobian_rhs_evaluations, i.jacobian_evaluations,
-              i.linear_solver_setups, i.nonlinear_iterations, i.nonlinear_convergence_failures,
-              i.error_test_failures, i.reinitialisations);
-  std::printf("  max position error %.3e m at %.3f s; min tension %.3f N; min margin %.4f N m; care fallbacks %ld\n",
-              r.max_position_error.value, r.max_position_error.time, r.min_tension_worst.value,
-              r.min_torque_margin.value, r.controller.care_fallbacks);
+  std::printf(
+      "  cvode: steps %ld rhs %ld (+%ld jac) jacs %ld setups %ld newton %ld ncf %ld etf %ld "
+      "restarts %ld\n",
+      i.steps, i.rhs_evaluations, i.jacobian_rhs_evaluations, i.jacobian_evaluations,
+      i.linear_solver_setups, i.nonlinear_iterations, i.nonlinear_convergence_failures,
+      i.error_test_failures, i.reinitialisations);
+  std::printf(
+      "  max position error %.3e m at %.3f s; min tension %.3f N; min margin %.4f N m; care "
+      "fallbacks %ld\n",
+      r.max_position_error.value, r.max_position_error.time, r.min_tension_worst.value,
+      r.min_torque_margin.value, r.controller.care_fallbacks);
   return 0;
 }

@@ -71,12 +71,20 @@ int main(int argc, char** argv) {
     sink = sink + out[0];
   });
   report("evaluate + forward_dynamics (workspace)", both, both.median);
-  report("evaluate", measure([&] { robot.evaluate(X, Xd, 0.5, ws); sink = sink + ws.h[0]; }),
+  report("evaluate", measure([&] {
+           robot.evaluate(X, Xd, 0.5, ws);
+           sink = sink + ws.h[0];
+         }),
          both.median);
-  report("forward_dynamics (workspace, after evaluate)",
-         measure([&] { robot.forward_dynamics(ws, tau, out); sink = sink + out[0]; }), both.median);
-  report("inverse_dynamics (workspace, after evaluate)",
-         measure([&] { robot.inverse_dynamics(ws, Xdd, tensions, torques); sink = sink + torques[0]; }),
+  report("forward_dynamics (workspace, after evaluate)", measure([&] {
+           robot.forward_dynamics(ws, tau, out);
+           sink = sink + out[0];
+         }),
+         both.median);
+  report("inverse_dynamics (workspace, after evaluate)", measure([&] {
+           robot.inverse_dynamics(ws, Xdd, tensions, torques);
+           sink = sink + torques[0];
+         }),
          both.median);
   report("forward_dynamics (convenience, allocating)",
          measure([&] { sink = sink + robot.forward_dynamics(X, Xd, tau, 0.5)[0]; }), both.median);

@@ -63,8 +63,8 @@ int main(int argc, char** argv) {
       times.push_back((now_us() - t0) / batch);
     }
     const double residual = (T.transpose() * C + C * T - C0).norm() / C0.norm();
-    std::printf("n = %2d (%2d 2x2 blocks): median %6.2f us per call, residual %.1e%s\n", n,
-                blocks2, median(times), residual, ok ? "" : " (FAILED)");
+    std::printf("n = %2d (%2d 2x2 blocks): median %6.2f us per call, residual %.1e%s\n", n, blocks2,
+                median(times), residual, ok ? "" : " (FAILED)");
   }
   return 0;
 }

@@ -16,10 +16,11 @@
 #include "cablerobot/solvers/real_schur.hpp"
 #include "timing.hpp"
 
-extern "C" void dgees_(const char* jobvs, const char* sort, int (*select)(const double*, const double*),
-                       const int* n, double* a, const int* lda, int* sdim, double* wr, double* wi,
-                       double* vs, const int* ldvs, double* work, const int* lwork, int* bwork,
-                       int* info, std::size_t, std::size_t);
+extern "C" void dgees_(const char* jobvs, const char* sort,
+                       int (*select)(const double*, const double*), const int* n, double* a,
+                       const int* lda, int* sdim, double* wr, double* wi, double* vs,
+                       const int* ldvs, double* work, const int* lwork, int* bwork, int* info,
+                       std::size_t, std::size_t);
 
 namespace {
 

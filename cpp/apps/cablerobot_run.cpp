@@ -57,8 +57,8 @@ void print_summary(const cablerobot::Robot& robot, const cablerobot::Scenario& s
          cable_name(robot, r.min_cable_distance_worst.index).c_str(),
          cable_name(robot, r.min_cable_distance_worst.index2).c_str());
   if (r.has_violation) {
-    printf("first limit violation: %s at t = %.6g s (value %.6g, limit %.6g", r.violation.limit.c_str(),
-           r.violation.time, r.violation.value, r.violation.limit_value);
+    printf("first limit violation: %s at t = %.6g s (value %.6g, limit %.6g",
+           r.violation.limit.c_str(), r.violation.time, r.violation.value, r.violation.limit_value);
     if (r.violation.index >= 0) printf(", %s", cable_name(robot, r.violation.index).c_str());
     if (r.violation.index2 >= 0) printf(" / %s", cable_name(robot, r.violation.index2).c_str());
     printf(")\n");
@@ -111,7 +111,8 @@ int main(int argc, char** argv) {
   try {
     const cablerobot::Robot robot = cablerobot::load_robot(positional[0]);
     const cablerobot::Scenario scenario = cablerobot::read_scenario_file(positional[1], robot);
-    const cablerobot::TrajectoryPtr trajectory = cablerobot::make_trajectory(robot, scenario.trajectory);
+    const cablerobot::TrajectoryPtr trajectory =
+        cablerobot::make_trajectory(robot, scenario.trajectory);
     if (out.empty()) out = scenario.output;
     const cablerobot::SimulationResult result =
         cablerobot::simulate(robot, *trajectory, scenario.controller, scenario.simulation);

@@ -9,12 +9,11 @@ from __future__ import annotations
 
 from cablerobot._core import __version__
 from cablerobot.care import CareFallback, CareInfo, CareOptions, CareSolver, solve_care
-from cablerobot.errors import CareError, RobotFileError
-from cablerobot.model import Robot, builtin_robot_names, builtin_robot_toml, load_robot
-from cablerobot.errors import SimulationError
 from cablerobot.controllers import LQR, SDRE, ComputedTorque, OpenLoop
-from cablerobot.trajectories import PaperPath, SampledTrajectory, paper_path
+from cablerobot.errors import CareError, RobotFileError, SimulationError
+from cablerobot.model import Robot, builtin_robot_names, builtin_robot_toml, load_robot
 from cablerobot.simulation import SimulationResult, sdre_matrices, simulate
+from cablerobot.trajectories import PaperPath, SampledTrajectory, paper_path
 
 __all__ = [
     "__version__",

@@ -152,8 +152,9 @@ class CareSolver:
         ValueError, CareError
             As :func:`solve_care`.
         """
-        a, b, q, r = (_matrix(v, n, "CareSolver.solve")
-                      for v, n in ((A, "A"), (B, "B"), (Q, "Q"), (R, "R")))
+        a, b, q, r = (
+            _matrix(v, n, "CareSolver.solve") for v, n in ((A, "A"), (B, "B"), (Q, "Q"), (R, "R"))
+        )
         start = self._pending_start if X0 is None else _matrix(X0, "X0", "CareSolver.solve")
         if start is not None and start.shape != (a.shape[0], a.shape[0]):
             start = None if X0 is None else start
@@ -163,8 +164,10 @@ class CareSolver:
 
     def solve_cold(self, A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike) -> np.ndarray:
         """Solve by the Schur method, ignoring any previous solution (see :func:`solve_care`)."""
-        a, b, q, r = (_matrix(v, n, "CareSolver.solve_cold")
-                      for v, n in ((A, "A"), (B, "B"), (Q, "Q"), (R, "R")))
+        a, b, q, r = (
+            _matrix(v, n, "CareSolver.solve_cold")
+            for v, n in ((A, "A"), (B, "B"), (Q, "Q"), (R, "R"))
+        )
         self._pending_start = None
         return self._solver.solve_cold(a, b, q, r)
 

@@ -68,7 +68,8 @@ def _controller(text: str) -> str:
     name = text.strip().lower().replace("-", "_")
     if name not in CONTROLLERS:
         raise argparse.ArgumentTypeError(
-            f"unknown controller {text!r}, expected one of {', '.join(CONTROLLERS)}")
+            f"unknown controller {text!r}, expected one of {', '.join(CONTROLLERS)}"
+        )
     return name
 
 
@@ -79,7 +80,8 @@ def _constraint_list(text: str):
     bad = [n for n in names if n not in CONSTRAINTS]
     if not names or bad:
         raise argparse.ArgumentTypeError(
-            f"expected a comma-separated list of {', '.join(CONSTRAINTS)}, got {text!r}")
+            f"expected a comma-separated list of {', '.join(CONSTRAINTS)}, got {text!r}"
+        )
     return names
 
 
@@ -97,33 +99,72 @@ def _jobs(text: str) -> int:
 # Parser
 # --------------------------------------------------------------------------------------
 def _add_robot(p, required=False):
-    p.add_argument("--robot", default="dual_stage", metavar="ROBOT",
-                   help="built-in robot name or robot file (.toml) (default: dual_stage)")
+    p.add_argument(
+        "--robot",
+        default="dual_stage",
+        metavar="ROBOT",
+        help="built-in robot name or robot file (.toml) (default: dual_stage)",
+    )
 
 
 def _add_path(p):
-    g = p.add_argument_group("path (the paper's section 7 circle; defaults: B fixed 0.20 m below A)")
-    g.add_argument("--rotation", action="store_true",
-                   help="add psi_C = 0.03 sin(pi t / 2) (the paper's Eqs. 29-30)")
-    g.add_argument("--middle", choices=("fixed", "follow"), default="fixed",
-                   help="middle platform B fixed, or following C's x,y (dual-stage only)")
-    g.add_argument("--middle-offset", nargs=3, type=_finite, metavar=("X", "Y", "Z"),
-                   default=(0.0, 0.0, -0.20), help="B's position / offset [m] (default 0 0 -0.20)")
-    g.add_argument("--middle-scale", type=_finite, default=1.0,
-                   help="with --middle follow: B's x,y = scale * C's x,y + offset (default 1)")
-    g.add_argument("--path-duration", type=_positive, default=20.0,
-                   help="duration of the path [s] (default 20; longer = slower)")
+    g = p.add_argument_group(
+        "path (the paper's section 7 circle; defaults: B fixed 0.20 m below A)"
+    )
+    g.add_argument(
+        "--rotation",
+        action="store_true",
+        help="add psi_C = 0.03 sin(pi t / 2) (the paper's Eqs. 29-30)",
+    )
+    g.add_argument(
+        "--middle",
+        choices=("fixed", "follow"),
+        default="fixed",
+        help="middle platform B fixed, or following C's x,y (dual-stage only)",
+    )
+    g.add_argument(
+        "--middle-offset",
+        nargs=3,
+        type=_finite,
+        metavar=("X", "Y", "Z"),
+        default=(0.0, 0.0, -0.20),
+        help="B's position / offset [m] (default 0 0 -0.20)",
+    )
+    g.add_argument(
+        "--middle-scale",
+        type=_finite,
+        default=1.0,
+        help="with --middle follow: B's x,y = scale * C's x,y + offset (default 1)",
+    )
+    g.add_argument(
+        "--path-duration",
+        type=_positive,
+        default=20.0,
+        help="duration of the path [s] (default 20; longer = slower)",
+    )
 
 
 def _add_timing(p):
     g = p.add_argument_group("simulation")
-    g.add_argument("--duration", type=_positive, default=None,
-                   help="simulated time [s] (default: the path's duration)")
-    g.add_argument("--timing", choices=("continuous", "exact", "sampled"), default=None,
-                   help="controller timing (default: continuous)")
+    g.add_argument(
+        "--duration",
+        type=_positive,
+        default=None,
+        help="simulated time [s] (default: the path's duration)",
+    )
+    g.add_argument(
+        "--timing",
+        choices=("continuous", "exact", "sampled"),
+        default=None,
+        help="controller timing (default: continuous)",
+    )
     g.add_argument("--gain-rate", type=_positive, default=None, help="SDRE gain updates [Hz]")
-    g.add_argument("--control-rate", type=_positive, default=None,
-                   help="control rate of the sampled timing [Hz]")
+    g.add_argument(
+        "--control-rate",
+        type=_positive,
+        default=None,
+        help="control rate of the sampled timing [Hz]",
+    )
     g.add_argument("--output-dt", type=_positive, default=None, help="output sample period [s]")
     g.add_argument("--rtol", type=_positive, default=None, help="CVODE relative tolerance")
     g.add_argument("--atol", type=_positive, default=None, help="CVODE absolute tolerance")
@@ -133,81 +174,152 @@ def build_parser() -> argparse.ArgumentParser:
     """The argparse parser of ``cablerobot`` (exposed for docs and tests)."""
     from cablerobot import __version__
 
-    parser = _Parser(prog="cablerobot",
-                     description="Model, control and rate multi-stage cable-driven parallel robots.")
+    parser = _Parser(
+        prog="cablerobot",
+        description="Model, control and rate multi-stage cable-driven parallel robots.",
+    )
     parser.add_argument("--version", action="version", version=f"cablerobot {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
 
-    p = sub.add_parser("check", help="validate a robot file; static feasibility at home",
-                       description="Validate a robot file (or built-in name) and print its static "
-                                   "tensions at home, whether they are positive, and the wrench "
-                                   "matrix's condition number.")
+    p = sub.add_parser(
+        "check",
+        help="validate a robot file; static feasibility at home",
+        description="Validate a robot file (or built-in name) and print its static "
+        "tensions at home, whether they are positive, and the wrench "
+        "matrix's condition number.",
+    )
     p.add_argument("robot", metavar="ROBOT", help="built-in robot name or robot file (.toml)")
     p.add_argument("--payload", type=_non_negative, default=0.0, help="payload [kg] (default 0)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
-    p = sub.add_parser("simulate", help="one closed-loop run on the paper's path",
-                       description="Simulate one closed-loop run and print its summary.")
+    p = sub.add_parser(
+        "simulate",
+        help="one closed-loop run on the paper's path",
+        description="Simulate one closed-loop run and print its summary.",
+    )
     _add_robot(p)
-    p.add_argument("--controller", type=_controller, default="sdre",
-                   help=f"{', '.join(CONTROLLERS)} (default: sdre)")
+    p.add_argument(
+        "--controller",
+        type=_controller,
+        default="sdre",
+        help=f"{', '.join(CONTROLLERS)} (default: sdre)",
+    )
     p.add_argument("--payload", type=_non_negative, default=0.0, help="payload carried [kg]")
-    p.add_argument("--model-payload", type=_non_negative, default=None,
-                   help="payload the controller assumes [kg] (default: the true payload)")
-    p.add_argument("--stop-on-violation", action="store_true",
-                   help="stop at the first sample breaking a limit")
+    p.add_argument(
+        "--model-payload",
+        type=_non_negative,
+        default=None,
+        help="payload the controller assumes [kg] (default: the true payload)",
+    )
+    p.add_argument(
+        "--stop-on-violation", action="store_true", help="stop at the first sample breaking a limit"
+    )
     p.add_argument("--out", default=None, metavar="FILE", help="save the run (.npz or .csv)")
     _add_path(p)
     _add_timing(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--quiet", action="store_true", help="no progress output")
 
-    p = sub.add_parser("dlcc", help="dynamic load-carrying capacity on the paper's path",
-                       description="Search the dynamic load-carrying capacity (DLCC): the largest "
-                                   "payload whose closed-loop run meets every constraint.")
+    p = sub.add_parser(
+        "dlcc",
+        help="dynamic load-carrying capacity on the paper's path",
+        description="Search the dynamic load-carrying capacity (DLCC): the largest "
+        "payload whose closed-loop run meets every constraint.",
+    )
     _add_robot(p)
-    p.add_argument("--controller", type=_controller, default="sdre",
-                   help=f"{', '.join(CONTROLLERS)} (default: sdre)")
+    p.add_argument(
+        "--controller",
+        type=_controller,
+        default="sdre",
+        help=f"{', '.join(CONTROLLERS)} (default: sdre)",
+    )
     known = p.add_mutually_exclusive_group()
-    known.add_argument("--model-payload", type=_non_negative, default=None,
-                       help="payload the controller always assumes [kg] (default: it knows "
-                            "each run's payload)")
-    known.add_argument("--unknown-payload", action="store_true",
-                       help="the controller assumes no payload (same as --model-payload 0)")
-    p.add_argument("--constraints", type=_constraint_list, default=None, metavar="LIST",
-                   help="comma-separated subset of torque,accuracy,tension,interference "
-                        "(default: all)")
-    p.add_argument("--max-error", type=_positive, default=None,
-                   help="accuracy bound e_w [m] (default: the robot's, 1 mm)")
-    p.add_argument("--min-tension", type=_finite, default=None,
-                   help="tension bound T_min [N] (default: the robot's, 0)")
-    p.add_argument("--min-distance", type=_non_negative, default=None,
-                   help="cable distance bound d_min [m] (default: the robot's, 2 mm)")
-    p.add_argument("--tolerance", type=_positive, default=0.01,
-                   help="search tolerance [kg] (default 0.01)")
-    p.add_argument("--max-payload", type=_positive, default=100.0,
-                   help="largest payload searched [kg] (default 100)")
-    p.add_argument("--probe-payload", type=_positive, default=1.0,
-                   help="payload of the probe run [kg] (default 1)")
-    p.add_argument("--full-runs", action="store_true",
-                   help="never stop a run at its first violation (slower)")
+    known.add_argument(
+        "--model-payload",
+        type=_non_negative,
+        default=None,
+        help="payload the controller always assumes [kg] (default: it knows each run's payload)",
+    )
+    known.add_argument(
+        "--unknown-payload",
+        action="store_true",
+        help="the controller assumes no payload (same as --model-payload 0)",
+    )
+    p.add_argument(
+        "--constraints",
+        type=_constraint_list,
+        default=None,
+        metavar="LIST",
+        help="comma-separated subset of torque,accuracy,tension,interference (default: all)",
+    )
+    p.add_argument(
+        "--max-error",
+        type=_positive,
+        default=None,
+        help="accuracy bound e_w [m] (default: the robot's, 1 mm)",
+    )
+    p.add_argument(
+        "--min-tension",
+        type=_finite,
+        default=None,
+        help="tension bound T_min [N] (default: the robot's, 0)",
+    )
+    p.add_argument(
+        "--min-distance",
+        type=_non_negative,
+        default=None,
+        help="cable distance bound d_min [m] (default: the robot's, 2 mm)",
+    )
+    p.add_argument(
+        "--tolerance", type=_positive, default=0.01, help="search tolerance [kg] (default 0.01)"
+    )
+    p.add_argument(
+        "--max-payload",
+        type=_positive,
+        default=100.0,
+        help="largest payload searched [kg] (default 100)",
+    )
+    p.add_argument(
+        "--probe-payload",
+        type=_positive,
+        default=1.0,
+        help="payload of the probe run [kg] (default 1)",
+    )
+    p.add_argument(
+        "--full-runs", action="store_true", help="never stop a run at its first violation (slower)"
+    )
     _add_path(p)
     _add_timing(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
-    p = sub.add_parser("paper", help="every study of the paper: figures and results table",
-                       description="Run the paper's studies (Figs. 7-14): write every figure as PNG "
-                                   "and a results table (Markdown and JSON) next to the paper's "
-                                   "numbers.")
+    p = sub.add_parser(
+        "paper",
+        help="every study of the paper: figures and results table",
+        description="Run the paper's studies (Figs. 7-14): write every figure as PNG "
+        "and a results table (Markdown and JSON) next to the paper's "
+        "numbers.",
+    )
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
-    p.add_argument("--jobs", type=_jobs, default=None,
-                   help="concurrent runs (threads; default: number of CPUs, at most 2)")
-    p.add_argument("--only", default=None, metavar="STUDIES",
-                   help="comma-separated subset of the studies (see docs/studies.md)")
-    p.add_argument("--tolerance", type=_positive, default=0.01,
-                   help="tolerance of the DLCC searches [kg] (default 0.01)")
+    p.add_argument(
+        "--jobs",
+        type=_jobs,
+        default=None,
+        help="concurrent runs (threads; default: number of CPUs, at most 2)",
+    )
+    p.add_argument(
+        "--only",
+        default=None,
+        metavar="STUDIES",
+        help="comma-separated subset of the studies (see docs/studies.md)",
+    )
+    p.add_argument(
+        "--tolerance",
+        type=_positive,
+        default=0.01,
+        help="tolerance of the DLCC searches [kg] (default 0.01)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return parser
 
@@ -228,23 +340,38 @@ def _load_robot(spec: str):
 def _trajectory(args, robot):
     import cablerobot
 
-    return cablerobot.paper_path(rotation=args.rotation, middle=args.middle,
-                                 middle_offset=tuple(args.middle_offset),
-                                 middle_scale=args.middle_scale, duration=args.path_duration)
+    return cablerobot.paper_path(
+        rotation=args.rotation,
+        middle=args.middle,
+        middle_offset=tuple(args.middle_offset),
+        middle_scale=args.middle_scale,
+        duration=args.path_duration,
+    )
 
 
 def _simulation_options(args):
     from cablerobot.dlcc import RunOptions
 
-    return RunOptions(duration=args.duration, timing=args.timing, gain_rate=args.gain_rate,
-                             control_rate=args.control_rate, output_dt=args.output_dt,
-                             rtol=args.rtol, atol=args.atol)
+    return RunOptions(
+        duration=args.duration,
+        timing=args.timing,
+        gain_rate=args.gain_rate,
+        control_rate=args.control_rate,
+        output_dt=args.output_dt,
+        rtol=args.rtol,
+        atol=args.atol,
+    )
 
 
 def _path_dict(args) -> dict:
-    return {"name": "paper_path", "rotation": args.rotation, "middle": args.middle,
-            "middle_offset": list(args.middle_offset), "middle_scale": args.middle_scale,
-            "duration": args.path_duration}
+    return {
+        "name": "paper_path",
+        "rotation": args.rotation,
+        "middle": args.middle,
+        "middle_offset": list(args.middle_offset),
+        "middle_scale": args.middle_scale,
+        "duration": args.path_duration,
+    }
 
 
 def _jsonable(value: Any) -> Any:
@@ -328,20 +455,27 @@ def _cmd_check(args) -> int:
     if args.json:
         _print_json(out)
     else:
-        print(f"robot {robot.name!r} ({robot.source}): valid; {len(robot.body_names)} moving "
-              f"bodies ({', '.join(robot.body_names)}), {robot.num_coordinates} coordinates, "
-              f"{robot.num_cables} cables")
-        print(f"static tensions and torques at home, payload {args.payload:g} kg "
-              f"(T_min = {t_min:g} N):")
-        for name, value, tau, ok, ok_tau, ts in zip(names, tensions, torques, positive, within,
-                                                    stall):
-            flag = "ok" if ok and ok_tau else ("TENSION NOT ABOVE T_min" if not ok
-                                               else "ABOVE STALL TORQUE")
+        print(
+            f"robot {robot.name!r} ({robot.source}): valid; {len(robot.body_names)} moving "
+            f"bodies ({', '.join(robot.body_names)}), {robot.num_coordinates} coordinates, "
+            f"{robot.num_cables} cables"
+        )
+        print(
+            f"static tensions and torques at home, payload {args.payload:g} kg "
+            f"(T_min = {t_min:g} N):"
+        )
+        for name, value, tau, ok, ok_tau, ts in zip(
+            names, tensions, torques, positive, within, stall
+        ):
+            flag = (
+                "ok"
+                if ok and ok_tau
+                else ("TENSION NOT ABOVE T_min" if not ok else "ABOVE STALL TORQUE")
+            )
             print(f"  {name:>8s} {value:10.4f} N  {tau:8.4f} N m (stall {ts:g})  {flag}")
         print(f"wrench matrix condition number at home: {cond:.4g}")
         print(f"static capacity at home: {capacity:.4g} kg (limited by the {capacity_limit})")
-        print("statically feasible at home" if feasible else
-              "NOT statically feasible at home")
+        print("statically feasible at home" if feasible else "NOT statically feasible at home")
     return 0 if feasible else 1
 
 
@@ -359,9 +493,15 @@ def _cmd_simulate(args) -> int:
     trajectory = _trajectory(args, robot)
     kwargs = _simulation_options(args).kwargs()
     start = time.perf_counter()
-    result = cablerobot.simulate(robot, trajectory, controller=args.controller,
-                                 payload=args.payload, model_payload=args.model_payload,
-                                 stop_on_violation=args.stop_on_violation, **kwargs)
+    result = cablerobot.simulate(
+        robot,
+        trajectory,
+        controller=args.controller,
+        payload=args.payload,
+        model_payload=args.model_payload,
+        stop_on_violation=args.stop_on_violation,
+        **kwargs,
+    )
     wall = time.perf_counter() - start
     checks = check_constraints(result, robot, ConstraintSet())
     if args.out is not None:
@@ -387,10 +527,12 @@ def _cmd_simulate(args) -> int:
     if args.json:
         _print_json(out)
     else:
-        print(f"{robot.name}, {args.controller}, payload {args.payload:g} kg "
-              f"(controller assumes {out['model_payload_kg']:g} kg): simulated "
-              f"{out['end_time_s']:.3f} s in {wall:.2f} s wall"
-              + (" (stopped at a violation)" if result.stopped_early else ""))
+        print(
+            f"{robot.name}, {args.controller}, payload {args.payload:g} kg "
+            f"(controller assumes {out['model_payload_kg']:g} kg): simulated "
+            f"{out['end_time_s']:.3f} s in {wall:.2f} s wall"
+            + (" (stopped at a violation)" if result.stopped_early else "")
+        )
         for c in checks.values():
             print(("  ok        " if c.satisfied else "  VIOLATED  ") + c.describe())
         if args.out is not None:
@@ -416,9 +558,11 @@ class _SearchBar:
             self.hi = step.payload
         if self.bar is not None:
             hi = "?" if self.hi is None else f"{self.hi:.3f}"
-            self.bar.set_postfix_str(f"{step.phase} {step.payload:.3f} kg "
-                                     f"{'ok' if step.feasible else step.first_violation}; "
-                                     f"bracket [{self.lo:.3f}, {hi}] kg")
+            self.bar.set_postfix_str(
+                f"{step.phase} {step.payload:.3f} kg "
+                f"{'ok' if step.feasible else step.first_violation}; "
+                f"bracket [{self.lo:.3f}, {hi}] kg"
+            )
             self.bar.update(1)
 
     def close(self):
@@ -430,23 +574,34 @@ def _cmd_dlcc(args) -> int:
     from cablerobot.dlcc import CONSTRAINTS, ConstraintSet, DLCCSettings, find_dlcc
 
     if args.probe_payload > args.max_payload:
-        raise UsageError(f"--probe-payload ({args.probe_payload:g} kg) must not exceed "
-                         f"--max-payload ({args.max_payload:g} kg)")
+        raise UsageError(
+            f"--probe-payload ({args.probe_payload:g} kg) must not exceed "
+            f"--max-payload ({args.max_payload:g} kg)"
+        )
     if args.tolerance >= args.max_payload:
-        raise UsageError(f"--tolerance ({args.tolerance:g} kg) must be below --max-payload "
-                         f"({args.max_payload:g} kg)")
+        raise UsageError(
+            f"--tolerance ({args.tolerance:g} kg) must be below --max-payload "
+            f"({args.max_payload:g} kg)"
+        )
     robot = _load_robot(args.robot)
     trajectory = _trajectory(args, robot)
     names = args.constraints or CONSTRAINTS
-    constraints = ConstraintSet(**{n: (n in names) for n in CONSTRAINTS},
-                                max_tracking_error=args.max_error, min_tension=args.min_tension,
-                                min_cable_distance=args.min_distance)
+    constraints = ConstraintSet(
+        **{n: (n in names) for n in CONSTRAINTS},
+        max_tracking_error=args.max_error,
+        min_tension=args.min_tension,
+        min_cable_distance=args.min_distance,
+    )
     model_payload = 0.0 if args.unknown_payload else args.model_payload
-    settings = DLCCSettings(constraints=constraints, model_payload=model_payload,
-                            tolerance=args.tolerance, max_payload=args.max_payload,
-                            probe_payload=args.probe_payload,
-                            stop_on_violation=not args.full_runs,
-                            simulation=_simulation_options(args))
+    settings = DLCCSettings(
+        constraints=constraints,
+        model_payload=model_payload,
+        tolerance=args.tolerance,
+        max_payload=args.max_payload,
+        probe_payload=args.probe_payload,
+        stop_on_violation=not args.full_runs,
+        simulation=_simulation_options(args),
+    )
     bar = _SearchBar(_progress_enabled(args), f"DLCC {robot.name}")
     try:
         result = find_dlcc(robot, trajectory, args.controller, settings, progress=bar)
@@ -457,10 +612,15 @@ def _cmd_dlcc(args) -> int:
         out.update(result.to_dict())
         _print_json(out)
     else:
-        print(f"{robot.name}, {args.controller}, "
-              + ("controller knows the payload" if model_payload is None
-                 else f"controller assumes {model_payload:g} kg")
-              + f", constraints: {', '.join(result.constraints)}")
+        print(
+            f"{robot.name}, {args.controller}, "
+            + (
+                "controller knows the payload"
+                if model_payload is None
+                else f"controller assumes {model_payload:g} kg"
+            )
+            + f", constraints: {', '.join(result.constraints)}"
+        )
         print(result.describe())
     return 0
 
@@ -473,20 +633,22 @@ def _cmd_paper(args) -> int:
         only = tuple(s.strip() for s in args.only.split(",") if s.strip())
         unknown = [s for s in only if s not in studies.STUDIES]
         if unknown or not only:
-            raise UsageError(f"--only: unknown study {unknown[0] if unknown else args.only!r}, "
-                             f"expected some of {', '.join(studies.STUDIES)}")
+            raise UsageError(
+                f"--only: unknown study {unknown[0] if unknown else args.only!r}, "
+                f"expected some of {', '.join(studies.STUDIES)}"
+            )
     jobs = args.jobs or max(1, min(2, os.cpu_count() or 1))
     settings = studies.PaperSettings(tolerance=args.tolerance)
-    report = studies.run_paper(args.out, settings, only=only, jobs=jobs,
-                               progress=_progress_enabled(args))
+    report = studies.run_paper(
+        args.out, settings, only=only, jobs=jobs, progress=_progress_enabled(args)
+    )
     print(f"wrote {len(report.files)} files to {args.out} in {report.wall_time:.0f} s:")
     for f in report.files:
         print(f"  {f}")
     return 0
 
 
-_COMMANDS = {"check": _cmd_check, "simulate": _cmd_simulate, "dlcc": _cmd_dlcc,
-             "paper": _cmd_paper}
+_COMMANDS = {"check": _cmd_check, "simulate": _cmd_simulate, "dlcc": _cmd_dlcc, "paper": _cmd_paper}
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:

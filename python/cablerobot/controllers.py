@@ -58,18 +58,24 @@ def _frozen_array(owner: str, name: str, value: Any) -> Optional[Union[float, np
         try:
             number = float(value)  # type: ignore[arg-type]
         except (TypeError, ValueError):
-            raise ValueError(f"{owner} fails: {name} must be a number or an array, got {value!r}") from None
+            raise ValueError(
+                f"{owner} fails: {name} must be a number or an array, got {value!r}"
+            ) from None
         if not np.isfinite(number):
             raise ValueError(f"{owner} fails: {name} must be finite, got {number}")
         return number
     try:
         array = np.array(value, dtype=float)
     except (TypeError, ValueError):
-        raise ValueError(f"{owner} fails: {name} must be a number or an array, got {value!r}") from None
+        raise ValueError(
+            f"{owner} fails: {name} must be a number or an array, got {value!r}"
+        ) from None
     if array.ndim == 0:
         return _frozen_array(owner, name, float(array))
     if array.ndim > 2:
-        raise ValueError(f"{owner} fails: {name} must be a number, a vector or a matrix, got shape {array.shape}")
+        raise ValueError(
+            f"{owner} fails: {name} must be a number, a vector or a matrix, got shape {array.shape}"
+        )
     if not np.all(np.isfinite(array)):
         raise ValueError(f"{owner} fails: {name} must be finite")
     array.setflags(write=False)
@@ -82,8 +88,9 @@ def _same(a: Any, b: Any) -> bool:
     return bool(np.shape(a) == np.shape(b) and np.array_equal(a, b))
 
 
-def _weight_matrix(owner: str, name: str, value: Optional[Union[float, np.ndarray]], size: int,
-                   default: float) -> np.ndarray:
+def _weight_matrix(
+    owner: str, name: str, value: Optional[Union[float, np.ndarray]], size: int, default: float
+) -> np.ndarray:
     """Q or R for a robot: None -> default I, number -> number I, vector -> diagonal, matrix."""
     if value is None:
         return default * np.eye(size)
@@ -91,22 +98,29 @@ def _weight_matrix(owner: str, name: str, value: Optional[Union[float, np.ndarra
         return value * np.eye(size)
     if value.ndim == 1:
         if value.shape != (size,):
-            raise ValueError(f"{owner} fails: {name} has shape {value.shape}, expected ({size},) "
-                             f"(a diagonal) or ({size}, {size})")
+            raise ValueError(
+                f"{owner} fails: {name} has shape {value.shape}, expected ({size},) "
+                f"(a diagonal) or ({size}, {size})"
+            )
         return np.diag(value)
     if value.shape != (size, size):
-        raise ValueError(f"{owner} fails: {name} has shape {value.shape}, expected ({size}, {size})")
+        raise ValueError(
+            f"{owner} fails: {name} has shape {value.shape}, expected ({size}, {size})"
+        )
     return np.array(value)
 
 
-def _gain_vector(owner: str, name: str, value: Optional[Union[float, np.ndarray]], size: int,
-                 default: float) -> np.ndarray:
+def _gain_vector(
+    owner: str, name: str, value: Optional[Union[float, np.ndarray]], size: int, default: float
+) -> np.ndarray:
     if value is None:
         return np.full(size, default)
     if isinstance(value, float):
         return np.full(size, value)
     if value.shape != (size,):
-        raise ValueError(f"{owner} fails: {name} has shape {value.shape}, expected a number or ({size},)")
+        raise ValueError(
+            f"{owner} fails: {name} has shape {value.shape}, expected a number or ({size},)"
+        )
     return np.array(value)
 
 
@@ -136,29 +150,48 @@ class _RiccatiController(Controller):
         except (TypeError, ValueError):
             raise ValueError(f"{owner} fails: gravity_factor_min_height must be a number") from None
         if not (np.isfinite(height) and height >= 0.0):
-            raise ValueError(f"{owner} fails: gravity_factor_min_height must be finite and >= 0, got {height}")
+            raise ValueError(
+                f"{owner} fails: gravity_factor_min_height must be finite and >= 0, got {height}"
+            )
         object.__setattr__(self, "gravity_factor_min_height", height)
 
     def __eq__(self, other: object) -> bool:
-        return (type(other) is type(self) and _same(self.Q, other.Q)  # type: ignore[attr-defined]
-                and _same(self.R, other.R)  # type: ignore[attr-defined]
-                and self.gravity_factor_min_height == other.gravity_factor_min_height)  # type: ignore[attr-defined]
+        return (
+            type(other) is type(self)
+            and _same(self.Q, other.Q)  # type: ignore[attr-defined]
+            and _same(self.R, other.R)  # type: ignore[attr-defined]
+            and self.gravity_factor_min_height == other.gravity_factor_min_height
+        )  # type: ignore[attr-defined]
 
     __hash__ = None  # type: ignore[assignment]
 
     def state_weight(self, robot: Any) -> np.ndarray:
         """Q (2n x 2n) for `robot`."""
-        return _weight_matrix(type(self).__name__, "Q", self.Q, 2 * robot.num_coordinates,  # type: ignore[arg-type]
-                              DEFAULT_STATE_WEIGHT)
+        return _weight_matrix(
+            type(self).__name__,
+            "Q",
+            self.Q,
+            2 * robot.num_coordinates,  # type: ignore[arg-type]
+            DEFAULT_STATE_WEIGHT,
+        )
 
     def input_weight(self, robot: Any) -> np.ndarray:
         """R (m x m) for `robot`."""
-        return _weight_matrix(type(self).__name__, "R", self.R, robot.num_cables,  # type: ignore[arg-type]
-                              DEFAULT_INPUT_WEIGHT)
+        return _weight_matrix(
+            type(self).__name__,
+            "R",
+            self.R,
+            robot.num_cables,  # type: ignore[arg-type]
+            DEFAULT_INPUT_WEIGHT,
+        )
 
     def core_settings(self, robot: Any) -> Dict[str, Any]:
-        return {"type": self.kind, "Q": self.state_weight(robot), "R": self.input_weight(robot),
-                "gravity_factor_min_height": self.gravity_factor_min_height}
+        return {
+            "type": self.kind,
+            "Q": self.state_weight(robot),
+            "R": self.input_weight(robot),
+            "gravity_factor_min_height": self.gravity_factor_min_height,
+        }
 
 
 @dataclass(frozen=True, eq=False)
@@ -228,23 +261,30 @@ class ComputedTorque(Controller):
         for name in ("kp", "kd"):
             value = _frozen_array("ComputedTorque", name, getattr(self, name))
             if isinstance(value, np.ndarray) and value.ndim != 1:
-                raise ValueError(f"ComputedTorque fails: {name} must be a number or a vector, got shape {value.shape}")
+                raise ValueError(
+                    f"ComputedTorque fails: {name} must be a number or a vector, got shape {value.shape}"
+                )
             if value is not None and np.any(np.asarray(value) < 0):
                 raise ValueError(f"ComputedTorque fails: {name} must be >= 0")
             object.__setattr__(self, name, value)
 
     def __eq__(self, other: object) -> bool:
-        return (type(other) is type(self) and _same(self.kp, other.kp)  # type: ignore[attr-defined]
-                and _same(self.kd, other.kd))  # type: ignore[attr-defined]
+        return (
+            type(other) is type(self)
+            and _same(self.kp, other.kp)  # type: ignore[attr-defined]
+            and _same(self.kd, other.kd)
+        )  # type: ignore[attr-defined]
 
     __hash__ = None  # type: ignore[assignment]
 
     def core_settings(self, robot: Any) -> Dict[str, Any]:
         w = DEFAULT_COMPUTED_TORQUE_FREQUENCY
         n = robot.num_coordinates
-        return {"type": self.kind,
-                "kp": _gain_vector("ComputedTorque", "kp", self.kp, n, w * w),  # type: ignore[arg-type]
-                "kd": _gain_vector("ComputedTorque", "kd", self.kd, n, 2.0 * w)}  # type: ignore[arg-type]
+        return {
+            "type": self.kind,
+            "kp": _gain_vector("ComputedTorque", "kp", self.kp, n, w * w),  # type: ignore[arg-type]
+            "kd": _gain_vector("ComputedTorque", "kd", self.kd, n, 2.0 * w),
+        }  # type: ignore[arg-type]
 
 
 _BY_NAME = {"sdre": SDRE, "lqr": LQR, "open_loop": OpenLoop, "computed_torque": ComputedTorque}
@@ -264,7 +304,11 @@ def as_controller(controller: Union[str, Controller]) -> Controller:
         try:
             return _BY_NAME[controller]()
         except KeyError:
-            raise ValueError(f"simulate fails: controller must be one of {sorted(_BY_NAME)} or a "
-                             f"controller object, got {controller!r}") from None
-    raise ValueError(f"simulate fails: controller must be a name or a controller object "
-                     f"(cablerobot.SDRE(), ...), got {type(controller).__name__}")
+            raise ValueError(
+                f"simulate fails: controller must be one of {sorted(_BY_NAME)} or a "
+                f"controller object, got {controller!r}"
+            ) from None
+    raise ValueError(
+        f"simulate fails: controller must be a name or a controller object "
+        f"(cablerobot.SDRE(), ...), got {type(controller).__name__}"
+    )

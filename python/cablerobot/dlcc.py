@@ -172,8 +172,11 @@ class RunOptions:
 
     def kwargs(self) -> dict:
         """The non-default options as keyword arguments of simulate()."""
-        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
-                if getattr(self, f.name) is not None}
+        return {
+            f.name: getattr(self, f.name)
+            for f in dataclasses.fields(self)
+            if getattr(self, f.name) is not None
+        }
 
 
 @dataclass(frozen=True)
@@ -242,12 +245,19 @@ class DLCCSettings:
         _check_positive("DLCCSettings", "bracket_step", self.bracket_step)
         _check_positive("DLCCSettings", "prediction_window", self.prediction_window)
         if self.prediction_window >= 0.5:
-            raise ValueError("DLCCSettings fails: prediction_window must be below 0.5 "
-                             f"(tolerances), got {self.prediction_window!r}")
-        if (not isinstance(self.max_predictions, int) or isinstance(self.max_predictions, bool)
-                or self.max_predictions < 0):
-            raise ValueError("DLCCSettings fails: max_predictions must be an integer >= 0, "
-                             f"got {self.max_predictions!r}")
+            raise ValueError(
+                "DLCCSettings fails: prediction_window must be below 0.5 "
+                f"(tolerances), got {self.prediction_window!r}"
+            )
+        if (
+            not isinstance(self.max_predictions, int)
+            or isinstance(self.max_predictions, bool)
+            or self.max_predictions < 0
+        ):
+            raise ValueError(
+                "DLCCSettings fails: max_predictions must be an integer >= 0, "
+                f"got {self.max_predictions!r}"
+            )
         if self.probe_payload > self.max_payload:
             raise ValueError(
                 f"DLCCSettings fails: probe_payload ({self.probe_payload} kg) must not exceed "
@@ -258,8 +268,14 @@ class DLCCSettings:
                 f"DLCCSettings fails: tolerance ({self.tolerance} kg) must be below "
                 f"max_payload ({self.max_payload} kg)"
             )
-        if not isinstance(self.max_runs, int) or isinstance(self.max_runs, bool) or self.max_runs < 3:
-            raise ValueError(f"DLCCSettings fails: max_runs must be an integer >= 3, got {self.max_runs!r}")
+        if (
+            not isinstance(self.max_runs, int)
+            or isinstance(self.max_runs, bool)
+            or self.max_runs < 3
+        ):
+            raise ValueError(
+                f"DLCCSettings fails: max_runs must be an integer >= 3, got {self.max_runs!r}"
+            )
         if not isinstance(self.stop_on_violation, bool):
             raise ValueError(
                 f"DLCCSettings fails: stop_on_violation must be True or False, got {self.stop_on_violation!r}"
@@ -327,8 +343,10 @@ class ConstraintCheck:
         """Human-readable location: ``"motor 3 (v1)"``, ``"cables 2 (q3) and 8 (v3)"``..."""
         if not self.index:
             return "end-effector"
-        labels = [f"{i} ({n})" if n else str(i) for i, n in
-                  zip(self.index, self.names or ("",) * len(self.index))]
+        labels = [
+            f"{i} ({n})" if n else str(i)
+            for i, n in zip(self.index, self.names or ("",) * len(self.index))
+        ]
         if self.constraint == "torque":
             return "motor " + labels[0]
         if len(labels) == 1:
@@ -340,9 +358,11 @@ class ConstraintCheck:
         scale, unit = (1e3, "mm") if self.unit == "m" else (1.0, self.unit)
         state = "violated by" if self.excess > 0 else "slack"
         amount = abs(self.excess) * scale
-        return (f"{self.constraint}: {_QUANTITY[self.constraint]} {self.value * scale:.4g} {unit} "
-                f"vs limit {self.limit * scale:.4g} {unit} at t = {self.time:.3f} s, "
-                f"{self.where()}, {state} {amount:.3g} {unit}")
+        return (
+            f"{self.constraint}: {_QUANTITY[self.constraint]} {self.value * scale:.4g} {unit} "
+            f"vs limit {self.limit * scale:.4g} {unit} at t = {self.time:.3f} s, "
+            f"{self.where()}, {state} {amount:.3g} {unit}"
+        )
 
     def to_dict(self) -> dict:
         """JSON-ready dict (unit included)."""
@@ -371,13 +391,25 @@ def _check_matrix_lower(constraint, values, limit, t, robot) -> ConstraintCheck:
         r = int(bad_rows[0])
         first_t = float(t[r])
         first_idx = (int(np.argmin(values[r])),)
-    return ConstraintCheck(constraint, bad_rows.size == 0, worst, float(limit), float(limit - worst),
-                           float(t[k]), (int(i),), _names(robot, (int(i),)), first_t,
-                           first_idx)
+    return ConstraintCheck(
+        constraint,
+        bad_rows.size == 0,
+        worst,
+        float(limit),
+        float(limit - worst),
+        float(t[k]),
+        (int(i),),
+        _names(robot, (int(i),)),
+        first_t,
+        first_idx,
+    )
 
 
-def check_constraints(result: Any, robot: Any, constraints: ConstraintSet = ConstraintSet(),
-                      ) -> dict:
+def check_constraints(
+    result: Any,
+    robot: Any,
+    constraints: ConstraintSet = ConstraintSet(),
+) -> dict:
     """Check one simulation result against the DLCC constraints.
 
     Parameters
@@ -407,11 +439,21 @@ def check_constraints(result: Any, robot: Any, constraints: ConstraintSet = Cons
         k = int(np.argmax(err))
         bad = np.flatnonzero(err > e_w)
         out["accuracy"] = ConstraintCheck(
-            "accuracy", bad.size == 0, float(err[k]), e_w, float(err[k] - e_w), float(t[k]),
-            (), (), float(t[bad[0]]) if bad.size else None, ())
+            "accuracy",
+            bad.size == 0,
+            float(err[k]),
+            e_w,
+            float(err[k] - e_w),
+            float(t[k]),
+            (),
+            (),
+            float(t[bad[0]]) if bad.size else None,
+            (),
+        )
     if constraints.tension:
-        out["tension"] = _check_matrix_lower("tension", result.tensions, limits["min_tension"],
-                                             t, robot)
+        out["tension"] = _check_matrix_lower(
+            "tension", result.tensions, limits["min_tension"], t, robot
+        )
     if constraints.interference:
         dist = np.asarray(result.min_cable_distance, dtype=float)
         pairs = np.asarray(result.cable_pair)
@@ -421,9 +463,17 @@ def check_constraints(result: Any, robot: Any, constraints: ConstraintSet = Cons
         pair = (int(pairs[k, 0]), int(pairs[k, 1]))
         first_pair = (int(pairs[bad[0], 0]), int(pairs[bad[0], 1])) if bad.size else ()
         out["interference"] = ConstraintCheck(
-            "interference", bad.size == 0, float(dist[k]), d_min, float(d_min - dist[k]),
-            float(t[k]), pair, _names(robot, pair), float(t[bad[0]]) if bad.size else None,
-            first_pair)
+            "interference",
+            bad.size == 0,
+            float(dist[k]),
+            d_min,
+            float(d_min - dist[k]),
+            float(t[k]),
+            pair,
+            _names(robot, pair),
+            float(t[bad[0]]) if bad.size else None,
+            first_pair,
+        )
     return out
 
 
@@ -604,10 +654,14 @@ class DLCCResult:
         if self.status == "infeasible_at_zero":
             lines.append("DLCC: none - the robot breaks a constraint without any payload")
         elif self.status == "feasible_at_max":
-            lines.append(f"DLCC >= {self.payload_kg:.4g} kg (the largest payload searched is feasible)")
+            lines.append(
+                f"DLCC >= {self.payload_kg:.4g} kg (the largest payload searched is feasible)"
+            )
         else:
-            lines.append(f"DLCC = {self.payload_kg:.4g} kg (infeasible at {self.upper_kg:.4g} kg, "
-                         f"tolerance {self.tolerance:g} kg)")
+            lines.append(
+                f"DLCC = {self.payload_kg:.4g} kg (infeasible at {self.upper_kg:.4g} kg, "
+                f"tolerance {self.tolerance:g} kg)"
+            )
         if self.binding is not None:
             lines.append("binding: " + self.binding.describe())
         ca = "inf" if not math.isfinite(self.load_factor) else f"{self.load_factor:.4g}"
@@ -640,16 +694,23 @@ class _Search:
 
     def _simulate(self, payload: float, stop: bool):
         s = self.settings
-        return self.simulate(self.robot, self.trajectory, controller=self.controller,
-                             payload=payload, model_payload=s.model_payload,
-                             stop_on_violation=stop, **s.simulation.kwargs())
+        return self.simulate(
+            self.robot,
+            self.trajectory,
+            controller=self.controller,
+            payload=payload,
+            model_payload=s.model_payload,
+            stop_on_violation=stop,
+            **s.simulation.kwargs(),
+        )
 
     def run(self, payload: float, phase: str, complete: bool = False):
         """One run at ``payload``; returns (feasible, checks, result)."""
         if len(self.history) >= self.settings.max_runs:
             raise RuntimeError(
                 f"find_dlcc fails: no convergence within max_runs = {self.settings.max_runs} runs "
-                f"(last bracket at {payload:.6g} kg)")
+                f"(last bracket at {payload:.6g} kg)"
+            )
         start = time.perf_counter()
         stop = self.stop_on_violation and not complete
         result = self._simulate(payload, stop)
@@ -665,11 +726,17 @@ class _Search:
             feasible = all(c.satisfied for c in checks.values())
         first = _first_violation(checks)
         step = SearchStep(
-            run=len(self.history) + 1, phase=phase, payload=float(payload), feasible=feasible,
-            end_time=float(result.t[-1]), stopped_early=bool(getattr(result, "stopped_early", False)),
-            repeated=repeated, first_violation=first.constraint if first else None,
+            run=len(self.history) + 1,
+            phase=phase,
+            payload=float(payload),
+            feasible=feasible,
+            end_time=float(result.t[-1]),
+            stopped_early=bool(getattr(result, "stopped_early", False)),
+            repeated=repeated,
+            first_violation=first.constraint if first else None,
             excess={k: c.excess for k, c in checks.items()},
-            wall_time=time.perf_counter() - start)
+            wall_time=time.perf_counter() - start,
+        )
         self.history.append(step)
         if self.progress is not None:
             self.progress(step)
@@ -721,8 +788,14 @@ def _slacks(result: Any, constraints: ConstraintSet, limits: Mapping[str, float]
     return out
 
 
-def _crossing(run_a: Any, m_a: float, run_b: Any, m_b: float, constraints: ConstraintSet,
-              limits: Mapping[str, float]) -> float:
+def _crossing(
+    run_a: Any,
+    m_a: float,
+    run_b: Any,
+    m_b: float,
+    constraints: ConstraintSet,
+    limits: Mapping[str, float],
+) -> float:
     """The smallest payload at which some sample's slack, interpolated (or extrapolated)
     linearly in the payload between two runs of the same path, reaches zero.
 
@@ -742,8 +815,14 @@ def _crossing(run_a: Any, m_a: float, run_b: Any, m_b: float, constraints: Const
     return best
 
 
-def _prediction(runs: Sequence[Tuple[float, bool, Any]], lo: float, hi: Optional[float],
-                constraints: ConstraintSet, limits: Mapping[str, float], tol: float) -> float:
+def _prediction(
+    runs: Sequence[Tuple[float, bool, Any]],
+    lo: float,
+    hi: Optional[float],
+    constraints: ConstraintSet,
+    limits: Mapping[str, float],
+    tol: float,
+) -> float:
     """Estimate of the capacity from the runs so far: interpolated between the runs at the
     ends of the bracket if both exist and are complete, else extrapolated from the highest
     feasible run and a feasible run at least max(10 %, 4 tol) lower. (A run that stopped at
@@ -758,10 +837,15 @@ def _prediction(runs: Sequence[Tuple[float, bool, Any]], lo: float, hi: Optional
     return _crossing(by_payload[base], base, by_payload[lo], lo, constraints, limits)
 
 
-def find_dlcc(robot: Any, trajectory: Any, controller: Any = "sdre",
-              settings: Optional[DLCCSettings] = None, *,
-              progress: Optional[Callable[[SearchStep], None]] = None,
-              simulator: Optional[Callable[..., Any]] = None) -> DLCCResult:
+def find_dlcc(
+    robot: Any,
+    trajectory: Any,
+    controller: Any = "sdre",
+    settings: Optional[DLCCSettings] = None,
+    *,
+    progress: Optional[Callable[[SearchStep], None]] = None,
+    simulator: Optional[Callable[..., Any]] = None,
+) -> DLCCResult:
     """The dynamic load-carrying capacity of ``robot`` on ``trajectory`` under ``controller``.
 
     The search (paper Fig. 5; details in docs/dlcc.md):
@@ -825,14 +909,26 @@ def find_dlcc(robot: Any, trajectory: Any, controller: Any = "sdre",
         violations = tuple(c for c in (hi_checks or {}).values() if not c.satisfied)
         binding = _first_violation(hi_checks) if hi_checks else None
         return DLCCResult(
-            payload_kg=float(lo), upper_kg=None if hi is None else float(hi), status=status,
-            binding=binding, violations=violations, margins=dict(lo_checks or {}),
+            payload_kg=float(lo),
+            upper_kg=None if hi is None else float(hi),
+            status=status,
+            binding=binding,
+            violations=violations,
+            margins=dict(lo_checks or {}),
             load_factor=load_factor(runs[0][2], lo_res) if lo_res is not None else math.nan,
-            accuracy_factor=(accuracy_factor(lo_res, limits["max_tracking_error"])
-                             if lo_res is not None else math.nan),
-            history=tuple(search.history), tolerance=tol, limits=limits,
-            constraints=constraints.active, model_payload=settings.model_payload,
-            feasible_run=lo_res, infeasible_run=hi_res)
+            accuracy_factor=(
+                accuracy_factor(lo_res, limits["max_tracking_error"])
+                if lo_res is not None
+                else math.nan
+            ),
+            history=tuple(search.history),
+            tolerance=tol,
+            limits=limits,
+            constraints=constraints.active,
+            model_payload=settings.model_payload,
+            feasible_run=lo_res,
+            infeasible_run=hi_res,
+        )
 
     # 1. no load (complete: C_a needs the whole no-load torque profile)
     ok0, checks0, run0 = search.run(0.0, "no-load", complete=True)
@@ -874,8 +970,11 @@ def find_dlcc(robot: Any, trajectory: Any, controller: Any = "sdre",
     while hi is None or hi - lo > tol:
         if lo >= m_max:
             return finish("feasible_at_max", lo, lo_checks, lo_res)
-        if predictions < settings.max_predictions and math.isfinite(guess) and inside(
-                min(guess, m_max)):
+        if (
+            predictions < settings.max_predictions
+            and math.isfinite(guess)
+            and inside(min(guess, m_max))
+        ):
             predictions += 1
             below, above = guess - half, min(guess + half, m_max)
             if guess >= m_max:
@@ -886,8 +985,9 @@ def find_dlcc(robot: Any, trajectory: Any, controller: Any = "sdre",
                 run(above, phase)
         elif hi is None:
             if step is None:
-                step = max(settings.bracket_step * max(lo, guess if math.isfinite(guess) else 0.0),
-                           2 * tol)
+                step = max(
+                    settings.bracket_step * max(lo, guess if math.isfinite(guess) else 0.0), 2 * tol
+                )
             run(min(lo + step, m_max), "bracket")
             step *= 2
         else:
@@ -899,7 +999,9 @@ def find_dlcc(robot: Any, trajectory: Any, controller: Any = "sdre",
     return finish("converged", lo, lo_checks, lo_res, hi, hi_checks, hi_res)
 
 
-def relaxed_result(result: DLCCResult, robot: Any, constraints: ConstraintSet) -> Optional[DLCCResult]:
+def relaxed_result(
+    result: DLCCResult, robot: Any, constraints: ConstraintSet
+) -> Optional[DLCCResult]:
     """The DLCC under a looser constraint set, from a finished search, without new runs.
 
     Dropping constraints can only raise the capacity; the final feasible run stays feasible.
@@ -931,15 +1033,22 @@ def relaxed_result(result: DLCCResult, robot: Any, constraints: ConstraintSet) -
     new_limits = constraints.resolved_limits(robot)
     extra = [c for c in constraints.active if c not in result.constraints]
     if extra:
-        raise ValueError(f"relaxed_result fails: constraint {extra[0]!r} was not applied by "
-                         f"the search ({', '.join(result.constraints)})")
-    keys = {"accuracy": "max_tracking_error", "tension": "min_tension",
-            "interference": "min_cable_distance"}
+        raise ValueError(
+            f"relaxed_result fails: constraint {extra[0]!r} was not applied by "
+            f"the search ({', '.join(result.constraints)})"
+        )
+    keys = {
+        "accuracy": "max_tracking_error",
+        "tension": "min_tension",
+        "interference": "min_cable_distance",
+    }
     for name in constraints.active:
         key = keys.get(name)
         if key and new_limits[key] != result.limits[key]:
-            raise ValueError(f"relaxed_result fails: the limit {key} differs from the search's "
-                             f"({new_limits[key]} vs {result.limits[key]})")
+            raise ValueError(
+                f"relaxed_result fails: the limit {key} differs from the search's "
+                f"({new_limits[key]} vs {result.limits[key]})"
+            )
     if result.status != "converged" or result.infeasible_run is None or result.feasible_run is None:
         return None
     top = check_constraints(result.infeasible_run, robot, constraints)
@@ -947,6 +1056,10 @@ def relaxed_result(result: DLCCResult, robot: Any, constraints: ConstraintSet) -
         return None
     margins = check_constraints(result.feasible_run, robot, constraints)
     return dataclasses.replace(
-        result, binding=_first_violation(top),
-        violations=tuple(c for c in top.values() if not c.satisfied), margins=margins,
-        constraints=constraints.active, limits=new_limits)
+        result,
+        binding=_first_violation(top),
+        violations=tuple(c for c in top.values() if not c.satisfied),
+        margins=margins,
+        constraints=constraints.active,
+        limits=new_limits,
+    )

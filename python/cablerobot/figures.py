@@ -26,8 +26,12 @@ __all__ = [
 ]
 
 _LIMIT = dict(color="crimson", linestyle="--", linewidth=1.2)
-_STYLES = {"open loop": dict(color="tab:gray"), "LQR": dict(color="tab:orange"),
-           "SDRE": dict(color="tab:blue"), "desired": dict(color="black", linestyle=":")}
+_STYLES = {
+    "open loop": dict(color="tab:gray"),
+    "LQR": dict(color="tab:orange"),
+    "SDRE": dict(color="tab:blue"),
+    "desired": dict(color="black", linestyle=":"),
+}
 _STYLES["LQR"]["linestyle"] = "--"
 
 
@@ -44,7 +48,7 @@ def save_figure(fig: Figure, path, dpi: int = 120) -> None:
 
 def _position(result, offset: int, desired: bool = False) -> np.ndarray:
     X = np.asarray(result.X_desired if desired else result.X)
-    return X[:, offset:offset + 3]
+    return X[:, offset : offset + 3]
 
 
 def _motor_colors(n: int):
@@ -56,8 +60,9 @@ def _motor_colors(n: int):
 
 
 def _legend_below(ax, ncol: int = 6, fontsize: int = 7) -> None:
-    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=ncol, fontsize=fontsize,
-              frameon=False)
+    ax.legend(
+        loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=ncol, fontsize=fontsize, frameon=False
+    )
 
 
 def _draw_envelope(ax, res) -> None:
@@ -75,8 +80,12 @@ def _envelope(result) -> np.ndarray:
     return np.asarray(result.torque_margin) + np.abs(np.asarray(result.torques))
 
 
-def plot_tracking(runs: Mapping[str, Mapping[str, object]], ee_offsets: Mapping[str, int],
-                  max_tracking_error: float, title: str = "") -> Figure:
+def plot_tracking(
+    runs: Mapping[str, Mapping[str, object]],
+    ee_offsets: Mapping[str, int],
+    max_tracking_error: float,
+    title: str = "",
+) -> Figure:
     """Paths and tracking errors of several controllers on several robots (paper Fig. 7).
 
     Parameters
@@ -101,8 +110,9 @@ def plot_tracking(runs: Mapping[str, Mapping[str, object]], ee_offsets: Mapping[
             ax_path.plot(p[:, 0], p[:, 1], label=label, linewidth=1.0, **style)
             err = np.maximum(np.asarray(res.position_error) * 1e3, 1e-5)
             ax_err.semilogy(res.t, err, label=label, linewidth=1.0, **style)
-        ax_err.axhline(max_tracking_error * 1e3, label=f"e_w = {max_tracking_error * 1e3:g} mm",
-                       **_LIMIT)
+        ax_err.axhline(
+            max_tracking_error * 1e3, label=f"e_w = {max_tracking_error * 1e3:g} mm", **_LIMIT
+        )
         ax_err.set_ylim(bottom=1e-4)
         ax_path.set_aspect("equal", adjustable="datalim")
         ax_path.set_xlabel("x_C [mm]")
@@ -119,8 +129,11 @@ def plot_tracking(runs: Mapping[str, Mapping[str, object]], ee_offsets: Mapping[
     return fig
 
 
-def plot_torques(runs: Mapping[str, object], title: str = "",
-                 cable_names: Optional[Mapping[str, Sequence[str]]] = None) -> Figure:
+def plot_torques(
+    runs: Mapping[str, object],
+    title: str = "",
+    cable_names: Optional[Mapping[str, Sequence[str]]] = None,
+) -> Figure:
     """Motor torques of each run, with the torque-speed envelope of the tightest motor
     (paper Fig. 8).
 
@@ -148,9 +161,16 @@ def plot_torques(runs: Mapping[str, object], title: str = "",
     return fig
 
 
-def plot_rotation_effect(fixed, varying, fixed_lengths: np.ndarray, varying_lengths: np.ndarray,
-                         ee_offset: int, ee_cables: Sequence[int], cable_names: Sequence[str],
-                         title: str = "") -> Figure:
+def plot_rotation_effect(
+    fixed,
+    varying,
+    fixed_lengths: np.ndarray,
+    varying_lengths: np.ndarray,
+    ee_offset: int,
+    ee_cables: Sequence[int],
+    cable_names: Sequence[str],
+    title: str = "",
+) -> Figure:
     """Fixed vs varying psi_C (paper Fig. 9): (a, b) DOFs of the end-effector, (c, d)
     lengths of the cables attached to it, (e, f) motor torques; left fixed angle, right
     varying angle.
@@ -159,10 +179,16 @@ def plot_rotation_effect(fixed, varying, fixed_lengths: np.ndarray, varying_leng
     """
     fig, axes = _new(3, 2, 12.5, 12.5, sharex=True)
     runs = (("fixed psi_C", fixed, fixed_lengths), ("varying psi_C", varying, varying_lengths))
-    angles = max(2.0, 1.2 * max(np.degrees(np.abs(np.asarray(r.X)[:, ee_offset + 3:ee_offset + 6])).max()
-                                for _, r, _ in runs))
+    angles = max(
+        2.0,
+        1.2
+        * max(
+            np.degrees(np.abs(np.asarray(r.X)[:, ee_offset + 3 : ee_offset + 6])).max()
+            for _, r, _ in runs
+        ),
+    )
     letters = iter("abcdef")
-    for col, (label, res, lengths) in enumerate(runs):
+    for col, (label, res, _lengths) in enumerate(runs):
         X = np.asarray(res.X)
         z0 = float(np.asarray(res.X_desired)[0, ee_offset + 2])
         ax = axes[0, col]
@@ -171,16 +197,29 @@ def plot_rotation_effect(fixed, varying, fixed_lengths: np.ndarray, varying_leng
         ax.plot(res.t, (X[:, ee_offset + 2] - z0) * 1e3, label=f"z_C - ({z0:g} m) [mm]")
         ax.set_ylabel("position [mm]")
         ax2 = ax.twinx()
-        for k, (name, color) in enumerate((("psi_C", "tab:purple"), ("theta_C", "tab:brown"),
-                                           ("phi_C", "tab:gray"))):
-            ax2.plot(res.t, np.degrees(X[:, ee_offset + 3 + k]), linestyle="-.",
-                     color=color, label=f"{name} [deg]")
+        for k, (name, color) in enumerate(
+            (("psi_C", "tab:purple"), ("theta_C", "tab:brown"), ("phi_C", "tab:gray"))
+        ):
+            ax2.plot(
+                res.t,
+                np.degrees(X[:, ee_offset + 3 + k]),
+                linestyle="-.",
+                color=color,
+                label=f"{name} [deg]",
+            )
         ax2.set_ylim(-angles, angles)
         ax2.set_ylabel("angle [deg]")
         h1, l1 = ax.get_legend_handles_labels()
         h2, l2 = ax2.get_legend_handles_labels()
-        ax.legend(h1 + h2, l1 + l2, loc="upper center", bbox_to_anchor=(0.5, -0.04), ncol=3,
-                  fontsize=7, frameon=False)
+        ax.legend(
+            h1 + h2,
+            l1 + l2,
+            loc="upper center",
+            bbox_to_anchor=(0.5, -0.04),
+            ncol=3,
+            fontsize=7,
+            frameon=False,
+        )
         ax.set_ylim(-60, 60)
         ax.set_title(f"({next(letters)}) {label}: end-effector DOFs")
     for col, (label, res, lengths) in enumerate(runs):
@@ -191,7 +230,7 @@ def plot_rotation_effect(fixed, varying, fixed_lengths: np.ndarray, varying_leng
         ax.set_ylabel("cable length l [m]")
         ax.set_title(f"({next(letters)}) {label}: cables attached to the end-effector")
         ax.legend(fontsize=7, ncol=3, loc="upper right")
-    for col, (label, res, lengths) in enumerate(runs):
+    for col, (label, res, _lengths) in enumerate(runs):
         ax = axes[2, col]
         tau = np.asarray(res.torques)
         for i, color in enumerate(_motor_colors(tau.shape[1])):
@@ -208,9 +247,12 @@ def plot_rotation_effect(fixed, varying, fixed_lengths: np.ndarray, varying_leng
     return fig
 
 
-def plot_torque_saturation(runs: Mapping[str, object], title: str = "",
-                           cable_names: Optional[Mapping[str, Sequence[str]]] = None,
-                           binding: Optional[Mapping[str, int]] = None) -> Figure:
+def plot_torque_saturation(
+    runs: Mapping[str, object],
+    title: str = "",
+    cable_names: Optional[Mapping[str, Sequence[str]]] = None,
+    binding: Optional[Mapping[str, int]] = None,
+) -> Figure:
     """Torque saturation profiles (paper Figs. 10 and 13): each motor's torque as a fraction
     of its torque-speed envelope, |tau_i| / (tau_s (1 - |beta_i'| / omega_0)); 1 = saturated.
 
@@ -226,9 +268,14 @@ def plot_torque_saturation(runs: Mapping[str, object], title: str = "",
         if worst is None:
             worst = int(np.argmax(use.max(axis=0)))
         for i, color in enumerate(_motor_colors(use.shape[1])):
-            ax.plot(res.t, use[:, i], linewidth=2.0 if i == worst else 0.8, color=color,
-                    label=names[i] + (" (binding)" if i == worst else ""),
-                    zorder=3 if i == worst else 2)
+            ax.plot(
+                res.t,
+                use[:, i],
+                linewidth=2.0 if i == worst else 0.8,
+                color=color,
+                label=names[i] + (" (binding)" if i == worst else ""),
+                zorder=3 if i == worst else 2,
+            )
         ax.axhline(1.0, label="saturation (torque-speed envelope)", **_LIMIT)
         ax.set_ylim(0.0, 1.1)
         ax.set_xlabel("time [s]")
@@ -241,9 +288,13 @@ def plot_torque_saturation(runs: Mapping[str, object], title: str = "",
     return fig
 
 
-def plot_xy_errors(runs: Mapping[str, object], ee_offsets: Mapping[str, int],
-                   max_tracking_error: float, title: str = "",
-                   symlog: Optional[bool] = None) -> Figure:
+def plot_xy_errors(
+    runs: Mapping[str, object],
+    ee_offsets: Mapping[str, int],
+    max_tracking_error: float,
+    title: str = "",
+    symlog: Optional[bool] = None,
+) -> Figure:
     """End-effector errors along x and y (paper Figs. 11, 12 and 14), with the +-e_w band.
 
     Parameters
@@ -262,8 +313,9 @@ def plot_xy_errors(runs: Mapping[str, object], ee_offsets: Mapping[str, int],
     errors = {}
     for label, res in runs.items():
         off = ee_offsets[label]
-        errors[label] = (np.asarray(res.X)[:, off:off + 2]
-                         - np.asarray(res.X_desired)[:, off:off + 2]) * 1e3
+        errors[label] = (
+            np.asarray(res.X)[:, off : off + 2] - np.asarray(res.X_desired)[:, off : off + 2]
+        ) * 1e3
     peaks = [float(np.abs(e).max()) for e in errors.values()] or [band]
     smallest = max(min(peaks), 1e-12)
     if symlog is None:
@@ -281,7 +333,7 @@ def plot_xy_errors(runs: Mapping[str, object], ee_offsets: Mapping[str, int],
             top = max(band, max(peaks))
             lo_dec, hi_dec = int(np.log10(linthresh)), int(np.ceil(np.log10(top)))
             step = max(1, int(np.ceil((hi_dec - lo_dec) / 5)))
-            decades = [10.0 ** d for d in range(hi_dec, lo_dec - 1, -step)]
+            decades = [10.0**d for d in range(hi_dec, lo_dec - 1, -step)]
             ax.set_yticks(sorted([-d for d in decades] + [0.0] + decades))
         ax.set_xlabel("time [s]")
         ax.set_ylabel(f"error {axis}_C - {axis}_C,d [mm]")
@@ -293,8 +345,13 @@ def plot_xy_errors(runs: Mapping[str, object], ee_offsets: Mapping[str, int],
     return fig
 
 
-def plot_middle_path_scan(scales: Sequence[float], heights: Sequence[float],
-                          capacity: np.ndarray, chosen: tuple, title: str = "") -> Figure:
+def plot_middle_path_scan(
+    scales: Sequence[float],
+    heights: Sequence[float],
+    capacity: np.ndarray,
+    chosen: tuple,
+    title: str = "",
+) -> Figure:
     """Static capacity of the moving-B study's candidate middle-platform paths.
 
     Parameters
@@ -309,15 +366,32 @@ def plot_middle_path_scan(scales: Sequence[float], heights: Sequence[float],
     fig, axes = _new(1, 1, 7.0, 4.6)
     ax = axes[0, 0]
     for j, s in enumerate(scales):
-        ax.plot(np.asarray(heights) * 1e3, capacity[:, j], marker="o", label=f"middle_scale = {s:g}")
+        ax.plot(
+            np.asarray(heights) * 1e3, capacity[:, j], marker="o", label=f"middle_scale = {s:g}"
+        )
     ax.plot([chosen[1] * 1e3], [np.nan], linestyle="none")
     j = list(scales).index(chosen[0])
     i = list(heights).index(chosen[1])
-    ax.plot([chosen[1] * 1e3], [capacity[i, j]], marker="*", markersize=16, color="crimson",
-            linestyle="none", label="chosen")
+    ax.plot(
+        [chosen[1] * 1e3],
+        [capacity[i, j]],
+        marker="*",
+        markersize=16,
+        color="crimson",
+        linestyle="none",
+        label="chosen",
+    )
     if not np.all(np.isfinite(capacity)):
-        ax.text(0.99, 0.98, "missing points: a static tension is not positive even without payload",
-                transform=ax.transAxes, ha="right", va="top", fontsize=7, color="0.3")
+        ax.text(
+            0.99,
+            0.98,
+            "missing points: a static tension is not positive even without payload",
+            transform=ax.transAxes,
+            ha="right",
+            va="top",
+            fontsize=7,
+            color="0.3",
+        )
     ax.set_xlabel("height of the middle platform z_B [mm]")
     ax.set_ylabel("static load capacity along the path [kg]")
     ax.grid(True, alpha=0.3)

@@ -19,8 +19,8 @@ controller's model assumes ``model_payload``. Timing (docs/simulation.md):
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 import os
+from dataclasses import dataclass, field
 from typing import Any, Dict, Optional, Tuple, Union
 
 import numpy as np
@@ -39,8 +39,21 @@ TIMINGS = ("continuous", "exact", "sampled")
 
 PathLike = Union[str, "os.PathLike[str]"]
 
-_ARRAYS = ("t", "X", "Xd", "X_desired", "torques", "tensions", "motor_speeds", "torque_margin",
-           "min_tension", "min_tension_cable", "min_cable_distance", "cable_pair", "position_error")
+_ARRAYS = (
+    "t",
+    "X",
+    "Xd",
+    "X_desired",
+    "torques",
+    "tensions",
+    "motor_speeds",
+    "torque_margin",
+    "min_tension",
+    "min_tension_cable",
+    "min_cable_distance",
+    "cable_pair",
+    "position_error",
+)
 
 
 @dataclass(eq=False)
@@ -127,10 +140,21 @@ class SimulationResult:
 
     def table(self) -> np.ndarray:
         """The samples as one (N, len(columns)) array, in the order of :attr:`columns`."""
-        parts = [self.t[:, None], self.X, self.Xd, self.X_desired, self.torques, self.tensions,
-                 self.motor_speeds, self.torque_margin, self.min_tension[:, None],
-                 self.min_tension_cable[:, None].astype(float), self.min_cable_distance[:, None],
-                 self.cable_pair.astype(float), self.position_error[:, None]]
+        parts = [
+            self.t[:, None],
+            self.X,
+            self.Xd,
+            self.X_desired,
+            self.torques,
+            self.tensions,
+            self.motor_speeds,
+            self.torque_margin,
+            self.min_tension[:, None],
+            self.min_tension_cable[:, None].astype(float),
+            self.min_cable_distance[:, None],
+            self.cable_pair.astype(float),
+            self.position_error[:, None],
+        ]
         return np.hstack(parts)
 
     def save_csv(self, path: PathLike) -> None:
@@ -147,13 +171,27 @@ class SimulationResult:
         with :meth:`load_npz`)."""
         import json
 
-        meta = {name: getattr(self, name) for name in (
-            "stopped_early", "violation", "summary", "gain_update_time_us", "feedback_time_us",
-            "controller_diagnostics", "integrator", "max_spectral_radius", "wall_time_s",
-            "settings")}
+        meta = {
+            name: getattr(self, name)
+            for name in (
+                "stopped_early",
+                "violation",
+                "summary",
+                "gain_update_time_us",
+                "feedback_time_us",
+                "controller_diagnostics",
+                "integrator",
+                "max_spectral_radius",
+                "wall_time_s",
+                "settings",
+            )
+        }
         meta["columns"] = list(self.columns)
-        np.savez(path, **{name: getattr(self, name) for name in _ARRAYS},
-                 meta=np.array(json.dumps(meta, default=_json_default)))
+        np.savez(
+            path,
+            **{name: getattr(self, name) for name in _ARRAYS},
+            meta=np.array(json.dumps(meta, default=_json_default)),
+        )
 
     @classmethod
     def load_npz(cls, path: PathLike) -> "SimulationResult":
@@ -188,14 +226,25 @@ def _float(name: str, value: Any) -> float:
     return number
 
 
-def simulate(robot: Any, trajectory: Trajectory, controller: Union[str, Controller] = "sdre",
-             payload: float = 0.0, model_payload: Optional[float] = None,
-             duration: Optional[float] = None, timing: str = "continuous",
-             gain_rate: float = 1000.0, control_rate: float = 1000.0, output_dt: float = 1e-3,
-             rtol: float = 1e-8, atol: float = 1e-10, atol_velocity: Optional[float] = None,
-             stop_on_violation: bool = False,
-             initial_state: Optional[npt.ArrayLike] = None,
-             restart_at_gain_update: bool = False, max_steps: int = 500000) -> SimulationResult:
+def simulate(
+    robot: Any,
+    trajectory: Trajectory,
+    controller: Union[str, Controller] = "sdre",
+    payload: float = 0.0,
+    model_payload: Optional[float] = None,
+    duration: Optional[float] = None,
+    timing: str = "continuous",
+    gain_rate: float = 1000.0,
+    control_rate: float = 1000.0,
+    output_dt: float = 1e-3,
+    rtol: float = 1e-8,
+    atol: float = 1e-10,
+    atol_velocity: Optional[float] = None,
+    stop_on_violation: bool = False,
+    initial_state: Optional[npt.ArrayLike] = None,
+    restart_at_gain_update: bool = False,
+    max_steps: int = 500000,
+) -> SimulationResult:
     """Runs the closed loop of `robot` tracking `trajectory` (in C++, GIL released).
 
     Parameters
@@ -270,9 +319,13 @@ def simulate(robot: Any, trajectory: Trajectory, controller: Union[str, Controll
     else:
         x0 = np.asarray(initial_state, dtype=float)
         if x0.shape != (2 * n,):
-            raise ValueError(f"simulate fails: initial_state has shape {x0.shape}, expected ({2 * n},)")
+            raise ValueError(
+                f"simulate fails: initial_state has shape {x0.shape}, expected ({2 * n},)"
+            )
     if not isinstance(stop_on_violation, (bool, np.bool_)):
-        raise ValueError(f"simulate fails: stop_on_violation must be True or False, got {stop_on_violation!r}")
+        raise ValueError(
+            f"simulate fails: stop_on_violation must be True or False, got {stop_on_violation!r}"
+        )
     settings = {
         "payload": payload_value,
         "duration": -1.0 if duration is None else _float("duration", duration),
@@ -293,11 +346,17 @@ def simulate(robot: Any, trajectory: Trajectory, controller: Union[str, Controll
     raw = _core._simulate(core_robot, core_trajectory, controller_settings, settings)
     names = list(core_robot.cable_names) if hasattr(core_robot, "cable_names") else None
     record = {
-        "robot": core_robot.name, "controller": ctrl.kind, "timing": timing,
-        "payload": payload_value, "model_payload": model_value,
+        "robot": core_robot.name,
+        "controller": ctrl.kind,
+        "timing": timing,
+        "payload": payload_value,
+        "model_payload": model_value,
         "duration": float(raw["t"][-1]) if len(raw["t"]) else 0.0,
-        "gain_rate": settings["gain_rate"], "control_rate": settings["control_rate"],
-        "output_dt": settings["output_dt"], "rtol": settings["rtol"], "atol": settings["atol"],
+        "gain_rate": settings["gain_rate"],
+        "control_rate": settings["control_rate"],
+        "output_dt": settings["output_dt"],
+        "rtol": settings["rtol"],
+        "atol": settings["atol"],
         "atol_velocity": settings["atol_velocity"] or settings["atol"] / 1e-3,
         "stop_on_violation": settings["stop_on_violation"],
     }
@@ -310,7 +369,9 @@ def _name(names: Optional[list], index: int) -> Optional[str]:
     return str(names[index])
 
 
-def _result_from_core(raw: Dict[str, Any], names: Optional[list], record: Dict[str, Any]) -> SimulationResult:
+def _result_from_core(
+    raw: Dict[str, Any], names: Optional[list], record: Dict[str, Any]
+) -> SimulationResult:
     arrays = {key: np.ascontiguousarray(raw[key]) for key in _ARRAYS}
     summary: Dict[str, Dict[str, Any]] = {}
     for key, worst in raw["summary"].items():
@@ -328,8 +389,12 @@ def _result_from_core(raw: Dict[str, Any], names: Optional[list], record: Dict[s
     violation = None
     if raw["violation"] is not None:
         v = raw["violation"]
-        violation = {"limit": str(v["limit"]), "time": float(v["time"]), "value": float(v["value"]),
-                     "limit_value": float(v["limit_value"])}
+        violation = {
+            "limit": str(v["limit"]),
+            "time": float(v["time"]),
+            "value": float(v["value"]),
+            "limit_value": float(v["limit_value"]),
+        }
         if v["limit"] == "torque_envelope":
             violation["motor"] = int(v["index"])
         elif v["limit"] == "min_tension":
@@ -352,8 +417,9 @@ def _result_from_core(raw: Dict[str, Any], names: Optional[list], record: Dict[s
     )
 
 
-def sdre_matrices(robot: Any, x: npt.ArrayLike, payload: float = 0.0,
-                  gravity_factor_min_height: float = 0.01) -> Tuple[np.ndarray, np.ndarray]:
+def sdre_matrices(
+    robot: Any, x: npt.ArrayLike, payload: float = 0.0, gravity_factor_min_height: float = 0.01
+) -> Tuple[np.ndarray, np.ndarray]:
     """The SDRE's state-dependent pair ``(A(x), B(x))`` (docs/controllers.md).
 
     ``A = [[0, I], [-Mt^-1 G(X), -Mt^-1 (Nt + C(X, X'))]]``,
@@ -377,6 +443,10 @@ def sdre_matrices(robot: Any, x: npt.ArrayLike, payload: float = 0.0,
     n = core_robot.num_coordinates
     if state.shape != (2 * n,):
         raise ValueError(f"sdre_matrices fails: x has shape {state.shape}, expected ({2 * n},)")
-    A, B = _core.sdre_matrices(core_robot, state, _float("payload", payload),
-                               _float("gravity_factor_min_height", gravity_factor_min_height))
+    A, B = _core.sdre_matrices(
+        core_robot,
+        state,
+        _float("payload", payload),
+        _float("gravity_factor_min_height", gravity_factor_min_height),
+    )
     return np.ascontiguousarray(A), np.ascontiguousarray(B)

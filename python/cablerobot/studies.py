@@ -66,8 +66,12 @@ __all__ = [
 
 STUDIES: Tuple[str, ...] = ("fig07", "fig08", "fig09", "fig10_11", "fig12", "fig13_14")
 
-_CONTROLLER_LABELS = {"open_loop": "open loop", "lqr": "LQR", "sdre": "SDRE",
-                      "computed_torque": "computed torque"}
+_CONTROLLER_LABELS = {
+    "open_loop": "open loop",
+    "lqr": "LQR",
+    "sdre": "SDRE",
+    "computed_torque": "computed torque",
+}
 _ROBOT_LABELS = {"single_stage": "single stage", "dual_stage": "dual stage"}
 
 
@@ -88,17 +92,22 @@ class PathSpec:
         """The trajectory object."""
         from cablerobot import paper_path
 
-        return paper_path(rotation=self.rotation, middle=self.middle,
-                          middle_offset=tuple(self.middle_offset),
-                          middle_scale=self.middle_scale, duration=self.duration)
+        return paper_path(
+            rotation=self.rotation,
+            middle=self.middle,
+            middle_offset=tuple(self.middle_offset),
+            middle_scale=self.middle_scale,
+            duration=self.duration,
+        )
 
     def describe(self) -> str:
         what = "with psi_C = 0.03 sin(pi t/2)" if self.rotation else "fixed angles"
         if self.middle == "fixed":
             mid = f"B fixed at z = {self.middle_offset[2]:.2f} m"
         else:
-            mid = (f"B follows C (x,y scale {self.middle_scale:g}, z = "
-                   f"{self.middle_offset[2]:.2f} m)")
+            mid = (
+                f"B follows C (x,y scale {self.middle_scale:g}, z = {self.middle_offset[2]:.2f} m)"
+            )
         return f"paper circle ({self.duration:g} s, {what}), {mid}"
 
 
@@ -116,9 +125,14 @@ class SimJob:
     def run(self):
         from cablerobot import load_robot, simulate
 
-        return simulate(load_robot(self.robot), self.path.build(), controller=self.controller,
-                        payload=self.payload, model_payload=self.model_payload,
-                        **self.simulation.kwargs())
+        return simulate(
+            load_robot(self.robot),
+            self.path.build(),
+            controller=self.controller,
+            payload=self.payload,
+            model_payload=self.model_payload,
+            **self.simulation.kwargs(),
+        )
 
 
 @dataclass(frozen=True)
@@ -133,8 +147,13 @@ class DLCCJob:
     def run(self, progress: Optional[Callable] = None) -> DLCCResult:
         from cablerobot import load_robot
 
-        return find_dlcc(load_robot(self.robot), self.path.build(), self.controller,
-                         self.settings, progress=progress)
+        return find_dlcc(
+            load_robot(self.robot),
+            self.path.build(),
+            self.controller,
+            self.settings,
+            progress=progress,
+        )
 
 
 @dataclass(frozen=True)
@@ -181,18 +200,23 @@ class PaperSettings:
     def __post_init__(self) -> None:
         if not (0.0 <= self.load_uncertainty <= 1.0):
             raise ValueError(
-                f"PaperSettings fails: load_uncertainty must be in [0, 1], got {self.load_uncertainty!r}")
+                f"PaperSettings fails: load_uncertainty must be in [0, 1], got {self.load_uncertainty!r}"
+            )
         for name in ("tolerance", "max_payload"):
             if not getattr(self, name) > 0:
-                raise ValueError(f"PaperSettings fails: {name} must be > 0, got {getattr(self, name)!r}")
+                raise ValueError(
+                    f"PaperSettings fails: {name} must be > 0, got {getattr(self, name)!r}"
+                )
 
     def fixed_path(self, rotation: bool = False) -> PathSpec:
-        return PathSpec(rotation=rotation, middle="fixed",
-                        middle_offset=(0.0, 0.0, self.middle_height))
+        return PathSpec(
+            rotation=rotation, middle="fixed", middle_offset=(0.0, 0.0, self.middle_height)
+        )
 
     def dlcc_settings(self, **kw) -> DLCCSettings:
-        return DLCCSettings(tolerance=self.tolerance, max_payload=self.max_payload,
-                            simulation=self.simulation, **kw)
+        return DLCCSettings(
+            tolerance=self.tolerance, max_payload=self.max_payload, simulation=self.simulation, **kw
+        )
 
 
 @dataclass(frozen=True)
@@ -247,11 +271,13 @@ def _fmt(x: float, digits: int = 3) -> str:
 def _xy_error_max(result, offset: int) -> Tuple[float, float]:
     X = np.asarray(result.X)
     Xd = np.asarray(result.X_desired)
-    e = X[:, offset:offset + 2] - Xd[:, offset:offset + 2]
+    e = X[:, offset : offset + 2] - Xd[:, offset : offset + 2]
     return float(np.abs(e[:, 0]).max()), float(np.abs(e[:, 1]).max())
 
 
-def _run_jobs(jobs: Mapping[str, Any], executor=None, on_done: Optional[Callable] = None) -> Dict[str, Any]:
+def _run_jobs(
+    jobs: Mapping[str, Any], executor=None, on_done: Optional[Callable] = None
+) -> Dict[str, Any]:
     """Run ``{key: job}``; with an executor (``submit``) concurrently, else in order."""
     if executor is None:
         out = {}
@@ -269,8 +295,12 @@ def _run_jobs(jobs: Mapping[str, Any], executor=None, on_done: Optional[Callable
     return out
 
 
-def _run_dependent(first: Mapping[str, Any], more: Callable[[Dict[str, Any]], Dict[str, Any]],
-                   jobs: int, on_done: Optional[Callable] = None) -> Dict[str, Any]:
+def _run_dependent(
+    first: Mapping[str, Any],
+    more: Callable[[Dict[str, Any]], Dict[str, Any]],
+    jobs: int,
+    on_done: Optional[Callable] = None,
+) -> Dict[str, Any]:
     """Run ``first``, and whatever ``more(out)`` adds once its inputs are in ``out``, on
     ``jobs`` threads; a follow-up starts as soon as the job it needs has finished."""
     out: Dict[str, Any] = {}
@@ -307,8 +337,11 @@ def _controller_label(name: str) -> str:
 # --------------------------------------------------------------------------------------
 def _fig07_jobs(s: PaperSettings) -> Dict[str, SimJob]:
     m_hat = (1.0 - s.load_uncertainty) * s.validation_load
-    return {f"fig07/{r}/{c}": SimJob(r, s.fixed_path(), c, s.validation_load, m_hat, s.simulation)
-            for r in ("single_stage", "dual_stage") for c in ("open_loop", "lqr", "sdre")}
+    return {
+        f"fig07/{r}/{c}": SimJob(r, s.fixed_path(), c, s.validation_load, m_hat, s.simulation)
+        for r in ("single_stage", "dual_stage")
+        for c in ("open_loop", "lqr", "sdre")
+    }
 
 
 def _fig07_assemble(s: PaperSettings, out: Mapping[str, Any]) -> StudyResult:
@@ -326,22 +359,33 @@ def _fig07_assemble(s: PaperSettings, out: Mapping[str, Any]) -> StudyResult:
             runs[label][_controller_label(c)] = res
             worst = float(np.max(res.position_error))
             data[f"{r}/{c}/max_error_m"] = worst
-        rows.append(TableRow(
-            "Fig. 7", f"{label}: max position error, open loop / LQR / SDRE",
-            "qualitative: SDRE clearly better than LQR; open loop drifts",
-            " / ".join(_fmt(data[f"{r}/{c}/max_error_m"] * 1e3) for c in ("open_loop", "lqr", "sdre")),
-            "mm",
-            f"load {s.validation_load:g} kg, controller assumes {m_hat:g} kg "
-            f"({s.load_uncertainty:.0%} uncertainty); the paper gives no numbers. On a 5 cm "
-            "circle the state stays near the home pose, so the SDRE gain stays close to the "
-            "LQR's home-pose gain and both leave the same steady sag from the unknown weight",
-            data[f"{r}/sdre/max_error_m"]))
-    fig = figures.plot_tracking(runs, offsets, e_w,
-                                title=f"Fig. 7: tracking with {s.load_uncertainty:.0%} load "
-                                      f"uncertainty (load {s.validation_load:g} kg, model "
-                                      f"{m_hat:g} kg)")
-    return StudyResult("fig07", "Tracking under load uncertainty", data, rows,
-                       {"fig07_tracking": fig})
+        rows.append(
+            TableRow(
+                "Fig. 7",
+                f"{label}: max position error, open loop / LQR / SDRE",
+                "qualitative: SDRE clearly better than LQR; open loop drifts",
+                " / ".join(
+                    _fmt(data[f"{r}/{c}/max_error_m"] * 1e3) for c in ("open_loop", "lqr", "sdre")
+                ),
+                "mm",
+                f"load {s.validation_load:g} kg, controller assumes {m_hat:g} kg "
+                f"({s.load_uncertainty:.0%} uncertainty); the paper gives no numbers. On a 5 cm "
+                "circle the state stays near the home pose, so the SDRE gain stays close to the "
+                "LQR's home-pose gain and both leave the same steady sag from the unknown weight",
+                data[f"{r}/sdre/max_error_m"],
+            )
+        )
+    fig = figures.plot_tracking(
+        runs,
+        offsets,
+        e_w,
+        title=f"Fig. 7: tracking with {s.load_uncertainty:.0%} load "
+        f"uncertainty (load {s.validation_load:g} kg, model "
+        f"{m_hat:g} kg)",
+    )
+    return StudyResult(
+        "fig07", "Tracking under load uncertainty", data, rows, {"fig07_tracking": fig}
+    )
 
 
 def study_fig07(settings: PaperSettings = PaperSettings(), executor=None) -> StudyResult:
@@ -353,8 +397,10 @@ def study_fig07(settings: PaperSettings = PaperSettings(), executor=None) -> Stu
 # Fig. 8: torques at 3.4 kg
 # --------------------------------------------------------------------------------------
 def _fig08_jobs(s: PaperSettings) -> Dict[str, SimJob]:
-    return {f"fig08/{r}": SimJob(r, s.fixed_path(), "sdre", s.torque_payload, None, s.simulation)
-            for r in ("single_stage", "dual_stage")}
+    return {
+        f"fig08/{r}": SimJob(r, s.fixed_path(), "sdre", s.torque_payload, None, s.simulation)
+        for r in ("single_stage", "dual_stage")
+    }
 
 
 def _fig08_assemble(s: PaperSettings, out: Mapping[str, Any]) -> StudyResult:
@@ -367,19 +413,25 @@ def _fig08_assemble(s: PaperSettings, out: Mapping[str, Any]) -> StudyResult:
         names[label] = list(robot.cable_names)
         data[f"{r}/max_abs_torque_Nm"] = float(np.abs(res.torques).max())
         data[f"{r}/min_torque_margin_Nm"] = float(np.min(res.torque_margin))
-    rows = [TableRow(
-        "Fig. 8", f"peak |torque| at {s.torque_payload:g} kg, single / dual stage",
-        "qualitative: similar trends",
-        f"{_fmt(data['single_stage/max_abs_torque_Nm'])} / {_fmt(data['dual_stage/max_abs_torque_Nm'])}",
-        "N m",
-        "both with SDRE (the paper used LQR for the single stage). 3.4 kg is above this "
-        "geometry's dual-stage DLCC with B fixed (Figs. 10-11): its q cables exceed the stall "
-        "torque, the single stage's v cables do not",
-        data["dual_stage/max_abs_torque_Nm"])]
-    fig = figures.plot_torques(runs, title=f"Fig. 8: motor torques at {s.torque_payload:g} kg",
-                               cable_names=names)
-    return StudyResult("fig08", "Motor torques, dual vs single stage", data, rows,
-                       {"fig08_torques": fig})
+    rows = [
+        TableRow(
+            "Fig. 8",
+            f"peak |torque| at {s.torque_payload:g} kg, single / dual stage",
+            "qualitative: similar trends",
+            f"{_fmt(data['single_stage/max_abs_torque_Nm'])} / {_fmt(data['dual_stage/max_abs_torque_Nm'])}",
+            "N m",
+            "both with SDRE (the paper used LQR for the single stage). 3.4 kg is above this "
+            "geometry's dual-stage DLCC with B fixed (Figs. 10-11): its q cables exceed the stall "
+            "torque, the single stage's v cables do not",
+            data["dual_stage/max_abs_torque_Nm"],
+        )
+    ]
+    fig = figures.plot_torques(
+        runs, title=f"Fig. 8: motor torques at {s.torque_payload:g} kg", cable_names=names
+    )
+    return StudyResult(
+        "fig08", "Motor torques, dual vs single stage", data, rows, {"fig08_torques": fig}
+    )
 
 
 def study_fig08(settings: PaperSettings = PaperSettings(), executor=None) -> StudyResult:
@@ -391,9 +443,12 @@ def study_fig08(settings: PaperSettings = PaperSettings(), executor=None) -> Stu
 # Fig. 9: fixed vs varying psi_C
 # --------------------------------------------------------------------------------------
 def _fig09_jobs(s: PaperSettings) -> Dict[str, SimJob]:
-    return {f"fig09/{k}": SimJob("dual_stage", s.fixed_path(rotation=rot), "sdre",
-                                 s.rotation_payload, None, s.simulation)
-            for k, rot in (("fixed", False), ("varying", True))}
+    return {
+        f"fig09/{k}": SimJob(
+            "dual_stage", s.fixed_path(rotation=rot), "sdre", s.rotation_payload, None, s.simulation
+        )
+        for k, rot in (("fixed", False), ("varying", True))
+    }
 
 
 def _cable_lengths(robot, X: np.ndarray, stride: int = 1) -> np.ndarray:
@@ -404,7 +459,7 @@ def _ee_cables(robot) -> List[int]:
     """Cables that act on the end-effector (non-zero Jacobian columns of its coordinates)."""
     L = np.asarray(robot.cable_jacobian(robot.home))
     off = _ee_offset(robot)
-    return [i for i in range(L.shape[0]) if np.any(np.abs(L[i, off:off + 6]) > 1e-12)]
+    return [i for i in range(L.shape[0]) if np.any(np.abs(L[i, off : off + 6]) > 1e-12)]
 
 
 def _fig09_assemble(s: PaperSettings, out: Mapping[str, Any]) -> StudyResult:
@@ -418,28 +473,47 @@ def _fig09_assemble(s: PaperSettings, out: Mapping[str, Any]) -> StudyResult:
         "varying/max_abs_torque_Nm": float(np.abs(varying.torques).max()),
         "fixed/length_range_m": float((lf[:, ee].max(0) - lf[:, ee].min(0)).max()),
         "varying/length_range_m": float((lv[:, ee].max(0) - lv[:, ee].min(0)).max()),
-        "varying/max_abs_psi_rad": float(np.abs(np.asarray(varying.X)[:, _ee_offset(robot) + 3]).max()),
+        "varying/max_abs_psi_rad": float(
+            np.abs(np.asarray(varying.X)[:, _ee_offset(robot) + 3]).max()
+        ),
     }
     change_tau = data["varying/max_abs_torque_Nm"] / data["fixed/max_abs_torque_Nm"] - 1
     change_len = data["varying/length_range_m"] / data["fixed/length_range_m"] - 1
     rows = [
-        TableRow("Fig. 9", "peak |torque|, fixed / varying psi_C", "qualitative: a little larger "
-                 "amplitude with varying psi_C",
-                 f"{_fmt(data['fixed/max_abs_torque_Nm'])} / {_fmt(data['varying/max_abs_torque_Nm'])} "
-                 f"({change_tau:+.1%})", "N m",
-                 f"dual stage, SDRE, payload {s.rotation_payload:g} kg", data["varying/max_abs_torque_Nm"]),
-        TableRow("Fig. 9", "largest length change of an end-effector cable, fixed / varying psi_C",
-                 "qualitative: a little larger amplitude",
-                 f"{_fmt(data['fixed/length_range_m'] * 1e3)} / {_fmt(data['varying/length_range_m'] * 1e3)} "
-                 f"({change_len:+.1%})", "mm", "cables routed over the end-effector",
-                 data["varying/length_range_m"]),
+        TableRow(
+            "Fig. 9",
+            "peak |torque|, fixed / varying psi_C",
+            "qualitative: a little larger amplitude with varying psi_C",
+            f"{_fmt(data['fixed/max_abs_torque_Nm'])} / {_fmt(data['varying/max_abs_torque_Nm'])} "
+            f"({change_tau:+.1%})",
+            "N m",
+            f"dual stage, SDRE, payload {s.rotation_payload:g} kg",
+            data["varying/max_abs_torque_Nm"],
+        ),
+        TableRow(
+            "Fig. 9",
+            "largest length change of an end-effector cable, fixed / varying psi_C",
+            "qualitative: a little larger amplitude",
+            f"{_fmt(data['fixed/length_range_m'] * 1e3)} / {_fmt(data['varying/length_range_m'] * 1e3)} "
+            f"({change_len:+.1%})",
+            "mm",
+            "cables routed over the end-effector",
+            data["varying/length_range_m"],
+        ),
     ]
-    fig = figures.plot_rotation_effect(fixed, varying, lf, lv, _ee_offset(robot), ee,
-                                       list(robot.cable_names),
-                                       title="Fig. 9: fixed vs varying psi_C (dual stage, SDRE, "
-                                             f"{s.rotation_payload:g} kg)")
-    return StudyResult("fig09", "Fixed vs varying end-effector angle", data, rows,
-                       {"fig09_rotation": fig})
+    fig = figures.plot_rotation_effect(
+        fixed,
+        varying,
+        lf,
+        lv,
+        _ee_offset(robot),
+        ee,
+        list(robot.cable_names),
+        title=f"Fig. 9: fixed vs varying psi_C (dual stage, SDRE, {s.rotation_payload:g} kg)",
+    )
+    return StudyResult(
+        "fig09", "Fixed vs varying end-effector angle", data, rows, {"fig09_rotation": fig}
+    )
 
 
 def study_fig09(settings: PaperSettings = PaperSettings(), executor=None) -> StudyResult:
@@ -451,8 +525,10 @@ def study_fig09(settings: PaperSettings = PaperSettings(), executor=None) -> Stu
 # Figs. 10-11: DLCC single vs dual stage, B fixed
 # --------------------------------------------------------------------------------------
 def _fig10_jobs(s: PaperSettings) -> Dict[str, DLCCJob]:
-    return {f"dlcc/{r}/fixed": DLCCJob(r, s.fixed_path(), "sdre", s.dlcc_settings())
-            for r in ("single_stage", "dual_stage")}
+    return {
+        f"dlcc/{r}/fixed": DLCCJob(r, s.fixed_path(), "sdre", s.dlcc_settings())
+        for r in ("single_stage", "dual_stage")
+    }
 
 
 def _binding_text(res: DLCCResult) -> str:
@@ -465,34 +541,60 @@ def _binding_text(res: DLCCResult) -> str:
 def _fig10_assemble(s: PaperSettings, out: Mapping[str, Any]) -> StudyResult:
     single, dual = out["dlcc/single_stage/fixed"], out["dlcc/dual_stage/fixed"]
     robots = {r: _robot(r) for r in ("single_stage", "dual_stage")}
-    data = {"single_stage/dlcc_kg": single.payload_kg, "dual_stage/dlcc_kg": dual.payload_kg,
-            "single_stage/search": single.to_dict(), "dual_stage/search": dual.to_dict()}
+    data = {
+        "single_stage/dlcc_kg": single.payload_kg,
+        "dual_stage/dlcc_kg": dual.payload_kg,
+        "single_stage/search": single.to_dict(),
+        "dual_stage/search": dual.to_dict(),
+    }
     ratio = dual.payload_kg / single.payload_kg if single.payload_kg > 0 else math.nan
     data["ratio"] = ratio
-    geometry_note = ("the paper's anchor angles and routing are not given; the geometry of docs/model.md is "
-                     "used")
+    geometry_note = (
+        "the paper's anchor angles and routing are not given; the geometry of docs/model.md is used"
+    )
     rows = [
-        TableRow("Figs. 10-11", "DLCC single stage (SDRE, knows the payload)", "4.5",
-                 _fmt(single.payload_kg, 4), "kg",
-                 f"binding: {_binding_text(single)}; {geometry_note}", single.payload_kg),
-        TableRow("Figs. 10-11", f"DLCC dual stage, B fixed at z = {s.middle_height:.2f} m", "10.5",
-                 _fmt(dual.payload_kg, 4), "kg",
-                 f"binding: {_binding_text(dual)}; cables 7-12 run over a pulley on C and end "
-                 "on B (docs/model.md), so B's six q cables carry B, C and the payload, and "
-                 f"with B {abs(s.middle_height):.2f} m below A they are about 17 deg from "
-                 "horizontal (tension 3.4 x their share of the load); a static estimate along "
-                 "the path gives the same. The paper's text puts the pulleys on B and gives no "
-                 "anchor angles", dual.payload_kg),
-        TableRow("Figs. 10-11", "DLCC ratio dual / single",
-                 "2.33 (10.5/4.5, 'more than double') vs 1.167 ('16.7 % higher', conclusion)",
-                 _fmt(ratio), "-",
-                 "the paper contradicts itself; 10.5/4.5 = 2.33, 16.7 % would mean 9.0 kg", ratio),
-        TableRow("Figs. 10-11", "C_a / C_p of the final runs, single / dual",
-                 "C_a saturated (1), C_p within +-1 mm",
-                 f"{_fmt(single.load_factor)} / {_fmt(single.accuracy_factor)}, "
-                 f"{_fmt(dual.load_factor)} / {_fmt(dual.accuracy_factor)}", "-",
-                 "C_a of Eq. 27 with the torque-speed envelope; C_p = e_w / max error (Eq. 28)",
-                 dual.load_factor),
+        TableRow(
+            "Figs. 10-11",
+            "DLCC single stage (SDRE, knows the payload)",
+            "4.5",
+            _fmt(single.payload_kg, 4),
+            "kg",
+            f"binding: {_binding_text(single)}; {geometry_note}",
+            single.payload_kg,
+        ),
+        TableRow(
+            "Figs. 10-11",
+            f"DLCC dual stage, B fixed at z = {s.middle_height:.2f} m",
+            "10.5",
+            _fmt(dual.payload_kg, 4),
+            "kg",
+            f"binding: {_binding_text(dual)}; cables 7-12 run over a pulley on C and end "
+            "on B (docs/model.md), so B's six q cables carry B, C and the payload, and "
+            f"with B {abs(s.middle_height):.2f} m below A they are about 17 deg from "
+            "horizontal (tension 3.4 x their share of the load); a static estimate along "
+            "the path gives the same. The paper's text puts the pulleys on B and gives no "
+            "anchor angles",
+            dual.payload_kg,
+        ),
+        TableRow(
+            "Figs. 10-11",
+            "DLCC ratio dual / single",
+            "2.33 (10.5/4.5, 'more than double') vs 1.167 ('16.7 % higher', conclusion)",
+            _fmt(ratio),
+            "-",
+            "the paper contradicts itself; 10.5/4.5 = 2.33, 16.7 % would mean 9.0 kg",
+            ratio,
+        ),
+        TableRow(
+            "Figs. 10-11",
+            "C_a / C_p of the final runs, single / dual",
+            "C_a saturated (1), C_p within +-1 mm",
+            f"{_fmt(single.load_factor)} / {_fmt(single.accuracy_factor)}, "
+            f"{_fmt(dual.load_factor)} / {_fmt(dual.accuracy_factor)}",
+            "-",
+            "C_a of Eq. 27 with the torque-speed envelope; C_p = e_w / max error (Eq. 28)",
+            dual.load_factor,
+        ),
     ]
     runs_sat, runs_err, offsets, names, binding = {}, {}, {}, {}, {}
     for r, res in (("single_stage", single), ("dual_stage", dual)):
@@ -508,10 +610,14 @@ def _fig10_assemble(s: PaperSettings, out: Mapping[str, Any]) -> StudyResult:
     e_w = robots["dual_stage"].limits["max_tracking_error"]
     figs = {
         "fig10_torque_saturation": figures.plot_torque_saturation(
-            runs_sat, title="Fig. 10: torque saturation at the DLCC (B fixed 0.20 m below A)",
-            cable_names=names, binding=binding),
+            runs_sat,
+            title="Fig. 10: torque saturation at the DLCC (B fixed 0.20 m below A)",
+            cable_names=names,
+            binding=binding,
+        ),
         "fig11_errors": figures.plot_xy_errors(
-            runs_err, offsets, e_w, title="Fig. 11: end-effector errors at the DLCC"),
+            runs_err, offsets, e_w, title="Fig. 11: end-effector errors at the DLCC"
+        ),
     }
     return StudyResult("fig10_11", "DLCC single vs dual stage, B fixed", data, rows, figs)
 
@@ -531,20 +637,28 @@ def _fig12_jobs_first(s: PaperSettings) -> Dict[str, Any]:
     # sink at a terminal speed set by the motors' damping, so its capacity is grams; search it
     # with a tolerance to match.
     jobs["dlcc/dual_stage/open_loop_unknown"] = DLCCJob(
-        "dual_stage", s.fixed_path(), "open_loop",
-        dataclasses.replace(s.dlcc_settings(constraints=ConstraintSet.only("accuracy"),
-                                            model_payload=0.0, probe_payload=0.01),
-                            tolerance=s.tolerance / 100))
+        "dual_stage",
+        s.fixed_path(),
+        "open_loop",
+        dataclasses.replace(
+            s.dlcc_settings(
+                constraints=ConstraintSet.only("accuracy"), model_payload=0.0, probe_payload=0.01
+            ),
+            tolerance=s.tolerance / 100,
+        ),
+    )
     jobs["dlcc/dual_stage/sdre_unknown"] = DLCCJob(
-        "dual_stage", s.fixed_path(), "sdre",
-        s.dlcc_settings(model_payload=0.0, probe_payload=0.2))
+        "dual_stage", s.fixed_path(), "sdre", s.dlcc_settings(model_payload=0.0, probe_payload=0.2)
+    )
     return jobs
 
 
 def _fig12_jobs_second(s: PaperSettings, out: Mapping[str, Any]) -> Dict[str, SimJob]:
     m = out["dlcc/dual_stage/fixed"].payload_kg
-    return {f"fig12/{c}": SimJob("dual_stage", s.fixed_path(), c, m, 0.0, s.simulation)
-            for c in ("sdre", "open_loop")}
+    return {
+        f"fig12/{c}": SimJob("dual_stage", s.fixed_path(), c, m, 0.0, s.simulation)
+        for c in ("sdre", "open_loop")
+    }
 
 
 def _fig12_assemble(s: PaperSettings, out: Mapping[str, Any]) -> StudyResult:
@@ -565,40 +679,70 @@ def _fig12_assemble(s: PaperSettings, out: Mapping[str, Any]) -> StudyResult:
         "sdre/search": sdre_cap.to_dict(),
     }
     rows = [
-        TableRow("Fig. 12", "unknown payload at which the open loop leaves the +-1 mm band",
-                 "0.3", _fmt(ol_cap.payload_kg, 3), "kg",
-                 "accuracy-only DLCC of the open loop, controller assuming 0 kg: without "
-                 "feedback a weight it does not know makes C sink at the terminal speed the "
-                 "motor damping allows, 1 mm within 20 s already at a few grams",
-                 ol_cap.payload_kg),
-        TableRow("Fig. 12", "DLCC of the SDRE with the payload unknown (controller assumes 0 kg)",
-                 "the whole DLCC (10.5) stays within +-1 mm", _fmt(sdre_cap.payload_kg, 3), "kg",
-                 f"binding: {_binding_text(sdre_cap)}; the SDRE (Q = 100 I, R = 0.1 I) has no "
-                 "integral action, so its finite stiffness lets C sag in proportion to the "
-                 "weight it does not know (close to the 0.3 kg the paper gives for the open "
-                 "loop)",
-                 sdre_cap.payload_kg),
-        TableRow("Fig. 12", f"SDRE max error with the whole DLCC ({m:.2f} kg) unknown",
-                 "within +-1 mm", _fmt(data["sdre/max_error_m"] * 1e3), "mm",
-                 "controller assumes 0 kg", data["sdre/max_error_m"]),
-        TableRow("Fig. 12", f"open-loop max error with the whole DLCC ({m:.2f} kg) unknown",
-                 "outside +-1 mm", _fmt(data["open_loop/max_error_m"] * 1e3), "mm",
-                 "controller assumes 0 kg", data["open_loop/max_error_m"]),
+        TableRow(
+            "Fig. 12",
+            "unknown payload at which the open loop leaves the +-1 mm band",
+            "0.3",
+            _fmt(ol_cap.payload_kg, 3),
+            "kg",
+            "accuracy-only DLCC of the open loop, controller assuming 0 kg: without "
+            "feedback a weight it does not know makes C sink at the terminal speed the "
+            "motor damping allows, 1 mm within 20 s already at a few grams",
+            ol_cap.payload_kg,
+        ),
+        TableRow(
+            "Fig. 12",
+            "DLCC of the SDRE with the payload unknown (controller assumes 0 kg)",
+            "the whole DLCC (10.5) stays within +-1 mm",
+            _fmt(sdre_cap.payload_kg, 3),
+            "kg",
+            f"binding: {_binding_text(sdre_cap)}; the SDRE (Q = 100 I, R = 0.1 I) has no "
+            "integral action, so its finite stiffness lets C sag in proportion to the "
+            "weight it does not know (close to the 0.3 kg the paper gives for the open "
+            "loop)",
+            sdre_cap.payload_kg,
+        ),
+        TableRow(
+            "Fig. 12",
+            f"SDRE max error with the whole DLCC ({m:.2f} kg) unknown",
+            "within +-1 mm",
+            _fmt(data["sdre/max_error_m"] * 1e3),
+            "mm",
+            "controller assumes 0 kg",
+            data["sdre/max_error_m"],
+        ),
+        TableRow(
+            "Fig. 12",
+            f"open-loop max error with the whole DLCC ({m:.2f} kg) unknown",
+            "outside +-1 mm",
+            _fmt(data["open_loop/max_error_m"] * 1e3),
+            "mm",
+            "controller assumes 0 kg",
+            data["open_loop/max_error_m"],
+        ),
     ]
-    runs = {f"SDRE, {m:.2f} kg unknown (the DLCC)": sdre,
-            f"open loop, {m:.2f} kg unknown": ol}
+    runs = {f"SDRE, {m:.2f} kg unknown (the DLCC)": sdre, f"open loop, {m:.2f} kg unknown": ol}
     if sdre_cap.feasible_run is not None and sdre_cap.payload_kg > 0:
         runs[f"SDRE, {sdre_cap.payload_kg:.3f} kg unknown (its capacity)"] = sdre_cap.feasible_run
     if ol_cap.feasible_run is not None and ol_cap.payload_kg > 0:
-        runs[f"open loop, {ol_cap.payload_kg * 1e3:.1f} g unknown (its capacity)"] = ol_cap.feasible_run
-    figs = {"fig12_unknown_payload": figures.plot_xy_errors(
-        runs, {k: off for k in runs}, e_w, symlog=True,
-        title="Fig. 12: payload unknown to the controller (dual stage, B fixed 0.20 m below A)")}
+        runs[f"open loop, {ol_cap.payload_kg * 1e3:.1f} g unknown (its capacity)"] = (
+            ol_cap.feasible_run
+        )
+    figs = {
+        "fig12_unknown_payload": figures.plot_xy_errors(
+            runs,
+            {k: off for k in runs},
+            e_w,
+            symlog=True,
+            title="Fig. 12: payload unknown to the controller (dual stage, B fixed 0.20 m below A)",
+        )
+    }
     return StudyResult("fig12", "Closed vs open loop, payload unknown", data, rows, figs)
 
 
-def study_fig12(settings: PaperSettings = PaperSettings(), executor=None,
-                dual_dlcc: Optional[DLCCResult] = None) -> StudyResult:
+def study_fig12(
+    settings: PaperSettings = PaperSettings(), executor=None, dual_dlcc: Optional[DLCCResult] = None
+) -> StudyResult:
     """Fig. 12: closed vs open loop when the whole DLCC (dual stage, B fixed) is unknown.
 
     ``dual_dlcc`` reuses a finished search of Figs. 10-11.
@@ -678,26 +822,36 @@ def _moving_path(s: PaperSettings, middle: Tuple[float, float]) -> PathSpec:
 
 
 def _fig13_jobs(s: PaperSettings, middle: Tuple[float, float]) -> Dict[str, DLCCJob]:
-    return {"dlcc/dual_stage/moving": DLCCJob("dual_stage", _moving_path(s, middle), "sdre",
-                                              s.dlcc_settings())}
+    return {
+        "dlcc/dual_stage/moving": DLCCJob(
+            "dual_stage", _moving_path(s, middle), "sdre", s.dlcc_settings()
+        )
+    }
 
 
 _TORQUE_SATURATION = ConstraintSet(accuracy=False)
 
 
-def _fig13_jobs_second(s: PaperSettings, middle: Tuple[float, float],
-                       out: Dict[str, Any]) -> Dict[str, DLCCJob]:
+def _fig13_jobs_second(
+    s: PaperSettings, middle: Tuple[float, float], out: Dict[str, Any]
+) -> Dict[str, DLCCJob]:
     """The torque-saturated payload (every constraint but accuracy): taken from the DLCC
     search when its top run already breaks one of those constraints (relaxed_result), else a
     search of its own."""
-    derived = relaxed_result(out["dlcc/dual_stage/moving"], _robot("dual_stage"),
-                             _TORQUE_SATURATION)
+    derived = relaxed_result(
+        out["dlcc/dual_stage/moving"], _robot("dual_stage"), _TORQUE_SATURATION
+    )
     if derived is not None:
         out["dlcc/dual_stage/moving_torque"] = derived
         return {}
-    return {"dlcc/dual_stage/moving_torque": DLCCJob(
-        "dual_stage", _moving_path(s, middle), "sdre",
-        s.dlcc_settings(constraints=_TORQUE_SATURATION))}
+    return {
+        "dlcc/dual_stage/moving_torque": DLCCJob(
+            "dual_stage",
+            _moving_path(s, middle),
+            "sdre",
+            s.dlcc_settings(constraints=_TORQUE_SATURATION),
+        )
+    }
 
 
 def _fig13_assemble(s: PaperSettings, out: Mapping[str, Any], scan) -> StudyResult:
@@ -706,44 +860,75 @@ def _fig13_assemble(s: PaperSettings, out: Mapping[str, Any], scan) -> StudyResu
     e_w = robot.limits["max_tracking_error"]
     cap, middle = scan
     sat, full = out["dlcc/dual_stage/moving_torque"], out["dlcc/dual_stage/moving"]
-    data = {"middle_scale": middle[0], "middle_height_m": middle[1],
-            "static_scan_kg": cap.tolist(), "torque_saturated_kg": sat.payload_kg,
-            "dlcc_kg": full.payload_kg, "torque_search": sat.to_dict(), "search": full.to_dict()}
-    path_note = (f"B: x,y = {middle[0]:g} x C's, z_B = {middle[1]:.2f} m, the best of a static "
-                 "scan of middle paths (fig13_middle_path_scan.png; the paper does not give B's "
-                 "path). A lower B makes the q cables steeper; the paper's geometry is unknown")
+    data = {
+        "middle_scale": middle[0],
+        "middle_height_m": middle[1],
+        "static_scan_kg": cap.tolist(),
+        "torque_saturated_kg": sat.payload_kg,
+        "dlcc_kg": full.payload_kg,
+        "torque_search": sat.to_dict(),
+        "search": full.to_dict(),
+    }
+    path_note = (
+        f"B: x,y = {middle[0]:g} x C's, z_B = {middle[1]:.2f} m, the best of a static "
+        "scan of middle paths (fig13_middle_path_scan.png; the paper does not give B's "
+        "path). A lower B makes the q cables steeper; the paper's geometry is unknown"
+    )
     rows = [
-        TableRow("Fig. 13", "payload at torque saturation, B moving with C (no accuracy bound)",
-                 "12.4", _fmt(sat.payload_kg, 4), "kg",
-                 f"binding: {_binding_text(sat)}; {path_note}", sat.payload_kg),
-        TableRow("Fig. 14", "DLCC, B moving with C (accuracy bound applied)", "11.8",
-                 _fmt(full.payload_kg, 4), "kg",
-                 f"binding: {_binding_text(full)}; "
-                 + ("the SDRE knows the payload and the simulated motors deliver the torque "
-                    "they are asked for (a violation is reported, not clipped), so the tracking "
-                    "error stays far inside e_w and the accuracy bound does not lower the "
-                    "capacity; the paper's 12.4 -> 11.8 kg drop suggests torques clipped at "
-                    "saturation or an inexact model"
-                    if abs(full.payload_kg - sat.payload_kg) <= s.tolerance
-                    else "the accuracy bound lowers the capacity"), full.payload_kg),
+        TableRow(
+            "Fig. 13",
+            "payload at torque saturation, B moving with C (no accuracy bound)",
+            "12.4",
+            _fmt(sat.payload_kg, 4),
+            "kg",
+            f"binding: {_binding_text(sat)}; {path_note}",
+            sat.payload_kg,
+        ),
+        TableRow(
+            "Fig. 14",
+            "DLCC, B moving with C (accuracy bound applied)",
+            "11.8",
+            _fmt(full.payload_kg, 4),
+            "kg",
+            f"binding: {_binding_text(full)}; "
+            + (
+                "the SDRE knows the payload and the simulated motors deliver the torque "
+                "they are asked for (a violation is reported, not clipped), so the tracking "
+                "error stays far inside e_w and the accuracy bound does not lower the "
+                "capacity; the paper's 12.4 -> 11.8 kg drop suggests torques clipped at "
+                "saturation or an inexact model"
+                if abs(full.payload_kg - sat.payload_kg) <= s.tolerance
+                else "the accuracy bound lowers the capacity"
+            ),
+            full.payload_kg,
+        ),
     ]
     figs = {}
     figs["fig13_middle_path_scan"] = figures.plot_middle_path_scan(
-        s.moving_scales, s.moving_heights, cap, middle,
-        title="Figs. 13-14: static capacity of candidate middle paths (B follows C)")
+        s.moving_scales,
+        s.moving_heights,
+        cap,
+        middle,
+        title="Figs. 13-14: static capacity of candidate middle paths (B follows C)",
+    )
     if sat.feasible_run is not None:
         label = f"dual stage, B moving with C, {sat.payload_kg:.2f} kg"
         figs["fig13_torque_saturation"] = figures.plot_torque_saturation(
             {label: sat.feasible_run},
             title="Fig. 13: torque saturation with B moving on a circle with C",
             cable_names={label: list(robot.cable_names)},
-            binding={label: sat.binding.index[0]} if sat.binding is not None
-            and sat.binding.constraint == "torque" else None)
+            binding={label: sat.binding.index[0]}
+            if sat.binding is not None and sat.binding.constraint == "torque"
+            else None,
+        )
     if full.feasible_run is not None:
         label = f"dual stage, B moving, DLCC {full.payload_kg:.2f} kg"
         figs["fig14_errors"] = figures.plot_xy_errors(
-            {label: full.feasible_run}, {label: off}, e_w,
-            title="Fig. 14: end-effector errors at the DLCC with B moving")
+            {label: full.feasible_run},
+            {label: off},
+            e_w,
+            title="Fig. 14: end-effector errors at the DLCC with B moving",
+        )
     return StudyResult("fig13_14", "DLCC with B moving with C", data, rows, figs)
 
 
@@ -776,7 +961,9 @@ def _markdown_table(rows: Sequence[TableRow]) -> str:
     esc = lambda s: str(s).replace("|", "\\|")  # noqa: E731
     return head + "".join(
         f"| {esc(r.study)} | {esc(r.quantity)} | {esc(r.paper)} | {esc(r.computed)} | "
-        f"{esc(r.unit)} | {esc(r.note)} |\n" for r in rows)
+        f"{esc(r.unit)} | {esc(r.note)} |\n"
+        for r in rows
+    )
 
 
 def _settings_dict(s: PaperSettings) -> dict:
@@ -798,8 +985,13 @@ def _to_json(value):
     return value
 
 
-def run_paper(out_dir, settings: PaperSettings = PaperSettings(), only: Optional[Sequence[str]] = None,
-              jobs: int = 1, progress: bool = False) -> PaperReport:
+def run_paper(
+    out_dir,
+    settings: PaperSettings = PaperSettings(),
+    only: Optional[Sequence[str]] = None,
+    jobs: int = 1,
+    progress: bool = False,
+) -> PaperReport:
     """Run the paper's studies and write their figures (PNG) and the results table.
 
     Parameters
@@ -820,7 +1012,9 @@ def run_paper(out_dir, settings: PaperSettings = PaperSettings(), only: Optional
     keys = tuple(STUDIES if only is None else only)
     for k in keys:
         if k not in STUDIES:
-            raise ValueError(f"run_paper fails: unknown study {k!r}, expected some of {', '.join(STUDIES)}")
+            raise ValueError(
+                f"run_paper fails: unknown study {k!r}, expected some of {', '.join(STUDIES)}"
+            )
     if not isinstance(jobs, int) or jobs < 1:
         raise ValueError(f"run_paper fails: jobs must be an integer >= 1, got {jobs!r}")
     os.makedirs(out_dir, exist_ok=True)
@@ -863,11 +1057,16 @@ def run_paper(out_dir, settings: PaperSettings = PaperSettings(), only: Optional
         # Jobs that depend on a finished search start as soon as it is done.
         follow_ups: List[Tuple[Tuple[str, ...], Callable[[Dict[str, Any]], Dict[str, Any]]]] = []
         if "fig12" in keys:
-            follow_ups.append((("dlcc/dual_stage/fixed",),
-                               lambda out: _fig12_jobs_second(settings, out)))
+            follow_ups.append(
+                (("dlcc/dual_stage/fixed",), lambda out: _fig12_jobs_second(settings, out))
+            )
         if "fig13_14" in keys:
-            follow_ups.append((("dlcc/dual_stage/moving",),
-                               lambda out: _fig13_jobs_second(settings, scan[1], out)))
+            follow_ups.append(
+                (
+                    ("dlcc/dual_stage/moving",),
+                    lambda out: _fig13_jobs_second(settings, scan[1], out),
+                )
+            )
 
         def more(out: Dict[str, Any]) -> Dict[str, Any]:
             ready = [f for f in follow_ups if all(k in out for k in f[0])]
@@ -911,16 +1110,26 @@ def run_paper(out_dir, settings: PaperSettings = PaperSettings(), only: Optional
     md = os.path.join(out_dir, "results.md")
     with open(md, "w", encoding="utf-8") as f:
         f.write("# cablerobot: the paper's studies, computed\n\n")
-        f.write(f"Wall time {wall:.0f} s, {jobs} concurrent job(s); DLCC tolerance "
-                f"{settings.tolerance:g} kg. Every number is computed by this run; the paper's "
-                "column quotes Nourizadeh, Korayem and Tourajizadeh (IJIEPR 2025, 36(1):159-170). See docs/studies.md for the choices "
-                "behind each study.\n\n")
+        f.write(
+            f"Wall time {wall:.0f} s, {jobs} concurrent job(s); DLCC tolerance "
+            f"{settings.tolerance:g} kg. Every number is computed by this run; the paper's "
+            "column quotes Nourizadeh, Korayem and Tourajizadeh (IJIEPR 2025, 36(1):159-170). See docs/studies.md for the choices "
+            "behind each study.\n\n"
+        )
         f.write(_markdown_table(rows))
     js = os.path.join(out_dir, "results.json")
     with open(js, "w", encoding="utf-8") as f:
-        json.dump({"settings": _settings_dict(settings), "wall_time_s": wall, "jobs": jobs,
-                   "rows": [r.to_dict() for r in rows],
-                   "studies": {k: _to_json(v.data) for k, v in results.items()}},
-                  f, indent=2, allow_nan=False)
+        json.dump(
+            {
+                "settings": _settings_dict(settings),
+                "wall_time_s": wall,
+                "jobs": jobs,
+                "rows": [r.to_dict() for r in rows],
+                "studies": {k: _to_json(v.data) for k, v in results.items()},
+            },
+            f,
+            indent=2,
+            allow_nan=False,
+        )
     files += [md, js]
     return PaperReport(str(out_dir), files, rows, results, wall)

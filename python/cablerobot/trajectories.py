@@ -57,7 +57,9 @@ class Trajectory:
         """The C++ trajectory for `robot`."""
         raise NotImplementedError
 
-    def evaluate(self, t: npt.ArrayLike, robot: Any = None) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def evaluate(
+        self, t: npt.ArrayLike, robot: Any = None
+    ) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``X_d, X_d', X_d''`` at time(s) `t`.
 
         Parameters
@@ -110,9 +112,13 @@ class SampledTrajectory(Trajectory):
         if X.ndim == 1:
             X = X[:, None]
         if X.ndim != 2 or X.shape[0] != t.shape[0]:
-            raise ValueError(f"SampledTrajectory fails: X has shape {X.shape}, expected ({t.shape[0]}, n)")
+            raise ValueError(
+                f"SampledTrajectory fails: X has shape {X.shape}, expected ({t.shape[0]}, n)"
+            )
         if self.boundary not in ("natural", "clamped"):
-            raise ValueError(f"SampledTrajectory fails: boundary must be 'natural' or 'clamped', got {self.boundary!r}")
+            raise ValueError(
+                f"SampledTrajectory fails: boundary must be 'natural' or 'clamped', got {self.boundary!r}"
+            )
         t.setflags(write=False)
         X.setflags(write=False)
         object.__setattr__(self, "t", t)
@@ -120,8 +126,12 @@ class SampledTrajectory(Trajectory):
         self.to_core()  # validates (increasing, t[0] = 0, finite) now rather than at run time
 
     def __eq__(self, other: object) -> bool:
-        return (isinstance(other, SampledTrajectory) and self.boundary == other.boundary
-                and np.array_equal(self.t, other.t) and np.array_equal(self.X, other.X))
+        return (
+            isinstance(other, SampledTrajectory)
+            and self.boundary == other.boundary
+            and np.array_equal(self.t, other.t)
+            and np.array_equal(self.X, other.X)
+        )
 
     __hash__ = None  # type: ignore[assignment]
 
@@ -136,8 +146,10 @@ class SampledTrajectory(Trajectory):
 
     def to_core(self, robot: Any = None) -> Any:
         if robot is not None and _core_robot(robot).num_coordinates != self.num_coordinates:
-            raise ValueError(f"SampledTrajectory fails: it has {self.num_coordinates} coordinates, "
-                             f"the robot has {_core_robot(robot).num_coordinates}")
+            raise ValueError(
+                f"SampledTrajectory fails: it has {self.num_coordinates} coordinates, "
+                f"the robot has {_core_robot(robot).num_coordinates}"
+            )
         return _core._sampled_trajectory(self.t, self.X, self.boundary)
 
 
@@ -155,44 +167,75 @@ class PaperPath(Trajectory):
 
     def __post_init__(self) -> None:
         if not isinstance(self.rotation, (bool, np.bool_)):
-            raise ValueError(f"paper_path fails: rotation must be True or False, got {self.rotation!r}")
+            raise ValueError(
+                f"paper_path fails: rotation must be True or False, got {self.rotation!r}"
+            )
         object.__setattr__(self, "rotation", bool(self.rotation))
         if isinstance(self.middle, SampledTrajectory):
             if self.middle.num_coordinates != 6:
-                raise ValueError("paper_path fails: a middle trajectory must give the 6 coordinates "
-                                 f"of the middle platform, got {self.middle.num_coordinates}")
+                raise ValueError(
+                    "paper_path fails: a middle trajectory must give the 6 coordinates "
+                    f"of the middle platform, got {self.middle.num_coordinates}"
+                )
         elif self.middle not in ("fixed", "follow"):
-            raise ValueError("paper_path fails: middle must be 'fixed', 'follow' or a SampledTrajectory "
-                             f"of the middle platform's 6 coordinates, got {self.middle!r}")
-        object.__setattr__(self, "middle_offset", _triple("paper_path", "middle_offset", self.middle_offset))
+            raise ValueError(
+                "paper_path fails: middle must be 'fixed', 'follow' or a SampledTrajectory "
+                f"of the middle platform's 6 coordinates, got {self.middle!r}"
+            )
+        object.__setattr__(
+            self, "middle_offset", _triple("paper_path", "middle_offset", self.middle_offset)
+        )
         object.__setattr__(self, "center", _triple("paper_path", "center", self.center))
         for name, positive in (("middle_scale", False), ("duration", True), ("radius", False)):
             try:
                 value = float(getattr(self, name))
             except (TypeError, ValueError):
-                raise ValueError(f"paper_path fails: {name} must be a number, got {getattr(self, name)!r}") from None
-            if not np.isfinite(value) or (positive and value <= 0) or (name == "radius" and value < 0):
-                raise ValueError(f"paper_path fails: {name} must be {'> 0' if positive else 'finite'}, got {value}")
+                raise ValueError(
+                    f"paper_path fails: {name} must be a number, got {getattr(self, name)!r}"
+                ) from None
+            if (
+                not np.isfinite(value)
+                or (positive and value <= 0)
+                or (name == "radius" and value < 0)
+            ):
+                raise ValueError(
+                    f"paper_path fails: {name} must be {'> 0' if positive else 'finite'}, got {value}"
+                )
             object.__setattr__(self, name, value)
 
     def to_core(self, robot: Any) -> Any:
         if robot is None:
-            raise ValueError("paper_path fails: evaluating the paper's path needs the robot "
-                             "(which body is the end-effector, which the middle platform)")
+            raise ValueError(
+                "paper_path fails: evaluating the paper's path needs the robot "
+                "(which body is the end-effector, which the middle platform)"
+            )
         middle_trajectory = None
         middle = self.middle
         if isinstance(middle, SampledTrajectory):
             middle_trajectory = middle.to_core()
             middle = "user"
-        return _core._paper_path(_core_robot(robot), self.rotation, middle, np.array(self.middle_offset),
-                                 self.middle_scale, self.duration, self.radius, np.array(self.center),
-                                 middle_trajectory)
+        return _core._paper_path(
+            _core_robot(robot),
+            self.rotation,
+            middle,
+            np.array(self.middle_offset),
+            self.middle_scale,
+            self.duration,
+            self.radius,
+            np.array(self.center),
+            middle_trajectory,
+        )
 
 
-def paper_path(rotation: bool = False, middle: Union[str, SampledTrajectory] = "fixed",
-               middle_offset: Tuple[float, float, float] = (0.0, 0.0, -0.20),
-               middle_scale: float = 1.0, duration: float = 20.0, radius: float = 0.05,
-               center: Tuple[float, float, float] = (0.0, 0.0, -0.45)) -> PaperPath:
+def paper_path(
+    rotation: bool = False,
+    middle: Union[str, SampledTrajectory] = "fixed",
+    middle_offset: Tuple[float, float, float] = (0.0, 0.0, -0.20),
+    middle_scale: float = 1.0,
+    duration: float = 20.0,
+    radius: float = 0.05,
+    center: Tuple[float, float, float] = (0.0, 0.0, -0.45),
+) -> PaperPath:
     """The paper's path (Eqs. 29-30) for a single- or dual-stage robot.
 
     The end-effector body C follows, with ``T = duration`` and
@@ -229,8 +272,15 @@ def paper_path(rotation: bool = False, middle: Union[str, SampledTrajectory] = "
     -------
     PaperPath
     """
-    return PaperPath(rotation=rotation, middle=middle, middle_offset=middle_offset,
-                     middle_scale=middle_scale, duration=duration, radius=radius, center=center)
+    return PaperPath(
+        rotation=rotation,
+        middle=middle,
+        middle_offset=middle_offset,
+        middle_scale=middle_scale,
+        duration=duration,
+        radius=radius,
+        center=center,
+    )
 
 
 def as_core_trajectory(trajectory: Any, robot: Any) -> Any:
@@ -243,5 +293,7 @@ def as_core_trajectory(trajectory: Any, robot: Any) -> Any:
     """
     if isinstance(trajectory, Trajectory):
         return trajectory.to_core(robot)
-    raise ValueError("simulate fails: trajectory must be cablerobot.paper_path(...) or a "
-                     f"cablerobot.SampledTrajectory, got {type(trajectory).__name__}")
+    raise ValueError(
+        "simulate fails: trajectory must be cablerobot.paper_path(...) or a "
+        f"cablerobot.SampledTrajectory, got {type(trajectory).__name__}"
+    )

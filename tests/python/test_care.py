@@ -5,13 +5,12 @@ from __future__ import annotations
 
 import pickle
 
+import cablerobot
 import numpy as np
 import pytest
 import scipy.linalg as sla
-from scipy.sparse.linalg import LinearOperator, onenormest
-
-import cablerobot
 from cablerobot import CareError, CareOptions, CareSolver, solve_care
+from scipy.sparse.linalg import LinearOperator, onenormest
 
 
 def gain_matrix(B, R):
@@ -65,8 +64,11 @@ def is_hurwitz(M):
     return np.linalg.eigvals(M).real.max() < 0
 
 
-SIZES = [(n, m) for n in (1, 2, 3, 4, 5, 6, 8, 10, 12, 16, 20, 24, 30, 40, 50, 60)
-         for m in sorted({1, max(1, n // 4), max(1, n // 2), n})]
+SIZES = [
+    (n, m)
+    for n in (1, 2, 3, 4, 5, 6, 8, 10, 12, 16, 20, 24, 30, 40, 50, 60)
+    for m in sorted({1, max(1, n // 4), max(1, n // 2), n})
+]
 
 
 def test_agrees_with_scipy_on_random_systems():
@@ -169,8 +171,9 @@ def test_warm_start_from_perturbed_solution(n):
 
 def test_non_stabilising_warm_start_falls_back():
     # 2x - x^2 + 1 = 0: x = 1 - sqrt(2) solves the CARE but is not stabilising.
-    X, info = solve_care([[1.0]], [[1.0]], [[1.0]], [[1.0]], X0=[[1 - np.sqrt(2)]],
-                         return_info=True)
+    X, info = solve_care(
+        [[1.0]], [[1.0]], [[1.0]], [[1.0]], X0=[[1 - np.sqrt(2)]], return_info=True
+    )
     assert X[0, 0] == pytest.approx(1 + np.sqrt(2), rel=1e-14)
     assert info.fallback and info.fallback_reason == cablerobot.CareFallback.not_stabilising
 
@@ -199,8 +202,12 @@ def test_solver_sequence_matches_scipy():
         if k > 0:
             assert info.initial_residual >= info.relative_residual
         predicted += int(info.predicted)
-        np.testing.assert_allclose(solver.gain, np.linalg.solve(R, B.T @ X), rtol=1e-10,
-                                   atol=1e-10 * np.abs(solver.gain).max())
+        np.testing.assert_allclose(
+            solver.gain,
+            np.linalg.solve(R, B.T @ X),
+            rtol=1e-10,
+            atol=1e-10 * np.abs(solver.gain).max(),
+        )
     assert solver.closed_loop_abscissa() < 0
     assert predicted >= 20  # the linear predictor is used along a smooth sequence
 
@@ -228,8 +235,7 @@ def test_solver_pickles_and_resumes_warm():
     A1, B1, Q1, R1 = dual_stage_like(1e-3)
     X = clone.solve(A1, B1, Q1, R1)
     assert clone.info.warm_start and not clone.info.fallback
-    np.testing.assert_allclose(X, solve_care(A1, B1, Q1, R1), rtol=0,
-                               atol=1e-9 * np.linalg.norm(X))
+    np.testing.assert_allclose(X, solve_care(A1, B1, Q1, R1), rtol=0, atol=1e-9 * np.linalg.norm(X))
     info = pickle.loads(pickle.dumps(clone.info))
     assert info.iterations == clone.info.iterations
     assert info.relative_residual == clone.info.relative_residual

@@ -7,18 +7,22 @@ import os
 import subprocess
 import sys
 
+import cablerobot
 import numpy as np
 import pytest
-
-import cablerobot
 from cablerobot.cli import main
 
 EXE = os.path.join(os.path.dirname(sys.executable), "cablerobot")
 
 
 def _run(*args, timeout=600):
-    proc = subprocess.run([EXE, *args], capture_output=True, text=True, timeout=timeout,
-                          env=dict(os.environ, OPENBLAS_NUM_THREADS="1"))
+    proc = subprocess.run(
+        [EXE, *args],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env=dict(os.environ, OPENBLAS_NUM_THREADS="1"),
+    )
     return proc
 
 
@@ -57,8 +61,18 @@ def test_check_robot_file_text_and_infeasible_payload(tmp_path, capsys):
 
 def test_simulate_json_summary_and_outputs(tmp_path, capsys):
     npz, csv = tmp_path / "run.npz", tmp_path / "run.csv"
-    argv = ["simulate", "--robot", "single_stage", "--payload", "0.5", "--duration", "1.0",
-            "--output-dt", "0.01", "--json"]
+    argv = [
+        "simulate",
+        "--robot",
+        "single_stage",
+        "--payload",
+        "0.5",
+        "--duration",
+        "1.0",
+        "--output-dt",
+        "0.01",
+        "--json",
+    ]
     assert main(argv + ["--out", str(npz)]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["end_time_s"] == pytest.approx(1.0)
@@ -76,8 +90,9 @@ def test_simulate_json_summary_and_outputs(tmp_path, capsys):
 
 
 def test_simulate_example_of_the_issue():
-    proc = _run("simulate", "--robot", "dual_stage", "--controller", "sdre", "--payload", "0.5",
-                "--json")
+    proc = _run(
+        "simulate", "--robot", "dual_stage", "--controller", "sdre", "--payload", "0.5", "--json"
+    )
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout)
     assert out["end_time_s"] == pytest.approx(20.0)
@@ -101,9 +116,26 @@ def test_dlcc_example_of_the_issue():
 
 
 def test_dlcc_options_and_progress_only_on_a_terminal(capsys, monkeypatch):
-    argv = ["dlcc", "--robot", "single_stage", "--controller", "open_loop", "--unknown-payload",
-            "--constraints", "accuracy", "--max-error", "0.002", "--duration", "1.0",
-            "--output-dt", "0.01", "--tolerance", "0.002", "--probe-payload", "0.05"]
+    argv = [
+        "dlcc",
+        "--robot",
+        "single_stage",
+        "--controller",
+        "open_loop",
+        "--unknown-payload",
+        "--constraints",
+        "accuracy",
+        "--max-error",
+        "0.002",
+        "--duration",
+        "1.0",
+        "--output-dt",
+        "0.01",
+        "--tolerance",
+        "0.002",
+        "--probe-payload",
+        "0.05",
+    ]
     assert main(argv + ["--json"]) == 0
     captured = capsys.readouterr()
     out = json.loads(captured.out)

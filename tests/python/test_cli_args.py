@@ -7,7 +7,6 @@ import subprocess
 import sys
 
 import pytest
-
 from cablerobot.cli import build_parser, main
 
 BAD = [
@@ -55,8 +54,12 @@ def test_bad_arguments_exit_2_with_one_line(argv, needle, capsys, tmp_path, monk
 def test_bad_robot_file_exit_2(tmp_path, capsys):
     bad = tmp_path / "bad.toml"
     bad.write_text("name = 3\n[[bodies]]\nmass = 'heavy'\n")
-    for argv in (["check", str(bad)], ["check", str(tmp_path / "missing.toml")],
-                 ["check", "no_such_builtin"], ["simulate", "--robot", str(bad)]):
+    for argv in (
+        ["check", str(bad)],
+        ["check", str(tmp_path / "missing.toml")],
+        ["check", "no_such_builtin"],
+        ["simulate", "--robot", str(bad)],
+    ):
         assert main(argv) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and err[0].startswith(f"cablerobot {argv[0]}: error:"), err
@@ -64,8 +67,10 @@ def test_bad_robot_file_exit_2(tmp_path, capsys):
 
 def test_entry_point_and_module_exit_2():
     exe = os.path.join(os.path.dirname(sys.executable), "cablerobot")
-    for cmd in ([exe, "simulate", "--payload", "-2"],
-                [sys.executable, "-m", "cablerobot", "simulate", "--payload", "-2"]):
+    for cmd in (
+        [exe, "simulate", "--payload", "-2"],
+        [sys.executable, "-m", "cablerobot", "simulate", "--payload", "-2"],
+    ):
         if not os.path.exists(cmd[0]):
             pytest.fail(f"the console script {cmd[0]} is not installed")
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=60)

@@ -6,11 +6,10 @@ from __future__ import annotations
 
 import pickle
 
+import cablerobot
 import numpy as np
 import pytest
 import scipy.linalg
-
-import cablerobot
 from cablerobot.controllers import as_controller
 
 
@@ -56,15 +55,23 @@ def test_weights_in_every_form(dual):
         cablerobot.SDRE(gravity_factor_min_height=-0.1)
     # Properties the C++ side checks: symmetric, semi-definite Q, definite R.
     path = cablerobot.paper_path()
-    for bad in (cablerobot.SDRE(Q=-np.eye(24)), cablerobot.SDRE(R=np.zeros((12, 12))),
-                cablerobot.LQR(Q=np.triu(np.ones((24, 24))))):
+    for bad in (
+        cablerobot.SDRE(Q=-np.eye(24)),
+        cablerobot.SDRE(R=np.zeros((12, 12))),
+        cablerobot.LQR(Q=np.triu(np.ones((24, 24)))),
+    ):
         with pytest.raises(ValueError, match="SDRE fails"):
             cablerobot.simulate(dual, path, bad, duration=0.01)
 
 
 def test_controllers_pickle_and_compare():
-    items = [cablerobot.SDRE(), cablerobot.SDRE(Q=np.arange(24.0), R=0.2), cablerobot.LQR(Q=3.0),
-             cablerobot.OpenLoop(), cablerobot.ComputedTorque(kp=np.arange(12.0), kd=20.0)]
+    items = [
+        cablerobot.SDRE(),
+        cablerobot.SDRE(Q=np.arange(24.0), R=0.2),
+        cablerobot.LQR(Q=3.0),
+        cablerobot.OpenLoop(),
+        cablerobot.ComputedTorque(kp=np.arange(12.0), kd=20.0),
+    ]
     for item in items:
         assert pickle.loads(pickle.dumps(item)) == item
     assert cablerobot.SDRE(Q=1.0) != cablerobot.LQR(Q=1.0)
@@ -87,8 +94,14 @@ def test_state_dependent_factorisation_reproduces_the_dynamics(dual):
 
 
 def _torque_at_start(robot, controller, x0, payload):
-    result = cablerobot.simulate(robot, cablerobot.paper_path(), controller, payload=payload,
-                                 duration=0.001, initial_state=x0)
+    result = cablerobot.simulate(
+        robot,
+        cablerobot.paper_path(),
+        controller,
+        payload=payload,
+        duration=0.001,
+        initial_state=x0,
+    )
     return result.torques[0]
 
 

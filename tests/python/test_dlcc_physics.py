@@ -14,10 +14,9 @@ from __future__ import annotations
 
 import math
 
+import cablerobot
 import numpy as np
 import pytest
-
-import cablerobot
 from cablerobot.dlcc import ConstraintSet, DLCCSettings, RunOptions, find_dlcc
 
 pytestmark = pytest.mark.slow
@@ -92,10 +91,18 @@ def test_tightening_accuracy_never_raises_dlcc():
     opts = RunOptions(duration=2.0, output_dt=0.01)
     caps = []
     for e_w in (0.05, 4e-3, 2e-3, 1e-3, 5e-4):
-        res = find_dlcc(robot, path, "sdre",
-                        DLCCSettings(constraints=ConstraintSet(max_tracking_error=e_w),
-                                     model_payload=0.0, tolerance=0.01, probe_payload=0.1,
-                                     simulation=opts))
+        res = find_dlcc(
+            robot,
+            path,
+            "sdre",
+            DLCCSettings(
+                constraints=ConstraintSet(max_tracking_error=e_w),
+                model_payload=0.0,
+                tolerance=0.01,
+                probe_payload=0.1,
+                simulation=opts,
+            ),
+        )
         assert res.status == "converged"
         assert res.upper_kg - res.payload_kg <= 0.01
         caps.append((e_w, res.payload_kg, res.binding.constraint))
@@ -108,9 +115,17 @@ def test_tightening_accuracy_never_raises_dlcc():
 
 def test_accuracy_made_tightest_is_binding():
     robot = cablerobot.load_robot("single_stage")
-    res = find_dlcc(robot, cablerobot.paper_path(), "sdre",
-                    DLCCSettings(model_payload=0.0, tolerance=0.01, probe_payload=0.1,
-                                 simulation=RunOptions(duration=2.0, output_dt=0.01)))
+    res = find_dlcc(
+        robot,
+        cablerobot.paper_path(),
+        "sdre",
+        DLCCSettings(
+            model_payload=0.0,
+            tolerance=0.01,
+            probe_payload=0.1,
+            simulation=RunOptions(duration=2.0, output_dt=0.01),
+        ),
+    )
     assert res.binding.constraint == "accuracy"
     assert res.binding.index == ()
     assert 0 < res.binding.excess < 1e-4  # just above e_w at the infeasible end
@@ -118,10 +133,18 @@ def test_accuracy_made_tightest_is_binding():
     assert res.accuracy_factor == pytest.approx(1.0, abs=0.05)
     assert res.upper_kg - res.payload_kg <= 0.01
     # the open loop, without feedback, leaves the band with a far smaller unknown payload
-    ol = find_dlcc(robot, cablerobot.paper_path(), "open_loop",
-                   DLCCSettings(constraints=ConstraintSet.only("accuracy"), model_payload=0.0,
-                                tolerance=1e-4, probe_payload=0.01,
-                                simulation=RunOptions(duration=2.0, output_dt=0.01)))
+    ol = find_dlcc(
+        robot,
+        cablerobot.paper_path(),
+        "open_loop",
+        DLCCSettings(
+            constraints=ConstraintSet.only("accuracy"),
+            model_payload=0.0,
+            tolerance=1e-4,
+            probe_payload=0.01,
+            simulation=RunOptions(duration=2.0, output_dt=0.01),
+        ),
+    )
     assert ol.binding.constraint == "accuracy"
     assert 0 < ol.payload_kg < res.payload_kg / 5
 
@@ -132,8 +155,12 @@ def test_tension_made_tightest_is_binding():
     # (Near C's start only: further round the circle that q cable slackens without payload.)
     robot = cablerobot.load_robot("dual_stage")
     path = cablerobot.paper_path(middle="fixed", middle_offset=(0.10, 0.0, -0.34), duration=400.0)
-    res = find_dlcc(robot, path, "sdre",
-                    DLCCSettings(tolerance=0.01, simulation=RunOptions(duration=4.0, output_dt=0.01)))
+    res = find_dlcc(
+        robot,
+        path,
+        "sdre",
+        DLCCSettings(tolerance=0.01, simulation=RunOptions(duration=4.0, output_dt=0.01)),
+    )
     times = np.asarray(res.feasible_run.t)
     expected, (cable, _) = static_tension_capacity(robot, path, times)
     torque_cap, _ = static_torque_capacity(robot, path, times)
@@ -153,17 +180,32 @@ def test_interference_made_tightest_is_binding():
     path = cablerobot.paper_path(**SLOW)
 
     def closest(m):
-        run = cablerobot.simulate(robot, path, "open_loop", payload=m, model_payload=0.0,
-                                  duration=SIM_TIME, output_dt=0.05)
+        run = cablerobot.simulate(
+            robot,
+            path,
+            "open_loop",
+            payload=m,
+            model_payload=0.0,
+            duration=SIM_TIME,
+            output_dt=0.05,
+        )
         return float(run.min_cable_distance.min())
 
     d0, d1 = closest(0.0), closest(0.5)
     assert d1 < d0 - 5e-4, (d0, d1)
     d_min = 0.5 * (d0 + d1)
-    res = find_dlcc(robot, path, "open_loop",
-                    DLCCSettings(constraints=ConstraintSet(accuracy=False, min_cable_distance=d_min),
-                                 model_payload=0.0, tolerance=0.01, probe_payload=0.1,
-                                 simulation=OPTIONS))
+    res = find_dlcc(
+        robot,
+        path,
+        "open_loop",
+        DLCCSettings(
+            constraints=ConstraintSet(accuracy=False, min_cable_distance=d_min),
+            model_payload=0.0,
+            tolerance=0.01,
+            probe_payload=0.1,
+            simulation=OPTIONS,
+        ),
+    )
     assert res.binding.constraint == "interference"
     assert res.binding.value < d_min <= res.margins["interference"].value
     pair = set(res.binding.names)

@@ -14,7 +14,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import pytest
-
 from cablerobot.dlcc import (
     ConstraintSet,
     DLCCSettings,
@@ -30,8 +29,7 @@ class FakeRobot:
     """What find_dlcc needs of a robot: limits and cable names."""
 
     def __init__(self, limits=None):
-        self.limits = {"min_tension": 0.0, "min_cable_distance": 0.002,
-                       "max_tracking_error": 0.001}
+        self.limits = {"min_tension": 0.0, "min_cable_distance": 0.002, "max_tracking_error": 0.001}
         if limits:
             self.limits.update(limits)
         self.cable_names = ["c0", "c1", "c2", "c3"]
@@ -61,13 +59,13 @@ class FakeSimulator:
     cable distance:   d(t) = d0 - m q (1 + 0.5 sin t)
     """
 
-    tau_scale: float = 1.0       # multiplies b_i: larger = torque binds earlier
+    tau_scale: float = 1.0  # multiplies b_i: larger = torque binds earlier
     e0: float = 2e-4
-    k_known: float = 1e-5        # m/kg
-    k_unknown: float = 2e-4      # m/kg of model error
+    k_known: float = 1e-5  # m/kg
+    k_unknown: float = 2e-4  # m/kg of model error
     tension_slope: float = 0.05  # N/kg, cable 2 only
     d0: float = 0.02
-    dist_slope: float = 1e-4     # m/kg
+    dist_slope: float = 1e-4  # m/kg
     n: int = 401
     calls: tuple = ()
 
@@ -75,14 +73,26 @@ class FakeSimulator:
         t = np.linspace(0.0, 4.0, self.n)
         i = np.arange(4)
         a = 0.05 + 0.01 * i[None, :] * (1 + np.sin(t[:, None] + i[None, :]))
-        b = self.tau_scale * 0.01 * (1.0 + 0.5 * np.sin(1.3 * t[:, None] + 0.7 * i[None, :])) \
+        b = (
+            self.tau_scale
+            * 0.01
+            * (1.0 + 0.5 * np.sin(1.3 * t[:, None] + 0.7 * i[None, :]))
             * (1 + 0.2 * i[None, :])
+        )
         w = 2.0 * np.abs(np.sin(0.5 * t[:, None] + i[None, :]))
         env = 0.3 * (1 - w / 30.0)
         return t, a, b, env
 
-    def __call__(self, robot, trajectory, controller="sdre", payload=0.0, model_payload=None,
-                 stop_on_violation=False, **kwargs):
+    def __call__(
+        self,
+        robot,
+        trajectory,
+        controller="sdre",
+        payload=0.0,
+        model_payload=None,
+        stop_on_violation=False,
+        **kwargs,
+    ):
         m = float(payload)
         m_hat = m if model_payload is None else float(model_payload)
         t, a, b, env = self.grids()
@@ -96,12 +106,18 @@ class FakeSimulator:
         stopped = False
         if stop_on_violation:
             lim = robot.limits
-            bad = ((margin < 0).any(axis=1) | (err > lim["max_tracking_error"])
-                   | (T < lim["min_tension"]).any(axis=1) | (d < lim["min_cable_distance"]))
+            bad = (
+                (margin < 0).any(axis=1)
+                | (err > lim["max_tracking_error"])
+                | (T < lim["min_tension"]).any(axis=1)
+                | (d < lim["min_cable_distance"])
+            )
             idx = np.flatnonzero(bad)
             if idx.size:
                 k = idx[0] + 1
-                t, tau, margin, T, err, d, pairs = (x[:k] for x in (t, tau, margin, T, err, d, pairs))
+                t, tau, margin, T, err, d, pairs = (
+                    x[:k] for x in (t, tau, margin, T, err, d, pairs)
+                )
                 stopped = True
         return FakeResult(t, tau, margin, T, T.min(axis=1), err, d, pairs, stopped)
 
@@ -148,8 +164,9 @@ def _search(fake, robot=None, **settings):
 def test_torque_bound_capacity_within_tolerance():
     fake = FakeSimulator()
     exact = fake.torque_capacity()
-    assert exact < min(fake.accuracy_capacity(1e-3), fake.tension_capacity(),
-                       fake.distance_capacity())
+    assert exact < min(
+        fake.accuracy_capacity(1e-3), fake.tension_capacity(), fake.distance_capacity()
+    )
     res = _search(fake)
     assert res.status == "converged"
     assert res.payload_kg <= exact < res.upper_kg
@@ -201,8 +218,12 @@ def test_each_constraint_made_tightest_is_binding():
         "interference": FakeSimulator(dist_slope=5e-3),
     }
     for name, fake in cases.items():
-        caps = {"torque": fake.torque_capacity(), "accuracy": fake.accuracy_capacity(1e-3),
-                "tension": fake.tension_capacity(), "interference": fake.distance_capacity()}
+        caps = {
+            "torque": fake.torque_capacity(),
+            "accuracy": fake.accuracy_capacity(1e-3),
+            "tension": fake.tension_capacity(),
+            "interference": fake.distance_capacity(),
+        }
         assert min(caps, key=caps.get) == name, caps
         res = _search(fake, robot)
         assert res.binding.constraint == name
@@ -239,8 +260,13 @@ def test_disabled_constraint_is_ignored_and_early_stops_are_repeated():
     # accuracy binds first, but only torque applies: the fake stops on the robot's e_w,
     # which the search must not take as a violation.
     fake = CountingSimulator(FakeSimulator(k_known=2e-4))
-    res = find_dlcc(FakeRobot(), "p", "sdre",
-                    DLCCSettings(constraints=ConstraintSet.only("torque")), simulator=fake)
+    res = find_dlcc(
+        FakeRobot(),
+        "p",
+        "sdre",
+        DLCCSettings(constraints=ConstraintSet.only("torque")),
+        simulator=fake,
+    )
     assert res.binding.constraint == "torque"
     assert res.constraints == ("torque",)
     assert res.payload_kg <= fake.fake.torque_capacity() < res.upper_kg
@@ -248,7 +274,7 @@ def test_disabled_constraint_is_ignored_and_early_stops_are_repeated():
     assert res.feasible_run.t[-1] == pytest.approx(4.0)
     # after the first wasted early stop, no more early stops are asked for
     first = next(i for i, s in enumerate(res.history) if s.repeated)
-    later = [c["stop_on_violation"] for c in fake.calls[first + 2:]]
+    later = [c["stop_on_violation"] for c in fake.calls[first + 2 :]]
     assert later and not any(later)
 
 
@@ -279,8 +305,9 @@ def test_progress_history_and_json_round_trip():
     import json
 
     seen = []
-    res = find_dlcc(FakeRobot(), "p", "sdre", DLCCSettings(), simulator=FakeSimulator(),
-                    progress=seen.append)
+    res = find_dlcc(
+        FakeRobot(), "p", "sdre", DLCCSettings(), simulator=FakeSimulator(), progress=seen.append
+    )
     assert [s.run for s in seen] == list(range(1, res.num_runs + 1))
     assert seen == list(res.history)
     d = json.loads(json.dumps(res.to_dict(), allow_nan=False))
@@ -292,8 +319,10 @@ def test_progress_history_and_json_round_trip():
 
 
 def test_search_is_deterministic_and_settings_picklable():
-    settings = DLCCSettings(constraints=ConstraintSet(max_tracking_error=2e-3),
-                            simulation=RunOptions(output_dt=1e-2, timing="continuous"))
+    settings = DLCCSettings(
+        constraints=ConstraintSet(max_tracking_error=2e-3),
+        simulation=RunOptions(output_dt=1e-2, timing="continuous"),
+    )
     assert pickle.loads(pickle.dumps(settings)) == settings
     assert settings.simulation.kwargs() == {"output_dt": 1e-2, "timing": "continuous"}
     a = find_dlcc(FakeRobot(), "p", "sdre", settings, simulator=FakeSimulator())
@@ -304,10 +333,16 @@ def test_search_is_deterministic_and_settings_picklable():
 
 def test_simulation_options_are_passed_on():
     fake = CountingSimulator(FakeSimulator())
-    find_dlcc(FakeRobot(), "p", "lqr",
-              DLCCSettings(simulation=RunOptions(duration=2.0, rtol=1e-6)), simulator=fake)
-    assert all(c["duration"] == 2.0 and c["rtol"] == 1e-6 and c["controller"] == "lqr"
-               for c in fake.calls)
+    find_dlcc(
+        FakeRobot(),
+        "p",
+        "lqr",
+        DLCCSettings(simulation=RunOptions(duration=2.0, rtol=1e-6)),
+        simulator=fake,
+    )
+    assert all(
+        c["duration"] == 2.0 and c["rtol"] == 1e-6 and c["controller"] == "lqr" for c in fake.calls
+    )
     assert fake.calls[0]["stop_on_violation"] is False  # the no-load run is complete
     assert fake.calls[1]["stop_on_violation"] is True
 
@@ -317,15 +352,18 @@ def test_max_runs_guard():
         _search(FakeSimulator(), tolerance=1e-9, max_runs=10, max_predictions=0)
 
 
-@pytest.mark.parametrize("kwargs, match", [
-    ({"tolerance": 0.0}, "tolerance"),
-    ({"tolerance": -1}, "tolerance"),
-    ({"max_payload": float("inf")}, "max_payload"),
-    ({"probe_payload": 200.0}, "probe_payload"),
-    ({"model_payload": -1.0}, "model_payload"),
-    ({"max_runs": 2}, "max_runs"),
-    ({"constraints": "torque"}, "constraints"),
-])
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"tolerance": 0.0}, "tolerance"),
+        ({"tolerance": -1}, "tolerance"),
+        ({"max_payload": float("inf")}, "max_payload"),
+        ({"probe_payload": 200.0}, "probe_payload"),
+        ({"model_payload": -1.0}, "model_payload"),
+        ({"max_runs": 2}, "max_runs"),
+        ({"constraints": "torque"}, "constraints"),
+    ],
+)
 def test_bad_settings(kwargs, match):
     with pytest.raises(ValueError, match=match):
         DLCCSettings(**kwargs)

@@ -11,39 +11,56 @@ import os
 import pathlib
 import subprocess
 
+import cablerobot
 import numpy as np
 import pytest
-
-import cablerobot
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 DATA = ROOT / "tests" / "cpp" / "data"
 
 
 def _executable():
-    candidate = os.environ.get("CABLEROBOT_RUN") or str(ROOT / "build" / "cpp" / "cpp" / "cablerobot-run")
+    candidate = os.environ.get("CABLEROBOT_RUN") or str(
+        ROOT / "build" / "cpp" / "cpp" / "cablerobot-run"
+    )
     return candidate if os.path.isfile(candidate) and os.access(candidate, os.X_OK) else None
 
 
-requires_executable = pytest.mark.skipif(_executable() is None,
-                                         reason="cablerobot-run not built (set CABLEROBOT_RUN)")
+requires_executable = pytest.mark.skipif(
+    _executable() is None, reason="cablerobot-run not built (set CABLEROBOT_RUN)"
+)
 
 
 @requires_executable
 def test_executable_and_python_give_the_same_samples(tmp_path):
     out = tmp_path / "samples.csv"
-    completed = subprocess.run([_executable(), "dual_stage", str(DATA / "scenario_short.toml"),
-                                "--out", str(out)], capture_output=True, text=True, timeout=300)
+    completed = subprocess.run(
+        [_executable(), "dual_stage", str(DATA / "scenario_short.toml"), "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert completed.returncode == 0, completed.stderr
     assert "per gain update" in completed.stdout
 
     # tests/cpp/data/scenario_short.toml, written as a Python call.
     robot = cablerobot.load_robot("dual_stage")
-    path = cablerobot.paper_path(rotation=True, middle="follow", middle_offset=(0.0, 0.0, -0.2),
-                                 middle_scale=0.5)
-    result = cablerobot.simulate(robot, path, cablerobot.SDRE(Q=100.0, R=0.1), payload=0.5,
-                                 model_payload=0.25, duration=0.05, timing="continuous",
-                                 gain_rate=1000.0, output_dt=0.002, rtol=1e-8, atol=1e-10)
+    path = cablerobot.paper_path(
+        rotation=True, middle="follow", middle_offset=(0.0, 0.0, -0.2), middle_scale=0.5
+    )
+    result = cablerobot.simulate(
+        robot,
+        path,
+        cablerobot.SDRE(Q=100.0, R=0.1),
+        payload=0.5,
+        model_payload=0.25,
+        duration=0.05,
+        timing="continuous",
+        gain_rate=1000.0,
+        output_dt=0.002,
+        rtol=1e-8,
+        atol=1e-10,
+    )
     with open(out) as f:
         header = f.readline().strip().split(",")
     assert header == list(result.columns)
@@ -60,8 +77,12 @@ def test_executable_and_python_give_the_same_samples(tmp_path):
 
 @requires_executable
 def test_executable_reports_bad_input_in_one_line():
-    completed = subprocess.run([_executable(), "dual_stage", str(DATA / "nonexistent.toml")],
-                               capture_output=True, text=True, timeout=60)
+    completed = subprocess.run(
+        [_executable(), "dual_stage", str(DATA / "nonexistent.toml")],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert completed.returncode == 2
     assert completed.stderr.count("\n") == 1
     assert "cannot open the scenario file" in completed.stderr

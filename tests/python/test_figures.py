@@ -12,9 +12,8 @@ import numpy as np
 import pytest
 
 matplotlib = pytest.importorskip("matplotlib")
-from matplotlib.image import imread  # noqa: E402
-
 from cablerobot import figures  # noqa: E402
+from matplotlib.image import imread  # noqa: E402
 
 
 def _run(n_coords=12, n_cables=12, offset=6, scale=1.0, seed=0):
@@ -29,14 +28,22 @@ def _run(n_coords=12, n_cables=12, offset=6, scale=1.0, seed=0):
     tau = 0.1 + 0.05 * np.sin(t[:, None] + np.arange(n_cables)) * scale
     env = 0.3 * (1 - 0.05 * np.abs(np.cos(t))[:, None])
     return SimpleNamespace(
-        t=t, X=X, X_desired=Xd, torques=tau, torque_margin=env - np.abs(tau),
-        position_error=np.linalg.norm((X - Xd)[:, offset:offset + 3], axis=1)
-        + 1e-6 * rng.random(len(t)))
+        t=t,
+        X=X,
+        X_desired=Xd,
+        torques=tau,
+        torque_margin=env - np.abs(tau),
+        position_error=np.linalg.norm((X - Xd)[:, offset : offset + 3], axis=1)
+        + 1e-6 * rng.random(len(t)),
+    )
 
 
 def _limit_lines(ax):
-    return [ln for ln in ax.get_lines() if ln.get_linestyle() == "--"
-            and matplotlib.colors.same_color(ln.get_color(), "crimson")]
+    return [
+        ln
+        for ln in ax.get_lines()
+        if ln.get_linestyle() == "--" and matplotlib.colors.same_color(ln.get_color(), "crimson")
+    ]
 
 
 def _check_png(fig, path):
@@ -54,8 +61,10 @@ def _assert_units(ax):
 
 
 def test_tracking_figure(tmp_path):
-    runs = {"single stage": {"open loop": _run(6, 6, 0, 5.0), "SDRE": _run(6, 6, 0)},
-            "dual stage": {"LQR": _run(scale=2.0), "SDRE": _run()}}
+    runs = {
+        "single stage": {"open loop": _run(6, 6, 0, 5.0), "SDRE": _run(6, 6, 0)},
+        "dual stage": {"LQR": _run(scale=2.0), "SDRE": _run()},
+    }
     fig = figures.plot_tracking(runs, {"single stage": 0, "dual stage": 6}, 1e-3, title="t")
     axes = fig.get_axes()
     assert len(axes) == 4
@@ -113,8 +122,9 @@ def test_rotation_and_scan_figures(tmp_path):
     fixed, varying = _run(), _run(scale=1.5)
     varying.X[:, 9] = 0.03 * np.sin(np.pi * varying.t / 2)
     lengths = 0.6 + 0.01 * np.sin(fixed.t)[:, None] * np.ones((1, 12))
-    fig = figures.plot_rotation_effect(fixed, varying, lengths, lengths * 1.01, 6,
-                                       list(range(6, 12)), [f"c{i}" for i in range(12)])
+    fig = figures.plot_rotation_effect(
+        fixed, varying, lengths, lengths * 1.01, 6, list(range(6, 12)), [f"c{i}" for i in range(12)]
+    )
     assert len(fig.get_axes()) == 8  # 6 panels + 2 twin angle axes
     for ax in fig.get_axes():
         assert "[" in ax.get_ylabel()

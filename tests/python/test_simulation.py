@@ -10,10 +10,9 @@ import pickle
 import threading
 import time
 
+import cablerobot
 import numpy as np
 import pytest
-
-import cablerobot
 
 
 @pytest.fixture(scope="module")
@@ -30,8 +29,10 @@ def single():
 def uncertain_runs(dual):
     """SDRE and LQR over the whole paper path, 0.5 kg carried, 0.25 kg assumed (50 %)."""
     path = cablerobot.paper_path()
-    return {name: cablerobot.simulate(dual, path, name, payload=0.5, model_payload=0.25)
-            for name in ("sdre", "lqr")}
+    return {
+        name: cablerobot.simulate(dual, path, name, payload=0.5, model_payload=0.25)
+        for name in ("sdre", "lqr")
+    }
 
 
 @pytest.mark.slow
@@ -51,9 +52,11 @@ def test_sdre_keeps_the_error_under_a_millimetre_on_the_whole_path(dual):
     assert result.feedback_time_us["count"] > 20000
     for key in ("median", "p99", "max"):
         assert result.gain_update_time_us[key] > 0
-    print(f"\nSDRE, payload known: max error {worst['value'] * 1e3:.4f} mm at {worst['time']:.2f} s; "
-          f"wall {result.wall_time_s:.2f} s; gain update median "
-          f"{result.gain_update_time_us['median']:.1f} us")
+    print(
+        f"\nSDRE, payload known: max error {worst['value'] * 1e3:.4f} mm at {worst['time']:.2f} s; "
+        f"wall {result.wall_time_s:.2f} s; gain update median "
+        f"{result.gain_update_time_us['median']:.1f} us"
+    )
 
 
 @pytest.mark.slow
@@ -72,27 +75,41 @@ def test_sdre_and_lqr_stay_bounded_under_50_percent_payload_error(uncertain_runs
         half = len(result.t) // 2
         assert result.position_error[half:].max() < 2 * result.position_error[:half].max()
     print("\n50 % payload uncertainty (0.5 kg carried, 0.25 kg assumed), whole paper path:")
-    print(f"  {'controller':10s} {'max error [mm]':>15s} {'at [s]':>8s} {'rms [mm]':>9s} {'max |tau| [N m]':>16s}")
+    print(
+        f"  {'controller':10s} {'max error [mm]':>15s} {'at [s]':>8s} {'rms [mm]':>9s} {'max |tau| [N m]':>16s}"
+    )
     for name, result in uncertain_runs.items():
         worst = result.summary["max_position_error"]
         rms = np.sqrt(np.mean(result.position_error**2))
-        print(f"  {name:10s} {worst['value'] * 1e3:15.4f} {worst['time']:8.2f} {rms * 1e3:9.4f} "
-              f"{result.summary['max_abs_torque']['value']:16.4f}")
+        print(
+            f"  {name:10s} {worst['value'] * 1e3:15.4f} {worst['time']:8.2f} {rms * 1e3:9.4f} "
+            f"{result.summary['max_abs_torque']['value']:16.4f}"
+        )
 
 
 def test_open_loop_with_an_exact_model_follows_the_path(dual):
-    result = cablerobot.simulate(dual, cablerobot.paper_path(), "open_loop", payload=0.5, duration=1.0)
+    result = cablerobot.simulate(
+        dual, cablerobot.paper_path(), "open_loop", payload=0.5, duration=1.0
+    )
     assert result.position_error.max() < 1e-6
     assert np.abs(result.X - result.X_desired).max() < 1e-6
 
 
 def test_open_loop_with_50_percent_payload_error_leaves_the_band(dual):
-    result = cablerobot.simulate(dual, cablerobot.paper_path(), "open_loop", payload=0.5,
-                                 model_payload=0.25, duration=1.0)
+    result = cablerobot.simulate(
+        dual, cablerobot.paper_path(), "open_loop", payload=0.5, model_payload=0.25, duration=1.0
+    )
     assert result.summary["max_position_error"]["value"] > 1e-3
     assert result.violation["limit"] == "max_tracking_error"
-    stopped = cablerobot.simulate(dual, cablerobot.paper_path(), "open_loop", payload=0.5,
-                                  model_payload=0.25, duration=1.0, stop_on_violation=True)
+    stopped = cablerobot.simulate(
+        dual,
+        cablerobot.paper_path(),
+        "open_loop",
+        payload=0.5,
+        model_payload=0.25,
+        duration=1.0,
+        stop_on_violation=True,
+    )
     assert stopped.stopped_early
     assert stopped.t[-1] == pytest.approx(result.violation["time"])
     assert stopped.position_error[-1] > 1e-3 >= stopped.position_error[-2]
@@ -100,16 +117,23 @@ def test_open_loop_with_50_percent_payload_error_leaves_the_band(dual):
 
 def test_rotational_variant_runs(dual, single):
     for robot in (dual, single):
-        result = cablerobot.simulate(robot, cablerobot.paper_path(rotation=True), "sdre",
-                                     payload=0.5, duration=1.0)
+        result = cablerobot.simulate(
+            robot, cablerobot.paper_path(rotation=True), "sdre", payload=0.5, duration=1.0
+        )
         psi = 6 * robot.end_effector + 3
         np.testing.assert_allclose(result.X[:, psi], 0.03 * np.sin(np.pi * result.t / 2), atol=1e-5)
         assert result.summary["max_position_error"]["value"] < 1e-3
 
 
 def test_computed_torque_tracks(dual):
-    result = cablerobot.simulate(dual, cablerobot.paper_path(), cablerobot.ComputedTorque(),
-                                 payload=0.5, model_payload=0.25, duration=1.0)
+    result = cablerobot.simulate(
+        dual,
+        cablerobot.paper_path(),
+        cablerobot.ComputedTorque(),
+        payload=0.5,
+        model_payload=0.25,
+        duration=1.0,
+    )
     assert result.summary["max_position_error"]["value"] < 1e-3
 
 
@@ -127,8 +151,9 @@ def test_monitors_catch_a_constructed_negative_tension(dual):
     Xs, Xds, Xdds = cablerobot.SampledTrajectory(t, X).evaluate(result.t[k])
     _, tensions = dual.inverse_dynamics(Xs, Xds, Xdds)
     assert tensions.min() == pytest.approx(worst["value"], abs=1e-3)
-    stopped = cablerobot.simulate(dual, cablerobot.SampledTrajectory(t, X), "open_loop",
-                                  stop_on_violation=True)
+    stopped = cablerobot.simulate(
+        dual, cablerobot.SampledTrajectory(t, X), "open_loop", stop_on_violation=True
+    )
     assert stopped.stopped_early and stopped.violation is not None
 
 
@@ -138,22 +163,42 @@ def test_monitors_catch_a_constructed_cable_crossing(single):
     u = t / 0.4
     X = np.tile(single.home, (41, 1))
     X[:, 5] = 1.9 + 0.4 * (3 * u**2 - 2 * u**3)
-    result = cablerobot.simulate(single, cablerobot.SampledTrajectory(t, X, boundary="clamped"), "open_loop")
+    result = cablerobot.simulate(
+        single, cablerobot.SampledTrajectory(t, X, boundary="clamped"), "open_loop"
+    )
     worst = result.summary["min_cable_distance"]
     assert worst["value"] < 5e-4
     assert set(worst["cables"]) <= {0, 2, 4} and worst["cables"][0] != worst["cables"][1]
     assert worst["names"][0] in single.cable_names
     assert result.min_cable_distance[0] > 0.01 and result.min_cable_distance[-1] > 0.01
-    np.testing.assert_array_equal(result.cable_pair[np.argmin(result.min_cable_distance)], worst["cables"])
+    np.testing.assert_array_equal(
+        result.cable_pair[np.argmin(result.min_cable_distance)], worst["cables"]
+    )
 
 
 def test_sampled_loop_is_reported_unstable_at_1khz(dual):
-    with pytest.raises(cablerobot.SimulationError, match=r"unstable at 1000 Hz: spectral radius 1[0-9]\."):
-        cablerobot.simulate(dual, cablerobot.paper_path(), "sdre", payload=0.5, duration=0.02,
-                            timing="sampled", control_rate=1000.0)
+    with pytest.raises(
+        cablerobot.SimulationError, match=r"unstable at 1000 Hz: spectral radius 1[0-9]\."
+    ):
+        cablerobot.simulate(
+            dual,
+            cablerobot.paper_path(),
+            "sdre",
+            payload=0.5,
+            duration=0.02,
+            timing="sampled",
+            control_rate=1000.0,
+        )
     assert issubclass(cablerobot.SimulationError, RuntimeError)
-    ok = cablerobot.simulate(dual, cablerobot.paper_path(), "sdre", payload=0.5, duration=0.02,
-                             timing="sampled", control_rate=10000.0)
+    ok = cablerobot.simulate(
+        dual,
+        cablerobot.paper_path(),
+        "sdre",
+        payload=0.5,
+        duration=0.02,
+        timing="sampled",
+        control_rate=10000.0,
+    )
     assert 0.99 < ok.max_spectral_radius < 1.0
 
 
@@ -162,7 +207,9 @@ def test_exact_timing_is_close_to_the_default(dual):
     held = cablerobot.simulate(dual, cablerobot.paper_path(), "sdre", **kwargs)
     exact = cablerobot.simulate(dual, cablerobot.paper_path(), "sdre", timing="exact", **kwargs)
     assert np.abs(held.X - exact.X).max() < 1e-6
-    assert exact.controller_diagnostics["gain_updates"] > held.controller_diagnostics["gain_updates"]
+    assert (
+        exact.controller_diagnostics["gain_updates"] > held.controller_diagnostics["gain_updates"]
+    )
 
 
 def test_result_files_and_pickling(dual, tmp_path):

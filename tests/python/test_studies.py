@@ -7,10 +7,9 @@ from __future__ import annotations
 import json
 import os
 
+import cablerobot
 import numpy as np
 import pytest
-
-import cablerobot
 from cablerobot import studies
 from cablerobot.dlcc import RunOptions
 
@@ -18,9 +17,15 @@ matplotlib = pytest.importorskip("matplotlib")
 from matplotlib.image import imread  # noqa: E402
 
 EXPECTED_FIGURES = {
-    "fig07_tracking", "fig08_torques", "fig09_rotation", "fig10_torque_saturation",
-    "fig11_errors", "fig12_unknown_payload", "fig13_middle_path_scan",
-    "fig13_torque_saturation", "fig14_errors",
+    "fig07_tracking",
+    "fig08_torques",
+    "fig09_rotation",
+    "fig10_torque_saturation",
+    "fig11_errors",
+    "fig12_unknown_payload",
+    "fig13_middle_path_scan",
+    "fig13_torque_saturation",
+    "fig14_errors",
 }
 PAPER_NUMBERS = {"4.5", "10.5", "0.3", "12.4", "11.8"}
 
@@ -66,8 +71,9 @@ def test_middle_path_scan_prefers_a_lower_following_b():
 @pytest.fixture(scope="module")
 def reduced_paper(tmp_path_factory):
     out = tmp_path_factory.mktemp("paper")
-    settings = studies.PaperSettings(tolerance=0.05,
-                                     simulation=RunOptions(duration=2.0, output_dt=0.005))
+    settings = studies.PaperSettings(
+        tolerance=0.05, simulation=RunOptions(duration=2.0, output_dt=0.005)
+    )
     report = studies.run_paper(out, settings, jobs=2)
     return out, report
 
@@ -88,7 +94,15 @@ def test_run_paper_writes_every_figure_and_the_table(reduced_paper):
     for r in rows:
         assert r["computed"] and r["note"] and r["unit"]
     studies_done = {r["study"] for r in rows}
-    assert {"Fig. 7", "Fig. 8", "Fig. 9", "Figs. 10-11", "Fig. 12", "Fig. 13", "Fig. 14"} <= studies_done
+    assert {
+        "Fig. 7",
+        "Fig. 8",
+        "Fig. 9",
+        "Figs. 10-11",
+        "Fig. 12",
+        "Fig. 13",
+        "Fig. 14",
+    } <= studies_done
     md = (out / "results.md").read_text()
     assert md.count("\n|") >= len(rows) + 1
     for number in PAPER_NUMBERS:
@@ -101,7 +115,9 @@ def test_run_paper_numbers_are_consistent(reduced_paper):
     data = {k: v.data for k, v in report.studies.items()}
     fixed = data["fig10_11"]
     assert fixed["single_stage/dlcc_kg"] > 0 and fixed["dual_stage/dlcc_kg"] > 0
-    assert fixed["ratio"] == pytest.approx(fixed["dual_stage/dlcc_kg"] / fixed["single_stage/dlcc_kg"])
+    assert fixed["ratio"] == pytest.approx(
+        fixed["dual_stage/dlcc_kg"] / fixed["single_stage/dlcc_kg"]
+    )
     for key in ("single_stage/search", "dual_stage/search"):
         search = fixed[key]
         assert search["upper_kg"] - search["payload_kg"] <= 0.05
@@ -132,8 +148,12 @@ def test_jobs_and_results_pickle_and_runs_are_pure():
     import pickle
 
     opts = RunOptions(duration=0.5, output_dt=0.01)
-    job = studies.DLCCJob("single_stage", studies.PathSpec(),
-                          "sdre", studies.PaperSettings(simulation=opts, tolerance=0.05).dlcc_settings())
+    job = studies.DLCCJob(
+        "single_stage",
+        studies.PathSpec(),
+        "sdre",
+        studies.PaperSettings(simulation=opts, tolerance=0.05).dlcc_settings(),
+    )
     clone = pickle.loads(pickle.dumps(job))
     assert clone == job
     a, b = job.run(), clone.run()
@@ -142,19 +162,33 @@ def test_jobs_and_results_pickle_and_runs_are_pure():
     again = pickle.loads(pickle.dumps(a))
     assert again.payload_kg == a.payload_kg
     assert np.array_equal(again.feasible_run.torques, a.feasible_run.torques)
-    sim = studies.SimJob("dual_stage", studies.PathSpec(middle="follow", middle_offset=(0, 0, -0.3)),
-                         "lqr", 0.5, 0.25, opts)
+    sim = studies.SimJob(
+        "dual_stage",
+        studies.PathSpec(middle="follow", middle_offset=(0, 0, -0.3)),
+        "lqr",
+        0.5,
+        0.25,
+        opts,
+    )
     assert np.array_equal(pickle.loads(pickle.dumps(sim)).run().X, sim.run().X)
 
 
 def test_run_paper_sequential_with_dependent_studies(tmp_path):
-    settings = studies.PaperSettings(tolerance=0.05, moving_heights=(-0.30, -0.40),
-                                     simulation=RunOptions(duration=0.5, output_dt=0.01))
+    settings = studies.PaperSettings(
+        tolerance=0.05,
+        moving_heights=(-0.30, -0.40),
+        simulation=RunOptions(duration=0.5, output_dt=0.01),
+    )
     report = studies.run_paper(tmp_path, settings, only=("fig12", "fig13_14"), jobs=1)
     assert set(report.studies) == {"fig12", "fig13_14"}
     assert {os.path.basename(f) for f in report.files} == {
-        "fig12_unknown_payload.png", "fig13_middle_path_scan.png", "fig13_torque_saturation.png",
-        "fig14_errors.png", "results.md", "results.json"}
+        "fig12_unknown_payload.png",
+        "fig13_middle_path_scan.png",
+        "fig13_torque_saturation.png",
+        "fig14_errors.png",
+        "results.md",
+        "results.json",
+    }
     fig12 = report.studies["fig12"].data
     assert fig12["unknown_payload_kg"] > 0
     moving = report.studies["fig13_14"].data

@@ -5,11 +5,10 @@ from __future__ import annotations
 
 import pickle
 
+import cablerobot
 import numpy as np
 import pytest
 from scipy.interpolate import CubicSpline
-
-import cablerobot
 
 
 @pytest.fixture(scope="module")
@@ -43,7 +42,7 @@ def test_paper_path_is_equations_29_and_30(dual, single):
         np.testing.assert_allclose(X[:, c + 1], y, atol=1e-15)
         np.testing.assert_allclose(X[:, c + 2], -0.45, atol=0)
         np.testing.assert_allclose(X[:, c + 3], psi, atol=1e-15)
-        np.testing.assert_array_equal(X[:, c + 4:c + 6], 0.0)
+        np.testing.assert_array_equal(X[:, c + 4 : c + 6], 0.0)
     # Without rotation psi stays zero; B fixed 0.20 m below A with zero angles.
     X, Xd, Xdd = cablerobot.paper_path().evaluate(t, dual)
     np.testing.assert_array_equal(X[:, 9], 0.0)
@@ -64,7 +63,9 @@ def test_derivatives_match_finite_differences(dual, middle):
 
 
 def test_follow_scales_c_horizontal_motion(dual):
-    path = cablerobot.paper_path(middle="follow", middle_offset=(0.01, -0.02, -0.25), middle_scale=0.5)
+    path = cablerobot.paper_path(
+        middle="follow", middle_offset=(0.01, -0.02, -0.25), middle_scale=0.5
+    )
     X, Xd, Xdd = path.evaluate(np.linspace(0.0, 20.0, 41), dual)
     np.testing.assert_allclose(X[:, 0], 0.5 * X[:, 6] + 0.01, atol=1e-15)
     np.testing.assert_allclose(X[:, 1], 0.5 * X[:, 7] - 0.02, atol=1e-15)

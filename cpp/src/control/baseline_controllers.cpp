@@ -20,8 +20,8 @@ namespace {
 void check_gains(const char* which, const Eigen::VectorXd& gains, int n) {
   if (gains.size() != n)
     throw std::invalid_argument(std::string("ComputedTorque fails: ") + which + " has size " +
-                                std::to_string(gains.size()) + ", expected " +
-                                std::to_string(n) + " (one gain per coordinate)");
+                                std::to_string(gains.size()) + ", expected " + std::to_string(n) +
+                                " (one gain per coordinate)");
   for (int i = 0; i < n; ++i)
     if (!std::isfinite(gains(i)) || gains(i) < 0.0)
       throw std::invalid_argument(std::string("ComputedTorque fails: ") + which + "[" +
@@ -48,8 +48,8 @@ void ComputedTorqueController::torques(const DesiredMotion& desired,
   const int n = robot_.num_coordinates();
   const auto X = x.head(n);
   const auto V = x.tail(n);
-  commanded_acceleration_ = desired.Xdd + kd_.cwiseProduct(desired.Xd - V) +
-                            kp_.cwiseProduct(desired.X - X);
+  commanded_acceleration_ =
+      desired.Xdd + kd_.cwiseProduct(desired.Xd - V) + kp_.cwiseProduct(desired.X - X);
   robot_.evaluate(X, V, model_payload_, current_);
   robot_.inverse_dynamics(current_, commanded_acceleration_, tensions_, tau);
 }

@@ -19,8 +19,10 @@ std::string num(double v) {
 
 void check_model_payload(double payload) {
   if (!std::isfinite(payload) || payload < 0.0)
-    throw std::invalid_argument("simulate fails: model_payload must be a finite mass >= 0 kg, "
-                                "got " + num(payload));
+    throw std::invalid_argument(
+        "simulate fails: model_payload must be a finite mass >= 0 kg, "
+        "got " +
+        num(payload));
 }
 
 }  // namespace
@@ -54,16 +56,22 @@ ControllerType parse_controller_type(const std::string& name) {
   if (name == "lqr") return ControllerType::kLqr;
   if (name == "open_loop") return ControllerType::kOpenLoop;
   if (name == "computed_torque") return ControllerType::kComputedTorque;
-  throw std::invalid_argument("simulate fails: controller must be 'sdre', 'lqr', 'open_loop' or "
-                              "'computed_torque', got '" + name + "'");
+  throw std::invalid_argument(
+      "simulate fails: controller must be 'sdre', 'lqr', 'open_loop' or "
+      "'computed_torque', got '" +
+      name + "'");
 }
 
 std::string to_string(ControllerType type) {
   switch (type) {
-    case ControllerType::kSdre: return "sdre";
-    case ControllerType::kLqr: return "lqr";
-    case ControllerType::kOpenLoop: return "open_loop";
-    case ControllerType::kComputedTorque: return "computed_torque";
+    case ControllerType::kSdre:
+      return "sdre";
+    case ControllerType::kLqr:
+      return "lqr";
+    case ControllerType::kOpenLoop:
+      return "open_loop";
+    case ControllerType::kComputedTorque:
+      return "computed_torque";
   }
   return "unknown";
 }
@@ -75,14 +83,14 @@ std::unique_ptr<Controller> make_controller(const Robot& robot,
   switch (settings.type) {
     case ControllerType::kSdre:
     case ControllerType::kLqr: {
-      const Eigen::MatrixXd Q = settings.Q.size() == 0
-                                    ? Eigen::MatrixXd(kDefaultStateWeight *
-                                                      Eigen::MatrixXd::Identity(2 * n, 2 * n))
-                                    : settings.Q;
-      const Eigen::MatrixXd R = settings.R.size() == 0
-                                    ? Eigen::MatrixXd(kDefaultInputWeight *
-                                                      Eigen::MatrixXd::Identity(m, m))
-                                    : settings.R;
+      const Eigen::MatrixXd Q =
+          settings.Q.size() == 0
+              ? Eigen::MatrixXd(kDefaultStateWeight * Eigen::MatrixXd::Identity(2 * n, 2 * n))
+              : settings.Q;
+      const Eigen::MatrixXd R =
+          settings.R.size() == 0
+              ? Eigen::MatrixXd(kDefaultInputWeight * Eigen::MatrixXd::Identity(m, m))
+              : settings.R;
       if (settings.type == ControllerType::kSdre)
         return std::make_unique<SdreController>(robot, settings.model_payload, Q, R,
                                                 settings.gravity_factor_min_height);
@@ -93,10 +101,12 @@ std::unique_ptr<Controller> make_controller(const Robot& robot,
       return std::make_unique<OpenLoopController>(robot, settings.model_payload);
     case ControllerType::kComputedTorque: {
       const double w = kDefaultComputedTorqueFrequency;
-      const Eigen::VectorXd kp =
-          settings.kp.size() == 0 ? Eigen::VectorXd(Eigen::VectorXd::Constant(n, w * w)) : settings.kp;
-      const Eigen::VectorXd kd =
-          settings.kd.size() == 0 ? Eigen::VectorXd(Eigen::VectorXd::Constant(n, 2.0 * w)) : settings.kd;
+      const Eigen::VectorXd kp = settings.kp.size() == 0
+                                     ? Eigen::VectorXd(Eigen::VectorXd::Constant(n, w * w))
+                                     : settings.kp;
+      const Eigen::VectorXd kd = settings.kd.size() == 0
+                                     ? Eigen::VectorXd(Eigen::VectorXd::Constant(n, 2.0 * w))
+                                     : settings.kd;
       return std::make_unique<ComputedTorqueController>(robot, settings.model_payload, kp, kd);
     }
   }

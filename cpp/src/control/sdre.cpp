@@ -36,8 +36,9 @@ int sdre_matrices(const Robot& robot, const ModelEvaluation& ws, double gravity_
                                 std::to_string(2 * n) + " x " + std::to_string(2 * n) + " and " +
                                 std::to_string(2 * n) + " x " + std::to_string(m));
   if (ws.Mt_llt.info() != Eigen::Success)
-    throw std::runtime_error("sdre_matrices fails: the motor-augmented mass matrix Mt is not "
-                             "positive definite at this state");
+    throw std::runtime_error(
+        "sdre_matrices fails: the motor-augmented mass matrix Mt is not "
+        "positive definite at this state");
   A.setZero();
   B.setZero();
   A.topRightCorner(n, n).setIdentity();
@@ -75,10 +76,9 @@ int sdre_matrices(const Robot& robot, const ModelEvaluation& ws, double gravity_
   return dropped;
 }
 
-std::pair<Eigen::MatrixXd, Eigen::MatrixXd> sdre_matrices(const Robot& robot,
-                                                          const Eigen::Ref<const Eigen::VectorXd>& x,
-                                                          double payload,
-                                                          double gravity_factor_min_height) {
+std::pair<Eigen::MatrixXd, Eigen::MatrixXd> sdre_matrices(
+    const Robot& robot, const Eigen::Ref<const Eigen::VectorXd>& x, double payload,
+    double gravity_factor_min_height) {
   const int n = robot.num_coordinates();
   if (x.size() != 2 * n)
     throw std::invalid_argument("sdre_matrices fails: x has size " + std::to_string(x.size()) +
@@ -96,13 +96,12 @@ void check_riccati_weights(const Robot& robot, const Eigen::MatrixXd& Q, const E
   const int s = 2 * robot.num_coordinates();
   const int m = robot.num_cables();
   if (Q.rows() != s || Q.cols() != s)
-    throw std::invalid_argument("SDRE fails: Q is " + shape(Q) + ", expected " +
-                                std::to_string(s) + " x " + std::to_string(s) +
-                                " (2 n states of robot '" + robot.description().name + "')");
+    throw std::invalid_argument("SDRE fails: Q is " + shape(Q) + ", expected " + std::to_string(s) +
+                                " x " + std::to_string(s) + " (2 n states of robot '" +
+                                robot.description().name + "')");
   if (R.rows() != m || R.cols() != m)
-    throw std::invalid_argument("SDRE fails: R is " + shape(R) + ", expected " +
-                                std::to_string(m) + " x " + std::to_string(m) +
-                                " (one input per motor)");
+    throw std::invalid_argument("SDRE fails: R is " + shape(R) + ", expected " + std::to_string(m) +
+                                " x " + std::to_string(m) + " (one input per motor)");
   if (!Q.allFinite() || !R.allFinite())
     throw std::invalid_argument("SDRE fails: Q and R must be finite");
   if ((Q - Q.transpose()).norm() > 1e-12 * Q.norm())
@@ -111,12 +110,16 @@ void check_riccati_weights(const Robot& robot, const Eigen::MatrixXd& Q, const E
     throw std::invalid_argument("SDRE fails: R must be symmetric");
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> q_eig(Q, Eigen::EigenvaluesOnly);
   if (q_eig.eigenvalues().minCoeff() < -1e-12 * std::max(1.0, Q.norm()))
-    throw std::invalid_argument("SDRE fails: Q must be positive semi-definite, its smallest "
-                                "eigenvalue is " + num(q_eig.eigenvalues().minCoeff()));
+    throw std::invalid_argument(
+        "SDRE fails: Q must be positive semi-definite, its smallest "
+        "eigenvalue is " +
+        num(q_eig.eigenvalues().minCoeff()));
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> r_eig(R, Eigen::EigenvaluesOnly);
   if (!(r_eig.eigenvalues().minCoeff() > 0.0))
-    throw std::invalid_argument("SDRE fails: R must be positive definite, its smallest "
-                                "eigenvalue is " + num(r_eig.eigenvalues().minCoeff()));
+    throw std::invalid_argument(
+        "SDRE fails: R must be positive definite, its smallest "
+        "eigenvalue is " +
+        num(r_eig.eigenvalues().minCoeff()));
 }
 
 // ---- RiccatiFeedbackController ------------------------------------------------------------
@@ -141,12 +144,15 @@ RiccatiFeedbackController::RiccatiFeedbackController(const Robot& robot, double 
 void RiccatiFeedbackController::solve_gain(double t, const Eigen::Ref<const Eigen::VectorXd>& x) {
   const int n = robot_.num_coordinates();
   robot_.evaluate(x.head(n), x.tail(n), model_payload_, model_);
-  diagnostics_.gravity_terms_dropped += sdre_matrices(robot_, model_, gravity_factor_min_height_, A_, B_);
+  diagnostics_.gravity_terms_dropped +=
+      sdre_matrices(robot_, model_, gravity_factor_min_height_, A_, B_);
   try {
     care_.solve(A_, B_, Q_, R_);
   } catch (const solvers::CareError& error) {
-    throw SimulationError("simulate fails: the " + name() + " gain has no stabilising CARE "
-                          "solution at t = " + num(t) + " s: " + error.what());
+    throw SimulationError("simulate fails: the " + name() +
+                          " gain has no stabilising CARE "
+                          "solution at t = " +
+                          num(t) + " s: " + error.what());
   }
   gain_ = care_.gain();
   const solvers::CareInfo& info = care_.info();

@@ -147,7 +147,8 @@ class Parser {
       if (std::find(names.begin(), names.end(), k) != names.end()) continue;
       const std::string hint = closest(k, names);
       fail(key.source().begin.line > 0 ? key.source() : node.source(), join(path, k),
-           "unknown key" + (hint.empty() ? std::string() : "; did you mean " + in_quotes(hint) + "?") +
+           "unknown key" +
+               (hint.empty() ? std::string() : "; did you mean " + in_quotes(hint) + "?") +
                " (allowed here: " + list(names) + ")");
     }
   }
@@ -204,8 +205,8 @@ class Parser {
   template <int N>
   Eigen::Matrix<double, N, 1> vector(const toml::node& node, const std::string& field,
                                      const std::string& unit) const {
-    const std::string what = "an array of " + std::to_string(N) + " numbers" +
-                             (unit.empty() ? "" : " (" + unit + ")");
+    const std::string what =
+        "an array of " + std::to_string(N) + " numbers" + (unit.empty() ? "" : " (" + unit + ")");
     const auto* array = node.as_array();
     if (array == nullptr || static_cast<int>(array->size()) != N) expected(node, field, what);
     Eigen::Matrix<double, N, 1> v;
@@ -252,8 +253,8 @@ class Parser {
     }
     Eigen::SelfAdjointEigenSolver<Matrix3d> eig(inertia, Eigen::EigenvaluesOnly);
     const Vector3d moments = eig.eigenvalues();
-    const std::string moments_text = format_number(moments[0]) + ", " +
-                                     format_number(moments[1]) + ", " + format_number(moments[2]);
+    const std::string moments_text = format_number(moments[0]) + ", " + format_number(moments[1]) +
+                                     ", " + format_number(moments[2]);
     if (allow_zero ? moments.minCoeff() < -1e-12 * scale : moments.minCoeff() <= 0.0) {
       fail(node, field,
            std::string("expected a symmetric positive ") + (allow_zero ? "semi-" : "") +
@@ -264,7 +265,8 @@ class Parser {
       if (moments[i] > moments[(i + 1) % 3] + moments[(i + 2) % 3] + slack) {
         fail(node, field,
              "expected principal moments obeying the triangle inequality (each at most the "
-             "sum of the other two, as for every rigid body), got " + moments_text);
+             "sum of the other two, as for every rigid body), got " +
+                 moments_text);
       }
     }
     return inertia;
@@ -321,8 +323,9 @@ class Parser {
   void add_point(const toml::node& where, const std::string& field, const std::string& name,
                  int body, const Vector3d& position) {
     if (points_.count(name)) {
-      fail(where, field, "point " + in_quotes(name) + " is defined twice (first at line " +
-                             std::to_string(point_lines_[name]) + ")");
+      fail(where, field,
+           "point " + in_quotes(name) + " is defined twice (first at line " +
+               std::to_string(point_lines_[name]) + ")");
     }
     points_[name] = {body, position};
     point_lines_[name] = where.source().begin.line;
@@ -362,8 +365,8 @@ Motor Parser::motor(const toml::table& table, const std::string& path,
     } else if (defaults == nullptr) {
       fail(table.source(), join(path, f.key),
            std::string("missing (expected ") +
-               (f.sign == Sign::positive ? "a positive number" : "a number >= 0") + " (" +
-               f.unit + "); there is no default [motor] table to take it from)");
+               (f.sign == Sign::positive ? "a positive number" : "a number >= 0") + " (" + f.unit +
+               "); there is no default [motor] table to take it from)");
     }
   }
   return motor;
@@ -376,8 +379,10 @@ RobotDescription Parser::parse(const toml::table& root) {
   RobotDescription d;
   d.source = source_;
   d.name = name(require(root, "", "name", "a non-empty string"), "name");
-  if (const toml::node* node = root.get("description")) d.description = string(*node, "description");
-  if (const toml::node* node = root.get("gravity")) d.gravity = vector<3>(*node, "gravity", "m/s^2");
+  if (const toml::node* node = root.get("description"))
+    d.description = string(*node, "description");
+  if (const toml::node* node = root.get("gravity"))
+    d.gravity = vector<3>(*node, "gravity", "m/s^2");
 
   // Bodies, in coordinate order.
   const auto bodies = tables(root, "bodies");
@@ -395,7 +400,8 @@ RobotDescription Parser::parse(const toml::table& root) {
            "expected a body name, got 'ground' (reserved for the fixed platform)");
     }
     if (body_indices_.count(body.name)) {
-      fail(*t.get("name"), join(path, "name"), "body " + in_quotes(body.name) + " is defined twice");
+      fail(*t.get("name"), join(path, "name"),
+           "body " + in_quotes(body.name) + " is defined twice");
     }
     body.mass = number(require(t, path, "mass", "a positive number (kg)"), join(path, "mass"),
                        Sign::positive, "kg");
@@ -420,8 +426,8 @@ RobotDescription Parser::parse(const toml::table& root) {
     const toml::table& t = *rings[i];
     const std::string path = index_field("rings", i);
     check_keys(t, path, {"body", "prefix", "count", "radius", "start_deg", "step_deg", "z"});
-    const int body = body_index(require(t, path, "body", "a body name or 'ground'"),
-                                join(path, "body"));
+    const int body =
+        body_index(require(t, path, "body", "a body name or 'ground'"), join(path, "body"));
     const std::string prefix =
         name(require(t, path, "prefix", "a non-empty string"), join(path, "prefix"));
     const long long count =
@@ -431,7 +437,8 @@ RobotDescription Parser::parse(const toml::table& root) {
     const toml::node* start_node = t.get("start_deg");
     const toml::node* step_node = t.get("step_deg");
     const toml::node* z_node = t.get("z");
-    const double start = start_node ? number(*start_node, join(path, "start_deg"), Sign::any, "deg") : 0.0;
+    const double start =
+        start_node ? number(*start_node, join(path, "start_deg"), Sign::any, "deg") : 0.0;
     const double step = step_node ? number(*step_node, join(path, "step_deg"), Sign::any, "deg")
                                   : 360.0 / static_cast<double>(count);
     const double z = z_node ? number(*z_node, join(path, "z"), Sign::any, "m") : 0.0;
@@ -446,12 +453,12 @@ RobotDescription Parser::parse(const toml::table& root) {
     const toml::table& t = *points[i];
     const std::string path = entry_path(t, "points", i);
     check_keys(t, path, {"name", "body", "position"});
-    const std::string point = name(require(t, path, "name", "a non-empty string"), join(path, "name"));
-    const int body = body_index(require(t, path, "body", "a body name or 'ground'"),
-                                join(path, "body"));
-    const Vector3d position =
-        vector<3>(require(t, path, "position", "an array of 3 numbers (m)"),
-                  join(path, "position"), "m");
+    const std::string point =
+        name(require(t, path, "name", "a non-empty string"), join(path, "name"));
+    const int body =
+        body_index(require(t, path, "body", "a body name or 'ground'"), join(path, "body"));
+    const Vector3d position = vector<3>(require(t, path, "position", "an array of 3 numbers (m)"),
+                                        join(path, "position"), "m");
     add_point(*t.get("name"), join(path, "name"), point, body, position);
   }
 
@@ -468,7 +475,8 @@ RobotDescription Parser::parse(const toml::table& root) {
     Cable cable;
     cable.name = name(require(t, path, "name", "a non-empty string"), join(path, "name"));
     if (cable_names.count(cable.name)) {
-      fail(*t.get("name"), join(path, "name"), "cable " + in_quotes(cable.name) + " is defined twice");
+      fail(*t.get("name"), join(path, "name"),
+           "cable " + in_quotes(cable.name) + " is defined twice");
     }
     cable_names[cable.name] = true;
     const std::string route_field = join(path, "route");
@@ -529,7 +537,8 @@ RobotDescription Parser::parse(const toml::table& root) {
       d.limits.min_tension = number(*n, "limits.min_tension", Sign::non_negative, "N");
     }
     if (const toml::node* n = t->get("min_cable_distance")) {
-      d.limits.min_cable_distance = number(*n, "limits.min_cable_distance", Sign::non_negative, "m");
+      d.limits.min_cable_distance =
+          number(*n, "limits.min_cable_distance", Sign::non_negative, "m");
     }
     if (const toml::node* n = t->get("max_tracking_error")) {
       d.limits.max_tracking_error = number(*n, "limits.max_tracking_error", Sign::positive, "m");
@@ -562,8 +571,8 @@ RobotDescription parse_robot_toml(const std::string& text, const std::string& so
   } catch (const toml::parse_error& error) {
     const auto& where = error.source().begin;
     throw RobotFileError(source + ":" + std::to_string(where.line) + ":" +
-                         std::to_string(where.column) + ": TOML syntax error: " +
-                         std::string(error.description()));
+                         std::to_string(where.column) +
+                         ": TOML syntax error: " + std::string(error.description()));
   }
   Parser parser(source);
   RobotDescription description = parser.parse(root);

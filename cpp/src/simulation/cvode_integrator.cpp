@@ -41,8 +41,7 @@ CvodeIntegrator::CvodeIntegrator(OdeSystem& system, const CvodeOptions& options)
     if (!options_.atol_per_state.allFinite() || !(options_.atol_per_state.minCoeff() > 0.0))
       throw std::invalid_argument(where + "every absolute tolerance must be a positive number");
   }
-  if (options_.max_steps <= 0)
-    throw std::invalid_argument(where + "max_steps must be positive");
+  if (options_.max_steps <= 0) throw std::invalid_argument(where + "max_steps must be positive");
   if (!(options_.max_step >= 0.0))
     throw std::invalid_argument(where + "max_step must be >= 0 (0 = no limit)");
   if (options_.max_order < 1 || options_.max_order > 5)
@@ -108,11 +107,10 @@ void CvodeIntegrator::release() {
 void CvodeIntegrator::restart(double t0, const Eigen::Ref<const Eigen::VectorXd>& y0) {
   if (y0.size() != n_)
     throw std::invalid_argument(options_.context + " fails: initial state has size " +
-                                std::to_string(y0.size()) + ", expected " +
-                                std::to_string(n_));
+                                std::to_string(y0.size()) + ", expected " + std::to_string(n_));
   if (!y0.allFinite() || !std::isfinite(t0))
-    throw std::invalid_argument(options_.context + " fails: the state at t = " +
-                                format_time(t0) + " is not finite");
+    throw std::invalid_argument(options_.context + " fails: the state at t = " + format_time(t0) +
+                                " is not finite");
   Eigen::Map<Eigen::VectorXd>(N_VGetArrayPointer(y_vector_), n_) = y0;
   // CVodeReInit zeroes CVODE's counters: keep what they counted so far.
   if (initialised_) {
@@ -129,10 +127,9 @@ const Eigen::VectorXd& CvodeIntegrator::advance(double tout, double tstop) {
   if (!initialised_)
     throw std::logic_error(options_.context + " fails: CvodeIntegrator::advance before restart");
   if (!(tout <= tstop) || !(tout >= t_))
-    throw std::invalid_argument(options_.context + " fails: advance(tout = " +
-                                format_time(tout) + ", tstop = " + format_time(tstop) +
-                                ") from t = " + format_time(t_) +
-                                ": expected t <= tout <= tstop");
+    throw std::invalid_argument(options_.context + " fails: advance(tout = " + format_time(tout) +
+                                ", tstop = " + format_time(tstop) +
+                                ") from t = " + format_time(t_) + ": expected t <= tout <= tstop");
   if (tout == t_) return y_;
   check(CVodeSetStopTime(cvode_, tstop), "CVodeSetStopTime");
   non_finite_rhs_ = false;
@@ -158,8 +155,7 @@ CvodeStatistics CvodeIntegrator::statistics() const {
   check(CVodeGetNumLinRhsEvals(cvode_, &s.jacobian_rhs_evaluations), "CVodeGetNumLinRhsEvals");
   check(CVodeGetNumJacEvals(cvode_, &s.jacobian_evaluations), "CVodeGetNumJacEvals");
   check(CVodeGetNumLinSolvSetups(cvode_, &s.linear_solver_setups), "CVodeGetNumLinSolvSetups");
-  check(CVodeGetNumNonlinSolvIters(cvode_, &s.nonlinear_iterations),
-        "CVodeGetNumNonlinSolvIters");
+  check(CVodeGetNumNonlinSolvIters(cvode_, &s.nonlinear_iterations), "CVodeGetNumNonlinSolvIters");
   check(CVodeGetNumNonlinSolvConvFails(cvode_, &s.nonlinear_convergence_failures),
         "CVodeGetNumNonlinSolvConvFails");
   check(CVodeGetNumErrTestFails(cvode_, &s.error_test_failures), "CVodeGetNumErrTestFails");

@@ -75,14 +75,14 @@ CableInterference::CableInterference(const RobotDescription& description) {
 
 CableClearance CableInterference::closest(const std::vector<Eigen::Vector3d>& points) const {
   if (static_cast<int>(points.size()) != num_points_)
-    throw std::invalid_argument("CableInterference::closest fails: " +
-                                std::to_string(points.size()) + " points, expected " +
-                                std::to_string(num_points_));
+    throw std::invalid_argument(
+        "CableInterference::closest fails: " + std::to_string(points.size()) +
+        " points, expected " + std::to_string(num_points_));
   CableClearance best;
   for (const Pair& pair : pairs_) {
-    const double d = segment_segment_distance(points[pair.a0], points[pair.a1], points[pair.b0],
-                                              points[pair.b1])
-                         .distance;
+    const double d =
+        segment_segment_distance(points[pair.a0], points[pair.a1], points[pair.b0], points[pair.b1])
+            .distance;
     if (d < best.distance) {
       best.distance = d;
       best.cable_a = pair.cable_a;
@@ -101,7 +101,8 @@ constexpr double kMinDuration = 1e-9;   // s
 constexpr double kMaxDuration = 100.0;  // s
 const double kBinRatio = 1.005;
 int bin_count() {
-  return static_cast<int>(std::ceil(std::log(kMaxDuration / kMinDuration) / std::log(kBinRatio))) + 1;
+  return static_cast<int>(std::ceil(std::log(kMaxDuration / kMinDuration) / std::log(kBinRatio))) +
+         1;
 }
 }  // namespace
 

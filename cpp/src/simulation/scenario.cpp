@@ -1,10 +1,10 @@
 #include "cablerobot/simulation/scenario.hpp"
 
+#include <toml++/toml.h>
 #include <cmath>
 #include <fstream>
 #include <set>
 #include <sstream>
-#include <toml++/toml.h>
 
 #include "cablerobot/model/robot.hpp"
 
@@ -18,13 +18,20 @@ std::string join_path(const std::string& base, const std::string& file) {
 
 std::string type_name(const toml::node& node) {
   switch (node.type()) {
-    case toml::node_type::string: return "a string";
-    case toml::node_type::integer: return "an integer";
-    case toml::node_type::floating_point: return "a number";
-    case toml::node_type::boolean: return "a boolean";
-    case toml::node_type::array: return "an array";
-    case toml::node_type::table: return "a table";
-    default: return "a date/time";
+    case toml::node_type::string:
+      return "a string";
+    case toml::node_type::integer:
+      return "an integer";
+    case toml::node_type::floating_point:
+      return "a number";
+    case toml::node_type::boolean:
+      return "a boolean";
+    case toml::node_type::array:
+      return "an array";
+    case toml::node_type::table:
+      return "a table";
+    default:
+      return "a date/time";
   }
 }
 
@@ -62,7 +69,8 @@ class Reader {
 
   double number(const toml::node& node, const std::string& field) const {
     if (auto v = node.value<double>(); v && (node.is_floating_point() || node.is_integer())) {
-      if (!std::isfinite(*v)) fail(&node, field, "expected a finite number, got " + std::to_string(*v));
+      if (!std::isfinite(*v))
+        fail(&node, field, "expected a finite number, got " + std::to_string(*v));
       return *v;
     }
     fail(&node, field, "expected a number, got " + type_name(node));
@@ -80,7 +88,8 @@ class Reader {
                      bool& out) const {
     const toml::node* node = t.get(key);
     if (node == nullptr) return false;
-    if (!node->is_boolean()) fail(node, prefix + key, "expected true or false, got " + type_name(*node));
+    if (!node->is_boolean())
+      fail(node, prefix + key, "expected true or false, got " + type_name(*node));
     out = node->as_boolean()->get();
     return true;
   }
@@ -95,10 +104,12 @@ class Reader {
   }
 
   Eigen::VectorXd vector(const toml::node& node, const std::string& field, int size) const {
-    if (!node.is_array()) fail(&node, field, "expected an array of " + std::to_string(size) + " numbers");
+    if (!node.is_array())
+      fail(&node, field, "expected an array of " + std::to_string(size) + " numbers");
     const toml::array& a = *node.as_array();
     if (static_cast<int>(a.size()) != size)
-      fail(&node, field, "expected " + std::to_string(size) + " numbers, got " + std::to_string(a.size()));
+      fail(&node, field,
+           "expected " + std::to_string(size) + " numbers, got " + std::to_string(a.size()));
     Eigen::VectorXd v(size);
     for (int i = 0; i < size; ++i) v(i) = number(a[i], field + "[" + std::to_string(i) + "]");
     return v;
@@ -110,8 +121,9 @@ class Reader {
     const toml::array& a = *node.as_array();
     if (!a.empty() && a[0].is_array()) {
       if (static_cast<int>(a.size()) != size)
-        fail(&node, field, "expected a " + std::to_string(size) + " x " + std::to_string(size) +
-                               " matrix, got " + std::to_string(a.size()) + " rows");
+        fail(&node, field,
+             "expected a " + std::to_string(size) + " x " + std::to_string(size) + " matrix, got " +
+                 std::to_string(a.size()) + " rows");
       Eigen::MatrixXd M(size, size);
       for (int i = 0; i < size; ++i)
         M.row(i) = vector(a[i], field + "[" + std::to_string(i) + "]", size).transpose();
@@ -148,7 +160,8 @@ Scenario parse_scenario_toml(const std::string& text, const std::string& source,
   const int m = robot.num_cables();
   Scenario scenario;
   scenario.source = source;
-  reader.only_keys(root, "", {"duration", "output", "controller", "payload", "trajectory", "timing"});
+  reader.only_keys(root, "",
+                   {"duration", "output", "controller", "payload", "trajectory", "timing"});
   reader.optional_number(root, "", "duration", scenario.simulation.duration);
   if (root.get("duration") != nullptr && !(scenario.simulation.duration > 0.0))
     reader.fail(root.get("duration"), "duration", "expected a positive number of seconds");
@@ -165,13 +178,17 @@ Scenario parse_scenario_toml(const std::string& text, const std::string& source,
     try {
       scenario.controller.type = parse_controller_type(type);
     } catch (const std::invalid_argument&) {
-      reader.fail(c->get("type"), p + "type",
-                  "expected \"sdre\", \"lqr\", \"open_loop\" or \"computed_torque\", got \"" + type + "\"");
+      reader.fail(
+          c->get("type"), p + "type",
+          "expected \"sdre\", \"lqr\", \"open_loop\" or \"computed_torque\", got \"" + type + "\"");
     }
-    if (const toml::node* q = c->get("Q")) scenario.controller.Q = reader.weight(*q, p + "Q", 2 * n);
+    if (const toml::node* q = c->get("Q"))
+      scenario.controller.Q = reader.weight(*q, p + "Q", 2 * n);
     if (const toml::node* r = c->get("R")) scenario.controller.R = reader.weight(*r, p + "R", m);
-    if (const toml::node* kp = c->get("kp")) scenario.controller.kp = reader.gains(*kp, p + "kp", n);
-    if (const toml::node* kd = c->get("kd")) scenario.controller.kd = reader.gains(*kd, p + "kd", n);
+    if (const toml::node* kp = c->get("kp"))
+      scenario.controller.kp = reader.gains(*kp, p + "kp", n);
+    if (const toml::node* kd = c->get("kd"))
+      scenario.controller.kd = reader.gains(*kd, p + "kd", n);
     reader.optional_number(*c, p, "gravity_factor_min_height",
                            scenario.controller.gravity_factor_min_height);
   }
@@ -183,11 +200,13 @@ Scenario parse_scenario_toml(const std::string& text, const std::string& source,
     reader.optional_number(*pl, p, "plant", scenario.simulation.payload);
     if (scenario.simulation.payload < 0.0)
       reader.fail(pl->get("plant"), p + "plant", "expected a mass >= 0 kg");
-    scenario.model_payload_given = reader.optional_number(*pl, p, "model", scenario.controller.model_payload);
+    scenario.model_payload_given =
+        reader.optional_number(*pl, p, "model", scenario.controller.model_payload);
     if (scenario.controller.model_payload < 0.0)
       reader.fail(pl->get("model"), p + "model", "expected a mass >= 0 kg");
   }
-  if (!scenario.model_payload_given) scenario.controller.model_payload = scenario.simulation.payload;
+  if (!scenario.model_payload_given)
+    scenario.controller.model_payload = scenario.simulation.payload;
 
   // [trajectory]
   if (const toml::table* tr = reader.table(root, "trajectory")) {
@@ -196,8 +215,9 @@ Scenario parse_scenario_toml(const std::string& text, const std::string& source,
     reader.optional_string(*tr, p, "type", type);
     TrajectorySpec& spec = scenario.trajectory;
     if (type == "paper_path") {
-      reader.only_keys(*tr, p, {"type", "rotation", "middle", "middle_offset", "middle_scale",
-                                "duration", "radius", "center", "middle_file", "boundary"});
+      reader.only_keys(*tr, p,
+                       {"type", "rotation", "middle", "middle_offset", "middle_scale", "duration",
+                        "radius", "center", "middle_file", "boundary"});
       spec.type = TrajectorySpec::Type::kPaperPath;
       reader.optional_bool(*tr, p, "rotation", spec.paper.rotation);
       std::string middle = "fixed";
@@ -240,19 +260,22 @@ Scenario parse_scenario_toml(const std::string& text, const std::string& source,
     }
     std::string boundary = "natural";
     if (reader.optional_string(*tr, p, "boundary", boundary)) {
-      if (boundary == "natural") spec.boundary = SplineBoundary::kNatural;
-      else if (boundary == "clamped") spec.boundary = SplineBoundary::kClamped;
-      else reader.fail(tr->get("boundary"), p + "boundary",
-                       "expected \"natural\" or \"clamped\", got \"" + boundary + "\"");
+      if (boundary == "natural")
+        spec.boundary = SplineBoundary::kNatural;
+      else if (boundary == "clamped")
+        spec.boundary = SplineBoundary::kClamped;
+      else
+        reader.fail(tr->get("boundary"), p + "boundary",
+                    "expected \"natural\" or \"clamped\", got \"" + boundary + "\"");
     }
   }
 
   // [timing]
   if (const toml::table* ti = reader.table(root, "timing")) {
     const std::string p = "timing.";
-    reader.only_keys(*ti, p, {"mode", "gain_rate", "control_rate", "output_dt", "rtol", "atol",
-                              "atol_velocity",
-                              "stop_on_violation", "restart_at_gain_update", "max_steps"});
+    reader.only_keys(*ti, p,
+                     {"mode", "gain_rate", "control_rate", "output_dt", "rtol", "atol",
+                      "atol_velocity", "stop_on_violation", "restart_at_gain_update", "max_steps"});
     std::string mode = "continuous";
     if (reader.optional_string(*ti, p, "mode", mode)) {
       try {
@@ -299,15 +322,16 @@ TrajectoryPtr make_trajectory(const Robot& robot, const TrajectorySpec& spec) {
     auto samples = read_trajectory_csv(spec.file, spec.boundary);
     if (samples->num_coordinates() != robot.num_coordinates())
       throw ScenarioError(spec.file + ": " + std::to_string(samples->num_coordinates()) +
-                          " coordinates per row, robot '" + robot.description().name +
-                          "' has " + std::to_string(robot.num_coordinates()));
+                          " coordinates per row, robot '" + robot.description().name + "' has " +
+                          std::to_string(robot.num_coordinates()));
     return samples;
   }
   PaperPathSettings paper = spec.paper;
   if (paper.middle == MiddleMotion::kUser) {
     auto middle = read_trajectory_csv(spec.middle_file, spec.boundary);
     if (middle->num_coordinates() != 6)
-      throw ScenarioError(spec.middle_file + ": the middle platform needs 6 coordinates per row, got " +
+      throw ScenarioError(spec.middle_file +
+                          ": the middle platform needs 6 coordinates per row, got " +
                           std::to_string(middle->num_coordinates()));
     paper.middle_trajectory = middle;
   }

@@ -25,9 +25,8 @@ void check_output_sizes(const char* who, int n, const Eigen::Ref<Eigen::VectorXd
                         const Eigen::Ref<Eigen::VectorXd>& Xdd) {
   if (X.size() != n || Xd.size() != n || Xdd.size() != n)
     throw std::invalid_argument(std::string(who) + " fails: outputs have sizes " +
-                                std::to_string(X.size()) + ", " + std::to_string(Xd.size()) +
-                                ", " + std::to_string(Xdd.size()) + ", expected " +
-                                std::to_string(n));
+                                std::to_string(X.size()) + ", " + std::to_string(Xd.size()) + ", " +
+                                std::to_string(Xdd.size()) + ", expected " + std::to_string(n));
 }
 
 }  // namespace
@@ -164,8 +163,10 @@ std::vector<double> StackedTrajectory::breakpoints() const {
 SplineBoundary parse_spline_boundary(const std::string& name) {
   if (name == "natural") return SplineBoundary::kNatural;
   if (name == "clamped") return SplineBoundary::kClamped;
-  throw std::invalid_argument("SampledTrajectory fails: boundary must be 'natural' or "
-                              "'clamped', got '" + name + "'");
+  throw std::invalid_argument(
+      "SampledTrajectory fails: boundary must be 'natural' or "
+      "'clamped', got '" +
+      name + "'");
 }
 
 SplineTrajectory::SplineTrajectory(const Eigen::Ref<const Eigen::VectorXd>& t,
@@ -178,19 +179,22 @@ SplineTrajectory::SplineTrajectory(const Eigen::Ref<const Eigen::VectorXd>& t,
                                 std::to_string(N));
   if (X.rows() != N)
     throw std::invalid_argument("SampledTrajectory fails: X has " + std::to_string(X.rows()) +
-                                " rows, expected one per time sample (" + std::to_string(N) +
-                                ")");
+                                " rows, expected one per time sample (" + std::to_string(N) + ")");
   if (X.cols() < 1) throw std::invalid_argument("SampledTrajectory fails: X has no columns");
   if (!t.allFinite() || !X.allFinite())
     throw std::invalid_argument("SampledTrajectory fails: t and X must be finite");
   if (t(0) != 0.0)
-    throw std::invalid_argument("SampledTrajectory fails: t must start at 0 (the start of the "
-                                "run), got t[0] = " + num(t(0)));
+    throw std::invalid_argument(
+        "SampledTrajectory fails: t must start at 0 (the start of the "
+        "run), got t[0] = " +
+        num(t(0)));
   for (Eigen::Index i = 1; i < N; ++i)
     if (!(t(i) > t(i - 1)))
-      throw std::invalid_argument("SampledTrajectory fails: t must be strictly increasing, "
-                                  "but t[" + std::to_string(i) + "] = " + num(t(i)) +
-                                  " <= t[" + std::to_string(i - 1) + "] = " + num(t(i - 1)));
+      throw std::invalid_argument(
+          "SampledTrajectory fails: t must be strictly increasing, "
+          "but t[" +
+          std::to_string(i) + "] = " + num(t(i)) + " <= t[" + std::to_string(i - 1) +
+          "] = " + num(t(i - 1)));
 
   // Second derivatives m_k at the knots from the tridiagonal continuity equations
   //   h_{k-1} m_{k-1} + 2 (h_{k-1} + h_k) m_k + h_k m_{k+1} = 6 (d_k - d_{k-1}),
@@ -266,8 +270,7 @@ void SplineTrajectory::evaluate(double t, Eigen::Ref<Eigen::VectorXd> X,
 std::shared_ptr<SplineTrajectory> read_trajectory_csv(const std::string& path,
                                                       SplineBoundary boundary) {
   std::ifstream in(path);
-  if (!in)
-    throw std::invalid_argument("read_trajectory_csv fails: cannot open '" + path + "'");
+  if (!in) throw std::invalid_argument("read_trajectory_csv fails: cannot open '" + path + "'");
   std::vector<std::vector<double>> rows;
   std::string line;
   int line_number = 0;
@@ -303,9 +306,8 @@ std::shared_ptr<SplineTrajectory> read_trajectory_csv(const std::string& path,
     if (header) continue;
     if (!rows.empty() && row.size() != rows.front().size())
       throw std::invalid_argument("read_trajectory_csv fails: " + path + ":" +
-                                  std::to_string(line_number) + ": " +
-                                  std::to_string(row.size()) + " columns, expected " +
-                                  std::to_string(rows.front().size()));
+                                  std::to_string(line_number) + ": " + std::to_string(row.size()) +
+                                  " columns, expected " + std::to_string(rows.front().size()));
     rows.push_back(std::move(row));
   }
   if (rows.size() < 2 || rows.front().size() < 2)
@@ -332,8 +334,10 @@ MiddleMotion parse_middle_motion(const std::string& name) {
   if (name == "fixed") return MiddleMotion::kFixed;
   if (name == "follow") return MiddleMotion::kFollow;
   if (name == "user") return MiddleMotion::kUser;
-  throw std::invalid_argument("paper_path fails: middle must be 'fixed', 'follow' or a "
-                              "trajectory of the middle platform, got '" + name + "'");
+  throw std::invalid_argument(
+      "paper_path fails: middle must be 'fixed', 'follow' or a "
+      "trajectory of the middle platform, got '" +
+      name + "'");
 }
 
 TrajectoryPtr make_paper_path(const Robot& robot, const PaperPathSettings& settings) {
@@ -346,9 +350,10 @@ TrajectoryPtr make_paper_path(const Robot& robot, const PaperPathSettings& setti
   const int bodies = robot.num_bodies();
   if (bodies == 1) return end_effector;
   if (bodies != 2)
-    throw std::invalid_argument("paper_path fails: the paper's path is defined for robots with "
-                                "1 or 2 moving bodies, robot '" + robot.description().name +
-                                "' has " + std::to_string(bodies));
+    throw std::invalid_argument(
+        "paper_path fails: the paper's path is defined for robots with "
+        "1 or 2 moving bodies, robot '" +
+        robot.description().name + "' has " + std::to_string(bodies));
   if (!settings.middle_offset.allFinite() || !std::isfinite(settings.middle_scale))
     throw std::invalid_argument("paper_path fails: middle_offset and middle_scale must be finite");
   TrajectoryPtr middle;
@@ -365,8 +370,9 @@ TrajectoryPtr make_paper_path(const Robot& robot, const PaperPathSettings& setti
       break;
     case MiddleMotion::kUser:
       if (!settings.middle_trajectory || settings.middle_trajectory->num_coordinates() != 6)
-        throw std::invalid_argument("paper_path fails: a user middle trajectory must give the "
-                                    "6 coordinates of the middle platform");
+        throw std::invalid_argument(
+            "paper_path fails: a user middle trajectory must give the "
+            "6 coordinates of the middle platform");
       middle = settings.middle_trajectory;
       break;
   }

@@ -94,20 +94,18 @@ void check_finite(const char* fn, const char* name, const ConstRef& M) {
   for (Eigen::Index j = 0; j < M.cols(); ++j)
     for (Eigen::Index i = 0; i < M.rows(); ++i)
       if (!std::isfinite(M(i, j)))
-        throw std::invalid_argument(std::string(fn) + " fails: " + name +
-                                    " must be finite, got " + format_number(M(i, j)) +
-                                    " at entry (" + std::to_string(i) + ", " +
-                                    std::to_string(j) + ")");
+        throw std::invalid_argument(std::string(fn) + " fails: " + name + " must be finite, got " +
+                                    format_number(M(i, j)) + " at entry (" + std::to_string(i) +
+                                    ", " + std::to_string(j) + ")");
 }
 
 void check_symmetric(const char* fn, const char* name, const ConstRef& M) {
   const double asym = asymmetry_norm1(M);
   const double tolerance = 100.0 * kEps * norm1(M);
   if (asym > tolerance)
-    throw std::invalid_argument(std::string(fn) + " fails: " + name +
-                                " must be symmetric, got ||" + name + " - " + name +
-                                "^T||_1 = " + format_number(asym) + " > 100 eps ||" + name +
-                                "||_1 = " + format_number(tolerance));
+    throw std::invalid_argument(std::string(fn) + " fails: " + name + " must be symmetric, got ||" +
+                                name + " - " + name + "^T||_1 = " + format_number(asym) +
+                                " > 100 eps ||" + name + "||_1 = " + format_number(tolerance));
 }
 
 double smallest_eigenvalue(const MatrixXd& symmetric) {  // error paths only (allocates)
@@ -119,10 +117,14 @@ double smallest_eigenvalue(const MatrixXd& symmetric) {  // error paths only (al
 
 const char* to_string(CareFallback reason) {
   switch (reason) {
-    case CareFallback::none: return "none";
-    case CareFallback::not_stabilising: return "not_stabilising";
-    case CareFallback::not_converged: return "not_converged";
-    case CareFallback::lyapunov_failed: return "lyapunov_failed";
+    case CareFallback::none:
+      return "none";
+    case CareFallback::not_stabilising:
+      return "not_stabilising";
+    case CareFallback::not_converged:
+      return "not_converged";
+    case CareFallback::lyapunov_failed:
+      return "lyapunov_failed";
   }
   return "unknown";
 }
@@ -180,19 +182,48 @@ struct CareSolver::Workspace {
     n = states;
     m = inputs;
     const int n2 = 2 * n;
-    A.resize(n, n); Q.resize(n, n); R.resize(m, m); L.resize(m, m); Bhat.resize(n, m);
-    Q_input.resize(n, n); R_input.resize(m, m);
-    X.resize(n, n); K.resize(m, n); Kt.resize(n, m); W.resize(n, m); P.resize(n, n); XGX.resize(n, n);
-    Res.resize(n, n); X_previous.resize(n, n);
-    X_last.resize(n, n); X_before_last.resize(n, n); X_third_last.resize(n, n);
+    A.resize(n, n);
+    Q.resize(n, n);
+    R.resize(m, m);
+    L.resize(m, m);
+    Bhat.resize(n, m);
+    Q_input.resize(n, n);
+    R_input.resize(m, m);
+    X.resize(n, n);
+    K.resize(m, n);
+    Kt.resize(n, m);
+    W.resize(n, m);
+    P.resize(n, n);
+    XGX.resize(n, n);
+    Res.resize(n, n);
+    X_previous.resize(n, n);
+    X_last.resize(n, n);
+    X_before_last.resize(n, n);
+    X_third_last.resize(n, n);
     history_depth = 0;
     has_history = false;
-    G.resize(n, n); Ab.resize(n, n); Qb.resize(n, n); Gb.resize(n, n);
-    H.resize(n2, n2); U.resize(n2, n2); LU.resize(n, n); Y.resize(n, n);
-    d.resize(n); wr2.resize(n2); wi2.resize(n2); work_con.resize(4 * n); work2.resize(n2);
-    select2.assign(n2, 0); ipiv.assign(n, 0); iwork.assign(n, 0);
+    G.resize(n, n);
+    Ab.resize(n, n);
+    Qb.resize(n, n);
+    Gb.resize(n, n);
+    H.resize(n2, n2);
+    U.resize(n2, n2);
+    LU.resize(n, n);
+    Y.resize(n, n);
+    d.resize(n);
+    wr2.resize(n2);
+    wi2.resize(n2);
+    work_con.resize(4 * n);
+    work2.resize(n2);
+    select2.assign(n2, 0);
+    ipiv.assign(n, 0);
+    iwork.assign(n, 0);
     hamiltonian_schur = RealSchurForm(n2);
-    T.resize(n, n); Z.resize(n, n); C.resize(n, n); Tmp.resize(n, n); Chol.resize(n, n);
+    T.resize(n, n);
+    Z.resize(n, n);
+    C.resize(n, n);
+    Tmp.resize(n, n);
+    Chol.resize(n, n);
     closed_loop_schur = RealSchurForm(n);
     q_validated = r_validated = false;
     has_solution = false;
@@ -217,8 +248,8 @@ struct CareSolver::Workspace {
                                   std::to_string(states) + " (as A), got " + shape(Q_in));
     if (R_in.rows() != inputs || R_in.cols() != inputs)
       throw std::invalid_argument(f() + " fails: R must be " + std::to_string(inputs) + "x" +
-                                  std::to_string(inputs) + " (B has " +
-                                  std::to_string(inputs) + " columns), got " + shape(R_in));
+                                  std::to_string(inputs) + " (B has " + std::to_string(inputs) +
+                                  " columns), got " + shape(R_in));
     check_finite(fn, "A", A_in);
     check_finite(fn, "B", B_in);
     check_finite(fn, "Q", Q_in);
@@ -248,14 +279,15 @@ struct CareSolver::Workspace {
     int info_chol = 0;
     lapack::dpotrf_("L", &n, Chol.data(), &n, &info_chol, 1);
     if (info_chol < 0)
-      throw CareError(std::string(fn) + " fails: LAPACK dpotrf returned info = " +
-                      std::to_string(info_chol));
+      throw CareError(std::string(fn) +
+                      " fails: LAPACK dpotrf returned info = " + std::to_string(info_chol));
     if (info_chol > 0)
       throw std::invalid_argument(std::string(fn) +
                                   " fails: Q must be positive semi-definite, got smallest "
-                                  "eigenvalue " + format_number(smallest_eigenvalue(Q)) +
-                                  " (below -delta = -100 n eps ||Q||_1 = " +
-                                  format_number(-delta) + ")");
+                                  "eigenvalue " +
+                                  format_number(smallest_eigenvalue(Q)) +
+                                  " (below -delta = -100 n eps ||Q||_1 = " + format_number(-delta) +
+                                  ")");
     Q_input = Q_in;
     q_norm = Q.norm();
     q_validated = true;
@@ -269,12 +301,13 @@ struct CareSolver::Workspace {
     int info_chol = 0;
     lapack::dpotrf_("L", &m, L.data(), &m, &info_chol, 1);
     if (info_chol < 0)
-      throw CareError(std::string(fn) + " fails: LAPACK dpotrf returned info = " +
-                      std::to_string(info_chol));
+      throw CareError(std::string(fn) +
+                      " fails: LAPACK dpotrf returned info = " + std::to_string(info_chol));
     if (info_chol > 0)
       throw std::invalid_argument(std::string(fn) +
                                   " fails: R must be positive definite, got smallest "
-                                  "eigenvalue " + format_number(smallest_eigenvalue(R)));
+                                  "eigenvalue " +
+                                  format_number(smallest_eigenvalue(R)));
     L.triangularView<Eigen::StrictlyUpper>().setZero();
     R_input = R_in;
     r_validated = true;
@@ -423,8 +456,8 @@ struct CareSolver::Workspace {
       double s_cond = 0.0, sep = 0.0;
       const int lwork = n2, liwork = 1;
       lapack::dtrsen_("N", "V", select2.data(), &n2, H.data(), &n2, U.data(), &n2, wr2.data(),
-                      wi2.data(), &sdim, &s_cond, &sep, work2.data(), &lwork, iwork.data(),
-                      &liwork, &info_lapack, 1, 1);
+                      wi2.data(), &sdim, &s_cond, &sep, work2.data(), &lwork, iwork.data(), &liwork,
+                      &info_lapack, 1, 1);
     }
     if (info_lapack < 0)
       throw CareError(std::string(fn) + " fails: LAPACK dtrsen rejected argument " +
@@ -460,8 +493,10 @@ struct CareSolver::Workspace {
           "imaginary axis");
     }
     if (sdim != n)
-      throw_no_solution("the Hamiltonian has " + std::to_string(sdim) + " stable eigenvalues, "
-                        "expected n = " + std::to_string(n));
+      throw_no_solution("the Hamiltonian has " + std::to_string(sdim) +
+                        " stable eigenvalues, "
+                        "expected n = " +
+                        std::to_string(n));
     double abscissa = -std::numeric_limits<double>::infinity();
     for (int i = 0; i < n; ++i) abscissa = std::max(abscissa, wr2(i));
     info.closed_loop_abscissa = abscissa;
@@ -471,15 +506,15 @@ struct CareSolver::Workspace {
     const double u11_norm = norm1(LU);
     lapack::dgetrf_(&n, &n, LU.data(), &n, ipiv.data(), &info_lapack);
     if (info_lapack < 0)
-      throw CareError(std::string(fn) + " fails: LAPACK dgetrf returned info = " +
-                      std::to_string(info_lapack));
+      throw CareError(std::string(fn) +
+                      " fails: LAPACK dgetrf returned info = " + std::to_string(info_lapack));
     double rcond = 0.0;
     if (info_lapack == 0) {
       lapack::dgecon_("1", &n, LU.data(), &n, &u11_norm, &rcond, work_con.data(), iwork.data(),
                       &info_lapack, 1);
       if (info_lapack != 0)
-        throw CareError(std::string(fn) + " fails: LAPACK dgecon returned info = " +
-                        std::to_string(info_lapack));
+        throw CareError(std::string(fn) +
+                        " fails: LAPACK dgecon returned info = " + std::to_string(info_lapack));
     }
     info.u11_rcond = rcond;
     if (!(rcond > n * kEps))
@@ -488,8 +523,8 @@ struct CareSolver::Workspace {
     Y = U.bottomLeftCorner(n, n).transpose();
     lapack::dgetrs_("T", &n, &n, LU.data(), &n, ipiv.data(), Y.data(), &n, &info_lapack, 1);
     if (info_lapack != 0)
-      throw CareError(std::string(fn) + " fails: LAPACK dgetrs returned info = " +
-                      std::to_string(info_lapack));
+      throw CareError(std::string(fn) +
+                      " fails: LAPACK dgetrs returned info = " + std::to_string(info_lapack));
     const double y_norm = norm1(Y);
     info.asymmetry = y_norm > 0.0 ? asymmetry_norm1(Y) / y_norm : 0.0;
     // A pair of eigenvalues on the axis in a Jordan block (an uncontrollable but observable, or
@@ -502,7 +537,8 @@ struct CareSolver::Workspace {
           (wi2(closest) >= 0.0 ? " + " : " - ") + format_number(std::abs(wi2(closest))) +
           "i within sqrt(eps) ||H||_1 = " + format_number(sqrt_eps * h_norm) +
           " of the imaginary axis and the computed stable subspace is not Lagrangian "
-          "(||X - X^T||_1 / ||X||_1 = " + format_number(info.asymmetry) +
+          "(||X - X^T||_1 / ||X||_1 = " +
+          format_number(info.asymmetry) +
           " > sqrt(eps)): an eigenvalue pair on the imaginary axis split by rounding ((A, B) "
           "has an uncontrollable or (Q, A) an unobservable mode on the imaginary axis)");
     }
@@ -769,20 +805,17 @@ struct CareSolver::Workspace {
 };
 
 // ---------------------------------------------------------------------------------------------
-CareSolver::CareSolver(const CareOptions& options)
-    : ws_(std::make_unique<Workspace>(options)) {}
+CareSolver::CareSolver(const CareOptions& options) : ws_(std::make_unique<Workspace>(options)) {}
 
 CareSolver::CareSolver(int num_states, int num_inputs, const CareOptions& options)
     : ws_(std::make_unique<Workspace>(options)) {
   if (num_states < 1 || num_inputs < 1)
     throw std::invalid_argument("CareSolver fails: num_states and num_inputs must be >= 1, got " +
-                                std::to_string(num_states) + " and " +
-                                std::to_string(num_inputs));
+                                std::to_string(num_states) + " and " + std::to_string(num_inputs));
   ws_->resize(num_states, num_inputs);
 }
 
-CareSolver::CareSolver(const CareSolver& other)
-    : ws_(std::make_unique<Workspace>(*other.ws_)) {}
+CareSolver::CareSolver(const CareSolver& other) : ws_(std::make_unique<Workspace>(*other.ws_)) {}
 
 CareSolver& CareSolver::operator=(const CareSolver& other) {
   if (this != &other) ws_ = std::make_unique<Workspace>(*other.ws_);
@@ -813,8 +846,8 @@ const Eigen::MatrixXd& CareSolver::solve(const ConstRef& A, const ConstRef& B, c
   w.fn = "CareSolver::solve";
   w.prepare(A, B, Q, R);
   if (X0.rows() != w.n || X0.cols() != w.n)
-    throw std::invalid_argument("CareSolver::solve fails: X0 must be " + std::to_string(w.n) +
-                                "x" + std::to_string(w.n) + " (as A), got " + shape(X0));
+    throw std::invalid_argument("CareSolver::solve fails: X0 must be " + std::to_string(w.n) + "x" +
+                                std::to_string(w.n) + " (as A), got " + shape(X0));
   check_finite(w.fn, "X0", X0);
   for (int j = 0; j < w.n; ++j)
     for (int i = j; i < w.n; ++i) {

@@ -164,8 +164,8 @@ bool starts_pair(const Eigen::Ref<const Eigen::MatrixXd>& T, Index k) {
 // Solves block column l (width Q, rows l..n-1 of the lower triangle), then the symmetric
 // rank-Q (x2) update of the trailing lower triangle: C22 -= Y21 T12 + T12^T Y21^T.
 template <int Q, class Transpose>
-bool solve_block_column(const Eigen::Ref<const Eigen::MatrixXd>& T, const Transpose& Tt,
-                        double* c, Index ldc, Index l, double small) {
+bool solve_block_column(const Eigen::Ref<const Eigen::MatrixXd>& T, const Transpose& Tt, double* c,
+                        Index ldc, Index l, double small) {
   const Index n = T.rows();
   double* cl[Q];
   for (int q = 0; q < Q; ++q) cl[q] = c + (l + q) * ldc;
@@ -254,21 +254,21 @@ bool solve_schur_lyapunov(const Eigen::Ref<const Eigen::MatrixXd>& T,
                           Eigen::Ref<Eigen::MatrixXd> C) {
   const Index n = T.rows();
   if (T.cols() != n || C.rows() != n || C.cols() != n)
-    throw std::invalid_argument("solve_schur_lyapunov fails: T and C must be square of one size, "
-                                "got " + std::to_string(T.rows()) + "x" +
-                                std::to_string(T.cols()) + " and " + std::to_string(C.rows()) +
-                                "x" + std::to_string(C.cols()));
+    throw std::invalid_argument(
+        "solve_schur_lyapunov fails: T and C must be square of one size, "
+        "got " +
+        std::to_string(T.rows()) + "x" + std::to_string(T.cols()) + " and " +
+        std::to_string(C.rows()) + "x" + std::to_string(C.cols()));
   const bool buffered = n <= kBufferedOrder;
   double Tt[kBufferedOrder * kBufferedOrder];  // only the upper part (as its lower) is set
-  double t_max = 0.0;  // over the upper triangle and the subdiagonal
+  double t_max = 0.0;                          // over the upper triangle and the subdiagonal
   for (Index j = 0; j < n; ++j)
     t_max = std::max(t_max, T.col(j).head(std::min(j + 2, n)).cwiseAbs().maxCoeff());
   if (buffered)
     for (Index j = 0; j < n; ++j)
       for (Index i = 0; i <= j; ++i) Tt[j + i * n] = T(i, j);
-  const double small =
-      std::max(100.0 * std::numeric_limits<double>::epsilon() * t_max,
-               std::numeric_limits<double>::min());
+  const double small = std::max(100.0 * std::numeric_limits<double>::epsilon() * t_max,
+                                std::numeric_limits<double>::min());
   const bool ok = buffered ? solve_lower(T, BufferedTranspose{Tt, n}, C, small)
                            : solve_lower(T, InPlaceTranspose{T.data(), T.outerStride()}, C, small);
   if (!ok) return false;

@@ -272,8 +272,8 @@ bool RealSchurForm::francis_qr(bool compute_u) {
         v[2] /= s;
         if (m == l) break;
         const double h00 = std::abs(H(m, m - 1)) * (std::abs(v[1]) + std::abs(v[2]));
-        const double h01 =
-            std::abs(v[0]) * (std::abs(H(m - 1, m - 1)) + std::abs(H(m, m)) + std::abs(H(m + 1, m + 1)));
+        const double h01 = std::abs(v[0]) * (std::abs(H(m - 1, m - 1)) + std::abs(H(m, m)) +
+                                             std::abs(H(m + 1, m + 1)));
         if (h00 <= kUlp * h01) break;
       }
 

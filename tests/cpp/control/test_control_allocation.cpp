@@ -6,12 +6,12 @@
 #include <cstddef>
 #include <vector>
 
+#include "allocation_counter.hpp"
 #include "cablerobot/control/baseline_controllers.hpp"
 #include "cablerobot/control/sdre.hpp"
 #include "cablerobot/model/robot_file.hpp"
 #include "cablerobot/simulation/monitors.hpp"
 #include "cablerobot/simulation/trajectory.hpp"
-#include "allocation_counter.hpp"
 
 namespace cablerobot {
 namespace {
@@ -47,7 +47,8 @@ TEST(ControlAllocation, RightHandSidePiecesAllocateNothing) {
   LqrController lqr(robot, 0.25, 100.0 * MatrixXd::Identity(2 * n, 2 * n),
                     0.1 * MatrixXd::Identity(m, m));
   OpenLoopController open_loop(robot, 0.25);
-  ComputedTorqueController ct(robot, 0.25, VectorXd::Constant(n, 2500.0), VectorXd::Constant(n, 100.0));
+  ComputedTorqueController ct(robot, 0.25, VectorXd::Constant(n, 2500.0),
+                              VectorXd::Constant(n, 100.0));
   DesiredMotion d(n);
   VectorXd x(2 * n), tau(m);
   ModelEvaluation ws = robot.make_workspace();

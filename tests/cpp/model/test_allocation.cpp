@@ -5,8 +5,8 @@
 #include <cstddef>
 #include <vector>
 
-#include "model/model_test_helpers.hpp"
 #include "allocation_counter.hpp"
+#include "model/model_test_helpers.hpp"
 
 namespace cablerobot {
 namespace {
@@ -54,9 +54,12 @@ void expect_hot_loop_allocation_free(const Robot& robot) {
 }
 
 TEST(Allocation, HotLoopOfDualStage) { expect_hot_loop_allocation_free(load_robot("dual_stage")); }
-TEST(Allocation, HotLoopOfSingleStage) { expect_hot_loop_allocation_free(load_robot("single_stage")); }
+TEST(Allocation, HotLoopOfSingleStage) {
+  expect_hot_loop_allocation_free(load_robot("single_stage"));
+}
 TEST(Allocation, HotLoopOfRedundantRobot) {
-  expect_hot_loop_allocation_free(Robot(parse_robot_toml(testing::eight_cable_robot_toml(), "eight")));
+  expect_hot_loop_allocation_free(
+      Robot(parse_robot_toml(testing::eight_cable_robot_toml(), "eight")));
 }
 
 }  // namespace

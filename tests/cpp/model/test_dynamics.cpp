@@ -36,7 +36,8 @@ Eigen::VectorXd reference_cable_force(const Robot& robot, const Eigen::VectorXd&
       if (i + 1 < route.size()) F += (testing::reference_point(route[i + 1], X) - x).normalized();
       F *= T[k];
       const int b = route[i].body;
-      const Eigen::Vector3d arm = testing::reference_rotation(X.segment<3>(6 * b + 3)) * route[i].position;
+      const Eigen::Vector3d arm =
+          testing::reference_rotation(X.segment<3>(6 * b + 3)) * route[i].position;
       force.col(b) += F;
       moment.col(b) += arm.cross(F);
     }
@@ -86,7 +87,8 @@ TEST_P(DynamicsOfRobot, MassMatrixGivesKineticEnergy) {
       const double eps = 1e-6;
       const Eigen::Matrix3d W = testing::reference_rotation(a).transpose() *
                                 (testing::reference_rotation(a + eps * rates) -
-                                 testing::reference_rotation(a - eps * rates)) / (2 * eps);
+                                 testing::reference_rotation(a - eps * rates)) /
+                                (2 * eps);
       const Eigen::Vector3d w(W(2, 1), W(0, 2), W(1, 0));
       energy += 0.5 * m * Xd.segment<3>(6 * b).squaredNorm() + 0.5 * w.dot(I * w);
     }
@@ -141,11 +143,13 @@ TEST_P(DynamicsOfRobot, ForwardOfInverseDynamicsIsIdentity) {
       const Eigen::VectorXd Xdd = random_vector(n, rng, 2.0);
       const InverseDynamicsResult id = r.inverse_dynamics(X, Xd, Xdd, payload);
       EXPECT_LT((r.forward_dynamics(X, Xd, id.torques, payload) - Xdd).cwiseAbs().maxCoeff(), 1e-9);
-      EXPECT_LT((r.forward_dynamics_tensions(X, Xd, id.tensions, payload) - Xdd).cwiseAbs().maxCoeff(),
-                1e-9);
+      EXPECT_LT(
+          (r.forward_dynamics_tensions(X, Xd, id.tensions, payload) - Xdd).cwiseAbs().maxCoeff(),
+          1e-9);
       // The motor equation recovers the same tensions from the torques.
-      EXPECT_LT((r.tensions_from_torques(X, Xd, Xdd, id.torques) - id.tensions).cwiseAbs().maxCoeff(),
-                1e-9 * (1 + id.tensions.cwiseAbs().maxCoeff()));
+      EXPECT_LT(
+          (r.tensions_from_torques(X, Xd, Xdd, id.torques) - id.tensions).cwiseAbs().maxCoeff(),
+          1e-9 * (1 + id.tensions.cwiseAbs().maxCoeff()));
     }
   }
 }
@@ -269,8 +273,8 @@ TEST(Dynamics, DualStageStaticTensionsAtHome) {
   // A payload raises the tensions of the cables holding C, and static = inverse at rest.
   const Eigen::VectorXd T3 = r.static_tensions(X, 3.4);
   EXPECT_GT(T3.minCoeff(), 0.0);
-  const InverseDynamicsResult id = r.inverse_dynamics(X, Eigen::VectorXd::Zero(12),
-                                                      Eigen::VectorXd::Zero(12), 3.4);
+  const InverseDynamicsResult id =
+      r.inverse_dynamics(X, Eigen::VectorXd::Zero(12), Eigen::VectorXd::Zero(12), 3.4);
   EXPECT_LT((id.tensions - T3).cwiseAbs().maxCoeff(), 1e-12);
   EXPECT_LT((id.torques - 0.015 * T3).cwiseAbs().maxCoeff(), 1e-12);
 }
@@ -374,7 +378,8 @@ route = ["A6", "O"]
     FAIL();
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("static_tensions fails: the cable Jacobian L is singular"),
-              std::string::npos) << e.what();
+              std::string::npos)
+        << e.what();
     EXPECT_NE(std::string(e.what()).find("condition number"), std::string::npos);
   }
   EXPECT_TRUE(std::isinf(r.wrench_condition_number(r.home())) ||
@@ -388,7 +393,9 @@ route = ["A6", "O"]
     FAIL();
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("inverse_dynamics fails: the robot has 4 cables for 6 "
-                                         "coordinates"), std::string::npos) << e.what();
+                                         "coordinates"),
+              std::string::npos)
+        << e.what();
   }
   EXPECT_TRUE(std::isinf(few.wrench_condition_number(few.home())));
 }
@@ -398,8 +405,8 @@ TEST(Dynamics, GimbalLockIsReportedNotSolved) {
   Eigen::VectorXd X = r.home();
   X[4] = M_PI / 2;
   const Eigen::VectorXd zero = Eigen::VectorXd::Zero(6);
-  const std::string body = "fails: body '" + r.description().bodies[0].name +
-                           "' is at gimbal lock (cos(theta) = 0)";
+  const std::string body =
+      "fails: body '" + r.description().bodies[0].name + "' is at gimbal lock (cos(theta) = 0)";
   try {
     r.forward_dynamics(X, zero, zero);
     ADD_FAILURE() << "forward_dynamics: expected std::runtime_error";

@@ -43,9 +43,7 @@ TEST(EulerAngles, BodyAngularVelocityMatchesFiniteDifferenceOfR) {
 
 class KinematicsOfRobot : public ::testing::TestWithParam<std::string> {
  protected:
-  Robot robot() const {
-    return GetParam() == "twisted" ? twisted() : load_robot(GetParam());
-  }
+  Robot robot() const { return GetParam() == "twisted" ? twisted() : load_robot(GetParam()); }
 };
 
 TEST_P(KinematicsOfRobot, LengthsAndPointsMatchIndependentGeometry) {
@@ -78,7 +76,8 @@ TEST_P(KinematicsOfRobot, JacobianMatchesCentralDifferencesOfLengths) {
       Eigen::VectorXd xp = X, xm = X;
       xp[j] += eps;
       xm[j] -= eps;
-      fd.col(j) = (testing::reference_lengths(r, xp) - testing::reference_lengths(r, xm)) / (2 * eps);
+      fd.col(j) =
+          (testing::reference_lengths(r, xp) - testing::reference_lengths(r, xm)) / (2 * eps);
     }
     EXPECT_LT((L - fd).cwiseAbs().maxCoeff(), 1e-8) << "trial " << trial;
     EXPECT_GT(L.cwiseAbs().maxCoeff(), 0.1);  // not trivially zero
@@ -101,9 +100,9 @@ TEST_P(KinematicsOfRobot, JacobianRateMatchesCentralDifferencesAlongVelocity) {
     // and L' X' is the second derivative of the lengths along the motion
     const Eigen::VectorXd l0 = testing::reference_lengths(r, X);
     const double h = 1e-4;
-    const Eigen::VectorXd second =
-        (testing::reference_lengths(r, X + h * Xd) - 2 * l0 + testing::reference_lengths(r, X - h * Xd)) /
-        (h * h);
+    const Eigen::VectorXd second = (testing::reference_lengths(r, X + h * Xd) - 2 * l0 +
+                                    testing::reference_lengths(r, X - h * Xd)) /
+                                   (h * h);
     EXPECT_LT((Ldot * Xd - second).cwiseAbs().maxCoeff(), 1e-5);
   }
 }
@@ -169,14 +168,16 @@ TEST(Kinematics, ZeroLengthSegmentIsReported) {
   const Robot r = load_robot("single_stage");
   Eigen::VectorXd X = r.home();
   const Eigen::Vector3d A1(0.0, 0.68, 0.0);
-  const Eigen::Vector3d C1(0.098 * std::cos(150 * M_PI / 180), 0.098 * std::sin(150 * M_PI / 180), 0);
+  const Eigen::Vector3d C1(0.098 * std::cos(150 * M_PI / 180), 0.098 * std::sin(150 * M_PI / 180),
+                           0);
   X.head<3>() = A1 - C1;
   ModelEvaluation ws = r.make_workspace();
   try {
     r.evaluate(X, Eigen::VectorXd::Zero(6), 0.0, ws);
     FAIL();
   } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("cable 'v1' (A1 -> C1) has zero length"), std::string::npos)
+    EXPECT_NE(std::string(e.what()).find("cable 'v1' (A1 -> C1) has zero length"),
+              std::string::npos)
         << e.what();
   }
 }

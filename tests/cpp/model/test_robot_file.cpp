@@ -107,7 +107,8 @@ TEST(RobotFile, ValidFileMeansWhatItSays) {
   ASSERT_EQ(d.bodies.size(), 2u);
   EXPECT_EQ(d.bodies[1].mass, 2.0);  // integers are numbers
   EXPECT_EQ(d.bodies[1].inertia(0, 1), 0.0005);
-  EXPECT_EQ(d.bodies[0].inertia, Eigen::Vector3d(0.001, 0.001, 0.0015).asDiagonal().toDenseMatrix());
+  EXPECT_EQ(d.bodies[0].inertia,
+            Eigen::Vector3d(0.001, 0.001, 0.0015).asDiagonal().toDenseMatrix());
   EXPECT_DOUBLE_EQ(d.bodies[1].home[4], 0.1);
   ASSERT_EQ(d.cables.size(), 3u);
   const Cable& two = d.cables[1];
@@ -175,7 +176,8 @@ TEST(RobotFile, FilesThatCannotBeRead) {
   } catch (const RobotFileError& e) {
     EXPECT_NE(std::string(e.what()).find("'dual_stag' is neither a built-in robot (dual_stage, "
                                          "single_stage) nor an existing robot file"),
-              std::string::npos) << e.what();
+              std::string::npos)
+        << e.what();
   }
 }
 
@@ -200,7 +202,8 @@ TEST(RobotFile, UnknownKeysAreTyposNotIgnored) {
                 "allowed here: name, mass, inertia, home"});
   expect_error(replaced(kBase, "damping = 0.02", "dampling = 0.02"),
                {"motor.dampling: unknown key; did you mean 'damping'?"});
-  expect_error(replaced(kBase, "start_deg = 30.0", "start = 30.0"), {"rings[1].start: unknown key"});
+  expect_error(replaced(kBase, "start_deg = 30.0", "start = 30.0"),
+               {"rings[1].start: unknown key"});
   expect_error(replaced(kBase, "[cables.motor]\ndrum_radius", "[cables.motor]\nradius"),
                {"cables 'two'.motor.radius: unknown key"});
 }
@@ -211,7 +214,8 @@ TEST(RobotFile, MissingFieldsAndWrongTypes) {
   expect_error(replaced(kBase, "route = [\"A3\", \"B3\"]\n", ""),
                {"cables 'three'.route: missing"});
   expect_error(replaced(kBase, "name = \"demo\"\n", ""), {"name: missing"});
-  expect_error("name = \"x\"\n", {"my_robot.toml:1: bodies: missing (expected at least one [[bodies]]"});
+  expect_error("name = \"x\"\n",
+               {"my_robot.toml:1: bodies: missing (expected at least one [[bodies]]"});
   expect_error(replaced(kBase, "mass = 0.5", "mass = \"heavy\""),
                {"bodies 'B'.mass: expected a positive number (kg), got the string \"heavy\""});
   expect_error(replaced(kBase, "mass = 0.5", "mass = true"),
@@ -229,9 +233,10 @@ TEST(RobotFile, MissingFieldsAndWrongTypes) {
                {"gravity: expected an array of 3 numbers (m/s^2), got the number -9.8"});
   expect_error(replaced(kBase, "count = 3\nradius = 1.0", "count = 2.5\nradius = 1.0"),
                {"rings[0].count: expected an integer >= 1, got the number 2.5"});
-  expect_error(replaced(replaced(kBase, "[limits]\nmin_tension = 1.5\nmax_tracking_error = 0.002\n", ""),
-                        "description = \"two bodies\"", "limits = 3"),
-               {"my_robot.toml:2: limits: expected a table ([limits]), got the integer 3"});
+  expect_error(
+      replaced(replaced(kBase, "[limits]\nmin_tension = 1.5\nmax_tracking_error = 0.002\n", ""),
+               "description = \"two bodies\"", "limits = 3"),
+      {"my_robot.toml:2: limits: expected a table ([limits]), got the integer 3"});
   // without a default [motor], every cable needs every field
   std::string no_default = replaced(kBase,
                                     "[motor]\ndrum_radius = 0.02\nrotor_inertia = 0.001\n"
@@ -258,8 +263,9 @@ TEST(RobotFile, BadNumbers) {
                {"bodies 'B'.home[4]: expected a pitch theta away from +-pi/2"});
   expect_error(replaced(kBase, "drum_radius = 0.02", "drum_radius = 0.0"),
                {"motor.drum_radius: expected a positive number (m), got 0"});
-  expect_error(replaced(kBase, "[cables.motor]\ndrum_radius = 0.01", "[cables.motor]\ndrum_radius = -0.01"),
-               {"cables 'two'.motor.drum_radius: expected a positive number (m), got -0.01"});
+  expect_error(
+      replaced(kBase, "[cables.motor]\ndrum_radius = 0.01", "[cables.motor]\ndrum_radius = -0.01"),
+      {"cables 'two'.motor.drum_radius: expected a positive number (m), got -0.01"});
   expect_error(replaced(kBase, "damping = 0.02", "damping = -0.02"),
                {"motor.damping: expected a number >= 0 (N m s/rad), got -0.02"});
   expect_error(replaced(kBase, "min_tension = 1.5", "min_tension = -1.5"),
@@ -272,9 +278,11 @@ TEST(RobotFile, InertiaMustBeAPhysicalTensor) {
   const std::string diag = "inertia = [0.001, 0.001, 0.0015]";
   expect_error(replaced(kBase, diag, "inertia = [0.001, -0.001, 0.0015]"),
                {"bodies 'B'.inertia[1]: expected a positive number (kg m^2), got -0.001"});
-  expect_error(replaced(kBase, diag, "inertia = [[0.001, 0.0002, 0.0], [0.0, 0.001, 0.0], [0.0, 0.0, 0.0015]]"),
+  expect_error(replaced(kBase, diag,
+                        "inertia = [[0.001, 0.0002, 0.0], [0.0, 0.001, 0.0], [0.0, 0.0, 0.0015]]"),
                {"bodies 'B'.inertia: expected a symmetric matrix"});
-  expect_error(replaced(kBase, diag, "inertia = [[0.001, 0.002, 0.0], [0.002, 0.001, 0.0], [0.0, 0.0, 0.0015]]"),
+  expect_error(replaced(kBase, diag,
+                        "inertia = [[0.001, 0.002, 0.0], [0.002, 0.001, 0.0], [0.0, 0.0, 0.0015]]"),
                {"bodies 'B'.inertia: expected a symmetric positive definite inertia, got principal "
                 "moments -0.001"});
   expect_error(replaced(kBase, diag, "inertia = [0.001, 0.001, 0.003]"),
@@ -284,8 +292,10 @@ TEST(RobotFile, InertiaMustBeAPhysicalTensor) {
                 "got an array of 2 elements"});
   expect_error(replaced(kBase, diag, "inertia = [[0.001, 0.0], [0.0, 0.001], [0.0, 0.0]]"),
                {"bodies 'B'.inertia[0]: expected a row of 3 numbers"});
-  expect_error(replaced(kBase, diag, "inertia = 0.001"), {"bodies 'B'.inertia: expected 3 numbers"});
-  expect_error(replaced(kBase, "inertia_per_kg = [0.01, 0.01, 0.02]", "inertia_per_kg = [0.01, -0.01, 0.02]"),
+  expect_error(replaced(kBase, diag, "inertia = 0.001"),
+               {"bodies 'B'.inertia: expected 3 numbers"});
+  expect_error(replaced(kBase, "inertia_per_kg = [0.01, 0.01, 0.02]",
+                        "inertia_per_kg = [0.01, -0.01, 0.02]"),
                {"payload.inertia_per_kg[1]: expected a number >= 0 (m^2), got -0.01"});
 }
 
@@ -311,8 +321,9 @@ TEST(RobotFile, NamesMustResolve) {
 }
 
 TEST(RobotFile, CableRoutes) {
-  expect_error(replaced(kBase, "route = [\"A3\", \"B3\"]", "route = [\"A3\"]"),
-               {"cables 'three'.route: expected at least two waypoints", "got an array of 1 element"});
+  expect_error(
+      replaced(kBase, "route = [\"A3\", \"B3\"]", "route = [\"A3\"]"),
+      {"cables 'three'.route: expected at least two waypoints", "got an array of 1 element"});
   expect_error(replaced(kBase, "route = [\"A3\", \"B3\"]", "route = []"),
                {"cables 'three'.route: expected at least two waypoints"});
   expect_error(replaced(kBase, "route = [\"A3\", \"B3\"]", "route = [\"B3\", \"A3\"]"),
@@ -320,8 +331,9 @@ TEST(RobotFile, CableRoutes) {
                 "got 'B3' on body 'B'"});
   expect_error(replaced(kBase, "route = [\"A3\", \"B3\"]", "route = [\"A3\", \"B3\", \"B3\"]"),
                {"cables 'three'.route[2]: expected a point other than the previous waypoint"});
-  expect_error(replaced(kBase, "route = [\"A3\", \"B3\"]", "route = [\"A3\", \"A1\"]"),
-               {"cables 'three'.route: expected a route through at least one point on a moving body"});
+  expect_error(
+      replaced(kBase, "route = [\"A3\", \"B3\"]", "route = [\"A3\", \"A1\"]"),
+      {"cables 'three'.route: expected a route through at least one point on a moving body"});
 }
 
 }  // namespace

@@ -44,7 +44,8 @@ ProcessRun run(const std::string& arguments) {
 #ifdef CABLEROBOT_RUN_PATH
 #define REQUIRE_EXECUTABLE()
 #else
-#define REQUIRE_EXECUTABLE() GTEST_SKIP() << "cablerobot-run is not built (CABLEROBOT_BUILD_APPS=OFF)"
+#define REQUIRE_EXECUTABLE() \
+  GTEST_SKIP() << "cablerobot-run is not built (CABLEROBOT_BUILD_APPS=OFF)"
 #endif
 
 const std::string kData = CABLEROBOT_TEST_DATA_DIR;
@@ -80,8 +81,8 @@ TEST(Executable, WritesTheLibrarysSamplesAndPrintsTheSummary) {
   // The same scenario through the library.
   const Robot robot = load_robot("dual_stage");
   const Scenario scenario = read_scenario_file(kData + "/scenario_short.toml", robot);
-  const SimulationResult result =
-      simulate(robot, *make_trajectory(robot, scenario.trajectory), scenario.controller, scenario.simulation);
+  const SimulationResult result = simulate(robot, *make_trajectory(robot, scenario.trajectory),
+                                           scenario.controller, scenario.simulation);
   const Eigen::MatrixXd table = sample_table(result);
   ASSERT_EQ(table.rows(), 26);
   std::string names;
@@ -100,7 +101,8 @@ TEST(Executable, WritesTheLibrarysSamplesAndPrintsTheSummary) {
 TEST(Executable, SampledTrajectoryScenarioRuns) {
   REQUIRE_EXECUTABLE();
   const std::string out = ::testing::TempDir() + "cablerobot_run_samples.csv";
-  const ProcessRun r = run("single_stage " + kData + "/scenario_samples.toml --out " + out + " --quiet");
+  const ProcessRun r =
+      run("single_stage " + kData + "/scenario_samples.toml --out " + out + " --quiet");
   ASSERT_EQ(r.status, 0) << r.output;
   EXPECT_EQ(r.output, "");  // --quiet
   std::string header;

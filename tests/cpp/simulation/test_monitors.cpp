@@ -84,14 +84,17 @@ TEST(Monitors, ClosestPairMatchesABruteForceSearch) {
         for (std::size_t sa = 0; sa + 1 < cables[ca].route.size(); ++sa)
           for (std::size_t sb = 0; sb + 1 < cables[cb].route.size(); ++sb) {
             if (ca > cb || (ca == cb && sa >= sb)) continue;
-            const std::set<std::string> ends{cables[ca].route[sa].label, cables[ca].route[sa + 1].label};
-            if (ends.count(cables[cb].route[sb].label) || ends.count(cables[cb].route[sb + 1].label))
+            const std::set<std::string> ends{cables[ca].route[sa].label,
+                                             cables[ca].route[sa + 1].label};
+            if (ends.count(cables[cb].route[sb].label) ||
+                ends.count(cables[cb].route[sb + 1].label))
               continue;
             const Vector3d p0 = points[offset_a + sa], p1 = points[offset_a + sa + 1];
             const Vector3d q0 = points[offset_b + sb], q1 = points[offset_b + sb + 1];
             for (int i = 0; i <= 400; ++i)
               for (int j = 0; j <= 400; j += 1) {
-                const double d = ((p0 + (i / 400.0) * (p1 - p0)) - (q0 + (j / 400.0) * (q1 - q0))).norm();
+                const double d =
+                    ((p0 + (i / 400.0) * (p1 - p0)) - (q0 + (j / 400.0) * (q1 - q0))).norm();
                 best = std::min(best, d);
               }
           }
@@ -118,7 +121,8 @@ TEST(Monitors, DurationStatisticsMatchExactOrderStatistics) {
   std::sort(values.begin(), values.end());
   const TimingStatistics s = recorder.statistics();
   EXPECT_EQ(s.count, 20000);
-  EXPECT_NEAR(s.median_us, 1e6 * values[values.size() / 2], 0.006 * 1e6 * values[values.size() / 2]);
+  EXPECT_NEAR(s.median_us, 1e6 * values[values.size() / 2],
+              0.006 * 1e6 * values[values.size() / 2]);
   EXPECT_NEAR(s.p99_us, 1e6 * values[static_cast<std::size_t>(0.99 * values.size())],
               0.006 * 1e6 * values[static_cast<std::size_t>(0.99 * values.size())]);
   EXPECT_DOUBLE_EQ(s.max_us, 1e6 * values.back());

@@ -121,8 +121,11 @@ TEST(Scenario, ReadsTheSampledTrajectoryOfTheTestData) {
   EXPECT_DOUBLE_EQ(path->duration(), 0.2);
   // The same file for a robot with 12 coordinates does not fit.
   const Robot dual = load_robot("dual_stage");
-  EXPECT_THROW(make_trajectory(dual, read_scenario_file(CABLEROBOT_TEST_DATA_DIR "/scenario_samples.toml", dual).trajectory),
-               ScenarioError);
+  EXPECT_THROW(
+      make_trajectory(
+          dual,
+          read_scenario_file(CABLEROBOT_TEST_DATA_DIR "/scenario_samples.toml", dual).trajectory),
+      ScenarioError);
 }
 
 void expect_error(const std::string& text, const std::string& expected) {
@@ -141,19 +144,26 @@ TEST(Scenario, ErrorsNameTheFileLineAndField) {
                "test.toml:2: controller.type: expected \"sdre\", \"lqr\", \"open_loop\" or "
                "\"computed_torque\", got \"pid\"");
   expect_error("durration = 3\n", "test.toml:1: durration: unknown key");
-  expect_error("[timing]\ngain_rate = \"fast\"\n", "test.toml:2: timing.gain_rate: expected a number, got a string");
+  expect_error("[timing]\ngain_rate = \"fast\"\n",
+               "test.toml:2: timing.gain_rate: expected a number, got a string");
   expect_error("[timing]\ngain_rate = -5\n", "timing.gain_rate: expected a positive number");
-  expect_error("[timing]\nmode = \"discrete\"\n", "timing.mode: expected \"continuous\", \"exact\" or \"sampled\"");
+  expect_error("[timing]\nmode = \"discrete\"\n",
+               "timing.mode: expected \"continuous\", \"exact\" or \"sampled\"");
   expect_error("[controller]\nQ = [1, 2, 3]\n", "controller.Q: expected 24 numbers, got 3");
-  expect_error("[controller]\nR = [[1, 2], [3, 4]]\n", "controller.R: expected a 12 x 12 matrix, got 2 rows");
+  expect_error("[controller]\nR = [[1, 2], [3, 4]]\n",
+               "controller.R: expected a 12 x 12 matrix, got 2 rows");
   expect_error("[controller]\nkp = [1, 2]\n", "controller.kp: expected 12 numbers, got 2");
   expect_error("[payload]\nplant = -1\n", "payload.plant: expected a mass >= 0 kg");
-  expect_error("[trajectory]\nmiddle = \"wobble\"\n", "trajectory.middle: expected \"fixed\", \"follow\" or \"samples\"");
+  expect_error("[trajectory]\nmiddle = \"wobble\"\n",
+               "trajectory.middle: expected \"fixed\", \"follow\" or \"samples\"");
   expect_error("[trajectory]\nmiddle = \"samples\"\n", "trajectory.middle_file");
   expect_error("[trajectory]\ntype = \"samples\"\n", "trajectory.file");
-  expect_error("[trajectory]\ntype = \"spiral\"\n", "trajectory.type: expected \"paper_path\" or \"samples\"");
-  expect_error("[trajectory]\nmiddle_offset = [0, 0]\n", "trajectory.middle_offset: expected 3 numbers, got 2");
-  expect_error("[timing]\nstop_on_violation = 1\n", "timing.stop_on_violation: expected true or false");
+  expect_error("[trajectory]\ntype = \"spiral\"\n",
+               "trajectory.type: expected \"paper_path\" or \"samples\"");
+  expect_error("[trajectory]\nmiddle_offset = [0, 0]\n",
+               "trajectory.middle_offset: expected 3 numbers, got 2");
+  expect_error("[timing]\nstop_on_violation = 1\n",
+               "timing.stop_on_violation: expected true or false");
   expect_error("controller = 3\n", "controller: expected a table, got an integer");
   expect_error("[timing\nmode = 1\n", "test.toml:1:");
   expect_error("[timing]\nmax_steps = 1.5\n", "timing.max_steps: expected a positive integer");

@@ -41,8 +41,8 @@ double reference_distance(const Vector3d& p0, const Vector3d& p1, const Vector3d
   return best;
 }
 
-double grid_distance(const Vector3d& p0, const Vector3d& p1, const Vector3d& q0,
-                     const Vector3d& q1, int n) {
+double grid_distance(const Vector3d& p0, const Vector3d& p1, const Vector3d& q0, const Vector3d& q1,
+                     int n) {
   double best = 1e300;
   for (int i = 0; i <= n; ++i)
     for (int j = 0; j <= n; ++j) {
@@ -107,8 +107,8 @@ TEST(SegmentDistance, ClosedFormCases) {
                                Vector3d(1, 2, 5));
   EXPECT_NEAR(d.distance, 2.0, 1e-15);
   // Nearly parallel long cables (the case that breaks naive formulas).
-  d = segment_segment_distance(Vector3d(0, 0, 0), Vector3d(0.68, 0, -0.45),
-                               Vector3d(0, 0.001, 0), Vector3d(0.68, 0.001 + 1e-12, -0.45));
+  d = segment_segment_distance(Vector3d(0, 0, 0), Vector3d(0.68, 0, -0.45), Vector3d(0, 0.001, 0),
+                               Vector3d(0.68, 0.001 + 1e-12, -0.45));
   EXPECT_NEAR(d.distance, 0.001, 1e-12);
 }
 

@@ -82,11 +82,12 @@ TEST(Simulator, PassivePlantWithoutDampingConservesEnergy) {
     const double e0 = energy(robot, r.X.row(0).transpose(), r.Xd.row(0).transpose());
     double worst = 0.0;
     for (Eigen::Index i = 0; i < r.t.size(); ++i)
-      worst = std::max(worst, std::abs(energy(robot, r.X.row(i).transpose(), r.Xd.row(i).transpose()) - e0));
+      worst = std::max(
+          worst, std::abs(energy(robot, r.X.row(i).transpose(), r.Xd.row(i).transpose()) - e0));
     return worst;
   };
   const double loose = drift(1e-8), tight = drift(1e-11);
-  EXPECT_LT(loose, 2e-6);   // of |E| = 5 J
+  EXPECT_LT(loose, 2e-6);  // of |E| = 5 J
   EXPECT_LT(tight, 1e-8);
   EXPECT_LT(tight, 0.05 * loose);
 }
@@ -291,14 +292,16 @@ TEST(Simulator, MonitorsCatchAConstructedCableCrossing) {
   SimulationSettings s;
   const SimulationResult r = simulate(robot, twist, c, s);
   EXPECT_LT(r.min_cable_distance_worst.value, 5e-4);
-  const std::pair<int, int> pair(r.min_cable_distance_worst.index, r.min_cable_distance_worst.index2);
+  const std::pair<int, int> pair(r.min_cable_distance_worst.index,
+                                 r.min_cable_distance_worst.index2);
   EXPECT_TRUE(pair == std::make_pair(0, 2) || pair == std::make_pair(2, 4) ||
               pair == std::make_pair(0, 4))
       << pair.first << ", " << pair.second;
   // Before and after the crossing the cables are clear of each other.
   EXPECT_GT(r.min_cable_distance(0), 0.01);
   EXPECT_GT(r.min_cable_distance(r.t.size() - 1), 0.01);
-  const double yaw_at_crossing = r.X(static_cast<Eigen::Index>(std::lround(r.min_cable_distance_worst.time / 1e-3)), 5);
+  const double yaw_at_crossing =
+      r.X(static_cast<Eigen::Index>(std::lround(r.min_cable_distance_worst.time / 1e-3)), 5);
   EXPECT_GT(yaw_at_crossing, 2.0);
   EXPECT_LT(yaw_at_crossing, 2.2);
 }

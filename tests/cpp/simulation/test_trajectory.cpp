@@ -30,7 +30,8 @@ Motion at(const Trajectory& trajectory, double t) {
 // Central differences of X and X' against the analytic X' and X''.
 void expect_consistent_derivatives(const Trajectory& trajectory, double t, double tol) {
   const double h = 1e-5;
-  const Motion plus = at(trajectory, t + h), minus = at(trajectory, t - h), here = at(trajectory, t);
+  const Motion plus = at(trajectory, t + h), minus = at(trajectory, t - h),
+               here = at(trajectory, t);
   EXPECT_LT(((plus.X - minus.X) / (2 * h) - here.Xd).lpNorm<Eigen::Infinity>(), tol) << "t = " << t;
   EXPECT_LT(((plus.Xd - minus.Xd) / (2 * h) - here.Xdd).lpNorm<Eigen::Infinity>(), tol)
       << "t = " << t;
@@ -54,7 +55,8 @@ TEST(CirclePath, IsThePapersEquations29And30) {
     EXPECT_NEAR(m.X(3), 0.03 * std::sin(M_PI * t / 2), 1e-15) << t;
     EXPECT_EQ(m.X(4), 0.0);
     EXPECT_EQ(m.X(5), 0.0);
-    if (t > 0.01 && t < 19.99 && std::abs(t - 10) > 0.01) expect_consistent_derivatives(path, t, 1e-8);
+    if (t > 0.01 && t < 19.99 && std::abs(t - 10) > 0.01)
+      expect_consistent_derivatives(path, t, 1e-8);
   }
 }
 
@@ -121,9 +123,9 @@ TEST(Trajectories, FollowFixedAndStackedCompose) {
   EXPECT_THROW(stacked.evaluate(1.0, wrong, ok, ok), std::invalid_argument);
   EXPECT_THROW(StackedTrajectory({}), std::invalid_argument);
   EXPECT_THROW(FollowHorizontal(nullptr, 1.0, Eigen::Vector3d::Zero()), std::invalid_argument);
-  EXPECT_THROW(FollowHorizontal(std::make_shared<StackedTrajectory>(std::vector<TrajectoryPtr>{
-                                    circle, circle}),
-                                1.0, Eigen::Vector3d::Zero()),
+  EXPECT_THROW(FollowHorizontal(
+                   std::make_shared<StackedTrajectory>(std::vector<TrajectoryPtr>{circle, circle}),
+                   1.0, Eigen::Vector3d::Zero()),
                std::invalid_argument);
 }
 
@@ -142,7 +144,8 @@ TEST(SplineTrajectory, InterpolatesWithC2ContinuityAndAccurateDerivatives) {
   const SplineTrajectory spline(t, X);
   EXPECT_EQ(spline.num_coordinates(), 2);
   EXPECT_DOUBLE_EQ(spline.duration(), t(N - 1));
-  for (int i = 0; i < N; ++i) EXPECT_NEAR((at(spline, t(i)).X - X.row(i).transpose()).norm(), 0.0, 1e-14);
+  for (int i = 0; i < N; ++i)
+    EXPECT_NEAR((at(spline, t(i)).X - X.row(i).transpose()).norm(), 0.0, 1e-14);
   double worst[3] = {0, 0, 0};
   for (double s = 0.0; s <= 1.0; s += 0.00371) {
     const Motion m = at(spline, s);

@@ -56,7 +56,10 @@ TEST(SolveCare, ScalarClosedForm) {
       const double q = 2.5, r = 0.4;
       const double expected = (a + std::sqrt(a * a + b * b * q / r)) * r / (b * b);
       MatrixXd A(1, 1), B(1, 1), Q(1, 1), R(1, 1);
-      A << a; B << b; Q << q; R << r;
+      A << a;
+      B << b;
+      Q << q;
+      R << r;
       CareInfo info;
       const MatrixXd X = solve_care(A, B, Q, R, &info);
       EXPECT_NEAR(X(0, 0), expected, 1e-13 * std::abs(expected)) << "a = " << a << " b = " << b;
@@ -190,7 +193,10 @@ TEST(SolveCare, UndetectableUnstableModeIsStabilised) {
   // A = 1 unobservable (Q = 0) but controllable: X = 2 a r / b^2 (not an error: the
   // stabilising solution exists, it is only not positive definite in general).
   MatrixXd A(1, 1), B(1, 1), Q(1, 1), R(1, 1);
-  A << 1.5; B << 2.0; Q << 0.0; R << 0.3;
+  A << 1.5;
+  B << 2.0;
+  Q << 0.0;
+  R << 0.3;
   const MatrixXd X = solve_care(A, B, Q, R);
   EXPECT_NEAR(X(0, 0), 2 * 1.5 * 0.3 / 4.0, 1e-14);
 }
@@ -287,7 +293,11 @@ TEST(CareSolver, NonStabilisingSolutionOfTheCareIsRejected) {
   // For A = 1, B = 1, Q = 1, R = 1 the CARE 2x - x^2 + 1 = 0 has the roots 1 +- sqrt(2); the
   // negative one zeroes the residual but leaves a - x = sqrt(2) > 0.
   MatrixXd A(1, 1), B(1, 1), Q(1, 1), R(1, 1), X0(1, 1);
-  A << 1; B << 1; Q << 1; R << 1; X0 << 1.0 - std::sqrt(2.0);
+  A << 1;
+  B << 1;
+  Q << 1;
+  R << 1;
+  X0 << 1.0 - std::sqrt(2.0);
   CareSolver solver;
   const MatrixXd& X = solver.solve(A, B, Q, R, X0);
   EXPECT_NEAR(X(0, 0), 1.0 + std::sqrt(2.0), 1e-14);
@@ -420,7 +430,9 @@ TEST(SolveCare, NoStabilisingSolutionErrors) {
   }
   // Unobservable (Q = 0) integrator: eigenvalue 0 of the Hamiltonian.
   MatrixXd a(1, 1), b(1, 1), q(1, 1);
-  a << 0; b << 1; q << 0;
+  a << 0;
+  b << 1;
+  q << 0;
   expect_error<CareError>([&] { solve_care(a, b, q, I1); }, "imaginary axis");
   // Uncontrollable unstable mode: not stabilisable, U11 singular.
   A << 1, 0, 0, 0, -1, 0, 0, 0, -2;

@@ -6,8 +6,8 @@
 #include <Eigen/Dense>
 #include <random>
 
-#include "cablerobot/solvers/care.hpp"
 #include "allocation_counter.hpp"
+#include "cablerobot/solvers/care.hpp"
 
 namespace cablerobot::solvers {
 namespace {
@@ -61,7 +61,7 @@ void expect_warm_steps_allocation_free(const CareOptions& options) {
     corrections += solver.info().iterations;
     factorizations += solver.info().closed_loop_factorizations;
   }
-  EXPECT_GT(corrections, 0);    // the steps did run Newton corrections ...
+  EXPECT_GT(corrections, 0);     // the steps did run Newton corrections ...
   EXPECT_GT(factorizations, 0);  // ... and closed-loop Schur forms
 }
 

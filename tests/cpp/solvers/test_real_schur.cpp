@@ -125,7 +125,8 @@ TEST(RealSchurForm, StructuredMatrices) {
   // Entries spanning twelve orders of magnitude (graded).
   MatrixXd graded(10, 10);
   for (int j = 0; j < 10; ++j)
-    for (int i = 0; i < 10; ++i) graded(i, j) = std::pow(10.0, -(i + j) * 0.6) * (1.0 + 0.1 * i - 0.05 * j);
+    for (int i = 0; i < 10; ++i)
+      graded(i, j) = std::pow(10.0, -(i + j) * 0.6) * (1.0 + 0.1 * i - 0.05 * j);
   expect_real_schur_form(graded);
 }
 

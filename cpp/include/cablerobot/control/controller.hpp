@@ -31,11 +31,11 @@ struct DesiredMotion {
 
 /// Counters a controller keeps over a run.
 struct ControllerDiagnostics {
-  long gain_updates = 0;            ///< CARE solves (SDRE)
-  long care_fallbacks = 0;          ///< warm solves that fell back to the Schur method
-  long care_iterations = 0;         ///< Newton corrections, summed
-  double max_care_residual = 0.0;   ///< largest relative CARE residual
-  long gravity_terms_dropped = 0;   ///< gravity factors left out near z = 0 (see sdre.hpp)
+  long gain_updates = 0;           ///< CARE solves (SDRE)
+  long care_fallbacks = 0;         ///< warm solves that fell back to the Schur method
+  long care_iterations = 0;        ///< Newton corrections, summed
+  double max_care_residual = 0.0;  ///< largest relative CARE residual
+  long gravity_terms_dropped = 0;  ///< gravity factors left out near z = 0 (see sdre.hpp)
 };
 
 /// One controller. Not thread-safe (it keeps workspaces and warm starts): one per run.

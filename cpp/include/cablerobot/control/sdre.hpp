@@ -33,10 +33,9 @@ int sdre_matrices(const Robot& robot, const ModelEvaluation& ws, double gravity_
 
 /// Convenience form (allocates): (A, B) at the state x = [X; X'] with `payload` kg.
 /// @throws std::invalid_argument for a state of the wrong size or a bad payload.
-std::pair<Eigen::MatrixXd, Eigen::MatrixXd> sdre_matrices(const Robot& robot,
-                                                          const Eigen::Ref<const Eigen::VectorXd>& x,
-                                                          double payload = 0.0,
-                                                          double gravity_factor_min_height = 0.01);
+std::pair<Eigen::MatrixXd, Eigen::MatrixXd> sdre_matrices(
+    const Robot& robot, const Eigen::Ref<const Eigen::VectorXd>& x, double payload = 0.0,
+    double gravity_factor_min_height = 0.01);
 
 /// Checks Q (2n x 2n, symmetric PSD, finite) and R (m x m, symmetric PD, finite) for the
 /// robot. @throws std::invalid_argument naming the weight and what is wrong.

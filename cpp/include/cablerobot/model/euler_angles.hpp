@@ -15,9 +15,7 @@ namespace cablerobot {
 /// Cross-product matrix [v]x, with [v]x w = v x w.
 inline Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
   Eigen::Matrix3d s;
-  s << 0.0, -v.z(), v.y(),
-       v.z(), 0.0, -v.x(),
-       -v.y(), v.x(), 0.0;
+  s << 0.0, -v.z(), v.y(), v.z(), 0.0, -v.x(), -v.y(), v.x(), 0.0;
   return s;
 }
 
@@ -27,9 +25,8 @@ inline Eigen::Matrix3d rotation_matrix(const Eigen::Vector3d& angles) {
   const double cth = std::cos(angles.y()), sth = std::sin(angles.y());
   const double cph = std::cos(angles.z()), sph = std::sin(angles.z());
   Eigen::Matrix3d r;
-  r << cph * cth, cph * sth * sps - sph * cps, cph * sth * cps + sph * sps,
-       sph * cth, sph * sth * sps + cph * cps, sph * sth * cps - cph * sps,
-       -sth, cth * sps, cth * cps;
+  r << cph * cth, cph * sth * sps - sph * cps, cph * sth * cps + sph * sps, sph * cth,
+      sph * sth * sps + cph * cps, sph * sth * cps - cph * sps, -sth, cth * sps, cth * cps;
   return r;
 }
 
@@ -38,9 +35,7 @@ inline Eigen::Matrix3d angular_velocity_matrix(const Eigen::Vector3d& angles) {
   const double cps = std::cos(angles.x()), sps = std::sin(angles.x());
   const double cth = std::cos(angles.y()), sth = std::sin(angles.y());
   Eigen::Matrix3d p;
-  p << 1.0, 0.0, -sth,
-       0.0, cps, sps * cth,
-       0.0, -sps, cps * cth;
+  p << 1.0, 0.0, -sth, 0.0, cps, sps * cth, 0.0, -sps, cps * cth;
   return p;
 }
 
@@ -51,9 +46,8 @@ inline Eigen::Matrix3d angular_velocity_matrix_rate(const Eigen::Vector3d& angle
   const double cth = std::cos(angles.y()), sth = std::sin(angles.y());
   const double dps = rates.x(), dth = rates.y();
   Eigen::Matrix3d pd;
-  pd << 0.0, 0.0, -cth * dth,
-        0.0, -sps * dps, cps * cth * dps - sps * sth * dth,
-        0.0, -cps * dps, -sps * cth * dps - cps * sth * dth;
+  pd << 0.0, 0.0, -cth * dth, 0.0, -sps * dps, cps * cth * dps - sps * sth * dth, 0.0, -cps * dps,
+      -sps * cth * dps - cps * sth * dth;
   return pd;
 }
 

@@ -40,28 +40,28 @@ class OdeSystem {
 
 /// Settings of the integrator.
 struct CvodeOptions {
-  double rtol = 1e-8;          ///< relative tolerance (> 0)
-  double atol = 1e-10;         ///< absolute tolerance of every state (> 0) ...
+  double rtol = 1e-8;   ///< relative tolerance (> 0)
+  double atol = 1e-10;  ///< absolute tolerance of every state (> 0) ...
   /// ... unless this is given: one absolute tolerance per state (each > 0).
   Eigen::VectorXd atol_per_state;
-  long max_steps = 500000;     ///< internal steps allowed per advance() call
-  double max_step = 0.0;       ///< largest step [s]; 0 = no limit
-  int max_order = 5;           ///< BDF order limit, 1..5
+  long max_steps = 500000;  ///< internal steps allowed per advance() call
+  double max_step = 0.0;    ///< largest step [s]; 0 = no limit
+  int max_order = 5;        ///< BDF order limit, 1..5
   /// Name used as the prefix of error messages ("<context> fails: CVODE ...").
   std::string context = "simulate";
 };
 
 /// Counters CVODE keeps (cumulative since construction, across re-initialisations).
 struct CvodeStatistics {
-  long steps = 0;                   ///< internal time steps
-  long rhs_evaluations = 0;         ///< f evaluations by the stepper
-  long jacobian_rhs_evaluations = 0;///< f evaluations for difference-quotient Jacobians
-  long jacobian_evaluations = 0;    ///< Jacobian evaluations
-  long linear_solver_setups = 0;    ///< LU factorisations of I - gamma J
-  long nonlinear_iterations = 0;    ///< Newton iterations
+  long steps = 0;                     ///< internal time steps
+  long rhs_evaluations = 0;           ///< f evaluations by the stepper
+  long jacobian_rhs_evaluations = 0;  ///< f evaluations for difference-quotient Jacobians
+  long jacobian_evaluations = 0;      ///< Jacobian evaluations
+  long linear_solver_setups = 0;      ///< LU factorisations of I - gamma J
+  long nonlinear_iterations = 0;      ///< Newton iterations
   long nonlinear_convergence_failures = 0;
   long error_test_failures = 0;
-  long reinitialisations = 0;       ///< CVodeReInit calls (restarts)
+  long reinitialisations = 0;  ///< CVodeReInit calls (restarts)
 };
 
 /// CVODE with BDF and a dense Newton solver on an OdeSystem. Not copyable or movable (CVODE
@@ -115,10 +115,10 @@ class CvodeIntegrator {
   CvodeStatistics accumulated_;  // counters up to the last restart
   double t_ = 0.0;
   Eigen::VectorXd y_;
-  std::exception_ptr pending_;   // thrown by the system inside a callback
-  std::string last_message_;     // CVODE's explanation of its last error
-  bool non_finite_rhs_ = false;  // the last failure was a non-finite f ...
-  double non_finite_time_ = 0.0; // ... evaluated at this time
+  std::exception_ptr pending_;    // thrown by the system inside a callback
+  std::string last_message_;      // CVODE's explanation of its last error
+  bool non_finite_rhs_ = false;   // the last failure was a non-finite f ...
+  double non_finite_time_ = 0.0;  // ... evaluated at this time
 };
 
 }  // namespace cablerobot

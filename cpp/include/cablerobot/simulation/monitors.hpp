@@ -14,7 +14,8 @@ namespace cablerobot {
 /// World positions of every waypoint at X, cable by cable (route order), for a body pose
 /// [x, y, z, psi, theta, phi] with R = Rz(phi) Ry(theta) Rx(psi): p = x_body + R p_local;
 /// ground points as given. `points` must have one entry per waypoint. Allocates nothing.
-void waypoint_positions(const RobotDescription& description, const Eigen::Ref<const Eigen::VectorXd>& X,
+void waypoint_positions(const RobotDescription& description,
+                        const Eigen::Ref<const Eigen::VectorXd>& X,
                         std::vector<Eigen::Vector3d>& points);
 
 /// The closest pair of cable segments that share no waypoint.

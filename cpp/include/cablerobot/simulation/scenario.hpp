@@ -23,9 +23,9 @@ class ScenarioError : public std::invalid_argument {
 struct TrajectorySpec {
   enum class Type { kPaperPath, kSamples };
   Type type = Type::kPaperPath;
-  PaperPathSettings paper;          ///< for kPaperPath (middle_trajectory filled by make_trajectory)
-  std::string middle_file;          ///< kPaperPath with middle = "samples": CSV of B's 6 coordinates
-  std::string file;                 ///< kSamples: CSV "t, X_1..X_n" (absolute path)
+  PaperPathSettings paper;  ///< for kPaperPath (middle_trajectory filled by make_trajectory)
+  std::string middle_file;  ///< kPaperPath with middle = "samples": CSV of B's 6 coordinates
+  std::string file;         ///< kSamples: CSV "t, X_1..X_n" (absolute path)
   SplineBoundary boundary = SplineBoundary::kNatural;
 };
 
@@ -39,7 +39,7 @@ struct Scenario {
   TrajectorySpec trajectory;
   SimulationSettings simulation;
   bool model_payload_given = false;
-  std::string output;              ///< CSV output path ("" = none)
+  std::string output;  ///< CSV output path ("" = none)
 };
 
 /// Parses scenario TOML; `source` names it in messages, `base_directory` resolves relative

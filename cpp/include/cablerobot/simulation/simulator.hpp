@@ -34,14 +34,14 @@ std::string to_string(TimingMode mode);
 
 /// Settings of one run (Python: the keyword arguments of cablerobot.simulate).
 struct SimulationSettings {
-  double payload = 0.0;         ///< the plant's payload [kg]
-  double duration = -1.0;       ///< [s]; < 0: the trajectory's duration
+  double payload = 0.0;    ///< the plant's payload [kg]
+  double duration = -1.0;  ///< [s]; < 0: the trajectory's duration
   TimingMode timing = TimingMode::kContinuous;
-  double gain_rate = 1000.0;    ///< gain updates per second [Hz]
-  double control_rate = 1000.0; ///< torque samples per second, sampled timing [Hz]
-  double output_dt = 1e-3;      ///< monitor sample interval [s]
-  double rtol = 1e-8;           ///< CVODE relative tolerance, every state
-  double atol = 1e-10;          ///< CVODE absolute tolerance of the coordinates X [m, rad]
+  double gain_rate = 1000.0;     ///< gain updates per second [Hz]
+  double control_rate = 1000.0;  ///< torque samples per second, sampled timing [Hz]
+  double output_dt = 1e-3;       ///< monitor sample interval [s]
+  double rtol = 1e-8;            ///< CVODE relative tolerance, every state
+  double atol = 1e-10;           ///< CVODE absolute tolerance of the coordinates X [m, rad]
   /// CVODE absolute tolerance of the velocities X' [m/s, rad/s]; 0 (default): atol / 1 ms.
   /// A velocity error of atol / 1 ms held over one 1 kHz gain period moves a coordinate by
   /// atol, so both tolerances ask for the same accuracy of X. Tighter velocity tolerances
@@ -55,7 +55,7 @@ struct SimulationSettings {
   bool restart_at_gain_update = false;
   /// x(0) = [X; X'] (2n); empty: the desired state at t = 0.
   Eigen::VectorXd initial_state;
-  long max_steps = 500000;      ///< CVODE steps allowed between two stops
+  long max_steps = 500000;  ///< CVODE steps allowed between two stops
 };
 
 /// The worst value of a monitored quantity over a run, when, and where.
@@ -68,7 +68,8 @@ struct WorstSample {
 
 /// The first broken limit of a run (with stop_on_violation, where it stopped).
 struct LimitViolation {
-  std::string limit;  ///< "torque_envelope", "min_tension", "min_cable_distance", "max_tracking_error"
+  std::string
+      limit;  ///< "torque_envelope", "min_tension", "min_cable_distance", "max_tracking_error"
   double time = 0.0;
   double value = 0.0;        ///< the monitored value (margin, tension, distance, error)
   double limit_value = 0.0;  ///< the limit it broke
@@ -87,21 +88,22 @@ struct TimingStatistics {
 
 /// Everything recorded by a run; N samples, every output_dt (and at the end).
 struct SimulationResult {
-  Eigen::VectorXd t;              ///< (N) [s]
-  Eigen::MatrixXd X, Xd;          ///< (N x n) state
-  Eigen::MatrixXd X_desired;      ///< (N x n)
-  Eigen::MatrixXd torques;        ///< (N x m) tau applied at the sample [N m]
-  Eigen::MatrixXd tensions;       ///< (N x m) T = (tau - j beta'' - c beta') / r [N]
-  Eigen::MatrixXd motor_speeds;   ///< (N x m) beta' [rad/s]
-  Eigen::MatrixXd torque_margin;  ///< (N x m) tau_s (1 - |beta'|/omega_0) - |tau| [N m]
-  Eigen::VectorXd min_tension;    ///< (N) [N]
+  Eigen::VectorXd t;                  ///< (N) [s]
+  Eigen::MatrixXd X, Xd;              ///< (N x n) state
+  Eigen::MatrixXd X_desired;          ///< (N x n)
+  Eigen::MatrixXd torques;            ///< (N x m) tau applied at the sample [N m]
+  Eigen::MatrixXd tensions;           ///< (N x m) T = (tau - j beta'' - c beta') / r [N]
+  Eigen::MatrixXd motor_speeds;       ///< (N x m) beta' [rad/s]
+  Eigen::MatrixXd torque_margin;      ///< (N x m) tau_s (1 - |beta'|/omega_0) - |tau| [N m]
+  Eigen::VectorXd min_tension;        ///< (N) [N]
   Eigen::VectorXi min_tension_cable;  ///< (N)
-  Eigen::VectorXd min_cable_distance; ///< (N) between segments sharing no waypoint [m]; inf if none
-  Eigen::MatrixXi cable_pair;     ///< (N x 2) cables of the closest segment pair; -1 if none
-  Eigen::VectorXd position_error; ///< (N) ||p_ee - p_ee,desired|| [m]
+  Eigen::VectorXd
+      min_cable_distance;          ///< (N) between segments sharing no waypoint [m]; inf if none
+  Eigen::MatrixXi cable_pair;      ///< (N x 2) cables of the closest segment pair; -1 if none
+  Eigen::VectorXd position_error;  ///< (N) ||p_ee - p_ee,desired|| [m]
 
-  bool stopped_early = false;     ///< stop_on_violation stopped the run before its end
-  bool has_violation = false;     ///< some sample broke a limit (the first: `violation`)
+  bool stopped_early = false;  ///< stop_on_violation stopped the run before its end
+  bool has_violation = false;  ///< some sample broke a limit (the first: `violation`)
   LimitViolation violation;
 
   WorstSample max_position_error, min_torque_margin, min_tension_worst, min_cable_distance_worst,
@@ -111,8 +113,8 @@ struct SimulationResult {
   TimingStatistics feedback_time;     ///< per feedback (torque) evaluation
   ControllerDiagnostics controller;
   CvodeStatistics integrator;
-  double max_spectral_radius = 0.0;   ///< sampled timing: largest ZOH closed-loop radius seen
-  double wall_time_s = 0.0;           ///< the whole run
+  double max_spectral_radius = 0.0;  ///< sampled timing: largest ZOH closed-loop radius seen
+  double wall_time_s = 0.0;          ///< the whole run
   std::string controller_name;
   std::string timing;
 };

@@ -41,10 +41,10 @@ using TrajectoryPtr = std::shared_ptr<const Trajectory>;
 /// acceleration pi/50 rad/s^2 and then the same deceleration (X'' jumps at T/2), and
 /// psi_C = 0.03 sin(pi t / 2) for the rotational variant.
 struct CirclePathSettings {
-  double radius = 0.05;                                  ///< [m]
+  double radius = 0.05;                                       ///< [m]
   Eigen::Vector3d center = Eigen::Vector3d(0.0, 0.0, -0.45);  ///< [m]
-  double duration = 20.0;                                ///< T [s]
-  double rotation_amplitude = 0.0;                       ///< psi amplitude [rad] (0.03: Eq. 29)
+  double duration = 20.0;                                     ///< T [s]
+  double rotation_amplitude = 0.0;  ///< psi amplitude [rad] (0.03: Eq. 29)
 };
 
 class CirclePath final : public Trajectory {
@@ -156,11 +156,11 @@ enum class MiddleMotion {
 
 /// The paper's path for a robot (Python: cablerobot.paper_path).
 struct PaperPathSettings {
-  bool rotation = false;        ///< add psi_C = 0.03 sin(pi t / 2) (Eqs. 29-30)
+  bool rotation = false;  ///< add psi_C = 0.03 sin(pi t / 2) (Eqs. 29-30)
   MiddleMotion middle = MiddleMotion::kFixed;
   Eigen::Vector3d middle_offset = Eigen::Vector3d(0.0, 0.0, -0.20);
   double middle_scale = 1.0;
-  TrajectoryPtr middle_trajectory;   ///< for MiddleMotion::kUser
+  TrajectoryPtr middle_trajectory;  ///< for MiddleMotion::kUser
   double duration = 20.0;
   double radius = 0.05;
   Eigen::Vector3d center = Eigen::Vector3d(0.0, 0.0, -0.45);

@@ -112,8 +112,8 @@ const char* to_string(CareFallback reason);
 Eigen::MatrixXd solve_care(const Eigen::Ref<const Eigen::MatrixXd>& A,
                            const Eigen::Ref<const Eigen::MatrixXd>& B,
                            const Eigen::Ref<const Eigen::MatrixXd>& Q,
-                           const Eigen::Ref<const Eigen::MatrixXd>& R,
-                           CareInfo* info = nullptr, const CareOptions& options = {});
+                           const Eigen::Ref<const Eigen::MatrixXd>& R, CareInfo* info = nullptr,
+                           const CareOptions& options = {});
 
 /// Reusable CARE solver for sequences of nearby problems (workspaces kept; a warm solve of the
 /// same sizes allocates nothing). Not thread-safe: one solver per thread.
