@@ -108,10 +108,9 @@ void bind_model(py::module_& m) {
                              })
       .def_property_readonly("payload_body",
                              [](const Robot& r) { return r.description().payload.body; })
-      .def_property_readonly("payload_inertia_per_kg",
-                             [](const Robot& r) {
-                               return Eigen::Matrix3d(r.description().payload.inertia_per_kg);
-                             })
+      .def_property_readonly(
+          "payload_inertia_per_kg",
+          [](const Robot& r) { return Eigen::Matrix3d(r.description().payload.inertia_per_kg); })
       .def_property_readonly("end_effector",
                              [](const Robot& r) { return r.description().end_effector; })
       .def("cable_lengths", &Robot::cable_lengths, "X"_a)
@@ -119,8 +118,10 @@ void bind_model(py::module_& m) {
       .def("cable_jacobian_rate", &Robot::cable_jacobian_rate, "X"_a, "Xd"_a)
       .def("cable_points", &Robot::cable_points, "X"_a)
       .def("motor_speeds",
-           py::overload_cast<const RefVec&, const RefVec&>(&Robot::motor_speeds, py::const_),
-           "X"_a, "Xd"_a)
+           py::overload_cast<const RefVec&, const RefVec&>(&Robot::motor_speeds, py::const_), "X"_a,
+           "Xd"_a)
+      .def("torque_limits", py::overload_cast<const RefVec&>(&Robot::torque_limits, py::const_),
+           "speeds"_a)
       .def("mass_matrix", &Robot::mass_matrix, "X"_a, "payload"_a = 0.0)
       .def("forward_dynamics",
            py::overload_cast<const RefVec&, const RefVec&, const RefVec&, double>(
@@ -166,9 +167,12 @@ void bind_model(py::module_& m) {
             return robot_from_toml(state[0].cast<std::string>(), state[1].cast<std::string>());
           }));
 
-  m.def("load_robot", [](const std::string& name_or_path) {
-    return std::make_shared<Robot>(load_robot(name_or_path));
-  }, "name_or_path"_a);
+  m.def(
+      "load_robot",
+      [](const std::string& name_or_path) {
+        return std::make_shared<Robot>(load_robot(name_or_path));
+      },
+      "name_or_path"_a);
   m.def("builtin_robot_names", &builtin_robot_names);
   m.def("builtin_robot_toml", &builtin_robot_toml, "name"_a);
 }

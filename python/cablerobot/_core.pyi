@@ -55,6 +55,7 @@ class Robot:
     def cable_jacobian_rate(self, X: npt.ArrayLike, Xd: npt.ArrayLike) -> np.ndarray: ...
     def cable_points(self, X: npt.ArrayLike) -> List[np.ndarray]: ...
     def motor_speeds(self, X: npt.ArrayLike, Xd: npt.ArrayLike) -> np.ndarray: ...
+    def torque_limits(self, speeds: npt.ArrayLike) -> np.ndarray: ...
     def mass_matrix(self, X: npt.ArrayLike, payload: float = ...) -> np.ndarray: ...
     def forward_dynamics(
         self, X: npt.ArrayLike, Xd: npt.ArrayLike, tau: npt.ArrayLike, payload: float = ...
@@ -149,14 +150,21 @@ class CareInfo:
     def balance_spread(self) -> float: ...
 
 def solve_care(
-    A: npt.ArrayLike, B: npt.ArrayLike, Q: npt.ArrayLike, R: npt.ArrayLike,
+    A: npt.ArrayLike,
+    B: npt.ArrayLike,
+    Q: npt.ArrayLike,
+    R: npt.ArrayLike,
     options: CareOptions = ...,
 ) -> Tuple[np.ndarray, CareInfo]: ...
 
 class CareSolver:
     def __init__(self, options: CareOptions = ...) -> None: ...
     def solve(
-        self, A: npt.ArrayLike, B: npt.ArrayLike, Q: npt.ArrayLike, R: npt.ArrayLike,
+        self,
+        A: npt.ArrayLike,
+        B: npt.ArrayLike,
+        Q: npt.ArrayLike,
+        R: npt.ArrayLike,
         X0: Optional[npt.ArrayLike] = ...,
     ) -> np.ndarray: ...
     def solve_cold(
@@ -189,8 +197,14 @@ class Trajectory:
 
 def _sampled_trajectory(t: npt.ArrayLike, X: npt.ArrayLike, boundary: str = ...) -> Trajectory: ...
 def _paper_path(
-    robot: Robot, rotation: bool, middle: str, middle_offset: npt.ArrayLike, middle_scale: float,
-    duration: float, radius: float, center: npt.ArrayLike,
+    robot: Robot,
+    rotation: bool,
+    middle: str,
+    middle_offset: npt.ArrayLike,
+    middle_scale: float,
+    duration: float,
+    radius: float,
+    center: npt.ArrayLike,
     middle_trajectory: Optional[Trajectory] = ...,
 ) -> Trajectory: ...
 def _simulate(

@@ -301,6 +301,23 @@ class Robot:
             _vector("motor_speeds", "X", X, n), _vector("motor_speeds", "Xd", Xd, n)
         )
 
+    def torque_limits(self, speeds: ArrayLike) -> np.ndarray:
+        """Torque-speed envelope of every motor, ``tau_s (1 - |beta'| / omega_0)`` [N m].
+
+        The project's one definition of the envelope (C++ ``Motor::torque_limit``); negative
+        beyond a motor's free speed.
+
+        Parameters
+        ----------
+        speeds : array_like, shape (m,)
+            Motor speeds beta' [rad/s].
+
+        Returns
+        -------
+        numpy.ndarray, shape (m,)
+        """
+        return self._core.torque_limits(_vector("torque_limits", "speeds", speeds, self.num_cables))
+
     # ---- dynamics -------------------------------------------------------------------
     def mass_matrix(self, X: ArrayLike, payload: float = 0.0) -> np.ndarray:
         """Rigid-body mass matrix M(X) = blockdiag(m I3, P^T I P) per body.
@@ -538,4 +555,3 @@ def builtin_robot_toml(name: str) -> str:
     str
     """
     return _core.builtin_robot_toml(name)
-

@@ -5,10 +5,9 @@ from __future__ import annotations
 
 import pickle
 
+import cablerobot
 import numpy as np
 import pytest
-
-import cablerobot
 from cablerobot import Robot, RobotFileError
 
 
@@ -147,7 +146,11 @@ def test_builtin_robots():
     assert dual.cable_routes[7] == ["A2", "C1", "B1"]
     assert dual.end_effector == 1 and dual.payload_body == 1
     np.testing.assert_allclose(dual.home, [0, 0, -0.2, 0, 0, 0, 0, 0, -0.45, 0, 0, 0])
-    assert dual.limits == {"min_tension": 0.0, "min_cable_distance": 0.002, "max_tracking_error": 0.001}
+    assert dual.limits == {
+        "min_tension": 0.0,
+        "min_cable_distance": 0.002,
+        "max_tracking_error": 0.001,
+    }
     assert dual.motors[0] == {
         "drum_radius": 0.015,
         "rotor_inertia": 0.0008,
@@ -362,9 +365,13 @@ def test_pickle_round_trip(tmp_path):
     robot = cablerobot.load_robot("dual_stage")
     clone = pickle.loads(pickle.dumps(robot))
     assert clone.name == robot.name and clone.source == robot.source
-    np.testing.assert_array_equal(clone.static_tensions(clone.home), robot.static_tensions(robot.home))
+    np.testing.assert_array_equal(
+        clone.static_tensions(clone.home), robot.static_tensions(robot.home)
+    )
     path = tmp_path / "mine.toml"
-    path.write_text(cablerobot.builtin_robot_toml("single_stage").replace('"single_stage"', '"mine"'))
+    path.write_text(
+        cablerobot.builtin_robot_toml("single_stage").replace('"single_stage"', '"mine"')
+    )
     mine = cablerobot.load_robot(path)
     assert mine.name == "mine" and mine.source == str(path)
     path.unlink()  # the pickle carries the text, not the path
@@ -376,14 +383,32 @@ def test_pickle_round_trip(tmp_path):
 @pytest.mark.parametrize(
     "call, message",
     [
-        (lambda r: r.cable_lengths(np.zeros(11)), r"cable_lengths fails: X has shape \(11,\), expected \(12,\)"),
+        (
+            lambda r: r.cable_lengths(np.zeros(11)),
+            r"cable_lengths fails: X has shape \(11,\), expected \(12,\)",
+        ),
         (lambda r: r.cable_jacobian(np.zeros((12, 1))), r"X has shape \(12, 1\), expected \(12,\)"),
-        (lambda r: r.forward_dynamics(r.home, np.zeros(12), np.zeros(6)), r"tau has shape \(6,\), expected \(12,\)"),
-        (lambda r: r.inverse_dynamics(r.home, np.zeros(12), ["a"] * 12), r"Xdd must be an array of 12 numbers"),
-        (lambda r: r.static_tensions(np.full(12, np.nan)), r"static_tensions fails: X\[0\] is not finite \(nan\)"),
-        (lambda r: r.static_tensions(r.home, payload=-1.0), r"payload must be a finite mass >= 0 kg"),
+        (
+            lambda r: r.forward_dynamics(r.home, np.zeros(12), np.zeros(6)),
+            r"tau has shape \(6,\), expected \(12,\)",
+        ),
+        (
+            lambda r: r.inverse_dynamics(r.home, np.zeros(12), ["a"] * 12),
+            r"Xdd must be an array of 12 numbers",
+        ),
+        (
+            lambda r: r.static_tensions(np.full(12, np.nan)),
+            r"static_tensions fails: X\[0\] is not finite \(nan\)",
+        ),
+        (
+            lambda r: r.static_tensions(r.home, payload=-1.0),
+            r"payload must be a finite mass >= 0 kg",
+        ),
         (lambda r: r.mass_matrix(r.home, payload="heavy"), r"payload must be a number"),
-        (lambda r: r.cable_jacobian_rate(r.home, np.zeros(3)), r"Xd has shape \(3,\), expected \(12,\)"),
+        (
+            lambda r: r.cable_jacobian_rate(r.home, np.zeros(3)),
+            r"Xd has shape \(3,\), expected \(12,\)",
+        ),
     ],
 )
 def test_bad_arguments_raise_value_error(call, message):
@@ -438,5 +463,22 @@ def test_motor_augmented_dynamics_agree_with_rigid_bodies_and_motors(name):
     np.testing.assert_allclose(ev["M"] @ Xdd + ev["h"] + ev["D"], -ev["L"].T @ T, atol=1e-10)
     np.testing.assert_allclose(robot.tensions_from_torques(X, Xd, Xdd, tau), T, atol=1e-10)
     # Mt = M + L^T diag(j/r^2) L: the rotor inertia adds (the sign of docs/model.md)
-    np.testing.assert_allclose(ev["Mt"], ev["M"] + ev["L"].T @ np.diag(j / r**2) @ ev["L"], atol=1e-12)
+    np.testing.assert_allclose(
+        ev["Mt"], ev["M"] + ev["L"].T @ np.diag(j / r**2) @ ev["L"], atol=1e-12
+    )
     assert np.all(np.linalg.eigvalsh(ev["Mt"]) > 0)
+
+
+def test_torque_limits_is_the_motor_envelope_at_any_speed_and_sign():
+    # Independent evaluation of tau_s (1 - |beta'| / omega_0) from the robot file's motors,
+    # at speeds where the speed term dominates (up to 1.5 times the free speed, both signs).
+    robot = cablerobot.load_robot("dual_stage")
+    tau_s = np.array([m["stall_torque"] for m in robot.motors])
+    omega_0 = np.array([m["free_speed"] for m in robot.motors])
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        speeds = rng.uniform(-1.5, 1.5, robot.num_cables) * omega_0
+        expected = tau_s * (1.0 - np.abs(speeds) / omega_0)
+        np.testing.assert_allclose(robot.torque_limits(speeds), expected, rtol=1e-15, atol=0)
+    with pytest.raises(ValueError, match="torque_limits.*speeds"):
+        robot.torque_limits(np.zeros(3))

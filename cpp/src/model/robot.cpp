@@ -45,14 +45,13 @@ void require_finite(const char* function, const char* argument, const RefVec& v)
   for (Index i = 0; i < v.size(); ++i) {
     if (!std::isfinite(v[i])) {
       throw std::invalid_argument(std::string(function) + " fails: " + argument + "[" +
-                                  std::to_string(i) + "] is not finite (" +
-                                  format_number(v[i]) + ")");
+                                  std::to_string(i) + "] is not finite (" + format_number(v[i]) +
+                                  ")");
     }
   }
 }
 
-void require_vector(const char* function, const char* argument, const RefVec& v,
-                    Index expected) {
+void require_vector(const char* function, const char* argument, const RefVec& v, Index expected) {
   require_size(function, argument, v.size(), expected);
   require_finite(function, argument, v);
 }
@@ -110,8 +109,8 @@ void validate(const RobotDescription& d) {
     const Body& body = d.bodies[b];
     const std::string field = "bodies[" + std::to_string(b) + "]";
     if (!(std::isfinite(body.mass) && body.mass > 0.0)) {
-      description_error(d, field + ".mass", "expected a positive mass, got " +
-                                                format_number(body.mass));
+      description_error(d, field + ".mass",
+                        "expected a positive mass, got " + format_number(body.mass));
     }
     const std::string problem = inertia_problem(body.inertia, false);
     if (!problem.empty()) description_error(d, field + ".inertia", "the inertia " + problem);
@@ -124,8 +123,9 @@ void validate(const RobotDescription& d) {
     const Cable& cable = d.cables[k];
     const std::string field = "cables[" + std::to_string(k) + "]";
     if (cable.route.size() < 2) {
-      description_error(d, field + ".route", "expected at least two waypoints, got " +
-                                                 std::to_string(cable.route.size()));
+      description_error(
+          d, field + ".route",
+          "expected at least two waypoints, got " + std::to_string(cable.route.size()));
     }
     if (cable.route.front().body != kGround) {
       description_error(d, field + ".route[0]", "expected the first waypoint on the ground");
@@ -138,8 +138,7 @@ void validate(const RobotDescription& d) {
                           "body index " + std::to_string(w.body) + " out of range");
       }
       if (!finite3(w.position)) {
-        description_error(d, field + ".route[" + std::to_string(i) + "]",
-                          "non-finite position");
+        description_error(d, field + ".route[" + std::to_string(i) + "]", "non-finite position");
       }
       touches_body = touches_body || w.body != kGround;
     }
@@ -175,24 +174,23 @@ void validate(const RobotDescription& d) {
     description_error(d, "limits.max_tracking_error", "expected a positive distance");
   }
   if (d.payload.body < 0 || d.payload.body >= nb) {
-    description_error(d, "payload.body", "body index " + std::to_string(d.payload.body) +
-                                             " out of range");
+    description_error(d, "payload.body",
+                      "body index " + std::to_string(d.payload.body) + " out of range");
   }
   const std::string problem = inertia_problem(d.payload.inertia_per_kg, true);
   if (!problem.empty()) {
     description_error(d, "payload.inertia_per_kg", "the inertia per kg " + problem);
   }
   if (d.end_effector < 0 || d.end_effector >= nb) {
-    description_error(d, "end_effector", "body index " + std::to_string(d.end_effector) +
-                                             " out of range");
+    description_error(d, "end_effector",
+                      "body index " + std::to_string(d.end_effector) + " out of range");
   }
 }
 
 // Estimated 1-norm condition number of the upper triangular n x n matrix `r` (Hager's
 // estimator of ||r^-1||_1, as in LAPACK's xLACON); x, y, z are scratch vectors of size n.
 template <typename Triangle>
-double triangular_condition_estimate(const Triangle& r, VectorXd& x, VectorXd& y,
-                                     VectorXd& z) {
+double triangular_condition_estimate(const Triangle& r, VectorXd& x, VectorXd& y, VectorXd& z) {
   const Index n = r.rows();
   if (n == 0) return 1.0;
   double norm = 0.0;
@@ -508,6 +506,20 @@ void Robot::motor_speeds(const ModelEvaluation& ev, OutVec speeds) const {
   }
 }
 
+VectorXd Robot::torque_limits(const RefVec& speeds) const {
+  VectorXd limits(num_cables());
+  torque_limits(speeds, limits);
+  return limits;
+}
+
+void Robot::torque_limits(const RefVec& speeds, OutVec limits) const {
+  require_vector("torque_limits", "speeds", speeds, num_cables());
+  require_size("torque_limits", "limits", limits.size(), num_cables());
+  for (int k = 0; k < num_cables(); ++k) {
+    limits[k] = description_.cables[k].motor.torque_limit(speeds[k]);
+  }
+}
+
 // ---- dynamics --------------------------------------------------------------------------
 
 MatrixXd Robot::mass_matrix(const RefVec& X, double payload) const {
@@ -536,8 +548,9 @@ void Robot::forward_dynamics(ModelEvaluation& ev, const RefVec& tau, OutVec Xdd)
   require_size("forward_dynamics", "Xdd", Xdd.size(), num_coordinates());
   require_no_gimbal_lock("forward_dynamics", description_, ev);
   if (ev.Mt_llt.info() != Eigen::Success) {
-    throw std::runtime_error("forward_dynamics fails: the motor-augmented mass matrix Mt is "
-                             "not positive definite");
+    throw std::runtime_error(
+        "forward_dynamics fails: the motor-augmented mass matrix Mt is "
+        "not positive definite");
   }
   // (Products are accumulated with the sign flipped at the end: Eigen evaluates a negated
   // product into a temporary.)
@@ -576,9 +589,10 @@ void Robot::forward_dynamics_tensions(ModelEvaluation& ev, const RefVec& T, OutV
     Xdd.segment<3>(6 * b) /= ev.M(6 * b, 6 * b);
     const Eigen::LLT<Matrix3d> rotational(ev.M.block<3, 3>(6 * b + 3, 6 * b + 3));
     if (rotational.info() != Eigen::Success) {
-      throw std::runtime_error("forward_dynamics_tensions fails: the rotational mass matrix "
-                               "of body '" + description_.bodies[b].name +
-                               "' is not positive definite");
+      throw std::runtime_error(
+          "forward_dynamics_tensions fails: the rotational mass matrix "
+          "of body '" +
+          description_.bodies[b].name + "' is not positive definite");
     }
     Xdd.segment<3>(6 * b + 3) = rotational.solve(Xdd.segment<3>(6 * b + 3));
   }
@@ -590,8 +604,8 @@ void Robot::solve_tensions(const char* function, ModelEvaluation& ev, OutVec ten
   // to that of Q^T T0, which makes T the solution closest to T0 = T_min + 1 N.
   const Index n = num_coordinates(), m = num_cables();
   if (m < n) {
-    throw std::runtime_error(std::string(function) + " fails: the robot has " +
-                             std::to_string(m) + " cables for " + std::to_string(n) +
+    throw std::runtime_error(std::string(function) + " fails: the robot has " + std::to_string(m) +
+                             " cables for " + std::to_string(n) +
                              " coordinates, so cable tensions cannot produce an arbitrary "
                              "motion (L^T is rank deficient)");
   }
@@ -602,8 +616,9 @@ void Robot::solve_tensions(const char* function, ModelEvaluation& ev, OutVec ten
   if (!(condition < kMaxJacobianCondition)) {
     throw std::runtime_error(std::string(function) +
                              " fails: the cable Jacobian L is singular at this pose "
-                             "(estimated condition number " + format_number(condition) +
-                             ", limit " + format_number(kMaxJacobianCondition) +
+                             "(estimated condition number " +
+                             format_number(condition) + ", limit " +
+                             format_number(kMaxJacobianCondition) +
                              "): the cables cannot hold every direction of motion");
   }
   if (m > n) {
@@ -627,8 +642,8 @@ void Robot::torques_from_tensions(const ModelEvaluation& ev, const RefVec& Xdd,
   }
 }
 
-InverseDynamicsResult Robot::inverse_dynamics(const RefVec& X, const RefVec& Xd,
-                                              const RefVec& Xdd, double payload) const {
+InverseDynamicsResult Robot::inverse_dynamics(const RefVec& X, const RefVec& Xd, const RefVec& Xdd,
+                                              double payload) const {
   require_vector("inverse_dynamics", "X", X, num_coordinates());
   require_vector("inverse_dynamics", "Xd", Xd, num_coordinates());
   require_vector("inverse_dynamics", "Xdd", Xdd, num_coordinates());
@@ -685,8 +700,8 @@ VectorXd Robot::tensions_from_torques(const RefVec& X, const RefVec& Xd, const R
   return tensions;
 }
 
-void Robot::tensions_from_torques(const ModelEvaluation& ev, const RefVec& Xdd,
-                                  const RefVec& tau, OutVec tensions) const {
+void Robot::tensions_from_torques(const ModelEvaluation& ev, const RefVec& Xdd, const RefVec& tau,
+                                  OutVec tensions) const {
   check_workspace("tensions_from_torques", ev);
   require_vector("tensions_from_torques", "Xdd", Xdd, num_coordinates());
   require_vector("tensions_from_torques", "tau", tau, num_cables());

@@ -1,7 +1,6 @@
 #include "cablerobot/simulation/simulator.hpp"
 
 #include <Eigen/Eigenvalues>
-#include <unsupported/Eigen/MatrixFunctions>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -11,6 +10,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <type_traits>
+#include <unsupported/Eigen/MatrixFunctions>
 
 #include "cablerobot/simulation/monitors.hpp"
 
@@ -65,8 +65,7 @@ class ClosedLoop final : public OdeSystem {
 
   int size() const override { return 2 * n_; }
 
-  void rhs(double t, const Eigen::Ref<const VectorXd>& y,
-           Eigen::Ref<VectorXd> ydot) override {
+  void rhs(double t, const Eigen::Ref<const VectorXd>& y, Eigen::Ref<VectorXd> ydot) override {
     if (settings_.timing == TimingMode::kSampled) {
       tau_ = held_tau_;
     } else {
@@ -105,8 +104,8 @@ class ClosedLoop final : public OdeSystem {
 
   // X'' of the plant (with its payload) at state y under torques tau; leaves the plant's
   // model evaluated at y in plant().
-  void plant_acceleration(const Eigen::Ref<const VectorXd>& y, const Eigen::Ref<const VectorXd>& tau,
-                          Eigen::Ref<VectorXd> Xdd) {
+  void plant_acceleration(const Eigen::Ref<const VectorXd>& y,
+                          const Eigen::Ref<const VectorXd>& tau, Eigen::Ref<VectorXd> Xdd) {
     robot_.evaluate(y.head(n_), y.tail(n_), settings_.payload, plant_);
     robot_.forward_dynamics(plant_, tau, Xdd);
   }
@@ -172,8 +171,10 @@ double zoh_spectral_radius(ClosedLoop& loop, Controller& controller, double t, c
   const MatrixXd closed = transition.topLeftCorner(s, s) + transition.topRightCorner(s, m) * K;
   const Eigen::EigenSolver<MatrixXd> eig(closed, false);
   if (eig.info() != Eigen::Success)
-    throw SimulationError("simulate fails: eigenvalues of the sampled closed loop did not "
-                          "converge at t = " + num(t) + " s");
+    throw SimulationError(
+        "simulate fails: eigenvalues of the sampled closed loop did not "
+        "converge at t = " +
+        num(t) + " s");
   return eig.eigenvalues().cwiseAbs().maxCoeff();
 }
 
@@ -195,6 +196,7 @@ class Recorder {
         points_(interference_.num_points()),
         speeds_(VectorXd::Zero(m_)),
         tensions_(VectorXd::Zero(m_)),
+        limits_(VectorXd::Zero(m_)),
         acceleration_(VectorXd::Zero(n_)) {
     SimulationResult& r = result;
     for_each_record(r, [capacity](auto& array, Eigen::Index cols) {
@@ -204,11 +206,6 @@ class Recorder {
         array.resize(capacity, cols);
       }
     });
-    for (int k = 0; k < m_; ++k) {
-      const Motor& motor = robot.description().cables[k].motor;
-      stall_.push_back(motor.stall_torque);
-      free_speed_.push_back(motor.free_speed);
-    }
     const double inf = std::numeric_limits<double>::infinity();
     r.max_position_error.value = -inf;
     r.min_torque_margin.value = inf;
@@ -234,9 +231,8 @@ class Recorder {
     r.torques.row(row) = tau.transpose();
     r.tensions.row(row) = tensions_.transpose();
     r.motor_speeds.row(row) = speeds_.transpose();
-    for (int k = 0; k < m_; ++k)
-      r.torque_margin(row, k) =
-          stall_[k] * (1.0 - std::abs(speeds_(k)) / free_speed_[k]) - std::abs(tau(k));
+    robot_.torque_limits(speeds_, limits_);
+    r.torque_margin.row(row) = (limits_ - tau.cwiseAbs()).transpose();
     int cable = 0;
     r.min_tension(row) = tensions_.minCoeff(&cable);
     r.min_tension_cable(row) = cable;
@@ -272,8 +268,9 @@ class Recorder {
     } else if (r.min_tension(row) < limits.min_tension) {
       v = {"min_tension", t, r.min_tension(row), limits.min_tension, cable, -1};
     } else if (clearance.distance < limits.min_cable_distance) {
-      v = {"min_cable_distance", t, clearance.distance, limits.min_cable_distance,
-           clearance.cable_a, clearance.cable_b};
+      v = {"min_cable_distance", t,
+           clearance.distance,   limits.min_cable_distance,
+           clearance.cable_a,    clearance.cable_b};
     } else if (r.position_error(row) > limits.max_tracking_error) {
       v = {"max_tracking_error", t, r.position_error(row), limits.max_tracking_error, -1, -1};
     } else {
@@ -323,34 +320,32 @@ class Recorder {
   int n_, m_;
   CableInterference interference_;
   std::vector<Eigen::Vector3d> points_;
-  std::vector<double> stall_, free_speed_;
-  VectorXd speeds_, tensions_, acceleration_;
+  VectorXd speeds_, tensions_, limits_, acceleration_;  // per-sample scratch
 };
 
 void validate(const Robot& robot, const Trajectory& trajectory, const SimulationSettings& s,
               double duration) {
   const int n = robot.num_coordinates();
   if (trajectory.num_coordinates() != n)
-    throw std::invalid_argument("simulate fails: the trajectory has " +
-                                std::to_string(trajectory.num_coordinates()) +
-                                " coordinates, robot '" + robot.description().name + "' has " +
-                                std::to_string(n));
+    throw std::invalid_argument(
+        "simulate fails: the trajectory has " + std::to_string(trajectory.num_coordinates()) +
+        " coordinates, robot '" + robot.description().name + "' has " + std::to_string(n));
   if (!std::isfinite(s.payload) || s.payload < 0.0)
     throw std::invalid_argument("simulate fails: payload must be a finite mass >= 0 kg, got " +
                                 num(s.payload));
   require_positive("duration", duration, " of seconds");
   if (duration > trajectory.duration() * (1.0 + 1e-12) + kTimeTolerance)
     throw std::invalid_argument("simulate fails: duration " + num(duration) +
-                                " s is longer than the trajectory (" +
-                                num(trajectory.duration()) + " s)");
+                                " s is longer than the trajectory (" + num(trajectory.duration()) +
+                                " s)");
   require_positive("gain_rate", s.gain_rate, " (Hz)");
   require_positive("control_rate", s.control_rate, " (Hz)");
   require_positive("output_dt", s.output_dt, " of seconds");
   require_positive("rtol", s.rtol, "");
   require_positive("atol", s.atol, "");
   if (!(s.atol_velocity >= 0.0) || !std::isfinite(s.atol_velocity))
-    throw std::invalid_argument("simulate fails: atol_velocity must be >= 0 (0: atol / 1 ms), got " +
-                                num(s.atol_velocity));
+    throw std::invalid_argument(
+        "simulate fails: atol_velocity must be >= 0 (0: atol / 1 ms), got " + num(s.atol_velocity));
   if (s.max_steps <= 0) throw std::invalid_argument("simulate fails: max_steps must be > 0");
   if (duration / s.output_dt > 1e8)
     throw std::invalid_argument("simulate fails: output_dt " + num(s.output_dt) +
@@ -371,15 +366,20 @@ TimingMode parse_timing_mode(const std::string& name) {
   if (name == "continuous") return TimingMode::kContinuous;
   if (name == "exact") return TimingMode::kExact;
   if (name == "sampled") return TimingMode::kSampled;
-  throw std::invalid_argument("simulate fails: timing must be 'continuous', 'exact' or "
-                              "'sampled', got '" + name + "'");
+  throw std::invalid_argument(
+      "simulate fails: timing must be 'continuous', 'exact' or "
+      "'sampled', got '" +
+      name + "'");
 }
 
 std::string to_string(TimingMode mode) {
   switch (mode) {
-    case TimingMode::kContinuous: return "continuous";
-    case TimingMode::kExact: return "exact";
-    case TimingMode::kSampled: return "sampled";
+    case TimingMode::kContinuous:
+      return "continuous";
+    case TimingMode::kExact:
+      return "exact";
+    case TimingMode::kSampled:
+      return "sampled";
   }
   return "unknown";
 }
@@ -390,8 +390,9 @@ SimulationResult simulate(const Robot& robot, const Trajectory& trajectory, Cont
   if (&controller.robot() != &robot &&
       (controller.robot().num_coordinates() != robot.num_coordinates() ||
        controller.robot().num_cables() != robot.num_cables()))
-    throw std::invalid_argument("simulate fails: the controller was made for a robot with other "
-                                "sizes");
+    throw std::invalid_argument(
+        "simulate fails: the controller was made for a robot with other "
+        "sizes");
   const double T = settings.duration < 0.0 ? trajectory.duration() : settings.duration;
   validate(robot, trajectory, settings, T);
   const int n = robot.num_coordinates();
@@ -401,7 +402,8 @@ SimulationResult simulate(const Robot& robot, const Trajectory& trajectory, Cont
   std::vector<double> output_times;
   const long last = static_cast<long>(std::floor(T / settings.output_dt + 1e-9));
   output_times.reserve(last + 2);
-  for (long j = 0; j <= last; ++j) output_times.push_back(static_cast<double>(j) * settings.output_dt);
+  for (long j = 0; j <= last; ++j)
+    output_times.push_back(static_cast<double>(j) * settings.output_dt);
   if (output_times.back() < T - kTimeTolerance) output_times.push_back(T);
 
   controller.reset();
@@ -424,8 +426,9 @@ SimulationResult simulate(const Robot& robot, const Trajectory& trajectory, Cont
   options.atol = settings.atol;
   options.atol_per_state.resize(2 * n);
   options.atol_per_state.head(n).setConstant(settings.atol);
-  options.atol_per_state.tail(n).setConstant(
-      settings.atol_velocity > 0.0 ? settings.atol_velocity : settings.atol / kVelocityTolerancePeriod);
+  options.atol_per_state.tail(n).setConstant(settings.atol_velocity > 0.0
+                                                 ? settings.atol_velocity
+                                                 : settings.atol / kVelocityTolerancePeriod);
   options.max_steps = settings.max_steps;
   CvodeIntegrator integrator(loop, options);
 
@@ -471,8 +474,9 @@ SimulationResult simulate(const Robot& robot, const Trajectory& trajectory, Cont
             throw SimulationError(
                 "simulate fails: the sampled-data loop is unstable at " +
                 num(settings.control_rate) + " Hz: spectral radius " + num(radius, 4) +
-                " of the zero-order-hold closed loop linearised at t = " + num(t) +
-                " s (" + controller.name() + " controller); raise control_rate or use "
+                " of the zero-order-hold closed loop linearised at t = " + num(t) + " s (" +
+                controller.name() +
+                " controller); raise control_rate or use "
                 "timing='continuous'");
         }
         jump = settings.restart_at_gain_update;
@@ -494,8 +498,8 @@ SimulationResult simulate(const Robot& robot, const Trajectory& trajectory, Cont
       loop.feedback(t, x, tau);
     }
     robot.evaluate(x.head(n), x.tail(n), settings.payload, loop.plant());
-    const bool broken = recorder.record(static_cast<int>(next_output), output_times[next_output],
-                                        x, d, tau, loop.plant());
+    const bool broken = recorder.record(static_cast<int>(next_output), output_times[next_output], x,
+                                        d, tau, loop.plant());
     ++next_output;
     if (broken && settings.stop_on_violation) stop = true;
   };
@@ -598,7 +602,8 @@ Eigen::MatrixXd sample_table(const SimulationResult& r) {
   return table;
 }
 
-void write_samples_csv(const Robot& robot, const SimulationResult& result, const std::string& path) {
+void write_samples_csv(const Robot& robot, const SimulationResult& result,
+                       const std::string& path) {
   std::FILE* file = std::fopen(path.c_str(), "w");
   if (file == nullptr)
     throw std::runtime_error("write_samples_csv fails: cannot open '" + path + "' for writing");

@@ -45,36 +45,36 @@ struct InverseDynamicsResult {
 
 /// Orientation quantities of one moving body at (X, X').
 struct BodyKinematics {
-  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();     ///< body -> world rotation
-  Eigen::Matrix3d P = Eigen::Matrix3d::Identity();     ///< omega = P Theta'
-  Eigen::Matrix3d Pdot = Eigen::Matrix3d::Zero();      ///< dP/dt
-  Eigen::Vector3d omega = Eigen::Vector3d::Zero();     ///< body-frame angular velocity [rad/s]
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();  ///< body -> world rotation
+  Eigen::Matrix3d P = Eigen::Matrix3d::Identity();  ///< omega = P Theta'
+  Eigen::Matrix3d Pdot = Eigen::Matrix3d::Zero();   ///< dP/dt
+  Eigen::Vector3d omega = Eigen::Vector3d::Zero();  ///< body-frame angular velocity [rad/s]
 };
 
 /// Every state-dependent quantity of the model at one (X, X', payload), computed together
 /// because they share the waypoint positions and segment directions. Sized once for a
 /// robot (Robot::make_workspace) so that evaluating it in a loop allocates nothing.
 struct ModelEvaluation {
-  VectorXd X;             ///< the coordinates it was evaluated at (n)
-  VectorXd Xd;            ///< the velocities it was evaluated at (n)
-  double payload = 0.0;   ///< the payload mass it was evaluated with [kg]
-  VectorXd lengths;     ///< l (m)
-  MatrixXd L;           ///< dl/dX (m x n)
-  MatrixXd Ldot;        ///< d/dt (dl/dX) (m x n)
-  MatrixXd M;           ///< rigid-body mass matrix M(X) (n x n), payload included
-  VectorXd h;           ///< Coriolis/centrifugal h(X, X') (n)
-  VectorXd D;           ///< gravity term D (n), on the left-hand side: M X'' + h + D = -L^T T
-  MatrixXd Mt;          ///< motor-augmented mass matrix M + L^T diag(j/r^2) L (n x n)
-  MatrixXd Nt;          ///< motor term L^T diag(j/r^2) L' + L^T diag(c/r^2) L (n x n)
+  VectorXd X;            ///< the coordinates it was evaluated at (n)
+  VectorXd Xd;           ///< the velocities it was evaluated at (n)
+  double payload = 0.0;  ///< the payload mass it was evaluated with [kg]
+  VectorXd lengths;      ///< l (m)
+  MatrixXd L;            ///< dl/dX (m x n)
+  MatrixXd Ldot;         ///< d/dt (dl/dX) (m x n)
+  MatrixXd M;            ///< rigid-body mass matrix M(X) (n x n), payload included
+  VectorXd h;            ///< Coriolis/centrifugal h(X, X') (n)
+  VectorXd D;            ///< gravity term D (n), on the left-hand side: M X'' + h + D = -L^T T
+  MatrixXd Mt;           ///< motor-augmented mass matrix M + L^T diag(j/r^2) L (n x n)
+  MatrixXd Nt;           ///< motor term L^T diag(j/r^2) L' + L^T diag(c/r^2) L (n x n)
   /// C(X, X') with h = C X' (n x n), block diagonal: per body C_b = P^T (I P' + [omega]x I P)
   /// in the rotational block, zero translational part. A factorisation for the SDRE.
   MatrixXd coriolis;
   Eigen::LLT<MatrixXd> Mt_llt;  ///< Cholesky factor of Mt
   /// Index of the first body at gimbal lock (|cos theta| < 1e-9, where M is singular), or -1.
   int gimbal_lock_body = -1;
-  std::vector<BodyKinematics> bodies;    ///< per moving body
+  std::vector<BodyKinematics> bodies;  ///< per moving body
   // Scratch space for internal use.
-  std::vector<Eigen::Vector3d> points;   ///< world waypoint positions, cable by cable
+  std::vector<Eigen::Vector3d> points;            ///< world waypoint positions, cable by cable
   std::vector<Eigen::Vector3d> point_velocities;  ///< their world velocities
   MatrixXd scratch_nm;
   MatrixXd scratch_mn;
@@ -127,6 +127,11 @@ class Robot {
   VectorXd motor_speeds(const RefVec& X, const RefVec& Xd) const;
   /// Workspace variant: beta' at the evaluated (X, X') into `speeds` (m).
   void motor_speeds(const ModelEvaluation& ev, OutVec speeds) const;
+  /// Torque-speed envelope of every motor at motor speeds beta' (m) [rad/s]:
+  /// Motor::torque_limit, tau_s (1 - |beta'| / omega_0) [N m] (m).
+  VectorXd torque_limits(const RefVec& speeds) const;
+  /// Allocation-free variant: writes the envelope at `speeds` into `limits` (m each).
+  void torque_limits(const RefVec& speeds, OutVec limits) const;
 
   // ---- dynamics ----------------------------------------------------------------------
   /// Rigid-body mass matrix M(X) (n x n), payload included.
@@ -177,14 +182,14 @@ class Robot {
   void check_workspace(const char* function, const ModelEvaluation& ev) const;
   void compute_points(const RefVec& X, const RefVec& Xd, ModelEvaluation& ev) const;
   void solve_tensions(const char* function, ModelEvaluation& ev, OutVec tensions) const;
-  void torques_from_tensions(const ModelEvaluation& ev, const RefVec& Xdd,
-                             const RefVec& tensions, OutVec torques) const;
+  void torques_from_tensions(const ModelEvaluation& ev, const RefVec& Xdd, const RefVec& tensions,
+                             OutVec torques) const;
 
   RobotDescription description_;
-  std::vector<PointRef> points_;      ///< every cable's waypoints, cable by cable
-  std::vector<int> cable_offsets_;    ///< cable k owns points_[offsets[k] .. offsets[k+1])
+  std::vector<PointRef> points_;    ///< every cable's waypoints, cable by cable
+  std::vector<int> cable_offsets_;  ///< cable k owns points_[offsets[k] .. offsets[k+1])
   VectorXd drum_radius_, rotor_inertia_, damping_;  ///< per cable motor (m)
-  VectorXd inertia_weight_, damping_weight_;         ///< j/r^2 and c/r^2 (m)
+  VectorXd inertia_weight_, damping_weight_;        ///< j/r^2 and c/r^2 (m)
 };
 
 }  // namespace cablerobot

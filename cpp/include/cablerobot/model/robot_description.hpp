@@ -6,6 +6,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -40,6 +41,13 @@ struct Motor {
   double damping = 0.0;        ///< c [N m s/rad], viscous
   double stall_torque = 0.0;   ///< tau_s [N m]
   double free_speed = 0.0;     ///< omega_0 [rad/s], no-load speed
+
+  /// The torque-speed envelope of a DC motor, the one definition of the project
+  /// (docs/model.md): the largest |tau| [N m] the motor gives at speed beta' [rad/s],
+  /// tau_s (1 - |beta'| / omega_0). Negative beyond the free speed (no torque is available).
+  double torque_limit(double speed) const {
+    return stall_torque * (1.0 - std::abs(speed) / free_speed);
+  }
 };
 
 /// A cable: an ordered route of waypoints, the first one the winch on the ground. One
@@ -52,9 +60,9 @@ struct Cable {
 
 /// Limits that a run must respect (docs/simulation.md).
 struct Limits {
-  double min_tension = 0.0;          ///< T_min [N]
-  double min_cable_distance = 0.002; ///< d_min [m], between segments sharing no waypoint
-  double max_tracking_error = 0.001; ///< e_w [m], end-effector position error
+  double min_tension = 0.0;           ///< T_min [N]
+  double min_cable_distance = 0.002;  ///< d_min [m], between segments sharing no waypoint
+  double max_tracking_error = 0.001;  ///< e_w [m], end-effector position error
 };
 
 /// Where a payload attaches: it adds mass m_p and inertia m_p * inertia_per_kg to `body`,
@@ -67,7 +75,7 @@ struct PayloadAttachment {
 /// Everything a robot file says.
 struct RobotDescription {
   std::string name;
-  std::string source;  ///< the file (or built-in name) it came from, for messages
+  std::string source;       ///< the file (or built-in name) it came from, for messages
   std::string description;  ///< free text from the robot file
   /// The robot file's TOML text (empty for a description built in code); kept so that a
   /// robot can be re-created from it (pickling in Python).
