@@ -6,12 +6,14 @@
 #include <cstddef>
 #include <vector>
 
-#include "allocation_counter.hpp"
 #include "cablerobot/control/baseline_controllers.hpp"
 #include "cablerobot/control/sdre.hpp"
 #include "cablerobot/model/robot_file.hpp"
 #include "cablerobot/simulation/monitors.hpp"
 #include "cablerobot/simulation/trajectory.hpp"
+
+// Last: it replaces the allocation functions that the headers above declare.
+#include "allocation_counter.hpp"
 
 namespace cablerobot {
 namespace {

@@ -5,8 +5,10 @@
 #include <cstddef>
 #include <vector>
 
-#include "allocation_counter.hpp"
 #include "model/model_test_helpers.hpp"
+
+// Last: it replaces the allocation functions that the headers above declare.
+#include "allocation_counter.hpp"
 
 namespace cablerobot {
 namespace {

@@ -6,8 +6,10 @@
 #include <Eigen/Dense>
 #include <random>
 
-#include "allocation_counter.hpp"
 #include "cablerobot/solvers/care.hpp"
+
+// Last: it replaces the allocation functions that the headers above declare.
+#include "allocation_counter.hpp"
 
 namespace cablerobot::solvers {
 namespace {
