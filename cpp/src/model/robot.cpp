@@ -115,6 +115,7 @@ void validate(const RobotDescription& d) {
     const std::string problem = inertia_problem(body.inertia, false);
     if (!problem.empty()) description_error(d, field + ".inertia", "the inertia " + problem);
     if (!body.home.allFinite()) description_error(d, field + ".home", "has a non-finite entry");
+    if (!body.com.allFinite()) description_error(d, field + ".com", "has a non-finite entry");
     if (std::abs(std::cos(body.home[4])) < 1e-6) {
       description_error(d, field + ".home[4]", "theta at gimbal lock (cos(theta) = 0)");
     }
@@ -176,6 +177,9 @@ void validate(const RobotDescription& d) {
   if (d.payload.body < 0 || d.payload.body >= nb) {
     description_error(d, "payload.body",
                       "body index " + std::to_string(d.payload.body) + " out of range");
+  }
+  if (!d.payload.position.allFinite()) {
+    description_error(d, "payload.position", "has a non-finite entry");
   }
   const std::string problem = inertia_problem(d.payload.inertia_per_kg, true);
   if (!problem.empty()) {
@@ -269,6 +273,28 @@ Robot::Robot(RobotDescription description) : description_(std::move(description)
   }
   inertia_weight_ = rotor_inertia_.array() / drum_radius_.array().square();
   damping_weight_ = damping_.array() / drum_radius_.array().square();
+  // Tension bounds in force (one definition: docs/tension-distribution.md).
+  tension_lower_.resize(m);
+  tension_upper_.resize(m);
+  for (int k = 0; k < m; ++k) {
+    const Cable& cable = description_.cables[k];
+    tension_lower_[k] = cable.min_tension.value_or(description_.limits.min_tension);
+    tension_upper_[k] = cable.max_tension.value_or(description_.limits.max_tension.value_or(
+        cable.motor.stall_torque / cable.motor.drum_radius));
+    if (!(tension_lower_[k] <= tension_upper_[k])) {
+      description_error(description_, "cables[" + std::to_string(k) + "]",
+                        "expected T_min <= T_max, got T_min = " + format_number(tension_lower_[k]) +
+                            " N > T_max = " + format_number(tension_upper_[k]) + " N");
+    }
+  }
+  for (int b = 0; b < num_bodies(); ++b) {
+    for (int i = 0; i < 6; ++i) {
+      if (description_.bodies[b].dofs[i]) free_coordinates_.push_back(6 * b + i);
+    }
+  }
+  if (free_coordinates_.empty()) description_error(description_, "bodies", "no body has a free coordinate (dofs)");
+  tension_reference_ = tension_lower_.array() + 1.0;
+  tension_weights_ = VectorXd::Ones(m);
 }
 
 VectorXd Robot::home() const {
@@ -303,7 +329,14 @@ ModelEvaluation Robot::make_workspace() const {
   ev.scratch_n2 = VectorXd::Zero(n);
   ev.scratch_n3 = VectorXd::Zero(n);
   ev.scratch_n4 = VectorXd::Zero(n);
-  ev.jacobian_qr = Eigen::ColPivHouseholderQR<MatrixXd>(m, n);
+  const Index nf = num_free_coordinates();
+  ev.jacobian_qr = Eigen::ColPivHouseholderQR<MatrixXd>(m, nf);
+  if (m >= nf) ev.tension_solver = TensionDistributor(static_cast<int>(m), static_cast<int>(nf));
+  ev.L_free = MatrixXd::Zero(m, nf);
+  ev.wrench_free = VectorXd::Zero(nf);
+  ev.scratch_f2 = VectorXd::Zero(nf);
+  ev.scratch_f3 = VectorXd::Zero(nf);
+  ev.scratch_f4 = VectorXd::Zero(nf);
   return ev;
 }
 
@@ -404,8 +437,13 @@ void Robot::evaluate(const RefVec& X, const RefVec& Xd, double payload,
     out.lengths[k] = length;
   }
 
-  // Rigid bodies: M_b = blockdiag(m I3, P^T I P), h_b = [0; P^T (I P' Theta' + omega x I omega)],
-  // D_b = [-m g; 0], C_b = P^T (I P' + [omega]x I P).
+  // Rigid bodies (docs/model.md), with the mass m, first moment s = m c (c the centre of mass
+  // in the body frame) and inertia I_O about the body origin, payload included:
+  //   M_b = [[m I3, -R [s]x P], [P^T [s]x R^T, P^T I_O P]]
+  //   h_b = [R (w x (w x s) + a x s); P^T (I_O a + w x I_O w)],  a = P' Theta'
+  //   D_b = [-m g; -P^T (s x R^T g)],  C_b = [[0, -R ([w]x [s]x P + [s]x P')],
+  //                                          [0, P^T (I_O P' + [w]x I_O P)]]
+  // (s = 0, the centre of mass at the origin, gives blockdiag(m I3, P^T I P) and so on.)
   out.M.setZero();
   out.coriolis.setZero();
   out.h.setZero();
@@ -415,21 +453,39 @@ void Robot::evaluate(const RefVec& X, const RefVec& Xd, double payload,
     const Body& body = description_.bodies[b];
     const BodyKinematics& kin = out.bodies[b];
     double mass = body.mass;
-    Matrix3d inertia = body.inertia;
+    Vector3d s = body.mass * body.com;
+    const Matrix3d c_cross = skew(body.com);
+    Matrix3d inertia = body.inertia - body.mass * c_cross * c_cross;
     if (b == description_.payload.body) {
+      const Vector3d& a = description_.payload.position;
+      const Matrix3d a_cross = skew(a);
       mass += payload;
-      inertia += payload * description_.payload.inertia_per_kg;
+      s += payload * a;
+      inertia += payload * (description_.payload.inertia_per_kg - a_cross * a_cross);
     }
     const Vector3d rates = Xd.segment<3>(6 * b + 3);
+    const Vector3d alpha = kin.Pdot * rates;
     const Matrix3d IP = inertia * kin.P;
     const Vector3d I_omega = inertia * kin.omega;
     out.M.block<3, 3>(6 * b, 6 * b).diagonal().setConstant(mass);
     out.M.block<3, 3>(6 * b + 3, 6 * b + 3).noalias() = kin.P.transpose() * IP;
     out.h.segment<3>(6 * b + 3).noalias() =
-        kin.P.transpose() * (inertia * (kin.Pdot * rates) + kin.omega.cross(I_omega));
+        kin.P.transpose() * (inertia * alpha + kin.omega.cross(I_omega));
     out.coriolis.block<3, 3>(6 * b + 3, 6 * b + 3).noalias() =
         kin.P.transpose() * (inertia * kin.Pdot + skew(kin.omega) * IP);
     out.D.segment<3>(6 * b) = -mass * description_.gravity;
+    if (s.squaredNorm() > 0.0) {
+      const Matrix3d s_cross = skew(s);
+      const Matrix3d coupling = -kin.R * s_cross * kin.P;
+      out.M.block<3, 3>(6 * b, 6 * b + 3) = coupling;
+      out.M.block<3, 3>(6 * b + 3, 6 * b) = coupling.transpose();
+      out.h.segment<3>(6 * b) =
+          kin.R * (kin.omega.cross(kin.omega.cross(s)) + alpha.cross(s));
+      out.coriolis.block<3, 3>(6 * b, 6 * b + 3) =
+          -kin.R * (skew(kin.omega) * s_cross * kin.P + s_cross * kin.Pdot);
+      out.D.segment<3>(6 * b + 3) =
+          -kin.P.transpose() * s.cross(kin.R.transpose() * description_.gravity);
+    }
     if (out.gimbal_lock_body < 0 && std::abs(std::cos(X[6 * b + 4])) < kGimbalLockCos) {
       out.gimbal_lock_body = b;
     }
@@ -584,35 +640,43 @@ void Robot::forward_dynamics_tensions(ModelEvaluation& ev, const RefVec& T, OutV
   Xdd += ev.h;
   Xdd += ev.D;
   Xdd = -Xdd;
-  // M is block diagonal: m I3 and P^T I P per body.
+  // M is block diagonal over the bodies (6 x 6 each; coupled translation and rotation when a
+  // centre of mass is away from its body's origin).
   for (int b = 0; b < num_bodies(); ++b) {
-    Xdd.segment<3>(6 * b) /= ev.M(6 * b, 6 * b);
-    const Eigen::LLT<Matrix3d> rotational(ev.M.block<3, 3>(6 * b + 3, 6 * b + 3));
-    if (rotational.info() != Eigen::Success) {
+    const Eigen::LLT<Eigen::Matrix<double, 6, 6>> block(ev.M.block<6, 6>(6 * b, 6 * b));
+    if (block.info() != Eigen::Success) {
       throw std::runtime_error(
-          "forward_dynamics_tensions fails: the rotational mass matrix "
+          "forward_dynamics_tensions fails: the mass matrix "
           "of body '" +
           description_.bodies[b].name + "' is not positive definite");
     }
-    Xdd.segment<3>(6 * b + 3) = rotational.solve(Xdd.segment<3>(6 * b + 3));
+    Xdd.segment<6>(6 * b) = block.solve(Xdd.segment<6>(6 * b));
   }
 }
 
-void Robot::solve_tensions(const char* function, ModelEvaluation& ev, OutVec tensions) const {
-  // Solves L^T T = w, w = ev.scratch_n. With L P = Q R (column-pivoted QR, R1 its n x n top):
-  // R1^T (Q^T T)_top = P^T w fixes the top of Q^T T; its bottom (m > n) is free and is set
-  // to that of Q^T T0, which makes T the solution closest to T0 = T_min + 1 N.
-  const Index n = num_coordinates(), m = num_cables();
+TensionStatus Robot::solve_tensions(const char* function, ModelEvaluation& ev,
+                                    TensionMethod method, OutVec tensions) const {
+  // Solves L^T T = w, w = ev.scratch_n. The unique solution (m = n) and the `nearest`
+  // distribution use the column-pivoted QR L P = Q R (R1 its n x n top): R1^T (Q^T T)_top =
+  // P^T w fixes the top of Q^T T; its bottom (m > n) is free and is set to that of Q^T T_ref,
+  // which makes T the solution closest to T_ref = T_min + 1 N. The bounded methods (m > n)
+  // are in TensionDistributor.
+  const Index n = num_free_coordinates(), m = num_cables();
   if (m < n) {
     throw std::runtime_error(std::string(function) + " fails: the robot has " + std::to_string(m) +
                              " cables for " + std::to_string(n) +
                              " coordinates, so cable tensions cannot produce an arbitrary "
                              "motion (L^T is rank deficient)");
   }
-  ev.jacobian_qr.compute(ev.L);
+  // The equations of the free coordinates only (all of them unless a body's dofs say so).
+  for (Index j = 0; j < n; ++j) {
+    ev.L_free.col(j) = ev.L.col(free_coordinates_[j]);
+    ev.wrench_free[j] = ev.scratch_n[free_coordinates_[j]];
+  }
+  ev.jacobian_qr.compute(ev.L_free);
   const auto R1 = ev.jacobian_qr.matrixQR().topLeftCorner(n, n);
   const double condition =
-      triangular_condition_estimate(R1, ev.scratch_n2, ev.scratch_n3, ev.scratch_n4);
+      triangular_condition_estimate(R1, ev.scratch_f2, ev.scratch_f3, ev.scratch_f4);
   if (!(condition < kMaxJacobianCondition)) {
     throw std::runtime_error(std::string(function) +
                              " fails: the cable Jacobian L is singular at this pose "
@@ -621,14 +685,37 @@ void Robot::solve_tensions(const char* function, ModelEvaluation& ev, OutVec ten
                              format_number(kMaxJacobianCondition) +
                              "): the cables cannot hold every direction of motion");
   }
+  TensionStatus bounded;
+  if (m > n && method != TensionMethod::nearest) {
+    bounded = ev.tension_solver.solve(method, ev.L_free, ev.wrench_free, tension_lower_,
+                                      tension_upper_, tension_reference_, tension_weights_,
+                                      tensions);
+    if (bounded.feasible) return bounded;
+    // No distribution within the bounds: return the nearest one (below), computed by the QR
+    // as for method `nearest` (better conditioned than the solver's normal equations).
+  }
   if (m > n) {
-    tensions.setConstant(description_.limits.min_tension + 1.0);
+    tensions = tension_reference_;
     apply_householder_q(ev.jacobian_qr.matrixQR(), ev.jacobian_qr.hCoeffs(), tensions, true);
   }
-  ev.scratch_n2 = ev.jacobian_qr.colsPermutation().transpose() * ev.scratch_n;
-  R1.triangularView<Eigen::Upper>().transpose().solveInPlace(ev.scratch_n2);
-  tensions.head(n) = ev.scratch_n2;
+  ev.scratch_f2 = ev.jacobian_qr.colsPermutation().transpose() * ev.wrench_free;
+  R1.triangularView<Eigen::Upper>().transpose().solveInPlace(ev.scratch_f2);
+  tensions.head(n) = ev.scratch_f2;
   apply_householder_q(ev.jacobian_qr.matrixQR(), ev.jacobian_qr.hCoeffs(), tensions, false);
+  if (m > n && method != TensionMethod::nearest) {
+    bounded.value = tensions[bounded.cable];
+    return bounded;
+  }
+  return check_tension_bounds(tensions, tension_lower_, tension_upper_, method, m == n);
+}
+
+TensionStatus Robot::distribute_tensions(ModelEvaluation& ev, const RefVec& wrench,
+                                         TensionMethod method, OutVec tensions) const {
+  check_workspace("distribute_tensions", ev);
+  require_vector("distribute_tensions", "wrench", wrench, num_coordinates());
+  require_size("distribute_tensions", "tensions", tensions.size(), num_cables());
+  ev.scratch_n = wrench;
+  return solve_tensions("distribute_tensions", ev, method, tensions);
 }
 
 void Robot::torques_from_tensions(const ModelEvaluation& ev, const RefVec& Xdd,
@@ -653,12 +740,33 @@ InverseDynamicsResult Robot::inverse_dynamics(const RefVec& X, const RefVec& Xd,
   InverseDynamicsResult result;
   result.tensions.resize(num_cables());
   result.torques.resize(num_cables());
-  inverse_dynamics(ev, Xdd, result.tensions, result.torques);
+  result.status = inverse_dynamics(ev, Xdd, result.tensions, result.torques);
   return result;
 }
 
-void Robot::inverse_dynamics(ModelEvaluation& ev, const RefVec& Xdd, OutVec tensions,
-                             OutVec torques) const {
+InverseDynamicsResult Robot::inverse_dynamics(const RefVec& X, const RefVec& Xd, const RefVec& Xdd,
+                                              double payload, TensionMethod method) const {
+  require_vector("inverse_dynamics", "X", X, num_coordinates());
+  require_vector("inverse_dynamics", "Xd", Xd, num_coordinates());
+  require_vector("inverse_dynamics", "Xdd", Xdd, num_coordinates());
+  require_payload("inverse_dynamics", payload);
+  ModelEvaluation ev = make_workspace();
+  evaluate(X, Xd, payload, ev);
+  InverseDynamicsResult result;
+  result.tensions.resize(num_cables());
+  result.torques.resize(num_cables());
+  result.status = inverse_dynamics(ev, Xdd, method, result.tensions, result.torques);
+  return result;
+}
+
+TensionStatus Robot::inverse_dynamics(ModelEvaluation& ev, const RefVec& Xdd, OutVec tensions,
+                                      OutVec torques) const {
+  return inverse_dynamics(ev, Xdd, description_.tension_method, tensions, torques);
+}
+
+TensionStatus Robot::inverse_dynamics(ModelEvaluation& ev, const RefVec& Xdd,
+                                      TensionMethod method, OutVec tensions,
+                                      OutVec torques) const {
   check_workspace("inverse_dynamics", ev);
   require_vector("inverse_dynamics", "Xdd", Xdd, num_coordinates());
   require_size("inverse_dynamics", "tensions", tensions.size(), num_cables());
@@ -668,8 +776,9 @@ void Robot::inverse_dynamics(ModelEvaluation& ev, const RefVec& Xdd, OutVec tens
   ev.scratch_n += ev.h;
   ev.scratch_n += ev.D;
   ev.scratch_n = -ev.scratch_n;
-  solve_tensions("inverse_dynamics", ev, tensions);
+  const TensionStatus status = solve_tensions("inverse_dynamics", ev, method, tensions);
   torques_from_tensions(ev, Xdd, tensions, torques);
+  return status;
 }
 
 VectorXd Robot::static_tensions(const RefVec& X, double payload) const {
@@ -682,11 +791,16 @@ VectorXd Robot::static_tensions(const RefVec& X, double payload) const {
   return tensions;
 }
 
-void Robot::static_tensions(ModelEvaluation& ev, OutVec tensions) const {
+TensionStatus Robot::static_tensions(ModelEvaluation& ev, OutVec tensions) const {
+  return static_tensions(ev, description_.tension_method, tensions);
+}
+
+TensionStatus Robot::static_tensions(ModelEvaluation& ev, TensionMethod method,
+                                     OutVec tensions) const {
   check_workspace("static_tensions", ev);
   require_size("static_tensions", "tensions", tensions.size(), num_cables());
   ev.scratch_n = -ev.D;  // h and M X'' vanish at rest
-  solve_tensions("static_tensions", ev, tensions);
+  return solve_tensions("static_tensions", ev, method, tensions);
 }
 
 VectorXd Robot::tensions_from_torques(const RefVec& X, const RefVec& Xd, const RefVec& Xdd,

@@ -375,7 +375,7 @@ Motor Parser::motor(const toml::table& table, const std::string& path,
 RobotDescription Parser::parse(const toml::table& root) {
   check_keys(root, "",
              {"name", "description", "gravity", "bodies", "rings", "points", "motor", "cables",
-              "limits", "payload"});
+              "limits", "payload", "tensions"});
   RobotDescription d;
   d.source = source_;
   d.name = name(require(root, "", "name", "a non-empty string"), "name");
@@ -392,7 +392,7 @@ RobotDescription Parser::parse(const toml::table& root) {
   for (std::size_t b = 0; b < bodies.size(); ++b) {
     const toml::table& t = *bodies[b];
     const std::string path = entry_path(t, "bodies", b);
-    check_keys(t, path, {"name", "mass", "inertia", "home"});
+    check_keys(t, path, {"name", "mass", "inertia", "home", "com", "dofs"});
     Body body;
     body.name = name(require(t, path, "name", "a non-empty string"), join(path, "name"));
     if (body.name == kGroundName) {
@@ -407,6 +407,29 @@ RobotDescription Parser::parse(const toml::table& root) {
                        Sign::positive, "kg");
     body.inertia = inertia(require(t, path, "inertia", "3 numbers or a 3x3 array (kg m^2)"),
                            join(path, "inertia"), false, "kg m^2");
+    if (const toml::node* node = t.get("com")) body.com = vector<3>(*node, join(path, "com"), "m");
+    if (const toml::node* node = t.get("dofs")) {
+      static const char* const kNames[6] = {"x", "y", "z", "psi", "theta", "phi"};
+      const auto* list = node->as_array();
+      if (list == nullptr || list->empty() || list->size() > 6) {
+        expected(*node, join(path, "dofs"),
+                 "an array of 1 to 6 of \"x\", \"y\", \"z\", \"psi\", \"theta\", \"phi\"");
+      }
+      body.dofs.fill(false);
+      for (std::size_t i = 0; i < list->size(); ++i) {
+        const std::string field = index_field(join(path, "dofs"), i);
+        const std::string dof = string(*list->get(i), field);
+        int found = -1;
+        for (int j = 0; j < 6; ++j) {
+          if (dof == kNames[j]) found = j;
+        }
+        if (found < 0) {
+          expected(*list->get(i), field, "one of \"x\", \"y\", \"z\", \"psi\", \"theta\", \"phi\"");
+        }
+        if (body.dofs[found]) expected(*list->get(i), field, "each coordinate once");
+        body.dofs[found] = true;
+      }
+    }
     if (const toml::node* node = t.get("home")) {
       body.home = vector<6>(*node, join(path, "home"), "m, m, m, rad, rad, rad");
       if (std::abs(std::cos(body.home[4])) < 1e-6) {
@@ -471,8 +494,14 @@ RobotDescription Parser::parse(const toml::table& root) {
   for (std::size_t k = 0; k < cables.size(); ++k) {
     const toml::table& t = *cables[k];
     const std::string path = entry_path(t, "cables", k);
-    check_keys(t, path, {"name", "route", "motor"});
+    check_keys(t, path, {"name", "route", "motor", "min_tension", "max_tension"});
     Cable cable;
+    if (const toml::node* n = t.get("min_tension")) {
+      cable.min_tension = number(*n, join(path, "min_tension"), Sign::non_negative, "N");
+    }
+    if (const toml::node* n = t.get("max_tension")) {
+      cable.max_tension = number(*n, join(path, "max_tension"), Sign::positive, "N");
+    }
     cable.name = name(require(t, path, "name", "a non-empty string"), join(path, "name"));
     if (cable_names.count(cable.name)) {
       fail(*t.get("name"), join(path, "name"),
@@ -532,9 +561,13 @@ RobotDescription Parser::parse(const toml::table& root) {
   }
 
   if (const toml::table* t = table(root, "", "limits")) {
-    check_keys(*t, "limits", {"min_tension", "min_cable_distance", "max_tracking_error"});
+    check_keys(*t, "limits",
+               {"min_tension", "max_tension", "min_cable_distance", "max_tracking_error"});
     if (const toml::node* n = t->get("min_tension")) {
       d.limits.min_tension = number(*n, "limits.min_tension", Sign::non_negative, "N");
+    }
+    if (const toml::node* n = t->get("max_tension")) {
+      d.limits.max_tension = number(*n, "limits.max_tension", Sign::positive, "N");
     }
     if (const toml::node* n = t->get("min_cable_distance")) {
       d.limits.min_cable_distance =
@@ -545,15 +578,30 @@ RobotDescription Parser::parse(const toml::table& root) {
     }
   }
 
+  if (const toml::table* t = table(root, "", "tensions")) {
+    check_keys(*t, "tensions", {"method"});
+    if (const toml::node* n = t->get("method")) {
+      const std::string method = string(*n, "tensions.method");
+      try {
+        d.tension_method = parse_tension_method(method, "tensions.method");
+      } catch (const std::invalid_argument&) {
+        expected(*n, "tensions.method", "\"qp\", \"closed_form\" or \"nearest\"");
+      }
+    }
+  }
+
   d.payload.body = static_cast<int>(d.bodies.size()) - 1;  // default: the last body
   if (const toml::table* t = table(root, "", "payload")) {
-    check_keys(*t, "payload", {"body", "inertia_per_kg"});
+    check_keys(*t, "payload", {"body", "inertia_per_kg", "position"});
     const toml::node& body_node = require(*t, "payload", "body", "the name of a moving body");
     const int body = body_index(body_node, "payload.body");
     if (body == kGround) {
       expected(body_node, "payload.body", "a moving body (the payload cannot sit on the ground)");
     }
     d.payload.body = body;
+    if (const toml::node* n = t->get("position")) {
+      d.payload.position = vector<3>(*n, "payload.position", "m");
+    }
     if (const toml::node* n = t->get("inertia_per_kg")) {
       d.payload.inertia_per_kg = inertia(*n, "payload.inertia_per_kg", true, "m^2");
     }

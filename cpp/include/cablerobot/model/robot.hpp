@@ -28,6 +28,7 @@
 #include <vector>
 
 #include "cablerobot/model/robot_description.hpp"
+#include "cablerobot/model/tension_distribution.hpp"
 
 namespace cablerobot {
 
@@ -39,8 +40,9 @@ using OutVec = Eigen::Ref<Eigen::VectorXd>;
 
 /// Tensions and motor torques from inverse dynamics.
 struct InverseDynamicsResult {
-  VectorXd tensions;  ///< T [N], m
-  VectorXd torques;   ///< tau [N m], m
+  VectorXd tensions;    ///< T [N], m
+  VectorXd torques;     ///< tau [N m], m
+  TensionStatus status;  ///< whether T respects the bounds; if not, which bound it breaks
 };
 
 /// Orientation quantities of one moving body at (X, X').
@@ -84,6 +86,10 @@ struct ModelEvaluation {
   VectorXd scratch_n3;
   VectorXd scratch_n4;
   Eigen::ColPivHouseholderQR<MatrixXd> jacobian_qr;  ///< QR of L for inverse dynamics
+  TensionDistributor tension_solver;  ///< bounded tension distributions (m > n)
+  MatrixXd L_free;                    ///< the columns of L of the free coordinates (m x n_f)
+  VectorXd wrench_free;               ///< the wrench on the free coordinates (n_f)
+  VectorXd scratch_f2, scratch_f3, scratch_f4;  ///< (n_f)
 };
 
 /// A validated cable robot. Immutable after construction, so one instance can be shared
@@ -98,10 +104,24 @@ class Robot {
   int num_bodies() const { return static_cast<int>(description_.bodies.size()); }
   int num_coordinates() const { return 6 * num_bodies(); }
   int num_cables() const { return static_cast<int>(description_.cables.size()); }
+  /// Indices in X of the coordinates the cables must hold (Body::dofs; all by default).
+  const std::vector<int>& free_coordinates() const { return free_coordinates_; }
+  int num_free_coordinates() const { return static_cast<int>(free_coordinates_.size()); }
   /// Home pose X_home (n).
   VectorXd home() const;
   /// Drum radii r of the motors (m) [m].
   const VectorXd& drum_radii() const { return drum_radius_; }
+
+  /// Tension bounds in force [N] (m each): per cable, the cable's own value, else the
+  /// robot's limits.min_tension / limits.max_tension, else (T_max) the motor's static limit
+  /// tau_s / r (docs/tension-distribution.md).
+  const VectorXd& tension_lower() const { return tension_lower_; }
+  const VectorXd& tension_upper() const { return tension_upper_; }
+  /// The distribution used by inverse dynamics and static tensions unless a call says
+  /// otherwise (robot file [tensions] method, default qp).
+  TensionMethod tension_method() const { return description_.tension_method; }
+  /// The reference T_ref of the qp and nearest distributions: T_min + 1 N per cable.
+  const VectorXd& tension_reference() const { return tension_reference_; }
 
   /// A workspace sized for this robot (the only allocation of the hot-loop path).
   ModelEvaluation make_workspace() const;
@@ -156,14 +176,27 @@ class Robot {
   ///         (estimated condition number of L above 1e12, or fewer cables than coordinates).
   InverseDynamicsResult inverse_dynamics(const RefVec& X, const RefVec& Xd, const RefVec& Xdd,
                                          double payload = 0.0) const;
-  /// Workspace variant at the evaluated (X, X', payload); writes T and tau (m each).
-  void inverse_dynamics(ModelEvaluation& ev, const RefVec& Xdd, OutVec tensions,
-                        OutVec torques) const;
+  /// With a method other than the robot's.
+  InverseDynamicsResult inverse_dynamics(const RefVec& X, const RefVec& Xd, const RefVec& Xdd,
+                                         double payload, TensionMethod method) const;
+  /// Workspace variant at the evaluated (X, X', payload); writes T and tau (m each). The
+  /// status says whether T is within [T_min, T_max]; if no distribution is, T is the
+  /// `nearest` one (a tension out of bounds, for the caller to report) and the status names
+  /// the bound. Allocates nothing.
+  TensionStatus inverse_dynamics(ModelEvaluation& ev, const RefVec& Xdd, OutVec tensions,
+                                 OutVec torques) const;
+  TensionStatus inverse_dynamics(ModelEvaluation& ev, const RefVec& Xdd, TensionMethod method,
+                                 OutVec tensions, OutVec torques) const;
   /// Tensions that hold the robot still at X: L^T T = -D (inverse dynamics, X' = X'' = 0).
   VectorXd static_tensions(const RefVec& X, double payload = 0.0) const;
   /// Workspace variant: tensions that would hold the robot still at the evaluated X (the
   /// evaluated X' is ignored).
-  void static_tensions(ModelEvaluation& ev, OutVec tensions) const;
+  TensionStatus static_tensions(ModelEvaluation& ev, OutVec tensions) const;
+  TensionStatus static_tensions(ModelEvaluation& ev, TensionMethod method, OutVec tensions) const;
+  /// Tensions T with L^T T = wrench at the evaluated X by `method` (the generalised wrench
+  /// the cables must produce, n). @throws std::runtime_error as inverse_dynamics.
+  TensionStatus distribute_tensions(ModelEvaluation& ev, const RefVec& wrench,
+                                    TensionMethod method, OutVec tensions) const;
   /// Tensions recovered from the motor equation: T = diag(1/r) (tau - j beta'' - c beta').
   VectorXd tensions_from_torques(const RefVec& X, const RefVec& Xd, const RefVec& Xdd,
                                  const RefVec& tau) const;
@@ -181,15 +214,18 @@ class Robot {
   };
   void check_workspace(const char* function, const ModelEvaluation& ev) const;
   void compute_points(const RefVec& X, const RefVec& Xd, ModelEvaluation& ev) const;
-  void solve_tensions(const char* function, ModelEvaluation& ev, OutVec tensions) const;
+  TensionStatus solve_tensions(const char* function, ModelEvaluation& ev, TensionMethod method,
+                               OutVec tensions) const;
   void torques_from_tensions(const ModelEvaluation& ev, const RefVec& Xdd, const RefVec& tensions,
                              OutVec torques) const;
 
   RobotDescription description_;
   std::vector<PointRef> points_;    ///< every cable's waypoints, cable by cable
   std::vector<int> cable_offsets_;  ///< cable k owns points_[offsets[k] .. offsets[k+1])
+  std::vector<int> free_coordinates_;
   VectorXd drum_radius_, rotor_inertia_, damping_;  ///< per cable motor (m)
   VectorXd inertia_weight_, damping_weight_;        ///< j/r^2 and c/r^2 (m)
+  VectorXd tension_lower_, tension_upper_, tension_reference_, tension_weights_;  ///< (m)
 };
 
 }  // namespace cablerobot

@@ -2,13 +2,18 @@
 //
 // Conventions (docs/model.md): SI units; world frame = frame of the fixed platform A,
 // z up; each moving body has 6 generalised coordinates [x, y, z, psi, theta, phi] with
-// R = Rz(phi) Ry(theta) Rx(psi); a body's origin is its centre of mass.
+// R = Rz(phi) Ry(theta) Rx(psi); a body's centre of mass sits at `com` in its frame (default
+// the origin).
 #pragma once
 
 #include <Eigen/Core>
+#include <array>
 #include <cmath>
+#include <optional>
 #include <string>
 #include <vector>
+
+#include "cablerobot/model/tension_distribution.hpp"
 
 namespace cablerobot {
 
@@ -16,11 +21,17 @@ namespace cablerobot {
 inline constexpr int kGround = -1;
 
 /// A moving rigid body: mass [kg] and inertia tensor [kg m^2] about its centre of mass,
-/// in its own frame.
+/// in its own frame's axes; the centre of mass at `com` in its frame [m].
 struct Body {
   std::string name;
   double mass = 0.0;
   Eigen::Matrix3d inertia = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d com = Eigen::Vector3d::Zero();
+  /// Which of [x, y, z, psi, theta, phi] the cables must hold (all by default). A coordinate
+  /// left out is held by the structure or by symmetry (a point mass's orientation, the
+  /// out-of-plane coordinates of a planar robot): tension distributions and workspace
+  /// analyses leave its equation out (docs/model.md, "Point-mass and planar robots").
+  std::array<bool, 6> dofs = {true, true, true, true, true, true};
   /// Home pose of this body [x, y, z, psi, theta, phi] (m, rad).
   Eigen::Matrix<double, 6, 1> home = Eigen::Matrix<double, 6, 1>::Zero();
 };
@@ -56,19 +67,26 @@ struct Cable {
   std::string name;
   std::vector<Waypoint> route;
   Motor motor;
+  /// Per-cable tension bounds [N]; unset takes Limits::min_tension / Limits::max_tension
+  /// (Robot::tension_lower / tension_upper give the bounds in force).
+  std::optional<double> min_tension;
+  std::optional<double> max_tension;
 };
 
 /// Limits that a run must respect (docs/simulation.md).
 struct Limits {
   double min_tension = 0.0;           ///< T_min [N]
+  /// T_max [N] of every cable; unset: each cable's static motor limit tau_s / r.
+  std::optional<double> max_tension;
   double min_cable_distance = 0.002;  ///< d_min [m], between segments sharing no waypoint
   double max_tracking_error = 0.001;  ///< e_w [m], end-effector position error
 };
 
-/// Where a payload attaches: it adds mass m_p and inertia m_p * inertia_per_kg to `body`,
-/// at that body's origin (so the body's centre of mass does not move).
+/// Where a payload attaches: a point mass m_p with inertia m_p * inertia_per_kg (about its
+/// own centre) at `position` in the frame of `body` (default the body's origin).
 struct PayloadAttachment {
   int body = 0;
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();  ///< [m], body frame
   Eigen::Matrix3d inertia_per_kg = Eigen::Matrix3d::Zero();  ///< [m^2], symmetric PSD
 };
 
@@ -85,6 +103,9 @@ struct RobotDescription {
   Eigen::Vector3d gravity = Eigen::Vector3d(0.0, 0.0, -9.81);
   Limits limits;
   PayloadAttachment payload;
+  /// How inverse dynamics and static tensions distribute tensions when m > n
+  /// (docs/tension-distribution.md); irrelevant for m = n (the solution is unique).
+  TensionMethod tension_method = TensionMethod::qp;
   /// Index of the end-effector body (whose position error is monitored): the payload body.
   int end_effector = 0;
 };
