@@ -5,6 +5,7 @@
 #include <Eigen/Geometry>
 #include <random>
 #include <string>
+#include <vector>
 
 #include "cablerobot/model/robot.hpp"
 #include "cablerobot/model/robot_file.hpp"
@@ -157,6 +158,35 @@ min_tension = 2.0
             "\", \"D" + std::to_string(k % 4 + 1) + "\"]\n";
   }
   return text;
+}
+
+/// `text` with a centre of mass `com` (a TOML array) added to every body (after its mass) and
+/// the payload attached at `payload_position` on the last body with a distributed inertia.
+inline std::string with_offset_centres_of_mass(std::string text,
+                                               const std::vector<std::string>& coms,
+                                               const std::string& payload_position) {
+  std::size_t at = 0;
+  for (const std::string& com : coms) {
+    at = text.find("\nmass = ", at);
+    at = text.find('\n', at + 1);
+    text.insert(at + 1, "com = " + com + "\n");
+  }
+  text += "[payload]\nbody = \"" + std::string(coms.size() == 1 ? "C" : "V") +
+          "\"\nposition = " + payload_position +
+          "\ninertia_per_kg = [0.0004, 0.0005, 0.0006]\n";
+  return text;
+}
+
+/// The two-body twisted robot with both centres of mass away from the body origins.
+inline std::string twisted_offset_robot_toml() {
+  return with_offset_centres_of_mass(kTwistedRobotToml, {"[0.03, -0.02, 0.05]", "[-0.04, 0.01, -0.06]"},
+                                     "[0.02, -0.03, -0.05]");
+}
+
+/// The eight-cable robot with its centre of mass 5 cm above and off its origin (as CoGiRo's).
+inline std::string eight_offset_robot_toml() {
+  return with_offset_centres_of_mass(eight_cable_robot_toml(), {"[0.01, -0.015, 0.05]"},
+                                     "[0.0, 0.01, -0.03]");
 }
 
 }  // namespace cablerobot::testing

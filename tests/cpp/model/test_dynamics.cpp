@@ -16,7 +16,16 @@ using testing::random_pose;
 using testing::random_vector;
 
 Robot twisted() { return Robot(parse_robot_toml(testing::kTwistedRobotToml, "twisted")); }
-Robot by_name(const std::string& name) { return name == "twisted" ? twisted() : load_robot(name); }
+Robot by_name(const std::string& name) {
+  if (name == "twisted") return twisted();
+  if (name == "twisted_offset") {
+    return Robot(parse_robot_toml(testing::twisted_offset_robot_toml(), "twisted_offset"));
+  }
+  if (name == "eight_offset") {
+    return Robot(parse_robot_toml(testing::eight_offset_robot_toml(), "eight_offset"));
+  }
+  return load_robot(name);
+}
 
 // Generalised force of the cable tensions, summed waypoint by waypoint: at a body waypoint
 // the cable pulls along the unit vectors to its neighbours; forces and world-frame moments
@@ -67,7 +76,8 @@ TEST_P(DynamicsOfRobot, CableForceByVirtualWorkEqualsSumOfPointForces) {
 }
 
 TEST_P(DynamicsOfRobot, MassMatrixGivesKineticEnergy) {
-  // 1/2 X'^T M X' = sum over bodies 1/2 m |p'|^2 + 1/2 w^T I w, w from R^T R' by differences.
+  // 1/2 X'^T M X' = sum over bodies and the payload of 1/2 m |v_c|^2 + 1/2 w^T I_c w, with
+  // the velocity v_c = p' + R (w x c) of each centre of mass c and w from R^T R' by differences.
   const Robot r = by_name(GetParam());
   std::mt19937 rng(12);
   const double payload = 0.7;
@@ -77,20 +87,22 @@ TEST_P(DynamicsOfRobot, MassMatrixGivesKineticEnergy) {
     double energy = 0.0;
     for (int b = 0; b < r.num_bodies(); ++b) {
       const Body& body = r.description().bodies[b];
-      double m = body.mass;
-      Eigen::Matrix3d I = body.inertia;
-      if (b == r.description().payload.body) {
-        m += payload;
-        I += payload * r.description().payload.inertia_per_kg;
-      }
       const Eigen::Vector3d a = X.segment<3>(6 * b + 3), rates = Xd.segment<3>(6 * b + 3);
       const double eps = 1e-6;
-      const Eigen::Matrix3d W = testing::reference_rotation(a).transpose() *
+      const Eigen::Matrix3d Rb = testing::reference_rotation(a);
+      const Eigen::Matrix3d W = Rb.transpose() *
                                 (testing::reference_rotation(a + eps * rates) -
                                  testing::reference_rotation(a - eps * rates)) /
                                 (2 * eps);
       const Eigen::Vector3d w(W(2, 1), W(0, 2), W(1, 0));
-      energy += 0.5 * m * Xd.segment<3>(6 * b).squaredNorm() + 0.5 * w.dot(I * w);
+      const Eigen::Vector3d p_dot = Xd.segment<3>(6 * b);
+      const Eigen::Vector3d v_body = p_dot + Rb * w.cross(body.com);
+      energy += 0.5 * body.mass * v_body.squaredNorm() + 0.5 * w.dot(body.inertia * w);
+      if (b == r.description().payload.body) {
+        const Eigen::Vector3d v_payload = p_dot + Rb * w.cross(r.description().payload.position);
+        energy += 0.5 * payload * v_payload.squaredNorm() +
+                  0.5 * payload * w.dot(r.description().payload.inertia_per_kg * w);
+      }
     }
     const Eigen::MatrixXd M = r.mass_matrix(X, payload);
     EXPECT_NEAR(0.5 * Xd.dot(M * Xd), energy, 1e-8 * energy);
@@ -124,7 +136,11 @@ TEST_P(DynamicsOfRobot, CoriolisTermSatisfiesLagrangesEquations) {
     EXPECT_GT(ev.h.cwiseAbs().maxCoeff(), 1e-5);
     // The SDRE factorisation h = C X', C block diagonal with zero translational part.
     EXPECT_LT((ev.coriolis * Xd - ev.h).cwiseAbs().maxCoeff(), 1e-14 * (1 + ev.h.norm()));
+    // (Zero translational rows when the centre of mass is at the body origin.)
     for (int b = 0; b < r.num_bodies(); ++b) {
+      if (r.description().bodies[b].com.squaredNorm() > 0.0) continue;
+      if (b == r.description().payload.body && r.description().payload.position.squaredNorm() > 0.0)
+        continue;
       EXPECT_EQ(ev.coriolis.middleRows<3>(6 * b).cwiseAbs().maxCoeff(), 0.0);
       EXPECT_EQ(ev.h.segment<3>(6 * b).cwiseAbs().maxCoeff(), 0.0);
     }
@@ -183,8 +199,91 @@ TEST_P(DynamicsOfRobot, MotorAugmentedEquationAgreesWithRigidBodiesAndMotors) {
   }
 }
 
+TEST_P(DynamicsOfRobot, GravityTermIsTheGradientOfThePotential) {
+  // D = dV/dX with V = -g . (sum of mass times world centre of mass), bodies and payload.
+  const Robot r = by_name(GetParam());
+  std::mt19937 rng(18);
+  const int n = r.num_coordinates();
+  const double payload = 1.3, eps = 1e-6;
+  const auto& d = r.description();
+  auto potential = [&](const Eigen::VectorXd& X) {
+    double V = 0.0;
+    for (int b = 0; b < r.num_bodies(); ++b) {
+      const Eigen::Matrix3d Rb = testing::reference_rotation(X.segment<3>(6 * b + 3));
+      V -= d.bodies[b].mass * d.gravity.dot(X.segment<3>(6 * b) + Rb * d.bodies[b].com);
+      if (b == d.payload.body) {
+        V -= payload * d.gravity.dot(X.segment<3>(6 * b) + Rb * d.payload.position);
+      }
+    }
+    return V;
+  };
+  for (int trial = 0; trial < 5; ++trial) {
+    const Eigen::VectorXd X = random_pose(r, rng);
+    Eigen::VectorXd grad(n);
+    for (int j = 0; j < n; ++j) {
+      Eigen::VectorXd xp = X, xm = X;
+      xp[j] += eps;
+      xm[j] -= eps;
+      grad[j] = (potential(xp) - potential(xm)) / (2 * eps);
+    }
+    ModelEvaluation ev = r.make_workspace();
+    r.evaluate(X, Eigen::VectorXd::Zero(n), payload, ev);
+    EXPECT_LT((ev.D - grad).cwiseAbs().maxCoeff(), 1e-7 * (1 + grad.cwiseAbs().maxCoeff()));
+  }
+}
+
+TEST_P(DynamicsOfRobot, FreeFallUnderGravityConservesEnergy) {
+  // No cables: M X'' + h + D = 0 from a tumbling start; RK4 for 1 s, E = K + V conserved.
+  // With the centre of mass away from the origin this checks M, h and D together.
+  const Robot r = by_name(GetParam());
+  const int n = r.num_coordinates();
+  std::mt19937 rng(19);
+  const double payload = 0.4;
+  const auto& d = r.description();
+  ModelEvaluation ev = r.make_workspace();
+  const Eigen::VectorXd zero_T = Eigen::VectorXd::Zero(r.num_cables());
+  auto accel = [&](const Eigen::VectorXd& X, const Eigen::VectorXd& Xd) {
+    r.evaluate(X, Xd, payload, ev);
+    Eigen::VectorXd Xdd(n);
+    r.forward_dynamics_tensions(ev, zero_T, Xdd);
+    return Xdd;
+  };
+  auto energy = [&](const Eigen::VectorXd& X, const Eigen::VectorXd& Xd) {
+    r.evaluate(X, Xd, payload, ev);
+    double V = 0.0;
+    for (int b = 0; b < r.num_bodies(); ++b) {
+      const Eigen::Matrix3d Rb = testing::reference_rotation(X.segment<3>(6 * b + 3));
+      V -= d.bodies[b].mass * d.gravity.dot(X.segment<3>(6 * b) + Rb * d.bodies[b].com);
+      if (b == d.payload.body) V -= payload * d.gravity.dot(X.segment<3>(6 * b) + Rb * d.payload.position);
+    }
+    return 0.5 * Xd.dot(ev.M * Xd) + V;
+  };
+  Eigen::VectorXd X = r.home(), Xd = random_vector(n, rng, 1.0);
+  for (int b = 0; b < r.num_bodies(); ++b) X[6 * b + 4] = 0.2;  // away from gimbal lock
+  const double E0 = energy(X, Xd);
+  const double dt = 1e-4;
+  double scale = 0.0;
+  for (int step = 0; step < 10000; ++step) {
+    const Eigen::VectorXd a1 = accel(X, Xd);
+    const Eigen::VectorXd v2 = Xd + 0.5 * dt * a1, x2 = X + 0.5 * dt * Xd;
+    const Eigen::VectorXd a2 = accel(x2, v2);
+    const Eigen::VectorXd v3 = Xd + 0.5 * dt * a2, x3 = X + 0.5 * dt * v2;
+    const Eigen::VectorXd a3 = accel(x3, v3);
+    const Eigen::VectorXd v4 = Xd + dt * a3, x4 = X + dt * v3;
+    const Eigen::VectorXd a4 = accel(x4, v4);
+    X += dt / 6 * (Xd + 2 * v2 + 2 * v3 + v4);
+    Xd += dt / 6 * (a1 + 2 * a2 + 2 * a3 + a4);
+    scale = std::max(scale, 0.5 * Xd.dot(ev.M * Xd));
+    bool near_lock = false;
+    for (int b = 0; b < r.num_bodies(); ++b) near_lock |= std::abs(std::cos(X[6 * b + 4])) < 0.2;
+    if (near_lock) break;  // Euler-angle coordinates: stop before gimbal lock
+  }
+  EXPECT_LT(std::abs(energy(X, Xd) - E0), 1e-9 * (std::abs(E0) + scale));
+}
+
 INSTANTIATE_TEST_SUITE_P(Robots, DynamicsOfRobot,
-                         ::testing::Values("dual_stage", "single_stage", "twisted"));
+                         ::testing::Values("dual_stage", "single_stage", "twisted",
+                                           "twisted_offset", "eight_offset"));
 
 TEST(Dynamics, FreeSpinningBodyConservesEnergyAndAngularMomentum) {
   // No cables, no gravity: M X'' + h = 0. RK4 over about 50 revolutions of a body with an
