@@ -138,7 +138,13 @@ def name(request):
 
 
 def test_builtin_robots():
-    assert cablerobot.builtin_robot_names() == ["dual_stage", "single_stage"]
+    assert cablerobot.builtin_robot_names() == [
+        "camera4",
+        "cogiro",
+        "dual_stage",
+        "planar4",
+        "single_stage",
+    ]
     dual = cablerobot.load_robot("dual_stage")
     assert (dual.num_bodies, dual.num_coordinates, dual.num_cables) == (2, 12, 12)
     assert dual.body_names == ["B", "C"]
