@@ -78,7 +78,8 @@ void maps(const char* name, const Eigen::Vector3d& span) {
   // Reference: one model evaluation per pose.
   ModelEvaluation ev = robot.make_workspace();
   double t0 = now_us();
-  for (int i = 0; i < N; ++i) robot.evaluate(poses.row(i).transpose(), Eigen::VectorXd::Zero(n), 0.0, ev);
+  for (int i = 0; i < N; ++i)
+    robot.evaluate(poses.row(i).transpose(), Eigen::VectorXd::Zero(n), 0.0, ev);
   const double evaluate_us = (now_us() - t0) / N;
   WrenchSet set;
   set.payload_max = robot.description().bodies[0].mass;  // payload up to the body's own mass

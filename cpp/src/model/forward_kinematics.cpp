@@ -123,7 +123,8 @@ ForwardKinematicsResult forward_kinematics(const Robot& robot,
     VectorXd start = guess;
     if (s > 0) {
       for (Eigen::Index i = 0; i < n; ++i) {
-        start[i] += (i % 6 < 3 ? options.start_spread_position : options.start_spread_angle) * u(rng);
+        start[i] +=
+            (i % 6 < 3 ? options.start_spread_position : options.start_spread_angle) * u(rng);
       }
     }
     const Attempt a = solve_from(robot, ev, measured, start, options);

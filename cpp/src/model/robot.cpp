@@ -292,7 +292,8 @@ Robot::Robot(RobotDescription description) : description_(std::move(description)
       if (description_.bodies[b].dofs[i]) free_coordinates_.push_back(6 * b + i);
     }
   }
-  if (free_coordinates_.empty()) description_error(description_, "bodies", "no body has a free coordinate (dofs)");
+  if (free_coordinates_.empty())
+    description_error(description_, "bodies", "no body has a free coordinate (dofs)");
   tension_reference_ = tension_lower_.array() + 1.0;
   tension_weights_ = VectorXd::Ones(m);
 }
@@ -479,8 +480,7 @@ void Robot::evaluate(const RefVec& X, const RefVec& Xd, double payload,
       const Matrix3d coupling = -kin.R * s_cross * kin.P;
       out.M.block<3, 3>(6 * b, 6 * b + 3) = coupling;
       out.M.block<3, 3>(6 * b + 3, 6 * b) = coupling.transpose();
-      out.h.segment<3>(6 * b) =
-          kin.R * (kin.omega.cross(kin.omega.cross(s)) + alpha.cross(s));
+      out.h.segment<3>(6 * b) = kin.R * (kin.omega.cross(kin.omega.cross(s)) + alpha.cross(s));
       out.coriolis.block<3, 3>(6 * b, 6 * b + 3) =
           -kin.R * (skew(kin.omega) * s_cross * kin.P + s_cross * kin.Pdot);
       out.D.segment<3>(6 * b + 3) =
@@ -654,8 +654,8 @@ void Robot::forward_dynamics_tensions(ModelEvaluation& ev, const RefVec& T, OutV
   }
 }
 
-TensionStatus Robot::solve_tensions(const char* function, ModelEvaluation& ev,
-                                    TensionMethod method, OutVec tensions) const {
+TensionStatus Robot::solve_tensions(const char* function, ModelEvaluation& ev, TensionMethod method,
+                                    OutVec tensions) const {
   // Solves L^T T = w, w = ev.scratch_n. The unique solution (m = n) and the `nearest`
   // distribution use the column-pivoted QR L P = Q R (R1 its n x n top): R1^T (Q^T T)_top =
   // P^T w fixes the top of Q^T T; its bottom (m > n) is free and is set to that of Q^T T_ref,
@@ -687,9 +687,9 @@ TensionStatus Robot::solve_tensions(const char* function, ModelEvaluation& ev,
   }
   TensionStatus bounded;
   if (m > n && method != TensionMethod::nearest) {
-    bounded = ev.tension_solver.solve(method, ev.L_free, ev.wrench_free, tension_lower_,
-                                      tension_upper_, tension_reference_, tension_weights_,
-                                      tensions);
+    bounded =
+        ev.tension_solver.solve(method, ev.L_free, ev.wrench_free, tension_lower_, tension_upper_,
+                                tension_reference_, tension_weights_, tensions);
     if (bounded.feasible) return bounded;
     // No distribution within the bounds: return the nearest one (below), computed by the QR
     // as for method `nearest` (better conditioned than the solver's normal equations).
@@ -764,9 +764,8 @@ TensionStatus Robot::inverse_dynamics(ModelEvaluation& ev, const RefVec& Xdd, Ou
   return inverse_dynamics(ev, Xdd, description_.tension_method, tensions, torques);
 }
 
-TensionStatus Robot::inverse_dynamics(ModelEvaluation& ev, const RefVec& Xdd,
-                                      TensionMethod method, OutVec tensions,
-                                      OutVec torques) const {
+TensionStatus Robot::inverse_dynamics(ModelEvaluation& ev, const RefVec& Xdd, TensionMethod method,
+                                      OutVec tensions, OutVec torques) const {
   check_workspace("inverse_dynamics", ev);
   require_vector("inverse_dynamics", "Xdd", Xdd, num_coordinates());
   require_size("inverse_dynamics", "tensions", tensions.size(), num_cables());

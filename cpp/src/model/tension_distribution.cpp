@@ -81,14 +81,14 @@ TensionMethod parse_tension_method(const std::string& name, const std::string& w
 
 std::string TensionStatus::describe(const std::vector<std::string>& cable_names) const {
   if (feasible) return "feasible";
-  const std::string cable_name =
-      (cable >= 0 && cable < static_cast<int>(cable_names.size()))
-          ? "cable '" + cable_names[cable] + "'"
-          : "cable " + std::to_string(cable);
+  const std::string cable_name = (cable >= 0 && cable < static_cast<int>(cable_names.size()))
+                                     ? "cable '" + cable_names[cable] + "'"
+                                     : "cable " + std::to_string(cable);
   std::string text = proven ? "no tension distribution within the bounds exists"
                             : std::string("the ") + tension_method_name(method) +
                                   " distribution finds no tensions within the bounds";
-  text += ": " + cable_name + (proven ? " cannot respect " : " gets T = " + number(value) + " N, ") +
+  text += ": " + cable_name +
+          (proven ? " cannot respect " : " gets T = " + number(value) + " N, ") +
           (upper ? "T_max = " : "T_min = ") + number(bound) + " N";
   if (proven) text += " (the nearest distribution gives it " + number(value) + " N)";
   return text;
@@ -131,9 +131,9 @@ TensionDistributor::TensionDistributor(int cables, int coordinates)
       np_(VectorXd::Zero(cables)),
       active_(static_cast<std::size_t>(cables) + 1, 0) {
   if (cables < coordinates || coordinates < 1) {
-    throw std::invalid_argument("TensionDistributor fails: expected cables >= coordinates >= 1, got " +
-                                std::to_string(cables) + " cables and " +
-                                std::to_string(coordinates) + " coordinates");
+    throw std::invalid_argument(
+        "TensionDistributor fails: expected cables >= coordinates >= 1, got " +
+        std::to_string(cables) + " cables and " + std::to_string(coordinates) + " coordinates");
   }
 }
 

@@ -50,15 +50,13 @@ WorkspaceResult analyse_workspace(const Robot& robot, const Eigen::Ref<const Mat
   if (!poses.allFinite()) throw std::invalid_argument(std::string(fn) + "poses are not finite");
   if (!(std::isfinite(wrenches.payload_min) && wrenches.payload_min >= 0.0 &&
         std::isfinite(wrenches.payload_max) && wrenches.payload_max >= wrenches.payload_min)) {
-    throw std::invalid_argument(std::string(fn) +
-                                "expected 0 <= payload_min <= payload_max (kg), got " +
-                                std::to_string(wrenches.payload_min) + " and " +
-                                std::to_string(wrenches.payload_max));
+    throw std::invalid_argument(
+        std::string(fn) + "expected 0 <= payload_min <= payload_max (kg), got " +
+        std::to_string(wrenches.payload_min) + " and " + std::to_string(wrenches.payload_max));
   }
   const int body = wrenches.body < 0 ? robot.description().payload.body : wrenches.body;
   if (body >= robot.num_bodies()) {
-    throw std::invalid_argument(std::string(fn) + "body " + std::to_string(body) +
-                                " out of range");
+    throw std::invalid_argument(std::string(fn) + "body " + std::to_string(body) + " out of range");
   }
   if (!(wrenches.acceleration_box.allFinite() && wrenches.wrench_box.allFinite() &&
         wrenches.acceleration_box.minCoeff() >= 0.0 && wrenches.wrench_box.minCoeff() >= 0.0)) {
@@ -123,8 +121,14 @@ WorkspaceResult analyse_workspace(const Robot& robot, const Eigen::Ref<const Mat
   std::mutex failure_mutex;
 
   auto work = [&]() {
-    Worker wk{robot.make_workspace(), robot.make_workspace(), VectorXd(n), VectorXd(m),
-              VectorXd(n), VectorXd(n), MatrixXd(n, n), MatrixXd(m, nf),
+    Worker wk{robot.make_workspace(),
+              robot.make_workspace(),
+              VectorXd(n),
+              VectorXd(m),
+              VectorXd(n),
+              VectorXd(n),
+              MatrixXd(n, n),
+              MatrixXd(m, nf),
               m > nf ? TensionDistributor(static_cast<int>(m), static_cast<int>(nf))
                      : TensionDistributor(),
               std::vector<Eigen::Vector3d>(static_cast<std::size_t>(interference.num_points()))};
@@ -225,8 +229,9 @@ WorkspaceResult analyse_workspace(const Robot& robot, const Eigen::Ref<const Mat
       }
     }
   };
-  int threads = options.threads > 0 ? options.threads
-                                    : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  int threads = options.threads > 0
+                    ? options.threads
+                    : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   threads = static_cast<int>(std::min<Index>(threads, std::max<Index>(N, 1)));
   if (threads <= 1) {
     work();

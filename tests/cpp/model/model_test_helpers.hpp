@@ -172,15 +172,14 @@ inline std::string with_offset_centres_of_mass(std::string text,
     text.insert(at + 1, "com = " + com + "\n");
   }
   text += "[payload]\nbody = \"" + std::string(coms.size() == 1 ? "C" : "V") +
-          "\"\nposition = " + payload_position +
-          "\ninertia_per_kg = [0.0004, 0.0005, 0.0006]\n";
+          "\"\nposition = " + payload_position + "\ninertia_per_kg = [0.0004, 0.0005, 0.0006]\n";
   return text;
 }
 
 /// The two-body twisted robot with both centres of mass away from the body origins.
 inline std::string twisted_offset_robot_toml() {
-  return with_offset_centres_of_mass(kTwistedRobotToml, {"[0.03, -0.02, 0.05]", "[-0.04, 0.01, -0.06]"},
-                                     "[0.02, -0.03, -0.05]");
+  return with_offset_centres_of_mass(
+      kTwistedRobotToml, {"[0.03, -0.02, 0.05]", "[-0.04, 0.01, -0.06]"}, "[0.02, -0.03, -0.05]");
 }
 
 /// The eight-cable robot with its centre of mass 5 cm above and off its origin (as CoGiRo's).

@@ -254,7 +254,8 @@ TEST_P(DynamicsOfRobot, FreeFallUnderGravityConservesEnergy) {
     for (int b = 0; b < r.num_bodies(); ++b) {
       const Eigen::Matrix3d Rb = testing::reference_rotation(X.segment<3>(6 * b + 3));
       V -= d.bodies[b].mass * d.gravity.dot(X.segment<3>(6 * b) + Rb * d.bodies[b].com);
-      if (b == d.payload.body) V -= payload * d.gravity.dot(X.segment<3>(6 * b) + Rb * d.payload.position);
+      if (b == d.payload.body)
+        V -= payload * d.gravity.dot(X.segment<3>(6 * b) + Rb * d.payload.position);
     }
     return 0.5 * Xd.dot(ev.M * Xd) + V;
   };

@@ -151,7 +151,7 @@ TEST(RobotFile, OptionalTablesHaveDefaults) {
 
 TEST(RobotFile, BuiltInRobots) {
   EXPECT_EQ(builtin_robot_names(), (std::vector<std::string>{"camera4", "cogiro", "dual_stage",
-                                                          "planar4", "single_stage"}));
+                                                             "planar4", "single_stage"}));
   const Robot dual = load_robot("dual_stage");
   EXPECT_EQ(dual.description().source, "built-in robot 'dual_stage'");
   EXPECT_EQ(dual.num_cables(), 12);
@@ -175,10 +175,11 @@ TEST(RobotFile, FilesThatCannotBeRead) {
     load_robot("dual_stag");
     FAIL();
   } catch (const RobotFileError& e) {
-    EXPECT_NE(std::string(e.what()).find("'dual_stag' is neither a built-in robot (camera4, cogiro, "
-                                         "dual_stage, planar4, single_stage) nor an existing "
-                                         "robot file"),
-              std::string::npos)
+    EXPECT_NE(
+        std::string(e.what()).find("'dual_stag' is neither a built-in robot (camera4, cogiro, "
+                                   "dual_stage, planar4, single_stage) nor an existing "
+                                   "robot file"),
+        std::string::npos)
         << e.what();
   }
 }

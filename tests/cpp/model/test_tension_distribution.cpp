@@ -5,8 +5,8 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/QR>
-#include <functional>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <random>
 
@@ -58,7 +58,8 @@ bool brute_force_qp(const MatrixXd& L, const VectorXd& w, const VectorXd& lower,
       const auto cod = A.completeOrthogonalDecomposition();
       const VectorXd s = cod.solve(r);
       if ((A * s - r).norm() <= 1e-9 * (1.0 + r.norm())) {
-        for (int j = 0; j < f; ++j) T[free_idx[j]] = ref[free_idx[j]] + s[j] / std::sqrt(W[free_idx[j]]);
+        for (int j = 0; j < f; ++j)
+          T[free_idx[j]] = ref[free_idx[j]] + s[j] / std::sqrt(W[free_idx[j]]);
         bool ok = true;
         for (int i = 0; i < m; ++i) ok = ok && T[i] >= lower[i] - 1e-9 && T[i] <= upper[i] + 1e-9;
         if (ok) {
@@ -121,7 +122,8 @@ TEST(TensionDistribution, QpMatchesExhaustiveActiveSetEnumeration) {
   for (int trial = 0; trial < 300; ++trial) {
     const Problem p = random_problem(robot, rng, 600.0);
     VectorXd W = VectorXd::Ones(8) + testing::random_vector(8, rng, 0.5).cwiseAbs();
-    const VectorXd ref = lower.array() + 1.0 + 2000.0 * testing::random_vector(8, rng).cwiseAbs().array();
+    const VectorXd ref =
+        lower.array() + 1.0 + 2000.0 * testing::random_vector(8, rng).cwiseAbs().array();
     VectorXd T(8), T_ref(8);
     const TensionStatus status = solver.solve(TensionMethod::qp, p.L, p.w, lower, upper, ref, W, T);
     const bool exists = brute_force_qp(p.L, p.w, lower, upper, ref, W, T_ref);
@@ -183,7 +185,8 @@ TEST(TensionDistribution, ClosedFormIsWithinBoundsAndNeverClaimsMoreThanTheQp) {
         }
       }
       if (fixed == 0) {
-        EXPECT_LT((T - Tq).cwiseAbs().maxCoeff(), 1e-9) << "unclamped closed form = qp around the middle";
+        EXPECT_LT((T - Tq).cwiseAbs().maxCoeff(), 1e-9)
+            << "unclamped closed form = qp around the middle";
       } else {
         ++clamped;
         // Reduced least squares over the free cables.
@@ -266,8 +269,7 @@ TEST(TensionDistribution, RobotFileChoosesMethodAndPerCableBounds) {
   const VectorXd T = robot.static_tensions(robot.home());
   EXPECT_GE(T[0], 150.0 - 1e-9);
   EXPECT_LE(T[0], 4000.0 + 1e-9);
-  EXPECT_THROW(parse_robot_toml(eight_toml() + "[tensions]\nmethod = \"lp\"\n",
-                                "bad"),
+  EXPECT_THROW(parse_robot_toml(eight_toml() + "[tensions]\nmethod = \"lp\"\n", "bad"),
                RobotFileError);
   try {
     parse_robot_toml(eight_toml() + "[tensions]\nmethod = \"lp\"\n", "bad");
@@ -296,7 +298,8 @@ TEST(TensionDistribution, SquareRobotKeepsTheUniqueSolutionAndFlagsItsBounds) {
   Xdd[8] = -15.0;  // C falls faster than gravity
   const auto a = robot.inverse_dynamics(X, VectorXd::Zero(12), Xdd, 0.0, TensionMethod::qp);
   const auto b = robot.inverse_dynamics(X, VectorXd::Zero(12), Xdd, 0.0, TensionMethod::nearest);
-  const auto c = robot.inverse_dynamics(X, VectorXd::Zero(12), Xdd, 0.0, TensionMethod::closed_form);
+  const auto c =
+      robot.inverse_dynamics(X, VectorXd::Zero(12), Xdd, 0.0, TensionMethod::closed_form);
   EXPECT_EQ(a.tensions, b.tensions);
   EXPECT_EQ(a.tensions, c.tensions);
   EXPECT_FALSE(a.status.feasible);
@@ -317,8 +320,9 @@ TEST(TensionDistribution, BadArgumentsAreErrors) {
                std::invalid_argument);
   EXPECT_THROW(solver.solve(TensionMethod::qp, L, VectorXd::Zero(6), 2 * ones, ones, ones, ones, T),
                std::invalid_argument);
-  EXPECT_THROW(solver.solve(TensionMethod::qp, L, VectorXd::Zero(6), ones, 2 * ones, ones, -ones, T),
-               std::invalid_argument);
+  EXPECT_THROW(
+      solver.solve(TensionMethod::qp, L, VectorXd::Zero(6), ones, 2 * ones, ones, -ones, T),
+      std::invalid_argument);
   EXPECT_THROW(TensionDistributor(5, 6), std::invalid_argument);
   EXPECT_THROW(parse_tension_method("simplex", "here"), std::invalid_argument);
 }

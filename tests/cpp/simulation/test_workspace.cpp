@@ -68,7 +68,8 @@ route = ["A4", "O"]
 [limits]
 min_cable_distance = 0.0
 )";
-  text += "min_tension = " + std::to_string(t_min) + "\nmax_tension = " + std::to_string(t_max) + "\n";
+  text +=
+      "min_tension = " + std::to_string(t_min) + "\nmax_tension = " + std::to_string(t_max) + "\n";
   return text;
 }
 

@@ -40,8 +40,8 @@ using OutVec = Eigen::Ref<Eigen::VectorXd>;
 
 /// Tensions and motor torques from inverse dynamics.
 struct InverseDynamicsResult {
-  VectorXd tensions;    ///< T [N], m
-  VectorXd torques;     ///< tau [N m], m
+  VectorXd tensions;     ///< T [N], m
+  VectorXd torques;      ///< tau [N m], m
   TensionStatus status;  ///< whether T respects the bounds; if not, which bound it breaks
 };
 
@@ -86,9 +86,9 @@ struct ModelEvaluation {
   VectorXd scratch_n3;
   VectorXd scratch_n4;
   Eigen::ColPivHouseholderQR<MatrixXd> jacobian_qr;  ///< QR of L for inverse dynamics
-  TensionDistributor tension_solver;  ///< bounded tension distributions (m > n)
-  MatrixXd L_free;                    ///< the columns of L of the free coordinates (m x n_f)
-  VectorXd wrench_free;               ///< the wrench on the free coordinates (n_f)
+  TensionDistributor tension_solver;                 ///< bounded tension distributions (m > n)
+  MatrixXd L_free;       ///< the columns of L of the free coordinates (m x n_f)
+  VectorXd wrench_free;  ///< the wrench on the free coordinates (n_f)
   VectorXd scratch_f2, scratch_f3, scratch_f4;  ///< (n_f)
 };
 
@@ -195,8 +195,8 @@ class Robot {
   TensionStatus static_tensions(ModelEvaluation& ev, TensionMethod method, OutVec tensions) const;
   /// Tensions T with L^T T = wrench at the evaluated X by `method` (the generalised wrench
   /// the cables must produce, n). @throws std::runtime_error as inverse_dynamics.
-  TensionStatus distribute_tensions(ModelEvaluation& ev, const RefVec& wrench,
-                                    TensionMethod method, OutVec tensions) const;
+  TensionStatus distribute_tensions(ModelEvaluation& ev, const RefVec& wrench, TensionMethod method,
+                                    OutVec tensions) const;
   /// Tensions recovered from the motor equation: T = diag(1/r) (tau - j beta'' - c beta').
   VectorXd tensions_from_torques(const RefVec& X, const RefVec& Xd, const RefVec& Xdd,
                                  const RefVec& tau) const;

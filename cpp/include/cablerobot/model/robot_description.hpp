@@ -75,7 +75,7 @@ struct Cable {
 
 /// Limits that a run must respect (docs/simulation.md).
 struct Limits {
-  double min_tension = 0.0;           ///< T_min [N]
+  double min_tension = 0.0;  ///< T_min [N]
   /// T_max [N] of every cable; unset: each cable's static motor limit tau_s / r.
   std::optional<double> max_tension;
   double min_cable_distance = 0.002;  ///< d_min [m], between segments sharing no waypoint
@@ -86,7 +86,7 @@ struct Limits {
 /// own centre) at `position` in the frame of `body` (default the body's origin).
 struct PayloadAttachment {
   int body = 0;
-  Eigen::Vector3d position = Eigen::Vector3d::Zero();  ///< [m], body frame
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();        ///< [m], body frame
   Eigen::Matrix3d inertia_per_kg = Eigen::Matrix3d::Zero();  ///< [m^2], symmetric PSD
 };
 

@@ -96,7 +96,8 @@ class TensionDistributor {
                       const Eigen::Ref<const Eigen::VectorXd>& lower,
                       const Eigen::Ref<const Eigen::VectorXd>& upper,
                       const Eigen::Ref<const Eigen::VectorXd>& reference,
-                      const Eigen::Ref<const Eigen::VectorXd>& weights, Eigen::Ref<Eigen::VectorXd> T);
+                      const Eigen::Ref<const Eigen::VectorXd>& weights,
+                      Eigen::Ref<Eigen::VectorXd> T);
 
  private:
   // T = T0 + W^-1 A^T (A W^-1 A^T)^-1 (w - A T0) over the cables with free_[i] set, the others
@@ -104,7 +105,8 @@ class TensionDistributor {
   bool nearest_free(const Eigen::Ref<const Eigen::MatrixXd>& L,
                     const Eigen::Ref<const Eigen::VectorXd>& w,
                     const Eigen::Ref<const Eigen::VectorXd>& reference,
-                    const Eigen::Ref<const Eigen::VectorXd>& weights, Eigen::Ref<Eigen::VectorXd> T);
+                    const Eigen::Ref<const Eigen::VectorXd>& weights,
+                    Eigen::Ref<Eigen::VectorXd> T);
   TensionStatus closed_form(const Eigen::Ref<const Eigen::MatrixXd>& L,
                             const Eigen::Ref<const Eigen::VectorXd>& w,
                             const Eigen::Ref<const Eigen::VectorXd>& lower,

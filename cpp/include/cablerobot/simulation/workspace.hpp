@@ -27,10 +27,10 @@ struct WrenchSet {
 
 struct WorkspaceOptions {
   TensionMethod method = TensionMethod::qp;  ///< the qp is exact; closed_form may miss poses
-  bool capacity = true;            ///< compute the static payload capacity
-  double capacity_max = 1000.0;    ///< [kg] the search stops there
-  double capacity_tolerance = 1e-3;  ///< [kg] bisection tolerance
-  int threads = 0;                 ///< 0: std::thread::hardware_concurrency()
+  bool capacity = true;                      ///< compute the static payload capacity
+  double capacity_max = 1000.0;              ///< [kg] the search stops there
+  double capacity_tolerance = 1e-3;          ///< [kg] bisection tolerance
+  int threads = 0;                           ///< 0: std::thread::hardware_concurrency()
   /// Set to true (from another thread) to stop early: analyse_workspace then throws
   /// WorkspaceCancelled within one pose per thread.
   const std::atomic<bool>* cancel = nullptr;
@@ -41,7 +41,8 @@ struct WorkspaceResult {
   Eigen::VectorXi wrench_feasible;    ///< 1 if every vertex of the wrench set is feasible
   Eigen::VectorXi wrench_closure;     ///< 1 if the cables alone can produce every wrench
   Eigen::VectorXi interference_free;  ///< 1 if no two cable segments are closer than d_min
-  Eigen::VectorXi valid;              ///< 0 where the model cannot be evaluated (zero-length segment, singular L)
+  Eigen::VectorXi
+      valid;  ///< 0 where the model cannot be evaluated (zero-length segment, singular L)
   /// Static payload capacity [kg]: the largest p <= capacity_max with the set for payloads
   /// [0, p] (and the boxes) feasible; 0 where not even p = 0 is; NaN if not computed.
   Eigen::VectorXd capacity;
@@ -58,7 +59,8 @@ class WorkspaceCancelled : public std::runtime_error {
 /// Analyses every row of `poses` (N x n, n the robot's coordinates).
 /// @throws std::invalid_argument for bad sizes or options (the message names them),
 ///         WorkspaceCancelled if `cancel` was set.
-WorkspaceResult analyse_workspace(const Robot& robot, const Eigen::Ref<const Eigen::MatrixXd>& poses,
+WorkspaceResult analyse_workspace(const Robot& robot,
+                                  const Eigen::Ref<const Eigen::MatrixXd>& poses,
                                   const WrenchSet& wrenches, const WorkspaceOptions& options = {});
 
 }  // namespace cablerobot
