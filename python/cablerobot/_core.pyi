@@ -214,3 +214,53 @@ def sdre_matrices(
     robot: Robot, x: npt.ArrayLike, payload: float = ..., gravity_factor_min_height: float = ...
 ) -> Tuple[np.ndarray, np.ndarray]: ...
 def sample_column_names(robot: Robot) -> List[str]: ...
+
+# ---- toolkit (bindings/toolkit.cpp) ----------------------------------------------------
+def tension_bounds(robot: Robot) -> Tuple[np.ndarray, np.ndarray]: ...
+def tension_method(robot: Robot) -> str: ...
+def free_coordinates(robot: Robot) -> List[int]: ...
+def distribute_tensions(
+    robot: Robot, X: npt.ArrayLike, wrench: npt.ArrayLike, method: str = ...
+) -> Tuple[np.ndarray, Dict[str, Any]]: ...
+def inverse_dynamics_status(
+    robot: Robot,
+    X: npt.ArrayLike,
+    Xd: npt.ArrayLike,
+    Xdd: npt.ArrayLike,
+    payload: float = ...,
+    method: str = ...,
+) -> Tuple[np.ndarray, np.ndarray, Dict[str, Any]]: ...
+def solve_distribution(
+    method: str,
+    L: npt.ArrayLike,
+    w: npt.ArrayLike,
+    lower: npt.ArrayLike,
+    upper: npt.ArrayLike,
+    reference: npt.ArrayLike,
+    weights: npt.ArrayLike,
+) -> Tuple[np.ndarray, bool, int, bool, bool, str]: ...
+def forward_kinematics(
+    robot: Robot,
+    lengths: npt.ArrayLike,
+    guess: npt.ArrayLike,
+    max_iterations: int = ...,
+    tolerance: float = ...,
+    starts: int = ...,
+    spread_position: float = ...,
+    spread_angle: float = ...,
+    seed: int = ...,
+) -> Dict[str, Any]: ...
+def analyse_workspace(
+    robot: Robot,
+    poses: npt.ArrayLike,
+    payload_min: float = ...,
+    payload_max: float = ...,
+    body: int = ...,
+    acceleration_box: npt.ArrayLike = ...,
+    wrench_box: npt.ArrayLike = ...,
+    method: str = ...,
+    capacity: bool = ...,
+    capacity_max: float = ...,
+    capacity_tolerance: float = ...,
+    threads: int = ...,
+) -> Dict[str, Any]: ...

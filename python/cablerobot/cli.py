@@ -6,6 +6,8 @@
     cablerobot dlcc [--robot R] [--controller C] [--unknown-payload | --model-payload KG]
                     [--constraints LIST] [--max-error M] [--tolerance KG] ... [--json] [--quiet]
     cablerobot paper --out DIR [--jobs N] [--only STUDY,...] [--quiet]
+    cablerobot workspace ROBOT --slice z=VALUE [--range x=LO:HI ...] --out DIR
+    cablerobot import caspr BODIES.xml CABLES.xml --out ROBOT.toml
 
 Without options ``simulate`` and ``dlcc`` use the paper's section 7 path (C on the 5 cm
 circle at z = -0.45 m, 20 s) with the middle platform B fixed 0.20 m below A, and SDRE.
@@ -321,6 +323,49 @@ def build_parser() -> argparse.ArgumentParser:
         help="tolerance of the DLCC searches [kg] (default 0.01)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    # Workspace maps and CASPR import (docs/workspace.md, docs/caspr-import.md).
+    p = sub.add_parser(
+        "workspace",
+        help="wrench-feasible workspace and static capacity map of a 2-D slice",
+        description="Classify a 2-D slice of poses of one body (wrench-feasible for gravity "
+        "with a payload range, wrench-closure, interference-free) and map the static payload "
+        "capacity; writes map.npz, map.png and summary.json into DIR.",
+    )
+    p.add_argument("robot", metavar="ROBOT", help="built-in robot name or robot file (.toml)")
+    p.add_argument(
+        "--slice", action="append", metavar="COORD=VALUE", help="fix a coordinate (repeatable)"
+    )
+    p.add_argument(
+        "--range", action="append", metavar="COORD=LO:HI", help="vary a coordinate over [LO, HI]"
+    )
+    p.add_argument("--body", default=None, help="the body analysed (default: the payload body)")
+    p.add_argument("--resolution", type=_jobs, default=41, help="points per axis (default 41)")
+    p.add_argument(
+        "--payload", type=_non_negative, default=0.0, help="payload range 0..KG to hold [kg]"
+    )
+    p.add_argument(
+        "--capacity-max", type=_positive, default=1000.0, help="capacity search limit [kg]"
+    )
+    p.add_argument(
+        "--method",
+        choices=("qp", "closed_form", "nearest"),
+        default=None,
+        help="tension distribution (default: the robot's)",
+    )
+    p.add_argument("--threads", type=_jobs, default=None, help="threads (default: all CPUs)")
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+
+    p = sub.add_parser(
+        "import",
+        help="convert another tool's robot model to a robot file",
+        description="Convert a CASPR model (bodies and cables XML files) to a robot file.",
+    )
+    p.add_argument("format", choices=("caspr",), help="the model format (caspr)")
+    p.add_argument("bodies", metavar="BODIES.xml")
+    p.add_argument("cables", metavar="CABLES.xml")
+    p.add_argument("--cable-set", default=None, help="cable set id (default: the file's default)")
+    p.add_argument("--out", required=True, metavar="ROBOT.toml", help="robot file to write")
     return parser
 
 
@@ -648,7 +693,28 @@ def _cmd_paper(args) -> int:
     return 0
 
 
-_COMMANDS = {"check": _cmd_check, "simulate": _cmd_simulate, "dlcc": _cmd_dlcc, "paper": _cmd_paper}
+def _cmd_workspace(args) -> int:
+    from . import workspace
+
+    return workspace.run_cli(args)
+
+
+def _cmd_import(args) -> int:
+    from . import caspr
+
+    caspr.import_caspr(args.bodies, args.cables, out=args.out, cable_set=args.cable_set)
+    print(f"wrote {args.out}")
+    return 0
+
+
+_COMMANDS = {
+    "check": _cmd_check,
+    "simulate": _cmd_simulate,
+    "dlcc": _cmd_dlcc,
+    "paper": _cmd_paper,
+    "workspace": _cmd_workspace,
+    "import": _cmd_import,
+}
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:

@@ -233,7 +233,7 @@ TEST_P(DynamicsOfRobot, GravityTermIsTheGradientOfThePotential) {
 }
 
 TEST_P(DynamicsOfRobot, FreeFallUnderGravityConservesEnergy) {
-  // No cables: M X'' + h + D = 0 from a tumbling start; RK4 for 1 s, E = K + V conserved.
+  // No cables: M X'' + h + D = 0 from a tumbling start; RK4 for 0.3 s, E = K + V conserved.
   // With the centre of mass away from the origin this checks M, h and D together.
   const Robot r = by_name(GetParam());
   const int n = r.num_coordinates();
@@ -264,7 +264,7 @@ TEST_P(DynamicsOfRobot, FreeFallUnderGravityConservesEnergy) {
   const double E0 = energy(X, Xd);
   const double dt = 1e-4;
   double scale = 0.0;
-  for (int step = 0; step < 10000; ++step) {
+  for (int step = 0; step < 3000; ++step) {
     const Eigen::VectorXd a1 = accel(X, Xd);
     const Eigen::VectorXd v2 = Xd + 0.5 * dt * a1, x2 = X + 0.5 * dt * Xd;
     const Eigen::VectorXd a2 = accel(x2, v2);

@@ -1,0 +1,160 @@
+"""CASPR import: a CASPR-format model written for the tests with CoGiRo's published numbers
+(tests/python/data/caspr) gives the cable lengths and Jacobian of an independent computation
+from the XML's numbers (CASPR's rotation R = Rx(a) Ry(b) Rz(g), point positions p + R r, finite
+differences); orientation and attachment-reference conversions; refusals name the element;
+the CLI writes a loadable robot file."""
+
+from __future__ import annotations
+
+import math
+import os
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import cablerobot
+import numpy as np
+import pytest
+from cablerobot import caspr, tensions
+from cablerobot.cli import main
+
+DATA = os.path.join(os.path.dirname(__file__), "data", "caspr")
+BODIES = os.path.join(DATA, "CoGiRo_bodies.xml")
+CABLES = os.path.join(DATA, "CoGiRo_cables.xml")
+
+
+def _rot(axis, a):
+    c, s = math.cos(a), math.sin(a)
+    if axis == "x":
+        return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+    if axis == "y":
+        return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+
+
+def _xml_model(bodies_path, cables_path):
+    """The XML's numbers, read here with no help from the importer."""
+    link = ET.parse(bodies_path).getroot().find("links/link_rigid")
+    q = [float(v) for v in link.find("joint").get("q_initial").split()]
+    com = np.array([float(v) for v in link.find("physical/com_location").text.split()])
+    cables = []
+    for cable in ET.parse(cables_path).getroot().find("cable_set"):
+        ref = cable.get("attachment_reference")
+        a, b = cable.findall("attachments/attachment")
+        A = np.array([float(v) for v in a.find("location").text.split()])
+        r = np.array([float(v) for v in b.find("location").text.split()])
+        cables.append((A, r + com if ref == "com" else r))
+    return q, cables
+
+
+def _caspr_lengths(q, cables):
+    R = _rot("x", q[3]) @ _rot("y", q[4]) @ _rot("z", q[5])
+    p = np.array(q[:3])
+    return np.array([np.linalg.norm(p + R @ r - A) for A, r in cables])
+
+
+def _our_lengths(X, cables):
+    # this project's convention, written independently: R = Rz(phi) Ry(theta) Rx(psi)
+    R = _rot("z", X[5]) @ _rot("y", X[4]) @ _rot("x", X[3])
+    return np.array([np.linalg.norm(X[:3] + R @ r - A) for A, r in cables])
+
+
+def _check_against_xml(robot, bodies_path, cables_path):
+    q, cables = _xml_model(bodies_path, cables_path)
+    X = np.asarray(robot.home, dtype=float)
+    # the same lengths at the initial pose: the orientation conversion keeps the matrix
+    np.testing.assert_allclose(
+        robot.cable_lengths(X), _caspr_lengths(q, cables), rtol=0, atol=1e-12
+    )
+    rng = np.random.default_rng(3)
+    for _ in range(10):
+        Y = X + rng.uniform(-0.5, 0.5, 6) * np.array([4, 3, 1, 0.4, 0.4, 0.4])
+        np.testing.assert_allclose(
+            robot.cable_lengths(Y), _our_lengths(Y, cables), rtol=0, atol=1e-12
+        )
+        eps = 1e-6
+        J = np.column_stack(
+            [
+                (_our_lengths(Y + eps * e, cables) - _our_lengths(Y - eps * e, cables)) / (2 * eps)
+                for e in np.eye(6)
+            ]
+        )
+        np.testing.assert_allclose(robot.cable_jacobian(Y), J, rtol=0, atol=1e-8)
+
+
+def test_cogiro_from_caspr_files_matches_the_xml_numbers(tmp_path):
+    out = tmp_path / "cogiro.toml"
+    caspr.import_caspr(BODIES, CABLES, out=str(out))
+    robot = cablerobot.load_robot(str(out))
+    assert (robot.num_bodies, robot.num_cables) == (1, 8)
+    _check_against_xml(robot, BODIES, CABLES)
+    lo, hi = tensions.tension_bounds(robot)
+    np.testing.assert_array_equal(lo, 100.0)
+    np.testing.assert_array_equal(hi, 5000.0)
+    # the built-in cogiro is the same robot (same lengths at random poses)
+    builtin = cablerobot.load_robot("cogiro")
+    np.testing.assert_allclose(
+        builtin.cable_lengths(robot.home), robot.cable_lengths(robot.home), atol=1e-12
+    )
+    np.testing.assert_allclose(
+        builtin.mass_matrix(robot.home), robot.mass_matrix(robot.home), atol=1e-9
+    )
+
+
+def test_euler_angles_and_com_references_are_converted(tmp_path):
+    text = (
+        Path(BODIES)
+        .read_text()
+        .replace('q_initial="0 0 2.0 0 0 0"', 'q_initial="0.3 -0.2 2.5 0.2 -0.1 0.35"')
+    )
+    bodies = tmp_path / "b.xml"
+    bodies.write_text(text)
+    cables_text = (
+        Path(CABLES)
+        .read_text()
+        .replace('attachment_reference="joint"', 'attachment_reference="com"')
+    )
+    cables = tmp_path / "c.xml"
+    cables.write_text(cables_text)
+    out = tmp_path / "r.toml"
+    caspr.import_caspr(str(bodies), str(cables), out=str(out))
+    robot = cablerobot.load_robot(str(out))
+    _check_against_xml(robot, str(bodies), str(cables))
+    psi, theta, phi = caspr.caspr_euler_xyz_to_rpy(0.2, -0.1, 0.35)
+    R1 = _rot("x", 0.2) @ _rot("y", -0.1) @ _rot("z", 0.35)
+    R2 = _rot("z", phi) @ _rot("y", theta) @ _rot("x", psi)
+    np.testing.assert_allclose(R1, R2, atol=1e-14)
+
+
+@pytest.mark.parametrize(
+    "old,new,element",
+    [
+        ("<num>0</num>", "<num>2</num>", "<parent><num>2</num>"),
+        ('type="SPATIAL_EULER_XYZ"', 'type="S_EULER_XYZ"', 'joint type="S_EULER_XYZ"'),
+        ("link_rigid", "link_flexible", "<link_flexible"),
+    ],
+)
+def test_inexpressible_bodies_are_refused_naming_the_element(tmp_path, old, new, element):
+    bodies = tmp_path / "b.xml"
+    bodies.write_text(Path(BODIES).read_text().replace(old, new, 2 if old == "link_rigid" else 1))
+    with pytest.raises(caspr.CasprImportError, match=element.replace("<", ".").replace('"', ".")):
+        caspr.read_caspr(str(bodies), CABLES)
+
+
+def test_inexpressible_cables_are_refused_naming_the_element(tmp_path):
+    cables = tmp_path / "c.xml"
+    cables.write_text(Path(CABLES).read_text().replace("cable_ideal", "cable_vsd", 2))
+    with pytest.raises(caspr.CasprImportError, match=r'<cable_vsd name="cable 1">'):
+        caspr.read_caspr(BODIES, str(cables))
+    cables.write_text(Path(CABLES).read_text().replace("<link>1</link>", "<link>4</link>", 1))
+    with pytest.raises(caspr.CasprImportError, match=r"<link>4</link>: no such link"):
+        caspr.read_caspr(BODIES, str(cables))
+    with pytest.raises(caspr.CasprImportError, match="cable_set"):
+        caspr.read_caspr(BODIES, CABLES, cable_set="other")
+
+
+def test_cli_import(tmp_path, capsys):
+    out = tmp_path / "robot.toml"
+    assert main(["import", "caspr", BODIES, CABLES, "--out", str(out)]) == 0
+    assert cablerobot.load_robot(str(out)).num_cables == 8
+    assert main(["import", "caspr", BODIES, str(tmp_path / "missing.xml"), "--out", str(out)]) == 2
+    assert "missing.xml" in capsys.readouterr().err
