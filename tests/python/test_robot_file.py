@@ -157,7 +157,7 @@ CASES = [
         "unknown body key",
         "mass = 0.5",
         "mas = 0.5",
-        "my.toml:7: bodies 'B'.mas: unknown key; did you mean 'mass'? (allowed here: name, mass, inertia, home)",
+        "my.toml:7: bodies 'B'.mas: unknown key; did you mean 'mass'? (allowed here: name, mass, inertia, home, com, dofs)",
     ),
     ("unknown motor key", "damping = 0.02", "dampling = 0.02", "motor.dampling: unknown key"),
     (
