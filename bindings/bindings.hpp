@@ -8,5 +8,6 @@ namespace cablerobot::bindings {
 void bind_model(pybind11::module_& m);
 void bind_solvers(pybind11::module_& m);
 void bind_simulation(pybind11::module_& m);
+void bind_capacity(pybind11::module_& m);
 
 }  // namespace cablerobot::bindings

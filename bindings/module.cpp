@@ -14,4 +14,5 @@ PYBIND11_MODULE(_core, m) {
   cablerobot::bindings::bind_model(m);
   cablerobot::bindings::bind_solvers(m);
   cablerobot::bindings::bind_simulation(m);
+  cablerobot::bindings::bind_capacity(m);
 }

@@ -137,6 +137,13 @@ def _add_path(p):
         help="with --middle follow: B's x,y = scale * C's x,y + offset (default 1)",
     )
     g.add_argument(
+        "--middle-file",
+        default=None,
+        metavar="CSV",
+        help="B's path from a CSV file (rows t, x, y, z, psi, theta, phi; e.g. the "
+        "middle_path.csv of cablerobot optimize middle-path); replaces --middle",
+    )
+    g.add_argument(
         "--path-duration",
         type=_positive,
         default=20.0,
@@ -321,6 +328,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="tolerance of the DLCC searches [kg] (default 0.01)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    from cablerobot.optimize_cli import add_parser as add_optimize_parser
+
+    add_optimize_parser(sub)  # cablerobot optimize middle-path / design (optimize_cli.py)
     return parser
 
 
@@ -340,6 +351,14 @@ def _load_robot(spec: str):
 def _trajectory(args, robot):
     import cablerobot
 
+    if getattr(args, "middle_file", None):
+        from cablerobot.optimize import read_middle_csv
+
+        return cablerobot.paper_path(
+            rotation=args.rotation,
+            middle=read_middle_csv(args.middle_file),
+            duration=args.path_duration,
+        )
     return cablerobot.paper_path(
         rotation=args.rotation,
         middle=args.middle,
@@ -367,7 +386,7 @@ def _path_dict(args) -> dict:
     return {
         "name": "paper_path",
         "rotation": args.rotation,
-        "middle": args.middle,
+        "middle": args.middle if not getattr(args, "middle_file", None) else args.middle_file,
         "middle_offset": list(args.middle_offset),
         "middle_scale": args.middle_scale,
         "duration": args.path_duration,
@@ -648,7 +667,14 @@ def _cmd_paper(args) -> int:
     return 0
 
 
+def _cmd_optimize(args) -> int:
+    from cablerobot.optimize_cli import run
+
+    return run(args)
+
+
 _COMMANDS = {"check": _cmd_check, "simulate": _cmd_simulate, "dlcc": _cmd_dlcc, "paper": _cmd_paper}
+_COMMANDS["optimize"] = _cmd_optimize
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:

@@ -32,6 +32,8 @@ from typing import Any, Callable, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
+from cablerobot.capacity import dlcc_first_guess
+
 __all__ = [
     "CONSTRAINTS",
     "ConstraintSet",
@@ -956,8 +958,13 @@ def find_dlcc(
     # 2. probe and first guess: C_a, C_p (Eqs. 27-28). If the probe already fails (and stopped
     #    at its violation), interpolate between it and the no-load run instead.
     m1 = settings.probe_payload
-    ok1, checks1, run1 = run(m1, "probe")
-    if ok1:
+    # The closed-form capacity of a perfectly tracking controller (cablerobot.capacity)
+    # replaces the probe where it applies (docs/capacity.md); the runs below verify it.
+    fast = None if simulator is not None else dlcc_first_guess(robot, trajectory, settings)
+    ok1, checks1, run1 = (True, None, None) if fast is not None else run(m1, "probe")
+    if fast is not None:
+        guess = fast
+    elif ok1:
         guess = _first_guess(run0, run1, m1, checks0, checks1, limits)
     else:
         guess = _prediction(runs, lo, hi, constraints, limits, tol)

@@ -1,0 +1,500 @@
+"""``cablerobot optimize middle-path`` and ``cablerobot optimize design`` (docs/optimize.md).
+
+The command line registers :func:`add_parser` and calls :func:`run`; everything the commands
+compute is in :mod:`cablerobot.optimize`, the figures are drawn here.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Dict, Optional, Sequence
+
+import numpy as np
+
+from cablerobot.capacity import PathCapacity, path_capacity
+from cablerobot.model import Robot, load_robot
+from cablerobot.optimize import (
+    DesignSpec,
+    MiddlePathSpec,
+    OptimizationResult,
+    OptimizerSettings,
+    Progress,
+    Verification,
+    optimize_design,
+    optimize_middle_path,
+    read_design_bounds,
+    verify,
+    write_atomic,
+)
+from cablerobot.trajectories import PaperPath, paper_path
+
+__all__ = ["add_parser", "run", "middle_path_report", "design_report"]
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return value
+
+
+def _number(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return value
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--robot", default="dual_stage", metavar="ROBOT", help="built-in name or robot file"
+    )
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    p.add_argument("--seed", type=_positive_int, default=1, help="CMA-ES seed (default 1)")
+    p.add_argument(
+        "--max-evaluations",
+        type=_positive_int,
+        default=1500,
+        help="candidates rated at most (default 1500)",
+    )
+    p.add_argument(
+        "--workers", type=_positive_int, default=2, help="processes rating candidates (default 2)"
+    )
+    p.add_argument(
+        "--min-height",
+        type=_number,
+        default=0.05,
+        help="B's lowest allowed height above C [m] (default 0.05)",
+    )
+    p.add_argument(
+        "--no-verify",
+        action="store_true",
+        help="skip the closed-loop DLCC of the optimum (and of the references)",
+    )
+    p.add_argument("--rotation", action="store_true", help="C's path with psi_C (Eqs. 29-30)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--quiet", action="store_true", help="no progress output")
+
+
+def add_parser(sub: Any) -> None:
+    """Register ``optimize`` with its two subcommands on the ``cablerobot`` parser."""
+    p = sub.add_parser(
+        "optimize",
+        help="the middle platform's path or the robot's design that maximise the capacity",
+        description="Optimise B's path (middle-path) or the geometry (design) for the "
+        "closed-form capacity along the paper's path (CMA-ES), then verify the optimum "
+        "with the closed-loop DLCC (docs/optimize.md).",
+    )
+    what = p.add_subparsers(dest="optimize_what", metavar="WHAT", parser_class=type(p))
+    what.required = True
+    m = what.add_parser(
+        "middle-path",
+        help="B's path along C's (Fourier offsets in the path phase)",
+        description="Optimise B's pose along the paper's path; write B's path (CSV for "
+        "simulate/dlcc --middle-file and cablerobot-run), a scenario file, figures and a table.",
+    )
+    _common(m)
+    m.add_argument(
+        "--harmonics", type=int, default=1, help="Fourier harmonics per coordinate (default 1)"
+    )
+    d = what.add_parser(
+        "design",
+        help="ring radii, anchor angles and B's home height within bounds from a file",
+        description="Optimise the geometry within the bounds of a TOML file; write the new "
+        "robot file, figures and a table.",
+    )
+    _common(d)
+    d.add_argument("--bounds", required=True, metavar="FILE", help="TOML file with [bounds]")
+    d.add_argument(
+        "--middle",
+        choices=("fixed", "follow"),
+        default="fixed",
+        help="B's motion on the path: fixed at its home (default) or following C",
+    )
+    d.add_argument(
+        "--middle-offset",
+        nargs=3,
+        type=_number,
+        metavar=("X", "Y", "Z"),
+        default=(0.0, 0.0, -0.40),
+        help="with --middle follow: B's offset (default 0 0 -0.40)",
+    )
+
+
+class _Reporter:
+    def __init__(self, quiet: bool, prefix: str) -> None:
+        self.quiet = quiet
+        self.prefix = prefix
+        self.last = 0.0
+
+    def __call__(self, p: Progress) -> None:
+        now = time.perf_counter()
+        if self.quiet or (now - self.last < 1.0 and p.evaluations < p.max_evaluations):
+            return
+        self.last = now
+        best = "none admissible" if math.isnan(p.best_kg) else f"{p.best_kg:.3f} kg"
+        print(
+            f"{self.prefix}: {p.evaluations}/{p.max_evaluations} evaluations, best {best}, "
+            f"{p.elapsed:.0f} s, ETA <= {p.eta:.0f} s",
+            file=sys.stderr,
+            flush=True,
+        )
+
+    def note(self, text: str) -> None:
+        if not self.quiet:
+            print(f"{self.prefix}: {text}", file=sys.stderr, flush=True)
+
+
+# --------------------------------------------------------------------------------------
+# Figures
+# --------------------------------------------------------------------------------------
+def _save(fig: Any, path: Path) -> None:
+    import io
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=120)
+    write_atomic(path, buf.getvalue())
+
+
+def _figure(width: float, height: float, nrows: int = 1, ncols: int = 1, **kw: Any) -> Any:
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(width, height), layout="constrained")
+    return fig, fig.subplots(nrows, ncols, squeeze=False, **kw)
+
+
+def plot_middle_path_3d(robot: Robot, paths: Dict[str, PaperPath]) -> Any:
+    """B's and C's paths in 3-D, with A's anchors."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(7, 6), layout="constrained")
+    ax = fig.add_subplot(projection="3d")
+    ee = robot.end_effector
+    mid = 1 - ee
+    styles = {"B fixed": "tab:gray", "B follows C": "tab:orange", "B optimised": "tab:blue"}
+    t = np.linspace(0, next(iter(paths.values())).duration, 801)
+    for label, path in paths.items():
+        X = np.asarray(path.evaluate(t, robot)[0])
+        ax.plot(*X[:, 6 * mid : 6 * mid + 3].T, color=styles.get(label, "k"), label=label)
+        if label == "B optimised":
+            ax.plot(*X[:, 6 * ee : 6 * ee + 3].T, color="black", linestyle=":", label="C")
+    home = robot.home
+    pts = robot.cable_points(home)
+    ground = np.array([p[:, 0] for p in pts])
+    ax.scatter(*ground.T, color="crimson", marker="^", label="A (winches)")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+    ax.set_title("middle platform B along C's path")
+    ax.legend(fontsize=8)
+    return fig
+
+
+def plot_middle_path_time(robot: Robot, path: PaperPath, spec: MiddlePathSpec) -> Any:
+    """B's coordinates relative to C (positions) and B's angles over time."""
+    fig, axes = _figure(8, 5.5, 2, 1, sharex=True)
+    t = np.linspace(0, path.duration, 2001)
+    X = np.asarray(path.evaluate(t, robot)[0])
+    ee, mid = robot.end_effector, 1 - robot.end_effector
+    rel = X[:, 6 * mid : 6 * mid + 3] - X[:, 6 * ee : 6 * ee + 3]
+    for j, name in enumerate(("x", "y", "z")):
+        axes[0, 0].plot(t, 1e3 * rel[:, j], label=f"{name}_B - {name}_C")
+    axes[0, 0].axhline(1e3 * spec.min_height_above, color="crimson", linestyle="--", lw=1.2,
+                       label="min height above C")
+    axes[0, 0].set_ylabel("[mm]")
+    axes[0, 0].legend(fontsize=8, ncol=4)
+    for j, name in enumerate(("psi", "theta", "phi")):
+        axes[1, 0].plot(t, np.degrees(X[:, 6 * mid + 3 + j]), label=f"{name}_B")
+    axes[1, 0].set_ylabel("[deg]")
+    axes[1, 0].set_xlabel("t [s]")
+    axes[1, 0].legend(fontsize=8, ncol=3)
+    axes[0, 0].set_title("optimised middle path: B relative to C, and B's orientation")
+    return fig
+
+
+def plot_torque_margins(robot: Robot, capacities: Dict[str, PathCapacity]) -> Any:
+    """Per-motor torque margin env - |tau| along each path at its own capacity."""
+    import matplotlib
+
+    n = len(capacities)
+    fig, axes = _figure(9, 2.6 * n, n, 1, sharex=True)
+    cmap = matplotlib.colormaps["tab20"]
+    for ax, (label, cap) in zip(axes[:, 0], capacities.items()):
+        mg = cap.margins
+        assert mg is not None
+        for i, name in enumerate(robot.cable_names):
+            ax.plot(mg.t, mg.torque_margin[:, i], color=cmap(i % 20), lw=1, label=name)
+        ax.axhline(0.0, color="crimson", linestyle="--", lw=1.2)
+        b = cap.binding
+        ax.set_title(
+            f"{label}: {cap.payload_kg:.2f} kg, binding motor {b.index} ({b.name}) at "
+            f"t = {b.time:.2f} s",
+            fontsize=9,
+        )
+        ax.set_ylabel("env - |tau| [N m]")
+    axes[-1, 0].set_xlabel("t [s]")
+    axes[-1, 0].legend(fontsize=7, ncol=6, loc="upper center", bbox_to_anchor=(0.5, -0.35))
+    return fig
+
+
+def plot_convergence(results: Dict[str, OptimizationResult]) -> Any:
+    fig, axes = _figure(6, 3.5)
+    for label, r in results.items():
+        h = np.array(r.history, dtype=float)
+        axes[0, 0].plot(h[:, 0], h[:, 1], label=label)
+    axes[0, 0].set_xlabel("evaluations")
+    axes[0, 0].set_ylabel("best capacity [kg]")
+    axes[0, 0].legend(fontsize=8)
+    axes[0, 0].set_title("CMA-ES: best admissible capacity so far")
+    return fig
+
+
+# --------------------------------------------------------------------------------------
+# Reports
+# --------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Row:
+    label: str
+    capacity_kg: float
+    binding: str
+    dlcc_kg: Optional[float]
+    dlcc_binding: str
+
+
+def _row(label: str, cap: PathCapacity, ver: Optional[Verification]) -> Row:
+    if ver is None:
+        return Row(label, cap.payload_kg, cap.binding.describe(), None, "")
+    b = ver.dlcc.binding
+    return Row(
+        label,
+        cap.payload_kg,
+        cap.binding.describe(),
+        float(ver.dlcc.payload_kg),
+        b.describe() if b is not None else ver.dlcc.status,
+    )
+
+
+def _table(rows: Sequence[Row]) -> str:
+    lines = [
+        "| path | fast capacity [kg] | binding (fast) | closed-loop DLCC, SDRE [kg] | binding (closed loop) |",
+        "|---|---:|---|---:|---|",
+    ]
+    for r in rows:
+        dl = "-" if r.dlcc_kg is None else f"{r.dlcc_kg:.3f}"
+        lines.append(
+            f"| {r.label} | {r.capacity_kg:.3f} | {r.binding} | {dl} | {r.dlcc_binding} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def _middle_csv(t: np.ndarray, B: np.ndarray) -> str:
+    rows = ["# B's path (middle platform): t [s], x, y, z [m], psi, theta, phi [rad]",
+            "t,x,y,z,psi,theta,phi"]
+    for ti, b in zip(t, B):
+        rows.append(",".join(f"{v:.17g}" for v in (ti, *b)))
+    return "\n".join(rows) + "\n"
+
+
+def _scenario(robot_spec: str, spec: MiddlePathSpec) -> str:
+    return (
+        "# cablerobot-run scenario: the optimised middle path (B from middle_path.csv)\n"
+        "[controller]\ntype = \"sdre\"\n\n"
+        "[trajectory]\ntype = \"paper_path\"\n"
+        f"rotation = {'true' if spec.rotation else 'false'}\n"
+        "middle = \"samples\"\nmiddle_file = \"middle_path.csv\"\nboundary = \"clamped\"\n"
+        f"duration = {spec.duration!r}\n"
+    )
+
+
+def _cap_at_1ms(robot: Robot, path: Any) -> PathCapacity:
+    return path_capacity(robot, path, margins=True)
+
+
+def middle_path_report(args: argparse.Namespace) -> Dict[str, Any]:
+    out = Path(args.out)
+    robot = load_robot(args.robot)
+    rep = _Reporter(args.quiet or args.json, "optimize middle-path")
+    spec = MiddlePathSpec(
+        rotation=bool(args.rotation), harmonics=int(args.harmonics),
+        min_height_above=float(args.min_height),
+    )
+    settings = OptimizerSettings(
+        seed=args.seed, max_evaluations=args.max_evaluations, workers=args.workers
+    )
+    t0 = time.perf_counter()
+    res = optimize_middle_path(robot, spec, settings, progress=rep)
+    t_opt = time.perf_counter() - t0
+    best_path = spec.trajectory(res.parameters, robot)
+    follow_z = spec.center[2] + max(spec.min_height_above, spec.constant_bounds[2][0])
+    references = {
+        "B fixed 0.20 m below A": paper_path(rotation=spec.rotation),
+        f"B follows C {100 * (follow_z - spec.center[2]):.0f} cm above": paper_path(
+            rotation=spec.rotation, middle="follow", middle_offset=(0.0, 0.0, follow_z)
+        ),
+    }
+    paths = {**references, "B optimised": best_path}
+    caps = {k: _cap_at_1ms(robot, p) for k, p in paths.items()}
+    vers: Dict[str, Optional[Verification]] = {k: None for k in paths}
+    t_verify = 0.0
+    if not args.no_verify:
+        for k, p in paths.items():
+            rep.note(f"closed-loop DLCC of '{k}' (SDRE, every constraint)")
+            t1 = time.perf_counter()
+            vers[k] = verify(robot, p)
+            if k == "B optimised":
+                t_verify = time.perf_counter() - t1
+    rows = [_row(k, caps[k], vers[k]) for k in paths]
+
+    t, B = spec.middle_samples(res.parameters, robot)
+    write_atomic(out / "middle_path.csv", _middle_csv(t, B))
+    write_atomic(out / "scenario.toml", _scenario(args.robot, spec))
+    figs = {
+        "middle_path_3d.png": plot_middle_path_3d(
+            robot,
+            {"B fixed": paths["B fixed 0.20 m below A"], "B follows C": list(references.values())[1],
+             "B optimised": best_path},
+        ),
+        "middle_path_time.png": plot_middle_path_time(robot, best_path, spec),
+        "torque_margins.png": plot_torque_margins(robot, caps),
+        "convergence.png": plot_convergence({"middle path": res}),
+    }
+    for name, fig in figs.items():
+        _save(fig, out / name)
+    best = vers["B optimised"]
+    summary: Dict[str, Any] = {
+        "robot": robot.name,
+        "seed": res.seed,
+        "evaluations": res.evaluations,
+        "generations": res.generations,
+        "stop": res.stop,
+        "optimisation_wall_time_s": t_opt,
+        "verification_wall_time_s": t_verify,
+        "parameters": dict(zip(res.names, res.parameters.tolist())),
+        "optimum": {
+            "capacity_kg": caps["B optimised"].payload_kg,
+            "binding": caps["B optimised"].binding.describe(),
+            "min_height_above_m": res.evaluation.min_height_above,
+            "min_cable_distance_m": caps["B optimised"].min_cable_distance,
+            "dlcc_kg": None if best is None else best.dlcc.payload_kg,
+            "dlcc_binding": None
+            if best is None or best.dlcc.binding is None
+            else best.dlcc.binding.describe(),
+            "dlcc_runs": None if best is None else best.dlcc.num_runs,
+            "dlcc_margins": None
+            if best is None
+            else {k: v.describe() for k, v in best.dlcc.margins.items()},
+        },
+        "table": [r.__dict__ for r in rows],
+        "files": ["middle_path.csv", "scenario.toml", "results.md", "results.json", *figs],
+    }
+    md = (
+        f"# Middle-path optimisation ({robot.name}, seed {res.seed}, {res.evaluations} "
+        f"evaluations, {t_opt:.1f} s)\n\n" + _table(rows)
+    )
+    write_atomic(out / "results.md", md)
+    write_atomic(out / "results.json", json.dumps(_jsonable(summary), indent=2))
+    if not (args.quiet or args.json):
+        print(md)
+    return summary
+
+
+def design_report(args: argparse.Namespace) -> Dict[str, Any]:
+    out = Path(args.out)
+    robot = load_robot(args.robot)
+    rep = _Reporter(args.quiet or args.json, "optimize design")
+    params = read_design_bounds(args.bounds, robot)
+    if args.middle == "follow":
+        base = paper_path(rotation=bool(args.rotation), middle="follow",
+                          middle_offset=tuple(args.middle_offset))
+    else:
+        base = paper_path(rotation=bool(args.rotation))
+    spec = DesignSpec(parameters=params, path=base, min_height_above=float(args.min_height))
+    settings = OptimizerSettings(
+        seed=args.seed, max_evaluations=args.max_evaluations, workers=args.workers
+    )
+    t0 = time.perf_counter()
+    res = optimize_design(robot, spec, settings, progress=rep)
+    t_opt = time.perf_counter() - t0
+    designed = spec.robot(robot, res.parameters)
+    start_path = spec.path_for(spec.robot(robot, res.start))
+    best_path = spec.path_for(designed)
+    caps = {
+        f"{robot.name} (start)": _cap_at_1ms(spec.robot(robot, res.start), start_path),
+        "optimised design": _cap_at_1ms(designed, best_path),
+    }
+    vers: Dict[str, Optional[Verification]] = {k: None for k in caps}
+    if not args.no_verify:
+        rep.note("closed-loop DLCC of the optimised design (SDRE, every constraint)")
+        vers["optimised design"] = verify(designed, best_path)
+    rows = [_row(k, caps[k], vers[k]) for k in caps]
+    write_atomic(out / "robot.toml", designed.toml)
+    _save(plot_torque_margins(designed, {"optimised design": caps["optimised design"]}),
+          out / "torque_margins.png")
+    _save(plot_convergence({"design": res}), out / "convergence.png")
+    ver = vers["optimised design"]
+    summary: Dict[str, Any] = {
+        "robot": robot.name,
+        "seed": res.seed,
+        "evaluations": res.evaluations,
+        "optimisation_wall_time_s": t_opt,
+        "start": dict(zip(res.names, res.start.tolist())),
+        "parameters": dict(zip(res.names, res.parameters.tolist())),
+        "capacity_kg": caps["optimised design"].payload_kg,
+        "binding": caps["optimised design"].binding.describe(),
+        "dlcc_kg": None if ver is None else ver.dlcc.payload_kg,
+        "dlcc_binding": None if ver is None or ver.dlcc.binding is None
+        else ver.dlcc.binding.describe(),
+        "table": [r.__dict__ for r in rows],
+        "files": ["robot.toml", "results.md", "results.json", "torque_margins.png",
+                  "convergence.png"],
+    }
+    lines = ["| parameter | start | optimum |", "|---|---:|---:|"]
+    for n, a, b in zip(res.names, res.start, res.parameters):
+        lines.append(f"| {n} | {a:.4g} | {b:.4g} |")
+    md = (
+        f"# Design optimisation ({robot.name}, seed {res.seed}, {res.evaluations} evaluations, "
+        f"{t_opt:.1f} s)\n\n" + _table(rows) + "\n" + "\n".join(lines) + "\n"
+    )
+    write_atomic(out / "results.md", md)
+    write_atomic(out / "results.json", json.dumps(_jsonable(summary), indent=2))
+    if not (args.quiet or args.json):
+        print(md)
+    return summary
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _jsonable(value.tolist())
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        v = float(value)
+        return v if math.isfinite(v) else None
+    return value
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``cablerobot optimize ...``; returns the exit code."""
+    if args.optimize_what == "middle-path":
+        summary = middle_path_report(args)
+    else:
+        summary = design_report(args)
+    if args.json:
+        print(json.dumps(_jsonable(summary), indent=2, allow_nan=False))
+    return 0
