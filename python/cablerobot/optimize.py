@@ -56,6 +56,9 @@ __all__ = [
 
 COORDINATES = ("x", "y", "z", "psi", "theta", "phi")
 _PENALTY = 100.0  # objective of an inadmissible candidate: above every -capacity
+# [m] B exactly at the allowed height (a boundary optimum) is admissible despite rounding.
+_HEIGHT_TOLERANCE = 1e-6  # also covers the spline between B's knots
+_SOFT_PENALTY = 1e3  # [kg/m] per metre of a geometric violation (1 mm costs 1 kg)
 
 
 def write_atomic(path: os.PathLike[str] | str, data: str | bytes) -> None:
@@ -139,8 +142,9 @@ class MiddlePathSpec:
     Per coordinate ``j`` of B (x, y, z, psi, theta, phi) the offset is
     ``o_j(phi) = c_j + sum_k a_jk cos(k phi) + b_jk sin(k phi)``, ``k = 1..harmonics``,
     with ``phi`` the path phase (:func:`path_phase`). B's position is C's plus the offset,
-    B's angles are the offsets themselves. The parameter vector lists, per coordinate, ``c``,
-    then ``a_1, b_1, ..., a_K, b_K``. B's samples at ``knots`` times are joined by a clamped
+    B's angles are the offsets themselves; for z the harmonic part is shifted to a zero
+    minimum over the turn, so ``c_z`` is B's lowest height above C. The parameter vector lists,
+    per coordinate, ``c``, then ``a_1, b_1, ..., a_K, b_K``. B's samples at ``knots`` times are joined by a clamped
     spline (B at rest at both ends), the trajectory that simulate/dlcc/cablerobot-run use.
 
     ``constant_bounds`` / ``harmonic_bounds``: (low, high) per coordinate for ``c_j`` and for
@@ -156,7 +160,7 @@ class MiddlePathSpec:
     constant_bounds: Tuple[Tuple[float, float], ...] = (
         (-0.10, 0.10),
         (-0.10, 0.10),
-        (0.03, 0.40),
+        (0.05, 0.40),
         (-0.3, 0.3),
         (-0.3, 0.3),
         (-0.3, 0.3),
@@ -196,6 +200,12 @@ class MiddlePathSpec:
                 )
         if not (math.isfinite(self.min_height_above) and self.duration > 0):
             raise ValueError("MiddlePathSpec fails: min_height_above and duration must be finite")
+
+    def with_min_height(self, height: float) -> "MiddlePathSpec":
+        """The same spec with B at least `height` above C (and c_z's lower bound there)."""
+        bounds = list(self.constant_bounds)
+        bounds[2] = (float(height), max(float(height), bounds[2][1]))
+        return replace(self, min_height_above=float(height), constant_bounds=tuple(bounds))
 
     @property
     def per_coordinate(self) -> int:
@@ -250,13 +260,24 @@ class MiddlePathSpec:
         return p
 
     def offsets(self, p: np.ndarray, phi: np.ndarray) -> np.ndarray:
-        """``o(phi)``: (len(phi), 6)."""
+        """``o(phi)``: (len(phi), 6). For z, ``c`` is B's *lowest* height above C: the
+        harmonic part is shifted so that its minimum over a turn (on a 4096-point grid of
+        phi) is zero, which keeps the height constraint ``c_z >= min_height_above`` a bound
+        of one parameter instead of a thin feasible set the search would keep leaving."""
         p = self._check(p).reshape(6, self.per_coordinate)
         phi = np.asarray(phi, dtype=float)
-        out = np.repeat(p[:, 0][None, :], phi.size, axis=0)
-        for k in range(1, self.harmonics + 1):
-            out += np.cos(k * phi)[:, None] * p[:, 2 * k - 1][None, :]
-            out += np.sin(k * phi)[:, None] * p[:, 2 * k][None, :]
+
+        def harmonic(angles: np.ndarray) -> np.ndarray:
+            out = np.zeros((angles.size, 6))
+            for k in range(1, self.harmonics + 1):
+                out += np.cos(k * angles)[:, None] * p[:, 2 * k - 1][None, :]
+                out += np.sin(k * angles)[:, None] * p[:, 2 * k][None, :]
+            return out
+
+        out = harmonic(phi) + p[:, 0][None, :]
+        if self.harmonics:
+            grid = np.linspace(0.0, 2.0 * math.pi, 4096, endpoint=False)
+            out[:, 2] -= float(np.min(harmonic(grid)[:, 2]))
         return out
 
     def base_path(self) -> PaperPath:
@@ -292,10 +313,11 @@ class MiddlePathSpec:
 class Evaluation:
     """One candidate: its capacity and whether it is admissible.
 
-    ``objective`` is what the optimiser minimises: ``-capacity`` when admissible, else
-    ``_PENALTY`` plus the violation. ``violations`` names what is broken (and by how much, in
-    the constraint's unit); ``error`` holds the message when the model could not be evaluated
-    (e.g. a zero-length cable segment)."""
+    ``objective`` is what the optimiser minimises: ``-capacity``, plus 1 kg per mm of a
+    geometric violation (height above C, interference, cable lengths); a path broken without
+    payload or a model that cannot be evaluated costs ``_PENALTY``. ``violations`` names what
+    is broken (and by how much, in the constraint's unit); ``error`` holds the message when
+    the model could not be evaluated (e.g. a zero-length cable segment)."""
 
     capacity_kg: float
     admissible: bool
@@ -312,9 +334,9 @@ class EvaluationSettings:
     """How candidates are rated during the search: a coarser sample grid than the final
     check (the optimum is re-rated on the 1 ms grid and verified in closed loop)."""
 
-    sample_dt: float = 0.01
+    sample_dt: float = 0.02
     stride: int = 5
-    height_dt: float = 0.01
+    height_dt: float = 0.02
 
 
 def _admissibility(
@@ -325,7 +347,7 @@ def _admissibility(
         out.append((f"{cap.binding.constraint} without payload", abs(cap.binding.limit) + 1.0))
     if not cap.interference_ok:
         out.append(("interference", cap.min_cable_distance_limit - cap.min_cable_distance))
-    if height < spec_min_height:
+    if height < spec_min_height - _HEIGHT_TOLERANCE:
         out.append(("height above C", spec_min_height - height))
     lo, hi = lengths
     if math.isfinite(lo) and float(np.min(cap.min_lengths)) < lo:
@@ -360,10 +382,13 @@ def _rate(
         height = float(np.min(X[:, 6 * mid + 2] - X[:, 6 * ee + 2]))
     violations = _admissibility(cap, height, min_height if robot.num_bodies == 2 else -math.inf, lengths)
     capacity = cap.payload_kg if math.isfinite(cap.payload_kg) else 1e6
-    if violations:
-        objective = _PENALTY + sum(10.0 * v for _, v in violations)
+    if cap.status == "infeasible_at_zero":
+        objective = _PENALTY + sum(_SOFT_PENALTY * v for _, v in violations[1:])
     else:
-        objective = -capacity
+        # Geometric violations (height, interference, lengths [m]) are penalised in
+        # proportion, so that the search can approach a boundary optimum from both sides;
+        # only admissible candidates are ever reported as the optimum.
+        objective = -capacity + sum(_SOFT_PENALTY * v for _, v in violations)
     return (
         Evaluation(
             capacity_kg=capacity,
@@ -664,6 +689,13 @@ def _robot_cached(text: str, source: str) -> Robot:
     return robot
 
 
+def _better(a: Evaluation, b: Evaluation) -> bool:
+    """Admissible beats inadmissible; then the larger capacity (the smaller objective)."""
+    if a.admissible != b.admissible:
+        return a.admissible
+    return a.objective < b.objective
+
+
 def _rate_many(objective: _Objective, batch: List[np.ndarray]) -> List[Evaluation]:
     return [objective(u) for u in batch]
 
@@ -720,7 +752,7 @@ def _run_cma(
             evaluations += len(candidates)
             generations += 1
             for c, e in zip(candidates, rated):
-                if e.objective < best.objective:
+                if _better(e, best):
                     best_u, best = c, e
             history.append((evaluations, best.capacity_kg if best.admissible else math.nan))
             if progress is not None:

@@ -326,10 +326,8 @@ def middle_path_report(args: argparse.Namespace) -> Dict[str, Any]:
     out = Path(args.out)
     robot = load_robot(args.robot)
     rep = _Reporter(args.quiet or args.json, "optimize middle-path")
-    spec = MiddlePathSpec(
-        rotation=bool(args.rotation), harmonics=int(args.harmonics),
-        min_height_above=float(args.min_height),
-    )
+    spec = MiddlePathSpec(rotation=bool(args.rotation), harmonics=int(args.harmonics))
+    spec = spec.with_min_height(float(args.min_height))
     settings = OptimizerSettings(
         seed=args.seed, max_evaluations=args.max_evaluations, workers=args.workers
     )

@@ -69,7 +69,13 @@ def test_within_one_percent_of_the_closed_loop_dlcc_same_binding(name, middle, z
     assert res.payload_kg - 0.01 <= fast.payload_kg <= res.upper_kg + 0.01
     assert res.binding.constraint == fast.binding.constraint == "torque"
     assert res.binding.index == (fast.binding.index,)
-    assert abs(res.binding.first_violation_time - fast.binding.time) < 0.05
+    # the first sample the fast capacity predicts to break at the closed loop's infeasible
+    # payload is where that run broke first (within two output samples)
+    at_upper = path_capacity(
+        robot, path, stride=1, binding_tolerance=max(res.upper_kg - fast.payload_kg, 0.0)
+    )
+    assert at_upper.binding.index == fast.binding.index
+    assert abs(res.binding.first_violation_time - at_upper.binding.time) <= 0.002 + 1e-9
     # the fast capacity is the search's first guess: no probe run, and the bracket closes
     # around it in two runs after the no-load run
     phases = [s.phase for s in res.history]

@@ -320,13 +320,20 @@ PathCapacity path_capacity(const Robot& robot, const Trajectory& trajectory,
   } else {
     result.status = "bounded";
     result.payload = std::max(0.0, s.bound);
-    // The first sample in time that breaks at capacity + binding_tolerance.
-    int first = arg;
-    for (int k = 0; k < arg; ++k) {
-      if (samples[k].evaluated && samples[k].bound <= s.bound + settings.binding_tolerance) {
-        first = k;
-        break;
-      }
+    // The first sample in time that breaks at capacity + binding_tolerance; screened grids
+    // evaluate the samples before the first screened one that breaks, until it is exact.
+    const double threshold = s.bound + settings.binding_tolerance;
+    auto first_breaking = [&]() {
+      for (int k = 0; k < N; ++k)
+        if (samples[k].evaluated && samples[k].bound <= threshold) return k;
+      return arg;
+    };
+    int first = first_breaking();
+    while (first > 0 && !samples[first - 1].evaluated) {
+      int lo = first - 1;
+      while (lo > 0 && !samples[lo].evaluated) --lo;
+      for (int k = lo; k < first; ++k) eval(k);
+      first = first_breaking();
     }
     result.binding = samples[first].binding;
     result.binding_bound = samples[first].bound;

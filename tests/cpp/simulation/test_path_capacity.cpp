@@ -106,7 +106,12 @@ INSTANTIATE_TEST_SUITE_P(
     ::testing::Values(Case{"single_stage", MiddleMotion::kFixed, -0.20, false},
                       Case{"dual_stage", MiddleMotion::kFixed, -0.20, false},
                       Case{"dual_stage", MiddleMotion::kFollow, -0.40, false},
-                      Case{"dual_stage", MiddleMotion::kFollow, -0.40, true}));
+                      Case{"dual_stage", MiddleMotion::kFollow, -0.40, true}),
+    [](const ::testing::TestParamInfo<Case>& info) {
+      const Case& c = info.param;
+      return c.robot + (c.middle == MiddleMotion::kFixed ? "_fixed" : "_follow") +
+             (c.rotation ? "_rotation" : "");
+    });
 
 TEST(PathCapacity, ScreeningFindsTheEverySampleMinimum) {
   const Robot robot = load_robot("dual_stage");
@@ -117,13 +122,18 @@ TEST(PathCapacity, ScreeningFindsTheEverySampleMinimum) {
     const TrajectoryPtr path = make_paper_path(robot, p);
     PathCapacitySettings every;
     every.stride = 1;
-    const PathCapacity exact = path_capacity(robot, *path, every);
-    const PathCapacity screened = path_capacity(robot, *path, PathCapacitySettings{});
-    EXPECT_EQ(exact.samples, 20001);
-    EXPECT_LT(screened.samples_evaluated, exact.samples / 5);
-    EXPECT_DOUBLE_EQ(screened.payload, exact.payload) << "z_B = " << z;
-    EXPECT_EQ(screened.binding.index, exact.binding.index);
-    EXPECT_DOUBLE_EQ(screened.binding.time, exact.binding.time);
+    for (double tolerance : {0.0, 0.01}) {
+      every.binding_tolerance = tolerance;
+      PathCapacitySettings screening;
+      screening.binding_tolerance = tolerance;
+      const PathCapacity exact = path_capacity(robot, *path, every);
+      const PathCapacity screened = path_capacity(robot, *path, screening);
+      EXPECT_EQ(exact.samples, 20001);
+      EXPECT_LT(screened.samples_evaluated, exact.samples / 5);
+      EXPECT_DOUBLE_EQ(screened.payload, exact.payload) << "z_B = " << z;
+      EXPECT_EQ(screened.binding.index, exact.binding.index);
+      EXPECT_DOUBLE_EQ(screened.binding.time, exact.binding.time) << "tolerance " << tolerance;
+    }
   }
 }
 
