@@ -54,8 +54,8 @@ void bind_capacity(py::module_& m) {
   m.def(
       "_path_capacity",
       [](const Robot& robot, std::shared_ptr<Trajectory> trajectory, double sample_dt,
-         double duration, int stride, double refine_fraction, double binding_tolerance, bool torque, bool tension,
-         double min_tension, double min_cable_distance, bool record_margins) {
+         double duration, int stride, double refine_fraction, double binding_tolerance, bool torque,
+         bool tension, double min_tension, double min_cable_distance, bool record_margins) {
         if (!trajectory) throw std::invalid_argument("path_capacity fails: trajectory is None");
         PathCapacitySettings s;
         s.sample_dt = sample_dt;
@@ -71,9 +71,9 @@ void bind_capacity(py::module_& m) {
         py::gil_scoped_release release;
         return path_capacity(robot, *trajectory, s);
       },
-      "robot"_a, "trajectory"_a, "sample_dt"_a, "duration"_a, "stride"_a, "refine_fraction"_a, "binding_tolerance"_a,
-      "torque"_a, "tension"_a, "min_tension"_a, "min_cable_distance"_a, "record_margins"_a,
-      "Closed-form capacity along a desired trajectory (the GIL is released).");
+      "robot"_a, "trajectory"_a, "sample_dt"_a, "duration"_a, "stride"_a, "refine_fraction"_a,
+      "binding_tolerance"_a, "torque"_a, "tension"_a, "min_tension"_a, "min_cable_distance"_a,
+      "record_margins"_a, "Closed-form capacity along a desired trajectory (the GIL is released).");
 
   m.def("_capacity_sample_times", &capacity_sample_times, "duration"_a, "dt"_a);
 }

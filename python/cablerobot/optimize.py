@@ -721,10 +721,19 @@ def _run_cma(
     }
     if settings.popsize:
         opts["popsize"] = settings.popsize
-    fixed = np.flatnonzero(hi <= lo)
-    if fixed.size:
-        opts["fixed_variables"] = {int(i): float(u0[i]) for i in fixed}
-    es = cma.CMAEvolutionStrategy(u0.tolist(), settings.sigma0, opts)
+    # Parameters whose bounds coincide are constants: CMA-ES searches the others only.
+    free = np.flatnonzero(hi > lo)
+    if free.size < 2:
+        raise ValueError(
+            f"optimize fails: CMA-ES needs at least 2 parameters with low < high, got {free.size}"
+        )
+
+    def full(v: Sequence[float]) -> np.ndarray:
+        u = u0.copy()
+        u[free] = np.asarray(v, dtype=float)
+        return u
+
+    es = cma.CMAEvolutionStrategy(u0[free].tolist(), settings.sigma0, opts)
     start = objective(u0)
     best_u, best = u0, start
     evaluations, generations = 1, 0
@@ -737,7 +746,8 @@ def _run_cma(
         )
     try:
         while not es.stop():
-            candidates = [np.asarray(c) for c in es.ask()]
+            asked = es.ask()
+            candidates = [full(c) for c in asked]
             if executor is None:
                 rated = _rate_many(objective, candidates)
             else:
@@ -748,7 +758,7 @@ def _run_cma(
                     if len(c)
                 ]
                 rated = [e for f in futures for e in f.result()]
-            es.tell([c.tolist() for c in candidates], [e.objective for e in rated])
+            es.tell(asked, [e.objective for e in rated])
             evaluations += len(candidates)
             generations += 1
             for c, e in zip(candidates, rated):

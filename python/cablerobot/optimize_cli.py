@@ -192,7 +192,7 @@ def plot_middle_path_3d(robot: Robot, paths: Dict[str, PaperPath]) -> Any:
             ax.plot(*X[:, 6 * ee : 6 * ee + 3].T, color="black", linestyle=":", label="C")
     home = robot.home
     pts = robot.cable_points(home)
-    ground = np.array([p[:, 0] for p in pts])
+    ground = np.array([p[0] for p in pts])  # each cable starts at its winch on A
     ax.scatter(*ground.T, color="crimson", marker="^", label="A (winches)")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")

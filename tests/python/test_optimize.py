@@ -63,36 +63,37 @@ def test_admissibility_height_and_interference_are_reported():
 
 
 def _family_spec() -> MiddlePathSpec:
-    # two free parameters: B's height above C and a constant roll of B
+    # two free parameters: B's constant roll and pitch, B following C 5 cm above
     fixed = (0.0, 0.0)
     return MiddlePathSpec(
         harmonics=0,
-        constant_bounds=(fixed, fixed, (0.05, 0.30), (-0.3, 0.3), fixed, fixed),
-        min_height_above=0.05,
+        constant_bounds=(fixed, fixed, (0.05, 0.05), (-0.15, 0.15), (-0.15, 0.15), fixed),
     )
 
 
 def test_optimiser_finds_the_grid_optimum_of_a_two_parameter_family():
     spec = _family_spec()
-    heights = np.linspace(0.05, 0.30, 26)  # spacing 0.01 m
-    rolls = np.linspace(-0.3, 0.3, 31)  # spacing 0.02 rad
-    grid = np.full((heights.size, rolls.size), -np.inf)
-    for i, h in enumerate(heights):
-        for j, r in enumerate(rolls):
-            p = np.array([0, 0, h, r, 0, 0], dtype=float)
-            e = evaluate_middle_path(ROBOT, spec, p, COARSE)
+    rolls = np.linspace(-0.15, 0.15, 21)  # spacing 0.015 rad
+    pitches = np.linspace(-0.15, 0.15, 21)
+    grid = np.full((rolls.size, pitches.size), -np.inf)
+    for i, a in enumerate(rolls):
+        for j, b in enumerate(pitches):
+            e = evaluate_middle_path(ROBOT, spec, np.array([0, 0, 0.05, a, b, 0.0]), COARSE)
             if e.admissible:
                 grid[i, j] = e.capacity_kg
     i, j = np.unravel_index(int(np.argmax(grid)), grid.shape)
     res = optimize_middle_path(
         ROBOT,
         spec,
-        OptimizerSettings(seed=3, max_evaluations=400, workers=1, evaluation=COARSE),
+        OptimizerSettings(seed=3, max_evaluations=300, workers=1, evaluation=COARSE),
     )
     assert res.evaluation.admissible
-    h, r = res.parameters[2], res.parameters[3]
-    assert abs(h - heights[i]) <= 0.01 + 1e-9 and abs(r - rolls[j]) <= 0.02 + 1e-9, (h, r, i, j)
+    a, b = res.parameters[3], res.parameters[4]
+    spacing = 0.015 + 1e-9
+    assert abs(a - rolls[i]) <= spacing and abs(b - pitches[j]) <= spacing, (a, b, i, j)
+    # at least as good as the grid's best (the grid is a subset of the search space)
     assert res.evaluation.capacity_kg >= grid[i, j] - 1e-9
+    assert res.evaluation.capacity_kg > res.start_evaluation.capacity_kg
 
 
 def test_seeded_runs_repeat_and_the_pool_does_not_change_the_result():
@@ -132,7 +133,7 @@ def test_design_mode_changes_the_geometry_and_writes_a_loadable_robot(tmp_path):
     spec = DesignSpec(parameters=(("rings.A.radius", 0.40, 0.68), ("bodies.B.home_z", -0.40, -0.15)))
     designed = spec.robot(ROBOT, np.array([0.5, -0.3]))
     pts = designed.cable_points(designed.home)
-    assert np.hypot(*pts[0][:2, 0]) == pytest.approx(0.5)
+    assert np.hypot(*pts[0][0, :2]) == pytest.approx(0.5)  # A1, (k, 3) rows
     assert designed.home[2] == pytest.approx(-0.3)
     res = optimize_design(
         ROBOT, spec, OptimizerSettings(seed=2, max_evaluations=40, workers=1, evaluation=COARSE)

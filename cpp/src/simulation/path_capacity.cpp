@@ -13,8 +13,8 @@ namespace cablerobot {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-constexpr double kTimeTolerance = 1e-9;  // the simulator's rule for the last output sample
-constexpr double kMaxSamples = 1e8;      // bound on what a setting may ask for
+constexpr double kTimeTolerance = 1e-9;    // the simulator's rule for the last output sample
+constexpr double kMaxSamples = 1e8;        // bound on what a setting may ask for
 constexpr double kReferencePayload = 1.0;  // [kg] the second inverse dynamics (affine: exact)
 
 std::string num(double x) {
@@ -27,7 +27,7 @@ std::string num(double x) {
 // The tightest payload bound at one sample, and the constraint behind it.
 struct SampleBound {
   bool evaluated = false;
-  double bound = kInf;      // [kg]; < 0 when a constraint is broken without payload
+  double bound = kInf;  // [kg]; < 0 when a constraint is broken without payload
   bool broken_at_zero = false;
   CapacityBinding binding;  // the constraint behind `bound`
   double clearance = kInf;
@@ -156,14 +156,15 @@ class Evaluator {
 
 Eigen::VectorXd capacity_sample_times(double duration, double dt) {
   if (!(std::isfinite(duration) && duration > 0.0))
-    throw std::invalid_argument("path_capacity fails: duration must be a finite number > 0 s, got " +
-                                num(duration));
+    throw std::invalid_argument(
+        "path_capacity fails: duration must be a finite number > 0 s, got " + num(duration));
   if (!(std::isfinite(dt) && dt > 0.0))
     throw std::invalid_argument(
         "path_capacity fails: sample_dt must be a finite number > 0 s, got " + num(dt));
   if (duration / dt > kMaxSamples)
-    throw std::invalid_argument("path_capacity fails: sample_dt " + num(dt) + " s gives more than " +
-                                num(kMaxSamples) + " samples over " + num(duration) + " s");
+    throw std::invalid_argument("path_capacity fails: sample_dt " + num(dt) +
+                                " s gives more than " + num(kMaxSamples) + " samples over " +
+                                num(duration) + " s");
   // The simulator's output grid: k dt for k = 0..floor(T/dt), and T itself if it is not on it.
   const long last = static_cast<long>(std::floor(duration / dt + 1e-9));
   const double last_time = static_cast<double>(last) * dt;
@@ -177,10 +178,9 @@ Eigen::VectorXd capacity_sample_times(double duration, double dt) {
 PathCapacity path_capacity(const Robot& robot, const Trajectory& trajectory,
                            const PathCapacitySettings& settings) {
   if (trajectory.num_coordinates() != robot.num_coordinates())
-    throw std::invalid_argument("path_capacity fails: the trajectory has " +
-                                std::to_string(trajectory.num_coordinates()) +
-                                " coordinates, the robot " +
-                                std::to_string(robot.num_coordinates()));
+    throw std::invalid_argument(
+        "path_capacity fails: the trajectory has " + std::to_string(trajectory.num_coordinates()) +
+        " coordinates, the robot " + std::to_string(robot.num_coordinates()));
   if (settings.stride < 1)
     throw std::invalid_argument("path_capacity fails: stride must be >= 1, got " +
                                 std::to_string(settings.stride));
@@ -194,8 +194,8 @@ PathCapacity path_capacity(const Robot& robot, const Trajectory& trajectory,
         num(settings.refine_fraction));
   const Limits& limits = robot.description().limits;
   const double t_min = std::isnan(settings.min_tension) ? limits.min_tension : settings.min_tension;
-  const double d_min =
-      std::isnan(settings.min_cable_distance) ? limits.min_cable_distance : settings.min_cable_distance;
+  const double d_min = std::isnan(settings.min_cable_distance) ? limits.min_cable_distance
+                                                               : settings.min_cable_distance;
   if (!std::isfinite(t_min))
     throw std::invalid_argument("path_capacity fails: min_tension must be finite, got " +
                                 num(t_min));
@@ -206,8 +206,8 @@ PathCapacity path_capacity(const Robot& robot, const Trajectory& trajectory,
   const double duration = settings.duration < 0.0 ? trajectory.duration() : settings.duration;
   if (duration > trajectory.duration() * (1.0 + 1e-12) + kTimeTolerance)
     throw std::invalid_argument("path_capacity fails: duration " + num(duration) +
-                                " s is longer than the trajectory (" +
-                                num(trajectory.duration()) + " s)");
+                                " s is longer than the trajectory (" + num(trajectory.duration()) +
+                                " s)");
   const Eigen::VectorXd times = capacity_sample_times(duration, settings.sample_dt);
   const int N = static_cast<int>(times.size());
   const int m = robot.num_cables();
@@ -269,8 +269,8 @@ PathCapacity path_capacity(const Robot& robot, const Trajectory& trajectory,
         const bool local_min = s.bound <= left && s.bound <= right;
         // Broken without payload somewhere: refine everything up to the first broken coarse
         // sample, so that the first broken sample in time is found.
-        const bool broken_window = best == -kInf && s.broken_at_zero &&
-                                   (i == 0 || !samples[coarse[i - 1]].broken_at_zero);
+        const bool broken_window =
+            best == -kInf && s.broken_at_zero && (i == 0 || !samples[coarse[i - 1]].broken_at_zero);
         const bool clearance_min = s.clearance == best_clearance;
         if ((std::isfinite(s.bound) && local_min && s.bound <= threshold) || broken_window ||
             clearance_min)
@@ -340,10 +340,8 @@ PathCapacity path_capacity(const Robot& robot, const Trajectory& trajectory,
   }
   if (settings.record_margins) {
     const double p = std::isfinite(result.payload) ? result.payload : 0.0;
-    result.torque_margin =
-        result.envelope - (result.torque0 + p * result.torque_slope).cwiseAbs();
-    result.tension_margin =
-        (result.tension0 + p * result.tension_slope).array() - t_min;
+    result.torque_margin = result.envelope - (result.torque0 + p * result.torque_slope).cwiseAbs();
+    result.tension_margin = (result.tension0 + p * result.tension_slope).array() - t_min;
   }
   return result;
 }

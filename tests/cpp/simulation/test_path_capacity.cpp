@@ -101,17 +101,17 @@ TEST_P(AgainstBisection, SameCapacityTo1e9) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    BuiltIn, AgainstBisection,
-    ::testing::Values(Case{"single_stage", MiddleMotion::kFixed, -0.20, false},
-                      Case{"dual_stage", MiddleMotion::kFixed, -0.20, false},
-                      Case{"dual_stage", MiddleMotion::kFollow, -0.40, false},
-                      Case{"dual_stage", MiddleMotion::kFollow, -0.40, true}),
-    [](const ::testing::TestParamInfo<Case>& info) {
-      const Case& c = info.param;
-      return c.robot + (c.middle == MiddleMotion::kFixed ? "_fixed" : "_follow") +
-             (c.rotation ? "_rotation" : "");
-    });
+INSTANTIATE_TEST_SUITE_P(BuiltIn, AgainstBisection,
+                         ::testing::Values(Case{"single_stage", MiddleMotion::kFixed, -0.20, false},
+                                           Case{"dual_stage", MiddleMotion::kFixed, -0.20, false},
+                                           Case{"dual_stage", MiddleMotion::kFollow, -0.40, false},
+                                           Case{"dual_stage", MiddleMotion::kFollow, -0.40, true}),
+                         [](const ::testing::TestParamInfo<Case>& info) {
+                           const Case& c = info.param;
+                           return c.robot +
+                                  (c.middle == MiddleMotion::kFixed ? "_fixed" : "_follow") +
+                                  (c.rotation ? "_rotation" : "");
+                         });
 
 TEST(PathCapacity, ScreeningFindsTheEverySampleMinimum) {
   const Robot robot = load_robot("dual_stage");
@@ -169,8 +169,9 @@ TEST(PathCapacity, RedundantRobotTensionsAreAffineInThePayload) {
   const auto at = text.find(zero);
   ASSERT_NE(at, std::string::npos);
   text.replace(at, zero.size(), "inertia_per_kg = [0.002, 0.002, 0.003]");
-  text += "\n[[cables]]\nname = \"v7\"\nroute = [\"A1\", \"C2\"]\n"
-          "[[cables]]\nname = \"v8\"\nroute = [\"A2\", \"C3\"]\n";
+  text +=
+      "\n[[cables]]\nname = \"v7\"\nroute = [\"A1\", \"C2\"]\n"
+      "[[cables]]\nname = \"v8\"\nroute = [\"A2\", \"C3\"]\n";
   const Robot robot(parse_robot_toml(text, "redundant"));
   ASSERT_EQ(robot.num_cables(), 8);
   PaperPathSettings p;

@@ -77,21 +77,21 @@ struct PathCapacity {
   double payload = 0.0;  ///< [kg]: the largest payload meeting every constraint at every sample
   CapacityBinding binding;
   double binding_bound = 0.0;  ///< [kg] the payload at which the binding constraint is reached
-  int samples = 0;            ///< samples of the grid
-  int samples_evaluated = 0;  ///< samples where the model was evaluated
+  int samples = 0;             ///< samples of the grid
+  int samples_evaluated = 0;   ///< samples where the model was evaluated
   // Path feasibility: payload-independent quantities over the evaluated samples.
   double min_cable_distance = std::numeric_limits<double>::infinity();  ///< [m]
   double min_cable_distance_time = 0.0;                                 ///< [s]
-  int cable_a = -1, cable_b = -1;          ///< the closest pair
-  double min_cable_distance_limit = 0.0;   ///< d_min used [m]
-  double min_tension_limit = 0.0;          ///< T_min used [N]
-  double max_speed_ratio = 0.0;            ///< max |beta'| / omega_0 over motors and samples
+  int cable_a = -1, cable_b = -1;                                       ///< the closest pair
+  double min_cable_distance_limit = 0.0;                                ///< d_min used [m]
+  double min_tension_limit = 0.0;                                       ///< T_min used [N]
+  double max_speed_ratio = 0.0;              ///< max |beta'| / omega_0 over motors and samples
   Eigen::VectorXd min_lengths, max_lengths;  ///< cable length range over the path [m] (m)
   bool interference_ok = true;               ///< min_cable_distance >= d_min
   // With record_margins: per sample (N rows) at the capacity payload (0 when infeasible).
-  Eigen::VectorXd t;               ///< [s]
-  Eigen::MatrixXd torque_margin;   ///< env - |tau| [N m] (N x m)
-  Eigen::MatrixXd tension_margin;  ///< T - T_min [N] (N x m)
+  Eigen::VectorXd t;                        ///< [s]
+  Eigen::MatrixXd torque_margin;            ///< env - |tau| [N m] (N x m)
+  Eigen::MatrixXd tension_margin;           ///< T - T_min [N] (N x m)
   Eigen::MatrixXd torque0, torque_slope;    ///< tau0, tau1 (N x m)
   Eigen::MatrixXd tension0, tension_slope;  ///< T0, T1 (N x m)
   Eigen::MatrixXd envelope;                 ///< env (N x m)
