@@ -42,7 +42,10 @@ def main() -> None:
         print("bench_capacity: dual_stage, the 20 s paper path (1 ms constraint grid)")
         for label, path in (
             ("B fixed 0.20 m below A", cablerobot.paper_path()),
-            ("B follows C 5 cm above", cablerobot.paper_path(middle="follow", middle_offset=(0, 0, -0.40))),
+            (
+                "B follows C 5 cm above",
+                cablerobot.paper_path(middle="follow", middle_offset=(0, 0, -0.40)),
+            ),
         ):
             fast_walls = []
             for _ in range(args.repeat):
@@ -62,23 +65,35 @@ def main() -> None:
             guided_wall = time.perf_counter() - t0
             fast = statistics.median(fast_walls)
             print(f"  {label}")
-            print(f"    fast capacity            {cap.payload_kg:.4f} kg ({cap.binding.describe()})")
-            print(f"    fast, median of {args.repeat}       {1e3 * fast:.1f} ms "
-                  f"({cap.samples_evaluated} of {cap.samples} samples evaluated; every sample: "
-                  f"{1e3 * every_wall:.0f} ms, same capacity: {every.payload_kg == cap.payload_kg})")
-            print(f"    DLCC search, probe guess {probe_wall:.2f} s, {res.num_runs} runs -> "
-                  f"{res.payload_kg:.4f} kg")
-            print(f"    DLCC search, fast guess  {guided_wall:.2f} s, {res_fast.num_runs} runs -> "
-                  f"{res_fast.payload_kg:.4f} kg")
-            print(f"    ratio search / fast      {probe_wall / fast:.0f}x (with the fast guess: "
-                  f"{guided_wall / fast:.0f}x)")
+            print(
+                f"    fast capacity            {cap.payload_kg:.4f} kg ({cap.binding.describe()})"
+            )
+            print(
+                f"    fast, median of {args.repeat}       {1e3 * fast:.1f} ms "
+                f"({cap.samples_evaluated} of {cap.samples} samples evaluated; every sample: "
+                f"{1e3 * every_wall:.0f} ms, same capacity: {every.payload_kg == cap.payload_kg})"
+            )
+            print(
+                f"    DLCC search, probe guess {probe_wall:.2f} s, {res.num_runs} runs -> "
+                f"{res.payload_kg:.4f} kg"
+            )
+            print(
+                f"    DLCC search, fast guess  {guided_wall:.2f} s, {res_fast.num_runs} runs -> "
+                f"{res_fast.payload_kg:.4f} kg"
+            )
+            print(
+                f"    ratio search / fast      {probe_wall / fast:.0f}x (with the fast guess: "
+                f"{guided_wall / fast:.0f}x)"
+            )
         if not args.no_optimize:
             spec = MiddlePathSpec()
             t0 = time.perf_counter()
             opt = optimize_middle_path(
                 robot,
                 spec,
-                OptimizerSettings(seed=1, max_evaluations=args.max_evaluations, workers=args.workers),
+                OptimizerSettings(
+                    seed=1, max_evaluations=args.max_evaluations, workers=args.workers
+                ),
             )
             t_opt = time.perf_counter() - t0
             best = spec.trajectory(opt.parameters, robot)
@@ -86,13 +101,21 @@ def main() -> None:
             cap = path_capacity(robot, best)
             res = find_dlcc(robot, best, "sdre", DLCCSettings())
             t_ver = time.perf_counter() - t1
-            print("  middle-path optimisation (CMA-ES, seed 1, "
-                  f"{opt.evaluations} evaluations, {args.workers} workers)")
-            print(f"    optimum fast capacity    {cap.payload_kg:.4f} kg ({cap.binding.describe()})")
-            print(f"    closed-loop DLCC         {res.payload_kg:.4f} kg ({res.num_runs} runs; "
-                  f"binding {res.binding.describe() if res.binding else res.status})")
-            print(f"    wall time                {t_opt:.1f} s optimisation + {t_ver:.1f} s "
-                  f"verification = {t_opt + t_ver:.1f} s")
+            print(
+                "  middle-path optimisation (CMA-ES, seed 1, "
+                f"{opt.evaluations} evaluations, {args.workers} workers)"
+            )
+            print(
+                f"    optimum fast capacity    {cap.payload_kg:.4f} kg ({cap.binding.describe()})"
+            )
+            print(
+                f"    closed-loop DLCC         {res.payload_kg:.4f} kg ({res.num_runs} runs; "
+                f"binding {res.binding.describe() if res.binding else res.status})"
+            )
+            print(
+                f"    wall time                {t_opt:.1f} s optimisation + {t_ver:.1f} s "
+                f"verification = {t_opt + t_ver:.1f} s"
+            )
     finally:
         if ctx:
             ctx.__exit__(None, None, None)

@@ -214,3 +214,56 @@ def sdre_matrices(
     robot: Robot, x: npt.ArrayLike, payload: float = ..., gravity_factor_min_height: float = ...
 ) -> Tuple[np.ndarray, np.ndarray]: ...
 def sample_column_names(robot: Robot) -> List[str]: ...
+
+# ---- capacity along a path (bindings/capacity.cpp) -------------------------------------
+class CapacityBinding:
+    constraint: str
+    index: int
+    time: float
+    side: int
+    value_at_zero: float
+    slope: float
+    limit: float
+
+class PathCapacity:
+    status: str
+    payload: float
+    binding: CapacityBinding
+    binding_bound: float
+    samples: int
+    samples_evaluated: int
+    min_cable_distance: float
+    min_cable_distance_time: float
+    cable_a: int
+    cable_b: int
+    min_cable_distance_limit: float
+    min_tension_limit: float
+    max_speed_ratio: float
+    min_lengths: np.ndarray
+    max_lengths: np.ndarray
+    interference_ok: bool
+    t: np.ndarray
+    torque_margin: np.ndarray
+    tension_margin: np.ndarray
+    torque0: np.ndarray
+    torque_slope: np.ndarray
+    tension0: np.ndarray
+    tension_slope: np.ndarray
+    envelope: np.ndarray
+    cable_distance: np.ndarray
+
+def _path_capacity(
+    robot: Robot,
+    trajectory: Trajectory,
+    sample_dt: float,
+    duration: float,
+    stride: int,
+    refine_fraction: float,
+    binding_tolerance: float,
+    torque: bool,
+    tension: bool,
+    min_tension: float,
+    min_cable_distance: float,
+    record_margins: bool,
+) -> PathCapacity: ...
+def _capacity_sample_times(duration: float, dt: float) -> np.ndarray: ...

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Optional, Tuple
+from typing import Any, Dict, Optional, Tuple
 
 import numpy as np
 
@@ -136,7 +136,7 @@ class PathCapacity:
         )
         return f"{head}; {self.binding.describe()}; {clearance}"
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> Dict[str, Any]:
         return {
             "status": self.status,
             "payload_kg": self.payload_kg if math.isfinite(self.payload_kg) else None,
@@ -258,14 +258,14 @@ def path_capacity(
     )
     names = list(robot.cable_names) if hasattr(robot, "cable_names") else []
 
-    def name(i: int) -> str:
+    def cable_name(i: int) -> str:
         return names[i] if 0 <= i < len(names) else ""
 
     b = r.binding
     binding = CapacityBinding(
         constraint=b.constraint,
         index=int(b.index),
-        name=name(b.index),
+        name=cable_name(b.index),
         time=float(b.time),
         side=int(b.side),
         value_at_zero=float(b.value_at_zero),
@@ -299,7 +299,7 @@ def path_capacity(
         samples_evaluated=int(r.samples_evaluated),
         min_cable_distance=float(r.min_cable_distance),
         min_cable_distance_time=float(r.min_cable_distance_time),
-        cable_pair=(name(r.cable_a), name(r.cable_b)),
+        cable_pair=(cable_name(r.cable_a), cable_name(r.cable_b)),
         min_cable_distance_limit=float(r.min_cable_distance_limit),
         min_tension_limit=float(r.min_tension_limit),
         interference_ok=bool(r.interference_ok),

@@ -26,12 +26,12 @@ import multiprocessing
 import os
 import tempfile
 import time
-import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
+import tomllib
 
 from cablerobot.capacity import PathCapacity, path_capacity
 from cablerobot.model import Robot
@@ -113,7 +113,9 @@ def read_middle_csv(path: os.PathLike[str] | str, boundary: str = "clamped") -> 
             if header_allowed:
                 header_allowed = False
                 continue
-            raise ValueError(f"read_middle_csv fails: {source}:{number}: not a number in {text!r}") from None
+            raise ValueError(
+                f"read_middle_csv fails: {source}:{number}: not a number in {text!r}"
+            ) from None
         header_allowed = False
         if len(values) != 7:
             raise ValueError(
@@ -278,7 +280,8 @@ class MiddlePathSpec:
         if self.harmonics:
             grid = np.linspace(0.0, 2.0 * math.pi, 4096, endpoint=False)
             out[:, 2] -= float(np.min(harmonic(grid)[:, 2]))
-        return out
+        result: np.ndarray = out
+        return result
 
     def base_path(self) -> PaperPath:
         return PaperPath(
@@ -380,7 +383,9 @@ def _rate(
         ee = robot.end_effector
         mid = 1 - ee
         height = float(np.min(X[:, 6 * mid + 2] - X[:, 6 * ee + 2]))
-    violations = _admissibility(cap, height, min_height if robot.num_bodies == 2 else -math.inf, lengths)
+    violations = _admissibility(
+        cap, height, min_height if robot.num_bodies == 2 else -math.inf, lengths
+    )
     capacity = cap.payload_kg if math.isfinite(cap.payload_kg) else 1e6
     if cap.status == "infeasible_at_zero":
         objective = _PENALTY + sum(_SOFT_PENALTY * v for _, v in violations[1:])
@@ -484,7 +489,9 @@ class DesignSpec:
             mid = 1 - robot.end_effector
             home = robot.home[6 * mid : 6 * mid + 3]
             if any(n.startswith("bodies.") and n.endswith(".home_z") for n in self.names()):
-                return replace(self.path, middle_offset=(float(home[0]), float(home[1]), float(home[2])))
+                return replace(
+                    self.path, middle_offset=(float(home[0]), float(home[1]), float(home[2]))
+                )
         return self.path
 
 
@@ -523,7 +530,9 @@ def _set_design_value(doc: Dict[str, Any], name: str, value: float, source: str)
         target[key] = value
 
 
-def read_design_bounds(path: os.PathLike[str] | str, robot: Robot) -> Tuple[Tuple[str, float, float], ...]:
+def read_design_bounds(
+    path: os.PathLike[str] | str, robot: Robot
+) -> Tuple[Tuple[str, float, float], ...]:
     """Parameters and bounds from a TOML file::
 
         [bounds]
@@ -536,12 +545,16 @@ def read_design_bounds(path: os.PathLike[str] | str, robot: Robot) -> Tuple[Tupl
         with open(path, "rb") as f:
             doc = tomllib.load(f)
     except OSError as e:
-        raise ValueError(f"design fails: cannot read the bounds file {source}: {e.strerror}") from None
+        raise ValueError(
+            f"design fails: cannot read the bounds file {source}: {e.strerror}"
+        ) from None
     except tomllib.TOMLDecodeError as e:
         raise ValueError(f"design fails: {source}: {e}") from None
     extra = set(doc) - {"bounds"}
     if extra:
-        raise ValueError(f"design fails: {source}: unknown tables/keys {sorted(extra)}, expected [bounds]")
+        raise ValueError(
+            f"design fails: {source}: unknown tables/keys {sorted(extra)}, expected [bounds]"
+        )
     bounds = doc.get("bounds")
     if not isinstance(bounds, dict) or not bounds:
         raise ValueError(f"design fails: {source}: expected a non-empty [bounds] table")
@@ -559,20 +572,23 @@ def read_design_bounds(path: os.PathLike[str] | str, robot: Robot) -> Tuple[Tupl
         )
         if not ok or not all(math.isfinite(float(v)) for v in value) or value[0] > value[1]:
             raise ValueError(
-                f"design fails: {source}: bounds.\"{name}\" must be [low, high] with finite "
+                f'design fails: {source}: bounds."{name}" must be [low, high] with finite '
                 f"low <= high, got {value!r}"
             )
         _design_target(base, name, source)  # the parameter must exist on the robot
         if name.endswith(".radius") and value[0] <= 0:
             raise ValueError(
-                f"design fails: {source}: bounds.\"{name}\": a ring radius must be > 0, got {value!r}"
+                f'design fails: {source}: bounds."{name}": a ring radius must be > 0, got {value!r}'
             )
         out.append((str(name), float(value[0]), float(value[1])))
     return tuple(out)
 
 
 def evaluate_design(
-    robot: Robot, spec: DesignSpec, p: np.ndarray, settings: EvaluationSettings = EvaluationSettings()
+    robot: Robot,
+    spec: DesignSpec,
+    p: np.ndarray,
+    settings: EvaluationSettings = EvaluationSettings(),
 ) -> Evaluation:
     """Capacity and admissibility of the design with parameters `p` on the spec's path."""
     try:
@@ -611,9 +627,13 @@ class OptimizerSettings:
                 f"OptimizerSettings fails: max_evaluations must be 1..1e6, got {self.max_evaluations!r}"
             )
         if not isinstance(self.workers, int) or not 1 <= self.workers <= 256:
-            raise ValueError(f"OptimizerSettings fails: workers must be 1..256, got {self.workers!r}")
+            raise ValueError(
+                f"OptimizerSettings fails: workers must be 1..256, got {self.workers!r}"
+            )
         if not (0 < self.sigma0 <= 1):
-            raise ValueError(f"OptimizerSettings fails: sigma0 must be in (0, 1], got {self.sigma0!r}")
+            raise ValueError(
+                f"OptimizerSettings fails: sigma0 must be in (0, 1], got {self.sigma0!r}"
+            )
 
 
 @dataclass(frozen=True)
@@ -662,11 +682,12 @@ class _Objective:
     upper: Tuple[float, ...]
     settings: EvaluationSettings
 
-    def parameters(self, u: Sequence[float]) -> np.ndarray:
+    def parameters(self, u: Sequence[float] | np.ndarray) -> np.ndarray:
         lo, hi = np.array(self.lower), np.array(self.upper)
-        return lo + np.clip(np.asarray(u, dtype=float), 0.0, 1.0) * (hi - lo)
+        p: np.ndarray = lo + np.clip(np.asarray(u, dtype=float), 0.0, 1.0) * (hi - lo)
+        return p
 
-    def __call__(self, u: Sequence[float]) -> Evaluation:
+    def __call__(self, u: Sequence[float] | np.ndarray) -> Evaluation:
         robot = _robot_cached(self.robot_toml, self.robot_source)
         p = self.parameters(u)
         if self.kind == "middle":
@@ -706,7 +727,7 @@ def _run_cma(
     settings: OptimizerSettings,
     progress: Optional[Callable[[Progress], None]],
 ) -> Tuple[np.ndarray, Evaluation, int, int, List[Tuple[int, float]], str]:
-    import cma
+    import cma  # type: ignore[import-untyped]
 
     lo, hi = np.array(objective.lower), np.array(objective.upper)
     span = np.where(hi > lo, hi - lo, 1.0)
@@ -729,7 +750,7 @@ def _run_cma(
         )
 
     def full(v: Sequence[float]) -> np.ndarray:
-        u = u0.copy()
+        u: np.ndarray = u0.copy()
         u[free] = np.asarray(v, dtype=float)
         return u
 

@@ -211,8 +211,13 @@ def plot_middle_path_time(robot: Robot, path: PaperPath, spec: MiddlePathSpec) -
     rel = X[:, 6 * mid : 6 * mid + 3] - X[:, 6 * ee : 6 * ee + 3]
     for j, name in enumerate(("x", "y", "z")):
         axes[0, 0].plot(t, 1e3 * rel[:, j], label=f"{name}_B - {name}_C")
-    axes[0, 0].axhline(1e3 * spec.min_height_above, color="crimson", linestyle="--", lw=1.2,
-                       label="min height above C")
+    axes[0, 0].axhline(
+        1e3 * spec.min_height_above,
+        color="crimson",
+        linestyle="--",
+        lw=1.2,
+        label="min height above C",
+    )
     axes[0, 0].set_ylabel("[mm]")
     axes[0, 0].legend(fontsize=8, ncol=4)
     for j, name in enumerate(("psi", "theta", "phi")):
@@ -293,15 +298,15 @@ def _table(rows: Sequence[Row]) -> str:
     ]
     for r in rows:
         dl = "-" if r.dlcc_kg is None else f"{r.dlcc_kg:.3f}"
-        lines.append(
-            f"| {r.label} | {r.capacity_kg:.3f} | {r.binding} | {dl} | {r.dlcc_binding} |"
-        )
+        lines.append(f"| {r.label} | {r.capacity_kg:.3f} | {r.binding} | {dl} | {r.dlcc_binding} |")
     return "\n".join(lines) + "\n"
 
 
 def _middle_csv(t: np.ndarray, B: np.ndarray) -> str:
-    rows = ["# B's path (middle platform): t [s], x, y, z [m], psi, theta, phi [rad]",
-            "t,x,y,z,psi,theta,phi"]
+    rows = [
+        "# B's path (middle platform): t [s], x, y, z [m], psi, theta, phi [rad]",
+        "t,x,y,z,psi,theta,phi",
+    ]
     for ti, b in zip(t, B):
         rows.append(",".join(f"{v:.17g}" for v in (ti, *b)))
     return "\n".join(rows) + "\n"
@@ -310,10 +315,10 @@ def _middle_csv(t: np.ndarray, B: np.ndarray) -> str:
 def _scenario(robot_spec: str, spec: MiddlePathSpec) -> str:
     return (
         "# cablerobot-run scenario: the optimised middle path (B from middle_path.csv)\n"
-        "[controller]\ntype = \"sdre\"\n\n"
-        "[trajectory]\ntype = \"paper_path\"\n"
+        '[controller]\ntype = "sdre"\n\n'
+        '[trajectory]\ntype = "paper_path"\n'
         f"rotation = {'true' if spec.rotation else 'false'}\n"
-        "middle = \"samples\"\nmiddle_file = \"middle_path.csv\"\nboundary = \"clamped\"\n"
+        'middle = "samples"\nmiddle_file = "middle_path.csv"\nboundary = "clamped"\n'
         f"duration = {spec.duration!r}\n"
     )
 
@@ -325,7 +330,7 @@ def _cap_at_1ms(robot: Robot, path: Any) -> PathCapacity:
 def middle_path_report(args: argparse.Namespace) -> Dict[str, Any]:
     out = Path(args.out)
     robot = load_robot(args.robot)
-    rep = _Reporter(args.quiet or args.json, "optimize middle-path")
+    rep = _Reporter(args.quiet, "optimize middle-path")
     spec = MiddlePathSpec(rotation=bool(args.rotation), harmonics=int(args.harmonics))
     spec = spec.with_min_height(float(args.min_height))
     settings = OptimizerSettings(
@@ -361,8 +366,11 @@ def middle_path_report(args: argparse.Namespace) -> Dict[str, Any]:
     figs = {
         "middle_path_3d.png": plot_middle_path_3d(
             robot,
-            {"B fixed": paths["B fixed 0.20 m below A"], "B follows C": list(references.values())[1],
-             "B optimised": best_path},
+            {
+                "B fixed": paths["B fixed 0.20 m below A"],
+                "B follows C": list(references.values())[1],
+                "B optimised": best_path,
+            },
         ),
         "middle_path_time.png": plot_middle_path_time(robot, best_path, spec),
         "torque_margins.png": plot_torque_margins(robot, caps),
@@ -411,11 +419,12 @@ def middle_path_report(args: argparse.Namespace) -> Dict[str, Any]:
 def design_report(args: argparse.Namespace) -> Dict[str, Any]:
     out = Path(args.out)
     robot = load_robot(args.robot)
-    rep = _Reporter(args.quiet or args.json, "optimize design")
+    rep = _Reporter(args.quiet, "optimize design")
     params = read_design_bounds(args.bounds, robot)
     if args.middle == "follow":
-        base = paper_path(rotation=bool(args.rotation), middle="follow",
-                          middle_offset=tuple(args.middle_offset))
+        base = paper_path(
+            rotation=bool(args.rotation), middle="follow", middle_offset=tuple(args.middle_offset)
+        )
     else:
         base = paper_path(rotation=bool(args.rotation))
     spec = DesignSpec(parameters=params, path=base, min_height_above=float(args.min_height))
@@ -438,8 +447,10 @@ def design_report(args: argparse.Namespace) -> Dict[str, Any]:
         vers["optimised design"] = verify(designed, best_path)
     rows = [_row(k, caps[k], vers[k]) for k in caps]
     write_atomic(out / "robot.toml", designed.toml)
-    _save(plot_torque_margins(designed, {"optimised design": caps["optimised design"]}),
-          out / "torque_margins.png")
+    _save(
+        plot_torque_margins(designed, {"optimised design": caps["optimised design"]}),
+        out / "torque_margins.png",
+    )
     _save(plot_convergence({"design": res}), out / "convergence.png")
     ver = vers["optimised design"]
     summary: Dict[str, Any] = {
@@ -452,11 +463,17 @@ def design_report(args: argparse.Namespace) -> Dict[str, Any]:
         "capacity_kg": caps["optimised design"].payload_kg,
         "binding": caps["optimised design"].binding.describe(),
         "dlcc_kg": None if ver is None else ver.dlcc.payload_kg,
-        "dlcc_binding": None if ver is None or ver.dlcc.binding is None
+        "dlcc_binding": None
+        if ver is None or ver.dlcc.binding is None
         else ver.dlcc.binding.describe(),
         "table": [r.__dict__ for r in rows],
-        "files": ["robot.toml", "results.md", "results.json", "torque_margins.png",
-                  "convergence.png"],
+        "files": [
+            "robot.toml",
+            "results.md",
+            "results.json",
+            "torque_margins.png",
+            "convergence.png",
+        ],
     }
     lines = ["| parameter | start | optimum |", "|---|---:|---:|"]
     for n, a, b in zip(res.names, res.start, res.parameters):

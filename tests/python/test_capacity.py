@@ -7,10 +7,9 @@ from __future__ import annotations
 
 import math
 
+import cablerobot
 import numpy as np
 import pytest
-
-import cablerobot
 from cablerobot.capacity import path_capacity
 from cablerobot.dlcc import DLCCSettings, find_dlcc
 
@@ -43,7 +42,9 @@ def _bisect(robot, path, dt: float) -> float:
 )
 def test_equals_bisection_with_the_same_inverse_dynamics(name, middle):
     robot = cablerobot.load_robot(name)
-    path = cablerobot.paper_path(middle=middle, middle_offset=(0.0, 0.0, -0.40 if middle == "follow" else -0.20))
+    path = cablerobot.paper_path(
+        middle=middle, middle_offset=(0.0, 0.0, -0.40 if middle == "follow" else -0.20)
+    )
     fast = path_capacity(robot, path, sample_dt=0.25, stride=1)
     assert fast.status == "bounded"
     reference = _bisect(robot, path, 0.25)
@@ -56,7 +57,11 @@ def _dlcc(robot, path):
 
 @pytest.mark.parametrize(
     "name, middle, z",
-    [("single_stage", "fixed", -0.20), ("dual_stage", "fixed", -0.20), ("dual_stage", "follow", -0.40)],
+    [
+        ("single_stage", "fixed", -0.20),
+        ("dual_stage", "fixed", -0.20),
+        ("dual_stage", "follow", -0.40),
+    ],
 )
 def test_within_one_percent_of_the_closed_loop_dlcc_same_binding(name, middle, z):
     robot = cablerobot.load_robot(name)

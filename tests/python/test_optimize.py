@@ -6,10 +6,9 @@ from __future__ import annotations
 import json
 import math
 
+import cablerobot
 import numpy as np
 import pytest
-
-import cablerobot
 from cablerobot.capacity import path_capacity
 from cablerobot.optimize import (
     DesignSpec,
@@ -130,7 +129,9 @@ def test_design_bounds_file_errors_name_the_entry(tmp_path):
 
 
 def test_design_mode_changes_the_geometry_and_writes_a_loadable_robot(tmp_path):
-    spec = DesignSpec(parameters=(("rings.A.radius", 0.40, 0.68), ("bodies.B.home_z", -0.40, -0.15)))
+    spec = DesignSpec(
+        parameters=(("rings.A.radius", 0.40, 0.68), ("bodies.B.home_z", -0.40, -0.15))
+    )
     designed = spec.robot(ROBOT, np.array([0.5, -0.3]))
     pts = designed.cable_points(designed.home)
     assert np.hypot(*pts[0][0, :2]) == pytest.approx(0.5)  # A1, (k, 3) rows
@@ -153,8 +154,16 @@ def test_cli_middle_path_writes_files_that_dlcc_accepts(tmp_path, capsys):
     out = tmp_path / "opt"
     code = main(
         [
-            "optimize", "middle-path", "--out", str(out), "--max-evaluations", "30",
-            "--workers", "1", "--no-verify", "--json",
+            "optimize",
+            "middle-path",
+            "--out",
+            str(out),
+            "--max-evaluations",
+            "30",
+            "--workers",
+            "1",
+            "--no-verify",
+            "--json",
         ]
     )
     assert code == 0
@@ -169,8 +178,17 @@ def test_cli_middle_path_writes_files_that_dlcc_accepts(tmp_path, capsys):
     assert path_capacity(ROBOT, path).payload_kg == pytest.approx(
         summary["optimum"]["capacity_kg"], rel=1e-9
     )
-    code = main(["dlcc", "--middle-file", str(out / "middle_path.csv"), "--duration", "0.5",
-                 "--json", "--quiet"])
+    code = main(
+        [
+            "dlcc",
+            "--middle-file",
+            str(out / "middle_path.csv"),
+            "--duration",
+            "0.5",
+            "--json",
+            "--quiet",
+        ]
+    )
     assert code == 0
     assert json.loads(capsys.readouterr().out)["payload_kg"] > 0
 
