@@ -187,13 +187,11 @@ def plot_middle_path_3d(robot: Robot, paths: Dict[str, PaperPath]) -> Any:
     t = np.linspace(0, next(iter(paths.values())).duration, 801)
     for label, path in paths.items():
         X = np.asarray(path.evaluate(t, robot)[0])
-        ax.plot(*X[:, 6 * mid : 6 * mid + 3].T, color=styles.get(label, "k"), label=label)
+        B = X[:, 6 * mid : 6 * mid + 3]
+        still = float(np.ptp(B, axis=0).max()) < 1e-9  # B fixed: a point, not a line
+        ax.plot(*B.T, color=styles.get(label, "k"), label=label, marker="o" if still else None)
         if label == "B optimised":
             ax.plot(*X[:, 6 * ee : 6 * ee + 3].T, color="black", linestyle=":", label="C")
-    home = robot.home
-    pts = robot.cable_points(home)
-    ground = np.array([p[0] for p in pts])  # each cable starts at its winch on A
-    ax.scatter(*ground.T, color="crimson", marker="^", label="A (winches)")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_zlabel("z [m]")
@@ -312,9 +310,11 @@ def _middle_csv(t: np.ndarray, B: np.ndarray) -> str:
     return "\n".join(rows) + "\n"
 
 
-def _scenario(robot_spec: str, spec: MiddlePathSpec) -> str:
+def _scenario(spec: MiddlePathSpec, payload: float) -> str:
     return (
-        "# cablerobot-run scenario: the optimised middle path (B from middle_path.csv)\n"
+        "# cablerobot-run scenario: the optimised middle path (B from middle_path.csv), carrying\n"
+        "# the largest payload verified feasible in closed loop (or the fast capacity)\n"
+        f"[payload]\nplant = {payload!r}\n\n"
         '[controller]\ntype = "sdre"\n\n'
         '[trajectory]\ntype = "paper_path"\n'
         f"rotation = {'true' if spec.rotation else 'false'}\n"
@@ -362,7 +362,9 @@ def middle_path_report(args: argparse.Namespace) -> Dict[str, Any]:
 
     t, B = spec.middle_samples(res.parameters, robot)
     write_atomic(out / "middle_path.csv", _middle_csv(t, B))
-    write_atomic(out / "scenario.toml", _scenario(args.robot, spec))
+    verified = vers["B optimised"]
+    payload = caps["B optimised"].payload_kg if verified is None else verified.dlcc.payload_kg
+    write_atomic(out / "scenario.toml", _scenario(spec, float(payload)))
     figs = {
         "middle_path_3d.png": plot_middle_path_3d(
             robot,
