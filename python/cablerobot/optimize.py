@@ -24,6 +24,7 @@ import concurrent.futures
 import math
 import multiprocessing
 import os
+import sys
 import tempfile
 import time
 from dataclasses import dataclass, field, replace
@@ -31,7 +32,11 @@ from pathlib import Path
 from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
-import tomllib
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - Python 3.9/3.10
+    import tomli as tomllib
 
 from cablerobot.capacity import PathCapacity, path_capacity
 from cablerobot.model import Robot
