@@ -448,7 +448,13 @@ def design_report(args: argparse.Namespace) -> Dict[str, Any]:
         rep.note("closed-loop DLCC of the optimised design (SDRE, every constraint)")
         vers["optimised design"] = verify(designed, best_path)
     rows = [_row(k, caps[k], vers[k]) for k in caps]
-    write_atomic(out / "robot.toml", designed.toml)
+    header = (
+        f"# Written by cablerobot optimize design from {robot.source} (seed {res.seed}, "
+        f"{res.evaluations} evaluations):\n"
+        + "".join(f"#   {n} = {v:.6g}\n" for n, v in zip(res.names, res.parameters))
+        + f"# closed-form capacity on the path {caps['optimised design'].payload_kg:.4f} kg\n"
+    )
+    write_atomic(out / "robot.toml", header + designed.toml)
     _save(
         plot_torque_margins(designed, {"optimised design": caps["optimised design"]}),
         out / "torque_margins.png",

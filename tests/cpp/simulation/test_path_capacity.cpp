@@ -115,9 +115,10 @@ INSTANTIATE_TEST_SUITE_P(BuiltIn, AgainstBisection,
 
 TEST(PathCapacity, ScreeningFindsTheEverySampleMinimum) {
   const Robot robot = load_robot("dual_stage");
-  for (double z : {-0.20, -0.30, -0.40}) {
+  // B fixed (a near tie between t = 0 and the end, the same static pose) and B following C.
+  for (double z : {-0.20, -0.40}) {
     PaperPathSettings p;
-    p.middle = MiddleMotion::kFollow;
+    p.middle = z == -0.20 ? MiddleMotion::kFixed : MiddleMotion::kFollow;
     p.middle_offset = Eigen::Vector3d(0.0, 0.0, z);
     const TrajectoryPtr path = make_paper_path(robot, p);
     PathCapacitySettings every;
