@@ -91,6 +91,16 @@ void bind_model(py::module_& m) {
                                }
                                return routes;
                              })
+      .def_property_readonly("cable_route_bodies",
+                             [](const Robot& r) {
+                               py::list routes;
+                               for (const auto& c : r.description().cables) {
+                                 py::list route;
+                                 for (const auto& w : c.route) route.append(w.body);
+                                 routes.append(route);
+                               }
+                               return routes;
+                             })
       .def_property_readonly("motors",
                              [](const Robot& r) {
                                py::list motors;

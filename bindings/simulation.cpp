@@ -11,6 +11,7 @@
 #include "bindings.hpp"
 #include "cablerobot/control/controller.hpp"
 #include "cablerobot/control/sdre.hpp"
+#include "cablerobot/simulation/monitors.hpp"
 #include "cablerobot/simulation/simulator.hpp"
 #include "cablerobot/simulation/trajectory.hpp"
 
@@ -180,6 +181,38 @@ void bind_simulation(py::module_& m) {
       },
       "robot"_a, "rotation"_a, "middle"_a, "middle_offset"_a, "middle_scale"_a, "duration"_a,
       "radius"_a, "center"_a, "middle_trajectory"_a = nullptr);
+
+  // The interference monitor's segment pairs, for reports and figures (cablerobot.viz).
+  py::class_<CableContact>(m, "CableContact",
+                           "A pair of cable segments that share no waypoint, with their distance "
+                           "[m] and closest points (the pairs the run's interference monitor "
+                           "compares).")
+      .def_readonly("distance", &CableContact::distance)
+      .def_readonly("cable_a", &CableContact::cable_a)
+      .def_readonly("cable_b", &CableContact::cable_b)
+      .def_readonly("segment_a", &CableContact::segment_a)
+      .def_readonly("segment_b", &CableContact::segment_b)
+      .def_readonly("point_a", &CableContact::point_a)
+      .def_readonly("point_b", &CableContact::point_b)
+      .def("__repr__", [](const CableContact& c) {
+        return "CableContact(cables " + std::to_string(c.cable_a) + "/" +
+               std::to_string(c.segment_a) + " and " + std::to_string(c.cable_b) + "/" +
+               std::to_string(c.segment_b) + ", distance " + std::to_string(c.distance) + " m)";
+      });
+  m.def(
+      "cable_contacts",
+      [](const Robot& robot, const VectorXd& X, double max_distance) {
+        if (X.size() != robot.num_coordinates())
+          throw std::invalid_argument("cable_contacts fails: X has " + std::to_string(X.size()) +
+                                      " entries, expected " +
+                                      std::to_string(robot.num_coordinates()));
+        const CableInterference interference(robot.description());
+        std::vector<Eigen::Vector3d> points(interference.num_points());
+        waypoint_positions(robot.description(), X, points);
+        return interference.contacts(points, max_distance);
+      },
+      "robot"_a, "X"_a, "max_distance"_a,
+      "Every segment pair closer than max_distance [m] at X, nearest first.");
 
   m.def(
       "_simulate",

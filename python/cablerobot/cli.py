@@ -6,6 +6,8 @@
     cablerobot dlcc [--robot R] [--controller C] [--unknown-payload | --model-payload KG]
                     [--constraints LIST] [--max-error M] [--tolerance KG] ... [--json] [--quiet]
     cablerobot paper --out DIR [--jobs N] [--only STUDY,...] [--quiet]
+    cablerobot show ROBOT [--pose BODY=x,y,z[,psi,theta,phi]] [--payload KG] --out FILE.png|FILE.html
+    cablerobot animate RUN.npz|RUN.csv [--robot R] --out FILE.mp4|FILE.gif|FILE.html [--fps F]
 
 Without options ``simulate`` and ``dlcc`` use the paper's section 7 path (C on the 5 cm
 circle at z = -0.45 m, 20 s) with the middle platform B fixed 0.20 m below A, and SDRE.
@@ -321,6 +323,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="tolerance of the DLCC searches [kg] (default 0.01)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    from cablerobot.viz_commands import add_animate_parser, add_show_parser
+
+    add_show_parser(sub, _non_negative)
+    add_animate_parser(sub, _positive)
     return parser
 
 
@@ -648,7 +655,26 @@ def _cmd_paper(args) -> int:
     return 0
 
 
-_COMMANDS = {"check": _cmd_check, "simulate": _cmd_simulate, "dlcc": _cmd_dlcc, "paper": _cmd_paper}
+def _cmd_show(args) -> int:
+    from cablerobot.viz_commands import show_command
+
+    return show_command(args)
+
+
+def _cmd_animate(args) -> int:
+    from cablerobot.viz_commands import animate_command
+
+    return animate_command(args)
+
+
+_COMMANDS = {
+    "check": _cmd_check,
+    "simulate": _cmd_simulate,
+    "dlcc": _cmd_dlcc,
+    "paper": _cmd_paper,
+    "show": _cmd_show,
+    "animate": _cmd_animate,
+}
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:

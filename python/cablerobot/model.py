@@ -203,6 +203,12 @@ class Robot:
         return self._core.cable_routes
 
     @property
+    def cable_route_bodies(self) -> List[List[int]]:
+        """Body of every cable's waypoints, winch first: the index of a moving body, or -1
+        for a point on the ground (in the order of :attr:`cable_routes`)."""
+        return self._core.cable_route_bodies
+
+    @property
     def motors(self) -> List[Dict[str, float]]:
         """Motor of every cable: dicts with ``drum_radius`` (m), ``rotor_inertia`` (kg m^2),
         ``damping`` (N m s/rad), ``stall_torque`` (N m), ``free_speed`` (rad/s)."""

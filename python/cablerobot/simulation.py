@@ -110,7 +110,8 @@ class SimulationResult:
     columns : tuple of str
         Column names of :meth:`table` and :meth:`save_csv` (the same as the executable's CSV).
     settings : dict
-        What was run: robot, controller, timing, payloads, rates, tolerances.
+        What was run: robot (name, ``robot_source`` and the robot file's text
+        ``robot_toml``), controller, timing, payloads, rates, tolerances.
     """
 
     t: np.ndarray
@@ -347,6 +348,9 @@ def simulate(
     names = list(core_robot.cable_names) if hasattr(core_robot, "cable_names") else None
     record = {
         "robot": core_robot.name,
+        # the robot file itself, so that a saved run can be drawn (cablerobot animate)
+        "robot_source": core_robot.source,
+        "robot_toml": core_robot.toml,
         "controller": ctrl.kind,
         "timing": timing,
         "payload": payload_value,

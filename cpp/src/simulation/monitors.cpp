@@ -94,6 +94,38 @@ CableClearance CableInterference::closest(const std::vector<Eigen::Vector3d>& po
   return best;
 }
 
+std::vector<CableContact> CableInterference::contacts(const std::vector<Eigen::Vector3d>& points,
+                                                     double max_distance) const {
+  if (static_cast<int>(points.size()) != num_points_)
+    throw std::invalid_argument(
+        "CableInterference::contacts fails: " + std::to_string(points.size()) +
+        " points, expected " + std::to_string(num_points_));
+  if (std::isnan(max_distance))
+    throw std::invalid_argument("CableInterference::contacts fails: max_distance is NaN");
+  std::vector<CableContact> found;
+  for (const Pair& pair : pairs_) {
+    const Eigen::Vector3d& p0 = points[pair.a0];
+    const Eigen::Vector3d& p1 = points[pair.a1];
+    const Eigen::Vector3d& q0 = points[pair.b0];
+    const Eigen::Vector3d& q1 = points[pair.b1];
+    const SegmentDistance d = segment_segment_distance(p0, p1, q0, q1);
+    if (!(d.distance < max_distance)) continue;
+    CableContact c;
+    c.distance = d.distance;
+    c.cable_a = pair.cable_a;
+    c.cable_b = pair.cable_b;
+    c.segment_a = pair.segment_a;
+    c.segment_b = pair.segment_b;
+    c.point_a = p0 + d.s * (p1 - p0);
+    c.point_b = q0 + d.u * (q1 - q0);
+    found.push_back(c);
+  }
+  std::stable_sort(found.begin(), found.end(), [](const CableContact& a, const CableContact& b) {
+    return a.distance < b.distance;
+  });
+  return found;
+}
+
 // ---- DurationRecorder -----------------------------------------------------------------------
 
 namespace {

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
 #include <set>
 #include <string>
@@ -105,6 +106,48 @@ TEST(Monitors, ClosestPairMatchesABruteForceSearch) {
     EXPECT_LE(found.distance, best + 1e-12);
     EXPECT_GT(found.distance, best - 2e-3);  // grid of 400 points on < 0.8 m segments
     EXPECT_LE(found.cable_a, found.cable_b);
+  }
+}
+
+TEST(Monitors, ContactsAreEveryComparedPairNearestFirst) {
+  for (const std::string name : {"dual_stage", "single_stage"}) {
+    const Robot robot = load_robot(name);
+    const CableInterference interference(robot.description());
+    std::vector<Vector3d> points(interference.num_points());
+    for (unsigned seed = 0; seed < 3; ++seed) {
+      waypoint_positions(robot.description(), random_pose(robot, 200 + seed), points);
+      const auto all = interference.contacts(points, std::numeric_limits<double>::infinity());
+      ASSERT_EQ(static_cast<int>(all.size()), interference.num_pairs()) << name;
+      const CableClearance closest = interference.closest(points);
+      EXPECT_EQ(all.front().distance, closest.distance);
+      EXPECT_EQ(all.front().cable_a, closest.cable_a);
+      EXPECT_EQ(all.front().cable_b, closest.cable_b);
+      EXPECT_EQ(all.front().segment_a, closest.segment_a);
+      EXPECT_EQ(all.front().segment_b, closest.segment_b);
+      // Point offset of each cable's first waypoint, to find the segments' end points.
+      std::vector<int> offset{0};
+      for (const Cable& cable : robot.description().cables)
+        offset.push_back(offset.back() + static_cast<int>(cable.route.size()));
+      for (std::size_t i = 0; i < all.size(); ++i) {
+        const CableContact& c = all[i];
+        if (i > 0) EXPECT_LE(all[i - 1].distance, c.distance);
+        // The closest points lie on their segments and are `distance` apart.
+        EXPECT_NEAR((c.point_a - c.point_b).norm(), c.distance, 1e-14);
+        const Vector3d a0 = points[offset[c.cable_a] + c.segment_a];
+        const Vector3d a1 = points[offset[c.cable_a] + c.segment_a + 1];
+        const Vector3d b0 = points[offset[c.cable_b] + c.segment_b];
+        const Vector3d b1 = points[offset[c.cable_b] + c.segment_b + 1];
+        EXPECT_NEAR((c.point_a - a0).norm() + (a1 - c.point_a).norm(), (a1 - a0).norm(), 1e-12);
+        EXPECT_NEAR((c.point_b - b0).norm() + (b1 - c.point_b).norm(), (b1 - b0).norm(), 1e-12);
+      }
+      // A threshold keeps exactly the pairs below it.
+      const double threshold = all[all.size() / 2].distance;
+      const auto near = interference.contacts(points, threshold);
+      const auto below = std::count_if(all.begin(), all.end(), [&](const CableContact& c) {
+        return c.distance < threshold;
+      });
+      EXPECT_EQ(static_cast<long>(near.size()), static_cast<long>(below));
+    }
   }
 }
 

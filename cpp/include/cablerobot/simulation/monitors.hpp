@@ -25,6 +25,15 @@ struct CableClearance {
   int segment_a = -1, segment_b = -1;  ///< segment index within each cable's route
 };
 
+/// One compared segment pair with its distance and closest points (for reports and plots).
+struct CableContact {
+  double distance = std::numeric_limits<double>::infinity();  ///< [m]
+  int cable_a = -1, cable_b = -1;      ///< cables of the pair (cable_a <= cable_b)
+  int segment_a = -1, segment_b = -1;  ///< segment index within each cable's route
+  Eigen::Vector3d point_a = Eigen::Vector3d::Zero();  ///< closest point on segment a [m]
+  Eigen::Vector3d point_b = Eigen::Vector3d::Zero();  ///< closest point on segment b [m]
+};
+
 /// Minimum distance between cable segments. Two segments are compared unless they share a
 /// waypoint: the same body (or the ground) and the same point on it, so that cables meeting
 /// at a common anchor or pulley are not reported as touching there. Non-adjacent segments
@@ -38,6 +47,11 @@ class CableInterference {
   int num_points() const { return num_points_; }
   /// The closest pair at the given waypoint positions (waypoint_positions). Allocates nothing.
   CableClearance closest(const std::vector<Eigen::Vector3d>& points) const;
+  /// Every compared pair closer than `max_distance` [m] (all of them for +inf), nearest
+  /// first: the same pairs and distances as closest() compares, with the closest points.
+  /// Allocates (for reports and figures, not for the control loop).
+  std::vector<CableContact> contacts(const std::vector<Eigen::Vector3d>& points,
+                                     double max_distance) const;
 
  private:
   struct Pair {

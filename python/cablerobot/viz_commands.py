@@ -1,0 +1,115 @@
+"""The ``cablerobot show`` and ``cablerobot animate`` commands (registered in cli.py; kept
+out of the viz package so that building the parser imports no plotting library)."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from typing import Any, Callable
+
+__all__ = ["add_show_parser", "add_animate_parser", "show_command", "animate_command"]
+
+
+def add_show_parser(sub: Any, non_negative: Callable[[str], float]) -> None:
+    """Registers ``show`` on the subparsers `sub` (cli.py's number type for --payload)."""
+    p = sub.add_parser(
+        "show",
+        help="picture of a robot: 3D views (PNG) or an interactive page (HTML)",
+        description="Draw a robot held still at a pose: anchors, bodies, pulleys, the cables "
+        "coloured by their static tension, slack and over-limit cables and cable pairs closer "
+        "than d_min marked. A .png has iso, close-up, top and side views; a .html is an "
+        "interactive, self-contained page (rotate, zoom, hover for a cable's tension and length).",
+    )
+    p.add_argument("robot", metavar="ROBOT", help="built-in robot name or robot file (.toml)")
+    p.add_argument(
+        "--pose",
+        action="append",
+        default=[],
+        metavar="BODY=x,y,z[,psi,theta,phi]",
+        help="pose of a body [m, rad] (repeat per body; default: home)",
+    )
+    p.add_argument("--payload", type=non_negative, default=0.0, help="payload [kg] (default 0)")
+    p.add_argument("--out", required=True, metavar="FILE", help="FILE.png or FILE.html")
+
+
+def add_animate_parser(sub: Any, positive: Callable[[str], float]) -> None:
+    """Registers ``animate`` on the subparsers `sub`."""
+    p = sub.add_parser(
+        "animate",
+        help="animation of a saved run (MP4, GIF or an interactive HTML page)",
+        description="Animate a run saved by `cablerobot simulate --out RUN.npz|RUN.csv` (or "
+        "cablerobot-run): the robot in 3D with its cables coloured by tension, the tracking "
+        "error and the torque margins beside it, a time stamp.",
+    )
+    p.add_argument("run", metavar="RUN", help="saved run (.npz or .csv)")
+    p.add_argument("--out", required=True, metavar="FILE", help="FILE.mp4, FILE.gif or FILE.html")
+    p.add_argument(
+        "--robot",
+        default=None,
+        metavar="ROBOT",
+        help="the run's robot (required for a .csv; default for a .npz: the one it carries)",
+    )
+    p.add_argument("--fps", type=positive, default=20.0, help="frames per second (default 20)")
+    p.add_argument(
+        "--speed",
+        type=positive,
+        default=1.0,
+        help="simulated seconds per second of video (default 1: real time)",
+    )
+    p.add_argument("--start", type=float, default=None, help="first time shown [s]")
+    p.add_argument("--end", type=float, default=None, help="last time shown [s]")
+    p.add_argument("--dpi", type=positive, default=100.0, help="pixels per inch (default 100)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _extension(path: str, allowed: tuple, option: str = "--out") -> str:
+    ext = os.path.splitext(path)[1].lower()
+    if ext not in allowed:
+        raise ValueError(f"{option} must end in {' or '.join(allowed)}, got {path!r}")
+    return ext
+
+
+def show_command(args: argparse.Namespace) -> int:
+    """Runs ``cablerobot show``; returns the exit code."""
+    import cablerobot
+    from cablerobot import viz
+
+    ext = _extension(args.out, (".png", ".html"))
+    robot = cablerobot.load_robot(args.robot)
+    X = viz.parse_pose(robot, args.pose)
+    if ext == ".png":
+        viz.save_png(viz.robot_figure(robot, X, payload=args.payload), args.out)
+    else:
+        viz.write_html(viz.robot_page(robot, X, payload=args.payload), args.out)
+    scene = viz.SceneLayout(robot).static_scene(X, payload=args.payload)
+    print(f"{robot.name}: {scene.describe_status()}")
+    print(f"wrote {args.out}")
+    return 0
+
+
+def animate_command(args: argparse.Namespace) -> int:
+    """Runs ``cablerobot animate``; returns the exit code."""
+    import cablerobot
+    from cablerobot import viz
+
+    ext = _extension(args.out, (".mp4", ".gif", ".html"))
+    robot = None if args.robot is None else cablerobot.load_robot(args.robot)
+    run, robot = viz.load_run(args.run, robot)
+    if ext == ".html":
+        viz.write_html(viz.run_page(run, robot), args.out)
+        print(f"wrote {args.out}")
+        return 0
+    info = viz.animate(
+        run,
+        robot,
+        args.out,
+        fps=args.fps,
+        speed=args.speed,
+        start=args.start,
+        end=args.end,
+        dpi=args.dpi,
+        progress=not args.quiet and sys.stderr.isatty(),
+    )
+    print(f"wrote {info.path}: {info.frames} frames, {info.width} x {info.height} px, {info.fps:g} fps")
+    return 0
