@@ -15,6 +15,8 @@ DEBIAN_PACKAGES=(
   libtomlplusplus-dev  # robot and scenario files
   libgtest-dev         # C++ tests
   python3 python3-venv python3-dev
+  ffmpeg               # MP4 animations (cablerobot animate)
+  chromium             # headless browser: the interactive pages are opened in a test
 )
 
 missing=()
@@ -39,7 +41,7 @@ if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ] || [ scripts/setup.sh -n
   echo "setup: installing Python dependencies"
   "$VENV_PY" -m pip install -q --upgrade pip
   "$VENV_PY" -m pip install -q "scikit-build-core>=0.10" "pybind11>=2.10" cmake ninja \
-    "numpy>=1.23" "matplotlib>=3.6" "tqdm>=4.60" "pytest>=7" "scipy>=1.9" "threadpoolctl>=3" "mpmath>=1.2"
+    "numpy>=1.23" "matplotlib>=3.6" "tqdm>=4.60" "plotly>=5.18" "pytest>=7" "scipy>=1.9" "threadpoolctl>=3" "mpmath>=1.2"
   touch "$stamp"
 fi
 

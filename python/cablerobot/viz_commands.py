@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-from typing import Any, Callable
+from typing import Any, Callable, Tuple
 
 __all__ = ["add_show_parser", "add_animate_parser", "show_command", "animate_command"]
 
@@ -63,7 +63,7 @@ def add_animate_parser(sub: Any, positive: Callable[[str], float]) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
-def _extension(path: str, allowed: tuple, option: str = "--out") -> str:
+def _extension(path: str, allowed: Tuple[str, ...], option: str = "--out") -> str:
     ext = os.path.splitext(path)[1].lower()
     if ext not in allowed:
         raise ValueError(f"{option} must end in {' or '.join(allowed)}, got {path!r}")
@@ -111,5 +111,7 @@ def animate_command(args: argparse.Namespace) -> int:
         dpi=args.dpi,
         progress=not args.quiet and sys.stderr.isatty(),
     )
-    print(f"wrote {info.path}: {info.frames} frames, {info.width} x {info.height} px, {info.fps:g} fps")
+    print(
+        f"wrote {info.path}: {info.frames} frames, {info.width} x {info.height} px, {info.fps:g} fps"
+    )
     return 0

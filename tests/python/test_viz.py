@@ -147,7 +147,7 @@ def test_png_puts_anchors_and_cables_where_the_robot_file_does(name, tmp_path):
                 continue
             expected = _projected(ax, [world[p] for p in route])
             # In the PNG: some pixel near one of 5 points of every segment has its colour (others
-                # may be drawn over it at some of them).
+            # may be drawn over it at some of them).
             color = np.array(cmap(norm(tensions[i]))[:3])
             display = ax.transData.transform(expected)
             for a, b in zip(display[:-1], display[1:]):
@@ -338,9 +338,22 @@ def test_mp4_animation_has_the_expected_frames_and_size(short_run, tmp_path):
     args = ["animate", csv, "--robot", "dual_stage", "--out", out, "--fps", "20", "--speed", "0.2"]
     assert main(args + ["--dpi", "40", "--start", "0.02", "--end", "0.08"]) == 0
     probe = subprocess.run(
-        ["ffprobe", "-v", "error", "-count_frames", "-select_streams", "v:0", "-show_entries",
-         "stream=nb_read_frames,width,height", "-of", "json", out],
-        capture_output=True, text=True, check=True,
+        [
+            "ffprobe",
+            "-v",
+            "error",
+            "-count_frames",
+            "-select_streams",
+            "v:0",
+            "-show_entries",
+            "stream=nb_read_frames,width,height",
+            "-of",
+            "json",
+            out,
+        ],
+        capture_output=True,
+        text=True,
+        check=True,
     )
     stream = json.loads(probe.stdout)["streams"][0]
     # 0.06 s at 0.2 simulated s per video s and 20 fps: 6 frame steps, 7 frames.
@@ -466,7 +479,10 @@ def _open_in_chromium(page, tmp_path):
     env = dict(os.environ, HOME=str(tmp_path))
     dom = subprocess.run(
         [browser, *_CHROMIUM_FLAGS, "--enable-logging=stderr", "--dump-dom", probe.as_uri()],
-        capture_output=True, text=True, timeout=180, env=env,
+        capture_output=True,
+        text=True,
+        timeout=180,
+        env=env,
     )
     match = re.search(r"<title>VIZ(.*?)</title>", dom.stdout, re.S)
     assert match, f"the page did not report: {dom.stderr[-2000:]}"
@@ -475,7 +491,10 @@ def _open_in_chromium(page, tmp_path):
     shot = tmp_path / "shot.png"
     subprocess.run(
         [browser, *_CHROMIUM_FLAGS, f"--screenshot={shot}", "file://" + os.path.abspath(page)],
-        capture_output=True, timeout=180, env=env, check=True,
+        capture_output=True,
+        timeout=180,
+        env=env,
+        check=True,
     )
     return report, imread(str(shot))
 

@@ -95,7 +95,7 @@ CableClearance CableInterference::closest(const std::vector<Eigen::Vector3d>& po
 }
 
 std::vector<CableContact> CableInterference::contacts(const std::vector<Eigen::Vector3d>& points,
-                                                     double max_distance) const {
+                                                      double max_distance) const {
   if (static_cast<int>(points.size()) != num_points_)
     throw std::invalid_argument(
         "CableInterference::contacts fails: " + std::to_string(points.size()) +

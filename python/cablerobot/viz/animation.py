@@ -94,9 +94,7 @@ class _RunPanels:
     update: Callable[[int], None]
 
 
-def _panels(
-    run: RunSamples, robot: Robot, width: float, height: float, dpi: float
-) -> _RunPanels:
+def _panels(run: RunSamples, robot: Robot, width: float, height: float, dpi: float) -> _RunPanels:
     layout = SceneLayout(robot)
     cmap = tension_colormap()
     norm = tension_norm(run.tensions.ravel())
@@ -138,23 +136,32 @@ def _panels(
     ax3d.plot(*desired.T, color="black", linestyle=":", linewidth=1.0, zorder=7)
     (trail,) = ax3d.plot(*actual[:1].T, color="tab:red", linewidth=1.2, zorder=7)
     stamp = ax3d.text2D(0.02, 0.96, "", transform=ax3d.transAxes, fontsize=11, family="monospace")
-    fig.colorbar(
-        _mappable(norm, cmap), cax=cax, label="cable tension [N]"
-    )
+    fig.colorbar(_mappable(norm, cmap), cax=cax, label="cable tension [N]")
 
     # Tracking error.
-    e_w = float(robot.limits["max_tracking_error"]) if isinstance(robot.limits, dict) else float(
-        getattr(robot.limits, "max_tracking_error")
+    e_w = (
+        float(robot.limits["max_tracking_error"])
+        if isinstance(robot.limits, dict)
+        else float(robot.limits.max_tracking_error)
     )
     err_mm = run.position_error * 1e3
     ax_err.plot(run.t, err_mm, color="tab:blue", linewidth=1.2)
     top = float(np.max(err_mm)) if err_mm.size else 1.0
     if top >= 0.2 * e_w * 1e3:
         ax_err.axhline(e_w * 1e3, color="crimson", linestyle="--", linewidth=1.0)
-        ax_err.text(run.t[0], e_w * 1e3, f" e_w = {e_w * 1e3:g} mm", color="crimson", fontsize=7, va="bottom")
+        ax_err.text(
+            run.t[0],
+            e_w * 1e3,
+            f" e_w = {e_w * 1e3:g} mm",
+            color="crimson",
+            fontsize=7,
+            va="bottom",
+        )
         top = max(top, e_w * 1e3)
     else:
-        ax_err.set_title(f"(accuracy bound e_w = {e_w * 1e3:g} mm, off the scale)", fontsize=7, loc="right")
+        ax_err.set_title(
+            f"(accuracy bound e_w = {e_w * 1e3:g} mm, off the scale)", fontsize=7, loc="right"
+        )
     ax_err.set_ylim(0.0, 1.1 * top if top > 0 else 1e-6)
     ax_err.set_xlim(run.t[0], run.t[-1] if run.t[-1] > run.t[0] else run.t[0] + 1e-3)
     ax_err.set_xlabel("t [s]", fontsize=8)
@@ -169,7 +176,11 @@ def _panels(
     margins = run.torque_margin
     bars = ax_margin.bar(np.arange(m), margins[0], color="tab:green", width=0.7)
     ax_margin.plot(
-        np.arange(m), margins.min(axis=0), linestyle="none", marker="_", markersize=12,
+        np.arange(m),
+        margins.min(axis=0),
+        linestyle="none",
+        marker="_",
+        markersize=12,
         color="black",
     )
     lo = min(0.0, float(margins.min()))
@@ -180,7 +191,9 @@ def _panels(
     ax_margin.set_xticklabels(robot.cable_names, rotation=60, fontsize=6)
     ax_margin.set_ylabel("torque margin [N m]", fontsize=8)
     ax_margin.tick_params(axis="y", labelsize=7)
-    ax_margin.set_title("bars: now; black ticks: worst of the run; < 0: over the envelope", fontsize=7)
+    ax_margin.set_title(
+        "bars: now; black ticks: worst of the run; < 0: over the envelope", fontsize=7
+    )
     fig.suptitle(run.label, fontsize=10, y=0.985)
     fig.legend(handles=legend_handles(), loc="lower center", ncol=6, fontsize=7, frameon=False)
     status = fig.text(0.01, 0.085, "", fontsize=7)
@@ -294,7 +307,7 @@ def animate(
         No ffmpeg for an MP4, or ffmpeg failed.
     """
     from matplotlib.animation import FFMpegWriter, PillowWriter
-    from tqdm import tqdm
+    from tqdm import tqdm  # type: ignore[import-untyped]
 
     ext = os.path.splitext(out)[1].lower()
     if ext not in (".mp4", ".gif"):
@@ -312,13 +325,22 @@ def animate(
     panels = _panels(run, robot, width, height, dpi)
     writer: Any
     if ext == ".mp4":
-        writer = FFMpegWriter(fps=fps, codec="libx264", extra_args=["-pix_fmt", "yuv420p"])
+        # fps may be fractional (ffmpeg and Pillow take any rate; the stubs say int)
+        writer = FFMpegWriter(
+            fps=fps,  # type: ignore[arg-type]
+            codec="libx264",
+            extra_args=["-pix_fmt", "yuv420p"],
+        )
     else:
-        writer = PillowWriter(fps=fps)
+        writer = PillowWriter(fps=fps)  # type: ignore[arg-type]
     temporary = _temporary(out)
     bar = tqdm(
-        total=len(indices), unit="frame", desc=os.path.basename(out), disable=not progress,
-        file=sys.stderr, leave=False,
+        total=len(indices),
+        unit="frame",
+        desc=os.path.basename(out),
+        disable=not progress,
+        file=sys.stderr,
+        leave=False,
     )
     try:
         with writer.saving(panels.fig, temporary, dpi):

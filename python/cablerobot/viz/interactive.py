@@ -45,7 +45,7 @@ _HOVER = (
 
 def _go() -> Any:
     try:
-        import plotly.graph_objects as go
+        import plotly.graph_objects as go  # type: ignore[import-untyped]
     except ImportError:  # pragma: no cover - plotly is a dependency
         raise RuntimeError(
             "the interactive pages need plotly (pip install plotly; scripts/setup.sh installs it)"
@@ -183,7 +183,9 @@ def _scene_traces(scene: RobotScene, norm: Normalize, cmap: Colormap) -> List[Di
     return traces
 
 
-def _colorbar_trace(scene: RobotScene, norm: Normalize, cmap: Colormap, title: str) -> Dict[str, Any]:
+def _colorbar_trace(
+    scene: RobotScene, norm: Normalize, cmap: Colormap, title: str
+) -> Dict[str, Any]:
     p = scene.anchors[0][1] if scene.anchors else np.zeros(3)
     return dict(
         type="scatter3d",
@@ -262,10 +264,12 @@ def run_page(run: RunSamples, robot: Robot, max_frames: int = 150) -> Any:
     plotly.graph_objects.Figure
     """
     go = _go()
-    from plotly.subplots import make_subplots
+    from plotly.subplots import make_subplots  # type: ignore[import-untyped]
 
     if not (isinstance(max_frames, int) and 2 <= max_frames <= 2000):
-        raise ValueError(f"run_page fails: max_frames must be an integer in [2, 2000], got {max_frames!r}")
+        raise ValueError(
+            f"run_page fails: max_frames must be an integer in [2, 2000], got {max_frames!r}"
+        )
     layout = SceneLayout(robot)
     cmap = tension_colormap()
     norm = tension_norm(run.tensions.ravel())
@@ -284,7 +288,11 @@ def run_page(run: RunSamples, robot: Robot, max_frames: int = 150) -> Any:
         cols=2,
         column_widths=[0.62, 0.38],
         specs=[[{"type": "scene", "rowspan": 2}, {"type": "xy"}], [None, {"type": "xy"}]],
-        subplot_titles=("", "end-effector position error [mm]", "torque margin now [N m] (< 0: over the envelope)"),
+        subplot_titles=(
+            "",
+            "end-effector position error [mm]",
+            "torque margin now [N m] (< 0: over the envelope)",
+        ),
         horizontal_spacing=0.06,
         vertical_spacing=0.16,
     )
@@ -294,15 +302,27 @@ def run_page(run: RunSamples, robot: Robot, max_frames: int = 150) -> Any:
     fig.add_trace(_colorbar_trace(first, norm, cmap, "tension [N]"), row=1, col=1)
     err_mm = run.position_error * 1e3
     fig.add_trace(
-        go.Scatter(x=run.t, y=err_mm, mode="lines", name="position error", showlegend=False,
-                   line=dict(color="#1f77b4")),
+        go.Scatter(
+            x=run.t,
+            y=err_mm,
+            mode="lines",
+            name="position error",
+            showlegend=False,
+            line=dict(color="#1f77b4"),
+        ),
         row=1,
         col=2,
     )
     k0 = int(picks[0])
     fig.add_trace(
-        go.Scatter(x=[run.t[k0]], y=[err_mm[k0]], mode="markers", marker=dict(size=9, color="black"),
-                   name="now", showlegend=False),
+        go.Scatter(
+            x=[run.t[k0]],
+            y=[err_mm[k0]],
+            mode="markers",
+            marker=dict(size=9, color="black"),
+            name="now",
+            showlegend=False,
+        ),
         row=1,
         col=2,
     )
@@ -349,14 +369,37 @@ def run_page(run: RunSamples, robot: Robot, max_frames: int = 150) -> Any:
         dict(
             method="animate",
             label=f"{run.t[int(k)]:.2f}",
-            args=[[f"{run.t[int(k)]:.3f}"], dict(mode="immediate", frame=dict(duration=0, redraw=True), transition=dict(duration=0))],
+            args=[
+                [f"{run.t[int(k)]:.3f}"],
+                dict(
+                    mode="immediate",
+                    frame=dict(duration=0, redraw=True),
+                    transition=dict(duration=0),
+                ),
+            ],
         )
         for k in picks
     ]
     fig.update_layout(
         title=dict(text=_run_title(run, first), x=0.5),
-        scene=_scene_layout(np.vstack([np.vstack(robot.cable_points(run.X[int(k)])) for k in picks[:: max(1, len(picks) // 20)]])),
-        sliders=[dict(active=0, steps=steps, currentvalue=dict(prefix="t = ", suffix=" s"), pad=dict(t=30), x=0.05, len=0.9)],
+        scene=_scene_layout(
+            np.vstack(
+                [
+                    np.vstack(robot.cable_points(run.X[int(k)]))
+                    for k in picks[:: max(1, len(picks) // 20)]
+                ]
+            )
+        ),
+        sliders=[
+            dict(
+                active=0,
+                steps=steps,
+                currentvalue=dict(prefix="t = ", suffix=" s"),
+                pad=dict(t=30),
+                x=0.05,
+                len=0.9,
+            )
+        ],
         updatemenus=[
             dict(
                 type="buttons",
@@ -366,10 +409,23 @@ def run_page(run: RunSamples, robot: Robot, max_frames: int = 150) -> Any:
                 xanchor="right",
                 yanchor="top",
                 buttons=[
-                    dict(label="play", method="animate",
-                         args=[None, dict(frame=dict(duration=80, redraw=True), fromcurrent=True, transition=dict(duration=0))]),
-                    dict(label="pause", method="animate",
-                         args=[[None], dict(frame=dict(duration=0, redraw=False), mode="immediate")]),
+                    dict(
+                        label="play",
+                        method="animate",
+                        args=[
+                            None,
+                            dict(
+                                frame=dict(duration=80, redraw=True),
+                                fromcurrent=True,
+                                transition=dict(duration=0),
+                            ),
+                        ],
+                    ),
+                    dict(
+                        label="pause",
+                        method="animate",
+                        args=[[None], dict(frame=dict(duration=0, redraw=False), mode="immediate")],
+                    ),
                 ],
             )
         ],
@@ -397,5 +453,3 @@ def write_html(fig: Any, path: str) -> None:
     finally:
         if os.path.exists(temporary):
             os.remove(temporary)
-
-

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass
-from typing import Any, Dict, Optional, Tuple, Union
+from typing import Any, Dict, List, Optional, Tuple, Union
 
 import numpy as np
 
@@ -55,7 +55,8 @@ class RunSamples:
     @property
     def torque_limits(self) -> np.ndarray:
         """The envelope at every sample and motor [N m], ``margin + |torque|``."""
-        return self.torque_margin + np.abs(self.torques)
+        limits: np.ndarray = self.torque_margin + np.abs(self.torques)
+        return limits
 
 
 def _label(settings: Dict[str, Any]) -> str:
@@ -102,9 +103,7 @@ def run_samples(result: Any, robot: Robot) -> RunSamples:
         raise ValueError("run_samples fails: the run has no sample")
     for name, value in arrays.items():
         if value.shape[0] != t.size:
-            raise ValueError(
-                f"run_samples fails: {name} has {value.shape[0]} rows, t has {t.size}"
-            )
+            raise ValueError(f"run_samples fails: {name} has {value.shape[0]} rows, t has {t.size}")
     if error.shape != t.shape:
         raise ValueError(f"run_samples fails: position_error has shape {error.shape}, t {t.shape}")
     if np.any(np.diff(t) < 0):
@@ -145,7 +144,7 @@ def _read_csv(path: str, robot: Robot) -> RunSamples:
     if table.shape[0] == 0:
         raise ValueError(f"load_run fails: {path} has no sample")
     # Columns by the groups of the library's column names ("X[B.x]" is group "X").
-    groups: Dict[str, list] = {}
+    groups: Dict[str, List[int]] = {}
     for index, name in enumerate(columns):
         groups.setdefault(name.split("[", 1)[0], []).append(index)
 
@@ -220,4 +219,6 @@ def load_run(path: PathLike, robot: Optional[Robot] = None) -> Tuple[RunSamples,
                 "robot (--robot NAME|FILE)"
             )
         return _read_csv(text, robot), robot
-    raise ValueError(f"load_run fails: {text} must end in .npz or .csv, got {ext or 'no extension'!r}")
+    raise ValueError(
+        f"load_run fails: {text} must end in .npz or .csv, got {ext or 'no extension'!r}"
+    )

@@ -217,9 +217,7 @@ class SceneLayout:
             labels = [lab for lab, b in self._body_of.items() if b == index]
             if not labels:
                 continue
-            self.outlines.append(
-                (names[index + 1], index, _polygon_order(labels, home_points))
-            )
+            self.outlines.append((names[index + 1], index, _polygon_order(labels, home_points)))
 
     def _label_points(self, X: npt.ArrayLike) -> Dict[str, np.ndarray]:
         points = self.robot.cable_points(X)

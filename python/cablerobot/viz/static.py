@@ -26,8 +26,8 @@ from matplotlib.cm import ScalarMappable
 from matplotlib.colors import Colormap, ListedColormap, Normalize
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
-from mpl_toolkits.mplot3d import Axes3D
-from mpl_toolkits.mplot3d.art3d import Line3D, Poly3DCollection
+from mpl_toolkits.mplot3d import Axes3D  # type: ignore[import-untyped]
+from mpl_toolkits.mplot3d.art3d import Line3D, Poly3DCollection  # type: ignore[import-untyped]
 
 from cablerobot.model import Robot
 from cablerobot.viz.scene import (
@@ -63,9 +63,7 @@ _VIEW_TITLES = {
 
 # Lines and polygons cut at the axes' box (matplotlib >= 3.10), for the close-up view.
 _CLIP: Dict[str, bool] = (
-    {"axlim_clip": True}
-    if "axlim_clip" in inspect.signature(Axes3D.plot).parameters
-    else {}
+    {"axlim_clip": True} if "axlim_clip" in inspect.signature(Axes3D.plot).parameters else {}
 )
 
 ANCHOR_COLOR = "black"
@@ -132,7 +130,7 @@ def draw_scene(
     # Draw in the order given (anchors on top of the cables that start there), instead of
     # mplot3d's depth sorting by artist, which puts whole polygons over markers.
     ax.computed_zorder = False
-    for i, body in enumerate(scene.bodies):
+    for body in scene.bodies:
         color = GROUND_COLOR if body.index < 0 else BODY_COLORS[body.index % len(BODY_COLORS)]
         poly = Poly3DCollection(
             [body.points],
@@ -201,7 +199,7 @@ def draw_scene(
         ("ends", scene.ends, dict(marker="o", markersize=3.5, color="black")),
     ):
         x, y, z = _xyz(_marker_points(entries))
-        artist = ax.plot(x, y, z, linestyle="none", zorder=6, **style, **_CLIP)[0]  # type: ignore[arg-type]
+        artist = ax.plot(x, y, z, linestyle="none", zorder=6, **style, **_CLIP)[0]
         artist.set_gid(name)
         setattr(art, name, artist)
     _draw_contacts(art, scene)
@@ -244,7 +242,7 @@ def update_scene(art: SceneArtists, scene: RobotScene, norm: Normalize, cmap: Co
         line.set_data_3d(x, y, z)
         style = _cable_style(cable.status, cmap(norm(cable.tension)))
         line.set_color(style["color"])
-        line.set_linestyle(style["linestyle"])  # type: ignore[arg-type]
+        line.set_linestyle(style["linestyle"])
         halo = art.halos[cable.name]
         halo.set_data_3d(x, y, z)
         halo.set_visible(cable.status == STATUS_OVER_LIMIT)
@@ -299,7 +297,9 @@ def legend_handles() -> List[Line2D]:
             markeredgecolor="black",
             label="pulley",
         ),
-        Line2D([], [], linestyle="none", marker="o", markersize=3.5, color="black", label="cable end"),
+        Line2D(
+            [], [], linestyle="none", marker="o", markersize=3.5, color="black", label="cable end"
+        ),
         Line2D([], [], color=SLACK_COLOR, linestyle=(0, (4, 2)), label="slack (T <= T_min)"),
         Line2D([], [], color=OVER_LIMIT_COLOR, linewidth=5, alpha=0.45, label="over torque limit"),
         Line2D(
@@ -374,7 +374,9 @@ def robot_figure(
         )
     for view in views:
         if view not in VIEWS:
-            raise ValueError(f"robot_figure fails: unknown view {view!r}, expected one of {list(VIEWS)}")
+            raise ValueError(
+                f"robot_figure fails: unknown view {view!r}, expected one of {list(VIEWS)}"
+            )
     layout = SceneLayout(robot)
     scene = layout.static_scene(pose, payload=payload)
     cmap = tension_colormap()

@@ -143,9 +143,8 @@ TEST(Monitors, ContactsAreEveryComparedPairNearestFirst) {
       // A threshold keeps exactly the pairs below it.
       const double threshold = all[all.size() / 2].distance;
       const auto near = interference.contacts(points, threshold);
-      const auto below = std::count_if(all.begin(), all.end(), [&](const CableContact& c) {
-        return c.distance < threshold;
-      });
+      const auto below = std::count_if(
+          all.begin(), all.end(), [&](const CableContact& c) { return c.distance < threshold; });
       EXPECT_EQ(static_cast<long>(near.size()), static_cast<long>(below));
     }
   }

@@ -28,8 +28,8 @@ struct CableClearance {
 /// One compared segment pair with its distance and closest points (for reports and plots).
 struct CableContact {
   double distance = std::numeric_limits<double>::infinity();  ///< [m]
-  int cable_a = -1, cable_b = -1;      ///< cables of the pair (cable_a <= cable_b)
-  int segment_a = -1, segment_b = -1;  ///< segment index within each cable's route
+  int cable_a = -1, cable_b = -1;                     ///< cables of the pair (cable_a <= cable_b)
+  int segment_a = -1, segment_b = -1;                 ///< segment index within each cable's route
   Eigen::Vector3d point_a = Eigen::Vector3d::Zero();  ///< closest point on segment a [m]
   Eigen::Vector3d point_b = Eigen::Vector3d::Zero();  ///< closest point on segment b [m]
 };
