@@ -43,7 +43,12 @@ def add_animate_parser(sub: Any, positive: Callable[[str], float]) -> None:
         "error and the torque margins beside it, a time stamp.",
     )
     p.add_argument("run", metavar="RUN", help="saved run (.npz or .csv)")
-    p.add_argument("--out", required=True, metavar="FILE", help="FILE.mp4, FILE.gif or FILE.html")
+    p.add_argument(
+        "--out",
+        required=True,
+        metavar="FILE",
+        help="FILE.mp4, FILE.gif, FILE.html (interactive), or FILE.png (the frame at --start)",
+    )
     p.add_argument(
         "--robot",
         default=None,
@@ -93,12 +98,20 @@ def animate_command(args: argparse.Namespace) -> int:
     import cablerobot
     from cablerobot import viz
 
-    ext = _extension(args.out, (".mp4", ".gif", ".html"))
+    ext = _extension(args.out, (".mp4", ".gif", ".html", ".png"))
     robot = None if args.robot is None else cablerobot.load_robot(args.robot)
     run, robot = viz.load_run(args.run, robot)
     if ext == ".html":
         viz.write_html(viz.run_page(run, robot), args.out)
         print(f"wrote {args.out}")
+        return 0
+    if ext == ".png":
+        # one frame: the sample shown at --start (default the first)
+        at = float(run.t[0]) if args.start is None else args.start
+        index = int(viz.frame_indices(run.t, start=at, end=at)[0])
+        figure = viz.run_frame_figure(run, robot, index=index, dpi=args.dpi)
+        viz.save_png(figure, args.out, dpi=args.dpi)
+        print(f"wrote {args.out}: the frame at t = {run.t[index]:.3f} s")
         return 0
     info = viz.animate(
         run,

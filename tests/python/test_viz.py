@@ -364,7 +364,7 @@ def test_mp4_animation_has_the_expected_frames_and_size(short_run, tmp_path):
 def test_animate_rejects_bad_output(short_run, tmp_path, capsys):
     _, _, npz, _ = short_run
     assert main(["animate", npz, "--out", str(tmp_path / "x.avi")]) == 2
-    assert ".mp4 or .gif or .html" in capsys.readouterr().err
+    assert ".mp4 or .gif or .html or .png" in capsys.readouterr().err
     assert main(["show", "dual_stage", "--out", str(tmp_path / "x.jpg")]) == 2
     assert ".png or .html" in capsys.readouterr().err
 

@@ -99,21 +99,12 @@ def _panels(run: RunSamples, robot: Robot, width: float, height: float, dpi: flo
     cmap = tension_colormap()
     norm = tension_norm(run.tensions.ravel())
     fig = Figure(figsize=(width, height), dpi=dpi)
-    grid = fig.add_gridspec(
-        2,
-        3,
-        width_ratios=[1.5, 0.04, 1.0],
-        left=0.0,
-        right=0.98,
-        top=0.9,
-        bottom=0.16,
-        wspace=0.28,
-        hspace=0.55,
-    )
-    ax3d = fig.add_subplot(grid[:, 0], projection="3d")
-    cax = fig.add_subplot(grid[:, 1])
-    ax_err = fig.add_subplot(grid[0, 2])
-    ax_margin = fig.add_subplot(grid[1, 2])
+    # Fixed positions (figure fractions): the 3D view on the left with its colour bar, the
+    # tracking error and the torque margins on the right.
+    ax3d = fig.add_axes((-0.02, 0.08, 0.6, 0.88), projection="3d")
+    cax = fig.add_axes((0.6, 0.22, 0.012, 0.6))
+    ax_err = fig.add_axes((0.72, 0.6, 0.265, 0.3))
+    ax_margin = fig.add_axes((0.72, 0.19, 0.265, 0.3))
 
     def scene_at(k: int) -> Any:
         return layout.scene(
@@ -129,7 +120,7 @@ def _panels(run: RunSamples, robot: Robot, width: float, height: float, dpi: flo
     # Limits over the whole run (every waypoint at up to 50 samples), fixed for all frames.
     picks = np.unique(np.linspace(0, len(run.t) - 1, min(len(run.t), 50)).astype(int))
     points = np.vstack([np.vstack(robot.cable_points(run.X[k])) for k in picks])
-    set_scene_limits(ax3d, points, "iso")
+    set_scene_limits(ax3d, points, "iso", zoom=1.1)
     ee = robot.end_effector
     desired = run.X_desired[:, 6 * ee : 6 * ee + 3]
     actual = run.X[:, 6 * ee : 6 * ee + 3]

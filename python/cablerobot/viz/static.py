@@ -256,7 +256,9 @@ def update_scene(art: SceneArtists, scene: RobotScene, norm: Normalize, cmap: Co
     _draw_contacts(art, scene)
 
 
-def set_scene_limits(ax: Axes3D, points: np.ndarray, view: str = "iso", pad: float = 0.06) -> None:
+def set_scene_limits(
+    ax: Axes3D, points: np.ndarray, view: str = "iso", pad: float = 0.06, zoom: float = 1.0
+) -> None:
     """Axis limits around `points` with one scale on every axis (the box aspect follows the
     extents), orthographic projection, and the camera of `view` (a key of :data:`VIEWS`)."""
     lo = points.min(axis=0)
@@ -268,7 +270,7 @@ def set_scene_limits(ax: Axes3D, points: np.ndarray, view: str = "iso", pad: flo
     ax.set_xlim(centre[0] - half[0], centre[0] + half[0])
     ax.set_ylim(centre[1] - half[1], centre[1] + half[1])
     ax.set_zlim(centre[2] - half[2], centre[2] + half[2])
-    ax.set_box_aspect(tuple(2 * half))
+    ax.set_box_aspect(tuple(2 * half), zoom=zoom)
     ax.set_proj_type("ortho")
     elev, azim = VIEWS[view]
     ax.view_init(elev=elev, azim=azim)
