@@ -396,18 +396,20 @@ def run_page(run: RunSamples, robot: Robot, max_frames: int = 150) -> Any:
                 steps=steps,
                 currentvalue=dict(prefix="t = ", suffix=" s"),
                 pad=dict(t=30),
-                x=0.05,
-                len=0.9,
+                x=0.14,
+                len=0.84,
             )
         ],
         updatemenus=[
             dict(
                 type="buttons",
+                direction="left",
                 showactive=False,
-                x=0.05,
+                x=0.0,
                 y=0.0,
-                xanchor="right",
+                xanchor="left",
                 yanchor="top",
+                pad=dict(t=45),
                 buttons=[
                     dict(
                         label="play",
@@ -431,6 +433,8 @@ def run_page(run: RunSamples, robot: Robot, max_frames: int = 150) -> Any:
         ],
         legend=dict(x=0.45, y=1.0),
         margin=dict(l=0, r=10, t=80, b=10),
+        # room on the left of the 3D scene for the colour bar
+        **{"scene_domain_x": [0.07, 0.6]},
         height=720,
     )
     return fig
