@@ -24,6 +24,7 @@ from typing import Any, Callable, Optional
 import numpy as np
 from matplotlib.colors import Colormap, Normalize
 from matplotlib.figure import Figure
+from mpl_toolkits.mplot3d import Axes3D  # type: ignore[import-untyped]
 
 from cablerobot.model import Robot
 from cablerobot.viz.runs import RunSamples
@@ -101,7 +102,7 @@ def _panels(run: RunSamples, robot: Robot, width: float, height: float, dpi: flo
     fig = Figure(figsize=(width, height), dpi=dpi)
     # Fixed positions (figure fractions): the 3D view on the left with its colour bar, the
     # tracking error and the torque margins on the right.
-    ax3d = fig.add_axes((-0.02, 0.08, 0.6, 0.88), projection="3d")
+    ax3d: Axes3D = fig.add_axes((-0.02, 0.08, 0.6, 0.88), projection="3d")
     cax = fig.add_axes((0.6, 0.22, 0.012, 0.6))
     ax_err = fig.add_axes((0.72, 0.6, 0.265, 0.3))
     ax_margin = fig.add_axes((0.72, 0.19, 0.265, 0.3))
@@ -125,6 +126,7 @@ def _panels(run: RunSamples, robot: Robot, width: float, height: float, dpi: flo
     desired = run.X_desired[:, 6 * ee : 6 * ee + 3]
     actual = run.X[:, 6 * ee : 6 * ee + 3]
     ax3d.plot(*desired.T, color="black", linestyle=":", linewidth=1.0, zorder=7)
+    trail: Any
     (trail,) = ax3d.plot(*actual[:1].T, color="tab:red", linewidth=1.2, zorder=7)
     stamp = ax3d.text2D(0.02, 0.96, "", transform=ax3d.transAxes, fontsize=11, family="monospace")
     fig.colorbar(_mappable(norm, cmap), cax=cax, label="cable tension [N]")
