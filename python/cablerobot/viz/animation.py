@@ -28,7 +28,7 @@ from mpl_toolkits.mplot3d import Axes3D  # type: ignore[import-untyped]
 
 from cablerobot.model import Robot
 from cablerobot.viz.runs import RunSamples
-from cablerobot.viz.scene import SceneLayout
+from cablerobot.viz.scene import SceneLayout, robot_limit
 from cablerobot.viz.static import (
     SceneArtists,
     draw_scene,
@@ -132,11 +132,7 @@ def _panels(run: RunSamples, robot: Robot, width: float, height: float, dpi: flo
     fig.colorbar(_mappable(norm, cmap), cax=cax, label="cable tension [N]")
 
     # Tracking error.
-    e_w = (
-        float(robot.limits["max_tracking_error"])
-        if isinstance(robot.limits, dict)
-        else float(robot.limits.max_tracking_error)
-    )
+    e_w = robot_limit(robot, "max_tracking_error")
     err_mm = run.position_error * 1e3
     ax_err.plot(run.t, err_mm, color="tab:blue", linewidth=1.2)
     top = float(np.max(err_mm)) if err_mm.size else 1.0

@@ -434,7 +434,7 @@ def run_page(run: RunSamples, robot: Robot, max_frames: int = 150) -> Any:
         legend=dict(x=0.45, y=1.0),
         margin=dict(l=0, r=10, t=80, b=10),
         # room on the left of the 3D scene for the colour bar
-        **{"scene_domain_x": [0.07, 0.6]},
+        scene_domain_x=[0.07, 0.6],
         height=720,
     )
     return fig

@@ -39,7 +39,7 @@ STATUS_OVER_LIMIT = "over limit"
 GROUND = -1
 
 
-def _limit(robot: Robot, name: str) -> float:
+def robot_limit(robot: Robot, name: str) -> float:
     """A limit of the robot file by name (``Robot.limits`` is a mapping or a typed value)."""
     limits = robot.limits
     value = limits[name] if isinstance(limits, dict) else getattr(limits, name)
@@ -188,8 +188,8 @@ class SceneLayout:
         bodies = robot.cable_route_bodies
         self.cable_names: List[str] = list(robot.cable_names)
         self.drum_radii = np.array([m["drum_radius"] for m in robot.motors], dtype=float)
-        self.min_tension = _limit(robot, "min_tension")
-        self.min_distance = _limit(robot, "min_cable_distance")
+        self.min_tension = robot_limit(robot, "min_tension")
+        self.min_distance = robot_limit(robot, "min_cable_distance")
         # Unique waypoints by label (labels are unique across a robot file's points); the
         # first occurrence in cable order locates it in cable_points.
         self._where: Dict[str, Tuple[int, int]] = {}
