@@ -686,7 +686,7 @@ def _cmd_animate(args) -> int:
     return animate_command(args)
 
 
-def _cmd_optimize(args) -> int:
+def _cmd_optimize(args: argparse.Namespace) -> int:
     from cablerobot.optimize_cli import run
 
     return run(args)
