@@ -199,6 +199,23 @@ void bind_simulation(py::module_& m) {
       "Runs one closed loop (the GIL is released while it runs).");
 
   m.def(
+      "_simulate_with_model",
+      [](const Robot& plant, const Robot& model, std::shared_ptr<Trajectory> trajectory,
+         const py::dict& controller, const py::dict& settings) {
+        if (!trajectory) throw std::invalid_argument("simulate fails: trajectory is None");
+        const ControllerSettings c = controller_settings(controller);
+        const SimulationSettings s = simulation_settings(settings);
+        SimulationResult result;
+        {
+          py::gil_scoped_release release;
+          result = simulate(plant, model, *trajectory, c, s);
+        }
+        return result_dict(plant, result);
+      },
+      "plant"_a, "model"_a, "trajectory"_a, "controller"_a, "settings"_a,
+      "Runs one closed loop whose controller is built from `model`, not the plant.");
+
+  m.def(
       "sdre_matrices",
       [](const Robot& robot, const VectorXd& x, double payload, double gravity_factor_min_height) {
         return sdre_matrices(robot, x, payload, gravity_factor_min_height);

@@ -210,6 +210,13 @@ def _paper_path(
 def _simulate(
     robot: Robot, trajectory: Trajectory, controller: Dict[str, Any], settings: Dict[str, Any]
 ) -> Dict[str, Any]: ...
+def _simulate_with_model(
+    plant: Robot,
+    model: Robot,
+    trajectory: Trajectory,
+    controller: Dict[str, Any],
+    settings: Dict[str, Any],
+) -> Dict[str, Any]: ...
 def sdre_matrices(
     robot: Robot, x: npt.ArrayLike, payload: float = ..., gravity_factor_min_height: float = ...
 ) -> Tuple[np.ndarray, np.ndarray]: ...

@@ -244,6 +244,7 @@ def simulate(
     initial_state: Optional[npt.ArrayLike] = None,
     restart_at_gain_update: bool = False,
     max_steps: int = 500000,
+    model_robot: Any = None,
 ) -> SimulationResult:
     """Runs the closed loop of `robot` tracking `trajectory` (in C++, GIL released).
 
@@ -290,6 +291,11 @@ def simulate(
         continuing across the jump of the right-hand side (docs/simulation.md: not needed).
     max_steps : int
         CVODE steps allowed between two stops.
+    model_robot : Robot, optional
+        The robot the controller's model is built from; None: `robot` itself (then only the
+        payload can differ). A plant that differs from the controller's nominal robot in
+        masses, inertias, motors or points (an uncertainty study, :mod:`cablerobot.study`)
+        passes the nominal robot here. It must have the plant's numbers of bodies and cables.
 
     Returns
     -------
@@ -305,6 +311,16 @@ def simulate(
         radius).
     """
     core_robot = _core_robot(robot)
+    core_model = None if model_robot is None else _core_robot(model_robot)
+    if core_model is not None and (
+        core_model.num_bodies != core_robot.num_bodies
+        or core_model.num_cables != core_robot.num_cables
+    ):
+        raise ValueError(
+            f"simulate fails: model_robot '{core_model.name}' has {core_model.num_bodies} bodies "
+            f"and {core_model.num_cables} cables, the plant '{core_robot.name}' has "
+            f"{core_robot.num_bodies} bodies and {core_robot.num_cables} cables"
+        )
     ctrl = as_controller(controller)
     if timing not in TIMINGS:
         raise ValueError(f"simulate fails: timing must be one of {TIMINGS}, got {timing!r}")
@@ -343,7 +359,12 @@ def simulate(
     }
     if duration is not None and not settings["duration"] > 0:
         raise ValueError(f"simulate fails: duration must be > 0 s, got {duration!r}")
-    raw = _core._simulate(core_robot, core_trajectory, controller_settings, settings)
+    if core_model is None:
+        raw = _core._simulate(core_robot, core_trajectory, controller_settings, settings)
+    else:
+        raw = _core._simulate_with_model(
+            core_robot, core_model, core_trajectory, controller_settings, settings
+        )
     names = list(core_robot.cable_names) if hasattr(core_robot, "cable_names") else None
     record = {
         "robot": core_robot.name,
@@ -351,6 +372,7 @@ def simulate(
         "timing": timing,
         "payload": payload_value,
         "model_payload": model_value,
+        "model_robot": core_robot.name if core_model is None else core_model.name,
         "duration": float(raw["t"][-1]) if len(raw["t"]) else 0.0,
         "gain_rate": settings["gain_rate"],
         "control_rate": settings["control_rate"],

@@ -560,6 +560,22 @@ SimulationResult simulate(const Robot& robot, const Trajectory& trajectory,
   return result;
 }
 
+SimulationResult simulate(const Robot& plant, const Robot& model, const Trajectory& trajectory,
+                          const ControllerSettings& controller_settings,
+                          const SimulationSettings& settings) {
+  if (model.num_bodies() != plant.num_bodies() || model.num_cables() != plant.num_cables())
+    throw std::invalid_argument(
+        "simulate fails: the controller's model robot '" + model.description().name + "' has " +
+        std::to_string(model.num_bodies()) + " bodies and " + std::to_string(model.num_cables()) +
+        " cables, the plant '" + plant.description().name + "' has " +
+        std::to_string(plant.num_bodies()) + " bodies and " + std::to_string(plant.num_cables()));
+  const auto start = Clock::now();
+  std::unique_ptr<Controller> controller = make_controller(model, controller_settings);
+  SimulationResult result = simulate(plant, trajectory, *controller, settings);
+  result.wall_time_s = seconds_since(start);
+  return result;
+}
+
 // ---- sample table, CSV --------------------------------------------------------------------
 
 std::vector<std::string> sample_column_names(const Robot& robot) {

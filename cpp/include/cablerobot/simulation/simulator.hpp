@@ -132,6 +132,15 @@ SimulationResult simulate(const Robot& robot, const Trajectory& trajectory,
                           const ControllerSettings& controller_settings,
                           const SimulationSettings& settings);
 
+/// The same, with the controller built from `model` (the controller's nominal robot) while
+/// the plant is `plant`: the plant may differ from the controller's model in any parameter
+/// (masses, inertias, motors, points), not only in the payload. The two robots must have the
+/// same numbers of bodies and cables.
+/// @throws std::invalid_argument if they do not (the message gives both sizes).
+SimulationResult simulate(const Robot& plant, const Robot& model, const Trajectory& trajectory,
+                          const ControllerSettings& controller_settings,
+                          const SimulationSettings& settings);
+
 /// Column names of the sample table (CSV header; also Python's save_csv), e.g. "t",
 /// "X[B.x]", ..., "tau[c1]", ..., "min_tension", "min_tension_cable", ...
 std::vector<std::string> sample_column_names(const Robot& robot);
