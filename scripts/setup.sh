@@ -39,7 +39,8 @@ if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ] || [ scripts/setup.sh -n
   echo "setup: installing Python dependencies"
   "$VENV_PY" -m pip install -q --upgrade pip
   "$VENV_PY" -m pip install -q "scikit-build-core>=0.10" "pybind11>=2.10" cmake ninja \
-    "numpy>=1.23" "matplotlib>=3.6" "tqdm>=4.60" "pytest>=7" "scipy>=1.9" "threadpoolctl>=3" "mpmath>=1.2"
+    "numpy>=1.23" "matplotlib>=3.6" "tqdm>=4.60" "pytest>=7" "scipy>=1.9" "threadpoolctl>=3" "mpmath>=1.2" \
+    "dask[distributed]>=2023.1" "SALib>=1.4.7" "pandas>=1.5" "tomli-w>=1.0"
   touch "$stamp"
 fi
 

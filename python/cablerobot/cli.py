@@ -321,6 +321,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="tolerance of the DLCC searches [kg] (default 0.01)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    from cablerobot.study.cli import register as register_study
+
+    register_study(sub)
     return parser
 
 
@@ -648,7 +651,19 @@ def _cmd_paper(args) -> int:
     return 0
 
 
-_COMMANDS = {"check": _cmd_check, "simulate": _cmd_simulate, "dlcc": _cmd_dlcc, "paper": _cmd_paper}
+def _cmd_study(args) -> int:
+    from cablerobot.study.cli import main as study_main
+
+    return study_main(args)
+
+
+_COMMANDS = {
+    "check": _cmd_check,
+    "simulate": _cmd_simulate,
+    "dlcc": _cmd_dlcc,
+    "paper": _cmd_paper,
+    "study": _cmd_study,
+}
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:

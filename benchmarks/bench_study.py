@@ -1,0 +1,109 @@
+"""Throughput of a study on the local Dask cluster against a plain loop, measured in one run.
+
+    OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/bench_study.py [--n 200] [--workers 2]
+
+The same Monte Carlo study (the dual stage, SDRE, the paper's circle in 2 s, an unknown payload
+U(0, 0.5) kg, the controller assuming 0.25 kg) is run
+  1. in a plain loop in this process (``closed_loop`` called N times: the reference), then
+  2. by ``cablerobot.study.run`` on a LocalCluster of ``--workers`` processes into a fresh
+     database (cluster start-up, scheduling, pickling and SQLite commits included).
+It prints both wall times, the speed-up, and the overhead per run: the workers' busy time not
+spent inside the runs, ``(workers * wall - sum of run times) / N``, as a share of a run. It
+also times ``study status`` on a database of 100,000 rows (median of 5).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import sys
+import tempfile
+import time
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+STUDY = """
+name = "bench"
+robot = "dual_stage"
+[payload]
+model = 0.25
+[trajectory]
+duration = 2.0
+[timing]
+output_dt = 0.002
+[[parameters]]
+name = "payload"
+distribution = "uniform"
+low = 0.0
+high = 0.5
+[design]
+type = "monte_carlo"
+n = {n}
+seed = 1
+"""
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--n", type=int, default=200)
+    parser.add_argument("--workers", type=int, default=2)
+    args = parser.parse_args()
+
+    from cablerobot import study
+    from cablerobot.study.execute import samples
+    from cablerobot.study.runs import RunRecord, closed_loop
+    from cablerobot.study.store import Store
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = os.path.join(tmp, "bench.toml")
+        with open(path, "w") as f:
+            f.write(STUDY.format(n=args.n))
+        spec = study.load_study(path)
+        names, matrix, _ = samples(spec.canonical())
+        inputs = spec.run_inputs()
+
+        start = time.perf_counter()
+        loop_metrics = [closed_loop(inputs, dict(zip(names, row))).metrics for row in matrix.tolist()]
+        loop_wall = time.perf_counter() - start
+
+        db = os.path.join(tmp, "bench.db")
+        start = time.perf_counter()
+        frame = study.run(spec, db, workers=args.workers)
+        cluster_wall = time.perf_counter() - start
+        same = all(
+            frame.iloc[i]["max_tracking_error"] == loop_metrics[i]["max_tracking_error"]
+            for i in range(len(frame))
+        )
+        run_seconds = float(frame["wall_time"].sum())
+        overhead = (args.workers * cluster_wall - run_seconds) / len(frame)
+        mean_run = run_seconds / len(frame)
+
+        # study status on 100,000 rows
+        big = os.path.join(tmp, "big.db")
+        store = Store(big, spec, 100000)
+        store.add(
+            RunRecord(f"{i:064x}", i, {"payload": 0.1}, "ok", {"max_tracking_error": 1e-4})
+            for i in range(100000)
+        )
+        store.close()
+        times = []
+        for _ in range(5):
+            t0 = time.perf_counter()
+            study.read_status(big)
+            times.append(time.perf_counter() - t0)
+
+    print(f"{args.n} runs of the 2 s paper path, dual stage, SDRE ({os.cpu_count()} cores, {args.workers} workers)")
+    print(f"  plain loop, one process : {loop_wall:8.1f} s  ({loop_wall / args.n * 1e3:.0f} ms per run)")
+    print(f"  study.run, LocalCluster : {cluster_wall:8.1f} s  (cluster start-up, scheduling, SQLite included)")
+    print(f"  speed-up                : {loop_wall / cluster_wall:8.2f} x")
+    print(f"  mean run on a worker    : {mean_run * 1e3:8.0f} ms (loop: {loop_wall / args.n * 1e3:.0f} ms)")
+    print(f"  overhead per run        : {overhead * 1e3:8.1f} ms = {100 * overhead / mean_run:.2f} % of a run")
+    print(f"  same metrics as the loop: {same}")
+    print(f"  study status, 100,000 rows: median {statistics.median(times) * 1e3:.1f} ms, max {max(times) * 1e3:.1f} ms")
+    return 0 if same else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,235 @@
+"""Run functions: one run of a study is a pure function of picklable inputs.
+
+``closed_loop(inputs, params)`` is the default: the plant is the study's robot with the
+sampled perturbations applied (perturb.py), the controller is built from the nominal robot
+(``simulate(..., model_robot=nominal)``) with the study's assumed payload, and the metrics are
+read from the recorded run. ``run_batch`` is what a Dask task executes: several runs, each
+one's exception caught and returned as a failed record with its message (a raising run is
+never dropped).
+"""
+
+from __future__ import annotations
+
+import functools
+import importlib
+import os
+import socket
+import time
+import traceback
+from dataclasses import dataclass, field
+from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
+
+import numpy as np
+
+__all__ = ["RunOutput", "RunRecord", "closed_loop", "run_batch", "resolve_run_function"]
+
+
+@dataclass(frozen=True)
+class RunOutput:
+    """What a run function returns: scalar metrics, optional time series, a detail line."""
+
+    metrics: Dict[str, float]
+    series: Optional[Dict[str, np.ndarray]] = None
+    detail: str = ""
+
+
+@dataclass(frozen=True)
+class RunRecord:
+    """One finished run as the driver stores it."""
+
+    key: str
+    index: int
+    params: Dict[str, float]
+    status: str  # "ok" or "failed"
+    metrics: Dict[str, float] = field(default_factory=dict)
+    error: str = ""
+    detail: str = ""
+    wall_time: float = 0.0
+    worker: str = ""
+    series: Optional[Dict[str, np.ndarray]] = None
+
+
+RunFunction = Callable[[Mapping[str, Any], Mapping[str, float]], RunOutput]
+
+
+@functools.lru_cache(maxsize=16)
+def resolve_run_function(spec: str) -> RunFunction:
+    """``"module:function"`` -> the function. @raises ValueError if it cannot be imported."""
+    module_name, _, attr = spec.partition(":")
+    try:
+        function = getattr(importlib.import_module(module_name), attr)
+    except (ImportError, AttributeError) as error:
+        raise ValueError(f"run_function {spec!r} cannot be imported: {error}") from None
+    if not callable(function):
+        raise ValueError(f"run_function {spec!r} is not callable")
+    return function  # type: ignore[no-any-return]
+
+
+def _worker_name() -> str:
+    return f"{socket.gethostname()}:{os.getpid()}"
+
+
+def run_batch(
+    function_spec: str,
+    inputs: Mapping[str, Any],
+    batch: Sequence[Tuple[str, int, Dict[str, float]]],
+) -> List[RunRecord]:
+    """Runs every (key, index, params) of a batch; an exception becomes a failed record."""
+    function = resolve_run_function(function_spec)
+    worker = _worker_name()
+    records: List[RunRecord] = []
+    for key, index, params in batch:
+        start = time.perf_counter()
+        try:
+            output = function(inputs, params)
+            metrics = {k: float(v) for k, v in output.metrics.items()}
+            records.append(
+                RunRecord(
+                    key,
+                    index,
+                    params,
+                    "ok",
+                    metrics,
+                    "",
+                    output.detail,
+                    time.perf_counter() - start,
+                    worker,
+                    output.series,
+                )
+            )
+        except Exception as error:  # noqa: BLE001 - every failure of a run is recorded
+            message = f"{type(error).__name__}: {error}"
+            if not str(error):
+                message += " " + traceback.format_exc(limit=3)
+            records.append(
+                RunRecord(
+                    key, index, params, "failed", {}, message, "", time.perf_counter() - start, worker
+                )
+            )
+    return records
+
+
+def _controller(spec: Mapping[str, Any]) -> Any:
+    from cablerobot.controllers import LQR, SDRE, ComputedTorque, OpenLoop
+
+    kind = spec["type"]
+    options = {k: v for k, v in spec.items() if k != "type"}
+    if kind == "sdre":
+        return SDRE(**options)
+    if kind == "lqr":
+        return LQR(**options)
+    if kind == "computed_torque":
+        return ComputedTorque(**options)
+    return OpenLoop()
+
+
+def constraint_set(inputs: Mapping[str, Any]) -> Any:
+    """The study's constraints as a :class:`cablerobot.ConstraintSet`."""
+    from cablerobot.dlcc import ConstraintSet
+
+    spec = inputs["constraints"]
+    limits = {k: v for k, v in spec.items() if k != "apply"}
+    return ConstraintSet.only(*spec["apply"], **limits)
+
+
+def closed_loop(inputs: Mapping[str, Any], params: Mapping[str, float]) -> RunOutput:
+    """One closed-loop run of a study with the sampled parameter values ``params``.
+
+    Metrics: ``max_tracking_error`` [m]; ``peak_torque_ratio``, the largest ``|tau| /
+    tau_limit(beta')`` over the samples and motors (1 = on the torque-speed envelope, from the
+    recorded torque margin ``tau_limit - |tau|``); ``min_torque_margin`` [N m];
+    ``max_abs_torque`` [N m]; ``min_tension`` [N]; ``min_cable_distance`` [m]; ``feasible``
+    (1 if every constraint of the study holds, by :func:`cablerobot.dlcc.check_constraints`);
+    with ``outputs.dlcc`` also ``dlcc`` [kg], the DLCC of the perturbed plant.
+    """
+    from cablerobot.dlcc import check_constraints
+    from cablerobot.simulation import simulate
+    from cablerobot.study.perturb import initial_offsets, nominal_robot, plant_robot
+    from cablerobot.trajectories import paper_path
+
+    nominal = nominal_robot(inputs["robot_toml"], inputs["robot_name"])
+    plant = plant_robot(nominal, params, inputs["hows"])
+    t = inputs["trajectory"]
+    path = paper_path(
+        rotation=t["rotation"],
+        middle=t["middle"],
+        middle_offset=tuple(t["middle_offset"]),
+        middle_scale=t["middle_scale"],
+        duration=t["duration"],
+        radius=t["radius"],
+        center=tuple(t["center"]),
+    )
+    payload = float(params.get("payload", inputs["plant_payload"]))
+    model_payload = inputs["model_payload"]
+    offset, any_offset = initial_offsets(nominal, params)
+    initial_state = None
+    if any_offset:
+        X0, Xd0, _ = path.evaluate(0.0, nominal)
+        initial_state = np.concatenate([X0 + offset, Xd0])
+    controller = _controller(inputs["controller"])
+    timing = dict(inputs["timing"])
+    result = simulate(
+        plant,
+        path,
+        controller,
+        payload=payload,
+        model_payload=payload if model_payload is None else model_payload,
+        duration=inputs["duration"],
+        initial_state=initial_state,
+        model_robot=nominal,
+        **timing,
+    )
+    constraints = constraint_set(inputs)
+    checks = check_constraints(result, plant, constraints)
+    torques = np.abs(result.torques)
+    envelope = torques + result.torque_margin  # tau_limit(beta') of every sample and motor
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(envelope > 0, torques / envelope, np.inf)
+    feasible = all(c.satisfied for c in checks.values())
+    metrics = {
+        "max_tracking_error": float(np.max(result.position_error)),
+        "peak_torque_ratio": float(np.max(ratio)),
+        "min_torque_margin": float(np.min(result.torque_margin)),
+        "max_abs_torque": float(np.max(torques)),
+        "min_tension": float(np.min(result.tensions)),
+        "min_cable_distance": float(np.min(result.min_cable_distance)),
+        "feasible": 1.0 if feasible else 0.0,
+    }
+    broken = [c.describe() for c in checks.values() if not c.satisfied]
+    detail = "; ".join(broken)
+    if inputs["dlcc"] is not None:
+        from cablerobot.dlcc import DLCCSettings, RunOptions, find_dlcc
+
+        options = RunOptions(
+            duration=inputs["duration"],
+            timing=timing["timing"],
+            gain_rate=timing["gain_rate"],
+            control_rate=timing["control_rate"],
+            output_dt=timing["output_dt"],
+            rtol=timing["rtol"],
+            atol=timing["atol"],
+        )
+        settings = DLCCSettings(
+            constraints=constraints,
+            model_payload=model_payload,
+            tolerance=inputs["dlcc"]["tolerance"],
+            max_payload=inputs["dlcc"]["max_payload"],
+            simulation=options,
+        )
+        capacity = find_dlcc(
+            plant,
+            path,
+            controller,
+            settings,
+            simulator=functools.partial(simulate, model_robot=nominal),
+        )
+        metrics["dlcc"] = float(capacity.payload_kg)
+    series = None
+    if inputs["time_series"]:
+        series = {
+            "t": np.asarray(result.t, dtype=float),
+            "position_error": np.asarray(result.position_error, dtype=float),
+            "torque_ratio": np.max(ratio, axis=1),
+            "min_tension": np.asarray(result.min_tension, dtype=float),
+        }
+    return RunOutput(metrics, series, detail)

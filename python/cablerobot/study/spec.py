@@ -1,0 +1,573 @@
+"""Study files: parsing, validation and the canonical form (docs/study-file.md).
+
+A study is a frozen value: what to run (robot, trajectory, controller, timing, the
+controller's payload), which parameters are uncertain and how they are distributed, the
+design that samples them, the outputs and constraints, and how to execute. Its canonical
+form (JSON of plain values, the robot file's text included) defines the study id stored in
+a results database and, together with a sample's parameter values, the key of each run.
+"""
+
+from __future__ import annotations
+
+import difflib
+import fnmatch
+import hashlib
+import json
+import math
+import os
+import tomllib
+from dataclasses import dataclass, field
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
+
+from cablerobot.study.distributions import DISTRIBUTIONS, Distribution
+
+__all__ = [
+    "StudyFileError",
+    "Parameter",
+    "Study",
+    "load_study",
+    "parse_study",
+    "canonical_json",
+    "METRICS",
+]
+
+#: Per-run outputs of the closed-loop run function, with their units.
+METRICS: Dict[str, str] = {
+    "max_tracking_error": "m",
+    "peak_torque_ratio": "-",
+    "min_torque_margin": "N m",
+    "max_abs_torque": "N m",
+    "min_tension": "N",
+    "min_cable_distance": "m",
+    "feasible": "-",
+    "dlcc": "kg",
+}
+
+CONSTRAINT_NAMES = ("torque", "accuracy", "tension", "interference")
+MOTOR_FIELDS = ("drum_radius", "rotor_inertia", "damping", "stall_torque", "free_speed")
+COORDINATES = ("x", "y", "z", "psi", "theta", "phi")
+HOWS = ("value", "scale", "add")
+# Bounds on the sizes a study file can ask for.
+MAX_RUNS = 10_000_000
+MAX_PARAMETERS = 1000
+
+
+class StudyFileError(ValueError):
+    """A study file that cannot be used: "<file>: <field>: expected <what>, got <what came>"."""
+
+
+def canonical_json(value: Any) -> str:
+    """Sorted-key, compact JSON (floats by repr: exact): the form that is hashed."""
+    return json.dumps(value, sort_keys=True, separators=(",", ":"), allow_nan=True)
+
+
+def sha256(text: str) -> str:
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """An uncertain parameter: a target path, how its value applies, its distribution.
+
+    Targets (docs/study-file.md): ``payload`` (the plant's payload, kg),
+    ``bodies.<body>.mass|inertia``, ``motors.<field>`` (every cable's motor),
+    ``cables.<cable>.motor.<field>``, ``points.<point>.x|y|z`` (a waypoint in its body's
+    frame), ``initial.<body>.<coordinate>`` (offset of the initial pose). ``how`` is
+    ``value`` (the sample is the value), ``scale`` (nominal times sample) or ``add``
+    (nominal plus sample).
+    """
+
+    name: str
+    how: str
+    distribution: Distribution
+    levels: int = 0  # grid design: the number of levels (0: the design's default)
+
+    def to_dict(self) -> Dict[str, Any]:
+        out = {"name": self.name, "how": self.how, **self.distribution.to_dict()}
+        if self.levels:
+            out["levels"] = self.levels
+        return out
+
+
+@dataclass(frozen=True)
+class Study:
+    """A parsed, validated study file (see :func:`load_study`)."""
+
+    name: str
+    description: str
+    source: str
+    robot_name: str
+    robot_toml: str
+    controller: Dict[str, Any]
+    trajectory: Dict[str, Any]
+    timing: Dict[str, Any]
+    duration: Optional[float]
+    plant_payload: float
+    model_payload: Optional[float]
+    constraints: Dict[str, Any]
+    parameters: Tuple[Parameter, ...]
+    design: Dict[str, Any]
+    time_series: bool
+    dlcc: Optional[Dict[str, Any]]
+    run_function: str
+    batch_size: int
+    window: int
+
+    @property
+    def parameter_names(self) -> Tuple[str, ...]:
+        return tuple(p.name for p in self.parameters)
+
+    def run_inputs(self) -> Dict[str, Any]:
+        """What every run of the study shares (canonical; hashed into each run's key)."""
+        return {
+            "robot_toml": self.robot_toml,
+            "robot_name": self.robot_name,
+            "controller": self.controller,
+            "trajectory": self.trajectory,
+            "timing": self.timing,
+            "duration": self.duration,
+            "plant_payload": self.plant_payload,
+            "model_payload": self.model_payload,
+            "constraints": self.constraints,
+            "time_series": self.time_series,
+            "dlcc": self.dlcc,
+            "run_function": self.run_function,
+            "hows": {p.name: p.how for p in self.parameters},
+        }
+
+    def canonical(self) -> Dict[str, Any]:
+        """The whole study as plain values (its id is the hash of this)."""
+        return {
+            "name": self.name,
+            "description": self.description,
+            "run": self.run_inputs(),
+            "parameters": [p.to_dict() for p in self.parameters],
+            "design": self.design,
+        }
+
+    @property
+    def study_id(self) -> str:
+        return sha256(canonical_json(self.canonical()))
+
+
+class _Reader:
+    """Typed access to a TOML table with errors that name the file and the field."""
+
+    def __init__(self, source: str, path: str, table: Mapping[str, Any], allowed: Sequence[str]):
+        self.source, self.path, self.table = source, path, table
+        unknown = [k for k in table if k not in allowed]
+        if unknown:
+            hint = difflib.get_close_matches(unknown[0], allowed, n=1)
+            did_you_mean = f"; did you mean '{hint[0]}'?" if hint else ""
+            raise self.error(
+                unknown[0], f"unknown key{did_you_mean} (allowed here: {', '.join(allowed)})"
+            )
+
+    def field(self, key: str) -> str:
+        return f"{self.path}.{key}" if self.path else key
+
+    def error(self, key: str, message: str) -> StudyFileError:
+        return StudyFileError(f"{self.source}: {self.field(key)}: {message}")
+
+    def expected(self, key: str, what: str, got: Any) -> StudyFileError:
+        return self.error(key, f"expected {what}, got {got!r}")
+
+    def number(
+        self,
+        key: str,
+        default: Optional[float] = None,
+        positive: bool = False,
+        nonnegative: bool = False,
+    ) -> float:
+        if key not in self.table:
+            if default is None:
+                raise self.error(key, "missing (a number is required)")
+            return default
+        value = self.table[key]
+        what = "a positive number" if positive else "a number >= 0" if nonnegative else "a number"
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise self.expected(key, what, value)
+        number = float(value)
+        if not math.isfinite(number):
+            raise self.expected(key, f"a finite number ({what})", value)
+        if (positive and not number > 0) or (nonnegative and number < 0):
+            raise self.expected(key, what, value)
+        return number
+
+    def optional_number(self, key: str, positive: bool = False) -> Optional[float]:
+        return self.number(key, positive=positive) if key in self.table else None
+
+    def integer(self, key: str, default: Optional[int], low: int, high: int) -> int:
+        if key not in self.table:
+            if default is None:
+                raise self.error(key, f"missing (an integer in [{low}, {high}] is required)")
+            return default
+        value = self.table[key]
+        if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+            raise self.expected(key, f"an integer in [{low}, {high}]", value)
+        return int(value)
+
+    def string(self, key: str, default: Optional[str] = None, choices: Sequence[str] = ()) -> str:
+        if key not in self.table:
+            if default is None:
+                raise self.error(key, "missing (a string is required)")
+            return default
+        value = self.table[key]
+        if not isinstance(value, str):
+            raise self.expected(key, "a string", value)
+        if choices and value not in choices:
+            raise self.expected(key, "one of " + ", ".join(repr(c) for c in choices), value)
+        return value
+
+    def boolean(self, key: str, default: bool) -> bool:
+        value = self.table.get(key, default)
+        if not isinstance(value, bool):
+            raise self.expected(key, "true or false", value)
+        return value
+
+    def numbers(self, key: str, size: Optional[int] = None) -> List[float]:
+        value = self.table[key]
+        if (
+            not isinstance(value, list)
+            or not value
+            or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value)
+            or any(not math.isfinite(float(v)) for v in value)
+        ):
+            raise self.expected(key, "a list of finite numbers", value)
+        if size is not None and len(value) != size:
+            raise self.expected(key, f"{size} numbers", value)
+        return [float(v) for v in value]
+
+    def sub(self, key: str, allowed: Sequence[str]) -> "_Reader":
+        value = self.table.get(key, {})
+        if not isinstance(value, dict):
+            raise self.expected(key, "a table", value)
+        return _Reader(self.source, self.field(key), value, allowed)
+
+
+def _distribution(reader: _Reader) -> Distribution:
+    kind = reader.string("distribution", choices=tuple(DISTRIBUTIONS))
+    required, optional = DISTRIBUTIONS[kind]
+    args: Dict[str, Any] = {}
+    for key in required:
+        if key not in reader.table:
+            raise reader.error(key, f"missing (a {kind} distribution needs {', '.join(required)})")
+    for key in required + optional:
+        if key not in reader.table:
+            continue
+        if key in ("values", "weights"):
+            args[key] = tuple(reader.numbers(key))
+        else:
+            args[key] = reader.number(key)
+    others = {k for ks in DISTRIBUTIONS.values() for k in ks[0] + ks[1]} - set(required + optional)
+    for key in others:
+        if key in reader.table:
+            raise reader.error(key, f"not a key of a {kind} distribution (it takes {', '.join(required + optional)})")
+    try:
+        return Distribution(kind, **args)
+    except ValueError as error:
+        raise reader.error("distribution", str(error)) from None
+
+
+def _robot_points(robot: Any) -> List[str]:
+    labels: List[str] = []
+    for route in robot.cable_routes:
+        for label in route:
+            if label not in labels:
+                labels.append(label)
+    return labels
+
+
+def _expand_parameter_name(
+    reader: _Reader, name: str, robot: Any, default_run: bool
+) -> List[Tuple[str, str]]:
+    """The parameter names a (possibly wildcarded) name stands for, each with its default
+    ``how``. Checks each against the robot."""
+    if not default_run:
+        return [(name, "value")]
+    parts = name.split(".")
+    if name == "payload":
+        return [(name, "value")]
+    if parts[:2] == ["payload", "offset"]:
+        raise reader.error(
+            "name",
+            "a payload attachment offset cannot be expressed: the robot file attaches the "
+            "payload at its body's origin (no centre-of-mass offset in the model yet); "
+            "perturb payload.inertia_per_kg through the body's inertia instead, or wait for "
+            "centre-of-mass offsets in the robot file",
+        )
+    bodies = list(robot.body_names)
+    cables = list(robot.cable_names)
+    if parts[0] == "bodies" and len(parts) == 3:
+        matched = fnmatch.filter(bodies, parts[1])
+        if not matched:
+            raise reader.expected("name", f"a body among {', '.join(bodies)}", parts[1])
+        if parts[2] not in ("mass", "inertia"):
+            raise reader.expected("name", "bodies.<body>.mass or .inertia", name)
+        return [(f"bodies.{b}.{parts[2]}", "scale") for b in matched]
+    if parts[0] == "motors" and len(parts) == 2:
+        if parts[1] not in MOTOR_FIELDS:
+            raise reader.expected("name", "motors.<" + "|".join(MOTOR_FIELDS) + ">", name)
+        return [(name, "scale")]
+    if parts[0] == "cables" and len(parts) == 4 and parts[2] == "motor":
+        matched = fnmatch.filter(cables, parts[1])
+        if not matched:
+            raise reader.expected("name", f"a cable among {', '.join(cables)}", parts[1])
+        if parts[3] not in MOTOR_FIELDS:
+            raise reader.expected("name", "a motor field among " + ", ".join(MOTOR_FIELDS), parts[3])
+        return [(f"cables.{c}.motor.{parts[3]}", "scale") for c in matched]
+    if parts[0] == "points" and len(parts) == 3:
+        points = _robot_points(robot)
+        matched = fnmatch.filter(points, parts[1])
+        if not matched:
+            raise reader.expected("name", f"a point on a cable among {', '.join(points)}", parts[1])
+        axes = list(parts[2]) if parts[2] in ("xyz", "xy", "xz", "yz") else [parts[2]]
+        if any(a not in ("x", "y", "z") for a in axes):
+            raise reader.expected("name", "points.<point>.x|y|z|xyz", name)
+        return [(f"points.{p}.{a}", "add") for p in matched for a in axes]
+    if parts[0] == "initial" and len(parts) == 3:
+        if parts[1] not in bodies:
+            raise reader.expected("name", f"a body among {', '.join(bodies)}", parts[1])
+        if parts[2] not in COORDINATES:
+            raise reader.expected("name", "a coordinate among " + ", ".join(COORDINATES), parts[2])
+        return [(name, "add")]
+    raise reader.expected(
+        "name",
+        "payload, bodies.<body>.mass|inertia, motors.<field>, cables.<cable>.motor.<field>, "
+        "points.<point>.x|y|z or initial.<body>.<coordinate>",
+        name,
+    )
+
+
+_TOP = (
+    "name",
+    "description",
+    "robot",
+    "duration",
+    "controller",
+    "payload",
+    "trajectory",
+    "timing",
+    "constraints",
+    "parameters",
+    "design",
+    "outputs",
+    "execution",
+)
+
+
+def parse_study(text: str, source: str = "<string>", base_dir: str = ".") -> Study:
+    """Parses study-file text. @raises StudyFileError naming the field."""
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise StudyFileError(f"{source}: TOML syntax error: {error}") from None
+    top = _Reader(source, "", doc, _TOP)
+    execution = top.sub("execution", ("batch_size", "window", "run_function"))
+    run_function = execution.string("run_function", "")
+    default_run = run_function == ""
+    if default_run:
+        run_function = "cablerobot.study.runs:closed_loop"
+    elif ":" not in run_function:
+        raise execution.expected("run_function", "'module:function'", run_function)
+
+    from cablerobot.model import Robot, builtin_robot_names, load_robot
+
+    robot_name = top.string("robot", "dual_stage" if default_run else "")
+    robot_toml = ""
+    robot: Any = None
+    if robot_name:
+        path = robot_name
+        if robot_name not in builtin_robot_names():
+            path = os.path.join(base_dir, robot_name)
+        try:
+            robot = load_robot(path)
+        except ValueError as error:
+            raise top.error("robot", str(error)) from None
+        robot_toml = robot.toml
+        robot = Robot.from_toml(robot_toml, robot.core.source)
+
+    controller = top.sub(
+        "controller", ("type", "Q", "R", "kp", "kd", "gravity_factor_min_height")
+    )
+    controller_dict: Dict[str, Any] = {
+        "type": controller.string("type", "sdre", ("sdre", "lqr", "open_loop", "computed_torque"))
+    }
+    for key in ("Q", "R", "kp", "kd"):
+        if key in controller.table:
+            value = controller.table[key]
+            controller_dict[key] = (
+                controller.number(key) if not isinstance(value, list) else controller.table[key]
+            )
+    if "gravity_factor_min_height" in controller.table:
+        controller_dict["gravity_factor_min_height"] = controller.number(
+            "gravity_factor_min_height", nonnegative=True
+        )
+
+    payload = top.sub("payload", ("plant", "model"))
+    plant_payload = payload.number("plant", 0.0, nonnegative=True)
+    model_payload = (
+        payload.number("model", nonnegative=True) if "model" in payload.table else None
+    )
+
+    trajectory = top.sub(
+        "trajectory",
+        ("type", "rotation", "middle", "middle_offset", "middle_scale", "duration", "radius", "center"),
+    )
+    trajectory.string("type", "paper_path", ("paper_path",))
+    trajectory_dict: Dict[str, Any] = {
+        "rotation": trajectory.boolean("rotation", False),
+        "middle": trajectory.string("middle", "fixed", ("fixed", "follow")),
+        "middle_scale": trajectory.number("middle_scale", 1.0),
+        "duration": trajectory.number("duration", 20.0, positive=True),
+        "radius": trajectory.number("radius", 0.05, nonnegative=True),
+    }
+    for key, default in (("middle_offset", [0.0, 0.0, -0.2]), ("center", [0.0, 0.0, -0.45])):
+        trajectory_dict[key] = trajectory.numbers(key, 3) if key in trajectory.table else default
+
+    timing = top.sub(
+        "timing",
+        ("mode", "gain_rate", "control_rate", "output_dt", "rtol", "atol", "stop_on_violation"),
+    )
+    timing_dict: Dict[str, Any] = {
+        "timing": timing.string("mode", "continuous", ("continuous", "exact", "sampled")),
+        "gain_rate": timing.number("gain_rate", 1000.0, positive=True),
+        "control_rate": timing.number("control_rate", 1000.0, positive=True),
+        "output_dt": timing.number("output_dt", 1e-3, positive=True),
+        "rtol": timing.number("rtol", 1e-8, positive=True),
+        "atol": timing.number("atol", 1e-10, positive=True),
+        "stop_on_violation": timing.boolean("stop_on_violation", False),
+    }
+    duration = top.optional_number("duration", positive=True)
+    if duration is not None and duration > trajectory_dict["duration"] * (1 + 1e-12):
+        raise top.error(
+            "duration",
+            f"expected at most the trajectory's duration ({trajectory_dict['duration']} s), "
+            f"got {duration}",
+        )
+
+    constraints = top.sub(
+        "constraints", ("apply", "max_tracking_error", "min_tension", "min_cable_distance")
+    )
+    applied = constraints.table.get("apply", list(CONSTRAINT_NAMES))
+    if (
+        not isinstance(applied, list)
+        or not applied
+        or any(a not in CONSTRAINT_NAMES for a in applied)
+    ):
+        raise constraints.expected(
+            "apply", "a non-empty list of " + ", ".join(CONSTRAINT_NAMES), applied
+        )
+    constraints_dict: Dict[str, Any] = {"apply": [c for c in CONSTRAINT_NAMES if c in applied]}
+    for key, positive in (
+        ("max_tracking_error", True),
+        ("min_tension", False),
+        ("min_cable_distance", False),
+    ):
+        if key in constraints.table:
+            constraints_dict[key] = constraints.number(key, positive=positive)
+
+    raw_parameters = doc.get("parameters", [])
+    if not isinstance(raw_parameters, list) or not all(isinstance(p, dict) for p in raw_parameters):
+        raise top.expected("parameters", "an array of tables [[parameters]]", raw_parameters)
+    parameters: List[Parameter] = []
+    dist_keys = ("distribution",) + tuple(
+        sorted({k for ks in DISTRIBUTIONS.values() for k in ks[0] + ks[1]})
+    )
+    for i, table in enumerate(raw_parameters):
+        label = f"parameters[{i}]" if "name" not in table else f"parameters '{table['name']}'"
+        reader = _Reader(source, label, table, ("name", "how", "levels") + dist_keys)
+        name = reader.string("name")
+        distribution = _distribution(reader)
+        levels = reader.integer("levels", 0, 0, 10000)
+        for expanded, default_how in _expand_parameter_name(reader, name, robot, default_run):
+            how = reader.string("how", default_how, HOWS)
+            if expanded == "payload" and how != "value":
+                raise reader.expected("how", "'value' for the payload (kg)", how)
+            if any(p.name == expanded for p in parameters):
+                raise reader.error("name", f"parameter {expanded!r} is given twice")
+            parameters.append(Parameter(expanded, how, distribution, levels))
+    if len(parameters) > MAX_PARAMETERS:
+        raise top.expected("parameters", f"at most {MAX_PARAMETERS} parameters", len(parameters))
+
+    design = top.sub("design", ("type", "n", "seed", "levels", "second_order", "bootstrap"))
+    design_type = design.string("type", "monte_carlo", ("monte_carlo", "sobol", "grid"))
+    design_dict: Dict[str, Any] = {"type": design_type}
+    if design_type in ("monte_carlo", "sobol"):
+        design_dict["n"] = design.integer("n", None, 1, MAX_RUNS)
+        design_dict["seed"] = design.integer("seed", 0, 0, 2**63 - 1)
+    if design_type == "sobol":
+        if not parameters:
+            raise design.error("type", "a Sobol' design needs at least one parameter")
+        n = design_dict["n"]
+        if n & (n - 1):
+            raise design.expected("n", "a power of 2 (Sobol' sequences need it)", n)
+        design_dict["second_order"] = design.boolean("second_order", False)
+        design_dict["bootstrap"] = design.integer("bootstrap", 1000, 10, 100000)
+    if design_type == "grid":
+        design_dict["levels"] = design.integer("levels", 5, 1, 10000)
+        total = 1
+        for p in parameters:
+            total *= len(p.distribution.grid(p.levels or design_dict["levels"]))
+        if total > MAX_RUNS:
+            raise design.expected("levels", f"a grid of at most {MAX_RUNS} runs", total)
+    elif design_type == "monte_carlo":
+        pass
+    runs = design_dict.get("n", 0) * (
+        (2 * len(parameters) + 2 if design_dict.get("second_order") else len(parameters) + 2)
+        if design_type == "sobol"
+        else 1
+    )
+    if runs > MAX_RUNS:
+        raise design.expected("n", f"a design of at most {MAX_RUNS} runs", runs)
+
+    outputs = top.sub("outputs", ("time_series", "dlcc"))
+    dlcc: Optional[Dict[str, Any]] = None
+    if "dlcc" in outputs.table:
+        value = outputs.table["dlcc"]
+        if value is True:
+            value = {}
+        if value is False:
+            dlcc = None
+        elif isinstance(value, dict):
+            d = _Reader(source, "outputs.dlcc", value, ("tolerance", "max_payload"))
+            dlcc = {
+                "tolerance": d.number("tolerance", 0.05, positive=True),
+                "max_payload": d.number("max_payload", 20.0, positive=True),
+            }
+        else:
+            raise outputs.expected("dlcc", "true, false or a table (tolerance, max_payload)", value)
+
+    return Study(
+        name=top.string("name"),
+        description=top.string("description", ""),
+        source=source,
+        robot_name=robot_name,
+        robot_toml=robot_toml,
+        controller=controller_dict,
+        trajectory=trajectory_dict,
+        timing=timing_dict,
+        duration=duration,
+        plant_payload=plant_payload,
+        model_payload=model_payload,
+        constraints=constraints_dict,
+        parameters=tuple(parameters),
+        design=design_dict,
+        time_series=outputs.boolean("time_series", False),
+        dlcc=dlcc,
+        run_function=run_function,
+        batch_size=execution.integer("batch_size", 0, 0, 1_000_000),
+        window=execution.integer("window", 0, 0, 100_000),
+    )
+
+
+def load_study(path: str) -> Study:
+    """Reads and validates a study file. @raises StudyFileError naming the field."""
+    try:
+        with open(path, "rb") as f:
+            text = f.read().decode("utf-8")
+    except OSError as error:
+        raise StudyFileError(f"{path}: cannot read the study file ({error.strerror})") from None
+    except UnicodeDecodeError:
+        raise StudyFileError(f"{path}: not UTF-8 text") from None
+    return parse_study(text, path, os.path.dirname(os.path.abspath(path)))
