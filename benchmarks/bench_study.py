@@ -65,7 +65,9 @@ def main() -> int:
         inputs = spec.run_inputs()
 
         start = time.perf_counter()
-        loop_metrics = [closed_loop(inputs, dict(zip(names, row))).metrics for row in matrix.tolist()]
+        loop_metrics = [
+            closed_loop(inputs, dict(zip(names, row))).metrics for row in matrix.tolist()
+        ]
         loop_wall = time.perf_counter() - start
 
         db = os.path.join(tmp, "bench.db")
@@ -94,14 +96,26 @@ def main() -> int:
             study.read_status(big)
             times.append(time.perf_counter() - t0)
 
-    print(f"{args.n} runs of the 2 s paper path, dual stage, SDRE ({os.cpu_count()} cores, {args.workers} workers)")
-    print(f"  plain loop, one process : {loop_wall:8.1f} s  ({loop_wall / args.n * 1e3:.0f} ms per run)")
-    print(f"  study.run, LocalCluster : {cluster_wall:8.1f} s  (cluster start-up, scheduling, SQLite included)")
+    print(
+        f"{args.n} runs of the 2 s paper path, dual stage, SDRE ({os.cpu_count()} cores, {args.workers} workers)"
+    )
+    print(
+        f"  plain loop, one process : {loop_wall:8.1f} s  ({loop_wall / args.n * 1e3:.0f} ms per run)"
+    )
+    print(
+        f"  study.run, LocalCluster : {cluster_wall:8.1f} s  (cluster start-up, scheduling, SQLite included)"
+    )
     print(f"  speed-up                : {loop_wall / cluster_wall:8.2f} x")
-    print(f"  mean run on a worker    : {mean_run * 1e3:8.0f} ms (loop: {loop_wall / args.n * 1e3:.0f} ms)")
-    print(f"  overhead per run        : {overhead * 1e3:8.1f} ms = {100 * overhead / mean_run:.2f} % of a run")
+    print(
+        f"  mean run on a worker    : {mean_run * 1e3:8.0f} ms (loop: {loop_wall / args.n * 1e3:.0f} ms)"
+    )
+    print(
+        f"  overhead per run        : {overhead * 1e3:8.1f} ms = {100 * overhead / mean_run:.2f} % of a run"
+    )
     print(f"  same metrics as the loop: {same}")
-    print(f"  study status, 100,000 rows: median {statistics.median(times) * 1e3:.1f} ms, max {max(times) * 1e3:.1f} ms")
+    print(
+        f"  study status, 100,000 rows: median {statistics.median(times) * 1e3:.1f} ms, max {max(times) * 1e3:.1f} ms"
+    )
     return 0 if same else 1
 
 

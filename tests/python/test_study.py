@@ -12,10 +12,9 @@ import sys
 import threading
 import time
 
+import cablerobot as cr
 import numpy as np
 import pytest
-
-import cablerobot as cr
 from cablerobot import study
 from cablerobot.study.perturb import nominal_robot, plant_robot
 from cablerobot.study.runs import closed_loop
@@ -35,15 +34,20 @@ def test_model_robot_heavier_body_equals_model_payload():
     """A controller built from a robot whose C is 0.25 kg heavier sees exactly what a
     controller assuming a 0.25 kg payload sees (the payload is a point mass at C's origin)."""
     robot = cr.load_robot("dual_stage")
-    heavier = cr.Robot.from_toml(robot.toml.replace("mass = 1.09", "mass = 1.34"), "heavier")
+    text = robot.toml.replace("mass = 1.09", "mass = 1.34").replace('"dual_stage"', '"heavier"')
+    heavier = cr.Robot.from_toml(text, "heavier")
     assert heavier.body_masses[1] == pytest.approx(1.34)
     path = cr.paper_path(duration=2.0)
     kw = dict(duration=0.05, output_dt=5e-3)
     reference = cr.simulate(robot, path, "sdre", payload=0.5, model_payload=0.25, **kw)
-    split = cr.simulate(robot, path, "sdre", payload=0.5, model_payload=0.0, model_robot=heavier, **kw)
+    split = cr.simulate(
+        robot, path, "sdre", payload=0.5, model_payload=0.0, model_robot=heavier, **kw
+    )
     same = cr.simulate(robot, path, "sdre", payload=0.5, model_payload=0.0, **kw)
     np.testing.assert_allclose(split.torques, reference.torques, rtol=1e-9, atol=1e-12)
-    np.testing.assert_allclose(split.position_error, reference.position_error, rtol=1e-7, atol=1e-13)
+    np.testing.assert_allclose(
+        split.position_error, reference.position_error, rtol=1e-7, atol=1e-13
+    )
     # and the model matters: assuming no payload on the nominal robot is another run
     assert np.max(np.abs(same.torques - reference.torques)) > 1e-3
     assert split.settings["model_robot"] == "heavier"
@@ -81,13 +85,15 @@ def test_perturbations_change_only_their_fields():
     }
     plant = plant_robot(nominal, params, hows)
     zero = np.zeros(nominal.num_coordinates)
-    for route, p, q in zip(nominal.cable_routes, nominal.cable_points(zero), plant.cable_points(zero)):
+    for route, p, q in zip(
+        nominal.cable_routes, nominal.cable_points(zero), plant.cable_points(zero)
+    ):
         expected = np.array(p, dtype=float)
         for k, label in enumerate(route):
             if label == "A1":
-                expected[0, k] += 0.001
+                expected[k, 0] += 0.001
             if label == "B2":
-                expected[2, k] -= 0.002
+                expected[k, 2] -= 0.002
         np.testing.assert_array_equal(np.asarray(q), expected)
     for k, (m0, m1) in enumerate(zip(nominal.motors, plant.motors)):
         assert m1["damping"] == pytest.approx(1.2 * m0["damping"], rel=1e-15)
@@ -136,13 +142,34 @@ seed = 3
 @pytest.mark.parametrize(
     "extra, message",
     [
-        ("[[parameters]]\nname = 'payload'\ndistribution = 'uniform'\nlow = 0\nhihg = 1\n", "unknown key; did you mean 'high'"),
-        ("[[parameters]]\nname = 'payload'\ndistribution = 'gamma'\n", "parameters 'payload'.distribution: expected one of"),
-        ("[[parameters]]\nname = 'payload'\ndistribution = 'uniform'\nlow = 1\nhigh = 0\n", "expected low < high"),
-        ("[[parameters]]\nname = 'bodies.D.mass'\ndistribution = 'normal'\nmean = 1\nstd = 0.1\n", "expected a body among B, C, got 'D'"),
-        ("[[parameters]]\nname = 'payload.offset.x'\ndistribution = 'normal'\nmean = 0\nstd = 0.01\n", "payload attachment offset cannot be expressed"),
-        ("[[parameters]]\nname = 'points.Z9.x'\ndistribution = 'normal'\nmean = 0\nstd = 0.01\n", "a point on a cable among A1"),
-        ("[[parameters]]\nname = 'payload'\nhow = 'scale'\ndistribution = 'normal'\nmean = 0\nstd = 0.01\n", "expected 'value' for the payload"),
+        (
+            "[[parameters]]\nname = 'payload'\ndistribution = 'uniform'\nlow = 0\nhihg = 1\n",
+            "unknown key; did you mean 'high'",
+        ),
+        (
+            "[[parameters]]\nname = 'payload'\ndistribution = 'gamma'\n",
+            "parameters 'payload'.distribution: expected one of",
+        ),
+        (
+            "[[parameters]]\nname = 'payload'\ndistribution = 'uniform'\nlow = 1\nhigh = 0\n",
+            "expected low < high",
+        ),
+        (
+            "[[parameters]]\nname = 'bodies.D.mass'\ndistribution = 'normal'\nmean = 1\nstd = 0.1\n",
+            "expected a body among B, C, got 'D'",
+        ),
+        (
+            "[[parameters]]\nname = 'payload.offset.x'\ndistribution = 'normal'\nmean = 0\nstd = 0.01\n",
+            "payload attachment offset cannot be expressed",
+        ),
+        (
+            "[[parameters]]\nname = 'points.Z9.x'\ndistribution = 'normal'\nmean = 0\nstd = 0.01\n",
+            "a point on a cable among A1",
+        ),
+        (
+            "[[parameters]]\nname = 'payload'\nhow = 'scale'\ndistribution = 'normal'\nmean = 0\nstd = 0.01\n",
+            "expected 'value' for the payload",
+        ),
     ],
 )
 def test_study_file_errors_name_the_field(tmp_path, extra, message):
@@ -152,7 +179,12 @@ def test_study_file_errors_name_the_field(tmp_path, extra, message):
 
 def test_study_file_wildcards_expand(tmp_path):
     s = study.load_study(
-        write(tmp_path, "s.toml", BASE + "[[parameters]]\nname = 'points.A*.xyz'\ndistribution = 'uniform'\nlow = -0.002\nhigh = 0.002\n")
+        write(
+            tmp_path,
+            "s.toml",
+            BASE
+            + "[[parameters]]\nname = 'points.A*.xyz'\ndistribution = 'uniform'\nlow = -0.002\nhigh = 0.002\n",
+        )
     )
     assert s.parameter_names == tuple(f"points.A{i}.{a}" for i in (1, 2, 3) for a in "xyz")
     assert all(p.how == "add" for p in s.parameters)
@@ -223,7 +255,9 @@ seed = {seed}
 """
 
 
-def standin(tmp_path, function="sleepy_sum", design="monte_carlo", n=8, seed=1, params="", name="s.toml"):
+def standin(
+    tmp_path, function="sleepy_sum", design="monte_carlo", n=8, seed=1, params="", name="s.toml"
+):
     text = STANDIN.format(function=function, design=design, n=n, seed=seed) + params
     return write(tmp_path, name, text)
 
@@ -277,7 +311,9 @@ def test_ishigami_sobol_indices_through_the_pipeline(tmp_path, client):
         assert indices.S1_conf[i] < 0.1
     report = study.write_report(db, str(tmp_path / "r"))
     assert os.path.exists(tmp_path / "r" / "sobol.png")
-    assert json.loads((tmp_path / "r" / "report.json").read_text())["sobol"][0]["metric"] == "feasible"
+    assert (
+        json.loads((tmp_path / "r" / "report.json").read_text())["sobol"][0]["metric"] == "feasible"
+    )
 
 
 def test_a_raising_run_is_stored_as_failed_with_its_message(tmp_path, client):
@@ -320,7 +356,9 @@ def test_resume_skips_finished_runs_and_a_changed_study_is_refused(tmp_path, cli
     first = study.run(path, db, client=client)
     finished = dict(sqlite3.connect(db).execute("SELECT key, finished FROM runs").fetchall())
     again = study.run(path, db, client=client)
-    assert dict(sqlite3.connect(db).execute("SELECT key, finished FROM runs").fetchall()) == finished
+    assert (
+        dict(sqlite3.connect(db).execute("SELECT key, finished FROM runs").fetchall()) == finished
+    )
     assert again.equals(first)
     changed = standin(tmp_path, n=6, seed=5, params=X01.format(high=0.5), name="changed.toml")
     with pytest.raises(study.StudyMismatchError, match=r"differs in: design\.seed"):
@@ -333,7 +371,20 @@ def test_resume_skips_finished_runs_and_a_changed_study_is_refused(tmp_path, cli
 def _driver(path, db, log, *extra):
     env = dict(os.environ, CABLEROBOT_STUDY_TEST_LOG=log, OPENBLAS_NUM_THREADS="1")
     return subprocess.Popen(
-        [sys.executable, "-m", "cablerobot", "study", "run", path, "--db", db, "--workers", "1", "--quiet", *extra],
+        [
+            sys.executable,
+            "-m",
+            "cablerobot",
+            "study",
+            "run",
+            path,
+            "--db",
+            db,
+            "--workers",
+            "1",
+            "--quiet",
+            *extra,
+        ],
         env=env,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
@@ -375,7 +426,7 @@ def test_driver_killed_with_sigkill_then_resumed(tmp_path):
     driver = _driver(path, db, first_log, "--batch-size", "1")
     _wait_rows(db, 4, driver)
     os.killpg(driver.pid, signal.SIGKILL)  # the driver and its workers, at once
-    driver.wait()
+    driver.communicate()
     assert sqlite3.connect(db).execute("PRAGMA integrity_check").fetchone() == ("ok",)
     stored = set(_stored_x(db))
     assert 4 <= len(stored) < 20
@@ -412,11 +463,14 @@ def test_study_status_on_a_large_database_is_an_aggregate_query(tmp_path):
     benchmarks/bench_study.py)."""
     path = standin(tmp_path, n=100000, seed=1, params=X01.format(high=0.8))
     spec = study.load_study(path)
-    from cablerobot.study.store import Store
     from cablerobot.study.runs import RunRecord
+    from cablerobot.study.store import Store
 
     store = Store(str(tmp_path / "big.db"), spec, 100000)
-    store.add(RunRecord(f"{i:064x}", i, {"x": 0.5}, "ok" if i % 10 else "failed", {"y": 0.5}) for i in range(100000))
+    store.add(
+        RunRecord(f"{i:064x}", i, {"x": 0.5}, "ok" if i % 10 else "failed", {"y": 0.5})
+        for i in range(100000)
+    )
     store.close()
     status = study.read_status(str(tmp_path / "big.db"))
     assert (status.done, status.failed) == (100000, 10000)

@@ -51,10 +51,12 @@ class Probability:
 def clopper_pearson(successes: int, trials: int, confidence: float = 0.95) -> Probability:
     """The exact binomial interval: the Beta quantiles ``B(a/2; k, n-k+1)`` and ``B(1-a/2;
     k+1, n-k)`` (0 and 1 at the ends)."""
-    from scipy.stats import beta
+    from scipy.stats import beta  # type: ignore[import-untyped]
 
     if trials < 1 or not 0 <= successes <= trials:
-        raise ValueError(f"clopper_pearson fails: expected 0 <= successes <= trials, trials >= 1, got {successes}, {trials}")
+        raise ValueError(
+            f"clopper_pearson fails: expected 0 <= successes <= trials, trials >= 1, got {successes}, {trials}"
+        )
     if not 0 < confidence < 1:
         raise ValueError(f"clopper_pearson fails: expected 0 < confidence < 1, got {confidence}")
     alpha = 1.0 - confidence
@@ -130,15 +132,15 @@ def table(db: str) -> Any:
     names, matrix, keys = samples(canonical)
     by_key = {row[0]: row for row in rows}
     metric_names: List[str] = []
-    for row in rows:
-        for name in json.loads(row[4]):
+    for stored in rows:
+        for name in json.loads(stored[4]):
             if name not in metric_names:
                 metric_names.append(name)
     records: List[Dict[str, Any]] = []
     for index, (key, values) in enumerate(zip(keys, matrix.tolist())):
         record: Dict[str, Any] = {"index": index, "key": key}
         record.update(zip(names, values))
-        row = by_key.get(key)
+        row: Optional[Tuple[Any, ...]] = by_key.get(key)
         metrics = json.loads(row[4]) if row else {}
         record["status"] = row[3] if row else "pending"
         for m in metric_names:
@@ -149,7 +151,18 @@ def table(db: str) -> Any:
         record["worker"] = row[8] if row else ""
         record["series"] = row[10] if row else None
         records.append(record)
-    columns = ["index", "key", *names, "status", *metric_names, "error", "detail", "wall_time", "worker", "series"]
+    columns = [
+        "index",
+        "key",
+        *names,
+        "status",
+        *metric_names,
+        "error",
+        "detail",
+        "wall_time",
+        "worker",
+        "series",
+    ]
     return pd.DataFrame.from_records(records, columns=columns)
 
 
@@ -157,7 +170,7 @@ def sobol_indices(
     names: List[str], Y: np.ndarray, second_order: bool, bootstrap: int, seed: int, metric: str
 ) -> SobolIndices:
     """SALib's Sobol' analysis of outputs Y (in the order of the Saltelli design)."""
-    from SALib.analyze import sobol
+    from SALib.analyze import sobol  # type: ignore[import-untyped]
 
     problem = {"num_vars": len(names), "names": list(names), "bounds": [[0.0, 1.0]] * len(names)}
     result = sobol.analyze(
@@ -172,7 +185,9 @@ def sobol_indices(
     def floats(key: str) -> Tuple[float, ...]:
         return tuple(float(v) for v in result[key])
 
-    return SobolIndices(metric, tuple(names), floats("S1"), floats("S1_conf"), floats("ST"), floats("ST_conf"))
+    return SobolIndices(
+        metric, tuple(names), floats("S1"), floats("S1_conf"), floats("ST"), floats("ST_conf")
+    )
 
 
 def analyze(db: str, data: Any = None) -> StudyAnalysis:
@@ -184,7 +199,17 @@ def analyze(db: str, data: Any = None) -> StudyAnalysis:
     names = [p["name"] for p in canonical["parameters"]]
     ok = frame[frame["status"] == "ok"]
     failed = frame[frame["status"] == "failed"]
-    reserved = {"index", "key", "status", "error", "detail", "wall_time", "worker", "series", *names}
+    reserved = {
+        "index",
+        "key",
+        "status",
+        "error",
+        "detail",
+        "wall_time",
+        "worker",
+        "series",
+        *names,
+    }
     metric_names = [c for c in frame.columns if c not in reserved]
     summaries = []
     for m in metric_names:
@@ -222,8 +247,12 @@ def analyze(db: str, data: Any = None) -> StudyAnalysis:
                     continue
                 sobol.append(
                     sobol_indices(
-                        names, Y, bool(design.get("second_order", False)),
-                        int(design.get("bootstrap", 1000)), int(design.get("seed", 0)), m,
+                        names,
+                        Y,
+                        bool(design.get("second_order", False)),
+                        int(design.get("bootstrap", 1000)),
+                        int(design.get("seed", 0)),
+                        m,
                     )
                 )
     failures = tuple(

@@ -21,9 +21,26 @@ def register(sub: Any) -> None:
     r = actions.add_parser("run", help="run a study (or the runs its database does not hold)")
     r.add_argument("file", metavar="FILE", help="study file (.toml)")
     r.add_argument("--db", required=True, metavar="PATH", help="results database (SQLite)")
-    r.add_argument("--workers", type=int, default=None, metavar="N", help="local worker processes (default: one per core)")
-    r.add_argument("--scheduler", default=None, metavar="ADDR", help="tcp://HOST:PORT of a running Dask scheduler")
-    r.add_argument("--batch-size", type=int, default=None, metavar="K", help="runs per Dask task (default: adaptive)")
+    r.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        metavar="N",
+        help="local worker processes (default: one per core)",
+    )
+    r.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDR",
+        help="tcp://HOST:PORT of a running Dask scheduler",
+    )
+    r.add_argument(
+        "--batch-size",
+        type=int,
+        default=None,
+        metavar="K",
+        help="runs per Dask task (default: adaptive)",
+    )
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     s = actions.add_parser("status", help="progress of a study database")
     s.add_argument("db", metavar="PATH", help="results database")
@@ -63,5 +80,7 @@ def main(args: argparse.Namespace) -> int:
     print(f"{done} of {len(frame)} runs stored in {args.db} ({failed} failed)")
     if "feasible" in frame and done > failed:
         ok = frame[frame["status"] == "ok"]
-        print(f"constraints held in {int((ok['feasible'] == 1).sum())} of {len(ok)} successful runs")
+        print(
+            f"constraints held in {int((ok['feasible'] == 1).sum())} of {len(ok)} successful runs"
+        )
     return 0

@@ -68,10 +68,12 @@ class Distribution:
                 if any(not (w >= 0 and math.isfinite(w)) for w in self.weights) or not (
                     sum(self.weights) > 0
                 ):
-                    raise ValueError(f"expected weights >= 0 with a positive sum, got {self.weights}")
+                    raise ValueError(
+                        f"expected weights >= 0 with a positive sum, got {self.weights}"
+                    )
 
     def _scipy(self) -> Any:
-        from scipy import stats  # imported on use: the command line starts faster
+        from scipy import stats  # type: ignore[import-untyped]  # on use: faster CLI start
 
         if self.kind == "uniform":
             return stats.uniform(loc=self.low, scale=self.high - self.low)
@@ -121,7 +123,7 @@ class Distribution:
 def saltelli_unit_points(dimension: int, n: int, seed: int, second_order: bool) -> np.ndarray:
     """SALib's Saltelli/Sobol' points in the unit hypercube, ``n (D + 2)`` rows (``n (2D +
     2)`` with second-order indices)."""
-    from SALib.sample import sobol as sobol_sample
+    from SALib.sample import sobol as sobol_sample  # type: ignore[import-untyped]
 
     problem = {
         "num_vars": dimension,

@@ -19,12 +19,10 @@ run and raises :class:`StudyInterrupted` with the command that resumes.
 
 from __future__ import annotations
 
-import json
 import logging
 import math
 import os
 import sys
-import time
 from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
@@ -95,22 +93,22 @@ def samples(canonical: Dict[str, Any]) -> Tuple[List[str], np.ndarray, List[str]
     return names, matrix, keys
 
 
-def _client(
-    client: Any, scheduler: Optional[str], workers: Optional[int]
-) -> Tuple[Any, Any]:
+def _client(client: Any, scheduler: Optional[str], workers: Optional[int]) -> Tuple[Any, Any]:
     """(client, cluster to close or None)."""
     if client is not None:
         return client, None
-    from dask.distributed import Client, LocalCluster
+    from dask import distributed
+
+    dd: Any = distributed  # dask's functions are not annotated
 
     if scheduler:
-        return Client(scheduler, timeout="30s"), None
+        return dd.Client(scheduler, timeout="30s"), None
     # Workers inherit the environment: one BLAS thread each (one process per core).
     for name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(name, "1")
     os.environ.setdefault("MPLBACKEND", "Agg")
     n = workers or os.cpu_count() or 1
-    cluster = LocalCluster(
+    cluster = dd.LocalCluster(
         n_workers=n,
         threads_per_worker=1,
         processes=True,
@@ -118,7 +116,7 @@ def _client(
         memory_limit=0,
         silence_logs=logging.ERROR,
     )
-    return Client(cluster), cluster
+    return dd.Client(cluster), cluster
 
 
 class _Progress:
@@ -126,7 +124,7 @@ class _Progress:
         self.bar: Any = None
         self.failed = failed
         if show:
-            from tqdm import tqdm
+            from tqdm import tqdm  # type: ignore[import-untyped]
 
             self.bar = tqdm(total=total, initial=initial, unit="run", dynamic_ncols=True)
             self.bar.set_postfix(failed=failed)
@@ -189,7 +187,9 @@ def run(
     if client is not None and (scheduler or workers):
         raise ValueError("study run fails: give a client, or a scheduler / a number of workers")
     if scheduler and workers:
-        raise ValueError("study run fails: --workers starts a local cluster; with --scheduler the cluster's workers run the study")
+        raise ValueError(
+            "study run fails: --workers starts a local cluster; with --scheduler the cluster's workers run the study"
+        )
     if workers is not None and workers < 1:
         raise ValueError(f"study run fails: workers must be >= 1, got {workers}")
     resolve_run_function(study.run_function)  # fail here, not on every worker
@@ -205,7 +205,9 @@ def run(
         if pending:
             show = not quiet and sys.stderr.isatty()
             failed = int(
-                store.connection.execute("SELECT COUNT(*) FROM runs WHERE status = 'failed'").fetchone()[0]
+                store.connection.execute(
+                    "SELECT COUNT(*) FROM runs WHERE status = 'failed'"
+                ).fetchone()[0]
             )
             progress = _Progress(len(unique), len(unique) - len(pending), failed, show)
             try:
@@ -227,12 +229,10 @@ def _drive(
     batch_size: Optional[int],
     progress: _Progress,
 ) -> None:
-    from dask.distributed import as_completed
+    from dask import distributed
+    from distributed.scheduler import KilledWorker
 
-    try:
-        from distributed.scheduler import KilledWorker
-    except ImportError:  # pragma: no cover - older layouts
-        from distributed import KilledWorker  # type: ignore[attr-defined, no-redef]
+    dd: Any = distributed  # dask's functions are not annotated
 
     client, cluster = _client(client, scheduler, workers)
     futures: Dict[Any, List[Tuple[str, int, Dict[str, float]]]] = {}
@@ -261,13 +261,11 @@ def _drive(
         def submit(ac: Any) -> None:
             while len(futures) < window and (queue or retry):
                 batch = next_batch()
-                future = client.submit(
-                    run_batch, study.run_function, inputs, batch, pure=False
-                )
+                future = client.submit(run_batch, study.run_function, inputs, batch, pure=False)
                 futures[future] = batch
                 ac.add(future)
 
-        ac = as_completed()
+        ac = dd.as_completed()
         submit(ac)
         for future in ac:
             batch = futures.pop(future)
@@ -281,7 +279,11 @@ def _drive(
                     key, index, params = batch[0]
                     records = [
                         RunRecord(
-                            key, index, params, "failed", {},
+                            key,
+                            index,
+                            params,
+                            "failed",
+                            {},
                             f"KilledWorker: the run killed its worker process repeatedly ({error})",
                         )
                     ]

@@ -65,7 +65,7 @@ def _explicit_points(nominal: Robot, doc: Dict[str, Any]) -> List[Dict[str, Any]
     points_at_zero = nominal.cable_points(np.zeros(nominal.num_coordinates))
     for route, points in zip(nominal.cable_routes, points_at_zero):
         for k, label in enumerate(route):
-            positions.setdefault(label, np.asarray(points)[:, k])
+            positions.setdefault(label, np.asarray(points)[k, :])  # (k, 3) per cable
     out: List[Dict[str, Any]] = [
         {"name": label, "body": bodies[label], "position": [float(v) for v in position]}
         for label, position in positions.items()
@@ -136,7 +136,9 @@ def plant_robot(nominal: Robot, params: Mapping[str, float], hows: Mapping[str, 
         If the perturbed description is not a valid robot (the message names the field).
     """
     robot_params = {
-        k: v for k, v in params.items() if k.split(".")[0] in ("bodies", "motors", "cables", "points")
+        k: v
+        for k, v in params.items()
+        if k.split(".")[0] in ("bodies", "motors", "cables", "points")
     }
     if not robot_params:
         return nominal

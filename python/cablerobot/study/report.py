@@ -74,15 +74,22 @@ def _metrics_figure(frame: Any, metrics: List[str], path: str) -> None:
         values = ok[m].to_numpy(dtype=float) * scale
         values = values[np.isfinite(values)]
         if values.size:
-            ax.hist(values, bins=min(30, max(5, values.size // 5)), color="#8fb3d9", edgecolor="white")
+            ax.hist(
+                values, bins=min(30, max(5, values.size // 5)), color="#8fb3d9", edgecolor="white"
+            )
             twin = ax.twinx()
             sorted_values = np.sort(values)
-            twin.step(sorted_values, np.arange(1, values.size + 1) / values.size, where="post", color="#c0392b")
+            twin.step(
+                sorted_values,
+                np.arange(1, values.size + 1) / values.size,
+                where="post",
+                color="#c0392b",
+            )
             twin.set_ylim(0, 1.02)
             twin.set_ylabel("ECDF", color="#c0392b")
         ax.set_xlabel(f"{m} [{unit}]")
         ax.set_ylabel("runs")
-    for ax in list(axes.flat)[len(metrics):]:
+    for ax in list(axes.flat)[len(metrics) :]:
         ax.set_visible(False)
     figure.suptitle(f"{len(ok)} successful runs: histograms (bars) and ECDFs (lines)")
     figure.tight_layout()
@@ -127,7 +134,9 @@ def _sobol_figure(analysis: StudyAnalysis, path: str) -> None:
     figure, axes = plt.subplots(1, len(results), figsize=(4.6 * len(results), 3.6), squeeze=False)
     for ax, s in zip(axes.flat, results):
         x = np.arange(len(s.names))
-        ax.bar(x - 0.2, s.S1, 0.4, yerr=s.S1_conf, label="first order S1", color="#8fb3d9", capsize=3)
+        ax.bar(
+            x - 0.2, s.S1, 0.4, yerr=s.S1_conf, label="first order S1", color="#8fb3d9", capsize=3
+        )
         ax.bar(x + 0.2, s.ST, 0.4, yerr=s.ST_conf, label="total ST", color="#1f4e79", capsize=3)
         ax.set_xticks(x)
         ax.set_xticklabels(s.names, rotation=30, ha="right", fontsize=8)
@@ -150,8 +159,18 @@ def _feasibility_map(frame: Any, names: Tuple[str, ...], path: str) -> None:
     if colour_metric:
         sc = ax.scatter(ok[a], ok[b], c=ok[colour_metric] * 1e3, cmap="viridis", s=90, marker="s")
         figure.colorbar(sc, ax=ax, label="max tracking error [mm]")
-    ax.scatter(ok[a][~feasible], ok[b][~feasible], marker="x", color="red", s=60, label="infeasible")
-    ax.scatter(ok[a][feasible], ok[b][feasible], marker="o", facecolors="none", edgecolors="white", s=30, label="feasible")
+    ax.scatter(
+        ok[a][~feasible], ok[b][~feasible], marker="x", color="red", s=60, label="infeasible"
+    )
+    ax.scatter(
+        ok[a][feasible],
+        ok[b][feasible],
+        marker="o",
+        facecolors="none",
+        edgecolors="white",
+        s=30,
+        label="feasible",
+    )
     failed = frame[frame["status"] == "failed"]
     if len(failed):
         ax.scatter(failed[a], failed[b], marker="*", color="black", s=80, label="run failed")
@@ -186,7 +205,10 @@ def _markdown(analysis: StudyAnalysis, figures: List[str]) -> str:
             f"[{p.low:.3f}, {p.high:.3f}])."
         )
         lines.append("")
-    lines += ["| metric | unit | runs | 5 % | 50 % | 95 % | 99 % | max |", "|---|---|---|---|---|---|---|---|"]
+    lines += [
+        "| metric | unit | runs | 5 % | 50 % | 95 % | 99 % | max |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for m in a.metrics:
         unit, scale = _unit(m.name)
         lines.append(
@@ -200,12 +222,19 @@ def _markdown(analysis: StudyAnalysis, figures: List[str]) -> str:
         for s in a.sobol:
             lines += [f"**{s.metric}**", "", "| parameter | S1 | ST |", "|---|---|---|"]
             for i, n in enumerate(s.names):
-                lines.append(f"| {n} | {s.S1[i]:.3f} +- {s.S1_conf[i]:.3f} | {s.ST[i]:.3f} +- {s.ST_conf[i]:.3f} |")
+                lines.append(
+                    f"| {n} | {s.S1[i]:.3f} +- {s.S1_conf[i]:.3f} | {s.ST[i]:.3f} +- {s.ST_conf[i]:.3f} |"
+                )
             lines.append("")
     elif a.sobol_note:
         lines += [a.sobol_note, ""]
     if a.failures:
-        lines += [f"## Failed runs ({len(a.failures)})", "", "| index | parameters | error |", "|---|---|---|"]
+        lines += [
+            f"## Failed runs ({len(a.failures)})",
+            "",
+            "| index | parameters | error |",
+            "|---|---|---|",
+        ]
         for f in a.failures[:50]:
             params = ", ".join(f"{k} = {v:.4g}" for k, v in f.params.items())
             lines.append(f"| {f.index} | {params} | {f.error.splitlines()[0][:200]} |")

@@ -103,7 +103,15 @@ def run_batch(
                 message += " " + traceback.format_exc(limit=3)
             records.append(
                 RunRecord(
-                    key, index, params, "failed", {}, message, "", time.perf_counter() - start, worker
+                    key,
+                    index,
+                    params,
+                    "failed",
+                    {},
+                    message,
+                    "",
+                    time.perf_counter() - start,
+                    worker,
                 )
             )
     return records

@@ -15,9 +15,10 @@ import hashlib
 import json
 import math
 import os
-import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
+
+import tomllib
 
 from cablerobot.study.distributions import DISTRIBUTIONS, Distribution
 
@@ -262,7 +263,10 @@ def _distribution(reader: _Reader) -> Distribution:
     others = {k for ks in DISTRIBUTIONS.values() for k in ks[0] + ks[1]} - set(required + optional)
     for key in others:
         if key in reader.table:
-            raise reader.error(key, f"not a key of a {kind} distribution (it takes {', '.join(required + optional)})")
+            raise reader.error(
+                key,
+                f"not a key of a {kind} distribution (it takes {', '.join(required + optional)})",
+            )
     try:
         return Distribution(kind, **args)
     except ValueError as error:
@@ -314,7 +318,9 @@ def _expand_parameter_name(
         if not matched:
             raise reader.expected("name", f"a cable among {', '.join(cables)}", parts[1])
         if parts[3] not in MOTOR_FIELDS:
-            raise reader.expected("name", "a motor field among " + ", ".join(MOTOR_FIELDS), parts[3])
+            raise reader.expected(
+                "name", "a motor field among " + ", ".join(MOTOR_FIELDS), parts[3]
+            )
         return [(f"cables.{c}.motor.{parts[3]}", "scale") for c in matched]
     if parts[0] == "points" and len(parts) == 3:
         points = _robot_points(robot)
@@ -387,9 +393,7 @@ def parse_study(text: str, source: str = "<string>", base_dir: str = ".") -> Stu
         robot_toml = robot.toml
         robot = Robot.from_toml(robot_toml, robot.core.source)
 
-    controller = top.sub(
-        "controller", ("type", "Q", "R", "kp", "kd", "gravity_factor_min_height")
-    )
+    controller = top.sub("controller", ("type", "Q", "R", "kp", "kd", "gravity_factor_min_height"))
     controller_dict: Dict[str, Any] = {
         "type": controller.string("type", "sdre", ("sdre", "lqr", "open_loop", "computed_torque"))
     }
@@ -406,13 +410,20 @@ def parse_study(text: str, source: str = "<string>", base_dir: str = ".") -> Stu
 
     payload = top.sub("payload", ("plant", "model"))
     plant_payload = payload.number("plant", 0.0, nonnegative=True)
-    model_payload = (
-        payload.number("model", nonnegative=True) if "model" in payload.table else None
-    )
+    model_payload = payload.number("model", nonnegative=True) if "model" in payload.table else None
 
     trajectory = top.sub(
         "trajectory",
-        ("type", "rotation", "middle", "middle_offset", "middle_scale", "duration", "radius", "center"),
+        (
+            "type",
+            "rotation",
+            "middle",
+            "middle_offset",
+            "middle_scale",
+            "duration",
+            "radius",
+            "center",
+        ),
     )
     trajectory.string("type", "paper_path", ("paper_path",))
     trajectory_dict: Dict[str, Any] = {

@@ -135,7 +135,15 @@ def read_status(path: str) -> StoreStatus:
     finally:
         connection.close()
     return StoreStatus(
-        path, meta["name"], meta["study_id"], int(meta["total_runs"]), done, failed, first, last, seconds
+        path,
+        meta["name"],
+        meta["study_id"],
+        int(meta["total_runs"]),
+        done,
+        failed,
+        first,
+        last,
+        seconds,
     )
 
 
@@ -182,7 +190,9 @@ class Store:
             )
         if meta["study_id"] != self.study.study_id:
             changed = _diff(json.loads(meta["study"]), self.study.canonical())
-            shown = ", ".join(changed[:6]) + (f" and {len(changed) - 6} more" if len(changed) > 6 else "")
+            shown = ", ".join(changed[:6]) + (
+                f" and {len(changed) - 6} more" if len(changed) > 6 else ""
+            )
             raise StudyMismatchError(
                 f"study run fails: {self.path} holds the runs of another version of study "
                 f"'{meta['name']}' (from {meta.get('source', '?')}); the study file "
@@ -199,7 +209,8 @@ class Store:
         fd, tmp = tempfile.mkstemp(prefix=f".{key}.", suffix=".tmp", dir=self.series_dir)
         try:
             with os.fdopen(fd, "wb") as out:
-                np.savez(out, **series)
+                savez: Any = np.savez  # numpy's stub types **arrays too narrowly
+                savez(out, **series)
                 out.flush()
                 os.fsync(out.fileno())
             os.replace(tmp, os.path.join(self.series_dir, name))
