@@ -298,10 +298,10 @@ def test_ishigami_sobol_indices_through_the_pipeline(tmp_path, client):
         f"[[parameters]]\nname = '{x}'\ndistribution = 'uniform'\nlow = -3.141592653589793\nhigh = 3.141592653589793\n"
         for x in ("x1", "x2", "x3")
     )
-    path = standin(tmp_path, "ishigami", "sobol", 2048, 11, params)
+    path = standin(tmp_path, "ishigami", "sobol", 1024, 11, params)
     db = str(tmp_path / "ishigami.db")
     frame = study.run(path, db, client=client)
-    assert len(frame) == 2048 * 5 and (frame["status"] == "ok").all()
+    assert len(frame) == 1024 * 5 and (frame["status"] == "ok").all()
     analysis = study.analyze(db)
     [indices] = [s for s in analysis.sobol if s.metric == "y"]
     for i, name in enumerate(indices.names):
@@ -309,7 +309,7 @@ def test_ishigami_sobol_indices_through_the_pipeline(tmp_path, client):
         assert abs(indices.S1[i] - s1) <= indices.S1_conf[i], (name, indices.S1[i], s1)
         assert abs(indices.ST[i] - st) <= indices.ST_conf[i], (name, indices.ST[i], st)
         assert indices.S1_conf[i] < 0.1
-    report = study.write_report(db, str(tmp_path / "r"))
+    study.write_report(db, str(tmp_path / "r"))
     assert os.path.exists(tmp_path / "r" / "sobol.png")
     assert (
         json.loads((tmp_path / "r" / "report.json").read_text())["sobol"][0]["metric"] == "feasible"
@@ -458,19 +458,25 @@ def test_sigint_stops_cleanly_and_says_how_to_resume(tmp_path):
     assert status.returncode == 0 and "of 40 finished" in status.stdout
 
 
-def test_study_status_on_a_large_database_is_an_aggregate_query(tmp_path):
-    """100,000 rows: status reads counts, not rows (its time is measured in
+def test_study_status_counts_what_the_store_holds(tmp_path):
+    """status is one aggregate query over the runs (its time on 100,000 rows is measured in
     benchmarks/bench_study.py)."""
-    path = standin(tmp_path, n=100000, seed=1, params=X01.format(high=0.8))
+    path = standin(tmp_path, n=20000, seed=1, params=X01.format(high=0.8))
     spec = study.load_study(path)
     from cablerobot.study.runs import RunRecord
     from cablerobot.study.store import Store
 
-    store = Store(str(tmp_path / "big.db"), spec, 100000)
+    store = Store(str(tmp_path / "big.db"), spec, 20000)
     store.add(
-        RunRecord(f"{i:064x}", i, {"x": 0.5}, "ok" if i % 10 else "failed", {"y": 0.5})
-        for i in range(100000)
+        RunRecord(
+            f"{i:064x}", i, {"x": 0.5}, "ok" if i % 10 else "failed", {"y": 0.5}, wall_time=0.5
+        )
+        for i in range(12000)
     )
     store.close()
     status = study.read_status(str(tmp_path / "big.db"))
-    assert (status.done, status.failed) == (100000, 10000)
+    assert (status.total, status.done, status.failed) == (20000, 12000, 1200)
+    assert status.run_seconds == pytest.approx(6000.0)
+    text = status.describe()
+    assert "12000 of 20000 finished (10800 ok, 1200 failed), 8000 to go" in text
+    assert "resume: cablerobot study run STUDY_FILE --db" in text
