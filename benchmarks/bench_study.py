@@ -6,7 +6,8 @@ The same Monte Carlo study (the dual stage, SDRE, the paper's circle in 2 s, an 
 U(0, 0.5) kg, the controller assuming 0.25 kg) is run
   1. in a plain loop in this process (``closed_loop`` called N times: the reference), then
   2. by ``cablerobot.study.run`` on a LocalCluster of ``--workers`` processes into a fresh
-     database (cluster start-up, scheduling, pickling and SQLite commits included).
+     database (scheduling, pickling and SQLite commits included; the cluster's start-up,
+     a fixed cost per study, is timed separately).
 It prints both wall times, the speed-up, and the overhead per run: the workers' busy time not
 spent inside the runs, ``(workers * wall - sum of run times) / N``, as a share of a run. It
 also times ``study status`` on a database of 100,000 rows (median of 5).
@@ -71,9 +72,24 @@ def main() -> int:
         loop_wall = time.perf_counter() - start
 
         db = os.path.join(tmp, "bench.db")
+        from dask.distributed import Client, LocalCluster
+
         start = time.perf_counter()
-        frame = study.run(spec, db, workers=args.workers)
+        cluster = LocalCluster(
+            n_workers=args.workers,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=":0",
+            memory_limit=0,
+        )
+        client = Client(cluster)
+        client.run(lambda: __import__("cablerobot.study.runs"))  # workers import the package
+        startup = time.perf_counter() - start
+        start = time.perf_counter()
+        frame = study.run(spec, db, client=client)
         cluster_wall = time.perf_counter() - start
+        client.close()
+        cluster.close()
         same = all(
             frame.iloc[i]["max_tracking_error"] == loop_metrics[i]["max_tracking_error"]
             for i in range(len(frame))
@@ -102,10 +118,12 @@ def main() -> int:
     print(
         f"  plain loop, one process : {loop_wall:8.1f} s  ({loop_wall / args.n * 1e3:.0f} ms per run)"
     )
+    print(f"  study.run, LocalCluster : {cluster_wall:8.1f} s  (scheduling, SQLite included)")
+    print(f"  cluster start-up        : {startup:8.1f} s  (once per study)")
+    with_startup = loop_wall / (cluster_wall + startup)
     print(
-        f"  study.run, LocalCluster : {cluster_wall:8.1f} s  (cluster start-up, scheduling, SQLite included)"
+        f"  speed-up                : {loop_wall / cluster_wall:8.2f} x  ({with_startup:.2f} x with the start-up)"
     )
-    print(f"  speed-up                : {loop_wall / cluster_wall:8.2f} x")
     print(
         f"  mean run on a worker    : {mean_run * 1e3:8.0f} ms (loop: {loop_wall / args.n * 1e3:.0f} ms)"
     )

@@ -122,6 +122,44 @@ def test_invalid_perturbation_is_a_robot_file_error():
         plant_robot(nominal, {"bodies.C.mass": -0.5}, {"bodies.C.mass": "scale"})
 
 
+def test_nested_dlcc_is_the_dlcc_of_the_plant():
+    """Unperturbed, the nested DLCC is find_dlcc of the nominal robot (the plant equals the
+    controller's model), with the study's constraints, assumed payload and timing."""
+    text = """
+name = "d"
+duration = 0.3
+[trajectory]
+duration = 20.0
+[timing]
+output_dt = 0.01
+[payload]
+model = 0.0
+[constraints]
+apply = ["torque", "accuracy"]
+[[parameters]]
+name = "motors.damping"
+distribution = "uniform"
+low = 0.5
+high = 2.0
+[design]
+n = 2
+[outputs]
+dlcc = { tolerance = 0.02, max_payload = 5.0 }
+"""
+    spec = study.parse_study(text)
+    out = closed_loop(spec.run_inputs(), {"motors.damping": 1.0})
+    settings = cr.DLCCSettings(
+        constraints=cr.ConstraintSet.only("torque", "accuracy"),
+        model_payload=0.0,
+        tolerance=0.02,
+        max_payload=5.0,
+        simulation=cr.RunOptions(duration=0.3, output_dt=0.01),
+    )
+    direct = cr.find_dlcc(cr.load_robot("dual_stage"), cr.paper_path(), "sdre", settings)
+    assert out.metrics["dlcc"] == direct.payload_kg
+    assert 0.5 < direct.payload_kg < 5.0
+
+
 # ---- study files ----------------------------------------------------------------------
 BASE = """
 name = "t"
@@ -236,7 +274,7 @@ def client():
 
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     cluster = LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, memory_limit=0
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0", memory_limit=0
     )
     c = Client(cluster)
     yield c

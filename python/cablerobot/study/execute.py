@@ -112,7 +112,7 @@ def _client(client: Any, scheduler: Optional[str], workers: Optional[int]) -> Tu
         n_workers=n,
         threads_per_worker=1,
         processes=True,
-        dashboard_address=None,
+        dashboard_address=":0",
         memory_limit=0,
         silence_logs=logging.ERROR,
     )

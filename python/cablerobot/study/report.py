@@ -167,7 +167,7 @@ def _feasibility_map(frame: Any, names: Tuple[str, ...], path: str) -> None:
         ok[b][feasible],
         marker="o",
         facecolors="none",
-        edgecolors="white",
+        edgecolors="#00cc44",
         s=30,
         label="feasible",
     )

@@ -47,6 +47,8 @@ CREATE TABLE IF NOT EXISTS runs (
   finished REAL NOT NULL,
   series TEXT
 );
+-- status reads only this index (a covering index: no scan of the wide rows)
+CREATE INDEX IF NOT EXISTS runs_progress ON runs (status, finished, wall_time);
 """
 
 
