@@ -87,6 +87,7 @@ class SobolIndices:
     S1_conf: Tuple[float, ...]
     ST: Tuple[float, ...]
     ST_conf: Tuple[float, ...]
+    warning: str = ""
 
 
 @dataclass(frozen=True)
@@ -173,21 +174,41 @@ def sobol_indices(
     from SALib.analyze import sobol  # type: ignore[import-untyped]
 
     problem = {"num_vars": len(names), "names": list(names), "bounds": [[0.0, 1.0]] * len(names)}
-    result = sobol.analyze(
-        problem,
-        np.asarray(Y, dtype=float),
-        calc_second_order=second_order,
-        num_resamples=bootstrap,
-        conf_level=0.95,
-        seed=seed,
-    )
+    import warnings
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        result = sobol.analyze(
+            problem,
+            np.asarray(Y, dtype=float),
+            calc_second_order=second_order,
+            num_resamples=bootstrap,
+            conf_level=0.95,
+            seed=seed,
+        )
+    # SALib warns when some of its sub-samples are constant: kept with the indices.
+    note = "; ".join(sorted({str(w.message) for w in caught}))
 
     def floats(key: str) -> Tuple[float, ...]:
         return tuple(float(v) for v in result[key])
 
     return SobolIndices(
-        metric, tuple(names), floats("S1"), floats("S1_conf"), floats("ST"), floats("ST_conf")
+        metric,
+        tuple(names),
+        floats("S1"),
+        floats("S1_conf"),
+        floats("ST"),
+        floats("ST_conf"),
+        note,
     )
+
+
+def _ordered(names: List[str]) -> List[str]:
+    """The closed-loop metrics in the order of :data:`METRICS`, then any others by name."""
+    from cablerobot.study.spec import METRICS
+
+    known = [m for m in METRICS if m in names]
+    return known + sorted(n for n in names if n not in METRICS)
 
 
 def analyze(db: str, data: Any = None) -> StudyAnalysis:
@@ -210,7 +231,7 @@ def analyze(db: str, data: Any = None) -> StudyAnalysis:
         "series",
         *names,
     }
-    metric_names = [c for c in frame.columns if c not in reserved]
+    metric_names = _ordered([c for c in frame.columns if c not in reserved])
     summaries = []
     for m in metric_names:
         values = ok[m].to_numpy(dtype=float)

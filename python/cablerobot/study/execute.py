@@ -43,16 +43,16 @@ class StudyInterrupted(KeyboardInterrupt):
 
 
 class KeyMaker:
-    """The key of a run: the hash of the canonical JSON ``{"params": ..., "run": ...}`` of the
-    shared run inputs and the sample's values (one definition; the shared part is serialised
-    once, so keying a million samples takes seconds)."""
+    """The key of a run: SHA-256 of the canonical JSON ``{"params": {...}, "run": "<SHA-256
+    of the canonical JSON of the shared run inputs>"}`` (one definition). The shared inputs
+    (with the robot file's text, kilobytes) are hashed once, so a key costs one small hash."""
 
     def __init__(self, run_inputs: Dict[str, Any]):
-        self._run = canonical_json(run_inputs)
+        self._run = sha256(canonical_json(run_inputs))
 
     def __call__(self, values: Dict[str, float]) -> str:
         params = canonical_json({k: float(v) for k, v in values.items()})
-        return sha256('{"params":' + params + ',"run":' + self._run + "}")
+        return sha256('{"params":' + params + ',"run":"' + self._run + '"}')
 
 
 def run_key(run_inputs: Dict[str, Any], values: Dict[str, float]) -> str:

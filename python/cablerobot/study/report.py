@@ -96,7 +96,21 @@ def _metrics_figure(frame: Any, metrics: List[str], path: str) -> None:
     _save(figure, path)
 
 
-def _error_bands(db: str, frame: Any, path: str) -> bool:
+def _accuracy_limit(canonical: Dict[str, Any]) -> Any:
+    """The study's tracking-error bound e_w [m] if its constraints apply it, else None."""
+    constraints = canonical["run"]["constraints"]
+    if "accuracy" not in constraints["apply"]:
+        return None
+    if "max_tracking_error" in constraints:
+        return float(constraints["max_tracking_error"])
+    if not canonical["run"]["robot_toml"]:
+        return None
+    from cablerobot.model import Robot
+
+    return float(Robot.from_toml(canonical["run"]["robot_toml"]).limits["max_tracking_error"])
+
+
+def _error_bands(db: str, frame: Any, path: str, limit: Any = None) -> bool:
     import matplotlib.pyplot as plt
 
     series_dir = db + ".series"
@@ -118,10 +132,12 @@ def _error_bands(db: str, frame: Any, path: str) -> bool:
     ax.fill_between(t_ref, lo, hi, color="#8fb3d9", alpha=0.7, label="5-95 %")
     ax.plot(t_ref, mid, color="#1f4e79", label="median")
     ax.plot(t_ref, np.nanmax(E, axis=0), color="#c0392b", lw=0.8, label="max")
+    if limit is not None:
+        ax.axhline(limit * 1e3, color="black", ls="--", lw=0.8, label=f"e_w = {limit * 1e3:g} mm")
     ax.set_xlabel("t [s]")
     ax.set_ylabel("end-effector error [mm]")
     ax.set_title(f"tracking error over time, {E.shape[0]} runs")
-    ax.legend()
+    ax.legend(loc="center right")
     figure.tight_layout()
     _save(figure, path)
     return True
@@ -220,7 +236,10 @@ def _markdown(analysis: StudyAnalysis, figures: List[str]) -> str:
     if a.sobol:
         lines += ["## Sobol' indices (95 % bootstrap intervals)", ""]
         for s in a.sobol:
-            lines += [f"**{s.metric}**", "", "| parameter | S1 | ST |", "|---|---|---|"]
+            lines += [f"**{s.metric}**", ""]
+            if s.warning:
+                lines += [f"SALib: {s.warning}", ""]
+            lines += ["| parameter | S1 | ST |", "|---|---|---|"]
             for i, n in enumerate(s.names):
                 lines.append(
                     f"| {n} | {s.S1[i]:.3f} +- {s.S1_conf[i]:.3f} | {s.ST[i]:.3f} +- {s.ST_conf[i]:.3f} |"
@@ -267,7 +286,11 @@ def write_report(db: str, out: str) -> Report:
     if metrics:
         _metrics_figure(frame, metrics, os.path.join(out, "metrics.png"))
         figures.append("metrics.png")
-    if _error_bands(db, frame, os.path.join(out, "error_bands.png")):
+    from cablerobot.study.store import load_rows
+
+    canonical = json.loads(load_rows(db)[0]["study"])
+    limit = _accuracy_limit(canonical)
+    if _error_bands(db, frame, os.path.join(out, "error_bands.png"), limit):
         figures.append("error_bands.png")
     if analysis.sobol:
         _sobol_figure(analysis, os.path.join(out, "sobol.png"))
