@@ -374,12 +374,19 @@ def test_a_killed_worker_loses_no_run(tmp_path, client):
     db = str(tmp_path / "k.db")
     pids = client.run(os.getpid)
     victim = sorted(pids.values())[0]
-    killer = threading.Timer(0.8, os.kill, (victim, signal.SIGKILL))
+    killed_at = []
+
+    def kill_in_the_middle():  # once some runs are stored, so others are in flight
+        while _rows(db) < 4:
+            time.sleep(0.02)
+        killed_at.append(_rows(db))
+        os.kill(victim, signal.SIGKILL)
+
+    killer = threading.Thread(target=kill_in_the_middle, daemon=True)
     killer.start()
-    try:
-        frame = study.run(path, db, client=client, batch_size=2)
-    finally:
-        killer.cancel()
+    frame = study.run(path, db, client=client, batch_size=2)
+    killer.join(timeout=10)
+    assert killed_at and killed_at[0] < 24  # it died in the middle of the study
     assert victim not in client.run(os.getpid).values()  # it really died (and was replaced)
     assert (frame["status"] == "ok").all() and len(frame) == 24
     connection = sqlite3.connect(db)
