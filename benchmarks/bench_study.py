@@ -11,6 +11,14 @@ U(0, 0.5) kg, the controller assuming 0.25 kg) is run
 It prints both wall times, the speed-up, and the overhead per run: the workers' busy time not
 spent inside the runs, ``(workers * wall - sum of run times) / N``, as a share of a run. It
 also times ``study status`` on a database of 100,000 rows (median of 5).
+
+On a machine shared with other users and the kernel's autogroup scheduling on
+(/proc/sys/kernel/sched_autogroup_enabled = 1), CPU time is shared fairly between *sessions*
+when the machine is oversubscribed: the reference loop and the local cluster's workers, all
+in the benchmark's session, then get one session's share together and the cluster cannot be
+faster than the loop. ``--own-sessions`` moves each worker into its own session
+(``os.setsid`` on the workers) so that each worker gets the share the reference loop gets;
+on an otherwise idle machine it makes no difference.
 """
 
 from __future__ import annotations
@@ -50,8 +58,14 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--n", type=int, default=200)
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument(
+        "--own-sessions",
+        action="store_true",
+        help="move each worker into its own session (see the module docstring)",
+    )
     args = parser.parse_args()
 
+    load_before = os.getloadavg()[0]
     from cablerobot import study
     from cablerobot.study.execute import samples
     from cablerobot.study.runs import RunRecord, closed_loop
@@ -84,6 +98,8 @@ def main() -> int:
         )
         client = Client(cluster)
         client.run(lambda: __import__("cablerobot.study.runs"))  # workers import the package
+        if args.own_sessions:
+            client.run(os.setsid)
         startup = time.perf_counter() - start
         start = time.perf_counter()
         frame = study.run(spec, db, client=client)
@@ -112,8 +128,10 @@ def main() -> int:
             study.read_status(big)
             times.append(time.perf_counter() - t0)
 
+    sessions = ", each in its own session" if args.own_sessions else ""
     print(
-        f"{args.n} runs of the 2 s paper path, dual stage, SDRE ({os.cpu_count()} cores, {args.workers} workers)"
+        f"{args.n} runs of the 2 s paper path, dual stage, SDRE ({os.cpu_count()} cores, "
+        f"{args.workers} workers{sessions}; load average before: {load_before:.1f})"
     )
     print(
         f"  plain loop, one process : {loop_wall:8.1f} s  ({loop_wall / args.n * 1e3:.0f} ms per run)"

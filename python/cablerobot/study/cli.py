@@ -61,6 +61,13 @@ def main(args: argparse.Namespace) -> int:
         print(report.markdown.split("\n## ")[0].strip())
         print(f"\nwrote {len(report.files)} files to {args.out}")
         return 0
+    # Dask's own log lines (a lost connection is reported once, by the exception) stay quiet.
+    import logging
+
+    import distributed  # noqa: F401  (it configures its loggers when imported)
+
+    for name in ("distributed", "distributed.client", "distributed.comm", "tornado"):
+        logging.getLogger(name).setLevel(logging.CRITICAL)
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
     try:

@@ -19,6 +19,8 @@ run and raises :class:`StudyInterrupted` with the command that resumes.
 
 from __future__ import annotations
 
+import asyncio
+import concurrent.futures
 import logging
 import math
 import os
@@ -94,7 +96,8 @@ def samples(canonical: Dict[str, Any]) -> Tuple[List[str], np.ndarray, List[str]
 
 
 def _client(client: Any, scheduler: Optional[str], workers: Optional[int]) -> Tuple[Any, Any]:
-    """(client, cluster to close or None)."""
+    """(client, what to close when done: None for the caller's client, else our client
+    (a scheduler address) or our local cluster)."""
     if client is not None:
         return client, None
     from dask import distributed
@@ -102,7 +105,13 @@ def _client(client: Any, scheduler: Optional[str], workers: Optional[int]) -> Tu
     dd: Any = distributed  # dask's functions are not annotated
 
     if scheduler:
-        return dd.Client(scheduler, timeout="30s"), None
+        try:
+            own = dd.Client(scheduler, timeout="30s")
+            return own, own
+        except (OSError, TimeoutError) as error:
+            raise RuntimeError(
+                f"study run fails: cannot reach the Dask scheduler at {scheduler} ({error})"
+            ) from None
     # Workers inherit the environment: one BLAS thread each (one process per core).
     for name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(name, "1")
@@ -294,6 +303,14 @@ def _drive(
                 finished_seconds += sum(r.wall_time for r in records)
                 mean_run = finished_seconds / finished_runs
             submit(ac)
+    except (OSError, asyncio.CancelledError, concurrent.futures.CancelledError) as error:
+        # the scheduler went away: CommClosedError is an OSError; the futures of a client
+        # that lost its scheduler are cancelled (FutureCancelledError)
+        raise RuntimeError(
+            f"study run fails: lost the Dask cluster ({type(error).__name__}: {error}); "
+            f"{len(store.finished_keys())} runs are stored in {store.path}; resume with: "
+            f"cablerobot study run {study.source} --db {store.path}"
+        ) from None
     except KeyboardInterrupt:
         for future in futures:
             future.cancel()
@@ -305,6 +322,7 @@ def _drive(
         if cluster is not None:
             try:
                 client.close(timeout=5)
-                cluster.close(timeout=10)
+                if cluster is not client:
+                    cluster.close(timeout=10)
             except Exception:  # noqa: BLE001 - shutting down after an error; the data is safe
                 pass
