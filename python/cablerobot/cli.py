@@ -339,6 +339,9 @@ def build_parser() -> argparse.ArgumentParser:
     from cablerobot.optimize_cli import add_parser as add_optimize_parser
 
     add_optimize_parser(sub)  # cablerobot optimize middle-path / design (optimize_cli.py)
+    from cablerobot.study.cli import register as register_study
+
+    register_study(sub)
     return parser
 
 
@@ -692,6 +695,12 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
     return run(args)
 
 
+def _cmd_study(args) -> int:
+    from cablerobot.study.cli import main as study_main
+
+    return study_main(args)
+
+
 _COMMANDS = {
     "check": _cmd_check,
     "simulate": _cmd_simulate,
@@ -700,6 +709,7 @@ _COMMANDS = {
     "show": _cmd_show,
     "animate": _cmd_animate,
     "optimize": _cmd_optimize,
+    "study": _cmd_study,
 }
 
 
