@@ -145,6 +145,12 @@ def run_benchmark(
         "cablerobot cold": lambda A, B: cablerobot.solve_care(A, B, Q, R),
         "scipy": lambda A, B: sla.solve_continuous_are(A, B, Q, R),
     }
+    if "estimate_accuracy" in getattr(cablerobot.CareOptions, "fields", ()):
+        # The cold solve with the condition estimate, forward error bound and one refinement.
+        accurate = cablerobot.CareOptions(estimate_accuracy=True)
+        solvers["cablerobot cold + accuracy"] = lambda A, B: cablerobot.solve_care(
+            A, B, Q, R, options=accurate
+        )
     if slycot is not None:
         solvers["slycot SB02MD"] = lambda A, B: sb02md(A, B, Q, R)
     # Interleaved (problem by problem, solver by solver), so that the load of a shared machine
@@ -165,6 +171,7 @@ def run_benchmark(
     solver = cablerobot.CareSolver()
     solver.solve(*sequence[0], Q, R)
     times, residuals, iterations, fallbacks, factorizations = [], [], [], 0, []
+    fallback_flags = []
     scipy_times = []  # SciPy on the same sequence, interleaved step by step (same load)
     for A, B in sequence[1:]:
         start = clock()
@@ -176,7 +183,20 @@ def run_benchmark(
         iterations.append(info.iterations)
         factorizations.append(info.closed_loop_factorizations)
         fallbacks += int(info.fallback)
+        fallback_flags.append(bool(info.fallback))
     results["cablerobot warm step"] = (float(np.median(times)), float(np.max(residuals)))
+    results["_warm_tail"] = (
+        float(np.percentile(times, 99.9)),
+        float(np.max(times)),
+        int(np.argmax(times)) + 1,
+        float(np.median(scipy_times)),
+    )
+    slowest = int(np.argmax(times))
+    results["_slowest_step"] = dict(
+        fallback=bool(fallback_flags[slowest]),
+        iterations=int(iterations[slowest]),
+        factorizations=int(factorizations[slowest]),
+    )
     results["_scipy_on_sequence"] = float(np.median(scipy_times))
     results["_warm_stats"] = dict(
         iterations=float(np.mean(iterations)),
@@ -301,7 +321,15 @@ def report(title: str, results: dict, count: int, steps: int) -> None:
         f"{steps} steps; BLAS threads = 1, thread CPU time"
     )
     print(f"{'solver':24s} {'median [us]':>12s} {'SciPy / this':>13s} {'max rel. residual':>18s}")
-    for name in ("cablerobot cold", "cablerobot warm step", "scipy", "slycot SB02MD"):
+    for name in (
+        "cablerobot cold",
+        "cablerobot cold + accuracy",
+        "cablerobot warm step",
+        "scipy",
+        "slycot SB02MD",
+    ):
+        if name == "cablerobot cold + accuracy" and name not in results:
+            continue
         if name not in results:
             print(f"{name:24s} {'(pip install slycot)':>12s}")
             continue
@@ -318,6 +346,13 @@ def report(title: str, results: dict, count: int, steps: int) -> None:
         f"warm: {stats['iterations']:.2f} Newton corrections and {stats['factorizations']:.2f} "
         f"closed-loop Schur forms per step, {stats['fallbacks']} fallbacks in "
         f"{stats['steps']} steps; last X vs SciPy: {results['_warm_difference']:.1e}"
+    )
+    p999, worst, step, _ = results["_warm_tail"]
+    slow = results["_slowest_step"]
+    print(
+        f"warm step tail: p99.9 {p999 * 1e6:.1f} us, max {worst * 1e6:.1f} us (step {step}: "
+        f"fallback {slow['fallback']}, {slow['iterations']} corrections, "
+        f"{slow['factorizations']} closed-loop Schur forms)"
     )
     if "slycot SB02MD" in results:
         print(

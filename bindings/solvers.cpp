@@ -1,10 +1,15 @@
 // Bindings of the solvers layer: the CARE solvers (cablerobot.care re-exports them).
+// CareOptions and CareInfo are bound from their field lists (for_each_field): attributes,
+// keyword arguments, pickling (a dict by field name) and repr come from the same list.
 #include <pybind11/eigen.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
 #include <cmath>
+#include <mutex>
 #include <optional>
+#include <string>
+#include <type_traits>
 
 #include "bindings.hpp"
 #include "cablerobot/solvers/care.hpp"
@@ -15,188 +20,221 @@ namespace cablerobot::bindings {
 
 namespace {
 
-using solvers::CareFallback;
-using solvers::CareInfo;
-using solvers::CareOptions;
-using solvers::CareSolver;
 using ConstRef = Eigen::Ref<const Eigen::MatrixXd>;
 
-py::tuple info_state(const CareInfo& i) {
-  return py::make_tuple(i.relative_residual, i.iterations, i.refinements,
-                        i.closed_loop_factorizations, i.warm_start, i.predicted, i.initial_residual,
-                        i.schur_method, i.fallback, static_cast<int>(i.fallback_reason),
-                        i.closed_loop_abscissa, i.lyapunov_certified, i.hamiltonian_gap,
-                        i.u11_rcond, i.asymmetry, i.balance_spread);
+template <class T>
+py::tuple field_names() {
+  py::list names;
+  T::for_each_field([&](const char* name, auto, const char*) { names.append(name); });
+  return py::tuple(names);
 }
 
-CareInfo info_from_state(const py::tuple& t) {
-  if (t.size() != 16) throw std::invalid_argument("CareInfo.__setstate__ fails: bad state");
-  CareInfo i;
-  i.relative_residual = t[0].cast<double>();
-  i.iterations = t[1].cast<int>();
-  i.refinements = t[2].cast<int>();
-  i.closed_loop_factorizations = t[3].cast<int>();
-  i.warm_start = t[4].cast<bool>();
-  i.predicted = t[5].cast<bool>();
-  i.initial_residual = t[6].cast<double>();
-  i.schur_method = t[7].cast<bool>();
-  i.fallback = t[8].cast<bool>();
-  i.fallback_reason = static_cast<CareFallback>(t[9].cast<int>());
-  i.closed_loop_abscissa = t[10].cast<double>();
-  i.lyapunov_certified = t[11].cast<bool>();
-  i.hamiltonian_gap = t[12].cast<double>();
-  i.u11_rcond = t[13].cast<double>();
-  i.asymmetry = t[14].cast<double>();
-  i.balance_spread = t[15].cast<double>();
-  return i;
+template <class T>
+py::dict to_dict(const T& value) {
+  py::dict d;
+  T::for_each_field(
+      [&](const char* name, auto member, const char*) { d[name] = py::cast(value.*member); });
+  return d;
 }
 
-py::tuple options_state(const CareOptions& o) {
-  return py::make_tuple(o.tolerance, o.max_iterations, o.max_refinements, o.balance, o.reuse_schur,
-                        o.extrapolate);
+// Sets the fields named in `d` (all of them when `complete`); unknown names are refused.
+template <class T>
+void set_from_dict(T& value, const py::dict& d, const std::string& where, bool complete) {
+  std::size_t used = 0;
+  T::for_each_field([&](const char* name, auto member, const char*) {
+    using Field = std::decay_t<decltype(value.*member)>;
+    if (!d.contains(name)) {
+      if (complete) throw std::invalid_argument(where + " fails: missing field '" + name + "'");
+      return;
+    }
+    try {
+      value.*member = d[name].template cast<Field>();
+    } catch (const py::cast_error&) {
+      throw py::type_error(where + " fails: " + name + " has the wrong type, got " +
+                           py::repr(d[name]).template cast<std::string>());
+    }
+    ++used;
+  });
+  if (used != d.size()) {
+    const py::tuple known = field_names<T>();
+    for (const auto& item : d) {
+      const std::string key = py::str(item.first);
+      bool found = false;
+      for (const auto& k : known) found = found || k.cast<std::string>() == key;
+      if (!found)
+        throw py::type_error(where + " fails: unknown field '" + key +
+                             "' (fields: " + py::str(known).cast<std::string>() + ")");
+    }
+  }
 }
 
-CareOptions options_from_state(const py::tuple& t) {
-  if (t.size() != 6) throw std::invalid_argument("CareOptions.__setstate__ fails: bad state");
-  CareOptions o;
-  o.tolerance = t[0].cast<double>();
-  o.max_iterations = t[1].cast<int>();
-  o.max_refinements = t[2].cast<int>();
-  o.balance = t[3].cast<bool>();
-  o.reuse_schur = t[4].cast<bool>();
-  o.extrapolate = t[5].cast<bool>();
-  return o;
+template <class T>
+std::string repr(const T& value, const char* type) {
+  std::string out = std::string(type) + "(";
+  bool first = true;
+  T::for_each_field([&](const char* name, auto member, const char*) {
+    const py::object o = py::cast(value.*member);
+    const bool is_enum = py::hasattr(o, "name") && !py::isinstance<py::float_>(o);
+    out += (first ? "" : ", ") + std::string(name) + "=" +
+           (is_enum ? py::str(o) : py::repr(o)).template cast<std::string>();
+    first = false;
+  });
+  return out + ")";
 }
+
+template <class T>
+void bind_fields(py::class_<T>& cls, const char* type) {
+  T::for_each_field([&](const char* name, auto member, const char* doc) {
+    cls.def_readonly(name, member, doc);
+  });
+  cls.def_property_readonly_static("fields", [](const py::object&) { return field_names<T>(); },
+                                   "Names of the fields, in order.");
+  cls.def("_asdict", &to_dict<T>, "The fields as a dict.");
+  cls.def(py::pickle([](const T& v) { return to_dict(v); },
+                     [type](const py::dict& d) {
+                       T v;
+                       set_from_dict(v, d, std::string(type) + ".__setstate__", true);
+                       return v;
+                     }));
+  cls.def("__repr__", [type](const T& v) { return repr(v, type); });
+  cls.def("__eq__", [](const T& a, const py::object& other) {
+    if (!py::isinstance<T>(other)) return false;
+    const T& b = other.cast<const T&>();
+    bool equal = true;  // field by field; NaN (not computed) equals NaN
+    T::for_each_field([&](const char*, auto member, const char*) {
+      using Field = std::decay_t<decltype(a.*member)>;
+      if constexpr (std::is_floating_point_v<Field>) {
+        equal = equal && (a.*member == b.*member ||
+                          (std::isnan(a.*member) && std::isnan(b.*member)));
+      } else {
+        equal = equal && a.*member == b.*member;
+      }
+    });
+    return equal;
+  });
+}
+
+// One solver shared by Python threads: every call releases the GIL and holds the solver's
+// mutex while it reads or changes the solver, so concurrent calls are serialised (docs/care.md).
+struct SharedCareSolver {
+  explicit SharedCareSolver(const CareOptions& options) : solver(options) {}
+  CareSolver solver;
+  std::mutex mutex;
+
+  template <class F>
+  auto locked(F&& f) {
+    py::gil_scoped_release release;
+    std::lock_guard<std::mutex> lock(mutex);
+    return f(solver);
+  }
+};
 
 }  // namespace
 
 void bind_solvers(py::module_& m) {
-  py::register_exception<solvers::CareError>(m, "CareError", PyExc_RuntimeError);
+  py::register_exception<CareError>(m, "CareError", PyExc_RuntimeError);
 
   py::enum_<CareFallback>(m, "CareFallback", "Why a warm CARE solve fell back to the Schur method.")
-      .value("none", CareFallback::none)
-      .value("not_stabilising", CareFallback::not_stabilising)
-      .value("not_converged", CareFallback::not_converged)
-      .value("lyapunov_failed", CareFallback::lyapunov_failed);
+      .value("none", CareFallback::kNone)
+      .value("not_stabilising", CareFallback::kNotStabilising)
+      .value("not_converged", CareFallback::kNotConverged)
+      .value("lyapunov_failed", CareFallback::kLyapunovFailed);
 
-  py::class_<CareOptions>(m, "CareOptions", "Settings of the CARE solvers.")
-      .def(py::init([](double tolerance, int max_iterations, int max_refinements, bool balance,
-                       bool reuse_schur, bool extrapolate) {
-             CareOptions o;
-             o.tolerance = tolerance;
-             o.max_iterations = max_iterations;
-             o.max_refinements = max_refinements;
-             o.balance = balance;
-             o.reuse_schur = reuse_schur;
-             o.extrapolate = extrapolate;
-             CareSolver check(o);  // validates
-             return o;
-           }),
-           py::arg("tolerance") = CareOptions{}.tolerance,
-           py::arg("max_iterations") = CareOptions{}.max_iterations,
-           py::arg("max_refinements") = CareOptions{}.max_refinements,
-           py::arg("balance") = CareOptions{}.balance,
-           py::arg("reuse_schur") = CareOptions{}.reuse_schur,
-           py::arg("extrapolate") = CareOptions{}.extrapolate)
-      .def_readonly("tolerance", &CareOptions::tolerance)
-      .def_readonly("max_iterations", &CareOptions::max_iterations)
-      .def_readonly("max_refinements", &CareOptions::max_refinements)
-      .def_readonly("balance", &CareOptions::balance)
-      .def_readonly("reuse_schur", &CareOptions::reuse_schur)
-      .def_readonly("extrapolate", &CareOptions::extrapolate)
-      .def(py::pickle(&options_state, &options_from_state))
-      .def("__repr__", [](const CareOptions& o) {
-        return "CareOptions(tolerance=" + py::repr(py::float_(o.tolerance)).cast<std::string>() +
-               ", max_iterations=" + std::to_string(o.max_iterations) +
-               ", max_refinements=" + std::to_string(o.max_refinements) +
-               ", balance=" + (o.balance ? "True" : "False") +
-               ", reuse_schur=" + (o.reuse_schur ? "True" : "False") +
-               ", extrapolate=" + (o.extrapolate ? "True" : "False") + ")";
-      });
+  py::class_<CareOptions> options(m, "CareOptions",
+                                  "Settings of the CARE solvers (keyword arguments: the fields).");
+  options.def(py::init([](const py::kwargs& kwargs) {
+    CareOptions o;
+    set_from_dict(o, kwargs, "CareOptions", false);
+    CareSolver check(o);  // validates
+    return o;
+  }));
+  bind_fields(options, "CareOptions");
 
-  py::class_<CareInfo>(m, "CareInfo", "Diagnostics of one CARE solve.")
-      .def_readonly("relative_residual", &CareInfo::relative_residual)
-      .def_readonly("iterations", &CareInfo::iterations)
-      .def_readonly("refinements", &CareInfo::refinements)
-      .def_readonly("closed_loop_factorizations", &CareInfo::closed_loop_factorizations)
-      .def_readonly("warm_start", &CareInfo::warm_start)
-      .def_readonly("predicted", &CareInfo::predicted)
-      .def_readonly("initial_residual", &CareInfo::initial_residual)
-      .def_readonly("schur_method", &CareInfo::schur_method)
-      .def_readonly("fallback", &CareInfo::fallback)
-      .def_readonly("fallback_reason", &CareInfo::fallback_reason)
-      .def_readonly("closed_loop_abscissa", &CareInfo::closed_loop_abscissa)
-      .def_readonly("lyapunov_certified", &CareInfo::lyapunov_certified)
-      .def_readonly("hamiltonian_gap", &CareInfo::hamiltonian_gap)
-      .def_readonly("u11_rcond", &CareInfo::u11_rcond)
-      .def_readonly("asymmetry", &CareInfo::asymmetry)
-      .def_readonly("balance_spread", &CareInfo::balance_spread)
-      .def(py::pickle(&info_state, &info_from_state))
-      .def("__repr__", [](const CareInfo& i) {
-        return "CareInfo(relative_residual=" +
-               py::repr(py::float_(i.relative_residual)).cast<std::string>() +
-               ", iterations=" + std::to_string(i.iterations) +
-               ", refinements=" + std::to_string(i.refinements) +
-               ", warm_start=" + (i.warm_start ? "True" : "False") +
-               ", schur_method=" + (i.schur_method ? "True" : "False") +
-               ", fallback=" + (i.fallback ? "True" : "False") + ", fallback_reason='" +
-               solvers::to_string(i.fallback_reason) + "')";
-      });
+  py::class_<CareInfo> info(m, "CareInfo", "Diagnostics of one CARE solve.");
+  info.def(py::init([](const py::kwargs& kwargs) {
+    CareInfo i;
+    set_from_dict(i, kwargs, "CareInfo", false);
+    return i;
+  }));
+  bind_fields(info, "CareInfo");
 
   m.def(
       "solve_care",
       [](const ConstRef& A, const ConstRef& B, const ConstRef& Q, const ConstRef& R,
-         const CareOptions& options) {
+         const CareOptions& options, std::optional<Eigen::MatrixXd> E,
+         std::optional<Eigen::MatrixXd> S) {
         CareInfo info;
         Eigen::MatrixXd X;
         {
           py::gil_scoped_release release;
-          X = solvers::solve_care(A, B, Q, R, &info, options);
+          if (E || S) {
+            const Eigen::MatrixXd none(0, 0);
+            X = solve_generalized_care(A, B, Q, R, E ? *E : none, S ? *S : none, &info, options);
+          } else {
+            X = solve_care(A, B, Q, R, &info, options);
+          }
         }
         return py::make_tuple(std::move(X), info);
       },
       py::arg("A"), py::arg("B"), py::arg("Q"), py::arg("R"), py::arg("options") = CareOptions{},
-      "Schur-method CARE solve; returns (X, info).");
+      py::arg("E") = py::none(), py::arg("S") = py::none(),
+      "Schur-method CARE solve (generalised with E and/or S); returns (X, info).");
 
-  py::class_<CareSolver>(m, "CareSolver", "Reusable warm-started CARE solver.")
+  py::class_<SharedCareSolver>(m, "CareSolver",
+                               "Reusable warm-started CARE solver (calls serialised by a mutex).")
       .def(py::init<const CareOptions&>(), py::arg("options") = CareOptions{})
       .def(
           "solve",
-          [](CareSolver& s, const ConstRef& A, const ConstRef& B, const ConstRef& Q,
+          [](SharedCareSolver& s, const ConstRef& A, const ConstRef& B, const ConstRef& Q,
              const ConstRef& R, std::optional<Eigen::MatrixXd> X0) -> Eigen::MatrixXd {
-            py::gil_scoped_release release;
-            return X0 ? s.solve(A, B, Q, R, *X0) : s.solve(A, B, Q, R);
+            return s.locked([&](CareSolver& c) -> Eigen::MatrixXd {
+              return X0 ? c.solve(A, B, Q, R, *X0) : c.solve(A, B, Q, R);
+            });
           },
           py::arg("A"), py::arg("B"), py::arg("Q"), py::arg("R"), py::arg("X0") = py::none())
       .def(
           "solve_cold",
-          [](CareSolver& s, const ConstRef& A, const ConstRef& B, const ConstRef& Q,
+          [](SharedCareSolver& s, const ConstRef& A, const ConstRef& B, const ConstRef& Q,
              const ConstRef& R) -> Eigen::MatrixXd {
-            py::gil_scoped_release release;
-            return s.solve_cold(A, B, Q, R);
+            return s.locked([&](CareSolver& c) -> Eigen::MatrixXd {
+              return c.solve_cold(A, B, Q, R);
+            });
           },
           py::arg("A"), py::arg("B"), py::arg("Q"), py::arg("R"))
       .def_property_readonly("solution",
-                             [](const CareSolver& s) -> std::optional<Eigen::MatrixXd> {
-                               if (!s.has_solution()) return std::nullopt;
-                               return s.solution();
+                             [](SharedCareSolver& s) {
+                               return s.locked([](CareSolver& c) -> std::optional<Eigen::MatrixXd> {
+                                 if (!c.has_solution()) return std::nullopt;
+                                 return c.solution();
+                               });
                              })
       .def_property_readonly("gain",
-                             [](const CareSolver& s) -> std::optional<Eigen::MatrixXd> {
-                               if (!s.has_solution()) return std::nullopt;
-                               return s.gain();
+                             [](SharedCareSolver& s) {
+                               return s.locked([](CareSolver& c) -> std::optional<Eigen::MatrixXd> {
+                                 if (!c.has_solution()) return std::nullopt;
+                                 return c.gain();
+                               });
                              })
-      .def_property_readonly("info", [](const CareSolver& s) { return s.info(); })
-      .def_property_readonly("has_solution", &CareSolver::has_solution)
-      .def_property_readonly("options", &CareSolver::options)
+      .def_property_readonly(
+          "info", [](SharedCareSolver& s) { return s.locked([](CareSolver& c) { return c.info(); }); })
+      .def_property_readonly("has_solution",
+                             [](SharedCareSolver& s) {
+                               return s.locked([](CareSolver& c) { return c.has_solution(); });
+                             })
+      .def_property_readonly("options",
+                             [](SharedCareSolver& s) {
+                               return s.locked([](CareSolver& c) { return c.options(); });
+                             })
       .def("closed_loop_abscissa",
-           [](CareSolver& s) {
-             if (!s.has_solution())
-               throw std::invalid_argument(
-                   "CareSolver.closed_loop_abscissa fails: no solution yet (call solve first)");
-             return s.closed_loop_abscissa();
+           [](SharedCareSolver& s) {
+             return s.locked([](CareSolver& c) {
+               if (!c.has_solution())
+                 throw std::invalid_argument(
+                     "CareSolver.closed_loop_abscissa fails: no solution yet (call solve first)");
+               return c.closed_loop_abscissa();
+             });
            })
-      .def("reset", &CareSolver::reset);
+      .def("reset", [](SharedCareSolver& s) { s.locked([](CareSolver& c) { c.reset(); }); });
 }
 
 }  // namespace cablerobot::bindings

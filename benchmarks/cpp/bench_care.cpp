@@ -14,7 +14,7 @@
 #include "cablerobot/solvers/care.hpp"
 #include "timing.hpp"
 
-using cablerobot::solvers::CareSolver;
+using cablerobot::CareSolver;
 using Eigen::MatrixXd;
 
 namespace {
@@ -70,7 +70,7 @@ int main(int argc, char** argv) {
     cold.solve_cold(As[k], Bs[k], Q, R);
     cold_times.push_back(now_us() - t0);
   }
-  cablerobot::solvers::CareOptions options;
+  cablerobot::CareOptions options;
   if (argc > 3) options.tolerance = std::atof(argv[3]);
   CareSolver warm(24, 12, options);
   warm.solve(As[0], Bs[0], Q, R);

@@ -34,7 +34,7 @@ int main(int argc, char** argv) {
   Eigen::MatrixXd A(2 * n, 2 * n), B(2 * n, m);
   const Eigen::MatrixXd Q = 100.0 * Eigen::MatrixXd::Identity(2 * n, 2 * n);
   const Eigen::MatrixXd R = 0.1 * Eigen::MatrixXd::Identity(m, m);
-  solvers::CareSolver care(2 * n, m);
+  CareSolver care(2 * n, m);
   SdreController sdre(robot, 0.5, Q, R);
   DesiredMotion d(n);
   Eigen::VectorXd x(2 * n), tau(m);

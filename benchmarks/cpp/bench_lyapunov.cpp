@@ -17,7 +17,7 @@
 #include "cablerobot/solvers/real_schur.hpp"
 #include "timing.hpp"
 
-using cablerobot::solvers::solve_schur_lyapunov;
+using cablerobot::solve_schur_lyapunov;
 using Eigen::MatrixXd;
 
 namespace {
@@ -32,7 +32,7 @@ MatrixXd random_schur_form(int n, unsigned seed) {
   MatrixXd M(n, n);
   for (int j = 0; j < n; ++j)
     for (int i = 0; i < n; ++i) M(i, j) = normal(rng);
-  cablerobot::solvers::RealSchurForm schur(n);
+  cablerobot::RealSchurForm schur(n);
   schur.compute(M, false);
   // M - s I has the Schur form T - s I: shift the spectrum to max Re = -0.5.
   MatrixXd T = schur.matrix_t();

@@ -1,6 +1,6 @@
 // Real Schur decomposition A = U T U^T, the core of the CARE solvers, three ways on the same
 // matrices (not a test):  ./build/cpp/cpp/bench_schur [repetitions]
-// cablerobot::solvers::RealSchurForm, Eigen's RealSchur and LAPACK's dgees (unordered, with
+// cablerobot::RealSchurForm, Eigen's RealSchur and LAPACK's dgees (unordered, with
 // Schur vectors), at n = 24 (closed-loop matrices of dual_stage) and 48 (its Hamiltonian).
 // Prints medians of the thread CPU time [us] and the ratios to RealSchurForm. Pin BLAS to one
 // thread (OPENBLAS_NUM_THREADS=1).
@@ -61,7 +61,7 @@ int main(int argc, char** argv) {
   for (int size : {24, 48}) {
     std::vector<MatrixXd> matrices;
     for (int k = 0; k < 8; ++k) matrices.push_back(test_matrix(size, rng));
-    cablerobot::solvers::RealSchurForm ours(size);
+    cablerobot::RealSchurForm ours(size);
     Eigen::RealSchur<MatrixXd> eigen(size);
     MatrixXd T(size, size), U(size, size);
     std::vector<double> wr(size), wi(size), work(64 * size);

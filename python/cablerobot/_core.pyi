@@ -1,5 +1,5 @@
 # Type stub of the private C++ module cablerobot._core (each layer adds its entries).
-from typing import Any, Dict, List, Optional, Tuple
+from typing import Any, ClassVar, Dict, List, Optional, Tuple
 
 import numpy as np
 import numpy.typing as npt
@@ -93,15 +93,20 @@ class CareFallback:
     def value(self) -> int: ...
 
 class CareOptions:
+    fields: ClassVar[Tuple[str, ...]]
     def __init__(
         self,
+        *,
         tolerance: float = ...,
         max_iterations: int = ...,
         max_refinements: int = ...,
         balance: bool = ...,
         reuse_schur: bool = ...,
         extrapolate: bool = ...,
+        estimate_accuracy: bool = ...,
+        accuracy_threshold: float = ...,
     ) -> None: ...
+    def _asdict(self) -> Dict[str, Any]: ...
     @property
     def tolerance(self) -> float: ...
     @property
@@ -114,8 +119,15 @@ class CareOptions:
     def reuse_schur(self) -> bool: ...
     @property
     def extrapolate(self) -> bool: ...
+    @property
+    def estimate_accuracy(self) -> bool: ...
+    @property
+    def accuracy_threshold(self) -> float: ...
 
 class CareInfo:
+    fields: ClassVar[Tuple[str, ...]]
+    def __init__(self, **fields: Any) -> None: ...
+    def _asdict(self) -> Dict[str, Any]: ...
     @property
     def relative_residual(self) -> float: ...
     @property
@@ -148,6 +160,12 @@ class CareInfo:
     def asymmetry(self) -> float: ...
     @property
     def balance_spread(self) -> float: ...
+    @property
+    def condition_estimate(self) -> float: ...
+    @property
+    def forward_error_bound(self) -> float: ...
+    @property
+    def accuracy_limited(self) -> bool: ...
 
 def solve_care(
     A: npt.ArrayLike,
@@ -155,6 +173,8 @@ def solve_care(
     Q: npt.ArrayLike,
     R: npt.ArrayLike,
     options: CareOptions = ...,
+    E: Optional[npt.ArrayLike] = ...,
+    S: Optional[npt.ArrayLike] = ...,
 ) -> Tuple[np.ndarray, CareInfo]: ...
 
 class CareSolver:

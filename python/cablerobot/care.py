@@ -1,12 +1,14 @@
 """Continuous-time algebraic Riccati equation (CARE) solvers.
 
-The stabilising solution ``X`` of ``A^T X + X A - X B R^-1 B^T X + Q = 0`` by the Schur method
-on the balanced Hamiltonian (cold) or by Newton-Kleinman from a previous solution (warm), both
-in C++ (see ``docs/care.md``).
+The stabilising solution ``X`` of ``A^T X + X A - X B R^-1 B^T X + Q = 0`` (or of the
+generalised equation with ``E`` and ``S``, as :func:`scipy.linalg.solve_continuous_are`) by the
+Schur method on the balanced Hamiltonian (cold) or by Newton-Kleinman from a previous solution
+(warm), both in C++ (see ``docs/care.md``).
 """
 
 from __future__ import annotations
 
+import warnings
 from typing import Any, Optional, Tuple, Union
 
 import numpy as np
@@ -16,9 +18,22 @@ from cablerobot import _core
 from cablerobot._core import CareFallback, CareInfo, CareOptions
 from cablerobot.errors import CareError
 
-__all__ = ["CareError", "CareFallback", "CareInfo", "CareOptions", "CareSolver", "solve_care"]
+__all__ = [
+    "CareAccuracyWarning",
+    "CareError",
+    "CareFallback",
+    "CareInfo",
+    "CareOptions",
+    "CareSolver",
+    "solve_care",
+]
 
 ArrayLike = npt.ArrayLike
+
+
+class CareAccuracyWarning(RuntimeWarning):
+    """The forward error bound of a CARE solution exceeds ``CareOptions.accuracy_threshold``:
+    the problem's conditioning limits the accuracy (``solve_care(..., warn=True)``)."""
 
 
 def _matrix(value: ArrayLike, name: str, function: str = "solve_care") -> np.ndarray:
@@ -35,9 +50,13 @@ def solve_care(
     B: ArrayLike,
     Q: ArrayLike,
     R: ArrayLike,
+    E: Optional[ArrayLike] = None,
+    S: Optional[ArrayLike] = None,
+    *,
     X0: Optional[ArrayLike] = None,
     return_info: bool = False,
     options: Optional[CareOptions] = None,
+    warn: bool = False,
 ) -> Union[np.ndarray, Tuple[np.ndarray, CareInfo]]:
     """Solve the continuous-time algebraic Riccati equation.
 
@@ -45,7 +64,11 @@ def solve_care(
 
     ``A^T X + X A - X B R^-1 B^T X + Q = 0``,
 
-    i.e. the one for which ``A - B K`` is Hurwitz, ``K = R^-1 B^T X``.
+    i.e. the one for which ``A - B K`` is Hurwitz, ``K = R^-1 B^T X``; with ``E`` and/or ``S``,
+    of the generalised equation (the arguments and the equation of
+    :func:`scipy.linalg.solve_continuous_are`)
+
+    ``A^T X E + E^T X A - (E^T X B + S) R^-1 (B^T X E + S^T) + Q = 0``.
 
     Parameters
     ----------
@@ -54,9 +77,14 @@ def solve_care(
     B : array_like, shape (n, m)
         Input matrix.
     Q : array_like, shape (n, n)
-        State weight, symmetric positive semi-definite.
-    R : array_like, shape (m, m)
-        Input weight, symmetric positive definite.
+        State weight, symmetric (definite or not: the stabilising solution exists whenever the
+        Hamiltonian has no eigenvalue on the imaginary axis and (A, B) is stabilisable).
+    R : array_like or float, shape (m, m)
+        Input weight, symmetric positive definite (a scalar for one input).
+    E : array_like, shape (n, n), optional
+        Non-singular descriptor matrix (default: identity).
+    S : array_like, shape (n, m), optional
+        Cross term (default: zero).
     X0 : array_like, shape (n, n), optional
         Initial guess (e.g. the solution of a nearby problem). When given, Newton-Kleinman
         starts from it and falls back to the Schur method if ``A - B R^-1 B^T X0`` is not
@@ -65,7 +93,11 @@ def solve_care(
     return_info : bool, optional
         Also return the diagnostics.
     options : CareOptions, optional
-        Tolerance, iteration limit, balancing (defaults: ``CareOptions()``).
+        Tolerance, iteration limit, balancing (defaults: ``CareOptions()``; with
+        ``return_info`` or ``warn`` and no options, ``estimate_accuracy=True``).
+    warn : bool, optional
+        Estimate the accuracy and issue a :class:`CareAccuracyWarning` when the forward error
+        bound exceeds ``options.accuracy_threshold`` (1e-8 by default).
 
     Returns
     -------
@@ -73,14 +105,15 @@ def solve_care(
         The stabilising solution (symmetric positive semi-definite).
     info : CareInfo
         Only if ``return_info``: ``relative_residual``
-        (``||Res||_F / (||Q||_F + 2 ||A^T X||_F + ||X G X||_F)``), ``iterations``,
-        ``warm_start``, ``fallback``, ``fallback_reason``, ``closed_loop_abscissa``, ...
+        (``||Res||_F / (||Q||_F + 2 ||A^T X||_F + ||X G X||_F)``), ``condition_estimate``,
+        ``forward_error_bound``, ``accuracy_limited``, ``iterations``, ``warm_start``,
+        ``fallback``, ``fallback_reason``, ``closed_loop_abscissa``, ...
 
     Raises
     ------
     ValueError
-        Mismatched shapes, NaN or Inf, Q not symmetric positive semi-definite, R not symmetric
-        positive definite, X0 of the wrong shape.
+        Mismatched shapes, NaN or Inf, Q not symmetric, R not symmetric positive definite, E
+        singular, X0 of the wrong shape or given with E or S.
     CareError
         No stabilising solution exists (Hamiltonian eigenvalues on or near the imaginary axis,
         (A, B) not stabilisable) or LAPACK failed.
@@ -93,13 +126,31 @@ def solve_care(
     1.0
     """
     a, b, q, r = (_matrix(v, name) for v, name in ((A, "A"), (B, "B"), (Q, "Q"), (R, "R")))
-    opts = CareOptions() if options is None else options
+    e = None if E is None else _matrix(E, "E")
+    s = None if S is None else _matrix(S, "S")
+    if options is None:
+        opts = CareOptions(estimate_accuracy=bool(return_info or warn))
+    elif warn and not options.estimate_accuracy:
+        opts = CareOptions(**{**options._asdict(), "estimate_accuracy": True})
+    else:
+        opts = options
     if X0 is None:
-        X, info = _core.solve_care(a, b, q, r, opts)
+        X, info = _core.solve_care(a, b, q, r, opts, e, s)
+    elif e is not None or s is not None:
+        raise ValueError("solve_care fails: X0 (a warm start) is not supported with E or S")
     else:
         solver = _core.CareSolver(opts)
         X = solver.solve(a, b, q, r, _matrix(X0, "X0"))
         info = solver.info
+    if warn and info.accuracy_limited:
+        warnings.warn(
+            f"solve_care: the forward error bound of X is {info.forward_error_bound:.2g} "
+            f"(> accuracy_threshold {opts.accuracy_threshold:.2g}; condition estimate "
+            f"{info.condition_estimate:.2g}, relative residual {info.relative_residual:.2g}): "
+            "the problem's conditioning limits the accuracy",
+            CareAccuracyWarning,
+            stacklevel=2,
+        )
     return (X, info) if return_info else X
 
 

@@ -148,14 +148,14 @@ void RiccatiFeedbackController::solve_gain(double t, const Eigen::Ref<const Eige
       sdre_matrices(robot_, model_, gravity_factor_min_height_, A_, B_);
   try {
     care_.solve(A_, B_, Q_, R_);
-  } catch (const solvers::CareError& error) {
+  } catch (const CareError& error) {
     throw SimulationError("simulate fails: the " + name() +
                           " gain has no stabilising CARE "
                           "solution at t = " +
                           num(t) + " s: " + error.what());
   }
   gain_ = care_.gain();
-  const solvers::CareInfo& info = care_.info();
+  const CareInfo& info = care_.info();
   ++diagnostics_.gain_updates;
   diagnostics_.care_iterations += info.iterations;
   if (info.fallback) ++diagnostics_.care_fallbacks;

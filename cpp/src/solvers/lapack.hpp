@@ -5,7 +5,7 @@
 
 #include <cstddef>
 
-namespace cablerobot::solvers::lapack {
+namespace cablerobot::lapack {
 
 using Logical = int;  // Fortran LOGICAL (gfortran default kind)
 
@@ -23,8 +23,10 @@ void dlanv2_(double* a, double* b, double* c, double* d, double* rt1r, double* r
 void dgetrf_(const int* m, const int* n, double* a, const int* lda, int* ipiv, int* info);
 void dgetrs_(const char* trans, const int* n, const int* nrhs, const double* a, const int* lda,
              const int* ipiv, double* b, const int* ldb, int* info, std::size_t);
+// 1-norm estimate of a linear operator by reverse communication (Hager, Higham).
+void dlacn2_(const int* n, double* v, double* x, int* isgn, double* est, int* kase, int* isave);
 void dgecon_(const char* norm, const int* n, const double* a, const int* lda, const double* anorm,
              double* rcond, double* work, int* iwork, int* info, std::size_t);
 }
 
-}  // namespace cablerobot::solvers::lapack
+}  // namespace cablerobot::lapack

@@ -7,7 +7,7 @@
 #include <stdexcept>
 #include <string>
 
-namespace cablerobot::solvers {
+namespace cablerobot {
 
 namespace {
 
@@ -278,4 +278,4 @@ bool solve_schur_lyapunov(const Eigen::Ref<const Eigen::MatrixXd>& T,
   return true;
 }
 
-}  // namespace cablerobot::solvers
+}  // namespace cablerobot

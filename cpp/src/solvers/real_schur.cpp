@@ -11,7 +11,7 @@
 
 #include "lapack.hpp"
 
-namespace cablerobot::solvers {
+namespace cablerobot {
 
 namespace {
 
@@ -368,4 +368,4 @@ bool RealSchurForm::francis_qr(bool compute_u) {
   return true;
 }
 
-}  // namespace cablerobot::solvers
+}  // namespace cablerobot

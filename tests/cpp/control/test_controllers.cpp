@@ -90,7 +90,7 @@ TEST_P(Controllers, GainsSolveTheCareAndStabiliseTheLinearModel) {
   const VectorXd x = state_near_home(robot, 11);
   sdre.update_gain(0.0, x);
   const auto [A, B] = sdre_matrices(robot, x, 0.5);
-  const MatrixXd P = solvers::solve_care(A, B, Q, R);  // cold Schur solve, independent
+  const MatrixXd P = solve_care(A, B, Q, R);  // cold Schur solve, independent
   const MatrixXd K = R.llt().solve(B.transpose() * P);
   EXPECT_LT((sdre.gain() - K).norm(), 1e-7 * K.norm());
   const Eigen::VectorXcd poles = (A - B * K).eigenvalues();
@@ -176,7 +176,7 @@ TEST(Sdre, LinearisedClosedLoopAtHomeIsStiffAsDesignSays) {
   const auto [A, B] = sdre_matrices(robot, home, 0.5);
   const MatrixXd Q = 100.0 * MatrixXd::Identity(2 * n, 2 * n);
   const MatrixXd R = 0.1 * MatrixXd::Identity(m, m);
-  const MatrixXd K = R.llt().solve(B.transpose() * solvers::solve_care(A, B, Q, R));
+  const MatrixXd K = R.llt().solve(B.transpose() * solve_care(A, B, Q, R));
   const Eigen::VectorXcd poles = (A - B * K).eigenvalues();
   EXPECT_GT(-poles.real().minCoeff(), 1.0e4);
   EXPECT_LT(-poles.real().minCoeff(), 2.5e4);

@@ -11,7 +11,7 @@
 #include <random>
 #include <string>
 
-namespace cablerobot::solvers {
+namespace cablerobot {
 namespace {
 
 using Eigen::MatrixXd;
@@ -162,7 +162,7 @@ TEST(CareSolver, NotStabilisingWarmStartFallsBack) {
   CareSolver solver;
   const MatrixXd X = solver.solve(A, B, Q, R, MatrixXd::Zero(2, 2));
   EXPECT_TRUE(solver.info().fallback);
-  EXPECT_EQ(solver.info().fallback_reason, CareFallback::not_stabilising);
+  EXPECT_EQ(solver.info().fallback_reason, CareFallback::kNotStabilising);
   EXPECT_LT((X - solve_care(A, B, Q, R)).norm(), 1e-12 * X.norm());
 }
 
@@ -302,7 +302,7 @@ TEST(CareSolver, NonStabilisingSolutionOfTheCareIsRejected) {
   const MatrixXd& X = solver.solve(A, B, Q, R, X0);
   EXPECT_NEAR(X(0, 0), 1.0 + std::sqrt(2.0), 1e-14);
   EXPECT_TRUE(solver.info().fallback);
-  EXPECT_EQ(solver.info().fallback_reason, CareFallback::not_stabilising);
+  EXPECT_EQ(solver.info().fallback_reason, CareFallback::kNotStabilising);
 }
 
 TEST(CareSolver, TooFewIterationsFallsBack) {
@@ -314,7 +314,7 @@ TEST(CareSolver, TooFewIterationsFallsBack) {
   CareSolver solver(options);
   solver.solve(p.A, p.B, p.Q, p.R, 1.2 * X);
   EXPECT_TRUE(solver.info().fallback);
-  EXPECT_EQ(solver.info().fallback_reason, CareFallback::not_converged);
+  EXPECT_EQ(solver.info().fallback_reason, CareFallback::kNotConverged);
   EXPECT_LT((solver.solution() - X).norm(), 1e-9 * X.norm());
 }
 
@@ -389,9 +389,8 @@ TEST(SolveCare, WeightErrors) {
   MatrixXd Q = I2;
   Q(0, 1) = 0.5;
   expect_error<E>([&] { solve_care(A, B, Q, I1); }, "Q must be symmetric");
-  Q << 1.0, 0.0, 0.0, -1e-3;
-  expect_error<E>([&] { solve_care(A, B, Q, I1); },
-                  "Q must be positive semi-definite, got smallest eigenvalue -0.001");
+  Q << 1.0, 0.0, 0.0, -1e-3;  // indefinite Q is accepted (the stabilising solution exists)
+  EXPECT_NO_THROW(solve_care(A, B, Q, I1));
   MatrixXd R(2, 2);
   R << 1.0, 0.2, 0.3, 1.0;
   expect_error<E>([&] { solve_care(A, MatrixXd::Ones(2, 2), I2, R); }, "R must be symmetric");
@@ -461,8 +460,116 @@ TEST(CareOptions, InvalidOptions) {
   o.max_refinements = -1;
   EXPECT_THROW(CareSolver{o}, std::invalid_argument);
   EXPECT_THROW(CareSolver(0, 1), std::invalid_argument);
-  EXPECT_STREQ(to_string(CareFallback::not_converged), "not_converged");
+  EXPECT_STREQ(to_string(CareFallback::kNotConverged), "not_converged");
+}
+
+// X chosen (symmetric, indefinite) and a Hurwitz F: A = F + G X, Q = -(A^T X + X A - X G X)
+// make X the stabilising solution of a CARE with an indefinite Q.
+TEST(SolveCare, IndefiniteQWithKnownStabilisingSolution) {
+  std::mt19937 rng(42);
+  std::normal_distribution<double> normal;
+  for (int n : {2, 5, 12, 24}) {
+    const int m = std::max(1, n / 3);
+    auto random = [&](int rows, int cols) {
+      MatrixXd M(rows, cols);
+      for (int j = 0; j < cols; ++j)
+        for (int i = 0; i < rows; ++i) M(i, j) = normal(rng);
+      return M;
+    };
+    const MatrixXd B = random(n, m);
+    const MatrixXd R = MatrixXd::Identity(m, m);
+    const MatrixXd G = B * B.transpose();
+    const MatrixXd V = random(n, n);
+    const MatrixXd X_true = 0.5 * (V + V.transpose());
+    MatrixXd F = random(n, n);
+    F.diagonal().array() -= abscissa(F) + 0.5;
+    const MatrixXd A = F + G * X_true;
+    MatrixXd Q = -(A.transpose() * X_true + X_true * A - X_true * G * X_true);
+    Q = 0.5 * (Q + Q.transpose()).eval();
+    ASSERT_LT(Eigen::SelfAdjointEigenSolver<MatrixXd>(Q).eigenvalues()(0), 0.0);
+    CareOptions options;
+    options.estimate_accuracy = true;
+    CareInfo info;
+    const MatrixXd X = solve_care(A, B, Q, R, &info, options);
+    const double error = (X - X_true).cwiseAbs().maxCoeff() / X_true.cwiseAbs().maxCoeff();
+    EXPECT_LT(error, 1e-9) << "n = " << n;
+    EXPECT_LE(error, info.forward_error_bound + 4e-16) << "n = " << n;
+    EXPECT_LT(abscissa(A - G * X), 0.0);
+    // Newton from a perturbed start (the Lyapunov certificate cannot hold: X is indefinite).
+    CareSolver solver;
+    solver.solve(A, B, Q, R, X_true + 1e-6 * MatrixXd::Identity(n, n));
+    EXPECT_FALSE(solver.info().fallback);
+    EXPECT_FALSE(solver.info().lyapunov_certified);
+    EXPECT_LT((solver.solution() - X_true).cwiseAbs().maxCoeff(),
+              1e-9 * X_true.cwiseAbs().maxCoeff());
+  }
+}
+
+// The generalised CARE against its defining equation, computed here.
+TEST(SolveGeneralizedCare, ResidualOfTheGeneralisedEquation) {
+  std::mt19937 rng(7);
+  for (int n : {1, 3, 10}) {
+    const int m = std::max(1, n / 2);
+    Problem p = random_problem(n, m, rng);
+    std::normal_distribution<double> normal;
+    MatrixXd E = MatrixXd::Identity(n, n), S(n, m);
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i) E(i, j) += 0.3 * normal(rng);
+    for (int j = 0; j < m; ++j)
+      for (int i = 0; i < n; ++i) S(i, j) = 0.3 * normal(rng);
+    CareInfo info;
+    const MatrixXd X = solve_generalized_care(p.A, p.B, p.Q, p.R, E, S, &info);
+    const MatrixXd N = E.transpose() * X * p.B + S;
+    const MatrixXd res = p.A.transpose() * X * E + E.transpose() * X * p.A -
+                         N * p.R.llt().solve(N.transpose()) + p.Q;
+    EXPECT_LT(res.norm() / (p.Q.norm() + 2 * (p.A.transpose() * X * E).norm()), 1e-12);
+    EXPECT_LT(info.relative_residual, 1e-12);
+    const MatrixXd K = p.R.llt().solve(p.B.transpose() * X * E + S.transpose());
+    EXPECT_LT(abscissa(E.lu().solve(p.A - p.B * K)), 0.0);
+    // Without E and S it is the standard CARE.
+    const MatrixXd none(0, 0);
+    EXPECT_LT((solve_generalized_care(p.A, p.B, p.Q, p.R, none, none) - solve_care(p.A, p.B, p.Q, p.R))
+                  .norm(),
+              1e-12 * X.norm());
+  }
+  const MatrixXd I2 = MatrixXd::Identity(2, 2), B = MatrixXd::Ones(2, 1);
+  const MatrixXd I1 = MatrixXd::Identity(1, 1), singular = MatrixXd::Ones(2, 2);
+  expect_error<std::invalid_argument>(
+      [&] { solve_generalized_care(-I2, B, I2, I1, singular, MatrixXd(0, 0)); },
+      "E must be non-singular");
+  expect_error<std::invalid_argument>(
+      [&] { solve_generalized_care(-I2, B, I2, I1, MatrixXd(0, 0), I2); }, "S must be 2x1");
+}
+
+// The forward error bound contains the true error on closed forms (scalar, double integrator)
+// and is small but not below rounding.
+TEST(SolveCare, ForwardErrorBoundContainsTheError) {
+  CareOptions options;
+  options.estimate_accuracy = true;
+  for (double a : {-3.0, 0.0, 4.0}) {
+    for (double b : {0.3, -2.0}) {
+      const double q = 2.5, r = 0.4;
+      const double expected = (a + std::sqrt(a * a + b * b * q / r)) * r / (b * b);
+      MatrixXd A(1, 1), B(1, 1), Q(1, 1), R(1, 1);
+      A << a;
+      B << b;
+      Q << q;
+      R << r;
+      CareInfo info;
+      const MatrixXd X = solve_care(A, B, Q, R, &info, options);
+      EXPECT_LE(std::abs(X(0, 0) - expected) / expected, info.forward_error_bound + 2e-16);
+      EXPECT_LT(info.forward_error_bound, 1e-13);
+      EXPECT_GT(info.condition_estimate, 0.0);
+      EXPECT_FALSE(info.accuracy_limited);
+    }
+  }
+  // Without the option: NaN.
+  MatrixXd one = MatrixXd::Identity(1, 1);
+  CareInfo info;
+  solve_care(one, one, one, one, &info);
+  EXPECT_TRUE(std::isnan(info.forward_error_bound));
+  EXPECT_TRUE(std::isnan(info.condition_estimate));
 }
 
 }  // namespace
-}  // namespace cablerobot::solvers
+}  // namespace cablerobot

@@ -11,7 +11,7 @@
 // Last: it replaces the allocation functions that the headers above declare.
 #include "allocation_counter.hpp"
 
-namespace cablerobot::solvers {
+namespace cablerobot {
 namespace {
 
 using Eigen::MatrixXd;
@@ -118,4 +118,4 @@ TEST(CareAllocation, ColdSolvesAndFallbackAllocateNothing) {
 }
 
 }  // namespace
-}  // namespace cablerobot::solvers
+}  // namespace cablerobot

@@ -9,7 +9,7 @@
 #include <random>
 #include <vector>
 
-namespace cablerobot::solvers {
+namespace cablerobot {
 namespace {
 
 using Eigen::MatrixXd;
@@ -21,7 +21,7 @@ MatrixXd random_schur_form(int n, unsigned seed) {
   MatrixXd M(n, n);
   for (int j = 0; j < n; ++j)
     for (int i = 0; i < n; ++i) M(i, j) = normal(rng);
-  cablerobot::solvers::RealSchurForm schur(n);
+  cablerobot::RealSchurForm schur(n);
   schur.compute(M, false);
   // M - s I has the Schur form T - s I: shift the spectrum to max Re = -0.5.
   MatrixXd T = schur.matrix_t();
@@ -164,4 +164,4 @@ TEST(SchurLyapunov, SingularPairBlocksAreReported) {
 }
 
 }  // namespace
-}  // namespace cablerobot::solvers
+}  // namespace cablerobot

@@ -11,7 +11,7 @@
 #include <stdexcept>
 #include <vector>
 
-namespace cablerobot::solvers {
+namespace cablerobot {
 namespace {
 
 using Eigen::MatrixXd;
@@ -152,4 +152,4 @@ TEST(RealSchurForm, RejectsNonSquareInput) {
 }
 
 }  // namespace
-}  // namespace cablerobot::solvers
+}  // namespace cablerobot

@@ -61,7 +61,7 @@ class RiccatiFeedbackController : public Controller {
   Eigen::MatrixXd Q_, R_;
   double gravity_factor_min_height_;
   Eigen::MatrixXd A_, B_, gain_;
-  solvers::CareSolver care_;
+  CareSolver care_;
   Eigen::VectorXd error_;  // x - x_d
 };
 

@@ -2,14 +2,18 @@
 //
 //   A^T X + X A - X G X + Q = 0,   G = B R^-1 B^T,
 //
-// A (n x n), B (n x m), Q (n x n, symmetric positive semi-definite), R (m x m, symmetric
-// positive definite). X is symmetric positive semi-definite and A - G X = A - B K is Hurwitz,
-// K = R^-1 B^T X (m x n) being the LQR gain.
+// A (n x n), B (n x m), Q (n x n, symmetric, definite or not), R (m x m, symmetric positive
+// definite). A - G X = A - B K is Hurwitz, K = R^-1 B^T X (m x n) being the LQR gain. The
+// stabilising solution exists exactly when the Hamiltonian has no eigenvalue on the imaginary
+// axis and (A, B) is stabilisable; it is then unique and symmetric (positive semi-definite
+// when Q is).
 //
-// Two ways in:
+// Ways in:
 //  - solve_care(A, B, Q, R): the Schur method (Laub 1979) on the balanced Hamiltonian
 //    H = [[A, -G], [-Q, -A^T]]: ordered real Schur form H U = U T with the n stable
 //    eigenvalues first, X = U21 U11^-1. See docs/care.md.
+//  - solve_generalized_care(A, B, Q, R, E, S): the generalised CARE with E (non-singular) and
+//    a cross term S, reduced to the standard one (docs/care.md).
 //  - CareSolver: a reusable object for a sequence of nearby problems (the SDRE control loop):
 //    Newton-Kleinman from the previous solution, falling back to the Schur method when the
 //    warm start is not stabilising or Newton does not converge. It keeps all workspaces, so a
@@ -21,7 +25,7 @@
 #include <stdexcept>
 #include <string>
 
-namespace cablerobot::solvers {
+namespace cablerobot {
 
 /// Numerical failure of a CARE solve: no stabilising solution (Hamiltonian eigenvalues on or
 /// near the imaginary axis, (A, B) not stabilisable, U11 singular) or a LAPACK failure.
@@ -50,14 +54,39 @@ struct CareOptions {
   /// (quadratic 3 X_k - 3 X_{k-1} + X_{k-2} once three exist, linear 2 X_k - X_{k-1} before)
   /// when its residual is smaller than that of X_k.
   bool extrapolate = true;
+  /// After every solve, estimate the condition number and a forward error bound of X
+  /// (CareInfo::condition_estimate, forward_error_bound; about the cost of one more cold
+  /// solve at n = 24) and apply one Newton refinement step, kept when it lowers the residual.
+  bool estimate_accuracy = false;
+  /// CareInfo::accuracy_limited is set when the forward error bound exceeds this.
+  double accuracy_threshold = 1e-8;
+
+  /// Calls f(name, member pointer, doc) for every field, in declaration order: the one list
+  /// of the fields that the bindings (attributes, keyword arguments, pickling, repr) use.
+  template <class F>
+  static void for_each_field(F&& f) {
+    f("tolerance", &CareOptions::tolerance, "Newton stops at this relative residual.");
+    f("max_iterations", &CareOptions::max_iterations,
+      "Newton corrections per warm solve before the Schur fallback.");
+    f("max_refinements", &CareOptions::max_refinements,
+      "Newton corrections refining a Schur solution above the tolerance.");
+    f("balance", &CareOptions::balance, "Symplectic balancing of the Hamiltonian.");
+    f("reuse_schur", &CareOptions::reuse_schur,
+      "Lagged closed-loop Schur forms in the Newton corrections.");
+    f("extrapolate", &CareOptions::extrapolate, "Polynomial predictor along a sequence.");
+    f("estimate_accuracy", &CareOptions::estimate_accuracy,
+      "Estimate the condition and a forward error bound; one refinement step.");
+    f("accuracy_threshold", &CareOptions::accuracy_threshold,
+      "Forward error bound above which accuracy_limited is set.");
+  }
 };
 
 /// Why a warm solve fell back to the Schur method.
 enum class CareFallback {
-  none,             ///< no fallback
-  not_stabilising,  ///< the warm start's closed loop A - G X0 is not Hurwitz
-  not_converged,    ///< Newton did not reach the tolerance within max_iterations
-  lyapunov_failed,  ///< a Lyapunov solve was singular (closed-loop eigenvalues l_i + l_j ~ 0)
+  kNone,            ///< no fallback
+  kNotStabilising,  ///< the warm start's closed loop A - G X0 is not Hurwitz
+  kNotConverged,    ///< Newton did not reach the tolerance within max_iterations
+  kLyapunovFailed,  ///< a Lyapunov solve was singular (closed-loop eigenvalues l_i + l_j ~ 0)
 };
 
 /// Per-solve diagnostics.
@@ -73,15 +102,15 @@ struct CareInfo {
   int closed_loop_factorizations = 0;
   /// The solve started from a previous or given solution.
   bool warm_start = false;
-  /// Relative residual of the warm start (NaN for a cold solve).
-  double initial_residual = 0.0;
   /// The warm start was the predictor through the last solutions (see CareOptions).
   bool predicted = false;
+  /// Relative residual of the warm start (NaN for a cold solve).
+  double initial_residual = 0.0;
   /// The Schur method ran (always for a cold solve).
   bool schur_method = false;
   /// A warm solve fell back to the Schur method; fallback_reason says why.
   bool fallback = false;
-  CareFallback fallback_reason = CareFallback::none;
+  CareFallback fallback_reason = CareFallback::kNone;
   /// max Re(eig(A - B K)) when the solve computed it (Schur method: the stable Hamiltonian
   /// eigenvalues), NaN otherwise (Newton: stability is then certified by a Lyapunov
   /// inequality, see lyapunov_certified; CareSolver::closed_loop_abscissa() computes it).
@@ -89,23 +118,63 @@ struct CareInfo {
   /// Newton's result is certified stabilising by X > 0 and -(Acl^T X + X Acl) > 0.
   bool lyapunov_certified = false;
   /// Schur method: min |Re(lambda(H))| / ||H_balanced||_1 (distance of the spectrum from the
-  /// imaginary axis), 1 / cond_1(U11) estimate, and ||X - X^T||_1 / ||X||_1 before
-  /// symmetrisation (deviation of the computed subspace from a Lagrangian one). NaN otherwise.
+  /// imaginary axis), 1 / cond_1(U11) estimate, ||X - X^T||_1 / ||X||_1 before
+  /// symmetrisation (deviation of the computed subspace from a Lagrangian one) and
+  /// max(d) / min(d) of the balancing D (1: none; from 1024 on, one Newton refinement runs
+  /// whatever the residual). NaN otherwise.
   double hamiltonian_gap = 0.0;
-  /// Schur method: max(d) / min(d) of the balancing D (1: none); from 1024 on, one Newton
-  /// refinement runs whatever the residual. NaN otherwise.
-  double balance_spread = 0.0;
   double u11_rcond = 0.0;
   double asymmetry = 0.0;
+  double balance_spread = 0.0;
+  /// With CareOptions::estimate_accuracy (NaN otherwise): the relative condition number of X,
+  /// ||Omega^-1|| (||Q|| + 2 ||A|| ||X|| + ||G|| ||X||^2) / ||X|| (Byers' bound; Omega the
+  /// closed-loop Lyapunov operator on symmetric matrices, its norm estimated as LAPACK's
+  /// dlacn2 does), and the first-order forward error bound max|X - X_exact| / max|X| from
+  /// the computed residual and a bound of its rounding (as LAPACK's dgerfs and SLICOT's
+  /// SB02QD); accuracy_limited: forward_error_bound > CareOptions::accuracy_threshold.
+  double condition_estimate = 0.0;
+  double forward_error_bound = 0.0;
+  bool accuracy_limited = false;
+
+  /// Calls f(name, member pointer, doc) for every field (see CareOptions::for_each_field).
+  template <class F>
+  static void for_each_field(F&& f) {
+    f("relative_residual", &CareInfo::relative_residual,
+      "||Res||_F / (||Q||_F + 2 ||A^T X||_F + ||X G X||_F).");
+    f("iterations", &CareInfo::iterations, "Newton corrections of the warm solve.");
+    f("refinements", &CareInfo::refinements, "Newton corrections refining a Schur solution.");
+    f("closed_loop_factorizations", &CareInfo::closed_loop_factorizations,
+      "n x n closed-loop Schur forms computed.");
+    f("warm_start", &CareInfo::warm_start, "The solve started from a previous or given X.");
+    f("predicted", &CareInfo::predicted, "The start was the predictor along the sequence.");
+    f("initial_residual", &CareInfo::initial_residual, "Relative residual of the warm start.");
+    f("schur_method", &CareInfo::schur_method, "The Schur method ran.");
+    f("fallback", &CareInfo::fallback, "A warm solve fell back to the Schur method.");
+    f("fallback_reason", &CareInfo::fallback_reason, "Why it fell back.");
+    f("closed_loop_abscissa", &CareInfo::closed_loop_abscissa,
+      "max Re eig(A - B K) when computed, NaN otherwise.");
+    f("lyapunov_certified", &CareInfo::lyapunov_certified,
+      "Newton's X certified stabilising by the Lyapunov inequality.");
+    f("hamiltonian_gap", &CareInfo::hamiltonian_gap, "min |Re eig(H)| / ||H||_1 (Schur method).");
+    f("u11_rcond", &CareInfo::u11_rcond, "1 / cond_1(U11) (Schur method).");
+    f("asymmetry", &CareInfo::asymmetry, "||Y - Y^T||_1 / ||Y||_1 (Schur method).");
+    f("balance_spread", &CareInfo::balance_spread, "max d / min d of the balancing.");
+    f("condition_estimate", &CareInfo::condition_estimate,
+      "Relative condition number of X (estimate_accuracy), NaN otherwise.");
+    f("forward_error_bound", &CareInfo::forward_error_bound,
+      "Bound of max|X - X_exact| / max|X| (estimate_accuracy), NaN otherwise.");
+    f("accuracy_limited", &CareInfo::accuracy_limited,
+      "forward_error_bound > accuracy_threshold: the problem's conditioning limits accuracy.");
+  }
 };
 
-/// Name of a fallback reason ("none", "not_stabilising", ...).
+/// Name of a fallback reason ("none", "not_stabilising", "not_converged", "lyapunov_failed").
 const char* to_string(CareFallback reason);
 
 /// The stabilising solution X (n x n) of A^T X + X A - X B R^-1 B^T X + Q = 0 by the Schur
 /// method on the balanced Hamiltonian; optionally fills `info`.
-/// @throws std::invalid_argument mismatched shapes, NaN/Inf entries, Q not symmetric positive
-///         semi-definite, R not symmetric positive definite.
+/// @throws std::invalid_argument mismatched shapes, NaN/Inf entries, Q not symmetric, R not
+///         symmetric positive definite.
 /// @throws CareError no stabilising solution (Hamiltonian eigenvalues within
 ///         100 (2n) eps ||H||_1 of the imaginary axis, (A, B) not stabilisable: U11 singular)
 ///         or a LAPACK failure.
@@ -115,8 +184,28 @@ Eigen::MatrixXd solve_care(const Eigen::Ref<const Eigen::MatrixXd>& A,
                            const Eigen::Ref<const Eigen::MatrixXd>& R, CareInfo* info = nullptr,
                            const CareOptions& options = {});
 
+/// The stabilising solution X of the generalised CARE
+///   A^T X E + E^T X A - (E^T X B + S) R^-1 (B^T X E + S^T) + Q = 0
+/// with the pencil (A - B K, E) stable, K = R^-1 (B^T X E + S^T), as SciPy's
+/// solve_continuous_are(a, b, q, r, e, s). E (n x n, non-singular) or S (n x m) may be empty
+/// (0 x 0): E = I, S = 0. Reduced to the standard CARE of (E^-1 (A - B R^-1 S^T), E^-1 B,
+/// Q - S R^-1 S^T) for E^T X E. info->relative_residual is that of the generalised equation
+/// (terms ||Q||_F + 2 ||A^T X E||_F + ||(E^T X B + S) R^-1 (B^T X E + S^T)||_F); the forward
+/// error bound (if estimated) is that of E^T X E times cond_1(E)^2.
+/// @throws std::invalid_argument as solve_care, E or S of the wrong shape or not finite,
+///         E singular (reciprocal condition number <= n eps).
+/// @throws CareError as solve_care.
+Eigen::MatrixXd solve_generalized_care(const Eigen::Ref<const Eigen::MatrixXd>& A,
+                                       const Eigen::Ref<const Eigen::MatrixXd>& B,
+                                       const Eigen::Ref<const Eigen::MatrixXd>& Q,
+                                       const Eigen::Ref<const Eigen::MatrixXd>& R,
+                                       const Eigen::Ref<const Eigen::MatrixXd>& E,
+                                       const Eigen::Ref<const Eigen::MatrixXd>& S,
+                                       CareInfo* info = nullptr, const CareOptions& options = {});
+
 /// Reusable CARE solver for sequences of nearby problems (workspaces kept; a warm solve of the
-/// same sizes allocates nothing). Not thread-safe: one solver per thread.
+/// same sizes allocates nothing). Not thread-safe: one solver per thread (the Python binding
+/// serialises calls on one solver with a mutex).
 class CareSolver {
  public:
   explicit CareSolver(const CareOptions& options = {});
@@ -166,13 +255,9 @@ class CareSolver {
   void set_options(const CareOptions& options);
 
  private:
-  friend Eigen::MatrixXd solve_care(const Eigen::Ref<const Eigen::MatrixXd>& A,
-                                    const Eigen::Ref<const Eigen::MatrixXd>& B,
-                                    const Eigen::Ref<const Eigen::MatrixXd>& Q,
-                                    const Eigen::Ref<const Eigen::MatrixXd>& R, CareInfo* info,
-                                    const CareOptions& options);
+  friend class CareSolverAccess;  // solve_care and solve_generalized_care reuse the workspace
   struct Workspace;
   std::unique_ptr<Workspace> ws_;
 };
 
-}  // namespace cablerobot::solvers
+}  // namespace cablerobot

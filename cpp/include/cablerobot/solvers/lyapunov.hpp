@@ -4,7 +4,7 @@
 
 #include <Eigen/Core>
 
-namespace cablerobot::solvers {
+namespace cablerobot {
 
 /// Solves T^T Y + Y T = C in place for symmetric Y (n x n), T quasi-upper-triangular in
 /// LAPACK's real Schur form (1x1 and 2x2 diagonal blocks; a 2x2 block is marked by a nonzero
@@ -21,4 +21,4 @@ namespace cablerobot::solvers {
 bool solve_schur_lyapunov(const Eigen::Ref<const Eigen::MatrixXd>& T,
                           Eigen::Ref<Eigen::MatrixXd> C);
 
-}  // namespace cablerobot::solvers
+}  // namespace cablerobot

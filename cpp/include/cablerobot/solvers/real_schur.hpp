@@ -5,7 +5,7 @@
 
 #include <Eigen/Core>
 
-namespace cablerobot::solvers {
+namespace cablerobot {
 
 /// Real Schur decomposition A = U T U^T (A, T, U square n x n; U orthogonal; T
 /// quasi-upper-triangular with 1x1 blocks for real eigenvalues and 2x2 blocks for complex
@@ -50,4 +50,4 @@ class RealSchurForm {
   Eigen::VectorXd wr_, wi_, work_, tau_;
 };
 
-}  // namespace cablerobot::solvers
+}  // namespace cablerobot

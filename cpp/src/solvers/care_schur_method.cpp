@@ -1,0 +1,182 @@
+// Step 4: the Schur method (Laub 1979) on the balanced Hamiltonian.
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include "care_steps.hpp"
+
+namespace cablerobot::care_steps {
+
+void SchurMethodWorkspace::resize(int n) {
+  const int n2 = 2 * n;
+  G.resize(n, n);
+  Ab.resize(n, n);
+  Qb.resize(n, n);
+  Gb.resize(n, n);
+  H.resize(n2, n2);
+  U.resize(n2, n2);
+  LU.resize(n, n);
+  Y.resize(n, n);
+  d.resize(n);
+  wr.resize(n2);
+  wi.resize(n2);
+  work_con.resize(4 * n);
+  work.resize(n2);
+  select.assign(n2, 0);
+  ipiv.assign(n, 0);
+  iwork.assign(n, 0);
+  schur = RealSchurForm(n2);
+}
+
+namespace {
+
+[[noreturn]] void no_solution(const char* fn, const std::string& reason) {
+  throw CareError(std::string(fn) + " fails: no stabilising solution: " + reason);
+}
+
+}  // namespace
+
+std::string schur_method(const char* fn, const Problem& p, bool balance,
+                         SchurMethodWorkspace& ws, MatrixXd& X, CareInfo& info) {
+  const int n = p.n;
+  const int n2 = 2 * n;
+  info.schur_method = true;
+  // G = Bhat Bhat^T (exactly symmetric).
+  ws.G.noalias() = p.Bhat * p.Bhat.transpose();
+  mirror_lower(ws.G);  // exactly symmetric
+  ws.Ab = p.A;
+  ws.Qb = p.Q;
+  ws.Gb = ws.G;
+  if (balance) {
+    balance_hamiltonian(ws.Ab, ws.Qb, ws.Gb, ws.d);
+  } else {
+    ws.d.setOnes();
+  }
+  ws.H.topLeftCorner(n, n) = ws.Ab;
+  ws.H.topRightCorner(n, n) = -ws.Gb;
+  ws.H.bottomLeftCorner(n, n) = -ws.Qb;
+  ws.H.bottomRightCorner(n, n) = -ws.Ab.transpose();
+  const double h_norm = norm1(ws.H);
+
+  // Ordered real Schur form H U = U T (T in H): the QR algorithm (RealSchurForm), then
+  // LAPACK's reordering dtrsen moves the stable eigenvalues first (docs/care.md: measured
+  // faster than LAPACK's dgees at this size).
+  if (!ws.schur.compute(ws.H, true))
+    throw CareError(std::string(fn) +
+                    " fails: the QR algorithm did not converge on the Hamiltonian");
+  ws.H = ws.schur.matrix_t();
+  ws.U = ws.schur.matrix_u();
+  ws.wr = ws.schur.eigenvalues_real();
+  ws.wi = ws.schur.eigenvalues_imag();
+  // Eigenvalues on or within rounding distance of the imaginary axis: a stabilising solution
+  // cannot be told from a non-existent one by the eigenvalues alone. The solve goes on; any
+  // later failure is reported as this, and a solution is accepted only if every later check
+  // and its residual (checked by the caller) pass; it is then flagged accuracy_limited.
+  double gap = std::numeric_limits<double>::infinity();
+  int closest = 0;
+  for (int i = 0; i < n2; ++i) {
+    if (std::abs(ws.wr(i)) < gap) {
+      gap = std::abs(ws.wr(i));
+      closest = i;
+    }
+  }
+  const double axis_tolerance = 100.0 * n2 * kEps * h_norm;
+  info.hamiltonian_gap = h_norm > 0.0 ? gap / h_norm : 0.0;
+  std::string near_axis;
+  if (gap <= axis_tolerance) {
+    near_axis = "the Hamiltonian has the eigenvalue " + format_number(ws.wr(closest)) +
+                (ws.wi(closest) >= 0.0 ? " + " : " - ") + format_number(std::abs(ws.wi(closest))) +
+                "i on or near the imaginary axis (|Re| <= 100 (2n) eps ||H||_1 = " +
+                format_number(axis_tolerance) +
+                "): (A, B) has an uncontrollable mode or (Q, A) an unobservable mode on the "
+                "imaginary axis, or an indefinite Q puts eigenvalues there";
+  }
+  auto fail = [&](const std::string& reason) {
+    no_solution(fn, near_axis.empty() ? reason : near_axis);
+  };
+  for (int i = 0; i < n2; ++i) ws.select[i] = ws.wr(i) < 0.0 ? 1 : 0;
+  int sdim = 0, info_lapack = 0;
+  {
+    double s_cond = 0.0, sep = 0.0;
+    const int lwork = n2, liwork = 1;
+    lapack::dtrsen_("N", "V", ws.select.data(), &n2, ws.H.data(), &n2, ws.U.data(), &n2, ws.wr.data(),
+                    ws.wi.data(), &sdim, &s_cond, &sep, ws.work.data(), &lwork, ws.iwork.data(), &liwork,
+                    &info_lapack, 1, 1);
+  }
+  if (info_lapack < 0)
+    throw CareError(std::string(fn) + " fails: LAPACK dtrsen rejected argument " +
+                    std::to_string(-info_lapack));
+  if (info_lapack == 1)
+    fail(
+        "the stable Hamiltonian eigenvalues could not be ordered first (LAPACK dtrsen info = "
+        "1: eigenvalues too close to each other or to the imaginary axis)");
+  for (int i = 0; i < n2; ++i)
+    if ((ws.wr(i) < 0.0) != (i < sdim))
+      fail(
+          "reordering the Schur form moved eigenvalues across the imaginary axis: Hamiltonian "
+          "eigenvalues too close to the imaginary axis");
+
+  if (sdim != n)
+    fail("the Hamiltonian has " + std::to_string(sdim) +
+                      " stable eigenvalues, "
+                      "expected n = " +
+                      std::to_string(n));
+  double abscissa = -std::numeric_limits<double>::infinity();
+  for (int i = 0; i < n; ++i) abscissa = std::max(abscissa, ws.wr(i));
+  info.closed_loop_abscissa = abscissa;
+
+  // X = U21 U11^-1: solve U11^T Y = U21^T, so that Y = X^T.
+  ws.LU = ws.U.topLeftCorner(n, n);
+  const double u11_norm = norm1(ws.LU);
+  lapack::dgetrf_(&n, &n, ws.LU.data(), &n, ws.ipiv.data(), &info_lapack);
+  if (info_lapack < 0)
+    throw CareError(std::string(fn) +
+                    " fails: LAPACK dgetrf returned info = " + std::to_string(info_lapack));
+  double rcond = 0.0;
+  if (info_lapack == 0) {
+    lapack::dgecon_("1", &n, ws.LU.data(), &n, &u11_norm, &rcond, ws.work_con.data(), ws.iwork.data(),
+                    &info_lapack, 1);
+    if (info_lapack != 0)
+      throw CareError(std::string(fn) +
+                      " fails: LAPACK dgecon returned info = " + std::to_string(info_lapack));
+  }
+  info.u11_rcond = rcond;
+  if (!(rcond > n * kEps))
+    fail("U11 is singular (reciprocal condition number " + format_number(rcond) +
+                      " <= n eps): (A, B) is not stabilisable");
+  ws.Y = ws.U.bottomLeftCorner(n, n).transpose();
+  lapack::dgetrs_("T", &n, &n, ws.LU.data(), &n, ws.ipiv.data(), ws.Y.data(), &n, &info_lapack, 1);
+  if (info_lapack != 0)
+    throw CareError(std::string(fn) +
+                    " fails: LAPACK dgetrs returned info = " + std::to_string(info_lapack));
+  const double y_norm = norm1(ws.Y);
+  info.asymmetry = y_norm > 0.0 ? asymmetry_norm1(ws.Y) / y_norm : 0.0;
+  // A pair of eigenvalues on the axis in a Jordan block (an uncontrollable but observable, or
+  // unobservable but controllable, mode on the axis) is split by rounding to +-O(sqrt(eps)),
+  // passing the test above; the subspace computed then is far from Lagrangian.
+  const double sqrt_eps = std::sqrt(kEps);
+  if (gap <= sqrt_eps * h_norm && info.asymmetry > sqrt_eps) {
+    fail(
+        "the Hamiltonian has the eigenvalue " + format_number(ws.wr(closest)) +
+        (ws.wi(closest) >= 0.0 ? " + " : " - ") + format_number(std::abs(ws.wi(closest))) +
+        "i within sqrt(eps) ||H||_1 = " + format_number(sqrt_eps * h_norm) +
+        " of the imaginary axis and the computed stable subspace is not Lagrangian "
+        "(||X - X^T||_1 / ||X||_1 = " +
+        format_number(info.asymmetry) +
+        " > sqrt(eps)): an eigenvalue pair on the imaginary axis split by rounding ((A, B) "
+        "has an uncontrollable or (Q, A) an unobservable mode on the imaginary axis)");
+  }
+  // Symmetrise and undo the balancing: X = D^-1 Xb D^-1.
+  for (int j = 0; j < n; ++j) {
+    for (int i = j; i < n; ++i) {
+      const double x = 0.5 * (ws.Y(i, j) + ws.Y(j, i)) / (ws.d(i) * ws.d(j));
+      X(i, j) = x;
+      X(j, i) = x;
+    }
+  }
+  info.balance_spread = ws.d.maxCoeff() / ws.d.minCoeff();
+  return near_axis;
+}
+
+}  // namespace cablerobot::care_steps
