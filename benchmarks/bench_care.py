@@ -204,6 +204,27 @@ def run_benchmark(
         fallbacks=fallbacks,
         steps=len(sequence) - 1,
     )
+    if "keep_previous_on_failure" in getattr(cablerobot.CareOptions, "fields", ()):
+        # Bounded worst case: at most 4 corrections, a failed step keeps the previous gain.
+        bounded = cablerobot.CareSolver(
+            cablerobot.CareOptions(max_iterations=4, keep_previous_on_failure=True)
+        )
+        bounded.solve(*sequence[0], Q, R)
+        bounded_times, kept, worst_kept = [], 0, 0.0
+        for A, B in sequence[1:]:
+            start = clock()
+            bounded.solve(A, B, Q, R)
+            bounded_times.append(clock() - start)
+            if bounded.info.kept_previous:
+                kept += 1
+                worst_kept = max(worst_kept, bounded.info.relative_residual)
+        results["_bounded"] = (
+            float(np.median(bounded_times)),
+            float(np.percentile(bounded_times, 99.9)),
+            float(np.max(bounded_times)),
+            kept,
+            worst_kept,
+        )
     # Warm sequence against SciPy on the same sequence (agreement).
     X_ref = sla.solve_continuous_are(*sequence[-1], Q, R)
     results["_warm_difference"] = float(
@@ -354,6 +375,13 @@ def report(title: str, results: dict, count: int, steps: int) -> None:
         f"fallback {slow['fallback']}, {slow['iterations']} corrections, "
         f"{slow['factorizations']} closed-loop Schur forms)"
     )
+    if "_bounded" in results:
+        med, p999b, worstb, kept, kept_res = results["_bounded"]
+        print(
+            f"bounded warm (max_iterations=4, keep_previous_on_failure): median "
+            f"{med * 1e6:.1f} us, p99.9 {p999b * 1e6:.1f} us, max {worstb * 1e6:.1f} us; "
+            f"{kept} steps kept the previous gain (worst residual of a kept X {kept_res:.1e})"
+        )
     if "slycot SB02MD" in results:
         print(
             f"cold / SB02MD time: {results['cablerobot cold'][0] / results['slycot SB02MD'][0]:.2f}"

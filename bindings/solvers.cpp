@@ -84,11 +84,11 @@ std::string repr(const T& value, const char* type) {
 
 template <class T>
 void bind_fields(py::class_<T>& cls, const char* type) {
-  T::for_each_field([&](const char* name, auto member, const char* doc) {
-    cls.def_readonly(name, member, doc);
-  });
-  cls.def_property_readonly_static("fields", [](const py::object&) { return field_names<T>(); },
-                                   "Names of the fields, in order.");
+  T::for_each_field(
+      [&](const char* name, auto member, const char* doc) { cls.def_readonly(name, member, doc); });
+  cls.def_property_readonly_static(
+      "fields", [](const py::object&) { return field_names<T>(); },
+      "Names of the fields, in order.");
   cls.def("_asdict", &to_dict<T>, "The fields as a dict.");
   cls.def(py::pickle([](const T& v) { return to_dict(v); },
                      [type](const py::dict& d) {
@@ -104,8 +104,8 @@ void bind_fields(py::class_<T>& cls, const char* type) {
     T::for_each_field([&](const char*, auto member, const char*) {
       using Field = std::decay_t<decltype(a.*member)>;
       if constexpr (std::is_floating_point_v<Field>) {
-        equal = equal && (a.*member == b.*member ||
-                          (std::isnan(a.*member) && std::isnan(b.*member)));
+        equal =
+            equal && (a.*member == b.*member || (std::isnan(a.*member) && std::isnan(b.*member)));
       } else {
         equal = equal && a.*member == b.*member;
       }
@@ -196,9 +196,8 @@ void bind_solvers(py::module_& m) {
           "solve_cold",
           [](SharedCareSolver& s, const ConstRef& A, const ConstRef& B, const ConstRef& Q,
              const ConstRef& R) -> Eigen::MatrixXd {
-            return s.locked([&](CareSolver& c) -> Eigen::MatrixXd {
-              return c.solve_cold(A, B, Q, R);
-            });
+            return s.locked(
+                [&](CareSolver& c) -> Eigen::MatrixXd { return c.solve_cold(A, B, Q, R); });
           },
           py::arg("A"), py::arg("B"), py::arg("Q"), py::arg("R"))
       .def_property_readonly("solution",
@@ -216,15 +215,15 @@ void bind_solvers(py::module_& m) {
                                });
                              })
       .def_property_readonly(
-          "info", [](SharedCareSolver& s) { return s.locked([](CareSolver& c) { return c.info(); }); })
+          "info",
+          [](SharedCareSolver& s) { return s.locked([](CareSolver& c) { return c.info(); }); })
       .def_property_readonly("has_solution",
                              [](SharedCareSolver& s) {
                                return s.locked([](CareSolver& c) { return c.has_solution(); });
                              })
-      .def_property_readonly("options",
-                             [](SharedCareSolver& s) {
-                               return s.locked([](CareSolver& c) { return c.options(); });
-                             })
+      .def_property_readonly(
+          "options",
+          [](SharedCareSolver& s) { return s.locked([](CareSolver& c) { return c.options(); }); })
       .def("closed_loop_abscissa",
            [](SharedCareSolver& s) {
              return s.locked([](CareSolver& c) {

@@ -384,7 +384,13 @@ def carex(index):  # noqa: C901 - one branch per example, as in the collection
     ones = np.ones
     if index == 1:
         A = np.array([[0.0, 1.0], [0.0, 0.0]])
-        return A, np.array([[0.0], [1.0]]), np.diag([1.0, 2.0]), np.eye(1), np.array([[2.0, 1.0], [1.0, 2.0]])
+        return (
+            A,
+            np.array([[0.0], [1.0]]),
+            np.diag([1.0, 2.0]),
+            np.eye(1),
+            np.array([[2.0, 1.0], [1.0, 2.0]]),
+        )
     if index == 2:
         A = np.array([[4.0, 3.0], [-4.5, -3.5]])
         Q = np.array([[9.0, 6.0], [6.0, 4.0]])
@@ -416,12 +422,15 @@ def carex(index):  # noqa: C901 - one branch per example, as in the collection
         A[np.arange(8), np.arange(8)] = diag
         A[np.arange(7), np.arange(1, 8)] = upper
         A[np.arange(1, 8), np.arange(7)] = lower
-        B = 0.001 * np.array(
-            [
-                [3.84, 4.00, 37.60, 3.08, 2.36, 2.88, 3.08, 3.00],
-                [-2.88, -3.04, -2.80, -2.32, -3.32, -3.82, -4.12, -3.96],
-            ]
-        ).T
+        B = (
+            0.001
+            * np.array(
+                [
+                    [3.84, 4.00, 37.60, 3.08, 2.36, 2.88, 3.08, 3.00],
+                    [-2.88, -3.04, -2.80, -2.32, -3.32, -3.82, -4.12, -3.96],
+                ]
+            ).T
+        )
         Q12 = np.array([[0.5, 0, 0, 0.1], [0.1, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 0, 0]])
         Q = np.block([[np.eye(4), Q12], [Q12.T, 0.1 * np.eye(4)]])
         return A, B, Q, np.eye(2), None
@@ -483,7 +492,11 @@ def carex(index):  # noqa: C901 - one branch per example, as in the collection
         A = d * (C @ np.diag([1.0, 2.0, 3.0]) @ C)
         Q = C @ np.diag([1 / d, 1.0, d]) @ C
         dd = d * d
-        x = [dd + np.sqrt(1 + dd**2), 2 * dd + np.sqrt(d + 4 * dd**2), 3 * dd + d * np.sqrt(1 + 9 * dd)]
+        x = [
+            dd + np.sqrt(1 + dd**2),
+            2 * dd + np.sqrt(d + 4 * dd**2),
+            3 * dd + d * np.sqrt(1 + 9 * dd),
+        ]
         return A, np.eye(3), (Q + Q.T) / 2, d * np.eye(3), C @ np.diag(x) @ C
     if index == 13:
         d = 1e-6
@@ -539,7 +552,9 @@ def carex(index):  # noqa: C901 - one branch per example, as in the collection
         b_int = c_int = (0.2, 0.3)
         e = ones(n - 1)
         M = (np.diag(e, -1) + np.diag(4 * ones(n)) + np.diag(e, 1)) / (6 * (n + 1))
-        A = np.linalg.solve(M, alpha * (n + 1) * (np.diag(e, -1) - np.diag(2 * ones(n)) + np.diag(e, 1)))
+        A = np.linalg.solve(
+            M, alpha * (n + 1) * (np.diag(e, -1) - np.diag(2 * ones(n)) + np.diag(e, 1))
+        )
 
         def hat_integral(i, interval, weight):  # integral of the i-th hat function over interval
             lo = max((i - 1) / (n + 1), interval[0])
@@ -730,7 +745,11 @@ def test_accuracy_estimates_against_independent_condition():
         X, info = solve_care(A, B, Q, R, return_info=True)
         kappa = care_condition(A, B, Q, R, X)  # SciPy's Lyapunov solver and onenormest
         # Two estimates of the same bound in different norms (vech vs vec 1-norm): a factor 3.
-        assert kappa / 3 <= info.condition_estimate <= 3 * kappa, (n, kappa, info.condition_estimate)
+        assert kappa / 3 <= info.condition_estimate <= 3 * kappa, (
+            n,
+            kappa,
+            info.condition_estimate,
+        )
         assert not info.accuracy_limited
         assert info.forward_error_bound < 1e-10
     # Without return_info or warn: not estimated.
@@ -815,3 +834,23 @@ def test_one_solver_shared_by_two_threads_gives_right_solutions():
     for t in threads:
         t.join()
     assert not failures, failures[:5]
+
+
+def test_keep_previous_on_failure_bounds_a_failed_step():
+    """A failed warm step keeps the previous solution and gain (never twice in a row)."""
+    solver = CareSolver(CareOptions(max_iterations=0, keep_previous_on_failure=True))
+    problems = [dual_stage_like(s) for s in (0.0, 0.05, 0.1)]
+    X0 = solver.solve(*problems[0]).copy()
+    K0 = solver.gain.copy()
+    X1 = solver.solve(*problems[1])  # 0 corrections allowed: not converged, previous kept
+    info = solver.info
+    assert info.kept_previous and info.fallback and not info.schur_method
+    assert info.fallback_reason == cablerobot.CareFallback.not_converged
+    np.testing.assert_array_equal(X1, X0)
+    np.testing.assert_array_equal(solver.gain, K0)
+    assert info.relative_residual == pytest.approx(relative_residual(*problems[1], X0), rel=1e-6)
+    X2 = solver.solve(*problems[2])  # the next failure runs the Schur method
+    assert not solver.info.kept_previous and solver.info.schur_method and solver.info.fallback
+    np.testing.assert_allclose(
+        X2, sla.solve_continuous_are(*problems[2]), rtol=0, atol=1e-9 * np.abs(X2).max()
+    )

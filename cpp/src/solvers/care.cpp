@@ -80,7 +80,8 @@ struct CareSolver::Workspace {
   // The solutions of the last three solves of a warm sequence, for the predictor.
   MatrixXd X_last, X_before_last, X_third_last;
   bool has_history = false;
-  int history_depth = 0;  // valid entries among X_last, X_before_last, X_third_last
+  int history_depth = 0;   // valid entries among X_last, X_before_last, X_third_last
+  bool kept_last = false;  // the last solve kept its predecessor (keep_previous_on_failure)
   CareInfo info;
   SchurMethodWorkspace schur;
   ClosedLoopSchur closed_loop;
@@ -127,12 +128,11 @@ struct CareSolver::Workspace {
     const bool accuracy = options.estimate_accuracy;
     // Badly scaled: kept unless the residual rises above max(2 x, tolerance); with the accuracy
     // estimate (which needs the closed-loop Schur form anyway): kept if it lowers the residual.
-    const double first_acceptance =
-        badly_scaled ? std::max(2.0 * info.relative_residual, options.tolerance)
-                     : info.relative_residual;
+    const double first_acceptance = badly_scaled
+                                        ? std::max(2.0 * info.relative_residual, options.tolerance)
+                                        : info.relative_residual;
     refine(fn, problem, options, std::max(options.max_refinements, accuracy ? 1 : 0),
-           badly_scaled || accuracy || !near_axis.empty(), first_acceptance, newton_state(),
-           info);
+           badly_scaled || accuracy || !near_axis.empty(), first_acceptance, newton_state(), info);
     if (problem.r_spread > kIllConditionedR) refine_extended(fn);
     if (!near_axis.empty()) {
       // A Hamiltonian eigenvalue within rounding of the axis: the X found is kept only if it
@@ -186,6 +186,7 @@ struct CareSolver::Workspace {
   }
 
   void run_cold(const char* fn) {
+    kept_last = false;
     info = fresh_info();
     has_solution = false;
     has_history = false;
@@ -242,6 +243,23 @@ struct CareSolver::Workspace {
     info.initial_residual = residual;
     const CareFallback reason =
         newton_iterate(fn, problem, options, residual, newton_state(), info);
+    if (reason != CareFallback::kNone && sequence && options.keep_previous_on_failure &&
+        !kept_last) {
+      // Bounded worst case: keep the previous solution (pushed to X_last above) and gain.
+      X = X_last;
+      info.fallback = true;
+      info.fallback_reason = reason;
+      info.kept_previous = true;
+      info.lyapunov_certified = false;
+      info.closed_loop_abscissa = kNaN;
+      info.relative_residual = evaluate_residual(problem, X, terms);
+      closed_loop.valid = false;
+      has_solution = true;
+      has_history = true;
+      kept_last = true;
+      return;
+    }
+    kept_last = false;
     if (reason != CareFallback::kNone) {
       CareInfo warm = info;
       info = fresh_info();
@@ -302,8 +320,8 @@ const Eigen::MatrixXd& CareSolver::solve(const ConstRef& A, const ConstRef& B, c
   w.prepare(fn, A, B, Q, R);
   const int n = w.problem.n;
   if (X0.rows() != n || X0.cols() != n)
-    throw std::invalid_argument(std::string(fn) + " fails: X0 must be " + std::to_string(n) +
-                                "x" + std::to_string(n) + " (as A), got " + shape(X0));
+    throw std::invalid_argument(std::string(fn) + " fails: X0 must be " + std::to_string(n) + "x" +
+                                std::to_string(n) + " (as A), got " + shape(X0));
   check_finite(fn, "X0", X0);
   for (int j = 0; j < n; ++j)
     for (int i = j; i < n; ++i) {
@@ -367,9 +385,8 @@ class CareSolverAccess {
 
 namespace {
 
-Eigen::MatrixXd cold_solve(const char* fn, CareSolver& solver, const ConstRef& A,
-                           const ConstRef& B, const ConstRef& Q, const ConstRef& R,
-                           CareInfo* info) {
+Eigen::MatrixXd cold_solve(const char* fn, CareSolver& solver, const ConstRef& A, const ConstRef& B,
+                           const ConstRef& Q, const ConstRef& R, CareInfo* info) {
   auto& w = CareSolverAccess::workspace(solver);
   w.prepare(fn, A, B, Q, R);
   w.run_cold(fn);

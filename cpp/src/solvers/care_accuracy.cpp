@@ -78,7 +78,8 @@ class LyapunovOperator {
     bool finite = true;
     for (Eigen::Index j = 0; j < n_; ++j) {
       x[k++] = Y(j, j);
-      for (Eigen::Index i = j + 1; i < n_; ++i, ++k) x[k] = off_diagonal * 0.5 * (Y(i, j) + Y(j, i));
+      for (Eigen::Index i = j + 1; i < n_; ++i, ++k)
+        x[k] = off_diagonal * 0.5 * (Y(i, j) + Y(j, i));
     }
     for (Eigen::Index i = 0; i < k; ++i) finite = finite && std::isfinite(x[i]);
     return finite;

@@ -151,8 +151,8 @@ CareFallback newton_iterate(const char* fn, const Problem& p, const CareOptions&
 // Schur form anyway) one correction runs whatever the residual.
 void refine(const char* fn, const Problem& p, const CareOptions& options, int max_steps,
             bool force_first, double first_acceptance, NewtonState s, CareInfo& info) {
-  for (int k = 0; k < max_steps && (info.relative_residual > options.tolerance ||
-                                    (force_first && k == 0));
+  for (int k = 0;
+       k < max_steps && (info.relative_residual > options.tolerance || (force_first && k == 0));
        ++k) {
     ++info.closed_loop_factorizations;
     if (!factorize_closed_loop(fn, p, s.terms.W, s.schur, s.scratch)) break;

@@ -58,8 +58,8 @@ void validate_r(const char* fn, const ConstRef& R_in, ValidatedWeights& cache, P
   int info = 0;
   lapack::dpotrf_("L", &p.m, p.L.data(), &p.m, &info, 1);
   if (info < 0)
-    throw CareError(std::string(fn) + " fails: LAPACK dpotrf returned info = " +
-                    std::to_string(info));
+    throw CareError(std::string(fn) +
+                    " fails: LAPACK dpotrf returned info = " + std::to_string(info));
   if (info > 0)
     throw std::invalid_argument(std::string(fn) +
                                 " fails: R must be positive definite, got smallest eigenvalue " +
@@ -79,9 +79,11 @@ void set_problem(const char* fn, const ConstRef& A, const ConstRef& B, const Con
   check_finite(fn, "B", B);
   check_finite(fn, "Q", Q);
   check_finite(fn, "R", R);
-  if (!cache.q_valid || cache.Q_input.rows() != Q.rows() || !(cache.Q_input.array() == Q.array()).all())
+  if (!cache.q_valid || cache.Q_input.rows() != Q.rows() ||
+      !(cache.Q_input.array() == Q.array()).all())
     validate_q(fn, Q, cache, p);
-  if (!cache.r_valid || cache.R_input.rows() != R.rows() || !(cache.R_input.array() == R.array()).all())
+  if (!cache.r_valid || cache.R_input.rows() != R.rows() ||
+      !(cache.R_input.array() == R.array()).all())
     validate_r(fn, R, cache, p);
   p.A = A;
   p.B = B;

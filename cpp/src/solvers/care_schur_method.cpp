@@ -37,8 +37,8 @@ namespace {
 
 }  // namespace
 
-std::string schur_method(const char* fn, const Problem& p, bool balance,
-                         SchurMethodWorkspace& ws, MatrixXd& X, CareInfo& info) {
+std::string schur_method(const char* fn, const Problem& p, bool balance, SchurMethodWorkspace& ws,
+                         MatrixXd& X, CareInfo& info) {
   const int n = p.n;
   const int n2 = 2 * n;
   info.schur_method = true;
@@ -100,9 +100,9 @@ std::string schur_method(const char* fn, const Problem& p, bool balance,
   {
     double s_cond = 0.0, sep = 0.0;
     const int lwork = n2, liwork = 1;
-    lapack::dtrsen_("N", "V", ws.select.data(), &n2, ws.H.data(), &n2, ws.U.data(), &n2, ws.wr.data(),
-                    ws.wi.data(), &sdim, &s_cond, &sep, ws.work.data(), &lwork, ws.iwork.data(), &liwork,
-                    &info_lapack, 1, 1);
+    lapack::dtrsen_("N", "V", ws.select.data(), &n2, ws.H.data(), &n2, ws.U.data(), &n2,
+                    ws.wr.data(), ws.wi.data(), &sdim, &s_cond, &sep, ws.work.data(), &lwork,
+                    ws.iwork.data(), &liwork, &info_lapack, 1, 1);
   }
   if (info_lapack < 0)
     throw CareError(std::string(fn) + " fails: LAPACK dtrsen rejected argument " +
@@ -119,9 +119,9 @@ std::string schur_method(const char* fn, const Problem& p, bool balance,
 
   if (sdim != n)
     fail("the Hamiltonian has " + std::to_string(sdim) +
-                      " stable eigenvalues, "
-                      "expected n = " +
-                      std::to_string(n));
+         " stable eigenvalues, "
+         "expected n = " +
+         std::to_string(n));
   double abscissa = -std::numeric_limits<double>::infinity();
   for (int i = 0; i < n; ++i) abscissa = std::max(abscissa, ws.wr(i));
   info.closed_loop_abscissa = abscissa;
@@ -135,8 +135,8 @@ std::string schur_method(const char* fn, const Problem& p, bool balance,
                     " fails: LAPACK dgetrf returned info = " + std::to_string(info_lapack));
   double rcond = 0.0;
   if (info_lapack == 0) {
-    lapack::dgecon_("1", &n, ws.LU.data(), &n, &u11_norm, &rcond, ws.work_con.data(), ws.iwork.data(),
-                    &info_lapack, 1);
+    lapack::dgecon_("1", &n, ws.LU.data(), &n, &u11_norm, &rcond, ws.work_con.data(),
+                    ws.iwork.data(), &info_lapack, 1);
     if (info_lapack != 0)
       throw CareError(std::string(fn) +
                       " fails: LAPACK dgecon returned info = " + std::to_string(info_lapack));
@@ -144,7 +144,7 @@ std::string schur_method(const char* fn, const Problem& p, bool balance,
   info.u11_rcond = rcond;
   if (!(rcond > n * kEps))
     fail("U11 is singular (reciprocal condition number " + format_number(rcond) +
-                      " <= n eps): (A, B) is not stabilisable");
+         " <= n eps): (A, B) is not stabilisable");
   ws.Y = ws.U.bottomLeftCorner(n, n).transpose();
   lapack::dgetrs_("T", &n, &n, ws.LU.data(), &n, ws.ipiv.data(), ws.Y.data(), &n, &info_lapack, 1);
   if (info_lapack != 0)
@@ -157,15 +157,14 @@ std::string schur_method(const char* fn, const Problem& p, bool balance,
   // passing the test above; the subspace computed then is far from Lagrangian.
   const double sqrt_eps = std::sqrt(kEps);
   if (gap <= sqrt_eps * h_norm && info.asymmetry > sqrt_eps) {
-    fail(
-        "the Hamiltonian has the eigenvalue " + format_number(ws.wr(closest)) +
-        (ws.wi(closest) >= 0.0 ? " + " : " - ") + format_number(std::abs(ws.wi(closest))) +
-        "i within sqrt(eps) ||H||_1 = " + format_number(sqrt_eps * h_norm) +
-        " of the imaginary axis and the computed stable subspace is not Lagrangian "
-        "(||X - X^T||_1 / ||X||_1 = " +
-        format_number(info.asymmetry) +
-        " > sqrt(eps)): an eigenvalue pair on the imaginary axis split by rounding ((A, B) "
-        "has an uncontrollable or (Q, A) an unobservable mode on the imaginary axis)");
+    fail("the Hamiltonian has the eigenvalue " + format_number(ws.wr(closest)) +
+         (ws.wi(closest) >= 0.0 ? " + " : " - ") + format_number(std::abs(ws.wi(closest))) +
+         "i within sqrt(eps) ||H||_1 = " + format_number(sqrt_eps * h_norm) +
+         " of the imaginary axis and the computed stable subspace is not Lagrangian "
+         "(||X - X^T||_1 / ||X||_1 = " +
+         format_number(info.asymmetry) +
+         " > sqrt(eps)): an eigenvalue pair on the imaginary axis split by rounding ((A, B) "
+         "has an uncontrollable or (Q, A) an unobservable mode on the imaginary axis)");
   }
   // Symmetrise and undo the balancing: X = D^-1 Xb D^-1.
   for (int j = 0; j < n; ++j) {

@@ -179,7 +179,7 @@ struct AccuracyWorkspace {
 /// terms `terms` (of X), from the closed-loop Schur form `schur` (of X or of the iterate just
 /// before one refinement step).
 void estimate_accuracy(const Problem& problem, const CareOptions& options, const MatrixXd& X,
-                       const Residual& terms, const ClosedLoopSchur& schur,
-                       AccuracyWorkspace& ws, NewtonScratch& scratch, CareInfo& info);
+                       const Residual& terms, const ClosedLoopSchur& schur, AccuracyWorkspace& ws,
+                       NewtonScratch& scratch, CareInfo& info);
 
 }  // namespace cablerobot::care_steps

@@ -60,6 +60,12 @@ struct CareOptions {
   bool estimate_accuracy = false;
   /// CareInfo::accuracy_limited is set when the forward error bound exceeds this.
   double accuracy_threshold = 1e-8;
+  /// Bounded worst case for a real-time loop: a warm solve of a sequence that would fall back
+  /// to the Schur method keeps the previous solution and gain instead (CareInfo::kept_previous;
+  /// its residual for the new problem is reported), so that its cost is bounded by
+  /// max_iterations Newton corrections. Never twice in a row: after a kept step the next
+  /// failure runs the Schur method.
+  bool keep_previous_on_failure = false;
 
   /// Calls f(name, member pointer, doc) for every field, in declaration order: the one list
   /// of the fields that the bindings (attributes, keyword arguments, pickling, repr) use.
@@ -78,6 +84,8 @@ struct CareOptions {
       "Estimate the condition and a forward error bound; one refinement step.");
     f("accuracy_threshold", &CareOptions::accuracy_threshold,
       "Forward error bound above which accuracy_limited is set.");
+    f("keep_previous_on_failure", &CareOptions::keep_previous_on_failure,
+      "A failed warm step keeps the previous solution and gain instead of the Schur method.");
   }
 };
 
@@ -135,6 +143,10 @@ struct CareInfo {
   double condition_estimate = 0.0;
   double forward_error_bound = 0.0;
   bool accuracy_limited = false;
+  /// With CareOptions::keep_previous_on_failure: the warm solve failed (fallback,
+  /// fallback_reason) and the previous solution and gain were kept (relative_residual is the
+  /// kept solution's for the new problem).
+  bool kept_previous = false;
 
   /// Calls f(name, member pointer, doc) for every field (see CareOptions::for_each_field).
   template <class F>
@@ -165,6 +177,8 @@ struct CareInfo {
       "Bound of max|X - X_exact| / max|X| (estimate_accuracy), NaN otherwise.");
     f("accuracy_limited", &CareInfo::accuracy_limited,
       "forward_error_bound > accuracy_threshold: the problem's conditioning limits accuracy.");
+    f("kept_previous", &CareInfo::kept_previous,
+      "A failed warm step kept the previous solution and gain (keep_previous_on_failure).");
   }
 };
 
