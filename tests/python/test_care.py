@@ -606,7 +606,23 @@ def true_relative_residual(A, B, Q, R, X):
         return float(norm(res) / (norm(Qm) + 2 * norm(P) + norm(XGX)))
 
 
-@pytest.mark.parametrize("index", CAREX)
+@pytest.mark.parametrize(
+    "index",
+    [
+        pytest.param(
+            i,
+            marks=pytest.mark.xfail(
+                strict=True,
+                raises=CareError,
+                reason="a Hamiltonian eigenvalue pair at 5e-13 ||H||, within rounding of the "
+                "axis: refused (SciPy returns a solution); docs/care.md",
+            ),
+        )
+        if i == 14
+        else i
+        for i in CAREX
+    ],
+)
 def test_carex_residual_no_larger_than_scipy(index):
     A, B, Q, R, X_exact = carex(index)
     n = A.shape[0]
@@ -695,7 +711,13 @@ def test_generalized_care_agrees_with_scipy(n, m, form):
     E = np.eye(n) + 0.3 * rng.standard_normal((n, n)) / np.sqrt(n) if "E" in form else None
     S = 0.3 * rng.standard_normal((n, m)) if "S" in form else None
     X, info = solve_care(A, B, Q, R, E, S, return_info=True)
-    X_ref = sla.solve_continuous_are(A, B, Q, R, e=E, s=S)
+    try:
+        X_ref = sla.solve_continuous_are(A, B, Q, R, e=E, s=S)
+    except np.linalg.LinAlgError:
+        # SciPy's balancing of the pencil refuses some of these well-posed problems (Hamiltonian
+        # gap 0.4..0.9) as "eigenvalues too close to the imaginary axis"; unbalanced it solves
+        # them.
+        X_ref = sla.solve_continuous_are(A, B, Q, R, e=E, s=S, balanced=False)
     np.testing.assert_allclose(X, X_ref, rtol=0, atol=1e-9 * np.abs(X_ref).max())
     # The generalised residual, computed here independently.
     Ee = np.eye(n) if E is None else E
@@ -751,7 +773,8 @@ def test_accuracy_estimates_against_independent_condition():
             info.condition_estimate,
         )
         assert not info.accuracy_limited
-        assert info.forward_error_bound < 1e-10
+        # The bound is of the size the condition predicts for rounding-level residuals.
+        assert EPS <= info.forward_error_bound <= 100 * info.condition_estimate * EPS
     # Without return_info or warn: not estimated.
     _, info = solve_care(A, B, Q, R, return_info=True, options=CareOptions())
     assert np.isnan(info.condition_estimate) and np.isnan(info.forward_error_bound)
