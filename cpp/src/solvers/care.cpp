@@ -20,7 +20,6 @@ namespace {
 
 // Balancing spread max(d) / min(d) from which a Schur solution is refined once (see refine).
 constexpr double kSpreadForRefinement = 1024.0;
-const double kSqrtEps = std::sqrt(kEps);
 // R with (max l_ii / min l_ii)^2 above this gets the extended-precision refinement.
 constexpr double kIllConditionedR = 1e6;
 
@@ -121,7 +120,7 @@ struct CareSolver::Workspace {
 
   // Schur method, residual, refinement (into info, which the caller has initialised).
   void schur_solve(const char* fn) {
-    const std::string near_axis = schur_method(fn, problem, options.balance, schur, X, info);
+    schur_method(fn, problem, options.balance, schur, X, info);
     closed_loop.valid = false;
     info.relative_residual = evaluate_residual(problem, X, terms);
     const bool badly_scaled = info.balance_spread >= kSpreadForRefinement;
@@ -132,16 +131,8 @@ struct CareSolver::Workspace {
                                         ? std::max(2.0 * info.relative_residual, options.tolerance)
                                         : info.relative_residual;
     refine(fn, problem, options, std::max(options.max_refinements, accuracy ? 1 : 0),
-           badly_scaled || accuracy || !near_axis.empty(), first_acceptance, newton_state(), info);
+           badly_scaled || accuracy, first_acceptance, newton_state(), info);
     if (problem.r_spread > kIllConditionedR) refine_extended(fn);
-    if (!near_axis.empty()) {
-      // A Hamiltonian eigenvalue within rounding of the axis: the X found is kept only if it
-      // solves the equation to sqrt(eps) (it is then stabilising to working precision, as
-      // far as can be told), flagged as accuracy-limited.
-      if (!(info.relative_residual <= kSqrtEps))
-        throw CareError(std::string(fn) + " fails: no stabilising solution: " + near_axis);
-      info.accuracy_limited = true;
-    }
   }
 
   // R ill-conditioned: G formed in double precision is off by cond(R) eps, which bounds the

@@ -19,20 +19,20 @@ void Problem::resize(int states, int inputs) {
 
 void check_shapes(const char* fn, const ConstRef& A, const ConstRef& B, const ConstRef& Q,
                   const ConstRef& R) {
-  const std::string f(fn);
+  auto f = [fn] { return std::string(fn); };  // built only when throwing (no allocation)
   if (A.rows() < 1 || A.rows() != A.cols())
-    throw std::invalid_argument(f + " fails: A must be square and non-empty, got " + shape(A));
+    throw std::invalid_argument(f() + " fails: A must be square and non-empty, got " + shape(A));
   const Eigen::Index states = A.rows();
   if (B.rows() != states || B.cols() < 1)
-    throw std::invalid_argument(f + " fails: B must have " + std::to_string(states) +
+    throw std::invalid_argument(f() + " fails: B must have " + std::to_string(states) +
                                 " rows (as A is " + shape(A) + ") and at least one column, got " +
                                 shape(B));
   const Eigen::Index inputs = B.cols();
   if (Q.rows() != states || Q.cols() != states)
-    throw std::invalid_argument(f + " fails: Q must be " + std::to_string(states) + "x" +
+    throw std::invalid_argument(f() + " fails: Q must be " + std::to_string(states) + "x" +
                                 std::to_string(states) + " (as A), got " + shape(Q));
   if (R.rows() != inputs || R.cols() != inputs)
-    throw std::invalid_argument(f + " fails: R must be " + std::to_string(inputs) + "x" +
+    throw std::invalid_argument(f() + " fails: R must be " + std::to_string(inputs) + "x" +
                                 std::to_string(inputs) + " (B has " + std::to_string(inputs) +
                                 " columns), got " + shape(R));
 }

@@ -37,8 +37,8 @@ namespace {
 
 }  // namespace
 
-std::string schur_method(const char* fn, const Problem& p, bool balance, SchurMethodWorkspace& ws,
-                         MatrixXd& X, CareInfo& info) {
+void schur_method(const char* fn, const Problem& p, bool balance, SchurMethodWorkspace& ws,
+                  MatrixXd& X, CareInfo& info) {
   const int n = p.n;
   const int n2 = 2 * n;
   info.schur_method = true;
@@ -69,10 +69,9 @@ std::string schur_method(const char* fn, const Problem& p, bool balance, SchurMe
   ws.U = ws.schur.matrix_u();
   ws.wr = ws.schur.eigenvalues_real();
   ws.wi = ws.schur.eigenvalues_imag();
-  // Eigenvalues on or within rounding distance of the imaginary axis: a stabilising solution
-  // cannot be told from a non-existent one by the eigenvalues alone. The solve goes on; any
-  // later failure is reported as this, and a solution is accepted only if every later check
-  // and its residual (checked by the caller) pass; it is then flagged accuracy_limited.
+  // Eigenvalues on or within rounding distance of the imaginary axis: no stabilising solution
+  // can be told apart there (checked before the reordering, which fails or reports a crossing
+  // for such eigenvalues with a less telling message).
   double gap = std::numeric_limits<double>::infinity();
   int closest = 0;
   for (int i = 0; i < n2; ++i) {
@@ -83,18 +82,16 @@ std::string schur_method(const char* fn, const Problem& p, bool balance, SchurMe
   }
   const double axis_tolerance = 100.0 * n2 * kEps * h_norm;
   info.hamiltonian_gap = h_norm > 0.0 ? gap / h_norm : 0.0;
-  std::string near_axis;
   if (gap <= axis_tolerance) {
-    near_axis = "the Hamiltonian has the eigenvalue " + format_number(ws.wr(closest)) +
-                (ws.wi(closest) >= 0.0 ? " + " : " - ") + format_number(std::abs(ws.wi(closest))) +
-                "i on or near the imaginary axis (|Re| <= 100 (2n) eps ||H||_1 = " +
-                format_number(axis_tolerance) +
-                "): (A, B) has an uncontrollable mode or (Q, A) an unobservable mode on the "
-                "imaginary axis, or an indefinite Q puts eigenvalues there";
+    no_solution(fn, "the Hamiltonian has the eigenvalue " + format_number(ws.wr(closest)) +
+                        (ws.wi(closest) >= 0.0 ? " + " : " - ") +
+                        format_number(std::abs(ws.wi(closest))) +
+                        "i on or near the imaginary axis (|Re| <= 100 (2n) eps ||H||_1 = " +
+                        format_number(axis_tolerance) +
+                        "): (A, B) has an uncontrollable mode or (Q, A) an unobservable mode on "
+                        "the imaginary axis, or an indefinite Q puts eigenvalues there");
   }
-  auto fail = [&](const std::string& reason) {
-    no_solution(fn, near_axis.empty() ? reason : near_axis);
-  };
+  auto fail = [&](const std::string& reason) { no_solution(fn, reason); };
   for (int i = 0; i < n2; ++i) ws.select[i] = ws.wr(i) < 0.0 ? 1 : 0;
   int sdim = 0, info_lapack = 0;
   {
@@ -175,7 +172,6 @@ std::string schur_method(const char* fn, const Problem& p, bool balance, SchurMe
     }
   }
   info.balance_spread = ws.d.maxCoeff() / ws.d.minCoeff();
-  return near_axis;
 }
 
 }  // namespace cablerobot::care_steps

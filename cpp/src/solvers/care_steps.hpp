@@ -102,12 +102,10 @@ struct SchurMethodWorkspace {
 
 /// X = U21 U11^-1 from the ordered real Schur form of the (balanced) Hamiltonian, symmetrised
 /// and unbalanced. Sets info's schur_method, hamiltonian_gap, u11_rcond, asymmetry,
-/// balance_spread and closed_loop_abscissa. Returns, when a Hamiltonian eigenvalue lies within
-/// rounding distance of the imaginary axis, the reason to report if the residual of X shows
-/// it is no solution (empty otherwise: no allocation).
+/// balance_spread and closed_loop_abscissa.
 /// @throws CareError no stabilising solution, QR or LAPACK failure.
-std::string schur_method(const char* fn, const Problem& problem, bool balance,
-                         SchurMethodWorkspace& ws, MatrixXd& X, CareInfo& info);
+void schur_method(const char* fn, const Problem& problem, bool balance, SchurMethodWorkspace& ws,
+                  MatrixXd& X, CareInfo& info);
 
 // ---- 5. Newton-Kleinman (care_newton.cpp) --------------------------------------------------
 /// The real Schur form Acl = Z T Z^T of a closed-loop matrix (possibly of an earlier iterate:
