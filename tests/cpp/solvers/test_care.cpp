@@ -528,9 +528,10 @@ TEST(SolveGeneralizedCare, ResidualOfTheGeneralisedEquation) {
     EXPECT_LT(abscissa(E.lu().solve(p.A - p.B * K)), 0.0);
     // Without E and S it is the standard CARE.
     const MatrixXd none(0, 0);
-    EXPECT_LT((solve_generalized_care(p.A, p.B, p.Q, p.R, none, none) - solve_care(p.A, p.B, p.Q, p.R))
-                  .norm(),
-              1e-12 * X.norm());
+    EXPECT_LT(
+        (solve_generalized_care(p.A, p.B, p.Q, p.R, none, none) - solve_care(p.A, p.B, p.Q, p.R))
+            .norm(),
+        1e-12 * X.norm());
   }
   const MatrixXd I2 = MatrixXd::Identity(2, 2), B = MatrixXd::Ones(2, 1);
   const MatrixXd I1 = MatrixXd::Identity(1, 1), singular = MatrixXd::Ones(2, 2);
