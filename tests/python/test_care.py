@@ -830,28 +830,33 @@ def test_fields_one_list_stub_pickle_repr(cls):
 # ---- One solver, two threads ----------------------------------------------------------------------
 
 
-def test_one_solver_shared_by_two_threads_gives_right_solutions():
+def test_one_solver_shared_by_threads_gives_right_solutions():
     """Issue 9 item 7: solve() releases the GIL; concurrent calls on one solver are serialised
-    by its mutex, so each thread gets the solution of its own problem."""
-    problems = [dual_stage_like(0.0), random_problem(np.random.default_rng(9), 12, 6)]
+    by its mutex, so each thread gets the solution of its own problem. (Against the binding
+    without the mutex this failed in 5 of 5 runs.)"""
+    rng = np.random.default_rng(9)
+    problems = [dual_stage_like(0.0)] + [random_problem(rng, 12, 6) for _ in range(3)]
     solver = CareSolver()
-    barrier = threading.Barrier(2)
+    barrier = threading.Barrier(len(problems))
     failures = []
 
     def work(k):
         A, B, Q, R = problems[k]
         barrier.wait()
-        for step in range(150):
+        for step in range(300):
+            Ak = A * (1 + 1e-4 * step)
             try:
-                X = solver.solve(A * (1 + 1e-4 * step), B, Q, R)
+                X = solver.solve(Ak, B, Q, R)
+                gain = solver.gain
             except CareError as error:  # spurious failures count as wrong answers
                 failures.append((k, step, str(error)))
                 continue
-            res = relative_residual(A * (1 + 1e-4 * step), B, Q, R, X)
+            res = relative_residual(Ak, B, Q, R, X)
             if not res < 1e-10:
                 failures.append((k, step, res))
+            del gain  # read concurrently too (another thread may have solved since)
 
-    threads = [threading.Thread(target=work, args=(k,)) for k in range(2)]
+    threads = [threading.Thread(target=work, args=(k,)) for k in range(len(problems))]
     for t in threads:
         t.start()
     for t in threads:
