@@ -102,7 +102,7 @@ def solve_care(
     Returns
     -------
     X : numpy.ndarray, shape (n, n)
-        The stabilising solution (symmetric positive semi-definite).
+        The stabilising solution (symmetric; positive semi-definite when Q is).
     info : CareInfo
         Only if ``return_info``: ``relative_residual``
         (``||Res||_F / (||Q||_F + 2 ||A^T X||_F + ||X G X||_F)``), ``condition_estimate``,
