@@ -8,6 +8,8 @@
     cablerobot paper --out DIR [--jobs N] [--only STUDY,...] [--quiet]
     cablerobot workspace ROBOT --slice z=VALUE [--range x=LO:HI ...] --out DIR
     cablerobot import caspr BODIES.xml CABLES.xml --out ROBOT.toml
+    cablerobot show ROBOT [--pose BODY=x,y,z[,psi,theta,phi]] [--payload KG] --out FILE.png|FILE.html
+    cablerobot animate RUN.npz|RUN.csv [--robot R] --out FILE.mp4|FILE.gif|FILE.html [--fps F]
 
 Without options ``simulate`` and ``dlcc`` use the paper's section 7 path (C on the 5 cm
 circle at z = -0.45 m, 20 s) with the middle platform B fixed 0.20 m below A, and SDRE.
@@ -137,6 +139,13 @@ def _add_path(p):
         type=_finite,
         default=1.0,
         help="with --middle follow: B's x,y = scale * C's x,y + offset (default 1)",
+    )
+    g.add_argument(
+        "--middle-file",
+        default=None,
+        metavar="CSV",
+        help="B's path from a CSV file (rows t, x, y, z, psi, theta, phi; e.g. the "
+        "middle_path.csv of cablerobot optimize middle-path); replaces --middle",
     )
     g.add_argument(
         "--path-duration",
@@ -366,6 +375,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("cables", metavar="CABLES.xml")
     p.add_argument("--cable-set", default=None, help="cable set id (default: the file's default)")
     p.add_argument("--out", required=True, metavar="ROBOT.toml", help="robot file to write")
+    from cablerobot.viz_commands import add_animate_parser, add_show_parser
+
+    add_show_parser(sub, _non_negative)
+    add_animate_parser(sub, _positive)
+
+    from cablerobot.optimize_cli import add_parser as add_optimize_parser
+
+    add_optimize_parser(sub)  # cablerobot optimize middle-path / design (optimize_cli.py)
+    from cablerobot.study.cli import register as register_study
+
+    register_study(sub)
     return parser
 
 
@@ -385,6 +405,14 @@ def _load_robot(spec: str):
 def _trajectory(args, robot):
     import cablerobot
 
+    if getattr(args, "middle_file", None):
+        from cablerobot.optimize import read_middle_csv
+
+        return cablerobot.paper_path(
+            rotation=args.rotation,
+            middle=read_middle_csv(args.middle_file),
+            duration=args.path_duration,
+        )
     return cablerobot.paper_path(
         rotation=args.rotation,
         middle=args.middle,
@@ -412,7 +440,7 @@ def _path_dict(args) -> dict:
     return {
         "name": "paper_path",
         "rotation": args.rotation,
-        "middle": args.middle,
+        "middle": args.middle if not getattr(args, "middle_file", None) else args.middle_file,
         "middle_offset": list(args.middle_offset),
         "middle_scale": args.middle_scale,
         "duration": args.path_duration,
@@ -705,6 +733,28 @@ def _cmd_import(args) -> int:
     caspr.import_caspr(args.bodies, args.cables, out=args.out, cable_set=args.cable_set)
     print(f"wrote {args.out}")
     return 0
+def _cmd_show(args) -> int:
+    from cablerobot.viz_commands import show_command
+
+    return show_command(args)
+
+
+def _cmd_animate(args) -> int:
+    from cablerobot.viz_commands import animate_command
+
+    return animate_command(args)
+
+
+def _cmd_optimize(args: argparse.Namespace) -> int:
+    from cablerobot.optimize_cli import run
+
+    return run(args)
+
+
+def _cmd_study(args) -> int:
+    from cablerobot.study.cli import main as study_main
+
+    return study_main(args)
 
 
 _COMMANDS = {
@@ -714,6 +764,10 @@ _COMMANDS = {
     "paper": _cmd_paper,
     "workspace": _cmd_workspace,
     "import": _cmd_import,
+    "show": _cmd_show,
+    "animate": _cmd_animate,
+    "optimize": _cmd_optimize,
+    "study": _cmd_study,
 }
 
 
