@@ -733,6 +733,8 @@ def _cmd_import(args) -> int:
     caspr.import_caspr(args.bodies, args.cables, out=args.out, cable_set=args.cable_set)
     print(f"wrote {args.out}")
     return 0
+
+
 def _cmd_show(args) -> int:
     from cablerobot.viz_commands import show_command
 

@@ -268,8 +268,8 @@ class Recorder {
       v = {"torque_envelope", t, margin, 0.0, margin_motor, -1};
     } else if ((tensions_ - robot_.tension_lower()).minCoeff(&low_cable) < 0.0) {
       // Per-cable T_min (Robot::tension_lower: the cable's own, else limits.min_tension).
-      v = {"min_tension", t, tensions_[low_cable], robot_.tension_lower()[low_cable], low_cable,
-           -1};
+      v = {"min_tension", t, tensions_[low_cable], robot_.tension_lower()[low_cable],
+           low_cable,     -1};
     } else if (clearance.distance < limits.min_cable_distance) {
       v = {"min_cable_distance", t,
            clearance.distance,   limits.min_cable_distance,
