@@ -6,23 +6,17 @@
 
 #include "cablerobot/control/baseline_controllers.hpp"
 #include "cablerobot/control/sdre.hpp"
+#include "cablerobot/model/format.hpp"
 
 namespace cablerobot {
 namespace {
-
-std::string num(double v) {
-  std::ostringstream out;
-  out.precision(6);
-  out << v;
-  return out.str();
-}
 
 void check_model_payload(double payload) {
   if (!std::isfinite(payload) || payload < 0.0)
     throw std::invalid_argument(
         "simulate fails: model_payload must be a finite mass >= 0 kg, "
         "got " +
-        num(payload));
+        format_number(payload));
 }
 
 }  // namespace

@@ -7,17 +7,11 @@
 #include <stdexcept>
 #include <string>
 
+#include "cablerobot/model/format.hpp"
 #include "cablerobot/simulation/simulation_error.hpp"
 
 namespace cablerobot {
 namespace {
-
-std::string num(double v) {
-  std::ostringstream out;
-  out.precision(10);
-  out << v;
-  return out.str();
-}
 
 std::string shape(const Eigen::MatrixXd& M) {
   return std::to_string(M.rows()) + " x " + std::to_string(M.cols());
@@ -113,13 +107,13 @@ void check_riccati_weights(const Robot& robot, const Eigen::MatrixXd& Q, const E
     throw std::invalid_argument(
         "SDRE fails: Q must be positive semi-definite, its smallest "
         "eigenvalue is " +
-        num(q_eig.eigenvalues().minCoeff()));
+        format_number(q_eig.eigenvalues().minCoeff()));
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> r_eig(R, Eigen::EigenvaluesOnly);
   if (!(r_eig.eigenvalues().minCoeff() > 0.0))
     throw std::invalid_argument(
         "SDRE fails: R must be positive definite, its smallest "
         "eigenvalue is " +
-        num(r_eig.eigenvalues().minCoeff()));
+        format_number(r_eig.eigenvalues().minCoeff()));
 }
 
 // ---- RiccatiFeedbackController ------------------------------------------------------------
@@ -152,7 +146,7 @@ void RiccatiFeedbackController::solve_gain(double t, const Eigen::Ref<const Eige
     throw SimulationError("simulate fails: the " + name() +
                           " gain has no stabilising CARE "
                           "solution at t = " +
-                          num(t) + " s: " + error.what());
+                          format_number(t) + " s: " + error.what());
   }
   gain_ = care_.gain();
   const solvers::CareInfo& info = care_.info();

@@ -11,6 +11,7 @@
 #include <utility>
 
 #include "cablerobot/model/euler_angles.hpp"
+#include "cablerobot/model/format.hpp"
 
 namespace cablerobot {
 namespace {
@@ -26,13 +27,6 @@ constexpr double kGimbalLockCos = 1e-9;
 // Inverse dynamics refuses a cable Jacobian whose estimated condition number exceeds this:
 // the tensions would carry no correct digit.
 constexpr double kMaxJacobianCondition = 1e12;
-
-std::string format_number(double value) {
-  std::ostringstream s;
-  s.precision(6);
-  s << value;
-  return s.str();
-}
 
 void require_size(const char* function, const char* argument, Index got, Index expected) {
   if (got != expected) {

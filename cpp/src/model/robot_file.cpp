@@ -4,6 +4,7 @@
 // came>", with <field> a path such as "bodies 'C'.mass", "cables 'q3'.route[1]" or
 // "rings[0].radius" (array indices count from 0).
 #include "cablerobot/model/robot_file.hpp"
+#include "cablerobot/model/format.hpp"
 
 #include <toml++/toml.h>
 
@@ -29,15 +30,6 @@ using Eigen::Vector3d;
 
 constexpr const char* kGroundName = "ground";
 constexpr double kPi = 3.14159265358979323846;
-
-std::string format_number(double value) {
-  if (std::isnan(value)) return "nan";
-  if (std::isinf(value)) return value > 0 ? "inf" : "-inf";
-  std::ostringstream s;
-  s.precision(10);
-  s << value;
-  return s.str();
-}
 
 std::string in_quotes(const std::string& text) { return "'" + text + "'"; }
 

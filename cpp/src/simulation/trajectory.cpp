@@ -6,19 +6,13 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "cablerobot/model/format.hpp"
 #include "cablerobot/model/robot.hpp"
 
 namespace cablerobot {
 namespace {
 
 using Vector6d = Eigen::Matrix<double, 6, 1>;
-
-std::string num(double v) {
-  std::ostringstream out;
-  out.precision(12);
-  out << v;
-  return out.str();
-}
 
 void check_output_sizes(const char* who, int n, const Eigen::Ref<Eigen::VectorXd>& X,
                         const Eigen::Ref<Eigen::VectorXd>& Xd,
@@ -36,10 +30,10 @@ void check_output_sizes(const char* who, int n, const Eigen::Ref<Eigen::VectorXd
 CirclePath::CirclePath(const CirclePathSettings& settings) : settings_(settings) {
   if (!(settings.duration > 0.0) || !std::isfinite(settings.duration))
     throw std::invalid_argument("paper_path fails: duration must be > 0 s, got " +
-                                num(settings.duration));
+                                format_number(settings.duration));
   if (!(settings.radius >= 0.0) || !std::isfinite(settings.radius))
     throw std::invalid_argument("paper_path fails: radius must be >= 0 m, got " +
-                                num(settings.radius));
+                                format_number(settings.radius));
   if (!settings.center.allFinite() || !std::isfinite(settings.rotation_amplitude))
     throw std::invalid_argument("paper_path fails: center and rotation must be finite");
 }
@@ -81,7 +75,8 @@ void CirclePath::evaluate(double t, Eigen::Ref<Eigen::VectorXd> X, Eigen::Ref<Ei
 FixedPose::FixedPose(const Vector6d& pose, double duration) : pose_(pose), duration_(duration) {
   if (!pose.allFinite()) throw std::invalid_argument("FixedPose fails: pose is not finite");
   if (!(duration > 0.0))
-    throw std::invalid_argument("FixedPose fails: duration must be > 0 s, got " + num(duration));
+    throw std::invalid_argument("FixedPose fails: duration must be > 0 s, got " +
+                                format_number(duration));
 }
 
 void FixedPose::evaluate(double, Eigen::Ref<Eigen::VectorXd> X, Eigen::Ref<Eigen::VectorXd> Xd,
@@ -187,14 +182,14 @@ SplineTrajectory::SplineTrajectory(const Eigen::Ref<const Eigen::VectorXd>& t,
     throw std::invalid_argument(
         "SampledTrajectory fails: t must start at 0 (the start of the "
         "run), got t[0] = " +
-        num(t(0)));
+        format_number(t(0)));
   for (Eigen::Index i = 1; i < N; ++i)
     if (!(t(i) > t(i - 1)))
       throw std::invalid_argument(
           "SampledTrajectory fails: t must be strictly increasing, "
           "but t[" +
-          std::to_string(i) + "] = " + num(t(i)) + " <= t[" + std::to_string(i - 1) +
-          "] = " + num(t(i - 1)));
+          std::to_string(i) + "] = " + format_number(t(i)) + " <= t[" + std::to_string(i - 1) +
+          "] = " + format_number(t(i - 1)));
 
   // Second derivatives m_k at the knots from the tridiagonal continuity equations
   //   h_{k-1} m_{k-1} + 2 (h_{k-1} + h_k) m_k + h_k m_{k+1} = 6 (d_k - d_{k-1}),

@@ -1,0 +1,14 @@
+#include "cablerobot/model/format.hpp"
+
+#include <sstream>
+
+namespace cablerobot {
+
+std::string format_number(double value, int significant) {
+  std::ostringstream out;
+  out.precision(significant);
+  out << value;
+  return out.str();
+}
+
+}  // namespace cablerobot
