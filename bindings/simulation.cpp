@@ -13,6 +13,7 @@
 #include "cablerobot/control/sdre.hpp"
 #include "cablerobot/simulation/simulator.hpp"
 #include "cablerobot/simulation/trajectory.hpp"
+#include "value_class.hpp"
 
 namespace py = pybind11;
 using namespace py::literals;
@@ -54,6 +55,8 @@ SimulationSettings simulation_settings(const py::dict& d) {
   s.rtol = get<double>(d, "rtol");
   s.atol = get<double>(d, "atol");
   s.atol_velocity = get<double>(d, "atol_velocity");
+  if (d.contains("constraints") && !d["constraints"].is_none())
+    s.constraints = d["constraints"].cast<Constraints>();
   s.stop_on_violation = get<bool>(d, "stop_on_violation");
   s.restart_at_gain_update = get<bool>(d, "restart_at_gain_update");
   s.initial_state = get<VectorXd>(d, "initial_state");
@@ -87,11 +90,14 @@ py::dict result_dict(const Robot& robot, const SimulationResult& r) {
   out["cable_pair"] = r.cable_pair;
   out["position_error"] = r.position_error;
   out["stopped_early"] = r.stopped_early;
+  out["constraints"] =
+      py::cast(std::vector<ConstraintReport>(r.constraints.begin(), r.constraints.end()));
   if (r.has_violation) {
     out["violation"] =
-        py::dict("limit"_a = r.violation.limit, "time"_a = r.violation.time,
-                 "value"_a = r.violation.value, "limit_value"_a = r.violation.limit_value,
-                 "index"_a = r.violation.index, "index2"_a = r.violation.index2);
+        py::dict("constraint"_a = to_string(r.violation.constraint), "limit"_a = r.violation.limit,
+                 "time"_a = r.violation.time, "value"_a = r.violation.value,
+                 "limit_value"_a = r.violation.limit_value, "index"_a = r.violation.index,
+                 "index2"_a = r.violation.index2);
   } else {
     out["violation"] = py::none();
   }
@@ -130,8 +136,80 @@ std::shared_ptr<Trajectory> mutable_ptr(const TrajectoryPtr& p) {
 
 }  // namespace
 
+void bind_constraints(py::module_& m) {
+  py::enum_<Constraint>(m, "Constraint", "The four constraints of a run, in report order.")
+      .value("torque", Constraint::kTorque)
+      .value("accuracy", Constraint::kAccuracy)
+      .value("tension", Constraint::kTension)
+      .value("interference", Constraint::kInterference);
+  bind_value<Constraints>(
+      m, "Constraints",
+      "Which constraints a run applies and their limits (C++ cablerobot::Constraints; "
+      "cablerobot.ConstraintSet maps onto it). A limit None is the robot file's.",
+      std::make_tuple(
+          field("torque", &Constraints::torque, "the torque-speed envelope applies"),
+          field("accuracy", &Constraints::accuracy, "the accuracy bound e_w applies"),
+          field("tension", &Constraints::tension, "the tension bound T_min applies"),
+          field("interference", &Constraints::interference,
+                "the cable-distance bound d_min applies"),
+          field("max_tracking_error", &Constraints::max_tracking_error, "e_w [m] or None"),
+          field("min_tension", &Constraints::min_tension, "T_min [N] or None"),
+          field("min_cable_distance", &Constraints::min_cable_distance, "d_min [m] or None")),
+      true)
+      .def("validate", &Constraints::validate, "Raises ValueError for a bad limit.")
+      .def(
+          "resolve",
+          [](const Constraints& c, const Robot& robot) {
+            const Limits l = c.resolve(robot.description().limits);
+            return py::dict("max_tracking_error"_a = l.max_tracking_error,
+                            "min_tension"_a = l.min_tension,
+                            "min_cable_distance"_a = l.min_cable_distance);
+          },
+          "robot"_a,
+          "The limits in force for robot: {max_tracking_error, min_tension, min_cable_distance}.");
+  bind_value<WorstSample>(
+      m, "WorstSample", "The worst value of a monitored quantity, when and where.",
+      std::make_tuple(field("value", &WorstSample::value, "the value"),
+                      field("time", &WorstSample::time, "when [s]"),
+                      field("index", &WorstSample::index, "motor / cable; -1 if none"),
+                      field("index2", &WorstSample::index2, "second cable of a pair; -1 if none")));
+  bind_value<ConstraintReport>(
+      m, "ConstraintReport", "How a run fares against one constraint (C++ ConstraintReport).",
+      std::make_tuple(
+          field("constraint", &ConstraintReport::constraint, "which constraint"),
+          field("active", &ConstraintReport::active, "whether it applies"),
+          field("limit", &ConstraintReport::limit, "0 N m, e_w [m], T_min [N] or d_min [m]"),
+          field("worst", &ConstraintReport::worst, "the worst value, when, where"),
+          field("violated", &ConstraintReport::violated, "some sample broke the limit"),
+          field("first_violation", &ConstraintReport::first_violation,
+                "the first sample that broke it"),
+          field("margin", &ConstraintReport::margin,
+                "(N) margin at each sample (>= 0 satisfied), in the quantity's unit")))
+      .def_property_readonly("excess", &ConstraintReport::excess,
+                             "how far the worst value lies beyond the limit (> 0 violated)");
+  m.def(
+      "evaluate_constraints",
+      [](const VectorXd& t, const MatrixXd& torque_margin, const VectorXd& position_error,
+         const MatrixXd& tensions, const VectorXd& min_cable_distance,
+         const Eigen::MatrixXi& cable_pair, const Constraints& constraints) {
+        if (!constraints.max_tracking_error || !constraints.min_tension ||
+            !constraints.min_cable_distance)
+          throw std::invalid_argument(
+              "evaluate_constraints fails: constraints must give all three limits (resolved "
+              "against the robot)");
+        const ConstraintReports r =
+            evaluate_constraints(t, torque_margin, position_error, tensions, min_cable_distance,
+                                 cable_pair, constraints, Limits{});
+        return std::vector<ConstraintReport>(r.begin(), r.end());
+      },
+      "t"_a, "torque_margin"_a, "position_error"_a, "tensions"_a, "min_cable_distance"_a,
+      "cable_pair"_a, "constraints"_a,
+      "The constraint reports of stored samples (what the recorder keeps during a run).");
+}
+
 void bind_simulation(py::module_& m) {
   py::register_exception<SimulationError>(m, "SimulationError", PyExc_RuntimeError);
+  bind_constraints(m);
 
   py::class_<Trajectory, std::shared_ptr<Trajectory>>(
       m, "Trajectory", "A desired motion X_d(t) (C++ core; see cablerobot.trajectories).")
@@ -203,9 +281,11 @@ void bind_simulation(py::module_& m) {
       [](const Robot& robot, const VectorXd& x, double payload, double gravity_factor_min_height) {
         return sdre_matrices(robot, x, payload, gravity_factor_min_height);
       },
-      "robot"_a, "x"_a, "payload"_a = 0.0, "gravity_factor_min_height"_a = 0.01,
+      "robot"_a, "x"_a, "payload"_a = 0.0,
+      "gravity_factor_min_height"_a = kDefaultGravityFactorMinHeight,
       "The SDRE's state-dependent (A(x), B(x)) (see cablerobot.sdre_matrices).");
 
+  m.attr("DEFAULT_GRAVITY_FACTOR_MIN_HEIGHT") = kDefaultGravityFactorMinHeight;
   m.def("sample_column_names", &sample_column_names, "robot"_a,
         "Column names of the sample table (CSV header).");
 }

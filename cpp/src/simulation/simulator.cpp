@@ -12,6 +12,7 @@
 #include <type_traits>
 #include <unsupported/Eigen/MatrixFunctions>
 
+#include "cablerobot/model/format.hpp"
 #include "cablerobot/simulation/monitors.hpp"
 
 namespace cablerobot {
@@ -28,13 +29,6 @@ constexpr double kVelocityTolerancePeriod = 1e-3;
 // A sampled loop whose linearised spectral radius exceeds 1 by more than this is unstable.
 constexpr double kSpectralRadiusTolerance = 1e-6;
 
-std::string num(double v, int precision = 6) {
-  std::ostringstream out;
-  out.precision(precision);
-  out << v;
-  return out.str();
-}
-
 double seconds_since(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
 }
@@ -42,7 +36,8 @@ double seconds_since(Clock::time_point start) {
 void require_positive(const char* name, double value, const char* unit) {
   if (!(value > 0.0) || !std::isfinite(value))
     throw std::invalid_argument(std::string("simulate fails: ") + name +
-                                " must be a positive number" + unit + ", got " + num(value));
+                                " must be a positive number" + unit + ", got " +
+                                format_number(value));
 }
 
 // The closed loop as an ODE: x' = [X'; X''], X'' from the plant's motor-augmented dynamics
@@ -174,7 +169,7 @@ double zoh_spectral_radius(ClosedLoop& loop, Controller& controller, double t, c
     throw SimulationError(
         "simulate fails: eigenvalues of the sampled closed loop did not "
         "converge at t = " +
-        num(t) + " s");
+        format_number(t) + " s");
   return eig.eigenvalues().cwiseAbs().maxCoeff();
 }
 
@@ -185,11 +180,107 @@ struct Periodic {
   double time() const { return static_cast<double>(k) / rate; }
 };
 
+// The events of a run where the right-hand side may jump, in time order: gain updates
+// (continuous timing, state-dependent gain), control samples (sampled timing) and the
+// trajectory's breakpoints. Holds only counters; what an event does is handle_events'.
+class EventClock {
+ public:
+  EventClock(const SimulationSettings& s, bool state_dependent_gain, const Trajectory& trajectory,
+             double duration)
+      : mode_(s.timing),
+        state_dependent_gain_(state_dependent_gain),
+        duration_(duration),
+        gains_{s.gain_rate, 0},
+        controls_{s.control_rate, 0} {
+    for (double b : trajectory.breakpoints())
+      if (b > kTimeTolerance && b < duration - kTimeTolerance) breakpoints_.push_back(b);
+  }
+
+  // The next time after the events handled so far where the right-hand side may jump (the
+  // end of the run at the latest).
+  double next_stop() const {
+    double next = duration_;
+    if (mode_ == TimingMode::kContinuous && state_dependent_gain_)
+      next = std::min(next, gains_.time());
+    if (mode_ == TimingMode::kSampled) next = std::min(next, controls_.time());
+    if (next_breakpoint_ < breakpoints_.size())
+      next = std::min(next, breakpoints_[next_breakpoint_]);
+    return duration_ - next <= kTimeTolerance ? duration_ : next;
+  }
+
+  // Passes a breakpoint at t if there is one; returns whether there was.
+  bool pass_breakpoint(double t) {
+    if (next_breakpoint_ >= breakpoints_.size() ||
+        std::abs(breakpoints_[next_breakpoint_] - t) > kTimeTolerance)
+      return false;
+    ++next_breakpoint_;
+    return true;
+  }
+
+  // Continuous timing: whether a gain update is due at t; passes it.
+  bool take_continuous_gain_update(double t) {
+    if (mode_ != TimingMode::kContinuous || !state_dependent_gain_ ||
+        std::abs(gains_.time() - t) > kTimeTolerance)
+      return false;
+    ++gains_.k;
+    return true;
+  }
+
+  // Sampled timing: whether a control sample is due at t; passes it.
+  bool take_control_sample(double t) {
+    if (mode_ != TimingMode::kSampled || std::abs(controls_.time() - t) > kTimeTolerance)
+      return false;
+    ++controls_.k;
+    return true;
+  }
+
+  // Sampled timing: whether a gain update is due at or before t; passes every one up to t
+  // (the gain is re-solved at the first control sample at or after each update).
+  bool take_sampled_gain_updates(double t) {
+    if (gains_.time() > t + kTimeTolerance) return false;
+    while (gains_.time() <= t + kTimeTolerance) ++gains_.k;
+    return true;
+  }
+
+ private:
+  TimingMode mode_;
+  bool state_dependent_gain_;
+  double duration_;
+  Periodic gains_, controls_;
+  std::vector<double> breakpoints_;
+  std::size_t next_breakpoint_ = 0;
+};
+
+// The output sample times, every output_dt and the end, and the next one due.
+class OutputSchedule {
+ public:
+  OutputSchedule(double duration, double output_dt) {
+    const long last = static_cast<long>(std::floor(duration / output_dt + 1e-9));
+    times_.reserve(last + 2);
+    for (long j = 0; j <= last; ++j) times_.push_back(static_cast<double>(j) * output_dt);
+    if (times_.back() < duration - kTimeTolerance) times_.push_back(duration);
+  }
+  int size() const { return static_cast<int>(times_.size()); }
+  bool done() const { return next_ >= times_.size(); }
+  int next_row() const { return static_cast<int>(next_); }
+  double next_time() const { return times_[next_]; }
+  // Whether the next sample is due at t.
+  bool due(double t) const { return !done() && std::abs(times_[next_] - t) <= kTimeTolerance; }
+  // Whether the next sample lies before t (and is to be interpolated by the integrator).
+  bool before(double t) const { return !done() && times_[next_] < t - kTimeTolerance; }
+  void advance() { ++next_; }
+
+ private:
+  std::vector<double> times_;
+  std::size_t next_ = 0;
+};
+
 // The records of a run, filled sample by sample.
 class Recorder {
  public:
-  Recorder(const Robot& robot, int capacity)
+  Recorder(const Robot& robot, const Constraints& constraints, int capacity)
       : robot_(robot),
+        monitor_(constraints, robot.description().limits, capacity),
         n_(robot.num_coordinates()),
         m_(robot.num_cables()),
         interference_(robot.description()),
@@ -215,7 +306,8 @@ class Recorder {
   }
 
   // Records sample `row` at (t, x) with torques tau; the plant's model must be evaluated at
-  // x in `plant`. Returns true if the sample breaks a limit (the first one is kept).
+  // x in `plant`. Returns true if the sample breaks an active constraint (the first one is
+  // kept).
   bool record(int row, double t, const VectorXd& x, const DesiredMotion& desired,
               const VectorXd& tau, ModelEvaluation& plant) {
     SimulationResult& r = result;
@@ -259,31 +351,34 @@ class Recorder {
     const double peak = tau.cwiseAbs().maxCoeff(&peak_motor);
     if (peak > r.max_abs_torque.value) r.max_abs_torque = {peak, t, peak_motor, -1};
 
-    // Limits of the robot file.
-    const Limits& limits = robot_.description().limits;
-    LimitViolation v;
-    bool broken = true;
-    if (margin < 0.0) {
-      v = {"torque_envelope", t, margin, 0.0, margin_motor, -1};
-    } else if (r.min_tension(row) < limits.min_tension) {
-      v = {"min_tension", t, r.min_tension(row), limits.min_tension, cable, -1};
-    } else if (clearance.distance < limits.min_cable_distance) {
-      v = {"min_cable_distance", t,
-           clearance.distance,   limits.min_cable_distance,
-           clearance.cable_a,    clearance.cable_b};
-    } else if (r.position_error(row) > limits.max_tracking_error) {
-      v = {"max_tracking_error", t, r.position_error(row), limits.max_tracking_error, -1, -1};
-    } else {
-      broken = false;
-    }
-    if (broken && !r.has_violation) {
+    // The constraints.
+    ConstraintSample sample;
+    sample.time = t;
+    sample.torque_margin = margin;
+    sample.motor = margin_motor;
+    sample.position_error = r.position_error(row);
+    sample.tension = r.min_tension(row);
+    sample.cable = cable;
+    sample.cable_distance = clearance.distance;
+    sample.cable_a = clearance.cable_a;
+    sample.cable_b = clearance.cable_b;
+    const ConstraintReport* broken = monitor_.add(row, sample);
+    if (broken != nullptr && !r.has_violation) {
       r.has_violation = true;
-      r.violation = v;
+      r.violation = {broken->constraint,
+                     limit_name(broken->constraint),
+                     t,
+                     broken->first_violation.value,
+                     broken->limit,
+                     broken->first_violation.index,
+                     broken->first_violation.index2};
     }
-    return broken;
+    return broken != nullptr;
   }
 
   void finish() {
+    monitor_.finish();
+    result.constraints = monitor_.reports();
     for_each_record(result, [this](auto& array, Eigen::Index cols) {
       if constexpr (std::decay_t<decltype(array)>::ColsAtCompileTime == 1) {
         array.conservativeResize(rows);
@@ -317,11 +412,65 @@ class Recorder {
   }
 
   const Robot& robot_;
+  ConstraintMonitor monitor_;
   int n_, m_;
   CableInterference interference_;
   std::vector<Eigen::Vector3d> points_;
   VectorXd speeds_, tensions_, limits_, acceleration_;  // per-sample scratch
 };
+
+// What happens at time t in state x (before the integrator continues from t): a gain update
+// (continuous timing), or a control sample with its torques held and, after a gain update,
+// the stability check of the sampled loop (the largest spectral radius goes into
+// max_spectral_radius). `tau` is scratch. Returns whether the right-hand side jumps at t
+// so that the integrator is to be restarted there.
+bool handle_events(double t, const VectorXd& x, const SimulationSettings& settings,
+                   EventClock& clock, ClosedLoop& loop, Controller& controller, VectorXd& tau,
+                   double& max_spectral_radius) {
+  if (clock.take_continuous_gain_update(t)) {
+    loop.update_gain(t, x);
+    return settings.restart_at_gain_update;
+  }
+  if (!clock.take_control_sample(t)) return false;
+  const bool gain_updated = clock.take_sampled_gain_updates(t);
+  if (gain_updated) loop.update_gain(t, x);
+  loop.feedback(t, x, tau);
+  loop.set_held_torques(tau);
+  if (gain_updated && controller.has_feedback()) {
+    const double radius =
+        zoh_spectral_radius(loop, controller, t, x, tau, 1.0 / settings.control_rate);
+    max_spectral_radius = std::max(max_spectral_radius, radius);
+    if (radius > 1.0 + kSpectralRadiusTolerance)
+      throw SimulationError(
+          "simulate fails: the sampled-data loop is unstable at " +
+          format_number(settings.control_rate) + " Hz: spectral radius " + format_number(radius) +
+          " of the zero-order-hold closed loop linearised at t = " + format_number(t) + " s (" +
+          controller.name() + " controller); raise control_rate or use timing='continuous'");
+  }
+  return settings.restart_at_gain_update;
+}
+
+// Records the output sample due at t in state x, if one is: the torques applied there (held
+// in sampled timing, else the feedback, with the gain re-solved first in exact timing) and
+// the monitors. `tau` is scratch. Returns whether the sample broke an active constraint.
+bool record_due_sample(double t, const VectorXd& x, const Robot& robot,
+                       const SimulationSettings& settings, OutputSchedule& outputs,
+                       ClosedLoop& loop, Recorder& recorder, VectorXd& tau) {
+  if (!outputs.due(t)) return false;
+  const int n = robot.num_coordinates();
+  const DesiredMotion& d = loop.desired(t);
+  if (settings.timing == TimingMode::kSampled) {
+    tau = loop.held_torques();
+  } else {
+    if (settings.timing == TimingMode::kExact) loop.update_gain(t, x);
+    loop.feedback(t, x, tau);
+  }
+  robot.evaluate(x.head(n), x.tail(n), settings.payload, loop.plant());
+  const bool broken =
+      recorder.record(outputs.next_row(), outputs.next_time(), x, d, tau, loop.plant());
+  outputs.advance();
+  return broken;
+}
 
 void validate(const Robot& robot, const Trajectory& trajectory, const SimulationSettings& s,
               double duration) {
@@ -332,12 +481,12 @@ void validate(const Robot& robot, const Trajectory& trajectory, const Simulation
         " coordinates, robot '" + robot.description().name + "' has " + std::to_string(n));
   if (!std::isfinite(s.payload) || s.payload < 0.0)
     throw std::invalid_argument("simulate fails: payload must be a finite mass >= 0 kg, got " +
-                                num(s.payload));
+                                format_number(s.payload));
   require_positive("duration", duration, " of seconds");
   if (duration > trajectory.duration() * (1.0 + 1e-12) + kTimeTolerance)
-    throw std::invalid_argument("simulate fails: duration " + num(duration) +
-                                " s is longer than the trajectory (" + num(trajectory.duration()) +
-                                " s)");
+    throw std::invalid_argument("simulate fails: duration " + format_number(duration) +
+                                " s is longer than the trajectory (" +
+                                format_number(trajectory.duration()) + " s)");
   require_positive("gain_rate", s.gain_rate, " (Hz)");
   require_positive("control_rate", s.control_rate, " (Hz)");
   require_positive("output_dt", s.output_dt, " of seconds");
@@ -345,10 +494,11 @@ void validate(const Robot& robot, const Trajectory& trajectory, const Simulation
   require_positive("atol", s.atol, "");
   if (!(s.atol_velocity >= 0.0) || !std::isfinite(s.atol_velocity))
     throw std::invalid_argument(
-        "simulate fails: atol_velocity must be >= 0 (0: atol / 1 ms), got " + num(s.atol_velocity));
+        "simulate fails: atol_velocity must be >= 0 (0: atol / 1 ms), got " +
+        format_number(s.atol_velocity));
   if (s.max_steps <= 0) throw std::invalid_argument("simulate fails: max_steps must be > 0");
   if (duration / s.output_dt > 1e8)
-    throw std::invalid_argument("simulate fails: output_dt " + num(s.output_dt) +
+    throw std::invalid_argument("simulate fails: output_dt " + format_number(s.output_dt) +
                                 " s gives more than 1e8 samples");
   if (s.initial_state.size() != 0) {
     if (s.initial_state.size() != 2 * n)
@@ -398,17 +548,10 @@ SimulationResult simulate(const Robot& robot, const Trajectory& trajectory, Cont
   const int n = robot.num_coordinates();
   const TimingMode mode = settings.timing;
 
-  // Output times: every output_dt, and the end.
-  std::vector<double> output_times;
-  const long last = static_cast<long>(std::floor(T / settings.output_dt + 1e-9));
-  output_times.reserve(last + 2);
-  for (long j = 0; j <= last; ++j)
-    output_times.push_back(static_cast<double>(j) * settings.output_dt);
-  if (output_times.back() < T - kTimeTolerance) output_times.push_back(T);
-
+  OutputSchedule outputs(T, settings.output_dt);
   controller.reset();
   ClosedLoop loop(robot, trajectory, controller, settings);
-  Recorder recorder(robot, static_cast<int>(output_times.size()));
+  Recorder recorder(robot, settings.constraints, outputs.size());
   SimulationResult& result = recorder.result;
   result.controller_name = controller.name();
   result.timing = to_string(mode);
@@ -432,115 +575,38 @@ SimulationResult simulate(const Robot& robot, const Trajectory& trajectory, Cont
   options.max_steps = settings.max_steps;
   CvodeIntegrator integrator(loop, options);
 
-  std::vector<double> breakpoints;
-  for (double b : trajectory.breakpoints())
-    if (b > kTimeTolerance && b < T - kTimeTolerance) breakpoints.push_back(b);
-  std::size_t next_breakpoint = 0;
-
-  Periodic gains{settings.gain_rate, 0};
-  Periodic controls{settings.control_rate, 0};
-  const double control_period = 1.0 / settings.control_rate;
+  EventClock clock(settings, controller.has_state_dependent_gain(), trajectory, T);
   VectorXd tau(robot.num_cables());
-  std::size_t next_output = 0;
-  bool stop = false;
-  // Only a state-dependent gain makes the continuous right-hand side jump at gain updates.
-  const bool state_dependent_gain = controller.has_state_dependent_gain();
-
-  // Applies what happens at time t (state x): gain update, control sample, the stability
-  // check of a sampled loop. Returns whether the right-hand side jumps at t.
-  auto events_at = [&](double t) {
-    bool jump = false;
-    if (mode == TimingMode::kContinuous) {
-      if (state_dependent_gain && std::abs(gains.time() - t) <= kTimeTolerance) {
-        loop.update_gain(t, x);
-        ++gains.k;
-        jump = settings.restart_at_gain_update;
-      }
-    } else if (mode == TimingMode::kSampled) {
-      if (std::abs(controls.time() - t) <= kTimeTolerance) {
-        bool gain_updated = false;
-        if (gains.time() <= t + kTimeTolerance) {
-          loop.update_gain(t, x);
-          while (gains.time() <= t + kTimeTolerance) ++gains.k;
-          gain_updated = true;
-        }
-        loop.feedback(t, x, tau);
-        loop.set_held_torques(tau);
-        ++controls.k;
-        if (gain_updated && controller.has_feedback()) {
-          const double radius = zoh_spectral_radius(loop, controller, t, x, tau, control_period);
-          result.max_spectral_radius = std::max(result.max_spectral_radius, radius);
-          if (radius > 1.0 + kSpectralRadiusTolerance)
-            throw SimulationError(
-                "simulate fails: the sampled-data loop is unstable at " +
-                num(settings.control_rate) + " Hz: spectral radius " + num(radius, 4) +
-                " of the zero-order-hold closed loop linearised at t = " + num(t) + " s (" +
-                controller.name() +
-                " controller); raise control_rate or use "
-                "timing='continuous'");
-        }
-        jump = settings.restart_at_gain_update;
-      }
-    }
-    return jump;
-  };
-
-  // Records output samples at t (if one is due there).
-  auto record_at = [&](double t) {
-    if (next_output >= output_times.size() ||
-        std::abs(output_times[next_output] - t) > kTimeTolerance)
-      return;
-    const DesiredMotion& d = loop.desired(t);
-    if (mode == TimingMode::kSampled) {
-      tau = loop.held_torques();
-    } else {
-      if (mode == TimingMode::kExact) loop.update_gain(t, x);
-      loop.feedback(t, x, tau);
-    }
-    robot.evaluate(x.head(n), x.tail(n), settings.payload, loop.plant());
-    const bool broken = recorder.record(static_cast<int>(next_output), output_times[next_output], x,
-                                        d, tau, loop.plant());
-    ++next_output;
-    if (broken && settings.stop_on_violation) stop = true;
-  };
+  // A sample that breaks an active constraint ends the run with stop_on_violation.
+  const bool stops = settings.stop_on_violation;
 
   double t = 0.0;
-  events_at(0.0);
+  handle_events(0.0, x, settings, clock, loop, controller, tau, result.max_spectral_radius);
   if (mode == TimingMode::kExact) loop.update_gain(0.0, x);
   integrator.restart(0.0, x);
-  record_at(0.0);
+  bool stop = record_due_sample(0.0, x, robot, settings, outputs, loop, recorder, tau) && stops;
 
   while (!stop && t < T - kTimeTolerance) {
-    // The next time where the right-hand side may jump.
-    double next_stop = T;
-    if (mode == TimingMode::kContinuous && state_dependent_gain)
-      next_stop = std::min(next_stop, gains.time());
-    if (mode == TimingMode::kSampled) next_stop = std::min(next_stop, controls.time());
-    if (next_breakpoint < breakpoints.size())
-      next_stop = std::min(next_stop, breakpoints[next_breakpoint]);
-    if (T - next_stop <= kTimeTolerance) next_stop = T;
+    const double next_stop = clock.next_stop();
     // Samples before it, interpolated by CVODE.
-    while (!stop && next_output < output_times.size() &&
-           output_times[next_output] < next_stop - kTimeTolerance) {
-      const double t_out = output_times[next_output];
+    while (!stop && outputs.before(next_stop)) {
+      const double t_out = outputs.next_time();
       x = integrator.advance(t_out, next_stop);
-      record_at(t_out);
+      stop = record_due_sample(t_out, x, robot, settings, outputs, loop, recorder, tau) && stops;
     }
     if (stop) break;
     x = integrator.advance(next_stop, next_stop);
     t = next_stop;
-    bool restart = false;
-    if (next_breakpoint < breakpoints.size() &&
-        std::abs(breakpoints[next_breakpoint] - t) <= kTimeTolerance) {
-      ++next_breakpoint;
-      restart = true;
-    }
-    if (t < T - kTimeTolerance) restart = events_at(t) || restart;
+    bool restart = clock.pass_breakpoint(t);
+    if (t < T - kTimeTolerance)
+      restart =
+          handle_events(t, x, settings, clock, loop, controller, tau, result.max_spectral_radius) ||
+          restart;
     if (restart) integrator.restart(t, x);
-    record_at(t);
+    stop = record_due_sample(t, x, robot, settings, outputs, loop, recorder, tau) && stops;
   }
 
-  result.stopped_early = stop && next_output < output_times.size();
+  result.stopped_early = stop && !outputs.done();
   recorder.finish();
   result.gain_update_time = loop.gain_times.statistics();
   result.feedback_time = loop.feedback_times.statistics();

@@ -20,6 +20,7 @@
 
 #include "cablerobot/control/controller.hpp"
 #include "cablerobot/model/robot.hpp"
+#include "cablerobot/simulation/constraints.hpp"
 #include "cablerobot/simulation/cvode_integrator.hpp"
 #include "cablerobot/simulation/simulation_error.hpp"
 #include "cablerobot/simulation/trajectory.hpp"
@@ -49,7 +50,10 @@ struct SimulationSettings {
   /// -1.6e4 rad/s) instead of stepping over them: several times the steps for no gain in X
   /// (docs/simulation.md, measured).
   double atol_velocity = 0.0;
-  bool stop_on_violation = false;  ///< stop at the first sample that breaks a robot limit
+  /// Which constraints apply and their limits (default: all four, the robot file's limits).
+  Constraints constraints;
+  /// Stop at the first sample that breaks an active constraint (and only an active one).
+  bool stop_on_violation = false;
   /// CVodeReInit at every gain update (continuous/sampled) instead of continuing across
   /// the gain jump. Off by default: docs/simulation.md shows the measured difference.
   bool restart_at_gain_update = false;
@@ -58,18 +62,13 @@ struct SimulationSettings {
   long max_steps = 500000;  ///< CVODE steps allowed between two stops
 };
 
-/// The worst value of a monitored quantity over a run, when, and where.
-struct WorstSample {
-  double value = 0.0;
-  double time = 0.0;
-  int index = -1;   ///< motor or cable (or the first cable of a pair); -1 if none
-  int index2 = -1;  ///< the second cable of a pair; -1 if none
-};
-
-/// The first broken limit of a run (with stop_on_violation, where it stopped).
+/// The first sample of a run that breaks an active constraint (with stop_on_violation, where
+/// it stopped); within one sample the first in kAllConstraints order.
 struct LimitViolation {
-  std::string
-      limit;  ///< "torque_envelope", "min_tension", "min_cable_distance", "max_tracking_error"
+  Constraint constraint = Constraint::kTorque;
+  /// The limit's name: "torque_envelope", "max_tracking_error", "min_tension",
+  /// "min_cable_distance" (the constraints in that order).
+  std::string limit;
   double time = 0.0;
   double value = 0.0;        ///< the monitored value (margin, tension, distance, error)
   double limit_value = 0.0;  ///< the limit it broke
@@ -103,8 +102,11 @@ struct SimulationResult {
   Eigen::VectorXd position_error;  ///< (N) ||p_ee - p_ee,desired|| [m]
 
   bool stopped_early = false;  ///< stop_on_violation stopped the run before its end
-  bool has_violation = false;  ///< some sample broke a limit (the first: `violation`)
+  bool has_violation = false;  ///< some sample broke an active constraint (the first: `violation`)
   LimitViolation violation;
+  /// Per constraint (kAllConstraints order, active or not): worst value, first violation and
+  /// the margin at each sample, against settings.constraints' limits.
+  ConstraintReports constraints;
 
   WorstSample max_position_error, min_torque_margin, min_tension_worst, min_cable_distance_worst,
       max_abs_torque;

@@ -1,0 +1,156 @@
+// Value classes of the bindings generated from one field list per type: the attributes, a
+// keyword constructor, __repr__, ==, pickling and the names (`_fields`) all come from the
+// list given to bind_value, so that they cannot disagree (docs/architecture.md, "One
+// definition of each concept").
+#pragma once
+
+#include <pybind11/eigen.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <Eigen/Core>
+#include <stdexcept>
+#include <string>
+#include <tuple>
+#include <type_traits>
+#include <utility>
+
+namespace cablerobot::bindings {
+
+/// One field of a value class: its Python name, the member, its docstring.
+template <class T, class M>
+struct Field {
+  const char* name;
+  M T::*member;
+  const char* doc;
+};
+
+template <class T, class M>
+constexpr Field<T, M> field(const char* name, M T::*member, const char* doc) {
+  return {name, member, doc};
+}
+
+template <class M>
+void assign(M& member, const pybind11::handle& value) {
+  member = value.cast<M>();
+}
+
+template <class T, class... M>
+std::string field_names(const std::tuple<Field<T, M>...>& fields) {
+  std::string names;
+  std::apply(
+      [&](const auto&... f) {
+        ((names += (names.empty() ? "" : ", ") + std::string(f.name)), ...);
+      },
+      fields);
+  return names;
+}
+
+template <class V, class = void>
+struct HasEquality : std::false_type {};
+template <class V>
+struct HasEquality<V, std::void_t<decltype(std::declval<const V&>() == std::declval<const V&>())>>
+    : std::true_type {};
+
+/// Field equality: element-wise for Eigen arrays, operator== where it exists, else Python's ==
+/// (the bound value classes inside value classes).
+template <class V>
+bool same(const V& a, const V& b) {
+  if constexpr (std::is_base_of_v<Eigen::DenseBase<V>, V>) {
+    return a.rows() == b.rows() && a.cols() == b.cols() && (a.array() == b.array()).all();
+  } else if constexpr (HasEquality<V>::value) {
+    return a == b;
+  } else {
+    return pybind11::cast(a).equal(pybind11::cast(b));
+  }
+}
+
+/// Binds T as a Python class `name` with the given fields (a std::tuple of Field). Read-only
+/// attributes unless `writable`; T() gives the defaults, keywords set fields by name.
+template <class T, class... M>
+pybind11::class_<T> bind_value(pybind11::handle scope, const char* name, const char* doc,
+                               const std::tuple<Field<T, M>...>& fields, bool writable = false) {
+  namespace py = pybind11;
+  py::class_<T> cls(scope, name, doc);
+  cls.def(
+      py::init([fields, name](const py::kwargs& kwargs) {
+        for (const auto& item : kwargs) {
+          const std::string key = py::str(item.first);
+          bool found = false;
+          std::apply([&](const auto&... f) { ((found = found || key == f.name), ...); }, fields);
+          if (!found)
+            throw std::invalid_argument(std::string(name) + " fails: unknown field '" + key +
+                                        "', expected one of " + field_names(fields));
+        }
+        T value;
+        std::apply(
+            [&](const auto&... f) {
+              ((kwargs.contains(f.name) ? assign(value.*(f.member), kwargs[f.name]) : void()), ...);
+            },
+            fields);
+        return value;
+      }),
+      "Keyword arguments set the fields by name; the others keep their defaults.");
+  std::apply(
+      [&](const auto&... f) {
+        if (writable) {
+          (cls.def_readwrite(f.name, f.member, f.doc), ...);
+        } else {
+          (cls.def_readonly(f.name, f.member, f.doc), ...);
+        }
+      },
+      fields);
+  py::tuple names(sizeof...(M));
+  std::size_t k = 0;
+  std::apply([&](const auto&... f) { ((names[k++] = py::str(f.name)), ...); }, fields);
+  cls.attr("_fields") = names;
+  // Iterable in field order, like a named tuple (`torques, tensions = ...`).
+  cls.def("__iter__", [fields](const T& value) {
+    py::list items;
+    std::apply([&](const auto&... f) { (items.append(py::cast(value.*(f.member))), ...); }, fields);
+    return py::iter(items);
+  });
+  const std::string class_name = name;
+  cls.def("__repr__", [fields, class_name](const T& value) {
+    std::string text = class_name + "(";
+    bool first = true;
+    std::apply(
+        [&](const auto&... f) {
+          ((text += (first ? "" : ", ") + std::string(f.name) + "=" +
+                    std::string(py::repr(py::cast(value.*(f.member)))),
+            first = false),
+           ...);
+        },
+        fields);
+    return text + ")";
+  });
+  cls.def("__eq__", [fields](const T& a, const py::object& other) {
+    if (!py::isinstance<T>(other)) return false;
+    const T& b = other.cast<const T&>();
+    bool equal = true;
+    std::apply(
+        [&](const auto&... f) { ((equal = equal && same(a.*(f.member), b.*(f.member))), ...); },
+        fields);
+    return equal;
+  });
+  cls.attr("__hash__") = py::none();
+  cls.def(py::pickle(
+      [fields](const T& value) {
+        py::dict state;
+        std::apply([&](const auto&... f) { ((state[f.name] = py::cast(value.*(f.member))), ...); },
+                   fields);
+        return state;
+      },
+      [fields, class_name](const py::dict& state) {
+        T value;
+        std::apply(
+            [&](const auto&... f) {
+              ((state.contains(f.name) ? assign(value.*(f.member), state[f.name]) : void()), ...);
+            },
+            fields);
+        return value;
+      }));
+  return cls;
+}
+
+}  // namespace cablerobot::bindings
