@@ -13,6 +13,7 @@
 #include "bindings.hpp"
 #include "cablerobot/model/robot.hpp"
 #include "cablerobot/model/robot_file.hpp"
+#include "value_class.hpp"
 
 namespace py = pybind11;
 using namespace pybind11::literals;
@@ -39,6 +40,12 @@ std::shared_ptr<Robot> robot_from_toml(const std::string& text, const std::strin
 }  // namespace
 
 void bind_model(py::module_& m) {
+  bind_value<InverseDynamicsResult>(
+      m, "InverseDynamicsResult",
+      "Motor torques and cable tensions of Robot.inverse_dynamics (iterable in this order).",
+      std::make_tuple(
+          field("torques", &InverseDynamicsResult::torques, "(m) motor torques [N m]"),
+          field("tensions", &InverseDynamicsResult::tensions, "(m) cable tensions [N]")));
   py::register_exception<RobotFileError>(m, "RobotFileError", PyExc_ValueError);
 
   py::class_<Robot, std::shared_ptr<Robot>>(m, "Robot",
@@ -134,8 +141,7 @@ void bind_model(py::module_& m) {
       .def(
           "inverse_dynamics",
           [](const Robot& r, const RefVec& X, const RefVec& Xd, const RefVec& Xdd, double payload) {
-            InverseDynamicsResult result = r.inverse_dynamics(X, Xd, Xdd, payload);
-            return py::make_tuple(result.torques, result.tensions);
+            return r.inverse_dynamics(X, Xd, Xdd, payload);
           },
           "X"_a, "Xd"_a, "Xdd"_a, "payload"_a = 0.0)
       .def("static_tensions",

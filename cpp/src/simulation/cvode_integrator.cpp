@@ -11,28 +11,19 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "cablerobot/model/format.hpp"
+
 namespace cablerobot {
-namespace {
-
-std::string format_time(double t) {
-  std::ostringstream out;
-  out.precision(10);
-  out << t;
-  return out.str();
-}
-
-}  // namespace
-
 CvodeIntegrator::CvodeIntegrator(OdeSystem& system, const CvodeOptions& options)
     : system_(system), options_(options), n_(system.size()) {
   const std::string where = options_.context + " fails: ";
   if (n_ <= 0) throw std::invalid_argument(where + "the ODE system has no states");
   if (!(options_.rtol > 0.0) || !std::isfinite(options_.rtol))
     throw std::invalid_argument(where + "rtol must be a positive number, got " +
-                                format_time(options_.rtol));
+                                format_number(options_.rtol));
   if (!(options_.atol > 0.0) || !std::isfinite(options_.atol))
     throw std::invalid_argument(where + "atol must be a positive number, got " +
-                                format_time(options_.atol));
+                                format_number(options_.atol));
   if (options_.atol_per_state.size() != 0) {
     if (options_.atol_per_state.size() != n_)
       throw std::invalid_argument(where + "atol_per_state has size " +
@@ -81,8 +72,6 @@ CvodeIntegrator::CvodeIntegrator(OdeSystem& system, const CvodeOptions& options)
     linear_solver_ = SUNLinSol_Dense(y_vector_, matrix_, context_);
     if (linear_solver_ == nullptr) throw SimulationError(where + "CVODE SUNLinSol_Dense failed");
     check(CVodeSetLinearSolver(cvode_, linear_solver_, matrix_), "CVodeSetLinearSolver");
-    if (system_.has_jacobian())
-      check(CVodeSetJacFn(cvode_, &CvodeIntegrator::jacobian_callback), "CVodeSetJacFn");
   } catch (...) {
     release();
     throw;
@@ -109,7 +98,7 @@ void CvodeIntegrator::restart(double t0, const Eigen::Ref<const Eigen::VectorXd>
     throw std::invalid_argument(options_.context + " fails: initial state has size " +
                                 std::to_string(y0.size()) + ", expected " + std::to_string(n_));
   if (!y0.allFinite() || !std::isfinite(t0))
-    throw std::invalid_argument(options_.context + " fails: the state at t = " + format_time(t0) +
+    throw std::invalid_argument(options_.context + " fails: the state at t = " + format_number(t0) +
                                 " is not finite");
   Eigen::Map<Eigen::VectorXd>(N_VGetArrayPointer(y_vector_), n_) = y0;
   // CVodeReInit zeroes CVODE's counters: keep what they counted so far.
@@ -127,9 +116,9 @@ const Eigen::VectorXd& CvodeIntegrator::advance(double tout, double tstop) {
   if (!initialised_)
     throw std::logic_error(options_.context + " fails: CvodeIntegrator::advance before restart");
   if (!(tout <= tstop) || !(tout >= t_))
-    throw std::invalid_argument(options_.context + " fails: advance(tout = " + format_time(tout) +
-                                ", tstop = " + format_time(tstop) +
-                                ") from t = " + format_time(t_) + ": expected t <= tout <= tstop");
+    throw std::invalid_argument(options_.context + " fails: advance(tout = " + format_number(tout) +
+                                ", tstop = " + format_number(tstop) + ") from t = " +
+                                format_number(t_) + ": expected t <= tout <= tstop");
   if (tout == t_) return y_;
   check(CVodeSetStopTime(cvode_, tstop), "CVodeSetStopTime");
   non_finite_rhs_ = false;
@@ -192,22 +181,6 @@ int CvodeIntegrator::rhs_callback(double t, N_Vector y, N_Vector ydot, void* use
   return 0;
 }
 
-int CvodeIntegrator::jacobian_callback(double t, N_Vector y, N_Vector fy, SUNMatrix jac,
-                                       void* user_data, N_Vector, N_Vector, N_Vector) {
-  auto* self = static_cast<CvodeIntegrator*>(user_data);
-  const int n = self->n_;
-  Eigen::Map<const Eigen::VectorXd> y_map(N_VGetArrayPointer(y), n);
-  Eigen::Map<const Eigen::VectorXd> fy_map(N_VGetArrayPointer(fy), n);
-  Eigen::Map<Eigen::MatrixXd> jac_map(SUNDenseMatrix_Data(jac), n, n);  // column major
-  try {
-    self->system_.jacobian(t, y_map, fy_map, jac_map);
-  } catch (...) {
-    self->pending_ = std::current_exception();
-    return -1;
-  }
-  return jac_map.allFinite() ? 0 : 1;
-}
-
 void CvodeIntegrator::error_callback(int code, const char* /*module*/, const char* /*function*/,
                                      char* msg, void* user_data) {
   if (code == CV_WARNING) return;  // warnings (e.g. t + h == t) are not failures
@@ -225,9 +198,9 @@ void CvodeIntegrator::fail(int flag, const char* function) const {
   message += (name != nullptr) ? name : std::to_string(flag);
   // CVodeGetReturnFlagName returns a malloc'ed string.
   std::free(name);
-  message += " at t = " + format_time(t_);
+  message += " at t = " + format_number(t_);
   if (non_finite_rhs_)
-    message += " (the right-hand side was not finite at t = " + format_time(non_finite_time_) +
+    message += " (the right-hand side was not finite at t = " + format_number(non_finite_time_) +
                ": the state diverged)";
   if (!last_message_.empty()) message += " (CVODE: " + last_message_ + ")";
   throw SimulationError(message);

@@ -93,6 +93,10 @@ enum class ControllerType { kSdre, kLqr, kOpenLoop, kComputedTorque };
 ControllerType parse_controller_type(const std::string& name);
 std::string to_string(ControllerType type);
 
+/// Default of ControllerSettings::gravity_factor_min_height [m] (the one place; Python binds
+/// it as _core.DEFAULT_GRAVITY_FACTOR_MIN_HEIGHT).
+inline constexpr double kDefaultGravityFactorMinHeight = 0.01;
+
 /// Everything that defines a controller; empty matrices/vectors mean the defaults.
 struct ControllerSettings {
   ControllerType type = ControllerType::kSdre;
@@ -102,7 +106,7 @@ struct ControllerSettings {
   Eigen::VectorXd kp;          ///< computed torque, diagonal of Kp (n) [1/s^2]; default 2500
   Eigen::VectorXd kd;          ///< computed torque, diagonal of Kd (n) [1/s]; default 100
   /// SDRE gravity factor G_ii = D_i / X_i is left out where |X_i| is below this [m].
-  double gravity_factor_min_height = 0.01;
+  double gravity_factor_min_height = kDefaultGravityFactorMinHeight;
 };
 
 /// Default weights and gains (the paper's Table 1; computed torque: omega_n = 50 rad/s,

@@ -35,7 +35,7 @@ int sdre_matrices(const Robot& robot, const ModelEvaluation& ws, double gravity_
 /// @throws std::invalid_argument for a state of the wrong size or a bad payload.
 std::pair<Eigen::MatrixXd, Eigen::MatrixXd> sdre_matrices(
     const Robot& robot, const Eigen::Ref<const Eigen::VectorXd>& x, double payload = 0.0,
-    double gravity_factor_min_height = 0.01);
+    double gravity_factor_min_height = kDefaultGravityFactorMinHeight);
 
 /// Checks Q (2n x 2n, symmetric PSD, finite) and R (m x m, symmetric PD, finite) for the
 /// robot. @throws std::invalid_argument naming the weight and what is wrong.
@@ -69,7 +69,7 @@ class RiccatiFeedbackController : public Controller {
 class SdreController final : public RiccatiFeedbackController {
  public:
   SdreController(const Robot& robot, double model_payload, Eigen::MatrixXd Q, Eigen::MatrixXd R,
-                 double gravity_factor_min_height = 0.01);
+                 double gravity_factor_min_height = kDefaultGravityFactorMinHeight);
   std::string name() const override { return "sdre"; }
   bool has_state_dependent_gain() const override { return true; }
   void reset() override;
@@ -81,7 +81,7 @@ class LqrController final : public RiccatiFeedbackController {
  public:
   /// @throws SimulationError if the CARE has no stabilising solution at home.
   LqrController(const Robot& robot, double model_payload, Eigen::MatrixXd Q, Eigen::MatrixXd R,
-                double gravity_factor_min_height = 0.01);
+                double gravity_factor_min_height = kDefaultGravityFactorMinHeight);
   std::string name() const override { return "lqr"; }
 };
 

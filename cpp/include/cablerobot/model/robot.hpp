@@ -39,8 +39,8 @@ using OutVec = Eigen::Ref<Eigen::VectorXd>;
 
 /// Tensions and motor torques from inverse dynamics.
 struct InverseDynamicsResult {
-  VectorXd tensions;  ///< T [N], m
   VectorXd torques;   ///< tau [N m], m
+  VectorXd tensions;  ///< T [N], m
 };
 
 /// Orientation quantities of one moving body at (X, X').

@@ -30,12 +30,7 @@ class OdeSystem {
   /// throw: the integrator stops and rethrows the exception from the call that integrates.
   virtual void rhs(double t, const Eigen::Ref<const Eigen::VectorXd>& y,
                    Eigen::Ref<Eigen::VectorXd> ydot) = 0;
-  /// Whether jacobian() is implemented; if not, CVODE uses difference quotients of rhs().
-  virtual bool has_jacobian() const { return false; }
-  /// Writes df/dy at (t, y) into jac (size x size, column major). `fy` = f(t, y).
-  virtual void jacobian(double /*t*/, const Eigen::Ref<const Eigen::VectorXd>& /*y*/,
-                        const Eigen::Ref<const Eigen::VectorXd>& /*fy*/,
-                        Eigen::Ref<Eigen::MatrixXd> /*jac*/) {}
+  // The Jacobian df/dy comes from CVODE's difference quotients of rhs() (dense Newton).
 };
 
 /// Settings of the integrator.
@@ -93,9 +88,6 @@ class CvodeIntegrator {
 
  private:
   static int rhs_callback(double t, _generic_N_Vector* y, _generic_N_Vector* ydot, void* self);
-  static int jacobian_callback(double t, _generic_N_Vector* y, _generic_N_Vector* fy,
-                               _generic_SUNMatrix* jac, void* self, _generic_N_Vector*,
-                               _generic_N_Vector*, _generic_N_Vector*);
   static void error_callback(int code, const char* module, const char* function, char* msg,
                              void* self);
   void release();
