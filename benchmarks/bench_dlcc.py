@@ -48,13 +48,8 @@ def main() -> None:
         if ctx:
             ctx.__exit__(None, None, None)
     res = results[-1]
-    run_walls = [s.wall_time for r in results for s in r.history if not s.repeated]
-    complete = [
-        s.wall_time
-        for r in results
-        for s in r.history
-        if s.feasible and not s.stopped_early and not s.repeated
-    ]
+    run_walls = [s.wall_time for r in results for s in r.history]
+    complete = [s.wall_time for r in results for s in r.history if not s.stopped_early]
     search = statistics.median(walls)
     one_run = statistics.median(complete) if complete else statistics.median(run_walls)
     print(

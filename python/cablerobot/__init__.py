@@ -55,3 +55,8 @@ from cablerobot.dlcc import (  # noqa: E402
 )
 
 __all__ += ["ConstraintSet", "DLCCResult", "DLCCSettings", "RunOptions", "find_dlcc"]
+
+# the constraints of a run (defined in C++; ConstraintSet maps onto _core.Constraints)
+from cablerobot.constraints import ConstraintCheck, check_constraints  # noqa: E402
+
+__all__ += ["ConstraintCheck", "check_constraints"]

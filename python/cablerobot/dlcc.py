@@ -32,6 +32,15 @@ from typing import Any, Callable, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
+from cablerobot.constraints import (
+    CONSTRAINTS,
+    LIMIT_OF,
+    ConstraintCheck,
+    ConstraintSet,
+    check_constraints,
+    first_violation,
+)
+
 __all__ = [
     "CONSTRAINTS",
     "ConstraintSet",
@@ -47,17 +56,6 @@ __all__ = [
     "relaxed_result",
 ]
 
-#: The constraints of a DLCC, in the order they are reported.
-CONSTRAINTS: Tuple[str, ...] = ("torque", "accuracy", "tension", "interference")
-
-_UNITS = {"torque": "N m", "accuracy": "m", "tension": "N", "interference": "m"}
-_QUANTITY = {
-    "torque": "torque margin",
-    "accuracy": "position error",
-    "tension": "tension",
-    "interference": "cable distance",
-}
-
 
 # --------------------------------------------------------------------------------------
 # Settings
@@ -71,81 +69,6 @@ def _check_positive(function: str, name: str, value: Optional[float], allow_zero
     if not (math.isfinite(float(value)) and ok):
         expected = "finite and >= 0" if allow_zero else "finite and > 0"
         raise ValueError(f"{function} fails: {name} must be {expected}, got {value!r}")
-
-
-@dataclass(frozen=True)
-class ConstraintSet:
-    """Which constraints a DLCC applies, and their limits.
-
-    Parameters
-    ----------
-    torque, accuracy, tension, interference : bool
-        Whether the torque-speed envelope, the accuracy bound e_w, the positive-tension bound
-        T_min and the cable-interference bound d_min apply.
-    max_tracking_error : float, optional
-        e_w [m]; None takes ``robot.limits["max_tracking_error"]``.
-    min_tension : float, optional
-        T_min [N]; None takes ``robot.limits["min_tension"]``. May be negative only if
-        you mean to allow pushing cables (not physical); the default is the robot's.
-    min_cable_distance : float, optional
-        d_min [m]; None takes ``robot.limits["min_cable_distance"]``.
-    """
-
-    torque: bool = True
-    accuracy: bool = True
-    tension: bool = True
-    interference: bool = True
-    max_tracking_error: Optional[float] = None
-    min_tension: Optional[float] = None
-    min_cable_distance: Optional[float] = None
-
-    def __post_init__(self) -> None:
-        for name in CONSTRAINTS:
-            if not isinstance(getattr(self, name), bool):
-                raise ValueError(
-                    f"ConstraintSet fails: {name} must be True or False, got {getattr(self, name)!r}"
-                )
-        if not any(getattr(self, name) for name in CONSTRAINTS):
-            raise ValueError("ConstraintSet fails: at least one constraint must apply, got none")
-        _check_positive("ConstraintSet", "max_tracking_error", self.max_tracking_error)
-        _check_positive("ConstraintSet", "min_cable_distance", self.min_cable_distance, True)
-        if self.min_tension is not None and not math.isfinite(float(self.min_tension)):
-            raise ValueError(
-                f"ConstraintSet fails: min_tension must be finite, got {self.min_tension!r}"
-            )
-
-    @classmethod
-    def only(cls, *names: str, **limits: float) -> "ConstraintSet":
-        """The set that applies only the named constraints (others off).
-
-        Examples
-        --------
-        >>> ConstraintSet.only("torque", "tension").active
-        ('torque', 'tension')
-        """
-        unknown = [n for n in names if n not in CONSTRAINTS]
-        if unknown:
-            raise ValueError(
-                f"ConstraintSet.only fails: unknown constraint {unknown[0]!r}, "
-                f"expected one of {', '.join(CONSTRAINTS)}"
-            )
-        flags = {n: (n in names) for n in CONSTRAINTS}
-        return cls(**flags, **limits)
-
-    @property
-    def active(self) -> Tuple[str, ...]:
-        """Names of the constraints that apply, in :data:`CONSTRAINTS` order."""
-        return tuple(n for n in CONSTRAINTS if getattr(self, n))
-
-    def resolved_limits(self, robot: Any) -> dict:
-        """The limits in force for ``robot``: ``{"max_tracking_error", "min_tension",
-        "min_cable_distance"}`` (m, N, m), each this set's value or else the robot's."""
-        robot_limits = robot.limits
-        out = {}
-        for key in ("max_tracking_error", "min_tension", "min_cable_distance"):
-            value = getattr(self, key)
-            out[key] = float(robot_limits[key] if value is None else value)
-        return out
 
 
 @dataclass(frozen=True)
@@ -283,208 +206,16 @@ class DLCCSettings:
 
 
 # --------------------------------------------------------------------------------------
-# Checking one run
+# The paper's factors
 # --------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class ConstraintCheck:
-    """How one run fares against one constraint.
-
-    Attributes
-    ----------
-    constraint : str
-        ``"torque"``, ``"accuracy"``, ``"tension"`` or ``"interference"``.
-    satisfied : bool
-        True if no sample breaks the limit.
-    value : float
-        The worst value of the constrained quantity over the run: the smallest torque margin
-        [N m], the largest position error [m], the smallest tension [N] or the smallest cable
-        distance [m].
-    limit : float
-        The bound on that quantity (0 N m, e_w, T_min, d_min).
-    excess : float
-        How far the worst value lies beyond the limit, in the quantity's unit: > 0 is a
-        violation by that much, <= 0 is the slack left.
-    time : float
-        When the worst value occurs [s].
-    index : tuple of int
-        Where: ``(motor,)`` for torque, ``(cable,)`` for tension, ``(cable, cable)`` for
-        interference, ``()`` for accuracy.
-    names : tuple of str
-        The cable (= motor) names of ``index``.
-    first_violation_time : float or None
-        The first sample that breaks the limit [s] (None if satisfied).
-    first_violation_index : tuple of int
-        Where the limit is first broken.
-    """
-
-    constraint: str
-    satisfied: bool
-    value: float
-    limit: float
-    excess: float
-    time: float
-    index: Tuple[int, ...] = ()
-    names: Tuple[str, ...] = ()
-    first_violation_time: Optional[float] = None
-    first_violation_index: Tuple[int, ...] = ()
-
-    @property
-    def unit(self) -> str:
-        """Unit of value, limit and excess."""
-        return _UNITS[self.constraint]
-
-    @property
-    def relative_excess(self) -> float:
-        """excess / |limit| (the absolute excess where the limit is 0, as for torque)."""
-        scale = abs(self.limit)
-        return self.excess / scale if scale > 0 else self.excess
-
-    def where(self) -> str:
-        """Human-readable location: ``"motor 3 (v1)"``, ``"cables 2 (q3) and 8 (v3)"``..."""
-        if not self.index:
-            return "end-effector"
-        labels = [
-            f"{i} ({n})" if n else str(i)
-            for i, n in zip(self.index, self.names or ("",) * len(self.index))
-        ]
-        if self.constraint == "torque":
-            return "motor " + labels[0]
-        if len(labels) == 1:
-            return "cable " + labels[0]
-        return "cables " + " and ".join(labels)
-
-    def describe(self) -> str:
-        """One line: what, where, when, by how much."""
-        scale, unit = (1e3, "mm") if self.unit == "m" else (1.0, self.unit)
-        state = "violated by" if self.excess > 0 else "slack"
-        amount = abs(self.excess) * scale
-        return (
-            f"{self.constraint}: {_QUANTITY[self.constraint]} {self.value * scale:.4g} {unit} "
-            f"vs limit {self.limit * scale:.4g} {unit} at t = {self.time:.3f} s, "
-            f"{self.where()}, {state} {amount:.3g} {unit}"
-        )
-
-    def to_dict(self) -> dict:
-        """JSON-ready dict (unit included)."""
-        d = dataclasses.asdict(self)
-        d["index"] = list(self.index)
-        d["names"] = list(self.names)
-        d["first_violation_index"] = list(self.first_violation_index)
-        d["unit"] = self.unit
-        d["where"] = self.where()
-        return d
-
-
-def _names(robot: Any, idx: Sequence[int]) -> Tuple[str, ...]:
-    names = list(getattr(robot, "cable_names", []) or [])
-    return tuple(names[i] if 0 <= i < len(names) else "" for i in idx)
-
-
-def _check_matrix_lower(constraint, values, limit, t, robot) -> ConstraintCheck:
-    """A quantity (N, m) per motor/cable that must stay >= limit."""
-    values = np.asarray(values, dtype=float)
-    k, i = np.unravel_index(int(np.argmin(values)), values.shape)
-    worst = float(values[k, i])
-    bad_rows = np.flatnonzero((values < limit).any(axis=1))
-    first_t, first_idx = None, ()
-    if bad_rows.size:
-        r = int(bad_rows[0])
-        first_t = float(t[r])
-        first_idx = (int(np.argmin(values[r])),)
-    return ConstraintCheck(
-        constraint,
-        bad_rows.size == 0,
-        worst,
-        float(limit),
-        float(limit - worst),
-        float(t[k]),
-        (int(i),),
-        _names(robot, (int(i),)),
-        first_t,
-        first_idx,
-    )
-
-
-def check_constraints(
-    result: Any,
-    robot: Any,
-    constraints: ConstraintSet = ConstraintSet(),
-) -> dict:
-    """Check one simulation result against the DLCC constraints.
-
-    Parameters
-    ----------
-    result : SimulationResult
-        A run of :func:`cablerobot.simulate` (complete or stopped early).
-    robot : Robot
-        The robot simulated (for its limits and cable names).
-    constraints : ConstraintSet
-        Which constraints to check and their limits.
-
-    Returns
-    -------
-    dict
-        ``{name: ConstraintCheck}`` for every active constraint, in :data:`CONSTRAINTS` order.
-    """
-    if len(result.t) == 0:
-        raise ValueError("check_constraints fails: result has no samples")
-    limits = constraints.resolved_limits(robot)
-    t = np.asarray(result.t, dtype=float)
-    out = {}
-    if constraints.torque:
-        out["torque"] = _check_matrix_lower("torque", result.torque_margin, 0.0, t, robot)
-    if constraints.accuracy:
-        err = np.asarray(result.position_error, dtype=float)
-        e_w = limits["max_tracking_error"]
-        k = int(np.argmax(err))
-        bad = np.flatnonzero(err > e_w)
-        out["accuracy"] = ConstraintCheck(
-            "accuracy",
-            bad.size == 0,
-            float(err[k]),
-            e_w,
-            float(err[k] - e_w),
-            float(t[k]),
-            (),
-            (),
-            float(t[bad[0]]) if bad.size else None,
-            (),
-        )
-    if constraints.tension:
-        out["tension"] = _check_matrix_lower(
-            "tension", result.tensions, limits["min_tension"], t, robot
-        )
-    if constraints.interference:
-        dist = np.asarray(result.min_cable_distance, dtype=float)
-        pairs = np.asarray(result.cable_pair)
-        d_min = limits["min_cable_distance"]
-        k = int(np.argmin(dist))
-        bad = np.flatnonzero(dist < d_min)
-        pair = (int(pairs[k, 0]), int(pairs[k, 1]))
-        first_pair = (int(pairs[bad[0], 0]), int(pairs[bad[0], 1])) if bad.size else ()
-        out["interference"] = ConstraintCheck(
-            "interference",
-            bad.size == 0,
-            float(dist[k]),
-            d_min,
-            float(d_min - dist[k]),
-            float(t[k]),
-            pair,
-            _names(robot, pair),
-            float(t[bad[0]]) if bad.size else None,
-            first_pair,
-        )
-    return out
-
-
 def load_factor(no_load: Any, loaded: Any) -> float:
     """The paper's load factor C_a (Eq. 27) of a loaded run against the no-load run.
 
     ``C_a = min_i tau_a,i / (max_t |tau_i| - max_t |tau_n,i|)``, where ``tau_n`` are the
     no-load torques (platforms' own weight only) and ``tau_a,i = min_t env_i(t) -
     max_t |tau_n,i|`` is the torque motor i may still add anywhere on the path, with the
-    torque-speed envelope ``env_i = tau_s (1 - |beta_i'| / omega_0)`` (recovered from the
-    run as ``torque_margin + |tau|``). Motors whose peak torque does not grow with the load
+    torque-speed envelope ``env_i`` of the model (``Robot.torque_limits``, as the run recorded
+    it: :func:`cablerobot.simulation.sample_torque_limits`). Motors whose peak torque does not grow with the load
     are skipped. C_a = 1 means a motor reaches its envelope; C_a * payload estimates the
     payload at which the first motor saturates (torques grow about linearly with the load).
 
@@ -493,8 +224,10 @@ def load_factor(no_load: Any, loaded: Any) -> float:
     float
         C_a (``inf`` if no motor's peak torque grows with the load).
     """
+    from cablerobot.simulation import sample_torque_limits
+
     tau_n = np.abs(np.asarray(no_load.torques, dtype=float))
-    envelope = np.asarray(no_load.torque_margin, dtype=float) + tau_n
+    envelope = sample_torque_limits(no_load)
     available = envelope.min(axis=0) - tau_n.max(axis=0)
     growth = np.abs(np.asarray(loaded.torques, dtype=float)).max(axis=0) - tau_n.max(axis=0)
     ratios = [a / g for a, g in zip(available, growth) if g > 0]
@@ -531,9 +264,8 @@ class SearchStep:
     end_time : float
         Last simulated sample [s] (earlier than the trajectory's end if the run stopped).
     stopped_early : bool
-        The run stopped at a violation.
-    repeated : bool
-        The run stopped at a limit the search does not apply and was repeated in full.
+        The run stopped at its first violation of an active constraint (the simulator stops on
+        exactly the search's constraints, so a run is never repeated).
     first_violation : str or None
         The constraint broken first (None if feasible).
     excess : dict
@@ -548,7 +280,6 @@ class SearchStep:
     feasible: bool
     end_time: float
     stopped_early: bool
-    repeated: bool
     first_violation: Optional[str]
     excess: Mapping[str, float]
     wall_time: float
@@ -678,7 +409,8 @@ def _default_simulator():
 
 
 class _Search:
-    """State of one search (local to one call of find_dlcc)."""
+    """The runs of one search (local to one call of find_dlcc): each payload is one
+    closed-loop run, recorded in ``history``."""
 
     def __init__(self, robot, trajectory, controller, settings, progress, simulator):
         self.robot = robot
@@ -688,51 +420,45 @@ class _Search:
         self.progress = progress
         self.simulate = simulator if simulator is not None else _default_simulator()
         self.history: list = []
-        # Early stops only help when the simulator stops on a constraint this search applies;
-        # after one that does not, every later run is complete.
-        self.stop_on_violation = settings.stop_on_violation
 
-    def _simulate(self, payload: float, stop: bool):
+    def run(self, payload: float, phase: str, complete: bool = False):
+        """One run at ``payload``; returns (feasible, checks, result). The simulator stops on
+        exactly this search's constraints, so a run that stopped early is infeasible."""
         s = self.settings
-        return self.simulate(
+        if len(self.history) >= s.max_runs:
+            raise RuntimeError(
+                f"find_dlcc fails: no convergence within max_runs = {s.max_runs} runs "
+                f"(last bracket at {payload:.6g} kg)"
+            )
+        start = time.perf_counter()
+        result = self.simulate(
             self.robot,
             self.trajectory,
             controller=self.controller,
             payload=payload,
             model_payload=s.model_payload,
-            stop_on_violation=stop,
+            constraints=s.constraints,
+            stop_on_violation=s.stop_on_violation and not complete,
             **s.simulation.kwargs(),
         )
-
-    def run(self, payload: float, phase: str, complete: bool = False):
-        """One run at ``payload``; returns (feasible, checks, result)."""
-        if len(self.history) >= self.settings.max_runs:
-            raise RuntimeError(
-                f"find_dlcc fails: no convergence within max_runs = {self.settings.max_runs} runs "
-                f"(last bracket at {payload:.6g} kg)"
-            )
-        start = time.perf_counter()
-        stop = self.stop_on_violation and not complete
-        result = self._simulate(payload, stop)
-        checks = check_constraints(result, self.robot, self.settings.constraints)
+        checks = check_constraints(result, self.robot, s.constraints)
         feasible = all(c.satisfied for c in checks.values())
-        repeated = False
-        if feasible and bool(getattr(result, "stopped_early", False)):
-            # Stopped at a limit this search does not apply: run it again, in full.
-            self.stop_on_violation = False
-            repeated = True
-            result = self._simulate(payload, False)
-            checks = check_constraints(result, self.robot, self.settings.constraints)
-            feasible = all(c.satisfied for c in checks.values())
-        first = _first_violation(checks)
+        stopped = bool(getattr(result, "stopped_early", False))
+        if feasible and stopped:
+            raise RuntimeError(
+                f"find_dlcc fails: the run at {payload:.6g} kg stopped early at "
+                f"t = {float(result.t[-1]):.6g} s without breaking an active constraint "
+                f"({', '.join(s.constraints.active)}): the simulator must stop on exactly "
+                "the constraints it is given"
+            )
+        first = first_violation(checks)
         step = SearchStep(
             run=len(self.history) + 1,
             phase=phase,
             payload=float(payload),
             feasible=feasible,
             end_time=float(result.t[-1]),
-            stopped_early=bool(getattr(result, "stopped_early", False)),
-            repeated=repeated,
+            stopped_early=stopped,
             first_violation=first.constraint if first else None,
             excess={k: c.excess for k, c in checks.items()},
             wall_time=time.perf_counter() - start,
@@ -743,12 +469,34 @@ class _Search:
         return feasible, checks, result
 
 
-def _first_violation(checks: Mapping[str, ConstraintCheck]) -> Optional[ConstraintCheck]:
-    """The violated constraint broken first in time (ties: the larger relative excess)."""
-    broken = [c for c in checks.values() if not c.satisfied]
-    if not broken:
-        return None
-    return min(broken, key=lambda c: (c.first_violation_time, -c.relative_excess))
+class _Bracket:
+    """The bracket of a search: the largest payload verified feasible (``lo``, with its checks
+    and run), the smallest found infeasible (``hi``, None until one fails), and the runs that
+    later estimates can use (the feasible ones and the top of the bracket)."""
+
+    def __init__(self, checks0, run0) -> None:
+        self.lo, self.lo_checks, self.lo_res = 0.0, checks0, run0
+        self.hi: Optional[float] = None
+        self.hi_checks: Optional[Mapping[str, ConstraintCheck]] = None
+        self.hi_res: Any = None
+        self.runs: list = [(0.0, True, run0)]  # (payload, feasible, result)
+
+    def add(self, m: float, ok: bool, checks, res) -> None:
+        """Takes a run at payload m into the bracket."""
+        self.runs.append((m, ok, res))
+        if ok and m > self.lo:
+            self.lo, self.lo_checks, self.lo_res = m, checks, res
+        elif not ok and (self.hi is None or m < self.hi):
+            self.hi, self.hi_checks, self.hi_res = m, checks, res
+        self.runs = [r for r in self.runs if r[1] or r[0] == self.hi]
+
+    def inside(self, m: float) -> bool:
+        """Whether a run at m would narrow the bracket."""
+        return self.lo < m and (self.hi is None or m < self.hi)
+
+    def open(self, tol: float) -> bool:
+        """Whether the bracket is still wider than tol (or has no top yet)."""
+        return self.hi is None or self.hi - self.lo > tol
 
 
 def _first_guess(no_load, probe, probe_payload: float, checks0, checks1, limits) -> float:
@@ -903,11 +651,19 @@ def find_dlcc(
     limits = constraints.resolved_limits(robot)
     tol = settings.tolerance
     m_max = settings.max_payload
-    runs: list = []  # (payload, feasible, result) of every run, for the estimates
 
-    def finish(status, lo, lo_checks, lo_res, hi=None, hi_checks=None, hi_res=None):
+    def finish(
+        status: str,
+        lo: float,
+        lo_checks,
+        lo_res,
+        no_load=None,
+        hi=None,
+        hi_checks=None,
+        hi_res=None,
+    ) -> DLCCResult:
         violations = tuple(c for c in (hi_checks or {}).values() if not c.satisfied)
-        binding = _first_violation(hi_checks) if hi_checks else None
+        binding = first_violation(hi_checks) if hi_checks else None
         return DLCCResult(
             payload_kg=float(lo),
             upper_kg=None if hi is None else float(hi),
@@ -915,7 +671,7 @@ def find_dlcc(
             binding=binding,
             violations=violations,
             margins=dict(lo_checks or {}),
-            load_factor=load_factor(runs[0][2], lo_res) if lo_res is not None else math.nan,
+            load_factor=load_factor(no_load, lo_res) if lo_res is not None else math.nan,
             accuracy_factor=(
                 accuracy_factor(lo_res, limits["max_tracking_error"])
                 if lo_res is not None
@@ -932,71 +688,68 @@ def find_dlcc(
 
     # 1. no load (complete: C_a needs the whole no-load torque profile)
     ok0, checks0, run0 = search.run(0.0, "no-load", complete=True)
-    runs.append((0.0, ok0, run0))
     if not ok0:
-        return finish("infeasible_at_zero", 0.0, {}, None, 0.0, checks0, run0)
-    lo, lo_checks, lo_res = 0.0, checks0, run0
-    hi, hi_checks, hi_res = None, None, None
+        return finish("infeasible_at_zero", 0.0, {}, None, None, 0.0, checks0, run0)
+    bracket = _Bracket(checks0, run0)
 
-    def run(m, phase):
-        nonlocal lo, lo_checks, lo_res, hi, hi_checks, hi_res
+    def done(status: str) -> DLCCResult:
+        b = bracket
+        return finish(status, b.lo, b.lo_checks, b.lo_res, run0, b.hi, b.hi_checks, b.hi_res)
+
+    def run(m: float, phase: str) -> bool:
         ok, checks, res = search.run(m, phase)
-        runs.append((m, ok, res))
-        if ok and m > lo:
-            lo, lo_checks, lo_res = m, checks, res
-        elif not ok and (hi is None or m < hi):
-            hi, hi_checks, hi_res = m, checks, res
-        # keep what later estimates can use: the feasible runs and the top of the bracket
-        runs[:] = [r for r in runs if r[1] or r[0] == hi]
-        return ok, checks, res
+        bracket.add(m, ok, checks, res)
+        return ok
 
-    def inside(m):
-        return lo < m and (hi is None or m < hi)
+    def estimate() -> float:
+        b = bracket
+        return _prediction(b.runs, b.lo, b.hi, constraints, limits, tol)
 
     # 2. probe and first guess: C_a, C_p (Eqs. 27-28). If the probe already fails (and stopped
     #    at its violation), interpolate between it and the no-load run instead.
     m1 = settings.probe_payload
-    ok1, checks1, run1 = run(m1, "probe")
+    ok1 = run(m1, "probe")
     if ok1:
-        guess = _first_guess(run0, run1, m1, checks0, checks1, limits)
+        guess = _first_guess(run0, bracket.lo_res, m1, checks0, bracket.lo_checks, limits)
     else:
-        guess = _prediction(runs, lo, hi, constraints, limits, tol)
+        guess = estimate()
     phase = "guess" if ok1 else "secant"
 
     # 3.-4. bracket around the estimates, then bisect
     half = settings.prediction_window * tol
     predictions = 0
     step = None
-    while hi is None or hi - lo > tol:
-        if lo >= m_max:
-            return finish("feasible_at_max", lo, lo_checks, lo_res)
+    while bracket.open(tol):
+        if bracket.lo >= m_max:
+            return finish("feasible_at_max", bracket.lo, bracket.lo_checks, bracket.lo_res, run0)
         if (
             predictions < settings.max_predictions
             and math.isfinite(guess)
-            and inside(min(guess, m_max))
+            and bracket.inside(min(guess, m_max))
         ):
             predictions += 1
             below, above = guess - half, min(guess + half, m_max)
             if guess >= m_max:
                 below = m_max
-            if inside(below) and not run(below, phase)[0]:
+            if bracket.inside(below) and not run(below, phase):
                 pass  # the estimate was too high: hi moved down
-            elif inside(above):
+            elif bracket.inside(above):
                 run(above, phase)
-        elif hi is None:
+        elif bracket.hi is None:
             if step is None:
                 step = max(
-                    settings.bracket_step * max(lo, guess if math.isfinite(guess) else 0.0), 2 * tol
+                    settings.bracket_step * max(bracket.lo, guess if math.isfinite(guess) else 0.0),
+                    2 * tol,
                 )
-            run(min(lo + step, m_max), "bracket")
+            run(min(bracket.lo + step, m_max), "bracket")
             step *= 2
         else:
-            run(0.5 * (lo + hi), "bisect")
-        if hi is None or hi - lo > tol:
-            guess = _prediction(runs, lo, hi, constraints, limits, tol)
+            run(0.5 * (bracket.lo + bracket.hi), "bisect")
+        if bracket.open(tol):
+            guess = estimate()
             phase = "secant"
 
-    return finish("converged", lo, lo_checks, lo_res, hi, hi_checks, hi_res)
+    return done("converged")
 
 
 def relaxed_result(
@@ -1037,13 +790,8 @@ def relaxed_result(
             f"relaxed_result fails: constraint {extra[0]!r} was not applied by "
             f"the search ({', '.join(result.constraints)})"
         )
-    keys = {
-        "accuracy": "max_tracking_error",
-        "tension": "min_tension",
-        "interference": "min_cable_distance",
-    }
     for name in constraints.active:
-        key = keys.get(name)
+        key = LIMIT_OF.get(name)
         if key and new_limits[key] != result.limits[key]:
             raise ValueError(
                 f"relaxed_result fails: the limit {key} differs from the search's "
@@ -1057,7 +805,7 @@ def relaxed_result(
     margins = check_constraints(result.feasible_run, robot, constraints)
     return dataclasses.replace(
         result,
-        binding=_first_violation(top),
+        binding=first_violation(top),
         violations=tuple(c for c in top.values() if not c.satisfied),
         margins=margins,
         constraints=constraints.active,

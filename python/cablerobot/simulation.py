@@ -27,10 +27,18 @@ import numpy as np
 import numpy.typing as npt
 
 from cablerobot import _core
+from cablerobot.constraints import ConstraintSet
 from cablerobot.controllers import Controller, as_controller
 from cablerobot.trajectories import Trajectory, _core_robot, as_core_trajectory
 
-__all__ = ["simulate", "SimulationResult", "SimulationError", "sdre_matrices", "TIMINGS"]
+__all__ = [
+    "simulate",
+    "SimulationResult",
+    "SimulationError",
+    "sdre_matrices",
+    "sample_torque_limits",
+    "TIMINGS",
+]
 
 from cablerobot.errors import SimulationError
 
@@ -87,9 +95,9 @@ class SimulationResult:
     stopped_early : bool
         ``stop_on_violation`` ended the run before its end.
     violation : dict or None
-        The first sample that broke a limit of the robot file: ``{"limit", "time", "value",
-        "limit_value", "motor"/"cable"/"cables"}`` (limits ``"torque_envelope"``,
-        ``"min_tension"``, ``"min_cable_distance"``, ``"max_tracking_error"``).
+        The first sample that broke an active constraint: ``{"constraint", "limit", "time",
+        "value", "limit_value", "motor"/"cable"/"cables"}`` (limits ``"torque_envelope"``,
+        ``"max_tracking_error"``, ``"min_tension"``, ``"min_cable_distance"``).
     summary : dict
         Worst value of each monitor and when: ``"max_position_error"``,
         ``"min_torque_margin"`` (+ ``"motor"``), ``"min_tension"`` (+ ``"cable"``),
@@ -110,7 +118,13 @@ class SimulationResult:
     columns : tuple of str
         Column names of :meth:`table` and :meth:`save_csv` (the same as the executable's CSV).
     settings : dict
-        What was run: robot, controller, timing, payloads, rates, tolerances.
+        What was run: robot, controller, timing, payloads, rates, tolerances, the active
+        constraints and their limits.
+    constraint_reports : tuple of _core.ConstraintReport
+        Per constraint (torque, accuracy, tension, interference; active or not): the worst
+        value with time and index, the first violation and the margin at each sample, against
+        the run's limits (:func:`cablerobot.check_constraints` converts them). Not stored by
+        :meth:`save_npz` (recomputed from the samples when needed).
     """
 
     t: np.ndarray
@@ -137,6 +151,7 @@ class SimulationResult:
     wall_time_s: float
     columns: Tuple[str, ...]
     settings: Dict[str, Any] = field(default_factory=dict)
+    constraint_reports: Tuple[Any, ...] = field(default=(), repr=False)
 
     def table(self) -> np.ndarray:
         """The samples as one (N, len(columns)) array, in the order of :attr:`columns`."""
@@ -210,6 +225,15 @@ class SimulationResult:
         return cls(**arrays, **meta)
 
 
+def sample_torque_limits(result: Any) -> np.ndarray:
+    """The torque-speed envelope per sample and motor (N, m) [N m] as the run applied it: the
+    model's ``Robot.torque_limits`` at the sample's motor speeds, recovered from the recorded
+    ``torque_margin + |torques|`` (works for any result with those two arrays)."""
+    return np.asarray(result.torque_margin, dtype=float) + np.abs(
+        np.asarray(result.torques, dtype=float)
+    )
+
+
 def _json_default(value: Any) -> Any:
     if isinstance(value, np.ndarray):
         return value.tolist()
@@ -242,6 +266,7 @@ def simulate(
     atol_velocity: Optional[float] = None,
     stop_on_violation: bool = False,
     initial_state: Optional[npt.ArrayLike] = None,
+    constraints: Optional["ConstraintSet"] = None,
     restart_at_gain_update: bool = False,
     max_steps: int = 500000,
 ) -> SimulationResult:
@@ -281,10 +306,14 @@ def simulate(
         ``atol``; tighter only makes CVODE resolve the tiny fast transients each gain update
         excites, at several times the cost, docs/simulation.md).
     stop_on_violation : bool
-        Stop at the first sample that breaks a limit of the robot file (torque envelope, min
-        tension, min cable distance, max tracking error); ``result.stopped_early`` says so.
+        Stop at the first sample that breaks an active constraint (of `constraints`);
+        ``result.stopped_early`` says so.
     initial_state : array_like (2n,), optional
         ``x(0) = [X; X']``; default the desired state at t = 0.
+    constraints : ConstraintSet, optional
+        Which constraints apply (stop the run with `stop_on_violation`, count as
+        ``violation``) and their limits; None: all four with the robot file's limits. The run
+        reports every constraint (``result.constraint_reports``) whether active or not.
     restart_at_gain_update : bool
         Restart CVODE (CVodeReInit) at every gain update / control sample instead of
         continuing across the jump of the right-hand side (docs/simulation.md: not needed).
@@ -326,7 +355,14 @@ def simulate(
         raise ValueError(
             f"simulate fails: stop_on_violation must be True or False, got {stop_on_violation!r}"
         )
+    if constraints is None:
+        constraints = ConstraintSet()
+    if not isinstance(constraints, ConstraintSet):
+        raise ValueError(
+            f"simulate fails: constraints must be a ConstraintSet or None, got {constraints!r}"
+        )
     settings = {
+        "constraints": constraints.to_core(),
         "payload": payload_value,
         "duration": -1.0 if duration is None else _float("duration", duration),
         "timing": timing,
@@ -359,6 +395,8 @@ def simulate(
         "atol": settings["atol"],
         "atol_velocity": settings["atol_velocity"] or settings["atol"] / 1e-3,
         "stop_on_violation": settings["stop_on_violation"],
+        "constraints": constraints.active,
+        "limits": constraints.resolved_limits(core_robot),
     }
     return _result_from_core(raw, names, record)
 
@@ -390,6 +428,7 @@ def _result_from_core(
     if raw["violation"] is not None:
         v = raw["violation"]
         violation = {
+            "constraint": str(v["constraint"]),
             "limit": str(v["limit"]),
             "time": float(v["time"]),
             "value": float(v["value"]),
@@ -414,11 +453,15 @@ def _result_from_core(
         wall_time_s=float(raw["wall_time_s"]),
         columns=tuple(raw["columns"]),
         settings=record,
+        constraint_reports=tuple(raw["constraints"]),
     )
 
 
 def sdre_matrices(
-    robot: Any, x: npt.ArrayLike, payload: float = 0.0, gravity_factor_min_height: float = 0.01
+    robot: Any,
+    x: npt.ArrayLike,
+    payload: float = 0.0,
+    gravity_factor_min_height: float = _core.DEFAULT_GRAVITY_FACTOR_MIN_HEIGHT,
 ) -> Tuple[np.ndarray, np.ndarray]:
     """The SDRE's state-dependent pair ``(A(x), B(x))`` (docs/controllers.md).
 

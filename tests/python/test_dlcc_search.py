@@ -91,6 +91,7 @@ class FakeSimulator:
         payload=0.0,
         model_payload=None,
         stop_on_violation=False,
+        constraints=None,
         **kwargs,
     ):
         m = float(payload)
@@ -105,12 +106,14 @@ class FakeSimulator:
         pairs = np.tile(np.array([1, 3]), (len(t), 1))
         stopped = False
         if stop_on_violation:
-            lim = robot.limits
+            # like simulate(): stops on exactly the active constraints, at their limits
+            c = constraints or ConstraintSet()
+            lim = c.resolved_limits(robot)
             bad = (
-                (margin < 0).any(axis=1)
-                | (err > lim["max_tracking_error"])
-                | (T < lim["min_tension"]).any(axis=1)
-                | (d < lim["min_cable_distance"])
+                (c.torque & (margin < 0).any(axis=1))
+                | (c.accuracy & (err > lim["max_tracking_error"]))
+                | (c.tension & (T < lim["min_tension"]).any(axis=1))
+                | (c.interference & (d < lim["min_cable_distance"]))
             )
             idx = np.flatnonzero(bad)
             if idx.size:
@@ -256,9 +259,9 @@ def test_unknown_payload_uses_model_payload():
     assert res.model_payload == 0.0
 
 
-def test_disabled_constraint_is_ignored_and_early_stops_are_repeated():
-    # accuracy binds first, but only torque applies: the fake stops on the robot's e_w,
-    # which the search must not take as a violation.
+def test_disabled_constraint_is_ignored_and_no_run_is_repeated():
+    # accuracy binds first, but only torque applies: the simulator is given the search's
+    # constraints and stops on torque only, so every run is one call and early stops stay on.
     fake = CountingSimulator(FakeSimulator(k_known=2e-4))
     res = find_dlcc(
         FakeRobot(),
@@ -270,12 +273,46 @@ def test_disabled_constraint_is_ignored_and_early_stops_are_repeated():
     assert res.binding.constraint == "torque"
     assert res.constraints == ("torque",)
     assert res.payload_kg <= fake.fake.torque_capacity() < res.upper_kg
-    assert any(s.repeated for s in res.history)
+    assert len(fake.calls) == res.num_runs
+    assert all(c["constraints"] == ConstraintSet.only("torque") for c in fake.calls)
+    assert all(c["stop_on_violation"] for c in fake.calls[1:])
     assert res.feasible_run.t[-1] == pytest.approx(4.0)
-    # after the first wasted early stop, no more early stops are asked for
-    first = next(i for i, s in enumerate(res.history) if s.repeated)
-    later = [c["stop_on_violation"] for c in fake.calls[first + 2 :]]
-    assert later and not any(later)
+    assert all(s.feasible != s.stopped_early for s in res.history[1:])
+
+
+def test_accuracy_only_search_runs_each_payload_once():
+    # the paper's whole-DLCC-unknown search (accuracy only, model payload 0): torque breaks
+    # first in the runs (tau_scale), which must neither stop a run nor make it run again.
+    fake = CountingSimulator(FakeSimulator(tau_scale=20.0))
+    res = find_dlcc(
+        FakeRobot(),
+        "p",
+        "sdre",
+        DLCCSettings(constraints=ConstraintSet.only("accuracy"), model_payload=0.0),
+        simulator=fake,
+    )
+    assert res.status == "converged"
+    assert res.binding.constraint == "accuracy"
+    assert len(fake.calls) == res.num_runs
+    stopped = [s for s in res.history if s.stopped_early]
+    assert stopped and all(not s.feasible for s in stopped)
+    assert all(s.first_violation in (None, "accuracy") for s in res.history)
+    exact = fake.fake.accuracy_capacity(1e-3, model_payload=0.0)
+    assert res.payload_kg <= exact < res.upper_kg
+
+
+def test_a_simulator_that_stops_on_other_constraints_is_an_error():
+    def stubborn(robot, trajectory, constraints=None, **kw):
+        return FakeSimulator(k_known=2e-4)(robot, trajectory, **kw)  # all four, robot's limits
+
+    with pytest.raises(RuntimeError, match="stopped early .* without breaking an active"):
+        find_dlcc(
+            FakeRobot(),
+            "p",
+            "sdre",
+            DLCCSettings(constraints=ConstraintSet.only("torque")),
+            simulator=stubborn,
+        )
 
 
 def test_limits_overrides_and_robot_limits():
