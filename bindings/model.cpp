@@ -21,18 +21,6 @@ using namespace pybind11::literals;
 namespace cablerobot::bindings {
 namespace {
 
-py::dict motor_dict(const Motor& m) {
-  return py::dict("drum_radius"_a = m.drum_radius, "rotor_inertia"_a = m.rotor_inertia,
-                  "damping"_a = m.damping, "stall_torque"_a = m.stall_torque,
-                  "free_speed"_a = m.free_speed);
-}
-
-py::dict evaluation_dict(const ModelEvaluation& ev) {
-  return py::dict("lengths"_a = ev.lengths, "L"_a = ev.L, "Ldot"_a = ev.Ldot, "M"_a = ev.M,
-                  "h"_a = ev.h, "D"_a = ev.D, "Mt"_a = ev.Mt, "Nt"_a = ev.Nt,
-                  "coriolis"_a = ev.coriolis);
-}
-
 std::shared_ptr<Robot> robot_from_toml(const std::string& text, const std::string& source) {
   return std::make_shared<Robot>(parse_robot_toml(text, source));
 }
@@ -40,6 +28,31 @@ std::shared_ptr<Robot> robot_from_toml(const std::string& text, const std::strin
 }  // namespace
 
 void bind_model(py::module_& m) {
+  bind_value<Motor>(m, "Motor",
+                    "One motor-driven winch (C++ Motor): j beta'' + c beta' = tau - r T.",
+                    std::make_tuple(field("drum_radius", &Motor::drum_radius, "r [m]"),
+                                    field("rotor_inertia", &Motor::rotor_inertia, "j [kg m^2]"),
+                                    field("damping", &Motor::damping, "c [N m s/rad]"),
+                                    field("stall_torque", &Motor::stall_torque, "tau_s [N m]"),
+                                    field("free_speed", &Motor::free_speed, "omega_0 [rad/s]")))
+      .def("torque_limit", &Motor::torque_limit, "speed"_a,
+           "The torque-speed envelope tau_s (1 - |speed| / omega_0) [N m].");
+  bind_value<Limits>(
+      m, "Limits", "Limits of the robot file (C++ Limits; the defaults of every ConstraintSet).",
+      std::make_tuple(field("min_tension", &Limits::min_tension, "T_min [N]"),
+                      field("min_cable_distance", &Limits::min_cable_distance, "d_min [m]"),
+                      field("max_tracking_error", &Limits::max_tracking_error, "e_w [m]")));
+  bind_value<ModelEvaluation>(
+      m, "ModelEvaluation", "The model evaluated at (X, X', payload) (C++ ModelEvaluation).",
+      std::make_tuple(field("lengths", &ModelEvaluation::lengths, "(m) cable lengths l [m]"),
+                      field("L", &ModelEvaluation::L, "(m x n) dl/dX"),
+                      field("Ldot", &ModelEvaluation::Ldot, "(m x n) d/dt dl/dX"),
+                      field("M", &ModelEvaluation::M, "(n x n) rigid-body mass matrix"),
+                      field("h", &ModelEvaluation::h, "(n) Coriolis/centrifugal term"),
+                      field("D", &ModelEvaluation::D, "(n) gravity term"),
+                      field("Mt", &ModelEvaluation::Mt, "(n x n) motor-augmented mass matrix"),
+                      field("Nt", &ModelEvaluation::Nt, "(n x n) motor term"),
+                      field("coriolis", &ModelEvaluation::coriolis, "(n x n) C with h = C X'")));
   bind_value<InverseDynamicsResult>(
       m, "InverseDynamicsResult",
       "Motor torques and cable tensions of Robot.inverse_dynamics (iterable in this order).",
@@ -102,17 +115,11 @@ void bind_model(py::module_& m) {
                              [](const Robot& r) {
                                py::list motors;
                                for (const auto& c : r.description().cables) {
-                                 motors.append(motor_dict(c.motor));
+                                 motors.append(py::cast(c.motor));
                                }
                                return motors;
                              })
-      .def_property_readonly("limits",
-                             [](const Robot& r) {
-                               const Limits& l = r.description().limits;
-                               return py::dict("min_tension"_a = l.min_tension,
-                                               "min_cable_distance"_a = l.min_cable_distance,
-                                               "max_tracking_error"_a = l.max_tracking_error);
-                             })
+      .def_property_readonly("limits", [](const Robot& r) { return r.description().limits; })
       .def_property_readonly("payload_body",
                              [](const Robot& r) { return r.description().payload.body; })
       .def_property_readonly(
@@ -157,7 +164,7 @@ void bind_model(py::module_& m) {
           [](const Robot& r, const RefVec& X, const RefVec& Xd, double payload) {
             ModelEvaluation ev = r.make_workspace();
             r.evaluate(X, Xd, payload, ev);
-            return evaluation_dict(ev);
+            return ev;
           },
           "X"_a, "Xd"_a, "payload"_a = 0.0)
       .def(py::pickle(

@@ -241,6 +241,22 @@ void bind_simulation(py::module_& m) {
       "t"_a, "X"_a, "boundary"_a = "natural");
 
   m.def(
+      "paper_path_defaults",
+      []() {
+        const PaperPathSettings d;
+        // The default middle motion is kFixed (static_assert-free: parse_middle_motion's name).
+        if (d.middle != parse_middle_motion("fixed"))
+          throw std::logic_error("paper_path_defaults: the default middle motion is not 'fixed'");
+        return py::dict(
+            "rotation"_a = d.rotation, "middle"_a = "fixed",
+            "middle_offset"_a =
+                py::make_tuple(d.middle_offset.x(), d.middle_offset.y(), d.middle_offset.z()),
+            "middle_scale"_a = d.middle_scale, "duration"_a = d.duration, "radius"_a = d.radius,
+            "center"_a = py::make_tuple(d.center.x(), d.center.y(), d.center.z()));
+      },
+      "The defaults of the paper's path (C++ PaperPathSettings, the one place they are set).");
+
+  m.def(
       "_paper_path",
       [](const Robot& robot, bool rotation, const std::string& middle,
          const Eigen::Vector3d& middle_offset, double middle_scale, double duration, double radius,

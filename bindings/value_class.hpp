@@ -110,6 +110,21 @@ pybind11::class_<T> bind_value(pybind11::handle scope, const char* name, const c
     std::apply([&](const auto&... f) { (items.append(py::cast(value.*(f.member))), ...); }, fields);
     return py::iter(items);
   });
+  // Readable as a mapping by field name too (`value["field"]`, keys(), _asdict()), so that
+  // code written against the former dicts keeps working.
+  cls.def("keys", [names](const T&) { return names; });
+  cls.def("__getitem__",
+          [class_name = std::string(name)](const py::object& self, const std::string& key) {
+            const py::tuple fields_of = self.attr("_fields");
+            for (const auto& f : fields_of)
+              if (f.cast<std::string>() == key) return self.attr(key.c_str());
+            throw py::key_error(class_name + " has no field '" + key + "'");
+          });
+  cls.def("_asdict", [fields](const T& value) {
+    py::dict d;
+    std::apply([&](const auto&... f) { ((d[f.name] = py::cast(value.*(f.member))), ...); }, fields);
+    return d;
+  });
   const std::string class_name = name;
   cls.def("__repr__", [fields, class_name](const T& value) {
     std::string text = class_name + "(";
@@ -124,8 +139,11 @@ pybind11::class_<T> bind_value(pybind11::handle scope, const char* name, const c
         fields);
     return text + ")";
   });
-  cls.def("__eq__", [fields](const T& a, const py::object& other) {
+  cls.def("__eq__", [fields](const py::object& self, const py::object& other) {
+    // Equal to a dict with the same fields and values too (the former dicts).
+    if (py::isinstance<py::dict>(other)) return self.attr("_asdict")().equal(other);
     if (!py::isinstance<T>(other)) return false;
+    const T& a = self.cast<const T&>();
     const T& b = other.cast<const T&>();
     bool equal = true;
     std::apply(

@@ -28,6 +28,8 @@ from typing import Any, ClassVar, Dict, Optional, Union
 import numpy as np
 import numpy.typing as npt
 
+from cablerobot import _core
+
 __all__ = [
     "SDRE",
     "LQR",
@@ -139,7 +141,7 @@ class Controller:
 class _RiccatiController(Controller):
     Q: WeightLike = None
     R: WeightLike = None
-    gravity_factor_min_height: float = 0.01
+    gravity_factor_min_height: float = _core.DEFAULT_GRAVITY_FACTOR_MIN_HEIGHT
 
     def __post_init__(self) -> None:
         owner = type(self).__name__

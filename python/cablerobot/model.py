@@ -25,7 +25,7 @@ True
 from __future__ import annotations
 
 import os
-from typing import Any, Dict, List, Tuple, Union
+from typing import Any, List, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -203,15 +203,18 @@ class Robot:
         return self._core.cable_routes
 
     @property
-    def motors(self) -> List[Dict[str, float]]:
-        """Motor of every cable: dicts with ``drum_radius`` (m), ``rotor_inertia`` (kg m^2),
-        ``damping`` (N m s/rad), ``stall_torque`` (N m), ``free_speed`` (rad/s)."""
+    def motors(self) -> List["_core.Motor"]:
+        """Motor of every cable (``Motor``: named fields, also readable by name):
+        ``drum_radius`` (m), ``rotor_inertia`` (kg m^2), ``damping`` (N m s/rad),
+        ``stall_torque`` (N m), ``free_speed`` (rad/s); ``torque_limit(speed)`` is its
+        envelope (prefer :meth:`torque_limits` for all motors)."""
         return self._core.motors
 
     @property
-    def limits(self) -> Dict[str, float]:
-        """Limits a run must respect: ``min_tension`` (N), ``min_cable_distance`` (m),
-        ``max_tracking_error`` (m)."""
+    def limits(self) -> "_core.Limits":
+        """The robot file's limits (``Limits``: named fields, also readable by name):
+        ``min_tension`` (N), ``min_cable_distance`` (m), ``max_tracking_error`` (m); the
+        defaults of every :class:`ConstraintSet`."""
         return self._core.limits
 
     @property
@@ -393,7 +396,7 @@ class Robot:
 
     def inverse_dynamics(
         self, X: ArrayLike, Xd: ArrayLike, Xdd: ArrayLike, payload: float = 0.0
-    ) -> Tuple[np.ndarray, np.ndarray]:
+    ) -> "_core.InverseDynamicsResult":
         """Motor torques and cable tensions that produce X'' at (X, X').
 
         T solves ``L^T T = -(M X'' + h + D)``: uniquely when there are as many cables as
@@ -409,10 +412,10 @@ class Robot:
 
         Returns
         -------
-        torques : numpy.ndarray, shape (m,)
-            Motor torques (N m).
-        tensions : numpy.ndarray, shape (m,)
-            Cable tensions (N).
+        InverseDynamicsResult
+            Named fields, in the C++ struct's order (and iterable in it:
+            ``torques, tensions = robot.inverse_dynamics(...)``):
+            ``torques`` (m,) motor torques (N m), ``tensions`` (m,) cable tensions (N).
 
         Raises
         ------
@@ -421,13 +424,12 @@ class Robot:
             message) or the robot has fewer cables than coordinates.
         """
         n = self.num_coordinates
-        torques, tensions = self._core.inverse_dynamics(
+        return self._core.inverse_dynamics(
             _vector("inverse_dynamics", "X", X, n),
             _vector("inverse_dynamics", "Xd", Xd, n),
             _vector("inverse_dynamics", "Xdd", Xdd, n),
             _payload("inverse_dynamics", payload),
         )
-        return torques, tensions
 
     def static_tensions(self, X: ArrayLike, payload: float = 0.0) -> np.ndarray:
         """Cable tensions that hold the robot still at X (``L^T T = -D``).
@@ -487,7 +489,9 @@ class Robot:
             _vector("wrench_condition_number", "X", X, self.num_coordinates)
         )
 
-    def evaluate(self, X: ArrayLike, Xd: ArrayLike, payload: float = 0.0) -> Dict[str, np.ndarray]:
+    def evaluate(
+        self, X: ArrayLike, Xd: ArrayLike, payload: float = 0.0
+    ) -> "_core.ModelEvaluation":
         """Every model quantity at (X, X'), for analyses and tests.
 
         Parameters
@@ -498,9 +502,10 @@ class Robot:
 
         Returns
         -------
-        dict of numpy.ndarray
-            ``lengths`` (m,), ``L`` and ``Ldot`` (m, n), ``M``, ``Mt``, ``Nt`` and
-            ``coriolis`` (n, n) with ``h = coriolis @ Xd``, ``h`` and ``D`` (n,).
+        ModelEvaluation
+            Named fields (also readable by name, ``ev["M"]``): ``lengths`` (m,), ``L`` and
+            ``Ldot`` (m, n), ``M``, ``Mt``, ``Nt`` and ``coriolis`` (n, n) with
+            ``h = coriolis @ Xd``, ``h`` and ``D`` (n,).
         """
         n = self.num_coordinates
         return self._core.evaluate(

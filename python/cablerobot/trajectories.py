@@ -15,14 +15,26 @@ call time.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Tuple, Union
+from typing import Any, Dict, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
 
 from cablerobot import _core
 
-__all__ = ["PaperPath", "paper_path", "SampledTrajectory", "Trajectory", "as_core_trajectory"]
+__all__ = [
+    "PaperPath",
+    "paper_path",
+    "SampledTrajectory",
+    "Trajectory",
+    "as_core_trajectory",
+    "PAPER_PATH_DEFAULTS",
+]
+
+#: The defaults of the paper's path, from the C++ PaperPathSettings (the one place they are
+#: set): rotation, middle, middle_offset, middle_scale, duration, radius, center.
+PAPER_PATH_DEFAULTS: Dict[str, Any] = dict(_core.paper_path_defaults())
+_D = PAPER_PATH_DEFAULTS
 
 
 def _core_robot(robot: Any) -> Any:
@@ -157,13 +169,13 @@ class SampledTrajectory(Trajectory):
 class PaperPath(Trajectory):
     """The paper's path (Eqs. 29-30); see :func:`paper_path`."""
 
-    rotation: bool = False
-    middle: Union[str, SampledTrajectory] = "fixed"
-    middle_offset: Tuple[float, float, float] = (0.0, 0.0, -0.20)
-    middle_scale: float = 1.0
-    duration: float = 20.0
-    radius: float = 0.05
-    center: Tuple[float, float, float] = (0.0, 0.0, -0.45)
+    rotation: bool = _D["rotation"]
+    middle: Union[str, SampledTrajectory] = _D["middle"]
+    middle_offset: Tuple[float, float, float] = _D["middle_offset"]
+    middle_scale: float = _D["middle_scale"]
+    duration: float = _D["duration"]
+    radius: float = _D["radius"]
+    center: Tuple[float, float, float] = _D["center"]
 
     def __post_init__(self) -> None:
         if not isinstance(self.rotation, (bool, np.bool_)):
@@ -228,13 +240,13 @@ class PaperPath(Trajectory):
 
 
 def paper_path(
-    rotation: bool = False,
-    middle: Union[str, SampledTrajectory] = "fixed",
-    middle_offset: Tuple[float, float, float] = (0.0, 0.0, -0.20),
-    middle_scale: float = 1.0,
-    duration: float = 20.0,
-    radius: float = 0.05,
-    center: Tuple[float, float, float] = (0.0, 0.0, -0.45),
+    rotation: bool = _D["rotation"],
+    middle: Union[str, SampledTrajectory] = _D["middle"],
+    middle_offset: Tuple[float, float, float] = _D["middle_offset"],
+    middle_scale: float = _D["middle_scale"],
+    duration: float = _D["duration"],
+    radius: float = _D["radius"],
+    center: Tuple[float, float, float] = _D["center"],
 ) -> PaperPath:
     """The paper's path (Eqs. 29-30) for a single- or dual-stage robot.
 
