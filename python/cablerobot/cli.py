@@ -21,7 +21,7 @@ import math
 import os
 import sys
 import time
-from typing import Any, Optional, Sequence, Tuple
+from typing import Any, Optional, Sequence
 
 import numpy as np
 
@@ -98,13 +98,19 @@ def _jobs(text: str) -> int:
 # --------------------------------------------------------------------------------------
 # Parser
 # --------------------------------------------------------------------------------------
-def _add_robot(p, required=False):
+def _add_robot(p):
     p.add_argument(
         "--robot",
         default="dual_stage",
         metavar="ROBOT",
         help="built-in robot name or robot file (.toml) (default: dual_stage)",
     )
+
+
+def _path_default(name: str):
+    from cablerobot.trajectories import PAPER_PATH_DEFAULTS
+
+    return PAPER_PATH_DEFAULTS[name]
 
 
 def _add_path(p):
@@ -119,7 +125,7 @@ def _add_path(p):
     g.add_argument(
         "--middle",
         choices=("fixed", "follow"),
-        default="fixed",
+        default=_path_default("middle"),
         help="middle platform B fixed, or following C's x,y (dual-stage only)",
     )
     g.add_argument(
@@ -127,20 +133,21 @@ def _add_path(p):
         nargs=3,
         type=_finite,
         metavar=("X", "Y", "Z"),
-        default=(0.0, 0.0, -0.20),
-        help="B's position / offset [m] (default 0 0 -0.20)",
+        default=_path_default("middle_offset"),
+        help="B's position / offset [m] (default %s)"
+        % " ".join(f"{v:g}" for v in _path_default("middle_offset")),
     )
     g.add_argument(
         "--middle-scale",
         type=_finite,
-        default=1.0,
-        help="with --middle follow: B's x,y = scale * C's x,y + offset (default 1)",
+        default=_path_default("middle_scale"),
+        help="with --middle follow: B's x,y = scale * C's x,y + offset (default %(default)g)",
     )
     g.add_argument(
         "--path-duration",
         type=_positive,
-        default=20.0,
-        help="duration of the path [s] (default 20; longer = slower)",
+        default=_path_default("duration"),
+        help="duration of the path [s] (default %(default)g; longer = slower)",
     )
 
 
@@ -337,7 +344,7 @@ def _load_robot(spec: str):
     return cablerobot.load_robot(spec)
 
 
-def _trajectory(args, robot):
+def _trajectory(args):
     import cablerobot
 
     return cablerobot.paper_path(
@@ -398,39 +405,24 @@ def _print_json(obj: dict) -> None:
 # --------------------------------------------------------------------------------------
 # Commands
 # --------------------------------------------------------------------------------------
-def _static_capacity(robot, X: np.ndarray, t_min: float) -> Tuple[float, str]:
-    """Payload [kg] at which the static torques r T first reach the stall torque or a
-    tension falls to T_min at X (statics are affine in the payload), and which limit."""
-    t0 = np.asarray(robot.static_tensions(X, payload=0.0), dtype=float)
-    t1 = np.asarray(robot.static_tensions(X, payload=1.0), dtype=float) - t0
-    best, what = math.inf, "none"
-    for i, (name, motor) in enumerate(zip(robot.cable_names, robot.motors)):
-        if t1[i] > 0:
-            m = (motor["stall_torque"] / motor["drum_radius"] - t0[i]) / t1[i]
-            label = f"stall torque of motor {i} ({name})"
-        elif t1[i] < 0:
-            m = (t0[i] - t_min) / -t1[i]
-            label = f"tension of cable {i} ({name}) at T_min"
-        else:
-            continue
-        if m < best:
-            best, what = m, label
-    return max(best, 0.0), what
-
-
 def _cmd_check(args) -> int:
     robot = _load_robot(args.robot)
     home = np.asarray(robot.home, dtype=float)
     tensions = np.asarray(robot.static_tensions(home, payload=args.payload), dtype=float)
+    from cablerobot.studies import static_capacity_at
+
     radius = np.array([m["drum_radius"] for m in robot.motors])
-    stall = np.array([m["stall_torque"] for m in robot.motors])
+    at_rest = np.zeros(robot.num_coordinates)
+    stall = np.asarray(robot.torque_limits(np.zeros(robot.num_cables)), dtype=float)
     torques = radius * tensions
     t_min = float(robot.limits["min_tension"])
     cond = float(robot.wrench_condition_number(home))
     positive = tensions > t_min
     within = np.abs(torques) <= stall
     feasible = bool(positive.all() and within.all())
-    capacity, capacity_limit = _static_capacity(robot, home, t_min)
+    capacity, capacity_limit = static_capacity_at(robot, home, at_rest, t_min)
+    if math.isnan(capacity):
+        capacity = 0.0
     names = list(robot.cable_names)
     out = {
         "robot": robot.name,
@@ -490,7 +482,7 @@ def _cmd_simulate(args) -> int:
     if args.out is not None and os.path.splitext(args.out)[1].lower() not in (".npz", ".csv"):
         raise UsageError(f"--out must end in .npz or .csv, got {args.out!r}")
     robot = _load_robot(args.robot)
-    trajectory = _trajectory(args, robot)
+    trajectory = _trajectory(args)
     kwargs = _simulation_options(args).kwargs()
     start = time.perf_counter()
     result = cablerobot.simulate(
@@ -584,7 +576,7 @@ def _cmd_dlcc(args) -> int:
             f"({args.max_payload:g} kg)"
         )
     robot = _load_robot(args.robot)
-    trajectory = _trajectory(args, robot)
+    trajectory = _trajectory(args)
     names = args.constraints or CONSTRAINTS
     constraints = ConstraintSet(
         **{n: (n in names) for n in CONSTRAINTS},

@@ -76,8 +76,10 @@ def _draw_envelope(ax, res) -> None:
 
 
 def _envelope(result) -> np.ndarray:
-    """Torque-speed envelope tau_s (1 - |beta'|/omega_0) per sample and motor [N m]."""
-    return np.asarray(result.torque_margin) + np.abs(np.asarray(result.torques))
+    """Torque-speed envelope per sample and motor [N m] (Robot.torque_limits, as recorded)."""
+    from cablerobot.simulation import sample_torque_limits
+
+    return sample_torque_limits(result)
 
 
 def plot_tracking(

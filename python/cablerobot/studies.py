@@ -23,6 +23,7 @@ docs/studies.md.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import math
 import os
@@ -44,6 +45,7 @@ from cablerobot.dlcc import (
     find_dlcc,
     relaxed_result,
 )
+from cablerobot.trajectories import PAPER_PATH_DEFAULTS
 
 __all__ = [
     "STUDIES",
@@ -82,11 +84,11 @@ _ROBOT_LABELS = {"single_stage": "single stage", "dual_stage": "dual stage"}
 class PathSpec:
     """Parameters of :func:`cablerobot.paper_path` (picklable, hashable)."""
 
-    rotation: bool = False
-    middle: str = "fixed"
-    middle_offset: Tuple[float, float, float] = (0.0, 0.0, -0.20)
-    middle_scale: float = 1.0
-    duration: float = 20.0
+    rotation: bool = PAPER_PATH_DEFAULTS["rotation"]
+    middle: str = PAPER_PATH_DEFAULTS["middle"]
+    middle_offset: Tuple[float, float, float] = PAPER_PATH_DEFAULTS["middle_offset"]
+    middle_scale: float = PAPER_PATH_DEFAULTS["middle_scale"]
+    duration: float = PAPER_PATH_DEFAULTS["duration"]
 
     def build(self):
         """The trajectory object."""
@@ -268,13 +270,6 @@ def _fmt(x: float, digits: int = 3) -> str:
     return f"{x:.{digits}g}"
 
 
-def _xy_error_max(result, offset: int) -> Tuple[float, float]:
-    X = np.asarray(result.X)
-    Xd = np.asarray(result.X_desired)
-    e = X[:, offset : offset + 2] - Xd[:, offset : offset + 2]
-    return float(np.abs(e[:, 0]).max()), float(np.abs(e[:, 1]).max())
-
-
 def _run_jobs(
     jobs: Mapping[str, Any], executor=None, on_done: Optional[Callable] = None
 ) -> Dict[str, Any]:
@@ -390,7 +385,7 @@ def _fig07_assemble(s: PaperSettings, out: Mapping[str, Any]) -> StudyResult:
 
 def study_fig07(settings: PaperSettings = PaperSettings(), executor=None) -> StudyResult:
     """Fig. 7: open loop vs LQR vs SDRE under load uncertainty, single and dual stage."""
-    return _fig07_assemble(settings, _run_jobs(_fig07_jobs(settings), executor))
+    return _run_study("fig07", settings, executor)
 
 
 # --------------------------------------------------------------------------------------
@@ -436,7 +431,7 @@ def _fig08_assemble(s: PaperSettings, out: Mapping[str, Any]) -> StudyResult:
 
 def study_fig08(settings: PaperSettings = PaperSettings(), executor=None) -> StudyResult:
     """Fig. 8: motor torques of the dual and single stage robots at 3.4 kg."""
-    return _fig08_assemble(settings, _run_jobs(_fig08_jobs(settings), executor))
+    return _run_study("fig08", settings, executor)
 
 
 # --------------------------------------------------------------------------------------
@@ -518,7 +513,7 @@ def _fig09_assemble(s: PaperSettings, out: Mapping[str, Any]) -> StudyResult:
 
 def study_fig09(settings: PaperSettings = PaperSettings(), executor=None) -> StudyResult:
     """Fig. 9: DOFs, cable lengths and torques with fixed and with varying psi_C."""
-    return _fig09_assemble(settings, _run_jobs(_fig09_jobs(settings), executor))
+    return _run_study("fig09", settings, executor)
 
 
 # --------------------------------------------------------------------------------------
@@ -624,7 +619,7 @@ def _fig10_assemble(s: PaperSettings, out: Mapping[str, Any]) -> StudyResult:
 
 def study_fig10_11(settings: PaperSettings = PaperSettings(), executor=None) -> StudyResult:
     """Figs. 10-11: DLCC of the single and dual stage robots with B fixed."""
-    return _fig10_assemble(settings, _run_jobs(_fig10_jobs(settings), executor))
+    return _run_study("fig10_11", settings, executor)
 
 
 # --------------------------------------------------------------------------------------
@@ -766,34 +761,52 @@ def _sample_path(trajectory, robot, times: np.ndarray):
     return np.atleast_2d(X), np.atleast_2d(Xd)
 
 
-def static_capacity(robot, trajectory, num_samples: int = 201) -> float:
-    """Quasi-static load capacity along a path [kg].
+def static_capacity_at(robot, X, Xd, t_min: float) -> Tuple[float, str]:
+    """Quasi-static load capacity at one state [kg], and which limit sets it.
 
-    At each sample the static tensions are affine in the payload, ``T(m) = T0 + m T1``
+    The static tensions are affine in the payload, ``T(m) = T0 + m T1``
     (``robot.static_tensions``); the motor torque to hold them is ``r T`` and must stay within
-    the torque-speed envelope at the path's motor speed, and tensions must stay above T_min.
-    Returns the largest payload meeting both at every sample (0 if none; nan if a tension is
-    not above T_min without payload). Dynamics and control are ignored: a cheap guide.
+    the torque-speed envelope at the state's motor speeds (``robot.torque_limits``, the model's
+    one definition; at rest the stall torque), and tensions must stay above ``t_min``. Returns
+    ``(capacity, limit)``: the largest payload meeting both (0 if none, ``inf`` if no limit
+    tightens with the payload; nan if a tension is not above ``t_min`` without payload) and a
+    label of the limit reached first.
+    """
+    T0 = np.asarray(robot.static_tensions(X, payload=0.0), dtype=float)
+    T1 = np.asarray(robot.static_tensions(X, payload=1.0), dtype=float) - T0
+    if np.any(T0 <= t_min):
+        return math.nan, "tension below T_min without payload"
+    radius = np.array([mo["drum_radius"] for mo in robot.motors])
+    envelope = np.asarray(robot.torque_limits(robot.motor_speeds(X, Xd)), dtype=float)
+    best, what = math.inf, "none"
+    for i, name in enumerate(robot.cable_names):
+        if T1[i] > 0:
+            m = (envelope[i] / radius[i] - T0[i]) / T1[i]
+            label = f"torque envelope of motor {i} ({name})"
+        elif T1[i] < 0:
+            m = (T0[i] - t_min) / -T1[i]
+            label = f"tension of cable {i} ({name}) at T_min"
+        else:
+            continue
+        if m < best:
+            best, what = m, label
+    return max(best, 0.0), what
+
+
+def static_capacity(robot, trajectory, num_samples: int = 201) -> float:
+    """Quasi-static load capacity along a path [kg]: the smallest :func:`static_capacity_at`
+    over ``num_samples`` samples of the path (0 if none; nan if a tension is not above T_min
+    without payload). Dynamics and control are ignored: a cheap guide.
     """
     times = np.linspace(0.0, float(getattr(trajectory, "duration", 20.0)), num_samples)
     X, Xd = _sample_path(trajectory, robot, times)
     t_min = robot.limits["min_tension"]
-    motors = robot.motors
-    r = np.array([mo["drum_radius"] for mo in motors])
-    tau_s = np.array([mo["stall_torque"] for mo in motors])
-    w0 = np.array([mo["free_speed"] for mo in motors])
     cap = math.inf
     for x, xd in zip(X, Xd):
-        T0 = np.asarray(robot.static_tensions(x, payload=0.0))
-        T1 = np.asarray(robot.static_tensions(x, payload=1.0)) - T0
-        if np.any(T0 <= t_min):
+        at, _ = static_capacity_at(robot, x, xd, t_min)
+        if math.isnan(at):
             return math.nan
-        env = tau_s * (1 - np.abs(np.asarray(robot.motor_speeds(x, xd))) / w0)
-        for i in range(len(T0)):
-            if T1[i] > 0:
-                cap = min(cap, (env[i] / r[i] - T0[i]) / T1[i])
-            elif T1[i] < 0:
-                cap = min(cap, (T0[i] - t_min) / -T1[i])
+        cap = min(cap, at)
     return max(cap, 0.0)
 
 
@@ -934,12 +947,7 @@ def _fig13_assemble(s: PaperSettings, out: Mapping[str, Any], scan) -> StudyResu
 
 def study_fig13_14(settings: PaperSettings = PaperSettings(), executor=None) -> StudyResult:
     """Figs. 13-14: B moving on a circle synchronous with C."""
-    scan = middle_path_scan(settings)
-    middle = settings.moving_middle or scan[1]
-    scan = (scan[0], middle)
-    out = _run_jobs(_fig13_jobs(settings, middle), executor)
-    out.update(_run_jobs(_fig13_jobs_second(settings, middle, out), executor))
-    return _fig13_assemble(settings, out, scan)
+    return _run_study("fig13_14", settings, executor)
 
 
 # --------------------------------------------------------------------------------------
@@ -985,6 +993,58 @@ def _to_json(value):
     return value
 
 
+@dataclass(frozen=True)
+class _Study:
+    """One study of :func:`run_paper`: its context (computed once before any job), its first
+    jobs, optional follow-up jobs that start once the named jobs are done, and how its figures
+    and rows are assembled from the finished jobs. Every function takes the settings and the
+    context explicitly."""
+
+    jobs: Callable[[PaperSettings, Any], Dict[str, Any]]
+    assemble: Callable[[PaperSettings, Mapping[str, Any], Any], StudyResult]
+    follow_up: Optional[
+        Tuple[Tuple[str, ...], Callable[[PaperSettings, Any, Dict[str, Any]], Dict[str, Any]]]
+    ] = None
+    prepare: Callable[[PaperSettings], Any] = lambda s: None
+
+
+def _fig13_context(s: PaperSettings) -> Tuple[Any, Tuple[float, float]]:
+    """The middle-path scan and the middle path used (the scan's best unless set)."""
+    capacity, best = middle_path_scan(s)
+    return capacity, s.moving_middle or best
+
+
+#: The studies of :func:`run_paper`, by key (the keys are :data:`STUDIES`).
+_REGISTRY: Dict[str, _Study] = {
+    "fig07": _Study(lambda s, c: _fig07_jobs(s), lambda s, out, c: _fig07_assemble(s, out)),
+    "fig08": _Study(lambda s, c: _fig08_jobs(s), lambda s, out, c: _fig08_assemble(s, out)),
+    "fig09": _Study(lambda s, c: _fig09_jobs(s), lambda s, out, c: _fig09_assemble(s, out)),
+    "fig10_11": _Study(lambda s, c: _fig10_jobs(s), lambda s, out, c: _fig10_assemble(s, out)),
+    "fig12": _Study(
+        lambda s, c: _fig12_jobs_first(s),
+        lambda s, out, c: _fig12_assemble(s, out),
+        follow_up=(("dlcc/dual_stage/fixed",), lambda s, c, out: _fig12_jobs_second(s, out)),
+    ),
+    "fig13_14": _Study(
+        lambda s, c: _fig13_jobs(s, c[1]),
+        lambda s, out, c: _fig13_assemble(s, out, c),
+        follow_up=(("dlcc/dual_stage/moving",), lambda s, c, out: _fig13_jobs_second(s, c[1], out)),
+        prepare=_fig13_context,
+    ),
+}
+assert tuple(_REGISTRY) == STUDIES
+
+
+def _run_study(key: str, settings: PaperSettings, executor: Any = None) -> StudyResult:
+    """One study of the registry on its own: context, jobs, follow-ups, assembly."""
+    study = _REGISTRY[key]
+    context = study.prepare(settings)
+    out = _run_jobs(study.jobs(settings, context), executor)
+    if study.follow_up is not None:
+        out.update(_run_jobs(study.follow_up[1](settings, context, out), executor))
+    return study.assemble(settings, out, context)
+
+
 def run_paper(
     out_dir,
     settings: PaperSettings = PaperSettings(),
@@ -1019,23 +1079,12 @@ def run_paper(
         raise ValueError(f"run_paper fails: jobs must be an integer >= 1, got {jobs!r}")
     os.makedirs(out_dir, exist_ok=True)
 
-    scan = None
+    studies = {k: _REGISTRY[k] for k in keys}
+    # Each study's context (Figs. 13-14: the middle-path scan) and its first jobs.
+    contexts = {k: study.prepare(settings) for k, study in studies.items()}
     first: Dict[str, Any] = {}
-    if "fig07" in keys:
-        first.update(_fig07_jobs(settings))
-    if "fig08" in keys:
-        first.update(_fig08_jobs(settings))
-    if "fig09" in keys:
-        first.update(_fig09_jobs(settings))
-    if "fig10_11" in keys:
-        first.update(_fig10_jobs(settings))
-    if "fig12" in keys:
-        first.update(_fig12_jobs_first(settings))
-    if "fig13_14" in keys:
-        scan = middle_path_scan(settings)
-        middle = settings.moving_middle or scan[1]
-        scan = (scan[0], middle)
-        first.update(_fig13_jobs(settings, middle))
+    for k, study in studies.items():
+        first.update(study.jobs(settings, contexts[k]))
     # Longest jobs first, so that the threads finish together.
     order = sorted(first, key=lambda k: (not k.startswith("dlcc/"), k))
     first = {k: first[k] for k in order}
@@ -1055,18 +1104,11 @@ def run_paper(
 
     try:
         # Jobs that depend on a finished search start as soon as it is done.
-        follow_ups: List[Tuple[Tuple[str, ...], Callable[[Dict[str, Any]], Dict[str, Any]]]] = []
-        if "fig12" in keys:
-            follow_ups.append(
-                (("dlcc/dual_stage/fixed",), lambda out: _fig12_jobs_second(settings, out))
-            )
-        if "fig13_14" in keys:
-            follow_ups.append(
-                (
-                    ("dlcc/dual_stage/moving",),
-                    lambda out: _fig13_jobs_second(settings, scan[1], out),
-                )
-            )
+        follow_ups: List[Tuple[Tuple[str, ...], Callable[[Dict[str, Any]], Dict[str, Any]]]] = [
+            (study.follow_up[0], functools.partial(study.follow_up[1], settings, contexts[k]))
+            for k, study in studies.items()
+            if study.follow_up is not None
+        ]
 
         def more(out: Dict[str, Any]) -> Dict[str, Any]:
             ready = [f for f in follow_ups if all(k in out for k in f[0])]
@@ -1085,19 +1127,9 @@ def run_paper(
         if bar is not None:
             bar.close()
 
-    results: Dict[str, StudyResult] = {}
-    if "fig07" in keys:
-        results["fig07"] = _fig07_assemble(settings, out)
-    if "fig08" in keys:
-        results["fig08"] = _fig08_assemble(settings, out)
-    if "fig09" in keys:
-        results["fig09"] = _fig09_assemble(settings, out)
-    if "fig10_11" in keys:
-        results["fig10_11"] = _fig10_assemble(settings, out)
-    if "fig12" in keys:
-        results["fig12"] = _fig12_assemble(settings, out)
-    if "fig13_14" in keys:
-        results["fig13_14"] = _fig13_assemble(settings, out, scan)
+    results: Dict[str, StudyResult] = {
+        k: study.assemble(settings, out, contexts[k]) for k, study in studies.items()
+    }
 
     files = []
     for study in results.values():

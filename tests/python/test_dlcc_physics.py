@@ -132,7 +132,14 @@ def test_accuracy_made_tightest_is_binding():
     assert res.margins["accuracy"].excess <= 0
     assert res.accuracy_factor == pytest.approx(1.0, abs=0.05)
     assert res.upper_kg - res.payload_kg <= 0.01
-    # the open loop, without feedback, leaves the band with a far smaller unknown payload
+    # the open loop, without feedback, leaves the band with a far smaller unknown payload;
+    # accuracy only: one closed-loop run per payload (none repeated), early stops kept
+    calls = []
+
+    def counting(*args, **kwargs):
+        calls.append(kwargs)
+        return cablerobot.simulate(*args, **kwargs)
+
     ol = find_dlcc(
         robot,
         cablerobot.paper_path(),
@@ -144,9 +151,15 @@ def test_accuracy_made_tightest_is_binding():
             probe_payload=0.01,
             simulation=RunOptions(duration=2.0, output_dt=0.01),
         ),
+        simulator=counting,
     )
     assert ol.binding.constraint == "accuracy"
     assert 0 < ol.payload_kg < res.payload_kg / 5
+    assert len(calls) == ol.num_runs
+    assert all(c["constraints"] == ConstraintSet.only("accuracy") for c in calls)
+    assert all(c["stop_on_violation"] for c in calls[1:])
+    assert any(s.stopped_early for s in ol.history)
+    assert all(not s.feasible for s in ol.history if s.stopped_early)
 
 
 def test_tension_made_tightest_is_binding():

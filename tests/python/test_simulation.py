@@ -13,6 +13,7 @@ import time
 import cablerobot
 import numpy as np
 import pytest
+from cablerobot.constraints import ConstraintSet, check_constraints
 
 
 @pytest.fixture(scope="module")
@@ -113,6 +114,38 @@ def test_open_loop_with_50_percent_payload_error_leaves_the_band(dual):
     assert stopped.stopped_early
     assert stopped.t[-1] == pytest.approx(result.violation["time"])
     assert stopped.position_error[-1] > 1e-3 >= stopped.position_error[-2]
+
+
+def test_constraints_decide_what_stops_a_run(dual):
+    # The open loop with half the payload unknown leaves the 1 mm band; with only tension
+    # applied it runs to the end, with only accuracy it stops at that band's first crossing,
+    # with a looser e_w later. The reports are the full run's up to there.
+    args = (dual, cablerobot.paper_path(), "open_loop")
+    kw = dict(payload=0.5, model_payload=0.25, duration=1.0, stop_on_violation=True)
+    tension_only = cablerobot.simulate(*args, constraints=ConstraintSet.only("tension"), **kw)
+    assert not tension_only.stopped_early and tension_only.violation is None
+    assert tension_only.t[-1] == pytest.approx(1.0)
+    checks = check_constraints(tension_only, dual, ConstraintSet())
+    first = checks["accuracy"].first_violation_time
+    assert not checks["accuracy"].satisfied and 0 < first < 1.0
+    accuracy = cablerobot.simulate(*args, constraints=ConstraintSet.only("accuracy"), **kw)
+    assert accuracy.stopped_early and accuracy.t[-1] == first
+    assert accuracy.violation["constraint"] == "accuracy"
+    k = len(accuracy.t)
+    assert accuracy.position_error[-1] > 1e-3 >= np.max(accuracy.position_error[:-1])
+    np.testing.assert_array_equal(accuracy.X, tension_only.X[:k])
+    e_w = 0.5 * (1e-3 + tension_only.position_error.max())
+    looser = cablerobot.simulate(
+        *args, constraints=ConstraintSet.only("accuracy", max_tracking_error=e_w), **kw
+    )
+    assert looser.stopped_early and looser.t[-1] > first
+    assert looser.position_error[-1] > e_w >= np.max(looser.position_error[:-1])
+    # the recorded reports are the same as the stored samples evaluated afterwards
+    rec = check_constraints(looser, dual, ConstraintSet(max_tracking_error=e_w))
+    rep = check_constraints(looser, dual, ConstraintSet(max_tracking_error=e_w * (1 + 1e-15)))
+    assert rec["accuracy"].value == rep["accuracy"].value == looser.position_error.max()
+    with pytest.raises(ValueError, match="constraints must be a ConstraintSet"):
+        cablerobot.simulate(*args, constraints="accuracy")
 
 
 def test_rotational_variant_runs(dual, single):
