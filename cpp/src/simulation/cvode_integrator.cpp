@@ -98,8 +98,8 @@ void CvodeIntegrator::restart(double t0, const Eigen::Ref<const Eigen::VectorXd>
     throw std::invalid_argument(options_.context + " fails: initial state has size " +
                                 std::to_string(y0.size()) + ", expected " + std::to_string(n_));
   if (!y0.allFinite() || !std::isfinite(t0))
-    throw std::invalid_argument(options_.context + " fails: the state at t = " + format_number(t0) +
-                                " is not finite");
+    throw std::invalid_argument(options_.context + " fails: the state at t = " +
+                                format_number(t0, kTimeDigits) + " is not finite");
   Eigen::Map<Eigen::VectorXd>(N_VGetArrayPointer(y_vector_), n_) = y0;
   // CVodeReInit zeroes CVODE's counters: keep what they counted so far.
   if (initialised_) {
@@ -116,9 +116,10 @@ const Eigen::VectorXd& CvodeIntegrator::advance(double tout, double tstop) {
   if (!initialised_)
     throw std::logic_error(options_.context + " fails: CvodeIntegrator::advance before restart");
   if (!(tout <= tstop) || !(tout >= t_))
-    throw std::invalid_argument(options_.context + " fails: advance(tout = " + format_number(tout) +
-                                ", tstop = " + format_number(tstop) + ") from t = " +
-                                format_number(t_) + ": expected t <= tout <= tstop");
+    throw std::invalid_argument(
+        options_.context + " fails: advance(tout = " + format_number(tout, kTimeDigits) +
+        ", tstop = " + format_number(tstop, kTimeDigits) +
+        ") from t = " + format_number(t_, kTimeDigits) + ": expected t <= tout <= tstop");
   if (tout == t_) return y_;
   check(CVodeSetStopTime(cvode_, tstop), "CVodeSetStopTime");
   non_finite_rhs_ = false;
@@ -198,10 +199,10 @@ void CvodeIntegrator::fail(int flag, const char* function) const {
   message += (name != nullptr) ? name : std::to_string(flag);
   // CVodeGetReturnFlagName returns a malloc'ed string.
   std::free(name);
-  message += " at t = " + format_number(t_);
+  message += " at t = " + format_number(t_, kTimeDigits);
   if (non_finite_rhs_)
-    message += " (the right-hand side was not finite at t = " + format_number(non_finite_time_) +
-               ": the state diverged)";
+    message += " (the right-hand side was not finite at t = " +
+               format_number(non_finite_time_, kTimeDigits) + ": the state diverged)";
   if (!last_message_.empty()) message += " (CVODE: " + last_message_ + ")";
   throw SimulationError(message);
 }

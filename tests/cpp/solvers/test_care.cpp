@@ -248,13 +248,15 @@ Problem dual_stage_like(double s) {
 
 TEST(CareSolver, SlowlyVaryingSequenceMatchesColdSolves) {
   CareSolver solver;
-  int warm_without_fallback = 0;
   for (int k = 0; k < 40; ++k) {
     const Problem p = dual_stage_like(1e-3 * k);
     const MatrixXd& X = solver.solve(p.A, p.B, p.Q, p.R);
     const CareInfo& info = solver.info();
     EXPECT_EQ(info.warm_start, k > 0);
-    if (k > 0 && !info.fallback) ++warm_without_fallback;
+    // Each step moves A and B by 1e-3 of a unit perturbation: the previous solution is well
+    // inside Newton-Kleinman's region of convergence, so no warm solve may fall back to the
+    // Schur method (whatever the length of the sequence).
+    if (k > 0) EXPECT_FALSE(info.fallback) << "k = " << k;
 
     EXPECT_LE(info.relative_residual, 1e-12);
     const MatrixXd Xc = solve_care(p.A, p.B, p.Q, p.R);
@@ -262,7 +264,6 @@ TEST(CareSolver, SlowlyVaryingSequenceMatchesColdSolves) {
     const MatrixXd K = p.R.llt().solve(p.B.transpose() * X);
     EXPECT_LT((solver.gain() - K).norm(), 1e-10 * K.norm());
   }
-  EXPECT_EQ(warm_without_fallback, 39);
 }
 
 TEST(CareSolver, ReuseSchurOffGivesSameSolution) {
