@@ -189,21 +189,27 @@ void bind_constraints(py::module_& m) {
                              "how far the worst value lies beyond the limit (> 0 violated)");
   m.def(
       "evaluate_constraints",
-      [](const VectorXd& t, const MatrixXd& torque_margin, const VectorXd& position_error,
-         const MatrixXd& tensions, const VectorXd& min_cable_distance,
-         const Eigen::MatrixXi& cable_pair, const Constraints& constraints) {
+      [](const py::object& result, const Constraints& constraints) {
         if (!constraints.max_tracking_error || !constraints.min_tension ||
             !constraints.min_cable_distance)
           throw std::invalid_argument(
               "evaluate_constraints fails: constraints must give all three limits (resolved "
               "against the robot)");
-        const ConstraintReports r =
-            evaluate_constraints(t, torque_margin, position_error, tensions, min_cable_distance,
-                                 cable_pair, constraints, Limits{});
+        // The sample arrays the constraints bound, read from the result's attributes.
+        SimulationResult samples;
+        auto read = [&result](const char* name, auto& array) {
+          array = result.attr(name).cast<std::decay_t<decltype(array)>>();
+        };
+        read("t", samples.t);
+        read("torque_margin", samples.torque_margin);
+        read("position_error", samples.position_error);
+        read("tensions", samples.tensions);
+        read("min_cable_distance", samples.min_cable_distance);
+        read("cable_pair", samples.cable_pair);
+        const ConstraintReports r = evaluate_constraints(samples, constraints, Limits{});
         return std::vector<ConstraintReport>(r.begin(), r.end());
       },
-      "t"_a, "torque_margin"_a, "position_error"_a, "tensions"_a, "min_cable_distance"_a,
-      "cable_pair"_a, "constraints"_a,
+      "result"_a, "constraints"_a,
       "The constraint reports of stored samples (what the recorder keeps during a run).");
 }
 

@@ -35,6 +35,18 @@ void assign(M& member, const pybind11::handle& value) {
   member = value.cast<M>();
 }
 
+/// T() with the fields that `values` names set from it.
+template <class T, class... M>
+T from_dict(const pybind11::dict& values, const std::tuple<Field<T, M>...>& fields) {
+  T value;
+  std::apply(
+      [&](const auto&... f) {
+        ((values.contains(f.name) ? assign(value.*(f.member), values[f.name]) : void()), ...);
+      },
+      fields);
+  return value;
+}
+
 template <class T, class... M>
 std::string field_names(const std::tuple<Field<T, M>...>& fields) {
   std::string names;
@@ -72,25 +84,19 @@ pybind11::class_<T> bind_value(pybind11::handle scope, const char* name, const c
                                const std::tuple<Field<T, M>...>& fields, bool writable = false) {
   namespace py = pybind11;
   py::class_<T> cls(scope, name, doc);
-  cls.def(
-      py::init([fields, name](const py::kwargs& kwargs) {
-        for (const auto& item : kwargs) {
-          const std::string key = py::str(item.first);
-          bool found = false;
-          std::apply([&](const auto&... f) { ((found = found || key == f.name), ...); }, fields);
-          if (!found)
-            throw std::invalid_argument(std::string(name) + " fails: unknown field '" + key +
-                                        "', expected one of " + field_names(fields));
-        }
-        T value;
-        std::apply(
-            [&](const auto&... f) {
-              ((kwargs.contains(f.name) ? assign(value.*(f.member), kwargs[f.name]) : void()), ...);
-            },
-            fields);
-        return value;
-      }),
-      "Keyword arguments set the fields by name; the others keep their defaults.");
+  cls.def(py::init([fields, name](const py::kwargs& kwargs) {
+            for (const auto& item : kwargs) {
+              const std::string key = py::str(item.first);
+              bool found = false;
+              std::apply([&](const auto&... f) { ((found = found || key == f.name), ...); },
+                         fields);
+              if (!found)
+                throw std::invalid_argument(std::string(name) + " fails: unknown field '" + key +
+                                            "', expected one of " + field_names(fields));
+            }
+            return from_dict<T>(kwargs, fields);
+          }),
+          "Keyword arguments set the fields by name; the others keep their defaults.");
   std::apply(
       [&](const auto&... f) {
         if (writable) {
@@ -152,22 +158,8 @@ pybind11::class_<T> bind_value(pybind11::handle scope, const char* name, const c
     return equal;
   });
   cls.attr("__hash__") = py::none();
-  cls.def(py::pickle(
-      [fields](const T& value) {
-        py::dict state;
-        std::apply([&](const auto&... f) { ((state[f.name] = py::cast(value.*(f.member))), ...); },
-                   fields);
-        return state;
-      },
-      [fields, class_name](const py::dict& state) {
-        T value;
-        std::apply(
-            [&](const auto&... f) {
-              ((state.contains(f.name) ? assign(value.*(f.member), state[f.name]) : void()), ...);
-            },
-            fields);
-        return value;
-      }));
+  cls.def(py::pickle([](const py::object& self) { return self.attr("_asdict")(); },
+                     [fields](const py::dict& state) { return from_dict<T>(state, fields); }));
   return cls;
 }
 

@@ -57,19 +57,22 @@ def value_classes() -> List[Any]:
 
 
 def stubs() -> str:
-    """The stub block of every value class."""
-    lines = [BEGIN]
+    """The stub block of every value class (their common members in one base)."""
+    lines = [
+        BEGIN,
+        "class _ValueClass:",
+        "    _fields: Tuple[str, ...]",
+        "    def __init__(self, **fields: Any) -> None: ...",
+        "    def __iter__(self) -> Iterator[Any]: ...",
+        "    def __getitem__(self, name: str) -> Any: ...",
+        "    def keys(self) -> Tuple[str, ...]: ...",
+        "    def _asdict(self) -> Dict[str, Any]: ...",
+    ]
     for cls in value_classes():
         default = cls()
-        lines.append(f"class {cls.__name__}:")
-        lines.append("    _fields: Tuple[str, ...]")
-        lines.append("    def __init__(self, **fields: Any) -> None: ...")
+        lines.append(f"class {cls.__name__}(_ValueClass):")
         for name in cls._fields:
             lines.append(f"    {name}: {_type_name(name, getattr(default, name))}")
-        lines.append("    def __iter__(self) -> Iterator[Any]: ...")
-        lines.append("    def __getitem__(self, name: str) -> Any: ...")
-        lines.append("    def keys(self) -> Tuple[str, ...]: ...")
-        lines.append("    def _asdict(self) -> Dict[str, Any]: ...")
         lines.extend(_EXTRA.get(cls.__name__, []))
     lines.append(END)
     return "\n".join(lines) + "\n"

@@ -266,17 +266,7 @@ def constraint_reports(result: Any, robot: Any, constraints: ConstraintSet) -> T
         if rep.constraint.name in LIMIT_OF
     ):
         return recorded
-    return tuple(
-        _core.evaluate_constraints(
-            np.asarray(result.t, dtype=float),
-            np.asarray(result.torque_margin, dtype=float),
-            np.asarray(result.position_error, dtype=float),
-            np.asarray(result.tensions, dtype=float),
-            np.asarray(result.min_cable_distance, dtype=float),
-            np.asarray(result.cable_pair, dtype=np.int32),
-            constraints.to_core(robot),
-        )
-    )
+    return tuple(_core.evaluate_constraints(result, constraints.to_core(robot)))
 
 
 def check_constraints(

@@ -5,58 +5,36 @@
 #include <stdexcept>
 
 #include "cablerobot/model/format.hpp"
+#include "cablerobot/simulation/simulator.hpp"
 
 namespace cablerobot {
 
-std::string to_string(Constraint constraint) {
-  switch (constraint) {
-    case Constraint::kTorque:
-      return "torque";
-    case Constraint::kAccuracy:
-      return "accuracy";
-    case Constraint::kTension:
-      return "tension";
-    case Constraint::kInterference:
-      return "interference";
-  }
-  return "unknown";
-}
+namespace {
 
-std::string limit_name(Constraint constraint) {
-  switch (constraint) {
-    case Constraint::kTorque:
-      return "torque_envelope";
-    case Constraint::kAccuracy:
-      return "max_tracking_error";
-    case Constraint::kTension:
-      return "min_tension";
-    case Constraint::kInterference:
-      return "min_cable_distance";
-  }
-  return "unknown";
-}
+// Names in kAllConstraints order.
+constexpr const char* kNames[kNumConstraints] = {"torque", "accuracy", "tension", "interference"};
+constexpr const char* kLimitNames[kNumConstraints] = {"torque_envelope", "max_tracking_error",
+                                                      "min_tension", "min_cable_distance"};
+
+int index_of(Constraint constraint) { return static_cast<int>(constraint); }
+
+}  // namespace
+
+std::string to_string(Constraint constraint) { return kNames[index_of(constraint)]; }
+
+std::string limit_name(Constraint constraint) { return kLimitNames[index_of(constraint)]; }
 
 Constraint parse_constraint(const std::string& name) {
   for (Constraint c : kAllConstraints)
     if (to_string(c) == name) return c;
   throw std::invalid_argument(
-      "parse_constraint fails: expected 'torque', 'accuracy', 'tension' "
-      "or 'interference', got '" +
+      "parse_constraint fails: expected 'torque', 'accuracy', 'tension' or 'interference', got '" +
       name + "'");
 }
 
 bool Constraints::is_active(Constraint constraint) const {
-  switch (constraint) {
-    case Constraint::kTorque:
-      return torque;
-    case Constraint::kAccuracy:
-      return accuracy;
-    case Constraint::kTension:
-      return tension;
-    case Constraint::kInterference:
-      return interference;
-  }
-  return false;
+  const bool active[kNumConstraints] = {torque, accuracy, tension, interference};
+  return active[index_of(constraint)];
 }
 
 Limits Constraints::resolve(const Limits& robot) const {
@@ -137,39 +115,31 @@ void ConstraintMonitor::finish() {
   for (ConstraintReport& r : reports_) r.margin.conservativeResize(rows_);
 }
 
-ConstraintReports evaluate_constraints(const Eigen::Ref<const Eigen::VectorXd>& t,
-                                       const Eigen::Ref<const Eigen::MatrixXd>& torque_margin,
-                                       const Eigen::Ref<const Eigen::VectorXd>& position_error,
-                                       const Eigen::Ref<const Eigen::MatrixXd>& tensions,
-                                       const Eigen::Ref<const Eigen::VectorXd>& min_cable_distance,
-                                       const Eigen::Ref<const Eigen::MatrixXi>& cable_pair,
+ConstraintReports evaluate_constraints(const SimulationResult& samples,
                                        const Constraints& constraints, const Limits& robot_limits) {
-  const Eigen::Index N = t.size();
-  auto require_rows = [N](const char* name, Eigen::Index rows) {
-    if (rows != N)
-      throw std::invalid_argument(std::string("evaluate_constraints fails: ") + name + " has " +
-                                  std::to_string(rows) + " rows, t has " + std::to_string(N));
-  };
-  require_rows("torque_margin", torque_margin.rows());
-  require_rows("position_error", position_error.size());
-  require_rows("tensions", tensions.rows());
-  require_rows("min_cable_distance", min_cable_distance.size());
-  require_rows("cable_pair", cable_pair.rows());
+  const SimulationResult& r = samples;
+  const Eigen::Index N = r.t.size();
   if (N == 0) throw std::invalid_argument("evaluate_constraints fails: no samples");
-  if (torque_margin.cols() == 0 || tensions.cols() == 0 || cable_pair.cols() != 2)
+  const Eigen::Index rows[] = {r.torque_margin.rows(), r.position_error.size(), r.tensions.rows(),
+                               r.min_cable_distance.size(), r.cable_pair.rows()};
+  for (Eigen::Index k : rows)
+    if (k != N)
+      throw std::invalid_argument("evaluate_constraints fails: an array has " + std::to_string(k) +
+                                  " rows, t has " + std::to_string(N));
+  if (r.torque_margin.cols() == 0 || r.tensions.cols() == 0 || r.cable_pair.cols() != 2)
     throw std::invalid_argument(
         "evaluate_constraints fails: torque_margin and tensions need a column per motor, "
         "cable_pair two columns");
   ConstraintMonitor monitor(constraints, robot_limits, static_cast<int>(N));
   for (Eigen::Index k = 0; k < N; ++k) {
     ConstraintSample s;
-    s.time = t(k);
-    s.torque_margin = torque_margin.row(k).minCoeff(&s.motor);
-    s.position_error = position_error(k);
-    s.tension = tensions.row(k).minCoeff(&s.cable);
-    s.cable_distance = min_cable_distance(k);
-    s.cable_a = cable_pair(k, 0);
-    s.cable_b = cable_pair(k, 1);
+    s.time = r.t(k);
+    s.torque_margin = r.torque_margin.row(k).minCoeff(&s.motor);
+    s.position_error = r.position_error(k);
+    s.tension = r.tensions.row(k).minCoeff(&s.cable);
+    s.cable_distance = r.min_cable_distance(k);
+    s.cable_a = r.cable_pair(k, 0);
+    s.cable_b = r.cable_pair(k, 1);
     monitor.add(static_cast<int>(k), s);
   }
   monitor.finish();

@@ -21,17 +21,14 @@ using Eigen::VectorXd;
 // Open loop with an exact model on the paper's path: fast and deterministic.
 SimulationResult run(const Robot& robot, const Constraints& constraints, bool stop,
                      double duration = 1.0) {
-  const TrajectoryPtr path = make_paper_path(robot, PaperPathSettings{});
-  ControllerSettings c;
-  c.type = ControllerType::kOpenLoop;
-  c.model_payload = 0.5;
   SimulationSettings s;
-  s.payload = 0.5;
+  s.payload = 0.5;  // the model's payload too: an exact model
   s.duration = duration;
   s.output_dt = 2e-3;
   s.constraints = constraints;
   s.stop_on_violation = stop;
-  return simulate(robot, *path, c, s);
+  return simulate(robot, *make_paper_path(robot, PaperPathSettings{}),
+                  ControllerSettings{ControllerType::kOpenLoop, s.payload}, s);
 }
 
 // Only `active` applies; the other three have limits broken from the first samples on.
@@ -56,33 +53,17 @@ const ConstraintReport& report(const SimulationResult& r, Constraint c) {
 void expect_matches_samples(const SimulationResult& r, const ConstraintReport& rep) {
   const Eigen::Index N = r.t.size();
   ASSERT_EQ(rep.margin.size(), N);
-  VectorXd value(N);
-  for (Eigen::Index k = 0; k < N; ++k) {
-    switch (rep.constraint) {
-      case Constraint::kTorque:
-        value(k) = r.torque_margin.row(k).minCoeff();
-        break;
-      case Constraint::kAccuracy:
-        value(k) = r.position_error(k);
-        break;
-      case Constraint::kTension:
-        value(k) = r.tensions.row(k).minCoeff();
-        break;
-      case Constraint::kInterference:
-        value(k) = r.min_cable_distance(k);
-        break;
-    }
-  }
+  // The bounded quantity of each sample, in kAllConstraints order.
+  const VectorXd values[kNumConstraints] = {r.torque_margin.rowwise().minCoeff(), r.position_error,
+                                            r.tensions.rowwise().minCoeff(), r.min_cable_distance};
+  const VectorXd& value = values[static_cast<int>(rep.constraint)];
   const bool upper = rep.constraint == Constraint::kAccuracy;
   const VectorXd margin = upper ? VectorXd((rep.limit - value.array()).matrix())
                                 : VectorXd((value.array() - rep.limit).matrix());
   EXPECT_EQ((margin - rep.margin).cwiseAbs().maxCoeff(), 0.0) << to_string(rep.constraint);
   Eigen::Index worst = 0;
-  if (upper) {
-    value.maxCoeff(&worst);
-  } else {
-    value.minCoeff(&worst);
-  }
+  if (upper) value.maxCoeff(&worst);
+  if (!upper) value.minCoeff(&worst);
   EXPECT_EQ(rep.worst.value, value(worst));
   EXPECT_EQ(rep.worst.time, r.t(worst));
   Eigen::Index first = 0;
@@ -133,10 +114,15 @@ void expect_stops_at_first_violation_of(const Robot& robot, Constraint active,
   // The same run up to there: the same samples and the same reports as the full run's
   // samples up to that one evaluated afterwards.
   EXPECT_EQ((stopped.X - full.X.topRows(rows)).cwiseAbs().maxCoeff(), 0.0);
-  const ConstraintReports prefix = evaluate_constraints(
-      full.t.head(rows), full.torque_margin.topRows(rows), full.position_error.head(rows),
-      full.tensions.topRows(rows), full.min_cable_distance.head(rows),
-      full.cable_pair.topRows(rows), constraints, robot.description().limits);
+  SimulationResult head;
+  head.t = full.t.head(rows);
+  head.torque_margin = full.torque_margin.topRows(rows);
+  head.position_error = full.position_error.head(rows);
+  head.tensions = full.tensions.topRows(rows);
+  head.min_cable_distance = full.min_cable_distance.head(rows);
+  head.cable_pair = full.cable_pair.topRows(rows);
+  const ConstraintReports prefix =
+      evaluate_constraints(head, constraints, robot.description().limits);
   for (int k = 0; k < kNumConstraints; ++k) {
     const ConstraintReport& a = stopped.constraints[k];
     const ConstraintReport& b = prefix[k];

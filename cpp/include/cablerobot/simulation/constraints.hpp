@@ -115,14 +115,12 @@ class ConstraintMonitor {
   int rows_ = 0;
 };
 
-/// The reports of stored samples (N rows): what the recorder would have kept.
-/// @throws std::invalid_argument if the sizes disagree.
-ConstraintReports evaluate_constraints(const Eigen::Ref<const Eigen::VectorXd>& t,
-                                       const Eigen::Ref<const Eigen::MatrixXd>& torque_margin,
-                                       const Eigen::Ref<const Eigen::VectorXd>& position_error,
-                                       const Eigen::Ref<const Eigen::MatrixXd>& tensions,
-                                       const Eigen::Ref<const Eigen::VectorXd>& min_cable_distance,
-                                       const Eigen::Ref<const Eigen::MatrixXi>& cable_pair,
+struct SimulationResult;
+
+/// The reports of stored samples (the N rows of t, torque_margin, position_error, tensions,
+/// min_cable_distance and cable_pair of `samples`): what the recorder would have kept.
+/// @throws std::invalid_argument if the sizes disagree or there is no sample.
+ConstraintReports evaluate_constraints(const SimulationResult& samples,
                                        const Constraints& constraints, const Limits& robot_limits);
 
 }  // namespace cablerobot
