@@ -565,35 +565,31 @@ class _SearchBar:
 def _cmd_dlcc(args) -> int:
     from cablerobot.dlcc import CONSTRAINTS, ConstraintSet, DLCCSettings, find_dlcc
 
-    if args.probe_payload > args.max_payload:
-        raise UsageError(
-            f"--probe-payload ({args.probe_payload:g} kg) must not exceed "
-            f"--max-payload ({args.max_payload:g} kg)"
+    names = args.constraints or CONSTRAINTS
+    model_payload = 0.0 if args.unknown_payload else args.model_payload
+    try:
+        settings = DLCCSettings(
+            constraints=ConstraintSet(
+                **{n: (n in names) for n in CONSTRAINTS},
+                max_tracking_error=args.max_error,
+                min_tension=args.min_tension,
+                min_cable_distance=args.min_distance,
+            ),
+            model_payload=model_payload,
+            tolerance=args.tolerance,
+            max_payload=args.max_payload,
+            probe_payload=args.probe_payload,
+            stop_on_violation=not args.full_runs,
+            simulation=_simulation_options(args),
         )
-    if args.tolerance >= args.max_payload:
-        raise UsageError(
-            f"--tolerance ({args.tolerance:g} kg) must be below --max-payload "
-            f"({args.max_payload:g} kg)"
-        )
+    except ValueError as error:
+        # The settings' own checks (one definition), reported with the options' names.
+        text = str(error).replace("DLCCSettings fails: ", "")
+        for name in ("probe_payload", "max_payload", "tolerance"):
+            text = text.replace(name, "--" + name.replace("_", "-"))
+        raise UsageError(text) from None
     robot = _load_robot(args.robot)
     trajectory = _trajectory(args)
-    names = args.constraints or CONSTRAINTS
-    constraints = ConstraintSet(
-        **{n: (n in names) for n in CONSTRAINTS},
-        max_tracking_error=args.max_error,
-        min_tension=args.min_tension,
-        min_cable_distance=args.min_distance,
-    )
-    model_payload = 0.0 if args.unknown_payload else args.model_payload
-    settings = DLCCSettings(
-        constraints=constraints,
-        model_payload=model_payload,
-        tolerance=args.tolerance,
-        max_payload=args.max_payload,
-        probe_payload=args.probe_payload,
-        stop_on_violation=not args.full_runs,
-        simulation=_simulation_options(args),
-    )
     bar = _SearchBar(_progress_enabled(args), f"DLCC {robot.name}")
     try:
         result = find_dlcc(robot, trajectory, args.controller, settings, progress=bar)
