@@ -1,5 +1,5 @@
 # Type stub of the private C++ module cablerobot._core (each layer adds its entries).
-from typing import Any, Dict, Iterator, List, Optional, Tuple
+from typing import Any, ClassVar, Dict, Iterator, List, Optional, Tuple
 
 import numpy as np
 import numpy.typing as npt
@@ -40,6 +40,8 @@ class Robot:
     def cable_names(self) -> List[str]: ...
     @property
     def cable_routes(self) -> List[List[str]]: ...
+    @property
+    def cable_route_bodies(self) -> List[List[int]]: ...
     @property
     def motors(self) -> List[Motor]: ...
     @property
@@ -93,15 +95,21 @@ class CareFallback:
     def value(self) -> int: ...
 
 class CareOptions:
+    fields: ClassVar[Tuple[str, ...]]
     def __init__(
         self,
+        *,
         tolerance: float = ...,
         max_iterations: int = ...,
         max_refinements: int = ...,
         balance: bool = ...,
         reuse_schur: bool = ...,
         extrapolate: bool = ...,
+        estimate_accuracy: bool = ...,
+        accuracy_threshold: float = ...,
+        keep_previous_on_failure: bool = ...,
     ) -> None: ...
+    def _asdict(self) -> Dict[str, Any]: ...
     @property
     def tolerance(self) -> float: ...
     @property
@@ -114,8 +122,17 @@ class CareOptions:
     def reuse_schur(self) -> bool: ...
     @property
     def extrapolate(self) -> bool: ...
+    @property
+    def estimate_accuracy(self) -> bool: ...
+    @property
+    def accuracy_threshold(self) -> float: ...
+    @property
+    def keep_previous_on_failure(self) -> bool: ...
 
 class CareInfo:
+    fields: ClassVar[Tuple[str, ...]]
+    def __init__(self, **fields: Any) -> None: ...
+    def _asdict(self) -> Dict[str, Any]: ...
     @property
     def relative_residual(self) -> float: ...
     @property
@@ -148,6 +165,14 @@ class CareInfo:
     def asymmetry(self) -> float: ...
     @property
     def balance_spread(self) -> float: ...
+    @property
+    def condition_estimate(self) -> float: ...
+    @property
+    def forward_error_bound(self) -> float: ...
+    @property
+    def accuracy_limited(self) -> bool: ...
+    @property
+    def kept_previous(self) -> bool: ...
 
 def solve_care(
     A: npt.ArrayLike,
@@ -155,6 +180,8 @@ def solve_care(
     Q: npt.ArrayLike,
     R: npt.ArrayLike,
     options: CareOptions = ...,
+    E: Optional[npt.ArrayLike] = ...,
+    S: Optional[npt.ArrayLike] = ...,
 ) -> Tuple[np.ndarray, CareInfo]: ...
 
 class CareSolver:
@@ -210,6 +237,13 @@ def _paper_path(
 ) -> Trajectory: ...
 def _simulate(
     robot: Robot, trajectory: Trajectory, controller: Dict[str, Any], settings: Dict[str, Any]
+) -> Dict[str, Any]: ...
+def _simulate_with_model(
+    plant: Robot,
+    model: Robot,
+    trajectory: Trajectory,
+    controller: Dict[str, Any],
+    settings: Dict[str, Any],
 ) -> Dict[str, Any]: ...
 def sdre_matrices(
     robot: Robot, x: npt.ArrayLike, payload: float = ..., gravity_factor_min_height: float = ...
@@ -296,3 +330,74 @@ class WorstSample(_ValueClass):
     index2: int
 
 # --- end of value classes ---
+
+class CableContact:
+    @property
+    def distance(self) -> float: ...
+    @property
+    def cable_a(self) -> int: ...
+    @property
+    def cable_b(self) -> int: ...
+    @property
+    def segment_a(self) -> int: ...
+    @property
+    def segment_b(self) -> int: ...
+    @property
+    def point_a(self) -> np.ndarray: ...
+    @property
+    def point_b(self) -> np.ndarray: ...
+
+def cable_contacts(robot: Robot, X: npt.ArrayLike, max_distance: float) -> List[CableContact]: ...
+
+# ---- capacity along a path (bindings/capacity.cpp) -------------------------------------
+class CapacityBinding:
+    constraint: str
+    index: int
+    time: float
+    side: int
+    value_at_zero: float
+    slope: float
+    limit: float
+
+class PathCapacity:
+    status: str
+    payload: float
+    binding: CapacityBinding
+    binding_bound: float
+    samples: int
+    samples_evaluated: int
+    min_cable_distance: float
+    min_cable_distance_time: float
+    cable_a: int
+    cable_b: int
+    min_cable_distance_limit: float
+    min_tension_limit: float
+    max_speed_ratio: float
+    min_lengths: np.ndarray
+    max_lengths: np.ndarray
+    interference_ok: bool
+    t: np.ndarray
+    torque_margin: np.ndarray
+    tension_margin: np.ndarray
+    torque0: np.ndarray
+    torque_slope: np.ndarray
+    tension0: np.ndarray
+    tension_slope: np.ndarray
+    envelope: np.ndarray
+    cable_distance: np.ndarray
+
+def _path_capacity(
+    robot: Robot,
+    trajectory: Trajectory,
+    sample_dt: float,
+    duration: float,
+    stride: int,
+    refine_fraction: float,
+    binding_tolerance: float,
+    torque: bool,
+    tension: bool,
+    min_tension: float,
+    min_cable_distance: float,
+    record_margins: bool,
+) -> PathCapacity: ...
+def _capacity_sample_times(duration: float, dt: float) -> np.ndarray: ...

@@ -6,6 +6,8 @@
     cablerobot dlcc [--robot R] [--controller C] [--unknown-payload | --model-payload KG]
                     [--constraints LIST] [--max-error M] [--tolerance KG] ... [--json] [--quiet]
     cablerobot paper --out DIR [--jobs N] [--only STUDY,...] [--quiet]
+    cablerobot show ROBOT [--pose BODY=x,y,z[,psi,theta,phi]] [--payload KG] --out FILE.png|FILE.html
+    cablerobot animate RUN.npz|RUN.csv [--robot R] --out FILE.mp4|FILE.gif|FILE.html [--fps F]
 
 Without options ``simulate`` and ``dlcc`` use the paper's section 7 path (C on the 5 cm
 circle at z = -0.45 m, 20 s) with the middle platform B fixed 0.20 m below A, and SDRE.
@@ -142,6 +144,13 @@ def _add_path(p):
         type=_finite,
         default=_path_default("middle_scale"),
         help="with --middle follow: B's x,y = scale * C's x,y + offset (default %(default)g)",
+    )
+    g.add_argument(
+        "--middle-file",
+        default=None,
+        metavar="CSV",
+        help="B's path from a CSV file (rows t, x, y, z, psi, theta, phi; e.g. the "
+        "middle_path.csv of cablerobot optimize middle-path); replaces --middle",
     )
     g.add_argument(
         "--path-duration",
@@ -328,6 +337,18 @@ def build_parser() -> argparse.ArgumentParser:
         help="tolerance of the DLCC searches [kg] (default 0.01)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    from cablerobot.viz_commands import add_animate_parser, add_show_parser
+
+    add_show_parser(sub, _non_negative)
+    add_animate_parser(sub, _positive)
+
+    from cablerobot.optimize_cli import add_parser as add_optimize_parser
+
+    add_optimize_parser(sub)  # cablerobot optimize middle-path / design (optimize_cli.py)
+    from cablerobot.study.cli import register as register_study
+
+    register_study(sub)
     return parser
 
 
@@ -347,6 +368,14 @@ def _load_robot(spec: str):
 def _trajectory(args):
     import cablerobot
 
+    if getattr(args, "middle_file", None):
+        from cablerobot.optimize import read_middle_csv
+
+        return cablerobot.paper_path(
+            rotation=args.rotation,
+            middle=read_middle_csv(args.middle_file),
+            duration=args.path_duration,
+        )
     return cablerobot.paper_path(
         rotation=args.rotation,
         middle=args.middle,
@@ -374,7 +403,7 @@ def _path_dict(args) -> dict:
     return {
         "name": "paper_path",
         "rotation": args.rotation,
-        "middle": args.middle,
+        "middle": args.middle if not getattr(args, "middle_file", None) else args.middle_file,
         "middle_offset": list(args.middle_offset),
         "middle_scale": args.middle_scale,
         "duration": args.path_duration,
@@ -636,7 +665,40 @@ def _cmd_paper(args) -> int:
     return 0
 
 
-_COMMANDS = {"check": _cmd_check, "simulate": _cmd_simulate, "dlcc": _cmd_dlcc, "paper": _cmd_paper}
+def _cmd_show(args) -> int:
+    from cablerobot.viz_commands import show_command
+
+    return show_command(args)
+
+
+def _cmd_animate(args) -> int:
+    from cablerobot.viz_commands import animate_command
+
+    return animate_command(args)
+
+
+def _cmd_optimize(args: argparse.Namespace) -> int:
+    from cablerobot.optimize_cli import run
+
+    return run(args)
+
+
+def _cmd_study(args) -> int:
+    from cablerobot.study.cli import main as study_main
+
+    return study_main(args)
+
+
+_COMMANDS = {
+    "check": _cmd_check,
+    "simulate": _cmd_simulate,
+    "dlcc": _cmd_dlcc,
+    "paper": _cmd_paper,
+    "show": _cmd_show,
+    "animate": _cmd_animate,
+    "optimize": _cmd_optimize,
+    "study": _cmd_study,
+}
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
