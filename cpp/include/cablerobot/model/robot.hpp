@@ -40,8 +40,8 @@ using OutVec = Eigen::Ref<Eigen::VectorXd>;
 
 /// Tensions and motor torques from inverse dynamics.
 struct InverseDynamicsResult {
-  VectorXd tensions;     ///< T [N], m
   VectorXd torques;      ///< tau [N m], m
+  VectorXd tensions;     ///< T [N], m
   TensionStatus status;  ///< whether T respects the bounds; if not, which bound it breaks
 };
 
