@@ -7,6 +7,7 @@ GIL released, and bad input."""
 from __future__ import annotations
 
 import pickle
+import sys
 import threading
 import time
 
@@ -50,8 +51,9 @@ def test_sdre_keeps_the_error_under_a_millimetre_on_the_whole_path(dual):
     assert result.violation is None
     assert result.gain_update_time_us["count"] == 20000
     assert result.feedback_time_us["count"] > 20000
-    for key in ("median", "p99", "max"):
-        assert result.gain_update_time_us[key] > 0
+    # Consistency of the statistics only: no test asserts on how long anything takes.
+    stats = result.gain_update_time_us
+    assert 0 <= stats["median"] <= stats["p99"] <= stats["max"]
     print(
         f"\nSDRE, payload known: max error {worst['value'] * 1e3:.4f} mm at {worst['time']:.2f} s; "
         f"wall {result.wall_time_s:.2f} s; gain update median "
@@ -232,25 +234,82 @@ def test_result_files_and_pickling(dual, tmp_path):
     assert result.settings["controller"] == "lqr" and result.settings["payload"] == 0.2
 
 
-def test_the_gil_is_released_during_a_run(dual):
-    done = threading.Event()
+def test_the_gil_is_released_during_a_run(dual, monkeypatch):
+    """Another Python thread makes progress while the C++ run is in flight.
 
-    def run():
-        cablerobot.simulate(dual, cablerobot.paper_path(), "sdre", payload=0.5, duration=0.3)
-        done.set()
+    No wall-time threshold: with a switch interval of an hour the interpreter never takes the
+    GIL from a thread by force, so the ticker can only run when a thread gives the GIL up.
+    The count of its ticks is read just before and just after the C++ call (inside a wrapper
+    of the binding, with no blocking call in between); ticks that fall between those two
+    reads happened while C++ ran without the GIL. With the GIL held through the run there
+    would be none, on any machine, however fast or loaded."""
+    import cablerobot.simulation as simulation_module
 
-    worker = threading.Thread(target=run)
-    start = time.perf_counter()
-    worker.start()
-    ticks = 0
-    while not done.is_set():
-        ticks += 1
-        time.sleep(0.001)
-    worker.join()
-    elapsed = time.perf_counter() - start
-    # With the GIL held this loop could not run while C++ works.
-    assert elapsed > 0.02
-    assert ticks > 10
+    ticks: list = []
+    stop = threading.Event()
+
+    def ticker():
+        while not stop.is_set():
+            ticks.append(time.monotonic())
+            time.sleep(0.0002)  # gives the GIL up
+
+    original = simulation_module._core._simulate
+    in_flight: list = []
+
+    def wrapped(*args):
+        before = len(ticks)
+        raw = original(*args)
+        in_flight.append(len(ticks) - before)
+        return raw
+
+    monkeypatch.setattr(simulation_module._core, "_simulate", wrapped)
+    trajectory = cablerobot.paper_path()
+    old_interval = sys.getswitchinterval()
+    sys.setswitchinterval(3600.0)
+    worker = threading.Thread(target=ticker)
+    try:
+        worker.start()
+        while not ticks:
+            time.sleep(0.001)
+        # Several runs, so that a ticker thread the OS does not schedule for one whole run
+        # (a loaded machine) cannot fail the test; one run with progress proves the release.
+        for _ in range(10):
+            cablerobot.simulate(dual, trajectory, "sdre", payload=0.5, duration=0.05)
+            if in_flight[-1] > 0:
+                break
+    finally:
+        stop.set()
+        sys.setswitchinterval(old_interval)
+        worker.join()
+    assert max(in_flight) > 0, in_flight
+
+
+def test_the_gil_test_sees_a_held_gil(monkeypatch):
+    """The check above can fail: work that keeps the GIL (a pure Python loop) lets the ticker
+    make no progress at all under the same switch interval."""
+    ticks: list = []
+    stop = threading.Event()
+
+    def ticker():
+        while not stop.is_set():
+            ticks.append(1)
+            time.sleep(0.0002)
+
+    old_interval = sys.getswitchinterval()
+    sys.setswitchinterval(3600.0)
+    worker = threading.Thread(target=ticker)
+    try:
+        worker.start()
+        while not ticks:
+            time.sleep(0.001)
+        before = len(ticks)
+        sum(i * i for i in range(300_000))
+        during = len(ticks) - before
+    finally:
+        stop.set()
+        sys.setswitchinterval(old_interval)
+        worker.join()
+    assert during == 0
 
 
 def test_bad_arguments_raise_value_error(dual, single):

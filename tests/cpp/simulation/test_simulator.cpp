@@ -176,7 +176,10 @@ TEST(Simulator, SdreTracksThePathWithinAMillimetreAndBeatsTheOpenLoop) {
   EXPECT_EQ(r.gain_update_time.count, 1000);  // 1 kHz, [0, 1) s
   EXPECT_GT(r.feedback_time.count, 1000);
   EXPECT_EQ(r.controller.gain_updates, 1000);
-  EXPECT_GT(r.gain_update_time.median_us, 0.0);
+  // Consistency of the statistics only: no test asserts on how long anything takes.
+  EXPECT_GE(r.gain_update_time.median_us, 0.0);
+  EXPECT_LE(r.gain_update_time.median_us, r.gain_update_time.p99_us);
+  EXPECT_LE(r.gain_update_time.p99_us, r.gain_update_time.max_us);
   EXPECT_EQ(r.controller_name, "sdre");
   EXPECT_EQ(r.timing, "continuous");
 }
