@@ -11,6 +11,9 @@
 #include "bindings.hpp"
 #include "cablerobot/control/controller.hpp"
 #include "cablerobot/control/sdre.hpp"
+#include "cablerobot/model/text_file.hpp"
+#include "cablerobot/simulation/csv.hpp"
+#include "cablerobot/simulation/interrupt.hpp"
 #include "cablerobot/simulation/simulator.hpp"
 #include "cablerobot/simulation/trajectory.hpp"
 
@@ -123,6 +126,33 @@ py::dict result_dict(const Robot& robot, const SimulationResult& r) {
   return out;
 }
 
+// Ctrl-C during a run: asked by the integrator every few ms (simulation/interrupt.hpp), it
+// takes the GIL and runs the interpreter's signal handlers. When one raises (SIGINT:
+// KeyboardInterrupt) the exception stays set on this thread and the run stops with
+// Interrupted, which the caller turns back into that exception. In threads other than the
+// main one PyErr_CheckSignals does nothing, so a run there is never interrupted this way.
+InterruptCheck python_signals() {
+  return [] {
+    py::gil_scoped_acquire gil;
+    return PyErr_CheckSignals() != 0;
+  };
+}
+
+// simulate() with the GIL released and Python's signals checked; an interrupted run raises
+// the signal handler's exception (KeyboardInterrupt).
+SimulationResult simulate_interruptible(const Robot& robot, const Trajectory& trajectory,
+                                        const ControllerSettings& c, SimulationSettings s) {
+  s.interrupt = python_signals();
+  try {
+    py::gil_scoped_release release;
+    return simulate(robot, trajectory, c, s);
+  } catch (const Interrupted&) {
+    if (PyErr_Occurred()) throw py::error_already_set();
+    PyErr_SetNone(PyExc_KeyboardInterrupt);
+    throw py::error_already_set();
+  }
+}
+
 // Trajectories are immutable; pybind11 holds them as shared_ptr<Trajectory>.
 std::shared_ptr<Trajectory> mutable_ptr(const TrajectoryPtr& p) {
   return std::const_pointer_cast<Trajectory>(p);
@@ -188,11 +218,7 @@ void bind_simulation(py::module_& m) {
         if (!trajectory) throw std::invalid_argument("simulate fails: trajectory is None");
         const ControllerSettings c = controller_settings(controller);
         const SimulationSettings s = simulation_settings(settings);
-        SimulationResult result;
-        {
-          py::gil_scoped_release release;
-          result = simulate(robot, *trajectory, c, s);
-        }
+        const SimulationResult result = simulate_interruptible(robot, *trajectory, c, s);
         return result_dict(robot, result);
       },
       "robot"_a, "trajectory"_a, "controller"_a, "settings"_a,
@@ -208,6 +234,19 @@ void bind_simulation(py::module_& m) {
 
   m.def("sample_column_names", &sample_column_names, "robot"_a,
         "Column names of the sample table (CSV header).");
+
+  py::register_exception<OutputError>(m, "OutputError", PyExc_OSError);
+  m.def("_check_output_path", &check_output_path, "path"_a, "function"_a,
+        "Raises OutputError unless path can be written as a regular file.");
+  m.def(
+      "_write_csv",
+      [](const std::string& path, const std::vector<std::string>& columns,
+         const Eigen::Ref<const MatrixXd>& table) {
+        py::gil_scoped_release release;
+        write_csv_table(path, columns, table);
+      },
+      "path"_a, "columns"_a, "table"_a,
+      "Writes a sample table as CSV (RFC 4180 header, %.17g values), atomically.");
 }
 
 }  // namespace cablerobot::bindings

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "cablerobot/model/robot_file.hpp"
+#include "cablerobot/model/text_file.hpp"
 #include "cablerobot/simulation/scenario.hpp"
 #include "cablerobot/simulation/simulator.hpp"
 
@@ -114,6 +115,8 @@ int main(int argc, char** argv) {
     const cablerobot::TrajectoryPtr trajectory =
         cablerobot::make_trajectory(robot, scenario.trajectory);
     if (out.empty()) out = scenario.output;
+    // Before the run: an output that cannot be written is found in milliseconds, not after it.
+    if (!out.empty()) cablerobot::check_output_path(out, "cablerobot-run");
     const cablerobot::SimulationResult result =
         cablerobot::simulate(robot, *trajectory, scenario.controller, scenario.simulation);
     if (!out.empty()) {
@@ -129,6 +132,9 @@ int main(int argc, char** argv) {
       if (!out.empty()) std::printf("samples written to %s\n", out.c_str());
     }
     return 0;
+  } catch (const cablerobot::OutputError& error) {
+    std::fprintf(stderr, "cablerobot-run: %s\n", error.what());
+    return 2;
   } catch (const cablerobot::SimulationError& error) {
     std::fprintf(stderr, "cablerobot-run: %s\n", error.what());
     return 1;

@@ -21,8 +21,12 @@ using Eigen::Vector3d;
 
 // Segments shorter than this have no usable direction.
 constexpr double kMinSegmentLength = 1e-12;  // m
-// |cos(theta)| below this is gimbal lock: P (and so M) is singular.
-constexpr double kGimbalLockCos = 1e-9;
+// |cos(theta)| below this is (too near) gimbal lock: det P = cos(theta), and the rotational
+// mass matrix P^T I P has a condition number of about 1/cos^2(theta) (times that of I), so
+// at 1e-5 it is 1e10 and M^-1 keeps at most 6 of 16 digits; closer, results are finite but
+// wrong (1e-9 from pi/2 a forward-of-inverse round trip was off by 12 for 0.1).
+constexpr double kGimbalLockCos = 1e-5;
+constexpr double kMaxRotationalCondition = 1.0 / (kGimbalLockCos * kGimbalLockCos);
 // Inverse dynamics refuses a cable Jacobian whose estimated condition number exceeds this:
 // the tensions would carry no correct digit.
 constexpr double kMaxJacobianCondition = 1e12;
@@ -241,10 +245,22 @@ void apply_householder_q(const MatrixXd& qr, const VectorXd& tau, OutVec x, bool
 void require_no_gimbal_lock(const char* fn, const RobotDescription& description,
                             const ModelEvaluation& ev) {
   if (ev.gimbal_lock_body < 0) return;
-  throw std::runtime_error(std::string(fn) + " fails: body '" +
-                           description.bodies[ev.gimbal_lock_body].name +
-                           "' is at gimbal lock (cos(theta) = 0), where the mass matrix "
-                           "in roll-pitch-yaw coordinates is singular");
+  const double c = std::abs(std::cos(ev.X[6 * ev.gimbal_lock_body + 4]));
+  throw std::runtime_error(
+      std::string(fn) + " fails: body '" + description.bodies[ev.gimbal_lock_body].name +
+      "' is too near gimbal lock (cos(theta) = " + format_number(c) +
+      "): the mass matrix in roll-pitch-yaw coordinates has a condition "
+      "number of about 1/cos^2(theta) = " +
+      format_number(c > 0.0 ? 1.0 / (c * c) : std::numeric_limits<double>::infinity()) +
+      ", limit " + format_number(kMaxRotationalCondition) + ", so the result would be meaningless");
+}
+
+// Finite inputs can still overflow (tau = 1e308): never return what is not finite.
+void require_finite_result(const char* fn, const char* what, const Eigen::Ref<const VectorXd>& v) {
+  if (v.allFinite()) return;
+  throw std::runtime_error(std::string(fn) + " fails: the " + what +
+                           " are not finite (the inputs are too large for the model: an "
+                           "overflow)");
 }
 
 }  // namespace
@@ -561,6 +577,7 @@ void Robot::forward_dynamics(ModelEvaluation& ev, const RefVec& tau, OutVec Xdd)
   Xdd += ev.D;
   Xdd = -Xdd;
   ev.Mt_llt.solveInPlace(Xdd);
+  require_finite_result("forward_dynamics", "accelerations", Xdd);
 }
 
 VectorXd Robot::forward_dynamics_tensions(const RefVec& X, const RefVec& Xd, const RefVec& T,
@@ -596,6 +613,7 @@ void Robot::forward_dynamics_tensions(ModelEvaluation& ev, const RefVec& T, OutV
     }
     Xdd.segment<3>(6 * b + 3) = rotational.solve(Xdd.segment<3>(6 * b + 3));
   }
+  require_finite_result("forward_dynamics_tensions", "accelerations", Xdd);
 }
 
 void Robot::solve_tensions(const char* function, ModelEvaluation& ev, OutVec tensions) const {
@@ -629,6 +647,7 @@ void Robot::solve_tensions(const char* function, ModelEvaluation& ev, OutVec ten
   R1.triangularView<Eigen::Upper>().transpose().solveInPlace(ev.scratch_n2);
   tensions.head(n) = ev.scratch_n2;
   apply_householder_q(ev.jacobian_qr.matrixQR(), ev.jacobian_qr.hCoeffs(), tensions, false);
+  require_finite_result(function, "tensions", tensions);
 }
 
 void Robot::torques_from_tensions(const ModelEvaluation& ev, const RefVec& Xdd,
@@ -640,6 +659,7 @@ void Robot::torques_from_tensions(const ModelEvaluation& ev, const RefVec& Xdd,
     const double acceleration = -(ev.L.row(k).dot(Xdd) + ev.Ldot.row(k).dot(ev.Xd)) / r;
     torques[k] = r * tensions[k] + rotor_inertia_[k] * acceleration + damping_[k] * speed;
   }
+  require_finite_result("inverse_dynamics", "torques", torques);
 }
 
 InverseDynamicsResult Robot::inverse_dynamics(const RefVec& X, const RefVec& Xd, const RefVec& Xdd,

@@ -9,17 +9,16 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
-#include <cerrno>
 #include <cmath>
-#include <cstring>
 #include <filesystem>
-#include <fstream>
 #include <initializer_list>
 #include <map>
 #include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
+
+#include "cablerobot/model/text_file.hpp"
 
 namespace cablerobot {
 namespace {
@@ -191,15 +190,44 @@ class Parser {
         (sign == Sign::non_negative && !(value >= 0.0))) {
       fail(node, field, "expected " + what + ", got " + format_number(value));
     }
+    check_magnitude(node, field, sign, unit, value);
     return value;
   }
 
-  long long integer(const toml::node& node, const std::string& field, long long minimum) const {
+  // No value a robot can use lies outside these (kMaxMagnitude, kMinPositive).
+  void check_magnitude(const toml::node& node, const std::string& field, Sign sign,
+                       const std::string& unit, double value) const {
+    const std::string units = unit.empty() ? "" : " " + unit;
+    if (std::abs(value) > kMaxMagnitude) {
+      fail(node, field,
+           "expected a magnitude of at most " + format_number(kMaxMagnitude) + units + ", got " +
+               format_number(value));
+    }
+    if (sign == Sign::positive && value < kMinPositive) {
+      fail(node, field,
+           "expected at least " + format_number(kMinPositive) + units + ", got " +
+               format_number(value));
+    }
+  }
+
+  long long integer(const toml::node& node, const std::string& field, long long minimum,
+                    long long maximum) const {
     const auto* i = node.as_integer();
-    const std::string what = "an integer >= " + std::to_string(minimum);
+    const std::string what =
+        "an integer from " + std::to_string(minimum) + " to " + std::to_string(maximum);
     if (i == nullptr) expected(node, field, what);
-    if (i->get() < minimum) expected(node, field, what);
+    if (i->get() < minimum || i->get() > maximum) expected(node, field, what);
     return i->get();
+  }
+
+  // At most `maximum` entries of [[key]] (the bounds of robot_file.hpp).
+  void check_count(const toml::table& root, const std::string& key, std::size_t count,
+                   int maximum) const {
+    if (count > static_cast<std::size_t>(maximum)) {
+      fail(
+          root.get(key) ? root.get(key)->source() : root.source(), key,
+          "expected at most " + std::to_string(maximum) + " entries, got " + std::to_string(count));
+    }
   }
 
   template <int N>
@@ -389,6 +417,7 @@ RobotDescription Parser::parse(const toml::table& root) {
   if (bodies.empty()) {
     fail(root.source(), "bodies", "missing (expected at least one [[bodies]] table)");
   }
+  check_count(root, "bodies", bodies.size(), kMaxBodies);
   for (std::size_t b = 0; b < bodies.size(); ++b) {
     const toml::table& t = *bodies[b];
     const std::string path = entry_path(t, "bodies", b);
@@ -430,8 +459,14 @@ RobotDescription Parser::parse(const toml::table& root) {
         body_index(require(t, path, "body", "a body name or 'ground'"), join(path, "body"));
     const std::string prefix =
         name(require(t, path, "prefix", "a non-empty string"), join(path, "prefix"));
-    const long long count =
-        integer(require(t, path, "count", "an integer >= 1"), join(path, "count"), 1);
+    const long long count = integer(require(t, path, "count", "an integer >= 1"),
+                                    join(path, "count"), 1, kMaxRingCount);
+    if (point_names_.size() + static_cast<std::size_t>(count) >
+        static_cast<std::size_t>(kMaxPoints)) {
+      fail(t, join(path, "count"),
+           "expected at most " + std::to_string(kMaxPoints) +
+               " named points in all, got more with this ring");
+    }
     const double radius = number(require(t, path, "radius", "a number >= 0 (m)"),
                                  join(path, "radius"), Sign::non_negative, "m");
     const toml::node* start_node = t.get("start_deg");
@@ -449,6 +484,11 @@ RobotDescription Parser::parse(const toml::table& root) {
     }
   }
   const auto points = tables(root, "points");
+  if (point_names_.size() + points.size() > static_cast<std::size_t>(kMaxPoints)) {
+    fail(root.get("points")->source(), "points",
+         "expected at most " + std::to_string(kMaxPoints) + " named points in all, got " +
+             std::to_string(point_names_.size() + points.size()) + " (rings included)");
+  }
   for (std::size_t i = 0; i < points.size(); ++i) {
     const toml::table& t = *points[i];
     const std::string path = entry_path(t, "points", i);
@@ -467,6 +507,7 @@ RobotDescription Parser::parse(const toml::table& root) {
   if (const toml::table* t = table(root, "", "motor")) default_motor = motor(*t, "motor", nullptr);
 
   const auto cables = tables(root, "cables");
+  check_count(root, "cables", cables.size(), kMaxCables);
   std::map<std::string, bool> cable_names;
   for (std::size_t k = 0; k < cables.size(); ++k) {
     const toml::table& t = *cables[k];
@@ -484,6 +525,11 @@ RobotDescription Parser::parse(const toml::table& root) {
         require(t, path, "route", "an array of at least two point names");
     const auto* route = route_node.as_array();
     if (route == nullptr) expected(route_node, route_field, "an array of at least two point names");
+    if (route->size() > static_cast<std::size_t>(kMaxRouteWaypoints)) {
+      expected(route_node, route_field,
+               "at most " + std::to_string(kMaxRouteWaypoints) + " waypoints, got " +
+                   std::to_string(route->size()));
+    }
     if (route->size() < 2) {
       expected(route_node, route_field,
                "at least two waypoints (the winch on the ground and a point on a body)");
@@ -581,21 +627,13 @@ RobotDescription parse_robot_toml(const std::string& text, const std::string& so
 }
 
 RobotDescription read_robot_file(const std::string& path) {
-  std::error_code ec;
-  if (!std::filesystem::exists(path, ec)) {
-    throw RobotFileError(path + ": cannot read the robot file (no such file)");
+  std::string text;
+  try {
+    text = read_text_file(path, "robot file", kMaxConfigFileBytes);
+  } catch (const std::invalid_argument& error) {
+    throw RobotFileError(error.what());
   }
-  if (std::filesystem::is_directory(path, ec)) {
-    throw RobotFileError(path + ": cannot read the robot file (it is a directory)");
-  }
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    throw RobotFileError(path + ": cannot read the robot file (" + std::strerror(errno) + ")");
-  }
-  std::ostringstream text;
-  text << in.rdbuf();
-  if (in.bad()) throw RobotFileError(path + ": cannot read the robot file (read error)");
-  return parse_robot_toml(text.str(), path);
+  return parse_robot_toml(text, path);
 }
 
 Robot load_robot(const std::string& name_or_path) {

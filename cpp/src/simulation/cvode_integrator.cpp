@@ -24,7 +24,10 @@ std::string format_time(double t) {
 }  // namespace
 
 CvodeIntegrator::CvodeIntegrator(OdeSystem& system, const CvodeOptions& options)
-    : system_(system), options_(options), n_(system.size()) {
+    : system_(system),
+      options_(options),
+      n_(system.size()),
+      interrupt_(options.interrupt, options.context) {
   const std::string where = options_.context + " fails: ";
   if (n_ <= 0) throw std::invalid_argument(where + "the ODE system has no states");
   if (!(options_.rtol > 0.0) || !std::isfinite(options_.rtol))
@@ -133,6 +136,7 @@ const Eigen::VectorXd& CvodeIntegrator::advance(double tout, double tstop) {
   if (tout == t_) return y_;
   check(CVodeSetStopTime(cvode_, tstop), "CVodeSetStopTime");
   non_finite_rhs_ = false;
+  non_finite_state_ = false;
   last_message_.clear();
   double t_reached = t_;
   const int flag = CVode(cvode_, tout, y_vector_, &t_reached, CV_NORMAL);
@@ -176,7 +180,15 @@ int CvodeIntegrator::rhs_callback(double t, N_Vector y, N_Vector ydot, void* use
   const int n = self->n_;
   Eigen::Map<const Eigen::VectorXd> y_map(N_VGetArrayPointer(y), n);
   Eigen::Map<Eigen::VectorXd> ydot_map(N_VGetArrayPointer(ydot), n);
+  if (!y_map.allFinite()) {
+    // A state CVODE tried that has overflowed: numerical divergence, reported as such
+    // (the system would call it a bad argument).
+    self->non_finite_state_ = true;
+    self->non_finite_time_ = t;
+    return -1;
+  }
   try {
+    self->interrupt_.poll(t);
     self->system_.rhs(t, y_map, ydot_map);
   } catch (...) {
     self->pending_ = std::current_exception();
@@ -226,6 +238,9 @@ void CvodeIntegrator::fail(int flag, const char* function) const {
   // CVodeGetReturnFlagName returns a malloc'ed string.
   std::free(name);
   message += " at t = " + format_time(t_);
+  if (non_finite_state_)
+    message += " (the state was not finite at t = " + format_time(non_finite_time_) +
+               ": the run diverged)";
   if (non_finite_rhs_)
     message += " (the right-hand side was not finite at t = " + format_time(non_finite_time_) +
                ": the state diverged)";

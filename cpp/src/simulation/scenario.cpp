@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "cablerobot/model/robot.hpp"
+#include "cablerobot/model/text_file.hpp"
 
 namespace cablerobot {
 namespace {
@@ -297,8 +298,10 @@ Scenario parse_scenario_toml(const std::string& text, const std::string& source,
     }
     double max_steps = static_cast<double>(s.max_steps);
     if (reader.optional_number(*ti, p, "max_steps", max_steps)) {
-      if (!(max_steps >= 1.0) || max_steps != std::floor(max_steps))
-        reader.fail(ti->get("max_steps"), p + "max_steps", "expected a positive integer");
+      // Checked before the cast: a double beyond long's range (1e300) casts undefined.
+      if (!(max_steps >= 1.0) || !(max_steps <= 1e9) || max_steps != std::floor(max_steps))
+        reader.fail(ti->get("max_steps"), p + "max_steps",
+                    "expected an integer from 1 to 1000000000");
       s.max_steps = static_cast<long>(max_steps);
     }
     reader.optional_bool(*ti, p, "stop_on_violation", s.stop_on_violation);
@@ -308,13 +311,15 @@ Scenario parse_scenario_toml(const std::string& text, const std::string& source,
 }
 
 Scenario read_scenario_file(const std::string& path, const Robot& robot) {
-  std::ifstream in(path);
-  if (!in) throw ScenarioError(path + ": cannot open the scenario file");
-  std::stringstream text;
-  text << in.rdbuf();
+  std::string text;
+  try {
+    text = read_text_file(path, "scenario file", kMaxConfigFileBytes);
+  } catch (const std::invalid_argument& error) {
+    throw ScenarioError(error.what());
+  }
   const auto slash = path.find_last_of('/');
   const std::string base = (slash == std::string::npos) ? "." : path.substr(0, slash);
-  return parse_scenario_toml(text.str(), path, base, robot);
+  return parse_scenario_toml(text, path, base, robot);
 }
 
 TrajectoryPtr make_trajectory(const Robot& robot, const TrajectorySpec& spec) {

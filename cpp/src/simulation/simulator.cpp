@@ -1,5 +1,7 @@
 #include "cablerobot/simulation/simulator.hpp"
 
+#include "cablerobot/simulation/csv.hpp"
+
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <chrono>
@@ -7,6 +9,7 @@
 #include <cstdio>
 #include <fstream>
 #include <limits>
+#include <new>
 #include <sstream>
 #include <stdexcept>
 #include <type_traits>
@@ -23,6 +26,9 @@ using Eigen::VectorXd;
 
 // Two event times closer than this are the same instant [s].
 constexpr double kTimeTolerance = 1e-9;
+constexpr double kMinPeriod = 1e-6;          // 1000 kTimeTolerance
+constexpr double kMaxRecordedValues = 32e6;  // 256 MB of samples
+constexpr long kMaxSteps = 1000000000;       // CVODE steps between two stops
 // Default absolute tolerance of the velocities: atol / this [s] (see SimulationSettings).
 constexpr double kVelocityTolerancePeriod = 1e-3;
 // A sampled loop whose linearised spectral radius exceeds 1 by more than this is unstable.
@@ -323,6 +329,36 @@ class Recorder {
   VectorXd speeds_, tensions_, limits_, acceleration_;  // per-sample scratch
 };
 
+// What a run can resolve and hold: times closer than kTimeTolerance are one event, so
+// durations and periods below kMinPeriod would silently drop samples or simulate nothing
+// (duration = 1e-12, gain_rate = 1e9); the recorded table is bounded in memory.
+void validate_resolution(const Robot& robot, const SimulationSettings& s, double duration) {
+  const auto too_fine = [](const char* name, double value, const char* unit, double bound,
+                           const char* bound_unit) {
+    return std::invalid_argument(std::string("simulate fails: ") + name + " " + num(value) + unit +
+                                 " is beyond what the run resolves (at most " + num(bound) +
+                                 bound_unit + ": events closer than 1e-9 s are merged)");
+  };
+  if (duration < kMinPeriod) throw too_fine("duration", duration, " s", kMinPeriod, " s, at least");
+  if (s.output_dt < kMinPeriod)
+    throw too_fine("output_dt", s.output_dt, " s", kMinPeriod, " s, at least");
+  if (s.gain_rate > 1.0 / kMinPeriod)
+    throw too_fine("gain_rate", s.gain_rate, " Hz", 1.0 / kMinPeriod, " Hz");
+  if (s.control_rate > 1.0 / kMinPeriod)
+    throw too_fine("control_rate", s.control_rate, " Hz", 1.0 / kMinPeriod, " Hz");
+  if (s.max_steps > kMaxSteps)
+    throw std::invalid_argument("simulate fails: max_steps must be at most " + num(kMaxSteps) +
+                                ", got " + std::to_string(s.max_steps));
+  const double columns = 1.0 + 3.0 * robot.num_coordinates() + 4.0 * robot.num_cables() + 6.0;
+  const double samples = std::floor(duration / s.output_dt) + 2.0;
+  if (samples * columns > kMaxRecordedValues)
+    throw std::invalid_argument("simulate fails: output_dt " + num(s.output_dt) + " s over " +
+                                num(duration) + " s records " + num(samples) + " samples of " +
+                                num(columns) + " values, more than " + num(kMaxRecordedValues) +
+                                " values (" + num(kMaxRecordedValues * 8 / 1e6) +
+                                " MB); raise output_dt");
+}
+
 void validate(const Robot& robot, const Trajectory& trajectory, const SimulationSettings& s,
               double duration) {
   const int n = robot.num_coordinates();
@@ -347,9 +383,7 @@ void validate(const Robot& robot, const Trajectory& trajectory, const Simulation
     throw std::invalid_argument(
         "simulate fails: atol_velocity must be >= 0 (0: atol / 1 ms), got " + num(s.atol_velocity));
   if (s.max_steps <= 0) throw std::invalid_argument("simulate fails: max_steps must be > 0");
-  if (duration / s.output_dt > 1e8)
-    throw std::invalid_argument("simulate fails: output_dt " + num(s.output_dt) +
-                                " s gives more than 1e8 samples");
+  validate_resolution(robot, s, duration);
   if (s.initial_state.size() != 0) {
     if (s.initial_state.size() != 2 * n)
       throw std::invalid_argument("simulate fails: initial_state has size " +
@@ -384,8 +418,9 @@ std::string to_string(TimingMode mode) {
   return "unknown";
 }
 
-SimulationResult simulate(const Robot& robot, const Trajectory& trajectory, Controller& controller,
-                          const SimulationSettings& settings) {
+static SimulationResult run_closed_loop(const Robot& robot, const Trajectory& trajectory,
+                                        Controller& controller,
+                                        const SimulationSettings& settings) {
   const auto wall_start = Clock::now();
   if (&controller.robot() != &robot &&
       (controller.robot().num_coordinates() != robot.num_coordinates() ||
@@ -430,6 +465,7 @@ SimulationResult simulate(const Robot& robot, const Trajectory& trajectory, Cont
                                                  ? settings.atol_velocity
                                                  : settings.atol / kVelocityTolerancePeriod);
   options.max_steps = settings.max_steps;
+  options.interrupt = settings.interrupt;
   CvodeIntegrator integrator(loop, options);
 
   std::vector<double> breakpoints;
@@ -550,6 +586,34 @@ SimulationResult simulate(const Robot& robot, const Trajectory& trajectory, Cont
   return result;
 }
 
+// Bad settings are std::invalid_argument, found before the run starts; whatever fails once
+// it runs is numerical (the model at a singular pose, a non-finite state, a gain): a
+// SimulationError that says so, never an "input error" (issue: an overflowing state read
+// "evaluate fails: X[0] is not finite", a ValueError, and the CLI called it a usage error).
+SimulationResult simulate(const Robot& robot, const Trajectory& trajectory, Controller& controller,
+                          const SimulationSettings& settings) {
+  if (&controller.robot() != &robot &&
+      (controller.robot().num_coordinates() != robot.num_coordinates() ||
+       controller.robot().num_cables() != robot.num_cables()))
+    throw std::invalid_argument(
+        "simulate fails: the controller was made for a robot with other "
+        "sizes");
+  validate(robot, trajectory, settings,
+           settings.duration < 0.0 ? trajectory.duration() : settings.duration);
+  try {
+    return run_closed_loop(robot, trajectory, controller, settings);
+  } catch (const SimulationError&) {
+    throw;
+  } catch (const Interrupted&) {
+    throw;
+  } catch (const std::bad_alloc&) {
+    throw;
+  } catch (const std::exception& error) {
+    throw SimulationError(std::string("simulate fails: the run failed numerically: ") +
+                          error.what());
+  }
+}
+
 SimulationResult simulate(const Robot& robot, const Trajectory& trajectory,
                           const ControllerSettings& controller_settings,
                           const SimulationSettings& settings) {
@@ -604,22 +668,7 @@ Eigen::MatrixXd sample_table(const SimulationResult& r) {
 
 void write_samples_csv(const Robot& robot, const SimulationResult& result,
                        const std::string& path) {
-  std::FILE* file = std::fopen(path.c_str(), "w");
-  if (file == nullptr)
-    throw std::runtime_error("write_samples_csv fails: cannot open '" + path + "' for writing");
-  const std::vector<std::string> names = sample_column_names(robot);
-  for (std::size_t i = 0; i < names.size(); ++i)
-    std::fprintf(file, "%s%s", i ? "," : "", names[i].c_str());
-  std::fprintf(file, "\n");
-  const MatrixXd table = sample_table(result);
-  for (Eigen::Index row = 0; row < table.rows(); ++row) {
-    for (Eigen::Index col = 0; col < table.cols(); ++col)
-      std::fprintf(file, "%s%.17g", col ? "," : "", table(row, col));
-    std::fprintf(file, "\n");
-  }
-  const bool failed = std::ferror(file) != 0;
-  if (std::fclose(file) != 0 || failed)
-    throw std::runtime_error("write_samples_csv fails: error while writing '" + path + "'");
+  write_csv_table(path, sample_column_names(robot), sample_table(result));
 }
 
 }  // namespace cablerobot

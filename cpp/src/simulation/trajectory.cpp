@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "cablerobot/model/robot.hpp"
+#include "cablerobot/model/text_file.hpp"
 
 namespace cablerobot {
 namespace {
@@ -269,8 +270,12 @@ void SplineTrajectory::evaluate(double t, Eigen::Ref<Eigen::VectorXd> X,
 
 std::shared_ptr<SplineTrajectory> read_trajectory_csv(const std::string& path,
                                                       SplineBoundary boundary) {
-  std::ifstream in(path);
-  if (!in) throw std::invalid_argument("read_trajectory_csv fails: cannot open '" + path + "'");
+  std::istringstream in;
+  try {
+    in.str(read_text_file(path, "trajectory file", kMaxCsvFileBytes));
+  } catch (const std::invalid_argument& error) {
+    throw std::invalid_argument(std::string("read_trajectory_csv fails: ") + error.what());
+  }
   std::vector<std::vector<double>> rows;
   std::string line;
   int line_number = 0;

@@ -400,13 +400,56 @@ route = ["A6", "O"]
   EXPECT_TRUE(std::isinf(few.wrench_condition_number(few.home())));
 }
 
+// Issue 9, item 9: 1e-9 from theta = pi/2 the result was finite but wrong (a forward-of-
+// inverse round trip off by 12 for 0.1); such a pose is refused with its condition number.
+TEST(Dynamics, NearGimbalLockIsRefusedWithTheConditionNumber) {
+  const Robot r = load_robot("single_stage");
+  Eigen::VectorXd X = r.home();
+  X[4] = M_PI / 2 - 1e-9;
+  const Eigen::VectorXd zero = Eigen::VectorXd::Zero(6);
+  try {
+    r.forward_dynamics(X, zero, Eigen::VectorXd::Zero(r.num_cables()));
+    ADD_FAILURE() << "expected std::runtime_error";
+  } catch (const std::runtime_error& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("too near gimbal lock"), std::string::npos) << what;
+    EXPECT_NE(what.find("condition number of about 1/cos^2(theta) = 1e+18"), std::string::npos)
+        << what;
+    EXPECT_NE(what.find("limit 1e+10"), std::string::npos) << what;
+  }
+  // Just inside the bound the round trip still holds to the digits the condition leaves.
+  X[4] = M_PI / 2 - 1e-3;
+  const Eigen::VectorXd Xdd = Eigen::VectorXd::Constant(6, 0.1);
+  const InverseDynamicsResult id = r.inverse_dynamics(X, zero, Xdd);
+  const Eigen::VectorXd back = r.forward_dynamics(X, zero, id.torques);
+  EXPECT_LT((back - Xdd).cwiseAbs().maxCoeff(), 1e-6);
+}
+
+// Issue 9, item 9: finite but huge torques gave NaN accelerations, silently.
+TEST(Dynamics, NonFiniteResultsRaise) {
+  const Robot r = load_robot("dual_stage");
+  const Eigen::VectorXd zero = Eigen::VectorXd::Zero(r.num_coordinates());
+  const Eigen::VectorXd huge = Eigen::VectorXd::Constant(r.num_cables(), 1e308);
+  try {
+    r.forward_dynamics(r.home(), zero, huge);
+    ADD_FAILURE() << "expected std::runtime_error";
+  } catch (const std::invalid_argument& e) {
+    ADD_FAILURE() << "a numerical failure, not a bad argument: " << e.what();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(
+        std::string(e.what()).find("forward_dynamics fails: the accelerations are not finite"),
+        std::string::npos)
+        << e.what();
+  }
+}
+
 TEST(Dynamics, GimbalLockIsReportedNotSolved) {
   const Robot r = load_robot("single_stage");
   Eigen::VectorXd X = r.home();
   X[4] = M_PI / 2;
   const Eigen::VectorXd zero = Eigen::VectorXd::Zero(6);
   const std::string body =
-      "fails: body '" + r.description().bodies[0].name + "' is at gimbal lock (cos(theta) = 0)";
+      "fails: body '" + r.description().bodies[0].name + "' is too near gimbal lock (cos(theta) = ";
   try {
     r.forward_dynamics(X, zero, zero);
     ADD_FAILURE() << "forward_dynamics: expected std::runtime_error";

@@ -1,11 +1,17 @@
 // Robot files: what a valid file means, and every kind of bad file gets a RobotFileError
 // that names the file, the line, the field, what was expected and what came.
 #include <gtest/gtest.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <fstream>
 
 #include <string>
 #include <vector>
 
 #include "cablerobot/model/robot_file.hpp"
+#include "cablerobot/model/text_file.hpp"
 
 namespace cablerobot {
 namespace {
@@ -161,6 +167,69 @@ TEST(RobotFile, BuiltInRobots) {
   EXPECT_THROW(builtin_robot_toml("triple_stage"), std::invalid_argument);
 }
 
+// Issue 9, item 2: a ring's count was unbounded (1e8 points took 2.2 GB, 2^63 - 1 grew a
+// process to 23 GB); every count and magnitude a file asks for is bounded, and says so.
+TEST(RobotFile, CountsAndMagnitudesAreBounded) {
+  expect_error(replaced(kBase, "count = 3\nradius = 1.0", "count = 100000000\nradius = 1.0"),
+               {"rings[0].count: expected an integer from 1 to 1024, got the integer 100000000"});
+  expect_error(
+      replaced(kBase, "count = 3\nradius = 1.0", "count = 9223372036854775807\nradius = 1.0"),
+      {"rings[0].count: expected an integer from 1 to 1024"});
+  // Five rings of 1000 points pass the per-ring bound, not the bound on all points.
+  std::string rings;
+  for (int i = 0; i < 5; ++i)
+    rings += "[[rings]]\nbody = \"ground\"\nprefix = \"R" + std::to_string(i) +
+             "_\"\ncount = 1000\nradius = 1.0\n\n";
+  expect_error(replaced(kBase, "[[points]]", rings + "[[points]]"),
+               {"expected at most 4096 named points in all"});
+  std::string bodies;
+  for (int i = 0; i < 32; ++i)
+    bodies +=
+        "[[bodies]]\nname = \"X" + std::to_string(i) + "\"\nmass = 1\ninertia = [1, 1, 1]\n\n";
+  expect_error(replaced(kBase, "[[rings]]", bodies + "[[rings]]"),
+               {"bodies: expected at most 32 entries, got 34"});
+  std::string cables;
+  for (int i = 0; i < 255; ++i)
+    cables += "[[cables]]\nname = \"k" + std::to_string(i) + "\"\nroute = [\"A1\", \"B1\"]\n\n";
+  expect_error(replaced(kBase, "[limits]", cables + "[limits]"),
+               {"cables: expected at most 256 entries, got 258"});
+  std::string route = "\"A1\"";
+  for (int i = 0; i < 64; ++i) route += i % 2 ? ", \"B1\"" : ", \"Ctop\"";
+  expect_error(replaced(kBase, "route = [\"A1\", \"B1\"]", "route = [" + route + "]"),
+               {"cables 'one'.route: expected at most 64 waypoints, got 65"});
+  // Magnitudes no later call can use.
+  expect_error(replaced(kBase, "gravity = [0.0, 0.0, -9.8]", "gravity = [0.0, 0.0, -1e308]"),
+               {"gravity[2]: expected a magnitude of at most 1000000 m/s^2, got -1e+308"});
+  expect_error(replaced(kBase, "mass = 0.5", "mass = 1e-300"),
+               {"bodies 'B'.mass: expected at least 1e-12 kg, got 1e-300"});
+}
+
+// Issue 9, item 2: /dev/zero was read until memory ran out, a FIFO blocked forever.
+TEST(RobotFile, OnlyRegularFilesOfBoundedSizeAreRead) {
+  const auto message = [](const std::string& path) {
+    try {
+      read_robot_file(path);
+    } catch (const RobotFileError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_EQ(message("/dev/zero"), "/dev/zero: cannot read the robot file (not a regular file)");
+  const std::string fifo = testing::TempDir() + "cablerobot_robot_fifo";
+  ::unlink(fifo.c_str());
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  EXPECT_EQ(message(fifo), fifo + ": cannot read the robot file (not a regular file)");
+  ::unlink(fifo.c_str());
+  const std::string big = testing::TempDir() + "cablerobot_big_robot.toml";
+  {
+    std::ofstream out(big, std::ios::binary);
+    out << "name = \"big\"\n# " << std::string(kMaxConfigFileBytes, 'x') << "\n";
+  }
+  EXPECT_NE(message(big).find("bytes, more than the limit of 1048576 bytes"), std::string::npos)
+      << message(big);
+  std::remove(big.c_str());
+}
+
 TEST(RobotFile, FilesThatCannotBeRead) {
   expect_error("", {"my_robot.toml", "name: missing"});
   try {
@@ -232,7 +301,7 @@ TEST(RobotFile, MissingFieldsAndWrongTypes) {
   expect_error(replaced(kBase, "gravity = [0.0, 0.0, -9.8]", "gravity = -9.8"),
                {"gravity: expected an array of 3 numbers (m/s^2), got the number -9.8"});
   expect_error(replaced(kBase, "count = 3\nradius = 1.0", "count = 2.5\nradius = 1.0"),
-               {"rings[0].count: expected an integer >= 1, got the number 2.5"});
+               {"rings[0].count: expected an integer from 1 to 1024, got the number 2.5"});
   expect_error(
       replaced(replaced(kBase, "[limits]\nmin_tension = 1.5\nmax_tracking_error = 0.002\n", ""),
                "description = \"two bodies\"", "limits = 3"),

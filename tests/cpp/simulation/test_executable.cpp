@@ -123,11 +123,17 @@ TEST(Executable, BadArgumentsAndFilesGiveAOneLineMessageAndStatus2) {
   const ProcessRun no_robot = run("no_such_robot " + scenario);
   expect_failure(no_robot, 2, "cablerobot-run: ");
   EXPECT_EQ(std::count(no_robot.output.begin(), no_robot.output.end(), '\n'), 1) << no_robot.output;
-  expect_failure(run("dual_stage /nonexistent/scenario.toml"), 2, "cannot open the scenario file");
+  expect_failure(run("dual_stage /nonexistent/scenario.toml"), 2,
+                 "cannot read the scenario file (no such file)");
+  // A directory, a FIFO or a device is refused as a scenario file like it is as a robot file.
+  expect_failure(run("dual_stage " + kData), 2,
+                 "cannot read the scenario file (it is a directory)");
+  expect_failure(run("dual_stage /dev/zero"), 2,
+                 "cannot read the scenario file (not a regular file)");
   const ProcessRun syntax = run("dual_stage " + kData + "/syntax_error.toml");
   EXPECT_EQ(syntax.status, 2) << syntax.output;
   expect_failure(run("dual_stage " + scenario + " --out /nonexistent/dir/out.csv"), 2,
-                 "cannot open '/nonexistent/dir/out.csv'");
+                 "cannot write '/nonexistent/dir/out.csv'");
   // A scenario for another robot's size.
   expect_failure(run("dual_stage " + kData + "/scenario_samples.toml"), 2,
                  "scenario_samples.toml:5: controller.kd: expected 12 numbers, got 6");

@@ -166,7 +166,11 @@ TEST(Scenario, ErrorsNameTheFileLineAndField) {
                "timing.stop_on_violation: expected true or false");
   expect_error("controller = 3\n", "controller: expected a table, got an integer");
   expect_error("[timing\nmode = 1\n", "test.toml:1:");
-  expect_error("[timing]\nmax_steps = 1.5\n", "timing.max_steps: expected a positive integer");
+  expect_error("[timing]\nmax_steps = 1.5\n",
+               "timing.max_steps: expected an integer from 1 to 1000000000");
+  // Beyond long's range: refused before any cast (the cast would be undefined).
+  expect_error("[timing]\nmax_steps = 1e300\n",
+               "timing.max_steps: expected an integer from 1 to 1000000000");
   const Robot robot = load_robot("dual_stage");
   EXPECT_THROW(read_scenario_file("/nonexistent/scenario.toml", robot), ScenarioError);
 }

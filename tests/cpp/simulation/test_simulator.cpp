@@ -375,6 +375,107 @@ TEST(Simulator, CvodeFailureIsASimulationErrorWithTheTime) {
   }
 }
 
+// Issue 9, item 3: the interrupt callback is asked during the run (not only at its end),
+// at most every few ms, and a true answer stops the run with Interrupted.
+TEST(Simulator, InterruptCallbackStopsTheRun) {
+  const Robot robot = load_robot("dual_stage");
+  const TrajectoryPtr path = make_paper_path(robot, PaperPathSettings{});
+  ControllerSettings c;
+  SimulationSettings s;
+  s.duration = 5.0;
+  int calls = 0;
+  s.interrupt = [&calls] { return ++calls >= 3; };
+  try {
+    simulate(robot, *path, c, s);
+    FAIL() << "expected Interrupted";
+  } catch (const Interrupted& error) {
+    EXPECT_NE(std::string(error.what()).find("simulate fails: interrupted at t = "),
+              std::string::npos)
+        << error.what();
+  }
+  EXPECT_EQ(calls, 3);
+  // Never asked to stop: the run completes and the callback was asked along the way.
+  calls = 0;
+  s.duration = 0.2;
+  s.interrupt = [&calls] {
+    ++calls;
+    return false;
+  };
+  const SimulationResult r = simulate(robot, *path, c, s);
+  EXPECT_NEAR(r.t(r.t.size() - 1), 0.2, 1e-12);
+  EXPECT_GE(calls, 1);
+}
+
+// Issue 9, item 8: failures once the run has started are numerical (SimulationError), not
+// bad arguments: a singular pose reached (theta_C = pi/2 at the start) and an overflowing
+// state.
+TEST(Simulator, NumericalFailuresDuringTheRunAreSimulationErrors) {
+  const Robot robot = load_robot("dual_stage");
+  const TrajectoryPtr path = make_paper_path(robot, PaperPathSettings{});
+  ControllerSettings c;
+  c.type = ControllerType::kOpenLoop;
+  SimulationSettings s;
+  s.duration = 0.01;
+  VectorXd x(2 * robot.num_coordinates());
+  VectorXd X(robot.num_coordinates()), Xd(robot.num_coordinates()), Xdd(robot.num_coordinates());
+  path->evaluate(0.0, X, Xd, Xdd);
+  x << X, Xd;
+  x[10] = M_PI / 2;  // theta of C
+  s.initial_state = x;
+  try {
+    simulate(robot, *path, c, s);
+    FAIL() << "expected SimulationError";
+  } catch (const SimulationError& error) {
+    EXPECT_NE(std::string(error.what()).find("gimbal lock"), std::string::npos) << error.what();
+  }
+  x << X, Xd;
+  x.tail(robot.num_coordinates()).setConstant(1e300);  // velocities that overflow at once
+  s.initial_state = x;
+  try {
+    simulate(robot, *path, c, s);
+    FAIL() << "expected SimulationError";
+  } catch (const SimulationError& error) {
+    EXPECT_NE(std::string(error.what()).find("simulate fails"), std::string::npos) << error.what();
+  } catch (const std::invalid_argument& error) {
+    FAIL() << "a numerical failure reported as a bad argument: " << error.what();
+  }
+}
+
+// Issue 9, items 2 and 10: settings the run cannot resolve or hold are refused, naming the
+// bound (gain_rate = 1e9 dropped the last sample, duration = 1e-12 simulated nothing, an
+// output_dt of 1e-9 s over 20 s asked for 73 GB).
+TEST(Simulator, SettingsBeyondResolutionOrMemoryAreRefused) {
+  const Robot robot = load_robot("dual_stage");
+  const TrajectoryPtr path = make_paper_path(robot, PaperPathSettings{});
+  ControllerSettings c;
+  auto message = [&](const SimulationSettings& s) {
+    try {
+      simulate(robot, *path, c, s);
+    } catch (const std::invalid_argument& error) {
+      return std::string(error.what());
+    }
+    return std::string("no error");
+  };
+  SimulationSettings s;
+  s.duration = 0.01;
+  s.gain_rate = 1e9;
+  EXPECT_NE(message(s).find("gain_rate 1e+09 Hz is beyond what the run resolves (at most 1e+06 Hz"),
+            std::string::npos)
+      << message(s);
+  s = SimulationSettings{};
+  s.duration = 1e-12;
+  EXPECT_NE(message(s).find("duration 1e-12 s is beyond what the run resolves"), std::string::npos)
+      << message(s);
+  s = SimulationSettings{};
+  s.output_dt = 1e-6;
+  EXPECT_NE(message(s).find("more than 3.2e+07 values (256 MB); raise output_dt"),
+            std::string::npos)
+      << message(s);
+  s = SimulationSettings{};
+  s.max_steps = 2000000000;
+  EXPECT_NE(message(s).find("max_steps must be at most 1e+09"), std::string::npos) << message(s);
+}
+
 TEST(Simulator, BadSettingsAreRejected) {
   const Robot robot = load_robot("dual_stage");
   const TrajectoryPtr path = make_paper_path(robot, PaperPathSettings{});

@@ -70,7 +70,8 @@ struct ModelEvaluation {
   /// in the rotational block, zero translational part. A factorisation for the SDRE.
   MatrixXd coriolis;
   Eigen::LLT<MatrixXd> Mt_llt;  ///< Cholesky factor of Mt
-  /// Index of the first body at gimbal lock (|cos theta| < 1e-9, where M is singular), or -1.
+  /// Index of the first body at or too near gimbal lock (|cos theta| < 1e-5: M singular or
+  /// so ill-conditioned, about 1/cos^2 theta > 1e10, that M^-1 is meaningless), or -1.
   int gimbal_lock_body = -1;
   std::vector<BodyKinematics> bodies;  ///< per moving body
   // Scratch space for internal use.

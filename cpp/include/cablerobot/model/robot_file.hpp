@@ -11,6 +11,20 @@
 
 namespace cablerobot {
 
+/// What a robot file may ask for. Far above any real robot (the paper's has 2 bodies, 12
+/// cables, 24 points); they exist so that no file can exhaust memory or time (a ring of
+/// 1e8 points took 2.2 GB). Messages name the bound.
+constexpr int kMaxBodies = 32;          ///< [[bodies]] entries
+constexpr int kMaxCables = 256;         ///< [[cables]] entries
+constexpr int kMaxRingCount = 1024;     ///< points of one ring
+constexpr int kMaxPoints = 4096;        ///< named points, rings and [[points]] together
+constexpr int kMaxRouteWaypoints = 64;  ///< waypoints of one cable's route
+/// Magnitude bounds of every number in SI units: |x| <= kMaxMagnitude, and a positive
+/// quantity (mass, inertia, drum radius, torque, speed, limit) >= kMinPositive. Outside them
+/// products in the dynamics overflow or the matrices are singular (gravity = -1e308).
+constexpr double kMaxMagnitude = 1e6;
+constexpr double kMinPositive = 1e-12;
+
 /// A robot file that cannot be used. what() reads
 /// "<file>: <field>: expected <what>, got <what came>".
 class RobotFileError : public std::invalid_argument {

@@ -11,6 +11,7 @@
 #include <exception>
 #include <string>
 
+#include "cablerobot/simulation/interrupt.hpp"
 #include "cablerobot/simulation/simulation_error.hpp"
 
 struct _generic_N_Vector;
@@ -49,6 +50,9 @@ struct CvodeOptions {
   int max_order = 5;        ///< BDF order limit, 1..5
   /// Name used as the prefix of error messages ("<context> fails: CVODE ...").
   std::string context = "simulate";
+  /// Asked between right-hand-side evaluations (at most every InterruptPoll::kPeriod);
+  /// true stops the integration: advance() throws Interrupted. Empty: never asked.
+  InterruptCheck interrupt;
 };
 
 /// Counters CVODE keeps (cumulative since construction, across re-initialisations).
@@ -115,10 +119,12 @@ class CvodeIntegrator {
   CvodeStatistics accumulated_;  // counters up to the last restart
   double t_ = 0.0;
   Eigen::VectorXd y_;
-  std::exception_ptr pending_;    // thrown by the system inside a callback
-  std::string last_message_;      // CVODE's explanation of its last error
-  bool non_finite_rhs_ = false;   // the last failure was a non-finite f ...
-  double non_finite_time_ = 0.0;  // ... evaluated at this time
+  InterruptPoll interrupt_;
+  std::exception_ptr pending_;     // thrown by the system inside a callback
+  std::string last_message_;       // CVODE's explanation of its last error
+  bool non_finite_rhs_ = false;    // the last failure was a non-finite f ...
+  bool non_finite_state_ = false;  // ... or a non-finite state y
+  double non_finite_time_ = 0.0;   // ... evaluated at this time
 };
 
 }  // namespace cablerobot

@@ -21,6 +21,7 @@
 #include "cablerobot/control/controller.hpp"
 #include "cablerobot/model/robot.hpp"
 #include "cablerobot/simulation/cvode_integrator.hpp"
+#include "cablerobot/simulation/interrupt.hpp"
 #include "cablerobot/simulation/simulation_error.hpp"
 #include "cablerobot/simulation/trajectory.hpp"
 
@@ -56,6 +57,9 @@ struct SimulationSettings {
   /// x(0) = [X; X'] (2n); empty: the desired state at t = 0.
   Eigen::VectorXd initial_state;
   long max_steps = 500000;  ///< CVODE steps allowed between two stops
+  /// Asked every few milliseconds of the run (between right-hand-side evaluations); true
+  /// stops it with Interrupted (Ctrl-C). Empty: the run is never interrupted.
+  InterruptCheck interrupt;
 };
 
 /// The worst value of a monitored quantity over a run, when, and where.
@@ -123,6 +127,7 @@ struct SimulationResult {
 /// @throws std::invalid_argument for bad settings (sizes, rates, durations, tolerances).
 /// @throws SimulationError for a CVODE failure, a missing stabilising gain, or a sampled
 ///         loop found unstable at its rate (the message gives the spectral radius).
+/// @throws Interrupted when settings.interrupt asks the run to stop.
 SimulationResult simulate(const Robot& robot, const Trajectory& trajectory, Controller& controller,
                           const SimulationSettings& settings);
 
@@ -139,8 +144,8 @@ std::vector<std::string> sample_column_names(const Robot& robot);
 /// The sample table of a result, one row per sample, columns as sample_column_names.
 Eigen::MatrixXd sample_table(const SimulationResult& result);
 
-/// Writes the sample table as CSV (header row, then values with 17 significant digits).
-/// @throws std::runtime_error if the file cannot be written.
+/// Writes the sample table as CSV (simulation/csv.hpp: RFC 4180, 17 significant digits),
+/// atomically. @throws OutputError (a std::runtime_error) if the file cannot be written.
 void write_samples_csv(const Robot& robot, const SimulationResult& result, const std::string& path);
 
 }  // namespace cablerobot
