@@ -14,6 +14,7 @@ DEBIAN_PACKAGES=(
   liblapack-dev libopenblas-dev  # ordered real Schur form and Sylvester solver of the CARE
   libtomlplusplus-dev  # robot and scenario files
   libgtest-dev         # C++ tests
+  clang-14 libclang-rt-14-dev libomp-14-dev  # scripts/sanitize.sh: ASan/UBSan, libFuzzer (OpenMP: SUNDIALS's CMake config asks for it)
   python3 python3-venv python3-dev
 )
 

@@ -8,3 +8,8 @@ echo "== ctest =="
 ctest --test-dir build/cpp --output-on-failure -j 2
 echo "== pytest =="
 .venv/bin/python -m pytest "$@"
+# The C++ suite again under ASan+UBSan, and about a minute of fuzzing (CABLEROBOT_SANITIZE=0
+# skips it locally).
+if [ "${CABLEROBOT_SANITIZE:-1}" != 0 ]; then
+  bash scripts/sanitize.sh
+fi

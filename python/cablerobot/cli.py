@@ -16,10 +16,12 @@ home; 2 bad arguments or a bad robot file (one line on stderr).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import os
 import sys
+import threading
 import time
 from typing import Any, Optional, Sequence, Tuple
 
@@ -261,7 +263,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--min-tension",
-        type=_finite,
+        type=_non_negative,
         default=None,
         help="tension bound T_min [N] (default: the robot's, 0)",
     )
@@ -421,7 +423,12 @@ def _static_capacity(robot, X: np.ndarray, t_min: float) -> Tuple[float, str]:
 def _cmd_check(args) -> int:
     robot = _load_robot(args.robot)
     home = np.asarray(robot.home, dtype=float)
-    tensions = np.asarray(robot.static_tensions(home, payload=args.payload), dtype=float)
+    try:
+        tensions = np.asarray(robot.static_tensions(home, payload=args.payload), dtype=float)
+    except RuntimeError as exc:
+        # A robot the loader accepts whose statics have no solution at home (too few cables,
+        # a singular cable Jacobian): a finding of the check, not a failure of it.
+        return _report_infeasible(args, robot, " ".join(str(exc).split()))
     radius = np.array([m["drum_radius"] for m in robot.motors])
     stall = np.array([m["stall_torque"] for m in robot.motors])
     torques = radius * tensions
@@ -479,6 +486,29 @@ def _cmd_check(args) -> int:
     return 0 if feasible else 1
 
 
+def _report_infeasible(args, robot, reason: str) -> int:
+    out = {
+        "robot": robot.name,
+        "source": robot.source,
+        "valid": True,
+        "bodies": list(robot.body_names),
+        "num_coordinates": int(robot.num_coordinates),
+        "num_cables": int(robot.num_cables),
+        "payload_kg": args.payload,
+        "statically_feasible": False,
+        "reason": reason,
+    }
+    if args.json:
+        _print_json(out)
+    else:
+        print(
+            f"robot {robot.name!r} ({robot.source}): valid; {len(robot.body_names)} moving "
+            f"bodies, {robot.num_coordinates} coordinates, {robot.num_cables} cables"
+        )
+        print(f"NOT statically feasible at home: {reason}")
+    return 1
+
+
 def _summary_entry(entry: Any) -> Any:
     return _jsonable(entry)
 
@@ -489,6 +519,10 @@ def _cmd_simulate(args) -> int:
 
     if args.out is not None and os.path.splitext(args.out)[1].lower() not in (".npz", ".csv"):
         raise UsageError(f"--out must end in .npz or .csv, got {args.out!r}")
+    if args.out is not None:
+        from cablerobot._outputs import check_output_path
+
+        check_output_path(args.out, "cablerobot simulate --out")
     robot = _load_robot(args.robot)
     trajectory = _trajectory(args, robot)
     kwargs = _simulation_options(args).kwargs()
@@ -638,6 +672,9 @@ def _cmd_paper(args) -> int:
                 f"expected some of {', '.join(studies.STUDIES)}"
             )
     jobs = args.jobs or max(1, min(2, os.cpu_count() or 1))
+    from cablerobot._outputs import check_output_directory
+
+    check_output_directory(args.out, "cablerobot paper --out")
     settings = studies.PaperSettings(tolerance=args.tolerance)
     report = studies.run_paper(
         args.out, settings, only=only, jobs=jobs, progress=_progress_enabled(args)
@@ -658,26 +695,56 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     prog = f"cablerobot {args.command}"
     try:
         return _COMMANDS[args.command](args)
-    except UsageError as exc:
-        print(f"{prog}: error: {exc}", file=sys.stderr)
-        return 2
-    except (ValueError, FileNotFoundError, IsADirectoryError, PermissionError) as exc:
-        # bad input: a robot file that does not load, an argument the library rejects
-        message = " ".join(str(exc).split())
-        print(f"{prog}: error: {message}", file=sys.stderr)
-        return 2
-    except RuntimeError as exc:
-        message = " ".join(str(exc).split())
-        print(f"{prog}: failed: {type(exc).__name__}: {message}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        print(f"{prog}: interrupted", file=sys.stderr)
+    except BaseException as exc:  # every failure: one line (JSON with --json), an exit code
+        return _fail(prog, args, exc)
+
+
+def _exit_code(exc: BaseException) -> int:
+    """The exit code of a failure (docs/bad-input.md): 2 bad input (arguments, files that
+    cannot be read or written), 1 a numerical failure or another OS error, 130 Ctrl-C."""
+    from cablerobot.errors import OutputError
+
+    if isinstance(exc, KeyboardInterrupt):
         return 130
-    except BrokenPipeError:
+    if isinstance(exc, (UsageError, ValueError, OutputError)):
+        return 2
+    if isinstance(exc, (FileNotFoundError, IsADirectoryError, NotADirectoryError, PermissionError)):
+        return 2
+    return 1
+
+
+def _fail(prog: str, args: Any, exc: BaseException) -> int:
+    if isinstance(exc, SystemExit):
+        raise exc
+    if isinstance(exc, BrokenPipeError):
         # the reader went away (e.g. `| head`): no traceback; silence the final flush too
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 1
+    if not isinstance(exc, (Exception, KeyboardInterrupt)):
+        raise exc
+    code = _exit_code(exc)
+    message = " ".join(str(exc).split())
+    if isinstance(exc, KeyboardInterrupt):
+        saved = getattr(exc, "saved", None)
+        line = "interrupted" + (f" (finished jobs kept in {saved})" if saved else "")
+    elif code == 2:
+        line = f"error: {message}"
+    else:
+        line = f"failed: {type(exc).__name__}: {message}"
+    if getattr(args, "json", False):
+        # --json: stdout always carries one JSON object, also on failure.
+        with contextlib.suppress(OSError):
+            _print_json({"error": {"type": type(exc).__name__, "message": line, "exit_code": code}})
+    with contextlib.suppress(OSError):
+        print(f"{prog}: {line}", file=sys.stderr)
+        sys.stderr.flush()
+        sys.stdout.flush()
+    if isinstance(exc, KeyboardInterrupt) and threading.active_count() > 1:
+        # Worker threads still running C++ jobs (paper --jobs 2) cannot be interrupted and
+        # the interpreter would wait for them at exit: leave now, what finished is saved.
+        os._exit(code)
+    return code
 
 
 if __name__ == "__main__":  # pragma: no cover

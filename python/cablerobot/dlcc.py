@@ -73,6 +73,20 @@ def _check_positive(function: str, name: str, value: Optional[float], allow_zero
         raise ValueError(f"{function} fails: {name} must be {expected}, got {value!r}")
 
 
+def _check_tolerance_resolvable(settings: Any) -> None:
+    """A payload step smaller than what the runs resolve cannot be bracketed: the monitored
+    values carry relative errors of order rtol (CVODE's), so payloads closer than
+    100 rtol max_payload give the same verdict up to noise; find_dlcc(tolerance=1e-300)
+    ran 60 runs before failing."""
+    rtol = settings.simulation.rtol if settings.simulation.rtol is not None else 1e-8
+    floor = 100.0 * float(rtol) * float(settings.max_payload)
+    if float(settings.tolerance) < floor:
+        raise ValueError(
+            f"DLCCSettings fails: tolerance {settings.tolerance!r} kg is below what the runs "
+            f"resolve (100 rtol max_payload = {floor:.3g} kg with rtol {rtol:g})"
+        )
+
+
 @dataclass(frozen=True)
 class ConstraintSet:
     """Which constraints a DLCC applies, and their limits.
@@ -239,8 +253,12 @@ class DLCCSettings:
                 f"DLCCSettings fails: simulation must be a RunOptions, got {self.simulation!r}"
             )
         _check_positive("DLCCSettings", "model_payload", self.model_payload, allow_zero=True)
+        for name in ("tolerance", "max_payload"):  # required: None is not a default here
+            if getattr(self, name) is None:
+                raise ValueError(f"DLCCSettings fails: {name} must be a number (kg), got None")
         _check_positive("DLCCSettings", "tolerance", self.tolerance)
         _check_positive("DLCCSettings", "max_payload", self.max_payload)
+        _check_tolerance_resolvable(self)
         _check_positive("DLCCSettings", "probe_payload", self.probe_payload)
         _check_positive("DLCCSettings", "bracket_step", self.bracket_step)
         _check_positive("DLCCSettings", "prediction_window", self.prediction_window)

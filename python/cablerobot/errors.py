@@ -7,11 +7,14 @@
   failed; see :func:`cablerobot.solve_care`.
 - :class:`SimulationError` (subclass of RuntimeError): a closed-loop run that cannot go on
   (CVODE failure, with what failed and at what time; no stabilising gain; a sampled loop
-  unstable at its control rate, with the spectral radius).
+  unstable at its control rate, with the spectral radius), or a model evaluation that fails
+  during the run (a pose too near gimbal lock, a state that overflowed).
+- :class:`OutputError` (subclass of OSError): an output file that cannot be written (see
+  docs/bad-input.md).
 """
 
 from __future__ import annotations
 
-from cablerobot._core import CareError, RobotFileError, SimulationError
+from cablerobot._core import CareError, OutputError, RobotFileError, SimulationError
 
-__all__ = ["CareError", "RobotFileError", "SimulationError"]
+__all__ = ["CareError", "OutputError", "RobotFileError", "SimulationError"]

@@ -31,6 +31,7 @@ import numpy as np
 import numpy.typing as npt
 
 from cablerobot import _core
+from cablerobot._inputs import real_array, real_number
 
 __all__ = ["Robot", "load_robot", "builtin_robot_names", "builtin_robot_toml"]
 
@@ -40,25 +41,14 @@ PathLike = Union[str, "os.PathLike[str]"]
 
 def _vector(function: str, name: str, value: ArrayLike, size: int) -> np.ndarray:
     """Converts `value` to a float vector of shape (size,) or raises ValueError."""
-    try:
-        array = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as error:
-        raise ValueError(
-            f"{function} fails: {name} must be an array of {size} numbers ({error})"
-        ) from None
+    array = real_array(function, name, value)
     if array.shape != (size,):
         raise ValueError(f"{function} fails: {name} has shape {array.shape}, expected ({size},)")
     return array
 
 
 def _payload(function: str, payload: float) -> float:
-    try:
-        value = float(payload)
-    except (TypeError, ValueError):
-        raise ValueError(
-            f"{function} fails: payload must be a number (kg), got {payload!r}"
-        ) from None
-    return value
+    return real_number(function, "payload (kg)", payload)
 
 
 def _robot_from_toml(text: str, source: str) -> "Robot":
@@ -115,7 +105,11 @@ class Robot:
             If the text is not a valid robot file (the message names the source, line, field,
             what was expected and what came).
         """
-        return cls(_core.Robot.from_toml(str(text), str(source)))
+        if not isinstance(text, str):  # str(None) would be parsed as the text "None"
+            raise ValueError(
+                f"Robot.from_toml fails: text must be TOML text (str), got {type(text).__name__}"
+            )
+        return cls(_core.Robot.from_toml(text, str(source)))
 
     @property
     def core(self) -> "_core.Robot":

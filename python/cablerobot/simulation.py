@@ -27,6 +27,8 @@ import numpy as np
 import numpy.typing as npt
 
 from cablerobot import _core
+from cablerobot._inputs import integer, real_array, real_number
+from cablerobot._outputs import atomic_output
 from cablerobot.controllers import Controller, as_controller
 from cablerobot.trajectories import Trajectory, _core_robot, as_core_trajectory
 
@@ -160,11 +162,8 @@ class SimulationResult:
     def save_csv(self, path: PathLike) -> None:
         """Writes the samples as CSV: a header row of :attr:`columns`, values with 17
         significant digits (the executable ``cablerobot-run`` writes the same format)."""
-        table = self.table()
-        with open(path, "w", encoding="utf-8", newline="\n") as out:
-            out.write(",".join(self.columns) + "\n")
-            for row in table:
-                out.write(",".join("%.17g" % value for value in row) + "\n")
+        # The layout and the quoting (RFC 4180) are the C++ writer's, the one definition.
+        _core._write_csv(os.fspath(path), list(self.columns), self.table())
 
     def save_npz(self, path: PathLike) -> None:
         """Writes every array, the summary and the settings to a ``.npz`` file (read it back
@@ -187,11 +186,14 @@ class SimulationResult:
             )
         }
         meta["columns"] = list(self.columns)
-        np.savez(
-            path,
-            **{name: getattr(self, name) for name in _ARRAYS},
-            meta=np.array(json.dumps(meta, default=_json_default)),
-        )
+        # Written to exactly `path` (np.savez would append ".npz" to a path without it),
+        # atomically.
+        with atomic_output(path, "save_npz") as out:
+            np.savez(
+                out,
+                **{name: getattr(self, name) for name in _ARRAYS},
+                meta=np.array(json.dumps(meta, default=_json_default)),
+            )
 
     @classmethod
     def load_npz(cls, path: PathLike) -> "SimulationResult":
@@ -219,11 +221,7 @@ def _json_default(value: Any) -> Any:
 
 
 def _float(name: str, value: Any) -> float:
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"simulate fails: {name} must be a number, got {value!r}") from None
-    return number
+    return real_number("simulate", name, value)
 
 
 def simulate(
@@ -309,6 +307,9 @@ def simulate(
     if timing not in TIMINGS:
         raise ValueError(f"simulate fails: timing must be one of {TIMINGS}, got {timing!r}")
     payload_value = _float("payload", payload)
+    # Checked here, before model_payload (which defaults to it) is: the message names payload.
+    if not (np.isfinite(payload_value) and payload_value >= 0):
+        raise ValueError(f"simulate fails: payload must be a finite mass >= 0 kg, got {payload!r}")
     model_value = payload_value if model_payload is None else _float("model_payload", model_payload)
     core_trajectory = as_core_trajectory(trajectory, robot)
     controller_settings = ctrl.core_settings(core_robot)
@@ -317,7 +318,7 @@ def simulate(
     if initial_state is None:
         x0 = np.zeros(0)
     else:
-        x0 = np.asarray(initial_state, dtype=float)
+        x0 = real_array("simulate", "initial_state", initial_state)
         if x0.shape != (2 * n,):
             raise ValueError(
                 f"simulate fails: initial_state has shape {x0.shape}, expected ({2 * n},)"
@@ -339,7 +340,7 @@ def simulate(
         "stop_on_violation": bool(stop_on_violation),
         "restart_at_gain_update": bool(restart_at_gain_update),
         "initial_state": x0,
-        "max_steps": int(max_steps),
+        "max_steps": integer("simulate", "max_steps", max_steps, 1, 1_000_000_000),
     }
     if duration is not None and not settings["duration"] > 0:
         raise ValueError(f"simulate fails: duration must be > 0 s, got {duration!r}")

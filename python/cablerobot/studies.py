@@ -314,7 +314,9 @@ def _run_dependent(
                 on_done(key)
             queue.update(more(out))
         return out
-    with ThreadPoolExecutor(max_workers=jobs) as pool:
+    pool = ThreadPoolExecutor(max_workers=jobs)
+    futures: Dict[Any, str] = {}
+    try:
         futures = {pool.submit(job.run): key for key, job in first.items()}
         while futures:
             finished, _ = wait(list(futures), return_when=FIRST_COMPLETED)
@@ -325,7 +327,26 @@ def _run_dependent(
                     on_done(key)
             for key, job in more(out).items():
                 futures[pool.submit(job.run)] = key
+    except KeyboardInterrupt:
+        # Ctrl-C: queued jobs are cancelled, the finished ones kept; the running ones cannot
+        # be stopped from here (a C++ run checks signals only in the main thread), so the
+        # pool is not waited for.
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise PaperInterrupted(dict(out), sorted(futures.values())) from None
+    pool.shutdown(wait=True)
     return out
+
+
+class PaperInterrupted(KeyboardInterrupt):
+    """Ctrl-C during :func:`run_paper`: ``finished`` holds the results of the jobs that had
+    finished (by job key), ``unfinished`` the keys of those running or queued; ``saved`` the
+    file they were written to (``interrupted.json`` in the output directory), if any."""
+
+    def __init__(self, finished: Dict[str, Any], unfinished: List[str]) -> None:
+        super().__init__(f"{len(finished)} jobs finished, {len(unfinished)} not")
+        self.finished = finished
+        self.unfinished = unfinished
+        self.saved: Optional[str] = None
 
 
 def _controller_label(name: str) -> str:
@@ -985,6 +1006,41 @@ def _to_json(value):
     return value
 
 
+def _save_finished(out_dir: str, interrupted: "PaperInterrupted") -> Optional[str]:
+    """Writes what finished before Ctrl-C (figures need every job of a study, so the raw
+    results are kept instead) to ``interrupted.json``; returns its path, or None."""
+    from cablerobot._outputs import atomic_output
+
+    def plain(value: Any) -> Any:
+        # DLCC results as their own dict; simulation runs by their summary (not the samples).
+        if hasattr(value, "to_dict"):
+            value = value.to_dict()
+        elif hasattr(value, "summary") and hasattr(value, "settings"):
+            value = {
+                "settings": value.settings,
+                "summary": value.summary,
+                "violation": value.violation,
+                "stopped_early": value.stopped_early,
+            }
+        if isinstance(value, dict):
+            return {str(k): plain(v) for k, v in value.items()}
+        if isinstance(value, (list, tuple)):
+            return [plain(v) for v in value]
+        converted = _to_json(value)
+        if isinstance(converted, (str, int, float, bool, type(None))):
+            return converted
+        return repr(converted)
+
+    path = os.path.join(out_dir, "interrupted.json")
+    record = {"finished": plain(interrupted.finished), "unfinished": interrupted.unfinished}
+    try:
+        with atomic_output(path, "run_paper") as f:
+            f.write(json.dumps(record, indent=1, allow_nan=False).encode("utf-8"))
+    except (OSError, ValueError, TypeError):
+        return None
+    return path
+
+
 def run_paper(
     out_dir,
     settings: PaperSettings = PaperSettings(),
@@ -1081,6 +1137,9 @@ def run_paper(
             return new
 
         out = _run_dependent(first, more, jobs, done)
+    except PaperInterrupted as interrupted:
+        interrupted.saved = _save_finished(out_dir, interrupted)
+        raise
     finally:
         if bar is not None:
             bar.close()

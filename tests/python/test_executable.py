@@ -85,4 +85,4 @@ def test_executable_reports_bad_input_in_one_line():
     )
     assert completed.returncode == 2
     assert completed.stderr.count("\n") == 1
-    assert "cannot open the scenario file" in completed.stderr
+    assert "cannot read the scenario file (no such file)" in completed.stderr

@@ -1,0 +1,79 @@
+"""Output files written the one way the C++ core writes them (model/text_file.hpp): the path
+checked before any long work starts, the content written to a temporary file in the same
+directory and renamed onto the path, so that a failure (a full disk, Ctrl-C) never leaves a
+truncated file. Every failure is an :class:`cablerobot.OutputError` (an ``OSError``) whose
+message names the function and the path: "<function> fails: cannot write '<path>' (<why>)"."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from typing import IO, Iterator, Union
+
+from cablerobot import _core
+
+__all__ = ["OutputError", "check_output_path", "check_output_directory", "atomic_output"]
+
+OutputError = _core.OutputError
+
+PathLike = Union[str, "os.PathLike[str]"]
+
+
+def check_output_path(path: PathLike, function: str) -> None:
+    """Raises OutputError unless `path` can be written as a regular file (its directory
+    exists; it is absent or a regular file, never a directory or a device)."""
+    _core._check_output_path(os.fspath(path), function)
+
+
+@contextlib.contextmanager
+def atomic_output(path: PathLike, function: str) -> Iterator[IO[bytes]]:
+    """A binary file that becomes `path` when the block ends without an exception."""
+    target = os.fspath(path)
+    check_output_path(target, function)
+    directory = os.path.dirname(target) or "."
+    try:
+        handle = tempfile.NamedTemporaryFile(
+            dir=directory, prefix=os.path.basename(target) + ".tmp-", delete=False
+        )
+    except OSError as error:
+        raise OutputError(f"{function} fails: cannot write '{target}' ({error.strerror})") from None
+    try:
+        with handle:
+            yield handle
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.chmod(handle.name, 0o644)
+        os.replace(handle.name, target)
+    except OSError as error:
+        with contextlib.suppress(OSError):
+            os.unlink(handle.name)
+        raise OutputError(
+            f"{function} fails: cannot write '{target}' ({error.strerror or error})"
+        ) from None
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(handle.name)
+        raise
+
+
+def check_output_directory(path: PathLike, function: str) -> None:
+    """Raises OutputError unless `path` is a directory or can be created as one (its parent
+    is a directory): a regular file there (FileExistsError) or under it (NotADirectoryError)
+    is found before any work starts."""
+    target = os.fspath(path)
+    if os.path.isdir(target):
+        if not os.access(target, os.W_OK | os.X_OK):
+            raise OutputError(f"{function} fails: cannot write '{target}' (permission denied)")
+        return
+    if os.path.lexists(target):
+        raise OutputError(
+            f"{function} fails: cannot write '{target}' (it exists and is not a directory)"
+        )
+    parent = os.path.dirname(os.path.abspath(target))
+    while not os.path.lexists(parent):
+        parent = os.path.dirname(parent)
+    if not os.path.isdir(parent):
+        raise OutputError(
+            f"{function} fails: cannot write '{target}' ('{parent}' is not a directory)"
+        )
