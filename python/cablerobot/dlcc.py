@@ -74,16 +74,16 @@ def _check_positive(function: str, name: str, value: Optional[float], allow_zero
 
 
 def _check_tolerance_resolvable(settings: Any) -> None:
-    """A payload step smaller than what the runs resolve cannot be bracketed: the monitored
-    values carry relative errors of order rtol (CVODE's), so payloads closer than
-    100 rtol max_payload give the same verdict up to noise; find_dlcc(tolerance=1e-300)
-    ran 60 runs before failing."""
+    """A payload step smaller than what the runs resolve cannot be bracketed: every monitored
+    value carries a relative error of order CVODE's rtol, so payloads closer than
+    rtol * max_payload get the same verdict up to that error (find_dlcc(tolerance=1e-300)
+    ran 60 runs before failing)."""
     rtol = settings.simulation.rtol if settings.simulation.rtol is not None else 1e-8
-    floor = 100.0 * float(rtol) * float(settings.max_payload)
+    floor = float(rtol) * float(settings.max_payload)
     if float(settings.tolerance) < floor:
         raise ValueError(
             f"DLCCSettings fails: tolerance {settings.tolerance!r} kg is below what the runs "
-            f"resolve (100 rtol max_payload = {floor:.3g} kg with rtol {rtol:g})"
+            f"resolve (rtol * max_payload = {floor:.3g} kg with rtol {rtol:g})"
         )
 
 

@@ -231,7 +231,7 @@ def case_min_tension_negative(tmp):
 def case_json_failure(tmp):
     code, out, err = _cli("simulate", "--robot", "dual_stage", "--json", "--duration", "25")
     assert json.loads(out)["error"]["exit_code"] == code
-    return json.loads(out)["error"]["type"], out.replace("\n", " ").replace("  ", ""), code
+    return json.loads(out)["error"]["type"], json.dumps(json.loads(out)), code
 
 
 def case_forward_overflow(tmp):

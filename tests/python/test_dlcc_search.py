@@ -349,7 +349,7 @@ def test_simulation_options_are_passed_on():
 
 def test_max_runs_guard():
     with pytest.raises(RuntimeError, match="max_runs"):
-        _search(FakeSimulator(), tolerance=1e-9, max_runs=10, max_predictions=0)
+        _search(FakeSimulator(), tolerance=1e-6, max_runs=10, max_predictions=0)
 
 
 @pytest.mark.parametrize(

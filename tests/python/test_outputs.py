@@ -30,13 +30,18 @@ def _quoted_robot(tmp_path):
     return cablerobot.load_robot(str(path)), path
 
 
+def _read_csv(path):
+    with open(path, encoding="utf-8", newline="") as f:
+        return list(csv.reader(f))
+
+
 def test_names_that_need_quoting_keep_the_csv_rectangular(tmp_path):
     robot, _ = _quoted_robot(tmp_path)
     assert robot.cable_names[0] == 'q1, left "a"'
     result = cablerobot.simulate(robot, cablerobot.paper_path(), "open_loop", duration=0.01)
     out = tmp_path / "run.csv"
     result.save_csv(out)
-    rows = list(csv.reader(out.open(encoding="utf-8", newline="")))
+    rows = _read_csv(out)
     assert rows[0] == list(result.columns)
     assert 'torque[q1, left "a"]' in rows[0]
     assert {len(r) for r in rows} == {len(result.columns)}
@@ -55,7 +60,7 @@ def test_executable_writes_the_same_quoted_header(tmp_path):
         timeout=120,
     )
     assert proc.returncode == 0, proc.stderr
-    rows = list(csv.reader(out.open(encoding="utf-8", newline="")))
+    rows = _read_csv(out)
     assert rows[0] == list(cablerobot._core.sample_column_names(robot._core))
     assert {len(r) for r in rows} == {len(rows[0])}
 
