@@ -13,13 +13,15 @@ import numpy as np
 __all__ = ["real_array", "real_number", "integer"]
 
 
-def real_array(function: str, name: str, value: Any) -> "np.ndarray[Any, np.dtype[np.float64]]":
+def real_array(
+    function: str, name: str, value: Any, expected: str = "an array of numbers"
+) -> "np.ndarray[Any, np.dtype[np.float64]]":
     """``value`` as a float array; ValueError if it is complex or not numeric."""
     try:
         raw = np.asarray(value)
     except (TypeError, ValueError) as error:
         raise ValueError(
-            f"{function} fails: {name} must be an array of numbers ({error})"
+            f"{function} fails: {name} must be {expected} ({error})"
         ) from None
     if np.iscomplexobj(raw):
         raise ValueError(f"{function} fails: {name} must be real, got a complex array")
@@ -27,7 +29,7 @@ def real_array(function: str, name: str, value: Any) -> "np.ndarray[Any, np.dtyp
         return np.asarray(raw, dtype=float)
     except (TypeError, ValueError) as error:
         raise ValueError(
-            f"{function} fails: {name} must be an array of numbers ({error})"
+            f"{function} fails: {name} must be {expected} ({error})"
         ) from None
 
 

@@ -41,14 +41,14 @@ PathLike = Union[str, "os.PathLike[str]"]
 
 def _vector(function: str, name: str, value: ArrayLike, size: int) -> np.ndarray:
     """Converts `value` to a float vector of shape (size,) or raises ValueError."""
-    array = real_array(function, name, value)
+    array = real_array(function, name, value, f"an array of {size} numbers")
     if array.shape != (size,):
         raise ValueError(f"{function} fails: {name} has shape {array.shape}, expected ({size},)")
     return array
 
 
 def _payload(function: str, payload: float) -> float:
-    return real_number(function, "payload (kg)", payload)
+    return real_number(function, "payload", payload)
 
 
 def _robot_from_toml(text: str, source: str) -> "Robot":

@@ -339,7 +339,7 @@ CASES = [
         "ring count",
         "count = 3\nradius = 1.0",
         "count = 0\nradius = 1.0",
-        "rings[0].count: expected an integer >= 1, got the integer 0",
+        "rings[0].count: expected an integer from 1 to 1024, got the integer 0",
     ),
 ]
 
