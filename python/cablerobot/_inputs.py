@@ -20,17 +20,13 @@ def real_array(
     try:
         raw = np.asarray(value)
     except (TypeError, ValueError) as error:
-        raise ValueError(
-            f"{function} fails: {name} must be {expected} ({error})"
-        ) from None
+        raise ValueError(f"{function} fails: {name} must be {expected} ({error})") from None
     if np.iscomplexobj(raw):
         raise ValueError(f"{function} fails: {name} must be real, got a complex array")
     try:
         return np.asarray(raw, dtype=float)
     except (TypeError, ValueError) as error:
-        raise ValueError(
-            f"{function} fails: {name} must be {expected} ({error})"
-        ) from None
+        raise ValueError(f"{function} fails: {name} must be {expected} ({error})") from None
 
 
 def real_number(function: str, name: str, value: Any) -> float:
