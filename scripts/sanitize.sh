@@ -9,7 +9,7 @@
 # both: the library is compiled with -fsanitize=fuzzer-no-link as well, so the fuzz
 # targets link against it. The flags come from here (CMAKE_CXX_FLAGS), not from CMake.
 # Any sanitizer report fails the run (halt_on_error). A crash the fuzzer finds is left in
-# build/asan/fuzz/crash-*: add it to tests/fuzz/corpus/<target>/ and a test that
+# build/asan/fuzz/crash-*: add it to fuzz/corpus/<target>/ and a test that
 # reproduces it (docs/bad-input.md, "Fuzzing").
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -51,18 +51,18 @@ LIBS=$(grep -A 6 '^build cpp/cablerobot-run:' "$BUILD/build.ninja" |
   sed -n 's/^  LINK_LIBRARIES = cpp\/libcablerobot.a //p')
 for target in robot_file scenario_file; do
   binary="$BUILD/fuzz/fuzz_$target"
-  if [ ! -x "$binary" ] || [ "tests/fuzz/fuzz_$target.cpp" -nt "$binary" ] ||
+  if [ ! -x "$binary" ] || [ "fuzz/fuzz_$target.cpp" -nt "$binary" ] ||
      [ "$BUILD/cpp/libcablerobot.a" -nt "$binary" ]; then
     # shellcheck disable=SC2086
     "$CXX_SAN" -std=c++17 -O1 -g $SAN -fsanitize=fuzzer -Icpp/include -I/usr/include/eigen3 \
-      "tests/fuzz/fuzz_$target.cpp" "$BUILD/cpp/libcablerobot.a" $LIBS -o "$binary"
+      "fuzz/fuzz_$target.cpp" "$BUILD/cpp/libcablerobot.a" $LIBS -o "$binary"
   fi
   corpus=${target%_file}
   work="$BUILD/fuzz/corpus_$corpus"  # new inputs land here, not in the committed seeds
   mkdir -p "$work"
   "$binary" -max_total_time="$FUZZ_SECONDS" -timeout=10 -rss_limit_mb=2048 -max_len=8192 \
     -print_final_stats=1 -artifact_prefix="$BUILD/fuzz/" \
-    "$work" "tests/fuzz/corpus/$corpus" 2>"$BUILD/fuzz/$target.log" ||
+    "$work" "fuzz/corpus/$corpus" 2>"$BUILD/fuzz/$target.log" ||
     { tail -n 60 "$BUILD/fuzz/$target.log"; echo "fuzzing $target found a failure"; exit 1; }
   grep -E "stat::number_of_executed_units|stat::new_units_added" "$BUILD/fuzz/$target.log" |
     sed "s/^/  $target: /"

@@ -3,7 +3,7 @@
 // directory). A bad file must end in ScenarioError / std::invalid_argument (or a
 // std::runtime_error for a numerical failure of the path); anything else
 // escaping, a crash or undefined behaviour is a bug (its input goes into
-// tests/fuzz/corpus/scenario).
+// fuzz/corpus/scenario).
 #include <cstddef>
 #include <cstdint>
 #include <stdexcept>

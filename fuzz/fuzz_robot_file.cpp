@@ -2,7 +2,7 @@
 // (scripts/sanitize.sh builds it with AddressSanitizer and UndefinedBehaviorSanitizer).
 // A bad file must end in RobotFileError (std::invalid_argument) or, for a robot the
 // statics cannot handle, std::runtime_error; anything else escaping, a crash, a leak or
-// undefined behaviour is a bug, and its input goes into tests/fuzz/corpus/robot.
+// undefined behaviour is a bug, and its input goes into fuzz/corpus/robot.
 #include <cstddef>
 #include <cstdint>
 #include <stdexcept>
