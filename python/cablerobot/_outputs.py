@@ -7,13 +7,20 @@ message names the function and the path: "<function> fails: cannot write '<path>
 from __future__ import annotations
 
 import contextlib
+import io
 import os
 import tempfile
 from typing import IO, Iterator, Union
 
 from cablerobot import _core
 
-__all__ = ["OutputError", "check_output_path", "check_output_directory", "atomic_output"]
+__all__ = [
+    "OutputError",
+    "check_output_path",
+    "check_output_directory",
+    "atomic_output",
+    "atomic_text",
+]
 
 OutputError = _core.OutputError
 
@@ -77,3 +84,13 @@ def check_output_directory(path: PathLike, function: str) -> None:
         raise OutputError(
             f"{function} fails: cannot write '{target}' ('{parent}' is not a directory)"
         )
+
+
+@contextlib.contextmanager
+def atomic_text(path: PathLike, function: str) -> Iterator[IO[str]]:
+    """The text (UTF-8, "\\n" line ends) counterpart of :func:`atomic_output`."""
+    with atomic_output(path, function) as raw:
+        text = io.TextIOWrapper(raw, encoding="utf-8", newline="\n")
+        yield text
+        text.flush()
+        text.detach()

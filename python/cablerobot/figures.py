@@ -10,6 +10,7 @@ Axes carry units; a limit is drawn wherever a constraint applies.
 
 from __future__ import annotations
 
+import os
 from typing import Mapping, Optional, Sequence
 
 import numpy as np
@@ -42,8 +43,13 @@ def _new(nrows: int, ncols: int, width: float, height: float, **kw):
 
 
 def save_figure(fig: Figure, path, dpi: int = 120) -> None:
-    """Write ``fig`` as PNG (or any format matplotlib knows from the extension)."""
-    fig.savefig(path, dpi=dpi)
+    """Write ``fig`` as PNG (or any format matplotlib knows from the extension), atomically
+    (a temporary file renamed onto `path`)."""
+    from cablerobot._outputs import atomic_output
+
+    extension = os.path.splitext(os.fspath(path))[1].lstrip(".").lower() or "png"
+    with atomic_output(path, "save_figure") as out:
+        fig.savefig(out, dpi=dpi, format=extension)
 
 
 def _position(result, offset: int, desired: bool = False) -> np.ndarray:

@@ -1167,7 +1167,9 @@ def run_paper(
     rows = [r for st in results.values() for r in st.rows]
     wall = time.perf_counter() - start
     md = os.path.join(out_dir, "results.md")
-    with open(md, "w", encoding="utf-8") as f:
+    from cablerobot._outputs import atomic_text  # outputs are written atomically
+
+    with atomic_text(md, "run_paper") as f:
         f.write("# cablerobot: the paper's studies, computed\n\n")
         f.write(
             f"Wall time {wall:.0f} s, {jobs} concurrent job(s); DLCC tolerance "
@@ -1177,7 +1179,7 @@ def run_paper(
         )
         f.write(_markdown_table(rows))
     js = os.path.join(out_dir, "results.json")
-    with open(js, "w", encoding="utf-8") as f:
+    with atomic_text(js, "run_paper") as f:
         json.dump(
             {
                 "settings": _settings_dict(settings),

@@ -21,6 +21,7 @@ import numpy as np
 import numpy.typing as npt
 
 from cablerobot import _core
+from cablerobot._inputs import real_array
 
 __all__ = ["PaperPath", "paper_path", "SampledTrajectory", "Trajectory", "as_core_trajectory"]
 
@@ -36,10 +37,7 @@ def _core_robot(robot: Any) -> Any:
 
 
 def _triple(owner: str, name: str, value: Any) -> Tuple[float, float, float]:
-    try:
-        array = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{owner} fails: {name} must be 3 numbers, got {value!r}") from None
+    array = real_array(owner, name, value, "3 numbers")
     if array.shape != (3,) or not np.all(np.isfinite(array)):
         raise ValueError(f"{owner} fails: {name} must be 3 finite numbers, got {value!r}")
     return (float(array[0]), float(array[1]), float(array[2]))
