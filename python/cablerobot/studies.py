@@ -1026,10 +1026,17 @@ def _save_finished(out_dir: str, interrupted: "PaperInterrupted") -> Optional[st
             return {str(k): plain(v) for k, v in value.items()}
         if isinstance(value, (list, tuple)):
             return [plain(v) for v in value]
-        converted = _to_json(value)
-        if isinstance(converted, (str, int, float, bool, type(None))):
-            return converted
-        return repr(converted)
+        if isinstance(value, np.ndarray):
+            return plain(value.tolist())
+        if isinstance(value, (bool, np.bool_)):
+            return bool(value)
+        if isinstance(value, (float, np.floating)):
+            return float(value) if math.isfinite(value) else None
+        if isinstance(value, np.integer):
+            return int(value)
+        if isinstance(value, (str, int, type(None))):
+            return value
+        return repr(value)
 
     path = os.path.join(out_dir, "interrupted.json")
     record = {"finished": plain(interrupted.finished), "unfinished": interrupted.unfinished}
