@@ -6,6 +6,32 @@
 
 #include <cstddef>
 
+#if defined(__SANITIZE_ADDRESS__)
+#define CABLEROBOT_SANITIZED_ALLOCATOR 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define CABLEROBOT_SANITIZED_ALLOCATOR 1
+#endif
+#endif
+
+#ifdef CABLEROBOT_SANITIZED_ALLOCATOR
+// Under AddressSanitizer (scripts/sanitize.sh) malloc is ASan's: interposing it with
+// __libc_malloc breaks ASan, and counts there would not be the release build's anyway. The
+// counting tests run in the plain build; here every test of the executable is skipped
+// (reported as skipped, never passed without counting).
+#include <gtest/gtest.h>
+
+namespace cablerobot_test_allocations {
+bool counting = false;
+long allocations = 0;
+class SkipUnderSanitizer : public ::testing::Environment {
+ public:
+  void SetUp() override { GTEST_SKIP() << "allocation counting is off under AddressSanitizer"; }
+};
+::testing::Environment* const skip_environment =
+    ::testing::AddGlobalTestEnvironment(new SkipUnderSanitizer);
+}  // namespace cablerobot_test_allocations
+#else
 extern "C" {
 void* __libc_malloc(std::size_t size);
 void* __libc_calloc(std::size_t count, std::size_t size);
@@ -46,6 +72,8 @@ extern "C" int posix_memalign(void** pointer, std::size_t alignment, std::size_t
   *pointer = p;
   return 0;
 }
+
+#endif  // CABLEROBOT_SANITIZED_ALLOCATOR
 
 /// Counts the allocations made while it is alive (one at a time).
 class CountAllocations {
