@@ -40,7 +40,10 @@ if [ "$fuzz_only" = 1 ]; then
 else
   cmake --build "$BUILD" -j 2
   echo "== sanitizers: ctest under ASan+UBSan =="
-  ctest --test-dir "$BUILD" --output-on-failure -j 2
+  # The allocation-counting tests interpose malloc, which is ASan's here: they run in the
+  # plain build only (tests/cpp/allocation_counter.hpp stands down under ASan).
+  ctest --test-dir "$BUILD" --output-on-failure -j 2 -E '^(Allocation|CareAllocation|ControlAllocation)\.'
+
 fi
 built=$(date +%s)
 

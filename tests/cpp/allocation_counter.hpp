@@ -17,8 +17,8 @@
 #ifdef CABLEROBOT_SANITIZED_ALLOCATOR
 // Under AddressSanitizer (scripts/sanitize.sh) malloc is ASan's: interposing it with
 // __libc_malloc breaks ASan, and counts there would not be the release build's anyway. The
-// counting tests run in the plain build; here every test of the executable is skipped
-// (reported as skipped, never passed without counting).
+// counting tests run in the plain build; here the executable only lists its tests (so that
+// ctest's discovery works) and skips them if run; scripts/sanitize.sh excludes them.
 #include <gtest/gtest.h>
 
 namespace cablerobot_test_allocations {
