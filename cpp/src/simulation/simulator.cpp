@@ -268,11 +268,14 @@ class Recorder {
     // Limits of the robot file.
     const Limits& limits = robot_.description().limits;
     LimitViolation v;
+    int low_cable = 0;
     bool broken = true;
     if (margin < 0.0) {
       v = {"torque_envelope", t, margin, 0.0, margin_motor, -1};
-    } else if (r.min_tension(row) < limits.min_tension) {
-      v = {"min_tension", t, r.min_tension(row), limits.min_tension, cable, -1};
+    } else if ((tensions_ - robot_.tension_lower()).minCoeff(&low_cable) < 0.0) {
+      // Per-cable T_min (Robot::tension_lower: the cable's own, else limits.min_tension).
+      v = {"min_tension", t, tensions_[low_cable], robot_.tension_lower()[low_cable],
+           low_cable,     -1};
     } else if (clearance.distance < limits.min_cable_distance) {
       v = {"min_cable_distance", t,
            clearance.distance,   limits.min_cable_distance,
@@ -620,6 +623,22 @@ SimulationResult simulate(const Robot& robot, const Trajectory& trajectory,
   const auto start = Clock::now();
   std::unique_ptr<Controller> controller = make_controller(robot, controller_settings);
   SimulationResult result = simulate(robot, trajectory, *controller, settings);
+  result.wall_time_s = seconds_since(start);
+  return result;
+}
+
+SimulationResult simulate(const Robot& plant, const Robot& model, const Trajectory& trajectory,
+                          const ControllerSettings& controller_settings,
+                          const SimulationSettings& settings) {
+  if (model.num_bodies() != plant.num_bodies() || model.num_cables() != plant.num_cables())
+    throw std::invalid_argument(
+        "simulate fails: the controller's model robot '" + model.description().name + "' has " +
+        std::to_string(model.num_bodies()) + " bodies and " + std::to_string(model.num_cables()) +
+        " cables, the plant '" + plant.description().name + "' has " +
+        std::to_string(plant.num_bodies()) + " bodies and " + std::to_string(plant.num_cables()));
+  const auto start = Clock::now();
+  std::unique_ptr<Controller> controller = make_controller(model, controller_settings);
+  SimulationResult result = simulate(plant, trajectory, *controller, settings);
   result.wall_time_s = seconds_since(start);
   return result;
 }
