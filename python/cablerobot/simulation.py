@@ -27,9 +27,9 @@ import numpy as np
 import numpy.typing as npt
 
 from cablerobot import _core
-from cablerobot.constraints import ConstraintSet
 from cablerobot._inputs import integer, real_array, real_number
 from cablerobot._outputs import atomic_output
+from cablerobot.constraints import ConstraintSet
 from cablerobot.controllers import Controller, as_controller
 from cablerobot.trajectories import Trajectory, _core_robot, as_core_trajectory
 
