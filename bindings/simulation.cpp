@@ -131,7 +131,10 @@ std::shared_ptr<Trajectory> mutable_ptr(const TrajectoryPtr& p) {
 }  // namespace
 
 void bind_simulation(py::module_& m) {
-  py::register_exception<SimulationError>(m, "SimulationError", PyExc_RuntimeError);
+  auto& simulation_error =
+      py::register_exception<SimulationError>(m, "SimulationError", PyExc_RuntimeError);
+  // The control layer's error: a failed run to Python code that catches SimulationError.
+  py::register_exception<ControlError>(m, "ControlError", simulation_error.ptr());
 
   py::class_<Trajectory, std::shared_ptr<Trajectory>>(
       m, "Trajectory", "A desired motion X_d(t) (C++ core; see cablerobot.trajectories).")

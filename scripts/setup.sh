@@ -46,10 +46,13 @@ fi
 # The Python package (and its extension module); the build directory persists in build/,
 # so a second run only rebuilds what changed.
 echo "setup: building and installing the Python package"
-"$VENV_PY" -m pip install -q --no-build-isolation --no-deps .
+# Local builds are compiled for this CPU (-march=native); a wheel to distribute is built
+# without it (README, "Portable builds").
+"$VENV_PY" -m pip install -q --no-build-isolation --no-deps -Ccmake.define.CABLEROBOT_NATIVE_ARCH=ON .
 
 # The C++ library, its tests and executables with plain CMake (no Python involved).
 export PATH="$PWD/.venv/bin:$PATH"
 echo "setup: building the C++ library, tests and executables (build/cpp)"
-cmake -S . -B build/cpp -G Ninja -DCMAKE_BUILD_TYPE=Release -DCABLEROBOT_BUILD_TESTS=ON >/dev/null
+cmake -S . -B build/cpp -G Ninja -DCMAKE_BUILD_TYPE=Release -DCABLEROBOT_BUILD_TESTS=ON \
+  -DCABLEROBOT_NATIVE_ARCH=ON >/dev/null
 cmake --build build/cpp -j 2

@@ -10,7 +10,7 @@ from __future__ import annotations
 from cablerobot._core import __version__
 from cablerobot.care import CareFallback, CareInfo, CareOptions, CareSolver, solve_care
 from cablerobot.controllers import LQR, SDRE, ComputedTorque, OpenLoop
-from cablerobot.errors import CareError, RobotFileError, SimulationError
+from cablerobot.errors import CareError, ControlError, RobotFileError, SimulationError
 from cablerobot.model import Robot, builtin_robot_names, builtin_robot_toml, load_robot
 from cablerobot.simulation import SimulationResult, sdre_matrices, simulate
 from cablerobot.trajectories import PaperPath, SampledTrajectory, paper_path
@@ -32,6 +32,7 @@ __all__ = [
     "solve_care",
     # simulation and control
     "SimulationError",
+    "ControlError",
     "SDRE",
     "LQR",
     "OpenLoop",

@@ -186,6 +186,7 @@ class CareSolver:
 # ---- simulation and control (bindings/simulation.cpp) ---------------------------------
 
 class SimulationError(RuntimeError): ...
+class ControlError(SimulationError): ...
 
 class Trajectory:
     @property

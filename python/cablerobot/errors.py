@@ -8,10 +8,12 @@
 - :class:`SimulationError` (subclass of RuntimeError): a closed-loop run that cannot go on
   (CVODE failure, with what failed and at what time; no stabilising gain; a sampled loop
   unstable at its control rate, with the spectral radius).
+- :class:`ControlError` (subclass of SimulationError): a controller found no stabilising gain
+  at the state it was asked about (the C++ control layer's own error).
 """
 
 from __future__ import annotations
 
-from cablerobot._core import CareError, RobotFileError, SimulationError
+from cablerobot._core import CareError, ControlError, RobotFileError, SimulationError
 
-__all__ = ["CareError", "RobotFileError", "SimulationError"]
+__all__ = ["CareError", "ControlError", "RobotFileError", "SimulationError"]

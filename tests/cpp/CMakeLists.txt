@@ -1,18 +1,32 @@
 # C++ tests (GoogleTest from Debian's libgtest-dev), mirroring cpp/src: one executable per
-# tests/cpp/<layer>/test_<unit>.cpp, every test case registered with ctest.
+# tests/cpp/<layer>/test_<unit>.cpp, every test case registered with ctest. A test links only
+# its layer's target (plus the fixture layers below), so a test of a lower layer cannot
+# quietly use a higher one.
 find_package(GTest REQUIRED CONFIG)
 include(GoogleTest)
+
+# Layers whose tests drive them with a higher layer's inputs: the control tests take their
+# desired motions from the paper path and check tensions with the monitors (simulation).
+set(CABLEROBOT_TEST_FIXTURES_control cablerobot_simulation)
 
 file(GLOB_RECURSE CABLEROBOT_TEST_SOURCES CONFIGURE_DEPENDS
      ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 foreach(test_source IN LISTS CABLEROBOT_TEST_SOURCES)
   get_filename_component(test_name ${test_source} NAME_WE)
+  get_filename_component(test_dir ${test_source} DIRECTORY)
+  get_filename_component(test_layer ${test_dir} NAME)
+  if(test_layer IN_LIST CABLEROBOT_LAYERS)
+    set(test_libraries cablerobot_${test_layer} ${CABLEROBOT_TEST_FIXTURES_${test_layer}})
+  else()
+    set(test_libraries cablerobot)  # tests of the whole (apps, end-to-end)
+  endif()
   add_executable(${test_name} ${test_source})
-  target_link_libraries(${test_name} PRIVATE cablerobot GTest::gtest_main)
+  target_link_libraries(${test_name} PRIVATE ${test_libraries} GTest::gtest_main)
   target_include_directories(${test_name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(${test_name} PRIVATE
     CABLEROBOT_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
   gtest_discover_tests(${test_name} DISCOVERY_MODE PRE_TEST
                        WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 endforeach()
-include(${CMAKE_CURRENT_SOURCE_DIR}/apps.cmake)  # tests of cpp/apps (cablerobot-run)
+include(${CMAKE_CURRENT_SOURCE_DIR}/apps.cmake)      # tests of cpp/apps (cablerobot-run, ...)
+include(${CMAKE_CURRENT_SOURCE_DIR}/layering.cmake)  # includes against the layering fail

@@ -20,7 +20,7 @@ std::string num(double v) {
 void check_model_payload(double payload) {
   if (!std::isfinite(payload) || payload < 0.0)
     throw std::invalid_argument(
-        "simulate fails: model_payload must be a finite mass >= 0 kg, "
+        "Controller fails: model_payload must be a finite mass >= 0 kg, "
         "got " +
         num(payload));
 }
@@ -57,7 +57,7 @@ ControllerType parse_controller_type(const std::string& name) {
   if (name == "open_loop") return ControllerType::kOpenLoop;
   if (name == "computed_torque") return ControllerType::kComputedTorque;
   throw std::invalid_argument(
-      "simulate fails: controller must be 'sdre', 'lqr', 'open_loop' or "
+      "parse_controller_type fails: controller must be 'sdre', 'lqr', 'open_loop' or "
       "'computed_torque', got '" +
       name + "'");
 }
@@ -110,7 +110,7 @@ std::unique_ptr<Controller> make_controller(const Robot& robot,
       return std::make_unique<ComputedTorqueController>(robot, settings.model_payload, kp, kd);
     }
   }
-  throw std::invalid_argument("simulate fails: unknown controller type");
+  throw std::invalid_argument("make_controller fails: unknown controller type");
 }
 
 }  // namespace cablerobot

@@ -7,7 +7,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "cablerobot/simulation/simulation_error.hpp"
+#include "cablerobot/control/control_error.hpp"
 
 namespace cablerobot {
 namespace {
@@ -149,10 +149,9 @@ void RiccatiFeedbackController::solve_gain(double t, const Eigen::Ref<const Eige
   try {
     care_.solve(A_, B_, Q_, R_);
   } catch (const solvers::CareError& error) {
-    throw SimulationError("simulate fails: the " + name() +
-                          " gain has no stabilising CARE "
-                          "solution at t = " +
-                          num(t) + " s: " + error.what());
+    throw ControlError("update_gain fails: the " + name() +
+                       " gain has no stabilising CARE solution at t = " + num(t) +
+                       " s: " + error.what());
   }
   gain_ = care_.gain();
   const solvers::CareInfo& info = care_.info();
@@ -160,6 +159,14 @@ void RiccatiFeedbackController::solve_gain(double t, const Eigen::Ref<const Eige
   diagnostics_.care_iterations += info.iterations;
   if (info.fallback) ++diagnostics_.care_fallbacks;
   diagnostics_.max_care_residual = std::max(diagnostics_.max_care_residual, info.relative_residual);
+}
+
+void RiccatiFeedbackController::set_gain(const Eigen::Ref<const Eigen::MatrixXd>& gain) {
+  if (gain.rows() != gain_.rows() || gain.cols() != gain_.cols())
+    throw std::invalid_argument("set_gain fails: the gain must be " +
+                                std::to_string(gain_.rows()) + " x " +
+                                std::to_string(gain_.cols()));
+  gain_ = gain;
 }
 
 void RiccatiFeedbackController::torques(const DesiredMotion& desired,

@@ -10,7 +10,6 @@
 #include "cablerobot/control/baseline_controllers.hpp"
 #include "cablerobot/control/sdre.hpp"
 #include "cablerobot/model/robot_file.hpp"
-#include "cablerobot/simulation/simulation_error.hpp"
 #include "cablerobot/simulation/trajectory.hpp"
 #include "cablerobot/solvers/care.hpp"
 
@@ -211,7 +210,7 @@ TEST(Sdre, GravityFactorIsLeftOutNearZeroHeightAndCounted) {
   try {
     sdre.update_gain(0.0, x);
     EXPECT_EQ(sdre.diagnostics().gravity_terms_dropped, 1);
-  } catch (const SimulationError&) {
+  } catch (const ControlError&) {
     // Not stabilisable at such a pose is a legitimate outcome; only the count is checked.
   }
 }

@@ -16,6 +16,7 @@
 #include <memory>
 #include <string>
 
+#include "cablerobot/control/control_error.hpp"
 #include "cablerobot/model/robot.hpp"
 
 namespace cablerobot {
@@ -57,7 +58,7 @@ class Controller {
   virtual void reset();
   /// Re-computes the gain from the state x at time t (SDRE: state-dependent matrices and a
   /// warm-started CARE); a no-op for the others. The gain is then held until the next call.
-  /// @throws SimulationError if no stabilising gain exists at x.
+  /// @throws ControlError if no stabilising gain exists at x.
   virtual void update_gain(double t, const Eigen::Ref<const Eigen::VectorXd>& x);
   /// Motor torques tau (m) at state x for the desired motion at desired.t. Allocates nothing.
   virtual void torques(const DesiredMotion& desired, const Eigen::Ref<const Eigen::VectorXd>& x,

@@ -50,12 +50,16 @@ class RiccatiFeedbackController : public Controller {
                Eigen::Ref<Eigen::VectorXd> tau) override;
   /// The gain in use (m x 2n).
   const Eigen::MatrixXd& gain() const { return gain_; }
+  /// Replaces the gain in use (m x 2n, finite) by one computed elsewhere: the controller
+  /// process (realtime layer) solves the CARE on a second instance in another thread and
+  /// hands its gain over. Allocates nothing. @throws std::invalid_argument for a wrong size.
+  void set_gain(const Eigen::Ref<const Eigen::MatrixXd>& gain);
   const Eigen::MatrixXd& state_weight() const { return Q_; }
   const Eigen::MatrixXd& input_weight() const { return R_; }
 
  protected:
   /// K from the CARE with (A(x), B(x)) of the controller's model at x; `t` for messages.
-  /// @throws SimulationError (CARE failure: e.g. (A, B) not stabilisable at x).
+  /// @throws ControlError (CARE failure: e.g. (A, B) not stabilisable at x).
   void solve_gain(double t, const Eigen::Ref<const Eigen::VectorXd>& x);
 
   Eigen::MatrixXd Q_, R_;
@@ -79,7 +83,7 @@ class SdreController final : public RiccatiFeedbackController {
 /// LQR: the SDRE's law with the gain computed once, at the home pose x = [X_home; 0].
 class LqrController final : public RiccatiFeedbackController {
  public:
-  /// @throws SimulationError if the CARE has no stabilising solution at home.
+  /// @throws ControlError if the CARE has no stabilising solution at home.
   LqrController(const Robot& robot, double model_payload, Eigen::MatrixXd Q, Eigen::MatrixXd R,
                 double gravity_factor_min_height = 0.01);
   std::string name() const override { return "lqr"; }

@@ -1,0 +1,123 @@
+// The controller process: a controller answering a plant's states with torques over UDP,
+// every cycle, within a deadline (docs/embedded.md).
+//
+// Each cycle starts when a state datagram arrives: decode, check the sequence number
+// (lost / out-of-order / duplicate states are counted; an old state is dropped), evaluate the
+// desired motion at the state's time, compute the torques with the gain in use, send them
+// back. Nothing in the cycle allocates (buffers and the controllers' workspaces are kept).
+//
+// The SDRE re-solves its gain from the state (a CARE: ~22 us median, ms in the worst case on
+// a busy machine). Two policies:
+//  - deadline policy on (default): the gain is solved on a second controller in a worker
+//    thread from the latest state while the cycle goes on with the gain it has. An update not
+//    finished by the next cycle is late: that cycle keeps the previous gain, flags its reply
+//    (kTorqueGainHeld) and is counted; the new gain is used from the first cycle after it is
+//    ready. A cycle's time is then independent of the CARE.
+//  - off: the gain is solved in the cycle before the torques (what the simulator does), so a
+//    slow CARE makes the reply late.
+// A cycle whose time (arrival of the state to the reply sent) exceeds the deadline is a
+// deadline miss (counted). When no state comes for `plant_timeout` s, the plant is lost: the
+// controller sends its safe torques with kTorqueSafeStop, says so and stops; it never waits
+// forever.
+#pragma once
+
+#include <Eigen/Core>
+#include <atomic>
+#include <cstdio>
+#include <memory>
+#include <string>
+
+#include "cablerobot/control/controller.hpp"
+#include "cablerobot/realtime/protocol.hpp"
+#include "cablerobot/realtime/udp.hpp"
+#include "cablerobot/simulation/trajectory.hpp"
+
+namespace cablerobot::realtime {
+
+/// What the controller sends when it stops without a plant.
+enum class SafeTorques {
+  kHold,  ///< the static torques that hold the last measured pose (the controller's model)
+  kZero,  ///< zero torques (for machines whose brakes take over)
+};
+
+struct ServerSettings {
+  double rate = 1000.0;          ///< the plant's state rate [Hz] (for the deadline default)
+  double deadline = 0.0;         ///< per-cycle deadline [s]; 0: half a period
+  bool deadline_policy = true;   ///< asynchronous gain update, keep the previous gain if late
+  double first_state_timeout = 10.0;  ///< wait this long for the first state [s]
+  double plant_timeout = 0.1;         ///< then: no state for this long = plant lost [s]
+  SafeTorques safe_torques = SafeTorques::kHold;
+};
+
+/// Why run() returned.
+enum class StopReason {
+  kPlantFinished,  ///< the plant sent a state with kStateFinal
+  kPlantLost,      ///< no state for plant_timeout s (safe torques sent)
+  kNoPlant,        ///< no first state within first_state_timeout s
+  kInterrupted,    ///< the stop flag was set (Ctrl-C, SIGTERM)
+};
+const char* to_string(StopReason reason);
+
+/// Counters and timing of a session.
+struct ServerStatistics {
+  long cycles = 0;            ///< states answered
+  long deadline_misses = 0;   ///< cycles longer than the deadline
+  long late_gain_cycles = 0;  ///< cycles that kept the previous gain (update not ready)
+  long gain_updates = 0;      ///< gains solved (and used)
+  long gain_failures = 0;     ///< updates that found no stabilising gain (previous kept)
+  long lost_states = 0;       ///< sequence numbers skipped
+  long out_of_order = 0;      ///< states older than (or equal to) one already answered: dropped
+  long malformed = 0;         ///< datagrams that did not decode (wrong size, magic, NaN, ...)
+  long send_failures = 0;     ///< replies the kernel did not take
+  double deadline_s = 0.0;
+  double last_time = 0.0;          ///< plant time of the last state answered [s]
+  std::uint32_t last_sequence = 0;
+  std::string last_failure;        ///< message of the last gain failure / malformed datagram
+};
+
+class ControllerServer {
+ public:
+  /// `make` builds a fresh controller (called twice for a state-dependent gain: one for the
+  /// cycle, one for the worker thread). The robot and trajectory must outlive the server.
+  /// @throws std::invalid_argument for bad settings, ControlError if the initial gain fails.
+  ControllerServer(const Robot& robot, const Trajectory& trajectory,
+                   const ControllerSettings& controller, const ServerSettings& settings,
+                   UdpSocket& socket);
+  ~ControllerServer();
+  ControllerServer(const ControllerServer&) = delete;
+  ControllerServer& operator=(const ControllerServer&) = delete;
+
+  /// Serves states until the plant finishes, is lost, never comes, or `stop` becomes true
+  /// (checked at least every 50 ms). `report` (if set) is checked after every cycle: when
+  /// true, statistics are printed to stdout and it is reset (SIGUSR1 in the executable).
+  StopReason run(const std::atomic<bool>& stop, std::atomic<bool>* report = nullptr);
+
+  const ServerStatistics& statistics() const { return stats_; }
+  const CycleTimes& cycle_times() const { return cycle_times_; }
+  const CycleTimes& gain_times() const { return gain_times_; }
+  /// The torques sent last (the safe torques after a stop).
+  const Eigen::VectorXd& last_torques() const { return tau_; }
+  /// Prints the counters and the timing (median, p99, max) to `out`.
+  void print_statistics(std::FILE* out) const;
+
+ private:
+  struct Worker;
+  void serve_cycle(const sockaddr_in& from, const MessageHeader& header, double received);
+  void safe_stop(const sockaddr_in* to);
+
+  const Robot& robot_;
+  const Trajectory& trajectory_;
+  ServerSettings settings_;
+  UdpSocket& socket_;
+  std::unique_ptr<Controller> controller_;
+  std::unique_ptr<Worker> worker_;  // deadline policy with a state-dependent gain
+  DesiredMotion desired_;
+  Eigen::VectorXd x_, tau_;
+  MessageBuffer in_, out_;
+  ServerStatistics stats_;
+  CycleTimes cycle_times_, gain_times_;
+  bool have_plant_ = false;
+  sockaddr_in plant_{};
+};
+
+}  // namespace cablerobot::realtime

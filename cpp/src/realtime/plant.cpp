@@ -1,0 +1,201 @@
+#include "cablerobot/realtime/plant.hpp"
+
+#include <time.h>
+
+#include <cmath>
+#include <cstdio>
+#include <stdexcept>
+#include <string>
+
+#include "cablerobot/realtime/protocol.hpp"
+#include "cablerobot/simulation/cvode_integrator.hpp"
+
+namespace cablerobot::realtime {
+
+namespace {
+
+// The robot under torques held constant over a period.
+class HeldTorquePlant final : public OdeSystem {
+ public:
+  HeldTorquePlant(const Robot& robot, double payload)
+      : robot_(robot),
+        payload_(payload),
+        n_(robot.num_coordinates()),
+        ws_(robot.make_workspace()),
+        tau(Eigen::VectorXd::Zero(robot.num_cables())),
+        xdd_(Eigen::VectorXd::Zero(n_)) {}
+  int size() const override { return 2 * n_; }
+  void rhs(double, const Eigen::Ref<const Eigen::VectorXd>& y,
+           Eigen::Ref<Eigen::VectorXd> ydot) override {
+    robot_.evaluate(y.head(n_), y.tail(n_), payload_, ws_);
+    robot_.forward_dynamics(ws_, tau, xdd_);
+    ydot.head(n_) = y.tail(n_);
+    ydot.tail(n_) = xdd_;
+  }
+
+ private:
+  const Robot& robot_;
+  double payload_;
+  int n_;
+  ModelEvaluation ws_;
+
+ public:
+  Eigen::VectorXd tau;
+
+ private:
+  Eigen::VectorXd xdd_;
+};
+
+double monotonic_s() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+void sleep_until(double t) {
+  timespec ts{};
+  ts.tv_sec = static_cast<time_t>(t);
+  ts.tv_nsec = static_cast<long>((t - std::floor(t)) * 1e9);
+  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+  }
+}
+
+}  // namespace
+
+PlantResult run_plant(const Robot& robot, const Trajectory& trajectory,
+                      const PlantSettings& settings, UdpSocket& socket,
+                      const Endpoint& controller, const std::atomic<bool>& stop) {
+  if (!(settings.rate > 0.0) || !std::isfinite(settings.rate))
+    throw std::invalid_argument("run_plant fails: rate must be > 0 Hz");
+  if (!(settings.duration > 0.0) || !std::isfinite(settings.duration) ||
+      settings.duration * settings.rate > 1e8)
+    throw std::invalid_argument("run_plant fails: duration must be > 0 s and at most 1e8 periods");
+  if (!(settings.payload >= 0.0) || !std::isfinite(settings.payload))
+    throw std::invalid_argument("run_plant fails: payload must be a finite mass >= 0 kg");
+  if (!(settings.reply_timeout >= 0.0))
+    throw std::invalid_argument("run_plant fails: reply_timeout must be >= 0 s");
+  const int n = robot.num_coordinates(), m = robot.num_cables();
+  const double h = 1.0 / settings.rate;
+  const double reply_timeout = settings.reply_timeout > 0.0 ? settings.reply_timeout : 0.9 * h;
+  const long periods = static_cast<long>(std::floor(settings.duration * settings.rate + 1e-9));
+  const sockaddr_in to = UdpSocket::address(controller);
+
+  PlantResult r;
+  r.t.resize(periods + 1);
+  r.X.resize(periods + 1, n);
+  r.X_desired.resize(periods + 1, n);
+  r.torques.resize(periods + 1, m);
+  r.position_error.resize(periods + 1);
+
+  HeldTorquePlant plant(robot, settings.payload);
+  CvodeOptions options;
+  options.rtol = settings.rtol;
+  options.atol = settings.atol;
+  options.atol_per_state.resize(2 * n);  // as the simulator: velocities atol / 1 ms
+  options.atol_per_state.head(n).setConstant(settings.atol);
+  options.atol_per_state.tail(n).setConstant(
+      settings.atol_velocity > 0.0 ? settings.atol_velocity : settings.atol / 1e-3);
+  options.context = "run_plant";
+  CvodeIntegrator integrator(plant, options);
+  Eigen::VectorXd Xd(n), Vd(n), Ad(n), x(2 * n), tau_in(m);
+  trajectory.evaluate(0.0, Xd, Vd, Ad);
+  x << Xd, Vd;
+  const int ee = 6 * robot.description().end_effector;
+
+  MessageBuffer out, in;
+  MessageHeader header;
+  const double wall_start = monotonic_s();
+  long k = 0;
+  for (; k <= periods; ++k) {
+    const double t = k * h;
+    const bool last = k == periods || stop.load();
+    const std::uint32_t sequence = static_cast<std::uint32_t>(k + 1);
+    const std::size_t length =
+        encode_message(kStateMagic, sequence, t, last ? kStateFinal : 0, x, out);
+    socket.send_to(out.data(), length, to);
+    // The torques answering this state (older answers are skipped).
+    const double give_up = monotonic_s() + reply_timeout;
+    bool answered = false;
+    while (!answered) {
+      const double left = give_up - monotonic_s();
+      if (left <= 0.0) break;
+      const long got = socket.receive(in.data(), in.size(), left, nullptr);
+      if (got < 0) continue;
+      if (decode_message(in.data(), static_cast<std::size_t>(got), kTorqueMagic, m, header,
+                         tau_in) != DecodeStatus::kOk) {
+        ++r.malformed;
+        continue;
+      }
+      if (header.flags & kTorqueSafeStop) r.controller_stopped = true;
+      if (header.sequence != sequence && !(header.flags & kTorqueSafeStop)) {
+        ++r.stale_replies;
+        continue;
+      }
+      answered = true;
+      plant.tau = tau_in;
+      if (header.flags & kTorqueGainHeld) ++r.gain_held_replies;
+    }
+    if (!answered) ++r.missed_replies;
+
+    trajectory.evaluate(t, Xd, Vd, Ad);
+    r.t(k) = t;
+    r.X.row(k) = x.head(n).transpose();
+    r.X_desired.row(k) = Xd.transpose();
+    r.torques.row(k) = plant.tau.transpose();
+    r.position_error(k) = (x.segment<3>(ee) - Xd.segment<3>(ee)).norm();
+    if (r.position_error(k) > r.max_position_error) {
+      r.max_position_error = r.position_error(k);
+      r.max_position_error_time = t;
+    }
+    ++r.steps;
+    if (last || r.controller_stopped) break;
+
+    integrator.restart(t, x);  // the held torques jump at t
+    x = integrator.advance(t + h, t + h);
+    if (settings.real_time) {
+      const double next = wall_start + (k + 1) * h;
+      if (monotonic_s() > next)
+        ++r.overruns;
+      else
+        sleep_until(next);
+    }
+  }
+  const long rows = std::min(k + 1, periods + 1);
+  r.t.conservativeResize(rows);
+  r.X.conservativeResize(rows, n);
+  r.X_desired.conservativeResize(rows, n);
+  r.torques.conservativeResize(rows, m);
+  r.position_error.conservativeResize(rows);
+  return r;
+}
+
+void write_plant_csv(const Robot& robot, const PlantResult& r, const std::string& path) {
+  const std::string temp = path + ".tmp";
+  std::FILE* file = std::fopen(temp.c_str(), "w");
+  if (file == nullptr)
+    throw std::runtime_error("write_plant_csv fails: cannot open '" + temp + "' for writing");
+  static const char* kCoordinates[6] = {"x", "y", "z", "psi", "theta", "phi"};
+  std::fprintf(file, "t");
+  for (const char* group : {"X", "X_desired"})
+    for (const Body& body : robot.description().bodies)
+      for (const char* c : kCoordinates) std::fprintf(file, ",%s[%s.%s]", group, body.name.c_str(), c);
+  for (const Cable& cable : robot.description().cables)
+    std::fprintf(file, ",torque[%s]", cable.name.c_str());
+  std::fprintf(file, ",position_error\n");
+  for (Eigen::Index k = 0; k < r.t.size(); ++k) {
+    std::fprintf(file, "%.17g", r.t(k));
+    for (Eigen::Index j = 0; j < r.X.cols(); ++j) std::fprintf(file, ",%.17g", r.X(k, j));
+    for (Eigen::Index j = 0; j < r.X_desired.cols(); ++j)
+      std::fprintf(file, ",%.17g", r.X_desired(k, j));
+    for (Eigen::Index j = 0; j < r.torques.cols(); ++j)
+      std::fprintf(file, ",%.17g", r.torques(k, j));
+    std::fprintf(file, ",%.17g\n", r.position_error(k));
+  }
+  const bool failed = std::ferror(file) != 0;
+  if (std::fclose(file) != 0 || failed || std::rename(temp.c_str(), path.c_str()) != 0) {
+    std::remove(temp.c_str());
+    throw std::runtime_error("write_plant_csv fails: error while writing '" + path + "'");
+  }
+}
+
+}  // namespace cablerobot::realtime
