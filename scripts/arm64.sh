@@ -11,16 +11,18 @@
 #            matrix and linear solver) are unpacked from their .deb files into build/arm64/sysroot.
 #   build    cross-compiles the library, the C++ tests and cablerobot-run (no Python module,
 #            no benchmarks; portable -march, i.e. CABLEROBOT_NATIVE_ARCH=OFF) in build/arm64/cpp.
-#   test     runs the C++ tests under qemu-aarch64 (ctest uses the toolchain's emulator).
+#   test     runs the test executables under qemu-aarch64, one after the other.
 #   compare  runs cablerobot-run under qemu and natively (build/cpp) on the same scenario and
 #            compares every recorded sample to the integration tolerance (scripts/compare_samples.py).
-# Environment: ARM64_JOBS (default 2), ARM64_TESTS (ctest -R regex, default all).
+# Environment: ARM64_JOBS (default 2); ARM64_TESTS, the test executables to build and run
+# (default: one or two per layer, below; "all" for every test, slow under emulation).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$PWD
 OUT=$ROOT/build/arm64
 SYSROOT=$OUT/sysroot
 JOBS=${ARM64_JOBS:-2}
+TESTS=${ARM64_TESTS:-test_kinematics test_dynamics test_care test_real_schur test_controllers test_cvode_integrator test_simulator test_protocol}
 SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
 
 setup() {
@@ -57,14 +59,26 @@ build() {
     -DCMAKE_TOOLCHAIN_FILE="$ROOT/cmake/toolchain-aarch64-linux-gnu.cmake" \
     -DCABLEROBOT_NATIVE_ARCH=OFF -DCABLEROBOT_BUILD_TESTS=ON -DCABLEROBOT_BUILD_BENCHMARKS=OFF \
     -DCABLEROBOT_BUILD_PYTHON=OFF -DCABLEROBOT_SUNDIALS_ROOT="$SYSROOT/usr" >/dev/null
-  cmake --build "$OUT/cpp" -j "$JOBS"
+  local targets=(cablerobot-run)
+  if [ "$TESTS" = all ]; then targets+=(all); else targets+=($TESTS); fi
+  cmake --build "$OUT/cpp" -j "$JOBS" --target "${targets[@]}"
   file "$OUT/cpp/cpp/cablerobot-run" | grep -q "ARM aarch64" \
     || { echo "arm64: cablerobot-run is not an aarch64 executable" >&2; exit 1; }
 }
 
 run_tests() {
-  local regex=${ARM64_TESTS:-}
-  ctest --test-dir "$OUT/cpp" --output-on-failure -j "$JOBS" ${regex:+-R "$regex"}
+  local qemu; qemu=$(command -v qemu-aarch64-static || command -v qemu-aarch64)
+  local tests=($TESTS) failed=0
+  [ "$TESTS" = all ] && mapfile -t tests < <(find "$OUT/cpp/tests/cpp" -maxdepth 1 -type f -name 'test_*' -executable -printf '%f\n' | sort)
+  for t in "${tests[@]}"; do
+    local start=$SECONDS
+    if (cd "$OUT/cpp/tests/cpp" && "$qemu" -L / "$OUT/cpp/tests/cpp/$t" --gtest_brief=1 >"$OUT/$t.log" 2>&1); then
+      echo "arm64: $t passed under qemu ($(grep -Eo '[0-9]+ tests? from [0-9]+ test suites? ran' "$OUT/$t.log" | head -1), $((SECONDS - start)) s)"
+    else
+      echo "arm64: $t FAILED under qemu (log: $OUT/$t.log)"; tail -20 "$OUT/$t.log"; failed=1
+    fi
+  done
+  return $failed
 }
 
 compare() {
