@@ -48,9 +48,19 @@ def run_once(bin_dir: pathlib.Path, scenario: pathlib.Path, duration: float, pol
     port = re.search(r"listening on 127\.0\.0\.1:(\d+)", controller.stdout.readline())
     assert port is not None, "controller did not start"
     plant = subprocess.run(
-        [str(bin_dir / "cablerobot-plant"), "dual_stage", str(scenario), "--controller",
-         f"127.0.0.1:{port.group(1)}", "--duration", str(duration)],
-        capture_output=True, text=True, timeout=10 * duration + 60, check=True,
+        [
+            str(bin_dir / "cablerobot-plant"),
+            "dual_stage",
+            str(scenario),
+            "--controller",
+            f"127.0.0.1:{port.group(1)}",
+            "--duration",
+            str(duration),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=10 * duration + 60,
+        check=True,
     )
     out, _ = controller.communicate(timeout=60)
 
@@ -82,31 +92,42 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--duration", type=float, default=5.0)
     parser.add_argument("--repeat", type=int, default=2)
-    parser.add_argument("--scenario", type=pathlib.Path,
-                        default=ROOT / "tests" / "cpp" / "data" / "scenario_sil.toml")
+    parser.add_argument(
+        "--scenario",
+        type=pathlib.Path,
+        default=ROOT / "tests" / "cpp" / "data" / "scenario_sil.toml",
+    )
     parser.add_argument("--bin", type=pathlib.Path, default=ROOT / "build" / "cpp" / "cpp")
     args = parser.parse_args()
-    print(f"controller process at 1 kHz, {args.duration:g} s of the paper path per run; "
-          "times in us (cycle: state in -> torques out)")
-    print(f"{'policy':>6} {'cycles':>7} {'median':>8} {'p99':>8} {'max':>8} {'missed':>7} "
-          f"{'late':>6} {'gain p99':>9} {'gain max':>9} {'plant missed':>12} {'overruns':>8} "
-          f"{'max error [m]':>13}")
+    print(
+        f"controller process at 1 kHz, {args.duration:g} s of the paper path per run; "
+        "times in us (cycle: state in -> torques out)"
+    )
+    print(
+        f"{'policy':>6} {'cycles':>7} {'median':>8} {'p99':>8} {'max':>8} {'missed':>7} "
+        f"{'late':>6} {'gain p99':>9} {'gain max':>9} {'plant missed':>12} {'overruns':>8} "
+        f"{'max error [m]':>13}"
+    )
     runs = []
     for r in range(args.repeat):
-        for policy in ((True, False) if r % 2 == 0 else (False, True)):
+        for policy in (True, False) if r % 2 == 0 else (False, True):
             run = run_once(args.bin, args.scenario, args.duration, policy)
             runs.append(run)
-            print(f"{'on' if policy else 'off':>6} {run.cycles:>7} {run.median_us:>8.1f} "
-                  f"{run.p99_us:>8.1f} {run.max_us:>8.1f} {run.misses:>7} {run.late:>6} "
-                  f"{run.gain_p99_us:>9.1f} {run.gain_max_us:>9.1f} {run.plant_missed:>12} "
-                  f"{run.plant_overruns:>8} {run.max_error:>13.3e}")
+            print(
+                f"{'on' if policy else 'off':>6} {run.cycles:>7} {run.median_us:>8.1f} "
+                f"{run.p99_us:>8.1f} {run.max_us:>8.1f} {run.misses:>7} {run.late:>6} "
+                f"{run.gain_p99_us:>9.1f} {run.gain_max_us:>9.1f} {run.plant_missed:>12} "
+                f"{run.plant_overruns:>8} {run.max_error:>13.3e}"
+            )
     on = [r for r in runs if r.policy]
     off = [r for r in runs if not r.policy]
     p99 = sum(r.p99_us for r in off) / sum(r.p99_us for r in on)
     mx = sum(r.max_us for r in off) / sum(r.max_us for r in on)
     med = sum(r.median_us for r in off) / sum(r.median_us for r in on)
-    print(f"off / on (same run): median {med:.2f}x, p99 {p99:.2f}x, max {mx:.2f}x; deadline "
-          f"misses on {sum(r.misses for r in on)}, off {sum(r.misses for r in off)}")
+    print(
+        f"off / on (same run): median {med:.2f}x, p99 {p99:.2f}x, max {mx:.2f}x; deadline "
+        f"misses on {sum(r.misses for r in on)}, off {sum(r.misses for r in off)}"
+    )
 
 
 if __name__ == "__main__":

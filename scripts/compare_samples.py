@@ -14,9 +14,9 @@ from __future__ import annotations
 import argparse
 import pathlib
 import sys
-import tomllib
 
 import numpy as np
+import tomllib
 
 
 def read(path: pathlib.Path) -> tuple[list[str], np.ndarray]:

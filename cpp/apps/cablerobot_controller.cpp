@@ -18,10 +18,10 @@
 #include <string>
 #include <vector>
 
-#include "cli_numbers.hpp"
 #include "cablerobot/model/robot_file.hpp"
 #include "cablerobot/realtime/controller_server.hpp"
 #include "cablerobot/simulation/scenario.hpp"
+#include "cli_numbers.hpp"
 
 namespace {
 
@@ -111,22 +111,23 @@ int main(int argc, char** argv) {
     std::signal(SIGTERM, on_stop);
     std::signal(SIGUSR1, on_report);
     if (!quiet) {
-      std::printf("cablerobot-controller: %s on %s, listening on 127.0.0.1:%u (deadline %.1f us, "
-                  "deadline policy %s)\n",
-                  to_string(scenario.controller.type).c_str(), robot.description().name.c_str(),
-                  socket.local_port(), server.statistics().deadline_s * 1e6,
-                  settings.deadline_policy ? "on" : "off");
+      std::printf(
+          "cablerobot-controller: %s on %s, listening on 127.0.0.1:%u (deadline %.1f us, "
+          "deadline policy %s)\n",
+          to_string(scenario.controller.type).c_str(), robot.description().name.c_str(),
+          socket.local_port(), server.statistics().deadline_s * 1e6,
+          settings.deadline_policy ? "on" : "off");
       std::fflush(stdout);
     }
     const realtime::StopReason reason = server.run(g_stop, &g_report);
     const realtime::ServerStatistics& s = server.statistics();
     if (reason == realtime::StopReason::kPlantLost) {
-      std::fprintf(stderr,
-                   "cablerobot-controller: the plant stopped sending (no state for %.3g s after "
-                   "state #%u at t = %.6g s): sent the safe torques (%s) and stopped\n",
-                   settings.plant_timeout, s.last_sequence, s.last_time,
-                   settings.safe_torques == realtime::SafeTorques::kHold ? "hold the last pose"
-                                                                         : "zero");
+      std::fprintf(
+          stderr,
+          "cablerobot-controller: the plant stopped sending (no state for %.3g s after "
+          "state #%u at t = %.6g s): sent the safe torques (%s) and stopped\n",
+          settings.plant_timeout, s.last_sequence, s.last_time,
+          settings.safe_torques == realtime::SafeTorques::kHold ? "hold the last pose" : "zero");
     } else if (reason == realtime::StopReason::kNoPlant) {
       std::fprintf(stderr, "cablerobot-controller: no plant sent a state within %.3g s\n",
                    settings.first_state_timeout);

@@ -17,10 +17,10 @@
 #include <string>
 #include <vector>
 
-#include "cli_numbers.hpp"
 #include "cablerobot/model/robot_file.hpp"
 #include "cablerobot/realtime/plant.hpp"
 #include "cablerobot/simulation/scenario.hpp"
+#include "cli_numbers.hpp"
 
 namespace {
 
@@ -110,10 +110,10 @@ int main(int argc, char** argv) {
       std::printf("plant: %ld periods of %.6g s (t = 0 .. %.6g s)%s\n", r.steps,
                   1.0 / settings.rate, r.t.size() ? r.t(r.t.size() - 1) : 0.0,
                   settings.real_time ? " in real time" : "");
-      std::printf("replies: missed %ld (previous torques held), gain held %ld, stale %ld, "
-                  "malformed %ld; periods overrun %ld\n",
-                  r.missed_replies, r.gain_held_replies, r.stale_replies, r.malformed,
-                  r.overruns);
+      std::printf(
+          "replies: missed %ld (previous torques held), gain held %ld, stale %ld, "
+          "malformed %ld; periods overrun %ld\n",
+          r.missed_replies, r.gain_held_replies, r.stale_replies, r.malformed, r.overruns);
       std::printf("max_position_error %.6e m at t = %.6g s (bound %.6g m: %s)\n",
                   r.max_position_error, r.max_position_error_time, bound,
                   r.max_position_error <= bound ? "within" : "EXCEEDED");

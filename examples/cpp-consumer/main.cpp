@@ -17,8 +17,8 @@ int main() {
   const SimulationResult r = simulate(robot, *path, controller, settings);
   const double bound = robot.description().limits.max_tracking_error;
   std::printf("consumer: %s, %ld samples, max position error %.3e m (bound %.3g m)\n",
-              r.controller_name.c_str(), static_cast<long>(r.t.size()),
-              r.max_position_error.value, bound);
+              r.controller_name.c_str(), static_cast<long>(r.t.size()), r.max_position_error.value,
+              bound);
 
   // The controller alone: torques at the desired start state equal the feedforward.
   std::unique_ptr<Controller> sdre = make_controller(robot, controller);

@@ -110,8 +110,10 @@ def test_sil_tracks_the_paper_path_within_the_bound(tmp_path, record_property):
     missed_replies = _counter(plant_out, r"missed (\d+)")
     record_property("deadline_misses", misses)
     record_property("late_gain_cycles", late)
-    print(f"\nSIL 3 s at 1 kHz: max error {error.max():.3e} m; deadline misses {misses}, "
-          f"late gains {late}, replies missed by the plant {missed_replies}\n{controller_out}")
+    print(
+        f"\nSIL 3 s at 1 kHz: max error {error.max():.3e} m; deadline misses {misses}, "
+        f"late gains {late}, replies missed by the plant {missed_replies}\n{controller_out}"
+    )
     assert _counter(controller_out, r"cycles (\d+)") == len(samples["t"])
 
 
@@ -126,9 +128,15 @@ def test_sil_matches_the_in_process_sampled_loop(tmp_path):
     robot = cablerobot.load_robot("dual_stage")
     scenario = _scenario_settings()
     result = cablerobot.simulate(
-        robot, cablerobot.paper_path(robot, **scenario["path"]), scenario["controller"],
-        payload=scenario["payload"], duration=0.5, timing="sampled", gain_rate=1000.0,
-        control_rate=1000.0, output_dt=1e-3,
+        robot,
+        cablerobot.paper_path(robot, **scenario["path"]),
+        scenario["controller"],
+        payload=scenario["payload"],
+        duration=0.5,
+        timing="sampled",
+        gain_rate=1000.0,
+        control_rate=1000.0,
+        output_dt=1e-3,
     )
     names = [n for n in samples if n.startswith("X[")]
     X = np.column_stack([samples[n] for n in names])
@@ -153,9 +161,17 @@ def test_controller_stops_safely_when_the_plant_stops_sending(tmp_path):
     controller, port = _start_controller(["--plant-timeout", "0.2"])
     assert PLANT is not None
     plant = subprocess.Popen(
-        [PLANT, "dual_stage", str(SCENARIO), "--controller", f"127.0.0.1:{port}",
-         "--duration", "30"],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        [
+            PLANT,
+            "dual_stage",
+            str(SCENARIO),
+            "--controller",
+            f"127.0.0.1:{port}",
+            "--duration",
+            "30",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
     )
     try:
         time.sleep(0.5)

@@ -163,9 +163,8 @@ void RiccatiFeedbackController::solve_gain(double t, const Eigen::Ref<const Eige
 
 void RiccatiFeedbackController::set_gain(const Eigen::Ref<const Eigen::MatrixXd>& gain) {
   if (gain.rows() != gain_.rows() || gain.cols() != gain_.cols())
-    throw std::invalid_argument("set_gain fails: the gain must be " +
-                                std::to_string(gain_.rows()) + " x " +
-                                std::to_string(gain_.cols()));
+    throw std::invalid_argument("set_gain fails: the gain must be " + std::to_string(gain_.rows()) +
+                                " x " + std::to_string(gain_.cols()));
   gain_ = gain;
 }
 

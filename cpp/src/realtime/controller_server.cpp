@@ -18,9 +18,7 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-double now_s() {
-  return std::chrono::duration<double>(Clock::now().time_since_epoch()).count();
-}
+double now_s() { return std::chrono::duration<double>(Clock::now().time_since_epoch()).count(); }
 
 RiccatiFeedbackController& riccati(Controller& c) {
   auto* r = dynamic_cast<RiccatiFeedbackController*>(&c);
@@ -57,8 +55,8 @@ struct ControllerServer::Worker {
   bool busy = false;     // the worker is solving
   Eigen::VectorXd request_x, solve_x;
   double request_t = 0.0;
-  bool ready = false;    // a solved gain waits for the cycle
-  bool failed = false;   // the last solve found no gain
+  bool ready = false;   // a solved gain waits for the cycle
+  bool failed = false;  // the last solve found no gain
   Eigen::MatrixXd gain;
   double solve_seconds = 0.0;
   std::string failure;
@@ -191,8 +189,7 @@ void ControllerServer::serve_cycle(const sockaddr_in& from, const MessageHeader&
   trajectory_.evaluate(t, desired_.X, desired_.Xd, desired_.Xdd);
   desired_.t = t;
   controller_->torques(desired_, x_, tau_);
-  const std::size_t length =
-      encode_message(kTorqueMagic, header.sequence, t, flags, tau_, out_);
+  const std::size_t length = encode_message(kTorqueMagic, header.sequence, t, flags, tau_, out_);
   if (!socket_.send_to(out_.data(), length, from)) ++stats_.send_failures;
   const double elapsed = now_s() - received;
   cycle_times_.add(elapsed);
@@ -218,6 +215,7 @@ void ControllerServer::serve_cycle(const sockaddr_in& from, const MessageHeader&
 }
 
 void ControllerServer::safe_stop(const sockaddr_in* to) {
+  if (to == nullptr) return;  // no plant ever sent a state: nothing measured, nobody to tell
   const int n = robot_.num_coordinates();
   if (settings_.safe_torques == SafeTorques::kHold) {
     try {
@@ -233,11 +231,9 @@ void ControllerServer::safe_stop(const sockaddr_in* to) {
   } else {
     tau_.setZero();
   }
-  if (to != nullptr) {
-    const std::size_t length = encode_message(kTorqueMagic, stats_.last_sequence,
-                                              stats_.last_time, kTorqueSafeStop, tau_, out_);
-    if (!socket_.send_to(out_.data(), length, *to)) ++stats_.send_failures;
-  }
+  const std::size_t length = encode_message(kTorqueMagic, stats_.last_sequence, stats_.last_time,
+                                            kTorqueSafeStop, tau_, out_);
+  if (!socket_.send_to(out_.data(), length, *to)) ++stats_.send_failures;
 }
 
 StopReason ControllerServer::run(const std::atomic<bool>& stop, std::atomic<bool>* report) {
@@ -257,15 +253,14 @@ StopReason ControllerServer::run(const std::atomic<bool>& stop, std::atomic<bool
     }
     sockaddr_in from{};
     bool truncated = false;
-    const long length =
-        socket_.receive(in_.data(), in_.size(), std::min(0.05, timeout - waited), &from,
-                        &truncated);
+    const long length = socket_.receive(in_.data(), in_.size(), std::min(0.05, timeout - waited),
+                                        &from, &truncated);
     if (length < 0) continue;
     const double received = now_s();
-    const DecodeStatus status =
-        truncated ? DecodeStatus::kBadLength
-                  : decode_message(in_.data(), static_cast<std::size_t>(length), kStateMagic,
-                                   states, header, x_);
+    const DecodeStatus status = truncated
+                                    ? DecodeStatus::kBadLength
+                                    : decode_message(in_.data(), static_cast<std::size_t>(length),
+                                                     kStateMagic, states, header, x_);
     if (status != DecodeStatus::kOk) {
       ++stats_.malformed;
       continue;
@@ -291,9 +286,8 @@ void ControllerServer::print_statistics(std::FILE* out) const {
                "cycles %ld, deadline %.1f us: %ld missed; gain updates %ld, late (previous gain "
                "kept) %ld, failed %ld; states lost %ld, out of order %ld, malformed %ld; "
                "replies not sent %ld\n",
-               s.cycles, s.deadline_s * 1e6, s.deadline_misses, s.gain_updates,
-               s.late_gain_cycles, s.gain_failures, s.lost_states, s.out_of_order, s.malformed,
-               s.send_failures);
+               s.cycles, s.deadline_s * 1e6, s.deadline_misses, s.gain_updates, s.late_gain_cycles,
+               s.gain_failures, s.lost_states, s.out_of_order, s.malformed, s.send_failures);
   std::fprintf(out, "time [us]:          count      median       p99       max\n");
   std::fprintf(out, "  cycle          %10ld %11.1f %9.1f %9.1f\n", cycle_times_.count(),
                cycle_times_.quantile_us(0.5), cycle_times_.quantile_us(0.99),

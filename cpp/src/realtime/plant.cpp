@@ -63,8 +63,8 @@ void sleep_until(double t) {
 }  // namespace
 
 PlantResult run_plant(const Robot& robot, const Trajectory& trajectory,
-                      const PlantSettings& settings, UdpSocket& socket,
-                      const Endpoint& controller, const std::atomic<bool>& stop) {
+                      const PlantSettings& settings, UdpSocket& socket, const Endpoint& controller,
+                      const std::atomic<bool>& stop) {
   if (!(settings.rate > 0.0) || !std::isfinite(settings.rate))
     throw std::invalid_argument("run_plant fails: rate must be > 0 Hz");
   if (!(settings.duration > 0.0) || !std::isfinite(settings.duration) ||
@@ -93,8 +93,8 @@ PlantResult run_plant(const Robot& robot, const Trajectory& trajectory,
   options.atol = settings.atol;
   options.atol_per_state.resize(2 * n);  // as the simulator: velocities atol / 1 ms
   options.atol_per_state.head(n).setConstant(settings.atol);
-  options.atol_per_state.tail(n).setConstant(
-      settings.atol_velocity > 0.0 ? settings.atol_velocity : settings.atol / 1e-3);
+  options.atol_per_state.tail(n).setConstant(settings.atol_velocity > 0.0 ? settings.atol_velocity
+                                                                          : settings.atol / 1e-3);
   options.context = "run_plant";
   CvodeIntegrator integrator(plant, options);
   Eigen::VectorXd Xd(n), Vd(n), Ad(n), x(2 * n), tau_in(m);
@@ -178,7 +178,8 @@ void write_plant_csv(const Robot& robot, const PlantResult& r, const std::string
   std::fprintf(file, "t");
   for (const char* group : {"X", "X_desired"})
     for (const Body& body : robot.description().bodies)
-      for (const char* c : kCoordinates) std::fprintf(file, ",%s[%s.%s]", group, body.name.c_str(), c);
+      for (const char* c : kCoordinates)
+        std::fprintf(file, ",%s[%s.%s]", group, body.name.c_str(), c);
   for (const Cable& cable : robot.description().cables)
     std::fprintf(file, ",torque[%s]", cable.name.c_str());
   std::fprintf(file, ",position_error\n");

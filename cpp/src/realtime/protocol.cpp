@@ -50,8 +50,8 @@ std::size_t encode_message(std::uint32_t magic, std::uint32_t sequence, double t
 }
 
 DecodeStatus decode_message(const unsigned char* data, std::size_t length,
-                            std::uint32_t expected_magic, int expected_count,
-                            MessageHeader& header, Eigen::Ref<Eigen::VectorXd> values) {
+                            std::uint32_t expected_magic, int expected_count, MessageHeader& header,
+                            Eigen::Ref<Eigen::VectorXd> values) {
   if (length < kHeaderBytes) return DecodeStatus::kTooShort;
   std::uint16_t count = 0;
   std::memcpy(&header.magic, data, 4);

@@ -48,8 +48,7 @@ sockaddr_in UdpSocket::address(const Endpoint& endpoint) {
   a.sin_family = AF_INET;
   a.sin_port = htons(endpoint.port);
   if (inet_pton(AF_INET, endpoint.host.c_str(), &a.sin_addr) != 1)
-    throw std::invalid_argument("UdpSocket fails: '" + endpoint.host +
-                                "' is not an IPv4 address");
+    throw std::invalid_argument("UdpSocket fails: '" + endpoint.host + "' is not an IPv4 address");
   return a;
 }
 
@@ -79,8 +78,8 @@ std::uint16_t UdpSocket::local_port() const {
 }
 
 bool UdpSocket::send_to(const unsigned char* data, std::size_t length, const sockaddr_in& to) {
-  const ssize_t sent = ::sendto(fd_, data, length, MSG_DONTWAIT,
-                                reinterpret_cast<const sockaddr*>(&to), sizeof to);
+  const ssize_t sent =
+      ::sendto(fd_, data, length, MSG_DONTWAIT, reinterpret_cast<const sockaddr*>(&to), sizeof to);
   if (sent == static_cast<ssize_t>(length)) return true;
   if (sent < 0 && (errno == EAGAIN || errno == EWOULDBLOCK || errno == ECONNREFUSED ||
                    errno == EINTR || errno == ENOBUFS))

@@ -9,11 +9,13 @@
 #include <thread>
 #include <vector>
 
-#include "allocation_counter.hpp"
 #include "cablerobot/control/sdre.hpp"
 #include "cablerobot/model/robot_file.hpp"
 #include "cablerobot/realtime/controller_server.hpp"
 #include "cablerobot/realtime/protocol.hpp"
+
+// After every other header (it defines malloc & co., declared by the system headers).
+#include "allocation_counter.hpp"
 
 namespace cablerobot::realtime {
 namespace {

@@ -50,7 +50,8 @@ TEST(Protocol, MalformedDatagramsAreReported) {
   MessageBuffer buffer{};
   MessageHeader header;
   std::size_t length = encode_message(kStateMagic, 1u, 0.0, 0, v, buffer);
-  EXPECT_EQ(decode_message(buffer.data(), 19, kStateMagic, 4, header, out), DecodeStatus::kTooShort);
+  EXPECT_EQ(decode_message(buffer.data(), 19, kStateMagic, 4, header, out),
+            DecodeStatus::kTooShort);
   EXPECT_EQ(decode_message(buffer.data(), length, kTorqueMagic, 4, header, out),
             DecodeStatus::kBadMagic);
   Eigen::VectorXd five(5);
@@ -63,8 +64,9 @@ TEST(Protocol, MalformedDatagramsAreReported) {
   EXPECT_EQ(decode_message(buffer.data(), length, kStateMagic, 4, header, out),
             DecodeStatus::kNotFinite);
   EXPECT_STREQ(to_string(DecodeStatus::kNotFinite), "time or a value is not finite");
-  EXPECT_THROW(encode_message(kStateMagic, 1u, 0.0, 0, Eigen::VectorXd::Zero(kMaxValues + 1), buffer),
-               std::invalid_argument);
+  EXPECT_THROW(
+      encode_message(kStateMagic, 1u, 0.0, 0, Eigen::VectorXd::Zero(kMaxValues + 1), buffer),
+      std::invalid_argument);
 }
 
 }  // namespace

@@ -41,9 +41,9 @@ enum class SafeTorques {
 };
 
 struct ServerSettings {
-  double rate = 1000.0;          ///< the plant's state rate [Hz] (for the deadline default)
-  double deadline = 0.0;         ///< per-cycle deadline [s]; 0: half a period
-  bool deadline_policy = true;   ///< asynchronous gain update, keep the previous gain if late
+  double rate = 1000.0;               ///< the plant's state rate [Hz] (for the deadline default)
+  double deadline = 0.0;              ///< per-cycle deadline [s]; 0: half a period
+  bool deadline_policy = true;        ///< asynchronous gain update, keep the previous gain if late
   double first_state_timeout = 10.0;  ///< wait this long for the first state [s]
   double plant_timeout = 0.1;         ///< then: no state for this long = plant lost [s]
   SafeTorques safe_torques = SafeTorques::kHold;
@@ -70,9 +70,9 @@ struct ServerStatistics {
   long malformed = 0;         ///< datagrams that did not decode (wrong size, magic, NaN, ...)
   long send_failures = 0;     ///< replies the kernel did not take
   double deadline_s = 0.0;
-  double last_time = 0.0;          ///< plant time of the last state answered [s]
+  double last_time = 0.0;  ///< plant time of the last state answered [s]
   std::uint32_t last_sequence = 0;
-  std::string last_failure;        ///< message of the last gain failure / malformed datagram
+  std::string last_failure;  ///< message of the last gain failure / malformed datagram
 };
 
 class ControllerServer {

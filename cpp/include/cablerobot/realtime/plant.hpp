@@ -26,7 +26,7 @@ struct PlantSettings {
   double reply_timeout = 0.0;  ///< wait this long for the torques [s]; 0: 0.9 / rate
   bool real_time = true;       ///< pace the periods by the wall clock (false: as fast as replies)
   double rtol = 1e-8, atol = 1e-10;  ///< CVODE tolerances (as SimulationSettings)
-  double atol_velocity = 0.0;         ///< of the velocities; 0: atol / 1 ms
+  double atol_velocity = 0.0;        ///< of the velocities; 0: atol / 1 ms
 };
 
 struct PlantResult {
@@ -36,11 +36,11 @@ struct PlantResult {
   Eigen::VectorXd position_error;  ///< (N) end-effector position error [m]
   double max_position_error = 0.0, max_position_error_time = 0.0;
   long steps = 0;
-  long missed_replies = 0;   ///< periods without a reply in time (previous torques held)
-  long gain_held_replies = 0;///< replies flagged kTorqueGainHeld by the controller
-  long stale_replies = 0;    ///< replies to an older state (ignored)
-  long malformed = 0;        ///< datagrams that did not decode
-  long overruns = 0;         ///< periods whose work ended after the next period began
+  long missed_replies = 0;          ///< periods without a reply in time (previous torques held)
+  long gain_held_replies = 0;       ///< replies flagged kTorqueGainHeld by the controller
+  long stale_replies = 0;           ///< replies to an older state (ignored)
+  long malformed = 0;               ///< datagrams that did not decode
+  long overruns = 0;                ///< periods whose work ended after the next period began
   bool controller_stopped = false;  ///< a reply with kTorqueSafeStop came
 };
 
@@ -49,8 +49,8 @@ struct PlantResult {
 /// last state then carries kStateFinal).
 /// @throws std::invalid_argument for bad settings, SimulationError if CVODE fails.
 PlantResult run_plant(const Robot& robot, const Trajectory& trajectory,
-                      const PlantSettings& settings, UdpSocket& socket,
-                      const Endpoint& controller, const std::atomic<bool>& stop);
+                      const PlantSettings& settings, UdpSocket& socket, const Endpoint& controller,
+                      const std::atomic<bool>& stop);
 
 /// Writes t, X, X_desired, torques and position_error as CSV, atomically (temp + rename).
 /// @throws std::runtime_error if the file cannot be written.

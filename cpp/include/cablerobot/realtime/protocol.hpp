@@ -65,7 +65,7 @@ std::size_t encode_message(std::uint32_t magic, std::uint32_t sequence, double t
 /// values, into `header` and `values` (size expected_count). Allocates nothing. On anything
 /// but kOk, `values` may be partly written and must not be used.
 DecodeStatus decode_message(const unsigned char* data, std::size_t length,
-                            std::uint32_t expected_magic, int expected_count,
-                            MessageHeader& header, Eigen::Ref<Eigen::VectorXd> values);
+                            std::uint32_t expected_magic, int expected_count, MessageHeader& header,
+                            Eigen::Ref<Eigen::VectorXd> values);
 
 }  // namespace cablerobot::realtime
