@@ -3,7 +3,8 @@
 // (docs/embedded.md).
 //
 //   cablerobot-plant ROBOT SCENARIO --controller HOST:PORT [--listen HOST:PORT] [--rate HZ]
-//                    [--duration S] [--out CSV] [--no-real-time] [--quiet]
+//                    [--duration S] [--reply-timeout S] [--reply-wait S] [--out CSV]
+//                    [--no-real-time] [--quiet]
 //
 // Prints the tracking (largest end-effector position error against the robot file's
 // max_tracking_error) and the counters of missed, held and stale replies.
@@ -26,13 +27,17 @@ namespace {
 
 constexpr const char* kUsage =
     "usage: cablerobot-plant ROBOT SCENARIO --controller HOST:PORT [--listen HOST:PORT]\n"
-    "           [--rate HZ] [--duration S] [--out CSV] [--no-real-time] [--quiet]\n"
+    "           [--rate HZ] [--duration S] [--reply-timeout S] [--reply-wait S] [--out CSV]\n"
+    "           [--no-real-time] [--quiet]\n"
     "  ROBOT        built-in robot name or robot file (.toml)\n"
     "  SCENARIO     scenario file: trajectory, plant payload, duration, tolerances\n"
     "  --controller address of cablerobot-controller\n"
     "  --listen     own address (default 127.0.0.1:0, any free port)\n"
     "  --rate       state rate (default 1000 Hz)\n"
     "  --duration   plant time (default the scenario's duration)\n"
+    "  --reply-timeout  a reply later than this is late (default 0.9 periods)\n"
+    "  --reply-wait  wait this long for a reply before holding the previous torques\n"
+    "               (default: the reply timeout; longer: late replies are still applied)\n"
     "  --out        CSV of the samples (t, X, X_desired, torques, position_error)\n"
     "  --no-real-time  do not pace the periods by the wall clock\n";
 
@@ -66,6 +71,10 @@ int main(int argc, char** argv) {
         settings.rate = apps::positive_number(arg, value());
       } else if (arg == "--duration") {
         duration = apps::positive_number(arg, value());
+      } else if (arg == "--reply-timeout") {
+        settings.reply_timeout = apps::positive_number(arg, value());
+      } else if (arg == "--reply-wait") {
+        settings.reply_wait = apps::positive_number(arg, value());
       } else if (arg == "--out") {
         out = value();
       } else if (arg == "--no-real-time") {
@@ -111,9 +120,10 @@ int main(int argc, char** argv) {
                   1.0 / settings.rate, r.t.size() ? r.t(r.t.size() - 1) : 0.0,
                   settings.real_time ? " in real time" : "");
       std::printf(
-          "replies: missed %ld (previous torques held), gain held %ld, stale %ld, "
+          "replies: late %ld, missed %ld (previous torques held), gain held %ld, stale %ld, "
           "malformed %ld; periods overrun %ld\n",
-          r.missed_replies, r.gain_held_replies, r.stale_replies, r.malformed, r.overruns);
+          r.late_replies, r.missed_replies, r.gain_held_replies, r.stale_replies, r.malformed,
+          r.overruns);
       std::printf("max_position_error %.6e m at t = %.6g s (bound %.6g m: %s)\n",
                   r.max_position_error, r.max_position_error_time, bound,
                   r.max_position_error <= bound ? "within" : "EXCEEDED");

@@ -67,7 +67,10 @@ def _run_loop(tmp_path: pathlib.Path, duration: float, extra: List[str]):
     try:
         plant = subprocess.run(
             [PLANT, "dual_stage", str(SCENARIO), "--controller", f"127.0.0.1:{port}"]
-            + ["--duration", str(duration), "--out", str(out)],
+            + ["--duration", str(duration), "--out", str(out)]
+            # Late replies are counted but still applied: the loop stays the sampled loop
+            # whatever the machine's load (the counters report the timing).
+            + ["--reply-wait", "1.0"],
             capture_output=True,
             text=True,
             timeout=120,
@@ -108,11 +111,13 @@ def test_sil_tracks_the_paper_path_within_the_bound(tmp_path, record_property):
     misses = _counter(controller_out, r"deadline [0-9.]+ us: (\d+) missed")
     late = _counter(controller_out, r"late \(previous gain kept\) (\d+)")
     missed_replies = _counter(plant_out, r"missed (\d+)")
+    late_replies = _counter(plant_out, r"late (\d+)")
     record_property("deadline_misses", misses)
     record_property("late_gain_cycles", late)
     print(
         f"\nSIL 3 s at 1 kHz: max error {error.max():.3e} m; deadline misses {misses}, "
-        f"late gains {late}, replies missed by the plant {missed_replies}\n{controller_out}"
+        f"late gains {late}, replies late at the plant {late_replies}, missed "
+        f"{missed_replies}\n{controller_out}"
     )
     assert _counter(controller_out, r"cycles (\d+)") == len(samples["t"])
 
@@ -123,8 +128,7 @@ def test_sil_matches_the_in_process_sampled_loop(tmp_path):
     # loop of simulate(timing="sampled"); with every reply on time both integrate the same
     # piecewise-constant torques.
     plant_out, _, samples = _run_loop(tmp_path, 0.5, ["--no-deadline-policy"])
-    if _counter(plant_out, r"missed (\d+)") > 0:
-        pytest.skip(f"a reply came too late on this machine: {plant_out}")
+    assert _counter(plant_out, r"missed (\d+)") == 0, plant_out
     robot = cablerobot.load_robot("dual_stage")
     scenario = _scenario_settings()
     result = cablerobot.simulate(

@@ -76,7 +76,10 @@ PlantResult run_plant(const Robot& robot, const Trajectory& trajectory,
     throw std::invalid_argument("run_plant fails: reply_timeout must be >= 0 s");
   const int n = robot.num_coordinates(), m = robot.num_cables();
   const double h = 1.0 / settings.rate;
+  if (!(settings.reply_wait >= 0.0) || !std::isfinite(settings.reply_wait))
+    throw std::invalid_argument("run_plant fails: reply_wait must be >= 0 s");
   const double reply_timeout = settings.reply_timeout > 0.0 ? settings.reply_timeout : 0.9 * h;
+  const double reply_wait = std::max(reply_timeout, settings.reply_wait);
   const long periods = static_cast<long>(std::floor(settings.duration * settings.rate + 1e-9));
   const sockaddr_in to = UdpSocket::address(controller);
 
@@ -114,7 +117,8 @@ PlantResult run_plant(const Robot& robot, const Trajectory& trajectory,
         encode_message(kStateMagic, sequence, t, last ? kStateFinal : 0, x, out);
     socket.send_to(out.data(), length, to);
     // The torques answering this state (older answers are skipped).
-    const double give_up = monotonic_s() + reply_timeout;
+    const double sent = monotonic_s();
+    const double give_up = sent + reply_wait;
     bool answered = false;
     while (!answered) {
       const double left = give_up - monotonic_s();
@@ -132,6 +136,7 @@ PlantResult run_plant(const Robot& robot, const Trajectory& trajectory,
         continue;
       }
       answered = true;
+      if (monotonic_s() > sent + reply_timeout) ++r.late_replies;
       plant.tau = tau_in;
       if (header.flags & kTorqueGainHeld) ++r.gain_held_replies;
     }

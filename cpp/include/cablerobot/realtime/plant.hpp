@@ -23,8 +23,12 @@ struct PlantSettings {
   double rate = 1000.0;        ///< state rate [Hz]
   double duration = 1.0;       ///< plant time to run [s]
   double payload = 0.0;        ///< the plant's payload [kg]
-  double reply_timeout = 0.0;  ///< wait this long for the torques [s]; 0: 0.9 / rate
-  bool real_time = true;       ///< pace the periods by the wall clock (false: as fast as replies)
+  double reply_timeout = 0.0;  ///< a reply later than this is late [s]; 0: 0.9 / rate
+  /// How long to wait for a reply before holding the previous torques [s]; 0: reply_timeout
+  /// (a machine's behaviour). Longer (software-in-the-loop tests): a late reply is counted
+  /// but still applied, so the loop stays the sampled-data loop whatever the machine's load.
+  double reply_wait = 0.0;
+  bool real_time = true;  ///< pace the periods by the wall clock (false: as fast as replies)
   double rtol = 1e-8, atol = 1e-10;  ///< CVODE tolerances (as SimulationSettings)
   double atol_velocity = 0.0;        ///< of the velocities; 0: atol / 1 ms
 };
