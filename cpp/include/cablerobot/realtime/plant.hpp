@@ -40,7 +40,8 @@ struct PlantResult {
   Eigen::VectorXd position_error;  ///< (N) end-effector position error [m]
   double max_position_error = 0.0, max_position_error_time = 0.0;
   long steps = 0;
-  long missed_replies = 0;          ///< periods without a reply in time (previous torques held)
+  long missed_replies = 0;          ///< periods without a reply (previous torques held)
+  long late_replies = 0;            ///< replies after reply_timeout (applied: reply_wait longer)
   long gain_held_replies = 0;       ///< replies flagged kTorqueGainHeld by the controller
   long stale_replies = 0;           ///< replies to an older state (ignored)
   long malformed = 0;               ///< datagrams that did not decode
