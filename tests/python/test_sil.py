@@ -100,7 +100,8 @@ def _counter(text: str, pattern: str) -> int:
 def test_sil_tracks_the_paper_path_within_the_bound(tmp_path, record_property):
     plant_out, controller_out, samples = _run_loop(tmp_path, 3.0, [])
     robot = cablerobot.load_robot("dual_stage")
-    bound = robot.limits.max_tracking_error
+    limits = robot.limits  # a dict today; a typed value after the constraints redesign
+    bound = limits["max_tracking_error"] if isinstance(limits, dict) else limits.max_tracking_error
     # Independent of the plant's own summary: the error from the recorded coordinates.
     X = np.column_stack([samples[f"X[C.{c}]"] for c in ("x", "y", "z")])
     Xd = np.column_stack([samples[f"X_desired[C.{c}]"] for c in ("x", "y", "z")])
@@ -133,7 +134,7 @@ def test_sil_matches_the_in_process_sampled_loop(tmp_path):
     scenario = _scenario_settings()
     result = cablerobot.simulate(
         robot,
-        cablerobot.paper_path(robot, **scenario["path"]),
+        cablerobot.paper_path(**scenario["path"]),
         scenario["controller"],
         payload=scenario["payload"],
         duration=0.5,
