@@ -13,7 +13,7 @@
 #            no benchmarks; portable -march, i.e. CABLEROBOT_NATIVE_ARCH=OFF) in build/arm64/cpp.
 #   test     runs the test executables under qemu-aarch64, one after the other.
 #   compare  runs cablerobot-run under qemu and natively (build/cpp) on the same scenario and
-#            compares every recorded sample to the integration tolerance (scripts/compare_samples.py).
+#            compares every recorded sample to the integration tolerance (scripts/compare_samples.py: 10 (rtol |x| + atol)).
 # Environment: ARM64_JOBS (default 2); ARM64_TESTS, the test executables to build and run
 # (default: one or two per layer, below; "all" for every test, slow under emulation).
 set -euo pipefail

@@ -1,6 +1,6 @@
 """Compares two sample CSVs of cablerobot-run (e.g. native and arm64 under qemu).
 
-    python scripts/compare_samples.py A.csv B.csv --scenario SCENARIO.toml [--factor 100]
+    python scripts/compare_samples.py A.csv B.csv --scenario SCENARIO.toml [--factor 10]
 
 Same header and sample times are required. Every state column (X[...], Xd[...]) must agree
 to the scenario's integration tolerance: |a - b| <= factor * (rtol * max|a| + atol) per
@@ -29,7 +29,7 @@ def main() -> int:
     parser.add_argument("a", type=pathlib.Path)
     parser.add_argument("b", type=pathlib.Path)
     parser.add_argument("--scenario", type=pathlib.Path, required=True)
-    parser.add_argument("--factor", type=float, default=100.0)
+    parser.add_argument("--factor", type=float, default=10.0)
     args = parser.parse_args()
     timing = tomllib.loads(args.scenario.read_text()).get("timing", {})
     rtol = float(timing.get("rtol", 1e-8))

@@ -28,6 +28,11 @@ if ((${#missing[@]})); then
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
 fi
 
+# The arm64 cross toolchain, qemu and arm64 libraries (scripts/arm64.sh): in CI, or on request.
+if [ "${CI:-}" = true ] || [ "${CABLEROBOT_ARM64:-0}" = 1 ]; then
+  bash scripts/arm64.sh setup
+fi
+
 PYTHON=${PYTHON:-python3}
 if [ ! -x .venv/bin/python ]; then
   echo "setup: creating .venv"

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Runs every test: set-up first (scripts/setup.sh), then ctest, the installed C++ package with
-# its consumer project (scripts/cpp_consumer.sh) and pytest.
+# its consumer project (scripts/cpp_consumer.sh), the arm64 build under qemu (CI=true or
+# CABLEROBOT_ARM64=1) and pytest.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
@@ -9,5 +10,12 @@ echo "== ctest =="
 ctest --test-dir build/cpp --output-on-failure -j 2
 echo "== installed C++ package and examples/cpp-consumer =="
 bash scripts/cpp_consumer.sh
+# The arm64 build under emulation (scripts/arm64.sh; about 5-10 min): in CI, or on request.
+if [ "${CI:-}" = true ] || [ "${CABLEROBOT_ARM64:-0}" = 1 ]; then
+  echo "== arm64 build, tests and samples under qemu =="
+  bash scripts/arm64.sh build
+  bash scripts/arm64.sh test
+  bash scripts/arm64.sh compare
+fi
 echo "== pytest =="
 .venv/bin/python -m pytest "$@"
