@@ -9,6 +9,7 @@
 
 #include "cablerobot/realtime/protocol.hpp"
 #include "cablerobot/simulation/cvode_integrator.hpp"
+#include "cablerobot/simulation/simulator.hpp"
 
 namespace cablerobot::realtime {
 
@@ -179,15 +180,16 @@ void write_plant_csv(const Robot& robot, const PlantResult& r, const std::string
   std::FILE* file = std::fopen(temp.c_str(), "w");
   if (file == nullptr)
     throw std::runtime_error("write_plant_csv fails: cannot open '" + temp + "' for writing");
-  static const char* kCoordinates[6] = {"x", "y", "z", "psi", "theta", "phi"};
-  std::fprintf(file, "t");
-  for (const char* group : {"X", "X_desired"})
-    for (const Body& body : robot.description().bodies)
-      for (const char* c : kCoordinates)
-        std::fprintf(file, ",%s[%s.%s]", group, body.name.c_str(), c);
-  for (const Cable& cable : robot.description().cables)
-    std::fprintf(file, ",torque[%s]", cable.name.c_str());
-  std::fprintf(file, ",position_error\n");
+  // The column names of the simulator's sample table (one naming of the samples), for the
+  // columns a plant records: t, X[...], X_desired[...], torque[...], position_error.
+  std::string header;
+  for (const std::string& name : sample_column_names(robot)) {
+    const auto starts = [&](const char* prefix) { return name.rfind(prefix, 0) == 0; };
+    if (name == "t" || starts("X[") || starts("X_desired[") || starts("torque[") ||
+        name == "position_error")
+      header += (header.empty() ? "" : ",") + name;
+  }
+  std::fprintf(file, "%s\n", header.c_str());
   for (Eigen::Index k = 0; k < r.t.size(); ++k) {
     std::fprintf(file, "%.17g", r.t(k));
     for (Eigen::Index j = 0; j < r.X.cols(); ++j) std::fprintf(file, ",%.17g", r.X(k, j));
