@@ -11,6 +11,7 @@
 #include "bindings.hpp"
 #include "cablerobot/control/controller.hpp"
 #include "cablerobot/control/sdre.hpp"
+#include "cablerobot/simulation/monitors.hpp"
 #include "cablerobot/simulation/simulator.hpp"
 #include "cablerobot/simulation/trajectory.hpp"
 
@@ -184,6 +185,38 @@ void bind_simulation(py::module_& m) {
       "robot"_a, "rotation"_a, "middle"_a, "middle_offset"_a, "middle_scale"_a, "duration"_a,
       "radius"_a, "center"_a, "middle_trajectory"_a = nullptr);
 
+  // The interference monitor's segment pairs, for reports and figures (cablerobot.viz).
+  py::class_<CableContact>(m, "CableContact",
+                           "A pair of cable segments that share no waypoint, with their distance "
+                           "[m] and closest points (the pairs the run's interference monitor "
+                           "compares).")
+      .def_readonly("distance", &CableContact::distance)
+      .def_readonly("cable_a", &CableContact::cable_a)
+      .def_readonly("cable_b", &CableContact::cable_b)
+      .def_readonly("segment_a", &CableContact::segment_a)
+      .def_readonly("segment_b", &CableContact::segment_b)
+      .def_readonly("point_a", &CableContact::point_a)
+      .def_readonly("point_b", &CableContact::point_b)
+      .def("__repr__", [](const CableContact& c) {
+        return "CableContact(cables " + std::to_string(c.cable_a) + "/" +
+               std::to_string(c.segment_a) + " and " + std::to_string(c.cable_b) + "/" +
+               std::to_string(c.segment_b) + ", distance " + std::to_string(c.distance) + " m)";
+      });
+  m.def(
+      "cable_contacts",
+      [](const Robot& robot, const VectorXd& X, double max_distance) {
+        if (X.size() != robot.num_coordinates())
+          throw std::invalid_argument("cable_contacts fails: X has " + std::to_string(X.size()) +
+                                      " entries, expected " +
+                                      std::to_string(robot.num_coordinates()));
+        const CableInterference interference(robot.description());
+        std::vector<Eigen::Vector3d> points(interference.num_points());
+        waypoint_positions(robot.description(), X, points);
+        return interference.contacts(points, max_distance);
+      },
+      "robot"_a, "X"_a, "max_distance"_a,
+      "Every segment pair closer than max_distance [m] at X, nearest first.");
+
   m.def(
       "_simulate",
       [](const Robot& robot, std::shared_ptr<Trajectory> trajectory, const py::dict& controller,
@@ -200,6 +233,23 @@ void bind_simulation(py::module_& m) {
       },
       "robot"_a, "trajectory"_a, "controller"_a, "settings"_a,
       "Runs one closed loop (the GIL is released while it runs).");
+
+  m.def(
+      "_simulate_with_model",
+      [](const Robot& plant, const Robot& model, std::shared_ptr<Trajectory> trajectory,
+         const py::dict& controller, const py::dict& settings) {
+        if (!trajectory) throw std::invalid_argument("simulate fails: trajectory is None");
+        const ControllerSettings c = controller_settings(controller);
+        const SimulationSettings s = simulation_settings(settings);
+        SimulationResult result;
+        {
+          py::gil_scoped_release release;
+          result = simulate(plant, model, *trajectory, c, s);
+        }
+        return result_dict(plant, result);
+      },
+      "plant"_a, "model"_a, "trajectory"_a, "controller"_a, "settings"_a,
+      "Runs one closed loop whose controller is built from `model`, not the plant.");
 
   m.def(
       "sdre_matrices",
