@@ -42,7 +42,8 @@ class Run:
 
 def run_once(bin_dir: pathlib.Path, scenario: pathlib.Path, duration: float, policy: bool) -> Run:
     args = [str(bin_dir / "cablerobot-controller"), "dual_stage", str(scenario)]
-    args += ["--listen", "127.0.0.1:0"] + ([] if policy else ["--no-deadline-policy"])
+    args += ["--listen", "127.0.0.1:0", "--plant-timeout", "5"]
+    args += [] if policy else ["--no-deadline-policy"]
     controller = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     assert controller.stdout is not None
     port = re.search(r"listening on 127\.0\.0\.1:(\d+)", controller.stdout.readline())

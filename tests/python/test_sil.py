@@ -61,7 +61,9 @@ def _start_controller(extra: List[str]) -> "tuple[subprocess.Popen[str], int]":
 
 
 def _run_loop(tmp_path: pathlib.Path, duration: float, extra: List[str]):
-    controller, port = _start_controller(extra)
+    # A loaded machine can stall the plant process for more than the default 0.1 s: the
+    # controller would then (rightly) stop the run. The lost-plant test below checks that.
+    controller, port = _start_controller(["--plant-timeout", "5", *extra])
     out = tmp_path / "plant.csv"
     assert PLANT is not None
     try:
