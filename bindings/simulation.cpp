@@ -245,7 +245,10 @@ void bind_constraints(py::module_& m) {
 }
 
 void bind_simulation(py::module_& m) {
-  py::register_exception<SimulationError>(m, "SimulationError", PyExc_RuntimeError);
+  auto& simulation_error =
+      py::register_exception<SimulationError>(m, "SimulationError", PyExc_RuntimeError);
+  // The control layer's error: a failed run to Python code that catches SimulationError.
+  py::register_exception<ControlError>(m, "ControlError", simulation_error.ptr());
   bind_constraints(m);
 
   py::class_<Trajectory, std::shared_ptr<Trajectory>>(

@@ -11,10 +11,12 @@
   during the run (a pose too near gimbal lock, a state that overflowed).
 - :class:`OutputError` (subclass of OSError): an output file that cannot be written (see
   docs/bad-input.md).
+- :class:`ControlError` (subclass of SimulationError): a controller found no stabilising gain
+  at the state it was asked about (the C++ control layer's own error).
 """
 
 from __future__ import annotations
 
-from cablerobot._core import CareError, OutputError, RobotFileError, SimulationError
+from cablerobot._core import CareError, ControlError, OutputError, RobotFileError, SimulationError
 
-__all__ = ["CareError", "OutputError", "RobotFileError", "SimulationError"]
+__all__ = ["CareError", "ControlError", "OutputError", "RobotFileError", "SimulationError"]

@@ -7,8 +7,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "cablerobot/control/control_error.hpp"
 #include "cablerobot/model/format.hpp"
-#include "cablerobot/simulation/simulation_error.hpp"
 
 namespace cablerobot {
 namespace {
@@ -143,10 +143,9 @@ void RiccatiFeedbackController::solve_gain(double t, const Eigen::Ref<const Eige
   try {
     care_.solve(A_, B_, Q_, R_);
   } catch (const CareError& error) {
-    throw SimulationError("simulate fails: the " + name() +
-                          " gain has no stabilising CARE "
-                          "solution at t = " +
-                          format_number(t) + " s: " + error.what());
+    throw ControlError("update_gain fails: the " + name() +
+                       " gain has no stabilising CARE solution at t = " + format_number(t) +
+                       " s: " + error.what());
   }
   gain_ = care_.gain();
   const CareInfo& info = care_.info();
@@ -154,6 +153,13 @@ void RiccatiFeedbackController::solve_gain(double t, const Eigen::Ref<const Eige
   diagnostics_.care_iterations += info.iterations;
   if (info.fallback) ++diagnostics_.care_fallbacks;
   diagnostics_.max_care_residual = std::max(diagnostics_.max_care_residual, info.relative_residual);
+}
+
+void RiccatiFeedbackController::set_gain(const Eigen::Ref<const Eigen::MatrixXd>& gain) {
+  if (gain.rows() != gain_.rows() || gain.cols() != gain_.cols())
+    throw std::invalid_argument("set_gain fails: the gain must be " + std::to_string(gain_.rows()) +
+                                " x " + std::to_string(gain_.cols()));
+  gain_ = gain;
 }
 
 void RiccatiFeedbackController::torques(const DesiredMotion& desired,
