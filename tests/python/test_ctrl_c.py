@@ -67,7 +67,9 @@ def test_ctrl_c_stops_simulate():
 
 
 def test_ctrl_c_stops_dlcc():
-    args = ["dlcc", "--robot", "dual_stage", "--quiet"]
+    # Gains re-solved at 20 kHz and every run to its end: a search that lasts long enough
+    # to be interrupted inside a run, however fast its first guess makes it.
+    args = ["dlcc", "--robot", "dual_stage", "--quiet", "--gain-rate", "2e4", "--full-runs"]
     code, _, err = _interrupt(args, 3.0)
     _check(args, code, err)
 

@@ -200,7 +200,7 @@ TEST(RobotFile, CountsAndMagnitudesAreBounded) {
                {"cables 'one'.route: expected at most 64 waypoints, got 65"});
   // Magnitudes no later call can use.
   expect_error(replaced(kBase, "gravity = [0.0, 0.0, -9.8]", "gravity = [0.0, 0.0, -1e308]"),
-               {"gravity[2]: expected a magnitude of at most 1000000 m/s^2, got -1e+308"});
+               {"gravity[2]: expected a magnitude of at most 1e+06 m/s^2, got -1e+308"});
   expect_error(replaced(kBase, "mass = 0.5", "mass = 1e-300"),
                {"bodies 'B'.mass: expected at least 1e-12 kg, got 1e-300"});
 }
