@@ -100,7 +100,9 @@ def test_dlcc_of_a_fast_path_is_the_closed_form_capacity():
     robot = cablerobot.load_robot("single_stage")
     path = cablerobot.paper_path(radius=0.10, duration=5.0)
     options = RunOptions(duration=5.0, output_dt=0.005)
-    res = find_dlcc(robot, path, "computed_torque", DLCCSettings(tolerance=0.002, simulation=options))
+    res = find_dlcc(
+        robot, path, "computed_torque", DLCCSettings(tolerance=0.002, simulation=options)
+    )
     times = np.asarray(res.feasible_run.t)
     expected, binding = closed_form_capacity(robot, path, times)
     assert res.status == "converged"

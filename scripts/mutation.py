@@ -1,0 +1,428 @@
+"""Mutation check of the physics: apply each mutant of scripts/mutants.txt to a scratch copy
+of the tree, build it incrementally, run the tests that must catch it, revert, and print the
+table "mutant -> caught by". Run through scripts/mutation.sh (docs/testing.md).
+
+The repository's own sources are never edited: the tracked files are copied (only those whose
+content changed since the last run, so that the scratch build stays incremental) into a scratch
+directory with its own CMake build, and every mutant is applied and reverted there.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import os
+import re
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import List, Optional, Sequence
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@dataclasses.dataclass(frozen=True)
+class Mutant:
+    name: str
+    quick: bool
+    file: str
+    search: str
+    replacement: str
+    ctest: bool
+    pytest: tuple[str, ...]
+    line: int
+
+
+@dataclasses.dataclass(frozen=True)
+class Outcome:
+    mutant: Mutant
+    caught: bool
+    caught_by: str
+    seconds: float
+
+
+def parse_mutants(path: Path) -> List[Mutant]:
+    mutants: List[Mutant] = []
+    errors: List[str] = []
+    for number, raw in enumerate(path.read_text().splitlines(), start=1):
+        if not raw.strip() or raw.lstrip().startswith("#"):
+            continue
+        parts = raw.split(" | ")
+        if len(parts) != 5:
+            errors.append(
+                f"{path.name}:{number}: expected 5 fields 'ID | FILE | SEARCH | REPLACEMENT | "
+                f"CHECK' separated by ' | ', got {len(parts)}"
+            )
+            continue
+        name, file, search, replacement, check = (p.strip() for p in parts)
+        quick = name.startswith("*")
+        name = name.lstrip("*")
+        ctest = False
+        pytest_files: tuple[str, ...] = ()
+        kinds, _, files = check.partition(":")
+        for kind in kinds.split("+"):
+            if kind == "ctest":
+                ctest = True
+            elif kind == "pytest":
+                pytest_files = tuple(files.split())
+                if not pytest_files:
+                    errors.append(f"{path.name}:{number}: {name}: 'pytest:' needs test files")
+            else:
+                errors.append(f"{path.name}:{number}: {name}: unknown check {kind!r}")
+        mutants.append(
+            Mutant(
+                name,
+                quick,
+                file,
+                search.replace("\\n", "\n"),
+                replacement.replace("\\n", "\n"),
+                ctest,
+                pytest_files,
+                number,
+            )
+        )
+    names = [m.name for m in mutants]
+    for n in sorted({n for n in names if names.count(n) > 1}):
+        errors.append(f"{path.name}: mutant name {n!r} is used twice")
+    if errors:
+        raise SystemExit("mutation: bad mutant list:\n  " + "\n  ".join(errors))
+    return mutants
+
+
+def check_search_strings(mutants: Sequence[Mutant], tree: Path) -> None:
+    """Every search string must occur exactly once in its file (of the tree as it is now)."""
+    errors = []
+    for m in mutants:
+        target = tree / m.file
+        if not target.is_file():
+            errors.append(f"{m.name} (mutants.txt:{m.line}): file {m.file} does not exist")
+            continue
+        count = target.read_text().count(m.search)
+        if count != 1:
+            where = "does not occur" if count == 0 else f"occurs {count} times"
+            errors.append(
+                f"{m.name} (mutants.txt:{m.line}): the search string {m.search!r} {where} in "
+                f"{m.file} (expected exactly once: update the mutant to the current code)"
+            )
+    if errors:
+        print(
+            "mutation: ERROR, search strings that no longer match (nothing was run):\n  "
+            + "\n  ".join(errors),
+            file=sys.stderr,
+        )
+        raise SystemExit(2)
+
+
+def run(cmd: Sequence[str], cwd: Path, env: dict[str, str], log: Path) -> int:
+    with log.open("a") as out:
+        out.write(f"\n$ {' '.join(cmd)}\n")
+        out.flush()
+        return subprocess.run(
+            list(cmd), cwd=cwd, env=env, stdout=out, stderr=subprocess.STDOUT
+        ).returncode
+
+
+def sync_tree(scratch: Path) -> None:
+    """Copies the tracked files (as they are in the working tree) into scratch/src, touching
+    only the files whose content differs, and removes tracked-before files that are gone."""
+    files = (
+        subprocess.run(["git", "ls-files", "-z"], cwd=ROOT, check=True, capture_output=True)
+        .stdout.decode()
+        .split("\0")
+    )
+    src = scratch / "src"
+    wanted = set()
+    for rel in files:
+        if not rel or not (ROOT / rel).is_file():
+            continue
+        wanted.add(rel)
+        source, target = ROOT / rel, src / rel
+        data = source.read_bytes()
+        if target.is_file() and target.read_bytes() == data:
+            continue
+        target.parent.mkdir(parents=True, exist_ok=True)
+        target.write_bytes(data)
+        shutil.copymode(source, target)
+    for path in list(src.rglob("*")):
+        rel = path.relative_to(src).as_posix()
+        if path.is_file() and rel not in wanted and "__pycache__" not in rel:
+            if not rel.startswith(("build/", ".pytest_cache")) and not rel.endswith(".so"):
+                path.unlink()
+
+
+def failed_ctests(log_text: str) -> List[str]:
+    m = re.search(r"The following tests FAILED:\n((?:\s+\d+ - .*\n?)+)", log_text)
+    if not m:
+        return []
+    return [re.sub(r"^\s*\d+ - ", "", ln).strip() for ln in m.group(1).splitlines() if ln.strip()]
+
+
+def failed_pytests(log_text: str) -> List[str]:
+    return re.findall(r"^FAILED (\S+)", log_text, flags=re.M) + re.findall(
+        r"^ERROR (\S+)", log_text, flags=re.M
+    )
+
+
+MUTMUT_TESTS = (
+    "tests/python/test_dlcc_search.py",
+    "tests/python/test_dlcc_physics.py",
+    "tests/python/test_envelope.py",
+)
+
+
+def run_mutmut(scratch: Path, jobs: int) -> int:
+    """mutmut on python/cablerobot/dlcc.py in scratch/ (a copy laid out as mutmut expects:
+    the package under src/, with the installed extension module beside it)."""
+    venv_python = ROOT / ".venv" / "bin" / "python"
+    python = str(venv_python) if venv_python.exists() else sys.executable
+    env = dict(os.environ)
+    env.update(OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MPLBACKEND="Agg")
+    env.pop("PYTHONPATH", None)
+    probe = subprocess.run(
+        [python, "-c", "import mutmut, cablerobot._core as c; print(c.__file__)"],
+        capture_output=True, text=True, env=env, cwd="/",
+    )  # fmt: skip
+    if probe.returncode != 0:
+        raise SystemExit(
+            "mutation: --mutmut needs mutmut and the installed package in .venv "
+            "(bash scripts/setup.sh; .venv/bin/pip install mutmut==3.8.1):\n" + probe.stderr
+        )
+    core = Path(probe.stdout.strip())
+    if scratch.exists():
+        shutil.rmtree(scratch)
+    (scratch / "src").mkdir(parents=True)
+    shutil.copytree(ROOT / "python" / "cablerobot", scratch / "src" / "cablerobot",
+                    ignore=shutil.ignore_patterns("__pycache__", "_core*.so"))  # fmt: skip
+    shutil.copy2(core, scratch / "src" / "cablerobot" / core.name)
+    shutil.copytree(ROOT / "tests" / "python", scratch / "tests" / "python",
+                    ignore=shutil.ignore_patterns("__pycache__"))  # fmt: skip
+    tests = " ".join(f'"{t}",' for t in MUTMUT_TESTS)
+    (scratch / "pyproject.toml").write_text(
+        "[tool.pytest.ini_options]\n"
+        'addopts = ["-p", "no:cacheprovider"]\n'
+        'markers = ["slow: long closed-loop runs"]\n'
+        "[tool.mutmut]\n"
+        'source_paths = ["src/cablerobot"]\n'
+        'only_mutate = ["src/cablerobot/dlcc.py"]\n'
+        f"pytest_add_cli_args_test_selection = [{tests}]\n"
+    )
+    started = time.monotonic()
+    code = subprocess.run(
+        [python, "-m", "mutmut", "run", "--max-children", str(jobs)], cwd=scratch, env=env
+    ).returncode
+    results = subprocess.run(
+        [python, "-m", "mutmut", "results", "--all", "true"],
+        cwd=scratch, env=env, capture_output=True, text=True,
+    )  # fmt: skip
+    (scratch / "results.txt").write_text(results.stdout)
+    counts: dict[str, int] = {}
+    for line in results.stdout.splitlines():
+        name, _, status = line.strip().rpartition(": ")
+        if name:
+            counts[status] = counts.get(status, 0) + 1
+    total = sum(counts.values())
+    killed = counts.get("killed", 0)
+    print(f"\nmutmut on python/cablerobot/dlcc.py: {counts} ({total} mutants)")
+    if total:
+        print(f"mutmut score (killed / all): {killed}/{total} = {100 * killed / total:.0f} %")
+    print(f"mutmut: {(time.monotonic() - started) / 60:.1f} min; list in {scratch}/results.txt")
+    return code
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    parser = argparse.ArgumentParser(prog="scripts/mutation.sh", description=__doc__)
+    parser.add_argument("--quick", action="store_true", help="only the mutants marked '*'")
+    parser.add_argument("--only", default="", help="comma-separated mutant names")
+    parser.add_argument("--list", action="store_true", help="list the mutants and exit")
+    parser.add_argument("--check", action="store_true", help="only check the search strings")
+    parser.add_argument(
+        "--scratch",
+        default=os.environ.get("MUTATION_DIR", str(ROOT / "build" / "mutation")),
+        help="scratch directory (default build/mutation; kept between runs for speed)",
+    )
+    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument(
+        "--mutmut", action="store_true", help="run mutmut on python/cablerobot/dlcc.py instead"
+    )
+    args = parser.parse_args(argv)
+    if args.mutmut:
+        return run_mutmut(ROOT / "build" / "mutmut", args.jobs)
+
+    mutants = parse_mutants(ROOT / "scripts" / "mutants.txt")
+    if args.only:
+        wanted = [w.strip() for w in args.only.split(",") if w.strip()]
+        unknown = [w for w in wanted if w not in {m.name for m in mutants}]
+        if unknown:
+            raise SystemExit(f"mutation: --only: unknown mutant(s) {', '.join(unknown)}")
+        mutants = [m for m in mutants if m.name in wanted]
+    elif args.quick:
+        mutants = [m for m in mutants if m.quick]
+    if args.list:
+        for m in mutants:
+            checks = ("ctest " if m.ctest else "") + " ".join(m.pytest)
+            print(f"{'*' if m.quick else ' '} {m.name:45s} {m.file:50s} {checks}")
+        return 0
+    check_search_strings(mutants, ROOT)
+    if args.check:
+        print(f"mutation: all {len(mutants)} search strings match exactly once")
+        return 0
+
+    started = time.monotonic()
+    scratch = Path(args.scratch).resolve()
+    if ROOT in scratch.parents and scratch.parts[len(ROOT.parts)] != "build":
+        raise SystemExit("mutation: --scratch inside the repository must be under build/")
+    # The scratch build sits at src/build/cpp, as build/cpp does in the repository, so that the
+    # compiler cache (CCACHE_BASEDIR) sees the same relative paths and hits.
+    src = scratch / "src"
+    build = src / "build" / "cpp"
+    scratch.mkdir(parents=True, exist_ok=True)
+    log = scratch / "mutation.log"
+    log.write_text("")
+    print(f"mutation: scratch tree {src}, log {log}", flush=True)
+    sync_tree(scratch)
+    check_search_strings(mutants, src)
+
+    env = dict(os.environ)
+    env.update(OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MPLBACKEND="Agg")
+    venv_python = ROOT / ".venv" / "bin" / "python"
+    python = str(venv_python) if venv_python.exists() else sys.executable
+    env["PATH"] = f"{Path(python).parent}{os.pathsep}{env.get('PATH', '')}"
+    need_python = any(m.pytest for m in mutants)
+    configure = [
+        "cmake", "-S", str(src), "-B", str(build), "-G", "Ninja",
+        "-DCMAKE_BUILD_TYPE=Release", "-DCABLEROBOT_BUILD_TESTS=ON",
+        "-DCABLEROBOT_BUILD_BENCHMARKS=OFF",
+        f"-DCABLEROBOT_BUILD_PYTHON={'ON' if need_python else 'OFF'}",
+    ]  # fmt: skip
+    if need_python:
+        cmakedir = subprocess.run(
+            [python, "-m", "pybind11", "--cmakedir"], check=True, capture_output=True, text=True
+        ).stdout.strip()
+        configure += [f"-Dpybind11_DIR={cmakedir}", f"-DPython_EXECUTABLE={python}"]
+    launcher = env.get("CMAKE_CXX_COMPILER_LAUNCHER")
+    if launcher is None and shutil.which("ccache"):
+        configure.append("-DCMAKE_CXX_COMPILER_LAUNCHER=ccache")
+    if run(configure, scratch, env, log) != 0:
+        raise SystemExit(f"mutation: configuring the scratch build failed (see {log})")
+
+    def build_tree(with_core: bool) -> bool:
+        """Builds what the tests need: the C++ tests and executables (the default targets but
+        the extension module), and the extension module when pytest runs."""
+        tests = sorted(p.stem for p in (src / "tests" / "cpp").rglob("test_*.cpp"))
+        targets = tests + [
+            a.stem.replace("_", "-") for a in sorted((src / "cpp" / "apps").glob("*.cpp"))
+        ]
+        if with_core:
+            targets.append("_core")
+        cmd = ["cmake", "--build", str(build), "-j", str(args.jobs), "--target", *targets]
+        ok = run(cmd, scratch, env, log) == 0
+        if ok and with_core:
+            # The Python package of the scratch tree, with the extension just built.
+            for old in (src / "python" / "cablerobot").glob("_core*.so"):
+                old.unlink()
+            for so in (build / "bindings").glob("_core*.so"):
+                shutil.copy2(so, src / "python" / "cablerobot" / so.name)
+        return ok
+
+    py_env = dict(env)
+    py_env["PYTHONPATH"] = str(src / "python")
+
+    def ctest() -> tuple[bool, List[str]]:
+        before = log.read_text()
+        code = run(
+            ["ctest", "--test-dir", str(build), "-j", str(args.jobs), "--output-on-failure",
+             "--timeout", "600"],
+            scratch, env, log,
+        )  # fmt: skip
+        return code == 0, failed_ctests(log.read_text()[len(before) :])
+
+    def pytest(files: Sequence[str]) -> tuple[bool, List[str]]:
+        before = log.read_text()
+        code = run(
+            [python, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", *files],
+            src, py_env, log,
+        )  # fmt: skip
+        return code == 0, failed_pytests(log.read_text()[len(before) :])
+
+    print("mutation: building the unmutated scratch tree and running the baseline", flush=True)
+    if not build_tree(need_python):
+        raise SystemExit(f"mutation: the unmutated tree does not build (see {log})")
+    if any(m.ctest for m in mutants):
+        ok, failed = ctest()
+        if not ok:
+            raise SystemExit(f"mutation: the unmutated tree fails ctest: {failed} (see {log})")
+    baseline_py = sorted({f for m in mutants for f in m.pytest})
+    if baseline_py:
+        ok, failed = pytest(baseline_py)
+        if not ok:
+            raise SystemExit(f"mutation: the unmutated tree fails pytest: {failed} (see {log})")
+
+    outcomes: List[Outcome] = []
+    try:
+        for i, m in enumerate(mutants, start=1):
+            t0 = time.monotonic()
+            target = src / m.file
+            original = target.read_text()
+            target.write_text(original.replace(m.search, m.replacement, 1))
+            print(f"[{i}/{len(mutants)}] {m.name} ...", end=" ", flush=True)
+            caught_by: List[str] = []
+            missed: List[str] = []
+            try:
+                # (For a Python mutant this only brings the extension module back to the
+                # unmutated sources if an earlier mutant left it built from its own.)
+                if not build_tree(bool(m.pytest)):
+                    raise SystemExit(
+                        f"mutation: mutant {m.name} does not compile (fix its replacement; "
+                        f"see {log})"
+                    )
+                if m.ctest:
+                    ok, failed = ctest()
+                    if ok:
+                        missed.append("ctest")
+                    else:
+                        caught_by.append(
+                            f"ctest ({len(failed)}: " + ", ".join(failed[:3])
+                            + (", ..." if len(failed) > 3 else "") + ")"
+                        )  # fmt: skip
+                if m.pytest:
+                    ok, failed = pytest(m.pytest)
+                    if ok:
+                        missed.append("pytest")
+                    else:
+                        caught_by.append("pytest (" + ", ".join(failed[:2]) + ")")
+            finally:
+                target.write_text(original)
+            caught = not missed
+            text = "; ".join(caught_by) if caught else "NOT CAUGHT by " + " and ".join(missed)
+            if caught_by and missed:
+                text += " (caught only by " + "; ".join(caught_by) + ")"
+            outcomes.append(Outcome(m, caught, text, time.monotonic() - t0))
+            print(("caught" if caught else "SURVIVED") + f" ({time.monotonic() - t0:.0f} s)")
+    except KeyboardInterrupt:
+        print("\nmutation: interrupted; the scratch tree was restored")
+        return 130
+    finally:
+        build_tree(need_python)  # leave the scratch build unmutated for the next run
+
+    width = max(len(o.mutant.name) for o in outcomes) if outcomes else 10
+    print()
+    print(f"| {'mutant':{width}s} | file | caught by |")
+    print(f"|{'-' * (width + 2)}|------|-----------|")
+    for o in outcomes:
+        print(f"| {o.mutant.name:{width}s} | {o.mutant.file} | {o.caught_by} |")
+    survivors = [o.mutant.name for o in outcomes if not o.caught]
+    total = time.monotonic() - started
+    print(
+        f"\nmutation: {len(outcomes) - len(survivors)} of {len(outcomes)} mutants caught "
+        f"in {total / 60:.1f} min"
+    )
+    if survivors:
+        print("mutation: SURVIVED: " + ", ".join(survivors))
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
