@@ -139,6 +139,13 @@ def _add_path(p):
         help="with --middle follow: B's x,y = scale * C's x,y + offset (default 1)",
     )
     g.add_argument(
+        "--middle-file",
+        default=None,
+        metavar="CSV",
+        help="B's path from a CSV file (rows t, x, y, z, psi, theta, phi; e.g. the "
+        "middle_path.csv of cablerobot optimize middle-path); replaces --middle",
+    )
+    g.add_argument(
         "--path-duration",
         type=_positive,
         default=20.0,
@@ -328,6 +335,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_show_parser(sub, _non_negative)
     add_animate_parser(sub, _positive)
+
+    from cablerobot.optimize_cli import add_parser as add_optimize_parser
+
+    add_optimize_parser(sub)  # cablerobot optimize middle-path / design (optimize_cli.py)
+    from cablerobot.study.cli import register as register_study
+
+    register_study(sub)
     return parser
 
 
@@ -347,6 +361,14 @@ def _load_robot(spec: str):
 def _trajectory(args, robot):
     import cablerobot
 
+    if getattr(args, "middle_file", None):
+        from cablerobot.optimize import read_middle_csv
+
+        return cablerobot.paper_path(
+            rotation=args.rotation,
+            middle=read_middle_csv(args.middle_file),
+            duration=args.path_duration,
+        )
     return cablerobot.paper_path(
         rotation=args.rotation,
         middle=args.middle,
@@ -374,7 +396,7 @@ def _path_dict(args) -> dict:
     return {
         "name": "paper_path",
         "rotation": args.rotation,
-        "middle": args.middle,
+        "middle": args.middle if not getattr(args, "middle_file", None) else args.middle_file,
         "middle_offset": list(args.middle_offset),
         "middle_scale": args.middle_scale,
         "duration": args.path_duration,
@@ -667,6 +689,18 @@ def _cmd_animate(args) -> int:
     return animate_command(args)
 
 
+def _cmd_optimize(args: argparse.Namespace) -> int:
+    from cablerobot.optimize_cli import run
+
+    return run(args)
+
+
+def _cmd_study(args) -> int:
+    from cablerobot.study.cli import main as study_main
+
+    return study_main(args)
+
+
 _COMMANDS = {
     "check": _cmd_check,
     "simulate": _cmd_simulate,
@@ -674,6 +708,8 @@ _COMMANDS = {
     "paper": _cmd_paper,
     "show": _cmd_show,
     "animate": _cmd_animate,
+    "optimize": _cmd_optimize,
+    "study": _cmd_study,
 }
 
 
