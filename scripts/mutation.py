@@ -359,6 +359,11 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         if not ok:
             raise SystemExit(f"mutation: the unmutated tree fails pytest: {failed} (see {log})")
 
+    # Cheapest first (Python, then one C++ source, then headers that many files include), so
+    # that an interrupted run has covered the most mutants.
+    mutants = sorted(mutants, key=lambda m: (m.file.endswith(".hpp"), not m.file.endswith(".py")))
+    table = scratch / "table.md"
+    table.write_text("| mutant | file | caught by |\n|---|---|---|\n")
     outcomes: List[Outcome] = []
     try:
         for i, m in enumerate(mutants, start=1):
@@ -399,6 +404,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             if caught_by and missed:
                 text += " (caught only by " + "; ".join(caught_by) + ")"
             outcomes.append(Outcome(m, caught, text, time.monotonic() - t0))
+            with table.open("a") as out:
+                out.write(f"| {m.name} | {m.file} | {text} |\n")
             print(("caught" if caught else "SURVIVED") + f" ({time.monotonic() - t0:.0f} s)")
     except KeyboardInterrupt:
         print("\nmutation: interrupted; the scratch tree was restored")
