@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import fnmatch
 import os
 import re
 import shutil
@@ -165,14 +166,24 @@ def failed_pytests(log_text: str) -> List[str]:
     )
 
 
+# The search's own tests (a scripted simulator) and the fast-path physics; test_dlcc_physics
+# (minutes per run of the suite) is left out to keep mutmut's time at minutes.
 MUTMUT_TESTS = (
     "tests/python/test_dlcc_search.py",
-    "tests/python/test_dlcc_physics.py",
     "tests/python/test_envelope.py",
 )
 
 
-def run_mutmut(scratch: Path, jobs: int) -> int:
+# The search and the constraint checks (the functions whose mistakes change a DLCC): mutmut's
+# mutant-name patterns. "all" mutates every function of dlcc.py (about 1400 mutants, hours here).
+MUTMUT_FUNCTIONS = (
+    "cablerobot.dlcc.x_find_dlcc__mutmut_*",
+    "cablerobot.dlcc.x__check_matrix_lower__mutmut_*",
+    "cablerobot.dlcc.x__first_violation__mutmut_*",
+)
+
+
+def run_mutmut(scratch: Path, jobs: int, scope: str) -> int:
     """mutmut on python/cablerobot/dlcc.py in scratch/ (a copy laid out as mutmut expects:
     the package under src/, with the installed extension module beside it)."""
     venv_python = ROOT / ".venv" / "bin" / "python"
@@ -209,8 +220,9 @@ def run_mutmut(scratch: Path, jobs: int) -> int:
         f"pytest_add_cli_args_test_selection = [{tests}]\n"
     )
     started = time.monotonic()
+    names = [] if scope == "all" else list(MUTMUT_FUNCTIONS)
     code = subprocess.run(
-        [python, "-m", "mutmut", "run", "--max-children", str(jobs)], cwd=scratch, env=env
+        [python, "-m", "mutmut", "run", "--max-children", str(jobs), *names], cwd=scratch, env=env
     ).returncode
     results = subprocess.run(
         [python, "-m", "mutmut", "results", "--all", "true"],
@@ -220,7 +232,7 @@ def run_mutmut(scratch: Path, jobs: int) -> int:
     counts: dict[str, int] = {}
     for line in results.stdout.splitlines():
         name, _, status = line.strip().rpartition(": ")
-        if name:
+        if name and (scope == "all" or any(fnmatch.fnmatch(name, p) for p in MUTMUT_FUNCTIONS)):
             counts[status] = counts.get(status, 0) + 1
     total = sum(counts.values())
     killed = counts.get("killed", 0)
@@ -246,9 +258,15 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     parser.add_argument(
         "--mutmut", action="store_true", help="run mutmut on python/cablerobot/dlcc.py instead"
     )
+    parser.add_argument(
+        "--mutmut-scope",
+        choices=("search", "all"),
+        default="search",
+        help="with --mutmut: the search and constraint functions (default) or all of dlcc.py",
+    )
     args = parser.parse_args(argv)
     if args.mutmut:
-        return run_mutmut(ROOT / "build" / "mutmut", args.jobs)
+        return run_mutmut(ROOT / "build" / "mutmut", args.jobs, args.mutmut_scope)
 
     mutants = parse_mutants(ROOT / "scripts" / "mutants.txt")
     if args.only:

@@ -424,3 +424,33 @@ def test_relaxed_result_reuses_the_bracket_when_it_can():
     only_torque = _search(fake, robot, constraints=ConstraintSet.only("torque"))
     with pytest.raises(ValueError, match="'accuracy' was not applied"):
         relaxed_result(only_torque, robot, ConstraintSet.only("torque", "accuracy"))
+
+
+@pytest.mark.parametrize("tolerance", [0.05, 0.01, 1e-3])
+@pytest.mark.parametrize("probe", [0.3, 1.0, 7.0])
+def test_classic_bisection_halves_the_bracket_down_to_the_tolerance(tolerance, probe):
+    # Without predictions the search brackets, then bisects: each bisection run sits at the
+    # midpoint of the current bracket, the bracket halves, and the search stops at the first
+    # width <= tolerance -- so ceil(log2(W0 / tolerance)) bisections from a first bracket W0.
+    fake = FakeSimulator()
+    exact = fake.torque_capacity()
+    res = _search(fake, tolerance=tolerance, probe_payload=probe, max_predictions=0)
+    assert res.status == "converged"
+    assert res.payload_kg <= exact < res.upper_kg
+    assert 0 < res.upper_kg - res.payload_kg <= tolerance
+    steps = list(res.history)
+    first = next(i for i, s in enumerate(steps) if s.phase == "bisect")
+    lo = max(s.payload for s in steps[:first] if s.feasible)
+    hi = min(s.payload for s in steps[:first] if not s.feasible)
+    width = hi - lo  # the first bracket
+    bisections = 0
+    for s in steps[first:]:
+        assert s.phase == "bisect"
+        assert s.payload == pytest.approx(0.5 * (lo + hi), rel=1e-12)
+        if s.feasible:
+            lo = s.payload
+        else:
+            hi = s.payload
+        bisections += 1
+    assert (lo, hi) == (res.payload_kg, res.upper_kg)
+    assert bisections == max(0, math.ceil(math.log2(width / tolerance)))
