@@ -157,7 +157,9 @@ def failed_ctests(log_text: str) -> List[str]:
     m = re.search(r"The following tests FAILED:\n((?:\s+\d+ - .*\n?)+)", log_text)
     if not m:
         return []
-    return [re.sub(r"^\s*\d+ - ", "", ln).strip() for ln in m.group(1).splitlines() if ln.strip()]
+    names = [re.sub(r"^\s*\d+ - ", "", ln).strip() for ln in m.group(1).splitlines()]
+    return [re.sub(r" \((Failed|Timeout|SEGFAULT|Subprocess aborted|Exception)\)$", "", n)
+            for n in names if n]  # fmt: skip
 
 
 def failed_pytests(log_text: str) -> List[str]:
