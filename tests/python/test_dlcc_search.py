@@ -454,3 +454,49 @@ def test_classic_bisection_halves_the_bracket_down_to_the_tolerance(tolerance, p
         bisections += 1
     assert (lo, hi) == (res.payload_kg, res.upper_kg)
     assert bisections == max(0, math.ceil(math.log2(width / tolerance)))
+
+
+def test_binding_constraint_is_the_one_broken_first_then_the_larger_relative_excess():
+    # Survivors of mutmut: nothing compared two broken constraints. Written out by hand here.
+    from cablerobot.dlcc import ConstraintCheck, _first_violation
+
+    def broken(name, first, excess, limit=1.0):
+        return ConstraintCheck(name, False, limit - excess, limit, excess, first, (0,), ("c0",),
+                               first, (0,))  # fmt: skip
+
+    ok = ConstraintCheck("interference", True, 0.01, 0.002, -0.008, 0.0)
+    late_big = broken("torque", first=2.0, excess=0.5)
+    early_small = broken("tension", first=1.0, excess=0.01)
+    assert _first_violation({"a": late_big, "b": early_small, "c": ok}) is early_small
+    assert _first_violation({"b": early_small, "a": late_big}) is early_small
+    # same time: the larger relative excess (excess / |limit|) wins
+    tie_small = broken("torque", first=1.0, excess=0.02, limit=1.0)  # 2 %
+    tie_big = broken("tension", first=1.0, excess=0.02, limit=0.1)  # 20 %
+    assert _first_violation({"a": tie_small, "b": tie_big}) is tie_big
+    assert _first_violation({"b": tie_big, "a": tie_small}) is tie_big
+    assert _first_violation({"c": ok}) is None
+
+
+def test_matrix_check_first_violation_and_a_value_exactly_at_the_limit():
+    robot = FakeRobot()
+    t = np.array([0.0, 0.1, 0.2, 0.3])
+    margins = np.array(
+        [
+            [0.3, 0.2, 0.1, 0.4],
+            [0.3, 0.0, 0.1, 0.4],
+            [0.2, 0.1, -0.01, -0.02],
+            [0.1, -0.5, 0.2, 0.3],
+        ]
+    )
+    res = FakeResult(t, margins, margins, margins, margins.min(axis=1), t, t, t, False)
+    check = check_constraints(res, robot, ConstraintSet.only("torque"))["torque"]
+    assert not check.satisfied
+    # a margin of exactly 0 (t = 0.1) meets the limit; the first row below it is t = 0.2,
+    # where motor 3 is the lowest; the worst value overall is motor 1 at t = 0.3
+    assert check.first_violation_time == 0.2
+    assert check.first_violation_index == (3,)
+    assert (check.index, check.time, check.value) == ((1,), 0.3, -0.5)
+    assert check.excess == pytest.approx(0.5)
+    exact = np.array([[0.3, 0.0], [0.0, 0.2]])
+    res0 = FakeResult(t[:2], exact, exact, exact, exact.min(axis=1), t[:2], t[:2], t[:2], False)
+    assert check_constraints(res0, robot, ConstraintSet.only("torque"))["torque"].satisfied
