@@ -9,6 +9,7 @@
 #include <cmath>
 #include <string>
 
+#include "cablerobot/model/euler_angles.hpp"
 #include "cablerobot/model/robot_file.hpp"
 #include "cablerobot/simulation/simulator.hpp"
 #include "cablerobot/simulation/trajectory.hpp"
@@ -132,6 +133,32 @@ TEST(Envelope, ABrokenEnvelopeIsTheFirstViolationOfAFastRun) {
   ASSERT_TRUE(r.has_violation);
   EXPECT_EQ(r.violation.limit, "torque_envelope");
   EXPECT_DOUBLE_EQ(r.violation.time, r.t(first));
+}
+
+TEST(Payload, InertiaPerKgOfTheFileEntersTheMassMatrix) {
+  // The built-in robots carry a point mass (inertia_per_kg = 0), so nothing else would notice
+  // if the payload's inertia were left out. With J = diag(0.01, 0.01, 0.02) m^2 per kg, the
+  // payload's share of the kinetic energy, 1/2 X'^T (M(1 kg) - M(0)) X', must be
+  // 1/2 |v_C|^2 + 1/2 w^T J w, with the body angular velocity w from R^T R' by differences.
+  const Robot robot =
+      robot_with("dual_stage", "inertia_per_kg = ", "inertia_per_kg = [0.01, 0.01, 0.02]");
+  const int c = robot.description().payload.body;
+  const Eigen::Matrix3d J = Eigen::Vector3d(0.01, 0.01, 0.02).asDiagonal();
+  ASSERT_LT((robot.description().payload.inertia_per_kg - J).norm(), 1e-15);
+  VectorXd X = robot.home();
+  VectorXd Xd = VectorXd::Zero(robot.num_coordinates());
+  X.segment<3>(6 * c + 3) << 0.1, -0.05, 0.3;
+  Xd.segment<6>(6 * c) << 0.1, -0.2, 0.05, 0.7, -0.4, 0.9;
+  const Eigen::Vector3d a = X.segment<3>(6 * c + 3), rates = Xd.segment<3>(6 * c + 3);
+  const double eps = 1e-6;
+  const Eigen::Matrix3d W = rotation_matrix(a).transpose() *
+                            (rotation_matrix(a + eps * rates) - rotation_matrix(a - eps * rates)) /
+                            (2 * eps);
+  const Eigen::Vector3d w(W(2, 1), W(0, 2), W(1, 0));
+  const double expected = 0.5 * Xd.segment<3>(6 * c).squaredNorm() + 0.5 * w.dot(J * w);
+  const MatrixXd dM = robot.mass_matrix(X, 1.0) - robot.mass_matrix(X, 0.0);
+  EXPECT_NEAR(0.5 * Xd.dot(dM * Xd), expected, 1e-8 * expected);
+  EXPECT_GT(0.5 * w.dot(J * w), 0.1 * expected);  // the inertia part is not negligible
 }
 
 TEST(Limits, TrackingErrorIsTheThreeDimensionalDistanceAndAnErrorInZCounts) {
