@@ -398,9 +398,11 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                 # (For a Python mutant this only brings the extension module back to the
                 # unmutated sources if an earlier mutant left it built from its own.)
                 if not build_tree(bool(m.pytest)):
+                    # A killed build (signal) is not a compile error of the mutant; either way
+                    # the run stops: nothing after it would be measured on a known tree.
                     raise SystemExit(
-                        f"mutation: mutant {m.name} does not compile (fix its replacement; "
-                        f"see {log})"
+                        f"mutation: building mutant {m.name} failed or was interrupted (a "
+                        f"replacement that does not compile, or a killed compiler; see {log})"
                     )
                 if m.ctest:
                     ok, failed = ctest()
