@@ -17,6 +17,8 @@ if [ "${CI:-}" = true ] || [ "${CABLEROBOT_ARM64:-0}" = 1 ]; then
   bash scripts/arm64.sh test
   bash scripts/arm64.sh compare
 fi
+echo "== mutation list (search strings still match the code; docs/testing.md) =="
+.venv/bin/python scripts/mutation.py --check
 echo "== pytest =="
 .venv/bin/python -m pytest "$@"
 # The C++ suite again under ASan+UBSan, and about a minute of fuzzing (CABLEROBOT_SANITIZE=0
