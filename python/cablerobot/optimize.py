@@ -24,19 +24,14 @@ import concurrent.futures
 import math
 import multiprocessing
 import os
-import sys
 import tempfile
 import time
+import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - Python 3.9/3.10
-    import tomli as tomllib
 
 from cablerobot.capacity import PathCapacity, path_capacity
 from cablerobot.model import Robot
@@ -732,7 +727,7 @@ def _run_cma(
     settings: OptimizerSettings,
     progress: Optional[Callable[[Progress], None]],
 ) -> Tuple[np.ndarray, Evaluation, int, int, List[Tuple[int, float]], str]:
-    import cma  # type: ignore[import-untyped]
+    import cma
 
     lo, hi = np.array(objective.lower), np.array(objective.upper)
     span = np.where(hi > lo, hi - lo, 1.0)

@@ -21,15 +21,10 @@ import os
 import re
 import shutil
 import subprocess
-import sys
+import tomllib
 
 import numpy as np
 import pytest
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    tomllib = pytest.importorskip("tomli")
 
 matplotlib = pytest.importorskip("matplotlib")
 

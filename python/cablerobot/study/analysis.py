@@ -51,7 +51,7 @@ class Probability:
 def clopper_pearson(successes: int, trials: int, confidence: float = 0.95) -> Probability:
     """The exact binomial interval: the Beta quantiles ``B(a/2; k, n-k+1)`` and ``B(1-a/2;
     k+1, n-k)`` (0 and 1 at the ends)."""
-    from scipy.stats import beta  # type: ignore[import-untyped]
+    from scipy.stats import beta
 
     if trials < 1 or not 0 <= successes <= trials:
         raise ValueError(
@@ -171,7 +171,7 @@ def sobol_indices(
     names: List[str], Y: np.ndarray, second_order: bool, bootstrap: int, seed: int, metric: str
 ) -> SobolIndices:
     """SALib's Sobol' analysis of outputs Y (in the order of the Saltelli design)."""
-    from SALib.analyze import sobol  # type: ignore[import-untyped]
+    from SALib.analyze import sobol
 
     problem = {"num_vars": len(names), "names": list(names), "bounds": [[0.0, 1.0]] * len(names)}
     import warnings

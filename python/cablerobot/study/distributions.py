@@ -73,7 +73,7 @@ class Distribution:
                     )
 
     def _scipy(self) -> Any:
-        from scipy import stats  # type: ignore[import-untyped]  # on use: faster CLI start
+        from scipy import stats  # on use: faster CLI start
 
         if self.kind == "uniform":
             return stats.uniform(loc=self.low, scale=self.high - self.low)
@@ -123,7 +123,7 @@ class Distribution:
 def saltelli_unit_points(dimension: int, n: int, seed: int, second_order: bool) -> np.ndarray:
     """SALib's Saltelli/Sobol' points in the unit hypercube, ``n (D + 2)`` rows (``n (2D +
     2)`` with second-order indices)."""
-    from SALib.sample import sobol as sobol_sample  # type: ignore[import-untyped]
+    from SALib.sample import sobol as sobol_sample
 
     problem = {
         "num_vars": dimension,

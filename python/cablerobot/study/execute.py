@@ -133,7 +133,7 @@ class _Progress:
         self.bar: Any = None
         self.failed = failed
         if show:
-            from tqdm import tqdm  # type: ignore[import-untyped]
+            from tqdm import tqdm
 
             self.bar = tqdm(total=total, initial=initial, unit="run", dynamic_ncols=True)
             self.bar.set_postfix(failed=failed)

@@ -18,11 +18,11 @@ re-implemented here and an unperturbed point keeps its exact position.
 from __future__ import annotations
 
 import functools
+import tomllib
 from typing import Any, Dict, List, Mapping, Tuple
 
 import numpy as np
 import tomli_w
-import tomllib
 
 from cablerobot.model import Robot
 

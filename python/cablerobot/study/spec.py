@@ -15,10 +15,9 @@ import hashlib
 import json
 import math
 import os
+import tomllib
 from dataclasses import dataclass
 from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
-
-import tomllib
 
 from cablerobot.study.distributions import DISTRIBUTIONS, Distribution
 

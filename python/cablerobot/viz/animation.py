@@ -24,7 +24,7 @@ from typing import Any, Callable, Optional
 import numpy as np
 from matplotlib.colors import Colormap, Normalize
 from matplotlib.figure import Figure
-from mpl_toolkits.mplot3d import Axes3D  # type: ignore[import-untyped]
+from mpl_toolkits.mplot3d import Axes3D
 
 from cablerobot.model import Robot
 from cablerobot.viz.runs import RunSamples
@@ -296,7 +296,7 @@ def animate(
         No ffmpeg for an MP4, or ffmpeg failed.
     """
     from matplotlib.animation import FFMpegWriter, PillowWriter
-    from tqdm import tqdm  # type: ignore[import-untyped]
+    from tqdm import tqdm
 
     ext = os.path.splitext(out)[1].lower()
     if ext not in (".mp4", ".gif"):

@@ -45,7 +45,7 @@ _HOVER = (
 
 def _go() -> Any:
     try:
-        import plotly.graph_objects as go  # type: ignore[import-untyped]
+        import plotly.graph_objects as go
     except ImportError:  # pragma: no cover - plotly is a dependency
         raise RuntimeError(
             "the interactive pages need plotly (pip install plotly; scripts/setup.sh installs it)"
@@ -264,7 +264,7 @@ def run_page(run: RunSamples, robot: Robot, max_frames: int = 150) -> Any:
     plotly.graph_objects.Figure
     """
     go = _go()
-    from plotly.subplots import make_subplots  # type: ignore[import-untyped]
+    from plotly.subplots import make_subplots
 
     if not (isinstance(max_frames, int) and 2 <= max_frames <= 2000):
         raise ValueError(
