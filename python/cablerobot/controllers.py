@@ -23,7 +23,7 @@ docs/controllers.md gives the state-dependent factorisation ``A(x), B(x)`` and t
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, ClassVar, Dict, Optional, Union
+from typing import Any, ClassVar, Dict, Optional, Protocol, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -47,16 +47,36 @@ DEFAULT_INPUT_WEIGHT = 0.1
 #: Computed torque's default natural frequency w [rad/s]: Kp = w^2, Kd = 2 w (critically damped).
 DEFAULT_COMPUTED_TORQUE_FREQUENCY = 50.0
 
+#: What a weight or gain field accepts: None (the default), a number, a vector or a matrix.
 WeightLike = Optional[Union[float, npt.ArrayLike]]
+#: What `_frozen_array` makes of it and the frozen dataclasses store.
+Weight = Optional[Union[float, npt.NDArray[np.float64]]]
 
 
-def _frozen_array(owner: str, name: str, value: Any) -> Optional[Union[float, np.ndarray]]:
+class _RobotSizes(Protocol):
+    """What a controller needs of a robot (`cablerobot.Robot` or the bound core robot)."""
+
+    @property
+    def num_coordinates(self) -> int: ...
+
+    @property
+    def num_cables(self) -> int: ...
+
+
+def _stored(value: WeightLike) -> Weight:
+    """A field as `__post_init__` stored it; narrows the declared (accepted) type to that."""
+    if value is None or isinstance(value, (float, np.ndarray)):
+        return value
+    raise TypeError(f"a controller field holds {type(value).__name__}, not a frozen weight")
+
+
+def _frozen_array(owner: str, name: str, value: object) -> Weight:
     """None, a finite float, or a read-only finite float array (1-D or 2-D)."""
     if value is None:
         return None
     if np.isscalar(value) and not isinstance(value, (str, bytes)):
         try:
-            number = float(value)  # type: ignore[arg-type]
+            number = float(value)  # type: ignore[arg-type]  # np.isscalar does not narrow
         except (TypeError, ValueError):
             raise ValueError(
                 f"{owner} fails: {name} must be a number or an array, got {value!r}"
@@ -82,15 +102,15 @@ def _frozen_array(owner: str, name: str, value: Any) -> Optional[Union[float, np
     return array
 
 
-def _same(a: Any, b: Any) -> bool:
+def _same(a: Weight, b: Weight) -> bool:
     if a is None or b is None:
         return a is b
     return bool(np.shape(a) == np.shape(b) and np.array_equal(a, b))
 
 
 def _weight_matrix(
-    owner: str, name: str, value: Optional[Union[float, np.ndarray]], size: int, default: float
-) -> np.ndarray:
+    owner: str, name: str, value: Weight, size: int, default: float
+) -> npt.NDArray[np.float64]:
     """Q or R for a robot: None -> default I, number -> number I, vector -> diagonal, matrix."""
     if value is None:
         return default * np.eye(size)
@@ -111,8 +131,8 @@ def _weight_matrix(
 
 
 def _gain_vector(
-    owner: str, name: str, value: Optional[Union[float, np.ndarray]], size: int, default: float
-) -> np.ndarray:
+    owner: str, name: str, value: Weight, size: int, default: float
+) -> npt.NDArray[np.float64]:
     if value is None:
         return np.full(size, default)
     if isinstance(value, float):
@@ -130,7 +150,7 @@ class Controller:
     #: The C++ controller's name.
     kind: ClassVar[str] = ""
 
-    def core_settings(self, robot: Any) -> Dict[str, Any]:  # pragma: no cover - overridden
+    def core_settings(self, robot: _RobotSizes) -> Dict[str, Any]:  # pragma: no cover - overridden
         """The settings the C++ core needs, sized for `robot`."""
         raise NotImplementedError
 
@@ -157,35 +177,37 @@ class _RiccatiController(Controller):
 
     def __eq__(self, other: object) -> bool:
         return (
-            type(other) is type(self)
-            and _same(self.Q, other.Q)  # type: ignore[attr-defined]
-            and _same(self.R, other.R)  # type: ignore[attr-defined]
+            isinstance(other, _RiccatiController)
+            and type(other) is type(self)
+            and _same(_stored(self.Q), _stored(other.Q))
+            and _same(_stored(self.R), _stored(other.R))
             and self.gravity_factor_min_height == other.gravity_factor_min_height
-        )  # type: ignore[attr-defined]
+        )
 
+    # Unhashable: the weights are arrays (eq=False keeps dataclass from setting this itself).
     __hash__ = None  # type: ignore[assignment]
 
-    def state_weight(self, robot: Any) -> np.ndarray:
+    def state_weight(self, robot: _RobotSizes) -> npt.NDArray[np.float64]:
         """Q (2n x 2n) for `robot`."""
         return _weight_matrix(
             type(self).__name__,
             "Q",
-            self.Q,
-            2 * robot.num_coordinates,  # type: ignore[arg-type]
+            _stored(self.Q),
+            2 * robot.num_coordinates,
             DEFAULT_STATE_WEIGHT,
         )
 
-    def input_weight(self, robot: Any) -> np.ndarray:
+    def input_weight(self, robot: _RobotSizes) -> npt.NDArray[np.float64]:
         """R (m x m) for `robot`."""
         return _weight_matrix(
             type(self).__name__,
             "R",
-            self.R,
-            robot.num_cables,  # type: ignore[arg-type]
+            _stored(self.R),
+            robot.num_cables,
             DEFAULT_INPUT_WEIGHT,
         )
 
-    def core_settings(self, robot: Any) -> Dict[str, Any]:
+    def core_settings(self, robot: _RobotSizes) -> Dict[str, Any]:
         return {
             "type": self.kind,
             "Q": self.state_weight(robot),
@@ -234,7 +256,7 @@ class OpenLoop(Controller):
 
     kind: ClassVar[str] = "open_loop"
 
-    def core_settings(self, robot: Any) -> Dict[str, Any]:
+    def core_settings(self, robot: _RobotSizes) -> Dict[str, Any]:
         return {"type": self.kind}
 
 
@@ -270,24 +292,31 @@ class ComputedTorque(Controller):
 
     def __eq__(self, other: object) -> bool:
         return (
-            type(other) is type(self)
-            and _same(self.kp, other.kp)  # type: ignore[attr-defined]
-            and _same(self.kd, other.kd)
-        )  # type: ignore[attr-defined]
+            isinstance(other, ComputedTorque)
+            and type(other) is type(self)
+            and _same(_stored(self.kp), _stored(other.kp))
+            and _same(_stored(self.kd), _stored(other.kd))
+        )
 
+    # Unhashable: the gains are arrays (eq=False keeps dataclass from setting this itself).
     __hash__ = None  # type: ignore[assignment]
 
-    def core_settings(self, robot: Any) -> Dict[str, Any]:
+    def core_settings(self, robot: _RobotSizes) -> Dict[str, Any]:
         w = DEFAULT_COMPUTED_TORQUE_FREQUENCY
         n = robot.num_coordinates
         return {
             "type": self.kind,
-            "kp": _gain_vector("ComputedTorque", "kp", self.kp, n, w * w),  # type: ignore[arg-type]
-            "kd": _gain_vector("ComputedTorque", "kd", self.kd, n, 2.0 * w),
-        }  # type: ignore[arg-type]
+            "kp": _gain_vector("ComputedTorque", "kp", _stored(self.kp), n, w * w),
+            "kd": _gain_vector("ComputedTorque", "kd", _stored(self.kd), n, 2.0 * w),
+        }
 
 
-_BY_NAME = {"sdre": SDRE, "lqr": LQR, "open_loop": OpenLoop, "computed_torque": ComputedTorque}
+_BY_NAME: Dict[str, type[Controller]] = {
+    "sdre": SDRE,
+    "lqr": LQR,
+    "open_loop": OpenLoop,
+    "computed_torque": ComputedTorque,
+}
 
 
 def as_controller(controller: Union[str, Controller]) -> Controller:
