@@ -10,9 +10,12 @@ Axes carry units; a limit is drawn wherever a constraint applies.
 
 from __future__ import annotations
 
-from typing import Mapping, Optional, Sequence
+import os
+from typing import Any, Mapping, Optional, Protocol, Sequence, Tuple, Union
 
 import numpy as np
+import numpy.typing as npt
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 __all__ = [
@@ -25,8 +28,34 @@ __all__ = [
     "save_figure",
 ]
 
-_LIMIT = dict(color="crimson", linestyle="--", linewidth=1.2)
-_STYLES = {
+
+class Run(Protocol):
+    """What the figures read of a run (a :class:`cablerobot.SimulationResult` has it all)."""
+
+    @property
+    def t(self) -> npt.NDArray[np.float64]: ...
+
+    @property
+    def X(self) -> npt.NDArray[np.float64]: ...
+
+    @property
+    def X_desired(self) -> npt.NDArray[np.float64]: ...
+
+    @property
+    def torques(self) -> npt.NDArray[np.float64]: ...
+
+    @property
+    def torque_margin(self) -> npt.NDArray[np.float64]: ...
+
+    @property
+    def position_error(self) -> npt.NDArray[np.float64]: ...
+
+
+#: An RGBA colour.
+_Color = Tuple[float, float, float, float]
+
+_LIMIT: dict[str, Any] = dict(color="crimson", linestyle="--", linewidth=1.2)
+_STYLES: dict[str, dict[str, Any]] = {
     "open loop": dict(color="tab:gray"),
     "LQR": dict(color="tab:orange"),
     "SDRE": dict(color="tab:blue"),
@@ -35,23 +64,26 @@ _STYLES = {
 _STYLES["LQR"]["linestyle"] = "--"
 
 
-def _new(nrows: int, ncols: int, width: float, height: float, **kw):
+def _new(
+    nrows: int, ncols: int, width: float, height: float, **kw: Any
+) -> Tuple[Figure, npt.NDArray[np.object_]]:
+    """A figure and its (nrows, ncols) array of Axes."""
     fig = Figure(figsize=(width, height), layout="constrained")
     axes = fig.subplots(nrows, ncols, squeeze=False, **kw)
     return fig, axes
 
 
-def save_figure(fig: Figure, path, dpi: int = 120) -> None:
+def save_figure(fig: Figure, path: Union[str, os.PathLike[str]], dpi: int = 120) -> None:
     """Write ``fig`` as PNG (or any format matplotlib knows from the extension)."""
     fig.savefig(path, dpi=dpi)
 
 
-def _position(result, offset: int, desired: bool = False) -> np.ndarray:
+def _position(result: Run, offset: int, desired: bool = False) -> npt.NDArray[np.float64]:
     X = np.asarray(result.X_desired if desired else result.X)
     return X[:, offset : offset + 3]
 
 
-def _motor_colors(n: int):
+def _motor_colors(n: int) -> list[_Color]:
     """n distinct colours (tab20, then tab20b) so that 12 motors do not share one."""
     import matplotlib
 
@@ -59,13 +91,13 @@ def _motor_colors(n: int):
     return [cmap(i % cmap.N) for i in range(n)]
 
 
-def _legend_below(ax, ncol: int = 6, fontsize: int = 7) -> None:
+def _legend_below(ax: Axes, ncol: int = 6, fontsize: int = 7) -> None:
     ax.legend(
         loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=ncol, fontsize=fontsize, frameon=False
     )
 
 
-def _draw_envelope(ax, res) -> None:
+def _draw_envelope(ax: Axes, res: Run) -> None:
     """The torque-speed envelope of the tightest motor (and its negative if torques go there)."""
     env_min = _envelope(res).min(axis=1)
     ax.plot(res.t, env_min, label="torque-speed envelope (tightest motor)", **_LIMIT)
@@ -75,13 +107,13 @@ def _draw_envelope(ax, res) -> None:
         ax.set_ylim(bottom=0.0)
 
 
-def _envelope(result) -> np.ndarray:
+def _envelope(result: Run) -> npt.NDArray[np.float64]:
     """Torque-speed envelope tau_s (1 - |beta'|/omega_0) per sample and motor [N m]."""
     return np.asarray(result.torque_margin) + np.abs(np.asarray(result.torques))
 
 
 def plot_tracking(
-    runs: Mapping[str, Mapping[str, object]],
+    runs: Mapping[str, Mapping[str, Run]],
     ee_offsets: Mapping[str, int],
     max_tracking_error: float,
     title: str = "",
@@ -130,7 +162,7 @@ def plot_tracking(
 
 
 def plot_torques(
-    runs: Mapping[str, object],
+    runs: Mapping[str, Run],
     title: str = "",
     cable_names: Optional[Mapping[str, Sequence[str]]] = None,
 ) -> Figure:
@@ -162,10 +194,10 @@ def plot_torques(
 
 
 def plot_rotation_effect(
-    fixed,
-    varying,
-    fixed_lengths: np.ndarray,
-    varying_lengths: np.ndarray,
+    fixed: Run,
+    varying: Run,
+    fixed_lengths: npt.NDArray[np.float64],
+    varying_lengths: npt.NDArray[np.float64],
     ee_offset: int,
     ee_cables: Sequence[int],
     cable_names: Sequence[str],
@@ -233,8 +265,8 @@ def plot_rotation_effect(
     for col, (label, res, _lengths) in enumerate(runs):
         ax = axes[2, col]
         tau = np.asarray(res.torques)
-        for i, color in enumerate(_motor_colors(tau.shape[1])):
-            ax.plot(res.t, tau[:, i], linewidth=0.9, color=color, label=cable_names[i])
+        for i, rgba in enumerate(_motor_colors(tau.shape[1])):
+            ax.plot(res.t, tau[:, i], linewidth=0.9, color=rgba, label=cable_names[i])
         _draw_envelope(ax, res)
         ax.set_ylabel("motor torque tau [N m]")
         ax.set_xlabel("time [s]")
@@ -248,7 +280,7 @@ def plot_rotation_effect(
 
 
 def plot_torque_saturation(
-    runs: Mapping[str, object],
+    runs: Mapping[str, Run],
     title: str = "",
     cable_names: Optional[Mapping[str, Sequence[str]]] = None,
     binding: Optional[Mapping[str, int]] = None,
@@ -289,7 +321,7 @@ def plot_torque_saturation(
 
 
 def plot_xy_errors(
-    runs: Mapping[str, object],
+    runs: Mapping[str, Run],
     ee_offsets: Mapping[str, int],
     max_tracking_error: float,
     title: str = "",
@@ -348,8 +380,8 @@ def plot_xy_errors(
 def plot_middle_path_scan(
     scales: Sequence[float],
     heights: Sequence[float],
-    capacity: np.ndarray,
-    chosen: tuple,
+    capacity: npt.NDArray[np.float64],
+    chosen: Tuple[float, float],
     title: str = "",
 ) -> Figure:
     """Static capacity of the moving-B study's candidate middle-platform paths.
