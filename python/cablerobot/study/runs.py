@@ -62,6 +62,7 @@ def resolve_run_function(spec: str) -> RunFunction:
         raise ValueError(f"run_function {spec!r} cannot be imported: {error}") from None
     if not callable(function):
         raise ValueError(f"run_function {spec!r} is not callable")
+    # An attribute imported by name has no static type; its signature is the caller's contract.
     return function  # type: ignore[no-any-return]
 
 

@@ -235,6 +235,7 @@ def update_scene(art: SceneArtists, scene: RobotScene, norm: Normalize, cmap: Co
             centre = body.points.mean(axis=0)
             text = art.body_labels[body.name]
             text.set_position((centre[0], centre[1]))
+            # ax.text on 3-D axes makes a Text3D; mpl_toolkits has no types to say so.
             text.set_3d_properties(centre[2], None)  # type: ignore[attr-defined]
     for cable in scene.cables:
         x, y, z = _xyz(cable.points)
