@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass, field
-from typing import Any, Dict, Optional, Tuple, Union
+from typing import Any, Dict, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -200,7 +200,8 @@ class SimulationResult:
         import json
 
         with np.load(path, allow_pickle=False) as data:
-            arrays = {name: np.array(data[name]) for name in _ARRAYS}
+            # Any: the fields differ in type; the constructor checks them by name.
+            arrays: Dict[str, Any] = {name: np.array(data[name]) for name in _ARRAYS}
             meta = json.loads(str(data["meta"]))
         meta["columns"] = tuple(meta["columns"])
         # JSON has no tuples: restore the pairs of cables and names.
@@ -343,7 +344,7 @@ def simulate(
         raise ValueError(
             f"simulate fails: stop_on_violation must be True or False, got {stop_on_violation!r}"
         )
-    settings = {
+    settings: Dict[str, Any] = {
         "payload": payload_value,
         "duration": -1.0 if duration is None else _float("duration", duration),
         "timing": timing,
@@ -389,14 +390,14 @@ def simulate(
     return _result_from_core(raw, names, record)
 
 
-def _name(names: Optional[list], index: int) -> Optional[str]:
+def _name(names: Optional[Sequence[str]], index: int) -> Optional[str]:
     if names is None or index < 0 or index >= len(names):
         return None
     return str(names[index])
 
 
 def _result_from_core(
-    raw: Dict[str, Any], names: Optional[list], record: Dict[str, Any]
+    raw: Dict[str, Any], names: Optional[Sequence[str]], record: Dict[str, Any]
 ) -> SimulationResult:
     arrays = {key: np.ascontiguousarray(raw[key]) for key in _ARRAYS}
     summary: Dict[str, Dict[str, Any]] = {}
