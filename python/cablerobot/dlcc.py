@@ -28,11 +28,16 @@ import math
 import os
 import time
 from dataclasses import dataclass, field
-from typing import Any, Callable, Mapping, Optional, Sequence, Tuple
+from typing import TYPE_CHECKING, Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
+import numpy.typing as npt
 
 from cablerobot.capacity import dlcc_first_guess
+
+if TYPE_CHECKING:  # the C++ core is imported late at run time (see _default_simulator)
+    from cablerobot.simulation import SimulationResult
+
 
 __all__ = [
     "CONSTRAINTS",
@@ -64,7 +69,9 @@ _QUANTITY = {
 # --------------------------------------------------------------------------------------
 # Settings
 # --------------------------------------------------------------------------------------
-def _check_positive(function: str, name: str, value: Optional[float], allow_zero: bool = False):
+def _check_positive(
+    function: str, name: str, value: Optional[float], allow_zero: bool = False
+) -> None:
     if value is None:
         return
     if not isinstance(value, (int, float, np.floating, np.integer)) or isinstance(value, bool):
@@ -132,18 +139,20 @@ class ConstraintSet:
                 f"expected one of {', '.join(CONSTRAINTS)}"
             )
         flags = {n: (n in names) for n in CONSTRAINTS}
-        return cls(**flags, **limits)
+        # Any: the limits go to the float fields, which the splat cannot tell from the flags.
+        limit_kwargs: Dict[str, Any] = dict(limits)
+        return cls(**flags, **limit_kwargs)
 
     @property
     def active(self) -> Tuple[str, ...]:
         """Names of the constraints that apply, in :data:`CONSTRAINTS` order."""
         return tuple(n for n in CONSTRAINTS if getattr(self, n))
 
-    def resolved_limits(self, robot: Any) -> dict:
+    def resolved_limits(self, robot: Any) -> Dict[str, float]:
         """The limits in force for ``robot``: ``{"max_tracking_error", "min_tension",
         "min_cable_distance"}`` (m, N, m), each this set's value or else the robot's."""
         robot_limits = robot.limits
-        out = {}
+        out: Dict[str, float] = {}
         for key in ("max_tracking_error", "min_tension", "min_cable_distance"):
             value = getattr(self, key)
             out[key] = float(robot_limits[key] if value is None else value)
@@ -172,7 +181,7 @@ class RunOptions:
         if self.timing is not None and not isinstance(self.timing, str):
             raise ValueError(f"RunOptions fails: timing must be a string, got {self.timing!r}")
 
-    def kwargs(self) -> dict:
+    def kwargs(self) -> Dict[str, Any]:
         """The non-default options as keyword arguments of simulate()."""
         return {
             f.name: getattr(self, f.name)
@@ -366,7 +375,7 @@ class ConstraintCheck:
             f"{self.where()}, {state} {amount:.3g} {unit}"
         )
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> Dict[str, Any]:
         """JSON-ready dict (unit included)."""
         d = dataclasses.asdict(self)
         d["index"] = list(self.index)
@@ -377,18 +386,31 @@ class ConstraintCheck:
         return d
 
 
+#: The checks of one run: ``{constraint name: ConstraintCheck}``.
+Checks = Dict[str, ConstraintCheck]
+#: What a search step's run gives: (feasible, checks, result).
+RunOutcome = Tuple[bool, Checks, "SimulationResult"]
+
+
 def _names(robot: Any, idx: Sequence[int]) -> Tuple[str, ...]:
     names = list(getattr(robot, "cable_names", []) or [])
     return tuple(names[i] if 0 <= i < len(names) else "" for i in idx)
 
 
-def _check_matrix_lower(constraint, values, limit, t, robot) -> ConstraintCheck:
+def _check_matrix_lower(
+    constraint: str,
+    values: npt.ArrayLike,
+    limit: float,
+    t: npt.NDArray[np.float64],
+    robot: Any,
+) -> ConstraintCheck:
     """A quantity (N, m) per motor/cable that must stay >= limit."""
     values = np.asarray(values, dtype=float)
     k, i = np.unravel_index(int(np.argmin(values)), values.shape)
     worst = float(values[k, i])
     bad_rows = np.flatnonzero((values < limit).any(axis=1))
-    first_t, first_idx = None, ()
+    first_t: Optional[float] = None
+    first_idx: Tuple[int, ...] = ()
     if bad_rows.size:
         r = int(bad_rows[0])
         first_t = float(t[r])
@@ -411,7 +433,7 @@ def check_constraints(
     result: Any,
     robot: Any,
     constraints: ConstraintSet = ConstraintSet(),
-) -> dict:
+) -> Checks:
     """Check one simulation result against the DLCC constraints.
 
     Parameters
@@ -555,7 +577,7 @@ class SearchStep:
     excess: Mapping[str, float]
     wall_time: float
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> Dict[str, Any]:
         d = dataclasses.asdict(self)
         d["excess"] = dict(self.excess)
         return d
@@ -626,10 +648,10 @@ class DLCCResult:
         """Total wall time of the runs [s]."""
         return float(sum(s.wall_time for s in self.history))
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> Dict[str, Any]:
         """JSON-ready summary (the simulation results themselves are left out)."""
 
-        def num(x):
+        def num(x: Optional[float]) -> Optional[float]:
             return None if x is None or not math.isfinite(x) else float(x)
 
         return {
@@ -673,7 +695,7 @@ class DLCCResult:
         return "\n".join(lines)
 
 
-def _default_simulator():
+def _default_simulator() -> Callable[..., SimulationResult]:
     from cablerobot.simulation import simulate  # imported late: the C++ core is optional here
 
     return simulate
@@ -682,19 +704,27 @@ def _default_simulator():
 class _Search:
     """State of one search (local to one call of find_dlcc)."""
 
-    def __init__(self, robot, trajectory, controller, settings, progress, simulator):
+    def __init__(
+        self,
+        robot: Any,
+        trajectory: Any,
+        controller: Any,
+        settings: DLCCSettings,
+        progress: Optional[Callable[[SearchStep], None]],
+        simulator: Optional[Callable[..., SimulationResult]],
+    ) -> None:
         self.robot = robot
         self.trajectory = trajectory
         self.controller = controller
         self.settings = settings
         self.progress = progress
         self.simulate = simulator if simulator is not None else _default_simulator()
-        self.history: list = []
+        self.history: List[SearchStep] = []
         # Early stops only help when the simulator stops on a constraint this search applies;
         # after one that does not, every later run is complete.
         self.stop_on_violation = settings.stop_on_violation
 
-    def _simulate(self, payload: float, stop: bool):
+    def _simulate(self, payload: float, stop: bool) -> SimulationResult:
         s = self.settings
         return self.simulate(
             self.robot,
@@ -706,7 +736,7 @@ class _Search:
             **s.simulation.kwargs(),
         )
 
-    def run(self, payload: float, phase: str, complete: bool = False):
+    def run(self, payload: float, phase: str, complete: bool = False) -> RunOutcome:
         """One run at ``payload``; returns (feasible, checks, result)."""
         if len(self.history) >= self.settings.max_runs:
             raise RuntimeError(
@@ -753,7 +783,14 @@ def _first_violation(checks: Mapping[str, ConstraintCheck]) -> Optional[Constrai
     return min(broken, key=lambda c: (c.first_violation_time, -c.relative_excess))
 
 
-def _first_guess(no_load, probe, probe_payload: float, checks0, checks1, limits) -> float:
+def _first_guess(
+    no_load: SimulationResult,
+    probe: SimulationResult,
+    probe_payload: float,
+    checks0: Checks,
+    checks1: Checks,
+    limits: Mapping[str, float],
+) -> float:
     """Payload estimate from the no-load and probe runs.
 
     Torque: ``C_a * probe_payload`` (Eq. 27). Accuracy: the error extrapolated linearly in the
@@ -762,7 +799,7 @@ def _first_guess(no_load, probe, probe_payload: float, checks0, checks1, limits)
     interference: their worst values extrapolated linearly to the limit. The smallest wins;
     ``inf`` if no constraint tightens with the payload.
     """
-    guesses = []
+    guesses: List[float] = []
     for name, c1 in checks1.items():
         c0 = checks0[name]
         if name == "torque":
@@ -775,9 +812,11 @@ def _first_guess(no_load, probe, probe_payload: float, checks0, checks1, limits)
     return min(finite) if finite else math.inf
 
 
-def _slacks(result: Any, constraints: ConstraintSet, limits: Mapping[str, float]) -> list:
+def _slacks(
+    result: SimulationResult, constraints: ConstraintSet, limits: Mapping[str, float]
+) -> List[npt.NDArray[np.float64]]:
     """Per-sample slack of every active constraint, as (N, k) arrays (>= 0: satisfied)."""
-    out = []
+    out: List[npt.NDArray[np.float64]] = []
     if constraints.torque:
         out.append(np.asarray(result.torque_margin, dtype=float))
     if constraints.accuracy:
@@ -905,9 +944,18 @@ def find_dlcc(
     limits = constraints.resolved_limits(robot)
     tol = settings.tolerance
     m_max = settings.max_payload
-    runs: list = []  # (payload, feasible, result) of every run, for the estimates
+    # (payload, feasible, result) of every run, for the estimates
+    runs: List[Tuple[float, bool, SimulationResult]] = []
 
-    def finish(status, lo, lo_checks, lo_res, hi=None, hi_checks=None, hi_res=None):
+    def finish(
+        status: str,
+        lo: float,
+        lo_checks: Optional[Checks],
+        lo_res: Optional[SimulationResult],
+        hi: Optional[float] = None,
+        hi_checks: Optional[Checks] = None,
+        hi_res: Optional[SimulationResult] = None,
+    ) -> DLCCResult:
         violations = tuple(c for c in (hi_checks or {}).values() if not c.satisfied)
         binding = _first_violation(hi_checks) if hi_checks else None
         return DLCCResult(
@@ -938,9 +986,11 @@ def find_dlcc(
     if not ok0:
         return finish("infeasible_at_zero", 0.0, {}, None, 0.0, checks0, run0)
     lo, lo_checks, lo_res = 0.0, checks0, run0
-    hi, hi_checks, hi_res = None, None, None
+    hi: Optional[float] = None
+    hi_checks: Optional[Checks] = None
+    hi_res: Optional[SimulationResult] = None
 
-    def run(m, phase):
+    def run(m: float, phase: str) -> RunOutcome:
         nonlocal lo, lo_checks, lo_res, hi, hi_checks, hi_res
         ok, checks, res = search.run(m, phase)
         runs.append((m, ok, res))
@@ -952,7 +1002,7 @@ def find_dlcc(
         runs[:] = [r for r in runs if r[1] or r[0] == hi]
         return ok, checks, res
 
-    def inside(m):
+    def inside(m: float) -> bool:
         return lo < m and (hi is None or m < hi)
 
     # 2. probe and first guess: C_a, C_p (Eqs. 27-28). If the probe already fails (and stopped
@@ -961,10 +1011,13 @@ def find_dlcc(
     # The closed-form capacity of a perfectly tracking controller (cablerobot.capacity)
     # replaces the probe where it applies (docs/capacity.md); the runs below verify it.
     fast = None if simulator is not None else dlcc_first_guess(robot, trajectory, settings)
+    checks1: Optional[Checks] = None
+    run1: Optional[SimulationResult] = None
     ok1, checks1, run1 = (True, None, None) if fast is not None else run(m1, "probe")
     if fast is not None:
         guess = fast
     elif ok1:
+        assert run1 is not None and checks1 is not None  # the probe ran (fast is None)
         guess = _first_guess(run0, run1, m1, checks0, checks1, limits)
     else:
         guess = _prediction(runs, lo, hi, constraints, limits, tol)
