@@ -29,11 +29,25 @@ import os
 import sys
 import threading
 import time
-from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, ThreadPoolExecutor, wait
 from dataclasses import dataclass, field
-from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
+from typing import (
+    TYPE_CHECKING,
+    Any,
+    Callable,
+    Dict,
+    List,
+    Mapping,
+    Optional,
+    Protocol,
+    Sequence,
+    Tuple,
+    Union,
+    cast,
+)
 
 import numpy as np
+import numpy.typing as npt
 
 from cablerobot import figures
 from cablerobot.dlcc import (
@@ -41,9 +55,28 @@ from cablerobot.dlcc import (
     DLCCResult,
     DLCCSettings,
     RunOptions,
+    SearchStep,
     find_dlcc,
     relaxed_result,
 )
+
+if TYPE_CHECKING:  # the C++ core is imported when a study runs
+    from cablerobot.model import Robot
+    from cablerobot.simulation import SimulationResult
+    from cablerobot.trajectories import PaperPath, Trajectory
+
+
+class _Job(Protocol):
+    """A unit of work of the studies (:class:`SimJob`, :class:`DLCCJob`)."""
+
+    def run(self) -> Any: ...  # a SimulationResult or a DLCCResult, by job type
+
+
+#: Called with the key of each job as it finishes.
+OnDone = Callable[[str], None]
+
+#: The middle-path scan of Figs. 13-14: capacities (heights, scales) [kg] and (scale, z_B).
+Scan = Tuple[npt.NDArray[np.float64], Tuple[float, float]]
 
 __all__ = [
     "STUDIES",
@@ -88,14 +121,14 @@ class PathSpec:
     middle_scale: float = 1.0
     duration: float = 20.0
 
-    def build(self):
+    def build(self) -> PaperPath:
         """The trajectory object."""
         from cablerobot import paper_path
 
         return paper_path(
             rotation=self.rotation,
             middle=self.middle,
-            middle_offset=tuple(self.middle_offset),
+            middle_offset=cast(Tuple[float, float, float], tuple(self.middle_offset)),
             middle_scale=self.middle_scale,
             duration=self.duration,
         )
@@ -122,7 +155,7 @@ class SimJob:
     model_payload: Optional[float] = None
     simulation: RunOptions = field(default_factory=RunOptions)
 
-    def run(self):
+    def run(self) -> SimulationResult:
         from cablerobot import load_robot, simulate
 
         return simulate(
@@ -144,7 +177,7 @@ class DLCCJob:
     controller: str = "sdre"
     settings: DLCCSettings = field(default_factory=DLCCSettings)
 
-    def run(self, progress: Optional[Callable] = None) -> DLCCResult:
+    def run(self, progress: Optional[Callable[[SearchStep], None]] = None) -> DLCCResult:
         from cablerobot import load_robot
 
         return find_dlcc(
@@ -213,7 +246,7 @@ class PaperSettings:
             rotation=rotation, middle="fixed", middle_offset=(0.0, 0.0, self.middle_height)
         )
 
-    def dlcc_settings(self, **kw) -> DLCCSettings:
+    def dlcc_settings(self, **kw: Any) -> DLCCSettings:
         return DLCCSettings(
             tolerance=self.tolerance, max_payload=self.max_payload, simulation=self.simulation, **kw
         )
@@ -231,7 +264,7 @@ class TableRow:
     note: str
     value: Optional[float] = None  # the computed number, for JSON
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> Dict[str, Any]:
         d = dataclasses.asdict(self)
         if d["value"] is not None and not math.isfinite(d["value"]):
             d["value"] = None
@@ -252,23 +285,23 @@ class StudyResult:
 # --------------------------------------------------------------------------------------
 # Small helpers
 # --------------------------------------------------------------------------------------
-def _robot(name: str):
+def _robot(name: str) -> Robot:
     from cablerobot import load_robot
 
     return load_robot(name)
 
 
-def _ee_offset(robot) -> int:
+def _ee_offset(robot: Robot) -> int:
     return 6 * int(robot.end_effector)
 
 
-def _fmt(x: float, digits: int = 3) -> str:
+def _fmt(x: Optional[float], digits: int = 3) -> str:
     if x is None or not math.isfinite(x):
         return "n/a"
     return f"{x:.{digits}g}"
 
 
-def _xy_error_max(result, offset: int) -> Tuple[float, float]:
+def _xy_error_max(result: SimulationResult, offset: int) -> Tuple[float, float]:
     X = np.asarray(result.X)
     Xd = np.asarray(result.X_desired)
     e = X[:, offset : offset + 2] - Xd[:, offset : offset + 2]
@@ -276,18 +309,17 @@ def _xy_error_max(result, offset: int) -> Tuple[float, float]:
 
 
 def _run_jobs(
-    jobs: Mapping[str, Any], executor=None, on_done: Optional[Callable] = None
+    jobs: Mapping[str, _Job], executor: Optional[Executor] = None, on_done: Optional[OnDone] = None
 ) -> Dict[str, Any]:
     """Run ``{key: job}``; with an executor (``submit``) concurrently, else in order."""
+    out: Dict[str, Any] = {}
     if executor is None:
-        out = {}
         for key, job in jobs.items():
             out[key] = job.run()
             if on_done:
                 on_done(key)
         return out
     futures = {key: executor.submit(job.run) for key, job in jobs.items()}
-    out = {}
     for key, fut in futures.items():
         out[key] = fut.result()
         if on_done:
@@ -296,10 +328,10 @@ def _run_jobs(
 
 
 def _run_dependent(
-    first: Mapping[str, Any],
-    more: Callable[[Dict[str, Any]], Dict[str, Any]],
+    first: Mapping[str, _Job],
+    more: Callable[[Dict[str, Any]], Dict[str, _Job]],
     jobs: int,
-    on_done: Optional[Callable] = None,
+    on_done: Optional[OnDone] = None,
 ) -> Dict[str, Any]:
     """Run ``first``, and whatever ``more(out)`` adds once its inputs are in ``out``, on
     ``jobs`` threads; a follow-up starts as soon as the job it needs has finished."""
@@ -315,7 +347,7 @@ def _run_dependent(
             queue.update(more(out))
         return out
     with ThreadPoolExecutor(max_workers=jobs) as pool:
-        futures = {pool.submit(job.run): key for key, job in first.items()}
+        futures: Dict[Future[Any], str] = {pool.submit(job.run): key for key, job in first.items()}
         while futures:
             finished, _ = wait(list(futures), return_when=FIRST_COMPLETED)
             for fut in finished:
@@ -346,8 +378,11 @@ def _fig07_jobs(s: PaperSettings) -> Dict[str, SimJob]:
 
 def _fig07_assemble(s: PaperSettings, out: Mapping[str, Any]) -> StudyResult:
     m_hat = (1.0 - s.load_uncertainty) * s.validation_load
-    runs, offsets, data, rows = {}, {}, {}, []
-    e_w = None
+    runs: Dict[str, Dict[str, SimulationResult]] = {}
+    offsets: Dict[str, int] = {}
+    data: Dict[str, float] = {}
+    rows: List[TableRow] = []
+    e_w = math.nan  # set by the loop (over both robots)
     for r in ("single_stage", "dual_stage"):
         robot = _robot(r)
         e_w = robot.limits["max_tracking_error"]
@@ -388,7 +423,9 @@ def _fig07_assemble(s: PaperSettings, out: Mapping[str, Any]) -> StudyResult:
     )
 
 
-def study_fig07(settings: PaperSettings = PaperSettings(), executor=None) -> StudyResult:
+def study_fig07(
+    settings: PaperSettings = PaperSettings(), executor: Optional[Executor] = None
+) -> StudyResult:
     """Fig. 7: open loop vs LQR vs SDRE under load uncertainty, single and dual stage."""
     return _fig07_assemble(settings, _run_jobs(_fig07_jobs(settings), executor))
 
@@ -434,7 +471,9 @@ def _fig08_assemble(s: PaperSettings, out: Mapping[str, Any]) -> StudyResult:
     )
 
 
-def study_fig08(settings: PaperSettings = PaperSettings(), executor=None) -> StudyResult:
+def study_fig08(
+    settings: PaperSettings = PaperSettings(), executor: Optional[Executor] = None
+) -> StudyResult:
     """Fig. 8: motor torques of the dual and single stage robots at 3.4 kg."""
     return _fig08_assemble(settings, _run_jobs(_fig08_jobs(settings), executor))
 
@@ -451,11 +490,13 @@ def _fig09_jobs(s: PaperSettings) -> Dict[str, SimJob]:
     }
 
 
-def _cable_lengths(robot, X: np.ndarray, stride: int = 1) -> np.ndarray:
+def _cable_lengths(
+    robot: Robot, X: npt.NDArray[np.float64], stride: int = 1
+) -> npt.NDArray[np.float64]:
     return np.array([robot.cable_lengths(x) for x in X[::stride]])
 
 
-def _ee_cables(robot) -> List[int]:
+def _ee_cables(robot: Robot) -> List[int]:
     """Cables that act on the end-effector (non-zero Jacobian columns of its coordinates)."""
     L = np.asarray(robot.cable_jacobian(robot.home))
     off = _ee_offset(robot)
@@ -516,7 +557,9 @@ def _fig09_assemble(s: PaperSettings, out: Mapping[str, Any]) -> StudyResult:
     )
 
 
-def study_fig09(settings: PaperSettings = PaperSettings(), executor=None) -> StudyResult:
+def study_fig09(
+    settings: PaperSettings = PaperSettings(), executor: Optional[Executor] = None
+) -> StudyResult:
     """Fig. 9: DOFs, cable lengths and torques with fixed and with varying psi_C."""
     return _fig09_assemble(settings, _run_jobs(_fig09_jobs(settings), executor))
 
@@ -622,7 +665,9 @@ def _fig10_assemble(s: PaperSettings, out: Mapping[str, Any]) -> StudyResult:
     return StudyResult("fig10_11", "DLCC single vs dual stage, B fixed", data, rows, figs)
 
 
-def study_fig10_11(settings: PaperSettings = PaperSettings(), executor=None) -> StudyResult:
+def study_fig10_11(
+    settings: PaperSettings = PaperSettings(), executor: Optional[Executor] = None
+) -> StudyResult:
     """Figs. 10-11: DLCC of the single and dual stage robots with B fixed."""
     return _fig10_assemble(settings, _run_jobs(_fig10_jobs(settings), executor))
 
@@ -741,7 +786,9 @@ def _fig12_assemble(s: PaperSettings, out: Mapping[str, Any]) -> StudyResult:
 
 
 def study_fig12(
-    settings: PaperSettings = PaperSettings(), executor=None, dual_dlcc: Optional[DLCCResult] = None
+    settings: PaperSettings = PaperSettings(),
+    executor: Optional[Executor] = None,
+    dual_dlcc: Optional[DLCCResult] = None,
 ) -> StudyResult:
     """Fig. 12: closed vs open loop when the whole DLCC (dual stage, B fixed) is unknown.
 
@@ -760,13 +807,15 @@ def study_fig12(
 # --------------------------------------------------------------------------------------
 # Figs. 13-14: B moving with C
 # --------------------------------------------------------------------------------------
-def _sample_path(trajectory, robot, times: np.ndarray):
+def _sample_path(
+    trajectory: Trajectory, robot: Robot, times: npt.ArrayLike
+) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     """X_d, X_d' at the given times (arrays (N, n))."""
     X, Xd, _ = trajectory.evaluate(np.asarray(times, dtype=float), robot)
     return np.atleast_2d(X), np.atleast_2d(Xd)
 
 
-def static_capacity(robot, trajectory, num_samples: int = 201) -> float:
+def static_capacity(robot: Robot, trajectory: Trajectory, num_samples: int = 201) -> float:
     """Quasi-static load capacity along a path [kg].
 
     At each sample the static tensions are affine in the payload, ``T(m) = T0 + m T1``
@@ -797,7 +846,9 @@ def static_capacity(robot, trajectory, num_samples: int = 201) -> float:
     return max(cap, 0.0)
 
 
-def middle_path_scan(settings: PaperSettings = PaperSettings(), num_samples: int = 101):
+def middle_path_scan(
+    settings: PaperSettings = PaperSettings(), num_samples: int = 101
+) -> Tuple[npt.NDArray[np.float64], Tuple[float, float]]:
     """Static capacity (:func:`static_capacity`) of the candidate middle paths of Figs. 13-14.
 
     Returns
@@ -813,8 +864,8 @@ def middle_path_scan(settings: PaperSettings = PaperSettings(), num_samples: int
             path = PathSpec(middle="follow", middle_offset=(0.0, 0.0, z), middle_scale=sc).build()
             cap[i, j] = static_capacity(robot, path, num_samples)
     masked = np.where(np.isfinite(cap), cap, -np.inf)
-    i, j = np.unravel_index(int(np.argmax(masked)), cap.shape)
-    return cap, (scales[j], heights[i])
+    best_i, best_j = (int(k) for k in np.unravel_index(int(np.argmax(masked)), cap.shape))
+    return cap, (scales[best_j], heights[best_i])
 
 
 def _moving_path(s: PaperSettings, middle: Tuple[float, float]) -> PathSpec:
@@ -854,7 +905,11 @@ def _fig13_jobs_second(
     }
 
 
-def _fig13_assemble(s: PaperSettings, out: Mapping[str, Any], scan) -> StudyResult:
+def _fig13_assemble(
+    s: PaperSettings,
+    out: Mapping[str, Any],
+    scan: Tuple[npt.NDArray[np.float64], Tuple[float, float]],
+) -> StudyResult:
     robot = _robot("dual_stage")
     off = _ee_offset(robot)
     e_w = robot.limits["max_tracking_error"]
@@ -932,7 +987,9 @@ def _fig13_assemble(s: PaperSettings, out: Mapping[str, Any], scan) -> StudyResu
     return StudyResult("fig13_14", "DLCC with B moving with C", data, rows, figs)
 
 
-def study_fig13_14(settings: PaperSettings = PaperSettings(), executor=None) -> StudyResult:
+def study_fig13_14(
+    settings: PaperSettings = PaperSettings(), executor: Optional[Executor] = None
+) -> StudyResult:
     """Figs. 13-14: B moving on a circle synchronous with C."""
     scan = middle_path_scan(settings)
     middle = settings.moving_middle or scan[1]
@@ -958,7 +1015,10 @@ class PaperReport:
 
 def _markdown_table(rows: Sequence[TableRow]) -> str:
     head = "| study | quantity | paper | computed | unit | note |\n|---|---|---|---|---|---|\n"
-    esc = lambda s: str(s).replace("|", "\\|")  # noqa: E731
+
+    def esc(text: object) -> str:
+        return str(text).replace("|", "\\|")
+
     return head + "".join(
         f"| {esc(r.study)} | {esc(r.quantity)} | {esc(r.paper)} | {esc(r.computed)} | "
         f"{esc(r.unit)} | {esc(r.note)} |\n"
@@ -966,12 +1026,13 @@ def _markdown_table(rows: Sequence[TableRow]) -> str:
     )
 
 
-def _settings_dict(s: PaperSettings) -> dict:
+def _settings_dict(s: PaperSettings) -> Dict[str, Any]:
     d = dataclasses.asdict(s)
-    return json.loads(json.dumps(d, default=str))
+    plain: Dict[str, Any] = json.loads(json.dumps(d, default=str))
+    return plain
 
 
-def _to_json(value):
+def _to_json(value: Any) -> Any:
     if isinstance(value, dict):
         return {str(k): _to_json(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
@@ -986,7 +1047,7 @@ def _to_json(value):
 
 
 def run_paper(
-    out_dir,
+    out_dir: Union[str, os.PathLike[str]],
     settings: PaperSettings = PaperSettings(),
     only: Optional[Sequence[str]] = None,
     jobs: int = 1,
@@ -1019,7 +1080,7 @@ def run_paper(
         raise ValueError(f"run_paper fails: jobs must be an integer >= 1, got {jobs!r}")
     os.makedirs(out_dir, exist_ok=True)
 
-    scan = None
+    scan: Optional[Scan] = None
     first: Dict[str, Any] = {}
     if "fig07" in keys:
         first.update(_fig07_jobs(settings))
@@ -1047,7 +1108,7 @@ def run_paper(
         bar = tqdm(total=len(first), desc="paper", unit="job", file=sys.stderr)
     lock = threading.Lock()
 
-    def done(key):
+    def done(key: str) -> None:
         if bar is not None:
             with lock:
                 bar.set_postfix_str(key)
@@ -1061,10 +1122,12 @@ def run_paper(
                 (("dlcc/dual_stage/fixed",), lambda out: _fig12_jobs_second(settings, out))
             )
         if "fig13_14" in keys:
+            assert scan is not None  # computed above for this study
+            moving_middle = scan[1]
             follow_ups.append(
                 (
                     ("dlcc/dual_stage/moving",),
-                    lambda out: _fig13_jobs_second(settings, scan[1], out),
+                    lambda out: _fig13_jobs_second(settings, moving_middle, out),
                 )
             )
 
@@ -1076,7 +1139,7 @@ def run_paper(
                 new.update(f[1](out))
             if bar is not None and new:
                 with lock:
-                    bar.total += len(new)
+                    bar.total = (bar.total or 0) + len(new)
                     bar.refresh()
             return new
 
@@ -1097,11 +1160,12 @@ def run_paper(
     if "fig12" in keys:
         results["fig12"] = _fig12_assemble(settings, out)
     if "fig13_14" in keys:
+        assert scan is not None  # computed above for this study
         results["fig13_14"] = _fig13_assemble(settings, out, scan)
 
     files = []
-    for study in results.values():
-        for stem, fig in study.figures.items():
+    for result in results.values():
+        for stem, fig in result.figures.items():
             path = os.path.join(out_dir, f"{stem}.png")
             figures.save_figure(fig, path)
             files.append(path)
