@@ -23,9 +23,17 @@ import math
 import os
 import sys
 import time
-from typing import Any, Optional, Sequence, Tuple
+from typing import TYPE_CHECKING, Any, Callable, Dict, NoReturn, Optional, Sequence, Tuple
 
 import numpy as np
+import numpy.typing as npt
+
+if TYPE_CHECKING:  # the package is imported late: `cablerobot --help` stays fast
+    from tqdm import tqdm
+
+    from cablerobot.dlcc import RunOptions, SearchStep
+    from cablerobot.model import Robot
+    from cablerobot.trajectories import PaperPath
 
 __all__ = ["main", "build_parser"]
 
@@ -39,11 +47,11 @@ class UsageError(Exception):
 class _Parser(argparse.ArgumentParser):
     """argparse with one-line errors and exit code 2."""
 
-    def error(self, message: str):  # noqa: D401 - argparse API
+    def error(self, message: str) -> NoReturn:  # noqa: D401 - argparse API
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-def _number(text: str, accept, expected: str) -> float:
+def _number(text: str, accept: Callable[[float], bool], expected: str) -> float:
     """The float in ``text`` if ``accept(value)``, else an argparse error naming ``expected``."""
     try:
         value = float(text)
@@ -75,7 +83,7 @@ def _controller(text: str) -> str:
     return name
 
 
-def _constraint_list(text: str):
+def _constraint_list(text: str) -> Tuple[str, ...]:
     from cablerobot.dlcc import CONSTRAINTS
 
     names = tuple(n.strip() for n in text.split(",") if n.strip())
@@ -100,7 +108,7 @@ def _jobs(text: str) -> int:
 # --------------------------------------------------------------------------------------
 # Parser
 # --------------------------------------------------------------------------------------
-def _add_robot(p, required=False):
+def _add_robot(p: argparse.ArgumentParser, required: bool = False) -> None:
     p.add_argument(
         "--robot",
         default="dual_stage",
@@ -109,7 +117,7 @@ def _add_robot(p, required=False):
     )
 
 
-def _add_path(p):
+def _add_path(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group(
         "path (the paper's section 7 circle; defaults: B fixed 0.20 m below A)"
     )
@@ -153,7 +161,7 @@ def _add_path(p):
     )
 
 
-def _add_timing(p):
+def _add_timing(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("simulation")
     g.add_argument(
         "--duration",
@@ -348,17 +356,17 @@ def build_parser() -> argparse.ArgumentParser:
 # --------------------------------------------------------------------------------------
 # Helpers
 # --------------------------------------------------------------------------------------
-def _progress_enabled(args) -> bool:
+def _progress_enabled(args: argparse.Namespace) -> bool:
     return not getattr(args, "quiet", False) and sys.stdout.isatty()
 
 
-def _load_robot(spec: str):
+def _load_robot(spec: str) -> Robot:
     import cablerobot
 
     return cablerobot.load_robot(spec)
 
 
-def _trajectory(args, robot):
+def _trajectory(args: argparse.Namespace, robot: Robot) -> PaperPath:
     import cablerobot
 
     if getattr(args, "middle_file", None):
@@ -378,7 +386,7 @@ def _trajectory(args, robot):
     )
 
 
-def _simulation_options(args):
+def _simulation_options(args: argparse.Namespace) -> RunOptions:
     from cablerobot.dlcc import RunOptions
 
     return RunOptions(
@@ -392,7 +400,7 @@ def _simulation_options(args):
     )
 
 
-def _path_dict(args) -> dict:
+def _path_dict(args: argparse.Namespace) -> Dict[str, Any]:
     return {
         "name": "paper_path",
         "rotation": args.rotation,
@@ -420,14 +428,14 @@ def _jsonable(value: Any) -> Any:
     return value
 
 
-def _print_json(obj: dict) -> None:
+def _print_json(obj: Dict[str, Any]) -> None:
     print(json.dumps(_jsonable(obj), indent=2, allow_nan=False))
 
 
 # --------------------------------------------------------------------------------------
 # Commands
 # --------------------------------------------------------------------------------------
-def _static_capacity(robot, X: np.ndarray, t_min: float) -> Tuple[float, str]:
+def _static_capacity(robot: Robot, X: npt.NDArray[np.float64], t_min: float) -> Tuple[float, str]:
     """Payload [kg] at which the static torques r T first reach the stall torque or a
     tension falls to T_min at X (statics are affine in the payload), and which limit."""
     t0 = np.asarray(robot.static_tensions(X, payload=0.0), dtype=float)
@@ -447,7 +455,7 @@ def _static_capacity(robot, X: np.ndarray, t_min: float) -> Tuple[float, str]:
     return max(best, 0.0), what
 
 
-def _cmd_check(args) -> int:
+def _cmd_check(args: argparse.Namespace) -> int:
     robot = _load_robot(args.robot)
     home = np.asarray(robot.home, dtype=float)
     tensions = np.asarray(robot.static_tensions(home, payload=args.payload), dtype=float)
@@ -512,7 +520,7 @@ def _summary_entry(entry: Any) -> Any:
     return _jsonable(entry)
 
 
-def _cmd_simulate(args) -> int:
+def _cmd_simulate(args: argparse.Namespace) -> int:
     import cablerobot
     from cablerobot.dlcc import ConstraintSet, check_constraints
 
@@ -572,15 +580,16 @@ def _cmd_simulate(args) -> int:
 class _SearchBar:
     """tqdm progress of one DLCC search (one tick per closed-loop run)."""
 
-    def __init__(self, enabled: bool, desc: str):
-        self.bar = None
+    def __init__(self, enabled: bool, desc: str) -> None:
+        self.bar: Optional[tqdm[NoReturn]] = None
         if enabled:
             from tqdm import tqdm
 
             self.bar = tqdm(desc=desc, unit="run", file=sys.stderr, leave=False)
-        self.lo, self.hi = 0.0, None
+        self.lo: float = 0.0
+        self.hi: Optional[float] = None
 
-    def __call__(self, step) -> None:
+    def __call__(self, step: SearchStep) -> None:
         if step.feasible:
             self.lo = max(self.lo, step.payload)
         elif self.hi is None or step.payload < self.hi:
@@ -594,12 +603,12 @@ class _SearchBar:
             )
             self.bar.update(1)
 
-    def close(self):
+    def close(self) -> None:
         if self.bar is not None:
             self.bar.close()
 
 
-def _cmd_dlcc(args) -> int:
+def _cmd_dlcc(args: argparse.Namespace) -> int:
     from cablerobot.dlcc import CONSTRAINTS, ConstraintSet, DLCCSettings, find_dlcc
 
     if args.probe_payload > args.max_payload:
@@ -654,7 +663,7 @@ def _cmd_dlcc(args) -> int:
     return 0
 
 
-def _cmd_paper(args) -> int:
+def _cmd_paper(args: argparse.Namespace) -> int:
     from cablerobot import studies
 
     only = None
@@ -677,13 +686,13 @@ def _cmd_paper(args) -> int:
     return 0
 
 
-def _cmd_show(args) -> int:
+def _cmd_show(args: argparse.Namespace) -> int:
     from cablerobot.viz_commands import show_command
 
     return show_command(args)
 
 
-def _cmd_animate(args) -> int:
+def _cmd_animate(args: argparse.Namespace) -> int:
     from cablerobot.viz_commands import animate_command
 
     return animate_command(args)
@@ -695,13 +704,13 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
     return run(args)
 
 
-def _cmd_study(args) -> int:
+def _cmd_study(args: argparse.Namespace) -> int:
     from cablerobot.study.cli import main as study_main
 
     return study_main(args)
 
 
-_COMMANDS = {
+_COMMANDS: Dict[str, Callable[[argparse.Namespace], int]] = {
     "check": _cmd_check,
     "simulate": _cmd_simulate,
     "dlcc": _cmd_dlcc,
