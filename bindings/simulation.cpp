@@ -14,6 +14,7 @@
 #include "cablerobot/simulation/monitors.hpp"
 #include "cablerobot/simulation/simulator.hpp"
 #include "cablerobot/simulation/trajectory.hpp"
+#include "value_class.hpp"
 
 namespace py = pybind11;
 using namespace py::literals;
@@ -55,6 +56,8 @@ SimulationSettings simulation_settings(const py::dict& d) {
   s.rtol = get<double>(d, "rtol");
   s.atol = get<double>(d, "atol");
   s.atol_velocity = get<double>(d, "atol_velocity");
+  if (d.contains("constraints") && !d["constraints"].is_none())
+    s.constraints = d["constraints"].cast<Constraints>();
   s.stop_on_violation = get<bool>(d, "stop_on_violation");
   s.restart_at_gain_update = get<bool>(d, "restart_at_gain_update");
   s.initial_state = get<VectorXd>(d, "initial_state");
@@ -88,11 +91,14 @@ py::dict result_dict(const Robot& robot, const SimulationResult& r) {
   out["cable_pair"] = r.cable_pair;
   out["position_error"] = r.position_error;
   out["stopped_early"] = r.stopped_early;
+  out["constraints"] =
+      py::cast(std::vector<ConstraintReport>(r.constraints.begin(), r.constraints.end()));
   if (r.has_violation) {
     out["violation"] =
-        py::dict("limit"_a = r.violation.limit, "time"_a = r.violation.time,
-                 "value"_a = r.violation.value, "limit_value"_a = r.violation.limit_value,
-                 "index"_a = r.violation.index, "index2"_a = r.violation.index2);
+        py::dict("constraint"_a = to_string(r.violation.constraint), "limit"_a = r.violation.limit,
+                 "time"_a = r.violation.time, "value"_a = r.violation.value,
+                 "limit_value"_a = r.violation.limit_value, "index"_a = r.violation.index,
+                 "index2"_a = r.violation.index2);
   } else {
     out["violation"] = py::none();
   }
@@ -131,8 +137,86 @@ std::shared_ptr<Trajectory> mutable_ptr(const TrajectoryPtr& p) {
 
 }  // namespace
 
+void bind_constraints(py::module_& m) {
+  py::enum_<Constraint>(m, "Constraint", "The four constraints of a run, in report order.")
+      .value("torque", Constraint::kTorque)
+      .value("accuracy", Constraint::kAccuracy)
+      .value("tension", Constraint::kTension)
+      .value("interference", Constraint::kInterference);
+  bind_value<Constraints>(
+      m, "Constraints",
+      "Which constraints a run applies and their limits (C++ cablerobot::Constraints; "
+      "cablerobot.ConstraintSet maps onto it). A limit None is the robot file's.",
+      std::make_tuple(
+          field("torque", &Constraints::torque, "the torque-speed envelope applies"),
+          field("accuracy", &Constraints::accuracy, "the accuracy bound e_w applies"),
+          field("tension", &Constraints::tension, "the tension bound T_min applies"),
+          field("interference", &Constraints::interference,
+                "the cable-distance bound d_min applies"),
+          field("max_tracking_error", &Constraints::max_tracking_error, "e_w [m] or None"),
+          field("min_tension", &Constraints::min_tension, "T_min [N] or None"),
+          field("min_cable_distance", &Constraints::min_cable_distance, "d_min [m] or None")),
+      true)
+      .def("validate", &Constraints::validate, "Raises ValueError for a bad limit.")
+      .def(
+          "resolve",
+          [](const Constraints& c, const Robot& robot) {
+            const Limits l = c.resolve(robot.description().limits);
+            return py::dict("max_tracking_error"_a = l.max_tracking_error,
+                            "min_tension"_a = l.min_tension,
+                            "min_cable_distance"_a = l.min_cable_distance);
+          },
+          "robot"_a,
+          "The limits in force for robot: {max_tracking_error, min_tension, min_cable_distance}.");
+  bind_value<WorstSample>(
+      m, "WorstSample", "The worst value of a monitored quantity, when and where.",
+      std::make_tuple(field("value", &WorstSample::value, "the value"),
+                      field("time", &WorstSample::time, "when [s]"),
+                      field("index", &WorstSample::index, "motor / cable; -1 if none"),
+                      field("index2", &WorstSample::index2, "second cable of a pair; -1 if none")));
+  bind_value<ConstraintReport>(
+      m, "ConstraintReport", "How a run fares against one constraint (C++ ConstraintReport).",
+      std::make_tuple(
+          field("constraint", &ConstraintReport::constraint, "which constraint"),
+          field("active", &ConstraintReport::active, "whether it applies"),
+          field("limit", &ConstraintReport::limit, "0 N m, e_w [m], T_min [N] or d_min [m]"),
+          field("worst", &ConstraintReport::worst, "the worst value, when, where"),
+          field("violated", &ConstraintReport::violated, "some sample broke the limit"),
+          field("first_violation", &ConstraintReport::first_violation,
+                "the first sample that broke it"),
+          field("margin", &ConstraintReport::margin,
+                "(N) margin at each sample (>= 0 satisfied), in the quantity's unit")))
+      .def_property_readonly("excess", &ConstraintReport::excess,
+                             "how far the worst value lies beyond the limit (> 0 violated)");
+  m.def(
+      "evaluate_constraints",
+      [](const py::object& result, const Constraints& constraints) {
+        if (!constraints.max_tracking_error || !constraints.min_tension ||
+            !constraints.min_cable_distance)
+          throw std::invalid_argument(
+              "evaluate_constraints fails: constraints must give all three limits (resolved "
+              "against the robot)");
+        // The sample arrays the constraints bound, read from the result's attributes.
+        SimulationResult samples;
+        auto read = [&result](const char* name, auto& array) {
+          array = result.attr(name).cast<std::decay_t<decltype(array)>>();
+        };
+        read("t", samples.t);
+        read("torque_margin", samples.torque_margin);
+        read("position_error", samples.position_error);
+        read("tensions", samples.tensions);
+        read("min_cable_distance", samples.min_cable_distance);
+        read("cable_pair", samples.cable_pair);
+        const ConstraintReports r = evaluate_constraints(samples, constraints, Limits{});
+        return std::vector<ConstraintReport>(r.begin(), r.end());
+      },
+      "result"_a, "constraints"_a,
+      "The constraint reports of stored samples (what the recorder keeps during a run).");
+}
+
 void bind_simulation(py::module_& m) {
   py::register_exception<SimulationError>(m, "SimulationError", PyExc_RuntimeError);
+  bind_constraints(m);
 
   py::class_<Trajectory, std::shared_ptr<Trajectory>>(
       m, "Trajectory", "A desired motion X_d(t) (C++ core; see cablerobot.trajectories).")
@@ -162,6 +246,22 @@ void bind_simulation(py::module_& m) {
             std::make_shared<SplineTrajectory>(t, X, parse_spline_boundary(boundary)));
       },
       "t"_a, "X"_a, "boundary"_a = "natural");
+
+  m.def(
+      "paper_path_defaults",
+      []() {
+        const PaperPathSettings d;
+        // The default middle motion is kFixed (static_assert-free: parse_middle_motion's name).
+        if (d.middle != parse_middle_motion("fixed"))
+          throw std::logic_error("paper_path_defaults: the default middle motion is not 'fixed'");
+        return py::dict(
+            "rotation"_a = d.rotation, "middle"_a = "fixed",
+            "middle_offset"_a =
+                py::make_tuple(d.middle_offset.x(), d.middle_offset.y(), d.middle_offset.z()),
+            "middle_scale"_a = d.middle_scale, "duration"_a = d.duration, "radius"_a = d.radius,
+            "center"_a = py::make_tuple(d.center.x(), d.center.y(), d.center.z()));
+      },
+      "The defaults of the paper's path (C++ PaperPathSettings, the one place they are set).");
 
   m.def(
       "_paper_path",
@@ -253,9 +353,11 @@ void bind_simulation(py::module_& m) {
       [](const Robot& robot, const VectorXd& x, double payload, double gravity_factor_min_height) {
         return sdre_matrices(robot, x, payload, gravity_factor_min_height);
       },
-      "robot"_a, "x"_a, "payload"_a = 0.0, "gravity_factor_min_height"_a = 0.01,
+      "robot"_a, "x"_a, "payload"_a = 0.0,
+      "gravity_factor_min_height"_a = kDefaultGravityFactorMinHeight,
       "The SDRE's state-dependent (A(x), B(x)) (see cablerobot.sdre_matrices).");
 
+  m.attr("DEFAULT_GRAVITY_FACTOR_MIN_HEIGHT") = kDefaultGravityFactorMinHeight;
   m.def("sample_column_names", &sample_column_names, "robot"_a,
         "Column names of the sample table (CSV header).");
 }

@@ -28,7 +28,6 @@ import time
 from typing import TYPE_CHECKING, Any, Callable, Dict, NoReturn, Optional, Sequence, Tuple
 
 import numpy as np
-import numpy.typing as npt
 
 if TYPE_CHECKING:  # the package is imported late: `cablerobot --help` stays fast
     from tqdm import tqdm
@@ -110,13 +109,19 @@ def _jobs(text: str) -> int:
 # --------------------------------------------------------------------------------------
 # Parser
 # --------------------------------------------------------------------------------------
-def _add_robot(p: argparse.ArgumentParser, required: bool = False) -> None:
+def _add_robot(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--robot",
         default="dual_stage",
         metavar="ROBOT",
         help="built-in robot name or robot file (.toml) (default: dual_stage)",
     )
+
+
+def _path_default(name: str) -> Any:  # PAPER_PATH_DEFAULTS: values of several types
+    from cablerobot.trajectories import PAPER_PATH_DEFAULTS
+
+    return PAPER_PATH_DEFAULTS[name]
 
 
 def _add_path(p: argparse.ArgumentParser) -> None:
@@ -131,7 +136,7 @@ def _add_path(p: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--middle",
         choices=("fixed", "follow"),
-        default="fixed",
+        default=_path_default("middle"),
         help="middle platform B fixed, or following C's x,y (dual-stage only)",
     )
     g.add_argument(
@@ -139,14 +144,15 @@ def _add_path(p: argparse.ArgumentParser) -> None:
         nargs=3,
         type=_finite,
         metavar=("X", "Y", "Z"),
-        default=(0.0, 0.0, -0.20),
-        help="B's position / offset [m] (default 0 0 -0.20)",
+        default=_path_default("middle_offset"),
+        help="B's position / offset [m] (default %s)"
+        % " ".join(f"{v:g}" for v in _path_default("middle_offset")),
     )
     g.add_argument(
         "--middle-scale",
         type=_finite,
-        default=1.0,
-        help="with --middle follow: B's x,y = scale * C's x,y + offset (default 1)",
+        default=_path_default("middle_scale"),
+        help="with --middle follow: B's x,y = scale * C's x,y + offset (default %(default)g)",
     )
     g.add_argument(
         "--middle-file",
@@ -158,8 +164,8 @@ def _add_path(p: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--path-duration",
         type=_positive,
-        default=20.0,
-        help="duration of the path [s] (default 20; longer = slower)",
+        default=_path_default("duration"),
+        help="duration of the path [s] (default %(default)g; longer = slower)",
     )
 
 
@@ -410,7 +416,7 @@ def _load_robot(spec: str) -> Robot:
     return cablerobot.load_robot(spec)
 
 
-def _trajectory(args: argparse.Namespace, robot: Robot) -> PaperPath:
+def _trajectory(args: argparse.Namespace) -> PaperPath:
     import cablerobot
 
     if getattr(args, "middle_file", None):
@@ -479,39 +485,24 @@ def _print_json(obj: Dict[str, Any]) -> None:
 # --------------------------------------------------------------------------------------
 # Commands
 # --------------------------------------------------------------------------------------
-def _static_capacity(robot: Robot, X: npt.NDArray[np.float64], t_min: float) -> Tuple[float, str]:
-    """Payload [kg] at which the static torques r T first reach the stall torque or a
-    tension falls to T_min at X (statics are affine in the payload), and which limit."""
-    t0 = np.asarray(robot.static_tensions(X, payload=0.0), dtype=float)
-    t1 = np.asarray(robot.static_tensions(X, payload=1.0), dtype=float) - t0
-    best, what = math.inf, "none"
-    for i, (name, motor) in enumerate(zip(robot.cable_names, robot.motors)):
-        if t1[i] > 0:
-            m = (motor["stall_torque"] / motor["drum_radius"] - t0[i]) / t1[i]
-            label = f"stall torque of motor {i} ({name})"
-        elif t1[i] < 0:
-            m = (t0[i] - t_min) / -t1[i]
-            label = f"tension of cable {i} ({name}) at T_min"
-        else:
-            continue
-        if m < best:
-            best, what = m, label
-    return max(best, 0.0), what
-
-
 def _cmd_check(args: argparse.Namespace) -> int:
     robot = _load_robot(args.robot)
     home = np.asarray(robot.home, dtype=float)
     tensions = np.asarray(robot.static_tensions(home, payload=args.payload), dtype=float)
+    from cablerobot.studies import static_capacity_at
+
     radius = np.array([m["drum_radius"] for m in robot.motors])
-    stall = np.array([m["stall_torque"] for m in robot.motors])
+    at_rest = np.zeros(robot.num_coordinates)
+    stall = np.asarray(robot.torque_limits(np.zeros(robot.num_cables)), dtype=float)
     torques = radius * tensions
     t_min = float(robot.limits["min_tension"])
     cond = float(robot.wrench_condition_number(home))
     positive = tensions > t_min
     within = np.abs(torques) <= stall
     feasible = bool(positive.all() and within.all())
-    capacity, capacity_limit = _static_capacity(robot, home, t_min)
+    capacity, capacity_limit = static_capacity_at(robot, home, at_rest, t_min)
+    if math.isnan(capacity):
+        capacity = 0.0
     names = list(robot.cable_names)
     out = {
         "robot": robot.name,
@@ -571,7 +562,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     if args.out is not None and os.path.splitext(args.out)[1].lower() not in (".npz", ".csv"):
         raise UsageError(f"--out must end in .npz or .csv, got {args.out!r}")
     robot = _load_robot(args.robot)
-    trajectory = _trajectory(args, robot)
+    trajectory = _trajectory(args)
     kwargs = _simulation_options(args).kwargs()
     start = time.perf_counter()
     result = cablerobot.simulate(
@@ -655,35 +646,31 @@ class _SearchBar:
 def _cmd_dlcc(args: argparse.Namespace) -> int:
     from cablerobot.dlcc import CONSTRAINTS, ConstraintSet, DLCCSettings, find_dlcc
 
-    if args.probe_payload > args.max_payload:
-        raise UsageError(
-            f"--probe-payload ({args.probe_payload:g} kg) must not exceed "
-            f"--max-payload ({args.max_payload:g} kg)"
-        )
-    if args.tolerance >= args.max_payload:
-        raise UsageError(
-            f"--tolerance ({args.tolerance:g} kg) must be below --max-payload "
-            f"({args.max_payload:g} kg)"
-        )
-    robot = _load_robot(args.robot)
-    trajectory = _trajectory(args, robot)
     names = args.constraints or CONSTRAINTS
-    constraints = ConstraintSet(
-        **{n: (n in names) for n in CONSTRAINTS},
-        max_tracking_error=args.max_error,
-        min_tension=args.min_tension,
-        min_cable_distance=args.min_distance,
-    )
     model_payload = 0.0 if args.unknown_payload else args.model_payload
-    settings = DLCCSettings(
-        constraints=constraints,
-        model_payload=model_payload,
-        tolerance=args.tolerance,
-        max_payload=args.max_payload,
-        probe_payload=args.probe_payload,
-        stop_on_violation=not args.full_runs,
-        simulation=_simulation_options(args),
-    )
+    try:
+        settings = DLCCSettings(
+            constraints=ConstraintSet(
+                **{n: (n in names) for n in CONSTRAINTS},
+                max_tracking_error=args.max_error,
+                min_tension=args.min_tension,
+                min_cable_distance=args.min_distance,
+            ),
+            model_payload=model_payload,
+            tolerance=args.tolerance,
+            max_payload=args.max_payload,
+            probe_payload=args.probe_payload,
+            stop_on_violation=not args.full_runs,
+            simulation=_simulation_options(args),
+        )
+    except ValueError as error:
+        # The settings' own checks (one definition), reported with the options' names.
+        text = str(error).replace("DLCCSettings fails: ", "")
+        for name in ("probe_payload", "max_payload", "tolerance"):
+            text = text.replace(name, "--" + name.replace("_", "-"))
+        raise UsageError(text) from None
+    robot = _load_robot(args.robot)
+    trajectory = _trajectory(args)
     bar = _SearchBar(_progress_enabled(args), f"DLCC {robot.name}")
     try:
         result = find_dlcc(robot, trajectory, args.controller, settings, progress=bar)
