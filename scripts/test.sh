@@ -1,10 +1,14 @@
 #!/usr/bin/env bash
-# Runs every test: set-up first (scripts/setup.sh), then ctest, the installed C++ package with
-# its consumer project (scripts/cpp_consumer.sh), the arm64 build under qemu (CI=true or
-# CABLEROBOT_ARM64=1) and pytest.
+# Runs every test: set-up first (scripts/setup.sh), then the style and type checks
+# (scripts/lint.sh: ruff, clang-format, mypy; they take seconds, so they fail fast), ctest, the
+# installed C++ package with its consumer project (scripts/cpp_consumer.sh), the arm64 build
+# under qemu (CI=true or CABLEROBOT_ARM64=1), pytest, and the C++ suite under ASan+UBSan with
+# about a minute of fuzzing (scripts/sanitize.sh).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
+echo "== lint =="
+bash scripts/lint.sh
 export OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MPLBACKEND=Agg
 echo "== ctest =="
 ctest --test-dir build/cpp --output-on-failure -j 2

@@ -305,6 +305,7 @@ def analyse_workspace(
     capacity_tolerance: float = ...,
     threads: int = ...,
 ) -> Dict[str, Any]: ...
+
 DEFAULT_GRAVITY_FACTOR_MIN_HEIGHT: float
 
 # ---- constraints (bindings/simulation.cpp) ---------------------------------------------

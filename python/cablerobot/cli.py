@@ -27,9 +27,16 @@ import os
 import sys
 import threading
 import time
-from typing import Any, Optional, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Dict, NoReturn, Optional, Sequence, Tuple
 
 import numpy as np
+
+if TYPE_CHECKING:  # the package is imported late: `cablerobot --help` stays fast
+    from tqdm import tqdm
+
+    from cablerobot.dlcc import RunOptions, SearchStep
+    from cablerobot.model import Robot
+    from cablerobot.trajectories import PaperPath
 
 __all__ = ["main", "build_parser"]
 
@@ -43,11 +50,11 @@ class UsageError(Exception):
 class _Parser(argparse.ArgumentParser):
     """argparse with one-line errors and exit code 2."""
 
-    def error(self, message: str):  # noqa: D401 - argparse API
+    def error(self, message: str) -> NoReturn:  # noqa: D401 - argparse API
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-def _number(text: str, accept, expected: str) -> float:
+def _number(text: str, accept: Callable[[float], bool], expected: str) -> float:
     """The float in ``text`` if ``accept(value)``, else an argparse error naming ``expected``."""
     try:
         value = float(text)
@@ -79,7 +86,7 @@ def _controller(text: str) -> str:
     return name
 
 
-def _constraint_list(text: str):
+def _constraint_list(text: str) -> Tuple[str, ...]:
     from cablerobot.dlcc import CONSTRAINTS
 
     names = tuple(n.strip() for n in text.split(",") if n.strip())
@@ -104,7 +111,7 @@ def _jobs(text: str) -> int:
 # --------------------------------------------------------------------------------------
 # Parser
 # --------------------------------------------------------------------------------------
-def _add_robot(p):
+def _add_robot(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--robot",
         default="dual_stage",
@@ -113,13 +120,13 @@ def _add_robot(p):
     )
 
 
-def _path_default(name: str):
+def _path_default(name: str) -> Any:  # PAPER_PATH_DEFAULTS: values of several types
     from cablerobot.trajectories import PAPER_PATH_DEFAULTS
 
     return PAPER_PATH_DEFAULTS[name]
 
 
-def _add_path(p):
+def _add_path(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group(
         "path (the paper's section 7 circle; defaults: B fixed 0.20 m below A)"
     )
@@ -164,7 +171,7 @@ def _add_path(p):
     )
 
 
-def _add_timing(p):
+def _add_timing(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("simulation")
     g.add_argument(
         "--duration",
@@ -401,17 +408,17 @@ def build_parser() -> argparse.ArgumentParser:
 # --------------------------------------------------------------------------------------
 # Helpers
 # --------------------------------------------------------------------------------------
-def _progress_enabled(args) -> bool:
+def _progress_enabled(args: argparse.Namespace) -> bool:
     return not getattr(args, "quiet", False) and sys.stdout.isatty()
 
 
-def _load_robot(spec: str):
+def _load_robot(spec: str) -> Robot:
     import cablerobot
 
     return cablerobot.load_robot(spec)
 
 
-def _trajectory(args):
+def _trajectory(args: argparse.Namespace) -> PaperPath:
     import cablerobot
 
     if getattr(args, "middle_file", None):
@@ -431,7 +438,7 @@ def _trajectory(args):
     )
 
 
-def _simulation_options(args):
+def _simulation_options(args: argparse.Namespace) -> RunOptions:
     from cablerobot.dlcc import RunOptions
 
     return RunOptions(
@@ -445,7 +452,7 @@ def _simulation_options(args):
     )
 
 
-def _path_dict(args) -> dict:
+def _path_dict(args: argparse.Namespace) -> Dict[str, Any]:
     return {
         "name": "paper_path",
         "rotation": args.rotation,
@@ -473,14 +480,14 @@ def _jsonable(value: Any) -> Any:
     return value
 
 
-def _print_json(obj: dict) -> None:
+def _print_json(obj: Dict[str, Any]) -> None:
     print(json.dumps(_jsonable(obj), indent=2, allow_nan=False))
 
 
 # --------------------------------------------------------------------------------------
 # Commands
 # --------------------------------------------------------------------------------------
-def _cmd_check(args) -> int:
+def _cmd_check(args: argparse.Namespace) -> int:
     robot = _load_robot(args.robot)
     home = np.asarray(robot.home, dtype=float)
     try:
@@ -551,7 +558,7 @@ def _cmd_check(args) -> int:
     return 0 if feasible else 1
 
 
-def _report_infeasible(args, robot, reason: str) -> int:
+def _report_infeasible(args: argparse.Namespace, robot: "Robot", reason: str) -> int:
     out = {
         "robot": robot.name,
         "source": robot.source,
@@ -578,7 +585,7 @@ def _summary_entry(entry: Any) -> Any:
     return _jsonable(entry)
 
 
-def _cmd_simulate(args) -> int:
+def _cmd_simulate(args: argparse.Namespace) -> int:
     import cablerobot
     from cablerobot.dlcc import ConstraintSet, check_constraints
 
@@ -642,15 +649,16 @@ def _cmd_simulate(args) -> int:
 class _SearchBar:
     """tqdm progress of one DLCC search (one tick per closed-loop run)."""
 
-    def __init__(self, enabled: bool, desc: str):
-        self.bar = None
+    def __init__(self, enabled: bool, desc: str) -> None:
+        self.bar: Optional[tqdm[NoReturn]] = None
         if enabled:
             from tqdm import tqdm
 
             self.bar = tqdm(desc=desc, unit="run", file=sys.stderr, leave=False)
-        self.lo, self.hi = 0.0, None
+        self.lo: float = 0.0
+        self.hi: Optional[float] = None
 
-    def __call__(self, step) -> None:
+    def __call__(self, step: SearchStep) -> None:
         if step.feasible:
             self.lo = max(self.lo, step.payload)
         elif self.hi is None or step.payload < self.hi:
@@ -664,12 +672,12 @@ class _SearchBar:
             )
             self.bar.update(1)
 
-    def close(self):
+    def close(self) -> None:
         if self.bar is not None:
             self.bar.close()
 
 
-def _cmd_dlcc(args) -> int:
+def _cmd_dlcc(args: argparse.Namespace) -> int:
     from cablerobot.dlcc import CONSTRAINTS, ConstraintSet, DLCCSettings, find_dlcc
 
     names = args.constraints or CONSTRAINTS
@@ -720,7 +728,7 @@ def _cmd_dlcc(args) -> int:
     return 0
 
 
-def _cmd_paper(args) -> int:
+def _cmd_paper(args: argparse.Namespace) -> int:
     from cablerobot import studies
 
     only = None
@@ -746,13 +754,13 @@ def _cmd_paper(args) -> int:
     return 0
 
 
-def _cmd_workspace(args) -> int:
+def _cmd_workspace(args: argparse.Namespace) -> int:
     from . import workspace
 
     return workspace.run_cli(args)
 
 
-def _cmd_import(args) -> int:
+def _cmd_import(args: argparse.Namespace) -> int:
     from . import caspr
 
     caspr.import_caspr(args.bodies, args.cables, out=args.out, cable_set=args.cable_set)
@@ -760,13 +768,13 @@ def _cmd_import(args) -> int:
     return 0
 
 
-def _cmd_show(args) -> int:
+def _cmd_show(args: argparse.Namespace) -> int:
     from cablerobot.viz_commands import show_command
 
     return show_command(args)
 
 
-def _cmd_animate(args) -> int:
+def _cmd_animate(args: argparse.Namespace) -> int:
     from cablerobot.viz_commands import animate_command
 
     return animate_command(args)
@@ -778,13 +786,13 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
     return run(args)
 
 
-def _cmd_study(args) -> int:
+def _cmd_study(args: argparse.Namespace) -> int:
     from cablerobot.study.cli import main as study_main
 
     return study_main(args)
 
 
-_COMMANDS = {
+_COMMANDS: Dict[str, Callable[[argparse.Namespace], int]] = {
     "check": _cmd_check,
     "simulate": _cmd_simulate,
     "dlcc": _cmd_dlcc,

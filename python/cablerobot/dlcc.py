@@ -28,9 +28,10 @@ import math
 import os
 import time
 from dataclasses import dataclass, field
-from typing import Any, Callable, Mapping, Optional, Sequence, Tuple
+from typing import TYPE_CHECKING, Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
+import numpy.typing as npt
 
 from cablerobot.capacity import dlcc_first_guess
 from cablerobot.constraints import (
@@ -41,6 +42,14 @@ from cablerobot.constraints import (
     check_constraints,
     first_violation,
 )
+
+if TYPE_CHECKING:  # the C++ core is imported late at run time (see _default_simulator)
+    from cablerobot.simulation import SimulationResult
+
+#: The checks of one run: ``{constraint name: ConstraintCheck}``.
+Checks = Dict[str, ConstraintCheck]
+#: What a search step's run gives: (feasible, checks, result).
+RunOutcome = Tuple[bool, Checks, "SimulationResult"]
 
 __all__ = [
     "CONSTRAINTS",
@@ -61,7 +70,9 @@ __all__ = [
 # --------------------------------------------------------------------------------------
 # Settings
 # --------------------------------------------------------------------------------------
-def _check_positive(function: str, name: str, value: Optional[float], allow_zero: bool = False):
+def _check_positive(
+    function: str, name: str, value: Optional[float], allow_zero: bool = False
+) -> None:
     if value is None:
         return
     if not isinstance(value, (int, float, np.floating, np.integer)) or isinstance(value, bool):
@@ -108,7 +119,7 @@ class RunOptions:
         if self.timing is not None and not isinstance(self.timing, str):
             raise ValueError(f"RunOptions fails: timing must be a string, got {self.timing!r}")
 
-    def kwargs(self) -> dict:
+    def kwargs(self) -> Dict[str, Any]:
         """The non-default options as keyword arguments of simulate()."""
         return {
             f.name: getattr(self, f.name)
@@ -303,7 +314,7 @@ class SearchStep:
     excess: Mapping[str, float]
     wall_time: float
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> Dict[str, Any]:
         d = dataclasses.asdict(self)
         d["excess"] = dict(self.excess)
         return d
@@ -374,10 +385,10 @@ class DLCCResult:
         """Total wall time of the runs [s]."""
         return float(sum(s.wall_time for s in self.history))
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> Dict[str, Any]:
         """JSON-ready summary (the simulation results themselves are left out)."""
 
-        def num(x):
+        def num(x: Optional[float]) -> Optional[float]:
             return None if x is None or not math.isfinite(x) else float(x)
 
         return {
@@ -421,7 +432,7 @@ class DLCCResult:
         return "\n".join(lines)
 
 
-def _default_simulator():
+def _default_simulator() -> Callable[..., SimulationResult]:
     from cablerobot.simulation import simulate  # imported late: the C++ core is optional here
 
     return simulate
@@ -431,16 +442,24 @@ class _Search:
     """The runs of one search (local to one call of find_dlcc): each payload is one
     closed-loop run, recorded in ``history``."""
 
-    def __init__(self, robot, trajectory, controller, settings, progress, simulator):
+    def __init__(
+        self,
+        robot: Any,
+        trajectory: Any,
+        controller: Any,
+        settings: DLCCSettings,
+        progress: Optional[Callable[[SearchStep], None]],
+        simulator: Optional[Callable[..., SimulationResult]],
+    ) -> None:
         self.robot = robot
         self.trajectory = trajectory
         self.controller = controller
         self.settings = settings
         self.progress = progress
         self.simulate = simulator if simulator is not None else _default_simulator()
-        self.history: list = []
+        self.history: List[SearchStep] = []
 
-    def run(self, payload: float, phase: str, complete: bool = False):
+    def run(self, payload: float, phase: str, complete: bool = False) -> RunOutcome:
         """One run at ``payload``; returns (feasible, checks, result). The simulator stops on
         exactly this search's constraints, so a run that stopped early is infeasible."""
         s = self.settings
@@ -493,14 +512,15 @@ class _Bracket:
     and run), the smallest found infeasible (``hi``, None until one fails), and the runs that
     later estimates can use (the feasible ones and the top of the bracket)."""
 
-    def __init__(self, checks0, run0) -> None:
+    def __init__(self, checks0: Checks, run0: SimulationResult) -> None:
         self.lo, self.lo_checks, self.lo_res = 0.0, checks0, run0
         self.hi: Optional[float] = None
-        self.hi_checks: Optional[Mapping[str, ConstraintCheck]] = None
-        self.hi_res: Any = None
-        self.runs: list = [(0.0, True, run0)]  # (payload, feasible, result)
+        self.hi_checks: Optional[Checks] = None
+        self.hi_res: Optional[SimulationResult] = None
+        # (payload, feasible, result)
+        self.runs: List[Tuple[float, bool, SimulationResult]] = [(0.0, True, run0)]
 
-    def add(self, m: float, ok: bool, checks, res) -> None:
+    def add(self, m: float, ok: bool, checks: Checks, res: SimulationResult) -> None:
         """Takes a run at payload m into the bracket."""
         self.runs.append((m, ok, res))
         if ok and m > self.lo:
@@ -518,7 +538,14 @@ class _Bracket:
         return self.hi is None or self.hi - self.lo > tol
 
 
-def _first_guess(no_load, probe, probe_payload: float, checks0, checks1, limits) -> float:
+def _first_guess(
+    no_load: SimulationResult,
+    probe: SimulationResult,
+    probe_payload: float,
+    checks0: Checks,
+    checks1: Checks,
+    limits: Mapping[str, float],
+) -> float:
     """Payload estimate from the no-load and probe runs.
 
     Torque: ``C_a * probe_payload`` (Eq. 27). Accuracy: the error extrapolated linearly in the
@@ -527,7 +554,7 @@ def _first_guess(no_load, probe, probe_payload: float, checks0, checks1, limits)
     interference: their worst values extrapolated linearly to the limit. The smallest wins;
     ``inf`` if no constraint tightens with the payload.
     """
-    guesses = []
+    guesses: List[float] = []
     for name, c1 in checks1.items():
         c0 = checks0[name]
         if name == "torque":
@@ -540,9 +567,11 @@ def _first_guess(no_load, probe, probe_payload: float, checks0, checks1, limits)
     return min(finite) if finite else math.inf
 
 
-def _slacks(result: Any, constraints: ConstraintSet, limits: Mapping[str, float]) -> list:
+def _slacks(
+    result: SimulationResult, constraints: ConstraintSet, limits: Mapping[str, float]
+) -> List[npt.NDArray[np.float64]]:
     """Per-sample slack of every active constraint, as (N, k) arrays (>= 0: satisfied)."""
-    out = []
+    out: List[npt.NDArray[np.float64]] = []
     if constraints.torque:
         out.append(np.asarray(result.torque_margin, dtype=float))
     if constraints.accuracy:
@@ -674,12 +703,12 @@ def find_dlcc(
     def finish(
         status: str,
         lo: float,
-        lo_checks,
-        lo_res,
-        no_load=None,
-        hi=None,
-        hi_checks=None,
-        hi_res=None,
+        lo_checks: Optional[Checks],
+        lo_res: Optional[SimulationResult],
+        no_load: Optional[SimulationResult] = None,
+        hi: Optional[float] = None,
+        hi_checks: Optional[Checks] = None,
+        hi_res: Optional[SimulationResult] = None,
     ) -> DLCCResult:
         violations = tuple(c for c in (hi_checks or {}).values() if not c.satisfied)
         binding = first_violation(hi_checks) if hi_checks else None

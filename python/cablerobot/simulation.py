@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass, field
-from typing import Any, Dict, Optional, Tuple, Union
+from typing import Any, Dict, Optional, Protocol, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -217,7 +217,8 @@ class SimulationResult:
         import json
 
         with np.load(path, allow_pickle=False) as data:
-            arrays = {name: np.array(data[name]) for name in _ARRAYS}
+            # Any: the fields differ in type; the constructor checks them by name.
+            arrays: Dict[str, Any] = {name: np.array(data[name]) for name in _ARRAYS}
             meta = json.loads(str(data["meta"]))
         meta["columns"] = tuple(meta["columns"])
         # JSON has no tuples: restore the pairs of cables and names.
@@ -228,13 +229,22 @@ class SimulationResult:
         return cls(**arrays, **meta)
 
 
-def sample_torque_limits(result: Any) -> np.ndarray:
+class TorqueSamples(Protocol):
+    """A recorded run's torques and torque margins (N, m), e.g. a :class:`SimulationResult`."""
+
+    @property
+    def torques(self) -> npt.ArrayLike: ...
+
+    @property
+    def torque_margin(self) -> npt.ArrayLike: ...
+
+
+def sample_torque_limits(result: TorqueSamples) -> npt.NDArray[np.float64]:
     """The torque-speed envelope per sample and motor (N, m) [N m] as the run applied it: the
     model's ``Robot.torque_limits`` at the sample's motor speeds, recovered from the recorded
     ``torque_margin + |torques|`` (works for any result with those two arrays)."""
-    return np.asarray(result.torque_margin, dtype=float) + np.abs(
-        np.asarray(result.torques, dtype=float)
-    )
+    margin = np.asarray(result.torque_margin, dtype=np.float64)
+    return margin + np.abs(np.asarray(result.torques, dtype=np.float64))
 
 
 def _json_default(value: Any) -> Any:
@@ -428,14 +438,14 @@ def simulate(
     return _result_from_core(raw, names, record)
 
 
-def _name(names: Optional[list], index: int) -> Optional[str]:
+def _name(names: Optional[Sequence[str]], index: int) -> Optional[str]:
     if names is None or index < 0 or index >= len(names):
         return None
     return str(names[index])
 
 
 def _result_from_core(
-    raw: Dict[str, Any], names: Optional[list], record: Dict[str, Any]
+    raw: Dict[str, Any], names: Optional[Sequence[str]], record: Dict[str, Any]
 ) -> SimulationResult:
     arrays = {key: np.ascontiguousarray(raw[key]) for key in _ARRAYS}
     summary: Dict[str, Dict[str, Any]] = {}

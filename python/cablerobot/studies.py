@@ -30,11 +30,25 @@ import os
 import sys
 import threading
 import time
-from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, ThreadPoolExecutor, wait
 from dataclasses import dataclass, field
-from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
+from typing import (
+    TYPE_CHECKING,
+    Any,
+    Callable,
+    Dict,
+    List,
+    Mapping,
+    Optional,
+    Protocol,
+    Sequence,
+    Tuple,
+    Union,
+    cast,
+)
 
 import numpy as np
+import numpy.typing as npt
 
 from cablerobot import figures
 from cablerobot.dlcc import (
@@ -42,10 +56,26 @@ from cablerobot.dlcc import (
     DLCCResult,
     DLCCSettings,
     RunOptions,
+    SearchStep,
     find_dlcc,
     relaxed_result,
 )
 from cablerobot.trajectories import PAPER_PATH_DEFAULTS
+
+if TYPE_CHECKING:  # the C++ core is imported when a study runs
+    from cablerobot.model import Robot
+    from cablerobot.simulation import SimulationResult
+    from cablerobot.trajectories import PaperPath, Trajectory
+
+
+class _Job(Protocol):
+    """A unit of work of the studies (:class:`SimJob`, :class:`DLCCJob`)."""
+
+    def run(self) -> Any: ...  # a SimulationResult or a DLCCResult, by job type
+
+
+#: Called with the key of each job as it finishes.
+OnDone = Callable[[str], None]
 
 __all__ = [
     "STUDIES",
@@ -90,14 +120,14 @@ class PathSpec:
     middle_scale: float = PAPER_PATH_DEFAULTS["middle_scale"]
     duration: float = PAPER_PATH_DEFAULTS["duration"]
 
-    def build(self):
+    def build(self) -> PaperPath:
         """The trajectory object."""
         from cablerobot import paper_path
 
         return paper_path(
             rotation=self.rotation,
             middle=self.middle,
-            middle_offset=tuple(self.middle_offset),
+            middle_offset=cast(Tuple[float, float, float], tuple(self.middle_offset)),
             middle_scale=self.middle_scale,
             duration=self.duration,
         )
@@ -124,7 +154,7 @@ class SimJob:
     model_payload: Optional[float] = None
     simulation: RunOptions = field(default_factory=RunOptions)
 
-    def run(self):
+    def run(self) -> SimulationResult:
         from cablerobot import load_robot, simulate
 
         return simulate(
@@ -146,7 +176,7 @@ class DLCCJob:
     controller: str = "sdre"
     settings: DLCCSettings = field(default_factory=DLCCSettings)
 
-    def run(self, progress: Optional[Callable] = None) -> DLCCResult:
+    def run(self, progress: Optional[Callable[[SearchStep], None]] = None) -> DLCCResult:
         from cablerobot import load_robot
 
         return find_dlcc(
@@ -215,7 +245,7 @@ class PaperSettings:
             rotation=rotation, middle="fixed", middle_offset=(0.0, 0.0, self.middle_height)
         )
 
-    def dlcc_settings(self, **kw) -> DLCCSettings:
+    def dlcc_settings(self, **kw: Any) -> DLCCSettings:
         return DLCCSettings(
             tolerance=self.tolerance, max_payload=self.max_payload, simulation=self.simulation, **kw
         )
@@ -233,7 +263,7 @@ class TableRow:
     note: str
     value: Optional[float] = None  # the computed number, for JSON
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> Dict[str, Any]:
         d = dataclasses.asdict(self)
         if d["value"] is not None and not math.isfinite(d["value"]):
             d["value"] = None
@@ -254,35 +284,34 @@ class StudyResult:
 # --------------------------------------------------------------------------------------
 # Small helpers
 # --------------------------------------------------------------------------------------
-def _robot(name: str):
+def _robot(name: str) -> Robot:
     from cablerobot import load_robot
 
     return load_robot(name)
 
 
-def _ee_offset(robot) -> int:
+def _ee_offset(robot: Robot) -> int:
     return 6 * int(robot.end_effector)
 
 
-def _fmt(x: float, digits: int = 3) -> str:
+def _fmt(x: Optional[float], digits: int = 3) -> str:
     if x is None or not math.isfinite(x):
         return "n/a"
     return f"{x:.{digits}g}"
 
 
 def _run_jobs(
-    jobs: Mapping[str, Any], executor=None, on_done: Optional[Callable] = None
+    jobs: Mapping[str, _Job], executor: Optional[Executor] = None, on_done: Optional[OnDone] = None
 ) -> Dict[str, Any]:
     """Run ``{key: job}``; with an executor (``submit``) concurrently, else in order."""
+    out: Dict[str, Any] = {}
     if executor is None:
-        out = {}
         for key, job in jobs.items():
             out[key] = job.run()
             if on_done:
                 on_done(key)
         return out
     futures = {key: executor.submit(job.run) for key, job in jobs.items()}
-    out = {}
     for key, fut in futures.items():
         out[key] = fut.result()
         if on_done:
@@ -291,10 +320,10 @@ def _run_jobs(
 
 
 def _run_dependent(
-    first: Mapping[str, Any],
-    more: Callable[[Dict[str, Any]], Dict[str, Any]],
+    first: Mapping[str, _Job],
+    more: Callable[[Dict[str, Any]], Dict[str, _Job]],
     jobs: int,
-    on_done: Optional[Callable] = None,
+    on_done: Optional[OnDone] = None,
 ) -> Dict[str, Any]:
     """Run ``first``, and whatever ``more(out)`` adds once its inputs are in ``out``, on
     ``jobs`` threads; a follow-up starts as soon as the job it needs has finished."""
@@ -310,7 +339,7 @@ def _run_dependent(
             queue.update(more(out))
         return out
     pool = ThreadPoolExecutor(max_workers=jobs)
-    futures: Dict[Any, str] = {}
+    futures: Dict[Future[Any], str] = {}
     try:
         futures = {pool.submit(job.run): key for key, job in first.items()}
         while futures:
@@ -362,8 +391,11 @@ def _fig07_jobs(s: PaperSettings) -> Dict[str, SimJob]:
 
 def _fig07_assemble(s: PaperSettings, out: Mapping[str, Any]) -> StudyResult:
     m_hat = (1.0 - s.load_uncertainty) * s.validation_load
-    runs, offsets, data, rows = {}, {}, {}, []
-    e_w = None
+    runs: Dict[str, Dict[str, SimulationResult]] = {}
+    offsets: Dict[str, int] = {}
+    data: Dict[str, float] = {}
+    rows: List[TableRow] = []
+    e_w = math.nan  # set by the loop (over both robots)
     for r in ("single_stage", "dual_stage"):
         robot = _robot(r)
         e_w = robot.limits["max_tracking_error"]
@@ -404,7 +436,9 @@ def _fig07_assemble(s: PaperSettings, out: Mapping[str, Any]) -> StudyResult:
     )
 
 
-def study_fig07(settings: PaperSettings = PaperSettings(), executor=None) -> StudyResult:
+def study_fig07(
+    settings: PaperSettings = PaperSettings(), executor: Optional[Executor] = None
+) -> StudyResult:
     """Fig. 7: open loop vs LQR vs SDRE under load uncertainty, single and dual stage."""
     return _run_study("fig07", settings, executor)
 
@@ -450,7 +484,9 @@ def _fig08_assemble(s: PaperSettings, out: Mapping[str, Any]) -> StudyResult:
     )
 
 
-def study_fig08(settings: PaperSettings = PaperSettings(), executor=None) -> StudyResult:
+def study_fig08(
+    settings: PaperSettings = PaperSettings(), executor: Optional[Executor] = None
+) -> StudyResult:
     """Fig. 8: motor torques of the dual and single stage robots at 3.4 kg."""
     return _run_study("fig08", settings, executor)
 
@@ -467,11 +503,13 @@ def _fig09_jobs(s: PaperSettings) -> Dict[str, SimJob]:
     }
 
 
-def _cable_lengths(robot, X: np.ndarray, stride: int = 1) -> np.ndarray:
+def _cable_lengths(
+    robot: Robot, X: npt.NDArray[np.float64], stride: int = 1
+) -> npt.NDArray[np.float64]:
     return np.array([robot.cable_lengths(x) for x in X[::stride]])
 
 
-def _ee_cables(robot) -> List[int]:
+def _ee_cables(robot: Robot) -> List[int]:
     """Cables that act on the end-effector (non-zero Jacobian columns of its coordinates)."""
     L = np.asarray(robot.cable_jacobian(robot.home))
     off = _ee_offset(robot)
@@ -532,7 +570,9 @@ def _fig09_assemble(s: PaperSettings, out: Mapping[str, Any]) -> StudyResult:
     )
 
 
-def study_fig09(settings: PaperSettings = PaperSettings(), executor=None) -> StudyResult:
+def study_fig09(
+    settings: PaperSettings = PaperSettings(), executor: Optional[Executor] = None
+) -> StudyResult:
     """Fig. 9: DOFs, cable lengths and torques with fixed and with varying psi_C."""
     return _run_study("fig09", settings, executor)
 
@@ -638,7 +678,9 @@ def _fig10_assemble(s: PaperSettings, out: Mapping[str, Any]) -> StudyResult:
     return StudyResult("fig10_11", "DLCC single vs dual stage, B fixed", data, rows, figs)
 
 
-def study_fig10_11(settings: PaperSettings = PaperSettings(), executor=None) -> StudyResult:
+def study_fig10_11(
+    settings: PaperSettings = PaperSettings(), executor: Optional[Executor] = None
+) -> StudyResult:
     """Figs. 10-11: DLCC of the single and dual stage robots with B fixed."""
     return _run_study("fig10_11", settings, executor)
 
@@ -757,7 +799,9 @@ def _fig12_assemble(s: PaperSettings, out: Mapping[str, Any]) -> StudyResult:
 
 
 def study_fig12(
-    settings: PaperSettings = PaperSettings(), executor=None, dual_dlcc: Optional[DLCCResult] = None
+    settings: PaperSettings = PaperSettings(),
+    executor: Optional[Executor] = None,
+    dual_dlcc: Optional[DLCCResult] = None,
 ) -> StudyResult:
     """Fig. 12: closed vs open loop when the whole DLCC (dual stage, B fixed) is unknown.
 
@@ -776,13 +820,17 @@ def study_fig12(
 # --------------------------------------------------------------------------------------
 # Figs. 13-14: B moving with C
 # --------------------------------------------------------------------------------------
-def _sample_path(trajectory, robot, times: np.ndarray):
+def _sample_path(
+    trajectory: Trajectory, robot: Robot, times: npt.ArrayLike
+) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     """X_d, X_d' at the given times (arrays (N, n))."""
     X, Xd, _ = trajectory.evaluate(np.asarray(times, dtype=float), robot)
     return np.atleast_2d(X), np.atleast_2d(Xd)
 
 
-def static_capacity_at(robot, X, Xd, t_min: float) -> Tuple[float, str]:
+def static_capacity_at(
+    robot: Robot, X: npt.ArrayLike, Xd: npt.ArrayLike, t_min: float
+) -> Tuple[float, str]:
     """Quasi-static load capacity at one state [kg], and which limit sets it.
 
     The static tensions are affine in the payload, ``T(m) = T0 + m T1``
@@ -814,7 +862,7 @@ def static_capacity_at(robot, X, Xd, t_min: float) -> Tuple[float, str]:
     return max(best, 0.0), what
 
 
-def static_capacity(robot, trajectory, num_samples: int = 201) -> float:
+def static_capacity(robot: Robot, trajectory: Trajectory, num_samples: int = 201) -> float:
     """Quasi-static load capacity along a path [kg]: the smallest :func:`static_capacity_at`
     over ``num_samples`` samples of the path (0 if none; nan if a tension is not above T_min
     without payload). Dynamics and control are ignored: a cheap guide.
@@ -831,7 +879,9 @@ def static_capacity(robot, trajectory, num_samples: int = 201) -> float:
     return max(cap, 0.0)
 
 
-def middle_path_scan(settings: PaperSettings = PaperSettings(), num_samples: int = 101):
+def middle_path_scan(
+    settings: PaperSettings = PaperSettings(), num_samples: int = 101
+) -> Tuple[npt.NDArray[np.float64], Tuple[float, float]]:
     """Static capacity (:func:`static_capacity`) of the candidate middle paths of Figs. 13-14.
 
     Returns
@@ -847,8 +897,8 @@ def middle_path_scan(settings: PaperSettings = PaperSettings(), num_samples: int
             path = PathSpec(middle="follow", middle_offset=(0.0, 0.0, z), middle_scale=sc).build()
             cap[i, j] = static_capacity(robot, path, num_samples)
     masked = np.where(np.isfinite(cap), cap, -np.inf)
-    i, j = np.unravel_index(int(np.argmax(masked)), cap.shape)
-    return cap, (scales[j], heights[i])
+    best_i, best_j = (int(k) for k in np.unravel_index(int(np.argmax(masked)), cap.shape))
+    return cap, (scales[best_j], heights[best_i])
 
 
 def _moving_path(s: PaperSettings, middle: Tuple[float, float]) -> PathSpec:
@@ -888,7 +938,11 @@ def _fig13_jobs_second(
     }
 
 
-def _fig13_assemble(s: PaperSettings, out: Mapping[str, Any], scan) -> StudyResult:
+def _fig13_assemble(
+    s: PaperSettings,
+    out: Mapping[str, Any],
+    scan: Tuple[npt.NDArray[np.float64], Tuple[float, float]],
+) -> StudyResult:
     robot = _robot("dual_stage")
     off = _ee_offset(robot)
     e_w = robot.limits["max_tracking_error"]
@@ -966,7 +1020,9 @@ def _fig13_assemble(s: PaperSettings, out: Mapping[str, Any], scan) -> StudyResu
     return StudyResult("fig13_14", "DLCC with B moving with C", data, rows, figs)
 
 
-def study_fig13_14(settings: PaperSettings = PaperSettings(), executor=None) -> StudyResult:
+def study_fig13_14(
+    settings: PaperSettings = PaperSettings(), executor: Optional[Executor] = None
+) -> StudyResult:
     """Figs. 13-14: B moving on a circle synchronous with C."""
     return _run_study("fig13_14", settings, executor)
 
@@ -987,7 +1043,10 @@ class PaperReport:
 
 def _markdown_table(rows: Sequence[TableRow]) -> str:
     head = "| study | quantity | paper | computed | unit | note |\n|---|---|---|---|---|---|\n"
-    esc = lambda s: str(s).replace("|", "\\|")  # noqa: E731
+
+    def esc(text: object) -> str:
+        return str(text).replace("|", "\\|")
+
     return head + "".join(
         f"| {esc(r.study)} | {esc(r.quantity)} | {esc(r.paper)} | {esc(r.computed)} | "
         f"{esc(r.unit)} | {esc(r.note)} |\n"
@@ -995,12 +1054,13 @@ def _markdown_table(rows: Sequence[TableRow]) -> str:
     )
 
 
-def _settings_dict(s: PaperSettings) -> dict:
+def _settings_dict(s: PaperSettings) -> Dict[str, Any]:
     d = dataclasses.asdict(s)
-    return json.loads(json.dumps(d, default=str))
+    plain: Dict[str, Any] = json.loads(json.dumps(d, default=str))
+    return plain
 
 
-def _to_json(value):
+def _to_json(value: Any) -> Any:
     if isinstance(value, dict):
         return {str(k): _to_json(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
@@ -1029,7 +1089,7 @@ class _Study:
     prepare: Callable[[PaperSettings], Any] = lambda s: None
 
 
-def _fig13_context(s: PaperSettings) -> Tuple[Any, Tuple[float, float]]:
+def _fig13_context(s: PaperSettings) -> Tuple[npt.NDArray[np.float64], Tuple[float, float]]:
     """The middle-path scan and the middle path used (the scan's best unless set)."""
     capacity, best = middle_path_scan(s)
     return capacity, s.moving_middle or best
@@ -1056,7 +1116,9 @@ _REGISTRY: Dict[str, _Study] = {
 assert tuple(_REGISTRY) == STUDIES
 
 
-def _run_study(key: str, settings: PaperSettings, executor: Any = None) -> StudyResult:
+def _run_study(
+    key: str, settings: PaperSettings, executor: Optional[Executor] = None
+) -> StudyResult:
     """One study of the registry on its own: context, jobs, follow-ups, assembly."""
     study = _REGISTRY[key]
     context = study.prepare(settings)
@@ -1066,7 +1128,9 @@ def _run_study(key: str, settings: PaperSettings, executor: Any = None) -> Study
     return study.assemble(settings, out, context)
 
 
-def _save_finished(out_dir: str, interrupted: "PaperInterrupted") -> Optional[str]:
+def _save_finished(
+    out_dir: Union[str, os.PathLike[str]], interrupted: "PaperInterrupted"
+) -> Optional[str]:
     """Writes what finished before Ctrl-C (figures need every job of a study, so the raw
     results are kept instead) to ``interrupted.json``; returns its path, or None."""
     from cablerobot._outputs import atomic_output
@@ -1109,7 +1173,7 @@ def _save_finished(out_dir: str, interrupted: "PaperInterrupted") -> Optional[st
 
 
 def run_paper(
-    out_dir,
+    out_dir: Union[str, os.PathLike[str]],
     settings: PaperSettings = PaperSettings(),
     only: Optional[Sequence[str]] = None,
     jobs: int = 1,
@@ -1159,7 +1223,7 @@ def run_paper(
         bar = tqdm(total=len(first), desc="paper", unit="job", file=sys.stderr)
     lock = threading.Lock()
 
-    def done(key):
+    def done(key: str) -> None:
         if bar is not None:
             with lock:
                 bar.set_postfix_str(key)
@@ -1181,7 +1245,7 @@ def run_paper(
                 new.update(f[1](out))
             if bar is not None and new:
                 with lock:
-                    bar.total += len(new)
+                    bar.total = (bar.total or 0) + len(new)
                     bar.refresh()
             return new
 
@@ -1198,8 +1262,8 @@ def run_paper(
     }
 
     files = []
-    for study in results.values():
-        for stem, fig in study.figures.items():
+    for result in results.values():
+        for stem, fig in result.figures.items():
             path = os.path.join(out_dir, f"{stem}.png")
             figures.save_figure(fig, path)
             files.append(path)
