@@ -495,7 +495,8 @@ def test_classic_bisection_halves_the_bracket_down_to_the_tolerance(tolerance, p
 
 def test_binding_constraint_is_the_one_broken_first_then_the_larger_relative_excess():
     # Survivors of mutmut: nothing compared two broken constraints. Written out by hand here.
-    from cablerobot.dlcc import ConstraintCheck, _first_violation
+    from cablerobot.constraints import ConstraintCheck
+    from cablerobot.constraints import first_violation as _first_violation
 
     def broken(name, first, excess, limit=1.0):
         return ConstraintCheck(name, False, limit - excess, limit, excess, first, (0,), ("c0",),
@@ -525,7 +526,8 @@ def test_matrix_check_first_violation_and_a_value_exactly_at_the_limit():
             [0.1, -0.5, 0.2, 0.3],
         ]
     )
-    res = FakeResult(t, margins, margins, margins, margins.min(axis=1), t, t, t, False)
+    pairs = np.zeros((t.size, 2), dtype=int)
+    res = FakeResult(t, margins, margins, margins, margins.min(axis=1), t, t + 1.0, pairs, False)
     check = check_constraints(res, robot, ConstraintSet.only("torque"))["torque"]
     assert not check.satisfied
     # a margin of exactly 0 (t = 0.1) meets the limit; the first row below it is t = 0.2,
@@ -535,5 +537,7 @@ def test_matrix_check_first_violation_and_a_value_exactly_at_the_limit():
     assert (check.index, check.time, check.value) == ((1,), 0.3, -0.5)
     assert check.excess == pytest.approx(0.5)
     exact = np.array([[0.3, 0.0], [0.0, 0.2]])
-    res0 = FakeResult(t[:2], exact, exact, exact, exact.min(axis=1), t[:2], t[:2], t[:2], False)
+    res0 = FakeResult(
+        t[:2], exact, exact, exact, exact.min(axis=1), t[:2], t[:2] + 1.0, pairs[:2], False
+    )
     assert check_constraints(res0, robot, ConstraintSet.only("torque"))["torque"].satisfied

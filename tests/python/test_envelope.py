@@ -126,7 +126,7 @@ def closed_form_static_envelope(robot, path, times):
     best = math.inf
     for x, v, a in zip(X, Xd, Xdd):
         tau0, _ = robot.inverse_dynamics(x, v, a, payload=0.0)
-        dtau = robot.inverse_dynamics(x, v, a, payload=1.0)[0] - tau0
+        dtau = robot.inverse_dynamics(x, v, a, payload=1.0).torques - tau0
         for k in range(robot.num_cables):
             if dtau[k] != 0:
                 m = (math.copysign(tau_s[k], dtau[k]) - tau0[k]) / dtau[k]
