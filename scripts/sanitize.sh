@@ -36,7 +36,7 @@ cmake -S . -B "$BUILD" -G Ninja \
   -DCABLEROBOT_NATIVE_ARCH=OFF -DCABLEROBOT_BUILD_TESTS=ON \
   -DCABLEROBOT_BUILD_BENCHMARKS=OFF -DCABLEROBOT_BUILD_PYTHON=OFF >/dev/null
 if [ "$fuzz_only" = 1 ]; then
-  cmake --build "$BUILD" --target cablerobot -j 2
+  cmake --build "$BUILD" --target cablerobot-run -j 2  # and the layer libraries it links
 else
   cmake --build "$BUILD" -j 2
   echo "== sanitizers: ctest under ASan+UBSan =="
@@ -50,8 +50,9 @@ built=$(date +%s)
 echo "== fuzzing: robot-file and scenario-file parsers, ${FUZZ_SECONDS} s each =="
 mkdir -p "$BUILD/fuzz"
 # The libraries cablerobot-run links with (SUNDIALS, toml++, BLAS/LAPACK), as CMake found them.
-LIBS=$(grep -A 6 '^build cpp/cablerobot-run:' "$BUILD/build.ninja" |
-  sed -n 's/^  LINK_LIBRARIES = cpp\/libcablerobot.a //p')
+# The layer libraries (cpp/libcablerobot_<layer>.a) are relative to the build directory.
+LIBS=$(grep -A 8 '^build cpp/cablerobot-run:' "$BUILD/build.ninja" |
+  sed -n 's/^  LINK_LIBRARIES = //p' | sed "s#cpp/libcablerobot#$BUILD/cpp/libcablerobot#g")
 for target in robot_file scenario_file; do
   binary="$BUILD/fuzz/fuzz_$target"
   if [ ! -x "$binary" ] || [ "fuzz/fuzz_$target.cpp" -nt "$binary" ] ||
