@@ -36,6 +36,21 @@ void Controller::reset() {
 
 void Controller::update_gain(double, const Eigen::Ref<const Eigen::VectorXd>&) {}
 
+void Controller::advance(double, const DesiredMotion&, const Eigen::Ref<const Eigen::VectorXd>&,
+                         double) {}
+
+AntiWindup parse_anti_windup(const std::string& name) {
+  if (name == "conditional") return AntiWindup::kConditional;
+  if (name == "none") return AntiWindup::kNone;
+  throw std::invalid_argument(
+      "parse_anti_windup fails: integral.anti_windup must be 'conditional' or 'none', got '" +
+      name + "'");
+}
+
+std::string to_string(AntiWindup mode) {
+  return mode == AntiWindup::kConditional ? "conditional" : "none";
+}
+
 const Eigen::VectorXd& Controller::feedforward(const DesiredMotion& desired) {
   if (feedforward_valid_ && desired.t == feedforward_time_) return feedforward_torques_;
   robot_.evaluate(desired.X, desired.Xd, model_payload_, model_);
@@ -74,6 +89,18 @@ std::unique_ptr<Controller> make_controller(const Robot& robot,
                                             const ControllerSettings& settings) {
   const int n = robot.num_coordinates();
   const int m = robot.num_cables();
+  const bool riccati =
+      settings.type == ControllerType::kSdre || settings.type == ControllerType::kLqr;
+  if (!riccati && settings.integral.enabled)
+    throw std::invalid_argument(
+        "make_controller fails: integral action is for 'sdre' and 'lqr', "
+        "the controller is '" +
+        to_string(settings.type) + "'");
+  if (!riccati && settings.estimator.enabled)
+    throw std::invalid_argument(
+        "make_controller fails: the payload estimator is for 'sdre' and "
+        "'lqr', the controller is '" +
+        to_string(settings.type) + "'");
   switch (settings.type) {
     case ControllerType::kSdre:
     case ControllerType::kLqr: {
@@ -87,9 +114,11 @@ std::unique_ptr<Controller> make_controller(const Robot& robot,
               : settings.R;
       if (settings.type == ControllerType::kSdre)
         return std::make_unique<SdreController>(robot, settings.model_payload, Q, R,
-                                                settings.gravity_factor_min_height);
+                                                settings.gravity_factor_min_height,
+                                                settings.integral, settings.estimator);
       return std::make_unique<LqrController>(robot, settings.model_payload, Q, R,
-                                             settings.gravity_factor_min_height);
+                                             settings.gravity_factor_min_height, settings.integral,
+                                             settings.estimator);
     }
     case ControllerType::kOpenLoop:
       return std::make_unique<OpenLoopController>(robot, settings.model_payload);

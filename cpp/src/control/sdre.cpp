@@ -116,32 +116,223 @@ void check_riccati_weights(const Robot& robot, const Eigen::MatrixXd& Q, const E
         format_number(r_eig.eigenvalues().minCoeff()));
 }
 
+// ---- integral action, payload estimator ---------------------------------------------------
+
+std::vector<int> integral_coordinates(const Robot& robot,
+                                      const std::vector<std::string>& coordinates) {
+  static const char* kNames[6] = {"x", "y", "z", "psi", "theta", "phi"};
+  const RobotDescription& d = robot.description();
+  std::vector<int> indices;
+  if (coordinates.empty()) {
+    for (int axis = 0; axis < 3; ++axis) indices.push_back(6 * d.end_effector + axis);
+    return indices;
+  }
+  std::string known;
+  for (const Body& body : d.bodies)
+    for (const char* c : kNames) known += (known.empty() ? "" : ", ") + body.name + "." + c;
+  for (const std::string& name : coordinates) {
+    int found = -1;
+    for (std::size_t b = 0; b < d.bodies.size() && found < 0; ++b)
+      for (int axis = 0; axis < 6; ++axis)
+        if (name == d.bodies[b].name + "." + kNames[axis]) found = 6 * static_cast<int>(b) + axis;
+    if (found < 0)
+      throw std::invalid_argument("SDRE fails: integral.coordinates has '" + name +
+                                  "', not a coordinate of robot '" + d.name + "' (" + known + ")");
+    for (int i : indices)
+      if (i == found)
+        throw std::invalid_argument("SDRE fails: integral.coordinates names '" + name + "' twice");
+    indices.push_back(found);
+  }
+  return indices;
+}
+
+std::pair<Eigen::MatrixXd, Eigen::MatrixXd> augmented_matrices(
+    const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, const std::vector<int>& coordinates) {
+  const Eigen::Index s = A.rows();
+  const Eigen::Index k = static_cast<Eigen::Index>(coordinates.size());
+  if (A.cols() != s || s % 2 != 0 || B.rows() != s)
+    throw std::invalid_argument("augmented_matrices fails: A is " + shape(A) + " and B " +
+                                shape(B) + ", expected 2n x 2n and 2n x m");
+  Eigen::MatrixXd Aa = Eigen::MatrixXd::Zero(s + k, s + k);
+  Eigen::MatrixXd Ba = Eigen::MatrixXd::Zero(s + k, B.cols());
+  Aa.topLeftCorner(s, s) = A;
+  Ba.topRows(s) = B;
+  for (Eigen::Index i = 0; i < k; ++i) {
+    const int c = coordinates[static_cast<std::size_t>(i)];
+    if (c < 0 || c >= s / 2)
+      throw std::invalid_argument("augmented_matrices fails: coordinate index " +
+                                  std::to_string(c) + " is not in [0, " + std::to_string(s / 2) +
+                                  ")");
+    Aa(s + i, c) = 1.0;
+  }
+  return {Aa, Ba};
+}
+
+PayloadEstimator::PayloadEstimator(const Robot& robot, const PayloadEstimatorSettings& settings,
+                                   double initial_payload)
+    : robot_(robot),
+      forgetting_time_(settings.forgetting_time),
+      prior_weight_(settings.prior_weight),
+      initial_(initial_payload),
+      estimate_(initial_payload),
+      information_(0.0),
+      moment_(0.0),
+      ws0_(robot.make_workspace()),
+      ws1_(robot.make_workspace()) {
+  if (!(forgetting_time_ > 0.0) || !std::isfinite(forgetting_time_))
+    throw std::invalid_argument(
+        "SDRE fails: estimator.forgetting_time must be a finite time > 0 s, got " +
+        format_number(forgetting_time_));
+  if (!(prior_weight_ >= 0.0) || !std::isfinite(prior_weight_))
+    throw std::invalid_argument("SDRE fails: estimator.prior_weight must be finite and >= 0, got " +
+                                format_number(prior_weight_));
+  const int n = robot.num_coordinates();
+  for (Eigen::VectorXd* v :
+       {&v_prev_, &f0_prev_, &f1_prev_, &ftau_prev_, &f0_, &f1_, &ftau_, &a_, &r_, &phi_})
+    *v = Eigen::VectorXd::Zero(n);
+  for (Eigen::MatrixXd* M : {&Mt0_prev_, &Mp_prev_, &Mt0_, &Mp_, &mid_})
+    *M = Eigen::MatrixXd::Zero(n, n);
+  scaled_tau_ = Eigen::VectorXd::Zero(robot.num_cables());
+  reset();
+}
+
+void PayloadEstimator::reset() {
+  estimate_ = initial_;
+  information_ = prior_weight_;
+  moment_ = prior_weight_ * initial_;
+  has_prev_ = false;
+  evaluated_ = false;
+}
+
+void PayloadEstimator::evaluate(const Eigen::Ref<const Eigen::VectorXd>& x, bool regressor) {
+  const int n = robot_.num_coordinates();
+  robot_.evaluate(x.head(n), x.tail(n), 0.0, ws0_);
+  evaluated_ = false;
+  if (!regressor) return;  // the kinematics only (motor speeds)
+  robot_.evaluate(x.head(n), x.tail(n), 1.0, ws1_);
+  // State forces at p = 0 and the payload's share per kg (the model is linear in p).
+  f0_.noalias() = ws0_.Nt * ws0_.Xd;
+  f0_ += ws0_.h + ws0_.D;
+  f1_ = (ws1_.h - ws0_.h) + (ws1_.D - ws0_.D);
+  Mt0_ = ws0_.Mt;
+  Mp_ = ws1_.M - ws0_.M;
+  evaluated_ = true;
+}
+
+bool PayloadEstimator::update(const Eigen::Ref<const Eigen::VectorXd>& x,
+                              const Eigen::VectorXd& tau_before, double dt, bool use) {
+  const int n = robot_.num_coordinates();
+  if (!evaluated_) evaluate(x);
+  evaluated_ = false;
+  scaled_tau_ = tau_before.cwiseQuotient(robot_.drum_radii());
+  ftau_.noalias() = ws0_.L.transpose() * scaled_tau_;
+  bool updated = false;
+  if (has_prev_ && use && dt > 0.0) {
+    // Over [t - dt, t]: (Mt0 + p Mp)_mid a + (f0 + ftau)_avg + p f1_avg = 0, a = dv / dt.
+    a_ = (x.tail(n) - v_prev_) / dt;
+    mid_ = 0.5 * (Mt0_ + Mt0_prev_);
+    r_.noalias() = mid_ * a_;
+    r_ += 0.5 * (f0_ + f0_prev_ + ftau_ + ftau_prev_);
+    r_ = -r_;
+    mid_ = 0.5 * (Mp_ + Mp_prev_);
+    phi_.noalias() = mid_ * a_;
+    phi_ += 0.5 * (f1_ + f1_prev_);
+    const double lambda = std::exp(-dt / forgetting_time_);
+    information_ = lambda * information_ + phi_.squaredNorm();
+    moment_ = lambda * moment_ + phi_.dot(r_);
+    if (information_ > 0.0) estimate_ = moment_ / information_;
+    updated = true;
+  }
+  // The next interval starts here.
+  v_prev_ = x.tail(n);
+  f0_prev_ = f0_;
+  f1_prev_ = f1_;
+  Mt0_prev_ = Mt0_;
+  Mp_prev_ = Mp_;
+  ftau_prev_ = ftau_;  // replaced by set_applied_torque when the torque changes now
+  has_prev_ = use;     // an interval that starts saturated is not used either
+  return updated;
+}
+
+void PayloadEstimator::set_applied_torque(const Eigen::VectorXd& tau_after) {
+  scaled_tau_ = tau_after.cwiseQuotient(robot_.drum_radii());
+  ftau_prev_.noalias() = ws0_.L.transpose() * scaled_tau_;
+}
+
 // ---- RiccatiFeedbackController ------------------------------------------------------------
+
+namespace {
+
+std::vector<int> checked_integral_coordinates(const Robot& robot,
+                                              const IntegralActionSettings& integral) {
+  if (!integral.enabled) return {};
+  return integral_coordinates(robot, integral.coordinates);
+}
+
+Eigen::VectorXd checked_integral_weights(const IntegralActionSettings& integral, int k) {
+  if (!integral.enabled) return Eigen::VectorXd();
+  if (integral.weights.size() == 0) return Eigen::VectorXd::Constant(k, kDefaultIntegralWeight);
+  if (integral.weights.size() != k)
+    throw std::invalid_argument("SDRE fails: integral.weights has " +
+                                std::to_string(integral.weights.size()) + " entries, expected " +
+                                std::to_string(k) + " (one per integral.coordinates entry)");
+  for (int i = 0; i < k; ++i)
+    if (!std::isfinite(integral.weights(i)) || integral.weights(i) < 0.0)
+      throw std::invalid_argument("SDRE fails: integral.weights[" + std::to_string(i) +
+                                  "] must be finite and >= 0, got " +
+                                  format_number(integral.weights(i)));
+  return integral.weights;
+}
+
+}  // namespace
 
 RiccatiFeedbackController::RiccatiFeedbackController(const Robot& robot, double model_payload,
                                                      Eigen::MatrixXd Q, Eigen::MatrixXd R,
-                                                     double gravity_factor_min_height)
+                                                     double gravity_factor_min_height,
+                                                     const IntegralActionSettings& integral,
+                                                     const PayloadEstimatorSettings& estimator)
     : Controller(robot, model_payload),
       Q_(std::move(Q)),
       R_(std::move(R)),
       gravity_factor_min_height_(gravity_factor_min_height),
-      A_(Eigen::MatrixXd::Zero(num_states(), num_states())),
-      B_(Eigen::MatrixXd::Zero(num_states(), num_inputs())),
-      gain_(Eigen::MatrixXd::Zero(num_inputs(), num_states())),
-      care_(num_states(), num_inputs()),
-      error_(Eigen::VectorXd::Zero(num_states())) {
+      integral_index_(checked_integral_coordinates(robot, integral)),
+      integral_weights_(
+          checked_integral_weights(integral, static_cast<int>(integral_index_.size()))),
+      anti_windup_(integral.anti_windup),
+      A_(Eigen::MatrixXd::Zero(num_states() + num_integrals(), num_states() + num_integrals())),
+      B_(Eigen::MatrixXd::Zero(num_states() + num_integrals(), num_inputs())),
+      gain_(Eigen::MatrixXd::Zero(num_inputs(), num_states() + num_integrals())),
+      care_(num_states() + num_integrals(), num_inputs()),
+      error_(Eigen::VectorXd::Zero(num_states() + num_integrals())),
+      integral_(Eigen::VectorXd::Zero(num_integrals())),
+      initial_payload_(model_payload),
+      estimator_enabled_(estimator.enabled),
+      estimator_(robot, estimator, model_payload),
+      command_(Eigen::VectorXd::Zero(num_inputs())),
+      speeds_(Eigen::VectorXd::Zero(num_inputs())),
+      limits_(Eigen::VectorXd::Zero(num_inputs())) {
   check_riccati_weights(robot, Q_, R_);
   if (!(gravity_factor_min_height >= 0.0) || !std::isfinite(gravity_factor_min_height))
     throw std::invalid_argument("SDRE fails: gravity_factor_min_height must be finite and >= 0");
+  const int s = num_states(), k = num_integrals();
+  Qa_ = Eigen::MatrixXd::Zero(s + k, s + k);
+  Qa_.topLeftCorner(s, s) = Q_;
+  // The integrator rows of the augmented A: z' = S (X - X_d), constant (sdre_matrices fills
+  // only the top-left 2n x 2n block).
+  for (int i = 0; i < k; ++i) {
+    Qa_(s + i, s + i) = integral_weights_(i);
+    A_(s + i, integral_index_[static_cast<std::size_t>(i)]) = 1.0;
+  }
 }
 
 void RiccatiFeedbackController::solve_gain(double t, const Eigen::Ref<const Eigen::VectorXd>& x) {
   const int n = robot_.num_coordinates();
   robot_.evaluate(x.head(n), x.tail(n), model_payload_, model_);
-  diagnostics_.gravity_terms_dropped +=
-      sdre_matrices(robot_, model_, gravity_factor_min_height_, A_, B_);
+  const int s = num_states();
+  diagnostics_.gravity_terms_dropped += sdre_matrices(robot_, model_, gravity_factor_min_height_,
+                                                      A_.topLeftCorner(s, s), B_.topRows(s));
   try {
-    care_.solve(A_, B_, Q_, R_);
+    care_.solve(A_, B_, Qa_, R_);
   } catch (const CareError& error) {
     throw ControlError("update_gain fails: the " + name() +
                        " gain has no stabilising CARE solution at t = " + format_number(t) +
@@ -167,20 +358,77 @@ void RiccatiFeedbackController::torques(const DesiredMotion& desired,
                                         Eigen::Ref<Eigen::VectorXd> tau) {
   const int n = robot_.num_coordinates();
   error_.head(n) = x.head(n) - desired.X;
-  error_.tail(n) = x.tail(n) - desired.Xd;
+  error_.segment(n, n) = x.tail(n) - desired.Xd;
+  if (num_integrals() > 0) error_.tail(num_integrals()) = integral_;
   tau = feedforward(desired);
   tau.noalias() -= gain_ * error_;
+}
+
+void RiccatiFeedbackController::advance(double, const DesiredMotion& desired,
+                                        const Eigen::Ref<const Eigen::VectorXd>& x_measured,
+                                        double dt) {
+  if (!has_internal_state()) return;
+  const int n = robot_.num_coordinates();
+  if (x_measured.size() != 2 * n)
+    throw std::invalid_argument("advance fails: x_measured has size " +
+                                std::to_string(x_measured.size()) + ", expected " +
+                                std::to_string(2 * n) + " ([X; X'])");
+  if (!(dt >= 0.0) || !std::isfinite(dt))
+    throw std::invalid_argument("advance fails: dt must be finite and >= 0, got " +
+                                format_number(dt));
+  // The command the held integral and estimate give at the measured state, against the
+  // envelope at the measured motor speeds (the control layer's own anti-windup decision).
+  torques(desired, x_measured, command_);
+  estimator_.evaluate(x_measured, estimator_enabled_);
+  robot_.motor_speeds(estimator_.evaluation(), speeds_);
+  robot_.torque_limits(speeds_, limits_);
+  saturated_ = false;
+  for (int j = 0; j < num_inputs(); ++j)
+    if (std::abs(command_(j)) > limits_(j)) saturated_ = true;
+  ++diagnostics_.state_advances;
+
+  if (num_integrals() > 0) {
+    if (saturated_ && anti_windup_ == AntiWindup::kConditional) {
+      ++diagnostics_.integral_frozen;
+    } else {
+      for (int i = 0; i < num_integrals(); ++i) {
+        const int c = integral_index_[static_cast<std::size_t>(i)];
+        integral_(i) += dt * (x_measured(c) - desired.X(c));
+      }
+    }
+  }
+  if (estimator_enabled_) {
+    if (!estimator_.update(x_measured, command_, dt, !saturated_)) ++diagnostics_.estimator_skipped;
+    const double estimate = estimator_.estimate();
+    if (estimate < 0.0) ++diagnostics_.estimate_clamped;
+    set_model_payload(std::max(0.0, estimate));
+    // The torque applied from now on: with the new estimate and integral.
+    torques(desired, x_measured, command_);
+    estimator_.set_applied_torque(command_);
+  }
+}
+
+void RiccatiFeedbackController::reset() {
+  Controller::reset();
+  integral_.setZero();
+  saturated_ = false;
+  if (estimator_enabled_) {
+    estimator_.reset();
+    set_model_payload(initial_payload_);
+  }
 }
 
 // ---- SDRE, LQR ----------------------------------------------------------------------------
 
 SdreController::SdreController(const Robot& robot, double model_payload, Eigen::MatrixXd Q,
-                               Eigen::MatrixXd R, double gravity_factor_min_height)
+                               Eigen::MatrixXd R, double gravity_factor_min_height,
+                               const IntegralActionSettings& integral,
+                               const PayloadEstimatorSettings& estimator)
     : RiccatiFeedbackController(robot, model_payload, std::move(Q), std::move(R),
-                                gravity_factor_min_height) {}
+                                gravity_factor_min_height, integral, estimator) {}
 
 void SdreController::reset() {
-  Controller::reset();
+  RiccatiFeedbackController::reset();
   care_.reset();
   gain_.setZero();
 }
@@ -190,9 +438,11 @@ void SdreController::update_gain(double t, const Eigen::Ref<const Eigen::VectorX
 }
 
 LqrController::LqrController(const Robot& robot, double model_payload, Eigen::MatrixXd Q,
-                             Eigen::MatrixXd R, double gravity_factor_min_height)
+                             Eigen::MatrixXd R, double gravity_factor_min_height,
+                             const IntegralActionSettings& integral,
+                             const PayloadEstimatorSettings& estimator)
     : RiccatiFeedbackController(robot, model_payload, std::move(Q), std::move(R),
-                                gravity_factor_min_height) {
+                                gravity_factor_min_height, integral, estimator) {
   Eigen::VectorXd home = Eigen::VectorXd::Zero(num_states());
   home.head(robot.num_coordinates()) = robot.home();
   solve_gain(0.0, home);

@@ -103,6 +103,22 @@ class ClosedLoop final : public OdeSystem {
     gain_times.add(seconds_since(start));
   }
 
+  // A gain update (continuous timing) or control sample (sampled timing) at t: the
+  // controller's internal state (integral, payload estimate) advanced to t, then the gain
+  // re-solved if `gain_due`; timed together as one gain update.
+  void control_update(double t, const Eigen::Ref<const VectorXd>& y, bool gain_due) {
+    if (!controller_.has_internal_state()) {
+      if (gain_due) update_gain(t, y);
+      return;
+    }
+    const auto start = Clock::now();
+    controller_.advance(t, desired(t), y, advanced_ ? t - last_advance_ : 0.0);
+    advanced_ = true;
+    last_advance_ = t;
+    if (gain_due && controller_.has_state_dependent_gain()) controller_.update_gain(t, y);
+    gain_times.add(seconds_since(start));
+  }
+
   // X'' of the plant (with its payload) at state y under torques tau; leaves the plant's
   // model evaluated at y in plant().
   void plant_acceleration(const Eigen::Ref<const VectorXd>& y,
@@ -128,6 +144,8 @@ class ClosedLoop final : public OdeSystem {
   ModelEvaluation plant_;
   DesiredMotion desired_;
   bool desired_valid_ = false;
+  bool advanced_ = false;
+  double last_advance_ = 0.0;
   VectorXd tau_, held_tau_, acceleration_;
 };
 
@@ -434,12 +452,12 @@ bool handle_events(double t, const VectorXd& x, const SimulationSettings& settin
                    EventClock& clock, ClosedLoop& loop, Controller& controller, VectorXd& tau,
                    double& max_spectral_radius) {
   if (clock.take_continuous_gain_update(t)) {
-    loop.update_gain(t, x);
+    loop.control_update(t, x, true);
     return settings.restart_at_gain_update;
   }
   if (!clock.take_control_sample(t)) return false;
   const bool gain_updated = clock.take_sampled_gain_updates(t);
-  if (gain_updated) loop.update_gain(t, x);
+  loop.control_update(t, x, gain_updated);
   loop.feedback(t, x, tau);
   loop.set_held_torques(tau);
   if (gain_updated && controller.has_feedback()) {
@@ -612,7 +630,10 @@ static SimulationResult run_closed_loop(const Robot& robot, const Trajectory& tr
   options.interrupt = settings.interrupt;
   CvodeIntegrator integrator(loop, options);
 
-  EventClock clock(settings, controller.has_state_dependent_gain(), trajectory, T);
+  // A controller with internal state is advanced at the gain-update events as well.
+  EventClock clock(settings,
+                   controller.has_state_dependent_gain() || controller.has_internal_state(),
+                   trajectory, T);
   VectorXd tau(robot.num_cables());
   // A sample that breaks an active constraint ends the run with stop_on_violation.
   const bool stops = settings.stop_on_violation;
@@ -667,6 +688,13 @@ SimulationResult simulate(const Robot& robot, const Trajectory& trajectory, Cont
         "sizes");
   validate(robot, trajectory, settings,
            settings.duration < 0.0 ? trajectory.duration() : settings.duration);
+  if (settings.timing == TimingMode::kExact && controller.has_internal_state())
+    throw std::invalid_argument(
+        "simulate fails: timing 'exact' has no update events to advance "
+        "the " +
+        controller.name() +
+        " controller's integral or payload estimate; use 'continuous' "
+        "or 'sampled'");
   try {
     return run_closed_loop(robot, trajectory, controller, settings);
   } catch (const SimulationError&) {

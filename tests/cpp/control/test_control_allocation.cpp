@@ -94,5 +94,41 @@ TEST(ControlAllocation, RightHandSidePiecesAllocateNothing) {
   EXPECT_EQ(gain_allocations, 0);
 }
 
+// The augmented controller's update: the integral, the payload estimate (two model
+// evaluations, the envelope check), the augmented warm CARE and the torques.
+TEST(ControlAllocation, IntegralActionAndEstimatorAllocateNothing) {
+  const Robot robot = load_robot("dual_stage");
+  const int n = robot.num_coordinates(), m = robot.num_cables();
+  const TrajectoryPtr path = make_paper_path(robot, PaperPathSettings{});
+  IntegralActionSettings integral;
+  integral.enabled = true;
+  PayloadEstimatorSettings estimator;
+  estimator.enabled = true;
+  SdreController sdre(robot, 0.25, 100.0 * MatrixXd::Identity(2 * n, 2 * n),
+                      0.1 * MatrixXd::Identity(m, m), kDefaultGravityFactorMinHeight, integral,
+                      estimator);
+  DesiredMotion d(n);
+  VectorXd x(2 * n), tau(m);
+  path->evaluate(0.5, d.X, d.Xd, d.Xdd);
+  d.t = 0.5;
+  x << d.X, d.Xd;
+  sdre.update_gain(0.5, x);  // first solve (cold) may size workspaces
+  sdre.advance(0.5, d, x, 0.0);
+  long allocations = 0;
+  for (int step = 1; step <= 20; ++step) {
+    const double t = 0.5 + 1e-3 * step;
+    path->evaluate(t, d.X, d.Xd, d.Xdd);
+    d.t = t;
+    x(2) += 1e-5;
+    CountAllocations counter;
+    sdre.advance(t, d, x, 1e-3);
+    sdre.update_gain(t, x);
+    sdre.torques(d, x, tau);
+    allocations += counter.count();
+  }
+  EXPECT_EQ(allocations, 0);
+  EXPECT_EQ(sdre.diagnostics().state_advances, 21);
+}
+
 }  // namespace
 }  // namespace cablerobot

@@ -15,6 +15,7 @@
 #include <Eigen/Core>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "cablerobot/control/control_error.hpp"
 #include "cablerobot/model/robot.hpp"
@@ -37,6 +38,10 @@ struct ControllerDiagnostics {
   long care_iterations = 0;        ///< Newton corrections, summed
   double max_care_residual = 0.0;  ///< largest relative CARE residual
   long gravity_terms_dropped = 0;  ///< gravity factors left out near z = 0 (see sdre.hpp)
+  long state_advances = 0;         ///< advance() calls that moved an internal state
+  long integral_frozen = 0;        ///< advances with the integral held (anti-windup)
+  long estimator_skipped = 0;      ///< advances without an estimator update (saturated)
+  long estimate_clamped = 0;       ///< advances whose payload estimate was < 0 (model uses 0)
 };
 
 /// One controller. Not thread-safe (it keeps workspaces and warm starts): one per run.
@@ -54,6 +59,15 @@ class Controller {
   virtual bool has_state_dependent_gain() const { return false; }
   /// Whether tau depends on the state at all (false for open loop).
   virtual bool has_feedback() const { return true; }
+  /// Whether the controller keeps a state of its own (an integral, a payload estimate) that
+  /// advance() moves on: the simulator then calls advance() once per gain update
+  /// (continuous timing) or control sample (sampled timing).
+  virtual bool has_internal_state() const { return false; }
+  /// Advances the internal state from the previous call to time t (dt = t - previous t, 0 at
+  /// the first call) with the measured state x_measured (2n) and the desired motion at t.
+  /// A no-op for controllers without internal state. Allocates nothing.
+  virtual void advance(double t, const DesiredMotion& desired,
+                       const Eigen::Ref<const Eigen::VectorXd>& x_measured, double dt);
   /// Forgets warm starts, cached values and counters: the next run starts afresh.
   virtual void reset();
   /// Re-computes the gain from the state x at time t (SDRE: state-dependent matrices and a
@@ -66,6 +80,7 @@ class Controller {
   virtual ControllerDiagnostics diagnostics() const { return diagnostics_; }
 
   const Robot& robot() const { return robot_; }
+  /// The payload the controller's model assumes now [kg] (the estimate, with an estimator).
   double model_payload() const { return model_payload_; }
   int num_states() const { return 2 * robot_.num_coordinates(); }
   int num_inputs() const { return robot_.num_cables(); }
@@ -74,6 +89,11 @@ class Controller {
   /// tau_ff at desired.t: inverse dynamics of (X_d, X'_d, X''_d) with the controller's model
   /// (cached: the many right-hand-side evaluations at one time share it).
   const Eigen::VectorXd& feedforward(const DesiredMotion& desired);
+  /// Replaces the model's payload (an estimate) and drops the cached feedforward.
+  void set_model_payload(double payload) {
+    model_payload_ = payload;
+    feedforward_valid_ = false;
+  }
 
   const Robot& robot_;
   double model_payload_;
@@ -98,6 +118,47 @@ std::string to_string(ControllerType type);
 /// it as _core.DEFAULT_GRAVITY_FACTOR_MIN_HEIGHT).
 inline constexpr double kDefaultGravityFactorMinHeight = 0.01;
 
+/// Default weight of each integral state [per (m s)^2], see IntegralActionSettings.
+inline constexpr double kDefaultIntegralWeight = 2.0e4;
+/// Default forgetting time of the payload estimator [s], see PayloadEstimatorSettings.
+inline constexpr double kDefaultEstimatorForgettingTime = 0.1;
+
+/// How the integral is protected against wind-up while a motor's command is beyond the
+/// torque-speed envelope (Robot::torque_limits at the measured motor speeds).
+enum class AntiWindup {
+  kConditional,  ///< conditional integration: the integral is held while any motor is beyond
+  kNone,         ///< always integrate (for comparison)
+};
+/// "conditional" / "none". @throws std::invalid_argument naming the field.
+AntiWindup parse_anti_windup(const std::string& name);
+std::string to_string(AntiWindup mode);
+
+/// Integral action of the SDRE/LQR (docs/controllers.md, "Integral action"): the state is
+/// augmented with z' = X_i - X_d,i for the chosen coordinates i and the gain computed for the
+/// augmented pair (2n + k states).
+struct IntegralActionSettings {
+  bool enabled = false;
+  /// Coordinates "<body>.<x|y|z|psi|theta|phi>" (body names of the robot description); empty:
+  /// the end-effector's x, y, z.
+  std::vector<std::string> coordinates;
+  /// Weight of each integral state in the augmented Q (k, >= 0); empty: kDefaultIntegralWeight.
+  Eigen::VectorXd weights;
+  AntiWindup anti_windup = AntiWindup::kConditional;
+};
+
+/// Online estimate of the payload mass (docs/controllers.md, "Payload estimation"): recursive
+/// least squares with exponential forgetting on the residual of the equations of motion, the
+/// estimate fed to the controller's model (feedforward and SDRE matrices).
+struct PayloadEstimatorSettings {
+  bool enabled = false;
+  /// Forgetting time [s] (> 0): the information is weighted exp(-age / forgetting_time).
+  double forgetting_time = kDefaultEstimatorForgettingTime;
+  /// Information of the initial estimate (model_payload), >= 0, in the units of the summed
+  /// squared regressor [(m/s^2)^2]: one update at rest adds about |g|^2 = 96 per payload
+  /// coordinate row, so the default 1 makes the first updates decide.
+  double prior_weight = 1.0;
+};
+
 /// Everything that defines a controller; empty matrices/vectors mean the defaults.
 struct ControllerSettings {
   ControllerType type = ControllerType::kSdre;
@@ -108,6 +169,8 @@ struct ControllerSettings {
   Eigen::VectorXd kd;          ///< computed torque, diagonal of Kd (n) [1/s]; default 100
   /// SDRE gravity factor G_ii = D_i / X_i is left out where |X_i| is below this [m].
   double gravity_factor_min_height = kDefaultGravityFactorMinHeight;
+  IntegralActionSettings integral;     ///< SDRE/LQR only; off by default
+  PayloadEstimatorSettings estimator;  ///< SDRE/LQR only; off by default
 };
 
 /// Default weights and gains (the paper's Table 1; computed torque: omega_n = 50 rad/s,

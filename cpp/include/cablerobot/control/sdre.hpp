@@ -17,7 +17,9 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <string>
 #include <utility>
+#include <vector>
 
 #include "cablerobot/control/controller.hpp"
 #include "cablerobot/solvers/care.hpp"
@@ -41,16 +43,95 @@ std::pair<Eigen::MatrixXd, Eigen::MatrixXd> sdre_matrices(
 /// robot. @throws std::invalid_argument naming the weight and what is wrong.
 void check_riccati_weights(const Robot& robot, const Eigen::MatrixXd& Q, const Eigen::MatrixXd& R);
 
-/// tau = tau_ff - K (x - x_d), with K = R^-1 B^T P for a given gain K. Base of SDRE and LQR.
+/// The coordinate indices (into X, n) of IntegralActionSettings::coordinates for `robot`
+/// (empty: the end-effector's x, y, z). @throws std::invalid_argument naming the unknown or
+/// repeated coordinate.
+std::vector<int> integral_coordinates(const Robot& robot,
+                                      const std::vector<std::string>& coordinates);
+
+/// The augmented pair of integral action: with S (k x n) selecting `coordinates` from X,
+///   A_a = [ A  0 ]   (2n + k)      B_a = [ B ]
+///         [ S 0 0 ]                      [ 0 ]
+/// from A (2n x 2n), B (2n x m). Allocates. @throws std::invalid_argument for bad sizes.
+std::pair<Eigen::MatrixXd, Eigen::MatrixXd> augmented_matrices(const Eigen::MatrixXd& A,
+                                                               const Eigen::MatrixXd& B,
+                                                               const std::vector<int>& coordinates);
+
+/// Online payload estimate: recursive least squares with exponential forgetting on the
+/// residual of the controller's equations of motion between two advances (trapezoidal in
+/// the forces, the acceleration from the velocity difference), docs/controllers.md.
+/// The model is linear in the payload p:  (Mt0 + p Mp) X'' + Nt X' + h0 + p h1 + D0 + p D1
+/// = -L^T diag(1/r) tau, so r = -(Mt0 X'' + Nt X' + h0 + D0 + L^T tau/r) = p phi with
+/// phi = Mp X'' + h1 + D1 (Mp, h1, D1: the payload's share per kg, from two evaluations).
+class PayloadEstimator {
+ public:
+  /// @throws std::invalid_argument for a bad forgetting time or prior weight.
+  PayloadEstimator(const Robot& robot, const PayloadEstimatorSettings& settings,
+                   double initial_payload);
+  /// Forgets everything; the estimate returns to the initial payload.
+  void reset();
+  /// The end of an interval at the measured x (2n) with the torque tau_before applied just
+  /// before (continuous in between) and `tau_after` from now on; `use` false (a motor beyond
+  /// its envelope at either end) skips the update. Returns whether the estimate was updated.
+  /// Allocates nothing.
+  bool update(const Eigen::Ref<const Eigen::VectorXd>& x, const Eigen::VectorXd& tau_before,
+              double dt, bool use);
+  /// Records the torque applied from now on (after update(), with the new estimate).
+  void set_applied_torque(const Eigen::VectorXd& tau_after);
+  double estimate() const { return estimate_; }
+  /// The measured-state evaluation at p = 0 of the last update (motor speeds for anti-windup).
+  const ModelEvaluation& evaluation() const { return ws0_; }
+  /// Evaluates the model at the measured x (p = 0; with `regressor` also p = 1 and the
+  /// payload's share, as update() needs): the motor speeds for the envelope check.
+  void evaluate(const Eigen::Ref<const Eigen::VectorXd>& x, bool regressor = true);
+
+ private:
+  const Robot& robot_;
+  double forgetting_time_, prior_weight_, initial_;
+  double estimate_, information_, moment_;
+  ModelEvaluation ws0_, ws1_;
+  // The interval's start: velocity, state forces at p = 0, payload forces per kg, L^T tau/r.
+  Eigen::VectorXd v_prev_, f0_prev_, f1_prev_, ftau_prev_;
+  Eigen::MatrixXd Mt0_prev_, Mp_prev_;
+  Eigen::VectorXd f0_, f1_, ftau_, a_, r_, phi_, scaled_tau_;
+  Eigen::MatrixXd Mt0_, Mp_, mid_;
+  bool has_prev_ = false, evaluated_ = false;
+};
+
+/// tau = tau_ff - K (x - x_d) (- K_i z with integral action), with K = R^-1 B^T P for a given
+/// gain K. Base of SDRE and LQR.
 class RiccatiFeedbackController : public Controller {
  public:
+  /// @throws std::invalid_argument for bad weights, integral or estimator settings.
   RiccatiFeedbackController(const Robot& robot, double model_payload, Eigen::MatrixXd Q,
-                            Eigen::MatrixXd R, double gravity_factor_min_height);
+                            Eigen::MatrixXd R, double gravity_factor_min_height,
+                            const IntegralActionSettings& integral = {},
+                            const PayloadEstimatorSettings& estimator = {});
   void torques(const DesiredMotion& desired, const Eigen::Ref<const Eigen::VectorXd>& x,
                Eigen::Ref<Eigen::VectorXd> tau) override;
-  /// The gain in use (m x 2n).
+  bool has_internal_state() const override { return num_integrals() > 0 || estimator_enabled_; }
+  /// Integral action: z += dt (X_i - X_d,i) unless a motor's command at x_measured is beyond
+  /// its envelope (conditional integration); the estimator: one RLS update, the model's
+  /// payload set to the estimate (0 if it is negative). Allocates nothing.
+  void advance(double t, const DesiredMotion& desired,
+               const Eigen::Ref<const Eigen::VectorXd>& x_measured, double dt) override;
+  void reset() override;
+  /// Number of integral states k (0 without integral action).
+  int num_integrals() const { return static_cast<int>(integral_index_.size()); }
+  /// The integral state z (k) [m s or rad s].
+  const Eigen::VectorXd& integral_state() const { return integral_; }
+  /// The coordinates (indices into X) that are integrated.
+  const std::vector<int>& integral_coordinate_indices() const { return integral_index_; }
+  /// Whether the last advance() found a motor's command beyond its envelope.
+  bool saturated() const { return saturated_; }
+  /// The augmented weight blkdiag(Q, diag(weights)) ((2n + k) square).
+  const Eigen::MatrixXd& augmented_state_weight() const { return Qa_; }
+  /// The pair the last gain was computed for ((2n + k) x (2n + k), (2n + k) x m).
+  const Eigen::MatrixXd& model_A() const { return A_; }
+  const Eigen::MatrixXd& model_B() const { return B_; }
+  /// The gain in use (m x (2n + k)).
   const Eigen::MatrixXd& gain() const { return gain_; }
-  /// Replaces the gain in use (m x 2n, finite) by one computed elsewhere: the controller
+  /// Replaces the gain in use (m x (2n + k), finite) by one computed elsewhere: the controller
   /// process (realtime layer) solves the CARE on a second instance in another thread and
   /// hands its gain over. Allocates nothing. @throws std::invalid_argument for a wrong size.
   void set_gain(const Eigen::Ref<const Eigen::MatrixXd>& gain);
@@ -64,16 +145,28 @@ class RiccatiFeedbackController : public Controller {
 
   Eigen::MatrixXd Q_, R_;
   double gravity_factor_min_height_;
+  std::vector<int> integral_index_;
+  Eigen::VectorXd integral_weights_;
+  AntiWindup anti_windup_;
+  Eigen::MatrixXd Qa_;  // blkdiag(Q, diag(integral weights)); Q_ itself without integral
   Eigen::MatrixXd A_, B_, gain_;
   CareSolver care_;
-  Eigen::VectorXd error_;  // x - x_d
+  Eigen::VectorXd error_;  // [x - x_d; z]
+  Eigen::VectorXd integral_;
+  double initial_payload_;
+  bool estimator_enabled_;
+  PayloadEstimator estimator_;
+  Eigen::VectorXd command_, speeds_, limits_;
+  bool saturated_ = false;
 };
 
 /// SDRE: the gain re-solved from the current state at every update_gain().
 class SdreController final : public RiccatiFeedbackController {
  public:
   SdreController(const Robot& robot, double model_payload, Eigen::MatrixXd Q, Eigen::MatrixXd R,
-                 double gravity_factor_min_height = kDefaultGravityFactorMinHeight);
+                 double gravity_factor_min_height = kDefaultGravityFactorMinHeight,
+                 const IntegralActionSettings& integral = {},
+                 const PayloadEstimatorSettings& estimator = {});
   std::string name() const override { return "sdre"; }
   bool has_state_dependent_gain() const override { return true; }
   void reset() override;
@@ -84,8 +177,12 @@ class SdreController final : public RiccatiFeedbackController {
 class LqrController final : public RiccatiFeedbackController {
  public:
   /// @throws ControlError if the CARE has no stabilising solution at home.
+  /// With an estimator the feedforward follows the estimate; the gain stays the one at home
+  /// with the initial payload.
   LqrController(const Robot& robot, double model_payload, Eigen::MatrixXd Q, Eigen::MatrixXd R,
-                double gravity_factor_min_height = kDefaultGravityFactorMinHeight);
+                double gravity_factor_min_height = kDefaultGravityFactorMinHeight,
+                const IntegralActionSettings& integral = {},
+                const PayloadEstimatorSettings& estimator = {});
   std::string name() const override { return "lqr"; }
 };
 
