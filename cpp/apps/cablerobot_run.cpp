@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "cablerobot/control/sdre.hpp"
 #include "cablerobot/model/robot_file.hpp"
 #include "cablerobot/model/text_file.hpp"
 #include "cablerobot/simulation/scenario.hpp"
@@ -29,6 +30,8 @@ constexpr const char* kUsage =
     "  SCENARIO  scenario file (.toml): controller, trajectory, payloads, timing, output\n"
     "  --out     CSV file for the recorded samples (overrides the scenario's output)\n"
     "  --quiet   print only errors\n";
+
+const char* kCoordinateNames[6] = {"x", "y", "z", "psi", "theta", "phi"};
 
 std::string cable_name(const cablerobot::Robot& robot, int index) {
   if (index < 0 || index >= robot.num_cables()) return "-";
@@ -66,7 +69,33 @@ void print_summary(const cablerobot::Robot& robot, const cablerobot::Scenario& s
   } else {
     printf("no limit violated\n");
   }
+  const cablerobot::ControllerSettings& c = scenario.controller;
+  const int k =
+      c.integral.enabled
+          ? static_cast<int>(cablerobot::integral_coordinates(robot, c.integral.coordinates).size())
+          : 0;
+  if (c.integral.enabled) {
+    printf("integral action on %d coordinates (", k);
+    const std::vector<int> idx = cablerobot::integral_coordinates(robot, c.integral.coordinates);
+    for (std::size_t i = 0; i < idx.size(); ++i)
+      printf("%s%s.%s", i ? ", " : "", robot.description().bodies[idx[i] / 6].name.c_str(),
+             kCoordinateNames[idx[i] % 6]);
+    printf("), anti-windup %s: integral held at %ld of %ld updates\n",
+           cablerobot::to_string(c.integral.anti_windup).c_str(), r.controller.integral_frozen,
+           r.controller.state_advances);
+  }
+  if (c.estimator.enabled)
+    printf(
+        "payload estimator (forgetting time %.6g s): estimate %.6g kg at the end, %ld of %ld "
+        "updates skipped (saturated)\n",
+        c.estimator.forgetting_time, r.controller.model_payload, r.controller.estimator_skipped,
+        r.controller.state_advances);
   printf("controller compute time [us]:   count      median       p99       max\n");
+  if (k > 0 || c.estimator.enabled)
+    printf(
+        "  (a gain update here: the integral/estimator advance and, SDRE, the CARE of %d "
+        "states)\n",
+        2 * robot.num_coordinates() + k);
   printf("  per gain update          %10ld %11.3f %9.3f %9.3f\n", r.gain_update_time.count,
          r.gain_update_time.median_us, r.gain_update_time.p99_us, r.gain_update_time.max_us);
   printf("  per feedback evaluation  %10ld %11.3f %9.3f %9.3f\n", r.feedback_time.count,

@@ -398,7 +398,8 @@ void RiccatiFeedbackController::advance(double, const DesiredMotion& desired,
     }
   }
   if (estimator_enabled_) {
-    if (!estimator_.update(x_measured, command_, dt, !saturated_)) ++diagnostics_.estimator_skipped;
+    estimator_.update(x_measured, command_, dt, !saturated_);
+    if (saturated_) ++diagnostics_.estimator_skipped;
     const double estimate = estimator_.estimate();
     if (estimate < 0.0) ++diagnostics_.estimate_clamped;
     set_model_payload(std::max(0.0, estimate));

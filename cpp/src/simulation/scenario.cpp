@@ -6,6 +6,7 @@
 #include <set>
 #include <sstream>
 
+#include "cablerobot/control/sdre.hpp"
 #include "cablerobot/model/robot.hpp"
 #include "cablerobot/model/text_file.hpp"
 
@@ -37,6 +38,9 @@ std::string type_name(const toml::node& node) {
 }
 
 // Reads one table with a fixed set of keys, naming the file, line and field in every error.
+// Bound on the integral coordinates a file can ask for (6 per body of any robot we load).
+constexpr std::size_t kMaxIntegralCoordinates = 64;
+
 class Reader {
  public:
   Reader(std::string source) : source_(std::move(source)) {}
@@ -173,7 +177,9 @@ Scenario parse_scenario_toml(const std::string& text, const std::string& source,
   // [controller]
   if (const toml::table* c = reader.table(root, "controller")) {
     const std::string p = "controller.";
-    reader.only_keys(*c, p, {"type", "Q", "R", "kp", "kd", "gravity_factor_min_height"});
+    reader.only_keys(
+        *c, p,
+        {"type", "Q", "R", "kp", "kd", "gravity_factor_min_height", "integral", "estimator"});
     std::string type = "sdre";
     reader.optional_string(*c, p, "type", type);
     try {
@@ -192,6 +198,60 @@ Scenario parse_scenario_toml(const std::string& text, const std::string& source,
       scenario.controller.kd = reader.gains(*kd, p + "kd", n);
     reader.optional_number(*c, p, "gravity_factor_min_height",
                            scenario.controller.gravity_factor_min_height);
+    // [controller.integral], [controller.estimator]: present means enabled (unless
+    // enabled = false); the values are checked again by the controller.
+    if (const toml::table* in = reader.table(*c, "integral")) {
+      const std::string q = p + "integral.";
+      IntegralActionSettings& integral = scenario.controller.integral;
+      reader.only_keys(*in, q, {"enabled", "coordinates", "weights", "anti_windup"});
+      integral.enabled = true;
+      reader.optional_bool(*in, q, "enabled", integral.enabled);
+      if (const toml::node* names = in->get("coordinates")) {
+        if (!names->is_array() || names->as_array()->size() > kMaxIntegralCoordinates)
+          reader.fail(names, q + "coordinates",
+                      "expected an array of at most " + std::to_string(kMaxIntegralCoordinates) +
+                          " coordinate names such as \"C.x\"");
+        for (const toml::node& name : *names->as_array()) {
+          if (!name.is_string())
+            reader.fail(&name, q + "coordinates", "expected strings, got " + type_name(name));
+          integral.coordinates.push_back(name.as_string()->get());
+        }
+        try {
+          integral_coordinates(robot, integral.coordinates);
+        } catch (const std::invalid_argument& error) {
+          reader.fail(names, q + "coordinates", error.what());
+        }
+      }
+      const int k = static_cast<int>(integral_coordinates(robot, integral.coordinates).size());
+      if (const toml::node* w = in->get("weights")) {
+        integral.weights = reader.gains(*w, q + "weights", k);
+        for (int i = 0; i < k; ++i)
+          if (integral.weights(i) < 0.0) reader.fail(w, q + "weights", "expected weights >= 0");
+      }
+      std::string mode;
+      if (reader.optional_string(*in, q, "anti_windup", mode)) {
+        try {
+          integral.anti_windup = parse_anti_windup(mode);
+        } catch (const std::invalid_argument&) {
+          reader.fail(in->get("anti_windup"), q + "anti_windup",
+                      "expected \"conditional\" or \"none\", got \"" + mode + "\"");
+        }
+      }
+    }
+    if (const toml::table* es = reader.table(*c, "estimator")) {
+      const std::string q = p + "estimator.";
+      PayloadEstimatorSettings& estimator = scenario.controller.estimator;
+      reader.only_keys(*es, q, {"enabled", "forgetting_time", "prior_weight"});
+      estimator.enabled = true;
+      reader.optional_bool(*es, q, "enabled", estimator.enabled);
+      if (reader.optional_number(*es, q, "forgetting_time", estimator.forgetting_time) &&
+          !(estimator.forgetting_time > 0.0))
+        reader.fail(es->get("forgetting_time"), q + "forgetting_time",
+                    "expected a positive number of seconds");
+      if (reader.optional_number(*es, q, "prior_weight", estimator.prior_weight) &&
+          !(estimator.prior_weight >= 0.0))
+        reader.fail(es->get("prior_weight"), q + "prior_weight", "expected a number >= 0");
+    }
   }
 
   // [payload]

@@ -98,6 +98,26 @@ TEST(Executable, WritesTheLibrarysSamplesAndPrintsTheSummary) {
   std::remove(out.c_str());
 }
 
+TEST(Executable, RunsIntegralActionAndTheEstimatorAndPrintsTheirComputeTime) {
+  REQUIRE_EXECUTABLE();
+  const ProcessRun r = run("dual_stage " + kData + "/scenario_integral.toml");
+  ASSERT_EQ(r.status, 0) << r.output;
+  for (const char* expected :
+       {"integral action on 3 coordinates (C.x, C.y, C.z), anti-windup conditional",
+        "payload estimator (forgetting time 0.1 s): estimate", "CARE of 27 states",
+        "per gain update", "median", "p99", "max"})
+    EXPECT_NE(r.output.find(expected), std::string::npos) << expected << "\n" << r.output;
+  // The estimate it prints is the library's.
+  const Robot robot = load_robot("dual_stage");
+  const Scenario scenario = read_scenario_file(kData + "/scenario_integral.toml", robot);
+  const SimulationResult result = simulate(robot, *make_trajectory(robot, scenario.trajectory),
+                                           scenario.controller, scenario.simulation);
+  EXPECT_NEAR(result.controller.model_payload, 1.0, 0.01);
+  char line[128];
+  std::snprintf(line, sizeof line, "estimate %.6g kg", result.controller.model_payload);
+  EXPECT_NE(r.output.find(line), std::string::npos) << line << "\n" << r.output;
+}
+
 TEST(Executable, SampledTrajectoryScenarioRuns) {
   REQUIRE_EXECUTABLE();
   const std::string out = ::testing::TempDir() + "cablerobot_run_samples.csv";

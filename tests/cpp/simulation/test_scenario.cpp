@@ -139,7 +139,45 @@ void expect_error(const std::string& text, const std::string& expected) {
   }
 }
 
+TEST(Scenario, ReadsIntegralActionAndTheEstimator) {
+  const Robot robot = load_robot("dual_stage");
+  const Scenario off = parse("", robot);
+  EXPECT_FALSE(off.controller.integral.enabled);
+  EXPECT_FALSE(off.controller.estimator.enabled);
+  const Scenario s = read_scenario_file(CABLEROBOT_TEST_DATA_DIR "/scenario_integral.toml", robot);
+  EXPECT_TRUE(s.controller.integral.enabled);
+  EXPECT_EQ(s.controller.integral.coordinates, (std::vector<std::string>{"C.x", "C.y", "C.z"}));
+  EXPECT_EQ(s.controller.integral.weights, (VectorXd(3) << 2e4, 2e4, 4e4).finished());
+  EXPECT_EQ(s.controller.integral.anti_windup, AntiWindup::kConditional);
+  EXPECT_TRUE(s.controller.estimator.enabled);
+  EXPECT_EQ(s.controller.estimator.forgetting_time, 0.1);
+  const Scenario defaults = parse(
+      "[controller.integral]\nanti_windup = \"none\"\n[controller.estimator]\n"
+      "enabled = false\n",
+      robot);
+  EXPECT_TRUE(defaults.controller.integral.enabled);
+  EXPECT_EQ(defaults.controller.integral.coordinates.size(), 0u);  // -> C.x, C.y, C.z
+  EXPECT_EQ(defaults.controller.integral.anti_windup, AntiWindup::kNone);
+  EXPECT_FALSE(defaults.controller.estimator.enabled);
+  const Scenario scalar = parse("[controller.integral]\nweights = 5.0\n", robot);
+  EXPECT_EQ(scalar.controller.integral.weights, VectorXd::Constant(3, 5.0));
+}
+
 TEST(Scenario, ErrorsNameTheFileLineAndField) {
+  expect_error("[controller.integral]\ncoordinates = [\"C.w\"]\n",
+               "test.toml:2: controller.integral.coordinates: SDRE fails: "
+               "integral.coordinates has 'C.w'");
+  expect_error("[controller.integral]\nweights = [1, 2]\n",
+               "controller.integral.weights: expected 3 numbers, got 2");
+  expect_error("[controller.integral]\nweights = -1\n",
+               "controller.integral.weights: expected weights >= 0");
+  expect_error("[controller.integral]\nanti_windup = \"clamp\"\n",
+               "controller.integral.anti_windup: expected \"conditional\" or \"none\"");
+  expect_error("[controller.integral]\ngain = 1\n", "controller.integral.gain: unknown key");
+  expect_error("[controller.estimator]\nforgetting_time = 0\n",
+               "controller.estimator.forgetting_time: expected a positive number");
+  expect_error("[controller.estimator]\nprior_weight = -2\n",
+               "controller.estimator.prior_weight: expected a number >= 0");
   expect_error("[controller]\ntype = \"pid\"\n",
                "test.toml:2: controller.type: expected \"sdre\", \"lqr\", \"open_loop\" or "
                "\"computed_torque\", got \"pid\"");

@@ -42,6 +42,7 @@ struct ControllerDiagnostics {
   long integral_frozen = 0;        ///< advances with the integral held (anti-windup)
   long estimator_skipped = 0;      ///< advances without an estimator update (saturated)
   long estimate_clamped = 0;       ///< advances whose payload estimate was < 0 (model uses 0)
+  double model_payload = 0.0;      ///< the model's payload now (the estimate, with one) [kg]
 };
 
 /// One controller. Not thread-safe (it keeps workspaces and warm starts): one per run.
@@ -77,7 +78,11 @@ class Controller {
   /// Motor torques tau (m) at state x for the desired motion at desired.t. Allocates nothing.
   virtual void torques(const DesiredMotion& desired, const Eigen::Ref<const Eigen::VectorXd>& x,
                        Eigen::Ref<Eigen::VectorXd> tau) = 0;
-  virtual ControllerDiagnostics diagnostics() const { return diagnostics_; }
+  virtual ControllerDiagnostics diagnostics() const {
+    ControllerDiagnostics d = diagnostics_;
+    d.model_payload = model_payload_;
+    return d;
+  }
 
   const Robot& robot() const { return robot_; }
   /// The payload the controller's model assumes now [kg] (the estimate, with an estimator).
