@@ -45,6 +45,19 @@ ControllerSettings controller_settings(const py::dict& d) {
   if (d.contains("kd")) s.kd = d["kd"].cast<VectorXd>();
   if (d.contains("gravity_factor_min_height"))
     s.gravity_factor_min_height = d["gravity_factor_min_height"].cast<double>();
+  if (d.contains("integral") && !d["integral"].is_none()) {
+    const py::dict in = d["integral"].cast<py::dict>();
+    s.integral.enabled = true;
+    s.integral.coordinates = in["coordinates"].cast<std::vector<std::string>>();
+    if (!in["weights"].is_none()) s.integral.weights = in["weights"].cast<VectorXd>();
+    s.integral.anti_windup = parse_anti_windup(in["anti_windup"].cast<std::string>());
+  }
+  if (d.contains("estimator") && !d["estimator"].is_none()) {
+    const py::dict es = d["estimator"].cast<py::dict>();
+    s.estimator.enabled = true;
+    s.estimator.forgetting_time = es["forgetting_time"].cast<double>();
+    s.estimator.prior_weight = es["prior_weight"].cast<double>();
+  }
   return s;
 }
 
@@ -117,7 +130,12 @@ py::dict result_dict(const Robot& robot, const SimulationResult& r) {
                "care_fallbacks"_a = r.controller.care_fallbacks,
                "care_iterations"_a = r.controller.care_iterations,
                "max_care_residual"_a = r.controller.max_care_residual,
-               "gravity_terms_dropped"_a = r.controller.gravity_terms_dropped);
+               "gravity_terms_dropped"_a = r.controller.gravity_terms_dropped,
+               "state_advances"_a = r.controller.state_advances,
+               "integral_frozen"_a = r.controller.integral_frozen,
+               "estimator_skipped"_a = r.controller.estimator_skipped,
+               "estimate_clamped"_a = r.controller.estimate_clamped,
+               "model_payload"_a = r.controller.model_payload);
   const CvodeStatistics& s = r.integrator;
   out["integrator"] =
       py::dict("steps"_a = s.steps, "rhs_evaluations"_a = s.rhs_evaluations,
@@ -386,7 +404,26 @@ void bind_simulation(py::module_& m) {
       "gravity_factor_min_height"_a = kDefaultGravityFactorMinHeight,
       "The SDRE's state-dependent (A(x), B(x)) (see cablerobot.sdre_matrices).");
 
+  m.def(
+      "integral_coordinates",
+      [](const Robot& robot, const std::vector<std::string>& names) {
+        return integral_coordinates(robot, names);
+      },
+      "robot"_a, "coordinates"_a,
+      "Indices into X of integral-action coordinates ('<body>.<x|y|z|psi|theta|phi>'; empty: "
+      "the end-effector's x, y, z).");
+  m.def(
+      "augmented_matrices",
+      [](const MatrixXd& A, const MatrixXd& B, const std::vector<int>& coordinates) {
+        return augmented_matrices(A, B, coordinates);
+      },
+      "A"_a, "B"_a, "coordinates"_a,
+      "The integral-action pair (A_a, B_a) from (A, B) and the integrated coordinate indices.");
+
   m.attr("DEFAULT_GRAVITY_FACTOR_MIN_HEIGHT") = kDefaultGravityFactorMinHeight;
+  m.attr("DEFAULT_INTEGRAL_WEIGHT") = kDefaultIntegralWeight;
+  m.attr("DEFAULT_ESTIMATOR_FORGETTING_TIME") = kDefaultEstimatorForgettingTime;
+  m.attr("DEFAULT_ESTIMATOR_PRIOR_WEIGHT") = PayloadEstimatorSettings{}.prior_weight;
   m.def("sample_column_names", &sample_column_names, "robot"_a,
         "Column names of the sample table (CSV header).");
 

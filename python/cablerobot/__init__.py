@@ -9,7 +9,14 @@ from __future__ import annotations
 
 from cablerobot._core import __version__
 from cablerobot.care import CareFallback, CareInfo, CareOptions, CareSolver, solve_care
-from cablerobot.controllers import LQR, SDRE, ComputedTorque, OpenLoop
+from cablerobot.controllers import (
+    LQR,
+    SDRE,
+    ComputedTorque,
+    IntegralAction,
+    OpenLoop,
+    PayloadEstimator,
+)
 from cablerobot.errors import (
     CareError,
     ControlError,
@@ -41,6 +48,8 @@ __all__ = [
     "SimulationError",
     "ControlError",
     "SDRE",
+    "IntegralAction",
+    "PayloadEstimator",
     "LQR",
     "OpenLoop",
     "ComputedTorque",

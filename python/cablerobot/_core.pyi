@@ -1,5 +1,5 @@
 # Type stub of the private C++ module cablerobot._core (each layer adds its entries).
-from typing import Any, ClassVar, Dict, Iterator, List, Optional, Tuple
+from typing import Any, ClassVar, Dict, Iterator, List, Optional, Sequence, Tuple
 
 import numpy as np
 import numpy.typing as npt
@@ -249,6 +249,10 @@ def _simulate_with_model(
 def sdre_matrices(
     robot: Robot, x: npt.ArrayLike, payload: float = ..., gravity_factor_min_height: float = ...
 ) -> Tuple[np.ndarray, np.ndarray]: ...
+def integral_coordinates(robot: Robot, coordinates: Sequence[str]) -> List[int]: ...
+def augmented_matrices(
+    A: npt.ArrayLike, B: npt.ArrayLike, coordinates: Sequence[int]
+) -> Tuple[np.ndarray, np.ndarray]: ...
 def sample_column_names(robot: Robot) -> List[str]: ...
 
 class OutputError(OSError): ...
@@ -307,6 +311,9 @@ def analyse_workspace(
 ) -> Dict[str, Any]: ...
 
 DEFAULT_GRAVITY_FACTOR_MIN_HEIGHT: float
+DEFAULT_INTEGRAL_WEIGHT: float
+DEFAULT_ESTIMATOR_FORGETTING_TIME: float
+DEFAULT_ESTIMATOR_PRIOR_WEIGHT: float
 
 # ---- constraints (bindings/simulation.cpp) ---------------------------------------------
 class Constraint:

@@ -15,6 +15,11 @@ payload it assumes (``model_payload`` of :func:`cablerobot.simulate`).
                           at the current state
 ========================  ============================================================
 
+``SDRE`` and ``LQR`` take ``integral=IntegralAction(...)`` (the state augmented with the
+integral of the position error of chosen coordinates, default C's x, y, z, with anti-windup)
+and ``estimator=PayloadEstimator(...)`` (an online payload estimate fed to the model); both are
+off by default.
+
 ``tau_ff`` is the inverse dynamics of the desired motion with the controller's model. The
 strings ``"sdre"``, ``"lqr"``, ``"open_loop"`` and ``"computed_torque"`` mean the defaults.
 docs/controllers.md gives the state-dependent factorisation ``A(x), B(x)`` and the findings.
@@ -23,7 +28,7 @@ docs/controllers.md gives the state-dependent factorisation ``A(x), B(x)`` and t
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, ClassVar, Dict, Optional, Protocol, Union
+from typing import Any, ClassVar, Dict, Optional, Protocol, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -31,6 +36,8 @@ import numpy.typing as npt
 from cablerobot import _core
 
 __all__ = [
+    "IntegralAction",
+    "PayloadEstimator",
     "SDRE",
     "LQR",
     "OpenLoop",
@@ -157,14 +164,143 @@ class Controller:
         raise NotImplementedError
 
 
+_ANTI_WINDUP = ("conditional", "none")
+
+
+@dataclass(frozen=True)
+class IntegralAction:
+    """Integral action of an SDRE/LQR (docs/controllers.md, "Integral action").
+
+    The state is augmented with ``z' = X_i - X_d,i`` for the chosen coordinates and the gain
+    computed for the augmented pair (``2n + k`` states): ``tau = tau_ff - K_x e - K_i z``.
+
+    Parameters
+    ----------
+    coordinates : sequence of str, optional
+        ``"<body>.<x|y|z|psi|theta|phi>"`` with the robot's body names; empty (default): the
+        end-effector's x, y, z.
+    weights : float or sequence of float, optional
+        Weight of each integral state in the augmented Q (one number for all, or one per
+        coordinate), >= 0. Default ``DEFAULT_INTEGRAL_WEIGHT`` (2e4).
+    anti_windup : str
+        ``"conditional"`` (default: the integral is held while any motor's command is beyond
+        its torque-speed envelope at the measured speeds) or ``"none"``.
+    """
+
+    coordinates: Tuple[str, ...] = ()
+    weights: Union[None, float, Tuple[float, ...]] = None
+    anti_windup: str = "conditional"
+
+    def __post_init__(self) -> None:
+        if isinstance(self.coordinates, str) or not all(
+            isinstance(c, str) for c in self.coordinates
+        ):
+            raise ValueError(
+                "IntegralAction fails: coordinates must be a sequence of names such as 'C.x', "
+                f"got {self.coordinates!r}"
+            )
+        object.__setattr__(self, "coordinates", tuple(self.coordinates))
+        weights = self.weights
+        if weights is not None:
+            try:
+                values = np.atleast_1d(np.asarray(weights, dtype=float))
+            except (TypeError, ValueError):
+                raise ValueError(
+                    f"IntegralAction fails: weights must be numbers, got {weights!r}"
+                ) from None
+            if values.ndim != 1 or not np.all(np.isfinite(values)) or np.any(values < 0):
+                raise ValueError(
+                    f"IntegralAction fails: weights must be finite numbers >= 0, got {weights!r}"
+                )
+            stored: Union[float, Tuple[float, ...]] = (
+                float(values[0]) if np.ndim(weights) == 0 else tuple(float(v) for v in values)
+            )
+            object.__setattr__(self, "weights", stored)
+        if self.anti_windup not in _ANTI_WINDUP:
+            raise ValueError(
+                f"IntegralAction fails: anti_windup must be one of {_ANTI_WINDUP}, "
+                f"got {self.anti_windup!r}"
+            )
+
+    def core_settings(self, robot: Any) -> Dict[str, Any]:
+        """The settings the C++ core needs, sized for `robot` (a Robot or ``_core.Robot``)."""
+        core = getattr(robot, "core", robot)
+        k = len(_core.integral_coordinates(core, list(self.coordinates)))
+        weights: Optional[npt.NDArray[np.float64]] = None
+        if isinstance(self.weights, float):
+            weights = np.full(k, self.weights)
+        elif self.weights is not None:
+            weights = np.asarray(self.weights, dtype=float)
+            if weights.size != k:
+                raise ValueError(
+                    f"IntegralAction fails: weights has {weights.size} entries, expected {k} "
+                    "(one per coordinate)"
+                )
+        return {
+            "coordinates": list(self.coordinates),
+            "weights": weights,
+            "anti_windup": self.anti_windup,
+        }
+
+
+@dataclass(frozen=True)
+class PayloadEstimator:
+    """Online payload-mass estimate of an SDRE/LQR (docs/controllers.md, "Payload estimation").
+
+    Recursive least squares with exponential forgetting on the residual of the equations of
+    motion; the estimate replaces the model's payload (feedforward, SDRE matrices).
+
+    Parameters
+    ----------
+    forgetting_time : float
+        Time constant of the exponential forgetting [s], > 0. Default 0.1 s.
+    prior_weight : float
+        Information of the initial estimate (``model_payload``), >= 0 (one update at rest
+        adds about ``|g|^2 = 96``). Default 1.
+    """
+
+    forgetting_time: float = _core.DEFAULT_ESTIMATOR_FORGETTING_TIME
+    prior_weight: float = _core.DEFAULT_ESTIMATOR_PRIOR_WEIGHT
+
+    def __post_init__(self) -> None:
+        for name, positive in (("forgetting_time", True), ("prior_weight", False)):
+            value = getattr(self, name)
+            try:
+                number = float(value)
+            except (TypeError, ValueError):
+                raise ValueError(f"PayloadEstimator fails: {name} must be a number") from None
+            if not np.isfinite(number) or number < 0 or (positive and number == 0):
+                bound = "> 0" if positive else ">= 0"
+                raise ValueError(
+                    f"PayloadEstimator fails: {name} must be finite and {bound}, got {value!r}"
+                )
+            object.__setattr__(self, name, number)
+
+    def core_settings(self) -> Dict[str, Any]:
+        """The settings the C++ core needs."""
+        return {"forgetting_time": self.forgetting_time, "prior_weight": self.prior_weight}
+
+
 @dataclass(frozen=True, eq=False)
 class _RiccatiController(Controller):
     Q: WeightLike = None
     R: WeightLike = None
     gravity_factor_min_height: float = _core.DEFAULT_GRAVITY_FACTOR_MIN_HEIGHT
+    integral: Optional[IntegralAction] = None
+    estimator: Optional[PayloadEstimator] = None
 
     def __post_init__(self) -> None:
         owner = type(self).__name__
+        if self.integral is not None and not isinstance(self.integral, IntegralAction):
+            raise ValueError(
+                f"{owner} fails: integral must be an IntegralAction or None, "
+                f"got {type(self.integral).__name__}"
+            )
+        if self.estimator is not None and not isinstance(self.estimator, PayloadEstimator):
+            raise ValueError(
+                f"{owner} fails: estimator must be a PayloadEstimator or None, "
+                f"got {type(self.estimator).__name__}"
+            )
         object.__setattr__(self, "Q", _frozen_array(owner, "Q", self.Q))
         object.__setattr__(self, "R", _frozen_array(owner, "R", self.R))
         try:
@@ -184,6 +320,8 @@ class _RiccatiController(Controller):
             and _same(_stored(self.Q), _stored(other.Q))
             and _same(_stored(self.R), _stored(other.R))
             and self.gravity_factor_min_height == other.gravity_factor_min_height
+            and self.integral == other.integral
+            and self.estimator == other.estimator
         )
 
     # Unhashable: the weights are arrays (eq=False keeps dataclass from setting this itself).
@@ -210,12 +348,18 @@ class _RiccatiController(Controller):
         )
 
     def core_settings(self, robot: _RobotSizes) -> Dict[str, Any]:
-        return {
+        settings: Dict[str, Any] = {
             "type": self.kind,
             "Q": self.state_weight(robot),
             "R": self.input_weight(robot),
             "gravity_factor_min_height": self.gravity_factor_min_height,
         }
+        # Only when given: without them the settings are exactly today's.
+        if self.integral is not None:
+            settings["integral"] = self.integral.core_settings(robot)
+        if self.estimator is not None:
+            settings["estimator"] = self.estimator.core_settings()
+        return settings
 
 
 @dataclass(frozen=True, eq=False)
@@ -237,6 +381,10 @@ class SDRE(_RiccatiController):
     gravity_factor_min_height : float, optional
         The gravity factor ``G_ii = D_i / X_i`` of ``A(x)`` is left out where
         ``|X_i|`` is below this [m] (it grows without bound at ``X_i = 0``). Default 0.01 m.
+    integral : IntegralAction, optional
+        Integral action (the augmented CARE, ``2n + k`` states). Default none.
+    estimator : PayloadEstimator, optional
+        Online payload estimate fed to the controller's model. Default none.
     """
 
     kind: ClassVar[str] = "sdre"
