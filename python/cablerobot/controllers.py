@@ -28,7 +28,7 @@ docs/controllers.md gives the state-dependent factorisation ``A(x), B(x)`` and t
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, ClassVar, Dict, Optional, Protocol, Tuple, Union
+from typing import Any, ClassVar, Dict, Optional, Protocol, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -187,8 +187,8 @@ class IntegralAction:
         its torque-speed envelope at the measured speeds) or ``"none"``.
     """
 
-    coordinates: Tuple[str, ...] = ()
-    weights: Union[None, float, Tuple[float, ...]] = None
+    coordinates: Sequence[str] = ()
+    weights: Union[None, float, Sequence[float]] = None
     anti_windup: str = "conditional"
 
     def __post_init__(self) -> None:

@@ -12,7 +12,9 @@ from cablerobot import _core
 
 def hold_home(robot: cablerobot.Robot, duration: float) -> cablerobot.SampledTrajectory:
     home = np.asarray(robot.home, dtype=float)
-    return cablerobot.SampledTrajectory([0.0, duration], np.vstack([home, home]), "clamped")
+    return cablerobot.SampledTrajectory(
+        np.array([0.0, duration]), np.vstack([home, home]), "clamped"
+    )
 
 
 def test_options_are_off_by_default_and_leave_the_settings_as_they_were() -> None:
