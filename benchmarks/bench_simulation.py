@@ -137,9 +137,9 @@ def compare_controllers() -> None:
     print("|---|" + "---|" * len(names))
     for label, path, payload, model in cases:
         errors = [
-            cablerobot.simulate(robot, path, name, payload=payload, model_payload=model).summary[
-                "max_position_error"
-            ]["value"]
+            cablerobot.simulate(
+                robot, path, name, payload=payload, model_payload=model
+            ).summary.max_position_error.value
             for name in names
         ]
         print(f"| {label} | " + " | ".join(f"{1e3 * e:.3f} mm" for e in errors) + " |")
@@ -233,19 +233,19 @@ def main(argv=None) -> int:
         f"(min {min(walls):.3f}, max {max(walls):.3f})   target <= 3 s"
     )
     print(
-        f"   per gain update:       median {g['median']:.1f} us, p99 {g['p99']:.1f} us, "
-        f"max {g['max']:.1f} us ({g['count']} updates)   target median <= 100 us"
+        f"   per gain update:       median {g.median_us:.1f} us, p99 {g.p99_us:.1f} us, "
+        f"max {g.max_us:.1f} us ({g.count} updates)   target median <= 100 us"
     )
     print(
-        f"   per feedback eval.:    median {f['median']:.2f} us, p99 {f['p99']:.2f} us, "
-        f"max {f['max']:.1f} us ({f['count']} evaluations)"
+        f"   per feedback eval.:    median {f.median_us:.2f} us, p99 {f.p99_us:.2f} us, "
+        f"max {f.max_us:.1f} us ({f.count} evaluations)"
     )
     print(
-        f"   integrator:            {result.integrator['steps']} steps, "
-        f"{result.integrator['rhs_evaluations']} + {result.integrator['jacobian_rhs_evaluations']} "
-        f"right-hand sides, {result.integrator['linear_solver_setups']} LU setups"
+        f"   integrator:            {result.integrator.steps} steps, "
+        f"{result.integrator.rhs_evaluations} + {result.integrator.jacobian_rhs_evaluations} "
+        f"right-hand sides, {result.integrator.linear_solver_setups} LU setups"
     )
-    print(f"   max position error:    {result.summary['max_position_error']['value']:.3e} m")
+    print(f"   max position error:    {result.summary.max_position_error.value:.3e} m")
 
     start = time.perf_counter()
     exact = cablerobot.simulate(robot, path, "sdre", payload=PAYLOAD, timing="exact")
@@ -253,13 +253,13 @@ def main(argv=None) -> int:
     print("\n2. timing='exact' (gain re-solved at every right-hand side)")
     print(
         f"   whole 20 s run:        {wall_exact:.3f} s wall ({wall_exact / wall:.2f} x the default), "
-        f"{exact.controller_diagnostics['gain_updates']} CARE solves, "
-        f"{exact.integrator['steps']} steps"
+        f"{exact.controller_diagnostics.gain_updates} CARE solves, "
+        f"{exact.integrator.steps} steps"
     )
     print(
         f"   path difference:       max |X_exact - X_default| = {np.abs(exact.X - result.X).max():.2e} "
-        f"(m or rad); max error {exact.summary['max_position_error']['value']:.3e} m vs "
-        f"{result.summary['max_position_error']['value']:.3e} m"
+        f"(m or rad); max error {exact.summary.max_position_error.value:.3e} m vs "
+        f"{result.summary.max_position_error.value:.3e} m"
     )
 
     window = args.window
@@ -285,7 +285,7 @@ def main(argv=None) -> int:
     print(f"   whole run:        Python reference / cablerobot = {scaled / wall:.0f} x")
     print(
         f"   per gain update:  SciPy / cablerobot (median)   = "
-        f"{1e6 * np.median(care_times) / g['median']:.1f} x"
+        f"{1e6 * np.median(care_times) / g.median_us:.1f} x"
     )
     print("\n| quantity | cablerobot | Python + SciPy reference | ratio |")
     print("|---|---|---|---|")
@@ -294,13 +294,13 @@ def main(argv=None) -> int:
         f"| {scaled / wall:.0f} x |"
     )
     print(
-        f"| gain update, median | {g['median']:.1f} us | {1e6 * np.median(care_times):.1f} us | "
-        f"{1e6 * np.median(care_times) / g['median']:.1f} x |"
+        f"| gain update, median | {g.median_us:.1f} us | {1e6 * np.median(care_times):.1f} us | "
+        f"{1e6 * np.median(care_times) / g.median_us:.1f} x |"
     )
     print(f"| 'exact' timing, 20 s | {wall_exact:.2f} s | | |")
     print(
         f"\ntargets: 20 s run <= 3 s: {'met' if wall <= 3.0 else 'NOT met'}; "
-        f"gain update median <= 100 us: {'met' if g['median'] <= 100.0 else 'NOT met'}"
+        f"gain update median <= 100 us: {'met' if g.median_us <= 100.0 else 'NOT met'}"
     )
     return 0
 

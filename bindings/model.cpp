@@ -53,12 +53,34 @@ void bind_model(py::module_& m) {
                       field("Mt", &ModelEvaluation::Mt, "(n x n) motor-augmented mass matrix"),
                       field("Nt", &ModelEvaluation::Nt, "(n x n) motor term"),
                       field("coriolis", &ModelEvaluation::coriolis, "(n x n) C with h = C X'")));
+  py::enum_<TensionMethod>(m, "TensionMethod", "How tensions are distributed (C++ TensionMethod).")
+      .value("nearest", TensionMethod::nearest)
+      .value("closed_form", TensionMethod::closed_form)
+      .value("qp", TensionMethod::qp);
+  bind_value<TensionStatus>(
+      m, "TensionStatus",
+      "Whether a tension distribution respects the bounds; if not, the cable and the bound.",
+      std::make_tuple(
+          field("feasible", &TensionStatus::feasible, "every tension within its bounds"),
+          field("method", &TensionStatus::method, "the distribution method"),
+          field("cable", &TensionStatus::cable, "the cable of the broken bound; -1 if none"),
+          field("upper", &TensionStatus::upper, "the broken bound is T_max (else T_min)"),
+          field("bound", &TensionStatus::bound, "the broken bound [N]"),
+          field("value", &TensionStatus::value,
+                "the tension the returned distribution gives that cable [N]"),
+          field("proven", &TensionStatus::proven,
+                "no distribution within the bounds exists (not only this method failed)")))
+      .def("describe", &TensionStatus::describe, "cable_names"_a = std::vector<std::string>{},
+           "'feasible' or which cable would need which tension beyond which bound.");
   bind_value<InverseDynamicsResult>(
       m, "InverseDynamicsResult",
-      "Motor torques and cable tensions of Robot.inverse_dynamics (iterable in this order).",
+      "Motor torques, cable tensions and their status of Robot.inverse_dynamics (iterable in "
+      "this order).",
       std::make_tuple(
           field("torques", &InverseDynamicsResult::torques, "(m) motor torques [N m]"),
-          field("tensions", &InverseDynamicsResult::tensions, "(m) cable tensions [N]")));
+          field("tensions", &InverseDynamicsResult::tensions, "(m) cable tensions [N]"),
+          field("status", &InverseDynamicsResult::status,
+                "whether the tensions respect the bounds; if not, which bound they break")));
   py::register_exception<RobotFileError>(m, "RobotFileError", PyExc_ValueError);
 
   py::class_<Robot, std::shared_ptr<Robot>>(m, "Robot",

@@ -48,36 +48,20 @@ ControllerSettings controller_settings(const py::dict& d) {
   return s;
 }
 
-SimulationSettings simulation_settings(const py::dict& d) {
-  SimulationSettings s;
-  s.payload = get<double>(d, "payload");
-  s.duration = get<double>(d, "duration");
-  s.timing = parse_timing_mode(get<std::string>(d, "timing"));
-  s.gain_rate = get<double>(d, "gain_rate");
-  s.control_rate = get<double>(d, "control_rate");
-  s.output_dt = get<double>(d, "output_dt");
-  s.rtol = get<double>(d, "rtol");
-  s.atol = get<double>(d, "atol");
-  s.atol_velocity = get<double>(d, "atol_velocity");
-  if (d.contains("constraints") && !d["constraints"].is_none())
-    s.constraints = d["constraints"].cast<Constraints>();
-  s.stop_on_violation = get<bool>(d, "stop_on_violation");
-  s.restart_at_gain_update = get<bool>(d, "restart_at_gain_update");
-  s.initial_state = get<VectorXd>(d, "initial_state");
-  s.max_steps = get<long>(d, "max_steps");
-  return s;
+// The worst value of each monitor over a run (Python: SimulationResult.summary), grouped from
+// the result's members for the bound RunSummary. A new monitor: one member here, one line in
+// run_summary and one field in bind_results.
+struct RunSummary {
+  WorstSample max_position_error, min_torque_margin, min_tension, min_cable_distance,
+      max_abs_torque;
+};
+
+RunSummary run_summary(const SimulationResult& r) {
+  return {r.max_position_error, r.min_torque_margin, r.min_tension_worst,
+          r.min_cable_distance_worst, r.max_abs_torque};
 }
 
-py::dict worst(const WorstSample& w) {
-  return py::dict("value"_a = w.value, "time"_a = w.time, "index"_a = w.index,
-                  "index2"_a = w.index2);
-}
-
-py::dict timing(const TimingStatistics& s) {
-  return py::dict("count"_a = s.count, "median"_a = s.median_us, "p99"_a = s.p99_us,
-                  "max"_a = s.max_us, "mean"_a = s.mean_us);
-}
-
+// The samples (arrays) by name, and the typed values of the run (bound value classes).
 py::dict result_dict(const Robot& robot, const SimulationResult& r) {
   py::dict out;
   out["t"] = r.t;
@@ -96,37 +80,12 @@ py::dict result_dict(const Robot& robot, const SimulationResult& r) {
   out["stopped_early"] = r.stopped_early;
   out["constraints"] =
       py::cast(std::vector<ConstraintReport>(r.constraints.begin(), r.constraints.end()));
-  if (r.has_violation) {
-    out["violation"] =
-        py::dict("constraint"_a = to_string(r.violation.constraint), "limit"_a = r.violation.limit,
-                 "time"_a = r.violation.time, "value"_a = r.violation.value,
-                 "limit_value"_a = r.violation.limit_value, "index"_a = r.violation.index,
-                 "index2"_a = r.violation.index2);
-  } else {
-    out["violation"] = py::none();
-  }
-  out["summary"] = py::dict("max_position_error"_a = worst(r.max_position_error),
-                            "min_torque_margin"_a = worst(r.min_torque_margin),
-                            "min_tension"_a = worst(r.min_tension_worst),
-                            "min_cable_distance"_a = worst(r.min_cable_distance_worst),
-                            "max_abs_torque"_a = worst(r.max_abs_torque));
-  out["gain_update_time_us"] = timing(r.gain_update_time);
-  out["feedback_time_us"] = timing(r.feedback_time);
-  out["controller_diagnostics"] =
-      py::dict("gain_updates"_a = r.controller.gain_updates,
-               "care_fallbacks"_a = r.controller.care_fallbacks,
-               "care_iterations"_a = r.controller.care_iterations,
-               "max_care_residual"_a = r.controller.max_care_residual,
-               "gravity_terms_dropped"_a = r.controller.gravity_terms_dropped);
-  const CvodeStatistics& s = r.integrator;
-  out["integrator"] =
-      py::dict("steps"_a = s.steps, "rhs_evaluations"_a = s.rhs_evaluations,
-               "jacobian_rhs_evaluations"_a = s.jacobian_rhs_evaluations,
-               "jacobian_evaluations"_a = s.jacobian_evaluations,
-               "linear_solver_setups"_a = s.linear_solver_setups,
-               "nonlinear_iterations"_a = s.nonlinear_iterations,
-               "nonlinear_convergence_failures"_a = s.nonlinear_convergence_failures,
-               "error_test_failures"_a = s.error_test_failures, "restarts"_a = s.reinitialisations);
+  out["violation"] = r.has_violation ? py::cast(r.violation) : py::none();
+  out["summary"] = run_summary(r);
+  out["gain_update_time_us"] = r.gain_update_time;
+  out["feedback_time_us"] = r.feedback_time;
+  out["controller_diagnostics"] = r.controller;
+  out["integrator"] = r.integrator;
   out["max_spectral_radius"] = r.max_spectral_radius;
   out["wall_time_s"] = r.wall_time_s;
   out["columns"] = sample_column_names(robot);
@@ -244,12 +203,112 @@ void bind_constraints(py::module_& m) {
       "The constraint reports of stored samples (what the recorder keeps during a run).");
 }
 
+// The settings and the typed values of a run, each from one field list. A new setting is one
+// member of SimulationSettings (simulator.hpp), one field here and one keyword argument of
+// cablerobot.simulate (python/cablerobot/simulation.py, which builds SimulationSettings).
+void bind_results(py::module_& m) {
+  py::enum_<TimingMode>(m, "TimingMode", "The controller's timing (simulator.hpp).")
+      .value("continuous", TimingMode::kContinuous)
+      .value("exact", TimingMode::kExact)
+      .value("sampled", TimingMode::kSampled);
+  bind_value<SimulationSettings>(
+      m, "SimulationSettings",
+      "Settings of one run (C++ SimulationSettings; cablerobot.simulate's keyword arguments "
+      "build it). Keywords set the fields; enums may be given by name, value classes as dicts.",
+      std::make_tuple(
+          field("payload", &SimulationSettings::payload, "the plant's payload [kg]"),
+          field("duration", &SimulationSettings::duration, "[s]; < 0: the trajectory's"),
+          field("timing", &SimulationSettings::timing, "continuous, exact or sampled"),
+          field("gain_rate", &SimulationSettings::gain_rate, "gain updates per second [Hz]"),
+          field("control_rate", &SimulationSettings::control_rate,
+                "torque samples per second, sampled timing [Hz]"),
+          field("output_dt", &SimulationSettings::output_dt, "monitor sample interval [s]"),
+          field("rtol", &SimulationSettings::rtol, "CVODE relative tolerance"),
+          field("atol", &SimulationSettings::atol, "CVODE absolute tolerance of X"),
+          field("atol_velocity", &SimulationSettings::atol_velocity,
+                "CVODE absolute tolerance of X'; 0: atol / 1 ms"),
+          field("constraints", &SimulationSettings::constraints,
+                "which constraints apply and their limits"),
+          field("stop_on_violation", &SimulationSettings::stop_on_violation,
+                "stop at the first sample that breaks an active constraint"),
+          field("restart_at_gain_update", &SimulationSettings::restart_at_gain_update,
+                "CVodeReInit at every gain update"),
+          field("initial_state", &SimulationSettings::initial_state,
+                "x(0) = [X; X'] (2n); empty: the desired state at t = 0"),
+          field("max_steps", &SimulationSettings::max_steps,
+                "CVODE steps allowed between two stops")),
+      true);
+  bind_value<LimitViolation>(
+      m, "LimitViolation",
+      "The first sample of a run that broke an active constraint (C++ LimitViolation).",
+      std::make_tuple(
+          field("constraint", &LimitViolation::constraint, "which constraint"),
+          field("limit", &LimitViolation::limit,
+                "torque_envelope, max_tracking_error, min_tension or min_cable_distance"),
+          field("time", &LimitViolation::time, "when [s]"),
+          field("value", &LimitViolation::value,
+                "the monitored value (margin, error, tension, distance)"),
+          field("limit_value", &LimitViolation::limit_value, "the limit it broke"),
+          field("index", &LimitViolation::index, "motor / cable; -1 if none"),
+          field("index2", &LimitViolation::index2, "second cable of a pair; -1 if none")));
+  bind_value<RunSummary>(
+      m, "RunSummary", "The worst value of each monitor over a run, when and where.",
+      std::make_tuple(
+          field("max_position_error", &RunSummary::max_position_error,
+                "largest end-effector position error [m]"),
+          field("min_torque_margin", &RunSummary::min_torque_margin,
+                "smallest torque-envelope margin [N m] (index: the motor)"),
+          field("min_tension", &RunSummary::min_tension, "smallest tension [N] (the cable)"),
+          field("min_cable_distance", &RunSummary::min_cable_distance,
+                "smallest cable-segment distance [m] (the two cables)"),
+          field("max_abs_torque", &RunSummary::max_abs_torque,
+                "largest |torque| [N m] (the motor)")));
+  bind_value<TimingStatistics>(
+      m, "TimingStatistics", "Compute time of one step of the controller [microseconds].",
+      std::make_tuple(field("count", &TimingStatistics::count, "how many were timed"),
+                      field("median_us", &TimingStatistics::median_us, "median [us]"),
+                      field("p99_us", &TimingStatistics::p99_us, "99th percentile [us]"),
+                      field("max_us", &TimingStatistics::max_us, "maximum [us]"),
+                      field("mean_us", &TimingStatistics::mean_us, "mean [us]")));
+  bind_value<ControllerDiagnostics>(
+      m, "ControllerDiagnostics", "Counters the controller kept over a run.",
+      std::make_tuple(
+          field("gain_updates", &ControllerDiagnostics::gain_updates, "CARE solves (SDRE)"),
+          field("care_fallbacks", &ControllerDiagnostics::care_fallbacks,
+                "warm solves that fell back to the Schur method"),
+          field("care_iterations", &ControllerDiagnostics::care_iterations,
+                "Newton corrections, summed"),
+          field("max_care_residual", &ControllerDiagnostics::max_care_residual,
+                "largest relative CARE residual"),
+          field("gravity_terms_dropped", &ControllerDiagnostics::gravity_terms_dropped,
+                "gravity factors left out near z = 0")));
+  bind_value<CvodeStatistics>(
+      m, "CvodeStatistics", "CVODE's counters over a run.",
+      std::make_tuple(field("steps", &CvodeStatistics::steps, "internal time steps"),
+                      field("rhs_evaluations", &CvodeStatistics::rhs_evaluations, "f evaluations"),
+                      field("jacobian_rhs_evaluations", &CvodeStatistics::jacobian_rhs_evaluations,
+                            "f evaluations for difference-quotient Jacobians"),
+                      field("jacobian_evaluations", &CvodeStatistics::jacobian_evaluations,
+                            "Jacobian evaluations"),
+                      field("linear_solver_setups", &CvodeStatistics::linear_solver_setups,
+                            "LU factorisations"),
+                      field("nonlinear_iterations", &CvodeStatistics::nonlinear_iterations,
+                            "Newton iterations"),
+                      field("nonlinear_convergence_failures",
+                            &CvodeStatistics::nonlinear_convergence_failures, "Newton failures"),
+                      field("error_test_failures", &CvodeStatistics::error_test_failures,
+                            "local error test failures"),
+                      field("reinitialisations", &CvodeStatistics::reinitialisations,
+                            "CVodeReInit calls (restarts)")));
+}
+
 void bind_simulation(py::module_& m) {
   auto& simulation_error =
       py::register_exception<SimulationError>(m, "SimulationError", PyExc_RuntimeError);
   // The control layer's error: a failed run to Python code that catches SimulationError.
   py::register_exception<ControlError>(m, "ControlError", simulation_error.ptr());
   bind_constraints(m);
+  bind_results(m);
 
   py::class_<Trajectory, std::shared_ptr<Trajectory>>(
       m, "Trajectory", "A desired motion X_d(t) (C++ core; see cablerobot.trajectories).")
@@ -350,11 +409,10 @@ void bind_simulation(py::module_& m) {
   m.def(
       "_simulate",
       [](const Robot& robot, std::shared_ptr<Trajectory> trajectory, const py::dict& controller,
-         const py::dict& settings) {
+         const SimulationSettings& settings) {
         if (!trajectory) throw std::invalid_argument("simulate fails: trajectory is None");
         const ControllerSettings c = controller_settings(controller);
-        const SimulationSettings s = simulation_settings(settings);
-        const SimulationResult result = simulate_interruptible(robot, *trajectory, c, s);
+        const SimulationResult result = simulate_interruptible(robot, *trajectory, c, settings);
         return result_dict(robot, result);
       },
       "robot"_a, "trajectory"_a, "controller"_a, "settings"_a,
@@ -363,14 +421,13 @@ void bind_simulation(py::module_& m) {
   m.def(
       "_simulate_with_model",
       [](const Robot& plant, const Robot& model, std::shared_ptr<Trajectory> trajectory,
-         const py::dict& controller, const py::dict& settings) {
+         const py::dict& controller, const SimulationSettings& settings) {
         if (!trajectory) throw std::invalid_argument("simulate fails: trajectory is None");
         const ControllerSettings c = controller_settings(controller);
-        const SimulationSettings s = simulation_settings(settings);
         SimulationResult result;
         {
           py::gil_scoped_release release;
-          result = simulate(plant, model, *trajectory, c, s);
+          result = simulate(plant, model, *trajectory, c, settings);
         }
         return result_dict(plant, result);
       },

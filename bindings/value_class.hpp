@@ -30,18 +30,50 @@ constexpr Field<T, M> field(const char* name, M T::*member, const char* doc) {
   return {name, member, doc};
 }
 
+/// Sets `member` from a Python value: the value itself (cast), or for a bound value class a
+/// dict of its fields and for a bound enum its name (what _asdict() and JSON give back), so
+/// that a value read back from a file or a pickled _asdict() needs no hand-written mapping.
 template <class M>
-void assign(M& member, const pybind11::handle& value) {
-  member = value.cast<M>();
+void assign(M& member, const pybind11::handle& value, const std::string& where) {
+  namespace py = pybind11;
+  if (const auto* info = py::detail::get_type_info(typeid(M))) {
+    const py::handle type(reinterpret_cast<PyObject*>(info->type));
+    if (py::isinstance<py::dict>(value)) {
+      member = type(**py::reinterpret_borrow<py::dict>(value)).template cast<M>();
+      return;
+    }
+    if constexpr (std::is_enum_v<M>) {
+      if (py::isinstance<py::str>(value)) {
+        const py::dict members = type.attr("__members__");
+        if (!members.contains(value))
+          throw std::invalid_argument(where + " must be one of " +
+                                      std::string(py::str(py::list(members.attr("keys")()))) +
+                                      ", got " + std::string(py::repr(value)));
+        member = members[value].template cast<M>();
+        return;
+      }
+    }
+  }
+  try {
+    member = value.cast<M>();
+  } catch (const py::cast_error&) {
+    throw std::invalid_argument(where + " has the wrong type: got " + std::string(py::repr(value)) +
+                                " (" + std::string(py::str(value.get_type().attr("__name__"))) +
+                                ")");
+  }
 }
 
 /// T() with the fields that `values` names set from it.
 template <class T, class... M>
-T from_dict(const pybind11::dict& values, const std::tuple<Field<T, M>...>& fields) {
+T from_dict(const pybind11::dict& values, const std::tuple<Field<T, M>...>& fields,
+            const std::string& type_name = "value") {
   T value;
   std::apply(
       [&](const auto&... f) {
-        ((values.contains(f.name) ? assign(value.*(f.member), values[f.name]) : void()), ...);
+        ((values.contains(f.name) ? assign(value.*(f.member), values[f.name],
+                                           type_name + " fails: field '" + f.name + "'")
+                                  : void()),
+         ...);
       },
       fields);
   return value;
@@ -94,7 +126,7 @@ pybind11::class_<T> bind_value(pybind11::handle scope, const char* name, const c
                 throw std::invalid_argument(std::string(name) + " fails: unknown field '" + key +
                                             "', expected one of " + field_names(fields));
             }
-            return from_dict<T>(kwargs, fields);
+            return from_dict<T>(kwargs, fields, name);
           }),
           "Keyword arguments set the fields by name; the others keep their defaults.");
   std::apply(
@@ -159,7 +191,9 @@ pybind11::class_<T> bind_value(pybind11::handle scope, const char* name, const c
   });
   cls.attr("__hash__") = py::none();
   cls.def(py::pickle([](const py::object& self) { return self.attr("_asdict")(); },
-                     [fields](const py::dict& state) { return from_dict<T>(state, fields); }));
+                     [fields, class_name](const py::dict& state) {
+                       return from_dict<T>(state, fields, class_name);
+                     }));
   return cls;
 }
 

@@ -1,4 +1,5 @@
-"""Prints the stubs of the bound value classes of cablerobot._core from their field lists.
+"""Prints the stubs of the bound enums and value classes of cablerobot._core (from their
+members and field lists).
 
 The value classes (bindings/value_class.hpp) carry their field names in ``_fields``; the
 attribute types are read from a default instance. ``python scripts/value_stubs.py`` prints the
@@ -29,6 +30,7 @@ _EXTRA = {
     ],
     "ConstraintReport": ["    @property", "    def excess(self) -> float: ..."],
     "Motor": ["    def torque_limit(self, speed: float) -> float: ..."],
+    "TensionStatus": ["    def describe(self, cable_names: List[str] = ...) -> str: ..."],
 }
 
 
@@ -56,10 +58,34 @@ def value_classes() -> List[Any]:
     )
 
 
+def enums() -> List[Any]:
+    """The bound enums (pybind11 enums: ``__members__``, no ``_fields``), in name order."""
+    return sorted(
+        (
+            c
+            for c in vars(_core).values()
+            if isinstance(c, type) and "__members__" in vars(c) and not hasattr(c, "_fields")
+        ),
+        key=lambda c: c.__name__,
+    )
+
+
 def stubs() -> str:
-    """The stub block of every value class (their common members in one base)."""
+    """The stub block of every bound enum and value class (their common members in bases)."""
     lines = [
         BEGIN,
+        "class _Enum:",
+        "    @property",
+        "    def name(self) -> str: ...",
+        "    @property",
+        "    def value(self) -> int: ...",
+    ]
+    for enum_class in enums():
+        name = enum_class.__name__
+        lines.append(f"class {name}(_Enum):")
+        lines.extend(f"    {member}: {name}" for member in enum_class.__members__)
+        lines.append(f"    __members__: Dict[str, {name}]")
+    lines += [
         "class _ValueClass:",
         "    _fields: Tuple[str, ...]",
         "    def __init__(self, **fields: Any) -> None: ...",

@@ -464,6 +464,10 @@ def _path_dict(args: argparse.Namespace) -> Dict[str, Any]:
 
 
 def _jsonable(value: Any) -> Any:
+    if hasattr(value, "_fields") and hasattr(value, "_asdict"):  # a bound value class
+        return _jsonable(value._asdict())
+    if hasattr(type(value), "__members__") and hasattr(value, "name"):  # a bound enum
+        return str(value.name)
     if isinstance(value, dict):
         return {str(k): _jsonable(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):

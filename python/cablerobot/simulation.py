@@ -4,7 +4,7 @@
 >>> robot = cablerobot.load_robot("dual_stage")
 >>> result = cablerobot.simulate(robot, cablerobot.paper_path(), "sdre", payload=0.5,
 ...                              duration=0.05)
->>> bool(result.summary["max_position_error"]["value"] < 1e-3)
+>>> bool(result.summary.max_position_error.value < 1e-3)
 True
 
 The plant ``Mt X'' + Nt X' + h + D = -L^T diag(1/r) tau`` carries ``payload``; the
@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass, field
-from typing import Any, Dict, Optional, Protocol, Sequence, Tuple, Union
+from typing import Any, Dict, Optional, Protocol, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -96,23 +96,24 @@ class SimulationResult:
         ``||p_C - p_C,desired||`` of the end-effector body [m].
     stopped_early : bool
         ``stop_on_violation`` ended the run before its end.
-    violation : dict or None
-        The first sample that broke an active constraint: ``{"constraint", "limit", "time",
-        "value", "limit_value", "motor"/"cable"/"cables"}`` (limits ``"torque_envelope"``,
-        ``"max_tracking_error"``, ``"min_tension"``, ``"min_cable_distance"``).
-    summary : dict
-        Worst value of each monitor and when: ``"max_position_error"``,
-        ``"min_torque_margin"`` (+ ``"motor"``), ``"min_tension"`` (+ ``"cable"``),
-        ``"min_cable_distance"`` (+ ``"cables"``), ``"max_abs_torque"`` (+ ``"motor"``), each
-        ``{"value", "time", ...}`` (indices, and ``"name"``/``"names"``).
-    gain_update_time_us, feedback_time_us : dict
+    violation : _core.LimitViolation or None
+        The first sample that broke an active constraint: ``constraint``, ``limit`` (the
+        limit's name: ``"torque_envelope"``, ``"max_tracking_error"``, ``"min_tension"``,
+        ``"min_cable_distance"``), ``time``, ``value``, ``limit_value``, ``index`` (motor or
+        cable) and ``index2`` (the second cable of a pair).
+    summary : _core.RunSummary
+        Worst value of each monitor and when (each a :class:`_core.WorstSample` ``value``,
+        ``time``, ``index``, ``index2``): ``max_position_error``, ``min_torque_margin`` (index:
+        the motor), ``min_tension`` (the cable), ``min_cable_distance`` (the two cables),
+        ``max_abs_torque`` (the motor). Cable names: ``robot.cable_names[index]``.
+    gain_update_time_us, feedback_time_us : _core.TimingStatistics
         Compute time per gain update (state-dependent matrices + warm CARE) and per feedback
-        evaluation: ``{"count", "median", "p99", "max", "mean"}`` [microseconds].
-    controller_diagnostics : dict
+        evaluation: ``count``, ``median_us``, ``p99_us``, ``max_us``, ``mean_us``.
+    controller_diagnostics : _core.ControllerDiagnostics
         ``gain_updates``, ``care_fallbacks``, ``care_iterations``, ``max_care_residual``,
         ``gravity_terms_dropped``.
-    integrator : dict
-        CVODE's counters (steps, right-hand sides, Jacobians, restarts, ...).
+    integrator : _core.CvodeStatistics
+        CVODE's counters (steps, right-hand sides, Jacobians, reinitialisations, ...).
     max_spectral_radius : float
         Sampled timing: the largest spectral radius of the linearised ZOH loop seen (else 0).
     wall_time_s : float
@@ -144,17 +145,17 @@ class SimulationResult:
     cable_pair: np.ndarray
     position_error: np.ndarray
     stopped_early: bool
-    violation: Optional[Dict[str, Any]]
-    summary: Dict[str, Dict[str, Any]]
-    gain_update_time_us: Dict[str, float]
-    feedback_time_us: Dict[str, float]
-    controller_diagnostics: Dict[str, Any]
-    integrator: Dict[str, int]
+    violation: Optional[_core.LimitViolation]
+    summary: _core.RunSummary
+    gain_update_time_us: _core.TimingStatistics
+    feedback_time_us: _core.TimingStatistics
+    controller_diagnostics: _core.ControllerDiagnostics
+    integrator: _core.CvodeStatistics
     max_spectral_radius: float
     wall_time_s: float
     columns: Tuple[str, ...]
     settings: Dict[str, Any] = field(default_factory=dict)
-    constraint_reports: Tuple[Any, ...] = field(default=(), repr=False)
+    constraint_reports: Tuple[_core.ConstraintReport, ...] = field(default=(), repr=False)
 
     def table(self) -> np.ndarray:
         """The samples as one (N, len(columns)) array, in the order of :attr:`columns`."""
@@ -221,12 +222,22 @@ class SimulationResult:
             arrays: Dict[str, Any] = {name: np.array(data[name]) for name in _ARRAYS}
             meta = json.loads(str(data["meta"]))
         meta["columns"] = tuple(meta["columns"])
-        # JSON has no tuples: restore the pairs of cables and names.
-        for entry in list(meta["summary"].values()) + [meta["violation"] or {}]:
-            for key in ("cables", "names"):
-                if key in entry:
-                    entry[key] = tuple(entry[key])
+        # The typed values back from their fields (enums by name, nested values as dicts).
+        for name, cls_of in _TYPED_META.items():
+            if meta[name] is not None:
+                meta[name] = cls_of(**meta[name])
         return cls(**arrays, **meta)
+
+
+#: The typed values of a result, as :meth:`SimulationResult.save_npz` stores their fields.
+_TYPED_META = {
+    "violation": _core.LimitViolation,
+    "summary": _core.RunSummary,
+    "gain_update_time_us": _core.TimingStatistics,
+    "feedback_time_us": _core.TimingStatistics,
+    "controller_diagnostics": _core.ControllerDiagnostics,
+    "integrator": _core.CvodeStatistics,
+}
 
 
 class TorqueSamples(Protocol):
@@ -248,6 +259,10 @@ def sample_torque_limits(result: TorqueSamples) -> npt.NDArray[np.float64]:
 
 
 def _json_default(value: Any) -> Any:
+    if hasattr(value, "_fields"):  # a bound value class: its fields
+        return value._asdict()
+    if hasattr(type(value), "__members__"):  # a bound enum: its name
+        return value.name
     if isinstance(value, np.ndarray):
         return value.tolist()
     if isinstance(value, (np.floating, np.integer)):
@@ -389,23 +404,25 @@ def simulate(
         raise ValueError(
             f"simulate fails: constraints must be a ConstraintSet or None, got {constraints!r}"
         )
-    settings = {
-        "constraints": constraints.to_core(),
-        "payload": payload_value,
-        "duration": -1.0 if duration is None else _float("duration", duration),
-        "timing": timing,
-        "gain_rate": _float("gain_rate", gain_rate),
-        "control_rate": _float("control_rate", control_rate),
-        "output_dt": _float("output_dt", output_dt),
-        "rtol": _float("rtol", rtol),
-        "atol": _float("atol", atol),
-        "atol_velocity": 0.0 if atol_velocity is None else _float("atol_velocity", atol_velocity),
-        "stop_on_violation": bool(stop_on_violation),
-        "restart_at_gain_update": bool(restart_at_gain_update),
-        "initial_state": x0,
-        "max_steps": integer("simulate", "max_steps", max_steps, 1, 1_000_000_000),
-    }
-    if duration is not None and not settings["duration"] > 0:
+    # The one conversion of the keyword arguments to the C++ settings: a new setting is one
+    # keyword argument above and one line here (the record below follows the field list).
+    settings = _core.SimulationSettings(
+        constraints=constraints.to_core(),
+        payload=payload_value,
+        duration=-1.0 if duration is None else _float("duration", duration),
+        timing=timing,
+        gain_rate=_float("gain_rate", gain_rate),
+        control_rate=_float("control_rate", control_rate),
+        output_dt=_float("output_dt", output_dt),
+        rtol=_float("rtol", rtol),
+        atol=_float("atol", atol),
+        atol_velocity=0.0 if atol_velocity is None else _float("atol_velocity", atol_velocity),
+        stop_on_violation=bool(stop_on_violation),
+        restart_at_gain_update=bool(restart_at_gain_update),
+        initial_state=x0,
+        max_steps=integer("simulate", "max_steps", max_steps, 1, 1_000_000_000),
+    )
+    if duration is not None and not settings.duration > 0:
         raise ValueError(f"simulate fails: duration must be > 0 s, got {duration!r}")
     if core_model is None:
         raw = _core._simulate(core_robot, core_trajectory, controller_settings, settings)
@@ -413,79 +430,44 @@ def simulate(
         raw = _core._simulate_with_model(
             core_robot, core_model, core_trajectory, controller_settings, settings
         )
-    names = list(core_robot.cable_names) if hasattr(core_robot, "cable_names") else None
-    record = {
-        "robot": core_robot.name,
-        # the robot file itself, so that a saved run can be drawn (cablerobot animate)
-        "robot_source": core_robot.source,
-        "robot_toml": core_robot.toml,
-        "controller": ctrl.kind,
-        "timing": timing,
-        "payload": payload_value,
-        "model_payload": model_value,
-        "model_robot": core_robot.name if core_model is None else core_model.name,
-        "duration": float(raw["t"][-1]) if len(raw["t"]) else 0.0,
-        "gain_rate": settings["gain_rate"],
-        "control_rate": settings["control_rate"],
-        "output_dt": settings["output_dt"],
-        "rtol": settings["rtol"],
-        "atol": settings["atol"],
-        "atol_velocity": settings["atol_velocity"] or settings["atol"] / 1e-3,
-        "stop_on_violation": settings["stop_on_violation"],
-        "constraints": constraints.active,
-        "limits": constraints.resolved_limits(core_robot),
-    }
-    return _result_from_core(raw, names, record)
-
-
-def _name(names: Optional[Sequence[str]], index: int) -> Optional[str]:
-    if names is None or index < 0 or index >= len(names):
-        return None
-    return str(names[index])
-
-
-def _result_from_core(
-    raw: Dict[str, Any], names: Optional[Sequence[str]], record: Dict[str, Any]
-) -> SimulationResult:
-    arrays = {key: np.ascontiguousarray(raw[key]) for key in _ARRAYS}
-    summary: Dict[str, Dict[str, Any]] = {}
-    for key, worst in raw["summary"].items():
-        entry: Dict[str, Any] = {"value": float(worst["value"]), "time": float(worst["time"])}
-        if key in ("min_torque_margin", "max_abs_torque"):
-            entry["motor"] = int(worst["index"])
-            entry["name"] = _name(names, int(worst["index"]))
-        elif key == "min_tension":
-            entry["cable"] = int(worst["index"])
-            entry["name"] = _name(names, int(worst["index"]))
-        elif key == "min_cable_distance":
-            entry["cables"] = (int(worst["index"]), int(worst["index2"]))
-            entry["names"] = (_name(names, int(worst["index"])), _name(names, int(worst["index2"])))
-        summary[key] = entry
-    violation = None
-    if raw["violation"] is not None:
-        v = raw["violation"]
-        violation = {
-            "constraint": str(v["constraint"]),
-            "limit": str(v["limit"]),
-            "time": float(v["time"]),
-            "value": float(v["value"]),
-            "limit_value": float(v["limit_value"]),
+    record = _settings_record(settings)
+    record.update(
+        {
+            "robot": core_robot.name,
+            # the robot file itself, so that a saved run can be drawn (cablerobot animate)
+            "robot_source": core_robot.source,
+            "robot_toml": core_robot.toml,
+            "controller": ctrl.kind,
+            "model_payload": model_value,
+            "model_robot": core_robot.name if core_model is None else core_model.name,
+            "duration": float(raw["t"][-1]) if len(raw["t"]) else 0.0,
+            "atol_velocity": settings.atol_velocity or settings.atol / 1e-3,
+            "constraints": constraints.active,
+            "limits": constraints.resolved_limits(core_robot),
         }
-        if v["limit"] == "torque_envelope":
-            violation["motor"] = int(v["index"])
-        elif v["limit"] == "min_tension":
-            violation["cable"] = int(v["index"])
-        elif v["limit"] == "min_cable_distance":
-            violation["cables"] = (int(v["index"]), int(v["index2"]))
+    )
+    return _result_from_core(raw, record)
+
+
+def _settings_record(settings: "_core.SimulationSettings") -> Dict[str, Any]:
+    """The scalar settings of a run by name (enums by their name), for the result's record."""
+    record: Dict[str, Any] = {}
+    for name in settings._fields:
+        value = getattr(settings, name)
+        if name in ("initial_state", "constraints"):
+            continue
+        record[name] = value.name if hasattr(type(value), "__members__") else value
+    return record
+
+
+def _result_from_core(raw: Dict[str, Any], record: Dict[str, Any]) -> SimulationResult:
+    # Any: the arrays and the typed values go to the constructor by name.
+    arrays: Dict[str, Any] = {key: np.ascontiguousarray(raw[key]) for key in _ARRAYS}
+    typed = {key: raw[key] for key in _TYPED_META}  # bound value classes already
     return SimulationResult(
         **arrays,
+        **typed,
         stopped_early=bool(raw["stopped_early"]),
-        violation=violation,
-        summary=summary,
-        gain_update_time_us=dict(raw["gain_update_time_us"]),
-        feedback_time_us=dict(raw["feedback_time_us"]),
-        controller_diagnostics=dict(raw["controller_diagnostics"]),
-        integrator=dict(raw["integrator"]),
         max_spectral_radius=float(raw["max_spectral_radius"]),
         wall_time_s=float(raw["wall_time_s"]),
         columns=tuple(raw["columns"]),

@@ -1146,6 +1146,10 @@ def _save_finished(
                 "violation": value.violation,
                 "stopped_early": value.stopped_early,
             }
+        if hasattr(value, "_fields") and hasattr(value, "_asdict"):  # a bound value class
+            value = value._asdict()
+        elif hasattr(type(value), "__members__") and hasattr(value, "name"):  # a bound enum
+            return str(value.name)
         if isinstance(value, dict):
             return {str(k): plain(v) for k, v in value.items()}
         if isinstance(value, (list, tuple)):

@@ -77,9 +77,9 @@ def closed_form_capacity(robot, path, times):
     t_min = robot.limits["min_tension"]
     best, binding = math.inf, None
     for x, v, a in zip(X, Xd, Xdd):
-        tau0, T0 = robot.inverse_dynamics(x, v, a, payload=0.0)
-        tau1, T1 = robot.inverse_dynamics(x, v, a, payload=1.0)
-        tauh, _ = robot.inverse_dynamics(x, v, a, payload=0.5)
+        tau0, T0, _ = robot.inverse_dynamics(x, v, a, payload=0.0)
+        tau1, T1, _ = robot.inverse_dynamics(x, v, a, payload=1.0)
+        tauh = robot.inverse_dynamics(x, v, a, payload=0.5).torques
         np.testing.assert_allclose(tauh, 0.5 * (tau0 + tau1), atol=1e-12)  # affine in m
         dtau, dT = tau1 - tau0, T1 - T0
         available = envelope(robot, -(robot.cable_jacobian(x) @ v) / r)
@@ -125,7 +125,7 @@ def closed_form_static_envelope(robot, path, times):
     tau_s = np.array([m["stall_torque"] for m in robot.motors])
     best = math.inf
     for x, v, a in zip(X, Xd, Xdd):
-        tau0, _ = robot.inverse_dynamics(x, v, a, payload=0.0)
+        tau0 = robot.inverse_dynamics(x, v, a, payload=0.0).torques
         dtau = robot.inverse_dynamics(x, v, a, payload=1.0).torques - tau0
         for k in range(robot.num_cables):
             if dtau[k] != 0:

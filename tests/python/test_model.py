@@ -245,7 +245,7 @@ def test_forward_of_inverse_dynamics(name):
             X = random_pose(robot, rng, 0.02, 0.1)
             Xd = rng.uniform(-0.5, 0.5, n)
             Xdd = rng.uniform(-2, 2, n)
-            torques, tensions = robot.inverse_dynamics(X, Xd, Xdd, payload=payload)
+            torques, tensions, _ = robot.inverse_dynamics(X, Xd, Xdd, payload=payload)
             np.testing.assert_allclose(
                 robot.forward_dynamics(X, Xd, torques, payload=payload), Xdd, atol=1e-9
             )
@@ -363,7 +363,7 @@ def test_middle_platform_just_above_end_effector():
     assert robot.wrench_condition_number(X) < 1e4
     rng = np.random.default_rng(7)
     Xd, Xdd = rng.uniform(-0.1, 0.1, 12), rng.uniform(-1, 1, 12)
-    torques, _ = robot.inverse_dynamics(X, Xd, Xdd, payload=0.5)
+    torques = robot.inverse_dynamics(X, Xd, Xdd, payload=0.5).torques
     np.testing.assert_allclose(robot.forward_dynamics(X, Xd, torques, payload=0.5), Xdd, atol=1e-9)
 
 

@@ -14,6 +14,7 @@ import time
 import cablerobot
 import numpy as np
 import pytest
+from cablerobot import _core
 from cablerobot.constraints import ConstraintSet, check_constraints
 
 
@@ -44,21 +45,21 @@ def test_sdre_keeps_the_error_under_a_millimetre_on_the_whole_path(dual):
     assert result.t[-1] == pytest.approx(20.0)
     assert len(result.t) == 20001
     assert not result.stopped_early
-    worst = result.summary["max_position_error"]
-    assert worst["value"] < 1e-3
-    assert result.position_error.max() == worst["value"]
+    worst = result.summary.max_position_error
+    assert worst.value < 1e-3
+    assert result.position_error.max() == worst.value
     assert result.min_tension.min() > 0
-    assert result.summary["min_torque_margin"]["value"] > 0
+    assert result.summary.min_torque_margin.value > 0
     assert result.violation is None
-    assert result.gain_update_time_us["count"] == 20000
-    assert result.feedback_time_us["count"] > 20000
+    assert result.gain_update_time_us.count == 20000
+    assert result.feedback_time_us.count > 20000
     # Consistency of the statistics only: no test asserts on how long anything takes.
     stats = result.gain_update_time_us
-    assert 0 <= stats["median"] <= stats["p99"] <= stats["max"]
+    assert 0 <= stats.median_us <= stats.p99_us <= stats.max_us
     print(
-        f"\nSDRE, payload known: max error {worst['value'] * 1e3:.4f} mm at {worst['time']:.2f} s; "
+        f"\nSDRE, payload known: max error {worst.value * 1e3:.4f} mm at {worst.time:.2f} s; "
         f"wall {result.wall_time_s:.2f} s; gain update median "
-        f"{result.gain_update_time_us['median']:.1f} us"
+        f"{result.gain_update_time_us.median_us:.1f} us"
     )
 
 
@@ -132,7 +133,7 @@ def test_constraints_decide_what_stops_a_run(dual):
     assert not checks["accuracy"].satisfied and 0 < first < 1.0
     accuracy = cablerobot.simulate(*args, constraints=ConstraintSet.only("accuracy"), **kw)
     assert accuracy.stopped_early and accuracy.t[-1] == first
-    assert accuracy.violation["constraint"] == "accuracy"
+    assert accuracy.violation.constraint == _core.Constraint.accuracy
     k = len(accuracy.t)
     assert accuracy.position_error[-1] > 1e-3 >= np.max(accuracy.position_error[:-1])
     np.testing.assert_array_equal(accuracy.X, tension_only.X[:k])
@@ -172,7 +173,7 @@ def test_computed_torque_tracks(dual):
     assert result.summary["max_position_error"]["value"] < 1e-3
 
 
-def test_monitors_catch_a_constructed_negative_tension(dual):
+def test_monitors_catch_a_constructed_negative_tension(dual, tmp_path):
     # C pulled down at 15 m/s^2 with B held: the cables would have to push.
     t = np.linspace(0.0, 0.1, 101)
     X = np.tile(dual.home, (101, 1))
@@ -180,16 +181,35 @@ def test_monitors_catch_a_constructed_negative_tension(dual):
     result = cablerobot.simulate(dual, cablerobot.SampledTrajectory(t, X), "open_loop")
     worst = result.summary["min_tension"]
     assert worst["value"] < -1.0
-    assert result.min_tension_cable[np.argmin(result.min_tension)] == worst["cable"]
+    assert result.min_tension_cable[np.argmin(result.min_tension)] == worst.index
     # The tension reported is the model's inverse dynamics of the commanded motion.
     k = int(np.argmin(result.min_tension))
     Xs, Xds, Xdds = cablerobot.SampledTrajectory(t, X).evaluate(result.t[k])
-    _, tensions = dual.inverse_dynamics(Xs, Xds, Xdds)
-    assert tensions.min() == pytest.approx(worst["value"], abs=1e-3)
+    tensions = dual.inverse_dynamics(Xs, Xds, Xdds).tensions
+    assert tensions.min() == pytest.approx(worst.value, abs=1e-3)
     stopped = cablerobot.simulate(
         dual, cablerobot.SampledTrajectory(t, X), "open_loop", stop_on_violation=True
     )
     assert stopped.stopped_early and stopped.violation is not None
+    # The typed violation: the first sample, its cable and bound, through pickle and npz.
+    stopped = cablerobot.simulate(
+        dual,
+        cablerobot.SampledTrajectory(t, X),
+        "open_loop",
+        stop_on_violation=True,
+        constraints=ConstraintSet.only("tension"),
+    )
+    v = stopped.violation
+    assert isinstance(v, _core.LimitViolation) and v.constraint == _core.Constraint.tension
+    assert (v.limit, v.time, v.limit_value) == (
+        "min_tension",
+        stopped.t[-1],
+        dual.limits.min_tension,
+    )
+    assert stopped.tensions[-1, v.index] == v.value == stopped.min_tension[-1] < v.limit_value
+    assert pickle.loads(pickle.dumps(stopped)).violation == v
+    stopped.save_npz(tmp_path / "stopped.npz")
+    assert cablerobot.SimulationResult.load_npz(tmp_path / "stopped.npz").violation == v
 
 
 def test_monitors_catch_a_constructed_cable_crossing(single):
@@ -202,12 +222,11 @@ def test_monitors_catch_a_constructed_cable_crossing(single):
         single, cablerobot.SampledTrajectory(t, X, boundary="clamped"), "open_loop"
     )
     worst = result.summary["min_cable_distance"]
-    assert worst["value"] < 5e-4
-    assert set(worst["cables"]) <= {0, 2, 4} and worst["cables"][0] != worst["cables"][1]
-    assert worst["names"][0] in single.cable_names
+    assert worst.value < 5e-4
+    assert {worst.index, worst.index2} <= {0, 2, 4} and worst.index != worst.index2
     assert result.min_cable_distance[0] > 0.01 and result.min_cable_distance[-1] > 0.01
     np.testing.assert_array_equal(
-        result.cable_pair[np.argmin(result.min_cable_distance)], worst["cables"]
+        result.cable_pair[np.argmin(result.min_cable_distance)], (worst.index, worst.index2)
     )
 
 
@@ -242,9 +261,7 @@ def test_exact_timing_is_close_to_the_default(dual):
     held = cablerobot.simulate(dual, cablerobot.paper_path(), "sdre", **kwargs)
     exact = cablerobot.simulate(dual, cablerobot.paper_path(), "sdre", timing="exact", **kwargs)
     assert np.abs(held.X - exact.X).max() < 1e-6
-    assert (
-        exact.controller_diagnostics["gain_updates"] > held.controller_diagnostics["gain_updates"]
-    )
+    assert exact.controller_diagnostics.gain_updates > held.controller_diagnostics.gain_updates
 
 
 def test_result_files_and_pickling(dual, tmp_path):
@@ -262,7 +279,17 @@ def test_result_files_and_pickling(dual, tmp_path):
     back = cablerobot.SimulationResult.load_npz(tmp_path / "r.npz")
     np.testing.assert_array_equal(back.X, result.X)
     assert back.summary == result.summary and back.columns == result.columns
+    assert type(back.summary) is _core.RunSummary
+    assert type(back.summary.min_tension) is _core.WorstSample
+    typed = ("gain_update_time_us", "feedback_time_us", "controller_diagnostics", "integrator")
+    for name in typed:
+        assert getattr(back, name) == getattr(result, name)
+        assert type(getattr(back, name)) is type(getattr(result, name))
+    assert result.integrator.steps > 0 and result.integrator.rhs_evaluations > 0
+    # JSON keeps the settings (the active constraints as a list: JSON has no tuples)
+    assert back.settings == {**result.settings, "constraints": list(result.settings["constraints"])}
     again = pickle.loads(pickle.dumps(result))
+    assert again.summary == result.summary and again.integrator == result.integrator
     np.testing.assert_array_equal(again.tensions, result.tensions)
     assert result.settings["controller"] == "lqr" and result.settings["payload"] == 0.2
 

@@ -155,7 +155,7 @@ def test_square_robot_keeps_the_unique_solution_and_reports_negative_tensions():
     Xdd = np.zeros(12)
     Xdd[8] = -15.0
     result = tensions.inverse_dynamics(dual, dual.home, np.zeros(12), Xdd)
-    torques, T = dual.inverse_dynamics(dual.home, np.zeros(12), Xdd)
+    torques, T, _ = dual.inverse_dynamics(dual.home, np.zeros(12), Xdd)
     np.testing.assert_array_equal(result.distribution.tensions, T)
     assert not result.distribution.feasible and result.distribution.proven
     assert T.min() < 0

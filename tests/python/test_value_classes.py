@@ -83,8 +83,9 @@ def test_model_values_are_named_and_read_like_the_former_dicts():
     X, Xd = robot.home, np.zeros(robot.num_coordinates)
     Xdd = np.full(robot.num_coordinates, 0.1)
     result = robot.inverse_dynamics(X, Xd, Xdd, payload=0.5)
-    torques, tensions = result  # the C++ order: torques, then tensions
-    assert result._fields == ("torques", "tensions")
+    torques, tensions, status = result  # the C++ order: torques, tensions, status
+    assert result._fields == ("torques", "tensions", "status")
+    assert status.feasible and status.cable == -1
     np.testing.assert_array_equal(torques, result.torques)
     np.testing.assert_array_equal(tensions, result.tensions)
     # tau = r T + j beta'' + c beta' with beta' = 0 here: the torques are not the tensions
@@ -92,3 +93,35 @@ def test_model_values_are_named_and_read_like_the_former_dicts():
     ev = robot.evaluate(X, Xd, payload=0.5)
     np.testing.assert_array_equal(ev["M"], ev.M)
     assert ev.M.shape == (robot.num_coordinates, robot.num_coordinates)
+
+
+def test_inverse_dynamics_status_survives_pickling():
+    # C pulled down at 15 m/s^2 with B held (tests/python/test_simulation.py): the cables would
+    # have to push, so the status names a cable and its T_min; a copy keeps all of it.
+    robot = cablerobot.load_robot("dual_stage")
+    Xdd = np.zeros(robot.num_coordinates)
+    Xdd[8] = -15.0
+    result = robot.inverse_dynamics(robot.home, np.zeros(robot.num_coordinates), Xdd)
+    status = result.status
+    assert not status.feasible and not status.upper
+    assert status.value == pytest.approx(result.tensions[status.cable]) and status.value < 0
+    assert status.bound == pytest.approx(robot.limits.min_tension)
+    assert status.method == _core.TensionMethod.__members__[_core.tension_method(robot.core)]
+    assert robot.cable_names[status.cable] in status.describe(robot.cable_names)
+    copy = pickle.loads(pickle.dumps(result))
+    assert copy == result and copy.status == status and not copy.status.feasible
+    assert copy.status != _core.TensionStatus()
+    np.testing.assert_array_equal(copy.tensions, result.tensions)
+
+
+def test_settings_take_enums_by_name_and_values_as_dicts():
+    settings = _core.SimulationSettings(
+        timing="sampled", constraints={"torque": False, "min_tension": 2.0}, payload=0.5
+    )
+    assert settings.timing == _core.TimingMode.sampled
+    assert settings.constraints == _core.Constraints(torque=False, min_tension=2.0)
+    assert pickle.loads(pickle.dumps(settings)) == settings
+    with pytest.raises(ValueError, match=r"field 'timing' must be one of .*'continuous'.*'nope'"):
+        _core.SimulationSettings(timing="nope")
+    with pytest.raises(ValueError, match=r"SimulationSettings fails: field 'payload' has the wro"):
+        _core.SimulationSettings(payload="heavy")
