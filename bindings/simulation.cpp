@@ -11,6 +11,7 @@
 #include "bindings.hpp"
 #include "cablerobot/control/controller.hpp"
 #include "cablerobot/control/sdre.hpp"
+#include "cablerobot/control/weights.hpp"
 #include "cablerobot/model/text_file.hpp"
 #include "cablerobot/simulation/csv.hpp"
 #include "cablerobot/simulation/interrupt.hpp"
@@ -116,6 +117,28 @@ SimulationResult simulate_interruptible(const Robot& robot, const Trajectory& tr
     if (PyErr_Occurred()) throw py::error_already_set();
     PyErr_SetNone(PyExc_KeyboardInterrupt);
     throw py::error_already_set();
+  }
+}
+
+// A number, vector or matrix as the rows x columns matrix expand_weight takes (1 x 1, k x 1,
+// rows x columns); arrays of more dimensions as empty (their number of dimensions is refused).
+MatrixXd as_matrix(const py::array_t<double, py::array::forcecast>& a) {
+  switch (a.ndim()) {
+    case 0:
+      return MatrixXd::Constant(1, 1, *a.data());
+    case 1: {
+      MatrixXd M(a.shape(0), 1);
+      for (py::ssize_t i = 0; i < a.shape(0); ++i) M(i, 0) = a.at(i);
+      return M;
+    }
+    case 2: {
+      MatrixXd M(a.shape(0), a.shape(1));
+      for (py::ssize_t i = 0; i < a.shape(0); ++i)
+        for (py::ssize_t j = 0; j < a.shape(1); ++j) M(i, j) = a.at(i, j);
+      return M;
+    }
+    default:
+      return MatrixXd();
   }
 }
 
@@ -444,6 +467,28 @@ void bind_simulation(py::module_& m) {
       "The SDRE's state-dependent (A(x), B(x)) (see cablerobot.sdre_matrices).");
 
   m.attr("DEFAULT_GRAVITY_FACTOR_MIN_HEIGHT") = kDefaultGravityFactorMinHeight;
+  m.attr("DEFAULT_STATE_WEIGHT") = kDefaultStateWeight;
+  m.attr("DEFAULT_INPUT_WEIGHT") = kDefaultInputWeight;
+  m.attr("DEFAULT_COMPUTED_TORQUE_FREQUENCY") = kDefaultComputedTorqueFrequency;
+  // The control layer's weight and gain expansion (control/weights.hpp) of a number, a vector
+  // or a matrix, by the array's number of dimensions.
+  m.def(
+      "expand_weight",
+      [](const py::array_t<double, py::array::forcecast>& given, int size,
+         const std::string& field) {
+        return expand_weight(as_matrix(given), static_cast<int>(given.ndim()), size, field);
+      },
+      "given"_a, "size"_a, "field"_a,
+      "The size x size weight of a number (times I), a diagonal or a matrix; ValueError "
+      "'<field>: expected ..., got ...' for another shape.");
+  m.def(
+      "expand_gains",
+      [](const py::array_t<double, py::array::forcecast>& given, int size,
+         const std::string& field) {
+        return expand_gains(as_matrix(given), static_cast<int>(given.ndim()), size, field);
+      },
+      "given"_a, "size"_a, "field"_a,
+      "The size gains of a number (every entry) or a vector; ValueError for another shape.");
   m.def("sample_column_names", &sample_column_names, "robot"_a,
         "Column names of the sample table (CSV header).");
 

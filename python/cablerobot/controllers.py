@@ -42,12 +42,13 @@ __all__ = [
     "DEFAULT_COMPUTED_TORQUE_FREQUENCY",
 ]
 
+# The defaults are the C++ control layer's (controller.hpp), read from there.
 #: Default state weight: Q = 100 I (the paper's Table 1).
-DEFAULT_STATE_WEIGHT = 100.0
+DEFAULT_STATE_WEIGHT: float = _core.DEFAULT_STATE_WEIGHT
 #: Default input weight: R = 0.1 I (the paper's Table 1).
-DEFAULT_INPUT_WEIGHT = 0.1
+DEFAULT_INPUT_WEIGHT: float = _core.DEFAULT_INPUT_WEIGHT
 #: Computed torque's default natural frequency w [rad/s]: Kp = w^2, Kd = 2 w (critically damped).
-DEFAULT_COMPUTED_TORQUE_FREQUENCY = 50.0
+DEFAULT_COMPUTED_TORQUE_FREQUENCY: float = _core.DEFAULT_COMPUTED_TORQUE_FREQUENCY
 
 #: What a weight or gain field accepts: None (the default), a number, a vector or a matrix.
 WeightLike = Optional[Union[float, npt.ArrayLike]]
@@ -113,37 +114,18 @@ def _same(a: Weight, b: Weight) -> bool:
 def _weight_matrix(
     owner: str, name: str, value: Weight, size: int, default: float
 ) -> npt.NDArray[np.float64]:
-    """Q or R for a robot: None -> default I, number -> number I, vector -> diagonal, matrix."""
-    if value is None:
-        return default * np.eye(size)
-    if isinstance(value, float):
-        return value * np.eye(size)
-    if value.ndim == 1:
-        if value.shape != (size,):
-            raise ValueError(
-                f"{owner} fails: {name} has shape {value.shape}, expected ({size},) "
-                f"(a diagonal) or ({size}, {size})"
-            )
-        return np.diag(value)
-    if value.shape != (size, size):
-        raise ValueError(
-            f"{owner} fails: {name} has shape {value.shape}, expected ({size}, {size})"
-        )
-    return np.array(value)
+    """Q or R for a robot: None -> default I, else the control layer's expansion of a number
+    (times I), a diagonal or a matrix (C++ expand_weight, which also reads scenario files)."""
+    given = default if value is None else value
+    return _core.expand_weight(np.asarray(given, dtype=float), size, f"{owner} fails: {name}")
 
 
 def _gain_vector(
     owner: str, name: str, value: Weight, size: int, default: float
 ) -> npt.NDArray[np.float64]:
-    if value is None:
-        return np.full(size, default)
-    if isinstance(value, float):
-        return np.full(size, value)
-    if value.shape != (size,):
-        raise ValueError(
-            f"{owner} fails: {name} has shape {value.shape}, expected a number or ({size},)"
-        )
-    return np.array(value)
+    """kp or kd for a robot: None -> default for every coordinate, else C++ expand_gains."""
+    given = default if value is None else value
+    return _core.expand_gains(np.asarray(given, dtype=float), size, f"{owner} fails: {name}")
 
 
 class Controller:

@@ -43,8 +43,21 @@ def test_weights_in_every_form(dual):
     full[0, 1] = full[1, 0] = 0.5
     assert np.array_equal(cablerobot.LQR(Q=full).state_weight(dual.core), full)
     assert np.array_equal(cablerobot.LQR(R=[1.0] * 12).input_weight(dual.core), np.eye(12))
-    with pytest.raises(ValueError, match="shape"):
+    with pytest.raises(
+        ValueError,
+        match=r"^SDRE fails: Q: expected a number, 24 numbers \(the diagonal\) or a 24 x 24 "
+        r"matrix, got 5 numbers$",
+    ):
         cablerobot.SDRE(Q=np.ones(5)).state_weight(dual.core)
+    with pytest.raises(ValueError, match=r"^LQR fails: R: .* got a 3 x 3 matrix$"):
+        cablerobot.LQR(R=np.eye(3)).input_weight(dual.core)
+    with pytest.raises(
+        ValueError, match=r"^ComputedTorque fails: kd: expected a number or 12 numbers, got 2 "
+    ):
+        cablerobot.simulate(dual, cablerobot.paper_path(), cablerobot.ComputedTorque(kd=[1, 2]))
+    gains = cablerobot.ComputedTorque(kp=3.0).core_settings(dual.core)
+    np.testing.assert_array_equal(gains["kp"], np.full(12, 3.0))
+    np.testing.assert_array_equal(gains["kd"], np.full(12, 100.0))  # 2 w, w = 50 rad/s
     with pytest.raises(ValueError, match="finite"):
         cablerobot.SDRE(R=np.nan)
     with pytest.raises(ValueError, match="number or an array"):
@@ -124,3 +137,19 @@ def test_applied_gains_are_scipys_care_solutions(dual):
         expected = tau_ff - K @ offset
         got = _torque_at_start(dual, controller, x0, 0.5)
         np.testing.assert_allclose(got, expected, rtol=1e-7, atol=1e-9 * np.abs(expected).max())
+
+
+def test_python_and_scenario_files_expand_weights_with_the_same_rule(dual):
+    # The scenario file's [controller] Q/R/kp go through the C++ expand_weight/expand_gains
+    # that the Python controllers call (tests/cpp/control/test_weights.cpp checks the rule and
+    # tests/cpp/simulation/test_scenario.cpp the file's messages).
+    from cablerobot import _core
+
+    diag = np.arange(1.0, 25.0)
+    np.testing.assert_array_equal(
+        _core.expand_weight(diag, 24, "Q"), cablerobot.SDRE(Q=diag).state_weight(dual.core)
+    )
+    with pytest.raises(ValueError, match=r"^x: .* got an array of 3 dimensions$"):
+        _core.expand_weight(np.ones((2, 2, 2)), 2, "x")
+    assert _core.DEFAULT_STATE_WEIGHT == cablerobot.controllers.DEFAULT_STATE_WEIGHT == 100.0
+    assert _core.DEFAULT_INPUT_WEIGHT == 0.1

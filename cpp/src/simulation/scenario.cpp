@@ -6,6 +6,7 @@
 #include <set>
 #include <sstream>
 
+#include "cablerobot/control/weights.hpp"
 #include "cablerobot/model/robot.hpp"
 #include "cablerobot/model/text_file.hpp"
 
@@ -43,10 +44,15 @@ class Reader {
 
   [[noreturn]] void fail(const toml::node* where, const std::string& field,
                          const std::string& what) const {
+    fail_at(where, field + ": " + what);
+  }
+
+  // "<file>:<line>: <message>" (the message names the field).
+  [[noreturn]] void fail_at(const toml::node* where, const std::string& message) const {
     std::string location = source_;
     if (where != nullptr && where->source().begin.line > 0)
       location += ":" + std::to_string(where->source().begin.line);
-    throw ScenarioError(location + ": " + field + ": " + what);
+    throw ScenarioError(location + ": " + message);
   }
 
   void only_keys(const toml::table& table, const std::string& prefix,
@@ -116,27 +122,39 @@ class Reader {
     return v;
   }
 
-  // A weight: a number (times I), a diagonal (size numbers) or a size x size matrix.
-  Eigen::MatrixXd weight(const toml::node& node, const std::string& field, int size) const {
-    if (!node.is_array()) return number(node, field) * Eigen::MatrixXd::Identity(size, size);
-    const toml::array& a = *node.as_array();
-    if (!a.empty() && a[0].is_array()) {
-      if (static_cast<int>(a.size()) != size)
-        fail(&node, field,
-             "expected a " + std::to_string(size) + " x " + std::to_string(size) + " matrix, got " +
-                 std::to_string(a.size()) + " rows");
-      Eigen::MatrixXd M(size, size);
-      for (int i = 0; i < size; ++i)
-        M.row(i) = vector(a[i], field + "[" + std::to_string(i) + "]", size).transpose();
-      return M;
+  // A number (0 dimensions, 1 x 1), an array of numbers (1, k x 1) or an array of equally
+  // long rows of numbers (2, rows x columns): the TOML's structure, not yet its sizes.
+  Eigen::MatrixXd numbers(const toml::node& node, const std::string& field, int& dimensions) const {
+    if (!node.is_array()) {
+      dimensions = 0;
+      return Eigen::MatrixXd::Constant(1, 1, number(node, field));
     }
-    return vector(node, field, size).asDiagonal();
+    const toml::array& a = *node.as_array();
+    const int rows = static_cast<int>(a.size());
+    if (rows == 0 || !a[0].is_array()) {
+      dimensions = 1;
+      return vector(node, field, rows);
+    }
+    dimensions = 2;
+    const int cols = static_cast<int>(a[0].as_array()->size());
+    Eigen::MatrixXd M(rows, cols);
+    for (int i = 0; i < rows; ++i)
+      M.row(i) = vector(a[i], field + "[" + std::to_string(i) + "]", cols).transpose();
+    return M;
   }
 
-  // Gains: a number for every coordinate or one per coordinate.
-  Eigen::VectorXd gains(const toml::node& node, const std::string& field, int size) const {
-    if (!node.is_array()) return Eigen::VectorXd::Constant(size, number(node, field));
-    return vector(node, field, size);
+  // A weight or gains as given (a number, an array of numbers, an array of rows of numbers),
+  // expanded by the control layer's rule (expand_weight or expand_gains, control/weights.hpp),
+  // whose message is the error.
+  template <class Expand>
+  auto expanded(const toml::node& node, const std::string& field, int size, Expand expand) const {
+    int dimensions = 0;
+    const Eigen::MatrixXd given = numbers(node, field, dimensions);
+    try {
+      return expand(given, dimensions, size, field);
+    } catch (const std::invalid_argument& error) {
+      fail_at(&node, error.what());
+    }
   }
 
  private:
@@ -184,12 +202,13 @@ Scenario parse_scenario_toml(const std::string& text, const std::string& source,
           "expected \"sdre\", \"lqr\", \"open_loop\" or \"computed_torque\", got \"" + type + "\"");
     }
     if (const toml::node* q = c->get("Q"))
-      scenario.controller.Q = reader.weight(*q, p + "Q", 2 * n);
-    if (const toml::node* r = c->get("R")) scenario.controller.R = reader.weight(*r, p + "R", m);
+      scenario.controller.Q = reader.expanded(*q, p + "Q", 2 * n, expand_weight);
+    if (const toml::node* r = c->get("R"))
+      scenario.controller.R = reader.expanded(*r, p + "R", m, expand_weight);
     if (const toml::node* kp = c->get("kp"))
-      scenario.controller.kp = reader.gains(*kp, p + "kp", n);
+      scenario.controller.kp = reader.expanded(*kp, p + "kp", n, expand_gains);
     if (const toml::node* kd = c->get("kd"))
-      scenario.controller.kd = reader.gains(*kd, p + "kd", n);
+      scenario.controller.kd = reader.expanded(*kd, p + "kd", n, expand_gains);
     reader.optional_number(*c, p, "gravity_factor_min_height",
                            scenario.controller.gravity_factor_min_height);
   }

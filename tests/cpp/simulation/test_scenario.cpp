@@ -149,10 +149,16 @@ TEST(Scenario, ErrorsNameTheFileLineAndField) {
   expect_error("[timing]\ngain_rate = -5\n", "timing.gain_rate: expected a positive number");
   expect_error("[timing]\nmode = \"discrete\"\n",
                "timing.mode: expected \"continuous\", \"exact\" or \"sampled\"");
-  expect_error("[controller]\nQ = [1, 2, 3]\n", "controller.Q: expected 24 numbers, got 3");
+  expect_error("[controller]\nQ = [1, 2, 3]\n",
+               "test.toml:2: controller.Q: expected a number, 24 numbers (the diagonal) or a 24 x "
+               "24 matrix, got 3 numbers");
   expect_error("[controller]\nR = [[1, 2], [3, 4]]\n",
-               "controller.R: expected a 12 x 12 matrix, got 2 rows");
-  expect_error("[controller]\nkp = [1, 2]\n", "controller.kp: expected 12 numbers, got 2");
+               "test.toml:2: controller.R: expected a number, 12 numbers (the diagonal) or a 12 x "
+               "12 matrix, got a 2 x 2 matrix");
+  expect_error("[controller]\nR = [[1, 2], [3]]\n",
+               "test.toml:2: controller.R[1]: expected 2 numbers, got 1");
+  expect_error("[controller]\nkp = [1, 2]\n",
+               "test.toml:2: controller.kp: expected a number or 12 numbers, got 2 numbers");
   expect_error("[payload]\nplant = -1\n", "payload.plant: expected a mass >= 0 kg");
   expect_error("[trajectory]\nmiddle = \"wobble\"\n",
                "trajectory.middle: expected \"fixed\", \"follow\" or \"samples\"");
