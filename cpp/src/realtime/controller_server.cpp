@@ -1,5 +1,7 @@
 #include "cablerobot/realtime/controller_server.hpp"
 
+#include <algorithm>
+
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
@@ -188,6 +190,12 @@ void ControllerServer::serve_cycle(const sockaddr_in& from, const MessageHeader&
 
   trajectory_.evaluate(t, desired_.X, desired_.Xd, desired_.Xdd);
   desired_.t = t;
+  // Integral action / payload estimate: advanced once per cycle with the measured state (the
+  // deadline policy's worker solves its gain with the initial model payload).
+  if (controller_->has_internal_state()) {
+    controller_->advance(t, desired_, x_,
+                         stats_.cycles > 0 ? std::max(0.0, t - stats_.last_time) : 0.0);
+  }
   controller_->torques(desired_, x_, tau_);
   const std::size_t length = encode_message(kTorqueMagic, header.sequence, t, flags, tau_, out_);
   if (!socket_.send_to(out_.data(), length, from)) ++stats_.send_failures;

@@ -109,6 +109,46 @@ TEST(ControllerServer, PolicyOffAnswersLikeTheControllerAndCountsSequences) {
   EXPECT_EQ(server.cycle_times().count(), 5);
 }
 
+TEST(ControllerServer, IntegralActionAndEstimatorAdvanceOncePerCycle) {
+  Fixture f;
+  ControllerSettings c;  // SDRE with integral action and the payload estimator
+  c.integral.enabled = true;
+  c.estimator.enabled = true;
+  ServerSettings s;
+  s.deadline_policy = false;
+  s.plant_timeout = 2.0;
+  ControllerServer server(f.robot, *f.path, c, s, f.server_socket);
+  std::atomic<bool> stop{false};
+  std::thread thread([&] { server.run(stop); });
+
+  // The reference sees the server's calls: the gain, then advance (dt since the last state).
+  std::unique_ptr<Controller> ref = make_controller(f.robot, c);
+  VectorXd X0(f.n), V0(f.n), A0(f.n), x0(2 * f.n);
+  f.path->evaluate(0.0, X0, V0, A0);
+  x0 << X0, V0;
+  ref->update_gain(0.0, x0);
+  MessageHeader header;
+  VectorXd tau;
+  DesiredMotion d(f.n);
+  for (std::uint32_t seq = 1; seq <= 5; ++seq) {
+    const double t = 0.001 * seq;
+    const VectorXd x = f.state(t);
+    f.send(seq, t, x, seq == 5 ? kStateFinal : 0);
+    ASSERT_TRUE(f.reply(header, tau)) << "no reply to state " << seq;
+    ref->update_gain(t, x);
+    f.path->evaluate(t, d.X, d.Xd, d.Xdd);
+    d.t = t;
+    ref->advance(t, d, x, seq == 1 ? 0.0 : 0.001);
+    const VectorXd expected = reference_torques(*ref, *f.path, t, x);
+    EXPECT_LE((tau - expected).norm(), 1e-12 * expected.norm()) << "state " << seq;
+  }
+  thread.join();
+  EXPECT_EQ(ref->diagnostics().state_advances, 5);
+  // The integral moved: the torques differ from a controller without the integral's history.
+  auto& riccati = dynamic_cast<RiccatiFeedbackController&>(*ref);
+  EXPECT_GT(riccati.integral_state().norm(), 0.0);
+}
+
 TEST(ControllerServer, PolicyOnUsesTheGainOfThePreviousStateAndCountsEveryCycle) {
   Fixture f;
   ControllerSettings c;
