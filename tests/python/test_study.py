@@ -122,6 +122,99 @@ def test_invalid_perturbation_is_a_robot_file_error():
         plant_robot(nominal, {"bodies.C.mass": -0.5}, {"bodies.C.mass": "scale"})
 
 
+def _hand_written(table, **replace):
+    """The dual stage's robot file with its [payload] table (the last one) replaced by
+    ``table``, and lines replaced as given: a plant written by hand."""
+    text = cr.builtin_robot_toml("dual_stage")
+    head = text[: text.index("[payload]")]
+    for old, new in replace.items():
+        head = head.replace(old, new)
+    return cr.Robot.from_toml(head + table, "hand-written")
+
+
+def _skew(a):
+    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+
+
+def test_payload_position_and_com_perturbations_are_the_robot_file_fields():
+    """payload.position.* and bodies.<b>.com.* give the plant a robot file with those fields
+    written by hand would give, and the mass matrix changes by the parallel-axis terms of an
+    offset point mass (docs/model.md), computed here independently."""
+    nominal = nominal_robot(cr.builtin_robot_toml("dual_stage"), "dual_stage")
+    a = np.array([0.03, -0.01, -0.02])
+    params = {f"payload.position.{axis}": float(v) for axis, v in zip("xyz", a)}
+    plant = plant_robot(nominal, params, {k: "add" for k in params})
+    hand = _hand_written('[payload]\nbody = "C"\nposition = [0.03, -0.01, -0.02]\n')
+    X, m_p = nominal.home, 0.7
+    np.testing.assert_array_equal(plant.mass_matrix(X, m_p), hand.mass_matrix(X, m_p))
+    # at home (zero angles: R = P = I) body C's block gains [[0, -[s]x], [[s]x, -m_p [a]x^2]]
+    # with s = m_p a, beside the payload's mass m_p I3 the nominal model already has
+    delta = plant.mass_matrix(X, m_p) - nominal.mass_matrix(X, m_p)
+    expected = np.zeros_like(delta)
+    c = slice(6, 12)
+    expected[c, c] = np.block(
+        [[np.zeros((3, 3)), -_skew(m_p * a)], [_skew(m_p * a), -m_p * _skew(a) @ _skew(a)]]
+    )
+    np.testing.assert_allclose(delta, expected, atol=1e-15)
+    # and gravity now has a moment about C's origin: s x g
+    zero = np.zeros(nominal.num_coordinates)
+    torques = np.zeros(nominal.num_cables)
+    np.testing.assert_array_equal(
+        plant.forward_dynamics(X, zero, torques, m_p), hand.forward_dynamics(X, zero, torques, m_p)
+    )
+    # without a [payload] table the perturbation names the payload body (the last body)
+    bare = cr.builtin_robot_toml("dual_stage")
+    bare = bare[: bare.index("[payload]")]
+    no_table = nominal_robot(bare, "no [payload]")
+    moved = plant_robot(no_table, {"payload.position.x": 0.03}, {"payload.position.x": "add"})
+    np.testing.assert_array_equal(
+        moved.mass_matrix(X, m_p),
+        _hand_written('[payload]\nbody = "C"\nposition = [0.03, 0.0, 0.0]\n').mass_matrix(X, m_p),
+    )
+    # a centre of mass: bodies.C.com.z = 0.01 ("value") is com = [0, 0, 0.01] in the file
+    com = plant_robot(nominal, {"bodies.C.com.z": 0.01}, {"bodies.C.com.z": "value"})
+    by_hand = _hand_written(
+        '[payload]\nbody = "C"\n',
+        **{
+            "home = [0.0, 0.0, -0.45, 0.0, 0.0, 0.0]": "home = [0.0, 0.0, -0.45, 0.0, 0.0, 0.0]\ncom = [0.0, 0.0, 0.01]"
+        },
+    )
+    assert not np.array_equal(com.mass_matrix(X, m_p), nominal.mass_matrix(X, m_p))
+    np.testing.assert_array_equal(com.mass_matrix(X, m_p), by_hand.mass_matrix(X, m_p))
+
+
+def test_a_run_with_a_payload_offset_is_the_run_of_the_hand_written_plant():
+    """A study run with payload.position sampled gives exactly the metrics of the same
+    closed-loop run done directly on a hand-written plant (controller on the nominal robot)."""
+    spec = study.parse_study(
+        BASE.replace("model = 0.25", "plant = 0.6\nmodel = 0.25")
+        + "[[parameters]]\nname = 'payload.position.xz'\ndistribution = 'uniform'\n"
+        "low = -0.03\nhigh = 0.03\n"
+    )
+    assert spec.parameter_names == ("payload.position.x", "payload.position.z")
+    offset = closed_loop(
+        spec.run_inputs(), {"payload.position.x": 0.03, "payload.position.z": -0.02}
+    )
+    centred = closed_loop(spec.run_inputs(), {"payload.position.x": 0.0, "payload.position.z": 0.0})
+    hand = _hand_written('[payload]\nbody = "C"\nposition = [0.03, 0.0, -0.02]\n')
+    direct = cr.simulate(
+        hand,
+        cr.paper_path(duration=2.0),
+        "sdre",
+        payload=0.6,
+        model_payload=0.25,
+        duration=0.05,
+        model_robot=cr.load_robot("dual_stage"),
+        **spec.timing,
+    )
+    assert offset.metrics["max_tracking_error"] == float(np.max(direct.position_error))
+    assert offset.metrics["max_abs_torque"] == float(np.max(np.abs(direct.torques)))
+    assert offset.metrics["min_tension"] == float(np.min(direct.tensions))
+    # the offset reaches the plant: the controller, which assumes C's origin, tracks worse
+    # (4.6 % in these first 50 ms)
+    assert offset.metrics["max_tracking_error"] > 1.02 * centred.metrics["max_tracking_error"]
+
+
 def test_nested_dlcc_is_the_dlcc_of_the_plant():
     """Unperturbed, the nested DLCC is find_dlcc of the nominal robot (the plant equals the
     controller's model), with the study's constraints, assumed payload and timing."""
@@ -198,7 +291,23 @@ seed = 3
         ),
         (
             "[[parameters]]\nname = 'payload.offset.x'\ndistribution = 'normal'\nmean = 0\nstd = 0.01\n",
-            "payload attachment offset cannot be expressed",
+            r"or payload\.position\.x\|y\|z\|xyz .*got 'payload\.offset\.x'",
+        ),
+        (
+            "[[parameters]]\nname = 'payload.position.w'\ndistribution = 'normal'\nmean = 0\nstd = 0.01\n",
+            r"expected payload\.position\.x\|y\|z\|xyz, got 'payload\.position\.w'",
+        ),
+        (
+            "[[parameters]]\nname = 'payload.position.x'\nhow = 'scale'\ndistribution = 'normal'\nmean = 0\nstd = 0.01\n",
+            "how: expected 'add' or 'value' for payload.position.x, got 'scale'",
+        ),
+        (
+            "[[parameters]]\nname = 'bodies.C.com.q'\ndistribution = 'normal'\nmean = 0\nstd = 0.01\n",
+            r"expected bodies\.C\.com\.x\|y\|z\|xyz",
+        ),
+        (
+            "[[parameters]]\nname = 'points.A1.x'\nhow = 'scale'\ndistribution = 'normal'\nmean = 0\nstd = 0.01\n",
+            "how: expected 'add' for points.A1.x, got 'scale'",
         ),
         (
             "[[parameters]]\nname = 'points.Z9.x'\ndistribution = 'normal'\nmean = 0\nstd = 0.01\n",
@@ -206,7 +315,7 @@ seed = 3
         ),
         (
             "[[parameters]]\nname = 'payload'\nhow = 'scale'\ndistribution = 'normal'\nmean = 0\nstd = 0.01\n",
-            "expected 'value' for the payload",
+            "how: expected 'value' for payload, got 'scale'",
         ),
     ],
 )

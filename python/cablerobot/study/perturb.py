@@ -26,7 +26,13 @@ import tomli_w
 
 from cablerobot.model import Robot
 
-__all__ = ["nominal_robot", "plant_robot", "plant_robot_toml", "initial_offsets"]
+__all__ = [
+    "nominal_robot",
+    "plant_robot",
+    "plant_robot_toml",
+    "initial_offsets",
+    "is_robot_file_parameter",
+]
 
 _AXES = {"x": 0, "y": 1, "z": 2}
 _COORDINATES = ("x", "y", "z", "psi", "theta", "phi")
@@ -76,10 +82,18 @@ def _explicit_points(nominal: Robot, doc: Dict[str, Any]) -> List[Dict[str, Any]
     return out
 
 
+def _payload_table(nominal: Robot, doc: Dict[str, Any]) -> Dict[str, Any]:
+    """The robot file's [payload] table, made explicit (its body named) if the file has none,
+    so that a position can be added to it without changing which body carries the payload."""
+    payload: Dict[str, Any] = doc.setdefault("payload", {})
+    payload.setdefault("body", nominal.body_names[nominal.payload_body])
+    return payload
+
+
 def plant_robot_toml(nominal: Robot, params: Mapping[str, float], hows: Mapping[str, str]) -> str:
     """The robot-file text of the plant: the nominal file with the robot parameters among
-    ``params`` applied (``payload`` and ``initial.*`` are not robot-file fields and are
-    ignored here)."""
+    ``params`` applied (``payload``, the mass, and ``initial.*`` are not robot-file fields
+    and are ignored here; ``payload.position.*`` is [payload].position)."""
     doc: Dict[str, Any] = tomllib.loads(nominal.toml)
     bodies = {str(b["name"]): b for b in doc.get("bodies", [])}
     cables: List[Dict[str, Any]] = doc.get("cables", [])
@@ -89,7 +103,19 @@ def plant_robot_toml(nominal: Robot, params: Mapping[str, float], hows: Mapping[
     for name, sample in params.items():
         how = hows[name]
         parts = name.split(".")
-        if parts[0] == "bodies":
+        if parts[:2] == ["payload", "position"]:
+            payload = _payload_table(nominal, doc)
+            position = [float(v) for v in payload.get("position", [0.0, 0.0, 0.0])]
+            axis = _AXES[parts[2]]
+            position[axis] = _apply(position[axis], how, sample)
+            payload["position"] = position
+        elif parts[0] == "bodies" and parts[2] == "com":
+            body = bodies[parts[1]]
+            com = [float(v) for v in body.get("com", [0.0, 0.0, 0.0])]
+            axis = _AXES[parts[3]]
+            com[axis] = _apply(com[axis], how, sample)
+            body["com"] = com
+        elif parts[0] == "bodies":
             body = bodies[parts[1]]
             if parts[2] == "mass":
                 body["mass"] = _apply(float(body["mass"]), how, sample)
@@ -127,6 +153,13 @@ def plant_robot_toml(nominal: Robot, params: Mapping[str, float], hows: Mapping[
     return tomli_w.dumps(doc)
 
 
+def is_robot_file_parameter(name: str) -> bool:
+    """Whether a parameter edits the robot file (not the payload's mass or the start)."""
+    return name.split(".")[0] in ("bodies", "motors", "cables", "points") or name.startswith(
+        "payload.position."
+    )
+
+
 def plant_robot(nominal: Robot, params: Mapping[str, float], hows: Mapping[str, str]) -> Robot:
     """The plant of one run (the nominal robot itself if no robot-file field is perturbed).
 
@@ -135,11 +168,7 @@ def plant_robot(nominal: Robot, params: Mapping[str, float], hows: Mapping[str, 
     RobotFileError
         If the perturbed description is not a valid robot (the message names the field).
     """
-    robot_params = {
-        k: v
-        for k, v in params.items()
-        if k.split(".")[0] in ("bodies", "motors", "cables", "points")
-    }
+    robot_params = {k: v for k, v in params.items() if is_robot_file_parameter(k)}
     if not robot_params:
         return nominal
     text = plant_robot_toml(nominal, robot_params, hows)

@@ -70,7 +70,8 @@ class Parameter:
     """An uncertain parameter: a target path, how its value applies, its distribution.
 
     Targets (docs/study-file.md): ``payload`` (the plant's payload, kg),
-    ``bodies.<body>.mass|inertia``, ``motors.<field>`` (every cable's motor),
+    ``payload.position.x|y|z`` (where it attaches on its body), ``bodies.<body>.mass|inertia``,
+    ``bodies.<body>.com.x|y|z`` (a body's centre of mass), ``motors.<field>`` (every cable's motor),
     ``cables.<cable>.motor.<field>``, ``points.<point>.x|y|z`` (a waypoint in its body's
     frame), ``initial.<body>.<coordinate>`` (offset of the initial pose). ``how`` is
     ``value`` (the sample is the value), ``scale`` (nominal times sample) or ``add``
@@ -291,22 +292,27 @@ def _expand_parameter_name(
     parts = name.split(".")
     if name == "payload":
         return [(name, "value")]
-    if parts[:2] == ["payload", "offset"]:
-        raise reader.error(
+    if parts[0] == "payload" and parts[1:2] != ["position"]:
+        raise reader.expected(
             "name",
-            "a payload attachment offset cannot be expressed: the robot file attaches the "
-            "payload at its body's origin (no centre-of-mass offset in the model yet); "
-            "perturb payload.inertia_per_kg through the body's inertia instead, or wait for "
-            "centre-of-mass offsets in the robot file",
+            "payload (the plant's payload, kg) or payload.position.x|y|z|xyz (where it "
+            "attaches on its body, robot file [payload].position)",
+            name,
         )
+    if parts[:2] == ["payload", "position"]:
+        axes = _axes(reader, name, parts, 2)
+        return [(f"payload.position.{a}", "add") for a in axes]
     bodies = list(robot.body_names)
     cables = list(robot.cable_names)
-    if parts[0] == "bodies" and len(parts) == 3:
+    if parts[0] == "bodies" and len(parts) in (3, 4):
         matched = fnmatch.filter(bodies, parts[1])
         if not matched:
             raise reader.expected("name", f"a body among {', '.join(bodies)}", parts[1])
-        if parts[2] not in ("mass", "inertia"):
-            raise reader.expected("name", "bodies.<body>.mass or .inertia", name)
+        if len(parts) == 4 and parts[2] == "com":
+            axes = _axes(reader, name, parts, 3)
+            return [(f"bodies.{b}.com.{a}", "add") for b in matched for a in axes]
+        if len(parts) == 4 or parts[2] not in ("mass", "inertia"):
+            raise reader.expected("name", "bodies.<body>.mass, .inertia or .com.x|y|z|xyz", name)
         return [(f"bodies.{b}.{parts[2]}", "scale") for b in matched]
     if parts[0] == "motors" and len(parts) == 2:
         if parts[1] not in MOTOR_FIELDS:
@@ -326,9 +332,7 @@ def _expand_parameter_name(
         matched = fnmatch.filter(points, parts[1])
         if not matched:
             raise reader.expected("name", f"a point on a cable among {', '.join(points)}", parts[1])
-        axes = list(parts[2]) if parts[2] in ("xyz", "xy", "xz", "yz") else [parts[2]]
-        if any(a not in ("x", "y", "z") for a in axes):
-            raise reader.expected("name", "points.<point>.x|y|z|xyz", name)
+        axes = _axes(reader, name, parts, 2)
         return [(f"points.{p}.{a}", "add") for p in matched for a in axes]
     if parts[0] == "initial" and len(parts) == 3:
         if parts[1] not in bodies:
@@ -338,10 +342,40 @@ def _expand_parameter_name(
         return [(name, "add")]
     raise reader.expected(
         "name",
-        "payload, bodies.<body>.mass|inertia, motors.<field>, cables.<cable>.motor.<field>, "
-        "points.<point>.x|y|z or initial.<body>.<coordinate>",
+        "payload, payload.position.<axis>, bodies.<body>.mass|inertia|com.<axis>, "
+        "motors.<field>, cables.<cable>.motor.<field>, points.<point>.<axis> or "
+        "initial.<body>.<coordinate>",
         name,
     )
+
+
+def _axes(reader: _Reader, name: str, parts: List[str], index: int) -> List[str]:
+    """The axes the last part of a vector parameter's name stands for: ``x``, ``y``, ``z``,
+    or several at once (``xyz``, ``xy``, ``xz``, ``yz``)."""
+    prefix = ".".join(parts[:index])
+    if len(parts) != index + 1:
+        raise reader.expected("name", f"{prefix}.x|y|z|xyz", name)
+    last = parts[index]
+    axes = list(last) if last in ("xyz", "xy", "xz", "yz") else [last]
+    if any(a not in ("x", "y", "z") for a in axes):
+        raise reader.expected("name", f"{prefix}.x|y|z|xyz", name)
+    return axes
+
+
+def _hows(name: str) -> Tuple[str, ...]:
+    """The ``how`` values a parameter target accepts (perturb.py applies them)."""
+    parts = name.split(".")
+    if name == "payload":
+        return ("value",)
+    if parts[0] == "points":
+        return ("add",)  # a waypoint is moved, never replaced or scaled
+    if parts[0] == "bodies" and parts[2] == "inertia":
+        return ("scale",)  # scaling keeps the tensor physical; adding would not
+    if parts[0] == "initial":
+        return ("add",)  # an offset of the start from the path's
+    if parts[0] == "payload" or parts[2:3] == ["com"]:
+        return ("add", "value")  # positions, often zero: scaling them would do nothing
+    return HOWS
 
 
 _TOP = (
@@ -491,9 +525,12 @@ def parse_study(text: str, source: str = "<string>", base_dir: str = ".") -> Stu
         distribution = _distribution(reader)
         levels = reader.integer("levels", 0, 0, 10000)
         for expanded, default_how in _expand_parameter_name(reader, name, robot, default_run):
+            allowed = _hows(expanded) if default_run else HOWS
             how = reader.string("how", default_how, HOWS)
-            if expanded == "payload" and how != "value":
-                raise reader.expected("how", "'value' for the payload (kg)", how)
+            if how not in allowed:
+                raise reader.expected(
+                    "how", f"{' or '.join(repr(h) for h in allowed)} for {expanded}", how
+                )
             if any(p.name == expanded for p in parameters):
                 raise reader.error("name", f"parameter {expanded!r} is given twice")
             parameters.append(Parameter(expanded, how, distribution, levels))
