@@ -5,12 +5,21 @@
 The same Monte Carlo study (the dual stage, SDRE, the paper's circle in 2 s, an unknown payload
 U(0, 0.5) kg, the controller assuming 0.25 kg) is run
   1. in a plain loop in this process (``closed_loop`` called N times: the reference), then
-  2. by ``cablerobot.study.run`` on a LocalCluster of ``--workers`` processes into a fresh
+  2. by ``cablerobot.study.run`` on the LocalCluster ``study run`` starts
+     (``cablerobot.study.execute.local_cluster``) of ``--workers`` processes into a fresh
      database (scheduling, pickling and SQLite commits included; the cluster's start-up,
-     a fixed cost per study, is timed separately).
-It prints both wall times, the speed-up, and the overhead per run: the workers' busy time not
-spent inside the runs, ``(workers * wall - sum of run times) / N``, as a share of a run. It
-also times ``study status`` on a database of 100,000 rows (median of 5).
+     a fixed cost per study, is timed separately, and so is reading the table back, which
+     imports pandas).
+It prints both wall times and the speed-up, then where the workers' time went
+(``cablerobot.study.execute.ExecutionStats``: between the first submit and the last commit
+every worker is inside a run, inside a task outside its runs, idle between two of its tasks,
+before its first or after its last one; these add up to ``workers * wall``). The overhead per
+run is the in-task and between-task time per run (the scheduler's round trips, transfers,
+the driver's commits when they delay the next task), as a share of a run; the start and the
+tail are per study. The CPU time of every process of the cluster (the driver with its
+in-process scheduler, the nannies, the workers) against the runs' own CPU time shows what the
+machinery costs on a machine whose cores are all busy. It also times ``study status`` on a
+database of 100,000 rows (median of 5).
 
 On a machine shared with other users and the kernel's autogroup scheduling on
 (/proc/sys/kernel/sched_autogroup_enabled = 1), CPU time is shared fairly between *sessions*
@@ -54,6 +63,17 @@ seed = 1
 """
 
 
+def _cpu_seconds(processes: list) -> float:  # type: ignore[type-arg]
+    total = 0.0
+    for process in processes:
+        try:
+            times = process.cpu_times()
+            total += times.user + times.system
+        except Exception:  # noqa: BLE001 - a process that ended has no times left to read
+            pass
+    return total
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--n", type=int, default=200)
@@ -65,9 +85,12 @@ def main() -> int:
     )
     args = parser.parse_args()
 
-    load_before = os.getloadavg()[0]
+    import psutil
+
+    load_before = os.getloadavg()
     from cablerobot import study
-    from cablerobot.study.execute import samples
+    from cablerobot.study.analysis import table
+    from cablerobot.study.execute import execute, local_cluster, samples
     from cablerobot.study.runs import RunRecord, closed_loop
     from cablerobot.study.store import Store
 
@@ -79,40 +102,39 @@ def main() -> int:
         names, matrix, _ = samples(spec.canonical())
         inputs = spec.run_inputs()
 
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         loop_metrics = [
             closed_loop(inputs, dict(zip(names, row))).metrics for row in matrix.tolist()
         ]
-        loop_wall = time.perf_counter() - start
+        loop_wall, loop_cpu = time.perf_counter() - start, time.process_time() - cpu
 
         db = os.path.join(tmp, "bench.db")
-        from dask.distributed import Client, LocalCluster
+        from dask.distributed import Client
 
         start = time.perf_counter()
-        cluster = LocalCluster(
-            n_workers=args.workers,
-            threads_per_worker=1,
-            processes=True,
-            dashboard_address=":0",
-            memory_limit=0,
-        )
+        cluster = local_cluster(args.workers)  # the cluster `study run` starts
         client = Client(cluster)
         client.run(lambda: __import__("cablerobot.study.runs"))  # workers import the package
         if args.own_sessions:
             client.run(os.setsid)
         startup = time.perf_counter() - start
+        processes = [psutil.Process()] + psutil.Process().children(recursive=True)
+        cpu_before = _cpu_seconds(processes)
         start = time.perf_counter()
-        frame = study.run(spec, db, client=client)
-        cluster_wall = time.perf_counter() - start
+        stats = execute(spec, db, client=client)
+        execute_wall = time.perf_counter() - start
+        cpu_all = _cpu_seconds(processes) - cpu_before
+        start = time.perf_counter()
+        frame = table(db)
+        table_wall = time.perf_counter() - start
+        cluster_wall = execute_wall + table_wall
         client.close()
         cluster.close()
+        assert stats is not None
         same = all(
             frame.iloc[i]["max_tracking_error"] == loop_metrics[i]["max_tracking_error"]
             for i in range(len(frame))
         )
-        run_seconds = float(frame["wall_time"].sum())
-        overhead = (args.workers * cluster_wall - run_seconds) / len(frame)
-        mean_run = run_seconds / len(frame)
 
         # study status on 100,000 rows
         big = os.path.join(tmp, "big.db")
@@ -128,25 +150,61 @@ def main() -> int:
             study.read_status(big)
             times.append(time.perf_counter() - t0)
 
+    n, w = stats.runs, stats.threads
+    mean_run = stats.run_seconds / n
+    loop_run = loop_wall / args.n
+
+    def share(seconds: float) -> str:  # a total over the workers, per run and as a share
+        return f"{seconds:8.2f} s = {seconds / n * 1e3:7.1f} ms per run = {100 * seconds / n / mean_run:5.2f} %"
+
     sessions = ", each in its own session" if args.own_sessions else ""
     print(
         f"{args.n} runs of the 2 s paper path, dual stage, SDRE ({os.cpu_count()} cores, "
-        f"{args.workers} workers{sessions}; load average before: {load_before:.1f})"
+        f"{args.workers} workers{sessions}); load average before: "
+        + " ".join(f"{v:.1f}" for v in load_before)
+        + ", after: "
+        + " ".join(f"{v:.1f}" for v in os.getloadavg())
     )
     print(
-        f"  plain loop, one process : {loop_wall:8.1f} s  ({loop_wall / args.n * 1e3:.0f} ms per run)"
+        f"  plain loop, one process : {loop_wall:8.1f} s  ({loop_run * 1e3:.0f} ms per run, CPU {loop_cpu / args.n * 1e3:.0f} ms)"
     )
-    print(f"  study.run, LocalCluster : {cluster_wall:8.1f} s  (scheduling, SQLite included)")
+    print(
+        f"  study.run, LocalCluster : {cluster_wall:8.1f} s  (of which the table read back: {table_wall:.2f} s)"
+    )
     print(f"  cluster start-up        : {startup:8.1f} s  (once per study)")
     with_startup = loop_wall / (cluster_wall + startup)
     print(
-        f"  speed-up                : {loop_wall / cluster_wall:8.2f} x  ({with_startup:.2f} x with the start-up)"
+        f"  speed-up                : {loop_wall / cluster_wall:8.2f} x  ({with_startup:.2f} x with the "
+        f"start-up; the runs alone, without the table: {loop_wall / execute_wall:.2f} x)"
     )
     print(
-        f"  mean run on a worker    : {mean_run * 1e3:8.0f} ms (loop: {loop_wall / args.n * 1e3:.0f} ms)"
+        f"  mean run on a worker    : {mean_run * 1e3:8.0f} ms (CPU {stats.run_cpu_seconds / n * 1e3:.0f} ms; loop: {loop_run * 1e3:.0f} ms)"
     )
     print(
-        f"  overhead per run        : {overhead * 1e3:8.1f} ms = {100 * overhead / mean_run:.2f} % of a run"
+        f"  the workers' time, {w} x {stats.wall:.1f} s from the first submit to the last commit ({stats.tasks} tasks):"
+    )
+    print(f"    inside the runs         {stats.run_seconds:8.2f} s")
+    print(f"    in tasks, not in runs   {share(stats.task_overhead_seconds)}")
+    print(f"    between tasks (idle)    {share(stats.gap_seconds)}")
+    print(f"    before the first task   {share(stats.head_seconds)}  (per study)")
+    print(f"    after the last task     {share(stats.tail_seconds)}  (per study: the last runs)")
+    accounted = (
+        stats.run_seconds
+        + stats.task_overhead_seconds
+        + stats.gap_seconds
+        + stats.head_seconds
+        + stats.tail_seconds
+    )
+    print(f"    sum / (workers x wall)  {accounted / (w * stats.wall):8.4f}")
+    print(
+        f"  overhead per run (scheduler, transfers, database: in tasks + between tasks): {stats.overhead_per_run * 1e3:.1f} ms = {100 * stats.overhead_per_run / mean_run:.2f} % of a run"
+    )
+    print(
+        f"  driver: SQLite {stats.store_seconds / stats.tasks * 1e3:.2f} ms per commit ({stats.tasks} commits), submitting {stats.submit_seconds / stats.tasks * 1e3:.2f} ms per task"
+    )
+    other_cpu = cpu_all - stats.run_cpu_seconds
+    print(
+        f"  CPU of every cluster process: {cpu_all:.1f} s; the runs' {stats.run_cpu_seconds:.1f} s; the rest (driver, scheduler, nannies, workers' threads) {other_cpu:.1f} s = {other_cpu / n * 1e3:.1f} ms per run = {100 * other_cpu / stats.run_cpu_seconds:.2f} % of the runs' CPU"
     )
     print(f"  same metrics as the loop: {same}")
     print(

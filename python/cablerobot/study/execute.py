@@ -25,19 +25,123 @@ import logging
 import math
 import os
 import sys
+import time
+from dataclasses import dataclass
 from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
 from cablerobot.study.distributions import Distribution, design_matrix
-from cablerobot.study.runs import RunRecord, resolve_run_function, run_batch
+from cablerobot.study.runs import BatchResult, RunRecord, resolve_run_function, run_batch
 from cablerobot.study.spec import Study, canonical_json, load_study, sha256
 from cablerobot.study.store import Store
 
-__all__ = ["run", "StudyInterrupted", "KeyMaker", "design_from_canonical", "run_key", "samples"]
+__all__ = [
+    "ExecutionStats",
+    "KeyMaker",
+    "StudyInterrupted",
+    "TaskTiming",
+    "design_from_canonical",
+    "execute",
+    "local_cluster",
+    "LOCAL_CLUSTER_CONFIG",
+    "run",
+    "run_key",
+    "samples",
+]
 
 #: Batches aim at about this much work each [s].
 TARGET_BATCH_SECONDS = 1.0
+
+
+@dataclass(frozen=True)
+class TaskTiming:
+    """One task on a worker: when it ran (the worker's clock) and the runs' share of it."""
+
+    worker: str
+    started: float
+    finished: float
+    runs: int
+    run_seconds: float
+    run_cpu_seconds: float
+
+
+@dataclass(frozen=True)
+class ExecutionStats:
+    """Where the time of a study's execution went (docs/uncertainty-studies.md, "Overhead").
+
+    Between ``started`` (the driver submits the first task) and ``finished`` (the last
+    batch committed) every worker thread is, at each moment, either inside a run, inside a
+    task but outside its runs (``run_batch``'s bookkeeping), idle between two of its tasks
+    (``gap``: the scheduler's round trip, the driver's commit and next submit when nothing
+    was queued), idle before its first task (``head``) or after its last (``tail``, the
+    other workers finishing the last runs). So ``threads * wall = run_seconds +
+    task_overhead + gap + head + tail`` (exactly, on one machine's clock). The overhead per
+    run of the scheduler and the database is ``(task_overhead + gap) / runs``; head and
+    tail are per study (and shrink relative to the study as it grows)."""
+
+    runs: int
+    tasks: int
+    threads: int
+    started: float
+    finished: float
+    run_seconds: float
+    run_cpu_seconds: float
+    task_seconds: float
+    gap_seconds: float
+    head_seconds: float
+    tail_seconds: float
+    store_seconds: float  # the driver writing and committing runs to SQLite
+    submit_seconds: float  # the driver submitting tasks (pickling them)
+
+    @property
+    def wall(self) -> float:
+        return self.finished - self.started
+
+    @property
+    def task_overhead_seconds(self) -> float:
+        return self.task_seconds - self.run_seconds
+
+    @property
+    def overhead_per_run(self) -> float:
+        """Scheduler, transfer and database time per run that kept a worker from running."""
+        return (self.task_overhead_seconds + self.gap_seconds) / max(self.runs, 1)
+
+    @staticmethod
+    def from_tasks(
+        tasks: Sequence[TaskTiming],
+        threads: int,
+        started: float,
+        finished: float,
+        store_seconds: float,
+        submit_seconds: float,
+    ) -> "ExecutionStats":
+        by_worker: Dict[str, List[TaskTiming]] = {}
+        for task in tasks:
+            by_worker.setdefault(task.worker, []).append(task)
+        gap = head = tail = 0.0
+        for own in by_worker.values():
+            own.sort(key=lambda t: t.started)
+            head += own[0].started - started
+            tail += finished - own[-1].finished
+            gap += sum(b.started - a.finished for a, b in zip(own, own[1:]))
+        # threads that never got a task were idle throughout
+        idle = max(threads - len(by_worker), 0) * (finished - started)
+        return ExecutionStats(
+            runs=sum(t.runs for t in tasks),
+            tasks=len(tasks),
+            threads=threads,
+            started=started,
+            finished=finished,
+            run_seconds=sum(t.run_seconds for t in tasks),
+            run_cpu_seconds=sum(t.run_cpu_seconds for t in tasks),
+            task_seconds=sum(t.finished - t.started for t in tasks),
+            gap_seconds=gap,
+            head_seconds=head + idle / 2,
+            tail_seconds=tail + idle / 2,
+            store_seconds=store_seconds,
+            submit_seconds=submit_seconds,
+        )
 
 
 class StudyInterrupted(KeyboardInterrupt):
@@ -112,20 +216,47 @@ def _client(client: Any, scheduler: Optional[str], workers: Optional[int]) -> Tu
             raise RuntimeError(
                 f"study run fails: cannot reach the Dask scheduler at {scheduler} ({error})"
             ) from None
+    cluster = local_cluster(workers or os.cpu_count() or 1)
+    return dd.Client(cluster), cluster
+
+
+#: Dask settings of the local cluster. Dask's defaults suit interactive work; a study's
+#: workers only run long tasks, and on a machine whose cores the workers fill, every
+#: background cycle is taken from the runs. Measured on the 2-core development machine with
+#: an idle LocalCluster of 2 workers (benchmarks/bench_study.py prints the same account for
+#: a study): the cluster's processes used 70 ms of CPU per second with the defaults, 17.5 ms
+#: with these three (each alone: 62-65 ms; together they remove the wake-ups of the worker's
+#: statistical profiler every 10 ms, the event loops' tick check every 20 ms and the system
+#: monitor every 0.5 s, which the dashboard shows and a study does not need).
+LOCAL_CLUSTER_CONFIG: Dict[str, Any] = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "2s",
+}
+
+
+def local_cluster(workers: int) -> Any:
+    """The local Dask cluster of a study: ``workers`` processes of one thread, BLAS pinned to
+    one thread, no memory limit (the runs are small; a limit would only make a busy machine
+    pause workers), no fixed dashboard port, and :data:`LOCAL_CLUSTER_CONFIG` (the workers
+    inherit it from the nannies)."""
+    import dask
+    from dask import distributed
+
+    dd: Any = distributed  # dask's functions are not annotated
     # Workers inherit the environment: one BLAS thread each (one process per core).
     for name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(name, "1")
     os.environ.setdefault("MPLBACKEND", "Agg")
-    n = workers or os.cpu_count() or 1
-    cluster = dd.LocalCluster(
-        n_workers=n,
-        threads_per_worker=1,
-        processes=True,
-        dashboard_address=":0",
-        memory_limit=0,
-        silence_logs=logging.ERROR,
-    )
-    return dd.Client(cluster), cluster
+    with dask.config.set(LOCAL_CLUSTER_CONFIG):
+        return dd.LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=":0",
+            memory_limit=0,
+            silence_logs=logging.ERROR,
+        )
 
 
 class _Progress:
@@ -191,6 +322,30 @@ def run(
     """
     from cablerobot.study.analysis import table
 
+    execute(
+        study,
+        db,
+        client=client,
+        scheduler=scheduler,
+        workers=workers,
+        quiet=quiet,
+        batch_size=batch_size,
+    )
+    return table(db)
+
+
+def execute(
+    study: Union[str, Study],
+    db: str,
+    *,
+    client: Any = None,
+    scheduler: Optional[str] = None,
+    workers: Optional[int] = None,
+    quiet: bool = True,
+    batch_size: Optional[int] = None,
+) -> Optional[ExecutionStats]:
+    """:func:`run` without reading the table back: runs what the database does not hold
+    yet and returns where the time went (None if nothing was left to run)."""
     if not isinstance(study, Study):
         study = load_study(str(study))
     if client is not None and (scheduler or workers):
@@ -208,6 +363,7 @@ def run(
     for index, (key, row) in enumerate(zip(keys, matrix.tolist())):
         unique.setdefault(key, (index, dict(zip(names, row))))
     store = Store(db, study, len(unique))
+    stats: Optional[ExecutionStats] = None
     try:
         done = store.finished_keys()
         pending = [(k, i, p) for k, (i, p) in unique.items() if k not in done]
@@ -220,12 +376,14 @@ def run(
             )
             progress = _Progress(len(unique), len(unique) - len(pending), failed, show)
             try:
-                _drive(study, store, pending, client, scheduler, workers, batch_size, progress)
+                stats = _drive(
+                    study, store, pending, client, scheduler, workers, batch_size, progress
+                )
             finally:
                 progress.close()
     finally:
         store.close()
-    return table(db)
+    return stats
 
 
 def _drive(
@@ -237,7 +395,7 @@ def _drive(
     workers: Optional[int],
     batch_size: Optional[int],
     progress: _Progress,
-) -> None:
+) -> ExecutionStats:
     from dask import distributed
     from distributed.scheduler import KilledWorker
 
@@ -267,19 +425,37 @@ def _drive(
                 size = min(size, max(1, math.ceil(len(queue) / (2 * threads))))
             return [queue.pop() for _ in range(min(size, len(queue)))]
 
+        timings: List[TaskTiming] = []
+        store_seconds = submit_seconds = 0.0
+
         def submit(ac: Any) -> None:
+            nonlocal submit_seconds
+            start = time.perf_counter()
             while len(futures) < window and (queue or retry):
                 batch = next_batch()
                 future = client.submit(run_batch, study.run_function, inputs, batch, pure=False)
                 futures[future] = batch
                 ac.add(future)
+            submit_seconds += time.perf_counter() - start
 
         ac = dd.as_completed()
+        started = time.time()
         submit(ac)
         for future in ac:
             batch = futures.pop(future)
             try:
-                records = future.result()
+                result: BatchResult = future.result()
+                records = result.records
+                timings.append(
+                    TaskTiming(
+                        result.worker,
+                        result.started,
+                        result.finished,
+                        len(records),
+                        sum(r.wall_time for r in records),
+                        sum(r.cpu_time for r in records),
+                    )
+                )
             except KilledWorker as error:
                 if len(batch) > 1:
                     retry.extend([[run] for run in batch])
@@ -297,12 +473,17 @@ def _drive(
                         )
                     ]
             if records:
+                start = time.perf_counter()
                 store.add(records)
+                store_seconds += time.perf_counter() - start
                 progress.update(records)
                 finished_runs += len(records)
                 finished_seconds += sum(r.wall_time for r in records)
                 mean_run = finished_seconds / finished_runs
             submit(ac)
+        return ExecutionStats.from_tasks(
+            timings, threads, started, time.time(), store_seconds, submit_seconds
+        )
     except (OSError, asyncio.CancelledError, concurrent.futures.CancelledError) as error:
         # the scheduler went away: CommClosedError is an OSError; the futures of a client
         # that lost its scheduler are cancelled (FutureCancelledError)

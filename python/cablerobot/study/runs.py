@@ -14,6 +14,7 @@ import functools
 import importlib
 import os
 import socket
+import threading
 import time
 import traceback
 from dataclasses import dataclass, field
@@ -21,7 +22,14 @@ from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
-__all__ = ["RunOutput", "RunRecord", "closed_loop", "run_batch", "resolve_run_function"]
+__all__ = [
+    "BatchResult",
+    "RunOutput",
+    "RunRecord",
+    "closed_loop",
+    "run_batch",
+    "resolve_run_function",
+]
 
 
 @dataclass(frozen=True)
@@ -47,6 +55,19 @@ class RunRecord:
     wall_time: float = 0.0
     worker: str = ""
     series: Optional[Dict[str, np.ndarray]] = None
+    cpu_time: float = 0.0  # the worker thread's CPU time in the run (not stored)
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """What a Dask task returns: its runs, and when it ran on which worker thread
+    (``host:pid:thread``, the worker's clock ``time.time()``), for the driver's account of
+    the overhead (ExecutionStats)."""
+
+    records: List[RunRecord]
+    worker: str
+    started: float
+    finished: float
 
 
 RunFunction = Callable[[Mapping[str, Any], Mapping[str, float]], RunOutput]
@@ -74,13 +95,14 @@ def run_batch(
     function_spec: str,
     inputs: Mapping[str, Any],
     batch: Sequence[Tuple[str, int, Dict[str, float]]],
-) -> List[RunRecord]:
+) -> BatchResult:
     """Runs every (key, index, params) of a batch; an exception becomes a failed record."""
+    started = time.time()
     function = resolve_run_function(function_spec)
     worker = _worker_name()
     records: List[RunRecord] = []
     for key, index, params in batch:
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.thread_time()
         try:
             output = function(inputs, params)
             metrics = {k: float(v) for k, v in output.metrics.items()}
@@ -96,6 +118,7 @@ def run_batch(
                     time.perf_counter() - start,
                     worker,
                     output.series,
+                    time.thread_time() - cpu,
                 )
             )
         except Exception as error:  # noqa: BLE001 - every failure of a run is recorded
@@ -113,9 +136,12 @@ def run_batch(
                     "",
                     time.perf_counter() - start,
                     worker,
+                    None,
+                    time.thread_time() - cpu,
                 )
             )
-    return records
+    # the thread too: a worker process with several threads runs several tasks at once
+    return BatchResult(records, f"{worker}:{threading.get_ident()}", started, time.time())
 
 
 def _controller(spec: Mapping[str, Any]) -> Any:
