@@ -324,6 +324,56 @@ def test_study_file_errors_name_the_field(tmp_path, extra, message):
         study.load_study(write(tmp_path, "s.toml", BASE + extra))
 
 
+NOISE = "[measurement_noise]\nposition = 1e-5\nvelocity = 1e-4\n"
+
+
+def _has_noise():
+    import inspect
+
+    return "measurement_noise_position" in inspect.signature(cr.simulate).parameters
+
+
+@pytest.mark.parametrize(
+    "extra, message",
+    [
+        (
+            "[measurement_noise]\nposition = -1e-5\n",
+            r"measurement_noise\.position: expected a number >= 0",
+        ),
+        ("[measurement_noise]\nposition = 1e-5\nsed = 1\n", "unknown key; did you mean 'seed'"),
+        (NOISE + "[timing]\nmode = 'exact'\n", "not with timing.mode = 'exact'"),
+        (NOISE + "[outputs]\ndlcc = true\n", r"outputs\.dlcc: not with \[measurement_noise\]"),
+    ],
+)
+def test_measurement_noise_fields_are_checked(extra, message):
+    text = BASE.replace("[timing]\noutput_dt = 0.005\n", "") + extra
+    with pytest.raises(study.StudyFileError, match=message):
+        study.parse_study(text)
+
+
+def test_zero_measurement_noise_is_the_study_without_it():
+    base = study.parse_study(BASE)
+    zero = study.parse_study(BASE + "[measurement_noise]\nposition = 0.0\nseed = 4\n")
+    assert zero.measurement_noise is None and zero.study_id == base.study_id
+
+
+@pytest.mark.skipif(_has_noise(), reason="this build's simulate takes measurement noise")
+def test_measurement_noise_is_refused_by_a_build_without_it():
+    with pytest.raises(
+        study.StudyFileError, match="measurement_noise: not supported by this build"
+    ):
+        study.parse_study(BASE + NOISE)
+
+
+def test_the_noise_seed_is_the_run_key_s_first_64_bits():
+    from cablerobot.study.spec import noise_seed, run_key
+
+    inputs = study.parse_study(BASE).run_inputs()
+    a, b = run_key(inputs, {"payload": 0.1}), run_key(inputs, {"payload": 0.2})
+    assert noise_seed(a) == int(a[:16], 16) and 0 <= noise_seed(a) < 2**64
+    assert noise_seed(a) != noise_seed(b)
+
+
 def test_study_file_wildcards_expand(tmp_path):
     s = study.load_study(
         write(
@@ -502,6 +552,28 @@ def test_a_killed_worker_loses_no_run(tmp_path, client):
     keys = [k for (k,) in connection.execute("SELECT key FROM runs")]
     assert len(keys) == len(set(keys)) == 24
     np.testing.assert_allclose(frame["y"], frame["x"])
+
+
+def test_execution_stats_account_for_the_workers_time(tmp_path, client):
+    """execute() says where the workers' time went: the runs (as the database stores them),
+    in tasks outside the runs, between tasks, before the first and after the last; every
+    part is >= 0 (a worker thread runs one task at a time) and they add up to threads x wall."""
+    from cablerobot.study.execute import execute
+
+    path = standin(tmp_path, n=12, seed=6, params=X01.format(high=0.8))
+    db = str(tmp_path / "stats.db")
+    stats = execute(path, db, client=client, batch_size=3)
+    assert (stats.runs, stats.tasks, stats.threads) == (12, 4, 2)
+    stored = sqlite3.connect(db).execute("SELECT SUM(wall_time) FROM runs").fetchone()[0]
+    assert stats.run_seconds == pytest.approx(stored, rel=1e-12)
+    assert stats.run_seconds >= 12 * 0.1  # each stand-in run sleeps 0.1 s
+    parts = [stats.task_overhead_seconds, stats.gap_seconds, stats.head_seconds, stats.tail_seconds]
+    assert all(p >= 0 for p in parts), parts
+    assert stats.run_seconds + sum(parts) == pytest.approx(stats.threads * stats.wall, rel=1e-9)
+    assert stats.overhead_per_run == pytest.approx(
+        (stats.task_overhead_seconds + stats.gap_seconds) / 12
+    )
+    assert execute(path, db, client=client) is None  # nothing left to run
 
 
 def test_resume_skips_finished_runs_and_a_changed_study_is_refused(tmp_path, client):

@@ -33,7 +33,7 @@ import numpy as np
 
 from cablerobot.study.distributions import Distribution, design_matrix
 from cablerobot.study.runs import BatchResult, RunRecord, resolve_run_function, run_batch
-from cablerobot.study.spec import Study, canonical_json, load_study, sha256
+from cablerobot.study.spec import KeyMaker, Study, load_study, run_key
 from cablerobot.study.store import Store
 
 __all__ = [
@@ -146,24 +146,6 @@ class ExecutionStats:
 
 class StudyInterrupted(KeyboardInterrupt):
     """Ctrl-C stopped a study; every finished run is stored. str() says how to resume."""
-
-
-class KeyMaker:
-    """The key of a run: SHA-256 of the canonical JSON ``{"params": {...}, "run": "<SHA-256
-    of the canonical JSON of the shared run inputs>"}`` (one definition). The shared inputs
-    (with the robot file's text, kilobytes) are hashed once, so a key costs one small hash."""
-
-    def __init__(self, run_inputs: Dict[str, Any]):
-        self._run = sha256(canonical_json(run_inputs))
-
-    def __call__(self, values: Dict[str, float]) -> str:
-        params = canonical_json({k: float(v) for k, v in values.items()})
-        return sha256('{"params":' + params + ',"run":"' + self._run + '"}')
-
-
-def run_key(run_inputs: Dict[str, Any], values: Dict[str, float]) -> str:
-    """The key of one run (see :class:`KeyMaker`)."""
-    return KeyMaker(run_inputs)(values)
 
 
 def design_from_canonical(canonical: Dict[str, Any]) -> Tuple[List[str], np.ndarray]:
@@ -281,7 +263,22 @@ class _Progress:
             self.bar.close()
 
 
-def run(
+def run(study: Union[str, Study], db: str, **options: Any) -> Any:
+    """Runs a study (or the runs its database does not hold yet) and returns its table: a
+    pandas DataFrame, one row per design sample (see :func:`cablerobot.study.table`).
+    ``options`` are :func:`execute`'s (client, scheduler, workers, quiet, batch_size).
+
+    Raises
+    ------
+    StudyFileError, StudyMismatchError, StudyInterrupted
+    """
+    from cablerobot.study.analysis import table
+
+    execute(study, db, **options)
+    return table(db)
+
+
+def execute(
     study: Union[str, Study],
     db: str,
     *,
@@ -290,8 +287,10 @@ def run(
     workers: Optional[int] = None,
     quiet: bool = True,
     batch_size: Optional[int] = None,
-) -> Any:
-    """Runs a study (or the runs its database does not hold yet) and returns its table.
+) -> Optional[ExecutionStats]:
+    """Runs a study (or the runs its database does not hold yet) and returns where the
+    time went (:class:`ExecutionStats`; None if nothing was left to run). :func:`run` is this
+    and the table.
 
     Parameters
     ----------
@@ -313,39 +312,12 @@ def run(
 
     Returns
     -------
-    pandas.DataFrame
-        One row per design sample (see :func:`cablerobot.study.table`).
+    ExecutionStats or None
 
     Raises
     ------
     StudyFileError, StudyMismatchError, StudyInterrupted
     """
-    from cablerobot.study.analysis import table
-
-    execute(
-        study,
-        db,
-        client=client,
-        scheduler=scheduler,
-        workers=workers,
-        quiet=quiet,
-        batch_size=batch_size,
-    )
-    return table(db)
-
-
-def execute(
-    study: Union[str, Study],
-    db: str,
-    *,
-    client: Any = None,
-    scheduler: Optional[str] = None,
-    workers: Optional[int] = None,
-    quiet: bool = True,
-    batch_size: Optional[int] = None,
-) -> Optional[ExecutionStats]:
-    """:func:`run` without reading the table back: runs what the database does not hold
-    yet and returns where the time went (None if nothing was left to run)."""
     if not isinstance(study, Study):
         study = load_study(str(study))
     if client is not None and (scheduler or workers):

@@ -203,6 +203,16 @@ def closed_loop(inputs: Mapping[str, Any], params: Mapping[str, float]) -> RunOu
         initial_state = np.concatenate([X0 + offset, Xd0])
     controller = _controller(inputs["controller"])
     timing = dict(inputs["timing"])
+    noise: Dict[str, Any] = {}
+    if inputs.get("measurement_noise") is not None:
+        from cablerobot.study.spec import noise_seed, run_key
+
+        spec = inputs["measurement_noise"]
+        noise = {
+            "measurement_noise_position": spec["position"],
+            "measurement_noise_velocity": spec["velocity"],
+            "noise_seed": noise_seed(run_key(dict(inputs), dict(params))),
+        }
     result = simulate(
         plant,
         path,
@@ -213,6 +223,7 @@ def closed_loop(inputs: Mapping[str, Any], params: Mapping[str, float]) -> RunOu
         initial_state=initial_state,
         model_robot=nominal,
         **timing,
+        **noise,
     )
     constraints = constraint_set(inputs)
     checks = check_constraints(result, plant, constraints)

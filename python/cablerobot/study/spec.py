@@ -28,7 +28,10 @@ __all__ = [
     "load_study",
     "parse_study",
     "canonical_json",
+    "KeyMaker",
     "METRICS",
+    "noise_seed",
+    "run_key",
 ]
 
 #: Per-run outputs of the closed-loop run function, with their units.
@@ -63,6 +66,32 @@ def canonical_json(value: Any) -> str:
 
 def sha256(text: str) -> str:
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+class KeyMaker:
+    """The key of a run: SHA-256 of the canonical JSON ``{"params": {...}, "run": "<SHA-256
+    of the canonical JSON of the shared run inputs>"}`` (one definition). The shared inputs
+    (with the robot file's text, kilobytes) are hashed once, so a key costs one small hash."""
+
+    def __init__(self, run_inputs: Dict[str, Any]):
+        self._run = sha256(canonical_json(run_inputs))
+
+    def __call__(self, values: Dict[str, float]) -> str:
+        params = canonical_json({k: float(v) for k, v in values.items()})
+        return sha256('{"params":' + params + ',"run":"' + self._run + '"}')
+
+
+def run_key(run_inputs: Dict[str, Any], values: Dict[str, float]) -> str:
+    """The key of one run (see :class:`KeyMaker`)."""
+    return KeyMaker(run_inputs)(values)
+
+
+def noise_seed(key: str) -> int:
+    """The seed of a run's measurement noise: the first 64 bits of its key. A run stays a pure
+    function of its inputs (the same run, in a study or alone, sees the same noise), runs
+    differ in their noise, and ``measurement_noise.seed``, part of every key, draws other
+    realisations."""
+    return int(key[:16], 16)
 
 
 @dataclass(frozen=True)
@@ -113,14 +142,23 @@ class Study:
     run_function: str
     batch_size: int
     window: int
+    # [measurement_noise]: {"position", "velocity", "seed"} (standard deviations; the study's
+    # seed of the realisations), None without noise
+    measurement_noise: Optional[Dict[str, Any]] = None
 
     @property
     def parameter_names(self) -> Tuple[str, ...]:
         return tuple(p.name for p in self.parameters)
 
     def run_inputs(self) -> Dict[str, Any]:
-        """What every run of the study shares (canonical; hashed into each run's key)."""
+        """What every run of the study shares (canonical; hashed into each run's key).
+        ``measurement_noise`` only when there is noise, so that the keys of the studies
+        without it are those they had before it existed."""
+        noise = (
+            {} if self.measurement_noise is None else {"measurement_noise": self.measurement_noise}
+        )
         return {
+            **noise,
             "robot_toml": self.robot_toml,
             "robot_name": self.robot_name,
             "controller": self.controller,
@@ -392,6 +430,7 @@ _TOP = (
     "design",
     "outputs",
     "execution",
+    "measurement_noise",
 )
 
 
@@ -568,6 +607,8 @@ def parse_study(text: str, source: str = "<string>", base_dir: str = ".") -> Stu
     if runs > MAX_RUNS:
         raise design.expected("n", f"a design of at most {MAX_RUNS} runs", runs)
 
+    measurement_noise = _measurement_noise(top, timing_dict["timing"], default_run)
+
     outputs = top.sub("outputs", ("time_series", "dlcc"))
     dlcc: Optional[Dict[str, Any]] = None
     if "dlcc" in outputs.table:
@@ -585,7 +626,20 @@ def parse_study(text: str, source: str = "<string>", base_dir: str = ".") -> Stu
         else:
             raise outputs.expected("dlcc", "true, false or a table (tolerance, max_payload)", value)
 
+    if dlcc is not None and measurement_noise is not None:
+        raise outputs.error(
+            "dlcc",
+            "not with [measurement_noise]: the nested DLCC search runs without measurement "
+            "noise (its run options have none), so its capacity would not be this plant's",
+        )
+    if measurement_noise is not None and not _simulate_has_noise():
+        raise top.error(
+            "measurement_noise",
+            "not supported by this build (its cablerobot.simulate takes no measurement noise)",
+        )
+
     return Study(
+        measurement_noise=measurement_noise,
         name=top.string("name"),
         description=top.string("description", ""),
         source=source,
@@ -606,6 +660,38 @@ def parse_study(text: str, source: str = "<string>", base_dir: str = ".") -> Stu
         batch_size=execution.integer("batch_size", 0, 0, 1_000_000),
         window=execution.integer("window", 0, 0, 100_000),
     )
+
+
+def _simulate_has_noise() -> bool:
+    """Whether this build's ``cablerobot.simulate`` takes measurement noise."""
+    import inspect
+
+    from cablerobot.simulation import simulate
+
+    return "measurement_noise_position" in inspect.signature(simulate).parameters
+
+
+def _measurement_noise(top: _Reader, timing: str, default_run: bool) -> Optional[Dict[str, Any]]:
+    """[measurement_noise]: Gaussian noise on the state the controller sees (None: none)."""
+    if "measurement_noise" not in top.table:
+        return None
+    noise = top.sub("measurement_noise", ("position", "velocity", "seed"))
+    position = noise.number("position", 0.0, nonnegative=True)
+    velocity = noise.number("velocity", 0.0, nonnegative=True)
+    seed = noise.integer("seed", 0, 0, 2**63 - 1)
+    if position == 0.0 and velocity == 0.0:
+        return None  # no noise: the same study as without the table
+    if not default_run:
+        raise top.error(
+            "measurement_noise", "only for the closed-loop runs (not with execution.run_function)"
+        )
+    if timing == "exact":
+        raise top.error(
+            "measurement_noise",
+            "not with timing.mode = 'exact' (the noise is drawn per control sample or gain "
+            "update: use 'sampled' or 'continuous')",
+        )
+    return {"position": position, "velocity": velocity, "seed": seed}
 
 
 def load_study(path: str) -> Study:
