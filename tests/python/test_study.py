@@ -183,6 +183,25 @@ def test_payload_position_and_com_perturbations_are_the_robot_file_fields():
     np.testing.assert_array_equal(com.mass_matrix(X, m_p), by_hand.mass_matrix(X, m_p))
 
 
+def _same_as_direct(output, spec, plant, payload, **options):
+    """A study run's metrics are those of cablerobot.simulate run directly on ``plant`` with
+    the controller on the nominal dual stage (a BASE study: 50 ms, assumed payload 0.25 kg)."""
+    direct = cr.simulate(
+        plant,
+        cr.paper_path(duration=2.0),
+        "sdre",
+        payload=payload,
+        model_payload=0.25,
+        duration=0.05,
+        model_robot=cr.load_robot("dual_stage"),
+        **spec.timing,
+        **options,
+    )
+    assert output.metrics["max_tracking_error"] == float(np.max(direct.position_error))
+    assert output.metrics["max_abs_torque"] == float(np.max(np.abs(direct.torques)))
+    assert output.metrics["min_tension"] == float(np.min(direct.tensions))
+
+
 def test_a_run_with_a_payload_offset_is_the_run_of_the_hand_written_plant():
     """A study run with payload.position sampled gives exactly the metrics of the same
     closed-loop run done directly on a hand-written plant (controller on the nominal robot)."""
@@ -197,19 +216,7 @@ def test_a_run_with_a_payload_offset_is_the_run_of_the_hand_written_plant():
     )
     centred = closed_loop(spec.run_inputs(), {"payload.position.x": 0.0, "payload.position.z": 0.0})
     hand = _hand_written('[payload]\nbody = "C"\nposition = [0.03, 0.0, -0.02]\n')
-    direct = cr.simulate(
-        hand,
-        cr.paper_path(duration=2.0),
-        "sdre",
-        payload=0.6,
-        model_payload=0.25,
-        duration=0.05,
-        model_robot=cr.load_robot("dual_stage"),
-        **spec.timing,
-    )
-    assert offset.metrics["max_tracking_error"] == float(np.max(direct.position_error))
-    assert offset.metrics["max_abs_torque"] == float(np.max(np.abs(direct.torques)))
-    assert offset.metrics["min_tension"] == float(np.min(direct.tensions))
+    _same_as_direct(offset, spec, hand, payload=0.6)
     # the offset reaches the plant: the controller, which assumes C's origin, tracks worse
     # (4.6 % in these first 50 ms)
     assert offset.metrics["max_tracking_error"] > 1.02 * centred.metrics["max_tracking_error"]
@@ -363,6 +370,33 @@ def test_measurement_noise_is_refused_by_a_build_without_it():
         study.StudyFileError, match="measurement_noise: not supported by this build"
     ):
         study.parse_study(BASE + NOISE)
+
+
+@pytest.mark.skipif(not _has_noise(), reason="this build's simulate takes no measurement noise")
+def test_a_noisy_run_is_simulate_with_the_noise_seed_of_its_key():
+    """A run with [measurement_noise] is cablerobot.simulate with those standard deviations
+    and noise_seed(run key): the same run alone or again sees the same noise, another seed in
+    the study file other noise, and the noise reaches the controller."""
+    from cablerobot.study.spec import noise_seed, run_key
+
+    text = BASE.replace("model = 0.25", "plant = 0.3\nmodel = 0.25") + NOISE
+    spec = study.parse_study(text)
+    inputs, params = spec.run_inputs(), {}
+    noisy = closed_loop(inputs, params)
+    assert closed_loop(inputs, params).metrics == noisy.metrics
+    _same_as_direct(
+        noisy,
+        spec,
+        cr.load_robot("dual_stage"),
+        payload=0.3,
+        measurement_noise_position=1e-5,
+        measurement_noise_velocity=1e-4,
+        noise_seed=noise_seed(run_key(inputs, params)),
+    )
+    quiet = closed_loop(study.parse_study(text.replace(NOISE, "")).run_inputs(), params)
+    other = closed_loop(study.parse_study(text + "seed = 7\n").run_inputs(), params)
+    assert quiet.metrics["max_abs_torque"] != noisy.metrics["max_abs_torque"]
+    assert other.metrics["max_abs_torque"] != noisy.metrics["max_abs_torque"]
 
 
 def test_the_noise_seed_is_the_run_key_s_first_64_bits():

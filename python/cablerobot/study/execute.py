@@ -5,10 +5,10 @@ keys already finished, and keeps a bounded window of batches in flight on the Da
 consuming them with ``as_completed`` and committing each batch's runs as it arrives.
 
 Batching: the first batches hold one run each; once a run's wall time w is known, batches
-hold about ``target_batch_seconds / w`` runs (at least 1), and never more than a fair share
-of what is left, so the last batches still spread over every worker. For 2 s runs a batch is
-one run (the scheduler's few milliseconds per task are < 1 % of it); for a millisecond run
-function batches of ~1000 runs keep the scheduler's load at a few tasks per second.
+hold about ``TARGET_BATCH_SECONDS / w`` runs (at least 1), and never more than a fair share
+of what is left, so the last batches still spread over every worker. For the 2 s paper path
+(0.15-0.7 s a run) a batch is 7-30 runs; for a millisecond run function the fair share
+bounds it, and the scheduler sees a few tasks per second per worker.
 
 Failures: a run that raises is a failed record (run_batch). A worker that dies has its tasks
 rescheduled by Dask on the other workers; a batch that kills workers repeatedly
@@ -50,8 +50,11 @@ __all__ = [
     "samples",
 ]
 
-#: Batches aim at about this much work each [s].
-TARGET_BATCH_SECONDS = 1.0
+#: Batches aim at about this much work each [s]. A task costs ~10 ms of a worker's time
+#: between tasks and ~12 ms of CPU in the driver, scheduler and worker (bench_study.py, on the
+#: busy 2-core machine, one run per task: 1.5 % of a 0.7 s run); 5 s batches make that
+#: ~0.2-0.4 %, while a killed worker or Ctrl-C still loses at most ~5 s of work per worker.
+TARGET_BATCH_SECONDS = 5.0
 
 
 @dataclass(frozen=True)
