@@ -408,6 +408,14 @@ def test_the_noise_seed_is_the_run_key_s_first_64_bits():
     assert noise_seed(a) != noise_seed(b)
 
 
+@pytest.mark.parametrize(
+    "name", sorted(f for f in os.listdir(os.path.join(ROOT, "examples")) if f.startswith("study_"))
+)
+def test_the_example_study_files_are_valid(name):
+    spec = study.load_study(os.path.join(ROOT, "examples", name))
+    assert spec.parameters and spec.name
+
+
 def test_study_file_wildcards_expand(tmp_path):
     s = study.load_study(
         write(
