@@ -510,8 +510,11 @@ def test_study_gives_the_metrics_of_the_runs_done_one_by_one(tmp_path, client):
         "[[parameters]]\nname = 'motors.damping'\ndistribution = 'normal'\nmean = 1.0\nstd = 0.2\n"
         "[[parameters]]\nname = 'points.A2.z'\ndistribution = 'uniform'\nlow = -0.002\nhigh = 0.002\n"
         "[[parameters]]\nname = 'initial.C.x'\ndistribution = 'normal'\nmean = 0.0\nstd = 0.0005\n"
+        "[[parameters]]\nname = 'payload.position.y'\ndistribution = 'uniform'\nlow = -0.02\nhigh = 0.02\n"
         "[outputs]\ntime_series = true\n"
     )
+    if _has_noise():  # the noise of a run is the same on a worker as alone (its key's seed)
+        text += NOISE
     spec = study.load_study(write(tmp_path, "s.toml", text))
     db = str(tmp_path / "s.db")
     frame = study.run(spec, db, client=client)
