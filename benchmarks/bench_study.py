@@ -1,15 +1,21 @@
 """Throughput of a study on the local Dask cluster against a plain loop, measured in one run.
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/bench_study.py [--n 200] [--workers 2]
+        [--rounds 4] [--own-sessions]
 
-The same Monte Carlo study (the dual stage, SDRE, the paper's circle in 2 s, an unknown payload
-U(0, 0.5) kg, the controller assuming 0.25 kg) is run
-  1. in a plain loop in this process (``closed_loop`` called N times: the reference), then
+The same Monte Carlo runs (the dual stage, SDRE, the paper's circle in 2 s, an unknown payload
+U(0, 0.5) kg, the controller assuming 0.25 kg) are run
+  1. in a plain loop in this process (``closed_loop`` called for each: the reference), and
   2. by ``cablerobot.study.run`` on the LocalCluster ``study run`` starts
      (``cablerobot.study.execute.local_cluster``) of ``--workers`` processes into a fresh
      database (scheduling, pickling and SQLite commits included; the cluster's start-up,
      a fixed cost per study, is timed separately, and so is reading the table back, which
-     imports pandas).
+     imports pandas),
+in ``--rounds`` rounds (default 4: four studies of N/4 runs, seeds 1-4), alternating which of
+the two goes first, so that on a machine whose other load changes by the minute both sides
+see the same mix of it (the per-round ratios show how much it moved). Each round's cluster
+study pays its own start and tail (the first tasks of one run, the last runs finishing), so
+rounds make the cluster's figure slightly conservative.
 It prints both wall times and the speed-up, then where the workers' time went
 (``cablerobot.study.execute.ExecutionStats``: between the first submit and the last commit
 every worker is inside a run, inside a task outside its runs, idle between two of its tasks,
@@ -38,6 +44,7 @@ import statistics
 import sys
 import tempfile
 import time
+from typing import Any, Dict, List, Tuple
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -59,7 +66,7 @@ high = 0.5
 [design]
 type = "monte_carlo"
 n = {n}
-seed = 1
+seed = {seed}
 """
 
 
@@ -79,6 +86,13 @@ def main() -> int:
     parser.add_argument("--n", type=int, default=200)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument(
+        "--rounds",
+        type=int,
+        default=4,
+        help="alternate the loop and the cluster in this many rounds (a busy machine's load "
+        "then weighs on both alike)",
+    )
+    parser.add_argument(
         "--own-sessions",
         action="store_true",
         help="move each worker into its own session (see the module docstring)",
@@ -90,25 +104,11 @@ def main() -> int:
     load_before = os.getloadavg()
     from cablerobot import study
     from cablerobot.study.analysis import table
-    from cablerobot.study.execute import execute, local_cluster, samples
+    from cablerobot.study.execute import ExecutionStats, execute, local_cluster, samples
     from cablerobot.study.runs import RunRecord, closed_loop
     from cablerobot.study.store import Store
 
     with tempfile.TemporaryDirectory() as tmp:
-        path = os.path.join(tmp, "bench.toml")
-        with open(path, "w") as f:
-            f.write(STUDY.format(n=args.n))
-        spec = study.load_study(path)
-        names, matrix, _ = samples(spec.canonical())
-        inputs = spec.run_inputs()
-
-        start, cpu = time.perf_counter(), time.process_time()
-        loop_metrics = [
-            closed_loop(inputs, dict(zip(names, row))).metrics for row in matrix.tolist()
-        ]
-        loop_wall, loop_cpu = time.perf_counter() - start, time.process_time() - cpu
-
-        db = os.path.join(tmp, "bench.db")
         from dask.distributed import Client
 
         start = time.perf_counter()
@@ -119,26 +119,76 @@ def main() -> int:
             client.run(os.setsid)
         startup = time.perf_counter() - start
         processes = [psutil.Process()] + psutil.Process().children(recursive=True)
-        cpu_before = _cpu_seconds(processes)
-        start = time.perf_counter()
-        stats = execute(spec, db, client=client)
-        execute_wall = time.perf_counter() - start
-        cpu_all = _cpu_seconds(processes) - cpu_before
-        start = time.perf_counter()
-        frame = table(db)
-        table_wall = time.perf_counter() - start
-        cluster_wall = execute_wall + table_wall
+
+        # Rounds, alternating which side goes first (loop, cluster; cluster, loop; ...), so
+        # that both see the same mix of the machine's other load.
+        loop_wall = loop_cpu = execute_wall = table_wall = cpu_all = 0.0
+        all_stats: List[ExecutionStats] = []
+        same = True
+        per_round = []
+        for r in range(args.rounds):
+            n_r = args.n // args.rounds + (1 if r < args.n % args.rounds else 0)
+            path = os.path.join(tmp, f"bench{r}.toml")
+            with open(path, "w") as f:
+                f.write(STUDY.format(n=n_r, seed=r + 1))
+            spec = study.load_study(path)
+            names, matrix, _ = samples(spec.canonical())
+            inputs = spec.run_inputs()
+
+            def loop() -> Tuple[float, float, List[Dict[str, float]]]:
+                start, cpu = time.perf_counter(), time.process_time()
+                metrics = [
+                    closed_loop(inputs, dict(zip(names, row))).metrics for row in matrix.tolist()
+                ]
+                return time.perf_counter() - start, time.process_time() - cpu, metrics
+
+            def on_cluster() -> Tuple[float, float, float, ExecutionStats, Any]:
+                cpu_before = _cpu_seconds(processes)
+                start = time.perf_counter()
+                stats = execute(spec, os.path.join(tmp, f"bench{r}.db"), client=client)
+                wall = time.perf_counter() - start
+                cpu = _cpu_seconds(processes) - cpu_before
+                start = time.perf_counter()
+                frame = table(os.path.join(tmp, f"bench{r}.db"))
+                assert stats is not None
+                return wall, time.perf_counter() - start, cpu, stats, frame
+
+            if r % 2 == 0:
+                lw, lc, loop_metrics = loop()
+                ew, tw, cc, stats, frame = on_cluster()
+            else:
+                ew, tw, cc, stats, frame = on_cluster()
+                lw, lc, loop_metrics = loop()
+            loop_wall, loop_cpu = loop_wall + lw, loop_cpu + lc
+            execute_wall, table_wall, cpu_all = execute_wall + ew, table_wall + tw, cpu_all + cc
+            all_stats.append(stats)
+            per_round.append(lw / (ew + tw))
+            same = same and all(
+                frame.iloc[i]["max_tracking_error"] == loop_metrics[i]["max_tracking_error"]
+                for i in range(len(frame))
+            )
         client.close()
         cluster.close()
-        assert stats is not None
-        same = all(
-            frame.iloc[i]["max_tracking_error"] == loop_metrics[i]["max_tracking_error"]
-            for i in range(len(frame))
+        cluster_wall = execute_wall + table_wall
+        stats = ExecutionStats(
+            runs=sum(s.runs for s in all_stats),
+            tasks=sum(s.tasks for s in all_stats),
+            threads=all_stats[0].threads,
+            started=0.0,
+            finished=sum(s.wall for s in all_stats),
+            run_seconds=sum(s.run_seconds for s in all_stats),
+            run_cpu_seconds=sum(s.run_cpu_seconds for s in all_stats),
+            task_seconds=sum(s.task_seconds for s in all_stats),
+            gap_seconds=sum(s.gap_seconds for s in all_stats),
+            head_seconds=sum(s.head_seconds for s in all_stats),
+            tail_seconds=sum(s.tail_seconds for s in all_stats),
+            store_seconds=sum(s.store_seconds for s in all_stats),
+            submit_seconds=sum(s.submit_seconds for s in all_stats),
         )
 
         # study status on 100,000 rows
         big = os.path.join(tmp, "big.db")
-        store = Store(big, spec, 100000)
+        store = Store(big, study.load_study(path), 100000)
         store.add(
             RunRecord(f"{i:064x}", i, {"payload": 0.1}, "ok", {"max_tracking_error": 1e-4})
             for i in range(100000)
@@ -171,7 +221,7 @@ def main() -> int:
     print(
         f"  study.run, LocalCluster : {cluster_wall:8.1f} s  (of which the table read back: {table_wall:.2f} s)"
     )
-    print(f"  cluster start-up        : {startup:8.1f} s  (once per study)")
+    print(f"  cluster start-up        : {startup:8.1f} s  (once per study; once here)")
     with_startup = loop_wall / (cluster_wall + startup)
     print(
         f"  speed-up                : {loop_wall / cluster_wall:8.2f} x  ({with_startup:.2f} x with the "
@@ -205,6 +255,10 @@ def main() -> int:
     other_cpu = cpu_all - stats.run_cpu_seconds
     print(
         f"  CPU of every cluster process: {cpu_all:.1f} s; the runs' {stats.run_cpu_seconds:.1f} s; the rest (driver, scheduler, nannies, workers' threads) {other_cpu:.1f} s = {other_cpu / n * 1e3:.1f} ms per run = {100 * other_cpu / stats.run_cpu_seconds:.2f} % of the runs' CPU"
+    )
+    print(
+        f"  speed-up of each round    : {' '.join(f'{x:.2f}' for x in per_round)} "
+        f"({args.rounds} rounds of {args.n // args.rounds} runs, alternating which goes first)"
     )
     print(f"  same metrics as the loop: {same}")
     print(
