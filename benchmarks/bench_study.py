@@ -256,6 +256,17 @@ def main() -> int:
     print(
         f"  CPU of every cluster process: {cpu_all:.1f} s; the runs' {stats.run_cpu_seconds:.1f} s; the rest (driver, scheduler, nannies, workers' threads) {other_cpu:.1f} s = {other_cpu / n * 1e3:.1f} ms per run = {100 * other_cpu / stats.run_cpu_seconds:.2f} % of the runs' CPU"
     )
+    # On a busy machine the kernel gives each process a share of a core; the runs' CPU time
+    # over their wall time measures it. The speed-up those shares allow, and how much of it
+    # the study machinery achieved, do not depend on the load the way the speed-up does.
+    loop_share = loop_cpu / loop_wall
+    worker_share = stats.run_cpu_seconds / stats.run_seconds
+    allowed = w * worker_share / loop_share * (loop_cpu / args.n) / (stats.run_cpu_seconds / n)
+    print(
+        f"  cores the machine gave  : loop {loop_share:.2f}, each worker {worker_share:.2f} "
+        f"(CPU / wall of the runs): a speed-up of {allowed:.2f} x allowed, "
+        f"{loop_wall / cluster_wall:.2f} x achieved = {100 * loop_wall / cluster_wall / allowed:.0f} %"
+    )
     print(
         f"  speed-up of each round    : {' '.join(f'{x:.2f}' for x in per_round)} "
         f"({args.rounds} rounds of {args.n // args.rounds} runs, alternating which goes first)"
