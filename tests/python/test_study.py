@@ -605,6 +605,7 @@ def test_execution_stats_account_for_the_workers_time(tmp_path, client):
     part is >= 0 (a worker thread runs one task at a time) and they add up to threads x wall."""
     from cablerobot.study.execute import execute
 
+    client.wait_for_workers(2)  # a worker killed by an earlier test is back
     path = standin(tmp_path, n=12, seed=6, params=X01.format(high=0.8))
     db = str(tmp_path / "stats.db")
     stats = execute(path, db, client=client, batch_size=3)

@@ -128,8 +128,10 @@ class ExecutionStats:
             head += own[0].started - started
             tail += finished - own[-1].finished
             gap += sum(b.started - a.finished for a, b in zip(own, own[1:]))
-        # threads that never got a task were idle throughout
-        idle = max(threads - len(by_worker), 0) * (finished - started)
+        # threads that never got a task were idle throughout; a worker that joined later (or
+        # replaced one that died: another pid) counts as a thread idle until its first task
+        threads = max(threads, len(by_worker))
+        idle = (threads - len(by_worker)) * (finished - started)
         return ExecutionStats(
             runs=sum(t.runs for t in tasks),
             tasks=len(tasks),
