@@ -316,11 +316,17 @@ def dlcc_first_guess(robot: Any, trajectory: Any, settings: Any) -> Optional[flo
     apply: the controller's model does not know the payload (``settings.model_payload`` set:
     then the accuracy bound, which a perfectly tracking controller never meets, decides), no
     payload-dependent constraint is active, or the capacity is unbounded or zero. The search
-    stays correct either way: a wrong guess only costs runs."""
+    stays correct either way: a wrong guess only costs runs.
+
+    With saturating motors (``settings.simulation.saturate_motors``) the torque bound is kept
+    although the torque constraint is off: it is the payload at which the first motor starts to
+    clip. Below it the saturating plant applies what an ideal one would (the same runs), and
+    above it the clipped torques cost accuracy, so the DLCC lies at or above this guess."""
     if settings.model_payload is not None:
         return None
     constraints = settings.constraints
-    if not (constraints.torque or constraints.tension):
+    torque = bool(constraints.torque) or bool(getattr(settings.simulation, "saturating", False))
+    if not (torque or constraints.tension):
         return None
     limits = constraints.resolved_limits(robot)
     options = settings.simulation
@@ -330,7 +336,7 @@ def dlcc_first_guess(robot: Any, trajectory: Any, settings: Any) -> Optional[flo
             trajectory,
             sample_dt=options.output_dt if options.output_dt is not None else 1e-3,
             duration=options.duration,
-            torque=bool(constraints.torque),
+            torque=torque,
             tension=bool(constraints.tension),
             min_tension=limits["min_tension"],
             binding_tolerance=settings.tolerance,

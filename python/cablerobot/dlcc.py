@@ -112,12 +112,36 @@ class RunOptions:
     output_dt: Optional[float] = None
     rtol: Optional[float] = None
     atol: Optional[float] = None
+    # The plant options of issue 13 (simulate() keyword arguments of the same names).
+    saturate_motors: Optional[bool] = None
+    measurement_noise_position: Optional[float] = None
+    measurement_noise_velocity: Optional[float] = None
+    noise_seed: Optional[int] = None
+    measurement_delay: Optional[float] = None
+    computation_delay: Optional[bool] = None
 
     def __post_init__(self) -> None:
         for name in ("duration", "gain_rate", "control_rate", "output_dt", "rtol", "atol"):
             _check_positive("RunOptions", name, getattr(self, name))
+        for name in ("measurement_noise_position", "measurement_noise_velocity"):
+            _check_positive("RunOptions", name, getattr(self, name), allow_zero=True)
+        _check_positive("RunOptions", "measurement_delay", self.measurement_delay, allow_zero=True)
         if self.timing is not None and not isinstance(self.timing, str):
             raise ValueError(f"RunOptions fails: timing must be a string, got {self.timing!r}")
+        for name in ("saturate_motors", "computation_delay"):
+            value = getattr(self, name)
+            if value is not None and not isinstance(value, bool):
+                raise ValueError(f"RunOptions fails: {name} must be True or False, got {value!r}")
+        seed = self.noise_seed
+        if seed is not None and (
+            isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0
+        ):
+            raise ValueError(f"RunOptions fails: noise_seed must be an integer >= 0, got {seed!r}")
+
+    @property
+    def saturating(self) -> bool:
+        """Whether the runs clip the motor torques at the torque-speed envelope."""
+        return bool(self.saturate_motors)
 
     def kwargs(self) -> Dict[str, Any]:
         """The non-default options as keyword arguments of simulate()."""
@@ -163,7 +187,11 @@ class DLCCSettings:
         Let each run stop at its first limit violation (saves time on infeasible runs; a run
         judged feasible is always complete).
     simulation : RunOptions
-        Timing, tolerances and output rate of every run.
+        Timing, tolerances, output rate and plant options of every run. With
+        ``saturate_motors=True`` the plant clips each motor's torque at its torque-speed
+        envelope, so the applied torque cannot break the torque constraint: it must then be off
+        (``ConstraintSet(torque=False)``, :meth:`saturating` sets it up), and what binds is
+        the accuracy bound or the tensions the clipped torques leave (docs/dlcc.md).
     """
 
     constraints: ConstraintSet = field(default_factory=ConstraintSet)
@@ -186,6 +214,13 @@ class DLCCSettings:
         if not isinstance(self.simulation, RunOptions):
             raise ValueError(
                 f"DLCCSettings fails: simulation must be a RunOptions, got {self.simulation!r}"
+            )
+        if self.simulation.saturating and self.constraints.torque:
+            raise ValueError(
+                "DLCCSettings fails: with saturate_motors the plant clips the torques at the "
+                "torque-speed envelope, so the torque constraint cannot bind; turn it off "
+                "(constraints=ConstraintSet(torque=False), or DLCCSettings.saturating(...)); "
+                "the clipping is recorded in each run's torque_clipping"
             )
         _check_positive("DLCCSettings", "model_payload", self.model_payload, allow_zero=True)
         for name in ("tolerance", "max_payload"):  # required: None is not a default here
@@ -233,6 +268,23 @@ class DLCCSettings:
             raise ValueError(
                 f"DLCCSettings fails: stop_on_violation must be True or False, got {self.stop_on_violation!r}"
             )
+
+    @classmethod
+    def saturating(cls, constraints: Optional[ConstraintSet] = None, **kw: Any) -> "DLCCSettings":
+        """Settings for motors that saturate: ``simulation`` with ``saturate_motors=True`` and
+        the constraints (default all four) without the torque constraint, which the clipping
+        meets by construction. Other keyword arguments are fields of :class:`DLCCSettings`."""
+        base = constraints if constraints is not None else ConstraintSet()
+        simulation = kw.pop("simulation", RunOptions())
+        if not isinstance(simulation, RunOptions):
+            raise ValueError(
+                f"DLCCSettings.saturating fails: simulation must be a RunOptions, got {simulation!r}"
+            )
+        return cls(
+            constraints=dataclasses.replace(base, torque=False),
+            simulation=dataclasses.replace(simulation, saturate_motors=True),
+            **kw,
+        )
 
 
 # --------------------------------------------------------------------------------------

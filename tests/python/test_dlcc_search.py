@@ -541,3 +541,57 @@ def test_matrix_check_first_violation_and_a_value_exactly_at_the_limit():
         t[:2], exact, exact, exact, exact.min(axis=1), t[:2], t[:2] + 1.0, pairs[:2], False
     )
     assert check_constraints(res0, robot, ConstraintSet.only("torque"))["torque"].satisfied
+
+
+def test_plant_options_are_passed_on_and_saturation_drops_the_torque_constraint():
+    fake = CountingSimulator(FakeSimulator())
+    options = RunOptions(
+        measurement_noise_position=1e-6,
+        measurement_noise_velocity=1e-5,
+        noise_seed=7,
+        measurement_delay=0.002,
+        computation_delay=True,
+    )
+    settings = DLCCSettings.saturating(simulation=options, tolerance=0.02)
+    assert not settings.constraints.torque
+    assert settings.constraints.active == ("accuracy", "tension", "interference")
+    assert settings.simulation.saturate_motors is True
+    result = find_dlcc(FakeRobot(), "p", "sdre", settings, simulator=fake)
+    for call in fake.calls:
+        assert call["saturate_motors"] is True
+        assert call["measurement_noise_position"] == 1e-6
+        assert call["measurement_noise_velocity"] == 1e-5
+        assert call["noise_seed"] == 7
+        assert call["measurement_delay"] == 0.002
+        assert call["computation_delay"] is True
+        assert not call["constraints"].torque
+    # the torque constraint is off, so it is never reported as binding
+    assert result.binding is not None and result.binding.constraint != "torque"
+    assert "torque" not in result.constraints
+    # options left unset are not passed (simulate()'s defaults apply)
+    plain = CountingSimulator(FakeSimulator())
+    find_dlcc(FakeRobot(), "p", "sdre", DLCCSettings(tolerance=0.02), simulator=plain)
+    assert all("saturate_motors" not in c and "noise_seed" not in c for c in plain.calls)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"saturate_motors": 1}, "saturate_motors must be True or False"),
+        ({"computation_delay": "yes"}, "computation_delay must be True or False"),
+        ({"noise_seed": -1}, "noise_seed must be an integer >= 0"),
+        ({"noise_seed": 1.5}, "noise_seed must be an integer >= 0"),
+        ({"measurement_noise_position": -1e-3}, "measurement_noise_position must be finite"),
+        ({"measurement_delay": math.inf}, "measurement_delay must be finite"),
+    ],
+)
+def test_bad_plant_options(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        RunOptions(**kwargs)
+
+
+def test_torque_constraint_with_saturating_motors_is_refused():
+    with pytest.raises(ValueError, match="torque constraint cannot bind"):
+        DLCCSettings(simulation=RunOptions(saturate_motors=True))
+    # ideal motors (False, or left unset) keep the torque constraint
+    assert DLCCSettings(simulation=RunOptions(saturate_motors=False)).constraints.torque
