@@ -15,6 +15,8 @@ Studies (keys of :data:`STUDIES`):
 ``fig10_11`` DLCC single vs dual stage, B fixed 0.20 m below A: saturation and x/y errors
 ``fig12``    closed vs open loop when the whole DLCC is unknown to the controller
 ``fig13_14`` DLCC with B moving on a circle with C: torque-saturated payload, then the DLCC
+``controllers`` the controller comparison of issue 13 (:mod:`cablerobot.controller_study`; not
+             in the default set :data:`DEFAULT_STUDIES`)
 
 The choices the paper leaves open are fields of :class:`PaperSettings` and are documented in
 docs/studies.md.
@@ -63,6 +65,7 @@ from cablerobot.dlcc import (
 from cablerobot.trajectories import PAPER_PATH_DEFAULTS
 
 if TYPE_CHECKING:  # the C++ core is imported when a study runs
+    from cablerobot.controller_study import ControllerStudySettings
     from cablerobot.model import Robot
     from cablerobot.simulation import SimulationResult
     from cablerobot.trajectories import PaperPath, Trajectory
@@ -79,6 +82,7 @@ OnDone = Callable[[str], None]
 
 __all__ = [
     "STUDIES",
+    "DEFAULT_STUDIES",
     "PaperSettings",
     "PathSpec",
     "SimJob",
@@ -92,11 +96,24 @@ __all__ = [
     "study_fig10_11",
     "study_fig12",
     "study_fig13_14",
+    "study_controllers",
     "middle_path_scan",
     "run_paper",
 ]
 
-STUDIES: Tuple[str, ...] = ("fig07", "fig08", "fig09", "fig10_11", "fig12", "fig13_14")
+STUDIES: Tuple[str, ...] = (
+    "fig07",
+    "fig08",
+    "fig09",
+    "fig10_11",
+    "fig12",
+    "fig13_14",
+    "controllers",
+)
+#: The studies :func:`run_paper` runs unless told otherwise: the paper's figures. The controller
+#: comparison (``"controllers"``, docs/controller-comparison.md; about 100 runs) is asked for
+#: by name.
+DEFAULT_STUDIES: Tuple[str, ...] = STUDIES[:-1]
 
 _CONTROLLER_LABELS = {
     "open_loop": "open loop",
@@ -215,6 +232,8 @@ class PaperSettings:
         the best one is searched dynamically. ``moving_middle`` forces one instead.
     moving_middle : (float, float) or None
         Figs. 13-14: (middle_scale, z_B) to use without a scan.
+    controllers : ControllerStudySettings or None
+        The controller comparison (:mod:`cablerobot.controller_study`); None: its defaults.
     """
 
     tolerance: float = 0.01
@@ -228,6 +247,7 @@ class PaperSettings:
     moving_scales: Tuple[float, ...] = (0.0, 0.5, 1.0)
     moving_heights: Tuple[float, ...] = (-0.20, -0.25, -0.30, -0.35, -0.40)
     moving_middle: Optional[Tuple[float, float]] = None
+    controllers: Optional[ControllerStudySettings] = None
 
     def __post_init__(self) -> None:
         if not (0.0 <= self.load_uncertainty <= 1.0):
@@ -272,13 +292,15 @@ class TableRow:
 
 @dataclass
 class StudyResult:
-    """A study's outcome: numbers, table rows and figures (``{file stem: Figure}``)."""
+    """A study's outcome: numbers, table rows, figures (``{file stem: Figure}``) and other
+    output files (``{file name: text}``, e.g. a study's own Markdown/CSV table)."""
 
     key: str
     title: str
     data: Dict[str, Any]
     rows: List[TableRow]
     figures: Dict[str, Any]
+    files: Dict[str, str] = field(default_factory=dict)
 
 
 # --------------------------------------------------------------------------------------
@@ -1027,6 +1049,14 @@ def study_fig13_14(
     return _run_study("fig13_14", settings, executor)
 
 
+def study_controllers(
+    settings: PaperSettings = PaperSettings(), executor: Optional[Executor] = None
+) -> StudyResult:
+    """The controller comparison (docs/controller-comparison.md): DLCC with the payload known
+    and unknown, and the worst error carrying it unknown, per controller and motor model."""
+    return _run_study("controllers", settings, executor)
+
+
 # --------------------------------------------------------------------------------------
 # The whole set
 # --------------------------------------------------------------------------------------
@@ -1083,10 +1113,28 @@ class _Study:
 
     jobs: Callable[[PaperSettings, Any], Dict[str, Any]]
     assemble: Callable[[PaperSettings, Mapping[str, Any], Any], StudyResult]
+    # The keys the follow-ups need: a tuple, or a function of (settings, context) when they
+    # depend on the settings.
     follow_up: Optional[
-        Tuple[Tuple[str, ...], Callable[[PaperSettings, Any, Dict[str, Any]], Dict[str, Any]]]
+        Tuple[
+            Union[Tuple[str, ...], Callable[[PaperSettings, Any], Tuple[str, ...]]],
+            Callable[[PaperSettings, Any, Dict[str, Any]], Dict[str, Any]],
+        ]
     ] = None
     prepare: Callable[[PaperSettings], Any] = lambda s: None
+
+    def needs(self, settings: PaperSettings, context: Any) -> Tuple[str, ...]:
+        """The keys the follow-up jobs wait for."""
+        if self.follow_up is None:
+            return ()
+        keys = self.follow_up[0]
+        return keys(settings, context) if callable(keys) else keys
+
+
+def _controller_study() -> Any:
+    from cablerobot import controller_study
+
+    return controller_study
 
 
 def _fig13_context(s: PaperSettings) -> Tuple[npt.NDArray[np.float64], Tuple[float, float]]:
@@ -1111,6 +1159,16 @@ _REGISTRY: Dict[str, _Study] = {
         lambda s, out, c: _fig13_assemble(s, out, c),
         follow_up=(("dlcc/dual_stage/moving",), lambda s, c, out: _fig13_jobs_second(s, c[1], out)),
         prepare=_fig13_context,
+    ),
+    # The controller comparison (issue 13) lives in its own module, imported when it runs.
+    "controllers": _Study(
+        lambda s, c: _controller_study().jobs(s, c),
+        lambda s, out, c: _controller_study().assemble(s, out, c),
+        follow_up=(
+            lambda s, c: _controller_study().follow_up_keys(s, c),
+            lambda s, c, out: _controller_study().follow_up(s, c, out),
+        ),
+        prepare=lambda s: _controller_study().prepare(s),
     ),
 }
 assert tuple(_REGISTRY) == STUDIES
@@ -1189,14 +1247,14 @@ def run_paper(
     settings : PaperSettings
         The studies' choices.
     only : sequence of str, optional
-        A subset of :data:`STUDIES`.
+        A subset of :data:`STUDIES` (default :data:`DEFAULT_STUDIES`: the paper's figures).
     jobs : int
         Concurrent runs (threads).
     progress : bool
         Show a tqdm progress bar on stderr.
     """
     start = time.perf_counter()
-    keys = tuple(STUDIES if only is None else only)
+    keys = tuple(DEFAULT_STUDIES if only is None else only)
     for k in keys:
         if k not in STUDIES:
             raise ValueError(
@@ -1232,7 +1290,10 @@ def run_paper(
     try:
         # Jobs that depend on a finished search start as soon as it is done.
         follow_ups: List[Tuple[Tuple[str, ...], Callable[[Dict[str, Any]], Dict[str, Any]]]] = [
-            (study.follow_up[0], functools.partial(study.follow_up[1], settings, contexts[k]))
+            (
+                study.needs(settings, contexts[k]),
+                functools.partial(study.follow_up[1], settings, contexts[k]),
+            )
             for k, study in studies.items()
             if study.follow_up is not None
         ]
@@ -1261,16 +1322,22 @@ def run_paper(
         k: study.assemble(settings, out, contexts[k]) for k, study in studies.items()
     }
 
+    from cablerobot._outputs import atomic_text  # outputs are written atomically
+
     files = []
     for result in results.values():
         for stem, fig in result.figures.items():
             path = os.path.join(out_dir, f"{stem}.png")
             figures.save_figure(fig, path)
             files.append(path)
+        for name, text in result.files.items():
+            path = os.path.join(out_dir, name)
+            with atomic_text(path, "run_paper") as f:
+                f.write(text)
+            files.append(path)
     rows = [r for st in results.values() for r in st.rows]
     wall = time.perf_counter() - start
     md = os.path.join(out_dir, "results.md")
-    from cablerobot._outputs import atomic_text  # outputs are written atomically
 
     with atomic_text(md, "run_paper") as f:
         f.write("# cablerobot: the paper's studies, computed\n\n")

@@ -1,0 +1,741 @@
+"""The controller comparison study (``cablerobot paper --only controllers``;
+docs/controller-comparison.md).
+
+For the dual stage on the paper's path (B fixed 0.20 m below A, the path of Figs. 10-12), every
+controller variant (open loop, LQR, SDRE, SDRE with integral action, SDRE with payload
+estimation) with ideal and with saturating motors is rated by
+
+- its DLCC with the payload known to the controller, and with it unknown (the controller's
+  model assumes 0 kg whatever the plant carries: the paper's Fig. 12 question);
+- the worst end-effector error ``max_t ||p_C - p_C,d||`` when it carries 50 % and 100 % of its
+  known-payload DLCC without knowing it.
+
+With saturating motors the plant clips the torques at the torque-speed envelope, so the torque
+constraint is met by construction and the DLCC is set by the accuracy bound or the tensions
+(:meth:`cablerobot.dlcc.DLCCSettings.saturating`).
+
+A variant or motor model that this build lacks (the integral action, the payload estimator and
+the saturating plant are separate features of issue 13) is not run: its row says which feature
+is missing. No number is made up for it.
+
+The study is an entry of :mod:`cablerobot.studies`' registry: :func:`prepare` resolves the
+settings and what the build has, :func:`jobs` gives the DLCC searches, :func:`follow_up` the
+error runs once the known-payload searches are done, :func:`assemble` the table rows, the
+figure and the Markdown/CSV table. The jobs are picklable descriptions with a pure ``run()``,
+run on the paper runner's thread pool (each run releases the GIL in C++).
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import inspect
+import io
+import math
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
+
+import numpy as np
+
+from cablerobot.dlcc import DLCCResult, DLCCSettings, RunOptions, find_dlcc
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+    from cablerobot.controllers import Controller
+    from cablerobot.simulation import SimulationResult
+    from cablerobot.studies import PaperSettings, PathSpec, StudyResult
+
+__all__ = [
+    "VARIANTS",
+    "MOTOR_MODELS",
+    "Variant",
+    "ControllerStudySettings",
+    "ComparisonContext",
+    "ComparisonRow",
+    "VariantDLCCJob",
+    "VariantSimJob",
+    "prepare",
+    "jobs",
+    "follow_up",
+    "follow_up_keys",
+    "assemble",
+    "plot_comparison",
+    "markdown_table",
+    "csv_table",
+]
+
+#: Motor models: ideal (any torque is applied, a torque beyond the envelope breaks the torque
+#: constraint) and saturating (the plant clips the torque at the envelope).
+MOTOR_MODELS: Tuple[str, ...] = ("ideal", "saturating")
+
+#: The robot of the study.
+ROBOT = "dual_stage"
+
+
+@dataclass(frozen=True)
+class Variant:
+    """A controller of the study: a base law with optional integral action / estimation."""
+
+    key: str
+    label: str
+    base: str  # "open_loop", "lqr" or "sdre"
+    integral: bool = False
+    estimator: bool = False
+
+    def missing(self) -> Optional[str]:
+        """Why this build cannot run the variant (None: it can)."""
+        import cablerobot
+        from cablerobot.controllers import SDRE
+
+        fields = {f.name for f in dataclasses.fields(SDRE)}
+        if self.integral and not (hasattr(cablerobot, "IntegralAction") and "integral" in fields):
+            return (
+                "integral action (cablerobot.IntegralAction, issue 13 item 1) is not in this build"
+            )
+        if self.estimator and not (
+            hasattr(cablerobot, "PayloadEstimator") and "estimator" in fields
+        ):
+            return (
+                "payload estimation (cablerobot.PayloadEstimator, issue 13 item 2) is not in "
+                "this build"
+            )
+        return None
+
+    def build(self) -> Union[str, Controller]:
+        """The controller (its defaults, plus the integral action / estimator asked for)."""
+        if not (self.integral or self.estimator):
+            return self.base
+        import cablerobot
+
+        kwargs: Dict[str, Any] = {}
+        if self.integral:
+            kwargs["integral"] = cablerobot.IntegralAction()  # type: ignore[attr-defined]
+        if self.estimator:
+            kwargs["estimator"] = cablerobot.PayloadEstimator()  # type: ignore[attr-defined]
+        law = cablerobot.SDRE if self.base == "sdre" else cablerobot.LQR
+        controller: Controller = law(**kwargs)
+        return controller
+
+
+#: The controllers of the study, in table order.
+VARIANTS: Tuple[Variant, ...] = (
+    Variant("open_loop", "open loop", "open_loop"),
+    Variant("lqr", "LQR", "lqr"),
+    Variant("sdre", "SDRE", "sdre"),
+    Variant("sdre_integral", "SDRE + integral action", "sdre", integral=True),
+    Variant("sdre_estimator", "SDRE + payload estimation", "sdre", estimator=True),
+)
+_BY_KEY = {v.key: v for v in VARIANTS}
+
+
+@dataclass(frozen=True)
+class ControllerStudySettings:
+    """What the study compares (the tolerance, largest payload and run options are the
+    :class:`~cablerobot.studies.PaperSettings`' own).
+
+    Parameters
+    ----------
+    variants : tuple of str
+        Keys of :data:`VARIANTS` (default: all five).
+    motors : tuple of str
+        Of :data:`MOTOR_MODELS` (default: both).
+    fractions : tuple of float
+        The worst error is measured carrying these fractions of the known-payload DLCC
+        unknown to the controller (default 50 % and 100 %).
+    probe_payload : float
+        Probe of the unknown-payload searches of the closed loops [kg] (their first guess comes
+        from its C_a and C_p; the closed-form capacity does not apply when the model is wrong).
+    open_loop_scale : float
+        The open loop's unknown-payload search runs with ``tolerance * open_loop_scale`` and
+        probe ``probe_payload * open_loop_scale``: without feedback an unknown weight makes C
+        sink, so that capacity is grams (Fig. 12).
+    """
+
+    variants: Tuple[str, ...] = tuple(v.key for v in VARIANTS)
+    motors: Tuple[str, ...] = MOTOR_MODELS
+    fractions: Tuple[float, ...] = (0.5, 1.0)
+    probe_payload: float = 0.2
+    open_loop_scale: float = 0.01
+
+    def __post_init__(self) -> None:
+        for key in self.variants:
+            if key not in _BY_KEY:
+                raise ValueError(
+                    f"ControllerStudySettings fails: unknown variant {key!r}, expected some of "
+                    f"{', '.join(_BY_KEY)}"
+                )
+        for motors in self.motors:
+            if motors not in MOTOR_MODELS:
+                raise ValueError(
+                    f"ControllerStudySettings fails: unknown motor model {motors!r}, expected "
+                    f"some of {', '.join(MOTOR_MODELS)}"
+                )
+        if not self.variants or not self.motors:
+            raise ValueError("ControllerStudySettings fails: variants and motors must not be empty")
+        for f in self.fractions:
+            if not (isinstance(f, (int, float)) and 0.0 < f and math.isfinite(f)):
+                raise ValueError(
+                    f"ControllerStudySettings fails: fractions must be > 0, got {self.fractions!r}"
+                )
+        for name in ("probe_payload", "open_loop_scale"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and 0.0 < value and math.isfinite(value)):
+                raise ValueError(
+                    f"ControllerStudySettings fails: {name} must be finite and > 0, got {value!r}"
+                )
+
+
+def _saturation_missing() -> Optional[str]:
+    from cablerobot import simulate
+
+    if "saturate_motors" not in inspect.signature(simulate).parameters:
+        return (
+            "saturating motors (simulate(saturate_motors=True), issue 13 item 3) are not in "
+            "this build"
+        )
+    return None
+
+
+@dataclass(frozen=True)
+class ComparisonContext:
+    """What :func:`prepare` resolves once, before any job: the settings, the path, and for
+    every (variant, motors) cell the reason it cannot run (None: it runs)."""
+
+    settings: ControllerStudySettings
+    path: PathSpec
+    skipped: Mapping[Tuple[str, str], Optional[str]]
+
+    def cells(self) -> List[Tuple[Variant, str]]:
+        return [(_BY_KEY[v], m) for v in self.settings.variants for m in self.settings.motors]
+
+    def runnable(self) -> List[Tuple[Variant, str]]:
+        return [(v, m) for v, m in self.cells() if self.skipped[(v.key, m)] is None]
+
+
+def prepare(s: PaperSettings) -> ComparisonContext:
+    """The study's context: settings (``s.controllers`` or the defaults), the path, and which
+    cells this build can run."""
+    settings = getattr(s, "controllers", None) or ControllerStudySettings()
+    saturation = _saturation_missing()
+    skipped: Dict[Tuple[str, str], Optional[str]] = {}
+    for key in settings.variants:
+        variant = _BY_KEY[key]
+        for motors in settings.motors:
+            reasons = [variant.missing()]
+            if motors == "saturating":
+                reasons.append(saturation)
+            found = [r for r in reasons if r]
+            skipped[(key, motors)] = "; ".join(found) if found else None
+    return ComparisonContext(settings, s.fixed_path(), skipped)
+
+
+# --------------------------------------------------------------------------------------
+# Jobs
+# --------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class VariantDLCCJob:
+    """One DLCC search of a controller variant (picklable; ``run()`` is pure)."""
+
+    robot: str
+    path: PathSpec
+    variant: Variant
+    settings: DLCCSettings
+
+    def run(self) -> DLCCResult:
+        from cablerobot import load_robot
+
+        return find_dlcc(
+            load_robot(self.robot), self.path.build(), self.variant.build(), self.settings
+        )
+
+
+@dataclass(frozen=True)
+class VariantSimJob:
+    """One closed-loop run of a controller variant (picklable; ``run()`` is pure)."""
+
+    robot: str
+    path: PathSpec
+    variant: Variant
+    payload: float
+    model_payload: Optional[float]
+    simulation: RunOptions = field(default_factory=RunOptions)
+
+    def run(self) -> SimulationResult:
+        from cablerobot import load_robot, simulate
+
+        return simulate(
+            load_robot(self.robot),
+            self.path.build(),
+            controller=self.variant.build(),
+            payload=self.payload,
+            model_payload=self.model_payload,
+            **self.simulation.kwargs(),
+        )
+
+
+def _key(variant: Variant, motors: str, what: str) -> str:
+    # "dlcc/..." first: run_paper starts the searches (the long jobs) first.
+    prefix = "dlcc/" if what in ("known", "unknown") else ""
+    return f"{prefix}controllers/{variant.key}/{motors}/{what}"
+
+
+def _error_key(variant: Variant, motors: str, fraction: float) -> str:
+    return _key(variant, motors, f"error{100 * fraction:g}")
+
+
+def _dlcc_settings(s: PaperSettings, motors: str, **kw: Any) -> DLCCSettings:
+    base: Dict[str, Any] = dict(tolerance=s.tolerance, max_payload=s.max_payload)
+    base.update(kw)
+    if motors == "saturating":
+        return DLCCSettings.saturating(simulation=s.simulation, **base)
+    return DLCCSettings(simulation=s.simulation, **base)
+
+
+def _run_options(s: PaperSettings, motors: str) -> RunOptions:
+    if motors == "saturating":
+        return dataclasses.replace(s.simulation, saturate_motors=True)
+    return s.simulation
+
+
+def jobs(s: PaperSettings, c: ComparisonContext) -> Dict[str, VariantDLCCJob]:
+    """The DLCC searches of every runnable cell: payload known and unknown (model 0 kg)."""
+    cs = c.settings
+    out: Dict[str, VariantDLCCJob] = {}
+    for variant, motors in c.runnable():
+        out[_key(variant, motors, "known")] = VariantDLCCJob(
+            ROBOT, c.path, variant, _dlcc_settings(s, motors)
+        )
+        scale = cs.open_loop_scale if variant.base == "open_loop" else 1.0
+        out[_key(variant, motors, "unknown")] = VariantDLCCJob(
+            ROBOT,
+            c.path,
+            variant,
+            _dlcc_settings(
+                s,
+                motors,
+                model_payload=0.0,
+                tolerance=s.tolerance * scale,
+                probe_payload=cs.probe_payload * scale,
+            ),
+        )
+    return out
+
+
+def follow_up_keys(s: PaperSettings, c: ComparisonContext) -> Tuple[str, ...]:
+    """The jobs :func:`follow_up` needs: every known-payload search."""
+    return tuple(_key(v, m, "known") for v, m in c.runnable())
+
+
+def follow_up(
+    s: PaperSettings, c: ComparisonContext, out: Mapping[str, Any]
+) -> Dict[str, VariantSimJob]:
+    """The error runs: each cell carries fractions of its known-payload DLCC while its
+    controller assumes 0 kg (complete runs: the worst error over the whole path)."""
+    new: Dict[str, VariantSimJob] = {}
+    for variant, motors in c.runnable():
+        known: DLCCResult = out[_key(variant, motors, "known")]
+        if not known.payload_kg > 0:
+            continue  # no capacity to take a fraction of; the row says so
+        for fraction in c.settings.fractions:
+            new[_error_key(variant, motors, fraction)] = VariantSimJob(
+                ROBOT,
+                c.path,
+                variant,
+                fraction * known.payload_kg,
+                0.0,
+                _run_options(s, motors),
+            )
+    return new
+
+
+# --------------------------------------------------------------------------------------
+# Assembly
+# --------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class ComparisonRow:
+    """One (controller, motors) cell of the table.
+
+    ``status`` is ``"run"`` or ``"skipped"`` (``reason`` says why). Capacities in kg,
+    ``binding_*`` the binding constraint of each search (or its status), ``errors`` the worst
+    end-effector error [m] per fraction of ``dlcc_known_kg`` carried unknown (None where no run
+    was possible), ``max_clipping`` the largest commanded-minus-applied torque [N m] of the
+    feasible run at the known-payload DLCC (saturating motors; 0 for ideal ones), ``runs`` and
+    ``run_time_s`` the closed-loop runs of the cell and their summed wall time.
+    """
+
+    variant: str
+    controller: str
+    motors: str
+    status: str
+    reason: str = ""
+    dlcc_known_kg: Optional[float] = None
+    binding_known: str = ""
+    dlcc_unknown_kg: Optional[float] = None
+    binding_unknown: str = ""
+    errors: Tuple[Tuple[float, Optional[float]], ...] = ()
+    max_clipping: Optional[float] = None
+    runs: int = 0
+    run_time_s: float = 0.0
+
+    def error_at(self, fraction: float) -> Optional[float]:
+        for f, e in self.errors:
+            if f == fraction:
+                return e
+        return None
+
+    def to_dict(self) -> Dict[str, Any]:
+        d = dataclasses.asdict(self)
+        d["errors"] = [{"fraction": f, "max_error_m": e} for f, e in self.errors]
+        return d
+
+
+def _binding(res: DLCCResult) -> str:
+    if res.binding is None:
+        return res.status
+    b = res.binding
+    return f"{b.constraint} ({b.where()}, t = {b.time:.2f} s)"
+
+
+def _capacity(res: DLCCResult) -> Optional[float]:
+    if res.status == "infeasible_at_zero":
+        return 0.0
+    return float(res.payload_kg)
+
+
+def _clipping(run: Any) -> Optional[float]:
+    if run is None:
+        return None
+    clip = getattr(run, "torque_clipping", None)
+    if clip is None:
+        return 0.0
+    a = np.asarray(clip, dtype=float)
+    return float(np.max(np.abs(a))) if a.size else 0.0
+
+
+def _rows(c: ComparisonContext, out: Mapping[str, Any]) -> List[ComparisonRow]:
+    rows: List[ComparisonRow] = []
+    for variant, motors in c.cells():
+        reason = c.skipped[(variant.key, motors)]
+        if reason is not None:
+            rows.append(ComparisonRow(variant.key, variant.label, motors, "skipped", reason=reason))
+            continue
+        known: DLCCResult = out[_key(variant, motors, "known")]
+        unknown: DLCCResult = out[_key(variant, motors, "unknown")]
+        errors: List[Tuple[float, Optional[float]]] = []
+        runs = known.num_runs + unknown.num_runs
+        wall = known.wall_time + unknown.wall_time
+        for fraction in c.settings.fractions:
+            sim = out.get(_error_key(variant, motors, fraction))
+            if sim is None:
+                errors.append((fraction, None))
+                continue
+            errors.append((fraction, float(np.max(sim.position_error))))
+            runs += 1
+            wall += float(sim.wall_time_s)
+        notes = []
+        if known.status != "converged":
+            notes.append(f"known-payload search: {known.status}")
+        if unknown.status != "converged":
+            notes.append(f"unknown-payload search: {unknown.status}")
+        rows.append(
+            ComparisonRow(
+                variant.key,
+                variant.label,
+                motors,
+                "run",
+                reason="; ".join(notes),
+                dlcc_known_kg=_capacity(known),
+                binding_known=_binding(known),
+                dlcc_unknown_kg=_capacity(unknown),
+                binding_unknown=_binding(unknown),
+                errors=tuple(errors),
+                max_clipping=_clipping(known.feasible_run),
+                runs=runs,
+                run_time_s=wall,
+            )
+        )
+    return rows
+
+
+def _num(x: Optional[float], digits: int = 4, scale: float = 1.0) -> str:
+    if x is None or not math.isfinite(x):
+        return "n/a"
+    return f"{x * scale:.{digits}g}"
+
+
+def _columns(fractions: Sequence[float]) -> List[str]:
+    return (
+        [
+            "controller",
+            "motors",
+            "DLCC known [kg]",
+            "binding (known)",
+            "DLCC unknown [kg]",
+            "binding (unknown)",
+        ]
+        + [f"max error at {100 * f:g} % unknown [mm]" for f in fractions]
+        + ["max clipping at DLCC [N m]", "runs", "run time [s]", "note"]
+    )
+
+
+def _cells(row: ComparisonRow, fractions: Sequence[float]) -> List[str]:
+    if row.status == "skipped":
+        blank = ["skipped", "", "skipped", ""] + ["skipped"] * len(fractions) + ["", "0", "0"]
+        return [row.controller, row.motors] + blank + [f"skipped: {row.reason}"]
+    return (
+        [
+            row.controller,
+            row.motors,
+            _num(row.dlcc_known_kg),
+            row.binding_known,
+            _num(row.dlcc_unknown_kg),
+            row.binding_unknown,
+        ]
+        + [_num(row.error_at(f), 3, 1e3) for f in fractions]
+        + [
+            _num(row.max_clipping, 3),
+            str(row.runs),
+            f"{row.run_time_s:.1f}",
+            row.reason,
+        ]
+    )
+
+
+def markdown_table(rows: Sequence[ComparisonRow], fractions: Sequence[float]) -> str:
+    """The comparison as a Markdown table."""
+
+    def esc(text: str) -> str:
+        return text.replace("|", "\\|")
+
+    cols = _columns(fractions)
+    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for row in rows:
+        lines.append("| " + " | ".join(esc(c) for c in _cells(row, fractions)) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def csv_table(rows: Sequence[ComparisonRow], fractions: Sequence[float]) -> str:
+    """The comparison as CSV (RFC 4180 quoting, numbers unrounded, errors in m)."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(
+        [
+            "controller",
+            "motors",
+            "status",
+            "dlcc_known_kg",
+            "binding_known",
+            "dlcc_unknown_kg",
+            "binding_unknown",
+        ]
+        + [f"max_error_{100 * f:g}pct_m" for f in fractions]
+        + ["max_clipping_Nm", "runs", "run_time_s", "note"]
+    )
+
+    def num(x: Optional[float]) -> str:
+        return "" if x is None or not math.isfinite(x) else repr(float(x))
+
+    for r in rows:
+        w.writerow(
+            [
+                r.controller,
+                r.motors,
+                r.status,
+                num(r.dlcc_known_kg),
+                r.binding_known,
+                num(r.dlcc_unknown_kg),
+                r.binding_unknown,
+            ]
+            + [num(r.error_at(f)) for f in fractions]
+            + [num(r.max_clipping), r.runs, f"{r.run_time_s:.3f}", r.reason]
+        )
+    return buf.getvalue()
+
+
+def plot_comparison(
+    rows: Sequence[ComparisonRow], fractions: Sequence[float], e_w: float
+) -> Figure:
+    """Left: DLCC with the payload known and unknown per controller and motor model (bars;
+    skipped cells are marked). Right: the worst error carrying fractions of the known-payload
+    DLCC unknown (log scale, e_w drawn)."""
+    from matplotlib.figure import Figure
+
+    controllers = list(dict.fromkeys(r.controller for r in rows))
+    motors = list(dict.fromkeys(r.motors for r in rows))
+    by = {(r.controller, r.motors): r for r in rows}
+    fig = Figure(figsize=(13, 5.2), layout="constrained")
+    ax_cap, ax_err = fig.subplots(1, 2)
+    x = np.arange(len(controllers))
+    series = [(m, w) for m in motors for w in ("known", "unknown")]
+    width = 0.8 / max(1, len(series))
+    colors = {
+        ("ideal", "known"): "tab:blue",
+        ("ideal", "unknown"): "lightsteelblue",
+        ("saturating", "known"): "tab:red",
+        ("saturating", "unknown"): "lightsalmon",
+    }
+    for k, (m, what) in enumerate(series):
+        pos = x - 0.4 + width * (k + 0.5)
+        for i, ctl in enumerate(controllers):
+            row = by.get((ctl, m))
+            if row is None:
+                continue
+            if row.status == "skipped":
+                ax_cap.text(
+                    pos[i],
+                    0.0,
+                    "skipped",
+                    rotation=90,
+                    ha="center",
+                    va="bottom",
+                    fontsize=7,
+                    color="dimgray",
+                )
+                continue
+            value = row.dlcc_known_kg if what == "known" else row.dlcc_unknown_kg
+            ax_cap.bar(
+                pos[i],
+                value or 0.0,
+                width,
+                color=colors[(m, what)],
+                label=f"{m} motors, payload {what}",
+            )
+    handles, labels = ax_cap.get_legend_handles_labels()
+    unique = dict(zip(labels, handles))
+    ax_cap.legend(unique.values(), unique.keys(), fontsize=8)
+    ax_cap.set_xticks(x, controllers, rotation=15, fontsize=8)
+    ax_cap.set_ylabel("DLCC [kg]")
+    ax_cap.set_title("DLCC, payload known / unknown to the controller")
+
+    markers = {"ideal": "o", "saturating": "s"}
+    styles = ["-", "--", ":", "-."]
+    any_error = False
+    for j, f in enumerate(fractions):
+        for m in motors:
+            ys = []
+            for ctl in controllers:
+                row = by.get((ctl, m))
+                e = row.error_at(f) if row is not None else None
+                ys.append(np.nan if e is None or not e > 0 else 1e3 * e)
+            if np.all(np.isnan(ys)):
+                continue
+            any_error = True
+            ax_err.plot(
+                x,
+                ys,
+                marker=markers.get(m, "o"),
+                linestyle=styles[j % len(styles)],
+                label=f"{100 * f:g} % of its DLCC unknown, {m} motors",
+            )
+    ax_err.axhline(
+        1e3 * e_w, color="crimson", linestyle="--", linewidth=1.2, label=f"e_w = {1e3 * e_w:g} mm"
+    )
+    if any_error:
+        ax_err.set_yscale("log")
+    ax_err.set_xticks(x, controllers, rotation=15, fontsize=8)
+    ax_err.set_ylabel("max end-effector error [mm]")
+    ax_err.set_title("worst error carrying its known-payload DLCC unknown")
+    ax_err.legend(fontsize=7)
+    fig.suptitle("Controller comparison, dual stage, paper path (B fixed 0.20 m below A)")
+    return fig
+
+
+def _paper_rows(rows: Sequence[ComparisonRow], fractions: Sequence[float]) -> List[Any]:
+    """Rows of the paper's results table: the paper's claims beside the study's numbers."""
+    from cablerobot.studies import TableRow
+
+    by = {(r.variant, r.motors): r for r in rows}
+    out: List[Any] = []
+
+    def ran(variant: str, motors: str) -> Optional[ComparisonRow]:
+        r = by.get((variant, motors))
+        return r if r is not None and r.status == "run" else None
+
+    full = max(fractions)
+    for variant in ("sdre", "sdre_integral", "sdre_estimator"):
+        r = ran(variant, "ideal")
+        if r is None:
+            continue
+        e = r.error_at(full)
+        out.append(
+            TableRow(
+                "controllers",
+                f"{r.controller}: max error carrying {100 * full:g} % of its DLCC "
+                f"({_num(r.dlcc_known_kg)} kg) unknown",
+                "within +-1 mm (Fig. 12)",
+                _num(e, 3, 1e3),
+                "mm",
+                "controller assumes 0 kg; ideal motors; docs/controller-comparison.md",
+                e,
+            )
+        )
+    lqr, sdre = ran("lqr", "ideal"), ran("sdre", "ideal")
+    half = min(fractions)
+    if lqr is not None and sdre is not None:
+        out.append(
+            TableRow(
+                "controllers",
+                f"max error LQR / SDRE carrying {100 * half:g} % of the DLCC unknown",
+                "SDRE clearly better than LQR (Fig. 7)",
+                f"{_num(lqr.error_at(half), 3, 1e3)} / {_num(sdre.error_at(half), 3, 1e3)}",
+                "mm",
+                "the same static sag: both apply the gain of nearly the same CARE on a slow path",
+                sdre.error_at(half),
+            )
+        )
+    ideal, sat = ran("sdre", "ideal"), ran("sdre", "saturating")
+    if ideal is not None and sat is not None:
+        out.append(
+            TableRow(
+                "controllers",
+                "SDRE DLCC (payload known), ideal -> saturating motors",
+                "12.4 -> 11.8 (Figs. 13-14, B moving)",
+                f"{_num(ideal.dlcc_known_kg)} -> {_num(sat.dlcc_known_kg)}",
+                "kg",
+                f"binding: {ideal.binding_known} -> {sat.binding_known}; B fixed here",
+                sat.dlcc_known_kg,
+            )
+        )
+    return out
+
+
+def assemble(s: PaperSettings, out: Mapping[str, Any], c: ComparisonContext) -> StudyResult:
+    """The study's rows, figure and tables from the finished jobs."""
+    from cablerobot import load_robot
+    from cablerobot.studies import StudyResult
+
+    fractions = c.settings.fractions
+    rows = _rows(c, out)
+    e_w = float(load_robot(ROBOT).limits["max_tracking_error"])
+    runs = sum(r.runs for r in rows)
+    run_time = sum(r.run_time_s for r in rows)
+    searches = {k: v.to_dict() for k, v in out.items() if k.startswith("dlcc/controllers/")}
+    data: Dict[str, Any] = {
+        "rows": [r.to_dict() for r in rows],
+        "searches": searches,
+        "path": c.path.describe(),
+        "runs": runs,
+        "run_time_s": run_time,
+    }
+    md = (
+        "# Controller comparison (dual stage, "
+        + c.path.describe()
+        + ")\n\n"
+        + f"DLCC tolerance {s.tolerance:g} kg (open loop with the payload unknown: "
+        + f"{s.tolerance * c.settings.open_loop_scale:g} kg). 'unknown': the controller's "
+        + "model assumes 0 kg. Errors: max_t ||p_C - p_C,d|| carrying the fraction of the "
+        + "row's known-payload DLCC unknown. "
+        + f"{runs} closed-loop runs, {run_time:.0f} s of run time summed over the runs.\n\n"
+        + markdown_table(rows, fractions)
+    )
+    files = {
+        "controllers.md": md,
+        "controllers.csv": csv_table(rows, fractions),
+    }
+    figs = {"controllers_comparison": plot_comparison(rows, fractions, e_w)}
+    result = StudyResult(
+        "controllers", "Controller comparison", data, _paper_rows(rows, fractions), figs
+    )
+    result.files.update(files)
+    return result
