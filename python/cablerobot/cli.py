@@ -339,7 +339,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--only",
         default=None,
         metavar="STUDIES",
-        help="comma-separated subset of the studies (see docs/studies.md)",
+        help="comma-separated subset of the studies (see docs/studies.md; default: the "
+        "paper's figures; 'controllers' runs the controller comparison, "
+        "docs/controller-comparison.md)",
     )
     p.add_argument(
         "--tolerance",
