@@ -150,6 +150,10 @@ class ControllerStudySettings:
         The open loop's unknown-payload search runs with ``tolerance * open_loop_scale`` and
         probe ``probe_payload * open_loop_scale``: without feedback an unknown weight makes C
         sink, so that capacity is grams (Fig. 12).
+    settle_time : float
+        The error runs also report the worst error from this time on [s] (default 1 s): a
+        controller that learns the payload (integral action, estimation) starts with the whole
+        weight unknown and needs a transient to take it up.
     """
 
     variants: Tuple[str, ...] = tuple(v.key for v in VARIANTS)
@@ -157,6 +161,7 @@ class ControllerStudySettings:
     fractions: Tuple[float, ...] = (0.5, 1.0)
     probe_payload: float = 0.2
     open_loop_scale: float = 0.01
+    settle_time: float = 1.0
 
     def __post_init__(self) -> None:
         for key in self.variants:
@@ -178,7 +183,7 @@ class ControllerStudySettings:
                 raise ValueError(
                     f"ControllerStudySettings fails: fractions must be > 0, got {self.fractions!r}"
                 )
-        for name in ("probe_payload", "open_loop_scale"):
+        for name in ("probe_payload", "open_loop_scale", "settle_time"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and 0.0 < value and math.isfinite(value)):
                 raise ValueError(
@@ -359,7 +364,7 @@ class ComparisonRow:
     ``status`` is ``"run"`` or ``"skipped"`` (``reason`` says why). Capacities in kg,
     ``binding_*`` the binding constraint of each search (or its status), ``errors`` the worst
     end-effector error [m] per fraction of ``dlcc_known_kg`` carried unknown (None where no run
-    was possible), ``max_clipping`` the largest commanded-minus-applied torque [N m] of the
+    was possible), ``settled_errors`` the same from ``settle_time`` on, ``max_clipping`` the largest commanded-minus-applied torque [N m] of the
     feasible run at the known-payload DLCC (saturating motors; 0 for ideal ones), ``runs`` and
     ``run_time_s`` the closed-loop runs of the cell and their summed wall time.
     """
@@ -374,12 +379,16 @@ class ComparisonRow:
     dlcc_unknown_kg: Optional[float] = None
     binding_unknown: str = ""
     errors: Tuple[Tuple[float, Optional[float]], ...] = ()
+    settled_errors: Tuple[Tuple[float, Optional[float]], ...] = ()
+    settle_time: float = 1.0
     max_clipping: Optional[float] = None
     runs: int = 0
     run_time_s: float = 0.0
 
-    def error_at(self, fraction: float) -> Optional[float]:
-        for f, e in self.errors:
+    def error_at(self, fraction: float, settled: bool = False) -> Optional[float]:
+        """The worst error carrying ``fraction`` of the DLCC unknown (from ``settle_time`` on
+        with ``settled``)."""
+        for f, e in self.settled_errors if settled else self.errors:
             if f == fraction:
                 return e
         return None
@@ -387,6 +396,7 @@ class ComparisonRow:
     def to_dict(self) -> Dict[str, Any]:
         d = dataclasses.asdict(self)
         d["errors"] = [{"fraction": f, "max_error_m": e} for f, e in self.errors]
+        d["settled_errors"] = [{"fraction": f, "max_error_m": e} for f, e in self.settled_errors]
         return d
 
 
@@ -423,14 +433,20 @@ def _rows(c: ComparisonContext, out: Mapping[str, Any]) -> List[ComparisonRow]:
         known: DLCCResult = out[_key(variant, motors, "known")]
         unknown: DLCCResult = out[_key(variant, motors, "unknown")]
         errors: List[Tuple[float, Optional[float]]] = []
+        settled: List[Tuple[float, Optional[float]]] = []
+        t_settle = c.settings.settle_time
         runs = known.num_runs + unknown.num_runs
         wall = known.wall_time + unknown.wall_time
         for fraction in c.settings.fractions:
             sim = out.get(_error_key(variant, motors, fraction))
             if sim is None:
                 errors.append((fraction, None))
+                settled.append((fraction, None))
                 continue
-            errors.append((fraction, float(np.max(sim.position_error))))
+            err = np.asarray(sim.position_error, dtype=float)
+            late = err[np.asarray(sim.t, dtype=float) >= t_settle]
+            errors.append((fraction, float(np.max(err))))
+            settled.append((fraction, float(np.max(late)) if late.size else None))
             runs += 1
             wall += float(sim.wall_time_s)
         notes = []
@@ -450,6 +466,8 @@ def _rows(c: ComparisonContext, out: Mapping[str, Any]) -> List[ComparisonRow]:
                 dlcc_unknown_kg=_capacity(unknown),
                 binding_unknown=_binding(unknown),
                 errors=tuple(errors),
+                settled_errors=tuple(settled),
+                settle_time=t_settle,
                 max_clipping=_clipping(known.feasible_run),
                 runs=runs,
                 run_time_s=wall,
@@ -464,7 +482,7 @@ def _num(x: Optional[float], digits: int = 4, scale: float = 1.0) -> str:
     return f"{x * scale:.{digits}g}"
 
 
-def _columns(fractions: Sequence[float]) -> List[str]:
+def _columns(fractions: Sequence[float], settle_time: float) -> List[str]:
     return (
         [
             "controller",
@@ -474,7 +492,10 @@ def _columns(fractions: Sequence[float]) -> List[str]:
             "DLCC unknown [kg]",
             "binding (unknown)",
         ]
-        + [f"max error at {100 * f:g} % unknown [mm]" for f in fractions]
+        + [
+            f"max error at {100 * f:g} % unknown: whole run / t >= {settle_time:g} s [mm]"
+            for f in fractions
+        ]
         + ["max clipping at DLCC [N m]", "runs", "run time [s]", "note"]
     )
 
@@ -492,7 +513,10 @@ def _cells(row: ComparisonRow, fractions: Sequence[float]) -> List[str]:
             _num(row.dlcc_unknown_kg),
             row.binding_unknown,
         ]
-        + [_num(row.error_at(f), 3, 1e3) for f in fractions]
+        + [
+            f"{_num(row.error_at(f), 3, 1e3)} / {_num(row.error_at(f, settled=True), 3, 1e3)}"
+            for f in fractions
+        ]
         + [
             _num(row.max_clipping, 3),
             str(row.runs),
@@ -502,13 +526,15 @@ def _cells(row: ComparisonRow, fractions: Sequence[float]) -> List[str]:
     )
 
 
-def markdown_table(rows: Sequence[ComparisonRow], fractions: Sequence[float]) -> str:
+def markdown_table(
+    rows: Sequence[ComparisonRow], fractions: Sequence[float], settle_time: float = 1.0
+) -> str:
     """The comparison as a Markdown table."""
 
     def esc(text: str) -> str:
         return text.replace("|", "\\|")
 
-    cols = _columns(fractions)
+    cols = _columns(fractions, settle_time)
     lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     for row in rows:
         lines.append("| " + " | ".join(esc(c) for c in _cells(row, fractions)) + " |")
@@ -530,6 +556,7 @@ def csv_table(rows: Sequence[ComparisonRow], fractions: Sequence[float]) -> str:
             "binding_unknown",
         ]
         + [f"max_error_{100 * f:g}pct_m" for f in fractions]
+        + [f"max_error_{100 * f:g}pct_settled_m" for f in fractions]
         + ["max_clipping_Nm", "runs", "run_time_s", "note"]
     )
 
@@ -548,6 +575,7 @@ def csv_table(rows: Sequence[ComparisonRow], fractions: Sequence[float]) -> str:
                 r.binding_unknown,
             ]
             + [num(r.error_at(f)) for f in fractions]
+            + [num(r.error_at(f, settled=True)) for f in fractions]
             + [num(r.max_clipping), r.runs, f"{r.run_time_s:.3f}", r.reason]
         )
     return buf.getvalue()
@@ -657,14 +685,14 @@ def _paper_rows(rows: Sequence[ComparisonRow], fractions: Sequence[float]) -> Li
         r = ran(variant, "ideal")
         if r is None:
             continue
-        e = r.error_at(full)
+        e, late = r.error_at(full), r.error_at(full, settled=True)
         out.append(
             TableRow(
                 "controllers",
                 f"{r.controller}: max error carrying {100 * full:g} % of its DLCC "
-                f"({_num(r.dlcc_known_kg)} kg) unknown",
+                f"({_num(r.dlcc_known_kg)} kg) unknown, whole run (t >= {r.settle_time:g} s)",
                 "within +-1 mm (Fig. 12)",
-                _num(e, 3, 1e3),
+                f"{_num(e, 3, 1e3)} ({_num(late, 3, 1e3)})",
                 "mm",
                 "controller assumes 0 kg; ideal motors; docs/controller-comparison.md",
                 e,
@@ -727,7 +755,7 @@ def assemble(s: PaperSettings, out: Mapping[str, Any], c: ComparisonContext) -> 
         + "model assumes 0 kg. Errors: max_t ||p_C - p_C,d|| carrying the fraction of the "
         + "row's known-payload DLCC unknown. "
         + f"{runs} closed-loop runs, {run_time:.0f} s of run time summed over the runs.\n\n"
-        + markdown_table(rows, fractions)
+        + markdown_table(rows, fractions, c.settings.settle_time)
     )
     files = {
         "controllers.md": md,

@@ -72,7 +72,14 @@ def test_table_figure_and_csv_have_one_row_per_cell(cheap):
         for m in controller_study.MOTOR_MODELS
     ]
     for r in table:
-        numbers = ("dlcc_known_kg", "dlcc_unknown_kg", "max_error_50pct_m", "max_error_100pct_m")
+        numbers = (
+            "dlcc_known_kg",
+            "dlcc_unknown_kg",
+            "max_error_50pct_m",
+            "max_error_100pct_m",
+            "max_error_50pct_settled_m",
+            "max_error_100pct_settled_m",
+        )
         if r["status"] == "skipped":
             assert r["note"], r  # the reason
             assert all(r[k] == "" for k in numbers), r  # no number for a cell not run
@@ -80,6 +87,8 @@ def test_table_figure_and_csv_have_one_row_per_cell(cheap):
             assert r["status"] == "run"
             assert all(float(r[k]) >= 0 for k in numbers), r
             assert int(r["runs"]) >= 5
+            for f in ("50", "100"):  # the error after the transient is part of the whole run's
+                assert float(r[f"max_error_{f}pct_settled_m"]) <= float(r[f"max_error_{f}pct_m"])
     md = (out / "controllers.md").read_text()
     assert md.count("\n| ") == len(table) + 1  # header + rows
     assert "closed-loop runs" in md and "s of run time" in md
