@@ -40,6 +40,12 @@ def path():
     return cablerobot.paper_path()
 
 
+@pytest.fixture(scope="module")
+def known(robot, path):
+    """The SDRE's DLCC with the payload known and ideal motors (shared by the tests)."""
+    return find_dlcc(robot, path, "sdre", DLCCSettings(tolerance=0.01, simulation=OPTIONS))
+
+
 def sag_per_kg(robot, X):
     """||dp_C / dm|| [m/kg] of the SDRE (Q = 100 I, R = 0.1 I, model payload 0) holding X."""
     n, m = robot.num_coordinates, robot.num_cables
@@ -64,9 +70,8 @@ def sag_per_kg(robot, X):
     return float(np.linalg.norm(dX[off : off + 3]))
 
 
-def test_unknown_payload_sdre_dlcc_is_set_by_the_static_sag(robot, path):
+def test_unknown_payload_sdre_dlcc_is_set_by_the_static_sag(robot, path, known):
     tol = 0.01
-    known = find_dlcc(robot, path, "sdre", DLCCSettings(tolerance=tol, simulation=OPTIONS))
     unknown = find_dlcc(
         robot,
         path,
@@ -98,9 +103,9 @@ def _has_saturation() -> bool:
 
 
 @pytest.mark.skipif(not _has_saturation(), reason="simulate() has no saturate_motors yet")
-def test_saturating_motors_dlcc_is_set_by_accuracy_or_tension(robot, path):
-    tol = 0.02
-    ideal = find_dlcc(robot, path, "sdre", DLCCSettings(tolerance=tol, simulation=OPTIONS))
+def test_saturating_motors_dlcc_is_set_by_accuracy_or_tension(robot, path, known):
+    tol = 0.01
+    ideal = known
     sat = find_dlcc(robot, path, "sdre", DLCCSettings.saturating(tolerance=tol, simulation=OPTIONS))
     assert sat.status == "converged"
     assert sat.binding is not None and sat.binding.constraint in ("accuracy", "tension")
