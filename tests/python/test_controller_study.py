@@ -162,6 +162,10 @@ def test_physics_of_the_comparison(cheap):
             # what integral action / estimation are for: the unknown payload no longer costs
             # the capacity that the plain SDRE loses to its sag
             assert r["dlcc_unknown_kg"] > sdre["dlcc_unknown_kg"]
+            # and after the transient in which it takes the weight up, C stays within e_w
+            # carrying the whole known-payload DLCC unknown (Fig. 12's claim)
+            late = dict((e["fraction"], e["max_error_m"]) for e in r["settled_errors"])
+            assert late[1.0] < e_w
 
 
 def test_paper_rows_and_results_table(cheap):
