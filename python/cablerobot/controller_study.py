@@ -404,7 +404,7 @@ def _binding(res: DLCCResult) -> str:
     if res.binding is None:
         return res.status
     b = res.binding
-    return f"{b.constraint} ({b.where()}, t = {b.time:.2f} s)"
+    return f"{b.constraint} ({b.where()}, t = {b.time:.3f} s)"
 
 
 def _capacity(res: DLCCResult) -> Optional[float]:
