@@ -46,6 +46,19 @@ ControllerSettings controller_settings(const py::dict& d) {
   if (d.contains("kd")) s.kd = d["kd"].cast<VectorXd>();
   if (d.contains("gravity_factor_min_height"))
     s.gravity_factor_min_height = d["gravity_factor_min_height"].cast<double>();
+  if (d.contains("integral") && !d["integral"].is_none()) {
+    const py::dict in = d["integral"].cast<py::dict>();
+    s.integral.enabled = true;
+    s.integral.coordinates = in["coordinates"].cast<std::vector<std::string>>();
+    if (!in["weights"].is_none()) s.integral.weights = in["weights"].cast<VectorXd>();
+    s.integral.anti_windup = parse_anti_windup(in["anti_windup"].cast<std::string>());
+  }
+  if (d.contains("estimator") && !d["estimator"].is_none()) {
+    const py::dict es = d["estimator"].cast<py::dict>();
+    s.estimator.enabled = true;
+    s.estimator.forgetting_time = es["forgetting_time"].cast<double>();
+    s.estimator.prior_weight = es["prior_weight"].cast<double>();
+  }
   return s;
 }
 
@@ -304,7 +317,17 @@ void bind_results(py::module_& m) {
           field("max_care_residual", &ControllerDiagnostics::max_care_residual,
                 "largest relative CARE residual"),
           field("gravity_terms_dropped", &ControllerDiagnostics::gravity_terms_dropped,
-                "gravity factors left out near z = 0")));
+                "gravity factors left out near z = 0"),
+          field("state_advances", &ControllerDiagnostics::state_advances,
+                "advance() calls that moved an internal state (integral, estimate)"),
+          field("integral_frozen", &ControllerDiagnostics::integral_frozen,
+                "advances with the integral held (anti-windup)"),
+          field("estimator_skipped", &ControllerDiagnostics::estimator_skipped,
+                "advances without an estimator update (a motor beyond its envelope)"),
+          field("estimate_clamped", &ControllerDiagnostics::estimate_clamped,
+                "advances whose payload estimate was < 0 (the model used 0)"),
+          field("model_payload", &ControllerDiagnostics::model_payload,
+                "the controller model's payload at the end (the estimate, with one) [kg]")));
   bind_value<CvodeStatistics>(
       m, "CvodeStatistics", "CVODE's counters over a run.",
       std::make_tuple(field("steps", &CvodeStatistics::steps, "internal time steps"),
@@ -466,7 +489,26 @@ void bind_simulation(py::module_& m) {
       "gravity_factor_min_height"_a = kDefaultGravityFactorMinHeight,
       "The SDRE's state-dependent (A(x), B(x)) (see cablerobot.sdre_matrices).");
 
+  m.def(
+      "integral_coordinates",
+      [](const Robot& robot, const std::vector<std::string>& names) {
+        return integral_coordinates(robot, names);
+      },
+      "robot"_a, "coordinates"_a,
+      "Indices into X of integral-action coordinates ('<body>.<x|y|z|psi|theta|phi>'; empty: "
+      "the end-effector's x, y, z).");
+  m.def(
+      "augmented_matrices",
+      [](const MatrixXd& A, const MatrixXd& B, const std::vector<int>& coordinates) {
+        return augmented_matrices(A, B, coordinates);
+      },
+      "A"_a, "B"_a, "coordinates"_a,
+      "The integral-action pair (A_a, B_a) from (A, B) and the integrated coordinate indices.");
+
   m.attr("DEFAULT_GRAVITY_FACTOR_MIN_HEIGHT") = kDefaultGravityFactorMinHeight;
+  m.attr("DEFAULT_INTEGRAL_WEIGHT") = kDefaultIntegralWeight;
+  m.attr("DEFAULT_ESTIMATOR_FORGETTING_TIME") = kDefaultEstimatorForgettingTime;
+  m.attr("DEFAULT_ESTIMATOR_PRIOR_WEIGHT") = PayloadEstimatorSettings{}.prior_weight;
   m.attr("DEFAULT_STATE_WEIGHT") = kDefaultStateWeight;
   m.attr("DEFAULT_INPUT_WEIGHT") = kDefaultInputWeight;
   m.attr("DEFAULT_COMPUTED_TORQUE_FREQUENCY") = kDefaultComputedTorqueFrequency;
