@@ -110,9 +110,9 @@ class Variant:
 
         kwargs: Dict[str, Any] = {}
         if self.integral:
-            kwargs["integral"] = cablerobot.IntegralAction()  # type: ignore[attr-defined]
+            kwargs["integral"] = cablerobot.IntegralAction()
         if self.estimator:
-            kwargs["estimator"] = cablerobot.PayloadEstimator()  # type: ignore[attr-defined]
+            kwargs["estimator"] = cablerobot.PayloadEstimator()
         law = cablerobot.SDRE if self.base == "sdre" else cablerobot.LQR
         controller: Controller = law(**kwargs)
         return controller
