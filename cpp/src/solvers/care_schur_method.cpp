@@ -15,12 +15,9 @@ void SchurMethodWorkspace::resize(int n) {
   Qb.resize(n, n);
   Gb.resize(n, n);
   H.resize(n2, n2);
-  U.resize(n2, n2);
   LU.resize(n, n);
   Y.resize(n, n);
   d.resize(n);
-  wr.resize(n2);
-  wi.resize(n2);
   work_con.resize(4 * n);
   work.resize(n2);
   select.assign(n2, 0);
@@ -65,40 +62,41 @@ void schur_method(const char* fn, const Problem& p, bool balance, SchurMethodWor
   if (!ws.schur.compute(ws.H, true))
     throw CareError(std::string(fn) +
                     " fails: the QR algorithm did not converge on the Hamiltonian");
-  ws.H = ws.schur.matrix_t();
-  ws.U = ws.schur.matrix_u();
-  ws.wr = ws.schur.eigenvalues_real();
-  ws.wi = ws.schur.eigenvalues_imag();
+  // Reordered in place (dtrsen works on the decomposition's own storage: no copies).
+  MatrixXd& T = ws.schur.mutable_matrix_t();
+  MatrixXd& U = ws.schur.mutable_matrix_u();
+  VectorXd& wr = ws.schur.mutable_eigenvalues_real();
+  VectorXd& wi = ws.schur.mutable_eigenvalues_imag();
   // Eigenvalues on or within rounding distance of the imaginary axis: no stabilising solution
   // can be told apart there (checked before the reordering, which fails or reports a crossing
   // for such eigenvalues with a less telling message).
   double gap = std::numeric_limits<double>::infinity();
   int closest = 0;
   for (int i = 0; i < n2; ++i) {
-    if (std::abs(ws.wr(i)) < gap) {
-      gap = std::abs(ws.wr(i));
+    if (std::abs(wr(i)) < gap) {
+      gap = std::abs(wr(i));
       closest = i;
     }
   }
   const double axis_tolerance = 100.0 * n2 * kEps * h_norm;
   info.hamiltonian_gap = h_norm > 0.0 ? gap / h_norm : 0.0;
   if (gap <= axis_tolerance) {
-    no_solution(fn, "the Hamiltonian has the eigenvalue " + format_number(ws.wr(closest)) +
-                        (ws.wi(closest) >= 0.0 ? " + " : " - ") +
-                        format_number(std::abs(ws.wi(closest))) +
+    no_solution(fn, "the Hamiltonian has the eigenvalue " + format_number(wr(closest)) +
+                        (wi(closest) >= 0.0 ? " + " : " - ") +
+                        format_number(std::abs(wi(closest))) +
                         "i on or near the imaginary axis (|Re| <= 100 (2n) eps ||H||_1 = " +
                         format_number(axis_tolerance) +
                         "): (A, B) has an uncontrollable mode or (Q, A) an unobservable mode on "
                         "the imaginary axis, or an indefinite Q puts eigenvalues there");
   }
   auto fail = [&](const std::string& reason) { no_solution(fn, reason); };
-  for (int i = 0; i < n2; ++i) ws.select[i] = ws.wr(i) < 0.0 ? 1 : 0;
+  for (int i = 0; i < n2; ++i) ws.select[i] = wr(i) < 0.0 ? 1 : 0;
   int sdim = 0, info_lapack = 0;
   {
     double s_cond = 0.0, sep = 0.0;
     const int lwork = n2, liwork = 1;
-    lapack::dtrsen_("N", "V", ws.select.data(), &n2, ws.H.data(), &n2, ws.U.data(), &n2,
-                    ws.wr.data(), ws.wi.data(), &sdim, &s_cond, &sep, ws.work.data(), &lwork,
+    lapack::dtrsen_("N", "V", ws.select.data(), &n2, T.data(), &n2, U.data(), &n2,
+                    wr.data(), wi.data(), &sdim, &s_cond, &sep, ws.work.data(), &lwork,
                     ws.iwork.data(), &liwork, &info_lapack, 1, 1);
   }
   if (info_lapack < 0)
@@ -109,7 +107,7 @@ void schur_method(const char* fn, const Problem& p, bool balance, SchurMethodWor
         "the stable Hamiltonian eigenvalues could not be ordered first (LAPACK dtrsen info = "
         "1: eigenvalues too close to each other or to the imaginary axis)");
   for (int i = 0; i < n2; ++i)
-    if ((ws.wr(i) < 0.0) != (i < sdim))
+    if ((wr(i) < 0.0) != (i < sdim))
       fail(
           "reordering the Schur form moved eigenvalues across the imaginary axis: Hamiltonian "
           "eigenvalues too close to the imaginary axis");
@@ -120,11 +118,11 @@ void schur_method(const char* fn, const Problem& p, bool balance, SchurMethodWor
          "expected n = " +
          std::to_string(n));
   double abscissa = -std::numeric_limits<double>::infinity();
-  for (int i = 0; i < n; ++i) abscissa = std::max(abscissa, ws.wr(i));
+  for (int i = 0; i < n; ++i) abscissa = std::max(abscissa, wr(i));
   info.closed_loop_abscissa = abscissa;
 
   // X = U21 U11^-1: solve U11^T Y = U21^T, so that Y = X^T.
-  ws.LU = ws.U.topLeftCorner(n, n);
+  ws.LU = U.topLeftCorner(n, n);
   const double u11_norm = norm1(ws.LU);
   lapack::dgetrf_(&n, &n, ws.LU.data(), &n, ws.ipiv.data(), &info_lapack);
   if (info_lapack < 0)
@@ -142,7 +140,7 @@ void schur_method(const char* fn, const Problem& p, bool balance, SchurMethodWor
   if (!(rcond > n * kEps))
     fail("U11 is singular (reciprocal condition number " + format_number(rcond) +
          " <= n eps): (A, B) is not stabilisable");
-  ws.Y = ws.U.bottomLeftCorner(n, n).transpose();
+  ws.Y = U.bottomLeftCorner(n, n).transpose();
   lapack::dgetrs_("T", &n, &n, ws.LU.data(), &n, ws.ipiv.data(), ws.Y.data(), &n, &info_lapack, 1);
   if (info_lapack != 0)
     throw CareError(std::string(fn) +
@@ -154,8 +152,8 @@ void schur_method(const char* fn, const Problem& p, bool balance, SchurMethodWor
   // passing the test above; the subspace computed then is far from Lagrangian.
   const double sqrt_eps = std::sqrt(kEps);
   if (gap <= sqrt_eps * h_norm && info.asymmetry > sqrt_eps) {
-    fail("the Hamiltonian has the eigenvalue " + format_number(ws.wr(closest)) +
-         (ws.wi(closest) >= 0.0 ? " + " : " - ") + format_number(std::abs(ws.wi(closest))) +
+    fail("the Hamiltonian has the eigenvalue " + format_number(wr(closest)) +
+         (wi(closest) >= 0.0 ? " + " : " - ") + format_number(std::abs(wi(closest))) +
          "i within sqrt(eps) ||H||_1 = " + format_number(sqrt_eps * h_norm) +
          " of the imaginary axis and the computed stable subspace is not Lagrangian "
          "(||X - X^T||_1 / ||X||_1 = " +

@@ -92,8 +92,8 @@ void balance_hamiltonian(MatrixXd& Ab, MatrixXd& Qb, MatrixXd& Gb, VectorXd& d);
 
 // ---- 4. The Schur method (care_schur_method.cpp) -------------------------------------------
 struct SchurMethodWorkspace {
-  MatrixXd G, Ab, Qb, Gb, H, U, LU, Y;
-  VectorXd d, wr, wi, work, work_con;
+  MatrixXd G, Ab, Qb, Gb, H, LU, Y;  // T, U, eigenvalues: in `schur` (reordered in place)
+  VectorXd d, work, work_con;
   std::vector<lapack::Logical> select;
   std::vector<int> ipiv, iwork;
   RealSchurForm schur;

@@ -39,6 +39,13 @@ class RealSchurForm {
   /// part first).
   const Eigen::VectorXd& eigenvalues_real() const { return wr_; }
   const Eigen::VectorXd& eigenvalues_imag() const { return wi_; }
+  /// T, U and the eigenvalues for in-place post-processing (LAPACK's reordering dtrsen works
+  /// on them directly, saving two n x n copies per ordered Schur form); any change voids the
+  /// decomposition's invariants, which are the caller's to keep.
+  Eigen::MatrixXd& mutable_matrix_t() { return t_; }
+  Eigen::MatrixXd& mutable_matrix_u() { return u_; }
+  Eigen::VectorXd& mutable_eigenvalues_real() { return wr_; }
+  Eigen::VectorXd& mutable_eigenvalues_imag() { return wi_; }
 
  private:
   void resize(Eigen::Index size);
