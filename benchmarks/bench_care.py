@@ -167,6 +167,16 @@ def run_benchmark(
     results = {
         name: (float(np.median(times[name])), float(np.max(residuals[name]))) for name in solvers
     }
+    # Steady state: each solver `repeats` + 1 times in a row on a problem, the first run dropped
+    # (its caches warm, as in a loop that does nothing else). The interleaved times above are
+    # cache-cold: every solve follows another solver's (SciPy's touches several MB).
+    steady = {name: [] for name in solvers}
+    for A, B in pairs:
+        for name, solve in solvers.items():
+            solve(A, B)
+            for _ in range(repeats):
+                steady[name].append(median_time(lambda: solve(A, B), 1))
+    results["_steady"] = {name: float(np.median(t)) for name, t in steady.items()}
     # Warm: one solver along the sequence.
     solver = cablerobot.CareSolver()
     solver.solve(*sequence[0], Q, R)
@@ -198,6 +208,26 @@ def run_benchmark(
         factorizations=int(factorizations[slowest]),
     )
     results["_scipy_on_sequence"] = float(np.median(scipy_times))
+    # Steady state along the same sequence: blocks of `block` warm steps back to back, then
+    # SciPy on the same block (the load of a shared machine still falls on both alike).
+    block = 50
+    solver_steady = cablerobot.CareSolver()
+    solver_steady.solve(*sequence[0], Q, R)
+    warm_steady, scipy_steady = [], []
+    for start_index in range(1, len(sequence), block):
+        chunk = sequence[start_index : start_index + block]
+        for A, B in chunk:
+            start = clock()
+            solver_steady.solve(A, B, Q, R)
+            warm_steady.append(clock() - start)
+        for A, B in chunk:
+            scipy_steady.append(median_time(lambda: sla.solve_continuous_are(A, B, Q, R), 1))
+    results["_warm_steady"] = (
+        float(np.median(warm_steady)),
+        float(np.percentile(warm_steady, 99.9)),
+        float(np.max(warm_steady)),
+        float(np.median(scipy_steady)),
+    )
     results["_warm_stats"] = dict(
         iterations=float(np.mean(iterations)),
         factorizations=float(np.mean(factorizations)),
@@ -361,6 +391,19 @@ def report(title: str, results: dict, count: int, steps: int) -> None:
     print(
         f"(SciPy on the warm sequence, interleaved with it: "
         f"{results['_scipy_on_sequence'] * 1e6:.1f} us)"
+    )
+    print("steady state (each solver back to back, caches warm; SciPy / this in the same mode):")
+    steady = results["_steady"]
+    for name in ("cablerobot cold", "cablerobot cold + accuracy", "slycot SB02MD"):
+        if name in steady:
+            print(
+                f"  {name:22s} {steady[name] * 1e6:12.1f} {steady['scipy'] / steady[name]:13.1f}"
+                f"   (SciPy {steady['scipy'] * 1e6:.1f} us)"
+            )
+    w_med, w_p999, w_max, s_med = results["_warm_steady"]
+    print(
+        f"  {'cablerobot warm step':22s} {w_med * 1e6:12.1f} {s_med / w_med:13.1f}"
+        f"   (SciPy {s_med * 1e6:.1f} us; p99.9 {w_p999 * 1e6:.1f} us, max {w_max * 1e6:.1f} us)"
     )
     stats = results["_warm_stats"]
     print(

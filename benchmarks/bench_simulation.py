@@ -166,7 +166,7 @@ def python_reference(robot, duration: float, rtol: float, atol: float, atol_velo
         tau = tau_ff - K @ (y - np.concatenate([Xd_, Vd_]))
         return np.concatenate([y[n:], robot.forward_dynamics(y[:n], y[n:], tau, payload=PAYLOAD)])
 
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.process_time()
     steps = int(round(duration * 1000))
     for k in range(steps):
         t0, t1 = k * 1e-3, (k + 1) * 1e-3
@@ -180,8 +180,8 @@ def python_reference(robot, duration: float, rtol: float, atol: float, atol_velo
             raise RuntimeError(f"solve_ivp failed at t = {t0}: {sol.message}")
         x = sol.y[:, -1]
         samples.append(x.copy())
-    wall = time.perf_counter() - start
-    return wall, np.array(care_times), np.array(samples)
+    wall, cpu = time.perf_counter() - start, time.process_time() - cpu_start
+    return wall, cpu, np.array(care_times), np.array(samples)
 
 
 def main(argv=None) -> int:
@@ -218,19 +218,24 @@ def main(argv=None) -> int:
         f"R = 0.1 I, payload {PAYLOAD} kg known, gain at 1 kHz; BLAS threads pinned to 1"
     )
 
+    # Wall time and the process's CPU time (BLAS pinned to one thread, the run is single-threaded):
+    # on a shared machine the wall time also counts the time other processes hold the cores, so
+    # the ratios to the Python reference are taken on CPU time (both printed).
     runs = []
     for _ in range(args.repeat):
-        start = time.perf_counter()
+        start, cpu_start = time.perf_counter(), time.process_time()
         result = cablerobot.simulate(robot, path, "sdre", payload=PAYLOAD)
-        runs.append((time.perf_counter() - start, result))
-    walls = [w for w, _ in runs]
+        runs.append((time.perf_counter() - start, time.process_time() - cpu_start, result))
+    walls = [w for w, _, _ in runs]
     wall = statistics.median(walls)
-    result = sorted(runs, key=lambda r: r[0])[len(runs) // 2][1]
+    cpu = statistics.median([c for _, c, _ in runs])
+    result = sorted(runs, key=lambda r: r[1])[len(runs) // 2][2]
     g, f = result.gain_update_time_us, result.feedback_time_us
     print("\n1. C++ (cablerobot.simulate, timing='continuous')")
     print(
         f"   whole 20 s run:        median {wall:.3f} s wall over {args.repeat} runs "
-        f"(min {min(walls):.3f}, max {max(walls):.3f})   target <= 3 s"
+        f"(min {min(walls):.3f}, max {max(walls):.3f}); CPU time median {cpu:.3f} s   "
+        "target <= 3 s"
     )
     print(
         f"   per gain update:       median {g['median']:.1f} us, p99 {g['p99']:.1f} us, "
@@ -263,16 +268,20 @@ def main(argv=None) -> int:
     )
 
     window = args.window
-    py_wall, care_times, py_states = python_reference(
+    py_wall, py_cpu, care_times, py_states = python_reference(
         robot, window, rtol=1e-8, atol=1e-10, atol_velocity=1e-7
     )
     scaled = py_wall * 20.0 / window
+    scaled_cpu = py_cpu * 20.0 / window
     cpp_states = np.hstack([result.X, result.Xd])[: len(py_states)]  # both every 1 ms
     print(
         f"\n3. Python reference (SciPy solve_continuous_are at 1 kHz + solve_ivp BDF), "
         f"first {window:g} s timed, scaled to 20 s"
     )
-    print(f"   {window:g} s of path:         {py_wall:.2f} s wall  ->  20 s: ~{scaled:.0f} s")
+    print(
+        f"   {window:g} s of path:         {py_wall:.2f} s wall, {py_cpu:.2f} s CPU  ->  20 s: "
+        f"~{scaled:.0f} s wall, ~{scaled_cpu:.0f} s CPU"
+    )
     print(
         f"   per gain update:       median {1e6 * np.median(care_times):.1f} us "
         f"(SciPy CARE + the same (A, B))"
@@ -282,7 +291,10 @@ def main(argv=None) -> int:
         f"over the window"
     )
     print("\nratios (same run):")
-    print(f"   whole run:        Python reference / cablerobot = {scaled / wall:.0f} x")
+    print(
+        f"   whole run:        Python reference / cablerobot = {scaled_cpu / cpu:.0f} x CPU time "
+        f"({scaled / wall:.0f} x wall time)   target >= 150 x"
+    )
     print(
         f"   per gain update:  SciPy / cablerobot (median)   = "
         f"{1e6 * np.median(care_times) / g['median']:.1f} x"
@@ -290,9 +302,10 @@ def main(argv=None) -> int:
     print("\n| quantity | cablerobot | Python + SciPy reference | ratio |")
     print("|---|---|---|---|")
     print(
-        f"| 20 s paper path, SDRE, 1 kHz gain | {wall:.2f} s | ~{scaled:.0f} s (scaled from {window:g} s) "
-        f"| {scaled / wall:.0f} x |"
+        f"| 20 s paper path, SDRE, 1 kHz gain (CPU time) | {cpu:.2f} s | ~{scaled_cpu:.0f} s "
+        f"(scaled from {window:g} s) | {scaled_cpu / cpu:.0f} x |"
     )
+    print(f"| the same, wall time | {wall:.2f} s | ~{scaled:.0f} s | {scaled / wall:.0f} x |")
     print(
         f"| gain update, median | {g['median']:.1f} us | {1e6 * np.median(care_times):.1f} us | "
         f"{1e6 * np.median(care_times) / g['median']:.1f} x |"

@@ -198,14 +198,15 @@ struct CareSolver::Workspace {
   // better (residual O(h^3) for the quadratic one, O(h) for the previous solution). The
   // predictor is kept when its residual is below sqrt(tolerance) (then far below that of X_k on
   // any smooth sequence, which is not evaluated), otherwise only if it is the smaller of the two.
+  // The predictor is only used along a sequence, where X = X_last on entry (run_warm), so X is
+  // restored from X_last (no copy of it is kept).
   double choose_start(bool use_predictor) {
     if (!use_predictor) return evaluate_residual(problem, X, terms);
-    scratch.X_previous = X;
     predict();
     const double predicted = evaluate_residual(problem, X, terms);
     info.predicted = true;
     if (predicted <= std::sqrt(options.tolerance)) return predicted;
-    X = scratch.X_previous;
+    X = X_last;
     const double residual = evaluate_residual(problem, X, terms);
     if (predicted < residual) {
       predict();
@@ -221,9 +222,9 @@ struct CareSolver::Workspace {
     info = fresh_info();
     has_solution = false;
     if (!has_history) history_depth = 0;
-    if (sequence) {
-      if (history_depth >= 2) X_third_last = X_before_last;
-      if (history_depth >= 1) X_before_last = X_last;
+    if (sequence) {  // shift the history by swapping storage (O(1), no copies)
+      if (history_depth >= 2) X_third_last.swap(X_before_last);
+      if (history_depth >= 1) X_before_last.swap(X_last);
       X_last = X;
       history_depth = std::min(history_depth + 1, 3);
       has_history = false;  // set again below on success
