@@ -123,6 +123,24 @@ struct CareSolver::Workspace {
     schur_method(fn, problem, options.balance, schur, X, info);
     closed_loop.valid = false;
     info.relative_residual = evaluate_residual(problem, X, terms);
+    // Above the tolerance: first one correction in the Hamiltonian's Schur basis (no
+    // closed-loop Schur form: about a third of the cost of a refine() step), kept if it
+    // lowers the residual; refine() continues from there if still needed.
+    int cheap = 0;
+    if (options.max_refinements > 0 && info.relative_residual > options.tolerance) {
+      scratch.X_previous = X;
+      const bool solved =
+          hamiltonian_basis_correction(problem, schur, terms.Res, X, scratch.C, scratch.Tmp);
+      const double residual = solved ? evaluate_residual(problem, X, terms) : kNaN;
+      if (residual < info.relative_residual) {
+        info.relative_residual = residual;
+        ++info.refinements;
+        cheap = 1;
+      } else {
+        X = scratch.X_previous;
+        evaluate_residual(problem, X, terms);
+      }
+    }
     const bool badly_scaled = info.balance_spread >= kSpreadForRefinement;
     const bool accuracy = options.estimate_accuracy;
     // Badly scaled: kept unless the residual rises above max(2 x, tolerance); with the accuracy
@@ -130,7 +148,7 @@ struct CareSolver::Workspace {
     const double first_acceptance = badly_scaled
                                         ? std::max(2.0 * info.relative_residual, options.tolerance)
                                         : info.relative_residual;
-    refine(fn, problem, options, std::max(options.max_refinements, accuracy ? 1 : 0),
+    refine(fn, problem, options, std::max(options.max_refinements - cheap, accuracy ? 1 : 0),
            badly_scaled || accuracy, first_acceptance, newton_state(), info);
     if (problem.r_spread > kIllConditionedR) refine_extended(fn);
   }

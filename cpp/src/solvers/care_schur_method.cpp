@@ -4,6 +4,7 @@
 #include <limits>
 #include <string>
 
+#include "cablerobot/solvers/lyapunov.hpp"
 #include "care_steps.hpp"
 
 namespace cablerobot::care_steps {
@@ -170,6 +171,43 @@ void schur_method(const char* fn, const Problem& p, bool balance, SchurMethodWor
     }
   }
   info.balance_spread = ws.d.maxCoeff() / ws.d.minCoeff();
+}
+
+// In the balanced coordinates (Ab = D^-1 A D, Gb = D^-1 G D^-1, Xb = D X D) the first block row
+// of Hb [U11; U21] = [U11; U21] T11 reads (Ab - Gb Xb) U11 = U11 T11 with Xb = U21 U11^-1, so
+// the closed loop of the Schur solution is A - G X = D (Ab - Gb Xb) D^-1 = V T11 V^-1 with
+// V = D U11: the Newton correction needs no closed-loop Schur form, only the LU of U11 that
+// schur_method computed. (T11 is exact for the unsymmetrised Xb; the symmetrisation and
+// rounding make this a chord step, checked by the caller's residual.)
+bool hamiltonian_basis_correction(const Problem& p, SchurMethodWorkspace& ws, const MatrixXd& Res,
+                                  MatrixXd& X, MatrixXd& C, MatrixXd& Tmp) {
+  const int n = p.n;
+  const MatrixXd& T = ws.schur.matrix_t();
+  const auto U11 = ws.schur.matrix_u().topLeftCorner(n, n);
+  // C = -V^T Res V = -U11^T (D Res D) U11.
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) C(i, j) = Res(i, j) * ws.d(i) * ws.d(j);
+  Tmp.noalias() = U11.transpose() * C;
+  C.noalias() = -Tmp * U11;
+  if (!solve_schur_lyapunov(T.topLeftCorner(n, n), C)) return false;
+  // Delta_b = U11^-T Y U11^-1 = U11^-T (U11^-T Y)^T (Y symmetric): two solves with U11^T.
+  int info = 0;
+  lapack::dgetrs_("T", &n, &n, ws.LU.data(), &n, ws.ipiv.data(), C.data(), &n, &info, 1);
+  if (info != 0) return false;
+  Tmp = C.transpose();
+  lapack::dgetrs_("T", &n, &n, ws.LU.data(), &n, ws.ipiv.data(), Tmp.data(), &n, &info, 1);
+  if (info != 0) return false;
+  // Delta = D^-1 Delta_b D^-1, added symmetrised.
+  bool finite = true;
+  for (int j = 0; j < n; ++j)
+    for (int i = j; i < n; ++i) {
+      const double delta = 0.5 * (Tmp(i, j) + Tmp(j, i)) / (ws.d(i) * ws.d(j));
+      finite = finite && std::isfinite(delta);
+      const double x = X(i, j) + delta;
+      X(i, j) = x;
+      X(j, i) = x;
+    }
+  return finite;
 }
 
 }  // namespace cablerobot::care_steps

@@ -107,6 +107,16 @@ struct SchurMethodWorkspace {
 void schur_method(const char* fn, const Problem& problem, bool balance, SchurMethodWorkspace& ws,
                   MatrixXd& X, CareInfo& info);
 
+/// One Newton correction of the Schur solution X (residual `Res`) without a closed-loop Schur
+/// form: the ordered Hamiltonian Schur form left in `ws` by schur_method gives
+/// A - G X = V T11 V^-1 with V = D U11 (D the balancing), so Acl^T Delta + Delta Acl = -Res
+/// becomes T11^T Y + Y T11 = -V^T Res V, Delta = V^-T Y V^-1, with the LU of U11 that
+/// schur_method kept (docs/care.md). Adds Delta (symmetrised) to X. False when the Lyapunov
+/// equation is singular to working precision, LAPACK fails or Delta is not finite (X is then
+/// undefined). `C`, `Tmp` (n x n) are scratch.
+bool hamiltonian_basis_correction(const Problem& problem, SchurMethodWorkspace& ws,
+                                  const MatrixXd& Res, MatrixXd& X, MatrixXd& C, MatrixXd& Tmp);
+
 // ---- 5. Newton-Kleinman (care_newton.cpp) --------------------------------------------------
 /// The real Schur form Acl = Z T Z^T of a closed-loop matrix (possibly of an earlier iterate:
 /// a lagged Jacobian).
