@@ -54,7 +54,7 @@ class RealSchurForm {
   void apply_rotation(Eigen::Index k, double cs, double sn, bool compute_u);
 
   Eigen::MatrixXd t_, u_;
-  Eigen::VectorXd wr_, wi_, work_, tau_;
+  Eigen::VectorXd wr_, wi_, work_, tau_, row_;
 };
 
 }  // namespace cablerobot
