@@ -96,9 +96,9 @@ void schur_method(const char* fn, const Problem& p, bool balance, SchurMethodWor
   {
     double s_cond = 0.0, sep = 0.0;
     const int lwork = n2, liwork = 1;
-    lapack::dtrsen_("N", "V", ws.select.data(), &n2, T.data(), &n2, U.data(), &n2,
-                    wr.data(), wi.data(), &sdim, &s_cond, &sep, ws.work.data(), &lwork,
-                    ws.iwork.data(), &liwork, &info_lapack, 1, 1);
+    lapack::dtrsen_("N", "V", ws.select.data(), &n2, T.data(), &n2, U.data(), &n2, wr.data(),
+                    wi.data(), &sdim, &s_cond, &sep, ws.work.data(), &lwork, ws.iwork.data(),
+                    &liwork, &info_lapack, 1, 1);
   }
   if (info_lapack < 0)
     throw CareError(std::string(fn) + " fails: LAPACK dtrsen rejected argument " +
