@@ -3,6 +3,7 @@
 #include <cmath>
 #include <limits>
 #include <string>
+#include <vector>
 
 #include "cablerobot/solvers/lyapunov.hpp"
 #include "care_steps.hpp"
@@ -28,6 +29,18 @@ void SchurMethodWorkspace::resize(int n) {
 }
 
 namespace {
+
+// B <- U11^-T B with the LU factors of U11 from dgetrf (U11 = P L U, so U11^-T = P L^-T U^-T):
+// what dgetrs("T") does, by Eigen's triangular solves (measured 5.2 against 6.7 us at n = 24
+// with 24 right-hand sides, OpenBLAS running its generic kernels here).
+void solve_u11_transposed(const MatrixXd& LU, const std::vector<int>& ipiv, MatrixXd& B) {
+  LU.triangularView<Eigen::Upper>().transpose().solveInPlace(B);
+  LU.triangularView<Eigen::UnitLower>().transpose().solveInPlace(B);
+  for (Eigen::Index i = LU.rows() - 1; i >= 0; --i) {
+    const Eigen::Index p = ipiv[i] - 1;
+    if (p != i) B.row(i).swap(B.row(p));
+  }
+}
 
 [[noreturn]] void no_solution(const char* fn, const std::string& reason) {
   throw CareError(std::string(fn) + " fails: no stabilising solution: " + reason);
@@ -142,10 +155,7 @@ void schur_method(const char* fn, const Problem& p, bool balance, SchurMethodWor
     fail("U11 is singular (reciprocal condition number " + format_number(rcond) +
          " <= n eps): (A, B) is not stabilisable");
   ws.Y = U.bottomLeftCorner(n, n).transpose();
-  lapack::dgetrs_("T", &n, &n, ws.LU.data(), &n, ws.ipiv.data(), ws.Y.data(), &n, &info_lapack, 1);
-  if (info_lapack != 0)
-    throw CareError(std::string(fn) +
-                    " fails: LAPACK dgetrs returned info = " + std::to_string(info_lapack));
+  solve_u11_transposed(ws.LU, ws.ipiv, ws.Y);
   const double y_norm = norm1(ws.Y);
   info.asymmetry = y_norm > 0.0 ? asymmetry_norm1(ws.Y) / y_norm : 0.0;
   // A pair of eigenvalues on the axis in a Jordan block (an uncontrollable but observable, or
@@ -191,12 +201,9 @@ bool hamiltonian_basis_correction(const Problem& p, SchurMethodWorkspace& ws, co
   C.noalias() = -Tmp * U11;
   if (!solve_schur_lyapunov(T.topLeftCorner(n, n), C)) return false;
   // Delta_b = U11^-T Y U11^-1 = U11^-T (U11^-T Y)^T (Y symmetric): two solves with U11^T.
-  int info = 0;
-  lapack::dgetrs_("T", &n, &n, ws.LU.data(), &n, ws.ipiv.data(), C.data(), &n, &info, 1);
-  if (info != 0) return false;
+  solve_u11_transposed(ws.LU, ws.ipiv, C);
   Tmp = C.transpose();
-  lapack::dgetrs_("T", &n, &n, ws.LU.data(), &n, ws.ipiv.data(), Tmp.data(), &n, &info, 1);
-  if (info != 0) return false;
+  solve_u11_transposed(ws.LU, ws.ipiv, Tmp);
   // Delta = D^-1 Delta_b D^-1, added symmetrised.
   bool finite = true;
   for (int j = 0; j < n; ++j)
