@@ -1,6 +1,8 @@
 # The C++ library: one target per layer, each depending only on the layers it declares
 # (docs/architecture.md, "Layers"):
 #
+#         base                   what every layer shares: the number formatter of messages
+#        /    \
 #   model     solvers            robot files, kinematics, dynamics | CARE and its kernels
 #      \       /
 #       control                  controllers (need the model and the CARE)
@@ -18,9 +20,10 @@
 #
 # A layer's sources are every cpp/src/<layer>/*.cpp and its headers every
 # cpp/include/cablerobot/<layer>/*.hpp (globbed: new files need no CMake edit).
-set(CABLEROBOT_LAYERS model solvers control simulation realtime)
-set(CABLEROBOT_LAYER_DEPENDS_model "")
-set(CABLEROBOT_LAYER_DEPENDS_solvers "")
+set(CABLEROBOT_LAYERS base model solvers control simulation realtime)
+set(CABLEROBOT_LAYER_DEPENDS_base "")
+set(CABLEROBOT_LAYER_DEPENDS_model base)
+set(CABLEROBOT_LAYER_DEPENDS_solvers base)
 set(CABLEROBOT_LAYER_DEPENDS_control model solvers)
 set(CABLEROBOT_LAYER_DEPENDS_simulation control model)
 set(CABLEROBOT_LAYER_DEPENDS_realtime simulation)

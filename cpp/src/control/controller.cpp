@@ -4,9 +4,9 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "cablerobot/base/format.hpp"
 #include "cablerobot/control/baseline_controllers.hpp"
 #include "cablerobot/control/sdre.hpp"
-#include "cablerobot/model/format.hpp"
 
 namespace cablerobot {
 namespace {

@@ -7,8 +7,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "cablerobot/base/format.hpp"
 #include "cablerobot/control/control_error.hpp"
-#include "cablerobot/model/format.hpp"
 
 namespace cablerobot {
 namespace {

@@ -10,8 +10,8 @@
 #include <string>
 #include <utility>
 
+#include "cablerobot/base/format.hpp"
 #include "cablerobot/model/euler_angles.hpp"
-#include "cablerobot/model/format.hpp"
 
 namespace cablerobot {
 namespace {
@@ -259,6 +259,17 @@ void require_finite_result(const char* fn, const char* what, const Eigen::Ref<co
   throw std::runtime_error(std::string(fn) + " fails: the " + what +
                            " are not finite (the inputs are too large for the model: an "
                            "overflow)");
+}
+
+// The motor kinematics of cable k, the one place they are written: the drum turns as the
+// cable pays out, beta' = -(L_k X') / r and beta'' = d/dt beta' = -(L_k X'' + L'_k X') / r.
+double motor_speed(const ModelEvaluation& ev, int k, double r) {
+  return -ev.L.row(k).dot(ev.Xd) / r;
+}
+
+double motor_acceleration(const ModelEvaluation& ev, const Eigen::Ref<const VectorXd>& Xdd, int k,
+                          double r) {
+  return -(ev.L.row(k).dot(Xdd) + ev.Ldot.row(k).dot(ev.Xd)) / r;
 }
 
 }  // namespace
@@ -568,7 +579,7 @@ void Robot::motor_speeds(const ModelEvaluation& ev, OutVec speeds) const {
   check_workspace("motor_speeds", ev);
   require_size("motor_speeds", "speeds", speeds.size(), num_cables());
   for (int k = 0; k < num_cables(); ++k) {
-    speeds[k] = -ev.L.row(k).dot(ev.Xd) / drum_radius_[k];
+    speeds[k] = motor_speed(ev, k, drum_radius_[k]);
   }
 }
 
@@ -736,11 +747,11 @@ TensionStatus Robot::distribute_tensions(ModelEvaluation& ev, const RefVec& wren
 
 void Robot::torques_from_tensions(const ModelEvaluation& ev, const RefVec& Xdd,
                                   const RefVec& tensions, OutVec torques) const {
-  // tau = r T + j beta'' + c beta', beta' = -(L X')/r, beta'' = -(L X'' + L' X')/r.
+  // tau = r T + j beta'' + c beta'.
   for (int k = 0; k < num_cables(); ++k) {
     const double r = drum_radius_[k];
-    const double speed = -ev.L.row(k).dot(ev.Xd) / r;
-    const double acceleration = -(ev.L.row(k).dot(Xdd) + ev.Ldot.row(k).dot(ev.Xd)) / r;
+    const double speed = motor_speed(ev, k, r);
+    const double acceleration = motor_acceleration(ev, Xdd, k, r);
     torques[k] = r * tensions[k] + rotor_inertia_[k] * acceleration + damping_[k] * speed;
   }
   require_finite_result("inverse_dynamics", "torques", torques);
@@ -839,8 +850,8 @@ void Robot::tensions_from_torques(const ModelEvaluation& ev, const RefVec& Xdd, 
   // T = (tau - j beta'' - c beta')/r
   for (int k = 0; k < num_cables(); ++k) {
     const double r = drum_radius_[k];
-    const double speed = -ev.L.row(k).dot(ev.Xd) / r;
-    const double acceleration = -(ev.L.row(k).dot(Xdd) + ev.Ldot.row(k).dot(ev.Xd)) / r;
+    const double speed = motor_speed(ev, k, r);
+    const double acceleration = motor_acceleration(ev, Xdd, k, r);
     tensions[k] = (tau[k] - rotor_inertia_[k] * acceleration - damping_[k] * speed) / r;
   }
 }

@@ -4,7 +4,7 @@
 // came>", with <field> a path such as "bodies 'C'.mass", "cables 'q3'.route[1]" or
 // "rings[0].radius" (array indices count from 0).
 #include "cablerobot/model/robot_file.hpp"
-#include "cablerobot/model/format.hpp"
+#include "cablerobot/base/format.hpp"
 
 #include <toml++/toml.h>
 

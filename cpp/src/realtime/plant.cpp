@@ -3,11 +3,11 @@
 #include <time.h>
 
 #include <cmath>
-#include <cstdio>
 #include <stdexcept>
 #include <string>
 
 #include "cablerobot/realtime/protocol.hpp"
+#include "cablerobot/simulation/csv.hpp"
 #include "cablerobot/simulation/cvode_integrator.hpp"
 #include "cablerobot/simulation/simulator.hpp"
 
@@ -176,34 +176,24 @@ PlantResult run_plant(const Robot& robot, const Trajectory& trajectory,
 }
 
 void write_plant_csv(const Robot& robot, const PlantResult& r, const std::string& path) {
-  const std::string temp = path + ".tmp";
-  std::FILE* file = std::fopen(temp.c_str(), "w");
-  if (file == nullptr)
-    throw std::runtime_error("write_plant_csv fails: cannot open '" + temp + "' for writing");
   // The column names of the simulator's sample table (one naming of the samples), for the
-  // columns a plant records: t, X[...], X_desired[...], torque[...], position_error.
-  std::string header;
+  // columns a plant records: t, X[...], X_desired[...], torque[...], position_error; written
+  // by the one CSV writer (simulation/csv.hpp: RFC 4180, 17 digits, atomic).
+  std::vector<std::string> columns;
   for (const std::string& name : sample_column_names(robot)) {
     const auto starts = [&](const char* prefix) { return name.rfind(prefix, 0) == 0; };
     if (name == "t" || starts("X[") || starts("X_desired[") || starts("torque[") ||
         name == "position_error")
-      header += (header.empty() ? "" : ",") + name;
+      columns.push_back(name);
   }
-  std::fprintf(file, "%s\n", header.c_str());
-  for (Eigen::Index k = 0; k < r.t.size(); ++k) {
-    std::fprintf(file, "%.17g", r.t(k));
-    for (Eigen::Index j = 0; j < r.X.cols(); ++j) std::fprintf(file, ",%.17g", r.X(k, j));
-    for (Eigen::Index j = 0; j < r.X_desired.cols(); ++j)
-      std::fprintf(file, ",%.17g", r.X_desired(k, j));
-    for (Eigen::Index j = 0; j < r.torques.cols(); ++j)
-      std::fprintf(file, ",%.17g", r.torques(k, j));
-    std::fprintf(file, ",%.17g\n", r.position_error(k));
-  }
-  const bool failed = std::ferror(file) != 0;
-  if (std::fclose(file) != 0 || failed || std::rename(temp.c_str(), path.c_str()) != 0) {
-    std::remove(temp.c_str());
-    throw std::runtime_error("write_plant_csv fails: error while writing '" + path + "'");
-  }
+  const Eigen::Index n = r.X.cols(), m = r.torques.cols();
+  Eigen::MatrixXd table(r.t.size(), 2 + 2 * n + m);
+  table.col(0) = r.t;
+  table.middleCols(1, n) = r.X;
+  table.middleCols(1 + n, n) = r.X_desired;
+  table.middleCols(1 + 2 * n, m) = r.torques;
+  table.col(1 + 2 * n + m) = r.position_error;
+  write_csv_table(path, columns, table);
 }
 
 }  // namespace cablerobot::realtime

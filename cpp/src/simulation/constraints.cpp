@@ -4,7 +4,7 @@
 #include <limits>
 #include <stdexcept>
 
-#include "cablerobot/model/format.hpp"
+#include "cablerobot/base/format.hpp"
 #include "cablerobot/simulation/simulator.hpp"
 
 namespace cablerobot {

@@ -11,7 +11,7 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "cablerobot/model/format.hpp"
+#include "cablerobot/base/format.hpp"
 
 namespace cablerobot {
 CvodeIntegrator::CvodeIntegrator(OdeSystem& system, const CvodeOptions& options)

@@ -15,7 +15,7 @@
 #include <type_traits>
 #include <unsupported/Eigen/MatrixFunctions>
 
-#include "cablerobot/model/format.hpp"
+#include "cablerobot/base/format.hpp"
 #include "cablerobot/simulation/monitors.hpp"
 
 namespace cablerobot {

@@ -6,7 +6,7 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "cablerobot/model/format.hpp"
+#include "cablerobot/base/format.hpp"
 #include "cablerobot/model/robot.hpp"
 #include "cablerobot/model/text_file.hpp"
 

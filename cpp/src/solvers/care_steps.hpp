@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "cablerobot/base/format.hpp"
 #include "cablerobot/solvers/care.hpp"
 #include "cablerobot/solvers/real_schur.hpp"
 #include "lapack.hpp"
@@ -23,7 +24,7 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // ---- Small helpers (care_util.cpp) ---------------------------------------------------------
 std::string shape(const ConstRef& M);
-std::string format_number(double value);
+// Numbers in messages: cablerobot::format_number (base/format.hpp), as in every layer.
 /// ||M||_1 (largest column sum of |m_ij|).
 double norm1(const ConstRef& M);
 /// ||M - M^T||_1.

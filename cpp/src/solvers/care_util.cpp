@@ -2,7 +2,6 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
-#include <sstream>
 #include <stdexcept>
 #include <string>
 
@@ -12,13 +11,6 @@ namespace cablerobot::care_steps {
 
 std::string shape(const ConstRef& M) {
   return std::to_string(M.rows()) + "x" + std::to_string(M.cols());
-}
-
-std::string format_number(double value) {
-  std::ostringstream out;
-  out.precision(3);
-  out << value;
-  return out.str();
 }
 
 // Column-oriented (left-looking) Cholesky for the small positive-definiteness tests of the warm

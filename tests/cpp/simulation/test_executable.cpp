@@ -135,8 +135,9 @@ TEST(Executable, BadArgumentsAndFilesGiveAOneLineMessageAndStatus2) {
   expect_failure(run("dual_stage " + scenario + " --out /nonexistent/dir/out.csv"), 2,
                  "cannot write '/nonexistent/dir/out.csv'");
   // A scenario for another robot's size.
-  expect_failure(run("dual_stage " + kData + "/scenario_samples.toml"), 2,
-                 "scenario_samples.toml:5: controller.kd: expected 12 numbers, got 6");
+  expect_failure(
+      run("dual_stage " + kData + "/scenario_samples.toml"), 2,
+      "scenario_samples.toml:5: controller.kd: expected a number or 12 numbers, got 6 numbers");
 }
 
 TEST(Executable, FailedSimulationGivesStatus1) {

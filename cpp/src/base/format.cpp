@@ -1,4 +1,4 @@
-#include "cablerobot/model/format.hpp"
+#include "cablerobot/base/format.hpp"
 
 #include <sstream>
 
