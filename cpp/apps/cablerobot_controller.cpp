@@ -18,9 +18,8 @@
 #include <string>
 #include <vector>
 
-#include "cablerobot/model/robot_file.hpp"
+#include "app_main.hpp"
 #include "cablerobot/realtime/controller_server.hpp"
-#include "cablerobot/simulation/scenario.hpp"
 #include "cli_numbers.hpp"
 
 namespace {
@@ -55,13 +54,11 @@ int main(int argc, char** argv) {
   realtime::ServerSettings settings;
   std::string listen = "127.0.0.1:47800";
   bool quiet = false;
+  apps::CommandLine args(argc, argv);
   try {
-    for (int i = 1; i < argc; ++i) {
-      const std::string arg = argv[i];
-      const auto value = [&]() -> std::string {
-        if (i + 1 >= argc) throw std::invalid_argument(arg + " needs a value");
-        return argv[++i];
-      };
+    while (args.next()) {
+      const std::string arg = args.arg();
+      const auto value = [&args] { return args.value(); };
       if (arg == "-h" || arg == "--help") {
         std::fputs(kUsage, stdout);
         return 0;
@@ -87,24 +84,21 @@ int main(int argc, char** argv) {
           throw std::invalid_argument("--safe must be 'hold' or 'zero', got '" + s + "'");
       } else if (arg == "--quiet") {
         quiet = true;
-      } else if (arg.size() > 1 && arg[0] == '-') {
-        throw std::invalid_argument("unknown option '" + arg + "'");
       } else {
-        positional.push_back(arg);
+        args.positional_or_unknown();
       }
     }
-    if (positional.size() != 2)
-      throw std::invalid_argument("expected ROBOT and SCENARIO, got " +
-                                  std::to_string(positional.size()) + " arguments");
+    positional = args.robot_and_scenario();
   } catch (const std::invalid_argument& error) {
     std::fprintf(stderr, "cablerobot-controller: %s\n%s", error.what(), kUsage);
     return 2;
   }
 
-  try {
-    const Robot robot = load_robot(positional[0]);
-    const Scenario scenario = read_scenario_file(positional[1], robot);
-    const TrajectoryPtr trajectory = make_trajectory(robot, scenario.trajectory);
+  return apps::exit_status_of("cablerobot-controller", [&] {
+    const apps::ScenarioSetup setup(positional[0], positional[1]);
+    const Robot& robot = setup.robot;
+    const Scenario& scenario = setup.scenario;
+    const TrajectoryPtr& trajectory = setup.trajectory;
     realtime::UdpSocket socket(realtime::parse_endpoint(listen, "--listen"));
     realtime::ControllerServer server(robot, *trajectory, scenario.controller, settings, socket);
     std::signal(SIGINT, on_stop);
@@ -140,14 +134,5 @@ int main(int argc, char** argv) {
     return reason == realtime::StopReason::kPlantLost || reason == realtime::StopReason::kNoPlant
                ? 3
                : 0;
-  } catch (const std::invalid_argument& error) {
-    std::fprintf(stderr, "cablerobot-controller: %s\n", error.what());
-    return 2;
-  } catch (const realtime::SocketError& error) {
-    std::fprintf(stderr, "cablerobot-controller: %s\n", error.what());
-    return 2;
-  } catch (const std::exception& error) {  // ControlError (no initial gain) and others
-    std::fprintf(stderr, "cablerobot-controller: %s\n", error.what());
-    return 1;
-  }
+  });
 }

@@ -18,9 +18,8 @@
 #include <string>
 #include <vector>
 
-#include "cablerobot/model/robot_file.hpp"
+#include "app_main.hpp"
 #include "cablerobot/realtime/plant.hpp"
-#include "cablerobot/simulation/scenario.hpp"
 #include "cli_numbers.hpp"
 
 namespace {
@@ -48,61 +47,53 @@ extern "C" void on_stop(int) { g_stop.store(true); }
 
 int main(int argc, char** argv) {
   using namespace cablerobot;
+  apps::CommandLine args(argc, argv);
   std::vector<std::string> positional;
   realtime::PlantSettings settings;
   std::string controller, listen = "127.0.0.1:0", out;
   double duration = 0.0;
   bool quiet = false;
   try {
-    for (int i = 1; i < argc; ++i) {
-      const std::string arg = argv[i];
-      const auto value = [&]() -> std::string {
-        if (i + 1 >= argc) throw std::invalid_argument(arg + " needs a value");
-        return argv[++i];
-      };
-      if (arg == "-h" || arg == "--help") {
+    while (args.next()) {
+      if (args.is("-h") || args.is("--help")) {
         std::fputs(kUsage, stdout);
         return 0;
-      } else if (arg == "--controller") {
-        controller = value();
-      } else if (arg == "--listen") {
-        listen = value();
-      } else if (arg == "--rate") {
-        settings.rate = apps::positive_number(arg, value());
-      } else if (arg == "--duration") {
-        duration = apps::positive_number(arg, value());
-      } else if (arg == "--reply-timeout") {
-        settings.reply_timeout = apps::positive_number(arg, value());
-      } else if (arg == "--reply-wait") {
-        settings.reply_wait = apps::positive_number(arg, value());
-      } else if (arg == "--out") {
-        out = value();
-      } else if (arg == "--no-real-time") {
+      } else if (args.is("--controller")) {
+        controller = args.value();
+      } else if (args.is("--listen")) {
+        listen = args.value();
+      } else if (args.is("--rate")) {
+        settings.rate = apps::positive_number(args.arg(), args.value());
+      } else if (args.is("--duration")) {
+        duration = apps::positive_number(args.arg(), args.value());
+      } else if (args.is("--reply-timeout")) {
+        settings.reply_timeout = apps::positive_number(args.arg(), args.value());
+      } else if (args.is("--reply-wait")) {
+        settings.reply_wait = apps::positive_number(args.arg(), args.value());
+      } else if (args.is("--out")) {
+        out = args.value();
+      } else if (args.is("--no-real-time")) {
         settings.real_time = false;
-      } else if (arg == "--quiet") {
+      } else if (args.is("--quiet")) {
         quiet = true;
-      } else if (arg.size() > 1 && arg[0] == '-') {
-        throw std::invalid_argument("unknown option '" + arg + "'");
       } else {
-        positional.push_back(arg);
+        args.positional_or_unknown();
       }
     }
-    if (positional.size() != 2)
-      throw std::invalid_argument("expected ROBOT and SCENARIO, got " +
-                                  std::to_string(positional.size()) + " arguments");
+    positional = args.robot_and_scenario();
     if (controller.empty()) throw std::invalid_argument("--controller HOST:PORT is required");
   } catch (const std::invalid_argument& error) {
     std::fprintf(stderr, "cablerobot-plant: %s\n%s", error.what(), kUsage);
     return 2;
   }
 
-  try {
-    const Robot robot = load_robot(positional[0]);
-    const Scenario scenario = read_scenario_file(positional[1], robot);
-    const TrajectoryPtr trajectory = make_trajectory(robot, scenario.trajectory);
+  return apps::exit_status_of("cablerobot-plant", [&] {
+    const apps::ScenarioSetup setup(positional[0], positional[1]);
+    const Robot& robot = setup.robot;
+    const Scenario& scenario = setup.scenario;
     settings.duration = duration > 0.0                       ? duration
                         : scenario.simulation.duration > 0.0 ? scenario.simulation.duration
-                                                             : trajectory->duration();
+                                                             : setup.trajectory->duration();
     settings.payload = scenario.simulation.payload;
     settings.rtol = scenario.simulation.rtol;
     settings.atol = scenario.simulation.atol;
@@ -112,7 +103,7 @@ int main(int argc, char** argv) {
     std::signal(SIGINT, on_stop);
     std::signal(SIGTERM, on_stop);
     const realtime::PlantResult r =
-        realtime::run_plant(robot, *trajectory, settings, socket, peer, g_stop);
+        realtime::run_plant(robot, *setup.trajectory, settings, socket, peer, g_stop);
     if (!out.empty()) realtime::write_plant_csv(robot, r, out);
     const double bound = robot.description().limits.max_tracking_error;
     if (!quiet) {
@@ -135,14 +126,5 @@ int main(int argc, char** argv) {
       return 3;
     }
     return 0;
-  } catch (const std::invalid_argument& error) {
-    std::fprintf(stderr, "cablerobot-plant: %s\n", error.what());
-    return 2;
-  } catch (const realtime::SocketError& error) {
-    std::fprintf(stderr, "cablerobot-plant: %s\n", error.what());
-    return 2;
-  } catch (const std::exception& error) {
-    std::fprintf(stderr, "cablerobot-plant: %s\n", error.what());
-    return 1;
-  }
+  });
 }

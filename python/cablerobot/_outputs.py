@@ -8,9 +8,12 @@ from __future__ import annotations
 
 import contextlib
 import io
+import math
 import os
 import tempfile
-from typing import IO, Iterator, Union
+from typing import IO, Any, Callable, Iterator, Union
+
+import numpy as np
 
 from cablerobot import _core
 
@@ -20,6 +23,7 @@ __all__ = [
     "check_output_directory",
     "atomic_output",
     "atomic_text",
+    "jsonable",
 ]
 
 OutputError = _core.OutputError
@@ -94,3 +98,40 @@ def atomic_text(path: PathLike, function: str) -> Iterator[IO[str]]:
         yield text
         text.flush()
         text.detach()
+
+
+def _same(value: Any) -> Any:
+    return value
+
+
+def jsonable(
+    value: Any,
+    convert: Callable[[Any], Any] = _same,
+    other: Callable[[Any], Any] = _same,
+) -> Any:
+    """`value` as JSON holds it, the one conversion of the package's JSON outputs: bound value
+    classes by their fields, bound enums by their name, mappings and sequences entry by entry,
+    arrays as lists, numpy scalars as Python numbers, non-finite floats as None (JSON has no
+    inf). `convert` maps every value first (e.g. a result to its dict); `other` maps what is
+    none of these and not a str, int or None (default: kept as it is)."""
+    value = convert(value)
+    if hasattr(value, "_fields") and hasattr(value, "_asdict") and not isinstance(value, tuple):
+        return jsonable(value._asdict(), convert, other)
+    if hasattr(type(value), "__members__") and hasattr(value, "name"):
+        return str(value.name)
+    if isinstance(value, dict):
+        return {str(k): jsonable(v, convert, other) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [jsonable(v, convert, other) for v in value]
+    if isinstance(value, np.ndarray):
+        return jsonable(value.tolist(), convert, other)
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        number = float(value)
+        return number if math.isfinite(number) else None
+    if isinstance(value, (str, int, type(None))):
+        return value
+    return other(value)

@@ -171,6 +171,23 @@ def _add_path(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _add_controller(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--controller",
+        type=_controller,
+        default="sdre",
+        help=f"{', '.join(CONTROLLERS)} (default: sdre)",
+    )
+
+
+def _add_run_options(p: argparse.ArgumentParser, quiet_help: str) -> None:
+    """The path, the timing and the output flags of a command that runs closed loops."""
+    _add_path(p)
+    _add_timing(p)
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--quiet", action="store_true", help=quiet_help)
+
+
 def _add_timing(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("simulation")
     g.add_argument(
@@ -226,12 +243,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Simulate one closed-loop run and print its summary.",
     )
     _add_robot(p)
-    p.add_argument(
-        "--controller",
-        type=_controller,
-        default="sdre",
-        help=f"{', '.join(CONTROLLERS)} (default: sdre)",
-    )
+    _add_controller(p)
     p.add_argument("--payload", type=_non_negative, default=0.0, help="payload carried [kg]")
     p.add_argument(
         "--model-payload",
@@ -243,10 +255,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--stop-on-violation", action="store_true", help="stop at the first sample breaking a limit"
     )
     p.add_argument("--out", default=None, metavar="FILE", help="save the run (.npz or .csv)")
-    _add_path(p)
-    _add_timing(p)
-    p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--quiet", action="store_true", help="no progress output")
+    _add_run_options(p, "no progress output")
 
     p = sub.add_parser(
         "dlcc",
@@ -255,12 +264,7 @@ def build_parser() -> argparse.ArgumentParser:
         "payload whose closed-loop run meets every constraint.",
     )
     _add_robot(p)
-    p.add_argument(
-        "--controller",
-        type=_controller,
-        default="sdre",
-        help=f"{', '.join(CONTROLLERS)} (default: sdre)",
-    )
+    _add_controller(p)
     known = p.add_mutually_exclusive_group()
     known.add_argument(
         "--model-payload",
@@ -316,10 +320,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--full-runs", action="store_true", help="never stop a run at its first violation (slower)"
     )
-    _add_path(p)
-    _add_timing(p)
-    p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    _add_run_options(p, "no progress bar")
 
     p = sub.add_parser(
         "paper",
@@ -464,24 +465,9 @@ def _path_dict(args: argparse.Namespace) -> Dict[str, Any]:
 
 
 def _jsonable(value: Any) -> Any:
-    if hasattr(value, "_fields") and hasattr(value, "_asdict"):  # a bound value class
-        return _jsonable(value._asdict())
-    if hasattr(type(value), "__members__") and hasattr(value, "name"):  # a bound enum
-        return str(value.name)
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _jsonable(value.tolist())
-    if isinstance(value, (np.integer,)):
-        return int(value)
-    if isinstance(value, (float, np.floating)):
-        v = float(value)
-        return v if math.isfinite(v) else None
-    if isinstance(value, (np.bool_,)):
-        return bool(value)
-    return value
+    from cablerobot._outputs import jsonable
+
+    return jsonable(value)
 
 
 def _print_json(obj: Dict[str, Any]) -> None:

@@ -102,6 +102,22 @@ def _legend_below(ax: Axes, ncol: int = 6, fontsize: int = 7) -> None:
     )
 
 
+def _label_panel(ax: Axes, ylabel: str, label: str) -> None:
+    """A panel over time: its axis labels, title, grid and legend below it."""
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel(ylabel)
+    ax.set_title(label)
+    ax.grid(True, alpha=0.3)
+    _legend_below(ax)
+
+
+def _titled(fig: Figure, title: str) -> Figure:
+    """`fig` with the suptitle `title` (none if empty)."""
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
 def _draw_envelope(ax: Axes, res: Run) -> None:
     """The torque-speed envelope of the tightest motor (and its negative if torques go there)."""
     env_min = _envelope(res).min(axis=1)
@@ -190,14 +206,8 @@ def plot_torques(
         for i, color in enumerate(_motor_colors(tau.shape[1])):
             ax.plot(res.t, tau[:, i], linewidth=0.9, color=color, label=names[i])
         _draw_envelope(ax, res)
-        ax.set_xlabel("time [s]")
-        ax.set_ylabel("motor torque tau [N m]")
-        ax.set_title(label)
-        ax.grid(True, alpha=0.3)
-        _legend_below(ax)
-    if title:
-        fig.suptitle(title)
-    return fig
+        _label_panel(ax, "motor torque tau [N m]", label)
+    return _titled(fig, title)
 
 
 def plot_rotation_effect(
@@ -317,14 +327,8 @@ def plot_torque_saturation(
             )
         ax.axhline(1.0, label="saturation (torque-speed envelope)", **_LIMIT)
         ax.set_ylim(0.0, 1.1)
-        ax.set_xlabel("time [s]")
-        ax.set_ylabel("torque use |tau| / tau_max(speed) [-]")
-        ax.set_title(label)
-        ax.grid(True, alpha=0.3)
-        _legend_below(ax)
-    if title:
-        fig.suptitle(title)
-    return fig
+        _label_panel(ax, "torque use |tau| / tau_max(speed) [-]", label)
+    return _titled(fig, title)
 
 
 def plot_xy_errors(

@@ -1061,17 +1061,9 @@ def _settings_dict(s: PaperSettings) -> Dict[str, Any]:
 
 
 def _to_json(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {str(k): _to_json(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_to_json(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _to_json(value.tolist())
-    if isinstance(value, (float, np.floating)):
-        return float(value) if math.isfinite(value) else None
-    if isinstance(value, np.integer):
-        return int(value)
-    return value
+    from cablerobot._outputs import jsonable
+
+    return jsonable(value)
 
 
 @dataclass(frozen=True)
@@ -1133,38 +1125,23 @@ def _save_finished(
 ) -> Optional[str]:
     """Writes what finished before Ctrl-C (figures need every job of a study, so the raw
     results are kept instead) to ``interrupted.json``; returns its path, or None."""
-    from cablerobot._outputs import atomic_output
+    from cablerobot._outputs import atomic_output, jsonable
 
-    def plain(value: Any) -> Any:
+    def as_record(value: Any) -> Any:
         # DLCC results as their own dict; simulation runs by their summary (not the samples).
         if hasattr(value, "to_dict"):
-            value = value.to_dict()
-        elif hasattr(value, "summary") and hasattr(value, "settings"):
-            value = {
+            return value.to_dict()
+        if hasattr(value, "summary") and hasattr(value, "settings"):
+            return {
                 "settings": value.settings,
                 "summary": value.summary,
                 "violation": value.violation,
                 "stopped_early": value.stopped_early,
             }
-        if hasattr(value, "_fields") and hasattr(value, "_asdict"):  # a bound value class
-            value = value._asdict()
-        elif hasattr(type(value), "__members__") and hasattr(value, "name"):  # a bound enum
-            return str(value.name)
-        if isinstance(value, dict):
-            return {str(k): plain(v) for k, v in value.items()}
-        if isinstance(value, (list, tuple)):
-            return [plain(v) for v in value]
-        if isinstance(value, np.ndarray):
-            return plain(value.tolist())
-        if isinstance(value, (bool, np.bool_)):
-            return bool(value)
-        if isinstance(value, (float, np.floating)):
-            return float(value) if math.isfinite(value) else None
-        if isinstance(value, np.integer):
-            return int(value)
-        if isinstance(value, (str, int, type(None))):
-            return value
-        return repr(value)
+        return value
+
+    def plain(value: Any) -> Any:
+        return jsonable(value, convert=as_record, other=repr)
 
     path = os.path.join(out_dir, "interrupted.json")
     record = {"finished": plain(interrupted.finished), "unfinished": interrupted.unfinished}

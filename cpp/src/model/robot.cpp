@@ -272,6 +272,20 @@ double motor_acceleration(const ModelEvaluation& ev, const Eigen::Ref<const Vect
   return -(ev.L.row(k).dot(Xdd) + ev.Ldot.row(k).dot(ev.Xd)) / r;
 }
 
+// The allocating form of a function on an evaluated workspace: checks X and X', evaluates the
+// model at (X, X', payload) and lets `compute(ev, out)` fill a fresh vector of `size`.
+template <class Compute>
+VectorXd on_evaluation(const Robot& robot, const char* function, const RefVec& X, const RefVec& Xd,
+                       double payload, int size, Compute&& compute) {
+  require_vector(function, "X", X, robot.num_coordinates());
+  require_vector(function, "Xd", Xd, robot.num_coordinates());
+  ModelEvaluation ev = robot.make_workspace();
+  robot.evaluate(X, Xd, payload, ev);
+  VectorXd out(size);
+  compute(ev, out);
+  return out;
+}
+
 }  // namespace
 
 // ---- construction ----------------------------------------------------------------------
@@ -566,13 +580,8 @@ std::vector<Eigen::Matrix3Xd> Robot::cable_points(const RefVec& X) const {
 }
 
 VectorXd Robot::motor_speeds(const RefVec& X, const RefVec& Xd) const {
-  require_vector("motor_speeds", "X", X, num_coordinates());
-  require_vector("motor_speeds", "Xd", Xd, num_coordinates());
-  ModelEvaluation ev = make_workspace();
-  evaluate(X, Xd, 0.0, ev);
-  VectorXd speeds(num_cables());
-  motor_speeds(ev, speeds);
-  return speeds;
+  return on_evaluation(*this, "motor_speeds", X, Xd, 0.0, num_cables(),
+                       [this](ModelEvaluation& ev, OutVec speeds) { motor_speeds(ev, speeds); });
 }
 
 void Robot::motor_speeds(const ModelEvaluation& ev, OutVec speeds) const {
@@ -609,14 +618,9 @@ MatrixXd Robot::mass_matrix(const RefVec& X, double payload) const {
 
 VectorXd Robot::forward_dynamics(const RefVec& X, const RefVec& Xd, const RefVec& tau,
                                  double payload) const {
-  require_vector("forward_dynamics", "X", X, num_coordinates());
-  require_vector("forward_dynamics", "Xd", Xd, num_coordinates());
   require_vector("forward_dynamics", "tau", tau, num_cables());
-  ModelEvaluation ev = make_workspace();
-  evaluate(X, Xd, payload, ev);
-  VectorXd Xdd(num_coordinates());
-  forward_dynamics(ev, tau, Xdd);
-  return Xdd;
+  return on_evaluation(*this, "forward_dynamics", X, Xd, payload, num_coordinates(),
+                       [&](ModelEvaluation& ev, OutVec Xdd) { forward_dynamics(ev, tau, Xdd); });
 }
 
 void Robot::forward_dynamics(ModelEvaluation& ev, const RefVec& tau, OutVec Xdd) const {
@@ -643,14 +647,10 @@ void Robot::forward_dynamics(ModelEvaluation& ev, const RefVec& tau, OutVec Xdd)
 
 VectorXd Robot::forward_dynamics_tensions(const RefVec& X, const RefVec& Xd, const RefVec& T,
                                           double payload) const {
-  require_vector("forward_dynamics_tensions", "X", X, num_coordinates());
-  require_vector("forward_dynamics_tensions", "Xd", Xd, num_coordinates());
   require_vector("forward_dynamics_tensions", "T", T, num_cables());
-  ModelEvaluation ev = make_workspace();
-  evaluate(X, Xd, payload, ev);
-  VectorXd Xdd(num_coordinates());
-  forward_dynamics_tensions(ev, T, Xdd);
-  return Xdd;
+  return on_evaluation(
+      *this, "forward_dynamics_tensions", X, Xd, payload, num_coordinates(),
+      [&](ModelEvaluation& ev, OutVec Xdd) { forward_dynamics_tensions(ev, T, Xdd); });
 }
 
 void Robot::forward_dynamics_tensions(ModelEvaluation& ev, const RefVec& T, OutVec Xdd) const {
