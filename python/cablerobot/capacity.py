@@ -12,6 +12,7 @@ feasibility.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any, Dict, Optional, Tuple
@@ -280,16 +281,9 @@ def path_capacity(
             out.setflags(write=False)
             return out
 
+        # The C++ result's arrays of the same names (the dataclass's fields are the list).
         recorded = CapacityMargins(
-            t=frozen(r.t),
-            torque_margin=frozen(r.torque_margin),
-            tension_margin=frozen(r.tension_margin),
-            torque0=frozen(r.torque0),
-            torque_slope=frozen(r.torque_slope),
-            tension0=frozen(r.tension0),
-            tension_slope=frozen(r.tension_slope),
-            envelope=frozen(r.envelope),
-            cable_distance=frozen(r.cable_distance),
+            **{f.name: frozen(getattr(r, f.name)) for f in dataclasses.fields(CapacityMargins)}
         )
     return PathCapacity(
         status=str(r.status),
