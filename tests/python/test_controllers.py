@@ -13,11 +13,6 @@ import scipy.linalg
 from cablerobot.controllers import as_controller
 
 
-@pytest.fixture(scope="module")
-def dual():
-    return cablerobot.load_robot("dual_stage")
-
-
 def test_defaults_and_names(dual):
     assert isinstance(as_controller("sdre"), cablerobot.SDRE)
     assert isinstance(as_controller("lqr"), cablerobot.LQR)

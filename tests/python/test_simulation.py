@@ -19,16 +19,6 @@ from cablerobot.constraints import ConstraintSet, check_constraints
 
 
 @pytest.fixture(scope="module")
-def dual():
-    return cablerobot.load_robot("dual_stage")
-
-
-@pytest.fixture(scope="module")
-def single():
-    return cablerobot.load_robot("single_stage")
-
-
-@pytest.fixture(scope="module")
 def uncertain_runs(dual):
     """SDRE and LQR over the whole paper path, 0.5 kg carried, 0.25 kg assumed (50 %)."""
     path = cablerobot.paper_path()
@@ -231,28 +221,23 @@ def test_monitors_catch_a_constructed_cable_crossing(single):
 
 
 def test_sampled_loop_is_reported_unstable_at_1khz(dual):
-    with pytest.raises(
-        cablerobot.SimulationError, match=r"unstable at 1000 Hz: spectral radius 1[0-9]\."
-    ):
-        cablerobot.simulate(
+    def sampled(rate):
+        return cablerobot.simulate(
             dual,
             cablerobot.paper_path(),
             "sdre",
             payload=0.5,
             duration=0.02,
             timing="sampled",
-            control_rate=1000.0,
+            control_rate=rate,
         )
+
+    with pytest.raises(
+        cablerobot.SimulationError, match=r"unstable at 1000 Hz: spectral radius 1[0-9]\."
+    ):
+        sampled(1000.0)
     assert issubclass(cablerobot.SimulationError, RuntimeError)
-    ok = cablerobot.simulate(
-        dual,
-        cablerobot.paper_path(),
-        "sdre",
-        payload=0.5,
-        duration=0.02,
-        timing="sampled",
-        control_rate=10000.0,
-    )
+    ok = sampled(10000.0)
     assert 0.99 < ok.max_spectral_radius < 1.0
 
 

@@ -11,16 +11,6 @@ import pytest
 from scipy.interpolate import CubicSpline
 
 
-@pytest.fixture(scope="module")
-def dual():
-    return cablerobot.load_robot("dual_stage")
-
-
-@pytest.fixture(scope="module")
-def single():
-    return cablerobot.load_robot("single_stage")
-
-
 def paper_equations(t):
     """Eqs. 29-30 of the paper, written out."""
     t = np.asarray(t, dtype=float)
