@@ -10,8 +10,8 @@
 #include <string>
 #include <utility>
 
+#include "cablerobot/base/format.hpp"
 #include "cablerobot/model/euler_angles.hpp"
-#include "cablerobot/model/format.hpp"
 
 namespace cablerobot {
 namespace {
@@ -259,6 +259,31 @@ void require_finite_result(const char* fn, const char* what, const Eigen::Ref<co
   throw std::runtime_error(std::string(fn) + " fails: the " + what +
                            " are not finite (the inputs are too large for the model: an "
                            "overflow)");
+}
+
+// The motor kinematics of cable k, the one place they are written: the drum turns as the
+// cable pays out, beta' = -(L_k X') / r and beta'' = d/dt beta' = -(L_k X'' + L'_k X') / r.
+double motor_speed(const ModelEvaluation& ev, int k, double r) {
+  return -ev.L.row(k).dot(ev.Xd) / r;
+}
+
+double motor_acceleration(const ModelEvaluation& ev, const Eigen::Ref<const VectorXd>& Xdd, int k,
+                          double r) {
+  return -(ev.L.row(k).dot(Xdd) + ev.Ldot.row(k).dot(ev.Xd)) / r;
+}
+
+// The allocating form of a function on an evaluated workspace: checks X and X', evaluates the
+// model at (X, X', payload) and lets `compute(ev, out)` fill a fresh vector of `size`.
+template <class Compute>
+VectorXd on_evaluation(const Robot& robot, const char* function, const RefVec& X, const RefVec& Xd,
+                       double payload, int size, Compute&& compute) {
+  require_vector(function, "X", X, robot.num_coordinates());
+  require_vector(function, "Xd", Xd, robot.num_coordinates());
+  ModelEvaluation ev = robot.make_workspace();
+  robot.evaluate(X, Xd, payload, ev);
+  VectorXd out(size);
+  compute(ev, out);
+  return out;
 }
 
 }  // namespace
@@ -555,20 +580,15 @@ std::vector<Eigen::Matrix3Xd> Robot::cable_points(const RefVec& X) const {
 }
 
 VectorXd Robot::motor_speeds(const RefVec& X, const RefVec& Xd) const {
-  require_vector("motor_speeds", "X", X, num_coordinates());
-  require_vector("motor_speeds", "Xd", Xd, num_coordinates());
-  ModelEvaluation ev = make_workspace();
-  evaluate(X, Xd, 0.0, ev);
-  VectorXd speeds(num_cables());
-  motor_speeds(ev, speeds);
-  return speeds;
+  return on_evaluation(*this, "motor_speeds", X, Xd, 0.0, num_cables(),
+                       [this](ModelEvaluation& ev, OutVec speeds) { motor_speeds(ev, speeds); });
 }
 
 void Robot::motor_speeds(const ModelEvaluation& ev, OutVec speeds) const {
   check_workspace("motor_speeds", ev);
   require_size("motor_speeds", "speeds", speeds.size(), num_cables());
   for (int k = 0; k < num_cables(); ++k) {
-    speeds[k] = -ev.L.row(k).dot(ev.Xd) / drum_radius_[k];
+    speeds[k] = motor_speed(ev, k, drum_radius_[k]);
   }
 }
 
@@ -598,14 +618,9 @@ MatrixXd Robot::mass_matrix(const RefVec& X, double payload) const {
 
 VectorXd Robot::forward_dynamics(const RefVec& X, const RefVec& Xd, const RefVec& tau,
                                  double payload) const {
-  require_vector("forward_dynamics", "X", X, num_coordinates());
-  require_vector("forward_dynamics", "Xd", Xd, num_coordinates());
   require_vector("forward_dynamics", "tau", tau, num_cables());
-  ModelEvaluation ev = make_workspace();
-  evaluate(X, Xd, payload, ev);
-  VectorXd Xdd(num_coordinates());
-  forward_dynamics(ev, tau, Xdd);
-  return Xdd;
+  return on_evaluation(*this, "forward_dynamics", X, Xd, payload, num_coordinates(),
+                       [&](ModelEvaluation& ev, OutVec Xdd) { forward_dynamics(ev, tau, Xdd); });
 }
 
 void Robot::forward_dynamics(ModelEvaluation& ev, const RefVec& tau, OutVec Xdd) const {
@@ -632,14 +647,10 @@ void Robot::forward_dynamics(ModelEvaluation& ev, const RefVec& tau, OutVec Xdd)
 
 VectorXd Robot::forward_dynamics_tensions(const RefVec& X, const RefVec& Xd, const RefVec& T,
                                           double payload) const {
-  require_vector("forward_dynamics_tensions", "X", X, num_coordinates());
-  require_vector("forward_dynamics_tensions", "Xd", Xd, num_coordinates());
   require_vector("forward_dynamics_tensions", "T", T, num_cables());
-  ModelEvaluation ev = make_workspace();
-  evaluate(X, Xd, payload, ev);
-  VectorXd Xdd(num_coordinates());
-  forward_dynamics_tensions(ev, T, Xdd);
-  return Xdd;
+  return on_evaluation(
+      *this, "forward_dynamics_tensions", X, Xd, payload, num_coordinates(),
+      [&](ModelEvaluation& ev, OutVec Xdd) { forward_dynamics_tensions(ev, T, Xdd); });
 }
 
 void Robot::forward_dynamics_tensions(ModelEvaluation& ev, const RefVec& T, OutVec Xdd) const {
@@ -736,11 +747,11 @@ TensionStatus Robot::distribute_tensions(ModelEvaluation& ev, const RefVec& wren
 
 void Robot::torques_from_tensions(const ModelEvaluation& ev, const RefVec& Xdd,
                                   const RefVec& tensions, OutVec torques) const {
-  // tau = r T + j beta'' + c beta', beta' = -(L X')/r, beta'' = -(L X'' + L' X')/r.
+  // tau = r T + j beta'' + c beta'.
   for (int k = 0; k < num_cables(); ++k) {
     const double r = drum_radius_[k];
-    const double speed = -ev.L.row(k).dot(ev.Xd) / r;
-    const double acceleration = -(ev.L.row(k).dot(Xdd) + ev.Ldot.row(k).dot(ev.Xd)) / r;
+    const double speed = motor_speed(ev, k, r);
+    const double acceleration = motor_acceleration(ev, Xdd, k, r);
     torques[k] = r * tensions[k] + rotor_inertia_[k] * acceleration + damping_[k] * speed;
   }
   require_finite_result("inverse_dynamics", "torques", torques);
@@ -839,8 +850,8 @@ void Robot::tensions_from_torques(const ModelEvaluation& ev, const RefVec& Xdd, 
   // T = (tau - j beta'' - c beta')/r
   for (int k = 0; k < num_cables(); ++k) {
     const double r = drum_radius_[k];
-    const double speed = -ev.L.row(k).dot(ev.Xd) / r;
-    const double acceleration = -(ev.L.row(k).dot(Xdd) + ev.Ldot.row(k).dot(ev.Xd)) / r;
+    const double speed = motor_speed(ev, k, r);
+    const double acceleration = motor_acceleration(ev, Xdd, k, r);
     tensions[k] = (tau[k] - rotor_inertia_[k] * acceleration - damping_[k] * speed) / r;
   }
 }
