@@ -389,6 +389,11 @@ class ControllerDiagnostics(_ValueClass):
     care_iterations: int
     max_care_residual: float
     gravity_terms_dropped: int
+    state_advances: int
+    integral_frozen: int
+    estimator_skipped: int
+    estimate_clamped: int
+    model_payload: float
 
 class CvodeStatistics(_ValueClass):
     steps: int

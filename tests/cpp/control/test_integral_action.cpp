@@ -182,7 +182,7 @@ TEST(IntegralAction, RemovesTheSteadyStateErrorOfAnUnknownPayloadOnAHoldPose) {
   sim.payload = 1.0;  // unknown to the controller (model_payload 0)
   const SimulationResult plain = simulate(robot, *hold, sdre_with(false, false), sim);
   const SimulationResult integral = simulate(robot, *hold, sdre_with(true, false), sim);
-  // Without integral action the payload leaves a static sag (about 3 mm/kg).
+  // Without integral action the payload leaves a static sag (2.9 mm for 1 kg).
   EXPECT_GT(final_error(plain), 1e-3);
   EXPECT_LT(final_error(integral), 1e-5) << "plain " << final_error(plain);
   EXPECT_GT(integral.controller.state_advances, 3000);
