@@ -53,8 +53,8 @@ int main(int argc, char** argv) {
                           "SDRE + integral + estimator"};
   std::vector<std::unique_ptr<RiccatiFeedbackController>> controllers;
   controllers.push_back(std::make_unique<SdreController>(robot, 0.5, Q, R));
-  controllers.push_back(std::make_unique<SdreController>(robot, 0.5, Q, R,
-                                                         kDefaultGravityFactorMinHeight, integral));
+  controllers.push_back(
+      std::make_unique<SdreController>(robot, 0.5, Q, R, kDefaultGravityFactorMinHeight, integral));
   controllers.push_back(std::make_unique<SdreController>(
       robot, 0.5, Q, R, kDefaultGravityFactorMinHeight, integral, estimator));
   std::vector<std::vector<double>> times(3);
@@ -75,9 +75,10 @@ int main(int argc, char** argv) {
       times[c].push_back(now_us() - start);
     }
   }
-  std::printf("dual_stage, %d gain updates at %.6g Hz along the paper's path, thread CPU time "
-              "[us]:\n",
-              updates, rate);
+  std::printf(
+      "dual_stage, %d gain updates at %.6g Hz along the paper's path, thread CPU time "
+      "[us]:\n",
+      updates, rate);
   std::printf("  %-30s %9s %9s %9s %8s\n", "controller", "median", "p99", "max", "ratio");
   const double reference = quantile(times[0], 0.5);
   for (std::size_t c = 0; c < controllers.size(); ++c)

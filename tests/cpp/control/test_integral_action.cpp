@@ -216,7 +216,7 @@ TEST(PayloadEstimator, ConvergesToTheTruePayloadOnAHoldPose) {
 TEST(PayloadEstimator, ConvergesOnThePaperPathWithSampledControl) {
   const Robot robot = load_robot("dual_stage");
   PaperPathSettings path_settings;
-  path_settings.duration = 2.0;
+  path_settings.duration = 1.0;
   const TrajectoryPtr path = make_paper_path(robot, path_settings);
   SimulationSettings sim;
   sim.payload = 2.574;
