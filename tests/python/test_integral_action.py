@@ -94,3 +94,15 @@ def test_unknown_coordinate_or_wrong_weight_count_is_refused_at_simulate() -> No
         cablerobot.simulate(
             robot, hold, cablerobot.SDRE(integral=cablerobot.IntegralAction(weights=(1.0, 2.0)))
         )
+
+
+def test_descriptions_pickle_and_compare() -> None:
+    import pickle
+
+    sdre = cablerobot.SDRE(
+        integral=cablerobot.IntegralAction(coordinates=["C.x", "C.z"], weights=[1.0, 2.0]),
+        estimator=cablerobot.PayloadEstimator(forgetting_time=0.5),
+    )
+    assert pickle.loads(pickle.dumps(sdre)) == sdre
+    assert sdre != cablerobot.SDRE()
+    assert sdre.integral is not None and sdre.integral.coordinates == ("C.x", "C.z")
