@@ -5,10 +5,10 @@ keys already finished, and keeps a bounded window of batches in flight on the Da
 consuming them with ``as_completed`` and committing each batch's runs as it arrives.
 
 Batching: the first batches hold one run each; once a run's wall time w is known, batches
-hold about ``target_batch_seconds / w`` runs (at least 1), and never more than a fair share
-of what is left, so the last batches still spread over every worker. For 2 s runs a batch is
-one run (the scheduler's few milliseconds per task are < 1 % of it); for a millisecond run
-function batches of ~1000 runs keep the scheduler's load at a few tasks per second.
+hold about ``TARGET_BATCH_SECONDS / w`` runs (at least 1), and never more than a fair share
+of what is left, so the last batches still spread over every worker. For the 2 s paper path
+(0.15-0.7 s a run) a batch is 7-30 runs; for a millisecond run function the fair share
+bounds it, and the scheduler sees a few tasks per second per worker.
 
 Failures: a run that raises is a failed record (run_batch). A worker that dies has its tasks
 rescheduled by Dask on the other workers; a batch that kills workers repeatedly
@@ -25,41 +25,132 @@ import logging
 import math
 import os
 import sys
+import time
+from dataclasses import dataclass
 from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
 from cablerobot.study.distributions import Distribution, design_matrix
-from cablerobot.study.runs import RunRecord, resolve_run_function, run_batch
-from cablerobot.study.spec import Study, canonical_json, load_study, sha256
+from cablerobot.study.runs import BatchResult, RunRecord, resolve_run_function, run_batch
+from cablerobot.study.spec import KeyMaker, Study, load_study, run_key
 from cablerobot.study.store import Store
 
-__all__ = ["run", "StudyInterrupted", "KeyMaker", "design_from_canonical", "run_key", "samples"]
+__all__ = [
+    "ExecutionStats",
+    "KeyMaker",
+    "StudyInterrupted",
+    "TaskTiming",
+    "design_from_canonical",
+    "execute",
+    "local_cluster",
+    "LOCAL_CLUSTER_CONFIG",
+    "run",
+    "run_key",
+    "samples",
+]
 
-#: Batches aim at about this much work each [s].
-TARGET_BATCH_SECONDS = 1.0
+#: Batches aim at about this much work each [s]. A task costs ~10 ms of a worker's time
+#: between tasks and ~12 ms of CPU in the driver, scheduler and worker (bench_study.py, on the
+#: busy 2-core machine, one run per task: 1.5 % of a 0.7 s run); 5 s batches make that
+#: ~0.2-0.4 %, while a killed worker or Ctrl-C still loses at most ~5 s of work per worker.
+TARGET_BATCH_SECONDS = 5.0
+
+
+@dataclass(frozen=True)
+class TaskTiming:
+    """One task on a worker: when it ran (the worker's clock) and the runs' share of it."""
+
+    worker: str
+    started: float
+    finished: float
+    runs: int
+    run_seconds: float
+    run_cpu_seconds: float
+
+
+@dataclass(frozen=True)
+class ExecutionStats:
+    """Where the time of a study's execution went (docs/uncertainty-studies.md, "Overhead").
+
+    Between ``started`` (the driver submits the first task) and ``finished`` (the last
+    batch committed) every worker thread is, at each moment, either inside a run, inside a
+    task but outside its runs (``run_batch``'s bookkeeping), idle between two of its tasks
+    (``gap``: the scheduler's round trip, the driver's commit and next submit when nothing
+    was queued), idle before its first task (``head``) or after its last (``tail``, the
+    other workers finishing the last runs). So ``threads * wall = run_seconds +
+    task_overhead + gap + head + tail`` (exactly, on one machine's clock). The overhead per
+    run of the scheduler and the database is ``(task_overhead + gap) / runs``; head and
+    tail are per study (and shrink relative to the study as it grows)."""
+
+    runs: int
+    tasks: int
+    threads: int
+    started: float
+    finished: float
+    run_seconds: float
+    run_cpu_seconds: float
+    task_seconds: float
+    gap_seconds: float
+    head_seconds: float
+    tail_seconds: float
+    store_seconds: float  # the driver writing and committing runs to SQLite
+    submit_seconds: float  # the driver submitting tasks (pickling them)
+
+    @property
+    def wall(self) -> float:
+        return self.finished - self.started
+
+    @property
+    def task_overhead_seconds(self) -> float:
+        return self.task_seconds - self.run_seconds
+
+    @property
+    def overhead_per_run(self) -> float:
+        """Scheduler, transfer and database time per run that kept a worker from running."""
+        return (self.task_overhead_seconds + self.gap_seconds) / max(self.runs, 1)
+
+    @staticmethod
+    def from_tasks(
+        tasks: Sequence[TaskTiming],
+        threads: int,
+        started: float,
+        finished: float,
+        store_seconds: float,
+        submit_seconds: float,
+    ) -> "ExecutionStats":
+        by_worker: Dict[str, List[TaskTiming]] = {}
+        for task in tasks:
+            by_worker.setdefault(task.worker, []).append(task)
+        gap = head = tail = 0.0
+        for own in by_worker.values():
+            own.sort(key=lambda t: t.started)
+            head += own[0].started - started
+            tail += finished - own[-1].finished
+            gap += sum(b.started - a.finished for a, b in zip(own, own[1:]))
+        # threads that never got a task were idle throughout; a worker that joined later (or
+        # replaced one that died: another pid) counts as a thread idle until its first task
+        threads = max(threads, len(by_worker))
+        idle = (threads - len(by_worker)) * (finished - started)
+        return ExecutionStats(
+            runs=sum(t.runs for t in tasks),
+            tasks=len(tasks),
+            threads=threads,
+            started=started,
+            finished=finished,
+            run_seconds=sum(t.run_seconds for t in tasks),
+            run_cpu_seconds=sum(t.run_cpu_seconds for t in tasks),
+            task_seconds=sum(t.finished - t.started for t in tasks),
+            gap_seconds=gap,
+            head_seconds=head + idle / 2,
+            tail_seconds=tail + idle / 2,
+            store_seconds=store_seconds,
+            submit_seconds=submit_seconds,
+        )
 
 
 class StudyInterrupted(KeyboardInterrupt):
     """Ctrl-C stopped a study; every finished run is stored. str() says how to resume."""
-
-
-class KeyMaker:
-    """The key of a run: SHA-256 of the canonical JSON ``{"params": {...}, "run": "<SHA-256
-    of the canonical JSON of the shared run inputs>"}`` (one definition). The shared inputs
-    (with the robot file's text, kilobytes) are hashed once, so a key costs one small hash."""
-
-    def __init__(self, run_inputs: Dict[str, Any]):
-        self._run = sha256(canonical_json(run_inputs))
-
-    def __call__(self, values: Dict[str, float]) -> str:
-        params = canonical_json({k: float(v) for k, v in values.items()})
-        return sha256('{"params":' + params + ',"run":"' + self._run + '"}')
-
-
-def run_key(run_inputs: Dict[str, Any], values: Dict[str, float]) -> str:
-    """The key of one run (see :class:`KeyMaker`)."""
-    return KeyMaker(run_inputs)(values)
 
 
 def design_from_canonical(canonical: Dict[str, Any]) -> Tuple[List[str], np.ndarray]:
@@ -112,20 +203,47 @@ def _client(client: Any, scheduler: Optional[str], workers: Optional[int]) -> Tu
             raise RuntimeError(
                 f"study run fails: cannot reach the Dask scheduler at {scheduler} ({error})"
             ) from None
+    cluster = local_cluster(workers or os.cpu_count() or 1)
+    return dd.Client(cluster), cluster
+
+
+#: Dask settings of the local cluster. Dask's defaults suit interactive work; a study's
+#: workers only run long tasks, and on a machine whose cores the workers fill, every
+#: background cycle is taken from the runs. Measured on the 2-core development machine with
+#: an idle LocalCluster of 2 workers (benchmarks/bench_study.py prints the same account for
+#: a study): the cluster's processes used 70 ms of CPU per second with the defaults, 17.5 ms
+#: with these three (each alone: 62-65 ms; together they remove the wake-ups of the worker's
+#: statistical profiler every 10 ms, the event loops' tick check every 20 ms and the system
+#: monitor every 0.5 s, which the dashboard shows and a study does not need).
+LOCAL_CLUSTER_CONFIG: Dict[str, Any] = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "2s",
+}
+
+
+def local_cluster(workers: int) -> Any:
+    """The local Dask cluster of a study: ``workers`` processes of one thread, BLAS pinned to
+    one thread, no memory limit (the runs are small; a limit would only make a busy machine
+    pause workers), no fixed dashboard port, and :data:`LOCAL_CLUSTER_CONFIG` (the workers
+    inherit it from the nannies)."""
+    import dask
+    from dask import distributed
+
+    dd: Any = distributed  # dask's functions are not annotated
     # Workers inherit the environment: one BLAS thread each (one process per core).
     for name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(name, "1")
     os.environ.setdefault("MPLBACKEND", "Agg")
-    n = workers or os.cpu_count() or 1
-    cluster = dd.LocalCluster(
-        n_workers=n,
-        threads_per_worker=1,
-        processes=True,
-        dashboard_address=":0",
-        memory_limit=0,
-        silence_logs=logging.ERROR,
-    )
-    return dd.Client(cluster), cluster
+    with dask.config.set(LOCAL_CLUSTER_CONFIG):
+        return dd.LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=":0",
+            memory_limit=0,
+            silence_logs=logging.ERROR,
+        )
 
 
 class _Progress:
@@ -150,7 +268,22 @@ class _Progress:
             self.bar.close()
 
 
-def run(
+def run(study: Union[str, Study], db: str, **options: Any) -> Any:
+    """Runs a study (or the runs its database does not hold yet) and returns its table: a
+    pandas DataFrame, one row per design sample (see :func:`cablerobot.study.table`).
+    ``options`` are :func:`execute`'s (client, scheduler, workers, quiet, batch_size).
+
+    Raises
+    ------
+    StudyFileError, StudyMismatchError, StudyInterrupted
+    """
+    from cablerobot.study.analysis import table
+
+    execute(study, db, **options)
+    return table(db)
+
+
+def execute(
     study: Union[str, Study],
     db: str,
     *,
@@ -159,8 +292,10 @@ def run(
     workers: Optional[int] = None,
     quiet: bool = True,
     batch_size: Optional[int] = None,
-) -> Any:
-    """Runs a study (or the runs its database does not hold yet) and returns its table.
+) -> Optional[ExecutionStats]:
+    """Runs a study (or the runs its database does not hold yet) and returns where the
+    time went (:class:`ExecutionStats`; None if nothing was left to run). :func:`run` is this
+    and the table.
 
     Parameters
     ----------
@@ -182,15 +317,12 @@ def run(
 
     Returns
     -------
-    pandas.DataFrame
-        One row per design sample (see :func:`cablerobot.study.table`).
+    ExecutionStats or None
 
     Raises
     ------
     StudyFileError, StudyMismatchError, StudyInterrupted
     """
-    from cablerobot.study.analysis import table
-
     if not isinstance(study, Study):
         study = load_study(str(study))
     if client is not None and (scheduler or workers):
@@ -208,6 +340,7 @@ def run(
     for index, (key, row) in enumerate(zip(keys, matrix.tolist())):
         unique.setdefault(key, (index, dict(zip(names, row))))
     store = Store(db, study, len(unique))
+    stats: Optional[ExecutionStats] = None
     try:
         done = store.finished_keys()
         pending = [(k, i, p) for k, (i, p) in unique.items() if k not in done]
@@ -220,12 +353,14 @@ def run(
             )
             progress = _Progress(len(unique), len(unique) - len(pending), failed, show)
             try:
-                _drive(study, store, pending, client, scheduler, workers, batch_size, progress)
+                stats = _drive(
+                    study, store, pending, client, scheduler, workers, batch_size, progress
+                )
             finally:
                 progress.close()
     finally:
         store.close()
-    return table(db)
+    return stats
 
 
 def _drive(
@@ -237,7 +372,7 @@ def _drive(
     workers: Optional[int],
     batch_size: Optional[int],
     progress: _Progress,
-) -> None:
+) -> ExecutionStats:
     from dask import distributed
     from distributed.scheduler import KilledWorker
 
@@ -267,19 +402,37 @@ def _drive(
                 size = min(size, max(1, math.ceil(len(queue) / (2 * threads))))
             return [queue.pop() for _ in range(min(size, len(queue)))]
 
+        timings: List[TaskTiming] = []
+        store_seconds = submit_seconds = 0.0
+
         def submit(ac: Any) -> None:
+            nonlocal submit_seconds
+            start = time.perf_counter()
             while len(futures) < window and (queue or retry):
                 batch = next_batch()
                 future = client.submit(run_batch, study.run_function, inputs, batch, pure=False)
                 futures[future] = batch
                 ac.add(future)
+            submit_seconds += time.perf_counter() - start
 
         ac = dd.as_completed()
+        started = time.time()
         submit(ac)
         for future in ac:
             batch = futures.pop(future)
             try:
-                records = future.result()
+                result: BatchResult = future.result()
+                records = result.records
+                timings.append(
+                    TaskTiming(
+                        result.worker,
+                        result.started,
+                        result.finished,
+                        len(records),
+                        sum(r.wall_time for r in records),
+                        sum(r.cpu_time for r in records),
+                    )
+                )
             except KilledWorker as error:
                 if len(batch) > 1:
                     retry.extend([[run] for run in batch])
@@ -297,12 +450,17 @@ def _drive(
                         )
                     ]
             if records:
+                start = time.perf_counter()
                 store.add(records)
+                store_seconds += time.perf_counter() - start
                 progress.update(records)
                 finished_runs += len(records)
                 finished_seconds += sum(r.wall_time for r in records)
                 mean_run = finished_seconds / finished_runs
             submit(ac)
+        return ExecutionStats.from_tasks(
+            timings, threads, started, time.time(), store_seconds, submit_seconds
+        )
     except (OSError, asyncio.CancelledError, concurrent.futures.CancelledError) as error:
         # the scheduler went away: CommClosedError is an OSError; the futures of a client
         # that lost its scheduler are cancelled (FutureCancelledError)

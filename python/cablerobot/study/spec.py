@@ -28,7 +28,10 @@ __all__ = [
     "load_study",
     "parse_study",
     "canonical_json",
+    "KeyMaker",
     "METRICS",
+    "noise_seed",
+    "run_key",
 ]
 
 #: Per-run outputs of the closed-loop run function, with their units.
@@ -65,12 +68,39 @@ def sha256(text: str) -> str:
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
+class KeyMaker:
+    """The key of a run: SHA-256 of the canonical JSON ``{"params": {...}, "run": "<SHA-256
+    of the canonical JSON of the shared run inputs>"}`` (one definition). The shared inputs
+    (with the robot file's text, kilobytes) are hashed once, so a key costs one small hash."""
+
+    def __init__(self, run_inputs: Dict[str, Any]):
+        self._run = sha256(canonical_json(run_inputs))
+
+    def __call__(self, values: Dict[str, float]) -> str:
+        params = canonical_json({k: float(v) for k, v in values.items()})
+        return sha256('{"params":' + params + ',"run":"' + self._run + '"}')
+
+
+def run_key(run_inputs: Dict[str, Any], values: Dict[str, float]) -> str:
+    """The key of one run (see :class:`KeyMaker`)."""
+    return KeyMaker(run_inputs)(values)
+
+
+def noise_seed(key: str) -> int:
+    """The seed of a run's measurement noise: the first 64 bits of its key. A run stays a pure
+    function of its inputs (the same run, in a study or alone, sees the same noise), runs
+    differ in their noise, and ``measurement_noise.seed``, part of every key, draws other
+    realisations."""
+    return int(key[:16], 16)
+
+
 @dataclass(frozen=True)
 class Parameter:
     """An uncertain parameter: a target path, how its value applies, its distribution.
 
     Targets (docs/study-file.md): ``payload`` (the plant's payload, kg),
-    ``bodies.<body>.mass|inertia``, ``motors.<field>`` (every cable's motor),
+    ``payload.position.x|y|z`` (where it attaches on its body), ``bodies.<body>.mass|inertia``,
+    ``bodies.<body>.com.x|y|z`` (a body's centre of mass), ``motors.<field>`` (every cable's motor),
     ``cables.<cable>.motor.<field>``, ``points.<point>.x|y|z`` (a waypoint in its body's
     frame), ``initial.<body>.<coordinate>`` (offset of the initial pose). ``how`` is
     ``value`` (the sample is the value), ``scale`` (nominal times sample) or ``add``
@@ -112,14 +142,23 @@ class Study:
     run_function: str
     batch_size: int
     window: int
+    # [measurement_noise]: {"position", "velocity", "seed"} (standard deviations; the study's
+    # seed of the realisations), None without noise
+    measurement_noise: Optional[Dict[str, Any]] = None
 
     @property
     def parameter_names(self) -> Tuple[str, ...]:
         return tuple(p.name for p in self.parameters)
 
     def run_inputs(self) -> Dict[str, Any]:
-        """What every run of the study shares (canonical; hashed into each run's key)."""
+        """What every run of the study shares (canonical; hashed into each run's key).
+        ``measurement_noise`` only when there is noise, so that the keys of the studies
+        without it are those they had before it existed."""
+        noise = (
+            {} if self.measurement_noise is None else {"measurement_noise": self.measurement_noise}
+        )
         return {
+            **noise,
             "robot_toml": self.robot_toml,
             "robot_name": self.robot_name,
             "controller": self.controller,
@@ -291,22 +330,27 @@ def _expand_parameter_name(
     parts = name.split(".")
     if name == "payload":
         return [(name, "value")]
-    if parts[:2] == ["payload", "offset"]:
-        raise reader.error(
+    if parts[0] == "payload" and parts[1:2] != ["position"]:
+        raise reader.expected(
             "name",
-            "a payload attachment offset cannot be expressed: the robot file attaches the "
-            "payload at its body's origin (no centre-of-mass offset in the model yet); "
-            "perturb payload.inertia_per_kg through the body's inertia instead, or wait for "
-            "centre-of-mass offsets in the robot file",
+            "payload (the plant's payload, kg) or payload.position.x|y|z|xyz (where it "
+            "attaches on its body, robot file [payload].position)",
+            name,
         )
+    if parts[:2] == ["payload", "position"]:
+        axes = _axes(reader, name, parts, 2)
+        return [(f"payload.position.{a}", "add") for a in axes]
     bodies = list(robot.body_names)
     cables = list(robot.cable_names)
-    if parts[0] == "bodies" and len(parts) == 3:
+    if parts[0] == "bodies" and len(parts) in (3, 4):
         matched = fnmatch.filter(bodies, parts[1])
         if not matched:
             raise reader.expected("name", f"a body among {', '.join(bodies)}", parts[1])
-        if parts[2] not in ("mass", "inertia"):
-            raise reader.expected("name", "bodies.<body>.mass or .inertia", name)
+        if len(parts) == 4 and parts[2] == "com":
+            axes = _axes(reader, name, parts, 3)
+            return [(f"bodies.{b}.com.{a}", "add") for b in matched for a in axes]
+        if len(parts) == 4 or parts[2] not in ("mass", "inertia"):
+            raise reader.expected("name", "bodies.<body>.mass, .inertia or .com.x|y|z|xyz", name)
         return [(f"bodies.{b}.{parts[2]}", "scale") for b in matched]
     if parts[0] == "motors" and len(parts) == 2:
         if parts[1] not in MOTOR_FIELDS:
@@ -326,9 +370,7 @@ def _expand_parameter_name(
         matched = fnmatch.filter(points, parts[1])
         if not matched:
             raise reader.expected("name", f"a point on a cable among {', '.join(points)}", parts[1])
-        axes = list(parts[2]) if parts[2] in ("xyz", "xy", "xz", "yz") else [parts[2]]
-        if any(a not in ("x", "y", "z") for a in axes):
-            raise reader.expected("name", "points.<point>.x|y|z|xyz", name)
+        axes = _axes(reader, name, parts, 2)
         return [(f"points.{p}.{a}", "add") for p in matched for a in axes]
     if parts[0] == "initial" and len(parts) == 3:
         if parts[1] not in bodies:
@@ -338,10 +380,40 @@ def _expand_parameter_name(
         return [(name, "add")]
     raise reader.expected(
         "name",
-        "payload, bodies.<body>.mass|inertia, motors.<field>, cables.<cable>.motor.<field>, "
-        "points.<point>.x|y|z or initial.<body>.<coordinate>",
+        "payload, payload.position.<axis>, bodies.<body>.mass|inertia|com.<axis>, "
+        "motors.<field>, cables.<cable>.motor.<field>, points.<point>.<axis> or "
+        "initial.<body>.<coordinate>",
         name,
     )
+
+
+def _axes(reader: _Reader, name: str, parts: List[str], index: int) -> List[str]:
+    """The axes the last part of a vector parameter's name stands for: ``x``, ``y``, ``z``,
+    or several at once (``xyz``, ``xy``, ``xz``, ``yz``)."""
+    prefix = ".".join(parts[:index])
+    if len(parts) != index + 1:
+        raise reader.expected("name", f"{prefix}.x|y|z|xyz", name)
+    last = parts[index]
+    axes = list(last) if last in ("xyz", "xy", "xz", "yz") else [last]
+    if any(a not in ("x", "y", "z") for a in axes):
+        raise reader.expected("name", f"{prefix}.x|y|z|xyz", name)
+    return axes
+
+
+def _hows(name: str) -> Tuple[str, ...]:
+    """The ``how`` values a parameter target accepts (perturb.py applies them)."""
+    parts = name.split(".")
+    if name == "payload":
+        return ("value",)
+    if parts[0] == "points":
+        return ("add",)  # a waypoint is moved, never replaced or scaled
+    if parts[0] == "bodies" and parts[2] == "inertia":
+        return ("scale",)  # scaling keeps the tensor physical; adding would not
+    if parts[0] == "initial":
+        return ("add",)  # an offset of the start from the path's
+    if parts[0] == "payload" or parts[2:3] == ["com"]:
+        return ("add", "value")  # positions, often zero: scaling them would do nothing
+    return HOWS
 
 
 _TOP = (
@@ -358,6 +430,7 @@ _TOP = (
     "design",
     "outputs",
     "execution",
+    "measurement_noise",
 )
 
 
@@ -491,9 +564,12 @@ def parse_study(text: str, source: str = "<string>", base_dir: str = ".") -> Stu
         distribution = _distribution(reader)
         levels = reader.integer("levels", 0, 0, 10000)
         for expanded, default_how in _expand_parameter_name(reader, name, robot, default_run):
+            allowed = _hows(expanded) if default_run else HOWS
             how = reader.string("how", default_how, HOWS)
-            if expanded == "payload" and how != "value":
-                raise reader.expected("how", "'value' for the payload (kg)", how)
+            if how not in allowed:
+                raise reader.expected(
+                    "how", f"{' or '.join(repr(h) for h in allowed)} for {expanded}", how
+                )
             if any(p.name == expanded for p in parameters):
                 raise reader.error("name", f"parameter {expanded!r} is given twice")
             parameters.append(Parameter(expanded, how, distribution, levels))
@@ -531,6 +607,8 @@ def parse_study(text: str, source: str = "<string>", base_dir: str = ".") -> Stu
     if runs > MAX_RUNS:
         raise design.expected("n", f"a design of at most {MAX_RUNS} runs", runs)
 
+    measurement_noise = _measurement_noise(top, timing_dict["timing"], default_run)
+
     outputs = top.sub("outputs", ("time_series", "dlcc"))
     dlcc: Optional[Dict[str, Any]] = None
     if "dlcc" in outputs.table:
@@ -548,7 +626,20 @@ def parse_study(text: str, source: str = "<string>", base_dir: str = ".") -> Stu
         else:
             raise outputs.expected("dlcc", "true, false or a table (tolerance, max_payload)", value)
 
+    if dlcc is not None and measurement_noise is not None:
+        raise outputs.error(
+            "dlcc",
+            "not with [measurement_noise]: the nested DLCC search runs without measurement "
+            "noise (its run options have none), so its capacity would not be this plant's",
+        )
+    if measurement_noise is not None and not _simulate_has_noise():
+        raise top.error(
+            "measurement_noise",
+            "not supported by this build (its cablerobot.simulate takes no measurement noise)",
+        )
+
     return Study(
+        measurement_noise=measurement_noise,
         name=top.string("name"),
         description=top.string("description", ""),
         source=source,
@@ -569,6 +660,38 @@ def parse_study(text: str, source: str = "<string>", base_dir: str = ".") -> Stu
         batch_size=execution.integer("batch_size", 0, 0, 1_000_000),
         window=execution.integer("window", 0, 0, 100_000),
     )
+
+
+def _simulate_has_noise() -> bool:
+    """Whether this build's ``cablerobot.simulate`` takes measurement noise."""
+    import inspect
+
+    from cablerobot.simulation import simulate
+
+    return "measurement_noise_position" in inspect.signature(simulate).parameters
+
+
+def _measurement_noise(top: _Reader, timing: str, default_run: bool) -> Optional[Dict[str, Any]]:
+    """[measurement_noise]: Gaussian noise on the state the controller sees (None: none)."""
+    if "measurement_noise" not in top.table:
+        return None
+    noise = top.sub("measurement_noise", ("position", "velocity", "seed"))
+    position = noise.number("position", 0.0, nonnegative=True)
+    velocity = noise.number("velocity", 0.0, nonnegative=True)
+    seed = noise.integer("seed", 0, 0, 2**63 - 1)
+    if position == 0.0 and velocity == 0.0:
+        return None  # no noise: the same study as without the table
+    if not default_run:
+        raise top.error(
+            "measurement_noise", "only for the closed-loop runs (not with execution.run_function)"
+        )
+    if timing == "exact":
+        raise top.error(
+            "measurement_noise",
+            "not with timing.mode = 'exact' (the noise is drawn per control sample or gain "
+            "update: use 'sampled' or 'continuous')",
+        )
+    return {"position": position, "velocity": velocity, "seed": seed}
 
 
 def load_study(path: str) -> Study:
