@@ -29,6 +29,12 @@ def write(tmp_path, name, text):
     return str(path)
 
 
+def _has_noise():
+    import inspect
+
+    return "measurement_noise_position" in inspect.signature(cr.simulate).parameters
+
+
 # ---- the controller's model may differ from the plant ------------------------------------
 def test_model_robot_heavier_body_equals_model_payload():
     """A controller built from a robot whose C is 0.25 kg heavier sees exactly what a
@@ -222,9 +228,19 @@ def test_a_run_with_a_payload_offset_is_the_run_of_the_hand_written_plant():
     assert offset.metrics["max_tracking_error"] > 1.02 * centred.metrics["max_tracking_error"]
 
 
-def test_nested_dlcc_is_the_dlcc_of_the_plant():
+@pytest.mark.parametrize(
+    "noisy",
+    [
+        False,
+        pytest.param(
+            True, marks=pytest.mark.skipif(not _has_noise(), reason="simulate takes no noise")
+        ),
+    ],
+)
+def test_nested_dlcc_is_the_dlcc_of_the_plant(noisy):
     """Unperturbed, the nested DLCC is find_dlcc of the nominal robot (the plant equals the
-    controller's model), with the study's constraints, assumed payload and timing."""
+    controller's model), with the study's constraints, assumed payload and timing (and with
+    measurement noise, the run's noise in every run of the search)."""
     text = """
 name = "d"
 duration = 0.3
@@ -246,6 +262,17 @@ n = 2
 [outputs]
 dlcc = { tolerance = 0.02, max_payload = 5.0 }
 """
+    noise = {}
+    if noisy:
+        from cablerobot.study.spec import noise_seed, run_key
+
+        text += "[measurement_noise]\nposition = 1e-5\nvelocity = 1e-4\n"
+        inputs = study.parse_study(text).run_inputs()
+        noise = dict(
+            measurement_noise_position=1e-5,
+            measurement_noise_velocity=1e-4,
+            noise_seed=noise_seed(run_key(inputs, {"motors.damping": 1.0})),
+        )
     spec = study.parse_study(text)
     out = closed_loop(spec.run_inputs(), {"motors.damping": 1.0})
     settings = cr.DLCCSettings(
@@ -253,7 +280,7 @@ dlcc = { tolerance = 0.02, max_payload = 5.0 }
         model_payload=0.0,
         tolerance=0.02,
         max_payload=5.0,
-        simulation=cr.RunOptions(duration=0.3, output_dt=0.01),
+        simulation=cr.RunOptions(duration=0.3, output_dt=0.01, **noise),
     )
     direct = cr.find_dlcc(cr.load_robot("dual_stage"), cr.paper_path(), "sdre", settings)
     assert out.metrics["dlcc"] == direct.payload_kg
@@ -334,12 +361,6 @@ def test_study_file_errors_name_the_field(tmp_path, extra, message):
 NOISE = "[measurement_noise]\nposition = 1e-5\nvelocity = 1e-4\n"
 
 
-def _has_noise():
-    import inspect
-
-    return "measurement_noise_position" in inspect.signature(cr.simulate).parameters
-
-
 @pytest.mark.parametrize(
     "extra, message",
     [
@@ -349,7 +370,6 @@ def _has_noise():
         ),
         ("[measurement_noise]\nposition = 1e-5\nsed = 1\n", "unknown key; did you mean 'seed'"),
         (NOISE + "[timing]\nmode = 'exact'\n", "not with timing.mode = 'exact'"),
-        (NOISE + "[outputs]\ndlcc = true\n", r"outputs\.dlcc: not with \[measurement_noise\]"),
     ],
 )
 def test_measurement_noise_fields_are_checked(extra, message):

@@ -254,6 +254,7 @@ def closed_loop(inputs: Mapping[str, Any], params: Mapping[str, float]) -> RunOu
             output_dt=timing["output_dt"],
             rtol=timing["rtol"],
             atol=timing["atol"],
+            **noise,  # every run of the search sees this run's noise (its key's seed)
         )
         settings = DLCCSettings(
             constraints=constraints,

@@ -626,12 +626,6 @@ def parse_study(text: str, source: str = "<string>", base_dir: str = ".") -> Stu
         else:
             raise outputs.expected("dlcc", "true, false or a table (tolerance, max_payload)", value)
 
-    if dlcc is not None and measurement_noise is not None:
-        raise outputs.error(
-            "dlcc",
-            "not with [measurement_noise]: the nested DLCC search runs without measurement "
-            "noise (its run options have none), so its capacity would not be this plant's",
-        )
     if measurement_noise is not None and not _simulate_has_noise():
         raise top.error(
             "measurement_noise",
