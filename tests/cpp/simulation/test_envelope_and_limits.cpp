@@ -2,8 +2,9 @@
 // evaluation written here from the robot file's numbers (stall_torque, free_speed and the
 // [limits] table), at speeds where the speed term of the envelope matters (a large fraction of
 // the free speed, both signs), in real closed-loop runs. These are the C++ counterparts of the
-// pytest checks, so that the C++ suite alone catches a wrong envelope, a tracking error that
-// ignores a direction, or a monitor that ignores or shifts a limit (docs/testing.md).
+// pytest checks (the DLCC of a fast path against its closed form included), so that the C++
+// suite alone catches a wrong envelope, a tracking error that ignores a direction, or a
+// monitor that ignores or shifts a limit (docs/testing.md).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -11,6 +12,7 @@
 
 #include "cablerobot/model/euler_angles.hpp"
 #include "cablerobot/model/robot_file.hpp"
+#include "cablerobot/simulation/path_capacity.hpp"
 #include "cablerobot/simulation/simulator.hpp"
 #include "cablerobot/simulation/trajectory.hpp"
 
@@ -53,6 +55,28 @@ PaperPathSettings fast_path() {
   return p;
 }
 
+// single_stage's fast circle: 0.10 m in 5 s (its motors reach ~0.45 of their free speed).
+TrajectoryPtr fast_single_stage_path(const Robot& robot) {
+  PaperPathSettings p;
+  p.radius = 0.10;
+  p.duration = 5.0;
+  return make_paper_path(robot, p);
+}
+
+// A closed-loop run, computed torque with the exact model (it tracks to ~1e-8 m, so the run's
+// torques are the inverse dynamics of the desired motion), sampled every 5 ms.
+SimulationResult exact_computed_torque(const Robot& robot, const Trajectory& path, double payload,
+                                       bool stop_on_violation = false) {
+  ControllerSettings c;
+  c.type = ControllerType::kComputedTorque;
+  c.model_payload = payload;
+  SimulationSettings s;
+  s.payload = payload;
+  s.output_dt = 0.005;
+  s.stop_on_violation = stop_on_violation;
+  return simulate(robot, path, c, s);
+}
+
 TEST(Envelope, TorqueLimitsAreTheEnvelopeAtAnySpeedAndSign) {
   for (const std::string name : {"dual_stage", "single_stage"}) {
     const Robot robot = load_robot(name);
@@ -74,14 +98,8 @@ TEST(Envelope, TorqueLimitsAreTheEnvelopeAtAnySpeedAndSign) {
 
 TEST(Envelope, TorqueMarginOfAFastClosedLoopRunIsTheEnvelopeSampleBySample) {
   const Robot robot = load_robot("dual_stage");
-  const TrajectoryPtr path = make_paper_path(robot, fast_path());
-  ControllerSettings c;
-  c.type = ControllerType::kComputedTorque;
-  c.model_payload = 0.3;
-  SimulationSettings s;
-  s.payload = 0.3;
-  s.output_dt = 0.005;
-  const SimulationResult r = simulate(robot, *path, c, s);
+  const SimulationResult r =
+      exact_computed_torque(robot, *make_paper_path(robot, fast_path()), 0.3);
   const int m = robot.num_cables();
   ASSERT_EQ(r.t.size(), 601);
   double fastest_out = 0.0, fastest_in = 0.0, worst = INFINITY;
@@ -112,17 +130,7 @@ TEST(Envelope, ABrokenEnvelopeIsTheFirstViolationOfAFastRun) {
   // single_stage, a fast circle at 1 kg: the torques needed exceed the envelope; the first
   // violation is the first sample where some |tau| exceeds tau_s (1 - |beta'| / omega_0).
   const Robot robot = load_robot("single_stage");
-  PaperPathSettings p;
-  p.radius = 0.10;
-  p.duration = 5.0;
-  const TrajectoryPtr path = make_paper_path(robot, p);
-  ControllerSettings c;
-  c.type = ControllerType::kComputedTorque;
-  c.model_payload = 1.0;
-  SimulationSettings s;
-  s.payload = 1.0;
-  s.output_dt = 0.005;
-  const SimulationResult r = simulate(robot, *path, c, s);
+  const SimulationResult r = exact_computed_torque(robot, *fast_single_stage_path(robot), 1.0);
   Eigen::Index first = -1;
   for (Eigen::Index i = 0; i < r.t.size() && first < 0; ++i)
     for (int k = 0; k < robot.num_cables(); ++k) {
@@ -133,6 +141,100 @@ TEST(Envelope, ABrokenEnvelopeIsTheFirstViolationOfAFastRun) {
   ASSERT_TRUE(r.has_violation);
   EXPECT_EQ(r.violation.limit, "torque_envelope");
   EXPECT_DOUBLE_EQ(r.violation.time, r.t(first));
+}
+
+// The closed-form capacity of a desired motion, written here: along the path the torques and
+// tensions that produce it are affine in the payload, tau(m) = tau(0) + m (tau(1) - tau(0)),
+// T(m) likewise (the model's inverse dynamics at 0 and 1 kg, affinity checked at 0.5 kg), and
+// the envelope of the motor speed -(L X')/r does not depend on m. So the capacity is the
+// smallest root m >= 0 of |tau_k(m)| = tau_s (1 - |beta_k'|/omega_0) or T_k(m) = T_min.
+// `stall_only` uses tau_s at every speed instead (how much the speed term takes away).
+struct ClosedForm {
+  double capacity = INFINITY, stall_only = INFINITY;
+  std::string binding;
+  double fastest = 0.0;  ///< max |beta'| / omega_0 over the path
+};
+
+ClosedForm closed_form_capacity(const Robot& robot, const Trajectory& path, double dt) {
+  const int n = robot.num_coordinates(), m = robot.num_cables();
+  const double t_min = robot.description().limits.min_tension;
+  ClosedForm out;
+  VectorXd X(n), Xd(n), Xdd(n);
+  const auto samples = static_cast<int>(std::round(path.duration() / dt));
+  for (int i = 0; i <= samples; ++i) {
+    path.evaluate(std::min(i * dt, path.duration()), X, Xd, Xdd);
+    const InverseDynamicsResult at0 = robot.inverse_dynamics(X, Xd, Xdd, 0.0);
+    const InverseDynamicsResult at1 = robot.inverse_dynamics(X, Xd, Xdd, 1.0);
+    const InverseDynamicsResult half = robot.inverse_dynamics(X, Xd, Xdd, 0.5);
+    EXPECT_LT((half.torques - 0.5 * (at0.torques + at1.torques)).lpNorm<Eigen::Infinity>(), 1e-12);
+    const VectorXd cable_rates = robot.cable_jacobian(X) * Xd;
+    for (int k = 0; k < m; ++k) {
+      const Motor& motor = robot.description().cables[k].motor;
+      const double speed = -cable_rates(k) / motor.drum_radius;
+      out.fastest = std::max(out.fastest, std::fabs(speed) / motor.free_speed);
+      const double tau0 = at0.torques(k), dtau = at1.torques(k) - tau0;
+      const double T0 = at0.tensions(k), dT = at1.tensions(k) - T0;
+      if (dtau != 0.0) {  // the root on the side dtau points to
+        const double root = (std::copysign(envelope(motor, speed), dtau) - tau0) / dtau;
+        if (root >= 0.0 && root < out.capacity) {
+          out.capacity = root;
+          out.binding = "torque_envelope";
+        }
+        const double stall = (std::copysign(motor.stall_torque, dtau) - tau0) / dtau;
+        if (stall >= 0.0) out.stall_only = std::min(out.stall_only, stall);
+      }
+      if (dT < 0.0 && (t_min - T0) / dT >= 0.0 && (t_min - T0) / dT < out.capacity) {
+        out.capacity = (t_min - T0) / dT;
+        out.binding = "min_tension";
+      }
+    }
+  }
+  return out;
+}
+
+TEST(Envelope, DlccOfAFastPathIsTheClosedFormCapacity) {
+  // single_stage on its fast circle. The DLCC by bisection on the payload over real
+  // closed-loop runs (exact_computed_torque: its torques are the inverse dynamics of the
+  // desired motion) must bracket the closed-form capacity computed above on the runs' sample
+  // grid; the library's path_capacity must equal it.
+  const Robot robot = load_robot("single_stage");
+  const TrajectoryPtr path = fast_single_stage_path(robot);
+  const double dt = 0.005;
+  const ClosedForm expected = closed_form_capacity(robot, *path, dt);
+  ASSERT_TRUE(std::isfinite(expected.capacity));
+  EXPECT_EQ(expected.binding, "torque_envelope");
+  EXPECT_GT(expected.fastest, 0.4);                         // the speed term matters ...
+  EXPECT_LT(expected.capacity, 0.8 * expected.stall_only);  // ... and decides the capacity
+
+  auto feasible = [&](double payload, std::string* limit) {
+    const SimulationResult r = exact_computed_torque(robot, *path, payload, true);
+    if (limit != nullptr) *limit = r.violation.limit;
+    return !r.has_violation;
+  };
+  double lo = 0.0, hi = 0.25;
+  ASSERT_TRUE(feasible(lo, nullptr));
+  while (feasible(hi, nullptr)) {
+    lo = hi;
+    hi *= 2.0;
+    ASSERT_LT(hi, 100.0) << "no infeasible payload found";
+  }
+  const double tolerance = 1e-3;
+  while (hi - lo > tolerance) {
+    const double mid = 0.5 * (lo + hi);
+    (feasible(mid, nullptr) ? lo : hi) = mid;
+  }
+  EXPECT_LE(lo - 1e-4, expected.capacity) << "closed loop [" << lo << ", " << hi << "] kg";
+  EXPECT_GE(hi + 1e-4, expected.capacity) << "closed loop [" << lo << ", " << hi << "] kg";
+  std::string limit;
+  EXPECT_FALSE(feasible(hi, &limit));
+  EXPECT_EQ(limit, expected.binding);
+
+  PathCapacitySettings settings;
+  settings.sample_dt = dt;
+  settings.stride = 1;
+  const PathCapacity library = path_capacity(robot, *path, settings);
+  ASSERT_EQ(library.status, "bounded");
+  EXPECT_NEAR(library.payload, expected.capacity, 1e-9 * expected.capacity);
 }
 
 TEST(Payload, InertiaPerKgOfTheFileEntersTheMassMatrix) {
