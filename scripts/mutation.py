@@ -312,8 +312,11 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     need_python = any(m.pytest for m in mutants)
     configure = [
         "cmake", "-S", str(src), "-B", str(build), "-G", "Ninja",
+        # The options of scripts/setup.sh's build/cpp (-march=native included): with other
+        # flags no object of that build is a compiler-cache hit, and the scratch tree's first
+        # build is a full compile instead of mostly cache hits.
         "-DCMAKE_BUILD_TYPE=Release", "-DCABLEROBOT_BUILD_TESTS=ON",
-        "-DCABLEROBOT_BUILD_BENCHMARKS=OFF",
+        "-DCABLEROBOT_NATIVE_ARCH=ON", "-DCABLEROBOT_BUILD_BENCHMARKS=OFF",
         f"-DCABLEROBOT_BUILD_PYTHON={'ON' if need_python else 'OFF'}",
     ]  # fmt: skip
     if need_python:
