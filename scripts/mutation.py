@@ -158,8 +158,15 @@ def failed_ctests(log_text: str) -> List[str]:
     if not m:
         return []
     names = [re.sub(r"^\s*\d+ - ", "", ln).strip() for ln in m.group(1).splitlines()]
-    return [re.sub(r" \((Failed|Timeout|SEGFAULT|Subprocess aborted|Exception)\)$", "", n)
+    # "(Timeout)" stays in the name: the table shows which tests were caught by the timeout.
+    return [re.sub(r" \((Failed|SEGFAULT|Subprocess aborted|Exception)\)$", "", n)
             for n in names if n]  # fmt: skip
+
+
+def slowest_ctest(log_text: str) -> float:
+    """The longest time [s] of a test in a ctest log ("... Passed    1.52 sec")."""
+    times = re.findall(r"\s(?:Passed|\*\*\*Skipped)\s+([0-9.]+) sec", log_text)
+    return max((float(t) for t in times), default=0.0)
 
 
 def failed_pytests(log_text: str) -> List[str]:
@@ -352,11 +359,18 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     py_env = dict(env)
     py_env["PYTHONPATH"] = str(src / "python")
 
+    # Per-test timeout [s]: 600 for the baseline, then ten times its slowest test (at least
+    # 60 s). A mutant that makes the dynamics unstable can leave a run's integrator crawling
+    # for minutes (measured: nt_damping_sign kept one 7 s run busy for more than 3 minutes);
+    # such a test times out, and a timeout counts as a failure (it is one: the mutant changed
+    # what the test computes).
+    timeout = [600.0]
+
     def ctest() -> tuple[bool, List[str]]:
         before = log.read_text()
         code = run(
             ["ctest", "--test-dir", str(build), "-j", str(args.jobs), "--output-on-failure",
-             "--timeout", "600"],
+             "--timeout", f"{timeout[0]:.0f}"],
             scratch, env, log,
         )  # fmt: skip
         return code == 0, failed_ctests(log.read_text()[len(before) :])
@@ -373,9 +387,12 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     if not build_tree(need_python):
         raise SystemExit(f"mutation: the unmutated tree does not build (see {log})")
     if any(m.ctest for m in mutants):
+        before = log.read_text()
         ok, failed = ctest()
         if not ok:
             raise SystemExit(f"mutation: the unmutated tree fails ctest: {failed} (see {log})")
+        timeout[0] = max(60.0, 10.0 * slowest_ctest(log.read_text()[len(before) :]))
+        print(f"mutation: ctest timeout per test {timeout[0]:.0f} s", flush=True)
     baseline_py = sorted({f for m in mutants for f in m.pytest})
     if baseline_py:
         ok, failed = pytest(baseline_py)
