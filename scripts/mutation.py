@@ -265,6 +265,11 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     )
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument(
+        "--first-failure",
+        action="store_true",
+        help="stop ctest at a mutant's first failing test (faster; the table names fewer tests)",
+    )
+    parser.add_argument(
         "--mutmut", action="store_true", help="run mutmut on python/cablerobot/dlcc.py instead"
     )
     parser.add_argument(
@@ -366,11 +371,12 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     # what the test computes).
     timeout = [600.0]
 
-    def ctest() -> tuple[bool, List[str]]:
+    def ctest(first_failure: bool = False) -> tuple[bool, List[str]]:
         before = log.read_text()
+        stop = ["--stop-on-failure"] if first_failure else []
         code = run(
             ["ctest", "--test-dir", str(build), "-j", str(args.jobs), "--output-on-failure",
-             "--timeout", f"{timeout[0]:.0f}"],
+             "--timeout", f"{timeout[0]:.0f}", *stop],
             scratch, env, log,
         )  # fmt: skip
         return code == 0, failed_ctests(log.read_text()[len(before) :])
@@ -425,7 +431,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                         f"replacement that does not compile, or a killed compiler; see {log})"
                     )
                 if m.ctest:
-                    ok, failed = ctest()
+                    ok, failed = ctest(args.first_failure)
                     if ok:
                         missed.append("ctest")
                     else:
