@@ -114,7 +114,7 @@ def compare_controllers() -> None:
     X, Xd, _ = cablerobot.paper_path().evaluate(np.linspace(0.0, 20.0, 81), robot)
     change = max(
         np.linalg.norm(gain(np.concatenate([a, b]), 0.25) - K_home) / np.linalg.norm(K_home)
-        for a, b in zip(X, Xd)
+        for a, b in zip(X, Xd, strict=True)
     )
     print(
         f"SDRE gain along the paper's path vs the home gain: at most {100 * change:.1f} % "

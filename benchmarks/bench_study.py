@@ -81,7 +81,8 @@ def main() -> int:
 
         start = time.perf_counter()
         loop_metrics = [
-            closed_loop(inputs, dict(zip(names, row))).metrics for row in matrix.tolist()
+            closed_loop(inputs, dict(zip(names, row, strict=True))).metrics
+            for row in matrix.tolist()
         ]
         loop_wall = time.perf_counter() - start
 

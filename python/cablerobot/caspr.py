@@ -191,7 +191,11 @@ def read_caspr(bodies_path: str, cables_path: str, cable_set: Optional[str] = No
             phi = q[2]
             position = [q[0], q[1], 0.0]
             dofs = ("x", "y", "phi")
-        home = tuple(float(p + o) for p, o in zip(position, parent_location)) + (psi, theta, phi)
+        home = tuple(float(p + o) for p, o in zip(position, parent_location, strict=True)) + (
+            psi,
+            theta,
+            phi,
+        )
         physical = _child(element, "physical", where)
         mass = _numbers(_child(physical, "mass", where).text, where + " <mass>", 1)[0]
         if not mass > 0:

@@ -511,11 +511,11 @@ def _cmd_check(args: argparse.Namespace) -> int:
         "payload_kg": args.payload,
         "home": home.tolist(),
         "limits": dict(robot.limits),
-        "static_tensions": dict(zip(names, tensions.tolist())),
-        "tensions_positive": dict(zip(names, positive.tolist())),
+        "static_tensions": dict(zip(names, tensions.tolist(), strict=True)),
+        "tensions_positive": dict(zip(names, positive.tolist(), strict=True)),
         "min_static_tension": float(tensions.min()),
-        "static_torques": dict(zip(names, torques.tolist())),
-        "torques_within_stall": dict(zip(names, within.tolist())),
+        "static_torques": dict(zip(names, torques.tolist(), strict=True)),
+        "torques_within_stall": dict(zip(names, within.tolist(), strict=True)),
         "condition_number": cond,
         "statically_feasible": feasible,
         "static_capacity_kg": capacity,
@@ -534,7 +534,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
             f"(T_min = {t_min:g} N):"
         )
         for name, value, tau, ok, ok_tau, ts in zip(
-            names, tensions, torques, positive, within, stall
+            names, tensions, torques, positive, within, stall, strict=True
         ):
             flag = (
                 "ok"

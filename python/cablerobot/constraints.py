@@ -192,7 +192,7 @@ class ConstraintCheck:
             return "end-effector"
         labels = [
             f"{i} ({n})" if n else str(i)
-            for i, n in zip(self.index, self.names or ("",) * len(self.index))
+            for i, n in zip(self.index, self.names or ("",) * len(self.index), strict=True)
         ]
         if self.constraint == "torque":
             return "motor " + labels[0]

@@ -260,7 +260,7 @@ def load_factor(no_load: Any, loaded: Any) -> float:
     envelope = sample_torque_limits(no_load)
     available = envelope.min(axis=0) - tau_n.max(axis=0)
     growth = np.abs(np.asarray(loaded.torques, dtype=float)).max(axis=0) - tau_n.max(axis=0)
-    ratios = [a / g for a, g in zip(available, growth) if g > 0]
+    ratios = [a / g for a, g in zip(available, growth, strict=True) if g > 0]
     return float(min(ratios)) if ratios else math.inf
 
 
@@ -601,7 +601,9 @@ def _crossing(
     sample's slack falls with the payload.
     """
     best = math.inf
-    for s_a, s_b in zip(_slacks(run_a, constraints, limits), _slacks(run_b, constraints, limits)):
+    for s_a, s_b in zip(
+        _slacks(run_a, constraints, limits), _slacks(run_b, constraints, limits), strict=True
+    ):
         n = min(len(s_a), len(s_b))
         s_a, s_b = s_a[:n], s_b[:n]
         falling = s_b < s_a

@@ -200,7 +200,7 @@ def plot_torques(
         ``{panel label: names of the motors}`` for the legend.
     """
     fig, axes = _new(1, len(runs), 6.5 * len(runs), 5.0, sharey=True)
-    for ax, (label, res) in zip(axes[0], runs.items()):
+    for ax, (label, res) in zip(axes[0], runs.items(), strict=True):
         tau = np.asarray(res.torques)
         names = (cable_names or {}).get(label) or [f"motor {i + 1}" for i in range(tau.shape[1])]
         for i, color in enumerate(_motor_colors(tau.shape[1])):
@@ -309,7 +309,7 @@ def plot_torque_saturation(
     one closest to saturation).
     """
     fig, axes = _new(1, len(runs), 6.5 * len(runs), 5.0, sharey=True)
-    for ax, (label, res) in zip(axes[0], runs.items()):
+    for ax, (label, res) in zip(axes[0], runs.items(), strict=True):
         tau = np.abs(np.asarray(res.torques))
         use = tau / _envelope(res)
         names = (cable_names or {}).get(label) or [f"motor {i + 1}" for i in range(tau.shape[1])]

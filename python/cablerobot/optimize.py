@@ -476,7 +476,7 @@ class DesignSpec:
         import tomli_w
 
         doc = tomllib.loads(base.toml)
-        for name, value in zip(self.names(), np.asarray(p, dtype=float)):
+        for name, value in zip(self.names(), np.asarray(p, dtype=float), strict=True):
             _set_design_value(doc, name, float(value), base.source)
         doc["name"] = f"{doc.get('name', 'robot')}_design"
         doc["description"] = (
@@ -782,7 +782,7 @@ def _run_cma(
             es.tell(asked, [e.objective for e in rated])
             evaluations += len(candidates)
             generations += 1
-            for c, e in zip(candidates, rated):
+            for c, e in zip(candidates, rated, strict=True):
                 if _better(e, best):
                     best_u, best = c, e
             history.append((evaluations, best.capacity_kg if best.admissible else math.nan))
@@ -820,7 +820,11 @@ def _optimize(
     if x0.shape != lo.shape:
         raise ValueError(f"optimize fails: start has {x0.size} parameters, expected {lo.size}")
     if np.any(x0 < lo - 1e-12) or np.any(x0 > hi + 1e-12):
-        bad = [n for n, v, a, b in zip(spec.names(), x0, lo, hi) if not a - 1e-12 <= v <= b + 1e-12]
+        bad = [
+            n
+            for n, v, a, b in zip(spec.names(), x0, lo, hi, strict=True)
+            if not a - 1e-12 <= v <= b + 1e-12
+        ]
         raise ValueError(f"optimize fails: the start lies outside the bounds in {bad}")
     objective = _Objective(
         kind, robot.toml, robot.source, spec, tuple(lo), tuple(hi), settings.evaluation

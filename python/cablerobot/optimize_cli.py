@@ -234,7 +234,7 @@ def plot_torque_margins(robot: Robot, capacities: Dict[str, PathCapacity]) -> An
     n = len(capacities)
     fig, axes = _figure(9, 2.6 * n, n, 1, sharex=True)
     cmap = matplotlib.colormaps["tab20"]
-    for ax, (label, cap) in zip(axes[:, 0], capacities.items()):
+    for ax, (label, cap) in zip(axes[:, 0], capacities.items(), strict=True):
         mg = cap.margins
         assert mg is not None
         for i, name in enumerate(robot.cable_names):
@@ -305,7 +305,7 @@ def _middle_csv(t: np.ndarray, B: np.ndarray) -> str:
         "# B's path (middle platform): t [s], x, y, z [m], psi, theta, phi [rad]",
         "t,x,y,z,psi,theta,phi",
     ]
-    for ti, b in zip(t, B):
+    for ti, b in zip(t, B, strict=True):
         rows.append(",".join(f"{v:.17g}" for v in (ti, *b)))
     return "\n".join(rows) + "\n"
 
@@ -389,7 +389,7 @@ def middle_path_report(args: argparse.Namespace) -> Dict[str, Any]:
         "stop": res.stop,
         "optimisation_wall_time_s": t_opt,
         "verification_wall_time_s": t_verify,
-        "parameters": dict(zip(res.names, res.parameters.tolist())),
+        "parameters": dict(zip(res.names, res.parameters.tolist(), strict=True)),
         "optimum": {
             "capacity_kg": caps["B optimised"].payload_kg,
             "binding": caps["B optimised"].binding.describe(),
@@ -451,7 +451,7 @@ def design_report(args: argparse.Namespace) -> Dict[str, Any]:
     header = (
         f"# Written by cablerobot optimize design from {robot.source} (seed {res.seed}, "
         f"{res.evaluations} evaluations):\n"
-        + "".join(f"#   {n} = {v:.6g}\n" for n, v in zip(res.names, res.parameters))
+        + "".join(f"#   {n} = {v:.6g}\n" for n, v in zip(res.names, res.parameters, strict=True))
         + f"# closed-form capacity on the path {caps['optimised design'].payload_kg:.4f} kg\n"
     )
     write_atomic(out / "robot.toml", header + designed.toml)
@@ -466,8 +466,8 @@ def design_report(args: argparse.Namespace) -> Dict[str, Any]:
         "seed": res.seed,
         "evaluations": res.evaluations,
         "optimisation_wall_time_s": t_opt,
-        "start": dict(zip(res.names, res.start.tolist())),
-        "parameters": dict(zip(res.names, res.parameters.tolist())),
+        "start": dict(zip(res.names, res.start.tolist(), strict=True)),
+        "parameters": dict(zip(res.names, res.parameters.tolist(), strict=True)),
         "capacity_kg": caps["optimised design"].payload_kg,
         "binding": caps["optimised design"].binding.describe(),
         "dlcc_kg": None if ver is None else ver.dlcc.payload_kg,
@@ -484,7 +484,7 @@ def design_report(args: argparse.Namespace) -> Dict[str, Any]:
         ],
     }
     lines = ["| parameter | start | optimum |", "|---|---:|---:|"]
-    for n, a, b in zip(res.names, res.start, res.parameters):
+    for n, a, b in zip(res.names, res.start, res.parameters, strict=True):
         lines.append(f"| {n} | {a:.4g} | {b:.4g} |")
     md = (
         f"# Design optimisation ({robot.name}, seed {res.seed}, {res.evaluations} evaluations, "

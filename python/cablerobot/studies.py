@@ -871,7 +871,7 @@ def static_capacity(robot: Robot, trajectory: Trajectory, num_samples: int = 201
     X, Xd = _sample_path(trajectory, robot, times)
     t_min = robot.limits["min_tension"]
     cap = math.inf
-    for x, xd in zip(X, Xd):
+    for x, xd in zip(X, Xd, strict=True):
         at, _ = static_capacity_at(robot, x, xd, t_min)
         if math.isnan(at):
             return math.nan

@@ -332,7 +332,9 @@ def run_cli(args: Any) -> int:
         "robot": wmap.robot,
         "body": wmap.body,
         "axes": list(wmap.axes),
-        "ranges": {a: [float(v[0]), float(v[-1])] for a, v in zip(wmap.axes, wmap.values)},
+        "ranges": {
+            a: [float(v[0]), float(v[-1])] for a, v in zip(wmap.axes, wmap.values, strict=True)
+        },
         "fixed": wmap.fixed,
         "payload_range": list(wmap.payload_range),
         "poses": int(feasible.size),

@@ -16,7 +16,7 @@ from cablerobot.dlcc import DLCCSettings, find_dlcc
 
 def _feasible(robot, X, Xd, Xdd, m: float) -> bool:
     t_min = robot.limits["min_tension"]
-    for x, xd, xdd in zip(X, Xd, Xdd):
+    for x, xd, xdd in zip(X, Xd, Xdd, strict=True):
         tau, T, _ = robot.inverse_dynamics(x, xd, xdd, payload=m)
         env = robot.torque_limits(robot.motor_speeds(x, xd))
         if np.any(np.abs(tau) > env) or np.any(T < t_min):

@@ -36,7 +36,7 @@ def static_torque_capacity(robot, trajectory, times):
     X, Xd, _ = trajectory.evaluate(times, robot)
     best = math.inf
     where = None
-    for k, (x, xd) in enumerate(zip(X, Xd)):
+    for k, (x, xd) in enumerate(zip(X, Xd, strict=True)):
         t0 = robot.static_tensions(x, payload=0.0)
         t1 = robot.static_tensions(x, payload=1.0) - t0
         # motor speed from the cable rates: beta' = -(L X') / r
@@ -107,7 +107,7 @@ def test_tightening_accuracy_never_raises_dlcc():
         assert res.upper_kg - res.payload_kg <= 0.01
         caps.append((e_w, res.payload_kg, res.binding.constraint))
     values = [c[1] for c in caps]
-    assert all(b <= a for a, b in zip(values, values[1:])), caps
+    assert all(b <= a for a, b in zip(values, values[1:], strict=False)), caps
     assert caps[0][2] == "torque" and caps[-1][2] == "accuracy", caps
     # with the accuracy binding, the sag is about proportional to the unknown payload
     assert values[-1] == pytest.approx(values[-2] / 2, rel=0.15), caps

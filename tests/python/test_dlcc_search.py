@@ -245,7 +245,7 @@ def test_tightening_accuracy_never_raises_capacity():
     for e_w in [5e-3, 2e-3, 1e-3, 6e-4, 4e-4]:
         res = _search(fake, constraints=ConstraintSet(max_tracking_error=e_w))
         caps.append(res.payload_kg)
-    assert all(b <= a for a, b in zip(caps, caps[1:])), caps
+    assert all(b <= a for a, b in zip(caps, caps[1:], strict=False)), caps
     assert caps[-1] < caps[0]
 
 

@@ -36,7 +36,9 @@ def test_torque_margin_of_a_fast_closed_loop_run_is_the_envelope_sample_by_sampl
     assert len(run.t) == 601
     r = np.array([m["drum_radius"] for m in robot.motors])
     omega_0 = np.array([m["free_speed"] for m in robot.motors])
-    speeds = np.array([-(robot.cable_jacobian(x) @ v) / r for x, v in zip(run.X, run.Xd)])
+    speeds = np.array(
+        [-(robot.cable_jacobian(x) @ v) / r for x, v in zip(run.X, run.Xd, strict=True)]
+    )
     np.testing.assert_allclose(run.motor_speeds, speeds, rtol=0, atol=1e-9 * omega_0.max())
     # the speed term matters: a large fraction of the free speed, both ways
     assert (speeds / omega_0).max() > 0.5 and (speeds / omega_0).min() < -0.5
@@ -76,7 +78,7 @@ def closed_form_capacity(robot, path, times):
     r = np.array([m["drum_radius"] for m in robot.motors])
     t_min = robot.limits["min_tension"]
     best, binding = math.inf, None
-    for x, v, a in zip(X, Xd, Xdd):
+    for x, v, a in zip(X, Xd, Xdd, strict=True):
         tau0, T0, _ = robot.inverse_dynamics(x, v, a, payload=0.0)
         tau1, T1, _ = robot.inverse_dynamics(x, v, a, payload=1.0)
         tauh = robot.inverse_dynamics(x, v, a, payload=0.5).torques
@@ -124,7 +126,7 @@ def closed_form_static_envelope(robot, path, times):
     X, Xd, Xdd = path.evaluate(times, robot)
     tau_s = np.array([m["stall_torque"] for m in robot.motors])
     best = math.inf
-    for x, v, a in zip(X, Xd, Xdd):
+    for x, v, a in zip(X, Xd, Xdd, strict=True):
         tau0 = robot.inverse_dynamics(x, v, a, payload=0.0).torques
         dtau = robot.inverse_dynamics(x, v, a, payload=1.0).torques - tau0
         for k in range(robot.num_cables):

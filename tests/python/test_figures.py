@@ -81,7 +81,7 @@ def test_tracking_figure(tmp_path):
 def test_torque_and_saturation_figures(tmp_path):
     runs = {"dual": _run(), "single": _run(6, 6, 0)}
     fig = figures.plot_torques(runs, title="torques")
-    for ax, res in zip(fig.get_axes(), runs.values()):
+    for ax, res in zip(fig.get_axes(), runs.values(), strict=False):
         _assert_units(ax)
         (env,) = _limit_lines(ax)  # torques are all positive here: no -envelope
         assert np.allclose(env.get_ydata(), (res.torque_margin + np.abs(res.torques)).min(axis=1))
@@ -93,7 +93,7 @@ def test_torque_and_saturation_figures(tmp_path):
     assert len(_limit_lines(fig2.get_axes()[0])) == 2  # +- envelope
     _check_png(fig, tmp_path / "torques.png")
     fig = figures.plot_torque_saturation(runs, title="saturation")
-    for ax, res in zip(fig.get_axes(), runs.values()):
+    for ax, res in zip(fig.get_axes(), runs.values(), strict=False):
         _assert_units(ax)
         (line,) = _limit_lines(ax)
         assert np.allclose(line.get_ydata(), 1.0)

@@ -41,7 +41,7 @@ def test_static_capacity_against_a_direct_computation():
     motor = robot.motors[0]
 
     def ok(m):
-        for x, xd in zip(X, Xd):
+        for x, xd in zip(X, Xd, strict=True):
             T = robot.static_tensions(x, payload=m)
             speed = np.abs(robot.motor_speeds(x, xd))
             env = motor["stall_torque"] * (1 - speed / motor["free_speed"])

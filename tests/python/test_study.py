@@ -86,7 +86,7 @@ def test_perturbations_change_only_their_fields():
     plant = plant_robot(nominal, params, hows)
     zero = np.zeros(nominal.num_coordinates)
     for route, p, q in zip(
-        nominal.cable_routes, nominal.cable_points(zero), plant.cable_points(zero)
+        nominal.cable_routes, nominal.cable_points(zero), plant.cable_points(zero), strict=True
     ):
         expected = np.array(p, dtype=float)
         for k, label in enumerate(route):
@@ -95,7 +95,7 @@ def test_perturbations_change_only_their_fields():
             if label == "B2":
                 expected[k, 2] -= 0.002
         np.testing.assert_array_equal(np.asarray(q), expected)
-    for k, (m0, m1) in enumerate(zip(nominal.motors, plant.motors)):
+    for k, (m0, m1) in enumerate(zip(nominal.motors, plant.motors, strict=True)):
         assert m1["damping"] == pytest.approx(1.2 * m0["damping"], rel=1e-15)
         scale = 0.9 if nominal.cable_names[k] == "q3" else 1.0
         assert m1["drum_radius"] == pytest.approx(scale * m0["drum_radius"], rel=1e-15)

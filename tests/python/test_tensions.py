@@ -56,7 +56,7 @@ def _slsqp(L, w, lo, hi, ref, W, x0):
         x0=s * x0,
         jac=lambda y: W * (y - s * ref),
         constraints=[{"type": "eq", "fun": lambda y: L.T @ y - s * w, "jac": lambda y: L.T}],
-        bounds=list(zip(s * lo, s * hi)),
+        bounds=list(zip(s * lo, s * hi, strict=True)),
         method="SLSQP",
         options={"ftol": 1e-14, "maxiter": 2000},
     )

@@ -43,7 +43,7 @@ def test_every_field_round_trips(cls):
     assert tuple(value.keys()) == cls._fields
     items = list(value)
     assert len(items) == len(cls._fields)
-    for item, f in zip(items, cls._fields):
+    for item, f in zip(items, cls._fields, strict=True):
         assert repr(item) == repr(getattr(value, f)) == repr(value[f])
     text = repr(value)
     assert text.startswith(cls.__name__ + "(")

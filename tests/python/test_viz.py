@@ -145,7 +145,7 @@ def test_png_puts_anchors_and_cables_where_the_robot_file_does(name, tmp_path):
             # may be drawn over it at some of them).
             color = np.array(cmap(norm(tensions[i]))[:3])
             display = ax.transData.transform(expected)
-            for a, b in zip(display[:-1], display[1:]):
+            for a, b in zip(display[:-1], display[1:], strict=True):
                 best = min(
                     float(np.abs(_window(img, a + s * (b - a)) - color).max(axis=-1).min())
                     for s in (0.2, 0.35, 0.5, 0.65, 0.8)
@@ -170,7 +170,7 @@ def test_slack_and_over_limit_cables_follow_the_static_tensions_and_stall_torque
     fig = viz.robot_figure(robot, X, views=("iso",))
     fig.canvas.draw()
     ax = fig.axes[0]
-    for cable, slack in zip(robot.cable_names, T <= 0):
+    for cable, slack in zip(robot.cable_names, T <= 0, strict=True):
         line = _gid(ax, f"cable:{cable}")
         assert (line.get_linestyle() != "-") == bool(slack)
     # A heavy payload: r T beyond the stall torque tau_s for some motors.

@@ -138,9 +138,9 @@ def table(db: str) -> Any:
             if name not in metric_names:
                 metric_names.append(name)
     records: List[Dict[str, Any]] = []
-    for index, (key, values) in enumerate(zip(keys, matrix.tolist())):
+    for index, (key, values) in enumerate(zip(keys, matrix.tolist(), strict=True)):
         record: Dict[str, Any] = {"index": index, "key": key}
-        record.update(zip(names, values))
+        record.update(zip(names, values, strict=True))
         row: Optional[Tuple[Any, ...]] = by_key.get(key)
         metrics = json.loads(row[4]) if row else {}
         record["status"] = row[3] if row else "pending"

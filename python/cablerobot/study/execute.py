@@ -91,7 +91,7 @@ def samples(canonical: Dict[str, Any]) -> Tuple[List[str], np.ndarray, List[str]
     """(names, design matrix, key of each row)."""
     names, matrix = design_from_canonical(canonical)
     key = KeyMaker(canonical["run"])
-    keys = [key(dict(zip(names, row))) for row in matrix.tolist()]
+    keys = [key(dict(zip(names, row, strict=True))) for row in matrix.tolist()]
     return names, matrix, keys
 
 
@@ -205,8 +205,8 @@ def run(
     canonical = study.canonical()
     names, matrix, keys = samples(canonical)
     unique: Dict[str, Tuple[int, Dict[str, float]]] = {}
-    for index, (key, row) in enumerate(zip(keys, matrix.tolist())):
-        unique.setdefault(key, (index, dict(zip(names, row))))
+    for index, (key, row) in enumerate(zip(keys, matrix.tolist(), strict=True)):
+        unique.setdefault(key, (index, dict(zip(names, row, strict=True))))
     store = Store(db, study, len(unique))
     try:
         done = store.finished_keys()

@@ -63,7 +63,7 @@ def _explicit_points(nominal: Robot, doc: Dict[str, Any]) -> List[Dict[str, Any]
     bodies = _point_bodies(doc)
     positions: Dict[str, np.ndarray] = {}
     points_at_zero = nominal.cable_points(np.zeros(nominal.num_coordinates))
-    for route, points in zip(nominal.cable_routes, points_at_zero):
+    for route, points in zip(nominal.cable_routes, points_at_zero, strict=True):
         for k, label in enumerate(route):
             positions.setdefault(label, np.asarray(points)[k, :])  # (k, 3) per cable
     out: List[Dict[str, Any]] = [
@@ -113,7 +113,7 @@ def plant_robot_toml(nominal: Robot, params: Mapping[str, float], hows: Mapping[
                 raise ValueError(f"{name}: a point can only be moved (how = 'add'), got {how!r}")
     if motors_changed:
         # Each cable gets its complete motor ([cables.motor] may give every key).
-        for cable, motor in zip(cables, motors):
+        for cable, motor in zip(cables, motors, strict=True):
             cable["motor"] = {k: float(v) for k, v in motor.items()}
     if point_moves:
         points = _explicit_points(nominal, doc)

@@ -69,7 +69,7 @@ def _metrics_figure(frame: Any, metrics: List[str], path: str) -> None:
     cols = min(3, len(metrics))
     rows = math.ceil(len(metrics) / cols)
     figure, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.2 * rows), squeeze=False)
-    for ax, m in zip(axes.flat, metrics):
+    for ax, m in zip(axes.flat, metrics, strict=False):
         unit, scale = _unit(m)
         values = ok[m].to_numpy(dtype=float) * scale
         values = values[np.isfinite(values)]
@@ -148,7 +148,7 @@ def _sobol_figure(analysis: StudyAnalysis, path: str) -> None:
 
     results = analysis.sobol[:4]
     figure, axes = plt.subplots(1, len(results), figsize=(4.6 * len(results), 3.6), squeeze=False)
-    for ax, s in zip(axes.flat, results):
+    for ax, s in zip(axes.flat, results, strict=False):
         x = np.arange(len(s.names))
         ax.bar(
             x - 0.2, s.S1, 0.4, yerr=s.S1_conf, label="first order S1", color="#8fb3d9", capsize=3

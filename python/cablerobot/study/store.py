@@ -65,7 +65,7 @@ def _diff(old: Any, new: Any, path: str = "") -> List[str]:
         return out
     if isinstance(old, list) and isinstance(new, list) and len(old) == len(new):
         out = []
-        for i, (a, b) in enumerate(zip(old, new)):
+        for i, (a, b) in enumerate(zip(old, new, strict=True)):
             out += _diff(a, b, f"{path}[{i}]")
         return out
     return [] if old == new else [path or "(whole study)"]

@@ -197,7 +197,7 @@ def _panels(run: RunSamples, robot: Robot, width: float, height: float, dpi: flo
         stamp.set_text(f"t = {run.t[k]:7.3f} s / {t_end:.3f} s")
         cursor.set_xdata([run.t[k], run.t[k]])
         dot.set_data([run.t[k]], [err_mm[k]])
-        for bar, value in zip(bars, margins[k]):
+        for bar, value in zip(bars, margins[k], strict=True):
             bar.set_height(value)
             bar.set_color("tab:green" if value >= 0 else "crimson")
         status.set_text(scene.describe_status())

@@ -197,8 +197,8 @@ class SceneLayout:
         anchors: List[str] = []
         pulleys: List[str] = []
         ends: List[str] = []
-        for c, (route, route_bodies) in enumerate(zip(routes, bodies)):
-            for k, (label, body) in enumerate(zip(route, route_bodies)):
+        for c, (route, route_bodies) in enumerate(zip(routes, bodies, strict=True)):
+            for k, (label, body) in enumerate(zip(route, route_bodies, strict=True)):
                 if label not in self._where:
                     self._where[label] = (c, k)
                     self._body_of[label] = int(body)
