@@ -138,7 +138,8 @@ def main() -> int:
             def loop() -> Tuple[float, float, List[Dict[str, float]]]:
                 start, cpu = time.perf_counter(), time.process_time()
                 metrics = [
-                    closed_loop(inputs, dict(zip(names, row))).metrics for row in matrix.tolist()
+                    closed_loop(inputs, dict(zip(names, row, strict=True))).metrics
+                    for row in matrix.tolist()
                 ]
                 return time.perf_counter() - start, time.process_time() - cpu, metrics
 

@@ -630,7 +630,7 @@ def plot_comparison(
                 label=f"{m} motors, payload {what}",
             )
     handles, labels = ax_cap.get_legend_handles_labels()
-    unique = dict(zip(labels, handles))
+    unique = dict(zip(labels, handles, strict=True))
     ax_cap.legend(unique.values(), unique.keys(), fontsize=8)
     ax_cap.set_xticks(x, controllers, rotation=15, fontsize=8)
     ax_cap.set_ylabel("DLCC [kg]")

@@ -92,7 +92,7 @@ def test_perturbations_change_only_their_fields():
     plant = plant_robot(nominal, params, hows)
     zero = np.zeros(nominal.num_coordinates)
     for route, p, q in zip(
-        nominal.cable_routes, nominal.cable_points(zero), plant.cable_points(zero)
+        nominal.cable_routes, nominal.cable_points(zero), plant.cable_points(zero), strict=True
     ):
         expected = np.array(p, dtype=float)
         for k, label in enumerate(route):
@@ -101,7 +101,7 @@ def test_perturbations_change_only_their_fields():
             if label == "B2":
                 expected[k, 2] -= 0.002
         np.testing.assert_array_equal(np.asarray(q), expected)
-    for k, (m0, m1) in enumerate(zip(nominal.motors, plant.motors)):
+    for k, (m0, m1) in enumerate(zip(nominal.motors, plant.motors, strict=True)):
         assert m1["damping"] == pytest.approx(1.2 * m0["damping"], rel=1e-15)
         scale = 0.9 if nominal.cable_names[k] == "q3" else 1.0
         assert m1["drum_radius"] == pytest.approx(scale * m0["drum_radius"], rel=1e-15)
@@ -148,7 +148,7 @@ def test_payload_position_and_com_perturbations_are_the_robot_file_fields():
     offset point mass (docs/model.md), computed here independently."""
     nominal = nominal_robot(cr.builtin_robot_toml("dual_stage"), "dual_stage")
     a = np.array([0.03, -0.01, -0.02])
-    params = {f"payload.position.{axis}": float(v) for axis, v in zip("xyz", a)}
+    params = {f"payload.position.{axis}": float(v) for axis, v in zip("xyz", a, strict=True)}
     plant = plant_robot(nominal, params, {k: "add" for k in params})
     hand = _hand_written('[payload]\nbody = "C"\nposition = [0.03, -0.01, -0.02]\n')
     X, m_p = nominal.home, 0.7

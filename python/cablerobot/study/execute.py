@@ -127,7 +127,7 @@ class ExecutionStats:
             own.sort(key=lambda t: t.started)
             head += own[0].started - started
             tail += finished - own[-1].finished
-            gap += sum(b.started - a.finished for a, b in zip(own, own[1:]))
+            gap += sum(b.started - a.finished for a, b in zip(own, own[1:], strict=False))
         # threads that never got a task were idle throughout; a worker that joined later (or
         # replaced one that died: another pid) counts as a thread idle until its first task
         threads = max(threads, len(by_worker))
@@ -182,7 +182,7 @@ def samples(canonical: Dict[str, Any]) -> Tuple[List[str], np.ndarray, List[str]
     """(names, design matrix, key of each row)."""
     names, matrix = design_from_canonical(canonical)
     key = KeyMaker(canonical["run"])
-    keys = [key(dict(zip(names, row))) for row in matrix.tolist()]
+    keys = [key(dict(zip(names, row, strict=True))) for row in matrix.tolist()]
     return names, matrix, keys
 
 
@@ -337,8 +337,8 @@ def execute(
     canonical = study.canonical()
     names, matrix, keys = samples(canonical)
     unique: Dict[str, Tuple[int, Dict[str, float]]] = {}
-    for index, (key, row) in enumerate(zip(keys, matrix.tolist())):
-        unique.setdefault(key, (index, dict(zip(names, row))))
+    for index, (key, row) in enumerate(zip(keys, matrix.tolist(), strict=True)):
+        unique.setdefault(key, (index, dict(zip(names, row, strict=True))))
     store = Store(db, study, len(unique))
     stats: Optional[ExecutionStats] = None
     try:
