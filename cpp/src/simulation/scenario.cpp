@@ -143,6 +143,35 @@ class Reader {
   std::string source_;
 };
 
+// [plant]: the plant options of SimulationSettings under their own names (docs/simulation.md);
+// how they combine with the timing is checked by simulate(), the ranges here (with the line).
+void read_plant_table(const Reader& reader, const toml::table& root, SimulationSettings& s) {
+  const toml::table* pt = reader.table(root, "plant");
+  if (pt == nullptr) return;
+  const std::string p = "plant.";
+  reader.only_keys(*pt, p,
+                   {"saturate_motors", "measurement_noise_position", "measurement_noise_velocity",
+                    "noise_seed", "measurement_delay", "computation_delay"});
+  reader.optional_bool(*pt, p, "saturate_motors", s.saturate_motors);
+  reader.optional_bool(*pt, p, "computation_delay", s.computation_delay);
+  for (auto [key, target] : {std::pair<const char*, double*>{"measurement_noise_position",
+                                                             &s.measurement_noise_position},
+                             {"measurement_noise_velocity", &s.measurement_noise_velocity},
+                             {"measurement_delay", &s.measurement_delay}}) {
+    if (reader.optional_number(*pt, p, key, *target) && !(*target >= 0.0))
+      reader.fail(pt->get(key), p + key, "expected a number >= 0, got " + std::to_string(*target));
+  }
+  if (const toml::node* seed = pt->get("noise_seed")) {
+    // TOML integers are signed 64-bit: seeds 0 to 2^63 - 1.
+    const auto value = seed->value<std::int64_t>();
+    if (!seed->is_integer() || !value || *value < 0)
+      reader.fail(seed, p + "noise_seed",
+                  "expected an integer >= 0, got " +
+                      (seed->is_integer() ? std::to_string(*value) : type_name(*seed)));
+    s.noise_seed = static_cast<std::uint64_t>(*value);
+  }
+}
+
 }  // namespace
 
 Scenario parse_scenario_toml(const std::string& text, const std::string& source,
@@ -161,8 +190,8 @@ Scenario parse_scenario_toml(const std::string& text, const std::string& source,
   const int m = robot.num_cables();
   Scenario scenario;
   scenario.source = source;
-  reader.only_keys(root, "",
-                   {"duration", "output", "controller", "payload", "trajectory", "timing"});
+  reader.only_keys(
+      root, "", {"duration", "output", "controller", "payload", "trajectory", "timing", "plant"});
   reader.optional_number(root, "", "duration", scenario.simulation.duration);
   if (root.get("duration") != nullptr && !(scenario.simulation.duration > 0.0))
     reader.fail(root.get("duration"), "duration", "expected a positive number of seconds");
@@ -307,6 +336,7 @@ Scenario parse_scenario_toml(const std::string& text, const std::string& source,
     reader.optional_bool(*ti, p, "stop_on_violation", s.stop_on_violation);
     reader.optional_bool(*ti, p, "restart_at_gain_update", s.restart_at_gain_update);
   }
+  read_plant_table(reader, root, scenario.simulation);
   return scenario;
 }
 

@@ -10,6 +10,7 @@
 #include <fstream>
 #include <limits>
 #include <new>
+#include <random>
 #include <sstream>
 #include <stdexcept>
 #include <type_traits>
@@ -46,6 +47,116 @@ void require_positive(const char* name, double value, const char* unit) {
                                 format_number(value));
 }
 
+// ---- plant options (docs/simulation.md "Plant options") ----------------------------------
+
+// What the motors deliver for the command `commanded` with saturate_motors: clipped to the
+// torque-speed envelope at the plant's motor speeds (`plant` evaluated at the state; the
+// envelope is Robot::torque_limits, its one definition). Beyond the free speed the envelope
+// is empty (a negative limit) and the motor delivers nothing. `speeds` and `limits` are
+// scratch (m).
+void saturate(const Robot& robot, const ModelEvaluation& plant,
+              const Eigen::Ref<const VectorXd>& commanded, Eigen::Ref<VectorXd> applied,
+              VectorXd& speeds, VectorXd& limits) {
+  robot.motor_speeds(plant, speeds);
+  robot.torque_limits(speeds, limits);
+  for (Eigen::Index k = 0; k < commanded.size(); ++k) {
+    const double bound = std::max(limits(k), 0.0);
+    applied(k) = std::min(std::max(commanded(k), -bound), bound);
+  }
+}
+
+// Standard normal numbers from the run's own std::mt19937_64 (whose output the standard
+// fixes), by Box-Muller on 53-bit uniforms: std::normal_distribution's algorithm differs
+// between standard libraries, so this keeps a seed's noise the same everywhere.
+class NormalSource {
+ public:
+  explicit NormalSource(std::uint64_t seed) : engine_(seed) {}
+  double next() {
+    if (has_spare_) {
+      has_spare_ = false;
+      return spare_;
+    }
+    constexpr double kTwoPi = 6.283185307179586;
+    const double u1 = uniform(), u2 = uniform();
+    const double radius = std::sqrt(-2.0 * std::log(u1));
+    spare_ = radius * std::sin(kTwoPi * u2);
+    has_spare_ = true;
+    return radius * std::cos(kTwoPi * u2);
+  }
+
+ private:
+  // In (0, 1): (k + 1/2) 2^-53 for the top 53 bits k.
+  double uniform() { return (static_cast<double>(engine_() >> 11) + 0.5) * 0x1.0p-53; }
+  std::mt19937_64 engine_;
+  double spare_ = 0.0;
+  bool has_spare_ = false;
+};
+
+// The whole number of control periods in the measurement delay, checked by validate.
+int delay_samples(const SimulationSettings& s) {
+  return static_cast<int>(std::llround(s.measurement_delay * s.control_rate));
+}
+
+// The state the controller sees: the plant's state plus Gaussian noise, measurement_delay
+// old. Sampled timing: one measurement per control sample, kept in a ring buffer of the
+// last delay + 1 (allocated here, before the loop). Continuous timing (no delay): the noise
+// drawn at each gain update is added to the current state until the next one.
+class Measurement {
+ public:
+  Measurement(const SimulationSettings& s, int n)
+      : position_std_(s.measurement_noise_position),
+        velocity_std_(s.measurement_noise_velocity),
+        noisy_(s.measurement_noise_position > 0.0 || s.measurement_noise_velocity > 0.0),
+        delay_(s.timing == TimingMode::kSampled ? delay_samples(s) : 0),
+        n_(n),
+        normals_(s.noise_seed),
+        noise_(VectorXd::Zero(2 * n)),
+        seen_(VectorXd::Zero(2 * n)),
+        ring_(MatrixXd::Zero(2 * n, delay_ + 1)) {}
+
+  // Whether the controller sees anything but the plant's state.
+  bool active() const { return noisy_ || delay_ > 0; }
+  bool noisy() const { return noisy_; }
+
+  // Sampled timing, at control sample k (k = 0, 1, ...): measures x, returns what the
+  // controller sees (the measurement of sample k - delay; before the first one, sample 0's).
+  const VectorXd& at_control_sample(const VectorXd& x) {
+    draw_noise();
+    const int slots = delay_ + 1;
+    ring_.col(static_cast<Eigen::Index>(samples_ % slots)) = x + noise_;
+    if (samples_ == 0)
+      for (int j = 1; j < slots; ++j) ring_.col(j) = ring_.col(0);
+    const long seen = std::max(0L, samples_ - delay_);
+    ++samples_;
+    seen_ = ring_.col(static_cast<Eigen::Index>(seen % slots));
+    return seen_;
+  }
+
+  // Continuous timing, at a gain update: new noise, held until the next update.
+  void at_gain_update() { draw_noise(); }
+
+  // Continuous timing: what the controller sees at the plant's state y.
+  const VectorXd& seen(const Eigen::Ref<const VectorXd>& y) {
+    seen_ = y + noise_;
+    return seen_;
+  }
+
+ private:
+  void draw_noise() {
+    if (!noisy_) return;
+    for (int i = 0; i < 2 * n_; ++i)
+      noise_(i) = (i < n_ ? position_std_ : velocity_std_) * normals_.next();
+  }
+
+  double position_std_, velocity_std_;
+  bool noisy_;
+  int delay_, n_;
+  NormalSource normals_;
+  VectorXd noise_, seen_;
+  MatrixXd ring_;  // (2n x delay + 1) measurements, column k mod (delay + 1)
+  long samples_ = 0;
+};
+
 // The closed loop as an ODE: x' = [X'; X''], X'' from the plant's motor-augmented dynamics
 // under the controller's torques.
 class ClosedLoop final : public OdeSystem {
@@ -60,8 +171,13 @@ class ClosedLoop final : public OdeSystem {
         m_(robot.num_cables()),
         plant_(robot.make_workspace()),
         desired_(n_),
+        measurement_(settings, n_),
         tau_(VectorXd::Zero(m_)),
         held_tau_(VectorXd::Zero(m_)),
+        pending_tau_(VectorXd::Zero(m_)),
+        applied_(VectorXd::Zero(m_)),
+        speeds_(VectorXd::Zero(m_)),
+        limits_(VectorXd::Zero(m_)),
         acceleration_(VectorXd::Zero(n_)) {}
 
   int size() const override { return 2 * n_; }
@@ -71,9 +187,18 @@ class ClosedLoop final : public OdeSystem {
       tau_ = held_tau_;
     } else {
       if (settings_.timing == TimingMode::kExact) update_gain(t, y);
-      feedback(t, y, tau_);
+      if (measurement_.active())
+        feedback(t, measurement_.seen(y), tau_);
+      else
+        feedback(t, y, tau_);
     }
-    plant_acceleration(y, tau_, acceleration_);
+    if (settings_.saturate_motors) {
+      robot_.evaluate(y.head(n_), y.tail(n_), settings_.payload, plant_);
+      saturate(robot_, plant_, tau_, applied_, speeds_, limits_);
+      robot_.forward_dynamics(plant_, applied_, acceleration_);
+    } else {
+      plant_acceleration(y, tau_, acceleration_);
+    }
     ydot.head(n_) = y.tail(n_);
     ydot.tail(n_) = acceleration_;
   }
@@ -112,6 +237,29 @@ class ClosedLoop final : public OdeSystem {
   }
 
   void set_held_torques(const Eigen::Ref<const VectorXd>& tau) { held_tau_ = tau; }
+  // Sampled timing, at control sample k with the torques `tau` computed there: holds them,
+  // or, with computation_delay, the ones computed at sample k - 1 (at k = 0: `tau`).
+  void hold_computed_torques(const VectorXd& tau) {
+    if (!settings_.computation_delay) {
+      held_tau_ = tau;
+      return;
+    }
+    held_tau_ = computed_any_ ? pending_tau_ : tau;
+    pending_tau_ = tau;
+    computed_any_ = true;
+  }
+  // At an output sample: the torques applied for the command `commanded` at the plant's
+  // state (plant() evaluated there) into `applied`, the clipping into `clipping`.
+  void apply(const VectorXd& commanded, VectorXd& applied, VectorXd& clipping) {
+    if (settings_.saturate_motors) {
+      saturate(robot_, plant_, commanded, applied, speeds_, limits_);
+      clipping = commanded - applied;
+    } else {
+      applied = commanded;
+      clipping.setZero();
+    }
+  }
+  Measurement& measurement() { return measurement_; }
   const VectorXd& held_torques() const { return held_tau_; }
   const VectorXd& last_torques() const { return tau_; }
   ModelEvaluation& plant() { return plant_; }
@@ -128,14 +276,32 @@ class ClosedLoop final : public OdeSystem {
   ModelEvaluation plant_;
   DesiredMotion desired_;
   bool desired_valid_ = false;
-  VectorXd tau_, held_tau_, acceleration_;
+  bool computed_any_ = false;  // a control sample has computed torques (computation_delay)
+  Measurement measurement_;
+  VectorXd tau_, held_tau_, pending_tau_, applied_, speeds_, limits_, acceleration_;
 };
+
+// The discrete closed loop x_{k+1} = Phi x_k + Gamma u_k, u_k = K x_{k-delay}, as one
+// transition matrix (see zoh_spectral_radius).
+MatrixXd zoh_closed_loop(const MatrixXd& Phi, const MatrixXd& Gamma, const MatrixXd& K, int delay) {
+  if (delay == 0) return Phi + Gamma * K;
+  const Eigen::Index s = Phi.rows(), m = Gamma.cols();
+  MatrixXd closed = MatrixXd::Zero(s + m * delay, s + m * delay);
+  closed.topLeftCorner(s, s) = Phi;
+  closed.block(0, s + m * (delay - 1), s, m) = Gamma;
+  closed.block(s, 0, m, s) = K;
+  for (int i = 1; i < delay; ++i) closed.block(s + m * i, s + m * (i - 1), m, m).setIdentity();
+  return closed;
+}
 
 // Spectral radius of the zero-order-hold closed loop linearised at (t, x): the plant's
 // Jacobians (A_p, B_p) and the controller's dtau/dx (gain frozen) by central differences,
 // [Phi Gamma] = the top of exp([[A_p, B_p], [0, 0]] h), closed loop Phi + Gamma dtau/dx.
+// A loop delay of D >= 1 samples (measurement + computation) applies u_k = K x_{k-D}: the
+// loop is augmented with the D torques in flight, z = [x_k; K x_{k-1}; ...; K x_{k-D}],
+// z_{k+1} = [[Phi, 0 ... 0, Gamma], [K, 0 ... 0], [0, I, 0 ...], ...] z_k (s + m D states).
 double zoh_spectral_radius(ClosedLoop& loop, Controller& controller, double t, const VectorXd& x,
-                           const VectorXd& tau, double period) {
+                           const VectorXd& tau, double period, int delay) {
   const int s = static_cast<int>(x.size());
   const int m = static_cast<int>(tau.size());
   const int n = s / 2;
@@ -169,7 +335,8 @@ double zoh_spectral_radius(ClosedLoop& loop, Controller& controller, double t, c
   augmented.topLeftCorner(s, s) = Ap * period;
   augmented.topRightCorner(s, m) = Bp * period;
   const MatrixXd transition = augmented.exp();
-  const MatrixXd closed = transition.topLeftCorner(s, s) + transition.topRightCorner(s, m) * K;
+  const MatrixXd closed =
+      zoh_closed_loop(transition.topLeftCorner(s, s), transition.topRightCorner(s, m), K, delay);
   const Eigen::EigenSolver<MatrixXd> eig(closed, false);
   if (eig.info() != Eigen::Success)
     throw SimulationError(
@@ -309,13 +476,14 @@ class Recorder {
     r.min_tension_worst.value = inf;
     r.min_cable_distance_worst.value = inf;
     r.max_abs_torque.value = -inf;
+    r.torque_clipping_summary.max.value = 0.0;
   }
 
   // Records sample `row` at (t, x) with torques tau; the plant's model must be evaluated at
   // x in `plant`. Returns true if the sample breaks an active constraint (the first one is
   // kept).
   bool record(int row, double t, const VectorXd& x, const DesiredMotion& desired,
-              const VectorXd& tau, ModelEvaluation& plant) {
+              const VectorXd& tau, const VectorXd& clipping, ModelEvaluation& plant) {
     SimulationResult& r = result;
     const auto X = x.head(n_);
     const auto V = x.tail(n_);
@@ -327,6 +495,7 @@ class Recorder {
     r.Xd.row(row) = V.transpose();
     r.X_desired.row(row) = desired.X.transpose();
     r.torques.row(row) = tau.transpose();
+    record_clipping(row, t, clipping);
     r.tensions.row(row) = tensions_.transpose();
     r.motor_speeds.row(row) = speeds_.transpose();
     robot_.torque_limits(speeds_, limits_);
@@ -382,6 +551,18 @@ class Recorder {
     return broken != nullptr;
   }
 
+  // The clipping of saturating motors at sample `row` and its summary.
+  void record_clipping(int row, double t, const VectorXd& clipping) {
+    SimulationResult& r = result;
+    r.torque_clipping.row(row) = clipping.transpose();
+    int motor = 0;
+    const double worst = clipping.cwiseAbs().maxCoeff(&motor);
+    if (!(worst > 0.0)) return;
+    TorqueClippingSummary& summary = r.torque_clipping_summary;
+    if (summary.clipped_samples++ == 0) summary.first_time = t;
+    if (worst > summary.max.value) summary.max = {worst, t, motor, -1};
+  }
+
   void finish() {
     monitor_.finish();
     result.constraints = monitor_.reports();
@@ -407,6 +588,7 @@ class Recorder {
     f(r.Xd, n_);
     f(r.X_desired, n_);
     f(r.torques, m_);
+    f(r.torque_clipping, m_);
     f(r.tensions, m_);
     f(r.motor_speeds, m_);
     f(r.torque_margin, m_);
@@ -433,18 +615,22 @@ class Recorder {
 bool handle_events(double t, const VectorXd& x, const SimulationSettings& settings,
                    EventClock& clock, ClosedLoop& loop, Controller& controller, VectorXd& tau,
                    double& max_spectral_radius) {
+  Measurement& measurement = loop.measurement();
   if (clock.take_continuous_gain_update(t)) {
-    loop.update_gain(t, x);
+    measurement.at_gain_update();
+    loop.update_gain(t, measurement.active() ? measurement.seen(x) : x);
     return settings.restart_at_gain_update;
   }
   if (!clock.take_control_sample(t)) return false;
+  const VectorXd& seen = measurement.active() ? measurement.at_control_sample(x) : x;
   const bool gain_updated = clock.take_sampled_gain_updates(t);
-  if (gain_updated) loop.update_gain(t, x);
-  loop.feedback(t, x, tau);
-  loop.set_held_torques(tau);
+  if (gain_updated) loop.update_gain(t, seen);
+  loop.feedback(t, seen, tau);
+  loop.hold_computed_torques(tau);
   if (gain_updated && controller.has_feedback()) {
+    const int delay = delay_samples(settings) + (settings.computation_delay ? 1 : 0);
     const double radius =
-        zoh_spectral_radius(loop, controller, t, x, tau, 1.0 / settings.control_rate);
+        zoh_spectral_radius(loop, controller, t, x, tau, 1.0 / settings.control_rate, delay);
     max_spectral_radius = std::max(max_spectral_radius, radius);
     if (radius > 1.0 + kSpectralRadiusTolerance)
       throw SimulationError(
@@ -456,24 +642,37 @@ bool handle_events(double t, const VectorXd& x, const SimulationSettings& settin
   return settings.restart_at_gain_update;
 }
 
+// Per-sample vectors of record_due_sample (m each), kept for the run.
+struct SampleScratch {
+  explicit SampleScratch(int m)
+      : commanded(VectorXd::Zero(m)), applied(VectorXd::Zero(m)), clipping(VectorXd::Zero(m)) {}
+  VectorXd commanded, applied, clipping;
+};
+
 // Records the output sample due at t in state x, if one is: the torques applied there (held
 // in sampled timing, else the feedback, with the gain re-solved first in exact timing) and
 // the monitors. `tau` is scratch. Returns whether the sample broke an active constraint.
 bool record_due_sample(double t, const VectorXd& x, const Robot& robot,
                        const SimulationSettings& settings, OutputSchedule& outputs,
-                       ClosedLoop& loop, Recorder& recorder, VectorXd& tau) {
+                       ClosedLoop& loop, Recorder& recorder, SampleScratch& scratch) {
   if (!outputs.due(t)) return false;
   const int n = robot.num_coordinates();
   const DesiredMotion& d = loop.desired(t);
+  VectorXd& tau = scratch.commanded;
   if (settings.timing == TimingMode::kSampled) {
     tau = loop.held_torques();
   } else {
     if (settings.timing == TimingMode::kExact) loop.update_gain(t, x);
-    loop.feedback(t, x, tau);
+    Measurement& measurement = loop.measurement();
+    if (measurement.active())
+      loop.feedback(t, measurement.seen(x), tau);
+    else
+      loop.feedback(t, x, tau);
   }
   robot.evaluate(x.head(n), x.tail(n), settings.payload, loop.plant());
-  const bool broken =
-      recorder.record(outputs.next_row(), outputs.next_time(), x, d, tau, loop.plant());
+  loop.apply(tau, scratch.applied, scratch.clipping);
+  const bool broken = recorder.record(outputs.next_row(), outputs.next_time(), x, d,
+                                      scratch.applied, scratch.clipping, loop.plant());
   outputs.advance();
   return broken;
 }
@@ -499,7 +698,7 @@ void validate_resolution(const Robot& robot, const SimulationSettings& s, double
   if (s.max_steps > kMaxSteps)
     throw std::invalid_argument("simulate fails: max_steps must be at most " +
                                 format_number(kMaxSteps) + ", got " + std::to_string(s.max_steps));
-  const double columns = 1.0 + 3.0 * robot.num_coordinates() + 4.0 * robot.num_cables() + 6.0;
+  const double columns = 1.0 + 3.0 * robot.num_coordinates() + 5.0 * robot.num_cables() + 6.0;
   const double samples = std::floor(duration / s.output_dt) + 2.0;
   if (samples * columns > kMaxRecordedValues)
     throw std::invalid_argument(
@@ -507,6 +706,48 @@ void validate_resolution(const Robot& robot, const SimulationSettings& s, double
         format_number(duration) + " s records " + format_number(samples) + " samples of " +
         format_number(columns) + " values, more than " + format_number(kMaxRecordedValues) +
         " values (" + format_number(kMaxRecordedValues * 8 / 1e6) + " MB); raise output_dt");
+}
+
+// The plant options: standard deviations >= 0; delays only where the loop has them (the
+// measurement delay in sampled timing, a whole number of control periods: a delayed
+// continuous feedback would be a delay differential equation, which CVODE does not
+// integrate); noise not with "exact" timing (no instants to draw it at).
+void validate_plant_options(const SimulationSettings& s) {
+  const auto fail = [](const std::string& what) {
+    return std::invalid_argument("simulate fails: " + what);
+  };
+  for (auto [name, value] :
+       {std::pair<const char*, double>{"measurement_noise_position", s.measurement_noise_position},
+        {"measurement_noise_velocity", s.measurement_noise_velocity},
+        {"measurement_delay", s.measurement_delay}})
+    if (!(value >= 0.0) || !std::isfinite(value))
+      throw fail(std::string(name) + " must be a finite number >= 0, got " + format_number(value));
+  const bool noisy = s.measurement_noise_position > 0.0 || s.measurement_noise_velocity > 0.0;
+  if (noisy && s.timing == TimingMode::kExact)
+    throw fail(
+        "measurement noise needs timing 'continuous' (drawn at every gain update) or "
+        "'sampled' (at every control sample), got timing 'exact'");
+  if (s.computation_delay && s.timing != TimingMode::kSampled)
+    throw fail("computation_delay needs timing 'sampled', got timing '" + to_string(s.timing) +
+               "'");
+  if (s.measurement_delay == 0.0) return;
+  if (s.timing != TimingMode::kSampled)
+    throw fail(
+        "measurement_delay needs timing 'sampled' (a delayed continuous feedback is a "
+        "delay differential equation), got " +
+        format_number(s.measurement_delay) + " s with timing '" + to_string(s.timing) + "'");
+  if (!(s.control_rate > 0.0) || !std::isfinite(s.control_rate)) return;  // reported elsewhere
+  const double periods = s.measurement_delay * s.control_rate;
+  const int limit = kMaxLoopDelaySamples - (s.computation_delay ? 1 : 0);
+  if (!(periods <= limit + 0.5))
+    throw fail("measurement_delay must be at most " + std::to_string(limit) + " control periods (" +
+               format_number(limit / s.control_rate) + " s at " + format_number(s.control_rate) +
+               " Hz), got " + format_number(s.measurement_delay) + " s (" + format_number(periods) +
+               " periods)");
+  if (std::abs(periods - std::round(periods)) > 1e-6 * std::max(1.0, periods))
+    throw fail("measurement_delay must be a whole number of control periods (1/control_rate = " +
+               format_number(1.0 / s.control_rate) + " s), got " +
+               format_number(s.measurement_delay) + " s (" + format_number(periods) + " periods)");
 }
 
 void validate(const Robot& robot, const Trajectory& trajectory, const SimulationSettings& s,
@@ -535,6 +776,7 @@ void validate(const Robot& robot, const Trajectory& trajectory, const Simulation
         format_number(s.atol_velocity));
   if (s.max_steps <= 0) throw std::invalid_argument("simulate fails: max_steps must be > 0");
   validate_resolution(robot, s, duration);
+  validate_plant_options(s);
   if (s.initial_state.size() != 0) {
     if (s.initial_state.size() != 2 * n)
       throw std::invalid_argument("simulate fails: initial_state has size " +
@@ -612,8 +854,11 @@ static SimulationResult run_closed_loop(const Robot& robot, const Trajectory& tr
   options.interrupt = settings.interrupt;
   CvodeIntegrator integrator(loop, options);
 
-  EventClock clock(settings, controller.has_state_dependent_gain(), trajectory, T);
+  // Noise in continuous timing is drawn at the gain updates: they happen for any controller.
+  const bool noise_updates = mode == TimingMode::kContinuous && loop.measurement().noisy();
+  EventClock clock(settings, controller.has_state_dependent_gain() || noise_updates, trajectory, T);
   VectorXd tau(robot.num_cables());
+  SampleScratch scratch(robot.num_cables());
   // A sample that breaks an active constraint ends the run with stop_on_violation.
   const bool stops = settings.stop_on_violation;
 
@@ -621,7 +866,7 @@ static SimulationResult run_closed_loop(const Robot& robot, const Trajectory& tr
   handle_events(0.0, x, settings, clock, loop, controller, tau, result.max_spectral_radius);
   if (mode == TimingMode::kExact) loop.update_gain(0.0, x);
   integrator.restart(0.0, x);
-  bool stop = record_due_sample(0.0, x, robot, settings, outputs, loop, recorder, tau) && stops;
+  bool stop = record_due_sample(0.0, x, robot, settings, outputs, loop, recorder, scratch) && stops;
 
   while (!stop && t < T - kTimeTolerance) {
     const double next_stop = clock.next_stop();
@@ -629,7 +874,8 @@ static SimulationResult run_closed_loop(const Robot& robot, const Trajectory& tr
     while (!stop && outputs.before(next_stop)) {
       const double t_out = outputs.next_time();
       x = integrator.advance(t_out, next_stop);
-      stop = record_due_sample(t_out, x, robot, settings, outputs, loop, recorder, tau) && stops;
+      stop =
+          record_due_sample(t_out, x, robot, settings, outputs, loop, recorder, scratch) && stops;
     }
     if (stop) break;
     x = integrator.advance(next_stop, next_stop);
@@ -640,7 +886,7 @@ static SimulationResult run_closed_loop(const Robot& robot, const Trajectory& tr
           handle_events(t, x, settings, clock, loop, controller, tau, result.max_spectral_radius) ||
           restart;
     if (restart) integrator.restart(t, x);
-    stop = record_due_sample(t, x, robot, settings, outputs, loop, recorder, tau) && stops;
+    stop = record_due_sample(t, x, robot, settings, outputs, loop, recorder, scratch) && stops;
   }
 
   result.stopped_early = stop && !outputs.done();

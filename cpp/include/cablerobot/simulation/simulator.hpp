@@ -10,11 +10,16 @@
 //   sampled               torques computed at every 1/control_rate s and held (zero-order
 //                         hold); the gain re-solved at the first control sample at or after
 //                         each gain update. Before the run and at every gain update the
-//                         linearised ZOH loop is checked: spectral radius > 1 is an error.
+//                         linearised ZOH loop is checked: spectral radius > 1 is an error
+//                         (with the measurement and computation delays in the loop).
+// Plant options (all off by default; docs/simulation.md "Plant options"): motors that
+// saturate at the torque-speed envelope, Gaussian noise on the state the controller sees, a
+// measurement delay and a computation delay of one control sample (sampled timing).
 // Monitors at every output sample: see SimulationResult.
 #pragma once
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -58,6 +63,29 @@ struct SimulationSettings {
   /// CVodeReInit at every gain update (continuous/sampled) instead of continuing across
   /// the gain jump. Off by default: docs/simulation.md shows the measured difference.
   bool restart_at_gain_update = false;
+
+  // ---- plant options (docs/simulation.md "Plant options"); all off by default ----------
+  /// The motors deliver the commanded torque clipped to the torque-speed envelope
+  /// Robot::torque_limits at their current speeds (0 beyond the free speed); the clipping
+  /// is recorded (SimulationResult::torque_clipping). Off: the command is applied whatever it
+  /// is (the torque constraint reports the excess).
+  bool saturate_motors = false;
+  /// Standard deviation of the Gaussian noise added to every coordinate X the controller
+  /// sees [m for positions, rad for angles]; >= 0.
+  double measurement_noise_position = 0.0;
+  /// Standard deviation of the noise on every velocity X' the controller sees [m/s, rad/s].
+  double measurement_noise_velocity = 0.0;
+  /// Seed of the run's own noise generator (std::mt19937_64): a run is a pure function of
+  /// its settings. The noise is drawn once per control sample (sampled timing) or per gain
+  /// update (continuous timing, held in between); "exact" timing takes no noise.
+  std::uint64_t noise_seed = 0;
+  /// The controller sees the state measured this long ago [s]: sampled timing only, a
+  /// whole number of control periods (at most kMaxLoopDelaySamples with the computation
+  /// delay). Before t = delay it sees the state at t = 0.
+  double measurement_delay = 0.0;
+  /// Sampled timing: the torque computed from control sample k is applied from sample k+1
+  /// (one sample of computation); over the first period the first sample's torque.
+  bool computation_delay = false;
   /// x(0) = [X; X'] (2n); empty: the desired state at t = 0.
   Eigen::VectorXd initial_state;
   long max_steps = 500000;  ///< CVODE steps allowed between two stops
@@ -78,6 +106,20 @@ struct LimitViolation {
   double limit_value = 0.0;  ///< the limit it broke
   int index = -1;            ///< motor / cable
   int index2 = -1;           ///< second cable of a pair
+};
+
+/// The largest delay of a sampled loop, measurement plus computation [control samples]: the
+/// stability check of the loop grows by m states per sample of delay.
+constexpr int kMaxLoopDelaySamples = 50;
+
+/// What saturating motors could not deliver (SimulationSettings::saturate_motors), over the
+/// output samples of a run.
+struct TorqueClippingSummary {
+  /// The largest |commanded - applied| [N m], its time and motor (index); value 0 and index
+  /// -1 when no motor saturated.
+  WorstSample max;
+  long clipped_samples = 0;  ///< output samples where some motor was clipped
+  double first_time = -1.0;  ///< the first of them [s]; -1 if none
 };
 
 /// Median, 99th percentile and maximum of a duration [microseconds].
@@ -104,6 +146,10 @@ struct SimulationResult {
       min_cable_distance;          ///< (N) between segments sharing no waypoint [m]; inf if none
   Eigen::MatrixXi cable_pair;      ///< (N x 2) cables of the closest segment pair; -1 if none
   Eigen::VectorXd position_error;  ///< (N) ||p_ee - p_ee,desired|| [m]
+  /// (N x m) commanded minus applied torque [N m] (saturate_motors; else zero). With
+  /// saturation `torques` are the applied ones, inside the envelope: the torque constraint
+  /// (torque_margin) then holds by construction and this is what binds instead.
+  Eigen::MatrixXd torque_clipping;
 
   bool stopped_early = false;  ///< stop_on_violation stopped the run before its end
   bool has_violation = false;  ///< some sample broke an active constraint (the first: `violation`)
@@ -114,6 +160,7 @@ struct SimulationResult {
 
   WorstSample max_position_error, min_torque_margin, min_tension_worst, min_cable_distance_worst,
       max_abs_torque;
+  TorqueClippingSummary torque_clipping_summary;
 
   TimingStatistics gain_update_time;  ///< per gain update (state-dependent matrices + CARE)
   TimingStatistics feedback_time;     ///< per feedback (torque) evaluation
