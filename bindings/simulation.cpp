@@ -48,6 +48,18 @@ ControllerSettings controller_settings(const py::dict& d) {
   return s;
 }
 
+// The plant options (docs/simulation.md), each optional: absent is off.
+void plant_options(const py::dict& d, SimulationSettings& s) {
+  if (d.contains("saturate_motors")) s.saturate_motors = d["saturate_motors"].cast<bool>();
+  if (d.contains("measurement_noise_position"))
+    s.measurement_noise_position = d["measurement_noise_position"].cast<double>();
+  if (d.contains("measurement_noise_velocity"))
+    s.measurement_noise_velocity = d["measurement_noise_velocity"].cast<double>();
+  if (d.contains("noise_seed")) s.noise_seed = d["noise_seed"].cast<std::uint64_t>();
+  if (d.contains("measurement_delay")) s.measurement_delay = d["measurement_delay"].cast<double>();
+  if (d.contains("computation_delay")) s.computation_delay = d["computation_delay"].cast<bool>();
+}
+
 SimulationSettings simulation_settings(const py::dict& d) {
   SimulationSettings s;
   s.payload = get<double>(d, "payload");
@@ -65,6 +77,7 @@ SimulationSettings simulation_settings(const py::dict& d) {
   s.restart_at_gain_update = get<bool>(d, "restart_at_gain_update");
   s.initial_state = get<VectorXd>(d, "initial_state");
   s.max_steps = get<long>(d, "max_steps");
+  plant_options(d, s);
   return s;
 }
 
@@ -93,6 +106,11 @@ py::dict result_dict(const Robot& robot, const SimulationResult& r) {
   out["min_cable_distance"] = r.min_cable_distance;
   out["cable_pair"] = r.cable_pair;
   out["position_error"] = r.position_error;
+  out["torque_clipping"] = r.torque_clipping;
+  out["torque_clipping_summary"] =
+      py::dict("max"_a = worst(r.torque_clipping_summary.max),
+               "clipped_samples"_a = r.torque_clipping_summary.clipped_samples,
+               "first_time"_a = r.torque_clipping_summary.first_time);
   out["stopped_early"] = r.stopped_early;
   out["constraints"] =
       py::cast(std::vector<ConstraintReport>(r.constraints.begin(), r.constraints.end()));

@@ -57,6 +57,11 @@ void print_summary(const cablerobot::Robot& robot, const cablerobot::Scenario& s
          r.min_cable_distance_worst.value, r.min_cable_distance_worst.time,
          cable_name(robot, r.min_cable_distance_worst.index).c_str(),
          cable_name(robot, r.min_cable_distance_worst.index2).c_str());
+  if (scenario.simulation.saturate_motors) {
+    const cablerobot::TorqueClippingSummary& c = r.torque_clipping_summary;
+    printf("  max_torque_clipping %.6e N m    at t = %.6g s, motor %s (%ld samples clipped)\n",
+           c.max.value, c.max.time, cable_name(robot, c.max.index).c_str(), c.clipped_samples);
+  }
   if (r.has_violation) {
     printf("first limit violation: %s at t = %.6g s (value %.6g, limit %.6g",
            r.violation.limit.c_str(), r.violation.time, r.violation.value, r.violation.limit_value);

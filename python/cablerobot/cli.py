@@ -197,6 +197,51 @@ def _add_timing(p: argparse.ArgumentParser) -> None:
     g.add_argument("--atol", type=_positive, default=None, help="CVODE absolute tolerance")
 
 
+def _add_plant(p: argparse.ArgumentParser) -> None:
+    """The plant options of :func:`cablerobot.simulate` (docs/simulation.md), all off."""
+    g = p.add_argument_group("plant")
+    g.add_argument(
+        "--saturate-motors",
+        action="store_true",
+        help="clip the torques to the torque-speed envelope (the clipping is reported)",
+    )
+    g.add_argument(
+        "--noise-position",
+        type=_non_negative,
+        default=0.0,
+        help="std of the noise on the coordinates the controller sees [m, rad]",
+    )
+    g.add_argument(
+        "--noise-velocity",
+        type=_non_negative,
+        default=0.0,
+        help="std of the noise on the velocities the controller sees [m/s, rad/s]",
+    )
+    g.add_argument("--noise-seed", type=int, default=0, help="seed of the noise (default 0)")
+    g.add_argument(
+        "--measurement-delay",
+        type=_non_negative,
+        default=0.0,
+        help="age of the state the controller sees [s] (sampled timing; whole periods)",
+    )
+    g.add_argument(
+        "--computation-delay",
+        action="store_true",
+        help="sampled timing: apply each torque one control sample late",
+    )
+
+
+def _plant_kwargs(args: argparse.Namespace) -> Dict[str, Any]:
+    return {
+        "saturate_motors": bool(args.saturate_motors),
+        "measurement_noise_position": args.noise_position,
+        "measurement_noise_velocity": args.noise_velocity,
+        "noise_seed": args.noise_seed,
+        "measurement_delay": args.measurement_delay,
+        "computation_delay": bool(args.computation_delay),
+    }
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argparse parser of ``cablerobot`` (exposed for docs and tests)."""
     from cablerobot import __version__
@@ -245,6 +290,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default=None, metavar="FILE", help="save the run (.npz or .csv)")
     _add_path(p)
     _add_timing(p)
+    _add_plant(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--quiet", action="store_true", help="no progress output")
 
@@ -607,6 +653,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         model_payload=args.model_payload,
         stop_on_violation=args.stop_on_violation,
         **kwargs,
+        **_plant_kwargs(args),
     )
     wall = time.perf_counter() - start
     checks = check_constraints(result, robot, ConstraintSet())
@@ -641,6 +688,13 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         )
         for c in checks.values():
             print(("  ok        " if c.satisfied else "  VIOLATED  ") + c.describe())
+        clip = result.summary["max_torque_clipping"]
+        if args.saturate_motors:
+            print(
+                f"  saturated {clip['clipped_samples']} samples, clipping at most "
+                f"{clip['value']:.4g} N m"
+                + (f" ({clip['name']}, t = {clip['time']:.3f} s)" if clip["motor"] >= 0 else "")
+            )
         if args.out is not None:
             print(f"saved {args.out}")
     return 0

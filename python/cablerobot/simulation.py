@@ -63,6 +63,7 @@ _ARRAYS = (
     "min_cable_distance",
     "cable_pair",
     "position_error",
+    "torque_clipping",
 )
 
 
@@ -94,6 +95,10 @@ class SimulationResult:
         pair); ``cable_pair`` (N, 2) the cables of that pair.
     position_error : ndarray (N,)
         ``||p_C - p_C,desired||`` of the end-effector body [m].
+    torque_clipping : ndarray (N, m)
+        Commanded minus applied torque [N m] with ``saturate_motors=True`` (zero otherwise):
+        ``torques`` are then the applied torques, inside the envelope, and this is what the
+        motors could not deliver (``summary["max_torque_clipping"]``).
     stopped_early : bool
         ``stop_on_violation`` ended the run before its end.
     violation : dict or None
@@ -104,7 +109,10 @@ class SimulationResult:
         Worst value of each monitor and when: ``"max_position_error"``,
         ``"min_torque_margin"`` (+ ``"motor"``), ``"min_tension"`` (+ ``"cable"``),
         ``"min_cable_distance"`` (+ ``"cables"``), ``"max_abs_torque"`` (+ ``"motor"``), each
-        ``{"value", "time", ...}`` (indices, and ``"name"``/``"names"``).
+        ``{"value", "time", ...}`` (indices, and ``"name"``/``"names"``); and
+        ``"max_torque_clipping"``: the largest ``|commanded - applied|`` [N m] (+ ``"motor"``,
+        ``"name"``, ``"clipped_samples"``: output samples where some motor saturated,
+        ``"first_time"``: the first of them, -1 if none).
     gain_update_time_us, feedback_time_us : dict
         Compute time per gain update (state-dependent matrices + warm CARE) and per feedback
         evaluation: ``{"count", "median", "p99", "max", "mean"}`` [microseconds].
@@ -143,6 +151,7 @@ class SimulationResult:
     min_cable_distance: np.ndarray
     cable_pair: np.ndarray
     position_error: np.ndarray
+    torque_clipping: np.ndarray
     stopped_early: bool
     violation: Optional[Dict[str, Any]]
     summary: Dict[str, Dict[str, Any]]
@@ -173,6 +182,7 @@ class SimulationResult:
             self.cable_pair.astype(float),
             self.position_error[:, None],
         ]
+        # torque_clipping is left out: the table keeps the executable's CSV layout.
         return np.hstack(parts)
 
     def save_csv(self, path: PathLike) -> None:
@@ -218,7 +228,11 @@ class SimulationResult:
 
         with np.load(path, allow_pickle=False) as data:
             # Any: the fields differ in type; the constructor checks them by name.
-            arrays: Dict[str, Any] = {name: np.array(data[name]) for name in _ARRAYS}
+            arrays: Dict[str, Any] = {
+                name: np.array(data[name]) for name in _ARRAYS if name in data.files
+            }
+            if "torque_clipping" not in arrays:  # written before the plant options
+                arrays["torque_clipping"] = np.zeros_like(arrays["torques"])
             meta = json.loads(str(data["meta"]))
         meta["columns"] = tuple(meta["columns"])
         # JSON has no tuples: restore the pairs of cables and names.
@@ -279,6 +293,12 @@ def simulate(
     restart_at_gain_update: bool = False,
     max_steps: int = 500000,
     model_robot: Any = None,
+    saturate_motors: bool = False,
+    measurement_noise_position: float = 0.0,
+    measurement_noise_velocity: float = 0.0,
+    noise_seed: int = 0,
+    measurement_delay: float = 0.0,
+    computation_delay: bool = False,
 ) -> SimulationResult:
     """Runs the closed loop of `robot` tracking `trajectory` (in C++, GIL released).
 
@@ -334,6 +354,20 @@ def simulate(
         payload can differ). A plant that differs from the controller's nominal robot in
         masses, inertias, motors or points (an uncertainty study, :mod:`cablerobot.study`)
         passes the nominal robot here. It must have the plant's numbers of bodies and cables.
+    saturate_motors : bool
+        The motors deliver the commanded torque clipped to the torque-speed envelope
+        (``Robot.torque_limits`` at their speeds); ``torque_clipping`` records the rest.
+    measurement_noise_position, measurement_noise_velocity : float
+        Standard deviations of the Gaussian noise on the coordinates [m, rad] and velocities
+        [m/s, rad/s] the controller sees; drawn per control sample (``timing="sampled"``) or
+        per gain update (``"continuous"``, held in between); not with ``"exact"``.
+    noise_seed : int
+        Seed of the run's noise generator (0 to 2**64 - 1): equal seeds, equal runs.
+    measurement_delay : float
+        The controller sees the state this long ago [s]; ``timing="sampled"`` only, a whole
+        number of control periods (with the computation delay at most 50).
+    computation_delay : bool
+        ``timing="sampled"``: the torque computed at control sample k is applied from k+1.
 
     Returns
     -------
@@ -404,6 +438,14 @@ def simulate(
         "restart_at_gain_update": bool(restart_at_gain_update),
         "initial_state": x0,
         "max_steps": integer("simulate", "max_steps", max_steps, 1, 1_000_000_000),
+        **_plant_options(
+            saturate_motors,
+            measurement_noise_position,
+            measurement_noise_velocity,
+            noise_seed,
+            measurement_delay,
+            computation_delay,
+        ),
     }
     if duration is not None and not settings["duration"] > 0:
         raise ValueError(f"simulate fails: duration must be > 0 s, got {duration!r}")
@@ -432,10 +474,51 @@ def simulate(
         "atol": settings["atol"],
         "atol_velocity": settings["atol_velocity"] or settings["atol"] / 1e-3,
         "stop_on_violation": settings["stop_on_violation"],
+        **{key: settings[key] for key in _PLANT_OPTIONS},
         "constraints": constraints.active,
         "limits": constraints.resolved_limits(core_robot),
     }
     return _result_from_core(raw, names, record)
+
+
+#: The plant options of :func:`simulate` (docs/simulation.md), all off by default.
+_PLANT_OPTIONS = (
+    "saturate_motors",
+    "measurement_noise_position",
+    "measurement_noise_velocity",
+    "noise_seed",
+    "measurement_delay",
+    "computation_delay",
+)
+
+
+def _flag(name: str, value: Any) -> bool:
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"simulate fails: {name} must be True or False, got {value!r}")
+    return bool(value)
+
+
+def _plant_options(
+    saturate_motors: Any,
+    measurement_noise_position: Any,
+    measurement_noise_velocity: Any,
+    noise_seed: Any,
+    measurement_delay: Any,
+    computation_delay: Any,
+) -> Dict[str, Any]:
+    """The plant options as the C++ settings take them (their ranges checked there)."""
+    return {
+        "saturate_motors": _flag("saturate_motors", saturate_motors),
+        "measurement_noise_position": _float(
+            "measurement_noise_position", measurement_noise_position
+        ),
+        "measurement_noise_velocity": _float(
+            "measurement_noise_velocity", measurement_noise_velocity
+        ),
+        "noise_seed": integer("simulate", "noise_seed", noise_seed, 0, 2**64 - 1),
+        "measurement_delay": _float("measurement_delay", measurement_delay),
+        "computation_delay": _flag("computation_delay", computation_delay),
+    }
 
 
 def _name(names: Optional[Sequence[str]], index: int) -> Optional[str]:
@@ -461,6 +544,15 @@ def _result_from_core(
             entry["cables"] = (int(worst["index"]), int(worst["index2"]))
             entry["names"] = (_name(names, int(worst["index"])), _name(names, int(worst["index2"])))
         summary[key] = entry
+    clip = raw["torque_clipping_summary"]
+    summary["max_torque_clipping"] = {
+        "value": float(clip["max"]["value"]),
+        "time": float(clip["max"]["time"]),
+        "motor": int(clip["max"]["index"]),
+        "name": _name(names, int(clip["max"]["index"])),
+        "clipped_samples": int(clip["clipped_samples"]),
+        "first_time": float(clip["first_time"]),
+    }
     violation = None
     if raw["violation"] is not None:
         v = raw["violation"]
