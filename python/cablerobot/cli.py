@@ -510,6 +510,10 @@ def _path_dict(args: argparse.Namespace) -> Dict[str, Any]:
 
 
 def _jsonable(value: Any) -> Any:
+    if hasattr(value, "_fields") and hasattr(value, "_asdict"):  # a bound value class
+        return _jsonable(value._asdict())
+    if hasattr(type(value), "__members__") and hasattr(value, "name"):  # a bound enum
+        return str(value.name)
     if isinstance(value, dict):
         return {str(k): _jsonable(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
@@ -671,6 +675,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         "end_time_s": float(result.t[-1]),
         "stopped_early": bool(result.stopped_early),
         "summary": _summary_entry(result.summary),
+        "torque_clipping": _summary_entry(result.torque_clipping_summary),
         "constraints": {k: c.to_dict() for k, c in checks.items()},
         "feasible": all(c.satisfied for c in checks.values()),
         "wall_time_s": wall,
@@ -688,12 +693,14 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         )
         for c in checks.values():
             print(("  ok        " if c.satisfied else "  VIOLATED  ") + c.describe())
-        clip = result.summary["max_torque_clipping"]
+        clip = result.torque_clipping_summary
         if args.saturate_motors:
+            where = ""
+            if clip.max.index >= 0:
+                where = f" ({robot.cable_names[clip.max.index]}, t = {clip.max.time:.3f} s)"
             print(
-                f"  saturated {clip['clipped_samples']} samples, clipping at most "
-                f"{clip['value']:.4g} N m"
-                + (f" ({clip['name']}, t = {clip['time']:.3f} s)" if clip["motor"] >= 0 else "")
+                f"  saturated {clip.clipped_samples} samples, clipping at most "
+                f"{clip.max.value:.4g} N m{where}"
             )
         if args.out is not None:
             print(f"saved {args.out}")

@@ -43,15 +43,15 @@ def test_saturated_torques_stay_in_the_envelope_and_the_clipping_is_the_excess(
         run.torque_clipping, commanded - np.clip(commanded, -bound, bound), atol=1e-12
     )
     clipped = np.abs(run.torque_clipping).max(axis=1) > 0
-    summary = run.summary["max_torque_clipping"]
-    assert summary["clipped_samples"] == int(clipped.sum()) > 0
-    assert summary["value"] == pytest.approx(np.abs(run.torque_clipping).max())
+    summary = run.torque_clipping_summary
+    assert summary.clipped_samples == int(clipped.sum()) > 0
+    assert summary.max.value == pytest.approx(np.abs(run.torque_clipping).max())
     k, j = np.unravel_index(np.argmax(np.abs(run.torque_clipping)), run.torque_clipping.shape)
-    assert summary["motor"] == j and summary["time"] == pytest.approx(run.t[k])
-    assert summary["first_time"] == pytest.approx(run.t[np.argmax(clipped)])
+    assert summary.max.index == j and summary.max.time == pytest.approx(run.t[k])
+    assert summary.first_time == pytest.approx(run.t[np.argmax(clipped)])
     assert run.settings["saturate_motors"] is True
     # The motors that cannot hold 1 kg let the end-effector sag: the error is the report.
-    assert run.summary["max_position_error"]["value"] > ideal.summary["max_position_error"]["value"]
+    assert run.summary.max_position_error.value > ideal.summary.max_position_error.value
     assert run.torque_margin.min() >= 0.0
 
 
@@ -128,7 +128,7 @@ def test_npz_round_trip_keeps_the_clipping(weak_robot: cablerobot.Robot, tmp_pat
     run.save_npz(tmp_path / "run.npz")
     back = cablerobot.SimulationResult.load_npz(tmp_path / "run.npz")
     np.testing.assert_array_equal(back.torque_clipping, run.torque_clipping)
-    assert back.summary["max_torque_clipping"] == run.summary["max_torque_clipping"]
+    assert back.torque_clipping_summary == run.torque_clipping_summary
 
 
 def test_cli_simulate_takes_the_plant_options(capsys: pytest.CaptureFixture[str]) -> None:
@@ -137,6 +137,6 @@ def test_cli_simulate_takes_the_plant_options(capsys: pytest.CaptureFixture[str]
     args = ["simulate", "--duration", "0.01", "--saturate-motors", "--noise-position", "1e-6"]
     assert main(args + ["--noise-seed", "5", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert out["summary"]["max_torque_clipping"]["clipped_samples"] == 0
+    assert out["torque_clipping"]["clipped_samples"] == 0
     assert main(args + ["--computation-delay"]) == 2  # needs --timing sampled
     assert "computation_delay needs timing 'sampled'" in capsys.readouterr().err

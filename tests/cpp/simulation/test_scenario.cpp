@@ -139,7 +139,45 @@ void expect_error(const std::string& text, const std::string& expected) {
   }
 }
 
+TEST(Scenario, ReadsIntegralActionAndTheEstimator) {
+  const Robot robot = load_robot("dual_stage");
+  const Scenario off = parse("", robot);
+  EXPECT_FALSE(off.controller.integral.enabled);
+  EXPECT_FALSE(off.controller.estimator.enabled);
+  const Scenario s = read_scenario_file(CABLEROBOT_TEST_DATA_DIR "/scenario_integral.toml", robot);
+  EXPECT_TRUE(s.controller.integral.enabled);
+  EXPECT_EQ(s.controller.integral.coordinates, (std::vector<std::string>{"C.x", "C.y", "C.z"}));
+  EXPECT_EQ(s.controller.integral.weights, (VectorXd(3) << 2e4, 2e4, 4e4).finished());
+  EXPECT_EQ(s.controller.integral.anti_windup, AntiWindup::kConditional);
+  EXPECT_TRUE(s.controller.estimator.enabled);
+  EXPECT_EQ(s.controller.estimator.forgetting_time, 0.1);
+  const Scenario defaults = parse(
+      "[controller.integral]\nanti_windup = \"none\"\n[controller.estimator]\n"
+      "enabled = false\n",
+      robot);
+  EXPECT_TRUE(defaults.controller.integral.enabled);
+  EXPECT_EQ(defaults.controller.integral.coordinates.size(), 0u);  // -> C.x, C.y, C.z
+  EXPECT_EQ(defaults.controller.integral.anti_windup, AntiWindup::kNone);
+  EXPECT_FALSE(defaults.controller.estimator.enabled);
+  const Scenario scalar = parse("[controller.integral]\nweights = 5.0\n", robot);
+  EXPECT_EQ(scalar.controller.integral.weights, VectorXd::Constant(3, 5.0));
+}
+
 TEST(Scenario, ErrorsNameTheFileLineAndField) {
+  expect_error("[controller.integral]\ncoordinates = [\"C.w\"]\n",
+               "test.toml:2: controller.integral.coordinates: SDRE fails: "
+               "integral.coordinates has 'C.w'");
+  expect_error("[controller.integral]\nweights = [1, 2]\n",
+               "controller.integral.weights: expected a number or 3 numbers, got 2 numbers");
+  expect_error("[controller.integral]\nweights = -1\n",
+               "controller.integral.weights: expected weights >= 0");
+  expect_error("[controller.integral]\nanti_windup = \"clamp\"\n",
+               "controller.integral.anti_windup: expected \"conditional\" or \"none\"");
+  expect_error("[controller.integral]\ngain = 1\n", "controller.integral.gain: unknown key");
+  expect_error("[controller.estimator]\nforgetting_time = 0\n",
+               "controller.estimator.forgetting_time: expected a positive number");
+  expect_error("[controller.estimator]\nprior_weight = -2\n",
+               "controller.estimator.prior_weight: expected a number >= 0");
   expect_error("[controller]\ntype = \"pid\"\n",
                "test.toml:2: controller.type: expected \"sdre\", \"lqr\", \"open_loop\" or "
                "\"computed_torque\", got \"pid\"");
@@ -149,10 +187,16 @@ TEST(Scenario, ErrorsNameTheFileLineAndField) {
   expect_error("[timing]\ngain_rate = -5\n", "timing.gain_rate: expected a positive number");
   expect_error("[timing]\nmode = \"discrete\"\n",
                "timing.mode: expected \"continuous\", \"exact\" or \"sampled\"");
-  expect_error("[controller]\nQ = [1, 2, 3]\n", "controller.Q: expected 24 numbers, got 3");
+  expect_error("[controller]\nQ = [1, 2, 3]\n",
+               "test.toml:2: controller.Q: expected a number, 24 numbers (the diagonal) or a 24 x "
+               "24 matrix, got 3 numbers");
   expect_error("[controller]\nR = [[1, 2], [3, 4]]\n",
-               "controller.R: expected a 12 x 12 matrix, got 2 rows");
-  expect_error("[controller]\nkp = [1, 2]\n", "controller.kp: expected 12 numbers, got 2");
+               "test.toml:2: controller.R: expected a number, 12 numbers (the diagonal) or a 12 x "
+               "12 matrix, got a 2 x 2 matrix");
+  expect_error("[controller]\nR = [[1, 2], [3]]\n",
+               "test.toml:2: controller.R[1]: expected 2 numbers, got 1");
+  expect_error("[controller]\nkp = [1, 2]\n",
+               "test.toml:2: controller.kp: expected a number or 12 numbers, got 2 numbers");
   expect_error("[payload]\nplant = -1\n", "payload.plant: expected a mass >= 0 kg");
   expect_error("[trajectory]\nmiddle = \"wobble\"\n",
                "trajectory.middle: expected \"fixed\", \"follow\" or \"samples\"");
