@@ -311,6 +311,36 @@ TEST(PlantOptions, NoiseIsReproduciblePerSeedAndDiffersBetweenSeeds) {
   }
 }
 
+// Continuous timing: the noise is drawn at each gain update and held until the next, so the
+// torque's departure from the noiseless command, -K n, is constant within a gain period
+// and changes from one period to the next.
+TEST(PlantOptions, ContinuousNoiseIsHeldBetweenGainUpdates) {
+  const Robot robot = load_robot("dual_stage");
+  const TrajectoryPtr hold = hold_home(robot, 1.0);
+  const ControllerSettings c = lqr(robot, 10.0);
+  const auto controller = make_controller(robot, c);
+  controller->reset();
+  SimulationSettings s;
+  s.duration = 0.05;
+  s.gain_rate = 100.0;  // 10 output samples per noise draw
+  s.output_dt = 1e-3;
+  s.measurement_noise_position = 1e-5;
+  s.measurement_noise_velocity = 1e-4;
+  s.noise_seed = 11;
+  const SimulationResult r = simulate(robot, *hold, c, s);
+  MatrixXd offset(r.t.size(), robot.num_cables());
+  for (Eigen::Index k = 0; k < r.t.size(); ++k)
+    offset.row(k) =
+        r.torques.row(k) - command(*controller, *hold, r.t(k), state_at(r, k)).transpose();
+  for (Eigen::Index k = 1; k + 1 < r.t.size(); ++k) {
+    const double jump = (offset.row(k) - offset.row(k - 1)).norm();
+    if (k % 10 == 0)
+      EXPECT_GT(jump, 1e-3 * offset.row(k).norm()) << "a new draw at t = " << r.t(k);
+    else
+      EXPECT_LT(jump, 1e-9 * offset.row(k).norm()) << "held at t = " << r.t(k);
+  }
+}
+
 TEST(PlantOptions, OptionsOffByDefaultChangeNothing) {
   const Robot robot = load_robot("dual_stage");
   const TrajectoryPtr path = make_paper_path(robot, PaperPathSettings{});
