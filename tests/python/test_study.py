@@ -29,6 +29,12 @@ def write(tmp_path, name, text):
     return str(path)
 
 
+def _has_noise():
+    import inspect
+
+    return "measurement_noise_position" in inspect.signature(cr.simulate).parameters
+
+
 # ---- the controller's model may differ from the plant ------------------------------------
 def test_model_robot_heavier_body_equals_model_payload():
     """A controller built from a robot whose C is 0.25 kg heavier sees exactly what a
@@ -122,9 +128,119 @@ def test_invalid_perturbation_is_a_robot_file_error():
         plant_robot(nominal, {"bodies.C.mass": -0.5}, {"bodies.C.mass": "scale"})
 
 
-def test_nested_dlcc_is_the_dlcc_of_the_plant():
+def _hand_written(table, **replace):
+    """The dual stage's robot file with its [payload] table (the last one) replaced by
+    ``table``, and lines replaced as given: a plant written by hand."""
+    text = cr.builtin_robot_toml("dual_stage")
+    head = text[: text.index("[payload]")]
+    for old, new in replace.items():
+        head = head.replace(old, new)
+    return cr.Robot.from_toml(head + table, "hand-written")
+
+
+def _skew(a):
+    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+
+
+def test_payload_position_and_com_perturbations_are_the_robot_file_fields():
+    """payload.position.* and bodies.<b>.com.* give the plant a robot file with those fields
+    written by hand would give, and the mass matrix changes by the parallel-axis terms of an
+    offset point mass (docs/model.md), computed here independently."""
+    nominal = nominal_robot(cr.builtin_robot_toml("dual_stage"), "dual_stage")
+    a = np.array([0.03, -0.01, -0.02])
+    params = {f"payload.position.{axis}": float(v) for axis, v in zip("xyz", a)}
+    plant = plant_robot(nominal, params, {k: "add" for k in params})
+    hand = _hand_written('[payload]\nbody = "C"\nposition = [0.03, -0.01, -0.02]\n')
+    X, m_p = nominal.home, 0.7
+    np.testing.assert_array_equal(plant.mass_matrix(X, m_p), hand.mass_matrix(X, m_p))
+    # at home (zero angles: R = P = I) body C's block gains [[0, -[s]x], [[s]x, -m_p [a]x^2]]
+    # with s = m_p a, beside the payload's mass m_p I3 the nominal model already has
+    delta = plant.mass_matrix(X, m_p) - nominal.mass_matrix(X, m_p)
+    expected = np.zeros_like(delta)
+    c = slice(6, 12)
+    expected[c, c] = np.block(
+        [[np.zeros((3, 3)), -_skew(m_p * a)], [_skew(m_p * a), -m_p * _skew(a) @ _skew(a)]]
+    )
+    np.testing.assert_allclose(delta, expected, atol=1e-15)
+    # and gravity now has a moment about C's origin: s x g
+    zero = np.zeros(nominal.num_coordinates)
+    torques = np.zeros(nominal.num_cables)
+    np.testing.assert_array_equal(
+        plant.forward_dynamics(X, zero, torques, m_p), hand.forward_dynamics(X, zero, torques, m_p)
+    )
+    # without a [payload] table the perturbation names the payload body (the last body)
+    bare = cr.builtin_robot_toml("dual_stage")
+    bare = bare[: bare.index("[payload]")]
+    no_table = nominal_robot(bare, "no [payload]")
+    moved = plant_robot(no_table, {"payload.position.x": 0.03}, {"payload.position.x": "add"})
+    np.testing.assert_array_equal(
+        moved.mass_matrix(X, m_p),
+        _hand_written('[payload]\nbody = "C"\nposition = [0.03, 0.0, 0.0]\n').mass_matrix(X, m_p),
+    )
+    # a centre of mass: bodies.C.com.z = 0.01 ("value") is com = [0, 0, 0.01] in the file
+    com = plant_robot(nominal, {"bodies.C.com.z": 0.01}, {"bodies.C.com.z": "value"})
+    by_hand = _hand_written(
+        '[payload]\nbody = "C"\n',
+        **{
+            "home = [0.0, 0.0, -0.45, 0.0, 0.0, 0.0]": "home = [0.0, 0.0, -0.45, 0.0, 0.0, 0.0]\ncom = [0.0, 0.0, 0.01]"
+        },
+    )
+    assert not np.array_equal(com.mass_matrix(X, m_p), nominal.mass_matrix(X, m_p))
+    np.testing.assert_array_equal(com.mass_matrix(X, m_p), by_hand.mass_matrix(X, m_p))
+
+
+def _same_as_direct(output, spec, plant, payload, **options):
+    """A study run's metrics are those of cablerobot.simulate run directly on ``plant`` with
+    the controller on the nominal dual stage (a BASE study: 50 ms, assumed payload 0.25 kg)."""
+    direct = cr.simulate(
+        plant,
+        cr.paper_path(duration=2.0),
+        "sdre",
+        payload=payload,
+        model_payload=0.25,
+        duration=0.05,
+        model_robot=cr.load_robot("dual_stage"),
+        **spec.timing,
+        **options,
+    )
+    assert output.metrics["max_tracking_error"] == float(np.max(direct.position_error))
+    assert output.metrics["max_abs_torque"] == float(np.max(np.abs(direct.torques)))
+    assert output.metrics["min_tension"] == float(np.min(direct.tensions))
+
+
+def test_a_run_with_a_payload_offset_is_the_run_of_the_hand_written_plant():
+    """A study run with payload.position sampled gives exactly the metrics of the same
+    closed-loop run done directly on a hand-written plant (controller on the nominal robot)."""
+    spec = study.parse_study(
+        BASE.replace("model = 0.25", "plant = 0.6\nmodel = 0.25")
+        + "[[parameters]]\nname = 'payload.position.xz'\ndistribution = 'uniform'\n"
+        "low = -0.03\nhigh = 0.03\n"
+    )
+    assert spec.parameter_names == ("payload.position.x", "payload.position.z")
+    offset = closed_loop(
+        spec.run_inputs(), {"payload.position.x": 0.03, "payload.position.z": -0.02}
+    )
+    centred = closed_loop(spec.run_inputs(), {"payload.position.x": 0.0, "payload.position.z": 0.0})
+    hand = _hand_written('[payload]\nbody = "C"\nposition = [0.03, 0.0, -0.02]\n')
+    _same_as_direct(offset, spec, hand, payload=0.6)
+    # the offset reaches the plant: the controller, which assumes C's origin, tracks worse
+    # (4.6 % in these first 50 ms)
+    assert offset.metrics["max_tracking_error"] > 1.02 * centred.metrics["max_tracking_error"]
+
+
+@pytest.mark.parametrize(
+    "noisy",
+    [
+        False,
+        pytest.param(
+            True, marks=pytest.mark.skipif(not _has_noise(), reason="simulate takes no noise")
+        ),
+    ],
+)
+def test_nested_dlcc_is_the_dlcc_of_the_plant(noisy):
     """Unperturbed, the nested DLCC is find_dlcc of the nominal robot (the plant equals the
-    controller's model), with the study's constraints, assumed payload and timing."""
+    controller's model), with the study's constraints, assumed payload and timing (and with
+    measurement noise, the run's noise in every run of the search)."""
     text = """
 name = "d"
 duration = 0.3
@@ -146,6 +262,17 @@ n = 2
 [outputs]
 dlcc = { tolerance = 0.02, max_payload = 5.0 }
 """
+    noise = {}
+    if noisy:
+        from cablerobot.study.spec import noise_seed, run_key
+
+        text += "[measurement_noise]\nposition = 1e-5\nvelocity = 1e-4\n"
+        inputs = study.parse_study(text).run_inputs()
+        noise = dict(
+            measurement_noise_position=1e-5,
+            measurement_noise_velocity=1e-4,
+            noise_seed=noise_seed(run_key(inputs, {"motors.damping": 1.0})),
+        )
     spec = study.parse_study(text)
     out = closed_loop(spec.run_inputs(), {"motors.damping": 1.0})
     settings = cr.DLCCSettings(
@@ -153,7 +280,7 @@ dlcc = { tolerance = 0.02, max_payload = 5.0 }
         model_payload=0.0,
         tolerance=0.02,
         max_payload=5.0,
-        simulation=cr.RunOptions(duration=0.3, output_dt=0.01),
+        simulation=cr.RunOptions(duration=0.3, output_dt=0.01, **noise),
     )
     direct = cr.find_dlcc(cr.load_robot("dual_stage"), cr.paper_path(), "sdre", settings)
     assert out.metrics["dlcc"] == direct.payload_kg
@@ -198,7 +325,23 @@ seed = 3
         ),
         (
             "[[parameters]]\nname = 'payload.offset.x'\ndistribution = 'normal'\nmean = 0\nstd = 0.01\n",
-            "payload attachment offset cannot be expressed",
+            r"or payload\.position\.x\|y\|z\|xyz .*got 'payload\.offset\.x'",
+        ),
+        (
+            "[[parameters]]\nname = 'payload.position.w'\ndistribution = 'normal'\nmean = 0\nstd = 0.01\n",
+            r"expected payload\.position\.x\|y\|z\|xyz, got 'payload\.position\.w'",
+        ),
+        (
+            "[[parameters]]\nname = 'payload.position.x'\nhow = 'scale'\ndistribution = 'normal'\nmean = 0\nstd = 0.01\n",
+            "how: expected 'add' or 'value' for payload.position.x, got 'scale'",
+        ),
+        (
+            "[[parameters]]\nname = 'bodies.C.com.q'\ndistribution = 'normal'\nmean = 0\nstd = 0.01\n",
+            r"expected bodies\.C\.com\.x\|y\|z\|xyz",
+        ),
+        (
+            "[[parameters]]\nname = 'points.A1.x'\nhow = 'scale'\ndistribution = 'normal'\nmean = 0\nstd = 0.01\n",
+            "how: expected 'add' for points.A1.x, got 'scale'",
         ),
         (
             "[[parameters]]\nname = 'points.Z9.x'\ndistribution = 'normal'\nmean = 0\nstd = 0.01\n",
@@ -206,13 +349,91 @@ seed = 3
         ),
         (
             "[[parameters]]\nname = 'payload'\nhow = 'scale'\ndistribution = 'normal'\nmean = 0\nstd = 0.01\n",
-            "expected 'value' for the payload",
+            "how: expected 'value' for payload, got 'scale'",
         ),
     ],
 )
 def test_study_file_errors_name_the_field(tmp_path, extra, message):
     with pytest.raises(study.StudyFileError, match=message):
         study.load_study(write(tmp_path, "s.toml", BASE + extra))
+
+
+NOISE = "[measurement_noise]\nposition = 1e-5\nvelocity = 1e-4\n"
+
+
+@pytest.mark.parametrize(
+    "extra, message",
+    [
+        (
+            "[measurement_noise]\nposition = -1e-5\n",
+            r"measurement_noise\.position: expected a number >= 0",
+        ),
+        ("[measurement_noise]\nposition = 1e-5\nsed = 1\n", "unknown key; did you mean 'seed'"),
+        (NOISE + "[timing]\nmode = 'exact'\n", "not with timing.mode = 'exact'"),
+    ],
+)
+def test_measurement_noise_fields_are_checked(extra, message):
+    text = BASE.replace("[timing]\noutput_dt = 0.005\n", "") + extra
+    with pytest.raises(study.StudyFileError, match=message):
+        study.parse_study(text)
+
+
+def test_zero_measurement_noise_is_the_study_without_it():
+    base = study.parse_study(BASE)
+    zero = study.parse_study(BASE + "[measurement_noise]\nposition = 0.0\nseed = 4\n")
+    assert zero.measurement_noise is None and zero.study_id == base.study_id
+
+
+@pytest.mark.skipif(_has_noise(), reason="this build's simulate takes measurement noise")
+def test_measurement_noise_is_refused_by_a_build_without_it():
+    with pytest.raises(
+        study.StudyFileError, match="measurement_noise: not supported by this build"
+    ):
+        study.parse_study(BASE + NOISE)
+
+
+@pytest.mark.skipif(not _has_noise(), reason="this build's simulate takes no measurement noise")
+def test_a_noisy_run_is_simulate_with_the_noise_seed_of_its_key():
+    """A run with [measurement_noise] is cablerobot.simulate with those standard deviations
+    and noise_seed(run key): the same run alone or again sees the same noise, another seed in
+    the study file other noise, and the noise reaches the controller."""
+    from cablerobot.study.spec import noise_seed, run_key
+
+    text = BASE.replace("model = 0.25", "plant = 0.3\nmodel = 0.25") + NOISE
+    spec = study.parse_study(text)
+    inputs, params = spec.run_inputs(), {}
+    noisy = closed_loop(inputs, params)
+    assert closed_loop(inputs, params).metrics == noisy.metrics
+    _same_as_direct(
+        noisy,
+        spec,
+        cr.load_robot("dual_stage"),
+        payload=0.3,
+        measurement_noise_position=1e-5,
+        measurement_noise_velocity=1e-4,
+        noise_seed=noise_seed(run_key(inputs, params)),
+    )
+    quiet = closed_loop(study.parse_study(text.replace(NOISE, "")).run_inputs(), params)
+    other = closed_loop(study.parse_study(text + "seed = 7\n").run_inputs(), params)
+    assert quiet.metrics["max_abs_torque"] != noisy.metrics["max_abs_torque"]
+    assert other.metrics["max_abs_torque"] != noisy.metrics["max_abs_torque"]
+
+
+def test_the_noise_seed_is_the_run_key_s_first_64_bits():
+    from cablerobot.study.spec import noise_seed, run_key
+
+    inputs = study.parse_study(BASE).run_inputs()
+    a, b = run_key(inputs, {"payload": 0.1}), run_key(inputs, {"payload": 0.2})
+    assert noise_seed(a) == int(a[:16], 16) and 0 <= noise_seed(a) < 2**64
+    assert noise_seed(a) != noise_seed(b)
+
+
+@pytest.mark.parametrize(
+    "name", sorted(f for f in os.listdir(os.path.join(ROOT, "examples")) if f.startswith("study_"))
+)
+def test_the_example_study_files_are_valid(name):
+    spec = study.load_study(os.path.join(ROOT, "examples", name))
+    assert spec.parameters and spec.name
 
 
 def test_study_file_wildcards_expand(tmp_path):
@@ -309,8 +530,11 @@ def test_study_gives_the_metrics_of_the_runs_done_one_by_one(tmp_path, client):
         "[[parameters]]\nname = 'motors.damping'\ndistribution = 'normal'\nmean = 1.0\nstd = 0.2\n"
         "[[parameters]]\nname = 'points.A2.z'\ndistribution = 'uniform'\nlow = -0.002\nhigh = 0.002\n"
         "[[parameters]]\nname = 'initial.C.x'\ndistribution = 'normal'\nmean = 0.0\nstd = 0.0005\n"
+        "[[parameters]]\nname = 'payload.position.y'\ndistribution = 'uniform'\nlow = -0.02\nhigh = 0.02\n"
         "[outputs]\ntime_series = true\n"
     )
+    if _has_noise():  # the noise of a run is the same on a worker as alone (its key's seed)
+        text += NOISE
     spec = study.load_study(write(tmp_path, "s.toml", text))
     db = str(tmp_path / "s.db")
     frame = study.run(spec, db, client=client)
@@ -393,6 +617,29 @@ def test_a_killed_worker_loses_no_run(tmp_path, client):
     keys = [k for (k,) in connection.execute("SELECT key FROM runs")]
     assert len(keys) == len(set(keys)) == 24
     np.testing.assert_allclose(frame["y"], frame["x"])
+
+
+def test_execution_stats_account_for_the_workers_time(tmp_path, client):
+    """execute() says where the workers' time went: the runs (as the database stores them),
+    in tasks outside the runs, between tasks, before the first and after the last; every
+    part is >= 0 (a worker thread runs one task at a time) and they add up to threads x wall."""
+    from cablerobot.study.execute import execute
+
+    client.wait_for_workers(2)  # a worker killed by an earlier test is back
+    path = standin(tmp_path, n=12, seed=6, params=X01.format(high=0.8))
+    db = str(tmp_path / "stats.db")
+    stats = execute(path, db, client=client, batch_size=3)
+    assert (stats.runs, stats.tasks, stats.threads) == (12, 4, 2)
+    stored = sqlite3.connect(db).execute("SELECT SUM(wall_time) FROM runs").fetchone()[0]
+    assert stats.run_seconds == pytest.approx(stored, rel=1e-12)
+    assert stats.run_seconds >= 12 * 0.1  # each stand-in run sleeps 0.1 s
+    parts = [stats.task_overhead_seconds, stats.gap_seconds, stats.head_seconds, stats.tail_seconds]
+    assert all(p >= 0 for p in parts), parts
+    assert stats.run_seconds + sum(parts) == pytest.approx(stats.threads * stats.wall, rel=1e-9)
+    assert stats.overhead_per_run == pytest.approx(
+        (stats.task_overhead_seconds + stats.gap_seconds) / 12
+    )
+    assert execute(path, db, client=client) is None  # nothing left to run
 
 
 def test_resume_skips_finished_runs_and_a_changed_study_is_refused(tmp_path, client):

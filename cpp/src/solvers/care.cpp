@@ -123,6 +123,24 @@ struct CareSolver::Workspace {
     schur_method(fn, problem, options.balance, schur, X, info);
     closed_loop.valid = false;
     info.relative_residual = evaluate_residual(problem, X, terms);
+    // Above the tolerance: first one correction in the Hamiltonian's Schur basis (no
+    // closed-loop Schur form: about a third of the cost of a refine() step), kept if it
+    // lowers the residual; refine() continues from there if still needed.
+    int cheap = 0;
+    if (options.max_refinements > 0 && info.relative_residual > options.tolerance) {
+      scratch.X_previous = X;
+      const bool solved =
+          hamiltonian_basis_correction(problem, schur, terms.Res, X, scratch.C, scratch.Tmp);
+      const double residual = solved ? evaluate_residual(problem, X, terms) : kNaN;
+      if (residual < info.relative_residual) {
+        info.relative_residual = residual;
+        ++info.refinements;
+        cheap = 1;
+      } else {
+        X = scratch.X_previous;
+        evaluate_residual(problem, X, terms);
+      }
+    }
     const bool badly_scaled = info.balance_spread >= kSpreadForRefinement;
     const bool accuracy = options.estimate_accuracy;
     // Badly scaled: kept unless the residual rises above max(2 x, tolerance); with the accuracy
@@ -130,7 +148,7 @@ struct CareSolver::Workspace {
     const double first_acceptance = badly_scaled
                                         ? std::max(2.0 * info.relative_residual, options.tolerance)
                                         : info.relative_residual;
-    refine(fn, problem, options, std::max(options.max_refinements, accuracy ? 1 : 0),
+    refine(fn, problem, options, std::max(options.max_refinements - cheap, accuracy ? 1 : 0),
            badly_scaled || accuracy, first_acceptance, newton_state(), info);
     if (problem.r_spread > kIllConditionedR) refine_extended(fn);
   }
@@ -198,14 +216,15 @@ struct CareSolver::Workspace {
   // better (residual O(h^3) for the quadratic one, O(h) for the previous solution). The
   // predictor is kept when its residual is below sqrt(tolerance) (then far below that of X_k on
   // any smooth sequence, which is not evaluated), otherwise only if it is the smaller of the two.
+  // The predictor is only used along a sequence, where X = X_last on entry (run_warm), so X is
+  // restored from X_last (no copy of it is kept).
   double choose_start(bool use_predictor) {
     if (!use_predictor) return evaluate_residual(problem, X, terms);
-    scratch.X_previous = X;
     predict();
     const double predicted = evaluate_residual(problem, X, terms);
     info.predicted = true;
     if (predicted <= std::sqrt(options.tolerance)) return predicted;
-    X = scratch.X_previous;
+    X = X_last;
     const double residual = evaluate_residual(problem, X, terms);
     if (predicted < residual) {
       predict();
@@ -221,9 +240,9 @@ struct CareSolver::Workspace {
     info = fresh_info();
     has_solution = false;
     if (!has_history) history_depth = 0;
-    if (sequence) {
-      if (history_depth >= 2) X_third_last = X_before_last;
-      if (history_depth >= 1) X_before_last = X_last;
+    if (sequence) {  // shift the history by swapping storage (O(1), no copies)
+      if (history_depth >= 2) X_third_last.swap(X_before_last);
+      if (history_depth >= 1) X_before_last.swap(X_last);
       X_last = X;
       history_depth = std::min(history_depth + 1, 3);
       has_history = false;  // set again below on success
