@@ -91,6 +91,8 @@ py::dict result_dict(const Robot& robot, const SimulationResult& r) {
   out["min_cable_distance"] = r.min_cable_distance;
   out["cable_pair"] = r.cable_pair;
   out["position_error"] = r.position_error;
+  out["torque_clipping"] = r.torque_clipping;
+  out["torque_clipping_summary"] = r.torque_clipping_summary;
   out["stopped_early"] = r.stopped_early;
   out["constraints"] =
       py::cast(std::vector<ConstraintReport>(r.constraints.begin(), r.constraints.end()));
@@ -272,8 +274,29 @@ void bind_results(py::module_& m) {
           field("initial_state", &SimulationSettings::initial_state,
                 "x(0) = [X; X'] (2n); empty: the desired state at t = 0"),
           field("max_steps", &SimulationSettings::max_steps,
-                "CVODE steps allowed between two stops")),
+                "CVODE steps allowed between two stops"),
+          // The plant options (docs/simulation.md "Plant options"), all off by default.
+          field("saturate_motors", &SimulationSettings::saturate_motors,
+                "clip the torques to the torque-speed envelope"),
+          field("measurement_noise_position", &SimulationSettings::measurement_noise_position,
+                "std of the noise on the coordinates the controller sees [m, rad]"),
+          field("measurement_noise_velocity", &SimulationSettings::measurement_noise_velocity,
+                "std of the noise on the velocities [m/s, rad/s]"),
+          field("noise_seed", &SimulationSettings::noise_seed, "seed of the run's noise"),
+          field("measurement_delay", &SimulationSettings::measurement_delay,
+                "age of the state the controller sees [s] (sampled timing)"),
+          field("computation_delay", &SimulationSettings::computation_delay,
+                "sampled timing: each torque applied one control sample late")),
       true);
+  bind_value<TorqueClippingSummary>(
+      m, "TorqueClippingSummary",
+      "What saturating motors could not deliver over a run (C++ TorqueClippingSummary).",
+      std::make_tuple(field("max", &TorqueClippingSummary::max,
+                            "largest |commanded - applied| [N m], when, which motor (-1: none)"),
+                      field("clipped_samples", &TorqueClippingSummary::clipped_samples,
+                            "output samples where some motor was clipped"),
+                      field("first_time", &TorqueClippingSummary::first_time,
+                            "the first of them [s]; -1 if none")));
   bind_value<LimitViolation>(
       m, "LimitViolation",
       "The first sample of a run that broke an active constraint (C++ LimitViolation).",

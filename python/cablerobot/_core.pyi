@@ -466,6 +466,12 @@ class SimulationSettings(_ValueClass):
     restart_at_gain_update: bool
     initial_state: np.ndarray
     max_steps: int
+    saturate_motors: bool
+    measurement_noise_position: float
+    measurement_noise_velocity: float
+    noise_seed: int
+    measurement_delay: float
+    computation_delay: bool
 
 class TensionStatus(_ValueClass):
     feasible: bool
@@ -483,6 +489,11 @@ class TimingStatistics(_ValueClass):
     p99_us: float
     max_us: float
     mean_us: float
+
+class TorqueClippingSummary(_ValueClass):
+    max: WorstSample
+    clipped_samples: int
+    first_time: float
 
 class WorstSample(_ValueClass):
     value: float

@@ -63,6 +63,7 @@ _ARRAYS = (
     "min_cable_distance",
     "cable_pair",
     "position_error",
+    "torque_clipping",
 )
 
 
@@ -94,6 +95,10 @@ class SimulationResult:
         pair); ``cable_pair`` (N, 2) the cables of that pair.
     position_error : ndarray (N,)
         ``||p_C - p_C,desired||`` of the end-effector body [m].
+    torque_clipping : ndarray (N, m)
+        Commanded minus applied torque [N m] with ``saturate_motors=True`` (zero otherwise):
+        ``torques`` are then the applied torques, inside the envelope, and this is what the
+        motors could not deliver (summarised in ``torque_clipping_summary``).
     stopped_early : bool
         ``stop_on_violation`` ended the run before its end.
     violation : _core.LimitViolation or None
@@ -114,6 +119,11 @@ class SimulationResult:
         ``gravity_terms_dropped``.
     integrator : _core.CvodeStatistics
         CVODE's counters (steps, right-hand sides, Jacobians, reinitialisations, ...).
+    torque_clipping_summary : _core.TorqueClippingSummary
+        ``saturate_motors``: ``max`` (a :class:`_core.WorstSample`: the largest
+        ``|commanded - applied|`` [N m], when, ``index`` the motor, -1 if none),
+        ``clipped_samples`` (output samples with some motor clipped) and ``first_time`` (the
+        first of them, -1 if none).
     max_spectral_radius : float
         Sampled timing: the largest spectral radius of the linearised ZOH loop seen (else 0).
     wall_time_s : float
@@ -144,6 +154,7 @@ class SimulationResult:
     min_cable_distance: np.ndarray
     cable_pair: np.ndarray
     position_error: np.ndarray
+    torque_clipping: np.ndarray
     stopped_early: bool
     violation: Optional[_core.LimitViolation]
     summary: _core.RunSummary
@@ -151,6 +162,7 @@ class SimulationResult:
     feedback_time_us: _core.TimingStatistics
     controller_diagnostics: _core.ControllerDiagnostics
     integrator: _core.CvodeStatistics
+    torque_clipping_summary: _core.TorqueClippingSummary
     max_spectral_radius: float
     wall_time_s: float
     columns: Tuple[str, ...]
@@ -174,6 +186,7 @@ class SimulationResult:
             self.cable_pair.astype(float),
             self.position_error[:, None],
         ]
+        # torque_clipping is left out: the table keeps the executable's CSV layout.
         return np.hstack(parts)
 
     def save_csv(self, path: PathLike) -> None:
@@ -197,6 +210,7 @@ class SimulationResult:
                 "feedback_time_us",
                 "controller_diagnostics",
                 "integrator",
+                "torque_clipping_summary",
                 "max_spectral_radius",
                 "wall_time_s",
                 "settings",
@@ -219,13 +233,21 @@ class SimulationResult:
 
         with np.load(path, allow_pickle=False) as data:
             # Any: the fields differ in type; the constructor checks them by name.
-            arrays: Dict[str, Any] = {name: np.array(data[name]) for name in _ARRAYS}
+            arrays: Dict[str, Any] = {
+                name: np.array(data[name]) for name in _ARRAYS if name in data.files
+            }
             meta = json.loads(str(data["meta"]))
+        if "torque_clipping" not in arrays:  # written before the plant options
+            arrays["torque_clipping"] = np.zeros_like(arrays["torques"])
+        no_clipping_summary = "torque_clipping_summary" not in meta
+        meta.setdefault("torque_clipping_summary", None)
         meta["columns"] = tuple(meta["columns"])
         # The typed values back from their fields (enums by name, nested values as dicts).
         for name, cls_of in _TYPED_META.items():
             if meta[name] is not None:
                 meta[name] = cls_of(**meta[name])
+        if no_clipping_summary:
+            meta["torque_clipping_summary"] = _core.TorqueClippingSummary()
         return cls(**arrays, **meta)
 
 
@@ -237,6 +259,7 @@ _TYPED_META = {
     "feedback_time_us": _core.TimingStatistics,
     "controller_diagnostics": _core.ControllerDiagnostics,
     "integrator": _core.CvodeStatistics,
+    "torque_clipping_summary": _core.TorqueClippingSummary,
 }
 
 
@@ -274,6 +297,12 @@ def _float(name: str, value: Any) -> float:
     return real_number("simulate", name, value)
 
 
+def _flag(name: str, value: Any) -> bool:
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"simulate fails: {name} must be True or False, got {value!r}")
+    return bool(value)
+
+
 def simulate(
     robot: Any,
     trajectory: Trajectory,
@@ -294,6 +323,12 @@ def simulate(
     restart_at_gain_update: bool = False,
     max_steps: int = 500000,
     model_robot: Any = None,
+    saturate_motors: bool = False,
+    measurement_noise_position: float = 0.0,
+    measurement_noise_velocity: float = 0.0,
+    noise_seed: int = 0,
+    measurement_delay: float = 0.0,
+    computation_delay: bool = False,
 ) -> SimulationResult:
     """Runs the closed loop of `robot` tracking `trajectory` (in C++, GIL released).
 
@@ -349,6 +384,20 @@ def simulate(
         payload can differ). A plant that differs from the controller's nominal robot in
         masses, inertias, motors or points (an uncertainty study, :mod:`cablerobot.study`)
         passes the nominal robot here. It must have the plant's numbers of bodies and cables.
+    saturate_motors : bool
+        The motors deliver the commanded torque clipped to the torque-speed envelope
+        (``Robot.torque_limits`` at their speeds); ``torque_clipping`` records the rest.
+    measurement_noise_position, measurement_noise_velocity : float
+        Standard deviations of the Gaussian noise on the coordinates [m, rad] and velocities
+        [m/s, rad/s] the controller sees; drawn per control sample (``timing="sampled"``) or
+        per gain update (``"continuous"``, held in between); not with ``"exact"``.
+    noise_seed : int
+        Seed of the run's noise generator (0 to 2**64 - 1): equal seeds, equal runs.
+    measurement_delay : float
+        The controller sees the state this long ago [s]; ``timing="sampled"`` only, a whole
+        number of control periods (with the computation delay at most 50).
+    computation_delay : bool
+        ``timing="sampled"``: the torque computed at control sample k is applied from k+1.
 
     Returns
     -------
@@ -421,6 +470,13 @@ def simulate(
         restart_at_gain_update=bool(restart_at_gain_update),
         initial_state=x0,
         max_steps=integer("simulate", "max_steps", max_steps, 1, 1_000_000_000),
+        # The plant options (docs/simulation.md); their ranges are checked in C++.
+        saturate_motors=_flag("saturate_motors", saturate_motors),
+        measurement_noise_position=_float("measurement_noise_position", measurement_noise_position),
+        measurement_noise_velocity=_float("measurement_noise_velocity", measurement_noise_velocity),
+        noise_seed=integer("simulate", "noise_seed", noise_seed, 0, 2**64 - 1),
+        measurement_delay=_float("measurement_delay", measurement_delay),
+        computation_delay=_flag("computation_delay", computation_delay),
     )
     if duration is not None and not settings.duration > 0:
         raise ValueError(f"simulate fails: duration must be > 0 s, got {duration!r}")
