@@ -14,12 +14,8 @@ With saturating motors the plant clips the torques at the torque-speed envelope,
 constraint is met by construction and the DLCC is set by the accuracy bound or the tensions
 (:meth:`cablerobot.dlcc.DLCCSettings.saturating`).
 
-A variant or motor model that this build lacks (the integral action, the payload estimator and
-the saturating plant are separate features of issue 13) is not run: its row says which feature
-is missing. No number is made up for it.
-
 The study is an entry of :mod:`cablerobot.studies`' registry: :func:`prepare` resolves the
-settings and what the build has, :func:`jobs` gives the DLCC searches, :func:`follow_up` the
+settings and the path, :func:`jobs` gives the DLCC searches, :func:`follow_up` the
 error runs once the known-payload searches are done, :func:`assemble` the table rows, the
 figure and the Markdown/CSV table. The jobs are picklable descriptions with a pure ``run()``,
 run on the paper runner's thread pool (each run releases the GIL in C++).
@@ -29,7 +25,6 @@ from __future__ import annotations
 
 import csv
 import dataclasses
-import inspect
 import io
 import math
 from dataclasses import dataclass, field
@@ -82,25 +77,6 @@ class Variant:
     base: str  # "open_loop", "lqr" or "sdre"
     integral: bool = False
     estimator: bool = False
-
-    def missing(self) -> Optional[str]:
-        """Why this build cannot run the variant (None: it can)."""
-        import cablerobot
-        from cablerobot.controllers import SDRE
-
-        fields = {f.name for f in dataclasses.fields(SDRE)}
-        if self.integral and not (hasattr(cablerobot, "IntegralAction") and "integral" in fields):
-            return (
-                "integral action (cablerobot.IntegralAction, issue 13 item 1) is not in this build"
-            )
-        if self.estimator and not (
-            hasattr(cablerobot, "PayloadEstimator") and "estimator" in fields
-        ):
-            return (
-                "payload estimation (cablerobot.PayloadEstimator, issue 13 item 2) is not in "
-                "this build"
-            )
-        return None
 
     def build(self) -> Union[str, Controller]:
         """The controller (its defaults, plus the integral action / estimator asked for)."""
@@ -191,48 +167,22 @@ class ControllerStudySettings:
                 )
 
 
-def _saturation_missing() -> Optional[str]:
-    from cablerobot import simulate
-
-    if "saturate_motors" not in inspect.signature(simulate).parameters:
-        return (
-            "saturating motors (simulate(saturate_motors=True), issue 13 item 3) are not in "
-            "this build"
-        )
-    return None
-
-
 @dataclass(frozen=True)
 class ComparisonContext:
-    """What :func:`prepare` resolves once, before any job: the settings, the path, and for
-    every (variant, motors) cell the reason it cannot run (None: it runs)."""
+    """What :func:`prepare` resolves once, before any job: the settings and the path."""
 
     settings: ControllerStudySettings
     path: PathSpec
-    skipped: Mapping[Tuple[str, str], Optional[str]]
 
     def cells(self) -> List[Tuple[Variant, str]]:
+        """Every (variant, motors) cell of the table, in table order; each one is run."""
         return [(_BY_KEY[v], m) for v in self.settings.variants for m in self.settings.motors]
-
-    def runnable(self) -> List[Tuple[Variant, str]]:
-        return [(v, m) for v, m in self.cells() if self.skipped[(v.key, m)] is None]
 
 
 def prepare(s: PaperSettings) -> ComparisonContext:
-    """The study's context: settings (``s.controllers`` or the defaults), the path, and which
-    cells this build can run."""
+    """The study's context: settings (``s.controllers`` or the defaults) and the path."""
     settings = getattr(s, "controllers", None) or ControllerStudySettings()
-    saturation = _saturation_missing()
-    skipped: Dict[Tuple[str, str], Optional[str]] = {}
-    for key in settings.variants:
-        variant = _BY_KEY[key]
-        for motors in settings.motors:
-            reasons = [variant.missing()]
-            if motors == "saturating":
-                reasons.append(saturation)
-            found = [r for r in reasons if r]
-            skipped[(key, motors)] = "; ".join(found) if found else None
-    return ComparisonContext(settings, s.fixed_path(), skipped)
+    return ComparisonContext(settings, s.fixed_path())
 
 
 # --------------------------------------------------------------------------------------
@@ -304,10 +254,10 @@ def _run_options(s: PaperSettings, motors: str) -> RunOptions:
 
 
 def jobs(s: PaperSettings, c: ComparisonContext) -> Dict[str, VariantDLCCJob]:
-    """The DLCC searches of every runnable cell: payload known and unknown (model 0 kg)."""
+    """The DLCC searches of every cell: payload known and unknown (model 0 kg)."""
     cs = c.settings
     out: Dict[str, VariantDLCCJob] = {}
-    for variant, motors in c.runnable():
+    for variant, motors in c.cells():
         out[_key(variant, motors, "known")] = VariantDLCCJob(
             ROBOT, c.path, variant, _dlcc_settings(s, motors)
         )
@@ -329,7 +279,7 @@ def jobs(s: PaperSettings, c: ComparisonContext) -> Dict[str, VariantDLCCJob]:
 
 def follow_up_keys(s: PaperSettings, c: ComparisonContext) -> Tuple[str, ...]:
     """The jobs :func:`follow_up` needs: every known-payload search."""
-    return tuple(_key(v, m, "known") for v, m in c.runnable())
+    return tuple(_key(v, m, "known") for v, m in c.cells())
 
 
 def follow_up(
@@ -338,7 +288,7 @@ def follow_up(
     """The error runs: each cell carries fractions of its known-payload DLCC while its
     controller assumes 0 kg (complete runs: the worst error over the whole path)."""
     new: Dict[str, VariantSimJob] = {}
-    for variant, motors in c.runnable():
+    for variant, motors in c.cells():
         known: DLCCResult = out[_key(variant, motors, "known")]
         if not known.payload_kg > 0:
             continue  # no capacity to take a fraction of; the row says so
@@ -361,7 +311,7 @@ def follow_up(
 class ComparisonRow:
     """One (controller, motors) cell of the table.
 
-    ``status`` is ``"run"`` or ``"skipped"`` (``reason`` says why). Capacities in kg,
+    ``reason`` notes a search that did not converge (empty otherwise). Capacities in kg,
     ``binding_*`` the binding constraint of each search (or its status), ``errors`` the worst
     end-effector error [m] per fraction of ``dlcc_known_kg`` carried unknown (None where no run
     was possible), ``settled_errors`` the same from ``settle_time`` on, ``max_clipping`` the largest commanded-minus-applied torque [N m] of the
@@ -372,7 +322,6 @@ class ComparisonRow:
     variant: str
     controller: str
     motors: str
-    status: str
     reason: str = ""
     dlcc_known_kg: Optional[float] = None
     binding_known: str = ""
@@ -426,10 +375,6 @@ def _clipping(run: Any) -> Optional[float]:
 def _rows(c: ComparisonContext, out: Mapping[str, Any]) -> List[ComparisonRow]:
     rows: List[ComparisonRow] = []
     for variant, motors in c.cells():
-        reason = c.skipped[(variant.key, motors)]
-        if reason is not None:
-            rows.append(ComparisonRow(variant.key, variant.label, motors, "skipped", reason=reason))
-            continue
         known: DLCCResult = out[_key(variant, motors, "known")]
         unknown: DLCCResult = out[_key(variant, motors, "unknown")]
         errors: List[Tuple[float, Optional[float]]] = []
@@ -459,7 +404,6 @@ def _rows(c: ComparisonContext, out: Mapping[str, Any]) -> List[ComparisonRow]:
                 variant.key,
                 variant.label,
                 motors,
-                "run",
                 reason="; ".join(notes),
                 dlcc_known_kg=_capacity(known),
                 binding_known=_binding(known),
@@ -501,9 +445,6 @@ def _columns(fractions: Sequence[float], settle_time: float) -> List[str]:
 
 
 def _cells(row: ComparisonRow, fractions: Sequence[float]) -> List[str]:
-    if row.status == "skipped":
-        blank = ["skipped", "", "skipped", ""] + ["skipped"] * len(fractions) + ["", "0", "0"]
-        return [row.controller, row.motors] + blank + [f"skipped: {row.reason}"]
     return (
         [
             row.controller,
@@ -549,7 +490,6 @@ def csv_table(rows: Sequence[ComparisonRow], fractions: Sequence[float]) -> str:
         [
             "controller",
             "motors",
-            "status",
             "dlcc_known_kg",
             "binding_known",
             "dlcc_unknown_kg",
@@ -568,7 +508,6 @@ def csv_table(rows: Sequence[ComparisonRow], fractions: Sequence[float]) -> str:
             [
                 r.controller,
                 r.motors,
-                r.status,
                 num(r.dlcc_known_kg),
                 r.binding_known,
                 num(r.dlcc_unknown_kg),
@@ -584,8 +523,8 @@ def csv_table(rows: Sequence[ComparisonRow], fractions: Sequence[float]) -> str:
 def plot_comparison(
     rows: Sequence[ComparisonRow], fractions: Sequence[float], e_w: float
 ) -> Figure:
-    """Left: DLCC with the payload known and unknown per controller and motor model (bars;
-    skipped cells are marked). Right: the worst error carrying fractions of the known-payload
+    """Left: DLCC with the payload known and unknown per controller and motor model (bars).
+    Right: the worst error carrying fractions of the known-payload
     DLCC unknown (log scale, e_w drawn)."""
     from matplotlib.figure import Figure
 
@@ -608,18 +547,6 @@ def plot_comparison(
         for i, ctl in enumerate(controllers):
             row = by.get((ctl, m))
             if row is None:
-                continue
-            if row.status == "skipped":
-                ax_cap.text(
-                    pos[i],
-                    0.0,
-                    "skipped",
-                    rotation=90,
-                    ha="center",
-                    va="bottom",
-                    fontsize=7,
-                    color="dimgray",
-                )
                 continue
             value = row.dlcc_known_kg if what == "known" else row.dlcc_unknown_kg
             ax_cap.bar(
@@ -677,8 +604,8 @@ def _paper_rows(rows: Sequence[ComparisonRow], fractions: Sequence[float]) -> Li
     out: List[Any] = []
 
     def ran(variant: str, motors: str) -> Optional[ComparisonRow]:
-        r = by.get((variant, motors))
-        return r if r is not None and r.status == "run" else None
+        """The cell's row (None: the settings leave the cell out)."""
+        return by.get((variant, motors))
 
     full = max(fractions)
     for variant in ("sdre", "sdre_integral", "sdre_estimator"):

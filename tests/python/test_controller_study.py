@@ -2,8 +2,8 @@
 controllers``) with a cheap configuration: the paper's path cut to its first 2 s, a coarse DLCC
 tolerance, three controllers, both motor models.
 
-Structure: the Markdown/CSV table has one row per (controller, motors), a cell this build
-cannot run says why and carries no number, and the figure is written. Physics on the same
+Structure: the Markdown/CSV table has one row per (controller, motors), every cell is run and
+carries its numbers, and the figure is written. Physics on the same
 runs: a controller that does not know the payload carries less than one that does, the
 closed loops are then limited by accuracy, the static sag is linear in the unknown weight (the
 error at 100 % is twice the one at 50 %), the open loop (no feedback) carries far less than the
@@ -80,41 +80,14 @@ def test_table_figure_and_csv_have_one_row_per_cell(cheap):
             "max_error_50pct_settled_m",
             "max_error_100pct_settled_m",
         )
-        if r["status"] == "skipped":
-            assert r["note"], r  # the reason
-            assert all(r[k] == "" for k in numbers), r  # no number for a cell not run
-        else:
-            assert r["status"] == "run"
-            assert all(float(r[k]) >= 0 for k in numbers), r
-            assert int(r["runs"]) >= 5
-            for f in ("50", "100"):  # the error after the transient is part of the whole run's
-                assert float(r[f"max_error_{f}pct_settled_m"]) <= float(r[f"max_error_{f}pct_m"])
+        assert "status" not in r and "skipped" not in r["note"], r
+        assert all(float(r[k]) >= 0 for k in numbers), r
+        assert int(r["runs"]) >= 5
+        for f in ("50", "100"):  # the error after the transient is part of the whole run's
+            assert float(r[f"max_error_{f}pct_settled_m"]) <= float(r[f"max_error_{f}pct_m"])
     md = (out / "controllers.md").read_text()
     assert md.count("\n| ") == len(table) + 1  # header + rows
     assert "closed-loop runs" in md and "s of run time" in md
-
-
-def test_skipped_cells_name_the_missing_feature(cheap):
-    _, report, _ = cheap
-    has_integral = hasattr(cablerobot, "IntegralAction")
-    has_estimator = hasattr(cablerobot, "PayloadEstimator")
-    import inspect
-
-    has_saturation = "saturate_motors" in inspect.signature(cablerobot.simulate).parameters
-    for (variant, motors), r in _rows(report).items():
-        missing = []
-        if variant == "sdre_integral" and not has_integral:
-            missing.append("integral action")
-        if variant == "sdre_estimator" and not has_estimator:
-            missing.append("payload estimation")
-        if motors == "saturating" and not has_saturation:
-            missing.append("saturating motors")
-        if missing:
-            assert r["status"] == "skipped"
-            for feature in missing:
-                assert feature in r["reason"]
-        else:
-            assert r["status"] == "run", r["reason"]
 
 
 def test_physics_of_the_comparison(cheap):
@@ -136,8 +109,6 @@ def test_physics_of_the_comparison(cheap):
     assert ol["dlcc_unknown_kg"] < 0.1 * sdre["dlcc_unknown_kg"]
     for motors in ("ideal", "saturating"):
         r = rows[("sdre", motors)]
-        if r["status"] != "run":
-            continue
         if motors == "saturating":
             # the plant clips the torque: never the binding constraint, and every payload the
             # ideal motors carry the saturating ones carry too
@@ -158,14 +129,13 @@ def test_physics_of_the_comparison(cheap):
         assert err[0.5] == pytest.approx(float(np.max(run.position_error)), rel=1e-9)
     for variant in ("sdre_integral", "sdre_estimator"):
         r = rows[(variant, "ideal")]
-        if r["status"] == "run":
-            # what integral action / estimation are for: the unknown payload no longer costs
-            # the capacity that the plain SDRE loses to its sag
-            assert r["dlcc_unknown_kg"] > sdre["dlcc_unknown_kg"]
-            # and after the transient in which it takes the weight up, C stays within e_w
-            # carrying the whole known-payload DLCC unknown (Fig. 12's claim)
-            late = dict((e["fraction"], e["max_error_m"]) for e in r["settled_errors"])
-            assert late[1.0] < e_w
+        # what integral action / estimation are for: the unknown payload no longer costs the
+        # capacity that the plain SDRE loses to its sag
+        assert r["dlcc_unknown_kg"] > sdre["dlcc_unknown_kg"]
+        # and after the transient in which it takes the weight up, C stays within e_w carrying
+        # the whole known-payload DLCC unknown (Fig. 12's claim)
+        late = dict((e["fraction"], e["max_error_m"]) for e in r["settled_errors"])
+        assert late[1.0] < e_w
 
 
 def test_paper_rows_and_results_table(cheap):

@@ -16,8 +16,6 @@
 
 from __future__ import annotations
 
-import inspect
-
 import cablerobot
 import numpy as np
 import pytest
@@ -98,11 +96,6 @@ def test_unknown_payload_sdre_dlcc_is_set_by_the_static_sag(robot, path, known):
     assert err <= e_w
 
 
-def _has_saturation() -> bool:
-    return "saturate_motors" in inspect.signature(cablerobot.simulate).parameters
-
-
-@pytest.mark.skipif(not _has_saturation(), reason="simulate() has no saturate_motors yet")
 def test_saturating_motors_dlcc_is_set_by_accuracy_or_tension(robot, path, known):
     tol = 0.01
     ideal = known

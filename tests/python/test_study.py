@@ -29,12 +29,6 @@ def write(tmp_path, name, text):
     return str(path)
 
 
-def _has_noise():
-    import inspect
-
-    return "measurement_noise_position" in inspect.signature(cr.simulate).parameters
-
-
 # ---- the controller's model may differ from the plant ------------------------------------
 def test_model_robot_heavier_body_equals_model_payload():
     """A controller built from a robot whose C is 0.25 kg heavier sees exactly what a
@@ -228,15 +222,7 @@ def test_a_run_with_a_payload_offset_is_the_run_of_the_hand_written_plant():
     assert offset.metrics["max_tracking_error"] > 1.02 * centred.metrics["max_tracking_error"]
 
 
-@pytest.mark.parametrize(
-    "noisy",
-    [
-        False,
-        pytest.param(
-            True, marks=pytest.mark.skipif(not _has_noise(), reason="simulate takes no noise")
-        ),
-    ],
-)
+@pytest.mark.parametrize("noisy", [False, True])
 def test_nested_dlcc_is_the_dlcc_of_the_plant(noisy):
     """Unperturbed, the nested DLCC is find_dlcc of the nominal robot (the plant equals the
     controller's model), with the study's constraints, assumed payload and timing (and with
@@ -384,15 +370,6 @@ def test_zero_measurement_noise_is_the_study_without_it():
     assert zero.measurement_noise is None and zero.study_id == base.study_id
 
 
-@pytest.mark.skipif(_has_noise(), reason="this build's simulate takes measurement noise")
-def test_measurement_noise_is_refused_by_a_build_without_it():
-    with pytest.raises(
-        study.StudyFileError, match="measurement_noise: not supported by this build"
-    ):
-        study.parse_study(BASE + NOISE)
-
-
-@pytest.mark.skipif(not _has_noise(), reason="this build's simulate takes no measurement noise")
 def test_a_noisy_run_is_simulate_with_the_noise_seed_of_its_key():
     """A run with [measurement_noise] is cablerobot.simulate with those standard deviations
     and noise_seed(run key): the same run alone or again sees the same noise, another seed in
@@ -533,8 +510,7 @@ def test_study_gives_the_metrics_of_the_runs_done_one_by_one(tmp_path, client):
         "[[parameters]]\nname = 'payload.position.y'\ndistribution = 'uniform'\nlow = -0.02\nhigh = 0.02\n"
         "[outputs]\ntime_series = true\n"
     )
-    if _has_noise():  # the noise of a run is the same on a worker as alone (its key's seed)
-        text += NOISE
+    text += NOISE  # the noise of a run is the same on a worker as alone (its key's seed)
     spec = study.load_study(write(tmp_path, "s.toml", text))
     db = str(tmp_path / "s.db")
     frame = study.run(spec, db, client=client)

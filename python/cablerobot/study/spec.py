@@ -626,12 +626,6 @@ def parse_study(text: str, source: str = "<string>", base_dir: str = ".") -> Stu
         else:
             raise outputs.expected("dlcc", "true, false or a table (tolerance, max_payload)", value)
 
-    if measurement_noise is not None and not _simulate_has_noise():
-        raise top.error(
-            "measurement_noise",
-            "not supported by this build (its cablerobot.simulate takes no measurement noise)",
-        )
-
     return Study(
         measurement_noise=measurement_noise,
         name=top.string("name"),
@@ -654,15 +648,6 @@ def parse_study(text: str, source: str = "<string>", base_dir: str = ".") -> Stu
         batch_size=execution.integer("batch_size", 0, 0, 1_000_000),
         window=execution.integer("window", 0, 0, 100_000),
     )
-
-
-def _simulate_has_noise() -> bool:
-    """Whether this build's ``cablerobot.simulate`` takes measurement noise."""
-    import inspect
-
-    from cablerobot.simulation import simulate
-
-    return "measurement_noise_position" in inspect.signature(simulate).parameters
 
 
 def _measurement_noise(top: _Reader, timing: str, default_run: bool) -> Optional[Dict[str, Any]]:
