@@ -16,72 +16,10 @@
 namespace cablerobot {
 namespace {
 
-// A small valid robot using every feature of the format.
-const std::string kBase = R"(name = "demo"
-description = "two bodies"
-gravity = [0.0, 0.0, -9.8]
-
-[[bodies]]
-name = "B"
-mass = 0.5
-inertia = [0.001, 0.001, 0.0015]
-home = [0.0, 0.0, -0.2, 0.0, 0.0, 0.0]
-
-[[bodies]]
-name = "C"
-mass = 2
-inertia = [[0.004, 0.0005, 0.0], [0.0005, 0.004, 0.0], [0.0, 0.0, 0.006]]
-home = [0.01, 0.0, -0.5, 0.0, 0.1, 0.0]
-
-[[rings]]
-body = "ground"
-prefix = "A"
-count = 3
-radius = 1.0
-
-[[rings]]
-body = "B"
-prefix = "B"
-count = 3
-radius = 0.1
-start_deg = 30.0
-step_deg = 120.0
-z = 0.01
-
-[[points]]
-name = "Ctop"
-body = "C"
-position = [0.0, 0.0, 0.05]
-
-[motor]
-drum_radius = 0.02
-rotor_inertia = 0.001
-damping = 0.02
-stall_torque = 0.5
-free_speed = 40.0
-
-[[cables]]
-name = "one"
-route = ["A1", "B1"]
-
-[[cables]]
-name = "two"
-route = ["A2", "Ctop", "B2"]
-[cables.motor]
-drum_radius = 0.01
-
-[[cables]]
-name = "three"
-route = ["A3", "B3"]
-
-[limits]
-min_tension = 1.5
-max_tracking_error = 0.002
-
-[payload]
-body = "C"
-inertia_per_kg = [0.01, 0.01, 0.02]
-)";
+// A small valid robot using every feature of the format; tests/python/test_robot_file.py
+// reads the same file.
+const std::string kBase =
+    read_text_file(CABLEROBOT_TEST_DATA_DIR "/demo_robot.toml", "test robot", kMaxConfigFileBytes);
 
 std::string replaced(std::string text, const std::string& from, const std::string& to) {
   const auto at = text.find(from);
