@@ -115,10 +115,22 @@ route = ["G4", "U2", "G1", "V2"]
 drum_radius = 0.01
 )";
 
-/// One body on eight cables (more cables than coordinates), T_min = 2 N.
-inline std::string eight_cable_robot_toml() {
-  std::string text = R"(
-name = "eight"
+/// `count` [[cables]] entries: cable `<name_prefix>k` from the point `<anchor_prefix>k` to the
+/// point `to`, k = 1..count.
+inline std::string cables_to_point_toml(int count, const std::string& name_prefix,
+                                        const std::string& anchor_prefix, const std::string& to) {
+  std::string text;
+  for (int k = 1; k <= count; ++k) {
+    text += "[[cables]]\nname = \"" + name_prefix + std::to_string(k) + "\"\nroute = [\"" +
+            anchor_prefix + std::to_string(k) + "\", \"" + to + "\"]\n";
+  }
+  return text;
+}
+
+/// Body "C" (1 kg, home 0.4 m below the ground frame) under a ground ring of `anchors` points
+/// A1..An of radius 0.6 m: the start of the one-body test robots.
+inline std::string body_under_ring_toml(int anchors) {
+  return R"(
 [[bodies]]
 name = "C"
 mass = 1.0
@@ -127,9 +139,22 @@ home = [0.0, 0.0, -0.4, 0.0, 0.0, 0.0]
 [[rings]]
 body = "ground"
 prefix = "A"
-count = 4
-radius = 0.6
-[[rings]]
+count = )" +
+         std::to_string(anchors) + "\nradius = 0.6\n";
+}
+
+/// The motor of the one-body test robots.
+inline const char* kSmallMotorToml = R"([motor]
+drum_radius = 0.015
+rotor_inertia = 0.0008
+damping = 0.01
+stall_torque = 0.3
+free_speed = 30.0
+)";
+
+/// One body on eight cables (more cables than coordinates), T_min = 2 N.
+inline std::string eight_cable_robot_toml() {
+  std::string text = "\nname = \"eight\"" + body_under_ring_toml(4) + R"([[rings]]
 body = "C"
 prefix = "C"
 count = 4
@@ -142,13 +167,8 @@ count = 4
 radius = 0.08
 start_deg = 45.0
 z = 0.05
-[motor]
-drum_radius = 0.015
-rotor_inertia = 0.0008
-damping = 0.01
-stall_torque = 0.3
-free_speed = 30.0
-[limits]
+)" + kSmallMotorToml +
+                     R"([limits]
 min_tension = 2.0
 )";
   for (int k = 1; k <= 4; ++k) {

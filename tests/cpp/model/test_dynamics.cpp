@@ -431,47 +431,12 @@ TEST(Dynamics, RedundantRobotTakesTheDistributionClosestToMinimumPlusOne) {
 
 TEST(Dynamics, SingularOrUnderActuatedInverseDynamicsIsAnError) {
   // All six cables on C's centre: no moment can be produced, L has rank 3.
-  const std::string text = R"(
-name = "centre"
-[[bodies]]
-name = "C"
-mass = 1.0
-inertia = [0.002, 0.002, 0.003]
-home = [0.0, 0.0, -0.4, 0.0, 0.0, 0.0]
-[[rings]]
-body = "ground"
-prefix = "A"
-count = 6
-radius = 0.6
-[[points]]
+  const std::string text = "\nname = \"centre\"" + testing::body_under_ring_toml(6) + R"([[points]]
 name = "O"
 body = "C"
 position = [0.0, 0.0, 0.0]
-[motor]
-drum_radius = 0.015
-rotor_inertia = 0.0008
-damping = 0.01
-stall_torque = 0.3
-free_speed = 30.0
-[[cables]]
-name = "a"
-route = ["A1", "O"]
-[[cables]]
-name = "b"
-route = ["A2", "O"]
-[[cables]]
-name = "c"
-route = ["A3", "O"]
-[[cables]]
-name = "d"
-route = ["A4", "O"]
-[[cables]]
-name = "e"
-route = ["A5", "O"]
-[[cables]]
-name = "f"
-route = ["A6", "O"]
-)";
+)" + testing::kSmallMotorToml +
+                           testing::cables_to_point_toml(6, "c", "A", "O");
   const Robot r(parse_robot_toml(text, "centre"));
   try {
     r.static_tensions(r.home());

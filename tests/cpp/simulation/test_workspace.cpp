@@ -9,6 +9,7 @@
 #include <random>
 
 #include "cablerobot/model/robot_file.hpp"
+#include "model/model_test_helpers.hpp"
 
 namespace cablerobot {
 namespace {
@@ -53,19 +54,8 @@ rotor_inertia = 0.0
 damping = 0.0
 stall_torque = 1.0
 free_speed = 10.0
-[[cables]]
-name = "c1"
-route = ["A1", "O"]
-[[cables]]
-name = "c2"
-route = ["A2", "O"]
-[[cables]]
-name = "c3"
-route = ["A3", "O"]
-[[cables]]
-name = "c4"
-route = ["A4", "O"]
-[limits]
+)" + testing::cables_to_point_toml(4, "c", "A", "O") +
+                     R"([limits]
 min_cable_distance = 0.0
 )";
   text +=
