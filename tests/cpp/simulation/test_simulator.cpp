@@ -60,6 +60,23 @@ TrajectoryPtr hold_home(const Robot& robot, double duration) {
   return std::make_shared<StackedTrajectory>(parts);
 }
 
+// The dual-stage robot on the paper's path, with default controller and simulation settings
+// that each test changes as it needs.
+class PaperPath : public ::testing::Test {
+ protected:
+  // The controller modelling `model_payload`, the plant carrying `payload` [kg] for `duration` [s].
+  void carrying(double model_payload, double payload, double duration) {
+    c.model_payload = model_payload;
+    s.payload = payload;
+    s.duration = duration;
+  }
+
+  const Robot robot = load_robot("dual_stage");
+  const TrajectoryPtr path = make_paper_path(robot, PaperPathSettings{});
+  ControllerSettings c;
+  SimulationSettings s;
+};
+
 TEST(Simulator, PassivePlantWithoutDampingConservesEnergy) {
   const Robot robot = robot_with_damping("dual_stage", "0.0");
   const int n = robot.num_coordinates();
@@ -116,15 +133,9 @@ TEST(Simulator, PassivePlantWithDampingLosesWhatTheMotorsDissipate) {
   EXPECT_NEAR(loss, dissipated, 1e-5 * dissipated + 1e-8);
 }
 
-TEST(Simulator, OpenLoopWithAnExactModelFollowsThePapersPath) {
-  const Robot robot = load_robot("dual_stage");
-  const TrajectoryPtr path = make_paper_path(robot, PaperPathSettings{});
-  ControllerSettings c;
+TEST_F(PaperPath, OpenLoopWithAnExactModelFollowsThePapersPath) {
   c.type = ControllerType::kOpenLoop;
-  c.model_payload = 0.5;
-  SimulationSettings s;
-  s.payload = 0.5;
-  s.duration = 1.0;
+  carrying(0.5, 0.5, 1.0);
   const SimulationResult r = simulate(robot, *path, c, s);
   EXPECT_LT(r.position_error.maxCoeff(), 1e-6);
   EXPECT_LT((r.X - r.X_desired).cwiseAbs().maxCoeff(), 1e-6);
@@ -140,15 +151,9 @@ TEST(Simulator, OpenLoopWithAnExactModelFollowsThePapersPath) {
   EXPECT_FALSE(r.has_violation);
 }
 
-TEST(Simulator, OpenLoopWithHalfThePayloadUnknownLeavesTheMillimetreBand) {
-  const Robot robot = load_robot("dual_stage");
-  const TrajectoryPtr path = make_paper_path(robot, PaperPathSettings{});
-  ControllerSettings c;
+TEST_F(PaperPath, OpenLoopWithHalfThePayloadUnknownLeavesTheMillimetreBand) {
   c.type = ControllerType::kOpenLoop;
-  c.model_payload = 0.25;
-  SimulationSettings s;
-  s.payload = 0.5;
-  s.duration = 1.0;
+  carrying(0.25, 0.5, 1.0);
   const SimulationResult r = simulate(robot, *path, c, s);
   EXPECT_GT(r.max_position_error.value, 1e-3);
   ASSERT_TRUE(r.has_violation);
@@ -163,14 +168,9 @@ TEST(Simulator, OpenLoopWithHalfThePayloadUnknownLeavesTheMillimetreBand) {
   EXPECT_EQ((stopped.X - r.X.topRows(stopped.t.size())).norm(), 0.0);
 }
 
-TEST(Simulator, SdreTracksThePathWithinAMillimetreAndBeatsTheOpenLoop) {
-  const Robot robot = load_robot("dual_stage");
-  const TrajectoryPtr path = make_paper_path(robot, PaperPathSettings{});
-  ControllerSettings c;  // SDRE, the paper's weights
-  c.model_payload = 0.25;
-  SimulationSettings s;
-  s.payload = 0.5;
-  s.duration = 1.0;
+TEST_F(PaperPath, SdreTracksThePathWithinAMillimetreAndBeatsTheOpenLoop) {
+  // c: the default SDRE with the paper's weights.
+  carrying(0.25, 0.5, 1.0);
   const SimulationResult r = simulate(robot, *path, c, s);
   EXPECT_LT(r.max_position_error.value, 1e-3);
   EXPECT_EQ(r.gain_update_time.count, 1000);  // 1 kHz, [0, 1) s
@@ -184,14 +184,8 @@ TEST(Simulator, SdreTracksThePathWithinAMillimetreAndBeatsTheOpenLoop) {
   EXPECT_EQ(r.timing, "continuous");
 }
 
-TEST(Simulator, ExactGainDiffersLittleFromTheHeldGainAndRestartsChangeNothing) {
-  const Robot robot = load_robot("dual_stage");
-  const TrajectoryPtr path = make_paper_path(robot, PaperPathSettings{});
-  ControllerSettings c;
-  c.model_payload = 0.25;
-  SimulationSettings s;
-  s.payload = 0.5;
-  s.duration = 0.2;
+TEST_F(PaperPath, ExactGainDiffersLittleFromTheHeldGainAndRestartsChangeNothing) {
+  carrying(0.25, 0.5, 0.2);
   const SimulationResult held = simulate(robot, *path, c, s);
   s.restart_at_gain_update = true;
   const SimulationResult restarted = simulate(robot, *path, c, s);
@@ -219,14 +213,8 @@ TEST(Simulator, ExactGainDiffersLittleFromTheHeldGainAndRestartsChangeNothing) {
   EXPECT_LT(std::abs(held.max_position_error.value - exact.max_position_error.value), 1e-6);
 }
 
-TEST(Simulator, SampledLoopIsUnstableAt1kHzAndStableAt10kHz) {
-  const Robot robot = load_robot("dual_stage");
-  const TrajectoryPtr path = make_paper_path(robot, PaperPathSettings{});
-  ControllerSettings c;
-  c.model_payload = 0.5;
-  SimulationSettings s;
-  s.payload = 0.5;
-  s.duration = 0.05;
+TEST_F(PaperPath, SampledLoopIsUnstableAt1kHzAndStableAt10kHz) {
+  carrying(0.5, 0.5, 0.05);
   s.timing = TimingMode::kSampled;
   s.control_rate = 1000.0;
   try {
@@ -357,11 +345,7 @@ TEST(Simulator, CsvTableHasOneRowPerSampleAndNamedColumns) {
   EXPECT_THROW(write_samples_csv(robot, r, "/nonexistent/dir/x.csv"), std::runtime_error);
 }
 
-TEST(Simulator, CvodeFailureIsASimulationErrorWithTheTime) {
-  const Robot robot = load_robot("dual_stage");
-  const TrajectoryPtr path = make_paper_path(robot, PaperPathSettings{});
-  ControllerSettings c;
-  SimulationSettings s;
+TEST_F(PaperPath, CvodeFailureIsASimulationErrorWithTheTime) {
   s.duration = 0.01;
   s.max_steps = 1;
   try {
@@ -377,11 +361,7 @@ TEST(Simulator, CvodeFailureIsASimulationErrorWithTheTime) {
 
 // Issue 9, item 3: the interrupt callback is asked during the run (not only at its end),
 // at most every few ms, and a true answer stops the run with Interrupted.
-TEST(Simulator, InterruptCallbackStopsTheRun) {
-  const Robot robot = load_robot("dual_stage");
-  const TrajectoryPtr path = make_paper_path(robot, PaperPathSettings{});
-  ControllerSettings c;
-  SimulationSettings s;
+TEST_F(PaperPath, InterruptCallbackStopsTheRun) {
   s.duration = 5.0;
   int calls = 0;
   s.interrupt = [&calls] { return ++calls >= 3; };
@@ -409,12 +389,8 @@ TEST(Simulator, InterruptCallbackStopsTheRun) {
 // Issue 9, item 8: failures once the run has started are numerical (SimulationError), not
 // bad arguments: a singular pose reached (theta_C = pi/2 at the start) and an overflowing
 // state.
-TEST(Simulator, NumericalFailuresDuringTheRunAreSimulationErrors) {
-  const Robot robot = load_robot("dual_stage");
-  const TrajectoryPtr path = make_paper_path(robot, PaperPathSettings{});
-  ControllerSettings c;
+TEST_F(PaperPath, NumericalFailuresDuringTheRunAreSimulationErrors) {
   c.type = ControllerType::kOpenLoop;
-  SimulationSettings s;
   s.duration = 0.01;
   VectorXd x(2 * robot.num_coordinates());
   VectorXd X(robot.num_coordinates()), Xd(robot.num_coordinates()), Xdd(robot.num_coordinates());
@@ -444,19 +420,15 @@ TEST(Simulator, NumericalFailuresDuringTheRunAreSimulationErrors) {
 // Issue 9, items 2 and 10: settings the run cannot resolve or hold are refused, naming the
 // bound (gain_rate = 1e9 dropped the last sample, duration = 1e-12 simulated nothing, an
 // output_dt of 1e-9 s over 20 s asked for 73 GB).
-TEST(Simulator, SettingsBeyondResolutionOrMemoryAreRefused) {
-  const Robot robot = load_robot("dual_stage");
-  const TrajectoryPtr path = make_paper_path(robot, PaperPathSettings{});
-  ControllerSettings c;
-  auto message = [&](const SimulationSettings& s) {
+TEST_F(PaperPath, SettingsBeyondResolutionOrMemoryAreRefused) {
+  auto message = [&](const SimulationSettings& settings) {
     try {
-      simulate(robot, *path, c, s);
+      simulate(robot, *path, c, settings);
     } catch (const std::invalid_argument& error) {
       return std::string(error.what());
     }
     return std::string("no error");
   };
-  SimulationSettings s;
   s.duration = 0.01;
   s.gain_rate = 1e9;
   EXPECT_NE(message(s).find("gain_rate 1e+09 Hz is beyond what the run resolves (at most 1e+06 Hz"),
@@ -476,20 +448,16 @@ TEST(Simulator, SettingsBeyondResolutionOrMemoryAreRefused) {
   EXPECT_NE(message(s).find("max_steps must be at most 1e+09"), std::string::npos) << message(s);
 }
 
-TEST(Simulator, BadSettingsAreRejected) {
-  const Robot robot = load_robot("dual_stage");
-  const TrajectoryPtr path = make_paper_path(robot, PaperPathSettings{});
-  ControllerSettings c;
+TEST_F(PaperPath, BadSettingsAreRejected) {
   c.type = ControllerType::kOpenLoop;
-  auto expect_invalid = [&](const SimulationSettings& s, const std::string& what) {
+  auto expect_invalid = [&](const SimulationSettings& settings, const std::string& what) {
     try {
-      simulate(robot, *path, c, s);
+      simulate(robot, *path, c, settings);
       ADD_FAILURE() << "no error for " << what;
     } catch (const std::invalid_argument& error) {
       EXPECT_NE(std::string(error.what()).find(what), std::string::npos) << error.what();
     }
   };
-  SimulationSettings s;
   s.duration = 30.0;
   expect_invalid(s, "longer than the trajectory");
   s = SimulationSettings{};
