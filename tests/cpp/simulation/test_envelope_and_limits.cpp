@@ -64,15 +64,15 @@ TrajectoryPtr fast_single_stage_path(const Robot& robot) {
 }
 
 // A closed-loop run, computed torque with the exact model (it tracks to ~1e-8 m, so the run's
-// torques are the inverse dynamics of the desired motion), sampled every 5 ms.
+// torques are the inverse dynamics of the desired motion), sampled every `output_dt` (5 ms).
 SimulationResult exact_computed_torque(const Robot& robot, const Trajectory& path, double payload,
-                                       bool stop_on_violation = false) {
+                                       bool stop_on_violation = false, double output_dt = 0.005) {
   ControllerSettings c;
   c.type = ControllerType::kComputedTorque;
   c.model_payload = payload;
   SimulationSettings s;
   s.payload = payload;
-  s.output_dt = 0.005;
+  s.output_dt = output_dt;
   s.stop_on_violation = stop_on_violation;
   return simulate(robot, path, c, s);
 }
@@ -299,15 +299,17 @@ TEST(Limits, TrackingErrorIsTheThreeDimensionalDistanceAndAnErrorInZCounts) {
   }
 }
 
+// Computed torque holding `robot` at home for 0.1 s, sampled every 10 ms (stopping at the
+// first violation if `stop_on_violation`).
+SimulationResult computed_torque_at_home(const Robot& robot, bool stop_on_violation = false) {
+  return exact_computed_torque(robot, *hold_home(robot, 0.1), 0.0, stop_on_violation, 0.01);
+}
+
 TEST(Limits, TensionLimitOfTheFileIsEnforcedExactly) {
   // Holding home (statics): the smallest tension is a fixed number T0. A file whose
   // min_tension is just above T0 is broken at t = 0; one just below it never is.
   const Robot plain = load_robot("single_stage");
-  ControllerSettings c;
-  c.type = ControllerType::kComputedTorque;
-  SimulationSettings s;
-  s.output_dt = 0.01;
-  const SimulationResult base = simulate(plain, *hold_home(plain, 0.1), c, s);
+  const SimulationResult base = computed_torque_at_home(plain);
   ASSERT_FALSE(base.has_violation);
   const double t0 = plain.static_tensions(plain.home(), 0.0).minCoeff();
   EXPECT_NEAR(base.min_tension_worst.value, t0, 1e-6);
@@ -316,7 +318,7 @@ TEST(Limits, TensionLimitOfTheFileIsEnforcedExactly) {
     const Robot robot =
         robot_with("single_stage", "min_tension = ", "min_tension = " + std::to_string(limit));
     ASSERT_NEAR(robot.description().limits.min_tension, limit, 1e-6);
-    const SimulationResult r = simulate(robot, *hold_home(robot, 0.1), c, s);
+    const SimulationResult r = computed_torque_at_home(robot);
     if (offset > 0) {
       ASSERT_TRUE(r.has_violation) << limit;
       EXPECT_EQ(r.violation.limit, "min_tension");
@@ -336,11 +338,7 @@ TEST(Limits, ClearanceLimitOfTheFileIsEnforcedExactly) {
   // (A constructed crossing cannot serve: every pose that crosses cables of these robots also
   // needs a negative tension, which the monitors report first.)
   const Robot plain = load_robot("single_stage");
-  ControllerSettings c;
-  c.type = ControllerType::kComputedTorque;
-  SimulationSettings s;
-  s.output_dt = 0.01;
-  const SimulationResult base = simulate(plain, *hold_home(plain, 0.1), c, s);
+  const SimulationResult base = computed_torque_at_home(plain);
   ASSERT_FALSE(base.has_violation);
   const double d0 = base.min_cable_distance(0);
   EXPECT_GT(d0, 0.01);
@@ -351,16 +349,14 @@ TEST(Limits, ClearanceLimitOfTheFileIsEnforcedExactly) {
         "single_stage", "min_cable_distance = ", "min_cable_distance = " + std::to_string(limit));
     const double d_min = robot.description().limits.min_cable_distance;
     ASSERT_NEAR(d_min, limit, 1e-6);
-    s.stop_on_violation = false;
-    const SimulationResult r = simulate(robot, *hold_home(robot, 0.1), c, s);
+    const SimulationResult r = computed_torque_at_home(robot);
     if (offset > 0) {
       ASSERT_TRUE(r.has_violation) << limit;
       EXPECT_EQ(r.violation.limit, "min_cable_distance");
       EXPECT_EQ(r.violation.time, 0.0);
       EXPECT_DOUBLE_EQ(r.violation.limit_value, d_min);
       EXPECT_NEAR(r.violation.value, d0, 1e-9);
-      s.stop_on_violation = true;
-      const SimulationResult stopped = simulate(robot, *hold_home(robot, 0.1), c, s);
+      const SimulationResult stopped = computed_torque_at_home(robot, true);
       EXPECT_EQ(stopped.t.size(), 1);
     } else {
       EXPECT_FALSE(r.has_violation) << r.violation.limit << " " << r.violation.value;
