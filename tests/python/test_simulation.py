@@ -6,6 +6,7 @@ GIL released, and bad input."""
 
 from __future__ import annotations
 
+import contextlib
 import pickle
 import sys
 import threading
@@ -279,6 +280,32 @@ def test_result_files_and_pickling(dual, tmp_path):
     assert result.settings["controller"] == "lqr" and result.settings["payload"] == 0.2
 
 
+@contextlib.contextmanager
+def ticking(ticks: list):
+    """A thread appending to `ticks` every 0.2 ms, giving the GIL up in between, under a
+    switch interval of an hour (the interpreter never takes the GIL from a thread by force);
+    entered once the thread has ticked."""
+    stop = threading.Event()
+
+    def ticker():
+        while not stop.is_set():
+            ticks.append(time.monotonic())
+            time.sleep(0.0002)  # gives the GIL up
+
+    old_interval = sys.getswitchinterval()
+    sys.setswitchinterval(3600.0)
+    worker = threading.Thread(target=ticker)
+    try:
+        worker.start()
+        while not ticks:
+            time.sleep(0.001)
+        yield
+    finally:
+        stop.set()
+        sys.setswitchinterval(old_interval)
+        worker.join()
+
+
 def test_the_gil_is_released_during_a_run(dual, monkeypatch):
     """Another Python thread makes progress while the C++ run is in flight.
 
@@ -291,13 +318,6 @@ def test_the_gil_is_released_during_a_run(dual, monkeypatch):
     import cablerobot.simulation as simulation_module
 
     ticks: list = []
-    stop = threading.Event()
-
-    def ticker():
-        while not stop.is_set():
-            ticks.append(time.monotonic())
-            time.sleep(0.0002)  # gives the GIL up
-
     original = simulation_module._core._simulate
     in_flight: list = []
 
@@ -309,51 +329,24 @@ def test_the_gil_is_released_during_a_run(dual, monkeypatch):
 
     monkeypatch.setattr(simulation_module._core, "_simulate", wrapped)
     trajectory = cablerobot.paper_path()
-    old_interval = sys.getswitchinterval()
-    sys.setswitchinterval(3600.0)
-    worker = threading.Thread(target=ticker)
-    try:
-        worker.start()
-        while not ticks:
-            time.sleep(0.001)
+    with ticking(ticks):
         # Several runs, so that a ticker thread the OS does not schedule for one whole run
         # (a loaded machine) cannot fail the test; one run with progress proves the release.
         for _ in range(10):
             cablerobot.simulate(dual, trajectory, "sdre", payload=0.5, duration=0.05)
             if in_flight[-1] > 0:
                 break
-    finally:
-        stop.set()
-        sys.setswitchinterval(old_interval)
-        worker.join()
     assert max(in_flight) > 0, in_flight
 
 
-def test_the_gil_test_sees_a_held_gil(monkeypatch):
+def test_the_gil_test_sees_a_held_gil():
     """The check above can fail: work that keeps the GIL (a pure Python loop) lets the ticker
     make no progress at all under the same switch interval."""
     ticks: list = []
-    stop = threading.Event()
-
-    def ticker():
-        while not stop.is_set():
-            ticks.append(1)
-            time.sleep(0.0002)
-
-    old_interval = sys.getswitchinterval()
-    sys.setswitchinterval(3600.0)
-    worker = threading.Thread(target=ticker)
-    try:
-        worker.start()
-        while not ticks:
-            time.sleep(0.001)
+    with ticking(ticks):
         before = len(ticks)
         sum(i * i for i in range(300_000))
         during = len(ticks) - before
-    finally:
-        stop.set()
-        sys.setswitchinterval(old_interval)
-        worker.join()
     assert during == 0
 
 
