@@ -14,7 +14,7 @@
 #include <Eigen/Dense>
 
 #include "cablerobot/solvers/lyapunov.hpp"
-#include "cablerobot/solvers/real_schur.hpp"
+#include "random_matrices.hpp"
 #include "timing.hpp"
 
 using cablerobot::solve_schur_lyapunov;
@@ -24,21 +24,7 @@ namespace {
 
 using cablerobot_bench::median;
 using cablerobot_bench::now_us;
-
-// Real Schur form of a random stable matrix (exact zeros below the blocks, as the CARE's).
-MatrixXd random_schur_form(int n, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::normal_distribution<double> normal;
-  MatrixXd M(n, n);
-  for (int j = 0; j < n; ++j)
-    for (int i = 0; i < n; ++i) M(i, j) = normal(rng);
-  cablerobot::RealSchurForm schur(n);
-  schur.compute(M, false);
-  // M - s I has the Schur form T - s I: shift the spectrum to max Re = -0.5.
-  MatrixXd T = schur.matrix_t();
-  T.diagonal().array() -= schur.eigenvalues_real().maxCoeff() + 0.5;
-  return T;
-}
+using cablerobot_bench::random_schur_form;
 
 }  // namespace
 

@@ -22,7 +22,9 @@ foreach(test_source IN LISTS CABLEROBOT_TEST_SOURCES)
   endif()
   add_executable(${test_name} ${test_source})
   target_link_libraries(${test_name} PRIVATE ${test_libraries} GTest::gtest_main)
-  target_include_directories(${test_name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  # benchmarks/cpp: the random test problems the solver tests share with the benchmarks.
+  target_include_directories(${test_name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
+                             ${PROJECT_SOURCE_DIR}/benchmarks/cpp)
   target_compile_definitions(${test_name} PRIVATE
     CABLEROBOT_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
   gtest_discover_tests(${test_name} DISCOVERY_MODE PRE_TEST

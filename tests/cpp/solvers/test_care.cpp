@@ -11,9 +11,12 @@
 #include <random>
 #include <string>
 
+#include "random_matrices.hpp"
+
 namespace cablerobot {
 namespace {
 
+using cablerobot_bench::random_normal;
 using Eigen::MatrixXd;
 using Eigen::VectorXd;
 
@@ -34,12 +37,7 @@ struct Problem {
 // Random stabilisable/detectable problem (generic random data is controllable and Q > 0).
 Problem random_problem(int n, int m, std::mt19937& rng) {
   std::normal_distribution<double> normal;
-  auto random = [&](int rows, int cols) {
-    MatrixXd M(rows, cols);
-    for (int j = 0; j < cols; ++j)
-      for (int i = 0; i < rows; ++i) M(i, j) = normal(rng);
-    return M;
-  };
+  auto random = [&](int rows, int cols) { return random_normal(rows, cols, normal, rng); };
   Problem p;
   p.A = random(n, n);
   p.B = random(n, m);
@@ -410,10 +408,7 @@ TEST(SolveCare, WeightErrors) {
 MatrixXd random_orthogonal(int n, unsigned seed) {
   std::mt19937 rng(seed);
   std::normal_distribution<double> normal;
-  MatrixXd M(n, n);
-  for (int j = 0; j < n; ++j)
-    for (int i = 0; i < n; ++i) M(i, j) = normal(rng);
-  return Eigen::HouseholderQR<MatrixXd>(M).householderQ();
+  return Eigen::HouseholderQR<MatrixXd>(random_normal(n, n, normal, rng)).householderQ();
 }
 
 TEST(SolveCare, NoStabilisingSolutionErrors) {
@@ -471,12 +466,7 @@ TEST(SolveCare, IndefiniteQWithKnownStabilisingSolution) {
   std::normal_distribution<double> normal;
   for (int n : {2, 5, 12, 24}) {
     const int m = std::max(1, n / 3);
-    auto random = [&](int rows, int cols) {
-      MatrixXd M(rows, cols);
-      for (int j = 0; j < cols; ++j)
-        for (int i = 0; i < rows; ++i) M(i, j) = normal(rng);
-      return M;
-    };
+    auto random = [&](int rows, int cols) { return random_normal(rows, cols, normal, rng); };
     const MatrixXd B = random(n, m);
     const MatrixXd R = MatrixXd::Identity(m, m);
     const MatrixXd G = B * B.transpose();

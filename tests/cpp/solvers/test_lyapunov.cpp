@@ -9,25 +9,13 @@
 #include <random>
 #include <vector>
 
+#include "random_matrices.hpp"
+
 namespace cablerobot {
 namespace {
 
+using cablerobot_bench::random_schur_form;
 using Eigen::MatrixXd;
-
-// Real Schur form of a random stable matrix (RealSchurForm: exact zeros below the blocks).
-MatrixXd random_schur_form(int n, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::normal_distribution<double> normal;
-  MatrixXd M(n, n);
-  for (int j = 0; j < n; ++j)
-    for (int i = 0; i < n; ++i) M(i, j) = normal(rng);
-  cablerobot::RealSchurForm schur(n);
-  schur.compute(M, false);
-  // M - s I has the Schur form T - s I: shift the spectrum to max Re = -0.5.
-  MatrixXd T = schur.matrix_t();
-  T.diagonal().array() -= schur.eigenvalues_real().maxCoeff() + 0.5;
-  return T;
-}
 
 // Stable quasi-triangular T with the given diagonal block sizes (1: a real eigenvalue in
 // [-2, -0.5]; 2: a complex pair with real part in [-2, -0.4]) and a random upper part of
