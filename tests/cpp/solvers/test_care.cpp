@@ -48,24 +48,31 @@ Problem random_problem(int n, int m, std::mt19937& rng) {
   return p;
 }
 
+// The scalar problem a x + x a - x b r^-1 b x + q = 0 with q = 2.5, r = 0.4, and its
+// stabilising (positive) root.
+constexpr double kScalarQ = 2.5, kScalarR = 0.4;
+Problem scalar_problem(double a, double b) {
+  auto scalar = [](double v) { return MatrixXd::Constant(1, 1, v); };
+  return Problem{scalar(a), scalar(b), scalar(kScalarQ), scalar(kScalarR)};
+}
+double scalar_solution(double a, double b) {
+  return (a + std::sqrt(a * a + b * b * kScalarQ / kScalarR)) * kScalarR / (b * b);
+}
+
 TEST(SolveCare, ScalarClosedForm) {
   for (double a : {-3.0, -0.5, 0.0, 0.7, 4.0}) {
     for (double b : {0.3, 1.0, -2.0}) {
-      const double q = 2.5, r = 0.4;
-      const double expected = (a + std::sqrt(a * a + b * b * q / r)) * r / (b * b);
-      MatrixXd A(1, 1), B(1, 1), Q(1, 1), R(1, 1);
-      A << a;
-      B << b;
-      Q << q;
-      R << r;
+      const Problem p = scalar_problem(a, b);
+      const double expected = scalar_solution(a, b);
       CareInfo info;
-      const MatrixXd X = solve_care(A, B, Q, R, &info);
+      const MatrixXd X = solve_care(p.A, p.B, p.Q, p.R, &info);
       EXPECT_NEAR(X(0, 0), expected, 1e-13 * std::abs(expected)) << "a = " << a << " b = " << b;
       EXPECT_TRUE(info.schur_method);
       EXPECT_FALSE(info.warm_start);
       EXPECT_LT(info.relative_residual, 1e-14);
       // closed loop a - b^2 x / r = -sqrt(a^2 + b^2 q / r)
-      EXPECT_NEAR(info.closed_loop_abscissa, -std::sqrt(a * a + b * b * q / r), 1e-12);
+      EXPECT_NEAR(info.closed_loop_abscissa, -std::sqrt(a * a + b * b * kScalarQ / kScalarR),
+                  1e-12);
     }
   }
 }
@@ -540,15 +547,10 @@ TEST(SolveCare, ForwardErrorBoundContainsTheError) {
   options.estimate_accuracy = true;
   for (double a : {-3.0, 0.0, 4.0}) {
     for (double b : {0.3, -2.0}) {
-      const double q = 2.5, r = 0.4;
-      const double expected = (a + std::sqrt(a * a + b * b * q / r)) * r / (b * b);
-      MatrixXd A(1, 1), B(1, 1), Q(1, 1), R(1, 1);
-      A << a;
-      B << b;
-      Q << q;
-      R << r;
+      const Problem p = scalar_problem(a, b);
+      const double expected = scalar_solution(a, b);
       CareInfo info;
-      const MatrixXd X = solve_care(A, B, Q, R, &info, options);
+      const MatrixXd X = solve_care(p.A, p.B, p.Q, p.R, &info, options);
       EXPECT_LE(std::abs(X(0, 0) - expected) / expected, info.forward_error_bound + 2e-16);
       EXPECT_LT(info.forward_error_bound, 1e-13);
       EXPECT_GT(info.condition_estimate, 0.0);
