@@ -31,13 +31,25 @@ struct Fixture {
   sockaddr_in to = UdpSocket::address(Endpoint{"127.0.0.1", server_socket.local_port()});
   MessageBuffer out{}, in{};
 
-  // A state near the desired one at t (a few mm and mrad off, so the feedback matters).
-  VectorXd state(double t) const {
+  // The desired state at t.
+  VectorXd desired_state(double t) const {
     VectorXd X(n), V(n), A(n), x(2 * n);
     path->evaluate(t, X, V, A);
     x << X, V;
+    return x;
+  }
+  // A state near the desired one at t (a few mm and mrad off, so the feedback matters).
+  VectorXd state(double t) const {
+    VectorXd x = desired_state(t);
     for (int i = 0; i < 2 * n; ++i) x(i) += 1e-3 * std::sin(3.0 * i + 10.0 * t);
     return x;
+  }
+  // A controller of settings `c` independent of the server's, with the server's initial gain
+  // (solved at the desired start).
+  std::unique_ptr<Controller> reference_controller(const ControllerSettings& c) const {
+    std::unique_ptr<Controller> ref = make_controller(robot, c);
+    ref->update_gain(0.0, desired_state(0.0));
+    return ref;
   }
   void send(std::uint32_t sequence, double t, const VectorXd& x, std::uint16_t flags = 0) {
     const std::size_t length = encode_message(kStateMagic, sequence, t, flags, x, out);
@@ -74,11 +86,7 @@ TEST(ControllerServer, PolicyOffAnswersLikeTheControllerAndCountsSequences) {
   std::thread thread([&] { reason = server.run(stop); });
 
   // The reference: a fresh SDRE with the server's initial gain (at the desired start).
-  std::unique_ptr<Controller> ref = make_controller(f.robot, c);
-  VectorXd X0(f.n), V0(f.n), A0(f.n), x0(2 * f.n);
-  f.path->evaluate(0.0, X0, V0, A0);
-  x0 << X0, V0;
-  ref->update_gain(0.0, x0);
+  std::unique_ptr<Controller> ref = f.reference_controller(c);
 
   MessageHeader header;
   VectorXd tau;
@@ -122,11 +130,7 @@ TEST(ControllerServer, IntegralActionAndEstimatorAdvanceOncePerCycle) {
   std::thread thread([&] { server.run(stop); });
 
   // The reference sees the server's calls: the gain, then advance (dt since the last state).
-  std::unique_ptr<Controller> ref = make_controller(f.robot, c);
-  VectorXd X0(f.n), V0(f.n), A0(f.n), x0(2 * f.n);
-  f.path->evaluate(0.0, X0, V0, A0);
-  x0 << X0, V0;
-  ref->update_gain(0.0, x0);
+  std::unique_ptr<Controller> ref = f.reference_controller(c);
   MessageHeader header;
   VectorXd tau;
   DesiredMotion d(f.n);
@@ -158,11 +162,7 @@ TEST(ControllerServer, PolicyOnUsesTheGainOfThePreviousStateAndCountsEveryCycle)
   std::atomic<bool> stop{false};
   std::thread thread([&] { server.run(stop); });
 
-  std::unique_ptr<Controller> ref = make_controller(f.robot, c);
-  VectorXd X0(f.n), V0(f.n), A0(f.n), x0(2 * f.n);
-  f.path->evaluate(0.0, X0, V0, A0);
-  x0 << X0, V0;
-  ref->update_gain(0.0, x0);
+  std::unique_ptr<Controller> ref = f.reference_controller(c);
 
   MessageHeader header;
   VectorXd tau;
