@@ -55,6 +55,15 @@ VectorXd state_at(const SimulationResult& r, Eigen::Index k) {
 }
 
 // The controller's command at (t, x), by a controller of its own (LQR: no internal state).
+// (f(x + e u_i) - f(x - e u_i)) / 2e, u_i the i-th unit vector.
+template <class F>
+VectorXd central_difference(const F& f, const VectorXd& x, int i, double e) {
+  VectorXd xp = x, xm = x;
+  xp(i) += e;
+  xm(i) -= e;
+  return (f(xp) - f(xm)) / (2 * e);
+}
+
 VectorXd command(Controller& controller, const Trajectory& trajectory, double t,
                  const VectorXd& x) {
   const int n = trajectory.num_coordinates();
@@ -146,24 +155,18 @@ TEST(PlantOptions, SampledNoiseGivesTheErrorSpreadOfTheDiscreteLyapunovEquation)
   MatrixXd Ap = MatrixXd::Zero(s2, s2), Bp = MatrixXd::Zero(s2, m), K(m, s2);
   Ap.topRightCorner(n, n).setIdentity();
   for (int i = 0; i < s2; ++i) {
-    const double e = 1e-6;
-    VectorXd xp = x0, xm = x0;
-    xp(i) += e;
-    xm(i) -= e;
-    Ap.block(n, i, n, 1) = (robot.forward_dynamics(xp.head(n), xp.tail(n), tau0, 0.0) -
-                            robot.forward_dynamics(xm.head(n), xm.tail(n), tau0, 0.0)) /
-                           (2 * e);
-    K.col(i) =
-        (command(*controller, *hold, 0.0, xp) - command(*controller, *hold, 0.0, xm)) / (2 * e);
+    Ap.block(n, i, n, 1) = central_difference(
+        [&](const VectorXd& x) { return robot.forward_dynamics(x.head(n), x.tail(n), tau0, 0.0); },
+        x0, i, 1e-6);
+    K.col(i) = central_difference(
+        [&](const VectorXd& x) { return command(*controller, *hold, 0.0, x); }, x0, i, 1e-6);
   }
   for (int j = 0; j < m; ++j) {
-    const double e = 1e-5;
-    VectorXd up = tau0, um = tau0;
-    up(j) += e;
-    um(j) -= e;
-    Bp.block(n, j, n, 1) = (robot.forward_dynamics(x0.head(n), x0.tail(n), up, 0.0) -
-                            robot.forward_dynamics(x0.head(n), x0.tail(n), um, 0.0)) /
-                           (2 * e);
+    Bp.block(n, j, n, 1) = central_difference(
+        [&](const VectorXd& tau) {
+          return robot.forward_dynamics(x0.head(n), x0.tail(n), tau, 0.0);
+        },
+        tau0, j, 1e-5);
   }
   MatrixXd aug = MatrixXd::Zero(s2 + m, s2 + m);
   aug.topLeftCorner(s2, s2) = Ap * h;
