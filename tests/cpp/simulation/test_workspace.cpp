@@ -32,30 +32,21 @@ home = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
 name = "O"
 body = "P"
 position = [0.0, 0.0, 0.0]
-[[points]]
-name = "A1"
-body = "ground"
-position = [-1.0, 0.0, 1.0]
-[[points]]
-name = "A2"
-body = "ground"
-position = [1.0, 0.0, 1.0]
-[[points]]
-name = "A3"
-body = "ground"
-position = [1.0, 0.0, -1.0]
-[[points]]
-name = "A4"
-body = "ground"
-position = [-1.0, 0.0, -1.0]
-[motor]
+)";
+  const char* corners[] = {"[-1.0, 0.0, 1.0]", "[1.0, 0.0, 1.0]", "[1.0, 0.0, -1.0]",
+                           "[-1.0, 0.0, -1.0]"};
+  for (int k = 1; k <= 4; ++k) {
+    text += "[[points]]\nname = \"A" + std::to_string(k) +
+            "\"\nbody = \"ground\"\nposition = " + corners[k - 1] + "\n";
+  }
+  text += R"([motor]
 drum_radius = 0.01
 rotor_inertia = 0.0
 damping = 0.0
 stall_torque = 1.0
 free_speed = 10.0
 )" + testing::cables_to_point_toml(4, "c", "A", "O") +
-                     R"([limits]
+          R"([limits]
 min_cable_distance = 0.0
 )";
   text +=
