@@ -22,6 +22,13 @@ BODIES = os.path.join(DATA, "CoGiRo_bodies.xml")
 CABLES = os.path.join(DATA, "CoGiRo_cables.xml")
 
 
+def edited_copy(source: str, path: Path, old: str, new: str, count: int = -1) -> str:
+    """`source` written to `path` with `old` made `new` (the first `count` occurrences; all by
+    default)."""
+    path.write_text(Path(source).read_text().replace(old, new, count))
+    return str(path)
+
+
 def _rot(axis, a):
     c, s = math.cos(a), math.sin(a)
     if axis == "x":
@@ -101,24 +108,19 @@ def test_cogiro_from_caspr_files_matches_the_xml_numbers(tmp_path):
 
 
 def test_euler_angles_and_com_references_are_converted(tmp_path):
-    text = (
-        Path(BODIES)
-        .read_text()
-        .replace('q_initial="0 0 2.0 0 0 0"', 'q_initial="0.3 -0.2 2.5 0.2 -0.1 0.35"')
+    bodies = edited_copy(
+        BODIES,
+        tmp_path / "b.xml",
+        'q_initial="0 0 2.0 0 0 0"',
+        'q_initial="0.3 -0.2 2.5 0.2 -0.1 0.35"',
     )
-    bodies = tmp_path / "b.xml"
-    bodies.write_text(text)
-    cables_text = (
-        Path(CABLES)
-        .read_text()
-        .replace('attachment_reference="joint"', 'attachment_reference="com"')
+    cables = edited_copy(
+        CABLES, tmp_path / "c.xml", 'attachment_reference="joint"', 'attachment_reference="com"'
     )
-    cables = tmp_path / "c.xml"
-    cables.write_text(cables_text)
     out = tmp_path / "r.toml"
-    caspr.import_caspr(str(bodies), str(cables), out=str(out))
+    caspr.import_caspr(bodies, cables, out=str(out))
     robot = cablerobot.load_robot(str(out))
-    _check_against_xml(robot, str(bodies), str(cables))
+    _check_against_xml(robot, bodies, cables)
     psi, theta, phi = caspr.caspr_euler_xyz_to_rpy(0.2, -0.1, 0.35)
     R1 = _rot("x", 0.2) @ _rot("y", -0.1) @ _rot("z", 0.35)
     R2 = _rot("z", phi) @ _rot("y", theta) @ _rot("x", psi)
@@ -134,20 +136,18 @@ def test_euler_angles_and_com_references_are_converted(tmp_path):
     ],
 )
 def test_inexpressible_bodies_are_refused_naming_the_element(tmp_path, old, new, element):
-    bodies = tmp_path / "b.xml"
-    bodies.write_text(Path(BODIES).read_text().replace(old, new, 2 if old == "link_rigid" else 1))
+    bodies = edited_copy(BODIES, tmp_path / "b.xml", old, new, 2 if old == "link_rigid" else 1)
     with pytest.raises(caspr.CasprImportError, match=element.replace("<", ".").replace('"', ".")):
-        caspr.read_caspr(str(bodies), CABLES)
+        caspr.read_caspr(bodies, CABLES)
 
 
 def test_inexpressible_cables_are_refused_naming_the_element(tmp_path):
-    cables = tmp_path / "c.xml"
-    cables.write_text(Path(CABLES).read_text().replace("cable_ideal", "cable_vsd", 2))
+    cables = edited_copy(CABLES, tmp_path / "c.xml", "cable_ideal", "cable_vsd", 2)
     with pytest.raises(caspr.CasprImportError, match=r'<cable_vsd name="cable 1">'):
-        caspr.read_caspr(BODIES, str(cables))
-    cables.write_text(Path(CABLES).read_text().replace("<link>1</link>", "<link>4</link>", 1))
+        caspr.read_caspr(BODIES, cables)
+    cables = edited_copy(CABLES, tmp_path / "c.xml", "<link>1</link>", "<link>4</link>", 1)
     with pytest.raises(caspr.CasprImportError, match=r"<link>4</link>: no such link"):
-        caspr.read_caspr(BODIES, str(cables))
+        caspr.read_caspr(BODIES, cables)
     with pytest.raises(caspr.CasprImportError, match="cable_set"):
         caspr.read_caspr(BODIES, CABLES, cable_set="other")
 
