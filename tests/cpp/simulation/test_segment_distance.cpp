@@ -78,26 +78,25 @@ TEST(SegmentDistance, ClosedFormCases) {
   EXPECT_NEAR(d.distance, 0.3, 1e-15);
   EXPECT_NEAR(d.s, 0.5, 1e-15);
   EXPECT_NEAR(d.u, 0.5, 1e-15);
-  // Exactly crossing: zero.
-  d = segment_segment_distance(Vector3d(-1, 0, 0), Vector3d(1, 0, 0), Vector3d(0, -1, 0),
-                               Vector3d(0, 1, 0));
-  EXPECT_NEAR(d.distance, 0.0, 1e-15);
-  // Parallel and overlapping: the perpendicular distance.
-  d = segment_segment_distance(Vector3d(0, 0, 0), Vector3d(2, 0, 0), Vector3d(1, 0.002, 0),
-                               Vector3d(3, 0.002, 0));
-  EXPECT_NEAR(d.distance, 0.002, 1e-15);
-  // Parallel, anti-aligned, overlapping.
-  d = segment_segment_distance(Vector3d(0, 0, 0), Vector3d(2, 0, 0), Vector3d(3, 0, 0.5),
-                               Vector3d(1, 0, 0.5));
-  EXPECT_NEAR(d.distance, 0.5, 1e-15);
-  // Collinear and disjoint: the gap between the ends.
-  d = segment_segment_distance(Vector3d(0, 0, 0), Vector3d(1, 0, 0), Vector3d(1.5, 0, 0),
-                               Vector3d(4, 0, 0));
-  EXPECT_NEAR(d.distance, 0.5, 1e-15);
-  // Parallel, not overlapping: end to end.
-  d = segment_segment_distance(Vector3d(0, 0, 0), Vector3d(1, 0, 0), Vector3d(2, 1, 0),
-                               Vector3d(3, 1, 0));
-  EXPECT_NEAR(d.distance, std::sqrt(2.0), 1e-15);
+  // Segments p0-p1, q0-q1 and their distance: exactly crossing (zero); parallel and
+  // overlapping (the perpendicular distance); anti-aligned; collinear and disjoint (the gap
+  // between the ends); parallel, not overlapping (end to end).
+  struct Case {
+    const char* what;
+    Vector3d p0, p1, q0, q1;
+    double distance;
+  };
+  const Case cases[] = {
+      {"crossing", {-1, 0, 0}, {1, 0, 0}, {0, -1, 0}, {0, 1, 0}, 0.0},
+      {"parallel", {0, 0, 0}, {2, 0, 0}, {1, 0.002, 0}, {3, 0.002, 0}, 0.002},
+      {"anti-aligned", {0, 0, 0}, {2, 0, 0}, {3, 0, 0.5}, {1, 0, 0.5}, 0.5},
+      {"collinear", {0, 0, 0}, {1, 0, 0}, {1.5, 0, 0}, {4, 0, 0}, 0.5},
+      {"end to end", {0, 0, 0}, {1, 0, 0}, {2, 1, 0}, {3, 1, 0}, std::sqrt(2.0)},
+  };
+  for (const Case& c : cases) {
+    EXPECT_NEAR(segment_segment_distance(c.p0, c.p1, c.q0, c.q1).distance, c.distance, 1e-15)
+        << c.what;
+  }
   // Degenerate: point to segment, and point to point.
   d = segment_segment_distance(Vector3d(0.5, 1, 0), Vector3d(0.5, 1, 0), Vector3d(0, 0, 0),
                                Vector3d(1, 0, 0));
