@@ -5,6 +5,7 @@
 #include <Eigen/Geometry>
 #include <random>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "cablerobot/model/robot.hpp"
@@ -56,6 +57,26 @@ inline Eigen::VectorXd random_vector(Eigen::Index n, std::mt19937& rng, double s
   Eigen::VectorXd v(n);
   for (Eigen::Index i = 0; i < n; ++i) v[i] = scale * u(rng);
   return v;
+}
+
+/// (f(x + e u_i) - f(x - e u_i)) / 2e, u_i the i-th unit vector: the central difference of f at
+/// x in coordinate i.
+template <class F>
+auto central_difference(const F& f, const Eigen::VectorXd& x, Eigen::Index i, double e) {
+  Eigen::VectorXd xp = x, xm = x;
+  xp(i) += e;
+  xm(i) -= e;
+  const std::decay_t<decltype(f(x))> d = (f(xp) - f(xm)) / (2 * e);
+  return d;
+}
+
+/// (f(x + e v) - f(x - e v)) / 2e: the central difference of f at x along v.
+template <class F>
+auto central_difference_along(const F& f, const Eigen::VectorXd& x, const Eigen::VectorXd& v,
+                              double e) {
+  const Eigen::VectorXd xp = x + e * v, xm = x - e * v;
+  const std::decay_t<decltype(f(x))> d = (f(xp) - f(xm)) / (2 * e);
+  return d;
 }
 
 /// A two-body robot with routes that visit both bodies several times (for the Jacobian

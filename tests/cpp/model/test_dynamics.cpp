@@ -120,8 +120,8 @@ TEST_P(DynamicsOfRobot, CoriolisTermSatisfiesLagrangesEquations) {
   for (int trial = 0; trial < 5; ++trial) {
     const Eigen::VectorXd X = random_pose(r, rng);
     const Eigen::VectorXd Xd = random_vector(n, rng, 2.0);
-    const Eigen::MatrixXd Mdot =
-        (r.mass_matrix(X + eps * Xd) - r.mass_matrix(X - eps * Xd)) / (2 * eps);
+    const Eigen::MatrixXd Mdot = testing::central_difference_along(
+        [&](const Eigen::VectorXd& x) { return r.mass_matrix(x); }, X, Xd, eps);
     Eigen::VectorXd dK(n);
     for (int j = 0; j < n; ++j) {
       Eigen::VectorXd xp = X, xm = X;
@@ -220,12 +220,7 @@ TEST_P(DynamicsOfRobot, GravityTermIsTheGradientOfThePotential) {
   for (int trial = 0; trial < 5; ++trial) {
     const Eigen::VectorXd X = random_pose(r, rng);
     Eigen::VectorXd grad(n);
-    for (int j = 0; j < n; ++j) {
-      Eigen::VectorXd xp = X, xm = X;
-      xp[j] += eps;
-      xm[j] -= eps;
-      grad[j] = (potential(xp) - potential(xm)) / (2 * eps);
-    }
+    for (int j = 0; j < n; ++j) grad[j] = testing::central_difference(potential, X, j, eps);
     ModelEvaluation ev = r.make_workspace();
     r.evaluate(X, Eigen::VectorXd::Zero(n), payload, ev);
     EXPECT_LT((ev.D - grad).cwiseAbs().maxCoeff(), 1e-7 * (1 + grad.cwiseAbs().maxCoeff()));

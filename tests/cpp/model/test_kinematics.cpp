@@ -68,16 +68,13 @@ TEST_P(KinematicsOfRobot, JacobianMatchesCentralDifferencesOfLengths) {
   const Robot r = robot();
   std::mt19937 rng(4);
   const double eps = 1e-6;
+  const auto lengths = [&](const Eigen::VectorXd& x) { return testing::reference_lengths(r, x); };
   for (int trial = 0; trial < 10; ++trial) {
     const Eigen::VectorXd X = random_pose(r, rng);
     const Eigen::MatrixXd L = r.cable_jacobian(X);
     Eigen::MatrixXd fd(r.num_cables(), r.num_coordinates());
     for (int j = 0; j < r.num_coordinates(); ++j) {
-      Eigen::VectorXd xp = X, xm = X;
-      xp[j] += eps;
-      xm[j] -= eps;
-      fd.col(j) =
-          (testing::reference_lengths(r, xp) - testing::reference_lengths(r, xm)) / (2 * eps);
+      fd.col(j) = testing::central_difference(lengths, X, j, eps);
     }
     EXPECT_LT((L - fd).cwiseAbs().maxCoeff(), 1e-8) << "trial " << trial;
     EXPECT_GT(L.cwiseAbs().maxCoeff(), 0.1);  // not trivially zero
@@ -92,8 +89,8 @@ TEST_P(KinematicsOfRobot, JacobianRateMatchesCentralDifferencesAlongVelocity) {
   for (int trial = 0; trial < 10; ++trial) {
     const Eigen::VectorXd X = random_pose(r, rng);
     const Eigen::VectorXd Xd = random_vector(r.num_coordinates(), rng, 0.8);
-    const Eigen::MatrixXd fd =
-        (r.cable_jacobian(X + eps * Xd) - r.cable_jacobian(X - eps * Xd)) / (2 * eps);
+    const Eigen::MatrixXd fd = testing::central_difference_along(
+        [&](const Eigen::VectorXd& x) { return r.cable_jacobian(x); }, X, Xd, eps);
     const Eigen::MatrixXd Ldot = r.cable_jacobian_rate(X, Xd);
     EXPECT_LT((Ldot - fd).cwiseAbs().maxCoeff(), 1e-7) << "trial " << trial;
     EXPECT_GT(Ldot.cwiseAbs().maxCoeff(), 1e-2);
@@ -113,9 +110,8 @@ TEST_P(KinematicsOfRobot, MotorSpeedsAreMinusCableRatesOverDrumRadius) {
   const Eigen::VectorXd X = random_pose(r, rng);
   const Eigen::VectorXd Xd = random_vector(r.num_coordinates(), rng, 0.5);
   const double eps = 1e-6;
-  const Eigen::VectorXd rate =
-      (testing::reference_lengths(r, X + eps * Xd) - testing::reference_lengths(r, X - eps * Xd)) /
-      (2 * eps);
+  const Eigen::VectorXd rate = testing::central_difference_along(
+      [&](const Eigen::VectorXd& x) { return testing::reference_lengths(r, x); }, X, Xd, eps);
   const Eigen::VectorXd speeds = r.motor_speeds(X, Xd);
   for (int k = 0; k < r.num_cables(); ++k) {
     EXPECT_NEAR(speeds[k], -rate[k] / r.description().cables[k].motor.drum_radius, 1e-6);

@@ -14,6 +14,7 @@
 #include "cablerobot/simulation/scenario.hpp"
 #include "cablerobot/simulation/simulator.hpp"
 #include "cablerobot/simulation/trajectory.hpp"
+#include "model/model_test_helpers.hpp"
 
 namespace cablerobot {
 namespace {
@@ -55,15 +56,6 @@ VectorXd state_at(const SimulationResult& r, Eigen::Index k) {
 }
 
 // The controller's command at (t, x), by a controller of its own (LQR: no internal state).
-// (f(x + e u_i) - f(x - e u_i)) / 2e, u_i the i-th unit vector.
-template <class F>
-VectorXd central_difference(const F& f, const VectorXd& x, int i, double e) {
-  VectorXd xp = x, xm = x;
-  xp(i) += e;
-  xm(i) -= e;
-  return (f(xp) - f(xm)) / (2 * e);
-}
-
 VectorXd command(Controller& controller, const Trajectory& trajectory, double t,
                  const VectorXd& x) {
   const int n = trajectory.num_coordinates();
@@ -155,14 +147,14 @@ TEST(PlantOptions, SampledNoiseGivesTheErrorSpreadOfTheDiscreteLyapunovEquation)
   MatrixXd Ap = MatrixXd::Zero(s2, s2), Bp = MatrixXd::Zero(s2, m), K(m, s2);
   Ap.topRightCorner(n, n).setIdentity();
   for (int i = 0; i < s2; ++i) {
-    Ap.block(n, i, n, 1) = central_difference(
+    Ap.block(n, i, n, 1) = testing::central_difference(
         [&](const VectorXd& x) { return robot.forward_dynamics(x.head(n), x.tail(n), tau0, 0.0); },
         x0, i, 1e-6);
-    K.col(i) = central_difference(
+    K.col(i) = testing::central_difference(
         [&](const VectorXd& x) { return command(*controller, *hold, 0.0, x); }, x0, i, 1e-6);
   }
   for (int j = 0; j < m; ++j) {
-    Bp.block(n, j, n, 1) = central_difference(
+    Bp.block(n, j, n, 1) = testing::central_difference(
         [&](const VectorXd& tau) {
           return robot.forward_dynamics(x0.head(n), x0.tail(n), tau, 0.0);
         },
