@@ -25,6 +25,16 @@ else()
 endif()
 project(cablerobot VERSION ${_cablerobot_version} LANGUAGES C CXX)
 
+# The compiler cache (Debian's ccache, installed by scripts/setup.sh) when present and no
+# launcher was chosen: rebuilds of unchanged sources (a second clone, the mutation run, the
+# sanitizer tree) come from the cache. CCACHE_BASEDIR makes its keys relative to this tree, so
+# clones in other folders share the entries.
+find_program(CABLEROBOT_CCACHE ccache)
+if(CABLEROBOT_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER AND NOT DEFINED ENV{CMAKE_CXX_COMPILER_LAUNCHER})
+  set(CMAKE_C_COMPILER_LAUNCHER "${CMAKE_COMMAND};-E;env;CCACHE_BASEDIR=${CMAKE_CURRENT_SOURCE_DIR};${CABLEROBOT_CCACHE}")
+  set(CMAKE_CXX_COMPILER_LAUNCHER "${CMAKE_COMMAND};-E;env;CCACHE_BASEDIR=${CMAKE_CURRENT_SOURCE_DIR};${CABLEROBOT_CCACHE}")
+endif()
+
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)

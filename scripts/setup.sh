@@ -9,6 +9,7 @@ cd "$(dirname "$0")/.."
 
 DEBIAN_PACKAGES=(
   g++ make pkg-config
+  ccache               # compiler cache: rebuilds of unchanged sources (CMakeLists.txt)
   libeigen3-dev        # linear algebra (header-only)
   libsundials-dev      # CVODE, the stiff ODE integrator
   liblapack-dev libopenblas-dev  # ordered real Schur form and Sylvester solver of the CARE
@@ -68,4 +69,4 @@ export PATH="$PWD/.venv/bin:$PATH"
 echo "setup: building the C++ library, tests and executables (build/cpp)"
 cmake -S . -B build/cpp -G Ninja -DCMAKE_BUILD_TYPE=Release -DCABLEROBOT_BUILD_TESTS=ON \
   -DCABLEROBOT_NATIVE_ARCH=ON >/dev/null
-cmake --build build/cpp -j 2
+cmake --build build/cpp -j "${CMAKE_BUILD_PARALLEL_LEVEL:-2}"
