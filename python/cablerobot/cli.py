@@ -10,6 +10,7 @@
     cablerobot import caspr BODIES.xml CABLES.xml --out ROBOT.toml
     cablerobot show ROBOT [--pose BODY=x,y,z[,psi,theta,phi]] [--payload KG] --out FILE.png|FILE.html
     cablerobot animate RUN.npz|RUN.csv [--robot R] --out FILE.mp4|FILE.gif|FILE.html [--fps F]
+    cablerobot calibrate ROBOT DATA.csv --params FILE --out calibrated.toml (and plan, simulate)
 
 Without options ``simulate`` and ``dlcc`` use the paper's section 7 path (C on the 5 cm
 circle at z = -0.45 m, 20 s) with the middle platform B fixed 0.20 m below A, and SDRE.
@@ -451,6 +452,9 @@ def build_parser() -> argparse.ArgumentParser:
     from cablerobot.study.cli import register as register_study
 
     register_study(sub)
+    from cablerobot.calibration_cli import add_parser as add_calibrate_parser
+
+    add_calibrate_parser(sub)  # cablerobot calibrate [plan|simulate] (calibration_cli.py)
     return parser
 
 
@@ -841,6 +845,12 @@ def _cmd_study(args: argparse.Namespace) -> int:
     return study_main(args)
 
 
+def _cmd_calibrate(args: argparse.Namespace) -> int:
+    from cablerobot.calibration_cli import run
+
+    return run(args)
+
+
 _COMMANDS: Dict[str, Callable[[argparse.Namespace], int]] = {
     "check": _cmd_check,
     "simulate": _cmd_simulate,
@@ -852,6 +862,7 @@ _COMMANDS: Dict[str, Callable[[argparse.Namespace], int]] = {
     "animate": _cmd_animate,
     "optimize": _cmd_optimize,
     "study": _cmd_study,
+    "calibrate": _cmd_calibrate,
 }
 
 

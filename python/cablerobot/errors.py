@@ -13,10 +13,25 @@
   docs/bad-input.md).
 - :class:`ControlError` (subclass of SimulationError): a controller found no stabilising gain
   at the state it was asked about (the C++ control layer's own error).
+- :class:`CalibrationError` (subclass of RuntimeError): a calibration whose parameters the
+  data cannot identify (the message names the combinations), or whose solver does not
+  converge (docs/calibration.md). Python only: calibration is done in Python.
 """
 
 from __future__ import annotations
 
 from cablerobot._core import CareError, ControlError, OutputError, RobotFileError, SimulationError
 
-__all__ = ["CareError", "ControlError", "OutputError", "RobotFileError", "SimulationError"]
+__all__ = [
+    "CalibrationError",
+    "CareError",
+    "ControlError",
+    "OutputError",
+    "RobotFileError",
+    "SimulationError",
+]
+
+
+class CalibrationError(RuntimeError):
+    """A calibration that cannot be done: unidentifiable parameters (named) or no
+    convergence (docs/calibration.md)."""

@@ -309,6 +309,125 @@ def case_ctrl_c(tmp):
     return "KeyboardInterrupt", err.replace("simulate", "<command>"), code
 
 
+def _calib_file(tmp, text: str) -> str:
+    path = tmp / "calibration.toml"
+    path.write_text(text, encoding="utf-8")
+    return str(path)
+
+
+def _calib_spec_case(tmp, robot_name: str, text: str) -> Outcome:
+    from cablerobot import calibration
+
+    robot = cablerobot.load_robot(robot_name)
+    path = _calib_file(tmp, text)
+    cls, message = _api(lambda: calibration.read_spec(path, robot))
+    code, _, err = _cli(
+        "calibrate",
+        "plan",
+        robot_name,
+        "--params",
+        path,
+        "--poses",
+        "3",
+        "--out",
+        str(tmp / "p.csv"),
+    )
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    return cls, message, code
+
+
+def case_calib_unknown_key(tmp):
+    return _calib_spec_case(tmp, "cogiro", '[parameters]\nground_anchor = "all"\n')
+
+
+def case_calib_unknown_point(tmp):
+    return _calib_spec_case(tmp, "dual_stage", '[parameters]\nbody_points = ["C7"]\n')
+
+
+def case_calib_hold_not_chosen(tmp):
+    text = '[parameters]\nlength_offsets = "all"\nhold = ["points.A1.x"]\n'
+    return _calib_spec_case(tmp, "cogiro", text)
+
+
+def case_calib_noise_negative(tmp):
+    text = '[parameters]\nlength_offsets = "all"\n[noise]\nencoder = -1\n'
+    return _calib_spec_case(tmp, "cogiro", text)
+
+
+_CALIB_OK = '[parameters]\nlength_offsets = "all"\n'
+
+
+def _calib_csv_case(tmp, header, row) -> Outcome:
+    from cablerobot import calibration
+
+    robot = cablerobot.load_robot("dual_stage")
+    data = tmp / "data.csv"
+    good = ",".join(["0"] + ["1.0"] * (len(header) - 1))
+    data.write_text(",".join(header) + "\n" + good + "\n" + row + "\n", encoding="utf-8")
+    cls, message = _api(lambda: calibration.read_measurements(data, robot))
+    params = _calib_file(tmp, _CALIB_OK)
+    code, _, err = _cli(
+        "calibrate", "dual_stage", str(data), "--params", params, "--out", str(tmp / "c.toml")
+    )
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    return cls, message, code
+
+
+def _calib_header(cables=None):
+    names = cables or cablerobot.load_robot("dual_stage").cable_names
+    return ["pose"] + [f"angle[{c}]" for c in names]
+
+
+def case_calib_csv_missing_column(tmp):
+    header = [h for h in _calib_header() if h != "angle[q3]"]
+    return _calib_csv_case(tmp, header, ",".join(["1"] + ["1.0"] * (len(header) - 1)))
+
+
+def case_calib_csv_not_a_number(tmp):
+    header = _calib_header()
+    return _calib_csv_case(tmp, header, ",".join(["1", "1.0", "abc"] + ["1.0"] * (len(header) - 3)))
+
+
+def case_calib_csv_unknown_column(tmp):
+    header = _calib_header() + ["angle[q13]"]
+    return _calib_csv_case(tmp, header, ",".join(["1"] + ["1.0"] * (len(header) - 1)))
+
+
+def case_calib_not_identifiable(tmp):
+    from cablerobot import calibration
+
+    robot = cablerobot.load_robot("cogiro")
+    params = _calib_file(tmp, '[parameters]\nground_anchors = "all"\n')
+    spec = calibration.read_spec(params, robot)
+    poses = calibration.candidate_poses(robot, calibration.PlanSettings(grid=3))[::7]
+    sim = calibration.simulate_measurements(robot, poses, spec.noise, seed=1)
+    data = tmp / "data.csv"
+    data.write_text(calibration.measurements_csv(robot, sim.measurements), encoding="utf-8")
+    cls, message = _api(lambda: calibration.calibrate(robot, sim.measurements, spec))
+    code, _, err = _cli(
+        "calibrate", "cogiro", str(data), "--params", params, "--out", str(tmp / "c.toml")
+    )
+    assert err.count("\n") == 1 and "world frame shifted along x" in err, err
+    assert not (tmp / "c.toml").exists()
+    return cls, message, code
+
+
+def case_calib_poses_count(tmp):
+    params = _calib_file(tmp, _CALIB_OK)
+    code, _, err = _cli(
+        "calibrate",
+        "plan",
+        "cogiro",
+        "--params",
+        params,
+        "--poses",
+        "0",
+        "--out",
+        str(tmp / "p.csv"),
+    )
+    return "usage error", err, code
+
+
 CASES = {
     name[5:].replace("_", "-"): fn for name, fn in globals().items() if name.startswith("case_")
 }
