@@ -296,7 +296,7 @@ def _calibrate(args: argparse.Namespace, robot_name: str, data_path: str) -> int
         unit = 1e3 if not name.endswith("drum_radius") else 1e6
         u = "mm" if unit == 1e3 else "um"
         lines.append(
-            f"{name:32s} {n + 0.0:12.6f} {e + 0.0:12.6f} {(e - n) * unit:7.3f} {u} {s * unit:7.3f} {u}"
+            f"{name:32s} {round(n, 9) + 0.0:12.6f} {round(e, 9) + 0.0:12.6f} {(e - n) * unit:7.3f} {u} {s * unit:7.3f} {u}"
         )
     lines.append(
         "residual rms per cable [rad]: "
