@@ -23,11 +23,18 @@ from cablerobot.study.analysis import (
     clopper_pearson,
     table,
 )
-from cablerobot.study.execute import StudyInterrupted, run
+from cablerobot.study.execute import StudyInterrupted, StudyStopped, run
 from cablerobot.study.report import Report, write_report
 from cablerobot.study.runs import RunOutput, RunRecord, closed_loop
 from cablerobot.study.spec import Parameter, Study, StudyFileError, load_study, parse_study
-from cablerobot.study.store import SCHEMA_VERSION, StoreStatus, StudyMismatchError, read_status
+from cablerobot.study.store import (
+    SCHEMA_VERSION,
+    StoreStatus,
+    StudyDatabaseError,
+    StudyInUseError,
+    StudyMismatchError,
+    read_status,
+)
 
 __all__ = [
     "Failure",
@@ -43,8 +50,11 @@ __all__ = [
     "Study",
     "StudyAnalysis",
     "StudyFileError",
+    "StudyDatabaseError",
+    "StudyInUseError",
     "StudyInterrupted",
     "StudyMismatchError",
+    "StudyStopped",
     "analyze",
     "clopper_pearson",
     "closed_loop",

@@ -19,7 +19,7 @@ from typing import Any, Dict, List, Optional, Tuple
 
 import numpy as np
 
-from cablerobot.study.store import load_rows
+from cablerobot.study.store import StudyDatabaseError, bad_finish_time, load_rows
 
 __all__ = [
     "Probability",
@@ -74,6 +74,9 @@ class MetricSummary:
     minimum: float
     maximum: float
     percentiles: Tuple[Tuple[float, float], ...]  # (percent, value)
+    # runs whose value is inf or -inf (not in count and the statistics, which are over the
+    # finite values: a percentile of a sample holding inf is not a number)
+    nonfinite: int = 0
 
     def percentile(self, q: float) -> float:
         return dict(self.percentiles)[q]
@@ -111,6 +114,9 @@ class StudyAnalysis:
     sobol: Tuple[SobolIndices, ...]
     failures: Tuple[Failure, ...]
     sobol_note: str = ""
+    # design indices of the successful runs in which a motor's torque limit reached zero
+    # (metric zero_torque_limit_samples > 0; their peak_torque_ratio excludes those samples)
+    zero_limit_runs: Tuple[int, ...] = ()
 
     def to_dict(self) -> Dict[str, Any]:
         return asdict(self)
@@ -120,7 +126,28 @@ def _study(meta: Dict[str, str]) -> Dict[str, Any]:
     return dict(json.loads(meta["study"]))
 
 
-def table(db: str) -> Any:
+def _metrics(db: str, command: str, row: Tuple[Any, ...]) -> Dict[str, float]:
+    """A row's metrics, checked: StudyDatabaseError naming the row if they are not a JSON
+    object of numbers (a non-finite number is stored as "inf", "-inf" or "nan")."""
+    where = f"study {command} fails: {db}: the row of run {row[1]} (key {row[0]})"
+    try:
+        value = json.loads(row[4])
+        if not isinstance(value, dict):
+            raise ValueError(f"expected a JSON object, got {type(value).__name__}")
+        metrics = {str(k): float(v) for k, v in value.items()}
+    except (TypeError, ValueError) as error:
+        raise StudyDatabaseError(
+            f"{where} has metrics that are not a JSON object of numbers ({error}): {str(row[4])[:80]!r}"
+        ) from None
+    if row[3] not in ("ok", "failed"):
+        raise StudyDatabaseError(f"{where} has status {row[3]!r} (expected 'ok' or 'failed')")
+    bad_time = bad_finish_time(db, command, row[1], row[0], row[9])
+    if bad_time:
+        raise StudyDatabaseError(bad_time)
+    return metrics
+
+
+def table(db: str, command: str = "report") -> Any:
     """The study as a pandas DataFrame, one row per design sample in design order: ``index``,
     ``key``, one column per parameter, ``status`` (``ok``, ``failed`` or ``pending``), one
     column per metric, ``error``, ``detail``, ``wall_time`` [s], ``worker``."""
@@ -128,13 +155,14 @@ def table(db: str) -> Any:
 
     from cablerobot.study.execute import samples
 
-    meta, rows = load_rows(db)
+    meta, rows = load_rows(db, command)
     canonical = _study(meta)
     names, matrix, keys = samples(canonical)
     by_key = {row[0]: row for row in rows}
+    parsed = {row[0]: _metrics(db, command, row) for row in rows}
     metric_names: List[str] = []
-    for stored in rows:
-        for name in json.loads(stored[4]):
+    for stored in parsed.values():
+        for name in stored:
             if name not in metric_names:
                 metric_names.append(name)
     records: List[Dict[str, Any]] = []
@@ -142,7 +170,7 @@ def table(db: str) -> Any:
         record: Dict[str, Any] = {"index": index, "key": key}
         record.update(zip(names, values, strict=True))
         row: Optional[Tuple[Any, ...]] = by_key.get(key)
-        metrics = json.loads(row[4]) if row else {}
+        metrics = parsed[key] if row else {}
         record["status"] = row[3] if row else "pending"
         for m in metric_names:
             record[m] = float(metrics.get(m, math.nan))
@@ -236,16 +264,23 @@ def analyze(db: str, data: Any = None) -> StudyAnalysis:
     for m in metric_names:
         values = ok[m].to_numpy(dtype=float)
         values = values[~np.isnan(values)]
-        if values.size == 0:
+        infinite = int(np.sum(np.isinf(values)))
+        values = values[np.isfinite(values)]
+        if values.size == 0 and not infinite:
             continue
+        nan = float("nan")
         summaries.append(
             MetricSummary(
                 m,
                 int(values.size),
-                float(np.mean(values)) if np.all(np.isfinite(values)) else float("inf"),
-                float(np.min(values)),
-                float(np.max(values)),
-                tuple((q, float(np.percentile(values, q))) for q in PERCENTILES),
+                float(np.mean(values)) if values.size else nan,
+                float(np.min(values)) if values.size else nan,
+                float(np.max(values)) if values.size else nan,
+                tuple(
+                    (q, float(np.percentile(values, q)) if values.size else nan)
+                    for q in PERCENTILES
+                ),
+                infinite,
             )
         )
     feasibility = None
@@ -280,6 +315,10 @@ def analyze(db: str, data: Any = None) -> StudyAnalysis:
         Failure(int(r["index"]), {n: float(r[n]) for n in names}, str(r["error"]))
         for _, r in failed.iterrows()
     )
+    zero_limit_runs: Tuple[int, ...] = ()
+    if "zero_torque_limit_samples" in ok.columns:
+        hit = ok[ok["zero_torque_limit_samples"] > 0]
+        zero_limit_runs = tuple(int(i) for i in hit["index"])
     return StudyAnalysis(
         canonical["name"],
         meta["study_id"],
@@ -293,4 +332,5 @@ def analyze(db: str, data: Any = None) -> StudyAnalysis:
         tuple(sobol),
         failures,
         note,
+        zero_limit_runs,
     )

@@ -41,6 +41,13 @@ def register(sub: Any) -> None:
         metavar="K",
         help="runs per Dask task (default: adaptive)",
     )
+    r.add_argument(
+        "--connect-timeout",
+        type=float,
+        default=30.0,
+        metavar="S",
+        help="seconds to reach --scheduler, its handshake included (default 30)",
+    )
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     s = actions.add_parser("status", help="progress of a study database")
     s.add_argument("db", metavar="PATH", help="results database")
@@ -78,6 +85,7 @@ def main(args: argparse.Namespace) -> int:
             workers=args.workers,
             quiet=args.quiet,
             batch_size=args.batch_size,
+            connect_timeout=args.connect_timeout,
         )
     except study.StudyInterrupted as stop:
         print(f"cablerobot study run: {stop}", file=sys.stderr)

@@ -20,6 +20,7 @@ run and raises :class:`StudyInterrupted` with the command that resumes.
 from __future__ import annotations
 
 import asyncio
+import collections
 import concurrent.futures
 import logging
 import math
@@ -27,16 +28,23 @@ import os
 import sys
 import time
 from dataclasses import dataclass
-from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
+from typing import Any, Deque, Dict, Iterator, List, Optional, Sequence, Set, Tuple, Union
 
 import numpy as np
 
-from cablerobot.study.distributions import Distribution, design_matrix
+from cablerobot.study.distributions import Distribution, design_chunks, design_rows
 from cablerobot.study.runs import BatchResult, RunRecord, resolve_run_function, run_batch
-from cablerobot.study.spec import KeyMaker, Study, load_study, run_key
-from cablerobot.study.store import Store
+from cablerobot.study.spec import KeyMaker, Study, StudyFileError, load_study, run_key
+from cablerobot.study.store import LOCK_WAIT_SECONDS, DriverLock, Store, StoreLockedError
 
 __all__ = [
+    "MAX_BATCH_RUNS",
+    "StudyStopped",
+    "adaptive_batch_size",
+    "count_runs",
+    "design_blocks",
+    "design_size",
+    "keyed_blocks",
     "ExecutionStats",
     "KeyMaker",
     "StudyInterrupted",
@@ -153,9 +161,12 @@ class StudyInterrupted(KeyboardInterrupt):
     """Ctrl-C stopped a study; every finished run is stored. str() says how to resume."""
 
 
-def design_from_canonical(canonical: Dict[str, Any]) -> Tuple[List[str], np.ndarray]:
-    """Parameter names and the design matrix of a study in canonical form (the study file's
-    or the one stored in a database: the same design either way)."""
+class StudyStopped(RuntimeError):
+    """The driver stopped a study it could not go on with (the database stayed locked by
+    another process); every run committed is kept and str() says how to resume."""
+
+
+def _design_spec(canonical: Dict[str, Any]) -> Tuple[List[str], List[Distribution], Dict[str, Any]]:
     names = [p["name"] for p in canonical["parameters"]]
     distributions = []
     levels: Dict[int, int] = {}
@@ -167,26 +178,168 @@ def design_from_canonical(canonical: Dict[str, Any]) -> Tuple[List[str], np.ndar
                 args[key] = tuple(args[key])
         distributions.append(Distribution(p["distribution"], **args))
         levels[i] = int(p.get("levels") or design.get("levels", 0))
-    matrix = design_matrix(
-        design["type"],
-        distributions,
-        int(design.get("n", 0)),
-        int(design.get("seed", 0)),
-        levels,
-        bool(design.get("second_order", False)),
+    options = {
+        "kind": design["type"],
+        "n": int(design.get("n", 0)),
+        "seed": int(design.get("seed", 0)),
+        "levels": levels,
+        "second_order": bool(design.get("second_order", False)),
+    }
+    return names, distributions, options
+
+
+def design_blocks(canonical: Dict[str, Any], rows: int = 0) -> Iterator[Tuple[int, np.ndarray]]:
+    """The design of a study in canonical form in blocks of rows: (first row, block); the
+    driver never holds more of it than a block (distributions.design_chunks)."""
+    names, distributions, o = _design_spec(canonical)
+    yield from design_chunks(
+        o["kind"], distributions, o["n"], o["seed"], o["levels"], o["second_order"], names, rows
     )
-    return names, matrix
+
+
+def design_size(canonical: Dict[str, Any]) -> int:
+    """The number of rows of a study's design."""
+    _, distributions, o = _design_spec(canonical)
+    return design_rows(o["kind"], distributions, o["n"], o["levels"], o["second_order"])
+
+
+def design_from_canonical(canonical: Dict[str, Any]) -> Tuple[List[str], np.ndarray]:
+    """Parameter names and the design matrix of a study in canonical form (the study file's
+    or the one stored in a database: the same design either way). The whole matrix (for the
+    report); the driver reads it in blocks (:func:`design_blocks`)."""
+    names, distributions, _ = _design_spec(canonical)
+    blocks = [b for _, b in design_blocks(canonical)]
+    return names, np.vstack(blocks) if blocks else np.zeros((0, len(names)))
+
+
+def keyed_blocks(
+    canonical: Dict[str, Any], rows: int = 0
+) -> Iterator[Tuple[int, List[List[float]], List[str]]]:
+    """(first row, the rows' values, their keys), a block at a time."""
+    names = [p["name"] for p in canonical["parameters"]]
+    key = KeyMaker(canonical["run"])
+    for start, block in design_blocks(canonical, rows):
+        values = block.tolist()
+        yield start, values, [key(dict(zip(names, row, strict=True))) for row in values]
 
 
 def samples(canonical: Dict[str, Any]) -> Tuple[List[str], np.ndarray, List[str]]:
-    """(names, design matrix, key of each row)."""
+    """(names, design matrix, key of each row): the whole design (for the report)."""
     names, matrix = design_from_canonical(canonical)
     key = KeyMaker(canonical["run"])
     keys = [key(dict(zip(names, row, strict=True))) for row in matrix.tolist()]
     return names, matrix, keys
 
 
-def _client(client: Any, scheduler: Optional[str], workers: Optional[int]) -> Tuple[Any, Any]:
+def count_runs(canonical: Dict[str, Any], rows: int = 0) -> int:
+    """The number of distinct runs (keys) of a design, in about 9 bytes a design row (the
+    first 64 bits of every key, sorted: 90 MB at the largest design, 10^7 rows) and one block
+    of the design at a time. Rows whose 64-bit prefixes repeat (a design that repeats a
+    sample, or a 2^-64 coincidence) are told apart by their whole keys in a second pass."""
+    total = design_size(canonical)
+    if total == 0:
+        return 0
+    prefixes = np.empty(total, dtype=np.uint64)
+    for start, _, keys in keyed_blocks(canonical, rows):
+        prefixes[start : start + len(keys)] = [int(k[:16], 16) for k in keys]
+    prefixes.sort()
+    new = np.empty(total, dtype=bool)
+    new[0] = True
+    np.not_equal(prefixes[1:], prefixes[:-1], out=new[1:])
+    distinct = int(np.count_nonzero(new))
+    if distinct == total:
+        return total
+    repeated = set(prefixes[1:][~new[1:]].tolist())
+    del prefixes, new
+    whole: set[str] = set()
+    for _, _, keys in keyed_blocks(canonical, rows):
+        whole.update(k for k in keys if int(k[:16], 16) in repeated)
+    return distinct - len(repeated) + len(whole)
+
+
+#: The most runs in one task, whatever the run time: a task's inputs and results (~100
+#: bytes a run in the task graph, 0.6 kB a record) and the driver's commit of its runs stay
+#: small (a megabyte, a fraction of a second) and Ctrl-C or a lost worker loses little.
+MAX_BATCH_RUNS = 10_000
+
+
+def adaptive_batch_size(
+    mean_run: float, driver_per_run: float, remaining: int, threads: int
+) -> int:
+    """Runs in the next task: about ``TARGET_BATCH_SECONDS`` of work, counting each run's
+    time on its worker (``mean_run``) and the driver's bookkeeping of it (``driver_per_run``:
+    its key, submitting, committing; for runs of microseconds this is most of the time), at
+    most a fair share of what is left (``remaining / (2 threads)``, so the last tasks spread
+    over every worker) and at most :data:`MAX_BATCH_RUNS`; 1 while no run time is known."""
+    if math.isnan(mean_run):
+        return 1
+    size = int(TARGET_BATCH_SECONDS / max(mean_run + max(driver_per_run, 0.0), 1e-9))
+    fair = math.ceil(max(remaining, 0) / (2 * max(threads, 1)))
+    return max(1, min(size, fair, MAX_BATCH_RUNS))
+
+
+Run = Tuple[str, int, Dict[str, float]]
+
+
+class _Pending:
+    """The runs still to do, in design order, a block of the design at a time: a row is
+    skipped if its key is stored, in flight (``outstanding``) or earlier in its block (a
+    design that repeats a sample runs it once). The queue is refilled only when empty, so
+    each key is checked against the database and the keys in flight at the same moment."""
+
+    def __init__(self, canonical: Dict[str, Any], store: Store, outstanding: Set[str]):
+        self.names = [p["name"] for p in canonical["parameters"]]
+        self.blocks = keyed_blocks(canonical)
+        self.queue: Deque[Run] = collections.deque()
+        self.store = store
+        self.outstanding = outstanding
+        self.exhausted = False
+
+    def pop(self) -> Optional[Run]:
+        while not self.queue:
+            if self.exhausted:
+                return None
+            block = next(self.blocks, None)
+            if block is None:
+                self.exhausted = True
+                return None
+            start, values, keys = block
+            done = self.store.stored(keys)
+            seen: Set[str] = set()
+            for i, (key, row) in enumerate(zip(keys, values, strict=True)):
+                if key in done or key in self.outstanding or key in seen:
+                    continue
+                seen.add(key)
+                self.queue.append((key, start + i, dict(zip(self.names, row, strict=True))))
+        run = self.queue.popleft()
+        self.outstanding.add(run[0])
+        return run
+
+
+def _probe(scheduler: str, timeout: float) -> None:
+    """Connects to ``scheduler`` and completes Dask's handshake within ``timeout`` seconds
+    (Dask's own connect bounds the TCP connection but not the handshake: a port that
+    accepts and never answers would block the client for minutes)."""
+    from distributed import comm as dask_comm
+
+    connect: Any = getattr(dask_comm, "connect")  # noqa: B009 - not re-exported in its stubs
+
+    async def attempt() -> None:
+        comm = await asyncio.wait_for(connect(scheduler, timeout=timeout), timeout)
+        await comm.close()
+
+    try:
+        asyncio.run(attempt())
+    except (OSError, TimeoutError, asyncio.TimeoutError) as error:
+        why = str(error) or f"no Dask handshake within {timeout:g} s"
+        raise RuntimeError(
+            f"study run fails: cannot reach the Dask scheduler at {scheduler} ({why})"
+        ) from None
+
+
+def _client(
+    client: Any, scheduler: Optional[str], workers: Optional[int], timeout: float = 30.0
+) -> Tuple[Any, Any]:
     """(client, what to close when done: None for the caller's client, else our client
     (a scheduler address) or our local cluster)."""
     if client is not None:
@@ -196,8 +349,9 @@ def _client(client: Any, scheduler: Optional[str], workers: Optional[int]) -> Tu
     dd: Any = distributed  # dask's functions are not annotated
 
     if scheduler:
+        _probe(scheduler, timeout)
         try:
-            own = dd.Client(scheduler, timeout="30s")
+            own = dd.Client(scheduler, timeout=f"{timeout}s")
             return own, own
         except (OSError, TimeoutError) as error:
             raise RuntimeError(
@@ -271,7 +425,8 @@ class _Progress:
 def run(study: Union[str, Study], db: str, **options: Any) -> Any:
     """Runs a study (or the runs its database does not hold yet) and returns its table: a
     pandas DataFrame, one row per design sample (see :func:`cablerobot.study.table`).
-    ``options`` are :func:`execute`'s (client, scheduler, workers, quiet, batch_size).
+    ``options`` are :func:`execute`'s (client, scheduler, workers, quiet, batch_size,
+    connect_timeout, lock_wait).
 
     Raises
     ------
@@ -280,7 +435,7 @@ def run(study: Union[str, Study], db: str, **options: Any) -> Any:
     from cablerobot.study.analysis import table
 
     execute(study, db, **options)
-    return table(db)
+    return table(db, "run")
 
 
 def execute(
@@ -292,6 +447,8 @@ def execute(
     workers: Optional[int] = None,
     quiet: bool = True,
     batch_size: Optional[int] = None,
+    connect_timeout: float = 30.0,
+    lock_wait: float = LOCK_WAIT_SECONDS,
 ) -> Optional[ExecutionStats]:
     """Runs a study (or the runs its database does not hold yet) and returns where the
     time went (:class:`ExecutionStats`; None if nothing was left to run). :func:`run` is this
@@ -303,6 +460,7 @@ def execute(
         A study file (docs/study-file.md) or a parsed :class:`Study`.
     db : str
         The results database (SQLite); created if missing, resumed if it holds this study.
+        One driver at a time: ``<db>.lock`` holds its PID (:class:`StudyInUseError`).
     client : dask.distributed.Client, optional
         Run on this client's cluster.
     scheduler : str, optional
@@ -314,6 +472,11 @@ def execute(
         No progress bar (default for Python; the CLI shows one on a terminal).
     batch_size : int, optional
         Runs per Dask task; default the study's ``execution.batch_size``, else adaptive.
+    connect_timeout : float
+        Seconds to reach ``scheduler``, its handshake included.
+    lock_wait : float
+        Seconds a commit waits for another process that holds the database locked before the
+        study stops (:class:`StudyStopped`; what is stored is kept).
 
     Returns
     -------
@@ -321,8 +484,11 @@ def execute(
 
     Raises
     ------
-    StudyFileError, StudyMismatchError, StudyInterrupted
+    StudyFileError, StudyMismatchError, StudyDatabaseError, StudyInUseError, OutputError,
+    StudyInterrupted, StudyStopped
     """
+    from cablerobot._outputs import check_output_path
+
     if not isinstance(study, Study):
         study = load_study(str(study))
     if client is not None and (scheduler or workers):
@@ -333,83 +499,113 @@ def execute(
         )
     if workers is not None and workers < 1:
         raise ValueError(f"study run fails: workers must be >= 1, got {workers}")
+    if not (connect_timeout > 0 and math.isfinite(connect_timeout)):
+        raise ValueError(f"study run fails: connect_timeout must be > 0 s, got {connect_timeout}")
     resolve_run_function(study.run_function)  # fail here, not on every worker
     canonical = study.canonical()
-    names, matrix, keys = samples(canonical)
-    unique: Dict[str, Tuple[int, Dict[str, float]]] = {}
-    for index, (key, row) in enumerate(zip(keys, matrix.tolist(), strict=True)):
-        unique.setdefault(key, (index, dict(zip(names, row, strict=True))))
-    store = Store(db, study, len(unique))
-    stats: Optional[ExecutionStats] = None
+    check_output_path(db, "study run --db")  # a directory, a device, a missing folder
+    lock = DriverLock(db)
+    store: Optional[Store] = None
     try:
-        done = store.finished_keys()
-        pending = [(k, i, p) for k, (i, p) in unique.items() if k not in done]
-        if pending:
-            show = not quiet and sys.stderr.isatty()
-            failed = int(
-                store.connection.execute(
-                    "SELECT COUNT(*) FROM runs WHERE status = 'failed'"
-                ).fetchone()[0]
-            )
-            progress = _Progress(len(unique), len(unique) - len(pending), failed, show)
-            try:
-                stats = _drive(
-                    study, store, pending, client, scheduler, workers, batch_size, progress
-                )
-            finally:
-                progress.close()
+        if os.path.isfile(db) and os.path.getsize(db) > 0:
+            store = Store(db, study, lock_wait=lock_wait)
+            if store.count() >= store.total_runs:
+                return None
+        own_client, cluster = _client(client, scheduler, workers, connect_timeout)
+        try:
+            if store is None:  # created once the cluster is there: a failure leaves no file
+                try:
+                    total = count_runs(canonical)
+                except ValueError as error:
+                    raise StudyFileError(f"{study.source}: design: {error}") from None
+                store = Store(db, study, total, lock_wait=lock_wait)
+            return _drive(study, store, canonical, own_client, batch_size, quiet)
+        except BaseException:
+            if store is not None and store.created and store.count() == 0:
+                store.remove()  # a new database that holds nothing: not left behind
+                store = None
+            raise
+        finally:
+            if cluster is not None:
+                try:
+                    own_client.close(timeout=5)
+                    if cluster is not own_client:
+                        cluster.close(timeout=10)
+                except Exception:  # noqa: BLE001 - shutting down after an error; the data is safe
+                    pass
     finally:
-        store.close()
-    return stats
+        if store is not None:
+            store.close()
+        lock.release()
+
+
+def _resume(study: Study, store: Store) -> str:
+    return (
+        f"{store.count()} runs are stored in {store.path}; resume with: "
+        f"cablerobot study run {study.source} --db {store.path}"
+    )
 
 
 def _drive(
     study: Study,
     store: Store,
-    pending: List[Tuple[str, int, Dict[str, float]]],
+    canonical: Dict[str, Any],
     client: Any,
-    scheduler: Optional[str],
-    workers: Optional[int],
     batch_size: Optional[int],
-    progress: _Progress,
-) -> ExecutionStats:
+    quiet: bool,
+) -> Optional[ExecutionStats]:
     from dask import distributed
     from distributed.scheduler import KilledWorker
 
     dd: Any = distributed  # dask's functions are not annotated
 
-    client, cluster = _client(client, scheduler, workers)
-    futures: Dict[Any, List[Tuple[str, int, Dict[str, float]]]] = {}
+    stored = store.count()
+    if stored >= store.total_runs:
+        return None
+    show = not quiet and sys.stderr.isatty()
+    progress = _Progress(store.total_runs, stored, store.count("failed"), show)
+    futures: Dict[Any, List[Run]] = {}
+    outstanding: Set[str] = set()  # keys submitted (or to retry) and not yet stored
     try:
         threads = max(1, sum(client.nthreads().values()))
         window = study.window or 2 * threads
         fixed = batch_size or study.batch_size
         inputs = study.run_inputs()
-        queue = list(reversed(pending))  # pop() from the end = design order
-        retry: List[List[Tuple[str, int, Dict[str, float]]]] = []
+        pending = _Pending(canonical, store, outstanding)
+        retry: List[List[Run]] = []
         mean_run = math.nan
         finished_runs, finished_seconds = 0, 0.0
+        timings: List[TaskTiming] = []
+        store_seconds = submit_seconds = 0.0
 
-        def next_batch() -> List[Tuple[str, int, Dict[str, float]]]:
+        def next_batch() -> List[Run]:
             if retry:
                 return retry.pop()
             if fixed:
                 size = fixed
-            elif math.isnan(mean_run):
-                size = 1
             else:
-                size = max(1, int(TARGET_BATCH_SECONDS / max(mean_run, 1e-9)))
-                size = min(size, max(1, math.ceil(len(queue) / (2 * threads))))
-            return [queue.pop() for _ in range(min(size, len(queue)))]
-
-        timings: List[TaskTiming] = []
-        store_seconds = submit_seconds = 0.0
+                handled = max(finished_runs, 1)
+                size = adaptive_batch_size(
+                    mean_run,
+                    (store_seconds + submit_seconds) / handled,
+                    store.total_runs - stored - len(outstanding),
+                    threads,
+                )
+            batch: List[Run] = []
+            while len(batch) < size:
+                run = pending.pop()
+                if run is None:
+                    break
+                batch.append(run)
+            return batch
 
         def submit(ac: Any) -> None:
             nonlocal submit_seconds
             start = time.perf_counter()
-            while len(futures) < window and (queue or retry):
+            while len(futures) < window:
                 batch = next_batch()
+                if not batch:
+                    break
                 future = client.submit(run_batch, study.run_function, inputs, batch, pure=False)
                 futures[future] = batch
                 ac.add(future)
@@ -451,8 +647,9 @@ def _drive(
                     ]
             if records:
                 start = time.perf_counter()
-                store.add(records)
+                stored += store.add(records)
                 store_seconds += time.perf_counter() - start
+                outstanding.difference_update(r.key for r in records)
                 progress.update(records)
                 finished_runs += len(records)
                 finished_seconds += sum(r.wall_time for r in records)
@@ -466,21 +663,15 @@ def _drive(
         # that lost its scheduler are cancelled (FutureCancelledError)
         raise RuntimeError(
             f"study run fails: lost the Dask cluster ({type(error).__name__}: {error}); "
-            f"{len(store.finished_keys())} runs are stored in {store.path}; resume with: "
-            f"cablerobot study run {study.source} --db {store.path}"
+            + _resume(study, store)
         ) from None
+    except StoreLockedError as error:
+        for future in futures:
+            future.cancel()
+        raise StudyStopped(f"study run stopped: {error}; " + _resume(study, store)) from None
     except KeyboardInterrupt:
         for future in futures:
             future.cancel()
-        raise StudyInterrupted(
-            f"interrupted: {len(store.finished_keys())} runs are stored in {store.path}; "
-            f"resume with: cablerobot study run {study.source} --db {store.path}"
-        ) from None
+        raise StudyInterrupted("interrupted: " + _resume(study, store)) from None
     finally:
-        if cluster is not None:
-            try:
-                client.close(timeout=5)
-                if cluster is not client:
-                    cluster.close(timeout=10)
-            except Exception:  # noqa: BLE001 - shutting down after an error; the data is safe
-                pass
+        progress.close()

@@ -29,6 +29,7 @@ _UNITS = {
     "max_abs_torque": ("N m", 1.0),
     "min_tension": ("N", 1.0),
     "peak_torque_ratio": ("-", 1.0),
+    "zero_torque_limit_samples": ("-", 1.0),
     "feasible": ("-", 1.0),
     "dlcc": ("kg", 1.0),
 }
@@ -233,6 +234,21 @@ def _markdown(analysis: StudyAnalysis, figures: List[str]) -> str:
             + f" | {_fmt(m.maximum, scale)} |"
         )
     lines.append("")
+    for m in a.metrics:
+        if m.nonfinite:
+            lines.append(
+                f"{m.name}: {m.nonfinite} successful runs have an infinite value; the row "
+                f"above is over the {m.count} finite values."
+            )
+    if a.zero_limit_runs:
+        shown = ", ".join(str(i) for i in a.zero_limit_runs[:20])
+        more = f" and {len(a.zero_limit_runs) - 20} more" if len(a.zero_limit_runs) > 20 else ""
+        lines.append(
+            f"{len(a.zero_limit_runs)} runs reached a torque limit of zero (a motor at or above "
+            f"its free speed; peak_torque_ratio is over the other samples): runs {shown}{more}."
+        )
+    if any(m.nonfinite for m in a.metrics) or a.zero_limit_runs:
+        lines.append("")
     if a.sobol:
         lines += ["## Sobol' indices (95 % bootstrap intervals)", ""]
         for s in a.sobol:
@@ -278,8 +294,16 @@ def _json_ready(value: Any) -> Any:
 def write_report(db: str, out: str) -> Report:
     """Analyses the study in ``db`` and writes the figures, report.md and report.json to
     folder ``out`` (created). Every file is written atomically."""
-    os.makedirs(out, exist_ok=True)
-    frame = table(db)
+    from cablerobot._outputs import OutputError, check_output_directory
+
+    check_output_directory(out, "study report --out")
+    frame = table(db)  # the database is read (and checked) before anything is written
+    try:
+        os.makedirs(out, exist_ok=True)
+    except OSError as error:
+        raise OutputError(
+            f"study report --out fails: cannot write '{out}' ({error.strerror})"
+        ) from None
     analysis = analyze(db, frame)
     figures: List[str] = []
     metrics = [m.name for m in analysis.metrics]

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import functools
 import importlib
+import math
 import os
 import socket
 import threading
@@ -171,8 +172,10 @@ def closed_loop(inputs: Mapping[str, Any], params: Mapping[str, float]) -> RunOu
     """One closed-loop run of a study with the sampled parameter values ``params``.
 
     Metrics: ``max_tracking_error`` [m]; ``peak_torque_ratio``, the largest ``|tau| /
-    tau_limit(beta')`` over the samples and motors (1 = on the torque-speed envelope, from the
-    recorded torque margin ``tau_limit - |tau|``); ``min_torque_margin`` [N m];
+    tau_limit(beta')`` over the samples and motors whose limit is positive (1 = on the
+    torque-speed envelope, from the recorded torque margin ``tau_limit - |tau|``);
+    ``zero_torque_limit_samples``, the samples at which some motor's limit is zero (not in
+    the ratio); ``min_torque_margin`` [N m];
     ``max_abs_torque`` [N m]; ``min_tension`` [N]; ``min_cable_distance`` [m]; ``feasible``
     (1 if every constraint of the study holds, by :func:`cablerobot.dlcc.check_constraints`);
     with ``outputs.dlcc`` also ``dlcc`` [kg], the DLCC of the perturbed plant.
@@ -229,12 +232,18 @@ def closed_loop(inputs: Mapping[str, Any], params: Mapping[str, float]) -> RunOu
     checks = check_constraints(result, plant, constraints)
     torques = np.abs(result.torques)
     envelope = torques + result.torque_margin  # tau_limit(beta') of every sample and motor
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = np.where(envelope > 0, torques / envelope, np.inf)
+    # Where a motor's limit is zero (at or above its free speed) |tau| / tau_limit is no
+    # number: those samples are counted (zero_torque_limit_samples) and the ratio is over the
+    # others (nan if there are none); the torque constraint judges them (margin < 0 if
+    # |tau| > 0 there).
+    positive = envelope > 0
+    ratio = np.divide(torques, envelope, out=np.full(torques.shape, np.nan), where=positive)
+    zero_limit = int(np.count_nonzero(~np.all(positive, axis=1)))
     feasible = all(c.satisfied for c in checks.values())
     metrics = {
         "max_tracking_error": float(np.max(result.position_error)),
-        "peak_torque_ratio": float(np.max(ratio)),
+        "peak_torque_ratio": float(np.max(ratio[positive])) if positive.any() else math.nan,
+        "zero_torque_limit_samples": float(zero_limit),
         "min_torque_margin": float(np.min(result.torque_margin)),
         "max_abs_torque": float(np.max(torques)),
         "min_tension": float(np.min(result.tensions)),
@@ -276,7 +285,7 @@ def closed_loop(inputs: Mapping[str, Any], params: Mapping[str, float]) -> RunOu
         series = {
             "t": np.asarray(result.t, dtype=float),
             "position_error": np.asarray(result.position_error, dtype=float),
-            "torque_ratio": np.max(ratio, axis=1),
+            "torque_ratio": np.fmax.reduce(ratio, axis=1),  # nan: every limit zero
             "min_tension": np.asarray(result.min_tension, dtype=float),
         }
     return RunOutput(metrics, series, detail)

@@ -38,6 +38,7 @@ __all__ = [
 METRICS: Dict[str, str] = {
     "max_tracking_error": "m",
     "peak_torque_ratio": "-",
+    "zero_torque_limit_samples": "-",
     "min_torque_margin": "N m",
     "max_abs_torque": "N m",
     "min_tension": "N",

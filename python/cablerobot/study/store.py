@@ -14,20 +14,42 @@ refused instead of mixing two studies' runs.
 
 from __future__ import annotations
 
+import contextlib
+import errno
+import fcntl
+import functools
 import json
+import math
 import os
+import socket
 import sqlite3
+import sys
 import tempfile
 import time
+import urllib.parse
 from dataclasses import dataclass
-from typing import Any, Dict, Iterable, List, Optional, Set, Tuple
+from typing import Any, Callable, Dict, Iterable, List, Optional, Sequence, Set, Tuple, TypeVar
 
 import numpy as np
 
 from cablerobot.study.runs import RunRecord
 from cablerobot.study.spec import Study, canonical_json
 
-__all__ = ["SCHEMA_VERSION", "Store", "StudyMismatchError", "StoreStatus", "read_status"]
+__all__ = [
+    "DriverLock",
+    "SCHEMA_VERSION",
+    "Store",
+    "StoreLockedError",
+    "StoreStatus",
+    "StudyDatabaseError",
+    "StudyInUseError",
+    "StudyMismatchError",
+    "json_value",
+    "open_database",
+    "read_status",
+]
+
+T = TypeVar("T")
 
 SCHEMA_VERSION = 1
 
@@ -54,6 +76,38 @@ CREATE INDEX IF NOT EXISTS runs_progress ON runs (status, finished, wall_time);
 
 class StudyMismatchError(ValueError):
     """The database holds another study's runs (or another schema)."""
+
+
+class StudyDatabaseError(StudyMismatchError):
+    """A file that is not a readable study database: not SQLite, damaged, a table missing,
+    another schema version, a row whose values are not what the schema stores. The message
+    is the same from ``study run``, ``status`` and ``report`` (:func:`open_database`): "study
+    <command> fails: <path>: <what is wrong>"; exit code 2 (an input that cannot be read)."""
+
+
+class StudyInUseError(ValueError):
+    """Another study driver holds the database's lock (``<db>.lock``, with its PID)."""
+
+
+class StoreLockedError(RuntimeError):
+    """Another process kept the database locked longer than the driver waits for a commit."""
+
+
+def json_value(value: Any) -> str:
+    """The JSON stored in a run row: sorted keys, floats by repr (exact), and a non-finite
+    metric (a run function may return inf) as the string "inf", "-inf" or "nan", which
+    ``float()`` reads back; the row is always JSON (``json.dumps`` would write Infinity)."""
+
+    def finite(v: Any) -> Any:
+        if isinstance(v, float) and not math.isfinite(v):
+            return repr(v)
+        if isinstance(v, dict):
+            return {k: finite(x) for k, x in v.items()}
+        if isinstance(v, (list, tuple)):
+            return [finite(x) for x in v]
+        return v
+
+    return json.dumps(finite(value), sort_keys=True, separators=(",", ":"), allow_nan=False)
 
 
 def _diff(old: Any, new: Any, path: str = "") -> List[str]:
@@ -104,36 +158,147 @@ class StoreStatus:
         return "\n".join(lines)
 
 
-def _connect(path: str, readonly: bool = False) -> sqlite3.Connection:
-    if readonly:
-        connection = sqlite3.connect(f"file:{os.path.abspath(path)}?mode=ro", uri=True, timeout=30)
-    else:
-        connection = sqlite3.connect(path, timeout=30)
-        connection.execute("PRAGMA journal_mode=WAL")
-        connection.execute("PRAGMA synchronous=NORMAL")
-    return connection
+#: The busy timeout of one attempt to write [s]: short, so that Ctrl-C is seen while another
+#: process holds the database locked (the driver retries, see :meth:`Store.add`).
+BUSY_SECONDS = 0.5
+
+#: How long the driver keeps retrying a commit while another process holds the database
+#: locked before it stops as on Ctrl-C (what is stored is kept; the command resumes) [s].
+LOCK_WAIT_SECONDS = 300.0
 
 
-def _meta(connection: sqlite3.Connection) -> Dict[str, str]:
+def _fails(command: str, path: str) -> str:
+    return f"study {command} fails: {path}"
+
+
+def _check_database_file(path: str, command: str) -> None:
+    """FileNotFoundError / StudyDatabaseError unless ``path`` is an existing regular file."""
+    if not os.path.lexists(path):
+        raise FileNotFoundError(f"{_fails(command, path)}: no such database")
+    if os.path.isdir(path):
+        raise StudyDatabaseError(f"{_fails(command, path)}: not a study database (a directory)")
+    if not os.path.isfile(path):
+        raise StudyDatabaseError(
+            f"{_fails(command, path)}: not a study database (not a regular file)"
+        )
+
+
+def _connect_readonly(path: str) -> sqlite3.Connection:
+    """A read-only connection; on read-only storage (where SQLite cannot create a WAL
+    database's ``-shm`` file) the database is opened ``immutable``, as it is there."""
+    uri = "file:" + urllib.parse.quote(os.path.abspath(path))
+    connection = sqlite3.connect(uri + "?mode=ro", uri=True, timeout=BUSY_SECONDS)
     try:
-        return dict(connection.execute("SELECT key, value FROM meta").fetchall())
+        connection.execute("SELECT COUNT(*) FROM sqlite_master").fetchone()
+        return connection
+    except sqlite3.OperationalError as error:
+        connection.close()
+        if "unable to open" not in str(error) and "readonly" not in str(error):
+            raise
+    return sqlite3.connect(uri + "?mode=ro&immutable=1", uri=True, timeout=BUSY_SECONDS)
+
+
+def _meta(connection: sqlite3.Connection, path: str, command: str) -> Dict[str, str]:
+    """The meta table of a study database, checked: StudyDatabaseError for anything else."""
+    where = _fails(command, path)
+    try:
+        tables = {
+            name
+            for (name,) in connection.execute("SELECT name FROM sqlite_master WHERE type='table'")
+        }
     except sqlite3.DatabaseError as error:
-        raise StudyMismatchError(f"not a study database ({error})") from None
+        raise StudyDatabaseError(f"{where}: not a study database ({error})") from None
+    missing = [t for t in ("meta", "runs") if t not in tables]
+    if missing:
+        raise StudyDatabaseError(f"{where}: not a study database (no table {' or '.join(missing)})")
+    try:
+        meta = {str(k): str(v) for k, v in connection.execute("SELECT key, value FROM meta")}
+    except sqlite3.DatabaseError as error:
+        raise StudyDatabaseError(f"{where}: not a study database ({error})") from None
+    absent = [
+        k for k in ("schema_version", "study_id", "study", "name", "total_runs") if k not in meta
+    ]
+    if absent:
+        raise StudyDatabaseError(f"{where}: not a study database (meta has no {', '.join(absent)})")
+    if meta["schema_version"] != str(SCHEMA_VERSION):
+        raise StudyDatabaseError(
+            f"{where}: has schema version {meta['schema_version']!r}; this cablerobot reads "
+            f"version {SCHEMA_VERSION}"
+        )
+    try:
+        study = json.loads(meta["study"])
+        total = int(meta["total_runs"])
+    except ValueError as error:
+        raise StudyDatabaseError(f"{where}: meta is damaged ({error})") from None
+    if not isinstance(study, dict) or total < 0:
+        raise StudyDatabaseError(f"{where}: meta is damaged (study or total_runs)")
+    return meta
+
+
+def open_database(path: str, command: str) -> Tuple[sqlite3.Connection, Dict[str, str]]:
+    """The one way ``study status``, ``report`` and ``run`` open an existing database for
+    reading: (read-only connection, checked meta). Errors: FileNotFoundError (no file) or
+    :class:`StudyDatabaseError`, each "study <command> fails: <path>: <why>" (exit 2)."""
+    _check_database_file(path, command)
+    try:
+        connection = _connect_readonly(path)
+    except sqlite3.DatabaseError as error:
+        raise StudyDatabaseError(
+            f"{_fails(command, path)}: not a study database ({error})"
+        ) from None
+    try:
+        return connection, _meta(connection, path, command)
+    except BaseException:
+        connection.close()
+        raise
+
+
+def _query(connection: sqlite3.Connection, path: str, command: str, sql: str) -> List[Any]:
+    try:
+        return connection.execute(sql).fetchall()
+    except sqlite3.DatabaseError as error:
+        raise StudyDatabaseError(f"{_fails(command, path)}: damaged ({error})") from None
+
+
+#: Finish times a row may hold: from 2000 to 3000 (time.time() of the driver that stored it).
+_TIMES = (946684800.0, 32503680000.0)
+
+
+def bad_finish_time(path: str, command: str, index: Any, key: Any, value: Any) -> Optional[str]:
+    """The message for a row whose finish time is not a time (None if it is one)."""
+    if isinstance(value, (int, float)) and _TIMES[0] <= value <= _TIMES[1]:
+        return None
+    return (
+        f"study {command} fails: {path}: the row of run {index} (key {key}) has "
+        f"finished = {value!r}, not a time (seconds since 1970)"
+    )
 
 
 def read_status(path: str) -> StoreStatus:
     """The progress of the study in a database (fast: a few aggregate queries)."""
-    if not os.path.exists(path):
-        raise FileNotFoundError(f"study status fails: no database {path!r}")
-    connection = _connect(path, readonly=True)
+    connection, meta = open_database(path, "status")
     try:
-        meta = _meta(connection)
-        if "study_id" not in meta:
-            raise StudyMismatchError(f"study status fails: {path} is not a study database")
-        done, failed, first, last, seconds = connection.execute(
+        [(done, failed, first, last, seconds)] = _query(
+            connection,
+            path,
+            "status",
             "SELECT COUNT(*), COALESCE(SUM(status = 'failed'), 0), MIN(finished), MAX(finished), "
-            "COALESCE(SUM(wall_time), 0) FROM runs"
-        ).fetchone()
+            "COALESCE(SUM(wall_time), 0) FROM runs",
+        )
+        for value, order in ((first, "ASC"), (last, "DESC")):
+            if value is not None and bad_finish_time(path, "status", 0, 0, value):
+                [(key, index)] = _query(
+                    connection,
+                    path,
+                    "status",
+                    f"SELECT key, idx FROM runs ORDER BY finished {order} LIMIT 1",
+                )
+                raise StudyDatabaseError(bad_finish_time(path, "status", index, key, value))
+        if not isinstance(seconds, (int, float)) or not math.isfinite(seconds):
+            raise StudyDatabaseError(
+                f"study status fails: {path}: the runs' wall times do not add up to a number "
+                f"({seconds!r})"
+            )
     finally:
         connection.close()
     return StoreStatus(
@@ -141,33 +306,164 @@ def read_status(path: str) -> StoreStatus:
         meta["name"],
         meta["study_id"],
         int(meta["total_runs"]),
-        done,
-        failed,
+        int(done),
+        int(failed),
         first,
         last,
-        seconds,
+        float(seconds),
+    )
+
+
+class DriverLock:
+    """The one driver of a database: an exclusive ``flock`` on ``<db>.lock``, which holds the
+    driver's PID and host. A second driver is refused naming that PID. The kernel releases
+    the lock when its process ends, however it ends (SIGKILL, a crash), so a lock file left by
+    a dead driver is taken over (and said so on stderr); the lock file is removed when the
+    driver ends."""
+
+    def __init__(self, db: str, command: str = "run"):
+        self.path = db + ".lock"
+        self.db = db
+        self.fd = -1
+        while True:
+            try:
+                fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+            except OSError as error:
+                from cablerobot.errors import OutputError
+
+                raise OutputError(
+                    f"study {command} --db fails: cannot write '{self.path}' ({error.strerror})"
+                ) from None
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError as error:
+                holder = _read_holder(fd)
+                os.close(fd)
+                if error.errno not in (errno.EAGAIN, errno.EWOULDBLOCK, errno.EACCES):
+                    raise
+                raise StudyInUseError(
+                    f"study {command} fails: {db} is in use by another study driver "
+                    f"({holder or 'a process'}, lock file {self.path}); wait for it to end "
+                    "or stop it, then run the same command to resume"
+                ) from None
+            # the file may have been removed (and another created) between open and flock
+            try:
+                same = os.stat(self.path).st_ino == os.fstat(fd).st_ino
+            except FileNotFoundError:
+                same = False
+            if same:
+                break
+            os.close(fd)
+        self.fd = fd
+        previous = _read_holder(fd)
+        me = f"process {os.getpid()} on {socket.gethostname()}"
+        if previous and previous != me:
+            print(
+                f"cablerobot study {command}: took over the lock {self.path} of {previous}, "
+                "which ended without releasing it",
+                file=sys.stderr,
+            )
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, (me + "\n").encode(), 0)
+
+    def release(self) -> None:
+        if self.fd < 0:
+            return
+        with contextlib.suppress(OSError):
+            os.unlink(self.path)
+        os.close(self.fd)
+        self.fd = -1
+
+    def __enter__(self) -> "DriverLock":
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.release()
+
+
+def _read_holder(fd: int) -> str:
+    try:
+        return os.pread(fd, 256, 0).decode("utf-8", "replace").strip()
+    except OSError:
+        return ""
+
+
+def _diff_message(path: str, meta: Dict[str, str], study: Study) -> str:
+    changed = _diff(json.loads(meta["study"]), study.canonical())
+    shown = ", ".join(changed[:6]) + (f" and {len(changed) - 6} more" if len(changed) > 6 else "")
+    return (
+        f"study run fails: {path} holds the runs of another version of study "
+        f"'{meta['name']}' (from {meta.get('source', '?')}); the study file "
+        f"{study.source} differs in: {shown}. Use a new --db for the changed "
+        "study, or the original study file to resume"
     )
 
 
 class Store:
-    """The database of one study, opened by the driver."""
+    """The database of one study, opened by the driver (which holds its :class:`DriverLock`).
 
-    def __init__(self, path: str, study: Study, total_runs: int):
+    ``Store(path, study)`` opens an existing database (checked by :func:`open_database`, then
+    refused if it holds another study); ``Store(path, study, total_runs)`` creates a new one.
+    Every write waits for another process holding the database locked: each attempt waits
+    :data:`BUSY_SECONDS` (so Ctrl-C is seen), the attempts go on for ``lock_wait`` seconds
+    (a message on stderr says so once), then :class:`StoreLockedError`."""
+
+    def __init__(
+        self,
+        path: str,
+        study: Study,
+        total_runs: Optional[int] = None,
+        lock_wait: float = LOCK_WAIT_SECONDS,
+    ):
         self.path = path
         self.series_dir = path + ".series"
         self.study = study
-        existed = os.path.exists(path) and os.path.getsize(path) > 0
-        self.connection = _connect(path)
+        self.lock_wait = lock_wait
+        self.created = total_runs is not None
+        if total_runs is None:
+            reader, meta = open_database(path, "run")
+            reader.close()
+            if meta["study_id"] != study.study_id:
+                raise StudyMismatchError(_diff_message(path, meta, study))
+            self.total_runs = int(meta["total_runs"])
+        else:
+            self.total_runs = total_runs
+        self.connection = sqlite3.connect(path, timeout=BUSY_SECONDS)
         try:
-            if existed:
-                self._check(total_runs)
-            else:
-                self._create(total_runs)
+            self._retry(lambda: self.connection.execute("PRAGMA journal_mode=WAL").fetchone())
+            self.connection.execute("PRAGMA synchronous=NORMAL")
+            if self.created:
+                self._retry(self._create)
         except BaseException:
             self.connection.close()
             raise
 
-    def _create(self, total_runs: int) -> None:
+    def _retry(self, attempt: Callable[[], T], kept: int = 0) -> T:
+        """``attempt()``, again while another process holds the database locked."""
+        deadline: Optional[float] = None
+        while True:
+            try:
+                return attempt()
+            except sqlite3.OperationalError as error:
+                if "locked" not in str(error) and "busy" not in str(error):
+                    raise
+                now = time.monotonic()
+                if deadline is None:
+                    deadline = now + self.lock_wait
+                    print(
+                        f"cablerobot study run: {self.path} is locked by another process; "
+                        f"retrying for up to {self.lock_wait:g} s"
+                        + (f" ({kept} finished runs are kept until then)" if kept else ""),
+                        file=sys.stderr,
+                    )
+                if now >= deadline:
+                    raise StoreLockedError(
+                        f"{self.path} stayed locked by another process for {self.lock_wait:g} s"
+                        + (f" ({kept} finished runs could not be stored)" if kept else "")
+                    ) from None
+                time.sleep(0.2)
+
+    def _create(self) -> None:
         with self.connection:
             self.connection.executescript(_SCHEMA)
             meta = {
@@ -177,33 +473,28 @@ class Store:
                 "name": self.study.name,
                 "source": self.study.source,
                 "created": repr(time.time()),
-                "total_runs": str(total_runs),
+                "total_runs": str(self.total_runs),
             }
-            self.connection.executemany("INSERT INTO meta VALUES (?, ?)", meta.items())
+            self.connection.executemany("INSERT OR REPLACE INTO meta VALUES (?, ?)", meta.items())
 
-    def _check(self, total_runs: int) -> None:
-        meta = _meta(self.connection)
-        if "schema_version" not in meta or "study_id" not in meta:
-            raise StudyMismatchError(f"study run fails: {self.path} is not a study database")
-        if int(meta["schema_version"]) != SCHEMA_VERSION:
-            raise StudyMismatchError(
-                f"study run fails: {self.path} has schema version {meta['schema_version']}, "
-                f"this cablerobot reads version {SCHEMA_VERSION}"
-            )
-        if meta["study_id"] != self.study.study_id:
-            changed = _diff(json.loads(meta["study"]), self.study.canonical())
-            shown = ", ".join(changed[:6]) + (
-                f" and {len(changed) - 6} more" if len(changed) > 6 else ""
-            )
-            raise StudyMismatchError(
-                f"study run fails: {self.path} holds the runs of another version of study "
-                f"'{meta['name']}' (from {meta.get('source', '?')}); the study file "
-                f"{self.study.source} differs in: {shown}. Use a new --db for the changed "
-                "study, or the original study file to resume"
-            )
+    def stored(self, keys: Sequence[str]) -> Set[str]:
+        """The keys among ``keys`` that the database holds (primary-key lookups)."""
+        found: Set[str] = set()
 
-    def finished_keys(self) -> Set[str]:
-        return {row[0] for row in self.connection.execute("SELECT key FROM runs")}
+        def lookup(sql: str, part: List[str]) -> List[Any]:
+            return self.connection.execute(sql, part).fetchall()
+
+        for start in range(0, len(keys), 500):
+            part = list(keys[start : start + 500])
+            sql = f"SELECT key FROM runs WHERE key IN ({','.join('?' * len(part))})"
+            found.update(row[0] for row in self._retry(functools.partial(lookup, sql, part)))
+        return found
+
+    def count(self, status: Optional[str] = None) -> int:
+        """The runs stored (with ``status``: of that status)."""
+        sql = "SELECT COUNT(*) FROM runs" + ("" if status is None else " WHERE status = ?")
+        args: Tuple[str, ...] = () if status is None else (status,)
+        return int(self._retry(lambda: self.connection.execute(sql, args).fetchone()[0]))
 
     def _write_series(self, key: str, series: Dict[str, np.ndarray]) -> str:
         os.makedirs(self.series_dir, exist_ok=True)
@@ -223,7 +514,9 @@ class Store:
         return name
 
     def add(self, records: Iterable[RunRecord]) -> int:
-        """Stores finished runs (one transaction); a key already there is left as it is."""
+        """Stores finished runs (one transaction); a key already there is left as it is.
+        While another process holds the database locked the commit is retried with the runs
+        kept (see the class); :class:`StoreLockedError` if it stays locked."""
         rows = []
         study_id = self.study.study_id
         now = time.time()
@@ -234,9 +527,9 @@ class Store:
                     r.key,
                     study_id,
                     r.index,
-                    canonical_json(r.params),
+                    json_value(r.params),
                     r.status,
-                    canonical_json(r.metrics),
+                    json_value(r.metrics),
                     r.error,
                     r.detail,
                     r.wall_time,
@@ -245,28 +538,41 @@ class Store:
                     series,
                 )
             )
-        with self.connection:
-            cursor = self.connection.executemany(
-                "INSERT OR IGNORE INTO runs VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)", rows
-            )
-        return cursor.rowcount
+
+        def commit() -> int:
+            with self.connection:
+                cursor = self.connection.executemany(
+                    "INSERT OR IGNORE INTO runs VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)", rows
+                )
+            return int(cursor.rowcount)
+
+        return self._retry(commit, kept=len(rows))
 
     def close(self) -> None:
         self.connection.close()
 
+    def remove(self) -> None:
+        """Closes and deletes a database this store created (nothing stored in it)."""
+        self.close()
+        for suffix in ("", "-wal", "-shm", "-journal"):
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(self.path + suffix)
+        with contextlib.suppress(OSError):
+            os.rmdir(self.series_dir)
 
-def load_rows(path: str) -> Tuple[Dict[str, str], List[Tuple[Any, ...]]]:
+
+def load_rows(path: str, command: str = "report") -> Tuple[Dict[str, str], List[Tuple[Any, ...]]]:
     """The meta table and every run row (key, idx, params, status, metrics, error, detail,
-    wall_time, worker, finished, series) of a database."""
-    if not os.path.exists(path):
-        raise FileNotFoundError(f"no database {path!r}")
-    connection = _connect(path, readonly=True)
+    wall_time, worker, finished, series) of a database (:func:`open_database`)."""
+    connection, meta = open_database(path, command)
     try:
-        meta = _meta(connection)
-        rows = connection.execute(
+        rows = _query(
+            connection,
+            path,
+            command,
             "SELECT key, idx, params, status, metrics, error, detail, wall_time, worker, "
-            "finished, series FROM runs"
-        ).fetchall()
+            "finished, series FROM runs",
+        )
     finally:
         connection.close()
     return meta, rows
