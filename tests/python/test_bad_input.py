@@ -309,6 +309,172 @@ def case_ctrl_c(tmp):
     return "KeyboardInterrupt", err.replace("simulate", "<command>"), code
 
 
+# ---- studies (issue 22: H4-H8) ---------------------------------------------------------
+_STUDY = """
+name = "bad"
+[execution]
+run_function = "cablerobot.study.standins:sleepy_sum"
+[design]
+type = "monte_carlo"
+n = 4
+[[parameters]]
+name = "x"
+"""
+
+
+def _study_file(tmp, distribution="distribution = 'uniform'\nlow = 0.0\nhigh = 0.5\n"):
+    path = tmp / "s.toml"
+    path.write_text(_STUDY + distribution, encoding="utf-8")
+    return str(path)
+
+
+def _study_run_case(tmp, db, distribution=None):
+    from cablerobot.study.execute import execute
+
+    path = _study_file(tmp, *([distribution] if distribution else []))
+    cls, message = _api(lambda: execute(path, db, workers=1))
+    code, _, err = _cli("study", "run", path, "--db", db, "--quiet")
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    return cls, message + "\n" + err, code
+
+
+def case_study_sigma_overflow(tmp):
+    return _study_run_case(
+        tmp, str(tmp / "s.db"), "distribution = 'log_normal'\nmedian = 1.0\nsigma = 1000.0\n"
+    )
+
+
+def case_study_std_overflow(tmp):
+    return _study_run_case(
+        tmp, str(tmp / "s.db"), "distribution = 'normal'\nmean = 0.0\nstd = 1e308\n"
+    )
+
+
+def case_study_db_directory(tmp):
+    return _study_run_case(tmp, str(tmp))
+
+
+def case_study_db_missing_folder(tmp):
+    return _study_run_case(tmp, str(tmp / "no" / "such" / "s.db"))
+
+
+def case_study_db_device(tmp):
+    return _study_run_case(tmp, "/dev/full")
+
+
+def _study_db(tmp):
+    """A finished database of the study of _study_file (written by Store, no cluster)."""
+    from cablerobot import study
+    from cablerobot.study.execute import count_runs, samples
+    from cablerobot.study.runs import RunRecord
+    from cablerobot.study.store import Store
+
+    spec = study.load_study(_study_file(tmp))
+    names, matrix, keys = samples(spec.canonical())
+    db = str(tmp / "s.db")
+    store = Store(db, spec, count_runs(spec.canonical()))
+    store.add(
+        RunRecord(k, i, dict(zip(names, row, strict=True)), "ok", {"y": row[0]}, wall_time=0.1)
+        for i, (k, row) in enumerate(zip(keys, matrix.tolist(), strict=True))
+    )
+    store.close()
+    return db
+
+
+def case_study_report_out_under_file(tmp):
+    from cablerobot import study
+
+    db = _study_db(tmp)
+    (tmp / "file").write_text("x")
+    out = str(tmp / "file" / "report")
+    cls, message = _api(lambda: study.write_report(db, out))
+    code, _, err = _cli("study", "report", db, "--out", out)
+    assert err.count("\n") == 1, err
+    return cls, message, code
+
+
+def _damaged_case(tmp, sql=None, garbage=False, command="status"):
+    import sqlite3
+
+    from cablerobot import study
+
+    db = _study_db(tmp)
+    if garbage:
+        with open(db, "wb") as f:
+            f.write(np.random.default_rng(0).bytes(4096))
+    else:
+        connection = sqlite3.connect(db)
+        connection.execute(sql)
+        connection.commit()
+        connection.close()
+    call = study.read_status if command == "status" else study.table
+    cls, message = _api(lambda: call(db) if command == "status" else call(db, command))
+    args = ["status", db] if command == "status" else ["report", db, "--out", str(tmp / "r")]
+    code, _, err = _cli("study", *args)
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    return cls, message, code
+
+
+def case_study_db_garbage(tmp):
+    return _damaged_case(tmp, garbage=True)
+
+
+def case_study_db_dropped_table(tmp):
+    return _damaged_case(tmp, "DROP TABLE runs")
+
+
+def case_study_db_schema(tmp):
+    return _damaged_case(tmp, "UPDATE meta SET value = '999' WHERE key = 'schema_version'")
+
+
+def case_study_db_bad_time(tmp):
+    return _damaged_case(tmp, "UPDATE runs SET finished = 1e308 WHERE idx = 2")
+
+
+def case_study_db_bad_json(tmp):
+    return _damaged_case(tmp, "UPDATE runs SET metrics = '{' WHERE idx = 1", command="report")
+
+
+def case_study_db_in_use(tmp):
+    from cablerobot.study.store import DriverLock
+
+    db = str(tmp / "s.db")
+    with DriverLock(db):
+        return _study_run_case(tmp, db)
+
+
+def case_study_scheduler_silent(tmp):
+    import socket
+    import threading
+
+    from cablerobot.study.execute import execute
+
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen(4)
+    accepted = []
+
+    def accept():
+        with contextlib.suppress(OSError):
+            while True:
+                accepted.append(server.accept()[0])
+
+    threading.Thread(target=accept, daemon=True).start()
+    address = f"tcp://127.0.0.1:{server.getsockname()[1]}"
+    path, db = _study_file(tmp), str(tmp / "s.db")
+    try:
+        cls, message = _api(lambda: execute(path, db, scheduler=address, connect_timeout=1.0))
+        code, _, err = _cli(
+            "study", "run", path, "--db", db, "--scheduler", address, "--connect-timeout", "1"
+        )
+    finally:
+        server.close()
+        for connection in accepted:
+            connection.close()
+    assert not os.path.exists(db) and err.count("\n") == 1, err
+    return cls, message, code
+
+
 CASES = {
     name[5:].replace("_", "-"): fn for name, fn in globals().items() if name.startswith("case_")
 }

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import pathlib
 import signal
 import sqlite3
 import subprocess
@@ -748,3 +749,579 @@ def test_study_status_counts_what_the_store_holds(tmp_path):
     text = status.describe()
     assert "12000 of 20000 finished (10800 ok, 1200 failed), 8000 to go" in text
     assert "resume: cablerobot study run STUDY_FILE --db" in text
+
+
+# ---- hardening (issue 22: H3-H10) -------------------------------------------------------
+def _spec_store(tmp_path, n=4, params=None, name="h.db", **records):
+    """A finished stand-in study database written through Store (no cluster)."""
+    from cablerobot.study.runs import RunRecord
+    from cablerobot.study.store import Store
+
+    path = standin(tmp_path, n=n, seed=3, params=params or X01.format(high=0.5))
+    spec = study.load_study(path)
+    from cablerobot.study.execute import count_runs, samples
+
+    names, matrix, keys = samples(spec.canonical())
+    db = str(tmp_path / name)
+    store = Store(db, spec, count_runs(spec.canonical()))
+    store.add(
+        RunRecord(
+            k,
+            i,
+            dict(zip(names, row, strict=True)),
+            "ok",
+            {"y": row[0], "feasible": 1.0},
+            wall_time=0.1,
+        )
+        for i, (k, row) in enumerate(zip(keys, matrix.tolist(), strict=True))
+    )
+    store.close()
+    return path, db
+
+
+def test_design_blocks_are_salib_numpy_and_meshgrid_designs():
+    """H3: the driver reads the design in blocks; the blocks are the same numbers as SALib's
+    Saltelli sample, numpy's default_rng(seed).random((n, d)) and the meshgrid of the levels."""
+    from cablerobot.study.distributions import Distribution, design_chunks
+    from SALib.sample import sobol
+
+    unit = [Distribution("uniform", low=0.0, high=1.0)] * 3
+    problem = {"num_vars": 3, "names": ["a", "b", "c"], "bounds": [[0.0, 1.0]] * 3}
+    for second in (False, True):
+        whole = sobol.sample(problem, 64, calc_second_order=second, seed=7)
+        for rows in (1, 23, 64, 10_000):
+            blocks = list(design_chunks("sobol", unit, 64, 7, {}, second, rows=rows))
+            assert [s for s, _ in blocks] == list(np.cumsum([0] + [len(b) for _, b in blocks[:-1]]))
+            np.testing.assert_array_equal(np.vstack([b for _, b in blocks]), whole)
+    u = np.random.default_rng(11).random((1000, 3))
+    blocks = [b for _, b in design_chunks("monte_carlo", unit, 1000, 11, {}, rows=77)]
+    np.testing.assert_array_equal(np.vstack(blocks), u)
+    dists = [
+        Distribution("uniform", low=0.0, high=1.0),
+        Distribution("discrete", values=(1.0, 2.0, 5.0)),
+    ]
+    axes = [np.linspace(0, 1, 4), np.array([1.0, 2.0, 5.0])]
+    mesh = np.column_stack([m.ravel() for m in np.meshgrid(*axes, indexing="ij")])
+    blocks = [b for _, b in design_chunks("grid", dists, 0, 0, {0: 4, 1: 0}, rows=5)]
+    np.testing.assert_array_equal(np.vstack(blocks), mesh)
+
+
+def _monte_carlo_canonical(n):
+    spec = study.parse_study(
+        STANDIN.format(function="sleepy_sum", design="monte_carlo", n=n, seed=1)
+        + X01.format(high=1.0)
+    )
+    return spec.canonical()
+
+
+def test_the_driver_memory_of_a_large_design_is_bounded():
+    """H3: a design of N rows is counted in about 9 bytes a row (the keys' 64-bit prefixes
+    and a flag; on main the design, every key and a dict per run were built whole: 1.4 kB a
+    row, 1.4 GB) plus one block, and the runs of a 10^7-row design are taken a block at a
+    time: taking its first 20,000 runs allocates what a few blocks hold, not what 10^7 rows
+    would (the documented maximum failed with MemoryError)."""
+    import tracemalloc
+
+    from cablerobot.study.distributions import CHUNK_ROWS
+    from cablerobot.study.execute import _Pending, count_runs
+
+    n = 60_000  # the bound is per row (10^6 rows: the same; the time under tracemalloc is long)
+    canonical = _monte_carlo_canonical(n)
+    # one block: CHUNK_ROWS rows of a 64-character key (~113 B), a dict of one float (~250 B)
+    # and the row's list and float (~150 B): ~0.5 kB a row
+    block = CHUNK_ROWS * 600
+    tracemalloc.start()
+    try:
+        assert count_runs(canonical) == n  # continuous samples: no two rows alike
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert peak < 9 * n + 2 * block, peak
+
+    class NothingStored:
+        def stored(self, keys):
+            return set()
+
+    outstanding: set = set()
+    pending = _Pending(_monte_carlo_canonical(10_000_000), NothingStored(), outstanding)
+    tracemalloc.start()
+    try:
+        taken = [pending.pop() for _ in range(20_000)]
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert [run[1] for run in taken] == list(range(20_000))  # design order, none skipped
+    assert len(outstanding) == 20_000
+    # the 20,000 runs taken (kept by this test) and two blocks in the making
+    assert peak < 20_000 * 600 + 3 * block, peak
+
+
+def test_the_adaptive_batch_counts_the_drivers_bookkeeping_and_is_bounded():
+    """H3: runs of 10 us made batches of 180,000 runs (30 s between commits); the batch now
+    holds about TARGET_BATCH_SECONDS of work counting the driver's time per run, at most
+    MAX_BATCH_RUNS and a fair share of what is left."""
+    from cablerobot.study.execute import MAX_BATCH_RUNS, TARGET_BATCH_SECONDS, adaptive_batch_size
+
+    assert adaptive_batch_size(float("nan"), 0.0, 10**7, 2) == 1
+    for run in (1e-6, 1e-5, 1e-3, 0.1, 0.7, 30.0):
+        for driver in (0.0, 2e-5, 1.5e-4):
+            for remaining in (1, 7, 1000, 10**7):
+                size = adaptive_batch_size(run, driver, remaining, 2)
+                assert 1 <= size <= MAX_BATCH_RUNS
+                assert size <= max(1, -(-remaining // 4))
+                # about 5 s of work and bookkeeping (a run longer than that: one a batch)
+                assert size == 1 or size * (run + driver) <= TARGET_BATCH_SECONDS * (1 + 1e-9)
+    assert adaptive_batch_size(1e-5, 1e-3, 10**7, 2) == int(TARGET_BATCH_SECONDS / 1.01e-3)
+
+
+@pytest.mark.parametrize(
+    "table, field",
+    [
+        ("distribution = 'log_normal'\nmedian = 1.0\nsigma = 1000.0", "sigma must be at most 84.1"),
+        ("distribution = 'normal'\nmean = 0.0\nstd = 1e308", "std must be at most 1.218e+299"),
+        ("distribution = 'uniform'\nlow = -1.7e308\nhigh = 1.7e308", "expected |low| <= 1e+300"),
+        ("distribution = 'discrete'\nvalues = [1.0, 1e305]", "values of magnitude at most 1e+300"),
+    ],
+)
+def test_distributions_whose_samples_overflow_are_refused(table, field):
+    """H5: a log-normal of sigma = 1000 and a normal of std = 1e308 sampled inf and stored
+    {"x":Infinity}; they are refused when the study file is read, naming the parameter."""
+    text = STANDIN.format(function="sleepy_sum", design="monte_carlo", n=4, seed=1)
+    text += f"[[parameters]]\nname = 'x'\n{table}\n"
+    with pytest.raises(study.StudyFileError, match=r"parameters 'x'\.distribution: ") as error:
+        study.parse_study(text, "h5.toml")
+    assert field in str(error.value)
+
+
+def test_the_runs_table_holds_only_json(tmp_path):
+    """H5: a non-finite metric is stored as the string "inf"/"nan" (JSON; read back as the
+    float); no row holds Infinity or NaN literals, which are not JSON."""
+    from cablerobot.study.runs import RunRecord
+    from cablerobot.study.store import Store
+
+    path, db = _spec_store(tmp_path, n=2)
+    spec = study.load_study(path)
+    store = Store(db, spec)
+    store.connection.execute("DELETE FROM runs")
+    store.connection.commit()
+    names, matrix, keys = __import__("cablerobot.study.execute", fromlist=["samples"]).samples(
+        spec.canonical()
+    )
+    metrics = [{"y": float("inf"), "feasible": 1.0}, {"y": float("-inf"), "z": float("nan")}]
+    store.add(
+        RunRecord(k, i, {"x": row[0]}, "ok", m)
+        for i, (k, row, m) in enumerate(zip(keys, matrix.tolist(), metrics, strict=True))
+    )
+    store.close()
+
+    def strict(text):
+        return json.loads(text, parse_constant=lambda c: pytest.fail(f"{c} in a row"))
+
+    for params, metric_text in sqlite3.connect(db).execute("SELECT params, metrics FROM runs"):
+        strict(params), strict(metric_text)
+    frame = study.table(db)
+    assert list(frame["y"]) == [float("inf"), float("-inf")]
+    assert np.isnan(frame["z"].iloc[1])
+
+
+def _silent_listener():
+    """A loopback socket that accepts connections and never answers."""
+    import socket
+
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen(8)
+    accepted = []
+
+    def accept():
+        while True:
+            try:
+                accepted.append(server.accept()[0])
+            except OSError:
+                return
+
+    threading.Thread(target=accept, daemon=True).start()
+    return server, accepted
+
+
+def _bounded(call, seconds=60):
+    """call() in a daemon thread: (raised exception or None, finished in time)."""
+    outcome = []
+
+    def target():
+        try:
+            call()
+            outcome.append(None)
+        except BaseException as error:  # noqa: BLE001 - the test checks what came
+            outcome.append(error)
+
+    thread = threading.Thread(target=target, daemon=True)
+    thread.start()
+    thread.join(seconds)
+    return (outcome[0] if outcome else None), not thread.is_alive()
+
+
+@pytest.mark.parametrize("answers", [False, True])
+def test_a_scheduler_that_never_answers_fails_within_the_timeout_and_leaves_no_database(
+    tmp_path, answers
+):
+    """H4: a port that accepts and never answers blocked `study run --scheduler` for minutes
+    (Dask bounds the TCP connection, not its handshake), and a failed connection left an
+    empty database. answers=True: a closed port (refused at once)."""
+    from cablerobot.study.execute import execute
+
+    path = standin(tmp_path, n=4, params=X01.format(high=0.5))
+    db = str(tmp_path / "h4.db")
+    if answers:  # a closed port: bound, not listening, so refused at once
+        import socket
+
+        server, accepted = socket.socket(), []
+        server.bind(("127.0.0.1", 0))
+    else:
+        server, accepted = _silent_listener()
+    port = server.getsockname()[1]
+    try:
+        error, ended = _bounded(
+            lambda: execute(path, db, scheduler=f"tcp://127.0.0.1:{port}", connect_timeout=1.0)
+        )
+    finally:
+        server.close()
+        for connection in accepted:
+            connection.close()
+    assert ended, "execute did not return within 60 s"
+    assert isinstance(error, RuntimeError), error
+    assert f"cannot reach the Dask scheduler at tcp://127.0.0.1:{port}" in str(error)
+    assert answers or accepted  # it was reached, and never answered
+    assert not os.path.exists(db) and not os.path.exists(db + ".lock")
+    assert sorted(os.listdir(tmp_path)) == ["s.toml"]
+
+
+def test_a_second_driver_is_refused_and_a_stale_lock_is_taken_over(tmp_path, capsys):
+    """H6: two drivers on one database both ran (318 executions of 160 runs), and two
+    started together failed with "no such table: meta". The driver holds <db>.lock (an
+    exclusive flock, with its PID): a second one is refused naming it; the lock file of a
+    driver that died (its flock released by the kernel) is taken over, and said so."""
+    from cablerobot.study.execute import execute
+    from cablerobot.study.store import DriverLock
+
+    path = standin(tmp_path, n=4, params=X01.format(high=0.5))
+    db = str(tmp_path / "h6.db")
+    with DriverLock(db) as held:
+        assert f"process {os.getpid()} on " in pathlib.Path(held.path).read_text()
+        with pytest.raises(
+            study.StudyInUseError, match=f"in use by another study driver .process {os.getpid()} on"
+        ):
+            execute(path, db, workers=1)
+    assert not os.path.exists(db) and not os.path.exists(db + ".lock")
+    # a lock file whose process is gone (no flock held on it)
+    with open(db + ".lock", "w") as stale:
+        stale.write("process 999999999 on elsewhere\n")
+    capsys.readouterr()
+    with DriverLock(db):
+        assert "process 999999999 on elsewhere" not in pathlib.Path(db + ".lock").read_text()
+    err = capsys.readouterr().err
+    assert "took over the lock" in err and "of process 999999999 on elsewhere" in err
+
+
+def test_a_second_driver_process_is_refused_while_the_first_runs(tmp_path):
+    """H6 with two `study run` processes: the second exits 2 at once naming the first's PID,
+    and no run is executed twice (the first is then stopped with SIGINT)."""
+    path = standin(tmp_path, n=2000, seed=12, params=X01.format(high=0.8))
+    db = str(tmp_path / "two.db")
+    log = str(tmp_path / "log")
+    first = _driver(path, db, log)
+    try:
+        _wait_rows(db, 1, first)
+        second = _driver(path, db, log)
+        out, err = second.communicate(timeout=120)
+        assert second.returncode == 2, err
+        assert f"in use by another study driver (process {first.pid} on" in err
+        assert "Traceback" not in err and err.count("\n") == 1, err
+        assert first.poll() is None  # the first one still runs
+        first.send_signal(signal.SIGINT)
+        out, err = first.communicate(timeout=60)
+    finally:
+        if first.poll() is None:
+            os.killpg(first.pid, signal.SIGKILL)
+    assert first.returncode == 130, err
+    executed = _executed(log)
+    assert len(executed) == len(set(executed)) >= 1
+    assert set(_stored_x(db)) <= set(executed)
+    assert not os.path.exists(db + ".lock")
+
+
+LOCKER = (
+    "import sqlite3, sys, time\n"
+    "c = sqlite3.connect(sys.argv[1], isolation_level=None)\n"
+    "c.execute('BEGIN IMMEDIATE')\n"
+    "print('locked', flush=True)\n"
+    "time.sleep(float(sys.argv[2]))\n"
+    "c.execute('COMMIT')\n"
+)
+
+
+def _lock_database(db, seconds):
+    locker = subprocess.Popen(
+        [sys.executable, "-c", LOCKER, db, str(seconds)], stdout=subprocess.PIPE, text=True
+    )
+    assert locker.stdout.readline().strip() == "locked"
+    return locker
+
+
+def test_a_commit_waits_for_another_process_holding_the_database_locked(tmp_path, client, capfd):
+    """H7: a database locked by another process ended the study after ~30 s with "database
+    is locked", losing the runs in flight. The commit is retried with the runs kept."""
+    client.wait_for_workers(2)
+    path = standin(tmp_path, n=12, seed=13, params=X01.format(high=0.8))
+    db = str(tmp_path / "h7.db")
+    lockers = []
+
+    def lock_in_the_middle():
+        while _rows(db) < 2:
+            time.sleep(0.02)
+        lockers.append(_lock_database(db, 2.5))
+
+    thread = threading.Thread(target=lock_in_the_middle, daemon=True)
+    thread.start()
+    frame = study.run(path, db, client=client, batch_size=1)
+    thread.join(10)
+    assert lockers
+    lockers[0].communicate(timeout=30)
+    assert lockers[0].returncode == 0
+    assert (frame["status"] == "ok").all() and len(frame) == 12
+    assert "is locked by another process; retrying" in capfd.readouterr().err
+
+
+def test_a_database_locked_too_long_stops_the_study_with_the_resume_command(tmp_path, client):
+    """H7: past the wait the study stops as on Ctrl-C: the runs stored are kept, the message
+    counts them and gives the command that resumes; resuming then finishes the study."""
+    from cablerobot.study.execute import StudyStopped, execute
+
+    client.wait_for_workers(2)
+    path = standin(tmp_path, n=10, seed=14, params=X01.format(high=0.8))
+    db = str(tmp_path / "h7b.db")
+    lockers = []
+
+    def lock_in_the_middle():
+        while _rows(db) < 2:
+            time.sleep(0.02)
+        lockers.append(_lock_database(db, 6.0))
+
+    thread = threading.Thread(target=lock_in_the_middle, daemon=True)
+    thread.start()
+    with pytest.raises(StudyStopped) as stop:
+        execute(path, db, client=client, batch_size=1, lock_wait=1.0)
+    thread.join(10)
+    assert lockers
+    lockers[0].communicate(timeout=30)
+    assert lockers[0].returncode == 0
+    stored = _rows(db)
+    assert 2 <= stored < 10
+    message = str(stop.value)
+    assert "stayed locked by another process for 1 s" in message
+    assert (
+        f"{stored} runs are stored in {db}; resume with: cablerobot study run {path} --db {db}"
+        in message
+    )
+    assert not os.path.exists(db + ".lock")
+    frame = study.run(path, db, client=client)
+    assert (frame["status"] == "ok").all() and len(frame) == 10
+
+
+def _cli_study(*args):
+    import contextlib
+    import io
+
+    from cablerobot.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main(["study", *args])
+    return code, out.getvalue(), err.getvalue()
+
+
+def _damage(db, how):
+    if how == "garbage":
+        with open(db, "wb") as f:
+            f.write(os.urandom(4096))
+        return "not a study database (file is not a database)"
+    connection = sqlite3.connect(db)
+    if how == "dropped-table":
+        connection.execute("DROP TABLE runs")
+        message = "not a study database (no table runs)"
+    elif how == "schema-999":
+        connection.execute("UPDATE meta SET value = '999' WHERE key = 'schema_version'")
+        message = "has schema version '999'; this cablerobot reads version 1"
+    elif how == "finished-1e308":
+        connection.execute("UPDATE runs SET finished = 1e308 WHERE idx = 2")
+        message = "the row of run 2 (key "
+    elif how == "bad-json":
+        connection.execute("UPDATE runs SET metrics = '{\"y\": 0.5,' WHERE idx = 1")
+        message = "the row of run 1 (key "
+    connection.commit()
+    connection.close()
+    return message
+
+
+@pytest.mark.parametrize(
+    "how", ["garbage", "dropped-table", "schema-999", "finished-1e308", "bad-json"]
+)
+def test_a_damaged_database_gets_one_message_and_exit_code_from_every_command(tmp_path, how):
+    """H8: garbage bytes were exit 2 from one command and `failed: DatabaseError` exit 1 from
+    another, finished = 1e308 an OverflowError in status, a bad JSON row named no row,
+    schema version 999 was read silently: one opening function, one message, exit 2."""
+    path, db = _spec_store(tmp_path)
+    expected = _damage(db, how)
+    commands = {
+        "status": ("status", db),
+        "report": ("report", db, "--out", str(tmp_path / "out")),
+        "run": ("run", path, "--db", db, "--quiet"),
+    }
+    for command, args in commands.items():
+        code, out, err = _cli_study(*args)
+        if how == "bad-json" and command == "status":
+            assert code == 0, err  # status reads the progress columns only, not the metrics
+            continue
+        assert code == 2, (command, err)
+        assert err.startswith(f"cablerobot study: error: study {command} fails: {db}: "), err
+        assert expected in err, (command, err)
+        assert err.count("\n") == 1 and "Traceback" not in err
+        if how in ("finished-1e308", "bad-json"):
+            assert "(key " in err
+    assert not os.path.exists(tmp_path / "out" / "report.md")
+
+
+@pytest.mark.parametrize("where", ["directory", "missing-folder", "device"])
+def test_a_db_that_cannot_be_written_is_an_output_error(tmp_path, where):
+    """H8: `--db` a directory, in a missing folder or /dev/full was `failed:` exit 1;
+    docs/bad-input.md says OutputError, exit 2, before anything runs."""
+    path = standin(tmp_path, n=4, params=X01.format(high=0.5))
+    db = {
+        "directory": str(tmp_path),
+        "missing-folder": str(tmp_path / "no" / "such" / "s.db"),
+        "device": "/dev/full",
+    }[where]
+    code, _, err = _cli_study("run", path, "--db", db, "--quiet")
+    assert code == 2, err
+    assert f"error: study run --db fails: cannot write '{db}'" in err
+    assert not os.path.exists(tmp_path / "no")
+    code, _, err = _cli_study("status", db)
+    assert code == 2 and f"error: study status fails: {db}: " in err, err
+
+
+def test_report_out_that_cannot_be_written_is_an_output_error(tmp_path):
+    _, db = _spec_store(tmp_path)
+    (tmp_path / "file").write_text("x")
+    out = str(tmp_path / "file" / "report")
+    code, _, err = _cli_study("report", db, "--out", out)
+    assert code == 2, err
+    assert f"error: study report --out fails: cannot write '{out}'" in err
+
+
+def test_a_wal_database_on_read_only_storage_is_read(tmp_path):
+    """H8: a valid WAL database on read-only storage (SQLite cannot create its -shm file)
+    was "not a study database"; it is opened read-only and immutable. The storage is made
+    read-only by a bind mount in a user namespace (skipped where that is not allowed)."""
+    import shutil
+
+    path, db = _spec_store(tmp_path / "ro" if (tmp_path / "ro").mkdir() is None else tmp_path)
+    connection = sqlite3.connect(db)
+    assert connection.execute("PRAGMA journal_mode").fetchone() == ("wal",)
+    connection.close()
+    assert not os.path.exists(db + "-shm")
+    unshare = shutil.which("unshare")
+    if unshare is None:
+        pytest.skip("no unshare")
+    folder = os.path.dirname(db)
+    script = (
+        f"mount --bind -o ro {folder} {folder} && touch {folder}/x 2>/dev/null && exit 9; "
+        f"exec {sys.executable} -m cablerobot study status {db}"
+    )
+    probe = subprocess.run(
+        [unshare, "-rm", "sh", "-c", f"mount --bind -o ro {folder} {folder}"], capture_output=True
+    )
+    if probe.returncode != 0:
+        pytest.skip(f"no read-only bind mount here ({probe.stderr.decode().strip()})")
+    result = subprocess.run(
+        [unshare, "-rm", "sh", "-c", script], capture_output=True, text=True, timeout=120
+    )
+    assert result.returncode == 0, result.stderr
+    assert "runs: 4 of 4 finished (4 ok, 0 failed)" in result.stdout
+
+
+def test_a_run_whose_torque_limit_reaches_zero_counts_those_samples(tmp_path):
+    """H9: where a motor's torque limit is zero (a motor above its free speed) |tau| / limit
+    was inf; those samples are counted and left out of peak_torque_ratio, which is checked
+    against the recorded torques and margins of the same run."""
+    text = BASE + (
+        "[[parameters]]\nname = 'motors.free_speed'\ndistribution = 'uniform'\n"
+        "low = 0.001\nhigh = 0.002\n[outputs]\ntime_series = true\n"
+    )
+    spec = study.load_study(write(tmp_path, "s.toml", text))
+    inputs = spec.run_inputs()
+    output = closed_loop(inputs, {"motors.free_speed": 0.0015})
+    from cablerobot.study.perturb import plant_robot
+
+    nominal = nominal_robot(inputs["robot_toml"], inputs["robot_name"])
+    plant = plant_robot(nominal, {"motors.free_speed": 0.0015}, inputs["hows"])
+    path = cr.paper_path(duration=2.0)
+    result = cr.simulate(
+        plant,
+        path,
+        "sdre",
+        payload=0.0,
+        model_payload=0.25,
+        duration=0.05,
+        model_robot=nominal,
+        output_dt=0.005,
+    )
+    torques = np.abs(np.asarray(result.torques))
+    limits = torques + np.asarray(result.torque_margin)
+    zero = limits <= 0
+    assert zero.any() and not zero.all()  # the case: some limits reach zero, not all
+    assert output.metrics["zero_torque_limit_samples"] == np.count_nonzero(zero.any(axis=1))
+    expected = max(
+        t / lim for t, lim in zip(torques.ravel(), limits.ravel(), strict=True) if lim > 0
+    )
+    assert output.metrics["peak_torque_ratio"] == pytest.approx(expected, rel=1e-12)
+    assert np.isfinite(output.metrics["peak_torque_ratio"])
+
+
+def test_the_report_of_infinite_metric_values_counts_them_without_warnings(tmp_path):
+    """H9: `study report` printed a numpy RuntimeWarning and inf/nan percentiles for
+    peak_torque_ratio (runs stored inf where a limit reached zero). The statistics are over
+    the finite values; the runs with an infinite value are counted; the runs in which a limit
+    reached zero are named."""
+    import warnings
+
+    from cablerobot.study.store import Store
+
+    path, db = _spec_store(tmp_path, n=6)
+    spec = study.load_study(path)
+    store = Store(db, spec)
+    store.connection.execute(
+        "UPDATE runs SET metrics = json_set(metrics, '$.peak_torque_ratio', "
+        "CASE WHEN idx < 2 THEN 'inf' ELSE 0.5 + idx / 10.0 END, "
+        "'$.zero_torque_limit_samples', CASE WHEN idx < 2 THEN 3 ELSE 0 END)"
+    )
+    store.connection.commit()
+    store.close()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        report = study.write_report(db, str(tmp_path / "r"))
+    [ratio] = [m for m in report.analysis.metrics if m.name == "peak_torque_ratio"]
+    finite = [0.5 + i / 10 for i in range(2, 6)]
+    assert (ratio.count, ratio.nonfinite) == (4, 2)
+    assert ratio.maximum == pytest.approx(max(finite)) and ratio.mean == pytest.approx(
+        np.mean(finite)
+    )
+    assert ratio.percentile(50.0) == pytest.approx(np.percentile(finite, 50))
+    assert report.analysis.zero_limit_runs == (0, 1)
+    assert "peak_torque_ratio: 2 successful runs have an infinite value" in report.markdown
+    assert (
+        "2 runs reached a torque limit of zero" in report.markdown
+        and "runs 0, 1." in report.markdown
+    )
+    assert (
+        "nan" not in report.markdown.split("## ")[0].split("| peak_torque_ratio")[1].split("\n")[0]
+    )
