@@ -452,14 +452,16 @@ def case_study_scheduler_silent(tmp):
     server = socket.socket()
     server.bind(("127.0.0.1", 0))
     server.listen(4)
+    server.settimeout(0.1)  # the thread ends soon after the socket is closed
     accepted = []
 
     def accept():
-        with contextlib.suppress(OSError):
-            while True:
+        while server.fileno() >= 0:
+            with contextlib.suppress(OSError):
                 accepted.append(server.accept()[0])
 
-    threading.Thread(target=accept, daemon=True).start()
+    thread = threading.Thread(target=accept, daemon=True)
+    thread.start()
     address = f"tcp://127.0.0.1:{server.getsockname()[1]}"
     path, db = _study_file(tmp), str(tmp / "s.db")
     try:
@@ -469,6 +471,7 @@ def case_study_scheduler_silent(tmp):
         )
     finally:
         server.close()
+        thread.join(5)
         for connection in accepted:
             connection.close()
     assert not os.path.exists(db) and err.count("\n") == 1, err

@@ -931,14 +931,15 @@ def _silent_listener():
     server = socket.socket()
     server.bind(("127.0.0.1", 0))
     server.listen(8)
+    server.settimeout(0.1)  # the thread ends soon after the socket is closed
     accepted = []
 
     def accept():
-        while True:
+        while server.fileno() >= 0:
             try:
                 accepted.append(server.accept()[0])
             except OSError:
-                return
+                continue
 
     threading.Thread(target=accept, daemon=True).start()
     return server, accepted
