@@ -561,6 +561,22 @@ void bind_simulation(py::module_& m) {
   m.def("_check_output_path", &check_output_path, "path"_a, "function"_a,
         "Raises OutputError unless path can be written as a regular file.");
   m.def(
+      "_read_input_file",
+      [](const std::string& path, const std::string& what, std::size_t max_bytes) {
+        std::string text;
+        {
+          py::gil_scoped_release release;
+          text = read_text_file(path, what, max_bytes);
+        }
+        return py::bytes(text);
+      },
+      "path"_a, "what"_a, "max_bytes"_a,
+      "The bytes of the regular file path, at most max_bytes long (the robot file's reader); "
+      "ValueError '<path>: cannot read the <what> (<reason>)' for a missing file, a directory, "
+      "a FIFO or device, or a file over the limit.");
+  m.attr("MAX_CONFIG_FILE_BYTES") = kMaxConfigFileBytes;
+  m.attr("MAX_CSV_FILE_BYTES") = kMaxCsvFileBytes;
+  m.def(
       "_write_csv",
       [](const std::string& path, const std::vector<std::string>& columns,
          const Eigen::Ref<const MatrixXd>& table) {

@@ -10,7 +10,12 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["real_array", "real_number", "integer"]
+from cablerobot import _core
+
+__all__ = ["real_array", "real_number", "integer", "read_input_file", "read_input_text"]
+
+MAX_CONFIG_FILE_BYTES: int = _core.MAX_CONFIG_FILE_BYTES  # robot, scenario, bounds files
+MAX_CSV_FILE_BYTES: int = _core.MAX_CSV_FILE_BYTES  # trajectory and run tables
 
 
 def real_array(
@@ -23,6 +28,13 @@ def real_array(
         raise ValueError(f"{function} fails: {name} must be {expected} ({error})") from None
     if np.iscomplexobj(raw):
         raise ValueError(f"{function} fails: {name} must be real, got a complex array")
+    if raw.dtype == object:  # None became NaN ("not finite (nan)" named the wrong thing)
+        for index, item in np.ndenumerate(raw):
+            if isinstance(item, (bool, np.bool_)) or not isinstance(item, numbers.Real):
+                where = "".join(f"[{i}]" for i in index)
+                raise ValueError(
+                    f"{function} fails: {name} must be {expected}, got {item!r} at {name}{where}"
+                )
     try:
         return np.asarray(raw, dtype=float)
     except (TypeError, ValueError) as error:
@@ -57,3 +69,23 @@ def integer(function: str, name: str, value: Any, minimum: int, maximum: int) ->
             f"{function} fails: {name} must be an integer from {minimum} to {maximum}, got {number}"
         )
     return number
+
+
+def read_input_file(path: Any, what: str, max_bytes: int = MAX_CONFIG_FILE_BYTES) -> bytes:
+    """The bytes of the input file `path` through the robot file's reader (C++
+    ``read_text_file``): only a regular file (a FIFO would block, ``/dev/zero`` never ends),
+    at most `max_bytes`. ValueError "<path>: cannot read the <what> (<reason>)"."""
+    import os
+
+    return _core._read_input_file(os.fspath(path), what, int(max_bytes))
+
+
+def read_input_text(path: Any, what: str, max_bytes: int = MAX_CONFIG_FILE_BYTES) -> str:
+    """:func:`read_input_file` decoded as UTF-8 (ValueError naming the file otherwise)."""
+    data = read_input_file(path, what, max_bytes)
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as error:
+        raise ValueError(
+            f"{path}: cannot read the {what} (not UTF-8 text: byte {error.start})"
+        ) from None

@@ -10,8 +10,8 @@ import contextlib
 import io
 import math
 import os
-import tempfile
-from typing import IO, Any, Callable, Iterator, Union
+import secrets
+from typing import IO, Any, Callable, Iterator, Tuple, Union
 
 import numpy as np
 
@@ -23,6 +23,8 @@ __all__ = [
     "check_output_directory",
     "atomic_output",
     "atomic_text",
+    "create_temporary",
+    "write_file",
     "jsonable",
 ]
 
@@ -37,35 +39,56 @@ def check_output_path(path: PathLike, function: str) -> None:
     _core._check_output_path(os.fspath(path), function)
 
 
+def create_temporary(directory: PathLike, prefix: str, suffix: str = "") -> Tuple[int, str]:
+    """A new, empty file in `directory` (a descriptor open for writing and its path), named
+    ``<prefix><random><suffix>`` and created with mode 0666 less the umask, as ``open()``
+    creates any file (``tempfile.mkstemp`` makes 0600 whatever the umask). The one way the
+    package creates the temporary file of an atomic write; OSError if it cannot."""
+    error: OSError = FileExistsError("no free temporary name")
+    for _ in range(100):
+        name = os.path.join(os.fspath(directory), f"{prefix}{secrets.token_hex(6)}{suffix}")
+        try:
+            return os.open(name, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_CLOEXEC, 0o666), name
+        except FileExistsError as exists:
+            error = exists
+    raise error
+
+
 @contextlib.contextmanager
 def atomic_output(path: PathLike, function: str) -> Iterator[IO[bytes]]:
-    """A binary file that becomes `path` when the block ends without an exception."""
+    """A binary file that becomes `path` when the block ends without an exception (created
+    with the umask's mode, see :func:`create_temporary`)."""
     target = os.fspath(path)
     check_output_path(target, function)
     directory = os.path.dirname(target) or "."
     try:
-        handle = tempfile.NamedTemporaryFile(
-            dir=directory, prefix=os.path.basename(target) + ".tmp-", delete=False
-        )
+        fd, temporary = create_temporary(directory, os.path.basename(target) + ".tmp-")
     except OSError as error:
-        raise OutputError(f"{function} fails: cannot write '{target}' ({error.strerror})") from None
+        raise OutputError(
+            f"{function} fails: cannot write '{target}' ({error.strerror or error})"
+        ) from None
     try:
-        with handle:
+        with os.fdopen(fd, "wb") as handle:
             yield handle
             handle.flush()
             os.fsync(handle.fileno())
-        os.chmod(handle.name, 0o644)
-        os.replace(handle.name, target)
+        os.replace(temporary, target)
     except OSError as error:
         with contextlib.suppress(OSError):
-            os.unlink(handle.name)
+            os.unlink(temporary)
         raise OutputError(
             f"{function} fails: cannot write '{target}' ({error.strerror or error})"
         ) from None
     except BaseException:
         with contextlib.suppress(OSError):
-            os.unlink(handle.name)
+            os.unlink(temporary)
         raise
+
+
+def write_file(path: PathLike, data: Union[str, bytes], function: str) -> None:
+    """`data` (text as UTF-8) written atomically to `path` (:func:`atomic_output`)."""
+    with atomic_output(path, function) as handle:
+        handle.write(data.encode("utf-8") if isinstance(data, str) else data)
 
 
 def check_output_directory(path: PathLike, function: str) -> None:

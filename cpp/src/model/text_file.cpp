@@ -7,6 +7,7 @@
 #include <cerrno>
 #include <cstdlib>
 #include <cstring>
+#include <random>
 #include <stdexcept>
 #include <vector>
 
@@ -109,13 +110,22 @@ void check_output_path(const std::string& path, const std::string& function) {
 AtomicFile::AtomicFile(std::string path, std::string function)
     : path_(std::move(path)), function_(std::move(function)) {
   check_output_path(path_, function_);
-  std::vector<char> name(path_.begin(), path_.end());
-  const char suffix[] = ".tmp-XXXXXX";
-  name.insert(name.end(), suffix, suffix + sizeof suffix);  // with the terminating 0
-  const int fd = ::mkstemp(name.data());
-  if (fd < 0) output_fail(function_, path_, std::strerror(errno));
-  temporary_.assign(name.data());
-  ::fchmod(fd, 0644);  // mkstemp makes 0600; an output is meant to be read
+  // A new name next to the path, created with mode 0666 less the umask, as open() creates
+  // any file: mkstemp's fixed 0600 (or a chmod to a fixed mode) would ignore the umask.
+  int fd = -1;
+  std::random_device entropy;
+  for (int attempt = 0; attempt < 100 && fd < 0; ++attempt) {
+    char suffix[32];
+    std::snprintf(suffix, sizeof suffix, ".tmp-%08x", static_cast<unsigned>(entropy()));
+    temporary_ = path_ + suffix;
+    fd = ::open(temporary_.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+    if (fd < 0 && errno != EEXIST) break;
+  }
+  if (fd < 0) {
+    const int error = errno;
+    temporary_.clear();
+    output_fail(function_, path_, std::strerror(error));
+  }
   file_ = ::fdopen(fd, "w");
   if (file_ == nullptr) {
     const int error = errno;

@@ -699,20 +699,21 @@ bool record_due_sample(double t, const VectorXd& x, const Robot& robot,
 // durations and periods below kMinPeriod would silently drop samples or simulate nothing
 // (duration = 1e-12, gain_rate = 1e9); the recorded table is bounded in memory.
 void validate_resolution(const Robot& robot, const SimulationSettings& s, double duration) {
-  const auto too_fine = [](const char* name, double value, const char* unit, double bound,
-                           const char* bound_unit) {
+  // "at least" for a duration or period, "at most" for a rate: one phrase, the bound, the unit.
+  const auto too_fine = [](const char* name, double value, const char* unit, const char* side,
+                           double bound) {
     return std::invalid_argument(
         std::string("simulate fails: ") + name + " " + format_number(value) + unit +
-        " is beyond what the run resolves (at most " + format_number(bound) + bound_unit +
+        " is beyond what the run resolves (" + side + " " + format_number(bound) + unit +
         ": events closer than 1e-9 s are merged)");
   };
-  if (duration < kMinPeriod) throw too_fine("duration", duration, " s", kMinPeriod, " s, at least");
+  if (duration < kMinPeriod) throw too_fine("duration", duration, " s", "at least", kMinPeriod);
   if (s.output_dt < kMinPeriod)
-    throw too_fine("output_dt", s.output_dt, " s", kMinPeriod, " s, at least");
+    throw too_fine("output_dt", s.output_dt, " s", "at least", kMinPeriod);
   if (s.gain_rate > 1.0 / kMinPeriod)
-    throw too_fine("gain_rate", s.gain_rate, " Hz", 1.0 / kMinPeriod, " Hz");
+    throw too_fine("gain_rate", s.gain_rate, " Hz", "at most", 1.0 / kMinPeriod);
   if (s.control_rate > 1.0 / kMinPeriod)
-    throw too_fine("control_rate", s.control_rate, " Hz", 1.0 / kMinPeriod, " Hz");
+    throw too_fine("control_rate", s.control_rate, " Hz", "at most", 1.0 / kMinPeriod);
   if (s.max_steps > kMaxSteps)
     throw std::invalid_argument("simulate fails: max_steps must be at most " +
                                 format_number(kMaxSteps) + ", got " + std::to_string(s.max_steps));

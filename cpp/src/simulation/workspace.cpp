@@ -10,6 +10,7 @@
 #include <thread>
 #include <vector>
 
+#include "cablerobot/base/format.hpp"
 #include "cablerobot/simulation/monitors.hpp"
 
 namespace cablerobot {
@@ -62,11 +63,24 @@ WorkspaceResult analyse_workspace(const Robot& robot, const Eigen::Ref<const Mat
         wrenches.acceleration_box.minCoeff() >= 0.0 && wrenches.wrench_box.minCoeff() >= 0.0)) {
     throw std::invalid_argument(std::string(fn) + "the boxes must be finite half-widths >= 0");
   }
-  if (!(options.capacity_max > 0.0 && std::isfinite(options.capacity_max) &&
-        options.capacity_tolerance > 0.0 && options.threads >= 0 && options.threads <= 256)) {
+  // Each option on its own, naming what came: the search limit at most the magnitude a robot
+  // file may hold (1e6 kg; 1e308 overflowed inside the tension distribution).
+  constexpr double kMaxCapacity = 1e6;
+  if (!(options.capacity_max > 0.0 && options.capacity_max <= kMaxCapacity)) {
+    throw std::invalid_argument(
+        std::string(fn) + "options.capacity_max: expected a mass > 0 and <= " +
+        format_number(kMaxCapacity) + " kg, got " + format_number(options.capacity_max));
+  }
+  if (!(options.capacity_tolerance > 0.0 && std::isfinite(options.capacity_tolerance))) {
     throw std::invalid_argument(std::string(fn) +
-                                "options: expected capacity_max > 0, capacity_tolerance > 0 and "
-                                "0 <= threads <= 256");
+                                "options.capacity_tolerance: expected a finite mass > 0 kg, got " +
+                                format_number(options.capacity_tolerance));
+  }
+  if (!(options.threads >= 0 && options.threads <= 256)) {
+    throw std::invalid_argument(std::string(fn) +
+                                "options.threads: expected an integer from 0 (every CPU) to 256, "
+                                "got " +
+                                std::to_string(options.threads));
   }
   if (m < nf) {
     throw std::invalid_argument(std::string(fn) + "the robot has " + std::to_string(m) +
