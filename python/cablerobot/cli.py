@@ -894,7 +894,9 @@ def _fail(prog: str, args: Any, exc: BaseException) -> int:
     message = " ".join(str(exc).split())
     if isinstance(exc, KeyboardInterrupt):
         saved = getattr(exc, "saved", None)
+        kept = getattr(exc, "kept", None)  # what the command kept, in its own words
         line = "interrupted" + (f" (finished jobs kept in {saved})" if saved else "")
+        line += f" ({kept})" if kept else ""
     elif code == 2:
         line = f"error: {message}"
     else:

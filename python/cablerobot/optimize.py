@@ -20,11 +20,10 @@ Every evaluation is a pure function of picklable inputs (the robot travels as it
 
 from __future__ import annotations
 
-import concurrent.futures
 import math
 import multiprocessing
 import os
-import tempfile
+import signal
 import time
 import tomllib
 from dataclasses import dataclass, field, replace
@@ -52,6 +51,7 @@ __all__ = [
     "verify",
     "read_middle_csv",
     "write_atomic",
+    "OptimizationInterrupted",
 ]
 
 COORDINATES = ("x", "y", "z", "psi", "theta", "phi")
@@ -63,18 +63,13 @@ _SOFT_PENALTY = 1e3  # [kg/m] per metre of a geometric violation (1 mm costs 1 k
 
 def write_atomic(path: os.PathLike[str] | str, data: str | bytes) -> None:
     """Write `data` to `path` through a temporary file in the same directory and a rename,
-    so that a reader never sees a half-written file."""
+    so that a reader never sees a half-written file (the package's one atomic writer,
+    :func:`cablerobot._outputs.write_file`; the directory is created if missing)."""
+    from cablerobot._outputs import write_file
+
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", dir=str(target.parent))
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data.encode() if isinstance(data, str) else data)
-        os.replace(tmp, target)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    write_file(target, data, "optimize")
 
 
 def path_phase(t: np.ndarray, duration: float) -> np.ndarray:
@@ -95,11 +90,12 @@ def read_middle_csv(path: os.PathLike[str] | str, boundary: str = "clamped") -> 
     scenario file's ``middle_file``); blank lines and lines starting with '#' are skipped, a
     first row that is not numeric is a header. Raises ValueError naming the file and line."""
     source = str(path)
+    from cablerobot._inputs import MAX_CSV_FILE_BYTES, read_input_text
+
     try:
-        with open(path, encoding="utf-8") as f:
-            lines = f.readlines()
-    except OSError as e:
-        raise ValueError(f"read_middle_csv fails: cannot read {source}: {e.strerror}") from None
+        lines = read_input_text(path, "middle path file", MAX_CSV_FILE_BYTES).splitlines()
+    except ValueError as e:
+        raise ValueError(f"read_middle_csv fails: {e}") from None
     rows: List[List[float]] = []
     header_allowed = True
     for number, line in enumerate(lines, 1):
@@ -501,12 +497,19 @@ def _design_target(doc: Dict[str, Any], name: str, source: str) -> Tuple[Dict[st
         for ring in doc.get("rings", []):
             if ring.get("prefix") == parts[1]:
                 return ring, parts[2]
-        raise ValueError(f"design fails: {source} has no ring with prefix '{parts[1]}' ({name})")
+        prefixes = ", ".join(str(r.get("prefix")) for r in doc.get("rings", [])) or "none"
+        raise ValueError(
+            f"design fails: {source} has no ring with prefix '{parts[1]}' ({name}; "
+            f"its rings: {prefixes})"
+        )
     if len(parts) == 3 and parts[0] == "bodies" and parts[2] == "home_z":
         for body in doc.get("bodies", []):
             if body.get("name") == parts[1]:
                 return body, "home_z"
-        raise ValueError(f"design fails: {source} has no body named '{parts[1]}' ({name})")
+        names = ", ".join(str(b.get("name")) for b in doc.get("bodies", [])) or "none"
+        raise ValueError(
+            f"design fails: {source} has no body named '{parts[1]}' ({name}; its bodies: {names})"
+        )
     raise ValueError(
         f"design fails: unknown parameter '{name}': expected rings.<prefix>.radius, "
         "rings.<prefix>.start_deg, rings.<prefix>.step_deg or bodies.<name>.home_z"
@@ -541,13 +544,14 @@ def read_design_bounds(
 
     Raises ValueError naming the file and the entry for anything else."""
     source = str(path)
+    from cablerobot._inputs import read_input_text
+
     try:
-        with open(path, "rb") as f:
-            doc = tomllib.load(f)
-    except OSError as e:
-        raise ValueError(
-            f"design fails: cannot read the bounds file {source}: {e.strerror}"
-        ) from None
+        text = read_input_text(path, "bounds file")
+    except ValueError as e:
+        raise ValueError(f"design fails: {e}") from None
+    try:
+        doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise ValueError(f"design fails: {source}: {e}") from None
     extra = set(doc) - {"bounds"}
@@ -575,7 +579,11 @@ def read_design_bounds(
                 f'design fails: {source}: bounds."{name}" must be [low, high] with finite '
                 f"low <= high, got {value!r}"
             )
-        _design_target(base, name, source)  # the parameter must exist on the robot
+        try:  # the parameter must exist on the robot
+            _design_target(base, name, robot.source)
+        except ValueError as e:
+            reason = str(e).removeprefix("design fails: ")
+            raise ValueError(f'design fails: {source}: bounds."{name}": {reason}') from None
         if name.endswith(".radius") and value[0] <= 0:
             raise ValueError(
                 f'design fails: {source}: bounds."{name}": a ring radius must be > 0, got {value!r}'
@@ -721,6 +729,41 @@ def _rate_many(objective: _Objective, batch: List[np.ndarray]) -> List[Evaluatio
     return [objective(u) for u in batch]
 
 
+def _worker_start(parent: int) -> None:
+    """A pool worker's start: Ctrl-C is the parent's to handle (it ends the workers), and
+    the worker ends with its parent (Linux: the parent-death signal), so that no worker
+    outlives the command holding its stdout."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, int(signal.SIGTERM))  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):  # not Linux: the parent's terminate() still ends it
+        pass
+    if os.getppid() != parent:  # the parent died before prctl
+        os._exit(1)
+
+
+class OptimizationInterrupted(KeyboardInterrupt):
+    """Ctrl-C during the search, with what it had found: ``best`` is the best candidate so
+    far (``best.admissible`` says whether it may be used; ``parameters`` its values) and
+    ``evaluations`` every rated candidate as (parameters, Evaluation)."""
+
+    def __init__(
+        self,
+        parameters: np.ndarray,
+        best: Evaluation,
+        evaluations: List[Tuple[np.ndarray, Evaluation]],
+        history: List[Tuple[int, float]],
+    ) -> None:
+        super().__init__("optimize interrupted")
+        self.parameters = parameters
+        self.best = best
+        self.evaluations = evaluations
+        self.history = history
+
+
 def _run_cma(
     objective: _Objective,
     x0: np.ndarray,
@@ -755,34 +798,37 @@ def _run_cma(
         return u
 
     es = cma.CMAEvolutionStrategy(u0[free].tolist(), settings.sigma0, opts)
-    start = objective(u0)
-    best_u, best = u0, start
+    best_u, best = u0, objective(u0)
     evaluations, generations = 1, 0
-    history: List[Tuple[int, float]] = [(1, start.capacity_kg if start.admissible else math.nan)]
+    rated_all: List[Tuple[np.ndarray, Evaluation]] = [(objective.parameters(u0), best)]
+    history: List[Tuple[int, float]] = [(1, best.capacity_kg if best.admissible else math.nan)]
     t0 = time.perf_counter()
-    executor: Optional[concurrent.futures.ProcessPoolExecutor] = None
-    if settings.workers > 1:
-        executor = concurrent.futures.ProcessPoolExecutor(
-            settings.workers, mp_context=multiprocessing.get_context("fork")
-        )
+    # multiprocessing.Pool, not concurrent.futures: its terminate() ends the workers at once
+    # (a ProcessPoolExecutor left its workers alive after Ctrl-C, holding stdout).
+    pool: Any = None
     try:
+        if settings.workers > 1:
+            pool = multiprocessing.get_context("fork").Pool(
+                settings.workers, initializer=_worker_start, initargs=(os.getpid(),)
+            )
         while not es.stop():
             asked = es.ask()
             candidates = [full(c) for c in asked]
-            if executor is None:
+            if pool is None:
                 rated = _rate_many(objective, candidates)
             else:
                 chunks = np.array_split(np.arange(len(candidates)), settings.workers)
-                futures = [
-                    executor.submit(_rate_many, objective, [candidates[i] for i in c])
+                parts = [
+                    pool.apply_async(_rate_many, (objective, [candidates[i] for i in c]))
                     for c in chunks
                     if len(c)
                 ]
-                rated = [e for f in futures for e in f.result()]
+                rated = [e for part in parts for e in part.get()]
             es.tell(asked, [e.objective for e in rated])
             evaluations += len(candidates)
             generations += 1
             for c, e in zip(candidates, rated, strict=True):
+                rated_all.append((objective.parameters(c), e))
                 if _better(e, best):
                     best_u, best = c, e
             history.append((evaluations, best.capacity_kg if best.admissible else math.nan))
@@ -795,14 +841,18 @@ def _run_cma(
                         time.perf_counter() - t0,
                     )
                 )
-    except BaseException:
-        if executor is not None:
-            executor.shutdown(wait=False, cancel_futures=True)
-            executor = None
-        raise
+    except KeyboardInterrupt:
+        if pool is not None:
+            pool.terminate()
+            pool.join()
+            pool = None
+        raise OptimizationInterrupted(
+            objective.parameters(best_u), best, rated_all, history
+        ) from None
     finally:
-        if executor is not None:
-            executor.shutdown()
+        if pool is not None:
+            pool.terminate()
+            pool.join()
     stop = ", ".join(f"{k}" for k in es.stop())
     return objective.parameters(best_u), best, evaluations, generations, history, stop
 

@@ -17,11 +17,14 @@ from typing import Any, Dict, Optional, Sequence
 
 import numpy as np
 
+from cablerobot._outputs import check_output_directory
 from cablerobot.capacity import PathCapacity, path_capacity
 from cablerobot.model import Robot, load_robot
 from cablerobot.optimize import (
     DesignSpec,
+    Evaluation,
     MiddlePathSpec,
+    OptimizationInterrupted,
     OptimizationResult,
     OptimizerSettings,
     Progress,
@@ -47,6 +50,22 @@ def _positive_int(text: str) -> int:
     return value
 
 
+SEED_MAX = 2**32 - 1  # numpy's seed range; CMA-ES takes seed 0 for "from the clock"
+
+
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if not 1 <= value <= SEED_MAX:
+        raise argparse.ArgumentTypeError(
+            f"expected an integer from 1 to {SEED_MAX} (0 would seed CMA-ES from the clock), "
+            f"got {text!r}"
+        )
+    return value
+
+
 def _number(text: str) -> float:
     try:
         value = float(text)
@@ -62,7 +81,9 @@ def _common(p: argparse.ArgumentParser) -> None:
         "--robot", default="dual_stage", metavar="ROBOT", help="built-in name or robot file"
     )
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
-    p.add_argument("--seed", type=_positive_int, default=1, help="CMA-ES seed (default 1)")
+    p.add_argument(
+        "--seed", type=_seed, default=1, help=f"CMA-ES seed, 1 to {SEED_MAX} (default 1)"
+    )
     p.add_argument(
         "--max-evaluations",
         type=_positive_int,
@@ -155,6 +176,102 @@ class _Reporter:
     def note(self, text: str) -> None:
         if not self.quiet:
             print(f"{self.prefix}: {text}", file=sys.stderr, flush=True)
+
+
+class Finding(Exception):
+    """No admissible candidate: a finding (exit 1), reported without any path file."""
+
+
+def _check_min_height(robot: Robot, path: PaperPath, height: float, option: str) -> None:
+    """B at least `height` above C must leave B below the frame's highest anchor all along
+    C's path (a usage error otherwise, before any search: `--min-height 100` reported a
+    0 kg "optimum")."""
+    if robot.num_bodies != 2:
+        return
+    top = max(float(np.asarray(route)[0, 2]) for route in robot.cable_points(robot.home))
+    X = np.asarray(path.evaluate(np.linspace(0.0, path.duration, 201), robot)[0])
+    c_top = float(X[:, 6 * robot.end_effector + 2].max())
+    if not height < top - c_top:
+        raise ValueError(
+            f"{option} must keep B below the highest anchor of {robot.name}'s frame "
+            f"(z = {top:.3g} m) while C reaches z = {c_top:.3g} m: expected a height below "
+            f"{top - c_top:.3g} m, got {height:g} m"
+        )
+
+
+def _evaluation_dict(parameters: np.ndarray, e: Evaluation) -> Dict[str, Any]:
+    return {
+        "parameters": parameters.tolist(),
+        "capacity_kg": e.capacity_kg,
+        "admissible": e.admissible,
+        "objective": e.objective,
+        "violations": [[name, amount] for name, amount in e.violations],
+        "binding": e.binding,
+        "error": e.error,
+    }
+
+
+def _keep_interrupted(
+    out: Path, command: str, names: Sequence[str], stop: OptimizationInterrupted
+) -> None:
+    """Ctrl-C: the best admissible candidate so far and every evaluation, written atomically
+    to ``interrupted.json`` in the output directory; what was kept goes on the exception
+    (``kept``, the message of the command line's "interrupted" line)."""
+    best = stop.best if stop.best.admissible else None
+    record = {
+        "interrupted": True,
+        "command": command,
+        "names": list(names),
+        "best_admissible": None
+        if best is None
+        else {
+            "parameters": dict(zip(names, stop.parameters.tolist(), strict=True)),
+            "capacity_kg": best.capacity_kg,
+            "binding": best.binding,
+        },
+        "history": [list(h) for h in stop.history],
+        "evaluations": [_evaluation_dict(p, e) for p, e in stop.evaluations],
+    }
+    target = out / "interrupted.json"
+    try:
+        write_atomic(target, json.dumps(_jsonable(record), indent=1, allow_nan=False) + "\n")
+    except OSError as error:
+        stop.kept = f"nothing kept: {error}"  # type: ignore[attr-defined]
+        return
+    what = (
+        "no admissible candidate yet"
+        if best is None
+        else (f"the best admissible candidate so far, {best.capacity_kg:.3f} kg,")
+    )
+    stop.kept = (  # type: ignore[attr-defined]
+        f"kept in {target}: {what} and {len(stop.evaluations)} evaluations"
+    )
+
+
+def _search(out: Path, command: str, names: Sequence[str], search: Any) -> OptimizationResult:
+    try:
+        result: OptimizationResult = search()
+    except OptimizationInterrupted as stop:
+        _keep_interrupted(out, command, names, stop)
+        raise
+    return result
+
+
+def _require_admissible(command: str, res: OptimizationResult, cap: PathCapacity) -> None:
+    """Only an admissible candidate is reported (docs/optimize.md): none found, or the
+    optimum broken on the 1 ms grid without payload, is a finding and writes no file."""
+    e = res.evaluation
+    if not e.admissible:
+        broken = ", ".join(f"{name} ({amount:.3g})" for name, amount in e.violations)
+        raise Finding(
+            f"{command}: no admissible candidate in {res.evaluations} evaluations (the best "
+            f"breaks {broken or e.error}); no file written"
+        )
+    if cap.status == "infeasible_at_zero":
+        raise Finding(
+            f"{command}: the best candidate breaks {cap.binding.describe()} without payload on "
+            "the 1 ms grid; no file written"
+        )
 
 
 # --------------------------------------------------------------------------------------
@@ -329,15 +446,22 @@ def _cap_at_1ms(robot: Robot, path: Any) -> PathCapacity:
 
 def middle_path_report(args: argparse.Namespace) -> Dict[str, Any]:
     out = Path(args.out)
+    check_output_directory(out, "cablerobot optimize --out")
     robot = load_robot(args.robot)
     rep = _Reporter(args.quiet, "optimize middle-path")
     spec = MiddlePathSpec(rotation=bool(args.rotation), harmonics=int(args.harmonics))
+    _check_min_height(robot, spec.base_path(), float(args.min_height), "--min-height")
     spec = spec.with_min_height(float(args.min_height))
     settings = OptimizerSettings(
         seed=args.seed, max_evaluations=args.max_evaluations, workers=args.workers
     )
     t0 = time.perf_counter()
-    res = optimize_middle_path(robot, spec, settings, progress=rep)
+    res = _search(
+        out,
+        "optimize middle-path",
+        spec.names(),
+        lambda: optimize_middle_path(robot, spec, settings, progress=rep),
+    )
     t_opt = time.perf_counter() - t0
     best_path = spec.trajectory(res.parameters, robot)
     follow_z = spec.center[2] + max(spec.min_height_above, spec.constant_bounds[2][0])
@@ -349,6 +473,7 @@ def middle_path_report(args: argparse.Namespace) -> Dict[str, Any]:
     }
     paths = {**references, "B optimised": best_path}
     caps = {k: _cap_at_1ms(robot, p) for k, p in paths.items()}
+    _require_admissible("optimize middle-path", res, caps["B optimised"])
     vers: Dict[str, Optional[Verification]] = {k: None for k in paths}
     t_verify = 0.0
     if not args.no_verify:
@@ -420,6 +545,7 @@ def middle_path_report(args: argparse.Namespace) -> Dict[str, Any]:
 
 def design_report(args: argparse.Namespace) -> Dict[str, Any]:
     out = Path(args.out)
+    check_output_directory(out, "cablerobot optimize --out")
     robot = load_robot(args.robot)
     rep = _Reporter(args.quiet, "optimize design")
     params = read_design_bounds(args.bounds, robot)
@@ -429,12 +555,18 @@ def design_report(args: argparse.Namespace) -> Dict[str, Any]:
         )
     else:
         base = paper_path(rotation=bool(args.rotation))
+    _check_min_height(robot, base, float(args.min_height), "--min-height")
     spec = DesignSpec(parameters=params, path=base, min_height_above=float(args.min_height))
     settings = OptimizerSettings(
         seed=args.seed, max_evaluations=args.max_evaluations, workers=args.workers
     )
     t0 = time.perf_counter()
-    res = optimize_design(robot, spec, settings, progress=rep)
+    res = _search(
+        out,
+        "optimize design",
+        spec.names(),
+        lambda: optimize_design(robot, spec, settings, progress=rep),
+    )
     t_opt = time.perf_counter() - t0
     designed = spec.robot(robot, res.parameters)
     start_path = spec.path_for(spec.robot(robot, res.start))
@@ -443,6 +575,7 @@ def design_report(args: argparse.Namespace) -> Dict[str, Any]:
         f"{robot.name} (start)": _cap_at_1ms(spec.robot(robot, res.start), start_path),
         "optimised design": _cap_at_1ms(designed, best_path),
     }
+    _require_admissible("optimize design", res, caps["optimised design"])
     vers: Dict[str, Optional[Verification]] = {k: None for k in caps}
     if not args.no_verify:
         rep.note("closed-loop DLCC of the optimised design (SDRE, every constraint)")
@@ -504,11 +637,19 @@ def _jsonable(value: Any) -> Any:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run ``cablerobot optimize ...``; returns the exit code."""
-    if args.optimize_what == "middle-path":
-        summary = middle_path_report(args)
-    else:
-        summary = design_report(args)
+    """Run ``cablerobot optimize ...``; returns the exit code (1: no admissible candidate,
+    a finding printed on stdout, as JSON with --json)."""
+    try:
+        if args.optimize_what == "middle-path":
+            summary = middle_path_report(args)
+        else:
+            summary = design_report(args)
+    except Finding as finding:
+        if args.json:
+            print(json.dumps({"admissible": False, "finding": str(finding)}, indent=2))
+        else:
+            print(finding)
+        return 1
     if args.json:
         print(json.dumps(_jsonable(summary), indent=2, allow_nan=False))
     return 0
