@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from typing import Dict, List, Optional, Sequence, Tuple
@@ -35,6 +34,7 @@ import numpy as np
 __all__ = ["CasprImportError", "CasprRobot", "read_caspr", "caspr_to_toml", "import_caspr"]
 
 MAX_FILE_BYTES = 10_000_000
+MAX_MAGNITUDE = 1e6  # every number of a robot file (robot_file.hpp kMaxMagnitude)
 MAX_LINKS = 100
 MAX_CABLES = 1000
 MAX_ATTACHMENTS = 100
@@ -71,16 +71,16 @@ class CasprRobot:
 
 
 def _parse(path: str, root_tag: str) -> ET.Element:
-    try:
-        size = os.path.getsize(path)
-    except OSError as exc:
-        raise CasprImportError(f"{path}: cannot read ({exc.strerror})") from None
-    if size > MAX_FILE_BYTES:
-        raise CasprImportError(f"{path}: {size} bytes, more than the {MAX_FILE_BYTES} accepted")
+    from ._inputs import read_input_file
+
+    try:  # the robot file's reader: a regular file (a FIFO would block), at most the limit
+        data = read_input_file(path, "CASPR file", MAX_FILE_BYTES)
+    except ValueError as exc:
+        raise CasprImportError(str(exc)) from None
     try:
         # The DOCTYPE of CASPR's files points to a DTD that is not needed (and never fetched:
         # ElementTree does not resolve external entities).
-        root = ET.parse(path).getroot()
+        root = ET.fromstring(data)
     except ET.ParseError as exc:
         raise CasprImportError(f"{path}: XML syntax error: {exc}") from None
     if root.tag != root_tag:
@@ -96,6 +96,13 @@ def _numbers(text: Optional[str], where: str, count: int) -> List[float]:
         raise CasprImportError(f"{where}: expected {count} numbers, got {text!r}") from None
     if len(values) != count or not all(math.isfinite(v) for v in values):
         raise CasprImportError(f"{where}: expected {count} finite numbers, got {text!r}")
+    # The robot file's bound (robot_file.hpp kMaxMagnitude), checked here so that the message
+    # names the XML element, not a line of the robot file being converted.
+    if any(abs(v) > MAX_MAGNITUDE for v in values):
+        raise CasprImportError(
+            f"{where}: expected numbers of magnitude at most {MAX_MAGNITUDE:g} (SI units), "
+            f"got {text!r}"
+        )
     return values
 
 
@@ -384,19 +391,14 @@ def import_caspr(
 ) -> str:
     """Convert a CASPR model; write the robot file to ``out`` (atomically) if given; return
     the TOML text. The text is validated by loading it."""
+    from ._outputs import check_output_path, write_file
     from .model import Robot
 
-    text = caspr_to_toml(read_caspr(bodies_path, cables_path, cable_set))
-    Robot.from_toml(text, source=out or "<caspr import>")  # validates
     if out is not None:
-        directory = os.path.dirname(os.path.abspath(out))
-        fd, tmp = tempfile.mkstemp(dir=directory, prefix=".tmp-", suffix=".toml")
-        try:
-            with os.fdopen(fd, "w") as f:
-                f.write(text)
-            os.replace(tmp, out)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
+        check_output_path(out, "cablerobot import --out")
+    text = caspr_to_toml(read_caspr(bodies_path, cables_path, cable_set))
+    # validates; a message names the converted text (not the output file, not yet written)
+    Robot.from_toml(text, source=f"<robot file converted from {bodies_path}, {cables_path}>")
+    if out is not None:
+        write_file(out, text, "cablerobot import --out")
     return text

@@ -208,9 +208,14 @@ class PaperPath(Trajectory):
                 or (positive and value <= 0)
                 or (name == "radius" and value < 0)
             ):
-                raise ValueError(
-                    f"paper_path fails: {name} must be {'> 0' if positive else 'finite'}, got {value}"
+                expected = (
+                    "a finite number > 0"
+                    if positive
+                    else "a finite number >= 0"
+                    if name == "radius"
+                    else "a finite number"
                 )
+                raise ValueError(f"paper_path fails: {name} must be {expected}, got {value}")
             object.__setattr__(self, name, value)
 
     def to_core(self, robot: Any) -> Any:

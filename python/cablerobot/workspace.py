@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from dataclasses import dataclass, field
 from typing import Any, Dict, Mapping, Optional, Sequence, Tuple
 
@@ -80,16 +79,15 @@ class WorkspaceMap:
 
 
 def _atomic_write(path: str, write: Any, mode: str = "wb") -> None:
-    directory = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(dir=directory, prefix=".tmp-", suffix=os.path.basename(path))
-    try:
-        with os.fdopen(fd, mode) as f:
-            write(f)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    """`write(file)` through the package's atomic writer (the umask's mode, OutputError)."""
+    from ._outputs import atomic_output, atomic_text
+
+    if mode == "w":
+        with atomic_text(path, "workspace") as text:
+            write(text)
+    else:
+        with atomic_output(path, "workspace") as raw:
+            write(raw)
 
 
 def _core_robot(robot: Any) -> Any:
@@ -239,16 +237,7 @@ def plot_slice(wmap: WorkspaceMap, path: str, *, title: Optional[str] = None) ->
         f"static capacity [kg]\n{fixed}",
         fontsize=8,
     )
-    directory = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(dir=directory, prefix=".tmp-", suffix=".png")
-    os.close(fd)
-    try:
-        fig.savefig(tmp, dpi=120, format="png")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    _atomic_write(path, lambda f: fig.savefig(f, dpi=120, format="png"))
 
 
 def _parse_assignment(text: str, what: str) -> Tuple[str, str]:
@@ -284,26 +273,48 @@ def default_ranges(robot: Any, body: int, axes: Sequence[str]) -> Dict[str, Tupl
     return out
 
 
+def _float(text: str, item: str, option: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise ValueError(f"{option} {item!r}: expected a number, got {text.strip()!r}") from None
+
+
 def run_cli(args: Any) -> int:
     """``cablerobot workspace ROBOT --slice z=... --out DIR``: writes map.npz, map.png and
     summary.json into DIR and prints a one-line summary."""
+    from ._outputs import check_output_directory
     from .model import load_robot
 
+    check_output_directory(args.out, "cablerobot workspace --out")
     robot = load_robot(args.robot)
     core = robot.core
     names = list(core.body_names)
     b = int(core.payload_body) if args.body is None else _body_index(names, args.body)
     fixed: Dict[str, float] = {}
+    given: Dict[str, str] = {}  # coordinate -> the option that named it first
+
+    def once(name: str, item: str, option: str) -> None:
+        # A coordinate is fixed or varied once: a second --range x=... would silently win.
+        if name in given:
+            raise ValueError(
+                f"{option} {item!r}: coordinate {name} is already given by {given[name]!r}; "
+                "give each coordinate once"
+            )
+        given[name] = f"{option} {item}"
+
     for item in args.slice or []:
         name, value = _parse_assignment(item, "--slice")
-        fixed[name] = float(value)
+        once(name, item, "--slice")
+        fixed[name] = _float(value, item, "--slice")
     ranges: Dict[str, Tuple[float, float]] = {}
     for item in args.range or []:
         name, value = _parse_assignment(item, "--range")
         if ":" not in value:
             raise ValueError(f"--range must look like NAME=LO:HI, got {item!r}")
+        once(name, item, "--range")
         lo, hi = value.split(":", 1)
-        ranges[name] = (float(lo), float(hi))
+        ranges[name] = (_float(lo, item, "--range"), _float(hi, item, "--range"))
     free = [c for c in ("x", "y", "z") if c not in fixed and c not in ranges]
     while len(ranges) < 2 and free:
         ranges.update(default_ranges(robot, b, [free.pop(0)]))

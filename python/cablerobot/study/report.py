@@ -46,10 +46,9 @@ def _unit(metric: str) -> Tuple[str, float]:
 
 
 def _atomic_write(path: str, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=".report.", dir=os.path.dirname(path) or ".")
-    with os.fdopen(fd, "w", encoding="utf-8") as out:
-        out.write(text)
-    os.replace(tmp, path)
+    from cablerobot._outputs import write_file  # the package's atomic writer (umask's mode)
+
+    write_file(path, text, "cablerobot study report")
 
 
 def _save(figure: Any, path: str) -> None:

@@ -31,8 +31,10 @@ from cablerobot.viz.runs import RunSamples
 from cablerobot.viz.scene import SceneLayout, robot_limit
 from cablerobot.viz.static import (
     SceneArtists,
+    check_dpi,
     draw_scene,
     legend_handles,
+    plain_text,
     set_scene_limits,
     tension_colormap,
     tension_norm,
@@ -96,6 +98,16 @@ class _RunPanels:
 
 
 def _panels(run: RunSamples, robot: Robot, width: float, height: float, dpi: float) -> _RunPanels:
+    """The figure and its update, made with '$' in names shown as written, for at most
+    MAX_PIXELS pixels a frame (ValueError otherwise)."""
+    check_dpi("animate", dpi, width, height)
+    with plain_text():
+        return _make_panels(run, robot, width, height, dpi)
+
+
+def _make_panels(
+    run: RunSamples, robot: Robot, width: float, height: float, dpi: float
+) -> _RunPanels:
     layout = SceneLayout(robot)
     cmap = tension_colormap()
     norm = tension_norm(run.tensions.ravel())
@@ -301,6 +313,7 @@ def animate(
     ext = os.path.splitext(out)[1].lower()
     if ext not in (".mp4", ".gif"):
         raise ValueError(f"animate fails: --out must end in .mp4 or .gif, got {out!r}")
+    check_dpi("animate", dpi, width, height)
     pixels = (int(round(width * dpi)), int(round(height * dpi)))
     if ext == ".mp4":
         if shutil.which("ffmpeg") is None:

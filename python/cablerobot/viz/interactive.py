@@ -24,7 +24,13 @@ from matplotlib.colors import Colormap, Normalize, to_hex
 
 from cablerobot.model import Robot
 from cablerobot.viz.runs import RunSamples
-from cablerobot.viz.scene import STATUS_OVER_LIMIT, STATUS_SLACK, RobotScene, SceneLayout
+from cablerobot.viz.scene import (
+    STATUS_OVER_LIMIT,
+    STATUS_SLACK,
+    STATUS_UNKNOWN,
+    RobotScene,
+    SceneLayout,
+)
 from cablerobot.viz.static import (
     BODY_COLORS,
     CONTACT_COLOR,
@@ -105,7 +111,7 @@ def _scene_traces(scene: RobotScene, norm: Normalize, cmap: Colormap) -> List[Di
         )
     for cable in scene.cables:
         P = cable.points
-        slack = cable.status == STATUS_SLACK
+        slack = cable.status in (STATUS_SLACK, STATUS_UNKNOWN)
         data = [
             cable.name,
             cable.tension,
@@ -124,7 +130,7 @@ def _scene_traces(scene: RobotScene, norm: Normalize, cmap: Colormap) -> List[Di
                 line=dict(
                     color=_hex(SLACK_COLOR) if slack else _hex(cmap(norm(cable.tension))),
                     width=6,
-                    dash="dash" if slack else "solid",
+                    dash="dot" if cable.status == STATUS_UNKNOWN else "dash" if slack else "solid",
                 ),
                 customdata=[data] * len(P),
                 hovertemplate=_HOVER,
@@ -446,14 +452,11 @@ def _run_title(run: RunSamples, scene: RobotScene) -> str:
 
 def write_html(fig: Any, path: str) -> None:
     """Writes `fig` as one self-contained HTML file (plotly.js inside, no network needed),
-    atomically (a temporary file, then a rename)."""
-    root, ext = os.path.splitext(path)
+    atomically (the package's atomic writer, OutputError if the path cannot be written)."""
+    from cablerobot._outputs import atomic_text
+
+    ext = os.path.splitext(path)[1]
     if ext.lower() not in (".html", ".htm"):
         raise ValueError(f"write_html fails: the file must end in .html, got {path!r}")
-    temporary = f"{root}.partial-{os.getpid()}{ext}"
-    try:
-        fig.write_html(temporary, include_plotlyjs=True, full_html=True, auto_play=False)
-        os.replace(temporary, path)
-    finally:
-        if os.path.exists(temporary):
-            os.remove(temporary)
+    with atomic_text(path, "write_html") as handle:
+        fig.write_html(handle, include_plotlyjs=True, full_html=True, auto_play=False)

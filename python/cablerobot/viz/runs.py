@@ -11,7 +11,10 @@ carries no robot: pass it, and its header is checked against the robot's columns
 
 from __future__ import annotations
 
+import csv
+import io
 import os
+import zipfile
 from dataclasses import dataclass
 from typing import Any, Dict, List, Optional, Tuple, Union
 
@@ -23,6 +26,10 @@ from cablerobot.model import Robot, builtin_robot_names, load_robot
 __all__ = ["RunSamples", "run_samples", "load_run"]
 
 PathLike = Union[str, "os.PathLike[str]"]
+
+#: The largest saved run read [bytes]: a run records at most 3.2e7 values (256 MB as
+#: float64), about 0.8 GB as CSV text at 17 digits.
+MAX_RUN_FILE_BYTES = 1 << 30
 
 
 @dataclass(frozen=True)
@@ -126,9 +133,14 @@ def _robot_of_npz(settings: Dict[str, Any], path: str) -> Robot:
 
 
 def _read_csv(path: str, robot: Robot) -> RunSamples:
+    from cablerobot._inputs import read_input_text
+
     columns = list(_core.sample_column_names(robot.core))
-    with open(path, encoding="utf-8") as handle:
-        header = handle.readline().strip().split(",")
+    text = read_input_text(path, "run file", MAX_RUN_FILE_BYTES)
+    # The header as a CSV reader sees it: the writers quote names holding commas or quotes
+    # (RFC 4180, docs/bad-input.md), so splitting on commas would cut such a name.
+    lines = io.StringIO(text, newline="")
+    header = [name.strip() for name in next(csv.reader(lines), [])]
     if header != columns:
         missing = [c for c in columns if c not in header]
         extra = [c for c in header if c not in columns]
@@ -138,7 +150,7 @@ def _read_csv(path: str, robot: Robot) -> RunSamples:
             f"unexpected {extra[:3]}): is this the run's robot?"
         )
     try:
-        table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+        table = np.loadtxt(lines, delimiter=",", ndmin=2)
     except ValueError as error:
         raise ValueError(f"load_run fails: {path} is not a table of numbers ({error})") from None
     if table.shape[0] == 0:
@@ -176,6 +188,37 @@ class _Table:
     settings: Dict[str, Any]
 
 
+def _read_npz(path: str, result_class: Any) -> Any:
+    """A SimulationResult from an .npz, every way it can fail a ValueError naming the file
+    (never numpy's hint to load a file "unsafely" with pickle: such a file is refused)."""
+    from cablerobot._inputs import read_input_file
+
+    try:
+        data = read_input_file(path, "run file", MAX_RUN_FILE_BYTES)
+    except ValueError as error:
+        raise ValueError(f"load_run fails: {error}") from None
+
+    def refuse(reason: str) -> ValueError:
+        return ValueError(f"load_run fails: {path} is not a run saved by cablerobot ({reason})")
+
+    if not data.startswith(b"PK"):
+        raise refuse("not an .npz archive: it does not start with the zip signature")
+    try:
+        return result_class.load_npz(io.BytesIO(data))
+    except zipfile.BadZipFile as error:
+        raise refuse(f"a damaged or truncated archive: {error}") from None
+    except TypeError as error:  # the constructor names the field that is missing
+        raise refuse(f"a field is missing or of the wrong type: {error}") from None
+    except KeyError as error:
+        raise refuse(f"no entry {error} in the archive") from None
+    except ValueError as error:
+        if "pickle" in str(error):
+            raise refuse("it holds Python objects, which are never loaded") from None
+        raise refuse(str(error)) from None
+    except (OSError, EOFError) as error:
+        raise refuse(str(error) or type(error).__name__) from None
+
+
 def load_run(path: PathLike, robot: Optional[Robot] = None) -> Tuple[RunSamples, Robot]:
     """Reads a saved run (``.npz`` or ``.csv``) and the robot it belongs to.
 
@@ -204,12 +247,7 @@ def load_run(path: PathLike, robot: Optional[Robot] = None) -> Tuple[RunSamples,
     if not os.path.exists(text):
         raise FileNotFoundError(f"load_run fails: no such file: {text}")
     if ext == ".npz":
-        try:
-            result = SimulationResult.load_npz(text)
-        except (KeyError, ValueError, OSError) as error:
-            raise ValueError(
-                f"load_run fails: {text} is not a run saved by cablerobot ({error})"
-            ) from None
+        result = _read_npz(text, SimulationResult)
         owner = robot if robot is not None else _robot_of_npz(result.settings, text)
         return run_samples(result, owner), owner
     if ext == ".csv":

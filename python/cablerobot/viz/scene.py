@@ -27,10 +27,14 @@ __all__ = [
     "STATUS_OK",
     "STATUS_SLACK",
     "STATUS_OVER_LIMIT",
+    "STATUS_UNKNOWN",
 ]
 
 #: Cable status: tension above T_min and torque inside the motor's envelope.
 STATUS_OK = "ok"
+#: Cable status: the tension is unknown (the static tensions could not be computed, e.g.
+#: at a singular pose or with a zero-length cable): drawn as geometry only.
+STATUS_UNKNOWN = "unknown"
 #: Cable status: tension at or below T_min (the cable would go slack).
 STATUS_SLACK = "slack"
 #: Cable status: |torque| beyond the torque-speed envelope of its motor.
@@ -147,6 +151,8 @@ class RobotScene:
     contacts: Tuple[Contact, ...]
     min_tension: float
     min_distance: float
+    #: Why the tensions are unknown ("" when they are known).
+    tensions_unknown: str = ""
 
     @property
     def tensions(self) -> np.ndarray:
@@ -161,7 +167,8 @@ class RobotScene:
         """One line: the slack and over-limit cables and the close pairs, or that there are none."""
         slack = [c.name for c in self.cables if c.status == STATUS_SLACK]
         over = [c.name for c in self.cables if c.status == STATUS_OVER_LIMIT]
-        parts = [
+        unknown = [f"tensions unknown ({self.tensions_unknown})"] if self.tensions_unknown else []
+        parts = unknown + [
             f"slack (T <= {self.min_tension:g} N): {', '.join(slack) or 'none'}",
             f"over torque limit: {', '.join(over) or 'none'}",
             f"closer than d_min = {self.min_distance * 1e3:g} mm: "
@@ -231,6 +238,7 @@ class SceneLayout:
         torque_limits: npt.ArrayLike,
         time: Optional[float] = None,
         payload: Optional[float] = None,
+        tensions_unknown: str = "",
     ) -> RobotScene:
         """The scene at pose X with the given tensions [N], torques [N m] and torque limits
         [N m] (one per cable)."""
@@ -245,7 +253,9 @@ class SceneLayout:
         by_label = {lab: points[c][k] for lab, (c, k) in self._where.items()}
         cables = []
         for i, name in enumerate(self.cable_names):
-            if abs(tau[i]) > limit[i]:
+            if not (np.isfinite(T[i]) and np.isfinite(tau[i])):
+                status = STATUS_UNKNOWN
+            elif abs(tau[i]) > limit[i]:
                 status = STATUS_OVER_LIMIT
             elif T[i] <= self.min_tension:
                 status = STATUS_SLACK
@@ -288,13 +298,22 @@ class SceneLayout:
             contacts=contacts,
             min_tension=self.min_tension,
             min_distance=self.min_distance,
+            tensions_unknown=tensions_unknown,
         )
 
     def static_scene(self, X: npt.ArrayLike, payload: float = 0.0) -> RobotScene:
         """The robot held still at X with `payload` kg: static tensions, torques r T, and the
-        envelope at zero speed (the stall torques)."""
-        T = self.robot.static_tensions(X, payload=payload)
+        envelope at zero speed (the stall torques). Where the static tensions cannot be
+        computed (a singular pose, a zero-length cable) the scene is the geometry with every
+        tension unknown (NaN, status :data:`STATUS_UNKNOWN`, the reason in
+        ``tensions_unknown``)."""
         limits = self.robot.torque_limits(np.zeros(self.robot.num_cables))
+        try:
+            T = np.asarray(self.robot.static_tensions(X, payload=payload), dtype=float)
+        except RuntimeError as error:
+            T = np.full(self.robot.num_cables, np.nan)
+            reason = " ".join(str(error).split())
+            return self.scene(X, T, T, limits, payload=float(payload), tensions_unknown=reason)
         return self.scene(X, T, self.drum_radii * T, limits, payload=float(payload))
 
 

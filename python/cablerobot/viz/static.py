@@ -14,10 +14,11 @@ scripts can find it.
 
 from __future__ import annotations
 
+import contextlib
 import inspect
 import os
 from dataclasses import dataclass, field
-from typing import Dict, List, Optional, Sequence, Tuple
+from typing import Dict, Iterator, List, Optional, Sequence, Tuple
 
 import matplotlib
 import numpy as np
@@ -33,6 +34,7 @@ from cablerobot.model import Robot
 from cablerobot.viz.scene import (
     STATUS_OVER_LIMIT,
     STATUS_SLACK,
+    STATUS_UNKNOWN,
     RobotScene,
     SceneLayout,
 )
@@ -111,6 +113,8 @@ def _marker_points(entries: Sequence[Tuple[str, np.ndarray]]) -> np.ndarray:
 def _cable_style(status: str, color: object) -> Dict[str, object]:
     if status == STATUS_SLACK:
         return {"color": SLACK_COLOR, "linestyle": (0, (4, 2))}
+    if status == STATUS_UNKNOWN:  # geometry only: the tension could not be computed
+        return {"color": SLACK_COLOR, "linestyle": ":"}
     return {"color": color, "linestyle": "-"}
 
 
@@ -318,8 +322,10 @@ def legend_handles() -> List[Line2D]:
 
 def tension_norm(tensions: np.ndarray) -> Normalize:
     """Colour scale of the tensions: from min(0, lowest) to the highest [N]."""
-    lo = min(0.0, float(np.min(tensions)))
-    hi = float(np.max(tensions))
+    known = np.asarray(tensions, dtype=float)
+    known = known[np.isfinite(known)]  # unknown tensions (NaN) take no colour
+    lo = min(0.0, float(np.min(known))) if known.size else 0.0
+    hi = float(np.max(known)) if known.size else 1.0
     if not hi > lo:
         hi = lo + 1.0
     return Normalize(vmin=lo, vmax=hi)
@@ -380,61 +386,93 @@ def robot_figure(
             raise ValueError(
                 f"robot_figure fails: unknown view {view!r}, expected one of {list(VIEWS)}"
             )
-    layout = SceneLayout(robot)
-    scene = layout.static_scene(pose, payload=payload)
-    cmap = tension_colormap()
-    norm = tension_norm(scene.tensions)
-    fig = Figure(figsize=(width, height), dpi=100)
-    rows = (len(views) + 1) // 2
-    cols = min(len(views), 2)
-    # Two views per row, a column for the colour bar.
-    grid = fig.add_gridspec(
-        rows,
-        cols + 1,
-        width_ratios=[1.0] * cols + [0.035],
-        left=0.01,
-        right=0.93,
-        top=0.9,
-        bottom=0.07,
-        wspace=0.04,
-        hspace=0.1,
-    )
-    points = scene.all_points()
-    body_points = np.array(
-        [p for body in scene.bodies if body.index >= 0 for p in body.points]
-    ).reshape(-1, 3)
-    z_span = float(np.ptp(points[:, 2]))
-    for k, view in enumerate(views):
-        ax = fig.add_subplot(grid[k // 2, k % 2], projection="3d")
-        draw_scene(ax, scene, norm, cmap, labels=True)
-        if view == "close-up" and len(body_points):
-            set_scene_limits(ax, body_points, "close-up", pad=0.25)
-        else:
-            set_scene_limits(ax, points, view)
-        ax.set_title(_VIEW_TITLES[view], fontsize=9, pad=0)
-        if view in ("iso", "close-up"):
-            close = view == "close-up"
-            for label, p in scene.anchors + (scene.pulleys + scene.ends if close else ()):
-                ax.text(p[0], p[1], p[2] + 0.02 * z_span, f" {label}", fontsize=7, **_CLIP)
-    cax = fig.add_subplot(grid[:, cols])
-    fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), cax=cax, label="static tension [N]")
-    fig.suptitle(
-        f"{robot.name}: {_pose_text(robot, pose)}, payload {payload:g} kg", fontsize=12, y=0.985
-    )
-    fig.text(0.47, 0.945, scene.describe_status(), ha="center", fontsize=8)
-    fig.legend(handles=legend_handles(), loc="lower center", ncol=6, fontsize=8, frameon=False)
+    with plain_text():
+        layout = SceneLayout(robot)
+        scene = layout.static_scene(pose, payload=payload)
+        cmap = tension_colormap()
+        norm = tension_norm(scene.tensions)
+        fig = Figure(figsize=(width, height), dpi=100)
+        rows = (len(views) + 1) // 2
+        cols = min(len(views), 2)
+        # Two views per row, a column for the colour bar.
+        grid = fig.add_gridspec(
+            rows,
+            cols + 1,
+            width_ratios=[1.0] * cols + [0.035],
+            left=0.01,
+            right=0.93,
+            top=0.9,
+            bottom=0.07,
+            wspace=0.04,
+            hspace=0.1,
+        )
+        points = scene.all_points()
+        body_points = np.array(
+            [p for body in scene.bodies if body.index >= 0 for p in body.points]
+        ).reshape(-1, 3)
+        z_span = float(np.ptp(points[:, 2]))
+        for k, view in enumerate(views):
+            ax = fig.add_subplot(grid[k // 2, k % 2], projection="3d")
+            draw_scene(ax, scene, norm, cmap, labels=True)
+            if view == "close-up" and len(body_points):
+                set_scene_limits(ax, body_points, "close-up", pad=0.25)
+            else:
+                set_scene_limits(ax, points, view)
+            ax.set_title(_VIEW_TITLES[view], fontsize=9, pad=0)
+            if view in ("iso", "close-up"):
+                close = view == "close-up"
+                for label, p in scene.anchors + (scene.pulleys + scene.ends if close else ()):
+                    ax.text(p[0], p[1], p[2] + 0.02 * z_span, f" {label}", fontsize=7, **_CLIP)
+        cax = fig.add_subplot(grid[:, cols])
+        fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), cax=cax, label="static tension [N]")
+        fig.suptitle(
+            f"{robot.name}: {_pose_text(robot, pose)}, payload {payload:g} kg", fontsize=12, y=0.985
+        )
+        fig.text(0.47, 0.945, scene.describe_status(), ha="center", fontsize=8)
+        fig.legend(handles=legend_handles(), loc="lower center", ncol=6, fontsize=8, frameon=False)
     return fig
 
 
+#: The largest picture or video frame drawn [pixels]: 100 MP (an 11 x 9 inch figure at
+#: 1000 dpi is 99 MP; at 100000 dpi matplotlib failed with std::bad_alloc).
+MAX_PIXELS = 100_000_000
+#: The dots per inch a picture may ask for.
+DPI_RANGE = (1.0, 1000.0)
+
+
+def check_dpi(function: str, dpi: float, width: float, height: float) -> None:
+    """ValueError unless `dpi` is within :data:`DPI_RANGE` and a `width` x `height` inch
+    figure at that dpi has at most :data:`MAX_PIXELS` pixels (it names both)."""
+    lo, hi = DPI_RANGE
+    if not lo <= float(dpi) <= hi:
+        raise ValueError(
+            f"{function} fails: dpi must be from {lo:g} to {hi:g} pixels per inch, got {dpi:g}"
+        )
+    pixels = (width * dpi) * (height * dpi)
+    if pixels > MAX_PIXELS:
+        raise ValueError(
+            f"{function} fails: a {width:g} x {height:g} inch figure at {dpi:g} dpi has "
+            f"{pixels:.3g} pixels, more than {MAX_PIXELS:.3g}: lower the dpi"
+        )
+
+
+@contextlib.contextmanager
+def plain_text() -> Iterator[None]:
+    """Text made in this block is shown as written: a '$' in a robot, body or cable name is
+    not mathtext (matplotlib parsed ``$\\frac{$`` and failed)."""
+    with matplotlib.rc_context({"text.parse_math": False}):
+        yield
+
+
 def save_png(fig: Figure, path: str, dpi: float = 100.0) -> None:
-    """Writes `fig` as PNG atomically (a temporary file, then a rename)."""
-    root, ext = os.path.splitext(path)
+    """Writes `fig` as PNG atomically (the package's atomic writer, OutputError if the path
+    cannot be written)."""
+    from cablerobot._outputs import atomic_output
+
+    ext = os.path.splitext(path)[1]
     if ext.lower() != ".png":
         raise ValueError(f"save_png fails: the file must end in .png, got {path!r}")
-    temporary = f"{root}.partial-{os.getpid()}{ext}"
-    try:
-        fig.savefig(temporary, dpi=dpi)
-        os.replace(temporary, path)
-    finally:
-        if os.path.exists(temporary):
-            os.remove(temporary)
+    width, height = fig.get_size_inches()
+    check_dpi("save_png", dpi, float(width), float(height))
+    with atomic_output(path, "save_png") as handle:
+        fig.savefig(handle, dpi=dpi, format="png")
