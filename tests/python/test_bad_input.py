@@ -309,6 +309,259 @@ def case_ctrl_c(tmp):
     return "KeyboardInterrupt", err.replace("simulate", "<command>"), code
 
 
+# ---- cli-: the optimiser, the pictures and the other commands (issue 22, H11-H21) --------
+CASPR = ROOT / "tests" / "python" / "data" / "caspr"
+
+
+def _one_line(code_out_err):
+    code, out, err = code_out_err
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    return code, err
+
+
+def case_cli_optimize_ctrl_c(tmp):
+    # H11/H12: SIGINT to the main process only (as `kill -INT`, CI or a parent process send
+    # it): the pool's workers end with it, so capture_output sees EOF; the best admissible
+    # candidate and every evaluation are kept in interrupted.json.
+    import signal
+    import time
+
+    from test_ctrl_c import EXE, _cpu_seconds
+
+    out = tmp / "opt"
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MPLBACKEND="Agg")
+    args = ["optimize", "middle-path", "--out", str(out), "--workers", "2", "--no-verify"]
+    proc = subprocess.Popen([EXE, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+    children_file = f"/proc/{proc.pid}/task/{proc.pid}/children"
+    children = []
+    try:
+        for _ in range(3000):  # until both workers have rated candidates a while
+            assert proc.poll() is None, proc.communicate()
+            with open(children_file, encoding="ascii") as f:
+                children = [int(c) for c in f.read().split()]
+            if len(children) == 2 and all(_cpu_seconds(c) >= 1.0 for c in children):
+                break
+            time.sleep(0.1)
+        proc.send_signal(signal.SIGINT)
+        _, err_bytes = proc.communicate(timeout=20)  # EOF: no worker holds the pipes
+    finally:
+        if proc.poll() is None or any(_alive(c) for c in children):
+            for pid in [proc.pid, *children]:  # a failed run leaves nothing behind
+                with contextlib.suppress(ProcessLookupError):
+                    os.kill(pid, signal.SIGKILL)
+            proc.communicate()
+    err = err_bytes.decode()
+    for _ in range(50):  # the workers are gone (or at most a zombie being reaped)
+        alive = [c for c in children if _alive(c)]
+        if not alive:
+            break
+        time.sleep(0.1)
+    assert children and not alive, (children, alive)
+    kept = json.loads((out / "interrupted.json").read_text())
+    assert kept["best_admissible"] is not None and kept["best_admissible"]["capacity_kg"] > 0
+    assert len(kept["evaluations"]) >= 2
+    assert all(e["admissible"] in (True, False) for e in kept["evaluations"])
+    best = max(e["capacity_kg"] for e in kept["evaluations"] if e["admissible"])
+    assert kept["best_admissible"]["capacity_kg"] == best
+    assert not (out / "middle_path.csv").exists()
+    assert [p.name for p in out.iterdir()] == ["interrupted.json"]
+    line = err.strip().splitlines()[-1]
+    return "KeyboardInterrupt", line, proc.returncode
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat", encoding="ascii") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+def case_cli_optimize_min_height(tmp):
+    # H13: B 100 m above C, far above the frame's anchors: refused before the search.
+    args = ("optimize", "middle-path", "--min-height", "100", "--max-evaluations", "20")
+    code, err = _one_line(_cli(*args, "--no-verify", "--json", "--out", str(tmp / "o")))
+    assert not (tmp / "o").exists()
+    return "ValueError", err, code
+
+
+def case_cli_optimize_no_admissible(tmp):
+    # H13: a robot whose T_min (19 N, T_max 20 N) no candidate meets: no admissible candidate
+    # is a finding, and no path file is written (before: 0.0 kg reported as the optimum, exit 0).
+    text = cablerobot.builtin_robot_toml("dual_stage")
+    text, count = re.subn(r"^min_tension = 0\.0", "min_tension = 19.0", text, count=1, flags=re.M)
+    assert count == 1
+    path = _robot_file(tmp, text)
+    robot = cablerobot.load_robot(path)
+    assert robot.static_tensions(robot.home).min() < 19.0  # broken at t = 0 already
+    out = tmp / "o"
+    args = ("optimize", "middle-path", "--robot", path, "--max-evaluations", "20")
+    code, stdout, err = _cli(*args, "--workers", "1", "--no-verify", "--quiet", "--out", str(out))
+    assert err == ""
+    assert not out.exists() or list(out.iterdir()) == []
+    return "-", stdout, code
+
+
+def _fifo(tmp):
+    fifo = tmp / "bounds.fifo"
+    os.mkfifo(fifo)
+    return str(fifo)
+
+
+def case_cli_optimize_bounds_fifo(tmp):
+    # H14: a FIFO as the bounds file blocked the command forever. Should a reader block
+    # again, a writer opens the FIFO after 10 s and closes it (EOF), so the test fails
+    # instead of hanging.
+    import threading
+
+    fifo = _fifo(tmp)
+
+    def unblock():
+        with contextlib.suppress(OSError):
+            os.close(os.open(fifo, os.O_WRONLY | os.O_NONBLOCK))
+
+    timer = threading.Timer(10.0, unblock)
+    timer.start()
+    try:
+        code, err = _one_line(_cli("optimize", "design", "--bounds", fifo, "--out", str(tmp / "o")))
+        from cablerobot.optimize import read_design_bounds
+
+        cls, message = _api(lambda: read_design_bounds(fifo, _dual()))
+    finally:
+        timer.cancel()
+    assert message in err
+    return cls, err, code
+
+
+def case_cli_optimize_bounds_dev_zero(tmp):
+    # H14: /dev/zero as the bounds file was read until memory ran out.
+    code, err = _one_line(_cli("optimize", "design", "--bounds", "/dev/zero", "--out", str(tmp)))
+    return "ValueError", err, code
+
+
+def case_cli_optimize_unknown_ring(tmp):
+    # H21: an unknown ring is the robot's, not the bounds file's.
+    bounds = tmp / "bounds.toml"
+    bounds.write_text('[bounds]\n"rings.Q.radius" = [0.1, 0.2]\n"rings.A.radius" = [0.5, 0.9]\n')
+    code, err = _one_line(_cli("optimize", "design", "--bounds", str(bounds), "--out", str(tmp)))
+    return "ValueError", err, code
+
+
+def case_cli_optimize_seed(tmp):
+    # H21: --seed -1 said "positive"; the range is 1..2^32-1 (0 seeds CMA-ES from the clock).
+    code, _, err = _cli("optimize", "middle-path", "--seed", "-1", "--out", str(tmp))
+    return "usage error (argparse)", err, code
+
+
+def _saved_run(tmp, robot, name="run.npz"):
+    result = cablerobot.simulate(robot, _path(), "open_loop", duration=0.05, output_dt=0.01)
+    path = tmp / name
+    if name.endswith(".npz"):
+        result.save_npz(str(path))
+    else:
+        result.save_csv(str(path))
+    return path
+
+
+def _animate(run, *extra):
+    return _one_line(_cli("animate", str(run), "--out", str(run.parent / "frame.png"), *extra))
+
+
+def case_cli_animate_truncated_npz(tmp):
+    # H18: a truncated run (a copy cut short) gave zipfile.BadZipFile, exit 1.
+    run = _saved_run(tmp, _dual())
+    data = run.read_bytes()
+    run.write_bytes(data[: len(data) // 2])
+    code, err = _animate(run)
+    return "ValueError", err, code
+
+
+def case_cli_animate_npz_without_x(tmp):
+    # H18: an archive without X: "TypeError ... missing 'X'", exit 1.
+    run = _saved_run(tmp, _dual())
+    with np.load(run) as data:
+        kept = {k: data[k] for k in data.files if k != "X"}
+    np.savez(run, **kept)
+    code, err = _animate(run)
+    return "ValueError", err, code
+
+
+def case_cli_animate_text_npz(tmp):
+    # H18: a text file named .npz got numpy's hint to load it "unsafely" with allow_pickle.
+    run = tmp / "run.npz"
+    run.write_text("not a run\n")
+    code, err = _animate(run)
+    assert "pickle" not in err, err
+    return "ValueError", err, code
+
+
+def case_cli_animate_dpi(tmp):
+    # H18: --dpi 100000 failed with MemoryError: std::bad_alloc.
+    code, err = _animate(_saved_run(tmp, _dual()), "--dpi", "100000")
+    return "ValueError", err, code
+
+
+def case_cli_workspace_out_file(tmp):
+    # H19: an existing file as --out: "failed: FileExistsError", exit 1.
+    target = tmp / "file"
+    target.write_text("x")
+    code, err = _one_line(_cli("workspace", "single_stage", "--out", str(target)))
+    return "OutputError", err, code
+
+
+def case_cli_workspace_out_device(tmp):
+    code, err = _one_line(_cli("workspace", "single_stage", "--out", "/dev/full"))
+    return "OutputError", err, code
+
+
+def case_cli_workspace_repeated_range(tmp):
+    # H19: the second --range x=... silently replaced the first.
+    args = ("workspace", "single_stage", "--range", "x=0:1", "--range", "x=0:2")
+    code, err = _one_line(_cli(*args, "--out", str(tmp / "o")))
+    return "ValueError", err, code
+
+
+def case_cli_workspace_capacity_max(tmp):
+    # H21: --capacity-max 1e308 failed inside distribute_tensions.
+    args = ("workspace", "single_stage", "--capacity-max", "1e308", "--resolution", "3")
+    code, err = _one_line(_cli(*args, "--out", str(tmp / "o")))
+    return "ValueError", err, code
+
+
+def case_cli_workspace_threads(tmp):
+    # H21: --threads 100000 listed every condition without naming the failing one.
+    args = ("workspace", "single_stage", "--threads", "100000", "--resolution", "3")
+    code, err = _one_line(_cli(*args, "--out", str(tmp / "o")))
+    return "ValueError", err, code
+
+
+def case_cli_caspr_magnitude(tmp):
+    # H21: a location of 1e300 was reported at a line of the output file (never written).
+    cables = tmp / "cables.xml"
+    text = (CASPR / "CoGiRo_cables.xml").read_text()
+    cables.write_text(text.replace("-7.1775 -5.4361 5.3911", "1e300 -5.4361 5.3911", 1))
+    out = tmp / "robot.toml"
+    bodies = str(CASPR / "CoGiRo_bodies.xml")
+    code, err = _one_line(_cli("import", "caspr", bodies, str(cables), "--out", str(out)))
+    assert str(out) not in err and not out.exists()
+    return "CasprImportError", err, code
+
+
+def case_cli_paper_path_radius(tmp):
+    # H21: radius = -1 said "must be finite".
+    return (*_api(lambda: cablerobot.paper_path(radius=-1)), None)
+
+
+def case_cli_cable_lengths_none(tmp):
+    # H21: [None] * 12 became NaN and was reported "not finite (nan)".
+    return (*_api(lambda: _dual().cable_lengths([None] * 12)), None)
+
+
+def case_cli_duration_range(tmp):
+    # H21: "(at most 1e-06 s, at least: ...)" for a too short duration.
+    return (*_simulate(duration=1e-12), None)
+
+
 CASES = {
     name[5:].replace("_", "-"): fn for name, fn in globals().items() if name.startswith("case_")
 }
