@@ -1,13 +1,16 @@
 // Cost of one swivelling-pulley evaluation (SwivelPulley::evaluate: swivel, wrap, leave point,
 // lengths, direction and the three derivatives) against one point-model segment (the length
 // |p - A| and the unit direction, what a Jacobian row of the point model needs), in the same
-// run: nanoseconds per call, median over batches of 1000 random cable points, and the ratio.
+// run: nanoseconds per call, median over batches of 1000 random cable points, and the ratio;
+// and one elastic_catenary solve (a 4 mm steel rope over 6-14 m, 0-2 % slack).
 //
 //   cmake --build build/cpp --target bench_pulley && ./build/cpp/cpp/bench_pulley
+#include <cmath>
 #include <cstdio>
 #include <random>
 #include <vector>
 
+#include "cablerobot/model/catenary.hpp"
 #include "cablerobot/model/pulley.hpp"
 #include "timing.hpp"
 
@@ -47,5 +50,20 @@ int main() {
   std::printf("  point model (length, direction)      %7.1f ns\n", point);
   std::printf("  swivelling pulley (all, derivatives) %7.1f ns  (%.1f x point)\n", pul,
               pul / point);
+  std::vector<double> cat_ns;
+  std::vector<Eigen::Vector3d> spans(100);
+  for (Eigen::Vector3d& s : spans) {
+    s = Eigen::Vector3d(10.0 + 4.0 * u(rng), 3.0 * u(rng), 0.0);
+    s.z() = std::hypot(s.x(), s.y()) * (1.0 + 0.01 * (1.0 + u(rng)));
+  }
+  for (int rep = 0; rep < 50; ++rep) {
+    const double t0 = now_us();
+    for (const Eigen::Vector3d& s : spans)
+      sink += elastic_catenary(s.x(), s.y(), s.z(), 1.5e6, 0.6).H;
+    cat_ns.push_back(1e3 * (now_us() - t0) / static_cast<double>(spans.size()));
+  }
+  const double cat = median(cat_ns);
+  std::printf("  elastic catenary solve               %7.1f ns  (%.1f x point)\n", cat,
+              cat / point);
   return 0;
 }
