@@ -121,6 +121,11 @@ PulleyKinematics SwivelPulley::evaluate(const Eigen::Vector3d& p) const {
   k.dlength_dp = k.direction;
   const double rf = r == 0.0 ? 0.0 : r / k.free_length;
   k.dwrap_dp = (y * u - x * s - rf * (x * u + y * s)) / d2;
+  const Eigen::Vector3d n = axis_.cross(u);
+  const double cos_wrap = r == 0.0 ? 1.0 : s.dot(k.direction);  // e . s = cos(beta)
+  k.ddirection_dp =
+      (Eigen::Matrix3d::Identity() - k.direction * k.direction.transpose()) / k.free_length -
+      (r * (1.0 - cos_wrap) / (k.free_length * rho)) * n * n.transpose();
   return k;
 }
 

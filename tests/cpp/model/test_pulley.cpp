@@ -175,6 +175,10 @@ TEST(SwivelPulley, ZeroRadiusIsThePointModelExactly) {
     EXPECT_EQ(k.free_length, v.norm());
     EXPECT_TRUE(k.direction == v / v.norm());
     EXPECT_TRUE(k.dlength_dp == v / v.norm());
+    const Eigen::Vector3d e = v / v.norm();
+    EXPECT_LT(
+        (k.ddirection_dp - (Eigen::Matrix3d::Identity() - e * e.transpose()) / v.norm()).norm(),
+        1e-15);
     EXPECT_TRUE(k.leave_point == pl.entry_point());
     EXPECT_TRUE(k.centre == pl.entry_point());
     // The wrap of a point pulley is the cable's deflection from the entry tangent.
@@ -211,12 +215,14 @@ TEST(SwivelPulley, DerivativesMatchCentralDifferences) {
     const Config c = random_config(rng);
     const PulleyKinematics k = c.pulley.evaluate(c.p);
     Eigen::Vector3d dl, dg, db;
+    Eigen::Matrix3d de;
     for (int i = 0; i < 3; ++i) {
       const Eigen::Vector3d e = step * Eigen::Vector3d::Unit(i);
       const PulleyKinematics kp = c.pulley.evaluate(c.p + e), km = c.pulley.evaluate(c.p - e);
       dl(i) = (kp.length - km.length) / (2 * step);
       dg(i) = wrapped(kp.swivel - km.swivel) / (2 * step);
       db(i) = (kp.wrap - km.wrap) / (2 * step);
+      de.col(i) = (kp.direction - km.direction) / (2 * step);
     }
     // dl/dp is the free segment's unit direction (the leave point's motion along the circle
     // does not change the length to first order): the finite difference proves it.
@@ -224,6 +230,10 @@ TEST(SwivelPulley, DerivativesMatchCentralDifferences) {
     EXPECT_LT((dl - k.dlength_dp).norm(), 1e-8) << trial;
     EXPECT_LT((dg - k.dswivel_dp).norm(), 1e-7 * (1 + k.dswivel_dp.norm())) << trial;
     EXPECT_LT((db - k.dwrap_dp).norm(), 1e-7 * (1 + k.dwrap_dp.norm())) << trial;
+    // The direction's derivative (the Jacobian's rate), and that it is the Hessian of l.
+    EXPECT_LT((de - k.ddirection_dp).norm(), 1e-7 * (1 + k.ddirection_dp.norm())) << trial;
+    EXPECT_LT((k.ddirection_dp - k.ddirection_dp.transpose()).norm(),
+              1e-12 * k.ddirection_dp.norm());
   }
 }
 
@@ -250,6 +260,10 @@ TEST(SwivelPulley, RatesMatchFiniteDifferencesInTime) {
       const PulleyKinematics km = c.pulley.evaluate(p_of(t - dt));
       const Eigen::Vector3d v = v_of(t);
       EXPECT_NEAR(k.dlength_dp.dot(v), (kp.length - km.length) / (2 * dt), 1e-8) << trial;
+      // The rate of the Jacobian row dl/dp = e.
+      EXPECT_LT((k.ddirection_dp * v - (kp.direction - km.direction) / (2 * dt)).norm(),
+                1e-7 * (1 + (k.ddirection_dp * v).norm()))
+          << trial;
       const double swivel_rate = k.dswivel_dp.dot(v);
       EXPECT_NEAR(swivel_rate, wrapped(kp.swivel - km.swivel) / (2 * dt),
                   1e-7 * (1 + std::abs(swivel_rate)))

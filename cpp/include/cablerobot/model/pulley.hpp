@@ -26,7 +26,10 @@
 // Derivatives with respect to p (1/m for the angles, dimensionless for the length):
 //   dl/dp = e  (the leave point slides along the circle, so only the free end counts),
 //   dgamma/dp = (a x u) / rho,
-//   dbeta/dp = [y u - x s - (r_p / f)(x u + y s)] / d^2.
+//   dbeta/dp = [y u - x s - (r_p / f)(x u + y s)] / d^2,
+//   de/dp = (I - e e^T) / f - r_p (1 - cos(beta)) / (f rho) n n^T,  n = a x u  (1/m; the leave
+//      point moves along e with the wrap and along n with the swivel), for the Jacobian's rate
+//      d/dt (dl/dp) = (de/dp) p'.
 // Rates along a motion p(t) are the derivatives times p', e.g. l' = e . p'; Jacobians follow by
 // the chain rule dp/dX.
 // r_p = 0 is the point model exactly: M = L = A, l = f = |p - A|, e = (p - A) / |p - A|
@@ -50,16 +53,17 @@ class PulleyPoseError : public std::runtime_error {
 
 /// The kinematics of one cable over a swivelling pulley at one point p (see the header).
 struct PulleyKinematics {
-  double swivel = 0.0;          ///< gamma, rad in (-pi, pi]
-  double wrap = 0.0;            ///< beta, rad in [0, 2 pi)
-  Eigen::Vector3d centre;       ///< M, m (moves with the swivel)
-  Eigen::Vector3d leave_point;  ///< L, m
-  double free_length = 0.0;     ///< f = |p - L|, m
-  double length = 0.0;          ///< l = r_p beta + f, m
-  Eigen::Vector3d direction;    ///< e, unit, from L towards p
-  Eigen::Vector3d dlength_dp;   ///< dl/dp (= e), dimensionless
-  Eigen::Vector3d dswivel_dp;   ///< dgamma/dp, rad/m
-  Eigen::Vector3d dwrap_dp;     ///< dbeta/dp, rad/m
+  double swivel = 0.0;            ///< gamma, rad in (-pi, pi]
+  double wrap = 0.0;              ///< beta, rad in [0, 2 pi)
+  Eigen::Vector3d centre;         ///< M, m (moves with the swivel)
+  Eigen::Vector3d leave_point;    ///< L, m
+  double free_length = 0.0;       ///< f = |p - L|, m
+  double length = 0.0;            ///< l = r_p beta + f, m
+  Eigen::Vector3d direction;      ///< e, unit, from L towards p
+  Eigen::Vector3d dlength_dp;     ///< dl/dp (= e), dimensionless
+  Eigen::Vector3d dswivel_dp;     ///< dgamma/dp, rad/m
+  Eigen::Vector3d dwrap_dp;       ///< dbeta/dp, rad/m
+  Eigen::Matrix3d ddirection_dp;  ///< de/dp, 1/m (symmetric: the Hessian of l)
 };
 
 /// A swivelling pulley; the constructor checks the arguments once, `evaluate` allocates nothing.
