@@ -170,6 +170,24 @@ TEST(ElasticCatenary, JacobianAndStiffnessMatchCentralDifferences) {
   }
 }
 
+TEST(ElasticCatenary, SaggingStiffnessAgreesWithErnstsModulus) {
+  // A shallow horizontal 4 mm steel rope over 10 m (sag / span below 1 %): the exact axial
+  // stiffness dH/dl against Ernst's equivalent modulus E / (1 + (w l)^2 EA / (12 T^3)), a
+  // parabolic approximation (agreement 0.04-0.07 % here, asserted to 0.5 %); at 100 N the
+  // rope is about 5.5 times softer than EA / l.
+  const double l = 10.0, EA = 1.5e6, w = 0.6;
+  for (const double T : {100.0, 300.0, 1000.0}) {
+    // The unstrained length that gives about T: the parabola's length shortened by T / EA.
+    const double sag = w * l * l / (8 * T);
+    const double L0 = (l + 8 * sag * sag / (3 * l)) / (1 + T / EA);
+    const CatenaryResult r = elastic_catenary(l, 0.0, L0, EA, w);
+    ASSERT_NEAR(r.H, T, 0.05 * T);
+    const double ernst = (EA / l) / (1 + (w * l) * (w * l) * EA / (12 * std::pow(r.H, 3)));
+    EXPECT_NEAR(r.stiffness(0, 0), ernst, 0.005 * ernst) << "T " << T;
+    EXPECT_LT(r.stiffness(0, 0), EA / L0);  // softer than the straight cable
+  }
+}
+
 TEST(ElasticCatenary, ConvergesForSlackAndTautCables) {
   // From 20 % slack to nearly rigid, spans of 1-15 m, steep both ways.
   for (const double factor : {0.99, 0.999, 1.0, 1.01, 1.2}) {
