@@ -16,6 +16,7 @@
 #include "cablerobot/simulation/csv.hpp"
 #include "cablerobot/simulation/interrupt.hpp"
 #include "cablerobot/simulation/monitors.hpp"
+#include "cablerobot/simulation/retimed_trajectory.hpp"
 #include "cablerobot/simulation/simulator.hpp"
 #include "cablerobot/simulation/trajectory.hpp"
 #include "value_class.hpp"
@@ -428,8 +429,10 @@ void bind_simulation(py::module_& m) {
       "_paper_path",
       [](const Robot& robot, bool rotation, const std::string& middle,
          const Eigen::Vector3d& middle_offset, double middle_scale, double duration, double radius,
-         const Eigen::Vector3d& center, std::shared_ptr<Trajectory> middle_trajectory) {
+         const Eigen::Vector3d& center, std::shared_ptr<Trajectory> middle_trajectory,
+         bool uniform) {
         PaperPathSettings s;
+        s.uniform = uniform;
         s.rotation = rotation;
         s.middle = parse_middle_motion(middle);
         s.middle_offset = middle_offset;
@@ -441,7 +444,32 @@ void bind_simulation(py::module_& m) {
         return mutable_ptr(make_paper_path(robot, s));
       },
       "robot"_a, "rotation"_a, "middle"_a, "middle_offset"_a, "middle_scale"_a, "duration"_a,
-      "radius"_a, "center"_a, "middle_trajectory"_a = nullptr);
+      "radius"_a, "center"_a, "middle_trajectory"_a = nullptr, "uniform"_a = false);
+
+  m.def(
+      "_retimed_trajectory",
+      [](std::shared_ptr<Trajectory> path, const VectorXd& s, const VectorXd& speed) {
+        return std::static_pointer_cast<Trajectory>(
+            std::make_shared<RetimedTrajectory>(path, s, speed));
+      },
+      "path"_a, "s"_a, "speed"_a,
+      "X(s(t)) for the path X(s) and the speeds s' on the grid s (s'' constant between grid "
+      "points; C++ RetimedTrajectory).");
+  m.def(
+      "_retimed_times",
+      [](std::shared_ptr<Trajectory> path, const VectorXd& s, const VectorXd& speed,
+         const VectorXd& t) {
+        const RetimedTrajectory r(path, s, speed);
+        MatrixXd out(t.size(), 3);
+        for (Eigen::Index k = 0; k < t.size(); ++k) {
+          double a = 0.0, b = 0.0, c = 0.0;
+          r.parameter(t(k), a, b, c);
+          out.row(k) << a, b, c;
+        }
+        return py::make_tuple(r.times(), out);
+      },
+      "path"_a, "s"_a, "speed"_a, "t"_a,
+      "(grid times, (len(t), 3) array of s, s', s'' at the times t) of a RetimedTrajectory.");
 
   // The interference monitor's segment pairs, for reports and figures (cablerobot.viz).
   py::class_<CableContact>(m, "CableContact",

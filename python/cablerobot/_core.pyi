@@ -225,7 +225,12 @@ def _paper_path(
     radius: float,
     center: npt.ArrayLike,
     middle_trajectory: Optional[Trajectory] = ...,
+    uniform: bool = ...,
 ) -> Trajectory: ...
+def _retimed_trajectory(path: Trajectory, s: npt.ArrayLike, speed: npt.ArrayLike) -> Trajectory: ...
+def _retimed_times(
+    path: Trajectory, s: npt.ArrayLike, speed: npt.ArrayLike, t: npt.ArrayLike
+) -> Tuple[np.ndarray, np.ndarray]: ...
 
 # The samples by name (arrays) and the run's typed values (RunSummary, LimitViolation or
 # None, TimingStatistics, ControllerDiagnostics, CvodeStatistics, ConstraintReport list).

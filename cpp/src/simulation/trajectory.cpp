@@ -46,11 +46,14 @@ void CirclePath::evaluate(double t, Eigen::Ref<Eigen::VectorXd> X, Eigen::Ref<Ei
   const double R = settings_.radius;
   // Accelerate over the first half, decelerate over the second: theta = 4 pi u^2 / T^2 with
   // u = t (first half) or u = t - T (second half), and y mirrored so that the turn goes on.
-  const bool first_half = t <= 0.5 * T;
+  // With `uniform`, theta = 2 pi t / T (one turn at constant speed).
+  const bool first_half = settings_.uniform || t <= 0.5 * T;
   const double u = first_half ? t : t - T;
   const double sign = first_half ? 1.0 : -1.0;
   const double k = 4.0 * M_PI / (T * T);
-  const double th = k * u * u, thd = 2.0 * k * u, thdd = 2.0 * k;
+  const double th = settings_.uniform ? 2.0 * M_PI * t / T : k * u * u;
+  const double thd = settings_.uniform ? 2.0 * M_PI / T : 2.0 * k * u;
+  const double thdd = settings_.uniform ? 0.0 : 2.0 * k;
   const double c = std::cos(th), s = std::sin(th);
   X.setZero();
   Xd.setZero();
@@ -346,6 +349,7 @@ TrajectoryPtr make_paper_path(const Robot& robot, const PaperPathSettings& setti
   circle.center = settings.center;
   circle.duration = settings.duration;
   circle.rotation_amplitude = settings.rotation ? 0.03 : 0.0;
+  circle.uniform = settings.uniform;
   auto end_effector = std::make_shared<CirclePath>(circle);
   const int bodies = robot.num_bodies();
   if (bodies == 1) return end_effector;

@@ -45,6 +45,9 @@ struct CirclePathSettings {
   Eigen::Vector3d center = Eigen::Vector3d(0.0, 0.0, -0.45);  ///< [m]
   double duration = 20.0;                                     ///< T [s]
   double rotation_amplitude = 0.0;  ///< psi amplitude [rad] (0.03: Eq. 29)
+  /// theta = 2 pi t / T instead (constant speed, X' never zero): the circle as a regular
+  /// geometric path X(s), s in [0, T], for time-optimal retiming (docs/retime.md).
+  bool uniform = false;
 };
 
 class CirclePath final : public Trajectory {
@@ -55,7 +58,10 @@ class CirclePath final : public Trajectory {
   double duration() const override { return settings_.duration; }
   void evaluate(double t, Eigen::Ref<Eigen::VectorXd> X, Eigen::Ref<Eigen::VectorXd> Xd,
                 Eigen::Ref<Eigen::VectorXd> Xdd) const override;
-  std::vector<double> breakpoints() const override { return {0.5 * settings_.duration}; }
+  std::vector<double> breakpoints() const override {
+    if (settings_.uniform) return {};
+    return {0.5 * settings_.duration};
+  }
 
  private:
   CirclePathSettings settings_;
@@ -164,6 +170,8 @@ struct PaperPathSettings {
   double duration = 20.0;
   double radius = 0.05;
   Eigen::Vector3d center = Eigen::Vector3d(0.0, 0.0, -0.45);
+  /// The circle at constant speed (CirclePathSettings::uniform): a geometric path to retime.
+  bool uniform = false;
 };
 
 /// "fixed" / "follow" / "user". @throws std::invalid_argument for anything else.
