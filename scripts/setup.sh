@@ -51,6 +51,9 @@ if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ] || [ scripts/setup.sh -n
   "$VENV_PY" -m pip install -q "scikit-build-core>=0.10" "pybind11>=2.10" cmake ninja \
     "numpy>=1.23" "matplotlib>=3.6" "tqdm>=4.60" "plotly>=5.18" "pytest>=7" "scipy>=1.9" "threadpoolctl>=3" "mpmath>=1.2" \
     "cma>=3.3" "tomli-w>=1.0" "dask[distributed]>=2023.1" "SALib>=1.4.7" "pandas>=1.5"
+  # Test-only reference of the time-optimal retiming (tests/python/test_retime.py skips
+  # its comparison, saying so, when the package cannot be installed).
+  "$VENV_PY" -m pip install -q "toppra>=0.6" || echo "setup: toppra (test-only reference) not installed"
   # scripts/lint.sh: pinned, so that a new release cannot fail CI on code that did not change.
   "$VENV_PY" -m pip install -q "ruff==0.17.7" "mypy==2.4.1" \
     "pandas-stubs==3.1.2.261202" "scipy-stubs==1.17.1.5" "types-tqdm==4.70.0.20261204"

@@ -448,6 +448,9 @@ def build_parser() -> argparse.ArgumentParser:
     from cablerobot.optimize_cli import add_parser as add_optimize_parser
 
     add_optimize_parser(sub)  # cablerobot optimize middle-path / design (optimize_cli.py)
+    from cablerobot.retime_cli import add_parsers as add_retime_parsers
+
+    add_retime_parsers(sub)  # cablerobot retime / front (retime_cli.py)
     from cablerobot.study.cli import register as register_study
 
     register_study(sub)
@@ -835,6 +838,18 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
     return run(args)
 
 
+def _cmd_retime(args: argparse.Namespace) -> int:
+    from cablerobot.retime_cli import retime_command
+
+    return retime_command(args)
+
+
+def _cmd_front(args: argparse.Namespace) -> int:
+    from cablerobot.retime_cli import front_command
+
+    return front_command(args)
+
+
 def _cmd_study(args: argparse.Namespace) -> int:
     from cablerobot.study.cli import main as study_main
 
@@ -852,6 +867,8 @@ _COMMANDS: Dict[str, Callable[[argparse.Namespace], int]] = {
     "animate": _cmd_animate,
     "optimize": _cmd_optimize,
     "study": _cmd_study,
+    "retime": _cmd_retime,
+    "front": _cmd_front,
 }
 
 

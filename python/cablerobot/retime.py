@@ -1,0 +1,1040 @@
+"""Time-optimal retiming of a geometric path by reachability analysis (docs/retime.md).
+
+A geometric path ``X(s)``, ``s`` in ``[0, S]`` (any trajectory description read with its time
+as the path parameter, e.g. :func:`circle_path`), is traversed as fast as the motors'
+torque-speed envelopes and the tension bounds allow for a given payload. Along the path, with
+``u = s''``, ``x = s'^2`` and ``v = s' = sqrt(x)``, ``X' = X'(s) v``, ``X'' = X'(s) u +
+X''(s) x``, and the model's inverse dynamics (the one definition, ``Robot.inverse_dynamics``)
+gives torques and tensions of the form ``a u + b x + d v + c`` (``b`` from the Coriolis terms
+and ``L'``, ``d`` from the motors' viscous friction), the envelope ``E0 - E1 v`` (``E1 =
+tau_s |beta'/s'| / omega_0``). Every constraint is a row ``A u + B x + G sqrt(x) + C <= 0``:
+linear in ``u``, and in ``x`` through ``x`` and ``sqrt(x)``. The speed term is kept exactly:
+the admissible ``u`` at a given ``x`` is an interval computed from the rows, and the sets of
+``x`` (TOPP-RA's controllable sets) are found by evaluating that interval on candidates and
+bisecting their ends, keeping the verified side.
+
+The backward pass computes the controllable sets ``K_i`` (the speeds from which the end speed
+can still be reached), the forward pass takes the largest admissible ``u`` that stays in
+``K_{i+1}`` (TOPP-RA: H. Pham, Q.-C. Pham, IEEE T-RO 34(3), 2018). Between grid points ``u``
+is constant (``x`` linear in ``s``): the trajectory handed out is exactly that
+(:class:`RetimedTrajectory`, C++ ``RetimedTrajectory``), and it is checked on a grid ten
+times denser than the solve's with the model's inverse dynamics (:class:`DenseCheck`).
+"""
+
+from __future__ import annotations
+
+import time as _time
+from dataclasses import dataclass, field
+from typing import Any, Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from cablerobot import _core
+from cablerobot.trajectories import PaperPath, Trajectory, _core_robot
+
+__all__ = [
+    "CirclePath",
+    "circle_path",
+    "RetimeSettings",
+    "RetimedTrajectory",
+    "DenseCheck",
+    "Infeasibility",
+    "Retiming",
+    "retime",
+    "check_retiming",
+    "check_trajectory",
+    "PayloadTimeFront",
+    "payload_time_front",
+    "path_rows",
+]
+
+
+# --------------------------------------------------------------------------------------
+# Geometric paths and the handed-out trajectory
+# --------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class CirclePath(PaperPath):
+    """The paper's circle as a geometric path: ``theta = 2 pi s / duration`` (constant speed,
+    ``X'(s)`` never zero), the middle platform as in :func:`cablerobot.paper_path`. Read as
+    ``X(s)`` with ``s`` in ``[0, duration]``; see :func:`circle_path`."""
+
+    def to_core(self, robot: Any) -> Any:
+        if robot is None:
+            raise ValueError("circle_path fails: evaluating the path needs the robot")
+        middle_trajectory = None
+        middle = self.middle
+        if not isinstance(middle, str):
+            middle_trajectory = middle.to_core()
+            middle = "user"
+        return _core._paper_path(
+            _core_robot(robot),
+            self.rotation,
+            middle,
+            np.array(self.middle_offset),
+            self.middle_scale,
+            self.duration,
+            self.radius,
+            np.array(self.center),
+            middle_trajectory,
+            uniform=True,
+        )
+
+
+def circle_path(
+    middle: Any = "fixed",
+    middle_offset: Tuple[float, float, float] = (0.0, 0.0, -0.20),
+    middle_scale: float = 1.0,
+    radius: float = 0.05,
+    center: Tuple[float, float, float] = (0.0, 0.0, -0.45),
+    length: float = 1.0,
+) -> CirclePath:
+    """The paper's circle (one turn) as a geometric path ``X(s)``, ``s`` in ``[0, length]``.
+
+    The same points as :func:`cablerobot.paper_path` without rotation (``middle`` ``"fixed"``,
+    ``"follow"`` or a SampledTrajectory of B, given in the path parameter), parameterised
+    uniformly.
+    """
+    return CirclePath(
+        rotation=False,
+        middle=middle,
+        middle_offset=middle_offset,
+        middle_scale=middle_scale,
+        duration=length,
+        radius=radius,
+        center=center,
+    )
+
+
+def _path_length(path: Any, robot: Any) -> float:
+    return float(path.to_core(robot).duration)
+
+
+def _grid_times(s: np.ndarray, speed: np.ndarray) -> np.ndarray:
+    ds = np.diff(s)
+    return np.concatenate(([0.0], np.cumsum(2.0 * ds / (speed[:-1] + speed[1:]))))
+
+
+@dataclass(frozen=True, eq=False)
+class RetimedTrajectory(Trajectory):
+    """``X(s(t))``: the geometric `path` with the speeds `speed` (``s'``) on the grid `s`,
+    ``s''`` constant between grid points (C++ ``RetimedTrajectory``). A trajectory
+    description like :func:`cablerobot.paper_path`: ``cablerobot.simulate`` runs it."""
+
+    path: Any
+    s: np.ndarray
+    speed: np.ndarray
+
+    def __post_init__(self) -> None:
+        s = np.array(self.s, dtype=float)
+        v = np.array(self.speed, dtype=float)
+        s.setflags(write=False)
+        v.setflags(write=False)
+        object.__setattr__(self, "s", s)
+        object.__setattr__(self, "speed", v)
+
+    @property
+    def times(self) -> np.ndarray:
+        """The grid times t_i [s]."""
+        return _grid_times(self.s, self.speed)
+
+    @property
+    def duration(self) -> float:
+        return float(self.times[-1])
+
+    def to_core(self, robot: Any) -> Any:
+        return _core._retimed_trajectory(self.path.to_core(robot), self.s, self.speed)
+
+    def parameter(self, t: Any, robot: Any) -> np.ndarray:
+        """``(len(t), 3)``: s, s', s'' at the times `t` (from the C++ trajectory)."""
+        return np.asarray(
+            _core._retimed_times(
+                self.path.to_core(robot), self.s, self.speed, np.atleast_1d(np.asarray(t, float))
+            )[1]
+        )
+
+
+# --------------------------------------------------------------------------------------
+# Settings and results
+# --------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class RetimeSettings:
+    """Settings of :func:`retime`.
+
+    grid_points : number of grid intervals N (N + 1 points, uniform in s).
+    start_speed, end_speed : s' at the ends (0: from rest to rest).
+    max_speed : limit on s' (None: none). max_acceleration : limit on |s''| (None: none).
+    envelope : ``"speed"`` (the torque-speed envelope, ``Robot.torque_limits``) or
+        ``"stall"`` (``|tau| <= tau_s``, the speed term dropped: what a TOPP-RA torque
+        constraint expresses).
+    torque_margin : fraction of the envelope kept in reserve (for a controller's feedback),
+        0 <= margin < 1: the retiming keeps ``|tau| <= (1 - margin) env``.
+    tension : keep ``T_min <= T <= T_max`` (the robot's ``tension_bounds``).
+    check_factor : the dense re-check's sub-intervals per grid interval (10).
+    candidates : candidate speeds per grid point of the set computation.
+    end_tolerance : the forward pass also evaluates the next point's rows at the end of each
+        interval (its s'' and the s' it reaches) and lowers s'' where one is broken by more
+        than this (relative, as :class:`DenseCheck`); ``inf`` gives TOPP-RA's collocation.
+    """
+
+    grid_points: int = 1000
+    start_speed: float = 0.0
+    end_speed: float = 0.0
+    max_speed: Optional[float] = None
+    max_acceleration: Optional[float] = None
+    envelope: str = "speed"
+    torque_margin: float = 0.0
+    tension: bool = True
+    check_factor: int = 10
+    candidates: int = 48
+    end_tolerance: float = 1e-3
+
+    def __post_init__(self) -> None:
+        def bad(name: str, expected: str) -> None:
+            raise ValueError(
+                f"RetimeSettings fails: {name} must be {expected}, got {getattr(self, name)!r}"
+            )
+
+        if not isinstance(self.grid_points, (int, np.integer)) or self.grid_points < 2:
+            bad("grid_points", "an integer >= 2")
+        for name in ("start_speed", "end_speed"):
+            value = getattr(self, name)
+            if not isinstance(value, (int, float)) or not np.isfinite(value) or value < 0:
+                bad(name, "a finite number >= 0")
+        for name in ("max_speed", "max_acceleration"):
+            value = getattr(self, name)
+            if value is not None and (
+                not isinstance(value, (int, float)) or not np.isfinite(value) or value <= 0
+            ):
+                bad(name, "None or a finite number > 0")
+        if self.envelope not in ("speed", "stall"):
+            bad("envelope", "'speed' or 'stall'")
+        m = self.torque_margin
+        if not isinstance(m, (int, float)) or not (0.0 <= m < 1.0):
+            bad("torque_margin", "a number in [0, 1)")
+        if not isinstance(self.check_factor, (int, np.integer)) or self.check_factor < 1:
+            bad("check_factor", "an integer >= 1")
+        if not isinstance(self.candidates, (int, np.integer)) or self.candidates < 8:
+            bad("candidates", "an integer >= 8")
+
+
+@dataclass(frozen=True)
+class Infeasibility:
+    """Why no parameterisation exists: the first grid point where no speed is admissible
+    (``reason = "no_admissible_speed"``), or, when every point admits some speed, the first
+    where the end speed cannot be reached any more (``"not_controllable"``) or the start speed
+    is too high (``"start_speed"``); and the constraint that empties the set there."""
+
+    reason: str
+    index: int
+    s: float
+    constraint: str
+    constraint_index: int
+    side: int
+    against: str
+    message: str
+
+
+@dataclass(frozen=True)
+class DenseCheck:
+    """The re-check of the handed-out trajectory at ``check_factor`` sub-intervals per grid
+    interval (uniform in time), with the model's inverse dynamics at the payload.
+
+    Excesses are relative: torque ``(|tau| - (1 - margin) env) / tau_s``, tension ``(T_min -
+    T) / (tau_s / r)`` and ``(T - T_max) / (tau_s / r)``, speed ``s' / max - 1``,
+    acceleration ``|s''| / max - 1``; ``<= 0`` means kept. ``worst`` names the largest.
+    """
+
+    samples: int
+    factor: int
+    torque_excess: float
+    tension_excess: float
+    speed_excess: float
+    acceleration_excess: float
+    worst_constraint: str
+    worst_index: int
+    worst_time: float
+    tolerance: float
+
+    @property
+    def worst_excess(self) -> float:
+        return max(
+            self.torque_excess, self.tension_excess, self.speed_excess, self.acceleration_excess
+        )
+
+    @property
+    def passed(self) -> bool:
+        return self.worst_excess <= self.tolerance
+
+
+@dataclass(frozen=True)
+class Retiming:
+    """Result of :func:`retime`.
+
+    feasible, payload, settings; per grid point (N + 1): ``s``, ``speed`` (s'),
+    ``acceleration`` (s'' of the interval that starts there; the last repeats), ``times``,
+    the controllable sets ``controllable_lo/hi`` (bounds of s'^2), and the binding constraint
+    at ``(s''_i, s'_i)``: ``binding`` (``"torque"``, ``"tension"``, ``"speed"``,
+    ``"acceleration"``), ``binding_index`` (motor or cable), ``binding_side`` (+1 upper /
+    -1 lower limit), ``binding_slack`` (relative, as :class:`DenseCheck`). ``trajectory``: the
+    :class:`RetimedTrajectory` handed out (None when infeasible); ``check``: its dense
+    re-check; ``infeasibility`` when infeasible. ``solve_seconds``: wall time of the passes.
+    """
+
+    feasible: bool
+    payload: float
+    settings: RetimeSettings
+    s: np.ndarray
+    speed: np.ndarray
+    acceleration: np.ndarray
+    times: np.ndarray
+    controllable_lo: np.ndarray
+    controllable_hi: np.ndarray
+    binding: List[str]
+    binding_index: np.ndarray
+    binding_side: np.ndarray
+    binding_slack: np.ndarray
+    cable_names: List[str]
+    trajectory: Optional[RetimedTrajectory] = None
+    check: Optional[DenseCheck] = None
+    infeasibility: Optional[Infeasibility] = None
+    solve_seconds: float = 0.0
+    model_seconds: float = 0.0
+    check_seconds: float = 0.0
+
+    @property
+    def duration(self) -> float:
+        """Traversal time [s] (inf when infeasible)."""
+        return float(self.times[-1]) if self.feasible else float("inf")
+
+    def binding_summary(self) -> List[Tuple[str, float, float]]:
+        """Runs of one binding constraint along the path: (label, s from, s to)."""
+        out: List[Tuple[str, float, float]] = []
+        for i, label in enumerate(self.labels()):
+            if out and out[-1][0] == label:
+                out[-1] = (label, out[-1][1], float(self.s[i]))
+            else:
+                out.append((label, float(self.s[i]), float(self.s[i])))
+        return out
+
+    def labels(self) -> List[str]:
+        """The binding constraint of every grid point as text ("torque c3 +")."""
+        out = []
+        for kind, j, side in zip(self.binding, self.binding_index, self.binding_side, strict=True):
+            name = self.cable_names[j] if kind in ("torque", "tension") and j >= 0 else ""
+            out.append(f"{kind} {name} {'+' if side > 0 else '-'}".replace("  ", " ").strip())
+        return out
+
+    def describe(self) -> str:
+        if not self.feasible:
+            assert self.infeasibility is not None
+            return f"infeasible at {self.payload:g} kg: {self.infeasibility.message}"
+        text = (
+            f"{self.payload:g} kg: traversal {self.duration:.4f} s on {len(self.s) - 1} grid "
+            f"intervals; binding: "
+            + ", ".join(f"{lab} (s {a:.3g}-{b:.3g})" for lab, a, b in self.binding_summary()[:6])
+        )
+        if self.check is not None:
+            text += (
+                f"; dense re-check ({self.check.samples} samples): worst excess "
+                f"{self.check.worst_excess:.3g} ({self.check.worst_constraint}), "
+                f"{'passed' if self.check.passed else 'FAILED'} at tolerance "
+                f"{self.check.tolerance:g}"
+            )
+        return text
+
+
+# --------------------------------------------------------------------------------------
+# The constraint rows along the path
+# --------------------------------------------------------------------------------------
+@dataclass
+class _Rows:
+    A: np.ndarray  # (P, R)
+    B: np.ndarray
+    G: np.ndarray
+    C: np.ndarray
+    scale: np.ndarray  # (P, R) normalisation of the slack
+    kind: List[str]  # (R,)
+    index: np.ndarray  # (R,)
+    side: np.ndarray  # (R,)
+
+
+def path_rows(
+    robot: Any, path: Any, payload: float, s: np.ndarray, settings: RetimeSettings
+) -> _Rows:
+    """The constraint rows ``A u + B x + G sqrt(x) + C <= 0`` at the path points `s`.
+
+    Torques and tensions come from the model's inverse dynamics at four (s'', s') pairs per
+    point (exact: they are affine in s'' and quadratic in s'); a fifth pair checks it (a
+    tension distribution that is not affine, e.g. a bounded QP of a redundant robot with an
+    active bound, raises ValueError).
+    """
+    core = _core_robot(robot)
+    X, P1, P2 = path.to_core(robot).evaluate(np.asarray(s, float))
+    m = int(core.num_cables)
+    P = len(s)
+    zero = np.zeros(X.shape[1])
+    motors = core.motors
+    tau_s = np.array([mo.stall_torque for mo in motors])
+    radius = np.array([mo.drum_radius for mo in motors])
+    E0 = np.asarray(core.torque_limits(np.zeros(m)))
+    lower, upper = (np.asarray(b, dtype=float) for b in _core.tension_bounds(core))
+    keep = 1.0 - settings.torque_margin
+    coef_tau = np.empty((4, P, m))
+    coef_T = np.empty((4, P, m))
+    E1 = np.empty((P, m))
+    for i in range(P):
+        x, p1, p2 = X[i], P1[i], P2[i]
+        r00 = core.inverse_dynamics(x, zero, zero, payload)
+        r10 = core.inverse_dynamics(x, zero, p1, payload)
+        rp = core.inverse_dynamics(x, p1, p2, payload)
+        rm = core.inverse_dynamics(x, -p1, p2, payload)
+        for out, name in ((coef_tau, "torques"), (coef_T, "tensions")):
+            c = np.asarray(getattr(r00, name))
+            a = np.asarray(getattr(r10, name)) - c
+            fp = np.asarray(getattr(rp, name))
+            fm = np.asarray(getattr(rm, name))
+            out[0, i], out[1, i] = a, 0.5 * (fp + fm) - c
+            out[2, i], out[3, i] = 0.5 * (fp - fm), c
+        # affinity check at (u, v) = (0.7, 0.6)
+        probe = core.inverse_dynamics(x, 0.6 * p1, 0.7 * p1 + 0.36 * p2, payload)
+        for out, name in ((coef_tau, "torques"), (coef_T, "tensions")):
+            a, b, d, c = out[:, i]
+            pred = 0.7 * a + 0.36 * b + 0.6 * d + c
+            got = np.asarray(getattr(probe, name))
+            if np.max(np.abs(pred - got)) > 1e-7 * (1.0 + np.max(np.abs(got))):
+                raise ValueError(
+                    f"retime fails: the {name} along the path are not affine in s'' and "
+                    f"quadratic in s' at s = {s[i]:.6g} (a tension distribution with an active "
+                    "bound, e.g. the QP of a redundant robot): retime needs as many cables as "
+                    "coordinates or an unbounded distribution"
+                )
+        speeds = np.asarray(core.motor_speeds(x, p1))  # beta' per unit s'
+        E1[i] = E0 - np.asarray(core.torque_limits(speeds))
+    if settings.envelope == "stall":
+        E1[:] = 0.0
+    e0 = keep * E0[None, :] * np.ones((P, 1))
+    e1 = keep * E1
+    a, b, d, c = coef_tau
+    aT, bT, dT, cT = coef_T
+    blocks_A = [a, -a]
+    blocks_B = [b, -b]
+    blocks_G = [d + e1, -d + e1]
+    blocks_C = [c - e0, -c - e0]
+    tau_scale = np.ones((P, 1)) * tau_s[None, :]
+    scales = [tau_scale, tau_scale]
+    kind = ["torque"] * (2 * m)
+    index = list(range(m)) * 2
+    side = [1] * m + [-1] * m
+    if settings.tension:
+        t_scale = np.ones((P, 1)) * (tau_s / radius)[None, :]
+        blocks_A.append(-aT)
+        blocks_B.append(-bT)
+        blocks_G.append(-dT)
+        blocks_C.append(lower[None, :] - cT)
+        scales.append(t_scale)
+        kind += ["tension"] * m
+        index += list(range(m))
+        side += [-1] * m
+        finite = np.isfinite(upper)
+        if finite.any():
+            blocks_A.append(aT[:, finite])
+            blocks_B.append(bT[:, finite])
+            blocks_G.append(dT[:, finite])
+            blocks_C.append(cT[:, finite] - upper[None, finite])
+            scales.append(t_scale[:, finite])
+            kind += ["tension"] * int(finite.sum())
+            index += [int(j) for j in np.flatnonzero(finite)]
+            side += [1] * int(finite.sum())
+    ones = np.ones((P, 1))
+    zeros = np.zeros((P, 1))
+    if settings.max_speed is not None:
+        vmax = float(settings.max_speed)
+        blocks_A.append(zeros)
+        blocks_B.append(ones)
+        blocks_G.append(zeros)
+        blocks_C.append(-(vmax**2) * ones)
+        scales.append(vmax**2 * ones)
+        kind.append("speed")
+        index.append(-1)
+        side.append(1)
+    if settings.max_acceleration is not None:
+        amax = float(settings.max_acceleration)
+        for sign in (1.0, -1.0):
+            blocks_A.append(sign * ones)
+            blocks_B.append(zeros)
+            blocks_G.append(zeros)
+            blocks_C.append(-amax * ones)
+            scales.append(amax * ones)
+            kind.append("acceleration")
+            index.append(-1)
+            side.append(int(sign))
+    return _Rows(
+        A=np.hstack(blocks_A),
+        B=np.hstack(blocks_B),
+        G=np.hstack(blocks_G),
+        C=np.hstack(blocks_C),
+        scale=np.hstack(scales),
+        kind=kind,
+        index=np.array(index, dtype=int),
+        side=np.array(side, dtype=int),
+    )
+
+
+# --------------------------------------------------------------------------------------
+# The sets
+# --------------------------------------------------------------------------------------
+_BIG = 1e300
+
+
+class _Point:
+    """The rows of one grid point, split by the sign of their u coefficient."""
+
+    def __init__(self, rows: _Rows, i: int) -> None:
+        A = rows.A[i]
+        tiny = 1e-13 * max(1.0, float(np.max(np.abs(A))))
+        self.up = np.flatnonzero(A > tiny)
+        self.lo = np.flatnonzero(A < -tiny)
+        self.flat = np.flatnonzero(np.abs(A) <= tiny)
+        self.A, self.B, self.G, self.C = A, rows.B[i], rows.G[i], rows.C[i]
+        self.scale = rows.scale[i]
+
+    def bounds(self, x: np.ndarray) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """umin(x), umax(x) and whether the rows without u hold, for an array of x."""
+        v = np.sqrt(x)
+        rest = self.B[:, None] * x[None, :] + self.G[:, None] * v[None, :] + self.C[:, None]
+        if self.up.size:
+            umax = np.min(-rest[self.up] / self.A[self.up, None], axis=0)
+        else:
+            umax = np.full(x.shape, _BIG)
+        if self.lo.size:
+            umin = np.max(-rest[self.lo] / self.A[self.lo, None], axis=0)
+        else:
+            umin = np.full(x.shape, -_BIG)
+        if self.flat.size:
+            tol = 1e-12 * self.scale[self.flat, None]
+            flat_ok = np.all(rest[self.flat] <= tol, axis=0)
+        else:
+            flat_ok = np.ones(x.shape, dtype=bool)
+        return umin, umax, flat_ok
+
+    def slack(self, u: float, x: float) -> np.ndarray:
+        """-(row value) / scale at (u, x): >= 0 kept."""
+        value = self.A * u + self.B * x + self.G * np.sqrt(x) + self.C
+        return np.asarray(-value / self.scale)
+
+
+def _speed_caps(rows: _Rows) -> np.ndarray:
+    """Per point the first power of two x = 2^k (k from -40 to 200) above the largest
+    admissible one (x with some admissible u, without the other points); inf if every one
+    is admissible. All points at once."""
+    xs = 2.0 ** np.arange(-40, 201)
+    v = np.sqrt(xs)
+    A = rows.A[:, :, None]
+    rest = rows.B[:, :, None] * xs + rows.G[:, :, None] * v + rows.C[:, :, None]
+    tiny = 1e-13 * np.maximum(1.0, np.max(np.abs(rows.A), axis=1))[:, None, None]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        bound = -rest / A
+    umax = np.min(np.where(A > tiny, bound, np.inf), axis=1)
+    umin = np.max(np.where(A < -tiny, bound, -np.inf), axis=1)
+    flat_ok = np.all(
+        np.where(np.abs(A) <= tiny, rest <= 1e-12 * rows.scale[:, :, None], True), axis=1
+    )
+    ok = flat_ok & (umin <= umax)  # (P, K)
+    caps = np.full(rows.A.shape[0], np.inf)
+    for i in range(rows.A.shape[0]):
+        good = np.flatnonzero(ok[i])
+        if good.size == 0:
+            caps[i] = xs[0]
+        elif good[-1] + 1 < len(xs):
+            caps[i] = xs[good[-1] + 1]
+    return caps
+
+
+def _feasible(
+    pt: _Point, x: np.ndarray, delta: float, lo: float, hi: float
+) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+    umin, umax, ok = pt.bounds(x)
+    if delta > 0.0:
+        ulo = np.maximum(umin, (lo - x) / (2.0 * delta))
+        uhi = np.minimum(umax, (hi - x) / (2.0 * delta))
+    else:
+        ulo, uhi = umin, umax
+    eps = 1e-12 * (1.0 + np.abs(uhi) + np.abs(ulo))
+    return ok & (ulo <= uhi + eps), ulo, uhi
+
+
+def _refine(
+    pt: _Point, good: float, bad: float, delta: float, lo: float, hi: float, rounds: int = 3
+) -> float:
+    """The boundary between a feasible `good` and an infeasible `bad` x (returns a feasible
+    x within (bad - good) / 64**rounds of it)."""
+    for _ in range(rounds):
+        xs = np.linspace(good, bad, 65)[1:-1]
+        ok = _feasible(pt, xs, delta, lo, hi)[0]
+        # from good towards bad: the last feasible before the first infeasible
+        first_bad = np.flatnonzero(~ok)
+        k = int(first_bad[0]) if first_bad.size else len(xs)
+        new_good = xs[k - 1] if k > 0 else good
+        new_bad = xs[k] if k < len(xs) else bad
+        good, bad = new_good, new_bad
+    return float(good)
+
+
+def _interval(
+    pt: _Point, cap: float, delta: float, lo: float, hi: float, candidates: int
+) -> Optional[Tuple[float, float]]:
+    """The set {x: some admissible u leads into [lo, hi]} as an interval (the component of
+    the candidates with the smallest x), or None when no candidate is feasible."""
+    xs = cap * (np.arange(candidates + 1) / candidates) ** 2
+    ok = _feasible(pt, xs, delta, lo, hi)[0]
+    idx = np.flatnonzero(ok)
+    if idx.size == 0:
+        # a narrow set between candidates: try the target interval's neighbourhood
+        extra = np.concatenate((np.linspace(max(lo, 0.0), min(hi, cap), 33), [0.0]))
+        ok2 = _feasible(pt, extra, delta, lo, hi)[0]
+        if not ok2.any():
+            return None
+        xs = np.sort(np.concatenate((xs, extra)))
+        ok = _feasible(pt, xs, delta, lo, hi)[0]
+        idx = np.flatnonzero(ok)
+    first = idx[0]
+    last = first
+    while last + 1 < len(xs) and ok[last + 1]:
+        last += 1
+    x_lo = float(xs[first]) if first == 0 else _refine(pt, xs[first], xs[first - 1], delta, lo, hi)
+    x_hi = (
+        float(xs[last])
+        if last == len(xs) - 1
+        else _refine(pt, xs[last], xs[last + 1], delta, lo, hi)
+    )
+    return x_lo, x_hi
+
+
+def _end_of_interval(
+    nxt: _Point, x: float, u: float, ulow: float, delta: float, tol: float
+) -> float:
+    """The largest u in [ulow, u] whose end of interval (x + 2 delta u, with the next
+    point's rows) keeps every row: the speed term grows like sqrt(x) from rest, so the
+    rows at the start of an interval alone would let the envelope be broken at its end by
+    O(sqrt(ds)). Returns u unchanged when even ulow breaks a row (the dense re-check reports
+    what remains)."""
+
+    def worst(us: np.ndarray) -> np.ndarray:
+        y = np.maximum(x + 2.0 * delta * us, 0.0)
+        value = (
+            nxt.A[:, None] * us[None, :]
+            + nxt.B[:, None] * y[None, :]
+            + nxt.G[:, None] * np.sqrt(y)[None, :]
+            + nxt.C[:, None]
+        ) / nxt.scale[:, None]
+        return np.asarray(np.max(value, axis=0))
+
+    if worst(np.array([u]))[0] <= tol:
+        return u
+    good, bad = ulow, u
+    if worst(np.array([good]))[0] > tol:
+        return u  # no s'' helps: the next point's rows themselves bind (the re-check reports)
+    for _ in range(3):
+        us = np.linspace(good, bad, 65)[1:-1]
+        fails = np.flatnonzero(worst(us) > tol)
+        k = int(fails[0]) if fails.size else len(us)
+        good = us[k - 1] if k > 0 else good
+        bad = us[k] if k < len(us) else bad
+    return float(good)
+
+
+def _name(rows: _Rows, r: int, names: Sequence[str]) -> str:
+    kind = rows.kind[r]
+    j = int(rows.index[r])
+    side = int(rows.side[r])
+    if kind == "torque":
+        return f"torque of motor {names[j]} ({'+' if side > 0 else '-'}env)"
+    if kind == "tension":
+        return f"tension of cable {names[j]} ({'T_max' if side > 0 else 'T_min'})"
+    return f"{kind} limit ({'+' if side > 0 else '-'})"
+
+
+def _conflict(pt: _Point, rows: _Rows, x: float) -> Tuple[int, int]:
+    """The rows that set umax and umin at x (the pair that empties the set), or a row
+    without u broken at x (returned twice)."""
+    xv = np.array([x])
+    v = np.sqrt(xv)
+    rest = pt.B * xv[0] + pt.G * v[0] + pt.C
+    if pt.flat.size:
+        bad = pt.flat[rest[pt.flat] > 1e-12 * pt.scale[pt.flat]]
+        if bad.size:
+            r = int(bad[np.argmax(rest[bad] / pt.scale[bad])])
+            return r, r
+    r_up = int(pt.up[np.argmin(-rest[pt.up] / pt.A[pt.up])]) if pt.up.size else -1
+    r_lo = int(pt.lo[np.argmax(-rest[pt.lo] / pt.A[pt.lo])]) if pt.lo.size else -1
+    return r_up, r_lo
+
+
+# --------------------------------------------------------------------------------------
+# retime
+# --------------------------------------------------------------------------------------
+def _empty_result(
+    payload: float, settings: RetimeSettings, s: np.ndarray, names: List[str], infeas: Any
+) -> Retiming:
+    n = len(s)
+    nan = np.full(n, np.nan)
+    return Retiming(
+        feasible=False,
+        payload=payload,
+        settings=settings,
+        s=s,
+        speed=nan,
+        acceleration=nan,
+        times=np.full(n, np.inf),
+        controllable_lo=nan,
+        controllable_hi=nan,
+        binding=[""] * n,
+        binding_index=np.full(n, -1),
+        binding_side=np.zeros(n, dtype=int),
+        binding_slack=nan,
+        cable_names=names,
+        infeasibility=infeas,
+    )
+
+
+def retime(
+    robot: Any,
+    path: Any,
+    payload: float = 0.0,
+    settings: Optional[RetimeSettings] = None,
+    check: bool = True,
+    check_tolerance: float = 0.05,
+) -> Retiming:
+    """The time-optimal parameterisation of `path` for `payload` (see the module doc).
+
+    Parameters
+    ----------
+    robot : Robot
+    path : trajectory description read as ``X(s)`` (e.g. :func:`circle_path`)
+    payload : float [kg]
+    settings : RetimeSettings
+    check : re-check the handed-out trajectory on the dense grid (:func:`check_retiming`).
+    check_tolerance : the relative excess the dense re-check accepts (``DenseCheck.passed``).
+
+    Returns
+    -------
+    Retiming
+        ``feasible = False`` with ``infeasibility`` when no parameterisation exists (a finding,
+        not an exception).
+    """
+    settings = settings or RetimeSettings()
+    if isinstance(payload, bool) or not isinstance(payload, (int, float)) or not payload >= 0:
+        raise ValueError(f"retime fails: payload must be a number >= 0 kg, got {payload!r}")
+    if not isinstance(path, Trajectory):
+        raise ValueError(
+            "retime fails: path must be a trajectory description read as X(s) "
+            f"(e.g. cablerobot.retime.circle_path()), got {type(path).__name__}"
+        )
+    core = _core_robot(robot)
+    names = [str(n) for n in core.cable_names]
+    S = _path_length(path, robot)
+    N = int(settings.grid_points)
+    s = np.linspace(0.0, S, N + 1)
+    delta = S / N
+    t0 = _time.perf_counter()
+    rows = path_rows(robot, path, float(payload), s, settings)
+    t1 = _time.perf_counter()
+    points = [_Point(rows, i) for i in range(N + 1)]
+    caps = _speed_caps(rows)
+    if not np.all(np.isfinite(caps)):
+        i = int(np.flatnonzero(~np.isfinite(caps))[0])
+        raise ValueError(
+            f"retime fails: no constraint bounds the speed at s = {s[i]:.6g}; give max_speed"
+        )
+    x_end = float(settings.end_speed) ** 2
+    x_start = float(settings.start_speed) ** 2
+    lo = np.zeros(N + 1)
+    hi = np.zeros(N + 1)
+    # K_N: the end speed, if admissible there
+    end_ok = _feasible(points[N], np.array([x_end]), 0.0, 0.0, 0.0)[0][0]
+
+    def admissible_failure() -> Optional[Infeasibility]:
+        for i, pt in enumerate(points):
+            if _interval(pt, caps[i], 0.0, -_BIG, _BIG, settings.candidates) is None:
+                r_up, r_lo = _conflict(pt, rows, 0.0)
+                r = r_up if r_up >= 0 else r_lo
+                against = _name(rows, r_lo, names) if r_lo >= 0 and r_lo != r else ""
+                msg = (
+                    f"no speed is admissible at grid point {i} (s = {s[i]:.6g}): "
+                    f"{_name(rows, r, names)}"
+                    + (f" against {against}" if against else "")
+                    + " leave no s'' at rest, and no speed does better"
+                )
+                return Infeasibility(
+                    "no_admissible_speed",
+                    i,
+                    float(s[i]),
+                    rows.kind[r],
+                    int(rows.index[r]),
+                    int(rows.side[r]),
+                    against,
+                    msg,
+                )
+        return None
+
+    def fail(reason: str, i: int, x: float) -> Retiming:
+        first = admissible_failure()
+        if first is not None:
+            return _empty_result(float(payload), settings, s, names, first)
+        r_up, r_lo = _conflict(points[i], rows, x)
+        r = r_lo if reason == "not_controllable" and r_lo >= 0 else r_up
+        if reason == "start_speed":
+            msg = (
+                f"the start speed s' = {settings.start_speed:g} is not in the controllable set "
+                f"at s = 0 (largest {np.sqrt(max(hi[0], 0.0)):.6g}): {_name(rows, r, names)}"
+            )
+        elif reason == "end_speed":
+            msg = f"the end speed s' = {settings.end_speed:g} is not admissible at the end: " + (
+                _name(rows, r, names)
+            )
+        else:
+            msg = (
+                f"from grid point {i} (s = {s[i]:.6g}) no admissible speed reaches the end "
+                f"speed: {_name(rows, r, names)} cannot brake enough"
+            )
+        inf = Infeasibility(
+            reason,
+            i,
+            float(s[i]),
+            rows.kind[r],
+            int(rows.index[r]),
+            int(rows.side[r]),
+            "",
+            msg,
+        )
+        return _empty_result(float(payload), settings, s, names, inf)
+
+    if not end_ok:
+        return fail("end_speed", N, x_end)
+    lo[N] = hi[N] = x_end
+    for i in range(N - 1, -1, -1):
+        got = _interval(points[i], caps[i], delta, lo[i + 1], hi[i + 1], settings.candidates)
+        if got is None:
+            return fail("not_controllable", i, 0.0)
+        lo[i], hi[i] = got
+    if not (lo[0] - 1e-12 * (1 + hi[0]) <= x_start <= hi[0] * (1 + 1e-12) + 1e-300):
+        return fail("start_speed", 0, x_start)
+    # forward pass
+    x = np.empty(N + 1)
+    u = np.empty(N + 1)
+    x[0] = x_start
+    for i in range(N):
+        umin, umax, _ = points[i].bounds(np.array([x[i]]))
+        ui = min(float(umax[0]), (hi[i + 1] - x[i]) / (2.0 * delta))
+        # accelerating at a constraint (not riding the controllable set's upper end)
+        at_constraint = float(umax[0]) <= (hi[i + 1] - x[i]) / (2.0 * delta)
+        ulow = max(float(umin[0]), (lo[i + 1] - x[i]) / (2.0 * delta))
+        if ui < ulow:  # rounding at the edge of the set: take its verified lower end
+            ui = ulow
+        if i == N - 1:
+            ui = (x_end - x[i]) / (2.0 * delta)
+        elif at_constraint:
+            ui = _end_of_interval(points[i + 1], x[i], ui, ulow, delta, settings.end_tolerance)
+        u[i] = ui
+        x[i + 1] = max(0.0, x[i] + 2.0 * delta * ui)
+    u[N] = u[N - 1]
+    speed = np.sqrt(x)
+    t2 = _time.perf_counter()
+    # binding constraint at every grid point
+    R = rows.A.shape[1]
+    b_kind: List[str] = []
+    b_index = np.empty(N + 1, dtype=int)
+    b_side = np.empty(N + 1, dtype=int)
+    b_slack = np.empty(N + 1)
+    for i in range(N + 1):
+        sl = points[i].slack(u[i], x[i])
+        r = int(np.argmin(sl)) if R else -1
+        b_kind.append(rows.kind[r])
+        b_index[i] = rows.index[r]
+        b_side[i] = rows.side[r]
+        b_slack[i] = sl[r]
+    traj = RetimedTrajectory(path=path, s=s, speed=speed)
+    times = _grid_times(s, speed)
+    result = Retiming(
+        feasible=True,
+        payload=float(payload),
+        settings=settings,
+        s=s,
+        speed=speed,
+        acceleration=u,
+        times=times,
+        controllable_lo=lo,
+        controllable_hi=hi,
+        binding=b_kind,
+        binding_index=b_index,
+        binding_side=b_side,
+        binding_slack=b_slack,
+        cable_names=names,
+        trajectory=traj,
+        solve_seconds=t2 - t1,
+        model_seconds=t1 - t0,
+    )
+    if check:
+        t3 = _time.perf_counter()
+        dense = check_retiming(robot, result, tolerance=check_tolerance)
+        result = _replace(result, check=dense, check_seconds=_time.perf_counter() - t3)
+    return result
+
+
+def _replace(result: Retiming, **changes: Any) -> Retiming:
+    from dataclasses import replace
+
+    return replace(result, **changes)
+
+
+def check_retiming(
+    robot: Any,
+    result: Retiming,
+    factor: Optional[int] = None,
+    tolerance: float = 0.05,
+) -> DenseCheck:
+    """Re-checks the handed-out trajectory (``result.trajectory``, the C++ object the closed
+    loop follows): :func:`check_trajectory` with the retiming's payload and settings."""
+    if result.trajectory is None:
+        raise ValueError("check_retiming fails: the retiming is infeasible (no trajectory)")
+    return check_trajectory(
+        robot, result.trajectory, result.payload, result.settings, factor, tolerance
+    )
+
+
+def check_trajectory(
+    robot: Any,
+    traj: RetimedTrajectory,
+    payload: float,
+    settings: Optional[RetimeSettings] = None,
+    factor: Optional[int] = None,
+    tolerance: float = 0.05,
+) -> DenseCheck:
+    """Checks a :class:`RetimedTrajectory` at `factor` sub-intervals per grid interval,
+    uniform in time, with the model's inverse dynamics at `payload`, against the limits of
+    `settings` (envelope, torque margin, tensions, s' and s'' limits). Independent of the
+    rows of the solve."""
+    st = settings or RetimeSettings()
+    k = int(factor or st.check_factor)
+    core = _core_robot(robot)
+    tg = traj.times
+    sub = (np.arange(k) / k)[None, :]
+    t = (tg[:-1, None] + sub * np.diff(tg)[:, None]).ravel()
+    t = np.concatenate((t, [tg[-1]]))
+    X, Xd, Xdd = traj.to_core(robot).evaluate(t)
+    par = traj.parameter(t, robot)
+    motors = core.motors
+    m = int(core.num_cables)
+    tau_s = np.array([mo.stall_torque for mo in motors])
+    radius = np.array([mo.drum_radius for mo in motors])
+    lower, upper = (np.asarray(b, dtype=float) for b in _core.tension_bounds(core))
+    keep = 1.0 - st.torque_margin
+    E0 = np.asarray(core.torque_limits(np.zeros(m)))
+    torque_ex = np.empty((len(t), m))
+    tension_ex = np.empty((len(t), m))
+    for n in range(len(t)):
+        res = core.inverse_dynamics(X[n], Xd[n], Xdd[n], float(payload))
+        tau = np.asarray(res.torques)
+        T = np.asarray(res.tensions)
+        env = (
+            E0
+            if st.envelope == "stall"
+            else np.asarray(core.torque_limits(np.asarray(core.motor_speeds(X[n], Xd[n]))))
+        )
+        torque_ex[n] = (np.abs(tau) - keep * env) / tau_s
+        if st.tension:
+            tension_ex[n] = np.maximum(lower - T, T - upper) / (tau_s / radius)
+        else:
+            tension_ex[n] = -np.inf
+    speed_ex = -np.inf if st.max_speed is None else float(np.max(par[:, 1]) / st.max_speed - 1.0)
+    acc_ex = (
+        -np.inf
+        if st.max_acceleration is None
+        else float(np.max(np.abs(par[:, 2])) / st.max_acceleration - 1.0)
+    )
+    cands = [
+        ("torque", float(np.max(torque_ex))),
+        ("tension", float(np.max(tension_ex))),
+        ("speed", speed_ex),
+        ("acceleration", acc_ex),
+    ]
+    worst = max(cands, key=lambda c: c[1])[0]
+    if worst in ("torque", "tension"):
+        arr = torque_ex if worst == "torque" else tension_ex
+        nj = np.unravel_index(int(np.argmax(arr)), arr.shape)
+        wt, wi = float(t[int(nj[0])]), int(nj[1])
+    else:
+        col = 1 if worst == "speed" else 2
+        wt, wi = float(t[int(np.argmax(np.abs(par[:, col])))]), -1
+    return DenseCheck(
+        samples=len(t),
+        factor=k,
+        torque_excess=cands[0][1],
+        tension_excess=cands[1][1],
+        speed_excess=speed_ex,
+        acceleration_excess=acc_ex,
+        worst_constraint=worst,
+        worst_index=wi,
+        worst_time=wt,
+        tolerance=float(tolerance),
+    )
+
+
+# --------------------------------------------------------------------------------------
+# The payload-versus-time front
+# --------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class PayloadTimeFront:
+    """Payload against minimal traversal time: ``payloads`` [kg], ``durations`` [s] (inf:
+    infeasible), ``binding`` (the binding constraint at the start of each retiming, or the
+    one that empties the set), ``check_excess`` (each dense re-check's worst excess)."""
+
+    payloads: np.ndarray
+    durations: np.ndarray
+    binding: List[str]
+    check_excess: np.ndarray
+    settings: RetimeSettings = field(default_factory=RetimeSettings)
+
+    def rows(self) -> List[Dict[str, Any]]:
+        return [
+            {"payload_kg": float(p), "duration_s": float(d), "binding": b, "check_excess": float(e)}
+            for p, d, b, e in zip(
+                self.payloads, self.durations, self.binding, self.check_excess, strict=True
+            )
+        ]
+
+
+def _dominant(result: Retiming) -> str:
+    if not result.feasible:
+        assert result.infeasibility is not None
+        return "infeasible: " + result.infeasibility.message
+    labels = result.labels()
+    counts: Dict[str, int] = {}
+    for lab in labels:
+        counts[lab] = counts.get(lab, 0) + 1
+    ranked = sorted(counts.items(), key=lambda kv: -kv[1])
+    return "; ".join(f"{lab} {100.0 * n / len(labels):.0f} %" for lab, n in ranked[:3])
+
+
+def payload_time_front(
+    robot: Any,
+    path: Any,
+    payloads: Sequence[float],
+    settings: Optional[RetimeSettings] = None,
+    check: bool = True,
+) -> PayloadTimeFront:
+    """One retiming per payload (a pure function of picklable inputs)."""
+    settings = settings or RetimeSettings()
+    durations, binding, excess = [], [], []
+    for p in payloads:
+        r = retime(robot, path, float(p), settings, check=check)
+        durations.append(r.duration)
+        binding.append(_dominant(r))
+        excess.append(r.check.worst_excess if r.check is not None else np.nan)
+    return PayloadTimeFront(
+        payloads=np.asarray(payloads, dtype=float),
+        durations=np.asarray(durations),
+        binding=binding,
+        check_excess=np.asarray(excess),
+        settings=settings,
+    )

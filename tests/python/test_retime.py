@@ -1,0 +1,293 @@
+"""Time-optimal retiming (cablerobot.retime, docs/retime.md): a hand-derived one-coordinate
+profile, agreement with the toppra package, the dense re-check, the DLCC on the front, the
+closed loop on a retimed path, infeasible requests."""
+
+from __future__ import annotations
+
+import math
+import pickle
+
+import cablerobot
+import numpy as np
+import pytest
+from cablerobot.capacity import path_capacity
+from cablerobot.retime import (
+    RetimedTrajectory,
+    RetimeSettings,
+    check_trajectory,
+    circle_path,
+    payload_time_front,
+    retime,
+)
+from scipy.optimize import brentq
+
+# --------------------------------------------------------------------------------------
+# A mass on a vertical cable: the time-optimal lift worked out by hand
+# --------------------------------------------------------------------------------------
+MASS, RADIUS, INERTIA, STALL, FREE, G, LIFT = 1.0, 0.02, 1e-5, 0.5, 100.0, 9.81, 0.5
+
+VERTICAL = f"""
+name = "vertical"
+gravity = [0.0, 0.0, -{G}]
+[[bodies]]
+name = "m"
+mass = {MASS}
+inertia = [1e-4, 1e-4, 1e-4]
+dofs = ["z"]
+home = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+[[points]]
+name = "A"
+body = "ground"
+position = [0.0, 0.0, 2.0]
+[[points]]
+name = "O"
+body = "m"
+position = [0.0, 0.0, 0.0]
+[motor]
+drum_radius = {RADIUS}
+rotor_inertia = {INERTIA}
+damping = 0.0
+stall_torque = {STALL}
+free_speed = {FREE}
+[[cables]]
+name = "c1"
+route = ["A", "O"]
+[limits]
+min_tension = 0.0
+max_tension = 1000.0
+min_cable_distance = 0.0
+max_tracking_error = 0.01
+[payload]
+body = "m"
+"""
+
+
+def _lift_path():
+    X = np.zeros((2, 6))
+    X[1, 2] = LIFT  # z from 0 to LIFT, linear in s in [0, 1]
+    return cablerobot.SampledTrajectory(np.array([0.0, 1.0]), X)
+
+
+def test_vertical_lift_matches_the_hand_derived_time_optimal_profile():
+    """tau = r T + j beta'' with T = m (z'' + g), beta' = z'/r: tau = M z'' + r m g, M = r m +
+    j / r. Lifting at the envelope tau_s (1 - z'/(r omega_0)): z'' = alpha - beta z'. Braking:
+    the cable may not push (T >= 0: z'' >= -g), and the motor's lower envelope allows
+    z'' >= -gamma + beta z', which is below -g at every speed reached, so the brake is free
+    fall. Phase plane: z(v) = -v/beta - alpha/beta^2 ln(1 - beta v/alpha) while lifting,
+    v^2/(2 g) to stop; they meet at v*; t = -ln(1 - beta v*/alpha)/beta + v*/g."""
+    robot = cablerobot.Robot.from_toml(VERTICAL)
+    M = RADIUS * MASS + INERTIA / RADIUS
+    alpha = (STALL - RADIUS * MASS * G) / M
+    beta = STALL / (RADIUS * FREE * M)
+    gamma = (STALL + RADIUS * MASS * G) / M
+    v_top = alpha / beta
+    assert -gamma + beta * v_top < -G  # the torque never limits the brake (the derivation)
+
+    def z_acc(v):
+        return -v / beta - alpha / beta**2 * math.log(1.0 - beta * v / alpha)
+
+    v_star = brentq(lambda v: z_acc(v) + v * v / (2 * G) - LIFT, 1e-9, v_top * (1 - 1e-12))
+    t_exact = -math.log(1.0 - beta * v_star / alpha) / beta + v_star / G
+
+    res = retime(robot, _lift_path(), 0.0, RetimeSettings(grid_points=2000))
+    assert res.feasible
+    assert res.duration == pytest.approx(t_exact, rel=2e-3)
+    # the profile: s' = v(z) / LIFT with v = min(lifting curve, braking curve)
+    z = res.s * LIFT
+    v_hand = np.empty_like(z)
+    for k, zk in enumerate(z):
+        if zk <= z_acc(v_star):
+            v_hand[k] = (
+                brentq(lambda v, zk=zk: z_acc(v) - zk, 0.0, v_top * (1 - 1e-12)) if zk > 0 else 0.0
+            )
+        else:
+            v_hand[k] = math.sqrt(max(0.0, 2 * G * (LIFT - zk)))
+    assert np.max(np.abs(res.speed * LIFT - v_hand)) <= 0.01 * v_star
+    # the binding constraint: the motor's upper envelope while lifting, T_min after
+    switch = z_acc(v_star) / LIFT
+    labels = np.array(res.labels())
+    early = res.s < switch - 0.02
+    late = (res.s > switch + 0.02) & (res.s < 0.99)
+    assert set(labels[early][1:]) == {"torque c1 +"}
+    assert set(labels[late]) == {"tension c1 -"}
+    assert res.check is not None and res.check.passed
+
+
+# --------------------------------------------------------------------------------------
+# toppra, where both express the problem
+# --------------------------------------------------------------------------------------
+def _no_damping(name):
+    text = cablerobot.builtin_robot_toml(name)
+    lines = [
+        "damping = 0.0" if line.strip().startswith("damping") else line
+        for line in text.splitlines()
+    ]
+    return cablerobot.Robot.from_toml("\n".join(lines))
+
+
+def test_agrees_with_toppra_on_stall_torque_limits_of_a_square_robot():
+    ta = pytest.importorskip(
+        "toppra", reason="toppra (the test-only reference, scripts/setup.sh) is not installed"
+    )
+    import toppra.algorithm as algo
+    import toppra.constraint as constraint
+
+    robot = _no_damping("single_stage")  # 6 cables, 6 coordinates; no speed-linear term
+    path = circle_path(length=1.0)
+    core_path = path.to_core(robot)
+    payload, N = 1.0, 400
+    core = robot.core
+    tau_s = np.array([m.stall_torque for m in core.motors])
+
+    class Path(ta.interpolator.AbstractGeometricPath):
+        @property
+        def dof(self):
+            return 6
+
+        @property
+        def path_interval(self):
+            return np.array([0.0, 1.0])
+
+        def __call__(self, ss, order=0):
+            X, P1, P2 = core_path.evaluate(np.atleast_1d(np.asarray(ss, float)))
+            out = (X, P1, P2)[order]
+            return out[0] if np.ndim(ss) == 0 else out
+
+    def inv_dyn(q, qd, qdd):
+        return np.asarray(core.inverse_dynamics(q, qd, qdd, payload).torques)
+
+    F = np.vstack((np.eye(6), -np.eye(6)))
+    g = np.concatenate((tau_s, tau_s))
+    torque = constraint.SecondOrderConstraint(
+        inv_dyn,
+        lambda q: F,
+        lambda q: g,
+        dof=6,
+        discretization_scheme=constraint.DiscretizationType.Collocation,
+    )
+    grid = np.linspace(0.0, 1.0, N + 1)
+    instance = algo.TOPPRA([torque], Path(), gridpoints=grid)
+    sdd, sd, _, _ = instance.compute_parameterization(0.0, 0.0, return_data=True)
+    t_toppra = float(np.sum(2.0 * np.diff(grid) / (sd[:-1] + sd[1:])))
+    res = retime(
+        robot,
+        path,
+        payload,
+        # TOPP-RA's collocation, as toppra is asked to use
+        RetimeSettings(grid_points=N, envelope="stall", tension=False, end_tolerance=math.inf),
+    )
+    assert res.feasible
+    assert res.duration == pytest.approx(t_toppra, rel=0.01)
+    assert np.max(np.abs(res.speed - sd)) <= 0.01 * np.max(sd)
+
+
+# --------------------------------------------------------------------------------------
+# The dense re-check
+# --------------------------------------------------------------------------------------
+TOL = 0.05  # relative excess (of tau_s) the dense re-check finds at most (docs/retime.md)
+
+
+@pytest.mark.parametrize(
+    "name,middle,payload",
+    [("dual_stage", "fixed", 1.0), ("dual_stage", "follow", 2.0), ("single_stage", "fixed", 1.0)],
+)
+def test_dense_recheck_of_the_paper_circle(name, middle, payload):
+    robot = cablerobot.load_robot(name)
+    res = retime(robot, circle_path(middle=middle), payload, RetimeSettings(grid_points=300))
+    assert res.feasible and res.check is not None
+    assert res.check.samples == 300 * 10 + 1
+    assert res.check.worst_excess <= TOL, res.describe()
+
+
+@pytest.mark.xfail(
+    reason="known (docs/retime.md): on random splines the re-check finds up to 13 % of tau_s "
+    "between grid points where the binding motor switches (200 intervals); not fixed yet",
+    strict=True,
+)
+def test_dense_recheck_on_random_paths(dual):
+    rng = np.random.default_rng(7)
+    for _ in range(3):
+        knots = np.tile(np.asarray(dual.home, float), (5, 1))
+        knots[:, 6:9] += rng.uniform(-0.04, 0.04, size=(5, 3))  # C
+        knots[:, 0:3] += rng.uniform(-0.02, 0.02, size=(5, 3))  # B
+        path = cablerobot.SampledTrajectory(np.linspace(0.0, 1.0, 5), knots)
+        res = retime(dual, path, 0.5, RetimeSettings(grid_points=200))
+        assert res.feasible
+        assert res.check is not None and res.check.worst_excess <= TOL, res.describe()
+
+
+# --------------------------------------------------------------------------------------
+# The front contains the DLCC of the paper's path
+# --------------------------------------------------------------------------------------
+def test_the_paper_timing_sits_on_the_feasible_side_of_the_front(dual):
+    """The paper's timing of the circle is s'' = +-4/T^2 (x = s'^2 linear in s on each half),
+    exactly a RetimedTrajectory on a grid through s = 1/2. Checked by the retimer's dense
+    check it carries the DLCC (closed form along the path, 2.574 kg closed loop) and not
+    0.01 kg more, and the time-optimal retiming at that payload is faster than 20 s."""
+    T = 20.0
+    path = circle_path()
+    s = np.linspace(0.0, 1.0, 401)
+    speed = np.sqrt(8.0 * np.minimum(s, 1.0 - s) / T**2)
+    paper = RetimedTrajectory(path, s, speed)
+    assert paper.duration == pytest.approx(T, rel=1e-12)
+    cap = path_capacity(dual, cablerobot.paper_path()).payload_kg
+    assert cap == pytest.approx(2.574, abs=0.01)
+    ok = check_trajectory(dual, paper, cap - 1e-3, RetimeSettings(tension=False))
+    bad = check_trajectory(dual, paper, cap + 0.01, RetimeSettings(tension=False))
+    # the dense check of this exact timing agrees with the 1 ms grid of path_capacity to
+    # 0.5 % of tau_s (measured 0.27 %, near t = 19.1 s: docs/retime.md)
+    assert ok.torque_excess <= 5e-3
+    assert bad.torque_excess > ok.torque_excess
+    res = retime(dual, path, 2.574, RetimeSettings(grid_points=400))
+    assert res.feasible and res.duration < T
+    assert res.check is not None and res.check.passed
+
+
+def test_front_is_monotone_and_ends_infeasible(dual):
+    front = payload_time_front(
+        dual, circle_path(), [0.0, 1.0, 2.5, 40.0], RetimeSettings(grid_points=150)
+    )
+    d = front.durations
+    assert np.all(np.isfinite(d[:3])) and np.all(np.diff(d[:3]) > 0)
+    assert math.isinf(d[3]) and front.binding[3].startswith("infeasible")
+    assert pickle.loads(pickle.dumps(front)).durations.tolist() == d.tolist()
+
+
+# --------------------------------------------------------------------------------------
+# Closed loop
+# --------------------------------------------------------------------------------------
+def test_closed_loop_on_a_retimed_path_keeps_every_constraint(dual):
+    payload = 2.0
+    res = retime(dual, circle_path(), payload, RetimeSettings(grid_points=300, torque_margin=0.1))
+    assert res.feasible and res.trajectory is not None
+    traj = pickle.loads(pickle.dumps(res.trajectory))
+    run = cablerobot.simulate(dual, traj, "sdre", payload=payload)
+    assert not run.stopped_early and run.t[-1] == pytest.approx(res.duration, abs=1e-3)
+    checks = cablerobot.check_constraints(run, dual)
+    assert all(c.satisfied for c in checks.values()), {k: c.excess for k, c in checks.items()}
+    # the closed loop tracks the retimed motion: error well inside the 1 mm bound
+    assert float(np.max(run.position_error)) < 1e-5
+
+
+# --------------------------------------------------------------------------------------
+# Infeasible requests and bad input
+# --------------------------------------------------------------------------------------
+def test_infeasible_payload_names_the_first_point_and_the_constraint(dual):
+    res = retime(dual, circle_path(), 40.0, RetimeSettings(grid_points=100))
+    assert not res.feasible and res.trajectory is None and math.isinf(res.duration)
+    inf = res.infeasibility
+    assert inf is not None and inf.reason == "no_admissible_speed" and inf.index == 0
+    assert inf.constraint == "torque"
+    # independently: at rest at s = 0 the static torque of that motor is beyond its stall
+    X = circle_path().to_core(dual).evaluate(np.array([0.0]))[0][0]
+    tau = dual.inverse_dynamics(X, np.zeros(12), np.zeros(12), 40.0).torques
+    assert abs(tau[inf.constraint_index]) > dual.motors[inf.constraint_index].stall_torque
+
+
+def test_bad_settings_are_refused():
+    with pytest.raises(ValueError, match="grid_points"):
+        RetimeSettings(grid_points=1)
+    with pytest.raises(ValueError, match="torque_margin"):
+        RetimeSettings(torque_margin=1.0)
+    with pytest.raises(ValueError, match="envelope"):
+        RetimeSettings(envelope="none")
