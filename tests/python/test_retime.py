@@ -291,3 +291,30 @@ def test_bad_settings_are_refused():
         RetimeSettings(torque_margin=1.0)
     with pytest.raises(ValueError, match="envelope"):
         RetimeSettings(envelope="none")
+
+
+def test_cli_retime_writes_its_files_and_exits_1_when_infeasible(tmp_path):
+    import json
+
+    from cablerobot import cli
+
+    out = tmp_path / "ok"
+    assert (
+        cli.main(["retime", "single_stage", "--payload", "0.5", "--grid", "100", "--out", str(out)])
+        == 0
+    )
+    summary = json.loads((out / "retime.json").read_text())
+    assert summary["feasible"] and summary["duration_s"] > 0
+    rows = (out / "retime.csv").read_text().splitlines()
+    assert rows[0].startswith("s,speed,acceleration,time,binding") and len(rows) == 102
+    bad = tmp_path / "bad"
+    assert (
+        cli.main(["retime", "dual_stage", "--payload", "40", "--grid", "50", "--out", str(bad)])
+        == 1
+    )
+    summary = json.loads((bad / "retime.json").read_text())
+    assert summary["infeasibility"]["grid_point"] == 0
+    assert summary["infeasibility"]["constraint"] == "torque"
+    assert (
+        cli.main(["retime", "dual_stage", "--payload", "1", "--grid", "1", "--out", str(bad)]) == 2
+    )
