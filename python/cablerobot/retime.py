@@ -500,19 +500,34 @@ class _Point:
 
     def bounds(self, x: np.ndarray) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
         """umin(x), umax(x) and whether the rows without u hold, for an array of x."""
+        if not hasattr(self, "_up"):
+            # the rows of each kind divided by -A once (u <= or >= B' x + G' sqrt(x) + C')
+            for name, idx in (("_up", self.up), ("_lo", self.lo)):
+                a = -self.A[idx]
+                setattr(
+                    self,
+                    name,
+                    (
+                        self.B[idx, None] / a[:, None],
+                        self.G[idx, None] / a[:, None],
+                        self.C[idx, None] / a[:, None],
+                    ),
+                )
         v = np.sqrt(x)
-        rest = self.B[:, None] * x[None, :] + self.G[:, None] * v[None, :] + self.C[:, None]
         if self.up.size:
-            umax = np.min(-rest[self.up] / self.A[self.up, None], axis=0)
+            b, g, c = self._up
+            umax = np.min(b * x + g * v + c, axis=0)
         else:
             umax = np.full(x.shape, _BIG)
         if self.lo.size:
-            umin = np.max(-rest[self.lo] / self.A[self.lo, None], axis=0)
+            b, g, c = self._lo
+            umin = np.max(b * x + g * v + c, axis=0)
         else:
             umin = np.full(x.shape, -_BIG)
         if self.flat.size:
-            tol = 1e-12 * self.scale[self.flat, None]
-            flat_ok = np.all(rest[self.flat] <= tol, axis=0)
+            f = self.flat
+            rest = self.B[f, None] * x + self.G[f, None] * v + self.C[f, None]
+            flat_ok = np.all(rest <= 1e-12 * self.scale[f, None], axis=0)
         else:
             flat_ok = np.ones(x.shape, dtype=bool)
         return umin, umax, flat_ok
@@ -524,10 +539,10 @@ class _Point:
 
 
 def _speed_caps(rows: _Rows) -> np.ndarray:
-    """Per point the first power of two x = 2^k (k from -40 to 200) above the largest
+    """Per point the first power of two x = 2^k (k from -30 to 60) above the largest
     admissible one (x with some admissible u, without the other points); inf if every one
     is admissible. All points at once."""
-    xs = 2.0 ** np.arange(-40, 201)
+    xs = 2.0 ** np.arange(-30, 61)
     v = np.sqrt(xs)
     A = rows.A[:, :, None]
     rest = rows.B[:, :, None] * xs + rows.G[:, :, None] * v + rows.C[:, :, None]
