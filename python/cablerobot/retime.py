@@ -497,22 +497,16 @@ class _Point:
         self.flat = np.flatnonzero(np.abs(A) <= tiny)
         self.A, self.B, self.G, self.C = A, rows.B[i], rows.G[i], rows.C[i]
         self.scale = rows.scale[i]
+        # the rows of each kind divided by -A once (u <= or >= B' x + G' sqrt(x) + C')
+        self._up = self._divided(self.up)
+        self._lo = self._divided(self.lo)
+
+    def _divided(self, idx: np.ndarray) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+        a = -self.A[idx][:, None]
+        return self.B[idx, None] / a, self.G[idx, None] / a, self.C[idx, None] / a
 
     def bounds(self, x: np.ndarray) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
         """umin(x), umax(x) and whether the rows without u hold, for an array of x."""
-        if not hasattr(self, "_up"):
-            # the rows of each kind divided by -A once (u <= or >= B' x + G' sqrt(x) + C')
-            for name, idx in (("_up", self.up), ("_lo", self.lo)):
-                a = -self.A[idx]
-                setattr(
-                    self,
-                    name,
-                    (
-                        self.B[idx, None] / a[:, None],
-                        self.G[idx, None] / a[:, None],
-                        self.C[idx, None] / a[:, None],
-                    ),
-                )
         v = np.sqrt(x)
         if self.up.size:
             b, g, c = self._up
