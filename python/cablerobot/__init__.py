@@ -5,8 +5,8 @@ in C++ (the private module ``cablerobot._core``); this package re-exports it wit
 interfaces and adds the analyses (DLCC, the paper's studies) and the command line.
 """
 
-from __future__ import annotations
-
+# No `from __future__ import annotations` here: it would bind the name `annotations` in the
+# package's namespace (issue 22, H24), and this module annotates nothing.
 from cablerobot._core import __version__
 from cablerobot.care import CareFallback, CareInfo, CareOptions, CareSolver, solve_care
 from cablerobot.controllers import (
@@ -77,3 +77,10 @@ __all__ += ["ConstraintSet", "DLCCResult", "DLCCSettings", "RunOptions", "find_d
 from cablerobot.constraints import ConstraintCheck, check_constraints  # noqa: E402
 
 __all__ += ["ConstraintCheck", "check_constraints"]
+
+
+def __dir__() -> list[str]:
+    """The package's face: exactly the API of ``__all__`` (PEP 562). Submodules stay
+    importable (``cablerobot.dlcc``, ``cablerobot.studies``), and the private ones and the
+    names the imports above bind are not listed."""
+    return sorted(__all__)
