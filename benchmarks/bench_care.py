@@ -141,8 +141,10 @@ def run_benchmark(
     Q = np.asfortranarray(100.0 * np.eye(n) if Q is None else Q)
     R = np.asfortranarray(0.1 * np.eye(m) if R is None else R)
     sequence = pairs if sequence is None else sequence
+    schur_only = cablerobot.CareOptions()  # the Schur method alone (solve_care's default
+    # estimates the accuracy, with its refinement: the "+ accuracy" row)
     solvers = {
-        "cablerobot cold": lambda A, B: cablerobot.solve_care(A, B, Q, R),
+        "cablerobot cold": lambda A, B: cablerobot.solve_care(A, B, Q, R, options=schur_only),
         "scipy": lambda A, B: sla.solve_continuous_are(A, B, Q, R),
     }
     if "estimate_accuracy" in getattr(cablerobot.CareOptions, "fields", ()):

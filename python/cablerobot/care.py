@@ -93,8 +93,11 @@ def solve_care(
     return_info : bool, optional
         Also return the diagnostics.
     options : CareOptions, optional
-        Tolerance, iteration limit, balancing (defaults: ``CareOptions()``; with
-        ``return_info`` or ``warn`` and no options, ``estimate_accuracy=True``).
+        Tolerance, iteration limit, balancing. Default ``CareOptions(estimate_accuracy=True)``
+        whatever ``return_info`` says (the same X either way): the accuracy estimate and one
+        Newton correction with a fresh closed-loop Schur form, kept when it lowers the
+        residual. ``CareOptions()`` is the Schur method alone (about half the time; the
+        correction then runs only above ``tolerance``).
     warn : bool, optional
         Estimate the accuracy and issue a :class:`CareAccuracyWarning` when the forward error
         bound exceeds ``options.accuracy_threshold`` (1e-8 by default).
@@ -128,8 +131,13 @@ def solve_care(
     a, b, q, r = (_matrix(v, name) for v, name in ((A, "A"), (B, "B"), (Q, "Q"), (R, "R")))
     e = None if E is None else _matrix(E, "E")
     s = None if S is None else _matrix(S, "S")
+    # One code path whatever is returned: the same options give the same X, with or without
+    # return_info (issue 22, H23: the plain call used to skip the accuracy estimate's Newton
+    # correction and returned a less accurate X). By default the accuracy is estimated, which
+    # runs one correction with a fresh closed-loop Schur form, kept when it lowers the
+    # residual; options=CareOptions() is the Schur method alone (about half the time).
     if options is None:
-        opts = CareOptions(estimate_accuracy=bool(return_info or warn))
+        opts = CareOptions(estimate_accuracy=True)
     elif warn and not options.estimate_accuracy:
         opts = CareOptions(**{**options._asdict(), "estimate_accuracy": True})
     else:

@@ -882,3 +882,35 @@ def test_keep_previous_on_failure_bounds_a_failed_step():
     np.testing.assert_allclose(
         X2, sla.solve_continuous_are(*problems[2]), rtol=0, atol=1e-9 * np.abs(X2).max()
     )
+
+
+# ---- One code path for the plain call and return_info (issue 22, H23) -------------------------
+
+
+@pytest.mark.parametrize("index", [i for i in CAREX if i != 14])  # 14: refused (see above)
+def test_plain_call_returns_the_x_of_return_info(index):
+    """The plain call used to skip the Newton correction that return_info's accuracy estimate
+    runs (CAREX 3: max residual 1.9e-14 against 3.6e-16): the same X now, bit for bit."""
+    A, B, Q, R, _ = carex(index)
+    X_info, _ = solve_care(A, B, Q, R, return_info=True)
+    X = solve_care(A, B, Q, R)
+    assert np.array_equal(X, X_info), index
+    # And the same for explicit options: return_info only adds the info.
+    plain = CareOptions()
+    np.testing.assert_array_equal(
+        solve_care(A, B, Q, R, options=plain),
+        solve_care(A, B, Q, R, options=plain, return_info=True)[0],
+    )
+
+
+def test_plain_call_residual_of_carex_3_is_at_rounding_level():
+    A, B, Q, R, _ = carex(3)
+    X = solve_care(A, B, Q, R)
+    G = B @ np.linalg.solve(R, B.T)
+    residual = np.abs(A.T @ X + X @ A - X @ G @ X + Q).max()
+    # Max residual of the Schur method alone (the plain call before): 1.2e-14 = 6.5 n eps
+    # max|X|; refined: 2.0e-15 (1.1 n eps max|X|).
+    schur_only = solve_care(A, B, Q, R, options=CareOptions())
+    schur_residual = np.abs(A.T @ schur_only + schur_only @ A - schur_only @ G @ schur_only + Q)
+    assert residual <= schur_residual.max()
+    assert residual < 2 * A.shape[0] * EPS * np.abs(X).max(), residual
