@@ -118,7 +118,8 @@ class ControllerStudySettings:
         Of :data:`MOTOR_MODELS` (default: both).
     fractions : tuple of float
         The worst error is measured carrying these fractions of the known-payload DLCC
-        unknown to the controller (default 50 % and 100 %).
+        unknown to the controller (default 50 % and 100 %): at least one, distinct, each
+        finite and > 0 (``ValueError`` otherwise).
     probe_payload : float
         Probe of the unknown-payload searches of the closed loops [kg] (their first guess comes
         from its C_a and C_p; the closed-form capacity does not apply when the model is wrong).
@@ -154,11 +155,36 @@ class ControllerStudySettings:
                 )
         if not self.variants or not self.motors:
             raise ValueError("ControllerStudySettings fails: variants and motors must not be empty")
-        for f in self.fractions:
-            if not (isinstance(f, (int, float)) and 0.0 < f and math.isfinite(f)):
+        # The error runs, the table's columns and the paper rows (the largest and the smallest
+        # fraction) need at least one fraction; each one names a column, so no repeats.
+        fractions = self.fractions
+        if isinstance(fractions, (str, bytes)) or not isinstance(fractions, (tuple, list)):
+            raise ValueError(
+                "ControllerStudySettings fails: fractions must be a tuple of numbers > 0 "
+                f"(fractions of the known-payload DLCC, e.g. (0.5, 1.0)), got {fractions!r}"
+            )
+        if len(fractions) == 0:
+            raise ValueError(
+                "ControllerStudySettings fails: fractions must name at least one fraction of "
+                "the known-payload DLCC to carry unknown (e.g. (0.5, 1.0)), got ()"
+            )
+        for f in fractions:
+            if not (
+                isinstance(f, (int, float))
+                and not isinstance(f, bool)
+                and 0.0 < f
+                and math.isfinite(f)
+            ):
                 raise ValueError(
-                    f"ControllerStudySettings fails: fractions must be > 0, got {self.fractions!r}"
+                    "ControllerStudySettings fails: fractions must be finite numbers > 0, got "
+                    f"{f!r} in {fractions!r}"
                 )
+        if len(set(fractions)) != len(fractions):
+            raise ValueError(
+                "ControllerStudySettings fails: fractions must be distinct (each is a column "
+                f"of the table), got {fractions!r}"
+            )
+        object.__setattr__(self, "fractions", tuple(float(f) for f in fractions))
         for name in ("probe_payload", "open_loop_scale", "settle_time"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and 0.0 < value and math.isfinite(value)):

@@ -163,7 +163,8 @@ class IntegralAction:
         end-effector's x, y, z.
     weights : float or sequence of float, optional
         Weight of each integral state in the augmented Q (one number for all, or one per
-        coordinate), >= 0. Default ``DEFAULT_INTEGRAL_WEIGHT`` (2e4).
+        coordinate), > 0 (a zero weight leaves the integral out of the cost, and the augmented
+        CARE has no stabilising solution). Default ``DEFAULT_INTEGRAL_WEIGHT`` (2e4).
     anti_windup : str
         ``"conditional"`` (default: the integral is held while any motor's command is beyond
         its torque-speed envelope at the measured speeds) or ``"none"``.
@@ -190,9 +191,18 @@ class IntegralAction:
                 raise ValueError(
                     f"IntegralAction fails: weights must be numbers, got {weights!r}"
                 ) from None
-            if values.ndim != 1 or not np.all(np.isfinite(values)) or np.any(values < 0):
+            if values.ndim != 1 or values.size == 0 or not np.all(np.isfinite(values)):
                 raise ValueError(
-                    f"IntegralAction fails: weights must be finite numbers >= 0, got {weights!r}"
+                    f"IntegralAction fails: weights must be finite numbers > 0, got {weights!r}"
+                )
+            if not np.all(values > 0):
+                # A zero weight leaves the integral out of the cost: its mode at 0 is then not
+                # detectable and the augmented CARE has no stabilising solution (the run would
+                # fail at its first gain with a CARE message that names no weight).
+                raise ValueError(
+                    "IntegralAction fails: weights must be finite numbers > 0 (a zero weight "
+                    "leaves the integral out of the cost: no stabilising gain), got "
+                    f"{weights!r}"
                 )
             stored: Union[float, Tuple[float, ...]] = (
                 float(values[0]) if np.ndim(weights) == 0 else tuple(float(v) for v in values)

@@ -309,6 +309,57 @@ def case_ctrl_c(tmp):
     return "KeyboardInterrupt", err.replace("simulate", "<command>"), code
 
 
+# ---- review: the controller study's fractions and the integral weights (issue 22, item 3) ----
+def _study_settings(**kwargs):
+    from cablerobot.controller_study import ControllerStudySettings
+
+    return (*_api(lambda: ControllerStudySettings(**kwargs)), None)
+
+
+def case_review_study_fractions_empty(tmp):
+    return _study_settings(fractions=())
+
+
+def case_review_study_fractions_repeated(tmp):
+    return _study_settings(fractions=(0.5, 0.5))
+
+
+def case_review_study_fractions_bool(tmp):
+    return _study_settings(fractions=(True,))
+
+
+def case_review_integral_weight_zero(tmp):
+    return (*_api(lambda: cablerobot.IntegralAction(weights=0.0)), None)
+
+
+def case_review_integral_weight_zero_core(tmp):
+    # The C++ controller's own check (scenario files and other callers reach it without the
+    # Python description's): a zero weight among the three of C's x, y, z.
+    from cablerobot import _core
+    from cablerobot.trajectories import as_core_trajectory
+
+    robot = _dual()
+    settings = cablerobot.SDRE(integral=cablerobot.IntegralAction()).core_settings(robot)
+    settings["integral"]["weights"] = np.array([2e4, 0.0, 2e4])
+    settings["model_payload"] = 0.0
+    run = _core.SimulationSettings(duration=0.01)
+    return (
+        *_api(
+            lambda: _core._simulate(robot.core, as_core_trajectory(_path(), robot), settings, run)
+        ),
+        None,
+    )
+
+
+def case_review_scenario_integral_weight_zero(tmp):
+    scenario = tmp / "s.toml"
+    scenario.write_text(
+        '[controller]\ntype = "sdre"\n\n[controller.integral]\nweights = [2e4, 0, 2e4]\n',
+        encoding="utf-8",
+    )
+    return _scenario_case(_run("dual_stage", str(scenario)))
+
+
 CASES = {
     name[5:].replace("_", "-"): fn for name, fn in globals().items() if name.startswith("case_")
 }

@@ -6,6 +6,7 @@
 #include <set>
 #include <sstream>
 
+#include "cablerobot/base/format.hpp"
 #include "cablerobot/control/sdre.hpp"
 #include "cablerobot/control/weights.hpp"
 #include "cablerobot/model/robot.hpp"
@@ -274,7 +275,11 @@ Scenario parse_scenario_toml(const std::string& text, const std::string& source,
       if (const toml::node* w = in->get("weights")) {
         integral.weights = reader.expanded(*w, q + "weights", k, expand_gains);
         for (int i = 0; i < k; ++i)
-          if (integral.weights(i) < 0.0) reader.fail(w, q + "weights", "expected weights >= 0");
+          if (!(integral.weights(i) > 0.0))
+            reader.fail(w, q + "weights",
+                        "expected weights > 0 (a zero weight leaves the integral out of the "
+                        "cost: no stabilising gain), got " +
+                            format_number(integral.weights(i)) + " at entry " + std::to_string(i));
       }
       std::string mode;
       if (reader.optional_string(*in, q, "anti_windup", mode)) {
