@@ -297,21 +297,27 @@ def load_factor(no_load: Any, loaded: Any) -> float:
     no-load torques (platforms' own weight only) and ``tau_a,i = min_t env_i(t) -
     max_t |tau_n,i|`` is the torque motor i may still add anywhere on the path, with the
     torque-speed envelope ``env_i`` of the model (``Robot.torque_limits``, as the run recorded
-    it: :func:`cablerobot.simulation.sample_torque_limits`). Motors whose peak torque does not grow with the load
-    are skipped. C_a = 1 means a motor reaches its envelope; C_a * payload estimates the
-    payload at which the first motor saturates (torques grow about linearly with the load).
+    it: :func:`cablerobot.simulation.sample_torque_limits`). Motors whose peak torque does not
+    grow with the load are skipped. C_a = 1 means a motor reaches its envelope; C_a * payload
+    estimates the payload at which the first motor saturates (torques grow about linearly with
+    the load).
+
+    The torques are the **commanded** ones
+    (:func:`cablerobot.simulation.sample_commanded_torques`): with saturating motors
+    the applied torques are clipped at the envelope and could never show a motor asking for
+    more than it has (C_a < 1); with ideal motors the two are the same (docs/dlcc.md).
 
     Returns
     -------
     float
         C_a (``inf`` if no motor's peak torque grows with the load).
     """
-    from cablerobot.simulation import sample_torque_limits
+    from cablerobot.simulation import sample_commanded_torques, sample_torque_limits
 
-    tau_n = np.abs(np.asarray(no_load.torques, dtype=float))
+    tau_n = np.abs(sample_commanded_torques(no_load))
     envelope = sample_torque_limits(no_load)
     available = envelope.min(axis=0) - tau_n.max(axis=0)
-    growth = np.abs(np.asarray(loaded.torques, dtype=float)).max(axis=0) - tau_n.max(axis=0)
+    growth = np.abs(sample_commanded_torques(loaded)).max(axis=0) - tau_n.max(axis=0)
     ratios = [a / g for a, g in zip(available, growth, strict=True) if g > 0]
     return float(min(ratios)) if ratios else math.inf
 

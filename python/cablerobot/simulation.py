@@ -39,6 +39,7 @@ __all__ = [
     "SimulationError",
     "sdre_matrices",
     "sample_torque_limits",
+    "sample_commanded_torques",
     "TIMINGS",
 ]
 
@@ -279,6 +280,17 @@ def sample_torque_limits(result: TorqueSamples) -> npt.NDArray[np.float64]:
     ``torque_margin + |torques|`` (works for any result with those two arrays)."""
     margin = np.asarray(result.torque_margin, dtype=np.float64)
     return margin + np.abs(np.asarray(result.torques, dtype=np.float64))
+
+
+def sample_commanded_torques(result: TorqueSamples) -> npt.NDArray[np.float64]:
+    """The torques the controller asked for per sample and motor (N, m) [N m]: the applied
+    ``torques`` plus what saturating motors clipped (``torque_clipping``, commanded minus
+    applied: zero with ideal motors, and taken as zero for a result without it)."""
+    applied = np.asarray(result.torques, dtype=np.float64)
+    clipping = getattr(result, "torque_clipping", None)
+    if clipping is None:
+        return applied
+    return applied + np.asarray(clipping, dtype=np.float64)
 
 
 def _json_default(value: Any) -> Any:

@@ -112,3 +112,41 @@ def test_saturating_motors_dlcc_is_set_by_accuracy_or_tension(robot, path, known
     assert np.all(np.asarray(run.torque_margin) >= -1e-9)
     if sat.payload_kg > ideal.upper_kg:
         assert float(np.max(np.abs(run.torque_clipping))) > 0.0
+
+
+def test_load_factor_with_saturating_motors_is_the_commanded_one(robot, path, known):
+    """C_a (Eq. 27) from the torques the controller asked for (issue 22): the applied ones are
+    clipped at the envelope and cannot show a motor asked for more than it has. Reference: the
+    same payload with ideal motors (nothing clipped: what the controller asks is applied)."""
+    from cablerobot.dlcc import load_factor
+    from cablerobot.simulation import sample_torque_limits
+
+    payload = 1.15 * known.upper_kg  # beyond the ideal motors' capacity: the motors clip
+    runs = {
+        saturate: [
+            cablerobot.simulate(
+                robot, path, "sdre", payload=p, saturate_motors=saturate, **OPTIONS.kwargs()
+            )
+            for p in (0.0, payload)
+        ]
+        for saturate in (False, True)
+    }
+    (ideal0, ideal1), (sat0, sat1) = runs[False], runs[True]
+    assert float(np.max(np.abs(sat1.torque_clipping))) > 0.0
+    assert float(np.max(np.abs(sat0.torque_clipping))) == 0.0
+    ca_ideal = load_factor(ideal0, ideal1)
+    ca_sat = load_factor(sat0, sat1)
+    # The same formula on the applied (clipped) torques, as before issue 22.
+    tau_n = np.abs(np.asarray(sat0.torques)).max(axis=0)
+    available = sample_torque_limits(sat0).min(axis=0) - tau_n
+    growth = np.abs(np.asarray(sat1.torques)).max(axis=0) - tau_n
+    ca_applied = float(np.min(available[growth > 0] / growth[growth > 0]))
+    values = dict(ideal=ca_ideal, commanded=ca_sat, applied=ca_applied)
+    print(f"C_a at {payload:.3f} kg: {values}")  # the numbers docs/dlcc.md quotes
+    assert ca_ideal < 1.0, values  # the ideal motors' torque constraint breaks at this payload
+    # The commanded torques show the motors asked for more than they have, at least as much
+    # as the ideal motors' run (the loop asks for more to make up for what was clipped); the
+    # applied ones cannot: their C_a stays above the ideal run's.
+    assert ca_sat < 1.0, values
+    assert ca_sat <= 1.02 * ca_ideal, values
+    assert ca_applied > 1.05 * ca_ideal, values
