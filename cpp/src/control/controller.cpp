@@ -39,6 +39,19 @@ void Controller::update_gain(double, const Eigen::Ref<const Eigen::VectorXd>&) {
 void Controller::advance(double, const DesiredMotion&, const Eigen::Ref<const Eigen::VectorXd>&,
                          double) {}
 
+void Controller::advance(double t, const DesiredMotion& desired,
+                         const Eigen::Ref<const Eigen::VectorXd>& x_measured, double dt,
+                         const AppliedTorques&) {
+  advance(t, desired, x_measured, dt);
+}
+
+void Controller::integral_linearisation(Eigen::Ref<Eigen::MatrixXd> selection,
+                                        Eigen::Ref<Eigen::MatrixXd> torque_per_integral) const {
+  if (selection.size() != 0 || torque_per_integral.size() != 0)
+    throw std::invalid_argument("integral_linearisation fails: the " + name() +
+                                " controller has no integral states (expected empty outputs)");
+}
+
 AntiWindup parse_anti_windup(const std::string& name) {
   if (name == "conditional") return AntiWindup::kConditional;
   if (name == "none") return AntiWindup::kNone;

@@ -192,6 +192,7 @@ PayloadEstimator::PayloadEstimator(const Robot& robot, const PayloadEstimatorSet
     *v = Eigen::VectorXd::Zero(n);
   for (Eigen::MatrixXd* M : {&Mt0_prev_, &Mp_prev_, &Mt0_, &Mp_, &mid_})
     *M = Eigen::MatrixXd::Zero(n, n);
+  L_prev_ = Eigen::MatrixXd::Zero(robot.num_cables(), n);
   scaled_tau_ = Eigen::VectorXd::Zero(robot.num_cables());
   reset();
 }
@@ -220,11 +221,16 @@ void PayloadEstimator::evaluate(const Eigen::Ref<const Eigen::VectorXd>& x, bool
 }
 
 bool PayloadEstimator::update(const Eigen::Ref<const Eigen::VectorXd>& x,
-                              const Eigen::VectorXd& tau_before, double dt, bool use) {
+                              const Eigen::VectorXd* tau_start, const Eigen::VectorXd& tau_end,
+                              double dt, bool use, bool start) {
   const int n = robot_.num_coordinates();
   if (!evaluated_) evaluate(x);
   evaluated_ = false;
-  scaled_tau_ = tau_before.cwiseQuotient(robot_.drum_radii());
+  if (tau_start != nullptr && has_prev_) {  // the interval's start, at its own cable Jacobian
+    scaled_tau_ = tau_start->cwiseQuotient(robot_.drum_radii());
+    ftau_prev_.noalias() = L_prev_.transpose() * scaled_tau_;
+  }
+  scaled_tau_ = tau_end.cwiseQuotient(robot_.drum_radii());
   ftau_.noalias() = ws0_.L.transpose() * scaled_tau_;
   bool updated = false;
   if (has_prev_ && use && dt > 0.0) {
@@ -249,8 +255,9 @@ bool PayloadEstimator::update(const Eigen::Ref<const Eigen::VectorXd>& x,
   f1_prev_ = f1_;
   Mt0_prev_ = Mt0_;
   Mp_prev_ = Mp_;
-  ftau_prev_ = ftau_;  // replaced by set_applied_torque when the torque changes now
-  has_prev_ = use;     // an interval that starts saturated is not used either
+  L_prev_ = ws0_.L;
+  ftau_prev_ = ftau_;  // replaced by set_applied_torque or the next tau_start
+  has_prev_ = start;   // an interval that starts saturated is not used either
   return updated;
 }
 
@@ -276,10 +283,14 @@ Eigen::VectorXd checked_integral_weights(const IntegralActionSettings& integral,
     throw std::invalid_argument("SDRE fails: integral.weights has " +
                                 std::to_string(integral.weights.size()) + " entries, expected " +
                                 std::to_string(k) + " (one per integral.coordinates entry)");
+  // A weight of 0 leaves the integral state out of the cost: its mode (eigenvalue 0 of the
+  // augmented A, which z does not feed back into) is then undetectable and the augmented CARE
+  // has no stabilising solution; refused here, naming the weight, not at the first gain.
   for (int i = 0; i < k; ++i)
-    if (!std::isfinite(integral.weights(i)) || integral.weights(i) < 0.0)
+    if (!std::isfinite(integral.weights(i)) || !(integral.weights(i) > 0.0))
       throw std::invalid_argument("SDRE fails: integral.weights[" + std::to_string(i) +
-                                  "] must be finite and >= 0, got " +
+                                  "] must be finite and > 0 (a zero weight leaves the integral "
+                                  "out of the cost: no stabilising gain), got " +
                                   format_number(integral.weights(i)));
   return integral.weights;
 }
@@ -367,6 +378,42 @@ void RiccatiFeedbackController::torques(const DesiredMotion& desired,
 void RiccatiFeedbackController::advance(double, const DesiredMotion& desired,
                                         const Eigen::Ref<const Eigen::VectorXd>& x_measured,
                                         double dt) {
+  advance_state(desired, x_measured, dt, nullptr);
+}
+
+void RiccatiFeedbackController::advance(double, const DesiredMotion& desired,
+                                        const Eigen::Ref<const Eigen::VectorXd>& x_measured,
+                                        double dt, const AppliedTorques& applied) {
+  const int m = num_inputs();
+  if (applied.known && (applied.start.size() != m || applied.end.size() != m))
+    throw std::invalid_argument("advance fails: the applied torques have sizes " +
+                                std::to_string(applied.start.size()) + " and " +
+                                std::to_string(applied.end.size()) + ", expected " +
+                                std::to_string(m) + " (one per motor)");
+  advance_state(desired, x_measured, dt, &applied);
+}
+
+void RiccatiFeedbackController::integral_linearisation(
+    Eigen::Ref<Eigen::MatrixXd> selection, Eigen::Ref<Eigen::MatrixXd> torque_per_integral) const {
+  const int k = num_integrals();
+  if (selection.rows() != k || selection.cols() != num_states() ||
+      torque_per_integral.rows() != num_inputs() || torque_per_integral.cols() != k)
+    throw std::invalid_argument("integral_linearisation fails: the outputs are " +
+                                std::to_string(selection.rows()) + " x " +
+                                std::to_string(selection.cols()) + " and " +
+                                std::to_string(torque_per_integral.rows()) + " x " +
+                                std::to_string(torque_per_integral.cols()) + ", expected " +
+                                std::to_string(k) + " x " + std::to_string(num_states()) + " and " +
+                                std::to_string(num_inputs()) + " x " + std::to_string(k));
+  selection.setZero();
+  for (int i = 0; i < k; ++i) selection(i, integral_index_[static_cast<std::size_t>(i)]) = 1.0;
+  // tau = tau_ff - [K_x K_i] [x - x_d; z] (torques()).
+  torque_per_integral = -gain_.rightCols(k);
+}
+
+void RiccatiFeedbackController::advance_state(const DesiredMotion& desired,
+                                              const Eigen::Ref<const Eigen::VectorXd>& x_measured,
+                                              double dt, const AppliedTorques* applied) {
   if (!has_internal_state()) return;
   const int n = robot_.num_coordinates();
   if (x_measured.size() != 2 * n)
@@ -398,14 +445,23 @@ void RiccatiFeedbackController::advance(double, const DesiredMotion& desired,
     }
   }
   if (estimator_enabled_) {
-    estimator_.update(x_measured, command_, dt, !saturated_);
+    if (applied == nullptr) {
+      // The own command at the measured state stands for what was applied just before.
+      estimator_.update(x_measured, nullptr, command_, dt, !saturated_, !saturated_);
+    } else if (applied->known) {
+      estimator_.update(x_measured, &applied->start, applied->end, dt, !saturated_, !saturated_);
+    } else {  // no interval of the plant ends here; the next one starts here
+      estimator_.update(x_measured, nullptr, command_, dt, false, !saturated_);
+    }
     if (saturated_) ++diagnostics_.estimator_skipped;
     const double estimate = estimator_.estimate();
     if (estimate < 0.0) ++diagnostics_.estimate_clamped;
     set_model_payload(std::max(0.0, estimate));
-    // The torque applied from now on: with the new estimate and integral.
-    torques(desired, x_measured, command_);
-    estimator_.set_applied_torque(command_);
+    if (applied == nullptr) {
+      // The torque applied from now on: with the new estimate and integral.
+      torques(desired, x_measured, command_);
+      estimator_.set_applied_torque(command_);
+    }
   }
 }
 

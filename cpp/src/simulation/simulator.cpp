@@ -178,7 +178,14 @@ class ClosedLoop final : public OdeSystem {
         applied_(VectorXd::Zero(m_)),
         speeds_(VectorXd::Zero(m_)),
         limits_(VectorXd::Zero(m_)),
-        acceleration_(VectorXd::Zero(n_)) {}
+        acceleration_(VectorXd::Zero(n_)),
+        track_applied_(settings.timing == TimingMode::kSampled && controller.has_internal_state()),
+        interval_delay_(settings.timing == TimingMode::kSampled ? delay_samples(settings) : 0),
+        interval_start_(MatrixXd::Zero(m_, interval_delay_ + 1)),
+        interval_end_(MatrixXd::Zero(m_, interval_delay_ + 1)),
+        open_start_(VectorXd::Zero(m_)),
+        delivered_(VectorXd::Zero(m_)),
+        applied_interval_(m_) {}
 
   int size() const override { return 2 * n_; }
 
@@ -231,13 +238,20 @@ class ClosedLoop final : public OdeSystem {
   // A gain update (continuous timing) or control sample (sampled timing) at t: the
   // controller's internal state (integral, payload estimate) advanced to t, then the gain
   // re-solved if `gain_due`; timed together as one gain update.
-  void control_update(double t, const Eigen::Ref<const VectorXd>& y, bool gain_due) {
+  // `applied`: the torques the plant received over the interval that ended at the
+  // measurement y (sampled timing, close_interval), or null (the controller's own commands).
+  void control_update(double t, const Eigen::Ref<const VectorXd>& y, bool gain_due,
+                      const AppliedTorques* applied = nullptr) {
     if (!controller_.has_internal_state()) {
       if (gain_due) update_gain(t, y);
       return;
     }
     const auto start = Clock::now();
-    controller_.advance(t, desired(t), y, advanced_ ? t - last_advance_ : 0.0);
+    const double dt = advanced_ ? t - last_advance_ : 0.0;
+    if (applied != nullptr)
+      controller_.advance(t, desired(t), y, dt, *applied);
+    else
+      controller_.advance(t, desired(t), y, dt);
     advanced_ = true;
     last_advance_ = t;
     if (gain_due && controller_.has_state_dependent_gain()) controller_.update_gain(t, y);
@@ -250,6 +264,44 @@ class ClosedLoop final : public OdeSystem {
                           const Eigen::Ref<const VectorXd>& tau, Eigen::Ref<VectorXd> Xdd) {
     robot_.evaluate(y.head(n_), y.tail(n_), settings_.payload, plant_);
     robot_.forward_dynamics(plant_, tau, Xdd);
+  }
+
+  // ---- the torques the plant received, per control interval (sampled timing) -------------
+  // For a controller with internal state (the payload estimator's regressor): each interval
+  // [t_k, t_k+1) holds one torque; what the plant received at its two ends (clipped at the
+  // speeds there with saturate_motors) is kept for the last delay + 1 intervals, since the
+  // controller's measurement at sample k ends the interval of sample k - delay - 1.
+
+  // At control sample k, in state x, before the controller runs: closes the interval of
+  // sample k - 1 and returns the torques of the interval that ended at what the controller
+  // sees now (known = false before the first), or null when not tracked.
+  const AppliedTorques* close_interval(const VectorXd& x) {
+    if (!track_applied_) return nullptr;
+    const int slots = interval_delay_ + 1;
+    if (interval_open_) {
+      deliver(held_tau_, x);
+      const auto slot = static_cast<Eigen::Index>(intervals_ % slots);
+      interval_start_.col(slot) = open_start_;
+      interval_end_.col(slot) = delivered_;
+      ++intervals_;
+    }
+    const long seen = intervals_ - interval_delay_ - 1;  // the interval ending at the measurement
+    applied_interval_.known = seen >= 0;
+    if (applied_interval_.known) {
+      const auto slot = static_cast<Eigen::Index>(seen % slots);
+      applied_interval_.start = interval_start_.col(slot);
+      applied_interval_.end = interval_end_.col(slot);
+    }
+    return &applied_interval_;
+  }
+
+  // At control sample k, in state x, once the torques of the sample are held: opens its
+  // interval with what the plant receives from now on.
+  void open_interval(const VectorXd& x) {
+    if (!track_applied_) return;
+    deliver(held_tau_, x);
+    open_start_ = delivered_;
+    interval_open_ = true;
   }
 
   void set_held_torques(const Eigen::Ref<const VectorXd>& tau) { held_tau_ = tau; }
@@ -284,6 +336,16 @@ class ClosedLoop final : public OdeSystem {
   DurationRecorder gain_times;
 
  private:
+  // What the plant receives for the command `commanded` at state x, into delivered_.
+  void deliver(const VectorXd& commanded, const VectorXd& x) {
+    if (settings_.saturate_motors) {
+      robot_.evaluate(x.head(n_), x.tail(n_), settings_.payload, plant_);
+      saturate(robot_, plant_, commanded, delivered_, speeds_, limits_);
+    } else {
+      delivered_ = commanded;
+    }
+  }
+
   const Robot& robot_;
   const Trajectory& trajectory_;
   Controller& controller_;
@@ -297,6 +359,14 @@ class ClosedLoop final : public OdeSystem {
   bool computed_any_ = false;  // a control sample has computed torques (computation_delay)
   Measurement measurement_;
   VectorXd tau_, held_tau_, pending_tau_, applied_, speeds_, limits_, acceleration_;
+  // The applied torques per control interval (close_interval, open_interval).
+  bool track_applied_;
+  int interval_delay_;
+  MatrixXd interval_start_, interval_end_;  // (m x delay + 1), interval k in column k mod
+  VectorXd open_start_, delivered_;
+  long intervals_ = 0;  // closed intervals
+  bool interval_open_ = false;
+  AppliedTorques applied_interval_;
 };
 
 // The discrete closed loop x_{k+1} = Phi x_k + Gamma u_k, u_k = K x_{k-delay}, as one
@@ -318,6 +388,12 @@ MatrixXd zoh_closed_loop(const MatrixXd& Phi, const MatrixXd& Gamma, const Matri
 // A loop delay of D >= 1 samples (measurement + computation) applies u_k = K x_{k-D}: the
 // loop is augmented with the D torques in flight, z = [x_k; K x_{k-1}; ...; K x_{k-D}],
 // z_{k+1} = [[Phi, 0 ... 0, Gamma], [K, 0 ... 0], [0, I, 0 ...], ...] z_k (s + m D states).
+// Integral action (k states, Controller::integral_linearisation): at each sample the
+// controller first integrates, z += h S x_seen, then computes tau = K x_seen + K_z z. With
+// zeta_j the integral before the sample that sees measurement j, the torque from it is
+// u_j = (K + h K_z S) x_j + K_z zeta_j and zeta_{j+1} = zeta_j + h S x_j: the plant's state is
+// extended to [x; zeta] with Phi_e = [[Phi, 0], [h S, I]], Gamma_e = [Gamma; 0] and the gain
+// K_e = [K + h K_z S, K_z], and the delay is handled as above (s + k + m D states).
 double zoh_spectral_radius(ClosedLoop& loop, Controller& controller, double t, const VectorXd& x,
                            const VectorXd& tau, double period, int delay) {
   const int s = static_cast<int>(x.size());
@@ -353,8 +429,24 @@ double zoh_spectral_radius(ClosedLoop& loop, Controller& controller, double t, c
   augmented.topLeftCorner(s, s) = Ap * period;
   augmented.topRightCorner(s, m) = Bp * period;
   const MatrixXd transition = augmented.exp();
-  const MatrixXd closed =
-      zoh_closed_loop(transition.topLeftCorner(s, s), transition.topRightCorner(s, m), K, delay);
+  const int k = controller.num_integral_states();
+  MatrixXd closed;
+  if (k == 0) {
+    closed =
+        zoh_closed_loop(transition.topLeftCorner(s, s), transition.topRightCorner(s, m), K, delay);
+  } else {
+    MatrixXd S(k, s), Kz(m, k);
+    controller.integral_linearisation(S, Kz);
+    MatrixXd Phi_e = MatrixXd::Zero(s + k, s + k), Gamma_e = MatrixXd::Zero(s + k, m),
+             K_e(m, s + k);
+    Phi_e.topLeftCorner(s, s) = transition.topLeftCorner(s, s);
+    Phi_e.bottomLeftCorner(k, s) = period * S;
+    Phi_e.bottomRightCorner(k, k).setIdentity();
+    Gamma_e.topRows(s) = transition.topRightCorner(s, m);
+    K_e.leftCols(s) = K + period * Kz * S;
+    K_e.rightCols(k) = Kz;
+    closed = zoh_closed_loop(Phi_e, Gamma_e, K_e, delay);
+  }
   const Eigen::EigenSolver<MatrixXd> eig(closed, false);
   if (eig.info() != Eigen::Success)
     throw SimulationError(
@@ -642,9 +734,10 @@ bool handle_events(double t, const VectorXd& x, const SimulationSettings& settin
   if (!clock.take_control_sample(t)) return false;
   const VectorXd& seen = measurement.active() ? measurement.at_control_sample(x) : x;
   const bool gain_updated = clock.take_sampled_gain_updates(t);
-  loop.control_update(t, seen, gain_updated);
+  loop.control_update(t, seen, gain_updated, loop.close_interval(x));
   loop.feedback(t, seen, tau);
   loop.hold_computed_torques(tau);
+  loop.open_interval(x);
   if (gain_updated && controller.has_feedback()) {
     const int delay = delay_samples(settings) + (settings.computation_delay ? 1 : 0);
     const double radius =

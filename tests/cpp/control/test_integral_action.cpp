@@ -227,6 +227,93 @@ TEST(PayloadEstimator, ConvergesOnThePaperPathWithSampledControl) {
   EXPECT_NEAR(c->model_payload(), 2.574, 0.01 * 2.574);
 }
 
+// The regressor takes the torques the caller says the plant received (issue 22): at rest at
+// home with the torques that hold 1 kg (inverse dynamics, independent of the estimator), the
+// estimate goes to 1 kg; told nothing, the controller takes its own command (the feedforward
+// for its model's 0 kg, which holds that state exactly) and stays at 0 kg.
+TEST(PayloadEstimator, RegressorUsesTheAppliedTorquesItIsGiven) {
+  const Robot robot = load_robot("dual_stage");
+  const int n = robot.num_coordinates(), m = robot.num_cables();
+  const VectorXd x = home_state(robot);
+  const VectorXd zero = VectorXd::Zero(n);
+  const VectorXd holding = robot.inverse_dynamics(robot.home(), zero, zero, 1.0).torques;
+  DesiredMotion d(n);
+  d.X = robot.home();
+  for (bool told : {true, false}) {
+    auto c = make_controller(robot, sdre_with(false, true));
+    c->update_gain(0.0, x);
+    AppliedTorques applied(m);
+    applied.known = true;
+    applied.start = holding;
+    applied.end = holding;
+    for (int k = 0; k <= 1000; ++k) {
+      d.t = 1e-3 * k;
+      if (told)
+        c->advance(d.t, d, x, k == 0 ? 0.0 : 1e-3, applied);
+      else
+        c->advance(d.t, d, x, k == 0 ? 0.0 : 1e-3);
+    }
+    // 1 s of updates: the prior (weight 1 against ~96 per update) has decayed by e^-10.
+    EXPECT_NEAR(c->model_payload(), told ? 1.0 : 0.0, 1e-6) << "told " << told;
+  }
+  // An interval the caller does not know (known = false) leaves the estimate alone.
+  auto c = make_controller(robot, sdre_with(false, true, 0.3));
+  c->update_gain(0.0, x);
+  AppliedTorques unknown(m);
+  for (int k = 0; k <= 100; ++k) c->advance(1e-3 * k, d, x, k == 0 ? 0.0 : 1e-3, unknown);
+  EXPECT_EQ(c->model_payload(), 0.3);
+}
+
+// With sampled timing, a computation delay and a measurement delay the torque held over the
+// measured interval is not the controller's present command: the simulator hands the
+// estimator what the plant received (issue 22). An LQR with R = 10 I: the paper's weights are
+// unstable at 10 kHz with a delay.
+ControllerSettings lqr_with_estimator(const Robot& robot) {
+  ControllerSettings lqr = sdre_with(false, true);
+  lqr.type = ControllerType::kLqr;
+  lqr.R = 10.0 * MatrixXd::Identity(robot.num_cables(), robot.num_cables());
+  return lqr;
+}
+
+SimulationSettings sampled_with_delays(double payload, int measurement_samples, bool computation) {
+  SimulationSettings sim;
+  sim.payload = payload;
+  sim.timing = TimingMode::kSampled;
+  sim.control_rate = 10000.0;
+  sim.output_dt = 0.01;
+  sim.measurement_delay = measurement_samples / sim.control_rate;
+  sim.computation_delay = computation;
+  return sim;
+}
+
+// The documented tolerance: within 1 % after 1 s on the paper's path (docs/controllers.md),
+// here with 3 samples of measurement delay and the computation delay.
+TEST(PayloadEstimator, ConvergesUnderSampledTimingWithComputationAndMeasurementDelays) {
+  const Robot robot = load_robot("dual_stage");
+  PaperPathSettings path_settings;
+  path_settings.duration = 1.0;
+  const TrajectoryPtr path = make_paper_path(robot, path_settings);
+  auto c = make_controller(robot, lqr_with_estimator(robot));
+  const SimulationResult r = simulate(robot, *path, *c, sampled_with_delays(2.574, 3, true));
+  EXPECT_LT(r.max_spectral_radius, 1.0);
+  EXPECT_NEAR(c->model_payload(), 2.574, 0.01 * 2.574);
+}
+
+// On a hold pose the estimate with the delays is as accurate as without them (measured
+// -5.4e-7 and -4.3e-7 kg of 1 kg after 0.3 s): the regressor gets the torque that was held
+// over the measured interval. Given the present command instead (before issue 22) it was off
+// by 3.2e-5 kg.
+TEST(PayloadEstimator, DelaysDoNotBiasTheEstimateOnAHoldPose) {
+  const Robot robot = load_robot("dual_stage");
+  const TrajectoryPtr hold = hold_home(robot, 0.3);
+  for (const auto& [delay, computation] : {std::pair<int, bool>{0, false}, {2, true}}) {
+    auto c = make_controller(robot, lqr_with_estimator(robot));
+    simulate(robot, *hold, *c, sampled_with_delays(1.0, delay, computation));
+    EXPECT_NEAR(c->model_payload(), 1.0, 5e-6)
+        << "measurement delay " << delay << " samples, computation delay " << computation;
+  }
+}
+
 // The paper's Fig. 12 question: the whole DLCC (2.574 kg, docs/dlcc.md) unknown to the
 // controller, on the paper's path (20 s). Transient: the first second.
 TEST(IntegralAction, HoldsOneMillimetreOnThePaperPathWithTheWholeDlccUnknown) {
@@ -273,6 +360,10 @@ TEST(IntegralAction, BadSettingsAreRefusedNamingTheField) {
   expect_error(s, "integral.weights");
   s.integral.weights = (VectorXd(3) << 1.0, -1.0, 1.0).finished();
   expect_error(s, "integral.weights[1]");
+  // A zero weight: no stabilising gain exists (the integral's mode is undetectable); refused
+  // naming the weight, not at the first CARE solve (issue 22).
+  s.integral.weights = (VectorXd(3) << 1.0, 1.0, 0.0).finished();
+  expect_error(s, "integral.weights[2] must be finite and > 0");
   s = sdre_with(false, true);
   s.estimator.forgetting_time = 0.0;
   expect_error(s, "estimator.forgetting_time");

@@ -31,6 +31,21 @@ struct DesiredMotion {
       : X(Eigen::VectorXd::Zero(n)), Xd(Eigen::VectorXd::Zero(n)), Xdd(Eigen::VectorXd::Zero(n)) {}
 };
 
+/// What the plant received over the interval that ended at a measurement, as the caller (the
+/// simulator) knows it; the controller itself knows only what it commanded. Sampled timing
+/// holds one torque over the interval: with a computation delay the one computed a sample
+/// earlier, and with a measurement delay the measured interval lies d samples back, so neither
+/// is the controller's present command; saturating motors clip it (at each end's speeds).
+struct AppliedTorques {
+  /// false: no interval of the plant ends at this measurement (a measurement delay still
+  /// repeats the first state): the payload estimate is not updated from it.
+  bool known = false;
+  Eigen::VectorXd start;  ///< just after the previous measurement (m) [N m]
+  Eigen::VectorXd end;    ///< just before this measurement (m) [N m]
+  AppliedTorques() = default;
+  explicit AppliedTorques(int m) : start(Eigen::VectorXd::Zero(m)), end(Eigen::VectorXd::Zero(m)) {}
+};
+
 /// Counters a controller keeps over a run.
 struct ControllerDiagnostics {
   long gain_updates = 0;           ///< CARE solves (SDRE)
@@ -67,8 +82,24 @@ class Controller {
   /// Advances the internal state from the previous call to time t (dt = t - previous t, 0 at
   /// the first call) with the measured state x_measured (2n) and the desired motion at t.
   /// A no-op for controllers without internal state. Allocates nothing.
+  /// The controller's own commands stand for the torque the plant received (continuous
+  /// timing: the feedback is applied as it is computed; the controller process).
   virtual void advance(double t, const DesiredMotion& desired,
                        const Eigen::Ref<const Eigen::VectorXd>& x_measured, double dt);
+  /// The same, with the torques the plant received over the interval that ended at
+  /// x_measured (sampled timing, delays, saturation: see AppliedTorques); the payload
+  /// estimator's regressor uses them. The default ignores them (no estimator).
+  virtual void advance(double t, const DesiredMotion& desired,
+                       const Eigen::Ref<const Eigen::VectorXd>& x_measured, double dt,
+                       const AppliedTorques& applied);
+  /// Integral states the linearised loop must carry (the sampled-loop stability check): k
+  /// states that every advance() moves by z += dt S (x - x_d) before the torques are computed,
+  /// acting on the torques through dtau/dz. 0 (the default): none.
+  virtual int num_integral_states() const { return 0; }
+  /// S (k x 2n, the integrated coordinates' rows of the identity) and dtau/dz (m x k) for
+  /// num_integral_states() = k. @throws std::invalid_argument for outputs of the wrong size.
+  virtual void integral_linearisation(Eigen::Ref<Eigen::MatrixXd> selection,
+                                      Eigen::Ref<Eigen::MatrixXd> torque_per_integral) const;
   /// Forgets warm starts, cached values and counters: the next run starts afresh.
   virtual void reset();
   /// Re-computes the gain from the state x at time t (SDRE: state-dependent matrices and a
@@ -146,7 +177,9 @@ struct IntegralActionSettings {
   /// Coordinates "<body>.<x|y|z|psi|theta|phi>" (body names of the robot description); empty:
   /// the end-effector's x, y, z.
   std::vector<std::string> coordinates;
-  /// Weight of each integral state in the augmented Q (k, >= 0); empty: kDefaultIntegralWeight.
+  /// Weight of each integral state in the augmented Q (k, > 0: a zero weight leaves the
+  /// integral out of the cost and the augmented CARE without a stabilising solution); empty:
+  /// kDefaultIntegralWeight.
   Eigen::VectorXd weights;
   AntiWindup anti_windup = AntiWindup::kConditional;
 };

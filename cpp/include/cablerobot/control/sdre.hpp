@@ -70,13 +70,15 @@ class PayloadEstimator {
                    double initial_payload);
   /// Forgets everything; the estimate returns to the initial payload.
   void reset();
-  /// The end of an interval at the measured x (2n) with the torque tau_before applied just
-  /// before (continuous in between) and `tau_after` from now on; `use` false (a motor beyond
-  /// its envelope at either end) skips the update. Returns whether the estimate was updated.
-  /// Allocates nothing.
-  bool update(const Eigen::Ref<const Eigen::VectorXd>& x, const Eigen::VectorXd& tau_before,
-              double dt, bool use);
-  /// Records the torque applied from now on (after update(), with the new estimate).
+  /// The end of an interval at the measured x (2n). The torques the plant received over it:
+  /// `tau_end` just before x, and just after the previous measurement `tau_start`, or (null)
+  /// the one set_applied_torque recorded then. `use` false skips the update (a motor beyond
+  /// its envelope, or no interval known); `start` false: no interval starts at x either (a
+  /// motor beyond its envelope). Returns whether the estimate was updated. Allocates nothing.
+  bool update(const Eigen::Ref<const Eigen::VectorXd>& x, const Eigen::VectorXd* tau_start,
+              const Eigen::VectorXd& tau_end, double dt, bool use, bool start);
+  /// Records the torque applied from now on (after update(), with the new estimate): the
+  /// start of the next interval when update() is given no tau_start.
   void set_applied_torque(const Eigen::VectorXd& tau_after);
   double estimate() const { return estimate_; }
   /// The measured-state evaluation at p = 0 of the last update (motor speeds for anti-windup).
@@ -92,7 +94,7 @@ class PayloadEstimator {
   ModelEvaluation ws0_, ws1_;
   // The interval's start: velocity, state forces at p = 0, payload forces per kg, L^T tau/r.
   Eigen::VectorXd v_prev_, f0_prev_, f1_prev_, ftau_prev_;
-  Eigen::MatrixXd Mt0_prev_, Mp_prev_;
+  Eigen::MatrixXd Mt0_prev_, Mp_prev_, L_prev_;
   Eigen::VectorXd f0_, f1_, ftau_, a_, r_, phi_, scaled_tau_;
   Eigen::MatrixXd Mt0_, Mp_, mid_;
   bool has_prev_ = false, evaluated_ = false;
@@ -112,9 +114,19 @@ class RiccatiFeedbackController : public Controller {
   bool has_internal_state() const override { return num_integrals() > 0 || estimator_enabled_; }
   /// Integral action: z += dt (X_i - X_d,i) unless a motor's command at x_measured is beyond
   /// its envelope (conditional integration); the estimator: one RLS update, the model's
-  /// payload set to the estimate (0 if it is negative). Allocates nothing.
+  /// payload set to the estimate (0 if it is negative). Allocates nothing. The estimator's
+  /// regressor takes the controller's own commands for the applied torques here, and the
+  /// torques the plant received with `applied`.
   void advance(double t, const DesiredMotion& desired,
                const Eigen::Ref<const Eigen::VectorXd>& x_measured, double dt) override;
+  void advance(double t, const DesiredMotion& desired,
+               const Eigen::Ref<const Eigen::VectorXd>& x_measured, double dt,
+               const AppliedTorques& applied) override;
+  /// k = num_integrals(); S selects the integrated coordinates, dtau/dz = -K_i (the gain's
+  /// last k columns).
+  int num_integral_states() const override { return num_integrals(); }
+  void integral_linearisation(Eigen::Ref<Eigen::MatrixXd> selection,
+                              Eigen::Ref<Eigen::MatrixXd> torque_per_integral) const override;
   void reset() override;
   /// Number of integral states k (0 without integral action).
   int num_integrals() const { return static_cast<int>(integral_index_.size()); }
@@ -139,6 +151,10 @@ class RiccatiFeedbackController : public Controller {
   const Eigen::MatrixXd& input_weight() const { return R_; }
 
  protected:
+  /// advance() with the applied torques, or (null) the controller's own commands.
+  void advance_state(const DesiredMotion& desired,
+                     const Eigen::Ref<const Eigen::VectorXd>& x_measured, double dt,
+                     const AppliedTorques* applied);
   /// K from the CARE with (A(x), B(x)) of the controller's model at x; `t` for messages.
   /// @throws ControlError (CARE failure: e.g. (A, B) not stabilisable at x).
   void solve_gain(double t, const Eigen::Ref<const Eigen::VectorXd>& x);
