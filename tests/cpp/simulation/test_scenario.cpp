@@ -170,7 +170,10 @@ TEST(Scenario, ErrorsNameTheFileLineAndField) {
   expect_error("[controller.integral]\nweights = [1, 2]\n",
                "controller.integral.weights: expected a number or 3 numbers, got 2 numbers");
   expect_error("[controller.integral]\nweights = -1\n",
-               "controller.integral.weights: expected weights >= 0");
+               "controller.integral.weights: expected weights > 0");
+  expect_error("[controller.integral]\nweights = [2e4, 0, 2e4]\n",
+               "test.toml:2: controller.integral.weights: expected weights > 0 (a zero weight "
+               "leaves the integral out of the cost: no stabilising gain), got 0 at entry 1");
   expect_error("[controller.integral]\nanti_windup = \"clamp\"\n",
                "controller.integral.anti_windup: expected \"conditional\" or \"none\"");
   expect_error("[controller.integral]\ngain = 1\n", "controller.integral.gain: unknown key");
