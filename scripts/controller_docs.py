@@ -4,9 +4,9 @@
     .venv/bin/python scripts/controller_docs.py DIR
 
 replaces the block between ``<!-- controllers:begin -->`` and ``<!-- controllers:end -->`` in
-docs/controller-comparison.md and README.md with DIR/controllers.md's table, the paper rows of
-DIR/results.md and the command's wall time (DIR/results.json), and copies the figure to
-docs/images/controller_comparison.png. Every file is written atomically.
+docs/controller-comparison.md (a page of the documentation site; README.md links to it) with
+DIR/controllers.md's table, the paper rows of DIR/results.md and the command's wall time
+(DIR/results.json), and copies the figure to docs/images/controller_comparison.png. Every file is written atomically.
 """
 
 from __future__ import annotations
@@ -54,19 +54,18 @@ def _block(out: Path) -> str:
             for r in paper
         ),
         "",
-        "![controller comparison](docs/images/controller_comparison.png)",
+        "![controller comparison](images/controller_comparison.png)",
     ]
     return "\n".join(lines)
 
 
-def _replace(path: Path, block: str, image_prefix: str) -> None:
+def _replace(path: Path, block: str) -> None:
     text = path.read_text(encoding="utf-8")
     if BEGIN not in text or END not in text:
         raise SystemExit(f"controller_docs.py: {path} has no {BEGIN} ... {END} block")
     head, rest = text.split(BEGIN, 1)
     _, tail = rest.split(END, 1)
-    body = block.replace("](docs/images/", f"]({image_prefix}")
-    _write(path, f"{head}{BEGIN}\n{body}\n{END}{tail}")
+    _write(path, f"{head}{BEGIN}\n{block}\n{END}{tail}")
 
 
 def main(argv: list[str]) -> int:
@@ -79,13 +78,12 @@ def main(argv: list[str]) -> int:
             print(f"controller_docs.py: {out / name} is missing", file=sys.stderr)
             return 1
     block = _block(out)
-    _replace(ROOT / "docs" / "controller-comparison.md", block, "images/")
-    _replace(ROOT / "README.md", block, "docs/images/")
+    _replace(ROOT / "docs" / "controller-comparison.md", block)
     image = ROOT / "docs" / "images" / "controller_comparison.png"
     tmp = image.with_name(f".{image.name}.tmp")
     shutil.copyfile(out / "controllers_comparison.png", tmp)
     os.replace(tmp, image)
-    print(f"updated docs/controller-comparison.md, README.md and {image.relative_to(ROOT)}")
+    print(f"updated docs/controller-comparison.md and {image.relative_to(ROOT)}")
     return 0
 
 

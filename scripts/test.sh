@@ -2,7 +2,7 @@
 # Runs the tests: the full set-up first (scripts/setup.sh: the test tools and the C++ test
 # build), then the style and type checks (scripts/lint.sh: ruff, clang-format, mypy; they take
 # seconds, so they fail fast), ctest, the installed C++ package with its consumer project
-# (scripts/cpp_consumer.sh), pytest, and, in CI
+# (scripts/cpp_consumer.sh), the documentation site (scripts/docs.sh), pytest, and, in CI
 # (CI=true) or on request, the long stages: the arm64 build under qemu (CABLEROBOT_ARM64=1) and
 # the C++ suite under ASan+UBSan with about a minute of fuzzing (scripts/sanitize.sh;
 # CABLEROBOT_SANITIZE=1). Extra arguments go to pytest.
@@ -27,6 +27,8 @@ if ((ci)) || [ "${CABLEROBOT_ARM64:-0}" = 1 ]; then
 fi
 stage "mutation list (search strings still match the code; docs/testing.md)"
 .venv/bin/python scripts/mutation.py --check
+stage "documentation site (build/docs)"
+bash scripts/docs.sh
 stage pytest
 .venv/bin/python -m pytest "$@"
 # The C++ suite again under ASan+UBSan, and about a minute of fuzzing (about 20 min on 2 cores):

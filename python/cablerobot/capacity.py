@@ -47,6 +47,7 @@ class CapacityBinding:
     limit: float
 
     def describe(self) -> str:
+        """One line: which constraint binds, where (motor or cable) and when [s]."""
         if not self.constraint:
             return "nothing binds"
         if self.constraint == "torque":
@@ -120,9 +121,11 @@ class PathCapacity:
 
     @property
     def path_feasible(self) -> bool:
+        """Whether the path is feasible at all (no cable interference, and feasible without payload)."""
         return self.interference_ok and self.status != "infeasible_at_zero"
 
     def describe(self) -> str:
+        """One line: the capacity [kg] (or why there is none) and what binds."""
         head = {
             "bounded": f"capacity {self.payload_kg:.4f} kg",
             "unbounded": "capacity unbounded",
@@ -138,6 +141,7 @@ class PathCapacity:
         return f"{head}; {self.binding.describe()}; {clearance}"
 
     def to_dict(self) -> Dict[str, Any]:
+        """The result as JSON-ready types (an unbounded capacity as None)."""
         return {
             "status": self.status,
             "payload_kg": self.payload_kg if math.isfinite(self.payload_kg) else None,

@@ -46,6 +46,9 @@ class CasprImportError(ValueError):
 
 @dataclass(frozen=True)
 class CasprBody:
+    """One body of a CASPR model: mass [kg], centre of mass [m] in the body frame, inertia
+    [kg m^2] about it (3 x 3) and the home pose (x, y, z [m], psi, theta, phi [rad])."""
+
     name: str
     mass: float
     com: Tuple[float, float, float]
@@ -56,6 +59,9 @@ class CasprBody:
 
 @dataclass(frozen=True)
 class CasprCable:
+    """One CASPR cable: its attachment points as (link index, body-frame position [m]; link 0
+    is the ground) and the force bounds [N] if the model gives them."""
+
     name: str
     points: Tuple[Tuple[int, Tuple[float, float, float]], ...]  # (link, body-frame position)
     force_min: Optional[float]
@@ -64,6 +70,8 @@ class CasprCable:
 
 @dataclass(frozen=True)
 class CasprRobot:
+    """A CASPR model read from its bodies and cables XML files (``source`` names them)."""
+
     name: str
     bodies: Tuple[CasprBody, ...]
     cables: Tuple[CasprCable, ...]

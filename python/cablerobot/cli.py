@@ -1,4 +1,4 @@
-"""The ``cablerobot`` command line.
+"""The ``cablerobot`` command line::
 
     cablerobot check ROBOT [--payload KG] [--json]
     cablerobot simulate [--robot R] [--controller C] [--payload KG] [--model-payload KG]

@@ -3,7 +3,7 @@ run fares against each (:class:`ConstraintCheck`, :func:`check_constraints`).
 
 They are defined once, in C++ (``cablerobot::Constraints`` and the simulator's
 ``ConstraintMonitor``, docs/simulation.md): :class:`ConstraintSet` maps field by field onto
-``_core.Constraints``; :func:`simulate` records a report per constraint while it runs and, with
+``_core.Constraints``; :func:`~cablerobot.simulation.simulate` records a report per constraint while it runs and, with
 ``stop_on_violation``, stops on exactly the active set; :func:`check_constraints` converts those
 reports (or evaluates stored samples with the same C++ code).
 
@@ -182,7 +182,7 @@ class ConstraintCheck:
 
     @property
     def relative_excess(self) -> float:
-        """excess / |limit| (the absolute excess where the limit is 0, as for torque)."""
+        """excess / abs(limit) (the absolute excess where the limit is 0, as for torque)."""
         scale = abs(self.limit)
         return self.excess / scale if scale > 0 else self.excess
 

@@ -60,7 +60,7 @@ __all__ = [
     "csv_table",
 ]
 
-#: Motor models: ideal (any torque is applied, a torque beyond the envelope breaks the torque
+#: The motor models. Ideal (any torque is applied, a torque beyond the envelope breaks the torque
 #: constraint) and saturating (the plant clips the torque at the envelope).
 MOTOR_MODELS: Tuple[str, ...] = ("ideal", "saturating")
 
@@ -198,6 +198,7 @@ class VariantDLCCJob:
     settings: DLCCSettings
 
     def run(self) -> DLCCResult:
+        """Runs the DLCC search of this controller variant (in the calling process)."""
         from cablerobot import load_robot
 
         return find_dlcc(
@@ -217,6 +218,7 @@ class VariantSimJob:
     simulation: RunOptions = field(default_factory=RunOptions)
 
     def run(self) -> SimulationResult:
+        """Runs this closed-loop run of a controller variant (in the calling process)."""
         from cablerobot import load_robot, simulate
 
         return simulate(
@@ -343,6 +345,7 @@ class ComparisonRow:
         return None
 
     def to_dict(self) -> Dict[str, Any]:
+        """The row as JSON-ready types (errors [m] as fraction/value pairs)."""
         d = dataclasses.asdict(self)
         d["errors"] = [{"fraction": f, "max_error_m": e} for f, e in self.errors]
         d["settled_errors"] = [{"fraction": f, "max_error_m": e} for f, e in self.settled_errors]

@@ -5,15 +5,15 @@ turns it into the C++ controller at call time. State ``x = [X; X']`` (``2n``), t
 ``tau`` (``m``). Every controller uses its own model of the robot: the same robot, with the
 payload it assumes (``model_payload`` of :func:`cablerobot.simulate`).
 
-========================  ============================================================
-``SDRE(Q, R)``            ``tau = tau_ff(t) - K(x) (x - x_d)``, ``K = R^-1 B(x)^T P(x)``
-                          with ``P(x)`` from the CARE at the current state, re-solved at
-                          every gain update (warm-started)
-``LQR(Q, R)``             the same law, ``K`` computed once at the home pose
-``OpenLoop()``            ``tau = tau_ff(t)``
-``ComputedTorque(kp, kd)`` inverse dynamics of ``X''_d + Kd (X'_d - X') + Kp (X_d - X)``
-                          at the current state
-========================  ============================================================
+==========================  ============================================================
+``SDRE(Q, R)``              ``tau = tau_ff(t) - K(x) (x - x_d)``, ``K = R^-1 B(x)^T P(x)``
+                            with ``P(x)`` from the CARE at the current state, re-solved at
+                            every gain update (warm-started)
+``LQR(Q, R)``               the same law, ``K`` computed once at the home pose
+``OpenLoop()``              ``tau = tau_ff(t)``
+``ComputedTorque(kp, kd)``  inverse dynamics of ``X''_d + Kd (X'_d - X') + Kp (X_d - X)``
+                            at the current state
+==========================  ============================================================
 
 ``SDRE`` and ``LQR`` take ``integral=IntegralAction(...)`` (the state augmented with the
 integral of the position error of chosen coordinates, default C's x, y, z, with anti-windup)
@@ -50,14 +50,14 @@ __all__ = [
 ]
 
 # The defaults are the C++ control layer's (controller.hpp), read from there.
-#: Default state weight: Q = 100 I (the paper's Table 1).
+#: Default state weight, Q = 100 I (the paper's Table 1).
 DEFAULT_STATE_WEIGHT: float = _core.DEFAULT_STATE_WEIGHT
-#: Default input weight: R = 0.1 I (the paper's Table 1).
+#: Default input weight, R = 0.1 I (the paper's Table 1).
 DEFAULT_INPUT_WEIGHT: float = _core.DEFAULT_INPUT_WEIGHT
-#: Computed torque's default natural frequency w [rad/s]: Kp = w^2, Kd = 2 w (critically damped).
+#: Computed torque's default natural frequency w in rad/s (Kp = w^2 and Kd = 2 w, critically damped).
 DEFAULT_COMPUTED_TORQUE_FREQUENCY: float = _core.DEFAULT_COMPUTED_TORQUE_FREQUENCY
 
-#: What a weight or gain field accepts: None (the default), a number, a vector or a matrix.
+#: What a weight or gain field accepts (None, the default; a number, a vector or a matrix).
 WeightLike = Optional[Union[float, npt.ArrayLike]]
 #: What `_frozen_array` makes of it and the frozen dataclasses store.
 Weight = Optional[Union[float, npt.NDArray[np.float64]]]
@@ -384,6 +384,7 @@ class OpenLoop(Controller):
     kind: ClassVar[str] = "open_loop"
 
     def core_settings(self, robot: _RobotSizes) -> Dict[str, Any]:
+        """The settings dict the C++ controller factory takes (no gains: feedforward only)."""
         return {"type": self.kind}
 
 
@@ -429,6 +430,8 @@ class ComputedTorque(Controller):
     __hash__ = None  # type: ignore[assignment]
 
     def core_settings(self, robot: _RobotSizes) -> Dict[str, Any]:
+        """The settings dict the C++ controller factory takes: ``kp`` [1/s^2] and ``kd``
+        [1/s] per coordinate."""
         w = DEFAULT_COMPUTED_TORQUE_FREQUENCY
         n = robot.num_coordinates
         return {

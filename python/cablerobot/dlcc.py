@@ -46,9 +46,9 @@ from cablerobot.constraints import (
 if TYPE_CHECKING:  # the C++ core is imported late at run time (see _default_simulator)
     from cablerobot.simulation import SimulationResult
 
-#: The checks of one run: ``{constraint name: ConstraintCheck}``.
+# The checks of one run, ``{constraint name: ConstraintCheck}``.
 Checks = Dict[str, ConstraintCheck]
-#: What a search step's run gives: (feasible, checks, result).
+# What a search step's run gives, (feasible, checks, result).
 RunOutcome = Tuple[bool, Checks, "SimulationResult"]
 
 __all__ = [
@@ -367,6 +367,7 @@ class SearchStep:
     wall_time: float
 
     def to_dict(self) -> Dict[str, Any]:
+        """The step as JSON-ready types."""
         d = dataclasses.asdict(self)
         d["excess"] = dict(self.excess)
         return d

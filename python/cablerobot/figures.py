@@ -33,22 +33,28 @@ class Run(Protocol):
     """What the figures read of a run (a :class:`cablerobot.SimulationResult` has it all)."""
 
     @property
-    def t(self) -> npt.NDArray[np.float64]: ...
+    def t(self) -> npt.NDArray[np.float64]:
+        """Sample times (N,) [s]."""
 
     @property
-    def X(self) -> npt.NDArray[np.float64]: ...
+    def X(self) -> npt.NDArray[np.float64]:
+        """Coordinates per sample (N, n) [m, rad]."""
 
     @property
-    def X_desired(self) -> npt.NDArray[np.float64]: ...
+    def X_desired(self) -> npt.NDArray[np.float64]:
+        """Desired coordinates per sample (N, n) [m, rad]."""
 
     @property
-    def torques(self) -> npt.NDArray[np.float64]: ...
+    def torques(self) -> npt.NDArray[np.float64]:
+        """Motor torques per sample (N, m) [N m]."""
 
     @property
-    def torque_margin(self) -> npt.NDArray[np.float64]: ...
+    def torque_margin(self) -> npt.NDArray[np.float64]:
+        """Torque-speed envelope minus ``|torque|`` per sample and motor (N, m) [N m]."""
 
     @property
-    def position_error(self) -> npt.NDArray[np.float64]: ...
+    def position_error(self) -> npt.NDArray[np.float64]:
+        """End-effector position error per sample (N,) [m]."""
 
 
 #: An RGBA colour.
@@ -303,7 +309,7 @@ def plot_torque_saturation(
     binding: Optional[Mapping[str, int]] = None,
 ) -> Figure:
     """Torque saturation profiles (paper Figs. 10 and 13): each motor's torque as a fraction
-    of its torque-speed envelope, |tau_i| / (tau_s (1 - |beta_i'| / omega_0)); 1 = saturated.
+    of its torque-speed envelope, ``|tau_i| / (tau_s (1 - |beta_i'| / omega_0))``; 1 = saturated.
 
     ``binding`` (``{panel label: motor}``) marks the motor that binds the DLCC (default: the
     one closest to saturation).

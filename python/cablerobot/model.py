@@ -132,7 +132,7 @@ class Robot:
 
     @property
     def source(self) -> str:
-        """Where the robot came from: a path, or ``built-in robot '<name>'``."""
+        """Where the robot came from (a path, or ``built-in robot '<name>'``)."""
         return self._core.source
 
     @property
@@ -163,7 +163,7 @@ class Robot:
 
     @property
     def home(self) -> np.ndarray:
-        """Home pose X (n,): per body ``[x, y, z, psi, theta, phi]`` (m, rad)."""
+        """Home pose X (n,), per body ``[x, y, z, psi, theta, phi]`` (m, rad)."""
         return self._core.home
 
     @property
@@ -198,7 +198,7 @@ class Robot:
 
     @property
     def cable_route_bodies(self) -> List[List[int]]:
-        """Body of every cable's waypoints, winch first: the index of a moving body, or -1
+        """Body of every cable's waypoints, winch first, as the index of a moving body or -1
         for a point on the ground (in the order of :attr:`cable_routes`)."""
         return self._core.cable_route_bodies
 
@@ -214,7 +214,7 @@ class Robot:
     def limits(self) -> "_core.Limits":
         """The robot file's limits (``Limits``: named fields, also readable by name):
         ``min_tension`` (N), ``min_cable_distance`` (m), ``max_tracking_error`` (m); the
-        defaults of every :class:`ConstraintSet`."""
+        defaults of every :class:`~cablerobot.constraints.ConstraintSet`."""
         return self._core.limits
 
     @property

@@ -211,13 +211,16 @@ class MiddlePathSpec:
 
     @property
     def per_coordinate(self) -> int:
+        """Parameters per coordinate of B (the constant and two per harmonic)."""
         return 1 + 2 * self.harmonics
 
     @property
     def num_parameters(self) -> int:
+        """Length of the parameter vector (six coordinates of B)."""
         return 6 * self.per_coordinate
 
     def names(self) -> List[str]:
+        """Parameter names in vector order (``x.c``, ``x.a1``, ``x.b1``, ...)."""
         out = []
         for c in COORDINATES:
             out.append(f"{c}.c")
@@ -226,6 +229,7 @@ class MiddlePathSpec:
         return out
 
     def bounds(self) -> Tuple[np.ndarray, np.ndarray]:
+        """Lower and upper bounds of the parameter vector [m or rad]."""
         lo, hi = [], []
         for j in range(6):
             lo.append(self.constant_bounds[j][0])
@@ -284,6 +288,7 @@ class MiddlePathSpec:
         return result
 
     def base_path(self) -> PaperPath:
+        """The paper's path of C that B's offsets are added to."""
         return PaperPath(
             rotation=self.rotation, duration=self.duration, radius=self.radius, center=self.center
         )
@@ -455,12 +460,15 @@ class DesignSpec:
 
     @property
     def num_parameters(self) -> int:
+        """Number of design parameters."""
         return len(self.parameters)
 
     def names(self) -> List[str]:
+        """Design parameter names (robot-file fields) in vector order."""
         return [p[0] for p in self.parameters]
 
     def bounds(self) -> Tuple[np.ndarray, np.ndarray]:
+        """Lower and upper bounds of the design parameters (in their fields' units)."""
         return (
             np.array([p[1] for p in self.parameters], dtype=float),
             np.array([p[2] for p in self.parameters], dtype=float),
@@ -485,6 +493,8 @@ class DesignSpec:
         return Robot.from_toml(tomli_w.dumps(doc), f"{base.name} (design candidate)")
 
     def path_for(self, robot: Robot) -> PaperPath:
+        """The path rated for a candidate robot (B fixed at its home when B's height is a
+        design parameter)."""
         if self.path.middle == "fixed" and robot.num_bodies == 2:
             mid = 1 - robot.end_effector
             home = robot.home[6 * mid : 6 * mid + 3]
@@ -647,6 +657,7 @@ class Progress:
 
     @property
     def eta(self) -> float:
+        """Estimated time to the evaluation budget [s] (NaN before the first evaluation)."""
         if self.evaluations <= 0:
             return math.nan
         return self.elapsed * (self.max_evaluations - self.evaluations) / self.evaluations
@@ -890,6 +901,7 @@ class Verification:
 
     @property
     def ratio(self) -> float:
+        """Closed-loop DLCC over the closed-form capacity."""
         return float(self.dlcc.payload_kg / self.capacity.payload_kg)
 
 

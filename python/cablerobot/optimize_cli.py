@@ -228,7 +228,7 @@ def plot_middle_path_time(robot: Robot, path: PaperPath, spec: MiddlePathSpec) -
 
 
 def plot_torque_margins(robot: Robot, capacities: Dict[str, PathCapacity]) -> Any:
-    """Per-motor torque margin env - |tau| along each path at its own capacity."""
+    """Per-motor torque margin ``env - |tau|`` along each path at its own capacity."""
     import matplotlib
 
     n = len(capacities)
@@ -253,6 +253,7 @@ def plot_torque_margins(robot: Robot, capacities: Dict[str, PathCapacity]) -> An
 
 
 def plot_convergence(results: Dict[str, OptimizationResult]) -> Any:
+    """Figure of the best capacity [kg] against evaluations, one line per optimisation."""
     fig, axes = _figure(6, 3.5)
     for label, r in results.items():
         h = np.array(r.history, dtype=float)
@@ -269,6 +270,9 @@ def plot_convergence(results: Dict[str, OptimizationResult]) -> Any:
 # --------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class Row:
+    """One row of an optimisation report: capacity [kg] and binding, closed-loop DLCC [kg] and
+    binding (None if not verified)."""
+
     label: str
     capacity_kg: float
     binding: str
@@ -328,6 +332,8 @@ def _cap_at_1ms(robot: Robot, path: Any) -> PathCapacity:
 
 
 def middle_path_report(args: argparse.Namespace) -> Dict[str, Any]:
+    """``cablerobot optimize middle-path``: optimise, verify, write the report into
+    ``args.out``; returns the report's JSON content."""
     out = Path(args.out)
     robot = load_robot(args.robot)
     rep = _Reporter(args.quiet, "optimize middle-path")
@@ -419,6 +425,8 @@ def middle_path_report(args: argparse.Namespace) -> Dict[str, Any]:
 
 
 def design_report(args: argparse.Namespace) -> Dict[str, Any]:
+    """``cablerobot optimize design``: optimise, verify, write the report into ``args.out``;
+    returns the report's JSON content."""
     out = Path(args.out)
     robot = load_robot(args.robot)
     rep = _Reporter(args.quiet, "optimize design")

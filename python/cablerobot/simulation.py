@@ -14,7 +14,7 @@ controller's model assumes ``model_payload``. Timing (docs/simulation.md):
   ODE right-hand side; the SDRE gain is re-solved every ``1/gain_rate`` s and held.
 - ``"exact"``: the gain is re-solved at every right-hand-side evaluation (reference; slow).
 - ``"sampled"``: torques computed every ``1/control_rate`` s and held (zero-order hold); a
-  loop that is unstable at that rate raises :class:`SimulationError` with its spectral radius.
+  loop that is unstable at that rate raises :class:`~cablerobot.errors.SimulationError` with its spectral radius.
 """
 
 from __future__ import annotations
@@ -170,7 +170,7 @@ class SimulationResult:
     constraint_reports: Tuple[_core.ConstraintReport, ...] = field(default=(), repr=False)
 
     def table(self) -> np.ndarray:
-        """The samples as one (N, len(columns)) array, in the order of :attr:`columns`."""
+        """The samples as one (N, len(columns)) array, in the order of ``columns``."""
         parts = [
             self.t[:, None],
             self.X,
@@ -190,7 +190,7 @@ class SimulationResult:
         return np.hstack(parts)
 
     def save_csv(self, path: PathLike) -> None:
-        """Writes the samples as CSV: a header row of :attr:`columns`, values with 17
+        """Writes the samples as CSV: a header row of ``columns``, values with 17
         significant digits (the executable ``cablerobot-run`` writes the same format)."""
         # The layout and the quoting (RFC 4180) are the C++ writer's, the one definition.
         _core._write_csv(os.fspath(path), list(self.columns), self.table())
@@ -267,10 +267,12 @@ class TorqueSamples(Protocol):
     """A recorded run's torques and torque margins (N, m), e.g. a :class:`SimulationResult`."""
 
     @property
-    def torques(self) -> npt.ArrayLike: ...
+    def torques(self) -> npt.ArrayLike:
+        """Motor torques per sample (N, m) [N m]."""
 
     @property
-    def torque_margin(self) -> npt.ArrayLike: ...
+    def torque_margin(self) -> npt.ArrayLike:
+        """Envelope minus ``|torque|`` per sample and motor (N, m) [N m]."""
 
 
 def sample_torque_limits(result: TorqueSamples) -> npt.NDArray[np.float64]:
@@ -340,7 +342,9 @@ def simulate(
         The desired motion (:func:`cablerobot.paper_path`, :class:`cablerobot.SampledTrajectory`).
     controller : str or controller, optional
         ``"sdre"`` (default), ``"lqr"``, ``"open_loop"``, ``"computed_torque"`` or an
-        :class:`SDRE`, :class:`LQR`, :class:`OpenLoop`, :class:`ComputedTorque` object.
+        :class:`~cablerobot.controllers.SDRE`, :class:`~cablerobot.controllers.LQR`,
+        :class:`~cablerobot.controllers.OpenLoop`, :class:`~cablerobot.controllers.ComputedTorque`
+        object.
     payload : float
         The plant's payload on the end-effector [kg].
     model_payload : float, optional

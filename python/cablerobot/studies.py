@@ -7,16 +7,16 @@ path by its parameters) whose ``run()`` is a pure function, so that :func:`run_p
 them out (threads here, since each run releases the GIL in C++; a Dask client's ``submit``
 would do the same across machines).
 
-Studies (keys of :data:`STUDIES`):
+Studies (keys of :data:`STUDIES`)::
 
-``fig07``    tracking of open loop, LQR and SDRE under 50 % load uncertainty (single, dual)
-``fig08``    motor torques at 3.4 kg, dual vs single stage
-``fig09``    fixed vs varying psi_C: DOFs, cable lengths, torques (dual stage)
-``fig10_11`` DLCC single vs dual stage, B fixed 0.20 m below A: saturation and x/y errors
-``fig12``    closed vs open loop when the whole DLCC is unknown to the controller
-``fig13_14`` DLCC with B moving on a circle with C: torque-saturated payload, then the DLCC
-``controllers`` the controller comparison of issue 13 (:mod:`cablerobot.controller_study`; not
-             in the default set :data:`DEFAULT_STUDIES`)
+    fig07    tracking of open loop, LQR and SDRE under 50 % load uncertainty (single, dual)
+    fig08    motor torques at 3.4 kg, dual vs single stage
+    fig09    fixed vs varying psi_C: DOFs, cable lengths, torques (dual stage)
+    fig10_11 DLCC single vs dual stage, B fixed 0.20 m below A: saturation and x/y errors
+    fig12    closed vs open loop when the whole DLCC is unknown to the controller
+    fig13_14 DLCC with B moving on a circle with C: torque-saturated payload, then the DLCC
+    controllers  the controller comparison of issue 13 (cablerobot.controller_study; not
+                 in the default set DEFAULT_STUDIES)
 
 The choices the paper leaves open are fields of :class:`PaperSettings` and are documented in
 docs/studies.md.
@@ -101,6 +101,7 @@ __all__ = [
     "run_paper",
 ]
 
+#: The keys of the studies of :func:`run_paper`, in the order they run.
 STUDIES: Tuple[str, ...] = (
     "fig07",
     "fig08",
@@ -113,6 +114,7 @@ STUDIES: Tuple[str, ...] = (
 #: The studies :func:`run_paper` runs unless told otherwise: the paper's figures. The controller
 #: comparison (``"controllers"``, docs/controller-comparison.md; about 100 runs) is asked for
 #: by name.
+#: The studies `cablerobot paper` runs by default (the paper's figures).
 DEFAULT_STUDIES: Tuple[str, ...] = STUDIES[:-1]
 
 _CONTROLLER_LABELS = {
@@ -150,6 +152,7 @@ class PathSpec:
         )
 
     def describe(self) -> str:
+        """One line describing the path (rotation, where B is)."""
         what = "with psi_C = 0.03 sin(pi t/2)" if self.rotation else "fixed angles"
         if self.middle == "fixed":
             mid = f"B fixed at z = {self.middle_offset[2]:.2f} m"
@@ -172,6 +175,7 @@ class SimJob:
     simulation: RunOptions = field(default_factory=RunOptions)
 
     def run(self) -> SimulationResult:
+        """Runs this closed-loop run (in the calling process)."""
         from cablerobot import load_robot, simulate
 
         return simulate(
@@ -194,6 +198,7 @@ class DLCCJob:
     settings: DLCCSettings = field(default_factory=DLCCSettings)
 
     def run(self, progress: Optional[Callable[[SearchStep], None]] = None) -> DLCCResult:
+        """Runs this DLCC search (in the calling process); ``progress`` sees each search step."""
         from cablerobot import load_robot
 
         return find_dlcc(
@@ -261,11 +266,13 @@ class PaperSettings:
                 )
 
     def fixed_path(self, rotation: bool = False) -> PathSpec:
+        """The paper's path with B fixed ``middle_height`` [m] below A."""
         return PathSpec(
             rotation=rotation, middle="fixed", middle_offset=(0.0, 0.0, self.middle_height)
         )
 
     def dlcc_settings(self, **kw: Any) -> DLCCSettings:
+        """DLCC settings with the study's tolerance, payload bound and run options."""
         return DLCCSettings(
             tolerance=self.tolerance, max_payload=self.max_payload, simulation=self.simulation, **kw
         )
@@ -284,6 +291,7 @@ class TableRow:
     value: Optional[float] = None  # the computed number, for JSON
 
     def to_dict(self) -> Dict[str, Any]:
+        """The row as JSON-ready types (a non-finite value as None)."""
         d = dataclasses.asdict(self)
         if d["value"] is not None and not math.isfinite(d["value"]):
             d["value"] = None

@@ -152,9 +152,11 @@ class SampledTrajectory(Trajectory):
 
     @property
     def num_coordinates(self) -> int:
+        """Number of coordinates per sample."""
         return int(self.X.shape[1])
 
     def to_core(self, robot: Any = None) -> Any:
+        """The C++ trajectory (checked against ``robot``'s coordinate count if given)."""
         if robot is not None and _core_robot(robot).num_coordinates != self.num_coordinates:
             raise ValueError(
                 f"SampledTrajectory fails: it has {self.num_coordinates} coordinates, "
@@ -214,6 +216,7 @@ class PaperPath(Trajectory):
             object.__setattr__(self, name, value)
 
     def to_core(self, robot: Any) -> Any:
+        """The C++ trajectory for ``robot`` (which body is the end-effector, which B)."""
         if robot is None:
             raise ValueError(
                 "paper_path fails: evaluating the paper's path needs the robot "

@@ -285,7 +285,7 @@ def default_ranges(robot: Any, body: int, axes: Sequence[str]) -> Dict[str, Tupl
 
 
 def run_cli(args: Any) -> int:
-    """``cablerobot workspace ROBOT --slice z=... --out DIR``: writes map.npz, map.png and
+    """``cablerobot workspace ROBOT --slice z=VALUE --out DIR``: writes map.npz, map.png and
     summary.json into DIR and prints a one-line summary."""
     from .model import load_robot
 

@@ -2,9 +2,9 @@
 
 A study file names the robot, path, controller and timing, the uncertain parameters with their
 distributions, a design (Monte Carlo, Saltelli/Sobol', full-factorial grid), the constraints
-and outputs. :func:`run` executes its runs on Dask (a local cluster of worker processes by
+and outputs. :func:`~cablerobot.study.execute.run` executes its runs on Dask (a local cluster of worker processes by
 default), stores each finished run in SQLite (resumable) and returns the table;
-:func:`write_report` writes the statistics and figures.
+:func:`~cablerobot.study.report.write_report` writes the statistics and figures.
 
 >>> import cablerobot.study as study                                    # doctest: +SKIP
 >>> frame = study.run("examples/study_fig7_payload.toml", db="fig7.db")  # doctest: +SKIP

@@ -68,6 +68,9 @@ def clopper_pearson(successes: int, trials: int, confidence: float = 0.95) -> Pr
 
 @dataclass(frozen=True)
 class MetricSummary:
+    """Statistics of one metric over the finished runs: count, mean, extremes and
+    percentiles (in the metric's unit)."""
+
     name: str
     count: int
     mean: float
@@ -76,11 +79,15 @@ class MetricSummary:
     percentiles: Tuple[Tuple[float, float], ...]  # (percent, value)
 
     def percentile(self, q: float) -> float:
+        """The ``q``-th percentile (one of those computed)."""
         return dict(self.percentiles)[q]
 
 
 @dataclass(frozen=True)
 class SobolIndices:
+    """First-order (``S1``) and total (``ST``) Sobol' indices of one metric per parameter,
+    with their bootstrap confidence half-widths."""
+
     metric: str
     names: Tuple[str, ...]
     S1: Tuple[float, ...]
@@ -92,6 +99,8 @@ class SobolIndices:
 
 @dataclass(frozen=True)
 class Failure:
+    """A run that raised: its design index, parameters and error message."""
+
     index: int
     params: Dict[str, float]
     error: str
@@ -99,6 +108,9 @@ class Failure:
 
 @dataclass(frozen=True)
 class StudyAnalysis:
+    """Everything a study report shows: design, probabilities, metric statistics,
+    Sobol' indices and failures."""
+
     name: str
     study_id: str
     design: Dict[str, Any]
@@ -113,6 +125,7 @@ class StudyAnalysis:
     sobol_note: str = ""
 
     def to_dict(self) -> Dict[str, Any]:
+        """The analysis as JSON-ready types."""
         return asdict(self)
 
 

@@ -99,10 +99,12 @@ class ExecutionStats:
 
     @property
     def wall(self) -> float:
+        """Wall time of the execution [s]."""
         return self.finished - self.started
 
     @property
     def task_overhead_seconds(self) -> float:
+        """Time in tasks outside the runs [s] (summed over tasks)."""
         return self.task_seconds - self.run_seconds
 
     @property
@@ -119,6 +121,7 @@ class ExecutionStats:
         store_seconds: float,
         submit_seconds: float,
     ) -> "ExecutionStats":
+        """Aggregates the per-task timings of one execution."""
         by_worker: Dict[str, List[TaskTiming]] = {}
         for task in tasks:
             by_worker.setdefault(task.worker, []).append(task)
@@ -270,7 +273,7 @@ class _Progress:
 
 def run(study: Union[str, Study], db: str, **options: Any) -> Any:
     """Runs a study (or the runs its database does not hold yet) and returns its table: a
-    pandas DataFrame, one row per design sample (see :func:`cablerobot.study.table`).
+    pandas DataFrame, one row per design sample (see :func:`cablerobot.study.analysis.table`).
     ``options`` are :func:`execute`'s (client, scheduler, workers, quiet, batch_size).
 
     Raises
@@ -300,7 +303,7 @@ def execute(
     Parameters
     ----------
     study : str or Study
-        A study file (docs/study-file.md) or a parsed :class:`Study`.
+        A study file (docs/study-file.md) or a parsed :class:`~cablerobot.study.spec.Study`.
     db : str
         The results database (SQLite); created if missing, resumed if it holds this study.
     client : dask.distributed.Client, optional

@@ -36,6 +36,8 @@ _UNITS = {
 
 @dataclass(frozen=True)
 class Report:
+    """A written report: its analysis, Markdown text and the files written."""
+
     analysis: StudyAnalysis
     markdown: str
     files: Tuple[str, ...]

@@ -174,7 +174,7 @@ def closed_loop(inputs: Mapping[str, Any], params: Mapping[str, float]) -> RunOu
     tau_limit(beta')`` over the samples and motors (1 = on the torque-speed envelope, from the
     recorded torque margin ``tau_limit - |tau|``); ``min_torque_margin`` [N m];
     ``max_abs_torque`` [N m]; ``min_tension`` [N]; ``min_cable_distance`` [m]; ``feasible``
-    (1 if every constraint of the study holds, by :func:`cablerobot.dlcc.check_constraints`);
+    (1 if every constraint of the study holds, by :func:`cablerobot.constraints.check_constraints`);
     with ``outputs.dlcc`` also ``dlcc`` [kg], the DLCC of the perturbed plant.
     """
     from cablerobot.dlcc import check_constraints

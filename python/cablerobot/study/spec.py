@@ -65,6 +65,7 @@ def canonical_json(value: Any) -> str:
 
 
 def sha256(text: str) -> str:
+    """Hex SHA-256 of the UTF-8 text."""
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
@@ -113,6 +114,7 @@ class Parameter:
     levels: int = 0  # grid design: the number of levels (0: the design's default)
 
     def to_dict(self) -> Dict[str, Any]:
+        """The parameter as the study file gives it (name, how, distribution, levels)."""
         out = {"name": self.name, "how": self.how, **self.distribution.to_dict()}
         if self.levels:
             out["levels"] = self.levels
@@ -148,6 +150,7 @@ class Study:
 
     @property
     def parameter_names(self) -> Tuple[str, ...]:
+        """Names of the uncertain parameters in design order."""
         return tuple(p.name for p in self.parameters)
 
     def run_inputs(self) -> Dict[str, Any]:
@@ -186,6 +189,7 @@ class Study:
 
     @property
     def study_id(self) -> str:
+        """Hash of the canonical study (equal for studies that run the same runs)."""
         return sha256(canonical_json(self.canonical()))
 
 

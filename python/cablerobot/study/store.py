@@ -1,7 +1,7 @@
 """The results database of a study (SQLite, WAL) and the per-run time-series files.
 
 Only the driver writes. One row per finished run, keyed by the hash of the run's canonical
-inputs (:meth:`Study.run_key`), committed as the results arrive; a SIGKILL of the driver loses
+inputs (:func:`~cablerobot.study.spec.run_key`), committed as the results arrive; a SIGKILL of the driver loses
 at most the runs in flight (SQLite's journal keeps the file consistent: ``PRAGMA
 integrity_check`` passes). Time series go to ``<db>.series/<key>.npz``, each written under a
 temporary name and renamed into place before its row is committed, so a row never points to
@@ -86,6 +86,7 @@ class StoreStatus:
     run_seconds: float
 
     def describe(self) -> str:
+        """Several lines: the study, progress and failures."""
         lines = [
             f"study '{self.name}' ({self.study_id[:12]}) in {self.path}",
             f"runs: {self.done} of {self.total} finished ({self.done - self.failed} ok, "
@@ -203,6 +204,7 @@ class Store:
             )
 
     def finished_keys(self) -> Set[str]:
+        """Keys of the runs stored so far."""
         return {row[0] for row in self.connection.execute("SELECT key FROM runs")}
 
     def _write_series(self, key: str, series: Dict[str, np.ndarray]) -> str:
@@ -252,6 +254,7 @@ class Store:
         return cursor.rowcount
 
     def close(self) -> None:
+        """Closes the database connection."""
         self.connection.close()
 
 

@@ -53,7 +53,7 @@ def frame_indices(
 ) -> np.ndarray:
     """Sample indices of the frames: frame k shows the last sample at or before
     ``start + k * speed / fps`` (``speed`` = simulated seconds per second of video), for
-    ``k = 0 .. floor((end - start) * fps / speed)``.
+    ``k`` from 0 to ``floor((end - start) * fps / speed)``.
 
     Raises
     ------
@@ -225,7 +225,7 @@ def run_frame_figure(
     Parameters
     ----------
     run : RunSamples
-        From :func:`cablerobot.viz.run_samples` or :func:`cablerobot.viz.load_run`.
+        From :func:`cablerobot.viz.runs.run_samples` or :func:`cablerobot.viz.runs.load_run`.
     robot : Robot
         The run's robot.
     index : int

@@ -36,7 +36,7 @@ class RunSamples:
     X, X_desired : ndarray (N, n)
         Coordinates and desired coordinates.
     torques, tensions, torque_margin : ndarray (N, m)
-        [N m], [N], [N m] (``torque_margin`` = envelope - |torque|, the recorder's).
+        [N m], [N], [N m] (``torque_margin = envelope - |torque|``, the recorder's).
     position_error : ndarray (N,)
         End-effector position error [m].
     label : str

@@ -1,8 +1,8 @@
 """What a picture of a robot shows, independent of how it is drawn (matplotlib or plotly).
 
-Every number comes from the library: waypoint positions from :meth:`Robot.cable_points`,
-lengths from :meth:`Robot.cable_lengths`, static tensions from :meth:`Robot.static_tensions`,
-the motor envelope from :meth:`Robot.torque_limits`, and the cable pairs closer than d_min
+Every number comes from the library: waypoint positions from :meth:`~cablerobot.model.Robot.cable_points`,
+lengths from :meth:`~cablerobot.model.Robot.cable_lengths`, static tensions from :meth:`~cablerobot.model.Robot.static_tensions`,
+the motor envelope from :meth:`~cablerobot.model.Robot.torque_limits`, and the cable pairs closer than d_min
 from the interference monitor's own segment pairs (``cablerobot._core.cable_contacts``).
 This module only groups those numbers for drawing (which waypoint is an anchor, a pulley or
 an end, the polygon of each body's attachment points, each cable's status).
@@ -29,11 +29,11 @@ __all__ = [
     "STATUS_OVER_LIMIT",
 ]
 
-#: Cable status: tension above T_min and torque inside the motor's envelope.
+#: Cable status, tension above T_min and torque inside the motor's envelope.
 STATUS_OK = "ok"
-#: Cable status: tension at or below T_min (the cable would go slack).
+#: Cable status, tension at or below T_min (the cable would go slack).
 STATUS_SLACK = "slack"
-#: Cable status: |torque| beyond the torque-speed envelope of its motor.
+#: Cable status, ``|torque|`` beyond the torque-speed envelope of its motor.
 STATUS_OVER_LIMIT = "over limit"
 
 GROUND = -1
@@ -56,7 +56,7 @@ class CableState:
     points : ndarray (k, 3)
         World positions of its waypoints, winch first [m].
     tension : float
-        [N] (static tensions for :func:`static_scene`, the recorded ones for a run).
+        [N] (static tensions for :meth:`SceneLayout.static_scene`, the recorded ones for a run).
     torque : float
         Motor torque [N m].
     torque_limit : float

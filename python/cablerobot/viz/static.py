@@ -47,7 +47,7 @@ __all__ = [
     "set_scene_limits",
 ]
 
-#: The standard views: name -> (elevation, azimuth) in degrees (matplotlib's view_init).
+#: The standard views, name -> (elevation, azimuth) in degrees (matplotlib's view_init).
 VIEWS: Dict[str, Tuple[float, float]] = {
     "iso": (24.0, -58.0),
     "close-up": (24.0, -58.0),
