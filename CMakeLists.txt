@@ -60,7 +60,7 @@ option(CABLEROBOT_BUILD_PYTHON "Build the pybind11 module cablerobot._core" ${_p
 # usage requirements (see cpp/CMakeLists.txt).
 option(CABLEROBOT_NATIVE_ARCH "Compile for the build machine's CPU (-march=native)" OFF)
 
-# Dependencies come from Debian packages (see README: "Dependencies").
+# Dependencies come from Debian packages (see docs/dependencies.md).
 find_package(Eigen3 3.4 REQUIRED CONFIG)          # libeigen3-dev
 include(cmake/CablerobotSundials.cmake)           # libsundials-dev (CVODE), 6.4 <= version < 7
 find_package(LAPACK REQUIRED)                     # liblapack-dev / libopenblas-dev
