@@ -281,7 +281,7 @@ def _float(text: str, item: str, option: str) -> float:
 
 
 def run_cli(args: Any) -> int:
-    """``cablerobot workspace ROBOT --slice z=... --out DIR``: writes map.npz, map.png and
+    """``cablerobot workspace ROBOT --slice z=VALUE --out DIR``: writes map.npz, map.png and
     summary.json into DIR and prints a one-line summary."""
     from ._outputs import check_output_directory
     from .model import load_robot

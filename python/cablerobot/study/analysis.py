@@ -68,6 +68,9 @@ def clopper_pearson(successes: int, trials: int, confidence: float = 0.95) -> Pr
 
 @dataclass(frozen=True)
 class MetricSummary:
+    """Statistics of one metric over the finished runs: count, mean, extremes and
+    percentiles (in the metric's unit)."""
+
     name: str
     count: int
     mean: float
@@ -79,11 +82,15 @@ class MetricSummary:
     nonfinite: int = 0
 
     def percentile(self, q: float) -> float:
+        """The ``q``-th percentile (one of those computed)."""
         return dict(self.percentiles)[q]
 
 
 @dataclass(frozen=True)
 class SobolIndices:
+    """First-order (``S1``) and total (``ST``) Sobol' indices of one metric per parameter,
+    with their bootstrap confidence half-widths."""
+
     metric: str
     names: Tuple[str, ...]
     S1: Tuple[float, ...]
@@ -95,6 +102,8 @@ class SobolIndices:
 
 @dataclass(frozen=True)
 class Failure:
+    """A run that raised: its design index, parameters and error message."""
+
     index: int
     params: Dict[str, float]
     error: str
@@ -102,6 +111,9 @@ class Failure:
 
 @dataclass(frozen=True)
 class StudyAnalysis:
+    """Everything a study report shows: design, probabilities, metric statistics,
+    Sobol' indices and failures."""
+
     name: str
     study_id: str
     design: Dict[str, Any]
@@ -119,6 +131,7 @@ class StudyAnalysis:
     zero_limit_runs: Tuple[int, ...] = ()
 
     def to_dict(self) -> Dict[str, Any]:
+        """The analysis as JSON-ready types."""
         return asdict(self)
 
 

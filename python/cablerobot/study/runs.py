@@ -177,7 +177,7 @@ def closed_loop(inputs: Mapping[str, Any], params: Mapping[str, float]) -> RunOu
     ``zero_torque_limit_samples``, the samples at which some motor's limit is zero (not in
     the ratio); ``min_torque_margin`` [N m];
     ``max_abs_torque`` [N m]; ``min_tension`` [N]; ``min_cable_distance`` [m]; ``feasible``
-    (1 if every constraint of the study holds, by :func:`cablerobot.dlcc.check_constraints`);
+    (1 if every constraint of the study holds, by :func:`cablerobot.constraints.check_constraints`);
     with ``outputs.dlcc`` also ``dlcc`` [kg], the DLCC of the perturbed plant.
     """
     from cablerobot.dlcc import check_constraints
