@@ -592,6 +592,50 @@ void Robot::motor_speeds(const ModelEvaluation& ev, OutVec speeds) const {
   }
 }
 
+void Robot::motor_speeds(const RefVec& X, const RefVec& Xd, ModelEvaluation& ws,
+                         OutVec speeds) const {
+  require_vector("motor_speeds", "X", X, num_coordinates());
+  require_vector("motor_speeds", "Xd", Xd, num_coordinates());
+  check_workspace("motor_speeds", ws);
+  require_size("motor_speeds", "speeds", speeds.size(), num_cables());
+  compute_points(X, Xd, ws);
+  // l_k' = sum over the segments a -> b of u . (x_b' - x_a') (= L X', as in evaluate()).
+  for (int k = 0; k < num_cables(); ++k) {
+    double rate = 0.0;
+    for (int i = cable_offsets_[k]; i + 1 < cable_offsets_[k + 1]; ++i) {
+      const Vector3d d = ws.points[i + 1] - ws.points[i];
+      const double s = d.norm();
+      if (!(s > kMinSegmentLength)) {
+        throw std::runtime_error("motor_speeds fails: segment " +
+                                 std::to_string(i - cable_offsets_[k]) + " of cable '" +
+                                 description_.cables[k].name +
+                                 "' has zero length at this pose, so its direction is undefined");
+      }
+      rate += d.dot(ws.point_velocities[i + 1] - ws.point_velocities[i]) / s;
+    }
+    speeds[k] = -rate / drum_radius_[k];
+  }
+}
+
+void Robot::reach_box(Vector3d& lower, Vector3d& upper) const {
+  ModelEvaluation ws = make_workspace();
+  const VectorXd X = home();
+  compute_points(X, VectorXd::Zero(num_coordinates()), ws);
+  lower = X.head<3>();  // the body origins at home too (a robot may have no cable)
+  upper = lower;
+  for (int b = 0; b < num_bodies(); ++b) {
+    lower = lower.cwiseMin(X.segment<3>(6 * b));
+    upper = upper.cwiseMax(X.segment<3>(6 * b));
+  }
+  for (const Vector3d& p : ws.points) {
+    lower = lower.cwiseMin(p);
+    upper = upper.cwiseMax(p);
+  }
+  const double margin = (upper - lower).maxCoeff();
+  lower.array() -= margin;
+  upper.array() += margin;
+}
+
 VectorXd Robot::torque_limits(const RefVec& speeds) const {
   VectorXd limits(num_cables());
   torque_limits(speeds, limits);

@@ -33,7 +33,7 @@ void expect_hot_loop_allocation_free(const Robot& robot) {
   const Eigen::VectorXd Xd = testing::random_vector(n, rng, 0.3);
   const Eigen::VectorXd Xdd = testing::random_vector(n, rng, 1.0);
   const Eigen::VectorXd tau = 0.01 * testing::random_vector(m, rng);
-  Eigen::VectorXd out_n(n), tensions(m), torques(m), speeds(m);
+  Eigen::VectorXd out_n(n), tensions(m), torques(m), speeds(m), limits(m);
   robot.evaluate(X, Xd, 0.5, ws);  // warm up (nothing lazily sized should remain)
   robot.inverse_dynamics(ws, Xdd, tensions, torques);
   long count = 0;
@@ -47,6 +47,8 @@ void expect_hot_loop_allocation_free(const Robot& robot) {
       robot.static_tensions(ws, tensions);
       robot.tensions_from_torques(ws, Xdd, torques, tensions);
       robot.motor_speeds(ws, speeds);
+      robot.motor_speeds(X, Xd, ws, speeds);  // the kinematics-only variant
+      robot.torque_limits(speeds, limits);
     }
     count = counter.count();
   }

@@ -118,6 +118,47 @@ TEST_P(KinematicsOfRobot, MotorSpeedsAreMinusCableRatesOverDrumRadius) {
   }
 }
 
+TEST_P(KinematicsOfRobot, KinematicMotorSpeedsMatchTheEvaluatedOnes) {
+  // The waypoint-only speeds (the controller process's state check) against the central
+  // difference of the independent lengths along X' and against -L X' / r of evaluate().
+  const Robot r = robot();
+  std::mt19937 rng(16);
+  ModelEvaluation ws = r.make_workspace();
+  Eigen::VectorXd speeds(r.num_cables());
+  for (int trial = 0; trial < 5; ++trial) {
+    const Eigen::VectorXd X = random_pose(r, rng);
+    const Eigen::VectorXd Xd = random_vector(r.num_coordinates(), rng, 0.5);
+    r.motor_speeds(X, Xd, ws, speeds);
+    const Eigen::VectorXd rate = testing::central_difference_along(
+        [&](const Eigen::VectorXd& x) { return testing::reference_lengths(r, x); }, X, Xd, 1e-6);
+    for (int k = 0; k < r.num_cables(); ++k)
+      EXPECT_NEAR(speeds[k], -rate[k] / r.description().cables[k].motor.drum_radius, 1e-6);
+    EXPECT_LT((speeds - r.motor_speeds(X, Xd)).cwiseAbs().maxCoeff(),
+              1e-12 * (1.0 + speeds.cwiseAbs().maxCoeff()));
+  }
+  EXPECT_THROW(r.motor_speeds(Eigen::VectorXd::Zero(1), Eigen::VectorXd::Zero(1), ws, speeds),
+               std::invalid_argument);
+}
+
+TEST_P(KinematicsOfRobot, ReachBoxHoldsTheFrameAndTheHomePoseWithOneRobotSizeAround) {
+  const Robot r = robot();
+  Eigen::Vector3d lower, upper;
+  r.reach_box(lower, upper);
+  // Independently: the box of every waypoint at home and of the body origins.
+  const Eigen::VectorXd X = r.home();
+  Eigen::Vector3d lo = X.head<3>(), hi = X.head<3>();
+  for (const Cable& cable : r.description().cables)
+    for (const Waypoint& w : cable.route) {
+      const Eigen::Vector3d p = testing::reference_point(w, X);
+      lo = lo.cwiseMin(p);
+      hi = hi.cwiseMax(p);
+    }
+  const double size = (hi - lo).maxCoeff();
+  EXPECT_GT(size, 0.1);
+  EXPECT_LT((lower - (lo.array() - size).matrix()).norm(), 1e-14);
+  EXPECT_LT((upper - (hi.array() + size).matrix()).norm(), 1e-14);
+}
+
 INSTANTIATE_TEST_SUITE_P(Robots, KinematicsOfRobot,
                          ::testing::Values("dual_stage", "single_stage", "twisted"));
 

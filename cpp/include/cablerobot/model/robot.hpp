@@ -148,6 +148,18 @@ class Robot {
   VectorXd motor_speeds(const RefVec& X, const RefVec& Xd) const;
   /// Workspace variant: beta' at the evaluated (X, X') into `speeds` (m).
   void motor_speeds(const ModelEvaluation& ev, OutVec speeds) const;
+  /// Kinematics-only variant: beta' at (X, X') from the waypoints alone (no dynamics, a
+  /// fraction of evaluate()'s cost), into `speeds` (m); uses `ws`'s waypoint scratch (its
+  /// other members are left as they were). Allocates nothing.
+  /// @throws std::invalid_argument for bad sizes or non-finite values, std::runtime_error for
+  ///         a zero-length segment (as evaluate()).
+  void motor_speeds(const RefVec& X, const RefVec& Xd, ModelEvaluation& ws, OutVec speeds) const;
+  /// The box [lower, upper] [m] that bounds where a body's origin can be (the controller
+  /// process refuses a measured state outside it, docs/embedded.md): the bounding box of the
+  /// ground waypoints and of every waypoint at the home pose, enlarged on every side by its
+  /// largest side length (a suspended robot's anchors span a plane: the margin is the depth
+  /// it can hang at, one robot size).
+  void reach_box(Eigen::Vector3d& lower, Eigen::Vector3d& upper) const;
   /// Torque-speed envelope of every motor at motor speeds beta' (m) [rad/s]:
   /// Motor::torque_limit, tau_s (1 - |beta'| / omega_0) [N m] (m).
   VectorXd torque_limits(const RefVec& speeds) const;
