@@ -3,15 +3,17 @@
 //
 //   cablerobot-controller ROBOT SCENARIO [--listen HOST:PORT] [--rate HZ] [--deadline US]
 //                         [--no-deadline-policy] [--plant-timeout S] [--first-state-timeout S]
-//                         [--safe hold|zero] [--quiet]
+//                         [--safe hold|zero] [--max-time-step S] [--speed-factor F]
+//                         [--max-refusals N] [--quiet]
 //
 // The scenario gives the controller (type, weights, gains, model payload) and the desired
 // trajectory; the plant's states arrive on --listen, each answered with torques. On exit (and
 // on SIGUSR1) it prints the counters and the cycle timing (median, p99, max).
 // Exit status: 0 the plant finished (or Ctrl-C/SIGTERM), 1 a numerical failure (no initial
-// gain), 2 bad arguments or files, 3 the plant stopped sending or never came (safe torques
-// were sent to it).
+// gain), 2 bad arguments or files, 3 the plant stopped sending, never came, or sent
+// --max-refusals refused states in a row (safe torques were sent to it).
 #include <atomic>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <exception>
@@ -27,7 +29,8 @@ namespace {
 constexpr const char* kUsage =
     "usage: cablerobot-controller ROBOT SCENARIO [--listen HOST:PORT] [--rate HZ]\n"
     "           [--deadline US] [--no-deadline-policy] [--plant-timeout S]\n"
-    "           [--first-state-timeout S] [--safe hold|zero] [--quiet]\n"
+    "           [--first-state-timeout S] [--safe hold|zero] [--max-time-step S]\n"
+    "           [--speed-factor F] [--max-refusals N] [--quiet]\n"
     "  ROBOT      built-in robot name (dual_stage, single_stage) or robot file (.toml)\n"
     "  SCENARIO   scenario file (.toml): its controller and trajectory are used\n"
     "  --listen   address for the plant's states (default 127.0.0.1:47800; port 0: any)\n"
@@ -38,7 +41,10 @@ constexpr const char* kUsage =
     "  --plant-timeout  no state for this long = plant lost (default 0.1 s)\n"
     "  --first-state-timeout  wait this long for the first state (default 10 s)\n"
     "  --safe     torques sent when stopping without a plant: hold (static torques of the\n"
-    "             last measured pose, default) or zero\n";
+    "             last accepted pose, default) or zero; also the answer to a refused state\n"
+    "  --max-time-step  largest plant-time step between accepted states (default 0.1 s)\n"
+    "  --speed-factor   motor speeds accepted up to this times the no-load speed (default 2)\n"
+    "  --max-refusals   this many refused states in a row stop the controller (default 10)\n";
 
 std::atomic<bool> g_stop{false};
 std::atomic<bool> g_report{false};
@@ -82,6 +88,17 @@ int main(int argc, char** argv) {
           settings.safe_torques = realtime::SafeTorques::kZero;
         else
           throw std::invalid_argument("--safe must be 'hold' or 'zero', got '" + s + "'");
+      } else if (arg == "--max-time-step") {
+        settings.max_time_step = apps::positive_number(arg, value());
+      } else if (arg == "--speed-factor") {
+        settings.speed_factor = apps::positive_number(arg, value());
+      } else if (arg == "--max-refusals") {
+        const std::string text = value();
+        const double count = apps::positive_number(arg, text);
+        if (count != std::floor(count) || count > 1e9)
+          throw std::invalid_argument(
+              "--max-refusals must be an integer from 1 to 1000000000, got '" + text + "'");
+        settings.max_refusals = static_cast<int>(count);
       } else if (arg == "--quiet") {
         quiet = true;
       } else {
@@ -122,6 +139,15 @@ int main(int argc, char** argv) {
           "state #%u at t = %.6g s): sent the safe torques (%s) and stopped\n",
           settings.plant_timeout, s.last_sequence, s.last_time,
           settings.safe_torques == realtime::SafeTorques::kHold ? "hold the last pose" : "zero");
+    } else if (reason == realtime::StopReason::kStatesRefused) {
+      std::fprintf(stderr,
+                   "cablerobot-controller: %d state%s in a row refused (the last, %s): sent the "
+                   "safe torques (%s) and stopped\n",
+                   s.refused_in_a_row, s.refused_in_a_row == 1 ? "" : "s",
+                   server.describe_last_refusal().c_str(),
+                   settings.safe_torques == realtime::SafeTorques::kHold
+                       ? "hold the last accepted pose"
+                       : "zero");
     } else if (reason == realtime::StopReason::kNoPlant) {
       std::fprintf(stderr, "cablerobot-controller: no plant sent a state within %.3g s\n",
                    settings.first_state_timeout);
@@ -131,7 +157,8 @@ int main(int argc, char** argv) {
       server.print_statistics(stdout);
       if (!s.last_failure.empty()) std::printf("last gain failure: %s\n", s.last_failure.c_str());
     }
-    return reason == realtime::StopReason::kPlantLost || reason == realtime::StopReason::kNoPlant
+    return reason == realtime::StopReason::kPlantLost || reason == realtime::StopReason::kNoPlant ||
+                   reason == realtime::StopReason::kStatesRefused
                ? 3
                : 0;
   });

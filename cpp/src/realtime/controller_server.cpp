@@ -11,6 +11,7 @@
 #include <string>
 #include <thread>
 
+#include "cablerobot/base/format.hpp"
 #include "cablerobot/control/sdre.hpp"
 #include "cablerobot/realtime/protocol.hpp"
 
@@ -41,6 +42,8 @@ const char* to_string(StopReason reason) {
       return "no plant sent a state";
     case StopReason::kInterrupted:
       return "interrupted";
+    case StopReason::kStatesRefused:
+      return "the plant's states were refused";
   }
   return "unknown";
 }
@@ -107,14 +110,22 @@ ControllerServer::ControllerServer(const Robot& robot, const Trajectory& traject
       socket_(socket),
       controller_(make_controller(robot, controller)),
       desired_(robot.num_coordinates()),
+      validator_(robot, trajectory.duration(), settings.max_time_step, settings.speed_factor),
       x_(Eigen::VectorXd::Zero(2 * robot.num_coordinates())),
-      tau_(Eigen::VectorXd::Zero(robot.num_cables())) {
+      state_(Eigen::VectorXd::Zero(2 * robot.num_coordinates())),
+      tau_(Eigen::VectorXd::Zero(robot.num_cables())),
+      zero_n_(Eigen::VectorXd::Zero(robot.num_coordinates())),
+      hold_tensions_(Eigen::VectorXd::Zero(robot.num_cables())),
+      hold_model_(robot.make_workspace()) {
   if (!(settings.rate > 0.0) || !std::isfinite(settings.rate))
     throw std::invalid_argument("ControllerServer fails: rate must be > 0 Hz");
   if (!(settings.deadline >= 0.0) || !std::isfinite(settings.deadline))
     throw std::invalid_argument("ControllerServer fails: deadline must be >= 0 s");
   if (!(settings.plant_timeout > 0.0) || !(settings.first_state_timeout > 0.0))
     throw std::invalid_argument("ControllerServer fails: timeouts must be > 0 s");
+  if (settings.max_refusals < 1)
+    throw std::invalid_argument("ControllerServer fails: max_refusals must be >= 1, got " +
+                                std::to_string(settings.max_refusals));
   if (trajectory.num_coordinates() != robot.num_coordinates())
     throw std::invalid_argument("ControllerServer fails: the trajectory has " +
                                 std::to_string(trajectory.num_coordinates()) +
@@ -129,6 +140,7 @@ ControllerServer::ControllerServer(const Robot& robot, const Trajectory& traject
   trajectory.evaluate(0.0, desired_.X, desired_.Xd, desired_.Xdd);
   Eigen::VectorXd x0(2 * n);
   x0 << desired_.X, desired_.Xd;
+  x_ = x0;  // the pose the safe torques hold before a state is accepted: the desired start
   controller_->update_gain(0.0, x0);
   if (controller_->has_state_dependent_gain() && settings.deadline_policy) {
     worker_ = std::make_unique<Worker>();
@@ -153,8 +165,8 @@ ControllerServer::~ControllerServer() {
   }
 }
 
-void ControllerServer::serve_cycle(const sockaddr_in& from, const MessageHeader& header,
-                                   double received) {
+bool ControllerServer::serve_cycle(const sockaddr_in& from, const MessageHeader& header,
+                                   double received, RefusalRecord& record) {
   std::uint16_t flags = 0;
   const double t = header.time;
   if (worker_) {
@@ -178,7 +190,7 @@ void ControllerServer::serve_cycle(const sockaddr_in& from, const MessageHeader&
     // Deadline policy off: the gain of this state first, then the torques.
     const double start = now_s();
     try {
-      controller_->update_gain(t, x_);
+      controller_->update_gain(t, state_);
       ++stats_.gain_updates;
     } catch (const std::exception& error) {  // ControlError: the previous gain is kept
       ++stats_.gain_failures;
@@ -188,23 +200,42 @@ void ControllerServer::serve_cycle(const sockaddr_in& from, const MessageHeader&
     gain_times_.add(now_s() - start);
   }
 
-  trajectory_.evaluate(t, desired_.X, desired_.Xd, desired_.Xdd);
-  desired_.t = t;
-  // Integral action / payload estimate: advanced once per cycle with the measured state (the
-  // deadline policy's worker solves its gain with the initial model payload).
-  if (controller_->has_internal_state()) {
-    controller_->advance(t, desired_, x_,
-                         stats_.cycles > 0 ? std::max(0.0, t - stats_.last_time) : 0.0);
+  const auto failed = [&] {
+    record.reason = Refusal::kController;
+    record.sequence = header.sequence;
+    record.time = t;
+    record.index = -1;
+    return false;
+  };
+  try {
+    trajectory_.evaluate(t, desired_.X, desired_.Xd, desired_.Xdd);
+    desired_.t = t;
+    // Integral action / payload estimate: advanced once per cycle with the measured state (the
+    // deadline policy's worker solves its gain with the initial model payload). dt >= 0: the
+    // validator refuses a backward step.
+    if (controller_->has_internal_state()) {
+      controller_->advance(t, desired_, state_,
+                           validator_.has_accepted() ? t - validator_.last_accepted_time() : 0.0);
+    }
+    controller_->torques(desired_, state_, tau_);
+  } catch (const std::exception& error) {  // rare path: the model fails at this state
+    stats_.last_controller_failure = error.what();
+    return failed();
   }
-  controller_->torques(desired_, x_, tau_);
+  if (!tau_.allFinite()) {
+    stats_.last_controller_failure = "the controller's torques are not finite";
+    return failed();
+  }
+  guard(validator_.speeds(), flags);
   const std::size_t length = encode_message(kTorqueMagic, header.sequence, t, flags, tau_, out_);
   if (!socket_.send_to(out_.data(), length, from)) ++stats_.send_failures;
   const double elapsed = now_s() - received;
   cycle_times_.add(elapsed);
   if (elapsed > stats_.deadline_s) ++stats_.deadline_misses;
   ++stats_.cycles;
+  validator_.accept(t);
+  x_ = state_;
   stats_.last_time = t;
-  stats_.last_sequence = header.sequence;
 
   if (worker_) {
     // Ask for the gain at this state, unless the worker is still on an older one.
@@ -220,27 +251,63 @@ void ControllerServer::serve_cycle(const sockaddr_in& from, const MessageHeader&
     }
     if (notify) worker_->wake.notify_one();
   }
+  return true;
 }
 
-void ControllerServer::safe_stop(const sockaddr_in* to) {
-  if (to == nullptr) return;  // no plant ever sent a state: nothing measured, nobody to tell
+void ControllerServer::guard(const Eigen::VectorXd& speeds, std::uint16_t& flags) {
+  double excess = 0.0;
+  const int replaced = validator_.limit(speeds, tau_, excess);
+  if (replaced == 0) return;
+  flags |= kTorqueLimited;
+  ++stats_.limited_replies;
+  stats_.limited_torques += replaced;
+  stats_.largest_excess = std::max(stats_.largest_excess, excess);
+}
+
+void ControllerServer::safe_torques(bool report) {
   const int n = robot_.num_coordinates();
   if (settings_.safe_torques == SafeTorques::kHold) {
+    // The static torques that hold the last accepted pose (X' = X'' = 0), by the workspace
+    // path: nothing allocates unless the model fails.
     try {
-      const Eigen::VectorXd zero = Eigen::VectorXd::Zero(n);
-      tau_ = robot_.inverse_dynamics(x_.head(n), zero, zero, controller_->model_payload()).torques;
+      robot_.evaluate(x_.head(n), zero_n_, controller_->model_payload(), hold_model_);
+      robot_.inverse_dynamics(hold_model_, zero_n_, hold_tensions_, tau_);
     } catch (const std::exception& error) {
-      std::fprintf(stderr,
-                   "cablerobot-controller: no holding torques at the last pose (%s): sending "
-                   "zero torques instead\n",
-                   error.what());
+      if (report)
+        std::fprintf(stderr,
+                     "cablerobot-controller: no holding torques at the last pose (%s): sending "
+                     "zero torques instead\n",
+                     error.what());
       tau_.setZero();
     }
   } else {
     tau_.setZero();
   }
-  const std::size_t length = encode_message(kTorqueMagic, stats_.last_sequence, stats_.last_time,
-                                            kTorqueSafeStop, tau_, out_);
+}
+
+bool ControllerServer::refuse(const sockaddr_in& to, const MessageHeader& header,
+                              const RefusalRecord& record) {
+  ++stats_.refused;
+  ++stats_.refused_by[static_cast<std::size_t>(record.reason)];
+  ++stats_.refused_in_a_row;
+  stats_.last_refusal = record;
+  const bool stop = stats_.refused_in_a_row >= settings_.max_refusals;
+  std::uint16_t flags = kTorqueRefused | (stop ? kTorqueSafeStop : 0);
+  safe_torques(stop);
+  guard(validator_.accepted_speeds(), flags);
+  const std::size_t length =
+      encode_message(kTorqueMagic, header.sequence, header.time, flags, tau_, out_);
+  if (!socket_.send_to(out_.data(), length, to)) ++stats_.send_failures;
+  return stop;
+}
+
+void ControllerServer::safe_stop(const sockaddr_in* to) {
+  if (to == nullptr) return;  // no plant ever sent a state: nothing measured, nobody to tell
+  safe_torques(true);
+  std::uint16_t flags = kTorqueSafeStop;
+  guard(validator_.accepted_speeds(), flags);
+  const std::size_t length =
+      encode_message(kTorqueMagic, stats_.last_sequence, stats_.last_time, flags, tau_, out_);
   if (!socket_.send_to(out_.data(), length, *to)) ++stats_.send_failures;
 }
 
@@ -268,7 +335,7 @@ StopReason ControllerServer::run(const std::atomic<bool>& stop, std::atomic<bool
     const DecodeStatus status = truncated
                                     ? DecodeStatus::kBadLength
                                     : decode_message(in_.data(), static_cast<std::size_t>(length),
-                                                     kStateMagic, states, header, x_);
+                                                     kStateMagic, states, header, state_);
     if (status != DecodeStatus::kOk) {
       ++stats_.malformed;
       continue;
@@ -282,7 +349,14 @@ StopReason ControllerServer::run(const std::atomic<bool>& stop, std::atomic<bool
     have_plant_ = true;
     plant_ = from;
     last_state = received;
-    serve_cycle(from, header, received);
+    stats_.last_sequence = header.sequence;
+    RefusalRecord record;
+    if (validator_.check(header.sequence, header.time, state_, record) &&
+        serve_cycle(from, header, received, record)) {
+      stats_.refused_in_a_row = 0;
+    } else if (refuse(from, header, record)) {
+      return StopReason::kStatesRefused;  // the reply was the safe-stop message
+    }
     if (report != nullptr && report->exchange(false)) print_statistics(stdout);
     if (header.flags & kStateFinal) return StopReason::kPlantFinished;
   }
@@ -293,9 +367,19 @@ void ControllerServer::print_statistics(std::FILE* out) const {
   std::fprintf(out,
                "cycles %ld, deadline %.1f us: %ld missed; gain updates %ld, late (previous gain "
                "kept) %ld, failed %ld; states lost %ld, out of order %ld, malformed %ld; "
-               "replies not sent %ld\n",
+               "replies not sent %ld; states refused %ld; torques beyond the envelope %ld\n",
                s.cycles, s.deadline_s * 1e6, s.deadline_misses, s.gain_updates, s.late_gain_cycles,
-               s.gain_failures, s.lost_states, s.out_of_order, s.malformed, s.send_failures);
+               s.gain_failures, s.lost_states, s.out_of_order, s.malformed, s.send_failures,
+               s.refused, s.limited_torques);
+  std::fprintf(out, "refused (safe torques sent):");
+  for (int k = 0; k < kRefusalKinds; ++k)
+    std::fprintf(out, "%s %s %ld", k == 0 ? "" : ",", to_string(static_cast<Refusal>(k)),
+                 s.refused_by[static_cast<std::size_t>(k)]);
+  std::fprintf(out,
+               "; replies with a torque replaced by its envelope bound %ld (largest excess "
+               "%.3g N m)\n",
+               s.limited_replies, s.largest_excess);
+  if (s.refused > 0) std::fprintf(out, "last refusal: %s\n", describe_last_refusal().c_str());
   std::fprintf(out, "time [us]:          count      median       p99       max\n");
   std::fprintf(out, "  cycle          %10ld %11.1f %9.1f %9.1f\n", cycle_times_.count(),
                cycle_times_.quantile_us(0.5), cycle_times_.quantile_us(0.99),
@@ -303,6 +387,15 @@ void ControllerServer::print_statistics(std::FILE* out) const {
   std::fprintf(out, "  gain update    %10ld %11.1f %9.1f %9.1f\n", gain_times_.count(),
                gain_times_.quantile_us(0.5), gain_times_.quantile_us(0.99), gain_times_.max_us());
   std::fflush(out);
+}
+
+std::string ControllerServer::describe_last_refusal() const {
+  const RefusalRecord& r = stats_.last_refusal;
+  std::string text = "state #" + std::to_string(r.sequence) + " at t = " + format_number(r.time) +
+                     " s: " + describe(r, validator_);
+  if (r.reason == Refusal::kController && !stats_.last_controller_failure.empty())
+    text += " (" + stats_.last_controller_failure + ")";
+  return text;
 }
 
 }  // namespace cablerobot::realtime

@@ -3,6 +3,7 @@
 // the deadline policy's bookkeeping, the safe stop of a lost plant, and no cycle allocates.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -13,6 +14,7 @@
 #include "cablerobot/model/robot_file.hpp"
 #include "cablerobot/realtime/controller_server.hpp"
 #include "cablerobot/realtime/protocol.hpp"
+#include "cablerobot/realtime/state_validator.hpp"
 
 // After every other header (it defines malloc & co., declared by the system headers).
 #include "allocation_counter.hpp"
@@ -280,6 +282,232 @@ TEST(ControllerServer, CyclesAllocateNothing) {
     EXPECT_EQ(server.statistics().cycles, 40) << "deadline policy " << policy;
     EXPECT_EQ(allocations, 0) << "deadline policy " << policy;
   }
+}
+
+// The holding torques at pose X: zero acceleration at rest (independent of the server's
+// inverse dynamics: the forward dynamics of the same model).
+void expect_holds(const Fixture& f, const VectorXd& x, const VectorXd& tau) {
+  const VectorXd zero = VectorXd::Zero(f.n);
+  EXPECT_LE(f.robot.forward_dynamics(x.head(f.n), zero, tau, 0.0).norm(), 1e-8);
+}
+
+// Every torque within the envelope at the motor speeds of state x (computed here).
+void expect_within_envelope(const Fixture& f, const VectorXd& x, const VectorXd& tau) {
+  const VectorXd limits = f.robot.torque_limits(f.robot.motor_speeds(x.head(f.n), x.tail(f.n)));
+  for (int k = 0; k < f.m; ++k) EXPECT_LE(std::abs(tau(k)), std::max(0.0, limits(k))) << k;
+}
+
+TEST(ControllerServer, RefusesTheReportedHostileStatesWithTheSafeTorquesAndGoesOn) {
+  // Issue 22: H1 (time 1e300 after t = 0 killed the process, no safe stop), H2 (positions
+  // 1e300, velocities 1e6, time 1e20 got torques of 3e300, 4.7e6, 1.1e35 N m) and a backward
+  // step (item 3: used with dt = 0). Each is answered with the holding torques of the last
+  // accepted pose, flagged and counted by reason; the good states around them are served as
+  // before (the same torques as an independent controller fed only the good states).
+  for (bool policy : {false, true}) {
+    Fixture f;
+    ControllerSettings c;
+    c.integral.enabled = true;  // the integral must not see the refused states
+    ServerSettings s;
+    s.deadline_policy = policy;
+    s.plant_timeout = 2.0;
+    ControllerServer server(f.robot, *f.path, c, s, f.server_socket);
+    std::atomic<bool> stop{false};
+    StopReason reason{};
+    std::thread thread([&] { reason = server.run(stop); });
+    std::unique_ptr<Controller> ref = f.reference_controller(c);
+    DesiredMotion d(f.n);
+    MessageHeader header;
+    VectorXd tau;
+    VectorXd accepted = f.state(0.0);
+    double last_t = 0.0;
+    bool first = true;
+    const auto good = [&](std::uint32_t seq, double t, std::uint16_t flags = 0) {
+      const VectorXd x = f.state(t);
+      f.send(seq, t, x, flags);
+      ASSERT_TRUE(f.reply(header, tau)) << "no reply to state " << seq;
+      EXPECT_EQ(header.sequence, seq);
+      EXPECT_EQ(header.flags & (kTorqueRefused | kTorqueSafeStop), 0);
+      if (!policy) {
+        ref->update_gain(t, x);
+        f.path->evaluate(t, d.X, d.Xd, d.Xdd);
+        d.t = t;
+        ref->advance(t, d, x, first ? 0.0 : t - last_t);
+        const VectorXd expected = reference_torques(*ref, *f.path, t, x);
+        EXPECT_LE((tau - expected).norm(), 1e-12 * expected.norm()) << "state " << seq;
+      }
+      first = false;
+      last_t = t;
+      accepted = x;
+    };
+    const auto bad = [&](std::uint32_t seq, double t, const VectorXd& x) {
+      f.send(seq, t, x);
+      ASSERT_TRUE(f.reply(header, tau)) << "no reply to state " << seq;
+      EXPECT_EQ(header.sequence, seq);
+      EXPECT_EQ(header.flags & kTorqueRefused, kTorqueRefused);
+      EXPECT_EQ(header.flags & kTorqueSafeStop, 0);
+      expect_holds(f, accepted, tau);
+      expect_within_envelope(f, accepted, tau);
+    };
+    good(1, 0.0);
+    bad(2, 1e300, f.state(0.0));  // H1
+    VectorXd x = f.state(0.001);
+    x.head(f.n).setConstant(1e300);
+    bad(3, 0.001, x);  // H2: positions
+    x = f.state(0.001);
+    x.tail(f.n).setConstant(1e6);
+    bad(4, 0.001, x);              // H2: velocities
+    bad(5, 1e20, f.state(0.001));  // H2: time
+    good(6, 0.002);
+    bad(7, 0.001, f.state(0.001));  // backward
+    good(8, 0.003, kStateFinal);
+    thread.join();
+    EXPECT_EQ(reason, StopReason::kPlantFinished);
+    const ServerStatistics& st = server.statistics();
+    EXPECT_EQ(st.cycles, 3);
+    EXPECT_EQ(st.refused, 5);
+    EXPECT_EQ(st.refused_by[static_cast<int>(Refusal::kTimeJump)], 2);
+    EXPECT_EQ(st.refused_by[static_cast<int>(Refusal::kPose)], 1);
+    EXPECT_EQ(st.refused_by[static_cast<int>(Refusal::kSpeed)], 1);
+    EXPECT_EQ(st.refused_by[static_cast<int>(Refusal::kTimeBackward)], 1);
+    EXPECT_EQ(st.last_refusal.sequence, 7u);
+    EXPECT_EQ(st.lost_states + st.out_of_order + st.malformed, 0);
+    EXPECT_NE(server.describe_last_refusal().find(
+                  "state #7 at t = 0.001 s: its time 0.001 s is earlier than the last accepted "
+                  "state's (t = 0.002 s)"),
+              std::string::npos)
+        << server.describe_last_refusal();
+  }
+}
+
+TEST(ControllerServer, RepeatedRefusalsStopWithTheSafeStop) {
+  Fixture f;
+  ControllerSettings c;
+  c.type = ControllerType::kComputedTorque;
+  ServerSettings s;
+  s.plant_timeout = 2.0;
+  s.max_refusals = 3;
+  ControllerServer server(f.robot, *f.path, c, s, f.server_socket);
+  std::atomic<bool> stop{false};
+  StopReason reason{};
+  std::thread thread([&] { reason = server.run(stop); });
+  MessageHeader header;
+  VectorXd tau;
+  const VectorXd x = f.state(0.5);
+  f.send(1, 0.5, x);
+  ASSERT_TRUE(f.reply(header, tau));
+  // Two refused, one good (the count starts again), then three refused: the third stops.
+  const std::uint32_t sequence[] = {2, 3, 4, 5, 6, 7};
+  const double times[] = {1e300, 0.4, 0.501, 1e300, 1e300, 1e300};
+  for (int i = 0; i < 6; ++i) {
+    f.send(sequence[i], times[i], i == 2 ? f.state(0.501) : x);
+    ASSERT_TRUE(f.reply(header, tau)) << i;
+    EXPECT_EQ(header.sequence, sequence[i]);
+    const std::uint16_t expected =
+        i == 2 ? 0 : (i == 5 ? kTorqueRefused | kTorqueSafeStop : kTorqueRefused);
+    EXPECT_EQ(header.flags & (kTorqueRefused | kTorqueSafeStop), expected) << i;
+  }
+  thread.join();
+  EXPECT_EQ(reason, StopReason::kStatesRefused);
+  expect_holds(f, f.state(0.501), tau);
+  const ServerStatistics& st = server.statistics();
+  EXPECT_EQ(st.refused, 5);
+  EXPECT_EQ(st.refused_in_a_row, 3);
+  EXPECT_EQ(st.cycles, 2);
+}
+
+TEST(ControllerServer, FirstStateRefusedGetsTheHoldOfTheDesiredStart) {
+  Fixture f;
+  ControllerSettings c;
+  c.type = ControllerType::kLqr;
+  ServerSettings s;
+  s.plant_timeout = 2.0;
+  s.max_refusals = 1;
+  ControllerServer server(f.robot, *f.path, c, s, f.server_socket);
+  std::atomic<bool> stop{false};
+  StopReason reason{};
+  std::thread thread([&] { reason = server.run(stop); });
+  MessageHeader header;
+  VectorXd tau;
+  f.send(1, 1e20, f.state(0.0));
+  ASSERT_TRUE(f.reply(header, tau));
+  thread.join();
+  EXPECT_EQ(reason, StopReason::kStatesRefused);
+  EXPECT_EQ(header.flags, kTorqueRefused | kTorqueSafeStop);
+  expect_holds(f, f.desired_state(0.0), tau);
+  EXPECT_EQ(server.statistics().refused_by[static_cast<int>(Refusal::kTimeRange)], 1);
+}
+
+TEST(ControllerServer, TorquesBeyondTheEnvelopeAreReplacedByTheBoundFlaggedAndCounted) {
+  // An accepted state 4 cm below the desired pose: the computed-torque law asks for more
+  // than the motors give. The reply carries the command (an independent controller's)
+  // limited to the envelope at the state's motor speeds, and the flag.
+  Fixture f;
+  ControllerSettings c;
+  c.type = ControllerType::kComputedTorque;
+  ServerSettings s;
+  s.plant_timeout = 2.0;
+  ControllerServer server(f.robot, *f.path, c, s, f.server_socket);
+  std::atomic<bool> stop{false};
+  std::thread thread([&] { server.run(stop); });
+  std::unique_ptr<Controller> ref = f.reference_controller(c);
+  MessageHeader header;
+  VectorXd tau;
+  VectorXd x = f.state(1.0);
+  x(8) -= 0.04;  // C's z
+  f.send(1, 1.0, x, kStateFinal);
+  ASSERT_TRUE(f.reply(header, tau));
+  thread.join();
+  const VectorXd command = reference_torques(*ref, *f.path, 1.0, x);
+  const VectorXd limits = f.robot.torque_limits(f.robot.motor_speeds(x.head(f.n), x.tail(f.n)));
+  int beyond = 0;
+  for (int k = 0; k < f.m; ++k) {
+    const double bound = std::max(0.0, limits(k));
+    if (std::abs(command(k)) > bound) ++beyond;
+    EXPECT_NEAR(tau(k), std::max(-bound, std::min(bound, command(k))), 1e-12) << k;
+  }
+  ASSERT_GT(beyond, 0) << "the test state must ask for more than the envelope";
+  EXPECT_EQ(header.flags & kTorqueLimited, kTorqueLimited);
+  const ServerStatistics& st = server.statistics();
+  EXPECT_EQ(st.limited_replies, 1);
+  EXPECT_EQ(st.limited_torques, beyond);
+  EXPECT_GT(st.largest_excess, 0.0);
+  EXPECT_EQ(st.refused, 0);
+}
+
+TEST(ControllerServer, RefusedStatesAllocateNothing) {
+  Fixture f;
+  ControllerSettings c;
+  ServerSettings s;
+  s.plant_timeout = 2.0;
+  s.max_refusals = 1000;
+  ControllerServer server(f.robot, *f.path, c, s, f.server_socket);
+  std::atomic<bool> stop{false};
+  std::thread thread([&] { server.run(stop); });
+  VectorXd far = f.state(0.0);
+  far.head(f.n).setConstant(1e300);
+  MessageHeader header;
+  VectorXd tau(f.m);
+  std::uint32_t seq = 1;
+  for (; seq <= 4; ++seq) {  // warm-up: good and refused states
+    f.send(seq, 0.001 * seq, seq % 2 == 0 ? far : f.state(0.001 * seq));
+    ASSERT_TRUE(f.reply(header, tau));
+  }
+  std::vector<VectorXd> states;
+  for (int k = 0; k < 40; ++k) states.push_back(f.state(0.001 * (seq + k)));
+  long allocations = 0;
+  {
+    CountAllocations counter;
+    for (int k = 0; k < 30; ++k, ++seq) {
+      f.send(seq, 0.001 * seq, k % 3 == 0 ? far : states[static_cast<std::size_t>(k)]);
+      if (!f.reply(header, tau)) break;
+    }
+    allocations = counter.count();
+  }
+  f.send(seq, 0.001 * seq, f.state(0.001 * seq), kStateFinal);
+  ASSERT_TRUE(f.reply(header, tau));
+  thread.join();
+  EXPECT_EQ(server.statistics().refused, 2 + 10);
+  EXPECT_EQ(allocations, 0);
 }
 
 }  // namespace

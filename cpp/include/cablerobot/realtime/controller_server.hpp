@@ -19,9 +19,19 @@
 // deadline miss (counted). When no state comes for `plant_timeout` s, the plant is lost: the
 // controller sends its safe torques with kTorqueSafeStop, says so and stops; it never waits
 // forever.
+//
+// Every state is checked before the controller sees it (StateValidator: time monotone and
+// within a bounded step, pose within the robot's reach, motor speeds within the no-load
+// speeds). A refused state is answered with the safe torques and kTorqueRefused, counted by
+// reason and not used (the last accepted state stays the reference); `max_refusals` refused
+// states in a row stop the server as a lost plant (safe-stop message, kStatesRefused). The
+// same happens when the controller fails at an accepted state or gives non-finite torques.
+// No reply carries a torque beyond the motor envelope at the measured speeds: such a command
+// is replaced by the envelope's bound, flagged (kTorqueLimited) and counted.
 #pragma once
 
 #include <Eigen/Core>
+#include <array>
 #include <atomic>
 #include <cstdio>
 #include <memory>
@@ -29,6 +39,7 @@
 
 #include "cablerobot/control/controller.hpp"
 #include "cablerobot/realtime/protocol.hpp"
+#include "cablerobot/realtime/state_validator.hpp"
 #include "cablerobot/realtime/udp.hpp"
 #include "cablerobot/simulation/trajectory.hpp"
 
@@ -47,6 +58,12 @@ struct ServerSettings {
   double first_state_timeout = 10.0;  ///< wait this long for the first state [s]
   double plant_timeout = 0.1;         ///< then: no state for this long = plant lost [s]
   SafeTorques safe_torques = SafeTorques::kHold;
+  /// Largest plant-time step from the last accepted state to the next [s].
+  double max_time_step = kDefaultMaxTimeStep;
+  /// Motor speeds are accepted up to this times their no-load speed.
+  double speed_factor = kDefaultSpeedFactor;
+  /// This many refused states in a row stop the server (>= 1).
+  int max_refusals = 10;
 };
 
 /// Why run() returned.
@@ -55,6 +72,7 @@ enum class StopReason {
   kPlantLost,      ///< no state for plant_timeout s (safe torques sent)
   kNoPlant,        ///< no first state within first_state_timeout s
   kInterrupted,    ///< the stop flag was set (Ctrl-C, SIGTERM)
+  kStatesRefused,  ///< max_refusals states in a row refused (safe torques sent)
 };
 const char* to_string(StopReason reason);
 
@@ -69,10 +87,18 @@ struct ServerStatistics {
   long out_of_order = 0;      ///< states older than (or equal to) one already answered: dropped
   long malformed = 0;         ///< datagrams that did not decode (wrong size, magic, NaN, ...)
   long send_failures = 0;     ///< replies the kernel did not take
+  long refused = 0;           ///< states refused (answered with the safe torques), all reasons
+  std::array<long, kRefusalKinds> refused_by{};  ///< per Refusal
+  int refused_in_a_row = 0;                      ///< refused since the last accepted state
+  RefusalRecord last_refusal;                    ///< valid when refused > 0
+  long limited_replies = 0;     ///< replies with a torque replaced by its envelope bound
+  long limited_torques = 0;     ///< torques replaced
+  double largest_excess = 0.0;  ///< largest |command| - bound among them [N m]
   double deadline_s = 0.0;
-  double last_time = 0.0;  ///< plant time of the last state answered [s]
-  std::uint32_t last_sequence = 0;
-  std::string last_failure;  ///< message of the last gain failure / malformed datagram
+  double last_time = 0.0;               ///< plant time of the last state accepted [s]
+  std::uint32_t last_sequence = 0;      ///< of the last state answered (accepted or refused)
+  std::string last_failure;             ///< message of the last gain failure / malformed datagram
+  std::string last_controller_failure;  ///< message of the last kController refusal
 };
 
 class ControllerServer {
@@ -99,10 +125,17 @@ class ControllerServer {
   const Eigen::VectorXd& last_torques() const { return tau_; }
   /// Prints the counters and the timing (median, p99, max) to `out`.
   void print_statistics(std::FILE* out) const;
+  /// The last refusal in words: "state #2 at t = 1e+300 s: its time ..." (allocates).
+  std::string describe_last_refusal() const;
+  const StateValidator& validator() const { return validator_; }
 
  private:
   struct Worker;
-  void serve_cycle(const sockaddr_in& from, const MessageHeader& header, double received);
+  bool serve_cycle(const sockaddr_in& from, const MessageHeader& header, double received,
+                   RefusalRecord& record);
+  bool refuse(const sockaddr_in& to, const MessageHeader& header, const RefusalRecord& record);
+  void safe_torques(bool report);
+  void guard(const Eigen::VectorXd& speeds, std::uint16_t& flags);
   void safe_stop(const sockaddr_in* to);
 
   const Robot& robot_;
@@ -112,7 +145,12 @@ class ControllerServer {
   std::unique_ptr<Controller> controller_;
   std::unique_ptr<Worker> worker_;  // deadline policy with a state-dependent gain
   DesiredMotion desired_;
-  Eigen::VectorXd x_, tau_;
+  StateValidator validator_;
+  Eigen::VectorXd x_;      // the last accepted state (before any: the desired start)
+  Eigen::VectorXd state_;  // the state being checked / served
+  Eigen::VectorXd tau_;
+  Eigen::VectorXd zero_n_, hold_tensions_;
+  ModelEvaluation hold_model_;  // for the holding torques (allocation-free)
   MessageBuffer in_, out_;
   ServerStatistics stats_;
   CycleTimes cycle_times_, gain_times_;

@@ -38,6 +38,8 @@ enum StateFlags : std::uint16_t {
 enum TorqueFlags : std::uint16_t {
   kTorqueGainHeld = 1,  ///< the gain update was late: the previous gain was used
   kTorqueSafeStop = 2,  ///< the controller stopped: these are its safe torques, the last ones
+  kTorqueRefused = 4,   ///< the state was refused (docs/embedded.md): these are the safe torques
+  kTorqueLimited = 8,   ///< a command beyond the motor envelope was replaced by its bound
 };
 
 /// A decoded message; `values` holds `count` values (a view into the caller's vector).
