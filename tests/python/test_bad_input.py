@@ -309,6 +309,72 @@ def case_ctrl_c(tmp):
     return "KeyboardInterrupt", err.replace("simulate", "<command>"), code
 
 
+# ---- cablerobot-controller: hostile states over UDP on 127.0.0.1 (issue 22) ---------------
+# With --max-refusals 1 the first refused state stops the controller: its reply is the safe
+# stop (the holding torques), stderr says why, the exit status is 3 (docs/embedded.md).
+CONTROLLER = os.environ.get("CABLEROBOT_CONTROLLER") or str(
+    ROOT / "build" / "cpp" / "cpp" / "cablerobot-controller"
+)
+
+
+def _controller_refusal(states) -> Outcome:
+    if not os.access(CONTROLLER, os.X_OK):
+        pytest.skip("cablerobot-controller not built")
+    from controller_udp import TORQUE_REFUSED, TORQUE_SAFE_STOP, run_session
+
+    robot = cablerobot.load_robot("dual_stage")
+    X0, V0, _ = cablerobot.paper_path().evaluate(0.0, robot)
+    x0 = np.concatenate([X0, V0])
+    scripted = [(t, None if change is None else change(x0.copy())) for t, change in states]
+    session, replies, code = run_session(
+        CONTROLLER, DATA / "scenario_sil.toml", scripted, x0, ["--max-refusals", "1"]
+    )
+    assert replies[-1][2] == TORQUE_REFUSED | TORQUE_SAFE_STOP, replies[-1]
+    assert np.all(np.abs(replies[-1][3]) <= robot.torque_limits(np.zeros(12)))
+    assert session.err.count("\n") == 1 and "Traceback" not in session.err, session.err
+    return "-", session.err, code
+
+
+def _set(part: slice, value: float):
+    def change(x: np.ndarray) -> np.ndarray:
+        x[part] = value
+        return x
+
+    return change
+
+
+def case_controller_time_jump(tmp):
+    return _controller_refusal([(0.0, None), (1e300, None)])
+
+
+def case_controller_first_time(tmp):
+    return _controller_refusal([(1e20, None)])
+
+
+def case_controller_positions(tmp):
+    return _controller_refusal([(0.0, None), (0.001, _set(slice(0, 12), 1e300))])
+
+
+def case_controller_velocities(tmp):
+    return _controller_refusal([(0.0, None), (0.001, _set(slice(12, 24), 1e6))])
+
+
+def case_controller_time_backward(tmp):
+    return _controller_refusal([(0.002, None), (0.001, None)])
+
+
+def case_controller_max_refusals(tmp):
+    if not os.access(CONTROLLER, os.X_OK):
+        pytest.skip("cablerobot-controller not built")
+    proc = subprocess.run(
+        [CONTROLLER, "dual_stage", str(DATA / "scenario_sil.toml"), "--max-refusals", "0.5"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    return "-", proc.stderr.splitlines()[0], proc.returncode
+
+
 CASES = {
     name[5:].replace("_", "-"): fn for name, fn in globals().items() if name.startswith("case_")
 }

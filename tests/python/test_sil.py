@@ -194,3 +194,44 @@ def test_controller_stops_safely_when_the_plant_stops_sending(tmp_path):
     assert "sent the safe torques (hold the last pose) and stopped" in err
     assert "stopped: the plant stopped sending" in out
     assert _counter(out, r"cycles (\d+)") > 0
+
+
+@requires_executables
+def test_controller_refuses_hostile_states_with_the_safe_torques():
+    # Issue 22 over UDP: H1 (time 1e300 after t = 0 killed the process with exit 2 and no
+    # safe stop), H2 (positions 1e300, velocities 1e6, time 1e20 got absurd torques) and a
+    # backward step (item 3). Each is answered with the holding torques of the last accepted
+    # pose, flagged "refused"; the good states around them are served; the counters say it.
+    from controller_udp import TORQUE_REFUSED, TORQUE_SAFE_STOP, run_session
+
+    assert CONTROLLER is not None
+    robot = cablerobot.load_robot("dual_stage")
+    X0, V0, _ = cablerobot.paper_path().evaluate(0.0, robot)
+    x0 = np.concatenate([X0, V0])
+    far, fast = x0.copy(), x0.copy()
+    far[:12] = 1e300
+    fast[12:] = 1e6
+    states = [(0.0, None), (1e300, None), (0.001, far), (0.001, fast), (1e20, None)]
+    states += [(0.002, None), (0.001, None), (0.003, None)]
+    session, replies, code = run_session(CONTROLLER, SCENARIO, states, x0)
+    assert code == 0, session.err
+    assert [r[0] for r in replies] == list(range(1, 9))
+    refused = [bool(r[2] & TORQUE_REFUSED) for r in replies]
+    assert refused == [False, True, True, True, True, False, True, False]
+    assert not any(r[2] & TORQUE_SAFE_STOP for r in replies)
+    stall = robot.torque_limits(np.zeros(robot.num_cables))
+    for _, _, _, tau in replies:
+        assert np.all(np.isfinite(tau)) and np.all(np.abs(tau) <= stall)
+    # The safe torques hold the last accepted pose (x0) with the model's payload (0.5 kg):
+    # zero acceleration at rest, by the forward dynamics here.
+    for (_, _, _, tau), was_refused in zip(replies, refused, strict=True):
+        if was_refused:
+            acceleration = robot.forward_dynamics(X0, np.zeros(12), tau, payload=0.5)
+            assert np.abs(acceleration).max() <= 1e-8
+    assert _counter(session.out, r"cycles (\d+)") == 3
+    assert _counter(session.out, r"states refused (\d+)") == 5
+    assert _counter(session.out, r"time jump (\d+)") == 2
+    assert _counter(session.out, r"time backward (\d+)") == 1
+    assert _counter(session.out, r"pose (\d+)") == 1
+    assert _counter(session.out, r"speed (\d+)") == 1
+    assert "last refusal: state #7 at t = 0.001 s: its time 0.001 s is earlier" in session.out
