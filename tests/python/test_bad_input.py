@@ -11,6 +11,7 @@ import os
 import pathlib
 import re
 import subprocess
+import sys
 from typing import Callable, Dict, Optional, Tuple
 
 import cablerobot
@@ -312,8 +313,13 @@ def case_ctrl_c(tmp):
 # ---- cablerobot-controller: hostile states over UDP on 127.0.0.1 (issue 22) ---------------
 # With --max-refusals 1 the first refused state stops the controller: its reply is the safe
 # stop (the holding torques), stderr says why, the exit status is 3 (docs/embedded.md).
-CONTROLLER = os.environ.get("CABLEROBOT_CONTROLLER") or str(
-    ROOT / "build" / "cpp" / "cpp" / "cablerobot-controller"
+CONTROLLER = os.environ.get("CABLEROBOT_CONTROLLER") or next(
+    (
+        str(d / "cablerobot-controller")
+        for d in (pathlib.Path(sys.executable).parent, ROOT / "build" / "cpp" / "cpp")
+        if os.access(d / "cablerobot-controller", os.X_OK)
+    ),
+    "cablerobot-controller (not built)",
 )
 
 
