@@ -147,6 +147,10 @@ TEST_P(KinematicsOfRobot, ReachBoxHoldsTheFrameAndTheHomePoseWithOneRobotSizeAro
   // Independently: the box of every waypoint at home and of the body origins.
   const Eigen::VectorXd X = r.home();
   Eigen::Vector3d lo = X.head<3>(), hi = X.head<3>();
+  for (int b = 0; b < r.num_bodies(); ++b) {
+    lo = lo.cwiseMin(X.segment<3>(6 * b));
+    hi = hi.cwiseMax(X.segment<3>(6 * b));
+  }
   for (const Cable& cable : r.description().cables)
     for (const Waypoint& w : cable.route) {
       const Eigen::Vector3d p = testing::reference_point(w, X);

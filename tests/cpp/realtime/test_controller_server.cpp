@@ -145,8 +145,18 @@ TEST(ControllerServer, IntegralActionAndEstimatorAdvanceOncePerCycle) {
     f.path->evaluate(t, d.X, d.Xd, d.Xdd);
     d.t = t;
     ref->advance(t, d, x, seq == 1 ? 0.0 : 0.001);
-    const VectorXd expected = reference_torques(*ref, *f.path, t, x);
+    // The estimate's first updates ask for more than some motors give: the reply carries the
+    // command limited to the envelope at the state's motor speeds (the torque guard), flagged.
+    VectorXd expected = reference_torques(*ref, *f.path, t, x);
+    const VectorXd limits = f.robot.torque_limits(f.robot.motor_speeds(x.head(f.n), x.tail(f.n)));
+    bool limited = false;
+    for (int k = 0; k < f.m; ++k) {
+      const double bound = std::max(0.0, limits(k));
+      if (std::abs(expected(k)) > bound) limited = true;
+      expected(k) = std::max(-bound, std::min(bound, expected(k)));
+    }
     EXPECT_LE((tau - expected).norm(), 1e-12 * expected.norm()) << "state " << seq;
+    EXPECT_EQ((header.flags & kTorqueLimited) != 0, limited) << "state " << seq;
   }
   thread.join();
   EXPECT_EQ(ref->diagnostics().state_advances, 5);
