@@ -15,6 +15,7 @@ import fnmatch
 import os
 import re
 import shutil
+import signal
 import subprocess
 import sys
 import time
@@ -175,6 +176,35 @@ def failed_pytests(log_text: str) -> List[str]:
     )
 
 
+# cpp/CMakeLists.txt's layers, each after the layers it depends on, and the layers that use
+# each one (transitively): a mutant of layer L can only change the tests of L and of its users.
+LAYERS = ("base", "model", "solvers", "control", "simulation", "realtime")
+LAYER_USERS = {
+    "base": LAYERS,
+    "model": ("model", "control", "simulation", "realtime"),
+    "solvers": ("solvers", "control", "simulation", "realtime"),
+    "control": ("control", "simulation", "realtime"),
+    "simulation": ("simulation", "realtime"),
+    "realtime": ("realtime",),
+}
+
+
+def layer_of(file: str) -> Optional[str]:
+    """The layer of a C++ source or header (cpp/src/<layer>/, cpp/include/cablerobot/<layer>/)."""
+    parts = Path(file).parts
+    for prefix in (("cpp", "src"), ("cpp", "include", "cablerobot")):
+        n = len(prefix)
+        if tuple(parts[:n]) == prefix and len(parts) > n + 1 and parts[n] in LAYER_USERS:
+            return parts[n]
+    return None
+
+
+def failed_gtests(output: str) -> List[str]:
+    """The failed test names of a GoogleTest executable's output, in order, once each."""
+    names = re.findall(r"^\[  FAILED  \] ([^\s,]+)", output, flags=re.M)
+    return list(dict.fromkeys(n for n in names if not n[0].isdigit()))
+
+
 # The search's own tests (a scripted simulator) and the fast-path physics; test_dlcc_physics
 # (minutes per run of the suite) is left out to keep mutmut's time at minutes.
 MUTMUT_TESTS = (
@@ -267,7 +297,14 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     parser.add_argument(
         "--first-failure",
         action="store_true",
-        help="stop ctest at a mutant's first failing test (faster; the table names fewer tests)",
+        help="(the default) stop a mutant at its first failing test",
+    )
+    parser.add_argument(
+        "--every-test",
+        action="store_true",
+        help="build everything and run all of ctest for every mutant (slow; the table names "
+        "every failing test) instead of the tests of the mutant's layer first, stopping at the "
+        "first failure",
     )
     parser.add_argument(
         "--mutmut", action="store_true", help="run mutmut on python/cablerobot/dlcc.py instead"
@@ -351,15 +388,82 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         ]
         if with_core:
             targets.append("_core")
+        return build_targets(targets)
+
+    def build_targets(targets: Sequence[str]) -> bool:
         cmd = ["cmake", "--build", str(build), "-j", str(args.jobs), "--target", *targets]
         ok = run(cmd, scratch, env, log) == 0
-        if ok and with_core:
+        if ok and "_core" in targets:
             # The Python package of the scratch tree, with the extension just built.
             for old in (src / "python" / "cablerobot").glob("_core*.so"):
                 old.unlink()
             for so in (build / "bindings").glob("_core*.so"):
                 shutil.copy2(so, src / "python" / "cablerobot" / so.name)
         return ok
+
+    # The GoogleTest executables, by layer (tests/cpp/<layer>/test_<unit>.cpp), run directly
+    # (not through ctest): so that a mutant builds only the executables it runs.
+    gtests = {p.stem: p.parent.name for p in sorted((src / "tests" / "cpp").rglob("test_*.cpp"))}
+    gtest_dir = build / "tests" / "cpp"  # their binary and working directory (ctest's)
+    gtest_seconds: dict[str, float] = {}
+    gtest_limit: dict[str, float] = {}
+    # The executables that caught the mutants of each file so far: tried first for the next.
+    catchers: dict[str, List[str]] = {}
+
+    def run_gtest(name: str, limit: float, first_failure: bool) -> tuple[bool, List[str]]:
+        cmd = [str(gtest_dir / name)] + (["--gtest_fail_fast"] if first_failure else [])
+        with log.open("a") as out:
+            out.write(f"\n$ {' '.join(cmd)}\n")
+        proc = subprocess.Popen(
+            cmd, cwd=gtest_dir, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+            text=True, errors="replace", start_new_session=True,
+        )  # fmt: skip
+        timed_out = False
+        try:
+            output, _ = proc.communicate(timeout=limit)
+        except subprocess.TimeoutExpired:
+            timed_out = True
+            os.killpg(proc.pid, signal.SIGKILL)
+            output, _ = proc.communicate()
+        with log.open("a") as out:
+            out.write(output)
+        if proc.returncode == 0 and not timed_out:
+            return True, []
+        failed = failed_gtests(output)
+        if not failed:
+            # A timeout or a crash: the test that was running.
+            running = re.findall(r"^\[ RUN      \] (\S+)", output, flags=re.M)
+            what = "(Timeout)" if timed_out else f"(exit status {proc.returncode})"
+            failed = [f"{running[-1] if running else name} {what}"]
+        return False, failed
+
+    def gtests_first(m: Mutant) -> tuple[bool, List[str]]:
+        """The GoogleTest executables that can see the mutant (its layer's and its users'),
+        each built just before it runs, those that caught this file's earlier mutants first,
+        then by layer and baseline time; stops at the first failing test. Returns (passed,
+        failed tests)."""
+        layer = layer_of(m.file)
+        users = LAYER_USERS[layer] if layer else LAYERS
+        names = [n for n in gtests if gtests[n] in users]
+        names.sort(key=lambda n: (users.index(gtests[n]), gtest_seconds.get(n, 0.0)))
+        for n in reversed(catchers.get(m.file, [])):
+            if n in names:
+                names.remove(n)
+                names.insert(0, n)
+        for n in names:
+            if not build_targets([n]):
+                raise SystemExit(
+                    f"mutation: building {n} with mutant {m.name} failed or was interrupted "
+                    f"(a replacement that does not compile, or a killed compiler; see {log})"
+                )
+            ok, failed = run_gtest(n, gtest_limit.get(n, 600.0), first_failure=True)
+            if not ok:
+                found = catchers.setdefault(m.file, [])
+                if n in found:
+                    found.remove(n)
+                found.insert(0, n)
+                return False, [f"{f} [{n}]" for f in failed]
+        return True, []
 
     py_env = dict(env)
     py_env["PYTHONPATH"] = str(src / "python")
@@ -399,6 +503,15 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             raise SystemExit(f"mutation: the unmutated tree fails ctest: {failed} (see {log})")
         timeout[0] = max(60.0, 10.0 * slowest_ctest(log.read_text()[len(before) :]))
         print(f"mutation: ctest timeout per test {timeout[0]:.0f} s", flush=True)
+        if not args.every_test:
+            # Each executable on its own, timed: its limit is ten times that (at least 60 s).
+            for n in gtests:
+                t0 = time.monotonic()
+                ok, failed = run_gtest(n, 600.0, first_failure=False)
+                if not ok:
+                    raise SystemExit(f"mutation: the unmutated {n} fails: {failed} (see {log})")
+                gtest_seconds[n] = time.monotonic() - t0
+                gtest_limit[n] = max(60.0, 10.0 * gtest_seconds[n])
     baseline_py = sorted({f for m in mutants for f in m.pytest})
     if baseline_py:
         ok, failed = pytest(baseline_py)
@@ -406,11 +519,27 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             raise SystemExit(f"mutation: the unmutated tree fails pytest: {failed} (see {log})")
 
     # Cheapest first (Python, then one C++ source, then headers that many files include), so
-    # that an interrupted run has covered the most mutants.
-    mutants = sorted(mutants, key=lambda m: (m.file.endswith(".hpp"), not m.file.endswith(".py")))
+    # that an interrupted run has covered the most mutants; the mutants of one file together.
+    first_line = {}
+    for m in mutants:
+        first_line.setdefault(m.file, m.line)
+    mutants = sorted(
+        mutants,
+        key=lambda m: (m.file.endswith(".hpp"), not m.file.endswith(".py"), first_line[m.file]),
+    )
     table = scratch / "table.md"
-    table.write_text("| mutant | file | caught by |\n|---|---|---|\n")
+    table.write_text("| mutant | file | caught by | s |\n|---|---|---|---|\n")
     outcomes: List[Outcome] = []
+
+    def build_or_stop(m: Mutant, with_core: bool, targets: Sequence[str] = ()) -> None:
+        """A build that fails stops the run: a killed build (signal) is not a compile error of
+        the mutant, and nothing after it would be measured on a known tree."""
+        if not (build_targets(targets) if targets else build_tree(with_core)):
+            raise SystemExit(
+                f"mutation: building mutant {m.name} failed or was interrupted (a replacement "
+                f"that does not compile, or a killed compiler; see {log})"
+            )
+
     try:
         for i, m in enumerate(mutants, start=1):
             t0 = time.monotonic()
@@ -421,17 +550,16 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             caught_by: List[str] = []
             missed: List[str] = []
             try:
-                # (For a Python mutant this only brings the extension module back to the
-                # unmutated sources if an earlier mutant left it built from its own.)
-                if not build_tree(bool(m.pytest)):
-                    # A killed build (signal) is not a compile error of the mutant; either way
-                    # the run stops: nothing after it would be measured on a known tree.
-                    raise SystemExit(
-                        f"mutation: building mutant {m.name} failed or was interrupted (a "
-                        f"replacement that does not compile, or a killed compiler; see {log})"
-                    )
+                # Builds only what runs next: the GoogleTest executables one at a time (the
+                # first that fails ends the C++ check), everything before a whole ctest, the
+                # extension module before pytest (for a Python mutant this only brings it back
+                # to the unmutated sources if an earlier mutant left it built from its own).
                 if m.ctest:
-                    ok, failed = ctest(args.first_failure)
+                    ok, failed = (True, []) if args.every_test else gtests_first(m)
+                    if ok:
+                        # No test of its layer caught it: everything, the whole of ctest.
+                        build_or_stop(m, False)
+                        ok, failed = ctest(not args.every_test)
                     if ok:
                         missed.append("ctest")
                     else:
@@ -440,6 +568,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                             + (", ..." if len(failed) > 3 else "") + ")"
                         )  # fmt: skip
                 if m.pytest:
+                    build_or_stop(m, True, ["_core"])
                     ok, failed = pytest(m.pytest)
                     if ok:
                         missed.append("pytest")
@@ -453,20 +582,20 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                 text += " (caught only by " + "; ".join(caught_by) + ")"
             outcomes.append(Outcome(m, caught, text, time.monotonic() - t0))
             with table.open("a") as out:
-                out.write(f"| {m.name} | {m.file} | {text} |\n")
+                out.write(f"| {m.name} | {m.file} | {text} | {time.monotonic() - t0:.0f} |\n")
             print(("caught" if caught else "SURVIVED") + f" ({time.monotonic() - t0:.0f} s)")
     except KeyboardInterrupt:
         print("\nmutation: interrupted; the scratch tree was restored")
         return 130
-    finally:
-        build_tree(need_python)  # leave the scratch build unmutated for the next run
+    # (No rebuild at the end: every mutant builds what it runs, so the scratch build left
+    # by the last one is never used as it is.)
 
     width = max(len(o.mutant.name) for o in outcomes) if outcomes else 10
     print()
-    print(f"| {'mutant':{width}s} | file | caught by |")
-    print(f"|{'-' * (width + 2)}|------|-----------|")
+    print(f"| {'mutant':{width}s} | file | caught by | s |")
+    print(f"|{'-' * (width + 2)}|------|-----------|---|")
     for o in outcomes:
-        print(f"| {o.mutant.name:{width}s} | {o.mutant.file} | {o.caught_by} |")
+        print(f"| {o.mutant.name:{width}s} | {o.mutant.file} | {o.caught_by} | {o.seconds:.0f} |")
     survivors = [o.mutant.name for o in outcomes if not o.caught]
     total = time.monotonic() - started
     print(
