@@ -439,13 +439,23 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
 
     def gtests_first(m: Mutant) -> tuple[bool, List[str]]:
         """The GoogleTest executables that can see the mutant (its layer's and its users'),
-        each built just before it runs, those that caught this file's earlier mutants first,
-        then by layer and baseline time; stops at the first failing test. Returns (passed,
-        failed tests)."""
+        each built just before it runs: those that caught this file's earlier mutants first,
+        then the tests of the mutated unit, then by layer and baseline time; stops at the
+        first failing test. Returns (passed, failed tests)."""
         layer = layer_of(m.file)
         users = LAYER_USERS[layer] if layer else LAYERS
         names = [n for n in gtests if gtests[n] in users]
-        names.sort(key=lambda n: (users.index(gtests[n]), gtest_seconds.get(n, 0.0)))
+        # The tests of the mutated unit first: a test named after the file
+        # (segment_distance.cpp: test_segment_distance), or one that includes the header.
+        stem, header = Path(m.file).stem, Path(m.file).name
+
+        def own(n: str) -> bool:
+            if n == f"test_{stem}":
+                return True
+            source = src / "tests" / "cpp" / gtests[n] / f"{n}.cpp"
+            return header.endswith(".hpp") and f'/{header}"' in source.read_text()
+
+        names.sort(key=lambda n: (not own(n), users.index(gtests[n]), gtest_seconds.get(n, 0.0)))
         for n in reversed(catchers.get(m.file, [])):
             if n in names:
                 names.remove(n)
