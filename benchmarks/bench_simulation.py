@@ -162,7 +162,7 @@ def python_reference(robot, duration: float, rtol: float, atol: float, atol_velo
 
     def rhs(t, y):
         Xd_, Vd_, Ad_ = path.evaluate(t, robot)
-        tau_ff, _ = robot.inverse_dynamics(Xd_, Vd_, Ad_, payload=PAYLOAD)
+        tau_ff = robot.inverse_dynamics(Xd_, Vd_, Ad_, payload=PAYLOAD).torques
         tau = tau_ff - K @ (y - np.concatenate([Xd_, Vd_]))
         return np.concatenate([y[n:], robot.forward_dynamics(y[:n], y[n:], tau, payload=PAYLOAD)])
 
