@@ -373,9 +373,12 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             [python, "-m", "pybind11", "--cmakedir"], check=True, capture_output=True, text=True
         ).stdout.strip()
         configure += [f"-Dpybind11_DIR={cmakedir}", f"-DPython_EXECUTABLE={python}"]
-    launcher = env.get("CMAKE_CXX_COMPILER_LAUNCHER")
-    if launcher is None and shutil.which("ccache"):
-        configure.append("-DCMAKE_CXX_COMPILER_LAUNCHER=ccache")
+    # The compiler cache: CMakeLists.txt's own launcher (ccache with CCACHE_BASEDIR set to the
+    # tree, so that the scratch copy's objects are the cache entries of build/cpp's). A plain
+    # `-DCMAKE_CXX_COMPILER_LAUNCHER=ccache` here would switch that off: every object of the
+    # scratch tree a miss (its paths absolute), so a cached one is removed.
+    if "CMAKE_CXX_COMPILER_LAUNCHER" not in env:
+        configure += ["-UCMAKE_CXX_COMPILER_LAUNCHER", "-UCMAKE_C_COMPILER_LAUNCHER"]
     if run(configure, scratch, env, log) != 0:
         raise SystemExit(f"mutation: configuring the scratch build failed (see {log})")
 
