@@ -5,6 +5,9 @@ All in one process, BLAS pinned to one thread; the ratios are measured in the sa
 machine may be shared: absolute times vary, the ratio much less). Not a test.
 
     OPENBLAS_NUM_THREADS=1 python benchmarks/bench_capacity.py [--repeat 7] [--no-optimize]
+    python benchmarks/bench_capacity.py --quick   # seconds (scripts/test.sh): one 4 s path,
+        # 2 repeats, searches to 0.1 kg, an optimisation of 8 evaluations on one worker: only
+        # checks that it runs, not the figures to quote
 """
 
 from __future__ import annotations
@@ -23,7 +26,13 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--max-evaluations", type=int, default=1500)
     parser.add_argument("--no-optimize", action="store_true")
+    parser.add_argument(
+        "--quick", action="store_true", help="seconds: only checks that it runs (scripts/test.sh)"
+    )
     args = parser.parse_args()
+    duration = 4.0 if args.quick else 20.0  # the paper's path is 20 s (4 s: still a search)
+    if args.quick:
+        args.repeat, args.max_evaluations, args.workers = 2, 8, 1
 
     try:
         from threadpoolctl import threadpool_limits
@@ -39,14 +48,22 @@ def main() -> None:
         ctx.__enter__()
     try:
         robot = cablerobot.load_robot("dual_stage")
-        print("bench_capacity: dual_stage, the 20 s paper path (1 ms constraint grid)")
-        for label, path in (
-            ("B fixed 0.20 m below A", cablerobot.paper_path()),
+        print(
+            f"bench_capacity: dual_stage, the {duration:g} s paper path (1 ms constraint grid)"
+            + (" (--quick: not the figures to quote)" if args.quick else "")
+        )
+        # --quick: one path, and the searches stop at 0.1 kg instead of the default 0.01 kg.
+        search = DLCCSettings(tolerance=0.1) if args.quick else DLCCSettings()
+        paths = (
+            ("B fixed 0.20 m below A", cablerobot.paper_path(duration=duration)),
             (
                 "B follows C 5 cm above",
-                cablerobot.paper_path(middle="follow", middle_offset=(0, 0, -0.40)),
+                cablerobot.paper_path(
+                    middle="follow", middle_offset=(0, 0, -0.40), duration=duration
+                ),
             ),
-        ):
+        )
+        for label, path in paths[:1] if args.quick else paths:
             fast_walls = []
             for _ in range(args.repeat):
                 t0 = time.perf_counter()
@@ -58,10 +75,10 @@ def main() -> None:
             # one DLCC search with the probe-run first guess (a simulator given explicitly
             # switches the fast guess off) and one with the fast guess
             t0 = time.perf_counter()
-            res = find_dlcc(robot, path, "sdre", DLCCSettings(), simulator=cablerobot.simulate)
+            res = find_dlcc(robot, path, "sdre", search, simulator=cablerobot.simulate)
             probe_wall = time.perf_counter() - t0
             t0 = time.perf_counter()
-            res_fast = find_dlcc(robot, path, "sdre", DLCCSettings())
+            res_fast = find_dlcc(robot, path, "sdre", search)
             guided_wall = time.perf_counter() - t0
             fast = statistics.median(fast_walls)
             print(f"  {label}")
@@ -86,7 +103,7 @@ def main() -> None:
                 f"{guided_wall / fast:.0f}x)"
             )
         if not args.no_optimize:
-            spec = MiddlePathSpec()
+            spec = MiddlePathSpec(duration=duration)
             t0 = time.perf_counter()
             opt = optimize_middle_path(
                 robot,
@@ -99,7 +116,7 @@ def main() -> None:
             best = spec.trajectory(opt.parameters, robot)
             t1 = time.perf_counter()
             cap = path_capacity(robot, best)
-            res = find_dlcc(robot, best, "sdre", DLCCSettings())
+            res = find_dlcc(robot, best, "sdre", search)
             t_ver = time.perf_counter() - t1
             print(
                 "  middle-path optimisation (CMA-ES, seed 1, "

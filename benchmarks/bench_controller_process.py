@@ -3,6 +3,8 @@ cablerobot-plant on loopback, with the deadline policy on and off.
 
     python benchmarks/bench_controller_process.py [--duration 5] [--repeat 2]
            [--scenario tests/cpp/data/scenario_sil.toml] [--bin build/cpp/cpp]
+    python benchmarks/bench_controller_process.py --quick   # 0.3 s, one repetition:
+        # only checks that it runs (scripts/test.sh), not the figures to quote
 
 Each repetition runs the plant (real time, 1 kHz, the scenario's first --duration seconds of
 the paper's path) and the controller twice, policy on then off (alternating the order between
@@ -42,7 +44,9 @@ class Run:
 
 def run_once(bin_dir: pathlib.Path, scenario: pathlib.Path, duration: float, policy: bool) -> Run:
     args = [str(bin_dir / "cablerobot-controller"), "dual_stage", str(scenario)]
-    args += ["--listen", "127.0.0.1:0", "--plant-timeout", "5"]
+    # Generous timeouts (they measure nothing): on a loaded machine the plant was once silent
+    # for more than 5 s, and the controller sent its safe stop (the plant's exit status 3).
+    args += ["--listen", "127.0.0.1:0", "--plant-timeout", "30", "--first-state-timeout", "60"]
     args += [] if policy else ["--no-deadline-policy"]
     controller = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     assert controller.stdout is not None
@@ -61,9 +65,13 @@ def run_once(bin_dir: pathlib.Path, scenario: pathlib.Path, duration: float, pol
         capture_output=True,
         text=True,
         timeout=10 * duration + 60,
-        check=True,
     )
-    out, _ = controller.communicate(timeout=60)
+    out, err = controller.communicate(timeout=60)
+    if plant.returncode != 0:
+        raise SystemExit(
+            f"bench_controller_process: cablerobot-plant exited with status {plant.returncode}"
+            f"\n{plant.stdout}{plant.stderr}controller:\n{out}{err}"
+        )
 
     def number(pattern: str, text: str) -> float:
         match = re.search(pattern, text)
@@ -99,7 +107,12 @@ def main() -> None:
         default=ROOT / "tests" / "cpp" / "data" / "scenario_sil.toml",
     )
     parser.add_argument("--bin", type=pathlib.Path, default=ROOT / "build" / "cpp" / "cpp")
+    parser.add_argument(
+        "--quick", action="store_true", help="seconds: only checks that it runs (scripts/test.sh)"
+    )
     args = parser.parse_args()
+    if args.quick:
+        args.duration, args.repeat = 0.3, 1
     print(
         f"controller process at 1 kHz, {args.duration:g} s of the paper path per run; "
         "times in us (cycle: state in -> torques out)"

@@ -6,6 +6,8 @@ one run and the ratio of the search to one run (the cost of the search in runs),
 measured in the same process with BLAS pinned to one thread. Not a test.
 
     OPENBLAS_NUM_THREADS=1 python benchmarks/bench_dlcc.py [--robot single_stage] [--repeat 1]
+    python benchmarks/bench_dlcc.py --quick   # seconds (scripts/test.sh): a 4 s path, tolerance
+        # 0.05 kg; only checks that it runs, not the figures to quote
 """
 
 from __future__ import annotations
@@ -23,7 +25,13 @@ def main() -> None:
     parser.add_argument("--robot", default="dual_stage")
     parser.add_argument("--repeat", type=int, default=1, help="number of searches (median)")
     parser.add_argument("--tolerance", type=float, default=0.01)
+    parser.add_argument(
+        "--quick", action="store_true", help="seconds: only checks that it runs (scripts/test.sh)"
+    )
     args = parser.parse_args()
+    duration = 4.0 if args.quick else 20.0  # the paper's path is 20 s (4 s: still a search)
+    if args.quick:
+        args.tolerance = max(args.tolerance, 0.05)
 
     try:
         from threadpoolctl import threadpool_limits
@@ -33,7 +41,7 @@ def main() -> None:
     from cablerobot.dlcc import DLCCSettings, find_dlcc
 
     robot = cablerobot.load_robot(args.robot)
-    path = cablerobot.paper_path()
+    path = cablerobot.paper_path(duration=duration)
     ctx = threadpool_limits(1) if threadpool_limits else None
     try:
         if ctx:
@@ -55,6 +63,7 @@ def main() -> None:
     print(
         f"bench_dlcc: robot {args.robot}, paper path (B fixed at z = -0.20 m), SDRE, "
         f"tolerance {args.tolerance:g} kg"
+        + (f" (--quick: a {duration:g} s path, not the figures to quote)" if args.quick else "")
     )
     print(
         f"  DLCC                     {res.payload_kg:.4f} kg  (binding: "

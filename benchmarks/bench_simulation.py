@@ -3,6 +3,11 @@
     OPENBLAS_NUM_THREADS=1 python benchmarks/bench_simulation.py [--repeat 3] [--window 0.2]
     python benchmarks/bench_simulation.py --write-pairs pairs.npz   # (A, B) along the path
     python benchmarks/bench_simulation.py --controllers   # SDRE vs LQR vs ... (docs/controllers.md)
+    python benchmarks/bench_simulation.py --quick [--controllers]   # seconds: scripts/test.sh
+
+``--quick`` (with any mode) runs the same code on a 2 s paper path (one C++ run, 20 ms of the
+Python reference, short controller cases, 5 pairs): it checks that the benchmark still runs
+and prints its table; its numbers are not the ones README and the docs report.
 
 Measured in one run, BLAS pinned to one thread:
 
@@ -83,8 +88,8 @@ def paper_path_sdre_pairs(
     return result.t[rows], pairs
 
 
-def write_pairs(path: str, count: int) -> None:
-    times, pairs = paper_path_sdre_pairs(count)
+def write_pairs(path: str, count: int, duration: float = 20.0) -> None:
+    times, pairs = paper_path_sdre_pairs(count, duration=duration)
     np.savez(
         path,
         t=times,
@@ -98,9 +103,10 @@ def write_pairs(path: str, count: int) -> None:
     )
 
 
-def compare_controllers() -> None:
+def compare_controllers(quick: bool = False) -> None:
     """Largest end-effector error of each controller under payload uncertainty (the table of
-    docs/controllers.md), and how much the SDRE gain moves along the paper's path."""
+    docs/controllers.md), and how much the SDRE gain moves along the paper's path. `quick`:
+    2 s paths (1 s for the fast circle), 5 gain samples."""
     import scipy.linalg
 
     robot = cablerobot.load_robot("dual_stage")
@@ -111,7 +117,10 @@ def compare_controllers() -> None:
         return np.linalg.solve(R, B.T @ scipy.linalg.solve_continuous_are(A, B, Q, R))
 
     K_home = gain(np.concatenate([robot.home, np.zeros(12)]), 0.25)
-    X, Xd, _ = cablerobot.paper_path().evaluate(np.linspace(0.0, 20.0, 81), robot)
+    duration = 2.0 if quick else 20.0
+    X, Xd, _ = cablerobot.paper_path(duration=duration).evaluate(
+        np.linspace(0.0, duration, 5 if quick else 81), robot
+    )
     change = max(
         np.linalg.norm(gain(np.concatenate([a, b]), 0.25) - K_home) / np.linalg.norm(K_home)
         for a, b in zip(X, Xd, strict=True)
@@ -120,14 +129,25 @@ def compare_controllers() -> None:
         f"SDRE gain along the paper's path vs the home gain: at most {100 * change:.1f} % "
         "(relative Frobenius norm)"
     )
+    fast = 1.0 if quick else 5.0
     cases = [
-        ("paper path, 0.5 kg carried, 0.25 kg assumed", cablerobot.paper_path(), 0.5, 0.25),
-        ("same, rotational variant", cablerobot.paper_path(rotation=True), 0.5, 0.25),
-        ("B following C", cablerobot.paper_path(middle="follow"), 0.5, 0.25),
-        ("2.5 kg carried, 0.25 kg assumed", cablerobot.paper_path(), 2.5, 0.25),
         (
-            "r = 0.15 m in 5 s, 0.5 / 0.25 kg",
-            cablerobot.paper_path(radius=0.15, duration=5.0),
+            "paper path, 0.5 kg carried, 0.25 kg assumed",
+            cablerobot.paper_path(duration=duration),
+            0.5,
+            0.25,
+        ),
+        (
+            "same, rotational variant",
+            cablerobot.paper_path(rotation=True, duration=duration),
+            0.5,
+            0.25,
+        ),
+        ("B following C", cablerobot.paper_path(middle="follow", duration=duration), 0.5, 0.25),
+        ("2.5 kg carried, 0.25 kg assumed", cablerobot.paper_path(duration=duration), 2.5, 0.25),
+        (
+            f"r = 0.15 m in {fast:g} s, 0.5 / 0.25 kg",
+            cablerobot.paper_path(radius=0.15, duration=fast),
             0.5,
             0.25,
         ),
@@ -145,14 +165,14 @@ def compare_controllers() -> None:
         print(f"| {label} | " + " | ".join(f"{1e3 * e:.3f} mm" for e in errors) + " |")
 
 
-def python_reference(robot, duration: float, rtol: float, atol: float, atol_velocity: float):
-    """The same model and SDRE law from Python: SciPy's CARE at 1 kHz, solve_ivp (BDF)."""
+def python_reference(robot, path, duration: float, rtol: float, atol: float, atol_velocity: float):
+    """The same model and SDRE law from Python: SciPy's CARE at 1 kHz, solve_ivp (BDF), over
+    the first `duration` seconds of `path`."""
     import scipy.integrate
     import scipy.linalg
 
     n, m = robot.num_coordinates, robot.num_cables
     Q, R = Q_WEIGHT * np.eye(2 * n), R_WEIGHT * np.eye(m)
-    path = cablerobot.paper_path()
     X0, Xd0, _ = path.evaluate(0.0, robot)
     x = np.concatenate([X0, Xd0])
     tolerances = np.concatenate([np.full(n, atol), np.full(n, atol_velocity)])
@@ -201,21 +221,32 @@ def main(argv=None) -> int:
         help="print the SDRE / LQR / computed torque / open loop comparison under "
         "payload uncertainty (docs/controllers.md) and exit",
     )
+    parser.add_argument(
+        "--quick",
+        action="store_true",
+        help="seconds instead of minutes (a 2 s path, one run, 20 ms of the Python reference; "
+        "with --controllers short cases, with --write-pairs at most 5 pairs): only checks "
+        "that the benchmark runs (scripts/test.sh)",
+    )
     args = parser.parse_args(argv)
     if threadpool_limits is not None:
         threadpool_limits(1)
+    duration = 2.0 if args.quick else 20.0  # the paper's path is 20 s
+    if args.quick:
+        args.repeat, args.window, args.pairs = 1, min(args.window, 0.02), min(args.pairs, 5)
     if args.write_pairs:
-        write_pairs(args.write_pairs, args.pairs)
+        write_pairs(args.write_pairs, args.pairs, duration)
         return 0
     if args.controllers:
-        compare_controllers()
+        compare_controllers(args.quick)
         return 0
 
     robot = cablerobot.load_robot("dual_stage")
-    path = cablerobot.paper_path()
+    path = cablerobot.paper_path(duration=duration)
     print(
-        "cablerobot closed-loop benchmark: dual_stage, paper path 20 s, SDRE Q = 100 I, "
+        f"cablerobot closed-loop benchmark: dual_stage, paper path {duration:g} s, SDRE Q = 100 I, "
         f"R = 0.1 I, payload {PAYLOAD} kg known, gain at 1 kHz; BLAS threads pinned to 1"
+        + (" (--quick: not the figures to quote)" if args.quick else "")
     )
 
     # Wall time and the process's CPU time (BLAS pinned to one thread, the run is single-threaded):
@@ -233,7 +264,7 @@ def main(argv=None) -> int:
     g, f = result.gain_update_time_us, result.feedback_time_us
     print("\n1. C++ (cablerobot.simulate, timing='continuous')")
     print(
-        f"   whole 20 s run:        median {wall:.3f} s wall over {args.repeat} runs "
+        f"   whole {duration:g} s run:        median {wall:.3f} s wall over {args.repeat} runs "
         f"(min {min(walls):.3f}, max {max(walls):.3f}); CPU time median {cpu:.3f} s   "
         "target <= 3 s"
     )
@@ -257,7 +288,7 @@ def main(argv=None) -> int:
     wall_exact = time.perf_counter() - start
     print("\n2. timing='exact' (gain re-solved at every right-hand side)")
     print(
-        f"   whole 20 s run:        {wall_exact:.3f} s wall ({wall_exact / wall:.2f} x the default), "
+        f"   whole {duration:g} s run:        {wall_exact:.3f} s wall ({wall_exact / wall:.2f} x the default), "
         f"{exact.controller_diagnostics.gain_updates} CARE solves, "
         f"{exact.integrator.steps} steps"
     )
@@ -269,17 +300,17 @@ def main(argv=None) -> int:
 
     window = args.window
     py_wall, py_cpu, care_times, py_states = python_reference(
-        robot, window, rtol=1e-8, atol=1e-10, atol_velocity=1e-7
+        robot, path, window, rtol=1e-8, atol=1e-10, atol_velocity=1e-7
     )
-    scaled = py_wall * 20.0 / window
-    scaled_cpu = py_cpu * 20.0 / window
+    scaled = py_wall * duration / window
+    scaled_cpu = py_cpu * duration / window
     cpp_states = np.hstack([result.X, result.Xd])[: len(py_states)]  # both every 1 ms
     print(
         f"\n3. Python reference (SciPy solve_continuous_are at 1 kHz + solve_ivp BDF), "
-        f"first {window:g} s timed, scaled to 20 s"
+        f"first {window:g} s timed, scaled to {duration:g} s"
     )
     print(
-        f"   {window:g} s of path:         {py_wall:.2f} s wall, {py_cpu:.2f} s CPU  ->  20 s: "
+        f"   {window:g} s of path:         {py_wall:.2f} s wall, {py_cpu:.2f} s CPU  ->  {duration:g} s: "
         f"~{scaled:.0f} s wall, ~{scaled_cpu:.0f} s CPU"
     )
     print(
@@ -302,7 +333,7 @@ def main(argv=None) -> int:
     print("\n| quantity | cablerobot | Python + SciPy reference | ratio |")
     print("|---|---|---|---|")
     print(
-        f"| 20 s paper path, SDRE, 1 kHz gain (CPU time) | {cpu:.2f} s | ~{scaled_cpu:.0f} s "
+        f"| {duration:g} s paper path, SDRE, 1 kHz gain (CPU time) | {cpu:.2f} s | ~{scaled_cpu:.0f} s "
         f"(scaled from {window:g} s) | {scaled_cpu / cpu:.0f} x |"
     )
     print(f"| the same, wall time | {wall:.2f} s | ~{scaled:.0f} s | {scaled / wall:.0f} x |")
@@ -310,7 +341,10 @@ def main(argv=None) -> int:
         f"| gain update, median | {g.median_us:.1f} us | {1e6 * np.median(care_times):.1f} us | "
         f"{1e6 * np.median(care_times) / g.median_us:.1f} x |"
     )
-    print(f"| 'exact' timing, 20 s | {wall_exact:.2f} s | | |")
+    print(f"| 'exact' timing, {duration:g} s | {wall_exact:.2f} s | | |")
+    if args.quick:
+        print("\ntargets: not evaluated (--quick: a 2 s path)")
+        return 0
     print(
         f"\ntargets: 20 s run <= 3 s: {'met' if wall <= 3.0 else 'NOT met'}; "
         f"gain update median <= 100 us: {'met' if g.median_us <= 100.0 else 'NOT met'}"

@@ -2,6 +2,8 @@
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/bench_study.py [--n 200] [--workers 2]
         [--rounds 4] [--own-sessions]
+    .venv/bin/python benchmarks/bench_study.py --quick   # 2 runs, 1 worker, 1 round, status of
+        # 1,000 rows: only checks that it runs (scripts/test.sh), not the figures to quote
 
 The same Monte Carlo runs (the dual stage, SDRE, the paper's circle in 2 s, an unknown payload
 U(0, 0.5) kg, the controller assuming 0.25 kg) are run
@@ -97,7 +99,13 @@ def main() -> int:
         action="store_true",
         help="move each worker into its own session (see the module docstring)",
     )
+    parser.add_argument(
+        "--quick", action="store_true", help="seconds: only checks that it runs (scripts/test.sh)"
+    )
     args = parser.parse_args()
+    rows = 1000 if args.quick else 100000  # the database `study status` reads
+    if args.quick:
+        args.n, args.workers, args.rounds = 2, 1, 1
 
     import psutil
 
@@ -189,10 +197,10 @@ def main() -> int:
 
         # study status on 100,000 rows
         big = os.path.join(tmp, "big.db")
-        store = Store(big, study.load_study(path), 100000)
+        store = Store(big, study.load_study(path), rows)
         store.add(
             RunRecord(f"{i:064x}", i, {"payload": 0.1}, "ok", {"max_tracking_error": 1e-4})
-            for i in range(100000)
+            for i in range(rows)
         )
         store.close()
         times = []
@@ -274,7 +282,7 @@ def main() -> int:
     )
     print(f"  same metrics as the loop: {same}")
     print(
-        f"  study status, 100,000 rows: median {statistics.median(times) * 1e3:.1f} ms, max {max(times) * 1e3:.1f} ms"
+        f"  study status, {rows:,} rows: median {statistics.median(times) * 1e3:.1f} ms, max {max(times) * 1e3:.1f} ms"
     )
     return 0 if same else 1
 

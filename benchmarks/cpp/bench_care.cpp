@@ -56,7 +56,8 @@ struct Sequence {
 }  // namespace
 
 int main(int argc, char** argv) {
-  const int steps = argc > 1 ? std::atoi(argv[1]) : 1000;
+  const bool quick = cablerobot_bench::quick_mode(argc, argv);
+  const int steps = argc > 1 ? std::atoi(argv[1]) : (quick ? 50 : 1000);
   const double rate = argc > 2 ? std::atof(argv[2]) : 1e-3;
   const Sequence sequence(1);
   const MatrixXd Q = 100.0 * MatrixXd::Identity(24, 24), R = 0.1 * MatrixXd::Identity(12, 12);

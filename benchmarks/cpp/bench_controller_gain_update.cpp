@@ -12,6 +12,7 @@
 #include "cablerobot/control/sdre.hpp"
 #include "cablerobot/model/robot_file.hpp"
 #include "cablerobot/simulation/trajectory.hpp"
+#include "timing.hpp"
 
 namespace {
 using Clock = std::chrono::steady_clock;
@@ -26,7 +27,8 @@ double median(std::vector<double> v) {
 
 int main(int argc, char** argv) {
   using namespace cablerobot;
-  const int updates = argc > 1 ? std::atoi(argv[1]) : 2000;
+  const bool quick = cablerobot_bench::quick_mode(argc, argv);
+  const int updates = argc > 1 ? std::atoi(argv[1]) : (quick ? 50 : 2000);
   const Robot robot = load_robot("dual_stage");
   const int n = robot.num_coordinates(), m = robot.num_cables();
   const TrajectoryPtr path = make_paper_path(robot, PaperPathSettings{});

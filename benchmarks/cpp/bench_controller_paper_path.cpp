@@ -10,10 +10,12 @@
 #include "cablerobot/model/robot_file.hpp"
 #include "cablerobot/simulation/simulator.hpp"
 #include "cablerobot/simulation/trajectory.hpp"
+#include "timing.hpp"
 
 int main(int argc, char** argv) {
   using namespace cablerobot;
-  const double duration = argc > 1 ? std::atof(argv[1]) : 20.0;
+  const bool quick = cablerobot_bench::quick_mode(argc, argv);
+  const double duration = argc > 1 ? std::atof(argv[1]) : (quick ? 0.5 : 20.0);
   const std::string controller = argc > 2 ? argv[2] : "sdre";
   const std::string timing = argc > 3 ? argv[3] : "continuous";
   const bool restart = argc > 4 && std::string(argv[4]) == "restart";

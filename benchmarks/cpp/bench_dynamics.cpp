@@ -15,6 +15,7 @@
 
 #include "cablerobot/model/robot.hpp"
 #include "cablerobot/model/robot_file.hpp"
+#include "timing.hpp"
 
 namespace {
 
@@ -47,7 +48,10 @@ void report(const char* label, const Stats& s, double reference) {
 
 int main(int argc, char** argv) {
   setenv("OPENBLAS_NUM_THREADS", "1", 1);
+  const bool quick = cablerobot_bench::quick_mode(argc, argv);
   const std::string name = argc > 1 ? argv[1] : "dual_stage";
+  const int batches = quick ? 10 : 300, calls = quick ? 20 : 200;
+  const auto measure = [&](const std::function<void()>& f) { return ::measure(f, batches, calls); };
   const cablerobot::Robot robot = cablerobot::load_robot(name);
   const int n = robot.num_coordinates(), m = robot.num_cables();
   std::mt19937 rng(1);

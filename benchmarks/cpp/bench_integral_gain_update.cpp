@@ -34,7 +34,8 @@ double quantile(std::vector<double> v, double q) {
 int main(int argc, char** argv) {
   using namespace cablerobot;
   using cablerobot_bench::now_us;
-  const int updates = argc > 1 ? std::atoi(argv[1]) : 5000;
+  const bool quick = cablerobot_bench::quick_mode(argc, argv);
+  const int updates = argc > 1 ? std::atoi(argv[1]) : (quick ? 50 : 5000);
   const double rate = argc > 2 ? std::atof(argv[2]) : 1000.0;
   if (updates < 10 || !(rate > 0.0)) {
     std::fprintf(stderr, "usage: bench_integral_gain_update [updates >= 10] [rate_hz > 0]\n");

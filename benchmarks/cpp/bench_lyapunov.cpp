@@ -29,7 +29,8 @@ using cablerobot_bench::random_schur_form;
 }  // namespace
 
 int main(int argc, char** argv) {
-  const int samples = argc > 1 ? std::max(1, std::atoi(argv[1])) : 201;
+  const bool quick = cablerobot_bench::quick_mode(argc, argv);
+  const int samples = argc > 1 ? std::max(1, std::atoi(argv[1])) : (quick ? 5 : 201);
   for (int n : {8, 24, 48}) {
     const MatrixXd T = random_schur_form(n, 7u + static_cast<unsigned>(n));
     int blocks2 = 0;

@@ -53,7 +53,8 @@ MatrixXd test_matrix(int size, std::mt19937& rng) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  const int repetitions = argc > 1 ? std::atoi(argv[1]) : 200;
+  const bool quick = cablerobot_bench::quick_mode(argc, argv);
+  const int repetitions = argc > 1 ? std::atoi(argv[1]) : (quick ? 10 : 200);
   std::mt19937 rng(3);
   std::printf("real Schur form with Schur vectors, median thread CPU time [us] over %d runs\n",
               repetitions);

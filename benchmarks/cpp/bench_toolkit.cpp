@@ -26,14 +26,14 @@ double quantile(std::vector<double> v, double q) {
   return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))];
 }
 
-void distributions() {
+void distributions(bool quick) {
   const Robot robot = load_robot("cogiro");
   std::mt19937 rng(1);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   ModelEvaluation ev = robot.make_workspace();
   Eigen::VectorXd T(8);
   std::vector<Eigen::VectorXd> poses;
-  while (poses.size() < 200) {
+  while (poses.size() < (quick ? 20u : 200u)) {
     Eigen::VectorXd X = robot.home();
     X[0] += 5.0 * u(rng);
     X[1] += 3.5 * u(rng);
@@ -47,7 +47,7 @@ void distributions() {
   for (TensionMethod method :
        {TensionMethod::nearest, TensionMethod::closed_form, TensionMethod::qp}) {
     std::vector<double> us;
-    for (int rep = 0; rep < 20; ++rep) {
+    for (int rep = 0; rep < (quick ? 2 : 20); ++rep) {
       for (const Eigen::VectorXd& X : poses) {
         robot.evaluate(X, Eigen::VectorXd::Zero(6), 50.0, ev);
         const double t0 = now_us();
@@ -64,12 +64,12 @@ void distributions() {
   }
 }
 
-void maps(const char* name, const Eigen::Vector3d& span) {
+void maps(const char* name, const Eigen::Vector3d& span, bool quick) {
   const Robot robot = load_robot(name);
   const int n = robot.num_coordinates();
   std::mt19937 rng(2);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
-  const int N = 2000;
+  const int N = quick ? 100 : 2000;
   Eigen::MatrixXd poses(N, n);
   for (int i = 0; i < N; ++i) {
     poses.row(i) = robot.home().transpose();
@@ -105,9 +105,10 @@ void maps(const char* name, const Eigen::Vector3d& span) {
 
 }  // namespace
 
-int main() {
-  distributions();
-  maps("single_stage", Eigen::Vector3d(0.3, 0.3, 0.1));
-  maps("cogiro", Eigen::Vector3d(6.0, 4.5, 1.5));
+int main(int argc, char** argv) {
+  const bool quick = cablerobot_bench::quick_mode(argc, argv);
+  distributions(quick);
+  maps("single_stage", Eigen::Vector3d(0.3, 0.3, 0.1), quick);
+  maps("cogiro", Eigen::Vector3d(6.0, 4.5, 1.5), quick);
   return 0;
 }

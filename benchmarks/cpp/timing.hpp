@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <ctime>
+#include <string>
 #include <vector>
 
 namespace cablerobot_bench {
@@ -12,6 +13,18 @@ inline double now_us() {
   timespec t{};
   clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
   return 1e6 * static_cast<double>(t.tv_sec) + 1e-3 * static_cast<double>(t.tv_nsec);
+}
+
+/// Whether the first argument is `--quick` (then removed, so that the positional arguments
+/// keep their places): small sizes, a few seconds, for scripts/test.sh's check that every
+/// benchmark still runs (tests/python/test_benchmarks.py). A quick run measures nothing
+/// worth quoting; the full mode (no `--quick`) is what README and the docs report.
+inline bool quick_mode(int& argc, char**& argv) {
+  if (argc < 2 || std::string(argv[1]) != "--quick") return false;
+  argv[1] = argv[0];
+  ++argv;
+  --argc;
+  return true;
 }
 
 /// Median of the samples (the upper one of the middle pair for an even count).
