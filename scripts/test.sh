@@ -2,7 +2,8 @@
 # Runs the tests: the full set-up first (scripts/setup.sh: the test tools and the C++ test
 # build), then the style and type checks (scripts/lint.sh: ruff, clang-format, mypy; they take
 # seconds, so they fail fast), ctest, the installed C++ package with its consumer project
-# (scripts/cpp_consumer.sh), the documentation site (scripts/docs.sh), pytest, and, in CI
+# (scripts/cpp_consumer.sh), the documentation site (scripts/docs.sh), pytest, every
+# benchmark's quick mode (benchmarks/test_quick.py), and, in CI
 # (CI=true) or on request, the long stages: the arm64 build under qemu (CABLEROBOT_ARM64=1) and
 # the C++ suite under ASan+UBSan with about a minute of fuzzing (scripts/sanitize.sh;
 # CABLEROBOT_SANITIZE=1). Extra arguments go to pytest.
@@ -31,6 +32,10 @@ stage "documentation site (build/docs)"
 bash scripts/docs.sh
 stage pytest
 .venv/bin/python -m pytest "$@"
+# Every benchmark's --quick mode (benchmarks/test_quick.py; about a minute): an API change that
+# breaks a benchmark fails here.
+stage "benchmarks (quick)"
+.venv/bin/python -m pytest benchmarks/test_quick.py -q -p no:cacheprovider
 # The C++ suite again under ASan+UBSan, and about a minute of fuzzing (about 20 min on 2 cores):
 # in CI, or on request (CABLEROBOT_SANITIZE=1; CABLEROBOT_SANITIZE=0 skips it in CI too).
 if { ((ci)) && [ "${CABLEROBOT_SANITIZE:-1}" != 0 ]; } || [ "${CABLEROBOT_SANITIZE:-0}" = 1 ]; then
