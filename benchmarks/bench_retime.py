@@ -19,7 +19,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=5, help="retimings timed per size (median)")
     parser.add_argument("--grids", default="250,500,1000,2000")
+    parser.add_argument(
+        "--quick", action="store_true", help="one retiming of 100 intervals (checks it runs)"
+    )
     args = parser.parse_args()
+    if args.quick:
+        args.repeat, args.grids = 1, "100"
 
     import cablerobot
     from cablerobot.retime import RetimeSettings, circle_path, retime

@@ -47,6 +47,7 @@ CASES = (
     Case("bench_dlcc.py", (), r"ratio search / one run\s+[\d.]+"),
     Case("bench_controller_process.py", (), r"off / on \(same run\): median [\d.]+x, p99"),
     Case("bench_study.py", (), r"same metrics as the loop: True"),
+    Case("bench_retime.py", (), r"\n\s+100\s+[\d.]+\s+[\d.]+\s+[\d.]+\s+[\d.]+\s+[\d.]+"),
     Case("portable.sh", (), r"== repetition 1, portable build, bench_dynamics\n.*\nevaluate"),
     Case("cpp/bench_care.cpp", (), r"warm step median [\d.]+ us"),
     Case("cpp/bench_controller_gain_update.cpp", (), r"warm CARE \(CareSolver::solve\)\s+[\d.]+"),
@@ -54,7 +55,9 @@ CASES = (
     Case("cpp/bench_dynamics.cpp", (), r"evaluate \+ forward_dynamics \(workspace\)\s+median"),
     Case("cpp/bench_integral_gain_update.cpp", (), r"SDRE \+ integral \+ estimator\s+[\d.]+"),
     Case("cpp/bench_lyapunov.cpp", (), r"n = 48 .*median [\d.]+ us per call"),
+    Case("cpp/bench_pulley.cpp", (), r"swivelling pulley \(all, derivatives\)\s+[\d.]+ ns"),
     Case("cpp/bench_schur.cpp", (), r"\n\s+48\s+[\d.]+ \(1\.0\)"),
+    Case("cpp/bench_state_validation.cpp", (), r"\n\s+1\s+[\d.]+\s+[\d.]+\s+[\d.]+\s+[\d.]+"),
     Case("cpp/bench_toolkit.cpp", (), r"capacity map\s+\d+ poses/s"),
 )
 

@@ -4,7 +4,7 @@
 // run: nanoseconds per call, median over batches of 1000 random cable points, and the ratio;
 // and one elastic_catenary solve (a 4 mm steel rope over 6-14 m, 0-2 % slack).
 //
-//   cmake --build build/cpp --target bench_pulley && ./build/cpp/cpp/bench_pulley
+//   cmake --build build/cpp --target bench_pulley && ./build/cpp/cpp/bench_pulley [--quick]
 #include <cmath>
 #include <cstdio>
 #include <random>
@@ -18,7 +18,8 @@ using cablerobot_bench::median;
 using cablerobot_bench::now_us;
 using namespace cablerobot;
 
-int main() {
+int main(int argc, char** argv) {
+  const bool quick = cablerobot_bench::quick_mode(argc, argv);
   const SwivelPulley pulley(Eigen::Vector3d(2.0, 1.5, 2.0), Eigen::Vector3d::UnitZ(),
                             -Eigen::Vector3d::UnitZ(), Eigen::Vector3d::UnitX(), 0.025);
   std::mt19937 rng(3);
@@ -28,7 +29,7 @@ int main() {
   for (Eigen::Vector3d& p : points) p = Eigen::Vector3d(1.5 * u(rng), 1.0 * u(rng), 1.0 + u(rng));
   std::vector<double> point_ns, pulley_ns;
   double sink = 0.0;
-  for (int rep = 0; rep < 400; ++rep) {
+  for (int rep = 0; rep < (quick ? 20 : 400); ++rep) {
     double t0 = now_us();
     for (const Eigen::Vector3d& p : points) {
       const Eigen::Vector3d v = p - pulley.entry_point();
@@ -56,7 +57,7 @@ int main() {
     s = Eigen::Vector3d(10.0 + 4.0 * u(rng), 3.0 * u(rng), 0.0);
     s.z() = std::hypot(s.x(), s.y()) * (1.0 + 0.01 * (1.0 + u(rng)));
   }
-  for (int rep = 0; rep < 50; ++rep) {
+  for (int rep = 0; rep < (quick ? 3 : 50); ++rep) {
     const double t0 = now_us();
     for (const Eigen::Vector3d& s : spans)
       sink += elastic_catenary(s.x(), s.y(), s.z(), 1.5e6, 0.6).H;

@@ -1,6 +1,6 @@
 // Times the controller process's state check and torque guard against the rest of a cycle's
 // computation (not a test):
-//   build/cpp/cpp/bench_state_validation [states] [repeat]
+//   build/cpp/cpp/bench_state_validation [--quick] [states] [repeat]
 // Along the paper's path (dual_stage, SDRE with a fixed gain: the cycle of the deadline
 // policy), per state: the cycle without the checks (desired motion + torques), the checks
 // (StateValidator::check + the guard), and the cycle with them; medians of thread CPU time
@@ -22,8 +22,9 @@ int main(int argc, char** argv) {
   using namespace cablerobot;
   using cablerobot_bench::median;
   using cablerobot_bench::now_us;
-  const int states = argc > 1 ? std::atoi(argv[1]) : 2000;
-  const int repeat = argc > 2 ? std::atoi(argv[2]) : 3;
+  const bool quick = cablerobot_bench::quick_mode(argc, argv);
+  const int states = argc > 1 ? std::atoi(argv[1]) : (quick ? 200 : 2000);
+  const int repeat = argc > 2 ? std::atoi(argv[2]) : (quick ? 1 : 3);
   const Robot robot = load_robot("dual_stage");
   const TrajectoryPtr path = make_paper_path(robot, PaperPathSettings{});
   const int n = robot.num_coordinates(), m = robot.num_cables();
