@@ -233,7 +233,7 @@ class Calibration:
 
     @property
     def variance_factor(self) -> float:
-        """chi^2 / dof: about 1 when the stated noise is right."""
+        """The reduced chi-square, chi^2 / dof (about 1 when the stated noise is right)."""
         return self.chi2 / self.dof if self.dof > 0 else float("nan")
 
     def robot(self) -> Robot:

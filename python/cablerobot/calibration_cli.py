@@ -22,6 +22,7 @@ __all__ = ["add_parser", "run"]
 
 
 def add_parser(sub: Any) -> None:
+    """Register ``calibrate`` (and its words ``plan``, ``simulate``) on the ``cablerobot`` parser."""
     p = sub.add_parser(
         "calibrate",
         help="calibrate a robot's geometry from encoder readings; plan the poses; simulate data",
@@ -107,6 +108,7 @@ def _print(args: argparse.Namespace, obj: Dict[str, Any], lines: List[str]) -> N
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``cablerobot calibrate``, ``calibrate plan`` or ``calibrate simulate``; the exit code."""
     items = list(args.items)
     if items[0] == "plan":
         if len(items) != 2:

@@ -64,7 +64,7 @@ _SOFT_PENALTY = 1e3  # [kg/m] per metre of a geometric violation (1 mm costs 1 k
 def write_atomic(path: os.PathLike[str] | str, data: str | bytes) -> None:
     """Write `data` to `path` through a temporary file in the same directory and a rename,
     so that a reader never sees a half-written file (the package's one atomic writer,
-    :func:`cablerobot._outputs.write_file`; the directory is created if missing)."""
+    ``cablerobot._outputs.write_file``; the directory is created if missing)."""
     from cablerobot._outputs import write_file
 
     target = Path(path)

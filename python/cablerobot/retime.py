@@ -160,19 +160,32 @@ class RetimedTrajectory(Trajectory):
 class RetimeSettings:
     """Settings of :func:`retime`.
 
-    grid_points : number of grid intervals N (N + 1 points, uniform in s).
-    start_speed, end_speed : s' at the ends (0: from rest to rest).
-    max_speed : limit on s' (None: none). max_acceleration : limit on |s''| (None: none).
-    envelope : ``"speed"`` (the torque-speed envelope, ``Robot.torque_limits``) or
-        ``"stall"`` (``|tau| <= tau_s``, the speed term dropped: what a TOPP-RA torque
-        constraint expresses).
-    torque_margin : fraction of the envelope kept in reserve (for a controller's feedback),
-        0 <= margin < 1: the retiming keeps ``|tau| <= (1 - margin) env``.
-    tension : keep ``T_min <= T <= T_max`` (the robot's ``tension_bounds``).
-    check_factor : the dense re-check's sub-intervals per grid interval (10).
-    candidates : candidate speeds per grid point of the set computation.
-    end_tolerance : the forward pass also evaluates the next point's rows at the end of each
-        interval (its s'' and the s' it reaches) and lowers s'' where one is broken by more
+    Attributes
+    ----------
+    grid_points
+        Number of grid intervals N (N + 1 points, uniform in s).
+    start_speed, end_speed
+        ``s'`` at the ends [1/s] (0: from rest to rest).
+    max_speed
+        Limit on ``s'`` [1/s] (None: none).
+    max_acceleration
+        Limit on ``|s''|`` [1/s^2] (None: none).
+    envelope
+        ``"speed"`` (the torque-speed envelope, ``Robot.torque_limits``) or ``"stall"``
+        (``|tau| <= tau_s``, the speed term dropped: what a TOPP-RA torque constraint
+        expresses).
+    torque_margin
+        Fraction of the envelope kept in reserve (for a controller's feedback),
+        ``0 <= margin < 1``; the retiming keeps ``|tau| <= (1 - margin) env``.
+    tension
+        Keep ``T_min <= T <= T_max`` (the robot's ``tension_bounds``).
+    check_factor
+        The dense re-check's sub-intervals per grid interval (10).
+    candidates
+        Candidate speeds per grid point of the set computation.
+    end_tolerance
+        The forward pass also evaluates the next point's rows at the end of each interval
+        (its ``s''`` and the ``s'`` it reaches) and lowers ``s''`` where one is broken by more
         than this (relative, as :class:`DenseCheck`); ``inf`` gives TOPP-RA's collocation.
     """
 

@@ -136,6 +136,7 @@ def _summary(res: Any) -> Dict[str, Any]:
 
 
 def retime_command(args: argparse.Namespace) -> int:
+    """Run ``cablerobot retime``; returns the exit code (1: no admissible motion)."""
     import cablerobot
     from cablerobot._outputs import atomic_text, check_output_directory
     from cablerobot.cli import UsageError
@@ -177,6 +178,7 @@ def retime_command(args: argparse.Namespace) -> int:
 
 
 def front_command(args: argparse.Namespace) -> int:
+    """Run ``cablerobot front``: the payload-versus-time table and figure; the exit code."""
     from matplotlib.figure import Figure
 
     import cablerobot

@@ -33,7 +33,7 @@ __all__ = [
 #: of std = 1e308, a log-normal of sigma = 1000) is refused when the study file is read.
 MAX_SAMPLE_MAGNITUDE = 1e300
 
-#: The extreme probabilities a design maps through a quantile function: numpy's
+#: The extreme probabilities a design maps through a quantile function. numpy's
 #: ``Generator.random`` and SALib's Sobol' points give ``u`` in [0, 1) in steps of 2^-53, so
 #: every sample lies between ``ppf(2^-53)`` and ``ppf(1 - 2^-53)`` (``u = 0`` itself, 2^-53
 #: likely per draw, is caught where the design is made).
@@ -43,6 +43,7 @@ TAIL_PROBABILITY = 2.0**-53
 #: rows and CHUNK_VALUES values a block, so the driver's memory for the design (the block,
 #: its rows as Python floats, their keys) is a few megabytes whatever the design's size.
 CHUNK_ROWS = 8192
+#: The most values (rows times parameters) in one block of the design (:data:`CHUNK_ROWS`).
 CHUNK_VALUES = 1 << 16
 
 #: Distribution kinds and the keys each takes (required, optional).

@@ -260,7 +260,7 @@ def count_runs(canonical: Dict[str, Any], rows: int = 0) -> int:
     return distinct - len(repeated) + len(whole)
 
 
-#: The most runs in one task, whatever the run time: a task's inputs and results (~100
+#: The most runs in one task whatever the run time, so that a task's inputs and results (~100
 #: bytes a run in the task graph, 0.6 kB a record) and the driver's commit of its runs stay
 #: small (a megabyte, a fraction of a second) and Ctrl-C or a lost worker loses little.
 MAX_BATCH_RUNS = 10_000
@@ -463,7 +463,7 @@ def execute(
         A study file (docs/study-file.md) or a parsed :class:`~cablerobot.study.spec.Study`.
     db : str
         The results database (SQLite); created if missing, resumed if it holds this study.
-        One driver at a time: ``<db>.lock`` holds its PID (:class:`StudyInUseError`).
+        One driver at a time: ``<db>.lock`` holds its PID (:class:`~cablerobot.study.store.StudyInUseError`).
     client : dask.distributed.Client, optional
         Run on this client's cluster.
     scheduler : str, optional

@@ -159,7 +159,7 @@ class StoreStatus:
         return "\n".join(lines)
 
 
-#: The busy timeout of one attempt to write [s]: short, so that Ctrl-C is seen while another
+#: The busy timeout of one attempt to write [s], short, so that Ctrl-C is seen while another
 #: process holds the database locked (the driver retries, see :meth:`Store.add`).
 BUSY_SECONDS = 0.5
 

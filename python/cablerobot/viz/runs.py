@@ -27,7 +27,7 @@ __all__ = ["RunSamples", "run_samples", "load_run"]
 
 PathLike = Union[str, "os.PathLike[str]"]
 
-#: The largest saved run read [bytes]: a run records at most 3.2e7 values (256 MB as
+#: The largest saved run read [bytes]; a run records at most 3.2e7 values (256 MB as
 #: float64), about 0.8 GB as CSV text at 17 digits.
 MAX_RUN_FILE_BYTES = 1 << 30
 

@@ -433,7 +433,7 @@ def robot_figure(
     return fig
 
 
-#: The largest picture or video frame drawn [pixels]: 100 MP (an 11 x 9 inch figure at
+#: The largest picture or video frame drawn [pixels], 100 MP (an 11 x 9 inch figure at
 #: 1000 dpi is 99 MP; at 100000 dpi matplotlib failed with std::bad_alloc).
 MAX_PIXELS = 100_000_000
 #: The dots per inch a picture may ask for.
