@@ -54,7 +54,7 @@ CASES = (
     Case("cpp/bench_controller_paper_path.cpp", (), r"gain update: n \d+ median [\d.]+ us"),
     Case("cpp/bench_dynamics.cpp", (), r"evaluate \+ forward_dynamics \(workspace\)\s+median"),
     Case("cpp/bench_integral_gain_update.cpp", (), r"SDRE \+ integral \+ estimator\s+[\d.]+"),
-    Case("cpp/bench_lyapunov.cpp", (), r"n = 48 .*median [\d.]+ us per call"),
+    Case("cpp/bench_lyapunov.cpp", (), r"n = 48 .*median\s+[\d.]+ us per call"),
     Case("cpp/bench_pulley.cpp", (), r"swivelling pulley \(all, derivatives\)\s+[\d.]+ ns"),
     Case("cpp/bench_schur.cpp", (), r"\n\s+48\s+[\d.]+ \(1\.0\)"),
     Case("cpp/bench_state_validation.cpp", (), r"\n\s+1\s+[\d.]+\s+[\d.]+\s+[\d.]+\s+[\d.]+"),
