@@ -30,7 +30,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from cablerobot import _core
-from cablerobot.trajectories import PaperPath, Trajectory, _core_robot
+from cablerobot.trajectories import PAPER_PATH_DEFAULTS, PaperPath, Trajectory, _core_robot
 
 __all__ = [
     "CirclePath",
@@ -81,11 +81,11 @@ class CirclePath(PaperPath):
 
 
 def circle_path(
-    middle: Any = "fixed",
-    middle_offset: Tuple[float, float, float] = (0.0, 0.0, -0.20),
-    middle_scale: float = 1.0,
-    radius: float = 0.05,
-    center: Tuple[float, float, float] = (0.0, 0.0, -0.45),
+    middle: Any = PAPER_PATH_DEFAULTS["middle"],
+    middle_offset: Tuple[float, float, float] = PAPER_PATH_DEFAULTS["middle_offset"],
+    middle_scale: float = PAPER_PATH_DEFAULTS["middle_scale"],
+    radius: float = PAPER_PATH_DEFAULTS["radius"],
+    center: Tuple[float, float, float] = PAPER_PATH_DEFAULTS["center"],
     length: float = 1.0,
 ) -> CirclePath:
     """The paper's circle (one turn) as a geometric path ``X(s)``, ``s`` in ``[0, length]``.
