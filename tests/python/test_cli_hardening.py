@@ -160,6 +160,16 @@ def test_atomic_writes_honour_the_umask(tmp_path, umask_027):
     from cablerobot.study.report import _atomic_write as report_writer
 
     report_writer(str(tmp_path / "report.md"), "# report\n")
+    # the study's own two writers: a report figure and a run's time series
+    from types import SimpleNamespace
+
+    from cablerobot.study.report import _save as save_report_figure
+    from cablerobot.study.store import Store
+    from matplotlib.figure import Figure
+
+    save_report_figure(Figure(figsize=(1, 1)), str(tmp_path / "figure.png"))
+    series_dir = tmp_path / "study.db.series"
+    Store._write_series(SimpleNamespace(series_dir=str(series_dir)), "k", {"x": np.zeros(2)})  # type: ignore[arg-type]
     files = [
         out,
         tmp_path / "opt" / "results.md",
@@ -171,6 +181,8 @@ def test_atomic_writes_honour_the_umask(tmp_path, umask_027):
         tmp_path / "ws" / "map.png",
         tmp_path / "ws" / "summary.json",
         tmp_path / "report.md",
+        tmp_path / "figure.png",
+        series_dir / "k.npz",
     ]
     assert {str(f): oct(_mode(f)) for f in files} == {str(f): oct(expected) for f in files}
     left = [p.name for p in tmp_path.rglob("*") if "tmp" in p.name or "partial" in p.name]

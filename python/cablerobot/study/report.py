@@ -12,12 +12,12 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from dataclasses import dataclass
 from typing import Any, Dict, List, Tuple
 
 import numpy as np
 
+from cablerobot._outputs import create_temporary
 from cablerobot.study.analysis import StudyAnalysis, analyze, table
 
 __all__ = ["Report", "write_report"]
@@ -57,7 +57,7 @@ def _atomic_write(path: str, text: str) -> None:
 def _save(figure: Any, path: str) -> None:
     import matplotlib.pyplot as plt
 
-    fd, tmp = tempfile.mkstemp(prefix=".fig.", suffix=".png", dir=os.path.dirname(path) or ".")
+    fd, tmp = create_temporary(os.path.dirname(path) or ".", ".fig.", ".png")
     os.close(fd)
     figure.savefig(tmp, dpi=110)
     plt.close(figure)

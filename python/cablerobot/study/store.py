@@ -24,7 +24,6 @@ import os
 import socket
 import sqlite3
 import sys
-import tempfile
 import time
 import urllib.parse
 from dataclasses import dataclass
@@ -32,6 +31,7 @@ from typing import Any, Callable, Dict, Iterable, List, Optional, Sequence, Set,
 
 import numpy as np
 
+from cablerobot._outputs import create_temporary
 from cablerobot.study.runs import RunRecord
 from cablerobot.study.spec import Study, canonical_json
 
@@ -500,7 +500,7 @@ class Store:
     def _write_series(self, key: str, series: Dict[str, np.ndarray]) -> str:
         os.makedirs(self.series_dir, exist_ok=True)
         name = f"{key}.npz"
-        fd, tmp = tempfile.mkstemp(prefix=f".{key}.", suffix=".tmp", dir=self.series_dir)
+        fd, tmp = create_temporary(self.series_dir, f".{key}.", ".tmp")
         try:
             with os.fdopen(fd, "wb") as out:
                 savez: Any = np.savez  # numpy's stub types **arrays too narrowly
