@@ -1326,3 +1326,19 @@ def test_the_report_of_infinite_metric_values_counts_them_without_warnings(tmp_p
     assert (
         "nan" not in report.markdown.split("## ")[0].split("| peak_torque_ratio")[1].split("\n")[0]
     )
+
+
+def test_a_study_file_is_read_as_the_robot_file_is(tmp_path):
+    # issue 22, H14 for study files: a FIFO blocked open() and /dev/zero read until memory ran
+    # out; the robot file's reader takes only a regular file of bounded size.
+    from cablerobot.study.spec import StudyFileError, load_study
+
+    fifo = tmp_path / "study.toml"
+    os.mkfifo(fifo)
+    for path, reason in ((str(fifo), "not a regular file"), ("/dev/zero", "not a regular file")):
+        with pytest.raises(StudyFileError, match=f"cannot read the study file \\({reason}\\)"):
+            load_study(path)
+    big = tmp_path / "big.toml"
+    big.write_bytes(b"#" * (2 << 20))
+    with pytest.raises(StudyFileError, match="more than the limit of"):
+        load_study(str(big))

@@ -19,6 +19,7 @@ import tomllib
 from dataclasses import dataclass
 from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
 
+from cablerobot._inputs import read_input_text
 from cablerobot.study.distributions import DISTRIBUTIONS, Distribution
 
 __all__ = [
@@ -680,11 +681,8 @@ def _measurement_noise(top: _Reader, timing: str, default_run: bool) -> Optional
 
 def load_study(path: str) -> Study:
     """Reads and validates a study file. @raises StudyFileError naming the field."""
-    try:
-        with open(path, "rb") as f:
-            text = f.read().decode("utf-8")
-    except OSError as error:
-        raise StudyFileError(f"{path}: cannot read the study file ({error.strerror})") from None
-    except UnicodeDecodeError:
-        raise StudyFileError(f"{path}: not UTF-8 text") from None
+    try:  # the robot file's reader: a regular file of bounded size (a FIFO would block)
+        text = read_input_text(path, "study file")
+    except ValueError as error:
+        raise StudyFileError(str(error)) from None
     return parse_study(text, path, os.path.dirname(os.path.abspath(path)))
