@@ -372,6 +372,19 @@ def case_study_sigma_overflow(tmp):
     )
 
 
+def case_study_file_fifo(tmp):
+    from cablerobot.study.execute import execute
+
+    fifo = tmp / "s.toml"
+    os.mkfifo(fifo)
+    db = str(tmp / "s.db")
+    cls, message = _api(lambda: execute(str(fifo), db, workers=1))
+    code, _, err = _cli("study", "run", str(fifo), "--db", db, "--quiet")
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    assert not os.path.exists(db), "a study file that cannot be read leaves no database"
+    return cls, message + "\n" + err, code
+
+
 def case_study_std_overflow(tmp):
     return _study_run_case(
         tmp, str(tmp / "s.db"), "distribution = 'normal'\nmean = 0.0\nstd = 1e308\n"
