@@ -17,6 +17,7 @@
 #include "cablerobot/simulation/interrupt.hpp"
 #include "cablerobot/simulation/monitors.hpp"
 #include "cablerobot/simulation/retimed_trajectory.hpp"
+#include "cablerobot/simulation/retiming.hpp"
 #include "cablerobot/simulation/simulator.hpp"
 #include "cablerobot/simulation/trajectory.hpp"
 #include "value_class.hpp"
@@ -471,6 +472,81 @@ void bind_simulation(py::module_& m) {
       "path"_a, "s"_a, "speed"_a, "t"_a,
       "(grid times, (len(t), 3) array of s, s', s'' at the times t) of a RetimedTrajectory.");
 
+  m.def(
+      "_retime_coefficients",
+      [](const Robot& robot, const Trajectory& path, const VectorXd& s, double payload) {
+        RetimeCoefficients c;
+        {
+          py::gil_scoped_release release;
+          c = retime_coefficients(robot, path, s, payload);
+        }
+        py::dict out;
+        out["tau"] = py::make_tuple(c.tau_a, c.tau_b, c.tau_d, c.tau_c);
+        out["T"] = py::make_tuple(c.T_a, c.T_b, c.T_d, c.T_c);
+        out["motor_rate"] = c.motor_rate;
+        out["envelope_slope"] = c.envelope_slope;
+        out["form_error"] = c.form_error;
+        return out;
+      },
+      "robot"_a, "path"_a, "s"_a, "payload"_a,
+      "Torques and tensions along the path X(s) as a u + b x + d v + c (u = s'', x = s'^2, "
+      "v = s'): {'tau': (a, b, d, c), 'T': (a, b, d, c), 'motor_rate', 'envelope_slope', "
+      "'form_error'} (C++ "
+      "retime_coefficients).");
+  m.def(
+      "_sample_inverse_dynamics",
+      [](const Robot& robot, const Trajectory& trajectory, const VectorXd& t, double payload) {
+        TrajectorySamples r;
+        {
+          py::gil_scoped_release release;
+          r = sample_inverse_dynamics(robot, trajectory, t, payload);
+        }
+        return py::make_tuple(r.torques, r.tensions, r.envelopes);
+      },
+      "robot"_a, "trajectory"_a, "t"_a, "payload"_a,
+      "(torques, tensions, envelopes), each (len(t), cables): the inverse dynamics along the "
+      "trajectory (C++ sample_inverse_dynamics).");
+
+  m.def(
+      "_retime_speed_caps",
+      [](const MatrixXd& A, const MatrixXd& B, const MatrixXd& G, const MatrixXd& C,
+         const MatrixXd& scale) {
+        return retime_speed_caps(RetimeRows{A, B, G, C, scale});
+      },
+      "A"_a, "B"_a, "G"_a, "C"_a, "scale"_a,
+      "Per grid point the first power of two of s'^2 above the largest admissible one (C++ "
+      "retime_speed_caps).");
+  m.def(
+      "_retime_passes",
+      [](const MatrixXd& A, const MatrixXd& B, const MatrixXd& G, const MatrixXd& C,
+         const MatrixXd& scale, const VectorXd& caps, double delta, double x_start, double x_end,
+         int candidates, double end_tolerance) {
+        RetimePassSettings st;
+        st.delta = delta;
+        st.x_start = x_start;
+        st.x_end = x_end;
+        st.candidates = candidates;
+        st.end_tolerance = end_tolerance;
+        RetimePassResult r;
+        {
+          py::gil_scoped_release release;
+          r = retime_passes(RetimeRows{A, B, G, C, scale}, caps, st);
+        }
+        py::dict out;
+        out["failure"] = r.failure;
+        out["failure_index"] = r.failure_index;
+        out["first_inadmissible"] = r.first_inadmissible;
+        out["lo"] = r.lo;
+        out["hi"] = r.hi;
+        out["x"] = r.x;
+        out["u"] = r.u;
+        return out;
+      },
+      "A"_a, "B"_a, "G"_a, "C"_a, "scale"_a, "caps"_a, "delta"_a, "x_start"_a, "x_end"_a,
+      "candidates"_a, "end_tolerance"_a,
+      "TOPP-RA's backward and forward passes with the speed term kept exactly (C++ "
+      "retime_passes): {'failure', 'failure_index', 'first_inadmissible', 'lo', 'hi', 'x', "
+      "'u'}.");
   // The interference monitor's segment pairs, for reports and figures (cablerobot.viz).
   py::class_<CableContact>(m, "CableContact",
                            "A pair of cable segments that share no waypoint, with their distance "

@@ -231,6 +231,28 @@ def _retimed_trajectory(path: Trajectory, s: npt.ArrayLike, speed: npt.ArrayLike
 def _retimed_times(
     path: Trajectory, s: npt.ArrayLike, speed: npt.ArrayLike, t: npt.ArrayLike
 ) -> Tuple[np.ndarray, np.ndarray]: ...
+def _retime_coefficients(
+    robot: Robot, path: Trajectory, s: npt.ArrayLike, payload: float
+) -> Dict[str, Any]: ...
+def _sample_inverse_dynamics(
+    robot: Robot, trajectory: Trajectory, t: npt.ArrayLike, payload: float
+) -> Tuple[np.ndarray, np.ndarray, np.ndarray]: ...
+def _retime_speed_caps(
+    A: npt.ArrayLike, B: npt.ArrayLike, G: npt.ArrayLike, C: npt.ArrayLike, scale: npt.ArrayLike
+) -> np.ndarray: ...
+def _retime_passes(
+    A: npt.ArrayLike,
+    B: npt.ArrayLike,
+    G: npt.ArrayLike,
+    C: npt.ArrayLike,
+    scale: npt.ArrayLike,
+    caps: npt.ArrayLike,
+    delta: float,
+    x_start: float,
+    x_end: float,
+    candidates: int,
+    end_tolerance: float,
+) -> Dict[str, Any]: ...
 
 # The samples by name (arrays) and the run's typed values (RunSummary, LimitViolation or
 # None, TimingStatistics, ControllerDiagnostics, CvodeStatistics, ConstraintReport list).

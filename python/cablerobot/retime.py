@@ -18,7 +18,10 @@ can still be reached), the forward pass takes the largest admissible ``u`` that 
 ``K_{i+1}`` (TOPP-RA: H. Pham, Q.-C. Pham, IEEE T-RO 34(3), 2018). Between grid points ``u``
 is constant (``x`` linear in ``s``): the trajectory handed out is exactly that
 (:class:`RetimedTrajectory`, C++ ``RetimedTrajectory``), and it is checked on a grid ten
-times denser than the solve's with the model's inverse dynamics (:class:`DenseCheck`).
+times denser than the solve's with the model's inverse dynamics (:class:`DenseCheck`); where
+an interval breaks a limit by more than :data:`CHECK_TOLERANCE`, the speeds allowed at its
+ends are lowered and the passes run again, until the check is clean. The coefficients and
+the passes are C++ (``cablerobot/simulation/retiming.hpp``).
 """
 
 from __future__ import annotations
@@ -33,6 +36,7 @@ from cablerobot import _core
 from cablerobot.trajectories import PAPER_PATH_DEFAULTS, PaperPath, Trajectory, _core_robot
 
 __all__ = [
+    "CHECK_TOLERANCE",
     "CirclePath",
     "circle_path",
     "RetimeSettings",
@@ -47,6 +51,11 @@ __all__ = [
     "payload_time_front",
     "path_rows",
 ]
+
+
+#: The relative excess (of the stall torque, of the stall tension tau_s / r, of an s' or s''
+#: limit) the dense re-check accepts; retime lowers the speeds where it finds more.
+CHECK_TOLERANCE = 2e-3
 
 
 # --------------------------------------------------------------------------------------
@@ -250,7 +259,8 @@ class Infeasibility:
 @dataclass(frozen=True)
 class DenseCheck:
     """The re-check of the handed-out trajectory at ``check_factor`` sub-intervals per grid
-    interval (uniform in time), with the model's inverse dynamics at the payload.
+    interval (uniform in time) and at each interval's end (its left limit: ``factor + 1``
+    samples per interval), with the model's inverse dynamics at the payload.
 
     Excesses are relative: torque ``(|tau| - (1 - margin) env) / tau_s``, tension ``(T_min -
     T) / (tau_s / r)`` and ``(T - T_max) / (tau_s / r)``, speed ``s' / max - 1``,
@@ -290,7 +300,9 @@ class Retiming:
     ``"acceleration"``), ``binding_index`` (motor or cable), ``binding_side`` (+1 upper /
     -1 lower limit), ``binding_slack`` (relative, as :class:`DenseCheck`). ``trajectory``: the
     :class:`RetimedTrajectory` handed out (None when infeasible); ``check``: its dense
-    re-check; ``infeasibility`` when infeasible. ``solve_seconds``: wall time of the passes.
+    re-check; ``infeasibility`` when infeasible. ``solve_seconds``: wall time of the passes,
+    ``model_seconds`` of the rows, ``check_seconds`` of the re-checks, ``check_rounds``: how
+    often the re-check lowered speeds and the passes ran again.
     """
 
     feasible: bool
@@ -313,6 +325,7 @@ class Retiming:
     solve_seconds: float = 0.0
     model_seconds: float = 0.0
     check_seconds: float = 0.0
+    check_rounds: int = 0
 
     @property
     def duration(self) -> float:
@@ -382,47 +395,26 @@ def path_rows(
     active bound, raises ValueError).
     """
     core = _core_robot(robot)
-    X, P1, P2 = path.to_core(robot).evaluate(np.asarray(s, float))
     m = int(core.num_cables)
     P = len(s)
-    zero = np.zeros(X.shape[1])
     motors = core.motors
     tau_s = np.array([mo.stall_torque for mo in motors])
     radius = np.array([mo.drum_radius for mo in motors])
     E0 = np.asarray(core.torque_limits(np.zeros(m)))
     lower, upper = (np.asarray(b, dtype=float) for b in _core.tension_bounds(core))
     keep = 1.0 - settings.torque_margin
-    coef_tau = np.empty((4, P, m))
-    coef_T = np.empty((4, P, m))
-    E1 = np.empty((P, m))
-    for i in range(P):
-        x, p1, p2 = X[i], P1[i], P2[i]
-        r00 = core.inverse_dynamics(x, zero, zero, payload)
-        r10 = core.inverse_dynamics(x, zero, p1, payload)
-        rp = core.inverse_dynamics(x, p1, p2, payload)
-        rm = core.inverse_dynamics(x, -p1, p2, payload)
-        for out, name in ((coef_tau, "torques"), (coef_T, "tensions")):
-            c = np.asarray(getattr(r00, name))
-            a = np.asarray(getattr(r10, name)) - c
-            fp = np.asarray(getattr(rp, name))
-            fm = np.asarray(getattr(rm, name))
-            out[0, i], out[1, i] = a, 0.5 * (fp + fm) - c
-            out[2, i], out[3, i] = 0.5 * (fp - fm), c
-        # affinity check at (u, v) = (0.7, 0.6)
-        probe = core.inverse_dynamics(x, 0.6 * p1, 0.7 * p1 + 0.36 * p2, payload)
-        for out, name in ((coef_tau, "torques"), (coef_T, "tensions")):
-            a, b, d, c = out[:, i]
-            pred = 0.7 * a + 0.36 * b + 0.6 * d + c
-            got = np.asarray(getattr(probe, name))
-            if np.max(np.abs(pred - got)) > 1e-7 * (1.0 + np.max(np.abs(got))):
-                raise ValueError(
-                    f"retime fails: the {name} along the path are not affine in s'' and "
-                    f"quadratic in s' at s = {s[i]:.6g} (a tension distribution with an active "
-                    "bound, e.g. the QP of a redundant robot): retime needs as many cables as "
-                    "coordinates or an unbounded distribution"
-                )
-        speeds = np.asarray(core.motor_speeds(x, p1))  # beta' per unit s'
-        E1[i] = E0 - np.asarray(core.torque_limits(speeds))
+    co = _core._retime_coefficients(core, path.to_core(robot), np.asarray(s, float), payload)
+    coef_tau = np.asarray(co["tau"])
+    coef_T = np.asarray(co["T"])
+    E1 = np.array(co["envelope_slope"])
+    bad = np.flatnonzero(np.asarray(co["form_error"]) > 1e-7)
+    if bad.size:
+        raise ValueError(
+            f"retime fails: the torques and tensions along the path are not affine in s'' and "
+            f"quadratic in s' at s = {s[int(bad[0])]:.6g} (a tension distribution with an "
+            "active bound, e.g. the QP of a redundant robot): retime needs as many cables as "
+            "coordinates or an unbounded distribution"
+        )
     if settings.envelope == "stall":
         E1[:] = 0.0
     e0 = keep * E0[None, :] * np.ones((P, 1))
@@ -545,126 +537,6 @@ class _Point:
         return np.asarray(-value / self.scale)
 
 
-def _speed_caps(rows: _Rows) -> np.ndarray:
-    """Per point the first power of two x = 2^k (k from -30 to 60) above the largest
-    admissible one (x with some admissible u, without the other points); inf if every one
-    is admissible. All points at once."""
-    xs = 2.0 ** np.arange(-30, 61)
-    v = np.sqrt(xs)
-    A = rows.A[:, :, None]
-    rest = rows.B[:, :, None] * xs + rows.G[:, :, None] * v + rows.C[:, :, None]
-    tiny = 1e-13 * np.maximum(1.0, np.max(np.abs(rows.A), axis=1))[:, None, None]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        bound = -rest / A
-    umax = np.min(np.where(A > tiny, bound, np.inf), axis=1)
-    umin = np.max(np.where(A < -tiny, bound, -np.inf), axis=1)
-    flat_ok = np.all(
-        np.where(np.abs(A) <= tiny, rest <= 1e-12 * rows.scale[:, :, None], True), axis=1
-    )
-    ok = flat_ok & (umin <= umax)  # (P, K)
-    caps = np.full(rows.A.shape[0], np.inf)
-    for i in range(rows.A.shape[0]):
-        good = np.flatnonzero(ok[i])
-        if good.size == 0:
-            caps[i] = xs[0]
-        elif good[-1] + 1 < len(xs):
-            caps[i] = xs[good[-1] + 1]
-    return caps
-
-
-def _feasible(
-    pt: _Point, x: np.ndarray, delta: float, lo: float, hi: float
-) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
-    umin, umax, ok = pt.bounds(x)
-    if delta > 0.0:
-        ulo = np.maximum(umin, (lo - x) / (2.0 * delta))
-        uhi = np.minimum(umax, (hi - x) / (2.0 * delta))
-    else:
-        ulo, uhi = umin, umax
-    eps = 1e-12 * (1.0 + np.abs(uhi) + np.abs(ulo))
-    return ok & (ulo <= uhi + eps), ulo, uhi
-
-
-def _refine(
-    pt: _Point, good: float, bad: float, delta: float, lo: float, hi: float, rounds: int = 3
-) -> float:
-    """The boundary between a feasible `good` and an infeasible `bad` x (returns a feasible
-    x within (bad - good) / 64**rounds of it)."""
-    for _ in range(rounds):
-        xs = np.linspace(good, bad, 65)[1:-1]
-        ok = _feasible(pt, xs, delta, lo, hi)[0]
-        # from good towards bad: the last feasible before the first infeasible
-        first_bad = np.flatnonzero(~ok)
-        k = int(first_bad[0]) if first_bad.size else len(xs)
-        new_good = xs[k - 1] if k > 0 else good
-        new_bad = xs[k] if k < len(xs) else bad
-        good, bad = new_good, new_bad
-    return float(good)
-
-
-def _interval(
-    pt: _Point, cap: float, delta: float, lo: float, hi: float, candidates: int
-) -> Optional[Tuple[float, float]]:
-    """The set {x: some admissible u leads into [lo, hi]} as an interval (the component of
-    the candidates with the smallest x), or None when no candidate is feasible."""
-    xs = cap * (np.arange(candidates + 1) / candidates) ** 2
-    ok = _feasible(pt, xs, delta, lo, hi)[0]
-    idx = np.flatnonzero(ok)
-    if idx.size == 0:
-        # a narrow set between candidates: try the target interval's neighbourhood
-        extra = np.concatenate((np.linspace(max(lo, 0.0), min(hi, cap), 33), [0.0]))
-        ok2 = _feasible(pt, extra, delta, lo, hi)[0]
-        if not ok2.any():
-            return None
-        xs = np.sort(np.concatenate((xs, extra)))
-        ok = _feasible(pt, xs, delta, lo, hi)[0]
-        idx = np.flatnonzero(ok)
-    first = idx[0]
-    last = first
-    while last + 1 < len(xs) and ok[last + 1]:
-        last += 1
-    x_lo = float(xs[first]) if first == 0 else _refine(pt, xs[first], xs[first - 1], delta, lo, hi)
-    x_hi = (
-        float(xs[last])
-        if last == len(xs) - 1
-        else _refine(pt, xs[last], xs[last + 1], delta, lo, hi)
-    )
-    return x_lo, x_hi
-
-
-def _end_of_interval(
-    nxt: _Point, x: float, u: float, ulow: float, delta: float, tol: float
-) -> float:
-    """The largest u in [ulow, u] whose end of interval (x + 2 delta u, with the next
-    point's rows) keeps every row: the speed term grows like sqrt(x) from rest, so the
-    rows at the start of an interval alone would let the envelope be broken at its end by
-    O(sqrt(ds)). Returns u unchanged when even ulow breaks a row (the dense re-check reports
-    what remains)."""
-
-    def worst(us: np.ndarray) -> np.ndarray:
-        y = np.maximum(x + 2.0 * delta * us, 0.0)
-        value = (
-            nxt.A[:, None] * us[None, :]
-            + nxt.B[:, None] * y[None, :]
-            + nxt.G[:, None] * np.sqrt(y)[None, :]
-            + nxt.C[:, None]
-        ) / nxt.scale[:, None]
-        return np.asarray(np.max(value, axis=0))
-
-    if worst(np.array([u]))[0] <= tol:
-        return u
-    good, bad = ulow, u
-    if worst(np.array([good]))[0] > tol:
-        return u  # no s'' helps: the next point's rows themselves bind (the re-check reports)
-    for _ in range(3):
-        us = np.linspace(good, bad, 65)[1:-1]
-        fails = np.flatnonzero(worst(us) > tol)
-        k = int(fails[0]) if fails.size else len(us)
-        good = us[k - 1] if k > 0 else good
-        bad = us[k] if k < len(us) else bad
-    return float(good)
-
-
 def _name(rows: _Rows, r: int, names: Sequence[str]) -> str:
     kind = rows.kind[r]
     j = int(rows.index[r])
@@ -725,7 +597,7 @@ def retime(
     payload: float = 0.0,
     settings: Optional[RetimeSettings] = None,
     check: bool = True,
-    check_tolerance: float = 0.05,
+    check_tolerance: float = CHECK_TOLERANCE,
 ) -> Retiming:
     """The time-optimal parameterisation of `path` for `payload` (see the module doc).
 
@@ -735,7 +607,11 @@ def retime(
     path : trajectory description read as ``X(s)`` (e.g. :func:`circle_path`)
     payload : float [kg]
     settings : RetimeSettings
-    check : re-check the handed-out trajectory on the dense grid (:func:`check_retiming`).
+    check : re-check the handed-out trajectory on the dense grid (:func:`check_trajectory`)
+        and, where an interval breaks a limit by more than `check_tolerance`, lower the
+        speeds allowed at its two grid points (by twice the excess, at least 1 %, doubled
+        each time the same interval fails again) and solve again (at most 40 rounds, ``Retiming.check_rounds``); ``check`` is the re-check of
+        the trajectory handed out.
     check_tolerance : the relative excess the dense re-check accepts (``DenseCheck.passed``).
 
     Returns
@@ -761,146 +637,163 @@ def retime(
     t0 = _time.perf_counter()
     rows = path_rows(robot, path, float(payload), s, settings)
     t1 = _time.perf_counter()
-    points = [_Point(rows, i) for i in range(N + 1)]
-    caps = _speed_caps(rows)
+    x_end = float(settings.end_speed) ** 2
+    x_start = float(settings.start_speed) ** 2
+    caps = np.asarray(_core._retime_speed_caps(rows.A, rows.B, rows.G, rows.C, rows.scale))
     if not np.all(np.isfinite(caps)):
         i = int(np.flatnonzero(~np.isfinite(caps))[0])
         raise ValueError(
             f"retime fails: no constraint bounds the speed at s = {s[i]:.6g}; give max_speed"
         )
-    x_end = float(settings.end_speed) ** 2
-    x_start = float(settings.start_speed) ** 2
-    lo = np.zeros(N + 1)
-    hi = np.zeros(N + 1)
-    # K_N: the end speed, if admissible there
-    end_ok = _feasible(points[N], np.array([x_end]), 0.0, 0.0, 0.0)[0][0]
 
-    def admissible_failure() -> Optional[Infeasibility]:
-        for i, pt in enumerate(points):
-            if _interval(pt, caps[i], 0.0, -_BIG, _BIG, settings.candidates) is None:
-                r_up, r_lo = _conflict(pt, rows, 0.0)
-                r = r_up if r_up >= 0 else r_lo
-                against = _name(rows, r_lo, names) if r_lo >= 0 and r_lo != r else ""
-                msg = (
-                    f"no speed is admissible at grid point {i} (s = {s[i]:.6g}): "
-                    f"{_name(rows, r, names)}"
-                    + (f" against {against}" if against else "")
-                    + " leave no s'' at rest, and no speed does better"
-                )
-                return Infeasibility(
-                    "no_admissible_speed",
-                    i,
-                    float(s[i]),
-                    rows.kind[r],
-                    int(rows.index[r]),
-                    int(rows.side[r]),
-                    against,
-                    msg,
-                )
-        return None
-
-    def fail(reason: str, i: int, x: float) -> Retiming:
-        first = admissible_failure()
-        if first is not None:
-            return _empty_result(float(payload), settings, s, names, first)
-        r_up, r_lo = _conflict(points[i], rows, x)
-        r = r_lo if reason == "not_controllable" and r_lo >= 0 else r_up
-        if reason == "start_speed":
-            msg = (
-                f"the start speed s' = {settings.start_speed:g} is not in the controllable set "
-                f"at s = 0 (largest {np.sqrt(max(hi[0], 0.0)):.6g}): {_name(rows, r, names)}"
-            )
-        elif reason == "end_speed":
-            msg = f"the end speed s' = {settings.end_speed:g} is not admissible at the end: " + (
-                _name(rows, r, names)
-            )
-        else:
-            msg = (
-                f"from grid point {i} (s = {s[i]:.6g}) no admissible speed reaches the end "
-                f"speed: {_name(rows, r, names)} cannot brake enough"
-            )
-        inf = Infeasibility(
-            reason,
-            i,
-            float(s[i]),
-            rows.kind[r],
-            int(rows.index[r]),
-            int(rows.side[r]),
-            "",
-            msg,
+    def passes(ceiling: np.ndarray) -> Dict[str, Any]:
+        out: Dict[str, Any] = _core._retime_passes(
+            rows.A,
+            rows.B,
+            rows.G,
+            rows.C,
+            rows.scale,
+            ceiling,
+            delta,
+            x_start,
+            x_end,
+            int(settings.candidates),
+            float(settings.end_tolerance),
         )
-        return _empty_result(float(payload), settings, s, names, inf)
+        return out
 
-    if not end_ok:
-        return fail("end_speed", N, x_end)
-    lo[N] = hi[N] = x_end
-    for i in range(N - 1, -1, -1):
-        got = _interval(points[i], caps[i], delta, lo[i + 1], hi[i + 1], settings.candidates)
-        if got is None:
-            return fail("not_controllable", i, 0.0)
-        lo[i], hi[i] = got
-    if not (lo[0] - 1e-12 * (1 + hi[0]) <= x_start <= hi[0] * (1 + 1e-12) + 1e-300):
-        return fail("start_speed", 0, x_start)
-    # forward pass
-    x = np.empty(N + 1)
-    u = np.empty(N + 1)
-    x[0] = x_start
-    for i in range(N):
-        umin, umax, _ = points[i].bounds(np.array([x[i]]))
-        ui = min(float(umax[0]), (hi[i + 1] - x[i]) / (2.0 * delta))
-        # accelerating at a constraint (not riding the controllable set's upper end)
-        at_constraint = float(umax[0]) <= (hi[i + 1] - x[i]) / (2.0 * delta)
-        ulow = max(float(umin[0]), (lo[i + 1] - x[i]) / (2.0 * delta))
-        if ui < ulow:  # rounding at the edge of the set: take its verified lower end
-            ui = ulow
-        if i == N - 1:
-            ui = (x_end - x[i]) / (2.0 * delta)
-        elif at_constraint:
-            ui = _end_of_interval(points[i + 1], x[i], ui, ulow, delta, settings.end_tolerance)
-        u[i] = ui
-        x[i + 1] = max(0.0, x[i] + 2.0 * delta * ui)
-    u[N] = u[N - 1]
-    speed = np.sqrt(x)
+    ceiling = caps.copy()
+    hits = np.zeros(N, dtype=int)
+    got = passes(ceiling)
     t2 = _time.perf_counter()
-    # binding constraint at every grid point
-    R = rows.A.shape[1]
-    b_kind: List[str] = []
-    b_index = np.empty(N + 1, dtype=int)
-    b_side = np.empty(N + 1, dtype=int)
-    b_slack = np.empty(N + 1)
-    for i in range(N + 1):
-        sl = points[i].slack(u[i], x[i])
-        r = int(np.argmin(sl)) if R else -1
-        b_kind.append(rows.kind[r])
-        b_index[i] = rows.index[r]
-        b_side[i] = rows.side[r]
-        b_slack[i] = sl[r]
+    solve = t2 - t1
+    check_time = 0.0
+    dense: Optional[DenseCheck] = None
+    rounds = 0
+    while not got["failure"] and check:
+        # the dense re-check of the trajectory handed out; where an interval breaks a limit
+        # by more than the tolerance, lower the speeds allowed at its ends and solve again
+        traj = RetimedTrajectory(path=path, s=s, speed=np.sqrt(np.asarray(got["x"])))
+        t3 = _time.perf_counter()
+        dense, per_interval = _dense_check(robot, traj, float(payload), settings, check_tolerance)
+        check_time += _time.perf_counter() - t3
+        bad = np.flatnonzero(per_interval > check_tolerance)
+        if bad.size == 0 or rounds >= _MAX_ROUNDS:
+            break
+        rounds += 1
+        x_now = np.asarray(got["x"])
+        # twice the excess, at least 1 %, doubled each time the same interval fails again
+        hits[bad] += 1
+        cut = np.minimum(0.5, np.maximum(2.0 * per_interval[bad], 0.01) * 2.0 ** (hits[bad] - 1))
+        for ends in (bad, bad + 1):
+            ceiling[ends] = np.minimum(ceiling[ends], x_now[ends] * (1.0 - cut))
+        ceiling[0] = max(ceiling[0], x_start)
+        ceiling[N] = max(ceiling[N], x_end)
+        t3 = _time.perf_counter()
+        tighter = passes(ceiling)
+        solve += _time.perf_counter() - t3
+        if tighter["failure"]:
+            break  # keep the last solution, its re-check reports the excess (not seen)
+        got = tighter
+    if got["failure"]:
+        return _failure(got, rows, s, names, settings, float(payload), x_start, x_end)
+    lo = np.asarray(got["lo"])
+    hi = np.asarray(got["hi"])
+    x = np.asarray(got["x"])
+    u = np.asarray(got["u"])
+    speed = np.sqrt(x)
+    # the binding constraint at every grid point: the row with the smallest slack
+    slack = -(rows.A * u[:, None] + rows.B * x[:, None] + rows.G * speed[:, None] + rows.C)
+    slack /= rows.scale
+    r = np.argmin(slack, axis=1)
+    b_kind = [rows.kind[int(k)] for k in r]
     traj = RetimedTrajectory(path=path, s=s, speed=speed)
-    times = _grid_times(s, speed)
-    result = Retiming(
+    return Retiming(
         feasible=True,
         payload=float(payload),
         settings=settings,
         s=s,
         speed=speed,
         acceleration=u,
-        times=times,
+        times=_grid_times(s, speed),
         controllable_lo=lo,
         controllable_hi=hi,
         binding=b_kind,
-        binding_index=b_index,
-        binding_side=b_side,
-        binding_slack=b_slack,
+        binding_index=rows.index[r],
+        binding_side=rows.side[r],
+        binding_slack=slack[np.arange(N + 1), r],
         cable_names=names,
         trajectory=traj,
-        solve_seconds=t2 - t1,
+        check=dense,
+        solve_seconds=solve,
         model_seconds=t1 - t0,
+        check_seconds=check_time,
+        check_rounds=rounds,
     )
-    if check:
-        t3 = _time.perf_counter()
-        dense = check_retiming(robot, result, tolerance=check_tolerance)
-        result = _replace(result, check=dense, check_seconds=_time.perf_counter() - t3)
-    return result
+
+
+_MAX_ROUNDS = 40
+
+
+def _failure(
+    got: Dict[str, Any],
+    rows: _Rows,
+    s: np.ndarray,
+    names: List[str],
+    settings: RetimeSettings,
+    payload: float,
+    x_start: float,
+    x_end: float,
+) -> Retiming:
+    """The infeasible result: the first point where no speed is admissible, else the pass'
+    failure, with the constraint that empties the set."""
+    first = int(got["first_inadmissible"])
+    if first >= 0:
+        pt = _Point(rows, first)
+        r_up, r_lo = _conflict(pt, rows, 0.0)
+        r = r_up if r_up >= 0 else r_lo
+        against = _name(rows, r_lo, names) if r_lo >= 0 and r_lo != r else ""
+        msg = (
+            f"no speed is admissible at grid point {first} (s = {s[first]:.6g}): "
+            f"{_name(rows, r, names)}"
+            + (f" against {against}" if against else "")
+            + " leave no s'' at rest, and no speed does better"
+        )
+        inf = Infeasibility(
+            "no_admissible_speed",
+            first,
+            float(s[first]),
+            rows.kind[r],
+            int(rows.index[r]),
+            int(rows.side[r]),
+            against,
+            msg,
+        )
+        return _empty_result(payload, settings, s, names, inf)
+    reason = str(got["failure"])
+    i = int(got["failure_index"])
+    x = {"end_speed": x_end, "start_speed": x_start}.get(reason, 0.0)
+    r_up, r_lo = _conflict(_Point(rows, i), rows, x)
+    r = r_lo if reason == "not_controllable" and r_lo >= 0 else r_up
+    if reason == "start_speed":
+        hi0 = float(np.asarray(got["hi"])[0])
+        msg = (
+            f"the start speed s' = {settings.start_speed:g} is not in the controllable set "
+            f"at s = 0 (largest {np.sqrt(max(hi0, 0.0)):.6g}): {_name(rows, r, names)}"
+        )
+    elif reason == "end_speed":
+        msg = f"the end speed s' = {settings.end_speed:g} is not admissible at the end: " + (
+            _name(rows, r, names)
+        )
+    else:
+        msg = (
+            f"from grid point {i} (s = {s[i]:.6g}) no admissible speed reaches the end "
+            f"speed: {_name(rows, r, names)} cannot brake enough"
+        )
+    inf = Infeasibility(
+        reason, i, float(s[i]), rows.kind[r], int(rows.index[r]), int(rows.side[r]), "", msg
+    )
+    return _empty_result(payload, settings, s, names, inf)
 
 
 def _replace(result: Retiming, **changes: Any) -> Retiming:
@@ -913,7 +806,7 @@ def check_retiming(
     robot: Any,
     result: Retiming,
     factor: Optional[int] = None,
-    tolerance: float = 0.05,
+    tolerance: float = CHECK_TOLERANCE,
 ) -> DenseCheck:
     """Re-checks the handed-out trajectory (``result.trajectory``, the C++ object the closed
     loop follows): :func:`check_trajectory` with the retiming's payload and settings."""
@@ -930,50 +823,60 @@ def check_trajectory(
     payload: float,
     settings: Optional[RetimeSettings] = None,
     factor: Optional[int] = None,
-    tolerance: float = 0.05,
+    tolerance: float = CHECK_TOLERANCE,
 ) -> DenseCheck:
     """Checks a :class:`RetimedTrajectory` at `factor` sub-intervals per grid interval,
     uniform in time, with the model's inverse dynamics at `payload`, against the limits of
     `settings` (envelope, torque margin, tensions, s' and s'' limits). Independent of the
     rows of the solve."""
-    st = settings or RetimeSettings()
+    return _dense_check(robot, traj, payload, settings or RetimeSettings(), tolerance, factor)[0]
+
+
+def _dense_check(
+    robot: Any,
+    traj: RetimedTrajectory,
+    payload: float,
+    st: RetimeSettings,
+    tolerance: float,
+    factor: Optional[int] = None,
+) -> Tuple[DenseCheck, np.ndarray]:
+    """:func:`check_trajectory` and the worst relative excess of each grid interval."""
     k = int(factor or st.check_factor)
     core = _core_robot(robot)
     tg = traj.times
-    sub = (np.arange(k) / k)[None, :]
+    # per interval: k uniform sub-samples from its start and its end (the left limit: the
+    # interval's s'' at the next grid point's speed, where the speed term is largest)
+    sub = np.concatenate((np.arange(k) / k, [1.0 - 1e-9]))[None, :]
     t = (tg[:-1, None] + sub * np.diff(tg)[:, None]).ravel()
-    t = np.concatenate((t, [tg[-1]]))
-    X, Xd, Xdd = traj.to_core(robot).evaluate(t)
+    traj_core = traj.to_core(robot)
     par = traj.parameter(t, robot)
+    tau, T, env_speed = (
+        np.asarray(a) for a in _core._sample_inverse_dynamics(core, traj_core, t, float(payload))
+    )
     motors = core.motors
     m = int(core.num_cables)
     tau_s = np.array([mo.stall_torque for mo in motors])
     radius = np.array([mo.drum_radius for mo in motors])
     lower, upper = (np.asarray(b, dtype=float) for b in _core.tension_bounds(core))
     keep = 1.0 - st.torque_margin
-    E0 = np.asarray(core.torque_limits(np.zeros(m)))
-    torque_ex = np.empty((len(t), m))
-    tension_ex = np.empty((len(t), m))
-    for n in range(len(t)):
-        res = core.inverse_dynamics(X[n], Xd[n], Xdd[n], float(payload))
-        tau = np.asarray(res.torques)
-        T = np.asarray(res.tensions)
-        env = (
-            E0
-            if st.envelope == "stall"
-            else np.asarray(core.torque_limits(np.asarray(core.motor_speeds(X[n], Xd[n]))))
-        )
-        torque_ex[n] = (np.abs(tau) - keep * env) / tau_s
-        if st.tension:
-            tension_ex[n] = np.maximum(lower - T, T - upper) / (tau_s / radius)
-        else:
-            tension_ex[n] = -np.inf
-    speed_ex = -np.inf if st.max_speed is None else float(np.max(par[:, 1]) / st.max_speed - 1.0)
-    acc_ex = (
-        -np.inf
-        if st.max_acceleration is None
-        else float(np.max(np.abs(par[:, 2])) / st.max_acceleration - 1.0)
+    env = (
+        np.asarray(core.torque_limits(np.zeros(m)))[None, :]
+        if st.envelope == "stall"
+        else env_speed
     )
+    torque_ex = (np.abs(tau) - keep * env) / tau_s
+    if st.tension:
+        tension_ex = np.maximum(lower - T, T - upper) / (tau_s / radius)
+    else:
+        tension_ex = np.full_like(torque_ex, -np.inf)
+    speed_s = np.full(len(t), -np.inf) if st.max_speed is None else par[:, 1] / st.max_speed - 1.0
+    acc_s = (
+        np.full(len(t), -np.inf)
+        if st.max_acceleration is None
+        else np.abs(par[:, 2]) / st.max_acceleration - 1.0
+    )
+    speed_ex = float(np.max(speed_s))
+    acc_ex = float(np.max(acc_s))
     cands = [
         ("torque", float(np.max(torque_ex))),
         ("tension", float(np.max(tension_ex))),
@@ -988,7 +891,11 @@ def check_trajectory(
     else:
         col = 1 if worst == "speed" else 2
         wt, wi = float(t[int(np.argmax(np.abs(par[:, col])))]), -1
-    return DenseCheck(
+    per_sample = np.maximum.reduce(
+        [np.max(torque_ex, axis=1), np.max(tension_ex, axis=1), speed_s, acc_s]
+    )
+    per_interval = np.max(per_sample.reshape(len(tg) - 1, k + 1), axis=1)
+    check = DenseCheck(
         samples=len(t),
         factor=k,
         torque_excess=cands[0][1],
@@ -1000,6 +907,7 @@ def check_trajectory(
         worst_time=wt,
         tolerance=float(tolerance),
     )
+    return check, per_interval
 
 
 # --------------------------------------------------------------------------------------

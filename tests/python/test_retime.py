@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from cablerobot.capacity import path_capacity
 from cablerobot.retime import (
+    CHECK_TOLERANCE,
     RetimedTrajectory,
     RetimeSettings,
     check_trajectory,
@@ -173,8 +174,10 @@ def test_agrees_with_toppra_on_stall_torque_limits_of_a_square_robot():
         robot,
         path,
         payload,
-        # TOPP-RA's collocation, as toppra is asked to use
+        # TOPP-RA's collocation, as toppra is asked to use, and the passes alone (the dense
+        # re-check's rounds would slow the collocation where it breaks a limit in between)
         RetimeSettings(grid_points=N, envelope="stall", tension=False, end_tolerance=math.inf),
+        check=False,
     )
     assert res.feasible
     assert res.duration == pytest.approx(t_toppra, rel=0.01)
@@ -184,7 +187,25 @@ def test_agrees_with_toppra_on_stall_torque_limits_of_a_square_robot():
 # --------------------------------------------------------------------------------------
 # The dense re-check
 # --------------------------------------------------------------------------------------
-TOL = 0.05  # relative excess (of tau_s) the dense re-check finds at most (docs/retime.md)
+TOL = CHECK_TOLERANCE  # relative excess (of tau_s) the dense re-check accepts (docs/retime.md)
+
+
+def _independent_check(robot, res, factor):
+    """The handed-out trajectory's torques and tensions at `factor` samples per interval,
+    uniform in time and independent of the retimer's check: Robot.inverse_dynamics along
+    the trajectory evaluated by the C++ object the closed loop follows."""
+    traj = res.trajectory
+    core_traj = traj.to_core(robot)
+    tg = traj.times
+    t = (tg[:-1, None] + (np.arange(factor) / factor)[None, :] * np.diff(tg)[:, None]).ravel()
+    X, Xd, Xdd = core_traj.evaluate(t)
+    worst = -np.inf
+    tau_s = np.array([m.stall_torque for m in robot.motors])
+    for k in range(len(t)):
+        r = robot.inverse_dynamics(X[k], Xd[k], Xdd[k], res.payload)
+        env = np.asarray(robot.torque_limits(np.asarray(robot.motor_speeds(X[k], Xd[k]))))
+        worst = max(worst, float(np.max((np.abs(np.asarray(r.torques)) - env) / tau_s)))
+    return worst
 
 
 @pytest.mark.parametrize(
@@ -195,25 +216,48 @@ def test_dense_recheck_of_the_paper_circle(name, middle, payload):
     robot = cablerobot.load_robot(name)
     res = retime(robot, circle_path(middle=middle), payload, RetimeSettings(grid_points=300))
     assert res.feasible and res.check is not None
-    assert res.check.samples == 300 * 10 + 1
-    assert res.check.worst_excess <= TOL, res.describe()
+    assert res.check.samples == 300 * 11  # 10 per interval and its end
+    assert res.check.passed and res.check.worst_excess <= TOL, res.describe()
+    # the check is of the trajectory handed out: checking it again gives the same
+    again = check_trajectory(robot, res.trajectory, payload, res.settings)
+    assert again == res.check
+    # and an independent evaluation at other times (7 per interval) agrees within 2 TOL
+    assert _independent_check(robot, res, 7) <= 2 * TOL
 
 
-@pytest.mark.xfail(
-    reason="known (docs/retime.md): on random splines the re-check finds up to 13 % of tau_s "
-    "between grid points where the binding motor switches (200 intervals); not fixed yet",
-    strict=True,
-)
 def test_dense_recheck_on_random_paths(dual):
     rng = np.random.default_rng(7)
-    for _ in range(3):
+    rounds = []
+    for k in range(4):
         knots = np.tile(np.asarray(dual.home, float), (5, 1))
         knots[:, 6:9] += rng.uniform(-0.04, 0.04, size=(5, 3))  # C
         knots[:, 0:3] += rng.uniform(-0.02, 0.02, size=(5, 3))  # B
         path = cablerobot.SampledTrajectory(np.linspace(0.0, 1.0, 5), knots)
-        res = retime(dual, path, 0.5, RetimeSettings(grid_points=200))
+        res = retime(dual, path, 0.5, RetimeSettings(grid_points=(200, 350)[k % 2]))
         assert res.feasible
-        assert res.check is not None and res.check.worst_excess <= TOL, res.describe()
+        assert res.check is not None and res.check.passed, res.describe()
+        assert res.check.worst_excess <= TOL
+        assert _independent_check(dual, res, 7) <= 2 * TOL
+        rounds.append(res.check_rounds)
+
+
+def test_recheck_rounds_remove_what_collocation_leaves(dual):
+    """TOPP-RA's collocation (no end-of-interval rows, end_tolerance=inf) alone breaks the
+    envelope between grid points on this path; the re-check's rounds (lower the speeds at
+    the failing intervals, solve again) remove it."""
+    rng = np.random.default_rng(7)
+    knots = np.tile(np.asarray(dual.home, float), (5, 1))
+    knots[:, 6:9] += rng.uniform(-0.04, 0.04, size=(5, 3))
+    knots[:, 0:3] += rng.uniform(-0.02, 0.02, size=(5, 3))
+    path = cablerobot.SampledTrajectory(np.linspace(0.0, 1.0, 5), knots)
+    st = RetimeSettings(grid_points=200, end_tolerance=math.inf)
+    raw = retime(dual, path, 0.5, st, check=False)
+    assert raw.check is None and raw.check_rounds == 0
+    raw_check = check_trajectory(dual, raw.trajectory, 0.5, st)
+    fixed = retime(dual, path, 0.5, st)
+    assert raw_check.worst_excess > 5 * TOL
+    assert fixed.check.passed and fixed.check.worst_excess <= TOL and fixed.check_rounds >= 1
+    assert raw.duration <= fixed.duration
 
 
 # --------------------------------------------------------------------------------------
