@@ -843,12 +843,12 @@ def _dense_check(
     """:func:`check_trajectory` and the worst relative excess of each grid interval."""
     k = int(factor or st.check_factor)
     core = _core_robot(robot)
+    traj_core = traj.to_core(robot)  # first: the C++ object refuses a bad grid clearly
     tg = traj.times
     # per interval: k uniform sub-samples from its start and its end (the left limit: the
     # interval's s'' at the next grid point's speed, where the speed term is largest)
     sub = np.concatenate((np.arange(k) / k, [1.0 - 1e-9]))[None, :]
     t = (tg[:-1, None] + sub * np.diff(tg)[:, None]).ravel()
-    traj_core = traj.to_core(robot)
     par = traj.parameter(t, robot)
     tau, T, env_speed = (
         np.asarray(a) for a in _core._sample_inverse_dynamics(core, traj_core, t, float(payload))

@@ -986,6 +986,59 @@ def case_controller_max_refusals(tmp):
     return "-", proc.stderr.splitlines()[0], proc.returncode
 
 
+def _retime_cli(tmp, *args: str) -> Outcome:
+    code, out, err = _cli(*args, "--out", str(tmp / "out"))
+    assert "Traceback" not in err, err
+    return "usage error", err if code == 2 else out, code
+
+
+def case_retime_payload(tmp):
+    return _retime_cli(tmp, "retime", "dual_stage", "--payload", "-1")
+
+
+def case_retime_grid(tmp):
+    return _retime_cli(tmp, "retime", "dual_stage", "--payload", "1", "--grid", "1")
+
+
+def case_retime_torque_margin(tmp):
+    return _retime_cli(tmp, "retime", "dual_stage", "--payload", "1", "--torque-margin", "1")
+
+
+def case_retime_front_payloads(tmp):
+    return _retime_cli(tmp, "front", "dual_stage", "--payloads", "0:1")
+
+
+def case_retime_infeasible(tmp):
+    _, text, code = _retime_cli(tmp, "retime", "dual_stage", "--payload", "40", "--grid", "50")
+    summary = json.loads((tmp / "out" / "retime.json").read_text())
+    assert summary["feasible"] is False and summary["infeasibility"]["grid_point"] == 0
+    return "-", text, code
+
+
+def case_retime_path(tmp):
+    from cablerobot.retime import retime
+
+    cls, message = _api(lambda: retime(_dual(), "circle"))  # type: ignore[arg-type]
+    return cls, message, None
+
+
+def case_retime_speed(tmp):
+    from cablerobot.retime import RetimeSettings
+
+    cls, message = _api(lambda: RetimeSettings(start_speed=-1))
+    return cls, message, None
+
+
+def case_retime_zero_speeds(tmp):
+    from cablerobot.retime import RetimedTrajectory, check_trajectory, circle_path
+
+    traj = RetimedTrajectory(circle_path(), np.linspace(0.0, 1.0, 3), np.zeros(3))
+    robot = _dual()
+    cls, message = _api(lambda: cablerobot.simulate(robot, traj, "sdre"))
+    assert _api(lambda: check_trajectory(robot, traj, 0.0)) == (cls, message)
+    return cls, message, None
+
+
 CASES = {
     name[5:].replace("_", "-"): fn for name, fn in globals().items() if name.startswith("case_")
 }

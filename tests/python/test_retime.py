@@ -115,6 +115,49 @@ def test_vertical_lift_matches_the_hand_derived_time_optimal_profile():
 
 
 # --------------------------------------------------------------------------------------
+# Speed and acceleration limits, nonzero start and end speeds: the trapezoid by hand
+# --------------------------------------------------------------------------------------
+def test_speed_and_acceleration_limits_give_the_hand_worked_trapezoid(dual):
+    """Slow enough that no torque or tension binds: with |s''| <= a, s' <= v and s' = v0 at
+    the start, v1 at the end, the time-optimal profile is s'^2 = min(v0^2 + 2 a s, v^2,
+    v1^2 + 2 a (S - s)), and the traversal takes (v - v0)/a + (v - v1)/a + (S - (v^2 -
+    v0^2)/(2a) - (v^2 - v1^2)/(2a))/v."""
+    v, a, v0, v1, S = 0.25, 0.4, 0.1, 0.05, 1.0
+    st = RetimeSettings(
+        grid_points=400, max_speed=v, max_acceleration=a, start_speed=v0, end_speed=v1
+    )
+    res = retime(dual, circle_path(), 0.0, st)
+    assert res.feasible
+    accel_s = (v * v - v0 * v0) / (2 * a)
+    brake_s = (v * v - v1 * v1) / (2 * a)
+    t_hand = (v - v0) / a + (v - v1) / a + (S - accel_s - brake_s) / v
+    assert res.duration == pytest.approx(t_hand, rel=2e-3)
+    x_hand = np.minimum.reduce(
+        [v0**2 + 2 * a * res.s, np.full_like(res.s, v**2), v1**2 + 2 * a * (S - res.s)]
+    )
+    assert np.max(np.abs(res.speed - np.sqrt(x_hand))) <= 0.01 * v
+    assert res.speed[0] == pytest.approx(v0) and res.speed[-1] == pytest.approx(v1)
+    labels = np.array(res.labels())
+    assert set(labels[(res.s > 0.01) & (res.s < accel_s - 0.01)]) == {"acceleration +"}
+    assert set(labels[(res.s > accel_s + 0.01) & (res.s < S - brake_s - 0.01)]) == {"speed +"}
+    assert set(labels[(res.s > S - brake_s + 0.01) & (res.s < S - 0.01)]) == {"acceleration -"}
+    c = res.check
+    assert c is not None and c.passed
+    assert c.speed_excess <= TOL and c.acceleration_excess <= TOL
+    assert c.torque_excess < -0.1  # the torques are far from their envelopes (nothing else binds)
+
+
+def test_start_speed_beyond_the_limit_is_infeasible_and_named(dual):
+    st = RetimeSettings(grid_points=100, max_speed=0.25, start_speed=0.3)
+    res = retime(dual, circle_path(), 0.0, st)
+    assert not res.feasible and res.infeasibility.reason == "start_speed"
+    assert "start speed s' = 0.3" in res.infeasibility.message
+    st = RetimeSettings(grid_points=100, max_speed=0.25, end_speed=0.3)
+    res = retime(dual, circle_path(), 0.0, st)
+    assert not res.feasible and res.infeasibility.reason == "end_speed"
+
+
+# --------------------------------------------------------------------------------------
 # toppra, where both express the problem
 # --------------------------------------------------------------------------------------
 def _no_damping(name):
