@@ -193,9 +193,9 @@ class RetimeSettings:
     candidates
         Candidate speeds per grid point of the set computation.
     end_tolerance
-        The forward pass also evaluates the next point's rows at the end of each interval
-        (its ``s''`` and the ``s'`` it reaches) and lowers ``s''`` where one is broken by more
-        than this (relative, as :class:`DenseCheck`); ``inf`` gives TOPP-RA's collocation.
+        Both passes also require the next point's rows at the end of each interval (its
+        ``s''`` and the ``s'`` it reaches) to hold within this (relative, as
+        :class:`DenseCheck`; default 0: exactly); ``inf`` gives TOPP-RA's collocation.
     """
 
     grid_points: int = 1000
@@ -208,7 +208,7 @@ class RetimeSettings:
     tension: bool = True
     check_factor: int = 10
     candidates: int = 48
-    end_tolerance: float = 1e-3
+    end_tolerance: float = 0.0
 
     def __post_init__(self) -> None:
         def bad(name: str, expected: str) -> None:
@@ -237,6 +237,9 @@ class RetimeSettings:
             bad("check_factor", "an integer >= 1")
         if not isinstance(self.candidates, (int, np.integer)) or self.candidates < 8:
             bad("candidates", "an integer >= 8")
+        e = self.end_tolerance
+        if isinstance(e, bool) or not isinstance(e, (int, float)) or not e >= 0.0:
+            bad("end_tolerance", "a number >= 0 (inf: collocation)")
 
 
 @dataclass(frozen=True)
@@ -924,14 +927,29 @@ class PayloadTimeFront:
     binding: List[str]
     check_excess: np.ndarray
     settings: RetimeSettings = field(default_factory=RetimeSettings)
+    #: per payload, when asked: the SDRE closed loop on the retimed path at that payload
+    #: (``cablerobot.simulate`` + ``check_constraints``): ``(all kept, worst constraint, its
+    #: excess)``, None where infeasible.
+    closed_loop: Optional[List[Optional[Tuple[bool, str, float]]]] = None
 
     def rows(self) -> List[Dict[str, Any]]:
-        return [
-            {"payload_kg": float(p), "duration_s": float(d), "binding": b, "check_excess": float(e)}
-            for p, d, b, e in zip(
-                self.payloads, self.durations, self.binding, self.check_excess, strict=True
-            )
-        ]
+        out = []
+        for k, (p, d, b, e) in enumerate(
+            zip(self.payloads, self.durations, self.binding, self.check_excess, strict=True)
+        ):
+            row: Dict[str, Any] = {
+                "payload_kg": float(p),
+                "duration_s": float(d),
+                "binding": b,
+                "check_excess": float(e),
+            }
+            if self.closed_loop is not None:
+                cl = self.closed_loop[k]
+                row["closed_loop_ok"] = None if cl is None else cl[0]
+                row["closed_loop_worst"] = None if cl is None else cl[1]
+                row["closed_loop_excess"] = None if cl is None else cl[2]
+            out.append(row)
+        return out
 
 
 def _dominant(result: Retiming) -> str:
@@ -952,19 +970,36 @@ def payload_time_front(
     payloads: Sequence[float],
     settings: Optional[RetimeSettings] = None,
     check: bool = True,
+    closed_loop: bool = False,
 ) -> PayloadTimeFront:
-    """One retiming per payload (a pure function of picklable inputs)."""
+    """One retiming per payload (a pure function of picklable inputs); with `closed_loop`
+    each feasible one is also run by the SDRE closed loop at its payload and its constraints
+    checked (``PayloadTimeFront.closed_loop``)."""
+    from cablerobot.constraints import check_constraints
+    from cablerobot.simulation import simulate
+
     settings = settings or RetimeSettings()
     durations, binding, excess = [], [], []
+    loops: List[Optional[Tuple[bool, str, float]]] = []
     for p in payloads:
         r = retime(robot, path, float(p), settings, check=check)
         durations.append(r.duration)
         binding.append(_dominant(r))
         excess.append(r.check.worst_excess if r.check is not None else np.nan)
+        if closed_loop:
+            if r.trajectory is None:
+                loops.append(None)
+                continue
+            run = simulate(robot, r.trajectory, "sdre", payload=float(p))
+            checks = check_constraints(run, robot)
+            name, worst = max(((k, c.excess) for k, c in checks.items()), key=lambda kc: kc[1])
+            ok = all(c.satisfied for c in checks.values()) and not run.stopped_early
+            loops.append((bool(ok), str(name), float(worst)))
     return PayloadTimeFront(
         payloads=np.asarray(payloads, dtype=float),
         durations=np.asarray(durations),
         binding=binding,
         check_excess=np.asarray(excess),
         settings=settings,
+        closed_loop=loops if closed_loop else None,
     )

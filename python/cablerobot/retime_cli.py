@@ -82,6 +82,12 @@ def add_parsers(sub: Any) -> None:
         default=_payloads("0:5:11"),
         help="FROM:TO:COUNT or a comma list [kg] (default 0:5:11)",
     )
+    f.add_argument(
+        "--closed-loop",
+        action="store_true",
+        help="run each point's retimed path through the SDRE closed loop and record whether "
+        "it keeps every constraint (filled markers in front.png)",
+    )
 
 
 def _settings(args: argparse.Namespace) -> Any:
@@ -180,6 +186,7 @@ def retime_command(args: argparse.Namespace) -> int:
 def front_command(args: argparse.Namespace) -> int:
     """Run ``cablerobot front``: the payload-versus-time table and figure; the exit code."""
     from matplotlib.figure import Figure
+    from matplotlib.ticker import ScalarFormatter
 
     import cablerobot
     from cablerobot._outputs import atomic_text, check_output_directory
@@ -190,15 +197,27 @@ def front_command(args: argparse.Namespace) -> int:
     settings = _settings(args)
     check_output_directory(args.out, "cablerobot front")
     robot = cablerobot.load_robot(args.robot)
-    front = payload_time_front(robot, circle_path(middle=args.middle), args.payloads, settings)
+    front = payload_time_front(
+        robot,
+        circle_path(middle=args.middle),
+        args.payloads,
+        settings,
+        closed_loop=args.closed_loop,
+    )
     os.makedirs(args.out, exist_ok=True)
     rows = front.rows()
     with atomic_text(os.path.join(args.out, "front.csv"), "cablerobot front") as fh:
-        fh.write("payload_kg,duration_s,check_excess,binding\n")
+        fh.write("payload_kg,duration_s,check_excess,closed_loop_ok,closed_loop_worst,binding\n")
         for r in rows:
+            cl_ok = r.get("closed_loop_ok")
+            cl = (
+                ""
+                if cl_ok is None
+                else f"{cl_ok},{r['closed_loop_worst']} {r['closed_loop_excess']:.3g}"
+            )
             fh.write(
                 f"{r['payload_kg']:.6g},{r['duration_s']:.6g},{r['check_excess']:.3g},"
-                f'"{r["binding"]}"\n'
+                f'{cl if cl else ","},"{r["binding"]}"\n'
             )
     with atomic_text(os.path.join(args.out, "front.json"), "cablerobot front") as fh:
         json.dump(
@@ -219,15 +238,52 @@ def front_command(args: argparse.Namespace) -> int:
     fig = Figure(figsize=(6.0, 4.0), layout="constrained")
     ax = fig.subplots()
     ok = np.isfinite(front.durations)
-    ax.plot(front.durations[ok], front.payloads[ok], "o-", label="time-optimal (retime)")
-    ax.plot([20.0], [paper], "r*", markersize=10, label=f"paper's timing, 20 s: {paper:.3f} kg")
+    ax.plot(front.durations[ok], front.payloads[ok], "-", color="C0")
+    verified = np.array([r.get("closed_loop_ok") is True for r in rows])
+    label = "time-optimal (retime)"
+    if front.closed_loop is not None:
+        ax.plot(
+            front.durations[ok & verified],
+            front.payloads[ok & verified],
+            "o",
+            color="C0",
+            label=label + ", closed loop keeps every constraint",
+        )
+        label += ", closed loop breaks one"
+    if np.any(ok & ~verified):
+        ax.plot(
+            front.durations[ok & ~verified],
+            front.payloads[ok & ~verified],
+            "o",
+            color="C0",
+            markerfacecolor="none",
+            label=label,
+        )
+    ax.plot(
+        [20.0],
+        [paper],
+        "r*",
+        markersize=10,
+        label=f"paper's timing, 20 s: {paper:.3f} kg (DLCC, no margin)",
+    )
     ax.set_xlabel("traversal time of the circle [s]")
     ax.set_ylabel("payload [kg]")
-    ax.set_title(f"{robot.name}, middle {args.middle}: payload against minimal time")
+    ax.set_title(
+        f"{robot.name}, middle {args.middle}, torque margin {settings.torque_margin:g}",
+        fontsize=10,
+    )
+    ax.set_xscale("log")
+    ax.xaxis.set_major_formatter(ScalarFormatter())
     ax.grid(True, alpha=0.3)
     ax.legend()
     save_figure(fig, os.path.join(args.out, "front.png"))
     for r in rows:
-        print(f"{r['payload_kg']:8.3f} kg  {r['duration_s']:9.4f} s  {r['binding']}")
+        loop_ok = r.get("closed_loop_ok")
+        loop = (
+            ""
+            if loop_ok is None
+            else f"  closed loop {'ok' if loop_ok else 'BREAKS ' + r['closed_loop_worst']}"
+        )
+        print(f"{r['payload_kg']:8.3f} kg  {r['duration_s']:9.4f} s{loop}  {r['binding']}")
     print(f"paper's timing (20 s): capacity {paper:.4f} kg (closed form along the path)")
     return 0

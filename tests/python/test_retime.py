@@ -317,14 +317,19 @@ def test_the_paper_timing_sits_on_the_feasible_side_of_the_front(dual):
     speed = np.sqrt(8.0 * np.minimum(s, 1.0 - s) / T**2)
     paper = RetimedTrajectory(path, s, speed)
     assert paper.duration == pytest.approx(T, rel=1e-12)
-    cap = path_capacity(dual, cablerobot.paper_path()).payload_kg
+    pc = path_capacity(dual, cablerobot.paper_path())
+    cap = pc.payload_kg
     assert cap == pytest.approx(2.574, abs=0.01)
-    ok = check_trajectory(dual, paper, cap - 1e-3, RetimeSettings(tension=False))
-    bad = check_trajectory(dual, paper, cap + 0.01, RetimeSettings(tension=False))
-    # the dense check of this exact timing agrees with the 1 ms grid of path_capacity to
-    # 0.5 % of tau_s (measured 0.27 %, near t = 19.1 s: docs/retime.md)
-    assert ok.torque_excess <= 5e-3
-    assert bad.torque_excess > ok.torque_excess
+    at = check_trajectory(dual, paper, cap, RetimeSettings(tension=False))
+    above = check_trajectory(dual, paper, cap + 0.01, RetimeSettings(tension=False))
+    # two independent evaluations of one timing: the dense check at the DLCC is at the
+    # envelope (path_capacity's 1 ms grid and the check's samples agree to 1e-6 of tau_s),
+    # and 0.01 kg more breaks it by what path_capacity's binding slope predicts
+    b = pc.binding
+    tau_s = dual.motors[b.index].stall_torque
+    assert abs(at.torque_excess) <= 1e-6
+    predicted = b.slope * 0.01 / tau_s
+    assert predicted - 1e-9 <= above.torque_excess <= predicted + 1e-5
     res = retime(dual, path, 2.574, RetimeSettings(grid_points=400))
     assert res.feasible and res.duration < T
     assert res.check is not None and res.check.passed
@@ -343,6 +348,31 @@ def test_front_is_monotone_and_ends_infeasible(dual):
 # --------------------------------------------------------------------------------------
 # Closed loop
 # --------------------------------------------------------------------------------------
+def test_front_closed_loop_points_need_a_torque_margin():
+    """The time-optimal timing rides the envelope, so the closed loop's feedback breaks it;
+    with 10 % of the envelope in reserve every constraint is kept (single stage)."""
+    robot = cablerobot.load_robot("single_stage")
+    path = circle_path()
+    tight = payload_time_front(
+        robot, path, [1.0], RetimeSettings(grid_points=150), closed_loop=True
+    )
+    kept = payload_time_front(
+        robot,
+        path,
+        [1.0, 40.0],
+        RetimeSettings(grid_points=150, torque_margin=0.1),
+        closed_loop=True,
+    )
+    assert tight.closed_loop is not None and kept.closed_loop is not None
+    ok, worst, excess = tight.closed_loop[0]
+    assert not ok and worst == "torque" and excess > 0
+    ok, worst, excess = kept.closed_loop[0]
+    assert ok and excess <= 0
+    assert kept.closed_loop[1] is None and math.isinf(kept.durations[1])
+    assert kept.durations[0] > tight.durations[0]
+    assert kept.rows()[0]["closed_loop_ok"] is True
+
+
 def test_closed_loop_on_a_retimed_path_keeps_every_constraint(dual):
     payload = 2.0
     res = retime(dual, circle_path(), payload, RetimeSettings(grid_points=300, torque_margin=0.1))
