@@ -920,16 +920,16 @@ def _dense_check(
 class PayloadTimeFront:
     """Payload against minimal traversal time: ``payloads`` [kg], ``durations`` [s] (inf:
     infeasible), ``binding`` (the binding constraint at the start of each retiming, or the
-    one that empties the set), ``check_excess`` (each dense re-check's worst excess)."""
+    one that empties the set), ``check_excess`` (each dense re-check's worst excess) and,
+    when asked, ``closed_loop``: per payload the SDRE closed loop on the retimed path at that
+    payload (``cablerobot.simulate`` and ``check_constraints``) as ``(all kept, worst
+    constraint, its excess)``, None where infeasible."""
 
     payloads: np.ndarray
     durations: np.ndarray
     binding: List[str]
     check_excess: np.ndarray
     settings: RetimeSettings = field(default_factory=RetimeSettings)
-    #: per payload, when asked: the SDRE closed loop on the retimed path at that payload
-    #: (``cablerobot.simulate`` + ``check_constraints``): ``(all kept, worst constraint, its
-    #: excess)``, None where infeasible.
     closed_loop: Optional[List[Optional[Tuple[bool, str, float]]]] = None
 
     def rows(self) -> List[Dict[str, Any]]:

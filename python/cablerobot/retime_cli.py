@@ -126,6 +126,7 @@ def _summary(res: Any) -> Dict[str, Any]:
                 "worst_time_s": c.worst_time,
                 "tolerance": c.tolerance,
                 "passed": c.passed,
+                "rounds": res.check_rounds,
             }
     else:
         inf = res.infeasibility
