@@ -228,6 +228,79 @@ def test_agrees_with_toppra_on_stall_torque_limits_of_a_square_robot():
 
 
 # --------------------------------------------------------------------------------------
+# An LP with the tensions as variables: the admissible s'' at a grid point
+# --------------------------------------------------------------------------------------
+def _lp_interval(robot, path, payload, s_point, x, margin=0.0):
+    """[min, max] of s'' at (s, s'^2 = x) over every tension distribution the cables can
+    hold: variables (u, T); L^T T equals the wrench the motion needs (from the model's
+    inverse dynamics, the same for every distribution), T_min <= T <= T_max, and the motor
+    torques r T + (j beta'' + c beta') within (1 - margin) of the envelope. scipy's HiGHS."""
+    from scipy.optimize import linprog
+
+    core = robot.core
+    X, P1, P2 = (a[0] for a in path.to_core(robot).evaluate(np.array([s_point])))
+    v = math.sqrt(x)
+    L = np.asarray(core.cable_jacobian(X))
+    r = np.array([m.drum_radius for m in core.motors])
+    lower, upper = (np.asarray(b, float) for b in cablerobot._core.tension_bounds(core))
+
+    def parts(u):
+        res = robot.inverse_dynamics(X, P1 * v, P1 * u + P2 * x, payload)
+        T = np.asarray(res.tensions)
+        return L.T @ T, np.asarray(res.torques) - r * T  # wrench, motor part
+
+    w0, m0 = parts(0.0)
+    w1, m1 = parts(1.0)
+    wa, ma = w1 - w0, m1 - m0  # both affine in u
+    env = (1.0 - margin) * np.asarray(core.torque_limits(np.asarray(core.motor_speeds(X, P1 * v))))
+    m = len(r)
+    A_eq = np.hstack((-wa[:, None], L.T))
+    b_eq = w0
+    D = np.hstack((ma[:, None], np.diag(r)))
+    A_ub = np.vstack((D, -D))
+    b_ub = np.concatenate((env - m0, env + m0))
+    bounds = [(None, None)] + [
+        (lo, None if not np.isfinite(hi) else hi) for lo, hi in zip(lower, upper, strict=True)
+    ]
+    out = []
+    for sign in (1.0, -1.0):
+        c = np.zeros(1 + m)
+        c[0] = sign
+        sol = linprog(c, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=b_eq, bounds=bounds, method="highs")
+        assert sol.status == 0, sol.message
+        out.append(float(sol.x[0]))
+    return out[0], out[1]
+
+
+@pytest.mark.parametrize("name", ["single_stage", "cogiro"])
+def test_rows_interval_against_an_lp_with_tensions_as_variables(name):
+    """Square robot (single stage): one distribution, so the LP's interval of s'' is the
+    rows' interval. Redundant robot (cogiro, 8 cables, 6 coordinates): the rows use the
+    robot's own distribution (the QP, affine where no bound is active), so their interval
+    lies inside the LP's (conservative: what an LP projection would add is not used)."""
+    from cablerobot.retime import _Point, path_rows
+
+    robot = cablerobot.load_robot(name)
+    path = circle_path()
+    st = RetimeSettings(grid_points=20)
+    s = np.linspace(0.0, 1.0, 21)
+    rows = path_rows(robot, path, 0.5, s, st)
+    res = retime(robot, path, 0.5, st)
+    assert res.feasible
+    for i in (3, 11):
+        x = 0.5 * float(res.controllable_hi[i])
+        umin, umax, ok = _Point(rows, i).bounds(np.array([x]))
+        assert ok[0] and umin[0] <= umax[0]
+        lo, hi = _lp_interval(robot, path, 0.5, float(s[i]), x)
+        scale = 1.0 + abs(hi) + abs(lo)
+        if name == "single_stage":
+            assert umin[0] == pytest.approx(lo, abs=1e-6 * scale)
+            assert umax[0] == pytest.approx(hi, abs=1e-6 * scale)
+        else:
+            assert lo <= umin[0] + 1e-6 * scale and umax[0] <= hi + 1e-6 * scale
+
+
+# --------------------------------------------------------------------------------------
 # The dense re-check
 # --------------------------------------------------------------------------------------
 TOL = CHECK_TOLERANCE  # relative excess (of tau_s) the dense re-check accepts (docs/retime.md)
