@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from cablerobot.capacity import path_capacity
 from cablerobot.retime import (
+    CHECK_TOLERANCE,
     RetimedTrajectory,
     RetimeSettings,
     check_trajectory,
@@ -114,6 +115,49 @@ def test_vertical_lift_matches_the_hand_derived_time_optimal_profile():
 
 
 # --------------------------------------------------------------------------------------
+# Speed and acceleration limits, nonzero start and end speeds: the trapezoid by hand
+# --------------------------------------------------------------------------------------
+def test_speed_and_acceleration_limits_give_the_hand_worked_trapezoid(dual):
+    """Slow enough that no torque or tension binds: with |s''| <= a, s' <= v and s' = v0 at
+    the start, v1 at the end, the time-optimal profile is s'^2 = min(v0^2 + 2 a s, v^2,
+    v1^2 + 2 a (S - s)), and the traversal takes (v - v0)/a + (v - v1)/a + (S - (v^2 -
+    v0^2)/(2a) - (v^2 - v1^2)/(2a))/v."""
+    v, a, v0, v1, S = 0.25, 0.4, 0.1, 0.05, 1.0
+    st = RetimeSettings(
+        grid_points=400, max_speed=v, max_acceleration=a, start_speed=v0, end_speed=v1
+    )
+    res = retime(dual, circle_path(), 0.0, st)
+    assert res.feasible
+    accel_s = (v * v - v0 * v0) / (2 * a)
+    brake_s = (v * v - v1 * v1) / (2 * a)
+    t_hand = (v - v0) / a + (v - v1) / a + (S - accel_s - brake_s) / v
+    assert res.duration == pytest.approx(t_hand, rel=2e-3)
+    x_hand = np.minimum.reduce(
+        [v0**2 + 2 * a * res.s, np.full_like(res.s, v**2), v1**2 + 2 * a * (S - res.s)]
+    )
+    assert np.max(np.abs(res.speed - np.sqrt(x_hand))) <= 0.01 * v
+    assert res.speed[0] == pytest.approx(v0) and res.speed[-1] == pytest.approx(v1)
+    labels = np.array(res.labels())
+    assert set(labels[(res.s > 0.01) & (res.s < accel_s - 0.01)]) == {"acceleration +"}
+    assert set(labels[(res.s > accel_s + 0.01) & (res.s < S - brake_s - 0.01)]) == {"speed +"}
+    assert set(labels[(res.s > S - brake_s + 0.01) & (res.s < S - 0.01)]) == {"acceleration -"}
+    c = res.check
+    assert c is not None and c.passed
+    assert c.speed_excess <= TOL and c.acceleration_excess <= TOL
+    assert c.torque_excess < -0.1  # the torques are far from their envelopes (nothing else binds)
+
+
+def test_start_speed_beyond_the_limit_is_infeasible_and_named(dual):
+    st = RetimeSettings(grid_points=100, max_speed=0.25, start_speed=0.3)
+    res = retime(dual, circle_path(), 0.0, st)
+    assert not res.feasible and res.infeasibility.reason == "start_speed"
+    assert "start speed s' = 0.3" in res.infeasibility.message
+    st = RetimeSettings(grid_points=100, max_speed=0.25, end_speed=0.3)
+    res = retime(dual, circle_path(), 0.0, st)
+    assert not res.feasible and res.infeasibility.reason == "end_speed"
+
+
+# --------------------------------------------------------------------------------------
 # toppra, where both express the problem
 # --------------------------------------------------------------------------------------
 def _no_damping(name):
@@ -173,8 +217,10 @@ def test_agrees_with_toppra_on_stall_torque_limits_of_a_square_robot():
         robot,
         path,
         payload,
-        # TOPP-RA's collocation, as toppra is asked to use
+        # TOPP-RA's collocation, as toppra is asked to use, and the passes alone (the dense
+        # re-check's rounds would slow the collocation where it breaks a limit in between)
         RetimeSettings(grid_points=N, envelope="stall", tension=False, end_tolerance=math.inf),
+        check=False,
     )
     assert res.feasible
     assert res.duration == pytest.approx(t_toppra, rel=0.01)
@@ -182,9 +228,100 @@ def test_agrees_with_toppra_on_stall_torque_limits_of_a_square_robot():
 
 
 # --------------------------------------------------------------------------------------
+# An LP with the tensions as variables: the admissible s'' at a grid point
+# --------------------------------------------------------------------------------------
+def _lp_interval(robot, path, payload, s_point, x, margin=0.0):
+    """[min, max] of s'' at (s, s'^2 = x) over every tension distribution the cables can
+    hold: variables (u, T); L^T T equals the wrench the motion needs (from the model's
+    inverse dynamics, the same for every distribution), T_min <= T <= T_max, and the motor
+    torques r T + (j beta'' + c beta') within (1 - margin) of the envelope. scipy's HiGHS."""
+    from scipy.optimize import linprog
+
+    core = robot.core
+    X, P1, P2 = (a[0] for a in path.to_core(robot).evaluate(np.array([s_point])))
+    v = math.sqrt(x)
+    L = np.asarray(core.cable_jacobian(X))
+    r = np.array([m.drum_radius for m in core.motors])
+    lower, upper = (np.asarray(b, float) for b in cablerobot._core.tension_bounds(core))
+
+    def parts(u):
+        res = robot.inverse_dynamics(X, P1 * v, P1 * u + P2 * x, payload)
+        T = np.asarray(res.tensions)
+        return L.T @ T, np.asarray(res.torques) - r * T  # wrench, motor part
+
+    w0, m0 = parts(0.0)
+    w1, m1 = parts(1.0)
+    wa, ma = w1 - w0, m1 - m0  # both affine in u
+    env = (1.0 - margin) * np.asarray(core.torque_limits(np.asarray(core.motor_speeds(X, P1 * v))))
+    m = len(r)
+    A_eq = np.hstack((-wa[:, None], L.T))
+    b_eq = w0
+    D = np.hstack((ma[:, None], np.diag(r)))
+    A_ub = np.vstack((D, -D))
+    b_ub = np.concatenate((env - m0, env + m0))
+    bounds = [(None, None)] + [
+        (lo, None if not np.isfinite(hi) else hi) for lo, hi in zip(lower, upper, strict=True)
+    ]
+    out = []
+    for sign in (1.0, -1.0):
+        c = np.zeros(1 + m)
+        c[0] = sign
+        sol = linprog(c, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=b_eq, bounds=bounds, method="highs")
+        assert sol.status == 0, sol.message
+        out.append(float(sol.x[0]))
+    return out[0], out[1]
+
+
+@pytest.mark.parametrize("name", ["single_stage", "cogiro"])
+def test_rows_interval_against_an_lp_with_tensions_as_variables(name):
+    """Square robot (single stage): one distribution, so the LP's interval of s'' is the
+    rows' interval. Redundant robot (cogiro, 8 cables, 6 coordinates): the rows use the
+    robot's own distribution (the QP, affine where no bound is active), so their interval
+    lies inside the LP's (conservative: what an LP projection would add is not used)."""
+    from cablerobot.retime import _Point, path_rows
+
+    robot = cablerobot.load_robot(name)
+    path = circle_path()
+    st = RetimeSettings(grid_points=20)
+    s = np.linspace(0.0, 1.0, 21)
+    rows = path_rows(robot, path, 0.5, s, st)
+    res = retime(robot, path, 0.5, st)
+    assert res.feasible
+    for i in (3, 11):
+        x = 0.5 * float(res.controllable_hi[i])
+        umin, umax, ok = _Point(rows, i).bounds(np.array([x]))
+        assert ok[0] and umin[0] <= umax[0]
+        lo, hi = _lp_interval(robot, path, 0.5, float(s[i]), x)
+        scale = 1.0 + abs(hi) + abs(lo)
+        if name == "single_stage":
+            assert umin[0] == pytest.approx(lo, abs=1e-6 * scale)
+            assert umax[0] == pytest.approx(hi, abs=1e-6 * scale)
+        else:
+            assert lo <= umin[0] + 1e-6 * scale and umax[0] <= hi + 1e-6 * scale
+
+
+# --------------------------------------------------------------------------------------
 # The dense re-check
 # --------------------------------------------------------------------------------------
-TOL = 0.05  # relative excess (of tau_s) the dense re-check finds at most (docs/retime.md)
+TOL = CHECK_TOLERANCE  # relative excess (of tau_s) the dense re-check accepts (docs/retime.md)
+
+
+def _independent_check(robot, res, factor):
+    """The handed-out trajectory's torques and tensions at `factor` samples per interval,
+    uniform in time and independent of the retimer's check: Robot.inverse_dynamics along
+    the trajectory evaluated by the C++ object the closed loop follows."""
+    traj = res.trajectory
+    core_traj = traj.to_core(robot)
+    tg = traj.times
+    t = (tg[:-1, None] + (np.arange(factor) / factor)[None, :] * np.diff(tg)[:, None]).ravel()
+    X, Xd, Xdd = core_traj.evaluate(t)
+    worst = -np.inf
+    tau_s = np.array([m.stall_torque for m in robot.motors])
+    for k in range(len(t)):
+        r = robot.inverse_dynamics(X[k], Xd[k], Xdd[k], res.payload)
+        env = np.asarray(robot.torque_limits(np.asarray(robot.motor_speeds(X[k], Xd[k]))))
+        worst = max(worst, float(np.max((np.abs(np.asarray(r.torques)) - env) / tau_s)))
+    return worst
 
 
 @pytest.mark.parametrize(
@@ -195,25 +332,48 @@ def test_dense_recheck_of_the_paper_circle(name, middle, payload):
     robot = cablerobot.load_robot(name)
     res = retime(robot, circle_path(middle=middle), payload, RetimeSettings(grid_points=300))
     assert res.feasible and res.check is not None
-    assert res.check.samples == 300 * 10 + 1
-    assert res.check.worst_excess <= TOL, res.describe()
+    assert res.check.samples == 300 * 11  # 10 per interval and its end
+    assert res.check.passed and res.check.worst_excess <= TOL, res.describe()
+    # the check is of the trajectory handed out: checking it again gives the same
+    again = check_trajectory(robot, res.trajectory, payload, res.settings)
+    assert again == res.check
+    # and an independent evaluation at other times (7 per interval) agrees within 2 TOL
+    assert _independent_check(robot, res, 7) <= 2 * TOL
 
 
-@pytest.mark.xfail(
-    reason="known (docs/retime.md): on random splines the re-check finds up to 13 % of tau_s "
-    "between grid points where the binding motor switches (200 intervals); not fixed yet",
-    strict=True,
-)
 def test_dense_recheck_on_random_paths(dual):
     rng = np.random.default_rng(7)
-    for _ in range(3):
+    rounds = []
+    for k in range(4):
         knots = np.tile(np.asarray(dual.home, float), (5, 1))
         knots[:, 6:9] += rng.uniform(-0.04, 0.04, size=(5, 3))  # C
         knots[:, 0:3] += rng.uniform(-0.02, 0.02, size=(5, 3))  # B
         path = cablerobot.SampledTrajectory(np.linspace(0.0, 1.0, 5), knots)
-        res = retime(dual, path, 0.5, RetimeSettings(grid_points=200))
+        res = retime(dual, path, 0.5, RetimeSettings(grid_points=(200, 350)[k % 2]))
         assert res.feasible
-        assert res.check is not None and res.check.worst_excess <= TOL, res.describe()
+        assert res.check is not None and res.check.passed, res.describe()
+        assert res.check.worst_excess <= TOL
+        assert _independent_check(dual, res, 7) <= 2 * TOL
+        rounds.append(res.check_rounds)
+
+
+def test_recheck_rounds_remove_what_collocation_leaves(dual):
+    """TOPP-RA's collocation (no end-of-interval rows, end_tolerance=inf) alone breaks the
+    envelope between grid points on this path; the re-check's rounds (lower the speeds at
+    the failing intervals, solve again) remove it."""
+    rng = np.random.default_rng(7)
+    knots = np.tile(np.asarray(dual.home, float), (5, 1))
+    knots[:, 6:9] += rng.uniform(-0.04, 0.04, size=(5, 3))
+    knots[:, 0:3] += rng.uniform(-0.02, 0.02, size=(5, 3))
+    path = cablerobot.SampledTrajectory(np.linspace(0.0, 1.0, 5), knots)
+    st = RetimeSettings(grid_points=200, end_tolerance=math.inf)
+    raw = retime(dual, path, 0.5, st, check=False)
+    assert raw.check is None and raw.check_rounds == 0
+    raw_check = check_trajectory(dual, raw.trajectory, 0.5, st)
+    fixed = retime(dual, path, 0.5, st)
+    assert raw_check.worst_excess > 5 * TOL
+    assert fixed.check.passed and fixed.check.worst_excess <= TOL and fixed.check_rounds >= 1
+    assert raw.duration <= fixed.duration
 
 
 # --------------------------------------------------------------------------------------
@@ -230,14 +390,19 @@ def test_the_paper_timing_sits_on_the_feasible_side_of_the_front(dual):
     speed = np.sqrt(8.0 * np.minimum(s, 1.0 - s) / T**2)
     paper = RetimedTrajectory(path, s, speed)
     assert paper.duration == pytest.approx(T, rel=1e-12)
-    cap = path_capacity(dual, cablerobot.paper_path()).payload_kg
+    pc = path_capacity(dual, cablerobot.paper_path())
+    cap = pc.payload_kg
     assert cap == pytest.approx(2.574, abs=0.01)
-    ok = check_trajectory(dual, paper, cap - 1e-3, RetimeSettings(tension=False))
-    bad = check_trajectory(dual, paper, cap + 0.01, RetimeSettings(tension=False))
-    # the dense check of this exact timing agrees with the 1 ms grid of path_capacity to
-    # 0.5 % of tau_s (measured 0.27 %, near t = 19.1 s: docs/retime.md)
-    assert ok.torque_excess <= 5e-3
-    assert bad.torque_excess > ok.torque_excess
+    at = check_trajectory(dual, paper, cap, RetimeSettings(tension=False))
+    above = check_trajectory(dual, paper, cap + 0.01, RetimeSettings(tension=False))
+    # two independent evaluations of one timing: the dense check at the DLCC is at the
+    # envelope (path_capacity's 1 ms grid and the check's samples agree to 1e-6 of tau_s),
+    # and 0.01 kg more breaks it by what path_capacity's binding slope predicts
+    b = pc.binding
+    tau_s = dual.motors[b.index].stall_torque
+    assert abs(at.torque_excess) <= 1e-6
+    predicted = b.slope * 0.01 / tau_s
+    assert predicted - 1e-9 <= above.torque_excess <= predicted + 1e-5
     res = retime(dual, path, 2.574, RetimeSettings(grid_points=400))
     assert res.feasible and res.duration < T
     assert res.check is not None and res.check.passed
@@ -256,6 +421,31 @@ def test_front_is_monotone_and_ends_infeasible(dual):
 # --------------------------------------------------------------------------------------
 # Closed loop
 # --------------------------------------------------------------------------------------
+def test_front_closed_loop_points_need_a_torque_margin():
+    """The time-optimal timing rides the envelope, so the closed loop's feedback breaks it;
+    with 10 % of the envelope in reserve every constraint is kept (single stage)."""
+    robot = cablerobot.load_robot("single_stage")
+    path = circle_path()
+    tight = payload_time_front(
+        robot, path, [1.0], RetimeSettings(grid_points=150), closed_loop=True
+    )
+    kept = payload_time_front(
+        robot,
+        path,
+        [1.0, 40.0],
+        RetimeSettings(grid_points=150, torque_margin=0.1),
+        closed_loop=True,
+    )
+    assert tight.closed_loop is not None and kept.closed_loop is not None
+    ok, worst, excess = tight.closed_loop[0]
+    assert not ok and worst == "torque" and excess > 0
+    ok, worst, excess = kept.closed_loop[0]
+    assert ok and excess <= 0
+    assert kept.closed_loop[1] is None and math.isinf(kept.durations[1])
+    assert kept.durations[0] > tight.durations[0]
+    assert kept.rows()[0]["closed_loop_ok"] is True
+
+
 def test_closed_loop_on_a_retimed_path_keeps_every_constraint(dual):
     payload = 2.0
     res = retime(dual, circle_path(), payload, RetimeSettings(grid_points=300, torque_margin=0.1))
