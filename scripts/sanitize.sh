@@ -42,7 +42,7 @@ else
   echo "== sanitizers: ctest under ASan+UBSan =="
   # The allocation-counting tests interpose malloc, which is ASan's here: they run in the
   # plain build only (tests/cpp/allocation_counter.hpp stands down under ASan).
-  ctest --test-dir "$BUILD" --output-on-failure -j 2 -E '^(Allocation|CareAllocation|ControlAllocation)\.'
+  ctest --test-dir "$BUILD" --output-on-failure -j 2 -E '^(Allocation|CareAllocation|ControlAllocation|StepperAllocation)\.'
 
 fi
 built=$(date +%s)

@@ -10,42 +10,11 @@
 #include "cablerobot/simulation/csv.hpp"
 #include "cablerobot/simulation/cvode_integrator.hpp"
 #include "cablerobot/simulation/simulator.hpp"
+#include "cablerobot/simulation/stepper.hpp"
 
 namespace cablerobot::realtime {
 
 namespace {
-
-// The robot under torques held constant over a period.
-class HeldTorquePlant final : public OdeSystem {
- public:
-  HeldTorquePlant(const Robot& robot, double payload)
-      : robot_(robot),
-        payload_(payload),
-        n_(robot.num_coordinates()),
-        ws_(robot.make_workspace()),
-        tau(Eigen::VectorXd::Zero(robot.num_cables())),
-        xdd_(Eigen::VectorXd::Zero(n_)) {}
-  int size() const override { return 2 * n_; }
-  void rhs(double, const Eigen::Ref<const Eigen::VectorXd>& y,
-           Eigen::Ref<Eigen::VectorXd> ydot) override {
-    robot_.evaluate(y.head(n_), y.tail(n_), payload_, ws_);
-    robot_.forward_dynamics(ws_, tau, xdd_);
-    ydot.head(n_) = y.tail(n_);
-    ydot.tail(n_) = xdd_;
-  }
-
- private:
-  const Robot& robot_;
-  double payload_;
-  int n_;
-  ModelEvaluation ws_;
-
- public:
-  Eigen::VectorXd tau;
-
- private:
-  Eigen::VectorXd xdd_;
-};
 
 double monotonic_s() {
   timespec ts{};
