@@ -3,6 +3,10 @@
 
 #include <pybind11/pybind11.h>
 
+namespace cablerobot {
+struct ControllerSettings;
+}
+
 namespace cablerobot::bindings {
 
 void bind_model(pybind11::module_& m);
@@ -10,5 +14,9 @@ void bind_solvers(pybind11::module_& m);
 void bind_simulation(pybind11::module_& m);
 void bind_toolkit(pybind11::module_& m);
 void bind_capacity(pybind11::module_& m);
+void bind_stepper(pybind11::module_& m);
+
+/// The controller's settings from cablerobot.Controller.core_settings (bindings/simulation.cpp).
+ControllerSettings controller_settings(const pybind11::dict& d);
 
 }  // namespace cablerobot::bindings

@@ -37,6 +37,9 @@ T get(const py::dict& d, const char* key) {
   return d[key].cast<T>();
 }
 
+}  // namespace
+
+// The controller settings of cablerobot.Controller.core_settings (also the stepper's binding).
 ControllerSettings controller_settings(const py::dict& d) {
   ControllerSettings s;
   s.type = parse_controller_type(get<std::string>(d, "type"));
@@ -62,6 +65,8 @@ ControllerSettings controller_settings(const py::dict& d) {
   }
   return s;
 }
+
+namespace {
 
 // The worst value of each monitor over a run (Python: SimulationResult.summary), grouped from
 // the result's members for the bound RunSummary. A new monitor: one member here, one line in

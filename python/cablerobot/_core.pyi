@@ -232,6 +232,55 @@ def _retimed_times(
     path: Trajectory, s: npt.ArrayLike, speed: npt.ArrayLike, t: npt.ArrayLike
 ) -> Tuple[np.ndarray, np.ndarray]: ...
 
+# The closed loop one control period per step (bindings/stepper.cpp; cablerobot.gym).
+class _ClosedLoopStepper:
+    def __init__(
+        self,
+        robot: Robot,
+        trajectory: Trajectory,
+        controller: Dict[str, Any],
+        constraints: Constraints,
+        control_rate: float,
+        duration: float,
+        rtol: float = ...,
+        atol: float = ...,
+        atol_velocity: float = ...,
+        max_steps: int = ...,
+    ) -> None: ...
+    def reset(self, x0: npt.ArrayLike, payload: float, model_payload: float) -> None: ...
+    # (broken constraint or None, its limit, x, [X_d; X_d'], applied tau, controller tau,
+    # position error, torque margin, smallest tension, cable clearance)
+    def step(
+        self, input: npt.ArrayLike, residual: bool
+    ) -> Tuple[
+        Optional[str],
+        float,
+        np.ndarray,
+        np.ndarray,
+        np.ndarray,
+        np.ndarray,
+        float,
+        float,
+        float,
+        float,
+    ]: ...
+    @property
+    def state(self) -> np.ndarray: ...
+    @property
+    def desired_state(self) -> np.ndarray: ...
+    @property
+    def time(self) -> float: ...
+    @property
+    def num_steps(self) -> int: ...
+    @property
+    def steps_taken(self) -> int: ...
+    @property
+    def period(self) -> float: ...
+    @property
+    def limits(self) -> Limits: ...
+    @property
+    def reports(self) -> List[ConstraintReport]: ...
+
 # The samples by name (arrays) and the run's typed values (RunSummary, LimitViolation or
 # None, TimingStatistics, ControllerDiagnostics, CvodeStatistics, ConstraintReport list).
 def _simulate(
