@@ -53,6 +53,7 @@ TEST_PIP_PACKAGES=(
   # scripts/docs.sh: the documentation site (build/docs)
   "sphinx>=7" "myst-parser>=2" "sphinx-gallery>=0.15" "pydata-sphinx-theme>=0.15"
   "toppra>=0.6"  # test-only reference of the time-optimal retiming (tests/python/test_retime.py)
+  "gymnasium>=1.0"  # the optional extra gym: cablerobot.gym and its tests (docs/gym.md)
 )
 # scripts/lint.sh: pinned, so that a new release cannot fail CI on code that did not change.
 LINT_PIP_PACKAGES=(
