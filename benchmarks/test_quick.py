@@ -48,6 +48,7 @@ CASES = (
     Case("bench_controller_process.py", (), r"off / on \(same run\): median [\d.]+x, p99"),
     Case("bench_study.py", (), r"same metrics as the loop: True"),
     Case("bench_retime.py", (), r"\n\s+100\s+[\d.]+\s+[\d.]+\s+[\d.]+\s+[\d.]+\s+[\d.]+"),
+    Case("bench_gym.py", (), r"async vector env \(total\)\s+\d+\s+[\d.]+\n"),
     Case("portable.sh", (), r"== repetition 1, portable build, bench_dynamics\n.*\nevaluate"),
     Case("cpp/bench_care.cpp", (), r"warm step median [\d.]+ us"),
     Case("cpp/bench_controller_gain_update.cpp", (), r"warm CARE \(CareSolver::solve\)\s+[\d.]+"),

@@ -252,7 +252,7 @@ class CableRobotEnv(gymnasium.Env[Observation, Action]):
                 [1.0],
             ]
         )
-        self._threshold = threshold
+        self._threshold = threshold[:-1]  # of the errors (the phase lies in [0, 1])
         high = 2.0 * threshold
         high[-1] = 1.0
         self.observation_space = spaces.Box(
@@ -267,6 +267,9 @@ class CableRobotEnv(gymnasium.Env[Observation, Action]):
         self._ee = 6 * self.robot.end_effector
         self._e_w = float(self.robot.limits.max_tracking_error)
         self._duration = self._stepper.num_steps * self._stepper.period
+        self._num_steps = self._stepper.num_steps
+        self._action_shape = (m,)
+        self._residual = action_mode == "residual"
         self.payload = 0.0
         self.model_payload = 0.0
         self._state = np.zeros(2 * n)
@@ -313,12 +316,12 @@ class CableRobotEnv(gymnasium.Env[Observation, Action]):
         """One control period with `action` (m, each in [-1, 1]; ValueError otherwise).
         Returns the observation, reward, terminated, truncated and ``info`` (see the class)."""
         a = np.asarray(action, dtype=np.float64)
-        if a.shape != self.action_space.shape:
+        if a.shape != self._action_shape:
             raise ValueError(
                 f"CableRobotEnv.step fails: action has shape {a.shape}, "
-                f"expected {self.action_space.shape}"
+                f"expected {self._action_shape}"
             )
-        if not (np.all(np.isfinite(a)) and np.all(np.abs(a) <= 1.0)):
+        if not (a.min() >= -1.0 and a.max() <= 1.0):  # NaN fails both
             raise ValueError(
                 f"CableRobotEnv.step fails: action must lie in [-1, 1] per motor, got {action!r}"
             )
@@ -333,33 +336,42 @@ class CableRobotEnv(gymnasium.Env[Observation, Action]):
             margin,
             tension,
             clearance,
-        ) = self._stepper.step(a * self._scale, self.action_mode == "residual")
+        ) = self._stepper.step(a * self._scale, self._residual)
         self._state, self._desired = state, desired
         observation = self._observation()
-        self._check_box(observation)
-        ee = self._ee
-        e = float(np.linalg.norm(state[ee : ee + 3] - desired[ee : ee + 3]))
-        reward = -((e / self._e_w) ** 2) - self.torque_cost * float(np.mean(a * a))
         termination = broken
-        if termination is None and np.any(np.abs(observation[:-1]) > self._threshold[:-1]):
-            termination = "observation_bounds"
+        # Beyond a threshold ends the episode; beyond twice it (the box) is an error.
+        excess = np.abs(observation[:-1]) - self._threshold
+        if excess.max() > 0.0:
+            self._check_box(observation)
+            if termination is None:
+                termination = "observation_bounds"
+        ee = self._ee
+        d = state[ee : ee + 3] - desired[ee : ee + 3]
+        e = math.sqrt(float(d @ d))
+        reward = -((e / self._e_w) ** 2) - self.torque_cost * float(a @ a) / a.size
         terminated = termination is not None
-        truncated = not terminated and self._stepper.steps_taken >= self._stepper.num_steps
-        info = self._info(termination, limit if broken is not None else None)
-        info.update(
-            position_error=e,
-            torques=applied,
-            controller_torques=controller,
-            torque_margin=margin,
-            min_tension=tension,
-            min_cable_distance=clearance,
-        )
+        truncated = not terminated and self._stepper.steps_taken >= self._num_steps
+        info = {
+            "t": self._stepper.time,
+            "payload": self.payload,
+            "model_payload": self.model_payload,
+            "termination": termination,
+            "position_error": e,
+            "torques": applied,
+            "controller_torques": controller,
+            "torque_margin": margin,
+            "min_tension": tension,
+            "min_cable_distance": clearance,
+        }
+        if broken is not None:
+            info["limit"] = limit
         return observation, reward, terminated, truncated, info
 
     def _observation(self) -> Observation:
         n = self._n
         out = np.empty(2 * n + 1, dtype=np.float32)
-        out[: 2 * n] = self._state - self._desired
+        np.subtract(self._state, self._desired, out=out[: 2 * n], casting="same_kind")
         out[-1] = self._stepper.time / self._duration
         return out
 
