@@ -147,9 +147,10 @@ def test_seeded_episodes_repeat_across_processes():
     assert outputs[0] == outputs[1] and len(outputs[0].split()) == 2
 
 
-def test_the_vectorised_env_follows_the_single_ones():
+@pytest.mark.parametrize("mode", ["sync", "async"])
+def test_the_vectorised_env_follows_the_single_ones(mode):
     seeds = [3, 4]
-    envs = gymnasium.make_vec(SINGLE, num_envs=2, vectorization_mode="sync")
+    envs = gymnasium.make_vec(SINGLE, num_envs=2, vectorization_mode=mode)
     observations, _ = envs.reset(seed=seeds)
     rng = np.random.default_rng(0)
     actions = rng.uniform(-1, 1, (15, 2, 6)).astype(np.float32)
