@@ -780,14 +780,21 @@ def _run_cma(
     x0: np.ndarray,
     settings: OptimizerSettings,
     progress: Optional[Callable[[Progress], None]],
+    rated_out: Optional[List[Tuple[np.ndarray, Any]]] = None,
+    bounded: bool = True,
 ) -> Tuple[np.ndarray, Evaluation, int, int, List[Tuple[int, float]], str]:
+    """CMA-ES over `objective` from `x0`; `rated_out`, if given, receives every rated
+    (parameters, evaluation), the start first (cablerobot.tune reports them all). With
+    `bounded` False CMA-ES searches without its bound handling and the objective clips each
+    candidate into the unit cube, so that a face or corner of the box is a region of the search
+    space, not a point that CMA-ES's bound transform approaches slowly."""
     import cma
 
     lo, hi = np.array(objective.lower), np.array(objective.upper)
     span = np.where(hi > lo, hi - lo, 1.0)
     u0 = np.clip((x0 - lo) / span, 0.0, 1.0)
     opts: Dict[str, Any] = {
-        "bounds": [0.0, 1.0],
+        "bounds": [0.0, 1.0] if bounded else [None, None],
         "seed": int(settings.seed),
         "maxfevals": settings.max_evaluations,
         "verbose": -9,
@@ -865,6 +872,8 @@ def _run_cma(
             pool.terminate()
             pool.join()
     stop = ", ".join(f"{k}" for k in es.stop())
+    if rated_out is not None:
+        rated_out.extend(rated_all)
     return objective.parameters(best_u), best, evaluations, generations, history, stop
 
 
