@@ -137,6 +137,9 @@ def add_parser(sub: Any) -> None:
         "robot file, figures and a table.",
     )
     _common(d)
+    from cablerobot.tune_cli import add_controller_parser
+
+    add_controller_parser(what)  # cablerobot optimize controller (tune_cli.py, docs/tuning.md)
     d.add_argument("--bounds", required=True, metavar="FILE", help="TOML file with [bounds]")
     d.add_argument(
         "--middle",
@@ -647,6 +650,10 @@ def _jsonable(value: Any) -> Any:
 def run(args: argparse.Namespace) -> int:
     """Run ``cablerobot optimize ...``; returns the exit code (1: no admissible candidate,
     a finding printed on stdout, as JSON with --json)."""
+    if args.optimize_what == "controller":
+        from cablerobot.tune_cli import run_controller
+
+        return run_controller(args)
     try:
         if args.optimize_what == "middle-path":
             summary = middle_path_report(args)

@@ -517,7 +517,7 @@ class TuningResult:
     def best_controller(self) -> Any:
         return build_controller(self.problem, self.best)
 
-    def values(self, log_values: Optional[Sequence[float]] = None) -> Dict[str, float]:
+    def values(self, log_values: Optional[Sequence[float] | np.ndarray] = None) -> Dict[str, float]:
         """``{parameter name: value}`` of a candidate (default the best)."""
         v = self.best if log_values is None else log_values
         return {n: 10.0 ** float(x) for n, x in zip(self.problem.names, v, strict=True)}
@@ -691,21 +691,25 @@ def check_controller(
     controller: Any,
     label: str,
     held_out: Sequence[Mapping[str, Any]] = (),
+    full_path: bool = True,
 ) -> ControllerCheck:
-    """Re-run ``controller`` in closed loop on the full path (sampled at the problem's rate
-    and delays): DLCC known and unknown, and unknown on each held-out scenario."""
+    """Re-run ``controller`` in closed loop on the full path (``full_path``; else the tuning
+    path), sampled at the problem's rate and delays: DLCC known and unknown, and unknown on
+    each held-out scenario."""
     radius, gain_us = 0.0, 0.0
     error = ""
     scenario = problem.design[0]
     out: Dict[str, Any] = {}
     for which, model in (("unknown", problem.model_payload), ("known", None)):
-        result, sim, err = _search(problem, controller, scenario, model, full_path=True)
+        result, sim, err = _search(problem, controller, scenario, model, full_path=full_path)
         radius, gain_us = max(radius, sim.radius), max(gain_us, sim.gain_us)
         error = error or err
         out[which] = result
     held: List[Optional[Any]] = []
     for s in held_out:
-        result, sim, err = _search(problem, controller, s, problem.model_payload, full_path=True)
+        result, sim, err = _search(
+            problem, controller, s, problem.model_payload, full_path=full_path
+        )
         radius, gain_us = max(radius, sim.radius), max(gain_us, sim.gain_us)
         error = error or err
         held.append(result)
