@@ -47,6 +47,7 @@ CASES = (
     Case("bench_dlcc.py", (), r"ratio search / one run\s+[\d.]+"),
     Case("bench_controller_process.py", (), r"off / on \(same run\): median [\d.]+x, p99"),
     Case("bench_study.py", (), r"same metrics as the loop: True"),
+    Case("bench_tune.py", (), r"ratio tuning / one evaluation\s+[\d.]+"),
     Case("bench_retime.py", (), r"\n\s+100\s+[\d.]+\s+[\d.]+\s+[\d.]+\s+[\d.]+\s+[\d.]+"),
     Case("portable.sh", (), r"== repetition 1, portable build, bench_dynamics\n.*\nevaluate"),
     Case("cpp/bench_care.cpp", (), r"warm step median [\d.]+ us"),

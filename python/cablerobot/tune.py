@@ -293,7 +293,9 @@ def _current_value(problem: TuningProblem, name: str) -> float:
         return float(np.mean(w)) if w is not None else float(_core.DEFAULT_INTEGRAL_WEIGHT)
     if name in ("forgetting_time", "prior_weight"):
         return float(getattr(c.estimator, name))
-    raise ValueError(f"TuningProblem fails: unknown parameter {name!r} (one of {PARAMETER_KINDS})")
+    raise ValueError(
+        f"TuningProblem fails: unknown parameter {name!r} (one of {', '.join(PARAMETER_KINDS)})"
+    )
 
 
 def _state_group(robot: Any, name: str, n: int) -> List[int]:
@@ -307,7 +309,9 @@ def _state_group(robot: Any, name: str, n: int) -> List[int]:
     if len(parts) == 3 and parts[2] in ("position", "velocity"):
         idx = _body_indices(robot, parts[1], "TuningProblem")
         return idx if parts[2] == "position" else [n + i for i in idx]
-    raise ValueError(f"TuningProblem fails: unknown parameter {name!r} (one of {PARAMETER_KINDS})")
+    raise ValueError(
+        f"TuningProblem fails: unknown parameter {name!r} (one of {', '.join(PARAMETER_KINDS)})"
+    )
 
 
 def build_controller(problem: TuningProblem, log_values: Sequence[float] | np.ndarray) -> Any:

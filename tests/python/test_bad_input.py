@@ -986,6 +986,25 @@ def case_controller_max_refusals(tmp):
     return "-", proc.stderr.splitlines()[0], proc.returncode
 
 
+def case_tune_unknown_parameter(tmp):
+    # Issue 28: a parameter name the tuner does not know is refused before any run.
+    args = ("optimize", "controller", "--param", "Q.speed=1:2", "--out", str(tmp / "o"))
+    code, err = _one_line(_cli(*args))
+    assert not (tmp / "o").exists()
+    return "ValueError", err, code
+
+
+def case_tune_param_syntax(tmp):
+    code, _, err = _cli("optimize", "controller", "--param", "R=1", "--out", str(tmp / "o"))
+    return "usage error (argparse)", err, code
+
+
+def case_tune_integral_without_integral(tmp):
+    args = ("optimize", "controller", "--law", "plain", "--param", "integral=1:10")
+    code, err = _one_line(_cli(*args, "--out", str(tmp / "o")))
+    return "ValueError", err, code
+
+
 CASES = {
     name[5:].replace("_", "-"): fn for name, fn in globals().items() if name.startswith("case_")
 }
