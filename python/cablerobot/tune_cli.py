@@ -392,6 +392,10 @@ def run_controller(args: argparse.Namespace) -> int:
         )
         print(json.dumps({"admissible": False, "finding": message}) if args.json else message)
         return 1
+    # The tuning is kept before the (longer) verification starts.
+    write_atomic(out / "tuning.json", json.dumps(jsonable(summary), indent=2, allow_nan=False))
+    weights = ", ".join(f"{k} {v:.4g}" for k, v in result.values().items())
+    rep.note(f"tuned weights: {weights} (kept in {out / 'tuning.json'}); verifying")
     rows: List[Dict[str, Any]] = []
     if not args.no_verify:
         controllers = {

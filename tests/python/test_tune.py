@@ -218,3 +218,119 @@ def test_bad_parameters_are_one_clear_error(robot: cablerobot.Robot) -> None:
         TuningParameter("R", 0.0, 1.0)
     with pytest.raises(ValueError, match="needs a controller with integral action"):
         TuningProblem.from_robot(robot, path, parameters=(TuningParameter("integral", 1, 2),))
+
+
+# ---- the dual stage: the command's tuned weights (docs/tuning.md) ---------------------------
+# What `cablerobot optimize controller --robot dual_stage --law integral --seed 1` found (its
+# tuning.json): the input of this test, which checks their properties, not numbers of a run.
+TUNED = {
+    "Q.B.position": 903.3216025736859,
+    "Q.B.velocity": 0.015669594298385034,
+    "Q.C.position": 9803.128196739357,
+    "Q.C.velocity": 0.01,
+    "R": 0.1,
+    "integral": 10955.095496530705,
+}
+DUAL_RATE, DUAL_GAIN_RATE, DUAL_DURATION = 1000.0, 100.0, 1.0
+NOISE = {"measurement_noise_position": 1e-6, "measurement_noise_velocity": 1e-5}
+
+
+def _dual_problem(robot: cablerobot.Robot, weights: Dict[str, float]) -> TuningProblem:
+    return TuningProblem.from_robot(
+        robot,
+        cablerobot.paper_path(),
+        controller=cablerobot.SDRE(integral=cablerobot.IntegralAction()),
+        parameters=tuple(TuningParameter(n, v, v) for n, v in weights.items()),
+        control_rate=DUAL_RATE,
+        computation_delay=True,
+        gain_rate=DUAL_GAIN_RATE,
+        duration=DUAL_DURATION,
+        design=({**NOISE, "noise_seed": 1},),
+    )
+
+
+def _dual_radius(robot: cablerobot.Robot, controller: Any, payload: float) -> float:
+    """The SDRE + integral loop at the path's start, sampled at DUAL_RATE with one sample of
+    computation delay, built independently: SciPy's CARE on the augmented pair at x(0) (model
+    payload 0), expm for the hold, the one-step map on [x; z; the torque in flight]; at each
+    sample the controller integrates what it sees (z += h S x), then u = -Kx x - Kz z."""
+    sla = pytest.importorskip("scipy.linalg")
+    from cablerobot import _core
+
+    n, m = robot.num_coordinates, robot.num_cables
+    X0, V0, A0 = cablerobot.paper_path().evaluate(0.0, robot)
+    x0 = np.concatenate([X0, V0])
+    A, B = cablerobot.sdre_matrices(robot, x0, 0.0)
+    idx = _core.integral_coordinates(robot.core, [])
+    k = len(idx)
+    S = np.zeros((k, 2 * n))
+    S[np.arange(k), idx] = 1.0
+    Aa = np.block([[A, np.zeros((2 * n, k))], [S, np.zeros((k, k))]])
+    Ba = np.vstack([B, np.zeros((k, m))])
+    q = np.diag(controller.state_weight(robot))
+    weights = controller.integral.weights
+    wz = np.full(k, float(np.mean(weights)) if weights is not None else 2e4)
+    R = controller.input_weight(robot)
+    Qa = np.diag(np.concatenate([q, wz]))
+    K = np.linalg.solve(R, Ba.T @ sla.solve_continuous_are(Aa, Ba, Qa, R))
+    Kx, Kz = K[:, : 2 * n], K[:, 2 * n :]
+    tau0 = robot.inverse_dynamics(X0, V0, A0, 0.0).torques
+    Ap, Bp = _plant_jacobians(robot, x0, tau0, payload)
+    h = 1.0 / DUAL_RATE
+    M = np.zeros((2 * n + m, 2 * n + m))
+    M[: 2 * n, : 2 * n], M[: 2 * n, 2 * n :] = Ap * h, Bp * h
+    E = sla.expm(M)
+    Phi, Gamma = E[: 2 * n, : 2 * n], E[: 2 * n, 2 * n :]
+
+    def step(w: np.ndarray) -> np.ndarray:
+        x, z, pending = w[: 2 * n], w[2 * n : 2 * n + k], w[2 * n + k :]
+        z_new = z + h * S @ x
+        u = -Kx @ x - Kz @ z_new
+        return np.concatenate([Phi @ x + Gamma @ pending, z_new, u])
+
+    F = np.column_stack([step(e) for e in np.eye(2 * n + k + m)])
+    return float(np.max(np.abs(np.linalg.eigvals(F))))
+
+
+def test_dual_stage_tuned_weights_are_stable_sampled_and_carry_more_unknown_than_hand_picked() -> (
+    None
+):
+    from cablerobot.tune import build_controller, check_controller
+
+    robot = cablerobot.load_robot("dual_stage")
+    problem = _dual_problem(robot, TUNED)
+    tuned = build_controller(problem, [math.log10(v) for v in TUNED.values()])
+    paper = cablerobot.SDRE(integral=cablerobot.IntegralAction())  # Q = 100 I, R = 0.1 I
+    soft = cablerobot.SDRE(R=100.0, integral=cablerobot.IntegralAction())
+    # Stability at the start, independently, and the simulator's check there agrees.
+    radius = _dual_radius(robot, tuned, 0.0)
+    assert radius < 1.0
+    probe = cablerobot.simulate(
+        robot,
+        cablerobot.paper_path(),
+        tuned,
+        payload=0.0,
+        model_payload=0.0,
+        timing="sampled",
+        control_rate=DUAL_RATE,
+        computation_delay=True,
+        gain_rate=1.0,  # one check, at t = 0
+        duration=0.002,
+    )
+    assert probe.max_spectral_radius == pytest.approx(radius, rel=1e-4)
+    assert _dual_radius(robot, paper, 0.0) > 1.0  # the hand-picked weights: unstable sampled
+    # Closed loop on a held-out noise seed (not the tuning design's), payload unknown.
+    held_out = [{**NOISE, "noise_seed": 1001}]
+    checks = {
+        label: check_controller(problem, c, label, held_out, full_path=False)
+        for label, c in (("tuned", tuned), ("paper", paper), ("soft", soft))
+    }
+    assert checks["tuned"].stable and checks["tuned"].spectral_radius < 1.0
+    assert not checks["paper"].stable and checks["paper"].spectral_radius > 1.0
+    assert checks["soft"].stable
+    tuned_kg = checks["tuned"].kg("held_out")
+    assert tuned_kg > checks["soft"].kg("held_out") + 10 * TOL
+    # Carrying it unknown, the tuned run stays within e_w everywhere (the DLCC's feasible run).
+    unknown = checks["tuned"].unknown
+    assert unknown is not None and unknown.feasible_run is not None
+    assert float(np.max(unknown.feasible_run.position_error)) <= 1e-3
