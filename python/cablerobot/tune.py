@@ -198,14 +198,13 @@ class TuningProblem:
         design = tuple(dict(d) for d in self.design)
         if not design:
             raise ValueError("TuningProblem fails: design must hold at least one scenario")
-        from cablerobot.dlcc import RunOptions
-
-        for d in design:
+        object.__setattr__(self, "design", design)
+        for d in design:  # every run's options checked here, not in a worker
             try:
-                RunOptions(**d)
+                self.run_options(d)
+                self.run_options(d, full_path=True)
             except TypeError as e:
                 raise ValueError(f"TuningProblem fails: design scenario {d!r}: {e}") from None
-        object.__setattr__(self, "design", design)
         # Unknown parameter names fail here, not in a worker.
         build_controller(self, [math.log10(p.low) for p in params])
 
