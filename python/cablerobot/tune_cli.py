@@ -395,7 +395,10 @@ def run_controller(args: argparse.Namespace) -> int:
     # The tuning is kept before the (longer) verification starts.
     write_atomic(out / "tuning.json", json.dumps(jsonable(summary), indent=2, allow_nan=False))
     weights = ", ".join(f"{k} {v:.4g}" for k, v in result.values().items())
-    rep.note(f"tuned weights: {weights} (kept in {out / 'tuning.json'}); verifying")
+    rep.note(
+        f"tuned weights: {weights} (kept in {out / 'tuning.json'})"
+        + ("" if args.no_verify else "; verifying")
+    )
     rows: List[Dict[str, Any]] = []
     if not args.no_verify:
         controllers = {
