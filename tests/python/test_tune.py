@@ -343,3 +343,44 @@ def test_bad_run_options_fail_when_the_problem_is_made(robot: cablerobot.Robot) 
         TuningProblem.from_robot(robot, path, parameters=params, duration=-1.0)
     with pytest.raises(ValueError, match="design scenario"):
         TuningProblem.from_robot(robot, path, parameters=params, design=({"noise": 1},))
+
+
+def test_the_command_writes_the_report_of_admissible_candidates_only(tmp_path: Any) -> None:
+    """`cablerobot optimize controller --quick` on the single stage's LQR (two weights): the
+    table, figure and JSON are written, the best is admissible and stable, the tuned row is
+    verified stable and every verified controller has its row in the table."""
+    import json
+
+    from cablerobot.cli import main
+
+    out = tmp_path / "tuning"
+    args = [
+        "optimize",
+        "controller",
+        "--robot",
+        "single_stage",
+        "--controller",
+        "lqr",
+        "--law",
+        "plain",
+        "--param",
+        "Q.position=10:1e6",
+        "--param",
+        "Q.velocity=0.1:1e3",
+        "--quick",
+        "--held-out",
+        "1",
+        "--quiet",
+        "--out",
+        str(out),
+    ]
+    assert main(args) == 0
+    summary = json.loads((out / "tuning.json").read_text())
+    assert summary["best"]["admissible"] and summary["best"]["spectral_radius"] < 1.0
+    rows = summary["verification"]
+    assert rows[0]["controller"] == "tuned" and rows[0]["stable"]
+    assert rows[0]["dlcc_unknown_kg"] > 0.0
+    table = (out / "tuning.md").read_text()
+    for row in rows:
+        assert f"| {row['controller']} |" in table
+    assert (out / "tuning.png").read_bytes()[:4] == b"\x89PNG"
