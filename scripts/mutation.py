@@ -18,6 +18,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import List, Optional, Sequence
@@ -147,10 +148,16 @@ def sync_tree(scratch: Path) -> None:
         target.parent.mkdir(parents=True, exist_ok=True)
         target.write_bytes(data)
         shutil.copymode(source, target)
-    for path in list(src.rglob("*")):
-        rel = path.relative_to(src).as_posix()
-        if path.is_file() and rel not in wanted and "__pycache__" not in rel:
-            if not rel.startswith(("build/", ".pytest_cache")) and not rel.endswith(".so"):
+    # os.walk does not follow symbolic links: src/.venv (a link to the repository's .venv) is
+    # never entered, let alone cleaned.
+    for top, dirs, names in os.walk(src):
+        if Path(top) == src:
+            dirs[:] = [d for d in dirs if d not in ("build", ".venv", ".pytest_cache")]
+        dirs[:] = [d for d in dirs if d != "__pycache__"]
+        for name in names:
+            path = Path(top) / name
+            rel = path.relative_to(src).as_posix()
+            if rel not in wanted and not path.is_symlink() and not rel.endswith(".so"):
                 path.unlink()
 
 
@@ -282,6 +289,80 @@ def run_mutmut(scratch: Path, jobs: int, scope: str) -> int:
     return code
 
 
+def run_order(mutants: Sequence[Mutant]) -> List[Mutant]:
+    """Cheapest first (Python, then C++ sources, then headers that many files include), so that
+    an interrupted run has covered the most mutants; the mutants of one file together."""
+    first_line: dict[str, int] = {}
+    for m in mutants:
+        first_line.setdefault(m.file, m.line)
+    return sorted(
+        mutants,
+        key=lambda m: (m.file.endswith(".hpp"), not m.file.endswith(".py"), first_line[m.file]),
+    )
+
+
+def run_workers(mutants: Sequence[Mutant], args: argparse.Namespace, scratch: Path) -> int:
+    """--workers N: the mutants, in run order, dealt in turn to N runs of this script side by
+    side, each with its own scratch tree (SCRATCH/w1, ...) and one build job: a mutant's
+    compile is one process on one core, so two workers keep both cores of a 2-core machine
+    busy where one worker leaves one idle during every compile and every test executable."""
+    order = run_order(mutants)
+    n = min(args.workers, len(order))
+    groups = [order[k::n] for k in range(n)]
+    started = time.monotonic()
+    procs = []
+    for k, group in enumerate(groups, start=1):
+        cmd = [sys.executable, str(Path(__file__).resolve()), "--workers", "1", "--jobs", "1",
+               "--scratch", str(scratch / f"w{k}"), "--only", ",".join(m.name for m in group)]  # fmt: skip
+        if args.every_test:
+            cmd.append("--every-test")
+        procs.append(subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                      text=True, errors="replace",
+                                      env=dict(os.environ, PYTHONUNBUFFERED="1")))  # fmt: skip
+    print(f"mutation: {len(order)} mutants in {n} workers ({scratch}/w1 ... w{n})", flush=True)
+
+    def relay(k: int, proc: subprocess.Popen[str]) -> None:
+        assert proc.stdout is not None
+        for line in proc.stdout:
+            print(f"[w{k}] {line}", end="", flush=True)
+
+    threads = [threading.Thread(target=relay, args=(k, p)) for k, p in enumerate(procs, 1)]
+    for t in threads:
+        t.start()
+    try:
+        codes = [p.wait() for p in procs]
+    except KeyboardInterrupt:
+        # The workers got the same SIGINT: each restores its scratch tree and stops.
+        for p in procs:
+            p.wait()
+        print("\nmutation: interrupted")
+        return 130
+    for t in threads:
+        t.join()
+    rows: dict[str, str] = {}
+    for k in range(1, n + 1):
+        table = scratch / f"w{k}" / "table.md"
+        for line in table.read_text().splitlines()[2:] if table.is_file() else []:
+            rows[line.split(" | ")[0].lstrip("| ").strip()] = line
+    merged = "| mutant | file | caught by | s |\n|---|---|---|---|\n" + "".join(
+        rows[m.name] + "\n" for m in mutants if m.name in rows
+    )
+    (scratch / "table.md").write_text(merged)
+    survivors = [m.name for m in mutants if m.name in rows and "NOT CAUGHT" in rows[m.name]]
+    print("\n" + merged)
+    print(
+        f"mutation: {len(rows) - len(survivors)} of {len(rows)} mutants caught (of "
+        f"{len(mutants)} listed) in {(time.monotonic() - started) / 60:.1f} min, {n} workers"
+    )
+    if survivors:
+        print("mutation: SURVIVED: " + ", ".join(survivors))
+    other = [c for c in codes if c not in (0, 1)]
+    if other:
+        print(f"mutation: a worker stopped with exit status {other[0]} (see its lines above)")
+        return other[0]
+    return 1 if survivors or len(rows) < len(mutants) else 0
+
+
 def main(argv: Optional[Sequence[str]] = None) -> int:
     parser = argparse.ArgumentParser(prog="scripts/mutation.sh", description=__doc__)
     parser.add_argument("--quick", action="store_true", help="only the mutants marked '*'")
@@ -293,7 +374,14 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         default=os.environ.get("MUTATION_DIR", str(ROOT / "build" / "mutation")),
         help="scratch directory (default build/mutation; kept between runs for speed)",
     )
-    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--jobs", type=int, default=2, help="build jobs (of one worker)")
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=2,
+        help="runs side by side, each with its own scratch tree and one build job (default 2, "
+        "for 2 cores; 1: one run with --jobs build jobs)",
+    )
     parser.add_argument(
         "--first-failure",
         action="store_true",
@@ -342,6 +430,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     scratch = Path(args.scratch).resolve()
     if ROOT in scratch.parents and scratch.parts[len(ROOT.parts)] != "build":
         raise SystemExit("mutation: --scratch inside the repository must be under build/")
+    if args.workers > 1 and len(mutants) > 1:
+        return run_workers(mutants, args, scratch)
     # The scratch build sits at src/build/cpp, as build/cpp does in the repository, so that the
     # compiler cache (CCACHE_BASEDIR) sees the same relative paths and hits.
     src = scratch / "src"
@@ -366,12 +456,25 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         # build is a full compile instead of mostly cache hits.
         "-DCMAKE_BUILD_TYPE=Release", "-DCABLEROBOT_BUILD_TESTS=ON",
         "-DCABLEROBOT_NATIVE_ARCH=ON", "-DCABLEROBOT_BUILD_BENCHMARKS=OFF",
+        # The compilers' names of both builds of scripts/setup.sh (ccache's key includes them).
+        "-DCMAKE_C_COMPILER=gcc", "-DCMAKE_CXX_COMPILER=g++",
         f"-DCABLEROBOT_BUILD_PYTHON={'ON' if need_python else 'OFF'}",
     ]  # fmt: skip
     if need_python:
         cmakedir = subprocess.run(
             [python, "-m", "pybind11", "--cmakedir"], check=True, capture_output=True, text=True
         ).stdout.strip()
+        # pybind11's include directory is on every binding object's command line. Through the
+        # link src/.venv -> the repository's .venv it lies inside the scratch tree, so that
+        # CCACHE_BASEDIR makes it relative (../../../.venv/..., as in the extension build of
+        # scripts/setup.sh, build/<wheel tag>/bindings): the binding objects are cache hits in
+        # every clone instead of misses keyed by this clone's absolute path.
+        venv = ROOT / ".venv"
+        if Path(cmakedir).is_relative_to(venv):
+            link = src / ".venv"
+            if not link.is_symlink():
+                link.symlink_to(venv, target_is_directory=True)
+            cmakedir = str(link / Path(cmakedir).relative_to(venv))
         configure += [f"-Dpybind11_DIR={cmakedir}", f"-DPython_EXECUTABLE={python}"]
     # The compiler cache: CMakeLists.txt's own launcher (ccache with CCACHE_BASEDIR set to the
     # tree, so that the scratch copy's objects are the cache entries of build/cpp's). A plain
@@ -531,15 +634,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         if not ok:
             raise SystemExit(f"mutation: the unmutated tree fails pytest: {failed} (see {log})")
 
-    # Cheapest first (Python, then one C++ source, then headers that many files include), so
-    # that an interrupted run has covered the most mutants; the mutants of one file together.
-    first_line = {}
-    for m in mutants:
-        first_line.setdefault(m.file, m.line)
-    mutants = sorted(
-        mutants,
-        key=lambda m: (m.file.endswith(".hpp"), not m.file.endswith(".py"), first_line[m.file]),
-    )
+    mutants = run_order(mutants)
     table = scratch / "table.md"
     table.write_text("| mutant | file | caught by | s |\n|---|---|---|---|\n")
     outcomes: List[Outcome] = []

@@ -24,6 +24,12 @@ SAN="-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-fram
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:halt_on_error=1:abort_on_error=0}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
 export OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1
+# The compiler cache (CMakeLists.txt's launcher, CCACHE_BASEDIR = the tree): with -g, ccache
+# also keys every object by the working directory (hash_dir), so that each clone's sanitizer
+# build (CI's, build/asan in another folder) was a cold 12-minute clang build. Without it the
+# objects of any clone hit; only the debug information's compilation directory of a cached
+# object then names the clone that compiled it first (the sources' paths are relative).
+export CCACHE_NOHASHDIR=1
 
 start=$(date +%s)
 echo "== sanitizers: configure and build ($BUILD) =="
@@ -36,13 +42,19 @@ cmake -S . -B "$BUILD" -G Ninja \
   -DCABLEROBOT_NATIVE_ARCH=OFF -DCABLEROBOT_BUILD_TESTS=ON \
   -DCABLEROBOT_BUILD_BENCHMARKS=OFF -DCABLEROBOT_BUILD_PYTHON=OFF >/dev/null
 if [ "$fuzz_only" = 1 ]; then
-  cmake --build "$BUILD" --target cablerobot-run -j 2  # and the layer libraries it links
+  cmake --build "$BUILD" --target cablerobot-run cablerobot_static -j 2  # what fuzzing links
 else
-  cmake --build "$BUILD" -j 2
+  # What runs below: the test executables, cablerobot-run (test_executable runs it) and
+  # libcablerobot.a (the fuzz targets link it); not the shared library or the other executables.
+  mapfile -t tests < <(find tests/cpp -name 'test_*.cpp' -exec basename {} .cpp \; | sort)
+  cmake --build "$BUILD" -j 2 --target "${tests[@]}" cablerobot-run cablerobot_static
   echo "== sanitizers: ctest under ASan+UBSan =="
   # The allocation-counting tests interpose malloc, which is ASan's here: they run in the
   # plain build only (tests/cpp/allocation_counter.hpp stands down under ASan).
-  ctest --test-dir "$BUILD" --output-on-failure -j 2 -E '^(Allocation|CareAllocation|ControlAllocation)\.'
+  # CABLEROBOT_TEST_SHORT_RUNS=1: the longest closed-loop test checks the first seconds of its
+  # path only (the same checks; the plain ctest checks the whole path; docs/testing.md).
+  CABLEROBOT_TEST_SHORT_RUNS=1 ctest --test-dir "$BUILD" --output-on-failure -j 2 \
+    -E '^(Allocation|CareAllocation|ControlAllocation)\.'
 
 fi
 built=$(date +%s)

@@ -116,6 +116,10 @@ run "$VENV_PY" -m pip install -q --no-build-isolation --no-deps -Ccmake.define.C
 # The C++ library, its tests and executables with plain CMake (no Python involved).
 export PATH="$PWD/.venv/bin:$PATH"
 echo "setup: building the C++ library, tests and executables (build/cpp)"
+# The compilers by the names the extension build above uses (scikit-build-core takes gcc and g++
+# from Python's configuration; plain CMake would take cc and c++, the same programs): the
+# compiler cache's key includes the compiler's name, so with other names not one object of the
+# library compiled for the extension would be a hit here (nor in scripts/mutation.py's tree).
 run cmake -S . -B build/cpp -G Ninja -DCMAKE_BUILD_TYPE=Release -DCABLEROBOT_BUILD_TESTS=ON \
-  -DCABLEROBOT_NATIVE_ARCH=ON
+  -DCABLEROBOT_NATIVE_ARCH=ON -DCMAKE_C_COMPILER=gcc -DCMAKE_CXX_COMPILER=g++
 run cmake --build build/cpp -j "${CMAKE_BUILD_PARALLEL_LEVEL:-2}"

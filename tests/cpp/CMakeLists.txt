@@ -25,13 +25,15 @@ foreach(test_source IN LISTS CABLEROBOT_TEST_SOURCES)
   # benchmarks/cpp: the random test problems the solver tests share with the benchmarks.
   target_include_directories(${test_name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
                              ${PROJECT_SOURCE_DIR}/benchmarks/cpp)
-  # The data folder's absolute path only where it is used: a definition on the command line
-  # is part of the compiler cache's key, which CCACHE_BASEDIR does not make relative, so it
-  # would leave every test object of another clone (the mutation run's scratch tree) a miss.
+  # The data folder, relative to the tests' working directory (this binary directory: ctest's
+  # WORKING_DIRECTORY below, scripts/arm64.sh and scripts/mutation.py run them there too): a
+  # definition on the command line is part of the compiler cache's key, which CCACHE_BASEDIR
+  # does not make relative, so an absolute path would leave these test objects of every other
+  # clone (the mutation run's scratch tree, CI's clone) a cache miss.
   file(STRINGS ${test_source} _uses_data REGEX "CABLEROBOT_TEST_DATA_DIR" LIMIT_COUNT 1)
   if(_uses_data)
-    target_compile_definitions(${test_name} PRIVATE
-      CABLEROBOT_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
+    file(RELATIVE_PATH _data ${CMAKE_CURRENT_BINARY_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/data)
+    target_compile_definitions(${test_name} PRIVATE CABLEROBOT_TEST_DATA_DIR="${_data}")
   endif()
   gtest_discover_tests(${test_name} DISCOVERY_MODE PRE_TEST
                        WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})

@@ -8,7 +8,9 @@
 #include <Eigen/Eigenvalues>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <memory>
+#include <string>
 
 #include "cablerobot/control/sdre.hpp"
 #include "cablerobot/model/robot_file.hpp"
@@ -316,11 +318,18 @@ TEST(PayloadEstimator, DelaysDoNotBiasTheEstimateOnAHoldPose) {
 
 // The paper's Fig. 12 question: the whole DLCC (2.574 kg, docs/dlcc.md) unknown to the
 // controller, on the paper's path (20 s). Transient: the first second.
+// Under the sanitizers (scripts/sanitize.sh sets CABLEROBOT_TEST_SHORT_RUNS=1; docs/testing.md)
+// the runs stop after the first 4 s of the same 20 s path: the same checks (settled within the
+// first second, within 1 mm after it) on the same code, in a fifth of the time that ASan makes
+// 4 minutes; the plain ctest of the same CI run checks all 20 s.
 TEST(IntegralAction, HoldsOneMillimetreOnThePaperPathWithTheWholeDlccUnknown) {
   const Robot robot = load_robot("dual_stage");
   const TrajectoryPtr path = make_paper_path(robot, PaperPathSettings{});
+  const char* short_runs = std::getenv("CABLEROBOT_TEST_SHORT_RUNS");
+  const double end = short_runs != nullptr && std::string(short_runs) == "1" ? 4.0 : 20.0;
   SimulationSettings sim;
   sim.payload = 2.574;
+  sim.duration = end;
   constexpr double kTransient = 1.0;
   for (int variant = 0; variant < 2; ++variant) {
     const bool estimator = variant == 1;
@@ -336,7 +345,7 @@ TEST(IntegralAction, HoldsOneMillimetreOnThePaperPathWithTheWholeDlccUnknown) {
                 estimator ? 1 : 0, worst, worst_after, settled);
     EXPECT_LT(worst_after, 1e-3) << "estimator " << estimator << ", worst overall " << worst;
     EXPECT_LE(settled, kTransient);
-    EXPECT_NEAR(r.t(r.t.size() - 1), 20.0, 1e-9);
+    EXPECT_NEAR(r.t(r.t.size() - 1), end, 1e-9);
   }
 }
 

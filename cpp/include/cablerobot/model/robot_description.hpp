@@ -56,9 +56,9 @@ struct Motor {
   /// The torque-speed envelope of a DC motor, the one definition of the project
   /// (docs/model.md): the largest |tau| [N m] the motor gives at speed beta' [rad/s],
   /// tau_s (1 - |beta'| / omega_0). Negative beyond the free speed (no torque is available).
-  double torque_limit(double speed) const {
-    return stall_torque * (1.0 - std::abs(speed) / free_speed);
-  }
+  /// Defined in robot_description.cpp, not inline: an inline definition here would make any
+  /// change of it (scripts/mutants.txt's envelope mutant) a recompile of nearly everything.
+  double torque_limit(double speed) const;
 };
 
 /// A cable: an ordered route of waypoints, the first one the winch on the ground. One
