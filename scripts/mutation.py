@@ -610,7 +610,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         return code == 0, failed_pytests(log.read_text()[len(before) :])
 
     print("mutation: building the unmutated scratch tree and running the baseline", flush=True)
-    if not build_tree(need_python):
+    # A list without C++ checks (the Python mutants) needs the extension module only.
+    if not (build_tree(need_python) if any(m.ctest for m in mutants) else build_targets(["_core"])):
         raise SystemExit(f"mutation: the unmutated tree does not build (see {log})")
     if any(m.ctest for m in mutants):
         before = log.read_text()
