@@ -82,6 +82,7 @@ void bind_model(py::module_& m) {
           field("status", &InverseDynamicsResult::status,
                 "whether the tensions respect the bounds; if not, which bound they break")));
   py::register_exception<RobotFileError>(m, "RobotFileError", PyExc_ValueError);
+  py::register_exception<PulleyPoseError>(m, "PulleyPoseError", PyExc_RuntimeError);
 
   py::class_<Robot, std::shared_ptr<Robot>>(m, "Robot",
                                             "A validated cable robot (C++ core; see "
@@ -143,6 +144,20 @@ void bind_model(py::module_& m) {
                                }
                                return routes;
                              })
+      .def_property_readonly(
+          "cable_pulleys",
+          [](const Robot& r) {
+            py::list pulleys;
+            for (const auto& c : r.description().cables) {
+              if (!c.pulley) {
+                pulleys.append(py::none());
+                continue;
+              }
+              pulleys.append(py::dict("radius"_a = c.pulley->radius,
+                                      "axis"_a = Eigen::Vector3d(c.pulley->axis)));
+            }
+            return pulleys;
+          })
       .def_property_readonly("motors",
                              [](const Robot& r) {
                                py::list motors;

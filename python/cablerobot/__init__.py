@@ -21,6 +21,7 @@ from cablerobot.errors import (
     CareError,
     ControlError,
     OutputError,
+    PulleyPoseError,
     RobotFileError,
     SimulationError,
 )
@@ -33,6 +34,7 @@ __all__ = [
     # model
     "Robot",
     "RobotFileError",
+    "PulleyPoseError",
     "OutputError",
     "builtin_robot_names",
     "builtin_robot_toml",

@@ -2,6 +2,9 @@
 
 - :class:`RobotFileError` (subclass of ValueError): a robot file that cannot be used; the
   message names the file, the line, the field, what was expected and what came.
+- :class:`PulleyPoseError` (subclass of RuntimeError): a pose where a cable's pulley has no
+  solution (the next waypoint on the pulley's swivel axis or inside its circle); the message
+  names the function, the cable, its pulley and the pose (docs/pulleys.md).
 - :class:`CareError` (subclass of RuntimeError): a CARE solve found no stabilising solution
   (Hamiltonian eigenvalues on or near the imaginary axis, (A, B) not stabilisable) or LAPACK
   failed; see :func:`cablerobot.solve_care`.
@@ -20,13 +23,21 @@
 
 from __future__ import annotations
 
-from cablerobot._core import CareError, ControlError, OutputError, RobotFileError, SimulationError
+from cablerobot._core import (
+    CareError,
+    ControlError,
+    OutputError,
+    PulleyPoseError,
+    RobotFileError,
+    SimulationError,
+)
 
 __all__ = [
     "CalibrationError",
     "CareError",
     "ControlError",
     "OutputError",
+    "PulleyPoseError",
     "RobotFileError",
     "SimulationError",
 ]

@@ -25,7 +25,7 @@ True
 from __future__ import annotations
 
 import os
-from typing import Any, List, Tuple, Union
+from typing import Any, Dict, List, Optional, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -201,6 +201,13 @@ class Robot:
         """Body of every cable's waypoints, winch first, as the index of a moving body or -1
         for a point on the ground (in the order of :attr:`cable_routes`)."""
         return self._core.cable_route_bodies
+
+    @property
+    def cable_pulleys(self) -> List[Optional[Dict[str, Any]]]:
+        """The pulley at every cable's first waypoint (robot file ``[[pulleys]]``,
+        docs/pulleys.md): ``None`` for the point model, else ``{"radius": r_p (m), "axis":
+        the unit direction (3,) the cable runs in into the pulley along its swivel axis}``."""
+        return self._core.cable_pulleys
 
     @property
     def motors(self) -> List["_core.Motor"]:

@@ -986,6 +986,45 @@ def case_controller_max_refusals(tmp):
     return "-", proc.stderr.splitlines()[0], proc.returncode
 
 
+# ---- pulleys (docs/pulleys.md) ------------------------------------------------------------
+
+_PULLEY = '\n[[pulleys]]\ncable = "v1"\nradius = 0.01\naxis = [0, 0, 1]\n'
+
+
+def _pulley_file(tmp, entry: str) -> Outcome:
+    return _robot_case(tmp, _robot_file(tmp, SINGLE + entry))
+
+
+def case_pulley_radius(tmp):
+    return _pulley_file(tmp, _PULLEY.replace("radius = 0.01", "radius = 0"))
+
+
+def case_pulley_axis(tmp):
+    return _pulley_file(tmp, _PULLEY.replace("[0, 0, 1]", "[0, 0, 0]"))
+
+
+def case_pulley_cable(tmp):
+    return _pulley_file(tmp, _PULLEY.replace('"v1"', '"v9"'))
+
+
+def case_pulley_twice(tmp):
+    return _pulley_file(tmp, _PULLEY + _PULLEY)
+
+
+def case_pulley_key(tmp):
+    return _pulley_file(tmp, _PULLEY + "radus = 0.01\n")
+
+
+def case_pulley_pose(tmp):
+    path = _robot_file(tmp, SINGLE + _PULLEY.replace("radius = 0.01", "radius = 5"))
+    robot = cablerobot.load_robot(path)
+    cls, message = _api(lambda: robot.static_tensions(robot.home))
+    code, out, err = _cli("check", path)
+    assert err == "", err  # a finding of the check, on stdout
+    assert "NOT statically feasible at home: evaluate fails: cable 'v1' over its pulley" in out
+    return cls, message, code
+
+
 CASES = {
     name[5:].replace("_", "-"): fn for name, fn in globals().items() if name.startswith("case_")
 }

@@ -144,6 +144,15 @@ void validate(const RobotDescription& d) {
     if (!touches_body) {
       description_error(d, field + ".route", "touches no moving body");
     }
+    if (cable.pulley) {
+      if (!(std::isfinite(cable.pulley->radius) && cable.pulley->radius >= 0.0)) {
+        description_error(d, field + ".pulley.radius",
+                          "expected a radius >= 0 m, got " + format_number(cable.pulley->radius));
+      }
+      if (!(finite3(cable.pulley->axis) && cable.pulley->axis.stableNorm() > 0.0)) {
+        description_error(d, field + ".pulley.axis", "expected a finite non-zero vector");
+      }
+    }
     const Motor& motor = cable.motor;
     if (!(std::isfinite(motor.drum_radius) && motor.drum_radius > 0.0)) {
       description_error(d, field + ".motor.drum_radius", "expected a positive radius");
@@ -302,6 +311,18 @@ Robot::Robot(RobotDescription description) : description_(std::move(description)
     const Cable& cable = description_.cables[k];
     for (const Waypoint& w : cable.route) points_.push_back({w.body, w.position});
     cable_offsets_.push_back(static_cast<int>(points_.size()));
+    pulleys_.emplace_back();
+    if (cable.pulley) {
+      // The kernel's entry tangent is the axis (the cable runs in along it); its reference
+      // direction (the zero of the swivel angle, which no length depends on) is the unit
+      // vector normal to the axis nearest to the world axis least aligned with it.
+      const Vector3d a = cable.pulley->axis.stableNormalized();
+      Index least = 0;
+      a.cwiseAbs().minCoeff(&least);
+      const Vector3d e = Vector3d::Unit(least);
+      pulleys_.back().emplace(cable.route.front().position, a, a, (e - e.dot(a) * a).normalized(),
+                              cable.pulley->radius);
+    }
     drum_radius_[k] = cable.motor.drum_radius;
     rotor_inertia_[k] = cable.motor.rotor_inertia;
     damping_[k] = cable.motor.damping;
@@ -387,6 +408,22 @@ void Robot::check_workspace(const char* function, const ModelEvaluation& ev) con
 
 // ---- kinematics ------------------------------------------------------------------------
 
+PulleyKinematics Robot::pulley_segment(const char* function, int k, const Vector3d& next,
+                                       const RefVec& X) const {
+  try {
+    return pulleys_[k]->evaluate(next);
+  } catch (const PulleyPoseError& error) {
+    const Cable& cable = description_.cables[k];
+    std::string pose;
+    for (Index i = 0; i < X.size(); ++i) pose += (i ? ", " : "") + format_number(X[i]);
+    throw PulleyPoseError(std::string(function) + " fails: cable '" + cable.name +
+                          "' over its pulley at " +
+                          (cable.route[0].label.empty() ? "waypoint 0" : cable.route[0].label) +
+                          " (radius " + format_number(cable.pulley->radius) +
+                          " m) has no solution at X = [" + pose + "]: " + error.what());
+  }
+}
+
 void Robot::compute_points(const RefVec& X, const RefVec& Xd, ModelEvaluation& ev) const {
   for (int b = 0; b < num_bodies(); ++b) {
     BodyKinematics& body = ev.bodies[b];
@@ -430,24 +467,34 @@ void Robot::evaluate(const RefVec& X, const RefVec& Xd, double payload,
   for (int k = 0; k < num_cables(); ++k) {
     double length = 0.0;
     for (int i = cable_offsets_[k]; i + 1 < cable_offsets_[k + 1]; ++i) {
-      const Vector3d d = out.points[i + 1] - out.points[i];
-      const double s = d.norm();
-      if (!(s > kMinSegmentLength)) {
-        const Cable& cable = description_.cables[k];
-        const int segment = i - cable_offsets_[k];
-        auto label = [&](int w) {
-          return cable.route[w].label.empty() ? "waypoint " + std::to_string(w)
-                                              : cable.route[w].label;
-        };
-        throw std::runtime_error("evaluate fails: segment " + std::to_string(segment) +
-                                 " of cable '" + cable.name + "' (" + label(segment) + " -> " +
-                                 label(segment + 1) +
-                                 ") has zero length at this pose, so its direction is undefined");
-      }
-      length += s;
-      const Vector3d u = d / s;
       const Vector3d dv = out.point_velocities[i + 1] - out.point_velocities[i];
-      const Vector3d ud = (dv - u * u.dot(dv)) / s;
+      Vector3d u, ud;
+      if (i == cable_offsets_[k] && pulleys_[k]) {
+        // Over the pulley: l = r_p beta + f, dl/dp = e (the free direction from the leave
+        // point) and d/dt e = (de/dp) p' (A on the ground, so dv = p').
+        const PulleyKinematics pk = pulley_segment("evaluate", k, out.points[i + 1], X);
+        length += pk.length;
+        u = pk.direction;
+        ud.noalias() = pk.ddirection_dp * dv;
+      } else {
+        const Vector3d d = out.points[i + 1] - out.points[i];
+        const double s = d.norm();
+        if (!(s > kMinSegmentLength)) {
+          const Cable& cable = description_.cables[k];
+          const int segment = i - cable_offsets_[k];
+          auto label = [&](int w) {
+            return cable.route[w].label.empty() ? "waypoint " + std::to_string(w)
+                                                : cable.route[w].label;
+          };
+          throw std::runtime_error("evaluate fails: segment " + std::to_string(segment) +
+                                   " of cable '" + cable.name + "' (" + label(segment) + " -> " +
+                                   label(segment + 1) +
+                                   ") has zero length at this pose, so its direction is undefined");
+        }
+        length += s;
+        u = d / s;
+        ud = (dv - u * u.dot(dv)) / s;
+      }
       for (int end = 0; end < 2; ++end) {
         const int p = i + end;
         const int body = points_[p].body;
@@ -543,7 +590,9 @@ VectorXd Robot::cable_lengths(const RefVec& X) const {
   VectorXd lengths = VectorXd::Zero(num_cables());
   for (int k = 0; k < num_cables(); ++k) {
     for (int i = cable_offsets_[k]; i + 1 < cable_offsets_[k + 1]; ++i) {
-      lengths[k] += (ev.points[i + 1] - ev.points[i]).norm();
+      lengths[k] += i == cable_offsets_[k] && pulleys_[k]
+                        ? pulley_segment("cable_lengths", k, ev.points[i + 1], X).length
+                        : (ev.points[i + 1] - ev.points[i]).norm();
     }
   }
   return lengths;
@@ -603,6 +652,11 @@ void Robot::motor_speeds(const RefVec& X, const RefVec& Xd, ModelEvaluation& ws,
   for (int k = 0; k < num_cables(); ++k) {
     double rate = 0.0;
     for (int i = cable_offsets_[k]; i + 1 < cable_offsets_[k + 1]; ++i) {
+      if (i == cable_offsets_[k] && pulleys_[k]) {  // over the pulley: l' = e . p' (as evaluate())
+        rate += pulley_segment("motor_speeds", k, ws.points[i + 1], X)
+                    .direction.dot(ws.point_velocities[i + 1] - ws.point_velocities[i]);
+        continue;
+      }
       const Vector3d d = ws.points[i + 1] - ws.points[i];
       const double s = d.norm();
       if (!(s > kMinSegmentLength)) {

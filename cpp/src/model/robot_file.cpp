@@ -395,7 +395,7 @@ Motor Parser::motor(const toml::table& table, const std::string& path,
 RobotDescription Parser::parse(const toml::table& root) {
   check_keys(root, "",
              {"name", "description", "gravity", "bodies", "rings", "points", "motor", "cables",
-              "limits", "payload", "tensions"});
+              "limits", "payload", "tensions", "pulleys"});
   RobotDescription d;
   d.source = source_;
   d.name = name(require(root, "", "name", "a non-empty string"), "name");
@@ -596,6 +596,51 @@ RobotDescription Parser::parse(const toml::table& root) {
            "missing (expected a [cables.motor] table or a default [motor] table)");
     }
     d.cables.push_back(cable);
+  }
+
+  // Pulleys (docs/pulleys.md): a swivel pulley at a cable's first waypoint (on the ground, the
+  // winch side), one per cable.
+  const auto pulleys = tables(root, "pulleys");
+  check_count(root, "pulleys", pulleys.size(), kMaxCables);
+  for (std::size_t j = 0; j < pulleys.size(); ++j) {
+    const toml::table& t = *pulleys[j];
+    const std::string path = index_field("pulleys", j);
+    check_keys(t, path, {"cable", "radius", "axis"});
+    const std::string cable_field = join(path, "cable");
+    const toml::node& cable_node = require(t, path, "cable", "the name of a cable");
+    const std::string cable_name = string(cable_node, cable_field);
+    Cable* carried = nullptr;
+    std::vector<std::string> cable_list;
+    for (Cable& cable : d.cables) {
+      cable_list.push_back(cable.name);
+      if (cable.name == cable_name) carried = &cable;
+    }
+    if (carried == nullptr) {
+      const std::string hint = closest(cable_name, cable_list);
+      fail(cable_node, cable_field,
+           "unknown cable " + in_quotes(cable_name) +
+               (hint.empty() ? std::string() : "; did you mean " + in_quotes(hint) + "?") +
+               " (known cables: " + list(cable_list) + ")");
+    }
+    if (carried->pulley) {
+      fail(cable_node, cable_field,
+           "cable " + in_quotes(cable_name) + " has a pulley already (one per cable)");
+    }
+    CablePulley pulley;
+    pulley.radius = number(require(t, path, "radius", "a positive number (m)"),
+                           join(path, "radius"), Sign::positive, "m");
+    const std::string axis_field = join(path, "axis");
+    const toml::node& axis_node = require(t, path, "axis", "an array of 3 numbers");
+    pulley.axis = vector<3>(axis_node, axis_field, "");
+    if (!(pulley.axis.stableNorm() > 0.0)) {
+      fail(axis_node, axis_field,
+           "expected a non-zero direction (the cable's direction into the pulley along its "
+           "swivel axis), got [" +
+               format_number(pulley.axis[0]) + ", " + format_number(pulley.axis[1]) + ", " +
+               format_number(pulley.axis[2]) + "]");
+    }
+    pulley.axis = pulley.axis.stableNormalized();
+    carried->pulley = pulley;
   }
 
   if (const toml::table* t = table(root, "", "limits")) {

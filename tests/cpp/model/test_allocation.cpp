@@ -61,6 +61,11 @@ TEST(Allocation, HotLoopOfDualStage) { expect_hot_loop_allocation_free(load_robo
 TEST(Allocation, HotLoopOfSingleStage) {
   expect_hot_loop_allocation_free(load_robot("single_stage"));
 }
+TEST(Allocation, HotLoopOfDualStageWithPulleys) {
+  RobotDescription d = load_robot("dual_stage").description();
+  for (Cable& cable : d.cables) cable.pulley = CablePulley{0.025, Eigen::Vector3d::UnitZ()};
+  expect_hot_loop_allocation_free(Robot(d));
+}
 TEST(Allocation, HotLoopOfRedundantRobot) {
   expect_hot_loop_allocation_free(
       Robot(parse_robot_toml(testing::eight_cable_robot_toml(), "eight")));

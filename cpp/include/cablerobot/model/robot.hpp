@@ -25,8 +25,10 @@
 #include <Eigen/Core>
 #include <Eigen/LU>
 #include <Eigen/QR>
+#include <optional>
 #include <vector>
 
+#include "cablerobot/model/pulley.hpp"
 #include "cablerobot/model/robot_description.hpp"
 #include "cablerobot/model/tension_distribution.hpp"
 
@@ -136,7 +138,11 @@ class Robot {
   void evaluate(const RefVec& X, const RefVec& Xd, double payload, ModelEvaluation& out) const;
 
   // ---- kinematics -------------------------------------------------------------------
-  /// Cable lengths l(X) = sum of segment lengths (m).
+  /// Cable lengths l(X) = sum of segment lengths (m); over a pulley (Cable::pulley) the first
+  /// segment's is r_p beta + the free length from the leave point (docs/pulleys.md). Every
+  /// length, direction, L and L' of the model (evaluate, cable_lengths, motor_speeds) goes
+  /// through the same segment geometry; a pose where a pulley has no solution throws
+  /// PulleyPoseError (a std::runtime_error) naming the cable and the pose.
   VectorXd cable_lengths(const RefVec& X) const;
   /// Cable Jacobian L = dl/dX (m x n), analytic.
   MatrixXd cable_jacobian(const RefVec& X) const;
@@ -226,6 +232,11 @@ class Robot {
     Eigen::Vector3d position;
   };
   void check_workspace(const char* function, const ModelEvaluation& ev) const;
+  /// The kinematics of cable k's first segment over its pulley (pulleys_[k] set), with the
+  /// next waypoint at `next`; a PulleyPoseError from the kernel is re-thrown naming `function`,
+  /// the cable, its pulley point and the pose X.
+  PulleyKinematics pulley_segment(const char* function, int k, const Eigen::Vector3d& next,
+                                  const RefVec& X) const;
   void compute_points(const RefVec& X, const RefVec& Xd, ModelEvaluation& ev) const;
   TensionStatus solve_tensions(const char* function, ModelEvaluation& ev, TensionMethod method,
                                OutVec tensions) const;
@@ -235,6 +246,8 @@ class Robot {
   RobotDescription description_;
   std::vector<PointRef> points_;    ///< every cable's waypoints, cable by cable
   std::vector<int> cable_offsets_;  ///< cable k owns points_[offsets[k] .. offsets[k+1])
+  /// Per cable: the swivel pulley at its first waypoint, or none (the point model).
+  std::vector<std::optional<SwivelPulley>> pulleys_;
   std::vector<int> free_coordinates_;
   VectorXd drum_radius_, rotor_inertia_, damping_;  ///< per cable motor (m)
   VectorXd inertia_weight_, damping_weight_;        ///< j/r^2 and c/r^2 (m)

@@ -61,11 +61,23 @@ struct Motor {
   }
 };
 
+/// A swivelling pulley of radius > 0 at a cable's first waypoint (on the ground; docs/pulleys.md,
+/// the kernel in model/pulley.hpp): the cable comes from the winch along `axis` into the
+/// route's first point A (the entry point, on the swivel axis), wraps the pulley, which swivels
+/// about the axis towards the next waypoint, and leaves it tangentially. radius 0 is the point
+/// model (the robot file requires > 0: leave the pulley out instead).
+struct CablePulley {
+  double radius = 0.0;                             ///< r_p [m], to the cable's centre line
+  Eigen::Vector3d axis = Eigen::Vector3d::Zero();  ///< the cable's direction into A (normalised)
+};
+
 /// A cable: an ordered route of waypoints, the first one the winch on the ground. One
 /// tension acts along the whole route (ideal pulleys at the inner waypoints).
 struct Cable {
   std::string name;
   std::vector<Waypoint> route;
+  /// A pulley at route[0] (unset: the point model, the cable leaves route[0] straight).
+  std::optional<CablePulley> pulley;
   Motor motor;
   /// Per-cable tension bounds [N]; unset takes Limits::min_tension / Limits::max_tension
   /// (Robot::tension_lower / tension_upper give the bounds in force).
