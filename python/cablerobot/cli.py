@@ -284,6 +284,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
     p = sub.add_parser(
+        "pulley-errors",
+        help="the point model's length error against pulley variants",
+        description="Print the point model's cable-length error against the pulley variants of "
+        "the built-in robots (cablerobot.pulleys: dual_stage and cogiro with 10 and 25 mm "
+        "pulleys) along the paper's path, raw and after a constant offset per cable, as a "
+        "Markdown table (docs/pulleys.md).",
+    )
+    p.add_argument(
+        "--update",
+        metavar="FILE",
+        default=None,
+        help="also write the table into FILE between its pulley-errors markers",
+    )
+
+    p = sub.add_parser(
         "simulate",
         help="one closed-loop run on the paper's path",
         description="Simulate one closed-loop run and print its summary.",
@@ -866,6 +881,35 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
     return run(args)
 
 
+_PULLEY_TABLE_BEGIN = (
+    "<!-- pulley-errors: begin (written by `cablerobot pulley-errors --update`) -->"
+)
+_PULLEY_TABLE_END = "<!-- pulley-errors: end -->"
+
+
+def _cmd_pulley_errors(args: argparse.Namespace) -> int:
+    import pathlib
+
+    from cablerobot._outputs import write_file
+    from cablerobot.pulleys import length_error_table
+
+    table = length_error_table()
+    print(table, end="")
+    if args.update:
+        path = pathlib.Path(args.update)
+        text = path.read_text(encoding="utf-8")
+        begin, end = text.find(_PULLEY_TABLE_BEGIN), text.find(_PULLEY_TABLE_END)
+        if begin < 0 or end < begin:
+            raise UsageError(
+                f"--update: {path} has no block between '{_PULLEY_TABLE_BEGIN}' and "
+                f"'{_PULLEY_TABLE_END}' to replace"
+            )
+        text = text[: begin + len(_PULLEY_TABLE_BEGIN)] + "\n\n" + table + "\n" + text[end:]
+        write_file(path, text, "pulley-errors")
+        print(f"wrote the table into {path}")
+    return 0
+
+
 _COMMANDS: Dict[str, Callable[[argparse.Namespace], int]] = {
     "check": _cmd_check,
     "simulate": _cmd_simulate,
@@ -880,6 +924,7 @@ _COMMANDS: Dict[str, Callable[[argparse.Namespace], int]] = {
     "calibrate": _cmd_calibrate,
     "retime": _cmd_retime,
     "front": _cmd_front,
+    "pulley-errors": _cmd_pulley_errors,
 }
 
 
