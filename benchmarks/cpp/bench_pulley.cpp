@@ -2,7 +2,10 @@
 // lengths, direction and the three derivatives) against one point-model segment (the length
 // |p - A| and the unit direction, what a Jacobian row of the point model needs), in the same
 // run: nanoseconds per call, median over batches of 1000 random cable points, and the ratio;
-// and one elastic_catenary solve (a 4 mm steel rope over 6-14 m, 0-2 % slack).
+// one elastic_catenary solve (a 4 mm steel rope over 6-14 m, 0-2 % slack); and a model
+// evaluation with its dynamics (Robot::evaluate + forward_dynamics at a state) of dual_stage
+// with a 25 mm pulley at every cable's winch point against the point model, interleaved in
+// the same run (target: at most 1.5 x).
 //
 //   cmake --build build/cpp --target bench_pulley && ./build/cpp/cpp/bench_pulley [--quick]
 #include <cmath>
@@ -12,6 +15,8 @@
 
 #include "cablerobot/model/catenary.hpp"
 #include "cablerobot/model/pulley.hpp"
+#include "cablerobot/model/robot.hpp"
+#include "cablerobot/model/robot_file.hpp"
 #include "timing.hpp"
 
 using cablerobot_bench::median;
@@ -66,5 +71,52 @@ int main(int argc, char** argv) {
   const double cat = median(cat_ns);
   std::printf("  elastic catenary solve               %7.1f ns  (%.1f x point)\n", cat,
               cat / point);
+
+  // The model at a state: dual_stage with and without pulleys, the same states, interleaved.
+  const Robot point_robot = load_robot("dual_stage");
+  RobotDescription with = point_robot.description();
+  for (std::size_t k = 0; k < with.cables.size(); ++k) {
+    CablePulley p;
+    p.radius = 0.025;
+    p.axis = (k % 2 == 0 ? 1.0 : -1.0) * Eigen::Vector3d::UnitZ();
+    with.cables[k].pulley = p;
+  }
+  const Robot pulley_robot(with);
+  const int n = point_robot.num_coordinates(), m = point_robot.num_cables();
+  std::vector<Eigen::VectorXd> states(50), rates(50);
+  for (std::size_t i = 0; i < states.size(); ++i) {
+    states[i] = point_robot.home();
+    rates[i] = Eigen::VectorXd(n);
+    for (int j = 0; j < n; ++j) {
+      states[i][j] += (j % 6 < 3 ? 0.02 : 0.2) * u(rng);
+      rates[i][j] = 0.3 * u(rng);
+    }
+  }
+  const Eigen::VectorXd tau = Eigen::VectorXd::Constant(m, 0.1);
+  Eigen::VectorXd Xdd(n);
+  ModelEvaluation ws_point = point_robot.make_workspace(),
+                  ws_pulley = pulley_robot.make_workspace();
+  std::vector<double> model_point_us, model_pulley_us;
+  for (int rep = 0; rep < (quick ? 5 : 200); ++rep) {
+    for (int which = 0; which < 2; ++which) {
+      const Robot& robot = which == 0 ? point_robot : pulley_robot;
+      ModelEvaluation& ws = which == 0 ? ws_point : ws_pulley;
+      const double t0 = now_us();
+      for (std::size_t i = 0; i < states.size(); ++i) {
+        robot.evaluate(states[i], rates[i], 0.0, ws);
+        robot.forward_dynamics(ws, tau, Xdd);
+        sink += Xdd[0];
+      }
+      (which == 0 ? model_point_us : model_pulley_us)
+          .push_back((now_us() - t0) / static_cast<double>(states.size()));
+    }
+  }
+  const double mp = median(model_point_us), mq = median(model_pulley_us);
+  std::printf("dual_stage evaluate + forward_dynamics, median over %zu batches of %zu states:\n",
+              model_point_us.size(), states.size());
+  std::printf("  point model                          %7.2f us\n", mp);
+  std::printf("  25 mm pulleys on all %d cables       %7.2f us  (%.2f x point, target <= 1.5)\n", m,
+              mq, mq / mp);
+  std::printf("(sink %.3g)\n", sink);
   return 0;
 }
