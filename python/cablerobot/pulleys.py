@@ -34,10 +34,10 @@ __all__ = [
     "variant_path",
 ]
 
-#: The radii of the variants [m]: 10 mm and 25 mm. Not from the robots' papers (neither the
-#: dual-stage paper nor CASPR's CoGiRo model gives its pulleys); they bracket small guide
-#: pulleys of cable robots by the usual rule of about 20 cable diameters for the diameter of a
-#: pulley: 10 mm for a 1 mm cable, 25 mm for a 2.5 mm one.
+#: The variants' pulley radii in m, 10 mm and 25 mm. They are not from the robots' papers
+#: (neither the dual-stage paper nor CASPR's CoGiRo model gives its pulleys); they bracket
+#: small guide pulleys of cable robots by the usual rule of about 20 cable diameters for the
+#: diameter of a pulley, 10 mm for a 1 mm cable and 25 mm for a 2.5 mm one.
 VARIANT_RADII: Tuple[float, ...] = (0.010, 0.025)
 
 #: The built-in robots with pulley variants.
