@@ -527,8 +527,17 @@ RobotDescription Parser::parse(const toml::table& root) {
   for (std::size_t k = 0; k < cables.size(); ++k) {
     const toml::table& t = *cables[k];
     const std::string path = entry_path(t, "cables", k);
-    check_keys(t, path, {"name", "route", "motor", "min_tension", "max_tension"});
+    check_keys(t, path, {"name", "route", "motor", "min_tension", "max_tension", "ea", "ca"});
     Cable cable;
+    if (const toml::node* n = t.get("ea")) {  // elasticity (docs/elastic.md)
+      cable.axial_stiffness = number(*n, join(path, "ea"), Sign::positive, "N");
+    }
+    if (const toml::node* n = t.get("ca")) {
+      if (!cable.axial_stiffness) {
+        fail(*n, join(path, "ca"), "expected with an \"ea\" (damping of a rigid cable)");
+      }
+      cable.axial_damping = number(*n, join(path, "ca"), Sign::non_negative, "N s");
+    }
     if (const toml::node* n = t.get("min_tension")) {
       cable.min_tension = number(*n, join(path, "min_tension"), Sign::non_negative, "N");
     }

@@ -71,6 +71,11 @@ struct Cable {
   /// (Robot::tension_lower / tension_upper give the bounds in force).
   std::optional<double> min_tension;
   std::optional<double> max_tension;
+  // Elasticity (docs/elastic.md): unset `axial_stiffness` is a rigid cable.
+  /// EA [N], the axial stiffness of the cable's cross-section: T = EA (l - l0) / l0.
+  std::optional<double> axial_stiffness;
+  /// The Kelvin-Voigt damping of the cross-section [N s]: T += axial_damping (dl/dt) / l0.
+  double axial_damping = 0.0;
 };
 
 /// Limits that a run must respect (docs/simulation.md).
