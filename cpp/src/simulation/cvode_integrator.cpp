@@ -75,6 +75,13 @@ CvodeIntegrator::CvodeIntegrator(OdeSystem& system, const CvodeOptions& options)
     linear_solver_ = SUNLinSol_Dense(y_vector_, matrix_, context_);
     if (linear_solver_ == nullptr) throw SimulationError(where + "CVODE SUNLinSol_Dense failed");
     check(CVodeSetLinearSolver(cvode_, linear_solver_, matrix_), "CVodeSetLinearSolver");
+    num_roots_ = system_.num_roots();
+    if (num_roots_ < 0) throw std::invalid_argument(where + "num_roots must be >= 0");
+    root_directions_ = Eigen::VectorXi::Zero(num_roots_);
+    root_info_scratch_ = Eigen::VectorXi::Zero(num_roots_);
+    if (num_roots_ > 0) {
+      check(CVodeRootInit(cvode_, num_roots_, &CvodeIntegrator::root_callback), "CVodeRootInit");
+    }
   } catch (...) {
     release();
     throw;
@@ -137,6 +144,13 @@ const Eigen::VectorXd& CvodeIntegrator::advance(double tout, double tstop) {
   }
   t_ = t_reached;
   if (flag < 0) fail(flag, "CVode");
+  root_found_ = flag == CV_ROOT_RETURN;
+  if (root_found_) {
+    check(CVodeGetRootInfo(cvode_, root_info_scratch_.data()), "CVodeGetRootInfo");
+    root_directions_ = root_info_scratch_;
+  } else if (num_roots_ > 0) {
+    root_directions_.setZero();
+  }
   y_ = Eigen::Map<const Eigen::VectorXd>(N_VGetArrayPointer(y_vector_), n_);
   return y_;
 }
@@ -163,6 +177,20 @@ CvodeStatistics CvodeIntegrator::statistics() const {
   s.error_test_failures += accumulated_.error_test_failures;
   s.reinitialisations = reinitialisations_;
   return s;
+}
+
+int CvodeIntegrator::root_callback(double t, N_Vector y, double* g, void* user_data) {
+  auto* self = static_cast<CvodeIntegrator*>(user_data);
+  Eigen::Map<const Eigen::VectorXd> y_map(N_VGetArrayPointer(y), self->n_);
+  Eigen::Map<Eigen::VectorXd> g_map(g, self->num_roots_);
+  ++self->root_evaluations_;
+  try {
+    self->system_.roots(t, y_map, g_map);
+  } catch (...) {
+    self->pending_ = std::current_exception();
+    return -1;
+  }
+  return 0;
 }
 
 int CvodeIntegrator::rhs_callback(double t, N_Vector y, N_Vector ydot, void* user_data) {

@@ -32,6 +32,13 @@ class OdeSystem {
   virtual void rhs(double t, const Eigen::Ref<const Eigen::VectorXd>& y,
                    Eigen::Ref<Eigen::VectorXd> ydot) = 0;
   // The Jacobian df/dy comes from CVODE's difference quotients of rhs() (dense Newton).
+
+  /// Number of root functions g(t, y) whose sign changes CVODE locates (CVodeRootInit);
+  /// 0 (default): none, and the integrator behaves exactly as without root finding.
+  virtual int num_roots() const { return 0; }
+  /// Writes g(t, y) (num_roots()). Must not allocate; may throw as rhs().
+  virtual void roots(double /*t*/, const Eigen::Ref<const Eigen::VectorXd>& /*y*/,
+                     Eigen::Ref<Eigen::VectorXd> /*g*/) {}
 };
 
 /// Settings of the integrator.
@@ -85,6 +92,14 @@ class CvodeIntegrator {
   ///         exception that OdeSystem::rhs threw. @throws std::logic_error before restart().
   const Eigen::VectorXd& advance(double tout, double tstop);
 
+  /// With root functions (OdeSystem::num_roots() > 0): whether the last advance() stopped
+  /// early, at time(), because some g_i changed sign, and the direction per root function
+  /// (+1 rising, -1 falling, 0 not this one; CVodeGetRootInfo).
+  bool root_found() const { return root_found_; }
+  const Eigen::VectorXi& root_directions() const { return root_directions_; }
+  /// Evaluations of the root functions so far (across restarts).
+  long root_evaluations() const { return root_evaluations_; }
+
   /// Current time and state (after restart() or advance()).
   double time() const { return t_; }
   const Eigen::VectorXd& state() const { return y_; }
@@ -92,6 +107,7 @@ class CvodeIntegrator {
 
  private:
   static int rhs_callback(double t, _generic_N_Vector* y, _generic_N_Vector* ydot, void* self);
+  static int root_callback(double t, _generic_N_Vector* y, double* g, void* self);
   static void error_callback(int code, const char* module, const char* function, char* msg,
                              void* self);
   void release();
@@ -117,6 +133,11 @@ class CvodeIntegrator {
   bool non_finite_rhs_ = false;    // the last failure was a non-finite f ...
   bool non_finite_state_ = false;  // ... or a non-finite state y
   double non_finite_time_ = 0.0;   // ... evaluated at this time
+  int num_roots_ = 0;              // root functions (OdeSystem::num_roots)
+  bool root_found_ = false;
+  Eigen::VectorXi root_directions_;
+  Eigen::VectorXi root_info_scratch_;
+  long root_evaluations_ = 0;
 };
 
 }  // namespace cablerobot

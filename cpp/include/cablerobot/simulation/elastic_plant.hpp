@@ -1,0 +1,99 @@
+// The elastic-cable plant (docs/elastic.md): the bodies and the motors are separate bodies
+// joined by stretchable cables, integrated by CVODE (BDF) with the slack and re-tension
+// instants located by root finding.
+//
+// State y = [X (n), X' (n), beta (m), beta' (m)]. Cable k (axial stiffness EA_k, Kelvin-Voigt
+// damping CA_k) has the unstretched length l0_k = l0ref_k - r_k beta_k, the stretch
+// e_k = l_k(X) - l0_k and the stretch rate e_k' = L_k X' + r_k beta_k'; with k_k = EA_k / l0_k
+// and c_k = CA_k / l0_k its tension is
+//   T_k = 0                              when the cable is slack (e_k <= 0),
+//   T_k = max(k_k e_k + c_k e_k', 0)     when it is taut;
+//   M X'' + h + D = -L^T T,   j beta'' + c_m beta' = tau - r T.
+// Each cable is taut or slack over an integration segment (so the right-hand side is smooth
+// within it); CVODE's root finding (CVodeRootInit on g_k = e_k) stops at the instant a cable
+// goes slack (e_k falls through 0) or re-tensions (rises through 0), the event is recorded,
+// the cable's mode flips and the integration restarts there.
+#pragma once
+
+#include <Eigen/Core>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "cablerobot/control/controller.hpp"
+#include "cablerobot/model/robot.hpp"
+#include "cablerobot/simulation/cvode_integrator.hpp"
+#include "cablerobot/simulation/interrupt.hpp"
+#include "cablerobot/simulation/trajectory.hpp"
+
+namespace cablerobot {
+
+/// A cable going slack or re-tensioning.
+struct CableEvent {
+  double time = 0.0;  ///< [s]
+  int cable = -1;
+  bool slack = true;  ///< true: went slack (stretch fell to 0); false: re-tensioned
+};
+
+/// The motor torques at time t and state y (see the layout above), written into tau (m).
+/// Called at every right-hand-side evaluation: it must not allocate.
+using ElasticTorqueLaw = std::function<void(double t, const Eigen::Ref<const Eigen::VectorXd>& y,
+                                            Eigen::Ref<Eigen::VectorXd> tau)>;
+
+/// Settings of an elastic-plant run.
+struct ElasticSettings {
+  double duration = 1.0;    ///< [s], > 0
+  double output_dt = 1e-3;  ///< sample interval [s], > 0
+  double payload = 0.0;     ///< [kg] on the payload body
+  double rtol = 1e-8;
+  double atol = 1e-10;          ///< absolute tolerance of X and beta [m, rad]
+  double atol_velocity = 1e-7;  ///< of X' and beta' [m/s, rad/s]
+  /// EA per cable [N] (m); empty: the robot file's (every cable must then have `ea`).
+  Eigen::VectorXd axial_stiffness;
+  /// CA per cable [N s] (m); empty: the robot file's (0 where absent).
+  Eigen::VectorXd axial_damping;
+  long max_steps = 500000;
+  /// Closed loop only: gain updates per second [Hz] (continuous timing: the gain is held
+  /// between updates, the torque follows the state).
+  double gain_rate = 1000.0;
+  InterruptCheck interrupt;
+};
+
+/// What an elastic-plant run records: N samples every output_dt (and at the end).
+struct ElasticResult {
+  Eigen::VectorXd t;                      ///< (N) [s]
+  Eigen::MatrixXd X, Xd;                  ///< (N x n)
+  Eigen::MatrixXd beta, beta_dot;         ///< (N x m) motor angles [rad] and speeds [rad/s]
+  Eigen::MatrixXd tensions;               ///< (N x m) [N]; exactly 0 while a cable is slack
+  Eigen::MatrixXd stretch;                ///< (N x m) e = l - l0 [m]
+  Eigen::MatrixXd torques;                ///< (N x m) [N m]
+  Eigen::MatrixXd X_desired;              ///< (N x n) closed loop: the trajectory; else empty
+  Eigen::VectorXd unstretched_reference;  ///< l0ref (m): l0 at beta = 0 [m]
+  std::vector<CableEvent> events;         ///< slack / re-tension events in time order
+  CvodeStatistics integrator;
+  long root_evaluations = 0;
+};
+
+/// Runs the elastic plant from X0, X0' (motor angles 0 and at rest) with the cables' unstretched
+/// lengths set so that they carry `T0` at X0 (l0ref = l EA / (EA + T0); T0 >= 0, m), under
+/// `torques`.
+/// @throws std::invalid_argument for bad sizes, a cable without EA, a motor without inertia
+///         (j = 0 makes its equation algebraic), bad settings.
+/// @throws SimulationError if CVODE fails; Interrupted when settings.interrupt says so.
+ElasticResult simulate_elastic(const Robot& robot, const Eigen::VectorXd& X0,
+                               const Eigen::VectorXd& Xd0, const Eigen::VectorXd& T0,
+                               const ElasticTorqueLaw& torques, const ElasticSettings& settings);
+
+/// NOT VALIDATED (docs/elastic.md): on dual_stage with LQR at EA 1e5-1e6 N this run diverges
+/// (a motor winds its cable out) and no test covers it yet.
+/// Closed loop: `controller` (reset here; built on its own model of the robot) drives the
+/// elastic plant `plant` along `trajectory` for settings.duration (<= 0: the trajectory's),
+/// seeing the bodies' state [X, X'] and re-solving its gain every 1 / gain_rate s. The run
+/// starts on the trajectory at t = 0 with the cables carrying the plant's (rigid) inverse-
+/// dynamics tensions there. Controllers with an internal state (integral action, payload
+/// estimation) are not supported yet (std::invalid_argument).
+/// @throws std::invalid_argument as above or if those tensions are not all >= 0.
+ElasticResult simulate_elastic(const Robot& plant, const Trajectory& trajectory,
+                               Controller& controller, const ElasticSettings& settings);
+
+}  // namespace cablerobot
