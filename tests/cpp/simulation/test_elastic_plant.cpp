@@ -11,6 +11,8 @@
 #include <vector>
 
 #include "cablerobot/model/robot_file.hpp"
+#include "cablerobot/simulation/simulator.hpp"
+#include "cablerobot/simulation/trajectory.hpp"
 
 namespace cablerobot {
 namespace {
@@ -205,6 +207,40 @@ TEST(ElasticPlant, ConvergesToRigidAsEaGrows) {
         << "EA x10: error " << errors[i] << " -> " << errors[i + 1];
   }
   EXPECT_LT(errors.back(), 1e-4);
+}
+
+// Closed loop on the paper path (dual_stage), cables with a 1 ms relaxation time (CA = 1e-3 s
+// EA): computed torque and LQR on the elastic plant approach the rigid simulator's run as EA
+// grows. (Without cable damping both diverge within 0.3 s at EA = 1e5 and 1e6 N:
+// docs/elastic.md.)
+TEST(ElasticPlant, ClosedLoopApproachesRigidRun) {
+  const Robot robot = load_robot("dual_stage");
+  const int n = robot.num_coordinates();
+  const TrajectoryPtr path = make_paper_path(robot, PaperPathSettings{});
+  for (const ControllerType type : {ControllerType::kComputedTorque, ControllerType::kLqr}) {
+    ControllerSettings c;
+    c.type = type;
+    SimulationSettings rs;
+    rs.duration = 0.3;
+    rs.output_dt = 0.01;
+    const SimulationResult rigid = simulate(robot, *path, c, rs);
+    std::vector<double> gaps;
+    for (const double ea : {1e5, 1e6}) {
+      ElasticSettings s;
+      s.duration = rs.duration;
+      s.output_dt = rs.output_dt;
+      s.axial_stiffness = Eigen::VectorXd::Constant(robot.num_cables(), ea);
+      s.axial_damping = 1e-3 * s.axial_stiffness;
+      auto controller = make_controller(robot, c);
+      const ElasticResult e = simulate_elastic(robot, *path, *controller, s);
+      ASSERT_EQ(e.t.size(), rigid.t.size());
+      EXPECT_LT((e.t - rigid.t).cwiseAbs().maxCoeff(), 1e-12);
+      EXPECT_LT((e.X_desired - rigid.X_desired).cwiseAbs().maxCoeff(), 1e-12);
+      gaps.push_back((e.X - rigid.X).leftCols(n).cwiseAbs().maxCoeff());
+    }
+    EXPECT_LT(gaps[1], gaps[0]) << static_cast<int>(type);
+    EXPECT_LT(gaps[1], 1e-6) << static_cast<int>(type);
+  }
 }
 
 TEST(ElasticPlant, RefusesRigidCablesAndBadSettings) {

@@ -84,8 +84,8 @@ ElasticResult simulate_elastic(const Robot& robot, const Eigen::VectorXd& X0,
                                const Eigen::VectorXd& Xd0, const Eigen::VectorXd& T0,
                                const ElasticTorqueLaw& torques, const ElasticSettings& settings);
 
-/// NOT VALIDATED (docs/elastic.md): on dual_stage with LQR at EA 1e5-1e6 N this run diverges
-/// (a motor winds its cable out) and no test covers it yet.
+/// Tested with damped cables (docs/elastic.md); with CA = 0 computed torque and LQR on
+/// dual_stage diverge (the undamped cable-motor modes under feedback of the bodies only).
 /// Closed loop: `controller` (reset here; built on its own model of the robot) drives the
 /// elastic plant `plant` along `trajectory` for settings.duration (<= 0: the trajectory's),
 /// seeing the bodies' state [X, X'] and re-solving its gain every 1 / gain_rate s. The run
