@@ -10,5 +10,6 @@ void bind_solvers(pybind11::module_& m);
 void bind_simulation(pybind11::module_& m);
 void bind_toolkit(pybind11::module_& m);
 void bind_capacity(pybind11::module_& m);
+void bind_elastic(pybind11::module_& m);
 
 }  // namespace cablerobot::bindings

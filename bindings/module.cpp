@@ -16,4 +16,5 @@ PYBIND11_MODULE(_core, m) {
   cablerobot::bindings::bind_simulation(m);
   cablerobot::bindings::bind_toolkit(m);
   cablerobot::bindings::bind_capacity(m);
+  cablerobot::bindings::bind_elastic(m);
 }

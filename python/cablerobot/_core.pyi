@@ -350,6 +350,11 @@ class Constraint(_Enum):
     interference: Constraint
     __members__: Dict[str, Constraint]
 
+class MotorCoupling(_Enum):
+    locked: MotorCoupling
+    free: MotorCoupling
+    __members__: Dict[str, MotorCoupling]
+
 class TensionMethod(_Enum):
     nearest: TensionMethod
     closed_form: TensionMethod
@@ -453,6 +458,12 @@ class Motor(_ValueClass):
     free_speed: float
     def torque_limit(self, speed: float) -> float: ...
 
+class NaturalModes(_ValueClass):
+    eigenvalues: np.ndarray
+    frequencies: np.ndarray
+    shapes: np.ndarray
+    motors: MotorCoupling
+
 class RunSummary(_ValueClass):
     max_position_error: WorstSample
     min_torque_margin: WorstSample
@@ -481,6 +492,15 @@ class SimulationSettings(_ValueClass):
     noise_seed: int
     measurement_delay: float
     computation_delay: bool
+
+class StiffnessMatrices(_ValueClass):
+    elastic: np.ndarray
+    geometric: np.ndarray
+    gravity: np.ndarray
+    total: np.ndarray
+    cable_stiffness: np.ndarray
+    unstretched_length: np.ndarray
+    lengths: np.ndarray
 
 class TensionStatus(_ValueClass):
     feasible: bool
@@ -582,3 +602,19 @@ def _path_capacity(
     record_margins: bool,
 ) -> PathCapacity: ...
 def _capacity_sample_times(duration: float, dt: float) -> np.ndarray: ...
+
+# ---- elastic cables (bindings/elastic.cpp) ---------------------------------------------
+def cable_axial_stiffness(robot: Robot) -> np.ndarray: ...
+def cable_axial_damping(robot: Robot) -> np.ndarray: ...
+def cable_length_hessians(robot: Robot, X: np.ndarray) -> List[np.ndarray]: ...
+def stiffness_matrices(
+    robot: Robot, X: np.ndarray, T: np.ndarray, EA: np.ndarray, payload: float = ...
+) -> StiffnessMatrices: ...
+def natural_modes(
+    robot: Robot,
+    X: np.ndarray,
+    T: np.ndarray,
+    EA: np.ndarray,
+    payload: float = ...,
+    motors: MotorCoupling = ...,
+) -> NaturalModes: ...

@@ -11,6 +11,7 @@
     cablerobot show ROBOT [--pose BODY=x,y,z[,psi,theta,phi]] [--payload KG] --out FILE.png|FILE.html
     cablerobot animate RUN.npz|RUN.csv [--robot R] --out FILE.mp4|FILE.gif|FILE.html [--fps F]
     cablerobot calibrate ROBOT DATA.csv --params FILE --out calibrated.toml (and plan, simulate)
+    cablerobot modes ROBOT [--pose BODY=x,y,z[,psi,theta,phi]] [--payload KG] [--ea N] [--out FIG]
 
 Without options ``simulate`` and ``dlcc`` use the paper's section 7 path (C on the 5 cm
 circle at z = -0.45 m, 20 s) with the middle platform B fixed 0.20 m below A, and SDRE.
@@ -458,6 +459,9 @@ def build_parser() -> argparse.ArgumentParser:
     from cablerobot.calibration_cli import add_parser as add_calibrate_parser
 
     add_calibrate_parser(sub)  # cablerobot calibrate [plan|simulate] (calibration_cli.py)
+    from cablerobot.elastic_cli import add_parser as add_modes_parser
+
+    add_modes_parser(sub, _non_negative, _positive)  # cablerobot modes (elastic_cli.py)
     return parser
 
 
@@ -866,6 +870,12 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
     return run(args)
 
 
+def _cmd_modes(args: argparse.Namespace) -> int:
+    from cablerobot.elastic_cli import run
+
+    return run(args)
+
+
 _COMMANDS: Dict[str, Callable[[argparse.Namespace], int]] = {
     "check": _cmd_check,
     "simulate": _cmd_simulate,
@@ -880,6 +890,7 @@ _COMMANDS: Dict[str, Callable[[argparse.Namespace], int]] = {
     "calibrate": _cmd_calibrate,
     "retime": _cmd_retime,
     "front": _cmd_front,
+    "modes": _cmd_modes,
 }
 
 
