@@ -986,6 +986,20 @@ def case_controller_max_refusals(tmp):
     return "-", proc.stderr.splitlines()[0], proc.returncode
 
 
+def case_elastic_negative_ea(tmp):
+    text = re.sub(r"^(route = .*)$", r"\1\nea = -5", SINGLE, count=1, flags=re.M)
+    return _robot_case(tmp, _robot_file(tmp, text))
+
+
+def case_elastic_modes_rigid(tmp):
+    from cablerobot import elastic
+
+    cls, message = _api(lambda: elastic.modes(_dual(), _dual().home))
+    code, _, err = _cli("modes", "dual_stage")
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    return cls, message, code
+
+
 CASES = {
     name[5:].replace("_", "-"): fn for name, fn in globals().items() if name.startswith("case_")
 }
