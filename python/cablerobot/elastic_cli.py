@@ -8,6 +8,8 @@ from typing import Any, Callable, Dict, List
 
 import numpy as np
 
+__all__ = ["add_parser", "run"]
+
 _COORDINATES = ("x", "y", "z", "psi", "theta", "phi")
 
 
@@ -54,6 +56,7 @@ def _labels(body_names: List[str], n: int, m: int) -> List[str]:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Runs ``cablerobot modes`` on the parsed `args`; returns the exit code (0)."""
     import cablerobot
     from cablerobot import elastic, viz
 
