@@ -17,4 +17,5 @@ PYBIND11_MODULE(_core, m) {
   cablerobot::bindings::bind_toolkit(m);
   cablerobot::bindings::bind_capacity(m);
   cablerobot::bindings::bind_stepper(m);
+  cablerobot::bindings::bind_elastic(m);
 }

@@ -1094,6 +1094,19 @@ def case_pulley_pose(tmp):
     code, out, err = _cli("check", path)
     assert err == "", err  # a finding of the check, on stdout
     assert "NOT statically feasible at home: evaluate fails: cable 'v1' over its pulley" in out
+
+
+def case_elastic_negative_ea(tmp):
+    text = re.sub(r"^(route = .*)$", r"\1\nea = -5", SINGLE, count=1, flags=re.M)
+    return _robot_case(tmp, _robot_file(tmp, text))
+
+
+def case_elastic_modes_rigid(tmp):
+    from cablerobot import elastic
+
+    cls, message = _api(lambda: elastic.modes(_dual(), _dual().home))
+    code, _, err = _cli("modes", "dual_stage")
+    assert err.count("\n") == 1 and "Traceback" not in err, err
     return cls, message, code
 
 
