@@ -89,6 +89,13 @@ void check_arguments(const char* function, const Robot& robot, const RefVec& X, 
   const auto& cables = robot.description().cables;
   for (Index k = 0; k < m; ++k) {
     const std::string cable = "cable " + cables[static_cast<std::size_t>(k)].name;
+    if (cables[static_cast<std::size_t>(k)].pulley) {
+      // The length Hessians below are those of straight segments between waypoints: a
+      // pulley's wrap is not in them, so the robot is refused rather than given a wrong matrix.
+      throw std::invalid_argument(std::string(function) + " fails: " + cable +
+                                  " runs over a pulley, which the stiffness model does not "
+                                  "include yet (point waypoints only; docs/elastic.md)");
+    }
     if (T[k] < 0.0) {
       throw std::invalid_argument(std::string(function) + " fails: T[" + std::to_string(k) + "] (" +
                                   cable + ") is " + format_number(T[k]) +

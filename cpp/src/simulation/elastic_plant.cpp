@@ -177,6 +177,13 @@ ElasticResult run_elastic(const Robot& robot, const Eigen::VectorXd& X0, const E
                           const GainHook& on_gain, std::vector<double> breakpoints,
                           const Trajectory* trajectory) {
   const int n = robot.num_coordinates(), m = robot.num_cables();
+  for (const auto& cable : robot.description().cables) {
+    // The plant's lengths and root functions sum straight segments between waypoints: a
+    // pulley's wrap (docs/pulleys.md) is not in them, so such a robot is refused, not run wrong.
+    require(!cable.pulley, "cable " + cable.name +
+                               " runs over a pulley, which the elastic plant does not model yet "
+                               "(point waypoints only; docs/elastic.md)");
+  }
   require(X0.size() == n && X0.allFinite(), "X0 must be " + std::to_string(n) + " finite numbers");
   require(Xd0.size() == n && Xd0.allFinite(),
           "Xd0 must be " + std::to_string(n) + " finite numbers");
