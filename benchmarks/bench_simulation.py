@@ -12,9 +12,13 @@ and prints its table; its numbers are not the ones README and the docs report.
 Measured in one run, BLAS pinned to one thread:
 
 1. ``cablerobot.simulate`` on ``dual_stage``, the paper's path (20 s), SDRE with the paper's
-   weights, gain re-solved at 1 kHz ("continuous" timing), payload 0.5 kg known to the
-   controller: wall time of the whole run and the controller's compute time per gain update
-   (state-dependent matrices + warm CARE) and per feedback evaluation.
+   weights, "continuous" timing, payload 0.5 kg known to the controller, with the default
+   first-order gain hold and with the zero-order hold (gain re-solved every 1 ms and held,
+   the scheme before issue 30) alternately: wall and CPU time of the whole run, the profile
+   of each (integrator steps, restarts, right-hand sides, Jacobians, linear solves, gain
+   updates and their time), the controller's compute time per gain update
+   (state-dependent matrices + warm CARE) and per feedback evaluation, and a zero-order run
+   with ``gain_tolerance`` (skipped CARE solves).
 2. The "exact" timing (gain re-solved at every right-hand side): its cost and how far its
    path is from the default's.
 3. The reference a user would otherwise write: the same model and the same control law
@@ -24,7 +28,8 @@ Measured in one run, BLAS pinned to one thread:
    the window is compared with the C++ one.
 
 Targets (issue 4): whole 20 s run <= 3 s wall at 1 kHz gain updates; one gain update median
-<= 100 us.
+<= 100 us. Issue 30: the default run >= 3x faster than the zero-order hold, >= 150x the
+Python reference (CPU time).
 
 The CARE benchmark can import :func:`paper_path_sdre_pairs` (or read the ``.npz`` written by
 ``--write-pairs``) for the true state-dependent (A, B) pairs along the paper's path.
@@ -251,22 +256,53 @@ def main(argv=None) -> int:
 
     # Wall time and the process's CPU time (BLAS pinned to one thread, the run is single-threaded):
     # on a shared machine the wall time also counts the time other processes hold the cores, so
-    # the ratios to the Python reference are taken on CPU time (both printed).
-    runs = []
-    for _ in range(args.repeat):
+    # the ratios to the Python reference are taken on CPU time (both printed). The default
+    # (first-order gain hold) and the zero-order hold (the scheme before issue 30) alternate.
+    def timed_runs(**options):
         start, cpu_start = time.perf_counter(), time.process_time()
-        result = cablerobot.simulate(robot, path, "sdre", payload=PAYLOAD)
-        runs.append((time.perf_counter() - start, time.process_time() - cpu_start, result))
+        result = cablerobot.simulate(robot, path, "sdre", payload=PAYLOAD, **options)
+        return time.perf_counter() - start, time.process_time() - cpu_start, result
+
+    runs, zoh_runs = [], []
+    for _ in range(args.repeat):
+        runs.append(timed_runs())
+        zoh_runs.append(timed_runs(gain_hold="zero_order"))
     walls = [w for w, _, _ in runs]
     wall = statistics.median(walls)
     cpu = statistics.median([c for _, c, _ in runs])
     result = sorted(runs, key=lambda r: r[1])[len(runs) // 2][2]
+    zoh_wall = statistics.median([w for w, _, _ in zoh_runs])
+    zoh_cpu = statistics.median([c for _, c, _ in zoh_runs])
+    zoh = sorted(zoh_runs, key=lambda r: r[1])[len(zoh_runs) // 2][2]
     g, f = result.gain_update_time_us, result.feedback_time_us
+
+    def profile(label, r, run_cpu):
+        i, d, gt = r.integrator, r.controller_diagnostics, r.gain_update_time_us
+        print(
+            f"   {label}: CPU {run_cpu:.3f} s; {i.steps} steps, {i.reinitialisations} restarts, "
+            f"{i.rhs_evaluations} + {i.jacobian_rhs_evaluations} right-hand sides, "
+            f"{i.jacobian_evaluations} Jacobians, {i.linear_solver_setups} LU setups, "
+            f"{i.nonlinear_iterations} Newton iterations (linear solves); "
+            f"{gt.count} gain updates ({d.gain_updates} CARE solves, {d.gain_solves_skipped} "
+            f"skipped), {gt.count * gt.mean_us / 1e6:.3f} s in them"
+        )
+
     print("\n1. C++ (cablerobot.simulate, timing='continuous')")
     print(
         f"   whole {duration:g} s run:        median {wall:.3f} s wall over {args.repeat} runs "
         f"(min {min(walls):.3f}, max {max(walls):.3f}); CPU time median {cpu:.3f} s   "
         "target <= 3 s"
+    )
+    print(
+        f"   zero-order gain hold:  median {zoh_wall:.3f} s wall, CPU {zoh_cpu:.3f} s; "
+        f"default / zero-order = {zoh_cpu / cpu:.2f} x faster (CPU)   target >= 3 x"
+    )
+    profile("profile, default (first-order hold)", result, cpu)
+    profile("profile, zero-order hold          ", zoh, zoh_cpu)
+    print(
+        f"   path difference:       max |X_first - X_zero| = {np.abs(result.X - zoh.X).max():.2e} "
+        f"(m or rad); max error {result.summary.max_position_error.value:.6e} m vs "
+        f"{zoh.summary.max_position_error.value:.6e} m"
     )
     print(
         f"   per gain update:       median {g.median_us:.1f} us, p99 {g.p99_us:.1f} us, "
@@ -276,12 +312,20 @@ def main(argv=None) -> int:
         f"   per feedback eval.:    median {f.median_us:.2f} us, p99 {f.p99_us:.2f} us, "
         f"max {f.max_us:.1f} us ({f.count} evaluations)"
     )
-    print(
-        f"   integrator:            {result.integrator.steps} steps, "
-        f"{result.integrator.rhs_evaluations} + {result.integrator.jacobian_rhs_evaluations} "
-        f"right-hand sides, {result.integrator.linear_solver_setups} LU setups"
-    )
     print(f"   max position error:    {result.summary.max_position_error.value:.3e} m")
+    for tolerance in (1e-4,):
+        c0 = time.process_time()
+        skipping = cablerobot.simulate(
+            robot, path, "sdre", payload=PAYLOAD, gain_hold="zero_order", gain_tolerance=tolerance
+        )
+        skip_cpu = time.process_time() - c0
+        d = skipping.controller_diagnostics
+        print(
+            f"   zero-order, gain_tolerance {tolerance:g}: CPU {skip_cpu:.3f} s, "
+            f"{d.gain_updates} CARE solves, {d.gain_solves_skipped} skipped (largest estimated "
+            f"gain error {d.max_skip_error_estimate:.1e}); max |X - X_zero| = "
+            f"{np.abs(skipping.X - zoh.X).max():.2e}"
+        )
 
     start = time.perf_counter()
     exact = cablerobot.simulate(robot, path, "sdre", payload=PAYLOAD, timing="exact")
@@ -323,6 +367,9 @@ def main(argv=None) -> int:
     )
     print("\nratios (same run):")
     print(
+        f"   zero-order hold:  Python reference / cablerobot = {scaled_cpu / zoh_cpu:.0f} x CPU time"
+    )
+    print(
         f"   whole run:        Python reference / cablerobot = {scaled_cpu / cpu:.0f} x CPU time "
         f"({scaled / wall:.0f} x wall time)   target >= 150 x"
     )
@@ -340,6 +387,10 @@ def main(argv=None) -> int:
     print(
         f"| gain update, median | {g.median_us:.1f} us | {1e6 * np.median(care_times):.1f} us | "
         f"{1e6 * np.median(care_times) / g.median_us:.1f} x |"
+    )
+    print(
+        f"| the same, zero-order gain hold (CPU time) | {zoh_cpu:.2f} s | ~{scaled_cpu:.0f} s | "
+        f"{scaled_cpu / zoh_cpu:.0f} x |"
     )
     print(f"| 'exact' timing, {duration:g} s | {wall_exact:.2f} s | | |")
     if args.quick:

@@ -105,6 +105,7 @@ py::dict result_dict(const Robot& robot, const SimulationResult& r) {
   out["integrator"] = r.integrator;
   out["max_spectral_radius"] = r.max_spectral_radius;
   out["wall_time_s"] = r.wall_time_s;
+  out["gain_hold"] = r.gain_hold;
   out["columns"] = sample_column_names(robot);
   return out;
 }
@@ -250,6 +251,10 @@ void bind_results(py::module_& m) {
       .value("continuous", TimingMode::kContinuous)
       .value("exact", TimingMode::kExact)
       .value("sampled", TimingMode::kSampled);
+  py::enum_<GainHold>(m, "GainHold",
+                      "How a state-dependent gain behaves between updates (simulator.hpp).")
+      .value("zero_order", GainHold::kZeroOrder)
+      .value("first_order", GainHold::kFirstOrder);
   bind_value<SimulationSettings>(
       m, "SimulationSettings",
       "Settings of one run (C++ SimulationSettings; cablerobot.simulate's keyword arguments "
@@ -272,6 +277,13 @@ void bind_results(py::module_& m) {
                 "stop at the first sample that breaks an active constraint"),
           field("restart_at_gain_update", &SimulationSettings::restart_at_gain_update,
                 "CVodeReInit at every gain update"),
+          field("gain_hold", &SimulationSettings::gain_hold,
+                "zero_order or first_order (continuous timing, state-dependent gain)"),
+          field("max_gain_interval", &SimulationSettings::max_gain_interval,
+                "first_order: longest time between gain updates [s]"),
+          field("gain_tolerance", &SimulationSettings::gain_tolerance,
+                "skip a CARE solve when the kept gain is estimated within this relative error; 0: "
+                "always"),
           field("initial_state", &SimulationSettings::initial_state,
                 "x(0) = [X; X'] (2n); empty: the desired state at t = 0"),
           field("max_steps", &SimulationSettings::max_steps,
@@ -351,7 +363,11 @@ void bind_results(py::module_& m) {
           field("estimate_clamped", &ControllerDiagnostics::estimate_clamped,
                 "advances whose payload estimate was < 0 (the model used 0)"),
           field("model_payload", &ControllerDiagnostics::model_payload,
-                "the controller model's payload at the end (the estimate, with one) [kg]")));
+                "the controller model's payload at the end (the estimate, with one) [kg]"),
+          field("gain_solves_skipped", &ControllerDiagnostics::gain_solves_skipped,
+                "gain updates that kept the previous CARE solution (gain_tolerance)"),
+          field("max_skip_error_estimate", &ControllerDiagnostics::max_skip_error_estimate,
+                "largest estimated relative gain error of a kept CARE solution")));
   bind_value<CvodeStatistics>(
       m, "CvodeStatistics", "CVODE's counters over a run.",
       std::make_tuple(field("steps", &CvodeStatistics::steps, "internal time steps"),

@@ -350,6 +350,11 @@ class Constraint(_Enum):
     interference: Constraint
     __members__: Dict[str, Constraint]
 
+class GainHold(_Enum):
+    zero_order: GainHold
+    first_order: GainHold
+    __members__: Dict[str, GainHold]
+
 class TensionMethod(_Enum):
     nearest: TensionMethod
     closed_form: TensionMethod
@@ -403,6 +408,8 @@ class ControllerDiagnostics(_ValueClass):
     estimator_skipped: int
     estimate_clamped: int
     model_payload: float
+    gain_solves_skipped: int
+    max_skip_error_estimate: float
 
 class CvodeStatistics(_ValueClass):
     steps: int
@@ -473,6 +480,9 @@ class SimulationSettings(_ValueClass):
     constraints: Constraints
     stop_on_violation: bool
     restart_at_gain_update: bool
+    gain_hold: GainHold
+    max_gain_interval: float
+    gain_tolerance: float
     initial_state: np.ndarray
     max_steps: int
     saturate_motors: bool

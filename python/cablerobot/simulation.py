@@ -117,7 +117,8 @@ class SimulationResult:
         evaluation: ``count``, ``median_us``, ``p99_us``, ``max_us``, ``mean_us``.
     controller_diagnostics : _core.ControllerDiagnostics
         ``gain_updates``, ``care_fallbacks``, ``care_iterations``, ``max_care_residual``,
-        ``gravity_terms_dropped``.
+        ``gravity_terms_dropped``, ``gain_solves_skipped`` (updates that kept the previous
+        CARE solution, `gain_tolerance`), ``max_skip_error_estimate``.
     integrator : _core.CvodeStatistics
         CVODE's counters (steps, right-hand sides, Jacobians, reinitialisations, ...).
     torque_clipping_summary : _core.TorqueClippingSummary
@@ -335,6 +336,9 @@ def simulate(
     initial_state: Optional[npt.ArrayLike] = None,
     constraints: Optional["ConstraintSet"] = None,
     restart_at_gain_update: bool = False,
+    gain_hold: str = "first_order",
+    max_gain_interval: float = 0.02,
+    gain_tolerance: float = 0.0,
     max_steps: int = 500000,
     model_robot: Any = None,
     saturate_motors: bool = False,
@@ -393,6 +397,22 @@ def simulate(
     restart_at_gain_update : bool
         Restart CVODE (CVodeReInit) at every gain update / control sample instead of
         continuing across the jump of the right-hand side (docs/simulation.md: not needed).
+    gain_hold : str
+        ``"first_order"`` (default): with continuous timing a state-dependent gain (SDRE) is
+        extrapolated linearly in time from its last two updates and updated at the
+        integrator's steps (at most `gain_rate` times a second, at least every
+        `max_gain_interval` s), so CVODE is not stopped at every update; ``"zero_order"``:
+        held for ``1/gain_rate`` s, the integrator stopped at every update (the scheme before
+        issue 30). Controllers with internal state and noisy runs always run zero-order
+        (``settings["gain_hold_used"]`` says which ran). docs/simulation.md "Gain hold".
+    max_gain_interval : float
+        ``gain_hold="first_order"``: the longest time between two gain updates [s].
+    gain_tolerance : float
+        Skip a gain update's CARE solve when the previous solution's gain is estimated within
+        this relative error of the new gain (its CARE residual for the new state times the
+        error per residual measured at the last solve; at most 16 skips in a row); 0
+        (default): every update solves. ``controller_diagnostics.gain_solves_skipped``
+        counts the skipped solves.
     max_steps : int
         CVODE steps allowed between two stops.
     model_robot : Robot, optional
@@ -484,6 +504,9 @@ def simulate(
         atol_velocity=0.0 if atol_velocity is None else _float("atol_velocity", atol_velocity),
         stop_on_violation=bool(stop_on_violation),
         restart_at_gain_update=bool(restart_at_gain_update),
+        gain_hold=gain_hold,
+        max_gain_interval=_float("max_gain_interval", max_gain_interval),
+        gain_tolerance=_float("gain_tolerance", gain_tolerance),
         initial_state=x0,
         max_steps=integer("simulate", "max_steps", max_steps, 1, 1_000_000_000),
         # The plant options (docs/simulation.md); their ranges are checked in C++.
@@ -514,6 +537,7 @@ def simulate(
             "model_robot": core_robot.name if core_model is None else core_model.name,
             "duration": float(raw["t"][-1]) if len(raw["t"]) else 0.0,
             "atol_velocity": settings.atol_velocity or settings.atol / 1e-3,
+            "gain_hold_used": str(raw["gain_hold"]),
             "constraints": constraints.active,
             "limits": constraints.resolved_limits(core_robot),
         }

@@ -42,7 +42,9 @@ def test_sdre_keeps_the_error_under_a_millimetre_on_the_whole_path(dual):
     assert result.min_tension.min() > 0
     assert result.summary.min_torque_margin.value > 0
     assert result.violation is None
-    assert result.gain_update_time_us.count == 20000
+    # first-order gain hold (the default): at most one update per 1 ms gain period, at least
+    # one per max_gain_interval (20 ms)
+    assert 1000 <= result.gain_update_time_us.count <= 20000
     assert result.feedback_time_us.count > 20000
     # Consistency of the statistics only: no test asserts on how long anything takes.
     stats = result.gain_update_time_us

@@ -36,6 +36,14 @@ void Controller::reset() {
 
 void Controller::update_gain(double, const Eigen::Ref<const Eigen::VectorXd>&) {}
 
+void Controller::set_gain_update_policy(const GainUpdatePolicy& policy) {
+  if (!(policy.reuse_tolerance >= 0.0) || !std::isfinite(policy.reuse_tolerance))
+    throw std::invalid_argument(
+        "set_gain_update_policy fails: reuse_tolerance must be a finite number >= 0, got " +
+        format_number(policy.reuse_tolerance));
+  gain_policy_ = policy;
+}
+
 void Controller::advance(double, const DesiredMotion&, const Eigen::Ref<const Eigen::VectorXd>&,
                          double) {}
 

@@ -2,6 +2,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
@@ -326,6 +327,13 @@ RiccatiFeedbackController::RiccatiFeedbackController(const Robot& robot, double 
   if (!(gravity_factor_min_height >= 0.0) || !std::isfinite(gravity_factor_min_height))
     throw std::invalid_argument("SDRE fails: gravity_factor_min_height must be finite and >= 0");
   const int s = num_states(), k = num_integrals();
+  R_llt_.compute(R_);
+  previous_gain_ = Eigen::MatrixXd::Zero(num_inputs(), s + k);
+  gain_slope_ = Eigen::MatrixXd::Zero(num_inputs(), s + k);
+  candidate_gain_ = Eigen::MatrixXd::Zero(num_inputs(), s + k);
+  btp_ = Eigen::MatrixXd::Zero(num_inputs(), s + k);
+  for (Eigen::MatrixXd* M : {&atp_, &quadratic_, &residual_})
+    *M = Eigen::MatrixXd::Zero(s + k, s + k);
   Qa_ = Eigen::MatrixXd::Zero(s + k, s + k);
   Qa_.topLeftCorner(s, s) = Q_;
   // The integrator rows of the augmented A: z' = S (X - X_d), constant (sdre_matrices fills
@@ -336,12 +344,34 @@ RiccatiFeedbackController::RiccatiFeedbackController(const Robot& robot, double 
   }
 }
 
+// The skip rule keeps at most this many updates in a row before it solves again (and so
+// re-measures how the gain error follows the residual).
+constexpr int kMaxConsecutiveSkips = 16;
+
 void RiccatiFeedbackController::solve_gain(double t, const Eigen::Ref<const Eigen::VectorXd>& x) {
   const int n = robot_.num_coordinates();
   robot_.evaluate(x.head(n), x.tail(n), model_payload_, model_);
   const int s = num_states();
   diagnostics_.gravity_terms_dropped += sdre_matrices(robot_, model_, gravity_factor_min_height_,
                                                       A_.topLeftCorner(s, s), B_.topRows(s));
+  previous_gain_ = gain_;
+  const double tolerance = gain_policy_.reuse_tolerance;
+  // The residual of the previous solution for the new problem (and its gain, in
+  // candidate_gain_): the skip rule's measure, before a solve its calibration.
+  const double residual =
+      tolerance > 0.0 && care_.has_solution() ? previous_solution_residual() : 0.0;
+  if (tolerance > 0.0 && has_error_ratio_ && consecutive_skips_ < kMaxConsecutiveSkips) {
+    const double estimate = error_ratio_ * residual;
+    if (estimate <= tolerance) {
+      gain_ = candidate_gain_;
+      ++consecutive_skips_;
+      ++diagnostics_.gain_solves_skipped;
+      diagnostics_.max_skip_error_estimate =
+          std::max(diagnostics_.max_skip_error_estimate, estimate);
+      set_gain_knot(t);
+      return;
+    }
+  }
   try {
     care_.solve(A_, B_, Qa_, R_);
   } catch (const CareError& error) {
@@ -350,11 +380,42 @@ void RiccatiFeedbackController::solve_gain(double t, const Eigen::Ref<const Eige
                        " s: " + error.what());
   }
   gain_ = care_.gain();
+  consecutive_skips_ = 0;
+  if (tolerance > 0.0 && residual > 0.0) {
+    // How the relative gain error of a kept solution follows its relative residual, measured
+    // on this solve: ||K(P_old) - K|| / ||K|| = ratio * residual to first order (the error
+    // P_old - P is the closed-loop Lyapunov operator's inverse applied to the residual).
+    error_ratio_ = (candidate_gain_ - gain_).norm() / (gain_.norm() * residual);
+    has_error_ratio_ = std::isfinite(error_ratio_);
+  }
   const CareInfo& info = care_.info();
   ++diagnostics_.gain_updates;
   diagnostics_.care_iterations += info.iterations;
   if (info.fallback) ++diagnostics_.care_fallbacks;
   diagnostics_.max_care_residual = std::max(diagnostics_.max_care_residual, info.relative_residual);
+  set_gain_knot(t);
+}
+
+double RiccatiFeedbackController::previous_solution_residual() {
+  const Eigen::MatrixXd& P = care_.solution();
+  btp_.noalias() = B_.transpose() * P;
+  candidate_gain_ = btp_;
+  R_llt_.solveInPlace(candidate_gain_);
+  atp_.noalias() = A_.transpose() * P;
+  quadratic_.noalias() = btp_.transpose() * candidate_gain_;
+  residual_ = atp_ + atp_.transpose() - quadratic_ + Qa_;
+  const double scale = Qa_.norm() + 2.0 * atp_.norm() + quadratic_.norm();
+  return scale > 0.0 ? residual_.norm() / scale : residual_.norm();
+}
+
+void RiccatiFeedbackController::set_gain_knot(double t) {
+  has_slope_ = gain_policy_.first_order_hold && has_knot_ && t > knot_time_;
+  if (has_slope_) {
+    slope_horizon_ = t - knot_time_;
+    gain_slope_ = (gain_ - previous_gain_) / slope_horizon_;
+  }
+  knot_time_ = t;
+  has_knot_ = true;
 }
 
 void RiccatiFeedbackController::set_gain(const Eigen::Ref<const Eigen::MatrixXd>& gain) {
@@ -362,6 +423,7 @@ void RiccatiFeedbackController::set_gain(const Eigen::Ref<const Eigen::MatrixXd>
     throw std::invalid_argument("set_gain fails: the gain must be " + std::to_string(gain_.rows()) +
                                 " x " + std::to_string(gain_.cols()));
   gain_ = gain;
+  has_slope_ = false;
 }
 
 void RiccatiFeedbackController::torques(const DesiredMotion& desired,
@@ -373,6 +435,11 @@ void RiccatiFeedbackController::torques(const DesiredMotion& desired,
   if (num_integrals() > 0) error_.tail(num_integrals()) = integral_;
   tau = feedforward(desired);
   tau.noalias() -= gain_ * error_;
+  if (has_slope_ && gain_policy_.first_order_hold) {
+    // The first-order hold's extrapolation (GainUpdatePolicy).
+    const double dt = std::min(std::max(desired.t - knot_time_, 0.0), slope_horizon_);
+    if (dt > 0.0) tau.noalias() -= (dt * gain_slope_) * error_;
+  }
 }
 
 void RiccatiFeedbackController::advance(double, const DesiredMotion& desired,
@@ -469,6 +536,10 @@ void RiccatiFeedbackController::reset() {
   Controller::reset();
   integral_.setZero();
   saturated_ = false;
+  has_knot_ = false;
+  has_slope_ = false;
+  has_error_ratio_ = false;
+  consecutive_skips_ = 0;
   if (estimator_enabled_) {
     estimator_.reset();
     set_model_payload(initial_payload_);

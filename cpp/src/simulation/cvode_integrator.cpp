@@ -49,6 +49,8 @@ CvodeIntegrator::CvodeIntegrator(OdeSystem& system, const CvodeOptions& options)
     y_vector_ = N_VNew_Serial(n_, context_);
     if (y_vector_ == nullptr) throw SimulationError(where + "CVODE N_VNew_Serial failed");
     N_VConst(0.0, y_vector_);
+    dense_vector_ = N_VNew_Serial(n_, context_);
+    if (dense_vector_ == nullptr) throw SimulationError(where + "CVODE N_VNew_Serial failed");
     cvode_ = CVodeCreate(CV_BDF, context_);
     if (cvode_ == nullptr) throw SimulationError(where + "CVODE CVodeCreate failed");
     check(CVodeSetErrHandlerFn(cvode_, &CvodeIntegrator::error_callback, this),
@@ -88,11 +90,13 @@ void CvodeIntegrator::release() {
   if (linear_solver_ != nullptr) SUNLinSolFree(linear_solver_);
   if (matrix_ != nullptr) SUNMatDestroy(matrix_);
   if (y_vector_ != nullptr) N_VDestroy(y_vector_);
+  if (dense_vector_ != nullptr) N_VDestroy(dense_vector_);
   if (context_ != nullptr) SUNContext_Free(&context_);
   cvode_ = nullptr;
   linear_solver_ = nullptr;
   matrix_ = nullptr;
   y_vector_ = nullptr;
+  dense_vector_ = nullptr;
   context_ = nullptr;
 }
 
@@ -139,6 +143,35 @@ const Eigen::VectorXd& CvodeIntegrator::advance(double tout, double tstop) {
   if (flag < 0) fail(flag, "CVode");
   y_ = Eigen::Map<const Eigen::VectorXd>(N_VGetArrayPointer(y_vector_), n_);
   return y_;
+}
+
+const Eigen::VectorXd& CvodeIntegrator::step(double tstop) {
+  if (!initialised_)
+    throw std::logic_error(options_.context + " fails: CvodeIntegrator::step before restart");
+  if (!(tstop > t_))
+    throw std::invalid_argument(
+        options_.context + " fails: step(tstop = " + format_number(tstop, kTimeDigits) +
+        ") from t = " + format_number(t_, kTimeDigits) + ": expected tstop > t");
+  check(CVodeSetStopTime(cvode_, tstop), "CVodeSetStopTime");
+  non_finite_rhs_ = false;
+  non_finite_state_ = false;
+  last_message_.clear();
+  double t_reached = t_;
+  const int flag = CVode(cvode_, tstop, y_vector_, &t_reached, CV_ONE_STEP);
+  if (pending_) {
+    std::exception_ptr error = pending_;
+    pending_ = nullptr;
+    std::rethrow_exception(error);
+  }
+  t_ = t_reached;
+  if (flag < 0) fail(flag, "CVode");
+  y_ = Eigen::Map<const Eigen::VectorXd>(N_VGetArrayPointer(y_vector_), n_);
+  return y_;
+}
+
+void CvodeIntegrator::interpolate(double t, Eigen::Ref<Eigen::VectorXd> y) const {
+  check(CVodeGetDky(cvode_, t, 0, dense_vector_), "CVodeGetDky");
+  y = Eigen::Map<const Eigen::VectorXd>(N_VGetArrayPointer(dense_vector_), n_);
 }
 
 CvodeStatistics CvodeIntegrator::statistics() const {

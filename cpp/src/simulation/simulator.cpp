@@ -788,6 +788,51 @@ bool record_due_sample(double t, const VectorXd& x, const Robot& robot,
   return broken;
 }
 
+// The first-order gain hold's run from t = 0 (state x, gain updated there) to T: one CVODE
+// step at a time, never past the next breakpoint or the end; the output samples inside a
+// step are CVODE's interpolation (recorded before the gain changes at the step's end); the
+// gain updated at a step's end when 1/gain_rate has passed since the last update (the
+// integrator's largest step is max_gain_interval). The right-hand side changes only at a
+// step's end, where CVODE continues with its history (as at a zero-order update). At most
+// max_steps steps between two breakpoints. Returns whether a sample stopped the run.
+bool run_first_order(VectorXd& x, double T, const Robot& robot, const SimulationSettings& settings,
+                     EventClock& clock, OutputSchedule& outputs, CvodeIntegrator& integrator,
+                     ClosedLoop& loop, Recorder& recorder, SampleScratch& scratch, bool stop) {
+  const bool stops = settings.stop_on_violation;
+  const double gain_period = 1.0 / settings.gain_rate;
+  double t = 0.0, last_gain = 0.0;
+  long steps = 0;
+  while (!stop && t < T - kTimeTolerance) {
+    const double next_stop = clock.next_stop();
+    integrator.step(next_stop);
+    const double t_step = integrator.time();
+    if (++steps > settings.max_steps)
+      throw SimulationError(
+          "simulate fails: CVODE CVode returned CV_TOO_MUCH_WORK at t = " + format_number(t_step) +
+          " (more than max_steps = " + std::to_string(settings.max_steps) +
+          " steps before t = " + format_number(next_stop) + ")");
+    while (!stop && outputs.before(t_step)) {
+      const double t_out = outputs.next_time();
+      integrator.interpolate(t_out, x);
+      stop =
+          record_due_sample(t_out, x, robot, settings, outputs, loop, recorder, scratch) && stops;
+    }
+    if (stop) break;
+    x = integrator.state();
+    t = t_step;
+    const bool at_stop = std::abs(t - next_stop) <= kTimeTolerance;
+    const bool restart = at_stop && clock.pass_breakpoint(t);
+    if (at_stop) steps = 0;
+    if (t < T - kTimeTolerance && t - last_gain >= gain_period - kTimeTolerance) {
+      loop.update_gain(t, x);
+      last_gain = t;
+    }
+    if (restart) integrator.restart(t, x);
+    stop = record_due_sample(t, x, robot, settings, outputs, loop, recorder, scratch) && stops;
+  }
+  return stop;
+}
+
 // What a run can resolve and hold: times closer than kTimeTolerance are one event, so
 // durations and periods below kMinPeriod would silently drop samples or simulate nothing
 // (duration = 1e-12, gain_rate = 1e9); the recorded table is bounded in memory.
@@ -887,6 +932,12 @@ void validate(const Robot& robot, const Trajectory& trajectory, const Simulation
         "simulate fails: atol_velocity must be >= 0 (0: atol / 1 ms), got " +
         format_number(s.atol_velocity));
   if (s.max_steps <= 0) throw std::invalid_argument("simulate fails: max_steps must be > 0");
+  require_positive("max_gain_interval", s.max_gain_interval, " of seconds");
+  if (!(s.gain_tolerance >= 0.0) || !std::isfinite(s.gain_tolerance))
+    throw std::invalid_argument(
+        "simulate fails: gain_tolerance must be a finite number >= 0 (0: every gain update "
+        "solves), got " +
+        format_number(s.gain_tolerance));
   validate_resolution(robot, s, duration);
   validate_plant_options(s);
   if (s.initial_state.size() != 0) {
@@ -923,6 +974,17 @@ std::string to_string(TimingMode mode) {
   return "unknown";
 }
 
+GainHold parse_gain_hold(const std::string& name) {
+  if (name == "zero_order") return GainHold::kZeroOrder;
+  if (name == "first_order") return GainHold::kFirstOrder;
+  throw std::invalid_argument(
+      "simulate fails: gain_hold must be 'zero_order' or 'first_order', got '" + name + "'");
+}
+
+std::string to_string(GainHold hold) {
+  return hold == GainHold::kFirstOrder ? "first_order" : "zero_order";
+}
+
 static SimulationResult run_closed_loop(const Robot& robot, const Trajectory& trajectory,
                                         Controller& controller,
                                         const SimulationSettings& settings) {
@@ -939,12 +1001,26 @@ static SimulationResult run_closed_loop(const Robot& robot, const Trajectory& tr
   const TimingMode mode = settings.timing;
 
   OutputSchedule outputs(T, settings.output_dt);
+  // A controller with internal state is advanced at the gain-update events as well; noise
+  // in continuous timing is drawn there: then they happen for any controller.
+  const bool noisy =
+      settings.measurement_noise_position > 0.0 || settings.measurement_noise_velocity > 0.0;
+  const bool noise_updates = mode == TimingMode::kContinuous && noisy;
+  // The first-order hold: gain updates at the integrator's steps, no stops (GainHold).
+  const bool first_order =
+      mode == TimingMode::kContinuous && settings.gain_hold == GainHold::kFirstOrder &&
+      controller.has_state_dependent_gain() && !controller.has_internal_state() && !noise_updates;
+  GainUpdatePolicy policy;
+  policy.first_order_hold = first_order;
+  policy.reuse_tolerance = settings.gain_tolerance;
+  controller.set_gain_update_policy(policy);
   controller.reset();
   ClosedLoop loop(robot, trajectory, controller, settings);
   Recorder recorder(robot, settings.constraints, outputs.size());
   SimulationResult& result = recorder.result;
   result.controller_name = controller.name();
   result.timing = to_string(mode);
+  result.gain_hold = to_string(first_order ? GainHold::kFirstOrder : GainHold::kZeroOrder);
 
   VectorXd x(2 * n);
   if (settings.initial_state.size() != 0) {
@@ -964,15 +1040,13 @@ static SimulationResult run_closed_loop(const Robot& robot, const Trajectory& tr
                                                  : settings.atol / kVelocityTolerancePeriod);
   options.max_steps = settings.max_steps;
   options.interrupt = settings.interrupt;
+  if (first_order) options.max_step = settings.max_gain_interval;
   CvodeIntegrator integrator(loop, options);
 
-  // A controller with internal state is advanced at the gain-update events as well; noise
-  // in continuous timing is drawn there: then they happen for any controller.
-  const bool noise_updates = mode == TimingMode::kContinuous && loop.measurement().noisy();
-  EventClock clock(
-      settings,
-      controller.has_state_dependent_gain() || controller.has_internal_state() || noise_updates,
-      trajectory, T);
+  EventClock clock(settings,
+                   !first_order && (controller.has_state_dependent_gain() ||
+                                    controller.has_internal_state() || noise_updates),
+                   trajectory, T);
   VectorXd tau(robot.num_cables());
   SampleScratch scratch(robot.num_cables());
   // A sample that breaks an active constraint ends the run with stop_on_violation.
@@ -980,11 +1054,15 @@ static SimulationResult run_closed_loop(const Robot& robot, const Trajectory& tr
 
   double t = 0.0;
   handle_events(0.0, x, settings, clock, loop, controller, tau, result.max_spectral_radius);
-  if (mode == TimingMode::kExact) loop.update_gain(0.0, x);
+  if (mode == TimingMode::kExact || first_order) loop.update_gain(0.0, x);
   integrator.restart(0.0, x);
   bool stop = record_due_sample(0.0, x, robot, settings, outputs, loop, recorder, scratch) && stops;
 
-  while (!stop && t < T - kTimeTolerance) {
+  if (first_order) {
+    stop = run_first_order(x, T, robot, settings, clock, outputs, integrator, loop, recorder,
+                           scratch, stop);
+  }
+  while (!first_order && !stop && t < T - kTimeTolerance) {
     const double next_stop = clock.next_stop();
     // Samples before it, interpolated by CVODE.
     while (!stop && outputs.before(next_stop)) {

@@ -169,8 +169,9 @@ TEST_F(PaperPath, OpenLoopWithHalfThePayloadUnknownLeavesTheMillimetreBand) {
 }
 
 TEST_F(PaperPath, SdreTracksThePathWithinAMillimetreAndBeatsTheOpenLoop) {
-  // c: the default SDRE with the paper's weights.
+  // c: the default SDRE with the paper's weights; the zero-order hold's 1 kHz updates.
   carrying(0.25, 0.5, 1.0);
+  s.gain_hold = GainHold::kZeroOrder;
   const SimulationResult r = simulate(robot, *path, c, s);
   EXPECT_LT(r.max_position_error.value, 1e-3);
   EXPECT_EQ(r.gain_update_time.count, 1000);  // 1 kHz, [0, 1) s
@@ -182,10 +183,41 @@ TEST_F(PaperPath, SdreTracksThePathWithinAMillimetreAndBeatsTheOpenLoop) {
   EXPECT_LE(r.gain_update_time.p99_us, r.gain_update_time.max_us);
   EXPECT_EQ(r.controller_name, "sdre");
   EXPECT_EQ(r.timing, "continuous");
+  EXPECT_EQ(r.gain_hold, "zero_order");
+}
+
+TEST_F(PaperPath, FirstOrderHoldStaysNearTheExactLawWithoutStoppingEveryMillisecond) {
+  carrying(0.25, 0.5, 2.0);
+  const SimulationResult first = simulate(robot, *path, c, s);  // the default
+  EXPECT_EQ(first.gain_hold, "first_order");
+  s.gain_hold = GainHold::kZeroOrder;
+  const SimulationResult zero = simulate(robot, *path, c, s);
+  s.gain_hold = GainHold::kFirstOrder;
+  s.timing = TimingMode::kExact;
+  const SimulationResult exact = simulate(robot, *path, c, s);
+  // The same law to the accuracy the paper's numbers need (docs/simulation.md: measured
+  // 7e-7 m over 20 s) ...
+  EXPECT_LT((first.X - exact.X).cwiseAbs().maxCoeff(), 5e-6);
+  EXPECT_LT(std::abs(first.max_position_error.value - exact.max_position_error.value),
+            1e-3 * exact.max_position_error.value);
+  EXPECT_LT(std::abs(first.max_position_error.value - zero.max_position_error.value),
+            1e-3 * zero.max_position_error.value);
+  // ... without one stop per gain period: no step longer than max_gain_interval, no more
+  // updates than gain_rate allows, far fewer than the zero-order hold's.
+  EXPECT_EQ(zero.integrator.steps >= 2000, true);
+  EXPECT_LT(first.integrator.steps, zero.integrator.steps / 5);
+  EXPECT_GE(first.integrator.steps, static_cast<long>(2.0 / s.max_gain_interval));
+  EXPECT_LE(first.gain_update_time.count, 2001);
+  EXPECT_EQ(first.integrator.reinitialisations, 0);  // no breakpoint in [0, 2] s
+  // max_steps counts the steps of the one-step loop too: one error, no hang.
+  s.timing = TimingMode::kContinuous;
+  s.max_steps = 10;
+  EXPECT_THROW(simulate(robot, *path, c, s), SimulationError);
 }
 
 TEST_F(PaperPath, ExactGainDiffersLittleFromTheHeldGainAndRestartsChangeNothing) {
   carrying(0.25, 0.5, 0.2);
+  s.gain_hold = GainHold::kZeroOrder;
   const SimulationResult held = simulate(robot, *path, c, s);
   s.restart_at_gain_update = true;
   const SimulationResult restarted = simulate(robot, *path, c, s);

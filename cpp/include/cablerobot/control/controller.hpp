@@ -57,7 +57,34 @@ struct ControllerDiagnostics {
   long integral_frozen = 0;        ///< advances with the integral held (anti-windup)
   long estimator_skipped = 0;      ///< advances without an estimator update (saturated)
   long estimate_clamped = 0;       ///< advances whose payload estimate was < 0 (model uses 0)
-  double model_payload = 0.0;      ///< the model's payload now (the estimate, with one) [kg]
+  /// Gain updates that kept the previous CARE solution (GainUpdatePolicy::reuse_tolerance):
+  /// not counted in gain_updates, which counts the solves.
+  long gain_solves_skipped = 0;
+  /// The largest estimated relative gain error of a kept solution (0 if none; see
+  /// GainUpdatePolicy::reuse_tolerance).
+  double max_skip_error_estimate = 0.0;
+  double model_payload = 0.0;  ///< the model's payload now (the estimate, with one) [kg]
+};
+
+/// How a controller with a state-dependent gain (SDRE) updates it between and at updates;
+/// the simulator sets it for each run (SimulationSettings::gain_hold, gain_tolerance). The
+/// defaults are the plain law: the gain held between updates, every update solves.
+struct GainUpdatePolicy {
+  /// First-order hold: between two updates at t_{k-1} < t_k the gain is extrapolated in time,
+  /// K(t) = K_k + (t - t_k) (K_k - K_{k-1}) / (t_k - t_{k-1}) for t - t_k up to t_k - t_{k-1}
+  /// (held beyond: the extrapolation never reaches further than the last interval); at the
+  /// first update, held. false: held (zero-order).
+  bool first_order_hold = false;
+  /// Skip the CARE solve of an update when the gain of the previous solution P,
+  /// R^-1 B(x)^T P, is estimated within this relative error (Frobenius) of the new gain:
+  /// estimate = ratio * r, r = P's relative CARE residual for the new (A(x), B(x)) (as
+  /// CareInfo::relative_residual), ratio = the gain error per unit residual measured at the
+  /// last solve (the error of P is the closed-loop Lyapunov operator's inverse applied to the
+  /// residual, linear to first order). At most 16 updates in a row are kept. 0: every update
+  /// solves. (The solver's rigorous bound, condition estimate x residual, overestimates the
+  /// gain error by about 1e6 on the paper's path and would never allow a skip:
+  /// docs/simulation.md "Skipping CARE solves".)
+  double reuse_tolerance = 0.0;
 };
 
 /// One controller. Not thread-safe (it keeps workspaces and warm starts): one per run.
@@ -106,6 +133,10 @@ class Controller {
   /// warm-started CARE); a no-op for the others. The gain is then held until the next call.
   /// @throws ControlError if no stabilising gain exists at x.
   virtual void update_gain(double t, const Eigen::Ref<const Eigen::VectorXd>& x);
+  /// How update_gain() and the torques treat the gain (see GainUpdatePolicy); kept across
+  /// reset(). @throws std::invalid_argument for a negative or non-finite tolerance.
+  void set_gain_update_policy(const GainUpdatePolicy& policy);
+  const GainUpdatePolicy& gain_update_policy() const { return gain_policy_; }
   /// Motor torques tau (m) at state x for the desired motion at desired.t. Allocates nothing.
   virtual void torques(const DesiredMotion& desired, const Eigen::Ref<const Eigen::VectorXd>& x,
                        Eigen::Ref<Eigen::VectorXd> tau) = 0;
@@ -135,6 +166,7 @@ class Controller {
   double model_payload_;
   ModelEvaluation model_;  // the controller's model, for the feedforward and others
   ControllerDiagnostics diagnostics_;
+  GainUpdatePolicy gain_policy_;
 
  private:
   Eigen::VectorXd feedforward_torques_;

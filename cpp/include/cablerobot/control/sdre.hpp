@@ -16,6 +16,7 @@
 // feedforward compensates gravity exactly in either case.
 #pragma once
 
+#include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <string>
 #include <utility>
@@ -157,7 +158,16 @@ class RiccatiFeedbackController : public Controller {
                      const AppliedTorques* applied);
   /// K from the CARE with (A(x), B(x)) of the controller's model at x; `t` for messages.
   /// @throws ControlError (CARE failure: e.g. (A, B) not stabilisable at x).
+  /// With GainUpdatePolicy::reuse_tolerance > 0: keeps the previous CARE solution instead
+  /// of solving when the estimated relative error of its gain for the new problem is within
+  /// the tolerance (see GainUpdatePolicy).
   void solve_gain(double t, const Eigen::Ref<const Eigen::VectorXd>& x);
+  /// The relative residual ||A^T P + P A - P B R^-1 B^T P + Q||_F / (||Q||_F + 2 ||A^T P||_F +
+  /// ||P B R^-1 B^T P||_F) of the CARE solver's last solution P for the problem (A_, B_), and
+  /// P's gain R^-1 B_^T P into candidate_gain_ (CareInfo::relative_residual's definition).
+  double previous_solution_residual();
+  /// The gain knot of the first-order hold at t (gain_ just set); see GainUpdatePolicy.
+  void set_gain_knot(double t);
 
   Eigen::MatrixXd Q_, R_;
   double gravity_factor_min_height_;
@@ -166,6 +176,18 @@ class RiccatiFeedbackController : public Controller {
   AntiWindup anti_windup_;
   Eigen::MatrixXd Qa_;  // blkdiag(Q, diag(integral weights)); Q_ itself without integral
   Eigen::MatrixXd A_, B_, gain_;
+  // First-order hold: the previous knot's gain, the slope (K_k - K_{k-1}) / (t_k - t_{k-1}),
+  // the knot's time and how far the extrapolation reaches.
+  Eigen::MatrixXd previous_gain_, gain_slope_;
+  double knot_time_ = 0.0, slope_horizon_ = 0.0;
+  bool has_knot_ = false, has_slope_ = false;
+  // The skip rule: R's factor, the gain error per unit residual measured at the last solve,
+  // the updates kept in a row, scratch.
+  Eigen::LLT<Eigen::MatrixXd> R_llt_;
+  double error_ratio_ = 0.0;
+  bool has_error_ratio_ = false;
+  int consecutive_skips_ = 0;
+  Eigen::MatrixXd candidate_gain_, btp_, atp_, quadratic_, residual_;
   CareSolver care_;
   Eigen::VectorXd error_;  // [x - x_d; z]
   Eigen::VectorXd integral_;

@@ -85,6 +85,16 @@ class CvodeIntegrator {
   ///         exception that OdeSystem::rhs threw. @throws std::logic_error before restart().
   const Eigen::VectorXd& advance(double tout, double tstop);
 
+  /// One internal step from the current time, not past `tstop` (> time()): CVODE chooses its
+  /// length. Returns the state at the step's end (time()). What a caller needs that acts
+  /// between steps (the first-order gain hold, docs/simulation.md).
+  /// @throws as advance.
+  const Eigen::VectorXd& step(double tstop);
+
+  /// The state at t within the last step [time() - last step, time()] from CVODE's
+  /// interpolating polynomial, into y (size()). @throws SimulationError outside the step.
+  void interpolate(double t, Eigen::Ref<Eigen::VectorXd> y) const;
+
   /// Current time and state (after restart() or advance()).
   double time() const { return t_; }
   const Eigen::VectorXd& state() const { return y_; }
@@ -103,6 +113,7 @@ class CvodeIntegrator {
   int n_;
   _SUNContext* context_ = nullptr;
   _generic_N_Vector* y_vector_ = nullptr;
+  _generic_N_Vector* dense_vector_ = nullptr;  // interpolate()'s output
   _generic_SUNMatrix* matrix_ = nullptr;
   _generic_SUNLinearSolver* linear_solver_ = nullptr;
   void* cvode_ = nullptr;

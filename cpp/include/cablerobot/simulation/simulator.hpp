@@ -39,6 +39,22 @@ enum class TimingMode { kContinuous, kExact, kSampled };
 TimingMode parse_timing_mode(const std::string& name);
 std::string to_string(TimingMode mode);
 
+/// How a state-dependent gain (SDRE) behaves between its updates in continuous timing
+/// (docs/simulation.md "Gain hold").
+///   zero_order   held between updates every 1/gain_rate s; the integrator stops at every
+///                update (the right-hand side jumps there): one step per gain period at least.
+///   first_order  extrapolated linearly in time from the last two updates (continuous between
+///                updates); the gain is updated at the integrator's own steps, at most
+///                gain_rate times and at least once every max_gain_interval s, so the
+///                integrator steps as the motion allows. Controllers with internal state and
+///                runs with measurement noise need the events every 1/gain_rate s: they run
+///                zero_order (SimulationResult::gain_hold says which ran).
+enum class GainHold { kZeroOrder, kFirstOrder };
+
+/// "zero_order" / "first_order". @throws std::invalid_argument.
+GainHold parse_gain_hold(const std::string& name);
+std::string to_string(GainHold hold);
+
 /// Settings of one run (Python: the keyword arguments of cablerobot.simulate).
 struct SimulationSettings {
   double payload = 0.0;    ///< the plant's payload [kg]
@@ -63,6 +79,16 @@ struct SimulationSettings {
   /// CVodeReInit at every gain update (continuous/sampled) instead of continuing across
   /// the gain jump. Off by default: docs/simulation.md shows the measured difference.
   bool restart_at_gain_update = false;
+  /// Continuous timing with a state-dependent gain: see GainHold.
+  GainHold gain_hold = GainHold::kFirstOrder;
+  /// first_order: the longest time between two gain updates, the integrator's largest step
+  /// [s] (bounds how stale the gain and how far its extrapolation can get).
+  double max_gain_interval = 0.02;
+  /// Skip the CARE solve of a gain update when the previous solution's gain is estimated
+  /// within this relative error of the new one (GainUpdatePolicy::reuse_tolerance); 0: every
+  /// update solves. Skipped solves are counted in
+  /// SimulationResult::controller.gain_solves_skipped.
+  double gain_tolerance = 0.0;
 
   // ---- plant options (docs/simulation.md "Plant options"); all off by default ----------
   /// The motors deliver the commanded torque clipped to the torque-speed envelope
@@ -170,6 +196,9 @@ struct SimulationResult {
   double wall_time_s = 0.0;          ///< the whole run
   std::string controller_name;
   std::string timing;
+  /// The gain hold that ran ("zero_order" / "first_order"; see GainHold; "zero_order" for
+  /// runs without gain updates between stops).
+  std::string gain_hold;
 };
 
 /// Runs `controller` (fresh or reset; reset() is called) on the plant `robot`.
