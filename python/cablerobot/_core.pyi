@@ -428,6 +428,10 @@ class MotorCoupling(_Enum):
     locked: MotorCoupling
     free: MotorCoupling
     __members__: Dict[str, MotorCoupling]
+class GainHold(_Enum):
+    zero_order: GainHold
+    first_order: GainHold
+    __members__: Dict[str, GainHold]
 
 class TensionMethod(_Enum):
     nearest: TensionMethod
@@ -482,6 +486,8 @@ class ControllerDiagnostics(_ValueClass):
     estimator_skipped: int
     estimate_clamped: int
     model_payload: float
+    gain_solves_skipped: int
+    max_skip_error_estimate: float
 
 class CvodeStatistics(_ValueClass):
     steps: int
@@ -558,6 +564,9 @@ class SimulationSettings(_ValueClass):
     constraints: Constraints
     stop_on_violation: bool
     restart_at_gain_update: bool
+    gain_hold: GainHold
+    max_gain_interval: float
+    gain_tolerance: float
     initial_state: np.ndarray
     max_steps: int
     saturate_motors: bool
