@@ -428,6 +428,7 @@ class MotorCoupling(_Enum):
     locked: MotorCoupling
     free: MotorCoupling
     __members__: Dict[str, MotorCoupling]
+
 class GainHold(_Enum):
     zero_order: GainHold
     first_order: GainHold
