@@ -424,15 +424,15 @@ class Constraint(_Enum):
     interference: Constraint
     __members__: Dict[str, Constraint]
 
-class MotorCoupling(_Enum):
-    locked: MotorCoupling
-    free: MotorCoupling
-    __members__: Dict[str, MotorCoupling]
-
 class GainHold(_Enum):
     zero_order: GainHold
     first_order: GainHold
     __members__: Dict[str, GainHold]
+
+class MotorCoupling(_Enum):
+    locked: MotorCoupling
+    free: MotorCoupling
+    __members__: Dict[str, MotorCoupling]
 
 class TensionMethod(_Enum):
     nearest: TensionMethod

@@ -211,6 +211,26 @@ def _add_timing(p: argparse.ArgumentParser) -> None:
         default=None,
         help="control rate of the sampled timing [Hz]",
     )
+    g.add_argument(
+        "--gain-hold",
+        choices=("first_order", "zero_order"),
+        default=None,
+        help="the SDRE gain between updates, continuous timing (default: first_order; "
+        "docs/simulation.md 'Gain hold')",
+    )
+    g.add_argument(
+        "--max-gain-interval",
+        type=_positive,
+        default=None,
+        help="first-order hold: the longest time between gain updates [s] (default 0.02)",
+    )
+    g.add_argument(
+        "--gain-tolerance",
+        type=_non_negative,
+        default=None,
+        help="skip a CARE solve when the old solution's gain is within this relative error "
+        "(default 0: every update solves)",
+    )
     g.add_argument("--output-dt", type=_positive, default=None, help="output sample period [s]")
     g.add_argument("--rtol", type=_positive, default=None, help="CVODE relative tolerance")
     g.add_argument("--atol", type=_positive, default=None, help="CVODE absolute tolerance")
@@ -524,6 +544,9 @@ def _simulation_options(args: argparse.Namespace) -> RunOptions:
         output_dt=args.output_dt,
         rtol=args.rtol,
         atol=args.atol,
+        gain_hold=args.gain_hold,
+        max_gain_interval=args.max_gain_interval,
+        gain_tolerance=args.gain_tolerance,
     )
 
 
@@ -688,6 +711,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         "path": _path_dict(args),
         "end_time_s": float(result.t[-1]),
         "stopped_early": bool(result.stopped_early),
+        "timing": result.settings["timing"],
+        "gain_hold": result.settings["gain_hold_used"],
+        "gain_updates": int(result.gain_update_time_us.count),
         "summary": _summary_entry(result.summary),
         "torque_clipping": _summary_entry(result.torque_clipping_summary),
         "constraints": {k: c.to_dict() for k, c in checks.items()},

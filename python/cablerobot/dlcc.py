@@ -112,6 +112,10 @@ class RunOptions:
     output_dt: Optional[float] = None
     rtol: Optional[float] = None
     atol: Optional[float] = None
+    # How the gain is held between updates (issue 30; simulate() keywords of the same names).
+    gain_hold: Optional[str] = None
+    max_gain_interval: Optional[float] = None
+    gain_tolerance: Optional[float] = None
     # The plant options of issue 13 (simulate() keyword arguments of the same names).
     saturate_motors: Optional[bool] = None
     measurement_noise_position: Optional[float] = None
@@ -121,13 +125,24 @@ class RunOptions:
     computation_delay: Optional[bool] = None
 
     def __post_init__(self) -> None:
-        for name in ("duration", "gain_rate", "control_rate", "output_dt", "rtol", "atol"):
+        for name in (
+            "duration",
+            "gain_rate",
+            "control_rate",
+            "output_dt",
+            "rtol",
+            "atol",
+            "max_gain_interval",
+        ):
             _check_positive("RunOptions", name, getattr(self, name))
+        _check_positive("RunOptions", "gain_tolerance", self.gain_tolerance, allow_zero=True)
         for name in ("measurement_noise_position", "measurement_noise_velocity"):
             _check_positive("RunOptions", name, getattr(self, name), allow_zero=True)
         _check_positive("RunOptions", "measurement_delay", self.measurement_delay, allow_zero=True)
-        if self.timing is not None and not isinstance(self.timing, str):
-            raise ValueError(f"RunOptions fails: timing must be a string, got {self.timing!r}")
+        for name in ("timing", "gain_hold"):
+            value = getattr(self, name)
+            if value is not None and not isinstance(value, str):
+                raise ValueError(f"RunOptions fails: {name} must be a string, got {value!r}")
         for name in ("saturate_motors", "computation_delay"):
             value = getattr(self, name)
             if value is not None and not isinstance(value, bool):

@@ -1094,6 +1094,7 @@ def case_pulley_pose(tmp):
     code, out, err = _cli("check", path)
     assert err == "", err  # a finding of the check, on stdout
     assert "NOT statically feasible at home: evaluate fails: cable 'v1' over its pulley" in out
+    return cls, message, code
 
 
 def case_elastic_negative_ea(tmp):

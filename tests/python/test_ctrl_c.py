@@ -61,15 +61,17 @@ def _check(args, code, err):
 
 
 def test_ctrl_c_stops_simulate():
-    args = ["simulate", "--robot", "dual_stage", "--gain-rate", "1e6"]
+    args = ["simulate", "--robot", "dual_stage", "--gain-rate", "1e6", "--gain-hold", "zero_order"]
     code, _, err = _interrupt(args, 2.0)
     _check(args, code, err)
 
 
 def test_ctrl_c_stops_dlcc():
-    # Gains re-solved at 20 kHz and every run to its end: a search that lasts long enough
+    # Gains re-solved at 20 kHz, held (zero order: CVODE stops at every update) and every run
+    # to its end: a search that lasts long enough
     # to be interrupted inside a run, however fast its first guess makes it.
     args = ["dlcc", "--robot", "dual_stage", "--quiet", "--gain-rate", "2e4", "--full-runs"]
+    args += ["--gain-hold", "zero_order"]
     code, _, err = _interrupt(args, 3.0)
     _check(args, code, err)
 

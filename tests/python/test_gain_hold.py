@@ -94,3 +94,34 @@ def test_bad_gain_settings(dual):
         cablerobot.simulate(dual, path, duration=0.01, gain_tolerance=-1e-3)
     with pytest.raises(ValueError, match="max_gain_interval"):
         cablerobot.simulate(dual, path, duration=0.01, max_gain_interval=0.0)
+
+
+def test_the_command_line_and_run_options_carry_the_gain_settings(tmp_path):
+    # The three settings reach the run from the DLCC's RunOptions and from the CLI's flags.
+    import json
+    import subprocess
+    import sys
+
+    from cablerobot.dlcc import RunOptions
+
+    options = RunOptions(duration=0.2, gain_hold="zero_order", gain_tolerance=1e-4)
+    robot = cablerobot.load_robot("single_stage")
+    run = cablerobot.simulate(robot, cablerobot.paper_path(), "sdre", **options.kwargs())
+    assert run.settings["gain_hold_used"] == "zero_order"
+    assert run.controller_diagnostics.gain_solves_skipped > 0  # the tolerance arrived
+    with pytest.raises(ValueError, match="RunOptions fails: gain_tolerance"):
+        RunOptions(gain_tolerance=-1.0)
+    with pytest.raises(ValueError, match="RunOptions fails: gain_hold must be a string"):
+        RunOptions(gain_hold=1)  # type: ignore[arg-type]
+    out = tmp_path / "run.json"
+    args = ["simulate", "--robot", "single_stage", "--duration", "0.2", "--json"]
+    for hold in ("zero_order", "first_order"):
+        proc = subprocess.run(
+            [sys.executable, "-m", "cablerobot", *args, "--gain-hold", hold],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+        assert proc.returncode == 0, proc.stderr
+        out.write_text(proc.stdout)
+        assert json.loads(out.read_text())["gain_hold"] == hold
