@@ -12,7 +12,6 @@ import json
 import math
 import multiprocessing
 import os
-import sys
 import time
 from pathlib import Path
 from typing import Any, Dict, List, Sequence, Tuple
@@ -158,29 +157,6 @@ def reference_controllers(kind: str, law: str) -> Dict[str, Any]:
     }
 
 
-class _Reporter:
-    def __init__(self, quiet: bool) -> None:
-        self.quiet = quiet
-        self.last = 0.0
-
-    def __call__(self, p: Any) -> None:
-        now = time.perf_counter()
-        if self.quiet or (now - self.last < 1.0 and p.evaluations < p.max_evaluations):
-            return
-        self.last = now
-        best = "none admissible" if math.isnan(p.best_kg) else f"{p.best_kg:.3f} kg"
-        print(
-            f"optimize controller: {p.evaluations}/{p.max_evaluations} evaluations, best {best}, "
-            f"{p.elapsed:.0f} s",
-            file=sys.stderr,
-            flush=True,
-        )
-
-    def note(self, text: str) -> None:
-        if not self.quiet:
-            print(f"optimize controller: {text}", file=sys.stderr, flush=True)
-
-
 def _check_job(job: Tuple[Any, Any, str, Sequence[Dict[str, Any]], bool]) -> Any:
     from cablerobot.optimize import _worker_start
     from cablerobot.tune import check_controller
@@ -301,13 +277,14 @@ def run_controller(args: argparse.Namespace) -> int:
     from cablerobot._outputs import check_output_directory, jsonable
     from cablerobot.model import load_robot
     from cablerobot.optimize import write_atomic
+    from cablerobot.optimize_cli import _Reporter
     from cablerobot.trajectories import paper_path
     from cablerobot.tune import TuningParameter, TuningProblem, tune_controller
 
     out = Path(args.out)
     check_output_directory(out, "cablerobot optimize controller --out")
     robot = load_robot(args.robot)
-    rep = _Reporter(args.quiet)
+    rep = _Reporter(args.quiet, "optimize controller")
     quick = bool(args.quick)
     law = args.law
     raw = args.param or default_parameters(robot, law)
