@@ -12,6 +12,7 @@
 
 #include "cablerobot/model/robot_file.hpp"
 #include "cablerobot/model/text_file.hpp"
+#include "temp_path.hpp"
 
 namespace cablerobot {
 namespace {
@@ -154,12 +155,12 @@ TEST(RobotFile, OnlyRegularFilesOfBoundedSizeAreRead) {
     return std::string("no error");
   };
   EXPECT_EQ(message("/dev/zero"), "/dev/zero: cannot read the robot file (not a regular file)");
-  const std::string fifo = testing::TempDir() + "cablerobot_robot_fifo";
+  const std::string fifo = unique_temp_path("robot_fifo");
   ::unlink(fifo.c_str());
   ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
   EXPECT_EQ(message(fifo), fifo + ": cannot read the robot file (not a regular file)");
   ::unlink(fifo.c_str());
-  const std::string big = testing::TempDir() + "cablerobot_big_robot.toml";
+  const std::string big = unique_temp_path("big_robot.toml");
   {
     std::ofstream out(big, std::ios::binary);
     out << "name = \"big\"\n# " << std::string(kMaxConfigFileBytes, 'x') << "\n";

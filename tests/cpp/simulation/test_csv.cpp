@@ -12,6 +12,7 @@
 
 #include "cablerobot/model/text_file.hpp"
 #include "cablerobot/simulation/csv.hpp"
+#include "temp_path.hpp"
 
 namespace cablerobot {
 namespace {
@@ -57,7 +58,7 @@ TEST(Csv, FieldsAreQuotedAsRfc4180Says) {
 }
 
 TEST(Csv, HeaderAndRowsHaveTheSameNumberOfFields) {
-  const std::string path = testing::TempDir() + "cablerobot_test_csv.csv";
+  const std::string path = unique_temp_path("test_csv.csv");
   const std::vector<std::string> columns{"t", "tension[q1, left]", "tension[\"q2\"]"};
   Eigen::MatrixXd table(2, 3);
   table << 0.0, 1.5, -2.0, 0.1, 1.0 / 3.0, 1e-300;
@@ -93,7 +94,7 @@ TEST(Csv, OutputsThatCannotBeWrittenAreOutputErrors) {
   EXPECT_EQ(
       message("/dev/full"),
       "write_csv_table fails: cannot write '/dev/full' (it exists and is not a regular file)");
-  const std::string file = testing::TempDir() + "cablerobot_test_plain_file";
+  const std::string file = unique_temp_path("test_plain_file");
   { std::ofstream(file) << "x"; }
   EXPECT_NE(message(file + "/under.csv").find("not a directory"), std::string::npos)
       << message(file + "/under.csv");
@@ -101,7 +102,7 @@ TEST(Csv, OutputsThatCannotBeWrittenAreOutputErrors) {
 }
 
 TEST(Csv, AFailedWriteLeavesTheOldFileAndNoTemporary) {
-  const std::string dir = testing::TempDir() + "cablerobot_atomic";
+  const std::string dir = unique_temp_path("atomic");
   ::mkdir(dir.c_str(), 0755);
   const std::string path = dir + "/out.csv";
   { std::ofstream(path) << "old\n"; }

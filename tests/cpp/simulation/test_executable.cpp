@@ -15,6 +15,7 @@
 #include "cablerobot/model/robot_file.hpp"
 #include "cablerobot/simulation/scenario.hpp"
 #include "cablerobot/simulation/simulator.hpp"
+#include "temp_path.hpp"
 
 namespace cablerobot {
 namespace {
@@ -67,7 +68,7 @@ std::vector<std::vector<double>> read_csv(const std::string& path, std::string& 
 
 TEST(Executable, WritesTheLibrarysSamplesAndPrintsTheSummary) {
   REQUIRE_EXECUTABLE();
-  const std::string out = ::testing::TempDir() + "cablerobot_run_short.csv";
+  const std::string out = unique_temp_path("run_short.csv");
   const ProcessRun r = run("dual_stage " + kData + "/scenario_short.toml --out " + out);
   ASSERT_EQ(r.status, 0) << r.output;
   for (const char* expected : {"controller sdre, timing continuous", "max_position_error",
@@ -120,7 +121,7 @@ TEST(Executable, RunsIntegralActionAndTheEstimatorAndPrintsTheirComputeTime) {
 
 TEST(Executable, SampledTrajectoryScenarioRuns) {
   REQUIRE_EXECUTABLE();
-  const std::string out = ::testing::TempDir() + "cablerobot_run_samples.csv";
+  const std::string out = unique_temp_path("run_samples.csv");
   const ProcessRun r =
       run("single_stage " + kData + "/scenario_samples.toml --out " + out + " --quiet");
   ASSERT_EQ(r.status, 0) << r.output;
@@ -162,7 +163,7 @@ TEST(Executable, BadArgumentsAndFilesGiveAOneLineMessageAndStatus2) {
 
 TEST(Executable, FailedSimulationGivesStatus1) {
   REQUIRE_EXECUTABLE();
-  const std::string path = ::testing::TempDir() + "cablerobot_run_unstable.toml";
+  const std::string path = unique_temp_path("run_unstable.toml");
   std::ofstream(path) << "duration = 0.01\n[payload]\nplant = 0.5\n[timing]\nmode = \"sampled\"\n"
                          "control_rate = 1000\n";
   const ProcessRun r = run("dual_stage " + path);

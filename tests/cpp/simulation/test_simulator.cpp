@@ -13,6 +13,7 @@
 #include "cablerobot/model/robot_file.hpp"
 #include "cablerobot/simulation/simulator.hpp"
 #include "cablerobot/simulation/trajectory.hpp"
+#include "temp_path.hpp"
 
 namespace cablerobot {
 namespace {
@@ -364,7 +365,7 @@ TEST(Simulator, CsvTableHasOneRowPerSampleAndNamedColumns) {
   const MatrixXd table = sample_table(r);
   EXPECT_EQ(table.cols(), static_cast<Eigen::Index>(names.size()));
   EXPECT_EQ(table.rows(), 12);
-  const std::string path_csv = ::testing::TempDir() + "cablerobot_samples.csv";
+  const std::string path_csv = unique_temp_path("samples.csv");
   write_samples_csv(robot, r, path_csv);
   std::ifstream in(path_csv);
   std::string line;

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "cablerobot/simulation/trajectory.hpp"
+#include "temp_path.hpp"
 
 namespace cablerobot {
 namespace {
@@ -202,7 +203,7 @@ TEST(SplineTrajectory, RejectsBadSamples) {
 }
 
 std::string write_temp(const std::string& name, const std::string& text) {
-  const std::string path = ::testing::TempDir() + name;
+  const std::string path = unique_temp_path(name);
   std::ofstream(path) << text;
   return path;
 }
