@@ -47,6 +47,7 @@ __all__ = [
     "TuningProblem",
     "CandidateEvaluation",
     "TuningResult",
+    "TuneInterrupted",
     "ControllerCheck",
     "evaluate_candidate",
     "build_controller",
@@ -531,14 +532,48 @@ class TuningResult:
         return [(p, e) for p, e in self.candidates if e.admissible]
 
 
+class TuneInterrupted(KeyboardInterrupt):
+    """Ctrl-C during :func:`tune_controller`, with what it had rated: ``candidates`` every
+    candidate rated before the interrupt as (parameters, CandidateEvaluation), the start
+    first when it was rated; ``best`` the best of them (``best[1].admissible`` says whether it
+    may be used; None if nothing was rated); ``history`` as in :class:`TuningResult`. The
+    candidates of a CMA-ES generation or a grid worker in progress are lost (they are rated
+    together)."""
+
+    def __init__(
+        self,
+        problem: TuningProblem,
+        candidates: Sequence[Tuple[np.ndarray, CandidateEvaluation]],
+        history: Sequence[Tuple[int, float]],
+    ) -> None:
+        super().__init__("optimize controller interrupted")
+        self.problem = problem
+        self.candidates = [(np.asarray(p, dtype=float), e) for p, e in candidates]
+        self.history = list(history)
+        best: Optional[Tuple[np.ndarray, CandidateEvaluation]] = None
+        for p, e in self.candidates:
+            if best is None or _better(e, best[1]):
+                best = (p, e)
+        self.best = best
+
+
 def _better(a: CandidateEvaluation, b: CandidateEvaluation) -> bool:
     if a.admissible != b.admissible:
         return a.admissible
     return a.objective < b.objective
 
 
-def _rate_grid(objective: _TuneObjective, batch: List[np.ndarray]) -> List[CandidateEvaluation]:
-    return [objective(u) for u in batch]
+def _rate_grid(
+    objective: _TuneObjective,
+    batch: List[np.ndarray],
+    rated: Optional[List[CandidateEvaluation]] = None,
+) -> List[CandidateEvaluation]:
+    """Rates `batch` in order; `rated`, if given, receives each rating as it is made (what a
+    Ctrl-C keeps)."""
+    out: List[CandidateEvaluation] = [] if rated is None else rated
+    for u in batch:
+        out.append(objective(u))
+    return out
 
 
 def grid_points(problem: TuningProblem, points: int) -> List[np.ndarray]:
@@ -582,7 +617,7 @@ def tune_controller(
     t0 = time.perf_counter()
     rated: List[Tuple[np.ndarray, Any]] = []
     if method == "cma":
-        from cablerobot.optimize import OptimizerSettings, _run_cma
+        from cablerobot.optimize import OptimizationInterrupted, OptimizerSettings, _run_cma
 
         settings = OptimizerSettings(
             seed=seed,
@@ -592,28 +627,43 @@ def tune_controller(
             sigma0=sigma0,
             tolfun=0.5 * problem.tolerance,
         )
-        _, _, evaluations, generations, history, stop = _run_cma(
-            objective,  # type: ignore[arg-type]  # the same protocol as optimize._Objective
-            x0,
-            settings,
-            progress,
-            rated_out=rated,
-            bounded=False,
-        )
+        try:
+            _, _, evaluations, generations, history, stop = _run_cma(
+                objective,  # type: ignore[arg-type]  # the same protocol as optimize._Objective
+                x0,
+                settings,
+                progress,
+                rated_out=rated,
+                bounded=False,
+            )
+        except OptimizationInterrupted as interrupted:
+            # optimize's loop types its ratings as its own Evaluation; they are this objective's.
+            candidates: List[Tuple[np.ndarray, Any]] = list(interrupted.evaluations)
+            raise TuneInterrupted(problem, candidates, interrupted.history) from None
     else:
         points = [x0, *grid_points(problem, grid)]
         units = [(p - np.array(lo)) / span for p in points]
         if workers > 1:
             with multiprocessing.get_context("fork").Pool(workers) as pool:
                 chunks = [units[i::workers] for i in range(workers)]
-                parts = pool.map(_rate_grid_chunk, [(objective, c) for c in chunks])
+                try:
+                    parts = pool.map(_rate_grid_chunk, [(objective, c) for c in chunks])
+                except KeyboardInterrupt:
+                    # The workers return their chunks whole: nothing finished is known here.
+                    raise TuneInterrupted(problem, [], []) from None
             by_index: Dict[int, CandidateEvaluation] = {}
             for w, part in enumerate(parts):
                 for j, e in enumerate(part):
                     by_index[w + j * workers] = e
             ratings = [by_index[i] for i in range(len(units))]
         else:
-            ratings = _rate_grid(objective, units)
+            ratings = []
+            try:
+                _rate_grid(objective, units, ratings)
+            except KeyboardInterrupt:
+                done = [(objective.parameters(u), e) for u, e in zip(units, ratings, strict=False)]
+                best_kg = max((e.capacity_kg for _, e in done if e.admissible), default=math.nan)
+                raise TuneInterrupted(problem, done, [(len(done), best_kg)]) from None
         rated = [(objective.parameters(u), e) for u, e in zip(units, ratings, strict=True)]
         evaluations, generations, stop = len(rated), 1, "grid"
         best_kg = max((e.capacity_kg for _, e in rated if e.admissible), default=math.nan)

@@ -271,6 +271,51 @@ def _save_png(fig: Any, path: Path) -> None:
     write_atomic(path, buf.getvalue())
 
 
+def _candidate_dict(problem: Any, parameters: Any, e: Any) -> Dict[str, Any]:
+    return {
+        "parameters": {
+            p.name: 10.0 ** float(v) for p, v in zip(problem.parameters, parameters, strict=True)
+        },
+        "dlcc_tuning_kg": e.capacity_kg,
+        "admissible": e.admissible,
+        "spectral_radius": e.spectral_radius,
+        "binding": e.binding,
+        "error": e.error,
+    }
+
+
+def _keep_interrupted(out: Path, stop: Any) -> None:
+    """Ctrl-C during the tuning: every candidate rated so far and the best admissible one,
+    written atomically to ``interrupted.json`` in the output directory (the same record as
+    ``cablerobot optimize middle``'s); what was kept goes on the exception (``kept``, the
+    message of the command line's "interrupted" line)."""
+    from cablerobot._outputs import jsonable
+    from cablerobot.optimize import write_atomic
+
+    problem = stop.problem
+    best = stop.best if stop.best is not None and stop.best[1].admissible else None
+    record = {
+        "interrupted": True,
+        "command": "optimize controller",
+        "names": [p.name for p in problem.parameters],
+        "best_admissible": None if best is None else _candidate_dict(problem, *best),
+        "history": [list(h) for h in stop.history],
+        "candidates": [_candidate_dict(problem, p, e) for p, e in stop.candidates],
+    }
+    target = out / "interrupted.json"
+    try:
+        write_atomic(target, json.dumps(jsonable(record), indent=1, allow_nan=False) + "\n")
+    except OSError as error:
+        stop.kept = f"nothing kept: {error}"
+        return
+    what = (
+        "no admissible candidate yet"
+        if best is None
+        else f"the best admissible candidate so far, {best[1].capacity_kg:.3f} kg,"
+    )
+    stop.kept = f"kept in {target}: {what} and {len(stop.candidates)} rated candidates"
+
+
 def run_controller(args: argparse.Namespace) -> int:
     """Run ``cablerobot optimize controller``; returns the exit code (1: no admissible
     candidate, a finding)."""
@@ -279,7 +324,7 @@ def run_controller(args: argparse.Namespace) -> int:
     from cablerobot.optimize import write_atomic
     from cablerobot.optimize_cli import _Reporter
     from cablerobot.trajectories import paper_path
-    from cablerobot.tune import TuningParameter, TuningProblem, tune_controller
+    from cablerobot.tune import TuneInterrupted, TuningParameter, TuningProblem, tune_controller
 
     out = Path(args.out)
     check_output_directory(out, "cablerobot optimize controller --out")
@@ -316,16 +361,20 @@ def run_controller(args: argparse.Namespace) -> int:
         design=design,
     )
     t0 = time.perf_counter()
-    result = tune_controller(
-        problem,
-        method=args.method,
-        seed=args.seed,
-        max_evaluations=16 if quick else args.max_evaluations,
-        popsize=args.popsize,
-        workers=args.workers,
-        grid=args.grid,
-        progress=rep,
-    )
+    try:
+        result = tune_controller(
+            problem,
+            method=args.method,
+            seed=args.seed,
+            max_evaluations=16 if quick else args.max_evaluations,
+            popsize=args.popsize,
+            workers=args.workers,
+            grid=args.grid,
+            progress=rep,
+        )
+    except TuneInterrupted as stop:
+        _keep_interrupted(out, stop)
+        raise
     tune_time = time.perf_counter() - t0
     best = result.best_evaluation
     admissible = [e for _, e in result.candidates if e.admissible]

@@ -384,3 +384,59 @@ def test_the_command_writes_the_report_of_admissible_candidates_only(tmp_path: A
     for row in rows:
         assert f"| {row['controller']} |" in table
     assert (out / "tuning.png").read_bytes()[:4] == b"\x89PNG"
+
+
+@pytest.mark.parametrize("method", ["cma", "grid"])
+def test_ctrl_c_keeps_every_rated_candidate_and_the_best(
+    tmp_path: Any, monkeypatch: pytest.MonkeyPatch, method: str
+) -> None:
+    """Ctrl-C during `cablerobot optimize controller` (here a KeyboardInterrupt raised by the
+    rating of the 12th candidate, one worker): exit 130, and ``interrupted.json`` holds the
+    candidates rated before it (the start first) with their ratings, and the best admissible
+    one among them, as the test ranks them itself."""
+    import json
+
+    import cablerobot.tune as tune
+    from cablerobot.cli import main
+
+    rated: List[Tuple[np.ndarray, float]] = []
+
+    def fake(problem: Any, log_values: Any) -> tune.CandidateEvaluation:
+        if len(rated) == 11:
+            raise KeyboardInterrupt
+        x = np.asarray(log_values, dtype=float)
+        kg = float(3.0 - np.sum((x - 2.0) ** 2))  # admissible where positive
+        rated.append((x, kg))
+        return tune.CandidateEvaluation(
+            capacity_kg=max(kg, 0.0),
+            admissible=kg > 0.0,
+            objective=-kg,
+            spectral_radius=0.5,
+            gain_update_us=1.0,
+            binding="torque" if kg > 0.0 else "",
+            per_scenario_kg=(max(kg, 0.0),),
+            runs=1,
+            wall_time=0.0,
+            error="" if kg > 0.0 else "unstable",
+        )
+
+    monkeypatch.setattr(tune, "evaluate_candidate", fake)
+    out = tmp_path / "tuning"
+    args = ["optimize", "controller", "--robot", "single_stage", "--controller", "lqr"]
+    args += ["--law", "plain", "--param", "Q.position=10:1e6", "--param", "Q.velocity=0.1:1e3"]
+    args += ["--method", method, "--workers", "1", "--quiet", "--no-verify", "--out", str(out)]
+    assert main(args) == 130
+    record = json.loads((out / "interrupted.json").read_text())
+    kept = record["candidates"]
+    assert record["interrupted"] and record["names"] == ["Q.position", "Q.velocity"]
+    # CMA-ES rates a generation together: the one in progress is lost, never half kept.
+    assert 1 <= len(kept) <= len(rated)
+    for row, (x, kg) in zip(kept, rated, strict=False):
+        assert row["parameters"]["Q.position"] == pytest.approx(10.0 ** x[0], rel=1e-12)
+        assert row["parameters"]["Q.velocity"] == pytest.approx(10.0 ** x[1], rel=1e-12)
+        assert row["dlcc_tuning_kg"] == pytest.approx(max(kg, 0.0), abs=1e-12)
+    best_kg = max(kg for _, kg in rated[: len(kept)])
+    if best_kg > 0.0:
+        assert record["best_admissible"]["dlcc_tuning_kg"] == pytest.approx(best_kg, abs=1e-12)
+    else:
+        assert record["best_admissible"] is None
