@@ -16,10 +16,10 @@
 #include "cablerobot/simulation/csv.hpp"
 #include "cablerobot/simulation/interrupt.hpp"
 #include "cablerobot/simulation/monitors.hpp"
-#include "cablerobot/simulation/retimed_trajectory.hpp"
-#include "cablerobot/simulation/retiming.hpp"
 #include "cablerobot/simulation/simulator.hpp"
-#include "cablerobot/simulation/trajectory.hpp"
+#include "cablerobot/trajectory/retimed_trajectory.hpp"
+#include "cablerobot/trajectory/retiming.hpp"
+#include "cablerobot/trajectory/trajectory.hpp"
 #include "value_class.hpp"
 
 namespace py = pybind11;

@@ -20,12 +20,13 @@
 #
 # A layer's sources are every cpp/src/<layer>/*.cpp and its headers every
 # cpp/include/cablerobot/<layer>/*.hpp (globbed: new files need no CMake edit).
-set(CABLEROBOT_LAYERS base model solvers control simulation realtime)
+set(CABLEROBOT_LAYERS base model solvers trajectory control simulation realtime)
 set(CABLEROBOT_LAYER_DEPENDS_base "")
 set(CABLEROBOT_LAYER_DEPENDS_model base)
 set(CABLEROBOT_LAYER_DEPENDS_solvers base)
+set(CABLEROBOT_LAYER_DEPENDS_trajectory model)
 set(CABLEROBOT_LAYER_DEPENDS_control model solvers)
-set(CABLEROBOT_LAYER_DEPENDS_simulation control model)
+set(CABLEROBOT_LAYER_DEPENDS_simulation control model trajectory)
 set(CABLEROBOT_LAYER_DEPENDS_realtime simulation)
 
 # Every directory in cpp/src must be a layer (else its sources would silently not be built).

@@ -11,7 +11,7 @@
 
 #include "cablerobot/control/sdre.hpp"
 #include "cablerobot/model/robot_file.hpp"
-#include "cablerobot/simulation/trajectory.hpp"
+#include "cablerobot/trajectory/trajectory.hpp"
 #include "timing.hpp"
 
 namespace {

@@ -15,7 +15,7 @@
 #include "cablerobot/control/controller.hpp"
 #include "cablerobot/model/robot_file.hpp"
 #include "cablerobot/realtime/state_validator.hpp"
-#include "cablerobot/simulation/trajectory.hpp"
+#include "cablerobot/trajectory/trajectory.hpp"
 #include "timing.hpp"
 
 int main(int argc, char** argv) {

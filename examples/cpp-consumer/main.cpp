@@ -4,7 +4,7 @@
 #include <cablerobot/control/controller.hpp>
 #include <cablerobot/model/robot_file.hpp>
 #include <cablerobot/simulation/simulator.hpp>
-#include <cablerobot/simulation/trajectory.hpp>
+#include <cablerobot/trajectory/trajectory.hpp>
 #include <cstdio>
 
 int main() {

@@ -21,7 +21,7 @@ is constant (``x`` linear in ``s``): the trajectory handed out is exactly that
 times denser than the solve's with the model's inverse dynamics (:class:`DenseCheck`); where
 an interval breaks a limit by more than :data:`CHECK_TOLERANCE`, the speeds allowed at its
 ends are lowered and the passes run again, until the check is clean. The coefficients and
-the passes are C++ (``cablerobot/simulation/retiming.hpp``).
+the passes are C++ (``cablerobot/trajectory/retiming.hpp``).
 """
 
 from __future__ import annotations

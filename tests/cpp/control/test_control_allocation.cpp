@@ -10,7 +10,7 @@
 #include "cablerobot/control/sdre.hpp"
 #include "cablerobot/model/robot_file.hpp"
 #include "cablerobot/simulation/monitors.hpp"
-#include "cablerobot/simulation/trajectory.hpp"
+#include "cablerobot/trajectory/trajectory.hpp"
 
 // Last: it replaces the allocation functions that the headers above declare.
 #include "allocation_counter.hpp"

@@ -10,8 +10,8 @@
 #include "cablerobot/control/baseline_controllers.hpp"
 #include "cablerobot/control/sdre.hpp"
 #include "cablerobot/model/robot_file.hpp"
-#include "cablerobot/simulation/trajectory.hpp"
 #include "cablerobot/solvers/care.hpp"
+#include "cablerobot/trajectory/trajectory.hpp"
 
 namespace cablerobot {
 namespace {

@@ -15,8 +15,8 @@
 #include "cablerobot/control/sdre.hpp"
 #include "cablerobot/model/robot_file.hpp"
 #include "cablerobot/simulation/simulator.hpp"
-#include "cablerobot/simulation/trajectory.hpp"
 #include "cablerobot/solvers/care.hpp"
+#include "cablerobot/trajectory/trajectory.hpp"
 
 namespace cablerobot {
 namespace {

@@ -9,7 +9,7 @@
 
 #include "cablerobot/model/robot_file.hpp"
 #include "cablerobot/realtime/state_validator.hpp"
-#include "cablerobot/simulation/trajectory.hpp"
+#include "cablerobot/trajectory/trajectory.hpp"
 
 namespace cablerobot::realtime {
 namespace {

@@ -9,7 +9,7 @@
 
 #include "cablerobot/model/robot_file.hpp"
 #include "cablerobot/simulation/simulator.hpp"
-#include "cablerobot/simulation/trajectory.hpp"
+#include "cablerobot/trajectory/trajectory.hpp"
 
 namespace cablerobot {
 namespace {

@@ -13,7 +13,7 @@
 #include "cablerobot/model/robot_file.hpp"
 #include "cablerobot/simulation/scenario.hpp"
 #include "cablerobot/simulation/simulator.hpp"
-#include "cablerobot/simulation/trajectory.hpp"
+#include "cablerobot/trajectory/trajectory.hpp"
 #include "model/model_test_helpers.hpp"
 
 namespace cablerobot {

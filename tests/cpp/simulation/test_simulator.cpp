@@ -12,7 +12,7 @@
 #include "cablerobot/control/baseline_controllers.hpp"
 #include "cablerobot/model/robot_file.hpp"
 #include "cablerobot/simulation/simulator.hpp"
-#include "cablerobot/simulation/trajectory.hpp"
+#include "cablerobot/trajectory/trajectory.hpp"
 #include "temp_path.hpp"
 
 namespace cablerobot {

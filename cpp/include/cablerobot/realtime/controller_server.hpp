@@ -41,7 +41,7 @@
 #include "cablerobot/realtime/protocol.hpp"
 #include "cablerobot/realtime/state_validator.hpp"
 #include "cablerobot/realtime/udp.hpp"
-#include "cablerobot/simulation/trajectory.hpp"
+#include "cablerobot/trajectory/trajectory.hpp"
 
 namespace cablerobot::realtime {
 

@@ -15,7 +15,7 @@
 
 #include "cablerobot/model/robot.hpp"
 #include "cablerobot/realtime/udp.hpp"
-#include "cablerobot/simulation/trajectory.hpp"
+#include "cablerobot/trajectory/trajectory.hpp"
 
 namespace cablerobot::realtime {
 

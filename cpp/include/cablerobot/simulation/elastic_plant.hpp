@@ -24,7 +24,7 @@
 #include "cablerobot/model/robot.hpp"
 #include "cablerobot/simulation/cvode_integrator.hpp"
 #include "cablerobot/simulation/interrupt.hpp"
-#include "cablerobot/simulation/trajectory.hpp"
+#include "cablerobot/trajectory/trajectory.hpp"
 
 namespace cablerobot {
 

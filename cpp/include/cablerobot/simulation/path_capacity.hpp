@@ -24,7 +24,7 @@
 #include <string>
 
 #include "cablerobot/model/robot.hpp"
-#include "cablerobot/simulation/trajectory.hpp"
+#include "cablerobot/trajectory/trajectory.hpp"
 
 namespace cablerobot {
 

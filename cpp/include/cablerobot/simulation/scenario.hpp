@@ -8,7 +8,7 @@
 
 #include "cablerobot/control/controller.hpp"
 #include "cablerobot/simulation/simulator.hpp"
-#include "cablerobot/simulation/trajectory.hpp"
+#include "cablerobot/trajectory/trajectory.hpp"
 
 namespace cablerobot {
 

@@ -29,7 +29,7 @@
 #include "cablerobot/simulation/cvode_integrator.hpp"
 #include "cablerobot/simulation/interrupt.hpp"
 #include "cablerobot/simulation/simulation_error.hpp"
-#include "cablerobot/simulation/trajectory.hpp"
+#include "cablerobot/trajectory/trajectory.hpp"
 
 namespace cablerobot {
 

@@ -25,7 +25,7 @@
 #include "cablerobot/simulation/constraints.hpp"
 #include "cablerobot/simulation/cvode_integrator.hpp"
 #include "cablerobot/simulation/monitors.hpp"
-#include "cablerobot/simulation/trajectory.hpp"
+#include "cablerobot/trajectory/trajectory.hpp"
 
 namespace cablerobot {
 

@@ -1,4 +1,4 @@
-#include "cablerobot/simulation/trajectory.hpp"
+#include "cablerobot/trajectory/trajectory.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -8,10 +8,9 @@
 #include <stdexcept>
 
 #include "cablerobot/model/robot_file.hpp"
-#include "cablerobot/simulation/retimed_trajectory.hpp"
-#include "cablerobot/simulation/retiming.hpp"
-#include "cablerobot/simulation/simulator.hpp"
-#include "cablerobot/simulation/trajectory.hpp"
+#include "cablerobot/trajectory/retimed_trajectory.hpp"
+#include "cablerobot/trajectory/retiming.hpp"
+#include "cablerobot/trajectory/trajectory.hpp"
 
 namespace cablerobot {
 namespace {

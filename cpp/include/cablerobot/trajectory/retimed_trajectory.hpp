@@ -5,7 +5,7 @@
 #include <Eigen/Core>
 #include <vector>
 
-#include "cablerobot/simulation/trajectory.hpp"
+#include "cablerobot/trajectory/trajectory.hpp"
 
 namespace cablerobot {
 

@@ -8,7 +8,7 @@
 #include <memory>
 #include <string>
 
-#include "cablerobot/simulation/trajectory.hpp"
+#include "cablerobot/trajectory/trajectory.hpp"
 #include "temp_path.hpp"
 
 namespace cablerobot {

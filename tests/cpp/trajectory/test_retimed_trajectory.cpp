@@ -7,8 +7,8 @@
 #include <memory>
 #include <stdexcept>
 
-#include "cablerobot/simulation/retimed_trajectory.hpp"
-#include "cablerobot/simulation/trajectory.hpp"
+#include "cablerobot/trajectory/retimed_trajectory.hpp"
+#include "cablerobot/trajectory/trajectory.hpp"
 
 namespace cablerobot {
 namespace {

@@ -1,4 +1,4 @@
-#include "cablerobot/simulation/retimed_trajectory.hpp"
+#include "cablerobot/trajectory/retimed_trajectory.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -1,5 +1,5 @@
 // Coefficients of the retiming rows and the dense re-check's samples (retiming.hpp).
-#include "cablerobot/simulation/retiming.hpp"
+#include "cablerobot/trajectory/retiming.hpp"
 
 #include <algorithm>
 #include <cmath>
