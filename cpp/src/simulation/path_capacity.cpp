@@ -7,7 +7,7 @@
 #include <stdexcept>
 #include <vector>
 
-#include "cablerobot/simulation/monitors.hpp"
+#include "cablerobot/model/cable_geometry.hpp"
 
 namespace cablerobot {
 namespace {

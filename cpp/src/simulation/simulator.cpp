@@ -17,7 +17,7 @@
 #include <unsupported/Eigen/MatrixFunctions>
 
 #include "cablerobot/base/format.hpp"
-#include "cablerobot/simulation/monitors.hpp"
+#include "cablerobot/model/cable_geometry.hpp"
 
 namespace cablerobot {
 namespace {

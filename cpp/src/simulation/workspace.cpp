@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "cablerobot/base/format.hpp"
-#include "cablerobot/simulation/monitors.hpp"
+#include "cablerobot/model/cable_geometry.hpp"
 
 namespace cablerobot {
 namespace {

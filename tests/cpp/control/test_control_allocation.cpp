@@ -8,8 +8,8 @@
 
 #include "cablerobot/control/baseline_controllers.hpp"
 #include "cablerobot/control/sdre.hpp"
+#include "cablerobot/model/cable_geometry.hpp"
 #include "cablerobot/model/robot_file.hpp"
-#include "cablerobot/simulation/monitors.hpp"
 #include "cablerobot/trajectory/trajectory.hpp"
 
 // Last: it replaces the allocation functions that the headers above declare.

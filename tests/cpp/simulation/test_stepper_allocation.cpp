@@ -6,8 +6,8 @@
 // torques are counted by tests/cpp/control/test_control_allocation.cpp.
 #include <gtest/gtest.h>
 
+#include "cablerobot/model/cable_geometry.hpp"
 #include "cablerobot/model/robot_file.hpp"
-#include "cablerobot/simulation/monitors.hpp"
 #include "cablerobot/simulation/stepper.hpp"
 #include "cablerobot/trajectory/trajectory.hpp"
 

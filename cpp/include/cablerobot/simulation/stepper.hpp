@@ -21,10 +21,10 @@
 #include <vector>
 
 #include "cablerobot/control/controller.hpp"
+#include "cablerobot/model/cable_geometry.hpp"
 #include "cablerobot/model/robot.hpp"
 #include "cablerobot/simulation/constraints.hpp"
 #include "cablerobot/simulation/cvode_integrator.hpp"
-#include "cablerobot/simulation/monitors.hpp"
 #include "cablerobot/trajectory/trajectory.hpp"
 
 namespace cablerobot {

@@ -1,4 +1,4 @@
-#include "cablerobot/simulation/segment_distance.hpp"
+#include "cablerobot/model/segment_distance.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -9,8 +9,8 @@
 #include <set>
 #include <string>
 
+#include "cablerobot/model/cable_geometry.hpp"
 #include "cablerobot/model/robot_file.hpp"
-#include "cablerobot/simulation/monitors.hpp"
 
 namespace cablerobot {
 namespace {

@@ -1,11 +1,11 @@
-#include "cablerobot/simulation/monitors.hpp"
+#include "cablerobot/model/cable_geometry.hpp"
 
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
-#include "cablerobot/simulation/segment_distance.hpp"
+#include "cablerobot/model/segment_distance.hpp"
 
 namespace cablerobot {
 

@@ -8,7 +8,7 @@
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
 
-#include "cablerobot/simulation/segment_distance.hpp"
+#include "cablerobot/model/segment_distance.hpp"
 
 namespace cablerobot {
 namespace {
