@@ -18,6 +18,7 @@
 
 #include "cablerobot/base/format.hpp"
 #include "cablerobot/model/cable_geometry.hpp"
+#include "cablerobot/simulation/duration_recorder.hpp"
 
 namespace cablerobot {
 namespace {

@@ -10,6 +10,7 @@
 #include "cablerobot/control/sdre.hpp"
 #include "cablerobot/model/cable_geometry.hpp"
 #include "cablerobot/model/robot_file.hpp"
+#include "cablerobot/simulation/duration_recorder.hpp"
 #include "cablerobot/trajectory/trajectory.hpp"
 
 // Last: it replaces the allocation functions that the headers above declare.

@@ -1,5 +1,5 @@
-// Monitors: waypoint positions against the model's, cable-interference pairs and distances
-// against a brute-force search, compute-time statistics against exact order statistics.
+// Cable geometry: waypoint positions against the model's, cable-interference pairs and
+// distances against a brute-force search.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -26,7 +26,7 @@ VectorXd random_pose(const Robot& robot, unsigned seed) {
   return X;
 }
 
-TEST(Monitors, WaypointPositionsAreTheModels) {
+TEST(CableGeometry, WaypointPositionsAreTheModels) {
   for (const std::string name : {"dual_stage", "single_stage"}) {
     const Robot robot = load_robot(name);
     CableInterference interference(robot.description());
@@ -44,7 +44,7 @@ TEST(Monitors, WaypointPositionsAreTheModels) {
   }
 }
 
-TEST(Monitors, SegmentPairsSharingAWaypointAreNotCompared) {
+TEST(CableGeometry, SegmentPairsSharingAWaypointAreNotCompared) {
   // Independent count from the waypoint labels of the robot file.
   const Robot robot = load_robot("dual_stage");
   struct Segment {
@@ -66,7 +66,7 @@ TEST(Monitors, SegmentPairsSharingAWaypointAreNotCompared) {
   EXPECT_LT(interference.num_pairs(), 153);  // 18 choose 2: some pairs are left out
 }
 
-TEST(Monitors, ClosestPairMatchesABruteForceSearch) {
+TEST(CableGeometry, ClosestPairMatchesABruteForceSearch) {
   const Robot robot = load_robot("dual_stage");
   const CableInterference interference(robot.description());
   std::vector<Vector3d> points(interference.num_points());
@@ -109,7 +109,7 @@ TEST(Monitors, ClosestPairMatchesABruteForceSearch) {
   }
 }
 
-TEST(Monitors, ContactsAreEveryComparedPairNearestFirst) {
+TEST(CableGeometry, ContactsAreEveryComparedPairNearestFirst) {
   for (const std::string name : {"dual_stage", "single_stage"}) {
     const Robot robot = load_robot(name);
     const CableInterference interference(robot.description());
@@ -148,29 +148,6 @@ TEST(Monitors, ContactsAreEveryComparedPairNearestFirst) {
       EXPECT_EQ(static_cast<long>(near.size()), static_cast<long>(below));
     }
   }
-}
-
-TEST(Monitors, DurationStatisticsMatchExactOrderStatistics) {
-  std::mt19937 rng(1);
-  std::lognormal_distribution<double> duration(std::log(20e-6), 0.7);
-  DurationRecorder recorder;
-  std::vector<double> values;
-  for (int i = 0; i < 20000; ++i) {
-    const double v = duration(rng);
-    values.push_back(v);
-    recorder.add(v);
-  }
-  std::sort(values.begin(), values.end());
-  const TimingStatistics s = recorder.statistics();
-  EXPECT_EQ(s.count, 20000);
-  EXPECT_NEAR(s.median_us, 1e6 * values[values.size() / 2],
-              0.006 * 1e6 * values[values.size() / 2]);
-  EXPECT_NEAR(s.p99_us, 1e6 * values[static_cast<std::size_t>(0.99 * values.size())],
-              0.006 * 1e6 * values[static_cast<std::size_t>(0.99 * values.size())]);
-  EXPECT_DOUBLE_EQ(s.max_us, 1e6 * values.back());
-  recorder.clear();
-  EXPECT_EQ(recorder.statistics().count, 0);
-  EXPECT_EQ(recorder.statistics().median_us, 0.0);
 }
 
 }  // namespace

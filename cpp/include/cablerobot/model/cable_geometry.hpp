@@ -1,4 +1,4 @@
-// What a run records besides the state: cable interference and compute-time statistics.
+// The cable geometry of a pose: waypoint positions and the interference of cable segments.
 #pragma once
 
 #include <Eigen/Core>
@@ -7,7 +7,6 @@
 #include <vector>
 
 #include "cablerobot/model/robot_description.hpp"
-#include "cablerobot/simulation/simulator.hpp"
 
 namespace cablerobot {
 
@@ -60,25 +59,6 @@ class CableInterference {
   };
   std::vector<Pair> pairs_;
   int num_points_ = 0;
-};
-
-/// Statistics of many durations without storing them: a histogram with logarithmic bins
-/// 0.5 % wide from 1 ns to 100 s (quantiles to 0.5 %), exact count, mean and maximum.
-/// Recording allocates nothing.
-class DurationRecorder {
- public:
-  DurationRecorder();
-  void add(double seconds);
-  void clear();
-  long count() const { return count_; }
-  TimingStatistics statistics() const;
-
- private:
-  double quantile(double q) const;  // seconds
-  std::vector<long> bins_;
-  long count_ = 0;
-  double sum_ = 0.0;
-  double max_ = 0.0;
 };
 
 }  // namespace cablerobot
