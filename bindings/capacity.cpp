@@ -1,5 +1,5 @@
 // Bindings of the closed-form capacity along a path (python/cablerobot/capacity.py is the
-// Python facade; C++: cablerobot/simulation/path_capacity.hpp).
+// Python facade; C++: cablerobot/analysis/path_capacity.hpp).
 #include <pybind11/eigen.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
@@ -7,7 +7,7 @@
 #include <memory>
 
 #include "bindings.hpp"
-#include "cablerobot/simulation/path_capacity.hpp"
+#include "cablerobot/analysis/path_capacity.hpp"
 
 namespace py = pybind11;
 using namespace py::literals;

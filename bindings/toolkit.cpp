@@ -12,10 +12,10 @@
 #include <thread>
 
 #include "bindings.hpp"
+#include "cablerobot/analysis/workspace.hpp"
 #include "cablerobot/model/forward_kinematics.hpp"
 #include "cablerobot/model/robot.hpp"
 #include "cablerobot/model/tension_distribution.hpp"
-#include "cablerobot/simulation/workspace.hpp"
 
 namespace py = pybind11;
 using namespace pybind11::literals;

@@ -20,13 +20,14 @@
 #
 # A layer's sources are every cpp/src/<layer>/*.cpp and its headers every
 # cpp/include/cablerobot/<layer>/*.hpp (globbed: new files need no CMake edit).
-set(CABLEROBOT_LAYERS base model solvers trajectory control simulation realtime)
+set(CABLEROBOT_LAYERS base model solvers trajectory control simulation analysis realtime)
 set(CABLEROBOT_LAYER_DEPENDS_base "")
 set(CABLEROBOT_LAYER_DEPENDS_model base)
 set(CABLEROBOT_LAYER_DEPENDS_solvers base)
 set(CABLEROBOT_LAYER_DEPENDS_trajectory model)
 set(CABLEROBOT_LAYER_DEPENDS_control model solvers)
 set(CABLEROBOT_LAYER_DEPENDS_simulation control model trajectory)
+set(CABLEROBOT_LAYER_DEPENDS_analysis model trajectory)
 set(CABLEROBOT_LAYER_DEPENDS_realtime simulation)
 
 # Every directory in cpp/src must be a layer (else its sources would silently not be built).
@@ -116,7 +117,7 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${CABLEROBOT_ROBO
 
 # The umbrella of the build tree: every layer (executables, benchmarks, the Python module).
 add_library(cablerobot INTERFACE)
-target_link_libraries(cablerobot INTERFACE cablerobot_realtime)
+target_link_libraries(cablerobot INTERFACE cablerobot_realtime cablerobot_analysis)
 
 # The installable libraries: all layers in one archive (libcablerobot.a) and one shared library
 # (libcablerobot.so), made of the layers' objects (compiled once). Installed and exported as

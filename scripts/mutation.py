@@ -185,13 +185,26 @@ def failed_pytests(log_text: str) -> List[str]:
 
 # cpp/CMakeLists.txt's layers, each after the layers it depends on, and the layers that use
 # each one (transitively): a mutant of layer L can only change the tests of L and of its users.
-LAYERS = ("base", "model", "solvers", "control", "simulation", "realtime")
+LAYERS = (
+    "base",
+    "model",
+    "solvers",
+    "trajectory",
+    "control",
+    "simulation",
+    "analysis",
+    "realtime",
+)
+# The simulation tests link the analysis layer as a fixture (tests/cpp/CMakeLists.txt), so
+# they are among analysis's users.
 LAYER_USERS = {
     "base": LAYERS,
-    "model": ("model", "control", "simulation", "realtime"),
+    "model": ("model", "trajectory", "control", "simulation", "analysis", "realtime"),
     "solvers": ("solvers", "control", "simulation", "realtime"),
+    "trajectory": ("trajectory", "simulation", "analysis", "realtime"),
     "control": ("control", "simulation", "realtime"),
     "simulation": ("simulation", "realtime"),
+    "analysis": ("analysis", "simulation"),
     "realtime": ("realtime",),
 }
 

@@ -11,8 +11,8 @@
 #include <random>
 #include <vector>
 
+#include "cablerobot/analysis/workspace.hpp"
 #include "cablerobot/model/robot_file.hpp"
-#include "cablerobot/simulation/workspace.hpp"
 #include "timing.hpp"
 
 using cablerobot_bench::median;

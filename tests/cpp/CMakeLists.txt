@@ -5,9 +5,12 @@
 find_package(GTest REQUIRED CONFIG)
 include(GoogleTest)
 
-# Layers whose tests drive them with a higher layer's inputs: the control tests take their
-# desired motions from the paper path and check tensions with the monitors (simulation).
+# Layers whose tests drive them with another layer's inputs: the control tests take their
+# desired motions from the paper path and time their calls with the monitors (simulation);
+# the simulation tests check the DLCC of a fast path against the closed-form capacity
+# (analysis).
 set(CABLEROBOT_TEST_FIXTURES_control cablerobot_simulation)
+set(CABLEROBOT_TEST_FIXTURES_simulation cablerobot_analysis)
 
 file(GLOB_RECURSE CABLEROBOT_TEST_SOURCES CONFIGURE_DEPENDS
      ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)

@@ -10,9 +10,9 @@
 #include <cmath>
 #include <string>
 
+#include "cablerobot/analysis/path_capacity.hpp"
 #include "cablerobot/model/euler_angles.hpp"
 #include "cablerobot/model/robot_file.hpp"
-#include "cablerobot/simulation/path_capacity.hpp"
 #include "cablerobot/simulation/simulator.hpp"
 #include "cablerobot/trajectory/trajectory.hpp"
 

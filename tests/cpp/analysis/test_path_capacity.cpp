@@ -9,8 +9,8 @@
 #include <memory>
 #include <string>
 
+#include "cablerobot/analysis/path_capacity.hpp"
 #include "cablerobot/model/robot_file.hpp"
-#include "cablerobot/simulation/path_capacity.hpp"
 
 namespace cablerobot {
 namespace {

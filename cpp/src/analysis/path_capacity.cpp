@@ -1,5 +1,5 @@
 // Capacity along a desired trajectory in closed form (path_capacity.hpp, docs/capacity.md).
-#include "cablerobot/simulation/path_capacity.hpp"
+#include "cablerobot/analysis/path_capacity.hpp"
 
 #include <algorithm>
 #include <cmath>

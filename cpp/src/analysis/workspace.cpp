@@ -1,5 +1,5 @@
 // Workspace and capacity maps (docs/workspace.md).
-#include "cablerobot/simulation/workspace.hpp"
+#include "cablerobot/analysis/workspace.hpp"
 
 #include <algorithm>
 #include <cmath>

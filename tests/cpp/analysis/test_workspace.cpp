@@ -1,7 +1,7 @@
 // Workspace maps: the wrench-feasible region of a planar 4-cable point mass against its
 // analytic boundary (a 2-D zonotope's facets), wrench closure inside/outside the anchors,
 // the capacity of a square robot against its linear tensions, threads, cancellation.
-#include "cablerobot/simulation/workspace.hpp"
+#include "cablerobot/analysis/workspace.hpp"
 
 #include <gtest/gtest.h>
 
