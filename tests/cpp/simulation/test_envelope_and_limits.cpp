@@ -333,7 +333,7 @@ TEST(Limits, TensionLimitOfTheFileIsEnforcedExactly) {
 
 TEST(Limits, ClearanceLimitOfTheFileIsEnforcedExactly) {
   // Holding home: the cables' closest pair is a fixed distance d0 apart (checked against a
-  // brute-force search in test_monitors). A file whose min_cable_distance is just above d0 is
+  // brute-force search in test_cable_geometry). A file whose min_cable_distance is just above d0 is
   // broken at t = 0 (and a run that stops on violations ends there); one just below never is.
   // (A constructed crossing cannot serve: every pose that crosses cables of these robots also
   // needs a negative tension, which the monitors report first.)
