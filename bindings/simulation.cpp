@@ -12,14 +12,14 @@
 #include "cablerobot/control/controller.hpp"
 #include "cablerobot/control/sdre.hpp"
 #include "cablerobot/control/weights.hpp"
+#include "cablerobot/model/cable_geometry.hpp"
 #include "cablerobot/model/text_file.hpp"
 #include "cablerobot/simulation/csv.hpp"
 #include "cablerobot/simulation/interrupt.hpp"
-#include "cablerobot/simulation/monitors.hpp"
-#include "cablerobot/simulation/retimed_trajectory.hpp"
-#include "cablerobot/simulation/retiming.hpp"
 #include "cablerobot/simulation/simulator.hpp"
-#include "cablerobot/simulation/trajectory.hpp"
+#include "cablerobot/trajectory/retimed_trajectory.hpp"
+#include "cablerobot/trajectory/retiming.hpp"
+#include "cablerobot/trajectory/trajectory.hpp"
 #include "value_class.hpp"
 
 namespace py = pybind11;

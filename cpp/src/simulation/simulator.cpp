@@ -17,7 +17,8 @@
 #include <unsupported/Eigen/MatrixFunctions>
 
 #include "cablerobot/base/format.hpp"
-#include "cablerobot/simulation/monitors.hpp"
+#include "cablerobot/model/cable_geometry.hpp"
+#include "cablerobot/simulation/duration_recorder.hpp"
 
 namespace cablerobot {
 namespace {

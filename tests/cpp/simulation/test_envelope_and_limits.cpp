@@ -10,11 +10,11 @@
 #include <cmath>
 #include <string>
 
+#include "cablerobot/analysis/path_capacity.hpp"
 #include "cablerobot/model/euler_angles.hpp"
 #include "cablerobot/model/robot_file.hpp"
-#include "cablerobot/simulation/path_capacity.hpp"
 #include "cablerobot/simulation/simulator.hpp"
-#include "cablerobot/simulation/trajectory.hpp"
+#include "cablerobot/trajectory/trajectory.hpp"
 
 namespace cablerobot {
 namespace {
@@ -333,7 +333,7 @@ TEST(Limits, TensionLimitOfTheFileIsEnforcedExactly) {
 
 TEST(Limits, ClearanceLimitOfTheFileIsEnforcedExactly) {
   // Holding home: the cables' closest pair is a fixed distance d0 apart (checked against a
-  // brute-force search in test_monitors). A file whose min_cable_distance is just above d0 is
+  // brute-force search in test_cable_geometry). A file whose min_cable_distance is just above d0 is
   // broken at t = 0 (and a run that stops on violations ends there); one just below never is.
   // (A constructed crossing cannot serve: every pose that crosses cables of these robots also
   // needs a negative tension, which the monitors report first.)

@@ -1,5 +1,5 @@
 // Capacity along a desired trajectory in closed form (path_capacity.hpp, docs/capacity.md).
-#include "cablerobot/simulation/path_capacity.hpp"
+#include "cablerobot/analysis/path_capacity.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -7,7 +7,7 @@
 #include <stdexcept>
 #include <vector>
 
-#include "cablerobot/simulation/monitors.hpp"
+#include "cablerobot/model/cable_geometry.hpp"
 
 namespace cablerobot {
 namespace {

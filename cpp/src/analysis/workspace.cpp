@@ -1,5 +1,5 @@
 // Workspace and capacity maps (docs/workspace.md).
-#include "cablerobot/simulation/workspace.hpp"
+#include "cablerobot/analysis/workspace.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "cablerobot/base/format.hpp"
-#include "cablerobot/simulation/monitors.hpp"
+#include "cablerobot/model/cable_geometry.hpp"
 
 namespace cablerobot {
 namespace {
