@@ -41,7 +41,7 @@ def main() -> None:
     import cablerobot
     from cablerobot.capacity import path_capacity
     from cablerobot.dlcc import DLCCSettings, find_dlcc
-    from cablerobot.optimize import MiddlePathSpec, OptimizerSettings, optimize_middle_path
+    from cablerobot.optimize.search import MiddlePathSpec, OptimizerSettings, optimize_middle_path
 
     ctx = threadpool_limits(1) if threadpool_limits else None
     if ctx:

@@ -34,8 +34,8 @@ def main() -> None:
     args = parser.parse_args()
 
     import cablerobot
+    from cablerobot.optimize.tuning import default_parameters
     from cablerobot.tune import TuningParameter, TuningProblem, evaluate_candidate, tune_controller
-    from cablerobot.tune_cli import default_parameters
 
     if args.quick:
         robot = cablerobot.load_robot("single_stage")

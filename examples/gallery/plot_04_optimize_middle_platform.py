@@ -12,7 +12,7 @@ the optimum in closed loop (10.01 kg, :doc:`../results`).
 
 import cablerobot as cr
 import matplotlib.pyplot as plt
-from cablerobot.optimize import MiddlePathSpec, OptimizerSettings, optimize_middle_path
+from cablerobot.optimize.search import MiddlePathSpec, OptimizerSettings, optimize_middle_path
 
 robot = cr.load_robot("dual_stage")
 spec = MiddlePathSpec()  # the paper's 20 s circle, one harmonic per coordinate of B

@@ -63,7 +63,7 @@ __all__ = [
     "simulate",
 ]
 
-# analyses: the DLCC search (cablerobot.studies and cablerobot.figures import matplotlib and
+# analyses: the DLCC search (cablerobot.paper.studies and cablerobot.paper.figures import matplotlib and
 # are imported on demand)
 from cablerobot.dlcc import (  # noqa: E402
     ConstraintSet,
@@ -83,6 +83,6 @@ __all__ += ["ConstraintCheck", "check_constraints"]
 
 def __dir__() -> list[str]:
     """The package's face: exactly the API of ``__all__`` (PEP 562). Submodules stay
-    importable (``cablerobot.dlcc``, ``cablerobot.studies``), and the private ones and the
+    importable (``cablerobot.dlcc``, ``cablerobot.paper.studies``), and the private ones and the
     names the imports above bind are not listed."""
     return sorted(__all__)

@@ -14,7 +14,7 @@
 - :func:`evaluate_candidate`: one candidate's DLCC (the smallest over the design), whether it
   is admissible (every run of every search stable sampled, spectral radius below
   ``max_spectral_radius``, gain-update median within the budget), its binding constraint.
-- :func:`tune_controller`: CMA-ES (:mod:`cablerobot.optimize`'s loop, seeded, on a process
+- :func:`tune_controller`: CMA-ES (:mod:`cablerobot.optimize.search`'s loop, seeded, on a process
   pool) or a full grid (``method="grid"``, small cases) over the parameters, started from the
   controller's own weights.
 - :func:`verify_tuned`: the tuned and the reference controllers re-run in closed loop on the
@@ -216,7 +216,7 @@ class TuningProblem:
     @property
     def robot(self) -> Any:
         """The robot (parsed once per process)."""
-        from cablerobot.optimize import _robot_cached
+        from cablerobot.optimize.search import _robot_cached
 
         return _robot_cached(self.robot_toml, self.robot_source)
 
@@ -561,7 +561,7 @@ def tune_controller(
 ) -> TuningResult:
     """Maximise the DLCC of ``problem`` over its parameters.
 
-    ``method="cma"``: CMA-ES (the ``cma`` package, through :mod:`cablerobot.optimize`'s loop:
+    ``method="cma"``: CMA-ES (the ``cma`` package, through :mod:`cablerobot.optimize.search`'s loop:
     seeded, ``workers`` processes, the start rated first), at most ``max_evaluations``
     candidates plus the start. ``method="grid"``: every point of the ``grid``-per-axis log
     grid (small cases). The best is the admissible candidate with the largest DLCC; an
@@ -582,7 +582,7 @@ def tune_controller(
     t0 = time.perf_counter()
     rated: List[Tuple[np.ndarray, Any]] = []
     if method == "cma":
-        from cablerobot.optimize import OptimizerSettings, _run_cma
+        from cablerobot.optimize.search import OptimizerSettings, _run_cma
 
         settings = OptimizerSettings(
             seed=seed,
@@ -640,7 +640,7 @@ def tune_controller(
 
 
 def _rate_grid_chunk(job: Tuple[_TuneObjective, List[np.ndarray]]) -> List[CandidateEvaluation]:
-    from cablerobot.optimize import _worker_start
+    from cablerobot.optimize.search import _worker_start
 
     _worker_start(os.getppid())
     objective, batch = job

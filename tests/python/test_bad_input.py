@@ -726,7 +726,7 @@ def case_cli_optimize_bounds_fifo(tmp):
     timer.start()
     try:
         code, err = _one_line(_cli("optimize", "design", "--bounds", fifo, "--out", str(tmp / "o")))
-        from cablerobot.optimize import read_design_bounds
+        from cablerobot.optimize.search import read_design_bounds
 
         cls, message = _api(lambda: read_design_bounds(fifo, _dual()))
     finally:
@@ -866,7 +866,7 @@ def case_cli_duration_range(tmp):
 
 # ---- review: the controller study's fractions and the integral weights (issue 22, item 3) ----
 def _study_settings(**kwargs):
-    from cablerobot.controller_study import ControllerStudySettings
+    from cablerobot.paper.controller_comparison import ControllerStudySettings
 
     return (*_api(lambda: ControllerStudySettings(**kwargs)), None)
 

@@ -130,7 +130,7 @@ def test_atomic_writes_honour_the_umask(tmp_path, umask_027):
     # H20: import caspr, study report and optimize made 0600 whatever the umask (mkstemp);
     # simulate (C++) and the viz writers made 0644 whatever the umask.
     from cablerobot import caspr
-    from cablerobot.optimize import write_atomic
+    from cablerobot.optimize.search import write_atomic
 
     expected = umask_027
     data = ROOT / "tests" / "python" / "data" / "caspr"

@@ -1,4 +1,4 @@
-"""The controller comparison study (cablerobot.controller_study, ``cablerobot paper --only
+"""The controller comparison study (cablerobot.paper.controller_comparison, ``cablerobot paper --only
 controllers``) with a cheap configuration: the paper's path cut to its first 2 s, a coarse DLCC
 tolerance, three controllers, both motor models.
 
@@ -21,9 +21,10 @@ import pickle
 import cablerobot
 import numpy as np
 import pytest
-from cablerobot import controller_study, studies
-from cablerobot.controller_study import ControllerStudySettings
 from cablerobot.dlcc import RunOptions
+from cablerobot.paper import controller_comparison as controller_study
+from cablerobot.paper import studies
+from cablerobot.paper.controller_comparison import ControllerStudySettings
 
 matplotlib = pytest.importorskip("matplotlib")
 from matplotlib.image import imread  # noqa: E402

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 matplotlib = pytest.importorskip("matplotlib")
-from cablerobot import figures  # noqa: E402
+from cablerobot.paper import figures  # noqa: E402
 from matplotlib.image import imread  # noqa: E402
 
 

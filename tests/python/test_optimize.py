@@ -10,7 +10,7 @@ import cablerobot
 import numpy as np
 import pytest
 from cablerobot.capacity import path_capacity
-from cablerobot.optimize import (
+from cablerobot.optimize.search import (
     DesignSpec,
     EvaluationSettings,
     MiddlePathSpec,

@@ -28,7 +28,7 @@ def test_every_api_name_resolves_and_star_import_gives_only_the_api() -> None:
 
 
 def test_submodules_stay_importable_but_are_not_listed() -> None:
-    studies = importlib.import_module("cablerobot.studies")  # binds cablerobot.studies
-    assert cablerobot.studies is studies
+    studies = importlib.import_module("cablerobot.paper.studies")  # binds cablerobot.paper.studies
+    assert cablerobot.paper.studies is studies
     assert "studies" not in dir(cablerobot) and "dlcc" not in dir(cablerobot)
     assert not any(name.startswith("_") and not name.startswith("__") for name in dir(cablerobot))

@@ -10,8 +10,8 @@ import os
 import cablerobot
 import numpy as np
 import pytest
-from cablerobot import studies
 from cablerobot.dlcc import RunOptions
+from cablerobot.paper import studies
 
 matplotlib = pytest.importorskip("matplotlib")
 from matplotlib.image import imread  # noqa: E402

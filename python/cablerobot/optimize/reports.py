@@ -1,7 +1,7 @@
 """``cablerobot optimize middle-path`` and ``cablerobot optimize design`` (docs/optimize.md).
 
 The command line registers :func:`add_parser` and calls :func:`run`; everything the commands
-compute is in :mod:`cablerobot.optimize`, the figures are drawn here.
+compute is in :mod:`cablerobot.optimize.search`, the figures are drawn here.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ import numpy as np
 from cablerobot._outputs import check_output_directory
 from cablerobot.capacity import PathCapacity, path_capacity
 from cablerobot.model import Robot, load_robot
-from cablerobot.optimize import (
+from cablerobot.optimize.search import (
     DesignSpec,
     Evaluation,
     MiddlePathSpec,
@@ -137,7 +137,7 @@ def add_parser(sub: Any) -> None:
         "robot file, figures and a table.",
     )
     _common(d)
-    from cablerobot.tune_cli import add_controller_parser
+    from cablerobot.optimize.tuning import add_controller_parser
 
     add_controller_parser(what)  # cablerobot optimize controller (tune_cli.py, docs/tuning.md)
     d.add_argument("--bounds", required=True, metavar="FILE", help="TOML file with [bounds]")
@@ -651,7 +651,7 @@ def run(args: argparse.Namespace) -> int:
     """Run ``cablerobot optimize ...``; returns the exit code (1: no admissible candidate,
     a finding printed on stdout, as JSON with --json)."""
     if args.optimize_what == "controller":
-        from cablerobot.tune_cli import run_controller
+        from cablerobot.optimize.tuning import run_controller
 
         return run_controller(args)
     try:

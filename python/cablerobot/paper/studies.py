@@ -15,7 +15,7 @@ Studies (keys of :data:`STUDIES`)::
     fig10_11 DLCC single vs dual stage, B fixed 0.20 m below A: saturation and x/y errors
     fig12    closed vs open loop when the whole DLCC is unknown to the controller
     fig13_14 DLCC with B moving on a circle with C: torque-saturated payload, then the DLCC
-    controllers  the controller comparison of issue 13 (cablerobot.controller_study; not
+    controllers  the controller comparison of issue 13 (cablerobot.paper.controller_comparison; not
                  in the default set DEFAULT_STUDIES)
 
 The choices the paper leaves open are fields of :class:`PaperSettings` and are documented in
@@ -52,7 +52,6 @@ from typing import (
 import numpy as np
 import numpy.typing as npt
 
-from cablerobot import figures
 from cablerobot.dlcc import (
     ConstraintSet,
     DLCCResult,
@@ -62,11 +61,12 @@ from cablerobot.dlcc import (
     find_dlcc,
     relaxed_result,
 )
+from cablerobot.paper import figures
 from cablerobot.trajectories import PAPER_PATH_DEFAULTS
 
 if TYPE_CHECKING:  # the C++ core is imported when a study runs
-    from cablerobot.controller_study import ControllerStudySettings
     from cablerobot.model import Robot
+    from cablerobot.paper.controller_comparison import ControllerStudySettings
     from cablerobot.simulation import SimulationResult
     from cablerobot.trajectories import PaperPath, Trajectory
 
@@ -238,7 +238,7 @@ class PaperSettings:
     moving_middle : (float, float) or None
         Figs. 13-14: (middle_scale, z_B) to use without a scan.
     controllers : ControllerStudySettings or None
-        The controller comparison (:mod:`cablerobot.controller_study`); None: its defaults.
+        The controller comparison (:mod:`cablerobot.paper.controller_comparison`); None: its defaults.
     """
 
     tolerance: float = 0.01
@@ -1132,7 +1132,7 @@ class _Study:
 
 
 def _controller_study() -> Any:
-    from cablerobot import controller_study
+    from cablerobot.paper import controller_comparison as controller_study
 
     return controller_study
 

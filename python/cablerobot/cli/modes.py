@@ -104,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
 def _figure(rows: List[Dict[str, Any]], shapes: np.ndarray, labels: List[str], path: str) -> None:
     from matplotlib.figure import Figure
 
-    from cablerobot.figures import save_figure
+    from cablerobot.paper.figures import save_figure
 
     count = min(len(rows), 6)
     fig = Figure(figsize=(8, 1.6 * count + 0.6), layout="constrained")

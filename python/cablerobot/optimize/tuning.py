@@ -34,7 +34,7 @@ def _parameter(text: str) -> Tuple[str, float, float]:
 
 def add_controller_parser(what: Any) -> None:
     """Register ``controller`` under ``cablerobot optimize``."""
-    from cablerobot.optimize_cli import _number, _positive_int, _seed
+    from cablerobot.optimize.reports import _number, _positive_int, _seed
 
     c = what.add_parser(
         "controller",
@@ -158,7 +158,7 @@ def reference_controllers(kind: str, law: str) -> Dict[str, Any]:
 
 
 def _check_job(job: Tuple[Any, Any, str, Sequence[Dict[str, Any]], bool]) -> Any:
-    from cablerobot.optimize import _worker_start
+    from cablerobot.optimize.search import _worker_start
     from cablerobot.tune import check_controller
 
     _worker_start(os.getppid())
@@ -264,7 +264,7 @@ def _figure(rows: Sequence[Dict[str, Any]], history: Sequence[Tuple[int, float]]
 def _save_png(fig: Any, path: Path) -> None:
     import io
 
-    from cablerobot.optimize import write_atomic
+    from cablerobot.optimize.search import write_atomic
 
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110)
@@ -276,8 +276,8 @@ def run_controller(args: argparse.Namespace) -> int:
     candidate, a finding)."""
     from cablerobot._outputs import check_output_directory, jsonable
     from cablerobot.model import load_robot
-    from cablerobot.optimize import write_atomic
-    from cablerobot.optimize_cli import _Reporter
+    from cablerobot.optimize.reports import _Reporter
+    from cablerobot.optimize.search import write_atomic
     from cablerobot.trajectories import paper_path
     from cablerobot.tune import TuningParameter, TuningProblem, tune_controller
 

@@ -14,7 +14,7 @@ With saturating motors the plant clips the torques at the torque-speed envelope,
 constraint is met by construction and the DLCC is set by the accuracy bound or the tensions
 (:meth:`cablerobot.dlcc.DLCCSettings.saturating`).
 
-The study is an entry of :mod:`cablerobot.studies`' registry: :func:`prepare` resolves the
+The study is an entry of :mod:`cablerobot.paper.studies`' registry: :func:`prepare` resolves the
 settings and the path, :func:`jobs` gives the DLCC searches, :func:`follow_up` the
 error runs once the known-payload searches are done, :func:`assemble` the table rows, the
 figure and the Markdown/CSV table. The jobs are picklable descriptions with a pure ``run()``,
@@ -38,8 +38,8 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
     from cablerobot.controllers import Controller
+    from cablerobot.paper.studies import PaperSettings, PathSpec, StudyResult
     from cablerobot.simulation import SimulationResult
-    from cablerobot.studies import PaperSettings, PathSpec, StudyResult
 
 __all__ = [
     "VARIANTS",
@@ -108,7 +108,7 @@ _BY_KEY = {v.key: v for v in VARIANTS}
 @dataclass(frozen=True)
 class ControllerStudySettings:
     """What the study compares (the tolerance, largest payload and run options are the
-    :class:`~cablerobot.studies.PaperSettings`' own).
+    :class:`~cablerobot.paper.studies.PaperSettings`' own).
 
     Parameters
     ----------
@@ -627,7 +627,7 @@ def plot_comparison(
 
 def _paper_rows(rows: Sequence[ComparisonRow], fractions: Sequence[float]) -> List[Any]:
     """Rows of the paper's results table: the paper's claims beside the study's numbers."""
-    from cablerobot.studies import TableRow
+    from cablerobot.paper.studies import TableRow
 
     by = {(r.variant, r.motors): r for r in rows}
     out: List[Any] = []
@@ -687,7 +687,7 @@ def _paper_rows(rows: Sequence[ComparisonRow], fractions: Sequence[float]) -> Li
 def assemble(s: PaperSettings, out: Mapping[str, Any], c: ComparisonContext) -> StudyResult:
     """The study's rows, figure and tables from the finished jobs."""
     from cablerobot import load_robot
-    from cablerobot.studies import StudyResult
+    from cablerobot.paper.studies import StudyResult
 
     fractions = c.settings.fractions
     rows = _rows(c, out)

@@ -477,24 +477,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("cables", metavar="CABLES.xml")
     p.add_argument("--cable-set", default=None, help="cable set id (default: the file's default)")
     p.add_argument("--out", required=True, metavar="ROBOT.toml", help="robot file to write")
-    from cablerobot.viz_commands import add_animate_parser, add_show_parser
+    from cablerobot.cli.viz import add_animate_parser, add_show_parser
 
     add_show_parser(sub, _non_negative)
     add_animate_parser(sub, _positive)
 
-    from cablerobot.optimize_cli import add_parser as add_optimize_parser
+    from cablerobot.optimize.reports import add_parser as add_optimize_parser
 
     add_optimize_parser(sub)  # cablerobot optimize middle-path / design (optimize_cli.py)
-    from cablerobot.retime_cli import add_parsers as add_retime_parsers
+    from cablerobot.cli.retime import add_parsers as add_retime_parsers
 
     add_retime_parsers(sub)  # cablerobot retime / front (retime_cli.py)
-    from cablerobot.study.cli import register as register_study
+    from cablerobot.cli.study import register as register_study
 
     register_study(sub)
-    from cablerobot.calibration_cli import add_parser as add_calibrate_parser
+    from cablerobot.cli.calibrate import add_parser as add_calibrate_parser
 
     add_calibrate_parser(sub)  # cablerobot calibrate [plan|simulate] (calibration_cli.py)
-    from cablerobot.elastic_cli import add_parser as add_modes_parser
+    from cablerobot.cli.modes import add_parser as add_modes_parser
 
     add_modes_parser(sub, _non_negative, _positive)  # cablerobot modes (elastic_cli.py)
     return parser
@@ -517,7 +517,7 @@ def _trajectory(args: argparse.Namespace) -> PaperPath:
     import cablerobot
 
     if getattr(args, "middle_file", None):
-        from cablerobot.optimize import read_middle_csv
+        from cablerobot.optimize.search import read_middle_csv
 
         return cablerobot.paper_path(
             rotation=args.rotation,
@@ -583,7 +583,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
         # A robot the loader accepts whose statics have no solution at home (too few cables,
         # a singular cable Jacobian): a finding of the check, not a failure of it.
         return _report_infeasible(args, robot, " ".join(str(exc).split()))
-    from cablerobot.studies import static_capacity_at
+    from cablerobot.paper.studies import static_capacity_at
 
     radius = np.array([m["drum_radius"] for m in robot.motors])
     at_rest = np.zeros(robot.num_coordinates)
@@ -830,7 +830,7 @@ def _cmd_dlcc(args: argparse.Namespace) -> int:
 
 
 def _cmd_paper(args: argparse.Namespace) -> int:
-    from cablerobot import studies
+    from cablerobot.paper import studies
 
     only = None
     if args.only:
@@ -856,13 +856,13 @@ def _cmd_paper(args: argparse.Namespace) -> int:
 
 
 def _cmd_workspace(args: argparse.Namespace) -> int:
-    from . import workspace
+    from cablerobot import workspace
 
     return workspace.run_cli(args)
 
 
 def _cmd_import(args: argparse.Namespace) -> int:
-    from . import caspr
+    from cablerobot import caspr
 
     caspr.import_caspr(args.bodies, args.cables, out=args.out, cable_set=args.cable_set)
     print(f"wrote {args.out}")
@@ -870,43 +870,43 @@ def _cmd_import(args: argparse.Namespace) -> int:
 
 
 def _cmd_show(args: argparse.Namespace) -> int:
-    from cablerobot.viz_commands import show_command
+    from cablerobot.cli.viz import show_command
 
     return show_command(args)
 
 
 def _cmd_animate(args: argparse.Namespace) -> int:
-    from cablerobot.viz_commands import animate_command
+    from cablerobot.cli.viz import animate_command
 
     return animate_command(args)
 
 
 def _cmd_optimize(args: argparse.Namespace) -> int:
-    from cablerobot.optimize_cli import run
+    from cablerobot.optimize.reports import run
 
     return run(args)
 
 
 def _cmd_retime(args: argparse.Namespace) -> int:
-    from cablerobot.retime_cli import retime_command
+    from cablerobot.cli.retime import retime_command
 
     return retime_command(args)
 
 
 def _cmd_front(args: argparse.Namespace) -> int:
-    from cablerobot.retime_cli import front_command
+    from cablerobot.cli.retime import front_command
 
     return front_command(args)
 
 
 def _cmd_study(args: argparse.Namespace) -> int:
-    from cablerobot.study.cli import main as study_main
+    from cablerobot.cli.study import main as study_main
 
     return study_main(args)
 
 
 def _cmd_calibrate(args: argparse.Namespace) -> int:
-    from cablerobot.calibration_cli import run
+    from cablerobot.cli.calibrate import run
 
     return run(args)
 
@@ -941,7 +941,7 @@ def _cmd_pulley_errors(args: argparse.Namespace) -> int:
 
 
 def _cmd_modes(args: argparse.Namespace) -> int:
-    from cablerobot.elastic_cli import run
+    from cablerobot.cli.modes import run
 
     return run(args)
 

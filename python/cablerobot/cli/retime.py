@@ -192,7 +192,7 @@ def front_command(args: argparse.Namespace) -> int:
     import cablerobot
     from cablerobot._outputs import atomic_text, check_output_directory
     from cablerobot.capacity import path_capacity
-    from cablerobot.figures import save_figure
+    from cablerobot.paper.figures import save_figure
     from cablerobot.retime import circle_path, payload_time_front
 
     settings = _settings(args)
