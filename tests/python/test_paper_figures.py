@@ -1,7 +1,7 @@
 """The figure functions: labelled axes with units, the limits drawn, PNGs that are not blank.
 
 Synthetic runs (arrays with the attributes of a SimulationResult) are enough here: the
-figures of the real studies are produced and checked in test_studies.py.
+figures of the real studies are produced and checked in test_paper_studies.py.
 """
 
 from __future__ import annotations
