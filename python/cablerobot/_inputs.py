@@ -6,6 +6,7 @@ numpy or ``float()`` would silently change: complex values (cut to their real pa
 from __future__ import annotations
 
 import numbers
+import os
 from typing import Any
 
 import numpy as np
@@ -75,8 +76,6 @@ def read_input_file(path: Any, what: str, max_bytes: int = MAX_CONFIG_FILE_BYTES
     """The bytes of the input file `path` through the robot file's reader (C++
     ``read_text_file``): only a regular file (a FIFO would block, ``/dev/zero`` never ends),
     at most `max_bytes`. ValueError "<path>: cannot read the <what> (<reason>)"."""
-    import os
-
     return _core._read_input_file(os.fspath(path), what, int(max_bytes))
 
 

@@ -37,7 +37,11 @@ import numpy as np
 import tomli_w
 
 from cablerobot.errors import CalibrationError
+from cablerobot.kinematics import forward_kinematics
 from cablerobot.model import Robot
+from cablerobot.study.perturb import plant_robot_toml
+from cablerobot.trajectories import paper_path
+from cablerobot.workspace import analyse_poses
 
 __all__ = [
     "Noise",
@@ -328,7 +332,6 @@ def robot_with(nominal: Robot, values: Mapping[str, float], name: Optional[str] 
 def _robot_toml_with(
     nominal: Robot, values: Mapping[str, float], name: Optional[str] = None
 ) -> str:
-    from cablerobot.study.perturb import plant_robot_toml
 
     names = parameter_names(nominal)
     base = dict(zip(names, parameter_values(nominal), strict=True))
@@ -1052,8 +1055,6 @@ def candidate_poses(nominal: Robot, settings: PlanSettings = PlanSettings()) -> 
     moved by the same offset) times the untilted and six tilted orientations, kept where the
     static tensions are within the limits and no two cables interfere (the workspace
     analysis of docs/workspace.md)."""
-    from cablerobot.workspace import analyse_poses
-
     box = settings.box or _default_box(nominal)
     axes = [np.linspace(-h, h, settings.grid) if settings.grid > 1 else np.zeros(1) for h in box]
     offsets = np.array(np.meshgrid(*axes, indexing="ij")).reshape(3, -1).T
@@ -1226,8 +1227,6 @@ def simulate_measurements(
 # Calibration
 # ---------------------------------------------------------------------------------------
 def _initial_poses(nominal: Robot, data: Measurements, problem: _Problem) -> np.ndarray:
-    from cablerobot.kinematics import forward_kinematics
-
     home_lengths = np.asarray(nominal.cable_lengths(nominal.home))
     radii = np.array([float(mt.drum_radius) for mt in nominal.motors])
     poses = []
@@ -1417,8 +1416,6 @@ def calibrated_robot_file(result: Calibration, nominal: Robot, data_source: str)
 def default_path_poses(robot: Robot, samples: int = 81) -> Tuple[np.ndarray, np.ndarray]:
     """The paper's path (docs/simulation.md) centred on the end-effector's home (and, for a
     dual-stage robot, the middle body held at its home): times and poses (K, n)."""
-    from cablerobot.trajectories import paper_path
-
     e = robot.end_effector
     home = robot.home
     center = tuple(float(v) for v in home[6 * e : 6 * e + 3])
@@ -1442,8 +1439,6 @@ def drive_errors(
     name; the others nominal) driven to ``poses`` (K, n) by the motor angles a model (the
     parameters ``model_values``) computes for them: the plant's pose from its cable lengths
     ``l0 - r beta`` by forward kinematics."""
-    from cablerobot.kinematics import forward_kinematics
-
     model = _Model(nominal, _full_vector(nominal, model_values))
     plant = _Model(nominal, _full_vector(nominal, plant_values))
     e = nominal.end_effector

@@ -31,6 +31,10 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
+from cablerobot._inputs import read_input_file
+from cablerobot._outputs import check_output_path, write_file
+from cablerobot.model import Robot
+
 __all__ = ["CasprImportError", "CasprRobot", "read_caspr", "caspr_to_toml", "import_caspr"]
 
 MAX_FILE_BYTES = 10_000_000
@@ -79,8 +83,6 @@ class CasprRobot:
 
 
 def _parse(path: str, root_tag: str) -> ET.Element:
-    from ._inputs import read_input_file
-
     try:  # the robot file's reader: a regular file (a FIFO would block), at most the limit
         data = read_input_file(path, "CASPR file", MAX_FILE_BYTES)
     except ValueError as exc:
@@ -399,9 +401,6 @@ def import_caspr(
 ) -> str:
     """Convert a CASPR model; write the robot file to ``out`` (atomically) if given; return
     the TOML text. The text is validated by loading it."""
-    from ._outputs import check_output_path, write_file
-    from .model import Robot
-
     if out is not None:
         check_output_path(out, "cablerobot import --out")
     text = caspr_to_toml(read_caspr(bodies_path, cables_path, cable_set))

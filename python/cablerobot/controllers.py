@@ -44,6 +44,7 @@ __all__ = [
     "ComputedTorque",
     "Controller",
     "as_controller",
+    "CONTROLLER_NAMES",
     "DEFAULT_STATE_WEIGHT",
     "DEFAULT_INPUT_WEIGHT",
     "DEFAULT_COMPUTED_TORQUE_FREQUENCY",
@@ -457,6 +458,10 @@ _BY_NAME: Dict[str, type[Controller]] = {
     "open_loop": OpenLoop,
     "computed_torque": ComputedTorque,
 }
+
+#: The controller names :func:`as_controller` takes (the command line's ``--controller``, the
+#: study files' ``type``): the one list of them.
+CONTROLLER_NAMES: Tuple[str, ...] = tuple(_BY_NAME)
 
 
 def as_controller(controller: Union[str, Controller]) -> Controller:

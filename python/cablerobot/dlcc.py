@@ -42,6 +42,8 @@ from cablerobot.constraints import (
     check_constraints,
     first_violation,
 )
+from cablerobot.model import load_robot
+from cablerobot.simulation import sample_commanded_torques, sample_torque_limits, simulate
 
 if TYPE_CHECKING:  # the C++ core is imported late at run time (see _default_simulator)
     from cablerobot.simulation import SimulationResult
@@ -327,8 +329,6 @@ def load_factor(no_load: Any, loaded: Any) -> float:
     float
         C_a (``inf`` if no motor's peak torque grows with the load).
     """
-    from cablerobot.simulation import sample_commanded_torques, sample_torque_limits
-
     tau_n = np.abs(sample_commanded_torques(no_load))
     envelope = sample_torque_limits(no_load)
     available = envelope.min(axis=0) - tau_n.max(axis=0)
@@ -507,8 +507,6 @@ class DLCCResult:
 
 
 def _default_simulator() -> Callable[..., SimulationResult]:
-    from cablerobot.simulation import simulate  # imported late: the C++ core is optional here
-
     return simulate
 
 
@@ -767,8 +765,6 @@ def find_dlcc(
     if not isinstance(settings, DLCCSettings):
         raise ValueError(f"find_dlcc fails: settings must be a DLCCSettings, got {settings!r}")
     if isinstance(robot, (str, os.PathLike)):
-        from cablerobot import load_robot
-
         robot = load_robot(robot)
     search = _Search(robot, trajectory, controller, settings, progress, simulator)
     constraints = settings.constraints

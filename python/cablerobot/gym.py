@@ -25,6 +25,7 @@ step) plus ``action * residual_scale * tau_s``; in ``"torque"`` it is ``action *
 from __future__ import annotations
 
 import argparse
+import io
 import math
 import sys
 from typing import Any, Dict, List, Optional, Sequence, SupportsFloat, Tuple, Union
@@ -40,6 +41,7 @@ from cablerobot.controllers import SDRE
 from cablerobot.errors import SimulationError
 from cablerobot.model import Robot, load_robot
 from cablerobot.trajectories import as_core_trajectory, paper_path
+from cablerobot.viz import robot_figure
 
 __all__ = [
     "CableRobotEnv",
@@ -404,9 +406,6 @@ class CableRobotEnv(gymnasium.Env[Observation, Action]):
         render mode."""
         if self.render_mode is None:
             return None
-        import io
-
-        from cablerobot.viz import robot_figure
 
         fig = robot_figure(
             self.robot, self._state[: self._n], self.payload, views=("iso",), width=5, height=4

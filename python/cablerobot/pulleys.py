@@ -22,6 +22,7 @@ from typing import Any, List, Optional, Sequence, Tuple
 import numpy as np
 
 from cablerobot.model import Robot, builtin_robot_toml, load_robot
+from cablerobot.trajectories import paper_path
 
 __all__ = [
     "VARIANT_RADII",
@@ -74,8 +75,6 @@ def variant_path(name: str) -> Any:
     """The path of the comparison: the paper's path (Eqs. 29-30) for dual_stage; for cogiro the
     same path about its home (0, 0, 2) m with the radius scaled by the frames' sizes (15 m
     against 1.36 m: 0.55 m instead of 0.05 m)."""
-    from cablerobot.trajectories import paper_path
-
     if name == "cogiro":
         return paper_path(center=(0.0, 0.0, 2.0), radius=0.55)
     return paper_path()

@@ -27,12 +27,14 @@ the passes are C++ (``cablerobot/simulation/retiming.hpp``).
 from __future__ import annotations
 
 import time as _time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
 from cablerobot import _core
+from cablerobot.constraints import check_constraints
+from cablerobot.simulation import simulate
 from cablerobot.trajectories import PAPER_PATH_DEFAULTS, PaperPath, Trajectory, _core_robot
 
 __all__ = [
@@ -800,8 +802,6 @@ def _failure(
 
 
 def _replace(result: Retiming, **changes: Any) -> Retiming:
-    from dataclasses import replace
-
     return replace(result, **changes)
 
 
@@ -975,9 +975,6 @@ def payload_time_front(
     """One retiming per payload (a pure function of picklable inputs); with `closed_loop`
     each feasible one is also run by the SDRE closed loop at its payload and its constraints
     checked (``PayloadTimeFront.closed_loop``)."""
-    from cablerobot.constraints import check_constraints
-    from cablerobot.simulation import simulate
-
     settings = settings or RetimeSettings()
     durations, binding, excess = [], [], []
     loops: List[Optional[Tuple[bool, str, float]]] = []

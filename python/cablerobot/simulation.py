@@ -43,6 +43,8 @@ __all__ = [
     "TIMINGS",
 ]
 
+import json
+
 from cablerobot.errors import SimulationError
 
 #: The timing settings of :func:`simulate`.
@@ -200,8 +202,6 @@ class SimulationResult:
     def save_npz(self, path: PathLike) -> None:
         """Writes every array, the summary and the settings to a ``.npz`` file (read it back
         with :meth:`load_npz`)."""
-        import json
-
         meta = {
             name: getattr(self, name)
             for name in (
@@ -231,8 +231,6 @@ class SimulationResult:
     @classmethod
     def load_npz(cls, path: PathLike) -> "SimulationResult":
         """Reads a file written by :meth:`save_npz`."""
-        import json
-
         with np.load(path, allow_pickle=False) as data:
             # Any: the fields differ in type; the constructor checks them by name.
             arrays: Dict[str, Any] = {

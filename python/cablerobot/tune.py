@@ -37,10 +37,14 @@ from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
+from cablerobot import _core
 from cablerobot.controllers import (
     LQR,
     SDRE,
 )
+from cablerobot.dlcc import DLCCSettings, RunOptions, find_dlcc
+from cablerobot.optimize.search import OptimizerSettings, _robot_cached, _run_cma, _worker_start
+from cablerobot.simulation import simulate
 
 __all__ = [
     "TuningParameter",
@@ -216,8 +220,6 @@ class TuningProblem:
     @property
     def robot(self) -> Any:
         """The robot (parsed once per process)."""
-        from cablerobot.optimize.search import _robot_cached
-
         return _robot_cached(self.robot_toml, self.robot_source)
 
     @property
@@ -232,8 +234,6 @@ class TuningProblem:
 
     def run_options(self, scenario: Mapping[str, Any], full_path: bool = False) -> Any:
         """The RunOptions of one scenario (sampled timing at the problem's rate and delays)."""
-        from cablerobot.dlcc import RunOptions
-
         kw: Dict[str, Any] = dict(
             timing="sampled",
             control_rate=float(self.control_rate),
@@ -255,8 +255,6 @@ class TuningProblem:
 
 
 def _body_indices(robot: Any, body: str, owner: str) -> List[int]:
-    from cablerobot import _core
-
     if body not in robot.body_names:
         raise ValueError(
             f"{owner} fails: no body {body!r} in the robot (bodies: {', '.join(robot.body_names)})"
@@ -287,7 +285,6 @@ def _current_value(problem: TuningProblem, name: str) -> float:
         return float(np.mean(np.diag(c.input_weight(robot))))
     if name == "integral":
         w = c.integral.weights
-        from cablerobot import _core
 
         return float(np.mean(w)) if w is not None else float(_core.DEFAULT_INTEGRAL_WEIGHT)
     if name in ("forgetting_time", "prior_weight"):
@@ -375,8 +372,6 @@ class _RecordingSimulator:
     """simulate(), keeping the largest spectral radius and gain-update median of the runs."""
 
     def __init__(self) -> None:
-        from cablerobot.simulation import simulate
-
         self._simulate = simulate
         self.radius = 0.0
         self.gain_us = 0.0
@@ -399,8 +394,6 @@ def _search(
     full_path: bool = False,
 ) -> Tuple[Optional[Any], _RecordingSimulator, str]:
     """One DLCC search in sampled timing: (result or None, the runs' record, error)."""
-    from cablerobot.dlcc import DLCCSettings, find_dlcc
-
     settings = DLCCSettings(
         model_payload=model_payload,
         tolerance=problem.tolerance,
@@ -582,8 +575,6 @@ def tune_controller(
     t0 = time.perf_counter()
     rated: List[Tuple[np.ndarray, Any]] = []
     if method == "cma":
-        from cablerobot.optimize.search import OptimizerSettings, _run_cma
-
         settings = OptimizerSettings(
             seed=seed,
             max_evaluations=max_evaluations,
@@ -640,8 +631,6 @@ def tune_controller(
 
 
 def _rate_grid_chunk(job: Tuple[_TuneObjective, List[np.ndarray]]) -> List[CandidateEvaluation]:
-    from cablerobot.optimize.search import _worker_start
-
     _worker_start(os.getppid())
     objective, batch = job
     return _rate_grid(objective, batch)

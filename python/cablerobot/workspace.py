@@ -19,6 +19,9 @@ from typing import Any, Dict, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
+from cablerobot._outputs import atomic_output, atomic_text, check_output_directory
+from cablerobot.model import load_robot
+
 from . import _core
 
 __all__ = ["WorkspaceMap", "analyse_poses", "slice_map", "plot_slice", "COORDINATES"]
@@ -80,8 +83,6 @@ class WorkspaceMap:
 
 def _atomic_write(path: str, write: Any, mode: str = "wb") -> None:
     """`write(file)` through the package's atomic writer (the umask's mode, OutputError)."""
-    from ._outputs import atomic_output, atomic_text
-
     if mode == "w":
         with atomic_text(path, "workspace") as text:
             write(text)
@@ -283,9 +284,6 @@ def _float(text: str, item: str, option: str) -> float:
 def run_cli(args: Any) -> int:
     """``cablerobot workspace ROBOT --slice z=VALUE --out DIR``: writes map.npz, map.png and
     summary.json into DIR and prints a one-line summary."""
-    from ._outputs import check_output_directory
-    from .model import load_robot
-
     check_output_directory(args.out, "cablerobot workspace --out")
     robot = load_robot(args.robot)
     core = robot.core

@@ -296,17 +296,17 @@ def case_check_no_cables(tmp):
 def case_ctrl_c(tmp):
     # The subprocess test with a real SIGINT is test_ctrl_c.py; here the in-process path of
     # a KeyboardInterrupt through the command line.
-    import cablerobot.cli as cli
+    import cablerobot.cli.simulate as command
 
     def interrupted(args):
         raise KeyboardInterrupt
 
-    saved = cli._COMMANDS["simulate"]
-    cli._COMMANDS["simulate"] = interrupted
+    saved = command.run
+    command.run = interrupted
     try:
         code, _, err = _cli("simulate", "--robot", "single_stage")
     finally:
-        cli._COMMANDS["simulate"] = saved
+        command.run = saved
     return "KeyboardInterrupt", err.replace("simulate", "<command>"), code
 
 

@@ -9,6 +9,10 @@ import subprocess
 import sys
 
 import cablerobot
+import pytest
+
+# builds, executables, processes or signals: not in the fast loop (pytest -m 'not system')
+pytestmark = pytest.mark.system
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 

@@ -154,7 +154,7 @@ def test_dlcc_options_and_progress_only_on_a_terminal(capsys, monkeypatch):
 
 
 def test_paper_command_writes_its_figures_and_table(tmp_path):
-    # One study through the entry point (the whole set runs in test_studies.py with 2 s runs,
+    # One study through the entry point (the whole set runs in test_paper_studies.py with 2 s runs,
     # and in full with `cablerobot paper --out DIR`).
     out = tmp_path / "paper"
     proc = _run("paper", "--out", str(out), "--only", "fig08")

@@ -65,6 +65,7 @@ def test_bad_robot_file_exit_2(tmp_path, capsys):
         assert len(err) == 1 and err[0].startswith(f"cablerobot {argv[0]}: error:"), err
 
 
+@pytest.mark.system
 def test_entry_point_and_module_exit_2():
     exe = os.path.join(os.path.dirname(sys.executable), "cablerobot")
     for cmd in (

@@ -18,6 +18,9 @@ import time
 
 import pytest
 
+# builds, executables, processes or signals: not in the fast loop (pytest -m 'not system')
+pytestmark = pytest.mark.system
+
 EXE = os.path.join(os.path.dirname(sys.executable), "cablerobot")
 TICKS = os.sysconf("SC_CLK_TCK")
 

@@ -22,6 +22,9 @@ import numpy as np
 import pytest
 from matplotlib.image import imread
 
+# builds, executables, processes or signals: not in the fast loop (pytest -m 'not system')
+pytestmark = pytest.mark.system
+
 ROOT = Path(__file__).resolve().parents[2]
 SITE = ROOT / "build" / "docs"
 

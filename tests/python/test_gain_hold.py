@@ -96,6 +96,7 @@ def test_bad_gain_settings(dual):
         cablerobot.simulate(dual, path, duration=0.01, max_gain_interval=0.0)
 
 
+@pytest.mark.system
 def test_the_command_line_and_run_options_carry_the_gain_settings(tmp_path):
     # The three settings reach the run from the DLCC's RunOptions and from the CLI's flags.
     import json

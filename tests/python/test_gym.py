@@ -137,6 +137,7 @@ print(h.hexdigest(), info["payload"])
 """
 
 
+@pytest.mark.system
 def test_seeded_episodes_repeat_across_processes():
     outputs = [
         subprocess.run(
@@ -232,6 +233,7 @@ def test_bad_actions_and_options_are_value_errors():
     assert issubclass(SimulationError, RuntimeError)
 
 
+@pytest.mark.system
 def test_the_baselines_command_prints_the_table():
     done = subprocess.run([sys.executable, "-m", "cablerobot.gym"], capture_output=True, text=True)
     assert done.returncode == 2 and "--baselines" in done.stdout

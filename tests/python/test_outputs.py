@@ -49,6 +49,7 @@ def test_names_that_need_quoting_keep_the_csv_rectangular(tmp_path):
     np.testing.assert_array_equal(table, result.table())  # 17 digits read back exactly
 
 
+@pytest.mark.system
 @pytest.mark.skipif(not os.access(RUN, os.X_OK), reason="cablerobot-run not built")
 def test_executable_writes_the_same_quoted_header(tmp_path):
     robot, path = _quoted_robot(tmp_path)

@@ -17,6 +17,9 @@ from pathlib import Path
 
 import pytest
 
+# builds, executables, processes or signals: not in the fast loop (pytest -m 'not system')
+pytestmark = pytest.mark.system
+
 ROOT = Path(__file__).resolve().parents[2]
 SETUP = ROOT / "scripts" / "setup.sh"
 

@@ -24,6 +24,9 @@ import cablerobot
 import numpy as np
 import pytest
 
+# builds, executables, processes or signals: not in the fast loop (pytest -m 'not system')
+pytestmark = pytest.mark.system
+
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 SCENARIO = ROOT / "tests" / "cpp" / "data" / "scenario_sil.toml"
 

@@ -502,6 +502,7 @@ def standin(
 X01 = "[[parameters]]\nname = 'x'\ndistribution = 'uniform'\nlow = 0.0\nhigh = {high}\n"
 
 
+@pytest.mark.system
 def test_study_gives_the_metrics_of_the_runs_done_one_by_one(tmp_path, client):
     text = BASE + (
         "[[parameters]]\nname = 'payload'\ndistribution = 'uniform'\nlow = 0.2\nhigh = 0.6\n"
@@ -532,6 +533,7 @@ def test_study_gives_the_metrics_of_the_runs_done_one_by_one(tmp_path, client):
     assert "Probability that every constraint holds" in report.markdown
 
 
+@pytest.mark.system
 def test_ishigami_sobol_indices_through_the_pipeline(tmp_path, client):
     params = "".join(
         f"[[parameters]]\nname = '{x}'\ndistribution = 'uniform'\nlow = -3.141592653589793\nhigh = 3.141592653589793\n"
@@ -555,6 +557,7 @@ def test_ishigami_sobol_indices_through_the_pipeline(tmp_path, client):
     )
 
 
+@pytest.mark.system
 def test_a_raising_run_is_stored_as_failed_with_its_message(tmp_path, client):
     path = standin(tmp_path, n=16, seed=5, params=X01.format(high=1.0))
     db = str(tmp_path / "f.db")
@@ -570,6 +573,7 @@ def test_a_raising_run_is_stored_as_failed_with_its_message(tmp_path, client):
     assert analysis.failures[0].params == {"x": failed.iloc[0]["x"]}
 
 
+@pytest.mark.system
 def test_a_killed_worker_loses_no_run(tmp_path, client):
     path = standin(tmp_path, n=24, seed=2, params=X01.format(high=0.8))
     db = str(tmp_path / "k.db")
@@ -596,6 +600,7 @@ def test_a_killed_worker_loses_no_run(tmp_path, client):
     np.testing.assert_allclose(frame["y"], frame["x"])
 
 
+@pytest.mark.system
 def test_execution_stats_account_for_the_workers_time(tmp_path, client):
     """execute() says where the workers' time went: the runs (as the database stores them),
     in tasks outside the runs, between tasks, before the first and after the last; every
@@ -619,6 +624,7 @@ def test_execution_stats_account_for_the_workers_time(tmp_path, client):
     assert execute(path, db, client=client) is None  # nothing left to run
 
 
+@pytest.mark.system
 def test_resume_skips_finished_runs_and_a_changed_study_is_refused(tmp_path, client):
     path = standin(tmp_path, n=6, seed=4, params=X01.format(high=0.5))
     db = str(tmp_path / "r.db")
@@ -688,6 +694,7 @@ def _stored_x(db):
     return [json.loads(p)["x"] for (p,) in sqlite3.connect(db).execute("SELECT params FROM runs")]
 
 
+@pytest.mark.system
 def test_driver_killed_with_sigkill_then_resumed(tmp_path):
     path = standin(tmp_path, n=20, seed=8, params=X01.format(high=0.8))
     db = str(tmp_path / "d.db")
@@ -710,6 +717,7 @@ def test_driver_killed_with_sigkill_then_resumed(tmp_path):
     assert set(rerun) | stored == set(_stored_x(db)) and len(rerun) == len(set(rerun))
 
 
+@pytest.mark.system
 def test_sigint_stops_cleanly_and_says_how_to_resume(tmp_path):
     path = standin(tmp_path, n=40, seed=9, params=X01.format(high=0.8))
     db = str(tmp_path / "i.db")
@@ -1024,6 +1032,7 @@ def test_a_second_driver_is_refused_and_a_stale_lock_is_taken_over(tmp_path, cap
     assert "took over the lock" in err and "of process 999999999 on elsewhere" in err
 
 
+@pytest.mark.system
 def test_a_second_driver_process_is_refused_while_the_first_runs(tmp_path):
     """H6 with two `study run` processes: the second exits 2 at once naming the first's PID,
     and no run is executed twice (the first is then stopped with SIGINT)."""
@@ -1069,6 +1078,7 @@ def _lock_database(db, seconds):
     return locker
 
 
+@pytest.mark.system
 def test_a_commit_waits_for_another_process_holding_the_database_locked(tmp_path, client, capfd):
     """H7: a database locked by another process ended the study after ~30 s with "database
     is locked", losing the runs in flight. The commit is retried with the runs kept."""
@@ -1093,6 +1103,7 @@ def test_a_commit_waits_for_another_process_holding_the_database_locked(tmp_path
     assert "is locked by another process; retrying" in capfd.readouterr().err
 
 
+@pytest.mark.system
 def test_a_database_locked_too_long_stops_the_study_with_the_resume_command(tmp_path, client):
     """H7: past the wait the study stops as on Ctrl-C: the runs stored are kept, the message
     counts them and gives the command that resumes; resuming then finishes the study."""
@@ -1219,6 +1230,7 @@ def test_report_out_that_cannot_be_written_is_an_output_error(tmp_path):
     assert f"error: study report --out fails: cannot write '{out}'" in err
 
 
+@pytest.mark.system
 def test_a_wal_database_on_read_only_storage_is_read(tmp_path):
     """H8: a valid WAL database on read-only storage (SQLite cannot create its -shm file)
     was "not a study database"; it is opened read-only and immutable. The storage is made

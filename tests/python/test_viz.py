@@ -323,6 +323,7 @@ def test_gif_animation_has_the_expected_frames_and_size(short_run, tmp_path, cap
     assert not [f for f in os.listdir(tmp_path) if "partial" in f]
 
 
+@pytest.mark.system
 def test_mp4_animation_has_the_expected_frames_and_size(short_run, tmp_path):
     if shutil.which("ffmpeg") is None or shutil.which("ffprobe") is None:
         if os.environ.get("CI"):

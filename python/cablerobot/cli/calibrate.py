@@ -18,14 +18,20 @@ from typing import Any, Dict, List
 
 import numpy as np
 
-__all__ = ["add_parser", "run"]
+from cablerobot import calibration as cal
+from cablerobot._outputs import atomic_text, check_output_path, jsonable
+from cablerobot.cli._common import COMMAND_HELP, UsageError
+from cablerobot.errors import CalibrationError
+from cablerobot.model import load_robot
+
+__all__ = ["register", "run"]
 
 
-def add_parser(sub: Any) -> None:
+def register(sub: Any) -> None:
     """Register ``calibrate`` (and its words ``plan``, ``simulate``) on the ``cablerobot`` parser."""
     p = sub.add_parser(
         "calibrate",
-        help="calibrate a robot's geometry from encoder readings; plan the poses; simulate data",
+        help=COMMAND_HELP["calibrate"],
         description="calibrate ROBOT DATA.csv: estimate the parameters chosen in --params "
         "(ground anchors, body points, length offsets at homing, drum radii) from motor "
         "angles (and tracker measurements) and write the calibrated robot file. "
@@ -66,8 +72,6 @@ def add_parser(sub: Any) -> None:
 
 
 def _usage(message: str) -> Exception:
-    from cablerobot.cli import UsageError
-
     return UsageError(message)
 
 
@@ -92,16 +96,12 @@ def _float(text: str, name: str) -> float:
 
 
 def _write(path: str, text: str, function: str) -> None:
-    from cablerobot._outputs import atomic_text
-
     with atomic_text(path, function) as f:
         f.write(text)
 
 
 def _print(args: argparse.Namespace, obj: Dict[str, Any], lines: List[str]) -> None:
     if args.json:
-        from cablerobot._outputs import jsonable
-
         print(json.dumps(jsonable(obj)))
     else:
         print("\n".join(lines))
@@ -131,11 +131,6 @@ def _identifiability_lines(ident: Any) -> List[str]:
 
 
 def _plan(args: argparse.Namespace, robot_name: str) -> int:
-    from cablerobot import calibration as cal
-    from cablerobot._outputs import check_output_path
-    from cablerobot.errors import CalibrationError
-    from cablerobot.model import load_robot
-
     if args.poses is None:
         raise _usage("calibrate plan: --poses N is required")
     count = _int(args.poses, "--poses", 1, 10000)
@@ -200,10 +195,6 @@ def _plan(args: argparse.Namespace, robot_name: str) -> int:
 
 
 def _simulate(args: argparse.Namespace, robot_name: str) -> int:
-    from cablerobot import calibration as cal
-    from cablerobot._outputs import check_output_path
-    from cablerobot.model import load_robot
-
     if args.poses is None:
         raise _usage("calibrate simulate: --poses poses.csv is required")
     seed = _int(args.seed, "--seed", 0, 2**63 - 1)
@@ -241,10 +232,6 @@ def _simulate(args: argparse.Namespace, robot_name: str) -> int:
 
 
 def _calibrate(args: argparse.Namespace, robot_name: str, data_path: str) -> int:
-    from cablerobot import calibration as cal
-    from cablerobot._outputs import check_output_path
-    from cablerobot.model import load_robot
-
     robot = load_robot(robot_name)
     spec = cal.read_spec(args.params, robot)
     data = cal.read_measurements(data_path, robot)
@@ -283,7 +270,6 @@ def _calibrate(args: argparse.Namespace, robot_name: str, data_path: str) -> int
         full["angle_residuals"] = result.angle_residuals
         full["tracker_residuals"] = result.tracker_residuals
         full["path"] = {"t": accuracy.t, "before": accuracy.before, "after": accuracy.after}
-        from cablerobot._outputs import jsonable
 
         _write(args.report, json.dumps(jsonable(full), indent=1), "cablerobot calibrate --report")
     lines = [

@@ -8,7 +8,12 @@ from typing import Any, Callable, Dict, List
 
 import numpy as np
 
-__all__ = ["add_parser", "run"]
+from cablerobot import elastic, viz
+from cablerobot.cli._common import COMMAND_HELP, _non_negative, _positive, add_pose_payload
+from cablerobot.model import load_robot
+from cablerobot.paper.figures import save_figure
+
+__all__ = ["register", "add_parser", "run"]
 
 _COORDINATES = ("x", "y", "z", "psi", "theta", "phi")
 
@@ -19,20 +24,13 @@ def add_parser(
     """Registers ``modes`` on the subparsers `sub` (cli.py's number types)."""
     p = sub.add_parser(
         "modes",
-        help="natural frequencies and mode shapes with elastic cables",
+        help=COMMAND_HELP["modes"],
         description="The stiffness matrix (elastic + geometric + gravity) at a pose under the "
         "static tensions and the modes K v = omega^2 M v; a table of the frequencies and the "
         "coordinate each mode moves most (docs/elastic.md).",
     )
     p.add_argument("robot", metavar="ROBOT", help="built-in robot name or robot file (.toml)")
-    p.add_argument(
-        "--pose",
-        action="append",
-        default=[],
-        metavar="BODY=x,y,z[,psi,theta,phi]",
-        help="pose of a body [m, rad] (repeat per body; default: home)",
-    )
-    p.add_argument("--payload", type=non_negative, default=0.0, help="payload [kg] (default 0)")
+    add_pose_payload(p)
     p.add_argument(
         "--ea",
         type=positive,
@@ -57,10 +55,7 @@ def _labels(body_names: List[str], n: int, m: int) -> List[str]:
 
 def run(args: argparse.Namespace) -> int:
     """Runs ``cablerobot modes`` on the parsed `args`; returns the exit code (0)."""
-    import cablerobot
-    from cablerobot import elastic, viz
-
-    robot = cablerobot.load_robot(args.robot)
+    robot = load_robot(args.robot)
     X = viz.parse_pose(robot, args.pose)
     tensions = robot.static_tensions(X, args.payload)
     if np.min(tensions) < 0:
@@ -104,8 +99,6 @@ def run(args: argparse.Namespace) -> int:
 def _figure(rows: List[Dict[str, Any]], shapes: np.ndarray, labels: List[str], path: str) -> None:
     from matplotlib.figure import Figure
 
-    from cablerobot.paper.figures import save_figure
-
     count = min(len(rows), 6)
     fig = Figure(figsize=(8, 1.6 * count + 0.6), layout="constrained")
     axes = fig.subplots(count, 1, squeeze=False)[:, 0]
@@ -118,3 +111,8 @@ def _figure(rows: List[Dict[str, Any]], shapes: np.ndarray, labels: List[str], p
         axes[i].set_xticklabels(labels if i == count - 1 else [], rotation=90, fontsize=7)
     axes[0].set_title("mode shapes (normalised to the largest coordinate)")
     save_figure(fig, path)
+
+
+def register(sub: Any) -> None:
+    """Adds ``modes`` to the top-level subparsers `sub` (cablerobot.cli.COMMANDS)."""
+    add_parser(sub, _non_negative, _positive)

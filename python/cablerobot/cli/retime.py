@@ -9,6 +9,16 @@ from typing import Any, Dict, List
 
 import numpy as np
 
+from cablerobot._outputs import atomic_text, check_output_directory
+from cablerobot.capacity import path_capacity
+from cablerobot.cli._common import COMMAND_HELP, UsageError
+from cablerobot.constraints import check_constraints
+from cablerobot.model import load_robot
+from cablerobot.paper.figures import save_figure
+from cablerobot.retime import RetimeSettings, circle_path, payload_time_front, retime
+from cablerobot.simulation import simulate
+from cablerobot.trajectories import paper_path
+
 
 def _payloads(text: str) -> List[float]:
     """``a:b:n`` (n values from a to b) or a comma list."""
@@ -51,11 +61,11 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
 
 
-def add_parsers(sub: Any) -> None:
-    """Register ``retime`` and ``front`` on the ``cablerobot`` parser."""
+def register(sub: Any) -> None:
+    """Adds ``retime`` and ``front`` to the top-level subparsers `sub`."""
     p = sub.add_parser(
         "retime",
-        help="time-optimal motion along the paper's circle for a payload",
+        help=COMMAND_HELP["retime"],
         description="Time-optimal parameterisation of the paper's circle under the torque-"
         "speed envelopes and the tension bounds (reachability analysis), re-checked on a "
         "10x denser grid; writes retime.json and retime.csv (docs/retime.md). Exit 1 when "
@@ -71,7 +81,7 @@ def add_parsers(sub: Any) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     f = sub.add_parser(
         "front",
-        help="payload against minimal traversal time along the paper's circle",
+        help=COMMAND_HELP["front"],
         description="One retiming per payload; writes front.csv, front.json and front.png, "
         "with the paper's 20 s point (docs/retime.md).",
     )
@@ -91,9 +101,6 @@ def add_parsers(sub: Any) -> None:
 
 
 def _settings(args: argparse.Namespace) -> Any:
-    from cablerobot.cli import UsageError
-    from cablerobot.retime import RetimeSettings
-
     try:
         return RetimeSettings(
             grid_points=args.grid, torque_margin=args.torque_margin, envelope=args.envelope
@@ -144,22 +151,17 @@ def _summary(res: Any) -> Dict[str, Any]:
 
 def retime_command(args: argparse.Namespace) -> int:
     """Run ``cablerobot retime``; returns the exit code (1: no admissible motion)."""
-    import cablerobot
-    from cablerobot._outputs import atomic_text, check_output_directory
-    from cablerobot.cli import UsageError
-    from cablerobot.retime import circle_path, retime
-
     settings = _settings(args)
     if not np.isfinite(args.payload) or args.payload < 0:
         raise UsageError(f"--payload must be a finite number >= 0 kg, got {args.payload}")
     check_output_directory(args.out, "cablerobot retime")
-    robot = cablerobot.load_robot(args.robot)
+    robot = load_robot(args.robot)
     path = circle_path(middle=args.middle)
     res = retime(robot, path, float(args.payload), settings)
     summary = _summary(res)
     if res.trajectory is not None and args.closed_loop:
-        run = cablerobot.simulate(robot, res.trajectory, "sdre", payload=float(args.payload))
-        checks = cablerobot.check_constraints(run, robot)
+        run = simulate(robot, res.trajectory, "sdre", payload=float(args.payload))
+        checks = check_constraints(run, robot)
         summary["closed_loop"] = {
             name: {"satisfied": c.satisfied, "excess": c.excess, "value": c.value}
             for name, c in checks.items()
@@ -189,15 +191,9 @@ def front_command(args: argparse.Namespace) -> int:
     from matplotlib.figure import Figure
     from matplotlib.ticker import ScalarFormatter
 
-    import cablerobot
-    from cablerobot._outputs import atomic_text, check_output_directory
-    from cablerobot.capacity import path_capacity
-    from cablerobot.paper.figures import save_figure
-    from cablerobot.retime import circle_path, payload_time_front
-
     settings = _settings(args)
     check_output_directory(args.out, "cablerobot front")
-    robot = cablerobot.load_robot(args.robot)
+    robot = load_robot(args.robot)
     front = payload_time_front(
         robot,
         circle_path(middle=args.middle),
@@ -235,7 +231,7 @@ def front_command(args: argparse.Namespace) -> int:
             allow_nan=False,
         )
     # the paper's timing (20 s, rest to rest, constant angular acceleration): its capacity
-    paper = path_capacity(robot, cablerobot.paper_path(middle=args.middle)).payload_kg
+    paper = path_capacity(robot, paper_path(middle=args.middle)).payload_kg
     fig = Figure(figsize=(6.0, 4.0), layout="constrained")
     ax = fig.subplots()
     ok = np.isfinite(front.durations)
@@ -288,3 +284,8 @@ def front_command(args: argparse.Namespace) -> int:
         print(f"{r['payload_kg']:8.3f} kg  {r['duration_s']:9.4f} s{loop}  {r['binding']}")
     print(f"paper's timing (20 s): capacity {paper:.4f} kg (closed form along the path)")
     return 0
+
+
+def run(args: argparse.Namespace) -> int:
+    """Runs ``cablerobot retime`` or ``cablerobot front``; returns the exit code."""
+    return retime_command(args) if args.command == "retime" else front_command(args)

@@ -1,17 +1,21 @@
-"""``cablerobot study run|status|report`` (registered by cablerobot.cli)."""
+"""``cablerobot study run|status|report``: uncertainty studies (docs/uncertainty-studies.md)."""
 
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
 from typing import Any
+
+from cablerobot import study
+from cablerobot.cli._common import COMMAND_HELP
 
 
 def register(sub: Any) -> None:
     """Adds the ``study`` command and its subcommands to the top-level subparsers."""
     p = sub.add_parser(
         "study",
-        help="uncertainty studies: run (on Dask, resumable), status, report",
+        help=COMMAND_HELP["study"],
         description="Uncertainty studies from a study file (docs/study-file.md): run them on "
         "a local Dask cluster or an existing one, storing every run in SQLite; show the "
         "progress of a database; write the statistics and figures.",
@@ -56,10 +60,8 @@ def register(sub: Any) -> None:
     o.add_argument("--out", required=True, metavar="DIR", help="output folder")
 
 
-def main(args: argparse.Namespace) -> int:
-    """Runs ``cablerobot study ...``; errors propagate to cablerobot.cli's handlers."""
-    from cablerobot import study
-
+def run(args: argparse.Namespace) -> int:
+    """Runs ``cablerobot study ...``; errors propagate to cablerobot.cli.main's handlers."""
     if args.study_command == "status":
         print(study.read_status(args.db).describe())
         return 0
@@ -69,7 +71,6 @@ def main(args: argparse.Namespace) -> int:
         print(f"\nwrote {len(report.files)} files to {args.out}")
         return 0
     # Dask's own log lines (a lost connection is reported once, by the exception) stay quiet.
-    import logging
 
     import distributed  # noqa: F401  (it configures its loggers when imported)
 

@@ -1,43 +1,50 @@
-"""The ``cablerobot show`` and ``cablerobot animate`` commands (registered in cli.py; kept
-out of the viz package so that building the parser imports no plotting library)."""
+"""The ``cablerobot show`` and ``cablerobot animate`` commands (docs/visualisation.md)."""
 
 from __future__ import annotations
 
 import argparse
 import os
 import sys
-from typing import Any, Callable, Tuple
+from typing import Any, Tuple
 
-__all__ = ["add_show_parser", "add_animate_parser", "show_command", "animate_command"]
+import cablerobot.viz as viz
+from cablerobot.cli._common import COMMAND_HELP, _positive, add_pose_payload
+from cablerobot.model import load_robot
+
+__all__ = ["register", "run", "show_command", "animate_command"]
 
 
-def add_show_parser(sub: Any, non_negative: Callable[[str], float]) -> None:
-    """Registers ``show`` on the subparsers `sub` (cli.py's number type for --payload)."""
+def register(sub: Any) -> None:
+    """Adds ``show`` and ``animate`` to the top-level subparsers `sub`."""
+    add_show_parser(sub)
+    add_animate_parser(sub)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Runs ``cablerobot show`` or ``cablerobot animate``; returns the exit code."""
+    return show_command(args) if args.command == "show" else animate_command(args)
+
+
+def add_show_parser(sub: Any) -> None:
+    """Registers ``show`` on the subparsers `sub`."""
     p = sub.add_parser(
         "show",
-        help="picture of a robot: 3D views (PNG) or an interactive page (HTML)",
+        help=COMMAND_HELP["show"],
         description="Draw a robot held still at a pose: anchors, bodies, pulleys, the cables "
         "coloured by their static tension, slack and over-limit cables and cable pairs closer "
         "than d_min marked. A .png has iso, close-up, top and side views; a .html is an "
         "interactive, self-contained page (rotate, zoom, hover for a cable's tension and length).",
     )
     p.add_argument("robot", metavar="ROBOT", help="built-in robot name or robot file (.toml)")
-    p.add_argument(
-        "--pose",
-        action="append",
-        default=[],
-        metavar="BODY=x,y,z[,psi,theta,phi]",
-        help="pose of a body [m, rad] (repeat per body; default: home)",
-    )
-    p.add_argument("--payload", type=non_negative, default=0.0, help="payload [kg] (default 0)")
+    add_pose_payload(p)
     p.add_argument("--out", required=True, metavar="FILE", help="FILE.png or FILE.html")
 
 
-def add_animate_parser(sub: Any, positive: Callable[[str], float]) -> None:
+def add_animate_parser(sub: Any) -> None:
     """Registers ``animate`` on the subparsers `sub`."""
     p = sub.add_parser(
         "animate",
-        help="animation of a saved run (MP4, GIF or an interactive HTML page)",
+        help=COMMAND_HELP["animate"],
         description="Animate a run saved by `cablerobot simulate --out RUN.npz|RUN.csv` (or "
         "cablerobot-run): the robot in 3D with its cables coloured by tension, the tracking "
         "error and the torque margins beside it, a time stamp.",
@@ -55,16 +62,16 @@ def add_animate_parser(sub: Any, positive: Callable[[str], float]) -> None:
         metavar="ROBOT",
         help="the run's robot (required for a .csv; default for a .npz: the one it carries)",
     )
-    p.add_argument("--fps", type=positive, default=20.0, help="frames per second (default 20)")
+    p.add_argument("--fps", type=_positive, default=20.0, help="frames per second (default 20)")
     p.add_argument(
         "--speed",
-        type=positive,
+        type=_positive,
         default=1.0,
         help="simulated seconds per second of video (default 1: real time)",
     )
     p.add_argument("--start", type=float, default=None, help="first time shown [s]")
     p.add_argument("--end", type=float, default=None, help="last time shown [s]")
-    p.add_argument("--dpi", type=positive, default=100.0, help="pixels per inch (default 100)")
+    p.add_argument("--dpi", type=_positive, default=100.0, help="pixels per inch (default 100)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -77,11 +84,8 @@ def _extension(path: str, allowed: Tuple[str, ...], option: str = "--out") -> st
 
 def show_command(args: argparse.Namespace) -> int:
     """Runs ``cablerobot show``; returns the exit code."""
-    import cablerobot
-    from cablerobot import viz
-
     ext = _extension(args.out, (".png", ".html"))
-    robot = cablerobot.load_robot(args.robot)
+    robot = load_robot(args.robot)
     X = viz.parse_pose(robot, args.pose)
     if ext == ".png":
         viz.save_png(viz.robot_figure(robot, X, payload=args.payload), args.out)
@@ -95,11 +99,8 @@ def show_command(args: argparse.Namespace) -> int:
 
 def animate_command(args: argparse.Namespace) -> int:
     """Runs ``cablerobot animate``; returns the exit code."""
-    import cablerobot
-    from cablerobot import viz
-
     ext = _extension(args.out, (".mp4", ".gif", ".html", ".png"))
-    robot = None if args.robot is None else cablerobot.load_robot(args.robot)
+    robot = None if args.robot is None else load_robot(args.robot)
     run, robot = viz.load_run(args.run, robot)
     if ext == ".html":
         viz.write_html(viz.run_page(run, robot), args.out)

@@ -1,23 +1,24 @@
 """``cablerobot optimize middle-path`` and ``cablerobot optimize design`` (docs/optimize.md).
 
-The command line registers :func:`add_parser` and calls :func:`run`; everything the commands
-compute is in :mod:`cablerobot.optimize.search`, the figures are drawn here.
+The command line (:mod:`cablerobot.cli.optimize`) calls the reports; everything they compute
+is in :mod:`cablerobot.optimize.search`, the figures are drawn here.
 """
 
 from __future__ import annotations
 
-import argparse
+import io
 import json
 import math
+import os
 import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Dict, Optional, Sequence
+from typing import Any, Dict, Optional, Sequence, Tuple, Union, cast
 
 import numpy as np
 
-from cablerobot._outputs import check_output_directory
+from cablerobot._outputs import check_output_directory, jsonable
 from cablerobot.capacity import PathCapacity, path_capacity
 from cablerobot.model import Robot, load_robot
 from cablerobot.optimize.search import (
@@ -37,124 +38,7 @@ from cablerobot.optimize.search import (
 )
 from cablerobot.trajectories import PaperPath, paper_path
 
-__all__ = ["add_parser", "run", "middle_path_report", "design_report"]
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
-    return value
-
-
-SEED_MAX = 2**32 - 1  # numpy's seed range; CMA-ES takes seed 0 for "from the clock"
-
-
-def _seed(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if not 1 <= value <= SEED_MAX:
-        raise argparse.ArgumentTypeError(
-            f"expected an integer from 1 to {SEED_MAX} (0 would seed CMA-ES from the clock), "
-            f"got {text!r}"
-        )
-    return value
-
-
-def _number(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
-    return value
-
-
-def _common(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
-        "--robot", default="dual_stage", metavar="ROBOT", help="built-in name or robot file"
-    )
-    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
-    p.add_argument(
-        "--seed", type=_seed, default=1, help=f"CMA-ES seed, 1 to {SEED_MAX} (default 1)"
-    )
-    p.add_argument(
-        "--max-evaluations",
-        type=_positive_int,
-        default=1500,
-        help="candidates rated at most (default 1500)",
-    )
-    p.add_argument(
-        "--workers", type=_positive_int, default=2, help="processes rating candidates (default 2)"
-    )
-    p.add_argument(
-        "--min-height",
-        type=_number,
-        default=0.05,
-        help="B's lowest allowed height above C [m] (default 0.05)",
-    )
-    p.add_argument(
-        "--no-verify",
-        action="store_true",
-        help="skip the closed-loop DLCC of the optimum (and of the references)",
-    )
-    p.add_argument("--rotation", action="store_true", help="C's path with psi_C (Eqs. 29-30)")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--quiet", action="store_true", help="no progress output")
-
-
-def add_parser(sub: Any) -> None:
-    """Register ``optimize`` with its two subcommands on the ``cablerobot`` parser."""
-    p = sub.add_parser(
-        "optimize",
-        help="the middle platform's path or the robot's design that maximise the capacity",
-        description="Optimise B's path (middle-path) or the geometry (design) for the "
-        "closed-form capacity along the paper's path (CMA-ES), then verify the optimum "
-        "with the closed-loop DLCC (docs/optimize.md).",
-    )
-    what = p.add_subparsers(dest="optimize_what", metavar="WHAT", parser_class=type(p))
-    what.required = True
-    m = what.add_parser(
-        "middle-path",
-        help="B's path along C's (Fourier offsets in the path phase)",
-        description="Optimise B's pose along the paper's path; write B's path (CSV for "
-        "simulate/dlcc --middle-file and cablerobot-run), a scenario file, figures and a table.",
-    )
-    _common(m)
-    m.add_argument(
-        "--harmonics", type=int, default=1, help="Fourier harmonics per coordinate (default 1)"
-    )
-    d = what.add_parser(
-        "design",
-        help="ring radii, anchor angles and B's home height within bounds from a file",
-        description="Optimise the geometry within the bounds of a TOML file; write the new "
-        "robot file, figures and a table.",
-    )
-    _common(d)
-    from cablerobot.optimize.tuning import add_controller_parser
-
-    add_controller_parser(what)  # cablerobot optimize controller (tune_cli.py, docs/tuning.md)
-    d.add_argument("--bounds", required=True, metavar="FILE", help="TOML file with [bounds]")
-    d.add_argument(
-        "--middle",
-        choices=("fixed", "follow"),
-        default="fixed",
-        help="B's motion on the path: fixed at its home (default) or following C",
-    )
-    d.add_argument(
-        "--middle-offset",
-        nargs=3,
-        type=_number,
-        metavar=("X", "Y", "Z"),
-        default=(0.0, 0.0, -0.40),
-        help="with --middle follow: B's offset (default 0 0 -0.40)",
-    )
+__all__ = ["middle_path_report", "design_report", "Finding"]
 
 
 class _Reporter:
@@ -281,8 +165,6 @@ def _require_admissible(command: str, res: OptimizationResult, cap: PathCapacity
 # Figures
 # --------------------------------------------------------------------------------------
 def _save(fig: Any, path: Path) -> None:
-    import io
-
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=120)
     write_atomic(path, buf.getvalue())
@@ -451,19 +333,33 @@ def _cap_at_1ms(robot: Robot, path: Any) -> PathCapacity:
     return path_capacity(robot, path, margins=True)
 
 
-def middle_path_report(args: argparse.Namespace) -> Dict[str, Any]:
-    """``cablerobot optimize middle-path``: optimise, verify, write the report into
-    ``args.out``; returns the report's JSON content."""
-    out = Path(args.out)
+def middle_path_report(
+    out_dir: Union[str, os.PathLike[str]],
+    robot_spec: str = "dual_stage",
+    *,
+    rotation: bool = False,
+    harmonics: int = 1,
+    min_height: float = 0.05,
+    seed: int = 1,
+    max_evaluations: int = 1500,
+    workers: int = 2,
+    no_verify: bool = False,
+    quiet: bool = False,
+    print_table: bool = True,
+) -> Dict[str, Any]:
+    """``cablerobot optimize middle-path``: optimise B's path on `robot_spec` (a built-in name
+    or a robot file), verify the optimum with the closed-loop DLCC (unless `no_verify`),
+    write the report into `out_dir`; returns the report's JSON content. The keywords are the
+    command's options (docs/optimize.md); `quiet` silences the progress on stderr and
+    `print_table` prints the Markdown table."""
+    out = Path(out_dir)
     check_output_directory(out, "cablerobot optimize --out")
-    robot = load_robot(args.robot)
-    rep = _Reporter(args.quiet, "optimize middle-path")
-    spec = MiddlePathSpec(rotation=bool(args.rotation), harmonics=int(args.harmonics))
-    _check_min_height(robot, spec.base_path(), float(args.min_height), "--min-height")
-    spec = spec.with_min_height(float(args.min_height))
-    settings = OptimizerSettings(
-        seed=args.seed, max_evaluations=args.max_evaluations, workers=args.workers
-    )
+    robot = load_robot(robot_spec)
+    rep = _Reporter(quiet, "optimize middle-path")
+    spec = MiddlePathSpec(rotation=bool(rotation), harmonics=int(harmonics))
+    _check_min_height(robot, spec.base_path(), float(min_height), "--min-height")
+    spec = spec.with_min_height(float(min_height))
+    settings = OptimizerSettings(seed=seed, max_evaluations=max_evaluations, workers=workers)
     t0 = time.perf_counter()
     res = _search(
         out,
@@ -485,7 +381,7 @@ def middle_path_report(args: argparse.Namespace) -> Dict[str, Any]:
     _require_admissible("optimize middle-path", res, caps["B optimised"])
     vers: Dict[str, Optional[Verification]] = {k: None for k in paths}
     t_verify = 0.0
-    if not args.no_verify:
+    if not no_verify:
         for k, p in paths.items():
             rep.note(f"closed-loop DLCC of '{k}' (SDRE, every constraint)")
             t1 = time.perf_counter()
@@ -547,30 +443,47 @@ def middle_path_report(args: argparse.Namespace) -> Dict[str, Any]:
     )
     write_atomic(out / "results.md", md)
     write_atomic(out / "results.json", json.dumps(_jsonable(summary), indent=2))
-    if not (args.quiet or args.json):
+    if print_table:
         print(md)
     return summary
 
 
-def design_report(args: argparse.Namespace) -> Dict[str, Any]:
-    """``cablerobot optimize design``: optimise, verify, write the report into ``args.out``;
-    returns the report's JSON content."""
-    out = Path(args.out)
+def design_report(
+    out_dir: Union[str, os.PathLike[str]],
+    bounds: str,
+    robot_spec: str = "dual_stage",
+    *,
+    rotation: bool = False,
+    middle: str = "fixed",
+    middle_offset: Sequence[float] = (0.0, 0.0, -0.40),
+    min_height: float = 0.05,
+    seed: int = 1,
+    max_evaluations: int = 1500,
+    workers: int = 2,
+    no_verify: bool = False,
+    quiet: bool = False,
+    print_table: bool = True,
+) -> Dict[str, Any]:
+    """``cablerobot optimize design``: optimise the geometry of `robot_spec` within the bounds
+    of the TOML file `bounds`, verify it (unless `no_verify`), write the report into
+    `out_dir`; returns the report's JSON content (keywords as :func:`middle_path_report`'s,
+    plus B's motion on the path: `middle` fixed or follow, with `middle_offset`)."""
+    out = Path(out_dir)
     check_output_directory(out, "cablerobot optimize --out")
-    robot = load_robot(args.robot)
-    rep = _Reporter(args.quiet, "optimize design")
-    params = read_design_bounds(args.bounds, robot)
-    if args.middle == "follow":
+    robot = load_robot(robot_spec)
+    rep = _Reporter(quiet, "optimize design")
+    params = read_design_bounds(bounds, robot)
+    if middle == "follow":
         base = paper_path(
-            rotation=bool(args.rotation), middle="follow", middle_offset=tuple(args.middle_offset)
+            rotation=bool(rotation),
+            middle="follow",
+            middle_offset=cast(Tuple[float, float, float], tuple(middle_offset)),
         )
     else:
-        base = paper_path(rotation=bool(args.rotation))
-    _check_min_height(robot, base, float(args.min_height), "--min-height")
-    spec = DesignSpec(parameters=params, path=base, min_height_above=float(args.min_height))
-    settings = OptimizerSettings(
-        seed=args.seed, max_evaluations=args.max_evaluations, workers=args.workers
-    )
+        base = paper_path(rotation=bool(rotation))
+    _check_min_height(robot, base, float(min_height), "--min-height")
+    spec = DesignSpec(parameters=params, path=base, min_height_above=float(min_height))
+    settings = OptimizerSettings(seed=seed, max_evaluations=max_evaluations, workers=workers)
     t0 = time.perf_counter()
     res = _search(
         out,
@@ -588,7 +501,7 @@ def design_report(args: argparse.Namespace) -> Dict[str, Any]:
     }
     _require_admissible("optimize design", res, caps["optimised design"])
     vers: Dict[str, Optional[Verification]] = {k: None for k in caps}
-    if not args.no_verify:
+    if not no_verify:
         rep.note("closed-loop DLCC of the optimised design (SDRE, every constraint)")
         vers["optimised design"] = verify(designed, best_path)
     rows = [_row(k, caps[k], vers[k]) for k in caps]
@@ -636,35 +549,10 @@ def design_report(args: argparse.Namespace) -> Dict[str, Any]:
     )
     write_atomic(out / "results.md", md)
     write_atomic(out / "results.json", json.dumps(_jsonable(summary), indent=2))
-    if not (args.quiet or args.json):
+    if print_table:
         print(md)
     return summary
 
 
 def _jsonable(value: Any) -> Any:
-    from cablerobot._outputs import jsonable
-
     return jsonable(value)
-
-
-def run(args: argparse.Namespace) -> int:
-    """Run ``cablerobot optimize ...``; returns the exit code (1: no admissible candidate,
-    a finding printed on stdout, as JSON with --json)."""
-    if args.optimize_what == "controller":
-        from cablerobot.optimize.tuning import run_controller
-
-        return run_controller(args)
-    try:
-        if args.optimize_what == "middle-path":
-            summary = middle_path_report(args)
-        else:
-            summary = design_report(args)
-    except Finding as finding:
-        if args.json:
-            print(json.dumps({"admissible": False, "finding": str(finding)}, indent=2))
-        else:
-            print(finding)
-        return 1
-    if args.json:
-        print(json.dumps(_jsonable(summary), indent=2, allow_nan=False))
-    return 0

@@ -20,6 +20,7 @@ Every evaluation is a pure function of picklable inputs (the robot travels as it
 
 from __future__ import annotations
 
+import ctypes
 import math
 import multiprocessing
 import os
@@ -32,7 +33,10 @@ from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
+from cablerobot._inputs import MAX_CSV_FILE_BYTES, read_input_text
+from cablerobot._outputs import write_file
 from cablerobot.capacity import PathCapacity, path_capacity
+from cablerobot.dlcc import DLCCSettings, find_dlcc
 from cablerobot.model import Robot
 from cablerobot.trajectories import PaperPath, SampledTrajectory
 
@@ -65,8 +69,6 @@ def write_atomic(path: os.PathLike[str] | str, data: str | bytes) -> None:
     """Write `data` to `path` through a temporary file in the same directory and a rename,
     so that a reader never sees a half-written file (the package's one atomic writer,
     ``cablerobot._outputs.write_file``; the directory is created if missing)."""
-    from cablerobot._outputs import write_file
-
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
     write_file(target, data, "optimize")
@@ -90,7 +92,6 @@ def read_middle_csv(path: os.PathLike[str] | str, boundary: str = "clamped") -> 
     scenario file's ``middle_file``); blank lines and lines starting with '#' are skipped, a
     first row that is not numeric is a header. Raises ValueError naming the file and line."""
     source = str(path)
-    from cablerobot._inputs import MAX_CSV_FILE_BYTES, read_input_text
 
     try:
         lines = read_input_text(path, "middle path file", MAX_CSV_FILE_BYTES).splitlines()
@@ -554,7 +555,6 @@ def read_design_bounds(
 
     Raises ValueError naming the file and the entry for anything else."""
     source = str(path)
-    from cablerobot._inputs import read_input_text
 
     try:
         text = read_input_text(path, "bounds file")
@@ -746,8 +746,6 @@ def _worker_start(parent: int) -> None:
     outlives the command holding its stdout."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
-        import ctypes
-
         libc = ctypes.CDLL(None, use_errno=True)
         libc.prctl(1, int(signal.SIGTERM))  # PR_SET_PDEATHSIG
     except (OSError, AttributeError):  # not Linux: the parent's terminate() still ends it
@@ -966,8 +964,6 @@ class Verification:
 
 def verify(robot: Robot, path: Any, dlcc_settings: Any = None) -> Verification:
     """Closed-form capacity (1 ms grid, margins) and closed-loop DLCC of `path`."""
-    from cablerobot.dlcc import DLCCSettings, find_dlcc
-
     cap = path_capacity(robot, path, margins=True)
     res = find_dlcc(robot, path, "sdre", dlcc_settings or DLCCSettings())
     return Verification(cap, res)

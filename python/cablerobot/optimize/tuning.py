@@ -8,6 +8,7 @@ Everything computed is in :mod:`cablerobot.tune`; the figure and the table are d
 from __future__ import annotations
 
 import argparse
+import io
 import json
 import math
 import multiprocessing
@@ -18,106 +19,21 @@ from typing import Any, Dict, List, Sequence, Tuple
 
 import numpy as np
 
-__all__ = ["add_controller_parser", "run_controller", "default_parameters", "reference_controllers"]
+from cablerobot._outputs import check_output_directory, jsonable
+from cablerobot.controllers import LQR, SDRE, IntegralAction, PayloadEstimator
+from cablerobot.model import load_robot
+from cablerobot.optimize.reports import _Reporter
+from cablerobot.optimize.search import _worker_start, write_atomic
+from cablerobot.trajectories import paper_path
+from cablerobot.tune import (
+    TuningParameter,
+    TuningProblem,
+    _current_value,
+    check_controller,
+    tune_controller,
+)
 
-
-def _parameter(text: str) -> Tuple[str, float, float]:
-    try:
-        name, bounds = text.split("=", 1)
-        low, high = (float(x) for x in bounds.split(":", 1))
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"expected NAME=LOW:HIGH (e.g. R=0.1:1000), got {text!r}"
-        ) from None
-    return name.strip(), low, high
-
-
-def add_controller_parser(what: Any) -> None:
-    """Register ``controller`` under ``cablerobot optimize``."""
-    from cablerobot.optimize.reports import _number, _positive_int, _seed
-
-    c = what.add_parser(
-        "controller",
-        help="the SDRE/LQR weights that maximise the DLCC with the payload unknown, "
-        "stable sampled at the control rate",
-        description="Tune the controller's weights (Q per body and position/velocity, R, "
-        "integral weights, estimator) for the DLCC with the payload unknown in sampled timing "
-        "(CMA-ES or a grid), verify the result on the full path and on held-out noise seeds "
-        "beside the hand-picked weights, and write a table and a figure (docs/tuning.md).",
-    )
-    c.add_argument(
-        "--robot", default="dual_stage", metavar="ROBOT", help="built-in name or robot file"
-    )
-    c.add_argument("--out", required=True, metavar="DIR", help="output directory")
-    c.add_argument("--controller", choices=("sdre", "lqr"), default="sdre")
-    c.add_argument(
-        "--law",
-        choices=("plain", "integral", "estimator"),
-        default="integral",
-        help="the controller's extension: none, integral action (default) or payload estimation",
-    )
-    c.add_argument(
-        "--param",
-        type=_parameter,
-        action="append",
-        metavar="NAME=LOW:HIGH",
-        help="a parameter and its bounds (repeat; replaces the defaults): Q, Q.position, "
-        "Q.velocity, Q.<body>.position, Q.<body>.velocity, R, integral, forgetting_time, "
-        "prior_weight",
-    )
-    c.add_argument("--rate", type=_number, default=1000.0, help="control rate [Hz] (default 1000)")
-    c.add_argument(
-        "--gain-rate", type=_number, default=100.0, help="gain updates [Hz] (default 100)"
-    )
-    c.add_argument(
-        "--no-computation-delay",
-        action="store_true",
-        help="apply each torque at its own sample (default: one sample of computation delay)",
-    )
-    c.add_argument(
-        "--measurement-delay", type=_number, default=0.0, help="measurement delay [s] (default 0)"
-    )
-    c.add_argument(
-        "--duration",
-        type=_number,
-        default=1.0,
-        help="rate candidates on the path's first DURATION s (0: all of it; default 1)",
-    )
-    c.add_argument("--tolerance", type=_number, default=0.01, help="DLCC tolerance [kg]")
-    c.add_argument(
-        "--noise-position", type=_number, default=1e-6, help="measurement noise [m] (default 1e-6)"
-    )
-    c.add_argument(
-        "--noise-velocity",
-        type=_number,
-        default=1e-5,
-        help="measurement noise [m/s] (default 1e-5)",
-    )
-    c.add_argument(
-        "--design-seeds",
-        type=_positive_int,
-        default=1,
-        help="noise seeds of the tuning design, 1..N (common to every candidate; default 1)",
-    )
-    c.add_argument(
-        "--held-out", type=_positive_int, default=2, help="held-out noise seeds (default 2)"
-    )
-    c.add_argument("--method", choices=("cma", "grid"), default="cma")
-    c.add_argument("--grid", type=_positive_int, default=5, help="grid points per parameter")
-    c.add_argument("--seed", type=_seed, default=1, help="CMA-ES seed (default 1)")
-    c.add_argument(
-        "--max-evaluations", type=_positive_int, default=64, help="candidates (default 64)"
-    )
-    c.add_argument("--popsize", type=_positive_int, default=8, help="CMA-ES population (default 8)")
-    c.add_argument("--workers", type=_positive_int, default=2, help="processes (default 2)")
-    c.add_argument("--no-verify", action="store_true", help="skip the full-path verification")
-    c.add_argument(
-        "--quick",
-        action="store_true",
-        help="a small case: the first 0.3 s, 16 evaluations, verification on the tuning path",
-    )
-    c.add_argument("--json", action="store_true", help="print one JSON object")
-    c.add_argument("--quiet", action="store_true", help="no progress output")
+__all__ = ["run_controller", "default_parameters", "reference_controllers"]
 
 
 def default_parameters(robot: Any, law: str) -> List[Tuple[str, float, float]]:
@@ -136,8 +52,6 @@ def default_parameters(robot: Any, law: str) -> List[Tuple[str, float, float]]:
 
 
 def _law_controller(kind: str, law: str, **weights: Any) -> Any:
-    from cablerobot.controllers import LQR, SDRE, IntegralAction, PayloadEstimator
-
     cls = SDRE if kind == "sdre" else LQR
     extra: Dict[str, Any] = {}
     if law == "integral":
@@ -158,9 +72,6 @@ def reference_controllers(kind: str, law: str) -> Dict[str, Any]:
 
 
 def _check_job(job: Tuple[Any, Any, str, Sequence[Dict[str, Any]], bool]) -> Any:
-    from cablerobot.optimize.search import _worker_start
-    from cablerobot.tune import check_controller
-
     _worker_start(os.getppid())
     problem, controller, label, held_out, full_path = job
     return check_controller(problem, controller, label, held_out, full_path=full_path)
@@ -173,7 +84,6 @@ def _verify(
     workers: int,
     full_path: bool,
 ) -> List[Any]:
-    from cablerobot.tune import check_controller
 
     jobs = [(problem, c, label, held_out, full_path) for label, c in controllers.items()]
     if workers <= 1 or len(jobs) == 1:
@@ -184,8 +94,6 @@ def _verify(
 
 def _weights_text(problem: Any, controller: Any) -> str:
     """The weights of a controller in the parameters' terms."""
-    from cablerobot.tune import TuningProblem, _current_value
-
     probe = TuningProblem(
         robot_toml=problem.robot_toml,
         robot_source=problem.robot_source,
@@ -262,10 +170,6 @@ def _figure(rows: Sequence[Dict[str, Any]], history: Sequence[Tuple[int, float]]
 
 
 def _save_png(fig: Any, path: Path) -> None:
-    import io
-
-    from cablerobot.optimize.search import write_atomic
-
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110)
     write_atomic(path, buf.getvalue())
@@ -274,13 +178,6 @@ def _save_png(fig: Any, path: Path) -> None:
 def run_controller(args: argparse.Namespace) -> int:
     """Run ``cablerobot optimize controller``; returns the exit code (1: no admissible
     candidate, a finding)."""
-    from cablerobot._outputs import check_output_directory, jsonable
-    from cablerobot.model import load_robot
-    from cablerobot.optimize.reports import _Reporter
-    from cablerobot.optimize.search import write_atomic
-    from cablerobot.trajectories import paper_path
-    from cablerobot.tune import TuningParameter, TuningProblem, tune_controller
-
     out = Path(args.out)
     check_output_directory(out, "cablerobot optimize controller --out")
     robot = load_robot(args.robot)

@@ -32,13 +32,17 @@ from typing import TYPE_CHECKING, Any, Dict, List, Mapping, Optional, Sequence, 
 
 import numpy as np
 
+from cablerobot.controllers import LQR, SDRE, IntegralAction, PayloadEstimator
 from cablerobot.dlcc import DLCCResult, DLCCSettings, RunOptions, find_dlcc
+from cablerobot.model import load_robot
+from cablerobot.paper.jobs import StudyResult, TableRow
+from cablerobot.simulation import simulate
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
     from cablerobot.controllers import Controller
-    from cablerobot.paper.studies import PaperSettings, PathSpec, StudyResult
+    from cablerobot.paper.jobs import PaperSettings, PathSpec
     from cablerobot.simulation import SimulationResult
 
 __all__ = [
@@ -82,14 +86,13 @@ class Variant:
         """The controller (its defaults, plus the integral action / estimator asked for)."""
         if not (self.integral or self.estimator):
             return self.base
-        import cablerobot
 
         kwargs: Dict[str, Any] = {}
         if self.integral:
-            kwargs["integral"] = cablerobot.IntegralAction()
+            kwargs["integral"] = IntegralAction()
         if self.estimator:
-            kwargs["estimator"] = cablerobot.PayloadEstimator()
-        law = cablerobot.SDRE if self.base == "sdre" else cablerobot.LQR
+            kwargs["estimator"] = PayloadEstimator()
+        law = SDRE if self.base == "sdre" else LQR
         controller: Controller = law(**kwargs)
         return controller
 
@@ -225,8 +228,6 @@ class VariantDLCCJob:
 
     def run(self) -> DLCCResult:
         """Runs the DLCC search of this controller variant (in the calling process)."""
-        from cablerobot import load_robot
-
         return find_dlcc(
             load_robot(self.robot), self.path.build(), self.variant.build(), self.settings
         )
@@ -245,8 +246,6 @@ class VariantSimJob:
 
     def run(self) -> SimulationResult:
         """Runs this closed-loop run of a controller variant (in the calling process)."""
-        from cablerobot import load_robot, simulate
-
         return simulate(
             load_robot(self.robot),
             self.path.build(),
@@ -627,8 +626,6 @@ def plot_comparison(
 
 def _paper_rows(rows: Sequence[ComparisonRow], fractions: Sequence[float]) -> List[Any]:
     """Rows of the paper's results table: the paper's claims beside the study's numbers."""
-    from cablerobot.paper.studies import TableRow
-
     by = {(r.variant, r.motors): r for r in rows}
     out: List[Any] = []
 
@@ -686,9 +683,6 @@ def _paper_rows(rows: Sequence[ComparisonRow], fractions: Sequence[float]) -> Li
 
 def assemble(s: PaperSettings, out: Mapping[str, Any], c: ComparisonContext) -> StudyResult:
     """The study's rows, figure and tables from the finished jobs."""
-    from cablerobot import load_robot
-    from cablerobot.paper.studies import StudyResult
-
     fractions = c.settings.fractions
     rows = _rows(c, out)
     e_w = float(load_robot(ROBOT).limits["max_tracking_error"])

@@ -18,6 +18,9 @@ import numpy.typing as npt
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from cablerobot._outputs import atomic_output
+from cablerobot.simulation import sample_torque_limits
+
 __all__ = [
     "plot_tracking",
     "plot_torques",
@@ -82,8 +85,6 @@ def _new(
 def save_figure(fig: Figure, path: Union[str, os.PathLike[str]], dpi: int = 120) -> None:
     """Write ``fig`` as PNG (or any format matplotlib knows from the extension), atomically
     (a temporary file renamed onto `path`)."""
-    from cablerobot._outputs import atomic_output
-
     extension = os.path.splitext(os.fspath(path))[1].lstrip(".").lower() or "png"
     with atomic_output(path, "save_figure") as out:
         fig.savefig(out, dpi=dpi, format=extension)
@@ -136,8 +137,6 @@ def _draw_envelope(ax: Axes, res: Run) -> None:
 
 def _envelope(result: Run) -> npt.NDArray[np.float64]:
     """Torque-speed envelope per sample and motor [N m] (Robot.torque_limits, as recorded)."""
-    from cablerobot.simulation import sample_torque_limits
-
     return sample_torque_limits(result)
 
 

@@ -14,11 +14,14 @@ from __future__ import annotations
 
 import json
 import math
+import warnings
 from dataclasses import asdict, dataclass
 from typing import Any, Dict, List, Optional, Tuple
 
 import numpy as np
 
+from cablerobot.study.design import samples
+from cablerobot.study.spec import METRICS
 from cablerobot.study.store import StudyDatabaseError, bad_finish_time, load_rows
 
 __all__ = [
@@ -166,8 +169,6 @@ def table(db: str, command: str = "report") -> Any:
     column per metric, ``error``, ``detail``, ``wall_time`` [s], ``worker``."""
     import pandas as pd
 
-    from cablerobot.study.execute import samples
-
     meta, rows = load_rows(db, command)
     canonical = _study(meta)
     names, matrix, keys = samples(canonical)
@@ -215,7 +216,6 @@ def sobol_indices(
     from SALib.analyze import sobol
 
     problem = {"num_vars": len(names), "names": list(names), "bounds": [[0.0, 1.0]] * len(names)}
-    import warnings
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -246,8 +246,6 @@ def sobol_indices(
 
 def _ordered(names: List[str]) -> List[str]:
     """The closed-loop metrics in the order of :data:`METRICS`, then any others by name."""
-    from cablerobot.study.spec import METRICS
-
     known = [m for m in METRICS if m in names]
     return known + sorted(n for n in names if n not in METRICS)
 

@@ -11,6 +11,7 @@ full-factorial grid takes each parameter's grid levels.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 from typing import Any, Dict, Iterator, List, Mapping, Sequence, Tuple
 
@@ -276,8 +277,6 @@ def design_chunks(
         for start in range(0, n, rows):  # row blocks of one stream: the matrix's numbers
             yield mapped(start, rng.random((min(rows, n - start), d)))
     elif kind == "sobol":
-        import warnings
-
         from scipy.stats import qmc
 
         per = 2 * d + 2 if second_order else d + 2

@@ -17,8 +17,10 @@ from typing import Any, Dict, List, Tuple
 
 import numpy as np
 
-from cablerobot._outputs import create_temporary
+from cablerobot._outputs import OutputError, check_output_directory, create_temporary, write_file
+from cablerobot.model import Robot
 from cablerobot.study.analysis import StudyAnalysis, analyze, table
+from cablerobot.study.store import load_rows
 
 __all__ = ["Report", "write_report"]
 
@@ -49,8 +51,6 @@ def _unit(metric: str) -> Tuple[str, float]:
 
 
 def _atomic_write(path: str, text: str) -> None:
-    from cablerobot._outputs import write_file  # the package's atomic writer (umask's mode)
-
     write_file(path, text, "cablerobot study report")
 
 
@@ -107,7 +107,6 @@ def _accuracy_limit(canonical: Dict[str, Any]) -> Any:
         return float(constraints["max_tracking_error"])
     if not canonical["run"]["robot_toml"]:
         return None
-    from cablerobot.model import Robot
 
     return float(Robot.from_toml(canonical["run"]["robot_toml"]).limits["max_tracking_error"])
 
@@ -295,8 +294,6 @@ def _json_ready(value: Any) -> Any:
 def write_report(db: str, out: str) -> Report:
     """Analyses the study in ``db`` and writes the figures, report.md and report.json to
     folder ``out`` (created). Every file is written atomically."""
-    from cablerobot._outputs import OutputError, check_output_directory
-
     check_output_directory(out, "study report --out")
     frame = table(db)  # the database is read (and checked) before anything is written
     try:
@@ -311,7 +308,6 @@ def write_report(db: str, out: str) -> Report:
     if metrics:
         _metrics_figure(frame, metrics, os.path.join(out, "metrics.png"))
         figures.append("metrics.png")
-    from cablerobot.study.store import load_rows
 
     canonical = json.loads(load_rows(db)[0]["study"])
     limit = _accuracy_limit(canonical)

@@ -23,6 +23,13 @@ from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
+from cablerobot.controllers import LQR, SDRE, ComputedTorque, OpenLoop
+from cablerobot.dlcc import ConstraintSet, DLCCSettings, RunOptions, check_constraints, find_dlcc
+from cablerobot.simulation import simulate
+from cablerobot.study.perturb import initial_offsets, nominal_robot, plant_robot
+from cablerobot.study.spec import noise_seed, run_key
+from cablerobot.trajectories import paper_path
+
 __all__ = [
     "BatchResult",
     "RunOutput",
@@ -146,8 +153,6 @@ def run_batch(
 
 
 def _controller(spec: Mapping[str, Any]) -> Any:
-    from cablerobot.controllers import LQR, SDRE, ComputedTorque, OpenLoop
-
     kind = spec["type"]
     options = {k: v for k, v in spec.items() if k != "type"}
     if kind == "sdre":
@@ -161,8 +166,6 @@ def _controller(spec: Mapping[str, Any]) -> Any:
 
 def constraint_set(inputs: Mapping[str, Any]) -> Any:
     """The study's constraints as a :class:`cablerobot.ConstraintSet`."""
-    from cablerobot.dlcc import ConstraintSet
-
     spec = inputs["constraints"]
     limits = {k: v for k, v in spec.items() if k != "apply"}
     return ConstraintSet.only(*spec["apply"], **limits)
@@ -180,11 +183,6 @@ def closed_loop(inputs: Mapping[str, Any], params: Mapping[str, float]) -> RunOu
     (1 if every constraint of the study holds, by :func:`cablerobot.constraints.check_constraints`);
     with ``outputs.dlcc`` also ``dlcc`` [kg], the DLCC of the perturbed plant.
     """
-    from cablerobot.dlcc import check_constraints
-    from cablerobot.simulation import simulate
-    from cablerobot.study.perturb import initial_offsets, nominal_robot, plant_robot
-    from cablerobot.trajectories import paper_path
-
     nominal = nominal_robot(inputs["robot_toml"], inputs["robot_name"])
     plant = plant_robot(nominal, params, inputs["hows"])
     t = inputs["trajectory"]
@@ -208,8 +206,6 @@ def closed_loop(inputs: Mapping[str, Any], params: Mapping[str, float]) -> RunOu
     timing = dict(inputs["timing"])
     noise: Dict[str, Any] = {}
     if inputs.get("measurement_noise") is not None:
-        from cablerobot.study.spec import noise_seed, run_key
-
         spec = inputs["measurement_noise"]
         noise = {
             "measurement_noise_position": spec["position"],
@@ -253,8 +249,6 @@ def closed_loop(inputs: Mapping[str, Any], params: Mapping[str, float]) -> RunOu
     broken = [c.describe() for c in checks.values() if not c.satisfied]
     detail = "; ".join(broken)
     if inputs["dlcc"] is not None:
-        from cablerobot.dlcc import DLCCSettings, RunOptions, find_dlcc
-
         options = RunOptions(
             duration=inputs["duration"],
             timing=timing["timing"],

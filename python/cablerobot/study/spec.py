@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
 
 from cablerobot._inputs import read_input_text
+from cablerobot.model import Robot, builtin_robot_names, load_robot
 from cablerobot.study.distributions import DISTRIBUTIONS, Distribution
 
 __all__ = [
@@ -454,8 +455,6 @@ def parse_study(text: str, source: str = "<string>", base_dir: str = ".") -> Stu
         run_function = "cablerobot.study.runs:closed_loop"
     elif ":" not in run_function:
         raise execution.expected("run_function", "'module:function'", run_function)
-
-    from cablerobot.model import Robot, builtin_robot_names, load_robot
 
     robot_name = top.string("robot", "dual_stage" if default_run else "")
     robot_toml = ""

@@ -32,6 +32,7 @@ from typing import Any, Callable, Dict, Iterable, List, Optional, Sequence, Set,
 import numpy as np
 
 from cablerobot._outputs import create_temporary
+from cablerobot.errors import OutputError
 from cablerobot.study.runs import RunRecord
 from cablerobot.study.spec import Study, canonical_json
 
@@ -330,8 +331,6 @@ class DriverLock:
             try:
                 fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
             except OSError as error:
-                from cablerobot.errors import OutputError
-
                 raise OutputError(
                     f"study {command} --db fails: cannot write '{self.path}' ({error.strerror})"
                 ) from None

@@ -38,6 +38,7 @@ from cablerobot.viz.static import (
     set_scene_limits,
     tension_colormap,
     tension_norm,
+    update_scene,
 )
 
 __all__ = ["frame_indices", "run_frame_figure", "animate", "MAX_FRAMES", "AnimationInfo"]
@@ -201,8 +202,6 @@ def _make_panels(
     t_end = float(run.t[-1])
 
     def update(k: int) -> None:
-        from cablerobot.viz.static import update_scene
-
         scene = scene_at(k)
         update_scene(art, scene, norm, cmap)
         trail.set_data_3d(*actual[: k + 1].T)

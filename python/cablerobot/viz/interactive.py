@@ -22,6 +22,7 @@ import numpy as np
 import numpy.typing as npt
 from matplotlib.colors import Colormap, Normalize, to_hex
 
+from cablerobot._outputs import atomic_text
 from cablerobot.model import Robot
 from cablerobot.viz.runs import RunSamples
 from cablerobot.viz.scene import (
@@ -453,8 +454,6 @@ def _run_title(run: RunSamples, scene: RobotScene) -> str:
 def write_html(fig: Any, path: str) -> None:
     """Writes `fig` as one self-contained HTML file (plotly.js inside, no network needed),
     atomically (the package's atomic writer, OutputError if the path cannot be written)."""
-    from cablerobot._outputs import atomic_text
-
     ext = os.path.splitext(path)[1]
     if ext.lower() not in (".html", ".htm"):
         raise ValueError(f"write_html fails: the file must end in .html, got {path!r}")

@@ -21,7 +21,9 @@ from typing import Any, Dict, List, Optional, Tuple, Union
 import numpy as np
 
 from cablerobot import _core
+from cablerobot._inputs import read_input_file, read_input_text
 from cablerobot.model import Robot, builtin_robot_names, load_robot
+from cablerobot.simulation import SimulationResult
 
 __all__ = ["RunSamples", "run_samples", "load_run"]
 
@@ -133,8 +135,6 @@ def _robot_of_npz(settings: Dict[str, Any], path: str) -> Robot:
 
 
 def _read_csv(path: str, robot: Robot) -> RunSamples:
-    from cablerobot._inputs import read_input_text
-
     columns = list(_core.sample_column_names(robot.core))
     text = read_input_text(path, "run file", MAX_RUN_FILE_BYTES)
     # The header as a CSV reader sees it: the writers quote names holding commas or quotes
@@ -191,8 +191,6 @@ class _Table:
 def _read_npz(path: str, result_class: Any) -> Any:
     """A SimulationResult from an .npz, every way it can fail a ValueError naming the file
     (never numpy's hint to load a file "unsafely" with pickle: such a file is refused)."""
-    from cablerobot._inputs import read_input_file
-
     try:
         data = read_input_file(path, "run file", MAX_RUN_FILE_BYTES)
     except ValueError as error:
@@ -240,8 +238,6 @@ def load_run(path: PathLike, robot: Optional[Robot] = None) -> Tuple[RunSamples,
     FileNotFoundError
         If the file does not exist.
     """
-    from cablerobot.simulation import SimulationResult
-
     text = os.fspath(path)
     ext = os.path.splitext(text)[1].lower()
     if not os.path.exists(text):

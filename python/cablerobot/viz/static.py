@@ -30,6 +30,7 @@ from matplotlib.lines import Line2D
 from mpl_toolkits.mplot3d import Axes3D
 from mpl_toolkits.mplot3d.art3d import Line3D, Poly3DCollection
 
+from cablerobot._outputs import atomic_output
 from cablerobot.model import Robot
 from cablerobot.viz.scene import (
     STATUS_OVER_LIMIT,
@@ -467,8 +468,6 @@ def plain_text() -> Iterator[None]:
 def save_png(fig: Figure, path: str, dpi: float = 100.0) -> None:
     """Writes `fig` as PNG atomically (the package's atomic writer, OutputError if the path
     cannot be written)."""
-    from cablerobot._outputs import atomic_output
-
     ext = os.path.splitext(path)[1]
     if ext.lower() != ".png":
         raise ValueError(f"save_png fails: the file must end in .png, got {path!r}")

@@ -1,0 +1,55 @@
+"""``cablerobot pulley-errors``: the point model's cable-length error against pulley variants."""
+
+from __future__ import annotations
+
+import argparse
+import pathlib
+from typing import Any
+
+from cablerobot._outputs import write_file
+from cablerobot.cli._common import COMMAND_HELP, UsageError
+from cablerobot.pulleys import length_error_table
+
+__all__ = ["register", "run"]
+
+
+def register(sub: Any) -> None:
+    """Adds ``pulley-errors`` to the top-level subparsers `sub`."""
+    p = sub.add_parser(
+        "pulley-errors",
+        help=COMMAND_HELP["pulley-errors"],
+        description="Print the point model's cable-length error against the pulley variants of "
+        "the built-in robots (cablerobot.pulleys: dual_stage and cogiro with 10 and 25 mm "
+        "pulleys) along the paper's path, raw and after a constant offset per cable, as a "
+        "Markdown table (docs/pulleys.md).",
+    )
+    p.add_argument(
+        "--update",
+        metavar="FILE",
+        default=None,
+        help="also write the table into FILE between its pulley-errors markers",
+    )
+
+
+_PULLEY_TABLE_BEGIN = (
+    "<!-- pulley-errors: begin (written by `cablerobot pulley-errors --update`) -->"
+)
+_PULLEY_TABLE_END = "<!-- pulley-errors: end -->"
+
+
+def run(args: argparse.Namespace) -> int:
+    table = length_error_table()
+    print(table, end="")
+    if args.update:
+        path = pathlib.Path(args.update)
+        text = path.read_text(encoding="utf-8")
+        begin, end = text.find(_PULLEY_TABLE_BEGIN), text.find(_PULLEY_TABLE_END)
+        if begin < 0 or end < begin:
+            raise UsageError(
+                f"--update: {path} has no block between '{_PULLEY_TABLE_BEGIN}' and "
+                f"'{_PULLEY_TABLE_END}' to replace"
+            )
+        text = text[: begin + len(_PULLEY_TABLE_BEGIN)] + "\n\n" + table + "\n" + text[end:]
+        write_file(path, text, "pulley-errors")
+        print(f"wrote the table into {path}")
+    return 0

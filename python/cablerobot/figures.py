@@ -1,0 +1,5 @@
+"""Deprecated alias of :mod:`cablerobot.paper.figures` for one release (CHANGELOG.md)."""
+
+from cablerobot._deprecated import alias
+
+__getattr__, __dir__ = alias(__name__, "cablerobot.paper.figures")
