@@ -3,7 +3,7 @@ Optimising the middle platform's path
 =====================================
 
 The middle platform B has six coordinates that C's path does not fix; how it moves decides
-how much the path can carry. :func:`cablerobot.optimize.optimize_middle_path` maximises the
+how much the path can carry. :func:`cablerobot.optimize.search.optimize_middle_path` maximises the
 closed-form capacity along the path (:func:`cablerobot.capacity.path_capacity`) over B's path
 parameters with CMA-ES (docs: :doc:`../optimize`, :doc:`../capacity`). A tiny budget here
 (240 candidates, in this process, from B following C 5 cm above it); ``cablerobot optimize middle-path`` runs 1500 and verifies

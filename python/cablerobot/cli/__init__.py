@@ -1,4 +1,4 @@
-"""The ``cablerobot`` command line (docs/cli.md): :func:`main` is the entry point."""
+"""The ``cablerobot`` command line (docs/cli.md): ``main()`` is the entry point."""
 
 from cablerobot.cli._main import build_parser, main
 

@@ -19,7 +19,7 @@ from typing import Any, Dict, List
 import numpy as np
 
 from cablerobot import calibration as cal
-from cablerobot._outputs import atomic_text, check_output_path, jsonable
+from cablerobot._outputs import check_output_path, jsonable, write_file
 from cablerobot.cli._common import COMMAND_HELP, UsageError
 from cablerobot.errors import CalibrationError
 from cablerobot.model import load_robot
@@ -95,11 +95,6 @@ def _float(text: str, name: str) -> float:
     return value
 
 
-def _write(path: str, text: str, function: str) -> None:
-    with atomic_text(path, function) as f:
-        f.write(text)
-
-
 def _print(args: argparse.Namespace, obj: Dict[str, Any], lines: List[str]) -> None:
     if args.json:
         print(json.dumps(jsonable(obj)))
@@ -156,7 +151,7 @@ def _plan(args: argparse.Namespace, robot_name: str) -> int:
             )
         )
     plan = cal.plan_poses(robot, spec, count, candidates)
-    _write(args.out, cal.poses_csv(robot, plan.poses), "cablerobot calibrate plan --out")
+    write_file(args.out, cal.poses_csv(robot, plan.poses), "cablerobot calibrate plan --out")
     rng = np.random.default_rng(1)
     random_sigma = [
         float(
@@ -214,7 +209,7 @@ def _simulate(args: argparse.Namespace, robot_name: str) -> int:
         homing_offsets=offsets,
         nominal=nominal,
     )
-    _write(
+    write_file(
         args.out,
         cal.measurements_csv(true_robot, sim.measurements),
         "cablerobot calibrate simulate --out",
@@ -241,7 +236,7 @@ def _calibrate(args: argparse.Namespace, robot_name: str, data_path: str) -> int
     result = cal.calibrate(robot, data, spec)
     text = cal.calibrated_robot_file(result, robot, data_path)
     accuracy = cal.path_accuracy(robot, result, spec)
-    _write(args.out, text, "cablerobot calibrate --out")
+    write_file(args.out, text, "cablerobot calibrate --out")
     rms = np.sqrt(np.mean(result.angle_residuals**2, axis=0))
     report: Dict[str, Any] = {
         "robot": robot.name,
@@ -271,7 +266,9 @@ def _calibrate(args: argparse.Namespace, robot_name: str, data_path: str) -> int
         full["tracker_residuals"] = result.tracker_residuals
         full["path"] = {"t": accuracy.t, "before": accuracy.before, "after": accuracy.after}
 
-        _write(args.report, json.dumps(jsonable(full), indent=1), "cablerobot calibrate --report")
+        write_file(
+            args.report, json.dumps(jsonable(full), indent=1), "cablerobot calibrate --report"
+        )
     lines = [
         f"{robot.name}: {len(result.parameters)} parameters from {data.num_poses} poses "
         f"({data_path}); chi^2 = {result.chi2:.4g} for {result.dof} degrees of freedom "

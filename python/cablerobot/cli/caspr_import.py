@@ -26,6 +26,7 @@ def register(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Runs ``cablerobot import caspr`` on the parsed `args`; returns the exit code."""
     caspr.import_caspr(args.bodies, args.cables, out=args.out, cable_set=args.cable_set)
     print(f"wrote {args.out}")
     return 0

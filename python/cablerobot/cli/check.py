@@ -30,6 +30,7 @@ def register(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Runs ``cablerobot check`` on the parsed `args`; returns the exit code."""
     robot = load_robot(args.robot)
     home = np.asarray(robot.home, dtype=float)
     try:

@@ -138,6 +138,7 @@ class _SearchBar:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Runs ``cablerobot dlcc`` on the parsed `args`; returns the exit code."""
     names = args.constraints or CONSTRAINTS
     model_payload = 0.0 if args.unknown_payload else args.model_payload
     try:

@@ -9,6 +9,7 @@ from typing import Any
 from cablerobot._outputs import check_output_directory
 from cablerobot.cli._common import COMMAND_HELP, UsageError, _jobs, _positive, _progress_enabled
 from cablerobot.paper import studies
+from cablerobot.paper.jobs import PaperSettings
 
 __all__ = ["register", "run"]
 
@@ -47,6 +48,7 @@ def register(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Runs ``cablerobot paper`` on the parsed `args`; returns the exit code."""
     only = None
     if args.only:
         only = tuple(s.strip() for s in args.only.split(",") if s.strip())
@@ -58,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
             )
     jobs = args.jobs or max(1, min(2, os.cpu_count() or 1))
     check_output_directory(args.out, "cablerobot paper --out")
-    settings = studies.PaperSettings(tolerance=args.tolerance)
+    settings = PaperSettings(tolerance=args.tolerance)
     report = studies.run_paper(
         args.out, settings, only=only, jobs=jobs, progress=_progress_enabled(args)
     )

@@ -38,6 +38,7 @@ _PULLEY_TABLE_END = "<!-- pulley-errors: end -->"
 
 
 def run(args: argparse.Namespace) -> int:
+    """Runs ``cablerobot pulley-errors`` on the parsed `args`; returns the exit code."""
     table = length_error_table()
     print(table, end="")
     if args.update:

@@ -51,6 +51,7 @@ def register(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Runs ``cablerobot simulate`` on the parsed `args`; returns the exit code."""
     if args.out is not None and os.path.splitext(args.out)[1].lower() not in (".npz", ".csv"):
         raise UsageError(f"--out must end in .npz or .csv, got {args.out!r}")
     if args.out is not None:

@@ -47,4 +47,5 @@ def register(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Runs ``cablerobot workspace`` on the parsed `args`; returns the exit code."""
     return workspace.run_cli(args)

@@ -111,7 +111,7 @@ _BY_KEY = {v.key: v for v in VARIANTS}
 @dataclass(frozen=True)
 class ControllerStudySettings:
     """What the study compares (the tolerance, largest payload and run options are the
-    :class:`~cablerobot.paper.studies.PaperSettings`' own).
+    :class:`~cablerobot.paper.jobs.PaperSettings`' own).
 
     Parameters
     ----------

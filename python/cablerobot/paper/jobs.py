@@ -1,7 +1,10 @@
-"""The settings, jobs and results of the paper's studies: a study's settings
-(:class:`PaperSettings`), the path of a run (:class:`PathSpec`), its jobs (:class:`SimJob`,
-:class:`DLCCJob`, picklable) and what it returns (:class:`StudyResult` with its
-:class:`TableRow` lines). Every study module of :mod:`cablerobot.paper` builds on these."""
+"""The settings, jobs and results of the paper's studies.
+
+A study's settings (:class:`~cablerobot.paper.jobs.PaperSettings`), the path of a run
+(:class:`~cablerobot.paper.jobs.PathSpec`), its jobs (:class:`~cablerobot.paper.jobs.SimJob`,
+:class:`~cablerobot.paper.jobs.DLCCJob`, picklable) and what it returns
+(:class:`~cablerobot.paper.jobs.StudyResult` with its :class:`~cablerobot.paper.jobs.TableRow`
+lines). Every study module of :mod:`cablerobot.paper` builds on these."""
 
 from __future__ import annotations
 

@@ -1,8 +1,8 @@
 """The paper's studies (docs/studies.md, paper sections 6-7, Figs. 7-14).
 
-Each study is a function returning a :class:`StudyResult` (its numbers, the rows it adds to
+Each study is a function returning a :class:`~cablerobot.paper.jobs.StudyResult` (its numbers, the rows it adds to
 the results table, its figures). The closed-loop runs and DLCC searches a study needs are
-:class:`SimJob` / :class:`DLCCJob` objects: small, picklable descriptions (robot by name,
+:class:`~cablerobot.paper.jobs.SimJob` / :class:`~cablerobot.paper.jobs.DLCCJob` objects: small, picklable descriptions (robot by name,
 path by its parameters) whose ``run()`` is a pure function, so that :func:`run_paper` can fan
 them out (threads here, since each run releases the GIL in C++; a Dask client's ``submit``
 would do the same across machines).
@@ -18,7 +18,7 @@ Studies (keys of :data:`STUDIES`)::
     controllers  the controller comparison of issue 13 (cablerobot.paper.controller_comparison; not
                  in the default set DEFAULT_STUDIES)
 
-The choices the paper leaves open are fields of :class:`PaperSettings` and are documented in
+The choices the paper leaves open are fields of :class:`~cablerobot.paper.jobs.PaperSettings` and are documented in
 docs/studies.md.
 """
 
@@ -79,12 +79,6 @@ if TYPE_CHECKING:  # the C++ core is imported when a study runs
 __all__ = [
     "STUDIES",
     "DEFAULT_STUDIES",
-    "PaperSettings",
-    "PathSpec",
-    "SimJob",
-    "DLCCJob",
-    "TableRow",
-    "StudyResult",
     "PaperReport",
     "study_fig07",
     "study_fig08",

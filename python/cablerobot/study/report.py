@@ -17,7 +17,12 @@ from typing import Any, Dict, List, Tuple
 
 import numpy as np
 
-from cablerobot._outputs import OutputError, check_output_directory, create_temporary, write_file
+from cablerobot._outputs import (
+    OutputError,
+    atomic_output,
+    check_output_directory,
+    write_file,
+)
 from cablerobot.model import Robot
 from cablerobot.study.analysis import StudyAnalysis, analyze, table
 from cablerobot.study.store import load_rows
@@ -57,11 +62,9 @@ def _atomic_write(path: str, text: str) -> None:
 def _save(figure: Any, path: str) -> None:
     import matplotlib.pyplot as plt
 
-    fd, tmp = create_temporary(os.path.dirname(path) or ".", ".fig.", ".png")
-    os.close(fd)
-    figure.savefig(tmp, dpi=110)
+    with atomic_output(path, "cablerobot study report") as out:  # the package's one writer
+        figure.savefig(out, format="png", dpi=110)
     plt.close(figure)
-    os.replace(tmp, path)
 
 
 def _metrics_figure(frame: Any, metrics: List[str], path: str) -> None:
