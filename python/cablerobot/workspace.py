@@ -12,15 +12,12 @@ both from the command line.
 
 from __future__ import annotations
 
-import json
-import os
 from dataclasses import dataclass, field
 from typing import Any, Dict, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
-from cablerobot._outputs import atomic_output, atomic_text, check_output_directory
-from cablerobot.model import load_robot
+from cablerobot._outputs import atomic_output, atomic_text
 
 from . import _core
 
@@ -241,15 +238,6 @@ def plot_slice(wmap: WorkspaceMap, path: str, *, title: Optional[str] = None) ->
     _atomic_write(path, lambda f: fig.savefig(f, dpi=120, format="png"))
 
 
-def _parse_assignment(text: str, what: str) -> Tuple[str, str]:
-    if "=" not in text:
-        raise ValueError(f"{what} must look like NAME=VALUE, got {text!r}")
-    name, value = text.split("=", 1)
-    name = name.strip()
-    _coordinate(name)
-    return name, value.strip()
-
-
 def default_ranges(robot: Any, body: int, axes: Sequence[str]) -> Dict[str, Tuple[float, float]]:
     """Ranges of the varied translations: the ground anchors' bounding box (orientation
     coordinates: +-0.5 rad around home)."""
@@ -272,96 +260,3 @@ def default_ranges(robot: Any, body: int, axes: Sequence[str]) -> Dict[str, Tupl
         else:
             out[a] = (home[6 * body + i] - 0.5, home[6 * body + i] + 0.5)
     return out
-
-
-def _float(text: str, item: str, option: str) -> float:
-    try:
-        return float(text)
-    except ValueError:
-        raise ValueError(f"{option} {item!r}: expected a number, got {text.strip()!r}") from None
-
-
-def run_cli(args: Any) -> int:
-    """``cablerobot workspace ROBOT --slice z=VALUE --out DIR``: writes map.npz, map.png and
-    summary.json into DIR and prints a one-line summary."""
-    check_output_directory(args.out, "cablerobot workspace --out")
-    robot = load_robot(args.robot)
-    core = robot.core
-    names = list(core.body_names)
-    b = int(core.payload_body) if args.body is None else _body_index(names, args.body)
-    fixed: Dict[str, float] = {}
-    given: Dict[str, str] = {}  # coordinate -> the option that named it first
-
-    def once(name: str, item: str, option: str) -> None:
-        # A coordinate is fixed or varied once: a second --range x=... would silently win.
-        if name in given:
-            raise ValueError(
-                f"{option} {item!r}: coordinate {name} is already given by {given[name]!r}; "
-                "give each coordinate once"
-            )
-        given[name] = f"{option} {item}"
-
-    for item in args.slice or []:
-        name, value = _parse_assignment(item, "--slice")
-        once(name, item, "--slice")
-        fixed[name] = _float(value, item, "--slice")
-    ranges: Dict[str, Tuple[float, float]] = {}
-    for item in args.range or []:
-        name, value = _parse_assignment(item, "--range")
-        if ":" not in value:
-            raise ValueError(f"--range must look like NAME=LO:HI, got {item!r}")
-        once(name, item, "--range")
-        lo, hi = value.split(":", 1)
-        ranges[name] = (_float(lo, item, "--range"), _float(hi, item, "--range"))
-    free = [c for c in ("x", "y", "z") if c not in fixed and c not in ranges]
-    while len(ranges) < 2 and free:
-        ranges.update(default_ranges(robot, b, [free.pop(0)]))
-    if len(ranges) != 2:
-        raise ValueError(
-            f"workspace: expected two varied coordinates, got {sorted(ranges)} "
-            "(fix one of x, y, z with --slice, give the others with --range or let them default)"
-        )
-    os.makedirs(args.out, exist_ok=True)
-    wmap = slice_map(
-        robot,
-        fixed,
-        ranges,
-        body=names[b],
-        resolution=args.resolution,
-        payload_range=(0.0, args.payload),
-        method=args.method,
-        capacity_max=args.capacity_max,
-        threads=args.threads or 0,
-    )
-    wmap.save_npz(os.path.join(args.out, "map.npz"))
-    plot_slice(wmap, os.path.join(args.out, "map.png"))
-    feasible = wmap.grid("wrench_feasible")
-    cap = wmap.grid("capacity")
-    summary = {
-        "robot": wmap.robot,
-        "body": wmap.body,
-        "axes": list(wmap.axes),
-        "ranges": {
-            a: [float(v[0]), float(v[-1])] for a, v in zip(wmap.axes, wmap.values, strict=True)
-        },
-        "fixed": wmap.fixed,
-        "payload_range": list(wmap.payload_range),
-        "poses": int(feasible.size),
-        "wrench_feasible": int(feasible.sum()),
-        "wrench_closure": int(wmap.grid("wrench_closure").sum()),
-        "interference_free": int(wmap.grid("interference_free").sum()),
-        "max_capacity_kg": float(np.nanmax(cap)) if np.any(np.isfinite(cap)) else None,
-    }
-    _atomic_write(
-        os.path.join(args.out, "summary.json"),
-        lambda f: f.write(json.dumps(summary, indent=2) + "\n"),
-        mode="w",
-    )
-    print(
-        f"{wmap.robot}: {summary['wrench_feasible']} of {summary['poses']} poses wrench-feasible "
-        f"(payload 0-{args.payload:g} kg), max static capacity "
-        f"{summary['max_capacity_kg']:.4g} kg; wrote {args.out}/map.npz, map.png, summary.json"
-        if summary["max_capacity_kg"] is not None
-        else f"{wmap.robot}: no valid pose; wrote {args.out}"
-    )
-    return 0

@@ -6,11 +6,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 from typing import Any, Tuple
 
 from cablerobot._outputs import jsonable
-from cablerobot.cli._common import COMMAND_HELP
+from cablerobot.cli._common import COMMAND_HELP, _finite
 from cablerobot.optimize.reports import Finding, design_report, middle_path_report
 from cablerobot.optimize.tuning import run_controller
 
@@ -43,16 +42,6 @@ def _seed(text: str) -> int:
     return value
 
 
-def _number(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
-    return value
-
-
 def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--robot", default="dual_stage", metavar="ROBOT", help="built-in name or robot file"
@@ -72,7 +61,7 @@ def _common(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--min-height",
-        type=_number,
+        type=_finite,
         default=0.05,
         help="B's lowest allowed height above C [m] (default 0.05)",
     )
@@ -125,7 +114,7 @@ def register(sub: Any) -> None:
     d.add_argument(
         "--middle-offset",
         nargs=3,
-        type=_number,
+        type=_finite,
         metavar=("X", "Y", "Z"),
         default=(0.0, 0.0, -0.40),
         help="with --middle follow: B's offset (default 0 0 -0.40)",
@@ -174,9 +163,9 @@ def add_controller_parser(what: Any) -> None:
         "Q.velocity, Q.<body>.position, Q.<body>.velocity, R, integral, forgetting_time, "
         "prior_weight",
     )
-    c.add_argument("--rate", type=_number, default=1000.0, help="control rate [Hz] (default 1000)")
+    c.add_argument("--rate", type=_finite, default=1000.0, help="control rate [Hz] (default 1000)")
     c.add_argument(
-        "--gain-rate", type=_number, default=100.0, help="gain updates [Hz] (default 100)"
+        "--gain-rate", type=_finite, default=100.0, help="gain updates [Hz] (default 100)"
     )
     c.add_argument(
         "--no-computation-delay",
@@ -184,21 +173,21 @@ def add_controller_parser(what: Any) -> None:
         help="apply each torque at its own sample (default: one sample of computation delay)",
     )
     c.add_argument(
-        "--measurement-delay", type=_number, default=0.0, help="measurement delay [s] (default 0)"
+        "--measurement-delay", type=_finite, default=0.0, help="measurement delay [s] (default 0)"
     )
     c.add_argument(
         "--duration",
-        type=_number,
+        type=_finite,
         default=1.0,
         help="rate candidates on the path's first DURATION s (0: all of it; default 1)",
     )
-    c.add_argument("--tolerance", type=_number, default=0.01, help="DLCC tolerance [kg]")
+    c.add_argument("--tolerance", type=_finite, default=0.01, help="DLCC tolerance [kg]")
     c.add_argument(
-        "--noise-position", type=_number, default=1e-6, help="measurement noise [m] (default 1e-6)"
+        "--noise-position", type=_finite, default=1e-6, help="measurement noise [m] (default 1e-6)"
     )
     c.add_argument(
         "--noise-velocity",
-        type=_number,
+        type=_finite,
         default=1e-5,
         help="measurement noise [m/s] (default 1e-5)",
     )
