@@ -296,17 +296,17 @@ def case_check_no_cables(tmp):
 def case_ctrl_c(tmp):
     # The subprocess test with a real SIGINT is test_ctrl_c.py; here the in-process path of
     # a KeyboardInterrupt through the command line.
-    import cablerobot.cli as cli
+    import cablerobot.cli.simulate as command
 
     def interrupted(args):
         raise KeyboardInterrupt
 
-    saved = cli._COMMANDS["simulate"]
-    cli._COMMANDS["simulate"] = interrupted
+    saved = command.run
+    command.run = interrupted
     try:
         code, _, err = _cli("simulate", "--robot", "single_stage")
     finally:
-        cli._COMMANDS["simulate"] = saved
+        command.run = saved
     return "KeyboardInterrupt", err.replace("simulate", "<command>"), code
 
 
@@ -726,7 +726,7 @@ def case_cli_optimize_bounds_fifo(tmp):
     timer.start()
     try:
         code, err = _one_line(_cli("optimize", "design", "--bounds", fifo, "--out", str(tmp / "o")))
-        from cablerobot.optimize import read_design_bounds
+        from cablerobot.optimize.search import read_design_bounds
 
         cls, message = _api(lambda: read_design_bounds(fifo, _dual()))
     finally:
@@ -866,7 +866,7 @@ def case_cli_duration_range(tmp):
 
 # ---- review: the controller study's fractions and the integral weights (issue 22, item 3) ----
 def _study_settings(**kwargs):
-    from cablerobot.controller_study import ControllerStudySettings
+    from cablerobot.paper.controller_comparison import ControllerStudySettings
 
     return (*_api(lambda: ControllerStudySettings(**kwargs)), None)
 

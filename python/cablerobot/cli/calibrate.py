@@ -18,14 +18,20 @@ from typing import Any, Dict, List
 
 import numpy as np
 
-__all__ = ["add_parser", "run"]
+from cablerobot import calibration as cal
+from cablerobot._outputs import check_output_path, jsonable, write_file
+from cablerobot.cli._common import COMMAND_HELP, UsageError
+from cablerobot.errors import CalibrationError
+from cablerobot.model import load_robot
+
+__all__ = ["register", "run"]
 
 
-def add_parser(sub: Any) -> None:
+def register(sub: Any) -> None:
     """Register ``calibrate`` (and its words ``plan``, ``simulate``) on the ``cablerobot`` parser."""
     p = sub.add_parser(
         "calibrate",
-        help="calibrate a robot's geometry from encoder readings; plan the poses; simulate data",
+        help=COMMAND_HELP["calibrate"],
         description="calibrate ROBOT DATA.csv: estimate the parameters chosen in --params "
         "(ground anchors, body points, length offsets at homing, drum radii) from motor "
         "angles (and tracker measurements) and write the calibrated robot file. "
@@ -66,8 +72,6 @@ def add_parser(sub: Any) -> None:
 
 
 def _usage(message: str) -> Exception:
-    from cablerobot.cli import UsageError
-
     return UsageError(message)
 
 
@@ -91,17 +95,8 @@ def _float(text: str, name: str) -> float:
     return value
 
 
-def _write(path: str, text: str, function: str) -> None:
-    from cablerobot._outputs import atomic_text
-
-    with atomic_text(path, function) as f:
-        f.write(text)
-
-
 def _print(args: argparse.Namespace, obj: Dict[str, Any], lines: List[str]) -> None:
     if args.json:
-        from cablerobot._outputs import jsonable
-
         print(json.dumps(jsonable(obj)))
     else:
         print("\n".join(lines))
@@ -131,11 +126,6 @@ def _identifiability_lines(ident: Any) -> List[str]:
 
 
 def _plan(args: argparse.Namespace, robot_name: str) -> int:
-    from cablerobot import calibration as cal
-    from cablerobot._outputs import check_output_path
-    from cablerobot.errors import CalibrationError
-    from cablerobot.model import load_robot
-
     if args.poses is None:
         raise _usage("calibrate plan: --poses N is required")
     count = _int(args.poses, "--poses", 1, 10000)
@@ -161,7 +151,7 @@ def _plan(args: argparse.Namespace, robot_name: str) -> int:
             )
         )
     plan = cal.plan_poses(robot, spec, count, candidates)
-    _write(args.out, cal.poses_csv(robot, plan.poses), "cablerobot calibrate plan --out")
+    write_file(args.out, cal.poses_csv(robot, plan.poses), "cablerobot calibrate plan --out")
     rng = np.random.default_rng(1)
     random_sigma = [
         float(
@@ -200,10 +190,6 @@ def _plan(args: argparse.Namespace, robot_name: str) -> int:
 
 
 def _simulate(args: argparse.Namespace, robot_name: str) -> int:
-    from cablerobot import calibration as cal
-    from cablerobot._outputs import check_output_path
-    from cablerobot.model import load_robot
-
     if args.poses is None:
         raise _usage("calibrate simulate: --poses poses.csv is required")
     seed = _int(args.seed, "--seed", 0, 2**63 - 1)
@@ -223,7 +209,7 @@ def _simulate(args: argparse.Namespace, robot_name: str) -> int:
         homing_offsets=offsets,
         nominal=nominal,
     )
-    _write(
+    write_file(
         args.out,
         cal.measurements_csv(true_robot, sim.measurements),
         "cablerobot calibrate simulate --out",
@@ -241,10 +227,6 @@ def _simulate(args: argparse.Namespace, robot_name: str) -> int:
 
 
 def _calibrate(args: argparse.Namespace, robot_name: str, data_path: str) -> int:
-    from cablerobot import calibration as cal
-    from cablerobot._outputs import check_output_path
-    from cablerobot.model import load_robot
-
     robot = load_robot(robot_name)
     spec = cal.read_spec(args.params, robot)
     data = cal.read_measurements(data_path, robot)
@@ -254,7 +236,7 @@ def _calibrate(args: argparse.Namespace, robot_name: str, data_path: str) -> int
     result = cal.calibrate(robot, data, spec)
     text = cal.calibrated_robot_file(result, robot, data_path)
     accuracy = cal.path_accuracy(robot, result, spec)
-    _write(args.out, text, "cablerobot calibrate --out")
+    write_file(args.out, text, "cablerobot calibrate --out")
     rms = np.sqrt(np.mean(result.angle_residuals**2, axis=0))
     report: Dict[str, Any] = {
         "robot": robot.name,
@@ -283,9 +265,10 @@ def _calibrate(args: argparse.Namespace, robot_name: str, data_path: str) -> int
         full["angle_residuals"] = result.angle_residuals
         full["tracker_residuals"] = result.tracker_residuals
         full["path"] = {"t": accuracy.t, "before": accuracy.before, "after": accuracy.after}
-        from cablerobot._outputs import jsonable
 
-        _write(args.report, json.dumps(jsonable(full), indent=1), "cablerobot calibrate --report")
+        write_file(
+            args.report, json.dumps(jsonable(full), indent=1), "cablerobot calibrate --report"
+        )
     lines = [
         f"{robot.name}: {len(result.parameters)} parameters from {data.num_poses} poses "
         f"({data_path}); chi^2 = {result.chi2:.4g} for {result.dof} degrees of freedom "
