@@ -50,6 +50,7 @@ CASES = (
     Case("bench_tune.py", (), r"ratio tuning / one evaluation\s+[\d.]+"),
     Case("bench_retime.py", (), r"\n\s+100\s+[\d.]+\s+[\d.]+\s+[\d.]+\s+[\d.]+\s+[\d.]+"),
     Case("bench_gym.py", (), r"async vector env \(total\)\s+\d+\s+[\d.]+\n"),
+    Case("bench_elastic.py", (), r"\| elastic 30 kN, encoders \+ compensation \| [\d.]+ s \|"),
     Case("portable.sh", (), r"== repetition 1, portable build, bench_dynamics\n.*\nevaluate"),
     Case("cpp/bench_care.cpp", (), r"warm step median [\d.]+ us"),
     Case("cpp/bench_controller_gain_update.cpp", (), r"warm CARE \(CareSolver::solve\)\s+[\d.]+"),

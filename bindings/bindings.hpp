@@ -3,6 +3,8 @@
 
 #include <pybind11/pybind11.h>
 
+#include "cablerobot/simulation/interrupt.hpp"
+
 namespace cablerobot {
 struct ControllerSettings;
 }
@@ -19,5 +21,9 @@ void bind_stepper(pybind11::module_& m);
 /// The controller's settings from cablerobot.Controller.core_settings (bindings/simulation.cpp).
 ControllerSettings controller_settings(const pybind11::dict& d);
 void bind_elastic(pybind11::module_& m);
+void bind_elastic_plant(pybind11::module_& m);
+
+/// Ctrl-C: an InterruptCheck that runs Python's signal handlers (bindings/simulation.cpp).
+InterruptCheck python_signals();
 
 }  // namespace cablerobot::bindings

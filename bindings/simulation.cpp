@@ -116,6 +116,8 @@ py::dict result_dict(const Robot& robot, const SimulationResult& r) {
   return out;
 }
 
+}  // namespace
+
 // Ctrl-C during a run: asked by the integrator every few ms (simulation/interrupt.hpp), it
 // takes the GIL and runs the interpreter's signal handlers. When one raises (SIGINT:
 // KeyboardInterrupt) the exception stays set on this thread and the run stops with
@@ -127,6 +129,8 @@ InterruptCheck python_signals() {
     return PyErr_CheckSignals() != 0;
   };
 }
+
+namespace {
 
 // simulate() with the GIL released and Python's signals checked; an interrupted run raises
 // the signal handler's exception (KeyboardInterrupt).

@@ -21,6 +21,9 @@ END = "# --- end of value classes ---"
 #: Fields whose default is None: their type when set.
 _OPTIONAL = {"max_tracking_error": "float", "min_tension": "float", "min_cable_distance": "float"}
 
+#: Fields that are lists: the type of their items.
+_LISTS = {"events": "List[CableEvent]"}
+
 
 #: Methods and properties beyond the fields (bound separately in C++).
 _EXTRA = {
@@ -45,6 +48,8 @@ def _type_name(name: str, value: Any) -> str:
         return "float"
     if isinstance(value, np.ndarray):
         return "np.ndarray"
+    if isinstance(value, list):
+        return _LISTS[name]
     if isinstance(value, (str, enum.Enum)):
         return type(value).__name__
     return type(value).__name__

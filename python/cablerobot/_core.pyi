@@ -424,6 +424,11 @@ class Constraint(_Enum):
     interference: Constraint
     __members__: Dict[str, Constraint]
 
+class ElasticMeasurement(_Enum):
+    state: ElasticMeasurement
+    encoders: ElasticMeasurement
+    __members__: Dict[str, ElasticMeasurement]
+
 class GainHold(_Enum):
     zero_order: GainHold
     first_order: GainHold
@@ -453,6 +458,11 @@ class _ValueClass:
     def __getitem__(self, name: str) -> Any: ...
     def keys(self) -> Tuple[str, ...]: ...
     def _asdict(self) -> Dict[str, Any]: ...
+
+class CableEvent(_ValueClass):
+    time: float
+    cable: int
+    slack: bool
 
 class ConstraintReport(_ValueClass):
     constraint: Constraint
@@ -500,6 +510,37 @@ class CvodeStatistics(_ValueClass):
     nonlinear_convergence_failures: int
     error_test_failures: int
     reinitialisations: int
+
+class ElasticResult(_ValueClass):
+    t: np.ndarray
+    X: np.ndarray
+    Xd: np.ndarray
+    beta: np.ndarray
+    beta_dot: np.ndarray
+    tensions: np.ndarray
+    stretch: np.ndarray
+    torques: np.ndarray
+    X_desired: np.ndarray
+    x_measured: np.ndarray
+    unstretched_reference: np.ndarray
+    events: List[CableEvent]
+    integrator: CvodeStatistics
+    root_evaluations: int
+
+class ElasticSettings(_ValueClass):
+    duration: float
+    output_dt: float
+    payload: float
+    rtol: float
+    atol: float
+    atol_velocity: float
+    axial_stiffness: np.ndarray
+    axial_damping: np.ndarray
+    max_steps: int
+    gain_rate: float
+    measurement: ElasticMeasurement
+    stretch_compensation: bool
+    model_axial_stiffness: np.ndarray
 
 class InverseDynamicsResult(_ValueClass):
     torques: np.ndarray
@@ -702,3 +743,10 @@ def natural_modes(
     payload: float = ...,
     motors: MotorCoupling = ...,
 ) -> NaturalModes: ...
+def _simulate_elastic(
+    plant: Robot,
+    model: Optional[Robot],
+    trajectory: Trajectory,
+    controller: Dict[str, Any],
+    settings: ElasticSettings,
+) -> ElasticResult: ...

@@ -12,6 +12,10 @@ The modes solve ``K v = omega^2 M v`` with the bodies' mass matrix over the free
 the motors locked (position-controlled winches) or free (constant torque; the motor angles
 are coordinates with the rotor inertias).
 
+:func:`simulate_elastic` runs a controller (designed on the rigid model) on the elastic plant,
+whose bodies and motors are joined by the stretching cables, seeing the state or only its
+motor encoders (docs/elastic.md).
+
 Examples
 --------
 >>> import cablerobot
@@ -24,16 +28,28 @@ True
 
 from __future__ import annotations
 
-from typing import Optional, Union
+from typing import Any, Optional, Union
 
 import numpy as np
 import numpy.typing as npt
 
 from cablerobot import _core
-from cablerobot._inputs import real_array, real_number
+from cablerobot._inputs import integer, real_array, real_number
+from cablerobot.controllers import Controller, as_controller
 from cablerobot.model import Robot
+from cablerobot.trajectories import Trajectory, _core_robot, as_core_trajectory
 
-__all__ = ["axial_stiffness", "axial_damping", "stiffness", "modes"]
+__all__ = [
+    "axial_stiffness",
+    "axial_damping",
+    "stiffness",
+    "modes",
+    "simulate_elastic",
+    "MEASUREMENTS",
+]
+
+#: What the controller of :func:`simulate_elastic` may measure.
+MEASUREMENTS = ("state", "encoders")
 
 EA = Union[None, float, npt.ArrayLike]
 
@@ -152,4 +168,150 @@ def modes(
         axial_stiffness(robot, ea),
         payload,
         _core.MotorCoupling.__members__[motors],
+    )
+
+
+def _per_cable(name: str, value: EA, m: int, positive: bool) -> np.ndarray:
+    """None: empty (the robot file's); a number: every cable; an array of shape (m,)."""
+    if value is None:
+        return np.zeros(0)
+    if np.ndim(value) == 0:
+        number = real_number("simulate_elastic", name, value)
+        array = np.full(m, number)
+    else:
+        array = real_array("simulate_elastic", name, value, f"{m} numbers")
+        if array.shape != (m,):
+            raise ValueError(
+                f"simulate_elastic fails: {name} has shape {array.shape}, expected ({m},)"
+            )
+    ok = np.isfinite(array) & ((array > 0) if positive else (array >= 0))
+    if not ok.all():
+        unit = "a positive finite EA [N]" if positive else "a finite CA >= 0 [N s]"
+        raise ValueError(
+            f"simulate_elastic fails: {name} must be {unit} per cable, got {array.tolist()}"
+        )
+    return array
+
+
+def simulate_elastic(
+    robot: Any,
+    trajectory: Trajectory,
+    controller: Union[str, Controller] = "sdre",
+    *,
+    payload: float = 0.0,
+    model_payload: Optional[float] = None,
+    ea: EA = None,
+    ca: EA = None,
+    measurement: str = "state",
+    stretch_compensation: bool = False,
+    model_ea: EA = None,
+    model_robot: Any = None,
+    duration: Optional[float] = None,
+    gain_rate: float = 1000.0,
+    output_dt: float = 1e-3,
+    rtol: float = 1e-8,
+    atol: float = 1e-10,
+    atol_velocity: float = 1e-7,
+    max_steps: int = 500000,
+) -> "_core.ElasticResult":
+    """Runs `controller` (designed on the rigid model) on the elastic plant of `robot` along
+    `trajectory` (C++ ``simulate_elastic``, GIL released, Ctrl-C stops it).
+
+    The plant's bodies and motors are joined by cables of stiffness ``k = EA / l0`` and
+    damping ``c = CA / l0`` that go slack (tension exactly 0) and re-tension, located by
+    CVODE's root finding (``result.events``). The run starts on the trajectory with the cables
+    carrying the inverse-dynamics tensions; the gain is re-solved every ``1 / gain_rate`` s
+    (continuous timing) and held in between. docs/elastic.md.
+
+    Parameters
+    ----------
+    robot : Robot
+        The plant; every cable needs an EA (its ``ea`` or `ea`).
+    trajectory : PaperPath or SampledTrajectory
+    controller : str or controller
+        ``"sdre"``, ``"lqr"``, ``"computed_torque"``, ``"open_loop"`` or a controller object
+        without internal state (no integral action, no payload estimator).
+    payload : float
+        The plant's payload [kg].
+    model_payload : float, optional
+        The payload the controller's model assumes [kg]; None: `payload`.
+    ea : float or array_like, optional
+        The plant's EA [N]: a number for every cable, an array per cable; None: the file's.
+    ca : float or array_like, optional
+        The plant's Kelvin-Voigt CA [N s]; None: the file's (0 where absent).
+    measurement : {"state", "encoders"}
+        What the controller sees: the bodies' true state, or only the motor angles and rates
+        (the pose from the forward kinematics of the wound lengths ``l0ref - r beta``).
+    stretch_compensation : bool
+        With ``measurement="encoders"``: add the expected stretch ``T / k`` (the model's
+        inverse-dynamics tensions of the desired motion, the model's EA) to the wound lengths.
+    model_ea : float or array_like, optional
+        The EA the compensation assumes [N]; None: the plant's.
+    model_robot : Robot, optional
+        The robot the controller is built on; None: `robot`.
+    duration : float, optional
+        [s]; None: the trajectory's.
+    gain_rate, output_dt, rtol, atol, atol_velocity, max_steps
+        As :func:`cablerobot.simulate` (`atol_velocity` of X' and beta').
+
+    Returns
+    -------
+    ElasticResult
+        ``t``, ``X``, ``Xd``, ``beta``, ``beta_dot``, ``tensions``, ``stretch``, ``torques``,
+        ``X_desired``, ``x_measured`` (what the controller saw), ``events``, ``integrator``.
+
+    Raises
+    ------
+    ValueError
+        Bad arguments (a rigid cable without EA, sizes, a controller with internal state...).
+    SimulationError
+        CVODE failed or the loop diverged (a drum wound its cable in completely, ...).
+    """
+    core_robot = _core_robot(robot)
+    core_model = None if model_robot is None else _core_robot(model_robot)
+    ctrl = as_controller(controller)
+    if measurement not in MEASUREMENTS:
+        raise ValueError(
+            f"simulate_elastic fails: measurement must be one of {MEASUREMENTS}, "
+            f"got {measurement!r}"
+        )
+    if not isinstance(stretch_compensation, (bool, np.bool_)):
+        raise ValueError(
+            "simulate_elastic fails: stretch_compensation must be True or False, "
+            f"got {stretch_compensation!r}"
+        )
+    payload_value = real_number("simulate_elastic", "payload", payload)
+    if not (np.isfinite(payload_value) and payload_value >= 0):
+        raise ValueError(
+            f"simulate_elastic fails: payload must be a finite mass >= 0 kg, got {payload!r}"
+        )
+    model_value = (
+        payload_value
+        if model_payload is None
+        else real_number("simulate_elastic", "model_payload", model_payload)
+    )
+    m = core_robot.num_cables
+    controller_settings = ctrl.core_settings(core_robot if core_model is None else core_model)
+    controller_settings["model_payload"] = model_value
+    settings = _core.ElasticSettings(
+        duration=-1.0
+        if duration is None
+        else real_number("simulate_elastic", "duration", duration),
+        output_dt=real_number("simulate_elastic", "output_dt", output_dt),
+        payload=payload_value,
+        rtol=real_number("simulate_elastic", "rtol", rtol),
+        atol=real_number("simulate_elastic", "atol", atol),
+        atol_velocity=real_number("simulate_elastic", "atol_velocity", atol_velocity),
+        axial_stiffness=_per_cable("ea", ea, m, True),
+        axial_damping=_per_cable("ca", ca, m, False),
+        max_steps=integer("simulate_elastic", "max_steps", max_steps, 1, 1_000_000_000),
+        gain_rate=real_number("simulate_elastic", "gain_rate", gain_rate),
+        measurement=measurement,
+        stretch_compensation=bool(stretch_compensation),
+        model_axial_stiffness=_per_cable("model_ea", model_ea, m, True),
+    )
+    if duration is not None and not settings.duration > 0:
+        raise ValueError(f"simulate_elastic fails: duration must be > 0 s, got {duration!r}")
+    return _core._simulate_elastic(
+        core_robot, core_model, as_core_trajectory(trajectory, robot), controller_settings, settings
     )

@@ -1111,6 +1111,31 @@ def case_elastic_modes_rigid(tmp):
     return cls, message, code
 
 
+def _elastic_case(**kwargs):
+    from cablerobot import elastic
+
+    dual = _dual()
+    path = cablerobot.paper_path()
+    cls, message = _api(lambda: elastic.simulate_elastic(dual, path, duration=0.01, **kwargs))
+    return cls, message, None
+
+
+def case_elastic_plant_rigid(tmp):
+    return _elastic_case()
+
+
+def case_elastic_measurement(tmp):
+    return _elastic_case(ea=1e5, measurement="camera")
+
+
+def case_elastic_compensation_state(tmp):
+    return _elastic_case(ea=1e5, stretch_compensation=True)
+
+
+def case_elastic_ea_array(tmp):
+    return _elastic_case(ea=[1e5, 1e5])
+
+
 CASES = {
     name[5:].replace("_", "-"): fn for name, fn in globals().items() if name.startswith("case_")
 }

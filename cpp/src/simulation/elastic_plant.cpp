@@ -10,6 +10,7 @@
 #include <string>
 
 #include "cablerobot/base/format.hpp"
+#include "cablerobot/model/encoder_estimate.hpp"
 #include "cablerobot/model/stiffness.hpp"
 #include "cablerobot/simulation/simulation_error.hpp"
 
@@ -171,11 +172,59 @@ struct StopSchedule {
 
 using GainHook = std::function<void(double t, const Eigen::VectorXd& y)>;
 
+// The unstretched lengths at beta = 0 that carry T0 at X0: l0ref = l EA / (EA + T0).
+Eigen::VectorXd unstretched_reference(const Robot& robot, const Eigen::VectorXd& X0,
+                                      const Eigen::VectorXd& T0, const Eigen::VectorXd& ea) {
+  return robot.cable_lengths(X0).cwiseProduct(ea).cwiseQuotient(ea + T0);
+}
+
+// What the closed loop's controller sees at (t, y): the state or the encoders' estimate.
+struct Measurement {
+  const Robot& model;
+  int n, m;
+  DesiredMotion desired;
+  std::unique_ptr<EncoderEstimator> estimator;  // null: the state
+  double payload = 0.0;                         // the controller's model's
+  ModelEvaluation ev;
+  Eigen::VectorXd x, guess, expected, tau_id;
+  double expected_time = -1.0;
+
+  Measurement(const Robot& model_robot, int coordinates, int cables)
+      : model(model_robot),
+        n(coordinates),
+        m(cables),
+        ev(model_robot.make_workspace()),
+        x(2 * coordinates),
+        guess(coordinates),
+        expected(Eigen::VectorXd::Zero(cables)),
+        tau_id(cables) {
+    desired.X.resize(n);
+    desired.Xd.resize(n);
+    desired.Xdd.resize(n);
+    desired.t = -1.0;
+  }
+
+  void measure(const Eigen::Ref<const Eigen::VectorXd>& y) {
+    if (!estimator) {
+      x = y.head(2 * n);
+      return;
+    }
+    if (estimator->compensates_stretch() && expected_time != desired.t) {
+      // The tensions the model expects: its inverse dynamics of the desired motion.
+      model.evaluate(desired.X, desired.Xd, payload, ev);
+      model.inverse_dynamics(ev, desired.Xdd, expected, tau_id);
+      expected_time = desired.t;
+    }
+    estimator->estimate(y.segment(2 * n, m), y.tail(m), expected, guess, x);
+    guess = x.head(n);
+  }
+};
+
 ElasticResult run_elastic(const Robot& robot, const Eigen::VectorXd& X0, const Eigen::VectorXd& Xd0,
                           const Eigen::VectorXd& T0, const ElasticTorqueLaw& torques,
                           const ElasticSettings& settings, double duration, double gain_period,
                           const GainHook& on_gain, std::vector<double> breakpoints,
-                          const Trajectory* trajectory) {
+                          const Trajectory* trajectory, const Eigen::VectorXd* measured) {
   const int n = robot.num_coordinates(), m = robot.num_cables();
   for (const auto& cable : robot.description().cables) {
     // The plant's lengths and root functions sum straight segments between waypoints: a
@@ -204,8 +253,7 @@ ElasticResult run_elastic(const Robot& robot, const Eigen::VectorXd& X0, const E
                 format_number(cable.motor.rotor_inertia) +
                 " kg m^2; the elastic plant needs a positive inertia");
   }
-  const Eigen::VectorXd l = robot.cable_lengths(X0);
-  const Eigen::VectorXd l0ref = l.cwiseProduct(ea).cwiseQuotient(ea + T0);
+  const Eigen::VectorXd l0ref = unstretched_reference(robot, X0, T0, ea);
 
   ElasticPlant plant(robot, settings.payload, ea, ca, l0ref, torques);
   Eigen::VectorXd y0 = Eigen::VectorXd::Zero(2 * n + 2 * m);
@@ -241,6 +289,7 @@ ElasticResult run_elastic(const Robot& robot, const Eigen::VectorXd& X0, const E
   out.stretch.resize(N, m);
   out.torques.resize(N, m);
   if (trajectory != nullptr) out.X_desired.resize(N, n);
+  if (measured != nullptr) out.x_measured.resize(N, 2 * n);
   out.unstretched_reference = l0ref;
   long recorded = 0;
   auto record = [&](double t, const Eigen::VectorXd& y) {
@@ -260,6 +309,7 @@ ElasticResult run_elastic(const Robot& robot, const Eigen::VectorXd& X0, const E
       trajectory->evaluate(t, Xdes, Xddes, Xdddes);
       out.X_desired.row(i) = Xdes.transpose();
     }
+    if (measured != nullptr) out.x_measured.row(i) = measured->transpose();
   };
   record(0.0, y0);
   StopSchedule stops{settings.output_dt, gain_period, duration, std::move(breakpoints)};
@@ -310,7 +360,7 @@ ElasticResult simulate_elastic(const Robot& robot, const Eigen::VectorXd& X0,
                                const Eigen::VectorXd& Xd0, const Eigen::VectorXd& T0,
                                const ElasticTorqueLaw& torques, const ElasticSettings& settings) {
   return run_elastic(robot, X0, Xd0, T0, torques, settings, settings.duration, 0.0, GainHook(), {},
-                     nullptr);
+                     nullptr, nullptr);
 }
 
 ElasticResult simulate_elastic(const Robot& plant, const Trajectory& trajectory,
@@ -336,22 +386,50 @@ ElasticResult simulate_elastic(const Robot& plant, const Trajectory& trajectory,
                 " N: an elastic cable cannot push");
   }
   controller.reset();
-  auto desired = std::make_shared<DesiredMotion>();
-  desired->X.resize(n);
-  desired->Xd.resize(n);
-  desired->Xdd.resize(n);
-  desired->t = -1.0;
-  const ElasticTorqueLaw law = [&trajectory, &controller, desired, n](
+  const int m = plant.num_cables();
+  auto loop = std::make_shared<Measurement>(controller.robot(), n, m);
+  loop->payload = controller.model_payload();
+  if (settings.measurement == ElasticMeasurement::encoders) {
+    require(controller.robot().num_cables() == m && controller.robot().num_coordinates() == n,
+            "the controller's model has other numbers of cables or coordinates than the plant");
+    // The encoders are calibrated with the plant's unstretched lengths at beta = 0.
+    const Eigen::VectorXd ea = per_cable(plant, settings.axial_stiffness,
+                                         cable_axial_stiffness(plant), "axial_stiffness", true);
+    Eigen::VectorXd model_ea;
+    if (settings.stretch_compensation) {
+      model_ea =
+          settings.model_axial_stiffness.size() == 0
+              ? ea
+              : per_cable(plant, settings.model_axial_stiffness, ea, "model_axial_stiffness", true);
+    }
+    loop->estimator = std::make_unique<EncoderEstimator>(
+        controller.robot(), unstretched_reference(plant, X0, start.tensions, ea), model_ea);
+  } else {
+    require(!settings.stretch_compensation,
+            "stretch_compensation needs measurement = encoders (the state has no stretch to "
+            "compensate)");
+  }
+  loop->guess = X0;
+  const ElasticTorqueLaw law = [&trajectory, &controller, loop](
                                    double t, const Eigen::Ref<const Eigen::VectorXd>& y,
                                    Eigen::Ref<Eigen::VectorXd> tau) {
-    if (desired->t != t) {
-      trajectory.evaluate(t, desired->X, desired->Xd, desired->Xdd);
-      desired->t = t;
+    DesiredMotion& desired = loop->desired;
+    if (desired.t != t) {
+      trajectory.evaluate(t, desired.X, desired.Xd, desired.Xdd);
+      desired.t = t;
     }
-    controller.torques(*desired, y.head(2 * n), tau);
+    loop->measure(y);
+    controller.torques(desired, loop->x, tau);
   };
-  const GainHook gain = [&controller, n](double t, const Eigen::VectorXd& y) {
-    if (controller.has_state_dependent_gain()) controller.update_gain(t, y.head(2 * n));
+  const GainHook gain = [&trajectory, &controller, loop](double t, const Eigen::VectorXd& y) {
+    if (!controller.has_state_dependent_gain()) return;
+    DesiredMotion& desired = loop->desired;
+    if (desired.t != t) {
+      trajectory.evaluate(t, desired.X, desired.Xd, desired.Xdd);
+      desired.t = t;
+    }
+    loop->measure(y);
+    controller.update_gain(t, loop->x);
   };
   std::vector<double> breaks;
   for (double b : trajectory.breakpoints()) {
@@ -359,7 +437,7 @@ ElasticResult simulate_elastic(const Robot& plant, const Trajectory& trajectory,
   }
   std::sort(breaks.begin(), breaks.end());
   return run_elastic(plant, X0, Xd0, start.tensions, law, settings, duration,
-                     1.0 / settings.gain_rate, gain, std::move(breaks), &trajectory);
+                     1.0 / settings.gain_rate, gain, std::move(breaks), &trajectory, &loop->x);
 }
 
 }  // namespace cablerobot

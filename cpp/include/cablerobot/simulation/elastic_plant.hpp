@@ -33,12 +33,21 @@ struct CableEvent {
   double time = 0.0;  ///< [s]
   int cable = -1;
   bool slack = true;  ///< true: went slack (stretch fell to 0); false: re-tensioned
+  friend bool operator==(const CableEvent& a, const CableEvent& b) {
+    return a.time == b.time && a.cable == b.cable && a.slack == b.slack;
+  }
 };
 
 /// The motor torques at time t and state y (see the layout above), written into tau (m).
 /// Called at every right-hand-side evaluation: it must not allocate.
 using ElasticTorqueLaw = std::function<void(double t, const Eigen::Ref<const Eigen::VectorXd>& y,
                                             Eigen::Ref<Eigen::VectorXd> tau)>;
+
+/// What the closed loop's controller sees (docs/elastic.md, "What the controller measures").
+enum class ElasticMeasurement {
+  state,     ///< the bodies' true state [X, X']
+  encoders,  ///< the motor angles and rates only: the pose from the wound lengths
+};
 
 /// Settings of an elastic-plant run.
 struct ElasticSettings {
@@ -56,18 +65,28 @@ struct ElasticSettings {
   /// Closed loop only: gain updates per second [Hz] (continuous timing: the gain is held
   /// between updates, the torque follows the state).
   double gain_rate = 1000.0;
+  /// Closed loop only: what the controller measures.
+  ElasticMeasurement measurement = ElasticMeasurement::state;
+  /// Closed loop with encoders: add the expected stretch T / k (the controller's model's
+  /// inverse-dynamics tensions at the desired motion, with `model_axial_stiffness`) to the
+  /// wound lengths before the forward kinematics. false: the rigid estimate.
+  bool stretch_compensation = false;
+  /// The EA [N] the controller's model assumes (m); empty: the plant's.
+  Eigen::VectorXd model_axial_stiffness;
   InterruptCheck interrupt;
 };
 
 /// What an elastic-plant run records: N samples every output_dt (and at the end).
 struct ElasticResult {
-  Eigen::VectorXd t;                      ///< (N) [s]
-  Eigen::MatrixXd X, Xd;                  ///< (N x n)
-  Eigen::MatrixXd beta, beta_dot;         ///< (N x m) motor angles [rad] and speeds [rad/s]
-  Eigen::MatrixXd tensions;               ///< (N x m) [N]; exactly 0 while a cable is slack
-  Eigen::MatrixXd stretch;                ///< (N x m) e = l - l0 [m]
-  Eigen::MatrixXd torques;                ///< (N x m) [N m]
-  Eigen::MatrixXd X_desired;              ///< (N x n) closed loop: the trajectory; else empty
+  Eigen::VectorXd t;               ///< (N) [s]
+  Eigen::MatrixXd X, Xd;           ///< (N x n)
+  Eigen::MatrixXd beta, beta_dot;  ///< (N x m) motor angles [rad] and speeds [rad/s]
+  Eigen::MatrixXd tensions;        ///< (N x m) [N]; exactly 0 while a cable is slack
+  Eigen::MatrixXd stretch;         ///< (N x m) e = l - l0 [m]
+  Eigen::MatrixXd torques;         ///< (N x m) [N m]
+  Eigen::MatrixXd X_desired;       ///< (N x n) closed loop: the trajectory; else empty
+  /// (N x 2n) closed loop: the state the controller saw ([X, X'] or the encoders' estimate)
+  Eigen::MatrixXd x_measured;
   Eigen::VectorXd unstretched_reference;  ///< l0ref (m): l0 at beta = 0 [m]
   std::vector<CableEvent> events;         ///< slack / re-tension events in time order
   CvodeStatistics integrator;
@@ -88,8 +107,10 @@ ElasticResult simulate_elastic(const Robot& robot, const Eigen::VectorXd& X0,
 /// dual_stage diverge (the undamped cable-motor modes under feedback of the bodies only).
 /// Closed loop: `controller` (reset here; built on its own model of the robot) drives the
 /// elastic plant `plant` along `trajectory` for settings.duration (<= 0: the trajectory's),
-/// seeing the bodies' state [X, X'] and re-solving its gain every 1 / gain_rate s. The run
-/// starts on the trajectory at t = 0 with the cables carrying the plant's (rigid) inverse-
+/// seeing the bodies' state [X, X'] (or, with settings.measurement = encoders, the estimate
+/// of cablerobot/model/encoder_estimate.hpp from the motor angles and rates, calibrated with
+/// the plant's unstretched lengths at beta = 0) and re-solving its gain every 1 / gain_rate s. The
+/// run starts on the trajectory at t = 0 with the cables carrying the plant's (rigid) inverse-
 /// dynamics tensions there. Controllers with an internal state (integral action, payload
 /// estimation) are not supported yet (std::invalid_argument).
 /// @throws std::invalid_argument as above or if those tensions are not all >= 0.
