@@ -96,19 +96,20 @@ def _c_estimate_error(robot, run, since: float) -> float:
     return float(np.max(np.linalg.norm(run.x_measured[rows, pos] - run.X[rows, pos], axis=1)))
 
 
-def test_stretch_compensation_at_30_kN(dual, path):
+@pytest.mark.parametrize("controller", ["sdre", "lqr"])
+def test_stretch_compensation_at_30_kN(dual, path, controller):
     """With EA = 30 kN and the payload known, the rigid estimate of C is off by the static
     stretch and the tracking error is of its size (the controller drives the estimate, not C);
     with the compensated estimate both are below 10 % of it. Without cable damping (CA = 0):
     encoder feedback is collocated, the loop stays stable."""
     ea, payload = 30e3, 1.0
     run_args = dict(ea=ea, payload=payload, measurement="encoders", duration=0.5, output_dt=0.005)
-    rigid = elastic.simulate_elastic(dual, path, "sdre", **run_args)
-    comp = elastic.simulate_elastic(dual, path, "sdre", stretch_compensation=True, **run_args)
+    rigid = elastic.simulate_elastic(dual, path, controller, **run_args)
+    comp = elastic.simulate_elastic(dual, path, controller, stretch_compensation=True, **run_args)
     sag = _static_sag_of_c(dual, rigid.X_desired[0], payload, ea)
     uncompensated, compensated = _c_error(dual, rigid, 0.1), _c_error(dual, comp, 0.1)
     print(
-        f"static sag of C {sag:.3e} m; rigid estimate: estimate error "
+        f"{controller}: static sag of C {sag:.3e} m; rigid estimate: estimate error "
         f"{_c_estimate_error(dual, rigid, 0.1):.3e} m, tracking error {uncompensated:.3e} m; "
         f"compensated: estimate error {_c_estimate_error(dual, comp, 0.1):.3e} m, "
         f"tracking error {compensated:.3e} m"

@@ -54,6 +54,7 @@ void EncoderEstimator::measured_lengths(const Eigen::Ref<const Eigen::VectorXd>&
 void EncoderEstimator::estimate(const Eigen::Ref<const Eigen::VectorXd>& beta,
                                 const Eigen::Ref<const Eigen::VectorXd>& beta_dot,
                                 const Eigen::Ref<const Eigen::VectorXd>& tensions,
+                                const Eigen::Ref<const Eigen::VectorXd>& tension_rates,
                                 const Eigen::Ref<const Eigen::VectorXd>& guess,
                                 Eigen::Ref<Eigen::VectorXd> x) {
   measured_lengths(beta, tensions, lm_);
@@ -86,7 +87,11 @@ void EncoderEstimator::estimate(const Eigen::Ref<const Eigen::VectorXd>& beta,
   }
   // X' from l' = L X' (least squares), ev_ holds L at X.
   ldot_ = -model_.drum_radii().cwiseProduct(beta_dot);
-  if (compensates_stretch()) ldot_.array() *= 1.0 + tensions.array().cwiseMax(0.0) / ea_.array();
+  if (compensates_stretch()) {
+    const auto& r = model_.drum_radii();
+    ldot_.array() *= 1.0 + tensions.array().cwiseMax(0.0) / ea_.array();
+    ldot_.array() += (l0ref_ - r.cwiseProduct(beta)).array() * tension_rates.array() / ea_.array();
+  }
   normal_.noalias() = ev_.L.transpose() * ev_.L;
   rhs_.noalias() = ev_.L.transpose() * ldot_;
   llt_.compute(normal_);

@@ -186,8 +186,17 @@ struct Measurement {
   std::unique_ptr<EncoderEstimator> estimator;  // null: the state
   double payload = 0.0;                         // the controller's model's
   ModelEvaluation ev;
-  Eigen::VectorXd x, guess, expected, tau_id;
+  Eigen::VectorXd x, guess, expected, tau_id, expected_rate, T0s, T1s, Xs, Xds, Xdds;
   double expected_time = -1.0;
+  const Trajectory* trajectory = nullptr;
+  std::vector<double> breakpoints;           // the trajectory's
+  static constexpr double kRateStep = 1e-5;  // [s]
+
+  void expected_tensions(const Eigen::VectorXd& X, const Eigen::VectorXd& Xd,
+                         const Eigen::VectorXd& Xdd, Eigen::VectorXd& T) {
+    model.evaluate(X, Xd, payload, ev);
+    model.inverse_dynamics(ev, Xdd, T, tau_id);
+  }
 
   Measurement(const Robot& model_robot, int coordinates, int cables)
       : model(model_robot),
@@ -197,7 +206,13 @@ struct Measurement {
         x(2 * coordinates),
         guess(coordinates),
         expected(Eigen::VectorXd::Zero(cables)),
-        tau_id(cables) {
+        tau_id(cables),
+        expected_rate(Eigen::VectorXd::Zero(cables)),
+        T0s(cables),
+        T1s(cables),
+        Xs(coordinates),
+        Xds(coordinates),
+        Xdds(coordinates) {
     desired.X.resize(n);
     desired.Xd.resize(n);
     desired.Xdd.resize(n);
@@ -210,12 +225,35 @@ struct Measurement {
       return;
     }
     if (estimator->compensates_stretch() && expected_time != desired.t) {
-      // The tensions the model expects: its inverse dynamics of the desired motion.
-      model.evaluate(desired.X, desired.Xd, payload, ev);
-      model.inverse_dynamics(ev, desired.Xdd, expected, tau_id);
+      // The tensions the model expects: its inverse dynamics of the desired motion, and their
+      // rate by a central difference over +-kRateStep (one-sided at the trajectory's ends).
+      expected_tensions(desired.X, desired.Xd, desired.Xdd, expected);
+      // A breakpoint b (where X'' may jump; evaluate(b) gives the motion before it) is not
+      // straddled: the difference stays on the side of desired.t.
+      const double t = desired.t;
+      double t0 = std::max(t - kRateStep, 0.0);
+      double t1 = std::min(t + kRateStep, trajectory->duration());
+      for (const double b : breakpoints) {
+        if (b == t) {
+          t1 = t;
+        } else if (b > t0 && b < t) {
+          t0 = 0.5 * (b + t);
+        } else if (b > t && b < t1) {
+          t1 = b;
+        }
+      }
+      trajectory->evaluate(t0, Xs, Xds, Xdds);
+      expected_tensions(Xs, Xds, Xdds, T0s);
+      trajectory->evaluate(t1, Xs, Xds, Xdds);
+      expected_tensions(Xs, Xds, Xdds, T1s);
+      if (t1 > t0) {
+        expected_rate = (T1s - T0s) / (t1 - t0);
+      } else {
+        expected_rate.setZero();
+      }
       expected_time = desired.t;
     }
-    estimator->estimate(y.segment(2 * n, m), y.tail(m), expected, guess, x);
+    estimator->estimate(y.segment(2 * n, m), y.tail(m), expected, expected_rate, guess, x);
     guess = x.head(n);
   }
 };
@@ -389,6 +427,8 @@ ElasticResult simulate_elastic(const Robot& plant, const Trajectory& trajectory,
   const int m = plant.num_cables();
   auto loop = std::make_shared<Measurement>(controller.robot(), n, m);
   loop->payload = controller.model_payload();
+  loop->trajectory = &trajectory;
+  loop->breakpoints = trajectory.breakpoints();
   if (settings.measurement == ElasticMeasurement::encoders) {
     require(controller.robot().num_cables() == m && controller.robot().num_coordinates() == n,
             "the controller's model has other numbers of cables or coordinates than the plant");

@@ -31,7 +31,7 @@ TEST(EncoderEstimator, RecoversPoseAndVelocityOfRigidAndStretchedCables) {
     const Eigen::VectorXd T = Eigen::VectorXd::Constant(m, 20.0);
     EncoderEstimator rigid(robot, l0ref);
     Eigen::VectorXd x(2 * n);
-    rigid.estimate(beta, beta_dot, T, guess, x);  // T is ignored by the rigid estimate
+    rigid.estimate(beta, beta_dot, T, T, guess, x);  // T is ignored by the rigid estimate
     EXPECT_LT((x.head(n) - X).cwiseAbs().maxCoeff(), 1e-9) << trial;
     EXPECT_LT((x.tail(n) - Xd).cwiseAbs().maxCoeff(), 1e-8) << trial;
     EXPECT_LE(rigid.last_residual(), 1e-12);
@@ -42,10 +42,19 @@ TEST(EncoderEstimator, RecoversPoseAndVelocityOfRigidAndStretchedCables) {
     // l' = l0' (1 + T / EA) at constant T.
     const Eigen::VectorXd beta_dot_s = beta_dot.array() / (1.0 + T.array() / ea.array());
     EncoderEstimator compensated(robot, l0ref, ea);
-    compensated.estimate(beta_s, beta_dot_s, T, guess, x);
+    compensated.estimate(beta_s, beta_dot_s, T, Eigen::VectorXd::Zero(m), guess, x);
     EXPECT_LT((x.head(n) - X).cwiseAbs().maxCoeff(), 1e-9) << trial;
     EXPECT_LT((x.tail(n) - Xd).cwiseAbs().maxCoeff(), 1e-8) << trial;
-    rigid.estimate(beta_s, beta_dot_s, T, guess, x);
+    // Changing tensions: l' = L X' = l0' (1 + T / EA) + l0 T' / EA gives the drums' rate.
+    const Eigen::VectorXd Tdot = testing::random_vector(m, rng, 50.0);
+    const Eigen::VectorXd l0dot = ((L * Xd).array() - l0.array() * Tdot.array() / ea.array()) /
+                                  (1.0 + T.array() / ea.array());
+    const Eigen::VectorXd beta_dot_t = -l0dot.cwiseQuotient(r);
+    compensated.estimate(beta_s, beta_dot_t, T, Tdot, guess, x);
+    EXPECT_LT((x.tail(n) - Xd).cwiseAbs().maxCoeff(), 1e-8) << trial;
+    compensated.estimate(beta_s, beta_dot_t, T, Eigen::VectorXd::Zero(m), guess, x);
+    EXPECT_GT((x.tail(n) - Xd).cwiseAbs().maxCoeff(), 1e-5) << trial;  // the rate term matters
+    rigid.estimate(beta_s, beta_dot_s, T, T, guess, x);
     // The rigid estimate: l(X + dX) = l0, so L dX = l0 - l = -e to first order in e.
     const Eigen::VectorXd e = l - l0;
     const Eigen::VectorXd dX = L.colPivHouseholderQr().solve(-e);

@@ -31,13 +31,16 @@ class EncoderEstimator {
                         const Eigen::Ref<const Eigen::VectorXd>& tensions,
                         Eigen::Ref<Eigen::VectorXd> lengths) const;
 
-  /// x = [X, X'] (2n) from beta, beta' (m each) and the expected tensions (m): X by the forward
-  /// kinematics of measured_lengths from `guess` (n; the previous estimate), X' the least-
-  /// squares solution of L(X) X' = l' with l' = -r beta' (times 1 + T / EA when compensating).
+  /// x = [X, X'] (2n) from beta, beta' (m each), the expected tensions T and their rates T'
+  /// (m each; both ignored by the rigid estimate): X by the forward kinematics of
+  /// measured_lengths from `guess` (n; the previous estimate), X' the least-squares solution
+  /// of L(X) X' = l' with l' = -r beta' (compensating: l' = -r beta' (1 + T / EA) +
+  /// l0 T' / EA, the rate of l0 (1 + T / EA)).
   /// @throws std::runtime_error if the forward kinematics does not converge to 1e-9 m.
   void estimate(const Eigen::Ref<const Eigen::VectorXd>& beta,
                 const Eigen::Ref<const Eigen::VectorXd>& beta_dot,
                 const Eigen::Ref<const Eigen::VectorXd>& tensions,
+                const Eigen::Ref<const Eigen::VectorXd>& tension_rates,
                 const Eigen::Ref<const Eigen::VectorXd>& guess, Eigen::Ref<Eigen::VectorXd> x);
 
   /// Largest |l(X) - l_measured| of the last estimate [m].
