@@ -127,7 +127,7 @@ def main(argv: List[str]) -> int:
         print(
             f"| {name} | {med:.3f} s | {max(values):.3f} s | {med / ref_first:.2f} x | "
             f"{med / ref_zero:.2f} x | " + " | ".join(str(s) for s in stats) + f" | "
-            f"{err * 1e3:.3f} mm |"
+            f"{err * 1e3:.3g} mm |"
         )
     return 0
 

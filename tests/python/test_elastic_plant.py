@@ -134,3 +134,43 @@ def test_state_feedback_diverges_where_encoder_feedback_holds(dual, path):
     assert held.t[-1] == pytest.approx(0.3)
     assert _c_error(dual, held, 0.0) < 1.2 * sag
     assert not held.events
+
+
+_LONG_RUN = """
+import cablerobot, sys
+from cablerobot import elastic
+d = cablerobot.load_robot("dual_stage")
+print("start", flush=True)
+try:
+    elastic.simulate_elastic(d, cablerobot.paper_path(), "sdre", ea=3e4, measurement="encoders")
+except KeyboardInterrupt:
+    print("interrupted", flush=True)
+    sys.exit(3)
+"""
+
+
+def test_ctrl_c_stops_a_run():
+    """SIGINT during the C++ run (GIL released) raises KeyboardInterrupt within a second
+    (liveness bound 5 s; the 20 s path without cable damping takes about 15 s of CPU)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
+    proc = subprocess.Popen(
+        [sys.executable, "-c", _LONG_RUN], stdout=subprocess.PIPE, text=True, env=env
+    )
+    try:
+        assert proc.stdout is not None
+        assert proc.stdout.readline().strip() == "start"
+        time.sleep(1.5)  # inside the run
+        assert proc.poll() is None
+        proc.send_signal(signal.SIGINT)
+        out, _ = proc.communicate(timeout=5)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 3 and "interrupted" in out, (proc.returncode, out)
