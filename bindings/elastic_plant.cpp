@@ -49,7 +49,12 @@ void bind_elastic_plant(py::module_& m) {
           field("stretch_compensation", &ElasticSettings::stretch_compensation,
                 "encoders: add the expected stretch T / k to the wound lengths"),
           field("model_axial_stiffness", &ElasticSettings::model_axial_stiffness,
-                "the EA the controller's model assumes [N]; empty: the plant's")));
+                "the EA the controller's model assumes [N]; empty: the plant's"),
+          field("measurement_noise_angle", &ElasticSettings::measurement_noise_angle,
+                "encoders: noise on the motor angles [rad]"),
+          field("measurement_noise_rate", &ElasticSettings::measurement_noise_rate,
+                "encoders: noise on the motor rates [rad/s]"),
+          field("noise_seed", &ElasticSettings::noise_seed, "seed of the run's noise")));
   bind_value<ElasticResult>(
       m, "ElasticResult", "What an elastic-plant run records (C++ ElasticResult).",
       std::make_tuple(

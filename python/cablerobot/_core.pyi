@@ -541,6 +541,9 @@ class ElasticSettings(_ValueClass):
     measurement: ElasticMeasurement
     stretch_compensation: bool
     model_axial_stiffness: np.ndarray
+    measurement_noise_angle: float
+    measurement_noise_rate: float
+    noise_seed: int
 
 class InverseDynamicsResult(_ValueClass):
     torques: np.ndarray

@@ -206,6 +206,9 @@ def simulate_elastic(
     stretch_compensation: bool = False,
     model_ea: EA = None,
     model_robot: Any = None,
+    measurement_noise_angle: float = 0.0,
+    measurement_noise_rate: float = 0.0,
+    noise_seed: int = 0,
     duration: Optional[float] = None,
     gain_rate: float = 1000.0,
     output_dt: float = 1e-3,
@@ -249,6 +252,11 @@ def simulate_elastic(
         The EA the compensation assumes [N]; None: the plant's.
     model_robot : Robot, optional
         The robot the controller is built on; None: `robot`.
+    measurement_noise_angle, measurement_noise_rate : float
+        With ``measurement="encoders"``: standard deviations of the Gaussian noise on the motor
+        angles [rad] and rates [rad/s] the controller reads, drawn per gain update and held.
+    noise_seed : int
+        Seed of the run's noise (0 to 2**64 - 1): equal seeds, equal runs.
     duration : float, optional
         [s]; None: the trajectory's.
     gain_rate, output_dt, rtol, atol, atol_velocity, max_steps
@@ -309,6 +317,13 @@ def simulate_elastic(
         measurement=measurement,
         stretch_compensation=bool(stretch_compensation),
         model_axial_stiffness=_per_cable("model_ea", model_ea, m, True),
+        measurement_noise_angle=real_number(
+            "simulate_elastic", "measurement_noise_angle", measurement_noise_angle
+        ),
+        measurement_noise_rate=real_number(
+            "simulate_elastic", "measurement_noise_rate", measurement_noise_rate
+        ),
+        noise_seed=integer("simulate_elastic", "noise_seed", noise_seed, 0, 2**64 - 1),
     )
     if duration is not None and not settings.duration > 0:
         raise ValueError(f"simulate_elastic fails: duration must be > 0 s, got {duration!r}")

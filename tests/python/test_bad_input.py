@@ -1136,6 +1136,10 @@ def case_elastic_ea_array(tmp):
     return _elastic_case(ea=[1e5, 1e5])
 
 
+def case_elastic_noise_state(tmp):
+    return _elastic_case(ea=1e5, measurement_noise_angle=1e-4)
+
+
 CASES = {
     name[5:].replace("_", "-"): fn for name, fn in globals().items() if name.startswith("case_")
 }

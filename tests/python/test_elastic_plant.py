@@ -174,3 +174,35 @@ def test_ctrl_c_stops_a_run():
             proc.kill()
             proc.communicate()
     assert proc.returncode == 3 and "interrupted" in out, (proc.returncode, out)
+
+
+def test_encoder_noise_is_what_the_estimate_reads(dual, path):
+    """The noise the controller read, recovered from its estimate (the rigid estimate's lengths
+    are l0ref - r (beta + noise), its rates L X' = -r (beta' + noise')): zero mean, the
+    standard deviations asked for; equal seeds give equal runs."""
+    sigma_angle, sigma_rate = 2e-4, 5e-3
+    args = dict(
+        ea=1e5,
+        ca=100.0,
+        measurement="encoders",
+        measurement_noise_angle=sigma_angle,
+        measurement_noise_rate=sigma_rate,
+        duration=0.2,
+        output_dt=1e-3,
+        gain_rate=1000.0,
+    )
+    run = elastic.simulate_elastic(dual, path, "computed_torque", noise_seed=7, **args)
+    again = elastic.simulate_elastic(dual, path, "computed_torque", noise_seed=7, **args)
+    other = elastic.simulate_elastic(dual, path, "computed_torque", noise_seed=8, **args)
+    assert _gap(run.X, again.X) == 0.0
+    assert _gap(run.X, other.X) > 0.0
+    n, r = dual.num_coordinates, np.array([motor.drum_radius for motor in dual.motors])
+    angle, rate = [], []
+    for i in range(run.t.size):
+        X_hat, Xd_hat = run.x_measured[i, :n], run.x_measured[i, n:]
+        angle.append((run.unstretched_reference - dual.cable_lengths(X_hat)) / r - run.beta[i])
+        rate.append(-(dual.cable_jacobian(X_hat) @ Xd_hat) / r - run.beta_dot[i])
+    for values, sigma in ((np.array(angle), sigma_angle), (np.array(rate), sigma_rate)):
+        count = values.size
+        assert abs(values.mean()) < 4 * sigma / np.sqrt(count), values.mean()
+        assert values.std() == pytest.approx(sigma, rel=0.1)

@@ -12,6 +12,7 @@
 #include "cablerobot/base/format.hpp"
 #include "cablerobot/model/encoder_estimate.hpp"
 #include "cablerobot/model/stiffness.hpp"
+#include "cablerobot/simulation/normal_source.hpp"
 #include "cablerobot/simulation/simulation_error.hpp"
 
 namespace cablerobot {
@@ -198,6 +199,17 @@ struct Measurement {
     model.inverse_dynamics(ev, Xdd, T, tau_id);
   }
 
+  // Encoder noise, drawn per gain update (draw()) and held.
+  NormalSource normals{0};
+  double noise_angle = 0.0, noise_rate = 0.0;
+  Eigen::VectorXd noise, noisy;  // (2m): [angles, rates]
+
+  void draw() {
+    if (noise_angle == 0.0 && noise_rate == 0.0) return;
+    for (int k = 0; k < m; ++k) noise[k] = noise_angle * normals.next();
+    for (int k = 0; k < m; ++k) noise[m + k] = noise_rate * normals.next();
+  }
+
   Measurement(const Robot& model_robot, int coordinates, int cables)
       : model(model_robot),
         n(coordinates),
@@ -212,7 +224,9 @@ struct Measurement {
         T1s(cables),
         Xs(coordinates),
         Xds(coordinates),
-        Xdds(coordinates) {
+        Xdds(coordinates),
+        noise(Eigen::VectorXd::Zero(2 * cables)),
+        noisy(2 * cables) {
     desired.X.resize(n);
     desired.Xd.resize(n);
     desired.Xdd.resize(n);
@@ -253,7 +267,8 @@ struct Measurement {
       }
       expected_time = desired.t;
     }
-    estimator->estimate(y.segment(2 * n, m), y.tail(m), expected, expected_rate, guess, x);
+    noisy = y.tail(2 * m) + noise;
+    estimator->estimate(noisy.head(m), noisy.tail(m), expected, expected_rate, guess, x);
     guess = x.head(n);
   }
 };
@@ -444,7 +459,19 @@ ElasticResult simulate_elastic(const Robot& plant, const Trajectory& trajectory,
     }
     loop->estimator = std::make_unique<EncoderEstimator>(
         controller.robot(), unstretched_reference(plant, X0, start.tensions, ea), model_ea);
+    require(std::isfinite(settings.measurement_noise_angle) &&
+                settings.measurement_noise_angle >= 0.0 &&
+                std::isfinite(settings.measurement_noise_rate) &&
+                settings.measurement_noise_rate >= 0.0,
+            "measurement_noise_angle and measurement_noise_rate must be finite numbers >= 0, got " +
+                format_number(settings.measurement_noise_angle) + " rad and " +
+                format_number(settings.measurement_noise_rate) + " rad/s");
+    loop->noise_angle = settings.measurement_noise_angle;
+    loop->noise_rate = settings.measurement_noise_rate;
+    loop->normals = NormalSource(settings.noise_seed);
   } else {
+    require(settings.measurement_noise_angle == 0.0 && settings.measurement_noise_rate == 0.0,
+            "measurement noise is on the encoders: it needs measurement = encoders");
     require(!settings.stretch_compensation,
             "stretch_compensation needs measurement = encoders (the state has no stretch to "
             "compensate)");
@@ -462,6 +489,7 @@ ElasticResult simulate_elastic(const Robot& plant, const Trajectory& trajectory,
     controller.torques(desired, loop->x, tau);
   };
   const GainHook gain = [&trajectory, &controller, loop](double t, const Eigen::VectorXd& y) {
+    loop->draw();  // the encoders' noise of this gain period
     if (!controller.has_state_dependent_gain()) return;
     DesiredMotion& desired = loop->desired;
     if (desired.t != t) {

@@ -16,6 +16,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <functional>
 #include <string>
 #include <vector>
@@ -73,6 +74,12 @@ struct ElasticSettings {
   bool stretch_compensation = false;
   /// The EA [N] the controller's model assumes (m); empty: the plant's.
   Eigen::VectorXd model_axial_stiffness;
+  /// Encoders only: standard deviations of the Gaussian noise on the motor angles [rad] and
+  /// rates [rad/s] the controller reads, drawn per gain update and held in between (as the
+  /// rigid simulator's continuous timing does); 0: none.
+  double measurement_noise_angle = 0.0;
+  double measurement_noise_rate = 0.0;
+  std::uint64_t noise_seed = 0;  ///< of the run's noise (equal seeds, equal runs)
   InterruptCheck interrupt;
 };
 
