@@ -10,7 +10,9 @@
 #include <string>
 
 #include "cablerobot/base/format.hpp"
+#include "cablerobot/model/encoder_estimate.hpp"
 #include "cablerobot/model/stiffness.hpp"
+#include "cablerobot/simulation/normal_source.hpp"
 #include "cablerobot/simulation/simulation_error.hpp"
 
 namespace cablerobot {
@@ -171,11 +173,111 @@ struct StopSchedule {
 
 using GainHook = std::function<void(double t, const Eigen::VectorXd& y)>;
 
+// The unstretched lengths at beta = 0 that carry T0 at X0: l0ref = l EA / (EA + T0).
+Eigen::VectorXd unstretched_reference(const Robot& robot, const Eigen::VectorXd& X0,
+                                      const Eigen::VectorXd& T0, const Eigen::VectorXd& ea) {
+  return robot.cable_lengths(X0).cwiseProduct(ea).cwiseQuotient(ea + T0);
+}
+
+// What the closed loop's controller sees at (t, y): the state or the encoders' estimate.
+struct Measurement {
+  const Robot& model;
+  int n, m;
+  DesiredMotion desired;
+  std::unique_ptr<EncoderEstimator> estimator;  // null: the state
+  double payload = 0.0;                         // the controller's model's
+  ModelEvaluation ev;
+  Eigen::VectorXd x, guess, expected, tau_id, expected_rate, T0s, T1s, Xs, Xds, Xdds;
+  double expected_time = -1.0;
+  const Trajectory* trajectory = nullptr;
+  std::vector<double> breakpoints;           // the trajectory's
+  static constexpr double kRateStep = 1e-5;  // [s]
+
+  void expected_tensions(const Eigen::VectorXd& X, const Eigen::VectorXd& Xd,
+                         const Eigen::VectorXd& Xdd, Eigen::VectorXd& T) {
+    model.evaluate(X, Xd, payload, ev);
+    model.inverse_dynamics(ev, Xdd, T, tau_id);
+  }
+
+  // Encoder noise, drawn per gain update (draw()) and held.
+  NormalSource normals{0};
+  double noise_angle = 0.0, noise_rate = 0.0;
+  Eigen::VectorXd noise, noisy;  // (2m): [angles, rates]
+
+  void draw() {
+    if (noise_angle == 0.0 && noise_rate == 0.0) return;
+    for (int k = 0; k < m; ++k) noise[k] = noise_angle * normals.next();
+    for (int k = 0; k < m; ++k) noise[m + k] = noise_rate * normals.next();
+  }
+
+  Measurement(const Robot& model_robot, int coordinates, int cables)
+      : model(model_robot),
+        n(coordinates),
+        m(cables),
+        ev(model_robot.make_workspace()),
+        x(2 * coordinates),
+        guess(coordinates),
+        expected(Eigen::VectorXd::Zero(cables)),
+        tau_id(cables),
+        expected_rate(Eigen::VectorXd::Zero(cables)),
+        T0s(cables),
+        T1s(cables),
+        Xs(coordinates),
+        Xds(coordinates),
+        Xdds(coordinates),
+        noise(Eigen::VectorXd::Zero(2 * cables)),
+        noisy(2 * cables) {
+    desired.X.resize(n);
+    desired.Xd.resize(n);
+    desired.Xdd.resize(n);
+    desired.t = -1.0;
+  }
+
+  void measure(const Eigen::Ref<const Eigen::VectorXd>& y) {
+    if (!estimator) {
+      x = y.head(2 * n);
+      return;
+    }
+    if (estimator->compensates_stretch() && expected_time != desired.t) {
+      // The tensions the model expects: its inverse dynamics of the desired motion, and their
+      // rate by a central difference over +-kRateStep (one-sided at the trajectory's ends).
+      expected_tensions(desired.X, desired.Xd, desired.Xdd, expected);
+      // A breakpoint b (where X'' may jump; evaluate(b) gives the motion before it) is not
+      // straddled: the difference stays on the side of desired.t.
+      const double t = desired.t;
+      double t0 = std::max(t - kRateStep, 0.0);
+      double t1 = std::min(t + kRateStep, trajectory->duration());
+      for (const double b : breakpoints) {
+        if (b == t) {
+          t1 = t;
+        } else if (b > t0 && b < t) {
+          t0 = 0.5 * (b + t);
+        } else if (b > t && b < t1) {
+          t1 = b;
+        }
+      }
+      trajectory->evaluate(t0, Xs, Xds, Xdds);
+      expected_tensions(Xs, Xds, Xdds, T0s);
+      trajectory->evaluate(t1, Xs, Xds, Xdds);
+      expected_tensions(Xs, Xds, Xdds, T1s);
+      if (t1 > t0) {
+        expected_rate = (T1s - T0s) / (t1 - t0);
+      } else {
+        expected_rate.setZero();
+      }
+      expected_time = desired.t;
+    }
+    noisy = y.tail(2 * m) + noise;
+    estimator->estimate(noisy.head(m), noisy.tail(m), expected, expected_rate, guess, x);
+    guess = x.head(n);
+  }
+};
+
 ElasticResult run_elastic(const Robot& robot, const Eigen::VectorXd& X0, const Eigen::VectorXd& Xd0,
                           const Eigen::VectorXd& T0, const ElasticTorqueLaw& torques,
                           const ElasticSettings& settings, double duration, double gain_period,
                           const GainHook& on_gain, std::vector<double> breakpoints,
-                          const Trajectory* trajectory) {
+                          const Trajectory* trajectory, const Eigen::VectorXd* measured) {
   const int n = robot.num_coordinates(), m = robot.num_cables();
   for (const auto& cable : robot.description().cables) {
     // The plant's lengths and root functions sum straight segments between waypoints: a
@@ -204,8 +306,7 @@ ElasticResult run_elastic(const Robot& robot, const Eigen::VectorXd& X0, const E
                 format_number(cable.motor.rotor_inertia) +
                 " kg m^2; the elastic plant needs a positive inertia");
   }
-  const Eigen::VectorXd l = robot.cable_lengths(X0);
-  const Eigen::VectorXd l0ref = l.cwiseProduct(ea).cwiseQuotient(ea + T0);
+  const Eigen::VectorXd l0ref = unstretched_reference(robot, X0, T0, ea);
 
   ElasticPlant plant(robot, settings.payload, ea, ca, l0ref, torques);
   Eigen::VectorXd y0 = Eigen::VectorXd::Zero(2 * n + 2 * m);
@@ -241,6 +342,7 @@ ElasticResult run_elastic(const Robot& robot, const Eigen::VectorXd& X0, const E
   out.stretch.resize(N, m);
   out.torques.resize(N, m);
   if (trajectory != nullptr) out.X_desired.resize(N, n);
+  if (measured != nullptr) out.x_measured.resize(N, 2 * n);
   out.unstretched_reference = l0ref;
   long recorded = 0;
   auto record = [&](double t, const Eigen::VectorXd& y) {
@@ -260,6 +362,7 @@ ElasticResult run_elastic(const Robot& robot, const Eigen::VectorXd& X0, const E
       trajectory->evaluate(t, Xdes, Xddes, Xdddes);
       out.X_desired.row(i) = Xdes.transpose();
     }
+    if (measured != nullptr) out.x_measured.row(i) = measured->transpose();
   };
   record(0.0, y0);
   StopSchedule stops{settings.output_dt, gain_period, duration, std::move(breakpoints)};
@@ -310,7 +413,7 @@ ElasticResult simulate_elastic(const Robot& robot, const Eigen::VectorXd& X0,
                                const Eigen::VectorXd& Xd0, const Eigen::VectorXd& T0,
                                const ElasticTorqueLaw& torques, const ElasticSettings& settings) {
   return run_elastic(robot, X0, Xd0, T0, torques, settings, settings.duration, 0.0, GainHook(), {},
-                     nullptr);
+                     nullptr, nullptr);
 }
 
 ElasticResult simulate_elastic(const Robot& plant, const Trajectory& trajectory,
@@ -336,22 +439,65 @@ ElasticResult simulate_elastic(const Robot& plant, const Trajectory& trajectory,
                 " N: an elastic cable cannot push");
   }
   controller.reset();
-  auto desired = std::make_shared<DesiredMotion>();
-  desired->X.resize(n);
-  desired->Xd.resize(n);
-  desired->Xdd.resize(n);
-  desired->t = -1.0;
-  const ElasticTorqueLaw law = [&trajectory, &controller, desired, n](
+  const int m = plant.num_cables();
+  auto loop = std::make_shared<Measurement>(controller.robot(), n, m);
+  loop->payload = controller.model_payload();
+  loop->trajectory = &trajectory;
+  loop->breakpoints = trajectory.breakpoints();
+  if (settings.measurement == ElasticMeasurement::encoders) {
+    require(controller.robot().num_cables() == m && controller.robot().num_coordinates() == n,
+            "the controller's model has other numbers of cables or coordinates than the plant");
+    // The encoders are calibrated with the plant's unstretched lengths at beta = 0.
+    const Eigen::VectorXd ea = per_cable(plant, settings.axial_stiffness,
+                                         cable_axial_stiffness(plant), "axial_stiffness", true);
+    Eigen::VectorXd model_ea;
+    if (settings.stretch_compensation) {
+      model_ea =
+          settings.model_axial_stiffness.size() == 0
+              ? ea
+              : per_cable(plant, settings.model_axial_stiffness, ea, "model_axial_stiffness", true);
+    }
+    loop->estimator = std::make_unique<EncoderEstimator>(
+        controller.robot(), unstretched_reference(plant, X0, start.tensions, ea), model_ea);
+    require(std::isfinite(settings.measurement_noise_angle) &&
+                settings.measurement_noise_angle >= 0.0 &&
+                std::isfinite(settings.measurement_noise_rate) &&
+                settings.measurement_noise_rate >= 0.0,
+            "measurement_noise_angle and measurement_noise_rate must be finite numbers >= 0, got " +
+                format_number(settings.measurement_noise_angle) + " rad and " +
+                format_number(settings.measurement_noise_rate) + " rad/s");
+    loop->noise_angle = settings.measurement_noise_angle;
+    loop->noise_rate = settings.measurement_noise_rate;
+    loop->normals = NormalSource(settings.noise_seed);
+  } else {
+    require(settings.measurement_noise_angle == 0.0 && settings.measurement_noise_rate == 0.0,
+            "measurement noise is on the encoders: it needs measurement = encoders");
+    require(!settings.stretch_compensation,
+            "stretch_compensation needs measurement = encoders (the state has no stretch to "
+            "compensate)");
+  }
+  loop->guess = X0;
+  const ElasticTorqueLaw law = [&trajectory, &controller, loop](
                                    double t, const Eigen::Ref<const Eigen::VectorXd>& y,
                                    Eigen::Ref<Eigen::VectorXd> tau) {
-    if (desired->t != t) {
-      trajectory.evaluate(t, desired->X, desired->Xd, desired->Xdd);
-      desired->t = t;
+    DesiredMotion& desired = loop->desired;
+    if (desired.t != t) {
+      trajectory.evaluate(t, desired.X, desired.Xd, desired.Xdd);
+      desired.t = t;
     }
-    controller.torques(*desired, y.head(2 * n), tau);
+    loop->measure(y);
+    controller.torques(desired, loop->x, tau);
   };
-  const GainHook gain = [&controller, n](double t, const Eigen::VectorXd& y) {
-    if (controller.has_state_dependent_gain()) controller.update_gain(t, y.head(2 * n));
+  const GainHook gain = [&trajectory, &controller, loop](double t, const Eigen::VectorXd& y) {
+    loop->draw();  // the encoders' noise of this gain period
+    if (!controller.has_state_dependent_gain()) return;
+    DesiredMotion& desired = loop->desired;
+    if (desired.t != t) {
+      trajectory.evaluate(t, desired.X, desired.Xd, desired.Xdd);
+      desired.t = t;
+    }
+    loop->measure(y);
+    controller.update_gain(t, loop->x);
   };
   std::vector<double> breaks;
   for (double b : trajectory.breakpoints()) {
@@ -359,7 +505,7 @@ ElasticResult simulate_elastic(const Robot& plant, const Trajectory& trajectory,
   }
   std::sort(breaks.begin(), breaks.end());
   return run_elastic(plant, X0, Xd0, start.tensions, law, settings, duration,
-                     1.0 / settings.gain_rate, gain, std::move(breaks), &trajectory);
+                     1.0 / settings.gain_rate, gain, std::move(breaks), &trajectory, &loop->x);
 }
 
 }  // namespace cablerobot
