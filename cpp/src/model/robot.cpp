@@ -153,6 +153,29 @@ void validate(const RobotDescription& d) {
         description_error(d, field + ".pulley.axis", "expected a finite non-zero vector");
       }
     }
+    int previous_pulley = cable.pulley ? 0 : -2;
+    for (std::size_t j = 0; j < cable.route_pulleys.size(); ++j) {
+      const RoutePulley& rp = cable.route_pulleys[j];
+      const std::string rfield = field + ".route_pulleys[" + std::to_string(j) + "]";
+      const int last = static_cast<int>(cable.route.size()) - 2;
+      if (!(rp.waypoint >= 1 && rp.waypoint <= last)) {
+        description_error(d, rfield + ".waypoint",
+                          "expected an inner waypoint 1 .. " + std::to_string(last) + ", got " +
+                              std::to_string(rp.waypoint));
+      }
+      if (!(rp.waypoint > previous_pulley + 1)) {
+        description_error(d, rfield + ".waypoint",
+                          "expected the pulleys in route order with a point between two "
+                          "pulleys (their neighbours must be points), got waypoint " +
+                              std::to_string(rp.waypoint) + " after a pulley at " +
+                              std::to_string(previous_pulley));
+      }
+      if (!(std::isfinite(rp.radius) && rp.radius >= 0.0)) {
+        description_error(d, rfield + ".radius",
+                          "expected a radius >= 0 m, got " + format_number(rp.radius));
+      }
+      previous_pulley = rp.waypoint;
+    }
     const Motor& motor = cable.motor;
     if (!(std::isfinite(motor.drum_radius) && motor.drum_radius > 0.0)) {
       description_error(d, field + ".motor.drum_radius", "expected a positive radius");
@@ -310,6 +333,10 @@ Robot::Robot(RobotDescription description) : description_(std::move(description)
   for (int k = 0; k < m; ++k) {
     const Cable& cable = description_.cables[k];
     for (const Waypoint& w : cable.route) points_.push_back({w.body, w.position});
+    route_radius_.resize(points_.size(), 0.0);
+    for (const RoutePulley& rp : cable.route_pulleys) {
+      route_radius_[cable_offsets_.back() + rp.waypoint] = rp.radius;  // 0: the point model
+    }
     cable_offsets_.push_back(static_cast<int>(points_.size()));
     pulleys_.emplace_back();
     if (cable.pulley) {
@@ -424,6 +451,25 @@ PulleyKinematics Robot::pulley_segment(const char* function, int k, const Vector
   }
 }
 
+RoutePulleyKinematics Robot::route_segment(const char* function, int k, int i,
+                                           const ModelEvaluation& ev, const RefVec& X) const {
+  try {
+    return route_pulley(ev.points[i - 1], ev.points[i], ev.points[i + 1],
+                        ev.point_velocities[i - 1], ev.point_velocities[i],
+                        ev.point_velocities[i + 1], route_radius_[i]);
+  } catch (const PulleyPoseError& error) {
+    const Cable& cable = description_.cables[k];
+    const int w = i - cable_offsets_[k];
+    std::string pose;
+    for (Index j = 0; j < X.size(); ++j) pose += (j ? ", " : "") + format_number(X[j]);
+    throw PulleyPoseError(
+        std::string(function) + " fails: cable '" + cable.name + "' over its pulley at " +
+        (cable.route[w].label.empty() ? "waypoint " + std::to_string(w) : cable.route[w].label) +
+        " (radius " + format_number(route_radius_[i]) + " m) has no solution at X = [" + pose +
+        "]: " + error.what());
+  }
+}
+
 void Robot::compute_points(const RefVec& X, const RefVec& Xd, ModelEvaluation& ev) const {
   for (int b = 0; b < num_bodies(); ++b) {
     BodyKinematics& body = ev.bodies[b];
@@ -466,10 +512,22 @@ void Robot::evaluate(const RefVec& X, const RefVec& Xd, double payload,
   out.Ldot.setZero();
   for (int k = 0; k < num_cables(); ++k) {
     double length = 0.0;
+    RoutePulleyKinematics route;  // the pulley at an inner waypoint i + 1, then i
     for (int i = cable_offsets_[k]; i + 1 < cable_offsets_[k + 1]; ++i) {
       const Vector3d dv = out.point_velocities[i + 1] - out.point_velocities[i];
       Vector3d u, ud;
-      if (i == cable_offsets_[k] && pulleys_[k]) {
+      if (route_radius_[i + 1] > 0.0) {
+        // Into a pulley at an inner waypoint: the free part to its in point, with the body
+        // terms of the point model (the force acts through the centre; route_pulley.hpp).
+        route = route_segment("evaluate", k, i + 1, out, X);
+        length += route.in_length;
+        u = route.in_direction;
+        ud = route.in_direction_rate;
+      } else if (route_radius_[i] > 0.0) {  // out of it: the wrap and the free part out
+        length += route_radius_[i] * route.wrap + route.out_length;
+        u = route.out_direction;
+        ud = route.out_direction_rate;
+      } else if (i == cable_offsets_[k] && pulleys_[k]) {
         // Over the pulley: l = r_p beta + f, dl/dp = e (the free direction from the leave
         // point) and d/dt e = (de/dp) p' (A on the ground, so dv = p').
         const PulleyKinematics pk = pulley_segment("evaluate", k, out.points[i + 1], X);
@@ -589,7 +647,17 @@ VectorXd Robot::cable_lengths(const RefVec& X) const {
   compute_points(X, VectorXd::Zero(num_coordinates()), ev);
   VectorXd lengths = VectorXd::Zero(num_cables());
   for (int k = 0; k < num_cables(); ++k) {
+    RoutePulleyKinematics route;
     for (int i = cable_offsets_[k]; i + 1 < cable_offsets_[k + 1]; ++i) {
+      if (route_radius_[i + 1] > 0.0) {  // as evaluate()
+        route = route_segment("cable_lengths", k, i + 1, ev, X);
+        lengths[k] += route.in_length;
+        continue;
+      }
+      if (route_radius_[i] > 0.0) {
+        lengths[k] += route_radius_[i] * route.wrap + route.out_length;
+        continue;
+      }
       lengths[k] += i == cable_offsets_[k] && pulleys_[k]
                         ? pulley_segment("cable_lengths", k, ev.points[i + 1], X).length
                         : (ev.points[i + 1] - ev.points[i]).norm();
@@ -628,6 +696,78 @@ std::vector<Eigen::Matrix3Xd> Robot::cable_points(const RefVec& X) const {
   return result;
 }
 
+std::vector<Eigen::Matrix3Xd> Robot::free_segments(const RefVec& X) const {
+  require_vector("free_segments", "X", X, num_coordinates());
+  ModelEvaluation ev = make_workspace();
+  compute_points(X, VectorXd::Zero(num_coordinates()), ev);
+  std::vector<Eigen::Matrix3Xd> result;
+  for (int k = 0; k < num_cables(); ++k) {
+    const int first = cable_offsets_[k], segments = cable_offsets_[k + 1] - first - 1;
+    Eigen::Matrix3Xd ends(3, 2 * segments);
+    RoutePulleyKinematics route;
+    for (int i = first; i + 1 < cable_offsets_[k + 1]; ++i) {
+      const int j = 2 * (i - first);
+      ends.col(j) = ev.points[i];
+      ends.col(j + 1) = ev.points[i + 1];
+      if (route_radius_[i + 1] > 0.0) {
+        route = route_segment("free_segments", k, i + 1, ev, X);
+        ends.col(j + 1) = route.in_point;
+      }
+      if (route_radius_[i] > 0.0) ends.col(j) = route.out_point;
+      if (i == first && pulleys_[k] && route_radius_[i + 1] == 0.0) {
+        ends.col(j) = pulley_segment("free_segments", k, ev.points[i + 1], X).leave_point;
+      }
+    }
+    result.push_back(std::move(ends));
+  }
+  return result;
+}
+
+std::vector<PulleyState> Robot::pulley_states(const RefVec& X, const RefVec& Xd) const {
+  require_vector("pulley_states", "X", X, num_coordinates());
+  require_vector("pulley_states", "Xd", Xd, num_coordinates());
+  ModelEvaluation ev = make_workspace();
+  compute_points(X, Xd, ev);
+  std::vector<PulleyState> states;
+  for (int k = 0; k < num_cables(); ++k) {
+    const int first = cable_offsets_[k];
+    if (pulleys_[k] && pulleys_[k]->radius() > 0.0) {
+      // The swivel pulley on the ground: the rates are the gradients times p'.
+      const PulleyKinematics pk = pulley_segment("pulley_states", k, ev.points[first + 1], X);
+      const Vector3d& pd = ev.point_velocities[first + 1];
+      PulleyState st;
+      st.cable = k;
+      st.waypoint = 0;
+      st.radius = pulleys_[k]->radius();
+      st.swivel = pk.swivel;
+      st.swivel_rate = pk.dswivel_dp.dot(pd);
+      st.wrap = pk.wrap;
+      st.wrap_rate = pk.dwrap_dp.dot(pd);
+      st.in_point = ev.points[first];
+      st.out_point = pk.leave_point;
+      st.centre = pk.centre;
+      states.push_back(st);
+    }
+    for (int i = first + 1; i + 1 < cable_offsets_[k + 1]; ++i) {
+      if (!(route_radius_[i] > 0.0)) continue;
+      const RoutePulleyKinematics route = route_segment("pulley_states", k, i, ev, X);
+      PulleyState st;
+      st.cable = k;
+      st.waypoint = i - first;
+      st.radius = route_radius_[i];
+      st.swivel = std::numeric_limits<double>::quiet_NaN();
+      st.swivel_rate = std::numeric_limits<double>::quiet_NaN();
+      st.wrap = route.wrap;
+      st.wrap_rate = route.wrap_rate;
+      st.in_point = route.in_point;
+      st.out_point = route.out_point;
+      st.centre = ev.points[i];
+      states.push_back(st);
+    }
+  }
+  return states;
+}
+
 VectorXd Robot::motor_speeds(const RefVec& X, const RefVec& Xd) const {
   return on_evaluation(*this, "motor_speeds", X, Xd, 0.0, num_cables(),
                        [this](ModelEvaluation& ev, OutVec speeds) { motor_speeds(ev, speeds); });
@@ -651,7 +791,14 @@ void Robot::motor_speeds(const RefVec& X, const RefVec& Xd, ModelEvaluation& ws,
   // l_k' = sum over the segments a -> b of u . (x_b' - x_a') (= L X', as in evaluate()).
   for (int k = 0; k < num_cables(); ++k) {
     double rate = 0.0;
+    RoutePulleyKinematics route;
     for (int i = cable_offsets_[k]; i + 1 < cable_offsets_[k + 1]; ++i) {
+      if (route_radius_[i + 1] > 0.0 || route_radius_[i] > 0.0) {  // as evaluate()
+        if (route_radius_[i + 1] > 0.0) route = route_segment("motor_speeds", k, i + 1, ws, X);
+        const Vector3d& u = route_radius_[i + 1] > 0.0 ? route.in_direction : route.out_direction;
+        rate += u.dot(ws.point_velocities[i + 1] - ws.point_velocities[i]);
+        continue;
+      }
       if (i == cable_offsets_[k] && pulleys_[k]) {  // over the pulley: l' = e . p' (as evaluate())
         rate += pulley_segment("motor_speeds", k, ws.points[i + 1], X)
                     .direction.dot(ws.point_velocities[i + 1] - ws.point_velocities[i]);

@@ -614,7 +614,7 @@ RobotDescription Parser::parse(const toml::table& root) {
   for (std::size_t j = 0; j < pulleys.size(); ++j) {
     const toml::table& t = *pulleys[j];
     const std::string path = index_field("pulleys", j);
-    check_keys(t, path, {"cable", "radius", "axis"});
+    check_keys(t, path, {"cable", "radius", "axis", "waypoint"});
     const std::string cable_field = join(path, "cable");
     const toml::node& cable_node = require(t, path, "cable", "the name of a cable");
     const std::string cable_name = string(cable_node, cable_field);
@@ -631,9 +631,70 @@ RobotDescription Parser::parse(const toml::table& root) {
                (hint.empty() ? std::string() : "; did you mean " + in_quotes(hint) + "?") +
                " (known cables: " + list(cable_list) + ")");
     }
-    if (carried->pulley) {
+    // The waypoint: the route's first (the winch's swivel pulley, the default) or an inner
+    // one by its label (a pulley on the ground or a moving body, wrapping in the plane of its
+    // neighbours).
+    int at = 0;
+    if (const toml::node* w = t.get("waypoint")) {
+      const std::string wfield = join(path, "waypoint");
+      const std::string label = string(*w, wfield);
+      std::vector<std::string> labels;
+      at = -1;
+      for (std::size_t i = 0; i < carried->route.size(); ++i) {
+        labels.push_back(carried->route[i].label);
+        if (at < 0 && carried->route[i].label == label) at = static_cast<int>(i);
+      }
+      if (at < 0 || at == static_cast<int>(carried->route.size()) - 1) {
+        fail(*w, wfield,
+             "expected a waypoint of the route of cable " + in_quotes(cable_name) +
+                 " other than its last (the pulley's centre), got " + in_quotes(label) +
+                 " (the route: " + list(labels) + ")");
+      }
+    }
+    const bool taken =
+        at == 0 ? carried->pulley.has_value()
+                : std::any_of(carried->route_pulleys.begin(), carried->route_pulleys.end(),
+                              [&](const RoutePulley& rp) { return rp.waypoint == at; });
+    if (taken) {
       fail(cable_node, cable_field,
-           "cable " + in_quotes(cable_name) + " has a pulley already (one per cable)");
+           "cable " + in_quotes(cable_name) +
+               " has a pulley already at this waypoint (one per "
+               "waypoint)");
+    }
+    if (at > 0) {
+      const bool next_to = (at == 1 && carried->pulley) ||
+                           std::any_of(carried->route_pulleys.begin(), carried->route_pulleys.end(),
+                                       [&](const RoutePulley& rp) {
+                                         return rp.waypoint == at - 1 || rp.waypoint == at + 1;
+                                       });
+      if (next_to) {
+        fail(t.source(), join(path, "waypoint"),
+             "cable " + in_quotes(cable_name) + " has a pulley at the waypoint before or after " +
+                 in_quotes(carried->route[at].label) +
+                 " already (a pulley's neighbours must be points)");
+      }
+      if (t.get("axis") != nullptr) {
+        fail(*t.get("axis"), join(path, "axis"),
+             "a pulley at an inner waypoint has no axis (it wraps in the plane of its two "
+             "neighbours); leave the axis out");
+      }
+      RoutePulley rp;
+      rp.waypoint = at;
+      rp.radius = number(require(t, path, "radius", "a positive number (m)"), join(path, "radius"),
+                         Sign::positive, "m");
+      auto& list_ = carried->route_pulleys;
+      list_.insert(std::upper_bound(list_.begin(), list_.end(), rp,
+                                    [](const RoutePulley& x, const RoutePulley& y) {
+                                      return x.waypoint < y.waypoint;
+                                    }),
+                   rp);
+      continue;
+    }
+    if (!carried->route_pulleys.empty() && carried->route_pulleys.front().waypoint == 1) {
+      fail(t.source(), path,
+           "cable " + in_quotes(cable_name) +
+               " has a pulley at its second waypoint already (a pulley's neighbours must be "
+               "points)");
     }
     CablePulley pulley;
     pulley.radius = number(require(t, path, "radius", "a positive number (m)"),

@@ -89,7 +89,7 @@ void check_arguments(const char* function, const Robot& robot, const RefVec& X, 
   const auto& cables = robot.description().cables;
   for (Index k = 0; k < m; ++k) {
     const std::string cable = "cable " + cables[static_cast<std::size_t>(k)].name;
-    if (cables[static_cast<std::size_t>(k)].pulley) {
+    if (cables[static_cast<std::size_t>(k)].has_pulleys()) {
       // The length Hessians below are those of straight segments between waypoints: a
       // pulley's wrap is not in them, so the robot is refused rather than given a wrong matrix.
       throw std::invalid_argument(std::string(function) + " fails: " + cable +

@@ -180,9 +180,10 @@ ElasticResult run_elastic(const Robot& robot, const Eigen::VectorXd& X0, const E
   for (const auto& cable : robot.description().cables) {
     // The plant's lengths and root functions sum straight segments between waypoints: a
     // pulley's wrap (docs/pulleys.md) is not in them, so such a robot is refused, not run wrong.
-    require(!cable.pulley, "cable " + cable.name +
-                               " runs over a pulley, which the elastic plant does not model yet "
-                               "(point waypoints only; docs/elastic.md)");
+    require(!cable.has_pulleys(),
+            "cable " + cable.name +
+                " runs over a pulley, which the elastic plant does not model yet "
+                "(point waypoints only; docs/elastic.md)");
   }
   require(X0.size() == n && X0.allFinite(), "X0 must be " + std::to_string(n) + " finite numbers");
   require(Xd0.size() == n && Xd0.allFinite(),

@@ -66,6 +66,18 @@ TEST(Allocation, HotLoopOfDualStageWithPulleys) {
   for (Cable& cable : d.cables) cable.pulley = CablePulley{0.025, Eigen::Vector3d::UnitZ()};
   expect_hot_loop_allocation_free(Robot(d));
 }
+TEST(Allocation, HotLoopOfDualStageWithPulleysOnC) {
+  // winch pulleys on cables 1-6, pulleys on the moving body C at the inner waypoint of 7-12
+  RobotDescription d = load_robot("dual_stage").description();
+  for (std::size_t k = 0; k < d.cables.size(); ++k) {
+    if (k < 6) {
+      d.cables[k].pulley = CablePulley{0.025, Eigen::Vector3d::UnitZ()};
+    } else {
+      d.cables[k].route_pulleys.push_back(RoutePulley{1, 0.01});
+    }
+  }
+  expect_hot_loop_allocation_free(Robot(d));
+}
 TEST(Allocation, HotLoopOfRedundantRobot) {
   expect_hot_loop_allocation_free(
       Robot(parse_robot_toml(testing::eight_cable_robot_toml(), "eight")));

@@ -30,6 +30,7 @@
 
 #include "cablerobot/model/pulley.hpp"
 #include "cablerobot/model/robot_description.hpp"
+#include "cablerobot/model/route_pulley.hpp"
 #include "cablerobot/model/tension_distribution.hpp"
 
 namespace cablerobot {
@@ -97,6 +98,21 @@ struct ModelEvaluation {
 
 /// A validated cable robot. Immutable after construction, so one instance can be shared
 /// by concurrent simulations (each with its own ModelEvaluation).
+/// The state of one pulley with a radius at a pose (Robot::pulley_states, docs/pulleys.md).
+struct PulleyState {
+  int cable = 0;
+  int waypoint = 0;     ///< its index in the cable's route (0: the swivel pulley at the winch)
+  double radius = 0.0;  ///< m
+  /// Swivel angle gamma (rad, about the axis from the reference direction; NaN at an inner
+  /// waypoint, whose pulley turns in the plane of its neighbours) and its rate (rad/s).
+  double swivel = 0.0, swivel_rate = 0.0;
+  double wrap = 0.0, wrap_rate = 0.0;  ///< the wrap angle beta (rad) and its rate (rad/s)
+  /// Where the cable touches the pulley first and last along the route (m, world): the entry
+  /// point A and the leave point at the winch's pulley, the tangent points T1, T2 inside a route.
+  Eigen::Vector3d in_point = Eigen::Vector3d::Zero(), out_point = Eigen::Vector3d::Zero();
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();  ///< m, world
+};
+
 class Robot {
  public:
   /// @throws std::invalid_argument if the description is inconsistent (the message names
@@ -150,6 +166,13 @@ class Robot {
   MatrixXd cable_jacobian_rate(const RefVec& X, const RefVec& Xd) const;
   /// World positions of the waypoints: one 3 x k matrix per cable (k waypoints).
   std::vector<Eigen::Matrix3Xd> cable_points(const RefVec& X) const;
+  /// The straight free parts of every cable (docs/pulleys.md): one 3 x 2s matrix per cable of
+  /// s segments, columns 2j and 2j + 1 the start and end of segment j. At a point they are the
+  /// waypoints (as cable_points); over a pulley with a radius, its leave or tangent points.
+  std::vector<Eigen::Matrix3Xd> free_segments(const RefVec& X) const;
+  /// Every pulley with a radius > 0 at (X, X'), cable by cable in route order: swivel and wrap
+  /// angles, their rates, the touching points (PulleyPoseError where a pulley has no solution).
+  std::vector<PulleyState> pulley_states(const RefVec& X, const RefVec& Xd) const;
   /// Motor speeds beta' = -diag(1/r) L X' (rad/s).
   VectorXd motor_speeds(const RefVec& X, const RefVec& Xd) const;
   /// Workspace variant: beta' at the evaluated (X, X') into `speeds` (m).
@@ -237,6 +260,11 @@ class Robot {
   /// the cable, its pulley point and the pose X.
   PulleyKinematics pulley_segment(const char* function, int k, const Eigen::Vector3d& next,
                                   const RefVec& X) const;
+  /// The kinematics of cable k over its pulley at the inner point i (route_radius_[i] > 0),
+  /// from the positions and velocities in ev; a PulleyPoseError is re-thrown naming `function`,
+  /// the cable, the pulley's waypoint and the pose X.
+  RoutePulleyKinematics route_segment(const char* function, int k, int i, const ModelEvaluation& ev,
+                                      const RefVec& X) const;
   void compute_points(const RefVec& X, const RefVec& Xd, ModelEvaluation& ev) const;
   TensionStatus solve_tensions(const char* function, ModelEvaluation& ev, TensionMethod method,
                                OutVec tensions) const;
@@ -248,6 +276,8 @@ class Robot {
   std::vector<int> cable_offsets_;  ///< cable k owns points_[offsets[k] .. offsets[k+1])
   /// Per cable: the swivel pulley at its first waypoint, or none (the point model).
   std::vector<std::optional<SwivelPulley>> pulleys_;
+  /// Per point of points_: the radius of the pulley at that inner waypoint (0: a point).
+  std::vector<double> route_radius_;
   std::vector<int> free_coordinates_;
   VectorXd drum_radius_, rotor_inertia_, damping_;  ///< per cable motor (m)
   VectorXd inertia_weight_, damping_weight_;        ///< j/r^2 and c/r^2 (m)

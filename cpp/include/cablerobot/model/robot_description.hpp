@@ -71,6 +71,16 @@ struct CablePulley {
   Eigen::Vector3d axis = Eigen::Vector3d::Zero();  ///< the cable's direction into A (normalised)
 };
 
+/// A pulley at an inner waypoint of a route, on the ground or on a moving body (docs/pulleys.md,
+/// the kernel in model/route_pulley.hpp): the waypoint is the pulley's centre (in the frame of
+/// its body); the cable wraps it in the plane of the centre and its two neighbours. The
+/// neighbours must be points (no pulley at the waypoint before or after). radius 0 is the
+/// point model exactly.
+struct RoutePulley {
+  int waypoint = 1;     ///< index into the route, 1 .. route.size() - 2
+  double radius = 0.0;  ///< r_p [m], to the cable's centre line
+};
+
 /// A cable: an ordered route of waypoints, the first one the winch on the ground. One
 /// tension acts along the whole route (ideal pulleys at the inner waypoints).
 struct Cable {
@@ -78,6 +88,10 @@ struct Cable {
   std::vector<Waypoint> route;
   /// A pulley at route[0] (unset: the point model, the cable leaves route[0] straight).
   std::optional<CablePulley> pulley;
+  /// Pulleys at inner waypoints, in route order (empty: ideal point pulleys there).
+  std::vector<RoutePulley> route_pulleys;
+  /// Whether the cable runs over any pulley with a radius (its first waypoint or an inner one).
+  bool has_pulleys() const { return pulley.has_value() || !route_pulleys.empty(); }
   Motor motor;
   /// Per-cable tension bounds [N]; unset takes Limits::min_tension / Limits::max_tension
   /// (Robot::tension_lower / tension_upper give the bounds in force).
