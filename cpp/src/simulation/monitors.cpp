@@ -5,6 +5,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "cablerobot/model/route_pulley.hpp"
 #include "cablerobot/simulation/segment_distance.hpp"
 
 namespace cablerobot {
@@ -36,6 +37,19 @@ void waypoint_positions(const RobotDescription& description,
       points[k++] = pose.head<3>() + R * waypoint.position;
     }
   }
+  // After the waypoints, the points where pulleys with a radius hand the cable to its free
+  // parts (model/route_pulley.hpp), so the segments compared are the real free ones.
+  std::size_t first = 0;
+  for (const Cable& cable : description.cables) {
+    const auto touch = static_cast<std::size_t>(cable_touch_point_count(cable));
+    if (touch > 0) {
+      if (k + touch > points.size())
+        throw std::invalid_argument("waypoint_positions fails: points has too few entries");
+      cable_touch_points(cable, &points[first], &points[k]);
+      k += touch;
+    }
+    first += cable.route.size();
+  }
 }
 
 namespace {
@@ -53,14 +67,34 @@ CableInterference::CableInterference(const RobotDescription& description) {
     const Waypoint* w1;
   };
   std::vector<Segment> segments;
-  int point = 0;
+  int point = 0, touch = 0;
+  for (const Cable& cable : description.cables) point += static_cast<int>(cable.route.size());
+  touch = point;  // the pulleys' touch points follow the waypoints (waypoint_positions)
+  point = 0;
   for (int c = 0; c < static_cast<int>(description.cables.size()); ++c) {
-    const auto& route = description.cables[c].route;
-    for (int s = 0; s + 1 < static_cast<int>(route.size()); ++s)
-      segments.push_back({point + s, point + s + 1, c, s, &route[s], &route[s + 1]});
+    const Cable& cable = description.cables[c];
+    const auto& route = cable.route;
+    // A segment starts at the out point of a pulley at its first waypoint and ends at the in
+    // point of a pulley at its second (cable_touch_points' order: winch first, then inner).
+    std::vector<int> in_slot(route.size(), -1), out_slot(route.size(), -1);
+    if (cable.pulley && cable.pulley->radius > 0.0) {
+      out_slot[0] = touch + 1;
+      touch += 2;
+    }
+    for (const RoutePulley& p : cable.route_pulleys) {
+      if (!(p.radius > 0.0)) continue;
+      in_slot[p.waypoint] = touch;
+      out_slot[p.waypoint] = touch + 1;
+      touch += 2;
+    }
+    for (int s = 0; s + 1 < static_cast<int>(route.size()); ++s) {
+      const int p0 = out_slot[s] >= 0 ? out_slot[s] : point + s;
+      const int p1 = in_slot[s + 1] >= 0 ? in_slot[s + 1] : point + s + 1;
+      segments.push_back({p0, p1, c, s, &route[s], &route[s + 1]});
+    }
     point += static_cast<int>(route.size());
   }
-  num_points_ = point;
+  num_points_ = touch;
   for (std::size_t i = 0; i < segments.size(); ++i) {
     for (std::size_t j = i + 1; j < segments.size(); ++j) {
       const Segment& a = segments[i];

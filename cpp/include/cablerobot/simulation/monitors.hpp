@@ -13,7 +13,9 @@ namespace cablerobot {
 
 /// World positions of every waypoint at X, cable by cable (route order), for a body pose
 /// [x, y, z, psi, theta, phi] with R = Rz(phi) Ry(theta) Rx(psi): p = x_body + R p_local;
-/// ground points as given. `points` must have one entry per waypoint. Allocates nothing.
+/// ground points as given; then, cable by cable, the points where its pulleys with a radius
+/// hand it to its free parts (model/route_pulley.hpp cable_touch_points, docs/pulleys.md).
+/// `points` must have CableInterference::num_points() entries. Allocates nothing.
 void waypoint_positions(const RobotDescription& description,
                         const Eigen::Ref<const Eigen::VectorXd>& X,
                         std::vector<Eigen::Vector3d>& points);
@@ -43,7 +45,8 @@ class CableInterference {
   explicit CableInterference(const RobotDescription& description);
   /// Number of segment pairs compared.
   int num_pairs() const { return static_cast<int>(pairs_.size()); }
-  /// Number of waypoints (the size of the `points` argument).
+  /// Number of waypoints plus the pulleys' touch points (the size of the `points` argument):
+  /// a segment at a pulley with a radius ends at its touch point, not at the waypoint.
   int num_points() const { return num_points_; }
   /// The closest pair at the given waypoint positions (waypoint_positions). Allocates nothing.
   CableClearance closest(const std::vector<Eigen::Vector3d>& points) const;
