@@ -158,6 +158,19 @@ void bind_model(py::module_& m) {
             }
             return pulleys;
           })
+      .def_property_readonly(
+          "cable_route_pulleys",
+          [](const Robot& r) {
+            py::list all;
+            for (const auto& c : r.description().cables) {
+              py::list mine;
+              for (const auto& rp : c.route_pulleys) {
+                mine.append(py::dict("waypoint"_a = rp.waypoint, "radius"_a = rp.radius));
+              }
+              all.append(mine);
+            }
+            return all;
+          })
       .def_property_readonly("motors",
                              [](const Robot& r) {
                                py::list motors;
@@ -178,6 +191,22 @@ void bind_model(py::module_& m) {
       .def("cable_jacobian", &Robot::cable_jacobian, "X"_a)
       .def("cable_jacobian_rate", &Robot::cable_jacobian_rate, "X"_a, "Xd"_a)
       .def("cable_points", &Robot::cable_points, "X"_a)
+      .def("free_segments", &Robot::free_segments, "X"_a)
+      .def(
+          "pulley_states",
+          [](const Robot& r, const Eigen::VectorXd& X, const Eigen::VectorXd& Xd) {
+            py::list out;
+            for (const PulleyState& st : r.pulley_states(X, Xd)) {
+              out.append(py::dict(
+                  "cable"_a = st.cable, "waypoint"_a = st.waypoint, "radius"_a = st.radius,
+                  "swivel"_a = st.swivel, "swivel_rate"_a = st.swivel_rate, "wrap"_a = st.wrap,
+                  "wrap_rate"_a = st.wrap_rate, "in_point"_a = Eigen::Vector3d(st.in_point),
+                  "out_point"_a = Eigen::Vector3d(st.out_point),
+                  "centre"_a = Eigen::Vector3d(st.centre)));
+            }
+            return out;
+          },
+          "X"_a, "Xd"_a)
       .def("motor_speeds",
            py::overload_cast<const RefVec&, const RefVec&>(&Robot::motor_speeds, py::const_), "X"_a,
            "Xd"_a)

@@ -210,6 +210,13 @@ class Robot:
         return self._core.cable_pulleys
 
     @property
+    def cable_route_pulleys(self) -> List[List[Dict[str, Any]]]:
+        """The pulleys at every cable's inner waypoints (robot file ``[[pulleys]]`` with a
+        ``waypoint``, docs/pulleys.md): per cable a list of ``{"waypoint": index in the route,
+        "radius": r_p (m)}``, in route order (empty: point pulleys)."""
+        return self._core.cable_route_pulleys
+
+    @property
     def motors(self) -> List["_core.Motor"]:
         """Motor of every cable (``Motor``: named fields, also readable by name):
         ``drum_radius`` (m), ``rotor_inertia`` (kg m^2), ``damping`` (N m s/rad),
@@ -294,6 +301,22 @@ class Robot:
         """
         points = self._core.cable_points(_vector("cable_points", "X", X, self.num_coordinates))
         return [np.ascontiguousarray(p.T) for p in points]
+
+    def free_segments(self, X: ArrayLike) -> List[np.ndarray]:
+        """The straight free parts of every cable (docs/pulleys.md): per cable an array of
+        shape (s, 2, 3), the start and end (m) of each of its s segments; over a pulley with a
+        radius they start or end at its leave or tangent points, else at the waypoints."""
+        segments = self._core.free_segments(_vector("free_segments", "X", X, self.num_coordinates))
+        return [np.ascontiguousarray(s.T).reshape(-1, 2, 3) for s in segments]
+
+    def pulley_states(self, X: ArrayLike, Xd: ArrayLike) -> List[Dict[str, Any]]:
+        """Every pulley with a radius at (X, X') (docs/pulleys.md): dicts of ``cable``,
+        ``waypoint``, ``radius``, ``swivel`` and ``swivel_rate`` (rad, rad/s; NaN at an inner
+        waypoint), ``wrap`` and ``wrap_rate``, ``in_point``, ``out_point``, ``centre`` (m)."""
+        n = self.num_coordinates
+        return self._core.pulley_states(
+            _vector("pulley_states", "X", X, n), _vector("pulley_states", "Xd", Xd, n)
+        )
 
     def motor_speeds(self, X: ArrayLike, Xd: ArrayLike) -> np.ndarray:
         """Motor speeds beta' = -(L X')/r (rad/s); positive winds the cable in.

@@ -1111,6 +1111,39 @@ def case_elastic_modes_rigid(tmp):
     return cls, message, code
 
 
+# ---- pulleys at inner waypoints (docs/pulleys.md) ---------------------------------------
+
+_ROUTE_PULLEY = '\n[[pulleys]]\ncable = "v1w1"\nwaypoint = "C1"\nradius = 0.01\n'
+
+
+def _dual_pulley_file(tmp, entry: str) -> Outcome:
+    return _robot_case(tmp, _robot_file(tmp, cablerobot.builtin_robot_toml("dual_stage") + entry))
+
+
+def case_pulley_waypoint(tmp):
+    return _dual_pulley_file(tmp, _ROUTE_PULLEY.replace('"C1"', '"B3"'))
+
+
+def case_pulley_inner_axis(tmp):
+    return _dual_pulley_file(tmp, _ROUTE_PULLEY + "axis = [0, 0, 1]\n")
+
+
+def case_pulley_neighbours(tmp):
+    winch = '\n[[pulleys]]\ncable = "v1w1"\nradius = 0.01\naxis = [0, 0, 1]\n'
+    return _dual_pulley_file(tmp, winch + _ROUTE_PULLEY)
+
+
+def case_pulley_route_pose(tmp):
+    text = cablerobot.builtin_robot_toml("dual_stage") + _ROUTE_PULLEY.replace("0.01", "0.3")
+    path = _robot_file(tmp, text)
+    robot = cablerobot.load_robot(path)
+    cls, message = _api(lambda: robot.static_tensions(robot.home))
+    code, out, err = _cli("check", path)
+    assert err == "", err
+    assert "NOT statically feasible at home: evaluate fails: cable 'v1w1' over its pulley" in out
+    return cls, message, code
+
+
 CASES = {
     name[5:].replace("_", "-"): fn for name, fn in globals().items() if name.startswith("case_")
 }

@@ -130,3 +130,95 @@ def test_pulley_errors_command_updates_only_its_block(tmp_path, capsys):
     bad.write_text("no markers\n", encoding="utf-8")
     assert main(["pulley-errors", "--update", str(bad)]) == 2
     assert bad.read_text(encoding="utf-8") == "no markers\n"
+
+
+def _route_length(P: np.ndarray, C: np.ndarray, N: np.ndarray, r: float) -> float:
+    """P -> around the pulley (C, r) -> N, made here: in the plane of the three points the
+    tangent points are at angle acos(r/d) from each neighbour's direction, on the side away
+    from the other; the wrap is the rest of the full turn."""
+    a, b = P - C, N - C
+    d1, d2 = np.linalg.norm(a), np.linalg.norm(b)
+    phi = np.arccos(np.clip(a @ b / (d1 * d2), -1, 1))
+    wrap = 2 * np.pi - phi - np.arccos(r / d1) - np.arccos(r / d2)
+    return float(np.sqrt(d1**2 - r**2) + np.sqrt(d2**2 - r**2) + r * wrap)
+
+
+def test_pulleys_on_a_moving_body_reach_the_model():
+    from cablerobot.pulleys import pulley_variant
+
+    robot = pulley_variant("dual_stage", RADIUS, on_bodies=True)
+    point = cablerobot.load_robot("dual_stage")
+    routes = robot.cable_route_pulleys
+    assert [len(r) for r in routes] == [0] * 6 + [1] * 6
+    assert routes[6] == [{"waypoint": 1, "radius": RADIUS}]
+    assert robot.cable_pulleys[6] is None and robot.cable_pulleys[0] is not None
+    X = point.home + np.r_[0.01, -0.02, 0.01, 0.1, -0.05, 0.2, 0.02, 0.01, -0.01, -0.1, 0.1, 0.3]
+    lengths = robot.cable_lengths(X)
+    pts = point.cable_points(X)
+    for k in range(6, 12):
+        assert abs(lengths[k] - _route_length(*pts[k], RADIUS)) < 1e-12
+    L = robot.cable_jacobian(X)
+    fd = np.column_stack(
+        [
+            (robot.cable_lengths(X + 1e-6 * e) - robot.cable_lengths(X - 1e-6 * e)) / 2e-6
+            for e in np.eye(12)
+        ]
+    )
+    np.testing.assert_allclose(L, fd, atol=1e-7)
+    # the free segments end on the pulley circles, and the states name the pulleys
+    segments = robot.free_segments(X)
+    assert segments[7].shape == (2, 2, 3)
+    centre = pts[7][1]
+    for T in (segments[7][0][1], segments[7][1][0]):
+        assert abs(np.linalg.norm(T - centre) - RADIUS) < 1e-14
+    states = robot.pulley_states(X, np.zeros(12))
+    inner = [s for s in states if s["waypoint"] == 1]
+    assert len(inner) == 6 and all(np.isnan(s["swivel"]) for s in inner)
+    np.testing.assert_allclose(inner[1]["in_point"], segments[7][0][1], atol=1e-15)
+    assert pickle.loads(pickle.dumps(robot)).cable_route_pulleys == routes
+
+
+def test_study_table_reads_its_rows():
+    from cablerobot.pulleys import StudyRow, pulley_study_table
+
+    row = StudyRow("dual_stage", True, 0.01, 1e-3, 2e-4, 2.5, 2.4, 1e-5, 3e-5, 1.5e-5)
+    table = pulley_study_table([row])
+    assert "| dual_stage | on C (cables 7-12), winches (1-6) | 10 mm |" in table
+    assert "1.000 / 0.200 mm" in table and "2.500 -> 2.400 kg (-0.100)" in table
+    assert "10.0 / 30.0 / 15.0 um" in table
+
+
+def test_pulley_study_command_writes_its_block(tmp_path, capsys, monkeypatch):
+    from cablerobot import pulleys
+    from cablerobot.cli import main
+
+    row = pulleys.StudyRow("cogiro", False, 0.025, 1e-3, 2e-4, 100.0, 100.0, 1e-6, 2e-4, 3e-5)
+    row = pulleys.StudyRow(**{**row.__dict__, "dlcc_point_status": "feasible_at_max"})
+    monkeypatch.setattr(pulleys, "pulley_study", lambda progress=None: [row])
+    doc = tmp_path / "doc.md"
+    doc.write_text(f"a\n{pulleys.STUDY_BEGIN}\nold\n{pulleys.STUDY_END}\nb\n", encoding="utf-8")
+    assert main(["pulley-study", "--update", str(doc)]) == 0
+    text = doc.read_text(encoding="utf-8")
+    assert "old" not in text and text.endswith(f"{pulleys.STUDY_END}\nb\n")
+    assert "| cogiro | at the winches | 25 mm |" in text and ">= 100.000 -> 100.000 kg" in text
+    bad = tmp_path / "bad.md"
+    bad.write_text("no markers\n", encoding="utf-8")
+    assert main(["pulley-study", "--update", str(bad)]) == 2
+    capsys.readouterr()
+
+
+def test_a_point_model_controller_on_a_pulley_plant_tracks_worse():
+    # The study's tracking measure on one case: the SDRE with the plant's own (pulley) model
+    # tracks the paper's path far better than with the point model, and integral action
+    # recovers most of the difference.
+    from cablerobot.controllers import SDRE, IntegralAction
+    from cablerobot.pulleys import _max_position_error, pulley_variant, variant_path
+
+    plant = pulley_variant("dual_stage", 0.025, on_bodies=True)
+    point = cablerobot.load_robot("dual_stage")
+    path = variant_path("dual_stage")
+    matched = _max_position_error(plant, plant, path, SDRE())
+    with_point = _max_position_error(plant, point, path, SDRE())
+    with_integral = _max_position_error(plant, point, path, SDRE(integral=IntegralAction()))
+    assert with_point > 10 * matched
+    assert with_integral < 0.5 * with_point

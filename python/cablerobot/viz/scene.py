@@ -58,7 +58,8 @@ class CableState:
     ----------
     name : str
     points : ndarray (k, 3)
-        World positions of its waypoints, winch first [m].
+        World positions of its waypoints, winch first [m]; over a pulley with a radius the
+        points where the cable touches it (``Robot.free_segments``, docs/pulleys.md).
     tension : float
         [N] (static tensions for :meth:`SceneLayout.static_scene`, the recorded ones for a run).
     torque : float
@@ -184,6 +185,18 @@ class RobotScene:
         return "; ".join(parts)
 
 
+def _free_polyline(segments: np.ndarray) -> np.ndarray:
+    """A cable's drawn line from its free segments (s, 2, 3): their ends in order, a point
+    shared by two segments once (without pulleys: the waypoints; over a pulley with a radius
+    its touch points, the wrap drawn as the chord between them)."""
+    points = [segments[0][0]]
+    for start, end in segments:
+        if not np.array_equal(start, points[-1]):
+            points.append(start)
+        points.append(end)
+    return np.array(points)
+
+
 class SceneLayout:
     """What stays the same from one pose to the next: which waypoint is what, and the
     polygon order of each body's attachment points. Build it once per robot, then
@@ -249,6 +262,7 @@ class SceneLayout:
         tau = _per_cable("torques", torques, m)
         limit = _per_cable("torque_limits", torque_limits, m)
         points = robot.cable_points(X)
+        drawn = [_free_polyline(segments) for segments in robot.free_segments(X)]
         lengths = robot.cable_lengths(X)
         by_label = {lab: points[c][k] for lab, (c, k) in self._where.items()}
         cables = []
@@ -264,7 +278,7 @@ class SceneLayout:
             cables.append(
                 CableState(
                     name=name,
-                    points=points[i],
+                    points=drawn[i],
                     tension=float(T[i]),
                     torque=float(tau[i]),
                     torque_limit=float(limit[i]),
