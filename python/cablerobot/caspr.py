@@ -66,6 +66,9 @@ class CasprCable:
     points: Tuple[Tuple[int, Tuple[float, float, float]], ...]  # (link, body-frame position)
     force_min: Optional[float]
     force_max: Optional[float]
+    #: CASPR's ``<base_rotating_pulley>`` at the first attachment: (radius [m], the unit
+    #: direction the cable runs in into the pulley), the robot file's ``[[pulleys]]``.
+    pulley: Optional[Tuple[float, Tuple[float, float, float]]] = None
 
 
 @dataclass(frozen=True)
@@ -283,11 +286,23 @@ def read_caspr(bodies_path: str, cables_path: str, cable_set: Optional[str] = No
             if props.find("force_max") is not None:
                 fmax = _numbers(props.find("force_max").text, where + " <force_max>", 1)[0]  # type: ignore[union-attr]
         points: List[Tuple[int, Tuple[float, float, float]]] = []
+        pulley: Optional[Tuple[float, Tuple[float, float, float]]] = None
         attachments = _child(element, "attachments", where)
-        for k, att in enumerate(attachments.findall("attachment")):
-            aw = f"{where} <attachment> {k}"
+        for k, att in enumerate(list(attachments)):
+            aw = f"{where} <{att.tag}> {k}"
             if k >= MAX_ATTACHMENTS:
                 raise CasprImportError(f"{where}: more than {MAX_ATTACHMENTS} attachments")
+            if att.tag == "base_rotating_pulley":
+                pulley = _rotating_pulley(att, aw, k)
+                loc = np.array(
+                    _numbers(_child(att, "fixed_location", aw).text, aw + " <fixed_location>", 3)
+                )
+                points.append((-1, (float(loc[0]), float(loc[1]), float(loc[2]))))
+                continue
+            if att.tag != "attachment":
+                raise CasprImportError(
+                    f"{aw}: only <attachment> and a first <base_rotating_pulley> can be expressed"
+                )
             link = int(_numbers(_child(att, "link", aw).text, aw + " <link>", 1)[0])
             loc = np.array(_numbers(_child(att, "location", aw).text, aw + " <location>", 3))
             if link == 0:
@@ -311,6 +326,7 @@ def read_caspr(bodies_path: str, cables_path: str, cable_set: Optional[str] = No
                 points=tuple(points),
                 force_min=fmin,
                 force_max=fmax,
+                pulley=pulley,
             )
         )
     if not cables:
@@ -326,6 +342,28 @@ def read_caspr(bodies_path: str, cables_path: str, cable_set: Optional[str] = No
         cables=tuple(cables),
         source=f"{bodies_path} + {cables_path}",
     )
+
+
+def _rotating_pulley(
+    att: ET.Element, where: str, index: int
+) -> Tuple[float, Tuple[float, float, float]]:
+    """CASPR's swivelling pulley at the winch (``<base_rotating_pulley>``: ``<fixed_location>``
+    the point on the swivel axis where the cable enters, ``<pulley_radius>``,
+    ``<cable_entry_vector>`` the direction the cable runs in into it) as (radius, unit axis):
+    the robot file's ``[[pulleys]]`` with the route's first waypoint at the fixed location."""
+    if index != 0:
+        raise CasprImportError(f"{where}: a <base_rotating_pulley> must be the first attachment")
+    radius = _numbers(_child(att, "pulley_radius", where).text, where + " <pulley_radius>", 1)[0]
+    if not radius > 0.0:
+        raise CasprImportError(f"{where} <pulley_radius>: expected a radius > 0 m, got {radius}")
+    entry = np.array(
+        _numbers(_child(att, "cable_entry_vector", where).text, where + " <cable_entry_vector>", 3)
+    )
+    norm = float(np.linalg.norm(entry))
+    if not norm > 0.0:
+        raise CasprImportError(f"{where} <cable_entry_vector>: expected a non-zero direction")
+    axis = entry / norm
+    return float(radius), (float(axis[0]), float(axis[1]), float(axis[2]))
 
 
 def _identifier(text: str, fallback: str) -> str:
@@ -390,6 +428,15 @@ def caspr_to_toml(robot: CasprRobot) -> str:
         if cable.force_max is not None:
             lines.append(f"max_tension = {cable.force_max!r}")
         lines.append("")
+    for cable in robot.cables:
+        if cable.pulley is not None:
+            lines += [
+                "[[pulleys]]                   # CASPR's <base_rotating_pulley>",
+                f'cable = "{cable.name}"',
+                f"radius = {cable.pulley[0]!r}",
+                f"axis = {_array(cable.pulley[1])}",
+                "",
+            ]
     lines += ["[limits]", "min_tension = 0.0", "min_cable_distance = 0.0", ""]
     return "\n".join(lines)
 

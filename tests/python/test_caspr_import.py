@@ -158,3 +158,87 @@ def test_cli_import(tmp_path, capsys):
     assert cablerobot.load_robot(str(out)).num_cables == 8
     assert main(["import", "caspr", BODIES, str(tmp_path / "missing.xml"), "--out", str(out)]) == 2
     assert "missing.xml" in capsys.readouterr().err
+
+
+_PULLEY_XML = """<base_rotating_pulley>
+          <fixed_location>-7.1775 -5.4361 5.3911</fixed_location>
+          <pulley_radius>0.1</pulley_radius>
+          <cable_entry_vector>0 0 2</cable_entry_vector>
+        </base_rotating_pulley>"""
+
+
+def _swivel_length(F, v, R, B):
+    """The cable from CASPR's fixed point F (entry along v) over the swivelling pulley of
+    radius R to B, computed here: the pulley plane contains v and B, its centre C is R from F
+    towards B normal to v; of the two tangent points from B the one where the cable turns in the
+    sense it entered with; the arc from F to it in that sense plus the straight part."""
+    v = v / np.linalg.norm(v)
+    q = B - F
+    u = q - q.dot(v) * v
+    u /= np.linalg.norm(u)
+    C = F + R * u
+    n = np.cross(F - C, v)  # the turning sense at F
+    n /= np.linalg.norm(n)
+    d = np.linalg.norm(B - C)
+    rho = R / d
+    best = None
+    for sign in (1.0, -1.0):
+        L = C + rho**2 * (B - C) + sign * rho * math.sqrt(1 - rho**2) * np.cross(n, B - C)
+        e = (B - L) / np.linalg.norm(B - L)
+        if np.cross(L - C, e).dot(n) > 0:
+            best = L
+    assert best is not None
+    a, b = (F - C) / R, (best - C) / R
+    wrap = math.atan2(np.cross(a, b).dot(n), a.dot(b)) % (2 * math.pi)
+    return R * wrap + np.linalg.norm(B - best)
+
+
+def test_base_rotating_pulleys_become_pulleys(tmp_path):
+    cables = edited_copy(
+        CABLES,
+        tmp_path / "c.xml",
+        """<attachment>
+          <link>0</link>
+          <location>-7.1775 -5.4361 5.3911</location>
+        </attachment>""",
+        _PULLEY_XML,
+        1,
+    )
+    assert "base_rotating_pulley" in Path(cables).read_text()
+    out = tmp_path / "r.toml"
+    caspr.import_caspr(BODIES, cables, out=str(out))
+    robot = cablerobot.load_robot(str(out))
+    pulleys = robot.cable_pulleys
+    assert pulleys[0]["radius"] == 0.1
+    np.testing.assert_array_equal(pulleys[0]["axis"], [0.0, 0.0, 1.0])
+    assert all(p is None for p in pulleys[1:])
+    point = cablerobot.load_robot("cogiro")
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        X = point.home + np.concatenate([rng.uniform(-0.5, 0.5, 3), rng.uniform(-0.2, 0.2, 3)])
+        B = point.cable_points(X)[0][-1]
+        F = np.array([-7.1775, -5.4361, 5.3911])
+        expected = _swivel_length(F, np.array([0.0, 0.0, 1.0]), 0.1, B)
+        lengths = robot.cable_lengths(X)
+        assert abs(lengths[0] - expected) < 1e-10
+        np.testing.assert_allclose(lengths[1:], point.cable_lengths(X)[1:], atol=1e-12)
+    bad = edited_copy(cables, tmp_path / "bad.xml", "<pulley_radius>0.1", "<pulley_radius>-1")
+    with pytest.raises(caspr.CasprImportError, match="base_rotating_pulley.*pulley_radius"):
+        caspr.read_caspr(BODIES, bad)
+    late = edited_copy(
+        CABLES,
+        tmp_path / "late.xml",
+        """<attachment>
+          <link>1</link>
+          <location>0.5032 -0.4928 0.0000</location>
+        </attachment>""",
+        _PULLEY_XML,
+        1,
+    )
+    with pytest.raises(caspr.CasprImportError, match="must be the first attachment"):
+        caspr.read_caspr(BODIES, late)
+    other = edited_copy(
+        cables, tmp_path / "o.xml", "base_rotating_pulley>", "screw_base_rotating_pulley>"
+    )
+    with pytest.raises(caspr.CasprImportError, match="screw_base_rotating_pulley"):
+        caspr.read_caspr(BODIES, other)
