@@ -17,7 +17,7 @@ Examples
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, List, Optional, Sequence, Tuple
+from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -32,6 +32,9 @@ __all__ = [
     "pulley_variant",
     "pulley_variant_toml",
     "variant_path",
+    "StudyRow",
+    "pulley_study",
+    "pulley_study_table",
 ]
 
 #: The variants' pulley radii in m, 10 mm and 25 mm. They are not from the robots' papers
@@ -44,16 +47,29 @@ VARIANT_RADII: Tuple[float, ...] = (0.010, 0.025)
 VARIANT_ROBOTS: Tuple[str, ...] = ("dual_stage", "cogiro")
 
 
-def pulley_variant_toml(name: str, radius: float) -> str:
+def pulley_variant_toml(name: str, radius: float, on_bodies: bool = False) -> str:
     """The robot file of built-in `name` with a pulley of `radius` [m] at every cable's first
     waypoint. The cable comes into each pulley horizontally from outboard (its winch further
     out on the frame, at the anchor's height), towards the vertical axis through the world
-    origin (the centre of both robots' frames); the pulley swivels about that direction."""
+    origin (the centre of both robots' frames); the pulley swivels about that direction.
+
+    With `on_bodies`, a cable that turns at an inner waypoint on a moving body (the dual
+    stage's cables 7-12 at C) gets its pulley there instead (wrapping in the plane of its
+    neighbours; a pulley's neighbours must be points, so not at the winch as well)."""
     robot = load_robot(name)
     text = builtin_robot_toml(name)
     points = robot.cable_points(robot.home)
     entries = []
-    for cable, route in zip(robot.cable_names, points, strict=True):
+    for cable, route, labels, bodies in zip(
+        robot.cable_names, points, robot.cable_routes, robot.cable_route_bodies, strict=True
+    ):
+        inner = [i for i in range(1, len(labels) - 1) if bodies[i] >= 0]
+        if on_bodies and inner:
+            entries.append(
+                f'[[pulleys]]\ncable = "{cable}"\nwaypoint = "{labels[inner[0]]}"\n'
+                f"radius = {radius!r}\n"
+            )
+            continue
         anchor = np.asarray(route[0])
         inward = -np.array([anchor[0], anchor[1], 0.0])
         inward /= np.linalg.norm(inward)
@@ -62,11 +78,13 @@ def pulley_variant_toml(name: str, radius: float) -> str:
     return text + "\n# pulley variant (cablerobot.pulleys)\n" + "\n".join(entries)
 
 
-def pulley_variant(name: str, radius: float) -> Robot:
+def pulley_variant(name: str, radius: float, on_bodies: bool = False) -> Robot:
     """The built-in robot `name` with a pulley of `radius` [m] on every cable
     (:func:`pulley_variant_toml`)."""
+    where = " (on the bodies where cables turn)" if on_bodies else ""
     return Robot.from_toml(
-        pulley_variant_toml(name, radius), f"built-in robot '{name}' with {radius} m pulleys"
+        pulley_variant_toml(name, radius, on_bodies),
+        f"built-in robot '{name}' with {radius} m pulleys{where}",
     )
 
 
@@ -95,12 +113,16 @@ class LengthError:
 
 
 def length_errors(
-    name: str, radius: float, path: Optional[Any] = None, samples: int = 401
+    name: str,
+    radius: float,
+    path: Optional[Any] = None,
+    samples: int = 401,
+    on_bodies: bool = False,
 ) -> LengthError:
     """:class:`LengthError` of built-in `name` with `radius` [m] pulleys along `path`
     (default :func:`variant_path`) at `samples` times from 0 to its duration."""
     point = load_robot(name)
-    pulley = pulley_variant(name, radius)
+    pulley = pulley_variant(name, radius, on_bodies)
     path = variant_path(name) if path is None else path
     times = np.linspace(0.0, float(path.duration), int(samples))
     X, _, _ = path.evaluate(times, point)
@@ -125,3 +147,167 @@ def length_error_table(
                 f"| {name} | {1e3 * r:g} mm | {1e3 * e.raw:.3f} mm | {1e3 * e.offset:.3f} mm |"
             )
     return "\n".join(rows) + "\n"
+
+
+#: The study's robots: (built-in name, pulleys on the bodies): the dual stage with pulleys at
+#: its winches and with pulleys on C where cables 7-12 turn, CoGiRo with pulleys at its winches.
+STUDY_VARIANTS: Tuple[Tuple[str, bool], ...] = (
+    ("dual_stage", False),
+    ("dual_stage", True),
+    ("cogiro", False),
+)
+
+
+@dataclass(frozen=True)
+class StudyRow:
+    """One row of :func:`pulley_study` (lengths and errors in m, capacities in kg)."""
+
+    robot: str
+    on_bodies: bool
+    radius: float
+    length_raw: float  #: the point model's largest length error along the path
+    length_offset: float  #: the same after a constant offset per cable
+    dlcc_point: float  #: the DLCC of the point robot (find_dlcc, SDRE)
+    dlcc_pulley: float  #: the DLCC of the pulley robot (its own model)
+    error_matched: float  #: largest position error, pulley controller on the pulley plant
+    error_point: float  #: the point model's controller on the pulley plant
+    error_point_integral: float  #: the same with integral action (C's x, y, z)
+    #: find_dlcc's status of the point and the pulley robot ("converged", "feasible_at_max":
+    #: the search's max_payload met every constraint, so the DLCC is at least that)
+    dlcc_point_status: str = "converged"
+    dlcc_pulley_status: str = "converged"
+
+
+def _max_position_error(plant: Robot, model: Robot, path: Any, controller: Any) -> float:
+    from cablerobot.simulation import simulate
+
+    result = simulate(plant, path, controller, model_robot=model)
+    if result.stopped_early:
+        return float("nan")
+    return float(np.max(result.position_error))
+
+
+def pulley_study(
+    variants: Sequence[Tuple[str, bool]] = STUDY_VARIANTS,
+    radii: Sequence[float] = VARIANT_RADII,
+    progress: Optional[Any] = None,
+) -> List[StudyRow]:
+    """The study of docs/pulleys.md ("Point model, pulley plant"): for every variant and radius,
+    the point model's length error along :func:`variant_path`, the DLCC of the point and of the
+    pulley robot (:func:`cablerobot.dlcc.find_dlcc` with the SDRE and default settings, payload
+    on the end-effector) and the largest position error of the SDRE along the path with no
+    payload on the pulley plant: with the pulley model (matched), with the point model as the
+    controller's model (``simulate(..., model_robot=point)``), and the same with integral
+    action on the end-effector's x, y, z (``IntegralAction()``)."""
+    from cablerobot.controllers import SDRE, IntegralAction
+    from cablerobot.dlcc import find_dlcc
+
+    rows: List[StudyRow] = []
+    point_dlcc: Dict[str, Tuple[float, str]] = {}
+    for name, on_bodies in variants:
+        point = load_robot(name)
+        path = variant_path(name)
+        if name not in point_dlcc:
+            found = find_dlcc(point, path, "sdre")
+            point_dlcc[name] = (float(found.payload_kg), str(found.status))
+        for r in radii:
+            plant = pulley_variant(name, r, on_bodies)
+            lengths = length_errors(name, r, path, on_bodies=on_bodies)
+            pulley_dlcc = find_dlcc(plant, path, "sdre")
+            row = StudyRow(
+                robot=name,
+                on_bodies=on_bodies,
+                radius=float(r),
+                length_raw=lengths.raw,
+                length_offset=lengths.offset,
+                dlcc_point=point_dlcc[name][0],
+                dlcc_pulley=float(pulley_dlcc.payload_kg),
+                error_matched=_max_position_error(plant, plant, path, SDRE()),
+                error_point=_max_position_error(plant, point, path, SDRE()),
+                error_point_integral=_max_position_error(
+                    plant, point, path, SDRE(integral=IntegralAction())
+                ),
+                dlcc_point_status=point_dlcc[name][1],
+                dlcc_pulley_status=str(pulley_dlcc.status),
+            )
+            rows.append(row)
+            if progress is not None:
+                progress(row)
+    return rows
+
+
+def pulley_study_table(rows: Sequence[StudyRow]) -> str:
+    """The Markdown table of :func:`pulley_study`'s rows (a DLCC the search found feasible at
+    its maximum payload is written ``>= value``)."""
+    lines = [
+        "| robot | pulleys | radius | length error raw / after offset | DLCC point -> pulley "
+        "| position error: matched / point model / point model + integral |",
+        "|---|---|---|---|---|---|",
+    ]
+    for row in rows:
+        where = "on C (cables 7-12), winches (1-6)" if row.on_bodies else "at the winches"
+        change = row.dlcc_pulley - row.dlcc_point
+        point_at = ">= " if row.dlcc_point_status == "feasible_at_max" else ""
+        pulley_at = ">= " if row.dlcc_pulley_status == "feasible_at_max" else ""
+        lines.append(
+            f"| {row.robot} | {where} | {1e3 * row.radius:g} mm "
+            f"| {1e3 * row.length_raw:.3f} / {1e3 * row.length_offset:.3f} mm "
+            f"| {point_at}{row.dlcc_point:.3f} -> {pulley_at}{row.dlcc_pulley:.3f} kg "
+            f"({change:+.3f}) "
+            f"| {1e6 * row.error_matched:.1f} / {1e6 * row.error_point:.1f} / "
+            f"{1e6 * row.error_point_integral:.1f} um |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+STUDY_BEGIN = "<!-- pulley-study: begin (written by `cablerobot pulley-study --update`) -->"
+STUDY_END = "<!-- pulley-study: end -->"
+
+
+def register_study_command(sub: Any, commands: Any) -> None:
+    """Adds ``cablerobot pulley-study`` to the top-level subparsers `sub` and its runner to
+    the command table `commands` (cli.py's ``_COMMANDS``)."""
+    p = sub.add_parser(
+        "pulley-study",
+        help="point model against pulley plants: lengths, DLCC, tracking (docs/pulleys.md)",
+        description="For the dual stage (pulleys at the winches, and on C where cables 7-12 "
+        "turn) and cogiro with 10 and 25 mm pulleys: the point model's length error along the "
+        "paper's path, the DLCC of the point and the pulley robot, and the largest position "
+        "error of the SDRE on the pulley plant with the pulley model, with the point model, "
+        "and with the point model and integral action, as a Markdown table. Takes minutes "
+        "(18 DLCC searches).",
+    )
+    p.add_argument(
+        "--update",
+        metavar="FILE",
+        default=None,
+        help="also write the table into FILE between its pulley-study markers",
+    )
+    commands["pulley-study"] = _study_command
+
+
+def _study_command(args: Any) -> int:
+    import pathlib
+    import sys
+
+    from cablerobot._outputs import write_file
+
+    def progress(row: StudyRow) -> None:
+        where = "on bodies" if row.on_bodies else "at winches"
+        print(f"  {row.robot}, {where}, {1e3 * row.radius:g} mm: done", file=sys.stderr)
+
+    table = pulley_study_table(pulley_study(progress=progress))
+    print(table, end="")
+    if args.update:
+        path = pathlib.Path(args.update)
+        text = path.read_text(encoding="utf-8")
+        begin, end = text.find(STUDY_BEGIN), text.find(STUDY_END)
+        if begin < 0 or end < begin:
+            raise ValueError(
+                f"--update: {path} has no block between '{STUDY_BEGIN}' and '{STUDY_END}' to "
+                "replace"
+            )
+        text = text[: begin + len(STUDY_BEGIN)] + "\n\n" + table + "\n" + text[end:]
+        write_file(path, text, "pulley-study")
+        print(f"wrote the table into {path}")
+    return 0
