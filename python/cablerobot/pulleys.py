@@ -149,8 +149,9 @@ def length_error_table(
     return "\n".join(rows) + "\n"
 
 
-#: The study's robots: (built-in name, pulleys on the bodies): the dual stage with pulleys at
-#: its winches and with pulleys on C where cables 7-12 turn, CoGiRo with pulleys at its winches.
+#: The robots of the study as pairs of a built-in name and whether the pulleys sit on the
+#: bodies: the dual stage with pulleys at its winches and with pulleys on C where cables 7-12
+#: turn, and CoGiRo with pulleys at its winches.
 STUDY_VARIANTS: Tuple[Tuple[str, bool], ...] = (
     ("dual_stage", False),
     ("dual_stage", True),
@@ -172,8 +173,8 @@ class StudyRow:
     error_matched: float  #: largest position error, pulley controller on the pulley plant
     error_point: float  #: the point model's controller on the pulley plant
     error_point_integral: float  #: the same with integral action (C's x, y, z)
-    #: find_dlcc's status of the point and the pulley robot ("converged", "feasible_at_max":
-    #: the search's max_payload met every constraint, so the DLCC is at least that)
+    #: find_dlcc's status of the point and the pulley robot, "converged" or "feasible_at_max"
+    #: (the search's max_payload met every constraint, so the DLCC is at least that)
     dlcc_point_status: str = "converged"
     dlcc_pulley_status: str = "converged"
 
