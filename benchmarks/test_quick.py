@@ -59,6 +59,7 @@ CASES = (
     Case("cpp/bench_lyapunov.cpp", (), r"n = 48 .*median\s+[\d.]+ us per call"),
     Case("cpp/bench_pulley.cpp", (), r"swivelling pulley \(all, derivatives\)\s+[\d.]+ ns"),
     Case("cpp/bench_pulley.cpp", (), r"pulleys on all 12 cables\s+[\d.]+ us  \([\d.]+ x point"),
+    Case("cpp/bench_pulley.cpp", (), r"pulleys on C \(7-12\), winches\s+[\d.]+ us  \([\d.]+ x"),
     Case("cpp/bench_schur.cpp", (), r"\n\s+48\s+[\d.]+ \(1\.0\)"),
     Case("cpp/bench_state_validation.cpp", (), r"\n\s+1\s+[\d.]+\s+[\d.]+\s+[\d.]+\s+[\d.]+"),
     Case("cpp/bench_toolkit.cpp", (), r"capacity map\s+\d+ poses/s"),

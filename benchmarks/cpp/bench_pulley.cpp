@@ -5,7 +5,8 @@
 // one elastic_catenary solve (a 4 mm steel rope over 6-14 m, 0-2 % slack); and a model
 // evaluation with its dynamics (Robot::evaluate + forward_dynamics at a state) of dual_stage
 // with a 25 mm pulley at every cable's winch point against the point model, interleaved in
-// the same run (target: at most 1.5 x).
+// the same run (target: at most 1.5 x), and the same with pulleys on the moving body C where
+// cables 7-12 turn (route_pulley.hpp) and winch pulleys on cables 1-6.
 //
 //   cmake --build build/cpp --target bench_pulley && ./build/cpp/cpp/bench_pulley [--quick]
 #include <cmath>
@@ -82,6 +83,15 @@ int main(int argc, char** argv) {
     with.cables[k].pulley = p;
   }
   const Robot pulley_robot(with);
+  RobotDescription on_c = point_robot.description();
+  for (std::size_t k = 0; k < on_c.cables.size(); ++k) {
+    if (on_c.cables[k].route.size() > 2) {
+      on_c.cables[k].route_pulleys.push_back(RoutePulley{1, 0.025});
+    } else {
+      on_c.cables[k].pulley = with.cables[k].pulley;
+    }
+  }
+  const Robot on_c_robot(on_c);
   const int n = point_robot.num_coordinates(), m = point_robot.num_cables();
   std::vector<Eigen::VectorXd> states(50), rates(50);
   for (std::size_t i = 0; i < states.size(); ++i) {
@@ -95,19 +105,21 @@ int main(int argc, char** argv) {
   const Eigen::VectorXd tau = Eigen::VectorXd::Constant(m, 0.1);
   Eigen::VectorXd Xdd(n);
   ModelEvaluation ws_point = point_robot.make_workspace(),
-                  ws_pulley = pulley_robot.make_workspace();
-  std::vector<double> model_point_us, model_pulley_us;
+                  ws_pulley = pulley_robot.make_workspace(), ws_on_c = on_c_robot.make_workspace();
+  std::vector<double> model_point_us, model_pulley_us, model_on_c_us;
   for (int rep = 0; rep < (quick ? 5 : 200); ++rep) {
-    for (int which = 0; which < 2; ++which) {
-      const Robot& robot = which == 0 ? point_robot : pulley_robot;
-      ModelEvaluation& ws = which == 0 ? ws_point : ws_pulley;
+    for (int which = 0; which < 3; ++which) {
+      const Robot& robot = which == 0 ? point_robot : which == 1 ? pulley_robot : on_c_robot;
+      ModelEvaluation& ws = which == 0 ? ws_point : which == 1 ? ws_pulley : ws_on_c;
       const double t0 = now_us();
       for (std::size_t i = 0; i < states.size(); ++i) {
         robot.evaluate(states[i], rates[i], 0.0, ws);
         robot.forward_dynamics(ws, tau, Xdd);
         sink += Xdd[0];
       }
-      (which == 0 ? model_point_us : model_pulley_us)
+      (which == 0   ? model_point_us
+       : which == 1 ? model_pulley_us
+                    : model_on_c_us)
           .push_back((now_us() - t0) / static_cast<double>(states.size()));
     }
   }
@@ -117,6 +129,9 @@ int main(int argc, char** argv) {
   std::printf("  point model                          %7.2f us\n", mp);
   std::printf("  25 mm pulleys on all %d cables       %7.2f us  (%.2f x point, target <= 1.5)\n", m,
               mq, mq / mp);
+  const double mc = median(model_on_c_us);
+  std::printf("  25 mm pulleys on C (7-12), winches   %7.2f us  (%.2f x point, target <= 1.5)\n",
+              mc, mc / mp);
   std::printf("(sink %.3g)\n", sink);
   return 0;
 }
