@@ -6,10 +6,11 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import pathlib
 import sys
 from typing import Any, Callable, Dict, NoReturn
 
-from cablerobot._outputs import jsonable
+from cablerobot._outputs import jsonable, write_file
 
 #: The one-line help of each command (``cablerobot --help`` lists them without importing the
 #: commands' modules; each module's parser uses its line).
@@ -29,6 +30,7 @@ COMMAND_HELP: Dict[str, str] = {
     "study": "uncertainty studies: run (on Dask, resumable), status, report",
     "calibrate": "calibrate a robot's geometry from encoder readings; plan the poses; simulate data",
     "modes": "natural frequencies and mode shapes with elastic cables",
+    "pulley-study": "point model against pulley plants: lengths, DLCC, tracking",
 }
 
 
@@ -95,3 +97,15 @@ def add_pose_payload(p: argparse.ArgumentParser) -> None:
         help="pose of a body [m, rad] (repeat per body; default: home)",
     )
     p.add_argument("--payload", type=_non_negative, default=0.0, help="payload [kg] (default 0)")
+
+
+def update_marked_block(file: str, begin: str, end: str, table: str, what: str) -> None:
+    """Replaces the text between the markers `begin` and `end` of `file` by `table`
+    (atomically; a file without the two markers in order is a UsageError) and says so."""
+    path = pathlib.Path(file)
+    text = path.read_text(encoding="utf-8")
+    first, last = text.find(begin), text.find(end)
+    if first < 0 or last < first:
+        raise UsageError(f"--update: {path} has no block between '{begin}' and '{end}' to replace")
+    write_file(path, text[: first + len(begin)] + "\n\n" + table + "\n" + text[last:], what)
+    print(f"wrote the table into {path}")

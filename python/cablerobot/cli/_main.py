@@ -41,6 +41,7 @@ __all__ = ["main", "build_parser", "COMMANDS"]
 COMMANDS: Dict[str, str] = {
     "check": "check",
     "pulley-errors": "pulley_errors",
+    "pulley-study": "pulley_study",
     "simulate": "simulate",
     "dlcc": "dlcc",
     "paper": "paper",

@@ -3,11 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import pathlib
 from typing import Any
 
-from cablerobot._outputs import write_file
-from cablerobot.cli._common import COMMAND_HELP, UsageError
+from cablerobot.cli._common import COMMAND_HELP, update_marked_block
 from cablerobot.pulleys import length_error_table
 
 __all__ = ["register", "run"]
@@ -42,15 +40,7 @@ def run(args: argparse.Namespace) -> int:
     table = length_error_table()
     print(table, end="")
     if args.update:
-        path = pathlib.Path(args.update)
-        text = path.read_text(encoding="utf-8")
-        begin, end = text.find(_PULLEY_TABLE_BEGIN), text.find(_PULLEY_TABLE_END)
-        if begin < 0 or end < begin:
-            raise UsageError(
-                f"--update: {path} has no block between '{_PULLEY_TABLE_BEGIN}' and "
-                f"'{_PULLEY_TABLE_END}' to replace"
-            )
-        text = text[: begin + len(_PULLEY_TABLE_BEGIN)] + "\n\n" + table + "\n" + text[end:]
-        write_file(path, text, "pulley-errors")
-        print(f"wrote the table into {path}")
+        update_marked_block(
+            args.update, _PULLEY_TABLE_BEGIN, _PULLEY_TABLE_END, table, "pulley-errors"
+        )
     return 0
