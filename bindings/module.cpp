@@ -14,6 +14,7 @@ PYBIND11_MODULE(_core, m) {
   cablerobot::bindings::bind_model(m);
   cablerobot::bindings::bind_solvers(m);
   cablerobot::bindings::bind_simulation(m);
+  cablerobot::bindings::bind_scenario(m);
   cablerobot::bindings::bind_toolkit(m);
   cablerobot::bindings::bind_capacity(m);
   cablerobot::bindings::bind_stepper(m);

@@ -18,6 +18,7 @@
 #include "cablerobot/simulation/monitors.hpp"
 #include "cablerobot/simulation/retimed_trajectory.hpp"
 #include "cablerobot/simulation/retiming.hpp"
+#include "cablerobot/simulation/run_settings.hpp"
 #include "cablerobot/simulation/simulator.hpp"
 #include "cablerobot/simulation/trajectory.hpp"
 #include "value_class.hpp"
@@ -250,8 +251,8 @@ void bind_constraints(py::module_& m) {
 }
 
 // The settings and the typed values of a run, each from one field list. A new setting is one
-// member of SimulationSettings (simulator.hpp), one field here and one keyword argument of
-// cablerobot.simulate (python/cablerobot/simulation.py, which builds SimulationSettings).
+// member of SimulationSettings (simulator.hpp) and one line of run_setting_fields()
+// (simulation/run_settings.hpp): the binding below and cablerobot.simulate follow it.
 void bind_results(py::module_& m) {
   py::enum_<TimingMode>(m, "TimingMode", "The controller's timing (simulator.hpp).")
       .value("continuous", TimingMode::kContinuous)
@@ -261,52 +262,31 @@ void bind_results(py::module_& m) {
                       "How a state-dependent gain behaves between updates (simulator.hpp).")
       .value("zero_order", GainHold::kZeroOrder)
       .value("first_order", GainHold::kFirstOrder);
+  // Generated from the one field list of the run settings (simulation/run_settings.hpp).
   bind_value<SimulationSettings>(
       m, "SimulationSettings",
       "Settings of one run (C++ SimulationSettings; cablerobot.simulate's keyword arguments "
       "build it). Keywords set the fields; enums may be given by name, value classes as dicts.",
-      std::make_tuple(
-          field("payload", &SimulationSettings::payload, "the plant's payload [kg]"),
-          field("duration", &SimulationSettings::duration, "[s]; < 0: the trajectory's"),
-          field("timing", &SimulationSettings::timing, "continuous, exact or sampled"),
-          field("gain_rate", &SimulationSettings::gain_rate, "gain updates per second [Hz]"),
-          field("control_rate", &SimulationSettings::control_rate,
-                "torque samples per second, sampled timing [Hz]"),
-          field("output_dt", &SimulationSettings::output_dt, "monitor sample interval [s]"),
-          field("rtol", &SimulationSettings::rtol, "CVODE relative tolerance"),
-          field("atol", &SimulationSettings::atol, "CVODE absolute tolerance of X"),
-          field("atol_velocity", &SimulationSettings::atol_velocity,
-                "CVODE absolute tolerance of X'; 0: atol / 1 ms"),
-          field("constraints", &SimulationSettings::constraints,
-                "which constraints apply and their limits"),
-          field("stop_on_violation", &SimulationSettings::stop_on_violation,
-                "stop at the first sample that breaks an active constraint"),
-          field("restart_at_gain_update", &SimulationSettings::restart_at_gain_update,
-                "CVodeReInit at every gain update"),
-          field("gain_hold", &SimulationSettings::gain_hold,
-                "zero_order or first_order (continuous timing, state-dependent gain)"),
-          field("max_gain_interval", &SimulationSettings::max_gain_interval,
-                "first_order: longest time between gain updates [s]"),
-          field("gain_tolerance", &SimulationSettings::gain_tolerance,
-                "skip a CARE solve when the kept gain is estimated within this relative error; 0: "
-                "always"),
-          field("initial_state", &SimulationSettings::initial_state,
-                "x(0) = [X; X'] (2n); empty: the desired state at t = 0"),
-          field("max_steps", &SimulationSettings::max_steps,
-                "CVODE steps allowed between two stops"),
-          // The plant options (docs/simulation.md "Plant options"), all off by default.
-          field("saturate_motors", &SimulationSettings::saturate_motors,
-                "clip the torques to the torque-speed envelope"),
-          field("measurement_noise_position", &SimulationSettings::measurement_noise_position,
-                "std of the noise on the coordinates the controller sees [m, rad]"),
-          field("measurement_noise_velocity", &SimulationSettings::measurement_noise_velocity,
-                "std of the noise on the velocities [m/s, rad/s]"),
-          field("noise_seed", &SimulationSettings::noise_seed, "seed of the run's noise"),
-          field("measurement_delay", &SimulationSettings::measurement_delay,
-                "age of the state the controller sees [s] (sampled timing)"),
-          field("computation_delay", &SimulationSettings::computation_delay,
-                "sampled timing: each torque applied one control sample late")),
+      std::apply(
+          [](const auto&... f) { return std::make_tuple(field(f.name, f.member, f.doc)...); },
+          run_setting_fields()),
       true);
+  // The field list itself, for what Python builds from it (simulate's keywords, RunOptions,
+  // the CLI's flags, the docs): name, table and key in files (None: not in files), check, doc.
+  py::list run_fields;
+  for_each_run_setting([&](const auto& f) {
+    py::dict d;
+    d["name"] = f.name;
+    d["table"] = f.table == nullptr ? py::object(py::none()) : py::object(py::str(f.table));
+    d["key"] = f.key;
+    d["check"] = to_string(f.check);
+    d["doc"] = f.doc;
+    run_fields.append(d);
+  });
+  m.attr("RUN_SETTING_FIELDS") = py::tuple(run_fields);
+  m.def("check_run_settings", &check_run_settings, "settings"_a, "names"_a, "where"_a,
+        "Checks the named fields of settings against the field list's ranges (finite, > 0, "
+        ">= 0); ValueError '<where> fails: <name> must be ..., got ...'.");
   bind_value<TorqueClippingSummary>(
       m, "TorqueClippingSummary",
       "What saturating motors could not deliver over a run (C++ TorqueClippingSummary).",
@@ -627,6 +607,29 @@ void bind_simulation(py::module_& m) {
       },
       "plant"_a, "model"_a, "trajectory"_a, "controller"_a, "settings"_a,
       "Runs one closed loop whose controller is built from `model`, not the plant.");
+
+  // The same two with the controller's settings typed (a Scenario's controller).
+  m.def(
+      "_simulate",
+      [](const Robot& robot, std::shared_ptr<Trajectory> trajectory, const ControllerSettings& c,
+         const SimulationSettings& settings) {
+        if (!trajectory) throw std::invalid_argument("simulate fails: trajectory is None");
+        return result_dict(robot, simulate_interruptible(robot, *trajectory, c, settings));
+      },
+      "robot"_a, "trajectory"_a, "controller"_a, "settings"_a);
+  m.def(
+      "_simulate_with_model",
+      [](const Robot& plant, const Robot& model, std::shared_ptr<Trajectory> trajectory,
+         const ControllerSettings& c, const SimulationSettings& settings) {
+        if (!trajectory) throw std::invalid_argument("simulate fails: trajectory is None");
+        SimulationResult result;
+        {
+          py::gil_scoped_release release;
+          result = simulate(plant, model, *trajectory, c, settings);
+        }
+        return result_dict(plant, result);
+      },
+      "plant"_a, "model"_a, "trajectory"_a, "controller"_a, "settings"_a);
 
   m.def(
       "sdre_matrices",

@@ -45,6 +45,8 @@ def _type_name(name: str, value: Any) -> str:
         return "float"
     if isinstance(value, np.ndarray):
         return "np.ndarray"
+    if isinstance(value, list):  # std::vector<std::string> (IntegralActionSettings.coordinates)
+        return "List[str]"
     if isinstance(value, (str, enum.Enum)):
         return type(value).__name__
     return type(value).__name__

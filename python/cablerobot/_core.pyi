@@ -1,5 +1,5 @@
 # Type stub of the private C++ module cablerobot._core (each layer adds its entries).
-from typing import Any, ClassVar, Dict, Iterator, List, Optional, Sequence, Tuple
+from typing import Any, ClassVar, Dict, Iterator, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -306,21 +306,38 @@ class _ClosedLoopStepper:
     @property
     def reports(self) -> List[ConstraintReport]: ...
 
+# The field list of the run settings (simulation/run_settings.hpp): per field its name, the
+# table and key in scenario/study files (table None: not in files), check and doc.
+RUN_SETTING_FIELDS: Tuple[Dict[str, Any], ...]
+
+def check_run_settings(settings: SimulationSettings, names: Sequence[str], where: str) -> None: ...
+
 # The samples by name (arrays) and the run's typed values (RunSummary, LimitViolation or
 # None, TimingStatistics, ControllerDiagnostics, CvodeStatistics, ConstraintReport list).
 def _simulate(
     robot: Robot,
     trajectory: Trajectory,
-    controller: Dict[str, Any],
+    controller: Union[Dict[str, Any], ControllerSettings],
     settings: SimulationSettings,
 ) -> Dict[str, Any]: ...
 def _simulate_with_model(
     plant: Robot,
     model: Robot,
     trajectory: Trajectory,
-    controller: Dict[str, Any],
+    controller: Union[Dict[str, Any], ControllerSettings],
     settings: SimulationSettings,
 ) -> Dict[str, Any]: ...
+
+# Scenario files (bindings/scenario.cpp): the C++ reader, one typed value.
+def parse_scenario(
+    text: str,
+    source: str,
+    base_directory: str,
+    robot: Robot,
+    other_keys: Sequence[str] = ...,
+) -> Scenario: ...
+def read_scenario(path: str, robot: Robot) -> Scenario: ...
+def scenario_trajectory(robot: Robot, spec: TrajectorySpec) -> Trajectory: ...
 def sdre_matrices(
     robot: Robot, x: npt.ArrayLike, payload: float = ..., gravity_factor_min_height: float = ...
 ) -> Tuple[np.ndarray, np.ndarray]: ...
@@ -410,6 +427,11 @@ class _Enum:
     @property
     def value(self) -> int: ...
 
+class AntiWindup(_Enum):
+    conditional: AntiWindup
+    none: AntiWindup
+    __members__: Dict[str, AntiWindup]
+
 class CareFallback(_Enum):
     none: CareFallback
     not_stabilising: CareFallback
@@ -424,15 +446,33 @@ class Constraint(_Enum):
     interference: Constraint
     __members__: Dict[str, Constraint]
 
+class ControllerType(_Enum):
+    sdre: ControllerType
+    lqr: ControllerType
+    open_loop: ControllerType
+    computed_torque: ControllerType
+    __members__: Dict[str, ControllerType]
+
 class GainHold(_Enum):
     zero_order: GainHold
     first_order: GainHold
     __members__: Dict[str, GainHold]
 
+class MiddleMotion(_Enum):
+    fixed: MiddleMotion
+    follow: MiddleMotion
+    samples: MiddleMotion
+    __members__: Dict[str, MiddleMotion]
+
 class MotorCoupling(_Enum):
     locked: MotorCoupling
     free: MotorCoupling
     __members__: Dict[str, MotorCoupling]
+
+class SplineBoundary(_Enum):
+    natural: SplineBoundary
+    clamped: SplineBoundary
+    __members__: Dict[str, SplineBoundary]
 
 class TensionMethod(_Enum):
     nearest: TensionMethod
@@ -445,6 +485,11 @@ class TimingMode(_Enum):
     exact: TimingMode
     sampled: TimingMode
     __members__: Dict[str, TimingMode]
+
+class TrajectoryType(_Enum):
+    paper_path: TrajectoryType
+    samples: TrajectoryType
+    __members__: Dict[str, TrajectoryType]
 
 class _ValueClass:
     _fields: Tuple[str, ...]
@@ -490,6 +535,17 @@ class ControllerDiagnostics(_ValueClass):
     gain_solves_skipped: int
     max_skip_error_estimate: float
 
+class ControllerSettings(_ValueClass):
+    type: ControllerType
+    model_payload: float
+    Q: np.ndarray
+    R: np.ndarray
+    kp: np.ndarray
+    kd: np.ndarray
+    gravity_factor_min_height: float
+    integral: IntegralActionSettings
+    estimator: PayloadEstimatorSettings
+
 class CvodeStatistics(_ValueClass):
     steps: int
     rhs_evaluations: int
@@ -500,6 +556,12 @@ class CvodeStatistics(_ValueClass):
     nonlinear_convergence_failures: int
     error_test_failures: int
     reinitialisations: int
+
+class IntegralActionSettings(_ValueClass):
+    enabled: bool
+    coordinates: List[str]
+    weights: np.ndarray
+    anti_windup: AntiWindup
 
 class InverseDynamicsResult(_ValueClass):
     torques: np.ndarray
@@ -545,12 +607,35 @@ class NaturalModes(_ValueClass):
     shapes: np.ndarray
     motors: MotorCoupling
 
+class PaperPathSettings(_ValueClass):
+    rotation: bool
+    middle: MiddleMotion
+    middle_offset: np.ndarray
+    middle_scale: float
+    duration: float
+    radius: float
+    center: np.ndarray
+    uniform: bool
+
+class PayloadEstimatorSettings(_ValueClass):
+    enabled: bool
+    forgetting_time: float
+    prior_weight: float
+
 class RunSummary(_ValueClass):
     max_position_error: WorstSample
     min_torque_margin: WorstSample
     min_tension: WorstSample
     min_cable_distance: WorstSample
     max_abs_torque: WorstSample
+
+class Scenario(_ValueClass):
+    source: str
+    controller: ControllerSettings
+    trajectory: TrajectorySpec
+    simulation: SimulationSettings
+    model_payload_given: bool
+    output: str
 
 class SimulationSettings(_ValueClass):
     payload: float
@@ -607,6 +692,13 @@ class TorqueClippingSummary(_ValueClass):
     max: WorstSample
     clipped_samples: int
     first_time: float
+
+class TrajectorySpec(_ValueClass):
+    type: TrajectoryType
+    paper: PaperPathSettings
+    middle_file: str
+    file: str
+    boundary: SplineBoundary
 
 class WorstSample(_ValueClass):
     value: float

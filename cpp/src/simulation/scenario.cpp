@@ -5,12 +5,14 @@
 #include <fstream>
 #include <set>
 #include <sstream>
+#include <type_traits>
 
 #include "cablerobot/base/format.hpp"
 #include "cablerobot/control/sdre.hpp"
 #include "cablerobot/control/weights.hpp"
 #include "cablerobot/model/robot.hpp"
 #include "cablerobot/model/text_file.hpp"
+#include "cablerobot/simulation/run_settings.hpp"
 
 namespace cablerobot {
 namespace {
@@ -166,39 +168,90 @@ class Reader {
   std::string source_;
 };
 
-// [plant]: the plant options of SimulationSettings under their own names (docs/simulation.md);
-// how they combine with the timing is checked by simulate(), the ranges here (with the line).
-void read_plant_table(const Reader& reader, const toml::table& root, SimulationSettings& s) {
-  const toml::table* pt = reader.table(root, "plant");
-  if (pt == nullptr) return;
-  const std::string p = "plant.";
-  reader.only_keys(*pt, p,
-                   {"saturate_motors", "measurement_noise_position", "measurement_noise_velocity",
-                    "noise_seed", "measurement_delay", "computation_delay"});
-  reader.optional_bool(*pt, p, "saturate_motors", s.saturate_motors);
-  reader.optional_bool(*pt, p, "computation_delay", s.computation_delay);
-  for (auto [key, target] : {std::pair<const char*, double*>{"measurement_noise_position",
-                                                             &s.measurement_noise_position},
-                             {"measurement_noise_velocity", &s.measurement_noise_velocity},
-                             {"measurement_delay", &s.measurement_delay}}) {
-    if (reader.optional_number(*pt, p, key, *target) && !(*target >= 0.0))
-      reader.fail(pt->get(key), p + key, "expected a number >= 0, got " + std::to_string(*target));
-  }
-  if (const toml::node* seed = pt->get("noise_seed")) {
-    // TOML integers are signed 64-bit: seeds 0 to 2^63 - 1.
-    const auto value = seed->value<std::int64_t>();
-    if (!seed->is_integer() || !value || *value < 0)
-      reader.fail(seed, p + "noise_seed",
+// "\"a\", \"b\" or \"c\"": the names of an enum field's values.
+template <class E>
+std::string choices_text() {
+  const auto& values = RunSettingChoices<E>::values;
+  std::string text;
+  for (std::size_t i = 0; i < values.size(); ++i)
+    text += std::string(i == 0 ? "" : (i + 1 == values.size() ? " or " : ", ")) + "\"" +
+            values[i].first + "\"";
+  return text;
+}
+
+// One field of the run settings from `table` (run_settings.hpp: its type, key and check),
+// the error naming the file, line and field, what was expected and what came.
+template <class M>
+void read_run_setting(const Reader& reader, const toml::table& table, const std::string& prefix,
+                      const RunSetting<M>& f, SimulationSettings& s) {
+  const toml::node* node = table.get(f.key);
+  if (node == nullptr) return;
+  const std::string field = prefix + f.key;
+  M& target = s.*(f.member);
+  if constexpr (std::is_same_v<M, bool>) {
+    reader.optional_bool(table, prefix, f.key, target);
+  } else if constexpr (std::is_enum_v<M>) {
+    std::string name;
+    reader.optional_string(table, prefix, f.key, name);
+    for (const auto& [choice, value] : RunSettingChoices<M>::values)
+      if (name == choice) {
+        target = value;
+        return;
+      }
+    reader.fail(node, field, "expected " + choices_text<M>() + ", got \"" + name + "\"");
+  } else if constexpr (std::is_same_v<M, std::uint64_t>) {
+    // TOML integers are signed 64-bit: 0 to 2^63 - 1.
+    const auto value = node->value<std::int64_t>();
+    if (!node->is_integer() || !value || *value < 0)
+      reader.fail(node, field,
                   "expected an integer >= 0, got " +
-                      (seed->is_integer() ? std::to_string(*value) : type_name(*seed)));
-    s.noise_seed = static_cast<std::uint64_t>(*value);
+                      (node->is_integer() ? std::to_string(*value) : type_name(*node)));
+    target = static_cast<std::uint64_t>(*value);
+  } else if constexpr (std::is_integral_v<M>) {
+    const double value = reader.number(*node, field);
+    // Checked before the cast: a double beyond the integer's range (1e300) casts undefined.
+    const double low = f.check == RunSettingCheck::kPositive ? 1.0 : 0.0;
+    if (!(value >= low) || !(value <= 1e9) || value != std::floor(value))
+      reader.fail(node, field,
+                  "expected an integer from " + format_number(low) + " to 1000000000, got " +
+                      format_number(value));
+    target = static_cast<M>(value);
+  } else if constexpr (std::is_same_v<M, double>) {
+    target = reader.number(*node, field);
+    if (f.check == RunSettingCheck::kPositive && !(target > 0.0))
+      reader.fail(node, field, "expected a positive number, got " + format_number(target));
+    if (f.check == RunSettingCheck::kNonNegative && !(target >= 0.0))
+      reader.fail(node, field, "expected a number >= 0, got " + format_number(target));
+  } else {
+    // A field of another type (constraints, initial_state) has no table in the list.
+    throw std::logic_error(std::string("run setting ") + f.name + ": not readable from a file");
+  }
+}
+
+// [timing] and [plant]: the fields of SimulationSettings the field list puts in them
+// (run_settings.hpp), under their own names; how they combine is checked by simulate().
+void read_run_tables(const Reader& reader, const toml::table& root, SimulationSettings& s) {
+  for (const char* name : {"timing", "plant"}) {
+    const toml::table* t = reader.table(root, name);
+    if (t == nullptr) continue;
+    const std::string prefix = std::string(name) + ".";
+    std::set<std::string> keys;
+    for_each_run_setting([&](const auto& f) {
+      if (f.table != nullptr && std::string(f.table) == name) keys.insert(f.key);
+    });
+    reader.only_keys(*t, prefix, keys);
+    for_each_run_setting([&](const auto& f) {
+      if (f.table != nullptr && std::string(f.table) == name)
+        read_run_setting(reader, *t, prefix, f, s);
+    });
   }
 }
 
 }  // namespace
 
 Scenario parse_scenario_toml(const std::string& text, const std::string& source,
-                             const std::string& base_directory, const Robot& robot) {
+                             const std::string& base_directory, const Robot& robot,
+                             const std::vector<std::string>& other_keys) {
   toml::table root;
   try {
     root = toml::parse(text, source);
@@ -213,8 +266,10 @@ Scenario parse_scenario_toml(const std::string& text, const std::string& source,
   const int m = robot.num_cables();
   Scenario scenario;
   scenario.source = source;
-  reader.only_keys(
-      root, "", {"duration", "output", "controller", "payload", "trajectory", "timing", "plant"});
+  std::set<std::string> top{"duration",   "output", "controller", "payload",
+                            "trajectory", "timing", "plant"};
+  top.insert(other_keys.begin(), other_keys.end());
+  reader.only_keys(root, "", top);
   reader.optional_number(root, "", "duration", scenario.simulation.duration);
   if (root.get("duration") != nullptr && !(scenario.simulation.duration > 0.0))
     reader.fail(root.get("duration"), "duration", "expected a positive number of seconds");
@@ -384,43 +439,7 @@ Scenario parse_scenario_toml(const std::string& text, const std::string& source,
     }
   }
 
-  // [timing]
-  if (const toml::table* ti = reader.table(root, "timing")) {
-    const std::string p = "timing.";
-    reader.only_keys(*ti, p,
-                     {"mode", "gain_rate", "control_rate", "output_dt", "rtol", "atol",
-                      "atol_velocity", "stop_on_violation", "restart_at_gain_update", "max_steps"});
-    std::string mode = "continuous";
-    if (reader.optional_string(*ti, p, "mode", mode)) {
-      try {
-        scenario.simulation.timing = parse_timing_mode(mode);
-      } catch (const std::invalid_argument&) {
-        reader.fail(ti->get("mode"), p + "mode",
-                    "expected \"continuous\", \"exact\" or \"sampled\", got \"" + mode + "\"");
-      }
-    }
-    SimulationSettings& s = scenario.simulation;
-    for (auto [key, target] : {std::pair<const char*, double*>{"gain_rate", &s.gain_rate},
-                               {"control_rate", &s.control_rate},
-                               {"output_dt", &s.output_dt},
-                               {"rtol", &s.rtol},
-                               {"atol", &s.atol},
-                               {"atol_velocity", &s.atol_velocity}}) {
-      if (reader.optional_number(*ti, p, key, *target) && !(*target > 0.0))
-        reader.fail(ti->get(key), p + key, "expected a positive number");
-    }
-    double max_steps = static_cast<double>(s.max_steps);
-    if (reader.optional_number(*ti, p, "max_steps", max_steps)) {
-      // Checked before the cast: a double beyond long's range (1e300) casts undefined.
-      if (!(max_steps >= 1.0) || !(max_steps <= 1e9) || max_steps != std::floor(max_steps))
-        reader.fail(ti->get("max_steps"), p + "max_steps",
-                    "expected an integer from 1 to 1000000000");
-      s.max_steps = static_cast<long>(max_steps);
-    }
-    reader.optional_bool(*ti, p, "stop_on_violation", s.stop_on_violation);
-    reader.optional_bool(*ti, p, "restart_at_gain_update", s.restart_at_gain_update);
-  }
-  read_plant_table(reader, root, scenario.simulation);
+  read_run_tables(reader, root, scenario.simulation);
   return scenario;
 }
 

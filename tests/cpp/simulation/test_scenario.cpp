@@ -5,6 +5,7 @@
 #include <string>
 
 #include "cablerobot/model/robot_file.hpp"
+#include "cablerobot/simulation/run_settings.hpp"
 #include "cablerobot/simulation/scenario.hpp"
 
 namespace cablerobot {
@@ -220,6 +221,75 @@ TEST(Scenario, ErrorsNameTheFileLineAndField) {
                "timing.max_steps: expected an integer from 1 to 1000000000");
   const Robot robot = load_robot("dual_stage");
   EXPECT_THROW(read_scenario_file("/nonexistent/scenario.toml", robot), ScenarioError);
+}
+
+// Every field of the run settings' field list that has a table is read from that table under
+// its key: the gain settings (once only in Python) included. Each field is set to a value
+// other than its default, so a field the reader dropped would keep the default.
+TEST(Scenario, ReadsEveryRunSettingOfTheFieldList) {
+  const Robot robot = load_robot("dual_stage");
+  const Scenario s = parse(R"(
+[timing]
+mode = "sampled"
+gain_hold = "zero_order"
+max_gain_interval = 0.005
+gain_tolerance = 1e-4
+atol_velocity = 1e-6
+[plant]
+saturate_motors = true
+measurement_noise_position = 1e-5
+measurement_noise_velocity = 2e-5
+noise_seed = 42
+measurement_delay = 0.002
+computation_delay = true
+)",
+                           robot);
+  const SimulationSettings defaults;
+  EXPECT_EQ(s.simulation.timing, TimingMode::kSampled);
+  EXPECT_EQ(s.simulation.gain_hold, GainHold::kZeroOrder);
+  EXPECT_NE(defaults.gain_hold, GainHold::kZeroOrder);
+  EXPECT_EQ(s.simulation.max_gain_interval, 0.005);
+  EXPECT_EQ(s.simulation.gain_tolerance, 1e-4);
+  EXPECT_EQ(s.simulation.atol_velocity, 1e-6);
+  EXPECT_TRUE(s.simulation.saturate_motors);
+  EXPECT_EQ(s.simulation.measurement_noise_position, 1e-5);
+  EXPECT_EQ(s.simulation.measurement_noise_velocity, 2e-5);
+  EXPECT_EQ(s.simulation.noise_seed, 42u);
+  EXPECT_EQ(s.simulation.measurement_delay, 0.002);
+  EXPECT_TRUE(s.simulation.computation_delay);
+  // The keys the reader accepts are exactly the list's: each listed key is known to its table
+  // (a key the reader did not know would be an "unknown key" error).
+  int listed = 0;
+  for_each_run_setting([&](const auto& f) {
+    if (f.table == nullptr) return;
+    ++listed;
+    const std::string text = "[" + std::string(f.table) + "]\n" + f.key + " = \"?\"\n";
+    try {
+      parse(text, robot);
+      ADD_FAILURE() << f.key << ": a string accepted";
+    } catch (const ScenarioError& error) {
+      EXPECT_EQ(std::string(error.what()).find("unknown key"), std::string::npos)
+          << f.key << ": " << error.what();
+    }
+  });
+  EXPECT_GE(listed, 18);
+  // An empty file leaves every field at SimulationSettings' default.
+  const Scenario empty = parse("", robot);
+  EXPECT_EQ(empty.simulation.gain_hold, defaults.gain_hold);
+  EXPECT_EQ(empty.simulation.max_gain_interval, defaults.max_gain_interval);
+  EXPECT_EQ(empty.simulation.gain_tolerance, defaults.gain_tolerance);
+}
+
+TEST(Scenario, GainSettingErrorsNameTheFieldExpectedAndGot) {
+  expect_error("[timing]\ngain_hold = \"second_order\"\n",
+               "test.toml:2: timing.gain_hold: expected \"zero_order\" or \"first_order\", got "
+               "\"second_order\"");
+  expect_error("[timing]\nmax_gain_interval = 0\n",
+               "test.toml:2: timing.max_gain_interval: expected a positive number, got 0");
+  expect_error("[timing]\ngain_tolerance = -1\n",
+               "test.toml:2: timing.gain_tolerance: expected a number >= 0, got -1");
+  expect_error("[timing]\ngain_tolerance = true\n",
+               "timing.gain_tolerance: expected a number, got a boolean");
 }
 
 }  // namespace

@@ -5,6 +5,7 @@
 
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "cablerobot/control/controller.hpp"
 #include "cablerobot/simulation/simulator.hpp"
@@ -44,9 +45,12 @@ struct Scenario {
 
 /// Parses scenario TOML; `source` names it in messages, `base_directory` resolves relative
 /// file names. Weights given as a number or a diagonal are expanded for `robot`.
+/// `other_keys`: top-level keys a file that embeds a scenario reads itself (a study file's
+/// [parameters], [design], ...), left alone here; any other unknown key is an error.
 /// @throws ScenarioError for syntax errors, unknown keys, wrong types or values.
 Scenario parse_scenario_toml(const std::string& text, const std::string& source,
-                             const std::string& base_directory, const Robot& robot);
+                             const std::string& base_directory, const Robot& robot,
+                             const std::vector<std::string>& other_keys = {});
 
 /// Reads and parses a scenario file. @throws ScenarioError (also if it cannot be read).
 Scenario read_scenario_file(const std::string& path, const Robot& robot);
