@@ -75,6 +75,17 @@ from cablerobot.dlcc import (  # noqa: E402
 
 __all__ += ["ConstraintSet", "DLCCResult", "DLCCSettings", "RunOptions", "find_dlcc"]
 
+# one run described as one value: the C++ settings and scenario (cablerobot.scenario)
+from cablerobot.run_settings import SimulationSettings  # noqa: E402
+from cablerobot.scenario import (  # noqa: E402
+    Scenario,
+    parse_scenario,
+    read_scenario,
+    run_scenario,
+)
+
+__all__ += ["Scenario", "SimulationSettings", "parse_scenario", "read_scenario", "run_scenario"]
+
 # the constraints of a run (defined in C++; ConstraintSet maps onto _core.Constraints)
 from cablerobot.constraints import ConstraintCheck, check_constraints  # noqa: E402
 

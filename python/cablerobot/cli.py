@@ -191,49 +191,10 @@ def _add_run_options(p: argparse.ArgumentParser, quiet_help: str) -> None:
 
 
 def _add_timing(p: argparse.ArgumentParser) -> None:
-    g = p.add_argument_group("simulation")
-    g.add_argument(
-        "--duration",
-        type=_positive,
-        default=None,
-        help="simulated time [s] (default: the path's duration)",
-    )
-    g.add_argument(
-        "--timing",
-        choices=("continuous", "exact", "sampled"),
-        default=None,
-        help="controller timing (default: continuous)",
-    )
-    g.add_argument("--gain-rate", type=_positive, default=None, help="SDRE gain updates [Hz]")
-    g.add_argument(
-        "--control-rate",
-        type=_positive,
-        default=None,
-        help="control rate of the sampled timing [Hz]",
-    )
-    g.add_argument(
-        "--gain-hold",
-        choices=("first_order", "zero_order"),
-        default=None,
-        help="the SDRE gain between updates, continuous timing (default: first_order; "
-        "docs/simulation.md 'Gain hold')",
-    )
-    g.add_argument(
-        "--max-gain-interval",
-        type=_positive,
-        default=None,
-        help="first-order hold: the longest time between gain updates [s] (default 0.02)",
-    )
-    g.add_argument(
-        "--gain-tolerance",
-        type=_non_negative,
-        default=None,
-        help="skip a CARE solve when the old solution's gain is within this relative error "
-        "(default 0: every update solves)",
-    )
-    g.add_argument("--output-dt", type=_positive, default=None, help="output sample period [s]")
-    g.add_argument("--rtol", type=_positive, default=None, help="CVODE relative tolerance")
-    g.add_argument("--atol", type=_positive, default=None, help="CVODE absolute tolerance")
+    # The flags of the C++ field list of the run settings (run_options_cli.py).
+    from cablerobot.run_options_cli import add_timing_group
+
+    add_timing_group(p, {"positive": _positive, "nonnegative": _non_negative, "none": _finite})
 
 
 def _add_plant(p: argparse.ArgumentParser) -> None:
@@ -535,19 +496,9 @@ def _trajectory(args: argparse.Namespace) -> PaperPath:
 
 def _simulation_options(args: argparse.Namespace) -> RunOptions:
     from cablerobot.dlcc import RunOptions
+    from cablerobot.run_options_cli import timing_values
 
-    return RunOptions(
-        duration=args.duration,
-        timing=args.timing,
-        gain_rate=args.gain_rate,
-        control_rate=args.control_rate,
-        output_dt=args.output_dt,
-        rtol=args.rtol,
-        atol=args.atol,
-        gain_hold=args.gain_hold,
-        max_gain_interval=args.max_gain_interval,
-        gain_tolerance=args.gain_tolerance,
-    )
+    return RunOptions(**timing_values(args))
 
 
 def _path_dict(args: argparse.Namespace) -> Dict[str, Any]:

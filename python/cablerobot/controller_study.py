@@ -277,7 +277,7 @@ def _dlcc_settings(s: PaperSettings, motors: str, **kw: Any) -> DLCCSettings:
 
 def _run_options(s: PaperSettings, motors: str) -> RunOptions:
     if motors == "saturating":
-        return dataclasses.replace(s.simulation, saturate_motors=True)
+        return s.simulation.replace(saturate_motors=True)
     return s.simulation
 
 

@@ -33,6 +33,7 @@ from typing import TYPE_CHECKING, Any, Callable, Dict, List, Mapping, Optional, 
 import numpy as np
 import numpy.typing as npt
 
+from cablerobot import run_settings
 from cablerobot.capacity import dlcc_first_guess
 from cablerobot.constraints import (
     CONSTRAINTS,
@@ -97,74 +98,67 @@ def _check_tolerance_resolvable(settings: Any) -> None:
         )
 
 
-@dataclass(frozen=True)
-class RunOptions:
-    """Options passed on to :func:`cablerobot.simulate` for every run of a search.
+#: The fields of the run settings a search takes from :class:`RunOptions`: every field of the
+#: C++ list (run_settings.hpp) but those the search sets itself for each run.
+RUN_OPTION_FIELDS: Tuple[str, ...] = tuple(
+    name
+    for name in run_settings.FIELD_NAMES
+    if name not in ("payload", "stop_on_violation", "constraints", "initial_state")
+)
 
-    Each field left at None is not passed, so simulate()'s own default applies. See
-    :func:`cablerobot.simulate` for their meaning.
-    """
 
-    duration: Optional[float] = None
-    timing: Optional[str] = None
-    gain_rate: Optional[float] = None
-    control_rate: Optional[float] = None
-    output_dt: Optional[float] = None
-    rtol: Optional[float] = None
-    atol: Optional[float] = None
-    # How the gain is held between updates (issue 30; simulate() keywords of the same names).
-    gain_hold: Optional[str] = None
-    max_gain_interval: Optional[float] = None
-    gain_tolerance: Optional[float] = None
-    # The plant options of issue 13 (simulate() keyword arguments of the same names).
-    saturate_motors: Optional[bool] = None
-    measurement_noise_position: Optional[float] = None
-    measurement_noise_velocity: Optional[float] = None
-    noise_seed: Optional[int] = None
-    measurement_delay: Optional[float] = None
-    computation_delay: Optional[bool] = None
+class _RunOptionsMethods:
+    """What :class:`RunOptions` adds to its fields (generated from the C++ field list)."""
 
     def __post_init__(self) -> None:
-        for name in (
-            "duration",
-            "gain_rate",
-            "control_rate",
-            "output_dt",
-            "rtol",
-            "atol",
-            "max_gain_interval",
-        ):
-            _check_positive("RunOptions", name, getattr(self, name))
-        _check_positive("RunOptions", "gain_tolerance", self.gain_tolerance, allow_zero=True)
-        for name in ("measurement_noise_position", "measurement_noise_velocity"):
-            _check_positive("RunOptions", name, getattr(self, name), allow_zero=True)
-        _check_positive("RunOptions", "measurement_delay", self.measurement_delay, allow_zero=True)
-        for name in ("timing", "gain_hold"):
-            value = getattr(self, name)
-            if value is not None and not isinstance(value, str):
-                raise ValueError(f"RunOptions fails: {name} must be a string, got {value!r}")
-        for name in ("saturate_motors", "computation_delay"):
-            value = getattr(self, name)
-            if value is not None and not isinstance(value, bool):
-                raise ValueError(f"RunOptions fails: {name} must be True or False, got {value!r}")
-        seed = self.noise_seed
-        if seed is not None and (
-            isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0
-        ):
-            raise ValueError(f"RunOptions fails: noise_seed must be an integer >= 0, got {seed!r}")
+        # The values' types and ranges are checked where they are defined: C++ (by the list).
+        run_settings.settings_from_fields("RunOptions", self.kwargs())
 
     @property
     def saturating(self) -> bool:
         """Whether the runs clip the motor torques at the torque-speed envelope."""
-        return bool(self.saturate_motors)
+        return bool(vars(self).get("saturate_motors"))
 
     def kwargs(self) -> Dict[str, Any]:
-        """The non-default options as keyword arguments of simulate()."""
-        return {
-            f.name: getattr(self, f.name)
-            for f in dataclasses.fields(self)
-            if getattr(self, f.name) is not None
-        }
+        """The options given (not None) as keyword arguments of simulate()."""
+        values = vars(self)
+        return {name: values[name] for name in RUN_OPTION_FIELDS if values.get(name) is not None}
+
+    def replace(self, **changes: Any) -> "RunOptions":
+        """A copy with `changes` (field names of RunOptions)."""
+        return RunOptions(**{**self.kwargs(), **changes})
+
+    def settings(self, base: Any = None) -> Any:
+        """The ``SimulationSettings`` of these options over `base` (default: the C++ defaults)."""
+        return run_settings.settings_from_fields("RunOptions", self.kwargs(), base)
+
+
+if TYPE_CHECKING:
+
+    class RunOptions(_RunOptionsMethods):
+        """Options passed on to :func:`cablerobot.simulate` for every run of a search."""
+
+        def __init__(self, **fields: Any) -> None: ...
+        def __getattr__(self, name: str) -> Any: ...
+
+else:
+    # A frozen dataclass with one optional field per run setting of the C++ list (None: not
+    # passed, simulate()'s default applies): a new setting of the list is a field here too.
+    RunOptions = dataclasses.make_dataclass(
+        "RunOptions",
+        [(name, Optional[Any], field(default=None)) for name in RUN_OPTION_FIELDS],
+        bases=(_RunOptionsMethods,),
+        frozen=True,
+    )
+    RunOptions.__module__ = __name__  # pickled by name as cablerobot.dlcc.RunOptions
+    RunOptions.__doc__ = """Options passed on to :func:`cablerobot.simulate` for every run of a search.
+
+    Every field of the run settings (``cablerobot.SimulationSettings``, the C++ field list)
+    except those the search sets for each run (payload, stop_on_violation, constraints,
+    initial_state), by name; each field left at None is not passed, so simulate()'s own default
+    applies. The values are checked by C++ (``_core.check_run_settings``) when made. See
+    :func:`cablerobot.simulate` for their meaning.
+    """
 
 
 @dataclass(frozen=True)
@@ -297,7 +291,7 @@ class DLCCSettings:
             )
         return cls(
             constraints=dataclasses.replace(base, torque=False),
-            simulation=dataclasses.replace(simulation, saturate_motors=True),
+            simulation=simulation.replace(saturate_motors=True),
             **kw,
         )
 

@@ -27,10 +27,11 @@ import numpy as np
 import numpy.typing as npt
 
 from cablerobot import _core
-from cablerobot._inputs import integer, real_array, real_number
+from cablerobot._inputs import real_array, real_number
 from cablerobot._outputs import atomic_output
 from cablerobot.constraints import ConstraintSet
 from cablerobot.controllers import Controller, as_controller
+from cablerobot.run_settings import settings_from_fields
 from cablerobot.trajectories import Trajectory, _core_robot, as_core_trajectory
 
 __all__ = [
@@ -46,7 +47,7 @@ __all__ = [
 from cablerobot.errors import SimulationError
 
 #: The timing settings of :func:`simulate`.
-TIMINGS = ("continuous", "exact", "sampled")
+TIMINGS: Tuple[str, ...] = tuple(_core.TimingMode.__members__)
 
 PathLike = Union[str, "os.PathLike[str]"]
 
@@ -312,41 +313,19 @@ def _float(name: str, value: Any) -> float:
     return real_number("simulate", name, value)
 
 
-def _flag(name: str, value: Any) -> bool:
-    if not isinstance(value, (bool, np.bool_)):
-        raise ValueError(f"simulate fails: {name} must be True or False, got {value!r}")
-    return bool(value)
-
-
 def simulate(
     robot: Any,
-    trajectory: Trajectory,
-    controller: Union[str, Controller] = "sdre",
-    payload: float = 0.0,
+    trajectory: Union[Trajectory, "_core.Trajectory"],
+    controller: Union[str, Controller, "_core.ControllerSettings"] = "sdre",
+    payload: Optional[float] = None,
     model_payload: Optional[float] = None,
     duration: Optional[float] = None,
-    timing: str = "continuous",
-    gain_rate: float = 1000.0,
-    control_rate: float = 1000.0,
-    output_dt: float = 1e-3,
-    rtol: float = 1e-8,
-    atol: float = 1e-10,
-    atol_velocity: Optional[float] = None,
-    stop_on_violation: bool = False,
+    *,
+    settings: Optional["_core.SimulationSettings"] = None,
     initial_state: Optional[npt.ArrayLike] = None,
     constraints: Optional["ConstraintSet"] = None,
-    restart_at_gain_update: bool = False,
-    gain_hold: str = "first_order",
-    max_gain_interval: float = 0.02,
-    gain_tolerance: float = 0.0,
-    max_steps: int = 500000,
     model_robot: Any = None,
-    saturate_motors: bool = False,
-    measurement_noise_position: float = 0.0,
-    measurement_noise_velocity: float = 0.0,
-    noise_seed: int = 0,
-    measurement_delay: float = 0.0,
-    computation_delay: bool = False,
+    **fields: Any,
 ) -> SimulationResult:
     """Runs the closed loop of `robot` tracking `trajectory` (in C++, GIL released).
 
@@ -360,13 +339,22 @@ def simulate(
         ``"sdre"`` (default), ``"lqr"``, ``"open_loop"``, ``"computed_torque"`` or an
         :class:`~cablerobot.controllers.SDRE`, :class:`~cablerobot.controllers.LQR`,
         :class:`~cablerobot.controllers.OpenLoop`, :class:`~cablerobot.controllers.ComputedTorque`
-        object.
-    payload : float
-        The plant's payload on the end-effector [kg].
+        object, or the typed C++ settings ``ControllerSettings`` (a scenario's ``controller``,
+        :func:`cablerobot.read_scenario`; its model_payload is replaced by `model_payload`).
+    payload : float, optional
+        The plant's payload on the end-effector [kg]; None: `settings`' (default 0).
     model_payload : float, optional
         The payload the controller's model assumes [kg]; None: the same as `payload`.
     duration : float, optional
         [s]; default the trajectory's duration.
+    settings : SimulationSettings, optional
+        The run's settings as one value (``cablerobot.SimulationSettings``, what
+        :func:`cablerobot.read_scenario` gives as ``scenario.simulation``); the keywords below
+        change fields of it. None: the C++ defaults.
+    **fields
+        Any field of ``SimulationSettings`` by name (the C++ field list,
+        cpp/include/cablerobot/simulation/run_settings.hpp; an unknown name is a ValueError
+        that lists them); None keeps the field's value. The fields:
     timing : {"continuous", "exact", "sampled"}
         See the module docstring.
     gain_rate : float
@@ -459,66 +447,63 @@ def simulate(
             f"and {core_model.num_cables} cables, the plant '{core_robot.name}' has "
             f"{core_robot.num_bodies} bodies and {core_robot.num_cables} cables"
         )
-    ctrl = as_controller(controller)
-    if timing not in TIMINGS:
-        raise ValueError(f"simulate fails: timing must be one of {TIMINGS}, got {timing!r}")
-    payload_value = _float("payload", payload)
+    typed = controller if isinstance(controller, _core.ControllerSettings) else None
+    ctrl = None if typed is not None else as_controller(controller)  # type: ignore[arg-type]
+    base = settings
+    if base is not None and not isinstance(base, _core.SimulationSettings):
+        raise ValueError(f"simulate fails: settings must be a SimulationSettings, got {base!r}")
+    payload_value = (
+        (0.0 if base is None else base.payload) if payload is None else _float("payload", payload)
+    )
     # Checked here, before model_payload (which defaults to it) is: the message names payload.
     if not (np.isfinite(payload_value) and payload_value >= 0):
         raise ValueError(f"simulate fails: payload must be a finite mass >= 0 kg, got {payload!r}")
     model_value = payload_value if model_payload is None else _float("model_payload", model_payload)
-    core_trajectory = as_core_trajectory(trajectory, robot)
-    controller_settings = ctrl.core_settings(core_robot)
-    controller_settings["model_payload"] = model_value
-    n = core_robot.num_coordinates
-    if initial_state is None:
-        x0 = np.zeros(0)
+    core_trajectory = (
+        trajectory  # a scenario's C++ trajectory (run_scenario)
+        if isinstance(trajectory, _core.Trajectory)
+        else as_core_trajectory(trajectory, robot)
+    )
+    controller_settings: Any
+    if ctrl is None:  # a Scenario's typed settings (read_scenario); the value is not changed
+        assert typed is not None
+        controller_settings = _core.ControllerSettings(**typed._asdict())
+        controller_settings.model_payload = model_value
+        kind = controller_settings.type.name
     else:
+        controller_settings = ctrl.core_settings(core_robot)
+        controller_settings["model_payload"] = model_value
+        kind = ctrl.kind
+    n = core_robot.num_coordinates
+    x0: Optional[np.ndarray] = None
+    if initial_state is not None:
         x0 = real_array("simulate", "initial_state", initial_state)
         if x0.shape != (2 * n,):
             raise ValueError(
                 f"simulate fails: initial_state has shape {x0.shape}, expected ({2 * n},)"
             )
-    if not isinstance(stop_on_violation, (bool, np.bool_)):
-        raise ValueError(
-            f"simulate fails: stop_on_violation must be True or False, got {stop_on_violation!r}"
-        )
-    if constraints is None:
+    if constraints is None and base is None:
         constraints = ConstraintSet()
-    if not isinstance(constraints, ConstraintSet):
+    if constraints is not None and not isinstance(constraints, ConstraintSet):
         raise ValueError(
             f"simulate fails: constraints must be a ConstraintSet or None, got {constraints!r}"
         )
-    # The one conversion of the keyword arguments to the C++ settings: a new setting is one
-    # keyword argument above and one line here (the record below follows the field list).
-    settings = _core.SimulationSettings(
-        constraints=constraints.to_core(),
+    if duration is not None:
+        duration = _float("duration", duration)
+        if not duration > 0:
+            raise ValueError(f"simulate fails: duration must be > 0 s, got {duration!r}")
+    # The one conversion to the C++ settings, by the field list's names (run_settings.py): a
+    # new setting of the list is a keyword here without a line (C++ checks the ranges).
+    given: Dict[str, Any] = dict(fields)
+    given.update(
         payload=payload_value,
-        duration=-1.0 if duration is None else _float("duration", duration),
-        timing=timing,
-        gain_rate=_float("gain_rate", gain_rate),
-        control_rate=_float("control_rate", control_rate),
-        output_dt=_float("output_dt", output_dt),
-        rtol=_float("rtol", rtol),
-        atol=_float("atol", atol),
-        atol_velocity=0.0 if atol_velocity is None else _float("atol_velocity", atol_velocity),
-        stop_on_violation=bool(stop_on_violation),
-        restart_at_gain_update=bool(restart_at_gain_update),
-        gain_hold=gain_hold,
-        max_gain_interval=_float("max_gain_interval", max_gain_interval),
-        gain_tolerance=_float("gain_tolerance", gain_tolerance),
+        duration=duration,
         initial_state=x0,
-        max_steps=integer("simulate", "max_steps", max_steps, 1, 1_000_000_000),
-        # The plant options (docs/simulation.md); their ranges are checked in C++.
-        saturate_motors=_flag("saturate_motors", saturate_motors),
-        measurement_noise_position=_float("measurement_noise_position", measurement_noise_position),
-        measurement_noise_velocity=_float("measurement_noise_velocity", measurement_noise_velocity),
-        noise_seed=integer("simulate", "noise_seed", noise_seed, 0, 2**64 - 1),
-        measurement_delay=_float("measurement_delay", measurement_delay),
-        computation_delay=_flag("computation_delay", computation_delay),
+        constraints=None if constraints is None else constraints.to_core(),
     )
-    if duration is not None and not settings.duration > 0:
-        raise ValueError(f"simulate fails: duration must be > 0 s, got {duration!r}")
+    settings = settings_from_fields("simulate", given, base, check=False)
+    if constraints is None:  # the base's constraints: reported by the same rules
+        constraints = ConstraintSet(**settings.constraints._asdict())
     if core_model is None:
         raw = _core._simulate(core_robot, core_trajectory, controller_settings, settings)
     else:
@@ -532,7 +517,7 @@ def simulate(
             # the robot file itself, so that a saved run can be drawn (cablerobot animate)
             "robot_source": core_robot.source,
             "robot_toml": core_robot.toml,
-            "controller": ctrl.kind,
+            "controller": kind,
             "model_payload": model_value,
             "model_robot": core_robot.name if core_model is None else core_model.name,
             "duration": float(raw["t"][-1]) if len(raw["t"]) else 0.0,

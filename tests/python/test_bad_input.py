@@ -1111,6 +1111,49 @@ def case_elastic_modes_rigid(tmp):
     return cls, message, code
 
 
+def _scenario_file(tmp, text):
+    scenario = tmp / "s.toml"
+    scenario.write_text(text, encoding="utf-8")
+    # The same file from Python: the same C++ reader, the same message.
+    cls, message = _api(lambda: cablerobot.read_scenario(str(scenario), _dual()))
+    assert cls == "ValueError", (cls, message)
+    proc = _run("dual_stage", str(scenario))
+    assert message in proc.stderr, (message, proc.stderr)
+    return _scenario_case(proc)
+
+
+def case_run_gain_hold_name(tmp):
+    return _scenario_file(tmp, '[timing]\ngain_hold = "second_order"\n')
+
+
+def case_run_max_gain_interval_zero(tmp):
+    return _scenario_file(tmp, "[timing]\nmax_gain_interval = 0\n")
+
+
+def case_run_gain_tolerance_study(tmp):
+    from cablerobot import study
+
+    text = 'name = "t"\n[timing]\ngain_tolerance = -1\n[design]\nn = 2\n'
+    cls, message = _api(lambda: study.parse_study(text, "s.toml"))
+    return cls, message, None
+
+
+def case_run_gain_tolerance_options(tmp):
+    cls, message = _api(lambda: cablerobot.RunOptions(gain_tolerance=-1))
+    return cls, message, None
+
+
+def case_run_gain_hold_options(tmp):
+    cls, message = _api(lambda: cablerobot.RunOptions(gain_hold="second_order"))
+    return cls, message, None
+
+
+def case_run_unknown_setting(tmp):
+    robot = cablerobot.load_robot("single_stage")
+    cls, message = _api(lambda: cablerobot.simulate(robot, cablerobot.paper_path(), max_stpes=10))
+    return cls, message, None
+
+
 CASES = {
     name[5:].replace("_", "-"): fn for name, fn in globals().items() if name.startswith("case_")
 }

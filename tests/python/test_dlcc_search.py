@@ -579,10 +579,16 @@ def test_plant_options_are_passed_on_and_saturation_drops_the_torque_constraint(
     [
         ({"saturate_motors": 1}, "saturate_motors must be True or False"),
         ({"computation_delay": "yes"}, "computation_delay must be True or False"),
-        ({"noise_seed": -1}, "noise_seed must be an integer >= 0"),
-        ({"noise_seed": 1.5}, "noise_seed must be an integer >= 0"),
-        ({"measurement_noise_position": -1e-3}, "measurement_noise_position must be finite"),
-        ({"measurement_delay": math.inf}, "measurement_delay must be finite"),
+        ({"noise_seed": -1}, "noise_seed must be an integer from 0 to"),
+        ({"noise_seed": 1.5}, "noise_seed must be an integer from 0 to"),
+        (
+            {"measurement_noise_position": -1e-3},
+            "measurement_noise_position must be a finite number >= 0",
+        ),
+        (
+            {"measurement_delay": math.inf},
+            "measurement_delay must be a finite number >= 0, got inf",
+        ),
     ],
 )
 def test_bad_plant_options(kwargs, match):

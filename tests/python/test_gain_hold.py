@@ -111,8 +111,8 @@ def test_the_command_line_and_run_options_carry_the_gain_settings(tmp_path):
     assert run.controller_diagnostics.gain_solves_skipped > 0  # the tolerance arrived
     with pytest.raises(ValueError, match="RunOptions fails: gain_tolerance"):
         RunOptions(gain_tolerance=-1.0)
-    with pytest.raises(ValueError, match="RunOptions fails: gain_hold must be a string"):
-        RunOptions(gain_hold=1)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="RunOptions fails: gain_hold must be one of"):
+        RunOptions(gain_hold=1)
     out = tmp_path / "run.json"
     args = ["simulate", "--robot", "single_stage", "--duration", "0.2", "--json"]
     for hold in ("zero_order", "first_order"):

@@ -146,10 +146,24 @@ def run_batch(
 
 
 def _controller(spec: Mapping[str, Any]) -> Any:
-    from cablerobot.controllers import LQR, SDRE, ComputedTorque, OpenLoop
+    from cablerobot.controllers import (
+        LQR,
+        SDRE,
+        ComputedTorque,
+        IntegralAction,
+        OpenLoop,
+        PayloadEstimator,
+    )
 
     kind = spec["type"]
     options = {k: v for k, v in spec.items() if k != "type"}
+    # [controller.integral] / [controller.estimator] as the file gives them (present: enabled
+    # unless enabled = false), checked by the C++ scenario reader.
+    for key, make in (("integral", IntegralAction), ("estimator", PayloadEstimator)):
+        if key in options:
+            table = dict(options.pop(key))
+            if table.pop("enabled", True):
+                options[key] = make(**table)
     if kind == "sdre":
         return SDRE(**options)
     if kind == "lqr":
@@ -157,6 +171,28 @@ def _controller(spec: Mapping[str, Any]) -> Any:
     if kind == "computed_torque":
         return ComputedTorque(**options)
     return OpenLoop()
+
+
+def _sampled_path(robot: Any, t: Mapping[str, Any]) -> Any:
+    """The C++ trajectory of a study's sampled trajectory (or paper path with a sampled middle
+    motion), from the files its canonical form names."""
+    from cablerobot import _core
+    from cablerobot.trajectories import _core_robot
+
+    paper = {
+        k: t[k] for k in ("rotation", "middle", "middle_scale", "duration", "radius") if k in t
+    }
+    for key in ("middle_offset", "center"):
+        if key in t:
+            paper[key] = list(t[key])
+    spec = _core.TrajectorySpec(
+        type=t["type"],
+        paper=paper if paper else {},
+        file=t.get("file", ""),
+        middle_file=t.get("middle_file", ""),
+        boundary=t["boundary"],
+    )
+    return _core.scenario_trajectory(_core_robot(robot), spec)
 
 
 def constraint_set(inputs: Mapping[str, Any]) -> Any:
@@ -188,15 +224,19 @@ def closed_loop(inputs: Mapping[str, Any], params: Mapping[str, float]) -> RunOu
     nominal = nominal_robot(inputs["robot_toml"], inputs["robot_name"])
     plant = plant_robot(nominal, params, inputs["hows"])
     t = inputs["trajectory"]
-    path = paper_path(
-        rotation=t["rotation"],
-        middle=t["middle"],
-        middle_offset=tuple(t["middle_offset"]),
-        middle_scale=t["middle_scale"],
-        duration=t["duration"],
-        radius=t["radius"],
-        center=tuple(t["center"]),
-    )
+    path: Any
+    if "type" in t:  # CSV samples: the C++ scenario's trajectory (the file as hashed)
+        path = _sampled_path(nominal, t)
+    else:
+        path = paper_path(
+            rotation=t["rotation"],
+            middle=t["middle"],
+            middle_offset=tuple(t["middle_offset"]),
+            middle_scale=t["middle_scale"],
+            duration=t["duration"],
+            radius=t["radius"],
+            center=tuple(t["center"]),
+        )
     payload = float(params.get("payload", inputs["plant_payload"]))
     model_payload = inputs["model_payload"]
     offset, any_offset = initial_offsets(nominal, params)
@@ -205,7 +245,8 @@ def closed_loop(inputs: Mapping[str, Any], params: Mapping[str, float]) -> RunOu
         X0, Xd0, _ = path.evaluate(0.0, nominal)
         initial_state = np.concatenate([X0 + offset, Xd0])
     controller = _controller(inputs["controller"])
-    timing = dict(inputs["timing"])
+    # The run settings by the field list's names: the timing and whatever else the file gave.
+    timing = {**inputs["timing"], **inputs.get("settings", {})}
     noise: Dict[str, Any] = {}
     if inputs.get("measurement_noise") is not None:
         from cablerobot.study.spec import noise_seed, run_key
@@ -225,8 +266,7 @@ def closed_loop(inputs: Mapping[str, Any], params: Mapping[str, float]) -> RunOu
         duration=inputs["duration"],
         initial_state=initial_state,
         model_robot=nominal,
-        **timing,
-        **noise,
+        **{**timing, **noise},
     )
     constraints = constraint_set(inputs)
     checks = check_constraints(result, plant, constraints)
@@ -253,18 +293,12 @@ def closed_loop(inputs: Mapping[str, Any], params: Mapping[str, float]) -> RunOu
     broken = [c.describe() for c in checks.values() if not c.satisfied]
     detail = "; ".join(broken)
     if inputs["dlcc"] is not None:
-        from cablerobot.dlcc import DLCCSettings, RunOptions, find_dlcc
+        from cablerobot.dlcc import RUN_OPTION_FIELDS, DLCCSettings, RunOptions, find_dlcc
 
-        options = RunOptions(
-            duration=inputs["duration"],
-            timing=timing["timing"],
-            gain_rate=timing["gain_rate"],
-            control_rate=timing["control_rate"],
-            output_dt=timing["output_dt"],
-            rtol=timing["rtol"],
-            atol=timing["atol"],
-            **noise,  # every run of the search sees this run's noise (its key's seed)
-        )
+        # Every run setting passes through by name (the search sets stop_on_violation); every
+        # run of the search sees this run's noise (its key's seed).
+        given = {**timing, **noise, "duration": inputs["duration"]}
+        options = RunOptions(**{k: v for k, v in given.items() if k in RUN_OPTION_FIELDS})
         settings = DLCCSettings(
             constraints=constraints,
             model_payload=model_payload,

@@ -16,9 +16,11 @@ import json
 import math
 import os
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
 
+from cablerobot import _core, run_settings
+from cablerobot._inputs import read_input_file as _read_input_file
 from cablerobot._inputs import read_input_text
 from cablerobot.study.distributions import DISTRIBUTIONS, Distribution
 
@@ -149,6 +151,9 @@ class Study:
     # [measurement_noise]: {"position", "velocity", "seed"} (standard deviations; the study's
     # seed of the realisations), None without noise
     measurement_noise: Optional[Dict[str, Any]] = None
+    # The run settings the file gives beyond `timing` (the gain settings, [plant], ...), by the
+    # names of the C++ field list; in the run inputs only when there are any.
+    settings: Dict[str, Any] = field(default_factory=dict)
 
     @property
     def parameter_names(self) -> Tuple[str, ...]:
@@ -162,8 +167,10 @@ class Study:
         noise = (
             {} if self.measurement_noise is None else {"measurement_noise": self.measurement_noise}
         )
+        settings = {} if not self.settings else {"settings": self.settings}
         return {
             **noise,
+            **settings,
             "robot_toml": self.robot_toml,
             "robot_name": self.robot_name,
             "controller": self.controller,
@@ -431,6 +438,7 @@ _TOP = (
     "payload",
     "trajectory",
     "timing",
+    "plant",
     "constraints",
     "parameters",
     "design",
@@ -438,6 +446,84 @@ _TOP = (
     "execution",
     "measurement_noise",
 )
+
+
+# The keys of the canonical `timing` of a study (with "timing", the mode).
+_TIMING_KEYS = ("gain_rate", "control_rate", "output_dt", "rtol", "atol", "stop_on_violation")
+# The top-level keys a study file reads itself (the scenario reader reads the others).
+_STUDY_KEYS = (
+    "name",
+    "description",
+    "robot",
+    "constraints",
+    "parameters",
+    "design",
+    "outputs",
+    "execution",
+    "measurement_noise",
+)
+
+
+def read_input_bytes(path: str) -> bytes:
+    """The bytes of a trajectory CSV a study names (hashed into its runs' keys)."""
+    return _read_input_file(path, "trajectory file", int(_core.MAX_CSV_FILE_BYTES))
+
+
+def _scenario(text: str, source: str, base_dir: str, robot: Any) -> Any:
+    """The study's run tables read by the C++ scenario reader (for `robot`; a study without a
+    robot, which runs its own function, against the built-in dual_stage)."""
+    from cablerobot.model import load_robot
+    from cablerobot.scenario import parse_scenario
+
+    try:
+        return parse_scenario(
+            text,
+            robot if robot is not None else load_robot("dual_stage"),
+            source,
+            base_dir,
+            _STUDY_KEYS,
+        )
+    except ValueError as error:
+        raise StudyFileError(str(error)) from None
+
+
+def _controller_dict(table: Mapping[str, Any], scenario: Any) -> Dict[str, Any]:
+    """The [controller] table as given (the C++ reader has checked it; its type by name), the
+    study's canonical form of the controller and what its runs build it from."""
+    out: Dict[str, Any] = {"type": scenario.controller.type.name}
+    for key, value in table.items():
+        if key != "type":  # a number as a float (what the canonical form has always held)
+            number = isinstance(value, int) and not isinstance(value, bool)
+            out[key] = float(value) if number else value
+    return out
+
+
+def _trajectory_dict(scenario: Any) -> Dict[str, Any]:
+    """The trajectory as plain values: the paper path's settings (the keys studies have had)
+    and, for CSV samples, the file, its SHA-256 and the spline's boundary."""
+    spec = scenario.trajectory
+    out: Dict[str, Any] = {}
+    if spec.type.name == "paper_path":
+        paper = spec.paper
+        out = {
+            "rotation": bool(paper.rotation),
+            "middle": paper.middle.name,
+            "middle_scale": float(paper.middle_scale),
+            "duration": float(paper.duration),
+            "radius": float(paper.radius),
+            "middle_offset": [float(v) for v in paper.middle_offset],
+            "center": [float(v) for v in paper.center],
+        }
+    files = {"file": spec.file} if spec.type.name == "samples" else {}
+    if spec.type.name == "paper_path" and spec.paper.middle.name == "samples":
+        files = {"middle_file": spec.middle_file}
+    if files:
+        out["type"] = spec.type.name
+        out["boundary"] = spec.boundary.name
+        for key, path in files.items():
+            out[key] = path
+            out[key + "_sha256"] = hashlib.sha256(read_input_bytes(path)).hexdigest()
+    return out
 
 
 def parse_study(text: str, source: str = "<string>", base_dir: str = ".") -> Study:
@@ -471,64 +557,34 @@ def parse_study(text: str, source: str = "<string>", base_dir: str = ".") -> Stu
         robot_toml = robot.toml
         robot = Robot.from_toml(robot_toml, robot.core.source)
 
-    controller = top.sub("controller", ("type", "Q", "R", "kp", "kd", "gravity_factor_min_height"))
-    controller_dict: Dict[str, Any] = {
-        "type": controller.string("type", "sdre", ("sdre", "lqr", "open_loop", "computed_torque"))
-    }
-    for key in ("Q", "R", "kp", "kd"):
-        if key in controller.table:
-            value = controller.table[key]
-            controller_dict[key] = (
-                controller.number(key) if not isinstance(value, list) else controller.table[key]
-            )
-    if "gravity_factor_min_height" in controller.table:
-        controller_dict["gravity_factor_min_height"] = controller.number(
-            "gravity_factor_min_height", nonnegative=True
-        )
-
-    payload = top.sub("payload", ("plant", "model"))
-    plant_payload = payload.number("plant", 0.0, nonnegative=True)
-    model_payload = payload.number("model", nonnegative=True) if "model" in payload.table else None
-
-    trajectory = top.sub(
-        "trajectory",
-        (
-            "type",
-            "rotation",
-            "middle",
-            "middle_offset",
-            "middle_scale",
-            "duration",
-            "radius",
-            "center",
-        ),
+    # The run half: [controller], [payload], [trajectory], [timing], [plant] and the duration
+    # are read by the C++ scenario reader, as in a scenario file (docs/scenario-file.md).
+    scenario = _scenario(text, source, base_dir, robot)
+    sim = scenario.simulation
+    controller_dict = _controller_dict(doc.get("controller", {}), scenario)
+    plant_payload = float(sim.payload)
+    model_payload = (
+        float(scenario.controller.model_payload) if scenario.model_payload_given else None
     )
-    trajectory.string("type", "paper_path", ("paper_path",))
-    trajectory_dict: Dict[str, Any] = {
-        "rotation": trajectory.boolean("rotation", False),
-        "middle": trajectory.string("middle", "fixed", ("fixed", "follow")),
-        "middle_scale": trajectory.number("middle_scale", 1.0),
-        "duration": trajectory.number("duration", 20.0, positive=True),
-        "radius": trajectory.number("radius", 0.05, nonnegative=True),
-    }
-    for key, default in (("middle_offset", [0.0, 0.0, -0.2]), ("center", [0.0, 0.0, -0.45])):
-        trajectory_dict[key] = trajectory.numbers(key, 3) if key in trajectory.table else default
-
-    timing = top.sub(
-        "timing",
-        ("mode", "gain_rate", "control_rate", "output_dt", "rtol", "atol", "stop_on_violation"),
-    )
+    trajectory_dict = _trajectory_dict(scenario)
+    # The timing every study has had (its canonical form, hence the study ids, unchanged) and
+    # the other run settings the file gives, by the field list's names.
     timing_dict: Dict[str, Any] = {
-        "timing": timing.string("mode", "continuous", ("continuous", "exact", "sampled")),
-        "gain_rate": timing.number("gain_rate", 1000.0, positive=True),
-        "control_rate": timing.number("control_rate", 1000.0, positive=True),
-        "output_dt": timing.number("output_dt", 1e-3, positive=True),
-        "rtol": timing.number("rtol", 1e-8, positive=True),
-        "atol": timing.number("atol", 1e-10, positive=True),
-        "stop_on_violation": timing.boolean("stop_on_violation", False),
+        "timing": sim.timing.name,
+        **{name: getattr(sim, name) for name in _TIMING_KEYS},
     }
-    duration = top.optional_number("duration", positive=True)
-    if duration is not None and duration > trajectory_dict["duration"] * (1 + 1e-12):
+    settings_dict: Dict[str, Any] = {}
+    for name, (table, key) in run_settings.FILE_FIELDS.items():
+        if name in timing_dict or key not in doc.get(table, {}):
+            continue
+        value = getattr(sim, name)
+        settings_dict[name] = value.name if hasattr(type(value), "__members__") else value
+    duration = float(sim.duration) if sim.duration > 0 else None
+    if (
+        duration is not None
+        and "duration" in trajectory_dict
+        and duration > trajectory_dict["duration"] * (1 + 1e-12)
+    ):
         raise top.error(
             "duration",
             f"expected at most the trajectory's duration ({trajectory_dict['duration']} s), "
@@ -642,6 +698,7 @@ def parse_study(text: str, source: str = "<string>", base_dir: str = ".") -> Stu
         controller=controller_dict,
         trajectory=trajectory_dict,
         timing=timing_dict,
+        settings=settings_dict,
         duration=duration,
         plant_payload=plant_payload,
         model_payload=model_payload,
