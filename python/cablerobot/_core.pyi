@@ -655,6 +655,7 @@ class SimulationSettings(_ValueClass):
     gain_tolerance: float
     initial_state: np.ndarray
     max_steps: int
+    max_step: float
     saturate_motors: bool
     measurement_noise_position: float
     measurement_noise_velocity: float

@@ -1154,6 +1154,14 @@ def case_run_unknown_setting(tmp):
     return cls, message, None
 
 
+def case_run_max_step_negative(tmp):
+    robot = cablerobot.load_robot("single_stage")
+    cls, message = _api(
+        lambda: cablerobot.simulate(robot, cablerobot.paper_path(), duration=0.01, max_step=-1)
+    )
+    return cls, message, None
+
+
 CASES = {
     name[5:].replace("_", "-"): fn for name, fn in globals().items() if name.startswith("case_")
 }

@@ -250,3 +250,44 @@ def test_the_executable_takes_the_gain_settings(tmp_path):
     default = cablerobot.simulate(robot, path, duration=0.05, output_dt=0.005)
     np.testing.assert_allclose(samples, held.table(), rtol=1e-12, atol=1e-15)
     assert not np.array_equal(held.X, default.X)  # the setting changes the run
+
+
+# ---- the demonstration: a run option added through the field list alone ------------------
+def test_max_step_reaches_simulate_scenario_and_study_files_the_cli_and_the_executable(tmp_path):
+    # CVODE's largest step (max_step, 0: unlimited): one member, one line of the C++ list.
+    robot = cablerobot.load_robot("single_stage")
+    path = cablerobot.paper_path()
+    run = dict(duration=0.1, output_dt=0.05)
+    free = cablerobot.simulate(robot, path, **run)
+    limited = cablerobot.simulate(robot, path, max_step=1e-3, **run)
+    # at least duration / max_step steps, more than the run left to its own steps, the same
+    # motion within the integrator's tolerance
+    assert limited.integrator.steps >= 0.1 / 1e-3 > free.integrator.steps
+    np.testing.assert_allclose(limited.X, free.X, atol=1e-7)
+    assert limited.settings["max_step"] == 1e-3
+    with pytest.raises(ValueError, match="simulate fails: max_step must be a finite number >= 0"):
+        cablerobot.simulate(robot, path, max_step=-1.0, **run)
+    # scenario files
+    dual = cablerobot.load_robot("dual_stage")
+    scenario = cablerobot.parse_scenario("[timing]\nmax_step = 0.002\n", dual)
+    assert scenario.simulation.max_step == 0.002
+    with pytest.raises(ValueError, match=r"timing\.max_step: expected a number >= 0, got -1"):
+        cablerobot.parse_scenario("[timing]\nmax_step = -1\n", dual)
+    # study files, to the runs
+    spec = study.parse_study(STUDY.replace("[timing]\n", "[timing]\nmax_step = 0.002\n"))
+    assert spec.settings["max_step"] == 0.002
+    # RunOptions and the CLI's --max-step
+    assert RunOptions(max_step=0.002).settings().max_step == 0.002
+    from cablerobot.cli import _add_timing, _simulation_options
+
+    parser = argparse.ArgumentParser()
+    _add_timing(parser)
+    assert _simulation_options(parser.parse_args(["--max-step", "0.002"])).max_step == 0.002
+    # cablerobot-run: the steps it reports follow the bound
+    if os.access(RUN, os.X_OK):
+        file = tmp_path / "s.toml"
+        file.write_text("duration = 0.1\n[timing]\noutput_dt = 0.05\nmax_step = 1e-3\n")
+        proc = subprocess.run([RUN, "dual_stage", str(file)], capture_output=True, text=True)
+        assert proc.returncode == 0, proc.stderr
+        steps = int(proc.stdout.split("integrator: ")[1].split(" steps")[0])
+        assert steps >= 100

@@ -933,6 +933,10 @@ void validate(const Robot& robot, const Trajectory& trajectory, const Simulation
         format_number(s.atol_velocity));
   if (s.max_steps <= 0) throw std::invalid_argument("simulate fails: max_steps must be > 0");
   require_positive("max_gain_interval", s.max_gain_interval, " of seconds");
+  if (!(s.max_step >= 0.0) || !std::isfinite(s.max_step))
+    throw std::invalid_argument(
+        "simulate fails: max_step must be a finite number >= 0 (0: unlimited), got " +
+        format_number(s.max_step));
   if (!(s.gain_tolerance >= 0.0) || !std::isfinite(s.gain_tolerance))
     throw std::invalid_argument(
         "simulate fails: gain_tolerance must be a finite number >= 0 (0: every gain update "
@@ -1040,7 +1044,9 @@ static SimulationResult run_closed_loop(const Robot& robot, const Trajectory& tr
                                                  : settings.atol / kVelocityTolerancePeriod);
   options.max_steps = settings.max_steps;
   options.interrupt = settings.interrupt;
-  if (first_order) options.max_step = settings.max_gain_interval;
+  options.max_step = settings.max_step;
+  if (first_order && !(settings.max_step > 0.0 && settings.max_step < settings.max_gain_interval))
+    options.max_step = settings.max_gain_interval;
   CvodeIntegrator integrator(loop, options);
 
   EventClock clock(settings,

@@ -102,6 +102,8 @@ inline auto run_setting_fields() {
                   "x(0) = [X; X'] (2n); empty: the desired state at t = 0"),
       run_setting("max_steps", "timing", "max_steps", &S::max_steps, C::kPositive,
                   "CVODE steps allowed between two stops"),
+      run_setting("max_step", "timing", "max_step", &S::max_step, C::kNonNegative,
+                  "CVODE's largest step [s]; 0: unlimited"),
       // The plant options (docs/simulation.md "Plant options"), all off by default.
       run_setting("saturate_motors", "plant", "saturate_motors", &S::saturate_motors, C::kAny,
                   "clip the torques to the torque-speed envelope"),

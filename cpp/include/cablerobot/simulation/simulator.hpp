@@ -115,6 +115,9 @@ struct SimulationSettings {
   /// x(0) = [X; X'] (2n); empty: the desired state at t = 0.
   Eigen::VectorXd initial_state;
   long max_steps = 500000;  ///< CVODE steps allowed between two stops
+  /// CVODE's largest step [s] (CVodeSetMaxStep); 0: unlimited. With the first-order gain
+  /// hold the smaller of this and max_gain_interval.
+  double max_step = 0.0;
   /// Asked every few milliseconds of the run (between right-hand-side evaluations); true
   /// stops it with Interrupted (Ctrl-C). Empty: the run is never interrupted.
   InterruptCheck interrupt;
