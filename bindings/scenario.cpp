@@ -13,7 +13,6 @@
 #include "bindings.hpp"
 #include "cablerobot/control/controller.hpp"
 #include "cablerobot/simulation/scenario.hpp"
-#include "cablerobot/simulation/trajectory.hpp"
 #include "value_class.hpp"
 
 namespace py = pybind11;

@@ -20,8 +20,8 @@ __all__ = ["TIMING_FLAGS", "add_timing_group", "timing_values"]
 #: the run's duration (the top level of a scenario file), "timing" the file's ``timing.mode``.
 TIMING_FLAGS: Dict[str, str] = {"duration": "--duration", "timing": "--timing"}
 _HELP = {"duration": "simulated time [s] (default: the path's duration)"}
-#: Fields of the [timing] table the commands set otherwise (stop_on_violation: the DLCC's
-#: --full-runs, simulate's own flag): no flag of the group.
+#: The fields of the timing table that the commands set in their own way, without a flag in
+#: this group (stop_on_violation, set by the DLCC's --full-runs and simulate's own flag).
 SKIP: Tuple[str, ...] = ("stop_on_violation",)
 
 

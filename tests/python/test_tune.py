@@ -339,7 +339,7 @@ def test_dual_stage_tuned_weights_are_stable_sampled_and_carry_more_unknown_than
 def test_bad_run_options_fail_when_the_problem_is_made(robot: cablerobot.Robot) -> None:
     path = cablerobot.paper_path()
     params = (TuningParameter("R", 1, 2),)
-    with pytest.raises(ValueError, match="duration must be finite and > 0"):
+    with pytest.raises(ValueError, match="duration must be a finite number > 0"):
         TuningProblem.from_robot(robot, path, parameters=params, duration=-1.0)
     with pytest.raises(ValueError, match="design scenario"):
         TuningProblem.from_robot(robot, path, parameters=params, design=({"noise": 1},))
