@@ -25,5 +25,6 @@ void bind_elastic_plant(pybind11::module_& m);
 
 /// Ctrl-C: an InterruptCheck that runs Python's signal handlers (bindings/simulation.cpp).
 InterruptCheck python_signals();
+void bind_scenario(pybind11::module_& m);
 
 }  // namespace cablerobot::bindings

@@ -48,8 +48,8 @@ def _type_name(name: str, value: Any) -> str:
         return "float"
     if isinstance(value, np.ndarray):
         return "np.ndarray"
-    if isinstance(value, list):
-        return _LISTS[name]
+    if isinstance(value, list):  # items: _LISTS, else std::vector<std::string>
+        return _LISTS.get(name, "List[str]")
     if isinstance(value, (str, enum.Enum)):
         return type(value).__name__
     return type(value).__name__

@@ -39,6 +39,8 @@ if TYPE_CHECKING:
         SimulationError,
     )
     from cablerobot.model import Robot, builtin_robot_names, builtin_robot_toml, load_robot
+    from cablerobot.run_settings import SimulationSettings
+    from cablerobot.scenario import Scenario, parse_scenario, read_scenario, run_scenario
     from cablerobot.simulation import SimulationResult, sdre_matrices, simulate
     from cablerobot.trajectories import PaperPath, SampledTrajectory, paper_path
 
@@ -78,10 +80,20 @@ __all__ = [
     "find_dlcc",
     "ConstraintCheck",
     "check_constraints",
+    "Scenario",
+    "SimulationSettings",
+    "parse_scenario",
+    "read_scenario",
+    "run_scenario",
 ]
 
 # Each name of the face and the module that defines it.
 _EXPORTS = {
+    "Scenario": "cablerobot.scenario",
+    "SimulationSettings": "cablerobot.run_settings",
+    "parse_scenario": "cablerobot.scenario",
+    "read_scenario": "cablerobot.scenario",
+    "run_scenario": "cablerobot.scenario",
     "__version__": "cablerobot._core",
     "Robot": "cablerobot.model",
     "RobotFileError": "cablerobot.errors",

@@ -10,7 +10,7 @@
 #include <random>
 
 #include "cablerobot/model/robot_file.hpp"
-#include "cablerobot/simulation/monitors.hpp"
+#include "cablerobot/model/cable_geometry.hpp"
 
 namespace cablerobot {
 namespace {
