@@ -4,7 +4,7 @@
 //   cablerobot-controller ROBOT SCENARIO [--listen HOST:PORT] [--rate HZ] [--deadline US]
 //                         [--no-deadline-policy] [--plant-timeout S] [--first-state-timeout S]
 //                         [--safe hold|zero] [--max-time-step S] [--speed-factor F]
-//                         [--max-refusals N] [--quiet]
+//                         [--max-refusals N] [--gain-tolerance TOL] [--quiet]
 //
 // The scenario gives the controller (type, weights, gains, model payload) and the desired
 // trajectory; the plant's states arrive on --listen, each answered with torques. On exit (and
@@ -30,7 +30,7 @@ constexpr const char* kUsage =
     "usage: cablerobot-controller ROBOT SCENARIO [--listen HOST:PORT] [--rate HZ]\n"
     "           [--deadline US] [--no-deadline-policy] [--plant-timeout S]\n"
     "           [--first-state-timeout S] [--safe hold|zero] [--max-time-step S]\n"
-    "           [--speed-factor F] [--max-refusals N] [--quiet]\n"
+    "           [--speed-factor F] [--max-refusals N] [--gain-tolerance TOL] [--quiet]\n"
     "  ROBOT      built-in robot name (dual_stage, single_stage) or robot file (.toml)\n"
     "  SCENARIO   scenario file (.toml): its controller and trajectory are used\n"
     "  --listen   address for the plant's states (default 127.0.0.1:47800; port 0: any)\n"
@@ -44,7 +44,9 @@ constexpr const char* kUsage =
     "             last accepted pose, default) or zero; also the answer to a refused state\n"
     "  --max-time-step  largest plant-time step between accepted states (default 0.1 s)\n"
     "  --speed-factor   motor speeds accepted up to this times the no-load speed (default 2)\n"
-    "  --max-refusals   this many refused states in a row stop the controller (default 10)\n";
+    "  --max-refusals   this many refused states in a row stop the controller (default 10)\n"
+    "  --gain-tolerance keep the previous CARE solution when its gain is estimated within\n"
+    "             this relative error (default 0: every gain update solves)\n";
 
 std::atomic<bool> g_stop{false};
 std::atomic<bool> g_report{false};
@@ -88,6 +90,8 @@ int main(int argc, char** argv) {
           settings.safe_torques = realtime::SafeTorques::kZero;
         else
           throw std::invalid_argument("--safe must be 'hold' or 'zero', got '" + s + "'");
+      } else if (arg == "--gain-tolerance") {
+        settings.gain_tolerance = apps::positive_number(arg, value(), true);
       } else if (arg == "--max-time-step") {
         settings.max_time_step = apps::positive_number(arg, value());
       } else if (arg == "--speed-factor") {

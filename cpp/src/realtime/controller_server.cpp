@@ -65,6 +65,8 @@ struct ControllerServer::Worker {
   Eigen::MatrixXd gain;
   double solve_seconds = 0.0;
   std::string failure;
+  // The ready gain kept the previous CARE solution (ServerSettings::gain_tolerance).
+  bool skipped = false;
   std::thread thread;
 
   void loop() {
@@ -80,6 +82,7 @@ struct ControllerServer::Worker {
       const double start = now_s();
       bool ok = true;
       std::string message;
+      const long skips_before = controller->diagnostics().gain_solves_skipped;
       try {
         controller->update_gain(t, solve_x);
       } catch (const std::exception& error) {  // ControlError: no stabilising gain there
@@ -87,12 +90,14 @@ struct ControllerServer::Worker {
         message = error.what();
       }
       const double seconds = now_s() - start;
+      const bool kept = controller->diagnostics().gain_solves_skipped > skips_before;
       lock.lock();
       busy = false;
       solve_seconds = seconds;
       if (ok) {
         gain = riccati(*controller).gain();
         ready = true;
+        skipped = kept;
       } else {
         failed = true;
         failure = std::move(message);
@@ -123,6 +128,9 @@ ControllerServer::ControllerServer(const Robot& robot, const Trajectory& traject
     throw std::invalid_argument("ControllerServer fails: deadline must be >= 0 s");
   if (!(settings.plant_timeout > 0.0) || !(settings.first_state_timeout > 0.0))
     throw std::invalid_argument("ControllerServer fails: timeouts must be > 0 s");
+  if (!(settings.gain_tolerance >= 0.0) || !std::isfinite(settings.gain_tolerance))
+    throw std::invalid_argument("ControllerServer fails: gain_tolerance must be >= 0, got " +
+                                format_number(settings.gain_tolerance));
   if (settings.max_refusals < 1)
     throw std::invalid_argument("ControllerServer fails: max_refusals must be >= 1, got " +
                                 std::to_string(settings.max_refusals));
@@ -141,10 +149,14 @@ ControllerServer::ControllerServer(const Robot& robot, const Trajectory& traject
   Eigen::VectorXd x0(2 * n);
   x0 << desired_.X, desired_.Xd;
   x_ = x0;  // the pose the safe torques hold before a state is accepted: the desired start
+  GainUpdatePolicy policy;  // zero-order: a gain applies from the cycle after it is ready
+  policy.reuse_tolerance = settings.gain_tolerance;
+  controller_->set_gain_update_policy(policy);
   controller_->update_gain(0.0, x0);
   if (controller_->has_state_dependent_gain() && settings.deadline_policy) {
     worker_ = std::make_unique<Worker>();
     worker_->controller = make_controller(robot, controller);
+    worker_->controller->set_gain_update_policy(policy);
     worker_->controller->update_gain(0.0, x0);  // the same warm start
     worker_->request_x = x0;
     worker_->solve_x = x0;
@@ -176,6 +188,7 @@ bool ControllerServer::serve_cycle(const sockaddr_in& from, const MessageHeader&
       riccati(*controller_).set_gain(worker_->gain);
       worker_->ready = false;
       ++stats_.gain_updates;
+      if (worker_->skipped) ++stats_.gain_solves_skipped;
       gain_times_.add(worker_->solve_seconds);
     } else if (worker_->failed) {
       worker_->failed = false;
@@ -190,8 +203,11 @@ bool ControllerServer::serve_cycle(const sockaddr_in& from, const MessageHeader&
     // Deadline policy off: the gain of this state first, then the torques.
     const double start = now_s();
     try {
+      const long skips_before = controller_->diagnostics().gain_solves_skipped;
       controller_->update_gain(t, state_);
       ++stats_.gain_updates;
+      if (controller_->diagnostics().gain_solves_skipped > skips_before)
+        ++stats_.gain_solves_skipped;
     } catch (const std::exception& error) {  // ControlError: the previous gain is kept
       ++stats_.gain_failures;
       stats_.last_failure = error.what();
@@ -371,6 +387,10 @@ void ControllerServer::print_statistics(std::FILE* out) const {
                s.cycles, s.deadline_s * 1e6, s.deadline_misses, s.gain_updates, s.late_gain_cycles,
                s.gain_failures, s.lost_states, s.out_of_order, s.malformed, s.send_failures,
                s.refused, s.limited_torques);
+  if (settings_.gain_tolerance > 0.0)
+    std::fprintf(out,
+                 "gain updates that kept the previous CARE solution (gain tolerance %g): %ld\n",
+                 settings_.gain_tolerance, s.gain_solves_skipped);
   std::fprintf(out, "refused (safe torques sent):");
   for (int k = 0; k < kRefusalKinds; ++k)
     std::fprintf(out, "%s %s %ld", k == 0 ? "" : ",", to_string(static_cast<Refusal>(k)),

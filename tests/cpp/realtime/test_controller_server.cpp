@@ -7,6 +7,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -518,6 +519,88 @@ TEST(ControllerServer, RefusedStatesAllocateNothing) {
   thread.join();
   EXPECT_EQ(server.statistics().refused, 2 + 10);
   EXPECT_EQ(allocations, 0);
+}
+
+// The skip rule in the controller process (issue 30 item 4): with a gain tolerance, the gain a
+// cycle applies is the one an independent controller with the same policy finds from the same
+// states (kept CARE solutions included), kept updates are counted, and the deadline policy
+// still decides what a cycle uses: the gain ready from the previous state, else (late) the
+// previous gain, flagged. With the policy off the update runs in the cycle, as before.
+TEST(ControllerServer, GainToleranceKeepsSolutionsAndTheDeadlinePolicyStillDecides) {
+  for (bool policy : {true, false}) {
+    Fixture f;
+    ControllerSettings c;
+    ServerSettings s;
+    s.plant_timeout = 2.0;
+    s.deadline_policy = policy;
+    s.gain_tolerance = 1e-2;  // 1 ms apart the gain moves by about 5e-5: most updates keep P
+    ControllerServer server(f.robot, *f.path, c, s, f.server_socket);
+    std::atomic<bool> stop{false};
+    std::thread thread([&] { server.run(stop); });
+
+    std::unique_ptr<Controller> ref = make_controller(f.robot, c);
+    GainUpdatePolicy gp;
+    gp.reuse_tolerance = s.gain_tolerance;
+    ref->set_gain_update_policy(gp);
+    ref->update_gain(0.0, f.desired_state(0.0));
+
+    MessageHeader header;
+    VectorXd tau;
+    double previous_t = 0.0;
+    VectorXd previous_x;
+    for (std::uint32_t seq = 1; seq <= 8; ++seq) {
+      const double t = 0.001 * seq;
+      const VectorXd x = f.state(t);
+      // Policy on: the worker had ample time for the update asked at the previous state.
+      if (policy && seq > 1) std::this_thread::sleep_for(std::chrono::milliseconds(150));
+      f.send(seq, t, x);
+      ASSERT_TRUE(f.reply(header, tau)) << "no reply to state " << seq;
+      EXPECT_EQ(header.flags, 0) << "state " << seq << ", policy " << policy;
+      if (policy && seq > 1) ref->update_gain(previous_t, previous_x);
+      if (!policy) ref->update_gain(t, x);
+      const VectorXd expected = reference_torques(*ref, *f.path, t, x);
+      EXPECT_LE((tau - expected).norm(), 1e-12 * expected.norm())
+          << "state " << seq << ", policy " << policy;
+      previous_t = t;
+      previous_x = x;
+    }
+    // A burst without waiting (policy on: some updates late, depending on the machine).
+    long flagged = 0;
+    for (std::uint32_t seq = 9; seq <= 60; ++seq) {
+      const double t = 0.001 * seq;
+      f.send(seq, t, f.state(t), seq == 60 ? kStateFinal : 0);
+      ASSERT_TRUE(f.reply(header, tau));
+      if (header.flags & kTorqueGainHeld) ++flagged;
+    }
+    thread.join();
+    const ServerStatistics& st = server.statistics();
+    const long skipped_by_ref = ref->diagnostics().gain_solves_skipped;
+    EXPECT_GT(skipped_by_ref, 0) << "policy " << policy;  // the rule did keep solutions
+    EXPECT_GT(st.gain_solves_skipped, 0) << "policy " << policy;
+    EXPECT_LE(st.gain_solves_skipped, st.gain_updates);
+    EXPECT_EQ(st.cycles, 60);
+    EXPECT_EQ(flagged, st.late_gain_cycles + st.gain_failures);
+    if (policy) {
+      EXPECT_EQ(st.gain_updates + st.late_gain_cycles + st.gain_failures, st.cycles - 1);
+    } else {
+      EXPECT_EQ(st.gain_updates, 60);
+      EXPECT_EQ(st.late_gain_cycles, 0);
+    }
+  }
+}
+
+TEST(ControllerServer, NegativeGainToleranceIsRefused) {
+  Fixture f;
+  ServerSettings s;
+  s.gain_tolerance = -1e-3;
+  try {
+    ControllerServer server(f.robot, *f.path, ControllerSettings{}, s, f.server_socket);
+    FAIL() << "no error";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("gain_tolerance must be >= 0, got -0.001"),
+              std::string::npos)
+        << e.what();
+  }
 }
 
 }  // namespace

@@ -64,6 +64,10 @@ struct ServerSettings {
   double speed_factor = kDefaultSpeedFactor;
   /// This many refused states in a row stop the server (>= 1).
   int max_refusals = 10;
+  /// Skip a gain update's CARE solve when the previous solution's gain is estimated within
+  /// this relative error (GainUpdatePolicy::reuse_tolerance; 0: every update solves). The
+  /// hold stays zero-order: the process applies each gain from the cycle after it is ready.
+  double gain_tolerance = 0.0;
 };
 
 /// Why run() returned.
@@ -99,6 +103,9 @@ struct ServerStatistics {
   std::uint32_t last_sequence = 0;      ///< of the last state answered (accepted or refused)
   std::string last_failure;             ///< message of the last gain failure / malformed datagram
   std::string last_controller_failure;  ///< message of the last kController refusal
+
+  /// Of gain_updates, those that kept the previous CARE solution (ServerSettings::gain_tolerance).
+  long gain_solves_skipped = 0;
 };
 
 class ControllerServer {
