@@ -55,7 +55,8 @@ endif()
 option(CABLEROBOT_BUILD_PYTHON "Build the pybind11 module cablerobot._core" ${_python_default})
 # The control loop's matrices are small (24 x 24): they run fastest as Eigen kernels compiled
 # for the CPU at hand (AVX2/AVX-512). That binary runs only on CPUs like the build machine's,
-# so the default is portable (x86-64 baseline / armv8-a): wheels and installed packages travel.
+# so the default is portable (x86-64-v3, CABLEROBOT_X86_64_LEVEL in cmake/CablerobotCpuLevel.cmake,
+# or armv8-a): wheels and installed packages travel.
 # scripts/setup.sh turns it on for the local builds. It never reaches the installed package's
 # usage requirements (see cpp/CMakeLists.txt).
 option(CABLEROBOT_NATIVE_ARCH "Compile for the build machine's CPU (-march=native)" OFF)
@@ -67,6 +68,7 @@ find_package(LAPACK REQUIRED)                     # liblapack-dev / libopenblas-
 find_package(tomlplusplus 3 REQUIRED CONFIG)      # libtomlplusplus-dev (robot files)
 
 add_subdirectory(cpp)
+include(cmake/CablerobotCpuLevel.cmake)  # portable x86-64 builds: the instruction-set level
 
 if(CABLEROBOT_BUILD_TESTS)
   enable_testing()

@@ -56,6 +56,7 @@ CASES = (
     Case("bench_retime.py", (), r"\n\s+100\s+[\d.]+\s+[\d.]+\s+[\d.]+\s+[\d.]+\s+[\d.]+"),
     Case("bench_gym.py", (), r"async vector env \(total\)\s+\d+\s+[\d.]+\n"),
     Case("portable.sh", (), r"== repetition 1, portable build, bench_dynamics\n.*\nevaluate"),
+    Case("bench_portable.py", (), r"portable / native \(same run\): median [\d.]+, per repetition"),
     Case("bench_paper_controllers.py", (), r"\| wall time \| [\d.]+ s \| [\d.]+ s \| [\d.]+x \|"),
     Case("cpp/bench_care.cpp", (), r"warm step median [\d.]+ us"),
     Case("cpp/bench_controller_gain_update.cpp", (), r"warm CARE \(CareSolver::solve\)\s+[\d.]+"),
