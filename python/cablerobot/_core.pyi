@@ -454,6 +454,7 @@ class ElasticMeasurement(_Enum):
     state: ElasticMeasurement
     encoders: ElasticMeasurement
     __members__: Dict[str, ElasticMeasurement]
+
 class ControllerType(_Enum):
     sdre: ControllerType
     lqr: ControllerType
@@ -603,6 +604,7 @@ class ElasticSettings(_ValueClass):
     measurement_noise_angle: float
     measurement_noise_rate: float
     noise_seed: int
+
 class IntegralActionSettings(_ValueClass):
     enabled: bool
     coordinates: List[str]

@@ -1171,6 +1171,8 @@ def case_pulley_route_pose(tmp):
     assert err == "", err
     assert "NOT statically feasible at home: evaluate fails: cable 'v1w1' over its pulley" in out
     return cls, message, code
+
+
 def _scenario_file(tmp, text):
     scenario = tmp / "s.toml"
     scenario.write_text(text, encoding="utf-8")

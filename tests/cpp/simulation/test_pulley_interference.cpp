@@ -9,8 +9,8 @@
 #include <limits>
 #include <random>
 
-#include "cablerobot/model/robot_file.hpp"
 #include "cablerobot/model/cable_geometry.hpp"
+#include "cablerobot/model/robot_file.hpp"
 
 namespace cablerobot {
 namespace {
