@@ -27,9 +27,13 @@ void require(bool ok, const char* function, const char* name, const char* expect
   }
 }
 
-void check_cable(const char* function, double L0, double EA, double w) {
+void check_cable(const char* function, double L0, double EA, double w, bool inextensible_ok) {
   require(std::isfinite(L0) && L0 > 0.0, function, "unstrained_length", "finite and > 0 m", L0);
-  require(std::isfinite(EA) && EA > 0.0, function, "axial_stiffness", "finite and > 0 N", EA);
+  if (inextensible_ok) {
+    require(EA > 0.0, function, "axial_stiffness", "> 0 N (+inf: inextensible)", EA);
+  } else {
+    require(std::isfinite(EA) && EA > 0.0, function, "axial_stiffness", "finite and > 0 N", EA);
+  }
   require(std::isfinite(w) && w >= 0.0, function, "weight_per_length", "finite and >= 0 N/m", w);
 }
 
@@ -66,7 +70,7 @@ Eigen::Vector2d catenary_spans(double H, double V_start, double unstrained_lengt
   constexpr const char* fn = "catenary_spans";
   require(std::isfinite(H) && H > 0.0, fn, "H", "finite and > 0 N", H);
   require(std::isfinite(V_start), fn, "V_start", "finite", V_start);
-  check_cable(fn, unstrained_length, axial_stiffness, weight_per_length);
+  check_cable(fn, unstrained_length, axial_stiffness, weight_per_length, true);
   return spans(H, V_start, unstrained_length, axial_stiffness, weight_per_length, jacobian);
 }
 
@@ -79,7 +83,7 @@ CatenaryResult elastic_catenary(double horizontal_span, double vertical_span,
   require(std::isfinite(l) && l > 0.0, fn, "horizontal_span",
           "finite and > 0 m (a vertical cable is not handled)", l);
   require(std::isfinite(h), fn, "vertical_span", "finite", h);
-  check_cable(fn, L0, EA, w);
+  check_cable(fn, L0, EA, w, false);
   const double chord = std::hypot(l, h);
   if (w == 0.0 && !(L0 < chord)) {
     throw CatenaryError("elastic_catenary: a massless cable of unstrained length " +

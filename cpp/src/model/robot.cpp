@@ -196,6 +196,7 @@ void validate(const RobotDescription& d) {
     description_error(d, "end_effector",
                       "body index " + std::to_string(d.end_effector) + " out of range");
   }
+  validate_cable_weight(d);
 }
 
 // Estimated 1-norm condition number of the upper triangular n x n matrix `r` (Hager's
@@ -394,6 +395,7 @@ ModelEvaluation Robot::make_workspace() const {
   ev.scratch_f2 = VectorXd::Zero(nf);
   ev.scratch_f3 = VectorXd::Zero(nf);
   ev.scratch_f4 = VectorXd::Zero(nf);
+  if (has_cable_weight(description_)) ev.sag.resize(static_cast<int>(m), static_cast<int>(n));
   return ev;
 }
 
@@ -775,8 +777,8 @@ void Robot::forward_dynamics_tensions(ModelEvaluation& ev, const RefVec& T, OutV
   require_finite_result("forward_dynamics_tensions", "accelerations", Xdd);
 }
 
-TensionStatus Robot::solve_tensions(const char* function, ModelEvaluation& ev, TensionMethod method,
-                                    OutVec tensions) const {
+TensionStatus Robot::solve_tensions(const char* function, ModelEvaluation& ev, const RefMat& L,
+                                    TensionMethod method, OutVec tensions) const {
   // Solves L^T T = w, w = ev.scratch_n. The unique solution (m = n) and the `nearest`
   // distribution use the column-pivoted QR L P = Q R (R1 its n x n top): R1^T (Q^T T)_top =
   // P^T w fixes the top of Q^T T; its bottom (m > n) is free and is set to that of Q^T T_ref,
@@ -791,7 +793,7 @@ TensionStatus Robot::solve_tensions(const char* function, ModelEvaluation& ev, T
   }
   // The equations of the free coordinates only (all of them unless a body's dofs say so).
   for (Index j = 0; j < n; ++j) {
-    ev.L_free.col(j) = ev.L.col(free_coordinates_[j]);
+    ev.L_free.col(j) = L.col(free_coordinates_[j]);
     ev.wrench_free[j] = ev.scratch_n[free_coordinates_[j]];
   }
   ev.jacobian_qr.compute(ev.L_free);
@@ -839,8 +841,27 @@ TensionStatus Robot::distribute_tensions(ModelEvaluation& ev, const RefVec& wren
   check_workspace("distribute_tensions", ev);
   require_vector("distribute_tensions", "wrench", wrench, num_coordinates());
   require_size("distribute_tensions", "tensions", tensions.size(), num_cables());
+  if (has_cable_weight(description_)) {
+    return sagging_distribute_tensions(*this, ev, wrench, method, tensions);
+  }
   ev.scratch_n = wrench;
-  return solve_tensions("distribute_tensions", ev, method, tensions);
+  return solve_tensions("distribute_tensions", ev, ev.L, method, tensions);
+}
+
+TensionStatus Robot::distribute_tensions_along(ModelEvaluation& ev, const RefMat& L_static,
+                                               const RefVec& wrench, TensionMethod method,
+                                               OutVec tensions) const {
+  check_workspace("distribute_tensions", ev);
+  require_vector("distribute_tensions", "wrench", wrench, num_coordinates());
+  require_size("distribute_tensions", "tensions", tensions.size(), num_cables());
+  if (L_static.rows() != num_cables() || L_static.cols() != num_coordinates()) {
+    throw std::invalid_argument(
+        "distribute_tensions fails: L_static has shape " + std::to_string(L_static.rows()) + " x " +
+        std::to_string(L_static.cols()) + ", expected " + std::to_string(num_cables()) + " x " +
+        std::to_string(num_coordinates()));
+  }
+  ev.scratch_n = wrench;
+  return solve_tensions("distribute_tensions", ev, L_static, method, tensions);
 }
 
 void Robot::torques_from_tensions(const ModelEvaluation& ev, const RefVec& Xdd,
@@ -901,7 +922,7 @@ TensionStatus Robot::inverse_dynamics(ModelEvaluation& ev, const RefVec& Xdd, Te
   ev.scratch_n += ev.h;
   ev.scratch_n += ev.D;
   ev.scratch_n = -ev.scratch_n;
-  const TensionStatus status = solve_tensions("inverse_dynamics", ev, method, tensions);
+  const TensionStatus status = solve_tensions("inverse_dynamics", ev, ev.L, method, tensions);
   torques_from_tensions(ev, Xdd, tensions, torques);
   return status;
 }
@@ -924,8 +945,11 @@ TensionStatus Robot::static_tensions(ModelEvaluation& ev, TensionMethod method,
                                      OutVec tensions) const {
   check_workspace("static_tensions", ev);
   require_size("static_tensions", "tensions", tensions.size(), num_cables());
-  ev.scratch_n = -ev.D;  // h and M X'' vanish at rest
-  return solve_tensions("static_tensions", ev, method, tensions);
+  ev.scratch_n = -ev.D;                  // h and M X'' vanish at rest
+  if (has_cable_weight(description_)) {  // the catenaries' statics (docs/sag.md)
+    return sagging_distribute_tensions(*this, ev, ev.scratch_n, method, tensions);
+  }
+  return solve_tensions("static_tensions", ev, ev.L, method, tensions);
 }
 
 VectorXd Robot::tensions_from_torques(const RefVec& X, const RefVec& Xd, const RefVec& Xdd,

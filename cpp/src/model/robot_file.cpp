@@ -524,10 +524,11 @@ RobotDescription Parser::parse(const toml::table& root) {
   const auto cables = tables(root, "cables");
   check_count(root, "cables", cables.size(), kMaxCables);
   std::map<std::string, bool> cable_names;
+  std::map<std::string, const toml::node*> weighted_cables;  // their "mu" nodes
   for (std::size_t k = 0; k < cables.size(); ++k) {
     const toml::table& t = *cables[k];
     const std::string path = entry_path(t, "cables", k);
-    check_keys(t, path, {"name", "route", "motor", "min_tension", "max_tension", "ea", "ca"});
+    check_keys(t, path, {"name", "route", "motor", "min_tension", "max_tension", "ea", "ca", "mu"});
     Cable cable;
     if (const toml::node* n = t.get("ea")) {  // elasticity (docs/elastic.md)
       cable.axial_stiffness = number(*n, join(path, "ea"), Sign::positive, "N");
@@ -596,6 +597,21 @@ RobotDescription Parser::parse(const toml::table& root) {
     if (!touches_body) {
       expected(route_node, route_field, "a route through at least one point on a moving body");
     }
+    if (const toml::node* n = t.get("mu")) {  // cable weight (docs/sag.md)
+      const std::string field = join(path, "mu");
+      cable.mass_per_length = number(*n, field, Sign::non_negative, "kg/m");
+      const std::size_t last = cable.route.size() - 1;
+      bool one_span = cable.route[last].body != kGround;
+      for (std::size_t i = 0; i < last; ++i) one_span = one_span && cable.route[i].body == kGround;
+      if (cable.mass_per_length > 0.0 && !one_span) {
+        fail(*n, field,
+             "a cable with weight is modelled over one free span, from its last ground point to "
+             "its last waypoint on a body; cable " +
+                 in_quotes(cable.name) + " runs over " + std::to_string(cable.route.size()) +
+                 " waypoints with a moving one before the last (give it mu = 0)");
+      }
+      if (cable.mass_per_length > 0.0) weighted_cables[cable.name] = n;
+    }
     if (const toml::table* m = table(t, path, "motor")) {
       cable.motor = motor(*m, join(path, "motor"), default_motor ? &*default_motor : nullptr);
     } else if (default_motor) {
@@ -650,6 +666,15 @@ RobotDescription Parser::parse(const toml::table& root) {
     }
     pulley.axis = pulley.axis.stableNormalized();
     carried->pulley = pulley;
+  }
+  for (const Cable& cable : d.cables) {  // sag over a pulley is not modelled (docs/sag.md)
+    const auto weighted = weighted_cables.find(cable.name);
+    if (cable.pulley && weighted != weighted_cables.end()) {
+      fail(*weighted->second, "cables " + in_quotes(cable.name) + ".mu",
+           "a cable with weight over a pulley is not modelled (the free span leaves the pulley "
+           "along the catenary's tangent); give cable " +
+               in_quotes(cable.name) + " mu = 0 or no pulley");
+    }
   }
 
   if (const toml::table* t = table(root, "", "limits")) {

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "cablerobot/base/format.hpp"
+#include "cablerobot/model/sagging_cable.hpp"
 
 namespace cablerobot {
 namespace {
@@ -116,6 +117,49 @@ void check_arguments(const char* function, const Robot& robot, const RefVec& X, 
   }
 }
 
+// The catenaries of the cables with weight (model/sagging_cable.hpp): T are their winch-end
+// tensions; with B the body point, J = dB/dX and f = -T_b t_b the end force, their part of
+// K = -d(J^T f)/dX is J^T K3 J (into `elastic`: the span's stiffness, axial, sag and the
+// turning of its plane) + T_b t_b . d2B/dX2 (into `geometric`: the body turning under a fixed
+// end force); cable_stiffness is the chord's axial part u^T K3 u, unstretched_length L0.
+void add_sagging_stiffness(const Robot& robot, const RefVec& X, const RefVec& T, const RefVec& EA,
+                           StiffnessMatrices& s) {
+  const RobotDescription& d = robot.description();
+  const double g = d.gravity.norm();
+  const Index n = robot.num_coordinates();
+  for (std::size_t k = 0; k < d.cables.size(); ++k) {
+    const Cable& cable = d.cables[k];
+    if (!(g > 0.0 && cable.mass_per_length > 0.0)) continue;
+    const Index kk = static_cast<Index>(k);
+    const Waypoint& end = cable.route.back();
+    const int b = end.body;
+    const BodyRotations r = body_rotations(X.segment<3>(6 * b + 3));
+    Eigen::Matrix<double, 3, Eigen::Dynamic> J =
+        Eigen::Matrix<double, 3, Eigen::Dynamic>::Zero(3, n);
+    J.block<3, 3>(0, 6 * b).setIdentity();
+    for (int i = 0; i < 3; ++i) J.col(6 * b + 3 + i) = r.dR[i] * end.position;
+    const Vector3d A = cable.route[cable.route.size() - 2].position;
+    const Vector3d B = X.segment<3>(6 * b) + r.R * end.position;
+    SaggingCable sc;
+    try {
+      sc = sagging_cable_from_tension(cable_span(A, B, d.gravity), T[kk], EA[kk],
+                                      cable.mass_per_length * g);
+    } catch (const std::exception& error) {
+      throw CatenaryError("stiffness_matrices fails: cable " + cable.name + ": " + error.what());
+    }
+    s.elastic.noalias() += J.transpose() * sc.stiffness * J;
+    for (int a = 0; a < 3; ++a) {
+      for (int c = 0; c < 3; ++c) {
+        s.geometric(6 * b + 3 + a, 6 * b + 3 + c) +=
+            sc.T_end * sc.end_tangent.dot(r.ddR[a][c] * end.position);
+      }
+    }
+    const Vector3d u = (B - A).normalized();
+    s.cable_stiffness[kk] = u.dot(sc.stiffness * u);
+    s.unstretched_length[kk] = sc.unstrained_length;
+  }
+}
+
 }  // namespace
 
 VectorXd cable_axial_stiffness(const Robot& robot) {
@@ -198,10 +242,23 @@ StiffnessMatrices stiffness_matrices(const Robot& robot, const RefVec& X, const 
   const MatrixXd L = robot.cable_jacobian(X);
   s.cable_stiffness = (EA + T).cwiseQuotient(s.lengths);
   s.unstretched_length = s.lengths.cwiseProduct(EA).cwiseQuotient(EA + T);
-  s.elastic = L.transpose() * s.cable_stiffness.asDiagonal() * L;
+  // A cable with weight (docs/sag.md) contributes its catenary's stiffness instead, below.
+  const RobotDescription& description = robot.description();
+  const double g = description.gravity.norm();
+  auto sagging = [&](Index k) {
+    return g > 0.0 && description.cables[static_cast<std::size_t>(k)].mass_per_length > 0.0;
+  };
+  VectorXd straight_stiffness = s.cable_stiffness;
+  for (Index k = 0; k < m; ++k) {
+    if (sagging(k)) straight_stiffness[k] = 0.0;
+  }
+  s.elastic = L.transpose() * straight_stiffness.asDiagonal() * L;
   s.geometric = MatrixXd::Zero(n, n);
   const std::vector<MatrixXd> H = cable_length_hessians(robot, X);
-  for (Index k = 0; k < m; ++k) s.geometric += T[k] * H[static_cast<std::size_t>(k)];
+  for (Index k = 0; k < m; ++k) {
+    if (!sagging(k)) s.geometric += T[k] * H[static_cast<std::size_t>(k)];
+  }
+  add_sagging_stiffness(robot, X, T, EA, s);
   // Gravity: V = -g . sum m p_com, so dD/dX = -g . d2(R c)/dTheta2 (mass-weighted c).
   s.gravity = MatrixXd::Zero(n, n);
   const RobotDescription& d = robot.description();

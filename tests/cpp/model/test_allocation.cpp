@@ -66,6 +66,15 @@ TEST(Allocation, HotLoopOfDualStageWithPulleys) {
   for (Cable& cable : d.cables) cable.pulley = CablePulley{0.025, Eigen::Vector3d::UnitZ()};
   expect_hot_loop_allocation_free(Robot(d));
 }
+TEST(Allocation, HotLoopOfCogiroWithSaggingCables) {
+  // static_tensions runs the catenaries' fixed point (docs/sag.md), also allocation-free.
+  RobotDescription d = load_robot("cogiro").description();
+  for (Cable& cable : d.cables) {
+    cable.axial_stiffness = 1.5e6;
+    cable.mass_per_length = 0.061;
+  }
+  expect_hot_loop_allocation_free(Robot(d));
+}
 TEST(Allocation, HotLoopOfRedundantRobot) {
   expect_hot_loop_allocation_free(
       Robot(parse_robot_toml(testing::eight_cable_robot_toml(), "eight")));

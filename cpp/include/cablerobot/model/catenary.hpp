@@ -58,6 +58,7 @@ struct CatenaryResult {
 };
 
 /// The spans (l, h) of a cable with end forces (H, V_a) and their Jacobian d(l, h)/d(H, V_a).
+/// axial_stiffness may be +inf (an inextensible cable: the L0 / EA terms vanish).
 /// std::invalid_argument for H <= 0 or a bad parameter (as for elastic_catenary).
 Eigen::Vector2d catenary_spans(double H, double V_start, double unstrained_length,
                                double axial_stiffness, double weight_per_length,

@@ -30,6 +30,7 @@
 
 #include "cablerobot/model/pulley.hpp"
 #include "cablerobot/model/robot_description.hpp"
+#include "cablerobot/model/sagging_cable.hpp"
 #include "cablerobot/model/tension_distribution.hpp"
 
 namespace cablerobot {
@@ -93,6 +94,7 @@ struct ModelEvaluation {
   MatrixXd L_free;       ///< the columns of L of the free coordinates (m x n_f)
   VectorXd wrench_free;  ///< the wrench on the free coordinates (n_f)
   VectorXd scratch_f2, scratch_f3, scratch_f4;  ///< (n_f)
+  SagScratch sag;  ///< the sagging statics' (cables with weight; model/sagging_cable.hpp)
 };
 
 /// A validated cable robot. Immutable after construction, so one instance can be shared
@@ -207,15 +209,24 @@ class Robot {
   TensionStatus inverse_dynamics(ModelEvaluation& ev, const RefVec& Xdd, TensionMethod method,
                                  OutVec tensions, OutVec torques) const;
   /// Tensions that hold the robot still at X: L^T T = -D (inverse dynamics, X' = X'' = 0).
+  /// With cables with weight (Cable::mass_per_length > 0) the catenaries' statics
+  /// (sagging_distribute_tensions, docs/sag.md): T are the tensions at the winch ends and the
+  /// bodies feel them along the catenaries' tangents; ev.sag holds the catenaries.
   VectorXd static_tensions(const RefVec& X, double payload = 0.0) const;
   /// Workspace variant: tensions that would hold the robot still at the evaluated X (the
   /// evaluated X' is ignored).
   TensionStatus static_tensions(ModelEvaluation& ev, OutVec tensions) const;
   TensionStatus static_tensions(ModelEvaluation& ev, TensionMethod method, OutVec tensions) const;
   /// Tensions T with L^T T = wrench at the evaluated X by `method` (the generalised wrench
-  /// the cables must produce, n). @throws std::runtime_error as inverse_dynamics.
+  /// the cables must produce, n); with cables with weight the catenaries' statics, as
+  /// static_tensions. @throws std::runtime_error as inverse_dynamics.
   TensionStatus distribute_tensions(ModelEvaluation& ev, const RefVec& wrench, TensionMethod method,
                                     OutVec tensions) const;
+  /// The linear distribution L_static^T T = wrench with a given matrix (m x n) in place of
+  /// ev.L (the sagging statics' tangent rows), by `method`; the straight cables' always.
+  TensionStatus distribute_tensions_along(ModelEvaluation& ev, const RefMat& L_static,
+                                          const RefVec& wrench, TensionMethod method,
+                                          OutVec tensions) const;
   /// Tensions recovered from the motor equation: T = diag(1/r) (tau - j beta'' - c beta').
   VectorXd tensions_from_torques(const RefVec& X, const RefVec& Xd, const RefVec& Xdd,
                                  const RefVec& tau) const;
@@ -238,8 +249,8 @@ class Robot {
   PulleyKinematics pulley_segment(const char* function, int k, const Eigen::Vector3d& next,
                                   const RefVec& X) const;
   void compute_points(const RefVec& X, const RefVec& Xd, ModelEvaluation& ev) const;
-  TensionStatus solve_tensions(const char* function, ModelEvaluation& ev, TensionMethod method,
-                               OutVec tensions) const;
+  TensionStatus solve_tensions(const char* function, ModelEvaluation& ev, const RefMat& L,
+                               TensionMethod method, OutVec tensions) const;
   void torques_from_tensions(const ModelEvaluation& ev, const RefVec& Xdd, const RefVec& tensions,
                              OutVec torques) const;
 

@@ -88,6 +88,10 @@ struct Cable {
   std::optional<double> axial_stiffness;
   /// The Kelvin-Voigt damping of the cross-section [N s]: T += axial_damping (dl/dt) / l0.
   double axial_damping = 0.0;
+  /// mu [kg/m], the cable's mass per unit unstrained length (docs/sag.md): 0 is the straight
+  /// cable; > 0 makes the statics use Irvine's elastic catenary over the free span from the
+  /// route's last ground point to its last waypoint (on a body; model/sagging_cable.hpp).
+  double mass_per_length = 0.0;
 };
 
 /// Limits that a run must respect (docs/simulation.md).

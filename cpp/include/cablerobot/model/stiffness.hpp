@@ -14,6 +14,12 @@
 // J = dp/dX): J_s^T (I - u u^T) J_s / d + u . d2 s / dX2 (the second derivatives of the
 // rotations R = Rz(phi) Ry(theta) Rx(psi) in the angles of each body).
 //
+// A cable with weight (Cable::mass_per_length > 0, docs/sag.md) is its elastic catenary
+// instead: T is its tension at the winch end, its part of K is J_B^T K3 J_B (in `elastic`; K3
+// the catenary's exact 3D stiffness at fixed L0, model/sagging_cable.hpp) + T_b t_b . d2B/dX2
+// (in `geometric`; B its body point, t_b the tangent there), cable_stiffness its chord's
+// axial part u^T K3 u and unstretched_length its L0.
+//
 // Modes: K v = omega^2 M v with the rigid-body mass matrix M(X) (payload included) over the
 // free coordinates (Robot::free_coordinates; the others are held by the structure). With the
 // motors locked (a position-controlled winch: beta fixed) these are the only coordinates;
