@@ -19,5 +19,6 @@ void bind_stepper(pybind11::module_& m);
 /// The controller's settings from cablerobot.Controller.core_settings (bindings/simulation.cpp).
 ControllerSettings controller_settings(const pybind11::dict& d);
 void bind_elastic(pybind11::module_& m);
+void bind_sag(pybind11::module_& m);
 
 }  // namespace cablerobot::bindings

@@ -18,4 +18,5 @@ PYBIND11_MODULE(_core, m) {
   cablerobot::bindings::bind_capacity(m);
   cablerobot::bindings::bind_stepper(m);
   cablerobot::bindings::bind_elastic(m);
+  cablerobot::bindings::bind_sag(m);
 }

@@ -552,6 +552,36 @@ class RunSummary(_ValueClass):
     min_cable_distance: WorstSample
     max_abs_torque: WorstSample
 
+class SagReport(_ValueClass):
+    tensions: np.ndarray
+    end_tensions: np.ndarray
+    horizontal_forces: np.ndarray
+    sag: np.ndarray
+    sag_ratio: np.ndarray
+    end_angle: np.ndarray
+    start_angle: np.ndarray
+    unstrained_length: np.ndarray
+    chord: np.ndarray
+    straight_tensions: np.ndarray
+    status: TensionStatus
+    iterations: int
+
+class SaggingCable(_ValueClass):
+    H: float
+    V_start: float
+    V_end: float
+    T_start: float
+    T_end: float
+    unstrained_length: float
+    start_tangent: np.ndarray
+    end_tangent: np.ndarray
+    sag: float
+    start_angle: float
+    end_angle: float
+    plane_stiffness: np.ndarray
+    stiffness: np.ndarray
+    iterations: int
+
 class SimulationSettings(_ValueClass):
     payload: float
     duration: float
@@ -702,3 +732,12 @@ def natural_modes(
     payload: float = ...,
     motors: MotorCoupling = ...,
 ) -> NaturalModes: ...
+
+# ---- cables with weight (bindings/sag.cpp) ---------------------------------------------
+class CatenaryError(RuntimeError): ...
+
+def has_cable_weight(robot: Robot) -> bool: ...
+def sag_report(robot: Robot, X: np.ndarray, payload: float = ...) -> SagReport: ...
+def sagging_cable(
+    start: np.ndarray, end: np.ndarray, gravity: np.ndarray, tension: float, EA: float, w: float
+) -> SaggingCable: ...

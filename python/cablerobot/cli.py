@@ -497,6 +497,7 @@ def build_parser() -> argparse.ArgumentParser:
     from cablerobot.elastic_cli import add_parser as add_modes_parser
 
     add_modes_parser(sub, _non_negative, _positive)  # cablerobot modes (elastic_cli.py)
+    __import__("cablerobot.sag_cli").sag_cli.register(sub, _COMMANDS)  # cablerobot sag (sag_cli.py)
     return parser
 
 

@@ -5,6 +5,9 @@
 - :class:`PulleyPoseError` (subclass of RuntimeError): a pose where a cable's pulley has no
   solution (the next waypoint on the pulley's swivel axis or inside its circle); the message
   names the function, the cable, its pulley and the pose (docs/pulleys.md).
+- :class:`CatenaryError` (subclass of RuntimeError): a cable with weight whose catenary has no
+  solution at a pose (vertical, or too slack for its tension) or whose statics' fixed point
+  does not converge (docs/sag.md).
 - :class:`CareError` (subclass of RuntimeError): a CARE solve found no stabilising solution
   (Hamiltonian eigenvalues on or near the imaginary axis, (A, B) not stabilisable) or LAPACK
   failed; see :func:`cablerobot.solve_care`.
@@ -25,6 +28,7 @@ from __future__ import annotations
 
 from cablerobot._core import (
     CareError,
+    CatenaryError,
     ControlError,
     OutputError,
     PulleyPoseError,
@@ -35,6 +39,7 @@ from cablerobot._core import (
 __all__ = [
     "CalibrationError",
     "CareError",
+    "CatenaryError",
     "ControlError",
     "OutputError",
     "PulleyPoseError",

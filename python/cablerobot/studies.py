@@ -871,6 +871,10 @@ def static_capacity_at(
     tightens with the payload; nan if a tension is not above ``t_min`` without payload) and a
     label of the limit reached first.
     """
+    from cablerobot import sag  # catenaries are not affine in the payload (docs/sag.md)
+
+    if sag.has_cable_weight(robot):
+        return sag.static_capacity_at(robot, X, Xd, t_min)
     T0 = np.asarray(robot.static_tensions(X, payload=0.0), dtype=float)
     T1 = np.asarray(robot.static_tensions(X, payload=1.0), dtype=float) - T0
     if np.any(T0 <= t_min):

@@ -4,6 +4,7 @@ these failed, crashed, hung, or gave a traceback or a wrong class before)."""
 
 from __future__ import annotations
 
+import argparse
 import contextlib
 import io
 import json
@@ -1108,6 +1109,33 @@ def case_elastic_modes_rigid(tmp):
     cls, message = _api(lambda: elastic.modes(_dual(), _dual().home))
     code, _, err = _cli("modes", "dual_stage")
     assert err.count("\n") == 1 and "Traceback" not in err, err
+    return cls, message, code
+
+
+def _with_mu(text: str, cable: str, mu: str) -> str:
+    return re.sub(rf'^(name = "{cable}"\n)', rf"\1mu = {mu}\n", text, count=1, flags=re.M)
+
+
+def case_sag_negative_mu(tmp):
+    return _robot_case(tmp, _robot_file(tmp, _with_mu(SINGLE, "v1", "-0.1")))
+
+
+def case_sag_route(tmp):
+    dual = cablerobot.builtin_robot_toml("dual_stage")
+    return _robot_case(tmp, _robot_file(tmp, _with_mu(dual, "v1w1", "0.05")))
+
+
+def case_sag_pulley(tmp):
+    return _robot_case(tmp, _robot_file(tmp, _with_mu(SINGLE, "v1", "0.05") + _PULLEY))
+
+
+def case_sag_ea_without_mu(tmp):
+    from cablerobot import sag_cli
+
+    code, _, err = _cli("sag", "single_stage", "--ea", "1e6")
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    ns = argparse.Namespace(robot="single_stage", pose=[], payload=0.0, mu=None, ea=1e6, json=False)
+    cls, message = _api(lambda: sag_cli.run(ns))
     return cls, message, code
 
 
