@@ -111,7 +111,9 @@ SaggingCable sagging_cable(const CableSpan& span, double H, double EA, double w,
     }
     if (!accepted) break;
   }
-  if (!(norm <= tol)) {
+  // A very slack cable (H far below w L0) stalls at rounding above the tolerance: 1e3 of it
+  // (1e-9 of the spans) is accepted after a stall.
+  if (!(norm <= tol) && !(it < 100 && norm <= 1e3 * tol)) {
     throw CatenaryError("sagging_cable: Newton did not converge (residual " + format_number(norm) +
                         " m after " + std::to_string(it) + " iterations) for spans " +
                         format_number(l) + ", " + format_number(h) + " m and H " +
@@ -263,6 +265,9 @@ TensionStatus sagging_distribute_tensions(const Robot& robot, ModelEvaluation& e
     bad.proven = false;
     return bad;
   };
+  // Relaxation: the step to the next H is halved while the tensions' change grows (a slack
+  // cable's direction turns fast with its tension and a full step can overshoot).
+  double relaxation = 1.0, previous_change = std::numeric_limits<double>::infinity();
   for (int it = 1; it <= kMaxFixedPointIterations; ++it) {
     for (int k = 0; k < m; ++k) {
       const Cable& cable = d.cables[k];
@@ -274,6 +279,8 @@ TensionStatus sagging_distribute_tensions(const Robot& robot, ModelEvaluation& e
         sc = sagging_cable(s.spans[k], s.horizontal[k], cable_ea(cable), cable.mass_per_length * g,
                            it > 1 ? &guess : nullptr);
       } catch (const CatenaryError& error) {
+        // From an out-of-bounds distribution (a cable nearly slack): that infeasibility.
+        if (!status.feasible) return status;
         throw CatenaryError("static tensions fail: cable '" + cable.name + "': " + error.what());
       }
       s.offset[k] = sc.T_end - sc.T_start;
@@ -296,12 +303,19 @@ TensionStatus sagging_distribute_tensions(const Robot& robot, ModelEvaluation& e
     }
     s.iterations = it;
     if (change <= kFixedPointTolerance * scale) return status;
+    if (change > previous_change) relaxation = std::max(0.5 * relaxation, 1.0 / 64.0);
+    previous_change = change;
     for (int k = 0; k < m; ++k) {
       if (!weighted(d.cables[k], g)) continue;
       const SaggingCable& sc = s.cables[k];
-      s.horizontal[k] = (tensions[k] + s.offset[k]) * sc.H / sc.T_end;
+      const double target = (tensions[k] + s.offset[k]) * sc.H / sc.T_end;
+      s.horizontal[k] = sc.H + relaxation * (target - sc.H);
     }
   }
+  // No consistent catenaries and the last distribution out of bounds: the pose is reported as
+  // that distribution's infeasibility (the iterates never met the bounds); in bounds but not
+  // converged is a numerical failure.
+  if (!status.feasible) return status;
   throw CatenaryError("static tensions fail: the catenaries' fixed point did not converge in " +
                       std::to_string(kMaxFixedPointIterations) +
                       " iterations (the cables sag too much for the straight start)");

@@ -23,9 +23,11 @@
 // L_s^T T_a = wrench - L_s^T c, solved by the robot's own method
 // (Robot::distribute_tensions_along). Fixed point: the distribution's body-end force
 // T_b' = T_a' + c gives the next H = T_b' (t_b . e_x); it stops when T_a' equals the
-// catenaries' T_a(H) to 1e-10 relative. It starts from the straight cables' distribution with
-// H = T l / c. Without weight (every mu = 0, or zero gravity) nothing here runs: the statics
-// are the straight cables' bit for bit.
+// catenaries' T_a(H) to 1e-10 relative (the step to the next H halved, down to 1/64, while
+// the change grows). It starts from the straight cables' distribution with H = T l / c. If it
+// has not converged after 200 iterations with the last distribution out of bounds, that
+// infeasible status is returned; in bounds, CatenaryError. Without weight (every mu = 0, or zero
+// gravity) nothing here runs: the statics are the straight cables' bit for bit.
 //
 // Stiffness: at fixed L0 (a locked winch) K2 = d(H, V)/d(l, h) (the kernel's `stiffness`)
 // maps to the 3D stiffness of the body end, -d f_B / dB = E K2 E^T + (H / l) e_y e_y^T with
