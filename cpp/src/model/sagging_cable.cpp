@@ -303,7 +303,8 @@ TensionStatus sagging_distribute_tensions(const Robot& robot, ModelEvaluation& e
     }
     s.iterations = it;
     if (change <= kFixedPointTolerance * scale) return status;
-    if (change > previous_change) relaxation = std::max(0.5 * relaxation, 1.0 / 64.0);
+    relaxation = change > previous_change ? std::max(0.5 * relaxation, 1.0 / 64.0)
+                                          : std::min(1.0, 2.0 * relaxation);
     previous_change = change;
     for (int k = 0; k < m; ++k) {
       if (!weighted(d.cables[k], g)) continue;
