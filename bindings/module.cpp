@@ -20,4 +20,5 @@ PYBIND11_MODULE(_core, m) {
   cablerobot::bindings::bind_stepper(m);
   cablerobot::bindings::bind_elastic(m);
   cablerobot::bindings::bind_elastic_plant(m);
+  cablerobot::bindings::bind_sag(m);
 }

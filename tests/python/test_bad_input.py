@@ -4,6 +4,7 @@ these failed, crashed, hung, or gave a traceback or a wrong class before)."""
 
 from __future__ import annotations
 
+import argparse
 import contextlib
 import io
 import json
@@ -1222,6 +1223,33 @@ def case_run_max_step_negative(tmp):
         lambda: cablerobot.simulate(robot, cablerobot.paper_path(), duration=0.01, max_step=-1)
     )
     return cls, message, None
+
+
+def _with_mu(text: str, cable: str, mu: str) -> str:
+    return re.sub(rf'^(name = "{cable}"\n)', rf"\1mu = {mu}\n", text, count=1, flags=re.M)
+
+
+def case_sag_negative_mu(tmp):
+    return _robot_case(tmp, _robot_file(tmp, _with_mu(SINGLE, "v1", "-0.1")))
+
+
+def case_sag_route(tmp):
+    dual = cablerobot.builtin_robot_toml("dual_stage")
+    return _robot_case(tmp, _robot_file(tmp, _with_mu(dual, "v1w1", "0.05")))
+
+
+def case_sag_pulley(tmp):
+    return _robot_case(tmp, _robot_file(tmp, _with_mu(SINGLE, "v1", "0.05") + _PULLEY))
+
+
+def case_sag_ea_without_mu(tmp):
+    from cablerobot.cli import sag as sag_cli
+
+    code, _, err = _cli("sag", "single_stage", "--ea", "1e6")
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    ns = argparse.Namespace(robot="single_stage", pose=[], payload=0.0, mu=None, ea=1e6, json=False)
+    cls, message = _api(lambda: sag_cli.run(ns))
+    return cls, message, code
 
 
 CASES = {

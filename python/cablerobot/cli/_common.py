@@ -31,6 +31,7 @@ COMMAND_HELP: Dict[str, str] = {
     "calibrate": "calibrate a robot's geometry from encoder readings; plan the poses; simulate data",
     "modes": "natural frequencies and mode shapes with elastic cables",
     "pulley-study": "point model against pulley plants: lengths, DLCC, tracking",
+    "sag": "per cable at a pose: sag over chord, tangent angles, tension change by the weight",
 }
 
 

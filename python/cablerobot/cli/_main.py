@@ -55,6 +55,7 @@ COMMANDS: Dict[str, str] = {
     "study": "study",
     "calibrate": "calibrate",
     "modes": "modes",
+    "sag": "sag",
 }
 
 

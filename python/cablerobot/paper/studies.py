@@ -50,6 +50,7 @@ from typing import (
 import numpy as np
 import numpy.typing as npt
 
+from cablerobot import sag
 from cablerobot._outputs import atomic_output, atomic_text, jsonable
 from cablerobot.dlcc import (
     ConstraintSet,
@@ -674,6 +675,8 @@ def static_capacity_at(
     tightens with the payload; nan if a tension is not above ``t_min`` without payload) and a
     label of the limit reached first.
     """
+    if sag.has_cable_weight(robot):  # catenaries are not affine in the payload (docs/sag.md)
+        return sag.static_capacity_at(robot, X, Xd, t_min)
     T0 = np.asarray(robot.static_tensions(X, payload=0.0), dtype=float)
     T1 = np.asarray(robot.static_tensions(X, payload=1.0), dtype=float) - T0
     if np.any(T0 <= t_min):
