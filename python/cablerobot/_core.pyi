@@ -450,17 +450,17 @@ class Constraint(_Enum):
     interference: Constraint
     __members__: Dict[str, Constraint]
 
-class ElasticMeasurement(_Enum):
-    state: ElasticMeasurement
-    encoders: ElasticMeasurement
-    __members__: Dict[str, ElasticMeasurement]
-
 class ControllerType(_Enum):
     sdre: ControllerType
     lqr: ControllerType
     open_loop: ControllerType
     computed_torque: ControllerType
     __members__: Dict[str, ControllerType]
+
+class ElasticMeasurement(_Enum):
+    state: ElasticMeasurement
+    encoders: ElasticMeasurement
+    __members__: Dict[str, ElasticMeasurement]
 
 class GainHold(_Enum):
     zero_order: GainHold
@@ -677,14 +677,6 @@ class RunSummary(_ValueClass):
     min_cable_distance: WorstSample
     max_abs_torque: WorstSample
 
-class Scenario(_ValueClass):
-    source: str
-    controller: ControllerSettings
-    trajectory: TrajectorySpec
-    simulation: SimulationSettings
-    model_payload_given: bool
-    output: str
-
 class SagReport(_ValueClass):
     tensions: np.ndarray
     end_tensions: np.ndarray
@@ -714,6 +706,14 @@ class SaggingCable(_ValueClass):
     plane_stiffness: np.ndarray
     stiffness: np.ndarray
     iterations: int
+
+class Scenario(_ValueClass):
+    source: str
+    controller: ControllerSettings
+    trajectory: TrajectorySpec
+    simulation: SimulationSettings
+    model_payload_given: bool
+    output: str
 
 class SimulationSettings(_ValueClass):
     payload: float
