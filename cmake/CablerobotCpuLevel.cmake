@@ -11,10 +11,10 @@
 # runs (cpp/cpu_check.c: a constructor of priority 101, compiled for the baseline), never an
 # illegal instruction. `-DCABLEROBOT_X86_64_LEVEL=x86-64` builds for any x86-64 CPU.
 #
-# Eigen's alignment is pinned to 16 bytes at the v2/v3 levels (EIGEN_MAX_ALIGN_BYTES, also in
-# the installed targets' usage requirements): a consumer of the installed C++ package compiled
-# for the baseline then shares the library's layout of fixed-size Eigen members (AVX would
-# otherwise align them to 32 bytes). Other architectures (arm64: armv8-a) are not changed.
+# Eigen's alignment is pinned to 16 bytes at the v2/v3 levels (EIGEN_MAX_ALIGN_BYTES), and the
+# installed targets' usage requirements carry both the pin and -march=<level>, so a consumer of
+# the installed C++ package compiles with the library's layout of Eigen members and its heap
+# alignment. Other architectures (arm64: armv8-a) are not changed.
 set(CABLEROBOT_X86_64_LEVEL "x86-64-v3" CACHE STRING
     "x86-64 instruction-set level of a portable build: x86-64, x86-64-v2 or x86-64-v3")
 set_property(CACHE CABLEROBOT_X86_64_LEVEL PROPERTY STRINGS x86-64 x86-64-v2 x86-64-v3)
@@ -40,9 +40,15 @@ elseif(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$"
   string(REPLACE "x86-64-v" "" _level_number "${CABLEROBOT_X86_64_LEVEL}")
   target_compile_options(cablerobot_build_flags INTERFACE -march=${CABLEROBOT_X86_64_LEVEL})
   target_compile_definitions(cablerobot_build_flags INTERFACE EIGEN_MAX_ALIGN_BYTES=16)
+  # The installed targets carry the level too: Eigen's heap alignment follows the instruction
+  # set (EIGEN_DEFAULT_ALIGN_BYTES is 32 with AVX whatever EIGEN_MAX_ALIGN_BYTES says), so a
+  # consumer compiled for the baseline would free with free() a matrix the library allocated
+  # 32-byte aligned by hand ("double free or corruption": scripts/cpp_consumer.sh found it).
   foreach(kind static shared)
     if(TARGET cablerobot_${kind})
       target_compile_definitions(cablerobot_${kind} PUBLIC EIGEN_MAX_ALIGN_BYTES=16)
+      target_compile_options(cablerobot_${kind}
+                             INTERFACE $<INSTALL_INTERFACE:-march=${CABLEROBOT_X86_64_LEVEL}>)
     endif()
   endforeach()
 
