@@ -6,7 +6,7 @@ with the default first-order gain hold against the zero-order hold (the scheme b
     python benchmarks/bench_paper_controllers.py --quick   # the SDRE, one motor model, one
         # fraction, 0.2 kg tolerance: only checks that it runs (scripts/test.sh)
 
-Each scheme runs the whole study (``cablerobot.studies.study_controllers``: the DLCC with the
+Each scheme runs the whole study (``cablerobot.paper.studies.study_controllers``: the DLCC with the
 payload known and unknown and the worst error carrying it unknown, per controller and motor
 model, about 100 closed-loop runs) on a pool of ``--jobs`` threads, as ``cablerobot paper
 --jobs`` does; first-order first, then zero-order. Printed: each scheme's wall time and the
@@ -30,8 +30,8 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 from cablerobot import RunOptions  # noqa: E402
-from cablerobot.controller_study import ControllerStudySettings  # noqa: E402
-from cablerobot.studies import PaperSettings, study_controllers  # noqa: E402
+from cablerobot.paper.controller_comparison import ControllerStudySettings  # noqa: E402
+from cablerobot.paper.studies import PaperSettings, study_controllers  # noqa: E402
 
 NUMBERS = ("dlcc_known_kg", "dlcc_unknown_kg", "max_error_100pct_m", "max_clipping_Nm")
 

@@ -119,7 +119,7 @@ def static_capacity_at(
     maximum: float = 1e5,
 ) -> Tuple[float, str]:
     """The quasi-static load capacity at one state [kg] of a robot with sagging cables, and
-    which limit sets it: as ``studies.static_capacity_at``, whose closed form needs tensions
+    which limit sets it: as ``paper.studies.static_capacity_at``, whose closed form needs tensions
     affine in the payload, which a catenary's are not; here the largest payload whose static
     tensions (winch ends) keep ``r T`` within the torque-speed envelope and ``T > t_min``, by
     bisection to ``tolerance`` kg (feasible payloads from 0 up form an interval). nan if a

@@ -11,8 +11,9 @@ import math
 import cablerobot
 import numpy as np
 import pytest
-from cablerobot import _core, sag, studies
+from cablerobot import _core, sag
 from cablerobot.cli import main
+from cablerobot.paper import studies
 from cablerobot.workspace import analyse_poses
 from scipy.integrate import solve_ivp
 
