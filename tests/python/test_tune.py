@@ -396,6 +396,7 @@ def test_ctrl_c_keeps_every_rated_candidate_and_the_best(
     one among them, as the test ranks them itself."""
     import json
 
+    import cablerobot.cli._main as cli_main
     import cablerobot.tune as tune
     from cablerobot.cli import main
 
@@ -421,6 +422,9 @@ def test_ctrl_c_keeps_every_rated_candidate_and_the_best(
         )
 
     monkeypatch.setattr(tune, "evaluate_candidate", fake)
+    # The command line leaves at once (os._exit) on Ctrl-C when other threads run (paper's
+    # workers); threads earlier tests left (tqdm's monitor) must not end pytest here.
+    monkeypatch.setattr(cli_main.threading, "active_count", lambda: 1)
     out = tmp_path / "tuning"
     args = ["optimize", "controller", "--robot", "single_stage", "--controller", "lqr"]
     args += ["--law", "plain", "--param", "Q.position=10:1e6", "--param", "Q.velocity=0.1:1e3"]
