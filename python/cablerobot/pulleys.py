@@ -21,7 +21,10 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
+from cablerobot.controllers import SDRE, IntegralAction
+from cablerobot.dlcc import find_dlcc
 from cablerobot.model import Robot, builtin_robot_toml, load_robot
+from cablerobot.simulation import simulate
 from cablerobot.trajectories import paper_path
 
 __all__ = [
@@ -179,7 +182,6 @@ class StudyRow:
 
 
 def _max_position_error(plant: Robot, model: Robot, path: Any, controller: Any) -> float:
-    from cablerobot.simulation import simulate
 
     result = simulate(plant, path, controller, model_robot=model)
     if result.stopped_early:
@@ -199,8 +201,6 @@ def pulley_study(
     payload on the pulley plant: with the pulley model (matched), with the point model as the
     controller's model (``simulate(..., model_robot=point)``), and the same with integral
     action on the end-effector's x, y, z (``IntegralAction()``)."""
-    from cablerobot.controllers import SDRE, IntegralAction
-    from cablerobot.dlcc import find_dlcc
 
     rows: List[StudyRow] = []
     point_dlcc: Dict[str, Tuple[float, str]] = {}

@@ -20,6 +20,7 @@ import os
 from typing import Any, Sequence, Union
 
 from cablerobot import _core
+from cablerobot.simulation import simulate
 from cablerobot.trajectories import _core_robot
 
 __all__ = ["Scenario", "parse_scenario", "read_scenario", "run_scenario", "scenario_trajectory"]
@@ -59,8 +60,6 @@ def run_scenario(robot: Any, scenario: "_core.Scenario", **fields: Any) -> Any:
     """Runs the scenario on `robot` (:func:`cablerobot.simulate` with its controller, trajectory
     and settings); `fields` change settings by name. Returns a
     :class:`~cablerobot.simulation.SimulationResult`."""
-    from cablerobot.simulation import simulate
-
     return simulate(
         robot,
         scenario_trajectory(robot, scenario),

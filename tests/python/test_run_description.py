@@ -181,7 +181,9 @@ def test_a_study_file_reads_every_table_a_scenario_file_does_and_passes_it_to_th
         calls.append(kwargs)
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(cablerobot.simulation, "simulate", recording)
+    # study.runs and the DLCC search call simulate by the name they import
+    monkeypatch.setattr(cablerobot.study.runs, "simulate", recording)
+    monkeypatch.setattr(cablerobot.dlcc, "simulate", recording)
     out = closed_loop(spec.run_inputs(), {})
     assert calls and all(c["gain_hold"] == "zero_order" for c in calls)
     assert calls[0]["saturate_motors"] is True and calls[0]["gain_tolerance"] == 1e-4
@@ -206,7 +208,7 @@ def test_a_study_file_reads_every_table_a_scenario_file_does_and_passes_it_to_th
 
 
 def test_the_cli_s_simulation_group_is_the_field_list_s_timing_table():
-    from cablerobot.cli import _add_timing, _simulation_options
+    from cablerobot.cli._run_options import _add_timing, _simulation_options
 
     parser = argparse.ArgumentParser()
     _add_timing(parser)
@@ -278,7 +280,7 @@ def test_max_step_reaches_simulate_scenario_and_study_files_the_cli_and_the_exec
     assert spec.settings["max_step"] == 0.002
     # RunOptions and the CLI's --max-step
     assert RunOptions(max_step=0.002).settings().max_step == 0.002
-    from cablerobot.cli import _add_timing, _simulation_options
+    from cablerobot.cli._run_options import _add_timing, _simulation_options
 
     parser = argparse.ArgumentParser()
     _add_timing(parser)

@@ -17,6 +17,7 @@ from cablerobot._outputs import jsonable, write_file
 COMMAND_HELP: Dict[str, str] = {
     "check": "validate a robot file; static feasibility at home",
     "pulley-errors": "the point model's length error against pulley variants",
+    "pulley-study": "point model against pulley plants: lengths, DLCC, tracking",
     "simulate": "one closed-loop run on the paper's path",
     "dlcc": "dynamic load-carrying capacity on the paper's path",
     "paper": "every study of the paper: figures and results table",
@@ -30,7 +31,6 @@ COMMAND_HELP: Dict[str, str] = {
     "study": "uncertainty studies: run (on Dask, resumable), status, report",
     "calibrate": "calibrate a robot's geometry from encoder readings; plan the poses; simulate data",
     "modes": "natural frequencies and mode shapes with elastic cables",
-    "pulley-study": "point model against pulley plants: lengths, DLCC, tracking",
     "sag": "per cable at a pose: sag over chord, tangent angles, tension change by the weight",
 }
 

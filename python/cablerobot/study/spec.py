@@ -23,6 +23,7 @@ from cablerobot import _core, run_settings
 from cablerobot._inputs import read_input_file as _read_input_file
 from cablerobot._inputs import read_input_text
 from cablerobot.model import Robot, builtin_robot_names, load_robot
+from cablerobot.scenario import parse_scenario
 from cablerobot.study.distributions import DISTRIBUTIONS, Distribution
 
 __all__ = [
@@ -473,9 +474,6 @@ def read_input_bytes(path: str) -> bytes:
 def _scenario(text: str, source: str, base_dir: str, robot: Any) -> Any:
     """The study's run tables read by the C++ scenario reader (for `robot`; a study without a
     robot, which runs its own function, against the built-in dual_stage)."""
-    from cablerobot.model import load_robot
-    from cablerobot.scenario import parse_scenario
-
     try:
         return parse_scenario(
             text,
