@@ -53,8 +53,10 @@ else
   # plain build only (tests/cpp/allocation_counter.hpp stands down under ASan).
   # CABLEROBOT_TEST_SHORT_RUNS=1: the longest closed-loop test checks the first seconds of its
   # path only (the same checks; the plain ctest checks the whole path; docs/testing.md).
+  # The CPU-level check (cpu_check_*: a C program under qemu, cmake/CablerobotCpuLevel.cmake)
+  # runs in the plain ctest; its program is not among the targets built here.
   CABLEROBOT_TEST_SHORT_RUNS=1 ctest --test-dir "$BUILD" --output-on-failure -j 2 \
-    -E '^(Allocation|CareAllocation|ControlAllocation|StepperAllocation)\.'
+    -E '^(Allocation|CareAllocation|ControlAllocation|StepperAllocation)\.|^cpu_check_'
 
 fi
 built=$(date +%s)
