@@ -67,12 +67,22 @@ mkdir -p "$BUILD/fuzz"
 # The layer libraries (cpp/libcablerobot_<layer>.a) are relative to the build directory.
 LIBS=$(grep -A 8 '^build cpp/cablerobot-run:' "$BUILD/build.ninja" |
   sed -n 's/^  LINK_LIBRARIES = //p' | sed "s#cpp/libcablerobot#$BUILD/cpp/libcablerobot#g")
+# The library's instruction-set level and Eigen alignment (cmake/CablerobotCpuLevel.cmake): a
+# program linking it is compiled for the same, since Eigen's heap alignment follows the level
+# (a fuzz target built for the baseline freed the library's 32-byte aligned blocks wrongly).
+LEVEL=""
+if [ "$(uname -m)" = x86_64 ]; then
+  level=$(sed -n 's/^CABLEROBOT_X86_64_LEVEL:STRING=//p' "$BUILD/CMakeCache.txt")
+  if [ -n "$level" ] && [ "$level" != x86-64 ]; then
+    LEVEL="-march=$level -DEIGEN_MAX_ALIGN_BYTES=16"
+  fi
+fi
 for target in robot_file scenario_file; do
   binary="$BUILD/fuzz/fuzz_$target"
   if [ ! -x "$binary" ] || [ "fuzz/fuzz_$target.cpp" -nt "$binary" ] ||
-     [ "$BUILD/cpp/libcablerobot.a" -nt "$binary" ]; then
+     [ "$BUILD/cpp/libcablerobot.a" -nt "$binary" ] || [ "$0" -nt "$binary" ]; then
     # shellcheck disable=SC2086
-    "$CXX_SAN" -std=c++17 -O1 -g $SAN -fsanitize=fuzzer -Icpp/include -I/usr/include/eigen3 \
+    "$CXX_SAN" -std=c++17 -O1 -g $SAN $LEVEL -fsanitize=fuzzer -Icpp/include -I/usr/include/eigen3 \
       "fuzz/fuzz_$target.cpp" "$BUILD/cpp/libcablerobot.a" $LIBS -o "$binary"
   fi
   corpus=${target%_file}
